@@ -342,6 +342,32 @@ def _single_threaded_blas():
             os.environ.pop(v, None)
 
 
+def _gather(futures, completed, cancel, n_tasks: int, progress) -> list:
+    """The runs of every chunk future, in the order the chunks complete.
+
+    ``completed(futures)`` yields the futures as they finish (``as_completed`` of
+    :mod:`concurrent.futures` or of Dask), each holding a list of ``(task, row, trace)``;
+    ``progress(done, n_tasks)`` is called after each chunk. On a failed run (bad
+    options...) or Ctrl-C, ``cancel(futures)`` drops the work not yet started and the
+    exception propagates: nothing waits for the rest.
+    """
+    out = []
+    try:
+        for fut in completed(futures):
+            out.extend(fut.result())
+            if progress is not None:
+                progress(len(out), n_tasks)
+    except BaseException:
+        cancel(futures)
+        raise
+    return out
+
+
+def _cancel_each(futures) -> None:
+    for fut in futures:
+        fut.cancel()
+
+
 def _execute_processes(payload, tasks, n_workers, progress):
     import multiprocessing as mp
 
@@ -349,22 +375,10 @@ def _execute_processes(payload, tasks, n_workers, progress):
     n_workers = int(n_workers or os.cpu_count() or 1)
     methods = mp.get_all_start_methods()
     ctx = mp.get_context("forkserver" if "forkserver" in methods else "spawn")
-    out, done = [], 0
     with _single_threaded_blas(), ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx,
                                                       initializer=_init_worker, initargs=(blob,)) as pool:
         futures = [pool.submit(_run_chunk_in_worker, chunk) for chunk in _chunks(tasks, 16 * n_workers)]
-        try:
-            for fut in as_completed(futures):
-                part = fut.result()
-                out.extend(part)
-                done += len(part)
-                if progress is not None:
-                    progress(done, len(tasks))
-        except BaseException:  # a failed run (bad options...) or Ctrl-C: do not wait for the rest
-            for fut in futures:
-                fut.cancel()
-            raise
-    return out
+        return _gather(futures, as_completed, _cancel_each, len(tasks), progress)
 
 
 def _execute_dask(payload, tasks, executor, n_workers, progress):
@@ -388,18 +402,7 @@ def _execute_dask(payload, tasks, executor, n_workers, progress):
         n = n_workers or max(1, len(client.nthreads()))
         remote = client.scatter(payload, broadcast=True, hash=False)
         futures = [client.submit(_run_chunk, remote, chunk, pure=False) for chunk in _chunks(tasks, 16 * n)]
-        out, done = [], 0
-        try:
-            for fut in dask_completed(futures):
-                part = fut.result()
-                out.extend(part)
-                done += len(part)
-                if progress is not None:
-                    progress(done, len(tasks))
-        except BaseException:
-            client.cancel(futures)
-            raise
-        return out
+        return _gather(futures, dask_completed, client.cancel, len(tasks), progress)
     finally:
         if own is not None:
             own.close()

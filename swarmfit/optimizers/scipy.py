@@ -189,6 +189,11 @@ class _Abort(Exception):
     """
 
 
+def _guarded(method: Callable) -> property:
+    """A property of :class:`_Objective`: ``method`` bound to it and wrapped by its ``guard``."""
+    return property(lambda self: self.guard(method.__get__(self)))
+
+
 class _Objective:
     """Clip into the box, evaluate through the evaluator, store exceptions for :func:`run`."""
 
@@ -232,25 +237,11 @@ class _Objective:
     def _jacobian(self, x: np.ndarray) -> np.ndarray:
         return self.ev.jacobian(self.clip(x))
 
-    @property
-    def f(self):
-        return self.guard(self._f)
-
-    @property
-    def f_and_grad(self):
-        return self.guard(self._f_and_grad)
-
-    @property
-    def batch_columns(self):
-        return self.guard(self._batch_columns)
-
-    @property
-    def residuals(self):
-        return self.guard(self._residuals)
-
-    @property
-    def jacobian(self):
-        return self.guard(self._jacobian)
+    f = _guarded(_f)
+    f_and_grad = _guarded(_f_and_grad)
+    batch_columns = _guarded(_batch_columns)
+    residuals = _guarded(_residuals)
+    jacobian = _guarded(_jacobian)
 
     def iteration(self, intermediate_result=None) -> None:
         self.ev.nit += 1

@@ -1,4 +1,5 @@
-"""Rendered test videos, made once per test process (shared by the detection tests)."""
+"""Shared test helpers: rendered test videos, made once per test process (detection
+tests), and the bad-cloud-file check of the CLI commands that read stroke clouds."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -53,3 +54,18 @@ def still_video(root: Path, n: int = 40):
         _CACHE[key] = render_video(Path(root) / "still.mp4", x, hidden=np.zeros(n, bool), seed=3,
                                    preset="ultrafast")
     return _CACHE[key]
+
+
+def assert_bad_cloud_exits_2(tmp_path: Path, capsys, body: str, needle: str, command: str,
+                             *options: str) -> None:
+    """``puttstat <command> bad.csv <options>`` on a cloud file holding ``body`` must exit 2
+    with one ``puttstat: error: `` line that names the file and contains ``needle``."""
+    from puttstat.cli import main
+
+    path = tmp_path / "bad.csv"
+    path.write_text(body)
+    rc = main([command, str(path), *options])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert err.startswith("puttstat: error: ") and len(err.strip().splitlines()) == 1
+    assert "bad.csv" in err and needle in err

@@ -11,28 +11,18 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from _synthcache import multi_stroke_video, still_video
+from _synthcache import still_video
 from puttstat.cli import main
 from puttstat.cloud import read_cloud
 from puttstat.synth.video import default_trajectory, render_video
 
 
 @pytest.fixture(scope="session")
-def cli_root(tmp_path_factory):
-    return tmp_path_factory.mktemp("cli_videos")
-
-
-@pytest.fixture(scope="session")
-def multi(cli_root):
-    return multi_stroke_video(cli_root, codec="h264")
-
-
-@pytest.fixture(scope="session")
-def single(cli_root):
+def single(synth_root):
     tr = default_trajectory(1, seed=2, rest_s=(0.35, 0.4), back_s=(0.55, 0.7), return_s=(0.2, 0.3))
     hidden = np.zeros(tr.x_px.size, bool)
     hidden[[150, 151]] = True
-    v = render_video(cli_root / "single.mp4", tr.x_px, hidden=hidden, seed=2, preset="ultrafast")
+    v = render_video(synth_root / "single.mp4", tr.x_px, hidden=hidden, seed=2, preset="ultrafast")
     v.trajectory = tr
     return v
 
@@ -49,16 +39,16 @@ def _run(capsys, argv):
     return rc, out, err
 
 
-def test_split_json_and_clouds(multi, tmp_path, capsys):
+def test_split_json_and_clouds(h264, tmp_path, capsys):
     out = tmp_path / "strokes"
-    rc, stdout, err = _run(capsys, _args(multi, "--reference-px", "117", "--reference-mm", "585",
+    rc, stdout, err = _run(capsys, _args(h264, "--reference-px", "117", "--reference-mm", "585",
                                          "--split", "--json", "-o", str(out)))
     assert rc == 0, err
     s = json.loads(stdout)
-    n = multi.x_px.size
-    assert s["frames"] == n and s["missing"] == int(multi.hidden.sum())
+    n = h264.x_px.size
+    assert s["frames"] == n and s["missing"] == int(h264.hidden.sum())
     assert s["detected"] + s["missing"] == n and s["fps"] == 210.0 and s["frames_per_s"] > 0
-    truth = multi.trajectory.start_frames
+    truth = h264.trajectory.start_frames
     assert [abs(st["start_frame"] - t) <= 1 for st, t in zip(s["strokes"], truth)] == [True] * len(truth)
     assert len(s["strokes"]) == len(truth)
     files = sorted(p.name for p in out.iterdir())
@@ -96,16 +86,16 @@ def test_without_scale_x_cm_is_empty(single, tmp_path, capsys):
     assert all(l.endswith(",") for l in out.read_text().splitlines()[1:])
 
 
-def test_preview(multi, tmp_path, capsys):
+def test_preview(h264, tmp_path, capsys):
     out = tmp_path / "p.png"
-    rc, stdout, err = _run(capsys, _args(multi, "--preview", "10", "-o", str(out)))
+    rc, stdout, err = _run(capsys, _args(h264, "--preview", "10", "-o", str(out)))
     assert rc == 0, err
     assert "marker at" in stdout
     img = iio.imread(out)
-    x0, y0, x1, y1 = multi.roi
+    x0, y0, x1, y1 = h264.roi
     assert img.shape == (360, 480, 3) and tuple(img[y0, (x0 + x1) // 2]) == (255, 255, 0)
     plain = tmp_path / "plain.png"
-    assert _run(capsys, [str(multi.path), "--preview", "0", "-o", str(plain)])[0] == 0
+    assert _run(capsys, [str(h264.path), "--preview", "0", "-o", str(plain)])[0] == 0
     assert iio.imread(plain).shape == (360, 480, 3)
 
 
@@ -130,31 +120,31 @@ def _zero_frame_avi(path: Path) -> Path:
     return path
 
 
-def _bad_cases(tmp_path, multi, still):
+def _bad_cases(tmp_path, h264, still):
     text = tmp_path / "notes.mp4"
     text.write_text("not a video\n")
     zero = _zero_frame_avi(tmp_path / "zero.avi")
-    roi = ",".join(map(str, multi.roi))
+    roi = ",".join(map(str, h264.roi))
     good = ["--roi", roi, "--rgb-min", "150,0,0", "--rgb-max", "255,100,100"]
     return {
         "missing file": ([str(tmp_path / "nope.mp4"), *good], "nope.mp4"),
         "not a video": ([str(text), *good], "not a readable video"),
         "zero frames": ([str(zero), *good], "no frames"),
-        "roi outside": ([str(multi.path), "--roi", "400,200,500,300", "--rgb-min", "150,0,0",
+        "roi outside": ([str(h264.path), "--roi", "400,200,500,300", "--rgb-min", "150,0,0",
                          "--rgb-max", "255,100,100"], "not inside"),
-        "min > max": ([str(multi.path), "--roi", roi, "--rgb-min", "150,120,0",
+        "min > max": ([str(h264.path), "--roi", roi, "--rgb-min", "150,120,0",
                        "--rgb-max", "255,100,100"], "min > max"),
-        "never found": ([str(multi.path), "--roi", "0,0,100,60", "--rgb-min", "150,0,0",
+        "never found": ([str(h264.path), "--roi", "0,0,100,60", "--rgb-min", "150,0,0",
                          "--rgb-max", "255,100,100"], "marker never found"),
-        "several strokes, no --split": ([str(multi.path), *good], "use --split"),
+        "several strokes, no --split": ([str(h264.path), *good], "use --split"),
         "split without strokes": ([str(still.path), "--roi", ",".join(map(str, still.roi)),
                                    "--rgb-min", "150,0,0", "--rgb-max", "255,100,100", "--split"],
                                   "no stroke found"),
-        "bad scale": ([str(multi.path), *good, "--px-per-cm", "-1"], "px-per-cm"),
-        "half a reference": ([str(multi.path), *good, "--reference-px", "100"], "together"),
-        "bad rgb": ([str(multi.path), "--roi", roi, "--rgb-min", "150,0", "--rgb-max", "255,100,100"],
+        "bad scale": ([str(h264.path), *good, "--px-per-cm", "-1"], "px-per-cm"),
+        "half a reference": ([str(h264.path), *good, "--reference-px", "100"], "together"),
+        "bad rgb": ([str(h264.path), "--roi", roi, "--rgb-min", "150,0", "--rgb-max", "255,100,100"],
                     "rgb-min"),
-        "no roi": ([str(multi.path), "--rgb-min", "150,0,0", "--rgb-max", "255,100,100"], "--roi"),
+        "no roi": ([str(h264.path), "--rgb-min", "150,0,0", "--rgb-max", "255,100,100"], "--roi"),
     }
 
 
@@ -164,9 +154,9 @@ CASES = ["missing file", "not a video", "zero frames", "roi outside", "min > max
 
 
 @pytest.mark.parametrize("case", CASES)
-def test_bad_input_one_line_exit_2_nothing_written(case, multi, cli_root, tmp_path, capsys):
-    still = still_video(cli_root)
-    argv, words = _bad_cases(tmp_path, multi, still)[case]
+def test_bad_input_one_line_exit_2_nothing_written(case, h264, synth_root, tmp_path, capsys):
+    still = still_video(synth_root)
+    argv, words = _bad_cases(tmp_path, h264, still)[case]
     before = set(tmp_path.iterdir())
     out = tmp_path / "out.csv"
     rc, stdout, err = _run(capsys, [*argv, "-o", str(out)])

@@ -3,6 +3,7 @@ import json
 import numpy as np
 import pytest
 
+from _synthcache import assert_bad_cloud_exits_2
 from puttstat.cli import main
 from puttstat.cloud import write_cloud
 from puttstat.phases import PHASE_NAMES
@@ -47,12 +48,7 @@ def test_fit_text_and_options(clouds, capsys):
     ("frame,x_cm\n0,0\n1,nan\n", "row 2"),
 ])
 def test_fit_bad_input_exit_2(tmp_path, capsys, body, msg):
-    p = tmp_path / "bad.csv"
-    p.write_text(body)
-    assert main(["fit", str(p)]) == 2
-    err = capsys.readouterr().err.strip()
-    assert err.startswith("puttstat: error:") and "bad.csv" in err and msg in err
-    assert len(err.splitlines()) == 1
+    assert_bad_cloud_exits_2(tmp_path, capsys, body, msg, "fit")
 
 
 def test_fit_bad_arguments_exit_2(clouds, capsys):

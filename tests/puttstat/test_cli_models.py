@@ -6,6 +6,7 @@ import json
 import numpy as np
 import pytest
 
+from _synthcache import assert_bad_cloud_exits_2
 from puttstat.cli import main
 from puttstat.model import curve
 
@@ -51,12 +52,7 @@ def test_text_table_with_bic(cloud_csv, capsys):
     ("frame,x_cm\n0,0.0\n1,0.5\n2,0.2\n", "too few"),
 ])
 def test_bad_input_exits_2(tmp_path, capsys, content, needle):
-    p = tmp_path / "bad.csv"
-    p.write_text(content)
-    rc = main(["compare-models", str(p), "--criterion", "bic"])
-    err = capsys.readouterr().err
-    assert rc == 2
-    assert err.startswith("puttstat: error: ") and needle in err and len(err.strip().splitlines()) == 1
+    assert_bad_cloud_exits_2(tmp_path, capsys, content, needle, "compare-models", "--criterion", "bic")
 
 
 def test_missing_file_and_bad_options(tmp_path, capsys):

@@ -13,16 +13,6 @@ from swarmfit.errors import UserInputError
 
 
 @pytest.fixture(scope="session")
-def synth_root(tmp_path_factory):
-    return tmp_path_factory.mktemp("detect_videos")
-
-
-@pytest.fixture(scope="session")
-def h264(synth_root):
-    return multi_stroke_video(synth_root, codec="h264")
-
-
-@pytest.fixture(scope="session")
 def h264_track(h264):
     return detect_video(h264.path, _settings(h264))
 

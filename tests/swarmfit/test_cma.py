@@ -65,6 +65,26 @@ def test_ipop_restarts_double_the_population_and_bipop_uses_both_regimes():
     assert single.nfev < 3000  # a single run stops on its own criteria
 
 
+def test_ipop_doubles_a_user_popsize_in_the_batches_pycma_asks_for():
+    # as pycma's own fmin does: the user's popsize is the first run's, then times incpopsize
+    sizes = []
+
+    def f(X):
+        sizes.append(len(X))
+        return ((X - 0.7) ** 2).sum(axis=1)  # each run converges: restarts come quickly
+
+    r = swarmfit.minimize(f, B3, method="cma:ipop", seed=0, max_evals=20_000, options={"popsize": 200})
+    assert r.nfev == 20_000 and r.info["cma_runs"] >= 3
+    full = sizes[:-1]  # the last batch may be cut at the budget
+    runs = [size for k, size in enumerate(full) if k == 0 or size != full[k - 1]]
+    assert runs == [200 * 2 ** i for i in range(len(runs))] and len(runs) >= r.info["cma_runs"] - 1
+    assert r.info["cma_last_popsize"] == 200 * 2 ** (r.info["cma_runs"] - 1)
+    tripled = swarmfit.minimize(sphere, B3, method="cma:ipop", seed=0, max_evals=20_000,
+                                options={"popsize": 30, "incpopsize": 3})
+    assert tripled.info["cma_last_popsize"] == 30 * 3 ** (tripled.info["cma_runs"] - 1)
+    assert tripled.info["cma_runs"] >= 3
+
+
 def test_restarts_can_only_improve_on_the_first_run():
     # a restart strategy begins with the very run plain "cma" makes from the same seed
     single = [swarmfit.minimize(rastrigin, B3, method="cma", seed=s, max_evals=2000) for s in range(4)]

@@ -74,17 +74,24 @@ def _swarm_study(executor="serial", **kw):
 def test_same_table_serial_processes_and_dask():
     serial = _comparable(_swarm_study().table)
     assert set(serial["method"]) == {"random", "pso", "dpso"}
-    processes = _comparable(_swarm_study(executor="processes", n_workers=2).table)
+    reports = {"processes": [], "dask": []}
+    processes = _comparable(_swarm_study(executor="processes", n_workers=2,
+                                         progress=lambda *a: reports["processes"].append(a)).table)
     pd.testing.assert_frame_equal(serial, processes)
     from distributed import Client, LocalCluster
 
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
         with Client(cluster) as client:
-            dask = _swarm_study(executor=client)
+            dask = _swarm_study(executor=client, progress=lambda *a: reports["dask"].append(a))
         by_address = _swarm_study(executor=cluster.scheduler_address)  # a scheduler address string
     pd.testing.assert_frame_equal(serial, _comparable(dask.table))
     pd.testing.assert_frame_equal(serial, _comparable(by_address.table))
     assert dask.executor == "dask"
+    n_runs = len(serial)
+    for calls in reports.values():  # one report per finished chunk, counting up to every run
+        done = [d for d, _ in calls]
+        assert len(calls) > 1 and {t for _, t in calls} == {n_runs}
+        assert done == sorted(set(done)) and done[-1] == n_runs
 
 
 def test_curves_best_at_and_summary():
