@@ -10,9 +10,10 @@ clustered gap at impact, :func:`puttstat.synth.players.synth_stroke`), each fitt
 the default :func:`puttstat.fit.fit_stroke`, this measures in one run:
 
 * **ours**: :func:`puttstat.posterior.stroke_posterior` (marginal sampler over the 3
-  frequencies, independence + DE moves, chain extended until it is longer than 50 tau):
-  wall time per stroke (median, max), fraction of converged chains, median tau, minimum
-  ESS;
+  sorted frequencies; adaptation, then a frozen fitted independence proposal + DE moves;
+  the kept stage extended until it is longer than 50 tau): wall time per stroke (median,
+  max), fraction of converged chains, median and max tau, minimum ESS, steps per stroke
+  and how many strokes needed a refitted proposal;
 * **anchor**: emcee's default stretch move on the full 10-D posterior (9 parameters +
   log sigma, flat priors in the bounds; :func:`swarmfit.posterior.sample_posterior` with
   ``mode="full", moves="stretch"``) on the first strokes, with the same 50-tau rule and a
@@ -61,7 +62,8 @@ def ours(fits, seed: int) -> list[dict]:
         t0 = time.perf_counter()
         post = stroke_posterior(fit, seed=seed + i)
         rows.append({"player": name, "time_s": time.perf_counter() - t0, "converged": post.converged,
-                     "tau": post.tau, "ess": post.ess, "steps": post.posterior.n_steps})
+                     "tau": post.tau, "ess": post.ess, "steps": post.posterior.n_steps,
+                     "readapt": int(post.info.get("readaptations", 0))})
     return rows
 
 
@@ -97,8 +99,10 @@ def main(argv: list[str] | None = None) -> int:
     times = np.array([r["time_s"] for r in rows])
     conv = np.mean([r["converged"] for r in rows])
     print(f"ours (marginal, 50 tau): median {np.median(times):.2f} s/stroke, max {times.max():.2f} s, "
-          f"converged {conv:.0%}, median tau {np.median([r['tau'] for r in rows]):.1f} steps, "
-          f"min ESS {min(r['ess'] for r in rows):.0f}")
+          f"converged {conv:.0%}, median tau {np.median([r['tau'] for r in rows]):.1f} steps "
+          f"(max {max(r['tau'] for r in rows):.1f}), min ESS {min(r['ess'] for r in rows):.0f}, "
+          f"median {np.median([r['steps'] for r in rows]):.0f} steps, "
+          f"{sum(r['readapt'] > 0 for r in rows)} of {len(rows)} refitted their proposal")
     for r in rows:
         print(f"  {r['player']}: {r['time_s']:.2f} s, tau {r['tau']:.1f}, {r['steps']} steps, "
               f"{'converged' if r['converged'] else 'NOT converged'}")

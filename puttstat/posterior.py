@@ -8,6 +8,16 @@ the K frequencies; the noise ``sigma`` and ``beta`` are drawn exactly from their
 conditionals for every kept draw (Bretthorst). Draws are put in the canonical form of
 :func:`puttstat.model.canonical` and pushed through :func:`puttstat.phases.phases_batch`.
 
+For K >= 2 the walkers move in the *sorted* frequencies ``z_1 <= ... <= z_K``
+(:func:`sorted_frequencies`), and each kept draw's component 1 is chosen uniformly among
+the components below component 1's bound (:func:`relabel`): the same posterior of the
+labelled parameters (the likelihood and priors are invariant under permuting components),
+without its label switching -- below that bound components 1 and 2 are exchangeable, so
+the labelled posterior has mirror-image modes, which the walkers crossed only slowly
+(autocorrelation times of hundreds of steps on some strokes). Note that for this reason the
+intervals of ``a1, b1, c1`` and of the component whose frequency is close to ``b1`` mix
+both labellings; the phases do not depend on labels.
+
 Priors (what the intervals mean)
 --------------------------------
 * support (``prior_bounds``, default ``"wide"``): the paper's bounds (Sect. 6.1) are the
@@ -53,12 +63,14 @@ import pandas as pd
 
 from swarmfit.errors import UserInputError
 from swarmfit.posterior import DEFAULT_PROB, Posterior, sample_posterior
+from swarmfit.rng import make_rng
 
 from .model import A_MAX, canonical, param_names, stroke_problem
 from .phases import DEFAULT_FPS, PHASE_NAMES, phases_batch
 
 __all__ = ["StrokePosterior", "stroke_posterior", "posterior_json_fields", "ordered_frequencies",
-           "amplitudes_inside", "WIDE_FREQUENCY_FACTOR"]
+           "amplitudes_inside", "sorted_frequencies", "relabel", "sort_components",
+           "WIDE_FREQUENCY_FACTOR"]
 
 
 def amplitudes_inside(theta: np.ndarray, beta: np.ndarray) -> np.ndarray:
@@ -231,8 +243,16 @@ def stroke_posterior(fit, seed: int | np.random.Generator | None = None, *, n_wa
             np.asarray(result.x).shape != (problem.dim,):
         result = None                                   # a Result in other coordinates
     x0 = np.clip(canonical(x), problem.lower, problem.upper)
+    b1_max = float(problem.linear.theta_bounds[0, 1])
+    seed_int, rng = make_rng(seed)
+    relabel_rng = np.random.default_rng(int(rng.integers(0, 2**63 - 1)))
+    sorted_problem = _sorted_problem(problem) if k >= 2 else problem
+    x0s = sort_components(x0) if k >= 2 else x0
     if result is not None:
-        result = _with_x(result, x0)
+        result = _with_x(result, x0s, sort=k >= 2)
+
+    def transform(X: np.ndarray) -> np.ndarray:
+        return canonical(relabel(X, b1_max, relabel_rng) if k >= 2 else X)
 
     def derived(X: np.ndarray) -> dict[str, np.ndarray]:
         ph = phases_batch(X, fps=fps, t_max=t_max, step=phase_step)
@@ -240,12 +260,14 @@ def stroke_posterior(fit, seed: int | np.random.Generator | None = None, *, n_wa
         out["phase_status"] = ph["status"].astype(float)
         return out
 
-    post = sample_posterior(problem, result, x0=None if result is not None else x0, seed=seed,
+    log_prior = (lambda T: sorted_frequencies(T, b1_max)) if k >= 2 else ordered_frequencies
+    post = sample_posterior(sorted_problem, result, x0=None if result is not None else x0s, seed=rng,
                             mode="marginal", n_walkers=n_walkers, linear_prior=linear_prior,
-                            log_prior=ordered_frequencies, transform=canonical, derived=derived,
+                            log_prior=log_prior, transform=transform, derived=derived,
                             max_steps=max_steps, max_time=max_time, max_draws=max_draws,
                             truncation_draws=truncation_draws, linear_inside=amplitudes_inside,
                             linear_bounds=prior_bounds == "paper")
+    post.seed = seed_int
     summary = post.summary(prob).drop(index="phase_status")
     status = post.values("phase_status").astype(int)
     phases = pd.DataFrame({n: post.values(n) for n in PHASE_NAMES})
@@ -286,13 +308,101 @@ def _wide_problem(problem):
                    name=problem.name, extra=dict(problem.extra))
 
 
-def _with_x(result, x0: np.ndarray):
-    """The fit's Result with its optimum replaced by the canonical point (a shallow copy)."""
+def _with_x(result, x0: np.ndarray, sort: bool = False):
+    """The fit's Result with its optimum replaced by ``x0`` (a shallow copy); ``sort``:
+    the population's components sorted by frequency too (the sampler's coordinates)."""
     import copy
 
     r = copy.copy(result)
     r.x = x0
+    pop = getattr(r, "population", None)
+    if sort and pop is not None and np.ndim(pop) == 2 and np.shape(pop)[1] == x0.size:
+        r.population = sort_components(np.asarray(pop, dtype=float))
     return r
+
+
+def sort_components(X: np.ndarray) -> np.ndarray:
+    """Components of ``(3K,)`` or ``(n, 3K)`` parameters sorted by frequency (same curve).
+
+    Examples
+    --------
+    >>> sort_components(np.array([1.0, 0.04, 0.5, 2.0, 0.01, 0.2])).tolist()
+    [2.0, 0.01, 0.2, 1.0, 0.04, 0.5]
+    """
+    X = np.asarray(X, dtype=float)
+    one = X.ndim == 1
+    P = np.atleast_2d(X).reshape(-1, X.shape[-1] // 3, 3)
+    order = np.argsort(P[..., 1], axis=1, kind="stable")
+    out = np.take_along_axis(P, order[..., None], axis=1).reshape(P.shape[0], -1)
+    return out[0] if one else out
+
+
+def sorted_frequencies(theta: np.ndarray, b1_max: float) -> np.ndarray:
+    """Log-prior of the frequencies in the sampler's sorted coordinates ``z_1 <= ... <= z_K``:
+    ``log #{i : z_i <= b1_max}`` (``-inf`` when none or unsorted).
+
+    The model's labelled frequencies (component 1 below its bound ``b1_max``, components
+    2..K ordered) map onto sorted ``z`` many-to-one: every ``z_i <= b1_max`` can be
+    component 1, each such labelling a separate point of the labelled space with the same
+    likelihood (the marginal likelihood and the priors are invariant under permuting
+    components). So the labelled posterior's image in ``z`` has density
+    ``L(z) #{i : z_i <= b1_max}``, and given ``z`` the labelling is uniform over those
+    ``i`` (:func:`relabel`). Sampling ``z`` instead of the labelled frequencies removes
+    the label switching of components 1 and 2 (two modes, slow mixing) without changing
+    the posterior of the labelled parameters.
+
+    Examples
+    --------
+    >>> np.exp(sorted_frequencies(np.array([[0.01, 0.02, 0.06], [0.05, 0.06, 0.07]]), 0.045))
+    array([2., 0.])
+    """
+    theta = np.atleast_2d(np.asarray(theta, dtype=float))
+    ok = np.all(np.diff(theta, axis=1) >= 0, axis=1)
+    count = np.sum(theta <= b1_max, axis=1)
+    with np.errstate(divide="ignore"):
+        return np.where(ok & (count > 0), np.log(np.maximum(count, 1)), -np.inf)
+
+
+def relabel(X: np.ndarray, b1_max: float, rng: np.random.Generator) -> np.ndarray:
+    """Labelled draws from sorted ones (see :func:`sorted_frequencies`): for each row of
+    ``X[n, 3K]`` (components sorted by frequency) a uniformly chosen component with
+    ``b <= b1_max`` becomes component 1, the others keep their order.
+
+    Examples
+    --------
+    >>> X = np.array([[1.0, 0.01, 0.0, 2.0, 0.02, 0.0, 3.0, 0.06, 0.0]] * 400)
+    >>> Y = relabel(X, 0.045, np.random.default_rng(0))
+    >>> sorted(set(Y[:, 1].tolist())), bool(np.all(Y[:, 7] == 0.06))
+    ([0.01, 0.02], True)
+    """
+    X = np.asarray(X, dtype=float)
+    n = X.shape[0]
+    P = X.reshape(n, -1, 3)
+    K = P.shape[1]
+    count = np.maximum(np.sum(P[..., 1] <= b1_max, axis=1), 1)
+    first = np.minimum((rng.random(n) * count).astype(np.int64), count - 1)
+    ar = np.arange(K - 1)[None, :]
+    idx = np.column_stack([first, ar + (ar >= first[:, None])])   # first, then the rest in order
+    return np.take_along_axis(P, idx[..., None], axis=1).reshape(n, -1)
+
+
+def _sorted_problem(problem):
+    """The (wide or paper) stroke problem in the sampler's sorted coordinates: every
+    frequency on the union of the components' frequency bounds (the bound of component 1
+    enters through :func:`sorted_frequencies`)."""
+    from swarmfit.problem import LinearPart, Problem
+
+    lin = problem.linear
+    tb = np.array(lin.theta_bounds, dtype=float)
+    tb[:, 0], tb[:, 1] = tb[:, 0].min(), tb[:, 1].max()
+    b = np.array(problem.bounds, dtype=float)
+    b[1::3] = tb
+    b[0::3, 1] = b[0::3, 1].max()
+    new_lin = LinearPart(y=lin.y, design=lin.design, theta_bounds=tb, to_full=lin.to_full,
+                         from_full=lin.from_full, batched=lin.batched)
+    return Problem(fun=problem.fun, bounds=b, names=list(problem.names), residuals=problem.residuals,
+                   jacobian=problem.jacobian, grad=problem.grad, scale=problem.scale, linear=new_lin,
+                   name=problem.name, extra=dict(problem.extra))
 
 
 def posterior_json_fields(fit, seed: int | np.random.Generator | None = None, **kwargs: Any) -> dict[str, Any]:

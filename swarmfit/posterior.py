@@ -53,13 +53,29 @@ Two samplers (``mode``)
     approximation, stated as such), and draws every kept ``theta``'s noise and linear
     part from the truncated conditional.
 
+Moves (``moves="auto"``, up to :data:`ADAPTIVE_MAX_DIM` sampled coordinates)
+-----------------------------------------------------------------------------
+Adaptive in stages, with only the last stage kept. Adaptation (``adapt_steps``): the
+first half runs ensemble moves (:func:`ensemble_independence_move` + differential
+evolution) from the initial walkers; a proposal is fitted to their second half
+(:class:`_MixtureProposal`: a kernel density estimate of the points plus a broad
+Student-t) and, frozen, drives a pilot stage; it is refitted to all of those points and
+frozen again for the next stage. A stage whose ``max(tau)`` exceeds ``readapt_tau`` at its
+first check is replaced once (``max_readapt``) by a new stage with the proposal refitted
+to everything so far. Within a stage nothing adapts: the kernel (90 % independence
+Metropolis-Hastings with the frozen proposal, 10 % differential evolution) keeps the
+posterior invariant, so the kept stage is an ordinary MCMC chain; all tau, burn-in,
+acceptance and ESS figures are of it. Other ``moves`` run one stage from the start.
+
 Convergence
 -----------
-The chain runs in chunks. After each chunk the integrated autocorrelation time ``tau``
-of every sampled coordinate is estimated (:func:`emcee.autocorr.integrated_time`,
-``tol=0``) after a burn-in of ``2 max(tau)`` steps; the run stops when the kept chain is
-longer than ``tau_factor`` (50) times ``max(tau)``, or when ``max_steps`` / ``max_time``
-is spent -- then ``converged`` is False and ``message`` says how long it should have been.
+The kept stage runs in chunks. After each chunk the integrated autocorrelation time
+``tau`` of every sampled coordinate is estimated (:func:`emcee.autocorr.integrated_time`,
+``tol=0``) after a burn-in of ``2 max(tau)`` steps into the stage; the run stops when the
+stage's chain after burn-in is longer than ``tau_factor`` (50) times ``max(tau)`` (and the
+whole run at least ``min_steps``), or when ``max_steps`` / ``max_time`` is spent -- then
+``converged`` is False and ``message`` says how long it should have been. Extensions
+aim at ``1.1 tau_factor max(tau)`` kept steps (at least ``min_stage // 4`` more).
 Kept draws are thinned to at most ``max_draws``; the effective sample size of every
 reported quantity is ``n_draws / tau`` with ``tau`` estimated on the kept draws.
 
@@ -95,6 +111,8 @@ __all__ = ["Posterior", "sample_posterior", "initial_ensemble", "integrated_time
 
 #: the credible level of the reported intervals
 DEFAULT_PROB = 0.9
+#: ``moves="auto"`` uses the adaptive scheme up to this sampled dimension
+ADAPTIVE_MAX_DIM = 6
 
 ArrayFun = Callable[[np.ndarray], np.ndarray]
 
@@ -141,7 +159,8 @@ class Posterior:
     seed : int
     time_s : float
     info : dict
-        Extras: initialisation source, redraw counts, evaluation counts.
+        Extras: initialisation source, redraw counts, evaluation counts; ``adaptive``,
+        ``stage_start`` (first step of the kept stage) and ``readaptations``.
     """
 
     names: list[str]
@@ -700,6 +719,10 @@ def sample_posterior(
     truncation_draws: int = 0,
     linear_inside: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
     linear_bounds: bool = True,
+    adapt_steps: int = 100,
+    min_stage: int = 100,
+    max_readapt: int = 1,
+    readapt_tau: float = 6.0,
 ) -> Posterior:
     """Sample the posterior of a least-squares ``problem`` with emcee, seeded from ``result``.
 
@@ -737,7 +760,8 @@ def sample_posterior(
     tau_factor : float
         Converged when the kept chain is longer than ``tau_factor * max(tau)``.
     min_steps, chunk, max_steps : int
-        First run length, smallest extension, and the step budget.
+        Fewest steps of a converged run (all stages), the longest single run between
+        checks, and the step budget.
     max_time : float or None
         Wall-time budget (s) of the sampling.
     max_draws : int
@@ -746,10 +770,11 @@ def sample_posterior(
         Initial ball spread in units of the Laplace standard deviations.
     use_population : bool
         Whether to start walkers from ``result.population``.
-    moves : "auto", "de", "de-snooker", "stretch" or emcee moves
-        ``"auto"`` (default): 80 % :func:`ensemble_independence_move` (a Student-t
-        independence proposal fitted to the other half of the ensemble: a few steps of
-        autocorrelation on near-Gaussian posteriors), 20 % differential evolution;
+    moves : "auto", "ensemble", "de", "de-snooker", "stretch" or emcee moves
+        ``"auto"`` (default): the adaptive scheme of the module docstring (for more than
+        :data:`ADAPTIVE_MAX_DIM` sampled coordinates: ``"ensemble"``); ``"ensemble"``:
+        80 % :func:`ensemble_independence_move` (a Student-t independence proposal fitted
+        to the other half of the ensemble), 20 % differential evolution;
         ``"de"``: emcee's differential-evolution move -- about three times
         shorter autocorrelation times than the stretch move on the near-Gaussian
         posteriors of well-fitted least-squares problems; ``"de-snooker"``: mixed with
@@ -773,6 +798,13 @@ def sample_posterior(
         problem's bounds (default True). False treats those bounds as the optimiser's
         search box only: draws of the full parameters may then leave it (the bounds of
         the nonlinear parameters always hold).
+    adapt_steps : int
+        Steps of adaptation before the first stage with a frozen proposal (``"auto"``).
+    min_stage : int
+        Steps of a stage before its first convergence check.
+    max_readapt, readapt_tau : int, float
+        A stage with ``max(tau) > readapt_tau`` at its first check is replaced by a
+        refitted one, at most ``max_readapt`` times.
 
     Returns
     -------
@@ -897,49 +929,70 @@ def sample_posterior(
                                   scale=ball_scale, points=points)
 
     rs = np.random.RandomState(_as_seed_int(rng))
-    sampler = emcee.EnsembleSampler(n_walkers, ndim, model, vectorize=True, moves=_moves(moves))
-    state = emcee.State(Z0, random_state=rs.get_state())
-
-    def time_left() -> float:
-        return math.inf if max_time is None else max_time - (time.perf_counter() - t_start)
-
-    n_done = 0
-    target = min_steps
+    adaptive = isinstance(moves, str) and moves == "auto" and ndim <= ADAPTIVE_MAX_DIM
+    run = _ChainRun(emcee, model, n_walkers, ndim, Z0, rs, chunk=chunk, t_start=t_start,
+                    max_time=max_time)
+    stage_start = 0
+    n_adapt = 0
+    if adaptive:
+        # adaptation: ensemble moves for the first half, a proposal fitted to their second
+        # half; a pilot stage with it frozen, a refit on all of that (the pilot's frozen
+        # proposal reaches regions the ensemble moves had not yet), frozen for the kept chain
+        n_adapt_steps = max(min(adapt_steps, max_steps // 2), 4)
+        first = n_adapt_steps // 2
+        run.new_sampler(_moves("ensemble"))
+        run.advance(first)
+        fit_points = run.chain()[first // 2:].reshape(-1, ndim)
+        run.new_sampler(_frozen_moves(_MixtureProposal(fit_points, rng)))
+        run.advance(n_adapt_steps - first)
+        fit_points = np.concatenate([fit_points, run.chain()[first:].reshape(-1, ndim)])
+        proposal = _MixtureProposal(fit_points, rng)
+        run.new_sampler(_frozen_moves(proposal))
+        stage_start = run.n_done
+    else:
+        run.new_sampler(_moves(moves))
+    target = stage_start + min_stage if adaptive else min_steps
     converged = False
     burn = 0
     tau = np.ones(ndim)
-    out_of_budget = False
     with np.errstate(over="ignore", invalid="ignore"):
         while True:
-            while n_done < target:
-                step = min(chunk, target - n_done)
-                state = sampler.run_mcmc(state, step, progress=False,
-                                         skip_initial_state_check=n_done > 0)
-                n_done += step
-                if time_left() <= 0:
-                    out_of_budget = True
-                    break
-            chain = sampler.get_chain()
+            run.advance(min(target, max_steps) - run.n_done)
+            n_done = run.n_done
+            chain = run.chain()[stage_start:]
             tau0 = integrated_time(chain)
-            burn = int(min(math.ceil(2 * tau0.max()), n_done // 2))
-            tau = integrated_time(chain[burn:])
-            if n_done - burn >= tau_factor * tau.max():
+            burn = stage_start + int(min(math.ceil(2 * tau0.max()), (n_done - stage_start) // 2))
+            tau = integrated_time(run.chain()[burn:])
+            if n_done - burn >= tau_factor * tau.max() and n_done >= min_steps:
                 converged = True
                 break
-            if out_of_budget or n_done >= max_steps:
+            if run.out_of_budget or n_done >= max_steps:
                 break
-            needed = int(math.ceil(1.1 * tau_factor * tau.max() + 2 * tau.max()))
-            target = min(max_steps, max(needed, n_done + chunk))
+            if adaptive and n_adapt < max_readapt and tau.max() > readapt_tau:
+                # the frozen proposal misses part of the posterior (sticky walkers): refit
+                # it to the points so far and this stage's draws and start a new stage;
+                # only the last stage is kept
+                fit_points = np.concatenate([fit_points, run.chain()[burn:].reshape(-1, ndim)])
+                proposal = _MixtureProposal(fit_points, rng)
+                run.new_sampler(_frozen_moves(proposal))
+                stage_start = n_done
+                n_adapt += 1
+                target = n_done + min_stage
+                continue
+            needed = burn + int(math.ceil(1.1 * tau_factor * tau.max()))
+            target = min(max_steps, max(needed, min_steps, n_done + min(chunk, max(10, min_stage // 4))))
 
-    chain = sampler.get_chain()
-    log_prob_chain = sampler.get_log_prob()
-    acceptance = float(np.mean(sampler.acceptance_fraction))
+    chain = run.chain()
+    log_prob_chain = run.log_prob()
+    acceptance = run.acceptance()
+    out_of_budget = run.out_of_budget
     kept = n_done - burn
     info: dict[str, Any] = {"init": source, "n_walkers": n_walkers, "nfev": model.nfev,
-                            "sigma_hat": sigma_hat}
+                            "sigma_hat": sigma_hat, "stage_start": int(stage_start),
+                            "adaptive": bool(adaptive), "readaptations": int(n_adapt)}
     if mode == "marginal":
         # oversample the chain: draws outside the bounds are rejected
-        n_states = (4 if not model.n_trunc else 2) * max_draws
+        n_states = max_draws if inside_fn is _always_inside else (4 if not model.n_trunc else 2) * max_draws
         thin = max(1, int(math.ceil(kept * n_walkers / n_states)))
         Zk = chain[burn::thin]
         lpk = log_prob_chain[burn::thin]
@@ -1011,7 +1064,7 @@ def _moves(moves: Any):
     import emcee
 
     if isinstance(moves, str):
-        if moves == "auto":
+        if moves in ("auto", "ensemble"):
             return [(ensemble_independence_move(), 0.8), (emcee.moves.DEMove(), 0.2)]
         if moves == "de":
             return emcee.moves.DEMove()
@@ -1019,9 +1072,151 @@ def _moves(moves: Any):
             return [(emcee.moves.DEMove(), 0.8), (emcee.moves.DESnookerMove(), 0.2)]
         if moves == "stretch":
             return None
-        raise UserInputError(f"moves: expected 'auto', 'de', 'de-snooker', 'stretch' or emcee moves, "
+        raise UserInputError(f"moves: expected 'auto', 'ensemble', 'de', 'de-snooker', 'stretch' or emcee moves, "
                              f"got {moves!r}")
     return moves
+
+
+def _frozen_moves(proposal: "_MixtureProposal"):
+    """The kept-chain kernel of the adaptive scheme: 90 % independence Metropolis-Hastings
+    from a fixed ``proposal``, 10 % differential evolution (robustness where the proposal
+    is thin)."""
+    import emcee
+
+    return [(emcee.moves.MHMove(proposal), 0.9), (emcee.moves.DEMove(), 0.1)]
+
+
+class _ChainRun:
+    """An emcee chain run in stages, each with its own (fixed) moves; the stages' chains
+    are concatenated. Counts acceptances of the current stage only."""
+
+    def __init__(self, emcee, model, n_walkers: int, ndim: int, Z0: np.ndarray,
+                 rs: np.random.RandomState, *, chunk: int, t_start: float, max_time: float | None):
+        self.emcee = emcee
+        self.model = model
+        self.n_walkers, self.ndim = n_walkers, ndim
+        self.state = emcee.State(Z0, random_state=rs.get_state())
+        self.chunk = chunk
+        self.t_start, self.max_time = t_start, max_time
+        self.parts: list[np.ndarray] = []
+        self.lp_parts: list[np.ndarray] = []
+        self.sampler = None
+        self.n_done = 0
+        self.out_of_budget = False
+        self._cache = None
+
+    def new_sampler(self, moves) -> None:
+        self._flush()
+        self.sampler = self.emcee.EnsembleSampler(self.n_walkers, self.ndim, self.model,
+                                                  vectorize=True, moves=moves)
+
+    def _flush(self) -> None:
+        if self.sampler is not None and self.sampler.iteration:
+            self.parts.append(self.sampler.get_chain())
+            self.lp_parts.append(self.sampler.get_log_prob())
+            self.sampler.reset()
+
+    def time_left(self) -> float:
+        return math.inf if self.max_time is None else self.max_time - (time.perf_counter() - self.t_start)
+
+    def advance(self, steps: int) -> None:
+        """Run ``steps`` more steps in chunks, stopping early when the time budget is spent."""
+        while steps > 0 and not self.out_of_budget:
+            step = min(self.chunk, steps)
+            self.state = self.sampler.run_mcmc(self.state, step, progress=False,
+                                               skip_initial_state_check=self.n_done > 0)
+            self.n_done += step
+            steps -= step
+            self._cache = None
+            if self.time_left() <= 0:
+                self.out_of_budget = True
+
+    def chain(self) -> np.ndarray:
+        if self._cache is None:
+            cur = [self.sampler.get_chain()] if self.sampler.iteration else []
+            parts = self.parts + cur
+            self._cache = (np.concatenate(parts, axis=0) if parts
+                           else np.empty((0, self.n_walkers, self.ndim)))
+        return self._cache
+
+    def log_prob(self) -> np.ndarray:
+        cur = [self.sampler.get_log_prob()] if self.sampler.iteration else []
+        parts = self.lp_parts + cur
+        return np.concatenate(parts, axis=0) if parts else np.empty((0, self.n_walkers))
+
+    def acceptance(self) -> float:
+        """Mean acceptance fraction of the walkers in the current stage."""
+        if not self.sampler.iteration:
+            return float("nan")
+        return float(np.mean(self.sampler.acceptance_fraction))
+
+
+class _MixtureProposal:
+    """A fixed independence proposal fitted to past draws ``points`` (the adaptive scheme).
+
+    ``q(x) = (1 - w) KDE(x) + w t(x)``: a Gaussian kernel density estimate on up to
+    ``max_centres`` of the points (kernel covariance ``h^2 Sigma``, ``Sigma`` the points'
+    covariance, ``h`` Silverman's factor times ``bandwidth``) -- it follows skewed, curved
+    or multi-modal posteriors -- plus, with weight ``w``, a Student-t (``df`` degrees of
+    freedom, covariance ``broad^2 Sigma``) whose heavier tails bound the importance ratio
+    ``pi / q`` far from the points. Used through :class:`emcee.moves.MHMove`: the
+    Metropolis-Hastings ratio includes ``log q(old) - log q(new)``, and since the proposal
+    never changes while the chain that is kept runs, that chain is an ordinary
+    (non-adaptive) Metropolis-Hastings chain with the posterior as its invariant
+    distribution (independence chains: Tierney 1994, Ann. Statist. 22, 1701-1762, Sect. 2.3.3).
+    """
+
+    def __init__(self, points: np.ndarray, rng: np.random.Generator, *, max_centres: int = 256,
+                 bandwidth: float = 1.0, broad_weight: float = 0.1, broad: float = 1.5,
+                 df: float = 4.0):
+        P = np.asarray(points, dtype=float)
+        P = P[np.all(np.isfinite(P), axis=1)]
+        n, k = P.shape
+        self.k = k
+        mu = P.mean(axis=0)
+        S = np.atleast_2d(np.cov(P, rowvar=False)) if n > 1 else np.zeros((k, k))
+        scale = np.maximum(np.sqrt(np.clip(np.diag(S), 0, None)), 1e-12 * (1 + np.abs(mu)))
+        S = S + np.diag((1e-6 * scale) ** 2)
+        if n > max_centres:
+            P = P[np.sort(rng.choice(n, max_centres, replace=False))]
+        self.centres = P
+        N = len(P)
+        h = bandwidth * (4.0 / (k + 2)) ** (1.0 / (k + 4)) * N ** (-1.0 / (k + 4))
+        self.LH = np.linalg.cholesky(h * h * S)
+        self.Lt = np.linalg.cholesky(broad * broad * S)
+        self.mu = mu
+        self.w = float(broad_weight)
+        self.df = float(df)
+        self.Zc = np.linalg.solve(self.LH, P.T)                    # (k, N) whitened centres
+        self.zc2 = np.einsum("kn,kn->n", self.Zc, self.Zc)
+        self.log_kern0 = (-0.5 * k * math.log(2 * math.pi) - np.log(np.diag(self.LH)).sum()
+                          - math.log(N))
+        self.log_t0 = (math.lgamma(0.5 * (self.df + k)) - math.lgamma(0.5 * self.df)
+                       - 0.5 * k * math.log(self.df * math.pi) - np.log(np.diag(self.Lt)).sum())
+
+    def log_q(self, X: np.ndarray) -> np.ndarray:
+        """Log-density of the proposal at ``X[n, k]``."""
+        X = np.atleast_2d(X)
+        Zx = np.linalg.solve(self.LH, X.T)
+        e = (Zx.T @ self.Zc) - 0.5 * self.zc2[None, :]          # -d2/2 up to a row constant
+        top = e.max(axis=1, keepdims=True)
+        lk = (self.log_kern0 - 0.5 * np.einsum("kn,kn->n", Zx, Zx) + top[:, 0]
+              + np.log(np.exp(e - top).sum(axis=1)))
+        r = np.linalg.solve(self.Lt, (X - self.mu).T)
+        lt = self.log_t0 - 0.5 * (self.df + self.k) * np.log1p(np.einsum("kn,kn->n", r, r) / self.df)
+        return np.logaddexp(math.log1p(-self.w) + lk, math.log(self.w) + lt)
+
+    def __call__(self, coords: np.ndarray, random) -> tuple[np.ndarray, np.ndarray]:
+        """Proposals for every walker and ``log q(old) - log q(new)`` (emcee's MHMove)."""
+        n, k = coords.shape
+        z = random.randn(n, k)
+        broad = random.rand(n) < self.w
+        idx = random.randint(len(self.centres), size=n)
+        u = random.chisquare(self.df, size=n) / self.df
+        q = np.where(broad[:, None], self.mu + (z / np.sqrt(u)[:, None]) @ self.Lt.T,
+                     self.centres[idx] + z @ self.LH.T)
+        both = self.log_q(np.vstack([coords, q]))               # one call: old and new
+        return q, both[:n] - both[n:]
 
 
 def _observed(problem: Problem, x_hat: np.ndarray, r_hat: np.ndarray) -> np.ndarray:

@@ -175,3 +175,52 @@ def test_90_percent_intervals_cover_the_truth_85_to_95_percent():
     assert conv >= 0.9, f"only {conv:.0%} of the chains converged"
     for k, c in cover.items():
         assert 0.85 <= c <= 0.95, f"{k}: 90 % intervals cover the truth for {c:.1%} of strokes ({cover})"
+
+
+def test_relabel_is_uniform_over_components_below_the_first_bound():
+    from puttstat.posterior import relabel, sorted_frequencies
+
+    X = np.array([[1.0, 0.01, 0.1, 2.0, 0.02, 0.2, 3.0, 0.03, 0.3, 4.0, 0.06, 0.4]] * 3000)
+    Y = relabel(X, 0.045, np.random.default_rng(1))
+    first = Y[:, 1]
+    counts = np.array([np.sum(first == b) for b in (0.01, 0.02, 0.03)])
+    assert counts.sum() == 3000                          # 0.06 is never component 1
+    chi2 = np.sum((counts - 1000) ** 2 / 1000)
+    assert chi2 < 13.8                                   # 99.9 % quantile, 2 dof
+    # the curve is unchanged and the other components keep their order
+    np.testing.assert_allclose(curve(Y[0], np.arange(50.0)), curve(X[0], np.arange(50.0)))
+    assert np.all(np.diff(Y[:, [4, 7, 10]], axis=1) > 0)
+    lp = sorted_frequencies(np.array([[0.01, 0.05, 0.06], [0.02, 0.01, 0.03]]), 0.045)
+    assert lp[0] == 0.0 and lp[1] == -np.inf             # count 1; unsorted
+
+
+def test_sorted_sampler_matches_the_labelled_posterior():
+    """Sampling sorted frequencies with the count prior and relabelling is the labelled
+    posterior: on a two-sinusoid stroke whose second frequency straddles component 1's
+    bound (where only one labelling exists, so the count factor matters: without it that
+    region's mass doubles), the fraction of draws beyond the bound and the phase medians
+    agree with the labelled sampler's (plain ensemble moves) within their Monte Carlo
+    errors."""
+    from puttstat.posterior import _wide_problem
+    from puttstat.model import stroke_problem
+    from swarmfit.posterior import _ess, sample_posterior
+
+    truth = np.array([12.0, 0.02, -2.0, 4.0, 0.045, 0.5])
+    fit = _stroke(truth, sigma=1.0, seed=3, n=130)
+    b1_max = 0.03 * WIDE_FREQUENCY_FACTOR
+    ours = stroke_posterior(fit, seed=10, max_draws=4000)
+    p = _wide_problem(stroke_problem(fit.frames, fit.x_cm, 2))
+    ref = sample_posterior(p, x0=np.clip(fit.x, p.lower, p.upper), seed=20, mode="marginal",
+                           linear_prior=35.0, moves="ensemble", max_draws=6000, tau_factor=150)
+    assert ours.converged and ref.converged
+
+    def beyond(post):
+        """Fraction of draws with a frequency beyond the bound, and its sd (ESS of the indicator)."""
+        ind = (post.samples[..., 1::3].max(axis=-1) > b1_max).astype(float)   # (chains, draws)
+        f = ind.mean()
+        return f, np.sqrt(f * (1 - f) / _ess(ind))
+
+    (fa, sa), (fb, sb) = beyond(ours.posterior), beyond(ref)
+    assert 0.03 < fb < 0.3 and abs(fa - fb) < 4 * np.hypot(sa, sb), (fa, sa, fb, sb)
+    # both labellings are visited (components 1 and 2 are exchangeable below the bound)
+    assert 0.3 < np.mean(ours.samples[:, 1] > ours.samples[:, 4]) < 0.7

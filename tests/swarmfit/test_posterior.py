@@ -272,3 +272,41 @@ def test_integrated_time_constant_and_white_noise():
     chain = np.concatenate([rng.standard_normal((3000, 6, 1)), np.ones((3000, 6, 1))], axis=2)
     tau = integrated_time(chain)
     assert tau[0] < 1.5 and tau[1] == 1.0
+
+
+def test_mixture_proposal_log_density_matches_its_draws():
+    """The frozen independence proposal: log_q must be the density its draws come from
+    (a wrong normaliser would bias every Metropolis-Hastings ratio). Importance weights
+    of a normalised reference density under q average to 1."""
+    from swarmfit.posterior import _MixtureProposal
+
+    rng = np.random.default_rng(3)
+    pts = np.column_stack([rng.gamma(2.0, 1.0, 3000), rng.standard_normal(3000)])
+    pts[:, 1] += 0.5 * pts[:, 0]                         # skewed and correlated
+    q = _MixtureProposal(pts, rng)
+    rs = np.random.RandomState(1)
+    X, _ = q(np.zeros((40000, 2)), rs)
+    ref_mu, ref_sd = np.array([2.0, 1.0]), np.array([1.0, 1.2])
+    log_ref = (-0.5 * (((X - ref_mu) / ref_sd) ** 2).sum(axis=1)
+               - np.log(2 * np.pi * ref_sd.prod()))
+    w = np.exp(log_ref - q.log_q(X))
+    assert abs(w.mean() - 1.0) < 5 * w.std() / np.sqrt(w.size) + 1e-3, w.mean()
+    # the returned log ratio is log q(old) - log q(new)
+    old = pts[:5]
+    new, ratio = q(old, np.random.RandomState(2))
+    np.testing.assert_allclose(ratio, q.log_q(old) - q.log_q(new), rtol=1e-9, atol=1e-9)
+
+
+def test_adaptive_default_and_ensemble_moves_agree_with_the_analytic_posterior():
+    """moves="auto" (adaptive: a pilot then a frozen fitted proposal) and the plain
+    ensemble moves target the same posterior; the kept chain starts after adaptation."""
+    p, A, y = _linear_problem(seed=9)
+    bhat, cov, _ = _analytic(A, y)
+    auto = sample_posterior(p, x0=bhat, seed=5, mode="full")
+    ens = sample_posterior(p, x0=bhat, seed=5, mode="full", moves="ensemble")
+    assert auto.info["adaptive"] and not ens.info["adaptive"]
+    assert auto.burn >= auto.info["stage_start"] > 0
+    for post in (auto, ens):
+        assert post.converged, post.message
+        _check_moments(post.draws(), min(post.ess["b0"], post.ess["b1"]), bhat, cov, post.info["adaptive"])
+    assert auto.tau.max() < ens.tau.max()              # the fitted proposal mixes faster
