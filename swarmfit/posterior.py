@@ -75,7 +75,8 @@ The kept stage runs in chunks. After each chunk the integrated autocorrelation t
 stage's chain after burn-in is longer than ``tau_factor`` (50) times ``max(tau)`` (and the
 whole run at least ``min_steps``), or when ``max_steps`` / ``max_time`` is spent -- then
 ``converged`` is False and ``message`` says how long it should have been. Extensions
-aim at ``1.1 tau_factor max(tau)`` kept steps (at least ``min_stage // 4`` more).
+aim at ``1.1 tau_factor max(tau)`` kept steps (at least ``min_stage // 4`` more, at most
+doubling the stage or ``chunk`` steps, whichever is more, before the next check).
 Kept draws are thinned to at most ``max_draws``; the effective sample size of every
 reported quantity is ``n_draws / tau`` with ``tau`` estimated on the kept draws.
 
@@ -979,8 +980,12 @@ def sample_posterior(
                 n_adapt += 1
                 target = n_done + min_stage
                 continue
-            needed = burn + int(math.ceil(1.1 * tau_factor * tau.max()))
-            target = min(max_steps, max(needed, min_steps, n_done + min(chunk, max(10, min_stage // 4))))
+            needed = max(burn + int(math.ceil(1.1 * tau_factor * tau.max())), min_steps)
+            # at most double the stage per check: an early, noisy tau must not commit the
+            # run to thousands of steps before it is estimated again
+            grow = max(chunk, n_done - stage_start)
+            step = min(needed - n_done, grow)
+            target = min(max_steps, n_done + max(step, min(chunk, max(10, min_stage // 4))))
 
     chain = run.chain()
     log_prob_chain = run.log_prob()
