@@ -11,8 +11,9 @@ BLAS limited to one thread:
 
 * **ours**: :func:`puttstat.fit.fit_stroke` with its defaults (``"varpro"``): median and
   90th percentile ms per stroke;
-* **reference optimum** of each stroke: the best MSE of every run below and of an
-  exhaustive varpro (8x denser frequency design, 16 polished candidates);
+* **reference optimum** of each stroke: the best MSE of every run below and of
+  :func:`puttstat.fit.reference_mse` (a dense default search and an independent dense
+  search polishing in all parameters, other seeds);
 * **anchors** on the first strokes, on the plain 9-D MSE problem: scipy least-squares
   multistart (10 starts, analytic Jacobian), nlopt MLSL + L-BFGS, pyswarms GlobalBestPSO
   (500 particles, 200 iterations), CMA-ES (pycma), our PSO (golf preset) and DPSO, each
@@ -77,16 +78,10 @@ def run_ours(clouds, seed: int):
 
 
 def reference(clouds, seed: int):
-    import swarmfit
-    from puttstat import model
+    from puttstat.fit import reference_mse
 
-    out = []
-    for i, (_, c) in enumerate(clouds):
-        p = model.stroke_problem(c.frame, c.x_cm)
-        r = swarmfit.minimize(p, method="varpro", seed=seed + 1000 + i,
-                              options={"n_init": 4096, "n_polish": 16})
-        out.append(r.fun)
-    return np.array(out)
+    return np.array([reference_mse(c.frame, c.x_cm, seed=seed + 1000 + 2 * i, effort=2)
+                     for i, (_, c) in enumerate(clouds)])
 
 
 def _pyswarms(problem, seed: int, iters: int = 200, particles: int = 500):

@@ -4,11 +4,14 @@ The golf paper (Sect. 6 and 6.1) minimises the mean squared error of
 ``x(t) = sum_k a_k sin(b_k t + c_k)`` over the cloud with five optimisers and needs
 8 to 1000 s per fit. :func:`fit_stroke` accepts any :mod:`swarmfit` method; the default,
 ``"varpro"`` (:mod:`swarmfit.optimizers.varpro`), uses the separable structure of the
-model: for fixed frequencies the amplitudes and phases follow from linear least squares,
-so only the K frequencies are searched (a low-discrepancy design), and the best distinct
-candidates are then polished in all 3K parameters with a bounded Levenberg-Marquardt
-step and the analytic Jacobian. Other methods minimise the plain 3K-dimensional MSE
-(:func:`puttstat.model.stroke_problem`).
+model: for fixed frequencies the amplitudes and phases follow from linear least squares
+(with the amplitude bound ``a_k <= 35`` kept exactly: a sinusoid over it is held on its
+bound and its phase becomes a parameter), so only the K frequencies are searched -- a
+product grid screened from inner products of the design columns alone -- the best
+distinct candidates are polished over the frequencies with the linear part exact (the
+exact variable-projection Jacobian), and the best is finished in all 3K parameters with a
+bounded Levenberg-Marquardt step and the analytic Jacobian. Other methods minimise the
+plain 3K-dimensional MSE (:func:`puttstat.model.stroke_problem`).
 
 The result, :class:`StrokeFit`, holds the canonical parameters (:func:`puttstat.model.canonical`),
 the MSE, the evaluation count, the swarmfit :class:`~swarmfit.result.Result` and the
@@ -43,7 +46,7 @@ from swarmfit.result import Result
 from . import model
 from .phases import PHASE_NAMES, stroke_phases
 
-__all__ = ["StrokeFit", "fit_stroke", "DEFAULT_METHOD", "DEFAULT_FALLBACK_EVALS"]
+__all__ = ["StrokeFit", "fit_stroke", "reference_mse", "DEFAULT_METHOD", "DEFAULT_FALLBACK_EVALS"]
 
 #: the default method (fast and reliable; see the module docstring)
 DEFAULT_METHOD = "varpro"
@@ -194,3 +197,29 @@ def fit_stroke(cloud, method: str = DEFAULT_METHOD, components: int = 3, seed=No
                      seed=int(res.seed), stop_reason=res.stop_reason, phases=phases, result=res,
                      frames=np.asarray(frames, dtype=float), x_cm=np.asarray(x_cm, dtype=float),
                      fps=fps_used, file=label)
+
+
+def reference_mse(frames, x_cm, components: int = 3, seed: int = 0, effort: int = 1) -> float:
+    """The best MSE of two exhaustive, independent searches: what "the best optimum any
+    method finds" is measured against (reliability tests, ``make bench``).
+
+    One is the default variable projection made dense (``4096 * effort`` grid points, 8
+    polished candidates); the other polishes 8 candidates of a Kronecker design of
+    ``2048 * effort`` points in *all* parameters (no projected polish, no norm-bound
+    caps) with a long final polish -- so the reference does not rest on the default's own
+    machinery.
+
+    Examples
+    --------
+    >>> from puttstat.synth.players import player_params, synth_stroke
+    >>> cloud, _ = synth_stroke(player_params("P3"), np.random.default_rng(0))
+    >>> reference_mse(cloud.frame, cloud.x_cm) <= fit_stroke(cloud, seed=1).mse * (1 + 1e-9)
+    True
+    """
+    problem = model.stroke_problem(frames, x_cm, components)
+    dense = swarmfit.minimize(problem, method="varpro", seed=seed,
+                              options={"n_init": 4096 * effort, "n_polish": 8})
+    full = swarmfit.minimize(problem, method="varpro", seed=seed + 1,
+                             options={"search": "kronecker", "n_init": 2048 * effort, "n_polish": 8,
+                                      "polish": "full", "final_max_nfev": 1500})
+    return float(min(dense.fun, full.fun))

@@ -233,8 +233,12 @@ def canonical(x) -> np.ndarray:
     if k >= 3:
         first = 1  # component 1 has its own frequency bound
         sub = p[:, first:, :]
-        order = np.lexsort((sub[..., 2], sub[..., 0], sub[..., 1]), axis=-1)
-        p[:, first:, :] = np.take_along_axis(sub, order[..., None], axis=1)
+        b_sub = sub[..., 1]
+        unsorted = ~np.all(b_sub[:, 1:] > b_sub[:, :-1], axis=-1)   # (ties need the full key)
+        if unsorted.any():
+            s = sub[unsorted]
+            order = np.lexsort((s[..., 2], s[..., 0], s[..., 1]), axis=-1)
+            sub[unsorted] = np.take_along_axis(s, order[..., None], axis=1)
     out = p.reshape(p.shape[0], -1)
     return out[0] if one else out
 
@@ -255,9 +259,10 @@ def from_linear(theta, beta) -> np.ndarray:
     beta = np.asarray(beta, dtype=float)
     al = beta[..., 0::2]
     be = beta[..., 1::2]
-    a = np.hypot(al, be)
-    c = np.arctan2(be, al)
-    x = np.stack([a, theta, c], axis=-1).reshape(theta.shape[:-1] + (-1,))
+    x = np.empty(theta.shape[:-1] + (3 * theta.shape[-1],))
+    x[..., 0::3] = np.hypot(al, be)
+    x[..., 1::3] = theta
+    x[..., 2::3] = np.arctan2(be, al)
     return canonical(x)
 
 
@@ -299,6 +304,21 @@ def _design(t: np.ndarray):
         A = np.stack([np.sin(arg), np.cos(arg)], axis=-1)       # (..., m, K, 2)
         return A.reshape(arg.shape[:-1] + (2 * theta.shape[-1],))
     return design
+
+
+def _design_derivative(t: np.ndarray):
+    """``dA/db_k`` of the design columns ``sin(b_k t), cos(b_k t)`` from the design itself:
+    ``t cos(b_k t)`` and ``-t sin(b_k t)``, shape ``(n, K, m, 2K)``."""
+    def derivative(theta, A):
+        A = np.asarray(A, dtype=float)
+        n, m, p = A.shape
+        k = np.arange(p // 2)
+        dA = np.zeros((n, p // 2, m, p))
+        # (advanced indices split by a slice put their axis first: values are (K, n, m))
+        dA[:, k, :, 2 * k] = (t[:, None] * A[:, :, 2 * k + 1]).transpose(2, 0, 1)
+        dA[:, k, :, 2 * k + 1] = (-t[:, None] * A[:, :, 2 * k]).transpose(2, 0, 1)
+        return dA
+    return derivative
 
 
 def _check_data(frames, x_cm, components: int, name: str):
@@ -396,8 +416,12 @@ def stroke_problem(frames, x_cm, components: int = 3, *, name: str = "") -> Prob
     def grad(x):
         return (2.0 / m) * (jac(x).T @ residuals(x))
 
+    # the box a_k in [0, 35] is the ball |(a_k cos c_k, a_k sin c_k)| <= 35 of the linear part
+    norm_bounds = [((2 * i, 2 * i + 1), A_MAX) for i in range(k)]
     linear = LinearPart(y=y, design=design, theta_bounds=theta_bounds(k), to_full=from_linear,
-                        from_full=to_linear, batched=True)
+                        from_full=to_linear, batched=True, norm_bounds=norm_bounds,
+                        design_derivative=_design_derivative(t),
+                        column_owner=np.repeat(np.arange(k), 2))
     b = bounds(k)
     polish = b.copy()
     polish[0::3] = (-A_MAX, A_MAX)

@@ -115,12 +115,46 @@ class Evaluator:
         n = X.shape[0]
         if n == 0:
             return np.empty(0)
+        k = self._affordable(n)
+        return self._accept(X[:k], self._evaluate(X[:k]), cut=k < n)
+
+    def record(self, X: np.ndarray, F: np.ndarray) -> np.ndarray:
+        """Account objective values ``F`` that the method computed itself for the points
+        ``X`` (e.g. variable projection, whose residuals ``A beta - y`` are the problem's
+        residuals at ``X`` to rounding): each counts as one evaluation, the best is kept
+        and the stop rules apply exactly as for :meth:`__call__` (a batch is cut at the
+        budget). Returns the values accounted.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from swarmfit.problem import Problem
+        >>> ev = Evaluator(Problem(lambda X: (X**2).sum(1), [(-1, 1)]), max_evals=5)
+        >>> ev.record(np.array([[0.5]]), np.array([0.25])).tolist(), ev.nfev
+        ([0.25], 1)
+        """
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        F = np.asarray(F, dtype=float).reshape(-1)
+        if F.shape[0] != X.shape[0]:
+            raise ValueError(f"record: {X.shape[0]} points but {F.shape[0]} values")
+        if np.isnan(F).any():
+            i = int(np.flatnonzero(np.isnan(F))[0])
+            raise ObjectiveError(f"objective returned NaN at x={X[i].tolist()}")
+        n = X.shape[0]
+        if n == 0:
+            return F
+        k = self._affordable(n)
+        return self._accept(X[:k], F[:k], cut=k < n)
+
+    def _affordable(self, n: int) -> int:
+        """How many of ``n`` points the budget allows (raises when none)."""
         if self.remaining <= 0:
             raise StopSearch("max_evals")
-        k = n if self.remaining >= n else int(self.remaining)
-        F = self._evaluate(X[:k])
-        self._account(X[:k], F)
-        if k < n:
+        return n if self.remaining >= n else int(self.remaining)
+
+    def _accept(self, X: np.ndarray, F: np.ndarray, cut: bool) -> np.ndarray:
+        self._account(X, F)
+        if cut:
             raise StopSearch("max_evals")
         self._check_stops()
         return F

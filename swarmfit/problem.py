@@ -70,6 +70,30 @@ class LinearPart:
         ``from_full(x) -> (theta, beta)``.
     batched : bool
         Whether ``design`` accepts a batch of ``theta``.
+    norm_bounds : sequence of (indices, radius), optional
+        Pairs of ``beta`` whose Euclidean norm is bounded: ``|beta[(i, j)]| <= radius``.
+        A sinusoid ``a sin(bt + c) = a cos c sin bt + a sin c cos bt`` with ``0 <= a <= R``
+        is the group ``(a cos c, a sin c)`` with radius ``R``: the full problem's box on
+        ``a`` is then exactly this ball, and variable projection solves the constrained
+        linear problem (:func:`swarmfit.optimizers.varpro.project`). Pairs are disjoint.
+    design_derivative : callable, optional
+        ``design_derivative(theta, A) -> dA`` of shape ``(n, k, m, p)``: the derivative of
+        the design of a batch ``theta[n, k]`` (``A`` is its design, passed to save work)
+        with respect to each nonlinear parameter. Variable projection then polishes
+        ``theta`` with the exact Jacobian of the projected residuals (Golub & Pereyra);
+        without it, forward differences are used.
+    column_owner : sequence of int, optional
+        For each design column, the one nonlinear parameter it depends on (``-1``: none),
+        e.g. ``[0, 0, 1, 1]`` for ``sin(b_1 t), cos(b_1 t), sin(b_2 t), cos(b_2 t)``. Then a
+        grid of ``theta`` can be screened from inner products of columns alone
+        (:func:`swarmfit.optimizers.varpro` ``search="grid"``).
+
+    Examples
+    --------
+    >>> lin = LinearPart(y=[1.0, 2.0], design=lambda th: np.ones((2, 2)), theta_bounds=[(0, 1)],
+    ...                  to_full=None, from_full=None, norm_bounds=[([0, 1], 35.0)])
+    >>> lin.group_index[0].tolist(), lin.group_radius.tolist()
+    ([0, 1], [35.0])
     """
 
     y: np.ndarray
@@ -78,10 +102,44 @@ class LinearPart:
     to_full: Callable[[np.ndarray, np.ndarray], np.ndarray]
     from_full: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
     batched: bool = False
+    norm_bounds: Any = None
+    design_derivative: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
+    column_owner: Any = None
+    group_index: list = field(default_factory=list, init=False, repr=False)
+    group_radius: np.ndarray = field(default_factory=lambda: np.empty(0), init=False, repr=False)
 
     def __post_init__(self) -> None:
         self.y = np.asarray(self.y, dtype=float)
         self.theta_bounds = check_bounds(self.theta_bounds)
+        self.group_index, self.group_radius = _check_norm_bounds(self.norm_bounds)
+        if self.column_owner is not None:
+            owner = np.asarray(self.column_owner, dtype=int).ravel()
+            k = self.theta_bounds.shape[0]
+            if owner.size == 0 or owner.min() < -1 or owner.max() >= k:
+                raise UserInputError(f"column_owner: expected one index in -1..{k - 1} per design column")
+            self.column_owner = owner
+
+
+def _check_norm_bounds(norm_bounds: Any) -> tuple[list[np.ndarray], np.ndarray]:
+    if norm_bounds is None:
+        return [], np.empty(0)
+    index, radius, seen = [], [], set()
+    for j, group in enumerate(norm_bounds):
+        try:
+            idx, r = group
+            idx = np.asarray(idx, dtype=int).ravel()
+            r = float(r)
+        except (TypeError, ValueError):
+            raise UserInputError(f"norm_bounds[{j}]: expected (indices, radius)") from None
+        if idx.size != 2 or not (np.isfinite(r) and r > 0):
+            raise UserInputError(f"norm_bounds[{j}]: needs two indices (a pair a cos c, a sin c) "
+                                 f"and a positive finite radius")
+        if seen & set(idx.tolist()):
+            raise UserInputError(f"norm_bounds[{j}]: groups must be disjoint")
+        seen |= set(idx.tolist())
+        index.append(idx)
+        radius.append(r)
+    return index, np.array(radius)
 
 
 @dataclass

@@ -1,47 +1,61 @@
 """Variable projection ("varpro") for separable least-squares problems.
 
 A problem with a :class:`~swarmfit.problem.LinearPart` has residuals
-``y - A(theta) @ beta``: for fixed nonlinear parameters ``theta`` the best ``beta`` is a
+``A(theta) @ beta - y``: for fixed nonlinear parameters ``theta`` the best ``beta`` is a
 linear least-squares solution (Golub & Pereyra, *SIAM J. Numer. Anal.* 10 (1973) 413-432).
-The method searches only ``theta`` and polishes everything at the end:
+The method searches only ``theta``, polishes ``theta`` with ``beta`` exact, and finishes
+with a polish in all parameters:
 
 1. **Global stage over theta** (``options["search"]``):
 
-   * ``"kronecker"`` (default): a randomly shifted Kronecker (R_d) low-discrepancy design
-     of ``n_init`` points in the theta box (:func:`kronecker_points`); ``"sobol"``: a
-     scrambled Sobol design (scipy). Exchangeable groups of theta
-     (``Problem.extra["theta_exchangeable"]``) are sorted so that each point stands for
-     all its permutations, doubling the density;
+   * ``"grid"`` (``"auto"`` picks it when the design's columns each depend on one
+     nonlinear parameter, ``LinearPart.column_owner``): a randomly shifted product grid of
+     about ``n_init`` points with equal spacing in every dimension (:func:`grid_sizes`),
+     screened from *normal equations alone*: the columns of every grid value are computed
+     once and each point's ``A^T A``, ``A^T y`` are assembled from their inner products,
+     so a point costs a ``p x p`` solve whatever the number of data (:func:`_grid_stage`);
+   * ``"kronecker"`` (``"auto"`` otherwise): a randomly shifted Kronecker (R_d)
+     low-discrepancy design of ``n_init`` points (:func:`kronecker_points`); ``"sobol"``: a
+     scrambled Sobol design (scipy);
    * ``"pso"`` / ``"dpso"``: our swarm (:func:`swarmfit.minimize`) over theta, with
      ``swarm_evals`` evaluations, its final population kept as candidates.
 
-   Every theta is *projected*: ``beta`` by the ridge-stabilised normal equations
-   (batched over the whole design: ``(A^T A + ridge * tr/p * I) beta = A^T y``), the full
-   point ``to_full(theta, beta)`` clipped into the bounds, and that point evaluated by the
-   evaluator. **Each projected theta counts as one evaluation** (its objective is the
-   objective of a real, feasible full point).
-2. **Polish**: the ``n_polish`` best, mutually distinct (normalised theta distance
-   ``>= min_separation``) candidates are polished in *all* parameters with a bounded
-   Levenberg-Marquardt method using the problem's analytic Jacobian: Marquardt-scaled
-   damped Gauss-Newton steps projected onto the box, accepted only when they lower the
-   sum of squares (``polisher="lm"``, default: a few microseconds of overhead per step), or
-   scipy's trust-region reflective ``least_squares(method="trf")`` (``polisher="trf"``). Residuals go through the evaluator (one evaluation each)
-   and Jacobians are counted in ``njev``. With ``theta_polish`` (off by default) each candidate
-   first gets Levenberg-Marquardt over theta alone on the projected residuals (beta
-   exact for every theta, forward-difference Jacobian), then the full polish. The
-   ``n_final`` best polished candidates then get a final, longer polish
-   (``final_max_nfev``).
-
-   When ``Problem.extra`` has ``"canonical"`` (a map onto an equivalent point inside the
-   bounds with identical residuals) and ``"polish_bounds"`` (a wider box where the
-   residual and Jacobian formulas stay valid), the polish runs in the wider box and every
-   residual is evaluated at ``canonical(z)``: so a phase can cross its wrap or an
+   Exchangeable groups of theta (``Problem.extra["theta_exchangeable"]``) are sorted (grid:
+   increasing combinations) so that each point stands for all its permutations. Every
+   theta is *projected*: ``beta`` from the ridge-stabilised normal equations
+   ``(A^T A + ridge * tr/p * I) beta = A^T y``; with ``LinearPart.norm_bounds`` (pairs
+   ``(a cos c, a sin c)`` with ``a <= R``, e.g. a sinusoid's amplitude bound) a pair over its
+   bound is *capped* -- held on its circle at its phase -- and the rest re-solved, until
+   the point is feasible (:func:`_feasible_projection`). **Each projected theta counts as
+   one evaluation**: its objective ``scale * |A beta - y|^2`` is the objective of that
+   feasible full point ``to_full(theta, beta)`` to rounding (the linear part's contract;
+   :meth:`~swarmfit.evaluation.Evaluator.record`); points that had to be moved into the
+   box are evaluated by the problem itself.
+2. **Theta polish** (``polish="theta"``, default): the ``n_polish`` best mutually distinct
+   candidates (normalised theta distance ``>= min_separation``) take ``theta_steps``
+   Levenberg-Marquardt steps together (one batched projection per step) on the projected
+   residuals, with the exact Jacobian of the projection (Golub & Pereyra's derivative,
+   ``LinearPart.design_derivative``; forward differences without it). Capped pairs move on
+   their circle (their phase is a parameter), are released when their bound stops binding,
+   and a free pair that reaches its bound is capped there (:func:`_theta_polish`).
+   ``polish="full"`` instead polishes each candidate in all parameters
+   (``polish_max_nfev`` residuals).
+3. **Final polish** of the ``n_final`` best in all parameters: a bounded
+   Levenberg-Marquardt method with the problem's analytic Jacobian -- Marquardt-scaled
+   damped Gauss-Newton steps projected onto the box, accepted only when they lower the sum
+   of squares (``polisher="lm"``), or scipy's ``least_squares(method="trf")``
+   (``polisher="trf"``) -- for up to ``final_max_nfev`` residuals; it settles the bounds
+   exactly. Residuals go through the evaluator (one evaluation each), Jacobians are counted
+   in ``njev``. When ``Problem.extra`` has ``"canonical"`` (a map onto an equivalent point
+   inside the bounds with identical residuals) and ``"polish_bounds"`` (a wider box where
+   the residual and Jacobian formulas stay valid), this polish runs in the wider box and
+   every residual is evaluated at ``canonical(z)``: a phase can cross its wrap or an
    amplitude its sign without stopping at an artificial wall.
-3. Stops: ``"converged"`` after the polishes, or the evaluator's stop rules
+4. Stops: ``"converged"`` after the polishes, or the evaluator's stop rules
    (``max_evals``, ``max_time``, ``target``).
 
 Options (:data:`DEFAULTS`): ``search``, ``n_init``, ``n_polish``, ``min_separation``,
-``ridge``, ``theta_polish``, ``reproject``, ``polisher``, ``polish_max_nfev``, ``n_final``,
+``ridge``, ``polish``, ``polisher``, ``theta_steps``, ``polish_max_nfev``, ``n_final``,
 ``final_max_nfev``, ``polish_tol``, ``swarm_evals``, ``batch``.
 
 Examples
@@ -64,6 +78,8 @@ Examples
 """
 from __future__ import annotations
 
+import functools
+import itertools
 import math
 from typing import Any
 
@@ -72,25 +88,29 @@ import numpy as np
 from ..errors import StopSearch, UserInputError
 from . import merge_options
 
-__all__ = ["run", "DEFAULTS", "project", "check_algorithm", "kronecker_points"]
+__all__ = ["run", "DEFAULTS", "project", "check_algorithm", "kronecker_points", "grid_sizes"]
 
 DEFAULTS: dict[str, Any] = {
-    "search": "kronecker",     # kronecker | sobol | pso | dpso
+    "search": "auto",          # auto (grid if column_owner, else kronecker) | grid | kronecker | sobol | pso | dpso
     "n_init": 512,             # design points over theta
-    "n_polish": 3,             # distinct candidates polished in all parameters
+    "n_polish": 4,             # distinct candidates polished
     "min_separation": 0.03,    # between candidates, in theta normalised to [0, 1]
     "ridge": 1e-10,            # relative ridge of the normal equations
-    "theta_polish": False,     # first Levenberg-Marquardt over theta alone (beta exact)
-    "reproject": False,        # re-solve the linear part after each accepted LM step
-    "polisher": "lm",          # lm (projected Levenberg-Marquardt) | trf (scipy least_squares)
-    "polish_max_nfev": 30,     # residual evaluations per candidate polish
-    "n_final": 1,              # best polished candidates that get the long final polish
+    "polish": "theta",         # theta (LM over theta, beta exact, batched) | full (LM in all)
+    "polisher": "lm",          # full polishes: lm (projected Levenberg-Marquardt) | trf (scipy)
+    "theta_steps": 10,         # Levenberg-Marquardt steps of each candidate's theta polish
+    "polish_max_nfev": 30,     # residual evaluations of each candidate's full polish
+    "n_final": 1,              # best polished candidates that get the final full polish
     "final_max_nfev": 400,     # residual evaluations of each final polish
     "polish_tol": 1e-7,        # stop: relative decrease of the sum of squares (or relative step)
     "swarm_evals": 3000,       # evaluations of the pso/dpso stage
     "batch": 512,              # projected thetas per evaluator call
 }
-_SEARCHES = ("kronecker", "sobol", "pso", "dpso")
+#: a free pair this close (relative) to its bound when a step would cross it is capped
+_CAP_NEAR = 0.02
+#: ... provided the sum of squares rises by at most this (relative) in doing so
+_CAP_RISE = 1e-3
+_SEARCHES = ("auto", "grid", "kronecker", "sobol", "pso", "dpso")
 
 
 def check_algorithm(algorithm) -> None:
@@ -99,12 +119,14 @@ def check_algorithm(algorithm) -> None:
 
 
 def _check_options(opts: dict) -> None:
+    if opts["polish"] not in ("theta", "full"):
+        raise UserInputError(f"options.polish: varpro polish must be theta or full, got {opts['polish']!r}")
     if opts["polisher"] not in ("lm", "trf"):
         raise UserInputError(f"options.polisher: varpro polisher must be lm or trf, got {opts['polisher']!r}")
     if opts["search"] not in _SEARCHES:
         raise UserInputError(f"options.search: varpro search must be one of {', '.join(_SEARCHES)}, "
                              f"got {opts['search']!r}")
-    for key in ("n_init", "n_polish", "n_final", "polish_max_nfev", "final_max_nfev", "swarm_evals", "batch"):
+    for key in ("n_init", "n_polish", "n_final", "theta_steps", "polish_max_nfev", "final_max_nfev", "swarm_evals", "batch"):
         v = opts[key]
         if not isinstance(v, (int, np.integer)) or v < 1:
             raise UserInputError(f"options.{key}: expected a positive integer, got {v!r}")
@@ -127,11 +149,171 @@ def _to_full_batch(lin, Theta: np.ndarray, Beta: np.ndarray) -> np.ndarray:
     return np.stack([np.asarray(lin.to_full(th, be), dtype=float) for th, be in zip(Theta, Beta)])
 
 
+def _solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Batched ``solve(M, b)`` (``b`` of shape (n, p) or (n, p, q)); rows that are
+    singular fall back to least squares."""
+    vec = b.ndim == 2
+    rhs = b[:, :, None] if vec else b
+    try:
+        out = np.linalg.solve(M, rhs)
+    except np.linalg.LinAlgError:
+        out = np.stack([np.linalg.lstsq(Mi, bi, rcond=None)[0] for Mi, bi in zip(M, rhs)])
+    return out[:, :, 0] if vec else out
+
+
+class _Projection:
+    """Projected least squares for a batch of ``theta``.
+
+    Norm-bounded groups (``LinearPart.norm_bounds``, pairs ``(u, v) = a (cos phi, sin phi)``
+    with ``a <= R``) are either *free* (solved with the other coefficients) or *capped*: held
+    on their circle, ``(u, v) = R (cos phi, sin phi)`` with the phase ``phi`` a nonlinear
+    parameter. For a batch ``theta[n, k]``, caps ``capped[n, J]`` and phases ``phase[n, J]``
+    this holds the normal equations ``G0 = A^T A``, ``g0 = A^T y``, the coefficients
+    ``beta`` (free ones exact given the capped ones), the free columns and the matrix ``G``
+    of their normal equations (identity rows for capped columns); with the design ``A``
+    also the residuals ``r = A beta - y``. ``gram=(G0, g0)`` builds one from normal
+    equations alone (:func:`_grid_stage`); its cost is then the quadratic form.
+    """
+
+    def __init__(self, lin, Theta: np.ndarray, ridge: float, capped=None, phase=None, gram=None):
+        if gram is None:
+            A = _design_batch(lin, Theta)                   # (n, m, p)
+            self.A, self.G0, self.g0 = A, np.swapaxes(A, 1, 2) @ A, lin.y @ A
+            self.names = ("theta", "capped", "phase", "G0", "g0", "beta", "free", "G", "A", "r")
+        else:
+            self.A, (self.G0, self.g0) = None, gram
+            self.names = ("theta", "capped", "phase", "G0", "g0", "beta", "free", "G")
+        n = len(self.g0)
+        self.pairs, self.R, self.y = _pairs(lin), lin.group_radius, lin.y
+        J = len(self.R)
+        self.capped = np.zeros((n, J), dtype=bool) if capped is None else np.array(capped, dtype=bool)
+        self.phase = np.zeros((n, J)) if phase is None else np.array(phase, dtype=float)
+        self.theta = Theta
+        self.solve(ridge)
+
+    def solve(self, ridge: float) -> None:
+        """Solve the free coefficients for the current caps and phases."""
+        G, g = self.G0.copy(), self.g0
+        n, p = g.shape
+        diag = np.arange(p)
+        G[:, diag, diag] += ridge * np.trace(G, axis1=1, axis2=2)[:, None] / p + 1e-300
+        self.free = np.ones((n, p), dtype=bool)
+        if not self.capped.any():
+            self.G = G
+            self.beta = _solve(G, g)
+        else:
+            fixed = self._fixed_beta()
+            g = g - (self.G0 @ fixed[:, :, None])[:, :, 0]  # A^T (y - A beta_fixed)
+            self.free[:, self.pairs[:, 0]] &= ~self.capped
+            self.free[:, self.pairs[:, 1]] &= ~self.capped
+            both = self.free[:, :, None] & self.free[:, None, :]
+            self.G = np.where(both, G, 0.0) + np.eye(p) * (~self.free)[:, :, None]
+            self.beta = _solve(self.G, np.where(self.free, g, 0.0)) + fixed
+        if self.A is not None:
+            self.r = (self.A @ self.beta[:, :, None])[:, :, 0] - self.y
+
+    def _fixed_beta(self) -> np.ndarray:
+        """Coefficients of the capped groups, ``R (cos phi, sin phi)``; zero elsewhere."""
+        out = np.zeros(self.g0.shape)
+        if self.R.size:
+            amp = np.where(self.capped, self.R, 0.0)
+            out[:, self.pairs[:, 0]] = amp * np.cos(self.phase)
+            out[:, self.pairs[:, 1]] = amp * np.sin(self.phase)
+        return out
+
+    def circle_columns(self) -> np.ndarray:
+        """``A_j (cos phi_j, sin phi_j)`` per group: the model per unit amplitude, ``(n, m, J)``."""
+        return self.A[:, :, self.pairs[:, 0]] * np.cos(self.phase)[:, None, :] + \
+            self.A[:, :, self.pairs[:, 1]] * np.sin(self.phase)[:, None, :]
+
+    def norms(self) -> np.ndarray:
+        return np.hypot(self.beta[:, self.pairs[:, 0]], self.beta[:, self.pairs[:, 1]])
+
+    @property
+    def cost(self) -> np.ndarray:
+        """``|A beta - y|^2`` per row."""
+        if self.A is not None:
+            return np.einsum("nm,nm->n", self.r, self.r)
+        b = self.beta
+        quad = np.einsum("np,npq,nq->n", b, self.G0, b)
+        return np.maximum(self.y @ self.y - 2.0 * np.einsum("np,np->n", self.g0, b) + quad, 0.0)
+
+    def rows(self, idx: np.ndarray) -> "_Projection":
+        out = object.__new__(_Projection)
+        out.pairs, out.R, out.y, out.A, out.names = self.pairs, self.R, self.y, None, self.names
+        for name in self.names:
+            setattr(out, name, getattr(self, name)[idx])
+        return out
+
+    def update(self, idx: np.ndarray, other: "_Projection") -> None:
+        for name in self.names:
+            getattr(self, name)[idx] = getattr(other, name)
+
+
+def _pairs(lin) -> np.ndarray:
+    """``(J, 2)`` coefficient indices of the norm-bounded pairs."""
+    if not lin.group_index:
+        return np.zeros((0, 2), dtype=int)
+    return np.array([np.asarray(g, dtype=int) for g in lin.group_index])
+
+
+def _feasible_projection(lin, Theta: np.ndarray, ridge: float, capped=None, phase=None,
+                         gram=None) -> _Projection:
+    """Projection whose free groups respect their norm bounds: the most violated group of
+    each row is capped at its current phase and the rest re-solved, until none violates
+    (at most one round per group). Greedy, so close to but not always the constrained
+    optimum; the theta polish then settles the caps exactly."""
+    return _make_feasible(_Projection(lin, Theta, ridge, capped, phase, gram), ridge)
+
+
+def _make_feasible(P: _Projection, ridge: float) -> _Projection:
+    """Cap, row by row, the most violated free group at its phase and re-solve, until no
+    free group exceeds its bound (in place; returns ``P``)."""
+    for _ in range(len(P.R)):
+        over = _newly_capped(P)
+        rows = np.flatnonzero(over.any(axis=1))
+        if rows.size == 0:
+            break
+        Q = P.rows(rows)
+        _cap(Q, over[rows])
+        Q.solve(ridge)
+        P.update(rows, Q)
+    return P
+
+
+def _newly_capped(P: _Projection, tol: float = 1e-9) -> np.ndarray:
+    """Per row, the free group exceeding its bound most (relatively), if any."""
+    ratio = np.where(P.capped, 0.0, P.norms() / P.R)
+    out = np.zeros(ratio.shape, dtype=bool)
+    if ratio.shape[1]:
+        j = np.argmax(ratio, axis=1)
+        rows = np.arange(len(ratio))
+        out[rows, j] = ratio[rows, j] > 1 + tol
+    return out
+
+
+def _cap(P: _Projection, new: np.ndarray) -> None:
+    """Cap the groups ``new`` at the phase of their current coefficients."""
+    phase = np.arctan2(P.beta[:, P.pairs[:, 1]], P.beta[:, P.pairs[:, 0]])
+    P.phase = np.where(new, phase, P.phase)
+    P.capped = P.capped | new
+
+
+def _released(P: _Projection) -> np.ndarray:
+    """Capped groups whose bound no longer binds: the sum of squares would fall if their
+    amplitude shrank (``d |r|^2 / d a_j = 2 r^T A_j (cos phi_j, sin phi_j) > 0``)."""
+    slope = np.einsum("nm,nmj->nj", P.r, P.circle_columns())
+    return P.capped & (slope > 0)
+
+
 def project(lin, Theta, ridge: float = 1e-10) -> np.ndarray:
     """Least-squares ``beta`` for each row of ``Theta`` (batched normal equations).
 
     ``(A^T A + ridge * (tr(A^T A)/p + tiny) * I) beta = A^T y``: the ridge only matters when
-    ``A`` is (nearly) rank deficient, e.g. a zero frequency or two equal ones.
+    ``A`` is (nearly) rank deficient, e.g. a zero frequency or two equal ones. With
+    ``lin.norm_bounds`` every group is kept within its bound (groups that exceed it are
+    capped at their phase and the others re-solved: a feasible point, near the
+    constrained optimum).
 
     Examples
     --------
@@ -144,29 +326,19 @@ def project(lin, Theta, ridge: float = 1e-10) -> np.ndarray:
     [[3.0], [1.5]]
     """
     Theta = np.atleast_2d(np.asarray(Theta, dtype=float))
-    A = _design_batch(lin, Theta)                       # (n, m, p)
-    At = np.swapaxes(A, 1, 2)
-    G = At @ A
-    g = At @ lin.y
-    p = G.shape[-1]
-    scale = np.trace(G, axis1=1, axis2=2) / p
-    G[:, np.arange(p), np.arange(p)] += (ridge * scale + 1e-300)[:, None]
-    try:
-        return np.linalg.solve(G, g[..., None])[..., 0]
-    except np.linalg.LinAlgError:
-        out = np.empty_like(g)
-        for i in range(len(G)):
-            out[i] = np.linalg.lstsq(G[i], g[i], rcond=None)[0]
-        return out
+    return _feasible_projection(lin, Theta, ridge).beta
 
 
-def _full_points(ev, lin, Theta, ridge):
-    Beta = project(lin, Theta, ridge)
-    X = _to_full_batch(lin, Theta, Beta)
+def _projected_points(ev, lin, P: _Projection, X: np.ndarray | None = None) -> np.ndarray:
+    X = _to_full_batch(lin, P.theta, P.beta) if X is None else X.copy()
     bad = ~np.all(np.isfinite(X), axis=1)
     if bad.any():  # a singular design that the ridge could not rescue: use the box centre
         X[bad] = ev.bounds.mean(axis=1)
     return np.clip(X, ev.bounds[:, 0], ev.bounds[:, 1])
+
+
+def _full_points(ev, lin, Theta, ridge):
+    return _projected_points(ev, lin, _feasible_projection(lin, Theta, ridge))
 
 
 def _sort_exchangeable(Theta, groups):
@@ -215,12 +387,139 @@ def _design_stage(ev, lin, rng, opts, groups):
     batch = int(opts["batch"])
     for s in range(0, n, batch):
         sl = slice(s, min(n, s + batch))
-        X = _full_points(ev, lin, Theta[sl], opts["ridge"])
-        X_all[sl] = X
-        F[sl] = ev(X)
+        X_all[sl], F[sl] = _evaluate(ev, lin, _feasible_projection(lin, Theta[sl], opts["ridge"]))
     ev.nit += 1
     ev.set_population(X_all, F)
     return Theta, F
+
+
+def grid_sizes(widths: np.ndarray, groups, n_target: int) -> np.ndarray:
+    """Points per dimension of a product grid with equal spacing in every dimension and
+    about ``n_target`` distinct points, counting each exchangeable group's increasing
+    combinations only (``C(n, size)``).
+
+    Examples
+    --------
+    >>> grid_sizes(np.array([0.03, 0.05, 0.05]), [[1, 2]], 1000).tolist()
+    [10, 16, 16]
+    """
+    key = (tuple(np.asarray(widths, dtype=float).tolist()), tuple(tuple(g) for g in groups), int(n_target))
+    return np.array(_grid_sizes(*key))
+
+
+@functools.lru_cache(maxsize=64)
+def _grid_sizes(widths: tuple, groups: tuple, n_target: int) -> tuple:
+    widths = np.asarray(widths, dtype=float)
+    grouped = {i for g in groups for i in g}
+
+    def count(sizes):
+        total = 1.0
+        for i, s in enumerate(sizes):
+            if i not in grouped:
+                total *= s
+        for g in groups:
+            total *= math.comb(int(sizes[g[0]]), len(g))
+        return total
+
+    h = widths.max()
+    sizes = np.ones(len(widths), dtype=int)
+    while count(sizes) < n_target:
+        h *= 0.98
+        sizes = np.maximum(np.ceil(widths / h).astype(int), [len(g) for g in _group_of(len(widths), groups)])
+    return tuple(int(v) for v in sizes)
+
+
+def _group_of(k: int, groups) -> list[list[int]]:
+    """The exchangeable group of each dimension (itself alone if none)."""
+    out = [[i] for i in range(k)]
+    for g in groups:
+        for i in g:
+            out[i] = list(g)
+    return out
+
+
+def _grid_stage(ev, lin, rng, opts, groups):
+    """Global stage on a randomly shifted product grid, from normal equations alone.
+
+    For a design whose columns each depend on one nonlinear parameter
+    (``LinearPart.column_owner``), the columns of every grid value are computed once and
+    the normal equations of every grid point are assembled from their inner products:
+    the cost of a point is a ``p x p`` solve, whatever the number of data. Each point's
+    objective is the quadratic form ``|y|^2 - 2 g^T beta + beta^T G beta`` of its (feasible)
+    projection: the objective at that point to rounding, counted as one evaluation. An
+    exchangeable group takes the increasing combinations of one shared grid.
+    """
+    tb = lin.theta_bounds
+    k = tb.shape[0]
+    widths = tb[:, 1] - tb[:, 0]
+    sizes = grid_sizes(widths, groups, int(opts["n_init"]))
+    shift = rng.random(k)
+    for g in groups:
+        shift[g] = shift[g[0]]
+    values = [tb[i, 0] + (np.arange(sizes[i]) + shift[i]) * widths[i] / sizes[i] for i in range(k)]
+    # every grid value's own columns, from one design call per grid row
+    n_max = int(sizes.max())
+    T = np.stack([np.resize(v, n_max) for v in values], axis=1)
+    A = _design_batch(lin, T)                                  # (n_max, m, p)
+    owner = np.asarray(lin.column_owner)
+    cols, where = [], {}
+    for c in range(A.shape[-1]):
+        i = int(owner[c])
+        for gv in range(1 if i < 0 else sizes[i]):
+            where[(c, gv)] = len(cols)
+            cols.append(A[gv, :, c])
+    C = np.array(cols)
+    W = C @ C.T
+    v = C @ lin.y
+    combos = _grid_combinations(sizes, groups)                  # (N, k) grid indices
+    idx = _column_rows(combos, owner, where, A.shape[-1])
+    Theta = np.stack([values[i][combos[:, i]] for i in range(k)], axis=1)
+    gram = (W[idx[:, :, None], idx[:, None, :]], v[idx])
+    n = len(Theta)
+    F = np.empty(n)
+    X_all = np.empty((n, ev.dim))
+    batch = int(opts["batch"]) * 4
+    for s in range(0, n, batch):
+        sl = slice(s, min(n, s + batch))
+        P = _feasible_projection(lin, Theta[sl], opts["ridge"], gram=(gram[0][sl], gram[1][sl]))
+        X_all[sl], F[sl] = _evaluate(ev, lin, P)
+    ev.nit += 1
+    ev.set_population(X_all, F)
+    return Theta, F
+
+
+def _grid_combinations(sizes: np.ndarray, groups) -> np.ndarray:
+    """Grid index tuples: all values for lone dimensions, increasing combinations within
+    each exchangeable group."""
+    k = len(sizes)
+    axes = []
+    done = set()
+    for i in range(k):
+        if i in done:
+            continue
+        g = next((list(gr) for gr in groups if i in gr), [i])
+        done |= set(g)
+        if len(g) == 1:
+            axes.append((g, np.arange(sizes[i])[:, None]))
+        else:
+            axes.append((g, np.array(list(itertools.combinations(range(int(sizes[i])), len(g))))))
+    out = np.zeros((1, k), dtype=int)
+    for g, vals in axes:
+        rep = np.repeat(out, len(vals), axis=0)
+        rep[:, g] = np.tile(vals, (len(out), 1))
+        out = rep
+    return out
+
+
+def _column_rows(combos: np.ndarray, owner: np.ndarray, where: dict, p: int) -> np.ndarray:
+    """Row of every design column of every grid point in the stacked column matrix."""
+    base = np.array([where[(c, 0)] for c in range(p)])
+    fixed = owner < 0
+    out = np.empty((len(combos), p), dtype=int)
+    out[:, fixed] = base[fixed]
+    for c in np.flatnonzero(~fixed):
+        out[:, c] = base[c] + combos[:, owner[c]]
+    return out
 
 
 def _swarm_stage(ev, lin, rng, opts, groups):
@@ -233,7 +532,7 @@ def _swarm_stage(ev, lin, rng, opts, groups):
 
     def fun(Theta):
         Theta = _sort_exchangeable(np.array(Theta, dtype=float), groups)
-        F = ev(_full_points(ev, lin, Theta, opts["ridge"]))
+        F = _evaluate(ev, lin, _feasible_projection(lin, Theta, opts["ridge"]))[1]
         seen_T.append(Theta)
         seen_F.append(F)
         return F
@@ -266,14 +565,11 @@ def _distinct_best(Theta, F, tb, n_pick, sep):
 
 
 # --------------------------------------------------------------------------- polish
-def _projected_lm(fun, jac, z0, lo, hi, max_nfev: int, tol: float, reproject=None) -> np.ndarray:
+def _projected_lm(fun, jac, z0, lo, hi, max_nfev: int, tol: float) -> np.ndarray:
     """Levenberg-Marquardt with Marquardt scaling, steps projected onto ``[lo, hi]``.
 
     Parameters on a bound whose descent direction points out of the box are held fixed
-    for the step (an active set), so the projection never stalls the others. With
-    ``reproject`` (``z -> z`` with the linear part re-solved exactly for z's nonlinear
-    part) each accepted step is followed by a projection when that lowers the sum of
-    squares: the long curved valleys of correlated amplitudes then vanish.
+    for the step (an active set), so the projection never stalls the others.
     A step is accepted only when it lowers the sum of squares; the damping shrinks after
     a success and grows after a failure. Stops when the relative decrease of the sum of
     squares or the relative step falls below ``tol``, or after ``max_nfev`` residuals.
@@ -286,18 +582,16 @@ def _projected_lm(fun, jac, z0, lo, hi, max_nfev: int, tol: float, reproject=Non
     J = jac(z)
     while nfev < max_nfev:
         g = J.T @ r
-        H = J.T @ J
-        # active set: parameters on a bound whose descent direction points outside stay put
-        free = ~(((z <= lo) & (g > 0)) | ((z >= hi) & (g < 0)))
+        free = _free_parameters(z[None], g[None], lo, hi)[0]
         if not free.any():
             return z
-        Hf = H[np.ix_(free, free)]
-        gf = g[free]
-        d = np.diag(Hf).copy()
+        H = J.T @ J
+        d = np.diag(H).copy()
         d[d <= 0] = 1.0
+        Hf, gf, df = H[np.ix_(free, free)], g[free], d[free]
         while nfev < max_nfev:
             try:
-                step_f = np.linalg.solve(Hf + lam * np.diag(d), -gf)
+                step_f = np.linalg.solve(Hf + lam * np.diag(df), -gf)
             except np.linalg.LinAlgError:
                 lam *= 10.0
                 continue
@@ -315,14 +609,6 @@ def _projected_lm(fun, jac, z0, lo, hi, max_nfev: int, tol: float, reproject=Non
         else:
             return z
         moved = np.max(np.abs(z_new - z) / (np.abs(z) + 1e-8))
-        if reproject is not None and nfev < max_nfev:
-            # variable projection: the exact linear part for the new nonlinear parameters
-            z_p = np.clip(reproject(z_new), lo, hi)
-            r_p = fun(z_p)
-            nfev += 1
-            c_p = float(r_p @ r_p)
-            if c_p < c_new:
-                z_new, r_new, c_new = z_p, r_p, c_p
         decrease = cost - c_new
         z, r, cost = z_new, r_new, c_new
         lam = max(lam / 3.0, 1e-12)
@@ -332,52 +618,223 @@ def _projected_lm(fun, jac, z0, lo, hi, max_nfev: int, tol: float, reproject=Non
     return z
 
 
-def _theta_lm(ev, theta0, opts):
-    """Levenberg-Marquardt on the projected residuals ``rho(theta)`` (beta solved exactly
-    for every theta; forward-difference Jacobian in theta, every residual counted)."""
-    prob = ev.problem
-    lin = prob.linear
+def _free_parameters(Z: np.ndarray, g: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Parameters free to move: not on a bound with the descent direction pointing out."""
+    return ~(((Z <= lo) & (g > 0)) | ((Z >= hi) & (g < 0)))
+
+
+def _lm_steps(J: np.ndarray, g: np.ndarray, free: np.ndarray, lam: np.ndarray) -> np.ndarray:
+    """Marquardt-scaled Levenberg-Marquardt steps for a batch: ``J (n, m, q)``, gradient
+    ``g = J^T r (n, q)``; fixed parameters (``~free``) get a zero step."""
+    H = np.swapaxes(J, 1, 2) @ J
+    q = H.shape[-1]
+    d = np.diagonal(H, axis1=1, axis2=2).copy()
+    d[d <= 0] = 1.0
+    H[:, np.arange(q), np.arange(q)] += lam[:, None] * d
+    both = free[:, :, None] & free[:, None, :]
+    H = np.where(both, H, 0.0) + np.eye(q) * (~free)[:, :, None]
+    return -_solve(H, np.where(free, g, 0.0))
+
+
+def _profile_jacobian(lin, P: _Projection, ev, ridge: float, h: float = 1e-7) -> np.ndarray:
+    """Jacobian of the projected residuals ``r = A beta - y`` in ``z = (theta, phi)``.
+
+    The free coefficients follow every change exactly (variable projection; Golub &
+    Pereyra's derivative): for a direction with direct model change ``u`` (``beta`` held) and
+    ``w = (dA)^T r``, ``dr = u - A_F G_F^{-1} (A_F^T u + w_F)``. ``theta`` columns use
+    ``lin.design_derivative`` (forward differences of the projection without it, each
+    perturbed point counted); the phase ``phi_j`` of a capped group moves its coefficients
+    along their circle (zero column for free groups).
+    """
+    n, m, p = P.A.shape
+    k = P.theta.shape[1]
+    if lin.design_derivative is None:
+        Jt = _theta_jacobian_fd(lin, P, ev, ridge, h)
+    else:
+        ev.njev += n
+        dA = np.asarray(lin.design_derivative(P.theta, P.A), dtype=float)  # (n, k, m, p)
+        u = np.einsum("nkmp,np->nmk", dA, P.beta)
+        w = np.einsum("nkmp,nm->npk", dA, P.r)
+        Jt = _follow_free(P, u, w)
+    J = len(P.R)
+    if not P.capped.any():
+        return np.concatenate([Jt, np.zeros((n, m, J))], axis=2)
+    dfix = np.zeros((n, p, J))
+    amp = np.where(P.capped, P.R, 0.0)
+    dfix[:, P.pairs[:, 0], np.arange(J)] = -amp * np.sin(P.phase)
+    dfix[:, P.pairs[:, 1], np.arange(J)] = amp * np.cos(P.phase)
+    Jp = _follow_free(P, P.A @ dfix, np.zeros_like(dfix))
+    return np.concatenate([Jt, Jp], axis=2)
+
+
+def _follow_free(P: _Projection, u: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """``u - A_F G_F^{-1} (A_F^T u + w_F)`` for direction columns ``u (n, m, q)``."""
+    rhs = np.swapaxes(P.A, 1, 2) @ u + w                                   # (n, p, q)
+    dbeta = _solve(P.G, np.where(P.free[:, :, None], -rhs, 0.0))
+    return u + P.A @ dbeta
+
+
+def _theta_jacobian_fd(lin, P: _Projection, ev, ridge: float, h: float) -> np.ndarray:
+    n, k = P.theta.shape
     tb = lin.theta_bounds
-    lo_t, hi_t = tb[:, 0], tb[:, 1]
-    h = 1e-7 * (hi_t - lo_t)
-    k = tb.shape[0]
-    best = {"x": None}
+    steps = h * (tb[:, 1] - tb[:, 0])
+    T = np.repeat(P.theta[:, None, :], k, axis=1)
+    sign = np.where(P.theta + steps <= tb[:, 1], 1.0, -1.0)                 # step inward
+    T[:, np.arange(k), np.arange(k)] += sign * steps
+    Q = _Projection(lin, T.reshape(n * k, -1), ridge, np.repeat(P.capped, k, axis=0),
+                    np.repeat(P.phase, k, axis=0))
+    _evaluate(ev, lin, Q)
+    R = Q.r.reshape(n, k, -1)
+    return np.swapaxes((R - P.r[:, None, :]) / (sign * steps)[:, :, None], 1, 2)
 
-    def rho(theta):
-        beta = project(lin, theta[None, :], opts["ridge"])
-        x = np.clip(_to_full_batch(lin, theta[None, :], beta)[0], prob.lower, prob.upper)
-        best["x"] = x
-        return ev.residuals(x)
 
-    def jac_fd(theta, r0):
-        J = np.empty((r0.size, k))
-        for i in range(k):
-            step = h[i] if theta[i] + h[i] <= hi_t[i] else -h[i]
-            t2 = theta.copy()
-            t2[i] += step
-            J[:, i] = (rho(t2) - r0) / step
-        return J
+def _evaluate(ev, lin, P: _Projection) -> tuple[np.ndarray, np.ndarray]:
+    """The projected full points and their objectives, each counted as one evaluation.
 
-    state = {"r": None}
+    A point that lies in the box has the residuals ``A beta - y`` of the projection (the
+    linear part's contract), so its objective ``scale * |r|^2`` is recorded without
+    evaluating the model again; points that had to be moved into the box (clipped, or a
+    singular design) are evaluated by the problem itself.
+    """
+    X_raw = _to_full_batch(lin, P.theta, P.beta)
+    X = _projected_points(ev, lin, P, X_raw)
+    width = ev.bounds[:, 1] - ev.bounds[:, 0]
+    moved = ~np.all(np.abs(X - X_raw) <= 1e-9 * width, axis=1)   # NaN rows count as moved
+    F = ev.problem.scale * P.cost
+    if moved.any():
+        F[moved] = ev(X[moved])
+        ev.record(X[~moved], F[~moved])
+        return X, F
+    return X, ev.record(X, F)
 
-    def fun(theta):
-        r = rho(theta)
-        state["r"] = r
-        return r
 
-    def jac(theta):
-        return jac_fd(theta, fun(theta))
+def _trial_projection(lin, P: _Projection, idx: np.ndarray, step: np.ndarray,
+                      ridge: float) -> tuple[_Projection, np.ndarray]:
+    """The projection at ``z + step`` for rows ``idx`` of ``P`` (caps kept) and which rows
+    it would take outside the norm bounds (a free group over its radius): those trials
+    are rejected, so the step shrinks towards the bound; groups that end up on a bound
+    are settled by the final polish in all parameters."""
+    k = P.theta.shape[1]
+    Q = _Projection(lin, P.theta[idx] + step[:, :k], ridge, P.capped[idx], P.phase[idx] + step[:, k:])
+    return Q, _newly_capped(Q).any(axis=1)
 
-    theta = _projected_lm(fun, jac, np.clip(theta0, lo_t, hi_t), lo_t, hi_t,
-                          int(opts["polish_max_nfev"]), float(opts["polish_tol"]))
-    beta = project(lin, theta[None, :], opts["ridge"])
-    return np.clip(_to_full_batch(lin, theta[None, :], beta)[0], prob.lower, prob.upper)
+
+def _release_slack_caps(ev, lin, P: _Projection, rows: np.ndarray, ridge: float) -> np.ndarray:
+    """Release capped groups of ``rows`` whose bound no longer binds (:func:`_released`)
+    and re-solve; kept where that lowers the sum of squares (the new points are counted).
+    Returns the rows that changed."""
+    gone = _released(P.rows(rows))
+    rows, gone = rows[gone.any(axis=1)], gone[gone.any(axis=1)]
+    if rows.size == 0:
+        return rows
+    Q = P.rows(rows)
+    Q.capped = Q.capped & ~gone
+    Q.solve(ridge)
+    _evaluate(ev, lin, _make_feasible(Q, ridge))
+    lower = Q.cost < P.cost[rows]
+    P.update(rows[lower], Q.rows(np.flatnonzero(lower)))
+    return rows[lower]
+
+
+def _cap_at_bound(ev, lin, P: _Projection, rows: np.ndarray, ridge: float) -> np.ndarray:
+    """For rows whose last trial left the bounds: cap the free pairs already within
+    ``_CAP_NEAR`` (relative) of their bound at their current phase and re-solve; kept where
+    the sum of squares rises by at most ``_CAP_RISE`` (relative): from then on the pair
+    moves on its circle instead of stalling the steps at the bound. Returns the rows that
+    changed."""
+    if rows.size == 0:
+        return rows
+    close = ~P.capped[rows] & (P.norms()[rows] >= (1.0 - _CAP_NEAR) * P.R)
+    rows, close = rows[close.any(axis=1)], close[close.any(axis=1)]
+    if rows.size == 0:
+        return rows
+    Q = P.rows(rows)
+    _cap(Q, close)
+    Q.solve(ridge)
+    _evaluate(ev, lin, _make_feasible(Q, ridge))
+    keep = Q.cost <= P.cost[rows] * (1 + _CAP_RISE)
+    P.update(rows[keep], Q.rows(np.flatnonzero(keep)))
+    return rows[keep]
+
+
+def _theta_polish(ev, lin, Theta0: np.ndarray, opts: dict, groups) -> tuple[np.ndarray, np.ndarray]:
+    """Levenberg-Marquardt over ``z = (theta, phases of capped groups)`` for a batch of
+    starts, the free linear coefficients exact; returns the final full points and their
+    objectives.
+
+    The projected objective has no long valleys of correlated linear coefficients
+    (Golub & Pereyra 1973), so few steps bring a candidate near its optimum. Norm bounds:
+    capped pairs (:func:`_feasible_projection`) move on their circle (their phase is a
+    parameter); a capped pair whose bound no longer binds is released after an accepted
+    step; a trial that would take a free pair over its bound is rejected (the step
+    shrinks, and is neither a point of the problem nor counted) and the pair is capped once
+    it is near its bound (:func:`_cap_at_bound`). The final polish in all parameters
+    settles the bounds exactly. All rows step together (one batched projection per step, every trial point
+    counted); each stops on its own: relative decrease or step below ``polish_tol``,
+    damping exhausted, ``polish_max_nfev`` steps, or -- for a row above the batch's best --
+    when its last decrease, kept up for its remaining steps, could not reach the best
+    (slow valleys of losing candidates are not followed to the end).
+    """
+    ridge, tol, max_steps = float(opts["ridge"]), float(opts["polish_tol"]), int(opts["theta_steps"])
+    tb = lin.theta_bounds
+    P = _feasible_projection(lin, _sort_exchangeable(np.clip(Theta0, tb[:, 0], tb[:, 1]), groups), ridge)
+    _evaluate(ev, lin, P)
+    k, J, n = tb.shape[0], len(P.R), len(P.theta)
+    lo = np.concatenate([tb[:, 0], np.full(J, -np.inf)])
+    hi = np.concatenate([tb[:, 1], np.full(J, np.inf)])
+    span = np.concatenate([tb[:, 1] - tb[:, 0], np.full(J, 2 * math.pi)])
+    cost = P.cost
+    lam = np.full(n, 1e-3)
+    gain = np.full(n, np.inf)           # the last accepted decrease of each row
+    steps = np.zeros(n, dtype=int)
+    live = np.ones(n, dtype=bool)
+    Jac = _profile_jacobian(lin, P, ev, ridge)
+    while live.any():
+        idx = np.flatnonzero(live)
+        Z = np.concatenate([P.theta[idx], P.phase[idx]], axis=1)
+        g = np.einsum("nmq,nm->nq", Jac[idx], P.r[idx])
+        free = _free_parameters(Z, g, lo, hi)
+        free[:, k:] &= P.capped[idx]
+        step = np.clip(Z + _lm_steps(Jac[idx], g, free, lam[idx]), lo, hi) - Z
+        Q, outside = _trial_projection(lin, P, idx, step, ridge)
+        if not outside.all():           # (an infeasible trial is not a point of the problem)
+            _evaluate(ev, lin, Q.rows(np.flatnonzero(~outside)) if outside.any() else Q)
+        steps[idx] += 1
+        ev.nit += 1
+        c_try = np.where(outside, np.inf, Q.cost)
+        better = c_try < cost[idx]
+        acc = idx[better]
+        if acc.size:
+            moved = np.max(np.abs(step[better]) / (np.abs(Z[better]) + 1e-8 * span), axis=1)
+            small = ((cost[acc] - c_try[better]) <= tol * c_try[better]) | (moved <= tol)
+            gain[acc] = cost[acc] - c_try[better]
+            P.update(acc, Q.rows(np.flatnonzero(better)))
+            released = _release_slack_caps(ev, lin, P, acc[np.any(P.capped[acc], axis=1)], ridge)
+            small &= ~np.isin(acc, released)
+            cost[acc] = P.cost[acc]
+            lam[acc] = np.maximum(lam[acc] / 3.0, 1e-12)
+            live[acc[small]] = False
+            grow = acc[~small]
+            if grow.size:
+                Jac[grow] = _profile_jacobian(lin, P.rows(grow), ev, ridge)
+        rej = idx[~better]
+        hit = _cap_at_bound(ev, lin, P, rej[outside[~better]], ridge)
+        if hit.size:                            # the bound is reached: it holds from now on
+            cost[hit] = P.cost[hit]
+            Jac[hit] = _profile_jacobian(lin, P.rows(hit), ev, ridge)
+        lam[rej] *= 4.0
+        live[rej[lam[rej] > 1e10]] = False
+        live[idx[~free.any(axis=1)]] = False     # every parameter pinned to its bound
+        live &= steps < max_steps
+        behind = cost - cost.min()
+        with np.errstate(invalid="ignore"):     # (inf gain before a first accepted step)
+            live &= ~((steps >= 3) & (behind > 2.0 * gain * (max_steps - steps)))
+    return _projected_points(ev, lin, P), ev.problem.scale * cost
 
 
 def _polish(ev, x0, opts):
+    """Levenberg-Marquardt in all parameters from ``x0`` (``polisher`` lm or trf)."""
     prob = ev.problem
-    if opts["theta_polish"]:
-        x0 = _theta_lm(ev, np.asarray(prob.linear.from_full(np.asarray(x0))[0], dtype=float), opts)
     canon = prob.extra.get("canonical") if prob.extra else None
     pb = prob.extra.get("polish_bounds") if (prob.extra and canon is not None) else None
     lo, hi = (np.asarray(pb, dtype=float).T if pb is not None else (prob.lower, prob.upper))
@@ -401,15 +858,7 @@ def _polish(ev, x0, opts):
         z = least_squares(fun, z0, jac=jac, bounds=(lo, hi), method="trf", x_scale="jac",
                           ftol=tol, xtol=tol, gtol=tol, max_nfev=int(opts["polish_max_nfev"])).x
     else:
-        lin = prob.linear
-
-        def reproject(z):
-            theta = np.asarray(lin.from_full(z)[0], dtype=float)
-            beta = project(lin, theta[None, :], opts["ridge"])
-            return _to_full_batch(lin, theta[None, :], beta)[0]
-
-        z = _projected_lm(fun, jac, z0, lo, hi, int(opts["polish_max_nfev"]), tol,
-                          reproject if opts["reproject"] else None)
+        z = _projected_lm(fun, jac, z0, lo, hi, int(opts["polish_max_nfev"]), tol)
     ev.nit += 1
     x = np.clip(to_box(z), box_lo, box_hi)
     r = prob.residuals(x)   # not counted: the polish already evaluated this point
@@ -417,7 +866,7 @@ def _polish(ev, x0, opts):
 
 
 def run(ev, *, rng: np.random.Generator, x0, options, algorithm=None):
-    """Variable projection: global search over theta, exact beta, full polish.
+    """Variable projection: global search over theta, exact beta, polish.
 
     See the module docstring; returns ``"converged"`` after the polishes.
     """
@@ -432,20 +881,32 @@ def run(ev, *, rng: np.random.Generator, x0, options, algorithm=None):
     groups = list((prob.extra or {}).get("theta_exchangeable", []))
     if x0 is not None:
         ev(np.asarray(x0, dtype=float)[None, :])
-    if opts["search"] in ("kronecker", "sobol"):
+    if opts["search"] == "grid" and lin.column_owner is None:
+        raise UserInputError("options.search: 'grid' needs a linear part with column_owner")
+    if opts["search"] == "grid" or (opts["search"] == "auto" and lin.column_owner is not None):
+        Theta, F = _grid_stage(ev, lin, rng, opts, groups)
+    elif opts["search"] in ("kronecker", "sobol", "auto"):
         Theta, F = _design_stage(ev, lin, rng, opts, groups)
     else:
         Theta, F = _swarm_stage(ev, lin, rng, opts, groups)
     picks = _distinct_best(Theta, F, lin.theta_bounds, int(opts["n_polish"]), float(opts["min_separation"]))
-    starts = [_full_points(ev, lin, Theta[i:i + 1], opts["ridge"])[0] for i in picks]
-    if x0 is not None:
-        starts.insert(0, np.asarray(x0, dtype=float))
-    ev.info["varpro_candidates"] = len(starts)
-    ends = [_polish(ev, x_start, opts) for x_start in starts]
-    # the best ends get a long final polish: slow valleys (an amplitude trading off
-    # against a small frequency) need more steps than the candidates were given
-    final = dict(opts, polish_max_nfev=int(opts["final_max_nfev"]), theta_polish=False)
-    ends.sort(key=lambda e: e[1])
+    if opts["polish"] == "theta":
+        starts = Theta[picks]
+        if x0 is not None:
+            th0 = np.asarray(lin.from_full(np.asarray(x0, dtype=float)[None, :])[0], dtype=float)
+            starts = np.vstack([th0, starts])
+        ev.info["varpro_candidates"] = len(starts)
+        X_end, F_end = _theta_polish(ev, lin, starts, opts, groups)
+        ends = sorted(zip(X_end, F_end), key=lambda e: e[1])
+    else:
+        starts = [_full_points(ev, lin, Theta[i:i + 1], opts["ridge"])[0] for i in picks]
+        if x0 is not None:
+            starts.insert(0, np.asarray(x0, dtype=float))
+        ev.info["varpro_candidates"] = len(starts)
+        ends = sorted((_polish(ev, x_start, opts) for x_start in starts), key=lambda e: e[1])
+    # the best ends get a final polish in all parameters (a check of the optimum when the
+    # theta polish ran; slow valleys need more steps than the full candidates were given)
+    final = dict(opts, polish_max_nfev=int(opts["final_max_nfev"]))
     for x_end, _ in ends[:int(opts["n_final"])]:
         _polish(ev, x_end, final)
     return "converged"

@@ -77,16 +77,15 @@ def test_bad_input_names_file(tmp_path):
 def test_default_fit_reliability_on_102_synthetic_strokes():
     """Issue 4: the default fit reaches the best optimum any method finds (+0.1 % MSE) on
     >= 99 % of strokes (six Table 2 players, sigma 0.6-1.0 cm, 5-20 % gaps with a
-    clustered gap near impact). Reference: an exhaustive varpro (6x denser frequency
-    design, 8 polished candidates, another seed)."""
+    clustered gap near impact). Reference: :func:`puttstat.fit.reference_mse` (a dense
+    default search and an independent dense full-parameter search, other seeds)."""
+    from puttstat.fit import reference_mse
+
     strokes = _strokes(102, 2026)
     fails = []
     for i, (cloud, truth) in enumerate(strokes):
         fit = fit_stroke(cloud, seed=i)
-        problem = model.stroke_problem(cloud.frame, cloud.x_cm)
-        ref = swarmfit.minimize(problem, method="varpro", seed=10_000 + i,
-                                options={"n_init": 3072, "n_polish": 8})
-        best = min(ref.fun, fit.mse)
+        best = min(reference_mse(cloud.frame, cloud.x_cm, seed=10_000 + i), fit.mse)
         if fit.mse > best * 1.001:
             fails.append((i, fit.mse / best))
     assert len(fails) <= 1, fails

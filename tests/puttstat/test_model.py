@@ -135,3 +135,17 @@ def test_stroke_problem_bad_data(frames, x, msg):
     with pytest.raises(UserInputError, match=msg) as e:
         model.stroke_problem(frames, x, name="bad.csv")
     assert "bad.csv" in str(e.value)
+
+
+def test_canonical_of_a_batch_equals_canonical_row_by_row():
+    """The batch path sorts only the rows whose frequencies 2..K are out of order (ties
+    go through the full key); every row must come out as it does alone."""
+    rng = np.random.default_rng(5)
+    X = np.column_stack([rng.uniform(-35, 35, 40), rng.uniform(0, 0.03, 40), rng.uniform(-7, 7, 40),
+                         rng.uniform(-35, 35, 40), rng.uniform(0, 0.05, 40), rng.uniform(-7, 7, 40),
+                         rng.uniform(-35, 35, 40), rng.uniform(0, 0.05, 40), rng.uniform(-7, 7, 40)])
+    X[:5, 7] = X[:5, 4]                                   # equal frequencies: tie-breaking
+    batch = model.canonical(X)
+    rows = np.array([model.canonical(x) for x in X])
+    np.testing.assert_array_equal(batch, rows)
+    assert np.all(batch[:, 4] <= batch[:, 7])

@@ -53,9 +53,35 @@ def test_recovers_separable_optimum_and_counts_evaluations():
     assert r.fun < 1e-16
     th = np.sort(r.x[:2])
     np.testing.assert_allclose(th, [1.0, 5.0], atol=1e-6)
-    # every batch point went through the evaluator: nfev = batch evaluations + residuals
-    assert r.nfev >= calls["n"] >= varpro.DEFAULTS["n_init"]
+    # every design point is counted (most values come from the projection itself, whose
+    # residuals are the problem's: see test_recorded_values_are_the_objective)
+    assert r.nfev >= varpro.DEFAULTS["n_init"] and r.nfev >= calls["n"]
     assert r.njev > 0 and r.stop_reason == "converged"
+
+
+def test_recorded_values_are_the_objective(monkeypatch):
+    """Values varpro records without calling the objective equal the objective at the
+    recorded points (to rounding), for a plain and for a norm-bounded linear part."""
+    from puttstat import model
+    from swarmfit.evaluation import Evaluator
+
+    checked = []
+    record = Evaluator.record
+
+    def checking(self, X, F):
+        exact = self.problem.fun(np.atleast_2d(X))
+        np.testing.assert_allclose(F, exact, rtol=1e-9, atol=1e-12)
+        checked.append(len(F))
+        return record(self, X, F)
+
+    monkeypatch.setattr(Evaluator, "record", checking)
+    y = 3 * np.exp(-1.0 * T) - 2 * np.exp(-5.0 * T)
+    swarmfit.minimize(_two_exp_problem(y), method="varpro", seed=0)
+    t = np.arange(0.0, 150.0)
+    truth = np.array([30.0, 0.02, 0.3, 35.0, 0.04, -1.0, 20.0, 0.045, 2.0])
+    y = model.curve(truth, t) + np.random.default_rng(1).normal(0, 0.8, t.size)
+    swarmfit.minimize(model.stroke_problem(t, y), method="varpro", seed=0)
+    assert sum(checked) > varpro.DEFAULTS["n_init"]
 
 
 def test_budget_is_never_exceeded_and_seed_reproducible():
@@ -86,6 +112,8 @@ def test_swarm_search_option_and_bad_options():
     r = swarmfit.minimize(p, method="varpro", seed=0, options={"search": "pso", "swarm_evals": 800})
     assert r.fun < 1e-12
     with pytest.raises(UserInputError, match="search"):
+        swarmfit.minimize(p, method="varpro", seed=0, options={"search": "lattice"})
+    with pytest.raises(UserInputError, match="column_owner"):
         swarmfit.minimize(p, method="varpro", seed=0, options={"search": "grid"})
     with pytest.raises(UserInputError, match="n_init"):
         swarmfit.minimize(p, method="varpro", seed=0, options={"n_init": 0})
@@ -105,3 +133,98 @@ def test_polish_crosses_phase_wrap_with_canonical_hook():
     x0 = model.canonical(truth + np.array([0, 0, 0.2, 0, 0, -0.2, 0, 0, 0]))
     r = swarmfit.minimize(p, method="varpro", seed=0, x0=x0, options={"n_init": 16, "n_polish": 1})
     assert r.fun < 1e-10
+
+
+def test_grid_sizes_give_about_the_target_count_with_equal_spacing():
+    from swarmfit.optimizers.varpro import _grid_combinations, grid_sizes
+
+    widths = np.array([0.03, 0.05, 0.05])
+    for n in (64, 512, 2000):
+        sizes = grid_sizes(widths, [[1, 2]], n)
+        count = len(_grid_combinations(sizes, [[1, 2]]))
+        assert n <= count <= 1.6 * n
+        spacing = widths / sizes
+        assert spacing.max() / spacing.min() < 1.35
+    combos = _grid_combinations(np.array([2, 4, 4]), [[1, 2]])
+    assert len(combos) == 2 * 6 and np.all(combos[:, 1] < combos[:, 2])
+
+
+def _stroke_problem(seed=1, truth=(30.0, 0.02, 0.3, 35.0, 0.04, -1.0, 20.0, 0.045, 2.0)):
+    from puttstat import model
+
+    t = np.arange(0.0, 150.0)
+    y = model.curve(np.array(truth), t) + np.random.default_rng(seed).normal(0, 0.8, t.size)
+    return model.stroke_problem(t, y)
+
+
+def test_feasible_projection_keeps_every_pair_within_its_bound():
+    p = _stroke_problem()
+    lin = p.linear
+    tb = lin.theta_bounds
+    rng = np.random.default_rng(0)
+    Theta = tb[:, 0] + (tb[:, 1] - tb[:, 0]) * rng.random((400, 3))
+    free = varpro._Projection(lin, Theta, 1e-10)
+    P = varpro._feasible_projection(lin, Theta, 1e-10)
+    assert np.all(P.norms() <= lin.group_radius * (1 + 1e-9))
+    assert P.capped.any() and not P.capped.all()
+    # rows that needed no cap are the plain least-squares solution, capped pairs sit on R
+    plain = ~P.capped.any(axis=1)
+    np.testing.assert_allclose(P.beta[plain], free.beta[plain], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(P.norms()[P.capped], np.broadcast_to(lin.group_radius, P.capped.shape)[P.capped])
+    # and a projection is never worse than the capped-coefficient points it stands for
+    assert np.all(P.cost[~plain] >= free.cost[~plain] - 1e-9)
+
+
+@pytest.mark.parametrize("caps", [(False, False, False), (False, True, True)])
+def test_projected_jacobian_matches_finite_differences(caps):
+    from swarmfit.evaluation import Evaluator
+
+    p = _stroke_problem()
+    lin = p.linear
+    theta = np.array([[0.015, 0.03, 0.045]])
+    capped, phase = np.array([caps]), np.array([[0.0, 0.3, -1.0]])
+    P = varpro._Projection(lin, theta, 1e-10, capped, phase)
+    analytic = varpro._profile_jacobian(lin, P, Evaluator(p), 1e-10)[0]
+    z0 = np.concatenate([theta[0], phase[0]])
+    for i in range(6):
+        if i >= 3 and not caps[i - 3]:
+            assert np.all(analytic[:, i] == 0)      # a free pair's phase is not a parameter
+            continue
+        h = 1e-7 if i < 3 else 1e-6
+        z = z0.copy()
+        z[i] += h
+        Q = varpro._Projection(lin, z[None, :3], 1e-10, capped, z[None, 3:])
+        fd = (Q.r[0] - P.r[0]) / h
+        assert np.max(np.abs(analytic[:, i] - fd)) <= 1e-4 * np.max(np.abs(fd))
+
+
+def test_linear_part_validates_norm_bounds_and_column_owner():
+    design = lambda th: np.ones((3, 4))  # noqa: E731
+    with pytest.raises(UserInputError, match="two indices"):
+        LinearPart(y=np.zeros(3), design=design, theta_bounds=[(0, 1)], to_full=None,
+                   from_full=None, norm_bounds=[([0, 1, 2], 1.0)])
+    with pytest.raises(UserInputError, match="disjoint"):
+        LinearPart(y=np.zeros(3), design=design, theta_bounds=[(0, 1)], to_full=None,
+                   from_full=None, norm_bounds=[([0, 1], 1.0), ([1, 2], 1.0)])
+    with pytest.raises(UserInputError, match="positive"):
+        LinearPart(y=np.zeros(3), design=design, theta_bounds=[(0, 1)], to_full=None,
+                   from_full=None, norm_bounds=[([0, 1], -1.0)])
+    with pytest.raises(UserInputError, match="column_owner"):
+        LinearPart(y=np.zeros(3), design=design, theta_bounds=[(0, 1)], to_full=None,
+                   from_full=None, column_owner=[0, 0, 1, 1])
+
+
+def test_bounded_optimum_beats_or_matches_clipped_full_polish():
+    """A stroke whose optimum has amplitudes on their bound (a = 35): the default (grid,
+    projected polish with caps) reaches the optimum of polishing every candidate in all
+    parameters from a dense design within the issue's +0.1 % (this stroke's optimum lies
+    in a flat valley -- an amplitude traded against a small frequency -- where the last
+    0.05 % needs thousands of residuals), over several seeds."""
+    p = _stroke_problem(truth=(30.0, 0.02, 0.3, 60.0, 0.04, -1.0, 20.0, 0.045, 2.0))
+    for seed in range(3):
+        ours = swarmfit.minimize(p, method="varpro", seed=seed)
+        dense = swarmfit.minimize(p, method="varpro", seed=100 + seed,
+                                  options={"polish": "full", "search": "kronecker", "n_init": 2048,
+                                           "n_polish": 8})
+        assert ours.fun <= dense.fun * (1 + 1e-3)
+        assert np.max(ours.x[0::3]) >= 35.0 - 1e-6       # a bound is active
