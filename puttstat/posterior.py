@@ -245,14 +245,13 @@ def stroke_posterior(fit, seed: int | np.random.Generator | None = None, *, n_wa
     x0 = np.clip(canonical(x), problem.lower, problem.upper)
     b1_max = float(problem.linear.theta_bounds[0, 1])
     seed_int, rng = make_rng(seed)
-    relabel_rng = np.random.default_rng(int(rng.integers(0, 2**63 - 1)))
     sorted_problem = _sorted_problem(problem) if k >= 2 else problem
     x0s = sort_components(x0) if k >= 2 else x0
     if result is not None:
         result = _with_x(result, x0s, sort=k >= 2)
 
     def transform(X: np.ndarray) -> np.ndarray:
-        return canonical(relabel(X, b1_max, relabel_rng) if k >= 2 else X)
+        return canonical(relabel(X, b1_max, pivot=float(x0[1])) if k >= 2 else X)
 
     def derived(X: np.ndarray) -> dict[str, np.ndarray]:
         ph = phases_batch(X, fps=fps, t_max=t_max, step=phase_step)
@@ -346,8 +345,8 @@ def sorted_frequencies(theta: np.ndarray, b1_max: float) -> np.ndarray:
     component 1, each such labelling a separate point of the labelled space with the same
     likelihood (the marginal likelihood and the priors are invariant under permuting
     components). So the labelled posterior's image in ``z`` has density
-    ``L(z) #{i : z_i <= b1_max}``, and given ``z`` the labelling is uniform over those
-    ``i`` (:func:`relabel`). Sampling ``z`` instead of the labelled frequencies removes
+    ``L(z) #{i : z_i <= b1_max}``, and given ``z`` the labellings over those ``i`` are
+    equally probable: :func:`relabel` reports one of them by a pivot rule. Sampling ``z`` instead of the labelled frequencies removes
     the label switching of components 1 and 2 (two modes, slow mixing) without changing
     the posterior of the labelled parameters.
 
@@ -363,24 +362,29 @@ def sorted_frequencies(theta: np.ndarray, b1_max: float) -> np.ndarray:
         return np.where(ok & (count > 0), np.log(np.maximum(count, 1)), -np.inf)
 
 
-def relabel(X: np.ndarray, b1_max: float, rng: np.random.Generator) -> np.ndarray:
+def relabel(X: np.ndarray, b1_max: float, pivot: float) -> np.ndarray:
     """Labelled draws from sorted ones (see :func:`sorted_frequencies`): for each row of
-    ``X[n, 3K]`` (components sorted by frequency) a uniformly chosen component with
-    ``b <= b1_max`` becomes component 1, the others keep their order.
+    ``X[n, 3K]`` (components sorted by frequency), the component with ``b <= b1_max``
+    nearest in frequency to ``pivot`` (the fit's ``b_1``) becomes component 1; the others
+    keep their order.
+
+    The labelled posterior is exchangeable in the components that may be component 1
+    (same likelihood, same prior), so every labelling rule reports the same curves and
+    phases; a pivot (Marin, Mengersen & Robert, *Handbook of Statistics* 25 (2005), sect. 4)
+    keeps each parameter's interval on one component instead of mixing two peaks.
 
     Examples
     --------
-    >>> X = np.array([[1.0, 0.01, 0.0, 2.0, 0.02, 0.0, 3.0, 0.06, 0.0]] * 400)
-    >>> Y = relabel(X, 0.045, np.random.default_rng(0))
-    >>> sorted(set(Y[:, 1].tolist())), bool(np.all(Y[:, 7] == 0.06))
-    ([0.01, 0.02], True)
+    >>> X = np.array([[1.0, 0.01, 0.0, 2.0, 0.02, 0.0, 3.0, 0.06, 0.0]])
+    >>> relabel(X, 0.045, pivot=0.018)[0, [1, 4, 7]].tolist()
+    [0.02, 0.01, 0.06]
     """
     X = np.asarray(X, dtype=float)
     n = X.shape[0]
     P = X.reshape(n, -1, 3)
     K = P.shape[1]
-    count = np.maximum(np.sum(P[..., 1] <= b1_max, axis=1), 1)
-    first = np.minimum((rng.random(n) * count).astype(np.int64), count - 1)
+    distance = np.where(P[..., 1] <= b1_max, np.abs(P[..., 1] - pivot), np.inf)
+    first = np.argmin(distance, axis=1)             # (sorted: the first one when none is eligible)
     ar = np.arange(K - 1)[None, :]
     idx = np.column_stack([first, ar + (ar >= first[:, None])])   # first, then the rest in order
     return np.take_along_axis(P, idx[..., None], axis=1).reshape(n, -1)

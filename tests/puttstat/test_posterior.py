@@ -177,19 +177,17 @@ def test_90_percent_intervals_cover_the_truth_85_to_95_percent():
         assert 0.85 <= c <= 0.95, f"{k}: 90 % intervals cover the truth for {c:.1%} of strokes ({cover})"
 
 
-def test_relabel_is_uniform_over_components_below_the_first_bound():
+def test_relabel_picks_the_eligible_component_nearest_the_pivot():
     from puttstat.posterior import relabel, sorted_frequencies
 
-    X = np.array([[1.0, 0.01, 0.1, 2.0, 0.02, 0.2, 3.0, 0.03, 0.3, 4.0, 0.06, 0.4]] * 3000)
-    Y = relabel(X, 0.045, np.random.default_rng(1))
-    first = Y[:, 1]
-    counts = np.array([np.sum(first == b) for b in (0.01, 0.02, 0.03)])
-    assert counts.sum() == 3000                          # 0.06 is never component 1
-    chi2 = np.sum((counts - 1000) ** 2 / 1000)
-    assert chi2 < 13.8                                   # 99.9 % quantile, 2 dof
-    # the curve is unchanged and the other components keep their order
-    np.testing.assert_allclose(curve(Y[0], np.arange(50.0)), curve(X[0], np.arange(50.0)))
-    assert np.all(np.diff(Y[:, [4, 7, 10]], axis=1) > 0)
+    X = np.array([[1.0, 0.01, 0.1, 2.0, 0.02, 0.2, 3.0, 0.03, 0.3, 4.0, 0.06, 0.4],
+                  [1.0, 0.01, 0.1, 2.0, 0.025, 0.2, 3.0, 0.05, 0.3, 4.0, 0.06, 0.4],
+                  [1.0, 0.05, 0.1, 2.0, 0.055, 0.2, 3.0, 0.06, 0.3, 4.0, 0.07, 0.4]])
+    Y = relabel(X, 0.045, pivot=0.028)
+    np.testing.assert_array_equal(Y[:, 1], [0.03, 0.025, 0.05])   # nearest eligible (none: first)
+    for x, y in zip(X, Y):           # the curve is unchanged, the other components keep their order
+        np.testing.assert_allclose(curve(y, np.arange(50.0)), curve(x, np.arange(50.0)))
+        assert np.all(np.diff(y[[4, 7, 10]]) > 0)
     lp = sorted_frequencies(np.array([[0.01, 0.05, 0.06], [0.02, 0.01, 0.03]]), 0.045)
     assert lp[0] == 0.0 and lp[1] == -np.inf             # count 1; unsorted
 
@@ -222,5 +220,7 @@ def test_sorted_sampler_matches_the_labelled_posterior():
 
     (fa, sa), (fb, sb) = beyond(ours.posterior), beyond(ref)
     assert 0.03 < fb < 0.3 and abs(fa - fb) < 4 * np.hypot(sa, sb), (fa, sa, fb, sb)
-    # both labellings are visited (components 1 and 2 are exchangeable below the bound)
-    assert 0.3 < np.mean(ours.samples[:, 1] > ours.samples[:, 4]) < 0.7
+    # components 1 and 2 are exchangeable below the bound; the pivot labelling keeps
+    # component 1 on the fitted slow sinusoid: its frequency interval is one peak around it
+    lo, hi = ours.summary.loc["b1", ["lo", "hi"]]
+    assert lo < fit.x[1] < hi and hi - lo < 0.01
