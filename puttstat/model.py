@@ -421,7 +421,7 @@ def stroke_problem(frames, x_cm, components: int = 3, *, name: str = "") -> Prob
     linear = LinearPart(y=y, design=design, theta_bounds=theta_bounds(k), to_full=from_linear,
                         from_full=to_linear, batched=True, norm_bounds=norm_bounds,
                         design_derivative=_design_derivative(t),
-                        column_owner=np.repeat(np.arange(k), 2))
+                        column_owner=np.repeat(np.arange(k), 2), in_box=True)
     b = bounds(k)
     polish = b.copy()
     polish[0::3] = (-A_MAX, A_MAX)

@@ -25,6 +25,18 @@ from .problem import Problem
 __all__ = ["Evaluator"]
 
 
+class _LazyPoints:
+    """Rows ``0..n-1`` of points built on demand by ``build(i)`` (see :meth:`Evaluator.record`)."""
+
+    def __init__(self, build, n: int):
+        self.build, self.shape = build, (n,)
+
+    def __getitem__(self, key):
+        if isinstance(key, slice):
+            return _LazyPoints(self.build, len(range(*key.indices(self.shape[0]))))
+        return np.asarray(self.build(int(key)), dtype=float)
+
+
 class Evaluator:
     """Counting, budget-keeping wrapper around a :class:`Problem`.
 
@@ -118,12 +130,13 @@ class Evaluator:
         k = self._affordable(n)
         return self._accept(X[:k], self._evaluate(X[:k]), cut=k < n)
 
-    def record(self, X: np.ndarray, F: np.ndarray) -> np.ndarray:
+    def record(self, X, F: np.ndarray) -> np.ndarray:
         """Account objective values ``F`` that the method computed itself for the points
         ``X`` (e.g. variable projection, whose residuals ``A beta - y`` are the problem's
         residuals at ``X`` to rounding): each counts as one evaluation, the best is kept
         and the stop rules apply exactly as for :meth:`__call__` (a batch is cut at the
-        budget). Returns the values accounted.
+        budget). ``X`` may be a callable ``i -> point`` instead of an array: only a point
+        that becomes the best is then built. Returns the values accounted.
 
         Examples
         --------
@@ -133,13 +146,13 @@ class Evaluator:
         >>> ev.record(np.array([[0.5]]), np.array([0.25])).tolist(), ev.nfev
         ([0.25], 1)
         """
-        X = np.atleast_2d(np.asarray(X, dtype=float))
         F = np.asarray(F, dtype=float).reshape(-1)
+        X = _LazyPoints(X, len(F)) if callable(X) else np.atleast_2d(np.asarray(X, dtype=float))
         if F.shape[0] != X.shape[0]:
             raise ValueError(f"record: {X.shape[0]} points but {F.shape[0]} values")
         if np.isnan(F).any():
             i = int(np.flatnonzero(np.isnan(F))[0])
-            raise ObjectiveError(f"objective returned NaN at x={X[i].tolist()}")
+            raise ObjectiveError(f"objective returned NaN at x={np.asarray(X[i]).tolist()}")
         n = X.shape[0]
         if n == 0:
             return F

@@ -87,6 +87,11 @@ class LinearPart:
         e.g. ``[0, 0, 1, 1]`` for ``sin(b_1 t), cos(b_1 t), sin(b_2 t), cos(b_2 t)``. Then a
         grid of ``theta`` can be screened from inner products of columns alone
         (:func:`swarmfit.optimizers.varpro` ``search="grid"``).
+    in_box : bool
+        Whether ``to_full(theta, beta)`` lies in the problem's box (to rounding) whenever
+        ``theta`` is within ``theta_bounds`` and every norm bound holds -- true for
+        amplitude-phase pairs whose amplitude bound is their norm bound. Variable
+        projection then accounts projected points without building each one.
 
     Examples
     --------
@@ -105,6 +110,7 @@ class LinearPart:
     norm_bounds: Any = None
     design_derivative: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
     column_owner: Any = None
+    in_box: bool = False
     group_index: list = field(default_factory=list, init=False, repr=False)
     group_radius: np.ndarray = field(default_factory=lambda: np.empty(0), init=False, repr=False)
 

@@ -110,6 +110,10 @@ DEFAULTS: dict[str, Any] = {
 _CAP_NEAR = 0.02
 #: ... provided the sum of squares rises by at most this (relative) in doing so
 _CAP_RISE = 1e-3
+#: capping rounds of the grid's screening projections (then over-bound pairs are scaled)
+_GRID_ROUNDS = 1
+#: stop when the linear model predicts a relative decrease below this times ``polish_tol``
+_PREDICTED = 0.1
 _SEARCHES = ("auto", "grid", "kronecker", "sobol", "pso", "dpso")
 
 
@@ -258,26 +262,37 @@ def _pairs(lin) -> np.ndarray:
 
 
 def _feasible_projection(lin, Theta: np.ndarray, ridge: float, capped=None, phase=None,
-                         gram=None) -> _Projection:
+                         gram=None, rounds: int | None = None) -> _Projection:
     """Projection whose free groups respect their norm bounds: the most violated group of
     each row is capped at its current phase and the rest re-solved, until none violates
     (at most one round per group). Greedy, so close to but not always the constrained
-    optimum; the theta polish then settles the caps exactly."""
-    return _make_feasible(_Projection(lin, Theta, ridge, capped, phase, gram), ridge)
+    optimum; the theta polish then settles the caps exactly. See :func:`_make_feasible`
+    for ``rounds``."""
+    return _make_feasible(_Projection(lin, Theta, ridge, capped, phase, gram), ridge, rounds)
 
 
-def _make_feasible(P: _Projection, ridge: float) -> _Projection:
+def _make_feasible(P: _Projection, ridge: float, rounds: int | None = None) -> _Projection:
     """Cap, row by row, the most violated free group at its phase and re-solve, until no
-    free group exceeds its bound (in place; returns ``P``)."""
-    for _ in range(len(P.R)):
+    free group exceeds its bound (in place; returns ``P``). With fewer ``rounds`` than
+    groups (a screening design), groups still over their bound after the last round are
+    scaled onto it without re-solving the others: feasible, if not the best such point."""
+    J = len(P.R)
+    for _ in range(J if rounds is None else min(rounds, J)):
         over = _newly_capped(P)
         rows = np.flatnonzero(over.any(axis=1))
         if rows.size == 0:
-            break
+            return P
         Q = P.rows(rows)
         _cap(Q, over[rows])
         Q.solve(ridge)
         P.update(rows, Q)
+    ratio = np.where(P.capped, 1.0, np.maximum(P.norms() / P.R, 1.0))
+    if np.any(ratio > 1.0):
+        scale = np.ones_like(P.beta)
+        scale[:, P.pairs[:, 0]] = scale[:, P.pairs[:, 1]] = 1.0 / ratio
+        P.beta = P.beta * scale
+        if P.A is not None:
+            P.r = (P.A @ P.beta[:, :, None])[:, :, 0] - P.y
     return P
 
 
@@ -481,7 +496,8 @@ def _grid_stage(ev, lin, rng, opts, groups):
     batch = int(opts["batch"]) * 4
     for s in range(0, n, batch):
         sl = slice(s, min(n, s + batch))
-        P = _feasible_projection(lin, Theta[sl], opts["ridge"], gram=(gram[0][sl], gram[1][sl]))
+        P = _feasible_projection(lin, Theta[sl], opts["ridge"], gram=(gram[0][sl], gram[1][sl]),
+                                 rounds=_GRID_ROUNDS)
         X_all[sl], F[sl] = _evaluate(ev, lin, P)
     ev.nit += 1
     ev.set_population(X_all, F)
@@ -572,7 +588,8 @@ def _projected_lm(fun, jac, z0, lo, hi, max_nfev: int, tol: float) -> np.ndarray
     for the step (an active set), so the projection never stalls the others.
     A step is accepted only when it lowers the sum of squares; the damping shrinks after
     a success and grows after a failure. Stops when the relative decrease of the sum of
-    squares or the relative step falls below ``tol``, or after ``max_nfev`` residuals.
+    squares, the decrease the linearised model predicts for the next step, or the relative
+    step falls below ``tol``, or after ``max_nfev`` residuals.
     """
     z = z0.copy()
     r = fun(z)
@@ -598,6 +615,15 @@ def _projected_lm(fun, jac, z0, lo, hi, max_nfev: int, tol: float) -> np.ndarray
             step = np.zeros_like(z)
             step[free] = step_f
             z_new = np.clip(z + step, lo, hi)
+            h = z_new - z
+            predicted = -(2.0 * (g @ h) + (J @ h) @ (J @ h))     # decrease the linear model expects
+            if predicted <= 0:                                    # a clipped step going uphill
+                lam *= 4.0
+                if lam > 1e12:
+                    return z
+                continue
+            if predicted <= _PREDICTED * tol * cost or np.max(np.abs(h) / (np.abs(z) + 1e-8)) <= tol:
+                return z                                          # stationary to tolerance
             r_new = fun(z_new)
             nfev += 1
             c_new = float(r_new @ r_new)
@@ -688,14 +714,24 @@ def _theta_jacobian_fd(lin, P: _Projection, ev, ridge: float, h: float) -> np.nd
     return np.swapaxes((R - P.r[:, None, :]) / (sign * steps)[:, :, None], 1, 2)
 
 
-def _evaluate(ev, lin, P: _Projection) -> tuple[np.ndarray, np.ndarray]:
+def _evaluate(ev, lin, P: _Projection, points: bool = True) -> tuple[np.ndarray | None, np.ndarray]:
     """The projected full points and their objectives, each counted as one evaluation.
 
     A point that lies in the box has the residuals ``A beta - y`` of the projection (the
     linear part's contract), so its objective ``scale * |r|^2`` is recorded without
     evaluating the model again; points that had to be moved into the box (clipped, or a
-    singular design) are evaluated by the problem itself.
+    singular design) are evaluated by the problem itself. When the linear part guarantees
+    its points are in the box (``LinearPart.in_box``) and the caller needs no ``points``,
+    only a point that becomes the evaluator's best is built.
     """
+    if not points and lin.in_box:
+        F = ev.problem.scale * P.cost
+
+        def build(i: int) -> np.ndarray:
+            x = _to_full_batch(lin, P.theta[i:i + 1], P.beta[i:i + 1])[0]
+            return np.clip(x, ev.bounds[:, 0], ev.bounds[:, 1])
+
+        return None, ev.record(build, F)
     X_raw = _to_full_batch(lin, P.theta, P.beta)
     X = _projected_points(ev, lin, P, X_raw)
     width = ev.bounds[:, 1] - ev.bounds[:, 0]
@@ -730,7 +766,7 @@ def _release_slack_caps(ev, lin, P: _Projection, rows: np.ndarray, ridge: float)
     Q = P.rows(rows)
     Q.capped = Q.capped & ~gone
     Q.solve(ridge)
-    _evaluate(ev, lin, _make_feasible(Q, ridge))
+    _evaluate(ev, lin, _make_feasible(Q, ridge), points=False)
     lower = Q.cost < P.cost[rows]
     P.update(rows[lower], Q.rows(np.flatnonzero(lower)))
     return rows[lower]
@@ -751,7 +787,7 @@ def _cap_at_bound(ev, lin, P: _Projection, rows: np.ndarray, ridge: float) -> np
     Q = P.rows(rows)
     _cap(Q, close)
     Q.solve(ridge)
-    _evaluate(ev, lin, _make_feasible(Q, ridge))
+    _evaluate(ev, lin, _make_feasible(Q, ridge), points=False)
     keep = Q.cost <= P.cost[rows] * (1 + _CAP_RISE)
     P.update(rows[keep], Q.rows(np.flatnonzero(keep)))
     return rows[keep]
@@ -778,7 +814,7 @@ def _theta_polish(ev, lin, Theta0: np.ndarray, opts: dict, groups) -> tuple[np.n
     ridge, tol, max_steps = float(opts["ridge"]), float(opts["polish_tol"]), int(opts["theta_steps"])
     tb = lin.theta_bounds
     P = _feasible_projection(lin, _sort_exchangeable(np.clip(Theta0, tb[:, 0], tb[:, 1]), groups), ridge)
-    _evaluate(ev, lin, P)
+    _evaluate(ev, lin, P, points=False)
     k, J, n = tb.shape[0], len(P.R), len(P.theta)
     lo = np.concatenate([tb[:, 0], np.full(J, -np.inf)])
     hi = np.concatenate([tb[:, 1], np.full(J, np.inf)])
@@ -796,9 +832,22 @@ def _theta_polish(ev, lin, Theta0: np.ndarray, opts: dict, groups) -> tuple[np.n
         free = _free_parameters(Z, g, lo, hi)
         free[:, k:] &= P.capped[idx]
         step = np.clip(Z + _lm_steps(Jac[idx], g, free, lam[idx]), lo, hi) - Z
+        Jh = np.einsum("nmq,nq->nm", Jac[idx], step)
+        predicted = -(2.0 * np.einsum("nq,nq->n", g, step) + np.einsum("nm,nm->n", Jh, Jh))
+        # the linear model: a clipped step that predicts no decrease is refused untried;
+        # a positive prediction below tolerance means stationary (stop without a trial)
+        uphill, flat = predicted <= 0, (predicted > 0) & (predicted <= _PREDICTED * tol * cost[idx])
+        lam[idx[uphill]] *= 4.0
+        live[idx[flat]] = False
+        live[idx[uphill & (lam[idx] > 1e10)]] = False
+        keep = ~(uphill | flat)
+        if not keep.all():
+            idx, Z, g, free, step = idx[keep], Z[keep], g[keep], free[keep], step[keep]
+            if idx.size == 0:
+                continue
         Q, outside = _trial_projection(lin, P, idx, step, ridge)
         if not outside.all():           # (an infeasible trial is not a point of the problem)
-            _evaluate(ev, lin, Q.rows(np.flatnonzero(~outside)) if outside.any() else Q)
+            _evaluate(ev, lin, Q.rows(np.flatnonzero(~outside)) if outside.any() else Q, points=False)
         steps[idx] += 1
         ev.nit += 1
         c_try = np.where(outside, np.inf, Q.cost)

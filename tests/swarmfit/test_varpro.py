@@ -69,7 +69,8 @@ def test_recorded_values_are_the_objective(monkeypatch):
     record = Evaluator.record
 
     def checking(self, X, F):
-        exact = self.problem.fun(np.atleast_2d(X))
+        points = np.array([X(i) for i in range(len(F))]) if callable(X) else np.atleast_2d(X)
+        exact = self.problem.fun(points)
         np.testing.assert_allclose(F, exact, rtol=1e-9, atol=1e-12)
         checked.append(len(F))
         return record(self, X, F)
