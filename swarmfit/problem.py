@@ -111,7 +111,7 @@ class LinearPart:
     design_derivative: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
     column_owner: Any = None
     in_box: bool = False
-    group_index: list = field(default_factory=list, init=False, repr=False)
+    group_index: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=int), init=False, repr=False)
     group_radius: np.ndarray = field(default_factory=lambda: np.empty(0), init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -126,9 +126,10 @@ class LinearPart:
             self.column_owner = owner
 
 
-def _check_norm_bounds(norm_bounds: Any) -> tuple[list[np.ndarray], np.ndarray]:
+def _check_norm_bounds(norm_bounds: Any) -> tuple[np.ndarray, np.ndarray]:
+    """``(J, 2)`` pair indices and ``(J,)`` radii."""
     if norm_bounds is None:
-        return [], np.empty(0)
+        return np.zeros((0, 2), dtype=int), np.empty(0)
     index, radius, seen = [], [], set()
     for j, group in enumerate(norm_bounds):
         try:
@@ -145,7 +146,7 @@ def _check_norm_bounds(norm_bounds: Any) -> tuple[list[np.ndarray], np.ndarray]:
         seen |= set(idx.tolist())
         index.append(idx)
         radius.append(r)
-    return index, np.array(radius)
+    return np.array(index, dtype=int).reshape(-1, 2), np.array(radius)
 
 
 @dataclass

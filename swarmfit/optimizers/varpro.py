@@ -200,7 +200,7 @@ class _Projection:
         G, g = self.G0.copy(), self.g0
         n, p = g.shape
         diag = np.arange(p)
-        G[:, diag, diag] += ridge * np.trace(G, axis1=1, axis2=2)[:, None] / p + 1e-300
+        G[:, diag, diag] += ridge * np.einsum("nii->n", G)[:, None] / p + 1e-300
         self.free = np.ones((n, p), dtype=bool)
         if not self.capped.any():
             self.G = G
@@ -225,10 +225,12 @@ class _Projection:
             out[:, self.pairs[:, 1]] = amp * np.sin(self.phase)
         return out
 
-    def circle_columns(self) -> np.ndarray:
-        """``A_j (cos phi_j, sin phi_j)`` per group: the model per unit amplitude, ``(n, m, J)``."""
-        return self.A[:, :, self.pairs[:, 0]] * np.cos(self.phase)[:, None, :] + \
-            self.A[:, :, self.pairs[:, 1]] * np.sin(self.phase)[:, None, :]
+    def circle_columns(self, rows: np.ndarray) -> np.ndarray:
+        """``A_j (cos phi_j, sin phi_j)`` per group of ``rows``: the model per unit
+        amplitude, ``(len(rows), m, J)``."""
+        A, phase = self.A[rows], self.phase[rows]
+        return A[:, :, self.pairs[:, 0]] * np.cos(phase)[:, None, :] + \
+            A[:, :, self.pairs[:, 1]] * np.sin(phase)[:, None, :]
 
     def norms(self) -> np.ndarray:
         return np.hypot(self.beta[:, self.pairs[:, 0]], self.beta[:, self.pairs[:, 1]])
@@ -256,9 +258,7 @@ class _Projection:
 
 def _pairs(lin) -> np.ndarray:
     """``(J, 2)`` coefficient indices of the norm-bounded pairs."""
-    if not lin.group_index:
-        return np.zeros((0, 2), dtype=int)
-    return np.array([np.asarray(g, dtype=int) for g in lin.group_index])
+    return lin.group_index
 
 
 def _feasible_projection(lin, Theta: np.ndarray, ridge: float, capped=None, phase=None,
@@ -314,11 +314,11 @@ def _cap(P: _Projection, new: np.ndarray) -> None:
     P.capped = P.capped | new
 
 
-def _released(P: _Projection) -> np.ndarray:
-    """Capped groups whose bound no longer binds: the sum of squares would fall if their
-    amplitude shrank (``d |r|^2 / d a_j = 2 r^T A_j (cos phi_j, sin phi_j) > 0``)."""
-    slope = np.einsum("nm,nmj->nj", P.r, P.circle_columns())
-    return P.capped & (slope > 0)
+def _released(P: _Projection, rows: np.ndarray) -> np.ndarray:
+    """Capped groups (of ``rows``) whose bound no longer binds: the sum of squares would
+    fall if their amplitude shrank (``d |r|^2 / d a_j = 2 r^T A_j (cos phi_j, sin phi_j) > 0``)."""
+    slope = np.einsum("nm,nmj->nj", P.r[rows], P.circle_columns(rows))
+    return P.capped[rows] & (slope > 0)
 
 
 def project(lin, Theta, ridge: float = 1e-10) -> np.ndarray:
@@ -654,9 +654,11 @@ def _lm_steps(J: np.ndarray, g: np.ndarray, free: np.ndarray, lam: np.ndarray) -
     ``g = J^T r (n, q)``; fixed parameters (``~free``) get a zero step."""
     H = np.swapaxes(J, 1, 2) @ J
     q = H.shape[-1]
-    d = np.diagonal(H, axis1=1, axis2=2).copy()
-    d[d <= 0] = 1.0
-    H[:, np.arange(q), np.arange(q)] += lam[:, None] * d
+    diag = np.arange(q)
+    d = H[:, diag, diag]
+    H[:, diag, diag] += lam[:, None] * np.where(d > 0, d, 1.0)
+    if free.all():
+        return -_solve(H, g)
     both = free[:, :, None] & free[:, None, :]
     H = np.where(both, H, 0.0) + np.eye(q) * (~free)[:, :, None]
     return -_solve(H, np.where(free, g, 0.0))
@@ -759,7 +761,7 @@ def _release_slack_caps(ev, lin, P: _Projection, rows: np.ndarray, ridge: float)
     """Release capped groups of ``rows`` whose bound no longer binds (:func:`_released`)
     and re-solve; kept where that lowers the sum of squares (the new points are counted).
     Returns the rows that changed."""
-    gone = _released(P.rows(rows))
+    gone = _released(P, rows)
     rows, gone = rows[gone.any(axis=1)], gone[gone.any(axis=1)]
     if rows.size == 0:
         return rows
