@@ -215,6 +215,23 @@ def _blas_limit(threads: int | None):
     return lambda: controller.limit(limits=int(threads), user_api="blas")
 
 
+def _population_from_weights(opts: dict[str, Any], algorithm: str | None) -> None:
+    """pycma sizes the population from ``CMA_recombination_weights`` (one weight per
+    offspring): take ``popsize`` from them, refuse a different one, and refuse them with
+    restarts, which must change the population."""
+    weights = opts["cma_options"].get("CMA_recombination_weights")
+    if weights is None:
+        return
+    if algorithm is not None:
+        raise UserInputError(f"options.cma_options: 'CMA_recombination_weights' fixes the population "
+                             f"size, which cma:{algorithm} changes between restarts; use it with cma")
+    n = len(np.atleast_1d(weights))
+    if opts["popsize"] is not None and opts["popsize"] != n:
+        raise UserInputError(f"options.popsize: {opts['popsize']} but CMA_recombination_weights "
+                             f"has {n} weights (one per offspring)")
+    opts["popsize"] = n
+
+
 def _generations(ev, rng, u0, lo, span, sigma0, popsize, extra, limit) -> str:
     import cma
 
@@ -223,7 +240,11 @@ def _generations(ev, rng, u0, lo, span, sigma0, popsize, extra, limit) -> str:
     inopts.update({"seed": int(rng.integers(1, 2**31 - 1)), "popsize": int(popsize),
                    "verbose": -9, "verb_log": 0, "verb_disp": 0})
     with limit():
-        es = cma.CMAEvolutionStrategy(linquad_inverse(u0), sigma0, inopts)
+        try:
+            es = cma.CMAEvolutionStrategy(linquad_inverse(u0), sigma0, inopts)
+        except (AssertionError, ValueError, TypeError) as exc:     # pycma's own option checks
+            raise UserInputError(f"options.cma_options: pycma rejected the options "
+                                 f"({type(exc).__name__}: {exc or 'failed assertion'})") from None
     while not es.stop():
         with limit():
             G = np.asarray(es.ask())  # genotypes (unbounded)
@@ -296,6 +317,7 @@ def run(ev, *, rng: np.random.Generator, x0, options, algorithm=None) -> str:
     """
     check_algorithm(algorithm)
     opts = _check(merge_options(DEFAULTS, options, "cma" if algorithm is None else f"cma:{algorithm}"))
+    _population_from_weights(opts, algorithm)
     lo, span = ev.bounds[:, 0], ev.bounds[:, 1] - ev.bounds[:, 0]
     ev.info.update({"cma_runs": 0, "cma_evals_large": 0, "cma_evals_small": 0})
     first_start = None if x0 is None else (np.asarray(x0, dtype=float) - lo) / span

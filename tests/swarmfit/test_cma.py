@@ -118,6 +118,29 @@ def test_bad_options(options, match):
         swarmfit.minimize(sphere, B, method="cma", seed=0, max_evals=100, options=options)
 
 
+def test_recombination_weights_set_the_population_and_are_refused_with_restarts():
+    weights = {"CMA_recombination_weights": [3.0, 2.0, 1.0, 0.0, -1.0]}
+    for method in ("cma:ipop", "cma:bipop"):
+        with pytest.raises(UserInputError, match="fixes the population size"):
+            swarmfit.minimize(sphere, B, method=method, seed=0, max_evals=100,
+                              options={"cma_options": weights})
+    sizes = []
+
+    def counting(X):
+        sizes.append(len(X))
+        return sphere(X)
+
+    r = swarmfit.minimize(counting, B, method="cma", seed=0, max_evals=200, options={"cma_options": weights})
+    assert r.info["cma_last_popsize"] == 5 and set(sizes[:-1]) == {5}
+    with pytest.raises(UserInputError, match="5 weights"):
+        swarmfit.minimize(sphere, B, method="cma", seed=0, max_evals=100,
+                          options={"popsize": 8, "cma_options": weights})
+    # pycma's own check (the last weight must not be positive) is a user error, not a traceback
+    with pytest.raises(UserInputError, match="pycma rejected"):
+        swarmfit.minimize(sphere, B, method="cma", seed=0, max_evals=100,
+                          options={"cma_options": {"CMA_recombination_weights": [0.5, 0.3, 0.2]}})
+
+
 def test_the_vectorised_bound_transform_is_pycmas():
     from cma.transformations import BoxConstraintsLinQuadTransformation
 
