@@ -23,7 +23,6 @@ table, anchor included) into ``--output`` (default ``bench-output``).
 from __future__ import annotations
 
 import argparse
-import contextlib
 import logging
 import os
 import sys

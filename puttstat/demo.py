@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from swarmfit.io import write_text_atomic
 from swarmfit.rng import make_rng
 
 #: pixels per cm of the rendered recording, and the paper's reference length (585 mm)
@@ -76,7 +77,7 @@ def _run(argv: list[str], capture: Path | None = None) -> int:
         buf = io.StringIO()
         with contextlib.redirect_stdout(buf):
             code = main(argv)
-        capture.write_text(buf.getvalue())
+        write_text_atomic(capture, buf.getvalue())
         print(buf.getvalue(), end="")
     if code != 0:
         raise SystemExit(f"demo: step failed with exit code {code}")

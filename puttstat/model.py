@@ -63,7 +63,6 @@ Examples
 from __future__ import annotations
 
 import math
-from typing import Sequence
 
 import numpy as np
 

@@ -9,14 +9,14 @@ conditionals for every kept draw (Bretthorst). Draws are put in the canonical fo
 :func:`puttstat.model.canonical` and pushed through :func:`puttstat.phases.phases_batch`.
 
 For K >= 2 the walkers move in the *sorted* frequencies ``z_1 <= ... <= z_K``
-(:func:`sorted_frequencies`), and each kept draw's component 1 is chosen uniformly among
-the components below component 1's bound (:func:`relabel`): the same posterior of the
-labelled parameters (the likelihood and priors are invariant under permuting components),
-without its label switching -- below that bound components 1 and 2 are exchangeable, so
-the labelled posterior has mirror-image modes, which the walkers crossed only slowly
-(autocorrelation times of hundreds of steps on some strokes). Note that for this reason the
-intervals of ``a1, b1, c1`` and of the component whose frequency is close to ``b1`` mix
-both labellings; the phases do not depend on labels.
+(:func:`sorted_frequencies`): the same posterior of the labelled parameters (the
+likelihood and priors are invariant under permuting components), without its label
+switching -- below component 1's bound components 1 and 2 are exchangeable, so the
+labelled posterior has mirror-image modes, which the walkers crossed only slowly
+(autocorrelation times of hundreds of steps on some strokes). Each kept draw is labelled
+by a pivot (:func:`relabel`): component 1 is the component below that bound nearest the
+fit's ``b1``, so the intervals of ``a1, b1, c1`` stay on one component; the phases do not
+depend on labels.
 
 Priors (what the intervals mean)
 --------------------------------
@@ -292,19 +292,24 @@ WIDE_AMPLITUDE = 10 * A_MAX
 
 def _wide_problem(problem):
     """The stroke problem with the posterior's wide box (see ``prior_bounds``)."""
-    from swarmfit.problem import LinearPart, Problem
-
-    lin = problem.linear
-    tb = np.array(lin.theta_bounds, dtype=float)
+    tb = np.array(problem.linear.theta_bounds, dtype=float)
     tb[:, 1] *= WIDE_FREQUENCY_FACTOR
+    return _with_frequency_box(problem, tb, amplitude_max=WIDE_AMPLITUDE)
+
+
+def _with_frequency_box(problem, theta_bounds: np.ndarray, amplitude_max: float | None = None):
+    """A copy of a stroke problem with new frequency bounds (and amplitude bound), its
+    linear part reduced to the design: the sampler needs no optimiser extras."""
+    import dataclasses
+
     b = np.array(problem.bounds, dtype=float)
-    b[0::3, 1] = WIDE_AMPLITUDE
-    b[1::3] = tb
-    wide_lin = LinearPart(y=lin.y, design=lin.design, theta_bounds=tb, to_full=lin.to_full,
-                          from_full=lin.from_full, batched=lin.batched)
-    return Problem(fun=problem.fun, bounds=b, names=list(problem.names), residuals=problem.residuals,
-                   jacobian=problem.jacobian, grad=problem.grad, scale=problem.scale, linear=wide_lin,
-                   name=problem.name, extra=dict(problem.extra))
+    b[1::3] = theta_bounds
+    if amplitude_max is not None:
+        b[0::3, 1] = amplitude_max
+    lin = dataclasses.replace(problem.linear, theta_bounds=theta_bounds, norm_bounds=None,
+                              design_derivative=None, column_owner=None, in_box=False)
+    return dataclasses.replace(problem, bounds=b, names=list(problem.names), linear=lin,
+                               extra=dict(problem.extra))
 
 
 def _with_x(result, x0: np.ndarray, sort: bool = False):
@@ -394,19 +399,9 @@ def _sorted_problem(problem):
     """The (wide or paper) stroke problem in the sampler's sorted coordinates: every
     frequency on the union of the components' frequency bounds (the bound of component 1
     enters through :func:`sorted_frequencies`)."""
-    from swarmfit.problem import LinearPart, Problem
-
-    lin = problem.linear
-    tb = np.array(lin.theta_bounds, dtype=float)
+    tb = np.array(problem.linear.theta_bounds, dtype=float)
     tb[:, 0], tb[:, 1] = tb[:, 0].min(), tb[:, 1].max()
-    b = np.array(problem.bounds, dtype=float)
-    b[1::3] = tb
-    b[0::3, 1] = b[0::3, 1].max()
-    new_lin = LinearPart(y=lin.y, design=lin.design, theta_bounds=tb, to_full=lin.to_full,
-                         from_full=lin.from_full, batched=lin.batched)
-    return Problem(fun=problem.fun, bounds=b, names=list(problem.names), residuals=problem.residuals,
-                   jacobian=problem.jacobian, grad=problem.grad, scale=problem.scale, linear=new_lin,
-                   name=problem.name, extra=dict(problem.extra))
+    return _with_frequency_box(problem, tb)
 
 
 def posterior_json_fields(fit, seed: int | np.random.Generator | None = None, **kwargs: Any) -> dict[str, Any]:

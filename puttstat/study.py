@@ -41,8 +41,6 @@ Outputs (``MODEL_DIR``, written atomically: all files or none): ``fits.csv``,
 """
 from __future__ import annotations
 
-import json
-import math
 import os
 import re
 import sys
@@ -54,7 +52,7 @@ from typing import Sequence
 import numpy as np
 
 from swarmfit.errors import InputFileNotFound, UserInputError
-from swarmfit.io import read_json
+from swarmfit.io import read_json, write_json_atomic
 
 __all__ = [
     "CLOUD_SUFFIXES",
@@ -397,8 +395,8 @@ def write_study(result: StudyResult, out_dir, *, components: int = 3, figures: b
     with atomic_dir(out_dir) as tmp:
         fits.to_csv(tmp / "fits.csv", index=False)
         table.to_csv(tmp / "signatures.csv", index=False)
-        (tmp / "evaluation.json").write_text(json.dumps(result.evaluation, indent=2, allow_nan=False) + "\n")
-        (tmp / "model.json").write_text(json.dumps(result.model.to_json(), indent=2, allow_nan=False) + "\n")
+        write_json_atomic(tmp / "evaluation.json", result.evaluation)
+        write_json_atomic(tmp / "model.json", result.model.to_json())
         if figures:
             (tmp / "figures").mkdir()
             _figures(result, tmp / "figures", components)

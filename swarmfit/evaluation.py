@@ -213,7 +213,7 @@ class Evaluator:
             fx = self.f(x)
             self.njev += 1
             return fx, np.asarray(self.problem.grad(x), dtype=float)
-        lo, hi = self.bounds[:, 0], self.bounds[:, 1]
+        hi = self.bounds[:, 1]
         h = fd_step * np.maximum(1.0, np.abs(x))
         h = np.where(x + h > hi, -h, h)  # step inward at the upper wall
         X = np.vstack([x, x + np.diag(h)])
@@ -276,7 +276,3 @@ class Evaluator:
         if not self._trace_nfev or self._trace_nfev[-1] != self.nfev:
             self._record()
         return LazyTrace(self._trace_nfev, self._trace_time, self._trace_best)
-
-    def trace_frame(self):
-        """The best-so-far trace as a DataFrame (final state appended)."""
-        return self.trace_lazy().frame()

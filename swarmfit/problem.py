@@ -8,7 +8,7 @@ profiling / variable projection or analytic marginalisation can use it.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from typing import Any, Callable
 
 import numpy as np
 

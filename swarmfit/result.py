@@ -117,6 +117,14 @@ class Result:
             object.__setattr__(self, "trace", value)
         return value
 
+    def trace_arrays(self) -> dict[str, np.ndarray]:
+        """The trace as ``{"nfev", "time_s", "best"}`` arrays, without building the
+        DataFrame (cheap for many runs, e.g. :func:`swarmfit.repeat`)."""
+        t = object.__getattribute__(self, "trace")
+        if not isinstance(t, LazyTrace):
+            t = LazyTrace(t["nfev"], t["time_s"], t["best"])
+        return {"nfev": t.nfev, "time_s": t.time_s, "best": t.best}
+
     @property
     def success(self) -> bool:
         """True when the run ended on its own terms or hit ``target`` (not an error)."""

@@ -43,7 +43,7 @@ import os
 import pickle
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterable, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -254,9 +254,7 @@ def _run_one(payload: _Payload, task: tuple[int, int, int]) -> tuple[dict, dict 
            "message": message or result.message, "x": [float(v) for v in result.x]}
     trace = None
     if payload.keep_traces:
-        t = result.trace
-        trace = {"nfev": t["nfev"].to_numpy(np.int64), "time_s": t["time_s"].to_numpy(float),
-                 "best": t["best"].to_numpy(float)}
+        trace = result.trace_arrays()
     return row, trace
 
 

@@ -61,16 +61,6 @@ def _check_seed(seed):
         raise UserInputError(f"--seed: expected a non-negative integer, got {seed}")
 
 
-def _posterior_fields():
-    from swarmfit.errors import UserInputError
-
-    try:
-        from ..posterior import posterior_json_fields
-    except ImportError as exc:
-        raise UserInputError(f"--posterior: the posterior module is not available ({exc})") from None
-    return posterior_json_fields
-
-
 def run_fit(args: argparse.Namespace) -> int:
     from swarmfit.errors import UserInputError
 
@@ -84,7 +74,10 @@ def run_fit(args: argparse.Namespace) -> int:
     resolve(args.method)
     if args.fps is not None and not (math.isfinite(args.fps) and args.fps > 0):
         raise UserInputError(f"--fps: expected a positive number, got {args.fps}")
-    post = _posterior_fields() if args.posterior else None
+    if args.posterior:
+        from ..posterior import posterior_json_fields as post
+    else:
+        post = None
     clouds = [read_cloud(path, fps=DEFAULT_FPS if args.fps is None else args.fps) for path in args.clouds]
     for path, cloud in zip(args.clouds, clouds):
         fit = fit_stroke(cloud, method=args.method, components=args.components, seed=args.seed)

@@ -188,7 +188,7 @@ class _Projection:
             self.A, (self.G0, self.g0) = None, gram
             self.names = ("theta", "capped", "phase", "G0", "g0", "beta", "free", "G")
         n = len(self.g0)
-        self.pairs, self.R, self.y = _pairs(lin), lin.group_radius, lin.y
+        self.pairs, self.R, self.y = lin.group_index, lin.group_radius, lin.y
         J = len(self.R)
         self.capped = np.zeros((n, J), dtype=bool) if capped is None else np.array(capped, dtype=bool)
         self.phase = np.zeros((n, J)) if phase is None else np.array(phase, dtype=float)
@@ -254,11 +254,6 @@ class _Projection:
     def update(self, idx: np.ndarray, other: "_Projection") -> None:
         for name in self.names:
             getattr(self, name)[idx] = getattr(other, name)
-
-
-def _pairs(lin) -> np.ndarray:
-    """``(J, 2)`` coefficient indices of the norm-bounded pairs."""
-    return lin.group_index
 
 
 def _feasible_projection(lin, Theta: np.ndarray, ridge: float, capped=None, phase=None,
@@ -476,29 +471,19 @@ def _grid_stage(ev, lin, rng, opts, groups):
     n_max = int(sizes.max())
     T = np.stack([np.resize(v, n_max) for v in values], axis=1)
     A = _design_batch(lin, T)                                  # (n_max, m, p)
-    owner = np.asarray(lin.column_owner)
-    cols, where = [], {}
-    for c in range(A.shape[-1]):
-        i = int(owner[c])
-        for gv in range(1 if i < 0 else sizes[i]):
-            where[(c, gv)] = len(cols)
-            cols.append(A[gv, :, c])
-    C = np.array(cols)
+    owner = lin.column_owner
+    # stacked columns: column c at grid value g is row base[c] + g (one row if c owns no theta)
+    counts = np.where(owner < 0, 1, sizes[np.maximum(owner, 0)])
+    base = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    C = np.concatenate([A[:count, :, c] for c, count in enumerate(counts)])
     W = C @ C.T
     v = C @ lin.y
     combos = _grid_combinations(sizes, groups)                  # (N, k) grid indices
-    idx = _column_rows(combos, owner, where, A.shape[-1])
+    idx = base + np.where(owner < 0, 0, combos[:, np.maximum(owner, 0)])
     Theta = np.stack([values[i][combos[:, i]] for i in range(k)], axis=1)
-    gram = (W[idx[:, :, None], idx[:, None, :]], v[idx])
-    n = len(Theta)
-    F = np.empty(n)
-    X_all = np.empty((n, ev.dim))
-    batch = int(opts["batch"]) * 4
-    for s in range(0, n, batch):
-        sl = slice(s, min(n, s + batch))
-        P = _feasible_projection(lin, Theta[sl], opts["ridge"], gram=(gram[0][sl], gram[1][sl]),
-                                 rounds=_GRID_ROUNDS)
-        X_all[sl], F[sl] = _evaluate(ev, lin, P)
+    P = _feasible_projection(lin, Theta, opts["ridge"], gram=(W[idx[:, :, None], idx[:, None, :]], v[idx]),
+                             rounds=_GRID_ROUNDS)
+    X_all, F = _evaluate(ev, lin, P)
     ev.nit += 1
     ev.set_population(X_all, F)
     return Theta, F
@@ -510,10 +495,9 @@ def _grid_combinations(sizes: np.ndarray, groups) -> np.ndarray:
     k = len(sizes)
     axes = []
     done = set()
-    for i in range(k):
+    for i, g in enumerate(_group_of(k, groups)):
         if i in done:
             continue
-        g = next((list(gr) for gr in groups if i in gr), [i])
         done |= set(g)
         if len(g) == 1:
             axes.append((g, np.arange(sizes[i])[:, None]))
@@ -524,17 +508,6 @@ def _grid_combinations(sizes: np.ndarray, groups) -> np.ndarray:
         rep = np.repeat(out, len(vals), axis=0)
         rep[:, g] = np.tile(vals, (len(out), 1))
         out = rep
-    return out
-
-
-def _column_rows(combos: np.ndarray, owner: np.ndarray, where: dict, p: int) -> np.ndarray:
-    """Row of every design column of every grid point in the stacked column matrix."""
-    base = np.array([where[(c, 0)] for c in range(p)])
-    fixed = owner < 0
-    out = np.empty((len(combos), p), dtype=int)
-    out[:, fixed] = base[fixed]
-    for c in np.flatnonzero(~fixed):
-        out[:, c] = base[c] + combos[:, owner[c]]
     return out
 
 
@@ -675,7 +648,6 @@ def _profile_jacobian(lin, P: _Projection, ev, ridge: float, h: float = 1e-7) ->
     along their circle (zero column for free groups).
     """
     n, m, p = P.A.shape
-    k = P.theta.shape[1]
     if lin.design_derivative is None:
         Jt = _theta_jacobian_fd(lin, P, ev, ridge, h)
     else:
@@ -950,7 +922,7 @@ def run(ev, *, rng: np.random.Generator, x0, options, algorithm=None):
         X_end, F_end = _theta_polish(ev, lin, starts, opts, groups)
         ends = sorted(zip(X_end, F_end), key=lambda e: e[1])
     else:
-        starts = [_full_points(ev, lin, Theta[i:i + 1], opts["ridge"])[0] for i in picks]
+        starts = list(_full_points(ev, lin, Theta[picks], opts["ridge"]))
         if x0 is not None:
             starts.insert(0, np.asarray(x0, dtype=float))
         ev.info["varpro_candidates"] = len(starts)

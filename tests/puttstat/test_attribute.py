@@ -8,7 +8,6 @@ import pytest
 
 from puttstat.attribute import (
     SCHEMA_VERSION,
-    AttributionModel,
     classification_metrics,
     evaluate_attribution,
     fit_attribution,

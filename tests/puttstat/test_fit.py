@@ -3,7 +3,6 @@ import json
 import numpy as np
 import pytest
 
-import swarmfit
 from puttstat import model
 from puttstat.fit import StrokeFit, fit_stroke
 from puttstat.phases import PHASE_NAMES, PhaseError

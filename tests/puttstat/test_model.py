@@ -78,7 +78,6 @@ def test_canonical_form_property(p, perm, flips, wraps):
             a, ph = -a, ph + math.pi
         y += [a, b, ph + 2 * math.pi * wraps[j]]
     cy = model.canonical(np.array(y))
-    scale = np.array([1, 1, 1] * 3)
     assert np.allclose(cy, c, atol=1e-8) or _equal_up_to_phase_wrap(cy, c), (cy, c)
 
 

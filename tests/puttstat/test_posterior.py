@@ -108,9 +108,9 @@ def test_one_sinusoid_interval_contains_truth():
     true_ph = phases_batch(truth[None, :], t_max=float(fit.frames[-1]))
     for name in ("neg_amplitude", "impact_frame"):
         lo, hi = p.summary.loc[name, ["lo", "hi"]]
-        # 5 posterior sds is far outside a 90 % interval's miss rate
+        # one posterior sd around the 90 % interval is about the 99.6 % interval
         sd = p.summary.loc[name, "sd"]
-        assert lo - 5 * sd < true_ph[name][0] < hi + 5 * sd
+        assert lo - sd < true_ph[name][0] < hi + sd
 
 
 def test_ordered_frequencies_and_bad_fit():

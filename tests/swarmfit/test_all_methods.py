@@ -187,13 +187,3 @@ def test_max_time_is_honoured(method):
     r = swarmfit.minimize(problem, method=method, seed=0, max_time=0.25)
     assert r.stop_reason == "max_time"
     assert r.time_s < 0.25 + 1.0  # one batch past the limit, plus a loaded machine
-
-
-@pytest.mark.parametrize("module", ["nlopt", "scipy", "cma", "pattern"])
-def test_docstring_examples_run(module):
-    import doctest
-    import importlib
-
-    mod = importlib.import_module(f"swarmfit.optimizers.{module}")
-    result = doctest.testmod(mod, optionflags=doctest.ELLIPSIS)
-    assert result.attempted > 0 and result.failed == 0

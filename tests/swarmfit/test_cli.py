@@ -1,7 +1,6 @@
 """The ``swarmfit bench rastrigin`` and ``swarmfit demo`` commands (tiny settings)."""
 import os
 
-import numpy as np
 import pandas as pd
 import pytest
 

@@ -1,0 +1,24 @@
+"""Every docstring example of swarmfit and puttstat runs and gives what it shows."""
+import doctest
+import importlib
+import pkgutil
+from pathlib import Path
+
+import pytest
+
+import puttstat
+import swarmfit
+
+
+def _modules_with_examples():
+    for package in (swarmfit, puttstat):
+        for info in pkgutil.walk_packages(package.__path__, package.__name__ + "."):
+            spec = importlib.util.find_spec(info.name)
+            if spec and spec.origin and ">>>" in Path(spec.origin).read_text(encoding="utf-8"):
+                yield info.name
+
+
+@pytest.mark.parametrize("name", sorted(_modules_with_examples()))
+def test_docstring_examples_run(name):
+    result = doctest.testmod(importlib.import_module(name), optionflags=doctest.ELLIPSIS)
+    assert result.attempted > 0 and result.failed == 0
