@@ -33,6 +33,9 @@ real numbers (sub-frame resolution).
 Numerics: the curve is evaluated on a fine grid (``step`` frames, default 0.25) for every
 parameter set at once; extrema are refined by Newton steps on ``x'`` and the zero
 crossing by Newton steps on ``x`` (analytic derivatives), each kept inside its grid cell.
+A single curve (:func:`stroke_phases`, a one-row batch) takes the same grid search and
+the same steps, with the Newton iterations in scalar arithmetic (equal to the batch
+results to rounding, ~1e-12; a few times faster for one curve).
 
 Edge cases (never a silent NaN). :func:`phases_batch` returns a ``status`` code per row:
 
@@ -58,6 +61,9 @@ Examples
 (50.0, 0.6283)
 """
 from __future__ import annotations
+
+import math
+from functools import lru_cache
 
 import numpy as np
 
@@ -87,43 +93,99 @@ class PhaseError(UserInputError):
     """The phases of a curve are undefined (no backswing, or no return to address)."""
 
 
-def _eval(a, b, c, t, order=0):
-    """x^(order)(t) for per-row parameters ``a, b, c`` (n, K) and times ``t`` (n,) or (n, m)."""
-    t = np.asarray(t, dtype=float)
-    squeeze = t.ndim == 1
-    tt = t[:, None] if squeeze else t
-    arg = b[:, :, None] * tt[:, None, :] + c[:, :, None] + order * (np.pi / 2)
-    out = np.einsum("nk,nkm->nm", a * b ** order, np.sin(arg))
-    return out[:, 0] if squeeze else out
+class _Rows:
+    """The curves of a chunk of rows: ``x^(order)(t)`` and Newton refinement, vectorised.
+
+    ``a, b, c`` have shape (n, K); times are (n,) (one per row) or (n, m).
+    """
+
+    def __init__(self, a, b, c):
+        self.a, self.b, self.c = a, b, c
+
+    def value(self, t, order=0):
+        """``x^(order)(t)`` (analytic derivatives)."""
+        a, b, c = self.a, self.b, self.c
+        t = np.asarray(t, dtype=float)
+        squeeze = t.ndim == 1
+        tt = t[:, None] if squeeze else t
+        arg = b[:, :, None] * tt[:, None, :] + c[:, :, None] + order * (np.pi / 2)
+        out = np.einsum("nk,nkm->nm", a * b ** order, np.sin(arg))
+        return out[:, 0] if squeeze else out
+
+    def newton_zero(self, t0, lo, hi, order, iters=6):
+        """Refine zeros of the ``order``-th derivative of ``x`` (0: roots, 1: extrema) from
+        the guesses ``t0`` (n,), every step clipped into ``[lo, hi]``."""
+        t = t0.copy()
+        for _ in range(iters):
+            f = self.value(t, order)
+            d = self.value(t, order + 1)
+            ok = np.abs(d) > 1e-300
+            step = np.where(ok, f / np.where(ok, d, 1.0), 0.0)
+            t = np.clip(t - step, lo, hi)
+        return t
 
 
-def _newton_zero(a, b, c, t0, lo, hi, order, iters=6):
-    """Refine zeros of the ``order``-th derivative of ``x`` (0: roots, 1: extrema) from
-    grid guesses ``t0``, staying inside ``[lo, hi]``."""
-    t = t0.copy()
-    for _ in range(iters):
-        f = _eval(a, b, c, t, order)
-        d = _eval(a, b, c, t, order + 1)
-        ok = np.abs(d) > 1e-300
-        step = np.where(ok, f / np.where(ok, d, 1.0), 0.0)
-        t = np.clip(t - step, lo, hi)
-    return t
+class _OneRow(_Rows):
+    """The same operations for a chunk of ONE row (:func:`stroke_phases`) in scalar
+    ``math`` arithmetic, term by term in the same order as :class:`_Rows` (equal to it to
+    the rounding of ``sin``), a few microseconds instead of tens per Newton step. Times
+    are arrays of shape (1,).
 
+    Newton stops early once an iterate repeats: the next steps would recompute the very
+    same numbers, so the result is that of all ``iters`` steps.
+    """
 
-def _newton_extremum(a, b, c, t0, lo, hi, iters=6):
-    """Refine extrema ``x'(t) = 0`` from grid guesses ``t0``, staying inside ``[lo, hi]``."""
-    return _newton_zero(a, b, c, t0, lo, hi, 1, iters)
+    def __init__(self, a, b, c):
+        super().__init__(a, b, c)
+        self.abc = tuple(zip(a[0].tolist(), b[0].tolist(), c[0].tolist()))
 
+    def _terms(self, order):
+        """``(b, c, a b^order)`` per sinusoid, and the phase shift of that derivative."""
+        return [(b, c, a * b ** order) for a, b, c in self.abc], order * (math.pi / 2)
 
-def _newton_root(a, b, c, t0, lo, hi, iters=6):
-    """Refine roots ``x(t) = 0`` from ``t0`` inside the bracketing cells ``[lo, hi]``."""
-    return _newton_zero(a, b, c, t0, lo, hi, 0, iters)
+    def _x(self, t, order):
+        terms, shift = self._terms(order)
+        s = 0.0
+        for b, c, coef in terms:
+            s += coef * math.sin(b * t + c + shift)
+        return s
+
+    def value(self, t, order=0):
+        return np.array([self._x(float(t[0]), order)])
+
+    def newton_zero(self, t0, lo, hi, order, iters=6):
+        t, lo, hi = float(t0[0]), float(lo[0]), float(hi[0])
+        (f_terms, f_shift), (d_terms, d_shift) = self._terms(order), self._terms(order + 1)
+        terms = [(b, c, cf, cd) for (b, c, cf), (_, _, cd) in zip(f_terms, d_terms)]
+        sin = math.sin
+        for _ in range(iters):
+            f = d = 0.0
+            for b, c, cf, cd in terms:
+                u = b * t + c
+                f += cf * sin(u + f_shift)
+                d += cd * sin(u + d_shift)
+            t_new = min(max(t - (f / d if abs(d) > 1e-300 else 0.0), lo), hi)
+            if t_new == t:
+                break
+            t = t_new
+        return np.array([t])
 
 
 def _check_window(fps, t_max, step):
     for label, v in (("fps", fps), ("t_max", t_max), ("step", step)):
         if not (np.isfinite(v) and v > 0):
             raise UserInputError(f"{label}: expected a positive number, got {v!r}")
+
+
+@lru_cache(maxsize=32)
+def _grid(t_max: float, step: float) -> np.ndarray:
+    """The search grid ``0, step, 2 step, ...`` ending exactly at ``t_max`` (read-only: it
+    is shared between calls)."""
+    grid = np.arange(0.0, t_max + 1e-9, step)
+    if grid[-1] < t_max:
+        grid = np.append(grid, t_max)
+    grid.setflags(write=False)
+    return grid
 
 
 def phases_batch(params, fps: float = DEFAULT_FPS, t_max: float = DEFAULT_T_MAX, *,
@@ -160,84 +222,85 @@ def phases_batch(params, fps: float = DEFAULT_FPS, t_max: float = DEFAULT_T_MAX,
     n = P.shape[0]
     if not np.all(np.isfinite(P)):
         raise UserInputError("params: NaN or infinite parameter values")
-    out = {k: np.empty(n) for k in ("t_top", "t_impact", "t_finish", "x_top", "x_finish",
-                                    "speed")}
-    status = np.zeros(n, dtype=np.int64)
-    grid = np.arange(0.0, t_max + 1e-9, step)
-    if grid[-1] < t_max:
-        grid = np.append(grid, t_max)
-    for s in range(0, n, chunk):
-        sl = slice(s, min(n, s + chunk))
-        _phases_chunk(P[sl], grid, float(t_max), out, status, sl)
+    grid = _grid(float(t_max), float(step))
+    parts = [_phases_chunk(P[s:s + chunk], grid, float(t_max)) for s in range(0, n, chunk)]
+    if len(parts) == 1:
+        t_top, x_top, t_imp, t_fin, x_fin, speed, status = parts[0]
+    else:
+        t_top, x_top, t_imp, t_fin, x_fin, speed = (
+            np.concatenate([p[i] for p in parts]) if parts else np.empty(0) for i in range(6))
+        status = np.concatenate([p[6] for p in parts]) if parts else np.zeros(0, np.int64)
     res: dict[str, np.ndarray] = {}
-    res["backswing_frames"] = out["t_top"]
-    res["neg_amplitude"] = out["x_top"]
-    res["downswing_frames"] = out["t_impact"] - out["t_top"]
-    res["impact_frame"] = out["t_impact"]
-    res["follow_through_frames"] = out["t_finish"] - out["t_impact"]
-    res["pos_amplitude"] = out["x_finish"]
-    res["putt_frames"] = out["t_finish"]
-    res["time_s"] = out["t_finish"] / float(fps)
-    res["impact_speed"] = out["speed"] * float(fps) / 100.0
+    res["backswing_frames"] = t_top
+    res["neg_amplitude"] = x_top
+    res["downswing_frames"] = t_imp - t_top
+    res["impact_frame"] = t_imp
+    res["follow_through_frames"] = t_fin - t_imp
+    res["pos_amplitude"] = x_fin
+    res["putt_frames"] = t_fin
+    res["time_s"] = t_fin / float(fps)
+    res["impact_speed"] = speed * float(fps) / 100.0
     res["status"] = status
     res["valid"] = (status == 0) | (status == 3)
-    res["t_top"], res["t_impact"], res["t_finish"] = out["t_top"], out["t_impact"], out["t_finish"]
+    res["t_top"], res["t_impact"], res["t_finish"] = t_top, t_imp, t_fin
     return res
 
 
-def _phases_chunk(P, grid, t_max, out, status, sl):
+def _phases_chunk(P, grid, t_max):
+    """``t_top, x_top, t_impact, t_finish, x_finish, x'(t_impact), status`` of the rows
+    ``P`` (n, K, 3): the grid search on every row at once, then the Newton refinements."""
     a, b, c = P[..., 0], P[..., 1], P[..., 2]
     n, g = P.shape[0], grid.size
-    rows = np.arange(n)
+    curves = _OneRow(a, b, c) if n == 1 else _Rows(a, b, c)
+    rows, cols = np.arange(n), np.arange(g)
+    # edge-padded grid: ``pad[i] = grid[max(i - 1, 0)]``, ``pad[i + 2] = grid[min(i + 1, g - 1)]``
+    pad = np.concatenate([grid[:1], grid, grid[-1:]])
     X = np.einsum("nk,nkm->nm", a, np.sin(b[:, :, None] * grid + c[:, :, None]))
     h = grid[1] - grid[0]
 
     # top of the backswing: global minimum on the window, refined inside its cell pair
     i_top = np.argmin(X, axis=1)
-    lo = grid[np.maximum(i_top - 1, 0)]
-    hi = grid[np.minimum(i_top + 1, g - 1)]
-    t_top = _newton_extremum(a, b, c, grid[i_top], lo, hi)
-    x_top = _eval(a, b, c, t_top)
-    better = X[rows, i_top] < x_top          # refinement must never make it worse
-    t_top = np.where(better, grid[i_top], t_top)
-    x_top = np.where(better, X[rows, i_top], x_top)
+    t_grid, x_grid = grid[i_top], X[rows, i_top]
+    t_top = curves.newton_zero(t_grid, pad[i_top], pad[i_top + 2], 1)
+    x_top = curves.value(t_top)
+    better = x_grid < x_top                  # refinement must never make it worse
+    t_top = np.where(better, t_grid, t_top)
+    x_top = np.where(better, x_grid, x_top)
     no_back = x_top >= 0
 
-    # impact: first upward zero crossing after the top
-    after = np.arange(g)[None, :] >= i_top[:, None]
-    up = (X[:, :-1] < 0) & (X[:, 1:] >= 0) & after[:, :-1]
-    has_imp = up.any(axis=1)
-    j = np.argmax(up, axis=1)                # first True (0 when none)
-    x0, x1 = X[rows, j], X[rows, np.minimum(j + 1, g - 1)]
-    denom = np.where(x1 - x0 == 0, 1.0, x1 - x0)
-    guess = grid[j] + h * (-x0) / denom
-    lo_i, hi_i = grid[j], grid[np.minimum(j + 1, g - 1)]
-    t_imp = _newton_root(a, b, c, np.clip(guess, lo_i, hi_i), lo_i, hi_i)
+    # impact: first upward zero crossing after the top (cells starting at i_top or later)
+    up = X[:, :-1] < 0
+    up &= X[:, 1:] >= 0
+    up &= cols[:-1] >= i_top[:, None]
+    j = np.argmax(up, axis=1)                # first True (0 when none); j + 1 <= g - 1
+    has_imp = up[rows, j]
+    j1 = j + 1
+    x0 = X[rows, j]
+    dx = X[rows, j1] - x0
+    denom = np.where(dx == 0, 1.0, dx)
+    lo_i, hi_i = grid[j], grid[j1]
+    guess = lo_i + h * (-x0) / denom
+    t_imp = curves.newton_zero(np.clip(guess, lo_i, hi_i), lo_i, hi_i, 0)
     t_imp = np.maximum(t_imp, t_top)
     t_imp = np.where(has_imp, t_imp, t_max)
 
     # finish: most positive position on [impact, t_max]
-    Xa = np.where(np.arange(g)[None, :] >= np.minimum(j + 1, g - 1)[:, None], X, -np.inf)
-    i_fin = np.argmax(Xa, axis=1)
-    lo_f = np.maximum(grid[np.maximum(i_fin - 1, 0)], t_imp)
-    hi_f = grid[np.minimum(i_fin + 1, g - 1)]
-    t_fin = _newton_extremum(a, b, c, grid[i_fin], lo_f, np.maximum(hi_f, lo_f))
-    x_fin = _eval(a, b, c, t_fin)
-    worse = X[rows, i_fin] > x_fin
-    t_fin = np.where(worse, grid[i_fin], t_fin)
-    x_fin = np.where(worse, X[rows, i_fin], x_fin)
+    i_fin = np.argmax(np.where(cols >= j1[:, None], X, -np.inf), axis=1)
+    t_grid, x_grid = grid[i_fin], X[rows, i_fin]
+    lo_f = np.maximum(pad[i_fin], t_imp)
+    t_fin = curves.newton_zero(t_grid, lo_f, np.maximum(pad[i_fin + 2], lo_f), 1)
+    x_fin = curves.value(t_fin)
+    worse = x_grid > x_fin
+    t_fin = np.where(worse, t_grid, t_fin)
+    x_fin = np.where(worse, x_grid, x_fin)
     t_fin = np.where(has_imp, np.maximum(t_fin, t_imp), t_max)
-    x_fin = np.where(has_imp, x_fin, _eval(a, b, c, np.full(n, t_max)))
-    at_end = has_imp & (i_fin == g - 1)
+    x_fin = np.where(has_imp, x_fin, curves.value(np.full(n, t_max)))
 
-    st = np.zeros(n, dtype=np.int64)
-    st[at_end] = 3
-    st[~has_imp] = 2
-    st[no_back] = 1
-    out["t_top"][sl], out["x_top"][sl] = t_top, x_top
-    out["t_impact"][sl], out["t_finish"][sl], out["x_finish"][sl] = t_imp, t_fin, x_fin
-    out["speed"][sl] = _eval(a, b, c, t_imp, 1)
-    status[sl] = st
+    status = np.zeros(n, dtype=np.int64)
+    status[has_imp & (i_fin == g - 1)] = 3
+    status[~has_imp] = 2
+    status[no_back] = 1
+    return t_top, x_top, t_imp, t_fin, x_fin, curves.value(t_imp, 1), status
 
 
 def stroke_phases(params, fps: float = DEFAULT_FPS, t_max: float = DEFAULT_T_MAX, *,

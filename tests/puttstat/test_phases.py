@@ -77,3 +77,21 @@ def test_bad_window_and_params():
         phases_batch(np.array([1.0, 0.1, 0.0]), fps=0)
     with pytest.raises(UserInputError, match="NaN"):
         phases_batch(np.array([np.nan, 0.1, 0.0]))
+
+
+@pytest.mark.parametrize("components, t_max, step", [(3, 220.0, 0.25), (1, 150.0, 0.25),
+                                                     (2, 300.0, 0.5), (4, 97.3, 0.3)])
+def test_single_row_path_equals_vectorised_rows(components, t_max, step):
+    # a one-row batch takes the scalar Newton path; many rows take the vectorised one
+    from puttstat.model import bounds
+    rng = np.random.default_rng(components)
+    B = bounds(components)
+    X = rng.uniform(B[:, 0], B[:, 1], size=(60, B.shape[0]))
+    X[:10, 0::3] *= -1                                 # any sign convention
+    many = phases_batch(X, 210.0, t_max, step=step)
+    assert len(set(many["status"].tolist())) >= 2      # several kinds of curves
+    for i in range(X.shape[0]):
+        one = phases_batch(X[i], 210.0, t_max, step=step)
+        assert one["status"][0] == many["status"][i]
+        for k in PHASE_NAMES + ("t_top", "t_impact", "t_finish"):
+            assert one[k][0] == pytest.approx(many[k][i], rel=1e-12, abs=1e-9), k
