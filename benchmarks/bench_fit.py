@@ -2,7 +2,7 @@
 
 Run alone (``make bench`` runs it through ``benchmarks/run_all.py``)::
 
-    python benchmarks/bench_fit.py            # 30 strokes, anchors on 4 of them
+    python benchmarks/bench_fit.py            # 30 strokes, anchors on 6 of them (one per player)
     python benchmarks/bench_fit.py --quick    # 6 strokes, anchors on 1
 
 On synthetic strokes of the six Table 2 players (noise sigma 0.6-1.0 cm, 5-20 % gaps plus
@@ -10,7 +10,8 @@ a clustered gap at impact; :func:`puttstat.synth.players.synth_stroke`), in one 
 BLAS limited to one thread:
 
 * **ours**: :func:`puttstat.fit.fit_stroke` with its defaults (``"varpro"``): median and
-  90th percentile ms per stroke;
+  90th percentile ms per stroke, each stroke's time the median of ``--repeats`` runs (a
+  fit takes milliseconds: one run is at the mercy of the machine's hiccups);
 * **reference optimum** of each stroke: the best MSE of every run below and of
   :func:`puttstat.fit.reference_mse` (a dense default search and an independent dense
   search polishing in all parameters, other seeds);
@@ -21,7 +22,9 @@ BLAS limited to one thread:
 
 Success = final MSE within +0.1 % of the stroke's reference optimum. Printed: per method
 median time, success rate, median MSE ratio to the optimum, and time ratio to scipy
-multistart (measured on the same strokes).
+multistart. For the speed-up, ours is timed again on each anchor stroke right before the
+anchors run on it (median of ``--repeats`` runs), so that a drift of the machine's speed
+during the run touches both sides alike.
 
 Goals: ours median <= 20 ms per stroke at >= 99 % success, and >= 100x faster than scipy
 multistart at equal (or better) success. Exit code 1 when a goal is missed.
@@ -65,15 +68,29 @@ def strokes(n: int, seed: int):
     return out
 
 
-def run_ours(clouds, seed: int):
+def _time_ours(cloud, seed: int, repeats: int):
+    """Median wall time of ``repeats`` identical fits and the fit (same seed, same result)."""
+    from puttstat.fit import fit_stroke
+
+    times, fit = [], None
+    for _ in range(max(1, repeats)):
+        t0 = time.perf_counter()
+        f = fit_stroke(cloud, seed=seed)
+        times.append(time.perf_counter() - t0)
+        if fit is not None and f.mse != fit.mse:
+            raise AssertionError("the same seed gave different fits")
+        fit = f
+    return float(np.median(times)), fit
+
+
+def run_ours(clouds, seed: int, repeats: int = 3):
     from puttstat.fit import fit_stroke
 
     fit_stroke(clouds[0][1], seed=seed)  # warm-up (imports, caches)
     rows = []
     for i, (_, c) in enumerate(clouds):
-        t0 = time.perf_counter()
-        f = fit_stroke(c, seed=seed + i)
-        rows.append({"time_s": time.perf_counter() - t0, "mse": f.mse, "nfev": f.nfev})
+        t, f = _time_ours(c, seed + i, repeats)
+        rows.append({"time_s": t, "mse": f.mse, "nfev": f.nfev})
     return rows
 
 
@@ -110,12 +127,16 @@ ANCHORS = {
 }
 
 
-def run_anchors(clouds, seed: int, cap: float):
+def run_anchors(clouds, seed: int, cap: float, repeats: int = 5):
+    """Every anchor on every stroke, each stroke's anchors preceded by a timing of ours
+    on it (``rows["ours"]``: median of ``repeats`` runs)."""
     import swarmfit
     from puttstat import model
 
-    rows = {k: [] for k in ANCHORS}
+    rows = {k: [] for k in ("ours", *ANCHORS)}
     for i, (_, c) in enumerate(clouds):
+        t, f = _time_ours(c, seed + i, repeats)
+        rows["ours"].append({"time_s": t, "mse": f.mse})
         p = model.stroke_problem(c.frame, c.x_cm)
         for label, (method, opts) in ANCHORS.items():
             t0 = time.perf_counter()
@@ -133,18 +154,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="6 strokes, anchors on 1")
     ap.add_argument("--strokes", type=int, default=None)
     ap.add_argument("--anchors", type=int, default=None, help="strokes the anchors run on")
+    ap.add_argument("--repeats", type=int, default=3, help="timed runs of ours per stroke (median)")
     ap.add_argument("--cap", type=float, default=8.0, help="time cap (s) of each anchor run")
     ap.add_argument("--seed", type=int, default=11)
     args = ap.parse_args(argv)
     n = args.strokes or (6 if args.quick else 30)
-    n_anchor = args.anchors or (1 if args.quick else 4)
+    n_anchor = args.anchors or (1 if args.quick else 6)
 
     with one_thread():
         t0 = time.perf_counter()
         clouds = strokes(n, args.seed)
-        ours = run_ours(clouds, args.seed)
+        ours = run_ours(clouds, args.seed, args.repeats)
         ref = reference(clouds, args.seed)
-        anchors = run_anchors(clouds[:n_anchor], args.seed, args.cap)
+        anchors = run_anchors(clouds[:n_anchor], args.seed, args.cap, max(args.repeats, 5))
+        ours_anchor = anchors.pop("ours")
     best = ref.copy()
     best = np.minimum(best, [r["mse"] for r in ours])
     for label, rows in anchors.items():
@@ -160,7 +183,7 @@ def main(argv: list[str] | None = None) -> int:
           f"(median {np.median([r['nfev'] for r in ours]):.0f} evaluations)")
     ms_key = "scipy multistart (10, jac)"
     t_ms = np.median([r["time_s"] for r in anchors[ms_key]])
-    t_ours_anchor = np.median(t_ours[:n_anchor])
+    t_ours_anchor = np.median([r["time_s"] for r in ours_anchor])
     print(f"{'method':<28} {'median s':>9} {'success':>8} {'MSE/opt':>8} {'time / scipy-ms':>16}")
     print(f"{'ours (same strokes)':<28} {t_ours_anchor:9.4f} {ok_ours[:n_anchor].mean():8.0%} "
           f"{np.median([r['mse'] / b for r, b in zip(ours[:n_anchor], best)]):8.4f} "

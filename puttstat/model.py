@@ -305,18 +305,16 @@ def _design(t: np.ndarray):
     return design
 
 
-def _design_derivative(t: np.ndarray):
-    """``dA/db_k`` of the design columns ``sin(b_k t), cos(b_k t)`` from the design itself:
-    ``t cos(b_k t)`` and ``-t sin(b_k t)``, shape ``(n, K, m, 2K)``."""
+def _column_derivative(t: np.ndarray):
+    """Each design column's derivative in its own frequency, from the design itself:
+    ``d sin(b_k t) / db_k = t cos(b_k t)``, ``d cos(b_k t) / db_k = -t sin(b_k t)``, shape
+    ``(n, m, 2K)`` (``LinearPart.column_derivative``)."""
     def derivative(theta, A):
         A = np.asarray(A, dtype=float)
-        n, m, p = A.shape
-        k = np.arange(p // 2)
-        dA = np.zeros((n, p // 2, m, p))
-        # (advanced indices split by a slice put their axis first: values are (K, n, m))
-        dA[:, k, :, 2 * k] = (t[:, None] * A[:, :, 2 * k + 1]).transpose(2, 0, 1)
-        dA[:, k, :, 2 * k + 1] = (-t[:, None] * A[:, :, 2 * k]).transpose(2, 0, 1)
-        return dA
+        p = A.shape[-1]
+        swap = np.arange(p) ^ 1                                   # sin <-> cos of each pair
+        sign = np.where(np.arange(p) % 2 == 0, 1.0, -1.0)
+        return A[..., swap] * (t[:, None] * sign)
     return derivative
 
 
@@ -419,7 +417,7 @@ def stroke_problem(frames, x_cm, components: int = 3, *, name: str = "") -> Prob
     norm_bounds = [((2 * i, 2 * i + 1), A_MAX) for i in range(k)]
     linear = LinearPart(y=y, design=design, theta_bounds=theta_bounds(k), to_full=from_linear,
                         from_full=to_linear, batched=True, norm_bounds=norm_bounds,
-                        design_derivative=_design_derivative(t),
+                        column_derivative=_column_derivative(t),
                         column_owner=np.repeat(np.arange(k), 2), in_box=True)
     b = bounds(k)
     polish = b.copy()

@@ -307,7 +307,8 @@ def _with_frequency_box(problem, theta_bounds: np.ndarray, amplitude_max: float 
     if amplitude_max is not None:
         b[0::3, 1] = amplitude_max
     lin = dataclasses.replace(problem.linear, theta_bounds=theta_bounds, norm_bounds=None,
-                              design_derivative=None, column_owner=None, in_box=False)
+                              design_derivative=None, column_derivative=None, column_owner=None,
+                              in_box=False)
     return dataclasses.replace(problem, bounds=b, names=list(problem.names), linear=lin,
                                extra=dict(problem.extra))
 

@@ -109,8 +109,14 @@ class Evaluator:
         """Seconds left (``inf`` without a time limit)."""
         return math.inf if self.max_time is None else self.max_time - self.elapsed
 
-    def set_population(self, X: np.ndarray, F: np.ndarray | None = None) -> None:
-        """Record the method's current population (kept if the run stops now)."""
+    def set_population(self, X, F: np.ndarray | None = None) -> None:
+        """Record the method's current population (kept if the run stops now). ``X`` may
+        be a callable returning it: it is then built only when the result's
+        ``population`` is read (:class:`~swarmfit.result.LazyPopulation`)."""
+        if callable(X):
+            from .result import LazyPopulation
+
+            X = LazyPopulation(X)
         self.population = X
         self.population_fun = F
 
@@ -189,9 +195,10 @@ class Evaluator:
             raise
         except Exception as exc:
             raise ObjectiveError(f"residuals raised {type(exc).__name__}: {exc}") from exc
-        if not np.all(np.isfinite(r)):
+        f = self.problem.scale * float(r @ r)
+        if not math.isfinite(f) and not np.all(np.isfinite(r)):   # (checked only when the sum is not finite)
             raise ObjectiveError(f"residuals returned NaN or inf at x={x.tolist()}")
-        self._account(x[None, :], np.array([self.problem.scale * float(r @ r)]))
+        self._account_one(x, f)
         self._check_stops()
         return r
 
@@ -242,14 +249,18 @@ class Evaluator:
         return F
 
     def _account(self, X: np.ndarray, F: np.ndarray) -> None:
-        self.nfev += len(F)
         i = int(np.argmin(F))
-        fi = float(F[i])
+        self._account_one(X, float(F[i]), len(F), i)
+
+    def _account_one(self, X: np.ndarray, fi: float, n: int = 1, i: int | None = None) -> None:
+        """Count ``n`` evaluations whose best is ``fi`` at ``X[i]`` (``X`` itself when ``i``
+        is None); the point is only read when it is a new best."""
+        self.nfev += n
         if fi < self.best_f:
             improved_enough = (self.best_f - fi) > self.stagnation_tol * max(abs(self.best_f), 1e-300) \
                 if math.isfinite(self.best_f) else True
             self.best_f = fi
-            self.best_x = X[i].copy()
+            self.best_x = np.array(X if i is None else X[i], dtype=float)
             if improved_enough:
                 self._last_improvement = self.nfev
             self._record()

@@ -82,6 +82,12 @@ class LinearPart:
         with respect to each nonlinear parameter. Variable projection then polishes
         ``theta`` with the exact Jacobian of the projected residuals (Golub & Pereyra);
         without it, forward differences are used.
+    column_derivative : callable, optional
+        With ``column_owner``: ``column_derivative(theta, A) -> D`` of shape ``(n, m, p)``,
+        each design column's derivative with respect to its owner,
+        ``D[:, :, j] = dA[:, :, j] / d theta[owner[j]]`` (zero for columns that own none).
+        The compact form of ``design_derivative`` (whose other entries are zero), preferred
+        when both are given.
     column_owner : sequence of int, optional
         For each design column, the one nonlinear parameter it depends on (``-1``: none),
         e.g. ``[0, 0, 1, 1]`` for ``sin(b_1 t), cos(b_1 t), sin(b_2 t), cos(b_2 t)``. Then a
@@ -109,8 +115,10 @@ class LinearPart:
     batched: bool = False
     norm_bounds: Any = None
     design_derivative: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
+    column_derivative: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
     column_owner: Any = None
     in_box: bool = False
+    owner_matrix: np.ndarray | None = field(default=None, init=False, repr=False)
     group_index: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=int), init=False, repr=False)
     group_radius: np.ndarray = field(default_factory=lambda: np.empty(0), init=False, repr=False)
 
@@ -124,6 +132,9 @@ class LinearPart:
             if owner.size == 0 or owner.min() < -1 or owner.max() >= k:
                 raise UserInputError(f"column_owner: expected one index in -1..{k - 1} per design column")
             self.column_owner = owner
+            self.owner_matrix = (owner[:, None] == np.arange(k)).astype(float)   # (p, k) one-hot
+        elif self.column_derivative is not None:
+            raise UserInputError("column_derivative: needs column_owner (which parameter owns each column)")
 
 
 def _check_norm_bounds(norm_bounds: Any) -> tuple[np.ndarray, np.ndarray]:

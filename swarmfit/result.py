@@ -48,6 +48,23 @@ class LazyTrace:
         return pd.DataFrame({"nfev": self.nfev, "time_s": self.time_s, "best": self.best})
 
 
+class LazyPopulation:
+    """A population built on first access of :attr:`Result.population` (a method that
+    screens thousands of candidates need not build every full point when nobody looks).
+    Pickles as the built array."""
+
+    __slots__ = ("build",)
+
+    def __init__(self, build):
+        self.build = build
+
+    def array(self) -> np.ndarray:
+        return np.asarray(self.build(), dtype=float)
+
+    def __reduce__(self):
+        return (np.asarray, (self.array(),))
+
+
 @dataclass
 class Result:
     """The outcome of :func:`swarmfit.minimize`.
@@ -115,6 +132,9 @@ class Result:
         if name == "trace" and isinstance(value, LazyTrace):
             value = value.frame()
             object.__setattr__(self, "trace", value)
+        elif name == "population" and isinstance(value, LazyPopulation):
+            value = value.array()
+            object.__setattr__(self, "population", value)
         return value
 
     def trace_arrays(self) -> dict[str, np.ndarray]:

@@ -176,12 +176,25 @@ def test_feasible_projection_keeps_every_pair_within_its_bound():
     assert np.all(P.cost[~plain] >= free.cost[~plain] - 1e-9)
 
 
+def _full_design_derivative(lin):
+    """The general ``(n, k, m, p)`` derivative spelled out from the compact column form."""
+    def derivative(theta, A):
+        D = lin.column_derivative(theta, A)
+        return D[:, None, :, :] * lin.owner_matrix.T[None, :, None, :]
+    return derivative
+
+
+@pytest.mark.parametrize("form", ["column", "design"])
 @pytest.mark.parametrize("caps", [(False, False, False), (False, True, True)])
-def test_projected_jacobian_matches_finite_differences(caps):
+def test_projected_jacobian_matches_finite_differences(caps, form):
+    import dataclasses
+
     from swarmfit.evaluation import Evaluator
 
     p = _stroke_problem()
     lin = p.linear
+    if form == "design":
+        lin = dataclasses.replace(lin, column_derivative=None, design_derivative=_full_design_derivative(lin))
     theta = np.array([[0.015, 0.03, 0.045]])
     capped, phase = np.array([caps]), np.array([[0.0, 0.3, -1.0]])
     P = varpro._Projection(lin, theta, 1e-10, capped, phase)
@@ -213,6 +226,9 @@ def test_linear_part_validates_norm_bounds_and_column_owner():
     with pytest.raises(UserInputError, match="column_owner"):
         LinearPart(y=np.zeros(3), design=design, theta_bounds=[(0, 1)], to_full=None,
                    from_full=None, column_owner=[0, 0, 1, 1])
+    with pytest.raises(UserInputError, match="column_derivative: needs column_owner"):
+        LinearPart(y=np.zeros(3), design=design, theta_bounds=[(0, 1)], to_full=None,
+                   from_full=None, column_derivative=lambda th, A: A)
 
 
 def test_bounded_optimum_beats_or_matches_clipped_full_polish():
@@ -229,3 +245,30 @@ def test_bounded_optimum_beats_or_matches_clipped_full_polish():
                                            "n_polish": 8})
         assert ours.fun <= dense.fun * (1 + 1e-3)
         assert np.max(ours.x[0::3]) >= 35.0 - 1e-6       # a bound is active
+
+
+def test_grid_population_is_built_on_first_access_and_pickles_as_an_array():
+    import pickle
+
+    from swarmfit.result import LazyPopulation
+
+    p = _stroke_problem()
+    r = swarmfit.minimize(p, method="varpro", seed=3)
+    assert isinstance(object.__getattribute__(r, "population"), LazyPopulation)
+    back = pickle.loads(pickle.dumps(r))
+    pop = r.population
+    assert isinstance(pop, np.ndarray) and pop.shape == (len(r.population_fun), p.dim)
+    np.testing.assert_array_equal(back.population, pop)
+    # each screened point is a point of the box whose objective is the recorded value
+    assert np.all((pop >= p.lower) & (pop <= p.upper))
+    np.testing.assert_allclose(p.fun(pop), r.population_fun, rtol=1e-9, atol=1e-12)
+
+
+def test_spd_solve_matches_numpy_and_falls_back():
+    rng = np.random.default_rng(4)
+    B = rng.normal(size=(9, 9))
+    M, b = B @ B.T + np.eye(9), rng.normal(size=9)
+    np.testing.assert_allclose(varpro._solve_spd(M, b), np.linalg.solve(M, b), rtol=1e-10)
+    indefinite = np.array([[1.0, 2.0], [2.0, 1.0]])            # Cholesky fails, solve does not
+    np.testing.assert_allclose(varpro._solve_spd(indefinite, np.array([1.0, 2.0])), [1.0, 0.0])
+    assert varpro._solve_spd(np.zeros((2, 2)), np.array([1.0, 2.0])) is None
