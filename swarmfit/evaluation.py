@@ -26,15 +26,23 @@ __all__ = ["Evaluator"]
 
 
 class _LazyPoints:
-    """Rows ``0..n-1`` of points built on demand by ``build(i)`` (see :meth:`Evaluator.record`)."""
+    """Rows ``0..n-1`` of points built on demand by ``build(i)``; ``freeze(i)`` returns a
+    callable that builds row ``i`` later, whatever happens to the method's arrays in
+    between (see :meth:`Evaluator.record`)."""
 
-    def __init__(self, build, n: int):
-        self.build, self.shape = build, (n,)
+    def __init__(self, build, n: int, freeze=None):
+        self.build, self.shape, self._freeze = build, (n,), freeze
 
     def __getitem__(self, key):
         if isinstance(key, slice):
-            return _LazyPoints(self.build, len(range(*key.indices(self.shape[0]))))
+            return _LazyPoints(self.build, len(range(*key.indices(self.shape[0]))), self._freeze)
         return np.asarray(self.build(int(key)), dtype=float)
+
+    def freeze(self, i: int):
+        if self._freeze is None:
+            x = self[i]
+            return lambda: x
+        return self._freeze(int(i))
 
 
 class Evaluator:
@@ -76,7 +84,8 @@ class Evaluator:
         self.nfev = 0
         self.njev = 0
         self.nit = 0
-        self.best_x: np.ndarray | None = None
+        self._best_x: np.ndarray | None = None
+        self._best_later = None           # builds the best point when it is first read
         self.best_f = math.inf
         self.population: np.ndarray | None = None
         self.population_fun: np.ndarray | None = None
@@ -88,6 +97,17 @@ class Evaluator:
         self.t0 = time.perf_counter()
 
     # ------------------------------------------------------------------ state
+    @property
+    def best_x(self) -> np.ndarray | None:
+        """The best point so far (``None`` before any evaluation)."""
+        if self._best_later is not None:
+            self._best_x, self._best_later = np.array(self._best_later(), dtype=float), None
+        return self._best_x
+
+    @best_x.setter
+    def best_x(self, x) -> None:
+        self._best_x, self._best_later = x, None
+
     @property
     def dim(self) -> int:
         return self.problem.dim
@@ -136,13 +156,15 @@ class Evaluator:
         k = self._affordable(n)
         return self._accept(X[:k], self._evaluate(X[:k]), cut=k < n)
 
-    def record(self, X, F: np.ndarray) -> np.ndarray:
+    def record(self, X, F: np.ndarray, *, freeze=None) -> np.ndarray:
         """Account objective values ``F`` that the method computed itself for the points
         ``X`` (e.g. variable projection, whose residuals ``A beta - y`` are the problem's
         residuals at ``X`` to rounding): each counts as one evaluation, the best is kept
         and the stop rules apply exactly as for :meth:`__call__` (a batch is cut at the
         budget). ``X`` may be a callable ``i -> point`` instead of an array: only a point
-        that becomes the best is then built. Returns the values accounted.
+        that becomes the best is then built; with ``freeze`` (``i -> callable()``, a
+        snapshot of what row ``i`` needs) not even that, until :attr:`best_x` is read.
+        Returns the values accounted.
 
         Examples
         --------
@@ -153,7 +175,7 @@ class Evaluator:
         ([0.25], 1)
         """
         F = np.asarray(F, dtype=float).reshape(-1)
-        X = _LazyPoints(X, len(F)) if callable(X) else np.atleast_2d(np.asarray(X, dtype=float))
+        X = _LazyPoints(X, len(F), freeze) if callable(X) else np.atleast_2d(np.asarray(X, dtype=float))
         if F.shape[0] != X.shape[0]:
             raise ValueError(f"record: {X.shape[0]} points but {F.shape[0]} values")
         if np.isnan(F).any():
@@ -260,7 +282,10 @@ class Evaluator:
             improved_enough = (self.best_f - fi) > self.stagnation_tol * max(abs(self.best_f), 1e-300) \
                 if math.isfinite(self.best_f) else True
             self.best_f = fi
-            self.best_x = np.array(X if i is None else X[i], dtype=float)
+            if isinstance(X, _LazyPoints):
+                self._best_x, self._best_later = None, X.freeze(i)
+            else:
+                self.best_x = np.array(X if i is None else X[i], dtype=float)
             if improved_enough:
                 self._last_improvement = self.nfev
             self._record()

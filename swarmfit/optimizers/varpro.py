@@ -665,7 +665,9 @@ def _lm_steps(J: np.ndarray, g: np.ndarray, free: np.ndarray, lam: np.ndarray) -
     diag = np.arange(q)
     d = H[:, diag, diag]
     H[:, diag, diag] += lam[:, None] * np.where(d > 0, d, 1.0)
-    if free.all():
+    if not (~free & (d > 0)).any():
+        # every fixed parameter has a zero column (e.g. the phase of a free pair): its row
+        # of the damped system is lam * x_j = 0 and decoupled, so no masking is needed
         return -_solve(H, g)
     both = free[:, :, None] & free[:, None, :]
     H = np.where(both, H, 0.0) + np.eye(q) * (~free)[:, :, None]
@@ -737,16 +739,20 @@ def _evaluate(ev, lin, P: _Projection, points: bool = True) -> tuple[np.ndarray 
     evaluating the model again; points that had to be moved into the box (clipped, or a
     singular design) are evaluated by the problem itself. When the linear part guarantees
     its points are in the box (``LinearPart.in_box``) and the caller needs no ``points``,
-    only a point that becomes the evaluator's best is built.
+    only a point that becomes the evaluator's best is built, from a snapshot, when it is read.
     """
     if not points and lin.in_box:
         F = ev.problem.scale * P.cost
 
-        def build(i: int) -> np.ndarray:
-            x = _to_full_batch(lin, P.theta[i:i + 1], P.beta[i:i + 1])[0]
+        def build(i: int, theta=P.theta, beta=P.beta) -> np.ndarray:
+            x = _to_full_batch(lin, theta[i:i + 1], beta[i:i + 1])[0]
             return np.clip(x, ev.bounds[:, 0], ev.bounds[:, 1])
 
-        return None, ev.record(build, F)
+        def freeze(i: int):
+            theta, beta = P.theta[i:i + 1].copy(), P.beta[i:i + 1].copy()
+            return lambda: build(0, theta, beta)
+
+        return None, ev.record(build, F, freeze=freeze)
     X_raw = _to_full_batch(lin, P.theta, P.beta)
     X = _projected_points(ev, lin, P, X_raw)
     width = ev.bounds[:, 1] - ev.bounds[:, 0]
@@ -872,15 +878,18 @@ def _theta_polish(ev, lin, Theta0: np.ndarray, opts: dict, groups) -> tuple[np.n
             moved = np.max(np.abs(step[better]) / (np.abs(Z[better]) + 1e-8 * span), axis=1)
             small = ((cost[acc] - c_try[better]) <= tol * c_try[better]) | (moved <= tol)
             gain[acc] = cost[acc] - c_try[better]
-            P.update(acc, Q.rows(np.flatnonzero(better)))
-            released = _release_slack_caps(ev, lin, P, acc[np.any(P.capped[acc], axis=1)], ridge)
-            small &= ~np.isin(acc, released)
+            Q_acc = Q if better.all() else Q.rows(np.flatnonzero(better))
+            P.update(acc, Q_acc)
+            released = _release_slack_caps(ev, lin, P, acc[np.any(Q_acc.capped, axis=1)], ridge)
+            if released.size:
+                small &= ~np.isin(acc, released)
             cost[acc] = P.cost[acc]
             lam[acc] = np.maximum(lam[acc] / 3.0, 1e-12)
             live[acc[small]] = False
             grow = acc[~small]
-            if grow.size:
-                Jac[grow] = _profile_jacobian(lin, P.rows(grow), ev, ridge)
+            if grow.size:       # (the accepted trials are those rows of P unless a cap was released)
+                whole = released.size == 0 and grow.size == acc.size
+                Jac[grow] = _profile_jacobian(lin, Q_acc if whole else P.rows(grow), ev, ridge)
         rej = idx[~better]
         hit = _cap_at_bound(ev, lin, P, rej[outside[~better]], ridge)
         if hit.size:                            # the bound is reached: it holds from now on

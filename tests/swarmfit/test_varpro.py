@@ -68,12 +68,14 @@ def test_recorded_values_are_the_objective(monkeypatch):
     checked = []
     record = Evaluator.record
 
-    def checking(self, X, F):
+    def checking(self, X, F, freeze=None):
         points = np.array([X(i) for i in range(len(F))]) if callable(X) else np.atleast_2d(X)
         exact = self.problem.fun(points)
         np.testing.assert_allclose(F, exact, rtol=1e-9, atol=1e-12)
+        if freeze is not None:    # a snapshot builds the same point
+            np.testing.assert_array_equal(np.array([freeze(i)() for i in range(len(F))]), points)
         checked.append(len(F))
-        return record(self, X, F)
+        return record(self, X, F, freeze=freeze)
 
     monkeypatch.setattr(Evaluator, "record", checking)
     y = 3 * np.exp(-1.0 * T) - 2 * np.exp(-5.0 * T)
@@ -81,8 +83,10 @@ def test_recorded_values_are_the_objective(monkeypatch):
     t = np.arange(0.0, 150.0)
     truth = np.array([30.0, 0.02, 0.3, 35.0, 0.04, -1.0, 20.0, 0.045, 2.0])
     y = model.curve(truth, t) + np.random.default_rng(1).normal(0, 0.8, t.size)
-    swarmfit.minimize(model.stroke_problem(t, y), method="varpro", seed=0)
+    p = model.stroke_problem(t, y)
+    r = swarmfit.minimize(p, method="varpro", seed=0)
     assert sum(checked) > varpro.DEFAULTS["n_init"]
+    assert r.fun == pytest.approx(float(p.fun(r.x[None, :])[0]), rel=1e-9)
 
 
 def test_budget_is_never_exceeded_and_seed_reproducible():
@@ -272,3 +276,23 @@ def test_spd_solve_matches_numpy_and_falls_back():
     indefinite = np.array([[1.0, 2.0], [2.0, 1.0]])            # Cholesky fails, solve does not
     np.testing.assert_allclose(varpro._solve_spd(indefinite, np.array([1.0, 2.0])), [1.0, 0.0])
     assert varpro._solve_spd(np.zeros((2, 2)), np.array([1.0, 2.0])) is None
+
+
+def test_evaluator_builds_a_frozen_best_point_only_when_read():
+    from swarmfit.evaluation import Evaluator
+    from swarmfit.problem import Problem
+
+    ev = Evaluator(Problem(lambda X: (X**2).sum(1), [(-1, 1)]))
+    rows = np.array([[0.5], [0.2], [0.9]])
+    built = []
+
+    def freeze(i):
+        snapshot = rows[i].copy()
+        return lambda: built.append(i) or snapshot
+
+    ev.record(lambda i: rows[i], (rows**2).sum(1), freeze=freeze)
+    rows[:] = 7.0                      # the method's arrays change afterwards
+    assert built == [] and ev.best_f == pytest.approx(0.04)
+    assert ev.best_x.tolist() == [0.2] and built == [1]
+    ev.best_x                          # built once
+    assert built == [1] and ev.nfev == 3
