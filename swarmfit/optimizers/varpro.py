@@ -290,14 +290,18 @@ def _feasible_projection(lin, Theta: np.ndarray, ridge: float, capped=None, phas
     return _make_feasible(_Projection(lin, Theta, ridge, capped, phase, gram), ridge, rounds)
 
 
-def _make_feasible(P: _Projection, ridge: float, rounds: int | None = None) -> _Projection:
+def _make_feasible(P: _Projection, ridge: float, rounds: int | None = None,
+                   focus: np.ndarray | None = None) -> _Projection:
     """Cap, row by row, the most violated free group at its phase and re-solve, until no
     free group exceeds its bound (in place; returns ``P``). With fewer ``rounds`` than
     groups (a screening design), groups still over their bound after the last round are
-    scaled onto it without re-solving the others: feasible, if not the best such point."""
+    scaled onto it without re-solving the others: feasible, if not the best such point;
+    rows outside ``focus`` (a boolean mask) are only scaled."""
     J = len(P.R)
     for _ in range(J if rounds is None else min(rounds, J)):
         over = _newly_capped(P)
+        if focus is not None:
+            over &= focus[:, None]
         rows = np.flatnonzero(over.any(axis=1))
         if rows.size == 0:
             return P
@@ -485,7 +489,9 @@ def _grid_stage(ev, lin, rng, opts, groups):
     the cost of a point is a ``p x p`` solve, whatever the number of data. Each point's
     objective is the quadratic form ``|y|^2 - 2 g^T beta + beta^T G beta`` of its (feasible)
     projection: the objective at that point to rounding, counted as one evaluation. An
-    exchangeable group takes the increasing combinations of one shared grid.
+    exchangeable group takes the increasing combinations of one shared grid. Points over a
+    norm bound are capped and re-solved only where that can matter for the best
+    ``4 * n_polish`` (:func:`_worth_capping`); the others are scaled onto the bound.
     """
     tb = lin.theta_bounds
     k = tb.shape[0]
@@ -509,12 +515,25 @@ def _grid_stage(ev, lin, rng, opts, groups):
     combos = _grid_combinations(sizes, groups)                  # (N, k) grid indices
     idx = base + np.where(owner < 0, 0, combos[:, np.maximum(owner, 0)])
     Theta = np.stack([values[i][combos[:, i]] for i in range(k)], axis=1)
-    P = _feasible_projection(lin, Theta, opts["ridge"], gram=(W[idx[:, :, None], idx[:, None, :]], v[idx]),
-                             rounds=_GRID_ROUNDS)
+    P = _Projection(lin, Theta, opts["ridge"], gram=(W[idx[:, :, None], idx[:, None, :]], v[idx]))
+    _make_feasible(P, opts["ridge"], _GRID_ROUNDS, _worth_capping(P, 4 * int(opts["n_polish"])))
     X_all, F = _evaluate(ev, lin, P, points=False)
     ev.nit += 1
     ev.set_population(functools.partial(_projected_points, ev, lin, P) if X_all is None else X_all, F)
     return Theta, F
+
+
+def _worth_capping(P: _Projection, n_keep: int) -> np.ndarray:
+    """Rows whose capped re-solve can matter for the ``n_keep`` best: capping only raises a
+    point's cost, so a row over its bound whose unconstrained cost is already above the
+    ``n_keep``-th best of the rows within their bounds (exact values) cannot enter them;
+    such rows are only scaled onto the bound."""
+    lower = P.cost
+    within = ~np.any(~P.capped & (P.norms() > P.R * (1 + _OVER)), axis=1)
+    if within.sum() < n_keep:
+        return np.ones(len(lower), dtype=bool)
+    threshold = np.partition(lower[within], n_keep - 1)[n_keep - 1]
+    return within | (lower < threshold)
 
 
 def _grid_combinations(sizes: np.ndarray, groups) -> np.ndarray:

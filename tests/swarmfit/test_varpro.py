@@ -296,3 +296,25 @@ def test_evaluator_builds_a_frozen_best_point_only_when_read():
     assert ev.best_x.tolist() == [0.2] and built == [1]
     ev.best_x                          # built once
     assert built == [1] and ev.nfev == 3
+
+
+def test_grid_caps_only_where_it_can_change_the_best_points(monkeypatch):
+    """Scaling instead of re-solving the hopeless over-bound grid points leaves the best
+    grid points (the polish's candidates) exactly as with every point capped."""
+    from swarmfit.evaluation import Evaluator
+
+    every = lambda P, n_keep: np.ones(len(P.g0), dtype=bool)  # noqa: E731
+    shortcut = []
+    for seed in range(5):
+        p = _stroke_problem(seed=seed)
+        opts = dict(varpro.DEFAULTS)
+        runs = []
+        for mask in (varpro._worth_capping, every):
+            monkeypatch.setattr(varpro, "_worth_capping", mask)
+            runs.append(varpro._grid_stage(Evaluator(p), p.linear, np.random.default_rng(seed), opts, [[1, 2]])[1])
+        fast, full = runs
+        top = np.argsort(full)[:4 * opts["n_polish"]]
+        np.testing.assert_array_equal(np.argsort(fast)[:len(top)], top)
+        np.testing.assert_allclose(fast[top], full[top], rtol=1e-12)
+        shortcut.append(np.any(np.abs(fast - full) > 1e-9 * full))
+    assert any(shortcut)                                       # (and it was taken)
