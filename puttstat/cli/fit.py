@@ -95,8 +95,17 @@ def run_fit(args: argparse.Namespace) -> int:
         ph = out["phases"]
         print("  " + ", ".join(f"{k} {v:.2f}" for k, v in ph.items()))
         if post is not None:
-            print(f"  posterior: sigma {out.get('sigma')}, tau {out.get('tau')}, converged {out.get('converged')}")
+            _print_posterior(out)
     return 0
+
+
+def _print_posterior(out: dict) -> None:
+    """The posterior summary of ``fit --posterior`` in text: sigma, tau, convergence and
+    the median [90 % interval] of every parameter and phase."""
+    print(f"  posterior: sigma {out['sigma']:.4f} cm, tau {out['tau']:.1f} steps, "
+          f"{'converged' if out['converged'] else 'NOT converged (chain shorter than 50 tau)'}")
+    for name, q in out["posterior"].items():
+        print(f"    {name:<22} {q['median']:12.6g}  [{q['lo']:.6g}, {q['hi']:.6g}]")
 
 
 def run_compare(args: argparse.Namespace) -> int:

@@ -38,6 +38,22 @@ def test_fit_text_and_options(clouds, capsys):
     assert "a2" in out and "a3" not in out and "impact_speed" in out
 
 
+def test_fit_posterior_json_and_text_give_the_same_intervals(clouds, capsys):
+    assert main(["fit", clouds[0], "--posterior", "--json", "--seed", "2"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    names = [f"{p}{k}" for k in (1, 2, 3) for p in "abc"] + list(PHASE_NAMES)
+    assert {"sigma", "tau", "converged", "posterior"} <= set(d) and set(d["posterior"]) == set(names)
+    assert 0.3 < d["sigma"] < 1.5 and d["tau"] > 0 and isinstance(d["converged"], bool)
+    for q in d["posterior"].values():
+        assert q["lo"] <= q["median"] <= q["hi"]
+    assert main(["fit", clouds[0], "--posterior", "--seed", "2"]) == 0
+    text = capsys.readouterr().out
+    assert "posterior: sigma" in text
+    q = d["posterior"]["impact_frame"]
+    line = next(ln for ln in text.splitlines() if ln.strip().startswith("impact_frame "))
+    assert f"[{q['lo']:.6g}, {q['hi']:.6g}]" in line      # same seed, same draws
+
+
 @pytest.mark.parametrize("body,msg", [
     ("frame,x_cm\n" + "".join(f"{i},{-0.1 * i}\n" for i in range(5)), "need at least 10 points"),
     ("frame,x_cm\n0,\n1,\n2,\n", "all frames missing"),
