@@ -50,6 +50,8 @@ def strokes(n: int, seed: int):
                 break
             except UserInputError:
                 continue
+        else:
+            raise RuntimeError(f"stroke {i}: 50 draws of {names[i % 6]} gave no valid stroke")
         out.append((names[i % 6], fit_stroke(cloud, seed=int(rng.integers(2**31)))))
     return out
 

@@ -105,8 +105,8 @@ DEFAULTS: dict[str, Any] = {
     "polish_max_nfev": 30,     # residual evaluations of each candidate's full polish
     "n_final": 1,              # best polished candidates that get the final full polish
     "final_max_nfev": 400,     # residual evaluations of each final polish
-    "polish_tol": 1e-7,
-    "theta_tol": 3e-4,         # theta polish stop (relative decrease): a screening, the final polish settles        # stop: relative decrease of the sum of squares (or relative step)
+    "polish_tol": 1e-7,        # stop: relative decrease of the sum of squares (or relative step)
+    "theta_tol": 3e-4,         # the same for the theta polish (a screening: the final polish settles)
     "swarm_evals": 3000,       # evaluations of the pso/dpso stage
     "batch": 512,              # projected thetas per evaluator call
 }
@@ -334,6 +334,11 @@ def _newly_capped(P: _Projection, tol: float = _OVER) -> np.ndarray:
     return out
 
 
+def _over_bound(P: _Projection) -> np.ndarray:
+    """Rows with a free group over its bound (those :func:`_newly_capped` would cap)."""
+    return np.any(~P.capped & (P.norms() > P.R * (1 + _OVER)), axis=1)
+
+
 def _cap(P: _Projection, new: np.ndarray) -> None:
     """Cap the groups ``new`` at the phase of their current coefficients."""
     phase = np.arctan2(P.beta[:, P.pairs[:, 1]], P.beta[:, P.pairs[:, 0]])
@@ -529,7 +534,7 @@ def _worth_capping(P: _Projection, n_keep: int) -> np.ndarray:
     ``n_keep``-th best of the rows within their bounds (exact values) cannot enter them;
     such rows are only scaled onto the bound."""
     lower = P.cost
-    within = ~np.any(~P.capped & (P.norms() > P.R * (1 + _OVER)), axis=1)
+    within = ~_over_bound(P)
     if within.sum() < n_keep:
         return np.ones(len(lower), dtype=bool)
     threshold = np.partition(lower[within], n_keep - 1)[n_keep - 1]
@@ -619,7 +624,7 @@ def _projected_lm(fun, jac, z0, lo, hi, max_nfev: int, tol: float) -> np.ndarray
     J = jac(z)
     while nfev < max_nfev:
         g = J.T @ r
-        free = ~(((z <= lo) & (g > 0)) | ((z >= hi) & (g < 0)))      # _free_parameters
+        free = _free_parameters(z, g, lo, hi)
         every = bool(free.all())
         if not every and not free.any():
             return z
@@ -672,7 +677,8 @@ def _projected_lm(fun, jac, z0, lo, hi, max_nfev: int, tol: float) -> np.ndarray
 
 
 def _free_parameters(Z: np.ndarray, g: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Parameters free to move: not on a bound with the descent direction pointing out."""
+    """Parameters free to move: not on a bound with the descent direction pointing out
+    (a batch ``(n, q)`` or one point ``(q,)``)."""
     return ~(((Z <= lo) & (g > 0)) | ((Z >= hi) & (g < 0)))
 
 
@@ -700,8 +706,8 @@ def _profile_jacobian(lin, P: _Projection, ev, ridge: float, h: float = 1e-7) ->
     Pereyra's derivative): for a direction with direct model change ``u`` (``beta`` held) and
     ``w = (dA)^T r``, ``dr = u - A_F G_F^{-1} (A_F^T u + w_F)``. ``theta`` columns use
     ``lin.column_derivative`` or ``lin.design_derivative`` (forward differences of the
-    projection without them, each perturbed point counted); the phase ``phi_j`` of a capped group moves its coefficients
-    along their circle (zero column for free groups).
+    projection without them, each perturbed point counted); the phase ``phi_j`` of a
+    capped group moves its coefficients along their circle (zero column for free groups).
     """
     n, m, p = P.A.shape
     if lin.column_derivative is not None and lin.owner_matrix is not None:
@@ -792,7 +798,7 @@ def _trial_projection(lin, P: _Projection, idx: np.ndarray, step: np.ndarray,
     are settled by the final polish in all parameters."""
     k = P.theta.shape[1]
     Q = _Projection(lin, P.theta[idx] + step[:, :k], ridge, P.capped[idx], P.phase[idx] + step[:, k:])
-    return Q, (~Q.capped & (Q.norms() > Q.R * (1 + _OVER))).any(axis=1)   # any of _newly_capped(Q)
+    return Q, _over_bound(Q)
 
 
 def _release_slack_caps(ev, lin, P: _Projection, rows: np.ndarray, ridge: float) -> np.ndarray:
