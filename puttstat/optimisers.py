@@ -177,69 +177,119 @@ def compare_optimisers(clouds: Sequence, methods: Sequence[str] | str | None = N
         Time limit per run in seconds (the paper's 1000 s; default 10).
     max_evals : int or dict label -> int, optional
         Evaluation budget per run (all methods, or per label).
+    seed : int
+        Study seed (run seeds derive from it as in :func:`swarmfit.repeat`).
+    components : int
+        Sinusoids of the stroke model.
     tol : float
         Relative MSE tolerance of success against the best optimum found.
+    executor : str
+        Executor of :func:`swarmfit.repeat` (``"serial"``, ``"processes"``, ``"dask"``...).
+    n_workers : int, optional
+        Worker processes for a parallel executor.
 
     Returns
     -------
     OptimiserComparison
     """
-    import swarmfit
+    _check_arguments(runs, target, max_time)
+    labels, options = _resolve_methods(methods)
+    max_evals = _limit(max_evals, labels, "max_evals")
+    problems = stroke_problems(clouds, components)
+    study_seed = int(seed)
+    study = _run_studies(labels, options, list(problems.values()), runs, seed=study_seed,
+                         max_evals=max_evals, max_time=max_time, target=target,
+                         executor=executor, n_workers=n_workers)
+    best = study.table.groupby("problem")["fun"].min().to_dict()
+    runs_df = _runs_table(study, best, target, tol)
+    table1, summary = _per_stroke_tables(runs_df, best)
+    return OptimiserComparison(runs=runs_df, table1=table1, summary=summary,
+                               best_mse=best, target=target, max_time=max_time, seed=study_seed)
 
+
+def _check_arguments(runs, target, max_time) -> None:
+    """Refuse a bad ``runs``, ``target`` or ``max_time`` with a one-line error."""
     if not isinstance(runs, (int, np.integer)) or runs < 1:
         raise UserInputError(f"runs: expected a positive integer, got {runs!r}")
     if target is not None and not math.isfinite(float(target)):
         raise UserInputError(f"target: expected a number or None, got {target!r}")
     if max_time is not None and not (math.isfinite(float(max_time)) and max_time > 0):
         raise UserInputError(f"max_time: expected a positive number of seconds, got {max_time!r}")
-    labels, options = _resolve_methods(methods)
-    max_evals = _limit(max_evals, labels, "max_evals")
-    problems = stroke_problems(clouds, components)
-    study_seed = int(seed)
-    frames = []
-    traces = []
+
+
+def _run_studies(labels, options, problems, runs, *, seed, max_evals, max_time, target,
+                 executor, n_workers):
+    """One :func:`swarmfit.repeat` per method (each its own budget), joined by ``combine``.
+
+    Every study has the same problems and seed, so the runs share common random numbers.
+    Without any limit, methods other than varpro get 20,000 evaluations.
+    """
+    import swarmfit
+    from swarmfit.study import combine
+
+    studies = []
     for label, method in labels.items():
         me = max_evals.get(label) if isinstance(max_evals, dict) else max_evals
         if me is None and max_time is None and target is None and method != "varpro":
             me = 20_000
-        s = swarmfit.repeat({label: method}, list(problems.values()), runs=runs, seed=study_seed,
-                            max_evals=me, max_time=max_time, target=target,
-                            options={label: options[label]}, executor=executor,
-                            n_workers=n_workers, keep_traces=True)
-        frames.append(s.table)
-        traces.append(s.traces)
-    table = pd.concat(frames, ignore_index=True)
-    tr = pd.concat(traces, ignore_index=True)
-    best = table.groupby("problem")["fun"].min().to_dict()
-    table = table.rename(columns={"problem": "stroke", "fun": "mse"})
+        studies.append(swarmfit.repeat({label: method}, problems, runs=runs, seed=seed,
+                                       max_evals=me, max_time=max_time, target=target,
+                                       options={label: options[label]}, executor=executor,
+                                       n_workers=n_workers, keep_traces=True))
+    return combine(studies)
+
+
+def _runs_table(study, best: dict, target: float | None, tol: float) -> pd.DataFrame:
+    """The ``runs`` output: the study table with success, target and time-to-best columns."""
+    table = study.table.rename(columns={"problem": "stroke", "fun": "mse"})
     table["best_mse"] = table["stroke"].map(best)
     table["success"] = table["mse"] <= table["best_mse"] * (1 + tol)
     table["target_reached"] = (table["mse"] <= target) if target is not None else False
-    to_best = []
-    for row in table.itertuples():
-        g = tr[(tr["method"] == row.method) & (tr["problem"] == row.stroke) & (tr["run"] == row.run)]
-        hit = g[g["best"] <= row.best_mse * (1 + tol)]
-        to_best.append((float(hit["nfev"].iloc[0]), float(hit["time_s"].iloc[0])) if len(hit)
-                       else (math.nan, math.nan))
-    table["nfev_to_best"] = [a for a, _ in to_best]
-    table["time_to_best"] = [b for _, b in to_best]
-    runs_df = table[["stroke", "method", "run", "seed", "mse", "nfev", "nit", "time_s", "stop_reason",
-                     "success", "target_reached", "nfev_to_best", "time_to_best"]].copy()
+    to_best = _first_hits(study.traces, best, tol).reindex(
+        pd.MultiIndex.from_frame(table[["method", "stroke", "run"]]))
+    table["nfev_to_best"] = to_best["nfev"].to_numpy(float)
+    table["time_to_best"] = to_best["time_s"].to_numpy(float)
+    return table[["stroke", "method", "run", "seed", "mse", "nfev", "nit", "time_s", "stop_reason",
+                  "success", "target_reached", "nfev_to_best", "time_to_best"]].copy()
+
+
+def _first_hits(traces: pd.DataFrame, best: dict, tol: float) -> pd.DataFrame:
+    """``nfev`` and ``time_s`` of each run's first trace point within ``+tol`` of its stroke's best.
+
+    Indexed by ``(method, problem, run)``; runs that never got there are absent.
+    """
+    threshold = traces["problem"].map(best) * (1 + tol)
+    hits = traces[traces["best"] <= threshold]
+    first = hits.drop_duplicates(subset=["method", "problem", "run"], keep="first")
+    return first.set_index(["method", "problem", "run"])[["nfev", "time_s"]]
+
+
+def _per_stroke_tables(runs_df: pd.DataFrame, best: dict) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The ``table1`` and ``summary`` outputs, one row per stroke and method."""
     t1_rows, sum_rows = [], []
     for (stroke, method), g in runs_df.groupby(["stroke", "method"], sort=False):
         g = g.sort_values("mse", kind="stable")
-        med = g.iloc[(len(g) - 1) // 2]
-        t1_rows.append({"stroke": stroke, "method": method, "iterations": int(med["nit"]),
-                        "running_time_s": float(med["time_s"]), "mse": float(med["mse"])})
-        v = g["mse"].to_numpy(float)
-        q25, q50, q75 = np.quantile(v, [0.25, 0.5, 0.75])
-        ok = g[g["success"]]
-        sum_rows.append({"stroke": stroke, "method": method, "runs": len(g), "median_mse": q50,
-                         "q25": q25, "q75": q75, "iqr": q75 - q25, "min_mse": float(v.min()),
-                         "best_mse": float(best[stroke]), "success_rate": float(g["success"].mean()),
-                         "target_rate": float(g["target_reached"].mean()),
-                         "median_nfev_to_best": float(ok["nfev_to_best"].median()) if len(ok) else math.nan,
-                         "median_time_to_best": float(ok["time_to_best"].median()) if len(ok) else math.nan,
-                         "median_time_s": float(g["time_s"].median())})
-    return OptimiserComparison(runs=runs_df, table1=pd.DataFrame(t1_rows), summary=pd.DataFrame(sum_rows),
-                               best_mse=best, target=target, max_time=max_time, seed=study_seed)
+        t1_rows.append(_table1_row(stroke, method, g))
+        sum_rows.append(_summary_row(stroke, method, g, float(best[stroke])))
+    return pd.DataFrame(t1_rows), pd.DataFrame(sum_rows)
+
+
+def _table1_row(stroke, method, g: pd.DataFrame) -> dict:
+    """Table 1's columns from the median run (``g`` sorted by MSE; the lower middle one)."""
+    med = g.iloc[(len(g) - 1) // 2]
+    return {"stroke": stroke, "method": method, "iterations": int(med["nit"]),
+            "running_time_s": float(med["time_s"]), "mse": float(med["mse"])}
+
+
+def _summary_row(stroke, method, g: pd.DataFrame, best_mse: float) -> dict:
+    """MSE quartiles, success and target rates, medians to the best over successful runs."""
+    v = g["mse"].to_numpy(float)
+    q25, q50, q75 = np.quantile(v, [0.25, 0.5, 0.75])
+    ok = g[g["success"]]
+    return {"stroke": stroke, "method": method, "runs": len(g), "median_mse": q50,
+            "q25": q25, "q75": q75, "iqr": q75 - q25, "min_mse": float(v.min()),
+            "best_mse": best_mse, "success_rate": float(g["success"].mean()),
+            "target_rate": float(g["target_reached"].mean()),
+            "median_nfev_to_best": float(ok["nfev_to_best"].median()) if len(ok) else math.nan,
+            "median_time_to_best": float(ok["time_to_best"].median()) if len(ok) else math.nan,
+            "median_time_s": float(g["time_s"].median())}
