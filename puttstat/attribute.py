@@ -448,12 +448,6 @@ def _softmax(z: np.ndarray) -> np.ndarray:
     return e / e.sum(axis=1, keepdims=True)
 
 
-def _log_loss(logits: np.ndarray, yi: np.ndarray) -> float:
-    z = logits - logits.max(axis=1, keepdims=True)
-    lse = np.log(np.exp(z).sum(axis=1))
-    return float(np.mean(lse - z[np.arange(len(yi)), yi]))
-
-
 #: mixing weights with the uniform distribution tried by the calibration: a stroke never
 #: gets less than ``eps / C`` for any player (robust to unlike or mislabelled strokes)
 FLOOR_GRID = (1e-3, 3e-3, 1e-2, 3e-2)
@@ -466,8 +460,37 @@ def _calibrated(logits: np.ndarray, T: float, eps: float) -> np.ndarray:
     return (1.0 - eps) * p + eps / p.shape[1]
 
 
+#: probability clip of the log loss the model is fitted and selected on (calibration,
+#: shrinkage/structure search, ``info["out_of_fold_log_loss"]``): it only keeps ``log 0``
+#: away (with ``temperature="auto"`` the calibration floor bounds every probability by
+#: ``eps / C`` anyway; a fixed temperature has no floor)
+FIT_PROBA_CLIP = 1e-300
+#: probability clip of the reported log loss (:func:`classification_metrics` and the
+#: paired comparison in :func:`evaluate_attribution`): scikit-learn's former ``log_loss``
+#: default ``eps``, so ours and the baselines (whose probabilities can be exactly 0) are scored
+#: alike and one stroke costs at most ``-log 1e-15 = 34.5`` nats
+REPORT_PROBA_CLIP = 1e-15
+
+
+def _stroke_log_loss(p: np.ndarray, yi: np.ndarray, clip: float) -> np.ndarray:
+    """Per-stroke log loss ``-log max(p[i, y_i], clip)``, ``(n,)``.
+
+    The one helper for every log loss here, with two clips on purpose (not unified:
+    either choice would change results): :data:`FIT_PROBA_CLIP` for fitting and model
+    selection, :data:`REPORT_PROBA_CLIP` for reported metrics (comparable with the
+    scikit-learn baselines).
+
+    Examples
+    --------
+    >>> _stroke_log_loss(np.array([[0.5, 0.5], [1.0, 0.0]]), np.array([0, 1]), 1e-15).round(3).tolist()
+    [0.693, 34.539]
+    """
+    return -np.log(np.clip(p[np.arange(len(yi)), yi], clip, None))
+
+
 def _proba_log_loss(p: np.ndarray, yi: np.ndarray) -> float:
-    return float(-np.mean(np.log(np.clip(p[np.arange(len(yi)), yi], 1e-300, None))))
+    """Mean fitting log loss (:data:`FIT_PROBA_CLIP`)."""
+    return float(np.mean(_stroke_log_loss(p, yi, FIT_PROBA_CLIP)))
 
 
 def _fit_calibration(logits: np.ndarray, yi: np.ndarray) -> tuple[float, float]:
@@ -644,7 +667,13 @@ class AttributionModel:
     @classmethod
     def from_json(cls, obj, *, source: str = "model") -> "AttributionModel":
         """Rebuild from :meth:`to_json`; a wrong version or a damaged object is a
-        :class:`~swarmfit.errors.UserInputError` naming ``source``."""
+        :class:`~swarmfit.errors.UserInputError` naming ``source``.
+
+        Fields added to schema version 1 after its first files were written default to
+        what the model did before they existed, so older files predict as they did:
+        ``log_features`` to ``[]`` (no log scale), ``circular_features`` to ``[]`` (no
+        angle wrapping) and ``floor`` to ``0`` (plain ``softmax(logits / T)``).
+        """
         if not isinstance(obj, dict):
             raise UserInputError(f"{source}: not an attribution model (expected a JSON object)")
         version = obj.get("schema_version")
@@ -665,9 +694,10 @@ class AttributionModel:
                         pooled_gamma=float(obj.get("pooled_ledoit_wolf", 0.0)),
                         unknown_quantile=float(obj["unknown"]["quantile"]),
                         unknown_threshold=math.inf if thr is None else float(thr),
-                        deconvolve=bool(obj.get("deconvolve", True)), floor=float(obj["floor"]),
-                        circular=[str(n) for n in obj["circular_features"]],
-                        log_features=[str(n) for n in obj["log_features"]], info=dict(obj.get("info", {})))
+                        deconvolve=bool(obj.get("deconvolve", True)), floor=float(obj.get("floor", 0.0)),
+                        circular=[str(n) for n in obj.get("circular_features", [])],
+                        log_features=[str(n) for n in obj.get("log_features", [])],
+                        info=dict(obj.get("info", {})))
         except (KeyError, TypeError, ValueError) as exc:
             raise UserInputError(f"{source}: damaged attribution model ({type(exc).__name__}: {exc})") from None
         ok = (C >= 1 and np.all(np.isfinite(means)) and np.all(np.isfinite(covs)) and np.all(counts >= 1)
@@ -868,31 +898,39 @@ def fit_attribution(
             raise UserInputError(f"shrinkage: expected 'auto' or a number in [0, 1], got {shrinkage!r}")
     structures = ("full", "diagonal") if structure == "auto" else (structure,)
     lams = SHRINKAGE_GRID if shrinkage == "auto" else (lam,)
+    searched = None  # the winner's out-of-fold (logits, d2) and calibration, kept from the search
     if folds is None:
         diagonal, lam = structures[0] == "diagonal", (0.5 if shrinkage == "auto" else lam)
     elif len(structures) * len(lams) == 1:
         diagonal = structures[0] == "diagonal"
     else:
-        scores = {}
+        scores, tried = {}, {}
         for st in structures:
             for lam_try in lams:
-                lg, _ = _out_of_fold(X, yi, C, lam_try, X_cov, deconvolve, scale, folds, pri, circ, st == "diagonal")
+                lg, d2 = _out_of_fold(X, yi, C, lam_try, X_cov, deconvolve, scale, folds, pri, circ, st == "diagonal")
                 T_try, eps_try = _fit_calibration(lg, yi)
                 scores[(st, lam_try)] = _proba_log_loss(_calibrated(lg, T_try, eps_try), yi)
-        st, lam = min(scores, key=scores.get)
-        diagonal, lam = st == "diagonal", float(lam)
+                tried[(st, lam_try)] = (lg, d2, T_try, eps_try)
+        best = min(scores, key=scores.get)
+        searched = tried[best]
+        diagonal, lam = best[0] == "diagonal", float(best[1])
         info["cv_log_loss"] = {f"{k[0]}:{k[1]}": float(v) for k, v in scores.items()}
     info["structure"] = "diagonal" if diagonal else "full"
 
     g = _fit_gaussians(X, yi, C, lam, X_cov, deconvolve, scale, circ, diagonal)
-    if folds is not None:
+    if searched is not None:
+        lg, d2 = searched[:2]
+    elif folds is not None:
         lg, d2 = _out_of_fold(X, yi, C, lam, X_cov, deconvolve, scale, folds, pri, circ, diagonal)
     else:
         ll, m2 = _log_likelihoods(X, X_cov, g.means, g.covs, g.counts, circ)
         lg, d2 = ll + np.log(pri), m2.min(axis=1)
     eps = 0.0
     if temperature == "auto":
-        T, eps = _fit_calibration(lg, yi) if folds is not None else (1.0, FLOOR_GRID[0])
+        if searched is not None:
+            T, eps = searched[2:]
+        else:
+            T, eps = _fit_calibration(lg, yi) if folds is not None else (1.0, FLOOR_GRID[0])
     else:
         T = float(temperature)
         if not T > 0:
@@ -1046,7 +1084,7 @@ def classification_metrics(proba, yi, classes: Sequence[str], *, n_bins: int = 1
     return {
         "n": int(n),
         "accuracy": float(correct.mean()),
-        "log_loss": float(-np.mean(np.log(np.clip(proba[np.arange(n), yi], 1e-15, None)))),
+        "log_loss": float(np.mean(_stroke_log_loss(proba, yi, REPORT_PROBA_CLIP))),
         "brier": float(np.mean(np.sum((proba - onehot) ** 2, axis=1))),
         "ece": float(ece),
         "classes": [str(c) for c in classes],
@@ -1123,7 +1161,7 @@ def evaluate_attribution(X, y, X_cov=None, *, n_splits: int = 5, seed=0, baselin
         proba[te] = m.predict_proba(X[te], xc)
         unknown[te] = m.is_unknown(X[te], xc)
     models = {"signature": classification_metrics(proba, yi, classes)}
-    per_stroke = {"signature": -np.log(np.clip(proba[np.arange(len(yi)), yi], 1e-15, None))}
+    per_stroke = {"signature": _stroke_log_loss(proba, yi, REPORT_PROBA_CLIP)}
     out = {"cv": {"method": "stratified k-fold", "n_splits": k, "seed": seed_int},
            "models": models, "unknown_rate_known": float(unknown.mean())}
     if baselines:
@@ -1143,7 +1181,7 @@ def evaluate_attribution(X, y, X_cov=None, *, n_splits: int = 5, seed=0, baselin
                 full[:, np.asarray(e.classes_, dtype=int)] = pr
                 pb[te] = full
             models[name] = classification_metrics(pb, yi, classes)
-            per_stroke[name] = -np.log(np.clip(pb[np.arange(len(yi)), yi], 1e-15, None))
+            per_stroke[name] = _stroke_log_loss(pb, yi, REPORT_PROBA_CLIP)
         base = [n for n in models if n != "signature"]
         best = min(base, key=lambda n: models[n]["log_loss"])
         out["best_baseline"] = best

@@ -256,3 +256,95 @@ def test_circular_features_are_wrapped():
     q = np.array([[np.pi - 0.05, 0.0], [-np.pi + 0.05, 0.0], [0.05, 0.0]])
     assert m.predict(q).tolist() == ["a", "a", "b"]
     assert not m.is_unknown(q[:2]).any()
+
+
+def test_model_file_from_before_log_features_loads_with_the_old_behaviour(tmp_path):
+    # files written before `log_features` (and, earlier, `floor` and `circular_features`)
+    # existed: the model then used raw features, no angle wrapping and plain softmax(logits / T)
+    X, y = gaussian_classes()
+    X = X + 10.0  # all positive: "auto" would log-scale every feature, so the default matters
+    obj = fit_attribution(X, y, feature_names=["f1", "f2", "f3"], log_transform=False, temperature=1.5,
+                          seed=1).to_json()
+    old = {k: v for k, v in obj.items() if k not in ("log_features", "floor", "circular_features")}
+    p = tmp_path / "model.json"
+    p.write_text(json.dumps(old))
+    m = load_model(p)
+    assert m.log_features == [] and m.circular == [] and m.floor == 0.0
+    # independent computation: Gaussians N(mu_c, (1 + 1/n_c) Sigma_c) on the raw features
+    from scipy.stats import multivariate_normal
+
+    q = X[::9] + 0.2
+    logits = np.column_stack([
+        multivariate_normal(np.asarray(mu), (1 + 1 / n) * np.asarray(S)).logpdf(q) + np.log(pi)
+        for mu, S, n, pi in zip(obj["means"], obj["covariances"], obj["counts"], obj["priors"])]) / 1.5
+    expected = np.exp(logits - logits.max(axis=1, keepdims=True))
+    expected /= expected.sum(axis=1, keepdims=True)
+    assert np.allclose(m.predict_proba(q), expected, rtol=1e-9, atol=1e-12)
+    with_fields = tmp_path / "new.json"
+    with_fields.write_text(json.dumps(obj))  # trained as the old model was: same predictions
+    assert np.array_equal(m.predict_proba(q), load_model(with_fields).predict_proba(q))
+
+
+def test_the_search_keeps_its_out_of_fold_predictions(monkeypatch):
+    # the winner's out-of-fold logits come from the search: one pass per grid point, no extra one
+    import puttstat.attribute as attribute
+
+    calls = []
+    real = attribute._out_of_fold
+
+    def counting(*args, **kwargs):
+        calls.append(args[3])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(attribute, "_out_of_fold", counting)
+    X, y = gaussian_classes(12, seed=3)
+    m = fit_attribution(X, y, seed=0)
+    assert len(calls) == 2 * len(attribute.SHRINKAGE_GRID)
+    assert len(m.info["cv_log_loss"]) == len(calls)
+    calls.clear()
+    fit_attribution(X, y, structure="full", shrinkage=0.3, seed=0)
+    assert calls == [0.3]
+
+
+# ------------------------------------------------------------------ stroke uncertainty
+
+def _exact_stroke(player: str, noise_cm: float):
+    """A stroke "fitted" at its true parameters (curve + Gaussian noise of ``noise_cm``)."""
+    from types import SimpleNamespace
+
+    from puttstat.model import curve
+    from puttstat.phases import stroke_phases
+    from puttstat.synth.players import player_params, stroke_window
+
+    x = np.asarray(player_params(player), dtype=float).reshape(-1)
+    frames = np.arange(0.0, np.floor(stroke_window(x)) + 1)
+    x_cm = curve(x, frames) + np.random.default_rng(1).normal(0.0, noise_cm, len(frames))
+    return SimpleNamespace(x=x, frames=frames, x_cm=x_cm, fps=210.0,
+                           phases=stroke_phases(x, 210.0, frames[-1]))
+
+
+def test_laplace_draws_agree_with_the_delta_method_when_linear_and_are_wider_when_not():
+    from puttstat.attribute import stroke_features
+
+    n = 2000  # sd of a standard deviation estimate: 1 / sqrt(2 n) = 1.6 %
+    precise = _exact_stroke("P1", 0.05)
+    x_delta, delta = stroke_features(precise)
+    x_draws, draws = stroke_features(precise, laplace="draws", n_draws=n, seed=3)
+    assert np.array_equal(x_delta, x_draws)  # the feature vector is the point fit's either way
+    ratio = np.sqrt(np.diag(draws) / np.diag(delta))
+    assert np.all(np.abs(ratio - 1) < 0.12), ratio  # ~7 sd; a wrong draw scale is off by far more
+    Li = np.linalg.inv(np.linalg.cholesky(delta))
+    ev = np.linalg.eigvalsh(Li @ draws @ Li.T)  # same shape, not only the same variances
+    assert 0.75 < ev.min() and ev.max() < 1.45, ev
+    again = stroke_features(precise, laplace="draws", n_draws=n, seed=3)[1]
+    assert np.array_equal(again, draws)
+    assert not np.array_equal(stroke_features(precise, laplace="draws", n_draws=n, seed=4)[1], draws)
+    # a 10 times noisier stroke: the draws leave the linear regime and spread the phases more
+    # than the delta method (the reason "delta" is the default; see stroke_features)
+    noisy = _exact_stroke("P1", 0.5)
+    _, delta = stroke_features(noisy)
+    _, draws = stroke_features(noisy, laplace="draws", n_draws=n, seed=3)
+    ratio = np.sqrt(np.diag(draws) / np.diag(delta))
+    assert np.all(ratio > 1.05) and ratio.max() > 1.8, ratio
+    with pytest.raises(UserInputError, match="laplace"):
+        stroke_features(precise, laplace="sampled")
