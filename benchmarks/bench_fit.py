@@ -32,7 +32,6 @@ multistart at equal (or better) success. Exit code 1 when a goal is missed.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import sys
 import time
 
@@ -42,17 +41,6 @@ GOAL_MS = 20.0
 GOAL_SUCCESS = 0.99
 GOAL_SPEEDUP = 100.0
 TOL = 1e-3
-
-
-@contextlib.contextmanager
-def one_thread():
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # pragma: no cover
-        yield
-        return
-    with threadpool_limits(limits=1):
-        yield
 
 
 def strokes(n: int, seed: int):
@@ -161,7 +149,9 @@ def main(argv: list[str] | None = None) -> int:
     n = args.strokes or (6 if args.quick else 30)
     n_anchor = args.anchors or (1 if args.quick else 6)
 
-    with one_thread():
+    from swarmfit.study import blas_one_thread
+
+    with blas_one_thread():
         t0 = time.perf_counter()
         clouds = strokes(n, args.seed)
         ours = run_ours(clouds, args.seed, args.repeats)

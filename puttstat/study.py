@@ -211,14 +211,29 @@ def fit_trial(job: TrialJob) -> dict:
     return out
 
 
+_BLAS_LIMIT = None
+
+
+def _limit_blas_in_worker() -> None:
+    """Worker initializer: one BLAS thread for the worker's lifetime (small dense problems;
+    more threads per worker only oversubscribe the cores)."""
+    global _BLAS_LIMIT
+    from swarmfit.study import blas_one_thread
+
+    _BLAS_LIMIT = blas_one_thread()
+
+
 def _run_jobs(jobs: Sequence[TrialJob], workers: int) -> list[dict]:
+    from swarmfit.study import blas_one_thread
+
     if workers <= 1 or len(jobs) <= 1:
-        return [fit_trial(j) for j in jobs]
+        with blas_one_thread():
+            return [fit_trial(j) for j in jobs]
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_limit_blas_in_worker) as ex:
         return list(ex.map(fit_trial, jobs, chunksize=max(1, len(jobs) // (4 * workers))))
 
 

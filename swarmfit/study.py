@@ -52,7 +52,8 @@ from .errors import ObjectiveError, UserInputError
 from .problem import Problem
 from .rng import make_rng, spawn_seeds
 
-__all__ = ["repeat", "combine", "StudyResult", "ProblemSpec", "table_for_csv", "TABLE_COLUMNS", "TRACE_COLUMNS"]
+__all__ = ["repeat", "combine", "StudyResult", "ProblemSpec", "table_for_csv", "TABLE_COLUMNS", "TRACE_COLUMNS",
+           "blas_one_thread"]
 
 #: Columns of :attr:`StudyResult.table`, in order.
 TABLE_COLUMNS = ["method", "problem", "run", "seed", "fun", "nfev", "nit", "time_s",
@@ -268,7 +269,7 @@ _BLAS_LIMIT = None
 
 def _init_worker(blob: bytes) -> None:
     global _WORKER_PAYLOAD, _BLAS_LIMIT
-    _BLAS_LIMIT = _blas_one_thread()  # one BLAS thread per worker process, for its lifetime
+    _BLAS_LIMIT = blas_one_thread()  # one BLAS thread per worker process, for its lifetime
     _WORKER_PAYLOAD = pickle.loads(blob)
 
 
@@ -301,11 +302,18 @@ def _check_picklable(payload: _Payload) -> bytes:
     return pickle.dumps(payload)
 
 
-def _blas_one_thread():
+def blas_one_thread():
     """A context limiting BLAS to one thread (a no-op without threadpoolctl).
 
     The runs are small dense problems (CMA-ES's d x d matrices); a multi-threaded BLAS
     makes them several times slower, and with one run per core it only oversubscribes.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> with blas_one_thread():
+    ...     float(np.ones((3, 3)).dot(np.ones(3))[0])
+    3.0
     """
     try:
         from threadpoolctl import threadpool_limits
@@ -316,7 +324,7 @@ def _blas_one_thread():
 
 def _execute_serial(payload, tasks, progress):
     out = []
-    with _blas_one_thread():
+    with blas_one_thread():
         for k, task in enumerate(tasks):
             out.append((task, *_run_one(payload, task)))
             if progress is not None:

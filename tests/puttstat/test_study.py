@@ -115,3 +115,30 @@ def test_discover_study_errors(tmp_path):
     f.write_text("")
     with pytest.raises(UserInputError, match="not a folder"):
         discover_study(f)
+
+
+def _blas_threads() -> int:
+    from threadpoolctl import threadpool_info
+
+    return max((i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"), default=1)
+
+
+def test_study_workers_limit_blas_to_one_thread():
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    from threadpoolctl import threadpool_limits
+
+    from puttstat import study
+
+    if "fork" not in mp.get_all_start_methods():
+        pytest.skip("needs fork (the parent's BLAS setting is what a worker inherits)")
+    with threadpool_limits(2):
+        if _blas_threads() < 2:
+            pytest.skip("this BLAS runs one thread anyway")
+        ctx = mp.get_context("fork")
+        with ProcessPoolExecutor(1, mp_context=ctx) as ex:
+            inherited = ex.submit(_blas_threads).result()
+        with ProcessPoolExecutor(1, mp_context=ctx, initializer=study._limit_blas_in_worker) as ex:
+            limited = ex.submit(_blas_threads).result()
+    assert inherited == 2 and limited == 1
