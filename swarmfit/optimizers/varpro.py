@@ -157,6 +157,14 @@ def _to_full_batch(lin, Theta: np.ndarray, Beta: np.ndarray) -> np.ndarray:
     return np.stack([np.asarray(lin.to_full(th, be), dtype=float) for th, be in zip(Theta, Beta)])
 
 
+def _diagonal(M: np.ndarray) -> np.ndarray:
+    """A writable view of the diagonals of a C-contiguous batch ``M (n, p, p)``: ``(n, p)``."""
+    if not M.flags.c_contiguous:        # (reshape would copy, and writes would be lost)
+        raise ValueError("_diagonal: needs a C-contiguous batch")
+    n, p, _ = M.shape
+    return M.reshape(n, p * p)[:, ::p + 1]
+
+
 def _solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Batched ``solve(M, b)`` (``b`` of shape (n, p) or (n, p, q)); rows that are
     singular fall back to least squares."""
@@ -223,8 +231,7 @@ class _Projection:
         """Solve the free coefficients for the current caps and phases."""
         G, g = self.G0.copy(), self.g0
         n, p = g.shape
-        diag = np.arange(p)
-        G[:, diag, diag] += ridge * np.einsum("nii->n", G)[:, None] / p + 1e-300
+        _diagonal(G)[...] += ridge * np.einsum("nii->n", G)[:, None] / p + 1e-300
         self.free = np.ones((n, p), dtype=bool)
         if not self.capped.any():
             self.G = G
@@ -265,7 +272,7 @@ class _Projection:
         if self.A is not None:
             return np.einsum("nm,nm->n", self.r, self.r)
         b = self.beta
-        quad = np.einsum("np,npq,nq->n", b, self.G0, b)
+        quad = np.einsum("np,np->n", (self.G0 @ b[:, :, None])[:, :, 0], b)
         return np.maximum(self.y @ self.y - 2.0 * np.einsum("np,np->n", self.g0, b) + quad, 0.0)
 
     def rows(self, idx: np.ndarray) -> "_Projection":
@@ -687,9 +694,8 @@ def _lm_steps(J: np.ndarray, g: np.ndarray, free: np.ndarray, lam: np.ndarray) -
     ``g = J^T r (n, q)``; fixed parameters (``~free``) get a zero step."""
     H = np.swapaxes(J, 1, 2) @ J
     q = H.shape[-1]
-    diag = np.arange(q)
-    d = H[:, diag, diag]
-    H[:, diag, diag] += lam[:, None] * np.where(d > 0, d, 1.0)
+    d = _diagonal(H).copy()
+    _diagonal(H)[...] += lam[:, None] * np.where(d > 0, d, 1.0)
     if not (~free & (d > 0)).any():
         # every fixed parameter has a zero column (e.g. the phase of a free pair): its row
         # of the damped system is lam * x_j = 0 and decoupled, so no masking is needed
