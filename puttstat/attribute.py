@@ -904,15 +904,15 @@ def fit_attribution(
     elif len(structures) * len(lams) == 1:
         diagonal = structures[0] == "diagonal"
     else:
-        scores, tried = {}, {}
+        scores = {}
         for st in structures:
             for lam_try in lams:
                 lg, d2 = _out_of_fold(X, yi, C, lam_try, X_cov, deconvolve, scale, folds, pri, circ, st == "diagonal")
                 T_try, eps_try = _fit_calibration(lg, yi)
-                scores[(st, lam_try)] = _proba_log_loss(_calibrated(lg, T_try, eps_try), yi)
-                tried[(st, lam_try)] = (lg, d2, T_try, eps_try)
-        best = min(scores, key=scores.get)
-        searched = tried[best]
+                score = _proba_log_loss(_calibrated(lg, T_try, eps_try), yi)
+                if not scores or score < min(scores.values()):    # (ties: the first, as min)
+                    best, searched = (st, lam_try), (lg, d2, T_try, eps_try)
+                scores[(st, lam_try)] = score
         diagonal, lam = best[0] == "diagonal", float(best[1])
         info["cv_log_loss"] = {f"{k[0]}:{k[1]}": float(v) for k, v in scores.items()}
     info["structure"] = "diagonal" if diagonal else "full"

@@ -305,16 +305,15 @@ def _design(t: np.ndarray):
     return design
 
 
-def _column_derivative(t: np.ndarray):
+def _column_derivative(t: np.ndarray, components: int):
     """Each design column's derivative in its own frequency, from the design itself:
     ``d sin(b_k t) / db_k = t cos(b_k t)``, ``d cos(b_k t) / db_k = -t sin(b_k t)``, shape
     ``(n, m, 2K)`` (``LinearPart.column_derivative``)."""
+    swap = np.arange(2 * components) ^ 1                         # sin <-> cos of each pair
+    signed_t = t[:, None] * np.tile([1.0, -1.0], components)
+
     def derivative(theta, A):
-        A = np.asarray(A, dtype=float)
-        p = A.shape[-1]
-        swap = np.arange(p) ^ 1                                   # sin <-> cos of each pair
-        sign = np.where(np.arange(p) % 2 == 0, 1.0, -1.0)
-        return A[..., swap] * (t[:, None] * sign)
+        return np.asarray(A, dtype=float)[..., swap] * signed_t
     return derivative
 
 
@@ -417,7 +416,7 @@ def stroke_problem(frames, x_cm, components: int = 3, *, name: str = "") -> Prob
     norm_bounds = [((2 * i, 2 * i + 1), A_MAX) for i in range(k)]
     linear = LinearPart(y=y, design=design, theta_bounds=theta_bounds(k), to_full=from_linear,
                         from_full=to_linear, batched=True, norm_bounds=norm_bounds,
-                        column_derivative=_column_derivative(t),
+                        column_derivative=_column_derivative(t, k),
                         column_owner=np.repeat(np.arange(k), 2), in_box=True)
     b = bounds(k)
     polish = b.copy()

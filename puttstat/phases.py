@@ -224,12 +224,8 @@ def phases_batch(params, fps: float = DEFAULT_FPS, t_max: float = DEFAULT_T_MAX,
         raise UserInputError("params: NaN or infinite parameter values")
     grid = _grid(float(t_max), float(step))
     parts = [_phases_chunk(P[s:s + chunk], grid, float(t_max)) for s in range(0, n, chunk)]
-    if len(parts) == 1:
-        t_top, x_top, t_imp, t_fin, x_fin, speed, status = parts[0]
-    else:
-        t_top, x_top, t_imp, t_fin, x_fin, speed = (
-            np.concatenate([p[i] for p in parts]) if parts else np.empty(0) for i in range(6))
-        status = np.concatenate([p[6] for p in parts]) if parts else np.zeros(0, np.int64)
+    columns = [np.concatenate(c) for c in zip(*parts)] if parts else [np.empty(0)] * 6 + [np.zeros(0, np.int64)]
+    t_top, x_top, t_imp, t_fin, x_fin, speed, status = columns
     res: dict[str, np.ndarray] = {}
     res["backswing_frames"] = t_top
     res["neg_amplitude"] = x_top

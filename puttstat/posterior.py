@@ -65,7 +65,7 @@ from swarmfit.errors import UserInputError
 from swarmfit.posterior import DEFAULT_PROB, Posterior, sample_posterior
 from swarmfit.rng import make_rng
 
-from .model import A_MAX, canonical, param_names, stroke_problem
+from .model import A_MAX, as_params, canonical, param_names, stroke_problem
 from .phases import DEFAULT_FPS, PHASE_NAMES, phases_batch
 
 __all__ = ["StrokePosterior", "stroke_posterior", "posterior_json_fields", "ordered_frequencies",
@@ -336,7 +336,7 @@ def sort_components(X: np.ndarray) -> np.ndarray:
     """
     X = np.asarray(X, dtype=float)
     one = X.ndim == 1
-    P = np.atleast_2d(X).reshape(-1, X.shape[-1] // 3, 3)
+    P = as_params(np.atleast_2d(X))
     order = np.argsort(P[..., 1], axis=1, kind="stable")
     out = np.take_along_axis(P, order[..., None], axis=1).reshape(P.shape[0], -1)
     return out[0] if one else out
@@ -386,9 +386,8 @@ def relabel(X: np.ndarray, b1_max: float, pivot: float) -> np.ndarray:
     [0.02, 0.01, 0.06]
     """
     X = np.asarray(X, dtype=float)
-    n = X.shape[0]
-    P = X.reshape(n, -1, 3)
-    K = P.shape[1]
+    P = as_params(X)
+    n, K = P.shape[:2]
     distance = np.where(P[..., 1] <= b1_max, np.abs(P[..., 1] - pivot), np.inf)
     first = np.argmin(distance, axis=1)             # (sorted: the first one when none is eligible)
     ar = np.arange(K - 1)[None, :]

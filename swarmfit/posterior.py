@@ -60,9 +60,9 @@ first half runs ensemble moves (:func:`ensemble_independence_move` + differentia
 evolution) from the initial walkers; a proposal is fitted to their second half
 (:class:`_MixtureProposal`: a kernel density estimate of the points plus a broad
 Student-t) and, frozen, drives a pilot stage; it is refitted to all of those points and
-frozen again for the next stage. A stage whose ``max(tau)`` exceeds ``readapt_tau`` at its
-first check is replaced once (``max_readapt``) by a new stage with the proposal refitted
-to everything so far. Within a stage nothing adapts: the kernel (90 % independence
+frozen again for the next stage. A stage whose ``max(tau)`` exceeds ``readapt_tau`` at a
+check is replaced (at most ``max_readapt`` times in a run) by a new stage with the
+proposal refitted to everything so far. Within a stage nothing adapts: the kernel (90 % independence
 Metropolis-Hastings with the frozen proposal, 10 % differential evolution) keeps the
 posterior invariant, so the kept stage is an ordinary MCMC chain; all tau, burn-in,
 acceptance and ESS figures are of it. Other ``moves`` run one stage from the start.
@@ -75,8 +75,9 @@ The kept stage runs in chunks. After each chunk the integrated autocorrelation t
 stage's chain after burn-in is longer than ``tau_factor`` (50) times ``max(tau)`` (and the
 whole run at least ``min_steps``), or when ``max_steps`` / ``max_time`` is spent -- then
 ``converged`` is False and ``message`` says how long it should have been. Extensions
-aim at ``1.1 tau_factor max(tau)`` kept steps (at least ``min_stage // 4`` more, at most
-doubling the stage or ``chunk`` steps, whichever is more, before the next check).
+aim at ``1.1 tau_factor max(tau)`` kept steps (at least ``min_stage // 4`` more, but
+between 10 and ``chunk``; at most doubling the stage or ``chunk`` steps, whichever is
+more, before the next check) -- for every ``moves``.
 Kept draws are thinned to at most ``max_draws``; the effective sample size of every
 reported quantity is ``n_draws / tau`` with ``tau`` estimated on the kept draws.
 
@@ -802,10 +803,11 @@ def sample_posterior(
     adapt_steps : int
         Steps of adaptation before the first stage with a frozen proposal (``"auto"``).
     min_stage : int
-        Steps of a stage before its first convergence check.
+        Steps of a stage before its first convergence check; a quarter of it (10 to
+        ``chunk``) is also the smallest extension.
     max_readapt, readapt_tau : int, float
-        A stage with ``max(tau) > readapt_tau`` at its first check is replaced by a
-        refitted one, at most ``max_readapt`` times.
+        A stage with ``max(tau) > readapt_tau`` at a check is replaced by a refitted one,
+        at most ``max_readapt`` times in a run.
 
     Returns
     -------
@@ -936,20 +938,7 @@ def sample_posterior(
     stage_start = 0
     n_adapt = 0
     if adaptive:
-        # adaptation: ensemble moves for the first half, a proposal fitted to their second
-        # half; a pilot stage with it frozen, a refit on all of that (the pilot's frozen
-        # proposal reaches regions the ensemble moves had not yet), frozen for the kept chain
-        n_adapt_steps = max(min(adapt_steps, max_steps // 2), 4)
-        first = n_adapt_steps // 2
-        run.new_sampler(_moves("ensemble"))
-        run.advance(first)
-        fit_points = run.chain()[first // 2:].reshape(-1, ndim)
-        run.new_sampler(_frozen_moves(_MixtureProposal(fit_points, rng)))
-        run.advance(n_adapt_steps - first)
-        fit_points = np.concatenate([fit_points, run.chain()[first:].reshape(-1, ndim)])
-        proposal = _MixtureProposal(fit_points, rng)
-        run.new_sampler(_frozen_moves(proposal))
-        stage_start = run.n_done
+        stage_start, fit_points = _adapt(run, max(min(adapt_steps, max_steps // 2), 4), ndim, rng)
     else:
         run.new_sampler(_moves(moves))
     target = stage_start + min_stage if adaptive else min_steps
@@ -1089,6 +1078,27 @@ def _frozen_moves(proposal: "_MixtureProposal"):
     import emcee
 
     return [(emcee.moves.MHMove(proposal), 0.9), (emcee.moves.DEMove(), 0.1)]
+
+
+def _adapt(run: "_ChainRun", n_adapt_steps: int, ndim: int, rng) -> tuple[int, np.ndarray]:
+    """Adaptation of ``moves="auto"``: ensemble moves for the first half, a proposal fitted
+    to their second half; a pilot stage with it frozen, a refit on all of that (the pilot's
+    frozen proposal reaches regions the ensemble moves had not yet), frozen for the kept
+    chain. Returns the kept stage's first step and the points the proposal was fitted to;
+    when the time budget runs out on the way, the chain so far is the stage (step 0)."""
+    first = n_adapt_steps // 2
+    run.new_sampler(_moves("ensemble"))
+    run.advance(first)
+    fit_points = run.chain()[first // 2:].reshape(-1, ndim)
+    if run.out_of_budget:
+        return 0, fit_points
+    run.new_sampler(_frozen_moves(_MixtureProposal(fit_points, rng)))
+    run.advance(n_adapt_steps - first)
+    if run.out_of_budget:
+        return 0, fit_points
+    fit_points = np.concatenate([fit_points, run.chain()[first:].reshape(-1, ndim)])
+    run.new_sampler(_frozen_moves(_MixtureProposal(fit_points, rng)))
+    return run.n_done, fit_points
 
 
 class _ChainRun:

@@ -1,6 +1,7 @@
 """Every docstring example of swarmfit and puttstat runs and gives what it shows."""
 import doctest
 import importlib
+import importlib.util
 import pkgutil
 from pathlib import Path
 

@@ -243,6 +243,8 @@ def _generations(ev, rng, u0, lo, span, sigma0, popsize, extra, limit) -> str:
         try:
             es = cma.CMAEvolutionStrategy(linquad_inverse(u0), sigma0, inopts)
         except (AssertionError, ValueError, TypeError) as exc:     # pycma's own option checks
+            if not extra:           # nothing of the user's: not a user error
+                raise
             raise UserInputError(f"options.cma_options: pycma rejected the options "
                                  f"({type(exc).__name__}: {exc or 'failed assertion'})") from None
     while not es.stop():

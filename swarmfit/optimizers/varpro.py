@@ -812,16 +812,9 @@ def _release_slack_caps(ev, lin, P: _Projection, rows: np.ndarray, ridge: float)
     and re-solve; kept where that lowers the sum of squares (the new points are counted).
     Returns the rows that changed."""
     gone = _released(P, rows)
-    rows, gone = rows[gone.any(axis=1)], gone[gone.any(axis=1)]
-    if rows.size == 0:
-        return rows
-    Q = P.rows(rows)
-    Q.capped = Q.capped & ~gone
-    Q.solve(ridge)
-    _evaluate(ev, lin, _make_feasible(Q, ridge), points=False)
-    lower = Q.cost < P.cost[rows]
-    P.update(rows[lower], Q.rows(np.flatnonzero(lower)))
-    return rows[lower]
+    some = gone.any(axis=1)
+    return _recap(ev, lin, P, rows[some], P.capped[rows[some]] & ~gone[some], ridge,
+                  accept=lambda new, old: new < old)
 
 
 def _cap_at_bound(ev, lin, P: _Projection, rows: np.ndarray, ridge: float) -> np.ndarray:
@@ -833,14 +826,23 @@ def _cap_at_bound(ev, lin, P: _Projection, rows: np.ndarray, ridge: float) -> np
     if rows.size == 0:
         return rows
     close = ~P.capped[rows] & (P.norms()[rows] >= (1.0 - _CAP_NEAR) * P.R)
-    rows, close = rows[close.any(axis=1)], close[close.any(axis=1)]
+    some = close.any(axis=1)
+    return _recap(ev, lin, P, rows[some], P.capped[rows[some]] | close[some], ridge,
+                  accept=lambda new, old: new <= old * (1 + _CAP_RISE))
+
+
+def _recap(ev, lin, P: _Projection, rows: np.ndarray, caps: np.ndarray, ridge: float, accept) -> np.ndarray:
+    """Rows ``rows`` of ``P`` re-solved with the caps ``caps`` (a newly capped group holds
+    its current phase) and made feasible, each point counted; kept where
+    ``accept(new_cost, old_cost)``. Returns the rows that changed."""
     if rows.size == 0:
         return rows
     Q = P.rows(rows)
-    _cap(Q, close)
+    _cap(Q, caps & ~Q.capped)
+    Q.capped = caps
     Q.solve(ridge)
     _evaluate(ev, lin, _make_feasible(Q, ridge), points=False)
-    keep = Q.cost <= P.cost[rows] * (1 + _CAP_RISE)
+    keep = accept(Q.cost, P.cost[rows])
     P.update(rows[keep], Q.rows(np.flatnonzero(keep)))
     return rows[keep]
 

@@ -117,15 +117,16 @@ def test_discover_study_errors(tmp_path):
         discover_study(f)
 
 
-def _blas_threads() -> int:
+def _blas_threads(job=None) -> int:
     from threadpoolctl import threadpool_info
 
     return max((i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"), default=1)
 
 
-def test_study_workers_limit_blas_to_one_thread():
+def test_study_jobs_run_with_one_blas_thread(monkeypatch):
+    """Serial and worker-process jobs of a study see one BLAS thread, whatever the parent
+    has (the workers are forked from a parent with two)."""
     import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
 
     from threadpoolctl import threadpool_limits
 
@@ -133,12 +134,10 @@ def test_study_workers_limit_blas_to_one_thread():
 
     if "fork" not in mp.get_all_start_methods():
         pytest.skip("needs fork (the parent's BLAS setting is what a worker inherits)")
+    monkeypatch.setattr(study, "fit_trial", _blas_threads)
     with threadpool_limits(2):
         if _blas_threads() < 2:
             pytest.skip("this BLAS runs one thread anyway")
-        ctx = mp.get_context("fork")
-        with ProcessPoolExecutor(1, mp_context=ctx) as ex:
-            inherited = ex.submit(_blas_threads).result()
-        with ProcessPoolExecutor(1, mp_context=ctx, initializer=study._limit_blas_in_worker) as ex:
-            limited = ex.submit(_blas_threads).result()
-    assert inherited == 2 and limited == 1
+        assert study._run_jobs([None], 1) == [1]
+        assert study._run_jobs([None, None], 2) == [1, 1]
+        assert _blas_threads() == 2          # the parent's own setting is restored

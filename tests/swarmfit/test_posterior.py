@@ -310,3 +310,13 @@ def test_adaptive_default_and_ensemble_moves_agree_with_the_analytic_posterior()
         assert post.converged, post.message
         _check_moments(post.draws(), min(post.ess["b0"], post.ess["b1"]), bhat, cov, post.info["adaptive"])
     assert auto.tau.max() < ens.tau.max()              # the fitted proposal mixes faster
+
+
+def test_adaptive_run_out_of_time_returns_an_unconverged_posterior():
+    """The time budget running out during the adaptation keeps the chain so far (it used
+    to leave an empty stage and fail)."""
+    p, A, y = _linear_problem(seed=9)
+    bhat = np.linalg.solve(A.T @ A, A.T @ y)
+    post = sample_posterior(p, x0=bhat, seed=5, mode="full", max_time=1e-9)
+    assert not post.converged and post.info["stage_start"] == 0 and post.info["adaptive"]
+    assert post.chain.shape[0] > 0 and np.all(np.isfinite(post.chain))
