@@ -1,4 +1,4 @@
-"""Every docstring example of swarmfit and puttstat runs and gives what it shows."""
+"""Every docstring example of swarmfit, puttstat, microcal and reports runs and gives what it shows."""
 import doctest
 import importlib
 import importlib.util
@@ -7,12 +7,14 @@ from pathlib import Path
 
 import pytest
 
+import microcal
 import puttstat
+import reports
 import swarmfit
 
 
 def _modules_with_examples():
-    for package in (swarmfit, puttstat):
+    for package in (swarmfit, puttstat, microcal, reports):
         for info in pkgutil.walk_packages(package.__path__, package.__name__ + "."):
             spec = importlib.util.find_spec(info.name)
             if spec and spec.origin and ">>>" in Path(spec.origin).read_text(encoding="utf-8"):
