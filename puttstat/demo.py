@@ -29,6 +29,8 @@ import numpy as np
 from swarmfit.io import write_text_atomic
 from swarmfit.rng import make_rng
 
+from .cli import main
+
 #: pixels per cm of the rendered recording, and the paper's reference length (585 mm)
 PX_PER_CM = 5.0
 REFERENCE_MM = 585.0
@@ -65,8 +67,6 @@ def recording_trajectory(players: list[str], seed=0, *, rest_frames: int = 90,
 
 def _run(argv: list[str], capture: Path | None = None) -> int:
     """Run one ``puttstat`` command in-process, echoing it; stdout optionally kept."""
-    from .cli import main
-
     print(f"\n$ puttstat {shlex.join(argv)}", flush=True)
     if capture is None:
         code = main(argv)
@@ -122,13 +122,5 @@ def _print_verdict(path: Path, truth: list[str]) -> None:
         print(f"{Path(row['file']).stem:>7}  {who:>4}  {row['player']:>10}  {p:13.3f}  {row['unknown']}")
 
 
-def register(sub) -> None:
-    p = sub.add_parser("demo", help="the whole putting pipeline on synthetic data (make demo)")
-    p.add_argument("-o", "--output", default="demo-output/putting", metavar="DIR")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--trials", type=int, default=30, help="trials per player (default 30)")
-    p.set_defaults(func=lambda args: (run_demo(args.output, seed=args.seed, n_trials=args.trials), 0)[1])
-
-
 if __name__ == "__main__":
-    sys.exit(run_demo())
+    run_demo()

@@ -7,6 +7,7 @@ import os
 import shutil
 import sys
 import tempfile
+import traceback
 from pathlib import Path
 from typing import Callable, Iterator
 
@@ -20,6 +21,7 @@ __all__ = [
     "check_writable",
     "read_json",
     "run_cli",
+    "report_internal_error",
 ]
 
 
@@ -141,24 +143,99 @@ def read_json(path: str | os.PathLike, what: str = "file"):
         raise UserInputError(f"{path}: corrupted {what} (not valid JSON: {exc})") from None
 
 
-def run_cli(body: Callable[[], int | None], prog: str) -> int:
-    """Run a CLI body; user mistakes become one line on stderr and exit code 2.
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    line = text.splitlines()[0] if text else type(exc).__name__
+    return f"{type(exc).__name__} {line}" if isinstance(exc, KeyError) else line
+
+
+def report_internal_error(exc: BaseException, prog: str, debug: bool = False) -> int:
+    """Report an unexpected exception as one line on stderr and return exit code 1.
+
+    With ``debug`` the traceback comes first, then the line.
+
+    Parameters
+    ----------
+    exc : BaseException
+        The exception that escaped a command.
+    prog : str
+        Name of the program, the line's prefix.
+    debug : bool
+        Print the traceback too.
+
+    Returns
+    -------
+    int
+        1, the exit code of an internal error.
 
     Examples
     --------
+    >>> import contextlib, io
+    >>> err = io.StringIO()
+    >>> with contextlib.redirect_stderr(err):
+    ...     code = report_internal_error(RuntimeError("boom"), "swarmfit")
+    >>> code, err.getvalue()
+    (1, 'swarmfit: internal error: boom; rerun with --debug for the traceback\\n')
+    """
+    if debug:
+        traceback.print_exception(exc, file=sys.stderr)
+        print(f"{prog}: internal error: {_first_line(exc)}", file=sys.stderr)
+    else:
+        print(f"{prog}: internal error: {_first_line(exc)}; rerun with --debug for the traceback",
+              file=sys.stderr)
+    return 1
+
+
+def run_cli(body: Callable[[], int | None], prog: str, debug: bool = False) -> int:
+    """Run a CLI body under the exit-code convention of every command line.
+
+    User mistakes become one line on stderr and exit code 2; any other exception is an
+    internal error: one line and exit code 1 (:func:`report_internal_error`); Ctrl-C is
+    exit code 130.
+
+    Parameters
+    ----------
+    body : callable
+        The command; returns its exit code (``None`` means 0).
+    prog : str
+        Name of the program, the prefix of every error line.
+    debug : bool
+        Print the traceback before the line (the ``--debug`` flag).
+
+    Returns
+    -------
+    int
+        The exit code.
+
+    Examples
+    --------
+    >>> import contextlib, io
     >>> def body():
     ...     raise UserInputError("data.csv: row 3: x_cm is not a number")
-    >>> run_cli(body, "puttstat")  # doctest: +SKIP
-    2
+    >>> err = io.StringIO()
+    >>> with contextlib.redirect_stderr(err):
+    ...     code = run_cli(body, "puttstat")
+    >>> code, err.getvalue()
+    (2, 'puttstat: error: data.csv: row 3: x_cm is not a number\\n')
     """
     try:
-        return int(body() or 0)
+        code = int(body() or 0)
+        sys.stdout.flush()  # a closed pipe shows here, not at the interpreter's exit
+        return code
     except (UserInputError, InputFileNotFound, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
-        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        msg = _first_line(exc)
         if isinstance(exc, (FileNotFoundError, PermissionError)) and getattr(exc, "filename", None):
             msg = f"{exc.filename}: {exc.strerror}"
+        if debug:
+            traceback.print_exception(exc, file=sys.stderr)
         print(f"{prog}: error: {msg}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader went away (``| head``): stop quietly
+        with contextlib.suppress(OSError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
+    except Exception as exc:  # the last resort: never a raw traceback
+        return report_internal_error(exc, prog, debug)

@@ -1,48 +1,72 @@
 """The ``microcal`` command line.
 
-Each sub-command group lives in its own module of this package, which provides
-``register(subparsers)``: it adds its parsers and sets ``func(args) -> int``.
-Modules listed in :data:`COMMAND_MODULES` that do not exist (yet) are skipped.
-User mistakes become one line on stderr and exit code 2 (:func:`swarmfit.io.run_cli`).
+Each sub-command group lives in its own module of this package named in
+:data:`COMMAND_MODULES`, which provides ``register(subparsers)``: it adds its parsers and sets
+``func(args) -> int``. Modules listed that do not exist (yet) are skipped. The parser, the
+error convention (user mistakes one line and exit code 2, an internal error one line and exit
+code 1, ``--debug`` for the traceback), ``--version`` and the lazy per-command import come from
+:mod:`swarmfit.cli.framework`, shared by every tool of the project.
 """
 from __future__ import annotations
 
-import argparse
-import importlib
 import sys
+from typing import Sequence
 
-from swarmfit.io import run_cli
+from swarmfit.cli.framework import CommandLine, Parser
+
+from .. import __version__
+
+__all__ = ["COMMAND_MODULES", "CLI", "build_parser", "main"]
 
 #: sub-command modules, in the order ``microcal --help`` lists them
 COMMAND_MODULES = ("focus", "colour", "match", "points", "distortion", "report")
 
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # argparse already exits 2; keep it to one line
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
-def build_parser() -> argparse.ArgumentParser:
-    """The ``microcal`` parser with every sub-command module that exists."""
-    parser = _Parser(prog="microcal", description="Digital-microscope calibration after the PSO "
-                     "microscope paper: height from focus, colour correction, template matching "
-                     "and stitching, point-cloud registration, lens distortion.")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for name in COMMAND_MODULES:
-        try:
-            module = importlib.import_module(f"{__name__}.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name != f"{__name__}.{name}":
-                raise
-            continue
-        module.register(sub)
-    return parser
+CLI = CommandLine(prog="microcal", description="Digital-microscope calibration after the PSO "
+                  "microscope paper: height from focus, colour correction, template matching "
+                  "and stitching, point-cloud registration, lens distortion.",
+                  package=__name__, modules=COMMAND_MODULES, version=__version__)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run ``microcal`` with ``argv`` (default ``sys.argv[1:]``); returns the exit code."""
-    args = build_parser().parse_args(argv)
-    return run_cli(lambda: args.func(args), "microcal")
+def build_parser(only: str | None = None) -> Parser:
+    """The ``microcal`` parser with every sub-command module that exists (or just ``only``).
+
+    Parameters
+    ----------
+    only : str, optional
+        Register only this command module.
+
+    Returns
+    -------
+    Parser
+        The parser.
+
+    Examples
+    --------
+    >>> build_parser().prog
+    'microcal'
+    """
+    return CLI.build_parser(only)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``microcal`` with ``argv`` (default ``sys.argv[1:]``); returns the exit code.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments after the program name.
+
+    Returns
+    -------
+    int
+        0 on success, 2 for the user's mistakes, 1 for an internal error.
+
+    Examples
+    --------
+    >>> main(["--version"])  # doctest: +SKIP
+    microcal 0.1.0
+    """
+    return CLI.main(argv)
 
 
 if __name__ == "__main__":

@@ -1,51 +1,71 @@
 """The ``puttstat`` command line.
 
-Each sub-command lives in its own module of this package, which provides
-``register(subparsers)``: it adds its parser and sets ``func(args) -> int``.
-User mistakes become one line on stderr and exit code 2 (:func:`swarmfit.io.run_cli`).
+Each sub-command lives in a module of this package named in :data:`COMMAND_MODULES`, which
+provides ``register(subparsers)``: it adds its parser and sets ``func(args) -> int``. The
+parser, the error convention (user mistakes one line and exit code 2, an internal error one
+line and exit code 1, ``--debug`` for the traceback), ``--version`` and the lazy per-command
+import (``puttstat attribute`` imports only its own module) come from
+:mod:`swarmfit.cli.framework`, shared by every tool of the project.
 """
 from __future__ import annotations
 
-import argparse
-import importlib
 import sys
+from typing import Sequence
 
-from swarmfit.io import run_cli
+from swarmfit.cli.framework import CommandLine, Parser
+
+from .. import __version__
+
+__all__ = ["COMMAND_MODULES", "CLI", "build_parser", "main"]
 
 #: sub-command modules, in the order ``puttstat --help`` lists them
 COMMAND_MODULES = ("detect", "fit", "models", "study", "attribute", "demo")
 
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # argparse already exits 2; keep it to one line
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
-def build_parser(only: str | None = None) -> argparse.ArgumentParser:
-    """The full parser, or (``only``) one with just that sub-command: running a command
-    then imports only its module, which keeps start-up fast (``puttstat attribute``)."""
-    parser = _Parser(prog="puttstat", description="Golf putting: detection, stroke fits, "
-                     "optimiser and model comparison, player signatures and attribution.")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for name in COMMAND_MODULES:
-        if only is not None and name != only:
-            continue
-        try:
-            module = importlib.import_module(f"{__name__}.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name != f"{__name__}.{name}":
-                raise
-            continue
-        module.register(sub)
-    return parser
+CLI = CommandLine(prog="puttstat", description="Golf putting: detection, stroke fits, optimiser and "
+                  "model comparison, player signatures and attribution.",
+                  package=__name__, modules=COMMAND_MODULES, version=__version__)
 
 
-def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else list(argv)
-    only = argv[0] if argv and argv[0] in COMMAND_MODULES else None
-    parser = build_parser(only)
-    args = parser.parse_args(argv)
-    return run_cli(lambda: args.func(args), "puttstat")
+def build_parser(only: str | None = None) -> Parser:
+    """The ``puttstat`` parser, or (``only``) one with just that command module.
+
+    Parameters
+    ----------
+    only : str, optional
+        Register only this command module: running a command then imports only its module.
+
+    Returns
+    -------
+    Parser
+        The parser.
+
+    Examples
+    --------
+    >>> build_parser("fit").parse_args(["fit", "a.csv"]).clouds
+    ['a.csv']
+    """
+    return CLI.build_parser(only)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``puttstat`` with ``argv`` (default ``sys.argv[1:]``); returns the exit code.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments after the program name.
+
+    Returns
+    -------
+    int
+        0 on success, 2 for the user's mistakes, 1 for an internal error.
+
+    Examples
+    --------
+    >>> main(["fit", "no-such-stroke.csv"])  # doctest: +SKIP
+    2
+    """
+    return CLI.main(argv)
 
 
 if __name__ == "__main__":

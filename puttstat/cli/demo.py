@@ -1,4 +1,23 @@
-"""``puttstat demo``: the putting pipeline end to end (see :mod:`puttstat.demo`)."""
-from ..demo import register
+"""``puttstat demo``: the putting pipeline end to end on synthetic data (see :mod:`puttstat.demo`)."""
+from __future__ import annotations
 
-__all__ = ["register"]
+from ..demo import run_demo
+
+
+def register(subparsers) -> None:
+    """Add ``demo`` to the ``puttstat`` sub-commands."""
+    p = subparsers.add_parser(
+        "demo", help="the whole putting pipeline on synthetic data (make demo)",
+        description="Write a synthetic six-player study, run puttstat study on it, render and detect "
+                    "a recording, fit its strokes with posteriors and attribute them.",
+        epilog="example: puttstat demo -o demo-output/putting --trials 10")
+    p.add_argument("-o", "--output", default="demo-output/putting", metavar="DIR")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--trials", type=int, default=30, help="trials per player (default 30)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    """Run the demo into ``args.output``."""
+    run_demo(args.output, seed=args.seed, n_trials=args.trials)
+    return 0

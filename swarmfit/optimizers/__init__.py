@@ -20,7 +20,7 @@ from typing import Any
 
 from ..errors import UserInputError
 
-__all__ = ["MethodSpec", "resolve", "available_methods", "merge_options"]
+__all__ = ["MethodSpec", "resolve", "available_methods", "method_families", "merge_options"]
 
 #: plain method names -> (module, algorithm passed to ``run``)
 _NAMED: dict[str, tuple[str, str | None]] = {
@@ -88,6 +88,22 @@ def resolve(method: str) -> MethodSpec:
 def available_methods() -> list[str]:
     """Plain method names (prefixed families accept any algorithm of theirs)."""
     return list(_NAMED)
+
+
+def method_families() -> list[str]:
+    """Prefixes of the method families named ``PREFIX:<ALGORITHM>``.
+
+    Returns
+    -------
+    list of str
+        The prefixes, e.g. ``"nlopt"`` for ``"nlopt:GN_CRS2_LM"``.
+
+    Examples
+    --------
+    >>> method_families()
+    ['nlopt', 'scipy', 'cma']
+    """
+    return list(_PREFIXED)
 
 
 def merge_options(defaults: dict[str, Any], options: dict[str, Any] | None, method: str,

@@ -75,7 +75,7 @@ def test_failure_while_writing_leaves_no_partial_files(tmp_path, monkeypatch):
 
 
 def test_demo_runs_and_writes(tmp_path, capsys, monkeypatch):
-    from swarmfit.commands import demo
+    from swarmfit.cli import demo
 
     monkeypatch.setattr(demo, "DEMO_METHODS", {"random": ("random", None), "pso (golf)": ("pso", {"preset": "golf"}),
                                                "not-installed": ("no-such-method", None)})

@@ -7,9 +7,15 @@ global method and random search on Rastrigin-10 and Rosenbrock-10 with
 """
 from __future__ import annotations
 
+import argparse
+
 import numpy as np
 
-from .bench import _positive_int
+from ..benchmarks import rastrigin, rosenbrock
+from ..benchmarks.golf_rastrigin import check_output_dir, usable, write_all
+from ..errors import UserInputError
+from ..study import repeat, table_for_csv
+from .framework import positive_int
 
 #: Candidate methods (label -> (method, options)); the installed ones run.
 DEMO_METHODS = {
@@ -25,9 +31,7 @@ SOLVED = 1e-6
 
 
 def _dimension(text: str) -> int:
-    import argparse
-
-    value = _positive_int(text)
+    value = positive_int(text)
     if value < 2:
         raise argparse.ArgumentTypeError(f"Rosenbrock needs a dimension >= 2, got {text!r}")
     return value
@@ -37,8 +41,8 @@ def register(sub) -> None:
     p = sub.add_parser("demo", help="a short showcase: several methods on Rastrigin and Rosenbrock")
     p.add_argument("-o", "--output", default="demo-output", metavar="DIR",
                    help="folder for demo_runs.csv, demo_summary.csv, demo_convergence.png")
-    p.add_argument("--runs", type=_positive_int, default=10, help="seeded runs per method and problem (default 10)")
-    p.add_argument("--max-evals", type=_positive_int, default=20_000, help="evaluations per run (default 20000)")
+    p.add_argument("--runs", type=positive_int, default=10, help="seeded runs per method and problem (default 10)")
+    p.add_argument("--max-evals", type=positive_int, default=20_000, help="evaluations per run (default 20000)")
     p.add_argument("--dim", type=_dimension, default=10, help="dimension of both problems, >= 2 (default 10)")
     p.add_argument("--executor", default="processes", help="serial, processes or a Dask address")
     p.add_argument("--seed", type=int, default=0)
@@ -46,14 +50,12 @@ def register(sub) -> None:
 
 
 def _methods() -> tuple[dict[str, str], dict[str, dict | None]]:
-    from ..benchmarks.golf_rastrigin import usable
-
     chosen = {label: spec for label, spec in DEMO_METHODS.items() if usable(spec[0])}
     return {k: v[0] for k, v in chosen.items()}, {k: v[1] for k, v in chosen.items()}
 
 
 def _plot(study, path, max_evals: int) -> None:
-    import matplotlib
+    import matplotlib  # heavy: only when the figure is drawn
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
@@ -88,12 +90,6 @@ def _format(summary) -> str:
 
 
 def _run(args) -> int:
-    import swarmfit
-    from ..benchmarks import rastrigin, rosenbrock
-    from ..benchmarks.golf_rastrigin import check_output_dir, write_all
-    from ..errors import UserInputError
-    from ..study import table_for_csv
-
     if args.seed < 0:
         raise UserInputError(f"--seed: expected a non-negative integer, got {args.seed}")
     check_output_dir(args.output)
@@ -103,7 +99,7 @@ def _run(args) -> int:
         print(f"swarmfit demo: not installed, skipped: {', '.join(skipped)}")
     print(f"swarmfit demo: {len(methods)} methods x Rastrigin-{args.dim}, Rosenbrock-{args.dim} x "
           f"{args.runs} seeds, {args.max_evals} evaluations per run ({args.executor})", flush=True)
-    study = swarmfit.repeat(methods, [rastrigin(args.dim), rosenbrock(args.dim)], args.runs, seed=args.seed,
+    study = repeat(methods, [rastrigin(args.dim), rosenbrock(args.dim)], args.runs, seed=args.seed,
                             max_evals=args.max_evals, options=options, executor=args.executor)
     summary = study.summary(threshold=SOLVED)
     paths = write_all(args.output, {

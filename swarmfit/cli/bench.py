@@ -10,25 +10,16 @@ See :mod:`swarmfit.benchmarks.golf_rastrigin`.
 """
 from __future__ import annotations
 
+import argparse
+
+from ..benchmarks import coco
+from ..benchmarks import golf_rastrigin as gr
 from ..errors import UserInputError
-
-
-def _positive_int(text: str) -> int:
-    import argparse
-
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value
+from .framework import positive_int
 
 
 def _int_list(text: str) -> list[int]:
     """``"1-3,8"`` -> ``[1, 2, 3, 8]``."""
-    import argparse
-
     out: list[int] = []
     try:
         for part in text.split(","):
@@ -47,21 +38,21 @@ def register(sub) -> None:
     r = bsub.add_parser("rastrigin", help="golf paper section 6.1 / Fig. 10: Rastrigin-30 at equal budgets")
     r.add_argument("-o", "--output", default="bench-output", metavar="DIR",
                    help="folder for rastrigin_{runs,summary,curves}.csv and rastrigin.png (default %(default)s)")
-    r.add_argument("--trials", type=_positive_int, default=100, help="runs per method (paper: 100)")
-    r.add_argument("--slow-trials", type=_positive_int, default=10,
+    r.add_argument("--trials", type=positive_int, default=100, help="runs per method (paper: 100)")
+    r.add_argument("--slow-trials", type=positive_int, default=10,
                    help="runs for slow methods: nlopt, scipy, CMA-ES (default %(default)s)")
-    r.add_argument("--iterations", type=_positive_int, default=500,
+    r.add_argument("--iterations", type=positive_int, default=500,
                    help="PSO iterations of the paper's budget (default %(default)s)")
-    r.add_argument("--particles", type=_positive_int, default=500,
+    r.add_argument("--particles", type=positive_int, default=500,
                    help="PSO particles of the paper's budget (default %(default)s)")
-    r.add_argument("--max-evals", type=_positive_int, default=None,
+    r.add_argument("--max-evals", type=positive_int, default=None,
                    help="evaluations per run (default max(3e5, iterations x particles))")
-    r.add_argument("--dim", type=_positive_int, default=30, help="dimension (default %(default)s)")
+    r.add_argument("--dim", type=positive_int, default=30, help="dimension (default %(default)s)")
     r.add_argument("--methods", nargs="+", default=None, metavar="METHOD",
                    help="methods to run (default: pso dpso clpso, CMA-ES, nlopt:GN_CRS2_LM as installed)")
     r.add_argument("--executor", default="processes",
                    help="serial, processes, dask or a Dask scheduler address (default %(default)s)")
-    r.add_argument("--workers", type=_positive_int, default=None, help="worker processes (default: CPU count)")
+    r.add_argument("--workers", type=positive_int, default=None, help="worker processes (default: CPU count)")
     r.add_argument("--seed", type=int, default=0, help="study seed (default %(default)s)")
     r.add_argument("--quiet", action="store_true", help="no progress on stderr")
     r.set_defaults(func=_run_rastrigin)
@@ -74,17 +65,15 @@ def register(sub) -> None:
                    help="BBOB functions, e.g. 1-24 or 1,2,8 (default 1-24)")
     c.add_argument("--dims", type=_int_list, default=[2, 5], metavar="LIST", help="dimensions (default 2,5)")
     c.add_argument("--instances", type=_int_list, default=[1, 2, 3], metavar="LIST", help="instances (default 1-3)")
-    c.add_argument("--budget", type=_positive_int, default=1000, help="evaluations per dimension (default 1000)")
-    c.add_argument("--runs", type=_positive_int, default=1, help="runs per problem (default 1)")
+    c.add_argument("--budget", type=positive_int, default=1000, help="evaluations per dimension (default 1000)")
+    c.add_argument("--runs", type=positive_int, default=1, help="runs per problem (default 1)")
     c.add_argument("--executor", default="processes")
-    c.add_argument("--workers", type=_positive_int, default=None)
+    c.add_argument("--workers", type=positive_int, default=None)
     c.add_argument("--seed", type=int, default=0)
     c.set_defaults(func=_run_coco)
 
 
 def _run_rastrigin(args) -> int:
-    from ..benchmarks import golf_rastrigin as gr
-
     if args.seed < 0:
         raise UserInputError(f"--seed: expected a non-negative integer, got {args.seed}")
     gr.check_output_dir(args.output)  # before any work
@@ -102,14 +91,11 @@ def _run_rastrigin(args) -> int:
 
 
 def _run_coco(args) -> int:
-    from ..benchmarks import coco
-    from ..benchmarks.golf_rastrigin import check_output_dir, write_all
-
-    check_output_dir(args.output)
+    gr.check_output_dir(args.output)
     result = coco.run_coco(args.methods, functions=args.functions, dimensions=args.dims,
                            instances=args.instances, budget_multiplier=args.budget, runs=args.runs,
                            seed=args.seed, executor=args.executor, n_workers=args.workers)
-    paths = write_all(args.output, {
+    paths = gr.write_all(args.output, {
         "coco_hits.csv": lambda p: result.hits.to_csv(p, index=False),
         "coco_ecdf.csv": lambda p: result.ecdf.to_csv(p, index=False),
         "coco_ecdf.png": lambda p: coco.plot_ecdf(result, p),
