@@ -58,6 +58,12 @@ _MICRO_COLOUR = {"particles": 50, "vmax": 0.3, "vmax_frac": None, "rho2": 0.9, "
                  "rho3": 0.0, "w": 0.9, "stall_iters": 100}
 _MICRO_DISTORTION = {"particles": 50, "vmax": None, "vmax_frac": 0.2, "rho2": 2.0, "rho1": 0.2,
                      "rho3": 0.0, "w": 0.9, "max_iter": 25_000, "walls": "fly"}
+# Microscope paper section 3.1.1 (height-from-focus polynomial): NP = 50, c1 = 1.5,
+# c2 = 0.3, w = 0.92, velocity components clamped within +-0.05, I_max = 5000. The
+# coefficients' ranges span 1e-6 to 800 (section 3.1.2), so the clamp is read as 5 % of
+# each dimension's range (an absolute 0.05 could not cross the constant's range in 5000 steps).
+_MICRO_FOCUS = {"particles": 50, "rho2": 1.5, "rho1": 0.3, "rho3": 0.0, "w": 0.92,
+                "vmax": None, "vmax_frac": 0.05, "max_iter": 5000}
 _MICRO_MATCHING = {"particles": 50, "rho2": 0.9, "social_schedule": "ramp", "social_start": 0.1,
                    "social_end": 5.0, "rho3": 0.0, "w": 0.9, "vmax": 0.3, "vmax_frac": None,
                    "max_iter": 5000}
@@ -80,6 +86,8 @@ PRESETS: dict[str, dict[str, Any]] = {
     # microscope paper section 4.3 (template matching): NP = 50, c1 = 0.9, c2 = 0.1 for the
     # first half of the cycles then linear to 5, w = 0.9, velocity in [-0.3, 0.3], I_max = 5000.
     "microscope-matching": _MICRO_MATCHING,
+    # microscope paper section 3.1.1 (height-from-focus calibration polynomial), see above
+    "microscope-focus": _MICRO_FOCUS,
     # local-best ring with constriction coefficients (Bratton & Kennedy 2007, "Defining a
     # standard for particle swarm optimization"): no global term, ring of 3.
     "lbest-ring": {"particles": 40, "w": 0.7298, "rho1": 0.0, "rho2": 1.49618, "rho3": 1.49618,

@@ -1,0 +1,203 @@
+"""``microcal focus-stack``, ``microcal focus-fit`` and ``microcal height``.
+
+``microcal focus-stack STACK [--measure M] [--roi X0,Y0,X1,Y1] [--interpolation I] [--json] [--save DIR]``
+    Scores a focus stack (a folder of images in name order, or a multi-page TIFF) and
+    finds the sub-step peak. JSON keys ``measure, files, scores, peak_index, peak``.
+
+``microcal focus-fit CAL.csv [--order 3|4|5|auto] [--method M] [--runs N] [--seed S] [--posterior] [--step MM] [--json] -o CAL.json``
+    Fits the height-to-focus polynomial and writes ``CAL.json`` and the lookup
+    ``CAL.lookup.csv`` (``height_mm, focus_steps, lo, hi, pred_lo, pred_hi``).
+
+``microcal height CAL.json --focus-steps N [--json]``
+    The height of an object from its focus position, with its 90 % interval.
+
+Every command takes ``--seed`` and ``--runs`` (accepted for uniformity where nothing is
+random), ``--json`` and ``--save DIR`` (:mod:`microcal.results`).
+"""
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from swarmfit.errors import UserInputError
+from swarmfit.io import atomic_path, check_writable, read_json, write_json_atomic
+
+from .. import focus as focus_mod
+from .. import focuscal
+from ..results import save_task
+
+__all__ = ["register", "run_focus_stack", "run_focus_fit", "run_height"]
+
+
+def _common(p, runs: bool = True) -> None:
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    if runs:
+        p.add_argument("--runs", type=int, default=None, metavar="N",
+                       help="repeat the fit with N derived seeds and report every run")
+    p.add_argument("--save", default=None, metavar="DIR", help="save inputs, settings and results here")
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("focus-stack", help="focus measure over a stack and its sub-step peak",
+                              description="Score every image of a focus stack (a folder of images in "
+                                          "name order or a multi-page TIFF) and find the peak with "
+                                          "sub-step interpolation (microscope paper, section 3).")
+    p.add_argument("stack", metavar="STACK")
+    p.add_argument("--measure", default="laplacian", choices=focus_mod.MEASURES,
+                   help="focus measure (default laplacian: variance of the Laplacian)")
+    p.add_argument("--roi", default=None, metavar="X0,Y0,X1,Y1", help="region in pixels (end exclusive)")
+    p.add_argument("--interpolation", default="gaussian", choices=("gaussian", "parabolic", "none"),
+                   help="sub-step peak through the top three scores (default gaussian)")
+    _common(p)
+    p.set_defaults(func=run_focus_stack)
+
+    q = subparsers.add_parser("focus-fit", help="fit the height-to-focus calibration polynomial",
+                              description="Fit focus_steps(height_mm) by a polynomial (microscope paper, "
+                                          "section 3, Tables 1-3); outliers are flagged by row, never used "
+                                          "by the default robust fit. Writes CAL.json and CAL.lookup.csv.")
+    q.add_argument("table", metavar="CAL.csv")
+    q.add_argument("--order", default="4", help="3, 4, 5 or auto (default 4, the paper's choice)")
+    q.add_argument("--method", default="robust",
+                   help="robust (default), huber, lts, lstsq, pso (paper settings), cma, nlopt:<ALG>")
+    q.add_argument("--loss", default="soft_l1", choices=("soft_l1", "huber", "cauchy", "linear"),
+                   help="objective of pso/cma/nlopt (linear: the paper's MSE; default soft_l1)")
+    q.add_argument("--posterior", action="store_true", help="bands from an emcee posterior")
+    q.add_argument("--likelihood", default="gaussian", choices=("gaussian", "student-t"),
+                   help="posterior likelihood (student-t for outliers)")
+    q.add_argument("--step", type=float, default=0.01, metavar="MM", help="lookup step in mm (default 0.01)")
+    q.add_argument("-o", "--output", required=True, metavar="CAL.json")
+    _common(q)
+    q.set_defaults(func=run_focus_fit)
+
+    r = subparsers.add_parser("height", help="height from a focus position via a calibration",
+                              description="Invert the calibration: the height (mm) at a focus position, "
+                                          "with the 90%% interval from the prediction band.")
+    r.add_argument("calibration", metavar="CAL.json")
+    r.add_argument("--focus-steps", type=float, required=True, metavar="N")
+    _common(r)
+    r.set_defaults(func=run_height)
+
+
+def _check_runs(runs) -> None:
+    if runs is not None and runs < 1:
+        raise UserInputError(f"--runs: expected a positive number of runs, got {runs}")
+
+
+def _save(args, task, result, inputs, settings, tables=None, artefacts=None) -> None:
+    if args.save:
+        save_task(args.save, task, result=result, inputs=inputs, settings=settings, seed=args.seed,
+                  tables=tables, artefacts=artefacts, command=sys.argv[1:])
+
+
+# ------------------------------------------------------------------ focus-stack
+def run_focus_stack(args) -> int:
+    _check_runs(args.runs)
+    roi = focus_mod.parse_roi(args.roi)
+    if args.save:
+        check_writable(Path(args.save))
+    stack = focus_mod.focus_stack(args.stack, args.measure, roi, args.interpolation)
+    out = stack.to_json()
+    _save(args, "focus-stack", out, {"stack": args.stack},
+          {"measure": args.measure, "roi": list(roi) if roi else None, "interpolation": args.interpolation})
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"{args.stack}: {len(stack.files)} images, {args.measure}: peak at index "
+              f"{stack.peak_index} ({stack.files[stack.peak_index]}), sub-step {stack.peak:.3f}")
+    return 0
+
+
+# ------------------------------------------------------------------ focus-fit
+def _lookup_path(output: Path) -> Path:
+    name = output.name[:-5] if output.name.lower().endswith(".json") else output.name
+    return output.with_name(f"{name}.lookup.csv")
+
+
+def run_focus_fit(args) -> int:
+    _check_runs(args.runs)
+    output = Path(args.output)
+    lookup_path = _lookup_path(output)
+    check_writable(output)
+    where = str(args.table)
+    table = focuscal.read_calibration(args.table)
+    order = args.order if args.order == "auto" else focuscal._check_order(args.order)
+    if args.runs:
+        fit, runs = focuscal.fit_repeated(table, order, args.method, args.runs, seed=args.seed,
+                                          loss=args.loss, where=where)
+    else:
+        fit = focuscal.fit_calibration(table, order, args.method, seed=args.seed, loss=args.loss, where=where)
+        runs = None
+    bands = grid = post_info = None
+    if args.posterior:
+        from ..focuspost import calibration_posterior, posterior_bands
+
+        post = calibration_posterior(table, fit, seed=args.seed, likelihood=args.likelihood)
+        lookup = focuscal.lookup_table(fit, args.step)
+        grid = lookup["height_mm"].to_numpy()
+        bands = posterior_bands(post, fit, grid, seed=args.seed)
+        post_info = {"likelihood": args.likelihood, "converged": bool(post.converged),
+                     "n_draws": int(post.samples.shape[0] * post.samples.shape[1]),
+                     "tau_max": float(np.max(post.tau))}
+    lookup = focuscal.lookup_table(fit, args.step, bands=bands, grid=grid)
+    out = fit.to_json()
+    out["lookup"] = str(lookup_path)
+    out["band_source"] = "posterior" if args.posterior else "analytic"
+    if post_info:
+        out["posterior"] = post_info
+    if runs is not None:
+        out["runs"] = runs
+    with atomic_path(lookup_path) as tmp:
+        lookup.to_csv(tmp, index=False, float_format="%.6f")
+    write_json_atomic(output, out)
+    settings = {"order": args.order, "method": args.method, "loss": args.loss, "step": args.step,
+                "posterior": bool(args.posterior), "likelihood": args.likelihood, "runs": args.runs}
+    _save(args, "focus-fit", out, {"table": args.table}, settings,
+          tables={"lookup": lookup, **({"runs": pd.DataFrame(runs)} if runs else {})})
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"{args.table}: order {fit.order} {fit.method}, rms {fit.rms_residual:.3f} steps, max "
+              f"{fit.max_residual:.3f}, outliers (rows) {fit.outliers or 'none'}; wrote {output} and {lookup_path}")
+    return 0
+
+
+# ------------------------------------------------------------------ height
+def _read_lookup(cal_path: Path, cal: dict) -> pd.DataFrame:
+    name = cal.get("lookup")
+    if not isinstance(name, str):
+        raise UserInputError(f"{cal_path}: not a focus-fit calibration (no 'lookup')")
+    candidates = [cal_path.with_name(Path(name).name), Path(name)]
+    path = next((c for c in candidates if c.is_file()), None)
+    if path is None:
+        raise UserInputError(f"{cal_path}: its lookup table {name} is missing")
+    try:
+        lookup = pd.read_csv(path)
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise UserInputError(f"{path}: unreadable lookup table ({exc})") from None
+    need = ["height_mm", "focus_steps", "pred_lo", "pred_hi"]
+    if any(c not in lookup.columns for c in need) or len(lookup) < 2:
+        raise UserInputError(f"{path}: not a lookup table (needs {', '.join(need)} and two rows)")
+    return lookup
+
+
+def run_height(args) -> int:
+    _check_runs(args.runs)
+    cal_path = Path(args.calibration)
+    cal = read_json(cal_path, "calibration")
+    if not isinstance(cal, dict):
+        raise UserInputError(f"{cal_path}: not a focus-fit calibration")
+    lookup = _read_lookup(cal_path, cal)
+    out = focuscal.height_from_steps(lookup, args.focus_steps, str(cal_path))
+    _save(args, "measure", {**out, "focus_steps": args.focus_steps}, {"calibration": args.calibration},
+          {"focus_steps": args.focus_steps})
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"{args.focus_steps:g} steps -> {out['height_mm']:.4f} mm (90% {out['lo']:.4f}..{out['hi']:.4f})")
+    return 0

@@ -1,0 +1,701 @@
+"""Height-from-focus calibration: a polynomial from height (mm) to focus position (steps).
+
+After the microscope paper (Ryan et al. 2022, *Appl. Sci.* 12:7827, section 3, Tables 1-3):
+a table of ``height_mm, focus_steps`` (the in-focus motor position found at known
+heights) is fitted by a polynomial of order 3, 4 or 5, which then gives the lookup table
+at any resolution and, inverted, the height of an object from its focus position.
+
+Methods (``method=``):
+
+``"robust"`` (default)
+    Soft-L1 M-estimate by IRLS with the scale re-estimated from the residuals (MAD), then
+    every point more than 3.5 robust standard deviations off is flagged as an outlier and
+    the final fit is least squares on the inliers: outliers are reported, never used.
+``"huber"``
+    The same with Huber's loss.
+``"lts"``
+    Least trimmed squares (75 % of the points kept), then the same flagging and refit.
+``"lstsq"``
+    Plain closed-form least squares on every point (the textbook answer; no outlier
+    handling -- for comparison).
+``"pso"``
+    The paper's PSO (preset ``microscope-focus``: NP = 50, c1 = 1.5, c2 = 0.3, w = 0.92,
+    velocity clamp, 5000 iterations) in the paper's coefficient bounds (section 3.1.2) on
+    the soft-L1 objective (``loss="linear"`` gives the paper's MSE), outliers flagged from
+    its residuals; its coefficients are the swarm's.
+``"cma"``, ``"nlopt:<ALGORITHM>"``
+    The same objective with CMA-ES or an nlopt algorithm, for comparison (the paper's
+    Table 3 compares CMA-ES).
+
+Uncertainty: the 90 % credible band of the curve and the 90 % prediction band of a new
+measurement come from the fit's inliers: analytically (the flat-prior posterior of a
+linear Gaussian model is Student-t: exactly the classical bands) or from an emcee
+posterior (:func:`microcal.focuspost.calibration_posterior`).
+
+Examples
+--------
+>>> from microcal.synth.focus import calibration_table
+>>> cal = calibration_table(260, seed=1, n_outliers=5)
+>>> fit = fit_calibration(cal.table, order=4)
+>>> sorted(fit.outliers) == sorted(cal.outlier_rows.tolist()), fit.max_residual < 2.5
+(True, True)
+"""
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from swarmfit import Problem, minimize
+from swarmfit.errors import InputFileNotFound, UserInputError
+from swarmfit.robust import irls, least_trimmed_squares, mad_scale, outlier_mask, robust_objective
+
+__all__ = ["ORDERS", "METHODS", "PAPER_BOUNDS", "Calibration", "read_calibration",
+           "check_calibration", "fit_calibration", "select_order", "polynomial_problem",
+           "lookup_table", "height_from_steps", "coefficient_bounds", "fit_repeated"]
+
+ORDERS = (3, 4, 5)
+METHODS = ("robust", "huber", "lts", "lstsq", "pso", "cma")
+#: the paper's coefficient bounds (section 3.1.2, for a_0 .. a_5). The printed vectors
+#: lost their minus signs; read as l = [-400, 0, -3, -3e-3, -3e-5, -1e-6] and
+#: u = [400, 50, 3, 3e-3, 3e-5, 1e-6] (the printed u_0 = 0 would exclude a positive offset).
+PAPER_BOUNDS = ((-400.0, 400.0), (0.0, 50.0), (-3.0, 3.0), (-3e-3, 3e-3), (-3e-5, 3e-5), (-1e-6, 1e-6))
+OUTLIER_THRESHOLD = 3.5
+PROB = 0.9
+
+
+# ----------------------------------------------------------------------- input
+def read_calibration(path: str | os.PathLike) -> pd.DataFrame:
+    """Read a calibration table (CSV with columns ``height_mm, focus_steps``).
+
+    Parameters
+    ----------
+    path : path
+
+    Returns
+    -------
+    DataFrame
+        The two columns as floats, in file order.
+
+    Raises
+    ------
+    InputFileNotFound, UserInputError
+        Missing file; missing column; a value that is not a finite number (row named,
+        1-based, header not counted).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputFileNotFound(f"{path}: no such calibration table")
+    try:
+        raw = pd.read_csv(path, dtype=str, keep_default_na=False)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise UserInputError(f"{path}: unreadable calibration table ({str(exc).splitlines()[0]})") from None
+    return check_calibration(raw, str(path))
+
+
+def check_calibration(table: pd.DataFrame, where: str = "calibration") -> pd.DataFrame:
+    """Validate a calibration table: the two columns, finite numbers, at least two heights.
+
+    Parameters
+    ----------
+    table : DataFrame
+    where : str
+        The file name for messages.
+
+    Returns
+    -------
+    DataFrame
+
+    Examples
+    --------
+    >>> check_calibration(pd.DataFrame({"height_mm": ["1", "x"], "focus_steps": ["2", "3"]}), "c.csv")
+    Traceback (most recent call last):
+    ...
+    swarmfit.errors.UserInputError: c.csv: row 2: height_mm 'x' is not a number
+    """
+    cols = [c.strip() for c in table.columns]
+    table = table.set_axis(cols, axis=1)
+    for col in ("height_mm", "focus_steps"):
+        if col not in cols:
+            raise UserInputError(f"{where}: missing column {col!r} (found {', '.join(cols) or 'none'})")
+    out = {}
+    for col in ("height_mm", "focus_steps"):
+        values = np.empty(len(table))
+        for i, v in enumerate(table[col].tolist()):
+            try:
+                values[i] = float(v)
+            except (TypeError, ValueError):
+                raise UserInputError(f"{where}: row {i + 1}: {col} {v!r} is not a number") from None
+            if not np.isfinite(values[i]):
+                raise UserInputError(f"{where}: row {i + 1}: {col} is {v!r} (not a finite number)")
+        out[col] = values
+    frame = pd.DataFrame(out)
+    if len(frame) == 0:
+        raise UserInputError(f"{where}: no data rows")
+    if np.unique(frame["height_mm"]).size < 2:
+        raise UserInputError(f"{where}: needs at least two distinct heights")
+    return frame
+
+
+# ----------------------------------------------------------------------- model
+def _domain(h: np.ndarray) -> tuple[float, float]:
+    lo, hi = float(np.min(h)), float(np.max(h))
+    return lo, hi
+
+
+def _scaled(h: np.ndarray, domain: tuple[float, float]) -> np.ndarray:
+    lo, hi = domain
+    return (2.0 * np.asarray(h, float) - (lo + hi)) / (hi - lo)
+
+
+def _design(h: np.ndarray, order: int, domain) -> np.ndarray:
+    """Vandermonde matrix in the height scaled to [-1, 1] (well conditioned)."""
+    return np.polynomial.polynomial.polyvander(_scaled(h, domain), order)
+
+
+def _to_raw_matrix(order: int, domain) -> np.ndarray:
+    """``T`` with ``raw = T @ scaled``: coefficients in mm from those in the scaled height."""
+    lo, hi = domain
+    T = np.empty((order + 1, order + 1))
+    for j in range(order + 1):
+        unit = np.zeros(order + 1)
+        unit[j] = 1.0
+        poly = np.polynomial.Polynomial(unit, domain=[lo, hi], window=[-1, 1]).convert()
+        T[:, j] = np.pad(poly.coef, (0, order + 1 - poly.coef.size))
+    return T
+
+
+def _raw_vander(h: np.ndarray, order: int) -> np.ndarray:
+    return np.polynomial.polynomial.polyvander(np.asarray(h, float), order)
+
+
+def coefficient_bounds(order: int, bounds: Any = "paper") -> np.ndarray:
+    """Search bounds of the raw coefficients: the paper's (section 3.1.2) or given.
+
+    Examples
+    --------
+    >>> coefficient_bounds(3).shape
+    (4, 2)
+    """
+    if isinstance(bounds, str) and bounds == "paper":
+        return np.array(PAPER_BOUNDS[: order + 1], dtype=float)
+    b = np.asarray(bounds, dtype=float)
+    if b.shape != (order + 1, 2):
+        raise UserInputError(f"bounds: expected {order + 1} (low, high) pairs for order {order}")
+    return b
+
+
+def polynomial_problem(h: np.ndarray, steps: np.ndarray, order: int, *, loss: str = "soft_l1",
+                       f_scale: float = 1.0, bounds: Any = "paper") -> Problem:
+    """The calibration as a swarmfit :class:`~swarmfit.Problem` in the raw coefficients.
+
+    Residuals ``steps - V(h) a`` with their Jacobian; the objective is the mean of the
+    robust ``loss`` (:func:`swarmfit.robust.robust_objective`; ``"linear"``: the paper's MSE).
+
+    Parameters
+    ----------
+    h, steps : ndarray
+        Heights (mm) and focus positions (steps).
+    order : int
+    loss : str
+        ``"linear"``, ``"soft_l1"``, ``"huber"`` or ``"cauchy"``.
+    f_scale : float
+        Residual scale of the robust loss (steps).
+    bounds : "paper" or array
+        Coefficient bounds.
+
+    Returns
+    -------
+    Problem
+
+    Examples
+    --------
+    >>> h = np.linspace(0, 25, 30); p = polynomial_problem(h, 3.4 + 2.2 * h, 3, loss="linear")
+    >>> float(p.fun(np.array([[3.4, 2.2, 0.0, 0.0]]))[0])
+    0.0
+    """
+    V = _raw_vander(h, order)
+    y = np.asarray(steps, dtype=float)
+
+    def batch_residuals(X):
+        return y[None, :] - X @ V.T
+
+    names = [f"a{i}" for i in range(order + 1)]
+    prob = Problem.from_residuals(lambda a: y - V @ a, coefficient_bounds(order, bounds),
+                                  jacobian=lambda a: -V, batch_residuals=batch_residuals,
+                                  names=names, name=f"focus-poly{order}")
+    if loss != "linear":
+        prob.fun = robust_objective(batch_residuals, loss, f_scale)
+        prob.grad = None
+    prob.extra["batch_residuals"] = batch_residuals
+    return prob
+
+
+# ----------------------------------------------------------------------- result
+@dataclass
+class Calibration:
+    """A fitted height-to-focus calibration.
+
+    Attributes
+    ----------
+    order : int
+    method : str
+    coefficients : ndarray
+        Raw coefficients, lowest order first (height in mm to focus steps).
+    height_range : (float, float)
+        The calibrated heights (min, max).
+    inliers : ndarray of bool
+        Points used for the final fit and the bands.
+    outliers : list of int
+        1-based data rows flagged as outliers.
+    sigma : float
+        Residual standard deviation over the inliers.
+    dof : int
+        Inliers minus coefficients.
+    cov : ndarray
+        Covariance of the raw coefficients (analytic, from the inliers).
+    rms_residual, max_residual : float
+        Over the inliers (steps).
+    order_selection : list of dict
+        With ``order="auto"``: per order ``order, cv_rmse, aic, bic``.
+    info : dict
+        ``time_s``, ``nfev`` and the optimiser's result for swarm methods.
+    """
+
+    order: int
+    method: str
+    coefficients: np.ndarray
+    height_range: tuple[float, float]
+    inliers: np.ndarray
+    outliers: list[int]
+    sigma: float
+    dof: int
+    cov: np.ndarray
+    rms_residual: float
+    max_residual: float
+    order_selection: list[dict] = field(default_factory=list)
+    info: dict = field(default_factory=dict)
+
+    def predict(self, h: np.ndarray) -> np.ndarray:
+        """Focus steps at heights ``h`` (mm)."""
+        return np.polynomial.polynomial.polyval(np.asarray(h, float), self.coefficients)
+
+    def bands(self, h: np.ndarray, prob: float = PROB) -> dict[str, np.ndarray]:
+        """Analytic ``prob`` credible band of the curve and prediction band at ``h``.
+
+        Returns
+        -------
+        dict
+            ``focus_steps, lo, hi, pred_lo, pred_hi``.
+        """
+        V = _raw_vander(h, self.order)
+        mean = V @ self.coefficients
+        var = np.einsum("ij,jk,ik->i", V, self.cov, V)
+        t = stats.t.ppf(0.5 + prob / 2.0, self.dof)
+        half = t * np.sqrt(np.maximum(var, 0.0))
+        half_pred = t * np.sqrt(np.maximum(var, 0.0) + self.sigma ** 2)
+        return {"focus_steps": mean, "lo": mean - half, "hi": mean + half,
+                "pred_lo": mean - half_pred, "pred_hi": mean + half_pred}
+
+    def to_json(self) -> dict:
+        """The calibration's JSON fields (without ``lookup`` and ``runs``)."""
+        out = {"order": int(self.order), "method": self.method,
+               "coefficients": [float(c) for c in self.coefficients],
+               "rms_residual": float(self.rms_residual), "max_residual": float(self.max_residual),
+               "outliers": [int(r) for r in self.outliers],
+               "height_range_mm": [float(v) for v in self.height_range],
+               "sigma": float(self.sigma), "dof": int(self.dof),
+               "n_points": int(self.inliers.size), "n_inliers": int(self.inliers.sum())}
+        if self.order_selection:
+            out["order_selection"] = self.order_selection
+        return out
+
+
+# ----------------------------------------------------------------------- fits
+def _inlier_fit(h, y, keep, order, domain):
+    """Least squares on ``keep``: raw coefficients, covariance, sigma, dof."""
+    A = _design(h[keep], order, domain)
+    b, *_ = np.linalg.lstsq(A, y[keep], rcond=None)
+    T = _to_raw_matrix(order, domain)
+    r = y[keep] - A @ b
+    dof = int(keep.sum()) - (order + 1)
+    sigma = float(np.sqrt(r @ r / dof)) if dof > 0 else float("nan")
+    cov_scaled = sigma ** 2 * np.linalg.inv(A.T @ A)
+    return T @ b, T @ cov_scaled @ T.T, sigma, dof
+
+
+def _robust_start(h, y, order, domain, loss="soft_l1"):
+    """IRLS fit in the scaled basis: raw coefficients and the robust noise scale."""
+    A = _design(h, order, domain)
+    beta, _, _ = irls(A, y, loss)
+    r = y - A @ beta
+    return _to_raw_matrix(order, domain) @ beta, mad_scale(r)
+
+
+def _flag(h, y, coef, scale=None):
+    r = y - np.polynomial.polynomial.polyval(h, coef)
+    return outlier_mask(r, scale, OUTLIER_THRESHOLD)
+
+
+def _check_size(n: int, order: int, where: str) -> None:
+    p = order + 1
+    if n <= p:
+        raise UserInputError(f"{where}: {n} points, fewer than needed for the {p} coefficients of an "
+                             f"order-{order} polynomial (need at least {p + 1})")
+
+
+def _fit_closed(h, y, order, domain, method, seed):
+    if method == "lstsq":
+        return np.ones(h.size, dtype=bool)
+    if method == "lts":
+        A = _design(h, order, domain)
+        beta, kept = least_trimmed_squares(A, y, int(np.ceil(0.75 * h.size)), seed=seed)
+        r = y - A @ beta
+        # consistency of the trimmed scale: sd of the central 75 % of a normal sample
+        scale = np.sqrt(np.mean(r[kept] ** 2) / 0.5564)
+        return np.abs(r) <= OUTLIER_THRESHOLD * scale
+    coef, _ = _robust_start(h, y, order, domain, "huber" if method == "huber" else "soft_l1")
+    return ~_flag(h, y, coef)
+
+
+def _fit_search(h, y, order, domain, method, seed, loss, bounds, options, max_evals):
+    _, scale = _robust_start(h, y, order, domain)
+    problem = polynomial_problem(h, y, order, loss=loss, f_scale=1.5 * scale, bounds=bounds)
+    opts = dict(options or {})
+    if method == "pso" and "preset" not in opts:
+        opts["preset"] = "microscope-focus"
+    res = minimize(problem, method=method, seed=seed, options=opts, max_evals=max_evals)
+    keep = ~_flag(h, y, res.x) if loss != "linear" else np.ones(h.size, dtype=bool)
+    return res, keep, problem
+
+
+def fit_calibration(table: pd.DataFrame, order: int | str = 4, method: str = "robust", *,
+                    seed=None, loss: str = "soft_l1", bounds: Any = "paper",
+                    options: dict | None = None, max_evals: int | None = None,
+                    where: str = "calibration", check_monotone: bool = True) -> Calibration:
+    """Fit the calibration polynomial.
+
+    Parameters
+    ----------
+    table : DataFrame
+        Columns ``height_mm, focus_steps``.
+    order : {3, 4, 5, "auto"}
+        Polynomial order; ``"auto"`` picks it by cross-validated prediction error
+        (:func:`select_order`).
+    method : str
+        One of :data:`METHODS` or ``"nlopt:<ALGORITHM>"`` (see the module docstring).
+    seed : int or Generator, optional
+        For ``lts`` and the search methods.
+    loss : str
+        Objective of the search methods (``"linear"`` is the paper's MSE).
+    bounds : "paper" or array
+        Coefficient bounds of the search methods.
+    options : dict, optional
+        Optimiser options (PSO defaults to the ``microscope-focus`` preset).
+    max_evals : int, optional
+        Evaluation budget of the search methods.
+    where : str
+        File name for messages.
+    check_monotone : bool
+        Refuse a fitted curve that turns inside the calibrated range.
+
+    Returns
+    -------
+    Calibration
+    """
+    h = table["height_mm"].to_numpy(float)
+    y = table["focus_steps"].to_numpy(float)
+    _check_method(method)
+    selection: list[dict] = []
+    if order == "auto":
+        order, selection = select_order(table, where=where)
+    order = _check_order(order)
+    _check_size(h.size, order, where)
+    domain = _domain(h)
+    start = time.perf_counter()
+    info: dict = {}
+    if method in ("robust", "huber", "lts", "lstsq"):
+        keep = _fit_closed(h, y, order, domain, method, seed)
+        _check_size(int(keep.sum()), order, f"{where} (inliers)")
+        coef, cov, sigma, dof = _inlier_fit(h, y, keep, order, domain)
+    else:
+        res, keep, _ = _fit_search(h, y, order, domain, method, seed, loss, bounds, options, max_evals)
+        coef, cov, sigma, dof = _search_summary(h, y, keep, order, domain, res.x, where)
+        info.update(result=res, nfev=res.nfev, loss=float(res.fun))
+    info["time_s"] = time.perf_counter() - start
+    r = y[keep] - np.polynomial.polynomial.polyval(h[keep], coef)
+    fit = Calibration(order=order, method=method, coefficients=coef, height_range=domain, inliers=keep,
+                      outliers=(np.flatnonzero(~keep) + 1).tolist(), sigma=sigma, dof=dof, cov=cov,
+                      rms_residual=float(np.sqrt(np.mean(r ** 2))), max_residual=float(np.max(np.abs(r))),
+                      order_selection=selection, info=info)
+    if check_monotone:
+        _check_monotone(fit, where)
+    return fit
+
+
+def _search_summary(h, y, keep, order, domain, x, where):
+    """A search result's coefficients, with the inliers' covariance, sigma and dof."""
+    _check_size(int(keep.sum()), order, f"{where} (inliers)")
+    _, cov, _, dof = _inlier_fit(h, y, keep, order, domain)
+    coef = np.asarray(x, float)
+    r = y[keep] - np.polynomial.polynomial.polyval(h[keep], coef)
+    return coef, cov, float(np.sqrt(r @ r / dof)), dof
+
+
+def fit_repeated(table: pd.DataFrame, order: int | str = 4, method: str = "pso", runs: int = 10, *,
+                 seed: int = 0, loss: str = "soft_l1", bounds: Any = "paper", options: dict | None = None,
+                 max_evals: int | None = None, executor: Any = "serial",
+                 where: str = "calibration") -> tuple[Calibration, list[dict]]:
+    """The fit repeated over ``runs`` derived seeds (search methods through :func:`swarmfit.repeat`).
+
+    Parameters
+    ----------
+    table, order, method, loss, bounds, options, max_evals, where
+        As for :func:`fit_calibration`.
+    runs : int
+    seed : int
+        Study seed (run seeds derive from it).
+    executor : str or Dask client
+        For :func:`swarmfit.repeat`.
+
+    Returns
+    -------
+    best : Calibration
+        The run with the lowest loss.
+    runs : list of dict
+        Per run: ``seed, loss, max_deviation_steps`` (from the best run's curve over the
+        calibrated range), ``time_s``.
+
+    Examples
+    --------
+    >>> from microcal.synth.focus import calibration_table
+    >>> best, rows = fit_repeated(calibration_table(60, seed=0).table, 3, "lts", runs=2, seed=1)
+    >>> len(rows), sorted(rows[0])
+    (2, ['loss', 'max_deviation_steps', 'seed', 'time_s'])
+    """
+    from swarmfit.rng import spawn_seeds
+    from swarmfit.study import repeat  # pandas-heavy study machinery, only for repeated runs
+
+    _check_method(method)
+    if order == "auto":
+        order, _ = select_order(table, where=where)
+    order = _check_order(order)
+    if method in ("robust", "huber", "lts", "lstsq"):
+        fits = [fit_calibration(table, order, method, seed=s, where=where) for s in spawn_seeds(seed, runs)]
+        seeds = spawn_seeds(seed, runs)
+        losses = [f.rms_residual ** 2 for f in fits]
+    else:
+        h = table["height_mm"].to_numpy(float)
+        y = table["focus_steps"].to_numpy(float)
+        _check_size(h.size, order, where)
+        domain = _domain(h)
+        _, scale = _robust_start(h, y, order, domain)
+        problem = polynomial_problem(h, y, order, loss=loss, f_scale=1.5 * scale, bounds=bounds)
+        opts = dict(options or {})
+        if method == "pso" and "preset" not in opts:
+            opts["preset"] = "microscope-focus"
+        study = repeat(method, problem, runs=runs, seed=seed, options=opts, max_evals=max_evals,
+                       executor=executor, keep_traces=False)
+        fits, seeds, losses = [], [], []
+        for row in study.table.itertuples():
+            x = np.asarray(row.x, float)
+            keep = ~_flag(h, y, x) if loss != "linear" else np.ones(h.size, dtype=bool)
+            coef, cov, sigma, dof = _search_summary(h, y, keep, order, domain, x, where)
+            r = y[keep] - np.polynomial.polynomial.polyval(h[keep], coef)
+            fits.append(Calibration(order=order, method=method, coefficients=coef, height_range=domain,
+                                    inliers=keep, outliers=(np.flatnonzero(~keep) + 1).tolist(),
+                                    sigma=sigma, dof=dof, cov=cov, rms_residual=float(np.sqrt(np.mean(r ** 2))),
+                                    max_residual=float(np.max(np.abs(r))),
+                                    info={"time_s": float(row.time_s), "nfev": int(row.nfev), "loss": float(row.fun)}))
+            seeds.append(int(row.seed))
+            losses.append(float(row.fun))
+    best = int(np.argmin(losses))
+    _check_monotone(fits[best], where)
+    lo, hi = fits[best].height_range
+    grid = np.linspace(lo, hi, 1001)
+    ref = fits[best].predict(grid)
+    rows = [{"seed": int(s), "loss": float(l), "time_s": float(f.info["time_s"]),
+             "max_deviation_steps": float(np.max(np.abs(f.predict(grid) - ref)))}
+            for s, l, f in zip(seeds, losses, fits)]
+    return fits[best], rows
+
+
+def _check_method(method: str) -> None:
+    if method not in METHODS and not method.startswith("nlopt:"):
+        raise UserInputError(f"--method: unknown {method!r}; expected one of {', '.join(METHODS)} "
+                             f"or nlopt:<ALGORITHM>")
+
+
+def _check_order(order) -> int:
+    try:
+        k = int(order)
+    except (TypeError, ValueError):
+        raise UserInputError(f"--order: expected 3, 4, 5 or auto, got {order!r}") from None
+    if k not in ORDERS:
+        raise UserInputError(f"--order: expected 3, 4, 5 or auto, got {order!r}")
+    return k
+
+
+def _check_monotone(fit: Calibration, where: str) -> None:
+    lo, hi = fit.height_range
+    grid = np.linspace(lo, hi, 2001)
+    slope = np.polynomial.polynomial.polyval(grid, np.polynomial.polynomial.polyder(fit.coefficients))
+    sign = np.sign(np.median(slope))
+    bad = np.flatnonzero(np.sign(slope) != sign)
+    if sign == 0 or bad.size:
+        at = grid[bad[0]] if bad.size else lo
+        raise UserInputError(f"{where}: focus_steps is not monotone in height_mm (the fitted order-"
+                             f"{fit.order} curve turns near {at:.3f} mm); the lookup cannot be inverted")
+
+
+def select_order(table: pd.DataFrame, orders=ORDERS, folds: int = 10,
+                 where: str = "calibration") -> tuple[int, list[dict]]:
+    """Choose the polynomial order by cross-validated prediction error on the inliers.
+
+    Outliers are flagged once with a robust fit of the highest order; each order's
+    least-squares fit on the inliers is scored by ``folds``-fold cross-validation
+    (interleaved folds over the sorted heights); AIC and BIC (Gaussian) are reported too.
+
+    Parameters
+    ----------
+    table : DataFrame
+    orders : sequence of int
+    folds : int
+    where : str
+
+    Returns
+    -------
+    order : int
+        The order with the smallest cross-validated RMSE.
+    selection : list of dict
+        ``order, cv_rmse, aic, bic`` per order.
+
+    Examples
+    --------
+    >>> from microcal.synth.focus import calibration_table
+    >>> k, sel = select_order(calibration_table(200, seed=0).table)
+    >>> k in ORDERS, [s["order"] for s in sel]
+    (True, [3, 4, 5])
+    """
+    h = table["height_mm"].to_numpy(float)
+    y = table["focus_steps"].to_numpy(float)
+    top = max(orders)
+    _check_size(h.size, top, where)
+    domain = _domain(h)
+    coef, _ = _robust_start(h, y, top, domain)
+    keep = ~_flag(h, y, coef)
+    hk, yk = h[keep], y[keep]
+    fold = np.argsort(np.argsort(hk)) % folds
+    rows = []
+    for k in orders:
+        A = _design(hk, k, domain)
+        err = np.empty(hk.size)
+        for f in range(folds):
+            test = fold == f
+            b, *_ = np.linalg.lstsq(A[~test], yk[~test], rcond=None)
+            err[test] = yk[test] - A[test] @ b
+        b, *_ = np.linalg.lstsq(A, yk, rcond=None)
+        rss = float(np.sum((yk - A @ b) ** 2))
+        n, p = hk.size, k + 2   # coefficients and the noise
+        loglik = -0.5 * n * (np.log(2 * np.pi * rss / n) + 1.0)
+        rows.append({"order": k, "cv_rmse": float(np.sqrt(np.mean(err ** 2))),
+                     "aic": float(2 * p - 2 * loglik), "bic": float(p * np.log(n) - 2 * loglik)})
+    best = min(rows, key=lambda r: r["cv_rmse"])["order"]
+    return int(best), rows
+
+
+# ----------------------------------------------------------------------- lookup
+def lookup_table(fit: Calibration, step: float = 0.01, bands: dict | None = None,
+                 grid: np.ndarray | None = None) -> pd.DataFrame:
+    """The lookup table over the calibrated heights every ``step`` mm.
+
+    Parameters
+    ----------
+    fit : Calibration
+    step : float
+        Height resolution (mm).
+    bands : dict, optional
+        Precomputed ``focus_steps, lo, hi, pred_lo, pred_hi`` on ``grid`` (a posterior's);
+        default the analytic bands.
+    grid : ndarray, optional
+        The heights of ``bands``.
+
+    Returns
+    -------
+    DataFrame
+        Columns ``height_mm, focus_steps, lo, hi, pred_lo, pred_hi``.
+
+    Examples
+    --------
+    >>> from microcal.synth.focus import calibration_table
+    >>> fit = fit_calibration(calibration_table(100, seed=2).table, order=3)
+    >>> lookup_table(fit, step=0.5).columns.tolist()
+    ['height_mm', 'focus_steps', 'lo', 'hi', 'pred_lo', 'pred_hi']
+    """
+    if not (np.isfinite(step) and step > 0):
+        raise UserInputError(f"--step: expected a positive height step in mm, got {step!r}")
+    lo, hi = fit.height_range
+    if grid is None:
+        n = int(np.floor((hi - lo) / step + 1e-9)) + 1
+        if n > 10_000_000:
+            raise UserInputError(f"--step: {step} mm gives {n} rows; choose a coarser step")
+        grid = lo + step * np.arange(n)
+    b = fit.bands(grid) if bands is None else bands
+    frame = pd.DataFrame({"height_mm": grid, **{k: np.asarray(b[k]) for k in
+                                                ("focus_steps", "lo", "hi", "pred_lo", "pred_hi")}})
+    return frame
+
+
+def _invert(x: np.ndarray, grid: np.ndarray, value: float) -> float:
+    """The grid point where the monotone ``x(grid)`` reaches ``value`` (linear interpolation)."""
+    if x[-1] < x[0]:
+        x, grid = x[::-1], grid[::-1]
+    return float(np.interp(value, x, grid))
+
+
+def height_from_steps(lookup: pd.DataFrame, focus_steps: float, where: str = "lookup") -> dict:
+    """Height of an object from its focus position, with a 90 % interval.
+
+    The height is the inverse of the fitted curve; the interval inverts the prediction
+    band (the heights whose 90 % prediction interval contains ``focus_steps``: the
+    classical inverse-prediction interval), clipped to the calibrated range.
+
+    Parameters
+    ----------
+    lookup : DataFrame
+        A :func:`lookup_table`.
+    focus_steps : float
+    where : str
+        File name for messages.
+
+    Returns
+    -------
+    dict
+        ``height_mm, lo, hi``.
+
+    Examples
+    --------
+    >>> lk = pd.DataFrame({"height_mm": [0.0, 1.0, 2.0], "focus_steps": [0.0, 10.0, 20.0],
+    ...                    "lo": [-1, 9, 19], "hi": [1, 11, 21], "pred_lo": [-2, 8, 18], "pred_hi": [2, 12, 22]})
+    >>> height_from_steps(lk, 10.0)
+    {'height_mm': 1.0, 'lo': 0.8, 'hi': 1.2}
+    """
+    if not np.isfinite(focus_steps):
+        raise UserInputError(f"--focus-steps: expected a finite number, got {focus_steps!r}")
+    grid = lookup["height_mm"].to_numpy(float)
+    curve = lookup["focus_steps"].to_numpy(float)
+    low, high = float(min(curve[0], curve[-1])), float(max(curve[0], curve[-1]))
+    if not low <= focus_steps <= high:
+        raise UserInputError(f"{where}: focus position {focus_steps:g} steps is outside the calibrated "
+                             f"range {low:.3f}..{high:.3f} steps ({grid[0]:g}..{grid[-1]:g} mm)")
+    h = _invert(curve, grid, focus_steps)
+    a = _invert(lookup["pred_hi"].to_numpy(float), grid, focus_steps)
+    b = _invert(lookup["pred_lo"].to_numpy(float), grid, focus_steps)
+    lo, hi = min(a, b), max(a, b)
+    return {"height_mm": round(h, 10), "lo": round(lo, 10), "hi": round(hi, 10)}

@@ -1,0 +1,126 @@
+"""An emcee posterior of the height-from-focus calibration and its bands.
+
+The calibration polynomial is linear in its coefficients; the walkers sample the
+coefficients (in the height scaled to [-1, 1], for conditioning) and the noise with
+:func:`swarmfit.posterior.sample_posterior` (``mode="full"``), seeded from the fit. The
+Gaussian likelihood uses the fit's inliers (the flagged outliers are excluded, as by
+the fit); the 90 % credible band of the curve and the 90 % prediction band of a new
+measurement are quantiles of the draws.
+
+Examples
+--------
+>>> from microcal.synth.focus import calibration_table
+>>> from microcal.focuscal import fit_calibration
+>>> cal = calibration_table(80, seed=3)
+>>> fit = fit_calibration(cal.table, order=3)
+>>> post = calibration_posterior(cal.table, fit, seed=1, max_time=10)
+>>> b = posterior_bands(post, fit, np.array([5.0, 20.0]), seed=0)
+>>> bool(np.all(b["lo"] < b["focus_steps"])) and bool(np.all(b["pred_hi"] > b["hi"]))
+True
+"""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from swarmfit import Problem
+from swarmfit.posterior import Posterior, sample_posterior
+from swarmfit.rng import make_rng
+
+from .focuscal import PROB, Calibration, _design, _to_raw_matrix
+
+__all__ = ["calibration_posterior", "posterior_bands", "LIKELIHOODS"]
+
+LIKELIHOODS = ("gaussian",)
+
+
+def _scaled_problem(h, y, fit: Calibration, width: float = 40.0) -> tuple[Problem, np.ndarray]:
+    A = _design(h, fit.order, fit.height_range)
+    b_hat, *_ = np.linalg.lstsq(A, y, rcond=None)
+    r = y - A @ b_hat
+    dof = max(y.size - A.shape[1], 1)
+    sd = np.sqrt(np.diag((r @ r / dof) * np.linalg.inv(A.T @ A)))
+    bounds = np.column_stack([b_hat - width * sd, b_hat + width * sd])
+    problem = Problem.from_residuals(lambda b: y - A @ b, bounds, jacobian=lambda b: -A,
+                                     batch_residuals=lambda B: y[None, :] - B @ A.T,
+                                     names=[f"b{i}" for i in range(A.shape[1])], name="focus-posterior")
+    return problem, b_hat
+
+
+def calibration_posterior(table: pd.DataFrame, fit: Calibration, *, seed=None,
+                          likelihood: str = "gaussian", max_time: float = 30.0,
+                          max_draws: int = 2000) -> Posterior:
+    """Sample the calibration's posterior (coefficients in the scaled height, noise).
+
+    Parameters
+    ----------
+    table : DataFrame
+        The calibration table the fit came from.
+    fit : Calibration
+        Its fit (inliers, order, range).
+    seed : int or Generator, optional
+    likelihood : {"gaussian"}
+        Noise model.
+    max_time : float
+        Sampling budget in seconds.
+    max_draws : int
+        Kept draws.
+
+    Returns
+    -------
+    Posterior
+        ``samples`` are scaled-basis coefficients; see :func:`posterior_bands`.
+    """
+    from swarmfit.errors import UserInputError
+
+    if likelihood not in LIKELIHOODS:
+        raise UserInputError(f"--likelihood: {likelihood!r} is not available (choose {', '.join(LIKELIHOODS)})")
+    keep = fit.inliers
+    h = table["height_mm"].to_numpy(float)[keep]
+    y = table["focus_steps"].to_numpy(float)[keep]
+    problem, b_hat = _scaled_problem(h, y, fit)
+    return sample_posterior(problem, x0=b_hat, seed=seed, mode="full", max_time=max_time,
+                            max_draws=max_draws)
+
+
+def posterior_bands(post: Posterior, fit: Calibration, grid: np.ndarray, *, seed=None,
+                    prob: float = PROB, max_draws: int = 2000) -> dict[str, np.ndarray]:
+    """The credible band of the curve and the prediction band from posterior draws.
+
+    Parameters
+    ----------
+    post : Posterior
+        From :func:`calibration_posterior`.
+    fit : Calibration
+    grid : ndarray
+        Heights (mm).
+    seed : int or Generator, optional
+        For the simulated new measurements of the prediction band.
+    prob : float
+        Credible level.
+    max_draws : int
+        Draws used (thinned evenly).
+
+    Returns
+    -------
+    dict
+        ``focus_steps`` (the posterior median curve), ``lo, hi, pred_lo, pred_hi``.
+    """
+    _, rng = make_rng(seed)
+    B = post.samples.reshape(-1, post.samples.shape[-1])
+    sigma = post.sigma.reshape(-1)
+    take = np.linspace(0, B.shape[0] - 1, min(max_draws, B.shape[0])).astype(int)
+    B, sigma = B[take], sigma[take]
+    A = _design(np.asarray(grid, float), fit.order, fit.height_range)
+    curves = B @ A.T
+    noise = sigma[:, None] * rng.standard_normal(curves.shape)
+    q = [0.5 - prob / 2.0, 0.5 + prob / 2.0]
+    lo, hi = np.quantile(curves, q, axis=0)
+    plo, phi = np.quantile(curves + noise, q, axis=0)
+    return {"focus_steps": np.median(curves, axis=0), "lo": lo, "hi": hi, "pred_lo": plo, "pred_hi": phi}
+
+
+def raw_coefficients(post: Posterior, fit: Calibration) -> np.ndarray:
+    """Posterior draws of the raw coefficients (height in mm), shape ``(n, order + 1)``."""
+    B = post.samples.reshape(-1, post.samples.shape[-1])
+    return B @ _to_raw_matrix(fit.order, fit.height_range).T

@@ -1,0 +1,85 @@
+import json
+
+import numpy as np
+import pytest
+import tifffile
+
+from microcal.cli import main
+from microcal.results import load_results
+from microcal.synth.focus import calibration_table, render_stack, true_steps
+
+
+def _run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_focus_stack_json_keys_and_save(tmp_path, capsys):
+    tifffile.imwrite(tmp_path / "s.tif", np.stack(render_stack(11, 6.2, seed=1, size=64)))
+    code, out, _ = _run(capsys, "focus-stack", str(tmp_path / "s.tif"), "--json", "--measure",
+                        "tenengrad", "--roi", "8,8,56,56", "--save", str(tmp_path / "res"))
+    assert code == 0
+    d = json.loads(out)
+    assert set(d) == {"measure", "files", "scores", "peak_index", "peak"}
+    assert d["measure"] == "tenengrad" and d["peak_index"] == 6 and abs(d["peak"] - 6.2) < 0.3
+    saved = load_results(tmp_path / "res")["focus-stack"]
+    assert saved.result == d and saved.settings["roi"] == [8, 8, 56, 56]
+
+
+def test_focus_fit_then_height(tmp_path, capsys):
+    cal = calibration_table(260, seed=8, n_outliers=5)
+    cal.table.to_csv(tmp_path / "cal.csv", index=False)
+    out_json = tmp_path / "cal.json"
+    code, out, err = _run(capsys, "focus-fit", str(tmp_path / "cal.csv"), "-o", str(out_json), "--json",
+                          "--step", "0.05", "--save", str(tmp_path / "res"))
+    assert code == 0, err
+    d = json.loads(out)
+    assert {"order", "method", "coefficients", "rms_residual", "max_residual", "outliers", "lookup"} <= set(d)
+    assert d["outliers"] == cal.outlier_rows.tolist() and d["method"] == "robust" and d["order"] == 4
+    assert json.loads(out_json.read_text()) == d
+    import pandas as pd
+
+    lk = pd.read_csv(tmp_path / "cal.lookup.csv")
+    assert list(lk.columns) == ["height_mm", "focus_steps", "lo", "hi", "pred_lo", "pred_hi"]
+    assert np.allclose(np.diff(lk["height_mm"]), 0.05, atol=1e-6)
+    code, out, err = _run(capsys, "height", str(out_json), "--focus-steps", str(float(true_steps(10.0))), "--json")
+    assert code == 0, err
+    h = json.loads(out)
+    assert set(h) == {"height_mm", "lo", "hi"} and h["lo"] < 10.0 < h["hi"]
+    assert load_results(tmp_path / "res")["focus-fit"].table("lookup").shape == lk.shape
+
+
+def test_focus_fit_runs_and_posterior(tmp_path, capsys):
+    calibration_table(80, seed=9).table.to_csv(tmp_path / "cal.csv", index=False)
+    code, out, err = _run(capsys, "focus-fit", str(tmp_path / "cal.csv"), "-o", str(tmp_path / "c.json"),
+                          "--json", "--method", "nlopt:LN_BOBYQA", "--runs", "2", "--order", "3")
+    assert code == 0, err
+    runs = json.loads(out)["runs"]
+    assert [sorted(r) for r in runs] == [["loss", "max_deviation_steps", "seed", "time_s"]] * 2
+    code, out, err = _run(capsys, "focus-fit", str(tmp_path / "cal.csv"), "-o", str(tmp_path / "p.json"),
+                          "--json", "--posterior", "--order", "3", "--step", "0.5")
+    assert code == 0, err
+    assert json.loads(out)["band_source"] == "posterior"
+
+
+@pytest.mark.parametrize("content, message", [
+    ("height_mm,focus_steps\n1,2\n2,x\n", "row 2"),
+    ("height_mm,focus_steps\n1,2\n2,3\n3,4\n", "fewer than needed"),
+    ("h,f\n1,2\n", "missing column"),
+])
+def test_bad_calibration_tables_exit_2_and_write_nothing(tmp_path, capsys, content, message):
+    (tmp_path / "c.csv").write_text(content)
+    code, out, err = _run(capsys, "focus-fit", str(tmp_path / "c.csv"), "-o", str(tmp_path / "o.json"))
+    assert code == 2 and message in err and err.count("\n") == 1 and "c.csv" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.csv"]
+
+
+def test_non_monotone_table_and_bad_stacks(tmp_path, capsys):
+    h = np.linspace(0, 10, 40)
+    (tmp_path / "v.csv").write_text("height_mm,focus_steps\n" + "".join(f"{a},{(a - 5) ** 2}\n" for a in h))
+    code, _, err = _run(capsys, "focus-fit", str(tmp_path / "v.csv"), "-o", str(tmp_path / "o.json"))
+    assert code == 2 and "not monotone" in err and not (tmp_path / "o.json").exists()
+    (tmp_path / "empty").mkdir()
+    code, _, err = _run(capsys, "focus-stack", str(tmp_path / "empty"))
+    assert code == 2 and "empty focus stack" in err and str(tmp_path / "empty") in err

@@ -1,0 +1,127 @@
+import numpy as np
+import pandas as pd
+import pytest
+
+from microcal.focuscal import (fit_calibration, fit_repeated, height_from_steps, lookup_table,
+                               read_calibration, select_order)
+from microcal.synth.focus import calibration_table, true_steps
+from swarmfit.errors import UserInputError
+
+GRID = np.linspace(0.0, 25.0, 501)
+
+
+def _max_error(fit, cal):
+    lo, hi = fit.height_range
+    g = GRID[(GRID >= lo) & (GRID <= hi)]
+    return float(np.max(np.abs(fit.predict(g) - true_steps(g, cal.coefficients))))
+
+
+def test_five_gross_outliers_flagged_and_robust_default_beats_least_squares():
+    # the paper's Table 1 reports the maximum step error averaged over runs; so do we
+    robust, plain = [], []
+    for seed in range(12):
+        cal = calibration_table(260, seed=seed, n_outliers=5)
+        fit = fit_calibration(cal.table, order=4)
+        assert sorted(fit.outliers) == cal.outlier_rows.tolist()
+        robust.append(_max_error(fit, cal))
+        plain.append(_max_error(fit_calibration(cal.table, order=4, method="lstsq"), cal))
+    assert np.mean(robust) <= 0.5
+    assert np.max(robust) < 1.0
+    assert np.mean(plain) > 2.0 * np.mean(robust)
+    assert np.mean(np.array(plain) > 1.0) > 0.5
+
+
+@pytest.mark.parametrize("method", ["huber", "lts"])
+def test_other_robust_methods_flag_the_same_outliers(method):
+    cal = calibration_table(260, seed=3, n_outliers=5)
+    fit = fit_calibration(cal.table, order=4, method=method, seed=0)
+    assert sorted(fit.outliers) == cal.outlier_rows.tolist()
+    assert _max_error(fit, cal) < 1.0
+
+
+@pytest.mark.parametrize("method", ["cma", "nlopt:LN_BOBYQA"])
+def test_search_methods_reach_the_robust_optimum(method):
+    cal = calibration_table(260, seed=0, n_outliers=5)
+    ref = fit_calibration(cal.table, order=3)
+    fit = fit_calibration(cal.table, order=3, method=method, seed=1)
+    assert sorted(fit.outliers) == cal.outlier_rows.tolist()
+    lo, hi = fit.height_range
+    g = np.linspace(lo, hi, 200)
+    assert np.max(np.abs(fit.predict(g) - ref.predict(g))) < 0.5
+
+
+def test_pso_with_paper_settings_in_paper_bounds():
+    cal = calibration_table(260, seed=0, n_outliers=5)
+    fit = fit_calibration(cal.table, order=4, method="pso", seed=2, max_evals=50 * 2000)
+    assert fit.info["result"].method == "pso"
+    assert sorted(fit.outliers) == cal.outlier_rows.tolist()
+    assert _max_error(fit, cal) < 1.0
+
+
+def test_repeated_runs_report_distribution():
+    cal = calibration_table(120, seed=5)
+    best, runs = fit_repeated(cal.table, 3, "nlopt:LN_BOBYQA", runs=3, seed=4)
+    assert len(runs) == 3 and min(r["max_deviation_steps"] for r in runs) == 0.0
+    assert best.info["loss"] == min(r["loss"] for r in runs)
+
+
+def test_auto_order_reports_cv_aic_bic():
+    table = calibration_table(260, seed=1, n_outliers=5).table
+    order, rows = select_order(table)
+    assert {"cv_rmse", "aic", "bic"} <= set(rows[0])
+    assert order == min(rows, key=lambda r: r["cv_rmse"])["order"]
+    fit = fit_calibration(table, order="auto")
+    assert fit.order == order and fit.order_selection == rows
+    # a true quintic is chosen over a cubic
+    h = np.linspace(0, 25, 260)
+    quintic = pd.DataFrame({"height_mm": h, "focus_steps": 50 + 8 * h + 2e-4 * (h - 12.5) ** 5
+                            + np.random.default_rng(0).uniform(-0.5, 0.5, h.size)})
+    assert select_order(quintic)[0] == 5
+
+
+def test_analytic_bands_cover_at_nominal_rates():
+    rng = np.random.default_rng(7)
+    cover_curve, cover_pred, n = 0, 0, 0
+    for seed in range(150):
+        cal = calibration_table(60, seed=seed, noise=1.5, noise_kind="gaussian")
+        fit = fit_calibration(cal.table, order=3, method="lstsq")
+        h = rng.uniform(*fit.height_range, size=4)
+        b = fit.bands(h)
+        truth = true_steps(h)
+        new = truth + 1.5 * rng.standard_normal(h.size)
+        cover_curve += np.sum((b["lo"] <= truth) & (truth <= b["hi"]))
+        cover_pred += np.sum((b["pred_lo"] <= new) & (new <= b["pred_hi"]))
+        n += h.size
+    # 600 draws: binomial sd 0.012; band 0.9 +- 0.04 (more than 3 sd)
+    assert abs(cover_curve / n - 0.9) < 0.04
+    assert 0.85 <= cover_pred / n <= 0.95
+
+
+def test_lookup_and_inverse_are_consistent():
+    cal = calibration_table(260, seed=2, n_outliers=5)
+    fit = fit_calibration(cal.table, order=4)
+    lk = lookup_table(fit, step=0.01)
+    assert np.allclose(np.diff(lk["height_mm"]), 0.01)
+    assert (lk["lo"] <= lk["focus_steps"]).all() and (lk["pred_hi"] >= lk["hi"]).all()
+    out = height_from_steps(lk, float(true_steps(12.0)))
+    assert out["lo"] < out["height_mm"] < out["hi"]
+    assert abs(out["height_mm"] - 12.0) < 0.05 and out["lo"] < 12.0 < out["hi"]
+    with pytest.raises(UserInputError, match="outside the calibrated range"):
+        height_from_steps(lk, 1e6)
+
+
+def test_bad_tables(tmp_path):
+    p = tmp_path / "c.csv"
+    p.write_text("height_mm,focus_steps\n1,2\n2,nan\n")
+    with pytest.raises(UserInputError, match="row 2"):
+        read_calibration(p)
+    p.write_text("height,focus_steps\n1,2\n")
+    with pytest.raises(UserInputError, match="missing column 'height_mm'"):
+        read_calibration(p)
+    few = pd.DataFrame({"height_mm": [0.0, 1.0, 2.0, 3.0], "focus_steps": [0.0, 1.0, 2.0, 3.0]})
+    with pytest.raises(UserInputError, match="fewer than needed"):
+        fit_calibration(few, order=4, where="c.csv")
+    h = np.linspace(0, 10, 50)
+    vee = pd.DataFrame({"height_mm": h, "focus_steps": (h - 5.0) ** 2})
+    with pytest.raises(UserInputError, match="not monotone"):
+        fit_calibration(vee, order=3, where="v.csv")
