@@ -28,6 +28,8 @@ import numpy as np
 from swarmfit.errors import InputFileNotFound, UserInputError
 from swarmfit.io import atomic_path
 
+from .model import DEFAULT_FPS
+
 __all__ = [
     "Cloud",
     "Stroke",
@@ -41,8 +43,6 @@ __all__ = [
     "stroke_cloud",
 ]
 
-#: the camera of the golf paper (Sect. 3.2) records 210 frames per second
-DEFAULT_FPS = 210.0
 #: columns written by :func:`write_cloud`, in order
 CLOUD_COLUMNS = ("frame", "source_frame", "x_px", "y_px", "x_cm")
 

@@ -43,6 +43,7 @@ from scipy import ndimage
 
 from swarmfit.errors import UserInputError
 
+from .model import DEFAULT_FPS
 from .video import Video, open_video
 
 __all__ = ["DetectorSettings", "Track", "Detector", "detect_frames", "detect_video",
@@ -368,7 +369,7 @@ def _detect_batches(batches: Iterable[np.ndarray], settings: DetectorSettings, f
 
 
 def detect_frames(frames: Iterable[np.ndarray], settings: DetectorSettings, *,
-                  fps: float = 210.0, batch: int = 64) -> Track:
+                  fps: float = DEFAULT_FPS, batch: int = 64) -> Track:
     """Run the detector over a stream of RGB (or RGBA) frames, ``batch`` ROI crops at a
     time. :attr:`Track.seconds` includes producing the frames."""
     return _detect_batches(_batches(frames, settings.roi, batch), settings, fps)

@@ -126,11 +126,11 @@ def _load(cloud, fps):
         return c.frame, c.x_cm, float(c.fps), str(cloud)
     if isinstance(cloud, tuple) and len(cloud) == 2:
         frames, x_cm = cloud
-        return np.asarray(frames), np.asarray(x_cm), float(fps or 210.0), ""
+        return np.asarray(frames), np.asarray(x_cm), float(fps or model.DEFAULT_FPS), ""
     if hasattr(cloud, "frame") and hasattr(cloud, "x_cm"):
         path = getattr(cloud, "path", None)
         label = str(path) if path is not None else str(getattr(cloud, "name", "") or "")
-        c_fps = float(getattr(cloud, "fps", 210.0) or 210.0)
+        c_fps = float(getattr(cloud, "fps", model.DEFAULT_FPS) or model.DEFAULT_FPS)
         return np.asarray(cloud.frame), np.asarray(cloud.x_cm), float(fps or c_fps), label
     raise UserInputError(f"cloud: expected a Cloud, a CSV path or (frames, x_cm), got {type(cloud).__name__}")
 
@@ -157,7 +157,9 @@ def fit_stroke(cloud, method: str = DEFAULT_METHOD, components: int = 3, seed=No
         K = 1..4 sinusoids.
     seed : int or Generator, optional
     fps : float, optional
-        Frame rate for ``time_s`` and ``impact_speed`` (default: the cloud's, else 210).
+        Frame rate (default: the cloud's, else 210). The frequency bounds scale with it
+        (the paper's bounds are per frame at 210 fps: :func:`puttstat.model.bounds`), and
+        ``time_s`` and ``impact_speed`` use it.
     max_evals, max_time, target : optional
         Stop rules passed to :func:`swarmfit.minimize`. Methods other than ``"varpro"``
         get ``max_evals = DEFAULT_FALLBACK_EVALS`` when none is given.
@@ -175,7 +177,7 @@ def fit_stroke(cloud, method: str = DEFAULT_METHOD, components: int = 3, seed=No
     t0 = time.perf_counter()
     _check_fps(fps)
     frames, x_cm, fps_used, label = _load(cloud, fps)
-    problem = model.stroke_problem(frames, x_cm, components, name=label)
+    problem = model.stroke_problem(frames, x_cm, components, name=label, fps=fps_used)
     k = int(problem.extra["components"])
     if method != "varpro" and max_evals is None and max_time is None and target is None:
         max_evals = DEFAULT_FALLBACK_EVALS
@@ -198,7 +200,8 @@ def fit_stroke(cloud, method: str = DEFAULT_METHOD, components: int = 3, seed=No
                      fps=fps_used, file=label)
 
 
-def reference_mse(frames, x_cm, components: int = 3, seed: int = 0, effort: int = 1) -> float:
+def reference_mse(frames, x_cm, components: int = 3, seed: int = 0, effort: int = 1,
+                  fps: float = model.DEFAULT_FPS) -> float:
     """The best MSE of two exhaustive, independent searches: what "the best optimum any
     method finds" is measured against (reliability tests, ``make bench``).
 
@@ -206,7 +209,7 @@ def reference_mse(frames, x_cm, components: int = 3, seed: int = 0, effort: int 
     polished candidates); the other polishes 8 candidates of a Kronecker design of
     ``2048 * effort`` points in *all* parameters (no projected polish, no norm-bound
     caps) with a long final polish -- so the reference does not rest on the default's own
-    machinery.
+    machinery. ``fps`` sets the frequency bounds as in :func:`fit_stroke`.
 
     Examples
     --------
@@ -215,7 +218,7 @@ def reference_mse(frames, x_cm, components: int = 3, seed: int = 0, effort: int 
     >>> reference_mse(cloud.frame, cloud.x_cm) <= fit_stroke(cloud, seed=1).mse * (1 + 1e-9)
     True
     """
-    problem = model.stroke_problem(frames, x_cm, components)
+    problem = model.stroke_problem(frames, x_cm, components, fps=fps)
     dense = swarmfit.minimize(problem, method="varpro", seed=seed,
                               options={"n_init": 4096 * effort, "n_polish": 8})
     full = swarmfit.minimize(problem, method="varpro", seed=seed + 1,

@@ -12,6 +12,11 @@ Bounds (:func:`bounds`)
 -----------------------
 * K = 3, the paper's (Sect. 6.1): ``a_k in [0, 35]``, ``b_1 in [0, 0.03]``,
   ``b_2, b_3 in [0, 0.05]``, ``c_k in [-pi, pi]``.
+* The paper's frequency bounds are per frame of its 210 fps camera (Sect. 3.2,
+  :data:`DEFAULT_FPS`), i.e. physical: ``b_1 <= 0.03 * 210 = 6.3`` and
+  ``b_k <= 10.5`` rad/s. At another frame rate ``f`` the per-frame bounds are those
+  times ``210 / f`` (``fps=`` of :func:`bounds` and :func:`stroke_problem`), so a stroke
+  recorded at 120 fps gets the same physical box (``b_k <= 0.0875`` per frame).
 * K = 2 and K = 4 keep that pattern: ``b_1 in [0, 0.03]`` (the slow carrier), every other
   frequency in ``[0, 0.05]``; amplitudes ``[0, 35]``; phases ``[-pi, pi]``.
 * K = 1: ``b_1 in [0, 0.05]`` (a single sinusoid must follow the fastest Table 2
@@ -70,6 +75,7 @@ from swarmfit.errors import UserInputError
 from swarmfit.problem import LinearPart, Problem
 
 __all__ = [
+    "DEFAULT_FPS",
     "MAX_COMPONENTS",
     "A_MAX",
     "bounds",
@@ -79,11 +85,16 @@ __all__ = [
     "curve_derivative",
     "jacobian",
     "canonical",
+    "frequency_scale",
+    "rescale_frame_rate",
     "to_linear",
     "from_linear",
     "stroke_problem",
 ]
 
+#: the golf paper's camera (Sect. 3.2) records 210 frames per second; the model's bounds
+#: are defined at this rate (the one definition in puttstat)
+DEFAULT_FPS = 210.0
 #: the largest number of sinusoids supported
 MAX_COMPONENTS = 4
 #: the paper's amplitude bound (cm)
@@ -102,25 +113,74 @@ def _check_components(components: int) -> int:
     return k
 
 
-def bounds(components: int = 3) -> np.ndarray:
+def frequency_scale(fps: float = DEFAULT_FPS) -> float:
+    """The factor ``210 / fps`` that turns a per-frame frequency at the paper's 210 fps into
+    the same physical frequency per frame at ``fps``.
+
+    Examples
+    --------
+    >>> frequency_scale(120.0), frequency_scale(210.0)
+    (1.75, 1.0)
+    """
+    try:
+        f = float(fps)
+    except (TypeError, ValueError):
+        raise UserInputError(f"fps: expected a positive number, got {fps!r}") from None
+    if not (math.isfinite(f) and f > 0):
+        raise UserInputError(f"fps: expected a positive number, got {fps!r}")
+    return DEFAULT_FPS / f
+
+
+def bounds(components: int = 3, fps: float = DEFAULT_FPS) -> np.ndarray:
     """Bounds ``(3K, 2)`` in the order ``a1, b1, c1, a2, ...`` (see the module docstring).
+
+    Parameters
+    ----------
+    components : int
+        Number of sinusoids ``K``.
+    fps : float
+        Frame rate of the cloud: the frequency bounds (per frame) are the paper's times
+        ``210 / fps`` (the same bounds in rad/s).
+
+    Returns
+    -------
+    ndarray, shape (3K, 2)
 
     Examples
     --------
     >>> bounds(3)[:, 1].round(2).tolist()
     [35.0, 0.03, 3.14, 35.0, 0.05, 3.14, 35.0, 0.05, 3.14]
+    >>> bounds(3, fps=120.0)[1::3, 1].round(4).tolist()
+    [0.0525, 0.0875, 0.0875]
     """
     k = _check_components(components)
+    scale = frequency_scale(fps)
     rows = []
     for i in range(k):
         bmax = _B1_MAX if (i == 0 and k >= 2) else _B_MAX
-        rows += [(0.0, A_MAX), (0.0, bmax), (-math.pi, math.pi)]
+        rows += [(0.0, A_MAX), (0.0, bmax * scale), (-math.pi, math.pi)]
     return np.array(rows, dtype=float)
 
 
-def theta_bounds(components: int = 3) -> np.ndarray:
-    """Bounds ``(K, 2)`` of the frequencies only."""
-    return bounds(components)[1::3]
+def theta_bounds(components: int = 3, fps: float = DEFAULT_FPS) -> np.ndarray:
+    """Bounds ``(K, 2)`` of the frequencies only (per frame at ``fps``)."""
+    return bounds(components, fps)[1::3]
+
+
+def rescale_frame_rate(x, from_fps: float, to_fps: float) -> np.ndarray:
+    """The same physical curve per frame at ``to_fps``: frequencies times ``from_fps / to_fps``.
+
+    ``curve(rescale_frame_rate(x, f0, f1), t * f1 / f0) == curve(x, t)``; amplitudes and
+    phases are unchanged. One ``(3K,)`` vector or a batch ``(n, 3K)``.
+
+    Examples
+    --------
+    >>> rescale_frame_rate(np.array([10.0, 0.02, 0.5]), 210.0, 120.0).round(4).tolist()
+    [10.0, 0.035, 0.5]
+    """
+    x = np.array(x, dtype=float)
+    as_params(x)[..., 1] *= frequency_scale(to_fps) / frequency_scale(from_fps)
+    return x
 
 
 def param_names(components: int = 3) -> list[str]:
@@ -338,7 +398,8 @@ def _check_data(frames, x_cm, components: int, name: str):
     return t, y
 
 
-def stroke_problem(frames, x_cm, components: int = 3, *, name: str = "") -> Problem:
+def stroke_problem(frames, x_cm, components: int = 3, *, name: str = "",
+                   fps: float = DEFAULT_FPS) -> Problem:
     """The least-squares problem of one stroke: MSE of the K-sinusoid model.
 
     Parameters
@@ -351,6 +412,8 @@ def stroke_problem(frames, x_cm, components: int = 3, *, name: str = "") -> Prob
         Number of sinusoids ``K`` (1..4).
     name : str
         Label for errors and traces (e.g. the file name).
+    fps : float
+        The cloud's frame rate: the frequency bounds scale with it (:func:`bounds`).
 
     Returns
     -------
@@ -414,16 +477,16 @@ def stroke_problem(frames, x_cm, components: int = 3, *, name: str = "") -> Prob
 
     # the box a_k in [0, 35] is the ball |(a_k cos c_k, a_k sin c_k)| <= 35 of the linear part
     norm_bounds = [((2 * i, 2 * i + 1), A_MAX) for i in range(k)]
-    linear = LinearPart(y=y, design=design, theta_bounds=theta_bounds(k), to_full=from_linear,
+    linear = LinearPart(y=y, design=design, theta_bounds=theta_bounds(k, fps), to_full=from_linear,
                         from_full=to_linear, batched=True, norm_bounds=norm_bounds,
                         column_derivative=_column_derivative(t, k),
                         column_owner=np.repeat(np.arange(k), 2), in_box=True)
-    b = bounds(k)
+    b = bounds(k, fps)
     polish = b.copy()
     polish[0::3] = (-A_MAX, A_MAX)
     polish[2::3] = (-2 * math.pi, 2 * math.pi)
     extra = {"canonical": canonical, "polish_bounds": polish, "frames": t, "x_cm": y,
-             "components": k, "theta_exchangeable": [list(range(1, k))] if k >= 3 else []}
+             "components": k, "fps": float(fps), "theta_exchangeable": [list(range(1, k))] if k >= 3 else []}
     return Problem(fun=fun, bounds=b, names=param_names(k), residuals=residuals, jacobian=jac,
                    grad=grad, scale=1.0 / m, linear=linear, name=name or f"stroke-K{k}",
                    extra=extra)

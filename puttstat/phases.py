@@ -69,7 +69,7 @@ import numpy as np
 
 from swarmfit.errors import UserInputError
 
-from .model import as_params
+from .model import DEFAULT_FPS, as_params
 
 __all__ = ["PHASE_NAMES", "DEFAULT_FPS", "DEFAULT_T_MAX", "PhaseError", "phases_batch",
            "stroke_phases"]
@@ -77,8 +77,6 @@ __all__ = ["PHASE_NAMES", "DEFAULT_FPS", "DEFAULT_T_MAX", "PhaseError", "phases_
 #: the Table 2 columns (plus the impact speed), in order
 PHASE_NAMES = ("backswing_frames", "neg_amplitude", "downswing_frames", "impact_frame",
                "follow_through_frames", "pos_amplitude", "putt_frames", "time_s", "impact_speed")
-#: the golf paper's camera (Sect. 3.2)
-DEFAULT_FPS = 210.0
 #: default window when no cloud says where the recording ends (covers Table 2's strokes)
 DEFAULT_T_MAX = 260.0
 

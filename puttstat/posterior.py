@@ -65,8 +65,8 @@ from swarmfit.errors import UserInputError
 from swarmfit.posterior import DEFAULT_PROB, Posterior, sample_posterior
 from swarmfit.rng import make_rng
 
-from .model import A_MAX, as_params, canonical, param_names, stroke_problem
-from .phases import DEFAULT_FPS, PHASE_NAMES, phases_batch
+from .model import A_MAX, DEFAULT_FPS, as_params, canonical, param_names, stroke_problem
+from .phases import PHASE_NAMES, phases_batch
 
 __all__ = ["StrokePosterior", "stroke_posterior", "posterior_json_fields", "ordered_frequencies",
            "amplitudes_inside", "sorted_frequencies", "relabel", "sort_components",
@@ -235,7 +235,7 @@ def stroke_posterior(fit, seed: int | np.random.Generator | None = None, *, n_wa
     name = str(getattr(fit, "file", "") or "")
     if prior_bounds not in ("wide", "paper"):
         raise UserInputError(f"prior_bounds: expected 'wide' or 'paper', got {prior_bounds!r}")
-    problem = stroke_problem(frames, x_cm, k, name=name)
+    problem = stroke_problem(frames, x_cm, k, name=name, fps=fps)
     if prior_bounds == "wide":
         problem = _wide_problem(problem)
     t_max = float(frames[-1])

@@ -66,6 +66,7 @@ __all__ = [
     "signature_table",
 ]
 
+from .model import DEFAULT_FPS
 from .phases import PHASE_NAMES  # the Table 2 quantities (plus the impact speed)
 
 #: columns of :func:`signature_table`
@@ -274,7 +275,7 @@ def _parabolic_extreme(t: np.ndarray, x: np.ndarray, i: int) -> tuple[float, flo
     return float(t[i] + off * step), float(y1 - 0.25 * (y0 - y2) * off)
 
 
-def phases_from_curve(t, x, fps: float = 210.0) -> dict[str, float]:
+def phases_from_curve(t, x, fps: float = DEFAULT_FPS) -> dict[str, float]:
     """The Table 2 quantities measured on a sampled curve ``x(t)`` (``t`` in frames).
 
     Same definitions as the parametric phases (golf paper, Table 2; issue 4): the stroke
@@ -333,7 +334,7 @@ def phases_from_curve(t, x, fps: float = 210.0) -> dict[str, float]:
     return out
 
 
-def average_curve_phases(params, *, t_end: float, fps: float = 210.0, name: str = "") -> dict[str, float]:
+def average_curve_phases(params, *, t_end: float, fps: float = DEFAULT_FPS, name: str = "") -> dict[str, float]:
     """Exact Table 2 quantities of the average of the curves ``params`` (n, K, 3).
 
     The average is the ``n K``-sinusoid curve with amplitudes ``a / n``; its phases come
@@ -392,7 +393,7 @@ def player_signature(
     trial_phases: Mapping[str, Sequence[float]] | None = None,
     *,
     t_end: float | None = None,
-    fps: float = 210.0,
+    fps: float = DEFAULT_FPS,
     step: float = 0.05,
     min_outside: int | None = None,
     curve_phases: Callable[..., dict] | None = None,

@@ -54,6 +54,8 @@ import numpy as np
 from swarmfit.errors import InputFileNotFound, UserInputError
 from swarmfit.io import read_json, write_json_atomic
 
+from .model import DEFAULT_FPS
+
 __all__ = [
     "CLOUD_SUFFIXES",
     "VIDEO_SUFFIXES",
@@ -119,7 +121,7 @@ def load_config(path: str | os.PathLike | None) -> dict | None:
     cfg = read_json(path, "config file")
     if not isinstance(cfg, dict):
         raise UserInputError(f"{path}: config must be a JSON object")
-    fps = cfg.get("fps", 210.0)
+    fps = cfg.get("fps", DEFAULT_FPS)
     if not isinstance(fps, (int, float)) or not fps > 0:
         raise UserInputError(f"{path}: fps: expected a positive number, got {fps!r}")
     return cfg
@@ -128,7 +130,7 @@ def load_config(path: str | os.PathLike | None) -> dict | None:
 def load_trial(path: str | os.PathLike, config: dict | None = None):
     """A trial as a :class:`puttstat.cloud.Cloud`: a cloud CSV, or a video detected with
     ``config`` (its first stroke)."""
-    from .cloud import DEFAULT_FPS, read_cloud
+    from .cloud import read_cloud
 
     path = Path(path)
     fps = float((config or {}).get("fps", DEFAULT_FPS))

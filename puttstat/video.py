@@ -24,7 +24,7 @@ import numpy as np
 
 from swarmfit.errors import InputFileNotFound, UserInputError
 
-from .cloud import DEFAULT_FPS
+from .model import DEFAULT_FPS
 
 __all__ = ["VideoInfo", "Video", "open_video", "iter_frames", "read_frame", "IMAGE_SUFFIXES"]
 

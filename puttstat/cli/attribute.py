@@ -33,11 +33,12 @@ def attribute_file(path: str, model, *, seed: int = 0) -> dict:
     """Fit and attribute one input; returns the JSON-ready record."""
     from ..attribute import stroke_features
     from ..fit import fit_stroke
+    from ..model import DEFAULT_FPS
     from ..study import load_trial
 
     fit_cfg = model.info.get("fit", {})
     config = dict(model.info.get("detect_config") or {})
-    config.setdefault("fps", fit_cfg.get("fps", 210.0))
+    config.setdefault("fps", fit_cfg.get("fps", DEFAULT_FPS))
     cloud = load_trial(path, config)
     fit = fit_stroke(cloud, method=fit_cfg.get("method", "varpro"),
                      components=int(fit_cfg.get("components", 3)), seed=seed)

@@ -215,7 +215,7 @@ def solve_player_params(row: dict, *, starts: int = 24, candidates: int = 6, see
 
 
 def _phase_error(x: np.ndarray, row: dict) -> tuple[float, float]:
-    ph = phases_batch(x, 210.0, row["putt_frames"] + 15.0)
+    ph = phases_batch(x, model.DEFAULT_FPS, row["putt_frames"] + 15.0)
     if int(ph["status"][0]) != 0:
         return math.inf, math.inf
     frames = max(abs(float(ph[k][0]) - row[k]) for k in
@@ -357,7 +357,7 @@ def stroke_window(params, tail_frames: int = 15, limit: float = 400.0) -> float 
         return None
     t_fin = grid[jc + peak[0] + 1]
     t_max = float(math.ceil(t_fin)) + int(tail_frames)
-    ph = phases_batch(x, 210.0, t_max)
+    ph = phases_batch(x, model.DEFAULT_FPS, t_max)
     if int(ph["status"][0]) != 0 or abs(float(ph["t_finish"][0]) - t_fin) > 1.0 \
             or abs(float(ph["t_impact"][0]) - grid[jc]) > 1.0:
         return None
@@ -370,7 +370,7 @@ class SynthCloud:
 
     frame: np.ndarray
     x_cm: np.ndarray
-    fps: float = 210.0
+    fps: float = model.DEFAULT_FPS
     name: str = ""
     path: None = None
     source_frame: None = None
@@ -399,9 +399,14 @@ def _draw_range(rng, value, label):
 
 
 def synth_stroke(params, rng=None, noise_sigma=(0.6, 1.0), gap_fraction=(0.05, 0.20),
-                 clustered_gap_near_impact: bool = True, fps: float = 210.0, *,
+                 clustered_gap_near_impact: bool = True, fps: float = model.DEFAULT_FPS, *,
                  tail_frames: int = 15, name: str = ""):
     """A noisy, gappy cloud of the curve ``params`` and its truth.
+
+    ``params`` are per frame at the paper's 210 fps (the players' Table 2 frames). With
+    another ``fps`` the cloud records the same physical stroke with that camera: the
+    frequencies are scaled by ``210 / fps`` (:func:`puttstat.model.rescale_frame_rate`),
+    the window by ``fps / 210``, and ``truth["params"]`` are the scaled ones.
 
     Returns
     -------
@@ -425,6 +430,9 @@ def synth_stroke(params, rng=None, noise_sigma=(0.6, 1.0), gap_fraction=(0.05, 0
     if t_max is None:
         raise UserInputError("params: the curve has no well-formed stroke (no backswing, "
                              "no impact or no finish within 400 frames)")
+    if model.frequency_scale(fps) != 1.0:     # the same stroke seen by another camera
+        x = model.rescale_frame_rate(x, model.DEFAULT_FPS, fps)
+        t_max = float(math.ceil(t_max * fps / model.DEFAULT_FPS))
     ph0 = phases_batch(x, fps, t_max)
     frames = np.arange(0, int(t_max) + 1)
     sigma = _draw_range(rng, noise_sigma, "noise_sigma")

@@ -22,6 +22,8 @@ import numpy as np
 from swarmfit.io import atomic_path
 from swarmfit.rng import make_rng
 
+from ..model import DEFAULT_FPS
+
 __all__ = ["Scene", "Trajectory", "SynthVideo", "default_trajectory", "render_frames",
            "write_video", "render_video", "write_truth", "random_hidden", "speck_centres"]
 
@@ -54,7 +56,7 @@ class Trajectory:
 
     x_px: np.ndarray
     start_frames: list
-    fps: float = 210.0
+    fps: float = DEFAULT_FPS
     address_px: list = field(default_factory=list)
 
 
@@ -93,7 +95,7 @@ def _stroke_shape(fps: float, back_px: float, through_px: float, back_s: float,
     return np.concatenate([phase1, phase2, phase3])
 
 
-def default_trajectory(n_strokes: int = 2, *, fps: float = 210.0, seed=0,
+def default_trajectory(n_strokes: int = 2, *, fps: float = DEFAULT_FPS, seed=0,
                        address_px: float = 240.0, back_px: float = 55.0,
                        through_px: float = 70.0, rest_s: tuple = (0.5, 0.8),
                        back_s: tuple = (0.65, 0.85), return_s: tuple = (0.4, 0.6),
@@ -261,7 +263,7 @@ def speck_centres(scene: Scene, seed, x_px, y_px: float = 250.0) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- encoding
-def write_video(path: str | os.PathLike, frames, *, fps: float = 210.0, codec: str = "h264",
+def write_video(path: str | os.PathLike, frames, *, fps: float = DEFAULT_FPS, codec: str = "h264",
                 crf: int = 18, preset: str = "veryfast") -> Path:
     """Encode RGB frames with PyAV, atomically. ``codec``: ``"h264"`` (libx264,
     yuv420p, ``crf``, x264 ``preset``) or ``"mjpeg"`` (yuvj420p, high quality)."""
@@ -323,7 +325,7 @@ def random_hidden(n: int, *, seed=0, n_runs: int = 6, max_run: int = 4) -> np.nd
 
 def render_video(path: str | os.PathLike, x_px=None, *, y_px: float = 250.0, hidden=None,
                  scene: Scene | None = None, seed=0, codec: str = "h264", crf: int = 18,
-                 preset: str = "veryfast", fps: float = 210.0, truth: bool = True) -> SynthVideo:
+                 preset: str = "veryfast", fps: float = DEFAULT_FPS, truth: bool = True) -> SynthVideo:
     """Render and encode a putting video; write ``<stem>_truth.csv`` beside it.
 
     ``x_px=None`` uses :func:`default_trajectory` (two strokes); ``hidden=None`` hides

@@ -88,3 +88,20 @@ def test_default_fit_reliability_on_102_synthetic_strokes():
         if fit.mse > best * 1.001:
             fails.append((i, fit.mse / best))
     assert len(fails) <= 1, fails
+
+
+@pytest.mark.parametrize("fps", [120.0, 210.0])
+def test_a_stroke_at_another_frame_rate_is_fitted_as_well(fps):
+    # frequencies scale with the camera: a 120 fps stroke needs b up to 0.0875 per frame,
+    # beyond the paper's 0.05 (per frame at 210 fps); the fit must reach the truth's MSE
+    rng = np.random.default_rng(11)
+    names = [p.name for p in P.players()]
+    for i in range(6):
+        cloud, truth = P.synth_stroke(P.sample_player_params(names[i], rng), rng, fps=fps)
+        fit = fit_stroke(cloud, seed=i)
+        assert fit.fps == fps
+        mse_truth = np.mean((model.curve(truth["params"], cloud.frame) - cloud.x_cm) ** 2)
+        assert fit.mse <= mse_truth * (1 + 1e-9)
+        assert np.all(fit.x[1::3] <= model.bounds(3, fps)[1::3, 1])
+        assert abs(fit.phases["time_s"] - truth["phases"]["time_s"]) < 4 / 210
+        assert abs(fit.phases["neg_amplitude"] - truth["phases"]["neg_amplitude"]) < 1.5

@@ -148,3 +148,21 @@ def test_canonical_of_a_batch_equals_canonical_row_by_row():
     rows = np.array([model.canonical(x) for x in X])
     np.testing.assert_array_equal(batch, rows)
     assert np.all(batch[:, 4] <= batch[:, 7])
+
+
+def test_frequency_bounds_are_physical_and_scale_with_the_frame_rate():
+    # the paper's bounds are per frame at 210 fps: the same rad/s at every camera
+    for fps in (60.0, 120.0, 210.0, 500.0):
+        b = model.bounds(3, fps=fps)
+        np.testing.assert_allclose(b[1::3, 1] * fps, [0.03 * 210, 0.05 * 210, 0.05 * 210])
+        np.testing.assert_array_equal(b[0::3], model.bounds(3)[0::3])   # amplitudes, phases unchanged
+        np.testing.assert_array_equal(b[2::3], model.bounds(3)[2::3])
+        p = model.stroke_problem(T, np.zeros(T.size), 3, fps=fps)
+        np.testing.assert_array_equal(p.bounds, b)
+        np.testing.assert_array_equal(p.linear.theta_bounds, b[1::3])
+    x = np.array([10.0, 0.02, 0.5, 3.0, 0.045, -1.0])
+    x120 = model.rescale_frame_rate(x, 210.0, 120.0)
+    np.testing.assert_allclose(model.curve(x120, T * 120 / 210), model.curve(x, T))
+    for bad in (0, -1.0, float("nan"), "fast"):
+        with pytest.raises(UserInputError, match="fps"):
+            model.bounds(3, fps=bad)

@@ -86,3 +86,16 @@ def test_synth_stroke_bad_arguments():
         P.synth_stroke(np.array([5.0, 0.005, 0.5, 0, 0.03, 0, 0, 0.04, 0]), 0)
     with pytest.raises(UserInputError, match="unknown player"):
         P.player("P9")
+
+
+def test_synth_stroke_at_another_frame_rate_is_the_same_physical_stroke():
+    x = P.player_params("P3")
+    c210, t210 = P.synth_stroke(x, np.random.default_rng(5), noise_sigma=0.0, gap_fraction=0.0)
+    c120, t120 = P.synth_stroke(x, np.random.default_rng(5), noise_sigma=0.0, gap_fraction=0.0, fps=120.0)
+    assert c120.fps == 120.0 and t120["fps"] == 120.0
+    np.testing.assert_allclose(t120["params"][1::3], t210["params"][1::3] * 210 / 120)
+    # phases agree in seconds and in cm
+    for k in ("time_s", "neg_amplitude", "pos_amplitude", "impact_speed"):
+        assert t120["phases"][k] == pytest.approx(t210["phases"][k], rel=1e-3, abs=1e-3), k
+    assert t120["phases"]["impact_frame"] / 120 == pytest.approx(t210["phases"]["impact_frame"] / 210, rel=1e-3)
+    assert c120.frame[-1] == pytest.approx(c210.frame[-1] * 120 / 210, abs=1.0)
