@@ -1,0 +1,187 @@
+"""``microcal colour`` and ``microcal colour-apply``.
+
+``microcal colour MEASURED.csv REFERENCE.csv [--outliers K] [--method M] [--encoding linear|srgb8] [--runs N] [--seed S] [--posterior] [--json] [-o CCM.json] [--save DIR]``
+    Fits the 3x3 colour-correction matrix (microscope paper, section 5). JSON keys
+    ``ccm, outliers, total_abs_error_255, delta_e00 {mean, max}, patches`` and with
+    ``--posterior`` ``posterior`` (and ``bootstrap``), with ``--runs`` ``runs``.
+
+``microcal colour-apply IMAGE --ccm CCM.json -o OUT``
+    Applies the matrix to an image in the encoding it was fitted in (clipped; 8 or 16 bit kept).
+"""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from swarmfit.errors import UserInputError
+from swarmfit.io import atomic_path, check_writable, read_json, write_json_atomic
+
+from .. import colour as col
+from ..results import save_task
+
+__all__ = ["register", "run_colour", "run_colour_apply"]
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("colour", help="fit a 3x3 colour-correction matrix",
+                              description="Fit corrected = CCM @ rgb on linear RGB from a chart's measured "
+                                          "and reference patches (CSV columns patch, r, g, b; microscope "
+                                          "paper, section 5, Tables 5-8).")
+    p.add_argument("measured", metavar="MEASURED.csv")
+    p.add_argument("reference", metavar="REFERENCE.csv")
+    p.add_argument("--outliers", type=int, default=0, metavar="K", help="patches that may be dropped (default 0)")
+    p.add_argument("--method", default="trimmed", choices=col.METHODS,
+                   help="trimmed (exact best subset, default), pinv (Table 6), pso (Table 7 settings)")
+    p.add_argument("--encoding", default="srgb8", choices=col.ENCODINGS,
+                   help="srgb8: 0-255 values linearised by (v/255)^2.2 (default); linear: 0-1 values")
+    p.add_argument("--posterior", action="store_true", help="90%% intervals from an emcee posterior and a bootstrap")
+    p.add_argument("-o", "--output", default=None, metavar="CCM.json")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    p.add_argument("--runs", type=int, default=None, metavar="N", help="repeat with N derived seeds")
+    p.add_argument("--save", default=None, metavar="DIR", help="save inputs, settings and results here")
+    p.set_defaults(func=run_colour)
+
+    q = subparsers.add_parser("colour-apply", help="apply a colour-correction matrix to an image",
+                              description="Apply CCM.json (from microcal colour) to an RGB image in the "
+                                          "encoding it was fitted in; values clipped, bit depth kept.")
+    q.add_argument("image", metavar="IMAGE")
+    q.add_argument("--ccm", required=True, metavar="CCM.json")
+    q.add_argument("-o", "--output", required=True, metavar="OUT")
+    q.add_argument("--json", action="store_true", help="print one JSON object")
+    q.add_argument("--seed", type=int, default=0, help="accepted for uniformity (nothing is random)")
+    q.add_argument("--runs", type=int, default=None, metavar="N", help="accepted for uniformity")
+    q.add_argument("--save", default=None, metavar="DIR", help="save inputs, settings and results here")
+    q.set_defaults(func=run_colour_apply)
+
+
+def _result_json(fit: col.CCMFit, patch: np.ndarray, M, R) -> dict:
+    metrics = col.colour_metrics(fit.ccm, M, R)
+    de = metrics["delta_e00"]
+    return {"ccm": np.asarray(fit.ccm).tolist(), "method": fit.method,
+            "outliers": sorted(int(patch[i]) for i in fit.dropped),
+            "total_abs_error_255": metrics["total_abs_error_255"],
+            "delta_e00": {"mean": float(np.mean(de)), "max": float(np.max(de))},
+            "loss": float(fit.loss),
+            "patches": [{"patch": int(p), "delta_e00": float(d), "abs_error_255": float(a)}
+                        for p, d, a in zip(patch, de, metrics["abs_error_255"])]}
+
+
+def _runs(args, M, R, patch) -> tuple[col.CCMFit, list[dict]]:
+    """``--runs``: PSO through :func:`swarmfit.repeat`; deterministic methods once per seed."""
+    from swarmfit.rng import spawn_seeds
+    from swarmfit.study import repeat  # study machinery only for repeated runs
+
+    if args.method != "pso":
+        fits = [col.fit_ccm(M, R, args.method, args.outliers) for _ in spawn_seeds(args.seed, args.runs)]
+        seeds = spawn_seeds(args.seed, args.runs)
+    else:
+        opts = {"preset": "microscope-colour", "max_iter": 5000}
+        study = repeat("pso", col.ccm_problem(M, R, args.outliers), runs=args.runs, seed=args.seed,
+                       options=opts, keep_traces=False)
+        fits, seeds = [], []
+        for row in study.table.itertuples():
+            fits.append(col.CCMFit(np.asarray(row.x, float).reshape(3, 3), [], float(row.fun), "pso",
+                                   {"time_s": float(row.time_s), "nfev": int(row.nfev)}))
+            per_patch = np.sum((M @ fits[-1].ccm.T - R) ** 2, axis=1)
+            fits[-1].dropped = sorted(np.argsort(per_patch)[M.shape[0] - args.outliers:].tolist()) if args.outliers else []
+            seeds.append(int(row.seed))
+    rows = []
+    for s, f in zip(seeds, fits):
+        m = col.colour_metrics(f.ccm, M, R)
+        rows.append({"seed": int(s), "loss": float(f.loss), "total_abs_error_255": m["total_abs_error_255"],
+                     "delta_e00_mean": float(np.mean(m["delta_e00"])),
+                     "outliers": " ".join(str(int(patch[i])) for i in f.dropped),
+                     "time_s": float(f.info.get("time_s", 0.0))})
+    best = int(np.argmin([f.loss for f in fits]))
+    return fits[best], rows
+
+
+def run_colour(args) -> int:
+    if args.runs is not None and args.runs < 1:
+        raise UserInputError(f"--runs: expected a positive number of runs, got {args.runs}")
+    if args.output:
+        check_writable(args.output)
+    measured = col.read_patches(args.measured)
+    reference = col.read_patches(args.reference)
+    patch, M, R = col.check_patches(measured, reference, args.encoding, (args.measured, args.reference))
+    if args.runs:
+        fit, runs = _runs(args, M, R, patch)
+    else:
+        fit, runs = col.fit_ccm(M, R, args.method, args.outliers, seed=args.seed), None
+    out = _result_json(fit, patch, M, R)
+    out["encoding"] = args.encoding
+    if args.posterior:
+        from ..colourpost import ccm_bootstrap, ccm_posterior
+
+        out["posterior"] = ccm_posterior(M, R, fit, seed=args.seed)
+        out["bootstrap"] = ccm_bootstrap(M, R, fit, seed=args.seed)
+    if runs is not None:
+        out["runs"] = runs
+    if args.output:
+        write_json_atomic(args.output, out)
+    if args.save:
+        tables = {"patches": pd.DataFrame(out["patches"])}
+        if runs:
+            tables["runs"] = pd.DataFrame(runs)
+        save_task(args.save, "colour", result=out, inputs={"measured": args.measured, "reference": args.reference},
+                  settings={"method": args.method, "outliers": args.outliers, "encoding": args.encoding,
+                            "posterior": bool(args.posterior), "runs": args.runs},
+                  seed=args.seed, tables=tables, command=sys.argv[1:])
+    if args.json:
+        print(json.dumps(out))
+    else:
+        rows = "\n".join("  " + "  ".join(f"{v:8.4f}" for v in row) for row in out["ccm"])
+        print(f"CCM ({fit.method}, {args.outliers} outliers allowed; dropped {out['outliers'] or 'none'}):\n{rows}\n"
+              f"total abs error (0-255): {out['total_abs_error_255']:.1f}; CIEDE2000 mean "
+              f"{out['delta_e00']['mean']:.2f}, max {out['delta_e00']['max']:.2f}")
+    return 0
+
+
+def _read_ccm(path: str) -> tuple[np.ndarray, str]:
+    data = read_json(path, "colour-correction matrix")
+    try:
+        ccm = np.asarray(data["ccm"], dtype=float)
+        encoding = str(data.get("encoding", "srgb8"))
+    except (KeyError, TypeError, ValueError):
+        raise UserInputError(f"{path}: not a colour-correction matrix (needs 'ccm', three rows of three)") from None
+    if ccm.shape != (3, 3) or not np.all(np.isfinite(ccm)):
+        raise UserInputError(f"{path}: 'ccm' must be three rows of three finite numbers")
+    if encoding not in col.ENCODINGS:
+        raise UserInputError(f"{path}: unknown encoding {encoding!r}")
+    return ccm, encoding
+
+
+def run_colour_apply(args) -> int:
+    import imageio.v3 as iio  # heavy; only for image output
+
+    from ..focus import read_image
+
+    ccm, encoding = _read_ccm(args.ccm)
+    out_path = Path(args.output)
+    check_writable(out_path)
+    image = read_image(args.image)
+    if image.ndim != 3 or image.shape[2] not in (3, 4):
+        raise UserInputError(f"{args.image}: expected an RGB(A) image, got shape {image.shape}")
+    corrected = col.apply_ccm(image, ccm, encoding)
+    with atomic_path(out_path) as tmp:
+        if out_path.suffix.lower() in (".tif", ".tiff"):
+            import tifffile
+
+            tifffile.imwrite(tmp, corrected)
+        else:
+            iio.imwrite(tmp, corrected, extension=out_path.suffix or ".png")
+    result = {"image": args.image, "output": str(out_path), "encoding": encoding, "dtype": str(corrected.dtype),
+              "shape": list(corrected.shape)}
+    if args.save:
+        save_task(args.save, "colour", result=result, inputs={"image": args.image, "ccm": args.ccm},
+                  settings={"encoding": encoding}, name="colour-apply", command=sys.argv[1:])
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(f"wrote {out_path} ({corrected.dtype}, {encoding})")
+    return 0

@@ -1,0 +1,92 @@
+import numpy as np
+import pandas as pd
+import pytest
+
+from microcal.colour import (TABLE6, TABLE8, apply_ccm, check_patches, colour_metrics, fit_ccm,
+                             linearise, read_patches, table5)
+from microcal.synth.colour import colour_chart
+from swarmfit.errors import UserInputError
+
+
+def test_table6_and_table8_reproduced_and_one_outlier_lowers_the_error():
+    m, r = table5()
+    pinv = fit_ccm(m, r, "pinv").ccm
+    diff6 = np.abs(pinv - np.array(TABLE6))
+    # every entry within 0.005 of Table 6 but c21, printed -0.649 in Table 6 and -0.639 in
+    # Table 8 (which the paper calls virtually identical): we get -0.639
+    assert np.sum(diff6 > 0.005) == 1 and diff6[2, 1] == pytest.approx(0.010, abs=0.001)
+    assert np.max(np.abs(pinv - np.array(TABLE8))) < 0.005
+    pso = fit_ccm(m, r, "pso", seed=3).ccm
+    assert np.max(np.abs(pso - np.array(TABLE8))) < 0.005
+    e0 = colour_metrics(pinv, m, r)["total_abs_error_255"]
+    one = fit_ccm(m, r, "pso", 1, seed=4)
+    e1 = colour_metrics(one.ccm, m, r)["total_abs_error_255"]
+    # the paper: 310 -> 274 (-11.3 %); Table 5's three printed decimals give 316.7 -> 280.6
+    assert abs(e0 - 310) / 310 < 0.03 and abs(e1 - 274) / 274 < 0.03
+    assert 0.10 < 1 - e1 / e0 < 0.125
+    assert one.dropped == fit_ccm(m, r, "trimmed", 1).dropped == [15]
+
+
+def test_trimmed_is_the_exact_best_subset():
+    m, r = table5()
+    fit = fit_ccm(m, r, "trimmed", 2)
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        drop = rng.choice(24, 2, replace=False)
+        keep = np.setdiff1d(np.arange(24), drop)
+        C = np.linalg.lstsq(m[keep], r[keep], rcond=None)[0].T
+        assert np.sum((m[keep] @ C.T - r[keep]) ** 2) >= fit.loss - 1e-12
+
+
+def test_glare_patches_named_and_matrix_recovered():
+    for seed in range(8):
+        chart = colour_chart(seed=seed, glare=2)
+        fit = fit_ccm(chart.measured, chart.reference, "trimmed", 2)
+        assert [d + 1 for d in fit.dropped] == chart.glare_patches
+        assert np.max(np.abs(fit.ccm - chart.ccm)) < 0.02
+        assert np.max(np.abs(fit_ccm(chart.measured, chart.reference, "pinv").ccm - chart.ccm)) > 0.02
+
+
+def test_pso_with_outlier_rejection_matches_trimmed_on_glare_chart():
+    chart = colour_chart(seed=1, glare=2)
+    pso = fit_ccm(chart.measured, chart.reference, "pso", 2, seed=0)
+    exact = fit_ccm(chart.measured, chart.reference, "trimmed", 2)
+    assert pso.dropped == exact.dropped and np.max(np.abs(pso.ccm - exact.ccm)) < 2e-3
+
+
+def test_delta_e_is_zero_for_a_perfect_correction_and_apply_keeps_dtype():
+    m, r = table5()
+    met = colour_metrics(np.eye(3), r, r)
+    assert np.allclose(met["delta_e00"], 0.0) and met["total_abs_error_255"] == 0.0
+    img16 = (np.random.default_rng(0).random((4, 5, 3)) * 65535).astype(np.uint16)
+    out = apply_ccm(img16, np.eye(3))
+    assert out.dtype == np.uint16 and np.max(np.abs(out.astype(int) - img16)) <= 1
+    dark = apply_ccm(np.full((2, 2, 4), 200, np.uint8), 0.5 * np.eye(3))
+    assert dark[0, 0, 3] == 200 and dark[0, 0, 0] < 200
+
+
+def _frame(values):
+    f = pd.DataFrame(values, columns=["r", "g", "b"])
+    f.insert(0, "patch", np.arange(1, len(values) + 1))
+    return f
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda m, r: (m.iloc[:5], r), "different numbers of patches"),
+    (lambda m, r: (m.assign(patch=m["patch"] + 100), r), "different patch numbers"),
+    (lambda m, r: (m.iloc[:3], r.iloc[:3]), "at least 4"),
+    (lambda m, r: (m.assign(r=m["r"] * 300), r), "outside the srgb8 range"),
+])
+def test_bad_patch_tables(change, message):
+    m = _frame(np.full((6, 3), 100.0))
+    m2, r2 = change(m, m.copy())
+    with pytest.raises(UserInputError, match=message):
+        check_patches(m2, r2, "srgb8", ("m.csv", "r.csv"))
+
+
+def test_nan_and_text_rows_named(tmp_path):
+    p = tmp_path / "m.csv"
+    p.write_text("patch,r,g,b\n1,1,2,3\n2,nan,2,3\n")
+    with pytest.raises(UserInputError, match="m.csv: row 2: r"):
+        read_patches(p)
+    assert linearise(np.array([255.0]))[0] == 1.0

@@ -1,0 +1,29 @@
+import numpy as np
+import pytest
+
+from microcal.colour import fit_ccm
+from microcal.colourpost import ccm_bootstrap, ccm_posterior
+from microcal.synth.colour import colour_chart
+
+
+@pytest.mark.slow
+def test_posterior_intervals_cover_true_entries_at_nominal_rate():
+    hits, n = 0, 0
+    for seed in range(10):
+        chart = colour_chart(seed=100 + seed, noise=0.004)
+        fit = fit_ccm(chart.measured, chart.reference, "pinv")
+        s = ccm_posterior(chart.measured, chart.reference, fit, seed=seed, max_time=6, max_draws=1000)
+        lo, hi = np.array(s["ccm_lo"]), np.array(s["ccm_hi"])
+        hits += int(np.sum((lo <= chart.ccm) & (chart.ccm <= hi)))
+        n += 9
+    # 90 entries: binomial sd 0.032; allow 3.5 sd either way
+    assert abs(hits / n - 0.9) < 0.11
+
+
+def test_bootstrap_intervals_bracket_the_fit():
+    chart = colour_chart(seed=5, glare=2)
+    fit = fit_ccm(chart.measured, chart.reference, "trimmed", 2)
+    b = ccm_bootstrap(chart.measured, chart.reference, fit, n_boot=300, seed=1)
+    assert np.all(np.array(b["ccm_lo"]) < fit.ccm) and np.all(fit.ccm < np.array(b["ccm_hi"]))
+    d = b["delta_e00_mean"]
+    assert d["lo"] <= d["median"] <= d["hi"]
