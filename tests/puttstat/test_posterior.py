@@ -224,3 +224,76 @@ def test_sorted_sampler_matches_the_labelled_posterior():
     # component 1 on the fitted slow sinusoid: its frequency interval is one peak around it
     lo, hi = ours.summary.loc["b1", ["lo", "hi"]]
     assert lo < fit.x[1] < hi and hi - lo < 0.01
+
+
+# ------------------------------------------- the initial ensemble with parameters on bounds
+class _Started(Exception):
+    """Raised by the intercepted ``run_mcmc``: the initial state is all a test needs."""
+
+
+def _on_bound_stroke(name, mods, seed):
+    """A synthetic stroke of a Table-2 player with some parameters pushed past the paper's
+    bounds, so that the fit's optimum sits on them."""
+    from puttstat.synth.players import player_params, synth_stroke
+
+    x = player_params(name).copy()
+    for i, v in mods.items():
+        x[i] = v
+    return synth_stroke(x, np.random.default_rng(seed))[0]
+
+
+#: (player, pushed parameters, stroke seed) -> indices of the fit's parameters on a bound
+ON_BOUND = {
+    "one": (("P6", {}, 101), [3]),                                 # a2 = 35
+    "two": (("P6", {}, 100), [3, 7]),                              # a2 = 35, b3 = 0.05 (issue 10)
+    "three": (("P1", {0: 40.0, 3: 38.0, 7: 0.054}, 0), [0, 3, 7]),  # a1 = a2 = 35, b3 = 0.05
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", sorted(ON_BOUND))
+def test_initial_walkers_usable_for_200_seeds_with_parameters_on_bounds(case, monkeypatch):
+    """As ``puttstat fit --posterior --seed S`` does (fit and posterior with seed S): for
+    200 seeds the walkers emcee starts from pass its independence test with a condition
+    number far below its 1e8 limit, lie strictly inside the prior's box and have a finite
+    probability. Before the fix, seed 14 of the "two" stroke crashed."""
+    import emcee
+    from emcee.ensemble import walkers_independent
+
+    from puttstat.fit import fit_stroke
+
+    (name, mods, stroke_seed), on = ON_BOUND[case]
+    cloud = _on_bound_stroke(name, mods, stroke_seed)
+    seen = {}
+
+    def run_mcmc(self, initial_state, nsteps, **kwargs):
+        seen["Z"] = np.array(initial_state.coords, dtype=float)
+        seen["lp"] = self.compute_log_prob(seen["Z"])[0]
+        raise _Started
+
+    monkeypatch.setattr(emcee.EnsembleSampler, "run_mcmc", run_mcmc)
+    b = bounds(3)
+    hi = WIDE_FREQUENCY_FACTOR * b[1::3, 1]
+    for seed in range(200):
+        fit = fit_stroke(cloud, seed=seed)
+        if seed == 0:
+            assert np.flatnonzero(np.isclose(fit.x, b[:, 0]) | np.isclose(fit.x, b[:, 1])).tolist() == on
+        with pytest.raises(_Started):
+            stroke_posterior(fit, seed=seed)
+        Z = seen["Z"]
+        C = Z - Z.mean(axis=0)
+        C = C / np.abs(C).max(axis=0)
+        assert walkers_independent(Z) and np.linalg.cond(C / np.sqrt((C * C).sum(axis=0))) < 1e6, seed
+        assert np.all((Z > 0) & (Z < hi)) and np.all(np.isfinite(seen["lp"])), seed
+
+
+def test_posterior_runs_where_the_initial_state_was_degenerate():
+    """The issue's stroke and seed (a2 and b3 on their bounds, seed 14) and two more seeds:
+    full runs that converge, on both prior supports."""
+    from puttstat.fit import fit_stroke
+
+    cloud = _on_bound_stroke("P6", {}, 100)
+    for seed, support in ((14, "wide"), (2, "wide"), (14, "paper")):
+        post = stroke_posterior(fit_stroke(cloud, seed=seed), seed=seed, prior_bounds=support)
+        assert post.converged, (seed, support, post.message)
+        assert np.all(np.isfinite(post.samples))

@@ -320,3 +320,108 @@ def test_adaptive_run_out_of_time_returns_an_unconverged_posterior():
     post = sample_posterior(p, x0=bhat, seed=5, mode="full", max_time=1e-9)
     assert not post.converged and post.info["stage_start"] == 0 and post.info["adaptive"]
     assert post.chain.shape[0] > 0 and np.all(np.isfinite(post.chain))
+
+
+# ------------------------------------------------------------- initial ensembles on bounds
+class _Started(Exception):
+    """Raised by the intercepted ``run_mcmc``: the initial state is all a test needs."""
+
+
+@pytest.fixture
+def first_state(monkeypatch):
+    """``first_state(call)`` runs ``call`` up to emcee's first ``run_mcmc`` and returns the
+    initial walkers and their log-probabilities (no sampling)."""
+    import emcee
+
+    seen = {}
+
+    def run_mcmc(self, initial_state, nsteps, **kwargs):
+        coords = np.array(getattr(initial_state, "coords", initial_state), dtype=float)
+        seen["Z"], seen["lp"] = coords, self.compute_log_prob(coords)[0]
+        raise _Started
+
+    monkeypatch.setattr(emcee.EnsembleSampler, "run_mcmc", run_mcmc)
+
+    def first(call):
+        seen.clear()
+        with pytest.raises(_Started):
+            call()
+        return seen["Z"], seen["lp"]
+
+    return first
+
+
+def _condition(Z):
+    C = Z - Z.mean(axis=0)
+    C = C / np.abs(C).max(axis=0)
+    return float(np.linalg.cond(C / np.sqrt((C * C).sum(axis=0))))
+
+
+TB = np.array([(0.2, 1.0), (1.0, 3.0), (3.0, 8.0)])      # rates of three exponentials
+
+
+def _exponentials(n_on_bound, seed=0):
+    """y = sum_j b_j exp(-theta_j t) with the first ``n_on_bound`` rates on a bound
+    (lower, upper, lower) and the amplitude of the first on its upper bound; the
+    optimum ``x_hat`` and a grid-like population whose on-bound coordinates all sit
+    exactly on the bound (as a capped grid search leaves them)."""
+    t = np.linspace(0.0, 4.0, 60)
+    theta = np.array([0.5, 2.0, 5.0])
+    for j, side in zip(range(n_on_bound), (0, 1, 0)):
+        theta[j] = TB[j, side]
+    beta = np.array([3.0, -2.0, 1.5])
+    y = np.exp(-np.outer(t, theta)) @ beta + 0.02 * np.random.default_rng(seed).standard_normal(t.size)
+    bounds = np.array([TB[0], (-3.0, 3.0), TB[1], (-10, 10), TB[2], (-10, 10)])
+
+    def design(th):
+        return np.exp(-t[None, :, None] * np.asarray(th)[:, None, :])
+
+    lin = LinearPart(y=y, design=design, theta_bounds=TB, batched=True,
+                     to_full=lambda th, b: np.stack([th[:, 0], b[:, 0], th[:, 1], b[:, 1], th[:, 2],
+                                                     b[:, 2]], axis=1),
+                     from_full=lambda X: (X[..., 0::2], X[..., 1::2]))
+    p = Problem.from_residuals(lambda x: np.exp(-np.outer(t, x[0::2])) @ x[1::2] - y, bounds,
+                               batch_residuals=lambda X: (design(X[:, 0::2]) @ X[:, 1::2, None])[..., 0] - y,
+                               linear=lin)
+    x_hat = np.empty(6)
+    x_hat[0::2], x_hat[1::2] = theta, beta
+    x_hat[1] = 3.0 if n_on_bound else beta[0]            # an amplitude on its bound too
+    rng = np.random.default_rng(100 + seed)
+    on = np.zeros(6, bool)
+    on[[0, 2, 4][:n_on_bound]] = True
+    on[1] = n_on_bound > 0
+    steps = np.where(on, 0.0, 0.01 * (bounds[:, 1] - bounds[:, 0]))
+    P = np.clip(x_hat + steps * rng.integers(-1, 2, size=(60, 6)), bounds[:, 0], bounds[:, 1])
+    res = Result(x=x_hat, fun=float(p.fun(x_hat[None])[0]), nfev=0, nit=0, time_s=0.0,
+                 stop_reason="converged", method="test", seed=0, trace=pd.DataFrame(),
+                 population=P, population_fun=p.fun(P))
+    return p, res
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode", ["full", "marginal"])
+@pytest.mark.parametrize("n_on_bound", [1, 2, 3])
+def test_initial_ensemble_usable_for_every_seed_with_parameters_on_bounds(first_state, mode, n_on_bound):
+    """200 seeds: the walkers emcee starts from are independent (its own test and a
+    condition number far below its 1e8 limit), strictly inside the support and of finite
+    probability -- with the optimum on bounds and a population that shares those values."""
+    p, res = _exponentials(n_on_bound)
+    lo, hi = (TB[:, 0], TB[:, 1]) if mode == "marginal" else (p.lower, p.upper)
+    for seed in range(200):
+        Z, lp = first_state(lambda: sample_posterior(p, res, seed=seed, mode=mode))
+        X = Z[:, : lo.size]
+        assert walkers_independent(Z) and _condition(Z) < 1e6, (seed, _condition(Z))
+        assert np.all((X > lo) & (X < hi)), seed
+        assert np.all(np.isfinite(lp)), seed
+
+
+def test_initial_ensemble_with_points_on_a_bound_and_a_grid():
+    """Points that all share one coordinate value on its bound still give independent
+    walkers strictly inside the box."""
+    lo, hi = np.array([0.0, 0.0]), np.array([1.0, 1.0])
+    points = np.column_stack([np.linspace(0.2, 0.4, 30), np.ones(30)])      # x1 on its bound
+    for seed in range(20):
+        Z, src = initial_ensemble(np.array([0.3, 1.0]), np.diag([0.01, 1e-8]), lo, hi, 12,
+                                  np.random.default_rng(seed), lambda Z: np.zeros(len(Z)), points=points)
+        assert src == "population" and walkers_independent(Z)
+        assert np.all((Z > lo) & (Z < hi))
