@@ -20,23 +20,22 @@ Two tables, every number measured in this run:
     median <= 10.
 
 pyswarms draws from numpy's global generator and configures logging with a
-``report.log`` file; here its global state is saved and restored, it is seeded
-explicitly, and its log goes to a temporary directory.
+``report.log`` file in the working folder; it runs inside
+:func:`pyswarms_anchor.isolated_pyswarms` (temporary folder, logging and global random state
+restored), seeded explicitly.
 """
 from __future__ import annotations
 
 import argparse
-import contextlib
-import logging
-import os
 import sys
-import tempfile
 import time
 
 import numpy as np
 
 import swarmfit
-from swarmfit.rng import preserve_global_random_state, spawn_seeds
+from swarmfit.rng import spawn_seeds
+
+from pyswarms_anchor import isolated_pyswarms
 
 D = 30
 BOUNDS = [(-5.12, 5.12)] * D
@@ -59,23 +58,8 @@ def rastrigin(X: np.ndarray) -> np.ndarray:
 
 
 # ------------------------------------------------------------------ pyswarms
-@contextlib.contextmanager
-def _quiet_pyswarms():
-    """Run pyswarms with its log file in a temporary directory and global RNG restored."""
-    with tempfile.TemporaryDirectory() as tmp, preserve_global_random_state():
-        old = os.getcwd()
-        os.chdir(tmp)
-        try:
-            yield
-        finally:
-            os.chdir(old)
-            logging.getLogger("pyswarms").handlers.clear()
-
-
 def pyswarms_run(seed: int, particles: int, iters: int) -> tuple[float, int, float]:
     """pyswarms GlobalBestPSO with the golf paper's PSO coefficients; (best, nfev, seconds)."""
-    import pyswarms as ps
-
     nfev = 0
 
     def counted(X):
@@ -84,15 +68,12 @@ def pyswarms_run(seed: int, particles: int, iters: int) -> tuple[float, int, flo
         return rastrigin(X)
 
     lo, hi = np.full(D, -5.12), np.full(D, 5.12)
-    with _quiet_pyswarms():
+    with isolated_pyswarms() as ps:
         np.random.seed(seed % 2**32)
         t0 = time.perf_counter()
         opt = ps.single.GlobalBestPSO(n_particles=particles, dimensions=D,
                                       options={"c1": 1.0, "c2": 1.0, "w": 0.85}, bounds=(lo, hi),
                                       velocity_clamp=(-0.5, 0.5))
-        rep = getattr(opt, "rep", None)
-        if rep is not None:
-            rep.logger.setLevel(logging.WARNING)
         best, _ = opt.optimize(counted, iters=iters, verbose=False)
         dt = time.perf_counter() - t0
     return float(best), nfev, dt

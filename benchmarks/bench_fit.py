@@ -37,6 +37,8 @@ import time
 
 import numpy as np
 
+from pyswarms_anchor import isolated_pyswarms
+
 GOAL_MS = 20.0
 GOAL_SUCCESS = 0.99
 GOAL_SPEEDUP = 100.0
@@ -90,13 +92,7 @@ def reference(clouds, seed: int):
 
 
 def _pyswarms(problem, seed: int, iters: int = 200, particles: int = 500):
-    import logging
-
-    import pyswarms as ps
-    from swarmfit.rng import preserve_global_random_state
-
-    logging.getLogger("pyswarms").setLevel(logging.ERROR)
-    with preserve_global_random_state():
+    with isolated_pyswarms() as ps:  # temporary working folder for its report.log
         np.random.seed(seed % 2**32)
         opt = ps.single.GlobalBestPSO(n_particles=particles, dimensions=problem.dim,
                                       options={"c1": 0.5, "c2": 0.3, "w": 0.9},

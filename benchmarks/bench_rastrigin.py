@@ -23,10 +23,8 @@ table, anchor included) into ``--output`` (default ``bench-output``).
 from __future__ import annotations
 
 import argparse
-import logging
 import os
 import sys
-import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
 
@@ -36,7 +34,8 @@ import pandas as pd
 from swarmfit.benchmarks import golf_rastrigin as gr
 from swarmfit.benchmarks.functions import rastrigin_fun
 from swarmfit.optimizers import resolve
-from swarmfit.rng import preserve_global_random_state
+
+from pyswarms_anchor import isolated_pyswarms
 
 GOAL_MEDIAN = 10.0
 ANCHOR = "pyswarms GlobalBestPSO"
@@ -47,29 +46,17 @@ def pyswarms_trial(args: tuple[int, int, int, int, tuple[int, ...]]) -> tuple[li
     """One pyswarms GlobalBestPSO run; its best after each of ``checkpoints`` iterations.
 
     pyswarms draws from numpy's global generator (seeded here, restored after) and writes
-    ``report.log`` into the working directory (moved to a temporary one).
+    ``report.log`` into the working folder (a temporary one: :func:`isolated_pyswarms`).
     """
     seed, dim, particles, iterations, checkpoints = args
-    import pyswarms as ps
-
-    with tempfile.TemporaryDirectory() as tmp, preserve_global_random_state():
-        old = os.getcwd()
-        os.chdir(tmp)
-        try:
-            logging.getLogger("pyswarms").setLevel(logging.WARNING)
-            np.random.seed(seed % 2**32)
-            t0 = time.perf_counter()
-            opt = ps.single.GlobalBestPSO(
-                n_particles=particles, dimensions=dim, options={"c1": 1.0, "c2": 1.0, "w": 0.85},
-                bounds=(np.full(dim, -5.12), np.full(dim, 5.12)), velocity_clamp=(-0.5, 0.5))
-            rep = getattr(opt, "rep", None)
-            if rep is not None:
-                rep.logger.setLevel(logging.WARNING)
-            opt.optimize(rastrigin_fun, iters=iterations, verbose=False)
-            seconds = time.perf_counter() - t0
-        finally:
-            os.chdir(old)
-            logging.getLogger("pyswarms").handlers.clear()
+    with isolated_pyswarms() as ps:
+        np.random.seed(seed % 2**32)
+        t0 = time.perf_counter()
+        opt = ps.single.GlobalBestPSO(
+            n_particles=particles, dimensions=dim, options={"c1": 1.0, "c2": 1.0, "w": 0.85},
+            bounds=(np.full(dim, -5.12), np.full(dim, 5.12)), velocity_clamp=(-0.5, 0.5))
+        opt.optimize(rastrigin_fun, iters=iterations, verbose=False)
+        seconds = time.perf_counter() - t0
     history = np.minimum.accumulate(np.asarray(opt.cost_history, dtype=float))
     return [float(history[min(c, len(history)) - 1]) for c in checkpoints], seconds
 
