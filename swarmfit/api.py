@@ -68,7 +68,10 @@ def minimize(
         ``"dpso"`` (default), ``"pso"``, ``"pattern"``, ``"gradient"``, ``"nelder-mead"``,
         ``"cma"``, ``"random"``, ``"nlopt:<ALGORITHM>"``, ``"scipy:<name>"``.
     seed : int or Generator, optional
-        The run's randomness; the same seed gives the same ``Result`` bit for bit.
+        The run's randomness; the same seed gives the same ``Result`` bit for bit. An
+        integer (or the one drawn when none is given) is recorded as ``Result.seed``; with
+        a Generator, ``Result.seed`` is None (the generator's state, not an integer,
+        repeats the run).
     max_evals : int, optional
         Evaluation budget, never exceeded (batches are cut short).
     max_time : float, optional
@@ -119,14 +122,16 @@ def minimize(
         stop_reason = "interrupted"
     except ObjectiveError as exc:
         stop_reason, error = "error", exc
-    result = _build_result(ev, spec.name, seed_int, stop_reason, problem)
+    # a Generator drove the run: no integer repeats it (the drawn seed_int does not)
+    recorded = None if isinstance(seed, np.random.Generator) else seed_int
+    result = _build_result(ev, spec.name, recorded, stop_reason, problem)
     if error is not None:
         error.result = result  # type: ignore[attr-defined]
         raise error
     return result
 
 
-def _build_result(ev: Evaluator, method: str, seed: int, stop_reason: str, problem: Problem) -> Result:
+def _build_result(ev: Evaluator, method: str, seed: int | None, stop_reason: str, problem: Problem) -> Result:
     if ev.best_x is None:
         x = np.full(problem.dim, np.nan)
     else:

@@ -21,6 +21,7 @@ STOP_REASONS = (
     "converged",     # the method's own convergence test
     "interrupted",   # Ctrl-C inside the objective or the method
     "error",         # the objective raised; the best point so far is kept
+    "failed",        # the method reported a failure of its own; the best point so far is kept
 )
 
 
@@ -85,9 +86,11 @@ class Result:
         One of :data:`STOP_REASONS`.
     method : str
         Method name as given to :func:`swarmfit.minimize`.
-    seed : int
-        The integer seed the run's generator was built from (drawn and recorded when
-        none was given), so every run can be repeated.
+    seed : int or None
+        The integer seed the run's generator was built from (drawn from OS entropy and
+        recorded when none was given): ``minimize(..., seed=r.seed)`` repeats the run.
+        ``None`` when a :class:`numpy.random.Generator` was passed: the run drew from that
+        generator, so only the same generator state repeats it, and no integer can.
     trace : DataFrame
         Best-so-far curve: columns ``nfev``, ``time_s``, ``best`` (one row per improvement,
         plus the final state).
@@ -118,7 +121,7 @@ class Result:
     time_s: float
     stop_reason: str
     method: str
-    seed: int
+    seed: int | None
     trace: pd.DataFrame
     population: np.ndarray | None = None
     population_fun: np.ndarray | None = None
@@ -147,14 +150,15 @@ class Result:
 
     @property
     def success(self) -> bool:
-        """True when the run ended on its own terms or hit ``target`` (not an error)."""
-        return self.stop_reason not in ("error", "interrupted")
+        """True when the run ended on its own terms or hit ``target`` (not an error, a
+        failure the method reported, or an interruption)."""
+        return self.stop_reason not in ("error", "failed", "interrupted")
 
     def as_dict(self) -> dict[str, Any]:
         """Plain-Python summary (JSON-friendly, no trace or population)."""
         return {
             "method": self.method,
-            "seed": int(self.seed),
+            "seed": None if self.seed is None else int(self.seed),
             "x": [float(v) for v in self.x],
             "fun": float(self.fun),
             "nfev": int(self.nfev),

@@ -16,8 +16,9 @@ def make_rng(seed: int | np.random.Generator | None) -> tuple[int, np.random.Gen
     """Return ``(seed_int, generator)``.
 
     With ``None`` a fresh integer seed is drawn from OS entropy and returned, so the
-    run can be repeated from its ``Result.seed``. A ``Generator`` is used as it is; its
-    recorded seed is drawn from it (reproducible given the generator's state).
+    run can be repeated from its ``Result.seed``. A ``Generator`` is used as it is, and
+    the integer returned with it is drawn from it: an integer for seeding sub-tasks, not
+    one that rebuilds the generator (:func:`swarmfit.minimize` records None then).
 
     Examples
     --------

@@ -235,7 +235,9 @@ def _stop_reason(nlopt, code: int, own_limit: bool) -> str:
         return "max_time"
     if code == nlopt.STOPVAL_REACHED:
         return "target"
-    return "converged"
+    if code is None or code < 0:  # a failure code NLopt returned instead of raising
+        return "failed"
+    return "converged"  # SUCCESS, FTOL_REACHED, XTOL_REACHED
 
 
 def run(ev, *, rng: np.random.Generator, x0, options, algorithm) -> str:
@@ -259,8 +261,10 @@ def run(ev, *, rng: np.random.Generator, x0, options, algorithm) -> str:
     Returns
     -------
     str
-        ``"converged"`` (a tolerance), ``"max_iter"`` (NLopt's own default call
-        limit), ``"max_time"``; budget and target stops propagate as ``StopSearch``.
+        ``"converged"`` (a tolerance, or NLopt's roundoff limit), ``"max_iter"`` (NLopt's
+        own default call limit), ``"max_time"``, ``"failed"`` (NLopt reported a failure:
+        ``Result.success`` is False, the message says which); budget and target stops
+        propagate as ``StopSearch``.
 
     References
     ----------
@@ -335,9 +339,11 @@ def run(ev, *, rng: np.random.Generator, x0, options, algorithm) -> str:
             return "converged"
         elif isinstance(exc, (nlopt.invalid_argument, ValueError)):
             raise UserInputError(f"options: nlopt:{algorithm} rejected its settings ({exc})") from None
-        else:
-            ev.info["message"] = f"nlopt: failure ({type(exc).__name__}: {exc})"
-            return "converged"
+        else:  # NLOPT_FAILURE (a bare RuntimeError), out of memory, ...
+            detail = str(exc).strip() or "generic failure"
+            ev.info["message"] = (f"nlopt: {detail} ({type(exc).__name__}); an inconsistent "
+                                  f"gradient or an unsuitable setting is the usual cause")
+            return "failed"
     if raised:
         raise raised[0]
     ev.info["nlopt_result"] = int(code) if code is not None else None

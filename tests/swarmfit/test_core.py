@@ -84,3 +84,14 @@ def test_ctrl_c_in_the_objective_keeps_the_best_point():
 def test_unknown_option_is_named():
     with pytest.raises(UserInputError, match="'batchsize'"):
         swarmfit.minimize(sphere, [(-1, 1)], method="random", max_evals=10, options={"batchsize": 3})
+
+
+def test_result_seed_repeats_the_run_and_is_none_for_a_generator():
+    a = swarmfit.minimize(sphere, [(-1, 1)] * 3, method="pso", seed=None, max_evals=300)
+    again = swarmfit.minimize(sphere, [(-1, 1)] * 3, method="pso", seed=a.seed, max_evals=300)
+    assert isinstance(a.seed, int) and np.array_equal(a.x, again.x) and a.fun == again.fun
+    g = swarmfit.minimize(sphere, [(-1, 1)] * 3, method="pso", seed=np.random.default_rng(5), max_evals=300)
+    assert g.seed is None and g.as_dict()["seed"] is None
+    same_state = swarmfit.minimize(sphere, [(-1, 1)] * 3, method="pso", seed=np.random.default_rng(5),
+                                   max_evals=300)
+    assert np.array_equal(g.x, same_state.x)  # the generator's state is what repeats it

@@ -158,3 +158,25 @@ def test_an_exception_in_the_objective_comes_out_with_its_type_and_the_best_poin
 def test_stop_search_from_the_target_ends_nlopt_cleanly():
     r = swarmfit.minimize(sphere, B3, method="nlopt:GN_CRS2_LM", seed=0, max_evals=50_000, target=1e-3)
     assert r.stop_reason == "target" and r.fun <= 1e-3 and r.nfev < 50_000
+
+
+@pytest.mark.parametrize("name", ["LD_LBFGS", "LD_TNEWTON", "LD_VAR2"])
+def test_a_generic_nlopt_failure_is_not_success(name):
+    """A gradient that contradicts the objective makes NLopt's line search give up with
+    NLOPT_FAILURE (a bare RuntimeError): the run is ``failed``, not ``converged``."""
+    wrong = Problem(sphere, B3, grad=lambda x: -2.0 * (x - 0.7) + 5.0)
+    r = swarmfit.minimize(wrong, method=f"nlopt:{name}", seed=0, max_evals=500)
+    assert r.stop_reason == "failed" and not r.success
+    assert r.message.startswith("nlopt: ") and "gradient" in r.message
+    assert np.isfinite(r.fun) and r.nfev >= 1  # the best point so far is kept
+    right = Problem(sphere, B3, grad=lambda x: 2.0 * (x - 0.7))
+    r = swarmfit.minimize(right, method=f"nlopt:{name}", seed=0, max_evals=500)
+    assert r.success and r.stop_reason in ("converged", "max_evals") and r.fun < 1e-10
+
+
+@pytest.mark.parametrize("code", [nlopt.FAILURE, nlopt.INVALID_ARGS, nlopt.OUT_OF_MEMORY, nlopt.FORCED_STOP])
+def test_a_negative_result_code_returned_without_an_exception_is_a_failure(code, monkeypatch):
+    monkeypatch.setattr(nlopt.opt, "optimize", lambda self, x: np.asarray(x))
+    monkeypatch.setattr(nlopt.opt, "last_optimize_result", lambda self: code)
+    r = swarmfit.minimize(sphere, B3, method="nlopt:LN_BOBYQA", seed=0, max_evals=100)
+    assert r.stop_reason == "failed" and not r.success and r.info["nlopt_result"] == code
