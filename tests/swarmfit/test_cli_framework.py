@@ -10,6 +10,7 @@ import types
 import pytest
 
 import microcal.cli
+import microcal.cli.colour
 import puttstat.cli
 import puttstat.cli.fit
 import swarmfit.cli
@@ -28,20 +29,6 @@ def _user_mistake(args):
     raise UserInputError("strokes.csv: row 3: x_cm is not a number")
 
 
-def _microcal_with_command(monkeypatch, func):
-    """microcal's commands arrive with later issues: inject one through a command module."""
-    module = types.ModuleType("microcal.cli.injected")
-
-    def register(sub):
-        sub.add_parser("injected").set_defaults(func=func)
-
-    module.register = register
-    monkeypatch.setitem(sys.modules, module.__name__, module)
-    cli = dataclasses.replace(microcal.cli.CLI, modules=(*microcal.cli.CLI.modules, "injected"))
-    monkeypatch.setattr(microcal.cli, "CLI", cli)
-    return ["injected"]
-
-
 def _inject(tool, monkeypatch, func):
     """Make one real command of ``tool`` call ``func``; returns the arguments that run it."""
     if tool == "swarmfit":
@@ -50,7 +37,8 @@ def _inject(tool, monkeypatch, func):
     if tool == "puttstat":
         monkeypatch.setattr(puttstat.cli.fit, "run_fit", func)
         return ["fit", "stroke.csv"]
-    return _microcal_with_command(monkeypatch, func)
+    monkeypatch.setattr(microcal.cli.colour, "run_colour", func)
+    return ["colour", "measured.csv", "reference.csv"]
 
 
 MAINS = {"swarmfit": swarmfit.cli, "puttstat": puttstat.cli, "microcal": microcal.cli}
