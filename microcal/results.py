@@ -43,9 +43,10 @@ from typing import Any, Mapping
 import numpy as np
 
 from swarmfit.errors import InputFileNotFound, UserInputError
-from swarmfit.io import atomic_dir, read_json
+from swarmfit.io import atomic_dir, check_writable, read_json
 
-__all__ = ["LAYOUT", "LAYOUT_VERSION", "TASKS", "SavedTask", "save_task", "load_results", "jsonable"]
+__all__ = ["LAYOUT", "LAYOUT_VERSION", "TASKS", "SavedTask", "save_task", "load_results", "jsonable",
+           "check_save_dir"]
 
 LAYOUT = "microcal-results"
 LAYOUT_VERSION = 1
@@ -226,6 +227,39 @@ def save_task(save_dir: str | os.PathLike, task: str, *, result: Mapping[str, An
         for file_name, source in (artefacts or {}).items():
             shutil.copyfile(source, tmp / _check_name(file_name))
     return root / name
+
+
+def check_save_dir(save_dir: str | os.PathLike | None) -> Path | None:
+    """Fail early, before any work, when ``--save DIR`` cannot be written.
+
+    Parameters
+    ----------
+    save_dir : path or None
+        The folder (it may not exist yet; its parent must).
+
+    Returns
+    -------
+    Path or None
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> check_save_dir(os.path.join(tempfile.mkdtemp(), "results")).name
+    'results'
+    >>> check_save_dir(None) is None
+    True
+    """
+    if save_dir is None:
+        return None
+    root = Path(save_dir)
+    if root.exists() and not root.is_dir():
+        raise UserInputError(f"{root}: --save expects a folder, found a file")
+    if root.is_dir():
+        if not os.access(root, os.W_OK):
+            raise UserInputError(f"{root}: --save folder is not writable")
+        return root
+    check_writable(root)
+    return root
 
 
 def _version() -> str:

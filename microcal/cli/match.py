@@ -1,0 +1,158 @@
+"""``microcal match`` and ``microcal stitch`` (microscope paper, section 4).
+
+``microcal match TEMPLATE IMAGE [--method M] [--channel C] [--seed S] [--runs N] [--cycles K] [--json] [--save DIR]``
+    Where the template lies in the image (:func:`microcal.matching.match_template`). JSON
+    keys ``x``, ``y`` (top-left of the template in the image, pixels), ``loss``, ``nfev``,
+    ``time_s`` (the search alone), ``method``, ``channel``, ``seed``, and with ``--runs`` a
+    ``runs`` list (per seed: ``seed``, ``x``, ``y``, ``loss``, ``nfev``, ``time_s``); the
+    top-level fields are then the run with the lowest loss.
+
+``microcal stitch IMAGE... -o MOSAIC [--channel C] [--json] [--save DIR]``
+    Overlapping images placed and blended into one PNG or TIFF mosaic
+    (:func:`microcal.stitching.stitch`). JSON keys ``offsets`` (per input: ``file``, ``x``,
+    ``y`` of its top-left corner in the mosaic), ``width``, ``height``, ``mosaic``.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from swarmfit.errors import UserInputError
+from swarmfit.io import check_writable
+from swarmfit.rng import make_rng, spawn_seeds
+
+from ..images import CHANNELS, channel_stack, check_output_format, read_image, write_image
+from ..matching import DEFAULT_METHOD, METHODS, match_stacks
+from ..results import check_save_dir, save_task
+from ..stitching import stitch
+
+_STOCHASTIC = ("pso", "pso-ramp", "dpso")
+
+
+def register(subparsers) -> None:
+    """Add ``match`` and ``stitch`` to the ``microcal`` parser."""
+    p = subparsers.add_parser(
+        "match", help="find a template in an image (template matching, paper section 4)",
+        description="Find TEMPLATE in IMAGE: the top-left position (x, y) minimising the mean "
+                    "absolute difference of the chosen HSV channel(s) or grey level (or maximising "
+                    "the normalised cross-correlation with --method ncc).",
+        epilog="example: microcal match tile.png board.png --method pso-ramp --runs 10 --seed 1 --json")
+    p.add_argument("template", metavar="TEMPLATE")
+    p.add_argument("image", metavar="IMAGE")
+    p.add_argument("--method", default=DEFAULT_METHOD, choices=METHODS,
+                   help=f"search (default {DEFAULT_METHOD}: exact SAD minimum by successive elimination)")
+    p.add_argument("--channel", default="value", choices=CHANNELS,
+                   help="what the loss compares (default value, the paper's lightness)")
+    p.add_argument("--seed", type=int, default=None, help="seed of the swarm searches (default: drawn, reported)")
+    p.add_argument("--runs", type=int, default=1, help="repeated seeded runs (default 1)")
+    p.add_argument("--cycles", type=int, default=None, help="swarm cycles (default 5000, the paper's I_max)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--save", metavar="DIR", default=None, help="save inputs, settings and runs for the report")
+    p.set_defaults(func=run_match)
+
+    q = subparsers.add_parser(
+        "stitch", help="stitch overlapping images into a mosaic",
+        description="Place two or more overlapping images by pairwise normalised cross-correlation "
+                    "and a global least-squares placement, and blend them with feathered seams.",
+        epilog="example: microcal stitch left.png middle.png right.png -o mosaic.png --json")
+    q.add_argument("images", nargs="+", metavar="IMAGE")
+    q.add_argument("-o", "--output", required=True, metavar="MOSAIC", help="output .png or .tif")
+    q.add_argument("--channel", default="grey", choices=CHANNELS, help="what the matching compares (default grey)")
+    q.add_argument("--json", action="store_true", help="print one JSON object")
+    q.add_argument("--save", metavar="DIR", default=None, help="save the result for the report")
+    q.set_defaults(func=run_stitch)
+
+
+def _check_runs(runs: int, seed: int | None) -> None:
+    if runs < 1:
+        raise UserInputError(f"--runs: expected a positive integer, got {runs}")
+    if seed is not None and seed < 0:
+        raise UserInputError(f"--seed: expected a non-negative integer, got {seed}")
+
+
+def _read_pair(template_path: str, image_path: str, channel: str):
+    template, image = read_image(template_path), read_image(image_path)
+    if template.ndim != image.ndim:
+        def kind(a):
+            return "grey" if a.ndim == 2 else "colour"
+        raise UserInputError(f"{template_path}: a {kind(template)} template for a {kind(image)} image "
+                             f"{image_path} (both must have the same channels)")
+    if template.shape[0] > image.shape[0] or template.shape[1] > image.shape[1]:
+        raise UserInputError(f"{template_path}: template ({template.shape[1]}x{template.shape[0]} px) is "
+                             f"larger than the image {image_path} ({image.shape[1]}x{image.shape[0]} px)")
+    return channel_stack(template, channel, template_path), channel_stack(image, channel, image_path)
+
+
+def run_match(args: argparse.Namespace) -> int:
+    """``microcal match``."""
+    _check_runs(args.runs, args.seed)
+    check_save_dir(args.save)
+    template, image = _read_pair(args.template, args.image, args.channel)
+    seed, _ = make_rng(args.seed) if args.method in _STOCHASTIC else (args.seed, None)
+    seeds = [seed] if args.runs == 1 else spawn_seeds(seed if seed is not None else 0, args.runs)
+    results = [match_stacks(template, image, args.method, seed=s, channel=args.channel,
+                            cycles=args.cycles) for s in seeds]
+    runs = [{"seed": s if args.method in _STOCHASTIC else None, "x": r.x, "y": r.y, "loss": r.loss,
+             "nfev": r.nfev, "time_s": r.time_s} for s, r in zip(seeds, results)]
+    best = results[int(np.argmin([r.loss for r in results]))]
+    out = {"template": args.template, "image": args.image, **best.to_json_dict()}
+    if args.runs > 1:
+        out["runs"] = runs
+    if args.save:
+        import pandas as pd  # heavy; only for the saved runs table
+
+        save_task(args.save, "match", result=out, inputs={"template": args.template, "image": args.image},
+                  settings={"method": args.method, "channel": args.channel, "runs": args.runs,
+                            "cycles": args.cycles}, seed=seed, tables={"runs": pd.DataFrame(runs)},
+                  command=["microcal", *sys.argv[1:]])
+    if args.json:
+        print(json.dumps(out, allow_nan=False))
+        return 0
+    print(f"{Path(args.template).name} found at x={best.x}, y={best.y} in {Path(args.image).name} "
+          f"(method {best.method}, channel {best.channel}, loss {best.loss:.5g}, {best.nfev} evaluations, "
+          f"{best.time_s * 1000:.1f} ms)")
+    if args.runs > 1:
+        print(f"{'run':>4} {'seed':>20} {'x':>6} {'y':>6} {'loss':>10} {'nfev':>8} {'ms':>8}")
+        for k, r in enumerate(runs, start=1):
+            print(f"{k:>4} {str(r['seed']):>20} {r['x']:>6} {r['y']:>6} {r['loss']:10.5g} {r['nfev']:>8} "
+                  f"{r['time_s'] * 1000:8.1f}")
+    return 0
+
+
+def run_stitch(args: argparse.Namespace) -> int:
+    """``microcal stitch``."""
+    output = Path(args.output)
+    if output.suffix.lower() not in (".png", ".tif", ".tiff"):
+        raise UserInputError(f"{output}: output must be a .png or .tif/.tiff file")
+    check_writable(output)
+    check_save_dir(args.save)
+    if len(args.images) < 2:
+        raise UserInputError("stitch: need at least two images")
+    read = [read_image(p, with_bits=True) for p in args.images]
+    images = [im for im, _ in read]
+    channels = {1 if im.ndim == 2 else im.shape[2] for im in images}
+    if len(channels) > 1:
+        odd = next(p for p, im in zip(args.images, images) if im.ndim != images[0].ndim)
+        raise UserInputError(f"{odd}: has different channels from {args.images[0]} (all inputs must match)")
+    bits = 16 if all(b == 16 for _, b in read) else 8
+    check_output_format(output, bits, images[0].ndim == 3)
+    result = stitch(images, names=args.images, channel=args.channel)
+    write_image(output, result.mosaic, bits=bits)
+    out = {"offsets": [{"file": p, "x": o.x, "y": o.y} for p, o in zip(args.images, result.offsets)],
+           "width": result.width, "height": result.height, "mosaic": str(output),
+           "residual_px": result.residual_px}
+    if args.save:
+        save_task(args.save, "stitch", result=out, inputs={"images": list(args.images)},
+                  settings={"channel": args.channel}, artefacts={output.name: output},
+                  command=["microcal", *sys.argv[1:]])
+    if args.json:
+        print(json.dumps(out, allow_nan=False))
+        return 0
+    print(f"{output}: {result.width}x{result.height} px mosaic of {len(images)} images")
+    for p, o in zip(args.images, result.offsets):
+        print(f"  {Path(p).name}: x={o.x}, y={o.y}")
+    return 0

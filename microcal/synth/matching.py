@@ -1,0 +1,131 @@
+"""Template-matching and stitching cases with known truth, cut from real photographs.
+
+scikit-image ships several photographs (``rocket``, ``coffee``, ``astronaut``,
+``chelsea``, ``immunohistochemistry``, ...); a case cuts an image and a template (or
+overlapping tiles) out of one at known offsets and adds noise to the template.
+
+Examples
+--------
+>>> case = template_case("rocket", seed=0)
+>>> case.image.shape, case.template.shape, (case.x, case.y)
+((360, 640, 3), (180, 105, 3), (258, 112))
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from swarmfit.errors import UserInputError
+from swarmfit.rng import make_rng
+
+from ..images import as_float_image
+
+__all__ = ["PHOTOS", "photo", "TemplateCase", "template_case", "tiles_case", "TABLE4_TRUTH"]
+
+#: photographs bundled with scikit-image (no download) that the cases use
+PHOTOS = ("rocket", "coffee", "astronaut", "chelsea", "immunohistochemistry")
+#: the ground truth of the paper's Table 4 (experiment 1): a 105 x 180 template in 640 x 360
+TABLE4_TRUTH = (258, 112)
+
+
+def photo(name: str) -> np.ndarray:
+    """A scikit-image photograph as float32 RGB in ``[0, 1]``.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`PHOTOS`.
+
+    Returns
+    -------
+    ndarray of float32, shape (H, W, 3)
+    """
+    if name not in PHOTOS:
+        raise UserInputError(f"unknown photograph {name!r}; expected one of {', '.join(PHOTOS)}")
+    from skimage import data  # heavy; only synthetic cases need the photographs
+
+    return as_float_image(getattr(data, name)(), name)
+
+
+@dataclass
+class TemplateCase:
+    """An image, a noisy template cut from it, and where the template's top-left lies."""
+
+    image: np.ndarray
+    template: np.ndarray
+    x: int
+    y: int
+
+
+def template_case(name: str = "rocket", *, size: tuple[int, int] = (640, 360),
+                  template_size: tuple[int, int] = (105, 180), position: tuple[int, int] | None = TABLE4_TRUTH,
+                  noise: float = 0.02, seed: int | np.random.Generator | None = None) -> TemplateCase:
+    """Cut a ``size`` (width, height) image from a photograph and a noisy template from it.
+
+    Parameters
+    ----------
+    name : str
+        Photograph (:data:`PHOTOS`); it is cropped from its top-left corner.
+    size, template_size : (int, int)
+        Width and height of the image and the template (defaults: the paper's section 4.2).
+    position : (int, int) or None
+        The template's top-left in the image (default: Table 4's truth); None draws one.
+    noise : float
+        Standard deviation of Gaussian noise added to the template (clipped to [0, 1]).
+    seed : int or Generator, optional
+
+    Returns
+    -------
+    TemplateCase
+    """
+    _, rng = make_rng(seed)
+    full = photo(name)
+    width, height = min(size[0], full.shape[1]), min(size[1], full.shape[0])
+    image = full[:height, :width]
+    tw, th = template_size
+    if position is None:
+        position = (int(rng.integers(0, width - tw + 1)), int(rng.integers(0, height - th + 1)))
+    x, y = position
+    template = image[y:y + th, x:x + tw]
+    template = np.clip(template + rng.normal(0.0, noise, template.shape), 0, 1).astype(np.float32)
+    return TemplateCase(image=image.copy(), template=template, x=int(x), y=int(y))
+
+
+def tiles_case(name: str = "coffee", *, n: int = 3, overlap: float = 0.35,
+               seed: int | np.random.Generator | None = None) -> tuple[list[np.ndarray], list[tuple[int, int]]]:
+    """Overlapping tiles of a photograph in a row, with small vertical jitter.
+
+    Parameters
+    ----------
+    name : str
+        Photograph (:data:`PHOTOS`).
+    n : int
+        Number of tiles (2 or more).
+    overlap : float
+        Fraction of a tile's width shared with its neighbour.
+    seed : int or Generator, optional
+
+    Returns
+    -------
+    tiles : list of ndarray
+    offsets : list of (x, y)
+        Each tile's top-left corner in the mosaic of all tiles (minimum 0 on each axis).
+
+    Examples
+    --------
+    >>> tiles, offsets = tiles_case("coffee", n=2, seed=1)
+    >>> len(tiles), offsets[0][0]
+    (2, 0)
+    """
+    _, rng = make_rng(seed)
+    full = photo(name)
+    height, width = full.shape[:2]
+    tile_h = int(height * 0.85)
+    tile_w = int(width / (n - (n - 1) * overlap))
+    step = int(tile_w * (1 - overlap))
+    offsets = [(k * step, int(rng.integers(0, height - tile_h + 1))) for k in range(n)]
+    offsets = [(min(x, width - tile_w), y) for x, y in offsets]
+    tiles = [full[y:y + tile_h, x:x + tile_w].copy() for x, y in offsets]
+    ymin = min(y for _, y in offsets)
+    return tiles, [(x, y - ymin) for x, y in offsets]
