@@ -1,0 +1,277 @@
+"""``microcal distortion``, ``microcal undistort`` and ``microcal measure`` (lens distortion).
+
+``microcal distortion (GRID_IMAGE --grid ROWSxCOLS [--pitch-px P] | --points DETECTED.csv --reference REFERENCE.csv [--size WxH]) [--method M] [--runs N] [--seed S] [--posterior] [--json] [--save DIR] -o MODEL.json``
+    Fits the microscope paper's 15-parameter model (section 6; :mod:`microcal.distortion`).
+    From an image the dots are detected and ordered (:mod:`microcal.dots`) and the reference
+    is the ideal square grid fitted to them. JSON keys ``params`` (``h11``..``h33``,
+    ``k1``..``k4``, ``ox``, ``oy``), ``loss``, ``max_px_error``, ``mean_px_error``,
+    ``n_points``, ``method``, ``seed``, ``nfev``, ``time_s`` (the fit), with an image also
+    ``detect_time_s``; with ``--runs N`` a ``runs`` table (``run``, ``seed``, ``loss``,
+    ``max_px_error``, ``mean_px_error``, ``nfev``, ``time_s``: Tables 11, 12 and 14) and the
+    best run as the model; with ``--posterior`` a ``posterior`` summary and posterior draws
+    in the model file (for ``measure``'s intervals).
+
+``microcal undistort (IMAGE | --points P.csv) --model MODEL.json -o OUT``
+    A corrected image (resampled with scikit-image) or corrected points (CSV ``x, y``).
+
+``microcal measure RULER.csv --model MODEL.json [--mm-per-px S] [--json] [--save DIR]``
+    Ruler lengths (CSV ``x1, y1, x2, y2`` in the distorted image): JSON ``lengths`` per row
+    ``raw_px``, ``corrected_px``, ``lo_px``/``hi_px`` (90 % interval, when the model has a
+    posterior) and ``corrected_mm`` with a scale.
+
+Every command takes ``--json``, ``--seed``, ``--runs N`` and ``--save DIR`` (``undistort``
+and ``measure`` are deterministic: ``--seed`` and ``--runs`` are accepted for uniformity
+and do not change the numbers). Bad input is one line on stderr, exit code 2, nothing written.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from swarmfit.csvio import read_columns, write_columns
+from swarmfit.errors import UserInputError
+from swarmfit.io import atomic_path, check_writable, write_json_atomic
+
+from ..distortion import (METHODS, apply_model, distortion_posterior, fit_distortion, load_model,
+                          model_json, repeat_fits, ruler_lengths, undistort_image)
+from ..dots import detect_grid, fit_reference_grid, read_grey_image
+from ..results import jsonable, save_task
+
+
+def _common(p: argparse.ArgumentParser, seeded: bool = True) -> None:
+    p.add_argument("--seed", type=int, default=None,
+                   help="seed (default 0)" if seeded else "accepted for uniformity (deterministic)")
+    p.add_argument("--runs", type=int, default=None, metavar="N",
+                   help="repeated seeded runs (swarmfit.repeat)" if seeded else "accepted (deterministic)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--save", default=None, metavar="DIR", help="save the result for the calibration report")
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("distortion", help="fit the lens-distortion model to a dot grid",
+                              description="Fit the microscope paper's 15-parameter model (radial k1..k4 "
+                                          "about an optical centre, then a homography) to a dot-grid image "
+                                          "or to detected and reference points.")
+    p.add_argument("image", nargs="?", metavar="GRID_IMAGE")
+    p.add_argument("--grid", metavar="ROWSxCOLS", help="dot grid of the image, e.g. 19x19")
+    p.add_argument("--pitch-px", type=float, default=None, metavar="P",
+                   help="reference spacing in pixels (default fitted)")
+    p.add_argument("--polarity", choices=("auto", "dark", "light"), default="auto")
+    p.add_argument("--points", metavar="DETECTED.csv", help="detected points (columns x, y)")
+    p.add_argument("--reference", metavar="REFERENCE.csv", help="reference points (columns x, y)")
+    p.add_argument("--size", default="1920x1080", metavar="WxH", help="image size with --points")
+    p.add_argument("--method", default="lm", choices=METHODS, help="fit (default lm)")
+    p.add_argument("--max-iter", type=int, default=None, help="PSO cycles (default Table 9's 25000)")
+    p.add_argument("--posterior", action="store_true", help="emcee posterior for intervals")
+    p.add_argument("--posterior-time", type=float, default=30.0, help="sampling seconds (default 30)")
+    p.add_argument("-o", "--output", required=True, metavar="MODEL.json")
+    _common(p)
+    p.set_defaults(func=run_distortion)
+
+    u = subparsers.add_parser("undistort", help="correct an image or points with a distortion model")
+    u.add_argument("image", nargs="?", metavar="IMAGE")
+    u.add_argument("--points", metavar="P.csv")
+    u.add_argument("--model", required=True, metavar="MODEL.json")
+    u.add_argument("-o", "--output", required=True, metavar="OUT")
+    _common(u, seeded=False)
+    u.set_defaults(func=run_undistort)
+
+    m = subparsers.add_parser("measure", help="ruler lengths before and after correction")
+    m.add_argument("ruler", metavar="RULER.csv")
+    m.add_argument("--model", required=True, metavar="MODEL.json")
+    m.add_argument("--mm-per-px", type=float, default=None, metavar="S")
+    _common(m, seeded=False)
+    m.set_defaults(func=run_measure)
+
+
+def _parse_pair(text: str, option: str) -> tuple[int, int]:
+    match = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text or "")
+    if not match or min(int(match.group(1)), int(match.group(2))) < 1:
+        raise UserInputError(f"{option}: expected AxB with positive integers (e.g. 19x19), got {text!r}")
+    return int(match.group(1)), int(match.group(2))
+
+
+def _check_common(args) -> None:
+    if args.seed is not None and args.seed < 0:
+        raise UserInputError(f"--seed: expected a non-negative integer, got {args.seed}")
+    if args.runs is not None and args.runs < 1:
+        raise UserInputError(f"--runs: expected a positive integer, got {args.runs}")
+    if args.save is not None and Path(args.save).exists() and not Path(args.save).is_dir():
+        raise UserInputError(f"{args.save}: --save expects a folder, found a file")
+
+
+def _inputs(args) -> tuple[np.ndarray, np.ndarray, tuple[int, int], dict]:
+    """Detected and reference points, the image size and extra output fields."""
+    if (args.image is None) == (args.points is None):
+        raise UserInputError("give either GRID_IMAGE with --grid or --points with --reference")
+    if args.image is not None:
+        if args.grid is None:
+            raise UserInputError("GRID_IMAGE needs --grid ROWSxCOLS")
+        rows, cols = _parse_pair(args.grid, "--grid")
+        if rows * cols < 8:
+            raise UserInputError(f"--grid: {rows}x{cols} has fewer than the 8 dots the model needs")
+        image = read_grey_image(args.image)
+        t0 = time.perf_counter()
+        grid = detect_grid(image, rows, cols, polarity=args.polarity, source=str(args.image))
+        ref = fit_reference_grid(grid, args.pitch_px)
+        extra = {"detect_time_s": time.perf_counter() - t0, "grid": [rows, cols]}
+        return grid.reshape(-1, 2), ref.reshape(-1, 2), (image.shape[1], image.shape[0]), extra
+    if args.reference is None:
+        raise UserInputError("--points needs --reference REFERENCE.csv")
+    det = read_columns(args.points, ["x", "y"], what="points file", min_rows=3)
+    ref = read_columns(args.reference, ["x", "y"], what="reference file", min_rows=3)
+    if len(det) != len(ref):
+        raise UserInputError(f"{args.reference}: {len(ref)} reference points for {len(det)} detected "
+                             f"points in {args.points}")
+    if len(det) < 8:
+        raise UserInputError(f"{args.points}: {len(det)} points; the 15-parameter model needs at least 8")
+    return det, ref, _parse_pair(args.size, "--size"), {}
+
+
+def _fit_json(fit) -> dict:
+    return {"params": fit.params_dict(), "loss": fit.loss, "max_px_error": fit.max_px_error,
+            "mean_px_error": fit.mean_px_error, "n_points": fit.n_points, "method": fit.method,
+            "seed": fit.seed, "nfev": fit.nfev, "time_s": fit.time_s}
+
+
+def _runs_table(fits) -> list[dict]:
+    return [{"run": k, "seed": f.seed, "loss": f.loss, "max_px_error": f.max_px_error,
+             "mean_px_error": f.mean_px_error, "nfev": f.nfev, "time_s": f.time_s}
+            for k, f in enumerate(fits)]
+
+
+def _posterior_summary(det, ref, size, fit, args, seed) -> tuple[dict, np.ndarray]:
+    draws, post = distortion_posterior(det, ref, size, fit, seed=seed, max_time=args.posterior_time)
+    corr = apply_model(draws, det, size)                                      # (n, m, 2)
+    lo, hi = np.percentile(corr, [5, 95], axis=0)
+    half = np.hypot(*((hi - lo) / 2).T)
+    summary = {"n_draws": int(len(draws)), "converged": bool(post.converged), "tau_max": float(post.tau.max()),
+               "sigma_px": float(np.median(post.sigma)),
+               "point_halfwidth_90_px": {"median": float(np.median(half)), "max": float(half.max())},
+               "message": post.message}
+    return summary, draws
+
+
+def run_distortion(args: argparse.Namespace) -> int:
+    _check_common(args)
+    if args.max_iter is not None and args.max_iter < 2:
+        raise UserInputError(f"--max-iter: expected an integer >= 2, got {args.max_iter}")
+    check_writable(args.output)
+    det, ref, size, extra = _inputs(args)
+    seed = 0 if args.seed is None else args.seed
+    runs = None
+    if args.runs is not None:
+        fits, _ = repeat_fits(det, ref, size, method=args.method, runs=args.runs, seed=seed,
+                              max_iter=args.max_iter)
+        runs = _runs_table(fits)
+        fit = min(fits, key=lambda f: f.loss)
+    else:
+        fit = fit_distortion(det, ref, size, method=args.method, seed=seed, max_iter=args.max_iter)
+    out = {**_fit_json(fit), **extra}
+    if runs is not None:
+        out["runs"] = runs
+    draws = None
+    if args.posterior:
+        out["posterior"], draws = _posterior_summary(det, ref, size, fit, args, seed)
+    out = jsonable(out)
+    write_json_atomic(args.output, jsonable(model_json(fit, draws)))
+    if args.save is not None:
+        import pandas as pd
+
+        inputs = {"image": args.image} if args.image else {"points": args.points, "reference": args.reference}
+        save_task(args.save, "distortion", result=out, inputs=inputs, seed=seed,
+                  settings={"method": args.method, "runs": args.runs, "grid": args.grid,
+                            "pitch_px": args.pitch_px, "posterior": args.posterior},
+                  tables={"runs": pd.DataFrame(runs)} if runs else None,
+                  artefacts={"model.json": args.output}, command=sys.argv)
+    _print_fit(out, args)
+    return 0
+
+
+def _print_fit(out: dict, args) -> None:
+    if args.json:
+        print(json.dumps(out, allow_nan=False))
+        return
+    print(f"{out['n_points']} points, method {out['method']}: loss {out['loss']:.4f}, max error "
+          f"{out['max_px_error']:.3f} px, mean {out['mean_px_error']:.3f} px ({out['time_s']:.3f} s)")
+    print("  " + "  ".join(f"{k} {v:.6g}" for k, v in out["params"].items()))
+    for r in out.get("runs", []):
+        print(f"  run {r['run']:>2}  loss {r['loss']:10.4f}  max {r['max_px_error']:.3f}  "
+              f"mean {r['mean_px_error']:.3f}  {r['time_s']:.2f} s")
+    if "posterior" in out:
+        p = out["posterior"]
+        print(f"  posterior: {p['n_draws']} draws, sigma {p['sigma_px']:.4f} px, 90% point half-width "
+              f"median {p['point_halfwidth_90_px']['median']:.4f} px; {p['message']}")
+    print(f"model written to {args.output}")
+
+
+def run_undistort(args: argparse.Namespace) -> int:
+    _check_common(args)
+    if (args.image is None) == (args.points is None):
+        raise UserInputError("give either IMAGE or --points P.csv")
+    check_writable(args.output)
+    model = load_model(args.model)
+    if args.points is not None:
+        pts = read_columns(args.points, ["x", "y"], what="points file")
+        corrected = model.correct(pts)
+        write_columns(args.output, ["x", "y"], corrected)
+        out = {"n_points": len(pts), "output": str(args.output)}
+    else:
+        import imageio.v3 as iio
+
+        read_grey_image(args.image)                                   # one-line errors first
+        image = np.asarray(iio.imread(args.image))
+        try:
+            fixed = undistort_image(image, model)
+        except UserInputError as exc:
+            raise UserInputError(f"{args.image}: {exc}") from None
+        suffix = Path(args.output).suffix or ".png"
+        with atomic_path(args.output, suffix=suffix) as tmp:
+            iio.imwrite(tmp, fixed, extension=suffix)
+        out = {"width": int(image.shape[1]), "height": int(image.shape[0]), "output": str(args.output)}
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"corrected {'points' if args.points else 'image'} written to {args.output}")
+    return 0
+
+
+def run_measure(args: argparse.Namespace) -> int:
+    _check_common(args)
+    if args.mm_per_px is not None and not (np.isfinite(args.mm_per_px) and args.mm_per_px > 0):
+        raise UserInputError(f"--mm-per-px: expected a positive number, got {args.mm_per_px}")
+    seg = read_columns(args.ruler, ["x1", "y1", "x2", "y2"], what="ruler file")
+    model = load_model(args.model)
+    L = ruler_lengths(model, seg)
+    rows = []
+    for k in range(len(seg)):
+        row = {key: float(val[k]) for key, val in L.items()}
+        if args.mm_per_px is not None:
+            row["corrected_mm"] = row["corrected_px"] * args.mm_per_px
+            if "lo_px" in row:
+                row["lo_mm"], row["hi_mm"] = row["lo_px"] * args.mm_per_px, row["hi_px"] * args.mm_per_px
+        rows.append(row)
+    out = jsonable({"lengths": rows, "n": len(rows), "has_intervals": model.draws is not None})
+    if args.save is not None:
+        import pandas as pd
+
+        save_task(args.save, "measure", result=out, inputs={"ruler": args.ruler, "model": args.model},
+                  settings={"mm_per_px": args.mm_per_px}, tables={"lengths": pd.DataFrame(rows)},
+                  command=sys.argv)
+    if args.json:
+        print(json.dumps(out, allow_nan=False))
+        return 0
+    for k, r in enumerate(rows):
+        line = f"{k:>3}  raw {r['raw_px']:9.3f} px  corrected {r['corrected_px']:9.3f} px"
+        if "lo_px" in r:
+            line += f"  90% [{r['lo_px']:.3f}, {r['hi_px']:.3f}]"
+        if "corrected_mm" in r:
+            line += f"  {r['corrected_mm']:.4f} mm"
+        print(line)
+    return 0

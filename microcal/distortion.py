@@ -1,0 +1,765 @@
+"""Lens-distortion correction: the microscope paper's 15-parameter model and its fits.
+
+The model (Ryan, Kuhn, Colreavy-Donnelly & Caraffini 2022, *Particle Swarm Optimisation in
+Practice: Multiple Applications in a Digital Microscope System*, Appl. Sci. 12, 7827,
+section 6, equations (11)-(20), Table 10) maps a point ``p`` detected in the distorted
+image to its corrected position ``q``:
+
+1. radial correction about the optical centre ``c = z + (ox, oy)`` (``z`` the image centre,
+   ``((W - 1) / 2, (H - 1) / 2)`` with pixel centres at integer coordinates)::
+
+       d = p - c,   r = |d| / rho,   u = c + d (1 + k1 r^2 + k2 r^4 + k3 r^6 + k4 r^8)
+
+   with ``rho = 1100.1`` for a 1920x1080 image as in the paper and, for other sizes, 1100.1
+   scaled by the ratio of the half-diagonals (:func:`norm_radius`, stated in the model file);
+2. a homography ``H = [[h11, h12, h13], [h21, h22, h23], [h31, h32, h33]]`` acting on
+   coordinates relative to the image centre: ``(a, b, w) = H (u - z, 1)``,
+   ``q = z + (a, b) / w``. Centred coordinates make Table 10's ranges (h13, h23 within
+   +-20 px, h11, h22 within 0.9..1.1) allow scaling and rotating the field about its centre.
+
+A homography is defined up to scale, so ``h33`` is redundant: the least-squares fits
+(``"lm"``, ``"lm-fd"``) and the posterior hold it at 1 (the corrected points are exactly
+the same), while PSO and CMA-ES search all 15 parameters as the paper does.
+
+Fits minimise the paper's loss (equation (21)): the sum over points of the squared distance
+between corrected detected points and reference points.
+
+Methods (:data:`METHODS`)
+-------------------------
+``"lm"`` (default)
+    Levenberg-Marquardt-type trust region (SciPy ``least_squares``, ``trf``) with the
+    analytic Jacobian (:func:`model_jacobian`), from the identity model, inside
+    :data:`LSQ_BOUNDS` (Table 10 widened tenfold).
+``"lm-fd"``
+    The same with a finite-difference Jacobian.
+``"pso"``
+    The paper's PSO, Table 9: 50 particles, c1 = 2.0, c2 = 0.2, w = 0.9, velocity clamped
+    at 20 % of Table 10's ranges, 25,000 cycles (``swarmfit`` preset ``"microscope-table9"``).
+``"cma"``
+    CMA-ES (pycma through swarmfit) in Table 10's box, as the paper's comparison (Table 12).
+
+Examples
+--------
+>>> from microcal.synth.distortion import synthetic_grid
+>>> g = synthetic_grid(rows=7, cols=7, pitch=120.0, seed=1)
+>>> fit = fit_distortion(g.detected, g.reference, g.size)
+>>> bool(fit.max_px_error < 0.3), fit.n_points
+(True, 49)
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+
+import swarmfit
+from swarmfit.errors import UserInputError
+from swarmfit.problem import Problem
+from swarmfit.study import blas_one_thread
+
+__all__ = ["PARAM_NAMES", "TABLE10_BOUNDS", "LSQ_BOUNDS", "METHODS", "PAPER_SIZE", "PAPER_RADIUS", "norm_radius",
+           "identity_params", "apply_model", "model_jacobian", "invert_model", "distortion_problem",
+           "fit_distortion", "DistortionFit", "point_errors", "repeat_fits", "image_centre",
+           "DistortionModel", "model_json", "load_model", "undistort_image", "distortion_posterior",
+           "ruler_lengths"]
+
+#: the 15 parameters, in the order of every parameter vector
+PARAM_NAMES = ["h11", "h12", "h13", "h21", "h22", "h23", "h31", "h32", "h33",
+               "k1", "k2", "k3", "k4", "ox", "oy"]
+#: the paper's Table 10 search space (initial ranges), one ``(low, high)`` per parameter
+TABLE10_BOUNDS = np.array([
+    (0.9, 1.1), (-0.3, 0.3), (-20.0, 20.0),
+    (-0.3, 0.3), (0.9, 1.1), (-20.0, 20.0),
+    (-5e-6, 5e-6), (-5e-6, 5e-6), (0.95, 1.05),
+    (-0.05, 0.05), (-5e-4, 5e-4), (-5e-5, 5e-5), (-5e-6, 5e-6),
+    (-5.0, 5.0), (-5.0, 5.0)])
+#: the least-squares fits' box: Table 10's ranges widened tenfold about their centres (the
+#: paper's ranges are initial values, "no bounds checking" (section 6.3.3); strong lenses
+#: need more than +-0.05 of k1)
+LSQ_BOUNDS = np.column_stack([TABLE10_BOUNDS.mean(1) - 5 * np.ptp(TABLE10_BOUNDS, 1),
+                              TABLE10_BOUNDS.mean(1) + 5 * np.ptp(TABLE10_BOUNDS, 1)])
+METHODS = ("lm", "lm-fd", "pso", "cma")
+PAPER_SIZE = (1920, 1080)
+PAPER_RADIUS = 1100.1
+_H33 = PARAM_NAMES.index("h33")
+
+
+def norm_radius(width: int, height: int) -> float:
+    """The radius ``rho`` that normalises ``r = R / rho``: 1100.1 for 1920x1080 (the paper),
+    scaled by the ratio of half-diagonals for other sizes.
+
+    Examples
+    --------
+    >>> norm_radius(1920, 1080), round(norm_radius(960, 540), 3)
+    (1100.1, 550.05)
+    """
+    return PAPER_RADIUS * math.hypot(width, height) / math.hypot(*PAPER_SIZE)
+
+
+def image_centre(size: Sequence[int]) -> np.ndarray:
+    """``((W - 1) / 2, (H - 1) / 2)`` for ``size = (W, H)`` (pixel centres at integers)."""
+    return np.array([(size[0] - 1) / 2.0, (size[1] - 1) / 2.0])
+
+
+def identity_params() -> np.ndarray:
+    """The parameter vector of the identity model (no correction).
+
+    Examples
+    --------
+    >>> identity_params()[[0, 4, 8]].tolist()
+    [1.0, 1.0, 1.0]
+    """
+    x = np.zeros(15)
+    x[[0, 4, 8]] = 1.0
+    return x
+
+
+def _radial(P: np.ndarray, points: np.ndarray, size, rho: float):
+    """Batched radial step on components: ``dx, dy, s = r^2, S`` (n, m) and ``ux, uy``."""
+    z = image_centre(size)
+    cx, cy = z[0] + P[:, 13:14], z[1] + P[:, 14:15]          # (n, 1)
+    dx = points[:, 0] - cx                                   # (n, m)
+    dy = points[:, 1] - cy
+    s = (dx * dx + dy * dy) * (1.0 / rho ** 2)
+    S = 1.0 + s * (P[:, 9:10] + s * (P[:, 10:11] + s * (P[:, 11:12] + s * P[:, 12:13])))
+    return dx, dy, s, S, cx + dx * S, cy + dy * S
+
+
+def _homography(P: np.ndarray, ux: np.ndarray, uy: np.ndarray, size):
+    z = image_centre(size)
+    vx, vy = ux - z[0], uy - z[1]
+    a = P[:, 0:1] * vx + P[:, 1:2] * vy + P[:, 2:3]
+    b = P[:, 3:4] * vx + P[:, 4:5] * vy + P[:, 5:6]
+    w = P[:, 6:7] * vx + P[:, 7:8] * vy + P[:, 8:9]
+    return vx, vy, a, b, w
+
+
+def apply_model(params: np.ndarray, points: np.ndarray, size: Sequence[int],
+                rho: float | None = None) -> np.ndarray:
+    """Corrected positions of distorted ``points`` (the model of the module docstring).
+
+    Parameters
+    ----------
+    params : ndarray, shape (15,) or (n, 15)
+        One parameter vector or a batch (in :data:`PARAM_NAMES` order).
+    points : ndarray, shape (m, 2)
+        Points ``(x, y)`` in the distorted image, pixels.
+    size : (int, int)
+        Image ``(width, height)``.
+    rho : float, optional
+        Normalising radius (default :func:`norm_radius` of ``size``).
+
+    Returns
+    -------
+    ndarray, shape (m, 2) or (n, m, 2)
+
+    Examples
+    --------
+    >>> apply_model(identity_params(), np.array([[10.0, 20.0]]), (1920, 1080)).tolist()
+    [[10.0, 20.0]]
+    """
+    qx, qy = _corrected_components(params, points, size, rho)
+    q = np.stack([qx, qy], axis=-1)
+    return q[0] if np.ndim(params) == 1 else q
+
+
+def _corrected_components(params, points, size, rho=None):
+    """``qx, qy`` of shape (n, m) for a batch of parameters."""
+    P = np.atleast_2d(np.asarray(params, dtype=float))
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    rho = norm_radius(*size) if rho is None else rho
+    *_, ux, uy = _radial(P, pts, size, rho)
+    _, _, a, b, w = _homography(P, ux, uy, size)
+    z = image_centre(size)
+    inv = 1.0 / w
+    return z[0] + a * inv, z[1] + b * inv
+
+
+def model_jacobian(params: np.ndarray, points: np.ndarray, size: Sequence[int],
+                   rho: float | None = None) -> np.ndarray:
+    """Analytic Jacobian of the corrected points with respect to the 15 parameters.
+
+    Parameters
+    ----------
+    params : ndarray, shape (15,)
+    points : ndarray, shape (m, 2)
+    size : (int, int)
+    rho : float, optional
+
+    Returns
+    -------
+    ndarray, shape (2 m, 15)
+        Rows ``x0, y0, x1, y1, ...``.
+
+    Examples
+    --------
+    >>> J = model_jacobian(identity_params(), np.array([[0.0, 0.0]]), (1920, 1080))
+    >>> J.shape, float(J[0, 2]), float(J[1, 5])
+    ((2, 15), 1.0, 1.0)
+    """
+    x = np.asarray(params, dtype=float)[None, :]
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    rho = norm_radius(*size) if rho is None else rho
+    dx, dy, s, S, ux, uy = (t[0] for t in _radial(x, pts, size, rho))
+    vx, vy, a, b, w = (t[0] for t in _homography(x, ux[None], uy[None], size))
+    d = np.column_stack([dx, dy])
+    h = x[0]
+    qx, qy = a / w, b / w
+    m = pts.shape[0]
+    J = np.zeros((m, 2, 15))
+    J[:, 0, 0], J[:, 0, 1], J[:, 0, 2] = vx / w, vy / w, 1.0 / w
+    J[:, 1, 3], J[:, 1, 4], J[:, 1, 5] = vx / w, vy / w, 1.0 / w
+    for row, q in ((0, qx), (1, qy)):
+        J[:, row, 6], J[:, row, 7], J[:, row, 8] = -q * vx / w, -q * vy / w, -q / w
+    # dq/dv (m, 2, 2)
+    dq = np.empty((m, 2, 2))
+    dq[:, 0, 0] = (h[0] - qx * h[6]) / w
+    dq[:, 0, 1] = (h[1] - qx * h[7]) / w
+    dq[:, 1, 0] = (h[3] - qy * h[6]) / w
+    dq[:, 1, 1] = (h[4] - qy * h[7]) / w
+    # du/dk_i = d s^i ; du/do = (1 - S) I - (2 S'(s) / rho^2) d d^T
+    powers = np.stack([s, s ** 2, s ** 3, s ** 4], axis=1)            # (m, 4)
+    du_dk = d[:, :, None] * powers[:, None, :]                           # (m, 2, 4)
+    k = h[9:13]
+    dS = k[0] + s * (2 * k[1] + s * (3 * k[2] + s * 4 * k[3]))
+    du_do = (1.0 - S)[:, None, None] * np.eye(2)[None] \
+        - (2.0 * dS / rho ** 2)[:, None, None] * d[:, :, None] * d[:, None, :]
+    J[:, :, 9:13] = dq @ du_dk
+    J[:, :, 13:15] = dq @ du_do
+    return J.reshape(2 * m, 15)
+
+
+def invert_model(params: np.ndarray, corrected: np.ndarray, size: Sequence[int],
+                 rho: float | None = None, iterations: int = 30) -> np.ndarray:
+    """The distorted positions whose correction is ``corrected`` (the model's inverse).
+
+    The homography is inverted exactly, the radial polynomial by Newton steps on the radius.
+
+    Parameters
+    ----------
+    params : ndarray, shape (15,)
+    corrected : ndarray, shape (m, 2)
+    size : (int, int)
+    rho : float, optional
+    iterations : int
+        Most Newton steps (they stop once no radius moves by 1e-10 px; a few suffice for
+        Table 10's ranges).
+
+    Returns
+    -------
+    ndarray, shape (m, 2)
+
+    Examples
+    --------
+    >>> x = identity_params(); x[9] = 0.05; x[13] = 4.0
+    >>> p = np.array([[100.0, 50.0], [1500.0, 900.0]])
+    >>> bool(np.allclose(apply_model(x, invert_model(x, p, (1920, 1080)), (1920, 1080)), p))
+    True
+    """
+    x = np.asarray(params, dtype=float)
+    q = np.asarray(corrected, dtype=float).reshape(-1, 2)
+    rho = norm_radius(*size) if rho is None else rho
+    z = image_centre(size)
+    H = x[:9].reshape(3, 3)
+    v = np.linalg.solve(H, np.column_stack([q - z, np.ones(len(q))]).T).T
+    u = z + v[:, :2] / v[:, 2:3]
+    c = z + x[13:15]
+    e = u - c
+    target = np.hypot(e[:, 0], e[:, 1])
+    k = x[9:13]
+    R = target.copy()
+    for _ in range(iterations):
+        s = (R / rho) ** 2
+        S = 1.0 + s * (k[0] + s * (k[1] + s * (k[2] + s * k[3])))
+        dS = (2 * R / rho ** 2) * (k[0] + s * (2 * k[1] + s * (3 * k[2] + s * 4 * k[3])))
+        step = (R * S - target) / (S + R * dS)
+        R = R - step
+        if np.max(np.abs(step), initial=0.0) < 1e-10:
+            break
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.where(target > 0, R / target, 1.0)
+    return c + e * ratio[:, None]
+
+
+def _check_points(detected, reference) -> tuple[np.ndarray, np.ndarray]:
+    det = np.asarray(detected, dtype=float).reshape(-1, 2)
+    ref = np.asarray(reference, dtype=float).reshape(-1, 2)
+    if det.shape != ref.shape:
+        raise UserInputError(f"points: {len(det)} detected points but {len(ref)} reference points")
+    if len(det) < 8:
+        raise UserInputError(f"points: {len(det)} point pairs; the 15-parameter model needs at least 8")
+    if not (np.all(np.isfinite(det)) and np.all(np.isfinite(ref))):
+        raise UserInputError("points: non-finite coordinates")
+    return det, ref
+
+
+def distortion_problem(detected: np.ndarray, reference: np.ndarray, size: Sequence[int], *,
+                       fix_h33: bool = False, jacobian: bool = True,
+                       bounds: np.ndarray | None = None) -> Problem:
+    """The paper's loss (eq. 21) as a least-squares :class:`swarmfit.Problem`.
+
+    Parameters
+    ----------
+    detected, reference : ndarray, shape (m, 2)
+        Distorted detections and their reference positions, pixels.
+    size : (int, int)
+        Image ``(width, height)``.
+    fix_h33 : bool
+        Hold ``h33`` at 1 (14 free parameters, the well-posed form for least squares and
+        the posterior); ``problem.extra["to_full"]`` maps free vectors to all 15.
+    jacobian : bool
+        Attach the analytic Jacobian.
+    bounds : ndarray, shape (15, 2), optional
+        Default: Table 10.
+
+    Returns
+    -------
+    Problem
+        Residuals ``corrected - reference`` (``x0, y0, x1, ...``), objective their sum of
+        squares (``scale=1``: the paper's loss), vectorised over particles.
+
+    Examples
+    --------
+    >>> from microcal.synth.distortion import synthetic_grid
+    >>> g = synthetic_grid(rows=5, cols=5, pitch=100.0, seed=0, noise_px=0.0)
+    >>> p = distortion_problem(g.detected, g.reference, g.size)
+    >>> float(p.fun(g.params[None])[0]) < 1e-16
+    True
+    """
+    det, ref = _check_points(detected, reference)
+    size = (int(size[0]), int(size[1]))
+    rho = norm_radius(*size)
+    b = np.array(TABLE10_BOUNDS if bounds is None else bounds, dtype=float)
+    free = np.array([i for i in range(15) if not (fix_h33 and i == _H33)])
+
+    def to_full(X: np.ndarray) -> np.ndarray:
+        X = np.atleast_2d(X)
+        full = np.ones((X.shape[0], 15))
+        full[:, free] = X
+        return full
+
+    def batch_residuals(X: np.ndarray) -> np.ndarray:
+        qx, qy = _corrected_components(to_full(X), det, size, rho)
+        out = np.empty((qx.shape[0], 2 * qx.shape[1]))
+        out[:, 0::2] = qx - ref[:, 0]
+        out[:, 1::2] = qy - ref[:, 1]
+        return out
+
+    def residuals(x: np.ndarray) -> np.ndarray:
+        return batch_residuals(np.asarray(x)[None])[0]
+
+    jac = None
+    if jacobian:
+        def jac(x: np.ndarray) -> np.ndarray:
+            return model_jacobian(to_full(x)[0], det, size, rho)[:, free]
+
+    problem = Problem.from_residuals(residuals, b[free], jacobian=jac, batch_residuals=batch_residuals,
+                                     scale=1.0, names=[PARAM_NAMES[i] for i in free],
+                                     name="distortion")
+    problem.extra.update({"to_full": to_full, "size": size, "rho": rho, "free": free})
+    return problem
+
+
+def point_errors(params: np.ndarray, detected: np.ndarray, reference: np.ndarray,
+                 size: Sequence[int]) -> np.ndarray:
+    """Distance (pixels) between each corrected detected point and its reference point.
+
+    Examples
+    --------
+    >>> point_errors(identity_params(), np.zeros((1, 2)), np.array([[3.0, 4.0]]), (1920, 1080)).tolist()
+    [5.0]
+    """
+    q = apply_model(params, detected, size)
+    diff = q - np.asarray(reference, dtype=float).reshape(-1, 2)
+    return np.hypot(diff[:, 0], diff[:, 1])
+
+
+@dataclass
+class DistortionFit:
+    """One fitted model.
+
+    Attributes
+    ----------
+    params : ndarray, shape (15,)
+        In :data:`PARAM_NAMES` order.
+    size : (int, int)
+    rho : float
+    method : str
+    loss : float
+        The paper's loss: sum of squared point errors.
+    max_px_error, mean_px_error : float
+        Largest and mean distance between corrected detections and the reference.
+    n_points : int
+    nfev : int
+    time_s : float
+    seed : int or None
+    result : swarmfit.Result
+    """
+
+    params: np.ndarray
+    size: tuple[int, int]
+    rho: float
+    method: str
+    loss: float
+    max_px_error: float
+    mean_px_error: float
+    n_points: int
+    nfev: int
+    time_s: float
+    seed: int | None = None
+    result: Any = field(default=None, repr=False)
+
+    def params_dict(self) -> dict[str, float]:
+        """The parameters by name."""
+        return {n: float(v) for n, v in zip(PARAM_NAMES, self.params)}
+
+
+def _method_call(method: str, max_iter: int | None, max_evals: int | None) -> tuple[str, dict, bool, bool]:
+    """``(swarmfit method, options, fix_h33, analytic jacobian)`` for one of :data:`METHODS`."""
+    if method == "lm":
+        return "scipy:least_squares", {"x_scale": "jac", "ftol": 1e-12, "xtol": 1e-12, "gtol": 1e-12}, True, True
+    if method == "lm-fd":
+        return "scipy:least_squares", {"x_scale": "jac", "ftol": 1e-12, "xtol": 1e-12, "gtol": 1e-12}, True, False
+    if method == "pso":
+        opts: dict[str, Any] = {"preset": "microscope-table9"}
+        if max_iter is not None:
+            opts["max_iter"] = int(max_iter)
+        return "pso", opts, False, False
+    if method == "cma":
+        return "cma", {}, False, False
+    raise UserInputError(f"--method: unknown distortion method {method!r}; known: {', '.join(METHODS)}")
+
+
+def _summarise(params, det, ref, size, rho, method, result, seed, elapsed) -> DistortionFit:
+    err = point_errors(params, det, ref, size)
+    return DistortionFit(params=params, size=size, rho=rho, method=method, loss=float(np.sum(err ** 2)),
+                         max_px_error=float(err.max()), mean_px_error=float(err.mean()),
+                         n_points=len(det), nfev=int(result.nfev), time_s=elapsed, seed=seed,
+                         result=result)
+
+
+def fit_distortion(detected: np.ndarray, reference: np.ndarray, size: Sequence[int], *,
+                   method: str = "lm", seed: int | np.random.Generator | None = None,
+                   max_iter: int | None = None, max_evals: int | None = None,
+                   x0: np.ndarray | None = None) -> DistortionFit:
+    """Fit the 15-parameter model mapping ``detected`` onto ``reference``.
+
+    Parameters
+    ----------
+    detected, reference : ndarray, shape (m, 2)
+        Distorted detections and reference positions (pixels), in the same order.
+    size : (int, int)
+        Image ``(width, height)``.
+    method : str
+        One of :data:`METHODS` (module docstring).
+    seed : int or Generator, optional
+        For PSO and CMA-ES (and the LM's start when ``x0="random"``).
+    max_iter : int, optional
+        PSO generations (default Table 9's 25,000).
+    max_evals : int, optional
+        Evaluation budget.
+    x0 : ndarray of 15 or "random", optional
+        Start of the least-squares fits (default the identity model).
+
+    Returns
+    -------
+    DistortionFit
+
+    Examples
+    --------
+    >>> from microcal.synth.distortion import synthetic_grid
+    >>> g = synthetic_grid(rows=6, cols=6, pitch=120.0, seed=2)
+    >>> fit = fit_distortion(g.detected, g.reference, g.size, method="lm-fd")
+    >>> fit.method, bool(fit.max_px_error < 0.3)
+    ('lm-fd', True)
+    """
+    det, ref = _check_points(detected, reference)
+    size = (int(size[0]), int(size[1]))
+    name, options, fix_h33, analytic = _method_call(method, max_iter, max_evals)
+    problem = distortion_problem(det, ref, size, fix_h33=fix_h33, jacobian=analytic,
+                                 bounds=LSQ_BOUNDS if fix_h33 else None)
+    start = None
+    if fix_h33:
+        if isinstance(x0, str) and x0 == "random":
+            start = None
+        else:
+            start = (identity_params() if x0 is None else np.asarray(x0, dtype=float))[problem.extra["free"]]
+    t0 = time.perf_counter()
+    with blas_one_thread():  # small dense algebra: threads only contend
+        result = swarmfit.minimize(problem, method=name, seed=seed, options=options, x0=start,
+                                   max_evals=max_evals)
+    elapsed = time.perf_counter() - t0
+    params = problem.extra["to_full"](result.x)[0]
+    return _summarise(params, det, ref, size, problem.extra["rho"], method, result, result.seed, elapsed)
+
+
+def repeat_fits(detected: np.ndarray, reference: np.ndarray, size: Sequence[int], *, method: str = "lm",
+                runs: int = 10, seed: int = 0, max_iter: int | None = None,
+                max_evals: int | None = None) -> tuple[list[DistortionFit], Any]:
+    """Repeated seeded fits (the paper's Tables 11, 12 and 14) through :func:`swarmfit.repeat`.
+
+    The least-squares methods start each run from a uniform random point of their box
+    (:data:`LSQ_BOUNDS`).
+
+    Parameters
+    ----------
+    detected, reference, size, method, max_iter, max_evals
+        As :func:`fit_distortion`.
+    runs : int
+    seed : int
+        Study seed.
+
+    Returns
+    -------
+    fits : list of DistortionFit
+        One per run, in run order.
+    study : swarmfit.study.StudyResult
+
+    Examples
+    --------
+    >>> from microcal.synth.distortion import synthetic_grid
+    >>> g = synthetic_grid(rows=5, cols=5, pitch=150.0, seed=3)
+    >>> fits, study = repeat_fits(g.detected, g.reference, g.size, runs=2, seed=1)
+    >>> len(fits), bool(all(f.max_px_error < 0.3 for f in fits))
+    (2, True)
+    """
+    det, ref = _check_points(detected, reference)
+    size = (int(size[0]), int(size[1]))
+    name, options, fix_h33, analytic = _method_call(method, max_iter, max_evals)
+    problem = distortion_problem(det, ref, size, fix_h33=fix_h33, jacobian=analytic,
+                                 bounds=LSQ_BOUNDS if fix_h33 else None)
+    study = swarmfit.repeat([name], problem, runs=runs, seed=seed, max_evals=max_evals,
+                            options=options, keep_traces=False)
+    fits = []
+    for _, row in study.table.sort_values("run").iterrows():
+        params = problem.extra["to_full"](np.asarray(row["x"]))[0]
+        fits.append(_summarise(params, det, ref, size, problem.extra["rho"], method,
+                               _RowResult(int(row["nfev"])), int(row["seed"]), float(row["time_s"])))
+    return fits, study
+
+
+@dataclass
+class _RowResult:
+    nfev: int
+
+
+# ------------------------------------------------------------------ model files
+MODEL_FORMAT = "microcal-distortion-model"
+MODEL_VERSION = 1
+
+
+@dataclass
+class DistortionModel:
+    """A saved model: parameters, the image size they belong to and optional posterior draws.
+
+    Attributes
+    ----------
+    params : ndarray, shape (15,)
+    size : (int, int)
+    rho : float
+    draws : ndarray, shape (n, 15) or None
+        Posterior draws of the parameters (for intervals on corrected points and lengths).
+    """
+
+    params: np.ndarray
+    size: tuple[int, int]
+    rho: float
+    draws: np.ndarray | None = None
+
+    def correct(self, points: np.ndarray) -> np.ndarray:
+        """Corrected positions of distorted ``points`` ``(m, 2)``."""
+        return apply_model(self.params, points, self.size, self.rho)
+
+
+def model_json(fit: DistortionFit, draws: np.ndarray | None = None, extra: dict | None = None) -> dict:
+    """The model file's content for ``fit`` (see :func:`load_model`).
+
+    Examples
+    --------
+    >>> from microcal.synth.distortion import synthetic_grid
+    >>> g = synthetic_grid(5, 5, 150.0, seed=0)
+    >>> doc = model_json(fit_distortion(g.detected, g.reference, g.size))
+    >>> doc["format"], doc["image_size"], doc["norm_radius"]
+    ('microcal-distortion-model', [1920, 1080], 1100.1)
+    """
+    doc = {
+        "format": MODEL_FORMAT, "version": MODEL_VERSION,
+        "model": "radial k1..k4 about (image centre + (ox, oy)) then homography h11..h33 about the "
+                 "image centre (microscope paper, section 6)",
+        "image_size": [int(fit.size[0]), int(fit.size[1])],
+        "norm_radius": float(fit.rho),
+        "norm_radius_rule": "r = R / norm_radius; norm_radius = 1100.1 * half-diagonal / "
+                            "half-diagonal of 1920x1080 (1100.1 for 1920x1080, the paper's value)",
+        "coordinates": "pixels, pixel centres at integer coordinates, image centre ((W-1)/2, (H-1)/2)",
+        "params": fit.params_dict(), "method": fit.method, "loss": fit.loss,
+        "max_px_error": fit.max_px_error, "mean_px_error": fit.mean_px_error, "n_points": fit.n_points,
+    }
+    if draws is not None:
+        doc["posterior_draws"] = np.asarray(draws, dtype=float).tolist()
+    doc.update(extra or {})
+    return doc
+
+
+def load_model(path) -> DistortionModel:
+    """Read a model file written by ``microcal distortion -o``; one-line errors.
+
+    Examples
+    --------
+    >>> import tempfile, os, json
+    >>> p = os.path.join(tempfile.mkdtemp(), "m.json")
+    >>> _ = open(p, "w").write(json.dumps({"format": "other"}))
+    >>> load_model(p)
+    Traceback (most recent call last):
+    ...
+    swarmfit.errors.UserInputError: ...m.json: not a microcal distortion model (format 'other')
+    """
+    from swarmfit.io import read_json
+
+    doc = read_json(path, "model file")
+    if not isinstance(doc, dict) or doc.get("format") != MODEL_FORMAT:
+        fmt = doc.get("format") if isinstance(doc, dict) else None
+        raise UserInputError(f"{path}: not a microcal distortion model (format {fmt!r})")
+    if doc.get("version") != MODEL_VERSION:
+        raise UserInputError(f"{path}: model version {doc.get('version')!r}; this microcal reads {MODEL_VERSION}")
+    try:
+        params = np.array([float(doc["params"][n]) for n in PARAM_NAMES])
+        size = (int(doc["image_size"][0]), int(doc["image_size"][1]))
+        rho = float(doc["norm_radius"])
+        draws = doc.get("posterior_draws")
+        draws = None if draws is None else np.asarray(draws, dtype=float).reshape(-1, 15)
+    except (KeyError, TypeError, ValueError, IndexError) as exc:
+        raise UserInputError(f"{path}: incomplete distortion model ({type(exc).__name__}: {exc})") from None
+    if not (np.all(np.isfinite(params)) and rho > 0 and min(size) > 0):
+        raise UserInputError(f"{path}: distortion model with non-finite parameters or a bad size")
+    return DistortionModel(params=params, size=size, rho=rho, draws=draws)
+
+
+def undistort_image(image: np.ndarray, model: DistortionModel, *, order: int = 1) -> np.ndarray:
+    """Resample ``image`` into the corrected frame (scikit-image ``warp``).
+
+    Each output pixel ``q`` takes the input at the distorted position whose correction is
+    ``q`` (:func:`invert_model`); outside the input it is 0.
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W) or (H, W, C)
+        Its size must be the model's.
+    model : DistortionModel
+    order : int
+        Interpolation order (1: bilinear).
+
+    Returns
+    -------
+    ndarray
+        Same shape and dtype as ``image``.
+
+    Examples
+    --------
+    >>> m = DistortionModel(identity_params(), (32, 24), norm_radius(32, 24))
+    >>> im = np.arange(24 * 32, dtype=float).reshape(24, 32)
+    >>> bool(np.allclose(undistort_image(im, m), im))
+    True
+    """
+    from skimage.transform import warp  # heavy; only the image path needs it
+
+    H, W = image.shape[:2]
+    if (W, H) != tuple(model.size):
+        raise UserInputError(f"image is {W}x{H} but the model was fitted on {model.size[0]}x{model.size[1]}")
+
+    def inverse_map(coords: np.ndarray) -> np.ndarray:  # (x, y) of output -> (x, y) of input
+        return invert_model(model.params, coords, model.size, model.rho)
+
+    out = warp(image, inverse_map, order=order, preserve_range=True, mode="constant", cval=0)
+    if np.issubdtype(image.dtype, np.integer):
+        info = np.iinfo(image.dtype)
+        out = np.clip(np.rint(out), info.min, info.max)
+    return out.astype(image.dtype)
+
+
+# ------------------------------------------------------------------ posterior and rulers
+def distortion_posterior(detected: np.ndarray, reference: np.ndarray, size: Sequence[int],
+                         fit: DistortionFit, *, seed=None, max_time: float | None = 30.0,
+                         max_draws: int = 2000, n_keep: int = 400):
+    """emcee posterior of the model seeded from a fit (flat prior in :data:`LSQ_BOUNDS`,
+    Gaussian detection noise of unknown sigma, ``h33`` held at 1: the homography's scale).
+
+    Parameters
+    ----------
+    detected, reference, size
+        As :func:`fit_distortion`.
+    fit : DistortionFit
+        The optimum (any method); its homography is rescaled to ``h33 = 1``.
+    seed : int or Generator
+    max_time : float
+        Sampling time budget, seconds.
+    max_draws : int
+        Kept draws of the sampler.
+    n_keep : int
+        Draws returned (evenly thinned), for model files.
+
+    Returns
+    -------
+    draws : ndarray, shape (n_keep, 15)
+    posterior : swarmfit.posterior.Posterior
+
+    Examples
+    --------
+    >>> from microcal.synth.distortion import synthetic_grid
+    >>> g = synthetic_grid(7, 7, 120.0, seed=0)
+    >>> f = fit_distortion(g.detected, g.reference, g.size)
+    >>> draws, post = distortion_posterior(g.detected, g.reference, g.size, f, seed=1, max_time=5,
+    ...                                    n_keep=50)
+    >>> draws.shape
+    (50, 15)
+    """
+    from swarmfit.posterior import sample_posterior
+
+    problem = distortion_problem(detected, reference, size, fix_h33=True, bounds=LSQ_BOUNDS)
+    x = np.asarray(fit.params, dtype=float).copy()
+    x[:9] /= x[8]
+    start = np.clip(x[problem.extra["free"]], problem.lower, problem.upper)
+    with blas_one_thread():
+        post = sample_posterior(problem, x0=start, seed=seed, mode="full", max_time=max_time,
+                                max_draws=max_draws)
+    flat = post.samples.reshape(-1, problem.dim)
+    pick = np.linspace(0, len(flat) - 1, min(n_keep, len(flat))).round().astype(int)
+    return problem.extra["to_full"](flat[pick]), post
+
+
+def ruler_lengths(model: DistortionModel, segments: np.ndarray, *, level: float = 0.9) -> dict[str, np.ndarray]:
+    """Lengths of ruler segments before and after correction (the paper's Table 13).
+
+    Parameters
+    ----------
+    model : DistortionModel
+    segments : ndarray, shape (n, 4)
+        ``x1, y1, x2, y2`` in the distorted image.
+    level : float
+        Central interval probability when the model has posterior draws.
+
+    Returns
+    -------
+    dict
+        ``raw_px``, ``corrected_px`` and, with draws, ``lo_px``, ``hi_px``.
+
+    Examples
+    --------
+    >>> m = DistortionModel(identity_params(), (1920, 1080), 1100.1)
+    >>> ruler_lengths(m, np.array([[0.0, 0.0, 3.0, 4.0]]))["corrected_px"].tolist()
+    [5.0]
+    """
+    seg = np.asarray(segments, dtype=float).reshape(-1, 4)
+    raw = np.hypot(seg[:, 2] - seg[:, 0], seg[:, 3] - seg[:, 1])
+    ends = np.concatenate([seg[:, :2], seg[:, 2:]])
+    n = len(seg)
+    q = model.correct(ends)
+    out = {"raw_px": raw, "corrected_px": np.hypot(*(q[n:] - q[:n]).T)}
+    if model.draws is not None:
+        Q = apply_model(model.draws, ends, model.size, model.rho)              # (d, 2n, 2)
+        L = np.hypot(*(Q[:, n:] - Q[:, :n]).transpose(2, 0, 1))             # (d, n)
+        tail = 100 * (1 - level) / 2
+        out["lo_px"], out["hi_px"] = np.percentile(L, [tail, 100 - tail], axis=0)
+    return out

@@ -1,0 +1,140 @@
+"""``microcal distortion``, ``undistort`` and ``measure``."""
+import json
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+
+from microcal.cli import main
+from microcal.distortion import load_model
+from microcal.results import load_results
+from microcal.synth.distortion import render_grid_image, synthetic_grid, synthetic_ruler
+from swarmfit.csvio import read_columns, write_columns
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    d = tmp_path_factory.mktemp("distortion")
+    g = synthetic_grid(19, 19, 50.0, seed=31)
+    write_columns(d / "det.csv", ["x", "y"], g.detected)
+    write_columns(d / "ref.csv", ["x", "y"], g.reference)
+    iio.imwrite(d / "grid.png", render_grid_image(g, seed=31))
+    ruler = synthetic_ruler(g.params, g.size, n=12, seed=32)
+    write_columns(d / "ruler.csv", ["x1", "y1", "x2", "y2"], ruler["distorted"])
+    return d, g, ruler
+
+
+def _json(capsys):
+    out = capsys.readouterr().out
+    return json.loads(out)
+
+
+def test_points_fit_writes_the_model_and_meets_the_papers_errors(files, capsys, tmp_path):
+    d, g, _ = files
+    model = tmp_path / "m.json"
+    assert main(["distortion", "--points", str(d / "det.csv"), "--reference", str(d / "ref.csv"),
+                 "-o", str(model), "--json"]) == 0
+    out = _json(capsys)
+    assert set(out["params"]) == {"h11", "h12", "h13", "h21", "h22", "h23", "h31", "h32", "h33",
+                                  "k1", "k2", "k3", "k4", "ox", "oy"}
+    assert out["n_points"] == 361 and out["max_px_error"] <= 0.25 and out["mean_px_error"] <= 0.08
+    assert load_model(model).size == (1920, 1080)
+
+
+def test_image_fit_with_runs_and_save(files, capsys, tmp_path):
+    d, g, _ = files
+    model, save = tmp_path / "m.json", tmp_path / "res"
+    assert main(["distortion", str(d / "grid.png"), "--grid", "19x19", "--runs", "2", "--seed", "3",
+                 "-o", str(model), "--json", "--save", str(save)]) == 0
+    out = _json(capsys)
+    assert out["n_points"] == 361 and out["grid"] == [19, 19] and out["max_px_error"] < 0.25
+    assert [r["run"] for r in out["runs"]] == [0, 1] and len({r["seed"] for r in out["runs"]}) == 2
+    saved = load_results(save)["distortion"]
+    assert saved.result["loss"] == out["loss"] and len(saved.table("runs")) == 2
+    assert saved.artefact("model.json").is_file()
+
+
+def test_undistort_points_and_image(files, capsys, tmp_path):
+    d, g, _ = files
+    model = tmp_path / "m.json"
+    main(["distortion", str(d / "grid.png"), "--grid", "19x19", "-o", str(model), "--json"])
+    _json(capsys)
+    assert main(["undistort", "--points", str(d / "det.csv"), "--model", str(model), "-o",
+                 str(tmp_path / "c.csv")]) == 0
+    assert read_columns(tmp_path / "c.csv", ["x", "y"]).shape == (361, 2)
+    capsys.readouterr()
+    assert main(["undistort", str(d / "grid.png"), "--model", str(model), "-o", str(tmp_path / "u.png"),
+                 "--json"]) == 0
+    assert _json(capsys)["width"] == 1920
+    from microcal.dots import detect_grid, fit_reference_grid, read_grey_image
+
+    ref = fit_reference_grid(detect_grid(read_grey_image(d / "grid.png"), 19, 19))
+    fixed = detect_grid(read_grey_image(tmp_path / "u.png"), 19, 19)
+    assert np.hypot(*(fixed - ref).reshape(-1, 2).T).max() < 0.2      # dots land on the ideal grid
+
+
+def test_measure_recovers_ruler_lengths_within_0_3_px(files, capsys, tmp_path):
+    d, g, ruler = files
+    model = tmp_path / "m.json"
+    main(["distortion", "--points", str(d / "det.csv"), "--reference", str(d / "ref.csv"), "-o", str(model)])
+    capsys.readouterr()
+    assert main(["measure", str(d / "ruler.csv"), "--model", str(model), "--mm-per-px", "0.0052",
+                 "--json"]) == 0
+    rows = _json(capsys)["lengths"]
+    corrected = np.array([r["corrected_px"] for r in rows])
+    raw = np.array([r["raw_px"] for r in rows])
+    assert np.abs(corrected - ruler["length"]).max() < 0.3 < np.abs(raw - ruler["length"]).max()
+    assert rows[0]["corrected_mm"] == pytest.approx(rows[0]["corrected_px"] * 0.0052)
+    assert "lo_px" not in rows[0]
+
+
+def test_posterior_gives_measure_intervals(tmp_path, capsys):
+    g = synthetic_grid(7, 7, 120.0, seed=33)
+    write_columns(tmp_path / "det.csv", ["x", "y"], g.detected)
+    write_columns(tmp_path / "ref.csv", ["x", "y"], g.reference)
+    ruler = synthetic_ruler(g.params, g.size, n=4, seed=34)
+    write_columns(tmp_path / "r.csv", ["x1", "y1", "x2", "y2"], ruler["distorted"])
+    model = tmp_path / "m.json"
+    assert main(["distortion", "--points", str(tmp_path / "det.csv"), "--reference", str(tmp_path / "ref.csv"),
+                 "--posterior", "--posterior-time", "3", "-o", str(model), "--json"]) == 0
+    post = _json(capsys)["posterior"]
+    assert post["n_draws"] > 50 and 0.02 < post["sigma_px"] < 0.1
+    main(["measure", str(tmp_path / "r.csv"), "--model", str(model), "--json"])
+    for row in _json(capsys)["lengths"]:
+        assert row["lo_px"] < row["corrected_px"] < row["hi_px"] and row["hi_px"] - row["lo_px"] < 0.5
+
+
+def _bad(tmp_path, files, case):
+    d, g, _ = files
+    out = tmp_path / "out.json"
+    if case == "few-dots":
+        return ["distortion", str(d / "grid.png"), "--grid", "19x21", "-o", str(out)], "found 361 dots"
+    if case == "truncated":
+        cut = tmp_path / "cut.png"
+        cut.write_bytes((d / "grid.png").read_bytes()[:5000])
+        return ["distortion", str(cut), "--grid", "19x19", "-o", str(out)], "unreadable or truncated"
+    if case == "few-points":
+        write_columns(tmp_path / "two.csv", ["x", "y"], np.ones((2, 2)))
+        return ["distortion", "--points", str(tmp_path / "two.csv"), "--reference", str(tmp_path / "two.csv"),
+                "-o", str(out)], "at least 3"
+    if case == "ruler-columns":
+        (tmp_path / "r.csv").write_text("x1,y1,x2\n1,2,3\n")
+        main(["distortion", "--points", str(d / "det.csv"), "--reference", str(d / "ref.csv"),
+              "-o", str(tmp_path / "m.json")])
+        return ["measure", str(tmp_path / "r.csv"), "--model", str(tmp_path / "m.json"), "--save",
+                str(tmp_path / "res")], "no column y2"
+    if case == "bad-model":
+        (tmp_path / "m.json").write_text("{}")
+        return ["undistort", "--points", str(d / "det.csv"), "--model", str(tmp_path / "m.json"),
+                "-o", str(out)], "not a microcal distortion model"
+    raise AssertionError(case)
+
+
+@pytest.mark.parametrize("case", ["few-dots", "truncated", "few-points", "ruler-columns", "bad-model"])
+def test_bad_input_is_one_line_exit_2_and_nothing_written(files, tmp_path, capsys, case):
+    argv, message = _bad(tmp_path, files, case)
+    capsys.readouterr()
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+    assert not (tmp_path / "out.json").exists() and not (tmp_path / "res").exists()
