@@ -1,0 +1,39 @@
+import numpy as np
+import pytest
+
+from microcal.focuscal import fit_calibration
+from microcal.focuspost import calibration_posterior, posterior_bands, raw_coefficients
+from microcal.synth.focus import calibration_table, true_steps
+
+
+def test_emcee_bands_match_the_exact_student_t_bands():
+    cal = calibration_table(60, seed=1, noise=1.5, noise_kind="gaussian")
+    fit = fit_calibration(cal.table, order=3, method="lstsq")
+    post = calibration_posterior(cal.table, fit, seed=0, max_time=10)
+    assert post.converged
+    g = np.linspace(*fit.height_range, 7)
+    b, a = posterior_bands(post, fit, g, seed=0), fit.bands(g)
+    np.testing.assert_allclose(b["hi"] - b["lo"], a["hi"] - a["lo"], rtol=0.12)
+    np.testing.assert_allclose(b["pred_hi"] - b["pred_lo"], a["pred_hi"] - a["pred_lo"], rtol=0.08)
+    raw = raw_coefficients(post, fit)
+    assert np.allclose(np.median(raw, axis=0), fit.coefficients, atol=4 * np.sqrt(np.diag(fit.cov)))
+
+
+@pytest.mark.slow
+def test_credible_band_covers_the_true_curve_and_prediction_band_new_points():
+    rng = np.random.default_rng(3)
+    curve, pred, n = 0, 0, 0
+    for seed in range(40):
+        cal = calibration_table(50, seed=200 + seed, noise=1.5, noise_kind="gaussian", n_outliers=2)
+        fit = fit_calibration(cal.table, order=3)
+        post = calibration_posterior(cal.table, fit, seed=seed, max_time=4, max_draws=1500)
+        h = rng.uniform(*fit.height_range, size=5)
+        b = posterior_bands(post, fit, h, seed=seed)
+        truth = true_steps(h)
+        new = truth + 1.5 * rng.standard_normal(h.size)
+        curve += np.sum((b["lo"] <= truth) & (truth <= b["hi"]))
+        pred += np.sum((b["pred_lo"] <= new) & (new <= b["pred_hi"]))
+        n += h.size
+    # 200 points: binomial sd 0.021; 0.9 +- 0.065 is three sd
+    assert abs(curve / n - 0.9) < 0.065
+    assert 0.85 <= pred / n <= 0.95
