@@ -58,7 +58,7 @@ from swarmfit.robust import irls, least_trimmed_squares, mad_scale, outlier_mask
 
 __all__ = ["ORDERS", "METHODS", "PAPER_BOUNDS", "Calibration", "read_calibration",
            "check_calibration", "fit_calibration", "select_order", "polynomial_problem",
-           "lookup_table", "height_from_steps", "coefficient_bounds", "fit_repeated"]
+           "coefficient_bounds", "fit_repeated", "design_matrix", "scaled_to_raw"]
 
 ORDERS = (3, 4, 5)
 METHODS = ("robust", "huber", "lts", "lstsq", "pso", "cma")
@@ -154,13 +154,25 @@ def _scaled(h: np.ndarray, domain: tuple[float, float]) -> np.ndarray:
     return (2.0 * np.asarray(h, float) - (lo + hi)) / (hi - lo)
 
 
-def _design(h: np.ndarray, order: int, domain) -> np.ndarray:
-    """Vandermonde matrix in the height scaled to [-1, 1] (well conditioned)."""
+def design_matrix(h: np.ndarray, order: int, domain) -> np.ndarray:
+    """Vandermonde matrix in the height scaled to [-1, 1] over ``domain`` (well conditioned).
+
+    Examples
+    --------
+    >>> design_matrix(np.array([0.0, 10.0]), 2, (0.0, 10.0)).tolist()
+    [[1.0, -1.0, 1.0], [1.0, 1.0, 1.0]]
+    """
     return np.polynomial.polynomial.polyvander(_scaled(h, domain), order)
 
 
-def _to_raw_matrix(order: int, domain) -> np.ndarray:
-    """``T`` with ``raw = T @ scaled``: coefficients in mm from those in the scaled height."""
+def scaled_to_raw(order: int, domain) -> np.ndarray:
+    """``T`` with ``raw = T @ scaled``: coefficients in mm from those in the scaled height.
+
+    Examples
+    --------
+    >>> (scaled_to_raw(1, (0.0, 10.0)) @ [0.0, 1.0]).tolist()   # u = h / 5 - 1
+    [-1.0, 0.2]
+    """
     lo, hi = domain
     T = np.empty((order + 1, order + 1))
     for j in range(order + 1):
@@ -320,9 +332,9 @@ class Calibration:
 # ----------------------------------------------------------------------- fits
 def _inlier_fit(h, y, keep, order, domain):
     """Least squares on ``keep``: raw coefficients, covariance, sigma, dof."""
-    A = _design(h[keep], order, domain)
+    A = design_matrix(h[keep], order, domain)
     b, *_ = np.linalg.lstsq(A, y[keep], rcond=None)
-    T = _to_raw_matrix(order, domain)
+    T = scaled_to_raw(order, domain)
     r = y[keep] - A @ b
     dof = int(keep.sum()) - (order + 1)
     sigma = float(np.sqrt(r @ r / dof)) if dof > 0 else float("nan")
@@ -332,10 +344,10 @@ def _inlier_fit(h, y, keep, order, domain):
 
 def _robust_start(h, y, order, domain, loss="soft_l1"):
     """IRLS fit in the scaled basis: raw coefficients and the robust noise scale."""
-    A = _design(h, order, domain)
+    A = design_matrix(h, order, domain)
     beta, _, _ = irls(A, y, loss)
     r = y - A @ beta
-    return _to_raw_matrix(order, domain) @ beta, mad_scale(r)
+    return scaled_to_raw(order, domain) @ beta, mad_scale(r)
 
 
 def _flag(h, y, coef, scale=None):
@@ -354,7 +366,7 @@ def _fit_closed(h, y, order, domain, method, seed):
     if method == "lstsq":
         return np.ones(h.size, dtype=bool)
     if method == "lts":
-        A = _design(h, order, domain)
+        A = design_matrix(h, order, domain)
         beta, kept = least_trimmed_squares(A, y, int(np.ceil(0.75 * h.size)), seed=seed)
         r = y - A @ beta
         # consistency of the trimmed scale: sd of the central 75 % of a normal sample
@@ -429,14 +441,20 @@ def fit_calibration(table: pd.DataFrame, order: int | str = 4, method: str = "ro
         coef, cov, sigma, dof = _search_summary(h, y, keep, order, domain, res.x, where)
         info.update(result=res, nfev=res.nfev, loss=float(res.fun))
     info["time_s"] = time.perf_counter() - start
-    r = y[keep] - np.polynomial.polynomial.polyval(h[keep], coef)
-    fit = Calibration(order=order, method=method, coefficients=coef, height_range=domain, inliers=keep,
-                      outliers=(np.flatnonzero(~keep) + 1).tolist(), sigma=sigma, dof=dof, cov=cov,
-                      rms_residual=float(np.sqrt(np.mean(r ** 2))), max_residual=float(np.max(np.abs(r))),
-                      order_selection=selection, info=info)
+    fit = _calibration(h, y, keep, order, domain, method, (coef, cov, sigma, dof), info, selection)
     if check_monotone:
         _check_monotone(fit, where)
     return fit
+
+
+def _calibration(h, y, keep, order, domain, method, summary, info, selection=None) -> Calibration:
+    """A :class:`Calibration` from the inliers ``keep`` and ``(coef, cov, sigma, dof)``."""
+    coef, cov, sigma, dof = summary
+    r = y[keep] - np.polynomial.polynomial.polyval(h[keep], coef)
+    return Calibration(order=order, method=method, coefficients=coef, height_range=domain, inliers=keep,
+                       outliers=(np.flatnonzero(~keep) + 1).tolist(), sigma=sigma, dof=dof, cov=cov,
+                       rms_residual=float(np.sqrt(np.mean(r ** 2))), max_residual=float(np.max(np.abs(r))),
+                       order_selection=list(selection or []), info=info)
 
 
 def _search_summary(h, y, keep, order, domain, x, where):
@@ -506,13 +524,9 @@ def fit_repeated(table: pd.DataFrame, order: int | str = 4, method: str = "pso",
         for row in study.table.itertuples():
             x = np.asarray(row.x, float)
             keep = ~_flag(h, y, x) if loss != "linear" else np.ones(h.size, dtype=bool)
-            coef, cov, sigma, dof = _search_summary(h, y, keep, order, domain, x, where)
-            r = y[keep] - np.polynomial.polynomial.polyval(h[keep], coef)
-            fits.append(Calibration(order=order, method=method, coefficients=coef, height_range=domain,
-                                    inliers=keep, outliers=(np.flatnonzero(~keep) + 1).tolist(),
-                                    sigma=sigma, dof=dof, cov=cov, rms_residual=float(np.sqrt(np.mean(r ** 2))),
-                                    max_residual=float(np.max(np.abs(r))),
-                                    info={"time_s": float(row.time_s), "nfev": int(row.nfev), "loss": float(row.fun)}))
+            summary = _search_summary(h, y, keep, order, domain, x, where)
+            info = {"time_s": float(row.time_s), "nfev": int(row.nfev), "loss": float(row.fun)}
+            fits.append(_calibration(h, y, keep, order, domain, method, summary, info))
             seeds.append(int(row.seed))
             losses.append(float(row.fun))
     best = int(np.argmin(losses))
@@ -594,7 +608,7 @@ def select_order(table: pd.DataFrame, orders=ORDERS, folds: int = 10,
     fold = np.argsort(np.argsort(hk)) % folds
     rows = []
     for k in orders:
-        A = _design(hk, k, domain)
+        A = design_matrix(hk, k, domain)
         err = np.empty(hk.size)
         for f in range(folds):
             test = fold == f
@@ -608,94 +622,3 @@ def select_order(table: pd.DataFrame, orders=ORDERS, folds: int = 10,
                      "aic": float(2 * p - 2 * loglik), "bic": float(p * np.log(n) - 2 * loglik)})
     best = min(rows, key=lambda r: r["cv_rmse"])["order"]
     return int(best), rows
-
-
-# ----------------------------------------------------------------------- lookup
-def lookup_table(fit: Calibration, step: float = 0.01, bands: dict | None = None,
-                 grid: np.ndarray | None = None) -> pd.DataFrame:
-    """The lookup table over the calibrated heights every ``step`` mm.
-
-    Parameters
-    ----------
-    fit : Calibration
-    step : float
-        Height resolution (mm).
-    bands : dict, optional
-        Precomputed ``focus_steps, lo, hi, pred_lo, pred_hi`` on ``grid`` (a posterior's);
-        default the analytic bands.
-    grid : ndarray, optional
-        The heights of ``bands``.
-
-    Returns
-    -------
-    DataFrame
-        Columns ``height_mm, focus_steps, lo, hi, pred_lo, pred_hi``.
-
-    Examples
-    --------
-    >>> from microcal.synth.focus import calibration_table
-    >>> fit = fit_calibration(calibration_table(100, seed=2).table, order=3)
-    >>> lookup_table(fit, step=0.5).columns.tolist()
-    ['height_mm', 'focus_steps', 'lo', 'hi', 'pred_lo', 'pred_hi']
-    """
-    if not (np.isfinite(step) and step > 0):
-        raise UserInputError(f"--step: expected a positive height step in mm, got {step!r}")
-    lo, hi = fit.height_range
-    if grid is None:
-        n = int(np.floor((hi - lo) / step + 1e-9)) + 1
-        if n > 10_000_000:
-            raise UserInputError(f"--step: {step} mm gives {n} rows; choose a coarser step")
-        grid = lo + step * np.arange(n)
-    b = fit.bands(grid) if bands is None else bands
-    frame = pd.DataFrame({"height_mm": grid, **{k: np.asarray(b[k]) for k in
-                                                ("focus_steps", "lo", "hi", "pred_lo", "pred_hi")}})
-    return frame
-
-
-def _invert(x: np.ndarray, grid: np.ndarray, value: float) -> float:
-    """The grid point where the monotone ``x(grid)`` reaches ``value`` (linear interpolation)."""
-    if x[-1] < x[0]:
-        x, grid = x[::-1], grid[::-1]
-    return float(np.interp(value, x, grid))
-
-
-def height_from_steps(lookup: pd.DataFrame, focus_steps: float, where: str = "lookup") -> dict:
-    """Height of an object from its focus position, with a 90 % interval.
-
-    The height is the inverse of the fitted curve; the interval inverts the prediction
-    band (the heights whose 90 % prediction interval contains ``focus_steps``: the
-    classical inverse-prediction interval), clipped to the calibrated range.
-
-    Parameters
-    ----------
-    lookup : DataFrame
-        A :func:`lookup_table`.
-    focus_steps : float
-    where : str
-        File name for messages.
-
-    Returns
-    -------
-    dict
-        ``height_mm, lo, hi``.
-
-    Examples
-    --------
-    >>> lk = pd.DataFrame({"height_mm": [0.0, 1.0, 2.0], "focus_steps": [0.0, 10.0, 20.0],
-    ...                    "lo": [-1, 9, 19], "hi": [1, 11, 21], "pred_lo": [-2, 8, 18], "pred_hi": [2, 12, 22]})
-    >>> height_from_steps(lk, 10.0)
-    {'height_mm': 1.0, 'lo': 0.8, 'hi': 1.2}
-    """
-    if not np.isfinite(focus_steps):
-        raise UserInputError(f"--focus-steps: expected a finite number, got {focus_steps!r}")
-    grid = lookup["height_mm"].to_numpy(float)
-    curve = lookup["focus_steps"].to_numpy(float)
-    low, high = float(min(curve[0], curve[-1])), float(max(curve[0], curve[-1]))
-    if not low <= focus_steps <= high:
-        raise UserInputError(f"{where}: focus position {focus_steps:g} steps is outside the calibrated "
-                             f"range {low:.3f}..{high:.3f} steps ({grid[0]:g}..{grid[-1]:g} mm)")
-    h = _invert(curve, grid, focus_steps)
-    a = _invert(lookup["pred_hi"].to_numpy(float), grid, focus_steps)
-    b = _invert(lookup["pred_lo"].to_numpy(float), grid, focus_steps)
-    lo, hi = min(a, b), max(a, b)
-    return {"height_mm": round(h, 10), "lo": round(lo, 10), "hi": round(hi, 10)}

@@ -27,7 +27,7 @@ from swarmfit import Problem
 from swarmfit.posterior import Posterior, sample_posterior
 from swarmfit.rng import make_rng
 
-from .focuscal import PROB, Calibration, _design, _to_raw_matrix
+from .focuscal import PROB, Calibration, design_matrix, scaled_to_raw
 
 __all__ = ["calibration_posterior", "posterior_bands", "LIKELIHOODS"]
 
@@ -35,7 +35,7 @@ LIKELIHOODS = ("gaussian",)
 
 
 def _scaled_problem(h, y, fit: Calibration, width: float = 40.0) -> tuple[Problem, np.ndarray]:
-    A = _design(h, fit.order, fit.height_range)
+    A = design_matrix(h, fit.order, fit.height_range)
     b_hat, *_ = np.linalg.lstsq(A, y, rcond=None)
     r = y - A @ b_hat
     dof = max(y.size - A.shape[1], 1)
@@ -111,7 +111,7 @@ def posterior_bands(post: Posterior, fit: Calibration, grid: np.ndarray, *, seed
     sigma = post.sigma.reshape(-1)
     take = np.linspace(0, B.shape[0] - 1, min(max_draws, B.shape[0])).astype(int)
     B, sigma = B[take], sigma[take]
-    A = _design(np.asarray(grid, float), fit.order, fit.height_range)
+    A = design_matrix(np.asarray(grid, float), fit.order, fit.height_range)
     curves = B @ A.T
     noise = sigma[:, None] * rng.standard_normal(curves.shape)
     q = [0.5 - prob / 2.0, 0.5 + prob / 2.0]
@@ -123,4 +123,4 @@ def posterior_bands(post: Posterior, fit: Calibration, grid: np.ndarray, *, seed
 def raw_coefficients(post: Posterior, fit: Calibration) -> np.ndarray:
     """Posterior draws of the raw coefficients (height in mm), shape ``(n, order + 1)``."""
     B = post.samples.reshape(-1, post.samples.shape[-1])
-    return B @ _to_raw_matrix(fit.order, fit.height_range).T
+    return B @ scaled_to_raw(fit.order, fit.height_range).T

@@ -28,7 +28,7 @@ from swarmfit.errors import UserInputError
 from swarmfit.io import atomic_path, check_writable, read_json, write_json_atomic
 
 from .. import focus as focus_mod
-from .. import focuscal
+from .. import focuscal, focuslookup
 from ..results import save_task
 
 __all__ = ["register", "run_focus_stack", "run_focus_fit", "run_height"]
@@ -138,13 +138,13 @@ def run_focus_fit(args) -> int:
         from ..focuspost import calibration_posterior, posterior_bands
 
         post = calibration_posterior(table, fit, seed=args.seed, likelihood=args.likelihood)
-        lookup = focuscal.lookup_table(fit, args.step)
+        lookup = focuslookup.lookup_table(fit, args.step)
         grid = lookup["height_mm"].to_numpy()
         bands = posterior_bands(post, fit, grid, seed=args.seed)
         post_info = {"likelihood": args.likelihood, "converged": bool(post.converged),
                      "n_draws": int(post.samples.shape[0] * post.samples.shape[1]),
                      "tau_max": float(np.max(post.tau))}
-    lookup = focuscal.lookup_table(fit, args.step, bands=bands, grid=grid)
+    lookup = focuslookup.lookup_table(fit, args.step, bands=bands, grid=grid)
     out = fit.to_json()
     out["lookup"] = str(lookup_path)
     out["band_source"] = "posterior" if args.posterior else "analytic"
@@ -193,7 +193,7 @@ def run_height(args) -> int:
     if not isinstance(cal, dict):
         raise UserInputError(f"{cal_path}: not a focus-fit calibration")
     lookup = _read_lookup(cal_path, cal)
-    out = focuscal.height_from_steps(lookup, args.focus_steps, str(cal_path))
+    out = focuslookup.height_from_steps(lookup, args.focus_steps, str(cal_path))
     _save(args, "measure", {**out, "focus_steps": args.focus_steps}, {"calibration": args.calibration},
           {"focus_steps": args.focus_steps})
     if args.json:

@@ -2,8 +2,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from microcal.focuscal import (fit_calibration, fit_repeated, height_from_steps, lookup_table,
-                               read_calibration, select_order)
+from microcal.focuscal import fit_calibration, fit_repeated, read_calibration, select_order
 from microcal.synth.focus import calibration_table, true_steps
 from swarmfit.errors import UserInputError
 
@@ -95,19 +94,6 @@ def test_analytic_bands_cover_at_nominal_rates():
     # 600 draws: binomial sd 0.012; band 0.9 +- 0.04 (more than 3 sd)
     assert abs(cover_curve / n - 0.9) < 0.04
     assert 0.85 <= cover_pred / n <= 0.95
-
-
-def test_lookup_and_inverse_are_consistent():
-    cal = calibration_table(260, seed=2, n_outliers=5)
-    fit = fit_calibration(cal.table, order=4)
-    lk = lookup_table(fit, step=0.01)
-    assert np.allclose(np.diff(lk["height_mm"]), 0.01)
-    assert (lk["lo"] <= lk["focus_steps"]).all() and (lk["pred_hi"] >= lk["hi"]).all()
-    out = height_from_steps(lk, float(true_steps(12.0)))
-    assert out["lo"] < out["height_mm"] < out["hi"]
-    assert abs(out["height_mm"] - 12.0) < 0.05 and out["lo"] < 12.0 < out["hi"]
-    with pytest.raises(UserInputError, match="outside the calibrated range"):
-        height_from_steps(lk, 1e6)
 
 
 def test_bad_tables(tmp_path):
