@@ -13,6 +13,20 @@ exact variable-projection Jacobian), and the best is finished in all 3K paramete
 bounded Levenberg-Marquardt step and the analytic Jacobian. Other methods minimise the
 plain 3K-dimensional MSE (:func:`puttstat.model.stroke_problem`).
 
+Clouds from other cameras and tools (:func:`prepare_cloud`, run by :func:`fit_stroke`, so
+``puttstat fit``, ``study`` and ``attribute`` check alike):
+
+* **units**: a position beyond :data:`MAX_POSITION_CM` (100 cm) from address cannot be a
+  putt measured in cm; the error suggests millimetres (values ten times too large);
+* **start**: frame 0 must be the address (the last frame before the backswing). A cloud
+  whose first frame is later than :data:`START_TOLERANCE_S` (0.05 s) is refused with the
+  frame it starts at, unless ``start="auto"`` (CLI ``--start auto``), which shifts its
+  frames to start at 0 and records the shift (``frame_shift``);
+* **direction**: the paper's putts move back towards negative x first. A cloud whose
+  largest positive excursion comes before its largest negative one (the camera on the
+  other side, a left-handed player) is fitted mirrored (``x -> -x``) and reported
+  ``mirrored: true``; parameters and phases are those of the mirrored track.
+
 The result, :class:`StrokeFit`, holds the canonical parameters (:func:`puttstat.model.canonical`),
 the MSE, the evaluation count, the swarmfit :class:`~swarmfit.result.Result` and the
 Table 2 phases of the fitted curve on ``[0, last frame]`` (:mod:`puttstat.phases`).
@@ -26,7 +40,7 @@ Examples
 >>> fit.params.shape, fit.mse < 1.2, fit.method
 ((3, 3), True, 'varpro')
 >>> sorted(fit.to_json_dict())
-['components', 'file', 'method', 'mse', 'nfev', 'params', 'phases', 'time_s']
+['components', 'file', 'frame_shift', 'method', 'mirrored', 'mse', 'nfev', 'params', 'phases', 'time_s']
 """
 from __future__ import annotations
 
@@ -45,12 +59,19 @@ from swarmfit.result import Result
 from . import model
 from .phases import PHASE_NAMES, stroke_phases
 
-__all__ = ["StrokeFit", "fit_stroke", "reference_mse", "DEFAULT_METHOD", "DEFAULT_FALLBACK_EVALS"]
+__all__ = ["StrokeFit", "fit_stroke", "reference_mse", "DEFAULT_METHOD", "DEFAULT_FALLBACK_EVALS",
+           "PreparedCloud", "prepare_cloud", "prepared_notes", "is_mirrored", "MAX_POSITION_CM", "START_TOLERANCE_S", "START_MODES"]
 
 #: the default method (fast and reliable; see the module docstring)
 DEFAULT_METHOD = "varpro"
 #: evaluation budget for other methods when no stop rule is given (MSE of 3K parameters)
 DEFAULT_FALLBACK_EVALS = 20_000
+#: a position farther than this from address (cm) cannot be a putt measured in cm
+MAX_POSITION_CM = 100.0
+#: a cloud whose first frame is later than this (seconds) does not start at address
+START_TOLERANCE_S = 0.05
+#: what :func:`prepare_cloud` does with a late first frame: refuse it, or shift it to 0
+START_MODES = ("error", "auto")
 
 
 @dataclass
@@ -79,6 +100,11 @@ class StrokeFit:
     fps : float
     file : str
         The cloud's file (or name) for messages and JSON.
+    mirrored : bool
+        The cloud moved towards positive x first and was fitted mirrored (``x_cm`` holds
+        the mirrored track; see :func:`prepare_cloud`).
+    frame_shift : int
+        Frames subtracted from the cloud's frames (``start="auto"``); 0 otherwise.
     """
 
     params: np.ndarray
@@ -97,6 +123,8 @@ class StrokeFit:
     fps: float
     file: str = ""
     extra: dict = field(default_factory=dict)
+    mirrored: bool = False
+    frame_shift: int = 0
 
     def curve(self, t) -> np.ndarray:
         """The fitted curve at frames ``t``."""
@@ -104,7 +132,7 @@ class StrokeFit:
 
     def to_json_dict(self) -> dict[str, Any]:
         """The ``puttstat fit --json`` object: ``file, method, components, params, mse,
-        nfev, time_s, phases`` (plain floats, no NaN)."""
+        nfev, time_s, phases, mirrored, frame_shift`` (plain floats, no NaN)."""
         return {
             "file": self.file,
             "method": self.method,
@@ -114,7 +142,133 @@ class StrokeFit:
             "nfev": int(self.nfev),
             "time_s": float(self.time_s),
             "phases": {k: float(self.phases[k]) for k in PHASE_NAMES},
+            "mirrored": bool(self.mirrored),
+            "frame_shift": int(self.frame_shift),
         }
+
+    def notes(self) -> list[str]:
+        """What :func:`prepare_cloud` changed, one sentence each (for the text output)."""
+        return prepared_notes(self.mirrored, self.frame_shift)
+
+
+@dataclass
+class PreparedCloud:
+    """A cloud as fitted: ``frames`` from address, ``x_cm`` backswing negative."""
+
+    frames: np.ndarray
+    x_cm: np.ndarray
+    mirrored: bool
+    frame_shift: int
+
+
+def prepared_notes(mirrored: bool, frame_shift: int) -> list[str]:
+    """The sentences the CLIs print for a mirrored or shifted cloud."""
+    notes = []
+    if frame_shift:
+        notes.append(f"frames shifted by -{frame_shift} (--start auto): frame {frame_shift} is frame 0")
+    if mirrored:
+        notes.append("mirrored: the backswing goes towards +x; fitted the mirrored track (x -> -x)")
+    return notes
+
+
+def _check_units(x: np.ndarray, label: str) -> None:
+    i = int(np.argmax(np.abs(x)))
+    if abs(x[i]) > MAX_POSITION_CM:
+        raise UserInputError(
+            f"{label}: x_cm reaches {x[i]:g} cm (point {i + 1}), but a putt stays within "
+            f"{MAX_POSITION_CM:g} cm of address: is the track in millimetres (divide by 10) or "
+            f"pixels? x_cm must be centimetres relative to the address position")
+
+
+def _check_start(t: np.ndarray, fps: float, start: str, label: str) -> int:
+    if start not in START_MODES:
+        raise UserInputError(f"start: expected one of {', '.join(START_MODES)}, got {start!r}")
+    first = int(round(t[0]))
+    if t[0] <= START_TOLERANCE_S * fps:
+        return 0
+    if start == "auto":
+        return first
+    raise UserInputError(
+        f"{label}: the cloud starts at frame {first}, but frame 0 must be the address (the last "
+        f"frame before the backswing) and the fit starts there; renumber the frames from the "
+        f"address, or use --start auto to shift them so that frame {first} becomes frame 0")
+
+
+def _smooth(x: np.ndarray, half: int = 2) -> np.ndarray:
+    """Running median over ``2 * half + 1`` points (a single outlier cannot set an extreme)."""
+    if x.size <= 2 * half:
+        return x
+    pad = np.pad(x, half, mode="edge")
+    windows = np.lib.stride_tricks.sliding_window_view(pad, 2 * half + 1)
+    return np.median(windows, axis=1)
+
+
+def is_mirrored(x_cm) -> bool:
+    """Whether a track is a mirrored putt (backswing towards +x): its largest positive
+    excursion (the backswing top) comes before its largest negative one (the finish),
+    both are at least 10 % of the largest excursion, and the track ends on the negative
+    side (its last quarter averages below 0: the follow-through). A track that fails any
+    of these is taken as given (a forward press larger than the follow-through does not
+    make a stroke mirrored).
+
+    Examples
+    --------
+    >>> t = np.arange(200.0)
+    >>> is_mirrored(-10 * np.sin(np.pi * t / 100)), is_mirrored(10 * np.sin(np.pi * t / 100))
+    (False, True)
+    """
+    s = _smooth(np.asarray(x_cm, dtype=float))
+    if s.size == 0:
+        return False
+    i_max, i_min = int(np.argmax(s)), int(np.argmin(s))
+    floor = 0.1 * float(np.max(np.abs(s)))
+    tail = s[-max(1, s.size // 4):]
+    return bool(i_max < i_min and s[i_max] > floor and s[i_min] < -floor and tail.mean() < 0)
+
+
+def prepare_cloud(frames, x_cm, *, fps: float = model.DEFAULT_FPS, start: str = "error",
+                  label: str = "") -> PreparedCloud:
+    """The checks every fit runs on a cloud from elsewhere (see the module docstring).
+
+    Parameters
+    ----------
+    frames, x_cm : array_like
+        The cloud (frames increasing; checked by :func:`puttstat.model.stroke_problem`).
+    fps : float
+        Frame rate (the start tolerance is :data:`START_TOLERANCE_S` seconds).
+    start : {"error", "auto"}
+        A cloud whose first frame is late: refuse it (default) or shift it to frame 0.
+    label : str
+        The file, for messages.
+
+    Returns
+    -------
+    PreparedCloud
+        The frames and positions to fit, ``mirrored`` and ``frame_shift``.
+
+    Raises
+    ------
+    UserInputError
+        Positions beyond :data:`MAX_POSITION_CM` (the unit), a late first frame with
+        ``start="error"`` (says what frame 0 must be), a bad ``start``.
+
+    Examples
+    --------
+    >>> t = np.arange(118.0, 318.0)
+    >>> p = prepare_cloud(t, 10 * np.sin(np.pi * (t - 118) / 100), start="auto")
+    >>> p.frame_shift, p.mirrored, p.frames[0], float(p.x_cm[50])
+    (118, True, 0.0, -10.0)
+    """
+    where = label or "cloud"
+    t = np.asarray(frames, dtype=float)
+    x = np.asarray(x_cm, dtype=float)
+    if t.size == 0 or t.shape != x.shape or not (np.all(np.isfinite(t)) and np.all(np.isfinite(x))):
+        return PreparedCloud(t, x, False, 0)          # stroke_problem names the defect
+    _check_units(x, where)
+    shift = _check_start(t, float(fps), start, where)
+    mirrored = is_mirrored(x)
+    return PreparedCloud(frames=t - shift if shift else t, x_cm=-x if mirrored else x,
+                         mirrored=mirrored, frame_shift=shift)
 
 
 def _load(cloud, fps):
@@ -143,7 +297,7 @@ def _check_fps(fps):
 def fit_stroke(cloud, method: str = DEFAULT_METHOD, components: int = 3, seed=None,
                fps: float | None = None, max_evals: int | None = None,
                max_time: float | None = None, target: float | None = None,
-               options: dict | None = None) -> StrokeFit:
+               options: dict | None = None, start: str = "error") -> StrokeFit:
     """Fit ``components`` sinusoids to a stroke's cloud.
 
     Parameters
@@ -165,18 +319,24 @@ def fit_stroke(cloud, method: str = DEFAULT_METHOD, components: int = 3, seed=No
         get ``max_evals = DEFAULT_FALLBACK_EVALS`` when none is given.
     options : dict, optional
         Method options.
+    start : {"error", "auto"}
+        A cloud that does not start at frame 0: refuse it (default) or shift it
+        (:func:`prepare_cloud`, which also mirrors a cloud whose backswing is positive).
 
     Raises
     ------
     UserInputError
         Too few points for the model, NaN/inf or non-increasing frames (message names
-        the file and point), an unknown method or option.
+        the file and point), an unknown method or option, positions beyond 100 cm (the
+        unit), a cloud that starts after frame 0 (without ``start="auto"``).
     puttstat.phases.PhaseError
         The fitted curve has no backswing or never returns to the address position.
     """
     t0 = time.perf_counter()
     _check_fps(fps)
     frames, x_cm, fps_used, label = _load(cloud, fps)
+    prepared = prepare_cloud(frames, x_cm, fps=fps_used, start=start, label=label)
+    frames, x_cm = prepared.frames, prepared.x_cm
     problem = model.stroke_problem(frames, x_cm, components, name=label, fps=fps_used)
     k = int(problem.extra["components"])
     if method != "varpro" and max_evals is None and max_time is None and target is None:
@@ -197,7 +357,8 @@ def fit_stroke(cloud, method: str = DEFAULT_METHOD, components: int = 3, seed=No
                      time_s=time.perf_counter() - t0, method=method, components=k,
                      seed=int(res.seed), stop_reason=res.stop_reason, phases=phases, result=res,
                      frames=np.asarray(frames, dtype=float), x_cm=np.asarray(x_cm, dtype=float),
-                     fps=fps_used, file=label)
+                     fps=fps_used, file=label, mirrored=prepared.mirrored,
+                     frame_shift=prepared.frame_shift)
 
 
 def reference_mse(frames, x_cm, components: int = 3, seed: int = 0, effort: int = 1,

@@ -21,6 +21,10 @@ Videos need a config (JSON) for the detection step::
 
 A video's first stroke (:func:`puttstat.cloud.find_strokes`) is the trial. The config is
 stored in ``model.json`` so ``puttstat attribute`` detects query videos the same way.
+Every trial goes through the checks of :func:`puttstat.fit.prepare_cloud` (unit, start at
+frame 0, direction); ``"start": "auto"`` in the config (CLI ``--start auto``) shifts
+clouds that start late instead of excluding them, and ``fits.csv`` records ``mirrored``
+and ``frame_shift`` per trial.
 
 Usable trials and exclusions (documented choice): a trial whose file cannot be read or
 whose stroke cannot be fitted (or has no backswing/impact) is *excluded*; it is listed
@@ -54,6 +58,7 @@ import numpy as np
 from swarmfit.errors import InputFileNotFound, UserInputError
 from swarmfit.io import read_json, write_json_atomic
 
+from .fit import START_MODES
 from .model import DEFAULT_FPS
 
 __all__ = [
@@ -124,6 +129,8 @@ def load_config(path: str | os.PathLike | None) -> dict | None:
     fps = cfg.get("fps", DEFAULT_FPS)
     if not isinstance(fps, (int, float)) or not fps > 0:
         raise UserInputError(f"{path}: fps: expected a positive number, got {fps!r}")
+    if cfg.get("start", "error") not in START_MODES:
+        raise UserInputError(f"{path}: start: expected one of {', '.join(START_MODES)}, got {cfg['start']!r}")
     return cfg
 
 
@@ -188,7 +195,8 @@ def fit_trial(job: TrialJob) -> dict:
     t0 = time.perf_counter()
     try:
         cloud = load_trial(job.path, job.config)
-        fit = fit_stroke(cloud, method=job.method, components=job.components, seed=s_fit)
+        fit = fit_stroke(cloud, method=job.method, components=job.components, seed=s_fit,
+                         start=(job.config or {}).get("start", "error"))
         post = None
         if job.posterior:
             from .posterior import stroke_posterior
@@ -204,7 +212,8 @@ def fit_trial(job: TrialJob) -> dict:
                n_points=int(len(fit.frames)), last_frame=float(np.asarray(fit.frames)[-1]),
                fps=float(fit.fps), phases={k: float(v) for k, v in fit.phases.items()},
                features=feats.tolist(), feature_cov=cov.tolist(), feature_names=names,
-               time_s=time.perf_counter() - t0)
+               time_s=time.perf_counter() - t0, mirrored=bool(fit.mirrored),
+               frame_shift=int(fit.frame_shift))
     if post is not None:
         for key in ("sigma", "tau", "converged"):
             val = getattr(post, key, None)
@@ -280,7 +289,7 @@ def _fits_table(rows: list[dict], components: int):
         rec.update({k: r["phases"][k] for k in PHASE_NAMES})
         sd = np.sqrt(np.diag(np.asarray(r["feature_cov"])))
         rec.update({f"{k}_sd": float(v) for k, v in zip(r["feature_names"], sd)})
-        for key in ("sigma", "tau", "converged"):
+        for key in ("sigma", "tau", "converged", "mirrored", "frame_shift"):
             if key in r:
                 rec[key] = r[key]
         rec.update(n_outside=r["n_outside"], outlier=r["outlier"])

@@ -16,6 +16,8 @@ import argparse
 import json
 import sys
 
+from .fit import add_start_option
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
@@ -26,11 +28,13 @@ def register(subparsers) -> None:
     p.add_argument("--model", metavar="MODEL_DIR", required=True, help="folder with model.json (or the file)")
     p.add_argument("--json", action="store_true", help="one JSON object per input, one per line")
     p.add_argument("--seed", type=int, default=0, help="seed for the fit (default 0)")
+    add_start_option(p, default=None, default_text="as in the study (error unless it used auto)")
     p.set_defaults(func=run)
 
 
-def attribute_file(path: str, model, *, seed: int = 0) -> dict:
-    """Fit and attribute one input; returns the JSON-ready record."""
+def attribute_file(path: str, model, *, seed: int = 0, start: str | None = None) -> dict:
+    """Fit and attribute one input; returns the JSON-ready record (with ``mirrored`` and
+    ``frame_shift`` from :func:`puttstat.fit.prepare_cloud`; ``start`` None: the study's)."""
     from ..attribute import stroke_features
     from ..fit import fit_stroke
     from ..model import DEFAULT_FPS
@@ -41,23 +45,26 @@ def attribute_file(path: str, model, *, seed: int = 0) -> dict:
     config.setdefault("fps", fit_cfg.get("fps", DEFAULT_FPS))
     cloud = load_trial(path, config)
     fit = fit_stroke(cloud, method=fit_cfg.get("method", "varpro"),
-                     components=int(fit_cfg.get("components", 3)), seed=seed)
+                     components=int(fit_cfg.get("components", 3)), seed=seed,
+                     start=start or config.get("start", "error"))
     x, cov = stroke_features(fit, seed=seed, names=model.feature_names)
     res = model.attribute(x, cov)[0]
     return {"file": str(path), "probabilities": res["probabilities"], "player": res["player"],
-            "unknown": res["unknown"], "distance2": res["distance2"]}
+            "unknown": res["unknown"], "distance2": res["distance2"],
+            "mirrored": bool(fit.mirrored), "frame_shift": int(fit.frame_shift)}
 
 
 def run(args: argparse.Namespace) -> int:
     from swarmfit.errors import UserInputError
 
     from ..attribute import load_model
+    from ..fit import prepared_notes
 
     model = load_model(args.model)
     status = 0
     for path in args.inputs:
         try:
-            rec = attribute_file(path, model, seed=args.seed)
+            rec = attribute_file(path, model, seed=args.seed, start=args.start)
         except (UserInputError, FileNotFoundError) as exc:
             msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             if path not in msg:
@@ -73,4 +80,6 @@ def run(args: argparse.Namespace) -> int:
             others = ", ".join(f"{k} {v:.2f}" for k, v in sorted(rec["probabilities"].items(),
                                                                  key=lambda kv: -kv[1])[1:3])
             print(f"{rec['file']}: {rec['player']} (p = {best:.2f}; next: {others}){flag}", flush=True)
+            for note in prepared_notes(rec["mirrored"], rec["frame_shift"]):
+                print(f"  note: {note}", flush=True)
     return status

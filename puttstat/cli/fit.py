@@ -1,9 +1,10 @@
 """``puttstat fit`` and ``puttstat compare-optimisers``.
 
-``puttstat fit CLOUD.csv... [--method M] [--components K] [--seed S] [--fps F] [--posterior] [--json]``
-    Fits every cloud (:func:`puttstat.fit.fit_stroke`). With ``--json`` one JSON object
-    per input per line: ``file, method, components, params ([{"a", "b", "c"}, ...]), mse,
-    nfev, time_s, phases`` and with ``--posterior`` also ``sigma, tau, converged,
+``puttstat fit CLOUD.csv... [--method M] [--components K] [--seed S] [--fps F] [--start error|auto] [--posterior] [--json]``
+    Fits every cloud (:func:`puttstat.fit.fit_stroke`; the checks of
+    :func:`puttstat.fit.prepare_cloud`: unit, start at frame 0, direction). With ``--json``
+    one JSON object per input per line: ``file, method, components, params ([{"a", "b",
+    "c"}, ...]), mse, nfev, time_s, phases, mirrored, frame_shift`` and with ``--posterior`` also ``sigma, tau, converged,
     posterior`` (:func:`puttstat.posterior.posterior_json_fields`).
 
 ``puttstat compare-optimisers CLOUD.csv... [--methods LIST] [--runs N] [--target 0.75] [--max-time S] [--json]``
@@ -28,7 +29,9 @@ def register(subparsers) -> None:
     p.add_argument("--method", default="varpro", help="swarmfit method (default varpro)")
     p.add_argument("--components", type=int, default=3, metavar="K", help="sinusoids, 1..4 (default 3)")
     p.add_argument("--seed", type=int, default=None, help="seed (default: drawn and reported)")
-    p.add_argument("--fps", type=float, default=None, help="frame rate (default 210)")
+    p.add_argument("--fps", type=float, default=None,
+                   help="frame rate (default 210); the frequency bounds scale with it")
+    add_start_option(p)
     p.add_argument("--posterior", action="store_true",
                    help="add posterior medians and 90%% intervals (emcee)")
     p.add_argument("--json", action="store_true", help="one JSON object per input per line")
@@ -52,6 +55,14 @@ def register(subparsers) -> None:
     q.add_argument("--seed", type=int, default=0, help="study seed (default 0)")
     q.add_argument("--json", action="store_true", help="print one JSON object")
     q.set_defaults(func=run_compare)
+
+
+def add_start_option(parser, default: str | None = "error", default_text: str = "error") -> None:
+    """``--start error|auto`` (shared by fit, study and attribute)."""
+    parser.add_argument("--start", choices=("error", "auto"), default=default,
+                        help="a cloud whose first frame is not the address (frame 0): refuse it "
+                             "(error; the message says where it starts) or shift it to frame 0 "
+                             f"and say so (auto); default {default_text}")
 
 
 def _check_seed(seed):
@@ -80,7 +91,8 @@ def run_fit(args: argparse.Namespace) -> int:
         post = None
     clouds = [read_cloud(path, fps=DEFAULT_FPS if args.fps is None else args.fps) for path in args.clouds]
     for path, cloud in zip(args.clouds, clouds):
-        fit = fit_stroke(cloud, method=args.method, components=args.components, seed=args.seed)
+        fit = fit_stroke(cloud, method=args.method, components=args.components, seed=args.seed,
+                         start=args.start)
         fit.file = str(path)
         out = fit.to_json_dict()
         if post is not None:
@@ -90,6 +102,8 @@ def run_fit(args: argparse.Namespace) -> int:
             continue
         print(f"{path}: {len(cloud)} points, method {fit.method}, seed {fit.seed}, "
               f"MSE {fit.mse:.4f}, {fit.nfev} evaluations, {fit.time_s * 1000:.1f} ms")
+        for note in fit.notes():
+            print(f"  note: {note}")
         for i, pr in enumerate(out["params"], start=1):
             print(f"  a{i} = {pr['a']:9.4f}  b{i} = {pr['b']:.6f}  c{i} = {pr['c']:+.4f}")
         ph = out["phases"]

@@ -9,6 +9,8 @@ from __future__ import annotations
 import argparse
 import json
 
+from .fit import add_start_option
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
@@ -30,6 +32,7 @@ def register(subparsers) -> None:
                    help="Laplace uncertainty instead of a posterior per trial (faster)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    add_start_option(p)
     p.set_defaults(func=run)
 
 
@@ -58,7 +61,10 @@ def run(args: argparse.Namespace) -> int:
 
     if args.workers < 1:
         raise UserInputError(f"--workers: expected a positive integer, got {args.workers}")
-    res = run_study(args.data_dir, args.output, config=load_config(args.config), seed=args.seed,
+    config = load_config(args.config)
+    if args.start != "error":                 # stored in model.json: attribute does the same
+        config = dict(config or {}, start=args.start)
+    res = run_study(args.data_dir, args.output, config=config, seed=args.seed,
                     posterior=not args.no_posterior, workers=args.workers, method=args.method,
                     components=args.components, figures=not args.no_figures, features=args.features,
                     log=stderr_log)

@@ -25,7 +25,8 @@ def test_fit_json_one_object_per_line(clouds, capsys):
     assert len(lines) == 2
     for line, path in zip(lines, clouds):
         d = json.loads(line)
-        assert set(d) == {"file", "method", "components", "params", "mse", "nfev", "time_s", "phases"}
+        assert set(d) == {"file", "method", "components", "params", "mse", "nfev", "time_s", "phases",
+                          "mirrored", "frame_shift"}
         assert d["file"] == path and d["method"] == "varpro" and d["components"] == 3
         assert len(d["params"]) == 3 and set(d["params"][0]) == {"a", "b", "c"}
         assert set(d["phases"]) == set(PHASE_NAMES)
@@ -73,6 +74,29 @@ def test_fit_bad_arguments_exit_2(clouds, capsys):
     assert main(["fit", "/no/such/file.csv"]) == 2
     err = capsys.readouterr().err
     assert "components" in err and "annealing" in err and "file.csv" in err
+
+
+def test_fit_clouds_from_other_tools(tmp_path, capsys):
+    c, _ = synth_stroke(player_params("P4"), np.random.default_rng(8))
+    late = str(write_cloud(tmp_path / "late.csv", c.frame + 118, x_cm=c.x_cm))
+    mirrored = str(write_cloud(tmp_path / "mirrored.csv", c.frame, x_cm=-c.x_cm))
+    mm = str(write_cloud(tmp_path / "mm.csv", c.frame, x_cm=10 * c.x_cm))
+    assert main(["fit", late]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "late.csv" in err and "frame 0 must be the address" in err
+    assert "--start auto" in err
+    assert main(["fit", late, "--start", "auto", "--seed", "1"]) == 0
+    assert "note: frames shifted by -118 (--start auto)" in capsys.readouterr().out
+    assert main(["fit", late, "--start", "auto", "--seed", "1", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["frame_shift"] == 118
+    assert main(["fit", mirrored, "--seed", "1"]) == 0
+    assert "note: mirrored" in capsys.readouterr().out
+    assert main(["fit", mirrored, "--seed", "1", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["mirrored"] is True and d["phases"]["neg_amplitude"] < 0
+    assert main(["fit", mm]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "mm.csv" in err and "millimetres" in err
 
 
 def test_compare_optimisers_json(clouds, capsys):

@@ -39,6 +39,7 @@ def test_study_and_attribute_cli_end_to_end(tmp_path, capsys):
     check_attribute_json_lines(small_study, capsys)
     check_attribute_import_path_is_lean(small_study)
     check_attribute_bad_inputs_exit_2(small_study, tmp_path / "bad", capsys)
+    check_attribute_checks_clouds_from_other_tools(small_study, tmp_path / "other", capsys)
     check_attribute_refuses_other_version_and_corrupted_models(small_study, tmp_path / "ver", capsys)
     check_study_player_with_too_few_usable_trials_exit_2(small_study, tmp_path / "few", capsys)
 
@@ -111,6 +112,31 @@ def check_attribute_bad_inputs_exit_2(small_study, tmp_path, capsys):
     flat.write_text("frame,x_cm\n" + "".join(f"{i},1.0\n" for i in range(60)))
     code, _, err = run_cli(["attribute", str(flat), "--model", str(model)], capsys)
     assert code == 2 and "flat.csv" in err and err.count("\n") == 1
+
+
+def check_attribute_checks_clouds_from_other_tools(small_study, tmp_path, capsys):
+    """The fit's cloud checks (puttstat.fit.prepare_cloud) in attribute: late start, mirror, unit."""
+    from puttstat.cloud import read_cloud, write_cloud
+
+    tmp_path.mkdir(parents=True, exist_ok=True)
+    model = str(small_study["out"])
+    query = small_study["queries"][0][0]
+    c = read_cloud(query)
+    late = str(write_cloud(tmp_path / "late.csv", c.frame + 118, x_cm=c.x_cm))
+    mirrored = str(write_cloud(tmp_path / "mirrored.csv", c.frame, x_cm=-c.x_cm))
+    mm = str(write_cloud(tmp_path / "mm.csv", c.frame, x_cm=10 * c.x_cm))
+    code, out, err = run_cli(["attribute", late, mm, "--model", model], capsys)
+    assert code == 2 and out == "" and err.count("\n") == 2
+    assert "late.csv" in err and "frame 0 must be the address" in err and "millimetres" in err
+    code, out, err = run_cli(["attribute", str(query), late, mirrored, "--model", model, "--json",
+                              "--start", "auto"], capsys)
+    assert code == 0, err
+    plain, shifted, mirror = (json.loads(line) for line in out.splitlines())
+    assert (plain["frame_shift"], shifted["frame_shift"], mirror["frame_shift"]) == (0, 118, 0)
+    assert (plain["mirrored"], shifted["mirrored"], mirror["mirrored"]) == (False, False, True)
+    assert shifted["player"] == mirror["player"] == plain["player"]
+    code, out, _ = run_cli(["attribute", mirrored, "--model", model], capsys)
+    assert code == 0 and "note: mirrored" in out
 
 
 def check_attribute_refuses_other_version_and_corrupted_models(small_study, tmp_path, capsys):

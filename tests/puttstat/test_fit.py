@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from puttstat import model
-from puttstat.fit import StrokeFit, fit_stroke
+from puttstat.fit import StrokeFit, fit_stroke, is_mirrored, prepare_cloud
 from puttstat.phases import PHASE_NAMES, PhaseError
 from puttstat.synth import players as P
 from swarmfit.errors import UserInputError
@@ -33,7 +33,9 @@ def test_fit_recovers_noise_level_and_phases():
 def test_json_dict_schema():
     cloud, _ = _strokes(1, 1)[0]
     d = fit_stroke(cloud, seed=0).to_json_dict()
-    assert set(d) == {"file", "method", "components", "params", "mse", "nfev", "time_s", "phases"}
+    assert set(d) == {"file", "method", "components", "params", "mse", "nfev", "time_s", "phases",
+                      "mirrored", "frame_shift"}
+    assert d["mirrored"] is False and d["frame_shift"] == 0
     assert [set(p) for p in d["params"]] == [{"a", "b", "c"}] * 3
     assert set(d["phases"]) == set(PHASE_NAMES)
     json.dumps(d, allow_nan=False)
@@ -104,4 +106,52 @@ def test_a_stroke_at_another_frame_rate_is_fitted_as_well(fps):
         assert fit.mse <= mse_truth * (1 + 1e-9)
         assert np.all(fit.x[1::3] <= model.bounds(3, fps)[1::3, 1])
         assert abs(fit.phases["time_s"] - truth["phases"]["time_s"]) < 4 / 210
+        assert abs(fit.phases["neg_amplitude"] - truth["phases"]["neg_amplitude"]) < 1.5
+
+
+def test_a_track_in_millimetres_is_a_clear_error_naming_the_unit():
+    cloud, _ = _strokes(1, 3)[0]
+    with pytest.raises(UserInputError, match=r"s\.csv: x_cm reaches .*millimetres"):
+        fit_stroke(type(cloud)(frame=cloud.frame, x_cm=10 * cloud.x_cm, name="s.csv"))
+    # a long putt in cm (100 cm on the bound) is still a putt
+    assert prepare_cloud(cloud.frame, cloud.x_cm * 100 / np.abs(cloud.x_cm).max()).frame_shift == 0
+
+
+def test_a_cloud_that_does_not_start_at_address_is_refused_or_shifted():
+    cloud, _ = _strokes(1, 4)[0]
+    late = (cloud.frame + 118, cloud.x_cm)
+    with pytest.raises(UserInputError, match=r"starts at frame 118, but frame 0 must be the address.*--start auto"):
+        fit_stroke(late, seed=1)
+    base = fit_stroke((cloud.frame, cloud.x_cm), seed=1)
+    shifted = fit_stroke(late, seed=1, start="auto")
+    assert shifted.frame_shift == 118 and base.frame_shift == 0
+    assert shifted.mse == pytest.approx(base.mse, rel=1e-9)
+    assert shifted.phases["impact_frame"] == pytest.approx(base.phases["impact_frame"], abs=1e-6)
+    assert "frame 118 is frame 0" in shifted.notes()[0]
+    # a few missed address frames (first detection at frame 5 <= 0.05 s) are not a late start
+    keep = cloud.frame >= 5
+    assert fit_stroke((cloud.frame[keep], cloud.x_cm[keep]), seed=1).frame_shift == 0
+    with pytest.raises(UserInputError, match="start"):
+        fit_stroke(late, start="shift")
+
+
+def test_mirror_detection_on_strokes_of_every_player():
+    rng = np.random.default_rng(21)
+    names = [p.name for p in P.players()]
+    for i in range(60):
+        cloud, _ = P.synth_stroke(P.player_params(names[i % 6]), rng)
+        assert not is_mirrored(cloud.x_cm), i
+        assert is_mirrored(-cloud.x_cm), i
+    t = np.arange(120.0)
+    assert not is_mirrored(10 * np.sin(np.pi * t / 120))      # one side only: no stroke either way
+
+
+def test_a_mirrored_cloud_is_fitted_mirrored_and_says_so():
+    for cloud, truth in _strokes(4, 5):
+        fit = fit_stroke((cloud.frame, -cloud.x_cm), seed=2)
+        assert fit.mirrored and fit.to_json_dict()["mirrored"] is True
+        np.testing.assert_allclose(fit.x_cm, cloud.x_cm)           # the fitted (mirrored) track
+        mse_truth = np.mean((model.curve(truth["params"], cloud.frame) - cloud.x_cm) ** 2)
+        assert fit.mse <= mse_truth * (1 + 1e-9)
+        assert abs(fit.phases["impact_frame"] - truth["phases"]["impact_frame"]) < 4
         assert abs(fit.phases["neg_amplitude"] - truth["phases"]["neg_amplitude"]) < 1.5

@@ -141,3 +141,34 @@ def test_study_jobs_run_with_one_blas_thread(monkeypatch):
         assert study._run_jobs([None], 1) == [1]
         assert study._run_jobs([None, None], 2) == [1, 1]
         assert _blas_threads() == 2          # the parent's own setting is restored
+
+
+def test_study_checks_clouds_from_other_tools(tmp_path):
+    """The fit's cloud checks in a study: a track in mm is excluded naming the unit, a late
+    start is excluded (or shifted with ``"start": "auto"``), a mirrored trial is fitted
+    mirrored and recorded in fits.csv."""
+    from puttstat.cloud import read_cloud, write_cloud
+    from puttstat.study import load_config
+
+    data = write_synth_study(tmp_path / "data", n_trials=5, variation=0.10, seed=4, players=["P1", "P5"])
+    files = sorted((data / "P1").glob("*.csv"))
+    for f, change in zip(files, ("mm", "late", "mirror")):
+        c = read_cloud(f)
+        frames = c.frame + 118 if change == "late" else c.frame
+        x = {"mm": 10 * c.x_cm, "mirror": -c.x_cm}.get(change, c.x_cm)
+        write_cloud(f, frames, x_cm=x)
+    res = run_study(data, None, seed=2, posterior=False, workers=1, baselines=False)
+    reasons = {e["file"]: e["reason"] for e in res.excluded}
+    assert set(reasons) == {str(files[0]), str(files[1])}
+    assert "millimetres" in reasons[str(files[0])]
+    assert "starts at frame 118" in reasons[str(files[1])] and "--start auto" in reasons[str(files[1])]
+    row = {r["file"]: r for r in res.fits}
+    assert row[str(files[2])]["mirrored"] is True and row[str(files[2])]["phases"]["neg_amplitude"] < 0
+    assert sum(r["mirrored"] for r in res.fits) == 1
+    auto = run_study(data, None, seed=2, posterior=False, workers=1, baselines=False, config={"start": "auto"})
+    assert [e["file"] for e in auto.excluded] == [str(files[0])]
+    assert {r["file"]: r for r in auto.fits}[str(files[1])]["frame_shift"] == 118
+    cfg = tmp_path / "cfg.json"
+    cfg.write_text(json.dumps({"start": "later"}))
+    with pytest.raises(UserInputError, match="start"):
+        load_config(cfg)
