@@ -256,7 +256,7 @@ def prepare_cloud(frames, x_cm, *, fps: float = model.DEFAULT_FPS, start: str = 
     --------
     >>> t = np.arange(118.0, 318.0)
     >>> p = prepare_cloud(t, 10 * np.sin(np.pi * (t - 118) / 100), start="auto")
-    >>> p.frame_shift, p.mirrored, p.frames[0], float(p.x_cm[50])
+    >>> p.frame_shift, p.mirrored, float(p.frames[0]), float(p.x_cm[50])
     (118, True, 0.0, -10.0)
     """
     where = label or "cloud"
