@@ -1,0 +1,76 @@
+"""``microcal register-points A.csv B.csv [--method M] [--seed S] [--runs N] [--json] [--save DIR]``.
+
+Rigid 2-D registration without correspondences (:mod:`microcal.points`; the microscope
+paper's section 4.4). CSV columns ``x, y``. JSON keys ``theta_deg``, ``tx``, ``ty`` (B is
+approximately R(theta) A + t), ``rms`` (over the inliers), ``inliers`` (count), ``time_s``,
+``method``, ``nfev``, ``seed``; with ``--runs N`` a ``runs`` list (per seeded run ``run``,
+``seed``, ``theta_deg``, ``tx``, ``ty``, ``rms``, ``inliers``, ``time_s``) and the run with the
+most inliers (then the lowest rms) as the result. Fewer than 3 points is an error (exit 2).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from swarmfit.csvio import read_columns
+from swarmfit.errors import UserInputError
+from swarmfit.rng import spawn_seeds
+
+from ..points import METHODS, register_points
+from ..results import jsonable, save_task
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("register-points", help="rigid registration of two 2-D point clouds",
+                              description="Find theta, tx, ty with B ~ R(theta) A + t without known "
+                                          "correspondences, robust to dropped, noisy and extra points.")
+    p.add_argument("a", metavar="A.csv")
+    p.add_argument("b", metavar="B.csv")
+    p.add_argument("--method", default="robust", choices=METHODS, help="default robust (deterministic)")
+    p.add_argument("--max-angle", type=float, default=None, metavar="DEG",
+                   help="rotation range searched (default 180 robust, 20 PSO)")
+    p.add_argument("--max-iter", type=int, default=None, help="PSO iterations (default the paper's 1000)")
+    p.add_argument("--seed", type=int, default=None, help="seed of the PSO methods (default 0)")
+    p.add_argument("--runs", type=int, default=None, metavar="N", help="repeated seeded runs")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--save", default=None, metavar="DIR", help="save the result for the calibration report")
+    p.set_defaults(func=run_register)
+
+
+def run_register(args: argparse.Namespace) -> int:
+    if args.seed is not None and args.seed < 0:
+        raise UserInputError(f"--seed: expected a non-negative integer, got {args.seed}")
+    if args.runs is not None and args.runs < 1:
+        raise UserInputError(f"--runs: expected a positive integer, got {args.runs}")
+    if args.max_iter is not None and args.max_iter < 2:
+        raise UserInputError(f"--max-iter: expected an integer >= 2, got {args.max_iter}")
+    if args.max_angle is not None and not 0 < args.max_angle <= 180:
+        raise UserInputError(f"--max-angle: expected degrees in (0, 180], got {args.max_angle}")
+    a = read_columns(args.a, ["x", "y"], what="point cloud", min_rows=3)
+    b = read_columns(args.b, ["x", "y"], what="point cloud", min_rows=3)
+    seed = 0 if args.seed is None else args.seed
+    kw = dict(method=args.method, max_angle_deg=args.max_angle, max_iter=args.max_iter)
+    if args.runs is None:
+        best = register_points(a, b, seed=seed, **kw)
+        out = best.as_json()
+    else:
+        fits = [register_points(a, b, seed=s, **kw) for s in spawn_seeds(seed, args.runs)]
+        best = max(fits, key=lambda r: (r.inliers, -r.rms))
+        out = best.as_json()
+        out["runs"] = [{"run": k, "seed": r.seed, "theta_deg": r.theta_deg, "tx": r.tx, "ty": r.ty,
+                        "rms": r.rms, "inliers": r.inliers, "time_s": r.time_s} for k, r in enumerate(fits)]
+    out = jsonable(out)
+    if args.save is not None:
+        import pandas as pd
+
+        save_task(args.save, "register-points", result=out, inputs={"a": args.a, "b": args.b},
+                  settings={"method": args.method, "max_angle_deg": args.max_angle, "runs": args.runs},
+                  seed=seed, tables={"runs": pd.DataFrame(out["runs"])} if "runs" in out else None,
+                  command=sys.argv)
+    if args.json:
+        print(json.dumps(out, allow_nan=False))
+    else:
+        print(f"theta {out['theta_deg']:.4f} deg, t ({out['tx']:.3f}, {out['ty']:.3f}) px, rms "
+              f"{out['rms']:.3f} px over {out['inliers']} inliers ({out['time_s'] * 1000:.1f} ms, {args.method})")
+    return 0
