@@ -1,0 +1,245 @@
+"""Using a fitted distortion model: model files, corrected images, ruler lengths with
+posterior intervals (the microscope paper's Table 13 validation, section 6.4.2).
+
+Examples
+--------
+>>> from microcal.synth.distortion import synthetic_grid, synthetic_ruler
+>>> g = synthetic_grid(seed=0)
+>>> fit = fit_distortion(g.detected, g.reference, g.size)
+>>> ruler = synthetic_ruler(g.params, g.size, n=3, seed=1)
+>>> L = ruler_lengths(DistortionModel(fit.params, g.size, fit.rho), ruler["distorted"])
+>>> bool(np.abs(L["corrected_px"] - ruler["length"]).max() < 0.3)
+True
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from swarmfit.errors import UserInputError
+from swarmfit.study import blas_one_thread
+
+from .distortion import (LSQ_BOUNDS, PARAM_NAMES, DistortionFit, apply_model, distortion_problem,
+                         fit_distortion, identity_params, invert_model, norm_radius)
+
+__all__ = ["MODEL_FORMAT", "MODEL_VERSION", "DistortionModel", "model_json", "load_model", "undistort_image",
+           "distortion_posterior", "ruler_lengths"]
+
+# ------------------------------------------------------------------ model files
+MODEL_FORMAT = "microcal-distortion-model"
+MODEL_VERSION = 1
+
+
+@dataclass
+class DistortionModel:
+    """A saved model: parameters, the image size they belong to and optional posterior draws.
+
+    Attributes
+    ----------
+    params : ndarray, shape (15,)
+    size : (int, int)
+    rho : float
+    draws : ndarray, shape (n, 15) or None
+        Posterior draws of the parameters (for intervals on corrected points and lengths).
+    """
+
+    params: np.ndarray
+    size: tuple[int, int]
+    rho: float
+    draws: np.ndarray | None = None
+
+    def correct(self, points: np.ndarray) -> np.ndarray:
+        """Corrected positions of distorted ``points`` ``(m, 2)``."""
+        return apply_model(self.params, points, self.size, self.rho)
+
+
+def model_json(fit: DistortionFit, draws: np.ndarray | None = None, extra: dict | None = None) -> dict:
+    """The model file's content for ``fit`` (see :func:`load_model`).
+
+    Examples
+    --------
+    >>> from microcal.synth.distortion import synthetic_grid
+    >>> g = synthetic_grid(5, 5, 150.0, seed=0)
+    >>> doc = model_json(fit_distortion(g.detected, g.reference, g.size))
+    >>> doc["format"], doc["image_size"], doc["norm_radius"]
+    ('microcal-distortion-model', [1920, 1080], 1100.1)
+    """
+    doc = {
+        "format": MODEL_FORMAT, "version": MODEL_VERSION,
+        "model": "radial k1..k4 about (image centre + (ox, oy)) then homography h11..h33 about the "
+                 "image centre (microscope paper, section 6)",
+        "image_size": [int(fit.size[0]), int(fit.size[1])],
+        "norm_radius": float(fit.rho),
+        "norm_radius_rule": "r = R / norm_radius; norm_radius = 1100.1 * half-diagonal / "
+                            "half-diagonal of 1920x1080 (1100.1 for 1920x1080, the paper's value)",
+        "coordinates": "pixels, pixel centres at integer coordinates, image centre ((W-1)/2, (H-1)/2)",
+        "params": fit.params_dict(), "method": fit.method, "loss": fit.loss,
+        "max_px_error": fit.max_px_error, "mean_px_error": fit.mean_px_error, "n_points": fit.n_points,
+    }
+    if draws is not None:
+        doc["posterior_draws"] = np.asarray(draws, dtype=float).tolist()
+    doc.update(extra or {})
+    return doc
+
+
+def load_model(path) -> DistortionModel:
+    """Read a model file written by ``microcal distortion -o``; one-line errors.
+
+    Examples
+    --------
+    >>> import tempfile, os, json
+    >>> p = os.path.join(tempfile.mkdtemp(), "m.json")
+    >>> _ = open(p, "w").write(json.dumps({"format": "other"}))
+    >>> load_model(p)
+    Traceback (most recent call last):
+    ...
+    swarmfit.errors.UserInputError: ...m.json: not a microcal distortion model (format 'other')
+    """
+    from swarmfit.io import read_json
+
+    doc = read_json(path, "model file")
+    if not isinstance(doc, dict) or doc.get("format") != MODEL_FORMAT:
+        fmt = doc.get("format") if isinstance(doc, dict) else None
+        raise UserInputError(f"{path}: not a microcal distortion model (format {fmt!r})")
+    if doc.get("version") != MODEL_VERSION:
+        raise UserInputError(f"{path}: model version {doc.get('version')!r}; this microcal reads {MODEL_VERSION}")
+    try:
+        params = np.array([float(doc["params"][n]) for n in PARAM_NAMES])
+        size = (int(doc["image_size"][0]), int(doc["image_size"][1]))
+        rho = float(doc["norm_radius"])
+        draws = doc.get("posterior_draws")
+        draws = None if draws is None else np.asarray(draws, dtype=float).reshape(-1, 15)
+    except (KeyError, TypeError, ValueError, IndexError) as exc:
+        raise UserInputError(f"{path}: incomplete distortion model ({type(exc).__name__}: {exc})") from None
+    if not (np.all(np.isfinite(params)) and rho > 0 and min(size) > 0):
+        raise UserInputError(f"{path}: distortion model with non-finite parameters or a bad size")
+    return DistortionModel(params=params, size=size, rho=rho, draws=draws)
+
+
+def undistort_image(image: np.ndarray, model: DistortionModel, *, order: int = 1) -> np.ndarray:
+    """Resample ``image`` into the corrected frame (scikit-image ``warp``).
+
+    Each output pixel ``q`` takes the input at the distorted position whose correction is
+    ``q`` (:func:`invert_model`); outside the input it is 0.
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W) or (H, W, C)
+        Its size must be the model's.
+    model : DistortionModel
+    order : int
+        Interpolation order (1: bilinear).
+
+    Returns
+    -------
+    ndarray
+        Same shape and dtype as ``image``.
+
+    Examples
+    --------
+    >>> m = DistortionModel(identity_params(), (32, 24), norm_radius(32, 24))
+    >>> im = np.arange(24 * 32, dtype=float).reshape(24, 32)
+    >>> bool(np.allclose(undistort_image(im, m), im))
+    True
+    """
+    from skimage.transform import warp  # heavy; only the image path needs it
+
+    H, W = image.shape[:2]
+    if (W, H) != tuple(model.size):
+        raise UserInputError(f"image is {W}x{H} but the model was fitted on {model.size[0]}x{model.size[1]}")
+
+    def inverse_map(coords: np.ndarray) -> np.ndarray:  # (x, y) of output -> (x, y) of input
+        return invert_model(model.params, coords, model.size, model.rho)
+
+    out = warp(image, inverse_map, order=order, preserve_range=True, mode="constant", cval=0)
+    if np.issubdtype(image.dtype, np.integer):
+        info = np.iinfo(image.dtype)
+        out = np.clip(np.rint(out), info.min, info.max)
+    return out.astype(image.dtype)
+
+
+# ------------------------------------------------------------------ posterior and rulers
+def distortion_posterior(detected: np.ndarray, reference: np.ndarray, size,
+                         fit: DistortionFit, *, seed=None, max_time: float | None = 30.0,
+                         max_draws: int = 2000, n_keep: int = 400):
+    """emcee posterior of the model seeded from a fit (flat prior in :data:`LSQ_BOUNDS`,
+    Gaussian detection noise of unknown sigma, ``h33`` held at 1: the homography's scale).
+
+    Parameters
+    ----------
+    detected, reference, size
+        As :func:`fit_distortion`.
+    fit : DistortionFit
+        The optimum (any method); its homography is rescaled to ``h33 = 1``.
+    seed : int or Generator
+    max_time : float
+        Sampling time budget, seconds.
+    max_draws : int
+        Kept draws of the sampler.
+    n_keep : int
+        Draws returned (evenly thinned), for model files.
+
+    Returns
+    -------
+    draws : ndarray, shape (n_keep, 15)
+    posterior : swarmfit.posterior.Posterior
+
+    Examples
+    --------
+    >>> from microcal.synth.distortion import synthetic_grid
+    >>> g = synthetic_grid(7, 7, 120.0, seed=0)
+    >>> f = fit_distortion(g.detected, g.reference, g.size)
+    >>> draws, post = distortion_posterior(g.detected, g.reference, g.size, f, seed=1, max_time=5,
+    ...                                    n_keep=50)
+    >>> draws.shape
+    (50, 15)
+    """
+    from swarmfit.posterior import sample_posterior
+
+    problem = distortion_problem(detected, reference, size, fix_h33=True, bounds=LSQ_BOUNDS)
+    x = np.asarray(fit.params, dtype=float).copy()
+    x[:9] /= x[8]
+    start = np.clip(x[problem.extra["free"]], problem.lower, problem.upper)
+    with blas_one_thread():
+        post = sample_posterior(problem, x0=start, seed=seed, mode="full", max_time=max_time,
+                                max_draws=max_draws)
+    flat = post.samples.reshape(-1, problem.dim)
+    pick = np.linspace(0, len(flat) - 1, min(n_keep, len(flat))).round().astype(int)
+    return problem.extra["to_full"](flat[pick]), post
+
+
+def ruler_lengths(model: DistortionModel, segments: np.ndarray, *, level: float = 0.9) -> dict[str, np.ndarray]:
+    """Lengths of ruler segments before and after correction (the paper's Table 13).
+
+    Parameters
+    ----------
+    model : DistortionModel
+    segments : ndarray, shape (n, 4)
+        ``x1, y1, x2, y2`` in the distorted image.
+    level : float
+        Central interval probability when the model has posterior draws.
+
+    Returns
+    -------
+    dict
+        ``raw_px``, ``corrected_px`` and, with draws, ``lo_px``, ``hi_px``.
+
+    Examples
+    --------
+    >>> m = DistortionModel(identity_params(), (1920, 1080), 1100.1)
+    >>> ruler_lengths(m, np.array([[0.0, 0.0, 3.0, 4.0]]))["corrected_px"].tolist()
+    [5.0]
+    """
+    seg = np.asarray(segments, dtype=float).reshape(-1, 4)
+    raw = np.hypot(seg[:, 2] - seg[:, 0], seg[:, 3] - seg[:, 1])
+    ends = np.concatenate([seg[:, :2], seg[:, 2:]])
+    n = len(seg)
+    q = model.correct(ends)
+    out = {"raw_px": raw, "corrected_px": np.hypot(*(q[n:] - q[:n]).T)}
+    if model.draws is not None:
+        Q = apply_model(model.draws, ends, model.size, model.rho)              # (d, 2n, 2)
+        L = np.hypot(*(Q[:, n:] - Q[:, :n]).transpose(2, 0, 1))             # (d, n)
+        tail = 100 * (1 - level) / 2
+        out["lo_px"], out["hi_px"] = np.percentile(L, [tail, 100 - tail], axis=0)
+    return out
