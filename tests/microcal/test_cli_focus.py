@@ -83,3 +83,17 @@ def test_non_monotone_table_and_bad_stacks(tmp_path, capsys):
     (tmp_path / "empty").mkdir()
     code, _, err = _run(capsys, "focus-stack", str(tmp_path / "empty"))
     assert code == 2 and "empty focus stack" in err and str(tmp_path / "empty") in err
+
+
+def test_unreadable_and_mixed_size_stacks_exit_2(tmp_path, capsys):
+    import imageio.v3 as iio
+
+    mixed = tmp_path / "mixed"
+    mixed.mkdir()
+    iio.imwrite(mixed / "a.png", np.zeros((10, 10), np.uint8))
+    iio.imwrite(mixed / "b.png", np.zeros((12, 10), np.uint8))
+    code, out, err = _run(capsys, "focus-stack", str(mixed), "--json")
+    assert code == 2 and "different sizes" in err and "b.png" in err and out == ""
+    (tmp_path / "bad.tif").write_bytes(b"II*\x00garbage")
+    code, out, err = _run(capsys, "focus-stack", str(tmp_path / "bad.tif"), "--save", str(tmp_path / "res"))
+    assert code == 2 and "bad.tif" in err and err.count("\n") == 1 and not (tmp_path / "res").exists()
