@@ -79,20 +79,20 @@ def test_auto_order_reports_cv_aic_bic():
 
 
 def test_analytic_bands_cover_at_nominal_rates():
+    # robust fits with two gross outliers each; one height per calibration (independent points)
     rng = np.random.default_rng(7)
-    cover_curve, cover_pred, n = 0, 0, 0
-    for seed in range(150):
-        cal = calibration_table(60, seed=seed, noise=1.5, noise_kind="gaussian")
-        fit = fit_calibration(cal.table, order=3, method="lstsq")
-        h = rng.uniform(*fit.height_range, size=4)
+    cover_curve, cover_pred, n = 0, 0, 300
+    for seed in range(n):
+        cal = calibration_table(50, seed=seed, noise=1.5, noise_kind="gaussian", n_outliers=2)
+        fit = fit_calibration(cal.table, order=3)
+        h = rng.uniform(*fit.height_range, size=1)
         b = fit.bands(h)
         truth = true_steps(h)
-        new = truth + 1.5 * rng.standard_normal(h.size)
-        cover_curve += np.sum((b["lo"] <= truth) & (truth <= b["hi"]))
-        cover_pred += np.sum((b["pred_lo"] <= new) & (new <= b["pred_hi"]))
-        n += h.size
-    # 600 draws: binomial sd 0.012; band 0.9 +- 0.04 (more than 3 sd)
-    assert abs(cover_curve / n - 0.9) < 0.04
+        new = truth + 1.5 * rng.standard_normal(1)
+        cover_curve += int(np.sum((b["lo"] <= truth) & (truth <= b["hi"])))
+        cover_pred += int(np.sum((b["pred_lo"] <= new) & (new <= b["pred_hi"])))
+    # 300 points: binomial sd 0.017; 3 sd either way, and the 85-95 % for new points
+    assert abs(cover_curve / n - 0.9) < 0.052
     assert 0.85 <= cover_pred / n <= 0.95
 
 

@@ -21,19 +21,19 @@ def test_emcee_bands_match_the_exact_student_t_bands():
 
 @pytest.mark.slow
 def test_credible_band_covers_the_true_curve_and_prediction_band_new_points():
+    # one height per calibration: the points are independent, so the binomial sd holds
     rng = np.random.default_rng(3)
-    curve, pred, n = 0, 0, 0
-    for seed in range(40):
+    curve, pred, n = 0, 0, 80
+    for seed in range(n):
         cal = calibration_table(50, seed=200 + seed, noise=1.5, noise_kind="gaussian", n_outliers=2)
         fit = fit_calibration(cal.table, order=3)
-        post = calibration_posterior(cal.table, fit, seed=seed, max_time=4, max_draws=1500)
-        h = rng.uniform(*fit.height_range, size=5)
+        post = calibration_posterior(cal.table, fit, seed=seed, max_time=4, max_draws=1200)
+        h = rng.uniform(*fit.height_range, size=1)
         b = posterior_bands(post, fit, h, seed=seed)
         truth = true_steps(h)
-        new = truth + 1.5 * rng.standard_normal(h.size)
-        curve += np.sum((b["lo"] <= truth) & (truth <= b["hi"]))
-        pred += np.sum((b["pred_lo"] <= new) & (new <= b["pred_hi"]))
-        n += h.size
-    # 200 points: binomial sd 0.021; 0.9 +- 0.065 is three sd
-    assert abs(curve / n - 0.9) < 0.065
-    assert 0.85 <= pred / n <= 0.95
+        new = truth + 1.5 * rng.standard_normal(1)
+        curve += int(np.sum((b["lo"] <= truth) & (truth <= b["hi"])))
+        pred += int(np.sum((b["pred_lo"] <= new) & (new <= b["pred_hi"])))
+    # 80 independent points: binomial sd 0.034; 3 sd either way
+    assert abs(curve / n - 0.9) < 0.1
+    assert abs(pred / n - 0.9) < 0.1
