@@ -22,13 +22,13 @@ the same channel, for grey, value and HSV, and at the true position.
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import sys
-import tempfile
 import time
 
 import numpy as np
+
+from pyswarms_anchor import isolated_pyswarms
 
 
 def _median_time(fn, repeats: int) -> tuple[float, object]:
@@ -57,13 +57,8 @@ def _skimage_time(image_c, template_c, repeats, per_channel: bool):
 
 
 def _pyswarms_search(image_c, template_c, iterations, seed):
-    import logging
-
-    import pyswarms as ps
-
     from microcal.matching import sad_at
 
-    logging.getLogger("pyswarms").setLevel(logging.ERROR)
     ph, pw = image_c.shape[0] - template_c.shape[0] + 1, image_c.shape[1] - template_c.shape[1] + 1
 
     def cost(u):
@@ -71,18 +66,13 @@ def _pyswarms_search(image_c, template_c, iterations, seed):
         ys = np.rint(np.clip(u[:, 1], 0, 1) * (ph - 1)).astype(int)
         return sad_at(image_c, template_c, ys, xs)
 
-    np.random.seed(seed)  # pyswarms draws from numpy's global state
-    opt = ps.single.GlobalBestPSO(n_particles=50, dimensions=2, options={"c1": 0.9, "c2": 0.5, "w": 0.9},
-                                  bounds=(np.zeros(2), np.ones(2)))
-    cwd = os.getcwd()
-    with tempfile.TemporaryDirectory() as tmp:  # pyswarms writes report.log into the CWD
-        os.chdir(tmp)
-        try:
-            t0 = time.perf_counter()
-            _, pos = opt.optimize(cost, iters=iterations, verbose=False)
-            elapsed = time.perf_counter() - t0
-        finally:
-            os.chdir(cwd)
+    with isolated_pyswarms() as ps:
+        np.random.seed(seed)  # pyswarms draws from numpy's global state (restored on exit)
+        opt = ps.single.GlobalBestPSO(n_particles=50, dimensions=2, options={"c1": 0.9, "c2": 0.5, "w": 0.9},
+                                      bounds=(np.zeros(2), np.ones(2)))
+        t0 = time.perf_counter()
+        _, pos = opt.optimize(cost, iters=iterations, verbose=False)
+        elapsed = time.perf_counter() - t0
     return elapsed, (int(np.rint(pos[0] * (pw - 1))), int(np.rint(pos[1] * (ph - 1))))
 
 
