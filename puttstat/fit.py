@@ -60,7 +60,7 @@ from . import model
 from .phases import PHASE_NAMES, stroke_phases
 
 __all__ = ["StrokeFit", "fit_stroke", "reference_mse", "DEFAULT_METHOD", "DEFAULT_FALLBACK_EVALS",
-           "PreparedCloud", "prepare_cloud", "prepared_notes", "is_mirrored", "MAX_POSITION_CM", "START_TOLERANCE_S", "START_MODES"]
+           "cloud_arrays", "PreparedCloud", "prepare_cloud", "prepared_notes", "is_mirrored", "MAX_POSITION_CM", "START_TOLERANCE_S", "START_MODES"]
 
 #: the default method (fast and reliable; see the module docstring)
 DEFAULT_METHOD = "varpro"
@@ -271,7 +271,7 @@ def prepare_cloud(frames, x_cm, *, fps: float = model.DEFAULT_FPS, start: str = 
                          mirrored=mirrored, frame_shift=shift)
 
 
-def _load(cloud, fps):
+def cloud_arrays(cloud, fps=None):
     """(frames, x_cm, fps, file) from a Cloud-like object, a path, or a (frames, x_cm) pair."""
     if isinstance(cloud, (str, os.PathLike)):
         from .cloud import read_cloud
@@ -334,7 +334,7 @@ def fit_stroke(cloud, method: str = DEFAULT_METHOD, components: int = 3, seed=No
     """
     t0 = time.perf_counter()
     _check_fps(fps)
-    frames, x_cm, fps_used, label = _load(cloud, fps)
+    frames, x_cm, fps_used, label = cloud_arrays(cloud, fps)
     prepared = prepare_cloud(frames, x_cm, fps=fps_used, start=start, label=label)
     frames, x_cm = prepared.frames, prepared.x_cm
     problem = model.stroke_problem(frames, x_cm, components, name=label, fps=fps_used)

@@ -5,26 +5,32 @@ optimisers, "all run under the same conditions ... with random initialization", 
 "Threshold MSE = 0.75 or Maximum Running Time = 1,000 s", and reports iterations, running
 time and MSE per stroke and method, one run each. :func:`compare_optimisers` runs the
 paper's five methods with their settings and five more (:data:`METHODS`), each ``runs``
-times with derived seeds (:func:`swarmfit.repeat`), under the same stop rule (target and
-time limit both settable; ``target=None`` runs to the time limit or the method's end).
+times with derived seeds (:func:`swarmfit.repeat`, common random numbers), under two
+protocols:
 
-Outputs (:class:`OptimiserComparison`):
+**The paper's stop rule** (``target``, default 0.75, and ``max_time``): every run stops as
+soon as its MSE is at most the target. What this measures is *reaching the target*:
+``table1`` (the paper's columns from the median run) and ``summary`` with the share of
+runs that reach the target (``target_rate``) and the median evaluations and time to the
+target over the runs that reach it (from the best-so-far traces). The final MSE of a
+run stopped at the target says nothing about the optimum, so no success against the
+best optimum is reported here.
 
-``runs``
-    one row per run: ``stroke, method, run, seed, mse, nfev, nit, time_s, stop_reason,
-    success, target_reached, nfev_to_best, time_to_best``;
-``table1``
-    the Table 1 columns per stroke and method: ``iterations``, ``running_time_s`` and
-    ``mse`` of the median run (by final MSE);
-``summary``
-    per stroke and method: ``median_mse``, ``q25``, ``q75``, ``iqr``, ``min_mse``,
-    ``success_rate`` (final MSE within ``+tol`` of ``best_mse``, the best optimum any
-    run of any method found on that stroke), ``target_rate``, ``median_nfev_to_best``
-    and ``median_time_to_best`` (over the successful runs, from the best-so-far traces).
+**The fair comparison** (``fair=True``, the default): no target, the same evaluation
+budget (``max_evals``, default :data:`FAIR_MAX_EVALS`) and time limit for every method
+(a method that converges earlier stops there). ``fair_summary`` gives the final MSE's
+median and spread, the success rate against ``best_mse`` (the best optimum any run of
+either protocol found on that stroke, within the relative ``tol``) and the median
+evaluations and time to reach it over the successful runs.
 
-With the paper's target 0.75 a run stops as soon as it is below 0.75, so "success"
-against the best optimum is only meaningful with ``target=None`` or a target below the
-optimum; both columns are reported.
+Iterations (``nit``) are each method's own unit, listed in :data:`ITERATIONS`; they are
+comparable within a method, not across methods (evaluations are).
+
+Outputs (:class:`OptimiserComparison`): ``runs`` and ``fair_runs`` (one row per run:
+``stroke, method, run, seed, mse, nfev, nit, time_s, stop_reason, target_reached,
+nfev_to_target, time_to_target, success, nfev_to_best, time_to_best``), ``table1``,
+``summary``, ``fair_summary``; both protocols in :meth:`~OptimiserComparison.to_json_dict`.
+Strokes are labelled by their file names.
 
 Examples
 --------
@@ -32,13 +38,16 @@ Examples
 >>> from puttstat.synth.players import player_params, synth_stroke
 >>> cloud, _ = synth_stroke(player_params("P5"), np.random.default_rng(0))
 >>> cmp = compare_optimisers([cloud], methods=["varpro", "random"], runs=2, seed=0,
-...                          target=None, max_time=2.0, max_evals={"random": 300})
->>> sorted(cmp.table1.columns)[:3], cmp.summary["success_rate"].tolist()
+...                          target=0.75, max_time=2.0, max_evals={"random": 300})
+>>> sorted(cmp.table1.columns)[:3], cmp.summary["target_rate"].tolist()
 (['iterations', 'method', 'mse'], [1.0, 0.0])
+>>> cmp.fair_summary["success_rate"].tolist()
+[1.0, 0.0]
 """
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
@@ -48,9 +57,10 @@ import pandas as pd
 from swarmfit.errors import UserInputError
 
 from . import model
+from .fit import DEFAULT_FALLBACK_EVALS, cloud_arrays, prepare_cloud
 
-__all__ = ["METHODS", "PAPER_METHODS", "DEFAULT_TOL", "OptimiserComparison", "compare_optimisers",
-           "stroke_problems"]
+__all__ = ["METHODS", "PAPER_METHODS", "ITERATIONS", "DEFAULT_TOL", "FAIR_MAX_EVALS",
+           "OptimiserComparison", "compare_optimisers", "stroke_problems"]
 
 #: label -> (swarmfit method, options). The first five are Table 1's, with its settings.
 METHODS: dict[str, tuple[str, dict | None]] = {
@@ -72,54 +82,88 @@ METHODS: dict[str, tuple[str, dict | None]] = {
     "varpro": ("varpro", None),
 }
 PAPER_METHODS = ("gradient", "pattern", "nelder-mead", "pso", "dpso")
+#: what one iteration (``nit``) is, per label of :data:`METHODS`
+ITERATIONS: dict[str, str] = {
+    "gradient": "an interior-point (SciPy trust-constr) step",
+    "pattern": "a poll: the 2d compass points around the incumbent (all Latin-hypercube starts)",
+    "nelder-mead": "a simplex step (reflection, expansion, contraction or shrink)",
+    "pso": "a generation: every particle of the swarm moves once",
+    "dpso": "a generation: every particle of every swarm moves once",
+    "mlsl-lbfgs": "an objective call (NLopt exposes no iteration count)",
+    "crs2": "an objective call (one trial point, CRS2's own iteration)",
+    "cma": "a generation: one sampled population",
+    "lsq-multistart": "a trust-region step of SciPy least_squares (summed over the starts)",
+    "varpro": "a stage: the frequency-grid screening, a batched Levenberg-Marquardt step of "
+              "the frequency polish, or the final polish",
+}
 #: relative MSE tolerance of "reached the best optimum"
 DEFAULT_TOL = 1e-3
+#: the fair comparison's evaluation budget per run (every method the same)
+FAIR_MAX_EVALS = DEFAULT_FALLBACK_EVALS
 
 
 @dataclass
 class OptimiserComparison:
-    """The outcome of :func:`compare_optimisers` (see the module docstring)."""
+    """The outcome of :func:`compare_optimisers` (see the module docstring).
 
-    runs: pd.DataFrame
-    table1: pd.DataFrame
-    summary: pd.DataFrame
+    ``runs``, ``table1`` and ``summary`` are the paper's stop rule (None without a
+    target); ``fair_runs`` and ``fair_summary`` the fair comparison (None with
+    ``fair=False``).
+    """
+
+    runs: pd.DataFrame | None
+    table1: pd.DataFrame | None
+    summary: pd.DataFrame | None
+    fair_runs: pd.DataFrame | None
+    fair_summary: pd.DataFrame | None
     best_mse: dict
     target: float | None
     max_time: float | None
+    fair_max_evals: Any
     seed: int
+    iterations: dict
 
     def to_json_dict(self) -> dict[str, Any]:
-        def records(df):
-            out = []
-            for row in df.to_dict(orient="records"):
-                out.append({k: (None if isinstance(v, float) and not math.isfinite(v) else
-                                (v.item() if hasattr(v, "item") else v)) for k, v in row.items()})
-            return out
-
-        return {"target": self.target, "max_time": self.max_time, "seed": int(self.seed),
+        """``{"seed", "max_time", "tol", "best_mse", "iterations", "paper": {"target",
+        "table1", "summary", "runs"} or None, "fair": {"max_evals", "max_time", "summary",
+        "runs"} or None}`` (NaN as null)."""
+        paper = None if self.runs is None else {
+            "target": self.target, "max_time": self.max_time, "table1": _records(self.table1),
+            "summary": _records(self.summary), "runs": _records(self.runs)}
+        fair = None if self.fair_runs is None else {
+            "target": None, "max_evals": self.fair_max_evals, "max_time": self.max_time,
+            "summary": _records(self.fair_summary), "runs": _records(self.fair_runs)}
+        return {"seed": int(self.seed), "max_time": self.max_time,
                 "best_mse": {k: float(v) for k, v in self.best_mse.items()},
-                "table1": records(self.table1), "summary": records(self.summary),
-                "runs": records(self.runs)}
+                "iterations": dict(self.iterations), "paper": paper, "fair": fair}
 
 
-def _cloud_arrays(cloud, i):
-    from .fit import _load
+def _records(df: pd.DataFrame) -> list[dict]:
+    out = []
+    for row in df.to_dict(orient="records"):
+        out.append({k: (None if isinstance(v, float) and not math.isfinite(v) else
+                        (v.item() if hasattr(v, "item") else v)) for k, v in row.items()})
+    return out
 
-    frames, x_cm, _, label = _load(cloud, None)
-    return frames, x_cm, label or f"stroke{i + 1}"
+
+def _stroke_label(label: str, i: int) -> str:
+    return os.path.basename(label) if label else f"stroke{i + 1}"
 
 
-def stroke_problems(clouds: Sequence, components: int = 3) -> dict[str, Any]:
-    """``{label: Problem}`` for the clouds (labels are file names, made unique)."""
+def stroke_problems(clouds: Sequence, components: int = 3, start: str = "error") -> dict[str, Any]:
+    """``{label: Problem}`` for the clouds: labels are the file names (made unique), the
+    clouds pass :func:`puttstat.fit.prepare_cloud` (unit, start, direction) and the
+    frequency bounds follow each cloud's frame rate."""
     out: dict[str, Any] = {}
     for i, c in enumerate(clouds):
-        frames, x_cm, label = _cloud_arrays(c, i)
-        name = label
+        frames, x_cm, fps, label = cloud_arrays(c)
+        prepared = prepare_cloud(frames, x_cm, fps=fps, start=start, label=label or f"stroke{i + 1}")
+        base = name = _stroke_label(label, i)
         j = 2
         while name in out:
-            name = f"{label}#{j}"
+            name = f"{base}#{j}"
             j += 1
-        out[name] = model.stroke_problem(frames, x_cm, components, name=name)
+        out[name] = model.stroke_problem(prepared.frames, prepared.x_cm, components, name=name, fps=fps)
     if not out:
         raise UserInputError("clouds: no stroke given")
     return out
@@ -158,9 +202,10 @@ def _limit(value, labels, name):
 
 def compare_optimisers(clouds: Sequence, methods: Sequence[str] | str | None = None, runs: int = 3, *,
                        target: float | None = 0.75, max_time: float | None = 10.0,
-                       max_evals: int | Mapping[str, int] | None = None, seed: int = 0,
-                       components: int = 3, tol: float = DEFAULT_TOL,
-                       executor: str = "serial", n_workers: int | None = None) -> OptimiserComparison:
+                       max_evals: int | Mapping[str, int] | None = None, fair: bool = True,
+                       seed: int = 0, components: int = 3, tol: float = DEFAULT_TOL,
+                       start: str = "error", executor: str = "serial",
+                       n_workers: int | None = None) -> OptimiserComparison:
     """Repeated seeded runs of several optimisers on stroke fits (Table 1 and more).
 
     Parameters
@@ -170,19 +215,25 @@ def compare_optimisers(clouds: Sequence, methods: Sequence[str] | str | None = N
     methods : list of str or comma-separated str, optional
         Labels of :data:`METHODS` or any swarmfit method name (default: all of METHODS).
     runs : int
-        Seeded runs per method and stroke.
+        Seeded runs per method, stroke and protocol.
     target : float or None
-        Stop when the MSE reaches it (the paper's 0.75); None: no target.
+        The paper's stop rule: stop when the MSE reaches it (0.75); None: no paper-rule
+        table (the fair comparison only).
     max_time : float or None
-        Time limit per run in seconds (the paper's 1000 s; default 10).
+        Time limit per run in seconds, both protocols (the paper's 1000 s; default 10).
     max_evals : int or dict label -> int, optional
-        Evaluation budget per run (all methods, or per label).
+        The fair comparison's evaluation budget per run (default :data:`FAIR_MAX_EVALS`
+        for every method; a dict overrides labels); the paper's rule has none.
+    fair : bool
+        Also run the fair comparison (no target, equal budget and time limit).
     seed : int
         Study seed (run seeds derive from it as in :func:`swarmfit.repeat`).
     components : int
         Sinusoids of the stroke model.
     tol : float
         Relative MSE tolerance of success against the best optimum found.
+    start : {"error", "auto"}
+        Clouds that do not start at frame 0 (:func:`puttstat.fit.prepare_cloud`).
     executor : str
         Executor of :func:`swarmfit.repeat` (``"serial"``, ``"processes"``, ``"dask"``...).
     n_workers : int, optional
@@ -193,18 +244,31 @@ def compare_optimisers(clouds: Sequence, methods: Sequence[str] | str | None = N
     OptimiserComparison
     """
     _check_arguments(runs, target, max_time)
+    if target is None and not fair:
+        raise UserInputError("target: without a target the fair comparison is the only table (fair=True)")
     labels, options = _resolve_methods(methods)
     max_evals = _limit(max_evals, labels, "max_evals")
-    problems = stroke_problems(clouds, components)
-    study_seed = int(seed)
-    study = _run_studies(labels, options, list(problems.values()), runs, seed=study_seed,
-                         max_evals=max_evals, max_time=max_time, target=target,
-                         executor=executor, n_workers=n_workers)
-    best = study.table.groupby("problem")["fun"].min().to_dict()
-    runs_df = _runs_table(study, best, target, tol)
-    table1, summary = _per_stroke_tables(runs_df, best)
-    return OptimiserComparison(runs=runs_df, table1=table1, summary=summary,
-                               best_mse=best, target=target, max_time=max_time, seed=study_seed)
+    problems = list(stroke_problems(clouds, components, start).values())
+    run = dict(labels=labels, options=options, problems=problems, runs=runs, seed=int(seed),
+               max_time=max_time, executor=executor, n_workers=n_workers)
+    paper = _run_studies(**run, max_evals=None, target=target) if target is not None else None
+    budget = max_evals if max_evals is not None else FAIR_MAX_EVALS
+    fair_study = _run_studies(**run, max_evals=budget, target=None) if fair else None
+    tables = [s.table for s in (paper, fair_study) if s is not None]
+    best = pd.concat(tables).groupby("problem")["fun"].min().to_dict()
+    runs_df = table1 = summary = fair_runs = fair_summary = None
+    if paper is not None:
+        runs_df = _runs_table(paper, best, target, tol)
+        table1, summary = _paper_tables(runs_df)
+    if fair_study is not None:
+        fair_runs = _runs_table(fair_study, best, None, tol)
+        fair_summary = _fair_table(fair_runs)
+    return OptimiserComparison(runs=runs_df, table1=table1, summary=summary, fair_runs=fair_runs,
+                               fair_summary=fair_summary, best_mse=best, target=target,
+                               max_time=max_time, fair_max_evals=budget if fair else None,
+                               seed=int(seed), iterations={m: ITERATIONS.get(m, "the method's own "
+                                                           "iteration (see swarmfit methods)")
+                                                           for m in labels})
 
 
 def _check_arguments(runs, target, max_time) -> None:
@@ -222,16 +286,16 @@ def _run_studies(labels, options, problems, runs, *, seed, max_evals, max_time, 
     """One :func:`swarmfit.repeat` per method (each its own budget), joined by ``combine``.
 
     Every study has the same problems and seed, so the runs share common random numbers.
-    Without any limit, methods other than varpro get 20,000 evaluations.
+    Without any limit, methods other than varpro get :data:`FAIR_MAX_EVALS` evaluations.
     """
     import swarmfit
     from swarmfit.study import combine
 
     studies = []
     for label, method in labels.items():
-        me = max_evals.get(label) if isinstance(max_evals, dict) else max_evals
+        me = max_evals.get(label, FAIR_MAX_EVALS) if isinstance(max_evals, dict) else max_evals
         if me is None and max_time is None and target is None and method != "varpro":
-            me = 20_000
+            me = FAIR_MAX_EVALS
         studies.append(swarmfit.repeat({label: method}, problems, runs=runs, seed=seed,
                                        max_evals=me, max_time=max_time, target=target,
                                        options={label: options[label]}, executor=executor,
@@ -240,56 +304,69 @@ def _run_studies(labels, options, problems, runs, *, seed, max_evals, max_time, 
 
 
 def _runs_table(study, best: dict, target: float | None, tol: float) -> pd.DataFrame:
-    """The ``runs`` output: the study table with success, target and time-to-best columns."""
+    """One row per run: the study table with the target and best-optimum columns
+    (first reach of each from the best-so-far traces, :meth:`swarmfit.study.StudyResult.first_reach`)."""
     table = study.table.rename(columns={"problem": "stroke", "fun": "mse"})
     table["best_mse"] = table["stroke"].map(best)
+    if target is not None:
+        hit = study.first_reach(float(target))
+        table["target_reached"] = hit["reached"].to_numpy()
+        table["nfev_to_target"] = hit["nfev"].to_numpy()
+        table["time_to_target"] = hit["time_s"].to_numpy()
+    else:
+        table["target_reached"] = False
+        table["nfev_to_target"] = table["time_to_target"] = math.nan
+    to_best = study.first_reach({p: v * (1 + tol) for p, v in best.items()})
     table["success"] = table["mse"] <= table["best_mse"] * (1 + tol)
-    table["target_reached"] = (table["mse"] <= target) if target is not None else False
-    to_best = _first_hits(study.traces, best, tol).reindex(
-        pd.MultiIndex.from_frame(table[["method", "stroke", "run"]]))
-    table["nfev_to_best"] = to_best["nfev"].to_numpy(float)
-    table["time_to_best"] = to_best["time_s"].to_numpy(float)
-    return table[["stroke", "method", "run", "seed", "mse", "nfev", "nit", "time_s", "stop_reason",
-                  "success", "target_reached", "nfev_to_best", "time_to_best"]].copy()
+    table["nfev_to_best"] = to_best["nfev"].to_numpy()
+    table["time_to_best"] = to_best["time_s"].to_numpy()
+    return table[["stroke", "method", "run", "seed", "mse", "best_mse", "nfev", "nit", "time_s", "stop_reason",
+                  "target_reached", "nfev_to_target", "time_to_target", "success", "nfev_to_best",
+                  "time_to_best"]].copy()
 
 
-def _first_hits(traces: pd.DataFrame, best: dict, tol: float) -> pd.DataFrame:
-    """``nfev`` and ``time_s`` of each run's first trace point within ``+tol`` of its stroke's best.
-
-    Indexed by ``(method, problem, run)``; runs that never got there are absent.
-    """
-    threshold = traces["problem"].map(best) * (1 + tol)
-    hits = traces[traces["best"] <= threshold]
-    first = hits.drop_duplicates(subset=["method", "problem", "run"], keep="first")
-    return first.set_index(["method", "problem", "run"])[["nfev", "time_s"]]
-
-
-def _per_stroke_tables(runs_df: pd.DataFrame, best: dict) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """The ``table1`` and ``summary`` outputs, one row per stroke and method."""
-    t1_rows, sum_rows = [], []
+def _groups(runs_df: pd.DataFrame):
     for (stroke, method), g in runs_df.groupby(["stroke", "method"], sort=False):
-        g = g.sort_values("mse", kind="stable")
-        t1_rows.append(_table1_row(stroke, method, g))
-        sum_rows.append(_summary_row(stroke, method, g, float(best[stroke])))
+        yield stroke, method, g.sort_values("mse", kind="stable")
+
+
+def _paper_tables(runs_df: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """``table1`` (the paper's columns from the median run) and ``summary`` (reaching the
+    target: share of runs, median evaluations and time over the runs that reach it)."""
+    t1_rows, sum_rows = [], []
+    for stroke, method, g in _groups(runs_df):
+        med = g.iloc[(len(g) - 1) // 2]             # the median run (lower middle one)
+        t1_rows.append({"stroke": stroke, "method": method, "iterations": int(med["nit"]),
+                        "running_time_s": float(med["time_s"]), "mse": float(med["mse"])})
+        ok = g[g["target_reached"]]
+        sum_rows.append({"stroke": stroke, "method": method, "runs": len(g),
+                         "target_rate": float(g["target_reached"].mean()),
+                         "median_nfev_to_target": _median(ok["nfev_to_target"]),
+                         "median_time_to_target": _median(ok["time_to_target"]),
+                         "median_iterations": float(g["nit"].median()),
+                         "median_mse": float(g["mse"].median()),
+                         "median_time_s": float(g["time_s"].median())})
     return pd.DataFrame(t1_rows), pd.DataFrame(sum_rows)
 
 
-def _table1_row(stroke, method, g: pd.DataFrame) -> dict:
-    """Table 1's columns from the median run (``g`` sorted by MSE; the lower middle one)."""
-    med = g.iloc[(len(g) - 1) // 2]
-    return {"stroke": stroke, "method": method, "iterations": int(med["nit"]),
-            "running_time_s": float(med["time_s"]), "mse": float(med["mse"])}
+def _fair_table(runs_df: pd.DataFrame) -> pd.DataFrame:
+    """``fair_summary``: final MSE quartiles, success against the best optimum, medians to it."""
+    rows = []
+    for stroke, method, g in _groups(runs_df):
+        v = g["mse"].to_numpy(float)
+        q25, q50, q75 = np.quantile(v, [0.25, 0.5, 0.75])
+        ok = g[g["success"]]
+        rows.append({"stroke": stroke, "method": method, "runs": len(g), "median_mse": q50,
+                     "q25": q25, "q75": q75, "iqr": q75 - q25, "min_mse": float(v.min()),
+                     "best_mse": float(g["best_mse"].iloc[0]),
+                     "success_rate": float(g["success"].mean()),
+                     "median_nfev_to_best": _median(ok["nfev_to_best"]),
+                     "median_time_to_best": _median(ok["time_to_best"]),
+                     "median_iterations": float(g["nit"].median()),
+                     "median_nfev": float(g["nfev"].median()),
+                     "median_time_s": float(g["time_s"].median())})
+    return pd.DataFrame(rows)
 
 
-def _summary_row(stroke, method, g: pd.DataFrame, best_mse: float) -> dict:
-    """MSE quartiles, success and target rates, medians to the best over successful runs."""
-    v = g["mse"].to_numpy(float)
-    q25, q50, q75 = np.quantile(v, [0.25, 0.5, 0.75])
-    ok = g[g["success"]]
-    return {"stroke": stroke, "method": method, "runs": len(g), "median_mse": q50,
-            "q25": q25, "q75": q75, "iqr": q75 - q25, "min_mse": float(v.min()),
-            "best_mse": best_mse, "success_rate": float(g["success"].mean()),
-            "target_rate": float(g["target_reached"].mean()),
-            "median_nfev_to_best": float(ok["nfev_to_best"].median()) if len(ok) else math.nan,
-            "median_time_to_best": float(ok["time_to_best"].median()) if len(ok) else math.nan,
-            "median_time_s": float(g["time_s"].median())}
+def _median(values: pd.Series) -> float:
+    return float(values.median()) if len(values) else math.nan

@@ -474,6 +474,47 @@ class StudyResult:
         out = pd.DataFrame(rows, columns=["method", "problem", "run", "at_nfev", "best"])
         return self._sort(out, extra=["at_nfev"])
 
+    def first_reach(self, threshold: float | Mapping[str, float]) -> pd.DataFrame:
+        """Evaluations and time at which each run's best-so-far first reached ``threshold``.
+
+        Parameters
+        ----------
+        threshold : float or dict problem name -> float
+            A run reaches it at its first trace point with ``best <= threshold``.
+
+        Returns
+        -------
+        DataFrame
+            One row per row of :attr:`table` (same order): ``method, problem, run,
+            reached`` (bool), ``nfev`` and ``time_s`` (NaN for a run that never reached it).
+
+        Examples
+        --------
+        >>> import swarmfit
+        >>> from swarmfit.benchmarks import sphere
+        >>> s = swarmfit.repeat("random", sphere(2), runs=3, seed=2, max_evals=400)
+        >>> r = s.first_reach(0.5)
+        >>> r["reached"].tolist(), bool((r["nfev"] <= 400).all())
+        ([True, True, True], True)
+        """
+        self._groups()                                  # refuses a study without traces
+        traces = self.traces
+        if isinstance(threshold, Mapping):
+            missing = sorted(set(self.problems) - set(threshold))
+            if missing:
+                raise UserInputError(f"threshold: no value for problem(s) {', '.join(missing)}")
+            limit = traces["problem"].map(threshold).to_numpy(float)
+        else:
+            limit = float(threshold)
+        hits = traces[traces["best"].to_numpy(float) <= limit]
+        first = hits.drop_duplicates(subset=["method", "problem", "run"], keep="first") \
+            .set_index(["method", "problem", "run"])[["nfev", "time_s"]]
+        keys = self.table[["method", "problem", "run"]]
+        at = first.reindex(pd.MultiIndex.from_frame(keys))
+        nfev = at["nfev"].to_numpy(float)
+        return keys.assign(reached=np.isfinite(nfev), nfev=nfev,
+                           time_s=at["time_s"].to_numpy(float)).reset_index(drop=True)
+
     def curves(self, grid: Sequence[int] | None = None, *, points: int = 100, log: bool = True,
                quantiles: tuple[float, float] = (0.25, 0.75)) -> pd.DataFrame:
         """Median (and quantile band) best-so-far against evaluations, per method and problem.

@@ -7,8 +7,10 @@
     "c"}, ...]), mse, nfev, time_s, phases, mirrored, frame_shift`` and with ``--posterior`` also ``sigma, tau, converged,
     posterior`` (:func:`puttstat.posterior.posterior_json_fields`).
 
-``puttstat compare-optimisers CLOUD.csv... [--methods LIST] [--runs N] [--target 0.75] [--max-time S] [--json]``
-    The golf paper's Table 1 with repeated seeded runs (:func:`puttstat.optimisers.compare_optimisers`).
+``puttstat compare-optimisers CLOUD.csv... [--methods LIST] [--runs N] [--target 0.75] [--max-time S] [--budget N] [--no-fair] [--json]``
+    The golf paper's Table 1 with repeated seeded runs under its stop rule, and the fair
+    comparison (no target, equal budget and time limit) as a second table
+    (:func:`puttstat.optimisers.compare_optimisers`); ``--json`` has both.
 
 Input errors (missing file, bad rows, too few points) are one line on stderr, exit 2.
 """
@@ -39,11 +41,12 @@ def register(subparsers) -> None:
 
     q = subparsers.add_parser(
         "compare-optimisers", help="compare optimisers on stroke fits (the golf paper's Table 1)",
-        description="Run each method several times with derived seeds on each cloud under the golf "
-                    "paper's stop rule (MSE <= target or a time limit) and report Table 1 (iterations, "
-                    "running time, MSE) and, over the repeated runs, the median and spread of the final "
-                    "MSE, the success rate against the best optimum found by any method and the "
-                    "evaluations and time to reach it.")
+        description="Run each method several times with derived seeds on each cloud, twice: under the "
+                    "golf paper's stop rule (MSE <= target or a time limit: Table 1's iterations, "
+                    "running time and MSE, the share of runs reaching the target and the evaluations "
+                    "and time to it), and in a fair comparison (no target, the same evaluation budget "
+                    "and time limit for every method: median and spread of the final MSE, success "
+                    "against the best optimum any run found, evaluations and time to it).")
     q.add_argument("clouds", nargs="+", metavar="CLOUD.csv")
     q.add_argument("--methods", default=None,
                    help="comma-separated labels or method names (default: all; labels: "
@@ -51,7 +54,11 @@ def register(subparsers) -> None:
                         "lsq-multistart, varpro)")
     q.add_argument("--runs", type=int, default=3, help="runs per method and stroke (default 3)")
     q.add_argument("--target", default="0.75", help="stop at this MSE, or 'none' (default 0.75)")
-    q.add_argument("--max-time", type=float, default=10.0, help="seconds per run (default 10)")
+    q.add_argument("--max-time", type=float, default=10.0, help="seconds per run, both tables (default 10)")
+    q.add_argument("--budget", type=int, default=20_000,
+                   help="evaluations per run in the fair comparison, every method (default 20000)")
+    q.add_argument("--no-fair", action="store_true", help="only the paper's stop rule")
+    add_start_option(q)
     q.add_argument("--seed", type=int, default=0, help="study seed (default 0)")
     q.add_argument("--json", action="store_true", help="print one JSON object")
     q.set_defaults(func=run_compare)
@@ -122,44 +129,84 @@ def _print_posterior(out: dict) -> None:
         print(f"    {name:<22} {q['median']:12.6g}  [{q['lo']:.6g}, {q['hi']:.6g}]")
 
 
-def run_compare(args: argparse.Namespace) -> int:
+def _compare_target(text: str):
     from swarmfit.errors import UserInputError
 
-    from ..cloud import read_cloud
-    from ..optimisers import compare_optimisers
+    if str(text).lower() == "none":
+        return None
+    try:
+        target = float(text)
+    except ValueError:
+        raise UserInputError(f"--target: expected a number or 'none', got {text!r}") from None
+    if not math.isfinite(target):
+        raise UserInputError(f"--target: expected a finite number, got {text!r}")
+    return target
+
+
+def _check_compare_arguments(args) -> None:
+    from swarmfit.errors import UserInputError
 
     _check_seed(args.seed)
     if args.runs < 1:
         raise UserInputError(f"--runs: expected a positive integer, got {args.runs}")
-    if str(args.target).lower() == "none":
-        target = None
-    else:
-        try:
-            target = float(args.target)
-        except ValueError:
-            raise UserInputError(f"--target: expected a number or 'none', got {args.target!r}") from None
-        if not math.isfinite(target):
-            raise UserInputError(f"--target: expected a finite number, got {args.target!r}")
     if not (math.isfinite(args.max_time) and args.max_time > 0):
         raise UserInputError(f"--max-time: expected a positive number of seconds, got {args.max_time}")
-    clouds = [read_cloud(p) for p in args.clouds]
-    for c, p in zip(clouds, args.clouds):
-        c.name = str(p)
-        c.path = p
-    res = compare_optimisers(clouds, methods=args.methods, runs=args.runs, target=target,
-                             max_time=args.max_time, seed=args.seed)
+    if args.budget < 1:
+        raise UserInputError(f"--budget: expected a positive number of evaluations, got {args.budget}")
+
+
+def run_compare(args: argparse.Namespace) -> int:
+    from ..optimisers import compare_optimisers
+
+    _check_compare_arguments(args)
+    target = _compare_target(args.target)
+    res = compare_optimisers(args.clouds, methods=args.methods, runs=args.runs, target=target,
+                             max_time=args.max_time, max_evals=args.budget, fair=not args.no_fair,
+                             seed=args.seed, start=args.start)
     if args.json:
         print(json.dumps(res.to_json_dict(), allow_nan=False))
         return 0
-    print(f"Table 1 (median run of {args.runs}; target {target}, max time {args.max_time} s)")
-    print(f"{'stroke':<28} {'method':<16} {'iter':>7} {'time_s':>8} {'MSE':>9}")
-    for r in res.table1.itertuples():
-        print(f"{str(r.stroke)[-28:]:<28} {r.method:<16} {r.iterations:>7} {r.running_time_s:8.2f} {r.mse:9.4f}")
+    frames = [f for f in (res.table1, res.fair_summary) if f is not None]
+    width = max(6, *(len(str(s)) for f in frames for s in f["stroke"]))
+    if res.table1 is not None:
+        _print_paper_tables(res, args, width)
+    if res.fair_summary is not None:
+        if res.table1 is not None:
+            print()
+        _print_fair_table(res, args, width)
     print()
-    print(f"{'stroke':<28} {'method':<16} {'median':>9} {'IQR':>8} {'success':>8} {'evals->best':>12} {'s->best':>8}")
-    for r in res.summary.itertuples():
-        ev = "-" if math.isnan(r.median_nfev_to_best) else f"{r.median_nfev_to_best:.0f}"
-        tt = "-" if math.isnan(r.median_time_to_best) else f"{r.median_time_to_best:.3f}"
-        print(f"{str(r.stroke)[-28:]:<28} {r.method:<16} {r.median_mse:9.4f} {r.iqr:8.4f} "
-              f"{r.success_rate:8.2f} {ev:>12} {tt:>8}")
+    print("iterations are each method's own unit:")
+    for m, what in res.iterations.items():
+        print(f"  {m:<16} {what}")
     return 0
+
+
+def _dash(value: float, fmt: str) -> str:
+    return "-" if math.isnan(value) else format(value, fmt)
+
+
+def _print_paper_tables(res, args, width: int) -> None:
+    print(f"Paper's stop rule (golf paper Sect. 6.1): stop at MSE <= {res.target:g} or after "
+          f"{args.max_time:g} s; {args.runs} runs each. Table 1 columns from the median run; "
+          f"then the share of runs reaching the target and the median evaluations and seconds "
+          f"to reach it (over the runs that do)")
+    print(f"{'stroke':<{width}} {'method':<16} {'iter':>7} {'time_s':>8} {'MSE':>9} "
+          f"{'reached':>8} {'evals->target':>14} {'s->target':>10}")
+    for r, s in zip(res.table1.itertuples(), res.summary.itertuples()):
+        print(f"{r.stroke:<{width}} {r.method:<16} {r.iterations:>7} {r.running_time_s:8.2f} {r.mse:9.4f} "
+              f"{s.target_rate:8.2f} {_dash(s.median_nfev_to_target, '.0f'):>14} "
+              f"{_dash(s.median_time_to_target, '.3f'):>10}")
+
+
+def _print_fair_table(res, args, width: int) -> None:
+    from ..optimisers import DEFAULT_TOL
+
+    print(f"Fair comparison: no target, every method {res.fair_max_evals} evaluations and "
+          f"{args.max_time:g} s at most; {args.runs} runs each; success = final MSE within "
+          f"{DEFAULT_TOL:.1%} of the best optimum any run found")
+    print(f"{'stroke':<{width}} {'method':<16} {'median':>9} {'IQR':>8} {'iter':>7} {'success':>8} "
+          f"{'evals->best':>12} {'s->best':>8}")
+    for r in res.fair_summary.itertuples():
+        print(f"{r.stroke:<{width}} {r.method:<16} {r.median_mse:9.4f} {r.iqr:8.4f} "
+              f"{r.median_iterations:7.0f} {r.success_rate:8.2f} "
+              f"{_dash(r.median_nfev_to_best, '.0f'):>12} {_dash(r.median_time_to_best, '.3f'):>8}")

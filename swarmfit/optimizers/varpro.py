@@ -57,6 +57,10 @@ with a polish in all parameters:
 4. Stops: ``"converged"`` after the polishes, or the evaluator's stop rules
    (``max_evals``, ``max_time``, ``target``).
 
+``Result.nit`` counts stages: the design or grid screening, each batched step of the
+frequency polish (or the swarm search's own iterations), and each final polish; a stage
+is counted when it starts, so a run stopped by ``target`` during the screening has 1.
+
 Options (:data:`DEFAULTS`): ``search``, ``n_init``, ``n_polish``, ``min_separation``,
 ``ridge``, ``polish``, ``polisher``, ``theta_steps``, ``theta_tol``, ``polish_max_nfev``, ``n_final``,
 ``final_max_nfev``, ``polish_tol``, ``swarm_evals``, ``batch``.
@@ -439,10 +443,10 @@ def _design_stage(ev, lin, rng, opts, groups):
     F = np.empty(n)
     X_all = np.empty((n, ev.dim))
     batch = int(opts["batch"])
+    ev.nit += 1                     # counted when it starts: a target may stop it midway
     for s in range(0, n, batch):
         sl = slice(s, min(n, s + batch))
         X_all[sl], F[sl] = _evaluate(ev, lin, _feasible_projection(lin, Theta[sl], opts["ridge"]))
-    ev.nit += 1
     ev.set_population(X_all, F)
     return Theta, F
 
@@ -529,8 +533,8 @@ def _grid_stage(ev, lin, rng, opts, groups):
     Theta = np.stack([values[i][combos[:, i]] for i in range(k)], axis=1)
     P = _Projection(lin, Theta, opts["ridge"], gram=(W[idx[:, :, None], idx[:, None, :]], v[idx]))
     _make_feasible(P, opts["ridge"], _GRID_ROUNDS, _worth_capping(P, 4 * int(opts["n_polish"])))
+    ev.nit += 1                     # counted when it starts: a target may stop it midway
     X_all, F = _evaluate(ev, lin, P, points=False)
-    ev.nit += 1
     ev.set_population(functools.partial(_projected_points, ev, lin, P) if X_all is None else X_all, F)
     return Theta, F
 
@@ -900,10 +904,10 @@ def _theta_polish(ev, lin, Theta0: np.ndarray, opts: dict, groups) -> tuple[np.n
             if idx.size == 0:
                 continue
         Q, outside = _trial_projection(lin, P, idx, step, ridge)
+        ev.nit += 1
         if not outside.all():           # (an infeasible trial is not a point of the problem)
             _evaluate(ev, lin, Q.rows(np.flatnonzero(~outside)) if outside.any() else Q, points=False)
         steps[idx] += 1
-        ev.nit += 1
         c_try = np.where(outside, np.inf, Q.cost)
         better = c_try < cost[idx]
         acc = idx[better]
@@ -958,6 +962,7 @@ def _polish(ev, x0, opts):
         return ev.jacobian(z)
 
     tol = float(opts["polish_tol"])
+    ev.nit += 1
     if opts["polisher"] == "trf":
         from scipy.optimize import least_squares
 
@@ -965,7 +970,6 @@ def _polish(ev, x0, opts):
                           ftol=tol, xtol=tol, gtol=tol, max_nfev=int(opts["polish_max_nfev"])).x
     else:
         z = _projected_lm(fun, jac, z0, lo, hi, int(opts["polish_max_nfev"]), tol)
-    ev.nit += 1
     x = np.clip(to_box(z), box_lo, box_hi)
     r = prob.residuals(x)   # not counted: the polish already evaluated this point
     return x, float(r @ r)

@@ -101,12 +101,31 @@ def test_fit_clouds_from_other_tools(tmp_path, capsys):
 
 def test_compare_optimisers_json(clouds, capsys):
     assert main(["compare-optimisers", clouds[0], "--methods", "varpro,random", "--runs", "2",
-                 "--max-time", "1", "--target", "none", "--json"]) == 0
+                 "--max-time", "2", "--budget", "1000", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
-    assert {r["method"] for r in d["table1"]} == {"varpro", "random"}
-    assert set(d["table1"][0]) == {"stroke", "method", "iterations", "running_time_s", "mse"}
-    s = {r["method"]: r for r in d["summary"]}
-    assert s["varpro"]["success_rate"] == 1.0
-    assert len(d["runs"]) == 4
+    paper, fair = d["paper"], d["fair"]
+    assert {r["method"] for r in paper["table1"]} == {"varpro", "random"}
+    assert set(paper["table1"][0]) == {"stroke", "method", "iterations", "running_time_s", "mse"}
+    assert {r["stroke"] for r in paper["table1"]} == {"s0.csv"}
+    s = {r["method"]: r for r in paper["summary"]}
+    assert s["varpro"]["target_rate"] == 1.0 and paper["target"] == 0.75
+    f = {r["method"]: r for r in fair["summary"]}
+    assert f["varpro"]["success_rate"] == 1.0 and fair["max_evals"] == 1000
+    assert all(r["nfev"] <= 1000 for r in fair["runs"])
+    assert len(paper["runs"]) == len(fair["runs"]) == 4
     assert main(["compare-optimisers", clouds[0], "--runs", "0"]) == 2
     assert main(["compare-optimisers", clouds[0], "--target", "x"]) == 2
+
+
+def test_compare_optimisers_text_prints_file_names_and_both_tables(tmp_path, clouds, capsys):
+    deep = tmp_path / "a-rather-long-folder-name" / "and-another-one-below-it"
+    deep.mkdir(parents=True)
+    path = deep / "stroke_P2.csv"
+    path.write_text(open(clouds[0]).read())
+    assert main(["compare-optimisers", str(path), "--methods", "varpro", "--runs", "1",
+                 "--max-time", "1"]) == 0
+    out = capsys.readouterr().out
+    rows = [line for line in out.splitlines() if line.startswith("stroke_P2.csv ")]
+    assert len(rows) == 2                               # one per table, the file name whole
+    assert "Paper's stop rule" in out and "Fair comparison" in out and "a stage" in out
+    assert int(rows[0].split()[2]) >= 1                 # varpro's iterations

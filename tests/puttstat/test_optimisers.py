@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from puttstat.optimisers import METHODS, PAPER_METHODS, compare_optimisers
+from puttstat.optimisers import ITERATIONS, METHODS, PAPER_METHODS, compare_optimisers
 from puttstat.synth.players import player_params, synth_stroke
 from swarmfit.errors import UserInputError
 from swarmfit.optimizers import resolve
@@ -16,26 +16,60 @@ def test_method_table_covers_paper_and_anchors():
     assert METHODS["mlsl-lbfgs"][0] == "nlopt:G_MLSL_LDS+LD_LBFGS"
 
 
-def test_comparison_columns_success_and_paper_stop_rule():
+def test_paper_stop_rule_reports_reaching_the_target_and_fair_table_the_optimum():
     cloud, _ = synth_stroke(player_params("P3"), np.random.default_rng(4))
     res = compare_optimisers([cloud, cloud], methods=["varpro", "nelder-mead"], runs=2, seed=1,
-                             target=0.75, max_time=2.0)
-    assert len(res.runs) == 2 * 2 * 2
+                             target=0.75, max_time=2.0, max_evals=3000)
+    assert len(res.runs) == len(res.fair_runs) == 2 * 2 * 2
     assert set(res.table1.columns) == {"stroke", "method", "iterations", "running_time_s", "mse"}
-    # the paper's rule: a run stops once MSE <= 0.75
+    assert list(res.table1["stroke"].unique()) == ["stroke1", "stroke2"]     # unnamed clouds
+    # the paper's rule: a run stops once MSE <= 0.75; reaching it is what is reported
     v = res.runs[res.runs["method"] == "varpro"]
-    assert (v["stop_reason"].isin(["target", "converged"])).all()
-    assert (v["mse"] <= 0.75).all() == v["target_reached"].all()
-    # no target: success against the best any run found
-    res2 = compare_optimisers([cloud], methods=["varpro", "random"], runs=2, seed=1, target=None,
-                              max_time=2.0, max_evals={"random": 200})
-    s = res2.summary.set_index("method")
+    assert (v["stop_reason"] == "target").all() and (v["mse"] <= 0.75).all()
+    assert v["target_reached"].all() and (v["nit"] >= 1).all()
+    assert (v["nfev_to_target"] <= v["nfev"]).all() and (v["time_to_target"] <= v["time_s"]).all()
+    s = res.summary.set_index(["stroke", "method"])
+    assert s.loc[("stroke1", "varpro"), "target_rate"] == 1.0
+    assert np.isfinite(s.loc[("stroke1", "varpro"), "median_nfev_to_target"])
+    assert "success_rate" not in res.summary.columns
+    # the fair table: no target, the same budget; ours reaches the best optimum every run
+    f = res.fair_runs
+    assert not (f["stop_reason"] == "target").any() and (f["nfev"] <= 3000).all()
+    fs = res.fair_summary.set_index(["stroke", "method"])
+    assert fs.loc[("stroke1", "varpro"), "success_rate"] == 1.0
+    one = lambda df: df[df["stroke"] == "stroke1"]["mse"].min()  # noqa: E731
+    assert fs.loc[("stroke1", "varpro"), "best_mse"] == min(one(res.runs), one(f))
+    assert (f[f["method"] == "varpro"]["nit"] >= 3).all()
+    d = res.to_json_dict()
+    assert d["paper"]["target"] == 0.75 and d["fair"]["target"] is None and d["fair"]["max_evals"] == 3000
+    assert len(d["paper"]["summary"]) == len(d["fair"]["summary"]) == 4
+    assert set(d["iterations"]) == {"varpro", "nelder-mead"}
+
+
+def test_without_a_target_only_the_fair_table():
+    cloud, _ = synth_stroke(player_params("P3"), np.random.default_rng(4))
+    res = compare_optimisers([cloud], methods=["varpro", "random"], runs=2, seed=1, target=None,
+                             max_time=2.0, max_evals={"random": 200})
+    assert res.runs is None and res.table1 is None
+    s = res.fair_summary.set_index("method")
     assert s.loc["varpro", "success_rate"] == 1.0
     assert s.loc["random", "success_rate"] == 0.0
-    assert np.isfinite(s.loc["varpro", "median_nfev_to_best"])
-    assert s.loc["varpro", "best_mse"] == pytest.approx(res2.runs["mse"].min())
-    d = res2.to_json_dict()
-    assert d["target"] is None and len(d["summary"]) == 2
+    assert (res.fair_runs[res.fair_runs["method"] == "random"]["nfev"] == 200).all()
+    assert res.to_json_dict()["paper"] is None
+    with pytest.raises(UserInputError, match="fair"):
+        compare_optimisers([cloud], methods=["varpro"], target=None, fair=False)
+
+
+def test_every_method_counts_its_iterations():
+    # varpro stopped by the target in its grid screening used to report 0 iterations
+    cloud, _ = synth_stroke(player_params("P1"), np.random.default_rng(0))
+    res = compare_optimisers([cloud], methods=list(METHODS), runs=1, seed=0, target=None,
+                             max_time=None, max_evals=1000)
+    assert (res.fair_runs["nit"] >= 1).all(), res.fair_runs[["method", "nit"]]
+    assert (res.fair_runs["nfev"] <= 1000).all()
+    paper = compare_optimisers([cloud], methods=["varpro"], runs=1, seed=0, target=0.75, fair=False)
+    assert paper.runs["stop_reason"].tolist() == ["target"] and paper.runs["nit"].tolist() == [1]
+    assert set(res.iterations) == set(METHODS) == set(ITERATIONS)
 
 
 def test_bad_arguments():
@@ -48,7 +82,7 @@ def test_bad_arguments():
         compare_optimisers([cloud], methods=["varpro"], max_evals={"pso": 3})
 
 
-def test_time_to_best_is_each_runs_first_trace_point_within_tol():
+def test_times_to_target_and_best_are_each_runs_first_trace_point_there():
     import pandas as pd
 
     from puttstat.optimisers import _runs_table
@@ -72,3 +106,7 @@ def test_time_to_best_is_each_runs_first_trace_point_within_tol():
     np.testing.assert_array_equal(out["time_to_best"], [0.05, np.nan, 0.07, np.nan, 0.03])
     assert out["success"].tolist() == [True, False, True, True, True]
     assert not out["target_reached"].any()
+    # with a target of 2.5: ("a", "s1", 0) reaches it at nfev 5 (3.0 at nfev 2 is above it)
+    out = _runs_table(study, {"s1": 1.0, "s2": 2.0}, target=2.5, tol=1e-3)
+    np.testing.assert_array_equal(out["nfev_to_target"], [5.0, 4.0, 7.0, np.nan, 3.0])
+    assert out["target_reached"].tolist() == [True, True, True, False, True]
