@@ -110,17 +110,24 @@ def detect_dots(image: np.ndarray, *, polarity: str = "auto", min_area: int = 6)
     labels, n = ndimage.label(weight > 0.1 * sign * (ground - ink))
     if n == 0:
         return np.zeros((0, 2))
-    area = np.bincount(labels.ravel(), minlength=n + 1)
+    flat = labels.ravel()
+    idx = np.flatnonzero(flat)                       # only blob pixels (a few % of the image)
+    lab = flat[idx]
+    w = np.clip(weight.ravel()[idx], 0, None)
+    yy, xx = np.divmod(idx, img.shape[1])
+    area = np.bincount(lab, minlength=n + 1)
+    sw = np.bincount(lab, w, minlength=n + 1)
+    sx = np.bincount(lab, w * xx, minlength=n + 1)
+    sy = np.bincount(lab, w * yy, minlength=n + 1)
     border = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
-    ok = area >= min_area
+    ok = (area >= min_area) & (sw > 0)
     ok[0] = False
     ok[border] = False
     if not ok.any():
         return np.zeros((0, 2))
     typical = np.median(area[ok])
     keep = np.flatnonzero(ok & (area > 0.25 * typical) & (area < 4 * typical))
-    cy, cx = np.array(ndimage.center_of_mass(np.clip(weight, 0, None), labels, keep)).reshape(-1, 2).T
-    return np.column_stack([cx, cy])
+    return np.column_stack([sx[keep] / sw[keep], sy[keep] / sw[keep]])
 
 
 def _basis(points: np.ndarray, tree: cKDTree, seed: int) -> tuple[np.ndarray, np.ndarray]:

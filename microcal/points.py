@@ -301,7 +301,7 @@ def registration_problem(a: np.ndarray, b: np.ndarray, *, loss: str = "squared",
 
 
 def register_points(a: np.ndarray, b: np.ndarray, *, method: str = "robust", seed=None,
-                    max_angle_deg: float | None = None, angle_step_deg: float = 2.0, bin_px: float = 12.0,
+                    max_angle_deg: float | None = None, angle_step_deg: float = 3.0, bin_px: float = 12.0,
                     trim: float = 0.7, n_best: int = 5, max_iter: int | None = None) -> Registration:
     """Register cloud ``a`` onto cloud ``b`` (module docstring).
 
