@@ -297,3 +297,25 @@ def test_posterior_runs_where_the_initial_state_was_degenerate():
         post = stroke_posterior(fit_stroke(cloud, seed=seed), seed=seed, prior_bounds=support)
         assert post.converged, (seed, support, post.message)
         assert np.all(np.isfinite(post.samples))
+
+
+def test_posterior_support_follows_the_frame_rate():
+    """A stroke at 120 fps needs frequencies beyond the 210 fps per-frame bounds: the
+    posterior's box (here the paper's, truncated) scales with the frame rate too."""
+    from puttstat.fit import fit_stroke
+    from puttstat.model import rescale_frame_rate
+
+    truth = rescale_frame_rate(TRUTH, 210.0, 120.0)          # b3 = 0.07875 > 0.05
+    rng = np.random.default_rng(4)
+    t = np.arange(0.0, 126.0)
+    y = curve(truth, t) + 0.8 * rng.standard_normal(t.size)
+    fit = fit_stroke((t, y), seed=1, fps=120.0)
+    p = stroke_posterior(fit, seed=2, prior_bounds="paper")
+    b = bounds(3, fps=120.0)
+    assert np.all((p.samples >= b[:, 0] - 1e-12) & (p.samples <= b[:, 1] + 1e-12))
+    assert np.quantile(p.samples[:, 7], 0.05) > 0.05        # beyond the 210 fps cap, inside the box
+    ph = phases_batch(truth, fps=120.0, t_max=t[-1])
+    med = p.summary["median"]
+    assert abs(med["impact_frame"] - ph["impact_frame"][0]) < 1.5
+    assert abs(med["neg_amplitude"] - ph["neg_amplitude"][0]) < 0.5
+    assert abs(med["time_s"] - ph["time_s"][0]) < 2 / 120

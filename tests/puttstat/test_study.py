@@ -172,3 +172,19 @@ def test_study_checks_clouds_from_other_tools(tmp_path):
     cfg.write_text(json.dumps({"start": "later"}))
     with pytest.raises(UserInputError, match="start"):
         load_config(cfg)
+
+
+def test_study_trials_at_another_frame_rate_get_its_bounds(tmp_path):
+    from puttstat import model
+    from puttstat.cloud import write_cloud
+    from puttstat.study import TrialJob, fit_trial
+    from puttstat.synth.players import player_params, synth_stroke
+
+    for i, name in enumerate(("P3", "P5")):
+        cloud, truth = synth_stroke(player_params(name), np.random.default_rng(i), fps=120.0)
+        path = write_cloud(tmp_path / f"{name}.csv", cloud)
+        out = fit_trial(TrialJob(name, name, str(path), seed=i, posterior=False, config={"fps": 120}))
+        assert out["ok"], out.get("error")
+        mse_truth = np.mean((model.curve(truth["params"], cloud.frame) - cloud.x_cm) ** 2)
+        assert out["fps"] == 120.0 and out["mse"] <= mse_truth * (1 + 1e-6)
+        assert max(out["params"][1::3]) > 0.05                  # beyond the paper's 210 fps cap
