@@ -194,8 +194,10 @@ def run_height(args) -> int:
         raise UserInputError(f"{cal_path}: not a focus-fit calibration")
     lookup = _read_lookup(cal_path, cal)
     out = focuslookup.height_from_steps(lookup, args.focus_steps, str(cal_path))
-    _save(args, "measure", {**out, "focus_steps": args.focus_steps}, {"calibration": args.calibration},
-          {"focus_steps": args.focus_steps})
+    if args.save:
+        save_task(args.save, "measure", result={**out, "focus_steps": args.focus_steps},
+                  inputs={"calibration": args.calibration}, settings={"focus_steps": args.focus_steps},
+                  name="height", command=sys.argv[1:])
     if args.json:
         print(json.dumps(out))
     else:
