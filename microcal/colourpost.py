@@ -62,7 +62,7 @@ def _interval_summary(draws: np.ndarray, de: np.ndarray, prob: float) -> dict:
 
 
 def ccm_posterior(M: np.ndarray, R: np.ndarray, fit: CCMFit, *, seed=None, max_time: float = 30.0,
-                  max_draws: int = 2000, prob: float = PROB) -> dict:
+                  max_draws: int = 2000, max_steps: int = 20000, prob: float = PROB) -> dict:
     """Posterior 90 % intervals of the CCM entries and of the mean CIEDE2000.
 
     Parameters
@@ -73,8 +73,11 @@ def ccm_posterior(M: np.ndarray, R: np.ndarray, fit: CCMFit, *, seed=None, max_t
     fit : CCMFit
         The fit that seeds the walkers.
     seed : int or Generator, optional
-    max_time : float
-        Sampling budget in seconds.
+    max_time : float or None
+        Sampling budget in seconds (None: only ``max_steps``, so the draws depend on the
+        seed alone, not on the machine's load).
+    max_steps : int
+        Step budget of the sampler.
     max_draws : int
     prob : float
 
@@ -87,7 +90,7 @@ def ccm_posterior(M: np.ndarray, R: np.ndarray, fit: CCMFit, *, seed=None, max_t
     Mk, Rk = _kept(M, R, fit)
     centre = np.asarray(fit.ccm, float).ravel()
     post = sample_posterior(_problem(Mk, Rk, centre), x0=centre, seed=seed, mode="full",
-                            max_time=max_time, max_draws=max_draws)
+                            max_time=max_time, max_draws=max_draws, max_steps=max_steps)
     draws = post.samples.reshape(-1, 9)
     take = np.linspace(0, draws.shape[0] - 1, min(1000, draws.shape[0])).astype(int)
     de = mean_delta_e(draws[take].reshape(-1, 3, 3), M, R)

@@ -49,7 +49,7 @@ def _scaled_problem(h, y, fit: Calibration, width: float = 40.0) -> tuple[Proble
 
 def calibration_posterior(table: pd.DataFrame, fit: Calibration, *, seed=None,
                           likelihood: str = "gaussian", max_time: float = 30.0,
-                          max_draws: int = 2000) -> Posterior:
+                          max_draws: int = 2000, max_steps: int = 20000) -> Posterior:
     """Sample the calibration's posterior (coefficients in the scaled height, noise).
 
     Parameters
@@ -61,8 +61,11 @@ def calibration_posterior(table: pd.DataFrame, fit: Calibration, *, seed=None,
     seed : int or Generator, optional
     likelihood : {"gaussian"}
         Noise model.
-    max_time : float
-        Sampling budget in seconds.
+    max_time : float or None
+        Sampling budget in seconds (None: only ``max_steps``, so the draws depend on the
+        seed alone, not on the machine's load).
+    max_steps : int
+        Step budget of the sampler.
     max_draws : int
         Kept draws.
 
@@ -80,7 +83,7 @@ def calibration_posterior(table: pd.DataFrame, fit: Calibration, *, seed=None,
     y = table["focus_steps"].to_numpy(float)[keep]
     problem, b_hat = _scaled_problem(h, y, fit)
     return sample_posterior(problem, x0=b_hat, seed=seed, mode="full", max_time=max_time,
-                            max_draws=max_draws)
+                            max_draws=max_draws, max_steps=max_steps)
 
 
 def posterior_bands(post: Posterior, fit: Calibration, grid: np.ndarray, *, seed=None,

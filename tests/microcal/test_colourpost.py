@@ -12,7 +12,8 @@ def test_posterior_intervals_cover_true_entries_at_nominal_rate():
     for seed in range(10):
         chart = colour_chart(seed=100 + seed, noise=0.004)
         fit = fit_ccm(chart.measured, chart.reference, "pinv")
-        s = ccm_posterior(chart.measured, chart.reference, fit, seed=seed, max_time=6, max_draws=1000)
+        s = ccm_posterior(chart.measured, chart.reference, fit, seed=seed, max_time=None, max_steps=6000,
+                          max_draws=1000)
         lo, hi = np.array(s["ccm_lo"]), np.array(s["ccm_hi"])
         hits += int(np.sum((lo <= chart.ccm) & (chart.ccm <= hi)))
         n += 9

@@ -9,7 +9,7 @@ from microcal.synth.focus import calibration_table, true_steps
 def test_emcee_bands_match_the_exact_student_t_bands():
     cal = calibration_table(60, seed=1, noise=1.5, noise_kind="gaussian")
     fit = fit_calibration(cal.table, order=3, method="lstsq")
-    post = calibration_posterior(cal.table, fit, seed=0, max_time=10)
+    post = calibration_posterior(cal.table, fit, seed=0, max_time=None, max_steps=4000)
     assert post.converged
     g = np.linspace(*fit.height_range, 7)
     b, a = posterior_bands(post, fit, g, seed=0), fit.bands(g)
@@ -27,7 +27,7 @@ def test_credible_band_covers_the_true_curve_and_prediction_band_new_points():
     for seed in range(n):
         cal = calibration_table(50, seed=200 + seed, noise=1.5, noise_kind="gaussian", n_outliers=2)
         fit = fit_calibration(cal.table, order=3)
-        post = calibration_posterior(cal.table, fit, seed=seed, max_time=4, max_draws=1200)
+        post = calibration_posterior(cal.table, fit, seed=seed, max_time=None, max_steps=4000, max_draws=1200)
         h = rng.uniform(*fit.height_range, size=1)
         b = posterior_bands(post, fit, h, seed=seed)
         truth = true_steps(h)
