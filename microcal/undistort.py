@@ -53,6 +53,23 @@ class DistortionModel:
         """Corrected positions of distorted ``points`` ``(m, 2)``."""
         return apply_model(self.params, points, self.size, self.rho)
 
+    def correct_interval(self, points: np.ndarray, level: float = 0.9) -> tuple[np.ndarray, np.ndarray]:
+        """Central ``level`` intervals ``(lo, hi)``, each ``(m, 2)``, of the corrected
+        coordinates of ``points`` over the posterior draws.
+
+        Examples
+        --------
+        >>> m = DistortionModel(identity_params(), (100, 80), 57.3, draws=np.tile(identity_params(), (5, 1)))
+        >>> [a.tolist() for a in m.correct_interval(np.array([[1.0, 2.0]]))]
+        [[[1.0, 2.0]], [[1.0, 2.0]]]
+        """
+        if self.draws is None:
+            raise UserInputError("the model has no posterior draws (fit it with --posterior)")
+        Q = apply_model(self.draws, points, self.size, self.rho)
+        tail = 100 * (1 - level) / 2
+        lo, hi = np.percentile(Q, [tail, 100 - tail], axis=0)
+        return lo, hi
+
 
 def model_json(fit: DistortionFit, draws: np.ndarray | None = None, extra: dict | None = None) -> dict:
     """The model file's content for ``fit`` (see :func:`load_model`).

@@ -12,7 +12,8 @@
     in the model file (for ``measure``'s intervals).
 
 ``microcal undistort (IMAGE | --points P.csv) --model MODEL.json -o OUT``
-    A corrected image (resampled with scikit-image) or corrected points (CSV ``x, y``).
+    A corrected image (resampled with scikit-image) or corrected points (CSV ``x, y``, and
+    ``x_lo, x_hi, y_lo, y_hi``: 90 % intervals, when the model has a posterior).
 
 ``microcal measure RULER.csv --model MODEL.json [--mm-per-px S] [--json] [--save DIR]``
     Ruler lengths (CSV ``x1, y1, x2, y2`` in the distorted image): JSON ``lengths`` per row
@@ -220,8 +221,13 @@ def run_undistort(args: argparse.Namespace) -> int:
     if args.points is not None:
         pts = read_columns(args.points, ["x", "y"], what="points file")
         corrected = model.correct(pts)
-        write_columns(args.output, ["x", "y"], corrected)
-        out = {"n_points": len(pts), "output": str(args.output)}
+        if model.draws is None:
+            write_columns(args.output, ["x", "y"], corrected)
+        else:                                      # 90 % intervals from the posterior draws
+            lo, hi = model.correct_interval(pts)
+            write_columns(args.output, ["x", "y", "x_lo", "x_hi", "y_lo", "y_hi"],
+                          np.column_stack([corrected, lo[:, 0], hi[:, 0], lo[:, 1], hi[:, 1]]))
+        out = {"n_points": len(pts), "output": str(args.output), "intervals": model.draws is not None}
     else:
         import imageio.v3 as iio
 

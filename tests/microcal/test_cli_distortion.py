@@ -102,6 +102,10 @@ def test_posterior_gives_measure_intervals(tmp_path, capsys):
     main(["measure", str(tmp_path / "r.csv"), "--model", str(model), "--json"])
     for row in _json(capsys)["lengths"]:
         assert row["lo_px"] < row["corrected_px"] < row["hi_px"] and row["hi_px"] - row["lo_px"] < 0.5
+    assert main(["undistort", "--points", str(tmp_path / "det.csv"), "--model", str(model), "-o",
+                 str(tmp_path / "c.csv")]) == 0
+    c = read_columns(tmp_path / "c.csv", ["x", "y", "x_lo", "x_hi", "y_lo", "y_hi"])
+    assert np.all((c[:, 2] < c[:, 0]) & (c[:, 0] < c[:, 3]) & (c[:, 4] < c[:, 1]) & (c[:, 1] < c[:, 5]))
 
 
 def _bad(tmp_path, files, case):
