@@ -48,9 +48,12 @@ def _problem(Mk: np.ndarray, Rk: np.ndarray, centre: np.ndarray, width: float = 
     def batch(X):
         return (np.einsum("nij,pj->npi", X.reshape(-1, 3, 3), Mk) - Rk[None]).reshape(X.shape[0], -1)
 
-    return Problem.from_residuals(lambda x: batch(x[None])[0], bounds, batch_residuals=batch,
-                                  jacobian=lambda x: np.kron(np.eye(3), Mk).reshape(3, -1, 9).transpose(1, 0, 2).reshape(-1, 9),
-                                  names=[f"c{i}{j}" for i in range(3) for j in range(3)], name="ccm-posterior")
+    jac = np.einsum("ij,pk->pijk", np.eye(3), Mk).reshape(-1, 9)   # d(ccm @ m_p)_i / d c_jk
+    problem = Problem.from_residuals(lambda x: batch(x[None])[0], bounds, batch_residuals=batch,
+                                     jacobian=lambda x: jac, name="ccm-posterior",
+                                     names=[f"c{i}{j}" for i in range(3) for j in range(3)])
+    problem.extra["batch_residuals"] = batch   # fast pointwise likelihood
+    return problem
 
 
 def _interval_summary(draws: np.ndarray, de: np.ndarray, prob: float) -> dict:

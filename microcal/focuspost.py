@@ -44,6 +44,7 @@ def _scaled_problem(h, y, fit: Calibration, width: float = 40.0) -> tuple[Proble
     problem = Problem.from_residuals(lambda b: y - A @ b, bounds, jacobian=lambda b: -A,
                                      batch_residuals=lambda B: y[None, :] - B @ A.T,
                                      names=[f"b{i}" for i in range(A.shape[1])], name="focus-posterior")
+    problem.extra["batch_residuals"] = lambda B: y[None, :] - B @ A.T   # fast pointwise likelihood
     return problem, b_hat
 
 
