@@ -28,3 +28,14 @@ def test_bootstrap_intervals_bracket_the_fit():
     assert np.all(np.array(b["ccm_lo"]) < fit.ccm) and np.all(fit.ccm < np.array(b["ccm_hi"]))
     d = b["delta_e00_mean"]
     assert d["lo"] <= d["median"] <= d["hi"]
+
+
+def test_posterior_problem_jacobian_matches_differences():
+    from microcal.colourpost import _problem  # noqa: PLC2701 - the module's own test
+
+    chart = colour_chart(seed=1)
+    x = np.random.default_rng(0).normal(size=9)
+    p = _problem(chart.measured, chart.reference, np.eye(3).ravel())
+    eps = 1e-6
+    J = np.stack([(p.residuals(x + eps * e) - p.residuals(x - eps * e)) / (2 * eps) for e in np.eye(9)], 1)
+    np.testing.assert_allclose(p.jacobian(x), J, atol=1e-8)
