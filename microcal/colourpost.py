@@ -27,7 +27,7 @@ from swarmfit.rng import make_rng
 
 from .colour import CCMFit, mean_delta_e
 
-__all__ = ["ccm_posterior", "ccm_bootstrap"]
+__all__ = ["ccm_posterior", "ccm_bootstrap", "posterior_problem"]
 
 PROB = 0.9
 
@@ -37,7 +37,30 @@ def _kept(M, R, fit: CCMFit):
     return M[keep], R[keep]
 
 
-def _problem(Mk: np.ndarray, Rk: np.ndarray, centre: np.ndarray, width: float = 40.0) -> Problem:
+def posterior_problem(Mk: np.ndarray, Rk: np.ndarray, centre: np.ndarray, width: float = 40.0) -> Problem:
+    """The CCM's least-squares problem for the posterior: residuals ``ccm @ m - r`` of the patches.
+
+    Parameters
+    ----------
+    Mk, Rk : ndarray, shape (n, 3)
+        Linear measured and reference values of the kept patches.
+    centre : ndarray, shape (9,)
+        The fitted matrix (row-major), the centre of the box.
+    width : float
+        Half-width of the box in standard errors (a flat prior far wider than the posterior).
+
+    Returns
+    -------
+    Problem
+        With residuals, their Jacobian and batch residuals.
+
+    Examples
+    --------
+    >>> from microcal.synth.colour import colour_chart
+    >>> c = colour_chart(seed=0)
+    >>> posterior_problem(c.measured, c.reference, np.eye(3).ravel()).jacobian(np.zeros(9)).shape
+    (72, 9)
+    """
     dof = max(Rk.size - 9, 1)
     r = (Mk @ centre.reshape(3, 3).T - Rk).ravel()
     sigma = np.sqrt(r @ r / dof)
@@ -92,7 +115,7 @@ def ccm_posterior(M: np.ndarray, R: np.ndarray, fit: CCMFit, *, seed=None, max_t
     """
     Mk, Rk = _kept(M, R, fit)
     centre = np.asarray(fit.ccm, float).ravel()
-    post = sample_posterior(_problem(Mk, Rk, centre), x0=centre, seed=seed, mode="full",
+    post = sample_posterior(posterior_problem(Mk, Rk, centre), x0=centre, seed=seed, mode="full",
                             max_time=max_time, max_draws=max_draws, max_steps=max_steps)
     draws = post.samples.reshape(-1, 9)
     take = np.linspace(0, draws.shape[0] - 1, min(1000, draws.shape[0])).astype(int)

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from microcal.colour import fit_ccm
-from microcal.colourpost import ccm_bootstrap, ccm_posterior
+from microcal.colourpost import ccm_bootstrap, ccm_posterior, posterior_problem
 from microcal.synth.colour import colour_chart
 
 
@@ -31,11 +31,9 @@ def test_bootstrap_intervals_bracket_the_fit():
 
 
 def test_posterior_problem_jacobian_matches_differences():
-    from microcal.colourpost import _problem  # noqa: PLC2701 - the module's own test
-
     chart = colour_chart(seed=1)
     x = np.random.default_rng(0).normal(size=9)
-    p = _problem(chart.measured, chart.reference, np.eye(3).ravel())
+    p = posterior_problem(chart.measured, chart.reference, np.eye(3).ravel())
     eps = 1e-6
     J = np.stack([(p.residuals(x + eps * e) - p.residuals(x - eps * e)) / (2 * eps) for e in np.eye(9)], 1)
     np.testing.assert_allclose(p.jacobian(x), J, atol=1e-8)
