@@ -1,3 +1,50 @@
 """reports: documents (sections, text, tables, matplotlib figures) rendered to
-self-contained HTML or PDF. Knows nothing about golf or microscopes."""
+self-contained HTML or PDF. Knows nothing about golf or microscopes.
+
+Examples
+--------
+>>> import os, tempfile
+>>> doc = Document("Demo", sections=[Section("Data", [Paragraph("Hello.")])])
+>>> out = write_report(doc, os.path.join(tempfile.mkdtemp(), "r.html"))
+>>> out.suffix, "Hello." in out.read_text()
+('.html', True)
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from .document import Document, Figure, Note, Paragraph, Section, Table
+from .html import render_html, write_html
+from .pdf import render_pdf, write_pdf
+
+__all__ = ["Document", "Section", "Paragraph", "Table", "Figure", "Note", "render_html",
+           "render_pdf", "write_html", "write_pdf", "write_report", "FORMATS"]
 __version__ = "0.1.0"
+
+#: output formats by file extension
+FORMATS = {".html": "html", ".htm": "html", ".pdf": "pdf"}
+
+
+def write_report(doc: Document, path: str | os.PathLike) -> Path:
+    """Write ``doc`` as HTML or PDF, chosen by the extension of ``path``, atomically.
+
+    Parameters
+    ----------
+    doc : Document
+    path : path
+        Ending in ``.html``/``.htm`` or ``.pdf``.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    ValueError
+        For any other extension.
+    """
+    suffix = Path(path).suffix.lower()
+    if suffix not in FORMATS:
+        raise ValueError(f"{path}: report must end in .html or .pdf")
+    return write_html(doc, path) if FORMATS[suffix] == "html" else write_pdf(doc, path)

@@ -1,0 +1,133 @@
+"""Render a :class:`~reports.document.Document` as one self-contained HTML file.
+
+Jinja2 templates (``reports/templates``) with autoescaping; figures inlined as SVG, the
+stylesheet inlined, no script, no font and no request to anywhere. Readable on a phone
+(fluid width, tables scroll sideways) and printable (print stylesheet, no breaks inside
+figures or tables), with a table of contents linking to every section.
+
+Examples
+--------
+>>> from reports.document import Document, Section, Paragraph
+>>> html = render_html(Document("A <study>", sections=[Section("Data", [Paragraph("x < 1")])]))
+>>> "<title>A &lt;study&gt;</title>" in html, "x &lt; 1" in html, "<script" in html
+(True, True, False)
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from .document import Document, Figure, Note, Paragraph, Section, Table, format_cell, slug
+
+__all__ = ["render_html", "write_html"]
+
+
+def _environment():
+    import jinja2  # imported when a report is rendered
+
+    return jinja2.Environment(loader=jinja2.PackageLoader("reports", "templates"),
+                              autoescape=True, trim_blocks=True, lstrip_blocks=True,
+                              undefined=jinja2.StrictUndefined)
+
+
+class _Numbering:
+    def __init__(self) -> None:
+        self.figures = 0
+        self.tables = 0
+        self.ids: set[str] = set()
+
+
+def _esc(text) -> str:
+    from markupsafe import escape
+
+    return str(escape(str(text)))
+
+
+def _table_html(t: Table, n: int) -> str:
+    head = "".join(f"<th scope=\"col\">{_esc(h)}</th>" for h in t.header())
+    body = "".join("<tr>" + "".join(f"<td>{_esc(c)}</td>" for c in row) + "</tr>" for row in t.rows())
+    return (f"<div class=\"table-wrap\"><table><caption><span class=\"num\">Table {n}.</span> "
+            f"{_esc(t.caption)}</caption><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table></div>")
+
+
+def _figure_html(f: Figure, n: int) -> str:
+    return (f"<figure role=\"group\" aria-label=\"{_esc(f.alt or f.caption)}\"><div class=\"svg\">{f.svg}</div>"
+            f"<figcaption><span class=\"num\">Figure {n}.</span> {_esc(f.caption)}</figcaption></figure>")
+
+
+def _blocks_html(blocks, depth: int, num: _Numbering, toc: list) -> str:
+    parts = []
+    for b in blocks:
+        if isinstance(b, Section):
+            anchor = slug(b.title, num.ids)
+            toc.append((depth, b.title, anchor))
+            level = min(depth + 1, 6)
+            parts.append(f"<section id=\"{anchor}\"><h{level}>{_esc(b.title)}</h{level}>"
+                         f"{_blocks_html(b.blocks, depth + 1, num, toc)}</section>")
+        elif isinstance(b, Paragraph):
+            parts.append(f"<p>{_esc(b.text)}</p>")
+        elif isinstance(b, Note):
+            parts.append(f"<p class=\"note\" role=\"note\">{_esc(b.text)}</p>")
+        elif isinstance(b, Table):
+            num.tables += 1
+            parts.append(_table_html(b, num.tables))
+        elif isinstance(b, Figure):
+            num.figures += 1
+            parts.append(_figure_html(b, num.figures))
+        else:
+            raise TypeError(f"unknown report block {type(b).__name__}")
+    return "\n".join(parts)
+
+
+def _toc_html(toc: list) -> str:
+    out, depth = [], 0
+    for d, title, anchor in toc:
+        while depth < d:
+            out.append("<ol>")
+            depth += 1
+        while depth > d:
+            out.append("</ol>")
+            depth -= 1
+        out.append(f"<li><a href=\"#{anchor}\">{_esc(title)}</a></li>")
+    out.extend("</ol>" for _ in range(depth))
+    return "".join(out)
+
+
+def render_html(doc: Document) -> str:
+    """The document as one HTML page (a string).
+
+    Parameters
+    ----------
+    doc : Document
+
+    Returns
+    -------
+    str
+    """
+    from markupsafe import Markup
+
+    from . import __version__
+
+    toc: list = []
+    body = _blocks_html(doc.sections, 1, _Numbering(), toc)
+    meta = [(str(k), format_cell(v)) for k, v in dict(doc.metadata).items()]
+    template = _environment().get_template("document.html.j2")
+    return template.render(doc=doc, meta=meta, toc=Markup(_toc_html(toc)), body=Markup(body),
+                           version=__version__)
+
+
+def write_html(doc: Document, path: str | os.PathLike) -> Path:
+    """Render ``doc`` and write it to ``path`` atomically.
+
+    Parameters
+    ----------
+    doc : Document
+    path : path
+
+    Returns
+    -------
+    Path
+    """
+    from ._files import write_bytes_atomic
+
+    return write_bytes_atomic(path, render_html(doc).encode("utf-8"))

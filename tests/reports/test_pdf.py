@@ -1,0 +1,68 @@
+"""PDF rendering (reports.pdf): parsed back with pypdf, rendered with pdftoppm."""
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+from skimage.io import imread
+
+from reports import Document, Section, Table, write_report
+from reports.checks import read_pdf
+from reports.pdf import to_typst
+
+from _reports_sample import sample_document
+
+
+@pytest.fixture(scope="module")
+def pdf(tmp_path_factory, pdftoppm):
+    path = tmp_path_factory.mktemp("pdf") / "report.pdf"
+    write_report(sample_document(n_figures=2), path)
+    return path, read_pdf(path, pdftoppm=pdftoppm)
+
+
+def test_every_heading_and_caption_is_in_the_text(pdf):
+    _, check = pdf
+    text = " ".join(check.text.split())
+    for words in ("Contents", "Data summary", "Details", "Nested part", "Table 1", "Figure 2",
+                  "A table of thirds", "Absent: nothing was saved"):
+        assert words in text, words
+
+
+def test_hostile_text_comes_out_literally(pdf):
+    text = " ".join(pdf[1].text.split())
+    for piece in ('"x"', "#1", "$x$", "<b>bold</b>", "[a]", "é"):
+        assert piece in text, piece
+
+
+def test_fonts_are_embedded(pdf):
+    fonts = pdf[1].fonts
+    assert fonts and all(fonts.values()), fonts
+
+
+def test_pages_render_to_images_that_are_not_blank(pdf):
+    pages = pdf[1].page_images
+    assert len(pages) == pdf[1].pages >= 1
+    first = imread(pages[0])
+    assert first.ndim == 3 and len(np.unique(first.reshape(-1, first.shape[-1]), axis=0)) > 5
+
+
+def test_page_numbers_on_a_multi_page_document(tmp_path, pdftoppm):
+    big = Table(pd.DataFrame({"trial": range(300), "mse": np.linspace(0.4, 0.6, 300)}), "All 300 trials.")
+    path = write_report(Document("Long", sections=[Section("Appendix", [big])]), tmp_path / "long.pdf")
+    check = read_pdf(path)
+    assert check.pages >= 3
+    assert f"1 / {check.pages}" in check.text and f"{check.pages} / {check.pages}" in check.text
+
+
+def test_one_page_compiles_quickly(tmp_path):
+    doc = Document("One page", sections=[Section("Only", [])])
+    write_report(doc, tmp_path / "warm.pdf")
+    start = time.perf_counter()
+    write_report(doc, tmp_path / "one.pdf")
+    assert time.perf_counter() - start < 5.0  # generous: a loaded CI machine; about 0.1 s here
+
+
+def test_markup_passes_text_as_string_literals():
+    markup = to_typst(Document('a "b" #c', sections=[Section("S \\ x", [])]))
+    assert '#"a \\"b\\" #c"' in markup or '"a \\"b\\" #c"' in markup
+    assert '#heading(level: 1)[#"S \\\\ x"]' in markup
