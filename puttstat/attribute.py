@@ -25,7 +25,8 @@ Class model
     identity (in standardised units), so no covariance is ever singular. ``lam`` is
     chosen by stratified cross-validated log loss over a grid (``shrinkage="auto"``),
     together with the structure: full covariances, or diagonal ones (variances only,
-    the naive-Bayes family) -- whichever predicts better (``structure="auto"``).
+    the naive-Bayes family) (``structure="auto"``): the most pooled candidate within two
+    standard errors of the best (``lam = 1``, full, is LDA's shared covariance).
     The mean's own uncertainty inflates the covariance by ``1 + 1/n_c``.
 Stroke uncertainty
     A stroke's features are not exact: each stroke carries a feature covariance
@@ -89,6 +90,8 @@ __all__ = [
     "laplace_param_cov",
     "classification_metrics",
     "evaluate_attribution",
+    "evaluate_fresh",
+    "pooled_mahalanobis_unknown",
     "load_model",
     "SignatureClassifier",
 ]
@@ -767,6 +770,43 @@ def _out_of_fold(X, yi, C, lam, X_cov, deconvolve, scale, folds, priors, circ=No
     return logits, d2
 
 
+#: the search's tolerance in standard errors of the paired per-stroke log-loss difference
+#: (see :func:`_search`)
+SELECTION_SE = 2.0
+
+
+def _search(X, yi, C, X_cov, deconvolve, scale, folds, pri, circ, structures, lams):
+    """Cross-validated search over (structure, shrinkage), each candidate calibrated on its
+    out-of-fold logits; returns the chosen key, its out-of-fold ``(logits, d2, T, eps)``
+    and every candidate's log loss.
+
+    The choice prefers pooling: among the candidates whose log loss exceeds the best one's
+    by at most :data:`SELECTION_SE` (2) standard errors of the paired per-stroke
+    difference, the one with the largest shrinkage toward the pooled covariance (ties: the
+    lower log loss). A less pooled model must be better beyond the noise of its
+    out-of-fold estimate (the standard-error rule of Hastie, Tibshirani & Friedman,
+    *Elements of Statistical Learning*, Sect. 7.10, with two standard errors). With 15-30
+    strokes per player the out-of-fold estimate of a little-shrunk candidate is noisy, and
+    picking the plain minimum chose class covariances that predicted fresh strokes worse
+    than the pooled (LDA-like) one: the pooled Gaussian on log-scaled features is the
+    model under which LDA is optimal, here calibrated in addition.
+    """
+    per_stroke, kept = {}, {}
+    for st in structures:
+        for lam_try in lams:
+            lg, d2 = _out_of_fold(X, yi, C, lam_try, X_cov, deconvolve, scale, folds, pri, circ, st == "diagonal")
+            T_try, eps_try = _fit_calibration(lg, yi)
+            per_stroke[(st, lam_try)] = _stroke_log_loss(_calibrated(lg, T_try, eps_try), yi, FIT_PROBA_CLIP)
+            kept[(st, lam_try)] = (lg, d2, T_try, eps_try)
+    scores = {k: float(v.mean()) for k, v in per_stroke.items()}
+    best = min(scores, key=scores.get)  # (ties: the first)
+    n = len(yi)
+    near = [k for k, v in per_stroke.items()
+            if (v - per_stroke[best]).mean() <= SELECTION_SE * (v - per_stroke[best]).std(ddof=1) / math.sqrt(n)]
+    choice = min(near, key=lambda k: (-k[1], scores[k]))
+    return choice, kept[choice], scores
+
+
 def fit_attribution(
     X,
     y,
@@ -904,17 +944,11 @@ def fit_attribution(
     elif len(structures) * len(lams) == 1:
         diagonal = structures[0] == "diagonal"
     else:
-        scores = {}
-        for st in structures:
-            for lam_try in lams:
-                lg, d2 = _out_of_fold(X, yi, C, lam_try, X_cov, deconvolve, scale, folds, pri, circ, st == "diagonal")
-                T_try, eps_try = _fit_calibration(lg, yi)
-                score = _proba_log_loss(_calibrated(lg, T_try, eps_try), yi)
-                if not scores or score < min(scores.values()):    # (ties: the first, as min)
-                    best, searched = (st, lam_try), (lg, d2, T_try, eps_try)
-                scores[(st, lam_try)] = score
+        best, searched, scores = _search(X, yi, C, X_cov, deconvolve, scale, folds, pri, circ, structures, lams)
         diagonal, lam = best[0] == "diagonal", float(best[1])
         info["cv_log_loss"] = {f"{k[0]}:{k[1]}": float(v) for k, v in scores.items()}
+        info["selection"] = (f"the most pooled candidate within {SELECTION_SE:g} standard errors of the best "
+                             "cross-validated log loss")
     info["structure"] = "diagonal" if diagonal else "full"
 
     g = _fit_gaussians(X, yi, C, lam, X_cov, deconvolve, scale, circ, diagonal)
@@ -1165,21 +1199,11 @@ def evaluate_attribution(X, y, X_cov=None, *, n_splits: int = 5, seed=0, baselin
     out = {"cv": {"method": "stratified k-fold", "n_splits": k, "seed": seed_int},
            "models": models, "unknown_rate_known": float(unknown.mean())}
     if baselines:
-        from sklearn.base import clone
-
-        import warnings
-
         for name, est in baseline_estimators(seed_int).items():
             pb = np.empty((len(X), C))
             for f in range(k):
                 tr, te = folds != f, folds == f
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore")
-                    e = clone(est).fit(X[tr], yi[tr])
-                    pr = e.predict_proba(X[te])
-                full = np.full((te.sum(), C), 0.0)
-                full[:, np.asarray(e.classes_, dtype=int)] = pr
-                pb[te] = full
+                pb[te] = _baseline_proba(est, X[tr], yi[tr], X[te], C)
             models[name] = classification_metrics(pb, yi, classes)
             per_stroke[name] = _stroke_log_loss(pb, yi, REPORT_PROBA_CLIP)
         base = [n for n in models if n != "signature"]
@@ -1190,4 +1214,128 @@ def evaluate_attribution(X, y, X_cov=None, *, n_splits: int = 5, seed=0, baselin
             "baseline": best, "log_loss_difference": float(diff.mean()),
             "standard_error": float(diff.std(ddof=1) / math.sqrt(len(diff))),
             "note": "paired over the same held-out strokes; negative = ours better"}
+    return out
+
+
+def _baseline_proba(est, X_train, y_train, X_test, n_classes: int) -> np.ndarray:
+    """A clone of the scikit-learn ``est`` fitted on the training part; its probabilities on
+    ``X_test`` over all ``n_classes`` (a class missing from the training part gets 0)."""
+    import warnings
+
+    from sklearn.base import clone
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        e = clone(est).fit(X_train, y_train)
+        pr = e.predict_proba(X_test)
+    full = np.zeros((len(X_test), n_classes))
+    full[:, np.asarray(e.classes_, dtype=int)] = pr
+    return full
+
+
+#: false-flag rate of the plain Mahalanobis unknown-player rule of the baselines
+BASELINE_UNKNOWN_RATE = 0.05
+
+
+def _pooled_d2(X_train, yi_train, X_test) -> np.ndarray:
+    """Squared Mahalanobis distance of ``X_test`` to the nearest class mean under the pooled
+    within-class sample covariance of the training strokes."""
+    classes = np.unique(yi_train)
+    means = np.array([X_train[yi_train == c].mean(axis=0) for c in classes])
+    dev = X_train - means[np.searchsorted(classes, yi_train)]
+    L = np.linalg.cholesky(_sym(dev.T @ dev / max(len(X_train) - len(classes), 1)))
+    diff = (np.asarray(X_test, dtype=float)[:, None, :] - means[None]).reshape(-1, X_train.shape[1])
+    z = np.linalg.solve(L, diff.T).T
+    return np.sum(z * z, axis=1).reshape(len(X_test), len(classes)).min(axis=1)
+
+
+def pooled_mahalanobis_unknown(X_train, yi_train, X_test, *, rate: float = BASELINE_UNKNOWN_RATE,
+                               n_splits: int = 5, seed=0):
+    """The plain unknown-player baseline: squared Mahalanobis distance to the nearest class
+    mean under the pooled within-class sample covariance (LDA's class conditionals),
+    flagged above the ``1 - rate`` quantile of the training strokes' out-of-fold distances
+    (stratified ``n_splits`` folds), so that about ``rate`` of known strokes are flagged.
+    Returns ``(d2, flags, threshold)`` for ``X_test``.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> X = np.vstack([rng.normal(m, 1.0, (50, 2)) for m in (0.0, 5.0)])
+    >>> d2, flag, thr = pooled_mahalanobis_unknown(X, np.repeat([0, 1], 50), np.array([[0.0, 0.0], [20.0, 0.0]]))
+    >>> flag.tolist()
+    [False, True]
+    """
+    X_train = np.asarray(X_train, dtype=float)
+    yi_train = np.asarray(yi_train)
+    folds = stratified_folds(yi_train, int(min(n_splits, np.bincount(yi_train).min())), seed)
+    oof = np.empty(len(X_train))
+    for f in np.unique(folds):
+        tr, te = folds != f, folds == f
+        oof[te] = _pooled_d2(X_train[tr], yi_train[tr], X_train[te])
+    thr = float(np.quantile(oof, 1.0 - rate))
+    d2 = _pooled_d2(X_train, yi_train, X_test)
+    return d2, d2 > thr, thr
+
+
+def evaluate_fresh(X, y, X_cov, X_test, y_test, X_cov_test=None, *, unknown_label: str | None = None,
+                   seed=0, baselines: bool = True, feature_names: Sequence[str] | None = None,
+                   **model_options) -> dict:
+    """Train on ``(X, y)`` and score on fresh strokes, ours and the scikit-learn baselines.
+
+    Test strokes labelled ``unknown_label`` belong to a player the training never saw: they
+    are left out of the classification metrics (:func:`classification_metrics` on the
+    known test strokes) and give ``unknown_flag_rate`` (share flagged unknown), while
+    ``false_flag_rate`` is the share of known test strokes flagged. Our model flags by
+    :meth:`AttributionModel.is_unknown`; the ``lda`` baseline by
+    :func:`pooled_mahalanobis_unknown` (a plain Mahalanobis threshold at 5 % out-of-fold
+    false flags; the other baselines have no unknown rule: None).
+    ``vs_best_baseline`` pairs the per-stroke log losses with the baseline of least log loss.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> X = np.vstack([rng.normal(m, 1.0, (20, 2)) for m in (0.0, 4.0)])
+    >>> Xt = np.vstack([rng.normal(m, 1.0, (5, 2)) for m in (0.0, 4.0, 30.0)])
+    >>> ev = evaluate_fresh(X, np.repeat(["a", "b"], 20), None, Xt, np.repeat(["a", "b", "z"], 5),
+    ...                     unknown_label="z", baselines=False)
+    >>> ev["models"]["signature"]["unknown_flag_rate"]
+    1.0
+    """
+    from swarmfit.rng import make_rng
+
+    X, X_test = np.asarray(X, dtype=float), np.asarray(X_test, dtype=float)
+    y_test = np.asarray(y_test)
+    classes, yi = _encode(y)
+    unk = (y_test == unknown_label) if unknown_label is not None else np.zeros(len(y_test), dtype=bool)
+    if not set(y_test[~unk]) <= set(classes):
+        raise UserInputError(f"test labels: {sorted(set(y_test[~unk]) - set(classes))} are not training players")
+    yt = np.searchsorted(classes, y_test[~unk])
+    seed_int, _ = make_rng(seed)
+    model = fit_attribution(X, yi, X_cov, feature_names=feature_names, seed=seed_int, **model_options)
+    flags = model.is_unknown(X_test, X_cov_test)
+    proba = {"signature": model.predict_proba(X_test[~unk], None if X_cov_test is None else X_cov_test[~unk])}
+    unknown = {"signature": flags}
+    if baselines:
+        for name, est in baseline_estimators(seed_int).items():
+            proba[name] = _baseline_proba(est, X, yi, X_test[~unk], len(classes))
+        unknown["lda"] = pooled_mahalanobis_unknown(X, yi, X_test, seed=seed_int)[1]
+    models = {}
+    for name, p in proba.items():
+        m = classification_metrics(p, yt, classes)
+        fl = unknown.get(name)
+        m["unknown_flag_rate"] = float(fl[unk].mean()) if fl is not None and unk.any() else None
+        m["false_flag_rate"] = float(fl[~unk].mean()) if fl is not None else None
+        models[name] = m
+    out = {"n_train": int(len(X)), "n_test_known": int((~unk).sum()), "n_test_unknown": int(unk.sum()),
+           "models": models, "model_info": {k: model.info.get(k) for k in ("structure", "cv_log_loss")}}
+    out["model_info"].update(shrinkage=model.shrinkage, temperature=model.temperature, floor=model.floor)
+    if baselines:
+        base = [n for n in models if n != "signature"]
+        best = min(base, key=lambda n: models[n]["log_loss"])
+        diff = (_stroke_log_loss(proba["signature"], yt, REPORT_PROBA_CLIP)
+                - _stroke_log_loss(proba[best], yt, REPORT_PROBA_CLIP))
+        out["best_baseline"] = best
+        out["vs_best_baseline"] = {"baseline": best, "log_loss_difference": float(diff.mean()),
+                                   "standard_error": float(diff.std(ddof=1) / math.sqrt(len(diff))),
+                                   "note": "paired over the same fresh strokes; negative = ours better"}
     return out

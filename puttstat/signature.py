@@ -19,6 +19,16 @@ The paper's outlier rule (Sect. 6.2, first two bullet points):
   boundary is inside). For K != 3 there are ``2 K`` ellipses and the threshold is
   ``K`` (half of them, which is the paper's 3 of 6 for K = 3).
 
+The paper's rule flags most trials of a noisy player (at 10-15 % trial-to-trial variation
+a trial is outside a 1-sd ellipse with probability ~0.4-0.6 per panel, and the six panels
+share parameters), so a signature can rest on a handful of strokes. The default rule of a
+study is therefore a **calibrated** one (:func:`calibrated_outliers`): a robust Mahalanobis
+distance of the trial's five Table 2 phase quantities (log scale) to the player's robust centre
+(minimum covariance determinant, grown into the clean subset) above a cutoff simulated for
+the player's number of trials, so that a stated share of clean trials (2.5 % by default)
+is flagged; the paper's rule stays available (``--outlier-rule paper``) and is always
+reported beside it.
+
 The inliers' average curve -- the mean of the model curves ``x(t)`` of the inlier
 trials (Fig. 14) -- gives the player's signature: the Table 2 columns are measured on
 that average curve, and the spread of every quantity is its standard deviation across
@@ -42,6 +52,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
@@ -58,6 +69,11 @@ __all__ = [
     "player_ellipses",
     "outside_ellipses",
     "paper_outliers",
+    "OUTLIER_FEATURES",
+    "OUTLIER_RATE",
+    "OUTLIER_RULES",
+    "RobustOutlierFlags",
+    "calibrated_outliers",
     "model_curve",
     "average_curve",
     "phases_from_curve",
@@ -67,6 +83,7 @@ __all__ = [
 ]
 
 from .model import DEFAULT_FPS
+from .robust import robust_outlier_flags
 from .phases import PHASE_NAMES  # the Table 2 quantities (plus the impact speed)
 
 #: columns of :func:`signature_table`
@@ -74,6 +91,7 @@ SIGNATURE_COLUMNS = (
     ("player", "n_trials", "n_inliers", "n_outliers")
     + PHASE_NAMES
     + tuple(f"{name}_sd" for name in PHASE_NAMES)
+    + ("outlier_rule",)
 )
 
 
@@ -232,6 +250,110 @@ def paper_outliers(params, *, min_outside: int | None = None, ddof: int = 1) -> 
     return OutlierFlags(ellipses, outside, n_outside, n_outside >= min_outside, min_outside)
 
 
+# ----------------------------------------------------------------------------- calibrated rule
+
+#: features of the calibrated outlier rule: the five Table 2 quantities that are not sums
+#: of others (on a log scale). The impact speed is left out: it is nearly a function of the
+#: amplitude and the downswing, so the covariance is nearly singular along it and tiny
+#: departures from that relation gave huge distances to clean trials.
+OUTLIER_FEATURES = ("backswing_frames", "neg_amplitude", "downswing_frames", "follow_through_frames",
+                    "pos_amplitude")
+#: default false-flag rate of the calibrated rule (share of clean trials flagged)
+OUTLIER_RATE = 0.025
+#: the outlier rules of a study (``--outlier-rule``)
+OUTLIER_RULES = ("calibrated", "paper")
+@dataclass
+class RobustOutlierFlags:
+    """Result of :func:`calibrated_outliers` for one player.
+
+    ``d2`` are the trials' squared robust Mahalanobis distances, ``cutoff`` the
+    calibrated threshold (``outlier = d2 > cutoff``), ``method`` ``"mcd"`` (reweighted
+    minimum covariance determinant), ``"classical"`` (sample mean and covariance, for
+    too few trials for the MCD) or ``"none"`` (too few trials for any covariance: nothing
+    flagged).
+    """
+
+    d2: np.ndarray
+    cutoff: float
+    outlier: np.ndarray
+    rate: float
+    method: str
+    features: tuple = OUTLIER_FEATURES
+
+    @property
+    def inlier(self) -> np.ndarray:
+        return ~self.outlier
+
+    def to_json(self) -> dict:
+        return {"rule": "calibrated", "method": self.method, "rate": self.rate,
+                "cutoff": self.cutoff if math.isfinite(self.cutoff) else None, "features": list(self.features)}
+
+
+def _outlier_matrix(features) -> np.ndarray:
+    if isinstance(features, Mapping):
+        try:
+            cols = [np.asarray(features[name], dtype=float).reshape(-1) for name in OUTLIER_FEATURES]
+        except KeyError as exc:
+            raise UserInputError(f"trial phases: missing {exc.args[0]!r}") from None
+        Z = np.column_stack(cols)
+    else:
+        Z = np.atleast_2d(np.asarray(features, dtype=float))
+    if not np.all(np.isfinite(Z)):
+        raise UserInputError("trial phases: contain NaN or infinity")
+    return Z
+
+
+def calibrated_outliers(features, *, rate: float = OUTLIER_RATE, log_scale: bool = True,
+                        seed=0) -> RobustOutlierFlags:
+    """The calibrated outlier rule: robust Mahalanobis distance with a stated false-flag rate.
+
+    A trial is an outlier when its squared Mahalanobis distance to the player's robust
+    centre, under the player's robust covariance (reweighted minimum covariance
+    determinant, :func:`puttstat.robust.mcd_distances`), exceeds the cutoff that a share ``rate`` of
+    clean trials exceeds (:func:`puttstat.robust.mcd_cutoff`: calibrated for the player's number of
+    trials, so the rate holds at ``n = 30`` and not only asymptotically). Features are
+    the five Table 2 phase quantities (:data:`OUTLIER_FEATURES`), as ``log |x|`` by default
+    (durations and amplitudes vary multiplicatively). With fewer than ``2 (d + 1)``
+    trials the MCD is not defined well; the sample mean and covariance are used with the
+    exact cutoff for in-sample distances of Gaussian data
+    (:func:`puttstat.robust.robust_outlier_flags`); with ``d + 1`` trials or fewer nothing is
+    flagged.
+
+    Parameters
+    ----------
+    features : mapping name -> (n,) or array (n, d)
+        The player's trial phases (a mapping holding :data:`OUTLIER_FEATURES`) or a
+        feature matrix.
+    rate : float in (0, 0.5)
+        False-flag rate: the expected share of clean trials flagged (default 2.5 %).
+    log_scale : bool
+        Use ``log |x|`` of every feature whose trials all have one sign (the others as
+        they are).
+    seed : int or Generator
+        Random starts of the MCD.
+
+    Returns
+    -------
+    RobustOutlierFlags
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(3)
+    >>> Z = rng.normal(size=(30, 5)); Z[0] += 8.0
+    >>> flags = calibrated_outliers(Z, log_scale=False)
+    >>> bool(flags.outlier[0]), int(flags.outlier[1:].sum()) <= 2
+    (True, True)
+    """
+    if not 0 < rate < 0.5:
+        raise UserInputError(f"outlier rate: expected a value in (0, 0.5), got {rate}")
+    Z = _outlier_matrix(features)
+    if log_scale:
+        one_sign = (Z > 0).all(axis=0) | (Z < 0).all(axis=0)
+        Z = np.where(one_sign, np.log(np.abs(np.where(one_sign, Z, 1.0))), Z)
+    d2, cutoff, method = robust_outlier_flags(Z, rate=rate, seed=seed)
+    return RobustOutlierFlags(d2, float(cutoff), d2 > cutoff, float(rate), method)
+
+
 def model_curve(params, t) -> np.ndarray:
     """``x(t) = sum_k a_k sin(b_k t + c_k)`` for one ``(K, 3)`` or many ``(n, K, 3)`` sets.
 
@@ -362,7 +484,8 @@ class PlayerSignature:
     ``phases`` are measured on the average curve; ``spread`` is the standard deviation
     (``ddof=1``) of each trial quantity across the inliers. When the rule flags every
     trial (possible with a handful of trials), all trials are averaged and
-    ``n_inliers`` is 0.
+    ``n_inliers`` is 0. ``flags`` are always the paper's (its ellipses are drawn);
+    ``outlier`` and ``rule`` say which rule chose the inliers.
     """
 
     player: str
@@ -373,10 +496,18 @@ class PlayerSignature:
     spread: dict[str, float]
     n_trials: int = 0
     extra: dict = field(default_factory=dict)
+    #: the applied rule's outlier flags (None: the paper's, ``flags.outlier``) and its name
+    outlier: np.ndarray | None = None
+    rule: str = "paper"
+
+    @property
+    def outliers(self) -> np.ndarray:
+        """The applied rule's outlier flags per trial."""
+        return self.flags.outlier if self.outlier is None else self.outlier
 
     @property
     def n_inliers(self) -> int:
-        return int(self.flags.inlier.sum())
+        return int((~self.outliers).sum())
 
     def row(self) -> dict:
         """The signature-table row (see :data:`SIGNATURE_COLUMNS`)."""
@@ -384,6 +515,7 @@ class PlayerSignature:
                "n_outliers": self.n_trials - self.n_inliers}
         row.update({name: self.phases.get(name, math.nan) for name in PHASE_NAMES})
         row.update({f"{name}_sd": self.spread.get(name, math.nan) for name in PHASE_NAMES})
+        row["outlier_rule"] = self.rule
         return row
 
 
@@ -397,6 +529,8 @@ def player_signature(
     step: float = 0.05,
     min_outside: int | None = None,
     curve_phases: Callable[..., dict] | None = None,
+    outlier=None,
+    rule: str = "paper",
 ) -> PlayerSignature:
     """The golf paper's per-player signature (Sect. 6.2, Fig. 14, Table 2).
 
@@ -422,6 +556,9 @@ def player_signature(
         ``curve_phases(t, x, fps) -> dict`` measuring a sampled average curve; default:
         exact phases of the average as a sum of ``n K`` sinusoids
         (:func:`puttstat.phases.phases_batch`).
+    outlier : bool array (n_trials,), optional
+        Outlier flags of another rule (e.g. :func:`calibrated_outliers`) that choose the
+        inliers instead of the paper's rule; ``rule`` names it.
 
     Examples
     --------
@@ -434,7 +571,11 @@ def player_signature(
     """
     params = _check_params(params)
     flags = paper_outliers(params, min_outside=min_outside)
-    inl = flags.inlier
+    if outlier is not None:
+        outlier = np.asarray(outlier, dtype=bool)
+        if outlier.shape != (params.shape[0],):
+            raise UserInputError(f"outlier: expected {params.shape[0]} flags, got shape {outlier.shape}")
+    inl = flags.inlier if outlier is None else ~outlier
     if not inl.any():  # every trial an outlier (possible with very few trials): keep them all
         inl = np.ones_like(inl)
     from .phases import DEFAULT_T_MAX
@@ -456,7 +597,8 @@ def player_signature(
                 vi = v[inl]
                 vi = vi[np.isfinite(vi)]
                 spread[name] = float(vi.std(ddof=1)) if len(vi) > 1 else math.nan
-    return PlayerSignature(player, flags, t, curve, phases, spread, n_trials=int(params.shape[0]))
+    return PlayerSignature(player, flags, t, curve, phases, spread, n_trials=int(params.shape[0]),
+                           outlier=outlier, rule=str(rule))
 
 
 def signature_table(signatures: Sequence[PlayerSignature]):

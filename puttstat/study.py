@@ -34,8 +34,14 @@ CLI. A player left with fewer than ``min_trials`` (3) usable trials is an **erro
 classifier's cross-validation at least 3. An empty study folder, or fewer than 2
 players, is an error too.
 
-The classifier is trained on **all** usable trials, outliers included: the paper's
-outlier rule shapes the descriptive signature (Table 2), but an outlying stroke is still
+Outliers: both rules of :mod:`puttstat.signature` are applied to every player -- the
+calibrated one (default, ``outlier_rule="calibrated"``: robust Mahalanobis distance of the
+five Table 2 phase quantities, 2.5 % of clean trials flagged) and the paper's (outside >= 3 of 6 1-sd
+ellipses); ``fits.csv`` has both flags (``outlier_calibrated``, ``outlier_paper``, and
+``outlier`` of the applied rule) and ``evaluation.json`` both counts per player.
+
+The classifier is trained on **all** usable trials, outliers included: the outlier rule
+shapes the descriptive signature (Table 2), but an outlying stroke is still
 evidence of how the player varies, and dropping it (the paper kept ~15 of 30) would
 understate each player's spread and make the probabilities over-confident.
 
@@ -60,6 +66,7 @@ from swarmfit.io import read_json, write_json_atomic
 
 from .fit import START_MODES
 from .model import DEFAULT_FPS
+from .signature import OUTLIER_RATE, OUTLIER_RULES
 
 __all__ = [
     "CLOUD_SUFFIXES",
@@ -292,9 +299,35 @@ def _fits_table(rows: list[dict], components: int):
         for key in ("sigma", "tau", "converged", "mirrored", "frame_shift"):
             if key in r:
                 rec[key] = r[key]
-        rec.update(n_outside=r["n_outside"], outlier=r["outlier"])
+        rec.update({k: r[k] for k in ("n_outside", "outlier_paper", "robust_d2", "outlier_calibrated", "outlier")})
         records.append(rec)
     return pd.DataFrame.from_records(records)
+
+
+def _signatures(usable: dict[str, list[dict]], fps: float, rule: str, rate: float, seed: int) -> list:
+    """Both outlier rules per player (recorded in each trial row) and the signatures of the
+    inliers of ``rule``."""
+    from swarmfit.rng import spawn_seeds
+
+    from .signature import calibrated_outliers, paper_outliers, player_signature
+
+    signatures = []
+    for (p, rows), s in zip(usable.items(), spawn_seeds(seed + 1, len(usable))):
+        params = np.array([r["params"] for r in rows])
+        phases = {k: np.array([r["phases"][k] for r in rows]) for k in rows[0]["phases"]}
+        paper = paper_outliers(params)
+        robust = calibrated_outliers(phases, rate=rate, seed=s)
+        out = robust.outlier if rule == "calibrated" else paper.outlier
+        inl = ~out if (~out).any() else np.ones_like(out)
+        t_end = float(np.median([r["last_frame"] for r, ok in zip(rows, inl) if ok]))
+        sig = player_signature(p, params, phases, t_end=t_end, fps=fps, outlier=out, rule=rule)
+        sig.extra["calibrated"] = robust.to_json()
+        for i, r in enumerate(rows):
+            r.update(n_outside=int(paper.n_outside[i]), outlier_paper=bool(paper.outlier[i]),
+                     robust_d2=float(robust.d2[i]), outlier_calibrated=bool(robust.outlier[i]),
+                     outlier=bool(out[i]))
+        signatures.append(sig)
+    return signatures
 
 
 def run_study(
@@ -312,6 +345,8 @@ def run_study(
     figures: bool = True,
     baselines: bool = True,
     features: str = DEFAULT_FEATURES,
+    outlier_rule: str = "calibrated",
+    outlier_rate: float = OUTLIER_RATE,
     log=None,
 ) -> StudyResult:
     """Run a player study (see the module docstring) and, with ``out_dir``, write it.
@@ -333,13 +368,23 @@ def run_study(
         Processes for the trial fits (1: in this process). Results do not depend on it.
     features : {"both", "phases", "params"}
         The attribution model's features (:func:`puttstat.attribute.feature_set`).
+    outlier_rule : {"calibrated", "paper"}
+        The rule whose inliers make the signatures
+        (:func:`puttstat.signature.calibrated_outliers` or the paper's
+        :func:`puttstat.signature.paper_outliers`); both are recorded in ``fits.csv`` and
+        ``evaluation.json``.
+    outlier_rate : float
+        False-flag rate of the calibrated rule (share of clean trials flagged).
     """
     from swarmfit.rng import make_rng, spawn_seeds
 
     from .attribute import evaluate_attribution, feature_set, fit_attribution
-    from .signature import paper_outliers, player_signature
 
     seed, _ = make_rng(seed)
+    if not 0 < outlier_rate < 0.5:
+        raise UserInputError(f"outlier rate: expected a value in (0, 0.5), got {outlier_rate}")
+    if outlier_rule not in OUTLIER_RULES:
+        raise UserInputError(f"outlier rule: expected one of {', '.join(OUTLIER_RULES)}, got {outlier_rule!r}")
     t0 = time.perf_counter()
     names = feature_set(features, components)
     players = discover_study(data_dir)
@@ -368,19 +413,8 @@ def run_study(
     if len(usable) < 2:
         raise UserInputError(f"{data_dir}: a study needs at least 2 players, found {len(usable)}")
 
-    signatures = []
     fps = float(next(iter(usable.values()))[0]["fps"])
-    for p, rows in usable.items():
-        params = np.array([r["params"] for r in rows])
-        phases = {k: np.array([r["phases"][k] for r in rows]) for k in rows[0]["phases"]}
-        inl = paper_outliers(params).inlier
-        if not inl.any():
-            inl = np.ones_like(inl)
-        t_end = float(np.median([r["last_frame"] for r, ok in zip(rows, inl) if ok]))
-        sig = player_signature(p, params, phases, t_end=t_end, fps=fps)
-        for r, n_out, out in zip(rows, sig.flags.n_outside, sig.flags.outlier):
-            r["n_outside"], r["outlier"] = int(n_out), bool(out)
-        signatures.append(sig)
+    signatures = _signatures(usable, fps, outlier_rule, outlier_rate, seed)
 
     rows = [r for p in usable for r in usable[p]]
     X = np.array([r["features"] for r in rows])
@@ -397,8 +431,17 @@ def run_study(
     evaluation = evaluate_attribution(X, y, S, n_splits=n_splits, seed=seed, baselines=baselines,
                                       feature_names=names)
     evaluation["excluded"] = excluded
-    evaluation["players"] = {p: {"n_trials": len(v), "n_outliers": int(sum(r["outlier"] for r in v))}
-                             for p, v in usable.items()}
+    evaluation["players"] = {p: {"n_trials": len(v), "n_outliers": int(sum(r["outlier"] for r in v)),
+                                 "n_outliers_calibrated": int(sum(r["outlier_calibrated"] for r in v)),
+                                 "n_outliers_paper": int(sum(r["outlier_paper"] for r in v)),
+                                 "calibrated_cutoff": sig.extra["calibrated"]["cutoff"]}
+                             for (p, v), sig in zip(usable.items(), signatures)}
+    evaluation["outlier_rule"] = {"applied": outlier_rule, "calibrated_rate": float(outlier_rate),
+                                  "calibrated": "robust Mahalanobis distance of the five Table 2 phase quantities "
+                                                "(log scale; MCD grown into the clean subset) above a cutoff "
+                                                "simulated for the player's trial count",
+                                  "paper": "outside the 1-sd ellipses in at least K of the 2K panels "
+                                           "(golf paper Sect. 6.2)"}
     evaluation["features"] = list(names)
     evaluation["uncertainty"] = "posterior" if posterior else "laplace"
     timings = {"fit_s": t_fit, "train_evaluate_s": time.perf_counter() - t1}
@@ -451,7 +494,7 @@ def _figures(result: StudyResult, folder: Path, components: int) -> None:
                 rows = by_player[sig.player]
                 P = np.array([r["params"] for r in rows]).reshape(len(rows), -1, 3)
                 col = colours(ci % 10)
-                out = sig.flags.outlier
+                out = sig.outliers
                 ax.scatter(P[~out, kk, ix], P[~out, kk, iy], s=12, color=col, label=sig.player)
                 ax.scatter(P[out, kk, ix], P[out, kk, iy], s=28, color=col, marker="x")
                 e = sig.flags.ellipses[2 * k + j]
@@ -459,7 +502,8 @@ def _figures(result: StudyResult, folder: Path, components: int) -> None:
                                           color=col, lw=1.5))
             ax.set_xlabel(xn)
             ax.set_ylabel(yn)
-            ax.set_title(f"sinusoid {k + 1}: {xn} vs {yn} (x = outlier)")
+            ax.set_title(f"sinusoid {k + 1}: {xn} vs {yn} (x = outlier, {result.signatures[0].rule} rule)",
+                         fontsize=9)
         axes[0].legend(fontsize=7, ncol=2)
         fig.tight_layout()
         fig.savefig(folder / f"ellipses_sinusoid{k + 1}.png", dpi=90)

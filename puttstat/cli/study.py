@@ -1,6 +1,7 @@
 """``puttstat study DATA_DIR -o MODEL_DIR``: a player study (golf paper, Sect. 6.2).
 
-Fits every trial (with posteriors), applies the paper's outlier rule, computes the
+Fits every trial (with posteriors), flags outliers (a calibrated robust rule by default, or
+the paper's with ``--outlier-rule paper``; both counts are reported), computes the
 signatures (Table 2), trains and cross-validates the attribution model against
 scikit-learn baselines and writes ``MODEL_DIR`` atomically (see :mod:`puttstat.study`).
 """
@@ -28,6 +29,12 @@ def register(subparsers) -> None:
     p.add_argument("--components", type=int, default=3, help="sinusoids per stroke (default 3)")
     p.add_argument("--features", choices=("phases", "both", "params"), default="phases",
                    help="attribution features: phase quantities (default), sinusoid parameters or both")
+    p.add_argument("--outlier-rule", choices=("calibrated", "paper"), default="calibrated",
+                   help="outliers for the signatures: robust Mahalanobis distance of the phase quantities "
+                        "with a stated false-flag rate (default), or the paper's rule (outside >= 3 of 6 "
+                        "1-sd ellipses, Sect. 6.2); both are reported")
+    p.add_argument("--outlier-rate", type=float, default=0.025, metavar="RATE",
+                   help="false-flag rate of the calibrated rule (share of clean trials flagged; default 0.025)")
     p.add_argument("--no-posterior", action="store_true",
                    help="Laplace uncertainty instead of a posterior per trial (faster)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
@@ -43,6 +50,7 @@ def _summary(res) -> dict:
     return {
         "output": str(res.out_dir),
         "players": ev["players"],
+        "outlier_rule": ev["outlier_rule"],
         "excluded": len(res.excluded),
         "cv": ev["cv"],
         "signature": {k: models["signature"][k] for k in pick},
@@ -67,14 +75,16 @@ def run(args: argparse.Namespace) -> int:
     res = run_study(args.data_dir, args.output, config=config, seed=args.seed,
                     posterior=not args.no_posterior, workers=args.workers, method=args.method,
                     components=args.components, figures=not args.no_figures, features=args.features,
-                    log=stderr_log)
+                    outlier_rule=args.outlier_rule, outlier_rate=args.outlier_rate, log=stderr_log)
     s = _summary(res)
     if args.json:
         print(json.dumps(s))
         return 0
     print(f"study written to {s['output']} ({s['time_s']:.1f} s)")
     for p, v in s["players"].items():
-        print(f"  {p}: {v['n_trials']} trials, {v['n_outliers']} outliers (paper's rule)")
+        print(f"  {p}: {v['n_trials']} trials, {v['n_outliers_calibrated']} outliers by the calibrated rule "
+              f"({100 * s['outlier_rule']['calibrated_rate']:g}% false flags), {v['n_outliers_paper']} by the "
+              f"paper's rule; signature from the {s['outlier_rule']['applied']} rule's inliers")
     if s["excluded"]:
         print(f"  excluded trials: {s['excluded']} (see evaluation.json)")
     print(f"cross-validation ({s['cv']['n_splits']}-fold): accuracy / log loss / Brier / ECE")

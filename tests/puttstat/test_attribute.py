@@ -348,3 +348,65 @@ def test_laplace_draws_agree_with_the_delta_method_when_linear_and_are_wider_whe
     assert np.all(ratio > 1.05) and ratio.max() > 1.8, ratio
     with pytest.raises(UserInputError, match="laplace"):
         stroke_features(precise, laplace="sampled")
+
+
+# ------------------------------------------------------------------ against plain baselines (issue 10, part 5)
+
+def _shared_covariance_world(seed, n_per):
+    """Six classes with one shared, correlated covariance (LDA's own assumptions), centred
+    so that no feature keeps one sign (no log scale)."""
+    rng = np.random.default_rng(1234)  # the same world for every seed
+    A = rng.normal(size=(5, 5)) * 0.5 + np.eye(5)
+    centres = rng.normal(size=(6, 5)) * 1.6
+    centres -= centres.mean(axis=0)
+    data = np.random.default_rng(seed)
+    X = np.vstack([c + data.normal(size=(n_per, 5)) @ A.T for c in centres])
+    return X, np.repeat([f"P{i + 1}" for i in range(6)], n_per)
+
+
+@pytest.mark.slow
+def test_as_good_as_lda_where_lda_is_right_and_finds_the_unknown_player():
+    """LDA's world (shared covariance, Gaussian classes), 6 seeds of 6 x 30 training strokes
+    and 6 x 40 fresh ones: our mean log loss is at most LDA's (outright), and a far player is
+    flagged on every stroke while known strokes are flagged at most 5 % + 2 SE."""
+    from puttstat.attribute import evaluate_fresh
+
+    ours, lda, false, found = [], [], [], []
+    for seed in range(6):
+        X, y = _shared_covariance_world(seed, 30)
+        Xt, yt = _shared_covariance_world(100 + seed, 40)
+        far = np.random.default_rng(seed).normal(size=(10, 5)) + 9.0
+        ev = evaluate_fresh(X, y, None, np.vstack([Xt, far]), np.concatenate([yt, ["new"] * 10]),
+                            unknown_label="new", seed=seed)
+        m = ev["models"]
+        ours.append(m["signature"]["log_loss"])
+        lda.append(m["lda"]["log_loss"])
+        false.append(m["signature"]["false_flag_rate"])
+        found.append(m["signature"]["unknown_flag_rate"])
+        assert set(m) == {"signature", "qda", "lda", "gaussian_nb", "logistic"}
+        assert ev["n_test_known"] == 240 and ev["n_test_unknown"] == 10
+    assert np.mean(ours) <= np.mean(lda), (ours, lda)
+    assert min(found) == 1.0
+    false = np.array(false)
+    assert false.mean() <= 0.05 + 2 * false.std(ddof=1) / np.sqrt(len(false)), false
+
+
+def test_pooled_mahalanobis_baseline_flags_its_stated_share():
+    from puttstat.attribute import pooled_mahalanobis_unknown
+
+    X, y = _shared_covariance_world(0, 60)
+    yi = np.searchsorted(np.unique(y), y)
+    Xt, _ = _shared_covariance_world(1, 200)
+    d2, flags, thr = pooled_mahalanobis_unknown(X, yi, Xt, rate=0.05, seed=0)
+    assert d2.shape == (1200,) and np.array_equal(flags, d2 > thr)
+    assert 0.02 <= flags.mean() <= 0.09
+
+
+def test_fresh_evaluation_refuses_test_players_the_training_never_saw_unless_unknown():
+    from puttstat.attribute import evaluate_fresh
+
+    X, y = gaussian_classes(10, seed=0)
+    with pytest.raises(UserInputError, match="not training players"):
+        evaluate_fresh(X, y, None, X[:3], np.array(["P1", "P2", "Q"]), baselines=False)
+    ev = evaluate_fresh(X, y, None, X[:3], np.array(["P1", "P1", "Q"]), unknown_label="Q", baselines=False)
+    assert ev["n_test_unknown"] == 1 and ev["models"]["signature"]["unknown_flag_rate"] in (0.0, 1.0)

@@ -23,7 +23,8 @@ def make_small_study(root):
     data = root / "study"
     write_synth_study(data, n_trials=4, variation=0.10, seed=11)
     out = root / "model"
-    proc = subprocess.run(PY + ["study", str(data), "-o", str(out), "--seed", "3", "--json"],
+    proc = subprocess.run(PY + ["study", str(data), "-o", str(out), "--seed", "3", "--json",
+                                "--outlier-rule", "paper"],
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     queries = synth_test_strokes(root / "queries", players=["P1", "P4"], n_per_player=1, seed=5)
@@ -55,17 +56,21 @@ def check_study_writes_every_output(small_study):
     fits = pd.read_csv(out / "fits.csv")
     assert len(fits) == 24 and set(fits["player"]) == {f"P{i}" for i in range(1, 7)}
     for col in ("player", "trial", "a1", "b1", "c1", "c3", "mse", "backswing_frames", "impact_speed",
-                "outlier", "n_outside"):
+                "outlier", "n_outside", "outlier_paper", "outlier_calibrated", "robust_d2"):
         assert col in fits.columns, col
-    # the outlier flag is the paper's rule on the written parameters
+    # --outlier-rule paper: the applied outlier flag is the paper's rule on the written parameters
     from puttstat.signature import paper_outliers
 
     for _, g in fits.groupby("player"):
         params = g[["a1", "b1", "c1", "a2", "b2", "c2", "a3", "b3", "c3"]].to_numpy()
-        assert paper_outliers(params).outlier.tolist() == g["outlier"].tolist()
+        assert paper_outliers(params).outlier.tolist() == g["outlier"].tolist() == g["outlier_paper"].tolist()
     sig = pd.read_csv(out / "signatures.csv")
-    assert len(sig) == 6 and "neg_amplitude_sd" in sig.columns
+    assert len(sig) == 6 and "neg_amplitude_sd" in sig.columns and set(sig["outlier_rule"]) == {"paper"}
     ev = json.loads((out / "evaluation.json").read_text())
+    assert ev["outlier_rule"]["applied"] == "paper"
+    for p, g in fits.groupby("player"):
+        assert ev["players"][p]["n_outliers_paper"] == g["outlier_paper"].sum() == ev["players"][p]["n_outliers"]
+        assert ev["players"][p]["n_outliers_calibrated"] == g["outlier_calibrated"].sum()
     assert {"signature", "qda", "lda", "gaussian_nb", "logistic"} <= set(ev["models"])
     model = json.loads((out / "model.json").read_text())
     assert model["schema_version"].startswith("puttstat.attribution/")

@@ -202,3 +202,80 @@ def test_all_outliers_fall_back_to_all_trials():
         sig = player_signature("P", q, None, t_end=220.0, min_outside=1)
         assert sig.flags.outlier.all() and sig.n_inliers == 0
         assert np.allclose(sig.curve, average_curve(q, sig.t))
+
+
+# ------------------------------------------------------------------ calibrated rule (issue 10, part 4)
+
+def _table2_trials(row, n, variation, rng):
+    """Clean trials of a Table 2 player: each phase quantity times a lognormal factor (the
+    synthetic players' trial-to-trial model)."""
+    from puttstat.signature import OUTLIER_FEATURES
+
+    base = np.array([row[k] for k in OUTLIER_FEATURES])
+    return base * np.exp(variation * rng.standard_normal((n, len(base))))
+
+
+@pytest.mark.slow
+def test_calibrated_rule_flags_few_clean_trials_and_every_planted_outlier():
+    """Over 6 players x 2 variations x 8 seeds: 30 clean trials plus 2 planted outliers
+    (one phase quantity off by a factor exp(+-8 v), and a trial of the most different other
+    player). The clean rate is 2.5 % within 3 standard errors of its spread over groups and
+    inside 1-5 %; every planted outlier is flagged; the paper's rule flags far more."""
+    from puttstat.signature import calibrated_outliers
+    from puttstat.synth.players import table2
+
+    rows = table2()
+    rng = np.random.default_rng(10)
+    rates, missed = [], 0
+    for variation in (0.10, 0.15):
+        for i, row in enumerate(rows):
+            base = np.log(np.abs([row[k] for k in ("backswing_frames", "neg_amplitude", "downswing_frames",
+                                                   "follow_through_frames", "pos_amplitude")]))
+            other = max((r for r in rows if r is not row), key=lambda r: np.sum((np.log(np.abs(
+                [r[k] for k in ("backswing_frames", "neg_amplitude", "downswing_frames",
+                                "follow_through_frames", "pos_amplitude")])) - base) ** 2))
+            for s in range(8):
+                Z = _table2_trials(row, 30, variation, rng)
+                far = _table2_trials(row, 1, variation, rng)
+                far[0, rng.integers(5)] *= math.exp(rng.choice([-1, 1]) * 8 * variation)
+                Z = np.vstack([Z, far, _table2_trials(other, 1, variation, rng)])
+                flags = calibrated_outliers(Z, seed=s)
+                rates.append(flags.outlier[:30].mean())
+                missed += int((~flags.outlier[30:]).sum())
+    rates = np.array(rates)
+    se = rates.std(ddof=1) / math.sqrt(len(rates))
+    assert missed == 0
+    assert abs(rates.mean() - 0.025) <= 3 * se, (rates.mean(), se)
+    assert 0.01 <= rates.mean() <= 0.05
+
+
+def test_calibrated_rule_reads_phase_mappings_and_refuses_bad_input():
+    from puttstat.signature import OUTLIER_FEATURES, calibrated_outliers
+
+    rng = np.random.default_rng(0)
+    Z = _table2_trials({k: v for k, v in zip(OUTLIER_FEATURES, (60.0, -10.0, 30.0, 50.0, 15.0))}, 20, 0.1, rng)
+    flags = calibrated_outliers({k: Z[:, j] for j, k in enumerate(OUTLIER_FEATURES)}, rate=0.05)
+    assert flags.method == "mcd" and flags.d2.shape == (20,) and flags.to_json()["rate"] == 0.05
+    assert np.allclose(flags.d2, calibrated_outliers(Z, rate=0.05).d2)
+    with pytest.raises(UserInputError, match="missing"):
+        calibrated_outliers({"backswing_frames": Z[:, 0]})
+    with pytest.raises(UserInputError, match="rate"):
+        calibrated_outliers(Z, rate=0.6)
+    with pytest.raises(UserInputError, match="NaN"):
+        calibrated_outliers(np.full((20, 5), np.nan))
+
+
+def test_signature_uses_the_given_rule_s_inliers():
+    from puttstat.signature import player_signature
+
+    rng = np.random.default_rng(1)
+    base = np.array([[20.0, 0.021, -3.0], [2.0, 0.042, -3.0], [0.5, 0.045, 0.5]])
+    trials = base * (1 + 0.03 * rng.standard_normal((20, 3, 3)))
+    mask = np.zeros(20, dtype=bool)
+    mask[:3] = True
+    sig = player_signature("P1", trials, t_end=250, outlier=mask, rule="calibrated")
+    assert sig.n_inliers == 17 and sig.row()["n_outliers"] == 3 and sig.row()["outlier_rule"] == "calibrated"
+    assert np.allclose(sig.curve, player_signature("P1", trials[3:], t_end=250,
+                                                   outlier=np.zeros(17, bool)).curve)
+    with pytest.raises(UserInputError, match="outlier"):
+        player_signature("P1", trials, t_end=250, outlier=mask[:5])

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from puttstat.attribute import classification_metrics
-from puttstat.signature import paper_outliers
+from puttstat.signature import OUTLIER_FEATURES, calibrated_outliers, paper_outliers
 from puttstat.study import discover_study, featurize_files, run_study
 from puttstat.synth.study import SEVENTH, synth_test_strokes, write_synth_study
 from swarmfit.errors import InputFileNotFound, UserInputError
@@ -69,17 +69,26 @@ def check_study_outputs_follow_the_paper_rule(study10):
 
     fits = pd.read_csv(out / "fits.csv")
     assert len(fits) == 180
+    ev = json.loads((out / "evaluation.json").read_text())
     for player, g in fits.groupby("player"):
         params = g[[f"{p}{k}" for k in (1, 2, 3) for p in "abc"]].to_numpy()
-        assert paper_outliers(params).outlier.tolist() == g["outlier"].tolist()
+        assert paper_outliers(params).outlier.tolist() == g["outlier_paper"].tolist()
+        counts = ev["players"][player]
+        phases = {k: g[k].to_numpy() for k in OUTLIER_FEATURES}
+        assert counts["calibrated_cutoff"] == calibrated_outliers(phases).cutoff
+        assert g["outlier_calibrated"].tolist() == (g["robust_d2"] > counts["calibrated_cutoff"]).tolist()
+        assert g["outlier"].tolist() == g["outlier_calibrated"].tolist()  # the default rule
+        assert counts["n_outliers"] == counts["n_outliers_calibrated"] == g["outlier_calibrated"].sum()
+        assert counts["n_outliers_paper"] == g["outlier_paper"].sum()
+    # the paper's rule flags many clean trials, the calibrated one few (issue 10, part 4)
+    assert fits["outlier_paper"].mean() > 0.3 and fits["outlier_calibrated"].mean() < 0.15
     sig = pd.read_csv(out / "signatures.csv").set_index("player")
-    assert (sig["n_inliers"] + sig["n_outliers"] == 30).all()
+    assert (sig["n_inliers"] + sig["n_outliers"] == 30).all() and set(sig["outlier_rule"]) == {"calibrated"}
     # the signature's quantities sit near the inlier trials' median (not a broken average)
     for player, g in fits[~fits["outlier"]].groupby("player"):
         for name in ("neg_amplitude", "backswing_frames", "pos_amplitude"):
             med, sd = g[name].median(), g[name].std()
             assert abs(sig.loc[player, name] - med) <= 1.5 * sd + 1e-9, (player, name)
-    ev = json.loads((out / "evaluation.json").read_text())
     assert ev["models"]["signature"]["accuracy"] >= 0.9
     assert res.model.info["trained_on"].startswith("all usable trials")
 
