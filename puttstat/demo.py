@@ -1,7 +1,7 @@
 """The putting pipeline end to end on synthetic data with known truth (``make demo``).
 
 1. a synthetic study of six players modelled on the golf paper's Table 2 (6 x 30 trials);
-2. ``puttstat study``: fits with posteriors, the paper's outlier rule, signatures and the
+2. ``puttstat study``: fits with posteriors, outlier rules (calibrated; the paper's), signatures and the
    attribution model with its cross-validated evaluation;
 3. a rendered 480x360 @ 210 fps h264 recording holding two strokes of two of the players;
 4. ``puttstat detect --split``: the strokes as point clouds in cm;

@@ -502,7 +502,8 @@ def _figures(result: StudyResult, folder: Path, components: int) -> None:
                                           color=col, lw=1.5))
             ax.set_xlabel(xn)
             ax.set_ylabel(yn)
-            ax.set_title(f"sinusoid {k + 1}: {xn} vs {yn} (x = outlier, {result.signatures[0].rule} rule)",
+            ax.set_title(f"sinusoid {k + 1}: {xn} vs {yn} (paper's 1-sd ellipses; x = outlier, "
+                         f"{result.signatures[0].rule} rule)",
                          fontsize=9)
         axes[0].legend(fontsize=7, ncol=2)
         fig.tight_layout()

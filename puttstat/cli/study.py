@@ -69,6 +69,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.workers < 1:
         raise UserInputError(f"--workers: expected a positive integer, got {args.workers}")
+    if not 0 < args.outlier_rate < 0.5:
+        raise UserInputError(f"--outlier-rate: expected a share in (0, 0.5), got {args.outlier_rate}")
     config = load_config(args.config)
     if args.start != "error":                 # stored in model.json: attribute does the same
         config = dict(config or {}, start=args.start)
