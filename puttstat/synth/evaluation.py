@@ -97,7 +97,7 @@ def summarise(evaluations: Sequence[dict]) -> dict:
     """Mean and standard error over seeds of every model's scalar metrics.
 
     Returns ``{model: {metric: {"mean", "se", "n"}}}``; ``se`` is the standard deviation
-    over seeds over ``sqrt(n)`` (NaN for one seed).
+    over seeds over ``sqrt(n)`` (None for one seed).
     """
     out: dict = {}
     names = [m for m in evaluations[0]["models"]]
@@ -108,7 +108,7 @@ def summarise(evaluations: Sequence[dict]) -> dict:
                              if e["models"][name].get(key) is not None], dtype=float)
             if len(vals) == 0:
                 continue
-            se = float(vals.std(ddof=1) / math.sqrt(len(vals))) if len(vals) > 1 else math.nan
+            se = float(vals.std(ddof=1) / math.sqrt(len(vals))) if len(vals) > 1 else None
             out[name][key] = {"mean": float(vals.mean()), "se": se, "n": int(len(vals))}
     return out
 
@@ -141,11 +141,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--variation", type=float, nargs="+", default=[0.10, 0.15])
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--trials", type=int, default=30, help="training trials per player (default 30)")
+    ap.add_argument("--test", type=int, default=20, help="fresh strokes per known player (default 20)")
+    ap.add_argument("--unknown", type=int, default=10, help="strokes of the seventh player (default 10)")
     ap.add_argument("-o", "--output", metavar="FILE", help="write the full result (JSON)")
     args = ap.parse_args(argv)
     try:
-        res = run(args.variation, args.seeds, workers=args.workers,
-                  log=lambda m: print(m, file=sys.stderr, flush=True))
+        res = run(args.variation, args.seeds, workers=args.workers, n_trials=args.trials, n_test=args.test,
+                  n_unknown=args.unknown, log=lambda m: print(m, file=sys.stderr, flush=True))
     except UserInputError as exc:
         print(f"puttstat evaluation: error: {exc}", file=sys.stderr)
         return 2
@@ -154,7 +157,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     for v, block in res["variations"].items():
         print(f"variation {v} ({len(args.seeds)} seeds): mean (se)")
         for name, m in block["summary"].items():
-            cells = "  ".join(f"{k} {m[k]['mean']:.3f} ({m[k]['se']:.3f})" for k in _SUMMARY_KEYS if k in m)
+            cells = "  ".join(f"{k} {m[k]['mean']:.3f} ({m[k]['se'] if m[k]['se'] is None else round(m[k]['se'], 3)})"
+                              for k in _SUMMARY_KEYS if k in m)
             print(f"  {name:12s} {cells}")
     return 0
 
