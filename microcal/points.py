@@ -197,45 +197,53 @@ def _vote(A: np.ndarray, B: np.ndarray, angles: np.ndarray, bin_px: float, n_bes
     A0 = A - ca
     sub = A0[np.linspace(0, len(A0) - 1, min(n_vote, len(A0))).round().astype(int)]
     rx, ry = _rotated(sub, angles)
-    x0 = B[:, 0].min() - np.abs(sub).max() - bin_px
-    y0 = B[:, 1].min() - np.abs(sub).max() - bin_px
-    ix = ((B[:, 0][None, None, :] - rx[:, :, None] - x0) * (1.0 / bin_px)).astype(np.int32)
-    iy = ((B[:, 1][None, None, :] - ry[:, :, None] - y0) * (1.0 / bin_px)).astype(np.int32)
-    nx, ny = int(ix.max()) + 2, int(iy.max()) + 2
-    k = np.arange(len(angles), dtype=np.int64)[:, None, None]
-    hist = np.bincount(((k * nx + ix) * ny + iy).ravel(), minlength=len(angles) * nx * ny)
-    hist = hist.reshape(len(angles), nx, ny)
+    reach = np.abs(sub).max()
+    x0, y0 = B[:, 0].min() - reach - bin_px, B[:, 1].min() - reach - bin_px
+    inv = 1.0 / bin_px
+    nx = int((B[:, 0].max() + reach - x0) * inv) + 2
+    ny = int((B[:, 1].max() + reach - y0) * inv) + 2
+    # single precision and one int32 cell index: the votes are the whole cost of the search
+    bx = ((B[:, 0] - x0) * inv).astype(np.float32)
+    by = ((B[:, 1] - y0) * inv).astype(np.float32)
+    ix = (bx[None, None, :] - (rx * inv).astype(np.float32)[:, :, None]).astype(np.int32)
+    iy = (by[None, None, :] - (ry * inv).astype(np.float32)[:, :, None]).astype(np.int32)
+    ix *= ny
+    ix += iy
+    ix += (np.arange(len(angles), dtype=np.int32) * (nx * ny))[:, None, None]
+    hist = np.bincount(ix.ravel(), minlength=len(angles) * nx * ny).reshape(len(angles), nx, ny)
     block = hist[:, :-1, :-1] + hist[:, 1:, :-1] + hist[:, :-1, 1:] + hist[:, 1:, 1:]
     per_angle = block.reshape(len(angles), -1)
     best_cell = per_angle.argmax(axis=1)
     score = per_angle[np.arange(len(angles)), best_cell]
     peaks = []
     for ai in np.argsort(-score, kind="stable")[:n_best]:
-        bx, by = divmod(int(best_cell[ai]), ny - 1)
+        cx, cy = divmod(int(best_cell[ai]), ny - 1)
         fx, fy = _rotated(A0, angles[ai:ai + 1])
         dx = B[:, 0][None, :] - fx[0][:, None] - x0
         dy = B[:, 1][None, :] - fy[0][:, None] - y0
-        sel = (dx >= bx * bin_px) & (dx < (bx + 2) * bin_px) & (dy >= by * bin_px) & (dy < (by + 2) * bin_px)
+        sel = (dx >= cx * bin_px) & (dx < (cx + 2) * bin_px) & (dy >= cy * bin_px) & (dy < (cy + 2) * bin_px)
         shift = np.array([np.median(dx[sel]) + x0, np.median(dy[sel]) + y0])
         theta = float(angles[ai])
         peaks.append((theta, shift - _rot(theta) @ ca))
     return peaks
 
 
-def _robust(A, B, *, max_angle_deg, angle_step_deg, bin_px, trim, n_best):
+def _robust(A, B, *, max_angle_deg, angle_step_deg, bin_px, trim, n_best, n_vote=40):
     tree = cKDTree(B)
     span = min(float(max_angle_deg), 180.0)
     angles = np.arange(-span, span + 1e-9, angle_step_deg)
     if span == 180.0:
         angles = angles[:-1] if np.isclose(angles[-1] - angles[0], 360.0) else angles
     best, evals = None, 0
-    for theta0, t0 in _vote(A, B, angles, bin_px, n_best):
-        theta, t, it = _icp(A, tree, B, theta0, t0, trim=trim)
+    for theta0, t0 in _vote(A, B, angles, bin_px, n_best, n_vote):
+        theta, t, it = _icp(A, tree, B, theta0, t0, trim=trim, max_iter=30, tol=1e-3)   # screening
         evals += it
         d, _ = tree.query(transform(A, theta, t))
         loss = float(np.sum(np.sort(d)[:max(3, int(round(trim * len(A))))] ** 2))
         if best is None or loss < best[2]:
             best = (theta, t, loss)
+    theta, t, it = _icp(A, tree, B, best[0], best[1], trim=trim)                   # polish the winner
+    best, evals = (theta, t), evals + it
     inl, rms = _inlier_stats(A, tree, best[0], best[1], trim)
     return (best[0], best[1], inl, rms), evals, tree
 
