@@ -164,6 +164,10 @@ def run_focus_fit(args) -> int:
     else:
         print(f"{args.table}: order {fit.order} {fit.method}, rms {fit.rms_residual:.3f} steps, max "
               f"{fit.max_residual:.3f}, outliers (rows) {fit.outliers or 'none'}; wrote {output} and {lookup_path}")
+        for row in fit.order_selection:
+            mark = " <- chosen" if row["order"] == fit.order else ""
+            print(f"  order {row['order']}: CV RMSE {row['cv_rmse']:.4f} steps, AIC {row['aic']:.1f}, "
+                  f"BIC {row['bic']:.1f}{mark}")
     return 0
 
 
