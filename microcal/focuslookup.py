@@ -59,6 +59,8 @@ def lookup_table(fit: Calibration, step: float = 0.01, bands: dict | None = None
     lo, hi = fit.height_range
     if grid is None:
         n = int(np.floor((hi - lo) / step + 1e-9)) + 1
+        if n < 2:
+            raise UserInputError(f"--step: {step} mm is wider than the calibrated range {lo:g}..{hi:g} mm")
         if n > 10_000_000:
             raise UserInputError(f"--step: {step} mm gives {n} rows; choose a coarser step")
         grid = lo + step * np.arange(n)

@@ -28,3 +28,11 @@ def test_inverse_of_a_decreasing_curve():
     assert out == {"height_mm": 0.5, "lo": 0.3, "hi": 0.7}
     with pytest.raises(UserInputError, match="finite"):
         height_from_steps(lk, float("nan"))
+
+
+def test_step_wider_than_the_range_is_refused():
+    fit = fit_calibration(calibration_table(60, seed=1).table, order=3)
+    with pytest.raises(UserInputError, match="wider than the calibrated range"):
+        lookup_table(fit, step=100.0)
+    with pytest.raises(UserInputError, match="positive"):
+        lookup_table(fit, step=0.0)
