@@ -84,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     print(f"study written to {s['output']} ({s['time_s']:.1f} s)")
     for p, v in s["players"].items():
-        print(f"  {p}: {v['n_trials']} trials, {v['n_outliers_calibrated']} outliers by the calibrated rule "
+        print(f"  {p}: {v['n_trials']} trials, outliers: {v['n_outliers_calibrated']} by the calibrated rule "
               f"({100 * s['outlier_rule']['calibrated_rate']:g}% false flags), {v['n_outliers_paper']} by the "
               f"paper's rule; signature from the {s['outlier_rule']['applied']} rule's inliers")
     if s["excluded"]:
