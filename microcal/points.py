@@ -53,7 +53,7 @@ import swarmfit
 from swarmfit.errors import UserInputError
 from swarmfit.problem import Problem
 
-__all__ = ["METHODS", "PAPER_PSO", "Registration", "register_points", "registration_problem",
+__all__ = ["METHODS", "PAPER_PSO", "Registration", "register_points", "repeat_registration", "registration_problem",
            "kabsch", "transform", "rms_against"]
 
 METHODS = ("robust", "pso", "pso-trimmed", "icp")
@@ -361,3 +361,53 @@ def register_points(a: np.ndarray, b: np.ndarray, *, method: str = "robust", see
         nfev, seed_used = res.nfev, res.seed
     return Registration(theta_deg=float(theta), tx=float(t[0]), ty=float(t[1]), rms=rms, inliers=inl,
                         time_s=time.perf_counter() - t0, method=method, nfev=int(nfev), seed=seed_used)
+
+
+def repeat_registration(a: np.ndarray, b: np.ndarray, *, method: str = "robust", runs: int = 10, seed: int = 0,
+                        max_angle_deg: float | None = None, max_iter: int | None = None,
+                        trim: float = 0.7) -> list[Registration]:
+    """Repeated seeded registrations; the PSO methods through :func:`swarmfit.repeat`.
+
+    The deterministic methods (``"robust"``, ``"icp"``) give the same transform every run
+    (each run is timed anew).
+
+    Parameters
+    ----------
+    a, b, method, max_angle_deg, max_iter, trim
+        As :func:`register_points`.
+    runs : int
+    seed : int
+        Study seed (run seeds derive from it as in :func:`swarmfit.repeat`).
+
+    Returns
+    -------
+    list of Registration
+        In run order.
+
+    Examples
+    --------
+    >>> from microcal.synth.points import registration_case
+    >>> c = registration_case(seed=3)
+    >>> rs = repeat_registration(c.a, c.b, method="pso", runs=2, seed=1, max_iter=60)
+    >>> len(rs), rs[0].seed != rs[1].seed, rs[0].nfev
+    (2, True, 3000)
+    """
+    A, B = _check_clouds(a, b)
+    if method not in ("pso", "pso-trimmed"):
+        return [register_points(A, B, method=method, max_angle_deg=max_angle_deg, trim=trim)
+                for _ in range(runs)]
+    problem = registration_problem(A, B, loss="squared" if method == "pso" else "trimmed", trim=trim,
+                                   max_angle_deg=20.0 if max_angle_deg is None else max_angle_deg)
+    opts = dict(PAPER_PSO)
+    if max_iter is not None:
+        opts["max_iter"] = int(max_iter)
+    study = swarmfit.repeat(["pso"], problem, runs=runs, seed=seed, options=opts, keep_traces=False)
+    tree = cKDTree(B)
+    out = []
+    for _, row in study.table.sort_values("run").iterrows():
+        theta, t = problem.extra["to_transform"](np.asarray(row["x"]))
+        inl, rms = _inlier_stats(A, tree, theta, t, trim)
+        out.append(Registration(theta_deg=float(theta), tx=float(t[0]), ty=float(t[1]), rms=rms, inliers=inl,
+                                time_s=float(row["time_s"]), method=method, nfev=int(row["nfev"]),
+                                seed=int(row["seed"])))
+    return out

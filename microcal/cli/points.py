@@ -5,7 +5,8 @@ paper's section 4.4). CSV columns ``x, y``. JSON keys ``theta_deg``, ``tx``, ``t
 approximately R(theta) A + t), ``rms`` (over the inliers), ``inliers`` (count), ``time_s``,
 ``method``, ``nfev``, ``seed``; with ``--runs N`` a ``runs`` list (per seeded run ``run``,
 ``seed``, ``theta_deg``, ``tx``, ``ty``, ``rms``, ``inliers``, ``time_s``) and the run with the
-most inliers (then the lowest rms) as the result. Fewer than 3 points is an error (exit 2).
+most inliers (then the lowest rms) as the result (the PSO methods run through
+``swarmfit.repeat``; the deterministic ones repeat the same answer). Fewer than 3 points is an error (exit 2).
 """
 from __future__ import annotations
 
@@ -15,9 +16,8 @@ import sys
 
 from swarmfit.csvio import read_columns
 from swarmfit.errors import UserInputError
-from swarmfit.rng import spawn_seeds
 
-from ..points import METHODS, register_points
+from ..points import METHODS, register_points, repeat_registration
 from ..results import jsonable, save_task
 
 
@@ -55,7 +55,7 @@ def run_register(args: argparse.Namespace) -> int:
         best = register_points(a, b, seed=seed, **kw)
         out = best.as_json()
     else:
-        fits = [register_points(a, b, seed=s, **kw) for s in spawn_seeds(seed, args.runs)]
+        fits = repeat_registration(a, b, runs=args.runs, seed=seed, **kw)
         best = max(fits, key=lambda r: (r.inliers, -r.rms))
         out = best.as_json()
         out["runs"] = [{"run": k, "seed": r.seed, "theta_deg": r.theta_deg, "tx": r.tx, "ty": r.ty,

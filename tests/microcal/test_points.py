@@ -92,3 +92,16 @@ def test_bad_input(case):
     with pytest.raises(UserInputError) as exc:
         register_points(a, b, method=method)
     assert "\n" not in str(exc.value)
+
+
+def test_repeated_pso_runs_reproduce_single_runs_with_their_seeds():
+    from microcal.points import repeat_registration
+
+    case = registration_case(seed=12)
+    runs = repeat_registration(case.a, case.b, method="pso", runs=2, seed=5, max_iter=80)
+    assert len({r.seed for r in runs}) == 2
+    for r in runs:
+        single = register_points(case.a, case.b, method="pso", seed=r.seed, max_iter=80)
+        assert (single.theta_deg, single.tx, single.ty) == (r.theta_deg, r.tx, r.ty)
+    same = repeat_registration(case.a, case.b, runs=2)
+    assert same[0].theta_deg == same[1].theta_deg
