@@ -165,7 +165,7 @@ def prepared_notes(mirrored: bool, frame_shift: int) -> list[str]:
     """The sentences the CLIs print for a mirrored or shifted cloud."""
     notes = []
     if frame_shift:
-        notes.append(f"frames shifted by -{frame_shift} (--start auto): frame {frame_shift} is frame 0")
+        notes.append(f"frames shifted by {-frame_shift:+d} (--start auto): frame {frame_shift} is frame 0")
     if mirrored:
         notes.append("mirrored: the backswing goes towards +x; fitted the mirrored track (x -> -x)")
     return notes
@@ -184,7 +184,7 @@ def _check_start(t: np.ndarray, fps: float, start: str, label: str) -> int:
     if start not in START_MODES:
         raise UserInputError(f"start: expected one of {', '.join(START_MODES)}, got {start!r}")
     first = int(round(t[0]))
-    if t[0] <= START_TOLERANCE_S * fps:
+    if 0 <= t[0] <= START_TOLERANCE_S * fps:
         return 0
     if start == "auto":
         return first

@@ -133,6 +133,10 @@ def test_a_cloud_that_does_not_start_at_address_is_refused_or_shifted():
     assert fit_stroke((cloud.frame[keep], cloud.x_cm[keep]), seed=1).frame_shift == 0
     with pytest.raises(UserInputError, match="start"):
         fit_stroke(late, start="shift")
+    early = (cloud.frame - 7, cloud.x_cm)                     # negative frames: not from address either
+    with pytest.raises(UserInputError, match="starts at frame -7"):
+        fit_stroke(early, seed=1)
+    assert fit_stroke(early, seed=1, start="auto").frame_shift == -7
 
 
 def test_mirror_detection_on_strokes_of_every_player():
