@@ -414,6 +414,22 @@ class DistortionFit:
         """The parameters by name."""
         return {n: float(v) for n, v in zip(PARAM_NAMES, self.params)}
 
+    def at_bounds(self) -> list[str]:
+        """Parameters that ended on a bound of the method's box (poorly determined by the
+        points, e.g. k3 and k4 on a chart that covers only the middle of the field).
+
+        Examples
+        --------
+        >>> f = DistortionFit(identity_params(), (1920, 1080), 1100.1, "lm", 0, 0, 0, 10, 1, 0.0)
+        >>> f.params[11] = LSQ_BOUNDS[11, 1]
+        >>> f.at_bounds()
+        ['k3']
+        """
+        box = LSQ_BOUNDS if self.method.startswith("lm") else TABLE10_BOUNDS
+        tol = 1e-9 * (box[:, 1] - box[:, 0])
+        hit = (self.params <= box[:, 0] + tol) | (self.params >= box[:, 1] - tol)
+        return [n for n, h in zip(PARAM_NAMES, hit) if h and n != "h33"]
+
 
 def _method_call(method: str, max_iter: int | None, max_evals: int | None) -> tuple[str, dict, bool, bool]:
     """``(swarmfit method, options, fix_h33, analytic jacobian)`` for one of :data:`METHODS`."""

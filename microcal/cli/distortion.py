@@ -5,7 +5,8 @@
     From an image the dots are detected and ordered (:mod:`microcal.dots`) and the reference
     is the ideal square grid fitted to them. JSON keys ``params`` (``h11``..``h33``,
     ``k1``..``k4``, ``ox``, ``oy``), ``loss``, ``max_px_error``, ``mean_px_error``,
-    ``n_points``, ``method``, ``seed``, ``nfev``, ``time_s`` (the fit), with an image also
+    ``n_points``, ``method``, ``seed``, ``nfev``, ``time_s`` (the fit), ``at_bounds`` (parameters
+    that ended on a bound of the search box: poorly determined by the points), with an image also
     ``detect_time_s``; with ``--runs N`` a ``runs`` table (``run``, ``seed``, ``loss``,
     ``max_px_error``, ``mean_px_error``, ``nfev``, ``time_s``: Tables 11, 12 and 14) and the
     best run as the model; with ``--posterior`` a ``posterior`` summary and posterior draws
@@ -138,7 +139,7 @@ def _inputs(args) -> tuple[np.ndarray, np.ndarray, tuple[int, int], dict]:
 def _fit_json(fit) -> dict:
     return {"params": fit.params_dict(), "loss": fit.loss, "max_px_error": fit.max_px_error,
             "mean_px_error": fit.mean_px_error, "n_points": fit.n_points, "method": fit.method,
-            "seed": fit.seed, "nfev": fit.nfev, "time_s": fit.time_s}
+            "seed": fit.seed, "nfev": fit.nfev, "time_s": fit.time_s, "at_bounds": fit.at_bounds()}
 
 
 def _runs_table(fits) -> list[dict]:
@@ -202,6 +203,8 @@ def _print_fit(out: dict, args) -> None:
     print(f"{out['n_points']} points, method {out['method']}: loss {out['loss']:.4f}, max error "
           f"{out['max_px_error']:.3f} px, mean {out['mean_px_error']:.3f} px ({out['time_s']:.3f} s)")
     print("  " + "  ".join(f"{k} {v:.6g}" for k, v in out["params"].items()))
+    if out["at_bounds"]:
+        print(f"  on a bound of the search box (poorly determined by these points): {', '.join(out['at_bounds'])}")
     for r in out.get("runs", []):
         print(f"  run {r['run']:>2}  loss {r['loss']:10.4f}  max {r['max_px_error']:.3f}  "
               f"mean {r['mean_px_error']:.3f}  {r['time_s']:.2f} s")

@@ -39,6 +39,7 @@ def test_points_fit_writes_the_model_and_meets_the_papers_errors(files, capsys, 
                                   "k1", "k2", "k3", "k4", "ox", "oy"}
     assert out["n_points"] == 361 and out["max_px_error"] <= 0.25 and out["mean_px_error"] <= 0.08
     assert load_model(model).size == (1920, 1080)
+    assert set(out["at_bounds"]) <= {"k2", "k3", "k4"}                 # the high orders, if any
 
 
 def test_image_fit_with_runs_and_save(files, capsys, tmp_path):
