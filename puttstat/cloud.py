@@ -40,6 +40,8 @@ __all__ = [
     "px_per_cm_from_reference",
     "check_px_per_cm",
     "find_strokes",
+    "check_min_rest",
+    "MIN_REST_S",
     "stroke_cloud",
 ]
 
@@ -299,23 +301,44 @@ def _rolling_range(x: np.ndarray, window: int) -> np.ndarray:
     return np.where(ok, hi - lo, np.nan)
 
 
-def _rest_mask(x: np.ndarray, window: int, tol: float) -> np.ndarray:
-    """Frames whose centred window of detected positions spans less than ``tol`` px.
+def _leading_rest(x: np.ndarray, tol: float) -> int:
+    """End (exclusive) of the rest that opens the recording: the detections from the first
+    on while they span less than ``tol``; 0 unless at least two detections qualify. A
+    stroke may start sooner than a rest window after the first frame."""
+    idx = np.flatnonzero(np.isfinite(x))
+    if idx.size < 2:
+        return 0
+    xv = x[idx]
+    wide = np.flatnonzero(np.maximum.accumulate(xv) - np.minimum.accumulate(xv) >= tol)
+    n_in = int(wide[0]) if wide.size else xv.size
+    return int(idx[n_in - 1]) + 1 if n_in >= 2 else 0
 
-    A frame is *at rest* when the window holds at least half its frames detected and
-    max - min of those positions is below ``tol``.
+
+def _rest_mask(x: np.ndarray, window: int, tol: float) -> np.ndarray:
+    """Frames at rest: covered by a window of ``window`` frames (at least half of them
+    detected) whose detected positions span less than ``tol`` px, or in the rest that
+    opens the recording (:func:`_leading_rest`).
+
+    The centred window test is dilated by half a window, so a stillness exactly one
+    window long is found whole (a centred test alone trims half a window off each end).
     """
+    from scipy.ndimage import maximum_filter1d
+
     r = _rolling_range(x, window)
-    return np.isfinite(r) & (r < tol)
+    ok = np.isfinite(r) & (r < tol)
+    rest = maximum_filter1d(ok.astype(np.uint8), window, mode="constant", cval=0) > 0
+    rest[:_leading_rest(x, tol)] = True
+    return rest
 
 
 def _merge_rest_runs(x: np.ndarray, runs: list[tuple[int, int]], window: int,
                      tol: float) -> list[tuple[int, int]]:
-    """Join rest runs split by a short break (at most ``window + 2`` frames) in which every
-    detection stays within ``2 tol`` of the joined runs' median: one noisy detection makes
-    the window test fail for a whole window of frames, which must not cut an address in
-    two (and so lose its stroke). ``2 tol`` is the spike filter's limit; a movement
-    beyond it, or a longer one, is never joined (a stroke's excursions are larger)."""
+    """Join rest runs at the same level (medians less than ``tol`` apart) split by a short
+    break (at most ``window + 2`` frames) in which every detection stays within ``2 tol``
+    of the joined runs' median: noisy detections fail the window test, which must not
+    cut an address in two (and so lose its stroke). ``2 tol`` is the spike filter's
+    limit; a movement beyond it, a longer one, or one to another level (the top of a
+    small backswing) is never joined (a stroke's excursions are larger)."""
     out: list[tuple[int, int]] = []
     for a, b in runs:
         if out and a - out[-1][1] <= window + 2:
@@ -324,7 +347,8 @@ def _merge_rest_runs(x: np.ndarray, runs: list[tuple[int, int]], window: int,
             level = float(np.nanmedian(both)) if np.isfinite(both).any() else np.nan
             gap = x[b0:a]
             gap = gap[np.isfinite(gap)]
-            if np.isfinite(level) and (gap.size == 0 or np.max(np.abs(gap - level)) <= 2 * tol):
+            same = abs(float(np.nanmedian(x[a0:b0])) - float(np.nanmedian(x[a:b]))) < tol
+            if same and np.isfinite(level) and (gap.size == 0 or np.max(np.abs(gap - level)) <= 2 * tol):
                 out[-1] = (a0, b)
                 continue
         out.append((a, b))
@@ -457,15 +481,18 @@ HINGE_REACH_PX = 20.0
 
 def _hinge_start(x: np.ndarray, a: int, e: int, excursion: int, address: float,
                  window: int) -> int:
-    """Refine the last address frame: least-squares fit of a hinge, ``address`` up to
-    frame ``tau`` then a quadratic departure ``b1 (t - tau) + b2 (t - tau)^2``, to the
-    frames from ``3 window`` before the band exit ``e`` until the departure reaches
-    :data:`HINGE_REACH_PX` (at most the first lobe's peak ``excursion`` and ``3 window``
-    after ``e``); ``tau`` is searched in ``[e - 2 window, e]`` (not before the address
-    run's start ``a``). The band exit alone is late by the frames the putter needs to
-    leave the noise band; the hinge uses the departure's slope and curvature instead
-    (the quadratic follows a forward press turning back, or a backswing that starts
-    slowly, where a straight line would not)."""
+    """Refine the last address frame: least-squares fit of a hinge, flat up to frame
+    ``tau`` then a quadratic departure ``b1 (t - tau) + b2 (t - tau)^2``, to the frames
+    from ``3 window`` before the band exit ``e`` until the departure reaches
+    :data:`HINGE_REACH_PX` from ``address`` (at most the first lobe's peak
+    ``excursion`` and ``3 window`` after ``e``); ``tau`` is searched in
+    ``[e - 2 window, e]`` (not before the address run's start ``a``). The band exit
+    alone is late by the frames the putter needs to leave the noise band; the hinge
+    uses the departure's slope and curvature instead (the quadratic follows a forward
+    press turning back, or a backswing that starts slowly, where a straight line would
+    not). The flat level is the median of the fitted frames up to ``e`` (a whole rest's
+    median may sit a fraction of the noise off there, which would read as an early
+    departure); with fewer than 4 detections after ``e`` the band exit stands."""
     lo = max(a, e - 3 * window)
     cap = min(excursion, e + 3 * window, x.size - 1)
     ahead = np.abs(x[e:cap + 1] - address)
@@ -478,6 +505,11 @@ def _hinge_start(x: np.ndarray, a: int, e: int, excursion: int, address: float,
     y = x[lo:hi + 1] - address
     ok = np.isfinite(y)
     t, y = t[ok], y[ok]
+    if np.count_nonzero(t > e) < 4:
+        return e      # too little of the departure to fit: the walk back stands
+    # the level from the rest frames just before the departure (a whole rest's median may
+    # sit a fraction of the noise off there, which would read as an early departure)
+    y = y - float(np.median(y[t <= e]))
     h = np.clip(t[None, :] - taus[:, None], 0, None).astype(float)
     h2 = h * h
     # normal equations of the two-term fit, for every tau at once
@@ -496,60 +528,194 @@ def _hinge_start(x: np.ndarray, a: int, e: int, excursion: int, address: float,
 MIN_EXCURSION_PX = 5.0
 #: the smaller of backswing and follow-through must be at least this fraction of the larger
 MIN_SWING_RATIO = 0.2
+#: shortest address rest (seconds) between strokes unless ``min_rest_s`` is given
+MIN_REST_S = 0.08
+#: a rest after the downswing this long (seconds) or longer is a held finish ...
+HELD_FINISH_S = 0.3
+#: ... and the cloud ends this far (seconds) into it
+FINISH_LOOK_S = 0.1
+
+
+def check_min_rest(min_rest_s: float) -> float:
+    """Validate a shortest address rest in seconds (positive, finite)."""
+    try:
+        value = float(min_rest_s)
+    except (TypeError, ValueError):
+        raise UserInputError(f"min-rest must be a number of seconds, got {min_rest_s!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise UserInputError(f"min-rest must be a positive number of seconds, got {min_rest_s!r}")
+    return value
+
+
+@dataclass
+class _Segmenter:
+    """The despiked track, its rest runs and their levels, and the thresholds (px, frames)."""
+
+    x: np.ndarray
+    runs: list
+    levels: list
+    tol: float
+    thr: float
+    window: int
+    look: int
+    held: int
+
+    def stop(self, j: int) -> int:
+        """First frame of rest run ``j`` (the track's end past the last run)."""
+        return self.runs[j][0] if j < len(self.runs) else self.x.size
+
+    def _side_of_move(self, seg: np.ndarray, level: float, last: bool) -> float:
+        """Sign of the first (``last``: the last) detection in ``seg`` more than ``tol``
+        from ``level``; 0 when there is none."""
+        far = np.flatnonzero(np.isfinite(seg) & (np.abs(seg - level) > self.tol))
+        return 0.0 if far.size == 0 else float(np.sign(seg[far[-1 if last else 0]] - level))
+
+    def turning_pause(self, j: int, address: float, reach: float) -> bool:
+        """Rest run ``j`` is a pause inside a movement from ``address``, not the next
+        address: more than ``reach`` from the address and an extreme of the movement
+        (the putter comes to it from the address's side and turns back toward it), as
+        at the top of the backswing, the end of a forward press or a held finish. The
+        next address is not: the putter reaches it coming back from the follow-through,
+        or it lies within ``reach`` of the address."""
+        a, b = self.runs[j]
+        level = self.levels[j]
+        if abs(level - address) <= reach:
+            return False
+        toward = np.sign(address - level)
+        # from the previous rest's start to the next rest's end: the putter may move less
+        # than ``tol`` between two rests
+        came = self._side_of_move(self.x[self.runs[j - 1][0]:a], level, last=True)
+        after = self.runs[j + 1][1] if j + 1 < len(self.runs) else self.x.size
+        goes = self._side_of_move(self.x[b:after], level, last=False)
+        return bool(came == toward and goes == toward)
+
+    def span_end(self, k: int) -> int:
+        """Index of the rest run that ends the movement after address run ``k``: the first
+        later run that is not a :meth:`turning_pause`, more than ``tol`` from the
+        address before the downswing (a forward press may be small) and at least ``thr``
+        after it (``len(runs)``: the track's end)."""
+        b, address = self.runs[k][1], self.levels[k]
+        j = k + 1
+        while j < len(self.runs):
+            crossed = _main_swing(_lobes(self.x[b:self.stop(j)] - address, self.tol),
+                                  self.thr, MIN_SWING_RATIO) is not None
+            if not self.turning_pause(j, address, self.thr if crossed else self.tol):
+                break
+            j += 1
+        return j
+
+    def stroke(self, k: int, return_frac: float) -> Stroke | None:
+        """The stroke from address run ``k``, or None when its movement is no stroke."""
+        x, (a, b), address = self.x, self.runs[k], self.levels[k]
+        j = self.span_end(k)
+        lobes = _lobes(x[b:self.stop(j)] - address, self.tol)
+        swing = _main_swing(lobes, self.thr, MIN_SWING_RATIO)
+        if swing is None:
+            return None
+        back, through = swing
+        seg = x[a:b]
+        band = _address_band(seg)
+        onset = _motion_onset(x, max(a, b - self.window), b + back.first, address, band)
+        start = _hinge_start(x, a, _last_address_frame(x, a, onset, address, band),
+                             min(b + lobes[0].peak_index, b + back.peak_index), address,
+                             self.window)
+        # the follow-through ends by the first rest after the downswing that is a held
+        # finish (long) or back at the address; the cloud looks ``look`` frames into it
+        # (the rest test starts early, so the follow-through's peak is inside)
+        hold = next((r[0] for r, level in zip(self.runs[k + 1:], self.levels[k + 1:])
+                     if r[0] > b + through.first
+                     and (r[1] - r[0] >= self.held or abs(level - address) < self.thr)), x.size)
+        ft = -back.sign * (x[b:min(x.size, hold + self.look)] - address)
+        last = min(through.last + 1, ft.size)
+        lobe = ft[through.first:last]
+        j0 = through.first + int(np.argmax(np.where(np.isfinite(lobe), lobe, -np.inf)))
+        end = b + _end_of_follow_through(ft, j0, return_frac)
+        return Stroke(start_frame=start, end_frame=int(end), address_px=address,
+                      direction=int(-back.sign))
+
+
+def _segmenter(x_px, fps: float, rest_tol_px, min_excursion_px, min_rest_s: float) -> _Segmenter | None:
+    """Thresholds (steps 0-2 of :func:`find_strokes`) and the rest runs of a track."""
+    x = np.asarray(x_px, dtype=float)
+    if np.isfinite(x).sum() < 3:
+        return None
+    window = max(3, int(round(check_min_rest(min_rest_s) * fps)) | 1)
+    if rest_tol_px is None:
+        tol = max(1.5, 6.0 * _jitter_sd(x), 2.0 * _rest_spread(x, window))
+    else:
+        tol = float(rest_tol_px)
+    x = _despike(x, tol)
+    thr = max(MIN_EXCURSION_PX if min_excursion_px is None else float(min_excursion_px), 2 * tol)
+    runs = _merge_rest_runs(x, _runs(_rest_mask(x, window, tol)), window, tol)
+    levels = [float(np.nanmedian(x[a:b])) for a, b in runs]
+    look = max(1, int(round(FINISH_LOOK_S * fps)))
+    return _Segmenter(x, runs, levels, tol, thr, window, look, int(round(HELD_FINISH_S * fps)))
 
 
 def find_strokes(x_px, *, fps: float = DEFAULT_FPS, rest_tol_px: float | None = None,
-                 min_excursion_px: float | None = None, window_s: float = 0.1,
-                 hold_s: float = 0.3, return_frac: float = 0.25) -> list[Stroke]:
+                 min_excursion_px: float | None = None, min_rest_s: float = MIN_REST_S,
+                 return_frac: float = 0.25) -> list[Stroke]:
     """Split a track (x in pixels per source frame, NaN where missing) into strokes.
 
-    Method (documented choice; the golf paper, Sect. 4, records one stroke per cloud).
-    Every threshold comes from the detection noise or is absolute, never from the size
-    of other strokes: a short putt is found next to a long one in the same recording.
+    Method (documented choice; the golf paper, Sect. 4, records one stroke per cloud and
+    does not say how a session is cut). A stroke is found by its shape: an address
+    rest, a backswing away from it, a fast downswing through the address position
+    without a rest, and a follow-through on the other side. Every threshold comes from
+    the detection noise or is absolute, never from the size of other strokes: a short
+    putt is found next to a long one in the same recording. Rest lengths are seconds,
+    converted to frames with ``fps``.
 
     0. Isolated spurious detections (more than ``2 * rest_tol_px`` from the median of
        their 5 neighbouring detections) are ignored for segmentation.
-    1. *Rest*: a frame is at rest when the detected positions in a centred window of
-       ``window_s`` seconds span less than ``rest_tol_px`` (default: the largest of
-       1.5 px, 6 times the detection jitter -- a robust sd of second differences /
-       sqrt 6 -- and twice the spread of the quietest 5 % of windows).
-    2. *Address*: a stillness at least ``hold_s`` seconds long, that is a run of rest
-       frames at least ``hold_s - window_s`` long (the centred window trims half a
-       window off each end; shorter runs, such as the pause at the top of the
-       backswing, are ignored); its position is the median of its detections.
-       Strokes must be separated by such a rest. Two rest runs split by at most one
-       window in which every detection stays within ``2 * rest_tol_px`` of their
-       median are one run (a single noisy detection fails the window test for a whole
-       window of frames).
-    3. *Stroke*: the movement from an address to the next one is split into *lobes*,
-       runs of frames more than ``rest_tol_px`` from the address on one side. A stroke
-       is two consecutive lobes on opposite sides, the backswing then the
-       follow-through (crossing the address), each reaching ``min_excursion_px``
-       (default :data:`MIN_EXCURSION_PX`, 5 px; never less than ``2 * rest_tol_px``),
-       the smaller at least :data:`MIN_SWING_RATIO` (0.2) times
-       the larger. When several pairs qualify, the one with the largest swing
-       (backswing peak + follow-through peak) is the stroke, so a forward press (a
-       small move toward the target before the backswing) or a return that overshoots
-       the address is never mistaken for the backswing. The backswing's side defines
-       "backswing = negative" for each stroke separately. A movement without such a
-       pair (a waggle to one side, the return from a held finish) is not a stroke.
+    1. *Rest*: a frame is at rest when it lies in a window of ``min_rest_s`` seconds
+       (default :data:`MIN_REST_S`, 0.08 s; at least 3 frames) whose detected positions
+       span less than ``rest_tol_px`` (default: the largest of 1.5 px, 6 times the
+       detection jitter -- a robust sd of second differences / sqrt 6 -- and twice the
+       spread of the quietest 5 % of windows); the rest that opens the recording counts
+       from two detections on, so a stroke starting in its first frames is found. Two
+       rest runs split by at most one window in which every detection stays within
+       ``2 * rest_tol_px`` of their median are one run (a single noisy detection fails
+       the window test for a whole window of frames). A run's position is the median
+       of its detections.
+    2. *Pauses*: a stroke has its own stillnesses that may be as long as a short address
+       rest (the top of the backswing, the end of a forward press, a pause or a hold at
+       the finish). A rest run at least ``min_excursion_px`` from the address that is an
+       extreme of the movement (the putter comes to it from the address's side and
+       turns back toward it) is a pause inside the movement; the movement from an
+       address runs until the first later rest that is not such a pause: back within
+       ``min_excursion_px`` of the address, or reached coming back from the other side
+       (the next address after the return). So a stroke's rests never cut it, and the
+       return to address after a follow-through, which stops at the address instead of
+       going through it, is never a downswing.
+    3. *Stroke*: the movement is split into *lobes*, runs of frames more than
+       ``rest_tol_px`` from the address on one side. A stroke is two consecutive lobes on
+       opposite sides, the backswing then the follow-through (the downswing crosses the
+       address between them), each reaching ``min_excursion_px`` (default
+       :data:`MIN_EXCURSION_PX`, 5 px; never less than ``2 * rest_tol_px``), the smaller
+       at least :data:`MIN_SWING_RATIO` (0.2) times the larger. When several pairs
+       qualify, the one with the largest swing (backswing peak + follow-through peak) is
+       the stroke, so a forward press (a small move toward the target before the
+       backswing) or a return that overshoots the address is never mistaken for the
+       backswing. The backswing's side defines "backswing = negative" for each stroke
+       separately. A movement without such a pair (a waggle to one side, the return
+       from a held finish) is not a stroke. Strokes do not overlap: a rest that starts
+       before the previous stroke's end is no address.
     4. ``start_frame`` = the last address frame before the movement begins, forward
-       press included: the first frame (searching from one window before the end of
-       the address run) leaving the address noise band (4 sd of the address jitter,
+       press included: the first frame (searching from one rest window before the end
+       of the address run) leaving the address noise band (4 sd of the address jitter,
        at least 0.5 px) with the next detected frame also outside on the same side;
        walking back from it, the last detected frame within the band; then refined by
        fitting a hinge (flat at the address, then a quadratic departure, up to
        :data:`HINGE_REACH_PX` from the address or the first lobe's peak) to the frames
        around it, so a slow or noisy departure does not make the start late. A first
        movement smaller than the noise (a forward press of a few tenths of a pixel)
-       cannot be seen; the start is then late by the frames it lasts. A waggle
-       followed by less than ``hold_s`` of rest before the stroke counts as part of
-       the movement.
+       cannot be seen; the start is then late by the frames it lasts.
     5. ``end_frame`` = the first frame after the follow-through's peak where the putter
        has come back toward the address by ``return_frac`` (25 %) of that peak, so the
        cloud holds backswing, downswing and the whole follow-through (its peak inside
-       the window) but not the return; at a held finish, ``window_s`` into the hold;
-       at most the recording's last frame.
+       the window) but not the return; at a held finish (a rest after the downswing
+       lasting at least :data:`HELD_FINISH_S`, 0.3 s), :data:`FINISH_LOOK_S` (0.1 s)
+       into the hold; at most the recording's last frame.
 
     Examples
     --------
@@ -558,45 +724,16 @@ def find_strokes(x_px, *, fps: float = DEFAULT_FPS, rest_tol_px: float | None = 
     >>> [(s.start_frame, s.end_frame, s.direction) for s in find_strokes(x)]
     [(200, 382, 1)]
     """
-    x = np.asarray(x_px, dtype=float)
-    valid = np.isfinite(x)
-    if valid.sum() < 3:
-        return []
-    window = max(3, int(round(window_s * fps)) | 1)
-    # the centred window trims half a window off each end of a rest: a stillness of
-    # ``hold_s`` seconds shows as ``hold - window + 1`` rest frames
-    hold = max(window, int(round(hold_s * fps)) - window + 1)
-    if rest_tol_px is None:
-        tol = max(1.5, 6.0 * _jitter_sd(x), 2.0 * _rest_spread(x, window))
-    else:
-        tol = float(rest_tol_px)
-    x = _despike(x, tol)
-    thr = max(MIN_EXCURSION_PX if min_excursion_px is None else float(min_excursion_px), 2 * tol)
-    rest = _rest_mask(x, window, tol)
-    rest_runs = [(a, b) for a, b in _merge_rest_runs(x, _runs(rest), window, tol) if b - a >= hold]
+    seg = _segmenter(x_px, fps, rest_tol_px, min_excursion_px, min_rest_s)
     strokes: list[Stroke] = []
-    for k, (a, b) in enumerate(rest_runs):
-        seg = x[a:b]
-        address = float(np.median(seg[np.isfinite(seg)]))
-        stop = rest_runs[k + 1][0] if k + 1 < len(rest_runs) else x.size
-        motion = x[b:stop] - address
-        lobes = _lobes(motion, tol)
-        swing = _main_swing(lobes, thr, MIN_SWING_RATIO)
-        if swing is None:
+    if seg is None:
+        return strokes
+    for k, (a, _) in enumerate(seg.runs):
+        if strokes and a <= strokes[-1].end_frame:
             continue
-        back, through = swing
-        sign = back.sign
-        band = _address_band(seg)
-        first_peak = b + lobes[0].peak_index
-        onset = _motion_onset(x, max(a, b - window), b + back.first, address, band)
-        start = _hinge_start(x, a, _last_address_frame(x, a, onset, address, band),
-                             min(first_peak, b + back.peak_index), address, window)
-        # a held finish: look ``window`` frames into the hold (the rest test starts half a
-        # window early, and the follow-through peak must lie inside the cloud)
-        reach = x[b:min(x.size, stop + window)] - address
-        end = b + _end_of_follow_through(-sign * reach, through.peak_index, return_frac)
-        strokes.append(Stroke(start_frame=start, end_frame=int(end),
-                              address_px=address, direction=int(-sign)))
+        stroke = seg.stroke(k, return_frac)
+        if stroke is not None:
+            strokes.append(stroke)
     return strokes
 
 

@@ -24,7 +24,8 @@ from swarmfit.rng import make_rng
 
 from ..model import DEFAULT_FPS
 
-__all__ = ["Scene", "Trajectory", "SynthVideo", "default_trajectory", "render_frames",
+__all__ = ["Scene", "Trajectory", "SynthVideo", "default_trajectory", "session_trajectory",
+           "render_frames",
            "write_video", "render_video", "write_truth", "random_hidden", "speck_centres"]
 
 
@@ -58,6 +59,8 @@ class Trajectory:
     start_frames: list
     fps: float = DEFAULT_FPS
     address_px: list = field(default_factory=list)
+    #: address rest before each stroke, seconds (filled by :func:`session_trajectory`)
+    rest_s: list = field(default_factory=list)
 
 
 @dataclass
@@ -137,6 +140,66 @@ def default_trajectory(n_strokes: int = 2, *, fps: float = DEFAULT_FPS, seed=0,
     pieces.append(np.full(rest, address))
     return Trajectory(x_px=np.concatenate(pieces), start_frames=starts, fps=fps,
                       address_px=addresses)
+
+
+def _player_stroke_px(params: np.ndarray, fps: float, px_per_cm: float) -> np.ndarray:
+    """One model stroke (cm, frames at the paper's 210 fps) resampled at ``fps`` and in px,
+    from address (x = 0) to the follow-through's peak."""
+    from .. import model
+    from .players import stroke_window
+
+    tail = 15
+    end = float(stroke_window(params, tail_frames=tail)) - tail      # the follow-through peak
+    t = np.arange(int(np.floor(end * fps / DEFAULT_FPS)) + 1) * (DEFAULT_FPS / fps)
+    return px_per_cm * model.curve(params, t)
+
+
+def session_trajectory(players, *, seed=0, fps: float = DEFAULT_FPS, px_per_cm: float = 2.0,
+                       address_px: float = 160.0, rest_s: tuple = (0.08, 2.0),
+                       first_rest_s: float | None = None, return_s: tuple = (0.25, 0.6),
+                       address_shift_px: float = 3.0, variation: float = 0.10,
+                       direction: int = 1) -> Trajectory:
+    """A practice session: strokes of the synthetic Table-2 players in succession (x in px).
+
+    Each stroke (one trial of ``players[i]``, :func:`puttstat.synth.players.sample_player_params`)
+    is preceded by an address rest drawn log-uniformly from ``rest_s`` seconds (short rests
+    as common as long ones); the first rest is ``first_rest_s`` when given. After the
+    follow-through's peak the putter returns to a new address (shifted uniformly by up to
+    ``address_shift_px``) over a half-cosine lasting ``return_s`` (uniform, seconds); a rest
+    from ``rest_s`` ends the session. Rest lengths are converted to frames with ``fps``;
+    the model strokes (frames at the paper's 210 fps) are resampled at ``fps``.
+    ``start_frames`` are the last address frames (the curve's ``x(0) = 0``).
+
+    Examples
+    --------
+    >>> tr = session_trajectory(["P3", "P5"], seed=1, first_rest_s=0.05)
+    >>> len(tr.start_frames), tr.start_frames[0], bool(tr.x_px.min() < 150 < 170 < tr.x_px.max())
+    (2, 9, True)
+    """
+    from .players import sample_player_params
+
+    _, rng = make_rng(seed)
+    lo, hi = np.log(rest_s[0]), np.log(rest_s[1])
+    pieces, starts, addresses, rests = [], [], [], []
+    n, address = 0, float(address_px)
+    for i, name in enumerate(players):
+        rest = first_rest_s if (i == 0 and first_rest_s is not None) else float(np.exp(rng.uniform(lo, hi)))
+        k = max(1, int(round(rest * fps)))
+        stroke = address + direction * _player_stroke_px(sample_player_params(name, rng, variation),
+                                                         fps, px_per_cm)
+        new = float(address_px + rng.uniform(-address_shift_px, address_shift_px))
+        m = max(2, int(round(rng.uniform(*return_s) * fps)))
+        w = 0.5 * (1 + np.cos(np.linspace(0.0, np.pi, m + 1)[1:]))
+        back = new + (stroke[-1] - new) * w
+        pieces += [np.full(k, address), stroke[1:], back]
+        starts.append(n + k - 1)   # the last rest frame stands for stroke[0] (x = 0)
+        addresses.append(address)
+        rests.append(rest)
+        n += k + stroke.size - 1 + m
+        address = new
+    pieces.append(np.full(max(1, int(round(np.exp(rng.uniform(lo, hi)) * fps))), address))
+    return Trajectory(x_px=np.concatenate(pieces), start_frames=starts, fps=fps,
+                      address_px=addresses, rest_s=rests)
 
 
 # --------------------------------------------------------------------------- drawing
