@@ -572,14 +572,14 @@ class _Segmenter:
 
     def turning_pause(self, j: int, address: float, reach: float) -> bool:
         """Rest run ``j`` is a pause inside a movement from ``address``, not the next
-        address: more than ``reach`` from the address and an extreme of the movement
+        address: at least ``reach`` from the address and an extreme of the movement
         (the putter comes to it from the address's side and turns back toward it), as
         at the top of the backswing, the end of a forward press or a held finish. The
         next address is not: the putter reaches it coming back from the follow-through,
         or it lies within ``reach`` of the address."""
         a, b = self.runs[j]
         level = self.levels[j]
-        if abs(level - address) <= reach:
+        if abs(level - address) < reach:
             return False
         toward = np.sign(address - level)
         # from the previous rest's start to the next rest's end: the putter may move less
@@ -591,16 +591,10 @@ class _Segmenter:
 
     def span_end(self, k: int) -> int:
         """Index of the rest run that ends the movement after address run ``k``: the first
-        later run that is not a :meth:`turning_pause`, more than ``tol`` from the
-        address before the downswing (a forward press may be small) and at least ``thr``
-        after it (``len(runs)``: the track's end)."""
-        b, address = self.runs[k][1], self.levels[k]
+        later run that is not a :meth:`turning_pause` at least ``thr`` from the address
+        (``len(runs)``: the track's end)."""
         j = k + 1
-        while j < len(self.runs):
-            crossed = _main_swing(_lobes(self.x[b:self.stop(j)] - address, self.tol),
-                                  self.thr, MIN_SWING_RATIO) is not None
-            if not self.turning_pause(j, address, self.thr if crossed else self.tol):
-                break
+        while j < len(self.runs) and self.turning_pause(j, self.levels[k], self.thr):
             j += 1
         return j
 
@@ -672,7 +666,8 @@ def find_strokes(x_px, *, fps: float = DEFAULT_FPS, rest_tol_px: float | None = 
        span less than ``rest_tol_px`` (default: the largest of 1.5 px, 6 times the
        detection jitter -- a robust sd of second differences / sqrt 6 -- and twice the
        spread of the quietest 5 % of windows); the rest that opens the recording counts
-       from two detections on, so a stroke starting in its first frames is found. Two
+       from two detections on, so a stroke starting in its first frames (two address
+       frames suffice) is found. Two
        rest runs split by at most one window in which every detection stays within
        ``2 * rest_tol_px`` of their median are one run (a single noisy detection fails
        the window test for a whole window of frames). A run's position is the median

@@ -4,7 +4,7 @@
 
     puttstat detect VIDEO --roi X0,Y0,X1,Y1 --rgb-min R,G,B --rgb-max R,G,B
                     [--min-area 8] [--px-per-cm F | --reference-px N --reference-mm MM]
-                    [--fps F] [--split] [--json] -o OUT
+                    [--fps F] [--split] [--min-rest SECONDS] [--json] -o OUT
     puttstat detect VIDEO --preview FRAME [--roi ... --rgb-min ... --rgb-max ...] -o preview.png
 
 Without ``--split`` the recording must hold at most one stroke and OUT is one CSV
@@ -13,6 +13,8 @@ Without ``--split`` the recording must hold at most one stroke and OUT is one CS
 ... Each stroke's cloud runs from its last address frame (frame 0) through the
 follow-through (its peak inside, the return to address left out); ``x_cm`` is relative
 to the address with the backswing negative (see :func:`puttstat.cloud.find_strokes`).
+Strokes are found by their shape after an address rest of at least ``--min-rest``
+seconds (default 0.08; the JSON summary records the value used as ``min_rest_s``).
 A recording without any stroke is written whole (origin at the first detection, a note
 on stderr) unless ``--split`` is given, which then fails.
 """
@@ -27,8 +29,8 @@ import numpy as np
 from swarmfit.errors import UserInputError
 from swarmfit.io import atomic_dir, atomic_path, check_writable
 
-from ..cloud import (Stroke, check_px_per_cm, find_strokes, px_per_cm_from_reference,
-                     stroke_cloud, write_cloud)
+from ..cloud import (MIN_REST_S, Stroke, check_min_rest, check_px_per_cm, find_strokes,
+                     px_per_cm_from_reference, stroke_cloud, write_cloud)
 from ..detect import DetectorSettings, check_roi, detect_video, parse_roi, parse_triplet, preview_image
 from ..video import open_video
 
@@ -54,6 +56,8 @@ def register(subparsers) -> None:
     p.add_argument("--fps", type=float, metavar="F", help="frame rate (overrides the file; "
                    "image folders default to 210)")
     p.add_argument("--split", action="store_true", help="OUT is a folder of stroke_NN.csv")
+    p.add_argument("--min-rest", type=float, default=MIN_REST_S, metavar="SECONDS",
+                   help=f"shortest address rest before a stroke (default {MIN_REST_S:g} s)")
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     p.add_argument("--preview", type=int, metavar="FRAME",
                    help="write FRAME as a PNG with ROI, in-range pixels and the chosen blob")
@@ -102,13 +106,15 @@ def run(args) -> int:
         raise UserInputError(f"--fps must be a positive number, got {args.fps}")
     settings = _settings(args, required=True)
     px_per_cm = _scale(args)
+    min_rest = check_min_rest(args.min_rest)
     _check_output(out, folder=args.split)
     video = open_video(args.video, fps=args.fps)
     if video.info.note:
         print(f"puttstat: note: {video.info.note}", file=sys.stderr)
     track = detect_video(video, settings)
-    strokes = find_strokes(track.x_px, fps=track.fps)
-    written = _write_outputs(out, track, strokes, px_per_cm, split=args.split, video=args.video)
+    strokes = find_strokes(track.x_px, fps=track.fps, min_rest_s=min_rest)
+    written = _write_outputs(out, track, strokes, px_per_cm, split=args.split, video=args.video,
+                             min_rest=min_rest)
     summary = {
         "video": str(args.video),
         "frames": track.n_frames,
@@ -117,6 +123,7 @@ def run(args) -> int:
         "fps": track.fps,
         "frames_per_s": round(float(track.frames_per_s), 1),
         "px_per_cm": px_per_cm,
+        "min_rest_s": min_rest,
         "strokes": [s.to_json() for s in strokes],
         "output": [str(p) for p in written],
     }
@@ -141,11 +148,13 @@ def _write_stroke(path: Path, track, stroke: Stroke, px_per_cm) -> None:
                 x_cm=d["x_cm"])
 
 
-def _write_outputs(out: Path, track, strokes, px_per_cm, *, split: bool, video) -> list[Path]:
+def _write_outputs(out: Path, track, strokes, px_per_cm, *, split: bool, video,
+                   min_rest: float) -> list[Path]:
     if split:
         if not strokes:
-            raise UserInputError(f"{video}: no stroke found (an address rest of 0.3 s followed by a "
-                                 "backswing and a follow-through); nothing written")
+            raise UserInputError(f"{video}: no stroke found (an address rest of at least {min_rest:g} s "
+                                 "followed by a backswing, a downswing through the address and a "
+                                 "follow-through); nothing written")
         with atomic_dir(out) as tmp:
             for i, s in enumerate(strokes, start=1):
                 _write_stroke(tmp / f"stroke_{i:02d}.csv", track, s, px_per_cm)

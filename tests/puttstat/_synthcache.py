@@ -1,12 +1,14 @@
 """Shared test helpers: rendered test videos, made once per test process (detection
-tests), and the bad-cloud-file check of the CLI commands that read stroke clouds."""
+tests), practice sessions of the synthetic players and the check of their stroke starts,
+and the bad-cloud-file check of the CLI commands that read stroke clouds."""
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
 
-from puttstat.synth.video import default_trajectory, random_hidden, render_video
+from puttstat.synth.video import (Scene, SynthVideo, default_trajectory, random_hidden,
+                                  render_frames, render_video, session_trajectory)
 
 _CACHE: dict = {}
 
@@ -25,6 +27,85 @@ def multi_stroke_video(root: Path, *, codec: str = "h264", n_strokes: int = 2, s
         v.trajectory = tr
         _CACHE[key] = v
     return _CACHE[key]
+
+
+#: players of the session tests: every Table 2 player appears
+SESSION_PLAYERS = ("P1", "P2", "P3", "P4", "P5", "P6")
+#: a small scene for long sessions (the paper's width, a strip of 100 rows), 5 px/cm
+SESSION_SCENE = Scene(width=480, height=100)
+SESSION_Y_PX = 48.0
+SESSION_PX_PER_CM = 5.0
+
+
+def session(seed: int, n_strokes: int = 7, *, rest_s=(0.08, 2.0), first_rest_s=None,
+            direction: int = 1):
+    """A practice session of ``n_strokes`` strokes of players drawn from all six (each at
+    least once when ``n_strokes >= 6``), rests log-uniform in ``rest_s`` seconds."""
+    key = ("session", seed, n_strokes, rest_s, first_rest_s, direction)
+    if key not in _CACHE:
+        rng = np.random.default_rng(seed)
+        names = list(rng.permutation(SESSION_PLAYERS))
+        names = (names + list(rng.choice(SESSION_PLAYERS, max(0, n_strokes - 6))))[:n_strokes]
+        tr = session_trajectory(names, seed=seed, px_per_cm=SESSION_PX_PER_CM, rest_s=rest_s,
+                                first_rest_s=first_rest_s, direction=direction)
+        tr.players = [str(n) for n in names]
+        _CACHE[key] = tr
+    return _CACHE[key]
+
+
+def _png_folder(root: Path, stem: str, tr, hidden: np.ndarray, seed: int) -> SynthVideo:
+    """Frames of ``tr`` rendered in the small scene straight to lossless PNGs."""
+    import imageio.v3 as iio
+
+    folder = Path(root) / stem
+    folder.mkdir()
+    frames = render_frames(tr.x_px, y_px=SESSION_Y_PX, hidden=hidden, scene=SESSION_SCENE, seed=seed)
+    for i, f in enumerate(frames):
+        iio.imwrite(folder / f"f{i}.png", f, compress_level=1)
+    lo, hi = float(tr.x_px.min()), float(tr.x_px.max())
+    roi = (int(max(0, lo - 40)), int(SESSION_Y_PX - 40), int(min(SESSION_SCENE.width, hi + 40)),
+           int(SESSION_Y_PX + 40))
+    return SynthVideo(path=folder, truth_path=None, x_px=tr.x_px,
+                      y_px=np.full(tr.x_px.size, SESSION_Y_PX), hidden=hidden,
+                      specks=np.zeros((0, 2)), roi=roi, rgb_min=SESSION_SCENE.rgb_min,
+                      rgb_max=SESSION_SCENE.rgb_max, fps=tr.fps)
+
+
+def session_video(root: Path, seed: int, *, png: bool = False, **kw) -> SynthVideo:
+    """:func:`session` rendered in the small scene with a few hidden frames: an h264
+    video, or (``png``) its frames written straight to a folder of lossless PNGs."""
+    key = ("session_video", seed, png, tuple(sorted(kw.items())))
+    if key not in _CACHE:
+        tr = session(seed, **kw)
+        hidden = random_hidden(tr.x_px.size, seed=seed, n_runs=8, max_run=3)
+        stem = f"session_{seed}_{len(_CACHE)}"
+        if png:
+            v = _png_folder(root, stem, tr, hidden, seed)
+        else:
+            v = render_video(Path(root) / f"{stem}.mp4", tr.x_px, y_px=SESSION_Y_PX, hidden=hidden,
+                             scene=SESSION_SCENE, seed=seed, preset="ultrafast", truth=False)
+        v.trajectory = tr
+        _CACHE[key] = v
+    return _CACHE[key]
+
+
+def start_errors(strokes, truth_x: np.ndarray, truth_starts, noise_sd: float) -> np.ndarray:
+    """Start errors (frames, found - true) of the strokes found in a session, after checking
+    that every stroke was found once and nothing else: one stroke per true start, in order.
+
+    A start more than 3 frames early fails. A start more than 3 frames late fails unless the
+    true putter stayed within 4 ``noise_sd`` of its address up to the found start (a first
+    movement, such as a forward press of a few tenths of a pixel, that the detection noise
+    hides)."""
+    found = [s.start_frame for s in strokes]
+    assert len(found) == len(truth_starts), (found, list(truth_starts))
+    errors = np.array(found) - np.array(truth_starts)
+    for s, t, err in zip(strokes, truth_starts, errors):
+        assert err >= -3, (t, err)
+        if err > 3:
+            hidden_move = float(np.max(np.abs(truth_x[t:s.start_frame + 1] - truth_x[t])))
+            assert hidden_move < 4 * noise_sd, (t, err, hidden_move)
+    return errors
 
 
 def frames_as_pngs(video, root: Path, start: int, stop: int) -> Path:

@@ -6,8 +6,11 @@ from functools import lru_cache
 import numpy as np
 import pytest
 
-from puttstat.cloud import (Cloud, Stroke, find_strokes, px_per_cm_from_reference,
-                            read_cloud, stroke_cloud, write_cloud, check_px_per_cm)
+from _synthcache import session, start_errors
+from puttstat.cloud import (MIN_REST_S, Cloud, Stroke, check_min_rest, find_strokes,
+                            px_per_cm_from_reference, read_cloud, stroke_cloud, write_cloud,
+                            check_px_per_cm)
+from puttstat.synth.video import default_trajectory, session_trajectory
 from swarmfit.errors import InputFileNotFound, UserInputError
 
 
@@ -314,3 +317,120 @@ def test_one_noisy_detection_does_not_cut_the_address():
     x[420] -= 2.2
     strokes = find_strokes(x)
     assert [s.start_frame for s in strokes] == [95, 500]
+
+
+# ------------------------------------------------------------ sessions with short rests
+def _noisy(x, sd, seed, gaps=0.0):
+    rng = np.random.default_rng(seed)
+    y = x + rng.normal(0, sd, x.size)
+    if gaps:
+        y[rng.choice(x.size, int(gaps * x.size), replace=False)] = np.nan
+    return y
+
+
+@pytest.mark.parametrize("kind", ["sine strokes", "players"])
+def test_reported_six_strokes_with_short_rests(kind):
+    """The reported recording: six practice strokes in succession, address rests of
+    0.1-0.19 s, the first stroke 0.18 s into the file, detection noise 0.17 px. Before
+    the shape-based segmentation (rests of 0.3 s needed) no stroke was found at all."""
+    if kind == "sine strokes":
+        tr = default_trajectory(6, seed=4, rest_s=(0.1, 0.19))
+        first = tr.start_frames[0]
+        tr.x_px, tr.start_frames = tr.x_px[first - 37:], [t - first + 37 for t in tr.start_frames]
+    else:
+        tr = session_trajectory(["P1", "P4", "P3", "P6", "P2", "P5"], seed=4, px_per_cm=5.0,
+                                rest_s=(0.1, 0.19), first_rest_s=0.18)
+    assert tr.start_frames[0] == 37           # 0.18 s at 210 fps
+    y = _noisy(tr.x_px, 0.17, seed=1)
+    strokes = find_strokes(y, fps=210)
+    errors = start_errors(strokes, tr.x_px, tr.start_frames, 0.17)
+    assert np.all(np.abs(errors) <= 3), errors
+    assert all(s.direction == 1 for s in strokes)
+    for s, nxt in zip(strokes, strokes[1:]):
+        assert s.end_frame < nxt.start_frame
+
+
+@pytest.mark.parametrize("lead", [1, 4, 10, 20])
+def test_stroke_in_the_first_frames_is_found(lead):
+    """A recording that starts ``lead`` frames before the backswing (less than the 0.08 s
+    rest window, down to two address frames) still yields its first stroke."""
+    tr = session_trajectory(["P1", "P5"], seed=lead, px_per_cm=5.0, rest_s=(0.1, 0.3),
+                            first_rest_s=(lead + 1) / 210.0)
+    assert tr.start_frames[0] == lead
+    strokes = find_strokes(_noisy(tr.x_px, 0.17, seed=lead), fps=210)
+    errors = start_errors(strokes, tr.x_px, tr.start_frames, 0.17)
+    assert abs(errors[0]) <= 3
+
+
+def test_pauses_inside_a_stroke_and_held_finishes_with_short_rests():
+    """Pauses as long as the shortest address rest inside a stroke (0.15 s at the top of
+    the backswing, a finish held 0.12-0.5 s) do not cut it, and the return after a held
+    finish, followed by a 0.08 s rest, is no stroke."""
+    n_rest, pieces, starts = 17, [], []
+    for hold in (25, 60, 105):
+        pieces.append(np.zeros(n_rest))
+        starts.append(sum(p.size for p in pieces) - 1)
+        back = -30 * np.sin(0.5 * np.pi * np.arange(1, 41) / 40)
+        down = -30 + 80 * np.sin(0.5 * np.pi * np.arange(1, 31) / 30)
+        ret = 50 * 0.5 * (1 + np.cos(np.pi * np.arange(1, 51) / 50))
+        pieces += [back, np.full(32, -30.0), down, np.full(hold, 50.0), ret]
+    pieces.append(np.zeros(n_rest))
+    x = 200.0 + np.concatenate(pieces)
+    y = _noisy(x, 0.17, seed=3)
+    strokes = find_strokes(y, fps=210)
+    errors = start_errors(strokes, x, starts, 0.17)
+    assert np.all(np.abs(errors) <= 1), errors
+    for s, t in zip(strokes, starts):
+        peak = t + 1 + 40 + 32 + 30          # the first frame of the finish
+        assert s.start_frame < peak <= s.end_frame
+        assert y[s.end_frame] > 200 + 0.7 * 50     # the return (mostly) left out
+
+
+def test_min_rest_is_in_seconds_and_validated():
+    """Rests are seconds converted with the fps: the same session at 120 fps needs the
+    same ``min_rest_s``; a longer ``min_rest_s`` than the session's rests finds nothing
+    between them."""
+    assert MIN_REST_S == 0.08
+    for fps in (210.0, 120.0):
+        tr = session_trajectory(["P2", "P6", "P3"], seed=2, fps=fps, px_per_cm=5.0,
+                                rest_s=(0.09, 0.12), first_rest_s=0.5)
+        y = _noisy(tr.x_px, 0.17, seed=2)
+        assert len(find_strokes(y, fps=fps)) == 3
+        # a 0.3 s minimum: only the first stroke has such an address rest, and the
+        # movement from it through the later strokes is no single stroke either
+        assert [s.start_frame for s in find_strokes(y, fps=fps, min_rest_s=0.3)][:1] == \
+            [s.start_frame for s in find_strokes(y, fps=fps)][:1]
+        assert len(find_strokes(y, fps=fps, min_rest_s=0.3)) == 1
+    for bad in (0, -0.1, float("nan"), float("inf"), "x"):
+        with pytest.raises(UserInputError, match="min-rest"):
+            check_min_rest(bad)
+        with pytest.raises(UserInputError, match="min-rest"):
+            find_strokes(np.zeros(100), min_rest_s=bad)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("direction", [1, -1])
+def test_sessions_many_seeds_players_noise_and_gaps(direction):
+    """Sessions of 7 strokes of all six players, rests log-uniform in 0.08-2 s, first
+    rest 0-0.1 s, 5 % missing frames, both camera sides: every stroke found once (nothing
+    else), with its direction. At the reported noise (0.17 px) every start within +-3
+    frames except behind a first movement hidden in the noise
+    (:func:`_synthcache.start_errors`), at least 90 % within +-3; at 0.4 px at least 85 %
+    within +-3 and none beyond +-8 (a forward press of about the noise band shifts the
+    hinge by a few frames)."""
+    close = {0.17: [], 0.4: []}
+    for seed in range(6):
+        tr = session(seed, 7, first_rest_s=0.1 * np.random.default_rng(seed).random(),
+                     direction=direction)
+        for sd in close:
+            y = _noisy(tr.x_px, sd, seed=100 * seed + int(10 * sd), gaps=0.05)
+            strokes = find_strokes(y, fps=210)
+            assert all(s.direction == direction for s in strokes)
+            if sd == 0.17:
+                errors = start_errors(strokes, tr.x_px, tr.start_frames, sd)
+            else:
+                assert len(strokes) == len(tr.start_frames)
+                errors = np.array([s.start_frame for s in strokes]) - tr.start_frames
+                assert np.all(np.abs(errors) <= 8), errors
+            close[sd] += (np.abs(errors) <= 3).tolist()
+    assert np.mean(close[0.17]) >= 0.9 and np.mean(close[0.4]) >= 0.85, close
