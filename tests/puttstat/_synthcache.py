@@ -35,6 +35,9 @@ SESSION_PLAYERS = ("P1", "P2", "P3", "P4", "P5", "P6")
 SESSION_SCENE = Scene(width=480, height=100)
 SESSION_Y_PX = 48.0
 SESSION_PX_PER_CM = 5.0
+#: PNG sessions: a 40-row strip without specks (PNG writing and reading cost per pixel)
+PNG_SCENE = Scene(width=480, height=40, n_specks=0)
+PNG_Y_PX = 24.0
 
 
 def session(seed: int, n_strokes: int = 7, *, rest_s=(0.08, 2.0), first_rest_s=None,
@@ -54,21 +57,20 @@ def session(seed: int, n_strokes: int = 7, *, rest_s=(0.08, 2.0), first_rest_s=N
 
 
 def _png_folder(root: Path, stem: str, tr, hidden: np.ndarray, seed: int) -> SynthVideo:
-    """Frames of ``tr`` rendered in the small scene straight to lossless PNGs."""
+    """Frames of ``tr`` rendered in a strip of 40 rows straight to lossless PNGs."""
     import imageio.v3 as iio
 
     folder = Path(root) / stem
     folder.mkdir()
-    frames = render_frames(tr.x_px, y_px=SESSION_Y_PX, hidden=hidden, scene=SESSION_SCENE, seed=seed)
+    frames = render_frames(tr.x_px, y_px=PNG_Y_PX, hidden=hidden, scene=PNG_SCENE, seed=seed)
     for i, f in enumerate(frames):
         iio.imwrite(folder / f"f{i}.png", f, compress_level=1)
     lo, hi = float(tr.x_px.min()), float(tr.x_px.max())
-    roi = (int(max(0, lo - 40)), int(SESSION_Y_PX - 40), int(min(SESSION_SCENE.width, hi + 40)),
-           int(SESSION_Y_PX + 40))
+    roi = (int(max(0, lo - 40)), 0, int(min(PNG_SCENE.width, hi + 40)), PNG_SCENE.height)
     return SynthVideo(path=folder, truth_path=None, x_px=tr.x_px,
-                      y_px=np.full(tr.x_px.size, SESSION_Y_PX), hidden=hidden,
-                      specks=np.zeros((0, 2)), roi=roi, rgb_min=SESSION_SCENE.rgb_min,
-                      rgb_max=SESSION_SCENE.rgb_max, fps=tr.fps)
+                      y_px=np.full(tr.x_px.size, PNG_Y_PX), hidden=hidden,
+                      specks=np.zeros((0, 2)), roi=roi, rgb_min=PNG_SCENE.rgb_min,
+                      rgb_max=PNG_SCENE.rgb_max, fps=tr.fps)
 
 
 def session_video(root: Path, seed: int, *, png: bool = False, **kw) -> SynthVideo:
@@ -89,20 +91,20 @@ def session_video(root: Path, seed: int, *, png: bool = False, **kw) -> SynthVid
     return _CACHE[key]
 
 
-def start_errors(strokes, truth_x: np.ndarray, truth_starts, noise_sd: float) -> np.ndarray:
+def start_errors(strokes, truth_x: np.ndarray, truth_starts, noise_sd: float | None) -> np.ndarray:
     """Start errors (frames, found - true) of the strokes found in a session, after checking
     that every stroke was found once and nothing else: one stroke per true start, in order.
 
-    A start more than 3 frames early fails. A start more than 3 frames late fails unless the
-    true putter stayed within 4 ``noise_sd`` of its address up to the found start (a first
-    movement, such as a forward press of a few tenths of a pixel, that the detection noise
-    hides)."""
+    A start more than 3 frames early fails. With ``noise_sd``, a start more than 3 frames
+    late fails unless the true putter stayed within 4 ``noise_sd`` of its address up to
+    the found start (a first movement, such as a forward press of a few tenths of a pixel,
+    that the detection noise hides)."""
     found = [s.start_frame for s in strokes]
     assert len(found) == len(truth_starts), (found, list(truth_starts))
     errors = np.array(found) - np.array(truth_starts)
     for s, t, err in zip(strokes, truth_starts, errors):
         assert err >= -3, (t, err)
-        if err > 3:
+        if err > 3 and noise_sd is not None:
             hidden_move = float(np.max(np.abs(truth_x[t:s.start_frame + 1] - truth_x[t])))
             assert hidden_move < 4 * noise_sd, (t, err, hidden_move)
     return errors

@@ -11,7 +11,7 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from _synthcache import still_video
+from _synthcache import session_video, still_video
 from puttstat.cli import main
 from puttstat.cloud import read_cloud
 from puttstat.synth.video import default_trajectory, render_video
@@ -145,12 +145,14 @@ def _bad_cases(tmp_path, h264, still):
         "bad rgb": ([str(h264.path), "--roi", roi, "--rgb-min", "150,0", "--rgb-max", "255,100,100"],
                     "rgb-min"),
         "no roi": ([str(h264.path), "--rgb-min", "150,0,0", "--rgb-max", "255,100,100"], "--roi"),
+        "bad min-rest": ([str(h264.path), *good, "--split", "--min-rest", "0"], "min-rest"),
+        "nan min-rest": ([str(h264.path), *good, "--min-rest", "nan"], "min-rest"),
     }
 
 
 CASES = ["missing file", "not a video", "zero frames", "roi outside", "min > max", "never found",
          "several strokes, no --split", "split without strokes", "bad scale", "half a reference",
-         "bad rgb", "no roi"]
+         "bad rgb", "no roi", "bad min-rest", "nan min-rest"]
 
 
 @pytest.mark.parametrize("case", CASES)
@@ -179,3 +181,31 @@ def test_unwritable_output_path(single, tmp_path, capsys):
     rc, _, err = _run(capsys, _args(single, "-o", str(d)))
     assert rc == 2 and "is a folder" in err and list(d.iterdir()) == []
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a_folder", "file.csv"]
+
+
+def test_split_session_with_short_rests_and_min_rest(synth_root, tmp_path, capsys):
+    """``--split`` on a practice session with rests from 0.08 s: one CSV per stroke and
+    ``min_rest_s`` in the summary; ``--min-rest 0.3`` (recorded) finds only strokes that
+    follow such a rest (or open the file), so fewer."""
+    v = session_video(synth_root, 11, first_rest_s=0.02)
+    truth = np.array(v.trajectory.start_frames)
+    out = tmp_path / "strokes"
+    rc, stdout, err = _run(capsys, _args(v, "--px-per-cm", "5", "--split", "--json", "-o", str(out)))
+    assert rc == 0, err
+    s = json.loads(stdout)
+    assert s["min_rest_s"] == 0.08
+    starts = np.array([st["start_frame"] for st in s["strokes"]])
+    assert starts.size == truth.size and np.all(np.abs(starts - truth) <= 8)
+    assert len(list(out.iterdir())) == truth.size
+    for i in range(1, truth.size + 1):
+        c = read_cloud(out / f"stroke_{i:02d}.csv")
+        assert c.x_cm.min() < -5 and c.x_cm.max() > 5 and np.argmin(c.x_cm) < np.argmax(c.x_cm)
+    long_rest = [t for t, r in zip(truth, v.trajectory.rest_s) if r >= 0.3]
+    rc, stdout, err = _run(capsys, _args(v, "--split", "--json", "--min-rest", "0.3",
+                                         "-o", str(tmp_path / "long")))
+    assert rc == 0, err
+    s = json.loads(stdout)
+    assert s["min_rest_s"] == 0.3
+    found = [st["start_frame"] for st in s["strokes"]]
+    assert len(long_rest) <= len(found) < truth.size
+    assert all(np.min(np.abs(truth - f)) <= 8 for f in found)

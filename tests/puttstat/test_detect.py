@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from _synthcache import frames_as_pngs, multi_stroke_video
+from _synthcache import frames_as_pngs, multi_stroke_video, session_video, start_errors
 from puttstat.cloud import find_strokes
 from puttstat.detect import (Detector, DetectorSettings, check_roi, detect_frames, detect_video,
                              parse_roi, parse_triplet, preview_image)
@@ -251,3 +251,49 @@ def test_accuracy_over_seeds_and_compression(tmp_path, crf):
         ok = t.detected
         rms.append(np.sqrt(np.mean((t.x_px[ok] - x[ok]) ** 2)))
     assert max(rms) < 0.5, rms
+
+
+# ------------------------------------------------------------ practice sessions
+def _session_errors(v):
+    """Detect a rendered session, check detection (RMS, missing exactly where hidden) and
+    return the start errors of its strokes: every stroke found once, none early by more
+    than 3 frames, none off by more than 8 (:func:`_synthcache.start_errors`)."""
+    t = detect_video(v.path, _settings(v), fps=210)
+    ok = t.detected
+    np.testing.assert_array_equal(~ok, v.hidden)
+    assert np.sqrt(np.mean((t.x_px[ok] - v.x_px[ok]) ** 2)) < 0.5
+    strokes = find_strokes(t.x_px, fps=t.fps)
+    assert all(s.direction == 1 for s in strokes)
+    errors = start_errors(strokes, v.x_px, v.trajectory.start_frames, None)
+    assert np.all(np.abs(errors) <= 8), errors
+    return errors
+
+
+def test_session_short_and_long_rests_h264(synth_root):
+    """A rendered h264 practice session, 7 strokes of all six players, address rests
+    log-uniform in 0.08-2 s, the first stroke 0.02 s into the file: every stroke found
+    once, at least 5 of 7 starts within +-3 frames (the synthetic players' forward
+    presses of a few tenths of a pixel hide the first frames of some strokes)."""
+    v = session_video(synth_root, 11, first_rest_s=0.02)
+    assert min(v.trajectory.rest_s) < 0.2 and max(v.trajectory.rest_s[1:]) > 0.4
+    assert v.trajectory.start_frames[0] < 21
+    errors = _session_errors(v)
+    assert np.mean(np.abs(errors) <= 3) >= 5 / 7, errors
+
+
+@pytest.mark.slow
+def test_session_short_and_long_rests_png_frames(synth_root):
+    """The same kind of session (6 strokes, other seed, first stroke 0.09 s in) rendered
+    straight to a folder of PNG frames (no video codec)."""
+    v = session_video(synth_root, 12, png=True, n_strokes=6, first_rest_s=0.09)
+    assert v.path.is_dir() and v.trajectory.start_frames[0] < 21
+    errors = _session_errors(v)
+    assert np.mean(np.abs(errors) <= 3) >= 5 / 6, errors
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [21])
+def test_sessions_more_seeds_h264(synth_root, seed):
+    """More rendered h264 sessions (other seeds, players' orders and rests)."""
+    errors = _session_errors(session_video(synth_root, seed, n_strokes=6))
+    assert np.mean(np.abs(errors) <= 3) >= 5 / 6, errors
