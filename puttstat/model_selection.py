@@ -128,7 +128,7 @@ class ModelComparison:
 
 def compare_stroke_models(cloud, max_components: int = MAX_COMPONENTS, *, seed: int | np.random.Generator | None = None,
                           method: str = "varpro", criterion: str = "loo",
-                          posterior_options: dict | None = None) -> ModelComparison:
+                          posterior_options: dict | None = None, start: str = "error") -> ModelComparison:
     """Fit K = 1..``max_components`` sinusoids to one stroke and compare them.
 
     Parameters
@@ -145,6 +145,8 @@ def compare_stroke_models(cloud, max_components: int = MAX_COMPONENTS, *, seed: 
         How ``best`` is chosen; ``"loo"`` needs a posterior per K (the default).
     posterior_options : dict, optional
         Passed to :func:`puttstat.posterior.stroke_posterior` (e.g. ``max_time``).
+    start : {"error", "auto"}
+        A cloud that does not start at frame 0 (:func:`puttstat.fit.prepare_cloud`).
 
     Returns
     -------
@@ -173,7 +175,7 @@ def compare_stroke_models(cloud, max_components: int = MAX_COMPONENTS, *, seed: 
                              "for even one sinusoid (need at least 5)")
     fits, posts, rows = {}, {}, {}
     for k in Ks:
-        fit = fit_stroke(cloud, method=method, components=k, seed=seeds[2 * (k - 1)])
+        fit = fit_stroke(cloud, method=method, components=k, seed=seeds[2 * (k - 1)], start=start)
         fits[k] = fit
         n = int(len(fit.frames))
         ic = information_criteria(float(fit.mse) * n, n, 3 * k)

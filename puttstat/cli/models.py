@@ -13,6 +13,8 @@ from __future__ import annotations
 import argparse
 import json
 
+from .fit import add_start_option
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
@@ -29,6 +31,7 @@ def register(subparsers) -> None:
                    help="how the best K is chosen (default loo; bic/aicc skip the posteriors)")
     p.add_argument("--fps", type=float, default=None, help="frame rate of the recording (default 210)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_start_option(p)
     p.set_defaults(func=run)
 
 
@@ -48,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserInputError(f"--max-components: expected 1..4, got {args.max_components}")
     cloud = read_cloud(args.cloud, fps=DEFAULT_FPS if args.fps is None else args.fps)
     res = compare_stroke_models(cloud, args.max_components, seed=args.seed, method=args.method,
-                                criterion=args.criterion)
+                                criterion=args.criterion, start=args.start)
     out = res.to_json_dict()
     out["file"] = str(args.cloud)
     if args.json:

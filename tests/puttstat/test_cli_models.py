@@ -62,3 +62,15 @@ def test_missing_file_and_bad_options(tmp_path, capsys):
     p.write_text("frame,x_cm\n0,0\n1,1\n")
     assert main(["compare-models", str(p), "--max-components", "7"]) == 2
     assert "max-components" in capsys.readouterr().err
+
+
+def test_a_cloud_that_does_not_start_at_address(cloud_csv, capsys):
+    late = cloud_csv.with_name("late.csv")
+    rows = cloud_csv.read_text().splitlines()
+    late.write_text("\n".join([rows[0]] + [f"{int(r.split(',')[0]) + 118},{r.split(',')[1]}" for r in rows[1:]]) + "\n")
+    assert main(["compare-models", str(late), "--max-components", "2", "--criterion", "bic"]) == 2
+    err = capsys.readouterr().err
+    assert "late.csv" in err and "starts at frame 119" in err and err.count("\n") == 1
+    assert main(["compare-models", str(late), "--max-components", "2", "--criterion", "bic",
+                 "--start", "auto", "--seed", "1"]) == 0
+    assert "best: K = " in capsys.readouterr().out
