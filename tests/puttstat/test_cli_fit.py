@@ -129,3 +129,16 @@ def test_compare_optimisers_text_prints_file_names_and_both_tables(tmp_path, clo
     assert len(rows) == 2                               # one per table, the file name whole
     assert "Paper's stop rule" in out and "Fair comparison" in out and "a stage" in out
     assert int(rows[0].split()[2]) >= 1                 # varpro's iterations
+
+
+def test_fit_fps_scales_the_frequency_bounds(tmp_path, capsys):
+    from puttstat.model import curve
+
+    c, truth = synth_stroke(player_params("P5"), np.random.default_rng(3), fps=120.0)
+    path = str(write_cloud(tmp_path / "s120.csv", c))
+    assert main(["fit", path, "--fps", "120", "--seed", "2", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    b = [p["b"] for p in d["params"]]
+    assert max(b) > 0.05 and max(b) <= 0.05 * 210 / 120 + 1e-12
+    assert d["mse"] <= np.mean((curve(truth["params"], c.frame) - c.x_cm) ** 2) + 1e-6
+    assert d["phases"]["time_s"] == pytest.approx(truth["phases"]["time_s"], abs=3 / 120)
