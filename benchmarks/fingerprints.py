@@ -36,11 +36,11 @@ def _digest(a) -> str:
 def _sample(problem, result=None, *, min_steps=None, chunk=None, moves=None, truncation_draws=None,
             **kw):
     """sample_posterior through whichever API the code has (keyword options before the
-    renovation, Convergence / LinearPart fields after it)."""
-    if hasattr(sp, "Convergence"):
+    renovation, Schedule / LinearPart fields after it)."""
+    if hasattr(sp, "Schedule"):
         conv = {k: v for k, v in (("min_steps", min_steps), ("chunk", chunk)) if v is not None}
         if conv:
-            kw["convergence"] = sp.Convergence(**conv)
+            kw["schedule"] = sp.Schedule(**conv)
         if truncation_draws is not None:
             problem.linear.truncation_draws = truncation_draws
     else:

@@ -44,11 +44,11 @@ Residuals are ``r = x_model(frames) - x_cm`` and the objective is their mean squ
 the Jacobian is analytic. For fixed frequencies ``theta = (b_1..b_K)`` the model is
 linear in ``beta = (a_1 cos c_1, a_1 sin c_1, ...)`` with design columns
 ``sin(b_k t), cos(b_k t)`` (``a sin(bt + c) = a cos c sin bt + a sin c cos bt``); this is the
-problem's :class:`swarmfit.problem.LinearPart`. ``Problem.extra`` carries
-``"canonical"`` (a map onto an equivalent point inside the bounds with identical
-residuals) and ``"theta_exchangeable"`` (frequencies 2..K, whose order does not matter),
-``"polish_bounds"`` (bounds where the residual formula stays valid and
-:func:`canonical` maps back inside the box: ``a in [-35, 35]``, ``c in [-2 pi, 2 pi]``),
+problem's :class:`swarmfit.problem.LinearPart`. The problem's ``canonical`` is
+:func:`canonical` (a map onto an equivalent point inside the bounds with identical
+residuals), its ``theta_exchangeable`` the frequencies 2..K (whose order does not
+matter), its ``polish_bounds`` the box where the residual formula stays valid and
+:func:`canonical` maps back inside the bounds (``a in [-35, 35]``, ``c in [-2 pi, 2 pi]``),
 which :mod:`swarmfit.optimizers.varpro` uses to polish across the phase wrap.
 
 Speed: for integer frames, ``exp(i b t)`` is built from ``~2 sqrt(T)`` sines per frequency
@@ -420,8 +420,9 @@ def stroke_problem(frames, x_cm, components: int = 3, *, name: str = "",
     swarmfit.problem.Problem
         Vectorised ``fun`` (MSE of a batch), ``residuals`` (``model - x_cm``), analytic
         ``jacobian``, ``linear`` (the separable structure; ``design``, ``to_full`` and
-        ``from_full`` accept batches) and ``extra`` with ``"canonical"``,
-        ``"polish_bounds"``, ``"frames"``, ``"x_cm"``, ``"components"``.
+        ``from_full`` accept batches), ``canonical``, ``polish_bounds``,
+        ``theta_exchangeable`` and ``extra`` with ``"frames"``, ``"x_cm"``,
+        ``"components"``, ``"fps"``.
 
     Examples
     --------
@@ -485,8 +486,8 @@ def stroke_problem(frames, x_cm, components: int = 3, *, name: str = "",
     polish = b.copy()
     polish[0::3] = (-A_MAX, A_MAX)
     polish[2::3] = (-2 * math.pi, 2 * math.pi)
-    extra = {"canonical": canonical, "polish_bounds": polish, "frames": t, "x_cm": y,
-             "components": k, "fps": float(fps), "theta_exchangeable": [list(range(1, k))] if k >= 3 else []}
+    extra = {"frames": t, "x_cm": y, "components": k, "fps": float(fps)}
     return Problem(fun=fun, bounds=b, names=param_names(k), residuals=residuals, jacobian=jac,
                    grad=grad, scale=1.0 / m, linear=linear, name=name or f"stroke-K{k}",
-                   extra=extra)
+                   extra=extra, canonical=canonical, polish_bounds=polish,
+                   theta_exchangeable=[list(range(1, k))] if k >= 3 else [])

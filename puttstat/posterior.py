@@ -55,6 +55,7 @@ Examples
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -62,7 +63,7 @@ import numpy as np
 import pandas as pd
 
 from swarmfit.errors import UserInputError
-from swarmfit.posterior import DEFAULT_PROB, Posterior, sample_posterior
+from swarmfit.posterior import DEFAULT_PROB, Posterior, Schedule, sample_posterior
 from swarmfit.rng import make_rng
 
 from .model import A_MAX, DEFAULT_FPS, as_params, canonical, param_names, stroke_problem
@@ -260,12 +261,13 @@ def stroke_posterior(fit, seed: int | np.random.Generator | None = None, *, n_wa
         return out
 
     log_prior = (lambda T: sorted_frequencies(T, b1_max)) if k >= 2 else ordered_frequencies
+    lin = dataclasses.replace(sorted_problem.linear, inside_bounds=amplitudes_inside,
+                              bounded=prior_bounds == "paper", truncation_draws=truncation_draws)
+    sorted_problem = dataclasses.replace(sorted_problem, names=list(sorted_problem.names), linear=lin)
     post = sample_posterior(sorted_problem, result, x0=None if result is not None else x0s, seed=rng,
                             mode="marginal", n_walkers=n_walkers, linear_prior=linear_prior,
                             log_prior=log_prior, transform=transform, derived=derived,
-                            max_steps=max_steps, max_time=max_time, max_draws=max_draws,
-                            truncation_draws=truncation_draws, linear_inside=amplitudes_inside,
-                            linear_bounds=prior_bounds == "paper")
+                            max_time=max_time, max_draws=max_draws, schedule=Schedule(max_steps=max_steps))
     post.seed = seed_int
     summary = post.summary(prob).drop(index="phase_status")
     status = post.values("phase_status").astype(int)

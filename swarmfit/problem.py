@@ -98,6 +98,24 @@ class LinearPart:
         ``theta`` is within ``theta_bounds`` and every norm bound holds -- true for
         amplitude-phase pairs whose amplitude bound is their norm bound. Variable
         projection then accounts projected points without building each one.
+    inside_bounds : callable, optional
+        For posteriors (:func:`swarmfit.posterior.sample_posterior`, ``mode="marginal"``):
+        a fast ``inside_bounds(theta[n, k], beta[n, N, p]) -> bool[n, N]``, whether the full
+        parameters of ``(theta, beta)`` are inside the problem's bounds (default:
+        ``to_full`` and the bounds).
+    bounded : bool
+        For posteriors: whether the prior of the linear part is truncated to the problem's
+        bounds (default True). False treats those bounds as the optimiser's search box
+        only: draws of the full parameters may then leave it (the bounds of ``theta``
+        always hold).
+    truncation_draws : int
+        For posteriors: 0 (default) samples the untruncated ``theta`` marginal and rejects
+        conditional draws outside the bounds (exact, wasteful when much of the mass lies
+        outside). ``N > 0`` multiplies the ``theta`` marginal by the probability that the
+        conditional draw is inside the bounds, estimated with ``N`` common random draws
+        per evaluation (Monte Carlo error ``~ sqrt(P (1 - P) / N)`` of that factor), and
+        draws each kept ``theta``'s linear part from the truncated conditional: far better
+        conditioned when the optimum sits on a bound of the full parameters.
 
     Examples
     --------
@@ -118,6 +136,9 @@ class LinearPart:
     column_derivative: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
     column_owner: Any = None
     in_box: bool = False
+    inside_bounds: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
+    bounded: bool = True
+    truncation_draws: int = 0
     owner_matrix: np.ndarray | None = field(default=None, init=False, repr=False)
     group_index: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=int), init=False, repr=False)
     group_radius: np.ndarray = field(default_factory=lambda: np.empty(0), init=False, repr=False)
@@ -135,6 +156,9 @@ class LinearPart:
             self.owner_matrix = (owner[:, None] == np.arange(k)).astype(float)   # (p, k) one-hot
         elif self.column_derivative is not None:
             raise UserInputError("column_derivative: needs column_owner (which parameter owns each column)")
+        if isinstance(self.truncation_draws, bool) or not isinstance(self.truncation_draws, (int, np.integer)) \
+                or self.truncation_draws < 0:
+            raise UserInputError(f"truncation_draws: expected an integer >= 0, got {self.truncation_draws!r}")
 
 
 def _check_norm_bounds(norm_bounds: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -187,6 +211,21 @@ class Problem:
         and by posteriors that marginalise the linear coefficients).
     name : str
         A label for tables and traces.
+    canonical : callable, optional
+        ``canonical(X[n, d]) -> X'``: a map onto an equivalent point inside the bounds with
+        identical residuals (a symmetry of the model, e.g. a sinusoid's sign and phase
+        wrap). Variable projection's final polish then runs in ``polish_bounds``.
+    polish_bounds : array_like, shape (d, 2), optional
+        With ``canonical``: a wider box where the residual and Jacobian formulas stay
+        valid and ``canonical`` maps back inside ``bounds``, so a polish can cross a phase
+        wrap or an amplitude's sign without stopping at an artificial wall.
+    theta_exchangeable : list of list of int
+        Groups of the linear part's nonlinear parameters whose order does not matter
+        (e.g. the frequencies of components that share their bounds): variable projection
+        searches each group in increasing order only.
+    extra : dict
+        Anything else a caller wants to carry (benchmarks record ``"f_opt"``,
+        ``"x_opt"``).
 
     Examples
     --------
@@ -206,9 +245,17 @@ class Problem:
     linear: LinearPart | None = None
     name: str = "problem"
     extra: dict = field(default_factory=dict)
+    canonical: Callable[[np.ndarray], np.ndarray] | None = None
+    polish_bounds: Any = None
+    theta_exchangeable: list[list[int]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.bounds = check_bounds(self.bounds)
+        if self.polish_bounds is not None:
+            self.polish_bounds = check_bounds(self.polish_bounds)
+            if self.polish_bounds.shape != self.bounds.shape:
+                raise UserInputError(f"polish_bounds: shape {self.polish_bounds.shape}, expected {self.bounds.shape}")
+        self.theta_exchangeable = [[int(i) for i in group] for group in self.theta_exchangeable]
         if self.names is None:
             self.names = [f"x{i}" for i in range(self.dim)]
         if len(self.names) != self.dim:

@@ -20,7 +20,7 @@ with a polish in all parameters:
    * ``"pso"`` / ``"dpso"``: our swarm (:func:`swarmfit.minimize`) over theta, with
      ``swarm_evals`` evaluations, its final population kept as candidates.
 
-   Exchangeable groups of theta (``Problem.extra["theta_exchangeable"]``) are sorted (grid:
+   Exchangeable groups of theta (``Problem.theta_exchangeable``) are sorted (grid:
    increasing combinations) so that each point stands for all its permutations. Every
    theta is *projected*: ``beta`` from the ridge-stabilised normal equations
    ``(A^T A + ridge * tr/p * I) beta = A^T y``; with ``LinearPart.norm_bounds`` (pairs
@@ -49,8 +49,8 @@ with a polish in all parameters:
    of squares (``polisher="lm"``), or scipy's ``least_squares(method="trf")``
    (``polisher="trf"``) -- for up to ``final_max_nfev`` residuals; it settles the bounds
    exactly. Residuals go through the evaluator (one evaluation each), Jacobians are counted
-   in ``njev``. When ``Problem.extra`` has ``"canonical"`` (a map onto an equivalent point
-   inside the bounds with identical residuals) and ``"polish_bounds"`` (a wider box where
+   in ``njev``. When the problem has a ``canonical`` map (onto an equivalent point
+   inside the bounds with identical residuals) and ``polish_bounds`` (a wider box where
    the residual and Jacobian formulas stay valid), this polish runs in the wider box and
    every residual is evaluated at ``canonical(z)``: a phase can cross its wrap or an
    amplitude its sign without stopping at an artificial wall.
@@ -93,7 +93,10 @@ from typing import Any
 import numpy as np
 
 from ..errors import StopSearch, UserInputError
-from . import merge_options
+from ..evaluation import Evaluator
+from ..problem import Problem
+from ..rng import make_rng
+from . import merge_options, resolve
 
 __all__ = ["run", "DEFAULTS", "project", "check_algorithm", "kronecker_points", "grid_sizes"]
 
@@ -574,10 +577,24 @@ def _grid_combinations(sizes: np.ndarray, groups) -> np.ndarray:
     return out
 
 
-def _swarm_stage(ev, lin, rng, opts, groups):
-    from ..api import minimize
-    from ..problem import Problem
+def _run_swarm(sub: Problem, method: str, rng: np.random.Generator, max_evals: int,
+               max_time: float | None, target: float | None) -> tuple[int, str]:
+    """One registered method on ``sub`` with its own evaluator (what
+    :func:`swarmfit.minimize` does, without the engine's front door): its iterations and
+    stop reason."""
+    make_rng(rng)                       # the seed minimize would record: same random stream
+    spec = resolve(method)
+    sub_ev = Evaluator(sub, max_evals=max_evals, max_time=max_time, target=target)
+    try:
+        stop = spec.run(sub_ev, rng=rng, x0=None, options=None) or "converged"
+    except StopSearch as exc:
+        stop = exc.reason
+    except KeyboardInterrupt:
+        stop = "interrupted"
+    return sub_ev.nit, stop
 
+
+def _swarm_stage(ev, lin, rng, opts, groups):
     tb = lin.theta_bounds
     seen_T: list[np.ndarray] = []
     seen_F: list[np.ndarray] = []
@@ -593,12 +610,11 @@ def _swarm_stage(ev, lin, rng, opts, groups):
     budget = int(opts["swarm_evals"])
     if ev.remaining < budget:
         budget = max(1, int(ev.remaining))
-    r = minimize(sub, method=opts["search"], seed=rng, max_evals=budget, max_time=None
-                 if not math.isfinite(ev.time_left()) else max(ev.time_left(), 1e-3),
-                 target=ev.target)
-    ev.nit += r.nit
-    if r.stop_reason in ("target", "max_time") or ev.remaining <= 0:
-        raise StopSearch(r.stop_reason if r.stop_reason != "max_evals" else "max_evals")
+    nit, stop = _run_swarm(sub, opts["search"], rng, budget, None if not math.isfinite(ev.time_left())
+                           else max(ev.time_left(), 1e-3), ev.target)
+    ev.nit += nit
+    if stop in ("target", "max_time") or ev.remaining <= 0:
+        raise StopSearch(stop if stop != "max_evals" else "max_evals")
     return np.concatenate(seen_T), np.concatenate(seen_F)
 
 
@@ -945,8 +961,8 @@ def _theta_polish(ev, lin, Theta0: np.ndarray, opts: dict, groups) -> tuple[np.n
 def _polish(ev, x0, opts):
     """Levenberg-Marquardt in all parameters from ``x0`` (``polisher`` lm or trf)."""
     prob = ev.problem
-    canon = prob.extra.get("canonical") if prob.extra else None
-    pb = prob.extra.get("polish_bounds") if (prob.extra and canon is not None) else None
+    canon = prob.canonical
+    pb = prob.polish_bounds if canon is not None else None
     lo, hi = (np.asarray(pb, dtype=float).T if pb is not None else (prob.lower, prob.upper))
     to_box = canon if canon is not None else (lambda z: z)
     z0 = np.clip(np.asarray(x0, dtype=float), lo, hi)
@@ -988,7 +1004,7 @@ def run(ev, *, rng: np.random.Generator, x0, options, algorithm=None):
         raise UserInputError("method: varpro needs a problem with a linear part (Problem.linear)")
     if prob.residuals is None or prob.jacobian is None:
         raise UserInputError("method: varpro needs residuals and an analytic jacobian to polish")
-    groups = list((prob.extra or {}).get("theta_exchangeable", []))
+    groups = list(prob.theta_exchangeable)
     if x0 is not None:
         ev(np.asarray(x0, dtype=float)[None, :])
     if opts["search"] == "grid" and lin.column_owner is None:

@@ -201,7 +201,7 @@ def test_sorted_sampler_matches_the_labelled_posterior():
     errors."""
     from puttstat.posterior import _wide_problem
     from puttstat.model import stroke_problem
-    from swarmfit.posterior import _ess, sample_posterior
+    from swarmfit.posterior import Schedule, _ess, sample_posterior
 
     truth = np.array([12.0, 0.02, -2.0, 4.0, 0.045, 0.5])
     fit = _stroke(truth, sigma=1.0, seed=3, n=130)
@@ -209,7 +209,8 @@ def test_sorted_sampler_matches_the_labelled_posterior():
     ours = stroke_posterior(fit, seed=10, max_draws=4000)
     p = _wide_problem(stroke_problem(fit.frames, fit.x_cm, 2))
     ref = sample_posterior(p, x0=np.clip(fit.x, p.lower, p.upper), seed=20, mode="marginal",
-                           linear_prior=35.0, moves="ensemble", max_draws=6000, tau_factor=150)
+                           linear_prior=35.0, moves="ensemble", max_draws=6000,
+                           schedule=Schedule(tau_factor=150))
     assert ours.converged and ref.converged
 
     def beyond(post):

@@ -9,7 +9,8 @@ import pytest
 from emcee.ensemble import walkers_independent
 
 from swarmfit.errors import UserInputError
-from swarmfit.posterior import initial_ensemble, integrated_time, sample_posterior
+from swarmfit.moves import MixtureProposal
+from swarmfit.posterior import Schedule, initial_ensemble, integrated_time, sample_posterior
 from swarmfit.problem import LinearPart, Problem
 from swarmfit.result import Result
 
@@ -138,7 +139,7 @@ def test_inference_data_has_pointwise_log_likelihood(full_post):
 def test_same_seed_same_draws_other_seed_differs():
     p, A, y = _linear_problem(seed=3)
     bhat = np.linalg.lstsq(A, y, rcond=None)[0]
-    kw = dict(x0=bhat, mode="full", min_steps=100, max_steps=100)
+    kw = dict(x0=bhat, mode="full", schedule=Schedule(min_steps=100, max_steps=100))
     a = sample_posterior(p, seed=5, **kw)
     b = sample_posterior(p, seed=5, **kw)
     c = sample_posterior(p, seed=6, **kw)
@@ -154,14 +155,14 @@ def test_global_random_state_untouched():
     p, A, y = _linear_problem(seed=4)
     bhat = np.linalg.lstsq(A, y, rcond=None)[0]
     state = np.random.get_state()[1].copy()
-    sample_posterior(p, x0=bhat, seed=1, mode="full", min_steps=50, max_steps=50)
+    sample_posterior(p, x0=bhat, seed=1, mode="full", schedule=Schedule(min_steps=50, max_steps=50))
     np.testing.assert_array_equal(np.random.get_state()[1], state)
 
 
 def test_chain_is_extended_until_50_tau():
     p, A, y = _linear_problem(seed=5)
     bhat = np.linalg.lstsq(A, y, rcond=None)[0]
-    post = sample_posterior(p, x0=bhat, seed=2, mode="full", min_steps=50, chunk=50)
+    post = sample_posterior(p, x0=bhat, seed=2, mode="full", schedule=Schedule(min_steps=50, chunk=50))
     assert post.converged, post.message
     assert post.n_steps > 50
     assert post.n_steps - post.burn >= 50 * post.tau.max()
@@ -171,7 +172,7 @@ def test_chain_is_extended_until_50_tau():
 def test_not_converged_is_reported():
     p, A, y = _linear_problem(seed=6)
     bhat = np.linalg.lstsq(A, y, rcond=None)[0]
-    post = sample_posterior(p, x0=bhat, seed=2, mode="full", min_steps=40, max_steps=60)
+    post = sample_posterior(p, x0=bhat, seed=2, mode="full", schedule=Schedule(min_steps=40, max_steps=60))
     assert not post.converged
     assert "not converged" in post.message and "max_steps=60" in post.message
     assert post.diagnostics()["converged"] is False
@@ -215,7 +216,7 @@ def test_walkers_start_from_the_swarm_population():
     res = Result(x=bhat, fun=float(p.fun(bhat[None])[0]), nfev=0, nit=0, time_s=0.0,
                  stop_reason="converged", method="test", seed=0, trace=pd.DataFrame(),
                  population=P, population_fun=p.fun(P))
-    post = sample_posterior(p, res, seed=1, mode="full", min_steps=50, max_steps=50)
+    post = sample_posterior(p, res, seed=1, mode="full", schedule=Schedule(min_steps=50, max_steps=50))
     assert post.info["init"] in ("population", "population+ball")
     first = post.chain[0]
     assert np.all(np.abs(first[:, :2] - bhat).max(axis=0) < 1.0)
@@ -224,7 +225,7 @@ def test_walkers_start_from_the_swarm_population():
 def test_transform_and_derived_hooks(marginal_post):
     p, A, y = _linear_problem(with_linear=True)
     bhat = np.linalg.lstsq(A, y, rcond=None)[0]
-    post = sample_posterior(p, x0=np.r_[0.5, bhat], seed=4, min_steps=100, max_steps=100,
+    post = sample_posterior(p, x0=np.r_[0.5, bhat], seed=4, schedule=Schedule(min_steps=100, max_steps=100),
                             transform=lambda X: np.column_stack([X[:, :1] * 0 + 0.25, X[:, 1:]]),
                             derived=lambda X: {"slope_x2": 2 * X[:, 2]})
     assert np.all(post.values("theta") == 0.25)
@@ -243,7 +244,7 @@ def test_rejection_keeps_full_parameters_inside_bounds():
     cut = float(bhat[1])                            # half the slope's posterior is outside
     p = Problem.from_residuals(lambda x: A @ x[1:] - y, [(0, 1), (-20, 20), (-20, cut)],
                                batch_residuals=lambda X: X[:, 1:] @ A.T - y, linear=lin)
-    post = sample_posterior(p, x0=np.r_[0.5, bhat[0], cut], seed=4, min_steps=200, max_steps=200)
+    post = sample_posterior(p, x0=np.r_[0.5, bhat[0], cut], seed=4, schedule=Schedule(min_steps=200, max_steps=200))
     assert post.values("x2").max() <= cut
     assert 0.3 < post.info["rejected_fraction"] < 0.7
 
@@ -278,12 +279,11 @@ def test_mixture_proposal_log_density_matches_its_draws():
     """The frozen independence proposal: log_q must be the density its draws come from
     (a wrong normaliser would bias every Metropolis-Hastings ratio). Importance weights
     of a normalised reference density under q average to 1."""
-    from swarmfit.posterior import _MixtureProposal
 
     rng = np.random.default_rng(3)
     pts = np.column_stack([rng.gamma(2.0, 1.0, 3000), rng.standard_normal(3000)])
     pts[:, 1] += 0.5 * pts[:, 0]                         # skewed and correlated
-    q = _MixtureProposal(pts, rng)
+    q = MixtureProposal(pts, rng)
     rs = np.random.RandomState(1)
     X, _ = q(np.zeros((40000, 2)), rs)
     ref_mu, ref_sd = np.array([2.0, 1.0]), np.array([1.0, 1.2])

@@ -1,0 +1,315 @@
+"""Running an emcee ensemble to convergence: the :class:`Schedule` (where the run starts,
+how it grows, when it stops), a chain run in stages (:class:`ChainRun`), the
+autocorrelation time, and :func:`run_to_convergence`. The rule is described in
+``docs/swarmfit.md``.
+"""
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from .errors import UserInputError
+from .moves import AdaptiveMoves, named_moves
+
+__all__ = ["Schedule", "ChainRun", "Outcome", "integrated_time", "run_to_convergence", "check_positive_int"]
+
+
+def check_positive_int(name: str, value: Any, minimum: int = 1) -> int:
+    """``value`` as an int, or a :class:`UserInputError` naming ``name``.
+
+    Parameters
+    ----------
+    name : str
+        The option's name (for the message).
+    value : object
+    minimum : int
+        Smallest accepted value.
+
+    Returns
+    -------
+    int
+
+    Examples
+    --------
+    >>> check_positive_int("chunk", 20, 10)
+    20
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise UserInputError(f"{name}: expected an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """The sampling schedule and its convergence rule.
+
+    The walkers start from the swarm's population near the optimum and a ball around it
+    (:func:`~swarmfit.walkers.initial_ensemble`); the kept stage runs in chunks, and after
+    each chunk the integrated autocorrelation time ``tau`` of every sampled coordinate is
+    estimated after a burn-in of ``2 max(tau)`` steps into the stage. The run has
+    converged when the stage's chain after burn-in is longer than ``tau_factor * max(tau)``
+    (and the whole run at least ``min_steps``); it stops unconverged when ``max_steps`` (or
+    the ``max_time`` of :func:`~swarmfit.posterior.sample_posterior`) is spent.
+
+    Parameters
+    ----------
+    tau_factor : float
+        Converged when the kept chain is longer than ``tau_factor * max(tau)``.
+    min_steps : int
+        Fewest steps of a converged run (all stages).
+    max_steps : int
+        The step budget (raised to ``min_steps`` if below).
+    chunk : int
+        The longest single run between checks.
+    min_stage : int
+        Steps of an adaptive stage before its first check; a quarter of it (10 to
+        ``chunk``) is also the smallest extension.
+    ball_scale : float
+        Spread of the initial ball in units of the Laplace standard deviations.
+    use_population : bool
+        Whether walkers start from ``result.population``.
+    sigma_bounds : (float, float), optional
+        ``mode="full"``: support of the flat-in-``log sigma`` prior, the box the walkers'
+        noise coordinate moves in (default ``sigma_hat * [e^-10, e^10]``: in practice no
+        constraint).
+
+    Examples
+    --------
+    >>> Schedule(min_steps=500, max_steps=100).checked().max_steps
+    500
+    """
+
+    tau_factor: float = 50.0
+    min_steps: int = 300
+    max_steps: int = 20000
+    chunk: int = 300
+    min_stage: int = 100
+    ball_scale: float = 0.5
+    use_population: bool = True
+    sigma_bounds: tuple[float, float] | None = None
+
+    def checked(self) -> "Schedule":
+        """The schedule validated (one-line errors naming the field), ``max_steps`` at
+        least ``min_steps``.
+
+        Returns
+        -------
+        Schedule
+        """
+        if not (np.isfinite(self.tau_factor) and self.tau_factor > 0):
+            raise UserInputError(f"tau_factor: expected a positive number, got {self.tau_factor!r}")
+        min_steps = check_positive_int("min_steps", self.min_steps, 10)
+        chunk = check_positive_int("chunk", self.chunk, 10)
+        max_steps = max(check_positive_int("max_steps", self.max_steps, 10), min_steps)
+        return Schedule(float(self.tau_factor), min_steps, max_steps, chunk, int(self.min_stage),
+                        float(self.ball_scale), bool(self.use_population), self.sigma_bounds)
+
+    def log_sigma_bounds(self, sigma_hat: float) -> tuple[float, float]:
+        """The ``log sigma`` box of ``mode="full"`` around the fitted noise ``sigma_hat``.
+
+        Parameters
+        ----------
+        sigma_hat : float
+
+        Returns
+        -------
+        (float, float)
+        """
+        if self.sigma_bounds is None:
+            return (math.log(sigma_hat) - 10.0, math.log(sigma_hat) + 10.0)
+        try:
+            lo_s, hi_s = (float(v) for v in self.sigma_bounds)
+        except (TypeError, ValueError):
+            raise UserInputError(f"sigma_bounds: expected (low, high), got {self.sigma_bounds!r}") from None
+        if not (0 < lo_s < hi_s and np.isfinite(hi_s)):
+            raise UserInputError(f"sigma_bounds: expected 0 < low < high, got {self.sigma_bounds!r}")
+        return (math.log(lo_s), math.log(hi_s))
+
+
+def integrated_time(chain: np.ndarray, c: float = 5.0) -> np.ndarray:
+    """Integrated autocorrelation time of every coordinate of a ``(n_steps, n_walkers, k)``
+    chain (emcee's estimator, ``tol=0``: always returns an estimate). A constant
+    coordinate has ``tau = 1``.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> float(integrated_time(rng.standard_normal((2000, 8, 1)))[0]) < 1.5
+    True
+    """
+    from emcee.autocorr import integrated_time as _it  # emcee: ~1 s to import, only when sampling
+
+    chain = np.asarray(chain, dtype=float)
+    if chain.ndim == 2:
+        chain = chain[:, :, None]
+    out = np.ones(chain.shape[-1])
+    if chain.shape[0] < 2:
+        return out
+    varying = chain.reshape(-1, chain.shape[-1]).std(axis=0) > 0
+    if varying.any():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            tau = _it(chain[..., varying], c=c, tol=0, quiet=True)
+        out[varying] = np.where(np.isfinite(tau), np.maximum(tau, 1.0), float(chain.shape[0]))
+    return out
+
+
+
+
+class ChainRun:
+    """An emcee chain run in stages, each with its own (fixed) moves; the stages' chains
+    are concatenated. Counts acceptances of the current stage only.
+
+    Parameters
+    ----------
+    model : callable
+        Batched log-probability of the walkers' positions.
+    n_walkers, ndim : int
+    Z0 : ndarray, shape (n_walkers, ndim)
+        The initial walkers.
+    rs : numpy.random.RandomState
+        emcee's random state.
+    chunk : int
+        The longest single ``run_mcmc`` call (the time budget is checked between them).
+    t_start : float
+        ``time.perf_counter()`` at the start of the sampling.
+    max_time : float or None
+        Wall-time budget (s) from ``t_start``.
+    """
+
+    def __init__(self, model, n_walkers: int, ndim: int, Z0: np.ndarray,
+                 rs: np.random.RandomState, *, chunk: int, t_start: float, max_time: float | None):
+        import emcee  # ~1 s to import: only when a chain runs
+
+        self.emcee = emcee
+        self.model = model
+        self.n_walkers, self.ndim = n_walkers, ndim
+        self.state = emcee.State(Z0, random_state=rs.get_state())
+        self.chunk = chunk
+        self.t_start, self.max_time = t_start, max_time
+        self.parts: list[np.ndarray] = []
+        self.lp_parts: list[np.ndarray] = []
+        self.sampler = None
+        self.n_done = 0
+        self.out_of_budget = False
+        self._cache = None
+
+    def new_sampler(self, moves) -> None:
+        self._flush()
+        self.sampler = self.emcee.EnsembleSampler(self.n_walkers, self.ndim, self.model,
+                                                  vectorize=True, moves=moves)
+
+    def _flush(self) -> None:
+        if self.sampler is not None and self.sampler.iteration:
+            self.parts.append(self.sampler.get_chain())
+            self.lp_parts.append(self.sampler.get_log_prob())
+            self.sampler.reset()
+
+    def time_left(self) -> float:
+        return math.inf if self.max_time is None else self.max_time - (time.perf_counter() - self.t_start)
+
+    def advance(self, steps: int) -> None:
+        """Run ``steps`` more steps in chunks, stopping early when the time budget is spent."""
+        while steps > 0 and not self.out_of_budget:
+            step = min(self.chunk, steps)
+            self.state = self.sampler.run_mcmc(self.state, step, progress=False,
+                                               skip_initial_state_check=self.n_done > 0)
+            self.n_done += step
+            steps -= step
+            self._cache = None
+            if self.time_left() <= 0:
+                self.out_of_budget = True
+
+    def chain(self) -> np.ndarray:
+        if self._cache is None:
+            cur = [self.sampler.get_chain()] if self.sampler.iteration else []
+            parts = self.parts + cur
+            self._cache = (np.concatenate(parts, axis=0) if parts
+                           else np.empty((0, self.n_walkers, self.ndim)))
+        return self._cache
+
+    def log_prob(self) -> np.ndarray:
+        cur = [self.sampler.get_log_prob()] if self.sampler.iteration else []
+        parts = self.lp_parts + cur
+        return np.concatenate(parts, axis=0) if parts else np.empty((0, self.n_walkers))
+
+    def acceptance(self) -> float:
+        """Mean acceptance fraction of the walkers in the current stage."""
+        if not self.sampler.iteration:
+            return float("nan")
+        return float(np.mean(self.sampler.acceptance_fraction))
+
+
+
+class Outcome(NamedTuple):
+    """How :func:`run_to_convergence` ended."""
+
+    converged: bool
+    burn: int             #: first kept step (the stage's start plus its burn-in)
+    tau: np.ndarray       #: integrated autocorrelation time of each sampled coordinate
+    stage_start: int      #: first step of the kept stage
+    readaptations: int    #: stages replaced by the adaptive scheme
+
+
+def run_to_convergence(run: ChainRun, schedule: Schedule, moves: Any, rng: np.random.Generator) -> Outcome:
+    """Run ``run`` under ``schedule`` until it converges or its budget is spent.
+
+    With :class:`~swarmfit.moves.AdaptiveMoves` the adaptation runs first and only the
+    last stage is kept; other ``moves`` (emcee moves or a name) run one stage from the
+    start. After each check the kept stage is extended to aim at
+    ``1.1 tau_factor max(tau)`` kept steps (at least ``min_stage // 4`` more, between 10
+    and ``chunk``; at most doubling the stage or ``chunk`` steps, whichever is more, before
+    the next check): an early, noisy ``tau`` must not commit the run to thousands of steps
+    before it is estimated again.
+
+    Parameters
+    ----------
+    run : ChainRun
+    schedule : Schedule
+        A :meth:`Schedule.checked` schedule.
+    moves : AdaptiveMoves or emcee moves or str
+    rng : Generator
+        Draws of the adaptive proposals.
+
+    Returns
+    -------
+    Outcome
+    """
+    adaptive = moves if isinstance(moves, AdaptiveMoves) else None
+    stage_start, n_adapt = 0, 0
+    if adaptive is not None:
+        stage_start, fit_points = adaptive.adapt(run, schedule.max_steps, rng)
+        target = stage_start + schedule.min_stage
+    else:
+        run.new_sampler(named_moves(moves))
+        target = schedule.min_steps
+    with np.errstate(over="ignore", invalid="ignore"):
+        while True:
+            run.advance(min(target, schedule.max_steps) - run.n_done)
+            n_done = run.n_done
+            tau0 = integrated_time(run.chain()[stage_start:])
+            burn = stage_start + int(min(math.ceil(2 * tau0.max()), (n_done - stage_start) // 2))
+            tau = integrated_time(run.chain()[burn:])
+            if n_done - burn >= schedule.tau_factor * tau.max() and n_done >= schedule.min_steps:
+                return Outcome(True, burn, tau, stage_start, n_adapt)
+            if run.out_of_budget or n_done >= schedule.max_steps:
+                return Outcome(False, burn, tau, stage_start, n_adapt)
+            if adaptive is not None and n_adapt < adaptive.max_readapt and tau.max() > adaptive.readapt_tau:
+                fit_points = adaptive.refit(run, fit_points, burn, rng)
+                stage_start, n_adapt, target = n_done, n_adapt + 1, n_done + schedule.min_stage
+                continue
+            target = _next_target(schedule, n_done, burn, stage_start, tau)
+
+
+def _next_target(schedule: Schedule, n_done: int, burn: int, stage_start: int, tau: np.ndarray) -> int:
+    """The step count of the next check (see :func:`run_to_convergence`)."""
+    needed = max(burn + int(math.ceil(1.1 * schedule.tau_factor * tau.max())), schedule.min_steps)
+    grow = max(schedule.chunk, n_done - stage_start)
+    step = min(needed - n_done, grow)
+    smallest = min(schedule.chunk, max(10, schedule.min_stage // 4))
+    return min(schedule.max_steps, n_done + max(step, smallest))
