@@ -3,7 +3,7 @@ import pytest
 
 import swarmfit
 from swarmfit.errors import UserInputError
-from swarmfit.optimizers import varpro
+from swarmfit.optimizers import varpro, varpro_polish, varpro_projection
 from swarmfit.problem import LinearPart, Problem
 
 T = np.linspace(0, 2, 60)
@@ -168,8 +168,8 @@ def test_feasible_projection_keeps_every_pair_within_its_bound():
     tb = lin.theta_bounds
     rng = np.random.default_rng(0)
     Theta = tb[:, 0] + (tb[:, 1] - tb[:, 0]) * rng.random((400, 3))
-    free = varpro._Projection(lin, Theta, 1e-10)
-    P = varpro._feasible_projection(lin, Theta, 1e-10)
+    free = varpro_projection.Projection(lin, Theta, 1e-10)
+    P = varpro_projection.feasible_projection(lin, Theta, 1e-10)
     assert np.all(P.norms() <= lin.group_radius * (1 + 1e-9))
     assert P.capped.any() and not P.capped.all()
     # rows that needed no cap are the plain least-squares solution, capped pairs sit on R
@@ -201,8 +201,8 @@ def test_projected_jacobian_matches_finite_differences(caps, form):
         lin = dataclasses.replace(lin, column_derivative=None, design_derivative=_full_design_derivative(lin))
     theta = np.array([[0.015, 0.03, 0.045]])
     capped, phase = np.array([caps]), np.array([[0.0, 0.3, -1.0]])
-    P = varpro._Projection(lin, theta, 1e-10, capped, phase)
-    analytic = varpro._profile_jacobian(lin, P, Evaluator(p), 1e-10)[0]
+    P = varpro_projection.Projection(lin, theta, 1e-10, capped, phase)
+    analytic = varpro_polish._profile_jacobian(lin, P, Evaluator(p), 1e-10)[0]
     z0 = np.concatenate([theta[0], phase[0]])
     for i in range(6):
         if i >= 3 and not caps[i - 3]:
@@ -211,7 +211,7 @@ def test_projected_jacobian_matches_finite_differences(caps, form):
         h = 1e-7 if i < 3 else 1e-6
         z = z0.copy()
         z[i] += h
-        Q = varpro._Projection(lin, z[None, :3], 1e-10, capped, z[None, 3:])
+        Q = varpro_projection.Projection(lin, z[None, :3], 1e-10, capped, z[None, 3:])
         fd = (Q.r[0] - P.r[0]) / h
         assert np.max(np.abs(analytic[:, i] - fd)) <= 1e-4 * np.max(np.abs(fd))
 
@@ -272,10 +272,10 @@ def test_spd_solve_matches_numpy_and_falls_back():
     rng = np.random.default_rng(4)
     B = rng.normal(size=(9, 9))
     M, b = B @ B.T + np.eye(9), rng.normal(size=9)
-    np.testing.assert_allclose(varpro._solve_spd(M, b), np.linalg.solve(M, b), rtol=1e-10)
+    np.testing.assert_allclose(varpro_projection.solve_spd(M, b), np.linalg.solve(M, b), rtol=1e-10)
     indefinite = np.array([[1.0, 2.0], [2.0, 1.0]])            # Cholesky fails, solve does not
-    np.testing.assert_allclose(varpro._solve_spd(indefinite, np.array([1.0, 2.0])), [1.0, 0.0])
-    assert varpro._solve_spd(np.zeros((2, 2)), np.array([1.0, 2.0])) is None
+    np.testing.assert_allclose(varpro_projection.solve_spd(indefinite, np.array([1.0, 2.0])), [1.0, 0.0])
+    assert varpro_projection.solve_spd(np.zeros((2, 2)), np.array([1.0, 2.0])) is None
 
 
 def test_evaluator_builds_a_frozen_best_point_only_when_read():
