@@ -3,59 +3,13 @@
 A problem with a :class:`~swarmfit.problem.LinearPart` has residuals
 ``A(theta) @ beta - y``: for fixed nonlinear parameters ``theta`` the best ``beta`` is a
 linear least-squares solution (Golub & Pereyra, *SIAM J. Numer. Anal.* 10 (1973) 413-432).
-The method searches only ``theta``, polishes ``theta`` with ``beta`` exact, and finishes
-with a polish in all parameters:
-
-1. **Global stage over theta** (``options["search"]``):
-
-   * ``"grid"`` (``"auto"`` picks it when the design's columns each depend on one
-     nonlinear parameter, ``LinearPart.column_owner``): a randomly shifted product grid of
-     about ``n_init`` points with equal spacing in every dimension (:func:`grid_sizes`),
-     screened from *normal equations alone*: the columns of every grid value are computed
-     once and each point's ``A^T A``, ``A^T y`` are assembled from their inner products,
-     so a point costs a ``p x p`` solve whatever the number of data (:func:`_grid_stage`);
-   * ``"kronecker"`` (``"auto"`` otherwise): a randomly shifted Kronecker (R_d)
-     low-discrepancy design of ``n_init`` points (:func:`kronecker_points`); ``"sobol"``: a
-     scrambled Sobol design (scipy);
-   * ``"pso"`` / ``"dpso"``: our swarm (:func:`swarmfit.minimize`) over theta, with
-     ``swarm_evals`` evaluations, its final population kept as candidates.
-
-   Exchangeable groups of theta (``Problem.theta_exchangeable``) are sorted (grid:
-   increasing combinations) so that each point stands for all its permutations. Every
-   theta is *projected*: ``beta`` from the ridge-stabilised normal equations
-   ``(A^T A + ridge * tr/p * I) beta = A^T y``; with ``LinearPart.norm_bounds`` (pairs
-   ``(a cos c, a sin c)`` with ``a <= R``, e.g. a sinusoid's amplitude bound) a pair over its
-   bound is *capped* -- held on its circle at its phase -- and the rest re-solved, until
-   the point is feasible (:func:`feasible_projection`). **Each projected theta counts as
-   one evaluation**: its objective ``scale * |A beta - y|^2`` is the objective of that
-   feasible full point ``to_full(theta, beta)`` to rounding (the linear part's contract;
-   :meth:`~swarmfit.evaluation.Evaluator.record`); points that had to be moved into the
-   box are evaluated by the problem itself.
-2. **Theta polish** (``polish="theta"``, default): the ``n_polish`` best mutually distinct
-   candidates (normalised theta distance ``>= min_separation``) take ``theta_steps``
-   Levenberg-Marquardt steps together (one batched projection per step) on the projected
-   residuals, with the exact Jacobian of the projection (Golub & Pereyra's derivative,
-   ``LinearPart.column_derivative`` or ``design_derivative``; forward differences without
-   them). Capped pairs move on their circle (their phase is a parameter), are released
-   when their bound stops binding, and a free pair that reaches its bound is capped there
-   (:func:`theta_polish`). A candidate stops once a step gains less than ``theta_tol``
-   (relative): this stage only has to tell the basins apart, the final polish settles
-   the winner to ``polish_tol``.
-   ``polish="full"`` instead polishes each candidate in all parameters
-   (``polish_max_nfev`` residuals).
-3. **Final polish** of the ``n_final`` best in all parameters: a bounded
-   Levenberg-Marquardt method with the problem's analytic Jacobian -- Marquardt-scaled
-   damped Gauss-Newton steps projected onto the box, accepted only when they lower the sum
-   of squares (``polisher="lm"``), or scipy's ``least_squares(method="trf")``
-   (``polisher="trf"``) -- for up to ``final_max_nfev`` residuals; it settles the bounds
-   exactly. Residuals go through the evaluator (one evaluation each), Jacobians are counted
-   in ``njev``. When the problem has a ``canonical`` map (onto an equivalent point
-   inside the bounds with identical residuals) and ``polish_bounds`` (a wider box where
-   the residual and Jacobian formulas stay valid), this polish runs in the wider box and
-   every residual is evaluated at ``canonical(z)``: a phase can cross its wrap or an
-   amplitude its sign without stopping at an artificial wall.
-4. Stops: ``"converged"`` after the polishes, or the evaluator's stop rules
-   (``max_evals``, ``max_time``, ``target``).
+The method searches only ``theta`` (a grid screened from normal equations, a
+low-discrepancy design or our swarm), polishes the best distinct candidates in ``theta``
+with ``beta`` exact (Levenberg-Marquardt with the Golub-Pereyra Jacobian; amplitude-like
+norm bounds kept exactly by capping pairs on their circle), and finishes with a bounded
+Levenberg-Marquardt polish in all parameters (across a phase wrap when the problem has
+``canonical`` and ``polish_bounds``). Each projected ``theta`` counts as one evaluation.
+The stages, the capping and the stop rules are described in ``docs/swarmfit.md``.
 
 ``Result.nit`` counts stages: the design or grid screening, each batched step of the
 frequency polish (or the swarm search's own iterations), and each final polish; a stage
