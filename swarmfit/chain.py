@@ -132,9 +132,18 @@ class Schedule:
 
 
 def integrated_time(chain: np.ndarray, c: float = 5.0) -> np.ndarray:
-    """Integrated autocorrelation time of every coordinate of a ``(n_steps, n_walkers, k)``
-    chain (emcee's estimator, ``tol=0``: always returns an estimate). A constant
-    coordinate has ``tau = 1``.
+    """Integrated autocorrelation time of every coordinate of a chain (emcee's estimator,
+    ``tol=0``: always returns an estimate). A constant coordinate has ``tau = 1``.
+
+    Parameters
+    ----------
+    chain : ndarray, shape (n_steps, n_walkers, k) or (n_steps, n_walkers)
+    c : float
+        emcee's window factor.
+
+    Returns
+    -------
+    ndarray, shape (k,)
 
     Examples
     --------
@@ -200,6 +209,12 @@ class ChainRun:
         self._cache = None
 
     def new_sampler(self, moves) -> None:
+        """Start a new stage with ``moves`` (the previous stage's chain is kept).
+
+        Parameters
+        ----------
+        moves : emcee moves or None
+        """
         self._flush()
         self.sampler = self.emcee.EnsembleSampler(self.n_walkers, self.ndim, self.model,
                                                   vectorize=True, moves=moves)
@@ -211,10 +226,22 @@ class ChainRun:
             self.sampler.reset()
 
     def time_left(self) -> float:
+        """Seconds left of the time budget.
+
+        Returns
+        -------
+        float
+            ``inf`` without a budget.
+        """
         return math.inf if self.max_time is None else self.max_time - (time.perf_counter() - self.t_start)
 
     def advance(self, steps: int) -> None:
-        """Run ``steps`` more steps in chunks, stopping early when the time budget is spent."""
+        """Run ``steps`` more steps in chunks, stopping early when the time budget is spent.
+
+        Parameters
+        ----------
+        steps : int
+        """
         while steps > 0 and not self.out_of_budget:
             step = min(self.chunk, steps)
             self.state = self.sampler.run_mcmc(self.state, step, progress=False,
@@ -226,6 +253,12 @@ class ChainRun:
                 self.out_of_budget = True
 
     def chain(self) -> np.ndarray:
+        """The whole chain so far, every stage.
+
+        Returns
+        -------
+        ndarray, shape (n_steps, n_walkers, ndim)
+        """
         if self._cache is None:
             cur = [self.sampler.get_chain()] if self.sampler.iteration else []
             parts = self.parts + cur
@@ -234,12 +267,24 @@ class ChainRun:
         return self._cache
 
     def log_prob(self) -> np.ndarray:
+        """The log-probabilities of :meth:`chain`.
+
+        Returns
+        -------
+        ndarray, shape (n_steps, n_walkers)
+        """
         cur = [self.sampler.get_log_prob()] if self.sampler.iteration else []
         parts = self.lp_parts + cur
         return np.concatenate(parts, axis=0) if parts else np.empty((0, self.n_walkers))
 
     def acceptance(self) -> float:
-        """Mean acceptance fraction of the walkers in the current stage."""
+        """Mean acceptance fraction of the walkers in the current stage.
+
+        Returns
+        -------
+        float
+            NaN before the stage's first step.
+        """
         if not self.sampler.iteration:
             return float("nan")
         return float(np.mean(self.sampler.acceptance_fraction))

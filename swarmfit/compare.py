@@ -66,6 +66,16 @@ def _check_n(n: Any) -> int:
 def gaussian_loglik(sse: float, n: int) -> float:
     """Gaussian log-likelihood with ``sigma^2`` at its MLE ``sse / n``.
 
+    Parameters
+    ----------
+    sse : float
+    n : int
+        Number of points.
+
+    Returns
+    -------
+    float
+
     Examples
     --------
     >>> gaussian_loglik(sse=4.0, n=4) == -2 * (math.log(2 * math.pi) + 1)
@@ -83,6 +93,17 @@ def gaussian_loglik(sse: float, n: int) -> float:
 def aic(loglik: float, k: int) -> float:
     """Akaike's information criterion ``2k - 2 loglik`` (``k`` includes the noise).
 
+    Parameters
+    ----------
+    loglik : float
+        Maximised log-likelihood.
+    k : int
+        Number of parameters.
+
+    Returns
+    -------
+    float
+
     Examples
     --------
     >>> aic(-10.0, 2)
@@ -93,6 +114,19 @@ def aic(loglik: float, k: int) -> float:
 
 def aicc(loglik: float, k: int, n: int) -> float:
     """Small-sample AIC ``AIC + 2k(k+1)/(n-k-1)``; ``inf`` when ``n <= k + 1``.
+
+    Parameters
+    ----------
+    loglik : float
+        Maximised log-likelihood.
+    k : int
+        Number of parameters.
+    n : int
+        Number of points.
+
+    Returns
+    -------
+    float
 
     Examples
     --------
@@ -108,6 +142,19 @@ def aicc(loglik: float, k: int, n: int) -> float:
 def bic(loglik: float, k: int, n: int) -> float:
     """Schwarz's Bayesian information criterion ``k log n - 2 loglik``.
 
+    Parameters
+    ----------
+    loglik : float
+        Maximised log-likelihood.
+    k : int
+        Number of parameters.
+    n : int
+        Number of points.
+
+    Returns
+    -------
+    float
+
     Examples
     --------
     >>> round(bic(-10.0, 2, 100), 4)
@@ -119,6 +166,14 @@ def bic(loglik: float, k: int, n: int) -> float:
 def akaike_weights(values: Any) -> np.ndarray:
     """Weights ``exp(-delta/2)`` normalised to one, ``delta = IC - min IC`` (lower IC is
     better); infinite criteria get weight 0.
+
+    Parameters
+    ----------
+    values : Any
+
+    Returns
+    -------
+    np.ndarray
 
     Examples
     --------
@@ -150,6 +205,10 @@ def information_criteria(sse: float, n: int, n_params: int) -> dict[str, float]:
     n_params : int
         Fitted parameters of the model (the noise is added: ``k = n_params + 1``).
 
+    Returns
+    -------
+    dict[str, float]
+
     Examples
     --------
     >>> ic = information_criteria(sse=10.0, n=100, n_params=2)
@@ -180,10 +239,24 @@ def loo(posterior: Any) -> dict[str, Any]:
     Returns ``elpd_loo``, ``se``, ``p_loo``, ``pareto_k`` (array, one per point),
     ``n_bad_k`` (points with ``k > 0.7``) and ``warning`` (ArviZ's flag).
 
+    Parameters
+    ----------
+    posterior : Any
+
+    Returns
+    -------
+    dict[str, Any]
+
     Examples
     --------
-    >>> from swarmfit.posterior import _tiny_posterior
-    >>> r = loo(_tiny_posterior())
+    >>> import numpy as np
+    >>> from swarmfit.posterior import Schedule, sample_posterior
+    >>> from swarmfit.problem import Problem
+    >>> y = 0.5 + 0.1 * np.sin(7 * np.linspace(0, 1, 20))
+    >>> prob = Problem.from_residuals(lambda x: x[0] - y, [(0, 1)], batch_residuals=lambda X: X[:, :1] - y)
+    >>> post = sample_posterior(prob, x0=[0.5], seed=0, mode="full",
+    ...                         schedule=Schedule(min_steps=200, max_steps=400))
+    >>> r = loo(post)
     >>> sorted(r)[:3], r["pareto_k"].shape
     (['elpd_loo', 'n_bad_k', 'p_loo'], (20,))
     """
@@ -202,11 +275,27 @@ def loo_compare(posteriors: Mapping[str, Any], method: str = "stacking", seed: i
     """:func:`arviz.compare` on PSIS-LOO: ranks, ``elpd_loo``, ``elpd_diff``, ``dse``,
     ``weight`` (stacking by default, or ``"pseudo-BMA"`` / ``"BB-pseudo-BMA"``).
 
+    Parameters
+    ----------
+    posteriors : Mapping[str, Any]
+    method : str
+        Method name.
+    seed : int | None
+
+    Returns
+    -------
+    pd.DataFrame
+
     Examples
     --------
-    >>> from swarmfit.posterior import _tiny_posterior
-    >>> p = _tiny_posterior()
-    >>> df = loo_compare({"a": p, "b": p})
+    >>> import numpy as np
+    >>> from swarmfit.posterior import Schedule, sample_posterior
+    >>> from swarmfit.problem import Problem
+    >>> y = 0.5 + 0.1 * np.sin(7 * np.linspace(0, 1, 20))
+    >>> prob = Problem.from_residuals(lambda x: x[0] - y, [(0, 1)], batch_residuals=lambda X: X[:, :1] - y)
+    >>> post = sample_posterior(prob, x0=[0.5], seed=0, mode="full",
+    ...                         schedule=Schedule(min_steps=200, max_steps=400))
+    >>> df = loo_compare({"a": post, "b": post})
     >>> bool(abs(df["weight"].sum() - 1) < 1e-6)
     True
     """

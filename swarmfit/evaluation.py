@@ -21,6 +21,7 @@ import numpy as np
 
 from .errors import ObjectiveError, StopSearch
 from .problem import Problem
+from .result import LazyPopulation, LazyTrace
 
 __all__ = ["Evaluator"]
 
@@ -99,13 +100,26 @@ class Evaluator:
     # ------------------------------------------------------------------ state
     @property
     def best_x(self) -> np.ndarray | None:
-        """The best point so far (``None`` before any evaluation)."""
+        """Best x.
+
+        Parameters
+        ----------
+        x : ndarray, shape (d,)
+            One point.
+        """
         if self._best_later is not None:
             self._best_x, self._best_later = np.array(self._best_later(), dtype=float), None
         return self._best_x
 
     @best_x.setter
     def best_x(self, x) -> None:
+        """Best x.
+
+        Parameters
+        ----------
+        x : ndarray, shape (d,)
+            One point.
+        """
         self._best_x, self._best_later = x, None
 
     @property
@@ -126,15 +140,26 @@ class Evaluator:
         return math.inf if self.max_evals is None else self.max_evals - self.nfev
 
     def time_left(self) -> float:
-        """Seconds left (``inf`` without a time limit)."""
+        """Seconds left (``inf`` without a time limit).
+
+        Returns
+        -------
+        float
+        """
         return math.inf if self.max_time is None else self.max_time - self.elapsed
 
     def set_population(self, X, F: np.ndarray | None = None) -> None:
         """Record the method's current population (kept if the run stops now). ``X`` may
         be a callable returning it: it is then built only when the result's
-        ``population`` is read (:class:`~swarmfit.result.LazyPopulation`)."""
+        ``population`` is read (:class:`~swarmfit.result.LazyPopulation`).
+
+        Parameters
+        ----------
+        X : ndarray, shape (n, d)
+            Points, one per row.
+        F : np.ndarray | None
+        """
         if callable(X):
-            from .result import LazyPopulation
 
             X = LazyPopulation(X)
         self.population = X
@@ -165,6 +190,17 @@ class Evaluator:
         that becomes the best is then built; with ``freeze`` (``i -> callable()``, a
         snapshot of what row ``i`` needs) not even that, until :attr:`best_x` is read.
         Returns the values accounted.
+
+        Parameters
+        ----------
+        X : ndarray, shape (n, d)
+            Points, one per row.
+        F : np.ndarray
+        freeze : callable, optional
+
+        Returns
+        -------
+        np.ndarray
 
         Examples
         --------
@@ -201,11 +237,31 @@ class Evaluator:
         return F
 
     def f(self, x: np.ndarray) -> float:
-        """Evaluate one point (counts one evaluation)."""
+        """Evaluate one point (counts one evaluation).
+
+        Parameters
+        ----------
+        x : np.ndarray
+            One point.
+
+        Returns
+        -------
+        float
+        """
         return float(self(np.asarray(x, dtype=float)[None, :])[0])
 
     def residuals(self, x: np.ndarray) -> np.ndarray:
-        """Residual vector at ``x`` (counts one evaluation and tracks the best)."""
+        """Residual vector at ``x`` (counts one evaluation and tracks the best).
+
+        Parameters
+        ----------
+        x : np.ndarray
+            One point.
+
+        Returns
+        -------
+        np.ndarray
+        """
         if self.problem.residuals is None:
             raise TypeError("this problem has no residuals; use a scalar method")
         if self.remaining <= 0:
@@ -225,7 +281,17 @@ class Evaluator:
         return r
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
-        """Residual Jacobian at ``x`` (counted in ``njev``)."""
+        """Residual Jacobian at ``x`` (counted in ``njev``).
+
+        Parameters
+        ----------
+        x : np.ndarray
+            One point.
+
+        Returns
+        -------
+        np.ndarray
+        """
         if self.problem.jacobian is None:
             raise TypeError("this problem has no Jacobian")
         self.njev += 1
@@ -236,6 +302,16 @@ class Evaluator:
 
         Uses the problem's analytic gradient (one evaluation plus one ``njev``), or
         forward differences in one batch of ``d + 1`` evaluations, all counted.
+
+        Parameters
+        ----------
+        x : np.ndarray
+            One point.
+        fd_step : float
+
+        Returns
+        -------
+        tuple[float, np.ndarray]
         """
         x = np.asarray(x, dtype=float)
         if self.problem.grad is not None:
@@ -306,8 +382,12 @@ class Evaluator:
             raise StopSearch("stagnation")
 
     def trace_lazy(self):
-        """The best-so-far trace (final state appended) as a :class:`~swarmfit.result.LazyTrace`."""
-        from .result import LazyTrace
+        """The best-so-far trace (final state appended) as a :class:`~swarmfit.result.LazyTrace`.
+
+        Returns
+        -------
+        object
+        """
 
         if not self._trace_nfev or self._trace_nfev[-1] != self.nfev:
             self._record()

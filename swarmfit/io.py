@@ -28,6 +28,15 @@ __all__ = [
 def check_writable(path: str | os.PathLike) -> Path:
     """Fail early, with a one-line message, when ``path`` cannot be written.
 
+    Parameters
+    ----------
+    path : str | os.PathLike
+        File path.
+
+    Returns
+    -------
+    Path
+
     Examples
     --------
     >>> import tempfile, os
@@ -51,6 +60,16 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
     """Yield a temporary file beside ``path``; rename it onto ``path`` on success.
 
     Nothing is left behind when the body raises.
+
+    Parameters
+    ----------
+    path : str | os.PathLike
+        File path.
+    suffix : str | None
+
+    Returns
+    -------
+    Iterator[Path]
 
     Examples
     --------
@@ -82,6 +101,15 @@ def atomic_dir(path: str | os.PathLike) -> Iterator[Path]:
 
     An existing folder at ``path`` is replaced only once the new one is complete.
 
+    Parameters
+    ----------
+    path : str | os.PathLike
+        File path.
+
+    Returns
+    -------
+    Iterator[Path]
+
     Examples
     --------
     >>> import tempfile, os
@@ -110,19 +138,51 @@ def atomic_dir(path: str | os.PathLike) -> Iterator[Path]:
 
 
 def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
-    """Write ``text`` to ``path`` atomically and return the path."""
+    """Write ``text`` to ``path`` atomically and return the path.
+
+    Parameters
+    ----------
+    path : str | os.PathLike
+        File path.
+    text : str
+
+    Returns
+    -------
+    Path
+    """
     with atomic_path(path) as tmp:
         tmp.write_text(text)
     return Path(path)
 
 
 def write_json_atomic(path: str | os.PathLike, obj) -> Path:
-    """Write ``obj`` as indented JSON (NaN refused) atomically."""
+    """Write ``obj`` as indented JSON (NaN refused) atomically.
+
+    Parameters
+    ----------
+    path : str | os.PathLike
+        File path.
+    obj : object
+
+    Returns
+    -------
+    Path
+    """
     return write_text_atomic(path, json.dumps(obj, indent=2, allow_nan=False) + "\n")
 
 
 def read_json(path: str | os.PathLike, what: str = "file"):
     """Read a JSON file a user named; a missing or corrupted one is a one-line error.
+
+    Parameters
+    ----------
+    path : str | os.PathLike
+        File path.
+    what : str
+
+    Returns
+    -------
+    object
 
     Examples
     --------

@@ -76,7 +76,25 @@ def _ensemble_move_class():
 
 def ensemble_independence_move(scale: float = 1.3, df: float = 6.0):
     """An :class:`emcee.moves.RedBlueMove` proposing from a Student-t fitted to the
-    complementary half of the ensemble (see :func:`sample_posterior`'s ``moves``)."""
+    complementary half of the ensemble (see :func:`~swarmfit.posterior.sample_posterior`'s
+    ``moves``).
+
+    Parameters
+    ----------
+    scale : float
+        Spread of the proposal relative to the other half's covariance.
+    df : float
+        Degrees of freedom of the Student-t.
+
+    Returns
+    -------
+    emcee.moves.RedBlueMove
+
+    Examples
+    --------
+    >>> ensemble_independence_move(df=4.0).df
+    4.0
+    """
     return _ensemble_move_class()(scale=scale, df=df)
 
 
@@ -179,7 +197,16 @@ class MixtureProposal:
                        - 0.5 * k * math.log(self.df * math.pi) - np.log(np.diag(self.Lt)).sum())
 
     def log_q(self, X: np.ndarray) -> np.ndarray:
-        """Log-density of the proposal at ``X[n, k]``."""
+        """Log-density of the proposal.
+
+        Parameters
+        ----------
+        X : ndarray, shape (n, k)
+
+        Returns
+        -------
+        ndarray, shape (n,)
+        """
         X = np.atleast_2d(X)
         Zx = np.linalg.solve(self.LH, X.T)
         e = (Zx.T @ self.Zc) - 0.5 * self.zc2[None, :]          # -d2/2 up to a row constant

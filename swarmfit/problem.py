@@ -22,6 +22,14 @@ ArrayFun = Callable[[np.ndarray], np.ndarray]
 def check_bounds(bounds: Any) -> np.ndarray:
     """Validate ``bounds`` as a sequence of ``(low, high)`` pairs; return a ``(d, 2)`` array.
 
+    Parameters
+    ----------
+    bounds : array_like, shape (d, 2)
+
+    Returns
+    -------
+    ndarray, shape (d, 2)
+
     Examples
     --------
     >>> check_bounds([(-1, 1), (0, 2)]).shape
@@ -294,6 +302,24 @@ class Problem:
         ``scale="mean"`` divides by the number of residuals (a mean squared error).
         ``batch_residuals(X) -> R`` of shape ``(n, m)`` makes the objective fast.
 
+        Parameters
+        ----------
+        residuals : callable
+            ``residuals(x) -> r``, shape ``(m,)``.
+        bounds : array_like, shape (d, 2)
+        jacobian : callable, optional
+            ``jacobian(x) -> J``, shape ``(m, d)``; gives ``grad`` too.
+        batch_residuals : callable, optional
+            ``batch_residuals(X[n, d]) -> (n, m)``.
+        scale : "mean" or float
+            Factor between ``sum(r**2)`` and the objective.
+        **kwargs
+            Other :class:`Problem` fields (``names``, ``linear``, ``name``, ``canonical``, ...).
+
+        Returns
+        -------
+        Problem
+
         Examples
         --------
         >>> import numpy as np
@@ -339,6 +365,19 @@ def _loop_objective(fun: Callable[[np.ndarray], float]) -> ArrayFun:
 
 def as_problem(fun: Any, bounds: Any = None, vectorized: bool = True, name: str | None = None) -> Problem:
     """Turn ``fun`` (a :class:`Problem` or a callable) and ``bounds`` into a :class:`Problem`.
+
+    Parameters
+    ----------
+    fun : Problem or callable
+    bounds : array_like, optional
+        Required with a callable; must agree with a Problem's.
+    vectorized : bool
+        Whether ``fun`` takes a batch ``X[n, d]``.
+    name : str, optional
+
+    Returns
+    -------
+    Problem
 
     Examples
     --------

@@ -44,6 +44,12 @@ class LazyTrace:
         self.nfev, self.time_s, self.best = state
 
     def frame(self):
+        """Frame.
+
+        Returns
+        -------
+        object
+        """
         import pandas as pd
 
         return pd.DataFrame({"nfev": self.nfev, "time_s": self.time_s, "best": self.best})
@@ -60,6 +66,12 @@ class LazyPopulation:
         self.build = build
 
     def array(self) -> np.ndarray:
+        """Array.
+
+        Returns
+        -------
+        np.ndarray
+        """
         return np.asarray(self.build(), dtype=float)
 
     def __reduce__(self):
@@ -142,7 +154,12 @@ class Result:
 
     def trace_arrays(self) -> dict[str, np.ndarray]:
         """The trace as ``{"nfev", "time_s", "best"}`` arrays, without building the
-        DataFrame (cheap for many runs, e.g. :func:`swarmfit.repeat`)."""
+        DataFrame (cheap for many runs, e.g. :func:`swarmfit.repeat`).
+
+        Returns
+        -------
+        dict[str, np.ndarray]
+        """
         t = object.__getattribute__(self, "trace")
         if not isinstance(t, LazyTrace):
             t = LazyTrace(t["nfev"], t["time_s"], t["best"])
@@ -155,7 +172,12 @@ class Result:
         return self.stop_reason not in ("error", "failed", "interrupted")
 
     def as_dict(self) -> dict[str, Any]:
-        """Plain-Python summary (JSON-friendly, no trace or population)."""
+        """Plain-Python summary (JSON-friendly, no trace or population).
+
+        Returns
+        -------
+        dict[str, Any]
+        """
         return {
             "method": self.method,
             "seed": None if self.seed is None else int(self.seed),

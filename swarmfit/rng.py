@@ -7,6 +7,8 @@ from typing import Iterator
 
 import numpy as np
 
+from .errors import UserInputError
+
 __all__ = ["make_rng", "spawn_seeds", "preserve_global_random_state"]
 
 SeedLike = "int | np.random.Generator | None"
@@ -20,6 +22,15 @@ def make_rng(seed: int | np.random.Generator | None) -> tuple[int, np.random.Gen
     the integer returned with it is drawn from it: an integer for seeding sub-tasks, not
     one that rebuilds the generator (:func:`swarmfit.minimize` records None then).
 
+    Parameters
+    ----------
+    seed : int, Generator or None
+
+    Returns
+    -------
+    seed_int : int
+    generator : numpy.random.Generator
+
     Examples
     --------
     >>> s, g = make_rng(42)
@@ -31,14 +42,21 @@ def make_rng(seed: int | np.random.Generator | None) -> tuple[int, np.random.Gen
     if seed is None:
         seed = int(np.random.SeedSequence().generate_state(2, dtype=np.uint64)[0] >> np.uint64(1))
     if isinstance(seed, (bool, float)) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        from .errors import UserInputError
-
         raise UserInputError(f"seed: expected a non-negative integer or a numpy Generator, got {seed!r}")
     return int(seed), np.random.default_rng(int(seed))
 
 
 def spawn_seeds(seed: int, n: int) -> list[int]:
     """``n`` independent integer seeds derived from ``seed`` (stable across versions).
+
+    Parameters
+    ----------
+    seed : int
+    n : int
+
+    Returns
+    -------
+    list of int
 
     Examples
     --------
@@ -54,6 +72,10 @@ def preserve_global_random_state() -> Iterator[None]:
     """Restore numpy's and Python's global random state on exit.
 
     For libraries (pycma, nlopt's Python helpers) that seed or draw from global state.
+
+    Returns
+    -------
+    context manager
     """
     np_state = np.random.get_state()
     py_state = random.getstate()

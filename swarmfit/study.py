@@ -48,7 +48,10 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 import pandas as pd
 
+from .api import minimize
 from .errors import ObjectiveError, UserInputError
+from .io import atomic_path
+from .optimizers import resolve
 from .problem import Problem
 from .rng import make_rng, spawn_seeds
 
@@ -81,6 +84,12 @@ class ProblemSpec:
     kwargs: Mapping[str, Any] = field(default_factory=dict)
 
     def build(self) -> Problem:
+        """Build.
+
+        Returns
+        -------
+        Problem
+        """
         problem = self.factory(**dict(self.kwargs))
         if not isinstance(problem, Problem):
             raise UserInputError(f"problems: {self.name!r}: factory returned "
@@ -129,7 +138,6 @@ def _normalise_problems(problems: Any) -> tuple[list[str], list[Problem | Proble
 
 # ---------------------------------------------------------------------------- methods
 def _normalise_methods(methods: Any) -> list[tuple[str, str]]:
-    from .optimizers import resolve
 
     if isinstance(methods, str):
         pairs = [(methods, methods)]
@@ -235,7 +243,6 @@ class _Payload:
 
 
 def _run_one(payload: _Payload, task: tuple[int, int, int]) -> tuple[dict, dict | None]:
-    from .api import minimize
 
     mi, pi, run = task
     label, method = payload.methods[mi]
@@ -307,6 +314,10 @@ def blas_one_thread():
 
     The runs are small dense problems (CMA-ES's d x d matrices); a multi-threaded BLAS
     makes them several times slower, and with one run per core it only oversubscribes.
+
+    Returns
+    -------
+    object
 
     Examples
     --------
@@ -457,6 +468,14 @@ class StudyResult:
         A run that stopped earlier (target, convergence) keeps its final best; a run
         with no evaluation by then has NaN.
 
+        Parameters
+        ----------
+        nfev : int | Sequence[int]
+
+        Returns
+        -------
+        pd.DataFrame
+
         Examples
         --------
         >>> import swarmfit
@@ -574,6 +593,10 @@ class StudyResult:
         at : int, optional
             Summarise the best-so-far after ``at`` evaluations instead of the final best.
 
+        Returns
+        -------
+        pd.DataFrame
+
         Examples
         --------
         >>> import swarmfit
@@ -609,8 +632,13 @@ class StudyResult:
         return self._sort(pd.DataFrame(rows))
 
     def to_csv(self, path) -> None:
-        """Write :attr:`table` atomically (``x`` as a JSON list)."""
-        from .io import atomic_path
+        """Write :attr:`table` atomically (``x`` as a JSON list).
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            File path.
+        """
 
         with atomic_path(path) as tmp:
             table_for_csv(self.table).to_csv(tmp, index=False)
@@ -629,6 +657,14 @@ def combine(studies: Sequence[StudyResult]) -> StudyResult:
     Run seeds depend only on the study seed, the problem order and the run index, so
     studies run separately (for instance with fewer runs for a slow method) still share
     common random numbers and combine into one table.
+
+    Parameters
+    ----------
+    studies : Sequence[StudyResult]
+
+    Returns
+    -------
+    StudyResult
 
     Examples
     --------
@@ -662,7 +698,16 @@ def combine(studies: Sequence[StudyResult]) -> StudyResult:
 
 
 def table_for_csv(table: pd.DataFrame) -> pd.DataFrame:
-    """A copy of a study table with ``x`` as JSON text (for CSV files)."""
+    """A copy of a study table with ``x`` as JSON text (for CSV files).
+
+    Parameters
+    ----------
+    table : pd.DataFrame
+
+    Returns
+    -------
+    pd.DataFrame
+    """
     import json
 
     out = table.copy()

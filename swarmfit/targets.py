@@ -97,6 +97,16 @@ class MarginalTarget:
             self.crn_s = 1.0 / np.sqrt(rng.chisquare(self.nu, size=self.n_trunc))
 
     def design(self, theta: np.ndarray) -> np.ndarray:
+        """The design matrices of a batch ``theta[n, k]``.
+
+        Parameters
+        ----------
+        theta : ndarray, shape (n, k)
+
+        Returns
+        -------
+        ndarray, shape (n, m, p)
+        """
         if self.lin.batched:
             A = np.asarray(self.lin.design(theta), dtype=float)
             if A.ndim == 3 and A.shape[0] == theta.shape[0]:
@@ -104,7 +114,17 @@ class MarginalTarget:
         return np.stack([np.asarray(self.lin.design(t), dtype=float) for t in theta])
 
     def solve(self, theta: np.ndarray):
-        """Batched conditional solution of ``theta[n, k]`` (a :class:`Conditional`)."""
+        """Batched conditional solution of ``theta[n, k]``.
+
+        Parameters
+        ----------
+        theta : ndarray, shape (n, k)
+
+        Returns
+        -------
+        Conditional
+            Design, ``beta_hat``, Cholesky factor, ``log |G|``, ``S``, ``ok`` and residuals.
+        """
         A = self.design(theta)
         G = np.swapaxes(A, 1, 2) @ A
         if self.lam is not None:
@@ -203,6 +223,16 @@ class FullTarget:
         self.const = -0.5 * m * math.log(2 * math.pi)
 
     def inside(self, Z: np.ndarray) -> np.ndarray:
+        """Whether the states ``Z[n, d + 1]`` (parameters, ``log sigma``) are inside the box.
+
+        Parameters
+        ----------
+        Z : ndarray, shape (n, d + 1)
+
+        Returns
+        -------
+        ndarray of bool, shape (n,)
+        """
         x, logs = Z[:, : self.d], Z[:, self.d]
         ok = np.all((x >= self.problem.lower) & (x <= self.problem.upper), axis=1)
         ok &= (logs >= self.logs_bounds[0]) & (logs <= self.logs_bounds[1])
@@ -227,7 +257,19 @@ class FullTarget:
 
 
 def residual_batch(problem: Problem) -> Callable[[np.ndarray], np.ndarray]:
-    """Residuals for a batch of full parameter vectors (sign-free: only squares are used)."""
+    """Residuals for a batch of full parameter vectors (sign-free: only squares are used).
+
+    Parameters
+    ----------
+    problem : Problem
+        A least-squares problem; ``extra["batch_residuals"]`` (when callable) is used as the
+        batched form, else ``residuals`` one point at a time.
+
+    Returns
+    -------
+    callable
+        ``R(X[n, d]) -> (n, m)``.
+    """
     fn = problem.extra.get("batch_residuals") if isinstance(problem.extra, dict) else None
     if callable(fn):
         return lambda X: np.asarray(fn(X), dtype=float)
@@ -237,6 +279,20 @@ def residual_batch(problem: Problem) -> Callable[[np.ndarray], np.ndarray]:
 
 
 def to_full_batch(lin: LinearPart, theta: np.ndarray, beta: np.ndarray, d: int) -> np.ndarray:
+    """The full parameters of a batch ``(theta, beta)`` (``lin.to_full`` batched, or one at a time).
+
+    Parameters
+    ----------
+    lin : LinearPart
+    theta : ndarray, shape (n, k)
+    beta : ndarray, shape (n, p)
+    d : int
+        The problem's dimension.
+
+    Returns
+    -------
+    ndarray, shape (n, d)
+    """
     try:
         X = np.asarray(lin.to_full(theta, beta), dtype=float)
         if X.shape == (theta.shape[0], d):
@@ -247,6 +303,19 @@ def to_full_batch(lin: LinearPart, theta: np.ndarray, beta: np.ndarray, d: int) 
 
 
 def from_full_theta(lin: LinearPart, X: np.ndarray, k: int) -> np.ndarray:
+    """The nonlinear parameters of full parameter vectors (``lin.from_full`` batched, or one at a time).
+
+    Parameters
+    ----------
+    lin : LinearPart
+    X : ndarray, shape (n, d)
+    k : int
+        Number of nonlinear parameters.
+
+    Returns
+    -------
+    ndarray, shape (n, k)
+    """
     try:
         th, _ = lin.from_full(X)
         th = np.asarray(th, dtype=float)
@@ -259,11 +328,33 @@ def from_full_theta(lin: LinearPart, X: np.ndarray, k: int) -> np.ndarray:
 
 
 def always_inside(T: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """The box test of an unbounded linear part: every draw is inside.
+
+    Parameters
+    ----------
+    T : ndarray, shape (n, k)
+    B : ndarray, shape (n, N, p)
+
+    Returns
+    -------
+    ndarray of bool, shape (n, N)
+    """
     return np.ones(B.shape[:2], dtype=bool)
 
 
 def box_inside(lin: LinearPart, problem: Problem) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
-    """Generic test ``inside(theta[n, k], beta[n, N, p]) -> bool[n, N]`` via ``to_full``."""
+    """Generic test ``inside(theta[n, k], beta[n, N, p]) -> bool[n, N]`` via ``to_full`` and the
+    problem's bounds (tolerance ``1e-9`` of each width).
+
+    Parameters
+    ----------
+    lin : LinearPart
+    problem : Problem
+
+    Returns
+    -------
+    callable
+    """
     tol = 1e-9 * (problem.upper - problem.lower)
 
     def inside(T: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -287,7 +378,32 @@ def conditional_draws(model: MarginalTarget, lin: LinearPart, problem: Problem, 
     of ``theta``): each state gets its first inside draw, i.e. a draw from the truncated
     conditional; states with none in ``max_rounds`` tries are dropped.
 
-    Returns the kept state indices, full parameters, residuals, sigma and counts.
+    Parameters
+    ----------
+    model : MarginalTarget
+    lin : LinearPart
+    problem : Problem
+    theta : ndarray, shape (n, k)
+        The kept states.
+    rng : Generator
+    inside_fn : callable
+        ``inside(theta[n, k], beta[n, N, p]) -> bool[n, N]``.
+    need : int
+        Draws wanted (rejection mode).
+    until_inside : bool
+    max_rounds : int
+
+    Returns
+    -------
+    idx : ndarray of int
+        The state of every kept draw (walker-major order).
+    X : ndarray, shape (len(idx), d)
+        Full parameters.
+    resid : ndarray, shape (len(idx), m)
+        Residuals ``y - A beta``.
+    sigma : ndarray, shape (len(idx),)
+    info : dict
+        ``n_conditional_draws``, ``rejected_fraction``, ``dropped_states``.
     """
     n, d = theta.shape[0], problem.dim
     beta_hat = np.empty((n, model.p))

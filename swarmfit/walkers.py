@@ -27,7 +27,27 @@ def _reflect(Z: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
 
 def laplace_cov(J: np.ndarray, sigma2: float, widths: np.ndarray) -> np.ndarray:
     """Local posterior covariance ``(J^T J / sigma^2 + diag(1/w^2))^-1`` (the ridge keeps
-    it finite when a parameter is unidentified, e.g. a phase at zero amplitude)."""
+    it finite when a parameter is unidentified, e.g. a phase at zero amplitude).
+
+    Parameters
+    ----------
+    J : ndarray, shape (m, k)
+        Jacobian of the residuals at the optimum.
+    sigma2 : float
+        Noise variance.
+    widths : ndarray, shape (k,)
+        Bound widths (the ridge's scale).
+
+    Returns
+    -------
+    ndarray, shape (k, k)
+        Symmetric positive semi-definite.
+
+    Examples
+    --------
+    >>> laplace_cov(np.eye(2), 1.0, np.array([1e6, 1e6])).round(6).tolist()
+    [[1.0, 0.0], [0.0, 1.0]]
+    """
     H = J.T @ J / sigma2 + np.diag(1.0 / widths ** 2)
     try:
         cov = np.linalg.inv(H)
@@ -40,7 +60,28 @@ def laplace_cov(J: np.ndarray, sigma2: float, widths: np.ndarray) -> np.ndarray:
 
 def numeric_jacobian(res: Callable[[np.ndarray], np.ndarray], x: np.ndarray, widths: np.ndarray,
                       lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Central differences of a batch residual function, one batch call."""
+    """Central differences of a batch residual function, one batch call.
+
+    Parameters
+    ----------
+    res : callable
+        ``res(X[n, k]) -> (n, m)``.
+    x : ndarray, shape (k,)
+    widths : ndarray, shape (k,)
+        Steps are ``1e-6`` of them.
+    lo, hi : ndarray, shape (k,)
+        The box the steps stay in.
+
+    Returns
+    -------
+    ndarray, shape (m, k)
+
+    Examples
+    --------
+    >>> J = numeric_jacobian(lambda X: X ** 2, np.array([1.0, 2.0]), np.ones(2), np.zeros(2), 3 * np.ones(2))
+    >>> J.round(6).tolist()
+    [[2.0, 0.0], [0.0, 4.0]]
+    """
     d = x.size
     h = 1e-6 * widths
     P = np.repeat(x[None, :], 2 * d, axis=0)
@@ -212,7 +253,36 @@ def _finite_ball(ball: Callable[[int, float], np.ndarray], n: int, k: int, log_p
 
 def population_points(result, problem: Problem, center: np.ndarray, cov: np.ndarray, sigma_hat: float,
                       mode: str, lin: LinearPart | None, k: int, rng: np.random.Generator):
-    """Distinct population points near the optimum, in sampled coordinates."""
+    """Distinct population points near the optimum, in sampled coordinates.
+
+    Points inside the bounds whose log-likelihood drop from the optimum is within half the
+    99 % chi-square quantile (``k`` degrees of freedom), distinct in units of a hundredth of
+    the Laplace standard deviations; in full mode each gets a ``log sigma`` drawn around the
+    centre's.
+
+    Parameters
+    ----------
+    result : Result
+        Its ``population`` (and ``population_fun``) and ``fun``.
+    problem : Problem
+    center : ndarray
+        The optimum in sampled coordinates.
+    cov : ndarray
+        The Laplace covariance there.
+    sigma_hat : float
+        The noise scale at the optimum.
+    mode : {"marginal", "full"}
+    lin : LinearPart or None
+        The linear part (marginal mode).
+    k : int
+        Number of sampled parameter coordinates.
+    rng : Generator
+
+    Returns
+    -------
+    ndarray or None
+        ``None`` when fewer than two distinct points qualify.
+    """
     from scipy.special import gammaincinv
 
     P = np.asarray(result.population, dtype=float)

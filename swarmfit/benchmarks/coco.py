@@ -30,6 +30,7 @@ import pandas as pd
 
 from ..errors import UserInputError
 from ..problem import Problem
+from ..study import repeat
 
 __all__ = ["CocoFunction", "coco_problem", "coco_problems", "coco_targets", "run_coco", "CocoResult", "plot_ecdf"]
 
@@ -41,6 +42,17 @@ def coco_targets(n: int = 51, high: float = 2.0, low: float = -8.0) -> np.ndarra
     """Target precisions ``10**k`` for ``n`` exponents evenly spaced from ``high`` to ``low``.
 
     The default is COCO's 51 targets ``10**2, 10**1.8, ..., 10**-8``.
+
+    Parameters
+    ----------
+    n : int
+        Number of points.
+    high : float
+    low : float
+
+    Returns
+    -------
+    np.ndarray
 
     Examples
     --------
@@ -110,6 +122,17 @@ def coco_problem(function: int, dimension: int, instance: int = 1, suite: str = 
 
     ``extra`` holds ``f_opt`` and the ids.
 
+    Parameters
+    ----------
+    function : int
+    dimension : int
+    instance : int
+    suite : str
+
+    Returns
+    -------
+    Problem
+
     Examples
     --------
     >>> p = coco_problem(1, 2, 1)
@@ -127,6 +150,17 @@ def coco_problem(function: int, dimension: int, instance: int = 1, suite: str = 
 def coco_problems(functions: Iterable[int] = range(1, 25), dimensions: Iterable[int] = (2, 3, 5, 10),
                   instances: Iterable[int] = (1,), suite: str = "bbob") -> list[Problem]:
     """BBOB problems for every (function, dimension, instance) combination, dimension-major.
+
+    Parameters
+    ----------
+    functions : Iterable[int]
+    dimensions : Iterable[int]
+    instances : Iterable[int]
+    suite : str
+
+    Returns
+    -------
+    list[Problem]
 
     Examples
     --------
@@ -157,7 +191,12 @@ class CocoResult:
     ecdf: pd.DataFrame
 
     def final_fraction(self) -> pd.DataFrame:
-        """The ECDF at the full budget, per method and dimension."""
+        """The ECDF at the full budget, per method and dimension.
+
+        Returns
+        -------
+        pd.DataFrame
+        """
         order = {m: i for i, m in enumerate(self.study.methods)}
         last = self.ecdf.sort_values("nfev").groupby(["method", "dimension"], sort=False).tail(1)
         last = last.assign(_m=last["method"].map(order)).sort_values(["dimension", "_m"])
@@ -208,6 +247,10 @@ def run_coco(
     seed, options, executor, n_workers
         As for :func:`swarmfit.repeat`.
 
+    Returns
+    -------
+    CocoResult
+
     Examples
     --------
     >>> r = run_coco("random", functions=[1], dimensions=[2], budget_multiplier=50)
@@ -215,7 +258,6 @@ def run_coco(
     >>> bool(f.between(0, 1).all() and (f.diff().dropna() >= 0).all())
     True
     """
-    from ..study import repeat
 
     levels = np.sort(np.asarray(coco_targets() if targets is None else targets, dtype=float))[::-1]
     if levels.size == 0 or not np.all(np.isfinite(levels)) or np.any(levels <= 0):
@@ -257,7 +299,14 @@ def _ecdf(hits: pd.DataFrame, budget_multiplier: float, points: int) -> pd.DataF
 
 def plot_ecdf(result: CocoResult, path) -> None:
     """COCO-style runtime ECDFs (fraction of pairs reached against evaluations / dimension),
-    one panel per dimension; saved as PNG to ``path``."""
+    one panel per dimension; saved as PNG to ``path``.
+
+    Parameters
+    ----------
+    result : CocoResult
+    path : str or os.PathLike
+        File path.
+    """
     import matplotlib
 
     matplotlib.use("Agg", force=False)

@@ -34,6 +34,15 @@ def _as_batch(X) -> np.ndarray:
 def rastrigin_fun(X: np.ndarray) -> np.ndarray:
     """Rastrigin ``sum(x**2 - 10 cos(2 pi x) + 10)`` of each row; minimum 0 at 0.
 
+    Parameters
+    ----------
+    X : np.ndarray
+        Points, one per row.
+
+    Returns
+    -------
+    np.ndarray
+
     Examples
     --------
     >>> rastrigin_fun(np.array([[0.0, 0.0], [1.0, 1.0]])).tolist()
@@ -45,6 +54,15 @@ def rastrigin_fun(X: np.ndarray) -> np.ndarray:
 
 def sphere_fun(X: np.ndarray) -> np.ndarray:
     """Sphere ``sum(x**2)`` of each row; minimum 0 at 0.
+
+    Parameters
+    ----------
+    X : np.ndarray
+        Points, one per row.
+
+    Returns
+    -------
+    np.ndarray
 
     Examples
     --------
@@ -58,6 +76,15 @@ def sphere_fun(X: np.ndarray) -> np.ndarray:
 def rosenbrock_fun(X: np.ndarray) -> np.ndarray:
     """Rosenbrock ``sum(100 (x_{i+1} - x_i**2)**2 + (1 - x_i)**2)``; minimum 0 at (1, ..., 1).
 
+    Parameters
+    ----------
+    X : np.ndarray
+        Points, one per row.
+
+    Returns
+    -------
+    np.ndarray
+
     Examples
     --------
     >>> rosenbrock_fun(np.array([[1.0, 1.0, 1.0], [0.0, 0.0, 0.0]])).tolist()
@@ -70,6 +97,15 @@ def rosenbrock_fun(X: np.ndarray) -> np.ndarray:
 
 def ackley_fun(X: np.ndarray) -> np.ndarray:
     """Ackley (a=20, b=0.2, c=2 pi); minimum 0 at 0.
+
+    Parameters
+    ----------
+    X : np.ndarray
+        Points, one per row.
+
+    Returns
+    -------
+    np.ndarray
 
     Examples
     --------
@@ -85,6 +121,15 @@ def ackley_fun(X: np.ndarray) -> np.ndarray:
 
 def griewank_fun(X: np.ndarray) -> np.ndarray:
     """Griewank ``1 + sum(x**2)/4000 - prod(cos(x_i / sqrt(i)))``; minimum 0 at 0.
+
+    Parameters
+    ----------
+    X : np.ndarray
+        Points, one per row.
+
+    Returns
+    -------
+    np.ndarray
 
     Examples
     --------
@@ -112,6 +157,16 @@ def make_problem(name: str, dim: int = 10) -> Problem:
     The problem is named ``"<name>-<dim>"`` and carries ``extra["f_opt"]`` (0 for all
     five) and ``extra["x_opt"]``.
 
+    Parameters
+    ----------
+    name : str
+    dim : int
+        Dimension.
+
+    Returns
+    -------
+    Problem
+
     Examples
     --------
     >>> p = make_problem("rosenbrock", 4)
@@ -132,6 +187,15 @@ def rastrigin(dim: int = 30) -> Problem:
     """Rastrigin on ``[-5.12, 5.12]^dim`` (standard form; see the module note on the golf
     paper's equation (4) typo). The golf paper (section 6.1) uses ``dim=30``.
 
+    Parameters
+    ----------
+    dim : int
+        Dimension.
+
+    Returns
+    -------
+    Problem
+
     Examples
     --------
     >>> p = rastrigin(30)
@@ -144,6 +208,15 @@ def rastrigin(dim: int = 30) -> Problem:
 def sphere(dim: int = 10) -> Problem:
     """Sphere on ``[-5.12, 5.12]^dim``; minimum 0 at 0.
 
+    Parameters
+    ----------
+    dim : int
+        Dimension.
+
+    Returns
+    -------
+    Problem
+
     Examples
     --------
     >>> sphere(3).name
@@ -154,6 +227,15 @@ def sphere(dim: int = 10) -> Problem:
 
 def rosenbrock(dim: int = 10) -> Problem:
     """Rosenbrock on ``[-5, 10]^dim``; minimum 0 at (1, ..., 1).
+
+    Parameters
+    ----------
+    dim : int
+        Dimension.
+
+    Returns
+    -------
+    Problem
 
     Examples
     --------
@@ -166,6 +248,15 @@ def rosenbrock(dim: int = 10) -> Problem:
 def ackley(dim: int = 10) -> Problem:
     """Ackley on ``[-32.768, 32.768]^dim``; minimum 0 at 0.
 
+    Parameters
+    ----------
+    dim : int
+        Dimension.
+
+    Returns
+    -------
+    Problem
+
     Examples
     --------
     >>> ackley(2).bounds[0].tolist()
@@ -176,6 +267,15 @@ def ackley(dim: int = 10) -> Problem:
 
 def griewank(dim: int = 10) -> Problem:
     """Griewank on ``[-600, 600]^dim``; minimum 0 at 0.
+
+    Parameters
+    ----------
+    dim : int
+        Dimension.
+
+    Returns
+    -------
+    Problem
 
     Examples
     --------

@@ -32,6 +32,8 @@ import numpy as np
 import pandas as pd
 
 from ..errors import UserInputError
+from ..optimizers import resolve
+from ..study import repeat, table_for_csv
 from .functions import rastrigin
 
 __all__ = ["CANDIDATES", "METHOD_OPTIONS", "SLOW_PREFIXES", "usable", "default_methods",
@@ -59,12 +61,20 @@ SLOW_PREFIXES = ("nlopt:", "scipy:", "cma", "pattern", "nelder-mead", "gradient"
 def usable(method: str) -> bool:
     """Whether ``method`` is registered and its module (and algorithm) loads.
 
+    Parameters
+    ----------
+    method : str
+        Method name.
+
+    Returns
+    -------
+    bool
+
     Examples
     --------
     >>> usable("random"), usable("no-such-method")
     (True, False)
     """
-    from ..optimizers import resolve
 
     try:
         spec = resolve(method)
@@ -78,7 +88,12 @@ def usable(method: str) -> bool:
 
 
 def default_methods() -> list[str]:
-    """The first usable method of each family in :data:`CANDIDATES`."""
+    """The first usable method of each family in :data:`CANDIDATES`.
+
+    Returns
+    -------
+    list[str]
+    """
     out = []
     for family in CANDIDATES:
         for name in family:
@@ -145,6 +160,10 @@ def run_experiment(
     progress : callable, optional
         ``progress(done, total)`` (runs finished).
 
+    Returns
+    -------
+    RastriginExperiment
+
     Examples
     --------
     >>> e = run_experiment(["random"], trials=2, dim=2, iterations=5, particles=10,
@@ -152,7 +171,6 @@ def run_experiment(
     >>> e.summary[["method", "trials"]].values.tolist(), e.paper_budget
     ([['random', 2]], 50)
     """
-    from ..study import repeat
 
     for name, value in (("trials", trials), ("dim", dim), ("iterations", iterations), ("particles", particles)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
@@ -186,6 +204,16 @@ def summarise(study, paper_budget: int, final_budget: int) -> pd.DataFrame:
     Columns: ``method, trials, paper_budget, median_paper, q25_paper, q75_paper, iqr_paper,
     final_budget, median_final, q25_final, q75_final, iqr_final, median_nfev, median_nit,
     median_time_s``.
+
+    Parameters
+    ----------
+    study : object
+    paper_budget : int
+    final_budget : int
+
+    Returns
+    -------
+    pd.DataFrame
     """
     at = study.best_at([paper_budget, final_budget])
     rows = []
@@ -205,6 +233,14 @@ def summarise(study, paper_budget: int, final_budget: int) -> pd.DataFrame:
 
 def format_summary(summary: pd.DataFrame) -> str:
     """The summary as an aligned text table.
+
+    Parameters
+    ----------
+    summary : pd.DataFrame
+
+    Returns
+    -------
+    str
 
     Examples
     --------
@@ -231,7 +267,17 @@ def format_summary(summary: pd.DataFrame) -> str:
 
 def curve_table(experiment: RastriginExperiment, points: int = 200) -> pd.DataFrame:
     """Median and IQR of the best-so-far on ``points`` evaluation counts up to the budget
-    (columns of :meth:`swarmfit.study.StudyResult.curves`)."""
+    (columns of :meth:`swarmfit.study.StudyResult.curves`).
+
+    Parameters
+    ----------
+    experiment : RastriginExperiment
+    points : int
+
+    Returns
+    -------
+    pd.DataFrame
+    """
     grid = np.unique(np.linspace(1, experiment.final_budget, points).round().astype(np.int64))
     return experiment.study.curves(grid)
 
@@ -241,6 +287,13 @@ def plot_curves(experiment: RastriginExperiment, path: str | os.PathLike, points
 
     Left: log y over the whole range. Right: the same curves with y from 1 up (where the
     methods that stall in local optima differ; the paper's Fig. 10 range).
+
+    Parameters
+    ----------
+    experiment : RastriginExperiment
+    path : str | os.PathLike
+        File path.
+    points : int
     """
     import matplotlib
 
@@ -281,7 +334,16 @@ def plot_curves(experiment: RastriginExperiment, path: str | os.PathLike, points
 
 
 def check_output_dir(outdir: str | os.PathLike) -> Path:
-    """Fail early (before any run) when ``outdir`` cannot hold the outputs."""
+    """Fail early (before any run) when ``outdir`` cannot hold the outputs.
+
+    Parameters
+    ----------
+    outdir : str | os.PathLike
+
+    Returns
+    -------
+    Path
+    """
     out = Path(outdir)
     if out.exists() and not out.is_dir():
         raise UserInputError(f"{out}: cannot write outputs: exists and is not a folder")
@@ -299,6 +361,15 @@ def write_all(outdir: str | os.PathLike, writers: Mapping[str, Callable[[Path], 
     ``writers`` maps a file name to ``writer(tmp_path)``. Every file is first written to a
     temporary name beside its target; the files are renamed into place only when all of
     them are complete, and the temporaries are removed on any error.
+
+    Parameters
+    ----------
+    outdir : str | os.PathLike
+    writers : Mapping[str, Callable[[Path], None]]
+
+    Returns
+    -------
+    list[Path]
 
     Examples
     --------
@@ -334,8 +405,17 @@ def write_all(outdir: str | os.PathLike, writers: Mapping[str, Callable[[Path], 
 def write_outputs(experiment: RastriginExperiment, outdir: str | os.PathLike) -> list[Path]:
     """Write ``rastrigin_runs.csv``, ``rastrigin_summary.csv``, ``rastrigin_curves.csv``
     (median/IQR best-so-far against evaluations) and ``rastrigin.png`` into ``outdir``: all
-    of them or none (see :func:`write_all`)."""
-    from ..study import table_for_csv
+    of them or none (see :func:`write_all`).
+
+    Parameters
+    ----------
+    experiment : RastriginExperiment
+    outdir : str | os.PathLike
+
+    Returns
+    -------
+    list[Path]
+    """
 
     return write_all(outdir, {
         "rastrigin_runs.csv": lambda p: table_for_csv(experiment.study.table).to_csv(p, index=False),
@@ -352,6 +432,12 @@ def _umask() -> int:
 
 
 def print_progress(done: int, total: int) -> None:
-    """A progress callback that writes ``done/total runs`` to stderr (one updating line)."""
+    """A progress callback that writes ``done/total runs`` to stderr (one updating line).
+
+    Parameters
+    ----------
+    done : int
+    total : int
+    """
     end = "\n" if done == total else "\r"
     print(f"  {done}/{total} runs", end=end, file=sys.stderr, flush=True)

@@ -51,9 +51,32 @@ class MethodSpec:
     algorithm: str | None
 
     def load(self):
+        """Load.
+
+        Returns
+        -------
+        object
+        """
         return importlib.import_module(f"{__name__}.{self.module}")
 
     def run(self, ev, *, rng, x0, options) -> str | None:
+        """Run.
+
+        Parameters
+        ----------
+        ev : Evaluator
+            The run's evaluator (every evaluation goes through it).
+        rng : numpy.random.Generator
+            The run's randomness.
+        x0 : ndarray or None
+            Optional start point.
+        options : dict or None
+            Method options (see the module's ``DEFAULTS``).
+
+        Returns
+        -------
+        str | None
+        """
         mod = self.load()
         check = getattr(mod, "check_algorithm", None)
         if check is not None:
@@ -63,6 +86,15 @@ class MethodSpec:
 
 def resolve(method: str) -> MethodSpec:
     """Map a method name to its :class:`MethodSpec`; unknown names raise a clear error.
+
+    Parameters
+    ----------
+    method : str
+        Method name.
+
+    Returns
+    -------
+    MethodSpec
 
     Examples
     --------
@@ -86,7 +118,12 @@ def resolve(method: str) -> MethodSpec:
 
 
 def available_methods() -> list[str]:
-    """Plain method names (prefixed families accept any algorithm of theirs)."""
+    """Plain method names (prefixed families accept any algorithm of theirs).
+
+    Returns
+    -------
+    list[str]
+    """
     return list(_NAMED)
 
 
@@ -111,6 +148,19 @@ def merge_options(defaults: dict[str, Any], options: dict[str, Any] | None, meth
     """Defaults, then a named ``preset`` (``options["preset"]``), then the user's options.
 
     Unknown keys raise a clear error naming the method and the valid keys.
+
+    Parameters
+    ----------
+    defaults : dict[str, Any]
+    options : dict[str, Any] | None
+        Method options (see the module's ``DEFAULTS``).
+    method : str
+        Method name.
+    presets : dict[str, dict[str, Any]] | None
+
+    Returns
+    -------
+    dict[str, Any]
 
     Examples
     --------

@@ -45,7 +45,15 @@ WALLS = ("absorb", "reflect", "random", "fly")
 
 
 def check_positive(name: str, value, *, allow_zero: bool = False, integer: bool = False) -> None:
-    """Raise a one-line :class:`UserInputError` unless ``value`` is a positive number."""
+    """Raise a one-line :class:`UserInputError` unless ``value`` is a positive number.
+
+    Parameters
+    ----------
+    name : str
+    value : object
+    allow_zero : bool
+    integer : bool
+    """
     ok = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool) \
         and np.isfinite(value) and (value >= 0 if allow_zero else value > 0)
     if ok and integer:
@@ -57,7 +65,13 @@ def check_positive(name: str, value, *, allow_zero: bool = False, integer: bool 
 
 
 def check_fraction(name: str, value) -> None:
-    """Raise unless ``0 < value <= 1``."""
+    """Raise unless ``0 < value <= 1``.
+
+    Parameters
+    ----------
+    name : str
+    value : object
+    """
     check_positive(name, value)
     if value > 1:
         raise UserInputError(f"options.{name}: expected a fraction in (0, 1], got {value!r}")
@@ -159,6 +173,21 @@ def apply_walls(X: np.ndarray, V: np.ndarray, lo: np.ndarray, hi: np.ndarray, wa
                 rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """Bring components that left the box back in (modifies and returns ``X, V``).
 
+    Parameters
+    ----------
+    X : np.ndarray
+        Points, one per row.
+    V : np.ndarray
+    lo : np.ndarray
+    hi : np.ndarray
+    walls : str
+    rng : np.random.Generator
+        The run's randomness.
+
+    Returns
+    -------
+    tuple[np.ndarray, np.ndarray]
+
     Examples
     --------
     >>> X = np.array([[1.5, -0.2]]); V = np.array([[0.7, -0.4]])
@@ -192,7 +221,19 @@ def apply_walls(X: np.ndarray, V: np.ndarray, lo: np.ndarray, hi: np.ndarray, wa
 
 
 def feasible_rows(X: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Boolean mask of the rows of ``X`` inside the box."""
+    """Boolean mask of the rows of ``X`` inside the box.
+
+    Parameters
+    ----------
+    X : np.ndarray
+        Points, one per row.
+    lo : np.ndarray
+    hi : np.ndarray
+
+    Returns
+    -------
+    np.ndarray
+    """
     return np.all((X >= lo) & (X <= hi), axis=1)
 
 
@@ -201,6 +242,18 @@ def evaluate_swarm(ev, X: np.ndarray, walls: str) -> np.ndarray:
 
     With ``walls="fly"`` only the rows inside the box are evaluated (and counted); the
     others get ``+inf``. Otherwise every row is evaluated.
+
+    Parameters
+    ----------
+    ev : Evaluator
+        The run's evaluator (every evaluation goes through it).
+    X : np.ndarray
+        Points, one per row.
+    walls : str
+
+    Returns
+    -------
+    np.ndarray
     """
     if walls != "fly":
         return ev(X)
@@ -219,6 +272,16 @@ def ring_best(P: np.ndarray, Pf: np.ndarray, size: int) -> np.ndarray:
 
     The neighbourhood of particle ``i`` is the ``size`` particles centred on it on a ring
     (``size=3``: ``i-1, i, i+1``; an even ``size`` takes one more on the right).
+
+    Parameters
+    ----------
+    P : np.ndarray
+    Pf : np.ndarray
+    size : int
+
+    Returns
+    -------
+    np.ndarray
 
     Examples
     --------

@@ -86,6 +86,11 @@ _OWNED = {"bounds", "BoundaryHandler", "seed", "verbose", "verb_log", "verb_disp
 def check_algorithm(algorithm: str | None) -> None:
     """Raise :class:`UserInputError` unless ``algorithm`` is None, ``"ipop"`` or ``"bipop"``.
 
+    Parameters
+    ----------
+    algorithm : str | None
+        The algorithm after the family prefix, if any.
+
     Examples
     --------
     >>> check_algorithm("ipop")
@@ -129,6 +134,15 @@ def _check(opts: dict[str, Any]) -> dict[str, Any]:
 def default_popsize(d: int) -> int:
     """pycma's (and Hansen's) default population ``4 + floor(3 ln d)``.
 
+    Parameters
+    ----------
+    d : int
+        Dimension.
+
+    Returns
+    -------
+    int
+
     Examples
     --------
     >>> default_popsize(10)
@@ -165,6 +179,14 @@ def linquad_into_unit_box(Y: np.ndarray) -> np.ndarray:
     three quarters of the run time at population 112 in 30-D; here it is one numpy pass
     over the ``(popsize, d)`` array.
 
+    Parameters
+    ----------
+    Y : np.ndarray
+
+    Returns
+    -------
+    np.ndarray
+
     Examples
     --------
     >>> linquad_into_unit_box(np.array([[-0.05, 0.0, 0.5, 1.05, 2.0]])).round(6).tolist()
@@ -189,6 +211,15 @@ def linquad_into_unit_box(Y: np.ndarray) -> np.ndarray:
 
 def linquad_inverse(X: np.ndarray) -> np.ndarray:
     """The genotype of a point of ``[0, 1]^d`` under :func:`linquad_into_unit_box`.
+
+    Parameters
+    ----------
+    X : np.ndarray
+        Points, one per row.
+
+    Returns
+    -------
+    np.ndarray
 
     Examples
     --------

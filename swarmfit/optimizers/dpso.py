@@ -142,7 +142,16 @@ class Collection:
         return np.cumsum(self.sizes) - self.sizes
 
     def swarm(self, i: int) -> Swarm:
-        """Swarm ``i`` on its own (copies)."""
+        """Swarm ``i`` on its own (copies).
+
+        Parameters
+        ----------
+        i : int
+
+        Returns
+        -------
+        Swarm
+        """
         a = int(self.starts[i])
         rows = slice(a, a + int(self.sizes[i]))
         return Swarm(X=self.X[rows].copy(), V=self.V[rows].copy(), P=self.P[rows].copy(),
@@ -151,10 +160,21 @@ class Collection:
                      n_kill=int(self.n_kill[i]), ever_killed=bool(self.ever_killed[i]))
 
     def swarms(self) -> list[Swarm]:
+        """Swarms.
+
+        Returns
+        -------
+        list[Swarm]
+        """
         return [self.swarm(i) for i in range(self.n_swarms)]
 
     def with_(self, **changes) -> "Collection":
-        """A copy with some fields changed (cheaper than :func:`dataclasses.replace`)."""
+        """A copy with some fields changed (cheaper than :func:`dataclasses.replace`).
+
+        Returns
+        -------
+        'Collection'
+        """
         new = object.__new__(Collection)
         new.__dict__.update(self.__dict__)
         new.__dict__.update(changes)
@@ -163,6 +183,19 @@ class Collection:
 
 def new_swarm(n: int, lo: np.ndarray, hi: np.ndarray, rng: np.random.Generator) -> Swarm:
     """A swarm of ``n`` random particles (uniform in the bounds, zero velocity, not evaluated).
+
+    Parameters
+    ----------
+    n : int
+        Number of points.
+    lo : np.ndarray
+    hi : np.ndarray
+    rng : np.random.Generator
+        The run's randomness.
+
+    Returns
+    -------
+    Swarm
 
     Examples
     --------
@@ -177,6 +210,14 @@ def new_swarm(n: int, lo: np.ndarray, hi: np.ndarray, rng: np.random.Generator) 
 
 def stack_swarms(swarms: list[Swarm]) -> Collection:
     """Stack swarms into a :class:`Collection` (at least one swarm).
+
+    Parameters
+    ----------
+    swarms : list[Swarm]
+
+    Returns
+    -------
+    Collection
 
     Examples
     --------
@@ -197,7 +238,18 @@ def stack_swarms(swarms: list[Swarm]) -> Collection:
 
 
 def append_swarms(col: Collection, swarms: list[Swarm]) -> Collection:
-    """The collection with ``swarms`` added at the end."""
+    """The collection with ``swarms`` added at the end.
+
+    Parameters
+    ----------
+    col : Collection
+        The swarms.
+    swarms : list[Swarm]
+
+    Returns
+    -------
+    Collection
+    """
     if not swarms:
         return col
     extra = stack_swarms(swarms)
@@ -240,6 +292,16 @@ def counter_reset(n_kill, ssc_max: float, form: str = "tillett"):
     time after its first loss and less after each further one. ``"printed"`` selects the
     paper's printed form. Works on scalars and arrays.
 
+    Parameters
+    ----------
+    n_kill : int
+    ssc_max : float
+    form : str
+
+    Returns
+    -------
+    object
+
     Examples
     --------
     >>> [round(counter_reset(k, 5), 3) for k in (1, 2, 3)]
@@ -265,6 +327,16 @@ def update_bests(col: Collection, F: np.ndarray) -> tuple[Collection, np.ndarray
     new swarm best ("the swarm got better"), ``fresh[i]`` when this was swarm ``i``'s first
     evaluation (its best was ``inf``; a first evaluation is no merit, so ``improved`` is
     false for fresh swarms).
+
+    Parameters
+    ----------
+    col : Collection
+        The swarms.
+    F : np.ndarray
+
+    Returns
+    -------
+    tuple[Collection, np.ndarray, np.ndarray]
 
     Examples
     --------
@@ -298,6 +370,21 @@ def spawn_particles(col: Collection, which: np.ndarray, lo: np.ndarray, hi: np.n
     collection at the next generation. Returns the collection and the mask of swarms that
     grew.
 
+    Parameters
+    ----------
+    col : Collection
+        The swarms.
+    which : np.ndarray
+    lo : np.ndarray
+    hi : np.ndarray
+    rng : np.random.Generator
+        The run's randomness.
+    max_particles : int
+
+    Returns
+    -------
+    tuple[Collection, np.ndarray]
+
     Examples
     --------
     >>> rng = np.random.default_rng(0); lo, hi = np.zeros(2), np.ones(2)
@@ -327,6 +414,18 @@ def kill_worst(col: Collection, which: np.ndarray, ssc_max: float,
     never-evaluated particles, ``Pf = inf``, count as worst). ``n_kill`` grows by one,
     ``ever_killed`` becomes true and the counter is set to :func:`counter_reset`
     (``n_kill``).
+
+    Parameters
+    ----------
+    col : Collection
+        The swarms.
+    which : np.ndarray
+    ssc_max : float
+    form : str
+
+    Returns
+    -------
+    Collection
 
     Examples
     --------
@@ -362,6 +461,24 @@ def reward_or_punish(col: Collection, improved: np.ndarray, skip: np.ndarray | N
     Swarms in ``skip`` (their first evaluation) are left alone. Returns the collection and
     the numbers of particles spawned and killed.
 
+    Parameters
+    ----------
+    col : Collection
+        The swarms.
+    improved : np.ndarray
+    skip : np.ndarray | None
+    lo : ndarray, shape (d,)
+    hi : ndarray, shape (d,)
+    rng : numpy.random.Generator
+        The run's randomness.
+    max_particles : int
+    ssc_max : float
+    form : str
+
+    Returns
+    -------
+    tuple[Collection, int, int]
+
     Examples
     --------
     >>> rng = np.random.default_rng(0); lo, hi = np.zeros(1), np.ones(1)
@@ -394,6 +511,22 @@ def delete_failed_swarms(col: Collection, min_particles: int, min_swarms: int, n
     is kept by the evaluator, so nothing is lost).
 
     Returns ``(collection, n_deleted, n_restarted)``.
+
+    Parameters
+    ----------
+    col : Collection
+        The swarms.
+    min_particles : int
+    min_swarms : int
+    n_init : int
+    lo : ndarray, shape (d,)
+    hi : ndarray, shape (d,)
+    rng : numpy.random.Generator
+        The run's randomness.
+
+    Returns
+    -------
+    tuple[Collection, int, int]
 
     Examples
     --------
@@ -432,6 +565,19 @@ def spawning_swarms(col: Collection, improved: np.ndarray, max_swarms: int,
     ``max_swarms - NS`` children (the first candidates win). Draws no random numbers when
     there is no candidate or no room.
 
+    Parameters
+    ----------
+    col : Collection
+        The swarms.
+    improved : np.ndarray
+    max_swarms : int
+    rng : np.random.Generator
+        The run's randomness.
+
+    Returns
+    -------
+    np.ndarray
+
     Examples
     --------
     >>> rng = np.random.default_rng(0)
@@ -458,6 +604,23 @@ def spawn_swarm(col: Collection, parent: int, other: int | None, n_init: int, ma
     has ``n_init`` particles, and it is cut to ``max_particles``. The collection is
     unchanged (add the child with :func:`append_swarms`). The child starts with counter 0,
     ``n_kill = 0`` and ``ever_killed = False``; its best is the best copied personal best.
+
+    Parameters
+    ----------
+    col : Collection
+        The swarms.
+    parent : int
+    other : int | None
+    n_init : int
+    max_particles : int
+    lo : ndarray, shape (d,)
+    hi : ndarray, shape (d,)
+    rng : np.random.Generator
+        The run's randomness.
+
+    Returns
+    -------
+    Swarm
 
     Examples
     --------
@@ -582,6 +745,23 @@ def run(ev, *, rng: np.random.Generator, x0=None, options=None, algorithm=None) 
     longer than ``nit``) and totals ``"particles_spawned"``,
     ``"particles_killed"``, ``"swarms_spawned"``, ``"swarms_deleted"``,
     ``"swarms_restarted"``.
+
+    Parameters
+    ----------
+    ev : Evaluator
+        The run's evaluator (every evaluation goes through it).
+    rng : np.random.Generator
+        The run's randomness.
+    x0 : ndarray or None
+        Optional start point.
+    options : dict or None
+        Method options (see the module's ``DEFAULTS``).
+    algorithm : str or None
+        The algorithm after the family prefix, if any.
+
+    Returns
+    -------
+    str | None
 
     Examples
     --------

@@ -100,6 +100,10 @@ def _nlopt():
 def algorithm_names() -> list[str]:
     """Every NLopt algorithm compiled into the installed NLopt, by name.
 
+    Returns
+    -------
+    list[str]
+
     Examples
     --------
     >>> "GN_CRS2_LM" in algorithm_names() and "LD_LBFGS" in algorithm_names()
@@ -123,6 +127,11 @@ def _split(algorithm: str | None) -> tuple[str, str | None]:
 
 def check_algorithm(algorithm: str | None) -> None:
     """Raise :class:`UserInputError` for an unknown or ill-formed NLopt algorithm name.
+
+    Parameters
+    ----------
+    algorithm : str | None
+        The algorithm after the family prefix, if any.
 
     Examples
     --------
@@ -194,6 +203,18 @@ def central_value_and_grad(ev, x: np.ndarray, rel_step: float = 6e-6) -> tuple[f
     """Objective and central-difference gradient at ``x``, one batch of ``2 d + 1`` points.
 
     Steps are cut at the walls (one-sided there), so every point is inside the box.
+
+    Parameters
+    ----------
+    ev : Evaluator
+        The run's evaluator (every evaluation goes through it).
+    x : np.ndarray
+        One point.
+    rel_step : float
+
+    Returns
+    -------
+    tuple[float, np.ndarray]
 
     Examples
     --------

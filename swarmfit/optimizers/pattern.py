@@ -67,6 +67,19 @@ def latin_hypercube(rng: np.random.Generator, n: int, bounds: np.ndarray) -> np.
     Each dimension's range is cut into ``n`` equal strata and each stratum holds
     exactly one point, placed uniformly inside it (McKay, Beckman & Conover 1979).
 
+    Parameters
+    ----------
+    rng : np.random.Generator
+        The run's randomness.
+    n : int
+        Number of points.
+    bounds : np.ndarray
+        Box bounds.
+
+    Returns
+    -------
+    np.ndarray
+
     Examples
     --------
     >>> import numpy as np

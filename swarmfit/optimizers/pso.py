@@ -113,7 +113,13 @@ _DEFAULT_MAX_ITER = 1000  # when the run has no other way to end
 
 
 def check_algorithm(algorithm: str | None) -> None:
-    """Accept ``None`` (plain PSO) and ``"clpso"``."""
+    """Accept ``None`` (plain PSO) and ``"clpso"``.
+
+    Parameters
+    ----------
+    algorithm : str | None
+        The algorithm after the family prefix, if any.
+    """
     if algorithm not in (None, "clpso"):
         raise UserInputError(f"method: pso has no variant {algorithm!r}; known: clpso")
 
@@ -129,6 +135,10 @@ def social_coefficient(progress: float, start: float = 0.1, end: float = 5.0) ->
     progress : float
         Fraction of the run done, in [0, 1].
 
+    Returns
+    -------
+    float
+
     Examples
     --------
     >>> [round(social_coefficient(p), 3) for p in (0.0, 0.49, 0.5, 0.75, 1.0)]
@@ -142,6 +152,16 @@ def social_coefficient(progress: float, start: float = 0.1, end: float = 5.0) ->
 
 def linear_inertia(progress: float, w: float, w_end: float | None) -> float:
     """Inertia decreasing linearly from ``w`` to ``w_end`` (constant when ``w_end`` is None).
+
+    Parameters
+    ----------
+    progress : float
+    w : float
+    w_end : float | None
+
+    Returns
+    -------
+    float
 
     Examples
     --------
@@ -160,6 +180,17 @@ def run_length(ev, max_iter: int | None, particles: int) -> tuple[int | None, fl
     Progress after ``t`` generations is the larger of ``t / max_iter`` and
     ``nfev / max_evals`` (whichever limit is nearer). Without either, ``max_iter``
     defaults to 1000 so that every run ends.
+
+    Parameters
+    ----------
+    ev : Evaluator
+        The run's evaluator (every evaluation goes through it).
+    max_iter : int | None
+    particles : int
+
+    Returns
+    -------
+    tuple[int | None, float | None]
     """
     budget = None if ev.max_evals is None else float(ev.max_evals)
     if max_iter is None and budget is None:
@@ -269,6 +300,23 @@ def run(ev, *, rng: np.random.Generator, x0=None, options=None, algorithm=None) 
 
     Records ``ev.nit`` (generations) and ``ev.set_population(X, F)`` each generation.
 
+    Parameters
+    ----------
+    ev : Evaluator
+        The run's evaluator (every evaluation goes through it).
+    rng : np.random.Generator
+        The run's randomness.
+    x0 : ndarray or None
+        Optional start point.
+    options : dict or None
+        Method options (see the module's ``DEFAULTS``).
+    algorithm : str or None
+        The algorithm after the family prefix, if any.
+
+    Returns
+    -------
+    str | None
+
     Examples
     --------
     >>> import swarmfit
@@ -334,6 +382,17 @@ def clpso_learning_probability(n: int, pc_min: float = 0.05, pc_max: float = 0.5
 
     ``Pc_i = pc_min + (pc_max - pc_min) (exp(10 i / (n - 1)) - 1) / (exp(10) - 1)``.
 
+    Parameters
+    ----------
+    n : int
+        Number of points.
+    pc_min : float
+    pc_max : float
+
+    Returns
+    -------
+    np.ndarray
+
     Examples
     --------
     >>> clpso_learning_probability(3).round(4).tolist()
@@ -390,6 +449,21 @@ def run_clpso(ev, *, rng: np.random.Generator, x0=None, options=None) -> str | N
 
     Liang et al. report a mean of about 5e-10 on 30-D Rastrigin after 2e5 evaluations;
     ``benchmarks/bench_engine.py`` measures ours.
+
+    Parameters
+    ----------
+    ev : Evaluator
+        The run's evaluator (every evaluation goes through it).
+    rng : np.random.Generator
+        The run's randomness.
+    x0 : ndarray or None
+        Optional start point.
+    options : dict or None
+        Method options (see the module's ``DEFAULTS``).
+
+    Returns
+    -------
+    str | None
 
     Examples
     --------

@@ -11,6 +11,23 @@ DEFAULTS = {"batch": 100}
 def run(ev, *, rng: np.random.Generator, x0, options, algorithm=None):
     """Draw batches of uniform points inside the bounds until a stop rule fires.
 
+    Parameters
+    ----------
+    ev : Evaluator
+        The run's evaluator (every evaluation goes through it).
+    rng : np.random.Generator
+        The run's randomness.
+    x0 : ndarray or None
+        Optional start point.
+    options : dict or None
+        Method options (see the module's ``DEFAULTS``).
+    algorithm : str or None
+        The algorithm after the family prefix, if any.
+
+    Returns
+    -------
+    object
+
     Examples
     --------
     >>> import swarmfit

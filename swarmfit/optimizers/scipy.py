@@ -82,6 +82,7 @@ import numpy as np
 
 from ..errors import UserInputError
 from . import merge_options
+from .pattern import latin_hypercube
 
 __all__ = ["run", "check_algorithm", "algorithm_names"]
 
@@ -121,6 +122,10 @@ MULTISTART_DEFAULTS: dict[str, Any] = {"n_starts": 10}
 def algorithm_names() -> list[str]:
     """Every name accepted after ``scipy:``.
 
+    Returns
+    -------
+    list[str]
+
     Examples
     --------
     >>> "L-BFGS-B" in algorithm_names() and "least_squares-multistart" in algorithm_names()
@@ -144,6 +149,11 @@ def _canonical(algorithm: str | None) -> str:
 
 def check_algorithm(algorithm: str | None) -> None:
     """Raise :class:`UserInputError` for a name SciPy has no bounded method for.
+
+    Parameters
+    ----------
+    algorithm : str | None
+        The algorithm after the family prefix, if any.
 
     Examples
     --------
@@ -415,8 +425,6 @@ def _run_least_squares(ev, obj, rng, x0, options) -> str:
 
 
 def _run_least_squares_multistart(ev, obj, rng, x0, options) -> str:
-    from .pattern import latin_hypercube
-
     method = "scipy:least_squares-multistart"
     _require_residuals(ev, method)
     opts, own = _lsq_options(options, MULTISTART_DEFAULTS, method)

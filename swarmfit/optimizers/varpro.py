@@ -75,14 +75,24 @@ DEFAULTS: dict[str, Any] = {
     "batch": 512,              # projected thetas per evaluator call
 }
 
+
 #: capping rounds of the grid's screening projections (then over-bound pairs are scaled)
 _GRID_ROUNDS = 1
 
+
 _SEARCHES = ("auto", "grid", "kronecker", "sobol", "pso", "dpso")
 
+
 def check_algorithm(algorithm) -> None:
+    """Refuse an algorithm suffix (``varpro`` has none).
+
+    Parameters
+    ----------
+    algorithm : str or None
+    """
     if algorithm is not None:
         raise UserInputError(f"method: varpro takes no algorithm, got {algorithm!r}")
+
 
 def _check_options(opts: dict) -> None:
     if opts["polish"] not in ("theta", "full"):
@@ -101,6 +111,7 @@ def _check_options(opts: dict) -> None:
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
             raise UserInputError(f"options.{key}: expected a non-negative number, got {v!r}")
 
+
 # --------------------------------------------------------------------- global stage
 def kronecker_points(n: int, d: int, rng: np.random.Generator) -> np.ndarray:
     """``n`` points of a randomly shifted Kronecker (R_d) sequence in ``[0, 1)^d``.
@@ -108,6 +119,16 @@ def kronecker_points(n: int, d: int, rng: np.random.Generator) -> np.ndarray:
     The additive recurrence ``u_i = shift + i * alpha mod 1`` with
     ``alpha_j = phi_d^-(j+1)``, ``phi_d`` the root of ``x^(d+1) = x + 1`` (Roberts' R_d
     sequence), is a low-discrepancy design that costs nothing to generate.
+
+    Parameters
+    ----------
+    n, d : int
+    rng : Generator
+        Draws the shift.
+
+    Returns
+    -------
+    ndarray, shape (n, d)
 
     Examples
     --------
@@ -121,6 +142,7 @@ def kronecker_points(n: int, d: int, rng: np.random.Generator) -> np.ndarray:
     alpha = phi ** -np.arange(1, d + 1)
     shift = rng.random(d)
     return np.mod(shift + np.arange(1, n + 1)[:, None] * alpha, 1.0)
+
 
 def _design_stage(ev, lin, rng, opts, groups):
     tb = lin.theta_bounds
@@ -144,10 +166,23 @@ def _design_stage(ev, lin, rng, opts, groups):
     ev.set_population(X_all, F)
     return Theta, F
 
+
 def grid_sizes(widths: np.ndarray, groups, n_target: int) -> np.ndarray:
     """Points per dimension of a product grid with equal spacing in every dimension and
     about ``n_target`` distinct points, counting each exchangeable group's increasing
     combinations only (``C(n, size)``).
+
+    Parameters
+    ----------
+    widths : ndarray, shape (k,)
+        Widths of the theta bounds.
+    groups : list of list of int
+        Exchangeable groups.
+    n_target : int
+
+    Returns
+    -------
+    ndarray of int, shape (k,)
 
     Examples
     --------
@@ -156,6 +191,7 @@ def grid_sizes(widths: np.ndarray, groups, n_target: int) -> np.ndarray:
     """
     key = (tuple(np.asarray(widths, dtype=float).tolist()), tuple(tuple(g) for g in groups), int(n_target))
     return np.array(_grid_sizes(*key))
+
 
 @functools.lru_cache(maxsize=64)
 def _grid_sizes(widths: tuple, groups: tuple, n_target: int) -> tuple:
@@ -178,6 +214,7 @@ def _grid_sizes(widths: tuple, groups: tuple, n_target: int) -> tuple:
         sizes = np.maximum(np.ceil(widths / h).astype(int), [len(g) for g in _group_of(len(widths), groups)])
     return tuple(int(v) for v in sizes)
 
+
 def _group_of(k: int, groups) -> list[list[int]]:
     """The exchangeable group of each dimension (itself alone if none)."""
     out = [[i] for i in range(k)]
@@ -185,6 +222,7 @@ def _group_of(k: int, groups) -> list[list[int]]:
         for i in g:
             out[i] = list(g)
     return out
+
 
 def _grid_stage(ev, lin, rng, opts, groups):
     """Global stage on a randomly shifted product grid, from normal equations alone.
@@ -228,6 +266,7 @@ def _grid_stage(ev, lin, rng, opts, groups):
     ev.set_population(functools.partial(projected_points, ev, lin, P) if X_all is None else X_all, F)
     return Theta, F
 
+
 def _worth_capping(P: Projection, n_keep: int) -> np.ndarray:
     """Rows whose capped re-solve can matter for the ``n_keep`` best: capping only raises a
     point's cost, so a row over its bound whose unconstrained cost is already above the
@@ -239,6 +278,7 @@ def _worth_capping(P: Projection, n_keep: int) -> np.ndarray:
         return np.ones(len(lower), dtype=bool)
     threshold = np.partition(lower[within], n_keep - 1)[n_keep - 1]
     return within | (lower < threshold)
+
 
 def _grid_combinations(sizes: np.ndarray, groups) -> np.ndarray:
     """Grid index tuples: all values for lone dimensions, increasing combinations within
@@ -261,6 +301,7 @@ def _grid_combinations(sizes: np.ndarray, groups) -> np.ndarray:
         out = rep
     return out
 
+
 def _run_swarm(sub: Problem, method: str, rng: np.random.Generator, max_evals: int,
                max_time: float | None, target: float | None) -> tuple[int, str]:
     """One registered method on ``sub`` with its own evaluator (what
@@ -276,6 +317,7 @@ def _run_swarm(sub: Problem, method: str, rng: np.random.Generator, max_evals: i
     except KeyboardInterrupt:
         stop = "interrupted"
     return sub_ev.nit, stop
+
 
 def _swarm_stage(ev, lin, rng, opts, groups):
     tb = lin.theta_bounds
@@ -300,6 +342,7 @@ def _swarm_stage(ev, lin, rng, opts, groups):
         raise StopSearch(stop if stop != "max_evals" else "max_evals")
     return np.concatenate(seen_T), np.concatenate(seen_F)
 
+
 def _distinct_best(Theta, F, tb, n_pick, sep):
     U = (Theta - tb[:, 0]) / (tb[:, 1] - tb[:, 0])
     order = np.argsort(F, kind="stable")
@@ -313,10 +356,24 @@ def _distinct_best(Theta, F, tb, n_pick, sep):
                 break
     return picked
 
-def run(ev, *, rng: np.random.Generator, x0, options, algorithm=None):
-    """Variable projection: global search over theta, exact beta, polish.
 
-    See the module docstring; returns ``"converged"`` after the polishes.
+def run(ev, *, rng: np.random.Generator, x0, options, algorithm=None):
+    """Variable projection: global search over theta, exact beta, polish (the module docstring).
+
+    Parameters
+    ----------
+    ev : Evaluator
+    rng : Generator
+    x0 : ndarray or None
+        Ignored (the search is global).
+    options : dict or None
+        See :data:`DEFAULTS`.
+    algorithm : None
+
+    Returns
+    -------
+    str
+        ``"converged"`` after the polishes (stop rules raise :class:`StopSearch`).
     """
     opts = merge_options(DEFAULTS, options, "varpro")
     _check_options(opts)

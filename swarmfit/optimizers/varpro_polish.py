@@ -18,11 +18,14 @@ __all__ = ["polish", "theta_polish"]
 #: a free pair this close (relative) to its bound when a step would cross it is capped
 _CAP_NEAR = 0.02
 
+
 #: ... provided the sum of squares rises by at most this (relative) in doing so
 _CAP_RISE = 1e-3
 
+
 #: stop when the linear model predicts a relative decrease below this times ``polish_tol``
 _PREDICTED = 0.1
+
 
 # --------------------------------------------------------------------------- polish
 def _projected_lm(fun, jac, z0, lo, hi, max_nfev: int, tol: float) -> np.ndarray:
@@ -94,10 +97,12 @@ def _projected_lm(fun, jac, z0, lo, hi, max_nfev: int, tol: float) -> np.ndarray
         J = jac(z)
     return z
 
+
 def _free_parameters(Z: np.ndarray, g: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """Parameters free to move: not on a bound with the descent direction pointing out
     (a batch ``(n, q)`` or one point ``(q,)``)."""
     return ~(((Z <= lo) & (g > 0)) | ((Z >= hi) & (g < 0)))
+
 
 def _lm_steps(J: np.ndarray, g: np.ndarray, free: np.ndarray, lam: np.ndarray) -> np.ndarray:
     """Marquardt-scaled Levenberg-Marquardt steps for a batch: ``J (n, m, q)``, gradient
@@ -113,6 +118,7 @@ def _lm_steps(J: np.ndarray, g: np.ndarray, free: np.ndarray, lam: np.ndarray) -
     both = free[:, :, None] & free[:, None, :]
     H = np.where(both, H, 0.0) + np.eye(q) * (~free)[:, :, None]
     return -solve(H, np.where(free, g, 0.0))
+
 
 def _profile_jacobian(lin, P: Projection, ev, ridge: float, h: float = 1e-7) -> np.ndarray:
     """Jacobian of the projected residuals ``r = A beta - y`` in ``z = (theta, phi)``.
@@ -149,11 +155,13 @@ def _profile_jacobian(lin, P: Projection, ev, ridge: float, h: float = 1e-7) -> 
     Jp = _follow_free(P, P.A @ dfix, np.zeros_like(dfix))
     return np.concatenate([Jt, Jp], axis=2)
 
+
 def _follow_free(P: Projection, u: np.ndarray, w: np.ndarray) -> np.ndarray:
     """``u - A_F G_F^{-1} (A_F^T u + w_F)`` for direction columns ``u (n, m, q)``."""
     rhs = np.swapaxes(P.A, 1, 2) @ u + w                                   # (n, p, q)
     dbeta = solve(P.G, np.where(P.free[:, :, None], -rhs, 0.0))
     return u + P.A @ dbeta
+
 
 def _theta_jacobian_fd(lin, P: Projection, ev, ridge: float, h: float) -> np.ndarray:
     n, k = P.theta.shape
@@ -168,6 +176,7 @@ def _theta_jacobian_fd(lin, P: Projection, ev, ridge: float, h: float) -> np.nda
     R = Q.r.reshape(n, k, -1)
     return np.swapaxes((R - P.r[:, None, :]) / (sign * steps)[:, :, None], 1, 2)
 
+
 def _trial_projection(lin, P: Projection, idx: np.ndarray, step: np.ndarray,
                       ridge: float) -> tuple[Projection, np.ndarray]:
     """The projection at ``z + step`` for rows ``idx`` of ``P`` (caps kept) and which rows
@@ -178,6 +187,7 @@ def _trial_projection(lin, P: Projection, idx: np.ndarray, step: np.ndarray,
     Q = Projection(lin, P.theta[idx] + step[:, :k], ridge, P.capped[idx], P.phase[idx] + step[:, k:])
     return Q, over_bound(Q)
 
+
 def _release_slack_caps(ev, lin, P: Projection, rows: np.ndarray, ridge: float) -> np.ndarray:
     """Release capped groups of ``rows`` whose bound no longer binds (:func:`released`)
     and re-solve; kept where that lowers the sum of squares (the new points are counted).
@@ -186,6 +196,7 @@ def _release_slack_caps(ev, lin, P: Projection, rows: np.ndarray, ridge: float) 
     some = gone.any(axis=1)
     return _recap(ev, lin, P, rows[some], P.capped[rows[some]] & ~gone[some], ridge,
                   accept=lambda new, old: new < old)
+
 
 def _cap_at_bound(ev, lin, P: Projection, rows: np.ndarray, ridge: float) -> np.ndarray:
     """For rows whose last trial left the bounds: cap the free pairs already within
@@ -199,6 +210,7 @@ def _cap_at_bound(ev, lin, P: Projection, rows: np.ndarray, ridge: float) -> np.
     some = close.any(axis=1)
     return _recap(ev, lin, P, rows[some], P.capped[rows[some]] | close[some], ridge,
                   accept=lambda new, old: new <= old * (1 + _CAP_RISE))
+
 
 def _recap(ev, lin, P: Projection, rows: np.ndarray, caps: np.ndarray, ridge: float, accept) -> np.ndarray:
     """Rows ``rows`` of ``P`` re-solved with the caps ``caps`` (a newly capped group holds
@@ -215,23 +227,36 @@ def _recap(ev, lin, P: Projection, rows: np.ndarray, caps: np.ndarray, ridge: fl
     P.update(rows[keep], Q.rows(np.flatnonzero(keep)))
     return rows[keep]
 
+
 def theta_polish(ev, lin, Theta0: np.ndarray, opts: dict, groups) -> tuple[np.ndarray, np.ndarray]:
     """Levenberg-Marquardt over ``z = (theta, phases of capped groups)`` for a batch of
-    starts, the free linear coefficients exact; returns the final full points and their
-    objectives.
+    starts, the free linear coefficients exact (Golub & Pereyra 1973). Capped pairs move on
+    their circle and are released when their bound stops binding; a trial that would take a
+    free pair over its bound is rejected and the pair capped once near its bound. All rows
+    step together (one batched projection per step, every trial counted); each stops on its
+    own (relative decrease or step below ``theta_tol``, damping exhausted, ``theta_steps``
+    steps, or a losing row that could not reach the batch's best). Details:
+    ``docs/swarmfit.md``.
 
-    The projected objective has no long valleys of correlated linear coefficients
-    (Golub & Pereyra 1973), so few steps bring a candidate near its optimum. Norm bounds:
-    capped pairs (:func:`feasible_projection`) move on their circle (their phase is a
-    parameter); a capped pair whose bound no longer binds is released after an accepted
-    step; a trial that would take a free pair over its bound is rejected (the step
-    shrinks, and is neither a point of the problem nor counted) and the pair is capped once
-    it is near its bound (:func:`_cap_at_bound`). The final polish in all parameters
-    settles the bounds exactly. All rows step together (one batched projection per step, every trial point
-    counted); each stops on its own: relative decrease or step below ``theta_tol``,
-    damping exhausted, ``theta_steps`` steps, or -- for a row above the batch's best --
-    when its last decrease, kept up for its remaining steps, could not reach the best
-    (slow valleys of losing candidates are not followed to the end).
+    Parameters
+    ----------
+    ev : Evaluator
+        The run's evaluator (counts every evaluation).
+    lin : LinearPart
+        The problem's linear part.
+    Theta0 : ndarray, shape (n, k)
+        The starts.
+    opts : dict
+        The method's options (``ridge``, ``theta_steps``, ``theta_tol``).
+    groups : list of list of int
+        Exchangeable groups of theta.
+
+    Returns
+    -------
+    X : ndarray, shape (n, d)
+        The final full points.
+    F : ndarray, shape (n,)
+        Their objectives.
     """
     ridge, tol, max_steps = float(opts["ridge"]), float(opts["theta_tol"]), int(opts["theta_steps"])
     tb = lin.theta_bounds
@@ -305,8 +330,24 @@ def theta_polish(ev, lin, Theta0: np.ndarray, opts: dict, groups) -> tuple[np.nd
             live &= ~((steps >= 3) & (behind > 2.0 * gain * (max_steps - steps)))
     return projected_points(ev, lin, P), ev.problem.scale * cost
 
+
 def polish(ev, x0, opts):
-    """Levenberg-Marquardt in all parameters from ``x0`` (``polisher`` lm or trf)."""
+    """Levenberg-Marquardt in all parameters from ``x0`` (``polisher`` lm or trf), across the
+    phase wrap when the problem has ``canonical`` and ``polish_bounds``.
+
+    Parameters
+    ----------
+    ev : Evaluator
+        The run's evaluator (counts every evaluation).
+    x0 : ndarray, shape (d,)
+    opts : dict
+        The method's options (``polisher``, ``final_max_nfev``, ``polish_tol``).
+
+    Returns
+    -------
+    ndarray, shape (d,)
+        The polished point (inside the box).
+    """
     prob = ev.problem
     canon = prob.canonical
     pb = prob.polish_bounds if canon is not None else None

@@ -17,25 +17,66 @@ __all__ = ["Projection", "cap", "design_batch", "diagonal", "evaluate", "feasibl
 
 # ----------------------------------------------------------------------- projection
 def design_batch(lin, Theta: np.ndarray) -> np.ndarray:
+    """The designs of a batch of ``theta`` (``lin.design`` batched, or one at a time).
+
+    Parameters
+    ----------
+    lin : LinearPart
+        The problem's linear part.
+    Theta : ndarray, shape (n, k)
+
+    Returns
+    -------
+    ndarray, shape (n, m, p)
+    """
     if lin.batched:
         return np.asarray(lin.design(Theta), dtype=float)
     return np.stack([np.asarray(lin.design(th), dtype=float) for th in Theta])
+
 
 def _to_full_batch(lin, Theta: np.ndarray, Beta: np.ndarray) -> np.ndarray:
     if lin.batched:
         return np.asarray(lin.to_full(Theta, Beta), dtype=float)
     return np.stack([np.asarray(lin.to_full(th, be), dtype=float) for th, be in zip(Theta, Beta)])
 
+
 def diagonal(M: np.ndarray) -> np.ndarray:
-    """A writable view of the diagonals of a C-contiguous batch ``M (n, p, p)``: ``(n, p)``."""
+    """A writable view of the diagonals of a C-contiguous batch.
+
+    Parameters
+    ----------
+    M : ndarray, shape (n, p, p)
+        C-contiguous (a copy would lose the writes).
+
+    Returns
+    -------
+    ndarray, shape (n, p)
+        A view: writing to it writes ``M``.
+
+    Examples
+    --------
+    >>> M = np.zeros((1, 2, 2)); diagonal(M)[:] = 3.0; M[0].tolist()
+    [[3.0, 0.0], [0.0, 3.0]]
+    """
     if not M.flags.c_contiguous:        # (reshape would copy, and writes would be lost)
         raise ValueError("diagonal: needs a C-contiguous batch")
     n, p, _ = M.shape
     return M.reshape(n, p * p)[:, ::p + 1]
 
+
 def solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Batched ``solve(M, b)`` (``b`` of shape (n, p) or (n, p, q)); rows that are
-    singular fall back to least squares."""
+    """Batched ``solve(M, b)``; rows that are singular fall back to least squares.
+
+    Parameters
+    ----------
+    M : ndarray, shape (n, p, p)
+    b : ndarray, shape (n, p) or (n, p, q)
+
+    Returns
+    -------
+    ndarray
+        Shaped like ``b``.
+    """
     vec = b.ndim == 2
     rhs = b[:, :, None] if vec else b
     try:
@@ -44,16 +85,29 @@ def solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
         out = np.stack([np.linalg.lstsq(Mi, bi, rcond=None)[0] for Mi, bi in zip(M, rhs)])
     return out[:, :, 0] if vec else out
 
+
 @functools.cache
 def _lapack_posv():
     from scipy.linalg import lapack
 
     return lapack.dposv
 
+
 def solve_spd(M: np.ndarray, b: np.ndarray) -> np.ndarray | None:
     """``M^{-1} b`` for a small symmetric positive-definite ``M`` (LAPACK ``posv`` directly:
     a quarter of ``numpy.linalg.solve``'s overhead), a general solve when the Cholesky
-    factorisation fails, ``None`` when ``M`` is singular."""
+    factorisation fails.
+
+    Parameters
+    ----------
+    M : ndarray, shape (p, p)
+    b : ndarray, shape (p,) or (p, q)
+
+    Returns
+    -------
+    ndarray or None
+        ``None`` when ``M`` is singular.
+    """
     _, x, info = _lapack_posv()(M, b)
     if info == 0:
         return x
@@ -61,6 +115,7 @@ def solve_spd(M: np.ndarray, b: np.ndarray) -> np.ndarray | None:
         return np.linalg.solve(M, b)
     except np.linalg.LinAlgError:
         return None
+
 
 class Projection:
     """Projected least squares for a batch of ``theta``.
@@ -93,7 +148,13 @@ class Projection:
         self.solve(ridge)
 
     def solve(self, ridge: float) -> None:
-        """Solve the free coefficients for the current caps and phases."""
+        """Solve the free coefficients for the current caps and phases (in place).
+
+        Parameters
+        ----------
+        ridge : float
+            Relative ridge of the normal equations.
+        """
         G, g = self.G0.copy(), self.g0
         n, p = g.shape
         diagonal(G)[...] += ridge * np.einsum("nii->n", G)[:, None] / p + 1e-300
@@ -122,13 +183,27 @@ class Projection:
         return out
 
     def circle_columns(self, rows: np.ndarray) -> np.ndarray:
-        """``A_j (cos phi_j, sin phi_j)`` per group of ``rows``: the model per unit
-        amplitude, ``(len(rows), m, J)``."""
+        """``A_j (cos phi_j, sin phi_j)`` per group of ``rows``: the model per unit amplitude.
+
+        Parameters
+        ----------
+        rows : ndarray of int
+
+        Returns
+        -------
+        ndarray, shape (len(rows), m, J)
+        """
         A, phase = self.A[rows], self.phase[rows]
         return A[:, :, self.pairs[:, 0]] * np.cos(phase)[:, None, :] + \
             A[:, :, self.pairs[:, 1]] * np.sin(phase)[:, None, :]
 
     def norms(self) -> np.ndarray:
+        """The norm of every group's coefficient pair.
+
+        Returns
+        -------
+        ndarray, shape (n, J)
+        """
         return np.hypot(self.beta[:, self.pairs[:, 0]], self.beta[:, self.pairs[:, 1]])
 
     @property
@@ -141,6 +216,16 @@ class Projection:
         return np.maximum(self.y @ self.y - 2.0 * np.einsum("np,np->n", self.g0, b) + quad, 0.0)
 
     def rows(self, idx: np.ndarray) -> "Projection":
+        """The projection of the rows ``idx`` (copies of their arrays; no design).
+
+        Parameters
+        ----------
+        idx : ndarray of int
+
+        Returns
+        -------
+        Projection
+        """
         out = object.__new__(Projection)
         out.pairs, out.R, out.y, out.A, out.names = self.pairs, self.R, self.y, None, self.names
         for name in self.names:
@@ -148,25 +233,65 @@ class Projection:
         return out
 
     def update(self, idx: np.ndarray, other: "Projection") -> None:
+        """Write the rows of ``other`` into the rows ``idx`` (in place).
+
+        Parameters
+        ----------
+        idx : ndarray of int
+        other : Projection
+            As many rows as ``idx``.
+        """
         for name in self.names:
             getattr(self, name)[idx] = getattr(other, name)
+
 
 def feasible_projection(lin, Theta: np.ndarray, ridge: float, capped=None, phase=None,
                          gram=None, rounds: int | None = None) -> Projection:
     """Projection whose free groups respect their norm bounds: the most violated group of
     each row is capped at its current phase and the rest re-solved, until none violates
     (at most one round per group). Greedy, so close to but not always the constrained
-    optimum; the theta polish then settles the caps exactly. See :func:`make_feasible`
-    for ``rounds``."""
+    optimum; the theta polish then settles the caps exactly.
+
+    Parameters
+    ----------
+    lin : LinearPart
+        The problem's linear part.
+    Theta : ndarray, shape (n, k)
+    ridge : float
+    capped, phase : ndarray, shape (n, J), optional
+        Caps and phases to start from.
+    gram : (ndarray, ndarray), optional
+        Normal equations ``(A^T A, A^T y)`` instead of the design (the grid stage).
+    rounds : int, optional
+        Capping rounds (see :func:`make_feasible`).
+
+    Returns
+    -------
+    Projection
+    """
     return make_feasible(Projection(lin, Theta, ridge, capped, phase, gram), ridge, rounds)
+
 
 def make_feasible(P: Projection, ridge: float, rounds: int | None = None,
                    focus: np.ndarray | None = None) -> Projection:
     """Cap, row by row, the most violated free group at its phase and re-solve, until no
-    free group exceeds its bound (in place; returns ``P``). With fewer ``rounds`` than
-    groups (a screening design), groups still over their bound after the last round are
-    scaled onto it without re-solving the others: feasible, if not the best such point;
-    rows outside ``focus`` (a boolean mask) are only scaled."""
+    free group exceeds its bound (in place).
+
+    Parameters
+    ----------
+    P : Projection
+    ridge : float
+    rounds : int, optional
+        At most this many capping rounds; over-bound groups left after them are scaled onto
+        their bound.
+    focus : ndarray of bool, optional
+        Only these rows are capped and re-solved (the others are scaled).
+
+    Returns
+    -------
+    Projection
+        ``P``.
+    """
     J = len(P.R)
     for _ in range(J if rounds is None else min(rounds, J)):
         over = _newly_capped(P)
@@ -188,8 +313,10 @@ def make_feasible(P: Projection, ridge: float, rounds: int | None = None,
             P.r = (P.A @ P.beta[:, :, None])[:, :, 0] - P.y
     return P
 
+
 #: relative excess over a norm bound that counts as a violation
 _OVER = 1e-9
+
 
 def _newly_capped(P: Projection, tol: float = _OVER) -> np.ndarray:
     """Per row, the free group exceeding its bound most (relatively), if any."""
@@ -201,21 +328,50 @@ def _newly_capped(P: Projection, tol: float = _OVER) -> np.ndarray:
         out[rows, j] = ratio[rows, j] > 1 + tol
     return out
 
+
 def over_bound(P: Projection) -> np.ndarray:
-    """Rows with a free group over its bound (those :func:`_newly_capped` would cap)."""
+    """Rows with a free group over its bound.
+
+    Parameters
+    ----------
+    P : Projection
+
+    Returns
+    -------
+    ndarray of bool, shape (n,)
+    """
     return np.any(~P.capped & (P.norms() > P.R * (1 + _OVER)), axis=1)
 
+
 def cap(P: Projection, new: np.ndarray) -> None:
-    """Cap the groups ``new`` at the phase of their current coefficients."""
+    """Cap the groups ``new`` at the phase of their current coefficients (in place).
+
+    Parameters
+    ----------
+    P : Projection
+    new : ndarray of bool, shape (n, J)
+    """
     phase = np.arctan2(P.beta[:, P.pairs[:, 1]], P.beta[:, P.pairs[:, 0]])
     P.phase = np.where(new, phase, P.phase)
     P.capped = P.capped | new
 
+
 def released(P: Projection, rows: np.ndarray) -> np.ndarray:
     """Capped groups (of ``rows``) whose bound no longer binds: the sum of squares would
-    fall if their amplitude shrank (``d |r|^2 / d a_j = 2 r^T A_j (cos phi_j, sin phi_j) > 0``)."""
+    fall if their amplitude shrank (``d |r|^2 / d a_j = 2 r^T A_j (cos phi_j, sin phi_j) > 0``).
+
+    Parameters
+    ----------
+    P : Projection
+    rows : ndarray of int
+
+    Returns
+    -------
+    ndarray of bool, shape (len(rows), J)
+    """
     slope = np.einsum("nm,nmj->nj", P.r[rows], P.circle_columns(rows))
     return P.capped[rows] & (slope > 0)
+
 
 def project(lin, Theta, ridge: float = 1e-10) -> np.ndarray:
     """Least-squares ``beta`` for each row of ``Theta`` (batched normal equations).
@@ -225,6 +381,16 @@ def project(lin, Theta, ridge: float = 1e-10) -> np.ndarray:
     ``lin.norm_bounds`` every group is kept within its bound (groups that exceed it are
     capped at their phase and the others re-solved: a feasible point, near the
     constrained optimum).
+
+    Parameters
+    ----------
+    lin : LinearPart
+    Theta : array_like, shape (n, k)
+    ridge : float
+
+    Returns
+    -------
+    ndarray, shape (n, p)
 
     Examples
     --------
@@ -239,21 +405,73 @@ def project(lin, Theta, ridge: float = 1e-10) -> np.ndarray:
     Theta = np.atleast_2d(np.asarray(Theta, dtype=float))
     return feasible_projection(lin, Theta, ridge).beta
 
+
 def projected_points(ev, lin, P: Projection, X: np.ndarray | None = None) -> np.ndarray:
+    """The full points of a projection, inside the box (a singular design's row at the box centre).
+
+    Parameters
+    ----------
+    ev : Evaluator
+        The run's evaluator (counts every evaluation).
+    lin : LinearPart
+        The problem's linear part.
+    P : Projection
+    X : ndarray, optional
+        The raw full points, when already built.
+
+    Returns
+    -------
+    ndarray, shape (n, d)
+    """
     X = _to_full_batch(lin, P.theta, P.beta) if X is None else X.copy()
     bad = ~np.all(np.isfinite(X), axis=1)
     if bad.any():  # a singular design that the ridge could not rescue: use the box centre
         X[bad] = ev.bounds.mean(axis=1)
     return np.clip(X, ev.bounds[:, 0], ev.bounds[:, 1])
 
+
 def full_points(ev, lin, Theta, ridge):
+    """The full points of the feasible projections of ``Theta``.
+
+    Parameters
+    ----------
+    ev : Evaluator
+        The run's evaluator (counts every evaluation).
+    lin : LinearPart
+        The problem's linear part.
+    Theta : ndarray, shape (n, k)
+    ridge : float
+
+    Returns
+    -------
+    ndarray, shape (n, d)
+    """
     return projected_points(ev, lin, feasible_projection(lin, Theta, ridge))
 
+
 def sort_exchangeable(Theta, groups):
+    """Sort each exchangeable group of columns of ``Theta`` (in place).
+
+    Parameters
+    ----------
+    Theta : ndarray, shape (n, k)
+    groups : list of list of int
+
+    Returns
+    -------
+    ndarray
+        ``Theta``.
+
+    Examples
+    --------
+    >>> sort_exchangeable(np.array([[0.1, 0.5, 0.2]]), [[1, 2]]).tolist()
+    [[0.1, 0.2, 0.5]]
+    """
     for g in groups:
         idx = np.asarray(g, dtype=int)
         Theta[:, idx] = np.sort(Theta[:, idx], axis=1)
     return Theta
+
 
 def evaluate(ev, lin, P: Projection, points: bool = True) -> tuple[np.ndarray | None, np.ndarray]:
     """The projected full points and their objectives, each counted as one evaluation.
@@ -264,6 +482,23 @@ def evaluate(ev, lin, P: Projection, points: bool = True) -> tuple[np.ndarray | 
     singular design) are evaluated by the problem itself. When the linear part guarantees
     its points are in the box (``LinearPart.in_box``) and the caller needs no ``points``,
     only a point that becomes the evaluator's best is built, from a snapshot, when it is read.
+
+    Parameters
+    ----------
+    ev : Evaluator
+        The run's evaluator (counts every evaluation).
+    lin : LinearPart
+        The problem's linear part.
+    P : Projection
+    points : bool
+        Whether the caller needs the full points.
+
+    Returns
+    -------
+    X : ndarray or None
+        The full points (``None`` when not built).
+    F : ndarray, shape (n,)
+        Their objectives.
     """
     if not points and lin.in_box:
         F = ev.problem.scale * P.cost
