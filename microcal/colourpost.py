@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from swarmfit import Problem
-from swarmfit.posterior import sample_posterior
+from swarmfit.posterior import Schedule, sample_posterior
 from swarmfit.rng import make_rng
 
 from .colour import CCMFit, mean_delta_e
@@ -116,7 +116,7 @@ def ccm_posterior(M: np.ndarray, R: np.ndarray, fit: CCMFit, *, seed=None, max_t
     Mk, Rk = _kept(M, R, fit)
     centre = np.asarray(fit.ccm, float).ravel()
     post = sample_posterior(posterior_problem(Mk, Rk, centre), x0=centre, seed=seed, mode="full",
-                            max_time=max_time, max_draws=max_draws, max_steps=max_steps)
+                            max_time=max_time, max_draws=max_draws, schedule=Schedule(max_steps=max_steps))
     draws = post.samples.reshape(-1, 9)
     take = np.linspace(0, draws.shape[0] - 1, min(1000, draws.shape[0])).astype(int)
     de = mean_delta_e(draws[take].reshape(-1, 3, 3), M, R)

@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 
 from swarmfit import Problem
-from swarmfit.posterior import Posterior, sample_posterior
+from swarmfit.posterior import Posterior, Schedule, sample_posterior
 from swarmfit.rng import make_rng
 
 from .focuscal import PROB, Calibration, design_matrix, scaled_to_raw
@@ -84,7 +84,7 @@ def calibration_posterior(table: pd.DataFrame, fit: Calibration, *, seed=None,
     y = table["focus_steps"].to_numpy(float)[keep]
     problem, b_hat = _scaled_problem(h, y, fit)
     return sample_posterior(problem, x0=b_hat, seed=seed, mode="full", max_time=max_time,
-                            max_draws=max_draws, max_steps=max_steps)
+                            max_draws=max_draws, schedule=Schedule(max_steps=max_steps))
 
 
 def posterior_bands(post: Posterior, fit: Calibration, grid: np.ndarray, *, seed=None,

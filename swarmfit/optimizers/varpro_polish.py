@@ -345,8 +345,10 @@ def polish(ev, x0, opts):
 
     Returns
     -------
-    ndarray, shape (d,)
+    x : ndarray, shape (d,)
         The polished point (inside the box).
+    ss : float
+        Its sum of squared residuals.
     """
     prob = ev.problem
     canon = prob.canonical
