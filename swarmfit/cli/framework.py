@@ -10,7 +10,8 @@ those modules. Every tool then behaves the same way:
   rerun with --debug for the traceback`` and exit code 1 (:func:`swarmfit.io.run_cli`);
 - ``--debug`` (before or after the command) prints the traceback, ``--version`` the version;
 - running a command imports only the module that registers it when the command is named
-  like its module (a fast start for ``puttstat attribute``); ``--help`` imports them all;
+  like its module or its first word is (``focus-stack`` in ``focus``): a fast start for
+  ``puttstat attribute``; ``--help`` imports them all;
 - a listed module that does not exist (yet) is skipped.
 
 Examples
@@ -161,12 +162,17 @@ class CommandLine:
             return None
 
     def _parser_for(self, argv: list[str]) -> Parser:
-        """Only the named command's module when it registers that command, else all."""
+        """Only the module of the named command when it registers that command, else all.
+
+        A command's module is named like the command or like its first word
+        (``focus-stack`` in ``focus``)."""
         command = next((a for a in argv if not a.startswith("-")), None)
-        if command in self.modules:
-            parser, commands = self._build(only=command)
-            if command in commands:
-                return parser
+        if command is not None:
+            for name in dict.fromkeys((command, command.partition("-")[0])):
+                if name in self.modules:
+                    parser, commands = self._build(only=name)
+                    if command in commands:
+                        return parser
         return self._build(None)[0]
 
     def main(self, argv: Sequence[str] | None = None) -> int:

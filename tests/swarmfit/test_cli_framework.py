@@ -105,7 +105,8 @@ def test_lazy_path_imports_only_the_named_module(monkeypatch):
     real = importlib.import_module
 
     def spy(name, *args):
-        imported.append(name)
+        if name.startswith(("puttstat.cli.", "microcal.cli.")):  # our command modules only
+            imported.append(name)
         return real(name, *args)
 
     monkeypatch.setattr(importlib, "import_module", spy)
@@ -116,6 +117,10 @@ def test_lazy_path_imports_only_the_named_module(monkeypatch):
     # compare-models is registered by the module "models": the full parser is built
     args = cli._parser_for(["compare-models", "a.csv"]).parse_args(["compare-models", "a.csv"])
     assert args.command == "compare-models" and len(imported) == len(cli.modules)
+    imported.clear()
+    # a command whose first word names its module: colour-apply lives in microcal.cli.colour
+    args = microcal.cli.CLI._parser_for(["colour-apply", "x"])
+    assert imported == ["microcal.cli.colour"]
 
 
 def test_parser_usage_errors_are_one_line_exit_2(capsys):
