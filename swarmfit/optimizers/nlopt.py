@@ -358,7 +358,8 @@ def run(ev, *, rng: np.random.Generator, x0, options, algorithm) -> str:
         elif isinstance(exc, nlopt.RoundoffLimited):
             ev.info["message"] = "nlopt: roundoff limited (the best point is as good as it gets)"
             return "converged"
-        elif isinstance(exc, (nlopt.invalid_argument, ValueError)):
+        elif isinstance(exc, (getattr(nlopt, "invalid_argument", ValueError), ValueError)):
+            # nlopt.invalid_argument exists from NLopt 2.9; older ones raise ValueError
             raise UserInputError(f"options: nlopt:{algorithm} rejected its settings ({exc})") from None
         else:  # NLOPT_FAILURE (a bare RuntimeError), out of memory, ...
             detail = str(exc).strip() or "generic failure"
