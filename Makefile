@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup test demo bench clean
+.PHONY: setup test test-lowest demo bench clean
 
 setup: $(STAMP)
 
@@ -19,6 +19,14 @@ $(STAMP): pyproject.toml
 test: setup
 	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 $(PY) -m pytest -n 2 --durations=20 tests
 
+# The quick part of the suite with every dependency at the lower bound that pyproject.toml
+# states (tools/lowest_pins.py): how those bounds are kept true. Downloads ~400 MB once.
+test-lowest:
+	$(PYTHON) -m venv .venv-lowest
+	.venv-lowest/bin/python -m pip install --quiet --only-binary=:all: $$($(PYTHON) tools/lowest_pins.py)
+	.venv-lowest/bin/python -m pip install --quiet --no-deps -e .
+	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 .venv-lowest/bin/python -m pytest -n 2 -m "not slow" tests
+
 demo: setup
 	mkdir -p demo-output
 	OPENBLAS_NUM_THREADS=1 $(VENV)/bin/swarmfit demo -o demo-output/engine
@@ -28,4 +36,4 @@ bench: setup
 	$(PY) benchmarks/run_all.py
 
 clean:
-	rm -rf $(VENV) demo-output bench-output
+	rm -rf $(VENV) .venv-lowest demo-output bench-output
