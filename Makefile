@@ -23,7 +23,8 @@ test: setup
 # states (tools/lowest_pins.py): how those bounds are kept true. Downloads ~400 MB once.
 test-lowest:
 	$(PYTHON) -m venv .venv-lowest
-	.venv-lowest/bin/python -m pip install --quiet --only-binary=:all: $$($(PYTHON) tools/lowest_pins.py)
+	$(PYTHON) tools/lowest_pins.py > .venv-lowest/pins.txt
+	.venv-lowest/bin/python -m pip install --quiet --only-binary=:all: -r .venv-lowest/pins.txt
 	.venv-lowest/bin/python -m pip install --quiet --no-deps -e .
 	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 .venv-lowest/bin/python -m pytest -n 2 -m "not slow" tests
 

@@ -27,7 +27,7 @@ def main(path: str = "pyproject.toml") -> int:
     # the library and the tests; of the bench anchors only pyswarms, which a test runs
     bench = [r for r in extras.get("bench", []) if r.startswith("pyswarms")]
     requirements = project["dependencies"] + extras.get("test", []) + bench
-    print(" ".join(f"'{p}'" for p in pins(requirements)))
+    print("\n".join(pins(requirements)))  # a requirements file
     return 0
 
 
