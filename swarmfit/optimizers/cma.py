@@ -21,8 +21,7 @@
   (Other threads that draw from numpy's global generator during a CMA-ES run see its
   draws: run CMA-ES in processes when that matters.)
 * **BLAS threads.** pycma's eigendecomposition of a small covariance matrix is much
-  slower with a multi-threaded BLAS on a busy machine (30-D: 0.25 ms single-threaded
-  against 30 ms with two OpenBLAS threads on a loaded 2-core machine), so pycma's
+  slower with a multi-threaded BLAS on a busy machine (``docs/swarmfit.md``), so pycma's
   ``ask`` and ``tell`` run under ``threadpoolctl`` limited to ``blas_threads`` (1)
   threads. The objective is evaluated outside that limit.
 * **Quiet.** ``verbose=-9``, ``verb_log=0``, ``verb_disp=0``: no output, no files.

@@ -94,8 +94,8 @@ def _lapack_posv():
 
 
 def solve_spd(M: np.ndarray, b: np.ndarray) -> np.ndarray | None:
-    """``M^{-1} b`` for a small symmetric positive-definite ``M`` (LAPACK ``posv`` directly:
-    a quarter of ``numpy.linalg.solve``'s overhead), a general solve when the Cholesky
+    """``M^{-1} b`` for a small symmetric positive-definite ``M`` (LAPACK ``posv`` directly,
+    without ``numpy.linalg.solve``'s per-call overhead), a general solve when the Cholesky
     factorisation fails.
 
     Parameters

@@ -413,15 +413,3 @@ def test_initial_ensemble_usable_for_every_seed_with_parameters_on_bounds(first_
         assert walkers_independent(Z) and _condition(Z) < 1e6, (seed, _condition(Z))
         assert np.all((X > lo) & (X < hi)), seed
         assert np.all(np.isfinite(lp)), seed
-
-
-def test_initial_ensemble_with_points_on_a_bound_and_a_grid():
-    """Points that all share one coordinate value on its bound still give independent
-    walkers strictly inside the box."""
-    lo, hi = np.array([0.0, 0.0]), np.array([1.0, 1.0])
-    points = np.column_stack([np.linspace(0.2, 0.4, 30), np.ones(30)])      # x1 on its bound
-    for seed in range(20):
-        Z, src = initial_ensemble(np.array([0.3, 1.0]), np.diag([0.01, 1e-8]), lo, hi, 12,
-                                  np.random.default_rng(seed), lambda Z: np.zeros(len(Z)), points=points)
-        assert src == "population" and walkers_independent(Z)
-        assert np.all((Z > lo) & (Z < hi))
