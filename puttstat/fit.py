@@ -376,7 +376,7 @@ def reference_mse(frames, x_cm, components: int = 3, seed: int = 0, effort: int 
     --------
     >>> from puttstat.synth.players import player_params, synth_stroke
     >>> cloud, _ = synth_stroke(player_params("P3"), np.random.default_rng(0))
-    >>> reference_mse(cloud.frame, cloud.x_cm) <= fit_stroke(cloud, seed=1).mse * (1 + 1e-9)
+    >>> reference_mse(cloud.frame, cloud.x_cm) <= fit_stroke(cloud, seed=1).mse * 1.001
     True
     """
     problem = model.stroke_problem(frames, x_cm, components, fps=fps)

@@ -2,36 +2,64 @@
 
 Players (:func:`players`, :func:`player_params`)
 -------------------------------------------------
-Each row of Table 2 (Sect. 6.2, ``data/table2.csv``) gives a player's average stroke:
-backswing, downswing and follow-through durations (frames at 210 fps) and the negative
-and positive amplitudes (cm). For each player we find a 3-sinusoid parameter vector
-(paper's bounds) whose phases (:mod:`puttstat.phases`) match that row:
+Each row of Table 2 (Sect. 6.2, shipped as ``puttstat/data/table2.csv``) gives a player's
+average stroke: backswing, downswing and follow-through durations (frames at 210 fps) and
+the negative and positive amplitudes (cm). For each player we find a 3-sinusoid parameter
+vector inside the paper's bounds (Sect. 6.1) whose stroke is realistic and whose phases
+(:mod:`puttstat.phases`) are that row's:
 
-1. a smooth template with exactly those phases (half-cosine backswing from rest at
-   address, quarter-cosine downswing to ``x = 0`` at impact, quarter-sine follow-through,
-   a mirrored tail) is sampled at every frame;
-2. the 3-sinusoid model is least-squares fitted to the template (deterministic
-   multistart, seed 0);
-3. starting there, a local least-squares step matches the phase equations exactly
-   (``x(0) = 0``, ``x(B) = neg``, ``x'(B) = 0``, ``x(I) = 0``, ``x(E) = pos``, ``x'(E) = 0``,
-   and a tail that falls below the finish) while staying close to the template fit; this
-   is done from the six best template fits and the one closest to Table 2 is kept.
+1. for fixed frequencies ``theta = (b1, b2, b3)`` the model is linear in
+   ``beta = (a_k cos c_k, a_k sin c_k)``, and the six phase equations ``x(0) = 0`` (the
+   stroke starts at address), ``x(B) = neg``, ``x'(B) = 0``, ``x(I) = 0``, ``x(E) = pos``,
+   ``x'(E) = 0`` are six linear equations in ``beta``: every ``theta`` gives exactly one
+   curve with exactly the target phases;
+2. a grid of ``theta`` over the paper's frequency box is solved at once, and a curve is
+   kept when it is a realistic stroke (:func:`stroke_shape`): it moves back monotonically
+   from address to the top of the backswing (a forward press, the largest forward
+   movement before the top, of at most :data:`PLAYER_FORWARD_PRESS`), forward
+   monotonically from the top to the finish, stays below the finish afterwards, turns at
+   the top and the finish with at least :data:`PLAYER_SHARPNESS` of the template's
+   curvature (no flat plateau whose frame the data could not place), and every
+   amplitude is at most :data:`PLAYER_AMPLITUDE` (off the paper's 35 cm bound: no large,
+   cancelling sinusoids);
+3. of those, the curve with the smallest total amplitude ``a1 + a2 + a3`` is the player.
+
+Where no frequency vector in the paper's box gives such a stroke, the downswing is
+lengthened in steps of 1 % (backswing, follow-through and amplitudes kept) until one does.
+P1 needs 2 % (39.8 instead of 39 frames, within the 2 % tolerance). P3 needs 16 %: a 28-frame downswing after a
+57-frame backswing needs a sharper top than sinusoids of at most 0.05 rad/frame can draw
+without a forward press (1.9 cm at least with Table 2's phases); its downswing is 32.5
+frames, so its impact frame and putt are 5.3 % and 3.1 % later than in Table 2. Every
+other phase of every player is Table 2's (to rounding). :func:`player_targets` gives the
+phases each player was solved for; :data:`PHASE_TOLERANCE` (2 %) is how closely a curve's
+phases must match its target.
 
 :func:`solve_player_params` does this (a few seconds per player); the results are stored
-in ``data/synth_players.json`` (with the solver version) and read on first use. The test
-suite checks that the stored vectors reproduce Table 2 within :data:`PHASE_TOLERANCE`.
+in ``puttstat/data/synth_players.json`` (with :data:`SOLVER_VERSION`) and read on first
+use (``python -m puttstat.synth.players`` rewrites the file). The test suite checks the
+stored vectors against Table 2 and the shape rules.
 
 Trial-to-trial variation (:func:`sample_player_params`)
 -------------------------------------------------------
-Variation is applied to the stroke, not to the raw parameters (whose cancelling
-sinusoids would turn 10 % parameter noise into a very different stroke): a trial's
-backswing, downswing and follow-through durations and its negative and positive
-amplitudes are the player's Table 2 values times independent lognormal factors
-``exp(s * z)``, ``z ~ N(0, 1)``, ``s = variation`` (0.10 = 10 %). The trial's parameter
-vector is then found by the local phase-equation step (3. above) started from the
-player's vector rescaled in time and amplitude, so trials stay close to the player's
-shape. Draws whose phases miss their targets by more than twice
-:data:`PHASE_TOLERANCE`, or whose curve is not a single well-formed stroke, are redrawn.
+Variation is applied to the stroke, not to the raw parameters: a trial's backswing,
+downswing and follow-through durations and its negative and positive amplitudes are the
+player's target values times independent lognormal factors ``exp(s * z)``,
+``z ~ N(0, 1)``, ``s = variation`` (0.10 = 10 %). The trial's curve is found as the
+player's was, among frequencies near the player's (scaled by the trial's putt duration,
+each then varied by -20 % to +25 %), so it has exactly the trial's phases; of the
+candidates whose stroke moves back monotonically (forward press at most 0.05 cm) the one
+nearest the player's frequencies is taken, else the one with the smallest forward press.
+A draw whose best forward press still exceeds :data:`MAX_FORWARD_PRESS` (0.5 cm), or
+whose curve is not one well-formed stroke with the drawn phases on the window that
+:func:`synth_stroke` uses (:func:`stroke_window`), is redrawn. Every returned trial
+therefore starts at address and has a forward press of at most 0.5 cm.
+
+The paper's frequency box makes this a real restriction: a trial faster than its player
+(a shorter downswing above all) may have no such curve at all (not only none near the
+player's: the whole box was searched on sample draws). At 10 % variation about 40 % of
+P1's and P3's draws, 20-35 % of P5's and P6's and at most 2 % of P2's and P4's are
+redrawn, which shifts the accepted trials' mean downswing up (P1 +4 %, P3 +5 %) and
+narrows its spread (sd 7-8 % instead of 10 %); the test suite measures both.
 
 Strokes (:func:`synth_stroke`)
 ------------------------------
@@ -50,8 +78,8 @@ Examples
 >>> rng = np.random.default_rng(0)
 >>> x = sample_player_params("P3", rng)
 >>> cloud, truth = synth_stroke(x, rng)
->>> bool(cloud.frame[0] >= 0), sorted(truth)[:3]
-(True, ['components', 'fps', 'gap_fraction'])
+>>> bool(cloud.frame[0] >= 0), bool(truth["forward_press"] <= MAX_FORWARD_PRESS)
+(True, True)
 """
 from __future__ import annotations
 
@@ -59,7 +87,7 @@ import json
 import math
 from dataclasses import dataclass
 from functools import lru_cache
-from pathlib import Path
+from importlib import resources
 
 import numpy as np
 
@@ -67,41 +95,79 @@ from swarmfit.errors import UserInputError
 from swarmfit.rng import make_rng
 
 from .. import model
-from ..phases import PHASE_NAMES, phases_batch
+from ..phases import DEFAULT_FPS, PHASE_NAMES, phases_batch
 
-__all__ = ["Player", "players", "player", "player_params", "table2", "solve_player_params",
-           "sample_player_params", "synth_stroke", "PHASE_TOLERANCE", "SOLVER_VERSION"]
+__all__ = ["Player", "players", "player", "player_params", "player_targets", "table2",
+           "solve_player_params", "sample_player_params", "synth_stroke", "stroke_window",
+           "stroke_shape", "forward_press", "PHASE_TOLERANCE", "SOLVER_VERSION",
+           "MAX_FORWARD_PRESS", "PLAYER_FORWARD_PRESS", "PLAYER_AMPLITUDE", "PLAYER_SHARPNESS"]
 
-_DATA = Path(__file__).resolve().parents[2] / "data"
-TABLE2_PATH = _DATA / "table2.csv"
-PARAMS_PATH = _DATA / "synth_players.json"
+#: the package holding ``table2.csv`` and ``synth_players.json``
+DATA_PACKAGE = "puttstat.data"
+TABLE2_FILE = "table2.csv"
+PARAMS_FILE = "synth_players.json"
 #: bump when the solver changes, so stale stored parameters are not used
-SOLVER_VERSION = 1
-#: how closely the stored players reproduce Table 2 (frames, cm); P3 is the hardest
-#: (its fast 28-frame downswing: backswing 56.4 instead of 57 frames, -8.7 instead of -8.9 cm)
-PHASE_TOLERANCE = {"frames": 1.5, "cm": 0.3}
+SOLVER_VERSION = 2
+#: relative tolerance of every phase of a stored player against its target (and of
+#: every Table 2 phase, except P3's downswing, impact and putt: see the module docstring)
+PHASE_TOLERANCE = 0.02
+#: the largest forward press (cm) of any synthetic stroke (players and trials)
+MAX_FORWARD_PRESS = 0.5
+#: a player's own stroke: forward press and forward-swing reversal at most this (cm)
+PLAYER_FORWARD_PRESS = 0.05
+#: a player's amplitudes stay at or below this (cm), off the paper's 35 cm bound
+PLAYER_AMPLITUDE = 30.0
+#: a player's top and finish are at least this sharp (curvature relative to the template's)
+PLAYER_SHARPNESS = 0.25
+#: a trial's candidates counted as moving back monotonically (cm)
+_TRIAL_MONOTONE = 0.05
+#: frequency grid points per axis of the player solve
+_GRID = 40
+#: downswing lengthening steps (1 %) tried when Table 2's phases allow no realistic stroke
+_DOWNSWING_STEPS = tuple(round(0.01 * i, 2) for i in range(31))
+#: a trial's frequencies: the player's, scaled by the putt duration, times these factors
+#: (a coarse set first, the fine one when no coarse candidate moves back monotonically)
+_TRIAL_FACTORS = (np.exp(np.linspace(math.log(0.8), math.log(1.25), 5)),
+                  np.exp(np.linspace(math.log(0.8), math.log(1.25), 9)))
+#: the window of a stroke's shape checks (frames after the finish) and its grid step
+_TAIL = 15
+_SHAPE_STEP = 1.0
 
 _TABLE2_COLUMNS = ("backswing_frames", "neg_amplitude", "downswing_frames", "impact_frame",
                    "follow_through_frames", "pos_amplitude", "putt_frames", "time_s")
+#: the phases a player or trial is solved for (the others follow from them)
+_TARGET_KEYS = ("backswing_frames", "neg_amplitude", "downswing_frames", "impact_frame",
+                "follow_through_frames", "pos_amplitude", "putt_frames")
 
 
 @dataclass(frozen=True)
 class Player:
-    """One Table 2 row and its 3-sinusoid parameter vector (canonical)."""
+    """One Table 2 row, the phases its curve was solved for, and its parameter vector."""
 
     name: str
     table2: dict
     params: np.ndarray
+    target: dict
 
     @property
     def t_max(self) -> float:
         """Window end for phases: the putt plus the default tail."""
-        return float(self.table2["putt_frames"]) + 15.0
+        return float(self.target["putt_frames"]) + _TAIL
+
+
+def _data_text(name: str) -> str:
+    return resources.files(DATA_PACKAGE).joinpath(name).read_text(encoding="utf-8")
 
 
 def table2() -> list[dict]:
-    """The rows of ``data/table2.csv`` (the paper's Table 2) as dicts."""
-    lines = [ln for ln in TABLE2_PATH.read_text().splitlines() if ln and not ln.startswith("#")]
+    """The rows of Table 2 (``puttstat/data/table2.csv``) as dicts.
+
+    Examples
+    --------
+    >>> [r["player"] for r in table2()][:2], table2()[0]["impact_frame"]
+    (['P1', 'P2'], 112.0)
+    """
+    lines = [ln for ln in _data_text(TABLE2_FILE).splitlines() if ln and not ln.startswith("#")]
     header = lines[0].split(",")
     rows = []
     for ln in lines[1:]:
@@ -112,8 +178,30 @@ def table2() -> list[dict]:
     return rows
 
 
-# --------------------------------------------------------------------------- solving
+# --------------------------------------------------------------------------- shapes
+def forward_press(params, t_top: float, step: float = 0.25) -> float:
+    """The largest forward movement (cm) before the top of the backswing ``t_top``.
+
+    ``max_t (x(t) - min_{s <= t} x(s))`` over ``[0, t_top]``: 0 for a curve that moves
+    back monotonically from frame 0, the forward press for one that first moves forwards.
+
+    Examples
+    --------
+    >>> forward_press(np.array([10.0, np.pi / 100, -np.pi]), 50.0)
+    0.0
+    >>> round(forward_press(np.array([10.0, np.pi / 100, 0.3]), 150.0), 3)
+    7.045
+    """
+    x = np.asarray(params, dtype=float)
+    t = np.append(np.arange(0.0, float(t_top), step), float(t_top))
+    X = model.curve(x, t)
+    return float(np.max(X - np.minimum.accumulate(X)))
+
+
 def _template(row: dict, t: np.ndarray) -> np.ndarray:
+    """A smooth reference stroke with the row's phases (half-cosine backswing, quarter
+    cosine downswing, quarter-sine follow-through, mirrored tail): the misfit of a
+    candidate is reported against it."""
     B, N = row["backswing_frames"], row["neg_amplitude"]
     D, F, P = row["downswing_frames"], row["follow_through_frames"], row["pos_amplitude"]
     I, E = B + D, B + D + F
@@ -129,130 +217,195 @@ def _template(row: dict, t: np.ndarray) -> np.ndarray:
     return x
 
 
-def _phase_equations(x, row, x_ref, w_ref):
-    B, N = row["backswing_frames"], row["neg_amplitude"]
-    I, E, P = row["impact_frame"], row["putt_frames"], row["pos_amplitude"]
-    t = np.array([0.0, B, I, E])
-    f = model.curve(x, t)
-    d = model.curve_derivative(x, t)
-    eq = np.array([f[0], f[1] - N, 20 * d[1], f[2], f[3] - P, 20 * d[3]])
-    # the tail must fall below the finish, as the template does
-    t_tail = E + np.array([5.0, 10.0, 15.0, 20.0])
-    tail = np.maximum(model.curve(x, t_tail) - _template(row, t_tail), 0.0)
-    return np.concatenate([eq, tail, w_ref * (x - x_ref) / (model.bounds(3)[:, 1] - model.bounds(3)[:, 0])])
+def _design_rows(theta: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Values and time derivatives of the design columns ``sin(b t), cos(b t)``:
+    two arrays ``(n, len(t), 2K)`` for frequencies ``theta (n, K)``."""
+    arg = theta[:, None, :] * t[None, :, None]
+    s, c = np.sin(arg), np.cos(arg)
+    b = theta[:, None, :]
+    A = np.stack([s, c], -1).reshape(theta.shape[0], t.size, -1)
+    D = np.stack([b * c, -b * s], -1).reshape(theta.shape[0], t.size, -1)
+    return A, D
 
 
-#: ridge on the amplitudes of the template fit: prefers curves made of moderate,
-#: non-cancelling sinusoids (so that trial-to-trial variation stays stroke-like)
-_AMPLITUDE_RIDGE = 0.05
+def _curves(theta: np.ndarray, beta: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``x(t)`` of the curves ``(theta (n, K), beta (n, 2K))``: shape ``(n, len(t))``."""
+    arg = theta[:, None, :] * t[None, :, None]
+    return (np.einsum("nmk,nk->nm", np.sin(arg), beta[:, 0::2])
+            + np.einsum("nmk,nk->nm", np.cos(arg), beta[:, 1::2]))
 
 
-def _template_residuals(x, t, y):
-    return np.concatenate([model.curve(x, t) - y, _AMPLITUDE_RIDGE * x[0::3]])
+def _exact_beta(theta: np.ndarray, target: dict) -> np.ndarray:
+    """The linear coefficients (n, 2K) whose curve meets the six phase equations exactly
+    (NaN rows where the equations are singular for that ``theta``)."""
+    te = np.array([0.0, target["backswing_frames"], target["impact_frame"], target["putt_frames"]])
+    A, D = _design_rows(theta, te)
+    M = np.stack([A[:, 0], A[:, 1], D[:, 1], A[:, 2], A[:, 3], D[:, 3]], 1)
+    rhs = np.array([0.0, target["neg_amplitude"], 0.0, 0.0, target["pos_amplitude"], 0.0])
+    beta = np.full((theta.shape[0], M.shape[-1]), np.nan)
+    with np.errstate(all="ignore"):
+        scale = np.abs(M).max(axis=(1, 2))
+        ok = np.abs(np.linalg.det(M / scale[:, None, None])) > 1e-12
+    if ok.any():
+        beta[ok] = np.linalg.solve(M[ok], np.broadcast_to(rhs, (int(ok.sum()), rhs.size))[..., None])[..., 0]
+    return beta
 
 
-def _template_jacobian(x, t, y):
-    J = np.zeros((t.size + 3, 9))
-    J[:t.size] = model.jacobian(x, t)
-    J[t.size + np.arange(3), np.arange(0, 9, 3)] = _AMPLITUDE_RIDGE
-    return J
+def stroke_shape(theta: np.ndarray, beta: np.ndarray, target: dict, step: float = _SHAPE_STEP) -> dict:
+    """Shape measures of curves ``(theta, beta)`` solved for ``target``'s phases.
 
-
-def _derivative_jacobian(x, t):
-    """d x'(t) / d params, shape (len(t), 9)."""
-    p = model.as_params(x)
-    a, b, c = p[:, 0], p[:, 1], p[:, 2]
-    arg = b[:, None] * t + c[:, None]
-    co, si = np.cos(arg), np.sin(arg)
-    J = np.empty((t.size, x.size))
-    J[:, 0::3] = (b[:, None] * co).T
-    J[:, 1::3] = (a[:, None] * co - a[:, None] * b[:, None] * t * si).T
-    J[:, 2::3] = (-a[:, None] * b[:, None] * si).T
-    return J
-
-
-def _phase_jacobian(x, row, x_ref, w_ref):
-    B, I, E = row["backswing_frames"], row["impact_frame"], row["putt_frames"]
-    t = np.array([0.0, B, I, E])
-    Jf = model.jacobian(x, t)
-    Jd = _derivative_jacobian(x, t)
-    t_tail = E + np.array([5.0, 10.0, 15.0, 20.0])
-    active = (model.curve(x, t_tail) - _template(row, t_tail)) > 0
-    Jt = model.jacobian(x, t_tail) * active[:, None]
-    Jr = np.diag(w_ref / (model.bounds(3)[:, 1] - model.bounds(3)[:, 0]))
-    return np.vstack([Jf[0], Jf[1], 20 * Jd[1], Jf[2], Jf[3], 20 * Jd[3], Jt, Jr])
-
-
-def solve_player_params(row: dict, *, starts: int = 24, candidates: int = 6, seed: int = 0) -> np.ndarray:
-    """Find a canonical 3-sinusoid vector whose phases match one Table 2 ``row``.
-
-    Deterministic for a given ``seed`` (see the module docstring for the method).
+    Returns a dict of arrays (one value per row): ``forward_press`` (cm, see
+    :func:`forward_press`), ``forward_reversal`` (cm: the largest backward movement from
+    the top of the backswing to the finish), ``amplitude`` (the largest ``a_k``),
+    ``total_amplitude``, ``misfit`` (RMS cm against a smooth template with the same
+    phases), ``sharpness`` (the smaller of the curvatures ``|x''|`` at the top and at the
+    finish, each relative to the template's there: a flat top or finish, whose frame the
+    data barely determine, scores near 0) and ``stroke`` (bool: the top is the lowest point of the window ``[0, putt +
+    15]``, the curve stays below 0 from the top to impact, above 0 from impact to the
+    finish and at or below the finish after it -- the phases of :mod:`puttstat.phases`
+    are then the target's).
     """
-    from scipy.optimize import least_squares
-
-    lo, hi = model.bounds(3).T
-    E = row["putt_frames"]
-    t = np.arange(0.0, E + 16.0)
-    y = _template(row, t)
-    _, rng = make_rng(seed)
-    fits = []
-    for _ in range(starts):
-        x0 = lo + (hi - lo) * rng.random(9)
-        r = least_squares(_template_residuals, x0, jac=_template_jacobian, args=(t, y),
-                          bounds=(lo, hi), method="trf")
-        fits.append((r.cost, r.x))
-    fits.sort(key=lambda f: f[0])
-    best, best_err = None, math.inf
-    for _, x_fit in fits[:candidates]:
-        r = least_squares(_phase_equations, x_fit, jac=_phase_jacobian, args=(row, x_fit, 0.005),
-                          bounds=(lo, hi), method="trf", xtol=1e-12, ftol=1e-12)
-        x = model.canonical(r.x)
-        frames, cm = _phase_error(x, row)
-        err = max(frames / PHASE_TOLERANCE["frames"], cm / PHASE_TOLERANCE["cm"])
-        if err < best_err:
-            best, best_err = x, err
-    return best
-
-
-def _phase_error(x: np.ndarray, row: dict) -> tuple[float, float]:
-    ph = phases_batch(x, model.DEFAULT_FPS, row["putt_frames"] + 15.0)
-    if int(ph["status"][0]) != 0:
-        return math.inf, math.inf
-    frames = max(abs(float(ph[k][0]) - row[k]) for k in
-                 ("backswing_frames", "impact_frame", "putt_frames"))
-    cm = max(abs(float(ph[k][0]) - row[k]) for k in ("neg_amplitude", "pos_amplitude"))
-    return frames, cm
+    B, N = target["backswing_frames"], target["neg_amplitude"]
+    I, E, P = target["impact_frame"], target["putt_frames"], target["pos_amplitude"]
+    t = np.append(np.arange(0.0, E + _TAIL, step), E + _TAIL)
+    X = _curves(theta, beta, t)
+    amps = np.hypot(beta[:, 0::2], beta[:, 1::2])
+    back = X[:, t <= B]
+    fwd = X[:, (t >= B) & (t <= E)]
+    tol = 1e-6 * max(1.0, P - N)
+    stroke = ((X.min(axis=1) >= N - tol)
+              & np.all(X[:, (t > B + 0.5) & (t < I - 0.5)] < 0, axis=1)
+              & np.all(X[:, (t > I + 0.5) & (t <= E)] > 0, axis=1)
+              & np.all(X[:, t > E] <= P + tol, axis=1))
+    te = np.array([B, E])
+    arg = theta[:, None, :] * te[None, :, None]
+    b2 = theta[:, None, :] ** 2
+    curv = -(np.einsum("nmk,nk->nm", b2 * np.sin(arg), beta[:, 0::2])
+             + np.einsum("nmk,nk->nm", b2 * np.cos(arg), beta[:, 1::2]))
+    ref = np.array([-N * (np.pi / B) ** 2 / 2, P * (np.pi / (2 * (E - I))) ** 2])
+    return {
+        "forward_press": np.max(back - np.minimum.accumulate(back, axis=1), axis=1),
+        "sharpness": np.min(curv * np.array([1.0, -1.0]) / ref, axis=1),
+        "forward_reversal": np.max(np.maximum.accumulate(fwd, axis=1) - fwd, axis=1),
+        "amplitude": amps.max(axis=1), "total_amplitude": amps.sum(axis=1),
+        "misfit": np.sqrt(np.mean((X - _template(target, t)) ** 2, axis=1)),
+        "stroke": stroke,
+    }
 
 
-def _write_params(path: Path = PARAMS_PATH) -> dict:
+def _frequency_grid(n: int = _GRID) -> np.ndarray:
+    """Frequency vectors over the paper's box, ``b2 < b3`` (components 2, 3 exchangeable)."""
+    tb = model.theta_bounds(3)
+    b1 = np.linspace(tb[0, 1] / (2 * n), tb[0, 1], n)
+    b = np.linspace(tb[1, 1] / (2 * n), tb[1, 1], n)
+    G = np.stack(np.meshgrid(b1, b, b, indexing="ij"), -1).reshape(-1, 3)
+    return G[G[:, 1] < G[:, 2]]
+
+
+def _with_downswing(row: dict, factor: float) -> dict:
+    B, D, F = row["backswing_frames"], row["downswing_frames"] * factor, row["follow_through_frames"]
+    return {"backswing_frames": B, "neg_amplitude": row["neg_amplitude"], "downswing_frames": D,
+            "impact_frame": B + D, "follow_through_frames": F,
+            "pos_amplitude": row["pos_amplitude"], "putt_frames": B + D + F}
+
+
+def _best_player_curve(target: dict, grid: np.ndarray, chunk: int = 2000):
+    """The realistic curve with the smallest total amplitude for ``target``, or None."""
+    best = None
+    for s in range(0, grid.shape[0], chunk):
+        theta = grid[s:s + chunk]
+        beta = _exact_beta(theta, target)
+        fin = np.all(np.isfinite(beta), axis=1)
+        theta, beta = theta[fin], beta[fin]
+        if theta.shape[0] == 0:
+            continue
+        sh = stroke_shape(theta, beta, target)
+        good = (sh["stroke"] & (sh["forward_press"] <= PLAYER_FORWARD_PRESS)
+                & (sh["forward_reversal"] <= PLAYER_FORWARD_PRESS) & (sh["amplitude"] <= PLAYER_AMPLITUDE)
+                & (sh["sharpness"] >= PLAYER_SHARPNESS))
+        if not good.any():
+            continue
+        i = int(np.argmin(np.where(good, sh["total_amplitude"], np.inf)))
+        if best is None or sh["total_amplitude"][i] < best[0]:
+            best = (float(sh["total_amplitude"][i]), theta[i], beta[i])
+    if best is None:
+        return None
+    return model.from_linear(best[1], best[2])
+
+
+def solve_player_params(row: dict, *, grid: int = _GRID) -> tuple[np.ndarray, dict]:
+    """A realistic canonical 3-sinusoid vector whose phases are one Table 2 ``row``'s.
+
+    Deterministic (a grid search; see the module docstring for the method and the rules).
+
+    Parameters
+    ----------
+    row : dict
+        A row of :func:`table2`.
+    grid : int
+        Frequency grid points per axis.
+
+    Returns
+    -------
+    params : ndarray (9,)
+        Canonical parameters inside the paper's bounds.
+    target : dict
+        The phases solved for: the row's, with the downswing lengthened where the row
+        allows no realistic stroke (``downswing_factor`` says by how much).
+
+    Examples
+    --------
+    >>> x, target = solve_player_params(table2()[1], grid=16)
+    >>> target["downswing_factor"], bool(x[0::3].max() <= PLAYER_AMPLITUDE)
+    (1.0, True)
+    """
+    G = _frequency_grid(grid)
+    for step in _DOWNSWING_STEPS:
+        target = _with_downswing(row, 1.0 + step)
+        x = _best_player_curve(target, G)
+        if x is not None:
+            target["downswing_factor"] = 1.0 + step
+            return x, target
+    raise RuntimeError(f"player {row['player']}: no realistic stroke with the downswing "
+                       f"lengthened by up to {_DOWNSWING_STEPS[-1]:.0%}")
+
+
+def _write_params(path=None) -> dict:
+    """Solve the six players and write ``synth_players.json`` (``path``: default the
+    package's data file; a developer's tool, run by ``python -m puttstat.synth.players``)."""
     from swarmfit.io import write_json_atomic
 
     out = {"solver_version": SOLVER_VERSION,
-           "source": "puttstat.synth.players.solve_player_params on data/table2.csv "
+           "source": "puttstat.synth.players.solve_player_params on puttstat/data/table2.csv "
                      "(the golf paper, Sect. 6.2, Table 2)",
-           "names": model.param_names(3), "players": {}}
+           "names": model.param_names(3), "players": {}, "targets": {}}
     for row in table2():
-        x = solve_player_params(row)
+        x, target = solve_player_params(row)
         out["players"][row["player"]] = [float(v) for v in x]
+        out["targets"][row["player"]] = {k: float(v) for k, v in target.items()}
+    if path is None:
+        path = resources.files(DATA_PACKAGE).joinpath(PARAMS_FILE)
     write_json_atomic(path, out)
     return out
 
 
 @lru_cache(maxsize=1)
 def _stored() -> dict:
-    if PARAMS_PATH.exists():
-        data = json.loads(PARAMS_PATH.read_text())
-        if data.get("solver_version") == SOLVER_VERSION:
-            return data
-    return _write_params()
+    data = json.loads(_data_text(PARAMS_FILE))
+    if data.get("solver_version") != SOLVER_VERSION:
+        raise RuntimeError(f"{DATA_PACKAGE}/{PARAMS_FILE} was written by solver version "
+                           f"{data.get('solver_version')}, this is {SOLVER_VERSION}: run "
+                           f"python -m puttstat.synth.players to re-solve the players")
+    return data
 
 
 @lru_cache(maxsize=1)
 def players() -> tuple[Player, ...]:
     """The six Table 2 players (P1..P6) with their solved parameter vectors."""
-    stored = _stored()["players"]
+    stored = _stored()
     return tuple(Player(name=row["player"], table2=row,
-                        params=np.asarray(stored[row["player"]], dtype=float))
+                        params=np.asarray(stored["players"][row["player"]], dtype=float),
+                        target=dict(stored["targets"][row["player"]]))
                  for row in table2())
 
 
@@ -272,6 +425,17 @@ def player_params(name: str | Player) -> np.ndarray:
     return player(name).params.copy()
 
 
+def player_targets(name: str | Player) -> dict:
+    """The phases the player's curve was solved for (Table 2's, see the module docstring).
+
+    Examples
+    --------
+    >>> round(player_targets("P3")["downswing_frames"], 1), player_targets("P2")["downswing_frames"]
+    (32.5, 51.0)
+    """
+    return dict(player(name).target)
+
+
 # --------------------------------------------------------------------------- trials
 def _trial_row(row: dict, z: np.ndarray, variation: float) -> dict:
     f = np.exp(variation * z)
@@ -281,26 +445,79 @@ def _trial_row(row: dict, z: np.ndarray, variation: float) -> dict:
             "pos_amplitude": row["pos_amplitude"] * f[4], "putt_frames": B + D + F}
 
 
-def _solve_trial(base: np.ndarray, row: dict, target: dict) -> np.ndarray:
-    from scipy.optimize import least_squares
+def _trial_candidates(base: np.ndarray, row: dict, target: dict, factors: np.ndarray) -> np.ndarray:
+    """Frequency vectors near the player's, scaled to the trial's putt duration."""
+    tb = model.theta_bounds(3)
+    theta0 = base[1::3] * row["putt_frames"] / target["putt_frames"]
+    F = np.stack(np.meshgrid(factors, factors, factors, indexing="ij"), -1).reshape(-1, 3)
+    return np.clip(theta0 * F, tb[:, 0] + 1e-6, tb[:, 1])
 
-    lo, hi = model.bounds(3).T
-    s_t = target["putt_frames"] / row["putt_frames"]
-    s_a = (target["pos_amplitude"] - target["neg_amplitude"]) / (row["pos_amplitude"] - row["neg_amplitude"])
-    x0 = base.copy()
-    x0[0::3] = np.minimum(x0[0::3] * s_a, hi[0::3])
-    x0[1::3] = np.clip(x0[1::3] / s_t, lo[1::3], hi[1::3])
-    r = least_squares(_phase_equations, x0, jac=_phase_jacobian, args=(target, x0, 0.005),
-                      bounds=(lo, hi), method="trf", xtol=1e-10, ftol=1e-10, max_nfev=100)
-    return model.canonical(r.x)
+
+def _best_trial_candidate(base: np.ndarray, row: dict, target: dict, factors: np.ndarray):
+    """The candidate nearest the player's frequencies among those moving back
+    monotonically (else the smallest forward press): ``(params, forward press)``."""
+    theta = _trial_candidates(base, row, target, factors)
+    beta = _exact_beta(theta, target)
+    fin = np.all(np.isfinite(beta), axis=1)
+    theta, beta = theta[fin], beta[fin]
+    if theta.shape[0] == 0:
+        return None, math.inf
+    sh = stroke_shape(theta, beta, target)
+    usable = sh["stroke"] & (sh["amplitude"] <= model.A_MAX)
+    if not usable.any():
+        return None, math.inf
+    theta0 = base[1::3] * row["putt_frames"] / target["putt_frames"]
+    distance = np.sum(np.log(theta / theta0) ** 2, axis=1)
+    excess = np.maximum(sh["forward_press"] - _TRIAL_MONOTONE, 0.0)
+    i = int(np.argmin(np.where(usable, 1e3 * excess + distance, np.inf)))
+    return model.from_linear(theta[i], beta[i]), float(sh["forward_press"][i])
+
+
+def _solve_trial(base: np.ndarray, row: dict, target: dict) -> tuple[np.ndarray | None, float]:
+    """The trial's curve (exact target phases) and its forward press on the shape grid."""
+    best = (None, math.inf)
+    for factors in _TRIAL_FACTORS:
+        x, fp = _best_trial_candidate(base, row, target, factors)
+        if fp < best[1]:
+            best = (x, fp)
+        if best[1] <= _TRIAL_MONOTONE:
+            break
+    return best
+
+
+def _trial_ok(x: np.ndarray, target: dict, tail_frames: int) -> bool:
+    """One well-formed stroke on :func:`stroke_window`'s window (the one :func:`synth_stroke`
+    uses), forward press at most :data:`MAX_FORWARD_PRESS`, phases within
+    :data:`PHASE_TOLERANCE` of the target."""
+    t_max = stroke_window(x, tail_frames=tail_frames)
+    if t_max is None:
+        return False
+    ph = phases_batch(x, DEFAULT_FPS, t_max)
+    if forward_press(x, float(ph["backswing_frames"][0])) > MAX_FORWARD_PRESS:
+        return False
+    return all(abs(float(ph[k][0]) - target[k]) <= PHASE_TOLERANCE * abs(target[k]) for k in _TARGET_KEYS)
 
 
 def sample_player_params(name: str | Player, rng=None, variation: float = 0.10, *,
-                         max_tries: int = 50) -> np.ndarray:
+                         max_tries: int = 50, tail_frames: int = _TAIL) -> np.ndarray:
     """One trial of a player (see "Trial-to-trial variation" in the module docstring).
 
-    Returns a canonical ``(9,)`` vector whose phases are the player's Table 2 phases times
-    independent lognormal factors ``exp(variation * z)``.
+    Parameters
+    ----------
+    name : str or Player
+    rng : int or Generator, optional
+    variation : float
+        Relative trial-to-trial variation of each phase (lognormal sd).
+    max_tries : int
+        Draws before giving up.
+    tail_frames : int
+        The stroke window's tail (as in :func:`synth_stroke`) on which the trial is checked.
+
+    Returns
+    -------
+    ndarray (9,)
+        Canonical parameters whose phases are the player's target phases times
+        independent lognormal factors ``exp(variation * z)``.
 
     Examples
     --------
@@ -312,21 +529,19 @@ def sample_player_params(name: str | Player, rng=None, variation: float = 0.10, 
         raise UserInputError(f"variation: expected a non-negative number, got {variation!r}")
     p = player(name)
     _, rng = make_rng(rng)
-    row = p.table2
     for _ in range(max_tries):
         z = rng.standard_normal(5)
-        target = _trial_row(row, z, variation)
-        x = p.params.copy() if variation == 0 else _solve_trial(p.params, row, target)
-        if stroke_window(x) is None:
-            continue
-        frames, cm = _phase_error(x, target)
-        if frames <= 2 * PHASE_TOLERANCE["frames"] and cm <= 2 * PHASE_TOLERANCE["cm"]:
+        if variation == 0:
+            return p.params.copy()
+        target = _trial_row(p.target, z, variation)
+        x, _ = _solve_trial(p.params, p.target, target)
+        if x is not None and _trial_ok(x, target, tail_frames):
             return x
     raise RuntimeError(f"player {p.name}: no well-formed stroke in {max_tries} draws "
                        f"at variation {variation}")
 
 
-def stroke_window(params, tail_frames: int = 15, limit: float = 400.0) -> float | None:
+def stroke_window(params, tail_frames: int = _TAIL, limit: float = 400.0) -> float | None:
     """End frame of the cloud of a synthetic stroke, or None when the curve is no stroke.
 
     Follows the first stroke of the curve: the first frame below -0.5 cm (the backswing
@@ -338,7 +553,7 @@ def stroke_window(params, tail_frames: int = 15, limit: float = 400.0) -> float 
     Examples
     --------
     >>> stroke_window(player_params("P1"))
-    206.0
+    207.0
     """
     x = np.asarray(params, dtype=float)
     grid = np.arange(0.0, limit, 0.5)
@@ -357,7 +572,7 @@ def stroke_window(params, tail_frames: int = 15, limit: float = 400.0) -> float 
         return None
     t_fin = grid[jc + peak[0] + 1]
     t_max = float(math.ceil(t_fin)) + int(tail_frames)
-    ph = phases_batch(x, model.DEFAULT_FPS, t_max)
+    ph = phases_batch(x, DEFAULT_FPS, t_max)
     if int(ph["status"][0]) != 0 or abs(float(ph["t_finish"][0]) - t_fin) > 1.0 \
             or abs(float(ph["t_impact"][0]) - grid[jc]) > 1.0:
         return None
@@ -370,7 +585,7 @@ class SynthCloud:
 
     frame: np.ndarray
     x_cm: np.ndarray
-    fps: float = model.DEFAULT_FPS
+    fps: float = DEFAULT_FPS
     name: str = ""
     path: None = None
     source_frame: None = None
@@ -399,8 +614,8 @@ def _draw_range(rng, value, label):
 
 
 def synth_stroke(params, rng=None, noise_sigma=(0.6, 1.0), gap_fraction=(0.05, 0.20),
-                 clustered_gap_near_impact: bool = True, fps: float = model.DEFAULT_FPS, *,
-                 tail_frames: int = 15, name: str = ""):
+                 clustered_gap_near_impact: bool = True, fps: float = DEFAULT_FPS, *,
+                 tail_frames: int = _TAIL, name: str = ""):
     """A noisy, gappy cloud of the curve ``params`` and its truth.
 
     ``params`` are per frame at the paper's 210 fps (the players' Table 2 frames). With
@@ -415,7 +630,8 @@ def synth_stroke(params, rng=None, noise_sigma=(0.6, 1.0), gap_fraction=(0.05, 0
     truth : dict
         ``params`` (canonical), ``components``, ``phases`` (dict, :data:`PHASE_NAMES`),
         ``sigma``, ``gap_fraction`` (realised), ``missing`` (frame numbers),
-        ``t_max``, ``fps``.
+        ``t_max``, ``fps``, ``forward_press`` (cm, :func:`forward_press`; at most
+        :data:`MAX_FORWARD_PRESS` for every player and trial of this module).
 
     Examples
     --------
@@ -461,5 +677,11 @@ def synth_stroke(params, rng=None, noise_sigma=(0.6, 1.0), gap_fraction=(0.05, 0
         "params": x, "components": k, "sigma": sigma, "gap_fraction": float(missing.mean()),
         "missing": frames[missing], "t_max": t_max, "fps": float(fps),
         "phases": {p: float(phases[p][0]) for p in PHASE_NAMES},
+        "forward_press": forward_press(x, float(phases["backswing_frames"][0])),
     }
     return cloud, truth
+
+
+if __name__ == "__main__":  # pragma: no cover - the developer's re-solve of the stored players
+    for name, x in _write_params()["players"].items():
+        print(name, " ".join(f"{v:.6g}" for v in x))

@@ -339,9 +339,11 @@ def test_laplace_draws_agree_with_the_delta_method_when_linear_and_are_wider_whe
     again = stroke_features(precise, laplace="draws", n_draws=n, seed=3)[1]
     assert np.array_equal(again, draws)
     assert not np.array_equal(stroke_features(precise, laplace="draws", n_draws=n, seed=4)[1], draws)
-    # a 10 times noisier stroke: the draws leave the linear regime and spread the phases more
-    # than the delta method (the reason "delta" is the default; see stroke_features)
-    noisy = _exact_stroke("P1", 0.5)
+    # a 30 times noisier stroke: the draws leave the linear regime and spread the phases more
+    # than the delta method (the reason "delta" is the default; see stroke_features). P1's
+    # stroke (no cancelling sinusoids since the players were re-solved) stays nearly linear
+    # up to about 1 cm of noise (ratios 1.02-1.4 at 0.5 cm, where the old P1 gave > 1.8).
+    noisy = _exact_stroke("P1", 1.5)
     _, delta = stroke_features(noisy)
     _, draws = stroke_features(noisy, laplace="draws", n_draws=n, seed=3)
     ratio = np.sqrt(np.diag(draws) / np.diag(delta))

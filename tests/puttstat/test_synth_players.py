@@ -6,24 +6,66 @@ from puttstat.phases import phases_batch
 from puttstat.synth import players as P
 from swarmfit.errors import UserInputError
 
+_PHASES = ("backswing_frames", "neg_amplitude", "downswing_frames", "impact_frame",
+           "follow_through_frames", "pos_amplitude", "putt_frames")
+#: the players whose Table 2 downswing had to be lengthened, and by how much at most
+_LENGTHENED = {"P1": 1.02, "P3": 1.16}
 
-def test_six_players_match_table2_within_stated_tolerance():
-    tol = P.PHASE_TOLERANCE
+
+def _shape(x, t_max):
+    ph = phases_batch(x, 210.0, t_max)
+    return ph, P.forward_press(x, float(ph["backswing_frames"][0]), step=0.1)
+
+
+def test_six_players_are_realistic_strokes_with_table2_phases():
+    lo, hi = model.bounds(3).T
     for p in P.players():
-        row = p.table2
-        ph = phases_batch(p.params, 210.0, p.t_max)
+        row, target = p.table2, p.target
+        ph, fp = _shape(p.params, p.t_max)
         assert int(ph["status"][0]) == 0, p.name
-        for k in ("backswing_frames", "downswing_frames", "impact_frame",
-                  "follow_through_frames", "putt_frames"):
-            assert abs(ph[k][0] - row[k]) <= tol["frames"] * (2 if k in (
-                "downswing_frames", "follow_through_frames") else 1), (p.name, k, ph[k][0], row[k])
-        for k in ("neg_amplitude", "pos_amplitude"):
-            assert abs(ph[k][0] - row[k]) <= tol["cm"], (p.name, k)
-        assert abs(ph["time_s"][0] - row["time_s"]) <= 0.01
-        # inside the paper's bounds and canonical
-        lo, hi = model.bounds(3).T
+        # the curve has its target phases
+        for k in _PHASES:
+            assert abs(ph[k][0] - target[k]) <= 1e-3 * abs(target[k]), (p.name, k, ph[k][0], target[k])
+        # the target is Table 2's, the downswing lengthened only where documented
+        factor = _LENGTHENED.get(p.name, 1.0)
+        assert target["downswing_factor"] == pytest.approx(factor)
+        for k in ("backswing_frames", "neg_amplitude", "follow_through_frames", "pos_amplitude"):
+            assert target[k] == row[k], (p.name, k)
+        if p.name not in _LENGTHENED or factor <= 1 + P.PHASE_TOLERANCE:
+            for k in _PHASES:
+                assert abs(ph[k][0] - row[k]) <= P.PHASE_TOLERANCE * abs(row[k]) + 1e-9, (p.name, k)
+            assert abs(ph["time_s"][0] - row["time_s"]) <= P.PHASE_TOLERANCE * row["time_s"] + 0.005
+        # starts at address, moves back monotonically, forward monotonically to the finish
+        assert abs(model.curve(p.params, np.array([0.0]))[0]) < 1e-9
+        assert fp <= P.PLAYER_FORWARD_PRESS + 1e-3, (p.name, fp)
+        t = np.arange(ph["backswing_frames"][0], ph["putt_frames"][0], 0.1)
+        X = model.curve(p.params, t)
+        assert np.max(np.maximum.accumulate(X) - X) <= P.PLAYER_FORWARD_PRESS + 1e-3, p.name
+        # no large cancelling sinusoids: amplitudes off the 35 cm bound, total amplitude
+        # at most 1.75 times the stroke's width (P5, P6: 1.69; the old P3: 2.85)
+        assert p.params[0::3].max() <= P.PLAYER_AMPLITUDE, p.name
+        # the top and the finish turn (no flat plateau): curvature vs the template's
+        B, E = ph["backswing_frames"][0], ph["putt_frames"][0]
+        c_top, c_fin = model.curve_derivative(p.params, np.array([B, E]), order=2)
+        assert c_top >= P.PLAYER_SHARPNESS * -target["neg_amplitude"] * (np.pi / B) ** 2 / 2 - 1e-9
+        F = target["follow_through_frames"]
+        assert -c_fin >= P.PLAYER_SHARPNESS * target["pos_amplitude"] * (np.pi / (2 * F)) ** 2 - 1e-9
+        assert p.params[0::3].sum() <= 1.75 * (row["pos_amplitude"] - row["neg_amplitude"]), p.name
         assert np.all(p.params >= lo) and np.all(p.params <= hi)
         np.testing.assert_allclose(model.canonical(p.params), p.params)
+
+
+def test_old_players_had_forward_presses_the_new_ones_do_not():
+    """The vectors of solver version 1 (P1, P3): forward presses of 3.4 and 1.4 cm."""
+    old = {"P1": [31.430934844932366, 0.018671401077035844, -1.4866681937035986, 25.975834257396784,
+                  0.034748068189720226, 0.9905437754496491, 9.606937238551293, 0.05, 1.6194810431135434],
+           "P3": [22.89547675719222, 0.02796508443350084, -1.7261898476162354, 34.99999999997648,
+                  0.043626904365172005, 0.3686158922193168, 22.93485717387182, 0.05, 2.688716038271525]}
+    for name, x in old.items():
+        _, fp = _shape(np.array(x), P.player(name).t_max)
+        assert fp > 1.0, name
+        _, fp_new = _shape(P.player_params(name), P.player(name).t_max)
+        assert fp_new <= P.PLAYER_FORWARD_PRESS + 1e-3
 
 
 def test_table2_rows_are_consistent():
@@ -33,16 +75,26 @@ def test_table2_rows_are_consistent():
         assert abs(row["putt_frames"] / 210 - row["time_s"]) < 0.006
 
 
+def test_table2_rows_without_a_realistic_stroke_in_the_box_are_lengthened():
+    """P3's Table 2 phases allow no realistic stroke in the paper's box: the smallest
+    forward press over the whole frequency grid is above 1.5 cm."""
+    row = P.table2()[2]
+    target = {k: row[k] for k in _PHASES}
+    G = P._frequency_grid(24)
+    beta = P._exact_beta(G, target)
+    fin = np.all(np.isfinite(beta), axis=1)
+    sh = P.stroke_shape(G[fin], beta[fin], target)
+    usable = sh["stroke"] & (sh["amplitude"] <= model.A_MAX)
+    assert usable.any()
+    assert np.min(sh["forward_press"][usable]) > 1.5
+
+
 @pytest.mark.slow
 def test_solver_reproduces_stored_parameters():
-    row = P.table2()[4]
-    x = P.solve_player_params(row)
-    # the solve is ill-conditioned: rounding differences move parameters by ~1e-5 relative
-    np.testing.assert_allclose(x, P.player_params(row["player"]), rtol=1e-3, atol=1e-6)
-    a = phases_batch(x, 210.0, 134.0)
-    b = phases_batch(P.player_params(row["player"]), 210.0, 134.0)
-    for k in ("backswing_frames", "impact_frame", "neg_amplitude", "pos_amplitude"):
-        assert abs(a[k][0] - b[k][0]) < 1e-3
+    for row in (P.table2()[4], P.table2()[0]):
+        x, target = P.solve_player_params(row)
+        np.testing.assert_allclose(x, P.player_params(row["player"]), rtol=1e-9, atol=1e-12)
+        assert target == pytest.approx(P.player_targets(row["player"]))
 
 
 def test_trial_variation_is_about_the_requested_size_and_seeded():
@@ -50,14 +102,55 @@ def test_trial_variation_is_about_the_requested_size_and_seeded():
     X = np.array([P.sample_player_params("P2", rng, variation=0.10) for _ in range(40)])
     ph = phases_batch(X, 210.0, 260.0)
     assert np.all(ph["status"] == 0)
+    # 40 draws: the sd of a log-normal sd estimate is ~0.1 / sqrt(80) = 0.011
     rel = np.std(np.log(ph["backswing_frames"] / 82.0))
-    assert 0.05 < rel < 0.16
+    assert 0.065 < rel < 0.135
     rel_amp = np.std(np.log(ph["neg_amplitude"] / -19.6))
-    assert 0.05 < rel_amp < 0.16
+    assert 0.065 < rel_amp < 0.135
     a = P.sample_player_params("P2", 11)
     b = P.sample_player_params("P2", 11)
     np.testing.assert_array_equal(a, b)
     np.testing.assert_allclose(P.sample_player_params("P2", 3, variation=0.0), P.player_params("P2"))
+
+
+@pytest.mark.slow
+def test_trials_start_at_address_without_forward_press_and_redraws_are_measured(monkeypatch):
+    """30 trials per player at 10 % variation: every returned trial starts at address,
+    has a forward press of at most 0.5 cm on synth_stroke's window and is accepted by
+    synth_stroke; the redraw rate and the accepted trials' variation are as documented."""
+    calls = {"n": 0}
+    solve = P._solve_trial
+
+    def counting(*args):
+        calls["n"] += 1
+        return solve(*args)
+
+    monkeypatch.setattr(P, "_solve_trial", counting)
+    rng = np.random.default_rng(2024)
+    n = 30
+    for p in P.players():
+        calls["n"] = 0
+        logs = []
+        for _ in range(n):
+            x = P.sample_player_params(p.name, rng)
+            cloud, truth = P.synth_stroke(x, rng)
+            assert abs(model.curve(x, np.array([0.0]))[0]) < 1e-9
+            assert truth["forward_press"] <= P.MAX_FORWARD_PRESS, p.name
+            _, fp = _shape(x, truth["t_max"])
+            assert fp <= P.MAX_FORWARD_PRESS + 1e-3, (p.name, fp)
+            logs.append([np.log(truth["phases"][k] / p.target[k]) for k in
+                         ("backswing_frames", "downswing_frames", "follow_through_frames",
+                          "neg_amplitude", "pos_amplitude")])
+        redraw = 1 - n / calls["n"]
+        # documented: about 40 % for P1 and P3, at most 2 % for P2 and P4 (30 trials:
+        # a 40 % rate is seen as 25-55 %, 2 % as at most ~12 %)
+        assert redraw < (0.12 if p.name in ("P2", "P4") else 0.6), (p.name, redraw)
+        logs = np.array(logs)
+        # accepted trials keep most of the variation (sd 7-11 %; 30 trials: +-0.013) and
+        # stay centred within 6 % (mean's se 0.018)
+        sd = logs.std(axis=0)
+        assert np.all((sd > 0.045) & (sd < 0.14)), (p.name, sd)
+        assert np.all(np.abs(logs.mean(axis=0)) < 0.1), (p.name, logs.mean(axis=0))
 
 
 def test_synth_stroke_gaps_noise_and_truth():
@@ -77,6 +170,19 @@ def test_synth_stroke_gaps_noise_and_truth():
     assert 0.4 < resid.std() < 1.3
     assert abs(truth["t_max"] - (191 + 15)) <= 2
     assert abs(truth["phases"]["impact_frame"] - 112) <= 1.5
+    assert truth["forward_press"] <= P.PLAYER_FORWARD_PRESS + 1e-3
+
+
+def test_sample_and_synth_stroke_check_the_same_window():
+    """A trial checked with another tail is checked on the window synth_stroke uses with
+    that tail (stroke_window), so synth_stroke never refuses a sampled trial."""
+    rng = np.random.default_rng(8)
+    for tail in (5, 15, 30):
+        for name in ("P3", "P6"):
+            x = P.sample_player_params(name, rng, tail_frames=tail)
+            _, truth = P.synth_stroke(x, rng, tail_frames=tail)
+            assert truth["t_max"] == P.stroke_window(x, tail_frames=tail)
+            assert truth["forward_press"] <= P.MAX_FORWARD_PRESS
 
 
 def test_synth_stroke_bad_arguments():

@@ -1,0 +1,1 @@
+"""Data shipped with puttstat: the golf paper's Table 2 and the solved synthetic players."""
