@@ -245,8 +245,10 @@ def _on_bound_stroke(name, mods, seed):
 
 #: (player, pushed parameters, stroke seed) -> indices of the fit's parameters on a bound
 ON_BOUND = {
-    "one": (("P6", {}, 101), [3]),                                 # a2 = 35
-    "two": (("P6", {}, 100), [3, 7]),                              # a2 = 35, b3 = 0.05 (issue 10)
+    # (the re-solved players' a2 is 20 cm: pushed to 38 so that the fit's a2 sits on 35, as
+    # the old P6's fit did unpushed)
+    "one": (("P6", {3: 38.0}, 101), [3]),                          # a2 = 35
+    "two": (("P6", {3: 38.0}, 100), [3, 7]),                       # a2 = 35, b3 = 0.05 (issue 10)
     "three": (("P1", {0: 40.0, 3: 38.0, 7: 0.054}, 0), [0, 3, 7]),  # a1 = a2 = 35, b3 = 0.05
 }
 
@@ -257,7 +259,8 @@ def test_initial_walkers_usable_for_200_seeds_with_parameters_on_bounds(case, mo
     """As ``puttstat fit --posterior --seed S`` does (fit and posterior with seed S): for
     200 seeds the walkers emcee starts from pass its independence test with a condition
     number far below its 1e8 limit, lie strictly inside the prior's box and have a finite
-    probability. Before the fix, seed 14 of the "two" stroke crashed."""
+    probability. Before the fix, seed 14 of the "two" stroke (then of the old, unpushed
+    P6) crashed."""
     import emcee
     from emcee.ensemble import walkers_independent
 
