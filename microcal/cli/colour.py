@@ -71,6 +71,17 @@ def _result_json(fit: col.CCMFit, patch: np.ndarray, M, R) -> dict:
                         for p, d, a in zip(patch, de, metrics["abs_error_255"])]}
 
 
+def _patch_table(patches: list[dict], fit: col.CCMFit, M: np.ndarray, R: np.ndarray) -> pd.DataFrame:
+    """Per patch: errors, whether dropped, and measured / corrected / reference display RGB (0-1, sRGB-like)."""
+    frame = pd.DataFrame(patches)
+    frame["dropped"] = [i in set(fit.dropped) for i in range(len(frame))]
+    for role, lin in (("measured", M), ("corrected", M @ np.asarray(fit.ccm).T), ("reference", R)):
+        shown = col.encode(lin)
+        for k, c in enumerate("rgb"):
+            frame[f"{role}_{c}"] = shown[:, k]
+    return frame
+
+
 def _runs(args, M, R, patch) -> tuple[col.CCMFit, list[dict]]:
     """``--runs``: PSO through :func:`swarmfit.repeat`; deterministic methods once per seed."""
     from swarmfit.rng import spawn_seeds
@@ -125,7 +136,7 @@ def run_colour(args) -> int:
     if args.output:
         write_json_atomic(args.output, out)
     if args.save:
-        tables = {"patches": pd.DataFrame(out["patches"])}
+        tables = {"patches": _patch_table(out["patches"], fit, M, R)}
         if runs:
             tables["runs"] = pd.DataFrame(runs)
         save_task(args.save, "colour", result=out, inputs={"measured": args.measured, "reference": args.reference},

@@ -160,6 +160,16 @@ def _posterior_summary(det, ref, size, fit, args, seed) -> tuple[dict, np.ndarra
     return summary, draws
 
 
+def _points_table(det: np.ndarray, ref: np.ndarray, size, fit):
+    """Detected, reference and corrected points: the residual vectors of the fit, pixels."""
+    import pandas as pd
+
+    corr = apply_model(fit.params, det, size)
+    return pd.DataFrame({"x": det[:, 0], "y": det[:, 1], "ref_x": ref[:, 0], "ref_y": ref[:, 1],
+                         "corrected_x": corr[:, 0], "corrected_y": corr[:, 1],
+                         "residual_px": np.hypot(*(corr - ref).T)})
+
+
 def run_distortion(args: argparse.Namespace) -> int:
     _check_common(args)
     if args.max_iter is not None and args.max_iter < 2:
@@ -190,7 +200,8 @@ def run_distortion(args: argparse.Namespace) -> int:
         save_task(args.save, "distortion", result=out, inputs=inputs, seed=seed,
                   settings={"method": args.method, "runs": args.runs, "grid": args.grid,
                             "pitch_px": args.pitch_px, "posterior": args.posterior},
-                  tables={"runs": pd.DataFrame(runs)} if runs else None,
+                  tables={"points": _points_table(det, ref, size, fit),
+                          **({"runs": pd.DataFrame(runs)} if runs else {})},
                   artefacts={"model.json": args.output}, command=sys.argv)
     _print_fit(out, args)
     return 0

@@ -119,6 +119,16 @@ def _lookup_path(output: Path) -> Path:
     return output.with_name(f"{name}.lookup.csv")
 
 
+def _points_table(table: pd.DataFrame, fit) -> pd.DataFrame:
+    """The calibration points with the fitted curve, residuals and outlier flags (1-based rows)."""
+    h = table["height_mm"].to_numpy(float)
+    y = table["focus_steps"].to_numpy(float)
+    fitted = fit.predict(h)
+    flagged = set(int(r) for r in fit.outliers)
+    return pd.DataFrame({"row": np.arange(1, h.size + 1), "height_mm": h, "focus_steps": y, "fitted": fitted,
+                         "residual": y - fitted, "outlier": [r in flagged for r in range(1, h.size + 1)]})
+
+
 def run_focus_fit(args) -> int:
     _check_runs(args.runs)
     output = Path(args.output)
@@ -158,7 +168,8 @@ def run_focus_fit(args) -> int:
     settings = {"order": args.order, "method": args.method, "loss": args.loss, "step": args.step,
                 "posterior": bool(args.posterior), "likelihood": args.likelihood, "runs": args.runs}
     _save(args, "focus-fit", out, {"table": args.table}, settings,
-          tables={"lookup": lookup, **({"runs": pd.DataFrame(runs)} if runs else {})})
+          tables={"lookup": lookup, "points": _points_table(table, fit),
+                  **({"runs": pd.DataFrame(runs)} if runs else {})})
     if args.json:
         print(json.dumps(out))
     else:

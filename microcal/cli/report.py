@@ -1,0 +1,56 @@
+"""``microcal report RESULTS_DIR [RESULTS_DIR...] -o REPORT.html|REPORT.pdf [--title T]``.
+
+The calibration report (:mod:`microcal.report`) of results saved by the microcal commands'
+``--save DIR``, as one self-contained HTML file or a PDF (format from the extension). Several
+folders put the same task saved by different methods side by side. A missing or unreadable
+results folder is one line naming it, exit code 2, nothing written.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+from reports import FORMATS, Figure, write_report
+from swarmfit.errors import UserInputError
+from swarmfit.io import check_writable
+
+from ..report import build_report
+
+__all__ = ["register", "run_report"]
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("report", help="HTML or PDF calibration report of saved results",
+                              description="Build the calibration report of results folders written by the "
+                                          "microcal commands' --save DIR (no refitting): methods compared "
+                                          "across repeated runs, colour swatches, the focus lookup curve, "
+                                          "distortion residuals, ruler lengths, matching and registration "
+                                          "accuracy, run metadata.",
+                              epilog="example: microcal report results/ -o calibration.pdf")
+    p.add_argument("results", nargs="+", metavar="RESULTS_DIR")
+    p.add_argument("-o", "--output", required=True, metavar="REPORT.html|REPORT.pdf")
+    p.add_argument("--title", default="Microscope calibration report")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run_report)
+
+
+def run_report(args: argparse.Namespace) -> int:
+    """``microcal report``."""
+    output = Path(args.output)
+    if output.suffix.lower() not in FORMATS:
+        raise UserInputError(f"{output}: report must end in .html or .pdf")
+    check_writable(output)
+    t0 = time.perf_counter()
+    doc = build_report(args.results, title=args.title)
+    write_report(doc, output)
+    sections = [s.title for s in doc.sections]
+    out = {"output": str(output), "format": FORMATS[output.suffix.lower()], "sections": sections,
+           "figures": doc.count(Figure), "time_s": time.perf_counter() - t0}
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"wrote {output} ({out['format']}, {len(sections)} sections, {out['figures']} figures, "
+              f"{out['time_s']:.1f} s)")
+    return 0
