@@ -54,7 +54,7 @@ _COMMANDS = {"focus-stack": "microcal focus-stack", "focus-fit": "microcal focus
 RUN_METRICS = {
     "focus-fit": [("loss", "loss"), ("max_deviation_steps", "max deviation from the best run (steps)")],
     "colour": [("total_abs_error_255", "total abs error (0-255)"), ("delta_e00_mean", "mean CIEDE2000")],
-    "match": [("position_error_px", "distance from the consensus position (px)"), ("loss", "loss")],
+    "match": [("position_error_px", "distance from the best run's position (px)"), ("loss", "loss")],
     "register-points": [("rms", "rms over inliers (px)"), ("inliers", "inliers")],
     "distortion": [("loss", "loss"), ("max_px_error", "max pixel error"), ("mean_px_error", "mean pixel error")],
 }
@@ -87,12 +87,12 @@ def load_folders(folders: Sequence[str | os.PathLike]) -> dict[str, list[Saved]]
     """
     grouped: dict[str, list[Saved]] = {}
     many = len(folders) > 1
-    for folder in folders:
+    for k, folder in enumerate(folders, start=1):
         for name, saved in load_results(folder).items():
             method = saved.settings.get("method") or saved.result.get("method")
             label = name if not method else f"{name} ({method})"
-            if many:
-                label = f"{Path(folder).name}/{label}"
+            if many:  # folder number as in the subtitle: folder names may repeat
+                label = f"[{k}] {Path(folder).name}/{label}"
             grouped.setdefault(saved.task, []).append(Saved(label, saved))
     return grouped
 
@@ -133,6 +133,14 @@ def summary_table(frame: pd.DataFrame, columns: Sequence[str], group: str | None
     return out if group else out.drop(columns="method")
 
 
+def _horizontal(ax) -> dict:
+    """Horizontal boxes: ``orientation`` from matplotlib 3.10, ``vert`` (deprecated there) before."""
+    import inspect
+
+    return {"orientation": "horizontal"} if "orientation" in inspect.signature(ax.boxplot).parameters \
+        else {"vert": False}
+
+
 def _ecdf(ax, values: np.ndarray, label: str, colour: str) -> None:
     v = np.sort(values)
     ax.step(np.concatenate([[v[0]], v]), np.arange(v.size + 1) / v.size, where="post", label=label,
@@ -165,7 +173,7 @@ def runs_comparison(frames: dict[str, pd.DataFrame], metrics: Sequence[tuple[str
             data = {k: pd.to_numeric(f[col], errors="coerce").dropna().to_numpy(float)
                     for k, f in frames.items() if col in f.columns}
             data = {k: v for k, v in data.items() if v.size}
-            axes[0, j].boxplot(list(data.values()), vert=False, widths=0.5)
+            axes[0, j].boxplot(list(data.values()), widths=0.5, **_horizontal(axes[0, j]))
             axes[0, j].set_yticks(range(1, len(data) + 1), [str(k) for k in range(1, len(data) + 1)])
             axes[0, j].set_ylabel("method" if j == 0 else "")
             axes[0, j].set_xlabel(lab)
@@ -212,7 +220,7 @@ def _source(s: Saved) -> str:
 
 
 # ----------------------------------------------------------------------- metadata
-def metadata_section(grouped: dict[str, list[Saved]]) -> tuple[dict, Section]:
+def _metadata_section(grouped: dict[str, list[Saved]]) -> tuple[dict, Section]:
     """The document metadata and a section listing every saved task (version, seed, date, command)."""
     rows = []
     for task in TASKS:
@@ -234,7 +242,7 @@ def metadata_section(grouped: dict[str, list[Saved]]) -> tuple[dict, Section]:
 
 
 # ----------------------------------------------------------------------- focus
-def focus_stack_section(items: list[Saved]) -> list:
+def _focus_stack_section(items: list[Saved]) -> list:
     blocks = []
     for s in items:
         r = s.task.result
@@ -277,7 +285,7 @@ def _focus_curve_figure(lookup: pd.DataFrame, points: pd.DataFrame | None, band:
     return fig
 
 
-def focus_fit_section(items: list[Saved]) -> list:
+def _focus_fit_section(items: list[Saved]) -> list:
     blocks, rows = [], []
     for s in items:
         r = s.task.result
@@ -346,7 +354,7 @@ def _ccm_table(r: dict) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def colour_section(items: list[Saved]) -> list:
+def _colour_section(items: list[Saved]) -> list:
     blocks, rows = [], []
     for s in items:
         r = s.task.result
@@ -388,14 +396,14 @@ def colour_section(items: list[Saved]) -> list:
 
 # ----------------------------------------------------------------------- matching, stitching, points
 def _with_position_error(runs: pd.DataFrame) -> pd.DataFrame:
-    """``position_error_px``: distance of each run's answer from the most frequent answer."""
-    pos = runs["x"].astype(int).astype(str) + "," + runs["y"].astype(int).astype(str)
-    cx, cy = map(float, pos.mode().iloc[0].split(","))
+    """``position_error_px``: distance of each run's answer from the best run's (lowest loss)."""
+    best = runs.loc[runs["loss"].idxmin()]
+    cx, cy = float(best["x"]), float(best["y"])
     return runs.assign(position=[f"({int(x)}, {int(y)})" for x, y in zip(runs["x"], runs["y"])],
                        position_error_px=np.hypot(runs["x"] - cx, runs["y"] - cy), time_ms=runs["time_s"] * 1000)
 
 
-def match_section(items: list[Saved]) -> list:
+def _match_section(items: list[Saved]) -> list:
     rows = []
     for s in items:
         r = s.task.result
@@ -404,13 +412,13 @@ def match_section(items: list[Saved]) -> list:
                "position (x, y)": f"({r['x']}, {r['y']})", "loss": r["loss"], "evaluations": r.get("nfev"),
                "time (ms)": 1000 * r["time_s"]}
         if runs is not None:
-            row.update({"runs": len(runs), "runs at consensus": int((runs["position_error_px"] == 0).sum()),
+            row.update({"runs": len(runs), "runs at best position": int((runs["position_error_px"] == 0).sum()),
                         "within 1 px": int((runs["position_error_px"] <= 1.5).sum()),
                         "max error (px)": float(runs["position_error_px"].max())})
         rows.append(row)
     blocks = [Table(pd.DataFrame(rows), "Template-matching accuracy: the position found (top-left corner of the "
-                    "template, pixels), its loss, evaluations and search time; over repeated runs how many "
-                    "found the consensus (most frequent) position, how many were within one pixel of it and "
+                    "template, pixels; the lowest-loss run when repeated), its loss, evaluations and search time; "
+                    "over repeated runs how many found that position, how many were within 1.5 px of it and "
                     "the largest distance, from each result.json and runs.csv.")]
     with_runs = [s for s in items if "runs" in s.task.tables() and len(s.task.table("runs")) > 1]
     frames = {s.label: _with_position_error(s.task.table("runs")) for s in with_runs}
@@ -426,7 +434,7 @@ def match_section(items: list[Saved]) -> list:
     return blocks
 
 
-def stitch_section(items: list[Saved]) -> list:
+def _stitch_section(items: list[Saved]) -> list:
     blocks = []
     for s in items:
         r = s.task.result
@@ -451,7 +459,7 @@ def stitch_section(items: list[Saved]) -> list:
     return blocks
 
 
-def register_section(items: list[Saved]) -> list:
+def _register_section(items: list[Saved]) -> list:
     rows = [{"result": s.label, "method": s.task.result["method"], "theta (deg)": s.task.result["theta_deg"],
              "tx (px)": s.task.result["tx"], "ty (px)": s.task.result["ty"], "rms (px)": s.task.result["rms"],
              "inliers": s.task.result["inliers"], "time (ms)": 1000 * s.task.result["time_s"]}
@@ -482,7 +490,7 @@ def _vector_field(points: pd.DataFrame, scale_to: float = 0.06):
     return fig, gain
 
 
-def distortion_section(items: list[Saved]) -> list:
+def _distortion_section(items: list[Saved]) -> list:
     blocks, rows = [], []
     for s in items:
         r = s.task.result
@@ -532,7 +540,7 @@ def _ruler_figure(lengths: pd.DataFrame):
     return fig
 
 
-def measure_section(items: list[Saved]) -> list:
+def _measure_section(items: list[Saved]) -> list:
     blocks = []
     for s in items:
         if "lengths" in s.task.tables():
@@ -553,9 +561,9 @@ def measure_section(items: list[Saved]) -> list:
     return blocks
 
 
-_SECTIONS = {"focus-stack": focus_stack_section, "focus-fit": focus_fit_section, "colour": colour_section,
-             "match": match_section, "stitch": stitch_section, "register-points": register_section,
-             "distortion": distortion_section, "measure": measure_section}
+_SECTIONS = {"focus-stack": _focus_stack_section, "focus-fit": _focus_fit_section, "colour": _colour_section,
+             "match": _match_section, "stitch": _stitch_section, "register-points": _register_section,
+             "distortion": _distortion_section, "measure": _measure_section}
 
 
 def _task_section(task: str, items: list[Saved]) -> Section:
@@ -588,7 +596,7 @@ def build_report(folders: Sequence[str | os.PathLike], title: str = "Microscope 
         A folder missing, holding no saved result or a result that cannot be read.
     """
     grouped = load_folders(folders)
-    meta, metadata = metadata_section(grouped)
+    meta, metadata = _metadata_section(grouped)
     sections = [metadata] + [_task_section(t, grouped[t]) for t in SECTION_TITLES if t in grouped]
     absent = [t for t in SECTION_TITLES if t not in grouped]
     if absent:
@@ -596,4 +604,5 @@ def build_report(folders: Sequence[str | os.PathLike], title: str = "Microscope 
             f"{SECTION_TITLES[t]}: not in the results folder(s) (no {t} result saved; run {_COMMANDS[t]} "
             f"... --save DIR).") for t in absent]))
     return Document(title, sections=sections, metadata=meta,
-                    subtitle="Results folder(s): " + ", ".join(str(f) for f in folders))
+                    subtitle="Results folder: " + str(folders[0]) if len(folders) == 1 else
+                    "Results folders: " + ", ".join(f"[{k}] {f}" for k, f in enumerate(folders, start=1)))

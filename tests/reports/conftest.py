@@ -1,58 +1,7 @@
-"""Browser and PDF tools for the report tests: Debian's chromium and poppler-utils.
-
-Installed here when missing (``apt-get``, as root); when that is impossible the tests that
-need them fail saying so: they never pass without having looked.
-"""
-import fcntl
-import os
-import shutil
-import subprocess
+"""The report tests' shared sample (_reports_sample); the chromium and pdftoppm fixtures
+live in tests/conftest.py (the application report tests use them too)."""
 import sys
-import tempfile
 from pathlib import Path
-
-import pytest
 
 # the tests import their shared sample (_reports_sample) by name (--import-mode=importlib)
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-PACKAGES = {"chromium": "chromium", "pdftoppm": "poppler-utils"}
-_LOCK = Path(tempfile.gettempdir()) / "reports-tests-apt.lock"
-
-
-def _install(missing: list[str]) -> str:
-    if os.geteuid() != 0:
-        return "not root, cannot apt-get install"
-    env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
-    for cmd in (["apt-get", "update", "-qq"], ["apt-get", "install", "-y", "-qq", *missing]):
-        done = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=900)
-        if done.returncode != 0:
-            return f"{' '.join(cmd)} failed: {(done.stderr or done.stdout).strip().splitlines()[-1:]}"
-    return ""
-
-
-def require_tool(tool: str) -> str:
-    """The path of ``tool``, installing its Debian package if needed; fails the test otherwise."""
-    found = shutil.which(tool)
-    if found:
-        return found
-    with open(_LOCK, "w") as lock:  # two pytest workers: one apt-get at a time
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        if not shutil.which(tool):
-            why = _install([PACKAGES[tool]])
-            if why:
-                pytest.fail(f"{tool} is needed for this test and could not be installed: {why}")
-    found = shutil.which(tool)
-    if not found:
-        pytest.fail(f"{tool} is needed for this test and is still missing after installing {PACKAGES[tool]}")
-    return found
-
-
-@pytest.fixture(scope="session")
-def chromium() -> str:
-    return require_tool("chromium")
-
-
-@pytest.fixture(scope="session")
-def pdftoppm() -> str:
-    return require_tool("pdftoppm")

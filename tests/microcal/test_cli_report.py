@@ -1,0 +1,80 @@
+"""``microcal report``: both formats from results saved by the real commands, checked in headless
+Chromium (console, requests, figure sizes, screenshot) and read back from the PDF (pypdf text,
+embedded fonts, pages rendered by pdftoppm)."""
+import numpy as np
+import pytest
+from skimage.io import imread
+
+from microcal.cli import main
+from microcal.report import SECTION_TITLES
+from reports.checks import open_in_chromium, read_pdf
+
+HEADINGS = ["Run metadata", *SECTION_TITLES.values()]
+
+
+@pytest.fixture(scope="module")
+def html(saved_results, tmp_path_factory):
+    path = tmp_path_factory.mktemp("mchtml") / "report.html"
+    assert main(["report", str(saved_results), "-o", str(path)]) == 0
+    return path
+
+
+@pytest.fixture(scope="module")
+def pdf(saved_results, tmp_path_factory):
+    path = tmp_path_factory.mktemp("mcpdf") / "report.pdf"
+    assert main(["report", str(saved_results), "-o", str(path), "--title", "Calibration of scope 7"]) == 0
+    return path
+
+
+def test_html_opens_in_chromium_cleanly_with_every_figure_drawn(html, chromium, tmp_path):
+    check = open_in_chromium(html, chromium, screenshot=tmp_path / "page.png")
+    assert check.console_errors == [] and check.requests == [] and check.failed_requests == []
+    assert len(check.figure_sizes) >= 11
+    assert all(w > 50 and h > 50 for w, h in check.figure_sizes), check.figure_sizes
+    assert check.distinct_colours > 50
+    shot = imread(check.screenshot)[..., :3]
+    assert shot.shape[0] > 5000 and shot.std() > 10  # a long page, not blank
+
+
+def test_html_is_self_contained_with_every_heading(html):
+    text = html.read_text()
+    for heading in HEADINGS:
+        assert heading in text
+    for fetch in ("<script src", "<link", "http://", "@import", "url(http"):
+        assert fetch not in text.replace('xmlns="http://www.w3.org/2000/svg"', "").replace(
+            'xmlns:xlink="http://www.w3.org/1999/xlink"', "")
+
+
+def test_pdf_parses_has_every_heading_embeds_fonts_and_renders(pdf, pdftoppm):
+    check = read_pdf(pdf, pdftoppm=pdftoppm, dpi=30)
+    assert check.pages >= 5
+    text = " ".join(check.text.split())
+    for heading in [*HEADINGS, "Calibration of scope 7", "CIEDE2000", "prediction band"]:
+        assert heading in text, heading
+    assert check.fonts and all(check.fonts.values()), check.fonts
+    assert len(check.page_images) == check.pages
+    for page in check.page_images[:3]:
+        assert np.asarray(imread(page))[..., :3].std() > 5
+
+
+def test_partial_results_report_says_what_is_absent(partial_results, tmp_path, capsys):
+    out = tmp_path / "partial.html"
+    assert main(["report", str(partial_results), "-o", str(out), "--json"]) == 0
+    text = out.read_text()
+    assert "Absent sections" in text and text.count("not in the results folder") == len(SECTION_TITLES) - 2
+    assert '"Absent sections"' in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("case", ["missing", "empty", "file", "extension"])
+def test_bad_results_folder_is_one_line_exit_2_nothing_written(tmp_path, capsys, case, partial_results):
+    target, out = tmp_path / "res", tmp_path / "r.pdf"
+    if case == "empty":
+        target.mkdir()
+    elif case == "file":
+        target.write_text("x")
+    elif case == "extension":
+        target, out = partial_results, tmp_path / "r.docx"
+    assert main(["report", str(target), "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and (str(target) in err or str(out) in err), err
+    assert not out.exists() and list(tmp_path.iterdir()) == ([target] if case in ("empty", "file") else [])
