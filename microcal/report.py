@@ -35,6 +35,7 @@ from reports.style import PALETTE, figure, style
 from swarmfit.errors import UserInputError
 
 from . import __version__
+from .images import read_image
 from .results import TASKS, SavedTask, load_results
 
 __all__ = ["build_report", "load_folders", "SECTION_TITLES", "runs_comparison", "summary_table"]
@@ -273,11 +274,19 @@ def _focus_curve_figure(lookup: pd.DataFrame, points: pd.DataFrame | None, band:
                     label="calibration points")
             ax.plot(points["height_mm"][out], points["focus_steps"][out], "x", color=PALETTE[3], ms=6,
                     label="flagged outliers")
-            res.plot(points["height_mm"][~out], points["residual"][~out], ".", color="k", ms=3)
-            res.plot(points["height_mm"][out], points["residual"][out], "x", color=PALETTE[3], ms=6)
-            res.axhline(0, color=PALETTE[0], lw=0.8)
             half = (lookup["pred_hi"] - lookup["pred_lo"]) / 2
+            inl = points["residual"][~out].abs()
+            limit = 1.3 * max(float(inl.max()) if len(inl) else 1.0, float(half.max()))
+            res.plot(points["height_mm"][~out], points["residual"][~out], ".", color="k", ms=3)
+            clipped = points["residual"][out].clip(-limit, limit)
+            res.plot(points["height_mm"][out], clipped, "x", color=PALETTE[3], ms=6)
+            for hx, v, c in zip(points["height_mm"][out], points["residual"][out], clipped):
+                if v != c:
+                    res.annotate(f"{v:.3g}", (hx, c), textcoords="offset points", xytext=(4, -3 if c > 0 else 3),
+                                 fontsize=7, color=PALETTE[3], va="top" if c > 0 else "bottom")
+            res.axhline(0, color=PALETTE[0], lw=0.8)
             res.fill_between(h, -half, half, color=PALETTE[5], alpha=0.3)
+            res.set_ylim(-1.08 * limit, 1.08 * limit)
         ax.set_ylabel("focus position (steps)")
         res.set_ylabel("residual (steps)")
         res.set_xlabel("height (mm)")
@@ -298,7 +307,8 @@ def _focus_fit_section(items: list[Saved]) -> list:
         band = "credible" if r.get("band_source") == "posterior" else "confidence"
         caption = (f"Focus calibration {s.label}: the order-{r['order']} {r['method']} lookup curve with its 90% "
                    f"{band} band ({r.get('band_source', 'analytic')}) and 90% prediction band (top), and the "
-                   f"residuals of the calibration points (bottom); crosses are the flagged outlier rows, from "
+                   f"residuals of the calibration points (bottom; outliers beyond the axis drawn at its edge with "
+                   f"their value); crosses are the flagged outlier rows, from "
                    f"{s.task.path / 'lookup.csv'} and points.csv.")
         blocks.append(Figure.from_matplotlib(_focus_curve_figure(lookup, points, band), caption))
         if points is None:
@@ -434,26 +444,53 @@ def _match_section(items: list[Saved]) -> list:
     return blocks
 
 
+def _mosaic(s: Saved, r: dict):
+    """The saved mosaic image (every 4th pixel and more for big ones), or None when not saved."""
+    name = Path(str(r.get("mosaic", ""))).name
+    if not name or not (s.task.path / name).is_file():
+        return None
+    try:
+        image = read_image(s.task.path / name)
+    except UserInputError:
+        return None
+    step = max(1, int(np.ceil(max(image.shape[:2]) / 480)))
+    return image[::step, ::step], step
+
+
+def _stitch_figure(r: dict, names: list[str], offs: pd.DataFrame, mosaic):
+    with style():
+        fig, ax = figure(height=3.2)
+        if mosaic is not None:
+            image, step = mosaic
+            ax.imshow(image, cmap="gray" if image.ndim == 2 else None, extent=(
+                -0.5, image.shape[1] * step - 0.5, image.shape[0] * step - 0.5, -0.5), interpolation="nearest")
+            ax.grid(False)
+        for k, (name, x, y) in enumerate(zip(names, offs["x"], offs["y"])):
+            ax.plot([x], [y], "s", color=PALETTE[k % len(PALETTE)], mec="w", label=name)
+            ax.annotate(name, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7,
+                        color=PALETTE[k % len(PALETTE)])
+        ax.plot([0, r["width"], r["width"], 0, 0], [0, 0, r["height"], r["height"], 0], color="k", lw=0.8)
+        ax.set_xlim(-0.05 * r["width"], 1.05 * r["width"])
+        ax.set_ylim(1.05 * r["height"], -0.05 * r["height"])
+        ax.set_aspect("equal")
+        ax.set_xlabel("x in the mosaic (px)")
+        ax.set_ylabel("y (px)")
+    return fig
+
+
 def _stitch_section(items: list[Saved]) -> list:
     blocks = []
     for s in items:
         r = s.task.result
         offs = pd.DataFrame(r["offsets"])
-        with style():
-            fig, ax = figure(height=3.0)
-            names = [Path(f).name for f in offs["file"]]
-            for k, (name, x, y) in enumerate(zip(names, offs["x"], offs["y"])):
-                ax.plot([x], [y], "s", color=PALETTE[k % len(PALETTE)], label=name)
-                ax.annotate(name, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7)
-            ax.plot([0, r["width"], r["width"], 0, 0], [0, 0, r["height"], r["height"], 0], color="k", lw=0.8)
-            ax.set_xlim(-0.05 * r["width"], 1.05 * r["width"])
-            ax.set_ylim(1.05 * r["height"], -0.05 * r["height"])
-            ax.set_aspect("equal")
-            ax.set_xlabel("x in the mosaic (px)")
-            ax.set_ylabel("y (px)")
-        blocks.append(Figure.from_matplotlib(fig, f"Stitching {s.label}: the top-left corner of each input in "
-                                             f"the {r['width']}x{r['height']} px mosaic (frame), from {_source(s)}."))
-        blocks.append(Table(offs.assign(file=[Path(f).name for f in offs["file"]]),
+        names = [Path(f).name for f in offs["file"]]
+        mosaic = _mosaic(s, r)
+        shown = (f"the saved mosaic ({Path(str(r['mosaic'])).name}, every {mosaic[1]} pixel(s)) with "
+                 if mosaic is not None else "(mosaic image not saved) ")
+        blocks.append(Figure.from_matplotlib(_stitch_figure(r, names, offs, mosaic), (
+            f"Stitching {s.label}: {shown}the top-left corner of each input in the {r['width']}x{r['height']} px "
+            f"mosaic (frame), from {_source(s)}.")))
+        blocks.append(Table(offs.assign(file=names),
                             f"Stitching {s.label}: placement of each input (top-left corner in the mosaic, px); "
                             f"placement residual {r.get('residual_px', float('nan')):.3g} px, from {_source(s)}."))
     return blocks

@@ -39,6 +39,8 @@ def test_every_figure_and_table_has_a_caption_naming_its_data(doc):
     assert doc.count(Figure) >= 11
     for b in blocks:
         assert len(b.caption) > 40 and "from" in b.caption, b.caption
+    stitch = _blocks(_section(doc, "Stitching"), Figure)[0]
+    assert "the saved mosaic (mosaic.png" in stitch.caption and "<image" in stitch.svg  # the mosaic drawn
 
 
 def test_runs_are_compared_by_box_plots_ecdfs_and_summaries(doc, saved_results):
