@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from swarmfit import Problem
+from swarmfit.errors import UserInputError
 from swarmfit.posterior import Schedule, sample_posterior
 from swarmfit.rng import make_rng
 
@@ -37,7 +38,8 @@ def _kept(M, R, fit: CCMFit):
     return M[keep], R[keep]
 
 
-def posterior_problem(Mk: np.ndarray, Rk: np.ndarray, centre: np.ndarray, width: float = 40.0) -> Problem:
+def posterior_problem(Mk: np.ndarray, Rk: np.ndarray, centre: np.ndarray, width: float = 40.0,
+                      bounds: np.ndarray | None = None) -> Problem:
     """The CCM's least-squares problem for the posterior: residuals ``ccm @ m - r`` of the patches.
 
     Parameters
@@ -48,6 +50,8 @@ def posterior_problem(Mk: np.ndarray, Rk: np.ndarray, centre: np.ndarray, width:
         The fitted matrix (row-major), the centre of the box.
     width : float
         Half-width of the box in standard errors (a flat prior far wider than the posterior).
+    bounds : ndarray, shape (9, 2), optional
+        The box itself (instead of ``width``).
 
     Returns
     -------
@@ -66,7 +70,8 @@ def posterior_problem(Mk: np.ndarray, Rk: np.ndarray, centre: np.ndarray, width:
     sigma = np.sqrt(r @ r / dof)
     sd = sigma * np.sqrt(np.diag(np.linalg.inv(Mk.T @ Mk)))      # per column of the CCM
     half = width * np.tile(sd, 3)
-    bounds = np.column_stack([centre - half, centre + half])
+    if bounds is None:
+        bounds = np.column_stack([centre - half, centre + half])
 
     def batch(X):
         return (np.einsum("nij,pj->npi", X.reshape(-1, 3, 3), Mk) - Rk[None]).reshape(X.shape[0], -1)
@@ -87,8 +92,9 @@ def _interval_summary(draws: np.ndarray, de: np.ndarray, prob: float) -> dict:
             "delta_e00_mean": {"median": float(dmed), "lo": float(dlo), "hi": float(dhi)}}
 
 
-def ccm_posterior(M: np.ndarray, R: np.ndarray, fit: CCMFit, *, seed=None, max_time: float = 30.0,
-                  max_draws: int = 2000, max_steps: int = 20000, prob: float = PROB) -> dict:
+def ccm_posterior(M: np.ndarray, R: np.ndarray, fit: CCMFit, *, seed=None, max_time: float | None = 30.0,
+                  max_draws: int = 2000, max_steps: int = 20000, prob: float = PROB,
+                  likelihood: str = "gaussian", df: float = 4.0) -> dict:
     """Posterior 90 % intervals of the CCM entries and of the mean CIEDE2000.
 
     Parameters
@@ -104,6 +110,10 @@ def ccm_posterior(M: np.ndarray, R: np.ndarray, fit: CCMFit, *, seed=None, max_t
         seed alone, not on the machine's load).
     max_steps : int
         Step budget of the sampler.
+    likelihood : {"gaussian", "student-t"}
+        Gaussian on the kept patches, or Student-t (heavy tails, ``df`` degrees of
+        freedom) on every patch, the dropped ones included.
+    df : float
     max_draws : int
     prob : float
 
@@ -113,10 +123,16 @@ def ccm_posterior(M: np.ndarray, R: np.ndarray, fit: CCMFit, *, seed=None, max_t
         ``ccm_lo, ccm_hi`` (3x3 lists), ``delta_e00_mean`` ``{median, lo, hi}`` (over all
         patches), ``converged``, ``tau_max``, ``n_draws``.
     """
+    if likelihood not in ("gaussian", "student-t"):
+        raise UserInputError(f"--likelihood: unknown {likelihood!r} (gaussian or student-t)")
     Mk, Rk = _kept(M, R, fit)
     centre = np.asarray(fit.ccm, float).ravel()
-    post = sample_posterior(posterior_problem(Mk, Rk, centre), x0=centre, seed=seed, mode="full",
-                            max_time=max_time, max_draws=max_draws, schedule=Schedule(max_steps=max_steps))
+    problem = posterior_problem(Mk, Rk, centre)
+    if likelihood == "student-t":   # every patch; the box stays the kept patches' one
+        problem = posterior_problem(M, R, centre, bounds=problem.bounds)
+    post = sample_posterior(problem, x0=centre, seed=seed, mode="full", max_time=max_time, max_draws=max_draws,
+                            schedule=Schedule(max_steps=max_steps), likelihood=likelihood,
+                            df=df if likelihood == "student-t" else None)
     draws = post.samples.reshape(-1, 9)
     take = np.linspace(0, draws.shape[0] - 1, min(1000, draws.shape[0])).astype(int)
     de = mean_delta_e(draws[take].reshape(-1, 3, 3), M, R)

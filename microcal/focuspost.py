@@ -4,8 +4,10 @@ The calibration polynomial is linear in its coefficients; the walkers sample the
 coefficients (in the height scaled to [-1, 1], for conditioning) and the noise with
 :func:`swarmfit.posterior.sample_posterior` (``mode="full"``), seeded from the fit. The
 Gaussian likelihood uses the fit's inliers (the flagged outliers are excluded, as by
-the fit); the 90 % credible band of the curve and the 90 % prediction band of a new
-measurement are quantiles of the draws.
+the fit); the Student-t option (``likelihood="student-t"``, heavy tails) uses every point,
+the flagged outliers included, and lets the likelihood discount them. The 90 % credible
+band of the curve and the 90 % prediction band of a new measurement are quantiles of the
+draws.
 
 Examples
 --------
@@ -24,32 +26,42 @@ import numpy as np
 import pandas as pd
 
 from swarmfit import Problem
+from swarmfit.errors import UserInputError
 from swarmfit.posterior import Posterior, Schedule, sample_posterior
 from swarmfit.rng import make_rng
 
 from .focuscal import PROB, Calibration, design_matrix, scaled_to_raw
 
-__all__ = ["calibration_posterior", "posterior_bands", "LIKELIHOODS"]
+__all__ = ["calibration_posterior", "posterior_bands", "raw_coefficients", "LIKELIHOODS", "STUDENT_DF"]
 
-LIKELIHOODS = ("gaussian",)
+LIKELIHOODS = ("gaussian", "student-t")
+#: Student-t degrees of freedom of the heavy-tailed option
+STUDENT_DF = 4.0
 
 
 def _scaled_problem(h, y, fit: Calibration, width: float = 40.0) -> tuple[Problem, np.ndarray]:
+    """The posterior's problem on ``(h, y)`` in the scaled basis, boxed around the fit.
+
+    The box is ``width`` standard errors (from the fit's inliers) either side of the fit's
+    coefficients: a flat prior far wider than the posterior.
+    """
     A = design_matrix(h, fit.order, fit.height_range)
-    b_hat, *_ = np.linalg.lstsq(A, y, rcond=None)
-    r = y - A @ b_hat
-    dof = max(y.size - A.shape[1], 1)
-    sd = np.sqrt(np.diag((r @ r / dof) * np.linalg.inv(A.T @ A)))
-    bounds = np.column_stack([b_hat - width * sd, b_hat + width * sd])
-    problem = Problem.from_residuals(lambda b: y - A @ b, bounds, jacobian=lambda b: -A,
-                                     batch_residuals=lambda B: y[None, :] - B @ A.T,
+    T = scaled_to_raw(fit.order, fit.height_range)
+    b_fit = np.linalg.solve(T, fit.coefficients)
+    sd = np.sqrt(np.diag(np.linalg.solve(T, np.linalg.solve(T, fit.cov).T)))
+    bounds = np.column_stack([b_fit - width * sd, b_fit + width * sd])
+
+    def batch(B):
+        return y[None, :] - B @ A.T
+
+    problem = Problem.from_residuals(lambda b: y - A @ b, bounds, jacobian=lambda b: -A, batch_residuals=batch,
                                      names=[f"b{i}" for i in range(A.shape[1])], name="focus-posterior")
-    problem.extra["batch_residuals"] = lambda B: y[None, :] - B @ A.T   # fast pointwise likelihood
-    return problem, b_hat
+    problem.extra["batch_residuals"] = batch   # fast pointwise likelihood
+    return problem, b_fit
 
 
 def calibration_posterior(table: pd.DataFrame, fit: Calibration, *, seed=None,
-                          likelihood: str = "gaussian", max_time: float = 30.0,
+                          likelihood: str = "gaussian", df: float = STUDENT_DF, max_time: float | None = 30.0,
                           max_draws: int = 2000, max_steps: int = 20000) -> Posterior:
     """Sample the calibration's posterior (coefficients in the scaled height, noise).
 
@@ -60,31 +72,36 @@ def calibration_posterior(table: pd.DataFrame, fit: Calibration, *, seed=None,
     fit : Calibration
         Its fit (inliers, order, range).
     seed : int or Generator, optional
-    likelihood : {"gaussian"}
-        Noise model.
+    likelihood : {"gaussian", "student-t"}
+        Noise model: Gaussian on the fit's inliers, or Student-t (heavy tails) on every
+        point, flagged outliers included (:mod:`swarmfit.likelihood`).
+    df : float
+        Student-t degrees of freedom.
     max_time : float or None
         Sampling budget in seconds (None: only ``max_steps``, so the draws depend on the
         seed alone, not on the machine's load).
-    max_steps : int
-        Step budget of the sampler.
     max_draws : int
         Kept draws.
+    max_steps : int
+        Step budget of the sampler.
 
     Returns
     -------
     Posterior
-        ``samples`` are scaled-basis coefficients; see :func:`posterior_bands`.
+        ``samples`` are scaled-basis coefficients; ``info["df"]`` the Student-t degrees
+        of freedom (None for Gaussian); see :func:`posterior_bands`.
     """
-    from swarmfit.errors import UserInputError
-
     if likelihood not in LIKELIHOODS:
-        raise UserInputError(f"--likelihood: {likelihood!r} is not available (choose {', '.join(LIKELIHOODS)})")
-    keep = fit.inliers
+        raise UserInputError(f"--likelihood: unknown {likelihood!r} (choose {', '.join(LIKELIHOODS)})")
+    keep = fit.inliers if likelihood == "gaussian" else np.ones(fit.inliers.size, dtype=bool)
     h = table["height_mm"].to_numpy(float)[keep]
     y = table["focus_steps"].to_numpy(float)[keep]
-    problem, b_hat = _scaled_problem(h, y, fit)
-    return sample_posterior(problem, x0=b_hat, seed=seed, mode="full", max_time=max_time,
-                            max_draws=max_draws, schedule=Schedule(max_steps=max_steps))
+    problem, b_fit = _scaled_problem(h, y, fit)
+    post = sample_posterior(problem, x0=b_fit, seed=seed, mode="full", max_time=max_time,
+                            max_draws=max_draws, schedule=Schedule(max_steps=max_steps),
+                            likelihood=likelihood, df=df if likelihood == "student-t" else None)
+    post.info["df"] = float(df) if likelihood == "student-t" else None
+    return post
 
 
 def posterior_bands(post: Posterior, fit: Calibration, grid: np.ndarray, *, seed=None,
@@ -117,7 +134,9 @@ def posterior_bands(post: Posterior, fit: Calibration, grid: np.ndarray, *, seed
     B, sigma = B[take], sigma[take]
     A = design_matrix(np.asarray(grid, float), fit.order, fit.height_range)
     curves = B @ A.T
-    noise = sigma[:, None] * rng.standard_normal(curves.shape)
+    df = post.info.get("df")
+    unit = rng.standard_normal(curves.shape) if df is None else rng.standard_t(df, size=curves.shape)
+    noise = sigma[:, None] * unit
     q = [0.5 - prob / 2.0, 0.5 + prob / 2.0]
     lo, hi = np.quantile(curves, q, axis=0)
     plo, phi = np.quantile(curves + noise, q, axis=0)

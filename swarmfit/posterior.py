@@ -38,6 +38,7 @@ import pandas as pd
 
 from .chain import ChainRun, Outcome, Schedule, check_positive_int, integrated_time, run_to_convergence
 from .errors import UserInputError
+from .likelihood import check_likelihood, pointwise_loglik
 from .moves import MOVE_NAMES, AdaptiveMoves, ensemble_independence_move
 from .problem import Problem
 from .result import Result
@@ -281,6 +282,8 @@ def sample_posterior(
     max_draws: int = 4000,
     moves: Any = "auto",
     schedule: Schedule | None = None,
+    likelihood: str = "gaussian",
+    df: float | None = None,
 ) -> Posterior:
     """Sample the posterior of a least-squares ``problem`` with emcee, seeded from ``result``.
 
@@ -335,6 +338,12 @@ def sample_posterior(
     schedule : Schedule, optional
         The start, the stage lengths, the step budget and the convergence rule
         (default ``Schedule()``: converged at 50 autocorrelation times).
+    likelihood : {"gaussian", "student-t"}
+        Noise model (:mod:`swarmfit.likelihood`). ``"student-t"`` (heavy tails, for data
+        with outliers) samples ``mode="full"`` with ``sigma`` the t scale; the pointwise
+        ``log_likelihood`` follows the model.
+    df : float, optional
+        Student-t degrees of freedom (default 4).
 
     Returns
     -------
@@ -351,11 +360,14 @@ def sample_posterior(
     ('full', 1)
     """
     t_start = time.perf_counter()
-    mode, schedule = _checked_options(problem, mode, schedule, max_draws, max_time)
+    df = check_likelihood(likelihood, df)
+    if df is not None and mode == "marginal":
+        raise UserInputError("likelihood: 'student-t' needs mode 'full' (the marginal mode integrates a Gaussian)")
+    mode, schedule = _checked_options(problem, "full" if df is not None else mode, schedule, max_draws, max_time)
     x_hat = _optimum(problem, result, x0)
     seed_int, rng = make_rng(seed)
     noise = _noise_scale(problem, x_hat, schedule)
-    target = _target(problem, mode, x_hat, noise, linear_prior, log_prior, rng)
+    target = _target(problem, mode, x_hat, noise, linear_prior, log_prior, rng, df)
     ndim = target.center.size
     n_walkers = _walker_count(n_walkers, ndim)
     if not np.isfinite(target.model(target.center[None, :])[0]):
@@ -366,7 +378,9 @@ def sample_posterior(
                    chunk=schedule.chunk, t_start=t_start, max_time=max_time)
     moves = _resolved_moves(moves, ndim)
     outcome = run_to_convergence(run, schedule, moves, rng)
-    info: dict[str, Any] = {"init": source, "n_walkers": n_walkers, "nfev": target.model.nfev,
+    noise_model = "gaussian" if df is None else f"student-t (df {df:g})"
+    info: dict[str, Any] = {"likelihood": noise_model, "init": source, "n_walkers": n_walkers,
+                            "nfev": target.model.nfev,
                             "sigma_hat": noise.sigma_hat, "stage_start": int(outcome.stage_start),
                             "adaptive": isinstance(moves, AdaptiveMoves),
                             "readaptations": int(outcome.readaptations)}
@@ -446,12 +460,12 @@ def _noise_scale(problem: Problem, x_hat: np.ndarray, schedule: Schedule) -> _No
     return _Noise(r_hat, sigma_hat, schedule.log_sigma_bounds(sigma_hat))
 
 
-def _target(problem, mode, x_hat, noise, linear_prior, log_prior, rng) -> _Target:
+def _target(problem, mode, x_hat, noise, linear_prior, log_prior, rng, df=None) -> _Target:
     if mode == "marginal":
         return _marginal_target(problem, x_hat, noise, linear_prior, log_prior, rng)
     d, m = problem.dim, noise.r_hat.size
     widths = problem.upper - problem.lower
-    model = FullTarget(problem, m, noise.logs_bounds, log_prior)
+    model = FullTarget(problem, m, noise.logs_bounds, log_prior, df)
     lo = np.append(problem.lower, noise.logs_bounds[0])
     hi = np.append(problem.upper, noise.logs_bounds[1])
     if problem.jacobian is not None:
@@ -566,8 +580,12 @@ def _assemble(problem, target: _Target, noise: _Noise, run: ChainRun, outcome: O
         X = np.asarray(transform(X), dtype=float)
         if X.shape != (draw.X.shape[0], d):
             raise UserInputError(f"transform: returned shape {X.shape}, expected {(draw.X.shape[0], d)}")
-    s2 = draw.sigma[:, None] ** 2
-    ll = -0.5 * np.log(2 * math.pi * s2) - draw.resid ** 2 / (2 * s2)
+    df = getattr(target.model, "df", None)
+    if df is None:
+        s2 = draw.sigma[:, None] ** 2
+        ll = -0.5 * np.log(2 * math.pi * s2) - draw.resid ** 2 / (2 * s2)
+    else:
+        ll = pointwise_loglik(draw.resid, np.log(draw.sigma), df)
     derived_grid = _derived(derived, X, grid)
     samples, sigma = X.reshape(grid + (d,)), draw.sigma.reshape(grid)
     ess = {name: _ess(samples[..., j]) for j, name in enumerate(problem.names)}

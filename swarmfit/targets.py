@@ -14,6 +14,7 @@ from typing import Any, Callable, NamedTuple
 import numpy as np
 
 from .errors import UserInputError
+from .likelihood import student_t_loglik
 from .problem import LinearPart, Problem
 
 __all__ = ["MarginalTarget", "FullTarget", "Conditional", "prior_scale", "residual_batch",
@@ -211,10 +212,12 @@ class MarginalTarget:
 
 
 class FullTarget:
-    """``log p(x, log sigma | y)`` with flat priors in the bounds."""
+    """``log p(x, log sigma | y)`` with flat priors in the bounds; Gaussian or Student-t noise."""
 
-    def __init__(self, problem: Problem, m: int, logs_bounds, log_prior):
+    def __init__(self, problem: Problem, m: int, logs_bounds, log_prior, df: float | None = None):
         self.problem = problem
+        self.df = df              #: Student-t degrees of freedom (None: Gaussian)
+        self.residuals = residual_batch(problem) if df is not None else None
         self.m = m
         self.d = problem.dim
         self.logs_bounds = logs_bounds
@@ -250,8 +253,11 @@ class FullTarget:
             return out
         X, logs = Z[ok, : self.d], Z[ok, self.d]
         self.nfev += int(ok.sum())
-        ss = np.asarray(self.problem.fun(X), dtype=float) / self.problem.scale
-        val = self.const - self.m * logs - ss / (2 * np.exp(2 * logs)) + extra[ok]
+        if self.df is not None:
+            val = student_t_loglik(self.residuals(X), logs, self.df) + extra[ok]
+        else:
+            ss = np.asarray(self.problem.fun(X), dtype=float) / self.problem.scale
+            val = self.const - self.m * logs - ss / (2 * np.exp(2 * logs)) + extra[ok]
         out[ok] = np.where(np.isfinite(val), val, -np.inf)
         return out
 

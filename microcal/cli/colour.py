@@ -39,6 +39,8 @@ def register(subparsers) -> None:
     p.add_argument("--encoding", default="srgb8", choices=col.ENCODINGS,
                    help="srgb8: 0-255 values linearised by (v/255)^2.2 (default); linear: 0-1 values")
     p.add_argument("--posterior", action="store_true", help="90%% intervals from an emcee posterior and a bootstrap")
+    p.add_argument("--likelihood", default="gaussian", choices=("gaussian", "student-t"),
+                   help="posterior noise model (student-t: heavy tails, every patch kept)")
     p.add_argument("-o", "--output", default=None, metavar="CCM.json")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
@@ -129,7 +131,8 @@ def run_colour(args) -> int:
     if args.posterior:
         from ..colourpost import ccm_bootstrap, ccm_posterior
 
-        out["posterior"] = ccm_posterior(M, R, fit, seed=args.seed)
+        out["posterior"] = ccm_posterior(M, R, fit, seed=args.seed, likelihood=args.likelihood)
+        out["posterior"]["likelihood"] = args.likelihood
         out["bootstrap"] = ccm_bootstrap(M, R, fit, seed=args.seed)
     if runs is not None:
         out["runs"] = runs
@@ -141,7 +144,8 @@ def run_colour(args) -> int:
             tables["runs"] = pd.DataFrame(runs)
         save_task(args.save, "colour", result=out, inputs={"measured": args.measured, "reference": args.reference},
                   settings={"method": args.method, "outliers": args.outliers, "encoding": args.encoding,
-                            "posterior": bool(args.posterior), "runs": args.runs},
+                            "posterior": bool(args.posterior), "likelihood": args.likelihood,
+                            "runs": args.runs},
                   seed=args.seed, tables=tables, command=sys.argv[1:])
     if args.json:
         print(json.dumps(out))

@@ -61,6 +61,10 @@ def test_focus_fit_runs_and_posterior(tmp_path, capsys):
                           "--json", "--posterior", "--order", "3", "--step", "0.5")
     assert code == 0, err
     assert json.loads(out)["band_source"] == "posterior"
+    code, out, err = _run(capsys, "focus-fit", str(tmp_path / "cal.csv"), "-o", str(tmp_path / "t.json"),
+                          "--json", "--posterior", "--likelihood", "student-t", "--order", "3", "--step", "0.5")
+    assert code == 0, err
+    assert json.loads(out)["posterior"]["likelihood"] == "student-t"
 
 
 @pytest.mark.parametrize("content, message", [

@@ -37,3 +37,13 @@ def test_posterior_problem_jacobian_matches_differences():
     eps = 1e-6
     J = np.stack([(p.residuals(x + eps * e) - p.residuals(x - eps * e)) / (2 * eps) for e in np.eye(9)], 1)
     np.testing.assert_allclose(p.jacobian(x), J, atol=1e-8)
+
+
+def test_student_t_posterior_keeps_every_patch_and_discounts_the_glare():
+    chart = colour_chart(seed=3, glare=2)
+    fit = fit_ccm(chart.measured, chart.reference, "trimmed", 2)
+    s = ccm_posterior(chart.measured, chart.reference, fit, seed=0, likelihood="student-t", df=2.0,
+                      max_time=None, max_steps=4000)
+    mid = (np.array(s["ccm_lo"]) + np.array(s["ccm_hi"])) / 2
+    pinv = fit_ccm(chart.measured, chart.reference, "pinv").ccm
+    assert np.max(np.abs(mid - chart.ccm)) < 0.5 * np.max(np.abs(pinv - chart.ccm))

@@ -37,3 +37,18 @@ def test_credible_band_covers_the_true_curve_and_prediction_band_new_points():
     # 80 independent points: binomial sd 0.034; 3 sd either way
     assert abs(curve / n - 0.9) < 0.1
     assert abs(pred / n - 0.9) < 0.1
+
+
+def test_student_t_posterior_on_every_point_matches_the_inlier_gaussian():
+    cal = calibration_table(150, seed=6, n_outliers=5)
+    fit = fit_calibration(cal.table, order=3)
+    t_post = calibration_posterior(cal.table, fit, seed=2, likelihood="student-t", max_time=None, max_steps=4000)
+    g_post = calibration_posterior(cal.table, fit, seed=2, max_time=None, max_steps=4000)
+    assert t_post.info["df"] == 4.0 and t_post.log_likelihood.shape[-1] == 150
+    g = np.linspace(*fit.height_range, 6)
+    bt, bg = posterior_bands(t_post, fit, g, seed=0), posterior_bands(g_post, fit, g, seed=0)
+    # the five gross outliers (15-60 steps) hardly move the heavy-tailed posterior
+    assert np.max(np.abs(bt["focus_steps"] - bg["focus_steps"])) < 0.5 * np.max(bg["hi"] - bg["lo"])
+    assert np.all(bt["hi"] - bt["lo"] < 2.0 * (bg["hi"] - bg["lo"]))
+    truth = true_steps(g)
+    assert np.mean((bt["lo"] <= truth) & (truth <= bt["hi"])) >= 0.5

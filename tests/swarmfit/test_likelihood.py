@@ -23,3 +23,32 @@ def test_checks():
         check_likelihood("laplace", None)
     with pytest.raises(UserInputError):
         check_likelihood("student-t", -1)
+
+
+def test_student_t_posterior_ignores_gross_outliers_where_the_gaussian_does_not():
+    from swarmfit.posterior import sample_posterior
+    from swarmfit.problem import Problem
+
+    rng = np.random.default_rng(4)
+    t = np.linspace(0, 1, 60)
+    y = 1.0 + 2.0 * t + 0.05 * rng.standard_normal(60)
+    y[[5, 30, 47]] += 3.0
+
+    def batch(X):
+        return X[:, :1] + X[:, 1:2] * t - y
+
+    p = Problem.from_residuals(lambda x: batch(x[None])[0], [(-5, 5), (-5, 5)], batch_residuals=batch,
+                               jacobian=lambda x: np.column_stack([np.ones_like(t), t]))
+    p.extra["batch_residuals"] = batch
+    robust = sample_posterior(p, x0=[1.0, 2.0], seed=1, likelihood="student-t", df=3)
+    gauss = sample_posterior(p, x0=[1.0, 2.0], seed=1)
+    med_t = np.median(robust.samples.reshape(-1, 2), axis=0)
+    med_g = np.median(gauss.samples.reshape(-1, 2), axis=0)
+    assert np.max(np.abs(med_t - [1.0, 2.0])) < 0.05 < np.max(np.abs(med_g - [1.0, 2.0]))
+    assert robust.info["likelihood"] == "student-t (df 3)" and robust.mode == "full"
+    ll = robust.log_likelihood.reshape(-1, 60)[0]
+    x0 = robust.samples.reshape(-1, 2)[0]
+    s0 = robust.sigma.reshape(-1)[0]
+    np.testing.assert_allclose(ll, stats.t.logpdf(batch(x0[None])[0], 3, scale=s0), rtol=1e-10)
+    with pytest.raises(UserInputError, match="mode 'full'"):
+        sample_posterior(p, x0=[1.0, 2.0], seed=1, likelihood="student-t", mode="marginal")
