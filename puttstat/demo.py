@@ -84,18 +84,46 @@ def _run(argv: list[str], capture: Path | None = None) -> int:
     return code
 
 
-def run_demo(out: str | Path = "demo-output/putting", *, seed: int = 0, n_trials: int = 30,
-             players: tuple[str, str] = ("P1", "P3")) -> Path:
-    """Run the whole pipeline into ``out``; returns the folder."""
+#: trials per player of ``puttstat demo --quick``
+QUICK_TRIALS = 8
+
+
+def run_demo(out: str | Path = "demo-output/putting", *, seed: int = 0, n_trials: int | None = None,
+             players: tuple[str, str] = ("P1", "P3"), quick: bool = False) -> Path:
+    """Run the whole pipeline into ``out``; returns the folder.
+
+    Parameters
+    ----------
+    out : str or Path
+        Output folder.
+    seed : int
+        Seed of every step.
+    n_trials : int, optional
+        Trials per player of the synthetic study (default 30, :data:`QUICK_TRIALS` with
+        ``quick``).
+    players : tuple of str
+        The players of the rendered recording.
+    quick : bool
+        The same steps with less data and computation, in well under a minute: fewer
+        trials, and the study's trial fits without posteriors (``--no-posterior``; the
+        recording's strokes still get theirs).
+
+    Returns
+    -------
+    Path
+    """
     from .synth.study import write_synth_study
     from .synth.video import render_video
 
+    if n_trials is None:
+        n_trials = QUICK_TRIALS if quick else 30
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     data = out / "study_data"
     print(f"Writing a synthetic study: 6 players x {n_trials} trials (10% variation) -> {data}")
     write_synth_study(data, n_trials=n_trials, variation=0.10, seed=seed)
-    _run(["study", str(data), "-o", str(out / "model"), "--seed", str(seed), "--json"])
+    _run(["study", str(data), "-o", str(out / "model"), "--seed", str(seed), "--json",
+          *(["--no-posterior"] if quick else [])])
 
     x_px, starts = recording_trajectory(list(players), seed=seed + 1)
     video = render_video(out / "recording.mp4", x_px, seed=seed)

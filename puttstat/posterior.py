@@ -24,7 +24,8 @@ Priors (what the intervals mean)
   optimiser's search box. The posterior does not truncate at them: amplitudes are
   unbounded above, frequencies may reach 1.5 times their paper bound, ``b_k >= 0`` (a
   symmetry of the model) stays. ``"paper"`` truncates to the paper's box instead --
-  measured to under-cover truths that lie on those bounds (see :func:`stroke_posterior`);
+  measured to under-cover the old synthetic players, whose truths lay on those bounds,
+  and to cover the re-solved players as well as ``"wide"`` (see :func:`stroke_posterior`);
 * frequencies ``b_k``: flat within that support, components 2..K ordered by frequency
   (for K >= 3 they are exchangeable: the canonical labelling, imposed in the prior so
   walkers never switch labels);
@@ -69,9 +70,12 @@ from swarmfit.rng import make_rng
 from .model import A_MAX, DEFAULT_FPS, as_params, canonical, param_names, stroke_problem
 from .phases import PHASE_NAMES, phases_batch
 
+#: the default support of the prior (``prior_bounds`` of :func:`stroke_posterior`)
+DEFAULT_PRIOR_BOUNDS = "wide"
+
 __all__ = ["StrokePosterior", "stroke_posterior", "posterior_json_fields", "ordered_frequencies",
            "amplitudes_inside", "sorted_frequencies", "relabel", "sort_components",
-           "WIDE_FREQUENCY_FACTOR"]
+           "WIDE_FREQUENCY_FACTOR", "PRIOR_SUPPORTS", "DEFAULT_PRIOR_BOUNDS"]
 
 
 def amplitudes_inside(theta: np.ndarray, beta: np.ndarray) -> np.ndarray:
@@ -151,6 +155,27 @@ class StrokePosterior:
     posterior: Posterior
     file: str = ""
     info: dict = field(default_factory=dict)
+    prior_bounds: str = DEFAULT_PRIOR_BOUNDS
+    search_box: np.ndarray | None = None
+
+    def outside_search_box(self) -> list[str]:
+        """The parameters whose interval ``[lo, hi]`` leaves the fit's search box (the
+        paper's bounds at the stroke's frame rate, ``search_box``); always empty with
+        ``prior_bounds="paper"``."""
+        if self.search_box is None:
+            return []
+        box = np.asarray(self.search_box, dtype=float)
+        out = []
+        for name, (lower, upper) in zip(self.names, box):
+            lo, hi = self.summary.loc[name, "lo"], self.summary.loc[name, "hi"]
+            slack = 1e-9 * max(1.0, abs(upper))
+            if lo < lower - slack or hi > upper + slack:
+                out.append(name)
+        return out
+
+    def prior_support(self) -> dict[str, Any]:
+        """``{"name", "description"}`` of the prior's support (see ``prior_bounds``)."""
+        return {"name": self.prior_bounds, "description": PRIOR_SUPPORTS[self.prior_bounds]}
 
     def to_inference_data(self):
         """ArviZ InferenceData (parameters, ``sigma``, phases; pointwise log-likelihood)."""
@@ -164,10 +189,17 @@ class StrokePosterior:
         return {"median": float(row["median"]), "lo": float(row["lo"]), "hi": float(row["hi"])}
 
     def to_json_dict(self) -> dict[str, Any]:
-        """The ``fit --posterior --json`` fields: ``sigma``, ``tau``, ``converged``, ``posterior``."""
+        """The ``fit --posterior --json`` fields: ``sigma``, ``tau``, ``converged``,
+        ``posterior``, ``prior_support`` (:meth:`prior_support`), ``search_box`` (each
+        parameter's ``[lower, upper]`` in the fit) and ``outside_search_box``
+        (:meth:`outside_search_box`)."""
         names = list(self.names) + list(PHASE_NAMES)
+        box = {} if self.search_box is None else {
+            n: [float(lo), float(hi)] for n, (lo, hi) in zip(self.names, np.asarray(self.search_box))}
         return {"sigma": float(self.sigma), "tau": float(self.tau), "converged": bool(self.converged),
-                "posterior": {n: self.interval(n) for n in names}}
+                "posterior": {n: self.interval(n) for n in names},
+                "prior_support": self.prior_support(), "search_box": box,
+                "outside_search_box": self.outside_search_box()}
 
 
 def _fit_data(fit) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, Any]:
@@ -185,7 +217,7 @@ def stroke_posterior(fit, seed: int | np.random.Generator | None = None, *, n_wa
                      max_steps: int = 20000, max_time: float | None = 20.0, max_draws: int = 2000,
                      prob: float = DEFAULT_PROB, linear_prior: float = A_MAX,
                      phase_step: float = 0.5, truncation_draws: int = 128,
-                     prior_bounds: str = "wide") -> StrokePosterior:
+                     prior_bounds: str | None = None) -> StrokePosterior:
     """Posterior of a fitted stroke (:class:`puttstat.fit.StrokeFit`), seeded from the fit.
 
     Parameters
@@ -213,11 +245,16 @@ def stroke_posterior(fit, seed: int | np.random.Generator | None = None, *, n_wa
         amplitudes unbounded above and allows every frequency up to
         :data:`WIDE_FREQUENCY_FACTOR` times its paper bound (``b_k >= 0`` stays: it is a
         symmetry of the model, not a truncation). ``"paper"``: flat priors truncated to
-        the paper's box (amplitudes ``<= 35``, ``b_1 <= 0.03``, ``b_k <= 0.05``). Measured
-        on Table-2 players whose parameters sit on those bounds (many do): truncating at
-        them makes central intervals miss truths lying on the bound (60 strokes: 83 / 85 /
-        87 % coverage of the 90 % intervals of neg_amplitude / pos_amplitude /
-        impact_frame with ``"paper"``, 88 / 88 / 93 % with ``"wide"``).
+        the paper's box (amplitudes ``<= 35``, ``b_1 <= 0.03``, ``b_k <= 0.05``). Default
+        :data:`DEFAULT_PRIOR_BOUNDS` (``"wide"``). Chosen first because the old synthetic
+        players' truths sat on those bounds; re-decided on the re-solved players (no
+        truth on an amplitude bound, but b3 on 0.05 and noisy fits often on the bounds):
+        48 fresh strokes (8 per player, seed 777), coverage of the 90 % intervals of
+        neg_amplitude / pos_amplitude / impact_frame 85 / 88 / 92 % with ``"wide"`` and
+        85 / 88 / 94 % with ``"paper"`` (chains converged 96 % / 100 %): equal within
+        their Monte Carlo error (sd ~4 %), so the support that does not truncate at the
+        search box stays the default. ``fit --posterior`` states the support used
+        (``--prior-support``) and marks intervals that leave the search box.
     truncation_draws : int
         With ``prior_bounds="paper"``: common random draws estimating, per frequency vector, the probability that the
         amplitudes respect the bound ``a_k <= 35`` (see
@@ -234,9 +271,12 @@ def stroke_posterior(fit, seed: int | np.random.Generator | None = None, *, n_wa
         raise UserInputError(f"stroke_posterior: {x.size} parameters is not 3 per sinusoid")
     k = x.size // 3
     name = str(getattr(fit, "file", "") or "")
-    if prior_bounds not in ("wide", "paper"):
+    if prior_bounds is None:
+        prior_bounds = DEFAULT_PRIOR_BOUNDS
+    if prior_bounds not in PRIOR_SUPPORTS:
         raise UserInputError(f"prior_bounds: expected 'wide' or 'paper', got {prior_bounds!r}")
     problem = stroke_problem(frames, x_cm, k, name=name, fps=fps)
+    search_box = np.array(problem.bounds, dtype=float)
     if prior_bounds == "wide":
         problem = _wide_problem(problem)
     t_max = float(frames[-1])
@@ -282,8 +322,16 @@ def stroke_posterior(fit, seed: int | np.random.Generator | None = None, *, n_wa
         sigma=float(summary.loc["sigma", "median"]), tau=float(np.max(post.tau)),
         converged=bool(post.converged), acceptance=float(post.acceptance), ess=ess_min,
         message=post.message, prob=float(prob), names=param_names(k), posterior=post, file=name,
-        info=info)
+        info=info, prior_bounds=prior_bounds, search_box=search_box)
 
+
+#: the prior supports of :func:`stroke_posterior` (``prior_bounds``), as output states them
+PRIOR_SUPPORTS = {
+    "wide": "the paper's bounds are the fit's search box only: amplitudes unbounded above, "
+            "frequencies up to 1.5 times their paper bound",
+    "paper": "truncated to the paper's bounds (the fit's search box): amplitudes <= 35 cm, "
+             "b1 <= 0.03, b2..bK <= 0.05 rad/frame (at 210 fps)",
+}
 
 #: with ``prior_bounds="wide"``, each frequency may reach this multiple of its paper bound
 WIDE_FREQUENCY_FACTOR = 1.5
@@ -408,9 +456,12 @@ def _sorted_problem(problem):
 
 def posterior_json_fields(fit, seed: int | np.random.Generator | None = None, **kwargs: Any) -> dict[str, Any]:
     """The fields ``fit --posterior --json`` adds: ``sigma`` (posterior median, cm), ``tau``
-    (largest autocorrelation time, steps), ``converged`` (bool) and ``posterior``: every
+    (largest autocorrelation time, steps), ``converged`` (bool), ``posterior``: every
     parameter (``a1``, ``b1``, ``c1``, ...) and phase name mapped to ``{"median", "lo",
-    "hi"}`` (the 90 % interval).
+    "hi"}`` (the 90 % interval), ``prior_support`` (``{"name", "description"}``),
+    ``search_box`` (each parameter's bounds in the fit) and ``outside_search_box`` (the
+    parameters whose interval leaves them). ``kwargs`` go to :func:`stroke_posterior`
+    (e.g. ``prior_bounds``).
 
     Examples
     --------
@@ -421,7 +472,9 @@ def posterior_json_fields(fit, seed: int | np.random.Generator | None = None, **
     >>> y = curve(np.array([10.0, np.pi / 100, -np.pi]), t) + 0.5 * np.sin(t)
     >>> fit = SimpleNamespace(x=np.array([10.0, np.pi / 100, -np.pi]), frames=t, x_cm=y, fps=210.0)
     >>> d = posterior_json_fields(fit, seed=0)
-    >>> sorted(d), sorted(d["posterior"]["a1"])
-    (['converged', 'posterior', 'sigma', 'tau'], ['hi', 'lo', 'median'])
+    >>> sorted(d)
+    ['converged', 'outside_search_box', 'posterior', 'prior_support', 'search_box', 'sigma', 'tau']
+    >>> sorted(d["posterior"]["a1"]), d["prior_support"]["name"]
+    (['hi', 'lo', 'median'], 'wide')
     """
     return stroke_posterior(fit, seed=seed, **kwargs).to_json_dict()

@@ -1,7 +1,7 @@
 """``puttstat demo``: the putting pipeline end to end on synthetic data (see :mod:`puttstat.demo`)."""
 from __future__ import annotations
 
-from ..demo import run_demo
+from ..demo import QUICK_TRIALS, run_demo
 
 
 def register(subparsers) -> None:
@@ -13,11 +13,15 @@ def register(subparsers) -> None:
         epilog="example: puttstat demo -o demo-output/putting --trials 10")
     p.add_argument("-o", "--output", default="demo-output/putting", metavar="DIR")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--trials", type=int, default=30, help="trials per player (default 30)")
+    p.add_argument("--trials", type=int, default=None,
+                   help=f"trials per player (default 30, {QUICK_TRIALS} with --quick)")
+    p.add_argument("--quick", action="store_true",
+                   help="a short demo (under a minute): the same steps with fewer trials and "
+                        "no posteriors for the study's trial fits")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
     """Run the demo into ``args.output``."""
-    run_demo(args.output, seed=args.seed, n_trials=args.trials)
+    run_demo(args.output, seed=args.seed, n_trials=args.trials, quick=args.quick)
     return 0

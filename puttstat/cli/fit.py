@@ -1,11 +1,14 @@
 """``puttstat fit`` and ``puttstat compare-optimisers``.
 
-``puttstat fit CLOUD.csv... [--method M] [--components K] [--seed S] [--fps F] [--start error|auto] [--posterior] [--json]``
+``puttstat fit CLOUD.csv... [--method M] [--components K] [--seed S] [--fps F] [--start error|auto] [--posterior [--prior-support wide|paper]] [--json]``
     Fits every cloud (:func:`puttstat.fit.fit_stroke`; the checks of
     :func:`puttstat.fit.prepare_cloud`: unit, start at frame 0, direction). With ``--json``
     one JSON object per input per line: ``file, method, components, params ([{"a", "b",
     "c"}, ...]), mse, nfev, time_s, phases, mirrored, frame_shift`` and with ``--posterior`` also ``sigma, tau, converged,
-    posterior`` (:func:`puttstat.posterior.posterior_json_fields`).
+    posterior, prior_support, search_box, outside_search_box``
+    (:func:`puttstat.posterior.posterior_json_fields`); ``--prior-support wide|paper``
+    chooses the prior's support. The text output states the support and marks with ``*``
+    every parameter whose interval leaves the fit's search box.
 
 ``puttstat compare-optimisers CLOUD.csv... [--methods LIST] [--runs N] [--target 0.75] [--max-time S] [--budget N] [--no-fair] [--json]``
     The golf paper's Table 1 with repeated seeded runs under its stop rule, and the fair
@@ -36,6 +39,10 @@ def register(subparsers) -> None:
     add_start_option(p)
     p.add_argument("--posterior", action="store_true",
                    help="add posterior medians and 90%% intervals (emcee)")
+    p.add_argument("--prior-support", choices=("wide", "paper"), default=None,
+                   help="support of the posterior's prior: wide (the paper's bounds are only "
+                        "the fit's search box) or paper (truncated to them); default "
+                        "wide; the output states it")
     p.add_argument("--json", action="store_true", help="one JSON object per input per line")
     p.set_defaults(func=run_fit)
 
@@ -103,7 +110,8 @@ def run_fit(args: argparse.Namespace) -> int:
         fit.file = str(path)
         out = fit.to_json_dict()
         if post is not None:
-            out.update(post(fit, seed=args.seed if args.seed is not None else fit.seed))
+            out.update(post(fit, seed=args.seed if args.seed is not None else fit.seed,
+                            prior_bounds=args.prior_support))
         if args.json:
             print(json.dumps(out, allow_nan=False), flush=True)
             continue
@@ -123,10 +131,21 @@ def run_fit(args: argparse.Namespace) -> int:
 def _print_posterior(out: dict) -> None:
     """The posterior summary of ``fit --posterior`` in text: sigma, tau, convergence and
     the median [90 % interval] of every parameter and phase."""
+    support = out["prior_support"]
     print(f"  posterior: sigma {out['sigma']:.4f} cm, tau {out['tau']:.1f} steps, "
           f"{'converged' if out['converged'] else 'NOT converged (chain shorter than 50 tau)'}")
+    print(f"  prior support: {support['name']} ({support['description']})")
+    outside = set(out["outside_search_box"])
     for name, q in out["posterior"].items():
-        print(f"    {name:<22} {q['median']:12.6g}  [{q['lo']:.6g}, {q['hi']:.6g}]")
+        mark = "  * outside the fit's search box " + _box_text(out["search_box"][name]) if name in outside else ""
+        print(f"    {name:<22} {q['median']:12.6g}  [{q['lo']:.6g}, {q['hi']:.6g}]{mark}")
+    if outside:
+        print(f"  * {len(outside)} interval(s) leave the fit's search box (the paper's bounds): "
+              f"{', '.join(sorted(outside))}")
+
+
+def _box_text(box) -> str:
+    return f"[{box[0]:.6g}, {box[1]:.6g}]"
 
 
 def _compare_target(text: str):

@@ -43,7 +43,8 @@ def test_fit_posterior_json_and_text_give_the_same_intervals(clouds, capsys):
     assert main(["fit", clouds[0], "--posterior", "--json", "--seed", "2"]) == 0
     d = json.loads(capsys.readouterr().out)
     names = [f"{p}{k}" for k in (1, 2, 3) for p in "abc"] + list(PHASE_NAMES)
-    assert {"sigma", "tau", "converged", "posterior"} <= set(d) and set(d["posterior"]) == set(names)
+    assert {"sigma", "tau", "converged", "posterior", "prior_support", "search_box",
+            "outside_search_box"} <= set(d) and set(d["posterior"]) == set(names)
     assert 0.3 < d["sigma"] < 1.5 and d["tau"] > 0 and isinstance(d["converged"], bool)
     for q in d["posterior"].values():
         assert q["lo"] <= q["median"] <= q["hi"]
@@ -53,6 +54,39 @@ def test_fit_posterior_json_and_text_give_the_same_intervals(clouds, capsys):
     q = d["posterior"]["impact_frame"]
     line = next(ln for ln in text.splitlines() if ln.strip().startswith("impact_frame "))
     assert f"[{q['lo']:.6g}, {q['hi']:.6g}]" in line      # same seed, same draws
+
+
+def _marked(text):
+    """Parameter names the text output marks as leaving the fit's search box."""
+    return {ln.split()[0] for ln in text.splitlines()
+            if ln.startswith("    ") and "* outside the fit's search box" in ln}
+
+
+def test_fit_posterior_states_its_support_and_marks_intervals_outside_the_box(tmp_path, capsys):
+    """A stroke whose fit sits on the bounds (a2 on 35 cm, b3 on 0.05): with the wide
+    support the JSON lists the parameters whose interval leaves the search box (checked
+    against its own search_box and intervals) and the text marks exactly those; with the
+    paper's support the intervals stay inside and nothing is marked."""
+    x = player_params("P6").copy()
+    x[3] = 38.0
+    c, _ = synth_stroke(x, np.random.default_rng(100))
+    path = str(write_cloud(tmp_path / "onbound.csv", c))
+    for support in ("wide", "paper"):
+        extra = [] if support == "wide" else ["--prior-support", "paper"]
+        assert main(["fit", path, "--posterior", "--json", "--seed", "0", *extra]) == 0
+        d = json.loads(capsys.readouterr().out)
+        assert d["prior_support"]["name"] == support
+        expected = sorted(n for n, (lo, hi) in d["search_box"].items()
+                          if d["posterior"][n]["lo"] < lo - 1e-9 or d["posterior"][n]["hi"] > hi + 1e-9)
+        assert sorted(d["outside_search_box"]) == expected
+        assert main(["fit", path, "--posterior", "--seed", "0", *extra]) == 0
+        text = capsys.readouterr().out
+        assert f"prior support: {support} (" in text
+        assert _marked(text) == set(expected)
+        if support == "wide":
+            assert "a2" in expected          # the fit's a2 is on 35 cm: the interval reaches beyond
+        else:
+            assert expected == []
 
 
 @pytest.mark.parametrize("body,msg", [

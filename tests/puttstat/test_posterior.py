@@ -75,7 +75,12 @@ def test_summary_covers_parameters_sigma_and_phases(post):
 def test_json_fields_schema_and_serialisable():
     fit = _stroke(seed=1)
     d = posterior_json_fields(fit, seed=0)
-    assert sorted(d) == ["converged", "posterior", "sigma", "tau"]
+    assert sorted(d) == ["converged", "outside_search_box", "posterior", "prior_support",
+                         "search_box", "sigma", "tau"]
+    assert d["prior_support"]["name"] == "wide" and d["prior_support"]["description"]
+    assert sorted(d["search_box"]) == sorted(f"{p}{i}" for i in (1, 2, 3) for p in "abc")
+    assert d["search_box"]["a1"] == [0.0, 35.0] and d["search_box"]["b1"][1] == pytest.approx(0.03)
+    assert set(d["outside_search_box"]) <= set(d["search_box"])
     assert isinstance(d["converged"], bool) and d["tau"] > 0 and d["sigma"] > 0
     expect = [f"{p}{i}" for i in (1, 2, 3) for p in "abc"] + list(PHASE_NAMES)
     assert sorted(d["posterior"]) == sorted(expect)
