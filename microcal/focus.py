@@ -28,6 +28,7 @@ True
 """
 from __future__ import annotations
 
+import logging
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -249,13 +250,17 @@ def _read_tiff_pages(path: Path) -> tuple[list[str], list[np.ndarray]]:
 
     if path.suffix.lower() not in (".tif", ".tiff"):
         raise UserInputError(f"{path}: a focus stack is a folder of images or a multi-page TIFF")
+    log = logging.getLogger("tifffile")   # it logs a damaged page table on stderr: our one line says it
+    was_disabled, log.disabled = log.disabled, True
     try:
         with tifffile.TiffFile(path) as tif:
             pages = [np.asarray(page.asarray()) for page in tif.pages]
     except Exception as exc:
         raise UserInputError(f"{path}: unreadable TIFF ({type(exc).__name__}: {exc})") from None
+    finally:
+        log.disabled = was_disabled
     if len(pages) == 0:
-        raise UserInputError(f"{path}: empty focus stack (no pages)")
+        raise UserInputError(f"{path}: no readable image page (a damaged or truncated TIFF?)")
     if len(pages) == 1 and pages[0].ndim == 3 and pages[0].shape[-1] not in (3, 4):
         pages = list(pages[0])  # one page holding a (n, h, w) volume
     return [f"{path.name}[{i}]" for i in range(len(pages))], pages

@@ -61,6 +61,8 @@ METHODS = ("robust", "pso", "pso-trimmed", "icp")
 #: best: rho1), w = 0.9, velocity clamped at 30 % of the range, I_max = 1000
 PAPER_PSO = {"particles": 50, "rho2": 2.0, "rho1": 0.3, "rho3": 0.0, "w": 0.9, "vmax": None,
              "vmax_frac": 0.3, "max_iter": 1000}
+#: largest translation-vote histogram (angles x cells; int64 counts, about 400 MB)
+MAX_VOTE_CELLS = 5e7
 _RAYLEIGH_MEDIAN = float(np.sqrt(2 * np.log(2)))
 
 
@@ -200,8 +202,11 @@ def _vote(A: np.ndarray, B: np.ndarray, angles: np.ndarray, bin_px: float, n_bes
     reach = np.abs(sub).max()
     x0, y0 = B[:, 0].min() - reach - bin_px, B[:, 1].min() - reach - bin_px
     inv = 1.0 / bin_px
-    nx = int((B[:, 0].max() + reach - x0) * inv) + 2
-    ny = int((B[:, 1].max() + reach - y0) * inv) + 2
+    fx, fy = (B[:, 0].max() + reach - x0) * inv + 2, (B[:, 1].max() + reach - y0) * inv + 2
+    if len(angles) * fx * fy > MAX_VOTE_CELLS:
+        raise UserInputError(f"clouds A and B span {max(fx, fy) * bin_px:.3g} px: too wide for the "
+                             f"translation vote at bin_px={bin_px:g} (pixel coordinates expected)")
+    nx, ny = int(fx), int(fy)
     # single precision and one int32 cell index: the votes are the whole cost of the search
     bx = ((B[:, 0] - x0) * inv).astype(np.float32)
     by = ((B[:, 1] - y0) * inv).astype(np.float32)

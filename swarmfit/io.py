@@ -282,9 +282,10 @@ def run_cli(body: Callable[[], int | None], prog: str, debug: bool = False) -> i
         code = int(body() or 0)
         sys.stdout.flush()  # a closed pipe shows here, not at the interpreter's exit
         return code
-    except (UserInputError, InputFileNotFound, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
+    except (UserInputError, InputFileNotFound, FileNotFoundError, IsADirectoryError, NotADirectoryError,
+            PermissionError) as exc:
         msg = _first_line(exc)
-        if isinstance(exc, (FileNotFoundError, PermissionError)) and getattr(exc, "filename", None):
+        if isinstance(exc, (FileNotFoundError, NotADirectoryError, PermissionError)) and getattr(exc, "filename", None):
             msg = f"{exc.filename}: {exc.strerror}"
         if debug:
             traceback.print_exception(exc, file=sys.stderr)

@@ -51,11 +51,17 @@ def run_register(args: argparse.Namespace) -> int:
     b = read_columns(args.b, ["x", "y"], what="point cloud", min_rows=3)
     seed = 0 if args.seed is None else args.seed
     kw = dict(method=args.method, max_angle_deg=args.max_angle, max_iter=args.max_iter)
+    try:
+        fits = [register_points(a, b, seed=seed, **kw)] if args.runs is None else \
+            repeat_registration(a, b, runs=args.runs, seed=seed, **kw)
+    except UserInputError as exc:
+        if str(exc).startswith("cloud"):       # the library's "cloud A/B ...": name the files
+            raise UserInputError(f"{args.a} (A), {args.b} (B): {exc}") from None
+        raise
     if args.runs is None:
-        best = register_points(a, b, seed=seed, **kw)
+        best = fits[0]
         out = best.as_json()
     else:
-        fits = repeat_registration(a, b, runs=args.runs, seed=seed, **kw)
         best = max(fits, key=lambda r: (r.inliers, -r.rms))
         out = best.as_json()
         out["runs"] = [{"run": k, "seed": r.seed, "theta_deg": r.theta_deg, "tx": r.tx, "ty": r.ty,

@@ -1,6 +1,9 @@
 """``puttstat demo``: the putting pipeline end to end on synthetic data (see :mod:`puttstat.demo`)."""
 from __future__ import annotations
 
+from swarmfit.cli.framework import positive_int
+from swarmfit.io import check_writable
+
 from ..demo import QUICK_TRIALS, run_demo
 
 
@@ -13,7 +16,7 @@ def register(subparsers) -> None:
         epilog="example: puttstat demo -o demo-output/putting --trials 10")
     p.add_argument("-o", "--output", default="demo-output/putting", metavar="DIR")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--trials", type=int, default=None,
+    p.add_argument("--trials", type=positive_int, default=None,
                    help=f"trials per player (default 30, {QUICK_TRIALS} with --quick)")
     p.add_argument("--quick", action="store_true",
                    help="a short demo (under a minute): the same steps with fewer trials and "
@@ -23,5 +26,6 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     """Run the demo into ``args.output``."""
+    check_writable(args.output)
     run_demo(args.output, seed=args.seed, n_trials=args.trials, quick=args.quick)
     return 0

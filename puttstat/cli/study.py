@@ -10,6 +10,8 @@ from __future__ import annotations
 import argparse
 import json
 
+from swarmfit.io import check_writable
+
 from .fit import add_start_option
 
 
@@ -71,6 +73,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserInputError(f"--workers: expected a positive integer, got {args.workers}")
     if not 0 < args.outlier_rate < 0.5:
         raise UserInputError(f"--outlier-rate: expected a share in (0, 0.5), got {args.outlier_rate}")
+    check_writable(args.output)               # before the fits, not after them
     config = load_config(args.config)
     if args.start != "error":                 # stored in model.json: attribute does the same
         config = dict(config or {}, start=args.start)
