@@ -51,14 +51,14 @@ def make_results(d: Path, *, partial: bool = False) -> Path:
     res = str(d / "res")
     f = lambda name: str(d / name)  # noqa: E731
     _ok(["colour", f("measured.csv"), f("reference.csv"), "--outliers", "1", "--method", "pso", "--runs", "3",
-         "--seed", "2", "--save", res])
+         "--seed", "2", "--posterior", "--save", res])
     _ok(["register-points", f("a.csv"), f("b.csv"), "--method", "pso", "--max-iter", "60", "--runs", "3",
          "--seed", "4", "--save", res])
     if partial:
         return Path(res)
     _ok(["focus-stack", f("stack.tif"), "--save", res])
     _ok(["focus-fit", f("cal.csv"), "--order", "3", "--method", "nlopt:LN_BOBYQA", "--runs", "3", "--step", "0.1",
-         "-o", f("cal.json"), "--save", res])
+         "--posterior", "-o", f("cal.json"), "--save", res])
     _ok(["match", f("template.png"), f("image.png"), "--method", "pso", "--runs", "3", "--cycles", "300",
          "--seed", "1", "--save", res])
     _ok(["stitch", f("tile0.png"), f("tile1.png"), "-o", f("mosaic.png"), "--save", res])

@@ -90,8 +90,17 @@ def test_colour_patches_carry_the_swatches_and_the_dropped_patch(doc, saved_resu
         assert rgb.min() >= 0 and rgb.max() <= 1
     section = _section(doc, "Colour correction")
     assert any("measured, after the matrix and the reference" in f.caption for f in _blocks(section, Figure))
-    ccm = next(t.frame for t in _blocks(section, Table) if "3x3" in t.caption)
-    assert np.allclose(ccm["value"].to_numpy().reshape(3, 3), saved.result["ccm"])
+    ccm = next(t for t in _blocks(section, Table) if "3x3" in t.caption)
+    assert np.allclose(ccm.frame["value"].to_numpy().reshape(3, 3), saved.result["ccm"])
+    assert "90% intervals from the posterior and the bootstrap" in ccm.caption
+    for source in ("posterior", "bootstrap"):
+        lo, hi = ccm.frame[f"{source} 90% lo"], ccm.frame[f"{source} 90% hi"]
+        assert np.allclose(lo.to_numpy().reshape(3, 3), saved.result[source]["ccm_lo"]) and (lo < hi).all()
+
+
+def test_focus_curve_shows_the_posterior_credible_band(doc):
+    fig = _blocks(_section(doc, "Focus calibration"), Figure)[0]
+    assert "90% credible band (posterior)" in fig.caption and "prediction band" in fig.caption
 
 
 def test_partial_results_name_the_absent_sections(partial_results):
