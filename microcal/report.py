@@ -221,6 +221,24 @@ def _source(s: Saved) -> str:
 
 
 # ----------------------------------------------------------------------- metadata
+_SUBCOMMANDS = (*TASKS, "height", "colour-apply")
+
+
+def _command_line(argv: list) -> str:
+    """A saved command line as ``microcal SUBCOMMAND ...`` (commands save their argv in different forms).
+
+    Examples
+    --------
+    >>> _command_line(["/usr/bin/microcal", "colour", "m.csv"]), _command_line([])
+    ('microcal colour m.csv', '–')
+    """
+    words = [str(a) for a in argv]
+    start = next((k for k, w in enumerate(words) if w in _SUBCOMMANDS), None)
+    if start is None:
+        return " ".join(words) or "–"
+    return " ".join(["microcal", *words[start:]])
+
+
 def _metadata_section(grouped: dict[str, list[Saved]]) -> tuple[dict, Section]:
     """The document metadata and a section listing every saved task (version, seed, date, command)."""
     rows = []
@@ -229,7 +247,7 @@ def _metadata_section(grouped: dict[str, list[Saved]]) -> tuple[dict, Section]:
             m = s.task.meta
             rows.append({"task": task, "result": s.label, "created": m.get("created"),
                          "microcal": m.get("microcal_version"), "seed": m.get("seed"),
-                         "command": " ".join(str(a) for a in m.get("command") or []) or "–"})
+                         "command": _command_line(m.get("command") or [])})
     frame = pd.DataFrame(rows)
     seeds = sorted({str(r["seed"]) for r in rows if r["seed"] is not None})
     meta = {"report by": f"microcal {__version__}", "results saved by": ", ".join(
