@@ -46,7 +46,9 @@ evidence of how the player varies, and dropping it (the paper kept ~15 of 30) wo
 understate each player's spread and make the probabilities over-confident.
 
 Outputs (``MODEL_DIR``, written atomically: all files or none): ``fits.csv``,
-``signatures.csv``, ``evaluation.json``, ``model.json`` and ``figures/*.png``
+``signatures.csv``, ``evaluation.json``, ``model.json``, ``trials.npz`` (fitted points and
+thinned posterior draws per trial) and ``run.json`` (versions, settings, date, machine;
+both :mod:`puttstat.study_archive`, read by ``puttstat report``) and ``figures/*.png``
 (``ellipses_sinusoid{k}.png`` per sinusoid, ``average_trajectories.png``).
 """
 from __future__ import annotations
@@ -67,6 +69,7 @@ from swarmfit.io import read_json, write_json_atomic
 from .fit import START_MODES
 from .model import DEFAULT_FPS
 from .signature import OUTLIER_RATE, OUTLIER_RULES
+from .study_archive import RUN_FILE, TRIALS_FILE, run_metadata, trial_arrays, write_trial_arrays
 
 __all__ = [
     "CLOUD_SUFFIXES",
@@ -220,8 +223,9 @@ def fit_trial(job: TrialJob) -> dict:
                fps=float(fit.fps), phases={k: float(v) for k, v in fit.phases.items()},
                features=feats.tolist(), feature_cov=cov.tolist(), feature_names=names,
                time_s=time.perf_counter() - t0, mirrored=bool(fit.mirrored),
-               frame_shift=int(fit.frame_shift))
+               frame_shift=int(fit.frame_shift), arrays=trial_arrays(fit, post))
     if post is not None:
+        out.update(acceptance=float(post.acceptance), ess=float(post.ess))
         for key in ("sigma", "tau", "converged"):
             val = getattr(post, key, None)
             if val is not None:
@@ -279,6 +283,7 @@ class StudyResult:
     evaluation: dict
     out_dir: Path | None = None
     timings: dict = field(default_factory=dict)
+    settings: dict = field(default_factory=dict)
 
 
 def _fits_table(rows: list[dict], components: int):
@@ -296,7 +301,7 @@ def _fits_table(rows: list[dict], components: int):
         rec.update({k: r["phases"][k] for k in PHASE_NAMES})
         sd = np.sqrt(np.diag(np.asarray(r["feature_cov"])))
         rec.update({f"{k}_sd": float(v) for k, v in zip(r["feature_names"], sd)})
-        for key in ("sigma", "tau", "converged", "mirrored", "frame_shift"):
+        for key in ("sigma", "tau", "converged", "acceptance", "ess", "mirrored", "frame_shift"):
             if key in r:
                 rec[key] = r[key]
         rec.update({k: r[k] for k in ("n_outside", "outlier_paper", "robust_d2", "outlier_calibrated", "outlier")})
@@ -445,7 +450,11 @@ def run_study(
     evaluation["features"] = list(names)
     evaluation["uncertainty"] = "posterior" if posterior else "laplace"
     timings = {"fit_s": t_fit, "train_evaluate_s": time.perf_counter() - t1}
-    result = StudyResult(rows, excluded, signatures, model, evaluation, timings=timings)
+    settings = {"data_dir": str(data_dir), "seed": int(seed), "workers": int(workers), "method": method,
+                "components": int(components), "posterior": bool(posterior), "min_trials": int(min_trials),
+                "n_splits": int(n_splits), "features": features, "outlier_rule": outlier_rule,
+                "outlier_rate": float(outlier_rate), "detect_config": config}
+    result = StudyResult(rows, excluded, signatures, model, evaluation, timings=timings, settings=settings)
     if out_dir is not None:
         result.out_dir = write_study(result, out_dir, components=components, figures=figures)
     timings["total_s"] = time.perf_counter() - t0
@@ -466,6 +475,8 @@ def write_study(result: StudyResult, out_dir, *, components: int = 3, figures: b
         table.to_csv(tmp / "signatures.csv", index=False)
         write_json_atomic(tmp / "evaluation.json", result.evaluation)
         write_json_atomic(tmp / "model.json", result.model.to_json())
+        write_trial_arrays(tmp / TRIALS_FILE, result.fits)
+        write_json_atomic(tmp / RUN_FILE, run_metadata(result.settings, result.timings))
         if figures:
             (tmp / "figures").mkdir()
             _figures(result, tmp / "figures", components)

@@ -19,7 +19,7 @@ from .. import __version__
 __all__ = ["COMMAND_MODULES", "CLI", "build_parser", "main"]
 
 #: sub-command modules, in the order ``puttstat --help`` lists them
-COMMAND_MODULES = ("detect", "fit", "models", "study", "attribute", "demo")
+COMMAND_MODULES = ("detect", "fit", "models", "study", "attribute", "report", "demo")
 
 CLI = CommandLine(prog="puttstat", description="Golf putting: detection, stroke fits, optimiser and "
                   "model comparison, player signatures and attribution.",

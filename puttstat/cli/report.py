@@ -1,0 +1,46 @@
+"""``puttstat report MODEL_DIR -o REPORT.html|REPORT.pdf``: the document of a saved study.
+
+Builds the report of a folder written by ``puttstat study`` (and, when saved there,
+``compare_optimisers.json`` and ``compare_models.json``) without refitting anything
+(:mod:`puttstat.report`); the format follows the extension of ``-o``: one
+self-contained HTML file or a PDF. The file is written atomically.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "report", help="HTML or PDF report of a saved study (fits, outliers, Table 2, attribution)",
+        description="Build the report of a study folder written by 'puttstat study': data, trial fits with "
+                    "posterior bands, optimiser and model comparisons when saved, outlier ellipses, average "
+                    "trajectories, signatures (Table 2), posterior diagnostics, attribution evaluation and "
+                    "run metadata. Nothing is refitted. The format follows the extension of -o.")
+    p.add_argument("model_dir", metavar="MODEL_DIR", help="folder written by puttstat study")
+    p.add_argument("-o", "--output", metavar="REPORT", required=True, help="REPORT.html or REPORT.pdf")
+    p.add_argument("--trial", metavar="PLAYER/TRIAL", default=None,
+                   help="trial of the corner plot (default: the one with the largest autocorrelation time)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from reports import FORMATS, write_report
+    from swarmfit.errors import UserInputError
+    from swarmfit.io import check_writable
+
+    from ..report import build_report
+
+    suffix = Path(args.output).suffix.lower()
+    if suffix not in FORMATS:
+        raise UserInputError(f"-o {args.output}: the report must end in .html or .pdf")
+    check_writable(args.output)
+    t0 = time.perf_counter()
+    doc = build_report(args.model_dir, trial=args.trial)
+    out = write_report(doc, args.output)
+    print(f"report written to {out} ({len(doc.sections)} sections, "
+          f"{time.perf_counter() - t0:.1f} s)")
+    return 0

@@ -1,0 +1,388 @@
+"""The figures of a study report (``puttstat report``), drawn from a saved study with the
+house style of :mod:`reports.style`: trial fits with their 90 % posterior bands (golf
+paper Figs. 5-8), the per-sinusoid ellipse panels with both outlier rules (Figs. 11-13),
+the average trajectories (Fig. 14), posterior diagnostics (corner plot, tau and
+acceptance), the attribution evaluation (confusion matrix, reliability diagram) and the
+optimiser comparison (distributions across runs, time-to-target curves).
+
+Every function takes plain arrays and tables and returns a :class:`reports.Figure`; call
+them inside ``with reports.style.style():`` (the report builder does).
+
+Examples
+--------
+>>> import numpy as np
+>>> from reports.style import style
+>>> t = np.arange(0.0, 200.0)
+>>> with style():
+...     fig = trial_panels([{"label": "P1 trial01", "frames": t, "x_cm": np.sin(t / 30),
+...                          "params": np.array([1.0, 1 / 30, 0.0]), "draws": None}], "A fit.")
+>>> fig.svg.startswith("<svg")
+True
+"""
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+
+from reports import Figure
+from reports.style import PALETTE, figure
+
+from .signature import model_curve
+
+__all__ = ["curve_band", "trial_panels", "ellipse_figure", "average_figure", "corner_figure",
+           "diagnostics_figure", "confusion_figure", "reliability_figure", "distribution_figure",
+           "time_to_target_figure", "BAND_PROB"]
+
+#: the credible level of the bands
+BAND_PROB = 0.90
+
+
+def curve_band(params, draws, t, prob: float = BAND_PROB):
+    """The fitted curve on ``t`` and the central ``prob`` band of the posterior curves.
+
+    Parameters
+    ----------
+    params : array (3K,)
+        The point fit.
+    draws : array (n, 3K) or None
+        Posterior draws.
+    t : array
+        Frames.
+    prob : float
+
+    Returns
+    -------
+    (ndarray, ndarray or None, ndarray or None)
+        Curve, lower and upper band (None without draws).
+
+    Examples
+    --------
+    >>> c, lo, hi = curve_band([2.0, 0.5, 0.0], np.array([[1.9, 0.5, 0.0], [2.1, 0.5, 0.0]]), [np.pi])
+    >>> float(c[0]), round(float(lo[0]), 3), round(float(hi[0]), 3)
+    (2.0, 1.91, 2.09)
+    """
+    params = np.asarray(params, dtype=float)
+    curve = model_curve(params.reshape(-1, 3), t)
+    if draws is None or len(draws) < 2:
+        return curve, None, None
+    d = np.asarray(draws, dtype=float)
+    many = model_curve(d.reshape(len(d), -1, 3), t)
+    lo, hi = np.quantile(many, [(1 - prob) / 2, (1 + prob) / 2], axis=0)
+    return curve, lo, hi
+
+
+def _grid_shape(n: int, ncols: int) -> tuple[int, int]:
+    ncols = max(1, min(ncols, n))
+    return math.ceil(n / ncols), ncols
+
+
+def trial_panels(trials: Sequence[dict], caption: str, *, ncols: int = 3, panel_height: float = 1.9,
+                 marker_size: float = 2.0, alt: str = "") -> Figure:
+    """Points, fitted curve and 90 % posterior band of each trial, one panel each.
+
+    Parameters
+    ----------
+    trials : sequence of dict
+        ``label``, ``frames``, ``x_cm``, ``params`` and ``draws`` (or None).
+    caption : str
+    ncols : int
+    panel_height : float
+        Inches per row.
+    marker_size : float
+    alt : str
+
+    Returns
+    -------
+    reports.Figure
+    """
+    nrows, ncols = _grid_shape(len(trials), ncols)
+    fig, axes = figure(nrows, ncols, height=min(8.6, panel_height * nrows + 0.3), squeeze=False,
+                       sharex=False)
+    for ax, tr in zip(axes.flat, trials):
+        frames = np.asarray(tr["frames"], dtype=float)
+        t = np.linspace(0.0, float(frames.max()), 240)
+        curve, lo, hi = curve_band(tr["params"], tr.get("draws"), t)
+        if lo is not None:
+            ax.fill_between(t, lo, hi, color=PALETTE[1], alpha=0.45, lw=0, label="90% band")
+        ax.plot(frames, tr["x_cm"], ".", color=PALETTE[0], ms=marker_size, label="points")
+        ax.plot(t, curve, color=PALETTE[3], lw=1.0, label="fit")
+        ax.set_title(tr["label"], fontsize=7 if nrows > 2 else 9)
+        ax.tick_params(labelsize=6 if nrows > 2 else 8)
+    for ax in list(axes.flat)[len(trials):]:
+        ax.set_visible(False)
+    axes[0, 0].set_ylabel("x (cm)")
+    axes[-1, 0].set_xlabel("frame")
+    if nrows <= 2:
+        axes[0, 0].legend(fontsize=7, loc="best")
+    return Figure.from_matplotlib(fig, caption, alt=alt)
+
+
+def ellipse_figure(k: int, panels: Sequence[dict], players: Sequence[str], caption: str) -> Figure:
+    """Figs. 11-13 for sinusoid ``k``: rows are the two outlier rules, columns the pairs
+    (amplitude, frequency) and (amplitude, phase); 1-sd ellipses per player, outliers as x.
+
+    Parameters
+    ----------
+    k : int
+        Sinusoid (1-based), for the titles.
+    panels : sequence of dict
+        Per column: ``names`` (x, y), per player ``points`` (n, 2), ``centre``,
+        ``semi_axes`` and ``outliers`` (a dict rule -> bool array).
+    players : sequence of str
+    caption : str
+
+    Returns
+    -------
+    reports.Figure
+    """
+    from matplotlib.patches import Ellipse as EllipsePatch
+
+    rules = ("paper", "calibrated")
+    fig, axes = figure(2, 2, height=5.6, squeeze=False)
+    for j, panel in enumerate(panels):
+        for i, rule in enumerate(rules):
+            ax = axes[i, j]
+            for ci, p in enumerate(players):
+                col = PALETTE[ci % len(PALETTE)]
+                pts, out = panel["points"][p], panel["outliers"][rule][p]
+                ax.plot(pts[~out, 0], pts[~out, 1], "o", ms=2.6, color=col, label=p)
+                ax.plot(pts[out, 0], pts[out, 1], "x", ms=5, mew=1.2, color=col)
+                w, h = 2 * np.asarray(panel["semi_axes"][p], dtype=float)
+                ax.add_patch(EllipsePatch(panel["centre"][p], w, h, fill=False, color=col, lw=1.0))
+            ax.set_xlabel(panel["names"][0])
+            ax.set_ylabel(panel["names"][1])
+            ax.set_title(f"sinusoid {k}: {panel['names'][0]}-{panel['names'][1]}, {rule} rule", fontsize=8)
+    axes[0, 0].legend(fontsize=6, ncol=2, loc="best")
+    return Figure.from_matplotlib(fig, caption)
+
+
+def average_figure(curves: Sequence[dict], caption: str) -> Figure:
+    """Fig. 14: each player's average trajectory of the inlier trials with a +-1 sd band of
+    the inlier trials' curves.
+
+    Parameters
+    ----------
+    curves : sequence of dict
+        ``player``, ``t``, ``mean``, ``sd``, ``n``.
+    caption : str
+
+    Returns
+    -------
+    reports.Figure
+    """
+    fig, ax = figure(height=3.8)
+    for ci, c in enumerate(curves):
+        col = PALETTE[ci % len(PALETTE)]
+        ax.fill_between(c["t"], c["mean"] - c["sd"], c["mean"] + c["sd"], color=col, alpha=0.15, lw=0)
+        ax.plot(c["t"], c["mean"], color=col, label=f"{c['player']} ({c['n']} inliers)")
+    ax.axhline(0, color="0.6", lw=0.8)
+    ax.set_xlabel("frame")
+    ax.set_ylabel("x (cm)")
+    ax.legend(fontsize=7, ncol=2)
+    return Figure.from_matplotlib(fig, caption)
+
+
+def corner_figure(draws: np.ndarray, names: Sequence[str], point, caption: str) -> Figure:
+    """A corner plot: histograms on the diagonal, pairwise draws below it, the point fit
+    as lines.
+
+    Parameters
+    ----------
+    draws : array (n, d)
+    names : sequence of str
+    point : array (d,)
+    caption : str
+
+    Returns
+    -------
+    reports.Figure
+    """
+    d = draws.shape[1]
+    fig, axes = figure(d, d, width=6.6, height=6.6, squeeze=False)
+    for i in range(d):
+        for j in range(d):
+            ax = axes[i, j]
+            ax.grid(False)
+            if j > i:
+                ax.set_visible(False)
+                continue
+            if i == j:
+                ax.hist(draws[:, i], bins=20, color=PALETTE[0], histtype="stepfilled", alpha=0.7)
+                ax.axvline(point[i], color=PALETTE[3], lw=0.8)
+                ax.set_yticks([])
+            else:
+                ax.plot(draws[:, j], draws[:, i], ".", ms=1.2, color=PALETTE[0], alpha=0.6)
+                ax.axvline(point[j], color=PALETTE[3], lw=0.6)
+                ax.axhline(point[i], color=PALETTE[3], lw=0.6)
+            ax.tick_params(labelsize=4, length=2, pad=1)
+            if i < d - 1:
+                ax.set_xticklabels([])
+            else:
+                ax.set_xlabel(names[j], fontsize=7)
+            if j > 0 or i == 0:
+                ax.set_yticklabels([])
+            else:
+                ax.set_ylabel(names[i], fontsize=7)
+    return Figure.from_matplotlib(fig, caption)
+
+
+def diagnostics_figure(tau, acceptance, ess, caption: str) -> Figure:
+    """Histograms over the trials of the autocorrelation time, acceptance and ESS.
+
+    Parameters
+    ----------
+    tau, acceptance, ess : arrays (n_trials,)
+    caption : str
+
+    Returns
+    -------
+    reports.Figure
+    """
+    fig, axes = figure(1, 3, height=2.4, squeeze=False)
+    for ax, values, label in zip(axes[0], (tau, acceptance, ess),
+                                 ("tau (steps)", "acceptance fraction", "smallest ESS")):
+        v = np.asarray(values, dtype=float)
+        v = v[np.isfinite(v)]
+        ax.hist(v, bins=min(20, max(5, len(v) // 4)), color=PALETTE[0])
+        ax.set_xlabel(label)
+    axes[0, 0].set_ylabel("trials")
+    return Figure.from_matplotlib(fig, caption)
+
+
+def confusion_figure(matrices: Sequence[tuple[str, np.ndarray]], classes: Sequence[str], caption: str) -> Figure:
+    """Row-normalised confusion matrices (true player by row), counts written in the cells.
+
+    Parameters
+    ----------
+    matrices : sequence of (title, array (C, C))
+    classes : sequence of str
+    caption : str
+
+    Returns
+    -------
+    reports.Figure
+    """
+    n = len(matrices)
+    fig, axes = figure(1, n, height=3.2 if len(classes) <= 6 else 4.0, squeeze=False)
+    for ax, (title, cm) in zip(axes[0], matrices):
+        cm = np.asarray(cm, dtype=float)
+        share = cm / np.maximum(cm.sum(axis=1, keepdims=True), 1)
+        ax.imshow(share, cmap="Blues", vmin=0, vmax=1)
+        ax.grid(False)
+        for (i, j), v in np.ndenumerate(cm):
+            ax.text(j, i, f"{int(v)}", ha="center", va="center", fontsize=7,
+                    color="white" if share[i, j] > 0.6 else "black")
+        ax.set_xticks(range(len(classes)), classes, fontsize=7)
+        ax.set_yticks(range(len(classes)), classes, fontsize=7)
+        ax.set_xlabel("predicted")
+        ax.set_title(title, fontsize=9)
+    axes[0, 0].set_ylabel("true player")
+    return Figure.from_matplotlib(fig, caption)
+
+
+def reliability_figure(curves: Sequence[tuple[str, list[dict]]], caption: str) -> Figure:
+    """Reliability diagram: observed frequency against mean predicted probability per bin
+    (all classes pooled), marker area by count; the diagonal is perfect calibration.
+
+    Parameters
+    ----------
+    curves : sequence of (name, bins)
+        ``bins``: dicts ``mean_predicted``, ``observed``, ``count``.
+    caption : str
+
+    Returns
+    -------
+    reports.Figure
+    """
+    fig, ax = figure(width=4.6, height=3.6)
+    ax.plot([0, 1], [0, 1], color="0.6", lw=0.8, ls="--")
+    for ci, (name, bins) in enumerate(curves):
+        x = np.array([b["mean_predicted"] for b in bins])
+        y = np.array([b["observed"] for b in bins])
+        n = np.array([b["count"] for b in bins], dtype=float)
+        col = PALETTE[ci % len(PALETTE)]
+        ax.plot(x, y, "-", color=col, lw=1.0, label=name)
+        ax.scatter(x, y, s=8 + 60 * n / max(n.max(), 1), color=col, zorder=3)
+    ax.set_xlim(-0.02, 1.02)
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_xlabel("mean predicted probability")
+    ax.set_ylabel("observed frequency")
+    ax.legend(fontsize=7)
+    return Figure.from_matplotlib(fig, caption)
+
+
+def distribution_figure(groups: Sequence[tuple[str, dict[str, np.ndarray]]], ylabel: str, caption: str,
+                        *, log: bool = True) -> Figure:
+    """Box plots (with the runs as points) of a quantity per method, one panel per stroke.
+
+    Parameters
+    ----------
+    groups : sequence of (stroke, {method: values})
+    ylabel : str
+    caption : str
+    log : bool
+        Logarithmic y axis (positive values only).
+
+    Returns
+    -------
+    reports.Figure
+    """
+    n = len(groups)
+    nrows, ncols = _grid_shape(n, 1 if n == 1 else 2)
+    fig, axes = figure(nrows, ncols, height=min(8.0, 2.8 * nrows + 0.4), squeeze=False)
+    for ax, (stroke, by_method) in zip(axes.flat, groups):
+        names = list(by_method)
+        data = [np.asarray(by_method[m], dtype=float) for m in names]
+        data = [v[np.isfinite(v) & ((v > 0) if log else True)] for v in data]
+        pos = [i for i, v in enumerate(data) if len(v)]
+        if pos:
+            ax.boxplot([data[i] for i in pos], positions=pos, widths=0.6, showfliers=False)
+        for i in pos:
+            jitter = np.linspace(-0.15, 0.15, len(data[i])) if len(data[i]) > 1 else np.zeros(1)
+            ax.plot(i + jitter, data[i], ".", ms=3, color=PALETTE[0], alpha=0.7)
+        if log and pos:
+            ax.set_yscale("log")
+        ax.set_xticks(range(len(names)), names, rotation=45, ha="right", fontsize=7)
+        ax.set_title(str(stroke), fontsize=8)
+        ax.set_ylabel(ylabel)
+    for ax in list(axes.flat)[n:]:
+        ax.set_visible(False)
+    return Figure.from_matplotlib(fig, caption)
+
+
+def time_to_target_figure(curves: dict[str, np.ndarray], n_runs: dict[str, int], xlabel: str,
+                          caption: str) -> Figure:
+    """Time-to-target curves: the share of runs that reached the target by each time (an
+    empirical distribution function; runs that never reach it keep the curve below 1).
+
+    Parameters
+    ----------
+    curves : dict method -> array
+        Times (or evaluations) to the target of the runs that reached it.
+    n_runs : dict method -> int
+        All runs of the method.
+    xlabel : str
+    caption : str
+
+    Returns
+    -------
+    reports.Figure
+    """
+    fig, ax = figure(height=3.4)
+    for ci, (m, times) in enumerate(curves.items()):
+        v = np.sort(np.asarray(times, dtype=float)[np.isfinite(times)])
+        col = PALETTE[ci % len(PALETTE)]
+        if len(v) == 0:
+            ax.plot([], [], color=col, label=f"{m} (never)")
+            continue
+        y = np.arange(1, len(v) + 1) / max(n_runs[m], 1)
+        ax.step(np.r_[v[0], v], np.r_[0.0, y], where="post", color=col, label=m,
+                ls="-" if ci < len(PALETTE) else "--")
+    ax.set_xscale("log")
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("share of runs at target")
+    ax.legend(fontsize=6, ncol=2)
+    return Figure.from_matplotlib(fig, caption)
