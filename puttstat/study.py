@@ -31,7 +31,8 @@ whose stroke cannot be fitted (or has no backswing/impact) is *excluded*; it is 
 in ``evaluation.json`` (``excluded``) with the reason, and reported on stderr by the
 CLI. A player left with fewer than ``min_trials`` (3) usable trials is an **error**
 (one line naming the folder): mean and standard deviation need at least 2 and the
-classifier's cross-validation at least 3. An empty study folder, or fewer than 2
+classifier's cross-validation at least 3; with the baselines (default) 4, since their inner
+3-fold cross-validation needs 3 in every outer fold's training part. An empty study folder, or fewer than 2
 players, is an error too.
 
 Outliers: both rules of :mod:`puttstat.signature` are applied to every player -- the
@@ -86,6 +87,8 @@ __all__ = [
 CLOUD_SUFFIXES = (".csv",)
 VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv", ".webm", ".m4v")
 MIN_TRIALS = 3
+#: with the baselines: their inner 3-fold cross-validation runs inside each outer fold's training part
+MIN_TRIALS_BASELINES = 4
 #: per-trial posterior budget in a study (sampler steps, kept draws): a step budget, not a
 #: time budget, so results do not depend on the machine's load or the executor; the
 #: feature covariance needs a few hundred draws, not the 2000 of a single-stroke report
@@ -409,6 +412,8 @@ def run_study(
     for r in results:
         if r["ok"]:
             usable[r["player"]].append(r)
+    if baselines:
+        min_trials = max(min_trials, MIN_TRIALS_BASELINES)
     for p, rows in usable.items():
         if len(rows) < min_trials:
             why = next((e["reason"] for e in excluded if e["player"] == p), None)

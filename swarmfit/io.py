@@ -25,13 +25,16 @@ __all__ = [
 ]
 
 
-def check_writable(path: str | os.PathLike) -> Path:
+def check_writable(path: str | os.PathLike, folder: bool | None = None) -> Path:
     """Fail early, with a one-line message, when ``path`` cannot be written.
 
     Parameters
     ----------
     path : str | os.PathLike
         File path.
+    folder : bool, optional
+        ``False``: ``path`` is a file to write, so an existing folder there is an error;
+        ``True``: a folder to write, so an existing file there is an error; ``None``: either.
 
     Returns
     -------
@@ -50,8 +53,10 @@ def check_writable(path: str | os.PathLike) -> Path:
         raise UserInputError(f"{path}: cannot write output: folder {parent} does not exist")
     if not os.access(parent, os.W_OK):
         raise UserInputError(f"{path}: cannot write output: folder {parent} is not writable")
-    if path.is_dir() and not path.is_symlink():
-        return path
+    if folder is False and path.is_dir():
+        raise UserInputError(f"{path}: cannot write output: it is a folder, expected a file name")
+    if folder is True and path.exists() and not path.is_dir():
+        raise UserInputError(f"{path}: cannot write output: it is a file, expected a folder")
     return path
 
 
@@ -285,7 +290,8 @@ def run_cli(body: Callable[[], int | None], prog: str, debug: bool = False) -> i
     except (UserInputError, InputFileNotFound, FileNotFoundError, IsADirectoryError, NotADirectoryError,
             PermissionError) as exc:
         msg = _first_line(exc)
-        if isinstance(exc, (FileNotFoundError, NotADirectoryError, PermissionError)) and getattr(exc, "filename", None):
+        if isinstance(exc, (FileNotFoundError, NotADirectoryError, PermissionError)) \
+                and getattr(exc, "filename", None):
             msg = f"{exc.filename}: {exc.strerror}"
         if debug:
             traceback.print_exception(exc, file=sys.stderr)

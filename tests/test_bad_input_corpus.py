@@ -81,11 +81,12 @@ GOOD_PATCHES = "patch,r,g,b\n" + "".join(f"{k},{20 + 9 * k},{200 - 7 * k},{50 + 
                                          for k in range(1, 25))
 
 
-def _study_dir(tmp: Path, bad_text: str) -> Path:
+def _study_dir(tmp: Path, bad_text: str | None, n: int = 4) -> Path:
+    """Two players of ``n`` clean clouds; bob's trial_01 replaced by ``bad_text`` (None: removed)."""
     data = tmp / "study"
     for player in ("ann", "bob"):
         (data / player).mkdir(parents=True)
-        for k in range(3):
+        for k in range(n):
             (data / player / f"trial_{k:02d}.csv").write_text(GOOD_CLOUD)
     if bad_text is None:
         (data / "bob" / "trial_01.csv").unlink()
@@ -196,7 +197,8 @@ CASES = [
      lambda t: ["detect", str((t / "frames").mkdir() or t / "frames"), *MARKER, "-o", str(t / "out.csv")],
      ["frames"]),
     ("puttstat-detect-corrupt-frame", "puttstat",
-     lambda t: ["detect", str(_detect_frames(t)), "--fps", "210", *MARKER, "-o", str(t / "out.csv")], ["frame_0001.png"]),
+     lambda t: ["detect", str(_detect_frames(t)), "--fps", "210", *MARKER, "-o", str(t / "out.csv")],
+     ["frame_0001.png"]),
     ("puttstat-detect-output-under-a-file", "puttstat",
      lambda t: ["detect", str(_detect_frames(t, corrupt=False)), "--fps", "210",
                 *MARKER, "-o", str(_a_file(t) / "out.csv")], ["afile.txt"]),
@@ -213,7 +215,10 @@ CASES = [
      lambda t: ["study", str((t / "study").mkdir() or t / "study"), "-o", str(t / "model")], ["study"]),
     ("puttstat-study-player-with-too-few-trials", "puttstat",
      lambda t: ["study", str(_study_dir(t, None)), "--no-posterior",
-                "--no-figures", "--workers", "1", "-o", str(t / "model")], ["bob", "at least 3"]),
+                "--no-figures", "--workers", "1", "-o", str(t / "model")], ["bob", "usable trial"]),
+    ("puttstat-study-three-trials-each", "puttstat",  # was an internal error in the baselines' nested CV
+     lambda t: ["study", str(_study_dir(t, GOOD_CLOUD, n=3)), "--no-posterior", "--no-figures",
+                "--workers", "1", "-o", str(t / "model")], ["study/ann", "3 usable trial(s)"]),
     ("puttstat-study-config-truncated", "puttstat",
      lambda t: ["study", str(_study_dir(t, GOOD_CLOUD)), "--config",
                 str(_cloud(t, '{"px_per_cm": 3.', "config.json")), "-o", str(t / "model")], ["config.json"]),
@@ -334,6 +339,112 @@ CASES = [
     ("microcal-measure-wrong-columns", "microcal",
      lambda t: ["measure", str(_points(t, "ruler.csv", GOOD_POINTS)),
                 "--model", str(_distortion_model(t, version=7))], ["ruler.csv"]),
+
+    # ---- second round: options out of range, damaged companions, outputs that are folders
+    ("puttstat-fit-too-few-points", "puttstat",
+     lambda t: ["fit", str(_cloud(t, "frame,x_cm\n0,0\n1,0.1\n2,0.3\n"))], ["stroke.csv"]),
+    ("puttstat-fit-duplicate-frames", "puttstat",
+     lambda t: ["fit", str(_cloud(t, GOOD_CLOUD + "59,0.1\n"))], ["stroke.csv", "frame"]),
+    ("puttstat-fit-fps-zero", "puttstat",
+     lambda t: ["fit", "--fps", "0", str(_cloud(t, GOOD_CLOUD))], ["fps"]),
+    ("puttstat-fit-fps-nan", "puttstat",
+     lambda t: ["fit", "--fps", "nan", str(_cloud(t, GOOD_CLOUD))], ["fps"]),
+    ("puttstat-fit-unknown-method", "puttstat",
+     lambda t: ["fit", "--method", "nlopt:NO_SUCH", str(_cloud(t, GOOD_CLOUD))], ["NO_SUCH"]),
+    ("puttstat-compare-optimisers-target-text", "puttstat",
+     lambda t: ["compare-optimisers", "--target", "low", "--runs", "1", str(_cloud(t, GOOD_CLOUD))],
+     ["target"]),
+    ("puttstat-compare-optimisers-budget-zero", "puttstat",
+     lambda t: ["compare-optimisers", "--budget", "0", "--runs", "1", str(_cloud(t, GOOD_CLOUD))],
+     ["budget"]),
+    ("puttstat-compare-optimisers-max-time-negative", "puttstat",
+     lambda t: ["compare-optimisers", "--max-time", "-1", "--runs", "1", str(_cloud(t, GOOD_CLOUD))],
+     ["max-time"]),
+    ("puttstat-detect-rgb-out-of-range", "puttstat",
+     lambda t: ["detect", str(_detect_frames(t, corrupt=False)), "--fps", "210", *MARKER[:2],
+                "--rgb-min", "300,0,0", "--rgb-max", "255,90,90", "--px-per-cm", "10",
+                "-o", str(t / "out.csv")], ["rgb"]),
+    ("puttstat-detect-preview-past-the-end", "puttstat",
+     lambda t: ["detect", str(_detect_frames(t, corrupt=False)), "--fps", "210", *MARKER,
+                "--preview", "999", "-o", str(t / "preview.png")], ["999"]),
+    ("puttstat-detect-px-per-cm-negative", "puttstat",
+     lambda t: ["detect", str(_detect_frames(t, corrupt=False)), "--fps", "210", *MARKER[:6],
+                "--px-per-cm", "-4", "-o", str(t / "out.csv")], ["px-per-cm"]),
+    ("puttstat-study-config-wrong-types", "puttstat",
+     lambda t: ["study", str(_study_dir(t, GOOD_CLOUD)), "--config",
+                str(_cloud(t, '{"px_per_cm": "lots", "fps": [1]}', "config.json")), "-o", str(t / "model")],
+     ["config.json"]),
+    ("puttstat-attribute-model-missing-fields", "puttstat",
+     lambda t: ["attribute", "--model", str(_model_dir(t, {"schema_version": "puttstat.attribution/1"})),
+                str(_cloud(t, GOOD_CLOUD))], ["model.json"]),
+    ("microcal-focus-stack-roi-outside", "microcal",
+     lambda t: ["focus-stack", str(_stack_with_fake_png(t, fake=False)), "--roi", "100,100,200,200"],
+     ["region 100,100,200,200", "exceeds"]),
+    ("microcal-focus-fit-order-seven", "microcal",
+     lambda t: ["focus-fit", str(_cloud(t, "height_mm,focus_steps\n" + "".join(
+         f"{h},{100 + 10 * h}\n" for h in range(20)), "cal.csv")), "--order", "7",
+                "-o", str(t / "cal.json")], ["order"]),
+    ("microcal-focus-fit-step-zero", "microcal",
+     lambda t: ["focus-fit", str(_cloud(t, "height_mm,focus_steps\n" + "".join(
+         f"{h},{100 + 10 * h}\n" for h in range(20)), "cal.csv")), "--step", "0", "-o", str(t / "cal.json")],
+     ["step"]),
+    ("microcal-focus-fit-output-is-a-folder", "microcal",
+     lambda t: ["focus-fit", str(_cloud(t, "height_mm,focus_steps\n" + "".join(
+         f"{h},{100 + 10 * h + 0.1 * h * h}\n" for h in range(20)), "cal.csv")),
+         "-o", str((t / "out").mkdir() or t / "out")], ["out"]),
+    ("microcal-focus-fit-save-under-a-file", "microcal",
+     lambda t: ["focus-fit", str(_cloud(t, "height_mm,focus_steps\n" + "".join(
+         f"{h},{100 + 10 * h + 0.1 * h * h}\n" for h in range(20)), "cal.csv")),
+         "-o", str(t / "cal.json"), "--save", str(_a_file(t) / "res")], ["afile.txt"]),
+    ("microcal-colour-too-many-outliers", "microcal",
+     lambda t: ["colour", str(_points(t, "measured.csv", GOOD_PATCHES)),
+                str(_points(t, "reference.csv", GOOD_PATCHES)), "--outliers", "30"], ["outliers"]),
+    ("microcal-colour-srgb8-out-of-range", "microcal",
+     lambda t: ["colour", str(_points(t, "measured.csv", GOOD_PATCHES.replace("\n3,47,", "\n3,1e9,"))),
+                str(_points(t, "reference.csv", GOOD_PATCHES))], ["measured.csv"]),
+    ("microcal-colour-apply-ccm-is-distortion-model", "microcal",
+     lambda t: ["colour-apply", str(_png(t, "photo.png")), "--ccm", str(_distortion_model(t)),
+                "-o", str(t / "out.png")], ["dist model.json"]),
+    ("microcal-colour-apply-output-under-a-file", "microcal",
+     lambda t: ["colour-apply", str(_png(t, "photo.png")), "--ccm", str(_ccm(t)),
+                "-o", str(_a_file(t) / "out.png")], ["afile.txt"]),
+    ("microcal-match-cycles-zero", "microcal",
+     lambda t: ["match", str(_png(t, "tile.png", (8, 8, 3))), str(_png(t, "board.png")), "--method", "pso",
+                "--cycles", "0"], ["cycles"]),
+    ("microcal-stitch-save-is-a-file", "microcal",
+     lambda t: ["stitch", str(_png(t, "left.png")), str(_png(t, "right.png", seed=1)),
+                "-o", str(t / "mosaic.png"), "--save", str(_a_file(t))], ["afile.txt"]),
+    ("microcal-register-points-one-column", "microcal",
+     lambda t: ["register-points", str(_points(t, "a.csv", "x\n1\n2\n3\n")),
+                str(_points(t, "b.csv", GOOD_POINTS))], ["a.csv", "y"]),
+    ("microcal-distortion-points-count-mismatch", "microcal",
+     lambda t: ["distortion", "--points", str(_points(t, "det.csv", GOOD_POINTS)),
+                "--reference", str(_points(t, "ref.csv", "x,y\n1,2\n3,4\n5,7\n")), "--size", "64x48",
+                "-o", str(t / "model.json")], ["det.csv"]),
+    ("microcal-distortion-bad-size", "microcal",
+     lambda t: ["distortion", "--points", str(_points(t, "det.csv", GOOD_POINTS)),
+                "--reference", str(_points(t, "ref.csv", GOOD_POINTS)), "--size", "wide",
+                "-o", str(t / "model.json")], ["--size"]),
+    ("microcal-distortion-image-without-grid", "microcal",
+     lambda t: ["distortion", str(_png(t, "grid.png")), "-o", str(t / "model.json")], ["--grid"]),
+    ("microcal-undistort-nothing-to-correct", "microcal",
+     lambda t: ["undistort", "--model", str(_distortion_model(t)), "-o", str(t / "out.csv")], ["IMAGE"]),
+    ("microcal-undistort-model-damaged-params", "microcal",
+     lambda t: ["undistort", "--points", str(_points(t, "p.csv", GOOD_POINTS)),
+                "--model", str(_distortion_model(t, params={"k1": "x"})), "-o", str(t / "out.csv")],
+     ["dist model.json"]),
+    ("microcal-measure-mm-per-px-negative", "microcal",
+     lambda t: ["measure", str(_points(t, "ruler.csv", "x1,y1,x2,y2\n0,0,10,0\n")),
+                "--model", str(_distortion_model(t)), "--mm-per-px", "-2"], ["mm-per-px"]),
+    ("swarmfit-bench-rastrigin-dim-zero", "swarmfit",
+     lambda t: ["bench", "rastrigin", "--dim", "0", "--trials", "1", "-o", str(t / "out")], ["dim"]),
+    ("swarmfit-bench-rastrigin-output-under-a-file", "swarmfit",
+     lambda t: ["bench", "rastrigin", "--trials", "1", "--slow-trials", "1", "--iterations", "2",
+                "--particles", "4", "--dim", "2", "--methods", "pso", "--executor", "serial",
+                "-o", str(_a_file(t) / "out")], ["afile.txt"]),
+    ("swarmfit-bench-coco-output-is-a-file", "swarmfit",
+     lambda t: ["bench", "coco", "--methods", "pso", "--functions", "1", "--dims", "2", "--instances", "1",
+                "--budget", "10", "--executor", "serial", "-o", str(_a_file(t))], ["afile.txt"]),
 ]
 
 
@@ -347,13 +458,20 @@ def _detect_frames(tmp: Path, corrupt: bool = True) -> Path:
     return folder
 
 
-def _stack_with_fake_png(tmp: Path) -> Path:
+def _stack_with_fake_png(tmp: Path, fake: bool = True, n: int = 4) -> Path:
     folder = tmp / "stack"
     folder.mkdir()
-    for k in range(4):
+    for k in range(n):
         _png(folder, f"img_{k:02d}.png", (16, 16), seed=k)
-    (folder / "img_02.png").write_text("this is not an image\n")
+    if fake:
+        (folder / "img_02.png").write_text("this is not an image\n")
     return folder
+
+
+def _study_dir_with_video(tmp: Path) -> Path:
+    data = _study_dir(tmp, GOOD_CLOUD)
+    (data / "bob" / "trial_03.mp4").write_bytes(b"\x00\x00\x00\x18ftypmp42" + bytes(300))
+    return data
 
 
 def _ccm(tmp: Path) -> Path:

@@ -133,7 +133,10 @@ def run_focus_fit(args) -> int:
     _check_runs(args.runs)
     output = Path(args.output)
     lookup_path = _lookup_path(output)
-    check_writable(output)
+    check_writable(output, folder=False)
+    check_writable(lookup_path, folder=False)
+    if args.save:
+        check_writable(args.save, folder=True)   # before CAL.json is written, not after
     where = str(args.table)
     table = focuscal.read_calibration(args.table)
     order = args.order if args.order == "auto" else focuscal._check_order(args.order)
