@@ -104,8 +104,12 @@ def _model_dir(tmp: Path, obj) -> Path:
 
 
 def _distortion_model(tmp: Path, **change) -> Path:
+    """An identity distortion model file (no distortion), with ``change`` applied."""
+    params = {n: 0.0 for n in ("h11", "h12", "h13", "h21", "h22", "h23", "h31", "h32", "h33",
+                               "k1", "k2", "k3", "k4", "ox", "oy")}
+    params.update(h11=1.0, h22=1.0, h33=1.0)
     doc = {"format": "microcal-distortion-model", "version": 1, "image_size": [64, 48],
-           "norm_radius": 40.0, "params": {}}
+           "norm_radius": 40.0, "params": params}
     doc.update(change)
     path = tmp / "dist model.json"
     path.write_text(json.dumps(doc))
@@ -445,6 +449,19 @@ CASES = [
     ("swarmfit-bench-coco-output-is-a-file", "swarmfit",
      lambda t: ["bench", "coco", "--methods", "pso", "--functions", "1", "--dims", "2", "--instances", "1",
                 "--budget", "10", "--executor", "serial", "-o", str(_a_file(t))], ["afile.txt"]),
+
+    ("puttstat-detect-split-corrupt-frame", "puttstat",
+     lambda t: ["detect", str(_detect_frames(t)), "--fps", "210", *MARKER, "--split",
+                "-o", str(t / "strokes")], ["frame_0001.png"]),
+    ("puttstat-detect-split-output-is-a-file", "puttstat",
+     lambda t: ["detect", str(_detect_frames(t, corrupt=False)), "--fps", "210", *MARKER, "--split",
+                "-o", str(_a_file(t))], ["afile.txt"]),
+    ("microcal-colour-apply-output-extension", "microcal",
+     lambda t: ["colour-apply", str(_png(t, "photo.png")), "--ccm", str(_ccm(t)),
+                "-o", str(t / "out.docx")], ["out.docx"]),
+    ("microcal-undistort-image-output-is-a-folder", "microcal",
+     lambda t: ["undistort", str(_png(t, "photo.png", (48, 64, 3))), "--model", str(_distortion_model(t)),
+                "-o", str((t / "out").mkdir() or t / "out")], ["out"]),
 ]
 
 

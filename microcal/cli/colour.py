@@ -178,7 +178,11 @@ def run_colour_apply(args) -> int:
 
     ccm, encoding = _read_ccm(args.ccm)
     out_path = Path(args.output)
-    check_writable(out_path)
+    if out_path.suffix.lower() not in (".png", ".tif", ".tiff"):   # lossless, keeps the bit depth
+        raise UserInputError(f"{out_path}: output must be a .png or .tif/.tiff file")
+    check_writable(out_path, folder=False)
+    if args.save:
+        check_writable(args.save, folder=True)
     image = read_image(args.image)
     if image.ndim != 3 or image.shape[2] not in (3, 4):
         raise UserInputError(f"{args.image}: expected an RGB(A) image, got shape {image.shape}")
@@ -189,7 +193,7 @@ def run_colour_apply(args) -> int:
 
             tifffile.imwrite(tmp, corrected)
         else:
-            iio.imwrite(tmp, corrected, extension=out_path.suffix or ".png")
+            iio.imwrite(tmp, corrected, extension=".png")
     result = {"image": args.image, "output": str(out_path), "encoding": encoding, "dtype": str(corrected.dtype),
               "shape": list(corrected.shape)}
     if args.save:
