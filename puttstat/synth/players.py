@@ -56,10 +56,11 @@ therefore starts at address and has a forward press of at most 0.5 cm.
 
 The paper's frequency box makes this a real restriction: a trial faster than its player
 (a shorter downswing above all) may have no such curve at all (not only none near the
-player's: the whole box was searched on sample draws). At 10 % variation about 40 % of
-P1's and P3's draws, 20-35 % of P5's and P6's and at most 2 % of P2's and P4's are
-redrawn, which shifts the accepted trials' mean downswing up (P1 +4 %, P3 +5 %) and
-narrows its spread (sd 7-8 % instead of 10 %); the test suite measures both.
+player's: the whole box was searched on sample draws). At 10 % variation 34-40 % of
+P1's, P3's, P5's and P6's draws and at most 2 % of P2's and P4's are redrawn (200 draws
+each), which shifts the accepted trials' mean downswing up (P1 +4 %, P3 +5 %; P5's
+follow-through +4 %) and narrows some spreads (sd 7-8 % instead of 10 %); the test suite
+measures both.
 
 Strokes (:func:`synth_stroke`)
 ------------------------------

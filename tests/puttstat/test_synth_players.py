@@ -142,7 +142,7 @@ def test_trials_start_at_address_without_forward_press_and_redraws_are_measured(
                          ("backswing_frames", "downswing_frames", "follow_through_frames",
                           "neg_amplitude", "pos_amplitude")])
         redraw = 1 - n / calls["n"]
-        # documented: about 40 % for P1 and P3, at most 2 % for P2 and P4 (30 trials:
+        # documented: 34-40 % for P1, P3, P5, P6, at most 2 % for P2 and P4 (30 trials:
         # a 40 % rate is seen as 25-55 %, 2 % as at most ~12 %)
         assert redraw < (0.12 if p.name in ("P2", "P4") else 0.6), (p.name, redraw)
         logs = np.array(logs)
