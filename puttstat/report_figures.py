@@ -78,8 +78,19 @@ def _grid_shape(n: int, ncols: int) -> tuple[int, int]:
     return math.ceil(n / ncols), ncols
 
 
+def _fixed_grid(nrows: int, ncols: int, width: float, height: float, *, left=0.07, right=0.99, bottom=0.06,
+                top=0.96, wspace=0.1, hspace=0.4, **kwargs):
+    """A panel grid with fixed margins instead of the house figure's constrained layout
+    (which measures every tick label of every panel: seconds for a grid of 30 panels)."""
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(nrows, ncols, figsize=(width, height), squeeze=False, **kwargs)
+    fig.subplots_adjust(left=left, right=right, bottom=bottom, top=top, wspace=wspace, hspace=hspace)
+    return fig, axes
+
+
 def trial_panels(trials: Sequence[dict], caption: str, *, ncols: int = 3, panel_height: float = 1.9,
-                 marker_size: float = 2.0, alt: str = "") -> Figure:
+                 marker_size: float = 2.0, alt: str = "", shared: bool = False) -> Figure:
     """Points, fitted curve and 90 % posterior band of each trial, one panel each.
 
     Parameters
@@ -92,14 +103,20 @@ def trial_panels(trials: Sequence[dict], caption: str, *, ncols: int = 3, panel_
         Inches per row.
     marker_size : float
     alt : str
+    shared : bool
+        Common axes (tick labels on the outer panels only) and fixed margins: small
+        multiples of many trials, drawn fast.
 
     Returns
     -------
     reports.Figure
     """
     nrows, ncols = _grid_shape(len(trials), ncols)
-    fig, axes = figure(nrows, ncols, height=min(8.6, panel_height * nrows + 0.3), squeeze=False,
-                       sharex=False)
+    height = min(8.6, panel_height * nrows + 0.3)
+    if shared:
+        fig, axes = _fixed_grid(nrows, ncols, 6.4, height, hspace=0.45)
+    else:
+        fig, axes = figure(nrows, ncols, height=height, squeeze=False)
     for ax, tr in zip(axes.flat, trials):
         frames = np.asarray(tr["frames"], dtype=float)
         t = np.linspace(0.0, float(frames.max()), 240)
@@ -108,15 +125,41 @@ def trial_panels(trials: Sequence[dict], caption: str, *, ncols: int = 3, panel_
             ax.fill_between(t, lo, hi, color=PALETTE[1], alpha=0.45, lw=0, label="90% band")
         ax.plot(frames, tr["x_cm"], ".", color=PALETTE[0], ms=marker_size, label="points")
         ax.plot(t, curve, color=PALETTE[3], lw=1.0, label="fit")
-        ax.set_title(tr["label"], fontsize=7 if nrows > 2 else 9)
+        ax.set_title(tr["label"], fontsize=7 if nrows > 2 else 9, pad=2)
         ax.tick_params(labelsize=6 if nrows > 2 else 8)
+
     for ax in list(axes.flat)[len(trials):]:
         ax.set_visible(False)
+    if shared:
+        _common_axes(axes, len(trials))
     axes[0, 0].set_ylabel("x (cm)")
     axes[-1, 0].set_xlabel("frame")
     if nrows <= 2:
         axes[0, 0].legend(fontsize=7, loc="best")
     return Figure.from_matplotlib(fig, caption, alt=alt)
+
+
+def _common_axes(axes, n: int) -> None:
+    """The same limits and a few fixed ticks on every panel, tick labels on the outer ones
+    (what shared axes do, without their per-draw cost over 30 siblings)."""
+    from matplotlib.ticker import MaxNLocator
+
+    used = list(axes.flat)[:n]
+    x0 = min(ax.get_xlim()[0] for ax in used)
+    x1 = max(ax.get_xlim()[1] for ax in used)
+    y0 = min(ax.get_ylim()[0] for ax in used)
+    y1 = max(ax.get_ylim()[1] for ax in used)
+    xt = [v for v in MaxNLocator(4).tick_values(x0, x1) if x0 <= v <= x1]
+    yt = [v for v in MaxNLocator(4).tick_values(y0, y1) if y0 <= v <= y1]
+    nrows, ncols = axes.shape
+    for k, ax in enumerate(used):
+        r, c = divmod(k, ncols)
+        ax.set_xlim(x0, x1)
+        ax.set_ylim(y0, y1)
+        ax.set_xticks(xt)
+        ax.set_yticks(yt)
+        bottom = r == nrows - 1 or k + ncols >= n
+        ax.tick_params(labelbottom=bottom, labelleft=c == 0)
 
 
 def ellipse_figure(k: int, panels: Sequence[dict], players: Sequence[str], caption: str) -> Figure:
@@ -200,7 +243,8 @@ def corner_figure(draws: np.ndarray, names: Sequence[str], point, caption: str) 
     reports.Figure
     """
     d = draws.shape[1]
-    fig, axes = figure(d, d, width=6.6, height=6.6, squeeze=False)
+    fig, axes = _fixed_grid(d, d, 6.6, 6.6, left=0.08, bottom=0.08, right=0.99, top=0.99, wspace=0.08,
+                            hspace=0.08)
     for i in range(d):
         for j in range(d):
             ax = axes[i, j]
@@ -217,6 +261,7 @@ def corner_figure(draws: np.ndarray, names: Sequence[str], point, caption: str) 
                 ax.axvline(point[j], color=PALETTE[3], lw=0.6)
                 ax.axhline(point[i], color=PALETTE[3], lw=0.6)
             ax.tick_params(labelsize=4, length=2, pad=1)
+            ax.locator_params(nbins=3)
             if i < d - 1:
                 ax.set_xticklabels([])
             else:
@@ -296,7 +341,7 @@ def reliability_figure(curves: Sequence[tuple[str, list[dict]]], caption: str) -
     -------
     reports.Figure
     """
-    fig, ax = figure(width=4.6, height=3.6)
+    fig, ax = figure(width=6.4, height=3.2)
     ax.plot([0, 1], [0, 1], color="0.6", lw=0.8, ls="--")
     for ci, (name, bins) in enumerate(curves):
         x = np.array([b["mean_predicted"] for b in bins])
@@ -380,7 +425,10 @@ def time_to_target_figure(curves: dict[str, np.ndarray], n_runs: dict[str, int],
         y = np.arange(1, len(v) + 1) / max(n_runs[m], 1)
         ax.step(np.r_[v[0], v], np.r_[0.0, y], where="post", color=col, label=m,
                 ls="-" if ci < len(PALETTE) else "--")
+    from matplotlib.ticker import NullFormatter
+
     ax.set_xscale("log")
+    ax.xaxis.set_minor_formatter(NullFormatter())  # no crowded labels on a narrow log range
     ax.set_ylim(-0.02, 1.02)
     ax.set_xlabel(xlabel)
     ax.set_ylabel("share of runs at target")

@@ -22,10 +22,9 @@ __all__ = ["data_section", "fits_section", "optimisers_section", "models_section
            "metadata_section", "appendix_section", "TABLE2"]
 
 #: Table 2's quantities and their column headings
-TABLE2 = {"backswing_frames": "backswing (frames)", "neg_amplitude": "neg. amplitude (cm)",
-          "downswing_frames": "downswing (frames)", "impact_frame": "impact (frame)",
-          "follow_through_frames": "follow-through (frames)", "pos_amplitude": "pos. amplitude (cm)",
-          "impact_speed": "impact speed (m/s)"}
+TABLE2 = {"backswing_frames": "backswing", "neg_amplitude": "neg. amp.", "downswing_frames": "downswing",
+          "impact_frame": "impact", "follow_through_frames": "follow-thr.", "pos_amplitude": "pos. amp.",
+          "impact_speed": "speed"}
 _NO_TRIALS = ("this study folder has no trials.npz (the fitted points and posterior draws, saved by "
               "puttstat study from this version on); rerun puttstat study to draw the fits")
 
@@ -295,7 +294,8 @@ def signature_section(study) -> Section:
     return Section("Signatures", [Table(pd.DataFrame(rows),
         f"Signatures (golf paper Table 2): each quantity measured on the average curve of the player's inlier "
         f"trials by the {rule} rule, ± the standard deviation across those trials (signatures.csv, "
-        f"{_source(study)}); frames at {study.fps:g} fps.")])
+        f"{_source(study)}): backswing, downswing and follow-through in frames at {study.fps:g} fps, impact "
+        "frame, negative and positive amplitude in cm, impact speed in m/s.")])
 
 
 def _choose_trial(study, trial: str | None) -> int | None:
@@ -457,5 +457,5 @@ def appendix_section(study) -> Section:
         recs = [_trial_record(study, int(i), f"{row['trial']} ({row['mse']:.2g})") for i, row in g.iterrows()]
         sec.add(rf.trial_panels(recs, f"Every trial of {p} ({len(recs)}; MSE in cm² in the titles; {_source(study)}): "
                                       f"points, fitted curve; {_band_text(study)}.", ncols=5, panel_height=1.3,
-                                marker_size=1.2))
+                                marker_size=1.2, shared=True))
     return sec
