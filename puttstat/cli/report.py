@@ -37,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
     suffix = Path(args.output).suffix.lower()
     if suffix not in FORMATS:
         raise UserInputError(f"-o {args.output}: the report must end in .html or .pdf")
-    check_writable(args.output)
+    check_writable(args.output, folder=False)
     t0 = time.perf_counter()
     doc = build_report(args.model_dir, trial=args.trial)
     out = write_report(doc, args.output)
