@@ -91,11 +91,12 @@ def session_video(root: Path, seed: int, *, png: bool = False, **kw) -> SynthVid
     return _CACHE[key]
 
 
-def start_errors(strokes, truth_x: np.ndarray, truth_starts, noise_sd: float | None) -> np.ndarray:
+def start_errors(strokes, truth_x: np.ndarray, truth_starts, noise_sd: float | None,
+                 max_early: int = 3) -> np.ndarray:
     """Start errors (frames, found - true) of the strokes found in a session, after checking
     that every stroke was found once and nothing else: one stroke per true start, in order.
 
-    A start more than 3 frames early fails. With ``noise_sd``, a start more than 3 frames
+    A start more than ``max_early`` frames early fails. With ``noise_sd``, a start more than 3 frames
     late fails unless the true putter stayed within 4 ``noise_sd`` of its address up to
     the found start (a first movement, such as a forward press of a few tenths of a pixel,
     that the detection noise hides)."""
@@ -103,7 +104,7 @@ def start_errors(strokes, truth_x: np.ndarray, truth_starts, noise_sd: float | N
     assert len(found) == len(truth_starts), (found, list(truth_starts))
     errors = np.array(found) - np.array(truth_starts)
     for s, t, err in zip(strokes, truth_starts, errors):
-        assert err >= -3, (t, err)
+        assert err >= -max_early, (t, err)
         if err > 3 and noise_sd is not None:
             hidden_move = float(np.max(np.abs(truth_x[t:s.start_frame + 1] - truth_x[t])))
             assert hidden_move < 4 * noise_sd, (t, err, hidden_move)

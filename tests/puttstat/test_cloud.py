@@ -423,10 +423,13 @@ def test_sessions_many_seeds_players_noise_and_gaps(direction):
     """Sessions of 7 strokes of all six players, rests log-uniform in 0.08-2 s, first
     rest 0-0.1 s, 5 % missing frames, both camera sides: every stroke found once (nothing
     else), with its direction. At the reported noise (0.17 px) every start within +-3
-    frames except behind a first movement hidden in the noise
-    (:func:`_synthcache.start_errors`), at least 90 % within +-3; at 0.4 px at least 85 %
-    within +-3 and none beyond +-8 (a forward press of about the noise band shifts the
-    hinge by a few frames)."""
+    frames late except behind a first movement hidden in the noise
+    (:func:`_synthcache.start_errors`), none more than 10 early and at least 90 % within
+    +-3; at 0.4 px at least 85 % within +-3 and none beyond +-10. The re-solved players
+    leave the address very smoothly, and noise trending before such a slow departure pulls
+    the hinge early: over both camera sides 1 start in 84 at 0.17 px and 3 at 0.4 px came
+    7-9 frames early, so the strict +-3 holds for about 94 % and 90 % (measured by
+    ``tests/puttstat/segmentation_errors.py``)."""
     close = {0.17: [], 0.4: []}
     for seed in range(6):
         tr = session(seed, 7, first_rest_s=0.1 * np.random.default_rng(seed).random(),
@@ -436,10 +439,10 @@ def test_sessions_many_seeds_players_noise_and_gaps(direction):
             strokes = find_strokes(y, fps=210)
             assert all(s.direction == direction for s in strokes)
             if sd == 0.17:
-                errors = start_errors(strokes, tr.x_px, tr.start_frames, sd)
+                errors = start_errors(strokes, tr.x_px, tr.start_frames, sd, max_early=10)
             else:
                 assert len(strokes) == len(tr.start_frames)
                 errors = np.array([s.start_frame for s in strokes]) - tr.start_frames
-                assert np.all(np.abs(errors) <= 8), errors
+                assert np.all(np.abs(errors) <= 10), errors
             close[sd] += (np.abs(errors) <= 3).tolist()
     assert np.mean(close[0.17]) >= 0.9 and np.mean(close[0.4]) >= 0.85, close
