@@ -42,6 +42,7 @@ import numpy as np
 import pandas as pd
 
 from swarmfit import Problem, minimize
+from swarmfit.csvio import numeric_columns
 from swarmfit.errors import InputFileNotFound, UserInputError
 
 __all__ = ["ENCODINGS", "METHODS", "GAMMA", "CCMFit", "table5", "read_patches", "check_patches",
@@ -101,21 +102,8 @@ def read_patches(path: str | os.PathLike) -> pd.DataFrame:
         raw = pd.read_csv(path, dtype=str, keep_default_na=False)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
         raise UserInputError(f"{path}: unreadable patch table ({str(exc).splitlines()[0]})") from None
-    raw = raw.set_axis([c.strip().lower() for c in raw.columns], axis=1)
-    for col in ("patch", "r", "g", "b"):
-        if col not in raw.columns:
-            raise UserInputError(f"{path}: missing column {col!r} (expected patch, r, g, b)")
-    out = {}
-    for col in ("patch", "r", "g", "b"):
-        values = np.empty(len(raw))
-        for i, v in enumerate(raw[col].tolist()):
-            try:
-                values[i] = float(v)
-            except ValueError:
-                raise UserInputError(f"{path}: row {i + 1}: {col} {v!r} is not a number") from None
-            if not np.isfinite(values[i]):
-                raise UserInputError(f"{path}: row {i + 1}: {col} is {v!r} (not a finite number)")
-        out[col] = values
+    values = numeric_columns(raw, ("patch", "r", "g", "b"), str(path), "patch table")
+    out = dict(zip(("patch", "r", "g", "b"), values.T))
     if np.any(out["patch"] != np.round(out["patch"])):
         raise UserInputError(f"{path}: patch numbers must be integers")
     frame = pd.DataFrame(out)

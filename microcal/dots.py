@@ -21,13 +21,14 @@ Examples
 from __future__ import annotations
 
 import os
-from pathlib import Path
 
 import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
-from swarmfit.errors import InputFileNotFound, UserInputError
+from swarmfit.errors import UserInputError
+
+from .images import read_raw
 
 __all__ = ["read_grey_image", "detect_dots", "order_grid", "detect_grid", "fit_reference_grid"]
 
@@ -45,18 +46,9 @@ def read_grey_image(path: str | os.PathLike) -> np.ndarray:
     ...
     swarmfit.errors.UserInputError: ...bad.png: unreadable or truncated image ...
     """
-    import imageio.v3 as iio  # heavy; only the image path needs it
-
-    path = Path(path)
-    if not path.is_file():
-        raise InputFileNotFound(f"{path}: no such image")
-    try:
-        image = np.asarray(iio.imread(path))
-    except Exception as exc:  # noqa: BLE001 - every decoder error is the same user error
-        raise UserInputError(f"{path}: unreadable or truncated image ({type(exc).__name__}: "
-                             f"{str(exc).splitlines()[0] if str(exc) else ''})") from None
+    image = read_raw(path).astype(float)
     if image.ndim == 3 and image.shape[2] in (3, 4):
-        image = image[..., :3].astype(float).mean(axis=2)
+        image = image[..., :3].mean(axis=2)
     if image.ndim != 2 or min(image.shape) < 8:
         raise UserInputError(f"{path}: expected a grey or colour image, got an array of shape {image.shape}")
     return image.astype(float)

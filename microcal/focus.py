@@ -39,7 +39,9 @@ from scipy import ndimage
 
 from swarmfit.errors import InputFileNotFound, UserInputError
 
-__all__ = ["MEASURES", "IMAGE_SUFFIXES", "focus_measure", "read_image", "read_stack", "to_grey",
+from .images import read_raw
+
+__all__ = ["MEASURES", "IMAGE_SUFFIXES", "focus_measure", "read_stack", "to_grey",
            "parse_roi", "stack_scores", "peak_position", "FocusStack", "focus_stack"]
 
 MEASURES = ("laplacian", "tenengrad", "normvar", "sml", "brenner", "gradient")
@@ -179,37 +181,6 @@ _MEASURE_FUNCS = {"laplacian": _laplacian, "tenengrad": _tenengrad, "normvar": _
                   "sml": _sml, "brenner": _brenner, "gradient": _gradient}
 
 
-def read_image(path: str | os.PathLike) -> np.ndarray:
-    """Read one PNG/TIFF/JPEG image as an array (dtype kept).
-
-    Parameters
-    ----------
-    path : path
-
-    Returns
-    -------
-    ndarray
-
-    Raises
-    ------
-    InputFileNotFound, UserInputError
-        Missing or unreadable file.
-    """
-    import imageio.v3 as iio  # heavy; only for reading images
-
-    path = Path(path)
-    if not path.is_file():
-        raise InputFileNotFound(f"{path}: no such image")
-    try:
-        if path.suffix.lower() in (".tif", ".tiff"):
-            import tifffile
-
-            return np.asarray(tifffile.imread(path))
-        return np.asarray(iio.imread(path))
-    except Exception as exc:  # any decoder error is the user's file
-        raise UserInputError(f"{path}: unreadable image ({type(exc).__name__}: {exc})") from None
-
-
 def read_stack(source: str | os.PathLike) -> tuple[list[str], list[np.ndarray]]:
     """The images of a focus stack: a folder of images in name order, or a multi-page TIFF.
 
@@ -236,7 +207,7 @@ def read_stack(source: str | os.PathLike) -> tuple[list[str], list[np.ndarray]]:
         files = sorted(p for p in source.iterdir() if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES)
         if not files:
             raise UserInputError(f"{source}: empty focus stack (no {'/'.join(IMAGE_SUFFIXES)} images)")
-        names, images = [p.name for p in files], [read_image(p) for p in files]
+        names, images = [p.name for p in files], [read_raw(p) for p in files]
     elif source.is_file():
         names, images = _read_tiff_pages(source)
     else:

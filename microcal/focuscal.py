@@ -53,6 +53,7 @@ import pandas as pd
 from scipy import stats
 
 from swarmfit import Problem, minimize
+from swarmfit.csvio import numeric_columns
 from swarmfit.errors import InputFileNotFound, UserInputError
 from swarmfit.robust import irls, least_trimmed_squares, mad_scale, outlier_mask, robust_objective
 
@@ -119,22 +120,8 @@ def check_calibration(table: pd.DataFrame, where: str = "calibration") -> pd.Dat
     ...
     swarmfit.errors.UserInputError: c.csv: row 2: height_mm 'x' is not a number
     """
-    cols = [c.strip() for c in table.columns]
-    table = table.set_axis(cols, axis=1)
-    for col in ("height_mm", "focus_steps"):
-        if col not in cols:
-            raise UserInputError(f"{where}: missing column {col!r} (found {', '.join(cols) or 'none'})")
-    out = {}
-    for col in ("height_mm", "focus_steps"):
-        values = np.empty(len(table))
-        for i, v in enumerate(table[col].tolist()):
-            try:
-                values[i] = float(v)
-            except (TypeError, ValueError):
-                raise UserInputError(f"{where}: row {i + 1}: {col} {v!r} is not a number") from None
-            if not np.isfinite(values[i]):
-                raise UserInputError(f"{where}: row {i + 1}: {col} is {v!r} (not a finite number)")
-        out[col] = values
+    values = numeric_columns(table, ("height_mm", "focus_steps"), where, "calibration table")
+    out = {"height_mm": values[:, 0], "focus_steps": values[:, 1]}
     frame = pd.DataFrame(out)
     if len(frame) == 0:
         raise UserInputError(f"{where}: no data rows")

@@ -26,7 +26,7 @@ import numpy as np
 from swarmfit.errors import InputFileNotFound, UserInputError
 from swarmfit.io import atomic_path
 
-__all__ = ["CHANNELS", "read_image", "write_image", "channel_stack", "as_float_image",
+__all__ = ["CHANNELS", "read_raw", "read_image", "write_image", "channel_stack", "as_float_image",
            "check_output_format"]
 
 #: the channels a matching loss can compare (microscope paper, section 4.2)
@@ -75,20 +75,19 @@ def as_float_image(array: np.ndarray, where: str = "image") -> np.ndarray:
     return out
 
 
-def read_image(path: str | os.PathLike, *, with_bits: bool = False):
-    """Read a PNG, TIFF, JPEG or BMP image as float32 in ``[0, 1]`` (see the module doc).
+def read_raw(path: str | os.PathLike) -> np.ndarray:
+    """Read a PNG, TIFF (tifffile), JPEG or BMP image with its pixel type kept.
 
     Parameters
     ----------
     path : path
         The image file.
-    with_bits : bool
-        Also return the file's bit depth (16 for 16-bit integer files, else 8).
 
     Returns
     -------
-    ndarray of float32, shape (H, W) or (H, W, 3)
-        And, with ``with_bits``, the bit depth.
+    ndarray
+        As stored: ``(H, W)`` or ``(H, W, C)``, 8/16-bit integers or floats; a multi-page
+        TIFF gives its pages stacked first.
 
     Raises
     ------
@@ -107,13 +106,40 @@ def read_image(path: str | os.PathLike, *, with_bits: bool = False):
     if path.stat().st_size == 0:
         raise UserInputError(f"{path}: empty file, not an image")
     try:
-        array = iio.imread(path)
-    except Exception as exc:  # imageio raises many types for corrupted files
+        if path.suffix.lower() in (".tif", ".tiff"):
+            import tifffile  # multi-page and 16-bit TIFFs
+
+            return np.asarray(tifffile.imread(path))
+        return np.asarray(iio.imread(path))
+    except Exception as exc:  # every decoder raises its own types for a damaged file
         reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise UserInputError(f"{path}: unreadable or truncated image ({reason[:120]})") from None
+
+
+def read_image(path: str | os.PathLike, *, with_bits: bool = False):
+    """Read an image as float32 in ``[0, 1]`` (see the module doc and :func:`read_raw`).
+
+    Parameters
+    ----------
+    path : path
+        The image file.
+    with_bits : bool
+        Also return the file's bit depth (16 for 16-bit integer files, else 8).
+
+    Returns
+    -------
+    ndarray of float32, shape (H, W) or (H, W, 3)
+        And, with ``with_bits``, the bit depth.
+
+    Raises
+    ------
+    InputFileNotFound, UserInputError
+        As :func:`read_raw`, and for arrays that are not a grey or colour image.
+    """
+    array = read_raw(path)
     image = as_float_image(array, str(path))
     if with_bits:
-        return image, 16 if np.asarray(array).dtype.itemsize >= 2 and np.issubdtype(np.asarray(array).dtype, np.integer) else 8
+        return image, 16 if np.issubdtype(array.dtype, np.integer) and array.dtype.itemsize >= 2 else 8
     return image
 
 

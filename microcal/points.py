@@ -203,7 +203,7 @@ def _vote(A: np.ndarray, B: np.ndarray, angles: np.ndarray, bin_px: float, n_bes
     x0, y0 = B[:, 0].min() - reach - bin_px, B[:, 1].min() - reach - bin_px
     inv = 1.0 / bin_px
     fx, fy = (B[:, 0].max() + reach - x0) * inv + 2, (B[:, 1].max() + reach - y0) * inv + 2
-    if len(angles) * fx * fy > MAX_VOTE_CELLS:
+    if len(angles) * float(fx) * float(fy) > MAX_VOTE_CELLS:  # Python floats: inf, no warning
         raise UserInputError(f"clouds A and B span {max(fx, fy) * bin_px:.3g} px: too wide for the "
                              f"translation vote at bin_px={bin_px:g} (pixel coordinates expected)")
     nx, ny = int(fx), int(fy)

@@ -19,7 +19,7 @@ import numpy as np
 from .errors import InputFileNotFound, UserInputError
 from .io import atomic_path
 
-__all__ = ["read_columns", "write_columns"]
+__all__ = ["read_columns", "write_columns", "numeric_columns"]
 
 
 def read_columns(path: str | os.PathLike, columns: Sequence[str], *, what: str = "CSV file",
@@ -55,23 +55,65 @@ def read_columns(path: str | os.PathLike, columns: Sequence[str], *, what: str =
     if not path.is_file():
         raise InputFileNotFound(f"{path}: no such {what}")
     try:
-        frame = pd.read_csv(path, skipinitialspace=True)
+        frame = pd.read_csv(path, dtype=str, keep_default_na=False, skipinitialspace=True)
     except (pd.errors.EmptyDataError, pd.errors.ParserError, UnicodeDecodeError, ValueError) as exc:
         raise UserInputError(f"{path}: unreadable {what} ({str(exc).splitlines()[0]})") from None
+    out = numeric_columns(frame, columns, str(path), what)
+    if len(out) < min_rows:
+        raise UserInputError(f"{path}: {len(out)} rows in the {what}; at least {min_rows} needed")
+    return out
+
+
+def numeric_columns(frame, columns: Sequence[str], where: str, what: str = "table") -> np.ndarray:
+    """The named columns of a table read as text, checked to be finite numbers.
+
+    Column names are matched after stripping spaces and case; other columns are ignored.
+    Rows are numbered from 1 for the first data row (the header is not counted).
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        Cells as read from a file (strings or numbers).
+    columns : sequence of str
+    where : str
+        The file name, for messages.
+    what : str
+        What the file is, for messages.
+
+    Returns
+    -------
+    ndarray, shape (rows, len(columns))
+
+    Raises
+    ------
+    UserInputError
+        A missing column, or a cell that is not a finite number (naming row and column).
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> numeric_columns(pd.DataFrame({"X ": ["1", "2"], "y": ["3", "4"]}), ["x", "y"], "a.csv").tolist()
+    [[1.0, 3.0], [2.0, 4.0]]
+    >>> numeric_columns(pd.DataFrame({"x": ["1", "nan"]}), ["x"], "a.csv")
+    Traceback (most recent call last):
+    ...
+    swarmfit.errors.UserInputError: a.csv: row 2: x is 'nan' (not a finite number)
+    """
     names = {str(c).strip().lower(): c for c in frame.columns}
     missing = [c for c in columns if c.lower() not in names]
     if missing:
-        raise UserInputError(f"{path}: {what} has no column {', '.join(missing)} "
-                             f"(expected columns {', '.join(columns)}; found {', '.join(map(str, frame.columns))})")
+        raise UserInputError(f"{where}: missing column {', '.join(map(repr, missing))} in the {what} "
+                             f"(expected columns {', '.join(columns)}; found "
+                             f"{', '.join(str(c).strip() for c in frame.columns) or 'none'})")
     out = np.empty((len(frame), len(columns)))
     for j, c in enumerate(columns):
-        values = pd.to_numeric(frame[names[c.lower()]], errors="coerce").to_numpy(dtype=float)
-        bad = np.flatnonzero(~np.isfinite(values))
-        if bad.size:
-            raise UserInputError(f"{path}: row {bad[0] + 2}: {c} is not a finite number")
-        out[:, j] = values
-    if len(out) < min_rows:
-        raise UserInputError(f"{path}: {len(out)} rows in the {what}; at least {min_rows} needed")
+        for i, v in enumerate(frame[names[c.lower()]].tolist()):
+            try:
+                out[i, j] = float(v)
+            except (TypeError, ValueError):
+                raise UserInputError(f"{where}: row {i + 1}: {c} {v!r} is not a number") from None
+            if not np.isfinite(out[i, j]):
+                raise UserInputError(f"{where}: row {i + 1}: {c} is {v!r} (not a finite number)")
     return out
 
 

@@ -11,7 +11,6 @@
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +20,7 @@ from swarmfit.errors import UserInputError
 from swarmfit.io import atomic_path, check_writable, read_json, write_json_atomic
 
 from .. import colour as col
+from ..images import read_raw
 from ..results import save_task
 
 __all__ = ["register", "run_colour", "run_colour_apply"]
@@ -146,7 +146,7 @@ def run_colour(args) -> int:
                   settings={"method": args.method, "outliers": args.outliers, "encoding": args.encoding,
                             "posterior": bool(args.posterior), "likelihood": args.likelihood,
                             "runs": args.runs},
-                  seed=args.seed, tables=tables, command=sys.argv[1:])
+                  seed=args.seed, tables=tables, command=args.command_line)
     if args.json:
         print(json.dumps(out))
     else:
@@ -174,7 +174,6 @@ def _read_ccm(path: str) -> tuple[np.ndarray, str]:
 def run_colour_apply(args) -> int:
     import imageio.v3 as iio  # heavy; only for image output
 
-    from ..focus import read_image
 
     ccm, encoding = _read_ccm(args.ccm)
     out_path = Path(args.output)
@@ -183,7 +182,7 @@ def run_colour_apply(args) -> int:
     check_writable(out_path, folder=False)
     if args.save:
         check_writable(args.save, folder=True)
-    image = read_image(args.image)
+    image = read_raw(args.image)
     if image.ndim != 3 or image.shape[2] not in (3, 4):
         raise UserInputError(f"{args.image}: expected an RGB(A) image, got shape {image.shape}")
     corrected = col.apply_ccm(image, ccm, encoding)
@@ -198,7 +197,7 @@ def run_colour_apply(args) -> int:
               "shape": list(corrected.shape)}
     if args.save:
         save_task(args.save, "colour", result=result, inputs={"image": args.image, "ccm": args.ccm},
-                  settings={"encoding": encoding}, name="colour-apply", command=sys.argv[1:])
+                  settings={"encoding": encoding}, name="colour-apply", command=args.command_line)
     if args.json:
         print(json.dumps(result))
     else:

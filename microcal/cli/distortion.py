@@ -30,7 +30,6 @@ from __future__ import annotations
 import argparse
 import json
 import re
-import sys
 import time
 from pathlib import Path
 
@@ -202,7 +201,7 @@ def run_distortion(args: argparse.Namespace) -> int:
                             "pitch_px": args.pitch_px, "posterior": args.posterior},
                   tables={"points": _points_table(det, ref, size, fit),
                           **({"runs": pd.DataFrame(runs)} if runs else {})},
-                  artefacts={"model.json": args.output}, command=sys.argv)
+                  artefacts={"model.json": args.output}, command=args.command_line)
     _print_fit(out, args)
     return 0
 
@@ -283,7 +282,7 @@ def run_measure(args: argparse.Namespace) -> int:
 
         save_task(args.save, "measure", result=out, inputs={"ruler": args.ruler, "model": args.model},
                   settings={"mm_per_px": args.mm_per_px}, tables={"lengths": pd.DataFrame(rows)},
-                  command=sys.argv)
+                  command=args.command_line)
     if args.json:
         print(json.dumps(out, allow_nan=False))
         return 0

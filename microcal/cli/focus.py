@@ -17,8 +17,6 @@ random), ``--json`` and ``--save DIR`` (:mod:`microcal.results`).
 from __future__ import annotations
 
 import json
-import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -92,7 +90,7 @@ def _check_runs(runs) -> None:
 def _save(args, task, result, inputs, settings, tables=None, artefacts=None) -> None:
     if args.save:
         save_task(args.save, task, result=result, inputs=inputs, settings=settings, seed=args.seed,
-                  tables=tables, artefacts=artefacts, command=sys.argv[1:])
+                  tables=tables, artefacts=artefacts, command=args.command_line)
 
 
 # ------------------------------------------------------------------ focus-stack
@@ -215,7 +213,7 @@ def run_height(args) -> int:
     if args.save:
         save_task(args.save, "measure", result={**out, "focus_steps": args.focus_steps},
                   inputs={"calibration": args.calibration}, settings={"focus_steps": args.focus_steps},
-                  name="height", command=sys.argv[1:])
+                  name="height", command=args.command_line)
     if args.json:
         print(json.dumps(out))
     else:

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -108,7 +107,7 @@ def run_match(args: argparse.Namespace) -> int:
         save_task(args.save, "match", result=out, inputs={"template": args.template, "image": args.image},
                   settings={"method": args.method, "channel": args.channel, "runs": args.runs,
                             "cycles": args.cycles}, seed=seed, tables={"runs": pd.DataFrame(runs)},
-                  command=["microcal", *sys.argv[1:]])
+                  command=args.command_line)
     if args.json:
         print(json.dumps(out, allow_nan=False))
         return 0
@@ -148,7 +147,7 @@ def run_stitch(args: argparse.Namespace) -> int:
     if args.save:
         save_task(args.save, "stitch", result=out, inputs={"images": list(args.images)},
                   settings={"channel": args.channel}, artefacts={output.name: output},
-                  command=["microcal", *sys.argv[1:]])
+                  command=args.command_line)
     if args.json:
         print(json.dumps(out, allow_nan=False))
         return 0

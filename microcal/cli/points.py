@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 
 from swarmfit.csvio import read_columns
 from swarmfit.errors import UserInputError
@@ -73,7 +72,7 @@ def run_register(args: argparse.Namespace) -> int:
         save_task(args.save, "register-points", result=out, inputs={"a": args.a, "b": args.b},
                   settings={"method": args.method, "max_angle_deg": args.max_angle, "runs": args.runs},
                   seed=seed, tables={"runs": pd.DataFrame(out["runs"])} if "runs" in out else None,
-                  command=sys.argv)
+                  command=args.command_line)
     if args.json:
         print(json.dumps(out, allow_nan=False))
     else:

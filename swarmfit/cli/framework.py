@@ -178,6 +178,9 @@ class CommandLine:
     def main(self, argv: Sequence[str] | None = None) -> int:
         """Parse ``argv`` (default ``sys.argv[1:]``), run the command, return the exit code.
 
+        The command sees the whole command line as ``args.command_line`` (the program
+        name, then ``argv``), to record with what it saves.
+
         Parameters
         ----------
         argv : sequence of str, optional
@@ -194,4 +197,5 @@ class CommandLine:
         except Exception as exc:  # a command module failed to import or register
             return report_internal_error(exc, self.prog, "--debug" in argv)
         debug = getattr(args, "debug", False)
+        args.command_line = [self.prog, *argv]  # what a command records with its results
         return run_cli(lambda: args.func(args), self.prog, debug=debug)

@@ -127,7 +127,7 @@ def _bad(tmp_path, files, case):
         main(["distortion", "--points", str(d / "det.csv"), "--reference", str(d / "ref.csv"),
               "-o", str(tmp_path / "m.json")])
         return ["measure", str(tmp_path / "r.csv"), "--model", str(tmp_path / "m.json"), "--save",
-                str(tmp_path / "res")], "no column y2"
+                str(tmp_path / "res")], "missing column 'y2'"
     if case == "bad-model":
         (tmp_path / "m.json").write_text("{}")
         return ["undistort", "--points", str(d / "det.csv"), "--model", str(tmp_path / "m.json"),

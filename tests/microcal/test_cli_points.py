@@ -44,7 +44,7 @@ def test_text_output(clouds, capsys):
     assert "inliers" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("case, message", [("few", "at least 3"), ("columns", "no column y"),
+@pytest.mark.parametrize("case, message", [("few", "at least 3"), ("columns", "missing column 'y'"),
                                            ("missing", "no such point cloud")])
 def test_bad_input_is_one_line_exit_2_and_nothing_written(clouds, capsys, case, message):
     d, _ = clouds

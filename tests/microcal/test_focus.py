@@ -89,5 +89,5 @@ def test_bad_stacks_are_one_line_user_errors(tmp_path):
     bad = tmp_path / "bad"
     bad.mkdir()
     (bad / "x.png").write_bytes(b"not a png")
-    with pytest.raises(UserInputError, match="unreadable image"):
+    with pytest.raises(UserInputError, match="unreadable or truncated image"):
         read_stack(bad)

@@ -14,9 +14,9 @@ def test_round_trip_and_column_matching(tmp_path):
 
 
 @pytest.mark.parametrize("text, message", [
-    ("x,z\n1,2\n", "no column y"),
-    ("x,y\n1,2\n3,abc\n", "row 3: y is not a finite number"),
-    ("x,y\n1,nan\n", "row 2: y is not a finite number"),
+    ("x,z\n1,2\n", "missing column 'y'"),
+    ("x,y\n1,2\n3,abc\n", "row 2: y 'abc' is not a number"),
+    ("x,y\n1,nan\n", "row 1: y is 'nan' (not a finite number)"),
     ("", "unreadable"),
     ("x,y\n", "0 rows"),
 ])
