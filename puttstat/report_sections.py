@@ -13,7 +13,6 @@ import pandas as pd
 from reports import Note, Paragraph, Section, Table
 
 from . import report_figures as rf
-from .phases import PHASE_NAMES
 from .signature import average_curve, ellipse_pairs, model_curve, player_ellipses
 from .study import POSTERIOR_DRAWS, POSTERIOR_MAX_STEPS
 

@@ -46,8 +46,10 @@ def _esc(text) -> str:
 def _table_html(t: Table, n: int) -> str:
     head = "".join(f"<th scope=\"col\">{_esc(h)}</th>" for h in t.header())
     body = "".join("<tr>" + "".join(f"<td>{_esc(c)}</td>" for c in row) + "</tr>" for row in t.rows())
-    return (f"<div class=\"table-wrap\"><table><caption><span class=\"num\">Table {n}.</span> "
-            f"{_esc(t.caption)}</caption><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table></div>")
+    # the caption sits above the scrolling box, so a wide table never clips it on a phone
+    return (f"<figure class=\"table\" role=\"group\"><figcaption><span class=\"num\">Table {n}.</span> "
+            f"{_esc(t.caption)}</figcaption><div class=\"table-wrap\"><table><thead><tr>{head}</tr>"
+            f"</thead><tbody>{body}</tbody></table></div></figure>")
 
 
 def _figure_html(f: Figure, n: int) -> str:

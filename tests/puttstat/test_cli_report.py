@@ -30,7 +30,7 @@ def test_html_report_opens_in_chromium_cleanly(model_dir, tmp_path, chromium, ca
         assert h in html, h
     check = open_in_chromium(out, chromium, width=390, screenshot=tmp_path / "page.png")
     assert check.console_errors == [] and check.requests == [] and check.failed_requests == []
-    n_figures = html.count("<figure")
+    n_figures = html.count('<div class="svg">')
     assert len(check.figure_sizes) >= 15 and len(check.figure_sizes) <= n_figures
     assert all(w > 50 and h > 30 for w, h in check.figure_sizes), check.figure_sizes
     assert check.distinct_colours > 50  # plots in colour, not a blank page
