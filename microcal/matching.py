@@ -269,12 +269,29 @@ def _bound_full(s_img: np.ndarray, s_tpl: np.ndarray, blocks, ph: int, pw: int) 
 
 
 def _bound_at(s_img: np.ndarray, s_tpl: np.ndarray, blocks, ys: np.ndarray, xs: np.ndarray) -> np.ndarray:
-    """Each block's lower bound at the positions ``(ys, xs)``, shape (len(blocks), n)."""
+    """Each block's lower bound at the positions ``(ys, xs)``, shape (len(blocks), n).
+
+    The four corners of every window block are gathered from the flattened integral
+    image with one ``take`` each (flat indices: a base per block and position plus the
+    block's corner offsets).
+    """
+    stride = s_img.shape[1]
+    flat = s_img.reshape(-1, s_img.shape[2])
     oy, bh, ox, bw = (np.array(v)[:, None] for v in zip(*blocks))
-    y0, x0 = ys[None, :] + oy, xs[None, :] + ox
-    win = s_img[y0 + bh, x0 + bw] - s_img[y0, x0 + bw] - s_img[y0 + bh, x0] + s_img[y0, x0]
+    base = (ys[None, :] + oy) * stride + (xs[None, :] + ox)
+    down, right = bh * stride, bw
+
+    def corners(values: np.ndarray, index: np.ndarray) -> np.ndarray:
+        return (np.take(values, index + down + right, axis=0) - np.take(values, index + right, axis=0)
+                - np.take(values, index + down, axis=0) + np.take(values, index, axis=0))
+
+    win = corners(flat, base)
     tpl = s_tpl[oy + bh, ox + bw] - s_tpl[oy, ox + bw] - s_tpl[oy + bh, ox] + s_tpl[oy, ox]
-    return np.abs(win - tpl).sum(axis=2)
+    diff = np.abs(np.subtract(win, tpl, out=win), out=win)
+    total = diff[..., 0].copy()
+    for k in range(1, diff.shape[2]):  # a few channels: slice adds beat a reduce on the last axis
+        total += diff[..., k]
+    return total
 
 
 def _row_sad(image: np.ndarray, template: np.ndarray, ys: np.ndarray, xs: np.ndarray,
