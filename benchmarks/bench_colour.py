@@ -19,18 +19,10 @@ Side by side, every number measured in this run:
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
 
-
-def _timed(fn, repeats=3):
-    best, out = float("inf"), None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
+from timing import best_of
 
 
 def _delta_e(pred_linear, ref_linear):
@@ -63,13 +55,13 @@ def main(argv: list[str] | None = None) -> int:
         for name in rows:
             if name in ("pinv", "trimmed", "pso"):
                 k = 0 if name == "pinv" else 2
-                t, fit = _timed(lambda: fit_ccm(M, R, name, k, seed=i), 1 if name == "pso" else 3)
+                t, fit = best_of(lambda: fit_ccm(M, R, name, k, seed=i), 1 if name == "pso" else 3)
                 pred = M @ fit.ccm.T
                 rows[name]["err"].append(np.max(np.abs(fit.ccm - chart.ccm)))
                 rows[name]["named"] += [d + 1 for d in fit.dropped] == chart.glare_patches
             else:
                 kw = {"degree": 2} if name == "Finlayson 2015" else {}
-                t, pred = _timed(lambda: colour.colour_correction(M, M, R, method=name, **kw))
+                t, pred = best_of(lambda: colour.colour_correction(M, M, R, method=name, **kw))
                 if name == "Cheung 2004":
                     C = np.linalg.lstsq(M, pred, rcond=None)[0].T
                     rows[name]["err"].append(np.max(np.abs(C - chart.ccm)))

@@ -32,6 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
+from timing import best_of
+
 GOAL_FPS = 1000.0
 
 
@@ -83,15 +85,6 @@ def naive_detect(path: Path, roi, rgb_min, rgb_max, min_area: int = 8):
             xs.append(cx + x0)
             ys.append(cy + y0)
     return np.array(xs), np.array(ys)
-
-
-def best_of(fn, repeats: int):
-    best, out = float("inf"), None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -24,20 +24,12 @@ fit together under 1 s.
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
 
+from timing import best_of
+
 GOAL_DETECT_FIT_S = 1.0
-
-
-def _best_of(fn, repeats=3):
-    best, out = float("inf"), None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -54,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     from microcal.synth.distortion import render_grid_image, synthetic_grid
 
     g = synthetic_grid(19, 19, 50.0, seed=args.seed, noise_px=0.05)
-    print(f"(a) 19x19 chart, optical centre (4, -5), noise 0.05 px; paper: max 0.22-0.28, mean 0.08-0.09 px")
+    print("(a) 19x19 chart, optical centre (4, -5), noise 0.05 px; paper: max 0.22-0.28, mean 0.08-0.09 px")
     print(f"    {'method':<16}{'time_s':>9}{'x lm':>8}{'nfev':>10}{'loss':>10}{'max_px':>9}{'mean_px':>9}")
     fits = {}
     with blas_one_thread():
@@ -62,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
         for name, kw in (("lm", {}), ("lm-fd", {}), ("cma", {"seed": args.seed}),
                          (f"pso ({pso_iter})", {"seed": args.seed, "max_iter": pso_iter})):
             method = name.split()[0]
-            t, fit = _best_of(lambda: fit_distortion(g.detected, g.reference, g.size, method=method, **kw),
+            t, fit = best_of(lambda: fit_distortion(g.detected, g.reference, g.size, method=method, **kw),
                               3 if method.startswith("lm") else 1)
             fits[name] = (t, fit)
         anchor = fits["lm"][0]
@@ -77,8 +69,8 @@ def main(argv: list[str] | None = None) -> int:
             ref = fit_reference_grid(grid)
             return grid, fit_distortion(grid.reshape(-1, 2), ref.reshape(-1, 2), g.size)
 
-        t_det, grid = _best_of(lambda: detect_grid(image, 19, 19))
-        t_all, (grid, fit) = _best_of(detect_and_fit)
+        t_det, grid = best_of(lambda: detect_grid(image, 19, 19))
+        t_all, (grid, fit) = best_of(detect_and_fit)
     err = np.hypot(*(grid.reshape(-1, 2) - g.exact).T)
     print(f"(b) rendered 1920x1080 chart: {grid.shape[0] * grid.shape[1]} dots ordered, detection "
           f"{t_det:.3f} s, detection + reference + lm fit {t_all:.3f} s; dot error vs truth max "

@@ -20,8 +20,6 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
-
 METHODS = ("lstsq", "robust", "pso", "cma", "nlopt:LN_BOBYQA")
 
 

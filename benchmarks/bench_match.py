@@ -22,22 +22,13 @@ the same channel, for grey, value and HSV, and at the true position.
 from __future__ import annotations
 
 import argparse
-import statistics
 import sys
 import time
 
 import numpy as np
 
 from pyswarms_anchor import isolated_pyswarms
-
-
-def _median_time(fn, repeats: int) -> tuple[float, object]:
-    times, out = [], None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
+from timing import median_of
 
 
 def _skimage_time(image_c, template_c, repeats, per_channel: bool):
@@ -53,7 +44,7 @@ def _skimage_time(image_c, template_c, repeats, per_channel: bool):
         m = m[..., 0] if m.ndim == 3 else m
         return np.unravel_index(int(np.argmax(m)), m.shape)
 
-    return _median_time(run, repeats)
+    return median_of(run, repeats)
 
 
 def _pyswarms_search(image_c, template_c, iterations, seed):
@@ -94,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'channel':<8} {'ours sea ms':>12} {'match_template ms':>18} {'ratio':>7} {'found':>12}")
     for channel in ("grey", "value", "hsv"):
         t, i = channel_stack(case.template, channel), channel_stack(case.image, channel)
-        ours, res = _median_time(lambda: match_stacks(t, i, "sea"), repeats)
+        ours, res = median_of(lambda: match_stacks(t, i, "sea"), repeats)
         ref, ref_pos = _skimage_time(i, t, repeats, per_channel=channel == "hsv")
         found = (res.x, res.y)
         good = found == truth and ours < ref

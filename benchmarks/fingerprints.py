@@ -21,12 +21,10 @@ import sys
 import time
 
 import numpy as np
-import pandas as pd
 
 import swarmfit
 import swarmfit.posterior as sp
 from swarmfit.problem import LinearPart, Problem
-from swarmfit.result import Result
 
 
 def _digest(a) -> str:
