@@ -17,6 +17,7 @@ $(STAMP): pyproject.toml
 # One BLAS thread per process: two pytest workers on two cores, and the same floating-point
 # paths (hence the same seeded numbers) on every run.
 test: setup
+	$(PY) -m ruff check .
 	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 $(PY) -m pytest -n 2 --durations=20 tests
 
 # The quick part of the suite with every dependency at the lower bound that pyproject.toml

@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-
 from timing import best_of
 
 

@@ -31,7 +31,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-
 from timing import best_of
 
 GOAL_FPS = 1000.0

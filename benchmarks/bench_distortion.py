@@ -26,7 +26,6 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-
 from timing import best_of
 
 GOAL_DETECT_FIT_S = 1.0
@@ -39,11 +38,10 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     pso_iter = 2000 if args.quick else 25_000
 
-    from swarmfit.study import blas_one_thread
-
     from microcal.distortion import fit_distortion
     from microcal.dots import detect_grid, fit_reference_grid
     from microcal.synth.distortion import render_grid_image, synthetic_grid
+    from swarmfit.study import blas_one_thread
 
     g = synthetic_grid(19, 19, 50.0, seed=args.seed, noise_px=0.05)
     print("(a) 19x19 chart, optical centre (4, -5), noise 0.05 px; paper: max 0.22-0.28, mean 0.08-0.09 px")

@@ -11,8 +11,8 @@ Two tables, every number measured in this run:
     500 particles), ``dpso`` (paper defaults) and ``clpso``, divided by that of pyswarms'
     ``GlobalBestPSO`` (the anchor, ratio 1). ``pso`` runs with the same particles,
     coefficients and iterations as the anchor; ``dpso`` (whose population changes) and
-    ``clpso`` (40 particles) run for the same number of evaluations. Goal: ratio <= 1.0 for ``pso`` and ``dpso``. Each timing is the best of
-    ``--repeats`` runs.
+    ``clpso`` (40 particles) run for the same number of evaluations. Goal: ratio <= 1.0 for
+    ``pso`` and ``dpso``. Each timing is the best of ``--repeats`` runs.
 (b) **Quality**: Rastrigin-30 (standard form ``sum(x^2 - 10 cos(2 pi x) + 10)`` on
     [-5.12, 5.12]^30), median (and quartiles) of the best value after 3e5 evaluations over
     ``--trials`` seeded runs, for our swarm variants and the pyswarms anchor (golf
@@ -31,11 +31,10 @@ import sys
 import time
 
 import numpy as np
+from pyswarms_anchor import isolated_pyswarms
 
 import swarmfit
 from swarmfit.rng import spawn_seeds
-
-from pyswarms_anchor import isolated_pyswarms
 
 D = 30
 BOUNDS = [(-5.12, 5.12)] * D

@@ -36,7 +36,6 @@ import sys
 import time
 
 import numpy as np
-
 from pyswarms_anchor import isolated_pyswarms
 
 GOAL_MS = 20.0

@@ -26,7 +26,6 @@ import sys
 import time
 
 import numpy as np
-
 from pyswarms_anchor import isolated_pyswarms
 from timing import median_of
 

@@ -60,9 +60,8 @@ def main(argv: list[str] | None = None) -> int:
     n = args.cases or (20 if args.quick else 100)
     n_pso = 3 if args.quick else 10
 
-    from swarmfit.study import blas_one_thread
-
     from microcal.synth.points import registration_case
+    from swarmfit.study import blas_one_thread
 
     cases = [registration_case(seed=args.seed + k) for k in range(n)]
     methods = {"robust": (lambda a, b, s: _ours(a, b, "robust", s), n),

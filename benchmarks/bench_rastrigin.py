@@ -30,12 +30,11 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 import pandas as pd
+from pyswarms_anchor import isolated_pyswarms
 
 from swarmfit.benchmarks import golf_rastrigin as gr
 from swarmfit.benchmarks.functions import rastrigin_fun
 from swarmfit.optimizers import resolve
-
-from pyswarms_anchor import isolated_pyswarms
 
 GOAL_MEDIAN = 10.0
 ANCHOR = "pyswarms GlobalBestPSO"

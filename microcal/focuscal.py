@@ -521,9 +521,9 @@ def fit_repeated(table: pd.DataFrame, order: int | str = 4, method: str = "pso",
     lo, hi = fits[best].height_range
     grid = np.linspace(lo, hi, 1001)
     ref = fits[best].predict(grid)
-    rows = [{"seed": int(s), "loss": float(l), "time_s": float(f.info["time_s"]),
+    rows = [{"seed": int(s), "loss": float(loss), "time_s": float(f.info["time_s"]),
              "max_deviation_steps": float(np.max(np.abs(f.predict(grid) - ref)))}
-            for s, l, f in zip(seeds, losses, fits)]
+            for s, loss, f in zip(seeds, losses, fits)]
     return fits[best], rows
 
 

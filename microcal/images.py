@@ -184,7 +184,7 @@ def check_output_format(path: str | os.PathLike, bits: int, colour: bool) -> Non
     >>> check_output_format("mosaic.png", 16, True)
     Traceback (most recent call last):
     ...
-    swarmfit.errors.UserInputError: mosaic.png: 16-bit colour output needs a .tif file (the PNG writer holds 16-bit grey only)
+    swarmfit.errors.UserInputError: mosaic.png: 16-bit colour output needs a .tif file (...)
     """
     suffix = Path(path).suffix.lower()
     if suffix not in {".png", ".tif", ".tiff"}:

@@ -81,7 +81,7 @@ PSO_SETTINGS: dict[str, dict[str, Any]] = {
 }
 _DPSO_STALL = 300
 _LEVELS = (2, 6, 18)  # blocks per side of the successive elimination levels
-_FULL_FRACTION = 8  # whole-map bounds while more than 1/8 of the positions survive  # generations; DPSO has no stall option, so a stagnation budget is used
+_FULL_FRACTION = 8  # whole-map bounds while more than 1/8 of the positions survive
 
 
 @dataclass

@@ -186,11 +186,10 @@ def runs_comparison(frames: dict[str, pd.DataFrame], metrics: Sequence[tuple[str
             ax.xaxis.set_major_locator(MaxNLocator(4))
         axes[1, 0].legend([f"{k}: {name}" for k, name in enumerate(frames, start=1)], loc="lower right")
     n = sum(len(f) for f in frames.values())
-    fig_block = Figure.from_matplotlib(fig, f"{what}: distribution of {', '.join(l for _, l in metrics)} across "
+    fig_block = Figure.from_matplotlib(fig, f"{what}: distribution of {', '.join(m for _, m in metrics)} across "
                                        f"{n} saved seeded runs of {len(frames)} method(s); box plots (top: median, "
-                                       f"quartiles, 1.5 IQR whiskers; methods numbered as in the legend) and empirical CDFs (bottom), "
-                                       f"from the saved "
-                                       f"runs tables.")
+                                       f"quartiles, 1.5 IQR whiskers; methods numbered as in the legend) and "
+                                       f"empirical CDFs (bottom), from the saved runs tables.")
     long = pd.concat([f.assign(_method=k) for k, f in frames.items()], ignore_index=True)
     table = Table(summary_table(long, [c for c, _ in metrics], "_method"),
                   f"{what}: summary of each error over the repeated runs of each method (mean, sample "

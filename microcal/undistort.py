@@ -20,9 +20,17 @@ import numpy as np
 from swarmfit.errors import UserInputError
 from swarmfit.study import blas_one_thread
 
-from .distortion import (LSQ_BOUNDS, PARAM_NAMES, DistortionFit, apply_model, distortion_problem,
-                         invert_model)
-from .distortion import fit_distortion, identity_params, norm_radius  # noqa: F401 (the examples use them)
+from .distortion import (  # noqa: F401 (the examples use them)
+    LSQ_BOUNDS,
+    PARAM_NAMES,
+    DistortionFit,
+    apply_model,
+    distortion_problem,
+    fit_distortion,
+    identity_params,
+    invert_model,
+    norm_radius,
+)
 
 __all__ = ["MODEL_FORMAT", "MODEL_VERSION", "DistortionModel", "model_json", "load_model", "undistort_image",
            "distortion_posterior", "ruler_lengths"]

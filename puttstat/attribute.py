@@ -93,7 +93,7 @@ __all__ = [
     "evaluate_fresh",
     "pooled_mahalanobis_unknown",
     "load_model",
-    "SignatureClassifier",
+    "SignatureClassifier",  # noqa: F822 (defined lazily by __getattr__: scikit-learn is heavy)
 ]
 
 #: ``model.json`` schema; a model of another version is refused on load
@@ -157,7 +157,8 @@ def feature_set(name: str, components: int = 3) -> list[str]:
     Examples
     --------
     >>> feature_set("both", 1)
-    ['backswing_frames', 'neg_amplitude', 'downswing_frames', 'follow_through_frames', 'pos_amplitude', 'impact_speed', 'a1', 'b1', 'c1']
+    ['backswing_frames', 'neg_amplitude', 'downswing_frames', 'follow_through_frames', 'pos_amplitude',
+     'impact_speed', 'a1', 'b1', 'c1']
     """
     from .model import param_names
 

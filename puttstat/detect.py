@@ -363,7 +363,8 @@ def _detect_batches(batches: Iterable[np.ndarray], settings: DetectorSettings, f
         ys.append(y)
         areas.append(a)
     seconds = time.perf_counter() - t0
-    cat = (lambda v, dt: np.concatenate(v) if v else np.zeros(0, dt))
+    def cat(v, dt):
+        return np.concatenate(v) if v else np.zeros(0, dt)
     return Track(x_px=cat(xs, float), y_px=cat(ys, float), area=cat(areas, np.int64),
                  fps=float(fps), seconds=seconds)
 

@@ -60,7 +60,8 @@ from . import model
 from .phases import PHASE_NAMES, stroke_phases
 
 __all__ = ["StrokeFit", "fit_stroke", "reference_mse", "DEFAULT_METHOD", "DEFAULT_FALLBACK_EVALS",
-           "cloud_arrays", "PreparedCloud", "prepare_cloud", "prepared_notes", "is_mirrored", "MAX_POSITION_CM", "START_TOLERANCE_S", "START_MODES"]
+           "cloud_arrays", "PreparedCloud", "prepare_cloud", "prepared_notes", "is_mirrored", "MAX_POSITION_CM",
+           "START_TOLERANCE_S", "START_MODES"]
 
 #: the default method (fast and reliable; see the module docstring)
 DEFAULT_METHOD = "varpro"

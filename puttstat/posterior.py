@@ -402,7 +402,8 @@ def sorted_frequencies(theta: np.ndarray, b1_max: float) -> np.ndarray:
     likelihood (the marginal likelihood and the priors are invariant under permuting
     components). So the labelled posterior's image in ``z`` has density
     ``L(z) #{i : z_i <= b1_max}``, and given ``z`` the labellings over those ``i`` are
-    equally probable: :func:`relabel` reports one of them by a pivot rule. Sampling ``z`` instead of the labelled frequencies removes
+    equally probable: :func:`relabel` reports one of them by a pivot rule. Sampling ``z`` instead of
+    the labelled frequencies removes
     the label switching of components 1 and 2 (two modes, slow mixing) without changing
     the posterior of the labelled parameters.
 

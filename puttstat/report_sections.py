@@ -235,7 +235,8 @@ def outliers_section(study) -> Section:
                                                for p, (_, g) in by_player.items()}
                                         for rule in ("paper", "calibrated")}})
         sec.add(rf.ellipse_figure(k + 1, panels, players,
-                                  f"Sinusoid {k + 1}: every trial's fitted (a{k + 1}, b{k + 1}) and (a{k + 1}, c{k + 1}) "
+                                  f"Sinusoid {k + 1}: every trial's fitted (a{k + 1}, b{k + 1}) and "
+                                  f"(a{k + 1}, c{k + 1}) "
                                   f"with each player's 1-sd ellipse (fits.csv, {_source(study)}); crosses are the "
                                   "outliers of the paper's rule (top row) and of the calibrated rule (bottom row)."))
     counts = pd.DataFrame([{"player": p, **{k: v for k, v in d.items() if k != "calibrated_cutoff"},
@@ -397,7 +398,8 @@ def attribution_section(study) -> Section:
     vs = ev.get("vs_best_baseline")
     if vs:
         sec.add(Paragraph(f"Against the best baseline ({vs['baseline']}): log-loss difference "
-                          f"{vs['log_loss_difference']:.3g} ± {vs['standard_error']:.2g} (standard error; {vs['note']})."))
+                          f"{vs['log_loss_difference']:.3g} ± {vs['standard_error']:.2g} "
+                          f"(standard error; {vs['note']})."))
     shown = ["signature"] + ([ev["best_baseline"]] if ev.get("best_baseline") in models else [])
     classes = models["signature"]["classes"]
     sec.add(rf.confusion_figure([(n, models[n]["confusion_matrix"]) for n in shown], classes,

@@ -82,8 +82,8 @@ __all__ = [
 ]
 
 from .model import DEFAULT_FPS
-from .robust import robust_outlier_flags
 from .phases import PHASE_NAMES  # the Table 2 quantities (plus the impact speed)
+from .robust import robust_outlier_flags
 
 #: columns of :func:`signature_table`
 SIGNATURE_COLUMNS = (

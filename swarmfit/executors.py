@@ -268,7 +268,8 @@ def execute_dask(payload, tasks, executor, n_workers, progress):
         One entry per task, in completion order.
     """
     try:
-        from distributed import Client, as_completed as dask_completed
+        from distributed import Client
+        from distributed import as_completed as dask_completed
     except ImportError:  # pragma: no cover - dask[distributed] is a core dependency
         raise UserInputError("executor: Dask needs the 'distributed' package") from None
     own = None

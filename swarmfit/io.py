@@ -197,7 +197,7 @@ def read_json(path: str | os.PathLike, what: str = "file"):
     >>> read_json(p, "model file")
     Traceback (most recent call last):
     ...
-    swarmfit.errors.UserInputError: ...m.json: corrupted model file (not valid JSON: Expecting property name enclosed in double quotes: line 1 column 2 (char 1))
+    swarmfit.errors.UserInputError: ...m.json: corrupted model file (not valid JSON: ...: line 1 column 2 (char 1))
     """
     path = Path(path)
     if not path.is_file():

@@ -43,8 +43,16 @@ from .moves import MOVE_NAMES, AdaptiveMoves, ensemble_independence_move
 from .problem import Problem
 from .result import Result
 from .rng import make_rng
-from .targets import (FullTarget, MarginalTarget, always_inside, box_inside, conditional_draws,
-                      from_full_theta, prior_scale, residual_batch)
+from .targets import (
+    FullTarget,
+    MarginalTarget,
+    always_inside,
+    box_inside,
+    conditional_draws,
+    from_full_theta,
+    prior_scale,
+    residual_batch,
+)
 from .walkers import initial_ensemble, laplace_cov, numeric_jacobian, population_points, walkers_independent
 
 __all__ = ["Posterior", "sample_posterior", "Schedule", "AdaptiveMoves", "initial_ensemble",

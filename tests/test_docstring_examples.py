@@ -23,5 +23,5 @@ def _modules_with_examples():
 
 @pytest.mark.parametrize("name", sorted(_modules_with_examples()))
 def test_docstring_examples_run(name):
-    result = doctest.testmod(importlib.import_module(name), optionflags=doctest.ELLIPSIS)
+    result = doctest.testmod(importlib.import_module(name), optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
     assert result.attempted > 0 and result.failed == 0

@@ -1,6 +1,7 @@
 """``microcal colour`` and ``microcal colour-apply``.
 
-``microcal colour MEASURED.csv REFERENCE.csv [--outliers K] [--method M] [--encoding linear|srgb8] [--runs N] [--seed S] [--posterior] [--json] [-o CCM.json] [--save DIR]``
+``microcal colour MEASURED.csv REFERENCE.csv [--outliers K] [--method M] [--encoding linear|srgb8]
+[--runs N] [--seed S] [--posterior] [--json] [-o CCM.json] [--save DIR]``
     Fits the 3x3 colour-correction matrix (microscope paper, section 5). JSON keys
     ``ccm, outliers, total_abs_error_255, delta_e00 {mean, max}, patches`` and with
     ``--posterior`` ``posterior`` (and ``bootstrap``), with ``--runs`` ``runs``.
@@ -101,7 +102,8 @@ def _runs(args, M, R, patch) -> tuple[col.CCMFit, list[dict]]:
             fits.append(col.CCMFit(np.asarray(row.x, float).reshape(3, 3), [], float(row.fun), "pso",
                                    {"time_s": float(row.time_s), "nfev": int(row.nfev)}))
             per_patch = np.sum((M @ fits[-1].ccm.T - R) ** 2, axis=1)
-            fits[-1].dropped = sorted(np.argsort(per_patch)[M.shape[0] - args.outliers:].tolist()) if args.outliers else []
+            worst_first = np.argsort(per_patch)[M.shape[0] - args.outliers:]
+            fits[-1].dropped = sorted(worst_first.tolist()) if args.outliers else []
             seeds.append(int(row.seed))
     rows = []
     for s, f in zip(seeds, fits):

@@ -1,7 +1,9 @@
 """``microcal distortion``, ``microcal undistort`` and ``microcal measure`` (lens distortion).
 
-``microcal distortion (GRID_IMAGE --grid ROWSxCOLS [--pitch-px P] | --points DETECTED.csv --reference REFERENCE.csv [--size WxH]) [--method M] [--runs N] [--seed S] [--posterior] [--json] [--save DIR] -o MODEL.json``
-    Fits the microscope paper's 15-parameter model (section 6; :mod:`microcal.distortion`, :mod:`microcal.undistort`).
+``microcal distortion (GRID_IMAGE --grid ROWSxCOLS [--pitch-px P] | --points DETECTED.csv --reference
+REFERENCE.csv [--size WxH]) [--method M] [--runs N] [--seed S] [--posterior] [--json] [--save DIR] -o MODEL.json``
+    Fits the microscope paper's 15-parameter model (section 6; :mod:`microcal.distortion`,
+    :mod:`microcal.undistort`).
     From an image the dots are detected and ordered (:mod:`microcal.dots`) and the reference
     is the ideal square grid fitted to them. JSON keys ``params`` (``h11``..``h33``,
     ``k1``..``k4``, ``ox``, ``oy``), ``loss``, ``max_px_error``, ``mean_px_error``,
@@ -40,9 +42,9 @@ from swarmfit.errors import UserInputError
 from swarmfit.io import atomic_path, check_writable, write_json_atomic
 
 from ..distortion import METHODS, apply_model, fit_distortion, repeat_fits
-from ..undistort import distortion_posterior, load_model, model_json, ruler_lengths, undistort_image
 from ..dots import detect_grid, fit_reference_grid, read_grey_image
 from ..results import jsonable, save_task
+from ..undistort import distortion_posterior, load_model, model_json, ruler_lengths, undistort_image
 
 
 def _common(p: argparse.ArgumentParser, seeded: bool = True) -> None:

@@ -4,7 +4,8 @@
     Scores a focus stack (a folder of images in name order, or a multi-page TIFF) and
     finds the sub-step peak. JSON keys ``measure, files, scores, peak_index, peak``.
 
-``microcal focus-fit CAL.csv [--order 3|4|5|auto] [--method M] [--runs N] [--seed S] [--posterior] [--step MM] [--json] -o CAL.json``
+``microcal focus-fit CAL.csv [--order 3|4|5|auto] [--method M] [--runs N] [--seed S] [--posterior]
+[--step MM] [--json] -o CAL.json``
     Fits the height-to-focus polynomial and writes ``CAL.json`` and the lookup
     ``CAL.lookup.csv`` (``height_mm, focus_steps, lo, hi, pred_lo, pred_hi``).
 

@@ -29,8 +29,16 @@ import numpy as np
 from swarmfit.errors import UserInputError
 from swarmfit.io import atomic_dir, atomic_path, check_writable
 
-from ..cloud import (MIN_REST_S, Stroke, check_min_rest, check_px_per_cm, find_strokes,
-                     px_per_cm_from_reference, stroke_cloud, write_cloud)
+from ..cloud import (
+    MIN_REST_S,
+    Stroke,
+    check_min_rest,
+    check_px_per_cm,
+    find_strokes,
+    px_per_cm_from_reference,
+    stroke_cloud,
+    write_cloud,
+)
 from ..detect import DetectorSettings, check_roi, detect_video, parse_roi, parse_triplet, preview_image
 from ..video import open_video
 

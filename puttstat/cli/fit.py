@@ -1,16 +1,18 @@
 """``puttstat fit`` and ``puttstat compare-optimisers``.
 
-``puttstat fit CLOUD.csv... [--method M] [--components K] [--seed S] [--fps F] [--start error|auto] [--posterior [--prior-support wide|paper]] [--json]``
+``puttstat fit CLOUD.csv... [--method M] [--components K] [--seed S] [--fps F] [--start error|auto]
+[--posterior [--prior-support wide|paper]] [--json]``
     Fits every cloud (:func:`puttstat.fit.fit_stroke`; the checks of
     :func:`puttstat.fit.prepare_cloud`: unit, start at frame 0, direction). With ``--json``
     one JSON object per input per line: ``file, method, components, params ([{"a", "b",
-    "c"}, ...]), mse, nfev, time_s, phases, mirrored, frame_shift`` and with ``--posterior`` also ``sigma, tau, converged,
-    posterior, prior_support, search_box, outside_search_box``
+    "c"}, ...]), mse, nfev, time_s, phases, mirrored, frame_shift`` and with ``--posterior`` also
+    ``sigma, tau, converged, posterior, prior_support, search_box, outside_search_box``
     (:func:`puttstat.posterior.posterior_json_fields`); ``--prior-support wide|paper``
     chooses the prior's support. The text output states the support and marks with ``*``
     every parameter whose interval leaves the fit's search box.
 
-``puttstat compare-optimisers CLOUD.csv... [--methods LIST] [--runs N] [--target 0.75] [--max-time S] [--budget N] [--no-fair] [--json]``
+``puttstat compare-optimisers CLOUD.csv... [--methods LIST] [--runs N] [--target 0.75] [--max-time S]
+[--budget N] [--no-fair] [--json]``
     The golf paper's Table 1 with repeated seeded runs under its stop rule, and the fair
     comparison (no target, equal budget and time limit) as a second table
     (:func:`puttstat.optimisers.compare_optimisers`); ``--json`` has both.
@@ -88,11 +90,11 @@ def _check_seed(seed):
 
 def run_fit(args: argparse.Namespace) -> int:
     from swarmfit.errors import UserInputError
+    from swarmfit.optimizers import resolve
 
     from ..cloud import DEFAULT_FPS, read_cloud
     from ..fit import fit_stroke
     from ..model import _check_components
-    from swarmfit.optimizers import resolve
 
     _check_seed(args.seed)
     _check_components(args.components)

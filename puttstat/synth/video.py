@@ -330,8 +330,9 @@ def write_video(path: str | os.PathLike, frames, *, fps: float = DEFAULT_FPS, co
                 crf: int = 18, preset: str = "veryfast") -> Path:
     """Encode RGB frames with PyAV, atomically. ``codec``: ``"h264"`` (libx264,
     yuv420p, ``crf``, x264 ``preset``) or ``"mjpeg"`` (yuvj420p, high quality)."""
-    import av
     from fractions import Fraction
+
+    import av
 
     path = Path(path)
     rate = Fraction(fps).limit_denominator(1001)

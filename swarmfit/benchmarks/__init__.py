@@ -8,8 +8,20 @@ Examples
 >>> p.name, float(p.fun(np.zeros((1, 30)))[0])
 ('rastrigin-30', 0.0)
 """
-from .functions import (FUNCTIONS, ackley, ackley_fun, griewank, griewank_fun, make_problem,
-                        rastrigin, rastrigin_fun, rosenbrock, rosenbrock_fun, sphere, sphere_fun)
+from .functions import (
+    FUNCTIONS,
+    ackley,
+    ackley_fun,
+    griewank,
+    griewank_fun,
+    make_problem,
+    rastrigin,
+    rastrigin_fun,
+    rosenbrock,
+    rosenbrock_fun,
+    sphere,
+    sphere_fun,
+)
 
 __all__ = [
     "FUNCTIONS", "make_problem", "rastrigin", "sphere", "rosenbrock", "ackley", "griewank",

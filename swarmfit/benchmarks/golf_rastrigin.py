@@ -261,7 +261,8 @@ def format_summary(summary: pd.DataFrame) -> str:
                       f"{r['iqr_paper']:.3g}", f"{r['median_final']:.4g}", f"{r['iqr_final']:.3g}",
                       f"{r['median_nfev']:.4g}", f"{r['median_time_s']:.3g}"])
     widths = [max(len(h), *(len(line[i]) for line in lines)) for i, h in enumerate(head)]
-    fmt = lambda cells: "  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(cells, widths)))
+    def fmt(cells):
+        return "  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(cells, widths)))
     return "\n".join([fmt(head)] + [fmt(line) for line in lines])
 
 

@@ -103,7 +103,7 @@ def resolve(method: str) -> MethodSpec:
     >>> resolve("simulated-annealing")
     Traceback (most recent call last):
     ...
-    swarmfit.errors.UserInputError: method: unknown method 'simulated-annealing'; known: random, pso, dpso, clpso, pattern, gradient, nelder-mead, cma, varpro, or nlopt:<ALGORITHM>, scipy:<ALGORITHM>, cma:<ALGORITHM>
+    swarmfit.errors.UserInputError: method: unknown method 'simulated-annealing'; known: random, ..., cma:<ALGORITHM>
     """
     if not isinstance(method, str) or not method:
         raise UserInputError(f"method: expected a method name string, got {method!r}")

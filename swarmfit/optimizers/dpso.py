@@ -29,10 +29,24 @@ import numpy as np
 from ..errors import UserInputError
 from . import merge_options
 from ._swarm import WALLS, check_positive, evaluate_swarm, move, ring_best, velocity_limit
+from .dpso_swarms import (
+    COUNTER_FORMS,
+    Collection,
+    Swarm,
+    append_swarms,
+    counter_reset,
+    delete_failed_swarms,
+    kill_worst,
+    new_swarm,
+    reward_or_punish,
+    spawn_children,
+    spawn_particles,
+    spawn_swarm,
+    spawning_swarms,
+    stack_swarms,
+    update_bests,
+)
 from .pso import run_length
-from .dpso_swarms import (COUNTER_FORMS, Collection, Swarm, append_swarms, counter_reset, delete_failed_swarms,
-                          kill_worst, new_swarm, reward_or_punish, spawn_children, spawn_particles, spawn_swarm,
-                          spawning_swarms, stack_swarms, update_bests)
 
 __all__ = ["run", "DEFAULTS", "PRESETS", "Swarm", "Collection", "new_swarm", "stack_swarms",
            "append_swarms", "update_bests", "spawn_particles", "kill_worst", "counter_reset",

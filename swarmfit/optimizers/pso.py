@@ -23,8 +23,7 @@ import numpy as np
 
 from ..errors import UserInputError
 from . import merge_options
-from ._swarm import (WALLS, check_fraction, check_positive, evaluate_swarm, move, ring_best,
-                     velocity_limit)
+from ._swarm import WALLS, check_fraction, check_positive, evaluate_swarm, move, ring_best, velocity_limit
 
 __all__ = ["run", "run_clpso", "check_algorithm", "DEFAULTS", "PRESETS", "CLPSO_DEFAULTS",
            "social_coefficient", "linear_inertia", "clpso_learning_probability", "run_length"]

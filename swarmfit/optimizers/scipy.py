@@ -161,7 +161,7 @@ def check_algorithm(algorithm: str | None) -> None:
     >>> check_algorithm("BFGS")
     Traceback (most recent call last):
     ...
-    swarmfit.errors.UserInputError: method: unknown scipy method 'BFGS'; known: L-BFGS-B, TNC, SLSQP, trust-constr, Powell, Nelder-Mead, COBYLA, COBYQA, differential_evolution, dual_annealing, shgo, direct, least_squares, least_squares-multistart
+    swarmfit.errors.UserInputError: method: unknown scipy method 'BFGS'; known: L-BFGS-B, ...
     """
     _canonical(algorithm)
 

@@ -51,9 +51,19 @@ from ..evaluation import Evaluator
 from ..problem import Problem
 from ..rng import make_rng
 from . import merge_options, resolve
-from .varpro_projection import (Projection, design_batch, evaluate, feasible_projection, full_points,
-                                make_feasible, over_bound, project, projected_points, sort_exchangeable)
 from .varpro_polish import polish, theta_polish
+from .varpro_projection import (
+    Projection,
+    design_batch,
+    evaluate,
+    feasible_projection,
+    full_points,
+    make_feasible,
+    over_bound,
+    project,
+    projected_points,
+    sort_exchangeable,
+)
 
 __all__ = ["run", "DEFAULTS", "project", "check_algorithm", "kronecker_points", "grid_sizes"]
 
@@ -102,7 +112,8 @@ def _check_options(opts: dict) -> None:
     if opts["search"] not in _SEARCHES:
         raise UserInputError(f"options.search: varpro search must be one of {', '.join(_SEARCHES)}, "
                              f"got {opts['search']!r}")
-    for key in ("n_init", "n_polish", "n_final", "theta_steps", "polish_max_nfev", "final_max_nfev", "swarm_evals", "batch"):
+    for key in ("n_init", "n_polish", "n_final", "theta_steps", "polish_max_nfev", "final_max_nfev",
+                "swarm_evals", "batch"):
         v = opts[key]
         if not isinstance(v, (int, np.integer)) or v < 1:
             raise UserInputError(f"options.{key}: expected a positive integer, got {v!r}")

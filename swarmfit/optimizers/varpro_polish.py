@@ -9,8 +9,20 @@ import math
 
 import numpy as np
 
-from .varpro_projection import (Projection, cap, diagonal, evaluate, feasible_projection, make_feasible, over_bound,
-                                projected_points, released, solve, solve_spd, sort_exchangeable)
+from .varpro_projection import (
+    Projection,
+    cap,
+    diagonal,
+    evaluate,
+    feasible_projection,
+    make_feasible,
+    over_bound,
+    projected_points,
+    released,
+    solve,
+    solve_spd,
+    sort_exchangeable,
+)
 
 __all__ = ["polish", "theta_polish"]
 

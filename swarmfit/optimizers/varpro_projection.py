@@ -9,7 +9,6 @@ import functools
 
 import numpy as np
 
-
 __all__ = ["Projection", "cap", "design_batch", "diagonal", "evaluate", "feasible_projection", "full_points",
            "make_feasible", "over_bound", "project", "projected_points", "released", "solve", "solve_spd",
            "sort_exchangeable"]

@@ -4,14 +4,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import imageio.v3 as iio
 import numpy as np
 import tifffile
 
 from microcal.cli import main
 from microcal.images import write_image
 from microcal.synth.colour import colour_chart, patch_frame
-from microcal.synth.distortion import render_grid_image, synthetic_grid, synthetic_ruler
+from microcal.synth.distortion import synthetic_grid, synthetic_ruler
 from microcal.synth.focus import calibration_table, render_stack
 from microcal.synth.matching import template_case, tiles_case
 from microcal.synth.points import registration_case

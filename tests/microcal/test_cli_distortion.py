@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from microcal.cli import main
-from microcal.undistort import load_model
 from microcal.results import load_results
 from microcal.synth.distortion import render_grid_image, synthetic_grid, synthetic_ruler
+from microcal.undistort import load_model
 from swarmfit.csvio import read_columns, write_columns
 
 

@@ -2,8 +2,17 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from microcal.colour import (TABLE6, TABLE8, apply_ccm, check_patches, colour_metrics, fit_ccm,
-                             linearise, read_patches, table5)
+from microcal.colour import (
+    TABLE6,
+    TABLE8,
+    apply_ccm,
+    check_patches,
+    colour_metrics,
+    fit_ccm,
+    linearise,
+    read_patches,
+    table5,
+)
 from microcal.synth.colour import colour_chart
 from swarmfit.errors import UserInputError
 

@@ -2,9 +2,19 @@
 import numpy as np
 import pytest
 
-from microcal.distortion import (PARAM_NAMES, TABLE10_BOUNDS, apply_model, distortion_problem,
-                                 fit_distortion, identity_params, invert_model, model_jacobian,
-                                 norm_radius, point_errors, repeat_fits)
+from microcal.distortion import (
+    PARAM_NAMES,
+    TABLE10_BOUNDS,
+    apply_model,
+    distortion_problem,
+    fit_distortion,
+    identity_params,
+    invert_model,
+    model_jacobian,
+    norm_radius,
+    point_errors,
+    repeat_fits,
+)
 from microcal.synth.distortion import random_params, synthetic_grid
 from swarmfit.errors import UserInputError
 

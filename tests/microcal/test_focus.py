@@ -3,8 +3,16 @@ import pytest
 import tifffile
 from scipy import ndimage
 
-from microcal.focus import (MEASURES, focus_measure, focus_stack, parse_roi, peak_position,
-                            read_stack, stack_scores, to_grey)
+from microcal.focus import (
+    MEASURES,
+    focus_measure,
+    focus_stack,
+    parse_roi,
+    peak_position,
+    read_stack,
+    stack_scores,
+    to_grey,
+)
 from microcal.synth.focus import render_stack
 from swarmfit.errors import UserInputError
 

@@ -3,8 +3,7 @@ import numpy as np
 import pytest
 
 from microcal.images import channel_stack
-from microcal.matching import (METHODS, match_stacks, match_template, ncc_map, sad_at, sad_map,
-                               table4)
+from microcal.matching import METHODS, match_stacks, match_template, ncc_map, sad_at, sad_map, table4
 from microcal.synth.matching import TABLE4_TRUTH, template_case
 from swarmfit.errors import UserInputError
 

@@ -9,7 +9,7 @@ import pytest
 from microcal.distortion import apply_model
 from microcal.report import SECTION_TITLES, build_report, load_folders, summary_table
 from microcal.results import load_results
-from reports import Figure, Note, Section, Table
+from reports import Figure, Note, Table
 from swarmfit.errors import InputFileNotFound, UserInputError
 
 

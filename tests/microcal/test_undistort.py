@@ -4,9 +4,15 @@ import numpy as np
 import pytest
 
 from microcal.distortion import fit_distortion, identity_params, norm_radius
-from microcal.undistort import (DistortionModel, distortion_posterior, load_model, model_json, ruler_lengths,
-                                undistort_image)
 from microcal.synth.distortion import synthetic_grid, synthetic_ruler
+from microcal.undistort import (
+    DistortionModel,
+    distortion_posterior,
+    load_model,
+    model_json,
+    ruler_lengths,
+    undistort_image,
+)
 
 
 def test_corrected_lengths_recover_the_truth_within_0_3_px_over_charts():

@@ -7,8 +7,15 @@ from pathlib import Path
 
 import numpy as np
 
-from puttstat.synth.video import (Scene, SynthVideo, default_trajectory, random_hidden,
-                                  render_frames, render_video, session_trajectory)
+from puttstat.synth.video import (
+    Scene,
+    SynthVideo,
+    default_trajectory,
+    random_hidden,
+    render_frames,
+    render_video,
+    session_trajectory,
+)
 
 _CACHE: dict = {}
 

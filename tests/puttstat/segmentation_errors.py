@@ -14,8 +14,11 @@ import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from _synthcache import session, session_video  # noqa: E402
+
 from puttstat.cloud import find_strokes  # noqa: E402
 from puttstat.detect import DetectorSettings, detect_video  # noqa: E402
+
+
 def summary(name, e):
     e = np.asarray(e)
     print(f"{name}: n={e.size} within+-3={np.mean(np.abs(e) <= 3):.3f} min={e.min()} max={e.max()} "

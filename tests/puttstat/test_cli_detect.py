@@ -10,8 +10,8 @@ import av
 import imageio.v3 as iio
 import numpy as np
 import pytest
-
 from _synthcache import session_video, still_video
+
 from puttstat.cli import main
 from puttstat.cloud import read_cloud
 from puttstat.synth.video import default_trajectory, render_video

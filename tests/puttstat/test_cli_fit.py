@@ -2,8 +2,8 @@ import json
 
 import numpy as np
 import pytest
-
 from _synthcache import assert_bad_cloud_exits_2
+
 from puttstat.cli import main
 from puttstat.cloud import write_cloud
 from puttstat.phases import PHASE_NAMES

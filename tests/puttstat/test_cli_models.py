@@ -5,8 +5,8 @@ import json
 
 import numpy as np
 import pytest
-
 from _synthcache import assert_bad_cloud_exits_2
+
 from puttstat.cli import main
 from puttstat.model import curve
 

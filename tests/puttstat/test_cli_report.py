@@ -3,8 +3,8 @@
 (every heading, fonts embedded, pages rendered); bad folders and outputs exit 2."""
 import numpy as np
 import pytest
-
 from _reportstudy import HEADINGS, saved_study
+
 from puttstat.cli import main
 from reports.checks import open_in_chromium, read_pdf
 

@@ -5,11 +5,20 @@ from functools import lru_cache
 
 import numpy as np
 import pytest
-
 from _synthcache import session, start_errors
-from puttstat.cloud import (MIN_REST_S, Cloud, Stroke, check_min_rest, find_strokes,
-                            px_per_cm_from_reference, read_cloud, stroke_cloud, write_cloud,
-                            check_px_per_cm)
+
+from puttstat.cloud import (
+    MIN_REST_S,
+    Cloud,
+    Stroke,
+    check_min_rest,
+    check_px_per_cm,
+    find_strokes,
+    px_per_cm_from_reference,
+    read_cloud,
+    stroke_cloud,
+    write_cloud,
+)
 from puttstat.synth.video import default_trajectory, session_trajectory
 from swarmfit.errors import InputFileNotFound, UserInputError
 

@@ -3,11 +3,19 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from _synthcache import frames_as_pngs, multi_stroke_video, session_video, start_errors
+
 from puttstat.cloud import find_strokes
-from puttstat.detect import (Detector, DetectorSettings, check_roi, detect_frames, detect_video,
-                             parse_roi, parse_triplet, preview_image)
+from puttstat.detect import (
+    Detector,
+    DetectorSettings,
+    check_roi,
+    detect_frames,
+    detect_video,
+    parse_roi,
+    parse_triplet,
+    preview_image,
+)
 from puttstat.video import open_video
 from swarmfit.errors import UserInputError
 

@@ -9,8 +9,7 @@ import pytest
 
 from puttstat.model import bounds, canonical, curve
 from puttstat.phases import PHASE_NAMES, phases_batch
-from puttstat.posterior import (WIDE_FREQUENCY_FACTOR, ordered_frequencies, posterior_json_fields,
-                                stroke_posterior)
+from puttstat.posterior import WIDE_FREQUENCY_FACTOR, ordered_frequencies, posterior_json_fields, stroke_posterior
 from swarmfit.errors import UserInputError
 
 TRUTH = np.array([15.0, 0.022, -2.6, 6.0, 0.035, 0.4, 2.0, 0.045, 1.0])
@@ -204,8 +203,8 @@ def test_sorted_sampler_matches_the_labelled_posterior():
     region's mass doubles), the fraction of draws beyond the bound and the phase medians
     agree with the labelled sampler's (plain ensemble moves) within their Monte Carlo
     errors."""
-    from puttstat.posterior import _wide_problem
     from puttstat.model import stroke_problem
+    from puttstat.posterior import _wide_problem
     from swarmfit.posterior import Schedule, _ess, sample_posterior
 
     truth = np.array([12.0, 0.02, -2.0, 4.0, 0.045, 0.5])

@@ -6,13 +6,13 @@ import shutil
 import numpy as np
 import pandas as pd
 import pytest
-
 from _reportstudy import HEADINGS, saved_study
+
 from puttstat.report import build_report, load_study
 from puttstat.report_figures import curve_band
 from puttstat.signature import model_curve
 from puttstat.study_archive import read_trial_arrays
-from reports import Figure, Note, Section, Table
+from reports import Figure, Note, Table
 from swarmfit.errors import UserInputError
 
 

@@ -7,9 +7,9 @@ import pytest
 
 from puttstat.phases import phases_batch
 from puttstat.signature import (
-    Ellipse,
     PHASE_NAMES,
     SIGNATURE_COLUMNS,
+    Ellipse,
     average_curve,
     average_curve_phases,
     ellipse_pairs,

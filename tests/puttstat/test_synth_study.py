@@ -6,6 +6,7 @@ import pytest
 
 from puttstat.cloud import read_cloud
 from puttstat.phases import phases_batch
+from puttstat.study import discover_study
 from puttstat.synth.study import (
     SEVENTH,
     player_names,
@@ -13,7 +14,6 @@ from puttstat.synth.study import (
     synth_test_strokes,
     write_synth_study,
 )
-from puttstat.study import discover_study
 from swarmfit.errors import UserInputError
 
 

@@ -6,8 +6,7 @@ import csv
 import numpy as np
 import pytest
 
-from puttstat.synth.video import (Scene, default_trajectory, random_hidden, render_frames,
-                                  render_video, speck_centres)
+from puttstat.synth.video import Scene, default_trajectory, random_hidden, render_frames, render_video, speck_centres
 from puttstat.video import open_video
 
 

@@ -1,10 +1,9 @@
 """The document model (reports.document) and the house style."""
 import pandas as pd
 import pytest
+from _reports_sample import sample_document
 
 from reports.document import Document, Figure, Note, Paragraph, Section, Table, format_cell, slug
-
-from _reports_sample import sample_document
 
 
 def test_walk_counts_and_headings():

@@ -2,12 +2,11 @@
 import re
 
 import pytest
+from _reports_sample import HOSTILE, sample_document
 
 from reports import write_report
 from reports.checks import open_in_chromium
 from reports.html import render_html
-
-from _reports_sample import HOSTILE, sample_document
 
 
 @pytest.fixture(scope="module")

@@ -4,13 +4,12 @@ import time
 import numpy as np
 import pandas as pd
 import pytest
+from _reports_sample import sample_document
 from skimage.io import imread
 
 from reports import Document, Section, Table, write_report
 from reports.checks import read_pdf
 from reports.pdf import to_typst
-
-from _reports_sample import sample_document
 
 
 @pytest.fixture(scope="module")

@@ -4,8 +4,20 @@ import pickle
 import numpy as np
 import pytest
 
-from swarmfit.benchmarks import (FUNCTIONS, ackley, ackley_fun, griewank, griewank_fun, make_problem,
-                                 rastrigin, rastrigin_fun, rosenbrock, rosenbrock_fun, sphere, sphere_fun)
+from swarmfit.benchmarks import (
+    FUNCTIONS,
+    ackley,
+    ackley_fun,
+    griewank,
+    griewank_fun,
+    make_problem,
+    rastrigin,
+    rastrigin_fun,
+    rosenbrock,
+    rosenbrock_fun,
+    sphere,
+    sphere_fun,
+)
 from swarmfit.errors import UserInputError
 
 
@@ -69,6 +81,7 @@ def test_bad_benchmark_arguments():
 # ----------------------------------------------------------------------------- COCO
 def test_coco_problem_matches_cocoex_and_knows_its_optimum():
     import cocoex
+
     from swarmfit.benchmarks import coco_problem
 
     p = coco_problem(15, 2, 1)

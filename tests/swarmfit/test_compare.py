@@ -6,8 +6,17 @@ import math
 import numpy as np
 import pytest
 
-from swarmfit.compare import (aic, aicc, akaike_weights, bic, compare_models, gaussian_loglik,
-                              information_criteria, loo, loo_compare)
+from swarmfit.compare import (
+    aic,
+    aicc,
+    akaike_weights,
+    bic,
+    compare_models,
+    gaussian_loglik,
+    information_criteria,
+    loo,
+    loo_compare,
+)
 from swarmfit.errors import UserInputError
 from swarmfit.posterior import sample_posterior
 from swarmfit.problem import Problem

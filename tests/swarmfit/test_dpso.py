@@ -7,9 +7,20 @@ import pytest
 import swarmfit
 from swarmfit.errors import UserInputError
 from swarmfit.optimizers import dpso
-from swarmfit.optimizers.dpso import (Swarm, append_swarms, counter_reset, delete_failed_swarms,
-                                      kill_worst, new_swarm, reward_or_punish, spawn_particles,
-                                      spawn_swarm, spawning_swarms, stack_swarms, update_bests)
+from swarmfit.optimizers.dpso import (
+    Swarm,
+    append_swarms,
+    counter_reset,
+    delete_failed_swarms,
+    kill_worst,
+    new_swarm,
+    reward_or_punish,
+    spawn_particles,
+    spawn_swarm,
+    spawning_swarms,
+    stack_swarms,
+    update_bests,
+)
 
 LO, HI = np.zeros(2), np.ones(2)
 

@@ -1,11 +1,12 @@
 """PSO (golf paper eqs 1-2), its presets and schedule, CLPSO, and the shared swarm update."""
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import swarmfit
 from swarmfit.errors import UserInputError
-from swarmfit.optimizers import merge_options
-from swarmfit.optimizers import pso
+from swarmfit.optimizers import merge_options, pso
 from swarmfit.optimizers._swarm import apply_walls, move, ring_best, velocity_limit
 
 
@@ -252,7 +253,6 @@ def test_clpso_rejects_pso_only_options():
 
 
 # ------------------------------------------------------- property and slow
-from hypothesis import given, settings, strategies as st  # noqa: E402
 
 
 @settings(max_examples=60, deadline=None)

@@ -3,8 +3,7 @@ import pytest
 
 from swarmfit import Problem, minimize
 from swarmfit.errors import UserInputError
-from swarmfit.robust import (irls, least_trimmed_squares, mad_scale, outlier_mask, rho,
-                             robust_objective, weights)
+from swarmfit.robust import irls, least_trimmed_squares, mad_scale, outlier_mask, rho, robust_objective, weights
 
 
 @pytest.mark.parametrize("loss", ["soft_l1", "huber", "cauchy"])
