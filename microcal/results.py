@@ -45,6 +45,8 @@ import numpy as np
 from swarmfit.errors import InputFileNotFound, UserInputError
 from swarmfit.io import atomic_dir, check_writable, read_json
 
+from . import __version__
+
 __all__ = ["LAYOUT", "LAYOUT_VERSION", "TASKS", "SavedTask", "save_task", "load_results", "jsonable",
            "check_save_dir"]
 
@@ -263,8 +265,6 @@ def check_save_dir(save_dir: str | os.PathLike | None) -> Path | None:
 
 
 def _version() -> str:
-    from . import __version__
-
     return __version__
 
 

@@ -18,7 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarmfit.errors import UserInputError
-from swarmfit.study import blas_one_thread
+from swarmfit.executors import blas_one_thread
+from swarmfit.io import read_json
+from swarmfit.posterior import sample_posterior
 
 from .distortion import (  # noqa: F401 (the examples use them)
     LSQ_BOUNDS,
@@ -122,8 +124,6 @@ def load_model(path) -> DistortionModel:
     ...
     swarmfit.errors.UserInputError: ...m.json: not a microcal distortion model (format 'other')
     """
-    from swarmfit.io import read_json
-
     doc = read_json(path, "model file")
     if not isinstance(doc, dict) or doc.get("format") != MODEL_FORMAT:
         fmt = doc.get("format") if isinstance(doc, dict) else None
@@ -221,8 +221,6 @@ def distortion_posterior(detected: np.ndarray, reference: np.ndarray, size,
     >>> draws.shape
     (50, 15)
     """
-    from swarmfit.posterior import sample_posterior
-
     problem = distortion_problem(detected, reference, size, fix_h33=True, bounds=LSQ_BOUNDS)
     x = np.asarray(fit.params, dtype=float).copy()
     x[:9] /= x[8]

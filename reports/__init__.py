@@ -11,8 +11,11 @@ Examples
 """
 from __future__ import annotations
 
-import os
-from pathlib import Path
+#: set before the submodules are imported: reports.html stamps it into every page
+__version__ = "0.1.0"
+
+import os  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 from .document import Document, Figure, Note, Paragraph, Section, Table
 from .html import render_html, write_html
@@ -20,7 +23,6 @@ from .pdf import render_pdf, write_pdf
 
 __all__ = ["Document", "Section", "Paragraph", "Table", "Figure", "Note", "render_html",
            "render_pdf", "write_html", "write_pdf", "write_report", "FORMATS"]
-__version__ = "0.1.0"
 
 #: output formats by file extension
 FORMATS = {".html": "html", ".htm": "html", ".pdf": "pdf"}

@@ -17,6 +17,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from . import __version__
+from ._files import write_bytes_atomic
 from .document import Document, Figure, Note, Paragraph, Section, Table, format_cell, slug
 
 __all__ = ["render_html", "write_html"]
@@ -108,8 +110,6 @@ def render_html(doc: Document) -> str:
     """
     from markupsafe import Markup
 
-    from . import __version__
-
     toc: list = []
     body = _blocks_html(doc.sections, 1, _Numbering(), toc)
     meta = [(str(k), format_cell(v)) for k, v in dict(doc.metadata).items()]
@@ -130,6 +130,4 @@ def write_html(doc: Document, path: str | os.PathLike) -> Path:
     -------
     Path
     """
-    from ._files import write_bytes_atomic
-
     return write_bytes_atomic(path, render_html(doc).encode("utf-8"))

@@ -19,6 +19,7 @@ import os
 import tempfile
 from pathlib import Path
 
+from ._files import write_bytes_atomic
 from .document import Document, Figure, Note, Paragraph, Section, Table, format_cell
 
 __all__ = ["to_typst", "render_pdf", "write_pdf", "typst_string"]
@@ -167,6 +168,4 @@ def write_pdf(doc: Document, path: str | os.PathLike) -> Path:
     -------
     Path
     """
-    from ._files import write_bytes_atomic
-
     return write_bytes_atomic(path, render_pdf(doc))
