@@ -7,6 +7,14 @@ runs, so that a refactoring can be checked to leave every seeded number unchange
     python benchmarks/fingerprints.py record BEFORE.json     # on the old code
     python benchmarks/fingerprints.py record AFTER.json      # on the new code
     python benchmarks/fingerprints.py compare BEFORE.json AFTER.json
+    python benchmarks/fingerprints.py record AFTER.json --groups puttstat   # puttstat only (~25 s)
+
+Groups: ``posterior`` and ``varpro`` (engine), ``stroke_posterior``, ``puttstat_fits``
+(seeded ``puttstat.fit.fit_stroke`` fits, their phases and feature covariances, a stroke
+posterior's features) and ``attribution`` (a small seeded synthetic study: fits, outlier
+flags, signatures, the trained model, its cross-validated evaluation with the baselines,
+fresh strokes with a seventh player, direct model fits with options). ``compare``
+compares the groups both files hold.
 
 Run with ``OPENBLAS_NUM_THREADS=1`` (the suite's floating-point paths). Every posterior
 runs without a time budget, so the numbers do not depend on the machine's speed. Not a
@@ -205,11 +213,181 @@ def varpro_fits(strokes) -> dict:
     return out
 
 
-def record(path: str) -> int:
+
+# ----------------------------------------------------------------------------- puttstat
+def _attr(name):
+    """A public name of the attribution code, wherever the code keeps it (one module
+    ``puttstat.attribute`` before the renovation, its split modules after it)."""
+    import importlib
+
+    for mod in ("puttstat.attribute", "puttstat.attribution", "puttstat.attribution.model",
+                "puttstat.attribution.features", "puttstat.attribution.evaluation",
+                "puttstat.attribution.baselines", "puttstat.attribution.persistence",
+                "puttstat.attribute_features", "puttstat.attribute_model", "puttstat.attribute_eval"):
+        try:
+            m = importlib.import_module(mod)
+        except ImportError:
+            continue
+        if hasattr(m, name):
+            return getattr(m, name)
+    raise ImportError(name)
+
+
+def _num(v):
+    """JSON-able readable numbers (floats kept exactly; arrays of more than 12 numbers as digests)."""
+    if isinstance(v, dict):
+        return {str(k): _num(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple, np.ndarray)):
+        a = np.asarray(v, dtype=object) if not isinstance(v, np.ndarray) else v
+        if a.size > 12 and all(isinstance(x, (int, float, np.number)) and not isinstance(x, bool) for x in a.flat):
+            return {"digest": _digest(np.asarray(a, dtype=float)), "shape": list(a.shape)}
+        return [_num(x) for x in (v.tolist() if isinstance(v, np.ndarray) else v)]
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, (int, np.integer)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        return float(v) if np.isfinite(v) else str(float(v))
+    return v if v is None or isinstance(v, str) else str(v)
+
+
+def stroke_fits(strokes) -> dict:
+    """Seeded :func:`puttstat.fit.fit_stroke` fits (methods, sinusoid counts), their phases
+    and their feature vectors with Laplace covariances (delta and draws), and a stroke
+    posterior's features."""
+    from puttstat.fit import fit_stroke
+    from puttstat.posterior import stroke_posterior
+
+    stroke_features = _attr("stroke_features")
+    out = {}
+    for key, method, k, seed in (("P6-100", "varpro", 3, 5), ("P3-2", "varpro", 3, 9), ("P1-0", "varpro", 3, 1),
+                                 ("P5-7", "varpro", 2, 3), ("P2-5", "dpso", 3, 2)):
+        fit = fit_stroke(strokes[key], method=method, components=k, seed=seed)
+        rec = {"x": [float(v) for v in fit.x], "mse": float(fit.mse), "phases": _num(fit.phases),
+               "nfev": int(fit.result.nfev), "mirrored": bool(fit.mirrored)}
+        if k == 3:
+            x, cov = stroke_features(fit)
+            xd, covd = stroke_features(fit, laplace="draws", n_draws=128, seed=seed)
+            rec.update(features=_num(x), cov_delta=_digest(cov), cov_delta_diag=_num(np.diag(cov)),
+                       cov_draws=_digest(covd), features_draws=_digest(xd))
+            for fs in ("params", "both"):
+                names = _attr("feature_set")(fs, 3)
+                xf, cf = stroke_features(fit, names=names)
+                rec[f"features_{fs}"] = _digest(xf)
+                rec[f"cov_{fs}"] = _digest(cf)
+        out[f"{key}-{method}-K{k}-seed{seed}"] = rec
+    fit = fit_stroke(strokes["P3-2"], seed=4)
+    post = stroke_posterior(fit, seed=4, max_time=None, max_steps=1500, max_draws=300)
+    x, cov = stroke_features(fit, posterior=post)
+    out["P3-2-posterior-seed4"] = {"posterior": _digest(post.samples), "features": _num(x), "cov": _digest(cov),
+                                   "cov_diag": _num(np.diag(cov)), "ess": float(post.ess),
+                                   "acceptance": float(post.acceptance)}
+    return out
+
+
+def _model_print(model) -> dict:
+    return {"classes": list(model.classes), "means": _digest(model.means), "covs": _digest(model.covs),
+            "counts": [int(c) for c in model.counts], "priors": _num(model.priors),
+            "temperature": float(model.temperature), "floor": float(model.floor),
+            "shrinkage": float(model.shrinkage), "pooled_gamma": float(model.pooled_gamma),
+            "unknown_threshold": _num(model.unknown_threshold), "log_features": list(model.log_features),
+            "circular": list(model.circular),
+            "info": _num({k: v for k, v in model.info.items() if k not in ("study", "detect_config")})}
+
+
+def _study_print(res, X_fresh=None, S_fresh=None) -> dict:
+    from puttstat.signature import signature_table
+
+    fits = res.fits
+    get = (lambda r, k: r[k]) if isinstance(fits[0], dict) else getattr
+    table = signature_table(res.signatures)
+    ev = dict(res.evaluation)
+    out = {"params": _digest([get(r, "params") for r in fits]),
+           "features": _digest([get(r, "features") for r in fits]),
+           "feature_cov": _digest([get(r, "feature_cov") for r in fits]),
+           "outliers": [[bool(get(r, k)) for k in ("outlier", "outlier_paper", "outlier_calibrated")] for r in fits],
+           "robust_d2": _digest([get(r, "robust_d2") for r in fits]),
+           "signatures": _digest(table.select_dtypes("number").to_numpy()),
+           "signature_rows": _num(table.set_index("player").select_dtypes("number").round(12).to_dict("index")),
+           "model": _model_print(res.model),
+           "evaluation": _num(ev)}
+    if X_fresh is not None:
+        p = res.model.predict_proba(X_fresh, S_fresh)
+        out["fresh_proba"] = _digest(p)
+        out["fresh_proba_first"] = _num(p[:3])
+        out["fresh_d2"] = _digest(res.model.distance2(X_fresh, S_fresh))
+    return out
+
+
+def attribution(tmp) -> dict:
+    """A small seeded synthetic study (4 players x 6 trials, Laplace covariances, baselines),
+    fresh strokes of known players and of a seventh, and direct model fits with options."""
+    from pathlib import Path
+
+    from puttstat.study import featurize_files, run_study
+    from puttstat.synth.study import SEVENTH, synth_test_strokes, write_synth_study
+
+    tmp = Path(tmp)
+    data = write_synth_study(tmp / "data", n_trials=6, variation=0.12, seed=31, players=["P1", "P2", "P4", "P6"])
+    res = run_study(data, None, seed=3, posterior=False, workers=1, figures=False, baselines=True)
+    tests = synth_test_strokes(tmp / "fresh", players=["P1", "P2", "P4", "P6"], n_per_player=3, variation=0.12,
+                               seed=32)
+    seventh = synth_test_strokes(tmp / "seventh", players=[SEVENTH], n_per_player=3, variation=0.12, seed=33)
+    rec = [r for r in featurize_files([p for p, _ in tests + seventh], seed=7, workers=1) if r["ok"]]
+    Xf, Sf = np.array([r["features"] for r in rec]), np.array([r["feature_cov"] for r in rec])
+    labels = {str(p): n for p, n in tests + seventh}
+    yf = np.array([labels[r["file"]] for r in rec])
+    out = {"study": _study_print(res, Xf, Sf)}
+    get = (lambda r, k: r[k]) if isinstance(res.fits[0], dict) else getattr
+    X = np.array([get(r, "features") for r in res.fits])
+    S = np.array([get(r, "feature_cov") for r in res.fits])
+    y = np.array([get(r, "player") for r in res.fits])
+    out["fresh"] = _num(_attr("evaluate_fresh")(X, y, S, Xf, yf, Sf, unknown_label=SEVENTH, seed=5))
+    fit_attribution = _attr("fit_attribution")
+    for key, opts in (("default-nocov", {}),
+                      ("full-0.3-T2", {"structure": "full", "shrinkage": 0.3, "temperature": 2.0}),
+                      ("diagonal", {"structure": "diagonal"}),
+                      ("nolog-nodeconv", {"log_transform": False, "deconvolve": False}),
+                      ("empirical-q10", {"priors": "empirical", "unknown_quantile": 0.1, "cv": 3})):
+        m = fit_attribution(X, y, None if key == "default-nocov" else S, feature_names=res.model.feature_names,
+                            seed=11, **opts)
+        out[f"fit-{key}"] = {"model": _model_print(m), "proba": _digest(m.predict_proba(Xf, Sf)),
+                             "unknown": [bool(v) for v in m.is_unknown(Xf, Sf)]}
+    rng = np.random.default_rng(4)
+    Xp = np.column_stack([rng.normal(size=(40, 2)) + np.repeat([[0, 0], [2, 1]], 20, axis=0),
+                          rng.uniform(-np.pi, np.pi, 40)])
+    yp = np.repeat(["a", "b"], 20)
+    m = fit_attribution(Xp, yp, feature_names=["f1", "f2", "c1"], seed=2)
+    out["fit-circular"] = {"model": _model_print(m), "proba": _digest(m.predict_proba(Xp))}
+    ev = _attr("evaluate_attribution")(X, y, S, n_splits=3, seed=9, baselines=False,
+                                       feature_names=res.model.feature_names)
+    out["evaluate-3fold"] = _num(ev)
+    d2, flags, thr = _attr("pooled_mahalanobis_unknown")(X, np.searchsorted(res.model.classes, y), Xf, seed=2)
+    out["pooled-mahalanobis"] = {"d2": _digest(d2), "flags": [bool(f) for f in flags], "threshold": float(thr)}
+    clf = _attr("SignatureClassifier")(random_state=3).fit(X, y, S)
+    out["sklearn-classifier"] = {"proba": _digest(clf.predict_proba(Xf, Sf)), "model": _model_print(clf.model_)}
+    return out
+
+
+GROUPS = ("posterior", "stroke_posterior", "varpro", "puttstat_fits", "attribution")
+
+
+def record(path: str, groups=GROUPS) -> int:
+    import tempfile
+
     t0 = time.perf_counter()
     strokes = _stroke_clouds()
-    prints = {"posterior": posteriors(), "stroke_posterior": stroke_posteriors(strokes),
-              "varpro": varpro_fits(strokes)}
+    makers = {"posterior": posteriors, "stroke_posterior": lambda: stroke_posteriors(strokes),
+              "varpro": lambda: varpro_fits(strokes), "puttstat_fits": lambda: stroke_fits(strokes)}
+    prints = {}
+    for g in groups:
+        t1 = time.perf_counter()
+        if g == "attribution":
+            with tempfile.TemporaryDirectory() as tmp:  # its random name never enters a fingerprint
+                prints[g] = json.loads(json.dumps(attribution(tmp)).replace(tmp, "TMP"))
+        else:
+            prints[g] = makers[g]()
+        print(f"  {g}: {len(prints[g])} fingerprints in {time.perf_counter() - t1:.1f} s", file=sys.stderr)
     with open(path, "w") as fh:
         json.dump(prints, fh, indent=1, sort_keys=True)
     n = sum(len(v) for v in prints.values())
@@ -234,8 +412,11 @@ def compare(before: str, after: str) -> int:
         a = json.load(fh)
     with open(after) as fh:
         b = json.load(fh)
-    diffs = _diff(a, b)
-    for group in a:
+    common = [g for g in a if g in b]
+    for g in sorted(set(a) ^ set(b)):
+        print(f"{g}: recorded only in {'after' if g in b else 'before'} (not compared)")
+    diffs = _diff({g: a[g] for g in common}, {g: b[g] for g in common})
+    for group in common:
         for run in a[group]:
             d = [x for x in diffs if x.startswith(f"/{group}/{run}/") or x == f"/{group}/{run}"]
             print(f"{group:17s} {run:45s} {'identical' if not d else f'{len(d)} differences'}")
@@ -248,12 +429,23 @@ def compare(before: str, after: str) -> int:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
-    sub.add_parser("record").add_argument("path")
+    r = sub.add_parser("record")
+    r.add_argument("path")
+    r.add_argument("--groups", default=",".join(GROUPS),
+                   help=f"comma-separated groups to record (default all: {','.join(GROUPS)}); "
+                        "'puttstat' = puttstat_fits,attribution")
     c = sub.add_parser("compare")
     c.add_argument("before")
     c.add_argument("after")
     args = ap.parse_args(argv)
-    return record(args.path) if args.cmd == "record" else compare(args.before, args.after)
+    if args.cmd == "compare":
+        return compare(args.before, args.after)
+    groups = [g for x in args.groups.split(",") for g in
+              (("puttstat_fits", "attribution") if x == "puttstat" else (x,))]
+    unknown = sorted(set(groups) - set(GROUPS))
+    if unknown:
+        ap.error(f"--groups: unknown {unknown}")
+    return record(args.path, groups)
 
 
 if __name__ == "__main__":
