@@ -308,7 +308,7 @@ def stroke_posterior(fit, seed: int | np.random.Generator | None = None, *, n_wa
                             mode="marginal", n_walkers=n_walkers, linear_prior=linear_prior,
                             log_prior=log_prior, transform=transform, derived=derived,
                             max_time=max_time, max_draws=max_draws, schedule=Schedule(max_steps=max_steps))
-    post.seed = seed_int
+    post.seed = None if isinstance(seed, np.random.Generator) else seed_int  # repeatable only from an int
     summary = post.summary(prob).drop(index="phase_status")
     status = post.values("phase_status").astype(int)
     phases = pd.DataFrame({n: post.values(n) for n in PHASE_NAMES})

@@ -103,7 +103,10 @@ class Posterior:
         Effective sample size of every parameter, ``sigma`` and derived quantity.
     prior : str
         The priors used, in words.
-    seed : int
+    seed : int or None
+        The integer seed of the run: ``sample_posterior(..., seed=post.seed)`` repeats it.
+        ``None`` when a :class:`numpy.random.Generator` was passed (only the same generator
+        state repeats the run, and no integer can).
     time_s : float
     info : dict
         Extras: initialisation source, redraw counts, evaluation counts; ``adaptive``,
@@ -143,7 +146,7 @@ class Posterior:
     tau_factor: float
     ess: dict[str, float]
     prior: str
-    seed: int
+    seed: int | None
     time_s: float
     info: dict[str, Any] = field(default_factory=dict)
 
@@ -242,7 +245,7 @@ class Posterior:
             "n_draws": self.n_draws,
             "ess_min": float(min(self.ess.values())) if self.ess else float("nan"),
             "time_s": float(self.time_s),
-            "seed": int(self.seed),
+            "seed": None if self.seed is None else int(self.seed),
         }
 
     def to_inference_data(self):
@@ -394,8 +397,9 @@ def sample_posterior(
                             "readaptations": int(outcome.readaptations)}
     draw = (_marginal_draws if mode == "marginal" else _full_draws)(problem, target, run, outcome,
                                                                     max_draws, rng, info)
+    repeatable_seed = None if isinstance(seed, np.random.Generator) else seed_int
     return _assemble(problem, target, noise, run, outcome, draw, transform, derived, schedule,
-                     max_time, seed_int, t_start, info)
+                     max_time, repeatable_seed, t_start, info)
 
 
 class _Noise(NamedTuple):
@@ -581,7 +585,7 @@ def _full_draws(problem, target: _Target, run: ChainRun, outcome: Outcome, max_d
 
 
 def _assemble(problem, target: _Target, noise: _Noise, run: ChainRun, outcome: Outcome, draw: _Draws,
-              transform, derived, schedule: Schedule, max_time, seed_int: int, t_start: float,
+              transform, derived, schedule: Schedule, max_time, seed_int: int | None, t_start: float,
               info: dict) -> Posterior:
     X, d, grid = draw.X, problem.dim, (run.n_walkers, draw.n_draws)
     if transform is not None:

@@ -413,3 +413,15 @@ def test_initial_ensemble_usable_for_every_seed_with_parameters_on_bounds(first_
         assert walkers_independent(Z) and _condition(Z) < 1e6, (seed, _condition(Z))
         assert np.all((X > lo) & (X < hi)), seed
         assert np.all(np.isfinite(lp)), seed
+
+
+
+def test_recorded_seed_repeats_the_run_and_is_none_for_a_generator():
+    p, A, y = _linear_problem(seed=3)
+    bhat = np.linalg.lstsq(A, y, rcond=None)[0]
+    kw = dict(x0=bhat, mode="full", schedule=Schedule(min_steps=60, max_steps=60))
+    a = sample_posterior(p, seed=None, **kw)
+    again = sample_posterior(p, seed=a.seed, **kw)
+    np.testing.assert_array_equal(a.samples, again.samples)
+    g = sample_posterior(p, seed=np.random.default_rng(5), **kw)
+    assert g.seed is None and g.diagnostics()["seed"] is None
