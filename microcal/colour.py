@@ -168,6 +168,18 @@ def check_patches(measured: pd.DataFrame, reference: pd.DataFrame, encoding: str
 def linearise(values: np.ndarray, encoding: str = "srgb8") -> np.ndarray:
     """Linear RGB as the paper computes it: ``(v / 255) ** 2.2`` (``srgb8``) or as given.
 
+    Parameters
+    ----------
+    values : array_like
+        Colour values (any shape).
+    encoding : {"srgb8", "linear"}
+        ``"srgb8"``: 0-255 display values; ``"linear"``: already linear, returned as floats.
+
+    Returns
+    -------
+    ndarray
+        Linear RGB, same shape.
+
     Examples
     --------
     >>> linearise(np.array([255.0, 0.0])).tolist()
@@ -179,6 +191,16 @@ def linearise(values: np.ndarray, encoding: str = "srgb8") -> np.ndarray:
 
 def encode(linear: np.ndarray) -> np.ndarray:
     """Display values in [0, 1]: clipped linear values to the power ``1/2.2``.
+
+    Parameters
+    ----------
+    linear : array_like
+        Linear RGB values (any shape).
+
+    Returns
+    -------
+    ndarray
+        The display values, same shape, in [0, 1].
 
     Examples
     --------
@@ -371,6 +393,20 @@ def colour_metrics(ccm: np.ndarray, M: np.ndarray, R: np.ndarray) -> dict:
 
 def mean_delta_e(ccms: np.ndarray, M: np.ndarray, R: np.ndarray) -> np.ndarray:
     """Mean CIEDE2000 over patches for a batch of matrices ``ccms[n, 3, 3]``.
+
+    Parameters
+    ----------
+    ccms : ndarray, shape (n, 3, 3)
+        Colour-correction matrices acting on linear RGB column vectors.
+    M : ndarray, shape (p, 3)
+        Measured linear RGB of the patches.
+    R : ndarray, shape (p, 3)
+        Reference linear RGB of the patches.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        Mean CIEDE2000 difference between each corrected chart and the reference.
 
     Examples
     --------

@@ -89,6 +89,16 @@ def norm_radius(width: int, height: int) -> float:
     """The radius ``rho`` that normalises ``r = R / rho``: 1100.1 for 1920x1080 (the paper),
     scaled by the ratio of half-diagonals for other sizes.
 
+    Parameters
+    ----------
+    width, height : int
+        Image size in pixels.
+
+    Returns
+    -------
+    float
+        The normalising radius in pixels.
+
     Examples
     --------
     >>> norm_radius(1920, 1080), round(norm_radius(960, 540), 3)
@@ -98,12 +108,28 @@ def norm_radius(width: int, height: int) -> float:
 
 
 def image_centre(size: Sequence[int]) -> np.ndarray:
-    """``((W - 1) / 2, (H - 1) / 2)`` for ``size = (W, H)`` (pixel centres at integers)."""
+    """``((W - 1) / 2, (H - 1) / 2)`` for ``size = (W, H)`` (pixel centres at integers).
+
+    Parameters
+    ----------
+    size : (int, int)
+        Image width and height in pixels.
+
+    Returns
+    -------
+    ndarray, shape (2,)
+        The centre ``(x, y)`` in pixels.
+    """
     return np.array([(size[0] - 1) / 2.0, (size[1] - 1) / 2.0])
 
 
 def identity_params() -> np.ndarray:
     """The parameter vector of the identity model (no correction).
+
+    Returns
+    -------
+    ndarray, shape (15,)
+        Zero radial terms and offsets, identity homography (in :data:`PARAM_NAMES` order).
 
     Examples
     --------
@@ -365,6 +391,22 @@ def point_errors(params: np.ndarray, detected: np.ndarray, reference: np.ndarray
                  size: Sequence[int]) -> np.ndarray:
     """Distance (pixels) between each corrected detected point and its reference point.
 
+    Parameters
+    ----------
+    params : ndarray, shape (15,)
+        Model parameters (:data:`PARAM_NAMES` order).
+    detected : ndarray, shape (m, 2)
+        Points seen in the distorted image.
+    reference : ndarray, shape (m, 2)
+        Where they should be.
+    size : (int, int)
+        Image width and height.
+
+    Returns
+    -------
+    ndarray, shape (m,)
+        Euclidean distance per point, pixels.
+
     Examples
     --------
     >>> point_errors(identity_params(), np.zeros((1, 2)), np.array([[3.0, 4.0]]), (1920, 1080)).tolist()
@@ -411,12 +453,23 @@ class DistortionFit:
     result: Any = field(default=None, repr=False)
 
     def params_dict(self) -> dict[str, float]:
-        """The parameters by name."""
+        """The parameters by name.
+
+        Returns
+        -------
+        dict of str to float
+            :data:`PARAM_NAMES` -> value.
+        """
         return {n: float(v) for n, v in zip(PARAM_NAMES, self.params)}
 
     def at_bounds(self) -> list[str]:
         """Parameters that ended on a bound of the method's box (poorly determined by the
         points, e.g. k3 and k4 on a chart that covers only the middle of the field).
+
+        Returns
+        -------
+        list of str
+            Names (:data:`PARAM_NAMES`, ``h33`` excepted) of the parameters on a bound.
 
         Examples
         --------

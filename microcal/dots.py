@@ -36,6 +36,21 @@ __all__ = ["read_grey_image", "detect_dots", "order_grid", "detect_grid", "fit_r
 def read_grey_image(path: str | os.PathLike) -> np.ndarray:
     """An image file as a float grey array ``(H, W)`` (colour averaged); one-line errors.
 
+    Parameters
+    ----------
+    path : str or os.PathLike
+        PNG, TIFF, JPEG or BMP file.
+
+    Returns
+    -------
+    ndarray, shape (H, W)
+        Float grey values in the file's own range (0-255 for 8-bit images).
+
+    Raises
+    ------
+    UserInputError
+        The file is missing, unreadable, or not a 2-D image at least 8 pixels on a side.
+
     Examples
     --------
     >>> import tempfile, os
@@ -206,7 +221,29 @@ def order_grid(points: np.ndarray, rows: int, cols: int, *, source: str = "image
 
 def detect_grid(image: np.ndarray, rows: int, cols: int, *, polarity: str = "auto",
                 source: str = "image") -> np.ndarray:
-    """:func:`detect_dots` then :func:`order_grid`: the ``(rows, cols, 2)`` dot centres."""
+    """:func:`detect_dots` then :func:`order_grid`: the ``(rows, cols, 2)`` dot centres.
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W)
+        Grey image of the dot chart.
+    rows, cols : int
+        Dots per column and per row of the chart.
+    polarity : {"auto", "dark", "light"}
+        Dark dots on a light ground or the reverse (``"auto"``: from the image).
+    source : str
+        Name used in error messages (the image file).
+
+    Returns
+    -------
+    ndarray, shape (rows, cols, 2)
+        Dot centres ``(x, y)`` in pixels, row by row from the top left.
+
+    Raises
+    ------
+    UserInputError
+        Fewer dots than the grid needs, or dots that do not form a ``rows x cols`` lattice.
+    """
     return order_grid(detect_dots(image, polarity=polarity), rows, cols, source=source)
 
 

@@ -84,6 +84,21 @@ def to_grey(image: np.ndarray) -> np.ndarray:
 def parse_roi(text: str | None) -> tuple[int, int, int, int] | None:
     """``"X0,Y0,X1,Y1"`` as a tuple of ints (pixels, end exclusive), or None.
 
+    Parameters
+    ----------
+    text : str or None
+        The option's value.
+
+    Returns
+    -------
+    (int, int, int, int) or None
+        ``(x0, y0, x1, y1)``; None when ``text`` is None.
+
+    Raises
+    ------
+    UserInputError
+        Not four integers, or an empty or negative rectangle.
+
     Examples
     --------
     >>> parse_roi("10,20,110,220")
@@ -333,7 +348,13 @@ class FocusStack:
     peak: float
 
     def to_json(self) -> dict:
-        """The ``focus-stack --json`` object."""
+        """The ``focus-stack --json`` object.
+
+        Returns
+        -------
+        dict
+            ``measure, files, scores, peak_index, peak``.
+        """
         return {"measure": self.measure, "files": list(self.files),
                 "scores": [float(v) for v in self.scores], "peak_index": int(self.peak_index),
                 "peak": float(self.peak)}

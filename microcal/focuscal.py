@@ -144,6 +144,20 @@ def _scaled(h: np.ndarray, domain: tuple[float, float]) -> np.ndarray:
 def design_matrix(h: np.ndarray, order: int, domain) -> np.ndarray:
     """Vandermonde matrix in the height scaled to [-1, 1] over ``domain`` (well conditioned).
 
+    Parameters
+    ----------
+    h : ndarray, shape (m,)
+        Heights in mm.
+    order : int
+        Polynomial order.
+    domain : (float, float)
+        Heights mapped to -1 and 1.
+
+    Returns
+    -------
+    ndarray, shape (m, order + 1)
+        Columns ``u**0 .. u**order`` of the scaled height ``u``.
+
     Examples
     --------
     >>> design_matrix(np.array([0.0, 10.0]), 2, (0.0, 10.0)).tolist()
@@ -154,6 +168,18 @@ def design_matrix(h: np.ndarray, order: int, domain) -> np.ndarray:
 
 def scaled_to_raw(order: int, domain) -> np.ndarray:
     """``T`` with ``raw = T @ scaled``: coefficients in mm from those in the scaled height.
+
+    Parameters
+    ----------
+    order : int
+        Polynomial order.
+    domain : (float, float)
+        Heights mapped to -1 and 1 (see :func:`design_matrix`).
+
+    Returns
+    -------
+    ndarray, shape (order + 1, order + 1)
+        The linear map from scaled to raw coefficients.
 
     Examples
     --------
@@ -176,6 +202,22 @@ def _raw_vander(h: np.ndarray, order: int) -> np.ndarray:
 
 def coefficient_bounds(order: int, bounds: Any = "paper") -> np.ndarray:
     """Search bounds of the raw coefficients: the paper's (section 3.1.2) or given.
+
+    Parameters
+    ----------
+    order : int
+        Polynomial order.
+    bounds : "paper" or array_like, shape (order + 1, 2)
+        The paper's bounds or ``(low, high)`` per coefficient, constant term first.
+
+    Returns
+    -------
+    ndarray, shape (order + 1, 2)
+
+    Raises
+    ------
+    UserInputError
+        Given bounds of the wrong shape.
 
     Examples
     --------
@@ -282,11 +324,29 @@ class Calibration:
     info: dict = field(default_factory=dict)
 
     def predict(self, h: np.ndarray) -> np.ndarray:
-        """Focus steps at heights ``h`` (mm)."""
+        """Focus steps at heights ``h`` (mm).
+
+        Parameters
+        ----------
+        h : array_like
+            Heights in mm.
+
+        Returns
+        -------
+        ndarray
+            Focus positions in motor steps, same shape.
+        """
         return np.polynomial.polynomial.polyval(np.asarray(h, float), self.coefficients)
 
     def bands(self, h: np.ndarray, prob: float = PROB) -> dict[str, np.ndarray]:
         """Analytic ``prob`` credible band of the curve and prediction band at ``h``.
+
+        Parameters
+        ----------
+        h : ndarray
+            Heights in mm.
+        prob : float
+            Central probability of the bands.
 
         Returns
         -------
@@ -303,7 +363,14 @@ class Calibration:
                 "pred_lo": mean - half_pred, "pred_hi": mean + half_pred}
 
     def to_json(self) -> dict:
-        """The calibration's JSON fields (without ``lookup`` and ``runs``)."""
+        """The calibration's JSON fields (without ``lookup`` and ``runs``).
+
+        Returns
+        -------
+        dict
+            ``order, method, coefficients, rms_residual, max_residual, outliers, height_range_mm,
+            sigma, dof, n_points, n_inliers`` (and ``order_selection`` when the order was chosen).
+        """
         out = {"order": int(self.order), "method": self.method,
                "coefficients": [float(c) for c in self.coefficients],
                "rms_residual": float(self.rms_residual), "max_residual": float(self.max_residual),

@@ -144,6 +144,19 @@ def posterior_bands(post: Posterior, fit: Calibration, grid: np.ndarray, *, seed
 
 
 def raw_coefficients(post: Posterior, fit: Calibration) -> np.ndarray:
-    """Posterior draws of the raw coefficients (height in mm), shape ``(n, order + 1)``."""
+    """Posterior draws of the raw coefficients (height in mm), shape ``(n, order + 1)``.
+
+    Parameters
+    ----------
+    post : swarmfit.posterior.Posterior
+        Posterior of the scaled coefficients.
+    fit : Calibration
+        The calibration it belongs to (order and height range).
+
+    Returns
+    -------
+    ndarray, shape (n, order + 1)
+        One row of raw coefficients per draw, constant term first.
+    """
     B = post.samples.reshape(-1, post.samples.shape[-1])
     return B @ scaled_to_raw(fit.order, fit.height_range).T

@@ -39,6 +39,20 @@ TABLE1_PAPER = (1.33, 0.48, 0.46, 0.43, 0.39, 0.33, 0.22, 0.22, 0.22)
 def max_step_error(fit, coefficients, n_grid: int = 1001) -> float:
     """Largest ``|fitted - true|`` (steps) over the calibrated heights.
 
+    Parameters
+    ----------
+    fit : Calibration
+        A fitted calibration.
+    coefficients : array_like
+        The true raw coefficients, constant term first.
+    n_grid : int
+        Heights compared, evenly spaced over the calibrated range.
+
+    Returns
+    -------
+    float
+        The maximum absolute error in motor steps.
+
     Examples
     --------
     >>> cal = calibration_table(100, seed=0)
@@ -127,6 +141,16 @@ def outlier_study(runs: int = 10, methods: Sequence[str] = ("robust", "lstsq", "
 
 def summarise(table: pd.DataFrame) -> pd.DataFrame:
     """Mean, median and 90th percentile of the maximum step error per method and size.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        Rows of :func:`sample_size_study` (``method, size, max_step_error, time_s``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``method, size, mean, median, q90, time_s`` (``time_s`` the median).
 
     Examples
     --------

@@ -230,5 +230,16 @@ def channel_stack(image: np.ndarray, channel: str, where: str = "image") -> np.n
 
 
 def image_suffix_ok(path: str | os.PathLike) -> bool:
-    """Whether ``path`` names a file type that :func:`read_image` is meant for."""
+    """Whether ``path`` names a file type that :func:`read_image` is meant for.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A file name.
+
+    Returns
+    -------
+    bool
+        True for the image suffixes the readers accept (PNG, TIFF, JPEG, BMP).
+    """
     return Path(path).suffix.lower() in _SUFFIXES

@@ -118,7 +118,13 @@ class MatchResult:
     unique_positions: int = 0
 
     def to_json_dict(self) -> dict[str, Any]:
-        """The fields as plain JSON values."""
+        """The fields as plain JSON values.
+
+        Returns
+        -------
+        dict
+            Every field by name.
+        """
         return asdict(self)
 
 

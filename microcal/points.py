@@ -94,11 +94,28 @@ class Registration:
     seed: int | None = None
 
     def apply(self, points: np.ndarray) -> np.ndarray:
-        """Transform ``points`` (n, 2)."""
+        """Transform ``points`` (n, 2).
+
+        Parameters
+        ----------
+        points : ndarray, shape (n, 2)
+            Points in A's frame.
+
+        Returns
+        -------
+        ndarray, shape (n, 2)
+            The points in B's frame.
+        """
         return transform(points, self.theta_deg, (self.tx, self.ty))
 
     def as_json(self) -> dict:
-        """The JSON keys of ``microcal register-points``."""
+        """The JSON keys of ``microcal register-points``.
+
+        Returns
+        -------
+        dict
+            ``theta_deg, tx, ty, rms, inliers, time_s, method, nfev, seed``.
+        """
         return {"theta_deg": self.theta_deg, "tx": self.tx, "ty": self.ty, "rms": self.rms,
                 "inliers": self.inliers, "time_s": self.time_s, "method": self.method,
                 "nfev": self.nfev, "seed": self.seed}
@@ -113,6 +130,20 @@ def _rot(theta_deg) -> np.ndarray:
 def transform(points: np.ndarray, theta_deg: float, t) -> np.ndarray:
     """``R(theta_deg) p + t`` for each row ``p``.
 
+    Parameters
+    ----------
+    points : array_like, shape (n, 2)
+        The points.
+    theta_deg : float
+        Rotation angle in degrees.
+    t : (float, float)
+        Translation.
+
+    Returns
+    -------
+    ndarray, shape (n, 2)
+        The transformed points.
+
     Examples
     --------
     >>> transform(np.array([[1.0, 0.0]]), 90.0, (1.0, 1.0)).round(12).tolist()
@@ -123,6 +154,18 @@ def transform(points: np.ndarray, theta_deg: float, t) -> np.ndarray:
 
 def kabsch(a: np.ndarray, b: np.ndarray) -> tuple[float, np.ndarray]:
     """Least-squares rotation angle (degrees) and translation mapping paired ``a`` onto ``b``.
+
+    Parameters
+    ----------
+    a, b : ndarray, shape (n, 2)
+        Paired points, row ``i`` of ``a`` matching row ``i`` of ``b``.
+
+    Returns
+    -------
+    theta : float
+        Rotation angle in degrees.
+    t : ndarray, shape (2,)
+        Translation, with ``b ~ R(theta) a + t``.
 
     Examples
     --------
@@ -141,7 +184,24 @@ def kabsch(a: np.ndarray, b: np.ndarray) -> tuple[float, np.ndarray]:
 
 def rms_against(truth, theta_deg: float, t, points: np.ndarray) -> float:
     """RMS distance between the estimated and the true transform of ``points`` (``truth``
-    has ``true_apply``), the success measure of the issue (under 2 px)."""
+    has ``true_apply``), the success measure of the issue (under 2 px).
+
+    Parameters
+    ----------
+    truth : object
+        Has ``true_apply(points)`` (:class:`microcal.synth.points.RegistrationCase`).
+    theta_deg : float
+        Estimated rotation, degrees.
+    t : (float, float)
+        Estimated translation.
+    points : ndarray, shape (n, 2)
+        Where the two transforms are compared.
+
+    Returns
+    -------
+    float
+        RMS distance in pixels.
+    """
     est = transform(points, theta_deg, t)
     return float(np.sqrt(np.mean(np.sum((est - truth.true_apply(points)) ** 2, axis=1))))
 

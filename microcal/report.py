@@ -63,7 +63,15 @@ RUN_METRICS = {
 
 @dataclass
 class Saved:
-    """One saved task with a label telling it apart from the same task in other folders."""
+    """One saved task with a label telling it apart from the same task in other folders.
+
+    Attributes
+    ----------
+    label : str
+        The task's label in the report (with its method, and its folder when several are shown).
+    task : microcal.results.SavedTask
+        The saved task.
+    """
 
     label: str
     task: SavedTask

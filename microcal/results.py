@@ -140,11 +140,25 @@ class SavedTask:
         return self.meta.get("seed")
 
     def tables(self) -> list[str]:
-        """Names of the saved tables (CSV files without the suffix), sorted."""
+        """Names of the saved tables (CSV files without the suffix), sorted.
+
+        Returns
+        -------
+        list of str
+        """
         return sorted(p.stem for p in self.path.glob("*.csv"))
 
     def table(self, name: str):
         """The saved table ``name`` as a pandas DataFrame.
+
+        Parameters
+        ----------
+        name : str
+            Table name (the CSV file's stem).
+
+        Returns
+        -------
+        pandas.DataFrame
 
         Raises
         ------
@@ -162,7 +176,17 @@ class SavedTask:
             raise UserInputError(f"{path}: unreadable saved table ({exc})") from None
 
     def artefact(self, name: str) -> Path:
-        """Path of a saved artefact file; a one-line error when it is missing."""
+        """Path of a saved artefact file; a one-line error when it is missing.
+
+        Parameters
+        ----------
+        name : str
+            File name inside the task folder.
+
+        Returns
+        -------
+        Path
+        """
         path = self.path / name
         if not path.is_file():
             raise UserInputError(f"{path}: no such saved file")

@@ -47,7 +47,13 @@ MIN_VOTES = 2
 
 @dataclass(frozen=True)
 class Offset:
-    """Top-left corner of an image in the mosaic, pixels."""
+    """Top-left corner of an image in the mosaic, pixels.
+
+    Attributes
+    ----------
+    x, y : int
+        Column and row of the image's top-left pixel in the mosaic.
+    """
 
     x: int
     y: int
@@ -55,7 +61,19 @@ class Offset:
 
 @dataclass(frozen=True)
 class PairOffset:
-    """Image ``j``'s origin in image ``i``'s frame: ``(dx, dy)``, with its vote count."""
+    """Image ``j``'s origin in image ``i``'s frame: ``(dx, dy)``, with its vote count.
+
+    Attributes
+    ----------
+    i, j : int
+        Indices of the two images.
+    dx, dy : int
+        Image ``j``'s origin in image ``i``'s frame, pixels.
+    votes : int
+        NCC patch votes for this offset.
+    score : float
+        Best NCC score among the patch votes for this offset.
+    """
 
     i: int
     j: int

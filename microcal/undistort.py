@@ -61,12 +61,40 @@ class DistortionModel:
     draws: np.ndarray | None = None
 
     def correct(self, points: np.ndarray) -> np.ndarray:
-        """Corrected positions of distorted ``points`` ``(m, 2)``."""
+        """Corrected positions of distorted ``points`` ``(m, 2)``.
+
+        Parameters
+        ----------
+        points : ndarray, shape (m, 2)
+            Points in the distorted image.
+
+        Returns
+        -------
+        ndarray, shape (m, 2)
+            The corrected points.
+        """
         return apply_model(self.params, points, self.size, self.rho)
 
     def correct_interval(self, points: np.ndarray, level: float = 0.9) -> tuple[np.ndarray, np.ndarray]:
         """Central ``level`` intervals ``(lo, hi)``, each ``(m, 2)``, of the corrected
         coordinates of ``points`` over the posterior draws.
+
+        Parameters
+        ----------
+        points : ndarray, shape (m, 2)
+            Points in the distorted image.
+        level : float
+            Central probability of the intervals.
+
+        Returns
+        -------
+        lo, hi : ndarray, shape (m, 2)
+            Interval ends per coordinate.
+
+        Raises
+        ------
+        UserInputError
+            The model has no posterior draws.
 
         Examples
         --------
@@ -84,6 +112,21 @@ class DistortionModel:
 
 def model_json(fit: DistortionFit, draws: np.ndarray | None = None, extra: dict | None = None) -> dict:
     """The model file's content for ``fit`` (see :func:`load_model`).
+
+    Parameters
+    ----------
+    fit : microcal.distortion.DistortionFit
+        The fitted model.
+    draws : ndarray, shape (n, 15), optional
+        Posterior draws to keep for intervals.
+    extra : dict, optional
+        More fields (the fit's settings and statistics).
+
+    Returns
+    -------
+    dict
+        ``format, version, model, image_size, norm_radius, norm_radius_rule, params, ...``:
+        the JSON that :func:`load_model` reads.
 
     Examples
     --------
@@ -113,6 +156,20 @@ def model_json(fit: DistortionFit, draws: np.ndarray | None = None, extra: dict 
 
 def load_model(path) -> DistortionModel:
     """Read a model file written by ``microcal distortion -o``; one-line errors.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The model JSON file.
+
+    Returns
+    -------
+    DistortionModel
+
+    Raises
+    ------
+    UserInputError
+        Missing or unreadable file, another format or version, or damaged fields.
 
     Examples
     --------

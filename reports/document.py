@@ -31,14 +31,26 @@ __all__ = ["Document", "Section", "Paragraph", "Table", "Figure", "Note", "Block
 
 @dataclass
 class Paragraph:
-    """Plain text (no markup); line breaks inside are kept as spaces."""
+    """Plain text (no markup); line breaks inside are kept as spaces.
+
+    Attributes
+    ----------
+    text : str
+        The paragraph, as plain text.
+    """
 
     text: str
 
 
 @dataclass
 class Note:
-    """A remark set apart from the text, such as why a part of the report is absent."""
+    """A remark set apart from the text, such as why a part of the report is absent.
+
+    Attributes
+    ----------
+    text : str
+        The remark, as plain text.
+    """
 
     text: str
 
@@ -65,11 +77,23 @@ class Table:
             raise ValueError("a table needs a caption")
 
     def header(self) -> list[str]:
-        """The column names as text."""
+        """The column names as text.
+
+        Returns
+        -------
+        list of str
+            The column names as text.
+        """
         return [str(c) for c in self.frame.columns]
 
     def rows(self) -> list[list[str]]:
-        """The cells as text (see :func:`format_cell`)."""
+        """The cells as text (see :func:`format_cell`).
+
+        Returns
+        -------
+        list of list of str
+            One list of formatted cells per row of ``frame``.
+        """
         return [[format_cell(v, self.digits) for v in row] for row in self.frame.itertuples(index=False)]
 
 
@@ -78,6 +102,15 @@ class Figure:
     """A figure as SVG text, with a caption saying what it shows and from what data.
 
     Build it from matplotlib with :meth:`from_matplotlib`.
+
+    Attributes
+    ----------
+    svg : str
+        The figure as SVG markup (holding an ``<svg>`` element).
+    caption : str
+        What the figure shows and from what data (required, not blank).
+    alt : str
+        Text alternative for screen readers (default: the caption).
     """
 
     svg: str
@@ -122,13 +155,32 @@ class Figure:
 
 @dataclass
 class Section:
-    """A titled section of blocks (paragraphs, tables, figures, notes, subsections)."""
+    """A titled section of blocks (paragraphs, tables, figures, notes, subsections).
+
+    Attributes
+    ----------
+    title : str
+        The heading.
+    blocks : list of Paragraph, Table, Figure, Note or Section
+        The contents in order; a Section among them is a subsection.
+    """
 
     title: str
     blocks: list["Block"] = field(default_factory=list)
 
     def add(self, *blocks: "Block") -> "Section":
-        """Append blocks; returns the section."""
+        """Append blocks; returns the section.
+
+        Parameters
+        ----------
+        *blocks : Paragraph, Table, Figure, Note or Section
+            Appended in order.
+
+        Returns
+        -------
+        Section
+            This section (so calls chain).
+        """
         self.blocks.extend(blocks)
         return self
 
@@ -155,7 +207,14 @@ class Document:
     subtitle: str = ""
 
     def walk(self) -> Iterator[tuple[int, Block]]:
-        """Every block in document order with its section depth (sections are depth 1)."""
+        """Every block in document order with its section depth (sections are depth 1).
+
+        Yields
+        ------
+        depth : int
+            Section depth of the block (a top-level section is 1, its blocks 2, ...).
+        block : Paragraph, Table, Figure, Note or Section
+        """
         def visit(blocks: Sequence[Block], depth: int):
             for b in blocks:
                 yield depth, b
@@ -164,11 +223,28 @@ class Document:
         yield from visit(self.sections, 1)
 
     def count(self, kind: type) -> int:
-        """How many blocks of ``kind`` the document holds."""
+        """How many blocks of ``kind`` the document holds.
+
+        Parameters
+        ----------
+        kind : type
+            A block class (``Table``, ``Figure``, ``Section``, ...).
+
+        Returns
+        -------
+        int
+            Number of such blocks at any depth.
+        """
         return sum(isinstance(b, kind) for _, b in self.walk())
 
     def headings(self) -> list[tuple[int, str]]:
-        """``(depth, title)`` of every section, in order (the table of contents)."""
+        """``(depth, title)`` of every section, in order (the table of contents).
+
+        Returns
+        -------
+        list of (int, str)
+            ``(depth, title)`` per section, in document order.
+        """
         return [(d, b.title) for d, b in self.walk() if isinstance(b, Section)]
 
 
@@ -205,6 +281,18 @@ def format_cell(value: Any, digits: int = 4) -> str:
 
 def slug(text: str, taken: set[str]) -> str:
     """An HTML id from a heading, unique among ``taken`` (which it extends).
+
+    Parameters
+    ----------
+    text : str
+        A heading.
+    taken : set of str
+        Ids already used in the document; the new id is added to it.
+
+    Returns
+    -------
+    str
+        Lower-case letters, digits and dashes, with ``-2``, ``-3``, ... when already taken.
 
     Examples
     --------

@@ -120,6 +120,25 @@ def numeric_columns(frame, columns: Sequence[str], where: str, what: str = "tabl
 def write_columns(path: str | os.PathLike, columns: Sequence[str], values: np.ndarray) -> Path:
     """Write ``values`` (rows x columns) as a CSV with a header, atomically.
 
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The CSV file (replaced atomically).
+    columns : sequence of str
+        Header names.
+    values : array_like
+        Numbers, reshaped to ``(rows, len(columns))``; every one finite.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    UserInputError
+        A value is NaN or infinite (nothing is written).
+
     Examples
     --------
     >>> import tempfile, os

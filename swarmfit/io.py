@@ -68,13 +68,16 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
 
     Parameters
     ----------
-    path : str | os.PathLike
-        File path.
-    suffix : str | None
+    path : str or os.PathLike
+        The file to write.
+    suffix : str, optional
+        Suffix of the temporary file (default: ``path``'s, so that writers choosing a format
+        by extension see the right one).
 
-    Returns
-    -------
-    Iterator[Path]
+    Yields
+    ------
+    Path
+        The temporary file to write; renamed onto ``path`` when the block ends without error.
 
     Examples
     --------
@@ -108,12 +111,13 @@ def atomic_dir(path: str | os.PathLike) -> Iterator[Path]:
 
     Parameters
     ----------
-    path : str | os.PathLike
-        File path.
+    path : str or os.PathLike
+        The folder to write.
 
-    Returns
-    -------
-    Iterator[Path]
+    Yields
+    ------
+    Path
+        The temporary folder to fill; moved onto ``path`` when the block ends without error.
 
     Examples
     --------

@@ -38,6 +38,23 @@ LIKELIHOODS = ("gaussian", "student-t")
 def check_likelihood(likelihood: str, df: float | None) -> float | None:
     """Validate a noise model; return the Student-t degrees of freedom (None for Gaussian).
 
+    Parameters
+    ----------
+    likelihood : {"gaussian", "student-t"}
+        The noise model.
+    df : float or None
+        Student-t degrees of freedom (default 4); ignored for ``"gaussian"``.
+
+    Returns
+    -------
+    float or None
+        The degrees of freedom, None for Gaussian noise.
+
+    Raises
+    ------
+    UserInputError
+        An unknown model or degrees of freedom that are not positive and finite.
+
     Examples
     --------
     >>> check_likelihood("student-t", None)
@@ -99,6 +116,20 @@ def student_t_loglik(R: np.ndarray, log_sigma: np.ndarray, df: float) -> np.ndar
 
 def pointwise_loglik(R: np.ndarray, log_sigma: np.ndarray, df: float | None) -> np.ndarray:
     """Per-residual log-likelihood ``[n, m]``: Gaussian (``df=None``) or Student-t.
+
+    Parameters
+    ----------
+    R : ndarray, shape (n, m)
+        Residuals of ``n`` parameter sets at ``m`` data points.
+    log_sigma : ndarray, shape (n,)
+        Log noise scale of each parameter set.
+    df : float or None
+        Student-t degrees of freedom; None for Gaussian noise.
+
+    Returns
+    -------
+    ndarray, shape (n, m)
+        Log density of every residual.
 
     Examples
     --------

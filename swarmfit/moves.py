@@ -166,6 +166,23 @@ class MixtureProposal:
     never changes while the chain that is kept runs, that chain is an ordinary
     (non-adaptive) Metropolis-Hastings chain with the posterior as its invariant
     distribution (independence chains: Tierney 1994, Ann. Statist. 22, 1701-1762, Sect. 2.3.3).
+
+    Parameters
+    ----------
+    points : ndarray, shape (n, k)
+        Past draws (non-finite rows are dropped).
+    rng : numpy.random.Generator
+        Picks the kernel centres when there are more than ``max_centres`` points.
+    max_centres : int
+        Kernel centres kept.
+    bandwidth : float
+        Factor on Silverman's bandwidth.
+    broad_weight : float
+        Weight ``w`` of the Student-t component.
+    broad : float
+        Scale of the Student-t component relative to the points' covariance.
+    df : float
+        Degrees of freedom of the Student-t component.
     """
 
     def __init__(self, points: np.ndarray, rng: np.random.Generator, *, max_centres: int = 256,

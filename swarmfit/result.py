@@ -28,7 +28,17 @@ STOP_REASONS = (
 class LazyTrace:
     """A run's best-so-far trace as plain arrays; :attr:`Result.trace` turns it into a
     DataFrame on first access, so pandas (~0.3 s to import) is only loaded by those who
-    look at the trace (fast command-line start-up). Picklable."""
+    look at the trace (fast command-line start-up). Picklable.
+
+    Parameters
+    ----------
+    nfev : array_like of int
+        Evaluations at each improvement.
+    time_s : array_like
+        Seconds since the start at each improvement.
+    best : array_like
+        Best value so far at each improvement.
+    """
 
     __slots__ = ("nfev", "time_s", "best")
 
@@ -58,7 +68,13 @@ class LazyTrace:
 class LazyPopulation:
     """A population built on first access of :attr:`Result.population` (a method that
     screens thousands of candidates need not build every full point when nobody looks).
-    Pickles as the built array."""
+    Pickles as the built array.
+
+    Parameters
+    ----------
+    build : callable
+        ``build()`` returns the population array, shape ``(n, d)``.
+    """
 
     __slots__ = ("build",)
 

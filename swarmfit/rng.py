@@ -73,9 +73,10 @@ def preserve_global_random_state() -> Iterator[None]:
 
     For libraries (pycma, nlopt's Python helpers) that seed or draw from global state.
 
-    Returns
-    -------
-    context manager
+    Yields
+    ------
+    None
+        Inside the block the global states may change; they are restored on exit.
     """
     np_state = np.random.get_state()
     py_state = random.getstate()

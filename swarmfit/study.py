@@ -72,6 +72,15 @@ class ProblemSpec:
     >>> from swarmfit.benchmarks import rastrigin
     >>> ProblemSpec("ras", rastrigin, {"dim": 3}).build().dim
     3
+
+    Attributes
+    ----------
+    name : str
+        The problem's label in the study's tables.
+    factory : callable
+        ``factory(**kwargs)`` returns the :class:`Problem`.
+    kwargs : mapping
+        Keyword arguments of ``factory``.
     """
 
     name: str

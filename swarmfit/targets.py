@@ -72,6 +72,22 @@ class MarginalTarget:
     ``log p(theta | y) = -1/2 log|G| - nu/2 log S`` (+ const), ``nu = m - p`` (flat) or
     ``m`` (ridge); ``sigma^2 | theta, y ~ S / chi2(nu)`` and
     ``beta | theta, sigma, y ~ N(beta_hat, sigma^2 G^-1)``.
+
+    Parameters
+    ----------
+    lin : LinearPart
+        The separable structure (design, data, ``theta`` bounds).
+    lam : ndarray or None
+        Ridge per linear coefficient (the conjugate Gaussian prior); None for the flat prior.
+    log_prior : callable or None
+        Extra log prior of ``theta``.
+    inside : callable, optional
+        ``inside(theta, beta) -> bool`` array: the full parameters lie in the problem's box; with
+        ``n_trunc`` it truncates the marginal to the box.
+    n_trunc : int
+        Common random draws estimating the probability inside the box (0: no truncation).
+    rng : numpy.random.Generator, optional
+        Draws those common random numbers (needed when ``n_trunc > 0``).
     """
 
     def __init__(self, lin: LinearPart, lam: np.ndarray | None, log_prior, *,
@@ -212,7 +228,21 @@ class MarginalTarget:
 
 
 class FullTarget:
-    """``log p(x, log sigma | y)`` with flat priors in the bounds; Gaussian or Student-t noise."""
+    """``log p(x, log sigma | y)`` with flat priors in the bounds; Gaussian or Student-t noise.
+
+    Parameters
+    ----------
+    problem : Problem
+        With residuals when ``df`` is given (Student-t noise needs every residual).
+    m : int
+        Number of data points.
+    logs_bounds : (float, float)
+        Support of ``log sigma``.
+    log_prior : callable or None
+        Extra log prior of the parameters, ``log_prior(X[n, d]) -> [n]``.
+    df : float, optional
+        Student-t degrees of freedom; None for Gaussian noise.
+    """
 
     def __init__(self, problem: Problem, m: int, logs_bounds, log_prior, df: float | None = None):
         self.problem = problem

@@ -28,6 +28,13 @@ __all__ = ["register", "run_colour", "run_colour_apply"]
 
 
 def register(subparsers) -> None:
+    """Add ``colour`` and ``colour-apply`` to the ``microcal`` sub-commands.
+
+    Parameters
+    ----------
+    subparsers : argparse subparsers action
+        The ``microcal`` sub-commands.
+    """
     p = subparsers.add_parser("colour", help="fit a 3x3 colour-correction matrix",
                               description="Fit corrected = CCM @ rgb on linear RGB from a chart's measured "
                                           "and reference patches (CSV columns patch, r, g, b; microscope "
@@ -117,6 +124,18 @@ def _runs(args, M, R, patch) -> tuple[col.CCMFit, list[dict]]:
 
 
 def run_colour(args) -> int:
+    """Run ``microcal colour`` on the parsed command line.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line of ``microcal colour``.
+
+    Returns
+    -------
+    int
+        The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
+    """
     if args.runs is not None and args.runs < 1:
         raise UserInputError(f"--runs: expected a positive number of runs, got {args.runs}")
     if args.output:
@@ -174,6 +193,18 @@ def _read_ccm(path: str) -> tuple[np.ndarray, str]:
 
 
 def run_colour_apply(args) -> int:
+    """Run ``microcal colour-apply`` on the parsed command line.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line of ``microcal colour-apply``.
+
+    Returns
+    -------
+    int
+        The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
+    """
     import imageio.v3 as iio  # heavy; only for image output
 
 

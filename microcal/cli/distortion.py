@@ -57,6 +57,13 @@ def _common(p: argparse.ArgumentParser, seeded: bool = True) -> None:
 
 
 def register(subparsers) -> None:
+    """Add ``distortion``, ``undistort`` and ``measure`` to the ``microcal`` sub-commands.
+
+    Parameters
+    ----------
+    subparsers : argparse subparsers action
+        The ``microcal`` sub-commands.
+    """
     p = subparsers.add_parser("distortion", help="fit the lens-distortion model to a dot grid",
                               description="Fit the microscope paper's 15-parameter model (radial k1..k4 "
                                           "about an optical centre, then a homography) to a dot-grid image "
@@ -172,6 +179,18 @@ def _points_table(det: np.ndarray, ref: np.ndarray, size, fit):
 
 
 def run_distortion(args: argparse.Namespace) -> int:
+    """Run ``microcal distortion`` on the parsed command line.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line of ``microcal distortion``.
+
+    Returns
+    -------
+    int
+        The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
+    """
     _check_common(args)
     if args.max_iter is not None and args.max_iter < 2:
         raise UserInputError(f"--max-iter: expected an integer >= 2, got {args.max_iter}")
@@ -228,6 +247,18 @@ def _print_fit(out: dict, args) -> None:
 
 
 def run_undistort(args: argparse.Namespace) -> int:
+    """Run ``microcal undistort`` on the parsed command line.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line of ``microcal undistort``.
+
+    Returns
+    -------
+    int
+        The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
+    """
     _check_common(args)
     if (args.image is None) == (args.points is None):
         raise UserInputError("give either IMAGE or --points P.csv")
@@ -264,6 +295,18 @@ def run_undistort(args: argparse.Namespace) -> int:
 
 
 def run_measure(args: argparse.Namespace) -> int:
+    """Run ``microcal measure`` on the parsed command line.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line of ``microcal measure``.
+
+    Returns
+    -------
+    int
+        The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
+    """
     _check_common(args)
     if args.mm_per_px is not None and not (np.isfinite(args.mm_per_px) and args.mm_per_px > 0):
         raise UserInputError(f"--mm-per-px: expected a positive number, got {args.mm_per_px}")

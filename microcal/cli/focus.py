@@ -43,6 +43,13 @@ def _common(p, runs: bool = True) -> None:
 
 
 def register(subparsers) -> None:
+    """Add ``focus-stack``, ``focus-fit`` and ``height`` to the ``microcal`` sub-commands.
+
+    Parameters
+    ----------
+    subparsers : argparse subparsers action
+        The ``microcal`` sub-commands.
+    """
     p = subparsers.add_parser("focus-stack", help="focus measure over a stack and its sub-step peak",
                               description="Score every image of a focus stack (a folder of images in "
                                           "name order or a multi-page TIFF) and find the peak with "
@@ -96,6 +103,18 @@ def _save(args, task, result, inputs, settings, tables=None, artefacts=None) -> 
 
 # ------------------------------------------------------------------ focus-stack
 def run_focus_stack(args) -> int:
+    """Run ``microcal focus-stack`` on the parsed command line.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line of ``microcal focus-stack``.
+
+    Returns
+    -------
+    int
+        The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
+    """
     _check_runs(args.runs)
     roi = focus_mod.parse_roi(args.roi)
     if args.save:
@@ -129,6 +148,18 @@ def _points_table(table: pd.DataFrame, fit) -> pd.DataFrame:
 
 
 def run_focus_fit(args) -> int:
+    """Run ``microcal focus-fit`` on the parsed command line.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line of ``microcal focus-fit``.
+
+    Returns
+    -------
+    int
+        The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
+    """
     _check_runs(args.runs)
     output = Path(args.output)
     lookup_path = _lookup_path(output)
@@ -204,6 +235,18 @@ def _read_lookup(cal_path: Path, cal: dict) -> pd.DataFrame:
 
 
 def run_height(args) -> int:
+    """Run ``microcal height`` on the parsed command line.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line of ``microcal height``.
+
+    Returns
+    -------
+    int
+        The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
+    """
     _check_runs(args.runs)
     cal_path = Path(args.calibration)
     cal = read_json(cal_path, "calibration")

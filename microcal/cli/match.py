@@ -33,7 +33,13 @@ _STOCHASTIC = ("pso", "pso-ramp", "dpso")
 
 
 def register(subparsers) -> None:
-    """Add ``match`` and ``stitch`` to the ``microcal`` parser."""
+    """Add ``match`` and ``stitch`` to the ``microcal`` parser.
+
+    Parameters
+    ----------
+    subparsers : argparse subparsers action
+        The ``microcal`` sub-commands.
+    """
     p = subparsers.add_parser(
         "match", help="find a template in an image (template matching, paper section 4)",
         description="Find TEMPLATE in IMAGE: the top-left position (x, y) minimising the mean "
@@ -87,7 +93,18 @@ def _read_pair(template_path: str, image_path: str, channel: str):
 
 
 def run_match(args: argparse.Namespace) -> int:
-    """``microcal match``."""
+    """``microcal match``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line of ``microcal match``.
+
+    Returns
+    -------
+    int
+        The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
+    """
     _check_runs(args.runs, args.seed)
     check_save_dir(args.save)
     template, image = _read_pair(args.template, args.image, args.channel)
@@ -123,7 +140,18 @@ def run_match(args: argparse.Namespace) -> int:
 
 
 def run_stitch(args: argparse.Namespace) -> int:
-    """``microcal stitch``."""
+    """``microcal stitch``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line of ``microcal stitch``.
+
+    Returns
+    -------
+    int
+        The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
+    """
     output = Path(args.output)
     if output.suffix.lower() not in (".png", ".tif", ".tiff"):
         raise UserInputError(f"{output}: output must be a .png or .tif/.tiff file")

@@ -21,6 +21,13 @@ from ..results import jsonable, save_task
 
 
 def register(subparsers) -> None:
+    """Add ``register-points`` to the ``microcal`` sub-commands.
+
+    Parameters
+    ----------
+    subparsers : argparse subparsers action
+        The ``microcal`` sub-commands.
+    """
     p = subparsers.add_parser("register-points", help="rigid registration of two 2-D point clouds",
                               description="Find theta, tx, ty with B ~ R(theta) A + t without known "
                                           "correspondences, robust to dropped, noisy and extra points.")
@@ -38,6 +45,18 @@ def register(subparsers) -> None:
 
 
 def run_register(args: argparse.Namespace) -> int:
+    """Run ``microcal register-points`` on the parsed command line.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line of ``microcal register-points``.
+
+    Returns
+    -------
+    int
+        The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
+    """
     if args.seed is not None and args.seed < 0:
         raise UserInputError(f"--seed: expected a non-negative integer, got {args.seed}")
     if args.runs is not None and args.runs < 1:

@@ -22,6 +22,13 @@ __all__ = ["register", "run_report"]
 
 
 def register(subparsers) -> None:
+    """Add ``report`` to the ``microcal`` sub-commands.
+
+    Parameters
+    ----------
+    subparsers : argparse subparsers action
+        The ``microcal`` sub-commands.
+    """
     p = subparsers.add_parser("report", help="HTML or PDF calibration report of saved results",
                               description="Build the calibration report of results folders written by the "
                                           "microcal commands' --save DIR (no refitting): methods compared "
@@ -37,7 +44,18 @@ def register(subparsers) -> None:
 
 
 def run_report(args: argparse.Namespace) -> int:
-    """``microcal report``."""
+    """``microcal report``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line of ``microcal report``.
+
+    Returns
+    -------
+    int
+        The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
+    """
     output = Path(args.output)
     if output.suffix.lower() not in FORMATS:
         raise UserInputError(f"{output}: report must end in .html or .pdf")

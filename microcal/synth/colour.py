@@ -81,6 +81,18 @@ def colour_chart(*, seed=None, ccm=TRUE_CCM, noise: float = 0.002, glare: int = 
 def patch_frame(values: np.ndarray, encoding: str = "srgb8") -> pd.DataFrame:
     """A patch table (``patch, r, g, b``) of linear values in the given encoding.
 
+    Parameters
+    ----------
+    values : ndarray, shape (p, 3)
+        Linear RGB per patch.
+    encoding : {"srgb8", "linear"}
+        ``"srgb8"``: written as 0-255 display values (3 decimals); ``"linear"``: as given (6 decimals).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``patch`` (1..p), ``r``, ``g``, ``b``: the microcal colour CSV layout.
+
     Examples
     --------
     >>> patch_frame(np.array([[1.0, 0.0, 0.25]]), "linear").values.tolist()

@@ -92,6 +92,20 @@ def random_params(rng, *, optical_centre=(4.0, -5.0), fraction: float = 0.6,
 def reference_grid(rows: int, cols: int, pitch: float, size=(1920, 1080)) -> np.ndarray:
     """Ideal chart positions, row-major, centred on the image centre.
 
+    Parameters
+    ----------
+    rows, cols : int
+        Chart size in dots.
+    pitch : float
+        Spacing of the dots, pixels.
+    size : (int, int)
+        Image width and height.
+
+    Returns
+    -------
+    ndarray, shape (rows * cols, 2)
+        Positions ``(x, y)`` in pixels.
+
     Examples
     --------
     >>> reference_grid(2, 3, 10.0, (101, 51)).tolist()[:3]
@@ -200,6 +214,19 @@ def synthetic_ruler(params: np.ndarray, size=(1920, 1080), n: int = 12, length_p
 
     Segments of ``length_px`` (pixels of the corrected image) at random positions and
     angles, their end points mapped into the distorted image.
+
+    Parameters
+    ----------
+    params : ndarray, shape (15,)
+        The true distortion model (:data:`microcal.distortion.PARAM_NAMES` order).
+    size : (int, int)
+        Image width and height.
+    n : int
+        Number of segments.
+    length_px : float
+        True length of every segment, pixels.
+    seed : int or Generator, optional
+        Positions and angles.
 
     Returns
     -------

@@ -32,6 +32,18 @@ PAPER_TRUTH = (3.4, 2.2, 0.3)
 def true_steps(height_mm: np.ndarray, coefficients=PAPER_TRUTH) -> np.ndarray:
     """The true focus position (steps) at ``height_mm``.
 
+    Parameters
+    ----------
+    height_mm : array_like
+        Heights in mm.
+    coefficients : array_like
+        Raw polynomial coefficients, constant term first (default: the paper's calibration).
+
+    Returns
+    -------
+    ndarray
+        Focus positions in motor steps, same shape as ``height_mm``.
+
     Examples
     --------
     >>> true_steps(np.array([0.0, 25.0])).round(2).tolist()
@@ -102,6 +114,15 @@ def calibration_table(n: int = 260, *, seed=None, noise: float = 2.0, n_outliers
 
 def natural_image(size: int = 128) -> np.ndarray:
     """A natural grey test image in [0, 1] (scikit-image's bundled ``camera``, resized).
+
+    Parameters
+    ----------
+    size : int
+        Side of the square image, pixels.
+
+    Returns
+    -------
+    ndarray, shape (size, size)
 
     Examples
     --------

@@ -50,7 +50,17 @@ def photo(name: str) -> np.ndarray:
 
 @dataclass
 class TemplateCase:
-    """An image, a noisy template cut from it, and where the template's top-left lies."""
+    """An image, a noisy template cut from it, and where the template's top-left lies.
+
+    Attributes
+    ----------
+    image : ndarray, shape (H, W, 3)
+        The image searched.
+    template : ndarray
+        The noisy template.
+    x, y : int
+        The template's true top-left corner in ``image``.
+    """
 
     image: np.ndarray
     template: np.ndarray

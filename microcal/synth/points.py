@@ -27,6 +27,15 @@ __all__ = ["RegistrationCase", "registration_case", "rotation"]
 def rotation(theta_deg: float) -> np.ndarray:
     """The 2x2 rotation matrix of ``theta_deg`` degrees (counter-clockwise for y up).
 
+    Parameters
+    ----------
+    theta_deg : float
+        Angle in degrees.
+
+    Returns
+    -------
+    ndarray, shape (2, 2)
+
     Examples
     --------
     >>> rotation(90.0).round(12).tolist()
@@ -38,7 +47,17 @@ def rotation(theta_deg: float) -> np.ndarray:
 
 @dataclass
 class RegistrationCase:
-    """Two clouds and the truth ``B ~ R(theta_deg) A + (tx, ty)``."""
+    """Two clouds and the truth ``B ~ R(theta_deg) A + (tx, ty)``.
+
+    Attributes
+    ----------
+    a, b : ndarray, shape (n, 2)
+        The two clouds, without correspondences (B: A moved, with dropout, noise and extra points).
+    theta_deg : float
+        True rotation, degrees.
+    tx, ty : float
+        True translation.
+    """
 
     a: np.ndarray
     b: np.ndarray
@@ -47,7 +66,18 @@ class RegistrationCase:
     ty: float
 
     def true_apply(self, points: np.ndarray) -> np.ndarray:
-        """The true transform of ``points``."""
+        """The true transform of ``points``.
+
+        Parameters
+        ----------
+        points : array_like, shape (n, 2)
+            Points in A's frame.
+
+        Returns
+        -------
+        ndarray, shape (n, 2)
+            ``R(theta_deg) p + (tx, ty)`` per point.
+        """
         return np.asarray(points) @ rotation(self.theta_deg).T + [self.tx, self.ty]
 
 

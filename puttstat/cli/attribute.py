@@ -20,6 +20,13 @@ from .fit import add_start_option
 
 
 def register(subparsers) -> None:
+    """Add ``attribute`` to the ``puttstat`` sub-commands.
+
+    Parameters
+    ----------
+    subparsers : argparse subparsers action
+        The ``puttstat`` sub-commands.
+    """
     p = subparsers.add_parser(
         "attribute", help="probability that a stroke belongs to each known player",
         description="Attribute strokes (cloud CSVs or videos) to the players of a study model "
@@ -34,7 +41,24 @@ def register(subparsers) -> None:
 
 def attribute_file(path: str, model, *, seed: int = 0, start: str | None = None) -> dict:
     """Fit and attribute one input; returns the JSON-ready record (with ``mirrored`` and
-    ``frame_shift`` from :func:`puttstat.fit.prepare_cloud`; ``start`` None: the study's)."""
+    ``frame_shift`` from :func:`puttstat.fit.prepare_cloud`; ``start`` None: the study's).
+
+    Parameters
+    ----------
+    path : str
+        A cloud CSV or a video.
+    model : puttstat.attribute.AttributionModel
+        The study's model (``load_model(MODEL_DIR)``).
+    seed : int
+        Seed of the stroke fit.
+    start : {"error", "auto"} or None
+        A cloud not starting at frame 0 (:func:`puttstat.fit.prepare_cloud`); None: as the study did.
+
+    Returns
+    -------
+    dict
+        ``file, probabilities, player, unknown, distance2, mirrored, frame_shift``.
+    """
     from ..attribute import stroke_features
     from ..fit import fit_stroke
     from ..model import DEFAULT_FPS
@@ -55,6 +79,18 @@ def attribute_file(path: str, model, *, seed: int = 0, start: str | None = None)
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``puttstat attribute`` on the parsed command line.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line of ``puttstat attribute``.
+
+    Returns
+    -------
+    int
+        The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
+    """
     from swarmfit.errors import UserInputError
 
     from ..attribute import load_model

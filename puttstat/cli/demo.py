@@ -8,7 +8,13 @@ from ..demo import QUICK_TRIALS, run_demo
 
 
 def register(subparsers) -> None:
-    """Add ``demo`` to the ``puttstat`` sub-commands."""
+    """Add ``demo`` to the ``puttstat`` sub-commands.
+
+    Parameters
+    ----------
+    subparsers : argparse subparsers action
+        The ``puttstat`` sub-commands.
+    """
     p = subparsers.add_parser(
         "demo", help="the whole putting pipeline on synthetic data (make demo)",
         description="Write a synthetic six-player study, run puttstat study on it, render and detect "
@@ -25,7 +31,18 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    """Run the demo into ``args.output``."""
+    """Run the demo into ``args.output``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line of ``puttstat demo``.
+
+    Returns
+    -------
+    int
+        The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
+    """
     check_writable(args.output)
     run_demo(args.output, seed=args.seed, n_trials=args.trials, quick=args.quick)
     return 0

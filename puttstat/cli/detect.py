@@ -44,6 +44,13 @@ from ..video import open_video
 
 
 def register(subparsers) -> None:
+    """Add ``detect`` to the ``puttstat`` sub-commands.
+
+    Parameters
+    ----------
+    subparsers : argparse subparsers action
+        The ``puttstat`` sub-commands.
+    """
     p = subparsers.add_parser(
         "detect", help="find the putter's red marker in a video; write point clouds",
         description="Detect the red marker per frame (ROI, RGB range, blobs of at least "
@@ -107,6 +114,18 @@ def _check_output(out: Path, *, folder: bool) -> None:
 
 # --------------------------------------------------------------------------- run
 def run(args) -> int:
+    """Run ``puttstat detect`` on the parsed command line.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line of ``puttstat detect``.
+
+    Returns
+    -------
+    int
+        The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
+    """
     out = Path(args.output)
     if args.preview is not None:
         return _run_preview(args, out)

@@ -27,6 +27,13 @@ import math
 
 
 def register(subparsers) -> None:
+    """Add ``fit`` and ``compare-optimisers`` to the ``puttstat`` sub-commands.
+
+    Parameters
+    ----------
+    subparsers : argparse subparsers action
+        The ``puttstat`` sub-commands.
+    """
     p = subparsers.add_parser(
         "fit", help="fit the sum-of-sinusoids stroke model to point clouds",
         description="Fit x(t) = sum_k a_k sin(b_k t + c_k) (golf paper, Sect. 6) to each cloud CSV "
@@ -74,7 +81,17 @@ def register(subparsers) -> None:
 
 
 def add_start_option(parser, default: str | None = "error", default_text: str = "error") -> None:
-    """``--start error|auto`` (shared by fit, study and attribute)."""
+    """``--start error|auto`` (shared by fit, study and attribute).
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser.
+    default : {"error", "auto"} or None
+        The option's default (None: the command decides, e.g. from the study's settings).
+    default_text : str
+        How the help text names the default.
+    """
     parser.add_argument("--start", choices=("error", "auto"), default=default,
                         help="a cloud whose first frame is not the address (frame 0): refuse it "
                              "(error; the message says where it starts) or shift it to frame 0 "
@@ -89,6 +106,18 @@ def _check_seed(seed):
 
 
 def run_fit(args: argparse.Namespace) -> int:
+    """Run ``puttstat fit`` on the parsed command line.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line of ``puttstat fit``.
+
+    Returns
+    -------
+    int
+        The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
+    """
     from swarmfit.errors import UserInputError
     from swarmfit.optimizers import resolve
 
@@ -177,6 +206,18 @@ def _check_compare_arguments(args) -> None:
 
 
 def run_compare(args: argparse.Namespace) -> int:
+    """Run ``puttstat compare-optimisers`` on the parsed command line.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line of ``puttstat compare-optimisers``.
+
+    Returns
+    -------
+    int
+        The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
+    """
     from ..optimisers import compare_optimisers
 
     _check_compare_arguments(args)

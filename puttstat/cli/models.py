@@ -17,6 +17,13 @@ from .fit import add_start_option
 
 
 def register(subparsers) -> None:
+    """Add ``compare-models`` to the ``puttstat`` sub-commands.
+
+    Parameters
+    ----------
+    subparsers : argparse subparsers action
+        The ``puttstat`` sub-commands.
+    """
     p = subparsers.add_parser(
         "compare-models", help="compare 1..4 sinusoids on one stroke (AIC, BIC, PSIS-LOO)",
         description="Fit K = 1..MAX sinusoids to one stroke cloud (CSV with frame and x_cm) and compare "
@@ -40,6 +47,18 @@ def _fmt(v, spec: str) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``puttstat compare-models`` on the parsed command line.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line of ``puttstat compare-models``.
+
+    Returns
+    -------
+    int
+        The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
+    """
     from swarmfit.errors import UserInputError
 
     from ..cloud import DEFAULT_FPS, read_cloud

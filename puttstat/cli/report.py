@@ -12,6 +12,13 @@ import time
 
 
 def register(subparsers) -> None:
+    """Add ``report`` to the ``puttstat`` sub-commands.
+
+    Parameters
+    ----------
+    subparsers : argparse subparsers action
+        The ``puttstat`` sub-commands.
+    """
     p = subparsers.add_parser(
         "report", help="HTML or PDF report of a saved study (fits, outliers, Table 2, attribution)",
         description="Build the report of a study folder written by 'puttstat study': data, trial fits with "
@@ -26,6 +33,18 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``puttstat report`` on the parsed command line.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line of ``puttstat report``.
+
+    Returns
+    -------
+    int
+        The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
+    """
     from pathlib import Path
 
     from reports import FORMATS, write_report

@@ -16,6 +16,13 @@ from .fit import add_start_option
 
 
 def register(subparsers) -> None:
+    """Add ``study`` to the ``puttstat`` sub-commands.
+
+    Parameters
+    ----------
+    subparsers : argparse subparsers action
+        The ``puttstat`` sub-commands.
+    """
     p = subparsers.add_parser(
         "study", help="fit a player study, signatures (Table 2) and the attribution model",
         description="Fit every trial of a study folder (one sub-folder per player, clouds or videos), "
@@ -65,6 +72,18 @@ def _summary(res) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``puttstat study`` on the parsed command line.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line of ``puttstat study``.
+
+    Returns
+    -------
+    int
+        The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
+    """
     from swarmfit.errors import UserInputError
 
     from ..study import load_config, run_study, stderr_log

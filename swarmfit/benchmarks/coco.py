@@ -68,6 +68,17 @@ def coco_targets(n: int = 51, high: float = 2.0, low: float = -8.0) -> np.ndarra
 class CocoFunction:
     """A picklable vectorised BBOB objective (the cocoex object is built lazily per process).
 
+    Parameters
+    ----------
+    function : int
+        BBOB function number, 1..24.
+    dimension : int
+        Search-space dimension.
+    instance : int
+        BBOB instance (shifts and rotations of the function).
+    suite : str
+        The cocoex suite name (``"bbob"``).
+
     Examples
     --------
     >>> import numpy as np

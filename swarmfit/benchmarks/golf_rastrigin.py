@@ -105,7 +105,26 @@ def default_methods() -> list[str]:
 
 @dataclass
 class RastriginExperiment:
-    """Outcome of :func:`run_experiment`."""
+    """Outcome of :func:`run_experiment`.
+
+    Attributes
+    ----------
+    study : swarmfit.study.StudyResult
+        Every run, with its trace.
+    summary : pandas.DataFrame
+        Per method: the median best and spread at ``paper_budget`` and ``final_budget``
+        (:func:`summarise`).
+    dim : int
+        Dimension of the Rastrigin function.
+    paper_budget : int
+        The paper's PSO budget in evaluations (iterations x particles).
+    final_budget : int
+        Evaluations per run.
+    trials : dict of str to int
+        Runs per method (slow methods may have fewer).
+    settings : dict
+        Seed, iterations, particles and method options, as run.
+    """
 
     study: Any
     summary: pd.DataFrame

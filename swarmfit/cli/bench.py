@@ -33,6 +33,13 @@ def _int_list(text: str) -> list[int]:
 
 
 def register(sub) -> None:
+    """Add ``bench`` (``rastrigin``, ``coco``) to the ``swarmfit`` sub-commands.
+
+    Parameters
+    ----------
+    sub : argparse subparsers action
+        The ``swarmfit`` sub-commands; ``bench rastrigin`` and ``bench coco`` are added to it.
+    """
     p = sub.add_parser("bench", help="reproduce a benchmark experiment")
     bsub = p.add_subparsers(dest="experiment", required=True, parser_class=type(p))
     r = bsub.add_parser("rastrigin", help="golf paper section 6.1 / Fig. 10: Rastrigin-30 at equal budgets")

@@ -38,6 +38,13 @@ def _dimension(text: str) -> int:
 
 
 def register(sub) -> None:
+    """Add ``demo`` to the ``swarmfit`` sub-commands.
+
+    Parameters
+    ----------
+    sub : argparse subparsers action
+        The ``swarmfit`` sub-commands; ``demo`` is added to it.
+    """
     p = sub.add_parser("demo", help="a short showcase: several methods on Rastrigin and Rosenbrock")
     p.add_argument("-o", "--output", default="demo-output", metavar="DIR",
                    help="folder for demo_runs.csv, demo_summary.csv, demo_convergence.png")

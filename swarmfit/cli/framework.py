@@ -40,6 +40,11 @@ class Parser(argparse.ArgumentParser):
     ``--debug`` defaults to *suppressed*, so a sub-command's parser leaves the value that the
     top-level parser set; :meth:`CommandLine.main` reads ``getattr(args, "debug", False)``.
 
+    Parameters
+    ----------
+    *args, **kwargs
+        As for :class:`argparse.ArgumentParser`.
+
     Examples
     --------
     >>> p = Parser(prog="tool")
@@ -54,6 +59,13 @@ class Parser(argparse.ArgumentParser):
                           help="on an internal error, print the traceback")
 
     def error(self, message: str) -> NoReturn:
+        """Print ``PROG: error: MESSAGE`` as one line and exit with code 2.
+
+        Parameters
+        ----------
+        message : str
+            What is wrong with the command line.
+        """
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 

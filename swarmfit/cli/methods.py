@@ -5,7 +5,13 @@ from ..optimizers import available_methods, method_families
 
 
 def register(sub) -> None:
-    """Add ``methods`` to the ``swarmfit`` sub-commands."""
+    """Add ``methods`` to the ``swarmfit`` sub-commands.
+
+    Parameters
+    ----------
+    sub : argparse subparsers action
+        The ``swarmfit`` sub-commands; ``methods`` is added to it.
+    """
     p = sub.add_parser("methods", help="list the optimisation methods",
                        description="List the method names that swarmfit.minimize and every command accept.",
                        epilog="example: swarmfit methods")

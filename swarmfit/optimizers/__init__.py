@@ -44,7 +44,17 @@ _PREFIXED: dict[str, str] = {
 
 @dataclass(frozen=True)
 class MethodSpec:
-    """A resolved method: its name, module and algorithm."""
+    """A resolved method: its name, module and algorithm.
+
+    Attributes
+    ----------
+    name : str
+        The method name as given (``"nlopt:LN_SBPLX"``).
+    module : str
+        Module under :mod:`swarmfit.optimizers` that runs it.
+    algorithm : str or None
+        The part after the colon, if any.
+    """
 
     name: str
     module: str

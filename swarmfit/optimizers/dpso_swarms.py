@@ -127,6 +127,11 @@ class Collection:
     def with_(self, **changes) -> "Collection":
         """A copy with some fields changed (cheaper than :func:`dataclasses.replace`).
 
+        Parameters
+        ----------
+        **changes
+            Field names and their new values.
+
         Returns
         -------
         'Collection'

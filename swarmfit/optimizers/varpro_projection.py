@@ -128,6 +128,21 @@ class Projection:
     of their normal equations (identity rows for capped columns); with the design ``A``
     also the residuals ``r = A beta - y``. ``gram=(G0, g0)`` builds one from normal
     equations alone (the grid stage of :mod:`swarmfit.optimizers.varpro`); its cost is then the quadratic form.
+
+    Parameters
+    ----------
+    lin : swarmfit.problem.LinearPart
+        The separable structure.
+    Theta : ndarray, shape (n, k)
+        Nonlinear parameters of the batch.
+    ridge : float
+        Relative ridge of the normal equations.
+    capped : ndarray of bool, shape (n, J), optional
+        Norm-bounded groups held on their circle (default none).
+    phase : ndarray, shape (n, J), optional
+        Phases of the capped groups (default 0).
+    gram : (G0, g0), optional
+        Normal equations instead of the design (no residuals are kept then).
     """
 
     def __init__(self, lin, Theta: np.ndarray, ridge: float, capped=None, phase=None, gram=None):

@@ -1,0 +1,53 @@
+"""examples/reanalysis.py (quoted in the README) runs and shows what the README says it shows."""
+import importlib.util
+from pathlib import Path
+
+import matplotlib.image
+import numpy as np
+import pytest
+
+from puttstat.synth.study import synth_test_strokes
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "reanalysis.py"
+
+
+@pytest.fixture(scope="module")
+def reanalysis():
+    spec = importlib.util.spec_from_file_location("reanalysis", EXAMPLE)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def strokes(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("strokes")
+    synth_test_strokes(folder, players=["P2", "P5"], n_per_player=1, seed=3)
+    return folder
+
+
+def test_fit_folder_fits_every_stroke(reanalysis, strokes):
+    rows = reanalysis.fit_folder(strokes)
+    assert [r["stroke"] for r in rows] == ["P2_test001", "P5_test001"]
+    for r in rows:  # synthetic noise sd 0.6-1.0 cm: the optimum's MSE is near sd^2
+        assert 0.2 < r["mse"] < 1.5 and r["backswing_frames"] > 0 and r["downswing_frames"] > 0
+
+
+def test_compare_runs_every_seed_at_the_budget_and_never_beats_the_optimum(reanalysis, strokes):
+    optimum = reanalysis.fit_folder(strokes)[0]["mse"]
+    cmp = reanalysis.compare(strokes, runs=20, max_evals=500)
+    runs = cmp.fair_runs
+    assert sorted(runs["method"].unique()) == ["dpso", "pso"]
+    assert (runs.groupby("method").size() == 20).all()
+    assert runs.groupby("method")["seed"].nunique().eq(20).all()
+    assert (runs["nfev"] <= 500).all()
+    assert (runs["mse"] >= optimum * (1 - 1e-9)).all()
+
+
+def test_main_prints_the_fits_and_writes_the_figure(reanalysis, strokes, tmp_path, capsys):
+    out = tmp_path / "r.png"
+    assert reanalysis.main([str(strokes), "-o", str(out), "--runs", "3", "--max-evals", "300"]) == 0
+    text = capsys.readouterr().out
+    assert "P2_test001" in text and "P5_test001" in text and "median_mse" in text
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert np.ptp(matplotlib.image.imread(out)) > 0  # not a blank image
