@@ -329,16 +329,24 @@ def attribution(tmp) -> dict:
 
     tmp = Path(tmp)
     data = write_synth_study(tmp / "data", n_trials=6, variation=0.12, seed=31, players=["P1", "P2", "P4", "P6"])
-    res = run_study(data, None, seed=3, posterior=False, workers=1, figures=False, baselines=True)
+    res = run_study(data, tmp / "model", seed=3, posterior=False, workers=1, figures=False, baselines=True)
     tests = synth_test_strokes(tmp / "fresh", players=["P1", "P2", "P4", "P6"], n_per_player=3, variation=0.12,
                                seed=32)
     seventh = synth_test_strokes(tmp / "seventh", players=[SEVENTH], n_per_player=3, variation=0.12, seed=33)
-    rec = [r for r in featurize_files([p for p, _ in tests + seventh], seed=7, workers=1) if r["ok"]]
-    Xf, Sf = np.array([r["features"] for r in rec]), np.array([r["feature_cov"] for r in rec])
+    rec = featurize_files([p for p, _ in tests + seventh], seed=7, workers=1)
+    get = (lambda r, k: r[k]) if isinstance(rec[0], dict) else getattr
+    rec = [r for r in rec if get(r, "ok")]
+    Xf, Sf = np.array([get(r, "features") for r in rec]), np.array([get(r, "feature_cov") for r in rec])
     labels = {str(p): n for p, n in tests + seventh}
-    yf = np.array([labels[r["file"]] for r in rec])
+    yf = np.array([labels[get(r, "file")] for r in rec])
     out = {"study": _study_print(res, Xf, Sf)}
-    get = (lambda r, k: r[k]) if isinstance(res.fits[0], dict) else getattr
+    written = {}
+    for name in ("fits.csv", "signatures.csv", "evaluation.json", "model.json"):
+        text = (tmp / "model" / name).read_text().replace(str(tmp), "TMP")
+        written[name] = hashlib.sha256(text.encode()).hexdigest()[:16]
+    with np.load(tmp / "model" / "trials.npz") as z:
+        written["trials.npz"] = {k: _digest(z[k]) if z[k].dtype.kind == "f" else z[k].tolist() for k in sorted(z)}
+    out["study_files"] = written
     X = np.array([get(r, "features") for r in res.fits])
     S = np.array([get(r, "feature_cov") for r in res.fits])
     y = np.array([get(r, "player") for r in res.fits])
