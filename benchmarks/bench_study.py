@@ -60,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.perf_counter()
         res = run_study(data, tmp / "model", seed=args.seed, posterior=True, workers=2)
         wall = time.perf_counter() - t0
-        serial = sum(r["time_s"] for r in res.fits)
+        serial = sum(r.time_s for r in res.fits)
         n = len(res.fits)
         print(f"(a) study: {n} trials (6 x {n_trials}), posteriors, 2 workers")
         print(f"    wall {wall:.1f} s  (fits {res.timings['fit_s']:.1f} s, train + evaluate "

@@ -54,6 +54,7 @@ both :mod:`puttstat.study_archive`, read by ``puttstat report``) and ``figures/*
 """
 from __future__ import annotations
 
+import math
 import os
 import re
 import sys
@@ -76,12 +77,19 @@ __all__ = [
     "CLOUD_SUFFIXES",
     "VIDEO_SUFFIXES",
     "StudyResult",
+    "TrialJob",
+    "TrialRecord",
     "discover_study",
     "load_config",
     "load_trial",
     "fit_trial",
     "featurize_files",
+    "study_jobs",
+    "usable_trials",
+    "trial_signatures",
+    "train_and_evaluate",
     "run_study",
+    "write_study",
 ]
 
 CLOUD_SUFFIXES = (".csv",)
@@ -193,10 +201,70 @@ class TrialJob:
     features: tuple = ()
 
 
-def fit_trial(job: TrialJob) -> dict:
+#: posterior diagnostics of a trial, in the order of their ``fits.csv`` columns
+POSTERIOR_STATS = ("sigma", "tau", "converged", "acceptance", "ess")
+
+
+@dataclass
+class TrialRecord:
+    """One trial of a study: where it came from, its fit, its features and (set by the
+    signature step, :func:`trial_signatures`) its outlier flags.
+
+    A trial that could not be used has ``ok`` False and ``error`` saying why; its fit
+    fields keep their defaults. Picklable (it crosses process boundaries).
+
+    Examples
+    --------
+    >>> r = TrialRecord("P1", "trial01", "P1/trial01.csv", error="no stroke found")
+    >>> r.ok, r.exclusion()["reason"]
+    (False, 'no stroke found')
+    """
+
+    player: str
+    trial: str
+    file: str
+    ok: bool = False
+    error: str = ""
+    params: list = field(default_factory=list)
+    mse: float = math.nan
+    n_points: int = 0
+    last_frame: float = math.nan
+    fps: float = DEFAULT_FPS
+    phases: dict = field(default_factory=dict)
+    features: list = field(default_factory=list)
+    feature_cov: list = field(default_factory=list)
+    feature_names: list = field(default_factory=list)
+    time_s: float = 0.0
+    mirrored: bool = False
+    frame_shift: int = 0
+    arrays: dict = field(default_factory=dict)
+    #: posterior diagnostics (:data:`POSTERIOR_STATS`; empty without a posterior)
+    posterior_stats: dict = field(default_factory=dict)
+    # outlier flags (set by :func:`trial_signatures`)
+    n_outside: int = 0
+    outlier_paper: bool = False
+    robust_d2: float = math.nan
+    outlier_calibrated: bool = False
+    outlier: bool = False
+
+    def exclusion(self) -> dict:
+        """The JSON-ready entry of an excluded trial (``evaluation.json``, ``excluded``)."""
+        return {"player": self.player, "trial": self.trial, "file": self.file, "reason": self.error}
+
+
+def _posterior_stats(post) -> dict:
+    stats = {"acceptance": float(post.acceptance), "ess": float(post.ess)}
+    for key in ("sigma", "tau", "converged"):
+        val = getattr(post, key, None)
+        if val is not None:
+            stats[key] = val if isinstance(val, bool) else float(np.max(np.asarray(val, dtype=float)))
+    return stats
+
+
+def fit_trial(job: TrialJob) -> TrialRecord:
     """Fit one trial (point fit, posterior or Laplace uncertainty, phases, features).
 
-    Returns a plain dict (``ok`` False with ``error`` for an unusable trial).
+    Returns its :class:`TrialRecord` (``ok`` False with ``error`` for an unusable trial).
     """
     from swarmfit.rng import spawn_seeds
 
@@ -204,7 +272,7 @@ def fit_trial(job: TrialJob) -> dict:
     from .fit import fit_stroke
 
     s_fit, s_post, s_cov = spawn_seeds(job.seed, 3)
-    out = {"player": job.player, "trial": job.trial, "file": job.path, "ok": False}
+    rec = TrialRecord(job.player, job.trial, job.path)
     t0 = time.perf_counter()
     try:
         cloud = load_trial(job.path, job.config)
@@ -219,21 +287,20 @@ def fit_trial(job: TrialJob) -> dict:
         names = list(job.features) or feature_set(DEFAULT_FEATURES, job.components)
         feats, cov = stroke_features(fit, posterior=post, seed=s_cov, names=names)
     except UserInputError as exc:
-        out["error"] = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        return out
-    out.update(ok=True, params=np.asarray(fit.x, dtype=float).tolist(), mse=float(fit.mse),
-               n_points=int(len(fit.frames)), last_frame=float(np.asarray(fit.frames)[-1]),
-               fps=float(fit.fps), phases={k: float(v) for k, v in fit.phases.items()},
-               features=feats.tolist(), feature_cov=cov.tolist(), feature_names=names,
-               time_s=time.perf_counter() - t0, mirrored=bool(fit.mirrored),
-               frame_shift=int(fit.frame_shift), arrays=trial_arrays(fit, post))
+        rec.error = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        return rec
+    rec.ok = True
+    rec.params = np.asarray(fit.x, dtype=float).tolist()
+    rec.mse, rec.n_points = float(fit.mse), int(len(fit.frames))
+    rec.last_frame, rec.fps = float(np.asarray(fit.frames)[-1]), float(fit.fps)
+    rec.phases = {k: float(v) for k, v in fit.phases.items()}
+    rec.features, rec.feature_cov, rec.feature_names = feats.tolist(), cov.tolist(), names
+    rec.time_s = time.perf_counter() - t0
+    rec.mirrored, rec.frame_shift = bool(fit.mirrored), int(fit.frame_shift)
+    rec.arrays = trial_arrays(fit, post)
     if post is not None:
-        out.update(acceptance=float(post.acceptance), ess=float(post.ess))
-        for key in ("sigma", "tau", "converged"):
-            val = getattr(post, key, None)
-            if val is not None:
-                out[key] = val if isinstance(val, bool) else float(np.max(np.asarray(val, dtype=float)))
-    return out
+        rec.posterior_stats = _posterior_stats(post)
+    return rec
 
 
 _BLAS_LIMIT = None
@@ -248,7 +315,7 @@ def _limit_blas_in_worker() -> None:
     _BLAS_LIMIT = blas_one_thread()
 
 
-def _run_jobs(jobs: Sequence[TrialJob], workers: int) -> list[dict]:
+def _run_jobs(jobs: Sequence[TrialJob], workers: int) -> list[TrialRecord]:
     from swarmfit.study import blas_one_thread
 
     if workers <= 1 or len(jobs) <= 1:
@@ -264,9 +331,9 @@ def _run_jobs(jobs: Sequence[TrialJob], workers: int) -> list[dict]:
 
 def featurize_files(paths: Sequence[str | os.PathLike], *, seed: int = 0, posterior: bool = False,
                     workers: int = 2, config: dict | None = None, method: str = "varpro",
-                    components: int = 3, features: Sequence[str] = ()) -> list[dict]:
-    """Fit many stroke files (seeded per file, like a study) and return :func:`fit_trial`
-    records (``features``, ``feature_cov``, ``ok``/``error``, ...), in order."""
+                    components: int = 3, features: Sequence[str] = ()) -> list[TrialRecord]:
+    """Fit many stroke files (seeded per file, like a study) and return their
+    :class:`TrialRecord` (``features``, ``feature_cov``, ``ok``/``error``, ...), in order."""
     from swarmfit.rng import spawn_seeds
 
     seeds = spawn_seeds(int(seed), len(paths))
@@ -279,7 +346,7 @@ def featurize_files(paths: Sequence[str | os.PathLike], *, seed: int = 0, poster
 class StudyResult:
     """What :func:`run_study` computed (also written to ``MODEL_DIR``)."""
 
-    fits: list[dict]
+    fits: list[TrialRecord]
     excluded: list[dict]
     signatures: list
     model: object
@@ -289,7 +356,7 @@ class StudyResult:
     settings: dict = field(default_factory=dict)
 
 
-def _fits_table(rows: list[dict], components: int):
+def _fits_table(rows: list[TrialRecord], components: int):
     import pandas as pd
 
     from .model import param_names
@@ -298,44 +365,145 @@ def _fits_table(rows: list[dict], components: int):
     names = param_names(components)
     records = []
     for r in rows:
-        rec = {"player": r["player"], "trial": r["trial"], "file": r["file"]}
-        rec.update(dict(zip(names, r["params"])))
-        rec.update(mse=r["mse"], n_points=r["n_points"])
-        rec.update({k: r["phases"][k] for k in PHASE_NAMES})
-        sd = np.sqrt(np.diag(np.asarray(r["feature_cov"])))
-        rec.update({f"{k}_sd": float(v) for k, v in zip(r["feature_names"], sd)})
-        for key in ("sigma", "tau", "converged", "acceptance", "ess", "mirrored", "frame_shift"):
-            if key in r:
-                rec[key] = r[key]
-        rec.update({k: r[k] for k in ("n_outside", "outlier_paper", "robust_d2", "outlier_calibrated", "outlier")})
+        rec = {"player": r.player, "trial": r.trial, "file": r.file}
+        rec.update(dict(zip(names, r.params)))
+        rec.update(mse=r.mse, n_points=r.n_points)
+        rec.update({k: r.phases[k] for k in PHASE_NAMES})
+        sd = np.sqrt(np.diag(np.asarray(r.feature_cov)))
+        rec.update({f"{k}_sd": float(v) for k, v in zip(r.feature_names, sd)})
+        extra = dict(r.posterior_stats, mirrored=r.mirrored, frame_shift=r.frame_shift)
+        rec.update({k: extra[k] for k in POSTERIOR_STATS + ("mirrored", "frame_shift") if k in extra})
+        rec.update(n_outside=r.n_outside, outlier_paper=r.outlier_paper, robust_d2=r.robust_d2,
+                   outlier_calibrated=r.outlier_calibrated, outlier=r.outlier)
         records.append(rec)
     return pd.DataFrame.from_records(records)
 
 
-def _signatures(usable: dict[str, list[dict]], fps: float, rule: str, rate: float, seed: int) -> list:
-    """Both outlier rules per player (recorded in each trial row) and the signatures of the
-    inliers of ``rule``."""
+def study_jobs(players: dict[str, list[Path]], *, seed: int, posterior: bool, config: dict | None,
+               method: str, components: int, names: Sequence[str]) -> list[TrialJob]:
+    """The study's trials as :class:`TrialJob`, players sorted then trials, each with its
+    own seed from ``spawn_seeds(seed, n_trials)`` in that order."""
+    from swarmfit.rng import spawn_seeds
+
+    flat = [(p, f) for p, files in players.items() for f in files]
+    seeds = spawn_seeds(seed, len(flat))
+    return [TrialJob(p, f.stem, str(f), s, posterior, config, method, components, tuple(names))
+            for (p, f), s in zip(flat, seeds)]
+
+
+def usable_trials(records: Sequence[TrialRecord], players: Sequence[str], data_dir, *, min_trials: int,
+                  log=None) -> tuple[dict[str, list[TrialRecord]], list[dict]]:
+    """Usable trials per player and the excluded ones (see the module docstring).
+
+    A player with fewer than ``min_trials`` usable trials, or fewer than 2 players, is a
+    :class:`~swarmfit.errors.UserInputError` naming the folder.
+    """
+    excluded = [r.exclusion() for r in records if not r.ok]
+    if log is not None:
+        for e in excluded:
+            log(f"excluded {e['file']}: {e['reason']}")
+    usable: dict[str, list[TrialRecord]] = {p: [] for p in players}
+    for r in records:
+        if r.ok:
+            usable[r.player].append(r)
+    for p, rows in usable.items():
+        if len(rows) < min_trials:
+            why = next((e["reason"] for e in excluded if e["player"] == p), None)
+            extra = f"; e.g. {why}" if why else ""
+            raise UserInputError(f"{Path(data_dir) / p}: only {len(rows)} usable trial(s), a player needs at "
+                                 f"least {min_trials} (fix or remove the folder){extra}")
+    if len(usable) < 2:
+        raise UserInputError(f"{data_dir}: a study needs at least 2 players, found {len(usable)}")
+    return usable, excluded
+
+
+def trial_signatures(usable: dict[str, list[TrialRecord]], fps: float, rule: str, rate: float, seed: int) -> list:
+    """Both outlier rules per player (recorded in each :class:`TrialRecord`) and the
+    signatures of the inliers of ``rule``."""
     from swarmfit.rng import spawn_seeds
 
     from .signature import calibrated_outliers, paper_outliers, player_signature
 
     signatures = []
     for (p, rows), s in zip(usable.items(), spawn_seeds(seed + 1, len(usable))):
-        params = np.array([r["params"] for r in rows])
-        phases = {k: np.array([r["phases"][k] for r in rows]) for k in rows[0]["phases"]}
+        params = np.array([r.params for r in rows])
+        phases = {k: np.array([r.phases[k] for r in rows]) for k in rows[0].phases}
         paper = paper_outliers(params)
         robust = calibrated_outliers(phases, rate=rate, seed=s)
         out = robust.outlier if rule == "calibrated" else paper.outlier
         inl = ~out if (~out).any() else np.ones_like(out)
-        t_end = float(np.median([r["last_frame"] for r, ok in zip(rows, inl) if ok]))
+        t_end = float(np.median([r.last_frame for r, ok in zip(rows, inl) if ok]))
         sig = player_signature(p, params, phases, t_end=t_end, fps=fps, outlier=out, rule=rule)
         sig.extra["calibrated"] = robust.to_json()
         for i, r in enumerate(rows):
-            r.update(n_outside=int(paper.n_outside[i]), outlier_paper=bool(paper.outlier[i]),
-                     robust_d2=float(robust.d2[i]), outlier_calibrated=bool(robust.outlier[i]),
-                     outlier=bool(out[i]))
+            r.n_outside, r.outlier_paper = int(paper.n_outside[i]), bool(paper.outlier[i])
+            r.robust_d2, r.outlier_calibrated = float(robust.d2[i]), bool(robust.outlier[i])
+            r.outlier = bool(out[i])
         signatures.append(sig)
     return signatures
+
+
+#: how ``evaluation.json`` describes the two outlier rules
+OUTLIER_RULE_TEXT = {
+    "calibrated": "robust Mahalanobis distance of the five Table 2 phase quantities (log scale; MCD grown "
+                  "into the clean subset) above a cutoff simulated for the player's trial count",
+    "paper": "outside the 1-sd ellipses in at least K of the 2K panels (golf paper Sect. 6.2)",
+}
+
+
+@dataclass
+class _Training:
+    """What the training and evaluation step needs from the study (its settings)."""
+
+    names: list
+    seed: int
+    n_splits: int
+    baselines: bool
+    method: str
+    components: int
+    posterior: bool
+    config: dict | None
+    data_dir: str
+
+
+def train_and_evaluate(usable: dict[str, list[TrialRecord]], excluded: list[dict], signatures: list,
+                       fps: float, setup: _Training, outlier_rule: str, outlier_rate: float):
+    """Train the attribution model on all usable trials (outliers included) and
+    cross-validate it against the baselines; returns ``(model, evaluation)``."""
+    from .attribute import evaluate_attribution, fit_attribution
+
+    rows = [r for p in usable for r in usable[p]]
+    X = np.array([r.features for r in rows])
+    S = np.array([r.feature_cov for r in rows])
+    y = np.array([r.player for r in rows])
+    model = fit_attribution(X, y, S, feature_names=setup.names, seed=setup.seed)
+    model.info.update(
+        fit={"method": setup.method, "components": int(setup.components), "fps": fps,
+             "uncertainty": "posterior" if setup.posterior else "laplace"},
+        detect_config=setup.config, study={"data_dir": setup.data_dir, "seed": int(setup.seed),
+                                           "n_players": len(usable), "n_trials": len(rows),
+                                           "n_excluded": len(excluded)},
+        trained_on="all usable trials (outliers included)")
+    evaluation = evaluate_attribution(X, y, S, n_splits=setup.n_splits, seed=setup.seed, baselines=setup.baselines,
+                                      feature_names=setup.names)
+    evaluation["excluded"] = excluded
+    evaluation["players"] = {p: {"n_trials": len(v), "n_outliers": int(sum(r.outlier for r in v)),
+                                 "n_outliers_calibrated": int(sum(r.outlier_calibrated for r in v)),
+                                 "n_outliers_paper": int(sum(r.outlier_paper for r in v)),
+                                 "calibrated_cutoff": sig.extra["calibrated"]["cutoff"]}
+                             for (p, v), sig in zip(usable.items(), signatures)}
+    evaluation["outlier_rule"] = {"applied": outlier_rule, "calibrated_rate": float(outlier_rate),
+                                  **OUTLIER_RULE_TEXT}
+    evaluation["features"] = list(setup.names)
+    evaluation["uncertainty"] = "posterior" if setup.posterior else "laplace"
+    return model, evaluation
+
+
+def _check_outlier_options(outlier_rule: str, outlier_rate: float) -> None:
+    if not 0 < outlier_rate < 0.5:
+        raise UserInputError(f"outlier rate: expected a value in (0, 0.5), got {outlier_rate}")
+    if outlier_rule not in OUTLIER_RULES:
+        raise UserInputError(f"outlier rule: expected one of {', '.join(OUTLIER_RULES)}, got {outlier_rule!r}")
 
 
 def run_study(
@@ -359,6 +527,10 @@ def run_study(
 ) -> StudyResult:
     """Run a player study (see the module docstring) and, with ``out_dir``, write it.
 
+    The steps: the trials' fits (:func:`study_jobs`, :func:`fit_trial`), the usable trials
+    (:func:`usable_trials`), the outlier flags and signatures (:func:`trial_signatures`),
+    training and evaluation (:func:`train_and_evaluate`) and the outputs (:func:`write_study`).
+
     Parameters
     ----------
     data_dir : path
@@ -374,6 +546,16 @@ def run_study(
         take the feature covariance from it; False uses the Laplace approximation.
     workers : int
         Processes for the trial fits (1: in this process). Results do not depend on it.
+    method, components : str, int
+        The fit method and the number of sinusoids per stroke.
+    min_trials : int
+        Usable trials a player needs (at least 4 with the baselines).
+    n_splits : int
+        Cross-validation folds of the evaluation.
+    figures : bool
+        Draw the figures into ``out_dir``.
+    baselines : bool
+        Evaluate the scikit-learn baselines beside the model.
     features : {"both", "phases", "params"}
         The attribution model's features (:func:`puttstat.attribute.feature_set`).
     outlier_rule : {"calibrated", "paper"}
@@ -383,82 +565,41 @@ def run_study(
         ``evaluation.json``.
     outlier_rate : float
         False-flag rate of the calibrated rule (share of clean trials flagged).
-    """
-    from swarmfit.rng import make_rng, spawn_seeds
+    log : callable, optional
+        Called with one line per excluded trial.
 
-    from .attribute import evaluate_attribution, feature_set, fit_attribution
+    Returns
+    -------
+    StudyResult
+    """
+    from swarmfit.rng import make_rng
+
+    from .attribute import feature_set
 
     seed, _ = make_rng(seed)
-    if not 0 < outlier_rate < 0.5:
-        raise UserInputError(f"outlier rate: expected a value in (0, 0.5), got {outlier_rate}")
-    if outlier_rule not in OUTLIER_RULES:
-        raise UserInputError(f"outlier rule: expected one of {', '.join(OUTLIER_RULES)}, got {outlier_rule!r}")
+    _check_outlier_options(outlier_rule, outlier_rate)
     t0 = time.perf_counter()
     names = feature_set(features, components)
     players = discover_study(data_dir)
-    flat = [(p, f) for p, files in players.items() for f in files]
-    seeds = spawn_seeds(seed, len(flat))
-    jobs = [TrialJob(p, f.stem, str(f), s, posterior, config, method, components, tuple(names))
-            for (p, f), s in zip(flat, seeds)]
-    results = _run_jobs(jobs, workers)
+    jobs = study_jobs(players, seed=seed, posterior=posterior, config=config, method=method,
+                      components=components, names=names)
+    records = _run_jobs(jobs, workers)
     t_fit = time.perf_counter() - t0
 
-    excluded = [{"player": r["player"], "trial": r["trial"], "file": r["file"], "reason": r["error"]}
-                for r in results if not r["ok"]]
-    if log is not None:
-        for e in excluded:
-            log(f"excluded {e['file']}: {e['reason']}")
-    usable: dict[str, list[dict]] = {p: [] for p in players}
-    for r in results:
-        if r["ok"]:
-            usable[r["player"]].append(r)
     if baselines:
         min_trials = max(min_trials, MIN_TRIALS_BASELINES)
-    for p, rows in usable.items():
-        if len(rows) < min_trials:
-            why = next((e["reason"] for e in excluded if e["player"] == p), None)
-            extra = f"; e.g. {why}" if why else ""
-            raise UserInputError(f"{Path(data_dir) / p}: only {len(rows)} usable trial(s), a player needs at "
-                                 f"least {min_trials} (fix or remove the folder){extra}")
-    if len(usable) < 2:
-        raise UserInputError(f"{data_dir}: a study needs at least 2 players, found {len(usable)}")
-
-    fps = float(next(iter(usable.values()))[0]["fps"])
-    signatures = _signatures(usable, fps, outlier_rule, outlier_rate, seed)
-
-    rows = [r for p in usable for r in usable[p]]
-    X = np.array([r["features"] for r in rows])
-    S = np.array([r["feature_cov"] for r in rows])
-    y = np.array([r["player"] for r in rows])
+    usable, excluded = usable_trials(records, list(players), data_dir, min_trials=min_trials, log=log)
+    fps = float(next(iter(usable.values()))[0].fps)
+    signatures = trial_signatures(usable, fps, outlier_rule, outlier_rate, seed)
     t1 = time.perf_counter()
-    model = fit_attribution(X, y, S, feature_names=names, seed=seed)
-    model.info.update(
-        fit={"method": method, "components": int(components), "fps": fps,
-             "uncertainty": "posterior" if posterior else "laplace"},
-        detect_config=config, study={"data_dir": str(data_dir), "seed": int(seed), "n_players": len(usable),
-                                     "n_trials": len(rows), "n_excluded": len(excluded)},
-        trained_on="all usable trials (outliers included)")
-    evaluation = evaluate_attribution(X, y, S, n_splits=n_splits, seed=seed, baselines=baselines,
-                                      feature_names=names)
-    evaluation["excluded"] = excluded
-    evaluation["players"] = {p: {"n_trials": len(v), "n_outliers": int(sum(r["outlier"] for r in v)),
-                                 "n_outliers_calibrated": int(sum(r["outlier_calibrated"] for r in v)),
-                                 "n_outliers_paper": int(sum(r["outlier_paper"] for r in v)),
-                                 "calibrated_cutoff": sig.extra["calibrated"]["cutoff"]}
-                             for (p, v), sig in zip(usable.items(), signatures)}
-    evaluation["outlier_rule"] = {"applied": outlier_rule, "calibrated_rate": float(outlier_rate),
-                                  "calibrated": "robust Mahalanobis distance of the five Table 2 phase quantities "
-                                                "(log scale; MCD grown into the clean subset) above a cutoff "
-                                                "simulated for the player's trial count",
-                                  "paper": "outside the 1-sd ellipses in at least K of the 2K panels "
-                                           "(golf paper Sect. 6.2)"}
-    evaluation["features"] = list(names)
-    evaluation["uncertainty"] = "posterior" if posterior else "laplace"
+    setup = _Training(names, seed, n_splits, baselines, method, components, posterior, config, str(data_dir))
+    model, evaluation = train_and_evaluate(usable, excluded, signatures, fps, setup, outlier_rule, outlier_rate)
     timings = {"fit_s": t_fit, "train_evaluate_s": time.perf_counter() - t1}
     settings = {"data_dir": str(data_dir), "seed": int(seed), "workers": int(workers), "method": method,
                 "components": int(components), "posterior": bool(posterior), "min_trials": int(min_trials),
                 "n_splits": int(n_splits), "features": features, "outlier_rule": outlier_rule,
                 "outlier_rate": float(outlier_rate), "detect_config": config}
+    rows = [r for p in usable for r in usable[p]]
     result = StudyResult(rows, excluded, signatures, model, evaluation, timings=timings, settings=settings)
     if out_dir is not None:
         result.out_dir = write_study(result, out_dir, components=components, figures=figures)
@@ -497,9 +638,9 @@ def _figures(result: StudyResult, folder: Path, components: int) -> None:
 
     from .signature import ellipse_pairs
 
-    by_player: dict[str, list[dict]] = {}
+    by_player: dict[str, list[TrialRecord]] = {}
     for r in result.fits:
-        by_player.setdefault(r["player"], []).append(r)
+        by_player.setdefault(r.player, []).append(r)
     colours = plt.get_cmap("tab10")
     pairs = ellipse_pairs(components)
     for k in range(components):
@@ -508,7 +649,7 @@ def _figures(result: StudyResult, folder: Path, components: int) -> None:
             (xn, yn), (kk, ix, iy) = pairs[2 * k + j]
             for ci, sig in enumerate(result.signatures):
                 rows = by_player[sig.player]
-                P = np.array([r["params"] for r in rows]).reshape(len(rows), -1, 3)
+                P = np.array([r.params for r in rows]).reshape(len(rows), -1, 3)
                 col = colours(ci % 10)
                 out = sig.outliers
                 ax.scatter(P[~out, kk, ix], P[~out, kk, iy], s=12, color=col, label=sig.player)

@@ -12,9 +12,9 @@ their bands without refitting.
 
 Examples
 --------
->>> import tempfile, pathlib, numpy as np
->>> rows = [{"player": "P1", "trial": "t1", "arrays": {"frames": np.arange(3.0),
-...          "x_cm": np.zeros(3)}}]
+>>> import tempfile, pathlib, types, numpy as np
+>>> rows = [types.SimpleNamespace(player="P1", trial="t1", arrays={"frames": np.arange(3.0),
+...                                                               "x_cm": np.zeros(3)})]
 >>> path = pathlib.Path(tempfile.mkdtemp()) / "trials.npz"
 >>> write_trial_arrays(path, rows)
 >>> got = read_trial_arrays(path)
@@ -66,23 +66,24 @@ def trial_arrays(fit, post=None, n_draws: int = REPORT_DRAWS) -> dict[str, np.nd
     return out
 
 
-def write_trial_arrays(path: str | os.PathLike, rows: Sequence[dict]) -> None:
+def write_trial_arrays(path: str | os.PathLike, rows: Sequence[Any]) -> None:
     """Write the ``arrays`` of every row (:func:`trial_arrays`) to one ``.npz`` file.
 
     Parameters
     ----------
     path : path
-    rows : sequence of dict
-        Trial records with ``player``, ``trial`` and ``arrays``.
+    rows : sequence
+        Trial records with the attributes ``player``, ``trial`` and ``arrays``
+        (:class:`puttstat.study.TrialRecord`).
 
     Returns
     -------
     None
     """
-    data: dict[str, Any] = {"players": np.array([str(r["player"]) for r in rows]),
-                            "trials": np.array([str(r["trial"]) for r in rows])}
+    data: dict[str, Any] = {"players": np.array([str(r.player) for r in rows]),
+                            "trials": np.array([str(r.trial) for r in rows])}
     for i, r in enumerate(rows):
-        for key, arr in (r.get("arrays") or {}).items():
+        for key, arr in (r.arrays or {}).items():
             data[f"t{i}_{key}"] = arr
     with open(path, "wb") as fh:
         np.savez_compressed(fh, **data)

@@ -49,9 +49,9 @@ __all__ = ["attribution_set", "evaluate_set", "summarise", "run", "main"]
 
 def _featurize(paths: Sequence[Path], seed: int, workers: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     recs = featurize_files(paths, seed=seed, posterior=False, workers=workers, features=FEATURE_NAMES)
-    ok = np.array([r["ok"] for r in recs], dtype=bool)
-    X = np.array([r["features"] for r in recs if r["ok"]], dtype=float)
-    S = np.array([r["feature_cov"] for r in recs if r["ok"]], dtype=float)
+    ok = np.array([r.ok for r in recs], dtype=bool)
+    X = np.array([r.features for r in recs if r.ok], dtype=float)
+    S = np.array([r.feature_cov for r in recs if r.ok], dtype=float)
     return X, S, ok
 
 

@@ -16,8 +16,8 @@ from swarmfit.errors import InputFileNotFound, UserInputError
 
 
 def _features(records):
-    ok = [r for r in records if r["ok"]]
-    return np.array([r["features"] for r in ok]), np.array([r["feature_cov"] for r in ok]), ok
+    ok = [r for r in records if r.ok]
+    return np.array([r.features for r in ok]), np.array([r.feature_cov for r in ok]), ok
 
 
 def make_study10(root):
@@ -44,7 +44,7 @@ def check_fresh_strokes_accuracy_and_log_loss(study10):
     model = study10["res"].model
     X, S, ok = _features(study10["rec_t"])
     labels = {str(p): name for p, name in study10["tests"]}
-    y = np.searchsorted(model.classes, [labels[r["file"]] for r in ok])
+    y = np.searchsorted(model.classes, [labels[r.file] for r in ok])
     assert len(ok) >= 0.95 * len(study10["tests"])
     met = classification_metrics(model.predict_proba(X, S), y, model.classes)
     assert met["accuracy"] >= 0.90, met
@@ -110,7 +110,7 @@ def test_run_study_is_executor_independent(tmp_path):
     data = write_synth_study(tmp_path / "data", n_trials=4, variation=0.10, seed=3, players=["P1", "P5"])
     a = run_study(data, None, seed=8, posterior=False, workers=1, baselines=False)
     b = run_study(data, None, seed=8, posterior=False, workers=2, baselines=False)
-    assert [r["params"] for r in a.fits] == [r["params"] for r in b.fits]
+    assert [r.params for r in a.fits] == [r.params for r in b.fits]
     assert np.array_equal(a.model.means, b.model.means)
 
 
@@ -171,12 +171,12 @@ def test_study_checks_clouds_from_other_tools(tmp_path):
     assert set(reasons) == {str(files[0]), str(files[1])}
     assert "millimetres" in reasons[str(files[0])]
     assert "starts at frame 118" in reasons[str(files[1])] and "--start auto" in reasons[str(files[1])]
-    row = {r["file"]: r for r in res.fits}
-    assert row[str(files[2])]["mirrored"] is True and row[str(files[2])]["phases"]["neg_amplitude"] < 0
-    assert sum(r["mirrored"] for r in res.fits) == 1
+    row = {r.file: r for r in res.fits}
+    assert row[str(files[2])].mirrored is True and row[str(files[2])].phases["neg_amplitude"] < 0
+    assert sum(r.mirrored for r in res.fits) == 1
     auto = run_study(data, None, seed=2, posterior=False, workers=1, baselines=False, config={"start": "auto"})
     assert [e["file"] for e in auto.excluded] == [str(files[0])]
-    assert {r["file"]: r for r in auto.fits}[str(files[1])]["frame_shift"] == 118
+    assert {r.file: r for r in auto.fits}[str(files[1])].frame_shift == 118
     cfg = tmp_path / "cfg.json"
     cfg.write_text(json.dumps({"start": "later"}))
     with pytest.raises(UserInputError, match="start"):
@@ -193,7 +193,7 @@ def test_study_trials_at_another_frame_rate_get_its_bounds(tmp_path):
         cloud, truth = synth_stroke(player_params(name), np.random.default_rng(i), fps=120.0)
         path = write_cloud(tmp_path / f"{name}.csv", cloud)
         out = fit_trial(TrialJob(name, name, str(path), seed=i, posterior=False, config={"fps": 120}))
-        assert out["ok"], out.get("error")
+        assert out.ok, out.error
         mse_truth = np.mean((model.curve(truth["params"], cloud.frame) - cloud.x_cm) ** 2)
-        assert out["fps"] == 120.0 and out["mse"] <= mse_truth * (1 + 1e-6)
-        assert max(out["params"][1::3]) > 0.05                  # beyond the paper's 210 fps cap
+        assert out.fps == 120.0 and out.mse <= mse_truth * (1 + 1e-6)
+        assert max(out.params[1::3]) > 0.05                  # beyond the paper's 210 fps cap
