@@ -29,6 +29,29 @@ class ObjectiveError(UserInputError):
         self.result = result
 
 
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C during long work: what is saved and how to resume (the message says both).
+
+    A :class:`KeyboardInterrupt`, so code that does not know it still stops; the command
+    lines print its message as one line and exit with code 130 (:func:`swarmfit.io.run_cli`).
+
+    Examples
+    --------
+    >>> e = Interrupted("interrupted: 3 of 10 units saved in out; run the same command again to resume",
+    ...                 saved=3, total=10)
+    >>> e.saved, e.total, isinstance(e, KeyboardInterrupt)
+    (3, 10, True)
+    """
+
+    def __init__(self, message: str, saved: int = 0, total: int = 0):
+        super().__init__(message)
+        self.saved = saved
+        self.total = total
+
+    def __str__(self) -> str:
+        return self.args[0] if self.args else "interrupted"
+
+
 class StopSearch(Exception):
     """Raised by the evaluator when a stop rule fires; optimisers let it propagate."""
 

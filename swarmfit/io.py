@@ -11,7 +11,7 @@ import traceback
 from pathlib import Path
 from typing import Callable, Iterator
 
-from .errors import InputFileNotFound, UserInputError
+from .errors import InputFileNotFound, Interrupted, UserInputError
 
 __all__ = [
     "atomic_path",
@@ -260,7 +260,8 @@ def run_cli(body: Callable[[], int | None], prog: str, debug: bool = False) -> i
 
     User mistakes become one line on stderr and exit code 2; any other exception is an
     internal error: one line and exit code 1 (:func:`report_internal_error`); Ctrl-C is
-    exit code 130.
+    exit code 130 (with :class:`swarmfit.errors.Interrupted`, its line says what is saved and
+    how to resume).
 
     Parameters
     ----------
@@ -301,6 +302,9 @@ def run_cli(body: Callable[[], int | None], prog: str, debug: bool = False) -> i
             traceback.print_exception(exc, file=sys.stderr)
         print(f"{prog}: error: {msg}", file=sys.stderr)
         return 2
+    except Interrupted as exc:  # long work: how many units are saved, how to resume
+        print(f"{prog}: {exc}", file=sys.stderr)
+        return 130
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130

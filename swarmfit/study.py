@@ -12,13 +12,15 @@ Seeds (common random numbers)
     ``runs`` keeps the seeds of the first runs.
 
 Executors
-    ``"serial"`` (default), ``"processes"`` (a :class:`concurrent.futures.ProcessPoolExecutor`
-    with the ``forkserver`` start method, or ``spawn`` where there is none; tasks are sent
-    in chunks and the problems once per worker), or Dask distributed: a
+    ``"serial"`` (default), ``"processes"`` (a :class:`multiprocessing.pool.Pool`
+    with the ``forkserver`` start method, or ``spawn`` where there is none; runs are sent
+    in chunks, problem specs built once per worker), or Dask distributed: a
     ``distributed.Client``, a scheduler address such as ``"tcp://10.0.0.1:8786"``, or
     ``"dask"`` for a local cluster of ``n_workers`` processes. The table is the same on
     every executor (rows sorted by method, problem, run; only ``time_s`` differs), as long
-    as the runs are not cut by ``max_time``.
+    as the runs are not cut by ``max_time``. The runs are units of
+    :func:`swarmfit.runner.run_units`; with a ``checkpoint`` each is saved as it finishes
+    and a rerun loads the saved ones.
 
 Picklable problems
     The processes executor pickles the problems with the standard :mod:`pickle`, so their
@@ -44,14 +46,15 @@ import numpy as np
 import pandas as pd
 
 from .errors import UserInputError
-from .executors import Payload, blas_one_thread, execute_dask, execute_processes, execute_serial, is_dask_client
+from .executors import Payload, check_picklable, run_task
 from .io import atomic_path
 from .optimizers import resolve
 from .problem import Problem
 from .rng import make_rng, spawn_seeds
+from .runner import Checkpoint, Unit, blas_one_thread, is_dask_client, run_units, safe_key
 
-__all__ = ["repeat", "combine", "StudyResult", "ProblemSpec", "table_for_csv", "TABLE_COLUMNS", "TRACE_COLUMNS",
-           "blas_one_thread"]
+__all__ = ["repeat", "combine", "normalise_methods", "StudyResult", "ProblemSpec", "table_for_csv", "TABLE_COLUMNS",
+           "TRACE_COLUMNS", "blas_one_thread"]
 
 #: Columns of :attr:`StudyResult.table`, in order.
 TABLE_COLUMNS = ["method", "problem", "run", "seed", "fun", "nfev", "nit", "time_s",
@@ -141,8 +144,23 @@ def _normalise_problems(problems: Any) -> tuple[list[str], list[Problem | Proble
 
 
 # ---------------------------------------------------------------------------- methods
-def _normalise_methods(methods: Any) -> list[tuple[str, str]]:
+def normalise_methods(methods: Any) -> list[tuple[str, str]]:
+    """``[(label, method name)]`` of a study's methods, each checked (unknown names, methods
+    whose module or algorithm is not available: a one-line :class:`UserInputError`).
 
+    Parameters
+    ----------
+    methods : str, list of str or dict label -> method name
+
+    Returns
+    -------
+    list of (str, str)
+
+    Examples
+    --------
+    >>> normalise_methods(["random", "pso"])
+    [('random', 'random'), ('pso', 'pso')]
+    """
     if isinstance(methods, str):
         pairs = [(methods, methods)]
     elif isinstance(methods, Mapping):
@@ -525,7 +543,8 @@ def repeat(
     executor: Any = "serial",
     n_workers: int | None = None,
     keep_traces: bool = True,
-    progress: Callable[[int, int], None] | None = None,
+    progress: bool | Callable[[int, int], None] | None = None,
+    checkpoint: Checkpoint | None = None,
 ) -> StudyResult:
     """Run every method on every problem ``runs`` times with derived seeds.
 
@@ -552,8 +571,12 @@ def repeat(
         Worker processes (default: the CPU count).
     keep_traces : bool
         Keep every run's best-so-far trace (needed for :meth:`StudyResult.curves`).
-    progress : callable, optional
-        ``progress(done, total)`` after each finished chunk of runs.
+    progress : bool or callable, optional
+        ``progress(done, total)`` after each finished run, True for a tqdm bar on stderr;
+        None or False: nothing.
+    checkpoint : swarmfit.runner.Checkpoint, optional
+        Each finished run saved at once; runs already saved there are loaded, not rerun
+        (the caller's signature must hold everything above that changes the results).
 
     Returns
     -------
@@ -574,7 +597,7 @@ def repeat(
     (6, ['sphere-2', 'rastrigin-2'])
     """
     seed_int, _ = make_rng(seed)
-    method_pairs = _normalise_methods(methods)
+    method_pairs = normalise_methods(methods)
     labels = [label for label, _ in method_pairs]
     runs_of = _runs_per_method(runs, labels)
     runs = max(runs_of)
@@ -595,16 +618,36 @@ def repeat(
     tasks = [(mi, pi, r) for r in range(runs) for pi in range(len(items)) for mi in range(len(method_pairs))
              if r < runs_of[mi]]
 
-    if isinstance(executor, str) and executor == "serial":
-        out, kind = execute_serial(payload, tasks, progress), "serial"
-    elif isinstance(executor, str) and executor == "processes":
-        out, kind = execute_processes(payload, tasks, n_workers, progress), "processes"
-    elif is_dask_client(executor) or (isinstance(executor, str) and (executor == "dask" or "://" in executor)):
-        out, kind = execute_dask(payload, tasks, executor, n_workers, progress), "dask"
-    else:
-        raise UserInputError(f"executor: expected 'serial', 'processes', 'dask', a Dask Client or a "
-                             f"scheduler address like 'tcp://host:8786', got {executor!r}")
+    kind, scheduler = _executor_kind(executor)
+    if kind == "processes":
+        check_picklable(payload)
+    units = _run_units_of(tasks, labels, names)
+    results = run_units(run_task, [Unit(k, (payload, t)) for k, t in zip(units, tasks)], executor=kind,
+                        scheduler=scheduler, workers=n_workers, checkpoint=checkpoint,
+                        progress=progress or False, desc="runs")
+    out = [(task, row, trace) for task, (row, trace) in zip(tasks, results)]
     return _assemble(out, seed_int, labels, names, runs, kind)
+
+
+def _executor_kind(executor: Any) -> tuple[str, Any]:
+    """``(runner executor, Dask scheduler or None)`` for ``repeat(executor=...)``."""
+    if is_dask_client(executor):
+        return "dask", executor
+    if isinstance(executor, str) and executor in ("serial", "processes", "dask"):
+        return executor, None
+    if isinstance(executor, str) and "://" in executor:
+        return "dask", executor
+    raise UserInputError(f"executor: expected 'serial', 'processes', 'dask', a Dask Client or a "
+                         f"scheduler address like 'tcp://host:8786', got {executor!r}")
+
+
+def _run_units_of(tasks: list[tuple[int, int, int]], labels: list[str], names: list[str]) -> list[str]:
+    """A unit key per run, ``METHOD.PROBLEM.runNNNN`` (made filesystem-safe; indices are added
+    when two labels or names become the same)."""
+    keys = [f"{safe_key(labels[mi])}.{safe_key(names[pi])}.run{r:04d}" for mi, pi, r in tasks]
+    if len(set(keys)) < len(keys):
+        keys = [f"m{mi}-{safe_key(labels[mi])}.p{pi}-{safe_key(names[pi])}.run{r:04d}" for mi, pi, r in tasks]
+    return keys
 
 
 def _assemble(out: list, seed: int, labels: list[str], names: list[str], runs: int, kind: str) -> StudyResult:

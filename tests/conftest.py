@@ -53,3 +53,18 @@ def chromium() -> str:
 @pytest.fixture(scope="session")
 def pdftoppm() -> str:
     return require_tool("pdftoppm")
+
+
+# ---- a small Dask cluster for the executor tests (swarmfit.runner): 2 single-threaded worker
+# processes, no dashboard; one per test module that asks for it
+@pytest.fixture(scope="module")
+def dask_scheduler() -> str:
+    import logging
+
+    from distributed import LocalCluster
+
+    from swarmfit.runner import NO_DASHBOARD
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                      scheduler_kwargs=NO_DASHBOARD, silence_logs=logging.ERROR) as cluster:
+        yield cluster.scheduler_address

@@ -5,16 +5,22 @@ method: median and IQR of the best at the paper's budget of 500 iterations x 500
 particles = 2.5e5 evaluations and at 3e5 evaluations, median evaluations and time),
 ``DIR/rastrigin_curves.csv`` and ``DIR/rastrigin.png`` (median best-so-far against
 evaluations), and prints the summary. ``swarmfit bench coco`` runs methods over BBOB and
-writes runtime ECDFs.
+writes runtime ECDFs. ``swarmfit bench run`` is the general repeated-run study (any methods
+on the standard functions), resumable from its output folder and runnable on a Dask
+cluster (:mod:`swarmfit.runner`).
 See :mod:`swarmfit.benchmarks.golf_rastrigin`.
 """
 from __future__ import annotations
 
 import argparse
+import json
+import sys
 
-from ..benchmarks import coco
+from ..benchmarks import FUNCTIONS, coco, make_problem
 from ..benchmarks import golf_rastrigin as gr
 from ..errors import UserInputError
+from ..runner import Checkpoint, add_execution_options, execution_from_args
+from ..study import normalise_methods, repeat, table_for_csv
 from .framework import positive_int
 
 
@@ -64,6 +70,8 @@ def register(sub) -> None:
     r.add_argument("--quiet", action="store_true", help="no progress on stderr")
     r.set_defaults(func=_run_rastrigin)
 
+    _register_run(bsub)
+
     c = bsub.add_parser("coco", help="COCO/BBOB runtime ECDFs of any methods (no COCO files written)")
     c.add_argument("-o", "--output", default="bench-output", metavar="DIR",
                    help="folder for coco_hits.csv, coco_ecdf.csv, coco_ecdf.png (default %(default)s)")
@@ -110,5 +118,87 @@ def _run_coco(args) -> int:
     print(f"BBOB functions {args.functions}, instances {args.instances}, budget {args.budget} x dimension; "
           f"fraction of (function, instance, run, target) tuples reached:")
     print(result.final_fraction().to_string(index=False))
+    print("wrote " + ", ".join(str(p) for p in paths))
+    return 0
+
+
+# ------------------------------------------------------------------------ bench run
+RUN_FILES = ("runs.csv", "summary.csv")
+
+
+def _register_run(bsub) -> None:
+    q = bsub.add_parser(
+        "run", help="repeated seeded runs of methods on standard functions (resumable, Dask)",
+        description="Run every method RUNS times on every problem with common seeds (swarmfit.repeat); "
+                    "each finished run is saved in DIR at once, so an interrupted command rerun with the "
+                    "same arguments resumes where it stopped; writes DIR/runs.csv and DIR/summary.csv.",
+        epilog="Examples:\n  swarmfit bench run -o out --methods pso dpso --problems rastrigin-10 --runs 20\n"
+               "  swarmfit bench run -o out --methods pso cma --problems sphere-5 ackley-5 --runs 50 "
+               "--executor dask --scheduler tcp://HOST:8786",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    q.add_argument("-o", "--output", required=True, metavar="DIR",
+                   help="folder for the saved runs (the checkpoint), runs.csv and summary.csv")
+    q.add_argument("--methods", nargs="+", required=True, metavar="METHOD", help="swarmfit methods (swarmfit methods)")
+    q.add_argument("--problems", nargs="+", required=True, metavar="NAME-DIM",
+                   help=f"functions and dimensions, e.g. rastrigin-10 ({', '.join(FUNCTIONS)})")
+    q.add_argument("--runs", type=positive_int, default=10, help="runs per method and problem (default %(default)s)")
+    q.add_argument("--max-evals", type=positive_int, default=10_000,
+                   help="evaluations per run (default %(default)s)")
+    q.add_argument("--target", type=float, default=None, help="stop a run once its best reaches this value")
+    q.add_argument("--seed", type=int, default=0, help="study seed (default %(default)s)")
+    q.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    q.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    add_execution_options(q)
+    q.set_defaults(func=_run_runs)
+
+
+def _problem(text: str):
+    name, sep, dim = text.rpartition("-")
+    if not sep or not dim.isdigit():
+        raise UserInputError(f"--problems: expected NAME-DIM such as rastrigin-10, got {text!r}")
+    return make_problem(name, int(dim))
+
+
+def run_signature(args) -> dict:
+    """What changes the results of ``bench run`` (the executor and workers do not).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+
+    Returns
+    -------
+    dict
+    """
+    return {"command": "swarmfit bench run", "methods": list(args.methods), "problems": list(args.problems),
+            "runs": args.runs, "max_evals": args.max_evals, "target": args.target, "seed": args.seed}
+
+
+def _run_runs(args) -> int:
+    if args.seed < 0:
+        raise UserInputError(f"--seed: expected a non-negative integer, got {args.seed}")
+    problems = [_problem(p) for p in args.problems]
+    execution = execution_from_args(args)
+    normalise_methods(args.methods)           # unknown methods: before the folder is made
+    gr.check_output_dir(args.output)
+    checkpoint = Checkpoint(args.output, run_signature(args), force=args.force)
+    total = len(args.methods) * len(problems) * args.runs
+    if checkpoint.resumed and not getattr(args, "quiet", False):
+        print(f"swarmfit bench run: resuming: {checkpoint.resumed} of {total} runs already saved in {args.output}",
+              file=sys.stderr)
+    study = repeat(args.methods, problems, runs=args.runs, seed=args.seed, max_evals=args.max_evals,
+                   target=args.target, executor=execution["scheduler"] or execution["executor"],
+                   n_workers=execution["workers"], keep_traces=False, checkpoint=checkpoint,
+                   progress=not getattr(args, "quiet", False) and sys.stderr.isatty())
+    summary = study.summary(threshold=args.target)
+    paths = gr.write_all(args.output, {
+        "runs.csv": lambda p: table_for_csv(study.table).to_csv(p, index=False),
+        "summary.csv": lambda p: summary.to_csv(p, index=False),
+    })
+    if args.json:
+        print(json.dumps({"output": str(args.output), "summary": json.loads(summary.to_json(orient="records"))}))
+        return 0
+    cols = ["method", "problem", "runs", "median", "q25", "q75", "min", "median_nfev", "median_time_s"]
+    print(summary[cols].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
     print("wrote " + ", ".join(str(p) for p in paths))
     return 0

@@ -1,0 +1,730 @@
+"""The shared runner for long work: many independent units, any executor, resumable.
+
+A long job (a player study, an optimiser comparison, repeated runs of a benchmark, a
+calibration repeated ``--runs N`` times) is a list of :class:`Unit`\\ s, each computed by
+``fn(*unit.args)`` and carrying its own seed. :func:`run_units` computes them
+
+- serially, in worker processes or on a Dask ``distributed`` cluster (a local one, or a
+  scheduler address such as ``tcp://10.0.0.1:8786``), one BLAS thread per worker, with
+  the results in the order of the units whatever the executor (so the same numbers);
+- with a tqdm progress bar on stderr when stderr is a terminal (none when it is piped,
+  or with ``progress=False``: the commands' ``--quiet``);
+- into a :class:`Checkpoint` folder when given: each finished unit is saved at once,
+  atomically; a rerun with the same signature loads the saved units and computes only
+  the missing ones; a rerun with another signature is refused unless ``force``;
+- on Ctrl-C, pending work is cancelled, the folder holds only complete units, and
+  :class:`swarmfit.errors.Interrupted` says how many are saved and that the same command
+  resumes (the command lines turn it into that line and exit code 130).
+
+Folder layout of a checkpoint: ``checkpoint.json`` (the signature) and ``units/KEY.pkl``
+(one pickle per finished unit). A unit file exists only once it is complete: it is
+written under a temporary name and renamed, so a kill at any moment (SIGINT, SIGKILL, a
+power cut) leaves either the whole unit or nothing; stale temporaries are removed on the
+next open. The pickles are loaded back: open only folders you (or your runs) wrote.
+
+Examples
+--------
+>>> import tempfile
+>>> from swarmfit.runner import Checkpoint, Unit, run_units
+>>> folder = tempfile.mkdtemp()
+>>> units = [Unit(f"u{i}", (i,)) for i in range(4)]
+>>> ck = Checkpoint(folder, {"command": "square", "n": 4})
+>>> run_units(abs, units, checkpoint=ck, progress=False)
+[0, 1, 2, 3]
+>>> Checkpoint(folder, {"command": "square", "n": 4}).keys()
+['u0', 'u1', 'u2', 'u3']
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import logging
+import math
+import os
+import pickle
+import re
+import shutil
+import signal
+import sys
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Iterable, Sequence
+
+from .cli.framework import positive_int
+from .errors import Interrupted, UserInputError
+from .io import atomic_path, check_writable, read_json, write_json_atomic
+
+__all__ = ["Unit", "Checkpoint", "run_units", "add_execution_options", "execution_from_args", "EXECUTORS",
+           "blas_one_thread", "single_threaded_blas"]
+
+#: the executors of :func:`run_units`
+EXECUTORS = ("serial", "processes", "dask")
+#: what a checkpoint folder's manifest says it is
+CHECKPOINT_FORMAT = "swarmfit-checkpoint/1"
+MANIFEST = "checkpoint.json"
+UNITS_DIR = "units"
+#: a LocalCluster's scheduler without a dashboard and with its HTTP routes (health) on a free
+#: port: the default 8787 is often taken by another cluster on a shared machine (a warning)
+NO_DASHBOARD = {"dashboard": False, "dashboard_address": ":0"}
+_KEY = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+=@-]*")
+_MISSING = object()
+
+
+# ------------------------------------------------------------------------------- units
+@dataclass(frozen=True)
+class Unit:
+    """One piece of work: ``fn(*args)`` computes it (``args`` picklable, with its own seed).
+
+    Parameters
+    ----------
+    key : str
+        Unique, filesystem-safe name (letters, digits and ``._+=@-``), e.g. ``"P1-trial03"``.
+    args : tuple
+        The arguments of the unit's function.
+
+    Examples
+    --------
+    >>> Unit("pso-run007", ("pso", 7)).key
+    'pso-run007'
+    """
+
+    key: str
+    args: tuple = ()
+
+
+def safe_key(text: str) -> str:
+    """``text`` made filesystem-safe for a :class:`Unit` key (other characters become ``_``).
+
+    Parameters
+    ----------
+    text : str
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> safe_key("nlopt:GN_CRS2_LM on rastrigin-30")
+    'nlopt_GN_CRS2_LM_on_rastrigin-30'
+    """
+    out = re.sub(r"[^A-Za-z0-9._+=@-]", "_", str(text))
+    return out if out and out[0].isalnum() else f"u{out}"
+
+
+def _check_units(units: Sequence[Unit]) -> None:
+    seen: set[str] = set()
+    for u in units:
+        if not isinstance(u, Unit):
+            raise TypeError(f"units: expected Unit objects, got {type(u).__name__}")
+        if not isinstance(u.key, str) or not _KEY.fullmatch(u.key):
+            raise ValueError(f"units: key {u.key!r} is not a filesystem-safe name (letters, digits, ._+=@-)")
+        if u.key in seen:
+            raise ValueError(f"units: key {u.key!r} is repeated")
+        seen.add(u.key)
+
+
+# -------------------------------------------------------------------------- checkpoint
+def _as_json(value: Any, where: str = "signature") -> Any:
+    """``value`` as its JSON round trip (tuples become lists), or a clear error."""
+    try:
+        return json.loads(json.dumps(value, allow_nan=False, sort_keys=True))
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{where}: not JSON-able ({exc})") from None
+
+
+def first_difference(old: Any, new: Any, path: str = "") -> str | None:
+    """The first field where two JSON values differ, as ``"field: OLD -> NEW"``, or None.
+
+    Parameters
+    ----------
+    old, new : JSON values
+    path : str
+        Prefix of the field names (dotted).
+
+    Returns
+    -------
+    str or None
+
+    Examples
+    --------
+    >>> first_difference({"runs": 10, "seed": 0}, {"runs": 20, "seed": 0})
+    'runs: 10 in the folder, 20 now'
+    >>> first_difference({"a": {"b": [1, 2]}}, {"a": {"b": [1, 2]}}) is None
+    True
+    """
+    if isinstance(old, dict) and isinstance(new, dict):
+        for k in sorted(set(old) | set(new), key=lambda k: (k not in old, k not in new, str(k))):
+            sub = f"{path}.{k}" if path else str(k)
+            if k not in old:
+                return f"{sub}: absent in the folder, {_short(new[k])} now"
+            if k not in new:
+                return f"{sub}: {_short(old[k])} in the folder, absent now"
+            diff = first_difference(old[k], new[k], sub)
+            if diff is not None:
+                return diff
+        return None
+    if old != new:
+        return f"{path or 'signature'}: {_short(old)} in the folder, {_short(new)} now"
+    return None
+
+
+def _short(value: Any, limit: int = 60) -> str:
+    text = json.dumps(value, sort_keys=True)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+class Checkpoint:
+    """A folder where each finished unit is saved at once, atomically.
+
+    Parameters
+    ----------
+    folder : str or os.PathLike
+        The checkpoint folder (created with its parents' permission checked; usually a
+        command's output folder).
+    signature : dict
+        Everything that changes the results (command, inputs with sizes and mtimes or
+        digests, seeds, options), JSON-able.
+    force : bool
+        Discard whatever the folder holds and start over.
+
+    Raises
+    ------
+    UserInputError
+        The folder holds units of a run with another signature (and not ``force``): the
+        message names the folder and the first differing field and suggests ``--force``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> d = tempfile.mkdtemp()
+    >>> ck = Checkpoint(d, {"runs": 3})
+    >>> ck.save("run0", {"fun": 1.5}); ck.done("run0"), ck.load("run0")
+    (True, {'fun': 1.5})
+    >>> Checkpoint(d, {"runs": 4})
+    Traceback (most recent call last):
+    ...
+    swarmfit.errors.UserInputError: ...: holds 1 saved unit(s) of another run (runs: 3 in the folder, 4 now); \
+rerun with --force to discard them and start over, or choose another folder
+    >>> Checkpoint(d, {"runs": 4}, force=True).keys()
+    []
+    """
+
+    def __init__(self, folder: str | os.PathLike, signature: dict, *, force: bool = False):
+        self.folder = Path(folder)
+        self.signature = _as_json(signature)
+        check_writable(self.folder, folder=True)
+        self.units_dir = self.folder / UNITS_DIR
+        manifest = self.folder / MANIFEST
+        self.resumed = 0
+        if manifest.is_file() and not force:
+            old = read_json(manifest, "checkpoint manifest")
+            old_sig = old.get("signature") if isinstance(old, dict) else None
+            if not isinstance(old, dict) or old.get("format") != CHECKPOINT_FORMAT:
+                raise UserInputError(f"{manifest}: not a checkpoint manifest of this toolkit "
+                                     f"(expected format {CHECKPOINT_FORMAT!r}); rerun with --force to start over")
+            diff = first_difference(old_sig, self.signature)
+            if diff is not None:
+                n = len(self.keys()) if self.units_dir.is_dir() else 0
+                raise UserInputError(f"{self.folder}: holds {n} saved unit(s) of another run ({diff}); rerun "
+                                     f"with --force to discard them and start over, or choose another folder")
+            self._remove_temporaries()
+            self.resumed = len(self.keys())
+            return
+        self.clear()
+        write_json_atomic(manifest, {"format": CHECKPOINT_FORMAT, "signature": self.signature})
+
+    def clear(self) -> None:
+        """Remove every saved unit (the folder and its manifest stay)."""
+        if self.units_dir.is_dir():
+            shutil.rmtree(self.units_dir)
+        self.folder.mkdir(exist_ok=True)
+        self.units_dir.mkdir()
+
+    def _path(self, key: str) -> Path:
+        if not _KEY.fullmatch(key):
+            raise ValueError(f"checkpoint: key {key!r} is not a filesystem-safe name")
+        return self.units_dir / f"{key}.pkl"
+
+    def _remove_temporaries(self) -> None:
+        """Temporaries of saves cut short by a kill (never renamed into place)."""
+        if self.units_dir.is_dir():
+            for p in self.units_dir.glob(".*.tmp*"):
+                with contextlib.suppress(FileNotFoundError):
+                    p.unlink()
+        else:
+            self.units_dir.mkdir()
+
+    def done(self, key: str) -> bool:
+        """Whether the unit ``key`` is saved.
+
+        Parameters
+        ----------
+        key : str
+
+        Returns
+        -------
+        bool
+        """
+        return self._path(key).is_file()
+
+    def load(self, key: str) -> Any:
+        """The saved result of unit ``key``.
+
+        Parameters
+        ----------
+        key : str
+
+        Returns
+        -------
+        object
+        """
+        path = self._path(key)
+        try:
+            with open(path, "rb") as fh:
+                return pickle.load(fh)
+        except FileNotFoundError:
+            raise
+        except Exception as exc:  # unpickling can raise nearly anything on a damaged file
+            raise UserInputError(f"{path}: damaged saved unit ({type(exc).__name__}); delete it to "
+                                 f"recompute it") from None
+
+    def save(self, key: str, result: Any) -> None:
+        """Save the result of unit ``key`` atomically (a pickle; numpy arrays are fine).
+
+        Parameters
+        ----------
+        key : str
+        result : object
+        """
+        with atomic_path(self._path(key)) as tmp:
+            with open(tmp, "wb") as fh:
+                pickle.dump(result, fh, protocol=pickle.HIGHEST_PROTOCOL)
+
+    def keys(self) -> list[str]:
+        """The keys of the saved units, sorted.
+
+        Returns
+        -------
+        list of str
+        """
+        if not self.units_dir.is_dir():
+            return []
+        return sorted(p.stem for p in self.units_dir.glob("*.pkl") if not p.name.startswith("."))
+
+    def __repr__(self) -> str:
+        return f"Checkpoint({str(self.folder)!r}, {len(self.keys())} saved)"
+
+
+# ------------------------------------------------------------------------------- BLAS
+def blas_one_thread():
+    """A context limiting BLAS to one thread (a no-op without threadpoolctl).
+
+    The units are small dense problems (CMA-ES's d x d matrices, 9-parameter fits); a
+    multi-threaded BLAS makes them several times slower, and with one unit per core it only
+    oversubscribes. It also keeps the floating-point path (hence the seeded numbers) the same
+    on every executor.
+
+    Returns
+    -------
+    object
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> with blas_one_thread():
+    ...     float(np.ones((3, 3)).dot(np.ones(3))[0])
+    3.0
+    """
+    try:
+        from threadpoolctl import threadpool_limits  # lazy: it inspects the loaded libraries
+    except ImportError:  # pragma: no cover - threadpoolctl ships with scikit-learn
+        return contextlib.nullcontext()
+    return threadpool_limits(1)
+
+
+_BLAS_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@contextlib.contextmanager
+def single_threaded_blas():
+    """Start worker processes with one BLAS thread each (unless the user set it): one unit per core.
+
+    Examples
+    --------
+    >>> with single_threaded_blas():
+    ...     os.environ.get("OPENBLAS_NUM_THREADS") is not None
+    True
+    """
+    added = [v for v in _BLAS_THREAD_VARS if v not in os.environ]
+    for v in added:
+        os.environ[v] = "1"
+    try:
+        yield
+    finally:
+        for v in added:
+            os.environ.pop(v, None)
+
+
+# ---------------------------------------------------------------------------- workers
+_WORKER_BLAS = None
+
+
+def _init_process_worker() -> None:
+    """Pool initializer: Ctrl-C is the parent's to handle (it terminates the pool), and one
+    BLAS thread for the worker's lifetime."""
+    global _WORKER_BLAS
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _WORKER_BLAS = blas_one_thread()
+
+
+def _run_chunk(fn: Callable, chunk: list[tuple[int, tuple]]) -> list[tuple[int, Any]]:
+    """Compute a chunk of units where it lands (a worker process or a Dask worker)."""
+    with blas_one_thread():
+        return [(i, fn(*args)) for i, args in chunk]
+
+
+def _run_chunk_packed(packed: tuple[Callable, list]) -> list[tuple[int, Any]]:
+    return _run_chunk(*packed)
+
+
+def _chunks(items: list, n_workers: int, chunk_size: int | None) -> list[list]:
+    """Consecutive pieces of ``items``: ``chunk_size`` each, or about 64 per worker (so
+    that very short units do not pay the scheduling overhead one by one, and long ones are
+    still saved and balanced one or two at a time)."""
+    size = chunk_size or max(1, math.ceil(len(items) / (64 * max(1, n_workers))))
+    return [items[i:i + size] for i in range(0, len(items), size)]
+
+
+def _default_workers(workers: int | None) -> int:
+    if workers is None:
+        return max(1, os.cpu_count() or 1)
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise UserInputError(f"workers: expected a positive integer, got {workers!r}")
+    return workers
+
+
+# -------------------------------------------------------------------------- executors
+def _execute_serial(fn, items, on_result, workers, scheduler, chunk_size) -> None:
+    with blas_one_thread():
+        for i, args in items:
+            on_result(i, fn(*args))
+
+
+def _execute_processes(fn, items, on_result, workers, scheduler, chunk_size) -> None:
+    import multiprocessing as mp
+
+    n = _default_workers(workers)
+    ctx = mp.get_context("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
+    with single_threaded_blas():
+        pool = ctx.Pool(min(n, len(items)), initializer=_init_process_worker)
+    try:
+        packed = [(fn, chunk) for chunk in _chunks(items, n, chunk_size)]
+        for done in pool.imap_unordered(_run_chunk_packed, packed):
+            for i, value in done:
+                on_result(i, value)
+        pool.close()
+    except BaseException:
+        pool.terminate()  # Ctrl-C or a failed unit: drop the rest at once, wait for nothing
+        raise
+    finally:
+        pool.join()
+
+
+@contextlib.contextmanager
+def dask_client(scheduler: Any = None, workers: int | None = None):
+    """A Dask ``distributed.Client``: ``scheduler`` itself when it is a Client, one connected
+    to the address ``scheduler``, or (None) a LocalCluster of ``workers`` single-threaded
+    worker processes, closed on exit.
+
+    Parameters
+    ----------
+    scheduler : str, distributed.Client or None
+        ``"tcp://host:8786"``, a Client (left open), or None for a LocalCluster.
+    workers : int, optional
+        Worker processes of the LocalCluster (default: the CPU count).
+
+    Returns
+    -------
+    contextmanager yielding a distributed.Client
+    """
+    try:
+        from distributed import Client, LocalCluster  # lazy: Dask takes a second to import
+    except ImportError:  # pragma: no cover - dask[distributed] is a core dependency
+        raise UserInputError("executor: Dask needs the 'distributed' package") from None
+    if is_dask_client(scheduler):
+        yield scheduler
+        return
+    cluster = None
+    try:
+        if scheduler is None:
+            with single_threaded_blas(), _sigint_ignored():
+                cluster = LocalCluster(n_workers=_default_workers(workers), threads_per_worker=1, processes=True,
+                                       dashboard_address=None, scheduler_kwargs=NO_DASHBOARD,
+                                       silence_logs=logging.ERROR)
+            client = Client(cluster)
+        else:
+            client = Client(str(scheduler), timeout="10s")
+    except (OSError, TimeoutError) as exc:
+        if cluster is not None:
+            cluster.close()
+        raise UserInputError(f"--scheduler: cannot connect to the Dask scheduler {scheduler!r} ({exc})") from None
+    try:
+        yield client
+    finally:
+        _quiet_close(client, cluster)
+
+
+@contextlib.contextmanager
+def _sigint_ignored():
+    """Ctrl-C ignored while worker processes start, so that they inherit it ignored: Ctrl-C
+    reaches the whole process group, and only this process should act on it (cancel, close
+    the cluster) instead of every worker printing its own traceback."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+def _quiet_close(client, cluster) -> None:
+    """Close the client (and our cluster) without Dask's shutdown chatter on stderr."""
+    quiet = [logging.getLogger(n) for n in ("distributed", "tornado", "asyncio")]
+    levels = [lg.level for lg in quiet]
+    for lg in quiet:
+        lg.setLevel(logging.CRITICAL)
+    try:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    finally:
+        for lg, level in zip(quiet, levels):
+            lg.setLevel(level)
+
+
+def is_dask_client(obj: Any) -> bool:
+    """Whether ``obj`` is a Dask ``distributed.Client`` (without importing Dask).
+
+    Parameters
+    ----------
+    obj : object
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> is_dask_client("tcp://localhost:8786")
+    False
+    """
+    return type(obj).__name__ == "Client" and type(obj).__module__.startswith("distributed")
+
+
+def _execute_dask(fn, items, on_result, workers, scheduler, chunk_size) -> None:
+    from distributed import as_completed
+
+    with dask_client(scheduler, workers) as client:
+        n = workers or max(1, sum(client.nthreads().values()))
+        futures = [client.submit(_run_chunk, fn, chunk, pure=False) for chunk in _chunks(items, n, chunk_size)]
+        try:
+            for fut in as_completed(futures):
+                for i, value in fut.result():
+                    on_result(i, value)
+        except BaseException:
+            client.cancel(futures)
+            raise
+
+
+_EXECUTE = {"serial": _execute_serial, "processes": _execute_processes, "dask": _execute_dask}
+
+
+# ---------------------------------------------------------------------------- progress
+class _Progress:
+    """A tqdm bar on stderr (when enabled) and/or a ``callback(done, total)``."""
+
+    def __init__(self, progress, total: int, initial: int, desc: str):
+        self.callback = progress if callable(progress) else None
+        show = sys.stderr.isatty() if progress is None else (progress is True)
+        self.done, self.total = initial, total
+        self.bar = None
+        if show and total:
+            from tqdm import tqdm  # lazy: only on a terminal
+
+            self.bar = tqdm(total=total, initial=initial, desc=desc or None, unit="unit", file=sys.stderr,
+                            dynamic_ncols=True, leave=False)
+
+    def update(self) -> None:
+        self.done += 1
+        if self.bar is not None:
+            self.bar.update(1)
+        if self.callback is not None:
+            self.callback(self.done, self.total)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+# -------------------------------------------------------------------------- run_units
+def run_units(fn: Callable[..., Any], units: Iterable[Unit], *, executor: str = "serial", scheduler: Any = None,
+              workers: int | None = None, checkpoint: Checkpoint | None = None,
+              progress: bool | Callable[[int, int], None] | None = None, desc: str = "",
+              chunk_size: int | None = None) -> list:
+    """``fn(*unit.args)`` for every unit; the results in the order of ``units`` whatever the executor.
+
+    Parameters
+    ----------
+    fn : callable
+        Computes one unit; module-level (picklable) for the processes and Dask executors.
+    units : iterable of Unit
+        Unique keys; each unit's args carry its own seed.
+    executor : {"serial", "processes", "dask"}
+        Where the units run. ``"dask"`` with no ``scheduler`` starts a LocalCluster of
+        ``workers`` single-threaded worker processes and closes it at the end.
+    scheduler : str or distributed.Client, optional
+        A Dask scheduler address (``"tcp://host:8786"``) or Client (implies Dask).
+    workers : int, optional
+        Worker processes (default: the CPU count; on a remote cluster its thread count).
+        Every worker uses one BLAS thread.
+    checkpoint : Checkpoint, optional
+        Saved units are loaded instead of computed; each new result is saved as it arrives.
+    progress : bool, callable or None
+        None: a tqdm bar on stderr only when stderr is a terminal; True/False: always/never;
+        a callable is called as ``progress(done, total)`` after each unit (no bar).
+    desc : str
+        The bar's label.
+    chunk_size : int, optional
+        Units sent to a worker at a time (default: about 64 chunks per worker).
+
+    Returns
+    -------
+    list
+        One result per unit, in order.
+
+    Raises
+    ------
+    swarmfit.errors.Interrupted
+        On Ctrl-C (KeyboardInterrupt): pending work cancelled, the checkpoint holds only
+        complete units; the message says how many are saved and that the same command resumes.
+
+    Examples
+    --------
+    >>> run_units(pow, [Unit("a", (2, 3)), Unit("b", (3, 2))], progress=False)
+    [8, 9]
+    """
+    units = list(units)
+    _check_units(units)
+    executor = _check_executor(executor, scheduler)
+    results: list[Any] = [_MISSING] * len(units)
+    if checkpoint is not None:
+        for i, u in enumerate(units):
+            if checkpoint.done(u.key):
+                results[i] = _load_or_missing(checkpoint, u.key)
+    pending = [(i, u.args) for i, u in enumerate(units) if results[i] is _MISSING]
+    bar = _Progress(progress, len(units), len(units) - len(pending), desc)
+
+    def on_result(i: int, value: Any) -> None:
+        if checkpoint is not None:
+            checkpoint.save(units[i].key, value)
+        results[i] = value
+        bar.update()
+
+    try:
+        if pending:
+            _EXECUTE[executor](fn, pending, on_result, workers, scheduler, chunk_size)
+    except KeyboardInterrupt:
+        raise _interrupted(results, checkpoint) from None
+    finally:
+        bar.close()
+    return results
+
+
+def _load_or_missing(checkpoint: Checkpoint, key: str) -> Any:
+    try:
+        return checkpoint.load(key)
+    except UserInputError:  # a damaged unit file (not written by our atomic save): recompute it
+        return _MISSING
+
+
+def _interrupted(results: list, checkpoint: Checkpoint | None) -> Interrupted:
+    done = sum(r is not _MISSING for r in results)
+    if checkpoint is None:
+        return Interrupted(f"interrupted after {done} of {len(results)} units (nothing saved)",
+                           saved=0, total=len(results))
+    return Interrupted(f"interrupted: {done} of {len(results)} units saved in {checkpoint.folder}; "
+                       f"run the same command again to resume", saved=done, total=len(results))
+
+
+def _check_executor(executor: str, scheduler: Any) -> str:
+    if executor not in EXECUTORS:
+        raise UserInputError(f"executor: expected one of {', '.join(EXECUTORS)}, got {executor!r}")
+    if scheduler is not None and executor != "dask":
+        raise UserInputError(f"--scheduler: a Dask scheduler address needs --executor dask (got {executor!r})")
+    if isinstance(scheduler, str) and "://" not in scheduler:
+        raise UserInputError(f"--scheduler: expected an address like tcp://host:8786, got {scheduler!r}")
+    return executor
+
+
+# ----------------------------------------------------------------------------- the CLI
+def add_execution_options(parser: argparse.ArgumentParser, *, default_executor: str = "serial",
+                          workers: bool = True) -> None:
+    """Add ``--executor {serial,processes,dask}``, ``--scheduler ADDRESS``, ``--workers N`` and ``--force``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        A command's parser.
+    default_executor : str
+        The command's default executor.
+    workers : bool
+        Add ``--workers`` too (False for a command that defines its own).
+
+    Examples
+    --------
+    >>> p = argparse.ArgumentParser()
+    >>> add_execution_options(p)
+    >>> execution_from_args(p.parse_args(["--executor", "dask", "--workers", "2"]))
+    {'executor': 'dask', 'scheduler': None, 'workers': 2}
+    """
+    parser.add_argument("--executor", choices=EXECUTORS, default=default_executor,
+                        help="where the units run: serial, worker processes, or Dask (a local cluster, "
+                             "or the one at --scheduler); the results are the same (default %(default)s)")
+    parser.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                        help="Dask scheduler address, e.g. tcp://host:8786 (implies --executor dask)")
+    if workers:
+        parser.add_argument("--workers", type=positive_int, default=None, metavar="N",
+                            help="worker processes (default: the CPU count)")
+    parser.add_argument("--force", action="store_true",
+                        help="discard the saved units of an earlier run in the output folder and start over")
+
+
+def execution_from_args(args: argparse.Namespace) -> dict:
+    """``{"executor", "scheduler", "workers"}`` from the options of :func:`add_execution_options`,
+    for ``run_units(**...)``; ``--scheduler`` implies the Dask executor.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+
+    Returns
+    -------
+    dict
+
+    Examples
+    --------
+    >>> execution_from_args(argparse.Namespace(executor="serial", scheduler="tcp://h:8786", workers=None))
+    {'executor': 'dask', 'scheduler': 'tcp://h:8786', 'workers': None}
+    """
+    scheduler = getattr(args, "scheduler", None)
+    executor = "dask" if scheduler else getattr(args, "executor", "serial")
+    workers = getattr(args, "workers", None)
+    _check_executor(executor, scheduler)
+    if workers is not None:
+        _default_workers(workers)
+    return {"executor": executor, "scheduler": scheduler, "workers": workers}
