@@ -35,6 +35,15 @@ class Interrupted(KeyboardInterrupt):
     A :class:`KeyboardInterrupt`, so code that does not know it still stops; the command
     lines print its message as one line and exit with code 130 (:func:`swarmfit.io.run_cli`).
 
+    Parameters
+    ----------
+    message : str
+        The line for the user (what is saved, how to resume).
+    saved : int
+        Units saved (complete) when the work stopped.
+    total : int
+        Units of the whole job.
+
     Examples
     --------
     >>> e = Interrupted("interrupted: 3 of 10 units saved in out; run the same command again to resume",

@@ -352,6 +352,12 @@ _BLAS_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS
 def single_threaded_blas():
     """Start worker processes with one BLAS thread each (unless the user set it): one unit per core.
 
+    Yields
+    ------
+    None
+        While inside, ``OMP_NUM_THREADS``, ``OPENBLAS_NUM_THREADS`` and ``MKL_NUM_THREADS``
+        are 1 where the user had not set them.
+
     Examples
     --------
     >>> with single_threaded_blas():
@@ -446,9 +452,9 @@ def dask_client(scheduler: Any = None, workers: int | None = None):
     workers : int, optional
         Worker processes of the LocalCluster (default: the CPU count).
 
-    Returns
-    -------
-    contextmanager yielding a distributed.Client
+    Yields
+    ------
+    distributed.Client
     """
     try:
         from distributed import Client, LocalCluster  # lazy: Dask takes a second to import
