@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from swarmfit.cli.framework import examples
 from swarmfit.errors import UserInputError
 from swarmfit.io import atomic_path, check_writable, read_json, write_json_atomic
 
@@ -38,7 +39,10 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("colour", help="fit a 3x3 colour-correction matrix",
                               description="Fit corrected = CCM @ rgb on linear RGB from a chart's measured "
                                           "and reference patches (CSV columns patch, r, g, b; microscope "
-                                          "paper, section 5, Tables 5-8).")
+                                          "paper, section 5, Tables 5-8).",
+                              epilog=examples("microcal colour measured.csv reference.csv --outliers 1 -o ccm.json",
+                                              "microcal colour measured.csv reference.csv --outliers 1 --method pso "
+                                              "--runs 3 --seed 2 --json --save results"))
     p.add_argument("measured", metavar="MEASURED.csv")
     p.add_argument("reference", metavar="REFERENCE.csv")
     p.add_argument("--outliers", type=int, default=0, metavar="K", help="patches that may be dropped (default 0)")
@@ -58,7 +62,9 @@ def register(subparsers) -> None:
 
     q = subparsers.add_parser("colour-apply", help="apply a colour-correction matrix to an image",
                               description="Apply CCM.json (from microcal colour) to an RGB image in the "
-                                          "encoding it was fitted in; values clipped, bit depth kept.")
+                                          "encoding it was fitted in; values clipped, bit depth kept.",
+                              epilog=examples("microcal colour-apply image.png --ccm ccm.json -o corrected.png",
+                                              "microcal colour-apply image.png --ccm ccm.json -o corrected.tif --json"))
     q.add_argument("image", metavar="IMAGE")
     q.add_argument("--ccm", required=True, metavar="CCM.json")
     q.add_argument("-o", "--output", required=True, metavar="OUT")

@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from swarmfit.cli.framework import examples
 from swarmfit.csvio import read_columns, write_columns
 from swarmfit.errors import UserInputError
 from swarmfit.io import atomic_path, check_writable, write_json_atomic
@@ -67,7 +68,11 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("distortion", help="fit the lens-distortion model to a dot grid",
                               description="Fit the microscope paper's 15-parameter model (radial k1..k4 "
                                           "about an optical centre, then a homography) to a dot-grid image "
-                                          "or to detected and reference points.")
+                                          "or to detected and reference points.",
+                              epilog=examples("microcal distortion grid.png --grid 19x19 -o model.json",
+                                              "microcal distortion --points det.csv --reference ref.csv -o model.json",
+                                              "microcal distortion --points det.csv --reference ref.csv --runs 2 "
+                                              "--seed 3 -o model.json --json --save results"))
     p.add_argument("image", nargs="?", metavar="GRID_IMAGE")
     p.add_argument("--grid", metavar="ROWSxCOLS", help="dot grid of the image, e.g. 19x19")
     p.add_argument("--pitch-px", type=float, default=None, metavar="P",
@@ -84,7 +89,12 @@ def register(subparsers) -> None:
     _common(p)
     p.set_defaults(func=run_distortion)
 
-    u = subparsers.add_parser("undistort", help="correct an image or points with a distortion model")
+    u = subparsers.add_parser("undistort", help="correct an image or points with a distortion model",
+                              description="Correct an image (resampled) or points (CSV x, y; with 90% "
+                                          "intervals when the model has posterior draws) with a model "
+                                          "fitted by microcal distortion.",
+                              epilog=examples("microcal undistort --points det.csv --model model.json -o corrected.csv",
+                                              "microcal undistort grid.png --model model.json -o corrected.png --json"))
     u.add_argument("image", nargs="?", metavar="IMAGE")
     u.add_argument("--points", metavar="P.csv")
     u.add_argument("--model", required=True, metavar="MODEL.json")
@@ -92,7 +102,11 @@ def register(subparsers) -> None:
     _common(u, seeded=False)
     u.set_defaults(func=run_undistort)
 
-    m = subparsers.add_parser("measure", help="ruler lengths before and after correction")
+    m = subparsers.add_parser("measure", help="ruler lengths before and after correction",
+                              description="Lengths of ruler segments (CSV x1, y1, x2, y2 in the distorted "
+                                          "image) before and after correction, in pixels and with a scale in mm.",
+                              epilog=examples("microcal measure ruler.csv --model model.json",
+                                              "microcal measure ruler.csv --model model.json --mm-per-px 0.002 --json"))
     m.add_argument("ruler", metavar="RULER.csv")
     m.add_argument("--model", required=True, metavar="MODEL.json")
     m.add_argument("--mm-per-px", type=float, default=None, metavar="S")

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from swarmfit.cli.framework import examples
 from swarmfit.errors import UserInputError
 from swarmfit.io import atomic_path, check_writable, read_json, write_json_atomic
 
@@ -53,7 +54,9 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("focus-stack", help="focus measure over a stack and its sub-step peak",
                               description="Score every image of a focus stack (a folder of images in "
                                           "name order or a multi-page TIFF) and find the peak with "
-                                          "sub-step interpolation (microscope paper, section 3).")
+                                          "sub-step interpolation (microscope paper, section 3).",
+                              epilog=examples("microcal focus-stack stack.tif --measure laplacian",
+                                              "microcal focus-stack stack.tif --roi 8,8,40,40 --json --save results"))
     p.add_argument("stack", metavar="STACK")
     p.add_argument("--measure", default="laplacian", choices=focus_mod.MEASURES,
                    help="focus measure (default laplacian: variance of the Laplacian)")
@@ -66,7 +69,10 @@ def register(subparsers) -> None:
     q = subparsers.add_parser("focus-fit", help="fit the height-to-focus calibration polynomial",
                               description="Fit focus_steps(height_mm) by a polynomial (microscope paper, "
                                           "section 3, Tables 1-3); outliers are flagged by row, never used "
-                                          "by the default robust fit. Writes CAL.json and CAL.lookup.csv.")
+                                          "by the default robust fit. Writes CAL.json and CAL.lookup.csv.",
+                              epilog=examples("microcal focus-fit cal.csv --order auto -o cal.json",
+                                              "microcal focus-fit cal.csv --order 3 --method nlopt:LN_BOBYQA --runs 3 "
+                                              "--seed 1 --step 0.1 -o cal.json --save results --json"))
     q.add_argument("table", metavar="CAL.csv")
     q.add_argument("--order", default="4", help="3, 4, 5 or auto (default 4, the paper's choice)")
     q.add_argument("--method", default="robust",
@@ -83,7 +89,9 @@ def register(subparsers) -> None:
 
     r = subparsers.add_parser("height", help="height from a focus position via a calibration",
                               description="Invert the calibration: the height (mm) at a focus position, "
-                                          "with the 90%% interval from the prediction band.")
+                                          "with the 90% interval from the prediction band.",
+                              epilog=examples("microcal height cal.json --focus-steps 100",
+                                              "microcal height cal.json --focus-steps 100 --json"))
     r.add_argument("calibration", metavar="CAL.json")
     r.add_argument("--focus-steps", type=float, required=True, metavar="N")
     _common(r)

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from swarmfit.cli.framework import examples
 from swarmfit.errors import UserInputError
 from swarmfit.io import check_writable
 from swarmfit.rng import make_rng, spawn_seeds
@@ -45,7 +46,8 @@ def register(subparsers) -> None:
         description="Find TEMPLATE in IMAGE: the top-left position (x, y) minimising the mean "
                     "absolute difference of the chosen HSV channel(s) or grey level (or maximising "
                     "the normalised cross-correlation with --method ncc).",
-        epilog="example: microcal match tile.png board.png --method pso-ramp --runs 10 --seed 1 --json")
+        epilog=examples("microcal match template.png image.png",
+                        "microcal match template.png image.png --method pso --cycles 300 --runs 3 --seed 1 --json"))
     p.add_argument("template", metavar="TEMPLATE")
     p.add_argument("image", metavar="IMAGE")
     p.add_argument("--method", default=DEFAULT_METHOD, choices=METHODS,
@@ -63,7 +65,8 @@ def register(subparsers) -> None:
         "stitch", help="stitch overlapping images into a mosaic",
         description="Place two or more overlapping images by pairwise normalised cross-correlation "
                     "and a global least-squares placement, and blend them with feathered seams.",
-        epilog="example: microcal stitch left.png middle.png right.png -o mosaic.png --json")
+        epilog=examples("microcal stitch tile0.png tile1.png -o mosaic.png",
+                        "microcal stitch tile0.png tile1.png -o mosaic.tif --json --save results"))
     q.add_argument("images", nargs="+", metavar="IMAGE")
     q.add_argument("-o", "--output", required=True, metavar="MOSAIC", help="output .png or .tif")
     q.add_argument("--channel", default="grey", choices=CHANNELS, help="what the matching compares (default grey)")

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from swarmfit.cli.framework import examples
 from swarmfit.csvio import read_columns
 from swarmfit.errors import UserInputError
 
@@ -30,7 +31,10 @@ def register(subparsers) -> None:
     """
     p = subparsers.add_parser("register-points", help="rigid registration of two 2-D point clouds",
                               description="Find theta, tx, ty with B ~ R(theta) A + t without known "
-                                          "correspondences, robust to dropped, noisy and extra points.")
+                                          "correspondences, robust to dropped, noisy and extra points.",
+                              epilog=examples("microcal register-points a.csv b.csv",
+                                              "microcal register-points a.csv b.csv --method pso --max-iter 60 "
+                                              "--runs 3 --seed 4 --json --save results"))
     p.add_argument("a", metavar="A.csv")
     p.add_argument("b", metavar="B.csv")
     p.add_argument("--method", default="robust", choices=METHODS, help="default robust (deterministic)")

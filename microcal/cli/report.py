@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 from reports import FORMATS, Figure, write_report
+from swarmfit.cli.framework import examples
 from swarmfit.errors import UserInputError
 from swarmfit.io import check_writable
 
@@ -35,7 +36,10 @@ def register(subparsers) -> None:
                                           "across repeated runs, colour swatches, the focus lookup curve, "
                                           "distortion residuals, ruler lengths, matching and registration "
                                           "accuracy, run metadata.",
-                              epilog="example: microcal report results/ -o calibration.pdf")
+                              epilog=examples("microcal report results -o calibration.html",
+                                              "microcal report results -o calibration.pdf --json",
+                                              note="The report is the file written; --json prints a one-line "
+                                                   "summary of it (path, format, sections, figures, seconds)."))
     p.add_argument("results", nargs="+", metavar="RESULTS_DIR")
     p.add_argument("-o", "--output", required=True, metavar="REPORT.html|REPORT.pdf")
     p.add_argument("--title", default="Microscope calibration report")

@@ -16,6 +16,8 @@ import argparse
 import json
 import sys
 
+from swarmfit.cli.framework import examples
+
 from .fit import add_start_option
 
 
@@ -30,7 +32,9 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "attribute", help="probability that a stroke belongs to each known player",
         description="Attribute strokes (cloud CSVs or videos) to the players of a study model "
-                    "(puttstat study): calibrated probabilities and an unknown-player flag.")
+                    "(puttstat study): calibrated probabilities and an unknown-player flag.",
+        epilog=examples("puttstat attribute stroke.csv --model model",
+                        "puttstat attribute stroke.csv stroke2.csv --model model --json"))
     p.add_argument("inputs", metavar="INPUT", nargs="+", help="cloud CSV (frame, x_cm) or video")
     p.add_argument("--model", metavar="MODEL_DIR", required=True, help="folder with model.json (or the file)")
     p.add_argument("--json", action="store_true", help="one JSON object per input, one per line")

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from swarmfit.cli.framework import examples, note
 from swarmfit.errors import UserInputError
 from swarmfit.io import atomic_dir, atomic_path, check_writable
 
@@ -55,7 +56,11 @@ def register(subparsers) -> None:
         "detect", help="find the putter's red marker in a video; write point clouds",
         description="Detect the red marker per frame (ROI, RGB range, blobs of at least "
                     "--min-area pixels; golf paper Sect. 4), convert to cm relative to the "
-                    "address position and split the recording into strokes.")
+                    "address position and split the recording into strokes.",
+        epilog=examples("puttstat detect putt.mp4 --preview 0 --roi 0,0,480,100 --rgb-min 150,0,0 "
+                        "--rgb-max 255,100,100 -o preview.png",
+                        "puttstat detect putt.mp4 --roi 0,0,480,100 --rgb-min 150,0,0 --rgb-max 255,100,100 "
+                        "--px-per-cm 5 --split -o strokes --json"))
     p.add_argument("video", metavar="VIDEO", help="video file (mp4, mov, avi) or folder of images")
     p.add_argument("--roi", metavar="X0,Y0,X1,Y1", help="region of interest in pixels (X1, Y1 exclusive)")
     p.add_argument("--rgb-min", metavar="R,G,B", help="lowest marker colour (inclusive)")
@@ -137,11 +142,11 @@ def run(args) -> int:
     _check_output(out, folder=args.split)
     video = open_video(args.video, fps=args.fps)
     if video.info.note:
-        print(f"puttstat: note: {video.info.note}", file=sys.stderr)
+        note(args, video.info.note, prog="puttstat")
     track = detect_video(video, settings)
     strokes = find_strokes(track.x_px, fps=track.fps, min_rest_s=min_rest)
     written = _write_outputs(out, track, strokes, px_per_cm, split=args.split, video=args.video,
-                             min_rest=min_rest)
+                             min_rest=min_rest, quiet=getattr(args, "quiet", False))
     summary = {
         "video": str(args.video),
         "frames": track.n_frames,
@@ -176,7 +181,7 @@ def _write_stroke(path: Path, track, stroke: Stroke, px_per_cm) -> None:
 
 
 def _write_outputs(out: Path, track, strokes, px_per_cm, *, split: bool, video,
-                   min_rest: float) -> list[Path]:
+                   min_rest: float, quiet: bool = False) -> list[Path]:
     if split:
         if not strokes:
             raise UserInputError(f"{video}: no stroke found (an address rest of at least {min_rest:g} s "
@@ -190,7 +195,7 @@ def _write_outputs(out: Path, track, strokes, px_per_cm, *, split: bool, video,
         starts = ", ".join(str(s.start_frame) for s in strokes)
         raise UserInputError(f"{video}: {len(strokes)} strokes found (start frames {starts}); "
                              "use --split to write one CSV per stroke")
-    if not strokes:
+    if not strokes and not quiet:
         print(f"puttstat: note: {video}: no stroke found; writing the whole recording with "
               "the origin at the first detection", file=sys.stderr)
     stroke = strokes[0] if strokes else _whole_track_stroke(track.x_px)

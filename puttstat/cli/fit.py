@@ -25,6 +25,8 @@ import argparse
 import json
 import math
 
+from swarmfit.cli.framework import examples
+
 
 def register(subparsers) -> None:
     """Add ``fit`` and ``compare-optimisers`` to the ``puttstat`` sub-commands.
@@ -38,7 +40,9 @@ def register(subparsers) -> None:
         "fit", help="fit the sum-of-sinusoids stroke model to point clouds",
         description="Fit x(t) = sum_k a_k sin(b_k t + c_k) (golf paper, Sect. 6) to each cloud CSV "
                     "(columns frame, x_cm; rows with an empty x_cm are skipped) and report the "
-                    "parameters, MSE and the Table 2 phases.")
+                    "parameters, MSE and the Table 2 phases.",
+        epilog=examples("puttstat fit stroke.csv --seed 1",
+                        "puttstat fit stroke.csv stroke2.csv --seed 1 --posterior --json"))
     p.add_argument("clouds", nargs="+", metavar="CLOUD.csv")
     p.add_argument("--method", default="varpro", help="swarmfit method (default varpro)")
     p.add_argument("--components", type=int, default=3, metavar="K", help="sinusoids, 1..4 (default 3)")
@@ -62,7 +66,10 @@ def register(subparsers) -> None:
                     "running time and MSE, the share of runs reaching the target and the evaluations "
                     "and time to it), and in a fair comparison (no target, the same evaluation budget "
                     "and time limit for every method: median and spread of the final MSE, success "
-                    "against the best optimum any run found, evaluations and time to it).")
+                    "against the best optimum any run found, evaluations and time to it).",
+        epilog=examples("puttstat compare-optimisers stroke.csv --methods pso,varpro --runs 3 --max-time 2 "
+                        "--budget 2000 --seed 1",
+                        "puttstat compare-optimisers stroke.csv --runs 10 --json > model/compare_optimisers.json"))
     q.add_argument("clouds", nargs="+", metavar="CLOUD.csv")
     q.add_argument("--methods", default=None,
                    help="comma-separated labels or method names (default: all; labels: "

@@ -13,6 +13,8 @@ from __future__ import annotations
 import argparse
 import json
 
+from swarmfit.cli.framework import examples
+
 from .fit import add_start_option
 
 
@@ -28,7 +30,9 @@ def register(subparsers) -> None:
         "compare-models", help="compare 1..4 sinusoids on one stroke (AIC, BIC, PSIS-LOO)",
         description="Fit K = 1..MAX sinusoids to one stroke cloud (CSV with frame and x_cm) and compare "
                     "them under one Gaussian likelihood: MSE, log-likelihood, AIC, AICc, BIC, PSIS-LOO "
-                    "elpd with stacking weights; print the table and the chosen K.")
+                    "elpd with stacking weights; print the table and the chosen K.",
+        epilog=examples("puttstat compare-models stroke.csv --criterion bic --seed 1",
+                        "puttstat compare-models stroke.csv --seed 1 --json >> model/compare_models.json"))
     p.add_argument("cloud", metavar="CLOUD.csv", help="point cloud (columns frame, x_cm)")
     p.add_argument("--max-components", type=int, default=4, metavar="K",
                    help="largest number of sinusoids, 1..4 (default 4)")

@@ -8,7 +8,10 @@ self-contained HTML file or a PDF. The file is written atomically.
 from __future__ import annotations
 
 import argparse
+import json
 import time
+
+from swarmfit.cli.framework import examples
 
 
 def register(subparsers) -> None:
@@ -24,11 +27,15 @@ def register(subparsers) -> None:
         description="Build the report of a study folder written by 'puttstat study': data, trial fits with "
                     "posterior bands, optimiser and model comparisons when saved, outlier ellipses, average "
                     "trajectories, signatures (Table 2), posterior diagnostics, attribution evaluation and "
-                    "run metadata. Nothing is refitted. The format follows the extension of -o.")
+                    "run metadata. Nothing is refitted. The format follows the extension of -o.",
+        epilog=examples("puttstat report model -o putting.html", "puttstat report model -o putting.pdf --json",
+                        note="The report is the file written; --json prints a one-line summary of it "
+                             "(path, format, sections, seconds)."))
     p.add_argument("model_dir", metavar="MODEL_DIR", help="folder written by puttstat study")
     p.add_argument("-o", "--output", metavar="REPORT", required=True, help="REPORT.html or REPORT.pdf")
     p.add_argument("--trial", metavar="PLAYER/TRIAL", default=None,
                    help="trial of the corner plot (default: the one with the largest autocorrelation time)")
+    p.add_argument("--json", action="store_true", help="print a one-line JSON summary of the report written")
     p.set_defaults(func=run)
 
 
@@ -60,6 +67,10 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     doc = build_report(args.model_dir, trial=args.trial)
     out = write_report(doc, args.output)
+    if args.json:
+        print(json.dumps({"output": str(out), "format": FORMATS[suffix], "sections": [s.title for s in doc.sections],
+                          "time_s": time.perf_counter() - t0}))
+        return 0
     print(f"report written to {out} ({len(doc.sections)} sections, "
           f"{time.perf_counter() - t0:.1f} s)")
     return 0

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from swarmfit.cli.framework import examples, is_quiet
 from swarmfit.io import check_writable
 
 from .fit import add_start_option
@@ -28,7 +29,9 @@ def register(subparsers) -> None:
         description="Fit every trial of a study folder (one sub-folder per player, clouds or videos), "
                     "flag outliers (golf paper Sect. 6.2), compute signatures, train and evaluate the "
                     "attribution model; write MODEL_DIR (fits.csv, signatures.csv, evaluation.json, "
-                    "model.json, figures/).")
+                    "model.json, figures/).",
+        epilog=examples("puttstat study study -o model --seed 1",
+                        "puttstat study study -o model --seed 1 --no-posterior --no-figures --json"))
     p.add_argument("data_dir", metavar="DATA_DIR", help="study folder: one sub-folder per player")
     p.add_argument("-o", "--output", metavar="MODEL_DIR", required=True, help="output folder (replaced atomically)")
     p.add_argument("--config", metavar="FILE", help="JSON config (detection settings, px_per_cm, fps) for videos")
@@ -99,7 +102,8 @@ def run(args: argparse.Namespace) -> int:
     res = run_study(args.data_dir, args.output, config=config, seed=args.seed,
                     posterior=not args.no_posterior, workers=args.workers, method=args.method,
                     components=args.components, figures=not args.no_figures, features=args.features,
-                    outlier_rule=args.outlier_rule, outlier_rate=args.outlier_rate, log=stderr_log)
+                    outlier_rule=args.outlier_rule, outlier_rate=args.outlier_rate,
+                    log=None if is_quiet(args) else stderr_log)
     s = _summary(res)
     if args.json:
         print(json.dumps(s))

@@ -21,7 +21,7 @@ from ..benchmarks import golf_rastrigin as gr
 from ..errors import UserInputError
 from ..runner import Checkpoint, add_execution_options, execution_from_args
 from ..study import normalise_methods, repeat, table_for_csv
-from .framework import positive_int
+from .framework import examples, positive_int
 
 
 def _int_list(text: str) -> list[int]:
@@ -46,9 +46,18 @@ def register(sub) -> None:
     sub : argparse subparsers action
         The ``swarmfit`` sub-commands; ``bench rastrigin`` and ``bench coco`` are added to it.
     """
-    p = sub.add_parser("bench", help="reproduce a benchmark experiment")
+    p = sub.add_parser("bench", help="reproduce a benchmark experiment",
+                       epilog=examples("swarmfit bench rastrigin -o bench-output",
+                                       "swarmfit bench coco --methods pso cma -o bench-output"))
     bsub = p.add_subparsers(dest="experiment", required=True, parser_class=type(p))
-    r = bsub.add_parser("rastrigin", help="golf paper section 6.1 / Fig. 10: Rastrigin-30 at equal budgets")
+    r = bsub.add_parser("rastrigin", help="golf paper section 6.1 / Fig. 10: Rastrigin-30 at equal budgets",
+                        description="The golf paper's Rastrigin experiment (section 6.1, Fig. 10): every method "
+                                    "at equal evaluation budgets over seeded runs; writes the runs, the summary, "
+                                    "the convergence curves and their figure.",
+                        epilog=examples("swarmfit bench rastrigin -o bench-output",
+                                        "swarmfit bench rastrigin -o bench-quick --trials 3 --slow-trials 2 --dim 5 "
+                                        "--iterations 20 --particles 20 --max-evals 1000 --methods pso random "
+                                        "--executor serial --json"))
     r.add_argument("-o", "--output", default="bench-output", metavar="DIR",
                    help="folder for rastrigin_{runs,summary,curves}.csv and rastrigin.png (default %(default)s)")
     r.add_argument("--trials", type=positive_int, default=100, help="runs per method (paper: 100)")
@@ -67,12 +76,17 @@ def register(sub) -> None:
                    help="serial, processes, dask or a Dask scheduler address (default %(default)s)")
     r.add_argument("--workers", type=positive_int, default=None, help="worker processes (default: CPU count)")
     r.add_argument("--seed", type=int, default=0, help="study seed (default %(default)s)")
-    r.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    r.add_argument("--json", action="store_true", help="print one JSON object: the summary rows and the files written")
     r.set_defaults(func=_run_rastrigin)
 
     _register_run(bsub)
 
-    c = bsub.add_parser("coco", help="COCO/BBOB runtime ECDFs of any methods (no COCO files written)")
+    c = bsub.add_parser("coco", help="COCO/BBOB runtime ECDFs of any methods (no COCO files written)",
+                        description="Run methods over BBOB functions, instances and dimensions and write the "
+                                    "hits, the runtime ECDFs and their figure.",
+                        epilog=examples("swarmfit bench coco --methods pso cma -o bench-output",
+                                        "swarmfit bench coco --methods pso random --functions 1,8 --dims 2 "
+                                        "--instances 1 --budget 50 --executor serial -o bench-quick --json"))
     c.add_argument("-o", "--output", default="bench-output", metavar="DIR",
                    help="folder for coco_hits.csv, coco_ecdf.csv, coco_ecdf.png (default %(default)s)")
     c.add_argument("--methods", nargs="+", required=True, metavar="METHOD")
@@ -84,7 +98,8 @@ def register(sub) -> None:
     c.add_argument("--runs", type=positive_int, default=1, help="runs per problem (default 1)")
     c.add_argument("--executor", default="processes")
     c.add_argument("--workers", type=positive_int, default=None)
-    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--seed", type=int, default=0, help="study seed (default 0)")
+    c.add_argument("--json", action="store_true", help="print one JSON object: the fractions reached and the files")
     c.set_defaults(func=_run_coco)
 
 
@@ -98,6 +113,11 @@ def _run_rastrigin(args) -> int:
         executor=args.executor, n_workers=args.workers,
         progress=None if args.quiet else gr.print_progress)
     paths = gr.write_outputs(experiment, args.output)
+    if args.json:
+        print(json.dumps({"summary": json.loads(experiment.summary.to_json(orient="records")),
+                          "final_budget": experiment.final_budget, "paper_budget": experiment.paper_budget,
+                          "output": [str(p) for p in paths]}))
+        return 0
     print(f"Rastrigin D={experiment.dim}, budget {experiment.final_budget} evaluations per run; "
           f"'paper' = {args.iterations} iterations x {args.particles} particles = {experiment.paper_budget}")
     print(gr.format_summary(experiment.summary))
@@ -115,6 +135,10 @@ def _run_coco(args) -> int:
         "coco_ecdf.csv": lambda p: result.ecdf.to_csv(p, index=False),
         "coco_ecdf.png": lambda p: coco.plot_ecdf(result, p),
     })
+    if args.json:
+        print(json.dumps({"final_fraction": json.loads(result.final_fraction().to_json(orient="records")),
+                          "output": [str(p) for p in paths]}))
+        return 0
     print(f"BBOB functions {args.functions}, instances {args.instances}, budget {args.budget} x dimension; "
           f"fraction of (function, instance, run, target) tuples reached:")
     print(result.final_fraction().to_string(index=False))

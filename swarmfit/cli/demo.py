@@ -8,6 +8,7 @@ global method and random search on Rastrigin-10 and Rosenbrock-10 with
 from __future__ import annotations
 
 import argparse
+import json
 
 import numpy as np
 
@@ -15,7 +16,7 @@ from ..benchmarks import rastrigin, rosenbrock
 from ..benchmarks.golf_rastrigin import check_output_dir, usable, write_all
 from ..errors import UserInputError
 from ..study import repeat, table_for_csv
-from .framework import positive_int
+from .framework import examples, note, positive_int
 
 #: Candidate methods (label -> (method, options)); the installed ones run.
 DEMO_METHODS = {
@@ -45,14 +46,22 @@ def register(sub) -> None:
     sub : argparse subparsers action
         The ``swarmfit`` sub-commands; ``demo`` is added to it.
     """
-    p = sub.add_parser("demo", help="a short showcase: several methods on Rastrigin and Rosenbrock")
+    p = sub.add_parser("demo", help="a short showcase: several methods on Rastrigin and Rosenbrock",
+                       description="Run the installed methods among pso, dpso, clpso, CMA-ES, nlopt and random "
+                                   "search on Rastrigin and Rosenbrock with the same seeds, print the summary "
+                                   "and write demo_runs.csv, demo_summary.csv and demo_convergence.png.",
+                       epilog=examples("swarmfit demo -o demo-output/engine",
+                                       "swarmfit demo -o demo-quick --runs 3 --max-evals 2000 --dim 5 "
+                                       "--executor serial --json"))
     p.add_argument("-o", "--output", default="demo-output", metavar="DIR",
                    help="folder for demo_runs.csv, demo_summary.csv, demo_convergence.png")
     p.add_argument("--runs", type=positive_int, default=10, help="seeded runs per method and problem (default 10)")
     p.add_argument("--max-evals", type=positive_int, default=20_000, help="evaluations per run (default 20000)")
     p.add_argument("--dim", type=_dimension, default=10, help="dimension of both problems, >= 2 (default 10)")
     p.add_argument("--executor", default="processes", help="serial, processes or a Dask address")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="study seed: every run's seed derives from it (default 0)")
+    p.add_argument("--json", action="store_true",
+                   help="print one JSON object: the summary rows and the files written")
     p.set_defaults(func=_run)
 
 
@@ -103,9 +112,9 @@ def _run(args) -> int:
     methods, options = _methods()
     skipped = [label for label in DEMO_METHODS if label not in methods]
     if skipped:
-        print(f"swarmfit demo: not installed, skipped: {', '.join(skipped)}")
-    print(f"swarmfit demo: {len(methods)} methods x Rastrigin-{args.dim}, Rosenbrock-{args.dim} x "
-          f"{args.runs} seeds, {args.max_evals} evaluations per run ({args.executor})", flush=True)
+        note(args, f"not installed, skipped: {', '.join(skipped)}")
+    note(args, f"{len(methods)} methods x Rastrigin-{args.dim}, Rosenbrock-{args.dim} x "
+         f"{args.runs} seeds, {args.max_evals} evaluations per run ({args.executor})")
     study = repeat(methods, [rastrigin(args.dim), rosenbrock(args.dim)], args.runs, seed=args.seed,
                             max_evals=args.max_evals, options=options, executor=args.executor)
     summary = study.summary(threshold=SOLVED)
@@ -114,6 +123,10 @@ def _run(args) -> int:
         "demo_summary.csv": lambda p: summary.to_csv(p, index=False),
         "demo_convergence.png": lambda p: _plot(study, p, args.max_evals),
     })
+    if args.json:
+        print(json.dumps({"summary": json.loads(summary.to_json(orient="records")), "skipped": skipped,
+                          "output": [str(p) for p in paths]}))
+        return 0
     print(_format(summary))
     print("wrote " + ", ".join(str(p) for p in paths))
     return 0

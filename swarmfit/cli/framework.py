@@ -9,6 +9,13 @@ those modules. Every tool then behaves the same way:
   file) are one line and exit code 2, anything else is ``PROG: internal error: MESSAGE;
   rerun with --debug for the traceback`` and exit code 1 (:func:`swarmfit.io.run_cli`);
 - ``--debug`` (before or after the command) prints the traceback, ``--version`` the version;
+- every command gets ``-q/--quiet`` (nothing on stderr but errors: no progress, no notes, no
+  warnings) and ``-v/--verbose`` (more detail: commands add theirs, and the framework ends
+  with the command's wall time on stderr), added once here (:func:`add_verbosity_options`)
+  to each command's parser that does not define them itself; commands print their chatter
+  through :func:`note` and :func:`detail`, which honour them;
+- ``--help`` ends with the command's runnable examples (:func:`examples` builds the epilog,
+  kept verbatim, one command per line);
 - running a command imports only the module that registers it when the command is named
   like its module or its first word is (``focus-stack`` in ``focus``): a fast start for
   ``puttstat attribute``; ``--help`` imports them all;
@@ -24,13 +31,17 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import sys
+import time
+import warnings
 from dataclasses import dataclass
 from typing import NoReturn, Sequence
 
 from ..io import report_internal_error, run_cli
 
-__all__ = ["Parser", "CommandLine", "positive_int"]
+__all__ = ["Parser", "CommandLine", "positive_int", "examples", "add_verbosity_options", "note", "detail",
+           "is_quiet", "is_verbose", "leaf_parsers"]
 
 
 class Parser(argparse.ArgumentParser):
@@ -67,6 +78,165 @@ class Parser(argparse.ArgumentParser):
             What is wrong with the command line.
         """
         self.exit(2, f"{self.prog}: error: {message}\n")
+
+    def format_help(self) -> str:
+        """The help, with the epilog (the examples) kept line by line instead of re-wrapped."""
+        epilog, self.epilog = self.epilog, None
+        try:
+            text = super().format_help()
+        finally:
+            self.epilog = epilog
+        if epilog:
+            text = text.rstrip("\n") + "\n\n" + epilog.strip("\n") + "\n"
+        return text
+
+
+def examples(*commands: str, note: str | None = None) -> str:
+    """The epilog of a command's ``--help``: ``Example:`` (or ``Examples:``) and one runnable
+    command per line, then an optional note.
+
+    Parameters
+    ----------
+    *commands : str
+        Complete command lines, program name first.
+    note : str, optional
+        A sentence after the examples (for example why a command has no ``--json``).
+
+    Returns
+    -------
+    str
+        The epilog, for ``add_parser(..., epilog=...)``.
+
+    Examples
+    --------
+    >>> print(examples("swarmfit methods", "swarmfit methods --json"))
+    Examples:
+      swarmfit methods
+      swarmfit methods --json
+    """
+    head = "Example:" if len(commands) == 1 else "Examples:"
+    text = "\n".join([head, *(f"  {c}" for c in commands)])
+    return f"{text}\n\n{note}" if note else text
+
+
+def leaf_parsers(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
+    """Every command parser below ``parser`` (those without sub-commands), by command path.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        A tool's parser.
+
+    Returns
+    -------
+    dict
+        ``"bench rastrigin"`` -> its parser, in the order ``--help`` lists them.
+
+    Examples
+    --------
+    >>> cli = CommandLine("swarmfit", "Optimisers.", "swarmfit.cli", ("methods",), "0.1.0")
+    >>> list(leaf_parsers(cli.build_parser()))
+    ['methods']
+    """
+    found: dict[str, argparse.ArgumentParser] = {}
+    subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    for action in subs:
+        for name, child in action.choices.items():
+            below = leaf_parsers(child)
+            found.update({f"{name} {k}": v for k, v in below.items()} if below else {name: child})
+    return found
+
+
+def add_verbosity_options(parser: argparse.ArgumentParser) -> None:
+    """Add ``-q/--quiet`` and ``-v/--verbose`` to a command's parser (those of its option
+    strings it does not define itself).
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        One command's parser.
+
+    Examples
+    --------
+    >>> p = Parser(prog="tool")
+    >>> add_verbosity_options(p)
+    >>> p.parse_args(["-q"]).quiet, p.parse_args(["--verbose"]).verbose
+    (True, True)
+    """
+    own = parser._option_string_actions
+    for strings, dest, text in ((("-q", "--quiet"), "quiet", "nothing on stderr but errors: no progress, "
+                                 "no notes, no warnings"),
+                                (("-v", "--verbose"), "verbose", "more detail on stderr (steps, timings)")):
+        if strings[1] in own:
+            continue
+        parser.add_argument(*(s for s in strings if s not in own), dest=dest, action="store_true", help=text)
+
+
+def is_quiet(args: argparse.Namespace) -> bool:
+    """``--quiet`` was given (False for a namespace without it).
+
+    Examples
+    --------
+    >>> is_quiet(argparse.Namespace(quiet=True)), is_quiet(argparse.Namespace())
+    (True, False)
+    """
+    return bool(getattr(args, "quiet", False))
+
+
+def is_verbose(args: argparse.Namespace) -> bool:
+    """``--verbose`` was given and ``--quiet`` was not.
+
+    Examples
+    --------
+    >>> is_verbose(argparse.Namespace(verbose=True, quiet=False))
+    True
+    """
+    return bool(getattr(args, "verbose", False)) and not is_quiet(args)
+
+
+def note(args: argparse.Namespace, message: str, prog: str | None = None) -> None:
+    """A note for the user on stderr (``PROG: note: MESSAGE``), unless ``--quiet``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The command's arguments.
+    message : str
+        One line.
+    prog : str, optional
+        Prefix (default the program name of ``args.command_line``).
+
+    Examples
+    --------
+    >>> note(argparse.Namespace(quiet=True), "not shown")
+    """
+    if not is_quiet(args):
+        print(f"{prog or _prog(args)}: note: {message}", file=sys.stderr, flush=True)
+
+
+def detail(args: argparse.Namespace, message: str, prog: str | None = None) -> None:
+    """A detail on stderr (``PROG: MESSAGE``), only with ``--verbose``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The command's arguments.
+    message : str
+        One line.
+    prog : str, optional
+        Prefix (default the program name of ``args.command_line``).
+
+    Examples
+    --------
+    >>> detail(argparse.Namespace(verbose=False), "not shown")
+    """
+    if is_verbose(args):
+        print(f"{prog or _prog(args)}: {message}", file=sys.stderr, flush=True)
+
+
+def _prog(args: argparse.Namespace) -> str:
+    line = getattr(args, "command_line", None) or ["?"]
+    return " ".join(line[:2]) if len(line) > 1 else line[0]
 
 
 def positive_int(text: str) -> int:
@@ -162,6 +332,8 @@ class CommandLine:
                 module = self._command_module(name)
                 if module is not None:
                     module.register(sub)
+        for command in leaf_parsers(parser).values():
+            add_verbosity_options(command)
         return parser, set(sub.choices)
 
     def _command_module(self, name: str):
@@ -210,4 +382,34 @@ class CommandLine:
             return report_internal_error(exc, self.prog, "--debug" in argv)
         debug = getattr(args, "debug", False)
         args.command_line = [self.prog, *argv]  # what a command records with its results
-        return run_cli(lambda: args.func(args), self.prog, debug=debug)
+        with _verbosity(args):
+            t0 = time.perf_counter()
+            code = run_cli(lambda: args.func(args), self.prog, debug=debug)
+            detail(args, f"exit code {code} after {time.perf_counter() - t0:.2f} s",
+                   prog=f"{self.prog} {args.command}")
+        return code
+
+
+class _verbosity:
+    """``--quiet``: Python warnings and log records below ERROR are dropped for the command;
+    ``--verbose``: INFO log records are shown. Both restored afterwards."""
+
+    def __init__(self, args: argparse.Namespace):
+        self.args = args
+
+    def __enter__(self):
+        self.warnings = warnings.catch_warnings()
+        self.warnings.__enter__()
+        root = logging.getLogger()
+        self.level = root.level
+        if is_quiet(self.args):
+            warnings.simplefilter("ignore")
+            root.setLevel(logging.ERROR)
+        elif is_verbose(self.args):
+            root.setLevel(logging.INFO)
+        return self
+
+    def __exit__(self, *exc):
+        logging.getLogger().setLevel(self.level)
+        self.warnings.__exit__(*exc)
+        return False

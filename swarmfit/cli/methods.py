@@ -1,7 +1,10 @@
 """``swarmfit methods``: list the method names."""
 from __future__ import annotations
 
+import json
+
 from ..optimizers import available_methods, method_families
+from .framework import examples
 
 
 def register(sub) -> None:
@@ -13,12 +16,18 @@ def register(sub) -> None:
         The ``swarmfit`` sub-commands; ``methods`` is added to it.
     """
     p = sub.add_parser("methods", help="list the optimisation methods",
-                       description="List the method names that swarmfit.minimize and every command accept.",
-                       epilog="example: swarmfit methods")
+                       description="List the method names that swarmfit.minimize and every command accept "
+                                   "(installed ones only), then the families that take an algorithm name.",
+                       epilog=examples("swarmfit methods", "swarmfit methods --json"))
+    p.add_argument("--json", action="store_true",
+                   help='print one JSON object: {"methods": [...], "families": ["nlopt", ...]}')
     p.set_defaults(func=_run)
 
 
 def _run(args) -> int:
+    if args.json:
+        print(json.dumps({"methods": list(available_methods()), "families": list(method_families())}))
+        return 0
     for name in available_methods():
         print(name)
     for prefix in method_families():
