@@ -80,7 +80,13 @@ class Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
     def format_help(self) -> str:
-        """The help, with the epilog (the examples) kept line by line instead of re-wrapped."""
+        """The help, with the epilog (the examples) kept line by line instead of re-wrapped.
+
+        Returns
+        -------
+        str
+            Usage, description, options, then the epilog verbatim.
+        """
         epilog, self.epilog = self.epilog, None
         try:
             text = super().format_help()
@@ -175,6 +181,15 @@ def add_verbosity_options(parser: argparse.ArgumentParser) -> None:
 def is_quiet(args: argparse.Namespace) -> bool:
     """``--quiet`` was given (False for a namespace without it).
 
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The command's arguments.
+
+    Returns
+    -------
+    bool
+
     Examples
     --------
     >>> is_quiet(argparse.Namespace(quiet=True)), is_quiet(argparse.Namespace())
@@ -185,6 +200,15 @@ def is_quiet(args: argparse.Namespace) -> bool:
 
 def is_verbose(args: argparse.Namespace) -> bool:
     """``--verbose`` was given and ``--quiet`` was not.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The command's arguments.
+
+    Returns
+    -------
+    bool
 
     Examples
     --------
