@@ -51,3 +51,10 @@ def test_main_prints_the_fits_and_writes_the_figure(reanalysis, strokes, tmp_pat
     assert "P2_test001" in text and "P5_test001" in text and "median_mse" in text
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert np.ptp(matplotlib.image.imread(out)) > 0  # not a blank image
+
+
+def test_the_readme_quotes_the_script_as_it_is():
+    readme = (EXAMPLE.parents[1] / "README.md").read_text(encoding="utf-8")
+    block = readme.split("<!-- reanalysis:start")[1].split("<!-- reanalysis:end")[0]
+    code = block.split("```python\n")[1].split("```")[0]
+    assert code.strip() and code.strip() in EXAMPLE.read_text(encoding="utf-8")
