@@ -214,7 +214,7 @@ def _fit_data(fit) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, Any]:
 
 
 def stroke_posterior(fit, seed: int | np.random.Generator | None = None, *, n_walkers: int | None = None,
-                     max_steps: int = 20000, max_time: float | None = 20.0, max_draws: int = 2000,
+                     max_steps: int = 20000, max_time: float | None = None, max_draws: int = 2000,
                      prob: float = DEFAULT_PROB, linear_prior: float = A_MAX,
                      phase_step: float = 0.5, truncation_draws: int = 128,
                      prior_bounds: str | None = None) -> StrokePosterior:
@@ -229,7 +229,10 @@ def stroke_posterior(fit, seed: int | np.random.Generator | None = None, *, n_wa
     n_walkers : int, optional
         Default 24 (see :func:`swarmfit.posterior.sample_posterior`).
     max_steps, max_time : int, float
-        Budget of the chain; beyond it ``converged`` is False and ``message`` says why.
+        Budget of the chain: ``max_steps`` ensemble steps and, only when given, a
+        wall-clock limit of ``max_time`` seconds (default None: none, so a seed gives the
+        same draws on every machine and under any load); beyond it ``converged`` is False
+        and ``message`` says why.
     max_draws : int
         Kept draws (phases are computed for each).
     prob : float

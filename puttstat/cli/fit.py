@@ -1,7 +1,7 @@
 """``puttstat fit`` and ``puttstat compare-optimisers``.
 
 ``puttstat fit CLOUD.csv... [--method M] [--components K] [--seed S] [--fps F] [--start error|auto]
-[--posterior [--prior-support wide|paper]] [--json]``
+[--posterior [--prior-support wide|paper] [--max-steps N] [--max-time S]] [--json]``
     Fits every cloud (:func:`puttstat.fit.fit_stroke`; the checks of
     :func:`puttstat.fit.prepare_cloud`: unit, start at frame 0, direction). With ``--json``
     one JSON object per input per line: ``file, method, components, params ([{"a", "b",
@@ -9,7 +9,10 @@
     ``sigma, tau, converged, posterior, prior_support, search_box, outside_search_box``
     (:func:`puttstat.posterior.posterior_json_fields`); ``--prior-support wide|paper``
     chooses the prior's support. The text output states the support and marks with ``*``
-    every parameter whose interval leaves the fit's search box.
+    every parameter whose interval leaves the fit's search box. The chain's budget is
+    ``--max-steps`` ensemble steps (default 20000), so a seed gives the same intervals on
+    every machine; ``--max-time`` adds a wall-clock limit only when asked for (results
+    then depend on the machine's speed).
 
 ``puttstat compare-optimisers CLOUD.csv... [--methods LIST] [--runs N] [--target 0.75] [--max-time S]
 [--budget N] [--no-fair] [--json]``
@@ -56,6 +59,12 @@ def register(subparsers) -> None:
                    help="support of the posterior's prior: wide (the paper's bounds are only "
                         "the fit's search box) or paper (truncated to them); default "
                         "wide; the output states it")
+    p.add_argument("--max-steps", type=int, default=20000, metavar="N",
+                   help="posterior: at most N ensemble steps (default 20000); with a seed the "
+                        "intervals are the same on every machine")
+    p.add_argument("--max-time", type=float, default=None, metavar="SECONDS",
+                   help="posterior: also stop the chain after this many seconds (default: no "
+                        "time limit; with one, seeded results depend on the machine's speed)")
     p.add_argument("--json", action="store_true", help="one JSON object per input per line")
     p.set_defaults(func=run_fit)
 
@@ -137,6 +146,10 @@ def run_fit(args: argparse.Namespace) -> int:
     resolve(args.method)
     if args.fps is not None and not (math.isfinite(args.fps) and args.fps > 0):
         raise UserInputError(f"--fps: expected a positive number, got {args.fps}")
+    if args.max_steps < 1:
+        raise UserInputError(f"--max-steps: expected a positive number of steps, got {args.max_steps}")
+    if args.max_time is not None and not (math.isfinite(args.max_time) and args.max_time > 0):
+        raise UserInputError(f"--max-time: expected a positive number of seconds, got {args.max_time}")
     if args.posterior:
         from ..posterior import posterior_json_fields as post
     else:
@@ -149,7 +162,8 @@ def run_fit(args: argparse.Namespace) -> int:
         out = fit.to_json_dict()
         if post is not None:
             out.update(post(fit, seed=args.seed if args.seed is not None else fit.seed,
-                            prior_bounds=args.prior_support))
+                            prior_bounds=args.prior_support, max_steps=args.max_steps,
+                            max_time=args.max_time))
         if args.json:
             print(json.dumps(out, allow_nan=False), flush=True)
             continue

@@ -51,9 +51,25 @@ def test_fit_posterior_json_and_text_give_the_same_intervals(clouds, capsys):
     assert main(["fit", clouds[0], "--posterior", "--seed", "2"]) == 0
     text = capsys.readouterr().out
     assert "posterior: sigma" in text
-    q = d["posterior"]["impact_frame"]
-    line = next(ln for ln in text.splitlines() if ln.strip().startswith("impact_frame "))
-    assert f"[{q['lo']:.6g}, {q['hi']:.6g}]" in line      # same seed, same draws
+    for name, q in d["posterior"].items():     # same seed, same draws: a step budget, no clock
+        line = next(ln for ln in text.splitlines() if ln.startswith(f"    {name} "))
+        assert f"[{q['lo']:.6g}, {q['hi']:.6g}]" in line, name
+
+
+def test_fit_posterior_budget_options(clouds, capsys):
+    """--max-steps bounds the chain (a short one is reported as not converged, the same
+    numbers on every run); --max-time is passed on only when given; bad values exit 2."""
+    runs = []
+    for _ in range(2):
+        assert main(["fit", clouds[1], "--posterior", "--json", "--seed", "1", "--max-steps", "60"]) == 0
+        runs.append(json.loads(capsys.readouterr().out))
+    assert runs[0]["converged"] is False and runs[0]["posterior"] == runs[1]["posterior"]
+    assert main(["fit", clouds[1], "--posterior", "--seed", "1", "--max-time", "1e-6"]) == 0
+    assert "NOT converged" in capsys.readouterr().out
+    for bad in (["--max-steps", "0"], ["--max-time", "0"], ["--max-time", "nan"]):
+        assert main(["fit", clouds[1], "--posterior", *bad]) == 2
+        err = capsys.readouterr().err
+        assert bad[0] in err and len(err.strip().splitlines()) == 1
 
 
 def _marked(text):
