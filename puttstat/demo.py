@@ -46,7 +46,9 @@ def _stroke_cm(params: np.ndarray, rest_frames: int, return_frames: int) -> np.n
     stroke = model.curve(params, np.arange(end + 1, dtype=float))
     peak = float(stroke[-1])
     back = peak * 0.5 * (1 + np.cos(np.linspace(0, np.pi, return_frames)))
-    return np.concatenate([np.zeros(rest_frames), stroke, back, np.zeros(rest_frames)])
+    # the last rest frame is the model's t = 0 (x(0) = 0, the fit's frame 0), as in
+    # puttstat.synth.video.session_trajectory: stroke[0] is not repeated after the rest
+    return np.concatenate([np.zeros(rest_frames), stroke[1:], back, np.zeros(rest_frames)])
 
 
 def recording_trajectory(players: list[str], seed=0, *, rest_frames: int = 90,

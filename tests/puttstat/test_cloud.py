@@ -203,7 +203,7 @@ def _players_track(players: tuple, seed: int):
         end = int(stroke_window(params, tail_frames=15)) - 15      # the follow-through's peak
         stroke = model.curve(params, np.arange(end + 1, dtype=float))
         back = stroke[-1] * 0.5 * (1 + np.cos(np.linspace(0, np.pi, 80)))
-        cm = np.concatenate([np.zeros(90), stroke, back, np.zeros(90)])
+        cm = np.concatenate([np.zeros(90), stroke[1:], back, np.zeros(90)])   # frame 89 is t = 0
         starts.append(offset + 89)
         pieces.append(cm)
         offset += cm.size
