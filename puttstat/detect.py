@@ -55,6 +55,22 @@ _EIGHT = np.ones((3, 3), dtype=bool)
 def parse_triplet(text: str, name: str) -> tuple[int, int, int]:
     """Parse ``"R,G,B"`` (integers 0..255) for option ``name``.
 
+    Parameters
+    ----------
+    text : str
+        The option's value.
+    name : str
+        The option's name for the error message.
+
+    Returns
+    -------
+    (int, int, int)
+
+    Raises
+    ------
+    UserInputError
+        Not three integers in 0..255.
+
     Examples
     --------
     >>> parse_triplet("150, 0,0", "rgb-min")
@@ -75,6 +91,20 @@ def parse_triplet(text: str, name: str) -> tuple[int, int, int]:
 def parse_roi(text: str) -> tuple[int, int, int, int]:
     """Parse ``"X0,Y0,X1,Y1"`` (pixels; X1, Y1 exclusive).
 
+    Parameters
+    ----------
+    text : str
+        The option's value.
+
+    Returns
+    -------
+    (int, int, int, int)
+
+    Raises
+    ------
+    UserInputError
+        Not four integers, or an empty rectangle.
+
     Examples
     --------
     >>> parse_roi("10,20,200,120")
@@ -91,7 +121,27 @@ def parse_roi(text: str) -> tuple[int, int, int, int]:
 
 
 def check_roi(roi: Sequence[int], width: int, height: int, where: str = "roi") -> tuple[int, int, int, int]:
-    """The ROI must lie inside the ``width`` x ``height`` frame and be non-empty."""
+    """The ROI must lie inside the ``width`` x ``height`` frame and be non-empty.
+
+    Parameters
+    ----------
+    roi : sequence of 4 int
+        ``x0, y0, x1, y1`` (end exclusive).
+    width, height : int
+        Frame size.
+    where : str
+        Prefix of the error message (file and option).
+
+    Returns
+    -------
+    (int, int, int, int)
+        The ROI as integers.
+
+    Raises
+    ------
+    UserInputError
+        An empty ROI or one outside the frame.
+    """
     x0, y0, x1, y1 = (int(v) for v in roi)
     if not (0 <= x0 < x1 <= width and 0 <= y0 < y1 <= height):
         raise UserInputError(f"{where}: ROI {x0},{y0},{x1},{y1} is not inside the "
@@ -102,7 +152,22 @@ def check_roi(roi: Sequence[int], width: int, height: int, where: str = "roi") -
 
 @dataclass(frozen=True)
 class DetectorSettings:
-    """Detector parameters (the paper's ROI, RGB range and minimum blob area)."""
+    """Detector parameters (the paper's ROI, RGB range and minimum blob area).
+
+    Attributes
+    ----------
+    roi : (int, int, int, int)
+        ``x0, y0, x1, y1`` in pixels (end exclusive): where the marker is looked for.
+    rgb_min, rgb_max : (int, int, int)
+        Inclusive RGB range of marker pixels (0..255).
+    min_area : int
+        Smallest blob, in pixels, taken for the marker (the paper: 8).
+    weight : {"redness", "uniform"}
+        Centroid weights: each pixel's redness, or plain.
+    track_gap : int
+        Among several blobs, the one nearest the last detection if it is at most this many
+        frames old; otherwise the largest.
+    """
 
     roi: tuple
     rgb_min: tuple
@@ -132,7 +197,21 @@ class DetectorSettings:
 
 @dataclass
 class Track:
-    """Per-frame detections of a recording (NaN where the marker was not found)."""
+    """Per-frame detections of a recording (NaN where the marker was not found).
+
+    Attributes
+    ----------
+    x_px, y_px : ndarray, shape (n_frames,)
+        Marker position per frame in pixels, NaN where not found.
+    area : ndarray of int, shape (n_frames,)
+        Blob area per frame, 0 where not found.
+    fps : float
+        Frame rate of the recording.
+    seconds : float
+        Wall time of the detection (decoding included).
+    meta : dict
+        Recording and settings details for the JSON output.
+    """
 
     x_px: np.ndarray
     y_px: np.ndarray
@@ -165,6 +244,11 @@ class Detector:
     (:meth:`detect_rois`); both give identical results, the batch is faster because
     thresholding, labelling and centroids run once for many frames.
 
+    Parameters
+    ----------
+    settings : DetectorSettings
+        ROI, colour range and blob rules.
+
     Examples
     --------
     >>> img = np.zeros((40, 60, 3), np.uint8); img[10:14, 20:24] = (220, 20, 20)
@@ -188,6 +272,16 @@ class Detector:
         Accepts RGB or RGBA (alpha ignored) pixels. Per channel, one wrapping uint8
         subtraction and one comparison: ``lo <= v <= hi``  <=>  ``(v - lo) mod 256 <=
         hi - lo``; the four per-channel answers of a pixel are then read as one uint32.
+
+        Parameters
+        ----------
+        roi_rgb : ndarray of uint8, shape (..., 3 or 4)
+            Pixels.
+
+        Returns
+        -------
+        ndarray of bool, shape (...)
+            True where every channel is inside ``[rgb_min, rgb_max]``.
         """
         if roi_rgb.shape[-1] == 3:
             pad = np.zeros(roi_rgb.shape[:-1] + (4,), np.uint8)
@@ -204,7 +298,20 @@ class Detector:
         return (ok.view(np.uint32) == 0x01010101).reshape(shape[:-1])
 
     def detect(self, frame: np.ndarray) -> tuple[float, float, int]:
-        """``(x, y, area)`` of the marker in one RGB frame; ``(nan, nan, 0)`` if missing."""
+        """``(x, y, area)`` of the marker in one RGB frame; ``(nan, nan, 0)`` if missing.
+
+        Parameters
+        ----------
+        frame : ndarray, shape (H, W, 3) or (H, W, 4)
+            One RGB (or RGBA) ``uint8`` frame.
+
+        Returns
+        -------
+        x, y : float
+            Full-frame pixel position of the marker, NaN when missing.
+        area : int
+            Its blob's area in pixels, 0 when missing.
+        """
         x0, y0, x1, y1 = self.s.roi
         x, y, a = self.detect_rois(frame[None, y0:y1, x0:x1])
         return float(x[0]), float(y[0]), int(a[0])
@@ -213,6 +320,18 @@ class Detector:
         """Detect in a batch ``(n, h, w, 3 or 4)`` of consecutive frames' ROI crops.
 
         Returns full-frame ``x``, ``y`` (NaN where missing) and blob ``area`` (0).
+
+        Parameters
+        ----------
+        rois : ndarray, shape (n, h, w, 3 or 4)
+            ROI crops of ``n`` consecutive frames.
+
+        Returns
+        -------
+        x, y : ndarray, shape (n,)
+            Full-frame pixel positions, NaN where the marker was not found.
+        area : ndarray of int, shape (n,)
+            Blob areas, 0 where not found.
         """
         n = rois.shape[0]
         x_out = np.full(n, np.nan)
@@ -372,7 +491,23 @@ def _detect_batches(batches: Iterable[np.ndarray], settings: DetectorSettings, f
 def detect_frames(frames: Iterable[np.ndarray], settings: DetectorSettings, *,
                   fps: float = DEFAULT_FPS, batch: int = 64) -> Track:
     """Run the detector over a stream of RGB (or RGBA) frames, ``batch`` ROI crops at a
-    time. :attr:`Track.seconds` includes producing the frames."""
+    time. :attr:`Track.seconds` includes producing the frames.
+
+    Parameters
+    ----------
+    frames : iterable of ndarray
+        RGB or RGBA ``uint8`` frames, all of one size.
+    settings : DetectorSettings
+        ROI, colour range and blob rules.
+    fps : float
+        Frame rate recorded in the track.
+    batch : int
+        Frames detected at a time.
+
+    Returns
+    -------
+    Track
+    """
     return _detect_batches(_batches(frames, settings.roi, batch), settings, fps)
 
 
@@ -386,6 +521,30 @@ def detect_video(video: str | os.PathLike | Video, settings: DetectorSettings, *
 
     Raises :class:`~swarmfit.errors.UserInputError` for an ROI outside the frame, a
     recording without frames and (``require_marker``) a marker never found.
+
+    Parameters
+    ----------
+    video : path or Video
+        A video file or a folder of images (:func:`puttstat.video.open_video`).
+    settings : DetectorSettings
+        ROI, colour range and blob rules.
+    fps : float, optional
+        Overrides the recording's frame rate.
+    require_marker : bool
+        Refuse a recording in which the marker is never found.
+    batch : int
+        Frames detected at a time.
+    threaded : bool
+        Decode in a background thread.
+
+    Returns
+    -------
+    Track
+
+    Raises
+    ------
+    UserInputError
+        An ROI outside the frame, a recording without frames, or (``require_marker``) no marker.
     """
     v = video if isinstance(video, Video) else open_video(video, fps=fps)
     info = v.info
@@ -409,7 +568,22 @@ def detect_video(video: str | os.PathLike | Video, settings: DetectorSettings, *
 
 def preview_image(frame: np.ndarray, settings: DetectorSettings) -> tuple[np.ndarray, tuple]:
     """The frame with the ROI outlined (yellow), in-range pixels (cyan) and the chosen
-    blob's centroid (magenta cross). Returns ``(image, (x, y, area))``."""
+    blob's centroid (magenta cross). Returns ``(image, (x, y, area))``.
+
+    Parameters
+    ----------
+    frame : ndarray, shape (H, W, 3)
+        One RGB frame.
+    settings : DetectorSettings
+        ROI and colour range to show.
+
+    Returns
+    -------
+    image : ndarray, shape (H, W, 3)
+        The annotated copy.
+    detection : (float, float, int)
+        ``(x, y, area)`` as :meth:`Detector.detect` finds it.
+    """
     h, w = frame.shape[:2]
     x0, y0, x1, y1 = check_roi(settings.roi, w, h)
     img = frame.copy()

@@ -128,12 +128,28 @@ class StrokeFit:
     frame_shift: int = 0
 
     def curve(self, t) -> np.ndarray:
-        """The fitted curve at frames ``t``."""
+        """The fitted curve at frames ``t``.
+
+        Parameters
+        ----------
+        t : array_like
+            Frames.
+
+        Returns
+        -------
+        ndarray
+            Position in cm, same shape as ``t``.
+        """
         return model.curve(self.x, np.asarray(t, dtype=float))
 
     def to_json_dict(self) -> dict[str, Any]:
         """The ``puttstat fit --json`` object: ``file, method, components, params, mse,
-        nfev, time_s, phases, mirrored, frame_shift`` (plain floats, no NaN)."""
+        nfev, time_s, phases, mirrored, frame_shift`` (plain floats, no NaN).
+
+        Returns
+        -------
+        dict
+        """
         return {
             "file": self.file,
             "method": self.method,
@@ -148,13 +164,31 @@ class StrokeFit:
         }
 
     def notes(self) -> list[str]:
-        """What :func:`prepare_cloud` changed, one sentence each (for the text output)."""
+        """What :func:`prepare_cloud` changed, one sentence each (for the text output).
+
+        Returns
+        -------
+        list of str
+            Empty when the cloud was fitted as given.
+        """
         return prepared_notes(self.mirrored, self.frame_shift)
 
 
 @dataclass
 class PreparedCloud:
-    """A cloud as fitted: ``frames`` from address, ``x_cm`` backswing negative."""
+    """A cloud as fitted: ``frames`` from address, ``x_cm`` backswing negative.
+
+    Attributes
+    ----------
+    frames : ndarray
+        Frame numbers, 0 at address.
+    x_cm : ndarray
+        Positions in cm, the backswing negative.
+    mirrored : bool
+        The track was mirrored (``x -> -x``).
+    frame_shift : int
+        Frames subtracted (``start="auto"``), 0 otherwise.
+    """
 
     frames: np.ndarray
     x_cm: np.ndarray
@@ -163,7 +197,19 @@ class PreparedCloud:
 
 
 def prepared_notes(mirrored: bool, frame_shift: int) -> list[str]:
-    """The sentences the CLIs print for a mirrored or shifted cloud."""
+    """The sentences the CLIs print for a mirrored or shifted cloud.
+
+    Parameters
+    ----------
+    mirrored : bool
+        The cloud was mirrored.
+    frame_shift : int
+        Frames the cloud was shifted by.
+
+    Returns
+    -------
+    list of str
+    """
     notes = []
     if frame_shift:
         notes.append(f"frames shifted by {-frame_shift:+d} (--start auto): frame {frame_shift} is frame 0")
@@ -211,6 +257,15 @@ def is_mirrored(x_cm) -> bool:
     side (its last quarter averages below 0: the follow-through). A track that fails any
     of these is taken as given (a forward press larger than the follow-through does not
     make a stroke mirrored).
+
+    Parameters
+    ----------
+    x_cm : array_like
+        A track in cm relative to address.
+
+    Returns
+    -------
+    bool
 
     Examples
     --------
@@ -273,7 +328,24 @@ def prepare_cloud(frames, x_cm, *, fps: float = model.DEFAULT_FPS, start: str = 
 
 
 def cloud_arrays(cloud, fps=None):
-    """(frames, x_cm, fps, file) from a Cloud-like object, a path, or a (frames, x_cm) pair."""
+    """(frames, x_cm, fps, file) from a Cloud-like object, a path, or a (frames, x_cm) pair.
+
+    Parameters
+    ----------
+    cloud : Cloud, path or (frames, x_cm)
+        As :func:`fit_stroke` takes it.
+    fps : float, optional
+        Frame rate (default: the cloud's, else 210).
+
+    Returns
+    -------
+    frames, x_cm : ndarray
+        The points.
+    fps : float
+        The frame rate used.
+    file : str
+        The file (or name) for messages; empty for arrays.
+    """
     if isinstance(cloud, (str, os.PathLike)):
         from .cloud import read_cloud
 
@@ -324,6 +396,11 @@ def fit_stroke(cloud, method: str = DEFAULT_METHOD, components: int = 3, seed=No
         A cloud that does not start at frame 0: refuse it (default) or shift it
         (:func:`prepare_cloud`, which also mirrors a cloud whose backswing is positive).
 
+    Returns
+    -------
+    StrokeFit
+        Canonical parameters, MSE, evaluations, Table 2 phases and the run's ``Result``.
+
     Raises
     ------
     UserInputError
@@ -372,6 +449,24 @@ def reference_mse(frames, x_cm, components: int = 3, seed: int = 0, effort: int 
     ``2048 * effort`` points in *all* parameters (no projected polish, no norm-bound
     caps) with a long final polish -- so the reference does not rest on the default's own
     machinery. ``fps`` sets the frequency bounds as in :func:`fit_stroke`.
+
+    Parameters
+    ----------
+    frames, x_cm : array_like
+        The stroke's points.
+    components : int
+        Sinusoids of the model.
+    seed : int
+        Seed of both searches.
+    effort : int
+        Multiplies the grid sizes.
+    fps : float
+        Frame rate (sets the frequency bounds).
+
+    Returns
+    -------
+    float
+        The smaller of the two searches' MSEs.
 
     Examples
     --------

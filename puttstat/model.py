@@ -117,6 +117,20 @@ def frequency_scale(fps: float = DEFAULT_FPS) -> float:
     """The factor ``210 / fps`` that turns a per-frame frequency at the paper's 210 fps into
     the same physical frequency per frame at ``fps``.
 
+    Parameters
+    ----------
+    fps : float
+        Frame rate.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    UserInputError
+        A frame rate that is not a positive number.
+
     Examples
     --------
     >>> frequency_scale(120.0), frequency_scale(210.0)
@@ -163,7 +177,19 @@ def bounds(components: int = 3, fps: float = DEFAULT_FPS) -> np.ndarray:
 
 
 def theta_bounds(components: int = 3, fps: float = DEFAULT_FPS) -> np.ndarray:
-    """Bounds ``(K, 2)`` of the frequencies only (per frame at ``fps``)."""
+    """Bounds ``(K, 2)`` of the frequencies only (per frame at ``fps``).
+
+    Parameters
+    ----------
+    components : int
+        K, 1..4.
+    fps : float
+        Frame rate.
+
+    Returns
+    -------
+    ndarray, shape (K, 2)
+    """
     return bounds(components, fps)[1::3]
 
 
@@ -172,6 +198,18 @@ def rescale_frame_rate(x, from_fps: float, to_fps: float) -> np.ndarray:
 
     ``curve(rescale_frame_rate(x, f0, f1), t * f1 / f0) == curve(x, t)``; amplitudes and
     phases are unchanged. One ``(3K,)`` vector or a batch ``(n, 3K)``.
+
+    Parameters
+    ----------
+    x : array_like, shape (3K,) or (n, 3K)
+        Parameters per frame at ``from_fps``.
+    from_fps, to_fps : float
+        Frame rates.
+
+    Returns
+    -------
+    ndarray
+        A copy with the frequencies rescaled.
 
     Examples
     --------
@@ -186,6 +224,15 @@ def rescale_frame_rate(x, from_fps: float, to_fps: float) -> np.ndarray:
 def param_names(components: int = 3) -> list[str]:
     """``["a1", "b1", "c1", "a2", ...]``.
 
+    Parameters
+    ----------
+    components : int
+        K, 1..4.
+
+    Returns
+    -------
+    list of str
+
     Examples
     --------
     >>> param_names(2)
@@ -196,7 +243,22 @@ def param_names(components: int = 3) -> list[str]:
 
 
 def as_params(x) -> np.ndarray:
-    """View a flat ``(..., 3K)`` parameter array as ``(..., K, 3)`` (columns a, b, c)."""
+    """View a flat ``(..., 3K)`` parameter array as ``(..., K, 3)`` (columns a, b, c).
+
+    Parameters
+    ----------
+    x : array_like, shape (..., 3K)
+        Flat parameters ``a1, b1, c1, a2, ...``.
+
+    Returns
+    -------
+    ndarray, shape (..., K, 3)
+
+    Raises
+    ------
+    UserInputError
+        The last axis is not a positive multiple of 3.
+    """
     x = np.asarray(x, dtype=float)
     if x.shape[-1] % 3 or x.shape[-1] == 0:
         raise UserInputError(f"parameters: expected 3K values (a, b, c per sinusoid), got {x.shape[-1]}")
@@ -213,6 +275,18 @@ def curve(x, t) -> np.ndarray:
 
     Returns shape ``t.shape`` for one parameter vector and ``(n, len(t))`` for a batch.
 
+    Parameters
+    ----------
+    x : array_like, shape (3K,) or (n, 3K)
+        Parameters.
+    t : array_like
+        Frames.
+
+    Returns
+    -------
+    ndarray
+        Position in cm.
+
     Examples
     --------
     >>> curve(np.array([[1.0, 0.0, np.pi / 2], [2.0, 0.0, np.pi / 2]]), np.arange(2.0)).tolist()
@@ -227,7 +301,22 @@ def curve(x, t) -> np.ndarray:
 
 
 def curve_derivative(x, t, order: int = 1) -> np.ndarray:
-    """``d^order x / dt^order`` (cm per frame^order), shapes as :func:`curve`."""
+    """``d^order x / dt^order`` (cm per frame^order), shapes as :func:`curve`.
+
+    Parameters
+    ----------
+    x : array_like, shape (3K,) or (n, 3K)
+        Parameters.
+    t : array_like
+        Frames.
+    order : int
+        Order of the derivative.
+
+    Returns
+    -------
+    ndarray
+        The derivative, shaped as :func:`curve`'s result.
+    """
     a, b, c = _split(x)
     t = np.asarray(t, dtype=float)
     arg = b[..., :, None] * t + c[..., :, None] + order * (math.pi / 2)
@@ -238,6 +327,17 @@ def jacobian(x, t) -> np.ndarray:
     """Analytic Jacobian ``d x(t) / d params`` of one parameter vector: shape ``(m, 3K)``.
 
     Columns per sinusoid: ``sin(bt + c)``, ``a t cos(bt + c)``, ``a cos(bt + c)``.
+
+    Parameters
+    ----------
+    x : array_like, shape (3K,)
+        Parameters.
+    t : array_like, shape (m,)
+        Frames.
+
+    Returns
+    -------
+    ndarray, shape (m, 3K)
 
     Examples
     --------
@@ -265,6 +365,16 @@ def canonical(x) -> np.ndarray:
     See the module docstring for the rules. The result draws the same curve, is inside
     :func:`bounds` whenever ``|a_k| <= 35`` and the frequencies are, and
     ``canonical(canonical(x)) == canonical(x)``.
+
+    Parameters
+    ----------
+    x : array_like, shape (3K,) or (n, 3K)
+        Parameters in any representation.
+
+    Returns
+    -------
+    ndarray
+        The canonical parameters, same shape.
 
     Examples
     --------
@@ -306,6 +416,18 @@ def to_linear(x) -> tuple[np.ndarray, np.ndarray]:
     """Split full parameters into ``theta = (b_k)`` and ``beta = (a_k cos c_k, a_k sin c_k)_k``.
 
     Works on one vector or a batch.
+
+    Parameters
+    ----------
+    x : array_like, shape (..., 3K)
+        Parameters.
+
+    Returns
+    -------
+    theta : ndarray, shape (..., K)
+        The frequencies.
+    beta : ndarray, shape (..., 2K)
+        The linear coefficients.
     """
     a, b, c = _split(x)
     beta = np.stack([a * np.cos(c), a * np.sin(c)], axis=-1)
@@ -313,7 +435,20 @@ def to_linear(x) -> tuple[np.ndarray, np.ndarray]:
 
 
 def from_linear(theta, beta) -> np.ndarray:
-    """Full canonical parameters from frequencies and linear coefficients (one or a batch)."""
+    """Full canonical parameters from frequencies and linear coefficients (one or a batch).
+
+    Parameters
+    ----------
+    theta : array_like, shape (..., K)
+        Frequencies.
+    beta : array_like, shape (..., 2K)
+        Linear coefficients ``(a_k cos c_k, a_k sin c_k)`` per sinusoid.
+
+    Returns
+    -------
+    ndarray, shape (..., 3K)
+        Canonical parameters.
+    """
     theta = np.asarray(theta, dtype=float)
     beta = np.asarray(beta, dtype=float)
     al = beta[..., 0::2]

@@ -62,6 +62,20 @@ def rule_best_loo(elpd: Sequence[float], dse: Sequence[float], threshold: float 
     ``elpd`` and ``dse`` are ordered from the simplest model up; ``dse`` is each model's
     standard error of the difference to the best (0 for the best).
 
+    Parameters
+    ----------
+    elpd : sequence of float
+        PSIS-LOO expected log predictive density per model, simplest first.
+    dse : sequence of float
+        Standard error of each model's difference to the best.
+    threshold : float
+        Smallest elpd difference that counts.
+
+    Returns
+    -------
+    int
+        Index into ``elpd``.
+
     Examples
     --------
     >>> rule_best_loo([-100.0, -98.0], [3.0, 0.0])
@@ -103,7 +117,13 @@ class ModelComparison:
     info: dict = field(default_factory=dict)
 
     def rows(self) -> list[dict[str, Any]]:
-        """The table as JSON-friendly dicts (NaN becomes None)."""
+        """The table as JSON-friendly dicts (NaN becomes None).
+
+        Returns
+        -------
+        list of dict
+            One dict per K with the keys of :data:`ROW_KEYS`.
+        """
         out = []
         for _, r in self.table.iterrows():
             row = {}
@@ -120,7 +140,12 @@ class ModelComparison:
 
     def to_json_dict(self) -> dict[str, Any]:
         """``{"file", "models": [row per K], "best", "criterion", "seed", "skipped"}``
-        (``skipped``: values of K with too few points, 3K + 2 needed)."""
+        (``skipped``: values of K with too few points, 3K + 2 needed).
+
+        Returns
+        -------
+        dict
+        """
         return {"file": self.file, "models": self.rows(), "best": int(self.best),
                 "criterion": self.criterion, "seed": int(self.seed),
                 "skipped": [int(k) for k in self.info.get("skipped_components", [])]}

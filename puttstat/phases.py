@@ -301,6 +301,24 @@ def stroke_phases(params, fps: float = DEFAULT_FPS, t_max: float = DEFAULT_T_MAX
                   step: float = 0.25, name: str = "") -> dict[str, float]:
     """Phases of one fitted curve as a dict of floats (:data:`PHASE_NAMES`).
 
+    Parameters
+    ----------
+    params : array_like, shape (3K,) or (K, 3)
+        Fitted canonical parameters.
+    fps : float
+        Frame rate for ``time_s`` and ``impact_speed``.
+    t_max : float
+        End of the window, in frames (for a fit: its last frame).
+    step : float
+        Grid step in frames on which the extremes are bracketed.
+    name : str
+        The stroke's name in error messages.
+
+    Returns
+    -------
+    dict of str to float
+        :data:`PHASE_NAMES` -> value.
+
     Raises
     ------
     PhaseError

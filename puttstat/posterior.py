@@ -83,6 +83,17 @@ def amplitudes_inside(theta: np.ndarray, beta: np.ndarray) -> np.ndarray:
     (frequencies are inside their bounds already; phases are free): ``bool[n, N]`` for
     ``beta[n, N, 2K]``.
 
+    Parameters
+    ----------
+    theta : ndarray or None
+        Frequencies (unused: they are inside their bounds by construction).
+    beta : ndarray, shape (n, N, 2K)
+        Linear coefficients of ``N`` draws for each of ``n`` frequency sets.
+
+    Returns
+    -------
+    ndarray of bool, shape (n, N)
+
     Examples
     --------
     >>> amplitudes_inside(None, np.array([[[3.0, 4.0], [30.0, 30.0]]])).tolist()
@@ -98,6 +109,16 @@ def ordered_frequencies(theta: np.ndarray) -> np.ndarray:
 
     Component 1 has its own bound for K >= 2 (:func:`puttstat.model.bounds`) and is not
     ordered, matching :func:`puttstat.model.canonical`.
+
+    Parameters
+    ----------
+    theta : ndarray, shape (n, K)
+        Frequencies.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        0 or ``-inf`` per row.
 
     Examples
     --------
@@ -161,7 +182,12 @@ class StrokePosterior:
     def outside_search_box(self) -> list[str]:
         """The parameters whose interval ``[lo, hi]`` leaves the fit's search box (the
         paper's bounds at the stroke's frame rate, ``search_box``); always empty with
-        ``prior_bounds="paper"``."""
+        ``prior_bounds="paper"``.
+
+        Returns
+        -------
+        list of str
+        """
         if self.search_box is None:
             return []
         box = np.asarray(self.search_box, dtype=float)
@@ -174,15 +200,41 @@ class StrokePosterior:
         return out
 
     def prior_support(self) -> dict[str, Any]:
-        """``{"name", "description"}`` of the prior's support (see ``prior_bounds``)."""
+        """``{"name", "description"}`` of the prior's support (see ``prior_bounds``).
+
+        Returns
+        -------
+        dict
+        """
         return {"name": self.prior_bounds, "description": PRIOR_SUPPORTS[self.prior_bounds]}
 
     def to_inference_data(self):
-        """ArviZ InferenceData (parameters, ``sigma``, phases; pointwise log-likelihood)."""
+        """ArviZ InferenceData (parameters, ``sigma``, phases; pointwise log-likelihood).
+
+        Returns
+        -------
+        arviz.InferenceData
+        """
         return self.posterior.to_inference_data()
 
     def interval(self, name: str) -> dict[str, float]:
-        """``{"median", "lo", "hi"}`` of one parameter, ``sigma`` or phase."""
+        """``{"median", "lo", "hi"}`` of one parameter, ``sigma`` or phase.
+
+        Parameters
+        ----------
+        name : str
+            A parameter (``a1``, ...), ``sigma`` or a phase name.
+
+        Returns
+        -------
+        dict of str to float
+            ``median``, ``lo`` and ``hi`` of the credible interval.
+
+        Raises
+        ------
+        KeyError
+            An unknown name.
+        """
         if name not in self.summary.index:
             raise KeyError(f"{name!r}: not a parameter, 'sigma' or phase")
         row = self.summary.loc[name]
@@ -192,7 +244,12 @@ class StrokePosterior:
         """The ``fit --posterior --json`` fields: ``sigma``, ``tau``, ``converged``,
         ``posterior``, ``prior_support`` (:meth:`prior_support`), ``search_box`` (each
         parameter's ``[lower, upper]`` in the fit) and ``outside_search_box``
-        (:meth:`outside_search_box`)."""
+        (:meth:`outside_search_box`).
+
+        Returns
+        -------
+        dict
+        """
         names = list(self.names) + list(PHASE_NAMES)
         box = {} if self.search_box is None else {
             n: [float(lo), float(hi)] for n, (lo, hi) in zip(self.names, np.asarray(self.search_box))}
@@ -382,6 +439,16 @@ def _with_x(result, x0: np.ndarray, sort: bool = False):
 def sort_components(X: np.ndarray) -> np.ndarray:
     """Components of ``(3K,)`` or ``(n, 3K)`` parameters sorted by frequency (same curve).
 
+    Parameters
+    ----------
+    X : array_like, shape (3K,) or (n, 3K)
+        Parameters.
+
+    Returns
+    -------
+    ndarray
+        Same shape, components in increasing frequency.
+
     Examples
     --------
     >>> sort_components(np.array([1.0, 0.04, 0.5, 2.0, 0.01, 0.2])).tolist()
@@ -410,6 +477,18 @@ def sorted_frequencies(theta: np.ndarray, b1_max: float) -> np.ndarray:
     the label switching of components 1 and 2 (two modes, slow mixing) without changing
     the posterior of the labelled parameters.
 
+    Parameters
+    ----------
+    theta : ndarray, shape (n, K)
+        Sorted frequencies ``z``.
+    b1_max : float
+        Upper bound of component 1's frequency.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        The log-prior per row.
+
     Examples
     --------
     >>> np.exp(sorted_frequencies(np.array([[0.01, 0.02, 0.06], [0.05, 0.06, 0.07]]), 0.045))
@@ -432,6 +511,20 @@ def relabel(X: np.ndarray, b1_max: float, pivot: float) -> np.ndarray:
     (same likelihood, same prior), so every labelling rule reports the same curves and
     phases; a pivot (Marin, Mengersen & Robert, *Handbook of Statistics* 25 (2005), sect. 4)
     keeps each parameter's interval on one component instead of mixing two peaks.
+
+    Parameters
+    ----------
+    X : ndarray, shape (n, 3K)
+        Draws with components sorted by frequency.
+    b1_max : float
+        Upper bound of component 1's frequency.
+    pivot : float
+        The fit's ``b_1``.
+
+    Returns
+    -------
+    ndarray, shape (n, 3K)
+        The labelled draws.
 
     Examples
     --------
@@ -466,6 +559,19 @@ def posterior_json_fields(fit, seed: int | np.random.Generator | None = None, **
     ``search_box`` (each parameter's bounds in the fit) and ``outside_search_box`` (the
     parameters whose interval leaves them). ``kwargs`` go to :func:`stroke_posterior`
     (e.g. ``prior_bounds``).
+
+    Parameters
+    ----------
+    fit : StrokeFit
+        The stroke's fit.
+    seed : int or Generator, optional
+        Seed of the sampler.
+    **kwargs
+        More options of :func:`stroke_posterior`.
+
+    Returns
+    -------
+    dict
 
     Examples
     --------

@@ -94,13 +94,23 @@ class SavedStudy:
         return float(self.model.get("info", {}).get("fit", {}).get("fps", 210.0))
 
     def param_names(self) -> list[str]:
-        """``a1, b1, c1, ...``."""
+        """``a1, b1, c1, ...``.
+
+        Returns
+        -------
+        list of str
+        """
         from .model import param_names
 
         return param_names(self.components)
 
     def params(self) -> np.ndarray:
-        """The fitted parameters, one row per trial (``fits.csv`` order)."""
+        """The fitted parameters, one row per trial (``fits.csv`` order).
+
+        Returns
+        -------
+        ndarray, shape (n_trials, 3K)
+        """
         return self.fits[self.param_names()].to_numpy(dtype=float)
 
 

@@ -71,6 +71,18 @@ def mcd_distances(X: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     covariance is too small), the points within :func:`_exclusion_cut` of it start the
     clean subset, which is grown (:func:`_grow_subset`); its mean and covariance give the
     distances.
+
+    Parameters
+    ----------
+    X : ndarray, shape (R, n, d)
+        ``R`` samples of ``n`` points in ``d`` dimensions.
+    rng : numpy.random.Generator
+        Draws the starting subsets.
+
+    Returns
+    -------
+    ndarray, shape (R, n)
+        Squared robust distances.
     """
     from scipy.stats import chi2
 
@@ -160,6 +172,23 @@ def robust_outlier_flags(Z, *, rate: float = 0.025, seed=0) -> tuple[np.ndarray,
     ``"classical"`` (sample mean and covariance, exact cutoff for in-sample distances of
     Gaussian rows: ``n d2 / (n - 1)^2 ~ Beta(d / 2, (n - d - 1) / 2)``) for fewer;
     ``"none"`` (zeros, infinite cutoff) with ``d + 1`` rows or fewer.
+
+    Parameters
+    ----------
+    Z : array_like, shape (n, d)
+        One row per trial (the standardised features).
+    rate : float
+        Share of clean rows expected above the cutoff.
+    seed : int or Generator
+        Seed of the MCD subsets and the cutoff's simulation.
+
+    Returns
+    -------
+    d2 : ndarray, shape (n,)
+        Squared robust distances.
+    cutoff : float
+        Flag rows with ``d2 > cutoff``.
+    method : {"mcd", "classical", "none"}
 
     Examples
     --------

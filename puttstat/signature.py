@@ -105,6 +105,15 @@ class Ellipse:
     >>> e = Ellipse(("a1", "b1"), centre=(10.0, 0.02), semi_axes=(2.0, 0.001))
     >>> e.contains(np.array([[10.0, 0.02], [13.0, 0.02]])).tolist()
     [True, False]
+
+    Attributes
+    ----------
+    names : (str, str)
+        The two parameters.
+    centre : (float, float)
+        The trials' mean of the pair.
+    semi_axes : (float, float)
+        Their standard deviations.
     """
 
     names: tuple[str, str]
@@ -116,6 +125,15 @@ class Ellipse:
 
         A zero semi-axis (all trials equal in that coordinate) gives 0 for points on
         the centre line and infinity elsewhere.
+
+        Parameters
+        ----------
+        points : array_like, shape (n, 2)
+            Points in the ellipse's two parameters.
+
+        Returns
+        -------
+        ndarray, shape (n,)
         """
         points = np.asarray(points, dtype=float).reshape(-1, 2)
         d = points - np.asarray(self.centre)
@@ -125,10 +143,27 @@ class Ellipse:
         return z2.sum(axis=1)
 
     def contains(self, points: np.ndarray) -> np.ndarray:
-        """True where a point is inside or on the ellipse."""
+        """True where a point is inside or on the ellipse.
+
+        Parameters
+        ----------
+        points : array_like, shape (n, 2)
+            Points in the ellipse's two parameters.
+
+        Returns
+        -------
+        ndarray of bool, shape (n,)
+        """
         return self.radius2(points) <= 1.0
 
     def to_json(self) -> dict:
+        """The ellipse as JSON values.
+
+        Returns
+        -------
+        dict
+            ``names``, ``centre``, ``semi_axes``.
+        """
         return {"names": list(self.names), "centre": list(self.centre), "semi_axes": list(self.semi_axes)}
 
 
@@ -139,6 +174,19 @@ class OutlierFlags:
     ``outside[i, j]`` is True when trial ``i`` lies outside ellipse ``j`` (ellipses in
     the order of :func:`ellipse_pairs`); ``n_outside`` counts them per trial and
     ``outlier`` applies the threshold ``min_outside``.
+
+    Attributes
+    ----------
+    ellipses : list of Ellipse
+        The player's ``2 K`` ellipses.
+    outside : ndarray of bool, shape (n_trials, 2K)
+        Trial outside ellipse.
+    n_outside : ndarray of int, shape (n_trials,)
+        Ellipses each trial lies outside.
+    outlier : ndarray of bool, shape (n_trials,)
+        ``n_outside >= min_outside``.
+    min_outside : int
+        The threshold.
     """
 
     ellipses: list[Ellipse]
@@ -157,6 +205,15 @@ def ellipse_pairs(components: int) -> list[tuple[tuple[str, str], tuple[int, int
 
     Returns ``[((x_name, y_name), (k, x_index, y_index)), ...]`` with 0-based ``k`` and
     column indices into ``(a, b, c)``.
+
+    Parameters
+    ----------
+    components : int
+        K.
+
+    Returns
+    -------
+    list of ((str, str), (int, int, int))
 
     Examples
     --------
@@ -191,6 +248,17 @@ def player_ellipses(params, *, ddof: int = 1) -> list[Ellipse]:
 
     Centre = mean of the trials' pair, semi-axes = standard deviation (``ddof=1``).
 
+    Parameters
+    ----------
+    params : array_like, shape (n_trials, K, 3)
+        The player's trials.
+    ddof : int
+        Degrees of freedom of the standard deviation.
+
+    Returns
+    -------
+    list of Ellipse
+
     Examples
     --------
     >>> p = np.array([[[1.0, 0.01, 0.0]], [[3.0, 0.03, 2.0]]])
@@ -211,7 +279,19 @@ def player_ellipses(params, *, ddof: int = 1) -> list[Ellipse]:
 
 
 def outside_ellipses(params, ellipses: Sequence[Ellipse]) -> np.ndarray:
-    """Boolean ``(n_trials, 2 K)``: trial outside each ellipse (strictly)."""
+    """Boolean ``(n_trials, 2 K)``: trial outside each ellipse (strictly).
+
+    Parameters
+    ----------
+    params : array_like, shape (n_trials, K, 3)
+        The trials' parameters.
+    ellipses : sequence of Ellipse
+        ``2 K`` ellipses in the order of :func:`ellipse_pairs`.
+
+    Returns
+    -------
+    ndarray of bool, shape (n_trials, 2K)
+    """
     params = _check_params(params)
     pairs = ellipse_pairs(params.shape[1])
     if len(pairs) != len(ellipses):
@@ -231,6 +311,10 @@ def paper_outliers(params, *, min_outside: int | None = None, ddof: int = 1) -> 
         Outlier threshold; default ``K`` (3 of 6 for the paper's K = 3).
     ddof : int
         Degrees of freedom of the standard deviation (1, Matlab's ``std``).
+
+    Returns
+    -------
+    OutlierFlags
 
     Examples
     --------
@@ -270,6 +354,17 @@ class RobustOutlierFlags:
     minimum covariance determinant), ``"classical"`` (sample mean and covariance, for
     too few trials for the MCD) or ``"none"`` (too few trials for any covariance: nothing
     flagged).
+
+    Attributes
+    ----------
+    d2 : ndarray, shape (n_trials,)
+    cutoff : float
+    outlier : ndarray of bool, shape (n_trials,)
+    rate : float
+        Share of clean trials the cutoff flags.
+    method : {"mcd", "classical", "none"}
+    features : tuple of str
+        The phase quantities the distances are computed on.
     """
 
     d2: np.ndarray
@@ -284,6 +379,13 @@ class RobustOutlierFlags:
         return ~self.outlier
 
     def to_json(self) -> dict:
+        """The rule's settings as JSON values.
+
+        Returns
+        -------
+        dict
+            ``rule, method, rate, cutoff, features`` (``cutoff`` None when infinite).
+        """
         return {"rule": "calibrated", "method": self.method, "rate": self.rate,
                 "cutoff": self.cutoff if math.isfinite(self.cutoff) else None, "features": list(self.features)}
 
@@ -356,6 +458,17 @@ def calibrated_outliers(features, *, rate: float = OUTLIER_RATE, log_scale: bool
 def model_curve(params, t) -> np.ndarray:
     """``x(t) = sum_k a_k sin(b_k t + c_k)`` for one ``(K, 3)`` or many ``(n, K, 3)`` sets.
 
+    Parameters
+    ----------
+    params : array_like, shape (K, 3) or (n, K, 3)
+        Parameters.
+    t : array_like, shape (m,)
+        Frames.
+
+    Returns
+    -------
+    ndarray, shape (m,) or (n, m)
+
     Examples
     --------
     >>> float(model_curve([[2.0, 0.5, 0.0]], [np.pi])[0])
@@ -372,6 +485,17 @@ def model_curve(params, t) -> np.ndarray:
 
 def average_curve(params, t) -> np.ndarray:
     """Fig. 14: the mean over trials of the model curves, on the grid ``t`` (frames).
+
+    Parameters
+    ----------
+    params : array_like, shape (n, K, 3)
+        The trials' parameters.
+    t : array_like
+        Frames.
+
+    Returns
+    -------
+    ndarray, shape (len(t),)
 
     Examples
     --------
@@ -410,6 +534,20 @@ def phases_from_curve(t, x, fps: float = DEFAULT_FPS) -> dict[str, float]:
 
     Raises :class:`~swarmfit.errors.UserInputError` when the curve has no backswing
     below 0 or never returns to 0 after it.
+
+    Parameters
+    ----------
+    t : array_like
+        Frames of the samples, increasing.
+    x : array_like
+        Positions in cm.
+    fps : float
+        Frame rate.
+
+    Returns
+    -------
+    dict of str to float
+        :data:`puttstat.phases.PHASE_NAMES` -> value.
 
     Examples
     --------
@@ -461,6 +599,22 @@ def average_curve_phases(params, *, t_end: float, fps: float = DEFAULT_FPS, name
     The average is the ``n K``-sinusoid curve with amplitudes ``a / n``; its phases come
     from :func:`puttstat.phases.stroke_phases` (same definitions as single trials).
 
+    Parameters
+    ----------
+    params : array_like, shape (n, K, 3)
+        The trials' parameters.
+    t_end : float
+        End of the window, frames.
+    fps : float
+        Frame rate.
+    name : str
+        Name for error messages.
+
+    Returns
+    -------
+    dict of str to float
+        :data:`puttstat.phases.PHASE_NAMES` -> value.
+
     Examples
     --------
     >>> p = np.array([[[10.0, np.pi / 100, -np.pi]], [[30.0, np.pi / 100, -np.pi]]])
@@ -485,6 +639,27 @@ class PlayerSignature:
     trial (possible with a handful of trials), all trials are averaged and
     ``n_inliers`` is 0. ``flags`` are always the paper's (its ellipses are drawn);
     ``outlier`` and ``rule`` say which rule chose the inliers.
+
+    Attributes
+    ----------
+    player : str
+    flags : OutlierFlags
+        The paper's rule's flags.
+    t : ndarray
+        Frames of the average curve.
+    curve : ndarray
+        The inliers' average curve on ``t`` (Fig. 14).
+    phases : dict of str to float
+        Table 2 quantities of the average curve.
+    spread : dict of str to float
+        Standard deviation of each trial quantity over the inliers.
+    n_trials : int
+    extra : dict
+        More details (the window, the number of inliers averaged).
+    outlier : ndarray of bool or None
+        The flags of the rule that chose the inliers (None: the paper's).
+    rule : str
+        That rule's name.
     """
 
     player: str
@@ -509,7 +684,12 @@ class PlayerSignature:
         return int((~self.outliers).sum())
 
     def row(self) -> dict:
-        """The signature-table row (see :data:`SIGNATURE_COLUMNS`)."""
+        """The signature-table row (see :data:`SIGNATURE_COLUMNS`).
+
+        Returns
+        -------
+        dict
+        """
         row = {"player": self.player, "n_trials": self.n_trials, "n_inliers": self.n_inliers,
                "n_outliers": self.n_trials - self.n_inliers}
         row.update({name: self.phases.get(name, math.nan) for name in PHASE_NAMES})
@@ -559,6 +739,10 @@ def player_signature(
         Outlier flags of another rule (e.g. :func:`calibrated_outliers`) that choose the
         inliers instead of the paper's rule; ``rule`` names it.
 
+    Returns
+    -------
+    PlayerSignature
+
     Examples
     --------
     >>> rng = np.random.default_rng(1)
@@ -602,6 +786,15 @@ def player_signature(
 
 def signature_table(signatures: Sequence[PlayerSignature]):
     """Table 2 as a pandas DataFrame, one row per player (:data:`SIGNATURE_COLUMNS`).
+
+    Parameters
+    ----------
+    signatures : sequence of PlayerSignature
+        One per player.
+
+    Returns
+    -------
+    pandas.DataFrame
 
     Examples
     --------

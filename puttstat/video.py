@@ -33,7 +33,25 @@ IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
 
 @dataclass
 class VideoInfo:
-    """What is known about a recording before reading all of it."""
+    """What is known about a recording before reading all of it.
+
+    Attributes
+    ----------
+    path : Path
+        The file or folder.
+    kind : {"video", "images"}
+        A video container or a folder of images.
+    width, height : int
+        Frame size in pixels.
+    fps : float
+        Frame rate (the override, the container's, or 210 for images).
+    n_frames : int or None
+        The container's frame count (may be missing or wrong for videos).
+    codec : str
+        The video codec, if any.
+    note : str
+        What was assumed (for example the frame rate of an image folder).
+    """
 
     path: Path
     kind: str            # "video" or "images"
@@ -76,6 +94,13 @@ def _as_rgb(img: np.ndarray, where: str) -> np.ndarray:
 
 class Video:
     """A recording opened for streaming. Use :func:`open_video`.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A video file or a folder of images.
+    fps : float, optional
+        Overrides the container's frame rate (an image folder has none: default 210).
 
     Examples
     --------
@@ -189,13 +214,40 @@ class Video:
 
         ``rgba=True`` lets video frames come as ``(height, width, 4)`` RGBA (same RGB
         values; the detector's fast path); image folders always give RGB.
+
+        Parameters
+        ----------
+        start : int
+            First frame number.
+        rgba : bool
+            Allow RGBA frames from videos.
+
+        Returns
+        -------
+        iterator of ndarray
+            ``uint8`` frames, one at a time (decoded as they are read).
         """
         if self.info.kind == "images":
             return self._image_frames(start)
         return self._video_frames(start, rgba=rgba)
 
     def frame(self, index: int) -> np.ndarray:
-        """One frame (for previews); :class:`~swarmfit.errors.UserInputError` past the end."""
+        """One frame (for previews); :class:`~swarmfit.errors.UserInputError` past the end.
+
+        Parameters
+        ----------
+        index : int
+            Frame number, from 0.
+
+        Returns
+        -------
+        ndarray of uint8, shape (height, width, 3)
+
+        Raises
+        ------
+        UserInputError
+            A negative index or one past the end.
+        """
         if index < 0:
             raise UserInputError(f"{self.path}: frame {index}: frame numbers start at 0")
         for img in self.frames(start=index):
@@ -209,15 +261,57 @@ def _av_reason(exc: Exception) -> str:
 
 
 def open_video(path: str | os.PathLike, fps: float | None = None) -> Video:
-    """Open a video file or a folder of images for streaming; ``fps`` overrides."""
+    """Open a video file or a folder of images for streaming; ``fps`` overrides.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A video file or a folder of images.
+    fps : float, optional
+        Overrides the recording's frame rate.
+
+    Returns
+    -------
+    Video
+
+    Raises
+    ------
+    InputFileNotFound
+        No such file or folder.
+    """
     return Video(path, fps=fps)
 
 
 def iter_frames(path: str | os.PathLike, fps: float | None = None) -> Iterator[np.ndarray]:
-    """Stream the RGB frames of a recording (see :class:`Video`)."""
+    """Stream the RGB frames of a recording (see :class:`Video`).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A video file or a folder of images.
+    fps : float, optional
+        Overrides the recording's frame rate.
+
+    Returns
+    -------
+    iterator of ndarray
+        RGB ``uint8`` frames.
+    """
     return open_video(path, fps=fps).frames()
 
 
 def read_frame(path: str | os.PathLike, index: int) -> np.ndarray:
-    """Read one frame of a recording."""
+    """Read one frame of a recording.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A video file or a folder of images.
+    index : int
+        Frame number, from 0.
+
+    Returns
+    -------
+    ndarray of uint8, shape (height, width, 3)
+    """
     return open_video(path).frame(index)

@@ -32,11 +32,8 @@ PACKAGES = ("swarmfit", "puttstat", "microcal", "reports")
 # written with the split. Listed by the checker, expected to fail until then.
 PENDING = ("puttstat.attribute", "puttstat.study")
 # Modules whose sections are being written (issue 11); strict: a module leaves the list once it passes.
-NOT_YET = ("puttstat.cloud", "puttstat.demo", "puttstat.detect", "puttstat.fit", "puttstat.model",
-           "puttstat.model_selection", "puttstat.optimisers", "puttstat.phases", "puttstat.posterior",
-           "puttstat.report", "puttstat.report_sections", "puttstat.robust", "puttstat.signature",
-           "puttstat.synth.evaluation", "puttstat.synth.players", "puttstat.synth.study", "puttstat.synth.video",
-           "puttstat.video", "swarmfit.errors", "swarmfit.executors")
+NOT_YET = ("puttstat.cloud", "puttstat.demo", "puttstat.optimisers", "puttstat.report_sections",
+           "puttstat.synth.evaluation", "swarmfit.errors", "swarmfit.executors")
 
 
 

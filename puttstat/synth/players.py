@@ -143,7 +143,19 @@ _TARGET_KEYS = ("backswing_frames", "neg_amplitude", "downswing_frames", "impact
 
 @dataclass(frozen=True)
 class Player:
-    """One Table 2 row, the phases its curve was solved for, and its parameter vector."""
+    """One Table 2 row, the phases its curve was solved for, and its parameter vector.
+
+    Attributes
+    ----------
+    name : str
+        ``"P1"`` .. ``"P6"``.
+    table2 : dict
+        The player's row of the paper's Table 2.
+    params : ndarray, shape (9,)
+        The solved canonical 3-sinusoid parameters.
+    target : dict
+        The phases the curve was solved for.
+    """
 
     name: str
     table2: dict
@@ -162,6 +174,11 @@ def _data_text(name: str) -> str:
 
 def table2() -> list[dict]:
     """The rows of Table 2 (``puttstat/data/table2.csv``) as dicts.
+
+    Returns
+    -------
+    list of dict
+        ``player`` and the Table 2 columns per row.
 
     Examples
     --------
@@ -185,6 +202,20 @@ def forward_press(params, t_top: float, step: float = 0.25) -> float:
 
     ``max_t (x(t) - min_{s <= t} x(s))`` over ``[0, t_top]``: 0 for a curve that moves
     back monotonically from frame 0, the forward press for one that first moves forwards.
+
+    Parameters
+    ----------
+    params : array_like, shape (3K,)
+        Canonical parameters.
+    t_top : float
+        Frame of the top of the backswing.
+    step : float
+        Grid step, frames.
+
+    Returns
+    -------
+    float
+        The forward press in cm (0 or more).
 
     Examples
     --------
@@ -265,6 +296,22 @@ def stroke_shape(theta: np.ndarray, beta: np.ndarray, target: dict, step: float 
     15]``, the curve stays below 0 from the top to impact, above 0 from impact to the
     finish and at or below the finish after it -- the phases of :mod:`puttstat.phases`
     are then the target's).
+
+    Parameters
+    ----------
+    theta : ndarray, shape (n, K)
+        Frequencies of ``n`` candidate curves.
+    beta : ndarray, shape (n, 2K)
+        Their linear coefficients.
+    target : dict
+        The phases they were solved for.
+    step : float
+        Grid step, frames.
+
+    Returns
+    -------
+    dict of str to ndarray
+        The measures above, one value per candidate.
     """
     B, N = target["backswing_frames"], target["neg_amplitude"]
     I, E, P = target["impact_frame"], target["putt_frames"], target["pos_amplitude"]
@@ -411,7 +458,22 @@ def players() -> tuple[Player, ...]:
 
 
 def player(name: str | Player) -> Player:
-    """Look a player up by name (``"P1"``..``"P6"``)."""
+    """Look a player up by name (``"P1"``..``"P6"``).
+
+    Parameters
+    ----------
+    name : str or Player
+        The player's name (a Player is returned as it is).
+
+    Returns
+    -------
+    Player
+
+    Raises
+    ------
+    UserInputError
+        An unknown name.
+    """
     if isinstance(name, Player):
         return name
     for p in players():
@@ -422,12 +484,31 @@ def player(name: str | Player) -> Player:
 
 
 def player_params(name: str | Player) -> np.ndarray:
-    """The player's canonical 3-sinusoid vector (a copy)."""
+    """The player's canonical 3-sinusoid vector (a copy).
+
+    Parameters
+    ----------
+    name : str or Player
+        The player.
+
+    Returns
+    -------
+    ndarray, shape (9,)
+    """
     return player(name).params.copy()
 
 
 def player_targets(name: str | Player) -> dict:
     """The phases the player's curve was solved for (Table 2's, see the module docstring).
+
+    Parameters
+    ----------
+    name : str or Player
+        The player.
+
+    Returns
+    -------
+    dict of str to float
 
     Examples
     --------
@@ -551,6 +632,19 @@ def stroke_window(params, tail_frames: int = _TAIL, limit: float = 400.0) -> flo
     curve is a stroke when :func:`puttstat.phases.phases_batch` on ``[0, t_max]`` then
     finds that same impact and finish (status 0).
 
+    Parameters
+    ----------
+    params : array_like, shape (3K,)
+        Canonical parameters.
+    tail_frames : int
+        Frames kept after the finish.
+    limit : float
+        Frames searched for the stroke.
+
+    Returns
+    -------
+    float or None
+
     Examples
     --------
     >>> stroke_window(player_params("P1"))
@@ -582,7 +676,21 @@ def stroke_window(params, tail_frames: int = _TAIL, limit: float = 400.0) -> flo
 
 @dataclass
 class SynthCloud:
-    """A synthetic cloud with the :class:`puttstat.cloud.Cloud` attributes used by fits."""
+    """A synthetic cloud with the :class:`puttstat.cloud.Cloud` attributes used by fits.
+
+    Attributes
+    ----------
+    frame : ndarray
+        Frame numbers of the detected points (0 = address).
+    x_cm : ndarray
+        Positions in cm.
+    fps : float
+        Frame rate.
+    name : str
+        Label for messages.
+    path, source_frame : None
+        As a :class:`puttstat.cloud.Cloud` read from no file.
+    """
 
     frame: np.ndarray
     x_cm: np.ndarray
@@ -623,6 +731,25 @@ def synth_stroke(params, rng=None, noise_sigma=(0.6, 1.0), gap_fraction=(0.05, 0
     another ``fps`` the cloud records the same physical stroke with that camera: the
     frequencies are scaled by ``210 / fps`` (:func:`puttstat.model.rescale_frame_rate`),
     the window by ``fps / 210``, and ``truth["params"]`` are the scaled ones.
+
+    Parameters
+    ----------
+    params : array_like, shape (3K,)
+        The true curve, per frame at 210 fps.
+    rng : int or Generator, optional
+        Noise, gaps and their sizes.
+    noise_sigma : float or (float, float)
+        Noise sd in cm, or a range it is drawn from uniformly.
+    gap_fraction : float or (float, float)
+        Share of missing frames, or a range it is drawn from.
+    clustered_gap_near_impact : bool
+        Put one run of the missing frames near impact (where a fast putter blurs).
+    fps : float
+        The camera's frame rate.
+    tail_frames : int
+        Frames kept after the finish.
+    name : str
+        The cloud's name.
 
     Returns
     -------

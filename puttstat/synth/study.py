@@ -51,7 +51,12 @@ _SEVENTH_BASE = np.array([[26.0, 0.0165, -math.pi + 0.05], [1.2, 0.035, 0.4], [0
 
 
 def player_names() -> list[str]:
-    """The six Table 2 players' names (``P1`` .. ``P6``)."""
+    """The six Table 2 players' names (``P1`` .. ``P6``).
+
+    Returns
+    -------
+    list of str
+    """
     from .players import players
 
     return [p.name for p in players()]
@@ -62,6 +67,17 @@ def seventh_player_params(rng, variation: float = 0.10) -> np.ndarray:
 
     Amplitudes and frequencies vary multiplicatively by ``variation`` (sd), phases by
     ``variation`` radians.
+
+    Parameters
+    ----------
+    rng : int or Generator
+        The trial's randomness.
+    variation : float
+        Relative trial-to-trial variation.
+
+    Returns
+    -------
+    ndarray, shape (9,)
     """
     from ..model import canonical
 
@@ -158,6 +174,11 @@ def write_synth_study(folder: str | os.PathLike, *, n_trials: int = 30, variatio
         Every trial has its own seed from ``spawn_seeds(seed, n_players * n_trials)``.
     players : list of str, optional
         Default the six Table 2 players; may include :data:`SEVENTH`.
+
+    Returns
+    -------
+    Path
+        ``folder``.
     """
     _check(variation, n_trials, "n_trials")
     names = list(players) if players is not None else player_names()
@@ -181,7 +202,26 @@ def write_synth_study(folder: str | os.PathLike, *, n_trials: int = 30, variatio
 def synth_test_strokes(folder: str | os.PathLike, *, players: Sequence[str] | None = None, n_per_player: int = 10,
                        variation: float = 0.10, seed=1) -> list[tuple[Path, str]]:
     """Fresh strokes (cloud CSVs in ``folder``) from the given players, e.g. for testing a
-    trained model; ``[(path, player), ...]``. Use a seed other than the study's."""
+    trained model; ``[(path, player), ...]``. Use a seed other than the study's.
+
+    Parameters
+    ----------
+    folder : str or os.PathLike
+        Created if needed.
+    players : sequence of str, optional
+        Default the six Table 2 players; may include :data:`SEVENTH`.
+    n_per_player : int
+        Strokes per player.
+    variation : float
+        Trial-to-trial variation of the players' parameters.
+    seed : int
+        Every stroke has its own seed from ``spawn_seeds(seed, n)``.
+
+    Returns
+    -------
+    list of (Path, str)
+        Each file, named ``<player>_test<NNN>.csv``, with its true player.
+    """
     _check(variation, n_per_player, "n_per_player")
     names = list(players) if players is not None else player_names()
     seed_int, _ = make_rng(seed)

@@ -31,7 +31,31 @@ __all__ = ["Scene", "Trajectory", "SynthVideo", "default_trajectory", "session_t
 
 @dataclass
 class Scene:
-    """Geometry and colours of the rendered scene (defaults: the paper's 480x360)."""
+    """Geometry and colours of the rendered scene (defaults: the paper's 480x360).
+
+    Attributes
+    ----------
+    width, height : int
+        Frame size, pixels.
+    marker_radius : float
+        Radius of the red marker, pixels.
+    marker_rgb, head_rgb, shaft_rgb, occluder_rgb : (int, int, int)
+        Colours of the marker, the putter head, its shaft and the occluder.
+    head_size : (int, int)
+        Width and height of the head, pixels.
+    marker_offset : (float, float)
+        Marker centre relative to the head centre, pixels.
+    noise_sd : float
+        Sensor noise, grey levels.
+    exposure : float
+        Share of the frame interval the shutter is open (motion blur).
+    n_specks : int
+        Small red specks on the carpet (below the detector's minimum area).
+    speck_max_area : int
+        Their largest area, pixels.
+    rgb_min, rgb_max : (int, int, int)
+        Detector colour range suggested for this scene.
+    """
 
     width: int = 480
     height: int = 360
@@ -53,7 +77,21 @@ class Scene:
 
 @dataclass
 class Trajectory:
-    """A known putter trajectory: ``x_px`` per frame and the true stroke start frames."""
+    """A known putter trajectory: ``x_px`` per frame and the true stroke start frames.
+
+    Attributes
+    ----------
+    x_px : ndarray
+        Putter x per frame, pixels.
+    start_frames : list of int
+        Last address frame before each stroke.
+    fps : float
+        Frame rate.
+    address_px : list of float
+        Address position of each stroke.
+    rest_s : list of float
+        Address rest before each stroke, seconds.
+    """
 
     x_px: np.ndarray
     start_frames: list
@@ -65,7 +103,29 @@ class Trajectory:
 
 @dataclass
 class SynthVideo:
-    """What :func:`render_video` wrote and the truth behind it."""
+    """What :func:`render_video` wrote and the truth behind it.
+
+    Attributes
+    ----------
+    path : Path
+        The video.
+    truth_path : Path or None
+        ``<stem>_truth.csv`` (true position per frame).
+    x_px, y_px : ndarray
+        True marker position per frame.
+    hidden : ndarray of bool
+        Frames where an occluder covers the marker.
+    specks : ndarray, shape (k, 2)
+        Speck centres.
+    roi : (int, int, int, int)
+        A suggested detector ROI.
+    rgb_min, rgb_max : (int, int, int)
+        The suggested colour range.
+    fps : float
+        Frame rate.
+    trajectory : Trajectory or None
+        The trajectory rendered, when one was made here.
+    """
 
     path: Path
     truth_path: Path | None
@@ -109,6 +169,25 @@ def default_trajectory(n_strokes: int = 2, *, fps: float = DEFAULT_FPS, seed=0,
     right-handed player), ``-1`` mirrors it. Amplitudes, durations (``rest_s``,
     ``back_s`` = backswing + downswing, ``return_s``: uniform ranges in seconds) and the
     address position vary from stroke to stroke (seeded).
+
+    Parameters
+    ----------
+    n_strokes : int
+        Strokes in the session.
+    fps : float
+        Frame rate.
+    seed : int or Generator
+        Per-stroke variation.
+    address_px, back_px, through_px : float
+        Address position, backswing and follow-through amplitudes, pixels.
+    rest_s, back_s, return_s : (float, float)
+        Ranges of the rest, backswing + downswing and return durations, seconds.
+    direction : {1, -1}
+        Backswing towards smaller x (1) or larger x (-1).
+
+    Returns
+    -------
+    Trajectory
 
     Examples
     --------
@@ -169,6 +248,35 @@ def session_trajectory(players, *, seed=0, fps: float = DEFAULT_FPS, px_per_cm: 
     from ``rest_s`` ends the session. Rest lengths are converted to frames with ``fps``;
     the model strokes (frames at the paper's 210 fps) are resampled at ``fps``.
     ``start_frames`` are the last address frames (the curve's ``x(0) = 0``).
+
+    Parameters
+    ----------
+    players : sequence of str
+        One stroke per name, in order.
+    seed : int or Generator
+        Trials, rests and returns.
+    fps : float
+        Frame rate of the recording.
+    px_per_cm : float
+        Scale of the recording.
+    address_px : float
+        First address position, pixels.
+    rest_s : (float, float)
+        Range of the address rests, seconds (log-uniform).
+    first_rest_s : float, optional
+        The first rest, seconds.
+    return_s : (float, float)
+        Range of the return durations, seconds.
+    address_shift_px : float
+        Largest change of the address between strokes, pixels.
+    variation : float
+        Trial-to-trial variation of the players' parameters.
+    direction : {1, -1}
+        Backswing towards smaller x (1) or larger x (-1).
+
+    Returns
+    -------
+    Trajectory
 
     Examples
     --------
@@ -251,6 +359,23 @@ def render_frames(x_px, *, y_px: float = 250.0, hidden=None, scene: Scene | None
     covers the marker. Frames are generated one at a time (vectorised numpy drawing in
     small patches around the moving parts).
 
+    Parameters
+    ----------
+    x_px : array_like
+        Marker x per frame, pixels.
+    y_px : float
+        Marker row, pixels.
+    hidden : array_like of bool, optional
+        Frames where the marker is covered.
+    scene : Scene, optional
+        Geometry and colours (default :class:`Scene`).
+    seed : int or Generator
+        Carpet, specks and sensor noise.
+
+    Yields
+    ------
+    ndarray of uint8, shape (height, width, 3)
+
     Examples
     --------
     >>> f = next(render_frames(np.array([240.0, 241.0])))
@@ -318,7 +443,23 @@ def _speck_pixels(scene: Scene, rng: np.random.Generator, x: np.ndarray, y_px: f
 
 
 def speck_centres(scene: Scene, seed, x_px, y_px: float = 250.0) -> np.ndarray:
-    """The speck positions :func:`render_frames` draws for the same arguments."""
+    """The speck positions :func:`render_frames` draws for the same arguments.
+
+    Parameters
+    ----------
+    scene : Scene
+        The scene.
+    seed : int or Generator
+        As given to :func:`render_frames`.
+    x_px : array_like
+        Marker x per frame.
+    y_px : float
+        Marker row.
+
+    Returns
+    -------
+    ndarray, shape (k, 2)
+    """
     _, rng = make_rng(seed)
     _carpet(scene, rng)
     pix = np.array(_speck_pixels(scene, rng, np.asarray(x_px, float), y_px), float)
@@ -329,7 +470,27 @@ def speck_centres(scene: Scene, seed, x_px, y_px: float = 250.0) -> np.ndarray:
 def write_video(path: str | os.PathLike, frames, *, fps: float = DEFAULT_FPS, codec: str = "h264",
                 crf: int = 18, preset: str = "veryfast") -> Path:
     """Encode RGB frames with PyAV, atomically. ``codec``: ``"h264"`` (libx264,
-    yuv420p, ``crf``, x264 ``preset``) or ``"mjpeg"`` (yuvj420p, high quality)."""
+    yuv420p, ``crf``, x264 ``preset``) or ``"mjpeg"`` (yuvj420p, high quality).
+
+    Parameters
+    ----------
+    frames : iterable of ndarray
+        RGB ``uint8`` frames of one size.
+    path : str or os.PathLike
+        The video file; its suffix chooses the container.
+    fps : float
+        Frame rate.
+    codec : {"h264", "mjpeg"}
+        The encoder.
+    crf : int
+        x264 quality.
+    preset : str
+        x264 speed preset.
+
+    Returns
+    -------
+    Path
+    """
     from fractions import Fraction
 
     import av
@@ -368,7 +529,21 @@ def _container_format(path: Path) -> str:
 
 
 def write_truth(path: str | os.PathLike, x_px, y_px, hidden) -> Path:
-    """Write the true positions CSV ``frame, x_px, y_px, hidden`` atomically."""
+    """Write the true positions CSV ``frame, x_px, y_px, hidden`` atomically.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The CSV file.
+    x_px, y_px : array_like
+        True position per frame.
+    hidden : array_like of bool
+        Covered frames.
+
+    Returns
+    -------
+    Path
+    """
     x, y, hid = np.asarray(x_px, float), np.asarray(y_px, float), np.asarray(hidden, bool)
     lines = ["frame,x_px,y_px,hidden"]
     lines += [f"{i},{x[i]:.6f},{y[i]:.6f},{int(hid[i])}" for i in range(x.size)]
@@ -378,7 +553,23 @@ def write_truth(path: str | os.PathLike, x_px, y_px, hidden) -> Path:
 
 
 def random_hidden(n: int, *, seed=0, n_runs: int = 6, max_run: int = 4) -> np.ndarray:
-    """Boolean mask of ``n_runs`` short runs (1..max_run frames) of hidden frames."""
+    """Boolean mask of ``n_runs`` short runs (1..max_run frames) of hidden frames.
+
+    Parameters
+    ----------
+    n : int
+        Frames.
+    seed : int or Generator
+        Where the runs fall.
+    n_runs : int
+        Runs of hidden frames.
+    max_run : int
+        Longest run, frames.
+
+    Returns
+    -------
+    ndarray of bool, shape (n,)
+    """
     _, rng = make_rng(seed)
     hidden = np.zeros(n, bool)
     for _ in range(n_runs):
@@ -394,6 +585,35 @@ def render_video(path: str | os.PathLike, x_px=None, *, y_px: float = 250.0, hid
 
     ``x_px=None`` uses :func:`default_trajectory` (two strokes); ``hidden=None`` hides
     the marker in a few random short runs (:func:`random_hidden`).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The video file (``.mp4``, ``.avi``, ``.mkv``).
+    x_px : array_like, optional
+        Marker x per frame (default :func:`default_trajectory`).
+    y_px : float
+        Marker row.
+    hidden : array_like of bool, optional
+        Frames where the marker is covered (default :func:`random_hidden`).
+    scene : Scene, optional
+        Geometry and colours.
+    seed : int or Generator
+        Carpet, specks, noise and hidden frames.
+    codec : {"h264", "mjpeg"}
+        As :func:`write_video`.
+    crf : int
+        x264 quality (lower is better).
+    preset : str
+        x264 speed preset.
+    fps : float
+        Frame rate.
+    truth : bool
+        Write the truth CSV beside the video.
+
+    Returns
+    -------
+    SynthVideo
 
     Examples
     --------
