@@ -220,10 +220,9 @@ def _attr(name):
     ``puttstat.attribute`` before the renovation, its split modules after it)."""
     import importlib
 
-    for mod in ("puttstat.attribute", "puttstat.attribution", "puttstat.attribution.model",
-                "puttstat.attribution.features", "puttstat.attribution.evaluation",
-                "puttstat.attribution.baselines", "puttstat.attribution.persistence",
-                "puttstat.attribute_features", "puttstat.attribute_model", "puttstat.attribute_eval"):
+    for mod in ("puttstat.attribute", "puttstat.attribution.features", "puttstat.attribution.training",
+                "puttstat.attribution.evaluation", "puttstat.attribution.unknown",
+                "puttstat.attribution.estimator"):
         try:
             m = importlib.import_module(mod)
         except ImportError:

@@ -102,7 +102,7 @@ MIN_TRIALS_BASELINES = 4
 #: feature covariance needs a few hundred draws, not the 2000 of a single-stroke report
 POSTERIOR_MAX_STEPS = 5000
 POSTERIOR_DRAWS = 800
-#: the attribution model's default feature set (:func:`puttstat.attribute.feature_set`)
+#: the attribution model's default feature set (:func:`puttstat.attribution.features.feature_set`)
 DEFAULT_FEATURES = "phases"
 
 
@@ -268,7 +268,7 @@ def fit_trial(job: TrialJob) -> TrialRecord:
     """
     from swarmfit.rng import spawn_seeds
 
-    from .attribute import feature_set, stroke_features
+    from .attribution.features import feature_set, stroke_features
     from .fit import fit_stroke
 
     s_fit, s_post, s_cov = spawn_seeds(job.seed, 3)
@@ -470,7 +470,8 @@ def train_and_evaluate(usable: dict[str, list[TrialRecord]], excluded: list[dict
                        fps: float, setup: _Training, outlier_rule: str, outlier_rate: float):
     """Train the attribution model on all usable trials (outliers included) and
     cross-validate it against the baselines; returns ``(model, evaluation)``."""
-    from .attribute import evaluate_attribution, fit_attribution
+    from .attribution.evaluation import evaluate_attribution
+    from .attribution.training import fit_attribution
 
     rows = [r for p in usable for r in usable[p]]
     X = np.array([r.features for r in rows])
@@ -557,7 +558,7 @@ def run_study(
     baselines : bool
         Evaluate the scikit-learn baselines beside the model.
     features : {"both", "phases", "params"}
-        The attribution model's features (:func:`puttstat.attribute.feature_set`).
+        The attribution model's features (:func:`puttstat.attribution.features.feature_set`).
     outlier_rule : {"calibrated", "paper"}
         The rule whose inliers make the signatures
         (:func:`puttstat.signature.calibrated_outliers` or the paper's
@@ -574,7 +575,7 @@ def run_study(
     """
     from swarmfit.rng import make_rng
 
-    from .attribute import feature_set
+    from .attribution.features import feature_set
 
     seed, _ = make_rng(seed)
     _check_outlier_options(outlier_rule, outlier_rate)

@@ -51,7 +51,7 @@ def attribute_file(path: str, model, *, seed: int = 0, start: str | None = None)
     ----------
     path : str
         A cloud CSV or a video.
-    model : puttstat.attribute.AttributionModel
+    model : puttstat.attribution.model.AttributionModel
         The study's model (``load_model(MODEL_DIR)``).
     seed : int
         Seed of the stroke fit.
@@ -63,7 +63,7 @@ def attribute_file(path: str, model, *, seed: int = 0, start: str | None = None)
     dict
         ``file, probabilities, player, unknown, distance2, mirrored, frame_shift``.
     """
-    from ..attribute import stroke_features
+    from ..attribution.features import stroke_features
     from ..fit import fit_stroke
     from ..model import DEFAULT_FPS
     from ..study import load_trial
@@ -97,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
     """
     from swarmfit.errors import UserInputError
 
-    from ..attribute import load_model
+    from ..attribution.model import load_model
     from ..fit import prepared_notes
 
     model = load_model(args.model)

@@ -12,7 +12,7 @@ Every stroke is fitted like ``puttstat attribute`` fits a query (the default fit
 feature covariance) and turned into the six phase features; the training strokes too (as
 ``puttstat study --no-posterior``), so one set costs a few seconds per 100 strokes.
 :func:`evaluate_set` trains our model and the scikit-learn baselines on the study and scores
-them on the fresh strokes (:func:`puttstat.attribute.evaluate_fresh`); :func:`run` repeats it
+them on the fresh strokes (:func:`puttstat.attribution.evaluation.evaluate_fresh`); :func:`run` repeats it
 over seeds and variations and summarises means with standard errors.
 
 Command line (the numbers of the issue's closing note)::
@@ -40,7 +40,8 @@ from swarmfit.errors import UserInputError
 from swarmfit.io import write_json_atomic
 from swarmfit.rng import spawn_seeds
 
-from ..attribute import FEATURE_NAMES, evaluate_fresh
+from ..attribution.evaluation import evaluate_fresh
+from ..attribution.features import FEATURE_NAMES
 from ..study import featurize_files
 from .study import SEVENTH, player_names, synth_test_strokes, write_synth_study
 

@@ -6,14 +6,10 @@ import pickle
 import numpy as np
 import pytest
 
-from puttstat.attribute import (
-    SCHEMA_VERSION,
-    classification_metrics,
-    evaluate_attribution,
-    fit_attribution,
-    load_model,
-    stratified_folds,
-)
+from puttstat.attribution.crossval import stratified_folds
+from puttstat.attribution.evaluation import classification_metrics, evaluate_attribution
+from puttstat.attribution.model import SCHEMA_VERSION, load_model
+from puttstat.attribution.training import fit_attribution
 from swarmfit.errors import InputFileNotFound, UserInputError
 
 CENTRES = np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 1.0], [0.0, 3.0, -1.0], [2.0, 2.0, 2.5]])
@@ -34,7 +30,7 @@ def test_sklearn_clone_cross_val_score_pipeline_pickle():
     from sklearn.pipeline import make_pipeline
     from sklearn.preprocessing import StandardScaler
 
-    from puttstat.attribute import SignatureClassifier
+    from puttstat.attribution.estimator import SignatureClassifier
 
     X, y = gaussian_classes()
     est = SignatureClassifier(shrinkage=0.3, unknown_quantile=0.05)
@@ -55,7 +51,7 @@ def test_sklearn_clone_cross_val_score_pipeline_pickle():
 def test_sklearn_estimator_checks():
     from sklearn.utils.estimator_checks import check_estimator
 
-    from puttstat.attribute import SignatureClassifier
+    from puttstat.attribution.estimator import SignatureClassifier
 
     # fixed hyper-parameters keep the ~40 checks quick; the CV search is tested elsewhere
     results = check_estimator(SignatureClassifier(cv=2, shrinkage=0.5, structure="full"), on_fail=None)
@@ -67,7 +63,7 @@ def test_sklearn_is_not_imported_by_the_model_core():
     import subprocess
     import sys
 
-    code = ("import sys, puttstat.attribute as a; m = a.AttributionModel.from_json; "
+    code = ("import sys, puttstat.attribution.model as a; m = a.AttributionModel.from_json; "
             "print(any(k.split('.')[0] in ('sklearn', 'pandas', 'matplotlib') for k in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
@@ -287,19 +283,21 @@ def test_model_file_from_before_log_features_loads_with_the_old_behaviour(tmp_pa
 
 def test_the_search_keeps_its_out_of_fold_predictions(monkeypatch):
     # the winner's out-of-fold logits come from the search: one pass per grid point, no extra one
-    import puttstat.attribute as attribute
+    import puttstat.attribution.crossval as crossval
+    import puttstat.attribution.training as training
 
     calls = []
-    real = attribute._out_of_fold
+    real = crossval.out_of_fold
 
-    def counting(*args, **kwargs):
-        calls.append(args[3])
-        return real(*args, **kwargs)
+    def counting(data, lam, *args, **kwargs):
+        calls.append(lam)
+        return real(data, lam, *args, **kwargs)
 
-    monkeypatch.setattr(attribute, "_out_of_fold", counting)
+    monkeypatch.setattr(crossval, "out_of_fold", counting)  # the search's passes
+    monkeypatch.setattr(training, "out_of_fold", counting)  # a pass outside the search
     X, y = gaussian_classes(12, seed=3)
     m = fit_attribution(X, y, seed=0)
-    assert len(calls) == 2 * len(attribute.SHRINKAGE_GRID)
+    assert len(calls) == 2 * len(crossval.SHRINKAGE_GRID)
     assert len(m.info["cv_log_loss"]) == len(calls)
     calls.clear()
     fit_attribution(X, y, structure="full", shrinkage=0.3, seed=0)
@@ -324,7 +322,7 @@ def _exact_stroke(player: str, noise_cm: float):
 
 
 def test_laplace_draws_agree_with_the_delta_method_when_linear_and_are_wider_when_not():
-    from puttstat.attribute import stroke_features
+    from puttstat.attribution.features import stroke_features
 
     n = 2000  # sd of a standard deviation estimate: 1 / sqrt(2 n) = 1.6 %
     precise = _exact_stroke("P1", 0.05)
@@ -371,7 +369,7 @@ def test_as_good_as_lda_where_lda_is_right_and_finds_the_unknown_player():
     """LDA's world (shared covariance, Gaussian classes), 6 seeds of 6 x 30 training strokes
     and 6 x 40 fresh ones: our mean log loss is at most LDA's (outright), and a far player is
     flagged on every stroke while known strokes are flagged at most 5 % + 2 SE."""
-    from puttstat.attribute import evaluate_fresh
+    from puttstat.attribution.evaluation import evaluate_fresh
 
     ours, lda, false, found = [], [], [], []
     for seed in range(6):
@@ -394,7 +392,7 @@ def test_as_good_as_lda_where_lda_is_right_and_finds_the_unknown_player():
 
 
 def test_pooled_mahalanobis_baseline_flags_its_stated_share():
-    from puttstat.attribute import pooled_mahalanobis_unknown
+    from puttstat.attribution.unknown import pooled_mahalanobis_unknown
 
     X, y = _shared_covariance_world(0, 60)
     yi = np.searchsorted(np.unique(y), y)
@@ -405,7 +403,7 @@ def test_pooled_mahalanobis_baseline_flags_its_stated_share():
 
 
 def test_fresh_evaluation_refuses_test_players_the_training_never_saw_unless_unknown():
-    from puttstat.attribute import evaluate_fresh
+    from puttstat.attribution.evaluation import evaluate_fresh
 
     X, y = gaussian_classes(10, seed=0)
     with pytest.raises(UserInputError, match="not training players"):

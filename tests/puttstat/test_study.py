@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from puttstat.attribute import classification_metrics
+from puttstat.attribution.evaluation import classification_metrics
 from puttstat.signature import OUTLIER_FEATURES, calibrated_outliers, paper_outliers
 from puttstat.study import discover_study, featurize_files, run_study
 from puttstat.synth.study import SEVENTH, synth_test_strokes, write_synth_study
