@@ -476,27 +476,45 @@ def _end_of_follow_through(ft: np.ndarray, j0: int, frac: float) -> int:
 
 
 #: the hinge fit of a stroke's start covers the departure up to this far from the address (px)
-HINGE_REACH_PX = 20.0
+HINGE_REACH_PX = 12.0
+#: ... or this fraction of the first lobe's peak, when smaller (a quadratic does not follow the
+#: rounding at the top of a small backswing: 20 px strokes at 0.5 px noise, test_cloud.py)
+HINGE_LOBE_FRACTION = 0.85
+#: ... and needs at least this many detections of the departure after the band exit
+HINGE_MIN_DEPARTURE = 6
 
 
 def _hinge_start(x: np.ndarray, a: int, e: int, excursion: int, address: float,
                  window: int) -> int:
-    """Refine the last address frame: least-squares fit of a hinge, flat up to frame
-    ``tau`` then a quadratic departure ``b1 (t - tau) + b2 (t - tau)^2``, to the frames
-    from ``3 window`` before the band exit ``e`` until the departure reaches
-    :data:`HINGE_REACH_PX` from ``address`` (at most the first lobe's peak
-    ``excursion`` and ``3 window`` after ``e``); ``tau`` is searched in
-    ``[e - 2 window, e]`` (not before the address run's start ``a``). The band exit
-    alone is late by the frames the putter needs to leave the noise band; the hinge
-    uses the departure's slope and curvature instead (the quadratic follows a forward
-    press turning back, or a backswing that starts slowly, where a straight line would
-    not). The flat level is the median of the fitted frames up to ``e`` (a whole rest's
-    median may sit a fraction of the noise off there, which would read as an early
-    departure); with fewer than 4 detections after ``e`` the band exit stands."""
+    """Refine the last address frame by a change-point fit: least squares of a hinge, a
+    rest at a constant level ``L`` up to frame ``tau``, then ``L + b1 (t - tau) + b2 (t -
+    tau)^2`` (the putter leaving with some speed and a constant acceleration), to the
+    frames from ``3 window`` before the band exit ``e`` until the departure reaches
+    :data:`HINGE_REACH_PX` from ``address`` or :data:`HINGE_LOBE_FRACTION` of the
+    first lobe's peak (the lobe's peak ``excursion``, at most ``3 window`` after ``e``).
+    ``L``, ``b1`` and ``b2`` are solved for every ``tau`` in ``[e - 2 window, e]`` (not
+    before the address run's start ``a``) at once, and the ``tau`` with the smallest
+    residual sum of squares is the start.
+
+    The level is a parameter of the fit, not the median of the rest: a rest's median
+    taken beforehand sits a fraction of the noise off and reads as an early departure.
+    The reach is a bias-variance choice: a quadratic follows the first centimetres of a
+    backswing, while further out the growing acceleration of the stroke (a cubic term)
+    is matched by a quadratic starting too early; on the synthetic players' sessions
+    (48 seeds x 2 camera sides x 7 strokes) 12 px put more starts within +-3 frames than
+    8, 10, 15, 20 or 40 px, or a cubic departure (``tests/puttstat/segmentation_errors.py``).
+    The band exit alone is late by the frames the putter needs to leave the noise band;
+    with fewer than :data:`HINGE_MIN_DEPARTURE` detections after ``e`` (a forward press
+    whose peak comes a few frames after the exit) it stands: three parameters fitted
+    to four frames of departure could put the start anywhere in the rest."""
     lo = max(a, e - 3 * window)
     cap = min(excursion, e + 3 * window, x.size - 1)
     ahead = np.abs(x[e:cap + 1] - address)
-    far = np.flatnonzero(np.isfinite(ahead) & (ahead >= HINGE_REACH_PX))
+    if not np.isfinite(ahead).any():
+        return e
+    # up to the reach, and never into the turn at the top of a small backswing
+    reach = min(HINGE_REACH_PX, HINGE_LOBE_FRACTION * float(np.nanmax(ahead)))
+    far = np.flatnonzero(np.isfinite(ahead) & (ahead >= reach))
     hi = e + int(far[0]) if far.size else cap
     taus = np.arange(max(a, e - 2 * window), e + 1)
     if hi <= e or taus.size < 2:
@@ -505,23 +523,21 @@ def _hinge_start(x: np.ndarray, a: int, e: int, excursion: int, address: float,
     y = x[lo:hi + 1] - address
     ok = np.isfinite(y)
     t, y = t[ok], y[ok]
-    if np.count_nonzero(t > e) < 4:
+    if np.count_nonzero(t > e) < HINGE_MIN_DEPARTURE:
         return e      # too little of the departure to fit: the walk back stands
-    # the level from the rest frames just before the departure (a whole rest's median may
-    # sit a fraction of the noise off there, which would read as an early departure)
-    y = y - float(np.median(y[t <= e]))
     h = np.clip(t[None, :] - taus[:, None], 0, None).astype(float)
-    h2 = h * h
-    # normal equations of the two-term fit, for every tau at once
-    g11, g12, g22 = h2.sum(axis=1), (h2 * h).sum(axis=1), (h2 * h2).sum(axis=1)
-    b1, b2 = h @ y, h2 @ y
-    det = g11 * g22 - g12 * g12
-    good = det > 1e-9 * np.maximum(g11 * g22, 1e-300)
-    safe = np.where(good, det, 1.0)
-    gain = np.where(good, (g22 * b1 * b1 - 2 * g12 * b1 * b2 + g11 * b2 * b2) / safe, -np.inf)
-    if not np.isfinite(gain).any():
+    design = np.stack([np.ones_like(h), h, h * h], axis=-1)           # (tau, frame, 3)
+    gram = np.einsum("tnp,tnq->tpq", design, design)
+    rhs = design.transpose(0, 2, 1) @ y
+    # a tau leaving fewer than 3 distinct departure frames makes the normal equations
+    # singular: those get an infinite residual
+    good = np.linalg.matrix_rank(gram) == 3
+    coef = np.zeros_like(rhs)
+    coef[good] = np.linalg.solve(gram[good], rhs[good][..., None])[..., 0]
+    sse = np.where(good, float(y @ y) - np.einsum("tp,tp->t", rhs, coef), np.inf)
+    if not np.isfinite(sse).any():
         return e
-    return int(taus[int(np.argmax(gain))])
+    return int(taus[int(np.argmin(sse))])
 
 
 #: smallest backswing and follow-through (px) of a stroke unless ``min_excursion_px`` is given
@@ -700,9 +716,10 @@ def find_strokes(x_px, *, fps: float = DEFAULT_FPS, rest_tol_px: float | None = 
        of the address run) leaving the address noise band (4 sd of the address jitter,
        at least 0.5 px) with the next detected frame also outside on the same side;
        walking back from it, the last detected frame within the band; then refined by
-       fitting a hinge (flat at the address, then a quadratic departure, up to
-       :data:`HINGE_REACH_PX` from the address or the first lobe's peak) to the frames
-       around it, so a slow or noisy departure does not make the start late. A first
+       a change-point fit of a hinge (a rest at a fitted level, then a quadratic
+       departure, up to :data:`HINGE_REACH_PX` from the address or the first lobe's
+       peak) to the frames around it, so a slow or noisy departure does not make the
+       start late (:func:`_hinge_start`). A first
        movement smaller than the noise (a forward press of a few tenths of a pixel)
        cannot be seen; the start is then late by the frames it lasts.
     5. ``end_frame`` = the first frame after the follow-through's peak where the putter
