@@ -1,4 +1,17 @@
-"""microcal: digital-microscope calibration after the PSO microscope paper (height from
-focus, stitching, colour correction, lens distortion). Its tasks arrive as later issues.
+"""microcal: digital-microscope calibration after the PSO microscope paper (Ryan et al. 2022,
+*Appl. Sci.* 12, 7827): height from focus, template matching and stitching, point-cloud
+registration, colour correction, lens distortion.
+
+Height from focus: :mod:`~microcal.focus` (focus measures, stack peaks),
+:mod:`~microcal.focuscal` (the calibration polynomial), :mod:`~microcal.focuslookup`,
+:mod:`~microcal.focuspost`, :mod:`~microcal.focusstudy`. Matching: :mod:`~microcal.matching`,
+:mod:`~microcal.stitching`. Registration: :mod:`~microcal.points`. Colour:
+:mod:`~microcal.colour`, :mod:`~microcal.colourpost`. Distortion: :mod:`~microcal.distortion`,
+:mod:`~microcal.dots`, :mod:`~microcal.undistort`. Shared: :mod:`~microcal.images` (image
+files), :mod:`~microcal.results` (the ``--save DIR`` layout), :mod:`~microcal.report` (the
+calibration document), :mod:`microcal.synth` (cases with known truth), :mod:`microcal.cli`
+(the ``microcal`` command). Each calibration is a swarmfit problem fitted, repeated and given
+a posterior with the engine's calls. Imports swarmfit and reports, never puttstat. Design
+notes: ``docs/microcal.md``.
 """
 __version__ = "0.1.0"

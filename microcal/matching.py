@@ -11,32 +11,12 @@ Losses (section 4.2)
     ``ncc``: one minus the zero-normalised cross-correlation of the window and the
     template (all channels together), the loss of scikit-image's ``match_template``.
 
-Searches (:data:`METHODS`)
-    ``sea`` (the default): the exact minimiser of the SAD loss, the same position as
-    ``exhaustive``, found by multilevel successive elimination (Li & Salari 1995, IEEE
-    Trans. Image Process. 4(1):105-107; Gao, Duanmu & Zou 2000, IEEE Trans. Image
-    Process. 9(3):501-504): by the triangle inequality the SAD of a window is at least
-    the sum over template blocks of ``|sum of block - sum of window block|``, computed
-    for every position from integral images; positions whose bound exceeds the best SAD
-    found are eliminated level by level (1, 2x2, 4x4, ... blocks) and only the
-    survivors are compared pixel by pixel.
-    ``exhaustive``: every position compared pixel by pixel (vectorised), the reference.
-    ``pyramid``: coarse-to-fine on 2x block-mean pyramids (section 4.2's suggested
-    speed-up): exhaustive on the coarsest level, the best candidates refined within +-2
-    pixels at each finer level. Fast, not guaranteed exact.
-    ``pso`` / ``pso-ramp``: the paper's PSO (section 4.3: NP = 50, c1 = 0.9, w = 0.9,
-    velocity clamp +-0.3, I_max = 5000, integer positions) with the social coefficient c2
-    fixed at 0.5 (the paper does not print its fixed value; 0.5 is its Table 7 setting) or
-    held at 0.1 for the first half of the cycles, then rising linearly to 5 (the paper's
-    variable c2). Particles move in ``[0, 1]^2`` (so the +-0.3 clamp is 30 % of the
-    search range) and are rounded to the nearest position; a position's loss is computed
-    once per run. Our addition: the swarm's best position is finished with an integer
-    descent over the 8 neighbours (a handful of evaluations, counted in ``nfev``).
-    ``dpso``: the golf paper's Darwinian PSO on the same problem (50 particles in 5
-    swarms), ending after 300 cycles' worth of evaluations without a better position,
-    with the same descent.
-    ``ncc``: the exact maximiser of the normalised cross-correlation (FFT correlation
-    and integral images, as ``match_template``).
+Searches (:data:`METHODS`): ``sea`` (default; the exact SAD minimum, the same position as
+``exhaustive``, by multilevel successive elimination), ``exhaustive``, ``pyramid``
+(coarse-to-fine, not guaranteed exact), ``pso`` / ``pso-ramp`` (the paper's PSO, section 4.3,
+with c2 fixed or ramped; Table 4), ``dpso`` (the golf paper's Darwinian PSO) and ``ncc`` (the
+exact NCC maximum). How each works, and the settings taken from the paper:
+``docs/microcal.md`` (Template matching and stitching).
 
 Examples
 --------

@@ -19,15 +19,8 @@ Choices made here (documented, consistent across frames):
 * **Missing**: a frame without a qualifying blob is NaN in ``x_px``/``y_px``; it is
   never interpolated.
 
-Speed (``make bench``: ``benchmarks/bench_detect.py``): frames are decoded by PyAV with
-frame threads, converted by swscale straight to RGBA, and decoded in a background thread
-while the main thread detects. ROI crops are processed 64 frames at a time: the range
-test is one wrapping uint8 subtraction and one comparison per channel, read as one
-uint32 per pixel; frames with fewer than ``min_area`` pixels in range are missing
-without labelling; only the bounding box of the in-range pixels of the batch is
-labelled, in one ``scipy.ndimage.label`` call whose structure never connects two
-frames; areas and weighted centroids come from ``bincount``. Results do not depend on
-the batch size or the threading (tested).
+Frames are decoded in a background thread and detected 64 ROI crops at a time; the results do not
+depend on the batch size or the threading (tested). How it is fast: ``docs/puttstat.md`` (Detection).
 """
 from __future__ import annotations
 

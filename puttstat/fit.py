@@ -1,35 +1,14 @@
-"""Fit the golf paper's K-sinusoid model to one stroke's point cloud.
+"""Fit the golf paper's K-sinusoid model to one stroke's point cloud (golf paper, Sect. 6 and 6.1).
 
-The golf paper (Sect. 6 and 6.1) minimises the mean squared error of
-``x(t) = sum_k a_k sin(b_k t + c_k)`` over the cloud with five optimisers and needs
-8 to 1000 s per fit. :func:`fit_stroke` accepts any :mod:`swarmfit` method; the default,
-``"varpro"`` (:mod:`swarmfit.optimizers.varpro`), uses the separable structure of the
-model: for fixed frequencies the amplitudes and phases follow from linear least squares
-(with the amplitude bound ``a_k <= 35`` kept exactly: a sinusoid over it is held on its
-bound and its phase becomes a parameter), so only the K frequencies are searched -- a
-product grid screened from inner products of the design columns alone -- the best
-distinct candidates are polished over the frequencies with the linear part exact (the
-exact variable-projection Jacobian), and the best is finished in all 3K parameters with a
-bounded Levenberg-Marquardt step and the analytic Jacobian. Other methods minimise the
-plain 3K-dimensional MSE (:func:`puttstat.model.stroke_problem`).
-
-Clouds from other cameras and tools (:func:`prepare_cloud`, run by :func:`fit_stroke`, so
-``puttstat fit``, ``study`` and ``attribute`` check alike):
-
-* **units**: a position beyond :data:`MAX_POSITION_CM` (100 cm) from address cannot be a
-  putt measured in cm; the error suggests millimetres (values ten times too large);
-* **start**: frame 0 must be the address (the last frame before the backswing). A cloud
-  whose first frame is later than :data:`START_TOLERANCE_S` (0.05 s) is refused with the
-  frame it starts at, unless ``start="auto"`` (CLI ``--start auto``), which shifts its
-  frames to start at 0 and records the shift (``frame_shift``);
-* **direction**: the paper's putts move back towards negative x first. A cloud whose
-  largest positive excursion comes before its largest negative one (the camera on the
-  other side, a left-handed player) is fitted mirrored (``x -> -x``) and reported
-  ``mirrored: true``; parameters and phases are those of the mirrored track.
-
-The result, :class:`StrokeFit`, holds the canonical parameters (:func:`puttstat.model.canonical`),
-the MSE, the evaluation count, the swarmfit :class:`~swarmfit.result.Result` and the
-Table 2 phases of the fitted curve on ``[0, last frame]`` (:mod:`puttstat.phases`).
+:func:`fit_stroke` takes any :mod:`swarmfit` method; the default, ``"varpro"``, searches
+only the K frequencies (for fixed frequencies the amplitudes and phases follow by linear
+least squares, the amplitude bound kept exactly) and finishes in all 3K parameters.
+:func:`prepare_cloud` checks every cloud first, so ``puttstat fit``, ``study`` and
+``attribute`` check alike: a position beyond :data:`MAX_POSITION_CM` from address is refused
+(millimetres?), a first frame later than :data:`START_TOLERANCE_S` is refused unless
+``start="auto"`` shifts it, and a mirrored track is fitted as ``x -> -x`` and reported
+``mirrored``. The result is a :class:`StrokeFit`. Design notes: ``docs/puttstat.md``
+(Fitting a stroke).
 
 Examples
 --------

@@ -1,60 +1,13 @@
 """The stroke model of the golf paper: a sum of K sinusoids of the frame number.
 
-The golf paper (Sect. 6, Fig. 5, and Sect. 6.1) models the putter's horizontal position
-``x(t)`` (cm, ``t`` in frames, frame 0 = address) as
-
-    x(t) = sum_k a_k sin(b_k t + c_k),      k = 1..K,
-
-three sinusoids by default (nine parameters ``a1, b1, c1, a2, b2, c2, a3, b3, c3``),
-fitted by minimising the mean squared error.
-
-Bounds (:func:`bounds`)
------------------------
-* K = 3, the paper's (Sect. 6.1): ``a_k in [0, 35]``, ``b_1 in [0, 0.03]``,
-  ``b_2, b_3 in [0, 0.05]``, ``c_k in [-pi, pi]``.
-* The paper's frequency bounds are per frame of its 210 fps camera (Sect. 3.2,
-  :data:`DEFAULT_FPS`), i.e. physical: ``b_1 <= 0.03 * 210 = 6.3`` and
-  ``b_k <= 10.5`` rad/s. At another frame rate ``f`` the per-frame bounds are those
-  times ``210 / f`` (``fps=`` of :func:`bounds` and :func:`stroke_problem`), so a stroke
-  recorded at 120 fps gets the same physical box (``b_k <= 0.0875`` per frame).
-* K = 2 and K = 4 keep that pattern: ``b_1 in [0, 0.03]`` (the slow carrier), every other
-  frequency in ``[0, 0.05]``; amplitudes ``[0, 35]``; phases ``[-pi, pi]``.
-* K = 1: ``b_1 in [0, 0.05]`` (a single sinusoid must follow the fastest Table 2
-  strokes on its own; 0.03 rad/frame would not reach a 120-frame putt).
-
-Canonical form (:func:`canonical`)
-----------------------------------
-The parameters are not identifiable as given: ``(a, c)`` and ``(-a, c + pi)`` draw the same
-curve, phases are periodic, and components whose bounds are equal can be swapped. The
-canonical form maps every parameter vector to one representative of its curve:
-
-1. ``a_k < 0`` becomes ``(-a_k, c_k + pi)``;
-2. phases are wrapped into ``[-pi, pi)``;
-3. a component with ``a_k = 0`` gets ``c_k = 0``; a component with ``b_k = 0`` (a constant
-   ``a_k sin c_k``) gets ``c_k = +-pi/2`` and ``a_k = |a_k sin c_k|``;
-4. components 2..K (which share their bounds) are sorted by frequency (ties by amplitude,
-   then phase); component 1 has its own bound for K >= 2 and stays first.
-
-Two parameter vectors giving the same curve through these symmetries have the same
-canonical vector, so posteriors do not switch labels.
-
-Least-squares problem (:func:`stroke_problem`)
-----------------------------------------------
-Residuals are ``r = x_model(frames) - x_cm`` and the objective is their mean square (MSE);
-the Jacobian is analytic. For fixed frequencies ``theta = (b_1..b_K)`` the model is
-linear in ``beta = (a_1 cos c_1, a_1 sin c_1, ...)`` with design columns
-``sin(b_k t), cos(b_k t)`` (``a sin(bt + c) = a cos c sin bt + a sin c cos bt``); this is the
-problem's :class:`swarmfit.problem.LinearPart`. The problem's ``canonical`` is
-:func:`canonical` (a map onto an equivalent point inside the bounds with identical
-residuals), its ``theta_exchangeable`` the frequencies 2..K (whose order does not
-matter), its ``polish_bounds`` the box where the residual formula stays valid and
-:func:`canonical` maps back inside the bounds (``a in [-35, 35]``, ``c in [-2 pi, 2 pi]``),
-which :mod:`swarmfit.optimizers.varpro` uses to polish across the phase wrap.
-
-Speed: for integer frames, ``exp(i b t)`` is built from ``~2 sqrt(T)`` sines per frequency
-(``t = B * hi + lo``); the objective of a batch whose frequencies are exactly the rows of
-the last batched ``design`` call (as variable projection evaluates them) is computed as
-``A @ beta`` without recomputing sines (same numbers to rounding).
+``x(t) = sum_k a_k sin(b_k t + c_k)`` (cm; ``t`` in frames from address; golf paper Sect. 6,
+Fig. 5), K = 3 by default. :func:`bounds`: the paper's box (Sect. 6.1: ``a_k in [0, 35]``,
+``b_1 in [0, 0.03]``, ``b_2, b_3 in [0, 0.05]``, ``c_k in [-pi, pi]``, per frame at 210 fps
+and scaled for other frame rates); :func:`canonical`: one representative of each curve
+(positive amplitudes, wrapped phases, components 2..K sorted by frequency);
+:func:`stroke_problem`: the MSE problem with its analytic Jacobian and linear part
+(``beta = (a_k cos c_k, a_k sin c_k)`` for fixed frequencies). The rules in full, and how
+batches are evaluated fast: ``docs/puttstat.md`` (The stroke model).
 
 Examples
 --------

@@ -30,12 +30,8 @@ the cloud's last frame). With ``x(t)`` the fitted position (cm):
 As in Table 2, ``impact_frame = backswing_frames + downswing_frames``. Frame counts are
 real numbers (sub-frame resolution).
 
-Numerics: the curve is evaluated on a fine grid (``step`` frames, default 0.25) for every
-parameter set at once; extrema are refined by Newton steps on ``x'`` and the zero
-crossing by Newton steps on ``x`` (analytic derivatives), each kept inside its grid cell.
-A single curve (:func:`stroke_phases`, a one-row batch) takes the same grid search and
-the same steps, with the Newton iterations in scalar arithmetic (equal to the batch
-results to rounding, ~1e-12; a few times faster for one curve).
+Extrema and the zero crossing are bracketed on a grid of ``step`` frames (default 0.25) and refined
+by Newton steps (numerics: ``docs/puttstat.md``, Phases).
 
 Edge cases (never a silent NaN). :func:`phases_batch` returns a ``status`` code per row:
 

@@ -1,45 +1,16 @@
 """Posterior of one stroke's K-sinusoid model: credible intervals for the parameters and
 the Table 2 phases (golf paper, Sect. 6 and 6.2), seeded from the fit.
 
-The sampler is :func:`swarmfit.posterior.sample_posterior` in its ``"marginal"`` mode:
-the model ``x(t) = sum_k a_k sin(b_k t + c_k)`` is linear in
-``beta = (a_k cos c_k, a_k sin c_k)`` for fixed frequencies, so the walkers move only in
-the K frequencies; the noise ``sigma`` and ``beta`` are drawn exactly from their
-conditionals for every kept draw (Bretthorst). Draws are put in the canonical form of
-:func:`puttstat.model.canonical` and pushed through :func:`puttstat.phases.phases_batch`.
-
-For K >= 2 the walkers move in the *sorted* frequencies ``z_1 <= ... <= z_K``
-(:func:`sorted_frequencies`): the same posterior of the labelled parameters (the
-likelihood and priors are invariant under permuting components), without its label
-switching -- below component 1's bound components 1 and 2 are exchangeable, so the
-labelled posterior has mirror-image modes, which the walkers crossed only slowly
-(autocorrelation times of hundreds of steps on some strokes). Each kept draw is labelled
-by a pivot (:func:`relabel`): component 1 is the component below that bound nearest the
-fit's ``b1``, so the intervals of ``a1, b1, c1`` stay on one component; the phases do not
-depend on labels.
-
-Priors (what the intervals mean)
---------------------------------
-* support (``prior_bounds``, default ``"wide"``): the paper's bounds (Sect. 6.1) are the
-  optimiser's search box. The posterior does not truncate at them: amplitudes are
-  unbounded above, frequencies may reach 1.5 times their paper bound, ``b_k >= 0`` (a
-  symmetry of the model) stays. ``"paper"`` truncates to the paper's box instead --
-  measured to under-cover the old synthetic players, whose truths lay on those bounds,
-  and to cover the re-solved players as well as ``"wide"`` (see :func:`stroke_posterior`);
-* frequencies ``b_k``: flat within that support, components 2..K ordered by frequency
-  (for K >= 3 they are exchangeable: the canonical labelling, imposed in the prior so
-  walkers never switch labels);
-* linear coefficients ``a_k cos c_k``, ``a_k sin c_k``: each ``N(0, s^2)`` at the fitted
-  noise level (``linear_prior``, default ``s = 35`` cm, the paper's amplitude bound, as a
-  scale; conjugate form, see :mod:`swarmfit.posterior`). In amplitude and phase that is
-  ``p(a, c) ~ a exp(-a^2 / (2 s^2))``, phases uniform. (Flat in ``(a, c)`` would be
-  ``1/a`` in these coordinates; the difference is far below the posterior width of the
-  well-determined components of a stroke. A proper prior rather than a flat one keeps
-  the posterior proper when two frequencies coincide.) With ``prior_bounds="paper"`` it
-  is truncated to ``a_k <= 35``: the frequencies' marginal is multiplied by the
-  probability that the amplitudes respect the bound (128 common random draws) and each
-  draw's linear part comes from the truncated conditional;
-* noise: ``p(sigma) ~ 1/sigma``.
+:func:`stroke_posterior` runs :func:`swarmfit.posterior.sample_posterior` in its
+``"marginal"`` mode (the walkers move in the sorted frequencies, :func:`sorted_frequencies`;
+noise and linear part are drawn exactly from their conditionals), labels each draw by a
+pivot on the fit's ``b1`` (:func:`relabel`) and pushes it through
+:func:`puttstat.phases.phases_batch`. Priors: support ``prior_bounds="wide"`` (default:
+amplitudes unbounded above, frequencies up to 1.5 times their paper bound) or ``"paper"``
+(the paper's box); frequencies flat, components 2..K ordered; linear coefficients
+``N(0, s^2)`` at the fitted noise level (``linear_prior``, ``s = 35`` cm);
+``p(sigma) ~ 1/sigma``. Why, and what they mean for the intervals: ``docs/puttstat.md``
+(Posteriors of a stroke).
 
 Examples
 --------

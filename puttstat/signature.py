@@ -1,42 +1,13 @@
 """Per-player studies after the golf paper, Sect. 6.2, Figs. 11-14 and Table 2.
 
-For each player the fitted K-sinusoid parameters of all trials (``params``, shape
-``(n_trials, K, 3)`` holding ``(a_k, b_k, c_k)`` in canonical form) are grouped per
-sinusoid into the pairs (amplitude, angular frequency) = ``(a_k, b_k)`` and
-(amplitude, phase) = ``(a_k, c_k)`` -- six pairs for K = 3 (Figs. 11-13).
-
-The paper's outlier rule (Sect. 6.2, first two bullet points):
-
-* "The mean and standard deviation of each player's 30 trials were calculated,
-  resulting in a unique ellipse for each pair of estimation parameters." We read this
-  as the **axis-aligned ellipse centred on the mean pair whose semi-axes are one
-  standard deviation in each coordinate** (Figs. 11-13 draw exactly such ellipses);
-  the standard deviation is the sample one (``ddof=1``, Matlab's ``std``, which the
-  paper used).
-* "If a given trial fell outside at least three out of the six ellipses, then it is
-  identified as an outlier." A trial is outside an ellipse when
-  ``((x - mx) / sx) ** 2 + ((y - my) / sy) ** 2 > 1`` (strictly; a point on the
-  boundary is inside). For K != 3 there are ``2 K`` ellipses and the threshold is
-  ``K`` (half of them, which is the paper's 3 of 6 for K = 3).
-
-The paper's rule flags most trials of a noisy player (at 10-15 % trial-to-trial variation
-a trial is outside a 1-sd ellipse with probability ~0.4-0.6 per panel, and the six panels
-share parameters), so a signature can rest on a handful of strokes. The default rule of a
-study is therefore a **calibrated** one (:func:`calibrated_outliers`): a robust Mahalanobis
-distance of the trial's five Table 2 phase quantities (log scale) to the player's robust centre
-(minimum covariance determinant, grown into the clean subset) above a cutoff simulated for
-the player's number of trials, so that a stated share of clean trials (2.5 % by default)
-is flagged; the paper's rule stays available (``--outlier-rule paper``) and is always
-reported beside it.
-
-The inliers' average curve -- the mean of the model curves ``x(t)`` of the inlier
-trials (Fig. 14) -- gives the player's signature: the Table 2 columns are measured on
-that average curve, and the spread of every quantity is its standard deviation across
-the inlier trials. The average of ``n`` K-sinusoid curves is not a K-sinusoid, but it
-*is* exactly a sum of ``n K`` sinusoids (amplitudes divided by ``n``), so the phases of
-the average curve are computed by :func:`puttstat.phases.phases_batch` -- the very
-definitions used for single trials -- with no sampling error.
-:func:`phases_from_curve` measures the same quantities on any sampled curve.
+:func:`player_ellipses` and :func:`paper_outliers`: the paper's rule (axis-aligned 1-sd
+ellipses of the pairs ``(a_k, b_k)`` and ``(a_k, c_k)``; a trial outside at least K of the
+2K ellipses is an outlier); :func:`calibrated_outliers`: the default rule of a study (robust
+Mahalanobis distance of five Table 2 quantities, cutoff simulated for the player's trial
+count so that 2.5 % of clean trials are flagged); :func:`player_signature`: the inliers'
+average curve (Fig. 14) and its Table 2 quantities (exact: the average is a sum of ``n K``
+sinusoids); :func:`signature_table`: Table 2. How the paper's rule is read, and why it is
+not the default: ``docs/puttstat.md`` (Signatures and outliers).
 
 Examples
 --------

@@ -1,5 +1,12 @@
 """reports: documents (sections, text, tables, matplotlib figures) rendered to
-self-contained HTML or PDF. Knows nothing about golf or microscopes.
+self-contained HTML or PDF. Knows nothing about golf or microscopes and imports nothing of ours.
+
+:mod:`~reports.document` (the content model: :class:`Document`, :class:`Section`,
+:class:`Paragraph`, :class:`Table`, :class:`Figure`, :class:`Note`), :mod:`~reports.html`
+(Jinja2, one self-contained file), :mod:`~reports.pdf` (Typst through the ``typst`` wheel),
+:mod:`~reports.style` (the one matplotlib style), :mod:`~reports.checks` (Chromium and PDF
+checks for the test suites); :func:`write_report` picks HTML or PDF by the extension.
+Design notes: ``docs/reports.md``.
 
 Examples
 --------

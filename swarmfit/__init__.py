@@ -1,5 +1,21 @@
 """swarmfit: swarm and classical optimisers behind one interface, with exact evaluation
 counting, repeated seeded studies, posteriors seeded from the swarm and model comparison.
+It imports nothing of puttstat, microcal or reports.
+
+``minimize`` (:mod:`swarmfit.api`) runs any method of :mod:`swarmfit.optimizers` (``pso``,
+``dpso``, ``clpso``, ``pattern``, ``gradient``, ``nelder-mead``, ``cma``, ``nlopt:*``,
+``scipy:*``, ``varpro``, ``random``) on a :class:`Problem` (:mod:`swarmfit.problem`; a plain
+vectorised function and bounds are wrapped by :func:`as_problem`) through the one
+:class:`~swarmfit.evaluation.Evaluator`, and returns a :class:`Result`. ``repeat``
+(:mod:`swarmfit.study`, executors in :mod:`swarmfit.executors`, long work in
+:mod:`swarmfit.runner`) runs methods x problems x seeds into pandas tables.
+:mod:`swarmfit.posterior` (with :mod:`~swarmfit.targets`, :mod:`~swarmfit.walkers`,
+:mod:`~swarmfit.moves`, :mod:`~swarmfit.chain`, :mod:`~swarmfit.likelihood`) samples
+posteriors with emcee; :mod:`swarmfit.compare` gives information criteria and PSIS-LOO;
+:mod:`swarmfit.robust` robust losses; :mod:`swarmfit.benchmarks` test functions, COCO/BBOB
+and the golf paper's Rastrigin experiment; :mod:`swarmfit.io`, :mod:`~swarmfit.csvio`,
+:mod:`~swarmfit.rng`, :mod:`~swarmfit.errors` the shared plumbing; :mod:`swarmfit.cli` the
+``swarmfit`` command and the parser every command line shares. Design notes: ``docs/swarmfit.md``.
 
 Examples
 --------

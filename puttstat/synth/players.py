@@ -1,74 +1,14 @@
 """Six synthetic players modelled on the golf paper's Table 2, and strokes with known truth.
 
-Players (:func:`players`, :func:`player_params`)
--------------------------------------------------
-Each row of Table 2 (Sect. 6.2, shipped as ``puttstat/data/table2.csv``) gives a player's
-average stroke: backswing, downswing and follow-through durations (frames at 210 fps) and
-the negative and positive amplitudes (cm). For each player we find a 3-sinusoid parameter
-vector inside the paper's bounds (Sect. 6.1) whose stroke is realistic and whose phases
-(:mod:`puttstat.phases`) are that row's:
-
-1. for fixed frequencies ``theta = (b1, b2, b3)`` the model is linear in
-   ``beta = (a_k cos c_k, a_k sin c_k)``, and the six phase equations ``x(0) = 0`` (the
-   stroke starts at address), ``x(B) = neg``, ``x'(B) = 0``, ``x(I) = 0``, ``x(E) = pos``,
-   ``x'(E) = 0`` are six linear equations in ``beta``: every ``theta`` gives exactly one
-   curve with exactly the target phases;
-2. a grid of ``theta`` over the paper's frequency box is solved at once, and a curve is
-   kept when it is a realistic stroke (:func:`stroke_shape`): it moves back monotonically
-   from address to the top of the backswing (a forward press, the largest forward
-   movement before the top, of at most :data:`PLAYER_FORWARD_PRESS`), forward
-   monotonically from the top to the finish, stays below the finish afterwards, turns at
-   the top and the finish with at least :data:`PLAYER_SHARPNESS` of the template's
-   curvature (no flat plateau whose frame the data could not place), and every
-   amplitude is at most :data:`PLAYER_AMPLITUDE` (off the paper's 35 cm bound: no large,
-   cancelling sinusoids);
-3. of those, the curve with the smallest total amplitude ``a1 + a2 + a3`` is the player.
-
-Where no frequency vector in the paper's box gives such a stroke, the downswing is
-lengthened in steps of 1 % (backswing, follow-through and amplitudes kept) until one does.
-P1 needs 2 % (39.8 instead of 39 frames, within the 2 % tolerance). P3 needs 16 %: a 28-frame downswing after a
-57-frame backswing needs a sharper top than sinusoids of at most 0.05 rad/frame can draw
-without a forward press (1.9 cm at least with Table 2's phases); its downswing is 32.5
-frames, so its impact frame and putt are 5.3 % and 3.1 % later than in Table 2. Every
-other phase of every player is Table 2's (to rounding). :func:`player_targets` gives the
-phases each player was solved for; :data:`PHASE_TOLERANCE` (2 %) is how closely a curve's
-phases must match its target.
-
-:func:`solve_player_params` does this (a few seconds per player); the results are stored
-in ``puttstat/data/synth_players.json`` (with :data:`SOLVER_VERSION`) and read on first
-use (``python -m puttstat.synth.players`` rewrites the file). The test suite checks the
-stored vectors against Table 2 and the shape rules.
-
-Trial-to-trial variation (:func:`sample_player_params`)
--------------------------------------------------------
-Variation is applied to the stroke, not to the raw parameters: a trial's backswing,
-downswing and follow-through durations and its negative and positive amplitudes are the
-player's target values times independent lognormal factors ``exp(s * z)``,
-``z ~ N(0, 1)``, ``s = variation`` (0.10 = 10 %). The trial's curve is found as the
-player's was, among frequencies near the player's (scaled by the trial's putt duration,
-each then varied by -20 % to +25 %), so it has exactly the trial's phases; of the
-candidates whose stroke moves back monotonically (forward press at most 0.05 cm) the one
-nearest the player's frequencies is taken, else the one with the smallest forward press.
-A draw whose best forward press still exceeds :data:`MAX_FORWARD_PRESS` (0.5 cm), or
-whose curve is not one well-formed stroke with the drawn phases on the window that
-:func:`synth_stroke` uses (:func:`stroke_window`), is redrawn. Every returned trial
-therefore starts at address and has a forward press of at most 0.5 cm.
-
-The paper's frequency box makes this a real restriction: a trial faster than its player
-(a shorter downswing above all) may have no such curve at all (not only none near the
-player's: the whole box was searched on sample draws). At 10 % variation 34-40 % of
-P1's, P3's, P5's and P6's draws and at most 2 % of P2's and P4's are redrawn (200 draws
-each), which shifts the accepted trials' mean downswing up (P1 +4 %, P3 +5 %; P5's
-follow-through +4 %) and narrows some spreads (sd 7-8 % instead of 10 %); the test suite
-measures both.
-
-Strokes (:func:`synth_stroke`)
-------------------------------
-The cloud runs from frame 0 (address) to the end of the follow-through plus a short
-tail (``tail_frames``, default 15); noise is Gaussian with sigma drawn uniformly from
-``noise_sigma``; a fraction of frames drawn uniformly from ``gap_fraction`` is missing,
-made of random single frames plus (``clustered_gap_near_impact``) one run of
-consecutive frames around impact (the fast part where a real marker blurs).
+:func:`players` / :func:`player_params`: per Table 2 row, a 3-sinusoid vector inside the
+paper's bounds whose phases are that row's (:func:`player_targets`; P1's and P3's
+downswings are 2 % and 16 % longer, where no realistic curve in the paper's box has Table 2's),
+stored in ``puttstat/data/synth_players.json`` (``python -m puttstat.synth.players``
+re-solves them, :func:`solve_player_params`). :func:`sample_player_params`: one trial, its
+phases varied lognormally by ``variation``, redrawn until it is one well-formed stroke that
+starts at address (forward press at most :data:`MAX_FORWARD_PRESS`). :func:`synth_stroke`:
+a noisy cloud with gaps, and its truth. How the curves are solved, and how often trials
+are redrawn: ``docs/puttstat.md`` (Synthetic players).
 
 Examples
 --------
