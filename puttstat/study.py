@@ -54,9 +54,11 @@ both :mod:`puttstat.study_archive`, read by ``puttstat report``) and ``figures/*
 """
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 import re
+import shutil
 import sys
 import time
 from dataclasses import dataclass, field
@@ -67,6 +69,7 @@ import numpy as np
 
 from swarmfit.errors import InputFileNotFound, UserInputError
 from swarmfit.io import read_json, write_json_atomic
+from swarmfit.runner import Checkpoint, Unit, run_units, safe_key
 
 from .fit import START_MODES
 from .model import DEFAULT_FPS
@@ -303,30 +306,64 @@ def fit_trial(job: TrialJob) -> TrialRecord:
     return rec
 
 
-_BLAS_LIMIT = None
+def trial_units(jobs: Sequence[TrialJob]) -> list[Unit]:
+    """The trials as units of :func:`swarmfit.runner.run_units` (``fit_trial(job)``), keyed
+    ``PLAYER.TRIAL`` (with the index when two trials of a player share a name).
+
+    Parameters
+    ----------
+    jobs : sequence of TrialJob
+
+    Returns
+    -------
+    list of swarmfit.runner.Unit
+    """
+    keys = [safe_key(f"{j.player}.{j.trial}" if j.player else j.trial) for j in jobs]
+    if len(set(keys)) < len(keys):
+        keys = [f"{i:04d}-{k}" for i, k in enumerate(keys)]
+    return [Unit(k, (j,)) for k, j in zip(keys, jobs)]
 
 
-def _limit_blas_in_worker() -> None:
-    """Worker initializer: one BLAS thread for the worker's lifetime (small dense problems;
-    more threads per worker only oversubscribe the cores)."""
-    global _BLAS_LIMIT
-    from swarmfit.study import blas_one_thread
+def _run_jobs(jobs: Sequence[TrialJob], workers: int, executor: str | None = None, scheduler=None,
+              checkpoint: Checkpoint | None = None, progress=False) -> list[TrialRecord]:
+    """Fit the jobs on the runner: in this process, worker processes (``workers`` > 1) or Dask."""
+    if executor is None or (executor == "processes" and (workers <= 1 or len(jobs) <= 1) and scheduler is None):
+        executor = "processes" if workers > 1 and len(jobs) > 1 else "serial"
+    return run_units(fit_trial, trial_units(jobs), executor=executor, scheduler=scheduler, workers=workers,
+                     checkpoint=checkpoint, progress=progress, desc="trial fits", chunk_size=1)
 
-    _BLAS_LIMIT = blas_one_thread()
+
+def study_signature(jobs: Sequence[TrialJob], seed: int) -> dict:
+    """What changes a study's trial fits: every trial file (name and SHA-256 of its bytes)
+    and the fit settings (seed, method, components, posterior, features, config).
+
+    Parameters
+    ----------
+    jobs : sequence of TrialJob
+    seed : int
+
+    Returns
+    -------
+    dict
+        JSON-able, for :class:`swarmfit.runner.Checkpoint`.
+    """
+    first = jobs[0]
+    files = {f"{j.player}/{Path(j.path).name}": hashlib.sha256(Path(j.path).read_bytes()).hexdigest()
+             for j in jobs}
+    return {"command": "puttstat study", "seed": int(seed), "method": first.method,
+            "components": int(first.components), "posterior": bool(first.posterior),
+            "posterior_budget": [POSTERIOR_MAX_STEPS, POSTERIOR_DRAWS], "features": list(first.features),
+            "config": first.config, "trials": files}
 
 
-def _run_jobs(jobs: Sequence[TrialJob], workers: int) -> list[TrialRecord]:
-    from swarmfit.study import blas_one_thread
-
-    if workers <= 1 or len(jobs) <= 1:
-        with blas_one_thread():
-            return [fit_trial(j) for j in jobs]
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
-
-    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_limit_blas_in_worker) as ex:
-        return list(ex.map(fit_trial, jobs, chunksize=max(1, len(jobs) // (4 * workers))))
+def _fit_study_trials(jobs, out_dir, seed, *, workers, executor, scheduler, force, progress, log):
+    """The trial fits, saved one by one in ``out_dir`` (the checkpoint) when given."""
+    if out_dir is None or not jobs:
+        return _run_jobs(jobs, workers, executor, scheduler, None, progress), None
+    checkpoint = Checkpoint(out_dir, study_signature(jobs, seed), force=force)
+    if checkpoint.resumed and log is not None:
+        log(f"resuming: {checkpoint.resumed} of {len(jobs)} trial fits already saved in {out_dir}")
+    return _run_jobs(jobs, workers, executor, scheduler, checkpoint, progress), checkpoint
 
 
 def featurize_files(paths: Sequence[str | os.PathLike], *, seed: int = 0, posterior: bool = False,
@@ -525,6 +562,10 @@ def run_study(
     outlier_rule: str = "calibrated",
     outlier_rate: float = OUTLIER_RATE,
     log=None,
+    executor: str | None = None,
+    scheduler=None,
+    force: bool = False,
+    progress=False,
 ) -> StudyResult:
     """Run a player study (see the module docstring) and, with ``out_dir``, write it.
 
@@ -537,7 +578,13 @@ def run_study(
     data_dir : path
         The study folder.
     out_dir : path, optional
-        ``MODEL_DIR``; written atomically (nothing is written when anything fails).
+        ``MODEL_DIR``; written atomically. It is also the checkpoint of the trial fits
+        (:class:`swarmfit.runner.Checkpoint`: ``checkpoint.json``, ``units/``): each fit is
+        saved as it finishes, so a study interrupted (Ctrl-C, a kill) and rerun with the same
+        arguments fits only the missing trials and ends with the same files; a folder holding
+        the fits of other data or settings is refused unless ``force``. Options used only
+        after the fits (outlier rule and rate, folds, baselines, figures) reuse the saved
+        fits. A study that fails on its input removes the folder it created.
     config : dict, optional
         Study config (:func:`load_config`); needed for videos.
     seed : int
@@ -547,6 +594,15 @@ def run_study(
         take the feature covariance from it; False uses the Laplace approximation.
     workers : int
         Processes for the trial fits (1: in this process). Results do not depend on it.
+    executor : {"serial", "processes", "dask"}, optional
+        Where the fits run (default: processes when ``workers`` > 1, else serial); the
+        results do not depend on it.
+    scheduler : str, optional
+        A Dask scheduler address (``tcp://host:8786``); default a LocalCluster of ``workers``.
+    force : bool
+        Discard fits saved in ``out_dir`` by another study and start over.
+    progress : bool or None
+        A progress bar of the fits on stderr (None: only when stderr is a terminal).
     method, components : str, int
         The fit method and the number of sinusoids per stroke.
     min_trials : int
@@ -567,7 +623,7 @@ def run_study(
     outlier_rate : float
         False-flag rate of the calibrated rule (share of clean trials flagged).
     log : callable, optional
-        Called with one line per excluded trial.
+        Called with one line per excluded trial (and when resuming).
 
     Returns
     -------
@@ -584,33 +640,42 @@ def run_study(
     players = discover_study(data_dir)
     jobs = study_jobs(players, seed=seed, posterior=posterior, config=config, method=method,
                       components=components, names=names)
-    records = _run_jobs(jobs, workers)
+    new_folder = out_dir is not None and not Path(out_dir).exists()
+    records, checkpoint = _fit_study_trials(jobs, out_dir, seed, workers=workers, executor=executor,
+                                            scheduler=scheduler, force=force, progress=progress, log=log)
     t_fit = time.perf_counter() - t0
+    try:
+        if baselines:
+            min_trials = max(min_trials, MIN_TRIALS_BASELINES)
+        usable, excluded = usable_trials(records, list(players), data_dir, min_trials=min_trials, log=log)
+        fps = float(next(iter(usable.values()))[0].fps)
+        signatures = trial_signatures(usable, fps, outlier_rule, outlier_rate, seed)
+        t1 = time.perf_counter()
+        setup = _Training(names, seed, n_splits, baselines, method, components, posterior, config, str(data_dir))
+        model, evaluation = train_and_evaluate(usable, excluded, signatures, fps, setup, outlier_rule, outlier_rate)
+        timings = {"fit_s": t_fit, "train_evaluate_s": time.perf_counter() - t1}
+        settings = {"data_dir": str(data_dir), "seed": int(seed), "workers": int(workers), "method": method,
+                    "components": int(components), "posterior": bool(posterior), "min_trials": int(min_trials),
+                    "n_splits": int(n_splits), "features": features, "outlier_rule": outlier_rule,
+                    "outlier_rate": float(outlier_rate), "detect_config": config}
+        rows = [r for p in usable for r in usable[p]]
+        result = StudyResult(rows, excluded, signatures, model, evaluation, timings=timings, settings=settings)
+        if out_dir is not None:
+            result.out_dir = write_study(result, out_dir, components=components, figures=figures,
+                                         checkpoint=checkpoint)
+        timings["total_s"] = time.perf_counter() - t0
+        return result
+    except UserInputError:
+        if new_folder:  # bad input found after the fits (too few usable trials): leave nothing behind
+            shutil.rmtree(out_dir, ignore_errors=True)
+        raise
 
-    if baselines:
-        min_trials = max(min_trials, MIN_TRIALS_BASELINES)
-    usable, excluded = usable_trials(records, list(players), data_dir, min_trials=min_trials, log=log)
-    fps = float(next(iter(usable.values()))[0].fps)
-    signatures = trial_signatures(usable, fps, outlier_rule, outlier_rate, seed)
-    t1 = time.perf_counter()
-    setup = _Training(names, seed, n_splits, baselines, method, components, posterior, config, str(data_dir))
-    model, evaluation = train_and_evaluate(usable, excluded, signatures, fps, setup, outlier_rule, outlier_rate)
-    timings = {"fit_s": t_fit, "train_evaluate_s": time.perf_counter() - t1}
-    settings = {"data_dir": str(data_dir), "seed": int(seed), "workers": int(workers), "method": method,
-                "components": int(components), "posterior": bool(posterior), "min_trials": int(min_trials),
-                "n_splits": int(n_splits), "features": features, "outlier_rule": outlier_rule,
-                "outlier_rate": float(outlier_rate), "detect_config": config}
-    rows = [r for p in usable for r in usable[p]]
-    result = StudyResult(rows, excluded, signatures, model, evaluation, timings=timings, settings=settings)
-    if out_dir is not None:
-        result.out_dir = write_study(result, out_dir, components=components, figures=figures)
-    timings["total_s"] = time.perf_counter() - t0
-    return result
 
-
-def write_study(result: StudyResult, out_dir, *, components: int = 3, figures: bool = True) -> Path:
+def write_study(result: StudyResult, out_dir, *, components: int = 3, figures: bool = True,
+                checkpoint: Checkpoint | None = None) -> Path:
     """Write ``fits.csv``, ``signatures.csv``, ``evaluation.json``, ``model.json`` and the
-    figures into ``out_dir`` atomically."""
+    figures into ``out_dir`` atomically (keeping the trial fits of ``checkpoint``, the
+    folder's own, in the new version)."""
     from swarmfit.io import atomic_dir
 
     from .signature import signature_table
@@ -627,6 +692,8 @@ def write_study(result: StudyResult, out_dir, *, components: int = 3, figures: b
         if figures:
             (tmp / "figures").mkdir()
             _figures(result, tmp / "figures", components)
+        if checkpoint is not None:
+            checkpoint.copy_into(tmp)
     return Path(out_dir)
 
 

@@ -303,6 +303,29 @@ rerun with --force to discard them and start over, or choose another folder
             with open(tmp, "wb") as fh:
                 pickle.dump(result, fh, protocol=pickle.HIGHEST_PROTOCOL)
 
+    def copy_into(self, folder: str | os.PathLike) -> None:
+        """Put the manifest and (as hard links, no data copied) the saved units into ``folder``.
+
+        For an output folder replaced atomically (:func:`swarmfit.io.atomic_dir`): the new
+        version keeps the checkpoint, so a rerun still resumes or is refused; the old files
+        stay intact until the swap.
+
+        Parameters
+        ----------
+        folder : str or os.PathLike
+            The new version of the checkpoint folder (being built).
+        """
+        folder = Path(folder)
+        shutil.copy2(self.folder / MANIFEST, folder / MANIFEST)
+        target = folder / UNITS_DIR
+        target.mkdir(exist_ok=True)
+        for p in self.units_dir.glob("*.pkl"):
+            if not p.name.startswith("."):
+                try:
+                    os.link(p, target / p.name)
+                except OSError:  # a file system without hard links
+                    shutil.copy2(p, target / p.name)
+
     def keys(self) -> list[str]:
         """The keys of the saved units, sorted.
 

@@ -4,6 +4,10 @@ Fits every trial (with posteriors), flags outliers (a calibrated robust rule by 
 the paper's with ``--outlier-rule paper``; both counts are reported), computes the
 signatures (Table 2), trains and cross-validates the attribution model against
 scikit-learn baselines and writes ``MODEL_DIR`` atomically (see :mod:`puttstat.study`).
+``MODEL_DIR`` keeps every trial fit as it finishes (``checkpoint.json``, ``units/``): the
+same command after Ctrl-C or a crash fits only the missing trials; other data or fit
+settings into the same folder are refused unless ``--force``. ``--executor`` and
+``--scheduler`` run the fits in processes or on a Dask cluster (:mod:`swarmfit.runner`).
 """
 from __future__ import annotations
 
@@ -12,6 +16,7 @@ import json
 
 from swarmfit.cli.framework import examples, is_quiet
 from swarmfit.io import check_writable
+from swarmfit.runner import add_execution_options, execution_from_args
 
 from .fit import add_start_option
 
@@ -29,14 +34,18 @@ def register(subparsers) -> None:
         description="Fit every trial of a study folder (one sub-folder per player, clouds or videos), "
                     "flag outliers (golf paper Sect. 6.2), compute signatures, train and evaluate the "
                     "attribution model; write MODEL_DIR (fits.csv, signatures.csv, evaluation.json, "
-                    "model.json, figures/).",
+                    "model.json, figures/). Each trial fit is saved in MODEL_DIR as it finishes: the same "
+                    "command after an interruption resumes.",
         epilog=examples("puttstat study study -o model --seed 1",
-                        "puttstat study study -o model --seed 1 --no-posterior --no-figures --json"))
+                        "puttstat study study -o model --seed 1 --no-posterior --no-figures --json",
+                        "puttstat study study -o model --seed 1 --executor dask --scheduler tcp://HOST:8786"))
     p.add_argument("data_dir", metavar="DATA_DIR", help="study folder: one sub-folder per player")
-    p.add_argument("-o", "--output", metavar="MODEL_DIR", required=True, help="output folder (replaced atomically)")
+    p.add_argument("-o", "--output", metavar="MODEL_DIR", required=True,
+                   help="output folder (replaced atomically; keeps the trial fits to resume)")
     p.add_argument("--config", metavar="FILE", help="JSON config (detection settings, px_per_cm, fps) for videos")
     p.add_argument("--seed", type=int, default=0, help="study seed (per-trial seeds, CV folds; default 0)")
-    p.add_argument("--workers", type=int, default=2, help="processes for the trial fits (default 2)")
+    p.add_argument("--workers", type=int, default=2,
+                   help="worker processes for the trial fits (default 2; 1: in this process)")
     p.add_argument("--method", default="varpro", help="fit method (default varpro)")
     p.add_argument("--components", type=int, default=3, help="sinusoids per stroke (default 3)")
     p.add_argument("--features", choices=("phases", "both", "params"), default="phases",
@@ -52,6 +61,7 @@ def register(subparsers) -> None:
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     add_start_option(p)
+    add_execution_options(p, default_executor="processes", workers=False)
     p.set_defaults(func=run)
 
 
@@ -99,11 +109,14 @@ def run(args: argparse.Namespace) -> int:
     config = load_config(args.config)
     if args.start != "error":                 # stored in model.json: attribute does the same
         config = dict(config or {}, start=args.start)
+    execution = execution_from_args(args)
+    quiet = is_quiet(args)
     res = run_study(args.data_dir, args.output, config=config, seed=args.seed,
                     posterior=not args.no_posterior, workers=args.workers, method=args.method,
                     components=args.components, figures=not args.no_figures, features=args.features,
                     outlier_rule=args.outlier_rule, outlier_rate=args.outlier_rate,
-                    log=None if is_quiet(args) else stderr_log)
+                    log=None if quiet else stderr_log, executor=execution["executor"],
+                    scheduler=execution["scheduler"], force=args.force, progress=False if quiet else None)
     s = _summary(res)
     if args.json:
         print(json.dumps(s))

@@ -187,3 +187,102 @@ def check_study_player_with_too_few_usable_trials_exit_2(small_study, tmp_path, 
     assert "Traceback" not in err and not (tmp_path / "m").exists()
     # the unusable trial is named on its own line before the error
     assert "t2.csv" in err
+
+
+# ---- long work (issue 15): each trial fit saved in MODEL_DIR as it finishes; resume, refusal
+STUDY_OUTPUTS = ("fits.csv", "signatures.csv", "evaluation.json", "model.json")
+FAST = ["--no-posterior", "--no-figures", "--seed", "5"]
+
+
+@pytest.fixture(scope="module")
+def resume_study(tmp_path_factory):
+    """2 players x 6 trials and its uninterrupted study (fits in this process)."""
+    from puttstat.synth.study import write_synth_study
+
+    root = tmp_path_factory.mktemp("resume")
+    data = write_synth_study(root / "study", n_trials=6, variation=0.10, seed=12, players=["P1", "P5"])
+    ref = root / "ref"
+    assert main(["study", str(data), "-o", str(ref), *FAST, "--workers", "1", "--quiet"]) == 0
+    return data, ref
+
+
+def _unit_files(out):
+    return {p.name: (p.stat().st_ino, p.stat().st_mtime_ns) for p in (out / "units").glob("*.pkl")}
+
+
+def _same_study(out, ref):
+    import numpy as np
+
+    for name in STUDY_OUTPUTS:
+        assert (out / name).read_bytes() == (ref / name).read_bytes(), name
+    with np.load(out / "trials.npz") as a, np.load(ref / "trials.npz") as b:
+        assert sorted(a.files) == sorted(b.files)
+        for k in a.files:
+            np.testing.assert_array_equal(a[k], b[k])
+
+
+@pytest.mark.parametrize("how, workers", [("SIGINT", "2"), ("SIGKILL", "1")])
+def test_study_killed_part_way_resumes_and_ends_identical(resume_study, tmp_path, how, workers):
+    import os
+    import signal
+    import time
+
+    data, ref = resume_study
+    out = tmp_path / "model"
+    cmd = PY + ["study", str(data), "-o", str(out), *FAST, "--workers", workers]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    t0 = time.monotonic()
+    while len(list((out / "units").glob("*.pkl"))) < 3 if (out / "units").is_dir() else True:
+        assert proc.poll() is None and time.monotonic() - t0 < 120, proc.communicate()
+        time.sleep(0.01)
+    if how == "SIGINT":
+        os.killpg(proc.pid, signal.SIGINT)       # Ctrl-C: the whole process group
+    else:
+        proc.kill()
+    _, err = proc.communicate(timeout=60)
+    saved = _unit_files(out)
+    assert 3 <= len(saved) < 12
+    assert not (out / "fits.csv").exists() and not [p for p in (out / "units").iterdir() if p.name.startswith(".")]
+    if how == "SIGINT":
+        assert proc.returncode == 130
+        assert err == (f"puttstat: interrupted: {len(saved)} of 12 units saved in {out}; run the same command "
+                       f"again to resume\n")      # piped: no progress bar
+    else:
+        assert proc.returncode == -signal.SIGKILL
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stderr == f"puttstat study: resuming: {len(saved)} of 12 trial fits already saved in {out}\n"
+    after = _unit_files(out)
+    assert len(after) == 12 and {k: after[k] for k in saved} == saved   # finished fits not redone
+    _same_study(out, ref)
+
+
+def test_study_rerun_with_other_data_or_settings_refused_unless_force(resume_study, tmp_path, capsys):
+    import shutil
+
+    data, ref = resume_study
+    out = tmp_path / "model"
+    shutil.copytree(ref, out)
+    code, _, err = run_cli(["study", str(data), "-o", str(out), *FAST, "--method", "dpso"], capsys)
+    assert code == 2 and err == (f"puttstat: error: {out}: holds 12 saved unit(s) of another run (method: "
+                                 f"\"varpro\" in the folder, \"dpso\" now); rerun with --force to discard them "
+                                 f"and start over, or choose another folder\n")
+    other = tmp_path / "study"
+    shutil.copytree(data, other)
+    trial = other / "P1" / "trial01.csv"
+    trial.write_text(trial.read_text().replace("\n0,", "\n0,", 1) + "\n")     # one byte more
+    code, _, err = run_cli(["study", str(other), "-o", str(out), *FAST], capsys)
+    assert code == 2 and "(trials.P1/trial01.csv: " in err and err.count("\n") == 1
+    _same_study(out, ref)                                                     # nothing touched
+    code, _, err = run_cli(["study", str(data), "-o", str(out), *FAST, "--seed", "6", "--force", "--quiet"],
+                           capsys)
+    assert code == 0 and err == ""
+    assert (out / "fits.csv").read_bytes() != (ref / "fits.csv").read_bytes()
+
+
+def test_study_on_dask_gives_the_same_study(resume_study, tmp_path, capsys, dask_scheduler):
+    data, ref = resume_study
+    out = tmp_path / "model"
+    code, _, err = run_cli(["study", str(data), "-o", str(out), *FAST, "--scheduler", dask_scheduler], capsys)
+    assert code == 0 and err == ""
+    _same_study(out, ref)

@@ -132,26 +132,6 @@ def _blas_threads(job=None) -> int:
     return max((i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"), default=1)
 
 
-def test_study_jobs_run_with_one_blas_thread(monkeypatch):
-    """Serial and worker-process jobs of a study see one BLAS thread, whatever the parent
-    has (the workers are forked from a parent with two)."""
-    import multiprocessing as mp
-
-    from threadpoolctl import threadpool_limits
-
-    from puttstat import study
-
-    if "fork" not in mp.get_all_start_methods():
-        pytest.skip("needs fork (the parent's BLAS setting is what a worker inherits)")
-    monkeypatch.setattr(study, "fit_trial", _blas_threads)
-    with threadpool_limits(2):
-        if _blas_threads() < 2:
-            pytest.skip("this BLAS runs one thread anyway")
-        assert study._run_jobs([None], 1) == [1]
-        assert study._run_jobs([None, None], 2) == [1, 1]
-        assert _blas_threads() == 2          # the parent's own setting is restored
-
-
 def test_study_checks_clouds_from_other_tools(tmp_path):
     """The fit's cloud checks in a study: a track in mm is excluded naming the unit, a late
     start is excluded (or shifted with ``"start": "auto"``), a mirrored trial is fitted

@@ -67,6 +67,24 @@ def test_dask_local_cluster_started_and_closed_gives_the_serial_results(serial_r
     assert _comparable(got) == serial_results[:4]
 
 
+def test_units_see_one_blas_thread_on_every_executor(dask_scheduler):
+    """Whatever the parent has (here two), every unit runs with one BLAS thread: the same
+    floating-point path, hence the same seeded numbers, on every executor."""
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    def blas(info):
+        return max((i["num_threads"] for i in info if i["user_api"] == "blas"), default=1)
+
+    with threadpool_limits(2):
+        if blas(threadpool_info()) < 2:
+            pytest.skip("this BLAS runs one thread anyway")
+        for executor, scheduler in (("serial", None), ("processes", None), ("dask", dask_scheduler)):
+            got = run_units(threadpool_info, [Unit("a"), Unit("b")], executor=executor, scheduler=scheduler,
+                            workers=2, progress=False)
+            assert [blas(info) for info in got] == [1, 1], executor
+        assert blas(threadpool_info()) == 2          # the parent's own setting is restored
+
+
 def test_a_failing_unit_propagates_from_workers():
     with pytest.raises(ZeroDivisionError):
         run_units(divmod, [Unit("a", (1, 1)), Unit("b", (1, 0))], executor="processes", workers=2, progress=False)
