@@ -37,8 +37,7 @@ def register(subparsers) -> None:
                     "model.json, figures/). Each trial fit is saved in MODEL_DIR as it finishes: the same "
                     "command after an interruption resumes.",
         epilog=examples("puttstat study study -o model --seed 1",
-                        "puttstat study study -o model --seed 1 --no-posterior --no-figures --json",
-                        "puttstat study study -o model --seed 1 --executor dask --scheduler tcp://HOST:8786"))
+                        "puttstat study study -o model --seed 1 --no-posterior --no-figures --json"))
     p.add_argument("data_dir", metavar="DATA_DIR", help="study folder: one sub-folder per player")
     p.add_argument("-o", "--output", metavar="MODEL_DIR", required=True,
                    help="output folder (replaced atomically; keeps the trial fits to resume)")

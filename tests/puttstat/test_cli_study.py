@@ -221,6 +221,7 @@ def _same_study(out, ref):
             np.testing.assert_array_equal(a[k], b[k])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("how, workers", [("SIGINT", "2"), ("SIGKILL", "1")])
 def test_study_killed_part_way_resumes_and_ends_identical(resume_study, tmp_path, how, workers):
     import os
@@ -280,6 +281,7 @@ def test_study_rerun_with_other_data_or_settings_refused_unless_force(resume_stu
     assert (out / "fits.csv").read_bytes() != (ref / "fits.csv").read_bytes()
 
 
+@pytest.mark.slow
 def test_study_on_dask_gives_the_same_study(resume_study, tmp_path, capsys, dask_scheduler):
     data, ref = resume_study
     out = tmp_path / "model"
