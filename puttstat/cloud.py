@@ -61,6 +61,23 @@ class Cloud:
     >>> c = Cloud(frame=np.array([0, 1, 3]), x_cm=np.array([0.0, -0.5, -1.5]))
     >>> len(c), bool(c.t[-1] == 3 / 210)
     (3, True)
+
+    Attributes
+    ----------
+    frame : ndarray of int
+        Frames with a detection (0 = address).
+    x_cm : ndarray
+        Positions relative to address, cm (backswing negative).
+    source_frame : ndarray of int or None
+        The frames in the recording, when known.
+    fps : float
+        Frame rate.
+    path : Path or None
+        The CSV it was read from.
+    name : str
+        Label for messages.
+    meta : dict
+        More details (the detection's settings, for instance).
     """
 
     frame: np.ndarray
@@ -125,6 +142,17 @@ def read_cloud(path: str | os.PathLike, *, fps: float = DEFAULT_FPS) -> Cloud:
     count from 1; line = row + 1 because of the header) for: a missing column, a
     non-numeric, NaN or infinite value, a non-integer frame, duplicate or decreasing
     frames, or no row with an ``x_cm`` at all.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The CSV file.
+    fps : float
+        Frame rate recorded in the cloud.
+
+    Returns
+    -------
+    Cloud
 
     Examples
     --------
@@ -192,6 +220,20 @@ def write_cloud(path: str | os.PathLike, frame, *, source_frame=None, x_px=None,
     NaN values) or a :class:`Cloud`. NaN values are written as empty cells; a column not
     given is written empty. Pixels and cm are written with 6 decimals.
 
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The CSV file (replaced atomically).
+    frame : ndarray of int or Cloud
+        Frame numbers, or a whole cloud.
+    source_frame, x_px, y_px, x_cm : array_like, optional
+        The other columns, one value per frame (NaN: an empty cell).
+
+    Returns
+    -------
+    Path
+        ``path``.
+
     Examples
     --------
     >>> import tempfile, os
@@ -230,7 +272,22 @@ def write_cloud(path: str | os.PathLike, frame, *, source_frame=None, x_px=None,
 
 # --------------------------------------------------------------------------- scale
 def check_px_per_cm(px_per_cm: float) -> float:
-    """Validate a scale in pixels per centimetre (positive, finite)."""
+    """Validate a scale in pixels per centimetre (positive, finite).
+
+    Parameters
+    ----------
+    px_per_cm : float
+        The option's value.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    UserInputError
+        Not a positive finite number.
+    """
     try:
         value = float(px_per_cm)
     except (TypeError, ValueError):
@@ -245,6 +302,23 @@ def px_per_cm_from_reference(reference_px: float, reference_mm: float) -> float:
 
     The golf paper (Sect. 4, step 4) uses the putter's metallic part, 585 mm long,
     because the depth of field makes a reference in the same plane necessary.
+
+    Parameters
+    ----------
+    reference_px : float
+        The reference's length in the image, pixels.
+    reference_mm : float
+        Its true length, mm (585 for the paper's putter).
+
+    Returns
+    -------
+    float
+        Pixels per centimetre.
+
+    Raises
+    ------
+    UserInputError
+        Either length not a positive finite number.
 
     Examples
     --------
@@ -270,6 +344,15 @@ class Stroke:
     stroke's cloud); ``end_frame`` the last frame of the stroke; ``address_px`` the
     putter's x position at address; ``direction`` is +1 when the backswing moves toward
     smaller x in the image (then x_cm = +(x - address)), -1 otherwise.
+
+    Attributes
+    ----------
+    start_frame, end_frame : int
+        First (address) and last source frame of the stroke.
+    address_px : float
+        The putter's x at address, pixels.
+    direction : {1, -1}
+        +1 when the backswing moves toward smaller x.
     """
 
     start_frame: int
@@ -278,6 +361,13 @@ class Stroke:
     direction: int
 
     def to_json(self) -> dict:
+        """The stroke's frames as JSON values.
+
+        Returns
+        -------
+        dict
+            ``start_frame``, ``end_frame``.
+        """
         return {"start_frame": int(self.start_frame), "end_frame": int(self.end_frame)}
 
 
@@ -553,7 +643,22 @@ FINISH_LOOK_S = 0.1
 
 
 def check_min_rest(min_rest_s: float) -> float:
-    """Validate a shortest address rest in seconds (positive, finite)."""
+    """Validate a shortest address rest in seconds (positive, finite).
+
+    Parameters
+    ----------
+    min_rest_s : float
+        The option's value, seconds.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    UserInputError
+        Not a positive finite number.
+    """
     try:
         value = float(min_rest_s)
     except (TypeError, ValueError):
@@ -729,6 +834,26 @@ def find_strokes(x_px, *, fps: float = DEFAULT_FPS, rest_tol_px: float | None = 
        lasting at least :data:`HELD_FINISH_S`, 0.3 s), :data:`FINISH_LOOK_S` (0.1 s)
        into the hold; at most the recording's last frame.
 
+    Parameters
+    ----------
+    x_px : array_like
+        Marker x per source frame, pixels (NaN where missing).
+    fps : float
+        Frame rate (rest lengths are seconds).
+    rest_tol_px : float, optional
+        Largest spread of a rest, pixels (default from the detection noise, at least 1.5 px).
+    min_excursion_px : float, optional
+        Smallest lobe of a stroke, pixels (default :data:`MIN_EXCURSION_PX`).
+    min_rest_s : float
+        Shortest address rest, seconds.
+    return_frac : float
+        Share of the follow-through's peak the putter must come back by to end the stroke.
+
+    Returns
+    -------
+    list of Stroke
+        In recording order.
+
     Examples
     --------
     >>> t = np.arange(600)
@@ -755,6 +880,22 @@ def stroke_cloud(x_px, stroke: Stroke, px_per_cm: float | None = None, *,
 
     ``x_cm = direction * (x_px - address_px) / px_per_cm`` so the backswing is negative
     and the follow-through positive whichever way the camera looks; NaN without scale.
+
+    Parameters
+    ----------
+    x_px : array_like
+        Marker x per source frame, pixels.
+    stroke : Stroke
+        The stroke to cut out.
+    px_per_cm : float, optional
+        Scale (without it ``x_cm`` is NaN).
+    fps : float
+        Frame rate.
+
+    Returns
+    -------
+    dict of str to ndarray
+        ``frame``, ``source_frame``, ``x_px``, ``x_cm``.
 
     Examples
     --------

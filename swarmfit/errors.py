@@ -22,6 +22,13 @@ class ObjectiveError(UserInputError):
     """The objective misbehaved (wrong shape, NaN) or raised.
 
     ``result`` holds the best point found before the failure, so no work is lost.
+
+    Parameters
+    ----------
+    message : str
+        What went wrong, naming the objective's output or exception.
+    result : swarmfit.result.Result, optional
+        The best point found before the failure.
     """
 
     def __init__(self, message: str, result=None):
@@ -62,7 +69,13 @@ class Interrupted(KeyboardInterrupt):
 
 
 class StopSearch(Exception):
-    """Raised by the evaluator when a stop rule fires; optimisers let it propagate."""
+    """Raised by the evaluator when a stop rule fires; optimisers let it propagate.
+
+    Parameters
+    ----------
+    reason : str
+        The stop rule that fired (one of :data:`swarmfit.result.STOP_REASONS`).
+    """
 
     def __init__(self, reason: str):
         super().__init__(reason)

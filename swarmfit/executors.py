@@ -24,7 +24,25 @@ _BUILT_SPECS: dict[bytes, Problem] = {}
 # ---------------------------------------------------------------------------- workers
 @dataclass
 class Payload:
-    """Everything a run needs (sent with each chunk of runs; a spec is built once per process)."""
+    """Everything a run needs (sent with each chunk of runs; a spec is built once per process).
+
+    Attributes
+    ----------
+    methods : list of (str, str)
+        ``(label, method name)`` per method.
+    options : list of dict or None
+        Each method's options.
+    problem_names : list of str
+        Problem labels in the study's tables.
+    problems : list of Problem or ProblemSpec
+        The problems, or specs built where they run.
+    max_evals, max_time, target : list
+        Stop rules per problem (None: none).
+    seeds : list of list of int
+        Run seeds per method and problem.
+    keep_traces : bool
+        Keep each run's best-so-far trace.
+    """
 
     methods: list[tuple[str, str]]
     options: list[dict | None]

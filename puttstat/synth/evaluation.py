@@ -63,6 +63,27 @@ def attribution_set(folder, *, variation: float = 0.15, seed: int = 0, n_trials:
     Returns ``{"train": (X, S, y), "test": (X, S, y), "variation", "seed", "n_failed"}``
     with the seventh player's strokes labelled :data:`~puttstat.synth.study.SEVENTH` in the
     test part; strokes whose fit fails (rare) are left out and counted in ``n_failed``.
+
+    Parameters
+    ----------
+    folder : str or os.PathLike
+        Where the set's clouds are written.
+    variation : float
+        Trial-to-trial variation of the players.
+    seed : int
+        Seeds the study, the fresh strokes, the seventh player and the fits.
+    n_trials : int
+        Training trials per player.
+    n_test : int
+        Fresh strokes per known player.
+    n_unknown : int
+        Strokes of the seventh player.
+    workers : int
+        Processes fitting the strokes.
+
+    Returns
+    -------
+    dict
     """
     s_study, s_test, s_unknown, s_fit = spawn_seeds(int(seed), 4)
     folder = Path(folder)
@@ -83,7 +104,20 @@ def attribution_set(folder, *, variation: float = 0.15, seed: int = 0, n_trials:
 
 
 def evaluate_set(data: dict, **model_options) -> dict:
-    """Train on the set's study and score our model and the baselines on its fresh strokes."""
+    """Train on the set's study and score our model and the baselines on its fresh strokes.
+
+    Parameters
+    ----------
+    data : dict
+        A set from :func:`attribution_set`.
+    **model_options
+        Options of the attribution model.
+
+    Returns
+    -------
+    dict
+        Metrics per model (ours and the baselines), with ``variation``, ``seed``, ``n_failed``.
+    """
     X, S, y = data["train"]
     Xt, St, yt = data["test"]
     ev = evaluate_fresh(X, y, S, Xt, yt, St, unknown_label=SEVENTH, seed=data["seed"], **model_options)
@@ -99,6 +133,15 @@ def summarise(evaluations: Sequence[dict]) -> dict:
 
     Returns ``{model: {metric: {"mean", "se", "n"}}}``; ``se`` is the standard deviation
     over seeds over ``sqrt(n)`` (None for one seed).
+
+    Parameters
+    ----------
+    evaluations : sequence of dict
+        Results of :func:`evaluate_set` over seeds.
+
+    Returns
+    -------
+    dict
     """
     out: dict = {}
     names = [m for m in evaluations[0]["models"]]
@@ -116,7 +159,26 @@ def summarise(evaluations: Sequence[dict]) -> dict:
 
 def run(variations: Sequence[float], seeds: Sequence[int], *, workers: int = 2, n_trials: int = 30,
         n_test: int = 20, n_unknown: int = 10, log=None) -> dict:
-    """Every (variation, seed) set evaluated, with per-variation summaries."""
+    """Every (variation, seed) set evaluated, with per-variation summaries.
+
+    Parameters
+    ----------
+    variations : sequence of float
+        Trial-to-trial variations to evaluate.
+    seeds : sequence of int
+        One set per seed and variation.
+    workers : int
+        Processes fitting the strokes.
+    n_trials, n_test, n_unknown : int
+        As :func:`attribution_set`.
+    log : callable, optional
+        ``log(message)`` after each set.
+
+    Returns
+    -------
+    dict
+        ``settings`` and per variation the evaluations and their :func:`summarise`.
+    """
     result: dict = {"settings": {"n_trials": n_trials, "n_test": n_test, "n_unknown": n_unknown,
                                  "uncertainty": "laplace", "seeds": [int(s) for s in seeds]},
                     "variations": {}}
@@ -136,7 +198,18 @@ def run(variations: Sequence[float], seeds: Sequence[int], *, workers: int = 2, 
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m puttstat.synth.evaluation``: see the module docstring."""
+    """``python -m puttstat.synth.evaluation``: see the module docstring.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The command line (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        Exit code: 0, or 2 for a user's error.
+    """
     ap = argparse.ArgumentParser(prog="python -m puttstat.synth.evaluation",
                                  description="attribution model vs scikit-learn baselines on fresh synthetic strokes")
     ap.add_argument("--variation", type=float, nargs="+", default=[0.10, 0.15])
