@@ -78,8 +78,8 @@ def anchor(fits, seed: int, cap_s: float) -> list[dict]:
         p = stroke_problem(fit.frames, fit.x_cm, 3)
         t0 = time.perf_counter()
         post = sample_posterior(p, x0=np.clip(fit.x, p.lower, p.upper), seed=seed + i, mode="full",
-                                moves="stretch", max_time=cap_s, max_draws=1000,
-                                schedule=Schedule(max_steps=10**6))
+                                moves="stretch", max_draws=1000,
+                                schedule=Schedule(max_steps=10**6, max_time=cap_s))
         rows.append({"player": name, "time_s": time.perf_counter() - t0, "converged": post.converged,
                      "tau": float(post.tau.max())})
     return rows

@@ -45,10 +45,13 @@ def _sample(problem, result=None, *, min_steps=None, chunk=None, moves=None, tru
     renovation, Schedule / LinearPart fields after it)."""
     if hasattr(sp, "Schedule"):
         conv = {k: v for k, v in (("min_steps", min_steps), ("chunk", chunk)) if v is not None}
-        if conv:
-            kw["schedule"] = sp.Schedule(**conv)
         if truncation_draws is not None:
             problem.linear.truncation_draws = truncation_draws
+        if "max_time" in sp.Schedule.__dataclass_fields__:   # the time budget moved into Schedule
+            kw["schedule"] = sp.Schedule(max_time=None, **conv)
+            return sp.sample_posterior(problem, result, moves=moves or "auto", **kw)
+        if conv:
+            kw["schedule"] = sp.Schedule(**conv)
     else:
         kw.update({k: v for k, v in (("min_steps", min_steps), ("chunk", chunk),
                                      ("truncation_draws", truncation_draws)) if v is not None})

@@ -23,6 +23,7 @@ import numpy as np
 
 from swarmfit import Problem
 from swarmfit.errors import UserInputError
+from swarmfit.likelihood import StudentT
 from swarmfit.posterior import Schedule, sample_posterior
 from swarmfit.rng import make_rng
 
@@ -130,9 +131,9 @@ def ccm_posterior(M: np.ndarray, R: np.ndarray, fit: CCMFit, *, seed=None, max_t
     problem = posterior_problem(Mk, Rk, centre)
     if likelihood == "student-t":   # every patch; the box stays the kept patches' one
         problem = posterior_problem(M, R, centre, bounds=problem.bounds)
-    post = sample_posterior(problem, x0=centre, seed=seed, mode="full", max_time=max_time, max_draws=max_draws,
-                            schedule=Schedule(max_steps=max_steps), likelihood=likelihood,
-                            df=df if likelihood == "student-t" else None)
+    post = sample_posterior(problem, x0=centre, seed=seed, mode="full", max_draws=max_draws,
+                            schedule=Schedule(max_steps=max_steps, max_time=max_time),
+                            likelihood=StudentT(df) if likelihood == "student-t" else "gaussian")
     draws = post.samples.reshape(-1, 9)
     take = np.linspace(0, draws.shape[0] - 1, min(1000, draws.shape[0])).astype(int)
     de = mean_delta_e(draws[take].reshape(-1, 3, 3), M, R)

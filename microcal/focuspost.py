@@ -27,6 +27,7 @@ import pandas as pd
 
 from swarmfit import Problem
 from swarmfit.errors import UserInputError
+from swarmfit.likelihood import StudentT
 from swarmfit.posterior import Posterior, Schedule, sample_posterior
 from swarmfit.rng import make_rng
 
@@ -97,9 +98,9 @@ def calibration_posterior(table: pd.DataFrame, fit: Calibration, *, seed=None,
     h = table["height_mm"].to_numpy(float)[keep]
     y = table["focus_steps"].to_numpy(float)[keep]
     problem, b_fit = _scaled_problem(h, y, fit)
-    post = sample_posterior(problem, x0=b_fit, seed=seed, mode="full", max_time=max_time,
-                            max_draws=max_draws, schedule=Schedule(max_steps=max_steps),
-                            likelihood=likelihood, df=df if likelihood == "student-t" else None)
+    post = sample_posterior(problem, x0=b_fit, seed=seed, mode="full", max_draws=max_draws,
+                            schedule=Schedule(max_steps=max_steps, max_time=max_time),
+                            likelihood=StudentT(df) if likelihood == "student-t" else "gaussian")
     post.info["df"] = float(df) if likelihood == "student-t" else None
     return post
 

@@ -20,7 +20,7 @@ import numpy as np
 from swarmfit.errors import UserInputError
 from swarmfit.executors import blas_one_thread
 from swarmfit.io import read_json
-from swarmfit.posterior import sample_posterior
+from swarmfit.posterior import Schedule, sample_posterior
 
 from .distortion import (  # noqa: F401 (the examples use them)
     LSQ_BOUNDS,
@@ -245,7 +245,7 @@ def undistort_image(image: np.ndarray, model: DistortionModel, *, order: int = 1
 # ------------------------------------------------------------------ posterior and rulers
 def distortion_posterior(detected: np.ndarray, reference: np.ndarray, size,
                          fit: DistortionFit, *, seed=None, max_time: float | None = 30.0,
-                         max_draws: int = 2000, n_keep: int = 400):
+                         max_steps: int = 20000, max_draws: int = 2000, n_keep: int = 400):
     """emcee posterior of the model seeded from a fit (flat prior in :data:`LSQ_BOUNDS`,
     Gaussian detection noise of unknown sigma, ``h33`` held at 1: the homography's scale).
 
@@ -256,8 +256,11 @@ def distortion_posterior(detected: np.ndarray, reference: np.ndarray, size,
     fit : DistortionFit
         The optimum (any method); its homography is rescaled to ``h33 = 1``.
     seed : int or Generator
-    max_time : float
-        Sampling time budget, seconds.
+    max_time : float or None
+        Sampling time budget, seconds (None: only ``max_steps``, so the draws depend on the
+        seed alone, not on the machine's load).
+    max_steps : int
+        Step budget of the sampler.
     max_draws : int
         Kept draws of the sampler.
     n_keep : int
@@ -283,8 +286,8 @@ def distortion_posterior(detected: np.ndarray, reference: np.ndarray, size,
     x[:9] /= x[8]
     start = np.clip(x[problem.extra["free"]], problem.lower, problem.upper)
     with blas_one_thread():
-        post = sample_posterior(problem, x0=start, seed=seed, mode="full", max_time=max_time,
-                                max_draws=max_draws)
+        post = sample_posterior(problem, x0=start, seed=seed, mode="full", max_draws=max_draws,
+                                schedule=Schedule(max_steps=max_steps, max_time=max_time))
     flat = post.samples.reshape(-1, problem.dim)
     pick = np.linspace(0, len(flat) - 1, min(n_keep, len(flat))).round().astype(int)
     return problem.extra["to_full"](flat[pick]), post

@@ -338,7 +338,7 @@ def stroke_posterior(fit, seed: int | np.random.Generator | None = None, *, n_wa
     post = sample_posterior(sorted_problem, result, x0=None if result is not None else x0s, seed=rng,
                             mode="marginal", n_walkers=n_walkers, linear_prior=linear_prior,
                             log_prior=log_prior, transform=transform, derived=derived,
-                            max_time=max_time, max_draws=max_draws, schedule=Schedule(max_steps=max_steps))
+                            max_draws=max_draws, schedule=Schedule(max_steps=max_steps, max_time=max_time))
     post.seed = None if isinstance(seed, np.random.Generator) else seed_int  # repeatable only from an int
     summary = post.summary(prob).drop(index="phase_status")
     status = post.values("phase_status").astype(int)

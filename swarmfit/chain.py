@@ -53,8 +53,8 @@ class Schedule:
     each chunk the integrated autocorrelation time ``tau`` of every sampled coordinate is
     estimated after a burn-in of ``2 max(tau)`` steps into the stage. The run has
     converged when the stage's chain after burn-in is longer than ``tau_factor * max(tau)``
-    (and the whole run at least ``min_steps``); it stops unconverged when ``max_steps`` (or
-    the ``max_time`` of :func:`~swarmfit.posterior.sample_posterior`) is spent.
+    (and the whole run at least ``min_steps``); it stops unconverged when ``max_steps`` or
+    ``max_time`` is spent.
 
     Parameters
     ----------
@@ -64,6 +64,9 @@ class Schedule:
         Fewest steps of a converged run (all stages).
     max_steps : int
         The step budget (raised to ``min_steps`` if below).
+    max_time : float or None
+        Wall-time budget (s) of the whole sampling, the start included; None: the step
+        budget alone, so the draws depend on the seed only, not on the machine's load.
     chunk : int
         The longest single run between checks.
     min_stage : int
@@ -87,6 +90,7 @@ class Schedule:
     tau_factor: float = 50.0
     min_steps: int = 300
     max_steps: int = 20000
+    max_time: float | None = 30.0
     chunk: int = 300
     min_stage: int = 100
     ball_scale: float = 0.5
@@ -106,7 +110,13 @@ class Schedule:
         min_steps = check_positive_int("min_steps", self.min_steps, 10)
         chunk = check_positive_int("chunk", self.chunk, 10)
         max_steps = max(check_positive_int("max_steps", self.max_steps, 10), min_steps)
-        return Schedule(float(self.tau_factor), min_steps, max_steps, chunk, int(self.min_stage),
+        max_time = self.max_time
+        if max_time is not None:
+            if isinstance(max_time, bool) or not isinstance(max_time, (int, float, np.integer, np.floating)) \
+                    or not (np.isfinite(max_time) and max_time > 0):
+                raise UserInputError(f"max_time: expected a positive number of seconds, got {max_time!r}")
+            max_time = float(max_time)
+        return Schedule(float(self.tau_factor), min_steps, max_steps, max_time, chunk, int(self.min_stage),
                         float(self.ball_scale), bool(self.use_population), self.sigma_bounds)
 
     def log_sigma_bounds(self, sigma_hat: float) -> tuple[float, float]:

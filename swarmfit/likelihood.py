@@ -22,21 +22,28 @@ True
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.special import gammaln
 
 from .errors import UserInputError
 
-__all__ = ["LIKELIHOODS", "check_likelihood", "gaussian_loglik", "student_t_loglik",
+__all__ = ["LIKELIHOODS", "StudentT", "check_likelihood", "gaussian_loglik", "student_t_loglik",
            "pointwise_loglik"]
 
 #: noise models of :func:`swarmfit.posterior.sample_posterior`
 LIKELIHOODS = ("gaussian", "student-t")
 
 
-def check_likelihood(likelihood: str, df: float | None) -> float | None:
-    """Validate a noise model; return the Student-t degrees of freedom (None for Gaussian).
+@dataclass(frozen=True)
+class StudentT:
+    """The Student-t noise model with ``df`` degrees of freedom (``"student-t"`` is ``StudentT()``).
+
+    Parameters
+    ----------
+    df : float
+        Degrees of freedom ``nu`` (default 4, a common robust choice).
 
     Parameters
     ----------
@@ -57,17 +64,44 @@ def check_likelihood(likelihood: str, df: float | None) -> float | None:
 
     Examples
     --------
-    >>> check_likelihood("student-t", None)
-    4.0
+    >>> StudentT(3).df
+    3
     """
-    if likelihood not in LIKELIHOODS:
-        raise UserInputError(f"likelihood: unknown {likelihood!r}; expected one of {', '.join(LIKELIHOODS)}")
-    if likelihood == "gaussian":
-        return None
-    nu = 4.0 if df is None else float(df)
-    if not (np.isfinite(nu) and nu > 0):
-        raise UserInputError(f"df: expected positive degrees of freedom, got {df!r}")
-    return nu
+
+    df: float = 4.0
+
+
+def check_likelihood(likelihood: str | StudentT) -> float | None:
+    """Validate a noise model; return the Student-t degrees of freedom (None for Gaussian).
+
+    Parameters
+    ----------
+    likelihood : {"gaussian", "student-t"} or StudentT
+        ``"student-t"`` is ``StudentT()`` (4 degrees of freedom).
+
+    Returns
+    -------
+    float or None
+
+    Examples
+    --------
+    >>> check_likelihood("student-t"), check_likelihood(StudentT(df=7)), check_likelihood("gaussian")
+    (4.0, 7.0, None)
+    """
+    if isinstance(likelihood, str) and likelihood == "student-t":
+        likelihood = StudentT()
+    if isinstance(likelihood, StudentT):
+        try:
+            nu = float(likelihood.df)
+        except (TypeError, ValueError):
+            nu = math.nan
+        if not (np.isfinite(nu) and nu > 0):
+            raise UserInputError(f"df: expected positive degrees of freedom, got {likelihood.df!r}")
+        return nu
+    if likelihood != "gaussian":
+        raise UserInputError(f"likelihood: unknown {likelihood!r}; expected one of {', '.join(LIKELIHOODS)}"
+                             " or a StudentT(df)")
+    return None
 
 
 def gaussian_loglik(R: np.ndarray, log_sigma: np.ndarray) -> np.ndarray:

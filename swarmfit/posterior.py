@@ -38,7 +38,7 @@ import pandas as pd
 
 from .chain import ChainRun, Outcome, Schedule, check_positive_int, integrated_time, run_to_convergence
 from .errors import UserInputError
-from .likelihood import check_likelihood, pointwise_loglik
+from .likelihood import StudentT, check_likelihood, pointwise_loglik
 from .moves import MOVE_NAMES, AdaptiveMoves, ensemble_independence_move
 from .problem import Problem
 from .result import Result
@@ -289,12 +289,10 @@ def sample_posterior(
     log_prior: ArrayFun | None = None,
     transform: ArrayFun | None = None,
     derived: Callable[[np.ndarray], Mapping[str, np.ndarray]] | None = None,
-    max_time: float | None = 30.0,
     max_draws: int = 4000,
     moves: Any = "auto",
     schedule: Schedule | None = None,
-    likelihood: str = "gaussian",
-    df: float | None = None,
+    likelihood: str | StudentT = "gaussian",
 ) -> Posterior:
     """Sample the posterior of a least-squares ``problem`` with emcee, seeded from ``result``.
 
@@ -335,8 +333,6 @@ def sample_posterior(
         Batched map of full parameter draws to their canonical form.
     derived : callable, optional
         ``derived(X[n, d]) -> {name: values[n]}`` on transformed draws.
-    max_time : float or None
-        Wall-time budget (s) of the sampling.
     max_draws : int
         Kept draws after thinning (all walkers together).
     moves : "auto", AdaptiveMoves, "ensemble", "de", "de-snooker", "stretch" or emcee moves
@@ -347,14 +343,14 @@ def sample_posterior(
         snooker move (0.8 / 0.2) for multimodal posteriors; ``"stretch"``: emcee's
         default; anything else is passed to :class:`emcee.EnsembleSampler`.
     schedule : Schedule, optional
-        The start, the stage lengths, the step budget and the convergence rule
-        (default ``Schedule()``: converged at 50 autocorrelation times).
-    likelihood : {"gaussian", "student-t"}
+        The start, the stage lengths, the step and time budgets and the convergence rule
+        (default ``Schedule()``: converged at 50 autocorrelation times, at most 20000
+        steps and 30 s; ``Schedule(max_time=None)``: the same draws on any machine).
+    likelihood : {"gaussian", "student-t"} or StudentT
         Noise model (:mod:`swarmfit.likelihood`). ``"student-t"`` (heavy tails, for data
-        with outliers) samples ``mode="full"`` with ``sigma`` the t scale; the pointwise
-        ``log_likelihood`` follows the model.
-    df : float, optional
-        Student-t degrees of freedom (default 4).
+        with outliers; ``StudentT(df)`` for other degrees of freedom than 4) samples
+        ``mode="full"`` with ``sigma`` the t scale; the pointwise ``log_likelihood``
+        follows the model.
 
     Returns
     -------
@@ -371,10 +367,10 @@ def sample_posterior(
     ('full', 1)
     """
     t_start = time.perf_counter()
-    df = check_likelihood(likelihood, df)
+    df = check_likelihood(likelihood)
     if df is not None and mode == "marginal":
         raise UserInputError("likelihood: 'student-t' needs mode 'full' (the marginal mode integrates a Gaussian)")
-    mode, schedule = _checked_options(problem, "full" if df is not None else mode, schedule, max_draws, max_time)
+    mode, schedule = _checked_options(problem, "full" if df is not None else mode, schedule, max_draws)
     x_hat = _optimum(problem, result, x0)
     seed_int, rng = make_rng(seed)
     noise = _noise_scale(problem, x_hat, schedule)
@@ -386,7 +382,7 @@ def sample_posterior(
                              "(outside the bounds or excluded by log_prior)")
     Z0, source = _start(problem, result, target, noise, schedule, n_walkers, rng)
     run = ChainRun(target.model, n_walkers, ndim, Z0, np.random.RandomState(_as_seed_int(rng)),
-                   chunk=schedule.chunk, t_start=t_start, max_time=max_time)
+                   chunk=schedule.chunk, t_start=t_start, max_time=schedule.max_time)
     moves = _resolved_moves(moves, ndim)
     outcome = run_to_convergence(run, schedule, moves, rng)
     noise_model = "gaussian" if df is None else f"student-t (df {df:g})"
@@ -399,7 +395,7 @@ def sample_posterior(
                                                                     max_draws, rng, info)
     repeatable_seed = None if isinstance(seed, np.random.Generator) else seed_int
     return _assemble(problem, target, noise, run, outcome, draw, transform, derived, schedule,
-                     max_time, repeatable_seed, t_start, info)
+                     repeatable_seed, t_start, info)
 
 
 class _Noise(NamedTuple):
@@ -433,7 +429,7 @@ class _Draws(NamedTuple):
     n_draws: int                  #: per walker
 
 
-def _checked_options(problem, mode, schedule, max_draws, max_time) -> tuple[str, Schedule]:
+def _checked_options(problem, mode, schedule, max_draws) -> tuple[str, Schedule]:
     if not isinstance(problem, Problem):
         raise UserInputError("problem: expected a swarmfit Problem")
     if problem.residuals is None:
@@ -450,8 +446,6 @@ def _checked_options(problem, mode, schedule, max_draws, max_time) -> tuple[str,
         raise UserInputError(f"schedule: expected a swarmfit.posterior.Schedule, got {type(schedule).__name__}")
     schedule = schedule.checked()
     check_positive_int("max_draws", max_draws, 10)
-    if max_time is not None and not (np.isfinite(max_time) and max_time > 0):
-        raise UserInputError(f"max_time: expected a positive number of seconds, got {max_time!r}")
     return mode, schedule
 
 
@@ -585,7 +579,7 @@ def _full_draws(problem, target: _Target, run: ChainRun, outcome: Outcome, max_d
 
 
 def _assemble(problem, target: _Target, noise: _Noise, run: ChainRun, outcome: Outcome, draw: _Draws,
-              transform, derived, schedule: Schedule, max_time, seed_int: int | None, t_start: float,
+              transform, derived, schedule: Schedule, seed_int: int | None, t_start: float,
               info: dict) -> Posterior:
     X, d, grid = draw.X, problem.dim, (run.n_walkers, draw.n_draws)
     if transform is not None:
@@ -604,7 +598,7 @@ def _assemble(problem, target: _Target, noise: _Noise, run: ChainRun, outcome: O
     ess["sigma"] = _ess(sigma)
     ess.update({name: _ess(v) for name, v in derived_grid.items()})
     message = _message(outcome.converged, run.n_done, outcome.burn, outcome.tau, schedule.tau_factor,
-                       schedule.max_steps, run.out_of_budget, max_time)
+                       schedule.max_steps, run.out_of_budget, schedule.max_time)
     return Posterior(
         names=list(problem.names), samples=samples, sigma=sigma, derived=derived_grid,
         log_likelihood=ll.reshape(grid + (noise.r_hat.size,)), observed=_observed(problem, noise.r_hat),

@@ -32,12 +32,15 @@ def test_90_percent_length_intervals_cover_the_truth_at_the_nominal_rate():
     """10 charts x 8 rulers: the share of 90 % intervals holding the true length lies within
     about 3 binomial standard deviations of 0.9 (sd 0.034 for 80 intervals) and below 0.99
     (so intervals are not simply too wide); a 20-chart run while building gave 0.90. The
-    same for the corrected coordinates of the ruler end points."""
+    same for the corrected coordinates of the ruler end points. Each posterior runs 600
+    steps (what its former 1 s budget gave on an idle machine; a step budget, so the draws
+    do not depend on the machine's load)."""
     covered, total, widths, point_hits, point_total = 0, 0, [], 0, 0
     for seed in range(10):
         g = synthetic_grid(9, 9, 100.0, seed=600 + seed)
         fit = fit_distortion(g.detected, g.reference, g.size)
-        draws, _ = distortion_posterior(g.detected, g.reference, g.size, fit, seed=seed, max_time=1.0)
+        draws, _ = distortion_posterior(g.detected, g.reference, g.size, fit, seed=seed, max_time=None,
+                                        max_steps=600)
         model = DistortionModel(fit.params, g.size, norm_radius(*g.size), draws)
         ruler = synthetic_ruler(g.params, g.size, n=8, seed=700 + seed)
         L = ruler_lengths(model, ruler["distorted"])

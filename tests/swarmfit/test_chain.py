@@ -13,9 +13,12 @@ from swarmfit.moves import AdaptiveMoves
 
 def test_schedule_checks_every_field_and_raises_max_steps_to_min_steps():
     s = Schedule(min_steps=400, max_steps=100).checked()
-    assert s.max_steps == 400 and s.tau_factor == 50.0
+    assert s.max_steps == 400 and s.tau_factor == 50.0 and s.max_time == 30.0
+    assert Schedule(max_time=None).checked().max_time is None and Schedule(max_time=2).checked().max_time == 2.0
     for kw, field in ((dict(tau_factor=0), "tau_factor"), (dict(chunk=5), "chunk"),
-                      (dict(min_steps=2.5), "min_steps"), (dict(max_steps=True), "max_steps")):
+                      (dict(min_steps=2.5), "min_steps"), (dict(max_steps=True), "max_steps"),
+                      (dict(max_time=0), "max_time"), (dict(max_time=float("nan")), "max_time"),
+                      (dict(max_time="1"), "max_time")):
         with pytest.raises(UserInputError, match=field):
             Schedule(**kw).checked()
     assert Schedule().log_sigma_bounds(1.0) == (-10.0, 10.0)

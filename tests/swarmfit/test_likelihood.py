@@ -3,7 +3,7 @@ import pytest
 from scipy import stats
 
 from swarmfit.errors import UserInputError
-from swarmfit.likelihood import check_likelihood, gaussian_loglik, pointwise_loglik, student_t_loglik
+from swarmfit.likelihood import StudentT, check_likelihood, gaussian_loglik, pointwise_loglik, student_t_loglik
 
 
 def test_against_scipy_densities():
@@ -18,11 +18,14 @@ def test_against_scipy_densities():
 
 
 def test_checks():
-    assert check_likelihood("gaussian", 3) is None and check_likelihood("student-t", 7) == 7.0
-    with pytest.raises(UserInputError):
-        check_likelihood("laplace", None)
-    with pytest.raises(UserInputError):
-        check_likelihood("student-t", -1)
+    assert check_likelihood("gaussian") is None and check_likelihood("student-t") == 4.0
+    assert check_likelihood(StudentT(df=7)) == 7.0
+    with pytest.raises(UserInputError, match="likelihood"):
+        check_likelihood("laplace")
+    with pytest.raises(UserInputError, match="df"):
+        check_likelihood(StudentT(df=-1))
+    with pytest.raises(UserInputError, match="df"):
+        check_likelihood(StudentT(df="four"))
 
 
 def test_student_t_posterior_ignores_gross_outliers_where_the_gaussian_does_not():
@@ -40,7 +43,7 @@ def test_student_t_posterior_ignores_gross_outliers_where_the_gaussian_does_not(
     p = Problem.from_residuals(lambda x: batch(x[None])[0], [(-5, 5), (-5, 5)], batch_residuals=batch,
                                jacobian=lambda x: np.column_stack([np.ones_like(t), t]))
     p.extra["batch_residuals"] = batch
-    robust = sample_posterior(p, x0=[1.0, 2.0], seed=1, likelihood="student-t", df=3)
+    robust = sample_posterior(p, x0=[1.0, 2.0], seed=1, likelihood=StudentT(df=3))
     gauss = sample_posterior(p, x0=[1.0, 2.0], seed=1)
     med_t = np.median(robust.samples.reshape(-1, 2), axis=0)
     med_g = np.median(gauss.samples.reshape(-1, 2), axis=0)

@@ -317,7 +317,7 @@ def test_adaptive_run_out_of_time_returns_an_unconverged_posterior():
     to leave an empty stage and fail)."""
     p, A, y = _linear_problem(seed=9)
     bhat = np.linalg.solve(A.T @ A, A.T @ y)
-    post = sample_posterior(p, x0=bhat, seed=5, mode="full", max_time=1e-9)
+    post = sample_posterior(p, x0=bhat, seed=5, mode="full", schedule=Schedule(max_time=1e-9))
     assert not post.converged and post.info["stage_start"] == 0 and post.info["adaptive"]
     assert post.chain.shape[0] > 0 and np.all(np.isfinite(post.chain))
 
