@@ -5,7 +5,9 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 # ---- browser and PDF tools for the report tests (reports, microcal, puttstat): Debian's chromium
 # and poppler-utils, installed here when missing (apt-get, as root); when that is impossible the
 # tests that need them fail saying so: they never pass without having looked.
+import contextlib  # noqa: E402
 import fcntl  # noqa: E402
+import io  # noqa: E402
 import shutil  # noqa: E402
 import subprocess  # noqa: E402
 import tempfile  # noqa: E402
@@ -68,3 +70,16 @@ def dask_scheduler() -> str:
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
                       scheduler_kwargs=NO_DASHBOARD, silence_logs=logging.ERROR) as cluster:
         yield cluster.scheduler_address
+
+
+@pytest.fixture(scope="session")
+def cli_run():
+    """``run(main, argv) -> (exit code, stdout, stderr)`` of a command line run in-process:
+    for module-scoped fixtures that run a command once for several tests (capsys is per test)."""
+    def run(main, argv):
+        out, err = io.StringIO(), io.StringIO()
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            code = main([str(a) for a in argv])
+        return code, out.getvalue(), err.getvalue()
+
+    return run

@@ -10,8 +10,9 @@ from puttstat.phases import PHASE_NAMES
 from puttstat.synth.players import player_params, synth_stroke
 
 
-@pytest.fixture()
-def clouds(tmp_path):
+@pytest.fixture(scope="module")
+def clouds(tmp_path_factory):
+    tmp_path = tmp_path_factory.mktemp("clouds")
     paths = []
     for i, name in enumerate(("P2", "P6")):
         c, _ = synth_stroke(player_params(name), np.random.default_rng(i))
@@ -19,18 +20,31 @@ def clouds(tmp_path):
     return paths
 
 
-def test_fit_json_one_object_per_line(clouds, capsys):
-    assert main(["fit", *clouds, "--json", "--seed", "3"]) == 0
-    lines = capsys.readouterr().out.strip().splitlines()
-    assert len(lines) == 2
-    for line, path in zip(lines, clouds):
-        d = json.loads(line)
-        assert set(d) == {"file", "method", "components", "params", "mse", "nfev", "time_s", "phases",
-                          "mirrored", "frame_shift"}
-        assert d["file"] == path and d["method"] == "varpro" and d["components"] == 3
-        assert len(d["params"]) == 3 and set(d["params"][0]) == {"a", "b", "c"}
-        assert set(d["phases"]) == set(PHASE_NAMES)
-        assert 0.2 < d["mse"] < 1.5
+@pytest.fixture(scope="module")
+def fit_json(clouds, cli_run):
+    """``puttstat fit A B --json``: the exit code and one parsed object per output line."""
+    code, out, _ = cli_run(main, ["fit", *clouds, "--json", "--seed", "3"])
+    return code, [json.loads(line) for line in out.strip().splitlines()]
+
+
+def test_fit_json_is_one_object_per_cloud(fit_json, clouds):
+    code, objs = fit_json
+    assert code == 0 and [d["file"] for d in objs] == clouds
+
+
+@pytest.mark.parametrize("i", [0, 1])
+def test_fit_json_fields(fit_json, i):
+    d = fit_json[1][i]
+    assert set(d) == {"file", "method", "components", "params", "mse", "nfev", "time_s", "phases",
+                      "mirrored", "frame_shift"}
+    assert d["method"] == "varpro" and d["components"] == 3
+    assert len(d["params"]) == 3 and set(d["params"][0]) == {"a", "b", "c"}
+    assert set(d["phases"]) == set(PHASE_NAMES)
+
+
+@pytest.mark.parametrize("i", [0, 1])
+def test_fit_json_mse_is_the_noise_level(fit_json, i):
+    assert 0.2 < fit_json[1][i]["mse"] < 1.5
 
 
 def test_fit_text_and_options(clouds, capsys):
@@ -126,45 +140,83 @@ def test_fit_bad_arguments_exit_2(clouds, capsys):
     assert "components" in err and "annealing" in err and "file.csv" in err
 
 
-def test_fit_clouds_from_other_tools(tmp_path, capsys):
+@pytest.fixture(scope="module")
+def other_tools(tmp_path_factory):
+    """One stroke as other tools write it: starting at frame 118, mirrored, in millimetres."""
+    tmp_path = tmp_path_factory.mktemp("other_tools")
     c, _ = synth_stroke(player_params("P4"), np.random.default_rng(8))
-    late = str(write_cloud(tmp_path / "late.csv", c.frame + 118, x_cm=c.x_cm))
-    mirrored = str(write_cloud(tmp_path / "mirrored.csv", c.frame, x_cm=-c.x_cm))
-    mm = str(write_cloud(tmp_path / "mm.csv", c.frame, x_cm=10 * c.x_cm))
-    assert main(["fit", late]) == 2
+    return {"late": str(write_cloud(tmp_path / "late.csv", c.frame + 118, x_cm=c.x_cm)),
+            "mirrored": str(write_cloud(tmp_path / "mirrored.csv", c.frame, x_cm=-c.x_cm)),
+            "mm": str(write_cloud(tmp_path / "mm.csv", c.frame, x_cm=10 * c.x_cm))}
+
+
+def test_fit_refuses_a_cloud_not_starting_at_the_address_and_names_start_auto(other_tools, capsys):
+    assert main(["fit", other_tools["late"]]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "late.csv" in err and "frame 0 must be the address" in err
     assert "--start auto" in err
-    assert main(["fit", late, "--start", "auto", "--seed", "1"]) == 0
+
+
+def test_fit_start_auto_shifts_the_frames_and_says_so(other_tools, capsys):
+    assert main(["fit", other_tools["late"], "--start", "auto", "--seed", "1"]) == 0
     assert "note: frames shifted by -118 (--start auto)" in capsys.readouterr().out
-    assert main(["fit", late, "--start", "auto", "--seed", "1", "--json"]) == 0
+    assert main(["fit", other_tools["late"], "--start", "auto", "--seed", "1", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["frame_shift"] == 118
-    assert main(["fit", mirrored, "--seed", "1"]) == 0
+
+
+def test_fit_a_mirrored_cloud_says_so_and_keeps_its_sign(other_tools, capsys):
+    assert main(["fit", other_tools["mirrored"], "--seed", "1"]) == 0
     assert "note: mirrored" in capsys.readouterr().out
-    assert main(["fit", mirrored, "--seed", "1", "--json"]) == 0
+    assert main(["fit", other_tools["mirrored"], "--seed", "1", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["mirrored"] is True and d["phases"]["neg_amplitude"] < 0
-    assert main(["fit", mm]) == 2
+
+
+def test_fit_refuses_a_cloud_in_millimetres(other_tools, capsys):
+    assert main(["fit", other_tools["mm"]]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "mm.csv" in err and "millimetres" in err
 
 
-def test_compare_optimisers_json(clouds, capsys):
-    assert main(["compare-optimisers", clouds[0], "--methods", "varpro,random", "--runs", "2",
-                 "--max-time", "2", "--budget", "1000", "--json"]) == 0
-    d = json.loads(capsys.readouterr().out)
-    paper, fair = d["paper"], d["fair"]
-    assert {r["method"] for r in paper["table1"]} == {"varpro", "random"}
-    assert set(paper["table1"][0]) == {"stroke", "method", "iterations", "running_time_s", "mse"}
-    assert {r["stroke"] for r in paper["table1"]} == {"s0.csv"}
+# --max-time 600 never binds: the target and the evaluation budget stop every run, so the
+# tables are the same on a loaded machine
+@pytest.fixture(scope="module")
+def compare_json(clouds, cli_run):
+    code, out, _ = cli_run(main, ["compare-optimisers", clouds[0], "--methods", "varpro,nelder-mead",
+                                  "--runs", "2", "--max-time", "600", "--budget", "1000", "--json"])
+    return code, json.loads(out)
+
+
+def test_compare_optimisers_json_paper_table1(compare_json):
+    code, d = compare_json
+    table1 = d["paper"]["table1"]
+    assert code == 0
+    assert {r["method"] for r in table1} == {"varpro", "nelder-mead"}
+    assert set(table1[0]) == {"stroke", "method", "iterations", "running_time_s", "mse"}
+    assert {r["stroke"] for r in table1} == {"s0.csv"}
+
+
+def test_compare_optimisers_json_paper_summary_reaches_the_target(compare_json):
+    paper = compare_json[1]["paper"]
     s = {r["method"]: r for r in paper["summary"]}
     assert s["varpro"]["target_rate"] == 1.0 and paper["target"] == 0.75
+
+
+def test_compare_optimisers_json_fair_table_keeps_the_budget(compare_json):
+    fair = compare_json[1]["fair"]
     f = {r["method"]: r for r in fair["summary"]}
     assert f["varpro"]["success_rate"] == 1.0 and fair["max_evals"] == 1000
     assert all(r["nfev"] <= 1000 for r in fair["runs"])
-    assert len(paper["runs"]) == len(fair["runs"]) == 4
-    assert main(["compare-optimisers", clouds[0], "--runs", "0"]) == 2
-    assert main(["compare-optimisers", clouds[0], "--target", "x"]) == 2
+
+
+def test_compare_optimisers_json_has_every_run_of_both_tables(compare_json):
+    d = compare_json[1]
+    assert len(d["paper"]["runs"]) == len(d["fair"]["runs"]) == 4
+
+
+@pytest.mark.parametrize("argv", [["--runs", "0"], ["--target", "x"]])
+def test_compare_optimisers_bad_arguments_exit_2(clouds, argv):
+    assert main(["compare-optimisers", clouds[0], *argv]) == 2
 
 
 def test_compare_optimisers_text_prints_file_names_and_both_tables(tmp_path, clouds, capsys):

@@ -16,48 +16,89 @@ def test_method_table_covers_paper_and_anchors():
     assert METHODS["mlsl-lbfgs"][0] == "nlopt:G_MLSL_LDS+LD_LBFGS"
 
 
-def test_paper_stop_rule_reports_reaching_the_target_and_fair_table_the_optimum():
-    cloud, _ = synth_stroke(player_params("P3"), np.random.default_rng(4))
-    res = compare_optimisers([cloud, cloud], methods=["varpro", "nelder-mead"], runs=2, seed=1,
-                             target=0.75, max_time=2.0, max_evals=3000)
+@pytest.fixture(scope="module")
+def p3_cloud():
+    return synth_stroke(player_params("P3"), np.random.default_rng(4))[0]
+
+
+# No time budgets below: the evaluation budgets decide, so the runs are the same on a loaded machine.
+@pytest.fixture(scope="module")
+def paper_and_fair(p3_cloud):
+    """Both tables on two unnamed copies of one stroke: the paper's stop rule and the fair one."""
+    return compare_optimisers([p3_cloud, p3_cloud], methods=["varpro", "nelder-mead"], runs=2, seed=1,
+                              target=0.75, max_time=None, max_evals=3000)
+
+
+def test_both_tables_have_a_row_per_stroke_method_and_run(paper_and_fair):
+    res = paper_and_fair
     assert len(res.runs) == len(res.fair_runs) == 2 * 2 * 2
     assert set(res.table1.columns) == {"stroke", "method", "iterations", "running_time_s", "mse"}
     assert list(res.table1["stroke"].unique()) == ["stroke1", "stroke2"]     # unnamed clouds
-    # the paper's rule: a run stops once MSE <= 0.75; reaching it is what is reported
-    v = res.runs[res.runs["method"] == "varpro"]
+
+
+def test_paper_rule_stops_each_run_once_mse_reaches_the_target(paper_and_fair):
+    v = paper_and_fair.runs[paper_and_fair.runs["method"] == "varpro"]
     assert (v["stop_reason"] == "target").all() and (v["mse"] <= 0.75).all()
     assert v["target_reached"].all() and (v["nit"] >= 1).all()
+
+
+def test_paper_rule_counts_evaluations_and_time_to_the_target(paper_and_fair):
+    v = paper_and_fair.runs[paper_and_fair.runs["method"] == "varpro"]
     assert (v["nfev_to_target"] <= v["nfev"]).all() and (v["time_to_target"] <= v["time_s"]).all()
-    s = res.summary.set_index(["stroke", "method"])
+
+
+def test_paper_summary_reports_the_target_rate_not_a_success_rate(paper_and_fair):
+    s = paper_and_fair.summary.set_index(["stroke", "method"])
     assert s.loc[("stroke1", "varpro"), "target_rate"] == 1.0
     assert np.isfinite(s.loc[("stroke1", "varpro"), "median_nfev_to_target"])
-    assert "success_rate" not in res.summary.columns
-    # the fair table: no target, the same budget; ours reaches the best optimum every run
-    f = res.fair_runs
+    assert "success_rate" not in paper_and_fair.summary.columns
+
+
+def test_fair_runs_have_no_target_and_keep_the_budget(paper_and_fair):
+    f = paper_and_fair.fair_runs
     assert not (f["stop_reason"] == "target").any() and (f["nfev"] <= 3000).all()
+    assert (f[f["method"] == "varpro"]["nit"] >= 3).all()
+
+
+def test_fair_table_ours_reaches_the_best_optimum_every_run(paper_and_fair):
+    res = paper_and_fair
     fs = res.fair_summary.set_index(["stroke", "method"])
     assert fs.loc[("stroke1", "varpro"), "success_rate"] == 1.0
     one = lambda df: df[df["stroke"] == "stroke1"]["mse"].min()  # noqa: E731
-    assert fs.loc[("stroke1", "varpro"), "best_mse"] == min(one(res.runs), one(f))
-    assert (f[f["method"] == "varpro"]["nit"] >= 3).all()
-    d = res.to_json_dict()
+    assert fs.loc[("stroke1", "varpro"), "best_mse"] == min(one(res.runs), one(res.fair_runs))
+
+
+def test_json_dict_carries_both_tables_and_the_iteration_meanings(paper_and_fair):
+    d = paper_and_fair.to_json_dict()
     assert d["paper"]["target"] == 0.75 and d["fair"]["target"] is None and d["fair"]["max_evals"] == 3000
     assert len(d["paper"]["summary"]) == len(d["fair"]["summary"]) == 4
     assert set(d["iterations"]) == {"varpro", "nelder-mead"}
 
 
-def test_without_a_target_only_the_fair_table():
-    cloud, _ = synth_stroke(player_params("P3"), np.random.default_rng(4))
-    res = compare_optimisers([cloud], methods=["varpro", "random"], runs=2, seed=1, target=None,
-                             max_time=2.0, max_evals={"random": 200})
-    assert res.runs is None and res.table1 is None
-    s = res.fair_summary.set_index("method")
+@pytest.fixture(scope="module")
+def fair_only(p3_cloud):
+    return compare_optimisers([p3_cloud], methods=["varpro", "random"], runs=2, seed=1, target=None,
+                              max_time=None, max_evals={"random": 200})
+
+
+def test_without_a_target_there_is_no_paper_table(fair_only):
+    assert fair_only.runs is None and fair_only.table1 is None
+    assert fair_only.to_json_dict()["paper"] is None
+
+
+def test_without_a_target_the_fair_table_tells_ours_from_random_search(fair_only):
+    s = fair_only.fair_summary.set_index("method")
     assert s.loc["varpro", "success_rate"] == 1.0
     assert s.loc["random", "success_rate"] == 0.0
-    assert (res.fair_runs[res.fair_runs["method"] == "random"]["nfev"] == 200).all()
-    assert res.to_json_dict()["paper"] is None
+
+
+def test_a_per_method_budget_is_spent_exactly(fair_only):
+    assert (fair_only.fair_runs[fair_only.fair_runs["method"] == "random"]["nfev"] == 200).all()
+
+
+def test_without_a_target_the_fair_table_cannot_be_turned_off(p3_cloud):
     with pytest.raises(UserInputError, match="fair"):
-        compare_optimisers([cloud], methods=["varpro"], target=None, fair=False)
+        compare_optimisers([p3_cloud], methods=["varpro"], target=None, fair=False)
 
 
 def test_every_method_counts_its_iterations():
@@ -72,8 +113,8 @@ def test_every_method_counts_its_iterations():
     assert set(res.iterations) == set(METHODS) == set(ITERATIONS)
 
 
-def test_bad_arguments():
-    cloud, _ = synth_stroke(player_params("P3"), np.random.default_rng(4))
+def test_bad_arguments(p3_cloud):
+    cloud = p3_cloud
     with pytest.raises(UserInputError, match="runs"):
         compare_optimisers([cloud], runs=0)
     with pytest.raises(UserInputError, match="unknown method"):
