@@ -91,6 +91,9 @@ class Trajectory:
         Address position of each stroke.
     rest_s : list of float
         Address rest before each stroke, seconds.
+    params : list of ndarray
+        Model parameters of each stroke (cm, frames at 210 fps; the curve's ``t = 0`` is
+        the start frame), filled by :func:`session_trajectory`.
     """
 
     x_px: np.ndarray
@@ -99,6 +102,7 @@ class Trajectory:
     address_px: list = field(default_factory=list)
     #: address rest before each stroke, seconds (filled by :func:`session_trajectory`)
     rest_s: list = field(default_factory=list)
+    params: list = field(default_factory=list)
 
 
 @dataclass
@@ -288,13 +292,13 @@ def session_trajectory(players, *, seed=0, fps: float = DEFAULT_FPS, px_per_cm: 
 
     _, rng = make_rng(seed)
     lo, hi = np.log(rest_s[0]), np.log(rest_s[1])
-    pieces, starts, addresses, rests = [], [], [], []
+    pieces, starts, addresses, rests, params = [], [], [], [], []
     n, address = 0, float(address_px)
     for i, name in enumerate(players):
         rest = first_rest_s if (i == 0 and first_rest_s is not None) else float(np.exp(rng.uniform(lo, hi)))
         k = max(1, int(round(rest * fps)))
-        stroke = address + direction * _player_stroke_px(sample_player_params(name, rng, variation),
-                                                         fps, px_per_cm)
+        params.append(sample_player_params(name, rng, variation))
+        stroke = address + direction * _player_stroke_px(params[-1], fps, px_per_cm)
         new = float(address_px + rng.uniform(-address_shift_px, address_shift_px))
         m = max(2, int(round(rng.uniform(*return_s) * fps)))
         w = 0.5 * (1 + np.cos(np.linspace(0.0, np.pi, m + 1)[1:]))
@@ -307,7 +311,7 @@ def session_trajectory(players, *, seed=0, fps: float = DEFAULT_FPS, px_per_cm: 
         address = new
     pieces.append(np.full(max(1, int(round(np.exp(rng.uniform(lo, hi)) * fps))), address))
     return Trajectory(x_px=np.concatenate(pieces), start_frames=starts, fps=fps,
-                      address_px=addresses, rest_s=rests)
+                      address_px=addresses, rest_s=rests, params=params)
 
 
 # --------------------------------------------------------------------------- drawing

@@ -264,44 +264,51 @@ def test_accuracy_over_seeds_and_compression(tmp_path, crf):
 # ------------------------------------------------------------ practice sessions
 def _session_errors(v):
     """Detect a rendered session, check detection (RMS, missing exactly where hidden) and
-    return the start errors of its strokes: every stroke found once, none early by more
-    than 3 frames, none off by more than 8 (:func:`_synthcache.start_errors`)."""
+    return the start errors of its strokes: every stroke found once, every start within
+    +-3 frames of the truth, or later only behind a first movement (a forward press)
+    smaller than 4 times the detection's RMS error (:func:`_synthcache.start_errors`),
+    and none off by more than 6."""
     t = detect_video(v.path, _settings(v), fps=210)
     ok = t.detected
     np.testing.assert_array_equal(~ok, v.hidden)
-    assert np.sqrt(np.mean((t.x_px[ok] - v.x_px[ok]) ** 2)) < 0.5
+    rms = float(np.sqrt(np.mean((t.x_px[ok] - v.x_px[ok]) ** 2)))
+    assert rms < 0.5
     strokes = find_strokes(t.x_px, fps=t.fps)
     assert all(s.direction == 1 for s in strokes)
-    errors = start_errors(strokes, v.x_px, v.trajectory.start_frames, None)
-    assert np.all(np.abs(errors) <= 8), errors
+    errors = start_errors(strokes, v.x_px, v.trajectory.start_frames, rms)
+    assert np.all(np.abs(errors) <= 6), errors
     return errors
 
 
 def test_session_short_and_long_rests_h264(synth_root):
     """A rendered h264 practice session, 7 strokes of all six players, address rests
     log-uniform in 0.08-2 s, the first stroke 0.02 s into the file: every stroke found
-    once, at least 5 of 7 starts within +-3 frames (the synthetic players' forward
-    presses of a few tenths of a pixel hide the first frames of some strokes)."""
+    once, every start within +-3 frames (measured: all 7 within +-0; a forward press of a
+    few tenths of a pixel may hide the first frames of a stroke, see :func:`_session_errors`)."""
     v = session_video(synth_root, 11, first_rest_s=0.02)
     assert min(v.trajectory.rest_s) < 0.2 and max(v.trajectory.rest_s[1:]) > 0.4
     assert v.trajectory.start_frames[0] < 21
     errors = _session_errors(v)
-    assert np.mean(np.abs(errors) <= 3) >= 5 / 7, errors
+    assert np.all(np.abs(errors) <= 3), errors
 
 
 @pytest.mark.slow
 def test_session_short_and_long_rests_png_frames(synth_root):
     """The same kind of session (6 strokes, other seed, first stroke 0.09 s in) rendered
-    straight to a folder of PNG frames (no video codec)."""
+    straight to a folder of PNG frames (no video codec): every start within +-3 frames
+    (measured -1..2)."""
     v = session_video(synth_root, 12, png=True, n_strokes=6, first_rest_s=0.09)
     assert v.path.is_dir() and v.trajectory.start_frames[0] < 21
     errors = _session_errors(v)
-    assert np.mean(np.abs(errors) <= 3) >= 5 / 6, errors
+    assert np.all(np.abs(errors) <= 3), errors
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", [21])
 def test_sessions_more_seeds_h264(synth_root, seed):
-    """More rendered h264 sessions (other seeds, players' orders and rests)."""
+    """More rendered h264 sessions (other seeds, players' orders and rests): every start
+    within +-3 frames except behind a forward press hidden in the detection noise (seed
+    21: P2's press of 0.54 px over 11 frames, start 4 frames late; the others within
+    +-1)."""
     errors = _session_errors(session_video(synth_root, seed, n_strokes=6))
     assert np.mean(np.abs(errors) <= 3) >= 5 / 6, errors
