@@ -26,11 +26,6 @@ MAX_MODULE_LINES = 800
 SAMPLE_POSTERIOR_LOC = 80
 SAMPLE_POSTERIOR_OPTIONS = 12
 
-#: known offenders, to be split; each is an expected failure below until then
-KNOWN_LARGE_MODULES = {"puttstat/cloud.py": "914 lines since its numpydoc sections (dd4789c): the segmentation "
-                                             "(find_strokes and its helpers) is to move to a module of its own"}
-KNOWN_LARGE_FUNCTIONS: dict[tuple[str, str], str] = {}
-
 
 def _docstring_lines(tree: ast.Module) -> set[int]:
     lines: set[int] = set()
@@ -116,22 +111,15 @@ def test_the_sizes_name_methods_and_nested_functions(tmp_path):
 def test_no_module_over_800_lines(package):
     big = {_name(p): n for p in _modules() if _name(p).startswith(package + "/")
            and (n := len(p.read_text(encoding="utf-8").splitlines())) > MAX_MODULE_LINES}
-    assert {k: v for k, v in big.items() if k not in KNOWN_LARGE_MODULES} == {}
+    assert big == {}
 
 
 @pytest.mark.parametrize("package", PACKAGES)
 def test_no_function_over_100_lines_of_code(package):
     big = {f"{_name(p)}:{name}": n for p in _modules() if _name(p).startswith(package + "/")
            for name, n in function_sizes(p).items()
-           if n > MAX_FUNCTION_LOC and (_name(p), name) not in KNOWN_LARGE_FUNCTIONS}
+           if n > MAX_FUNCTION_LOC}
     assert big == {}
-
-
-@pytest.mark.parametrize("path", [pytest.param(k, marks=pytest.mark.xfail(reason=v))
-                                  for k, v in KNOWN_LARGE_MODULES.items()])
-def test_known_large_module_is_split(path):
-    n = len((ROOT / path).read_text(encoding="utf-8").splitlines()) if (ROOT / path).exists() else 0
-    assert n <= MAX_MODULE_LINES, f"{path}: {n} lines"
 
 
 def test_sample_posterior_has_at_most_80_lines_of_code():
