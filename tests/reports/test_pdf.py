@@ -54,11 +54,14 @@ def test_page_numbers_on_a_multi_page_document(tmp_path, pdftoppm):
 
 
 def test_one_page_compiles_quickly(tmp_path):
+    """A one-page PDF takes well under 5 s of this process's CPU (every thread of the
+    compiler counted; about 0.1 s here): CPU time, not wall time, so a loaded machine
+    does not make it fail."""
     doc = Document("One page", sections=[Section("Only", [])])
     write_report(doc, tmp_path / "warm.pdf")
-    start = time.perf_counter()
+    start = time.process_time()
     write_report(doc, tmp_path / "one.pdf")
-    assert time.perf_counter() - start < 5.0  # generous: a loaded CI machine; about 0.1 s here
+    assert time.process_time() - start < 5.0
 
 
 def test_markup_passes_text_as_string_literals():

@@ -4,8 +4,6 @@ best point surviving an exception or Ctrl-C, and the time limit."""
 import importlib.util
 import random
 
-import cma  # noqa: F401  imported up front: pycma's import takes seconds and would count
-import nlopt  # noqa: F401  against the max_time test's limit
 import numpy as np
 import pytest
 import scipy.optimize  # noqa: F401
@@ -168,22 +166,40 @@ def test_ctrl_c_in_the_objective_stops_with_the_best_point(method):
     assert r.stop_reason == "interrupted" and r.nfev == f.seen and r.fun == f.best
 
 
-@pytest.mark.parametrize("method", PARAMS)
-def test_max_time_is_honoured(method):
-    import time
+class VirtualClock:
+    """A stand-in for the evaluator's ``time`` module: each objective call takes ``tick``
+    seconds of this clock and nothing else does, so a time limit is a count of calls."""
 
+    def __init__(self, tick: float):
+        self.now, self.tick = 0.0, tick
+
+    def perf_counter(self) -> float:
+        return self.now
+
+    def advance(self) -> None:
+        self.now += self.tick
+
+
+@pytest.mark.parametrize("method", PARAMS)
+def test_max_time_is_honoured(method, monkeypatch):
+    """Every method stops with ``max_time`` at the first check past the limit: 0.25 s of
+    objective calls taking 0.01 s each (a virtual clock, the same on a loaded machine)."""
+    import swarmfit.evaluation
+
+    clock = VirtualClock(0.01)
+    monkeypatch.setattr(swarmfit.evaluation, "time", clock)
     base = rosenbrock_problem(method)
 
     def slow(X):
-        time.sleep(0.01)
+        clock.advance()
         return base.fun(X)
 
     def slow_residuals(x):
-        time.sleep(0.01)
+        clock.advance()
         return base.residuals(x)
 
     problem = Problem(slow, BOUNDS, residuals=slow_residuals if base.residuals else None,
                       scale=base.scale)
     r = swarmfit.minimize(problem, method=method, seed=0, max_time=0.25)
     assert r.stop_reason == "max_time"
-    assert r.time_s < 0.25 + 1.0  # one batch past the limit, plus a loaded machine
+    assert 0.25 <= r.time_s <= 0.25 + 0.01 + 1e-9  # stopped by the call that crossed the limit
