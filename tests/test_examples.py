@@ -1,11 +1,13 @@
 """examples/reanalysis.py (quoted in the README) runs and shows what the README says it shows."""
 import importlib.util
+import json
 from pathlib import Path
 
 import matplotlib.image
 import numpy as np
 import pytest
 
+from puttstat.cloud import read_cloud
 from puttstat.synth.study import synth_test_strokes
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "reanalysis.py"
@@ -58,3 +60,19 @@ def test_the_readme_quotes_the_script_as_it_is():
     block = readme.split("<!-- reanalysis:start")[1].split("<!-- reanalysis:end")[0]
     code = block.split("```python\n")[1].split("```")[0]
     assert code.strip() and code.strip() in EXAMPLE.read_text(encoding="utf-8")
+
+
+def test_make_inputs_writes_every_input_of_the_readme_tour(tmp_path, capsys):
+    spec = importlib.util.spec_from_file_location("make_inputs", EXAMPLE.parent / "make_inputs.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert module.main([str(tmp_path / "tour")]) == 0
+    tour = tmp_path / "tour"
+    expected = {"a.csv", "b.csv", "cal.csv", "chart.png", "detected.csv", "grid.png", "image.png", "measured.csv",
+                "recording.json", "recording.mp4", "recording_truth.csv", "reference.csv", "reference_points.csv",
+                "ruler.csv", "stack.tif", "strokes", "study", "template.png", "tile0.png", "tile1.png", "tile2.png"}
+    assert {p.name for p in tour.iterdir()} == expected
+    settings = json.loads((tour / "recording.json").read_text())
+    assert "--roi " + settings["roi"] in capsys.readouterr().out and len(settings["true_starts"]) == 2
+    assert len(read_cloud(tour / "study" / "P1" / "trial01.csv")) > 50
+    assert sorted(p.name for p in (tour / "study").iterdir()) == ["P1", "P2", "P3", "P4", "P5", "P6", "truth.csv"]
