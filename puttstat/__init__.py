@@ -2,12 +2,13 @@
 stroke models with honest uncertainty, player signatures and probabilistic attribution).
 
 The pipeline: :mod:`~puttstat.video` (frames) -> :mod:`~puttstat.detect` (the red marker,
-Sect. 4) -> :mod:`~puttstat.cloud` (point clouds in cm, stroke segmentation) ->
+Sect. 4) -> :mod:`~puttstat.cloud` (point clouds in cm) and :mod:`~puttstat.segmentation`
+(a track cut into strokes) ->
 :mod:`~puttstat.model` (K sinusoids, bounds, canonical form) -> :mod:`~puttstat.fit`
 (:func:`~puttstat.fit.fit_stroke`) and :mod:`~puttstat.posterior` (credible intervals) ->
 :mod:`~puttstat.phases` (Table 2's quantities) -> :mod:`~puttstat.signature` and
 :mod:`~puttstat.robust` (ellipses, outlier rules, average curves, Table 2) ->
-:mod:`~puttstat.attribute` (who made this stroke?) -> :mod:`~puttstat.study` and
+:mod:`puttstat.attribution` (who made this stroke?) -> :mod:`~puttstat.study` and
 :mod:`~puttstat.study_archive` (a whole study, saved) -> :mod:`~puttstat.report` (its
 HTML/PDF document, with :mod:`~puttstat.report_sections` and :mod:`~puttstat.report_figures`).
 Beside it: :mod:`~puttstat.optimisers` (Table 1), :mod:`~puttstat.model_selection`

@@ -462,67 +462,13 @@ def find_strokes(x_px, *, fps: float = DEFAULT_FPS, rest_tol_px: float | None = 
                  return_frac: float = 0.25) -> list[Stroke]:
     """Split a track (x in pixels per source frame, NaN where missing) into strokes.
 
-    Method (documented choice; the golf paper, Sect. 4, records one stroke per cloud and
-    does not say how a session is cut). A stroke is found by its shape: an address
-    rest, a backswing away from it, a fast downswing through the address position
-    without a rest, and a follow-through on the other side. Every threshold comes from
-    the detection noise or is absolute, never from the size of other strokes: a short
-    putt is found next to a long one in the same recording. Rest lengths are seconds,
-    converted to frames with ``fps``.
-
-    0. Isolated spurious detections (more than ``2 * rest_tol_px`` from the median of
-       their 5 neighbouring detections) are ignored for segmentation.
-    1. *Rest*: a frame is at rest when it lies in a window of ``min_rest_s`` seconds
-       (default :data:`MIN_REST_S`, 0.08 s; at least 3 frames) whose detected positions
-       span less than ``rest_tol_px`` (default: the largest of 1.5 px, 6 times the
-       detection jitter -- a robust sd of second differences / sqrt 6 -- and twice the
-       spread of the quietest 5 % of windows); the rest that opens the recording counts
-       from two detections on, so a stroke starting in its first frames (two address
-       frames suffice) is found. Two
-       rest runs split by at most one window in which every detection stays within
-       ``2 * rest_tol_px`` of their median are one run (a single noisy detection fails
-       the window test for a whole window of frames). A run's position is the median
-       of its detections.
-    2. *Pauses*: a stroke has its own stillnesses that may be as long as a short address
-       rest (the top of the backswing, the end of a forward press, a pause or a hold at
-       the finish). A rest run at least ``min_excursion_px`` from the address that is an
-       extreme of the movement (the putter comes to it from the address's side and
-       turns back toward it) is a pause inside the movement; the movement from an
-       address runs until the first later rest that is not such a pause: back within
-       ``min_excursion_px`` of the address, or reached coming back from the other side
-       (the next address after the return). So a stroke's rests never cut it, and the
-       return to address after a follow-through, which stops at the address instead of
-       going through it, is never a downswing.
-    3. *Stroke*: the movement is split into *lobes*, runs of frames more than
-       ``rest_tol_px`` from the address on one side. A stroke is two consecutive lobes on
-       opposite sides, the backswing then the follow-through (the downswing crosses the
-       address between them), each reaching ``min_excursion_px`` (default
-       :data:`MIN_EXCURSION_PX`, 5 px; never less than ``2 * rest_tol_px``), the smaller
-       at least :data:`MIN_SWING_RATIO` (0.2) times the larger. When several pairs
-       qualify, the one with the largest swing (backswing peak + follow-through peak) is
-       the stroke, so a forward press (a small move toward the target before the
-       backswing) or a return that overshoots the address is never mistaken for the
-       backswing. The backswing's side defines "backswing = negative" for each stroke
-       separately. A movement without such a pair (a waggle to one side, the return
-       from a held finish) is not a stroke. Strokes do not overlap: a rest that starts
-       before the previous stroke's end is no address.
-    4. ``start_frame`` = the last address frame before the movement begins, forward
-       press included: the first frame (searching from one rest window before the end
-       of the address run) leaving the address noise band (4 sd of the address jitter,
-       at least 0.5 px) with the next detected frame also outside on the same side;
-       walking back from it, the last detected frame within the band; then refined by
-       a change-point fit of a hinge (a rest at a fitted level, then a quadratic
-       departure, up to :data:`HINGE_REACH_PX` from the address or the first lobe's
-       peak) to the frames around it, so a slow or noisy departure does not make the
-       start late (:func:`_hinge_start`). A first
-       movement smaller than the noise (a forward press of a few tenths of a pixel)
-       cannot be seen; the start is then late by the frames it lasts.
-    5. ``end_frame`` = the first frame after the follow-through's peak where the putter
-       has come back toward the address by ``return_frac`` (25 %) of that peak, so the
-       cloud holds backswing, downswing and the whole follow-through (its peak inside
-       the window) but not the return; at a held finish (a rest after the downswing
-       lasting at least :data:`HELD_FINISH_S`, 0.3 s), :data:`FINISH_LOOK_S` (0.1 s)
-       into the hold; at most the recording's last frame.
+    A stroke is found by its shape: an address rest (at least ``min_rest_s``), a backswing
+    away from it, a fast downswing through the address and a follow-through on the other
+    side, every threshold from the detection noise or absolute (a short putt is found next
+    to a long one). ``start_frame`` is the last address frame before the movement (a
+    forward press included), ``end_frame`` the frame where the putter has come back by
+    ``return_frac`` of the follow-through's peak. The method step by step, and why:
+    ``docs/puttstat.md`` (Stroke segmentation).
 
     Parameters
     ----------
