@@ -110,49 +110,11 @@ def run(ev, *, rng: np.random.Generator, x0=None, options=None, algorithm=None) 
     absorbing walls (``walls`` as for ``"pso"``). ``max_iter`` limits the generations (stop
     reason ``"max_iter"``; 1000 when neither it nor ``max_evals`` is given).
 
-    One generation:
-
-    1. Evaluate ALL particles of ALL swarms in ONE evaluator call (the swarms are stacked;
-       a budget that ends inside the batch is honoured exactly).
-    2. For all swarms at once: update personal and swarm bests (:func:`update_bests`),
-       then :func:`reward_or_punish`, then (improved swarms only) :func:`spawning_swarms` /
-       :func:`spawn_swarm`.
-    3. :func:`delete_failed_swarms`.
-    4. Move every particle of every swarm (one vectorised eq. (1)-(2) step), each swarm
-       attracted by its own best.
-
-    Choices where the papers are silent or published implementations disagree:
-
-    * **Which best does rho1 use?** Each swarm's own best (the swarms are independent
-      PSOs; the collection's best only lives in the evaluator). rho3 uses a ring within
-      each swarm.
-    * **What is "the swarm gets better"?** A new swarm best (strictly lower personal best
-      than the swarm's previous best). The reward spawns one particle, uniform in the
-      bounds with zero velocity, if the swarm has fewer than ``max_particles``.
-    * **Does the counter reset on improvement?** Yes: to 0 ("extend swarm life"), and
-      N_kill is reset to 0 too, since eq. (3) counts deletions "over a period in which there
-      was no improvement". N_kill is never decremented otherwise.
-    * **Counter reset after a deletion:** eq. (3) in the multiplicative form
-      ``SSc_max (1 - 1/(N_kill + 1))`` (``counter_reset="tillett"``, see
-      :func:`counter_reset` for why; the golf paper's printed ``SSc_max - 1/(N_kill + 1)`` is
-      ``counter_reset="printed"``). Only the abstract of Tillett et al. could be reached
-      here, not its equation; the multiplicative form is, as far as we recall (not
-      re-checked), the one printed in later DPSO papers by the golf paper's authors
-      (e.g. Couceiro et al. 2012, "Introducing the fractional-order Darwinian PSO").
-    * **A swarm's first evaluation** (initial swarms, restarted swarms) sets its best
-      without reward or punishment.
-    * **Which particle is the worst?** The one with the worst personal best.
-    * **When is a swarm deleted?** After the punishment step, when it has fewer than
-      ``min_particles`` (15) particles. If that would leave fewer than ``min_swarms``
-      swarms (the last swarm), the swarm is replaced by a fresh random swarm of
-      ``particles`` particles instead (a restart; the best point is never lost).
-    * **When is spawning checked?** Once per generation, only for swarms that improved in
-      that generation (the reward branch), never lost a particle and while there are fewer
-      than ``max_swarms``; probability ``f / NS`` as in :func:`spawning_swarms` (``NS``
-      the number of swarms before this generation's children). Children are built from
-      the swarms' states after this generation's reward/punishment step, before deletion.
-    * **Child composition:** :func:`spawn_swarm` (half of the parent, half of one random
-      other swarm, topped up with random particles to ``particles``).
+    One generation evaluates every particle of every swarm in one evaluator call, rewards
+    improved swarms (a particle, maybe a child swarm), punishes stagnant ones (their worst
+    particle; a swarm below ``min_particles`` is deleted or, if it is the last, restarted)
+    and moves every particle with its own swarm's best. The steps, and the choices made
+    where the papers are silent: ``docs/swarmfit.md`` (Darwinian PSO).
 
     ``ev.info`` gets ``"n_swarms"`` and ``"n_particles"`` (lists, one entry per generation
     sent to the evaluator: the size of the collection evaluated; when the budget cuts a
