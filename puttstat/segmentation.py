@@ -281,8 +281,9 @@ def _hinge_start(x: np.ndarray, a: int, e: int, excursion: int, address: float,
     The reach is a bias-variance choice: a quadratic follows the first centimetres of a
     backswing, while further out the growing acceleration of the stroke (a cubic term)
     is matched by a quadratic starting too early; on the synthetic players' sessions
-    (48 seeds x 2 camera sides x 7 strokes) 12 px put more starts within +-3 frames than
-    8, 10, 15, 20 or 40 px, or a cubic departure (``tests/puttstat/segmentation_errors.py``).
+    (``python tests/puttstat/segmentation_errors.py 48``: 672 strokes per noise level)
+    12 px put more starts within +-3 frames (95.7 % at 0.17 px, 90.3 % at 0.4 px) than
+    8, 10, 15 or 20 px (the script rerun with :data:`HINGE_REACH_PX` changed).
     The band exit alone is late by the frames the putter needs to leave the noise band;
     with fewer than :data:`HINGE_MIN_DEPARTURE` detections after ``e`` (a forward press
     whose peak comes a few frames after the exit) it stands: three parameters fitted

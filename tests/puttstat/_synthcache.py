@@ -47,6 +47,13 @@ PNG_SCENE = Scene(width=480, height=40, n_specks=0)
 PNG_Y_PX = 24.0
 
 
+def first_rest_s(seed: int) -> float:
+    """The first address rest of the session tests: uniform in 0-0.1 s (a stroke that starts
+    in the first 0.1 s of the file), at least two frames at 210 fps (one frame at address
+    is no rest: nothing tells the address from the stroke's first frame)."""
+    return max(2 / 210, 0.1 * float(np.random.default_rng(seed).random()))
+
+
 def session(seed: int, n_strokes: int = 7, *, rest_s=(0.08, 2.0), first_rest_s=None,
             direction: int = 1):
     """A practice session of ``n_strokes`` strokes of players drawn from all six (each at

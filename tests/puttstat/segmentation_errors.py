@@ -2,9 +2,9 @@
 and what two oracles reach on the same noisy tracks.
 
 Run from the repository root: ``python tests/puttstat/segmentation_errors.py [SEEDS]``
-(about 1-2 min; ``SEEDS`` track seeds per camera side, default 6, the sessions of
+(about 1-2 min; ``SEEDS`` track seeds per camera side, default 24, the sessions of
 test_cloud.py::test_sessions_many_seeds_players_noise_and_gaps: 7 strokes of all six
-players, rests 0.08-2 s, first rest 0-0.1 s, 5 % missing frames, at noise 0.17 and
+players, rests 0.08-2 s, first rest 0.01-0.1 s, 5 % missing frames, at noise 0.17 and
 0.4 px; ``--no-video`` skips the rendered ones). Rendered sessions: those of
 test_detect.py (h264 seeds 11 and 21, PNG frames seed 12). Not collected by pytest (no
 ``test_`` prefix).
@@ -28,7 +28,7 @@ import tempfile
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-from _synthcache import session, session_video  # noqa: E402
+from _synthcache import first_rest_s, session, session_video  # noqa: E402
 
 from puttstat.cloud import find_strokes  # noqa: E402
 from puttstat.detect import DetectorSettings, detect_video  # noqa: E402
@@ -79,12 +79,12 @@ def frequency_oracle(tr, i, y):
     return int(taus[int(np.argmin(sse))]) - tr.start_frames[i]
 
 
-n_seeds = int(next((a for a in sys.argv[1:] if a.isdigit()), 6))
+n_seeds = int(next((a for a in sys.argv[1:] if a.isdigit()), 24))
 for sd in (0.17, 0.4):
     errs, shape_errs, freq_errs = [], [], []
     for d in (1, -1):
         for seed in range(n_seeds):
-            tr = session(seed, 7, first_rest_s=0.1 * np.random.default_rng(seed).random(), direction=d)
+            tr = session(seed, 7, first_rest_s=first_rest_s(seed), direction=d)
             rng = np.random.default_rng(100 * seed + int(10 * sd))
             y = tr.x_px + rng.normal(0, sd, tr.x_px.size)
             y[rng.choice(y.size, int(0.05 * y.size), replace=False)] = np.nan
