@@ -46,21 +46,32 @@ Examples
 """
 from __future__ import annotations
 
+import contextlib
+import hashlib
 import math
 import os
+import sys
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
 
-from swarmfit.errors import UserInputError
+from swarmfit.errors import Interrupted, UserInputError
+from swarmfit.io import check_writable, write_json_atomic
+from swarmfit.runner import Checkpoint, dask_client
 
 from . import model
 from .fit import DEFAULT_FALLBACK_EVALS, cloud_arrays, prepare_cloud
 
-__all__ = ["METHODS", "PAPER_METHODS", "ITERATIONS", "DEFAULT_TOL", "FAIR_MAX_EVALS",
-           "OptimiserComparison", "compare_optimisers", "stroke_problems"]
+__all__ = ["METHODS", "PAPER_METHODS", "ITERATIONS", "DEFAULT_TOL", "FAIR_MAX_EVALS", "RESULT_FILE", "RUNS_DIR",
+           "OptimiserComparison", "compare_optimisers", "stroke_problems", "comparison_signature"]
+
+#: what ``compare_optimisers(save=DIR)`` writes (the JSON of ``--json``; ``puttstat report`` reads it
+#: beside a study) and the folder of its saved runs (one checkpoint per protocol)
+RESULT_FILE = "compare_optimisers.json"
+RUNS_DIR = "compare_optimisers.runs"
 
 #: label -> (swarmfit method, options). The first five are Table 1's, with its settings.
 METHODS: dict[str, tuple[str, dict | None]] = {
@@ -200,12 +211,54 @@ def _limit(value, labels, name):
     raise UserInputError(f"{name}: expected a number or a dict label -> number, got {value!r}")
 
 
+def comparison_signature(problems: Sequence, labels: Mapping[str, str], options: Mapping[str, Any], runs: int, *,
+                         seed: int, target, max_time, max_evals) -> dict:
+    """What changes the runs of a comparison: the strokes' data (SHA-256 of the fitted points
+    and the search box), the methods with their options, the runs, seed and limits.
+
+    Parameters
+    ----------
+    problems : sequence of swarmfit Problem
+        The strokes (:func:`stroke_problems`).
+    labels, options : dict
+        Label -> method name and label -> options.
+    runs, seed : int
+    target, max_time, max_evals
+        The protocol's limits.
+
+    Returns
+    -------
+    dict
+        JSON-able, for :class:`swarmfit.runner.Checkpoint`.
+    """
+    def digest(p) -> str:
+        h = hashlib.sha256()
+        for a in (p.extra["frames"], p.extra["x_cm"], np.asarray(p.bounds, dtype=float)):
+            h.update(np.ascontiguousarray(a, dtype=float).tobytes())
+        return h.hexdigest()
+
+    return {"command": "puttstat compare-optimisers", "strokes": {p.name: digest(p) for p in problems},
+            "methods": {k: [labels[k], options.get(k)] for k in labels}, "runs": int(runs), "seed": int(seed),
+            "target": target, "max_time": max_time, "max_evals": max_evals}
+
+
+def _checkpoints(save, protocols: dict, force: bool) -> dict:
+    """One :class:`~swarmfit.runner.Checkpoint` per protocol under ``save/RUNS_DIR``."""
+    if save is None:
+        return {name: None for name in protocols}
+    root = check_writable(save, folder=True)
+    root.mkdir(exist_ok=True)
+    (root / RUNS_DIR).mkdir(exist_ok=True)
+    return {name: Checkpoint(root / RUNS_DIR / name, sig, force=force) for name, sig in protocols.items()}
+
+
 def compare_optimisers(clouds: Sequence, methods: Sequence[str] | str | None = None, runs: int = 3, *,
                        target: float | None = 0.75, max_time: float | None = 10.0,
                        max_evals: int | Mapping[str, int] | None = None, fair: bool = True,
                        seed: int = 0, components: int = 3, tol: float = DEFAULT_TOL,
                        start: str = "error", executor: str = "serial",
-                       n_workers: int | None = None) -> OptimiserComparison:
+                       n_workers: int | None = None, scheduler: str | None = None, save=None,
+                       force: bool = False, progress: bool | None = False) -> OptimiserComparison:
     """Repeated seeded runs of several optimisers on stroke fits (Table 1 and more).
 
     Parameters
@@ -234,10 +287,24 @@ def compare_optimisers(clouds: Sequence, methods: Sequence[str] | str | None = N
         Relative MSE tolerance of success against the best optimum found.
     start : {"error", "auto"}
         Clouds that do not start at frame 0 (:func:`puttstat.fit.prepare_cloud`).
-    executor : str
-        Executor of :func:`swarmfit.repeat` (``"serial"``, ``"processes"``, ``"dask"``...).
+    executor : {"serial", "processes", "dask"}
+        Where the runs run (:func:`swarmfit.runner.run_units`); the runs are seeded, so the
+        tables are the same whatever the executor (as long as ``max_time`` cuts no run).
     n_workers : int, optional
         Worker processes for a parallel executor.
+    scheduler : str, optional
+        A Dask scheduler address (``tcp://host:8786``; default a LocalCluster).
+    save : path, optional
+        A folder: every run is saved in ``save/compare_optimisers.runs/`` as it finishes
+        (a rerun with the same strokes and settings computes only the missing ones; others
+        are refused unless ``force``) and the result in ``save/compare_optimisers.json``
+        (what ``--json`` prints, read by ``puttstat report`` in a study folder). A resumed
+        comparison has the numbers of an uninterrupted one wherever no run is cut by
+        ``max_time`` (the paper's stop rule without a budget is cut by it on a slow machine).
+    force : bool
+        Discard runs saved in ``save`` by another comparison.
+    progress : bool or None
+        Progress bars on stderr (None: only when stderr is a terminal).
 
     Returns
     -------
@@ -249,11 +316,23 @@ def compare_optimisers(clouds: Sequence, methods: Sequence[str] | str | None = N
     labels, options = _resolve_methods(methods)
     max_evals = _limit(max_evals, labels, "max_evals")
     problems = list(stroke_problems(clouds, components, start).values())
-    run = dict(labels=labels, options=options, problems=problems, runs=runs, seed=int(seed),
-               max_time=max_time, executor=executor, n_workers=n_workers)
-    paper = _run_studies(**run, max_evals=None, target=target) if target is not None else None
     budget = max_evals if max_evals is not None else FAIR_MAX_EVALS
-    fair_study = _run_studies(**run, max_evals=budget, target=None) if fair else None
+    limits = {"paper": (None, target)} if target is not None else {}
+    if fair:
+        limits["fair"] = (budget, None)
+    sigs = {name: comparison_signature(problems, labels, options, runs, seed=seed, target=t, max_time=max_time,
+                                       max_evals=me) for name, (me, t) in limits.items()}
+    checkpoints = _checkpoints(save, sigs, force)
+    show = sys.stderr.isatty() if progress is None else bool(progress)
+    with _executor(executor, scheduler, n_workers) as where:
+        run = dict(labels=labels, options=options, problems=problems, runs=runs, seed=int(seed),
+                   max_time=max_time, executor=where, n_workers=n_workers, progress=show)
+        try:
+            studies = {name: _run_studies(**run, max_evals=me, target=t, checkpoint=checkpoints[name], protocol=name)
+                       for name, (me, t) in limits.items()}
+        except Interrupted:
+            raise _interrupted(checkpoints, len(limits) * len(labels) * len(problems) * runs, save) from None
+    paper, fair_study = studies.get("paper"), studies.get("fair")
     tables = [s.table for s in (paper, fair_study) if s is not None]
     best = pd.concat(tables).groupby("problem")["fun"].min().to_dict()
     runs_df = table1 = summary = fair_runs = fair_summary = None
@@ -263,12 +342,34 @@ def compare_optimisers(clouds: Sequence, methods: Sequence[str] | str | None = N
     if fair_study is not None:
         fair_runs = _runs_table(fair_study, best, None, tol)
         fair_summary = _fair_table(fair_runs)
-    return OptimiserComparison(runs=runs_df, table1=table1, summary=summary, fair_runs=fair_runs,
-                               fair_summary=fair_summary, best_mse=best, target=target,
-                               max_time=max_time, fair_max_evals=budget if fair else None,
-                               seed=int(seed), iterations={m: ITERATIONS.get(m, "the method's own "
-                                                           "iteration (see swarmfit methods)")
-                                                           for m in labels})
+    result = OptimiserComparison(runs=runs_df, table1=table1, summary=summary, fair_runs=fair_runs,
+                                 fair_summary=fair_summary, best_mse=best, target=target,
+                                 max_time=max_time, fair_max_evals=budget if fair else None,
+                                 seed=int(seed), iterations={m: ITERATIONS.get(m, "the method's own "
+                                                             "iteration (see swarmfit methods)")
+                                                             for m in labels})
+    if save is not None:
+        write_json_atomic(Path(save) / RESULT_FILE, result.to_json_dict())
+    return result
+
+
+@contextlib.contextmanager
+def _executor(executor: str, scheduler, n_workers):
+    """What each :func:`swarmfit.repeat` gets: the executor name, or one Dask client for them all."""
+    if executor == "dask" or scheduler is not None:
+        with dask_client(scheduler, n_workers) as client:
+            yield client
+    else:
+        yield executor
+
+
+def _interrupted(checkpoints: dict, total: int, save) -> Interrupted:
+    saved = sum(len(c.keys()) for c in checkpoints.values() if c is not None)
+    if save is None:
+        return Interrupted("interrupted (nothing saved: use -o DIR to keep the finished runs)", saved=0,
+                           total=total)
+    return Interrupted(f"interrupted: {saved} of {total} runs saved in {Path(save) / RUNS_DIR}; run the same "
+                       f"command again to resume", saved=saved, total=total)
 
 
 def _check_arguments(runs, target, max_time) -> None:
@@ -282,7 +383,7 @@ def _check_arguments(runs, target, max_time) -> None:
 
 
 def _run_studies(labels, options, problems, runs, *, seed, max_evals, max_time, target,
-                 executor, n_workers):
+                 executor, n_workers, progress=False, checkpoint=None, protocol=""):
     """One :func:`swarmfit.repeat` per method (each its own budget), joined by ``combine``.
 
     Every study has the same problems and seed, so the runs share common random numbers.
@@ -291,6 +392,8 @@ def _run_studies(labels, options, problems, runs, *, seed, max_evals, max_time, 
     import swarmfit
     from swarmfit.study import combine
 
+    if executor == "processes":  # built in each worker: the stroke objectives are closures
+        problems = [_as_spec(p) for p in problems]
     studies = []
     for label, method in labels.items():
         me = max_evals.get(label, FAIR_MAX_EVALS) if isinstance(max_evals, dict) else max_evals
@@ -299,8 +402,17 @@ def _run_studies(labels, options, problems, runs, *, seed, max_evals, max_time, 
         studies.append(swarmfit.repeat({label: method}, problems, runs=runs, seed=seed,
                                        max_evals=me, max_time=max_time, target=target,
                                        options={label: options[label]}, executor=executor,
-                                       n_workers=n_workers, keep_traces=True))
+                                       n_workers=n_workers, keep_traces=True, progress=progress,
+                                       checkpoint=checkpoint, desc=f"{protocol} {label}".strip()))
     return combine(studies)
+
+
+def _as_spec(problem):
+    """A stroke problem as a ``(name, factory, kwargs)`` spec of :func:`swarmfit.repeat`."""
+    e = problem.extra
+    return (problem.name, model.stroke_problem, {"frames": e["frames"], "x_cm": e["x_cm"],
+                                                 "components": e["components"], "name": problem.name,
+                                                 "fps": e["fps"]})
 
 
 def _runs_table(study, best: dict, target: float | None, tol: float) -> pd.DataFrame:

@@ -657,21 +657,51 @@ def run_units(fn: Callable[..., Any], units: Iterable[Unit], *, executor: str = 
                 results[i] = _load_or_missing(checkpoint, u.key)
     pending = [(i, u.args) for i, u in enumerate(units) if results[i] is _MISSING]
     bar = _Progress(progress, len(units), len(units) - len(pending), desc)
-
-    def on_result(i: int, value: Any) -> None:
-        if checkpoint is not None:
-            checkpoint.save(units[i].key, value)
-        results[i] = value
-        bar.update()
-
     try:
-        if pending:
-            _EXECUTE[executor](fn, pending, on_result, workers, scheduler, chunk_size)
+        with _ctrl_c_watch() as ctrl_c:
+            def on_result(i: int, value: Any) -> None:
+                if ctrl_c["seen"]:   # the unit's own code caught Ctrl-C: its result may be cut short
+                    raise KeyboardInterrupt
+                if checkpoint is not None:
+                    checkpoint.save(units[i].key, value)
+                results[i] = value
+                bar.update()
+
+            if pending:
+                _EXECUTE[executor](fn, pending, on_result, workers, scheduler, chunk_size)
     except KeyboardInterrupt:
         raise _interrupted(results, checkpoint) from None
     finally:
         bar.close()
     return results
+
+
+@contextlib.contextmanager
+def _ctrl_c_watch():
+    """Note every Ctrl-C (SIGINT) while the units run, then act as before (KeyboardInterrupt).
+
+    Some unit code catches KeyboardInterrupt to return its best-so-far (an interactive
+    :func:`swarmfit.minimize` does): such a result must not be saved as a finished unit, and
+    the run must stop. Outside the main thread, or when SIGINT is ignored, nothing changes.
+    """
+    seen = {"seen": False}
+    if threading.current_thread() is not threading.main_thread():
+        yield seen
+        return
+    old = signal.getsignal(signal.SIGINT)
+    if not callable(old):                # SIG_IGN (a background job) or SIG_DFL: leave it
+        yield seen
+        return
+
+    def note(signum, frame):
+        seen["seen"] = True
+        old(signum, frame)
+
+    signal.signal(signal.SIGINT, note)
+    try:
+        yield seen
+    finally:
+        signal.signal(signal.SIGINT, old)
 
 
 def _load_or_missing(checkpoint: Checkpoint, key: str) -> Any:

@@ -545,6 +545,7 @@ def repeat(
     keep_traces: bool = True,
     progress: bool | Callable[[int, int], None] | None = None,
     checkpoint: Checkpoint | None = None,
+    desc: str = "runs",
 ) -> StudyResult:
     """Run every method on every problem ``runs`` times with derived seeds.
 
@@ -577,6 +578,8 @@ def repeat(
     checkpoint : swarmfit.runner.Checkpoint, optional
         Each finished run saved at once; runs already saved there are loaded, not rerun
         (the caller's signature must hold everything above that changes the results).
+    desc : str
+        The progress bar's label.
 
     Returns
     -------
@@ -624,7 +627,7 @@ def repeat(
     units = _run_units_of(tasks, labels, names)
     results = run_units(run_task, [Unit(k, (payload, t)) for k, t in zip(units, tasks)], executor=kind,
                         scheduler=scheduler, workers=n_workers, checkpoint=checkpoint,
-                        progress=progress or False, desc="runs")
+                        progress=progress or False, desc=desc)
     out = [(task, row, trace) for task, (row, trace) in zip(tasks, results)]
     return _assemble(out, seed_int, labels, names, runs, kind)
 

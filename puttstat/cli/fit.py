@@ -15,10 +15,14 @@
     then depend on the machine's speed).
 
 ``puttstat compare-optimisers CLOUD.csv... [--methods LIST] [--runs N] [--target 0.75] [--max-time S]
-[--budget N] [--no-fair] [--json]``
+[--budget N] [--no-fair] [-o DIR] [--executor E] [--scheduler ADDRESS] [--workers N] [--force] [--json]``
     The golf paper's Table 1 with repeated seeded runs under its stop rule, and the fair
     comparison (no target, equal budget and time limit) as a second table
-    (:func:`puttstat.optimisers.compare_optimisers`); ``--json`` has both.
+    (:func:`puttstat.optimisers.compare_optimisers`); ``--json`` has both. ``-o DIR`` saves
+    that JSON as ``DIR/compare_optimisers.json`` (a study's MODEL_DIR: ``puttstat report``
+    reads it) and every run as it finishes (``DIR/compare_optimisers.runs/``: a rerun resumes,
+    other strokes or settings are refused unless ``--force``); the runs go serially, to worker
+    processes or to a Dask cluster (:mod:`swarmfit.runner`).
 
 Input errors (missing file, bad rows, too few points) are one line on stderr, exit 2.
 """
@@ -28,7 +32,8 @@ import argparse
 import json
 import math
 
-from swarmfit.cli.framework import examples
+from swarmfit.cli.framework import examples, is_quiet
+from swarmfit.runner import add_execution_options, execution_from_args
 
 
 def register(subparsers) -> None:
@@ -78,8 +83,13 @@ def register(subparsers) -> None:
                     "against the best optimum any run found, evaluations and time to it).",
         epilog=examples("puttstat compare-optimisers stroke.csv --methods pso,varpro --runs 3 --max-time 2 "
                         "--budget 2000 --seed 1",
-                        "puttstat compare-optimisers stroke.csv --runs 10 --json > model/compare_optimisers.json"))
+                        "puttstat compare-optimisers stroke.csv --runs 10 --json > model/compare_optimisers.json",
+                        "puttstat compare-optimisers stroke.csv --methods pso,varpro --runs 2 --budget 2000 -o cmp"))
     q.add_argument("clouds", nargs="+", metavar="CLOUD.csv")
+    q.add_argument("-o", "--save", "--output", dest="save", metavar="DIR", default=None,
+                   help="folder for the result (DIR/compare_optimisers.json, as --json prints; a study's "
+                        "MODEL_DIR for puttstat report) and every run as it finishes "
+                        "(DIR/compare_optimisers.runs/): the same command after an interruption resumes")
     q.add_argument("--methods", default=None,
                    help="comma-separated labels or method names (default: all; labels: "
                         "gradient, pattern, nelder-mead, pso, dpso, mlsl-lbfgs, crs2, cma, "
@@ -93,6 +103,7 @@ def register(subparsers) -> None:
     add_start_option(q)
     q.add_argument("--seed", type=int, default=0, help="study seed (default 0)")
     q.add_argument("--json", action="store_true", help="print one JSON object")
+    add_execution_options(q)
     q.set_defaults(func=run_compare)
 
 
@@ -243,9 +254,12 @@ def run_compare(args: argparse.Namespace) -> int:
 
     _check_compare_arguments(args)
     target = _compare_target(args.target)
+    execution = execution_from_args(args)
     res = compare_optimisers(args.clouds, methods=args.methods, runs=args.runs, target=target,
                              max_time=args.max_time, max_evals=args.budget, fair=not args.no_fair,
-                             seed=args.seed, start=args.start)
+                             seed=args.seed, start=args.start, executor=execution["executor"],
+                             scheduler=execution["scheduler"], n_workers=execution["workers"], save=args.save,
+                             force=args.force, progress=False if is_quiet(args) else None)
     if args.json:
         print(json.dumps(res.to_json_dict(), allow_nan=False))
         return 0
@@ -261,6 +275,10 @@ def run_compare(args: argparse.Namespace) -> int:
     print("iterations are each method's own unit:")
     for m, what in res.iterations.items():
         print(f"  {m:<16} {what}")
+    if args.save is not None:
+        from ..optimisers import RESULT_FILE
+
+        print(f"wrote {args.save}/{RESULT_FILE}")
     return 0
 
 

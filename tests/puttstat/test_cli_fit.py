@@ -244,3 +244,94 @@ def test_fit_fps_scales_the_frequency_bounds(tmp_path, capsys):
     assert max(b) > 0.05 and max(b) <= 0.05 * 210 / 120 + 1e-12
     assert d["mse"] <= np.mean((curve(truth["params"], c.frame) - c.x_cm) ** 2) + 1e-6
     assert d["phases"]["time_s"] == pytest.approx(truth["phases"]["time_s"], abs=3 / 120)
+
+
+# ---- long work (issue 15): -o DIR keeps every run; resume, refusal, executors
+CMP = ["--methods", "pso,dpso", "--runs", "4", "--budget", "6000", "--max-time", "1000", "--target", "none",
+       "--seed", "2"]
+
+
+def _no_times(obj):
+    """The comparison without its clock readings (they are the only part that may differ)."""
+    if isinstance(obj, dict):
+        return {k: _no_times(v) for k, v in obj.items() if "time" not in k}
+    if isinstance(obj, list):
+        return [_no_times(v) for v in obj]
+    return obj
+
+
+@pytest.fixture(scope="module")
+def cmp_reference(tmp_path_factory):
+    root = tmp_path_factory.mktemp("cmp")
+    paths = []
+    for i, name in enumerate(("P2", "P6")):
+        c, _ = synth_stroke(player_params(name), np.random.default_rng(i))
+        paths.append(str(write_cloud(root / f"s{i}.csv", c)))
+    out = root / "ref"
+    assert main(["compare-optimisers", *paths, *CMP, "-o", str(out), "--quiet"]) == 0
+    return paths, json.loads((out / "compare_optimisers.json").read_text())
+
+
+def test_compare_optimisers_save_writes_what_json_prints_and_the_runs(cmp_reference, tmp_path, capsys):
+    paths, ref = cmp_reference
+    out = tmp_path / "cmp"
+    assert main(["compare-optimisers", *paths, *CMP, "-o", str(out), "--json"]) == 0
+    printed = capsys.readouterr().out
+    assert json.loads((out / "compare_optimisers.json").read_text()) == json.loads(printed)
+    assert _no_times(json.loads(printed)) == _no_times(ref)
+    assert ref["paper"] is None and len(ref["fair"]["runs"]) == 16
+    assert sorted(p.name for p in out.iterdir()) == ["compare_optimisers.json", "compare_optimisers.runs"]
+    assert len(list((out / "compare_optimisers.runs" / "fair" / "units").glob("*.pkl"))) == 16
+
+
+@pytest.mark.parametrize("where", ["processes", "dask"])
+def test_compare_optimisers_same_runs_on_every_executor(cmp_reference, tmp_path, capsys, where, dask_scheduler):
+    paths, ref = cmp_reference
+    extra = ["--scheduler", dask_scheduler] if where == "dask" else ["--executor", "processes", "--workers", "2"]
+    assert main(["compare-optimisers", *paths, *CMP, *extra, "--json"]) == 0
+    assert _no_times(json.loads(capsys.readouterr().out)) == _no_times(ref)
+
+
+def test_compare_optimisers_other_settings_refused_unless_force(cmp_reference, tmp_path, capsys):
+    paths, _ = cmp_reference
+    out = tmp_path / "cmp"
+    small = ["--methods", "pso", "--budget", "2000", "--target", "none", "--max-time", "1000"]
+    assert main(["compare-optimisers", paths[0], *small, "--runs", "2", "-o", str(out), "--quiet"]) == 0
+    capsys.readouterr()
+    assert main(["compare-optimisers", paths[0], *small, "--runs", "3", "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err == (f"puttstat: error: {out / 'compare_optimisers.runs' / 'fair'}: holds 2 saved unit(s) of "
+                   f"another run (runs: 2 in the folder, 3 now); rerun with --force to discard them and start "
+                   f"over, or choose another folder\n")
+    assert main(["compare-optimisers", paths[0], *small, "--runs", "3", "-o", str(out), "--force", "--quiet"]) == 0
+    assert len(json.loads((out / "compare_optimisers.json").read_text())["fair"]["runs"]) == 3
+
+
+@pytest.mark.slow
+def test_compare_optimisers_interrupted_then_rerun_resumes(cmp_reference, tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    paths, ref = cmp_reference
+    out = tmp_path / "cmp"
+    units = out / "compare_optimisers.runs" / "fair" / "units"
+    cmd = [sys.executable, "-m", "puttstat", "compare-optimisers", *paths, *CMP, "-o", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    t0 = time.monotonic()
+    while len(list(units.glob("*.pkl")) if units.is_dir() else []) < 3:
+        assert proc.poll() is None and time.monotonic() - t0 < 120, proc.communicate()
+        time.sleep(0.01)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    saved = {p.name: p.stat().st_mtime_ns for p in units.glob("*.pkl")}
+    assert proc.returncode == 130 and 3 <= len(saved) < 16 and not (out / "compare_optimisers.json").exists()
+    assert err == (f"puttstat: interrupted: {len(saved)} of 16 runs saved in {out / 'compare_optimisers.runs'}; "
+                   f"run the same command again to resume\n")
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    after = {p.name: p.stat().st_mtime_ns for p in units.glob("*.pkl")}
+    assert len(after) == 16 and {k: after[k] for k in saved} == saved
+    assert _no_times(json.loads((out / "compare_optimisers.json").read_text())) == _no_times(ref)

@@ -288,3 +288,23 @@ def test_study_on_dask_gives_the_same_study(resume_study, tmp_path, capsys, dask
     code, _, err = run_cli(["study", str(data), "-o", str(out), *FAST, "--scheduler", dask_scheduler], capsys)
     assert code == 0 and err == ""
     _same_study(out, ref)
+
+
+def test_compare_optimisers_saved_into_a_study_folder_for_the_report(resume_study, tmp_path, capsys):
+    """``compare-optimisers -o MODEL_DIR`` writes what the report reads, beside the study's
+    own saved fits (which still resume)."""
+    import shutil
+
+    from puttstat.report import load_study
+
+    data, ref = resume_study
+    out = tmp_path / "model"
+    shutil.copytree(ref, out)
+    stroke = str(next((data / "P1").glob("*.csv")))
+    argv = ["compare-optimisers", stroke, "--methods", "pso", "--runs", "2", "--budget", "2000", "--max-time", "100",
+            "--target", "none", "-o", str(out), "--json"]
+    assert main(argv) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert load_study(out).optimisers == printed
+    code, _, err = run_cli(["study", str(data), "-o", str(out), *FAST], capsys)
+    assert code == 0 and err == f"puttstat study: resuming: 12 of 12 trial fits already saved in {out}\n"

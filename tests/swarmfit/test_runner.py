@@ -197,6 +197,25 @@ def test_keyboard_interrupt_keeps_finished_units_and_says_how_to_resume(tmp_path
         run_units(flaky, [Unit("u3", (3,))], progress=False)
 
 
+def test_ctrl_c_caught_inside_a_unit_still_stops_and_that_unit_is_not_saved(tmp_path):
+    """swarmfit.minimize returns its best-so-far on Ctrl-C (stop_reason "interrupted"); under
+    the runner that cut-short result must not be saved as a finished unit."""
+    def swallowing(i):
+        if i == 2:
+            try:
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(1)
+            except KeyboardInterrupt:
+                return "cut short"
+        return i
+
+    ck = Checkpoint(tmp_path, {"n": 4})
+    with pytest.raises(Interrupted, match="2 of 4 units saved"):
+        run_units(swallowing, [Unit(f"u{i}", (i,)) for i in range(4)], checkpoint=ck, progress=False)
+    assert ck.keys() == ["u0", "u1"]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler      # restored
+
+
 def test_run_cli_prints_the_interruption_in_one_line_exit_130(capsys):
     def body():
         raise Interrupted("interrupted: 2 of 9 units saved in out; run the same command again to resume")
