@@ -1,6 +1,7 @@
 import json
 
 import numpy as np
+import pandas as pd
 import pytest
 import tifffile
 
@@ -27,41 +28,82 @@ def test_focus_stack_json_keys_and_save(tmp_path, capsys):
     assert saved.result == d and saved.settings["roi"] == [8, 8, 56, 56]
 
 
-def test_focus_fit_then_height(tmp_path, capsys):
+@pytest.fixture(scope="module")
+def focus_fit(tmp_path_factory, cli_run):
+    """``focus-fit`` on 260 points with 5 outliers (--save), then ``height`` of the model."""
+    tmp = tmp_path_factory.mktemp("focusfit")
     cal = calibration_table(260, seed=8, n_outliers=5)
-    cal.table.to_csv(tmp_path / "cal.csv", index=False)
-    out_json = tmp_path / "cal.json"
-    code, out, err = _run(capsys, "focus-fit", str(tmp_path / "cal.csv"), "-o", str(out_json), "--json",
-                          "--step", "0.05", "--save", str(tmp_path / "res"))
-    assert code == 0, err
-    d = json.loads(out)
-    assert {"order", "method", "coefficients", "rms_residual", "max_residual", "outliers", "lookup"} <= set(d)
-    assert d["outliers"] == cal.outlier_rows.tolist() and d["method"] == "robust" and d["order"] == 4
-    assert json.loads(out_json.read_text()) == d
-    import pandas as pd
+    cal.table.to_csv(tmp / "cal.csv", index=False)
+    fit = cli_run(main, ["focus-fit", tmp / "cal.csv", "-o", tmp / "cal.json", "--json", "--step", "0.05",
+                         "--save", tmp / "res"])
+    height = cli_run(main, ["height", tmp / "cal.json", "--focus-steps", float(true_steps(10.0)), "--json"])
+    return {"cal": cal, "dir": tmp, "fit": fit, "height": height}
 
-    lk = pd.read_csv(tmp_path / "cal.lookup.csv")
+
+def _fit_json(focus_fit):
+    code, out, err = focus_fit["fit"]
+    assert code == 0, err
+    return json.loads(out)
+
+
+def test_focus_fit_json_keys(focus_fit):
+    assert {"order", "method", "coefficients", "rms_residual", "max_residual", "outliers",
+            "lookup"} <= set(_fit_json(focus_fit))
+
+
+def test_focus_fit_robust_fit_names_the_outliers(focus_fit):
+    d = _fit_json(focus_fit)
+    assert d["outliers"] == focus_fit["cal"].outlier_rows.tolist() and d["method"] == "robust" and d["order"] == 4
+
+
+def test_focus_fit_model_file_is_the_printed_json(focus_fit):
+    assert json.loads((focus_fit["dir"] / "cal.json").read_text()) == _fit_json(focus_fit)
+
+
+def test_focus_fit_lookup_table_has_bands_on_the_step(focus_fit):
+    _fit_json(focus_fit)
+    lk = pd.read_csv(focus_fit["dir"] / "cal.lookup.csv")
     assert list(lk.columns) == ["height_mm", "focus_steps", "lo", "hi", "pred_lo", "pred_hi"]
     assert np.allclose(np.diff(lk["height_mm"]), 0.05, atol=1e-6)
-    code, out, err = _run(capsys, "height", str(out_json), "--focus-steps", str(float(true_steps(10.0))), "--json")
+
+
+def test_focus_fit_saves_the_lookup_with_its_results(focus_fit):
+    _fit_json(focus_fit)
+    lk = pd.read_csv(focus_fit["dir"] / "cal.lookup.csv")
+    assert load_results(focus_fit["dir"] / "res")["focus-fit"].table("lookup").shape == lk.shape
+
+
+def test_height_interval_holds_the_true_height(focus_fit):
+    code, out, err = focus_fit["height"]
     assert code == 0, err
     h = json.loads(out)
     assert set(h) == {"height_mm", "lo", "hi"} and h["lo"] < 10.0 < h["hi"]
-    assert load_results(tmp_path / "res")["focus-fit"].table("lookup").shape == lk.shape
 
 
-def test_focus_fit_runs_and_posterior(tmp_path, capsys):
-    calibration_table(80, seed=9).table.to_csv(tmp_path / "cal.csv", index=False)
-    code, out, err = _run(capsys, "focus-fit", str(tmp_path / "cal.csv"), "-o", str(tmp_path / "c.json"),
+@pytest.fixture(scope="module")
+def cal80(tmp_path_factory):
+    path = tmp_path_factory.mktemp("cal80") / "cal.csv"
+    calibration_table(80, seed=9).table.to_csv(path, index=False)
+    return path
+
+
+def test_focus_fit_repeated_runs_list_each_run(cal80, tmp_path, capsys):
+    code, out, err = _run(capsys, "focus-fit", str(cal80), "-o", str(tmp_path / "c.json"),
                           "--json", "--method", "nlopt:LN_BOBYQA", "--runs", "2", "--order", "3")
     assert code == 0, err
     runs = json.loads(out)["runs"]
     assert [sorted(r) for r in runs] == [["loss", "max_deviation_steps", "seed", "time_s"]] * 2
-    code, out, err = _run(capsys, "focus-fit", str(tmp_path / "cal.csv"), "-o", str(tmp_path / "p.json"),
+
+
+def test_focus_fit_posterior_gives_the_bands(cal80, tmp_path, capsys):
+    code, out, err = _run(capsys, "focus-fit", str(cal80), "-o", str(tmp_path / "p.json"),
                           "--json", "--posterior", "--order", "3", "--step", "0.5")
     assert code == 0, err
     assert json.loads(out)["band_source"] == "posterior"
-    code, out, err = _run(capsys, "focus-fit", str(tmp_path / "cal.csv"), "-o", str(tmp_path / "t.json"),
+
+
+def test_focus_fit_posterior_with_a_student_t_likelihood(cal80, tmp_path, capsys):
+    code, out, err = _run(capsys, "focus-fit", str(cal80), "-o", str(tmp_path / "t.json"),
                           "--json", "--posterior", "--likelihood", "student-t", "--order", "3", "--step", "0.5")
     assert code == 0, err
     assert json.loads(out)["posterior"]["likelihood"] == "student-t"

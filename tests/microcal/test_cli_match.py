@@ -34,25 +34,39 @@ def test_match_json_has_the_documented_keys(pair, capsys):
     assert (got["x"], got["y"]) == (case.x, case.y) and got["method"] == "sea"
 
 
-def test_match_runs_list_and_saved_results(pair, capsys, tmp_path):
-    d, case = pair
-    code, out, _ = _run(capsys, ["match", str(d / "template.png"), str(d / "image.png"), "--method", "pso-ramp",
-                                 "--runs", "3", "--seed", "5", "--cycles", "150", "--json",
-                                 "--save", str(tmp_path / "res")])
-    assert code == 0
-    got = json.loads(out)
-    assert len(got["runs"]) == 3 and {"seed", "x", "y", "loss", "nfev", "time_s"} <= set(got["runs"][0])
-    assert len({r["seed"] for r in got["runs"]}) == 3
-    saved = load_results(tmp_path / "res")["match"]
+PSO_RAMP = ["--method", "pso-ramp", "--runs", "3", "--seed", "5", "--cycles", "150", "--json"]
+
+
+@pytest.fixture(scope="module")
+def pso_runs(pair, tmp_path_factory, cli_run):
+    """Three seeded pso-ramp runs saved with --save: (the printed JSON, the results folder)."""
+    d, _ = pair
+    res = tmp_path_factory.mktemp("match-res") / "res"
+    code, out, err = cli_run(main, ["match", d / "template.png", d / "image.png", *PSO_RAMP, "--save", res])
+    assert code == 0, err
+    return json.loads(out), res
+
+
+def test_match_runs_are_listed_with_their_seeds(pso_runs):
+    runs = pso_runs[0]["runs"]
+    assert len(runs) == 3 and {"seed", "x", "y", "loss", "nfev", "time_s"} <= set(runs[0])
+    assert len({r["seed"] for r in runs}) == 3
+
+
+def test_match_runs_are_saved_with_their_settings(pso_runs):
+    got, res = pso_runs
+    saved = load_results(res)["match"]
     assert saved.settings["method"] == "pso-ramp" and saved.table("runs")["x"].tolist() == [r["x"] for r in got["runs"]]
-    # the same seed gives the same runs
-    _, again, _ = _run(capsys, ["match", str(d / "template.png"), str(d / "image.png"), "--method",
-                                "pso-ramp", "--runs", "3", "--seed", "5", "--cycles", "150", "--json"])
+
+
+def test_match_same_seed_gives_the_same_runs(pair, pso_runs, cli_run):
+    d, _ = pair
+    _, again, _ = cli_run(main, ["match", d / "template.png", d / "image.png", *PSO_RAMP])
 
     def strip(runs):
         return [{k: v for k, v in r.items() if k != "time_s"} for r in runs]
 
-    assert strip(json.loads(again)["runs"]) == strip(got["runs"])
+    assert strip(json.loads(again)["runs"]) == strip(pso_runs[0]["runs"])
 
 
 def test_match_text_output_names_the_files(pair, capsys):

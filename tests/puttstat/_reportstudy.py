@@ -28,9 +28,12 @@ def saved_study(root: Path) -> Path:
     model = root / "model"
     _cli(["study", str(data), "-o", str(model), "--seed", "3", "--workers", "1"])
     strokes = [str(data / "P1" / "trial01.csv"), str(data / "P3" / "trial02.csv")]
+    # --max-time 600 never binds: every run stops at the target or the budget (with 1 s, a
+    # Nelder-Mead run on a loaded machine stopped after one evaluation), so the saved
+    # comparison is the same on every machine
     with open(model / "compare_optimisers.json", "w") as fh:
         _cli(["compare-optimisers", *strokes, "--methods", "varpro,nelder-mead", "--runs", "2",
-              "--max-time", "1", "--budget", "1500", "--json"], stdout=fh)
+              "--max-time", "600", "--budget", "1500", "--json"], stdout=fh)
     with open(model / "compare_models.json", "w") as fh:
         for s in strokes:
             _cli(["compare-models", s, "--criterion", "bic", "--max-components", "3", "--seed", "1", "--json"],

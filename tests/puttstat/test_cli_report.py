@@ -20,45 +20,94 @@ def run(args, capsys):
     return code, out, err
 
 
-def test_html_report_opens_in_chromium_cleanly(model_dir, tmp_path, chromium, capsys):
-    out = tmp_path / "study.html"
-    code, stdout, err = run(["report", str(model_dir), "-o", str(out)], capsys)
+# ------------------------------------------------------------------ HTML, once for the module
+@pytest.fixture(scope="module")
+def html_report(model_dir, tmp_path_factory, cli_run):
+    """``puttstat report MODEL_DIR -o study.html``: (exit code, stdout, stderr, path)."""
+    out = tmp_path_factory.mktemp("html") / "study.html"
+    return (*cli_run(main, ["report", model_dir, "-o", out]), out)
+
+
+@pytest.fixture(scope="module")
+def html_check(html_report, chromium):
+    out = html_report[3]
+    return open_in_chromium(out, chromium, width=390, screenshot=out.parent / "page.png")
+
+
+def test_html_report_is_written(html_report):
+    code, stdout, err, out = html_report
     assert code == 0, err
     assert "report written to" in stdout and out.is_file()
-    html = out.read_text()
-    for h in HEADINGS:
-        assert h in html, h
-    check = open_in_chromium(out, chromium, width=390, screenshot=tmp_path / "page.png")
-    assert check.console_errors == [] and check.requests == [] and check.failed_requests == []
-    n_figures = html.count('<div class="svg">')
-    assert len(check.figure_sizes) >= 15 and len(check.figure_sizes) <= n_figures
-    assert all(w > 50 and h > 30 for w, h in check.figure_sizes), check.figure_sizes
-    assert check.distinct_colours > 50  # plots in colour, not a blank page
 
 
-def test_pdf_report_has_every_heading_embedded_fonts_and_renders(model_dir, tmp_path, pdftoppm, capsys):
+@pytest.mark.parametrize("heading", HEADINGS)
+def test_html_report_has_the_heading(html_report, heading):
+    assert heading in html_report[3].read_text()
+
+
+def test_html_report_opens_without_console_errors_or_requests(html_check):
+    assert html_check.console_errors == [] and html_check.requests == [] and html_check.failed_requests == []
+
+
+def test_html_report_draws_every_figure(html_report, html_check):
+    n_figures = html_report[3].read_text().count('<div class="svg">')
+    assert len(html_check.figure_sizes) >= 15 and len(html_check.figure_sizes) <= n_figures
+    assert all(w > 50 and h > 30 for w, h in html_check.figure_sizes), html_check.figure_sizes
+
+
+def test_html_report_is_in_colour_not_blank(html_check):
+    assert html_check.distinct_colours > 50
+
+
+# ------------------------------------------------------------------- PDF, once for the module
+@pytest.fixture(scope="module")
+def pdf_report(model_dir, tmp_path_factory, cli_run, pdftoppm):
+    """(exit code, stderr, the PDF read back with its pages rendered at 30 dpi)."""
+    out = tmp_path_factory.mktemp("pdf") / "study.pdf"
+    code, _, err = cli_run(main, ["report", model_dir, "-o", out])
+    return code, err, (read_pdf(out, pdftoppm=pdftoppm, dpi=30) if code == 0 else None)
+
+
+def _pdf_text(pdf_report):
+    code, err, pdf = pdf_report
+    assert code == 0, err
+    return " ".join(pdf.text.split())
+
+
+@pytest.mark.parametrize("heading", HEADINGS)
+def test_pdf_report_has_the_heading(pdf_report, heading):
+    assert heading in _pdf_text(pdf_report)
+
+
+def test_pdf_report_names_the_papers_tables(pdf_report):
+    text = _pdf_text(pdf_report)
+    assert "Table 1 columns" in text and "golf paper Table 2" in text
+
+
+def test_pdf_report_embeds_its_fonts(pdf_report):
+    _pdf_text(pdf_report)
+    fonts = pdf_report[2].fonts
+    assert fonts and all(fonts.values()), fonts
+
+
+def test_pdf_report_renders_every_page_with_ink(pdf_report):
     from skimage.io import imread
 
-    out = tmp_path / "study.pdf"
-    code, _, err = run(["report", str(model_dir), "-o", str(out)], capsys)
-    assert code == 0, err
-    pdf = read_pdf(out, pdftoppm=pdftoppm, dpi=30)
-    text = " ".join(pdf.text.split())
-    for h in HEADINGS:
-        assert h in text, h
-    assert "Table 1 columns" in text and "golf paper Table 2" in text
-    assert pdf.fonts and all(pdf.fonts.values()), pdf.fonts
+    _pdf_text(pdf_report)
+    pdf = pdf_report[2]
     assert len(pdf.page_images) == pdf.pages >= 8
     inked = [np.mean(imread(p)[..., :3] < 200) for p in pdf.page_images]
     assert min(inked) > 0.005, inked
 
 
-def test_missing_or_unreadable_folders_and_bad_outputs_exit_2(model_dir, tmp_path, capsys):
-    cases = [([str(tmp_path / "nope"), "-o", str(tmp_path / "r.html")], "no such model folder"),
-             ([str(tmp_path), "-o", str(tmp_path / "r.html")], "missing fits.csv"),
-             ([str(model_dir), "-o", str(tmp_path / "r.docx")], "must end in .html or .pdf"),
-             ([str(model_dir), "-o", str(tmp_path / "no-dir" / "r.pdf")], "does not exist")]
-    for args, message in cases:
-        code, out, err = run(["report", *args], capsys)
-        assert code == 2 and out == "" and message in err and err.count("\n") == 1, (args, err)
+@pytest.mark.parametrize("case", ["no-folder", "no-fits", "docx", "no-parent"])
+def test_missing_or_unreadable_folders_and_bad_outputs_exit_2(model_dir, tmp_path, capsys, case):
+    args, message = {
+        "no-folder": ([str(tmp_path / "nope"), "-o", str(tmp_path / "r.html")], "no such model folder"),
+        "no-fits": ([str(tmp_path), "-o", str(tmp_path / "r.html")], "missing fits.csv"),
+        "docx": ([str(model_dir), "-o", str(tmp_path / "r.docx")], "must end in .html or .pdf"),
+        "no-parent": ([str(model_dir), "-o", str(tmp_path / "no-dir" / "r.pdf")], "does not exist"),
+    }[case]
+    code, out, err = run(["report", *args], capsys)
+    assert code == 2 and out == "" and message in err and err.count("\n") == 1, err
     assert not (tmp_path / "r.html").exists()

@@ -34,14 +34,23 @@ def _blocks(section, kind):
     return [b for b in section.blocks if isinstance(b, kind)]
 
 
-def test_every_section_is_there_and_nothing_is_absent(doc):
+def test_every_section_is_there(doc):
     assert [s.title for s in doc.sections] == list(HEADINGS)
+
+
+def test_nothing_is_absent(doc):
     assert doc.count(Note) == 0, [b.text for _, b in doc.walk() if isinstance(b, Note)]
-    for title, figures in (("Trial fits", 2), ("Outliers", 3), ("Average trajectories", 1),
-                           ("Posterior diagnostics", 2), ("Attribution", 2), ("Appendix: every trial", 3)):
-        assert len(_blocks(_section(doc, title), Figure)) == figures, title
-    opt = _section(doc, "Optimiser comparison")
-    assert len(_blocks(opt, Figure)) == 4 and len(_blocks(opt, Table)) >= 3
+
+
+@pytest.mark.parametrize("title, figures", [("Trial fits", 2), ("Outliers", 3), ("Average trajectories", 1),
+                                            ("Posterior diagnostics", 2), ("Attribution", 2),
+                                            ("Appendix: every trial", 3), ("Optimiser comparison", 4)])
+def test_section_has_its_figures(doc, title, figures):
+    assert len(_blocks(_section(doc, title), Figure)) == figures
+
+
+def test_optimiser_comparison_has_its_tables(doc):
+    assert len(_blocks(_section(doc, "Optimiser comparison"), Table)) >= 3
 
 
 def test_every_caption_says_what_and_from_what_data(doc):
@@ -52,32 +61,53 @@ def test_every_caption_says_what_and_from_what_data(doc):
             assert len(b.caption) > 40 and any(s in b.caption for s in sources), b.caption
 
 
-def test_tables_carry_the_saved_numbers(doc, model_dir):
+def test_attribution_table_carries_the_saved_metrics(doc, model_dir):
     ev = json.loads((model_dir / "evaluation.json").read_text())
     metrics = _blocks(_section(doc, "Attribution"), Table)[0].frame
     ours = metrics.set_index("model").loc["signature (ours)"]
     assert ours["log_loss"] == ev["models"]["signature"]["log_loss"]
     assert ours["brier"] == ev["models"]["signature"]["brier"]
     assert set(metrics["model"]) == {"signature (ours)"} | (set(ev["models"]) - {"signature"})
+
+
+def test_table2_carries_the_saved_signatures(doc, model_dir):
     sig = pd.read_csv(model_dir / "signatures.csv")
     table2 = _blocks(_section(doc, "Signatures"), Table)[0].frame
     assert table2["player"].tolist() == sig["player"].tolist()
     first = table2.iloc[0][[c for c in table2.columns if c.startswith("backswing")][0]]
     assert first.startswith(f"{sig['backswing_frames'][0]:.3g} ± ")
+
+
+def test_model_comparison_table_marks_the_best_of_each_stroke(doc):
     models = _blocks(_section(doc, "Model comparison"), Table)[0].frame
     assert len(models) == 6 and (models["best"] == "yes").sum() == 2
 
 
-def test_saved_trials_are_the_fitted_points_and_draws(model_dir):
-    fits = pd.read_csv(model_dir / "fits.csv", dtype={"trial": str})
-    trials = read_trial_arrays(model_dir / "trials.npz")
+@pytest.fixture(scope="module")
+def saved_trials(model_dir):
+    return pd.read_csv(model_dir / "fits.csv", dtype={"trial": str}), read_trial_arrays(model_dir / "trials.npz")
+
+
+def test_saved_trials_are_the_rows_of_fits_csv(saved_trials):
+    fits, trials = saved_trials
     assert [(t["player"], t["trial"]) for t in trials] == list(zip(fits["player"], fits["trial"]))
+
+
+def test_saved_trials_are_the_fitted_points(saved_trials):
+    fits, trials = saved_trials
     for t, (_, row) in zip(trials, fits.iterrows()):
         assert len(t["frames"]) == row["n_points"]
         params = row[[f"{p}{k}" for k in (1, 2, 3) for p in "abc"]].to_numpy(float)
         resid = t["x_cm"] - model_curve(params.reshape(3, 3), t["frames"])
         assert np.mean(resid ** 2) == pytest.approx(row["mse"], rel=1e-6)
+
+
+def test_saved_trials_carry_thinned_finite_draws(saved_trials):
+    for t in saved_trials[1]:
         assert t["draws"].shape == (200, 9) and np.isfinite(t["draws"]).all()
+
+
+def test_run_json_records_the_settings_versions_and_machine(model_dir):
     run = json.loads((model_dir / "run.json").read_text())
     assert run["settings"]["seed"] == 3 and run["versions"]["puttstat"] and run["machine"]["cpus"] >= 1
 
@@ -92,39 +122,57 @@ def test_band_holds_the_central_share_of_the_draw_curves():
     assert curve_band([10.0, 0.02, 0.0], None, t)[1] is None
 
 
-def test_absent_parts_are_notes_saying_why(model_dir, tmp_path):
-    bare = tmp_path / "bare"
+@pytest.fixture(scope="module")
+def bare_doc(model_dir, tmp_path_factory):
+    """The report of the saved study without trials.npz, run.json and the comparisons."""
+    bare = tmp_path_factory.mktemp("bare") / "model"
     shutil.copytree(model_dir, bare)
     for name in ("trials.npz", "run.json", "compare_optimisers.json", "compare_models.json"):
         (bare / name).unlink()
-    doc = build_report(bare)
-    assert [s.title for s in doc.sections] == list(HEADINGS)
-    for title, word in (("Trial fits", "trials.npz"), ("Optimiser comparison", "compare-optimisers"),
-                        ("Model comparison", "compare-models"), ("Run metadata", "run.json"),
-                        ("Appendix: every trial", "trials.npz")):
-        notes = _blocks(_section(doc, title), Note)
-        assert notes and word in notes[0].text, title
-    assert len(_blocks(_section(doc, "Outliers"), Figure)) == 3  # from fits.csv alone
+    return build_report(bare)
 
 
-def test_missing_and_unreadable_folders_are_one_line_errors(model_dir, tmp_path):
+def test_without_the_optional_files_every_section_is_still_there(bare_doc):
+    assert [s.title for s in bare_doc.sections] == list(HEADINGS)
+
+
+@pytest.mark.parametrize("title, word", [("Trial fits", "trials.npz"), ("Optimiser comparison", "compare-optimisers"),
+                                         ("Model comparison", "compare-models"), ("Run metadata", "run.json"),
+                                         ("Appendix: every trial", "trials.npz")])
+def test_absent_parts_are_notes_saying_why(bare_doc, title, word):
+    notes = _blocks(_section(bare_doc, title), Note)
+    assert notes and word in notes[0].text
+
+
+def test_outliers_are_drawn_from_fits_csv_alone(bare_doc):
+    assert len(_blocks(_section(bare_doc, "Outliers"), Figure)) == 3
+
+
+def test_a_missing_folder_is_a_one_line_error(tmp_path):
     with pytest.raises(FileNotFoundError, match="no-such: no such model folder"):
         load_study(tmp_path / "no-such")
-    cases = {"fits.csv": ("unlink", "missing fits.csv"),
-             "evaluation.json": ("{not json", "evaluation.json"),
-             "trials.npz": ("garbage", "trials.npz: unreadable"),
-             "compare_optimisers.json": ('{"a": 1}', "compare_optimisers.json: expected the output"),
-             "compare_models.json": ("[1, 2]", "compare_models.json: expected the output")}
-    for name, (content, message) in cases.items():
-        bad = tmp_path / f"bad-{name}"
-        shutil.copytree(model_dir, bad)
-        if content == "unlink":
-            (bad / name).unlink()
-        else:
-            (bad / name).write_text(content)
-        with pytest.raises(UserInputError) as err:
-            load_study(bad)
-        assert message in str(err.value) and "\n" not in str(err.value), name
+
+
+@pytest.mark.parametrize("name, content, message", [
+    ("fits.csv", None, "missing fits.csv"),
+    ("evaluation.json", "{not json", "evaluation.json"),
+    ("trials.npz", "garbage", "trials.npz: unreadable"),
+    ("compare_optimisers.json", '{"a": 1}', "compare_optimisers.json: expected the output"),
+    ("compare_models.json", "[1, 2]", "compare_models.json: expected the output"),
+])
+def test_a_missing_or_unreadable_file_is_a_one_line_error(model_dir, tmp_path, name, content, message):
+    bad = tmp_path / "bad"
+    shutil.copytree(model_dir, bad)
+    if content is None:
+        (bad / name).unlink()
+    else:
+        (bad / name).write_text(content)
+    with pytest.raises(UserInputError) as err:
+        load_study(bad)
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_trials_not_matching_fits_csv_are_refused(model_dir, tmp_path):
     other = tmp_path / "other-trials"
     shutil.copytree(model_dir, other)
     fits = pd.read_csv(other / "fits.csv").iloc[:-1]

@@ -10,25 +10,49 @@ TINY = ["--trials", "2", "--slow-trials", "1", "--iterations", "4", "--particles
         "--max-evals", "200", "--dim", "3", "--executor", "serial", "--quiet"]
 
 
-def test_bench_rastrigin_writes_runs_summary_and_figure(tmp_path, capsys):
-    out = tmp_path / "bench"
-    code = main(["bench", "rastrigin", "-o", str(out), "--methods", "random", "pso", *TINY])
+@pytest.fixture(scope="module")
+def rastrigin(tmp_path_factory, cli_run):
+    """``swarmfit bench rastrigin`` with tiny settings: (exit code, stdout, output folder)."""
+    out = tmp_path_factory.mktemp("bench") / "bench"
+    code, printed, _ = cli_run(main, ["bench", "rastrigin", "-o", out, "--methods", "random", "pso", *TINY])
+    return code, printed, out
+
+
+def test_bench_rastrigin_writes_runs_summary_curves_and_figure(rastrigin):
+    code, _, out = rastrigin
     assert code == 0
     assert sorted(os.listdir(out)) == ["rastrigin.png", "rastrigin_curves.csv", "rastrigin_runs.csv",
                                        "rastrigin_summary.csv"]
-    curves = pd.read_csv(out / "rastrigin_curves.csv")
+    assert (out / "rastrigin.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_bench_rastrigin_curves_run_to_the_budget(rastrigin):
+    curves = pd.read_csv(rastrigin[2] / "rastrigin_curves.csv")
     assert set(curves["method"]) == {"random", "pso"} and curves["nfev"].max() == 200
-    runs = pd.read_csv(out / "rastrigin_runs.csv")
+
+
+def test_bench_rastrigin_runs_spend_the_budget(rastrigin):
+    runs = pd.read_csv(rastrigin[2] / "rastrigin_runs.csv")
     assert len(runs) == 4 and set(runs["method"]) == {"random", "pso"} and (runs["nfev"] == 200).all()
-    # common random numbers: both methods used the same two seeds
+
+
+def test_bench_rastrigin_methods_share_their_seeds(rastrigin):
+    """Common random numbers: both methods used the same two seeds."""
+    runs = pd.read_csv(rastrigin[2] / "rastrigin_runs.csv")
     assert runs.groupby("method")["seed"].apply(sorted).map(tuple).nunique() == 1
-    summary = pd.read_csv(out / "rastrigin_summary.csv")
+
+
+def test_bench_rastrigin_summary_is_the_runs_medians_at_both_budgets(rastrigin):
+    runs = pd.read_csv(rastrigin[2] / "rastrigin_runs.csv")
+    summary = pd.read_csv(rastrigin[2] / "rastrigin_summary.csv")
     assert summary["method"].tolist() == ["random", "pso"]
     assert (summary["paper_budget"] == 100).all() and (summary["final_budget"] == 200).all()
     med = runs[runs["method"] == "random"]["fun"].median()
     assert summary.set_index("method").loc["random", "median_final"] == pytest.approx(med)
-    assert (out / "rastrigin.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    printed = capsys.readouterr().out
+
+
+def test_bench_rastrigin_prints_both_budgets(rastrigin):
+    printed = rastrigin[1]
     assert "median@100" in printed and "median@200" in printed and "pso" in printed
 
 
