@@ -28,7 +28,7 @@ import numpy as np
 from swarmfit.errors import InputFileNotFound, UserInputError
 from swarmfit.io import atomic_path
 
-from .model import DEFAULT_FPS
+from .model import DEFAULT_FPS, positive_number
 from .segmentation import MIN_REST_S, Stroke, check_min_rest, find_strokes, stroke_cloud  # re-exported
 
 __all__ = [
@@ -289,13 +289,7 @@ def check_px_per_cm(px_per_cm: float) -> float:
     UserInputError
         Not a positive finite number.
     """
-    try:
-        value = float(px_per_cm)
-    except (TypeError, ValueError):
-        raise UserInputError(f"px-per-cm must be a number, got {px_per_cm!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise UserInputError(f"px-per-cm must be a positive number, got {px_per_cm!r}")
-    return value
+    return positive_number(px_per_cm, "px-per-cm")
 
 
 def px_per_cm_from_reference(reference_px: float, reference_mm: float) -> float:
@@ -326,11 +320,4 @@ def px_per_cm_from_reference(reference_px: float, reference_mm: float) -> float:
     >>> round(px_per_cm_from_reference(117, 585), 6)
     2.0
     """
-    for name, v in (("reference-px", reference_px), ("reference-mm", reference_mm)):
-        try:
-            fv = float(v)
-        except (TypeError, ValueError):
-            raise UserInputError(f"{name} must be a number, got {v!r}") from None
-        if not (math.isfinite(fv) and fv > 0):
-            raise UserInputError(f"{name} must be a positive number, got {v!r}")
-    return float(reference_px) / (float(reference_mm) / 10.0)
+    return positive_number(reference_px, "reference-px") / (positive_number(reference_mm, "reference-mm") / 10.0)

@@ -28,6 +28,7 @@ from swarmfit.errors import UserInputError
 from swarmfit.problem import LinearPart, Problem
 
 __all__ = [
+    "positive_number",
     "DEFAULT_FPS",
     "MAX_COMPONENTS",
     "A_MAX",
@@ -66,6 +67,41 @@ def _check_components(components: int) -> int:
     return k
 
 
+def positive_number(value, name: str, unit: str = "") -> float:
+    """A user's value as a positive finite float (an option, a config field, an argument).
+
+    Parameters
+    ----------
+    value : float or str
+        The value as given.
+    name : str
+        The option or field named by the error.
+    unit : str, optional
+        Said in the error (``"seconds"``: "a positive number of seconds").
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    UserInputError
+        ``NAME must be a positive number[ of UNIT], got VALUE`` for anything else.
+
+    Examples
+    --------
+    >>> positive_number("2.5", "px-per-cm")
+    2.5
+    """
+    try:
+        f = float(value)
+    except (TypeError, ValueError):
+        f = math.nan
+    if not (math.isfinite(f) and f > 0):
+        raise UserInputError(f"{name} must be a positive number{' of ' + unit if unit else ''}, got {value!r}")
+    return f
+
+
 def frequency_scale(fps: float = DEFAULT_FPS) -> float:
     """The factor ``210 / fps`` that turns a per-frame frequency at the paper's 210 fps into
     the same physical frequency per frame at ``fps``.
@@ -89,13 +125,7 @@ def frequency_scale(fps: float = DEFAULT_FPS) -> float:
     >>> frequency_scale(120.0), frequency_scale(210.0)
     (1.75, 1.0)
     """
-    try:
-        f = float(fps)
-    except (TypeError, ValueError):
-        raise UserInputError(f"fps: expected a positive number, got {fps!r}") from None
-    if not (math.isfinite(f) and f > 0):
-        raise UserInputError(f"fps: expected a positive number, got {fps!r}")
-    return DEFAULT_FPS / f
+    return DEFAULT_FPS / positive_number(fps, "fps")
 
 
 def bounds(components: int = 3, fps: float = DEFAULT_FPS) -> np.ndarray:

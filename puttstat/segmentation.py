@@ -14,14 +14,11 @@ Examples
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from swarmfit.errors import UserInputError
-
-from .model import DEFAULT_FPS
+from .model import DEFAULT_FPS, positive_number
 
 __all__ = ["Stroke", "find_strokes", "check_min_rest", "MIN_REST_S", "stroke_cloud"]
 
@@ -350,13 +347,7 @@ def check_min_rest(min_rest_s: float) -> float:
     UserInputError
         Not a positive finite number.
     """
-    try:
-        value = float(min_rest_s)
-    except (TypeError, ValueError):
-        raise UserInputError(f"min-rest must be a number of seconds, got {min_rest_s!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise UserInputError(f"min-rest must be a positive number of seconds, got {min_rest_s!r}")
-    return value
+    return positive_number(min_rest_s, "min-rest", "seconds")
 
 
 @dataclass
