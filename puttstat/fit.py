@@ -36,6 +36,7 @@ from swarmfit.errors import UserInputError
 from swarmfit.result import Result
 
 from . import model
+from .cloud import read_cloud
 from .phases import PHASE_NAMES, stroke_phases
 
 __all__ = ["StrokeFit", "fit_stroke", "reference_mse", "DEFAULT_METHOD", "DEFAULT_FALLBACK_EVALS",
@@ -326,8 +327,6 @@ def cloud_arrays(cloud, fps=None):
         The file (or name) for messages; empty for arrays.
     """
     if isinstance(cloud, (str, os.PathLike)):
-        from .cloud import read_cloud
-
         c = read_cloud(cloud) if fps is None else read_cloud(cloud, fps=fps)
         return c.frame, c.x_cm, float(c.fps), str(cloud)
     if isinstance(cloud, tuple) and len(cloud) == 2:

@@ -31,6 +31,7 @@ __all__ = [
     "positive_number",
     "DEFAULT_FPS",
     "MAX_COMPONENTS",
+    "check_components",
     "A_MAX",
     "bounds",
     "param_names",
@@ -57,7 +58,27 @@ _B1_MAX = 0.03
 _B_MAX = 0.05
 
 
-def _check_components(components: int) -> int:
+def check_components(components: int) -> int:
+    """The number of sinusoids per stroke, checked: an integer 1..:data:`MAX_COMPONENTS`.
+
+    Parameters
+    ----------
+    components : int
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    UserInputError
+        For anything else (``2.5``, ``"3"``, ``0``, ``5``).
+
+    Examples
+    --------
+    >>> check_components(3)
+    3
+    """
     try:
         k = int(components)
     except (TypeError, ValueError):
@@ -150,7 +171,7 @@ def bounds(components: int = 3, fps: float = DEFAULT_FPS) -> np.ndarray:
     >>> bounds(3, fps=120.0)[1::3, 1].round(4).tolist()
     [0.0525, 0.0875, 0.0875]
     """
-    k = _check_components(components)
+    k = check_components(components)
     scale = frequency_scale(fps)
     rows = []
     for i in range(k):
@@ -221,7 +242,7 @@ def param_names(components: int = 3) -> list[str]:
     >>> param_names(2)
     ['a1', 'b1', 'c1', 'a2', 'b2', 'c2']
     """
-    k = _check_components(components)
+    k = check_components(components)
     return [f"{p}{i + 1}" for i in range(k) for p in "abc"]
 
 
@@ -550,7 +571,7 @@ def stroke_problem(frames, x_cm, components: int = 3, *, name: str = "",
     >>> float(p.fun(truth[None, :])[0]), p.dim
     (0.0, 9)
     """
-    k = _check_components(components)
+    k = check_components(components)
     t, y = _check_data(frames, x_cm, k, name)
     m = t.size
     plain_design = _design(t)

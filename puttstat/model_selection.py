@@ -38,11 +38,13 @@ from typing import Any, Sequence
 import numpy as np
 import pandas as pd
 
-from swarmfit.compare import akaike_weights, information_criteria, loo_compare
+from swarmfit.compare import akaike_weights, information_criteria, loo, loo_compare
 from swarmfit.errors import UserInputError
 from swarmfit.rng import make_rng, spawn_seeds
 
+from .fit import fit_stroke
 from .model import MAX_COMPONENTS
+from .posterior import stroke_posterior
 
 __all__ = ["ModelComparison", "compare_stroke_models", "rule_best_loo", "CRITERIA", "ROW_KEYS",
            "LOO_THRESHOLD"]
@@ -177,8 +179,6 @@ def compare_stroke_models(cloud, max_components: int = MAX_COMPONENTS, *, seed: 
     -------
     ModelComparison
     """
-    from .fit import fit_stroke
-
     if isinstance(max_components, bool) or not isinstance(max_components, (int, np.integer)) \
             or not 1 <= max_components <= MAX_COMPONENTS:
         raise UserInputError(f"max-components: expected an integer 1..{MAX_COMPONENTS}, got {max_components!r}")
@@ -207,8 +207,6 @@ def compare_stroke_models(cloud, max_components: int = MAX_COMPONENTS, *, seed: 
         rows[k] = {"components": k, "n_params": 3 * k, "mse": float(fit.mse), "loglik": ic["loglik"],
                    "aic": ic["aic"], "aicc": ic["aicc"], "bic": ic["bic"]}
         if criterion_used == "loo":
-            from .posterior import stroke_posterior
-
             posts[k] = stroke_posterior(fit, seed=seeds[2 * (k - 1) + 1], **opts)
     table = pd.DataFrame.from_dict(rows, orient="index")
     table.index.name = "components"
@@ -224,7 +222,6 @@ def compare_stroke_models(cloud, max_components: int = MAX_COMPONENTS, *, seed: 
         table["dse"] = [float(cmp.loc[names[k], "dse"]) for k in table.index]
         table["weight"] = [float(cmp.loc[names[k], "weight"]) for k in table.index]
         table["converged"] = [bool(posts[k].converged) for k in table.index]
-        from swarmfit.compare import loo
 
         table["n_bad_k"] = [loo(posts[k].posterior)["n_bad_k"] for k in table.index]
         best_i = rule_best_loo(table["elpd_loo"].to_numpy(), table["dse"].to_numpy())

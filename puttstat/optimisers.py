@@ -58,15 +58,19 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import pandas as pd
 
+import swarmfit
 from swarmfit.errors import Interrupted, UserInputError
 from swarmfit.io import check_writable, write_json_atomic
+from swarmfit.optimizers import resolve
 from swarmfit.runner import Checkpoint, dask_client
+from swarmfit.study import combine
 
 from . import model
 from .fit import DEFAULT_FALLBACK_EVALS, cloud_arrays, prepare_cloud
 
 __all__ = ["METHODS", "PAPER_METHODS", "ITERATIONS", "DEFAULT_TOL", "FAIR_MAX_EVALS", "RESULT_FILE", "RUNS_DIR",
-           "OptimiserComparison", "compare_optimisers", "stroke_problems", "comparison_signature"]
+           "OptimiserComparison", "compare_optimisers", "stroke_problems", "comparison_signature",
+           "runs_table"]
 
 #: what ``compare_optimisers(save=DIR)`` writes (the JSON of ``--json``; ``puttstat report`` reads it
 #: beside a study) and the folder of its saved runs (one checkpoint per protocol)
@@ -191,8 +195,6 @@ def _resolve_methods(methods):
         if m in METHODS:
             labels[m], options[m] = METHODS[m][0], METHODS[m][1]
         else:
-            from swarmfit.optimizers import resolve
-
             resolve(m)  # raises a clear error for unknown names
             labels[m], options[m] = m, None
     if not labels:
@@ -337,10 +339,10 @@ def compare_optimisers(clouds: Sequence, methods: Sequence[str] | str | None = N
     best = pd.concat(tables).groupby("problem")["fun"].min().to_dict()
     runs_df = table1 = summary = fair_runs = fair_summary = None
     if paper is not None:
-        runs_df = _runs_table(paper, best, target, tol)
+        runs_df = runs_table(paper, best, target, tol)
         table1, summary = _paper_tables(runs_df)
     if fair_study is not None:
-        fair_runs = _runs_table(fair_study, best, None, tol)
+        fair_runs = runs_table(fair_study, best, None, tol)
         fair_summary = _fair_table(fair_runs)
     result = OptimiserComparison(runs=runs_df, table1=table1, summary=summary, fair_runs=fair_runs,
                                  fair_summary=fair_summary, best_mse=best, target=target,
@@ -389,9 +391,6 @@ def _run_studies(labels, options, problems, runs, *, seed, max_evals, max_time, 
     Every study has the same problems and seed, so the runs share common random numbers.
     Without any limit, methods other than varpro get :data:`FAIR_MAX_EVALS` evaluations.
     """
-    import swarmfit
-    from swarmfit.study import combine
-
     if executor == "processes":  # built in each worker: the stroke objectives are closures
         problems = [_as_spec(p) for p in problems]
     studies = []
@@ -415,9 +414,27 @@ def _as_spec(problem):
                                                  "fps": e["fps"]})
 
 
-def _runs_table(study, best: dict, target: float | None, tol: float) -> pd.DataFrame:
+def runs_table(study, best: dict, target: float | None, tol: float) -> pd.DataFrame:
     """One row per run: the study table with the target and best-optimum columns
-    (first reach of each from the best-so-far traces, :meth:`swarmfit.study.StudyResult.first_reach`)."""
+    (first reach of each from the best-so-far traces, :meth:`swarmfit.study.StudyResult.first_reach`).
+
+    Parameters
+    ----------
+    study : swarmfit.study.StudyResult
+        The runs, with their best-so-far traces.
+    best : dict
+        Stroke -> best MSE any run found.
+    target : float or None
+        The paper's stop target (None: no target; ``target_reached`` False).
+    tol : float
+        A run succeeds when its MSE is within ``1 + tol`` times the best.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``stroke, method, run, seed, mse, best_mse, nfev, nit, time_s, stop_reason,
+        target_reached, nfev_to_target, time_to_target, success, nfev_to_best, time_to_best``.
+    """
     table = study.table.rename(columns={"problem": "stroke", "fun": "mse"})
     table["best_mse"] = table["stroke"].map(best)
     if target is not None:

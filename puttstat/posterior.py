@@ -46,7 +46,7 @@ DEFAULT_PRIOR_BOUNDS = "wide"
 
 __all__ = ["StrokePosterior", "stroke_posterior", "posterior_json_fields", "ordered_frequencies",
            "amplitudes_inside", "sorted_frequencies", "relabel", "sort_components",
-           "WIDE_FREQUENCY_FACTOR", "PRIOR_SUPPORTS", "DEFAULT_PRIOR_BOUNDS"]
+           "wide_problem", "WIDE_FREQUENCY_FACTOR", "PRIOR_SUPPORTS", "DEFAULT_PRIOR_BOUNDS"]
 
 
 def amplitudes_inside(theta: np.ndarray, beta: np.ndarray) -> np.ndarray:
@@ -309,7 +309,7 @@ def stroke_posterior(fit, seed: int | np.random.Generator | None = None, *, n_wa
     problem = stroke_problem(frames, x_cm, k, name=name, fps=fps)
     search_box = np.array(problem.bounds, dtype=float)
     if prior_bounds == "wide":
-        problem = _wide_problem(problem)
+        problem = wide_problem(problem)
     t_max = float(frames[-1])
     if result is not None and getattr(result, "x", None) is not None and \
             np.asarray(result.x).shape != (problem.dim,):
@@ -371,8 +371,30 @@ WIDE_FREQUENCY_FACTOR = 1.5
 WIDE_AMPLITUDE = 10 * A_MAX
 
 
-def _wide_problem(problem):
-    """The stroke problem with the posterior's wide box (see ``prior_bounds``)."""
+def wide_problem(problem):
+    """The stroke problem with the posterior's wide box (``prior_bounds="wide"`` of
+    :func:`stroke_posterior`): every frequency bound times :data:`WIDE_FREQUENCY_FACTOR`,
+    the nominal amplitude bound :data:`WIDE_AMPLITUDE`.
+
+    Parameters
+    ----------
+    problem : swarmfit.problem.Problem
+        A stroke problem (:func:`puttstat.model.stroke_problem`).
+
+    Returns
+    -------
+    swarmfit.problem.Problem
+        A copy with the wide box, its linear part reduced to the design.
+
+    Examples
+    --------
+    >>> from puttstat.model import stroke_problem
+    >>> t = np.arange(100.0)
+    >>> paper = stroke_problem(t, np.sin(t / 20), 1)
+    >>> float(wide_problem(paper).linear.theta_bounds[0][1]) == WIDE_FREQUENCY_FACTOR * float(
+    ...     paper.linear.theta_bounds[0][1])
+    True
+    """
     tb = np.array(problem.linear.theta_bounds, dtype=float)
     tb[:, 1] *= WIDE_FREQUENCY_FACTOR
     return _with_frequency_box(problem, tb, amplitude_max=WIDE_AMPLITUDE)

@@ -40,6 +40,7 @@ from swarmfit.io import read_json
 
 from . import __version__
 from . import report_sections as rs
+from .model import param_names
 from .study_archive import RUN_FILE, TRIALS_FILE, check_trial_rows, read_trial_arrays
 
 __all__ = ["REQUIRED_FILES", "OPTIMISERS_FILE", "MODELS_FILE", "SavedStudy", "load_study", "build_report"]
@@ -100,8 +101,6 @@ class SavedStudy:
         -------
         list of str
         """
-        from .model import param_names
-
         return param_names(self.components)
 
     def params(self) -> np.ndarray:

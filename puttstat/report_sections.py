@@ -11,6 +11,7 @@ import numpy as np
 import pandas as pd
 
 from reports import Note, Paragraph, Section, Table
+from swarmfit.errors import UserInputError
 
 from . import report_figures as rf
 from .signature import average_curve, ellipse_pairs, model_curve, player_ellipses
@@ -306,8 +307,6 @@ def _choose_trial(study, trial: str | None) -> int | None:
         p, _, t = trial.partition("/")
         hit = fits.index[(fits["player"] == p) & (fits["trial"] == t)]
         if not len(hit):
-            from swarmfit.errors import UserInputError
-
             raise UserInputError(f"--trial: {trial!r} is not a PLAYER/TRIAL of {study.folder / 'fits.csv'}")
         return int(hit[0])
     ok = [i for i, t in enumerate(study.trials) if t["draws"] is not None]

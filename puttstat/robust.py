@@ -25,6 +25,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from swarmfit.rng import make_rng
+
 __all__ = ["MCD_SUPPORT", "mcd_distances", "mcd_cutoff", "robust_outlier_flags"]
 
 #: share of the trials in the MCD subset (0.5: highest breakdown; 0.75: the usual choice for
@@ -196,8 +198,6 @@ def robust_outlier_flags(Z, *, rate: float = 0.025, seed=0) -> tuple[np.ndarray,
     (inf, 'none')
     """
     from scipy.stats import beta
-
-    from swarmfit.rng import make_rng
 
     Z = np.asarray(Z, dtype=float)
     n, d = Z.shape

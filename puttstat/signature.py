@@ -53,7 +53,11 @@ __all__ = [
 ]
 
 from .model import DEFAULT_FPS
-from .phases import PHASE_NAMES  # the Table 2 quantities (plus the impact speed)
+from .phases import (
+    DEFAULT_T_MAX,
+    PHASE_NAMES,  # the Table 2 quantities (plus the impact speed)
+    stroke_phases,
+)
 from .robust import robust_outlier_flags
 
 #: columns of :func:`signature_table`
@@ -592,8 +596,6 @@ def average_curve_phases(params, *, t_end: float, fps: float = DEFAULT_FPS, name
     >>> round(average_curve_phases(p, t_end=160)["neg_amplitude"], 6)
     -20.0
     """
-    from .phases import stroke_phases
-
     params = _check_params(params)
     n = params.shape[0]
     flat = params.copy()
@@ -732,7 +734,6 @@ def player_signature(
     inl = flags.inlier if outlier is None else ~outlier
     if not inl.any():  # every trial an outlier (possible with very few trials): keep them all
         inl = np.ones_like(inl)
-    from .phases import DEFAULT_T_MAX
 
     t_end = DEFAULT_T_MAX if t_end is None else float(t_end)
     t = np.arange(0.0, t_end + step / 2, step)

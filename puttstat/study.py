@@ -68,12 +68,26 @@ from typing import Sequence
 import numpy as np
 
 from swarmfit.errors import InputFileNotFound, UserInputError
-from swarmfit.io import read_json, write_json_atomic
+from swarmfit.io import atomic_dir, read_json, write_json_atomic
+from swarmfit.rng import make_rng, spawn_seeds
 from swarmfit.runner import Checkpoint, Unit, run_units, safe_key
 
-from .fit import START_MODES
-from .model import DEFAULT_FPS
-from .signature import OUTLIER_RATE, OUTLIER_RULES
+from .attribution.evaluation import evaluate_attribution
+from .attribution.features import feature_set, stroke_features
+from .attribution.training import fit_attribution
+from .cloud import Cloud, check_px_per_cm, find_strokes, read_cloud, stroke_cloud
+from .fit import START_MODES, fit_stroke
+from .model import DEFAULT_FPS, param_names
+from .phases import PHASE_NAMES
+from .signature import (
+    OUTLIER_RATE,
+    OUTLIER_RULES,
+    calibrated_outliers,
+    ellipse_pairs,
+    paper_outliers,
+    player_signature,
+    signature_table,
+)
 from .study_archive import RUN_FILE, TRIALS_FILE, run_metadata, trial_arrays, write_trial_arrays
 
 __all__ = [
@@ -116,6 +130,16 @@ def _natural_key(name: str):
 def discover_study(data_dir: str | os.PathLike) -> dict[str, list[Path]]:
     """``{player: [trial files]}`` of a study folder (see the module docstring).
 
+    Parameters
+    ----------
+    data_dir : path
+        The study folder.
+
+    Returns
+    -------
+    dict
+        Player (sub-folder name, natural order) -> trial files (natural name order).
+
     Examples
     --------
     >>> import tempfile, pathlib
@@ -144,7 +168,16 @@ def discover_study(data_dir: str | os.PathLike) -> dict[str, list[Path]]:
 
 
 def load_config(path: str | os.PathLike | None) -> dict | None:
-    """Read a study config (JSON, see the module docstring); ``None`` stays ``None``."""
+    """Read a study config (JSON, see the module docstring); ``None`` stays ``None``.
+
+    Parameters
+    ----------
+    path : path or None
+
+    Returns
+    -------
+    dict or None
+    """
     if path is None:
         return None
     cfg = read_json(path, "config file")
@@ -160,9 +193,19 @@ def load_config(path: str | os.PathLike | None) -> dict | None:
 
 def load_trial(path: str | os.PathLike, config: dict | None = None):
     """A trial as a :class:`puttstat.cloud.Cloud`: a cloud CSV, or a video detected with
-    ``config`` (its first stroke)."""
-    from .cloud import read_cloud
+    ``config`` (its first stroke).
 
+    Parameters
+    ----------
+    path : path
+        A cloud CSV or a video.
+    config : dict, optional
+        The study config (:func:`load_config`; ``fps``, and ``detect``/``px_per_cm`` for videos).
+
+    Returns
+    -------
+    puttstat.cloud.Cloud
+    """
     path = Path(path)
     fps = float((config or {}).get("fps", DEFAULT_FPS))
     if path.suffix.lower() in CLOUD_SUFFIXES:
@@ -171,8 +214,7 @@ def load_trial(path: str | os.PathLike, config: dict | None = None):
         raise UserInputError(f"{path}: not a cloud CSV or a video ({', '.join(CLOUD_SUFFIXES + VIDEO_SUFFIXES)})")
     if not config or "detect" not in config or "px_per_cm" not in config:
         raise UserInputError(f"{path}: a video needs a config with 'detect' settings and 'px_per_cm' (--config)")
-    from .cloud import Cloud, check_px_per_cm, find_strokes, stroke_cloud
-    from .detect import DetectorSettings, detect_video
+    from .detect import DetectorSettings, detect_video  # videos only: it imports scipy.ndimage (~1 s)
 
     det = dict(config["detect"])
     try:
@@ -191,7 +233,25 @@ def load_trial(path: str | os.PathLike, config: dict | None = None):
 
 @dataclass
 class TrialJob:
-    """One trial to fit (picklable: it crosses process boundaries)."""
+    """One trial to fit (picklable: it crosses process boundaries).
+
+    Attributes
+    ----------
+    player, trial, path : str
+        Who, which trial, and its file.
+    seed : int
+        The trial's own seed (fit, posterior and feature covariance seeds are spawned from it).
+    posterior : bool
+        Sample the posterior (else the Laplace approximation).
+    config : dict or None
+        The study config.
+    method : str
+        Fit method.
+    components : int
+        Sinusoids per stroke.
+    features : tuple of str
+        The attribution features (empty: the default set).
+    """
 
     player: str
     trial: str
@@ -215,6 +275,42 @@ class TrialRecord:
 
     A trial that could not be used has ``ok`` False and ``error`` saying why; its fit
     fields keep their defaults. Picklable (it crosses process boundaries).
+
+    Attributes
+    ----------
+    player, trial, file : str
+        Who, which trial, and its file.
+    ok : bool
+        The trial was fitted.
+    error : str
+        Why not (one line).
+    params : list of float
+        Fitted canonical parameters (flat, ``3K``).
+    mse : float
+    n_points : int
+    last_frame : float
+        Last fitted frame (the stroke's window).
+    fps : float
+    phases : dict
+        Phase quantities of the fit (:func:`puttstat.phases.stroke_phases`).
+    features : list of float
+        Attribution features.
+    feature_cov : list of list of float
+        Their covariance (posterior or Laplace).
+    feature_names : list of str
+    time_s : float
+        Wall time of the trial's work.
+    mirrored : bool
+        The track was mirrored before the fit.
+    frame_shift : int
+        Frames the cloud was shifted by (``start: auto``).
+    arrays : dict
+        Fitted points and thinned draws for reports (:func:`puttstat.study_archive.trial_arrays`).
+    posterior_stats : dict
+        Posterior diagnostics (:data:`POSTERIOR_STATS`; empty without a posterior).
+    n_outside, outlier_paper, robust_d2, outlier_calibrated, outlier
+        Outlier flags: ellipses outside and the paper's flag, robust distance and the
+        calibrated flag, and the flag of the applied rule.
 
     Examples
     --------
@@ -251,7 +347,13 @@ class TrialRecord:
     outlier: bool = False
 
     def exclusion(self) -> dict:
-        """The JSON-ready entry of an excluded trial (``evaluation.json``, ``excluded``)."""
+        """The JSON-ready entry of an excluded trial (``evaluation.json``, ``excluded``).
+
+        Returns
+        -------
+        dict
+            ``player, trial, file, reason``.
+        """
         return {"player": self.player, "trial": self.trial, "file": self.file, "reason": self.error}
 
 
@@ -267,13 +369,15 @@ def _posterior_stats(post) -> dict:
 def fit_trial(job: TrialJob) -> TrialRecord:
     """Fit one trial (point fit, posterior or Laplace uncertainty, phases, features).
 
-    Returns its :class:`TrialRecord` (``ok`` False with ``error`` for an unusable trial).
+    Parameters
+    ----------
+    job : TrialJob
+
+    Returns
+    -------
+    TrialRecord
+        ``ok`` False with ``error`` for an unusable trial.
     """
-    from swarmfit.rng import spawn_seeds
-
-    from .attribution.features import feature_set, stroke_features
-    from .fit import fit_stroke
-
     s_fit, s_post, s_cov = spawn_seeds(job.seed, 3)
     rec = TrialRecord(job.player, job.trial, job.path)
     t0 = time.perf_counter()
@@ -283,7 +387,7 @@ def fit_trial(job: TrialJob) -> TrialRecord:
                          start=(job.config or {}).get("start", "error"))
         post = None
         if job.posterior:
-            from .posterior import stroke_posterior
+            from .posterior import stroke_posterior  # it imports pandas (through swarmfit.posterior)
 
             post = stroke_posterior(fit, seed=s_post, max_time=None, max_steps=POSTERIOR_MAX_STEPS,
                                     max_draws=POSTERIOR_DRAWS)
@@ -369,10 +473,30 @@ def _fit_study_trials(jobs, out_dir, seed, *, workers, executor, scheduler, forc
 def featurize_files(paths: Sequence[str | os.PathLike], *, seed: int = 0, posterior: bool = False,
                     workers: int = 2, config: dict | None = None, method: str = "varpro",
                     components: int = 3, features: Sequence[str] = ()) -> list[TrialRecord]:
-    """Fit many stroke files (seeded per file, like a study) and return their
-    :class:`TrialRecord` (``features``, ``feature_cov``, ``ok``/``error``, ...), in order."""
-    from swarmfit.rng import spawn_seeds
+    """Fit many stroke files, seeded per file like a study's trials.
 
+    Parameters
+    ----------
+    paths : sequence of path
+        Cloud CSVs or videos.
+    seed : int
+        Seeds of the files: ``spawn_seeds(seed, len(paths))``.
+    posterior : bool
+        Sample posteriors (else Laplace).
+    workers : int
+        Processes (1: in this process).
+    config : dict, optional
+        Study config (videos).
+    method, components : str, int
+        Fit method and sinusoids per stroke.
+    features : sequence of str
+        Attribution features (empty: the default set).
+
+    Returns
+    -------
+    list of TrialRecord
+        In the order of ``paths`` (``features``, ``feature_cov``, ``ok``/``error``, ...).
+    """
     seeds = spawn_seeds(int(seed), len(paths))
     jobs = [TrialJob("", Path(p).stem, str(p), s, posterior, config, method, components, tuple(features))
             for p, s in zip(paths, seeds)]
@@ -381,7 +505,25 @@ def featurize_files(paths: Sequence[str | os.PathLike], *, seed: int = 0, poster
 
 @dataclass
 class StudyResult:
-    """What :func:`run_study` computed (also written to ``MODEL_DIR``)."""
+    """What :func:`run_study` computed (also written to ``MODEL_DIR``).
+
+    Attributes
+    ----------
+    fits : list of TrialRecord
+        The usable trials, players in order.
+    excluded : list of dict
+        The excluded trials (:meth:`TrialRecord.exclusion`).
+    signatures : list of puttstat.signature.PlayerSignature
+    model : puttstat.attribution.model.AttributionModel
+    evaluation : dict
+        ``evaluation.json``.
+    out_dir : Path or None
+        Where it was written.
+    timings : dict
+        Seconds per step.
+    settings : dict
+        The study's settings (``run.json``).
+    """
 
     fits: list[TrialRecord]
     excluded: list[dict]
@@ -394,10 +536,7 @@ class StudyResult:
 
 
 def _fits_table(rows: list[TrialRecord], components: int):
-    import pandas as pd
-
-    from .model import param_names
-    from .phases import PHASE_NAMES
+    import pandas as pd  # heavy: only when a study is written
 
     names = param_names(components)
     records = []
@@ -419,9 +558,23 @@ def _fits_table(rows: list[TrialRecord], components: int):
 def study_jobs(players: dict[str, list[Path]], *, seed: int, posterior: bool, config: dict | None,
                method: str, components: int, names: Sequence[str]) -> list[TrialJob]:
     """The study's trials as :class:`TrialJob`, players sorted then trials, each with its
-    own seed from ``spawn_seeds(seed, n_trials)`` in that order."""
-    from swarmfit.rng import spawn_seeds
+    own seed from ``spawn_seeds(seed, n_trials)`` in that order.
 
+    Parameters
+    ----------
+    players : dict
+        :func:`discover_study`.
+    seed : int
+        The study seed.
+    posterior, config, method, components
+        As in :func:`run_study`.
+    names : sequence of str
+        Attribution features.
+
+    Returns
+    -------
+    list of TrialJob
+    """
     flat = [(p, f) for p, files in players.items() for f in files]
     seeds = spawn_seeds(seed, len(flat))
     return [TrialJob(p, f.stem, str(f), s, posterior, config, method, components, tuple(names))
@@ -434,6 +587,24 @@ def usable_trials(records: Sequence[TrialRecord], players: Sequence[str], data_d
 
     A player with fewer than ``min_trials`` usable trials, or fewer than 2 players, is a
     :class:`~swarmfit.errors.UserInputError` naming the folder.
+
+    Parameters
+    ----------
+    records : sequence of TrialRecord
+        Every trial's record.
+    players : sequence of str
+        The players, in order.
+    data_dir : path
+        The study folder (named in errors).
+    min_trials : int
+    log : callable, optional
+        Called with one line per excluded trial.
+
+    Returns
+    -------
+    usable : dict
+        Player -> usable :class:`TrialRecord` list.
+    excluded : list of dict
     """
     excluded = [r.exclusion() for r in records if not r.ok]
     if log is not None:
@@ -456,11 +627,24 @@ def usable_trials(records: Sequence[TrialRecord], players: Sequence[str], data_d
 
 def trial_signatures(usable: dict[str, list[TrialRecord]], fps: float, rule: str, rate: float, seed: int) -> list:
     """Both outlier rules per player (recorded in each :class:`TrialRecord`) and the
-    signatures of the inliers of ``rule``."""
-    from swarmfit.rng import spawn_seeds
+    signatures of the inliers of ``rule``.
 
-    from .signature import calibrated_outliers, paper_outliers, player_signature
+    Parameters
+    ----------
+    usable : dict
+        Player -> usable trials (:func:`usable_trials`); their outlier fields are set.
+    fps : float
+    rule : {"calibrated", "paper"}
+        The rule whose inliers make the signatures.
+    rate : float
+        False-flag rate of the calibrated rule.
+    seed : int
+        The study seed (the calibrated rule's simulated cutoffs).
 
+    Returns
+    -------
+    list of puttstat.signature.PlayerSignature
+    """
     signatures = []
     for (p, rows), s in zip(usable.items(), spawn_seeds(seed + 1, len(usable))):
         params = np.array([r.params for r in rows])
@@ -506,10 +690,26 @@ class _Training:
 def train_and_evaluate(usable: dict[str, list[TrialRecord]], excluded: list[dict], signatures: list,
                        fps: float, setup: _Training, outlier_rule: str, outlier_rate: float):
     """Train the attribution model on all usable trials (outliers included) and
-    cross-validate it against the baselines; returns ``(model, evaluation)``."""
-    from .attribution.evaluation import evaluate_attribution
-    from .attribution.training import fit_attribution
+    cross-validate it against the baselines.
 
+    Parameters
+    ----------
+    usable : dict
+        Player -> usable trials (with outlier flags).
+    excluded : list of dict
+    signatures : list of puttstat.signature.PlayerSignature
+    fps : float
+    setup : _Training
+        The study's settings for this step.
+    outlier_rule : str
+    outlier_rate : float
+
+    Returns
+    -------
+    model : puttstat.attribution.model.AttributionModel
+    evaluation : dict
+        ``evaluation.json``.
+    """
     rows = [r for p in usable for r in usable[p]]
     X = np.array([r.features for r in rows])
     S = np.array([r.feature_cov for r in rows])
@@ -629,10 +829,6 @@ def run_study(
     -------
     StudyResult
     """
-    from swarmfit.rng import make_rng
-
-    from .attribution.features import feature_set
-
     seed, _ = make_rng(seed)
     _check_outlier_options(outlier_rule, outlier_rate)
     t0 = time.perf_counter()
@@ -673,13 +869,27 @@ def run_study(
 
 def write_study(result: StudyResult, out_dir, *, components: int = 3, figures: bool = True,
                 checkpoint: Checkpoint | None = None) -> Path:
-    """Write ``fits.csv``, ``signatures.csv``, ``evaluation.json``, ``model.json`` and the
-    figures into ``out_dir`` atomically (keeping the trial fits of ``checkpoint``, the
-    folder's own, in the new version)."""
-    from swarmfit.io import atomic_dir
+    """Write ``fits.csv``, ``signatures.csv``, ``evaluation.json``, ``model.json``,
+    ``trials.npz``, ``run.json`` and the figures into ``out_dir`` atomically (keeping the
+    trial fits of ``checkpoint``, the folder's own, in the new version).
 
-    from .signature import signature_table
+    Parameters
+    ----------
+    result : StudyResult
+    out_dir : path
+        Replaced atomically.
+    components : int
+        Sinusoids per stroke.
+    figures : bool
+        Draw the figures.
+    checkpoint : swarmfit.runner.Checkpoint, optional
+        The trial fits saved in ``out_dir`` (kept in the new version).
 
+    Returns
+    -------
+    Path
+        ``out_dir``.
+    """
     fits = _fits_table(result.fits, components)
     table = signature_table(result.signatures)
     with atomic_dir(out_dir) as tmp:
@@ -698,13 +908,11 @@ def write_study(result: StudyResult, out_dir, *, components: int = 3, figures: b
 
 
 def _figures(result: StudyResult, folder: Path, components: int) -> None:
-    import matplotlib
+    import matplotlib  # heavy: only when a study draws its figures
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.patches import Ellipse as EllipsePatch
-
-    from .signature import ellipse_pairs
 
     by_player: dict[str, list[TrialRecord]] = {}
     for r in result.fits:
@@ -748,4 +956,10 @@ def _figures(result: StudyResult, folder: Path, components: int) -> None:
 
 
 def stderr_log(message: str) -> None:
+    """Print a study's note on stderr (``puttstat study: ...``).
+
+    Parameters
+    ----------
+    message : str
+    """
     print(f"puttstat study: {message}", file=sys.stderr)

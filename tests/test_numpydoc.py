@@ -30,7 +30,7 @@ PACKAGES = ("swarmfit", "puttstat", "microcal", "reports")
 
 # Modules being split by another developer (issue 11: attribute/study); their docstrings are
 # written with the split. Listed by the checker, expected to fail until then.
-PENDING = ("puttstat.study",)
+PENDING = ()
 # Modules whose sections are being written (issue 11); strict: a module leaves the list once it passes.
 NOT_YET = ("puttstat.demo", "puttstat.optimisers", "puttstat.report_sections")
 

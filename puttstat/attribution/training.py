@@ -27,7 +27,8 @@ from swarmfit.errors import UserInputError
 
 from .calibration import FLOOR_GRID, calibrated, fit_calibration, fit_log_loss
 from .crossval import SELECTION_SE, SHRINKAGE_GRID, STRUCTURES, out_of_fold, search, stratified_folds
-from .gaussians import ClassGaussians, TrainingSet, fit_gaussians, log_likelihoods, log_transform, sym
+from .gaussians import ClassGaussians, TrainingSet, fit_gaussians, log_likelihoods, sym
+from .gaussians import log_transform as log_scaled  # the name log_transform is fit_attribution's option
 from .model import AttributionModel
 from .unknown import unknown_threshold
 
@@ -184,7 +185,7 @@ def _validated(X, y, X_cov, *, feature_names, shrinkage, temperature, unknown_qu
     X, classes, yi, X_cov = _check_arrays(X, y, X_cov)
     names, circular, log_names = _feature_roles(X, feature_names, circular, log_transform_names)
     circ = np.array([n in circular for n in names], dtype=bool)
-    X, X_cov = log_transform(X, X_cov, np.array([n in log_names for n in names], dtype=bool))
+    X, X_cov = log_scaled(X, X_cov, np.array([n in log_names for n in names], dtype=bool))
     C = len(classes)
     counts = np.bincount(yi, minlength=C)
     pri = _class_priors(priors, counts)

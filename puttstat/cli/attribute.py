@@ -17,7 +17,13 @@ import json
 import sys
 
 from swarmfit.cli.framework import examples
+from swarmfit.errors import UserInputError
 
+from ..attribution.features import stroke_features
+from ..attribution.model import load_model
+from ..fit import fit_stroke, prepared_notes
+from ..model import DEFAULT_FPS
+from ..study import load_trial
 from .fit import add_start_option
 
 
@@ -63,11 +69,6 @@ def attribute_file(path: str, model, *, seed: int = 0, start: str | None = None)
     dict
         ``file, probabilities, player, unknown, distance2, mirrored, frame_shift``.
     """
-    from ..attribution.features import stroke_features
-    from ..fit import fit_stroke
-    from ..model import DEFAULT_FPS
-    from ..study import load_trial
-
     fit_cfg = model.info.get("fit", {})
     config = dict(model.info.get("detect_config") or {})
     config.setdefault("fps", fit_cfg.get("fps", DEFAULT_FPS))
@@ -95,11 +96,6 @@ def run(args: argparse.Namespace) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
-    from swarmfit.errors import UserInputError
-
-    from ..attribution.model import load_model
-    from ..fit import prepared_notes
-
     model = load_model(args.model)
     status = 0
     for path in args.inputs:

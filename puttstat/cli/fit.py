@@ -33,7 +33,13 @@ import json
 import math
 
 from swarmfit.cli.framework import examples, is_quiet
+from swarmfit.errors import UserInputError
+from swarmfit.optimizers import resolve
 from swarmfit.runner import add_execution_options, execution_from_args
+
+from ..cloud import DEFAULT_FPS, read_cloud
+from ..fit import fit_stroke
+from ..model import check_components
 
 
 def register(subparsers) -> None:
@@ -126,8 +132,6 @@ def add_start_option(parser, default: str | None = "error", default_text: str = 
 
 
 def _check_seed(seed):
-    from swarmfit.errors import UserInputError
-
     if seed is not None and seed < 0:
         raise UserInputError(f"--seed: expected a non-negative integer, got {seed}")
 
@@ -145,15 +149,8 @@ def run_fit(args: argparse.Namespace) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
-    from swarmfit.errors import UserInputError
-    from swarmfit.optimizers import resolve
-
-    from ..cloud import DEFAULT_FPS, read_cloud
-    from ..fit import fit_stroke
-    from ..model import _check_components
-
     _check_seed(args.seed)
-    _check_components(args.components)
+    check_components(args.components)
     resolve(args.method)
     if args.fps is not None and not (math.isfinite(args.fps) and args.fps > 0):
         raise UserInputError(f"--fps: expected a positive number, got {args.fps}")
@@ -162,6 +159,7 @@ def run_fit(args: argparse.Namespace) -> int:
     if args.max_time is not None and not (math.isfinite(args.max_time) and args.max_time > 0):
         raise UserInputError(f"--max-time: expected a positive number of seconds, got {args.max_time}")
     if args.posterior:
+        # lazy: puttstat.posterior imports pandas (through swarmfit.posterior); --help stays fast
         from ..posterior import posterior_json_fields as post
     else:
         post = None
@@ -212,8 +210,6 @@ def _box_text(box) -> str:
 
 
 def _compare_target(text: str):
-    from swarmfit.errors import UserInputError
-
     if str(text).lower() == "none":
         return None
     try:
@@ -226,8 +222,6 @@ def _compare_target(text: str):
 
 
 def _check_compare_arguments(args) -> None:
-    from swarmfit.errors import UserInputError
-
     _check_seed(args.seed)
     if args.runs < 1:
         raise UserInputError(f"--runs: expected a positive integer, got {args.runs}")
@@ -250,7 +244,7 @@ def run_compare(args: argparse.Namespace) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
-    from ..optimisers import compare_optimisers
+    from ..optimisers import compare_optimisers  # lazy: it imports pandas; --help stays fast
 
     _check_compare_arguments(args)
     target = _compare_target(args.target)
@@ -276,7 +270,7 @@ def run_compare(args: argparse.Namespace) -> int:
     for m, what in res.iterations.items():
         print(f"  {m:<16} {what}")
     if args.save is not None:
-        from ..optimisers import RESULT_FILE
+        from ..optimisers import RESULT_FILE  # lazy: it imports pandas; --help stays fast
 
         print(f"wrote {args.save}/{RESULT_FILE}")
     return 0
@@ -300,7 +294,7 @@ def _print_paper_tables(res, args, width: int) -> None:
 
 
 def _print_fair_table(res, args, width: int) -> None:
-    from ..optimisers import DEFAULT_TOL
+    from ..optimisers import DEFAULT_TOL  # lazy: it imports pandas; --help stays fast
 
     print(f"Fair comparison: no target, every method {res.fair_max_evals} evaluations and "
           f"{args.max_time:g} s at most; {args.runs} runs each; success = final MSE within "

@@ -14,7 +14,9 @@ import argparse
 import json
 
 from swarmfit.cli.framework import examples
+from swarmfit.errors import UserInputError
 
+from ..cloud import DEFAULT_FPS, read_cloud
 from .fit import add_start_option
 
 
@@ -63,10 +65,7 @@ def run(args: argparse.Namespace) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
-    from swarmfit.errors import UserInputError
-
-    from ..cloud import DEFAULT_FPS, read_cloud
-    from ..model_selection import compare_stroke_models
+    from ..model_selection import compare_stroke_models  # lazy: it imports pandas; --help stays fast
 
     if args.seed is not None and args.seed < 0:
         raise UserInputError(f"--seed: expected a non-negative integer, got {args.seed}")

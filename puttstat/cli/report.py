@@ -12,6 +12,8 @@ import json
 import time
 
 from swarmfit.cli.framework import examples
+from swarmfit.errors import UserInputError
+from swarmfit.io import check_writable
 
 
 def register(subparsers) -> None:
@@ -55,10 +57,8 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from reports import FORMATS, write_report
-    from swarmfit.errors import UserInputError
-    from swarmfit.io import check_writable
 
-    from ..report import build_report
+    from ..report import build_report  # lazy: it imports pandas and matplotlib; --help stays fast
 
     suffix = Path(args.output).suffix.lower()
     if suffix not in FORMATS:

@@ -15,9 +15,11 @@ import argparse
 import json
 
 from swarmfit.cli.framework import examples, is_quiet
+from swarmfit.errors import UserInputError
 from swarmfit.io import check_writable
 from swarmfit.runner import add_execution_options, execution_from_args
 
+from ..study import load_config, run_study, stderr_log
 from .fit import add_start_option
 
 
@@ -96,10 +98,6 @@ def run(args: argparse.Namespace) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
-    from swarmfit.errors import UserInputError
-
-    from ..study import load_config, run_study, stderr_log
-
     if args.workers < 1:
         raise UserInputError(f"--workers: expected a positive integer, got {args.workers}")
     if not 0 < args.outlier_rate < 0.5:

@@ -33,9 +33,11 @@ from importlib import resources
 import numpy as np
 
 from swarmfit.errors import UserInputError
+from swarmfit.io import write_json_atomic
 from swarmfit.rng import make_rng
 
 from .. import model
+from ..cloud import Cloud
 from ..phases import DEFAULT_FPS, PHASE_NAMES, phases_batch
 
 __all__ = ["Player", "players", "player", "player_params", "player_targets", "table2",
@@ -361,8 +363,6 @@ def solve_player_params(row: dict, *, grid: int = _GRID) -> tuple[np.ndarray, di
 def _write_params(path=None) -> dict:
     """Solve the six players and write ``synth_players.json`` (``path``: default the
     package's data file; a developer's tool, run by ``python -m puttstat.synth.players``)."""
-    from swarmfit.io import write_json_atomic
-
     out = {"solver_version": SOLVER_VERSION,
            "source": "puttstat.synth.players.solve_player_params on puttstat/data/table2.csv "
                      "(the golf paper, Sect. 6.2, Table 2)",
@@ -645,7 +645,6 @@ class SynthCloud:
 
 def _as_cloud(frame, x_cm, fps, name):
     try:
-        from ..cloud import Cloud
         return Cloud(frame=frame, x_cm=x_cm, fps=fps, name=name)
     except ImportError:  # pragma: no cover - cloud.py is part of the package
         return SynthCloud(frame=frame, x_cm=x_cm, fps=fps, name=name)

@@ -33,7 +33,14 @@ from typing import Sequence
 import numpy as np
 
 from swarmfit.errors import UserInputError
+from swarmfit.io import atomic_path
 from swarmfit.rng import make_rng, spawn_seeds
+
+from ..cloud import write_cloud
+from ..model import canonical, param_names
+from ..phases import PHASE_NAMES
+from .players import players as table2_players
+from .players import sample_player_params, synth_stroke
 
 __all__ = [
     "SEVENTH",
@@ -57,9 +64,7 @@ def player_names() -> list[str]:
     -------
     list of str
     """
-    from .players import players
-
-    return [p.name for p in players()]
+    return [p.name for p in table2_players()]
 
 
 def seventh_player_params(rng, variation: float = 0.10) -> np.ndarray:
@@ -79,8 +84,6 @@ def seventh_player_params(rng, variation: float = 0.10) -> np.ndarray:
     -------
     ndarray, shape (9,)
     """
-    from ..model import canonical
-
     _, rng = make_rng(rng)
     p = _SEVENTH_BASE.copy()
     p[:, 0] *= 1 + variation * rng.standard_normal(3)
@@ -93,7 +96,6 @@ def seventh_player_params(rng, variation: float = 0.10) -> np.ndarray:
 def _trial_params(name: str, rng, variation: float) -> np.ndarray:
     if name == SEVENTH:
         return seventh_player_params(rng, variation)
-    from .players import sample_player_params
 
     if name not in player_names():
         raise UserInputError(f"player: unknown synthetic player {name!r} (known: {', '.join(player_names())}, "
@@ -104,8 +106,6 @@ def _trial_params(name: str, rng, variation: float) -> np.ndarray:
 def _draw_trial(name: str, seed: int, variation: float, max_tries: int = 50):
     """Parameters and a rendered stroke for one trial; a draw that the stroke renderer
     refuses (no well-formed stroke on its window) is redrawn from the same seeded stream."""
-    from .players import synth_stroke
-
     rng = np.random.default_rng(seed)
     for _ in range(max_tries):
         params = _trial_params(name, rng, variation)
@@ -118,15 +118,10 @@ def _draw_trial(name: str, seed: int, variation: float, max_tries: int = 50):
 
 
 def _write_trial(path: Path, cloud) -> None:
-    from ..cloud import write_cloud
-
     write_cloud(path, cloud.frame, x_cm=cloud.x_cm)
 
 
 def _truth_row(player: str, trial: str, path: Path, params: np.ndarray, truth: dict) -> dict:
-    from ..model import param_names
-    from ..phases import PHASE_NAMES
-
     row = {"player": player, "trial": trial, "file": str(path)}
     row.update(dict(zip(param_names(len(params) // 3), params.tolist())))
     ph = truth.get("phases") if isinstance(truth.get("phases"), dict) else truth
@@ -140,8 +135,6 @@ def _truth_row(player: str, trial: str, path: Path, params: np.ndarray, truth: d
 
 
 def _write_truth(path: Path, rows: list[dict]) -> None:
-    from swarmfit.io import atomic_path
-
     cols: list[str] = []
     for r in rows:
         cols += [c for c in r if c not in cols]

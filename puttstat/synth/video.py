@@ -22,7 +22,9 @@ import numpy as np
 from swarmfit.io import atomic_path
 from swarmfit.rng import make_rng
 
+from .. import model
 from ..model import DEFAULT_FPS
+from .players import sample_player_params, stroke_window
 
 __all__ = ["Scene", "Trajectory", "SynthVideo", "default_trajectory", "session_trajectory",
            "render_frames",
@@ -228,9 +230,6 @@ def default_trajectory(n_strokes: int = 2, *, fps: float = DEFAULT_FPS, seed=0,
 def _player_stroke_px(params: np.ndarray, fps: float, px_per_cm: float) -> np.ndarray:
     """One model stroke (cm, frames at the paper's 210 fps) resampled at ``fps`` and in px,
     from address (x = 0) to the follow-through's peak."""
-    from .. import model
-    from .players import stroke_window
-
     tail = 15
     end = float(stroke_window(params, tail_frames=tail)) - tail      # the follow-through peak
     t = np.arange(int(np.floor(end * fps / DEFAULT_FPS)) + 1) * (DEFAULT_FPS / fps)
@@ -288,8 +287,6 @@ def session_trajectory(players, *, seed=0, fps: float = DEFAULT_FPS, px_per_cm: 
     >>> len(tr.start_frames), tr.start_frames[0], bool(tr.x_px.min() < 150 < 170 < tr.x_px.max())
     (2, 9, True)
     """
-    from .players import sample_player_params
-
     _, rng = make_rng(seed)
     lo, hi = np.log(rest_s[0]), np.log(rest_s[1])
     pieces, starts, addresses, rests, params = [], [], [], [], []

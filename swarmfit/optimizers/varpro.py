@@ -65,7 +65,7 @@ from .varpro_projection import (
     sort_exchangeable,
 )
 
-__all__ = ["run", "DEFAULTS", "project", "check_algorithm", "kronecker_points", "grid_sizes"]
+__all__ = ["run", "DEFAULTS", "project", "check_algorithm", "kronecker_points", "grid_sizes", "grid_combinations"]
 
 DEFAULTS: dict[str, Any] = {
     "search": "auto",          # auto (grid if column_owner, else kronecker) | grid | kronecker | sobol | pso | dpso
@@ -267,7 +267,7 @@ def _grid_stage(ev, lin, rng, opts, groups):
     C = np.concatenate([A[:count, :, c] for c, count in enumerate(counts)])
     W = C @ C.T
     v = C @ lin.y
-    combos = _grid_combinations(sizes, groups)                  # (N, k) grid indices
+    combos = grid_combinations(sizes, groups)                  # (N, k) grid indices
     idx = base + np.where(owner < 0, 0, combos[:, np.maximum(owner, 0)])
     Theta = np.stack([values[i][combos[:, i]] for i in range(k)], axis=1)
     P = Projection(lin, Theta, opts["ridge"], gram=(W[idx[:, :, None], idx[:, None, :]], v[idx]))
@@ -291,9 +291,27 @@ def _worth_capping(P: Projection, n_keep: int) -> np.ndarray:
     return within | (lower < threshold)
 
 
-def _grid_combinations(sizes: np.ndarray, groups) -> np.ndarray:
-    """Grid index tuples: all values for lone dimensions, increasing combinations within
-    each exchangeable group."""
+def grid_combinations(sizes: np.ndarray, groups) -> np.ndarray:
+    """Grid index tuples of the grid search: all values for lone dimensions, increasing
+    combinations within each exchangeable group (one representative per relabelling).
+
+    Parameters
+    ----------
+    sizes : ndarray of int (k,)
+        Grid points per dimension of ``theta`` (:func:`grid_sizes`).
+    groups : list of list of int
+        Exchangeable groups of dimensions (``Problem.theta_exchangeable``).
+
+    Returns
+    -------
+    ndarray of int (N, k)
+        Grid indices, one row per point.
+
+    Examples
+    --------
+    >>> grid_combinations(np.array([2, 3, 3]), [[1, 2]]).tolist()
+    [[0, 0, 1], [0, 0, 2], [0, 1, 2], [1, 0, 1], [1, 0, 2], [1, 1, 2]]
+    """
     k = len(sizes)
     axes = []
     done = set()

@@ -126,7 +126,7 @@ def test_bad_arguments(p3_cloud):
 def test_times_to_target_and_best_are_each_runs_first_trace_point_there():
     import pandas as pd
 
-    from puttstat.optimisers import _runs_table
+    from puttstat.optimisers import runs_table
     from swarmfit.study import TABLE_COLUMNS, StudyResult
 
     rows = [("a", "s1", 0, 10, 1.0), ("a", "s1", 1, 11, 1.5), ("b", "s1", 0, 10, 1.0005),
@@ -142,12 +142,12 @@ def test_times_to_target_and_best_are_each_runs_first_trace_point_there():
         columns=["method", "problem", "run", "nfev", "time_s", "best"])
     study = StudyResult(table=table, traces=traces, seed=0, methods=["a", "b"], problems=["s1", "s2"],
                         runs=2, executor="serial")
-    out = _runs_table(study, {"s1": 1.0, "s2": 2.0}, target=None, tol=1e-3)
+    out = runs_table(study, {"s1": 1.0, "s2": 2.0}, target=None, tol=1e-3)
     np.testing.assert_array_equal(out["nfev_to_best"], [5.0, np.nan, 7.0, np.nan, 3.0])
     np.testing.assert_array_equal(out["time_to_best"], [0.05, np.nan, 0.07, np.nan, 0.03])
     assert out["success"].tolist() == [True, False, True, True, True]
     assert not out["target_reached"].any()
     # with a target of 2.5: ("a", "s1", 0) reaches it at nfev 5 (3.0 at nfev 2 is above it)
-    out = _runs_table(study, {"s1": 1.0, "s2": 2.0}, target=2.5, tol=1e-3)
+    out = runs_table(study, {"s1": 1.0, "s2": 2.0}, target=2.5, tol=1e-3)
     np.testing.assert_array_equal(out["nfev_to_target"], [5.0, 4.0, 7.0, np.nan, 3.0])
     assert out["target_reached"].tolist() == [True, True, True, False, True]

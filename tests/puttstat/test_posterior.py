@@ -204,14 +204,15 @@ def test_sorted_sampler_matches_the_labelled_posterior():
     agree with the labelled sampler's (plain ensemble moves) within their Monte Carlo
     errors."""
     from puttstat.model import stroke_problem
-    from puttstat.posterior import _wide_problem
-    from swarmfit.posterior import Schedule, _ess, sample_posterior
+    from puttstat.posterior import wide_problem
+    from swarmfit.chain import integrated_time
+    from swarmfit.posterior import Schedule, sample_posterior
 
     truth = np.array([12.0, 0.02, -2.0, 4.0, 0.045, 0.5])
     fit = _stroke(truth, sigma=1.0, seed=3, n=130)
     b1_max = 0.03 * WIDE_FREQUENCY_FACTOR
     ours = stroke_posterior(fit, seed=10, max_draws=4000)
-    p = _wide_problem(stroke_problem(fit.frames, fit.x_cm, 2))
+    p = wide_problem(stroke_problem(fit.frames, fit.x_cm, 2))
     ref = sample_posterior(p, x0=np.clip(fit.x, p.lower, p.upper), seed=20, mode="marginal",
                            linear_prior=35.0, moves="ensemble", max_draws=6000,
                            schedule=Schedule(tau_factor=150))
@@ -221,7 +222,8 @@ def test_sorted_sampler_matches_the_labelled_posterior():
         """Fraction of draws with a frequency beyond the bound, and its sd (ESS of the indicator)."""
         ind = (post.samples[..., 1::3].max(axis=-1) > b1_max).astype(float)   # (chains, draws)
         f = ind.mean()
-        return f, np.sqrt(f * (1 - f) / _ess(ind))
+        ess = ind.size / integrated_time(ind.T[:, :, None])[0]  # n / tau over the (chains, draws) grid
+        return f, np.sqrt(f * (1 - f) / ess)
 
     (fa, sa), (fb, sb) = beyond(ours.posterior), beyond(ref)
     assert 0.03 < fb < 0.3 and abs(fa - fb) < 4 * np.hypot(sa, sb), (fa, sa, fb, sb)

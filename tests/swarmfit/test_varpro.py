@@ -141,16 +141,16 @@ def test_polish_crosses_phase_wrap_with_canonical_hook():
 
 
 def test_grid_sizes_give_about_the_target_count_with_equal_spacing():
-    from swarmfit.optimizers.varpro import _grid_combinations, grid_sizes
+    from swarmfit.optimizers.varpro import grid_combinations, grid_sizes
 
     widths = np.array([0.03, 0.05, 0.05])
     for n in (64, 512, 2000):
         sizes = grid_sizes(widths, [[1, 2]], n)
-        count = len(_grid_combinations(sizes, [[1, 2]]))
+        count = len(grid_combinations(sizes, [[1, 2]]))
         assert n <= count <= 1.6 * n
         spacing = widths / sizes
         assert spacing.max() / spacing.min() < 1.35
-    combos = _grid_combinations(np.array([2, 4, 4]), [[1, 2]])
+    combos = grid_combinations(np.array([2, 4, 4]), [[1, 2]])
     assert len(combos) == 2 * 6 and np.all(combos[:, 1] < combos[:, 2])
 
 
