@@ -248,9 +248,7 @@ def _checkpoints(save, protocols: dict, force: bool) -> dict:
     """One :class:`~swarmfit.runner.Checkpoint` per protocol under ``save/RUNS_DIR``."""
     if save is None:
         return {name: None for name in protocols}
-    root = check_writable(save, folder=True)
-    root.mkdir(exist_ok=True)
-    (root / RUNS_DIR).mkdir(exist_ok=True)
+    root = check_writable(save, folder=True)   # its parent must exist; the rest is made at the first save
     return {name: Checkpoint(root / RUNS_DIR / name, sig, force=force) for name, sig in protocols.items()}
 
 

@@ -135,6 +135,19 @@ def _as_json(value: Any, where: str = "signature") -> Any:
         raise TypeError(f"{where}: not JSON-able ({exc})") from None
 
 
+def _check_place(folder: Path) -> None:
+    """``folder`` can be a checkpoint: a folder (or nothing yet) whose nearest existing
+    ancestor is a writable folder."""
+    if folder.exists() or folder.parent.exists():
+        check_writable(folder, folder=True)
+        return
+    above = folder.parent
+    while not above.exists() and above.parent != above:
+        above = above.parent
+    if not above.is_dir() or not os.access(above, os.W_OK):
+        raise UserInputError(f"{folder}: cannot write output: {above} is not a writable folder")
+
+
 def first_difference(old: Any, new: Any, path: str = "") -> str | None:
     """The first field where two JSON values differ, as ``"field: OLD -> NEW"``, or None.
 
@@ -215,10 +228,11 @@ rerun with --force to discard them and start over, or choose another folder
     def __init__(self, folder: str | os.PathLike, signature: dict, *, force: bool = False):
         self.folder = Path(folder)
         self.signature = _as_json(signature)
-        check_writable(self.folder, folder=True)
+        _check_place(self.folder)
         self.units_dir = self.folder / UNITS_DIR
         manifest = self.folder / MANIFEST
         self.resumed = 0
+        self._ready = False
         if manifest.is_file() and not force:
             old = read_json(manifest, "checkpoint manifest")
             old_sig = old.get("signature") if isinstance(old, dict) else None
@@ -232,15 +246,25 @@ rerun with --force to discard them and start over, or choose another folder
                                      f"with --force to discard them and start over, or choose another folder")
             self._remove_temporaries()
             self.resumed = len(self.keys())
+            self._ready = True
+        elif manifest.is_file():          # force: the old units go now, not at the first save
+            self._ensure()
+
+    def _ensure(self) -> None:
+        """Make the folder, its manifest and ``units/`` (a new checkpoint is written at its first
+        save, so work that fails before any unit leaves nothing behind)."""
+        if self._ready:
             return
+        self.folder.mkdir(parents=True, exist_ok=True)
         self.clear()
-        write_json_atomic(manifest, {"format": CHECKPOINT_FORMAT, "signature": self.signature})
+        write_json_atomic(self.folder / MANIFEST, {"format": CHECKPOINT_FORMAT, "signature": self.signature})
+        self._ready = True
 
     def clear(self) -> None:
         """Remove every saved unit (the folder and its manifest stay)."""
         if self.units_dir.is_dir():
             shutil.rmtree(self.units_dir)
-        self.folder.mkdir(exist_ok=True)
+        self.folder.mkdir(parents=True, exist_ok=True)
         self.units_dir.mkdir()
 
     def _path(self, key: str) -> Path:
@@ -299,7 +323,9 @@ rerun with --force to discard them and start over, or choose another folder
         key : str
         result : object
         """
-        with atomic_path(self._path(key)) as tmp:
+        path = self._path(key)
+        self._ensure()
+        with atomic_path(path) as tmp:
             with open(tmp, "wb") as fh:
                 pickle.dump(result, fh, protocol=pickle.HIGHEST_PROTOCOL)
 
@@ -316,6 +342,7 @@ rerun with --force to discard them and start over, or choose another folder
             The new version of the checkpoint folder (being built).
         """
         folder = Path(folder)
+        self._ensure()
         shutil.copy2(self.folder / MANIFEST, folder / MANIFEST)
         target = folder / UNITS_DIR
         target.mkdir(exist_ok=True)

@@ -141,6 +141,17 @@ def test_other_signature_refused_naming_folder_and_field_unless_force(tmp_path):
     assert forced.keys() == [] and Checkpoint(folder, {"seed": 2}).resumed == 0
 
 
+def test_a_new_checkpoint_is_written_at_its_first_save(tmp_path):
+    """Work that fails before any unit is saved leaves nothing behind (missing parents made then)."""
+    ck = Checkpoint(tmp_path / "a" / "b", {"n": 1})
+    with pytest.raises(ZeroDivisionError):
+        run_units(divmod, [Unit("x", (1, 0))], checkpoint=ck, progress=False)
+    assert not (tmp_path / "a").exists()
+    assert run_units(divmod, [Unit("x", (7, 2))], checkpoint=ck, progress=False) == [(3, 1)]
+    assert sorted(os.listdir(tmp_path / "a" / "b")) == ["checkpoint.json", "units"]
+    assert Checkpoint(tmp_path / "a" / "b", {"n": 1}).keys() == ["x"]
+
+
 def test_first_difference_names_added_removed_and_changed_fields():
     assert first_difference({"a": 1}, {"a": 1, "b": 2}) == "b: absent in the folder, 2 now"
     assert first_difference({"a": 1, "b": 2}, {"a": 1}) == "b: 2 in the folder, absent now"
@@ -153,8 +164,10 @@ def test_checkpoint_bad_places_and_manifests(tmp_path):
     (tmp_path / "file").write_text("x")
     with pytest.raises(UserInputError, match="it is a file, expected a folder"):
         Checkpoint(tmp_path / "file", {})
-    with pytest.raises(UserInputError, match="does not exist"):
-        Checkpoint(tmp_path / "no" / "such", {})
+    with pytest.raises(UserInputError, match="is not a writable folder"):
+        Checkpoint(tmp_path / "file" / "under" / "it", {})
+    Checkpoint(tmp_path / "no" / "such", {})          # made at the first save, not now
+    assert not (tmp_path / "no").exists()
     (tmp_path / "other").mkdir()
     (tmp_path / "other" / "checkpoint.json").write_text('{"format": "something else"}')
     with pytest.raises(UserInputError, match="not a checkpoint manifest"):
