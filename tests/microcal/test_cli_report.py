@@ -26,34 +26,55 @@ def pdf(saved_results, tmp_path_factory):
     return path
 
 
-def test_html_opens_in_chromium_cleanly_with_every_figure_drawn(html, chromium, tmp_path):
-    check = open_in_chromium(html, chromium, screenshot=tmp_path / "page.png")
-    assert check.console_errors == [] and check.requests == [] and check.failed_requests == []
-    assert len(check.figure_sizes) >= 11
-    assert all(w > 50 and h > 50 for w, h in check.figure_sizes), check.figure_sizes
-    assert check.distinct_colours > 50
-    shot = imread(check.screenshot)[..., :3]
-    assert shot.shape[0] > 5000 and shot.std() > 10  # a long page, not blank
+@pytest.fixture(scope="module")
+def html_check(html, chromium, tmp_path_factory):
+    return open_in_chromium(html, chromium, screenshot=tmp_path_factory.mktemp("mcshot") / "page.png")
 
 
-def test_html_is_self_contained_with_every_heading(html):
+def test_html_opens_in_chromium_without_console_errors_or_requests(html_check):
+    assert html_check.console_errors == [] and html_check.requests == [] and html_check.failed_requests == []
+
+
+def test_html_draws_every_figure(html_check):
+    assert len(html_check.figure_sizes) >= 11
+    assert all(w > 50 and h > 50 for w, h in html_check.figure_sizes), html_check.figure_sizes
+
+
+def test_html_is_in_colour_on_a_long_page_not_blank(html_check):
+    assert html_check.distinct_colours > 50
+    shot = imread(html_check.screenshot)[..., :3]
+    assert shot.shape[0] > 5000 and shot.std() > 10
+
+
+@pytest.mark.parametrize("heading", HEADINGS)
+def test_html_has_the_heading(html, heading):
+    assert heading in html.read_text()
+
+
+def test_html_is_self_contained(html):
     text = html.read_text()
-    for heading in HEADINGS:
-        assert heading in text
     for fetch in ("<script src", "<link", "http://", "@import", "url(http"):
         assert fetch not in text.replace('xmlns="http://www.w3.org/2000/svg"', "").replace(
             'xmlns:xlink="http://www.w3.org/1999/xlink"', "")
 
 
-def test_pdf_parses_has_every_heading_embeds_fonts_and_renders(pdf, pdftoppm):
-    check = read_pdf(pdf, pdftoppm=pdftoppm, dpi=30)
-    assert check.pages >= 5
-    text = " ".join(check.text.split())
-    for heading in [*HEADINGS, "Calibration of scope 7", "CIEDE2000", "prediction band"]:
-        assert heading in text, heading
-    assert check.fonts and all(check.fonts.values()), check.fonts
-    assert len(check.page_images) == check.pages
-    for page in check.page_images[:3]:
+@pytest.fixture(scope="module")
+def pdf_check(pdf, pdftoppm):
+    return read_pdf(pdf, pdftoppm=pdftoppm, dpi=30)
+
+
+@pytest.mark.parametrize("heading", [*HEADINGS, "Calibration of scope 7", "CIEDE2000", "prediction band"])
+def test_pdf_has_the_heading(pdf_check, heading):
+    assert heading in " ".join(pdf_check.text.split())
+
+
+def test_pdf_embeds_its_fonts(pdf_check):
+    assert pdf_check.fonts and all(pdf_check.fonts.values()), pdf_check.fonts
+
+
+def test_pdf_renders_every_page_not_blank(pdf_check):
+    assert pdf_check.pages >= 5 and len(pdf_check.page_images) == pdf_check.pages
+    for page in pdf_check.page_images[:3]:
         assert np.asarray(imread(page))[..., :3].std() > 5
 
 

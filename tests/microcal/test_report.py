@@ -26,9 +26,15 @@ def _blocks(section, kind):
     return [b for b in section.blocks if isinstance(b, kind)]
 
 
-def test_every_task_has_its_section_and_nothing_is_absent(doc):
+def test_every_task_has_its_section(doc):
     assert [s.title for s in doc.sections] == ["Run metadata", *SECTION_TITLES.values()]
+
+
+def test_nothing_is_absent(doc):
     assert doc.count(Note) == 0
+
+
+def test_run_metadata_names_every_task_run(doc):
     assert {"report by", "results saved by", "saved", "seeds", "tasks"} <= set(doc.metadata)
     meta = _blocks(_section(doc, "Run metadata"), Table)[0].frame
     assert len(meta) == len(SECTION_TITLES) and set(meta.columns) >= {"created", "microcal", "seed", "command"}
@@ -39,25 +45,45 @@ def test_every_figure_and_table_has_a_caption_naming_its_data(doc):
     assert doc.count(Figure) >= 11
     for b in blocks:
         assert len(b.caption) > 40 and "from" in b.caption, b.caption
+
+
+def test_stitching_draws_the_saved_mosaic(doc):
     stitch = _blocks(_section(doc, "Stitching"), Figure)[0]
-    assert "the saved mosaic (mosaic.png" in stitch.caption and "<image" in stitch.svg  # the mosaic drawn
+    assert "the saved mosaic (mosaic.png" in stitch.caption and "<image" in stitch.svg
 
 
-def test_runs_are_compared_by_box_plots_ecdfs_and_summaries(doc, saved_results):
-    for task in ("focus-fit", "colour", "match", "register-points", "distortion"):
-        section = _section(doc, SECTION_TITLES[task])
-        runs = load_results(saved_results)[task].table("runs")
-        if task == "match":  # distance of each run's position from the lowest-loss run's
-            best = runs.loc[runs["loss"].idxmin()]
-            runs["position_error_px"] = np.hypot(runs["x"] - best["x"], runs["y"] - best["y"])
-        assert any("box plots" in f.caption and "empirical CDFs" in f.caption for f in _blocks(section, Figure))
-        summary = next(t.frame for t in _blocks(section, Table) if "summary of each error" in t.caption)
-        first = summary.iloc[0]
-        values = runs[first["quantity"]].to_numpy(float)
-        assert first["runs"] == len(runs) == 3 - (task == "distortion")
-        assert np.isclose(first["mean"], values.mean()) and np.isclose(first["max"], values.max())
-        per_run = next(t.frame for t in _blocks(section, Table) if "every seeded run" in t.caption)
-        assert list(per_run["run"]) == list(range(1, len(runs) + 1))
+TASKS_WITH_RUNS = ("focus-fit", "colour", "match", "register-points", "distortion")
+
+
+def _runs(saved_results, task):
+    runs = load_results(saved_results)[task].table("runs")
+    if task == "match":  # distance of each run's position from the lowest-loss run's
+        best = runs.loc[runs["loss"].idxmin()]
+        runs["position_error_px"] = np.hypot(runs["x"] - best["x"], runs["y"] - best["y"])
+    return runs
+
+
+@pytest.mark.parametrize("task", TASKS_WITH_RUNS)
+def test_runs_are_compared_by_box_plots_and_ecdfs(doc, task):
+    section = _section(doc, SECTION_TITLES[task])
+    assert any("box plots" in f.caption and "empirical CDFs" in f.caption for f in _blocks(section, Figure))
+
+
+@pytest.mark.parametrize("task", TASKS_WITH_RUNS)
+def test_runs_summary_is_the_saved_runs(doc, saved_results, task):
+    section, runs = _section(doc, SECTION_TITLES[task]), _runs(saved_results, task)
+    summary = next(t.frame for t in _blocks(section, Table) if "summary of each error" in t.caption)
+    first = summary.iloc[0]
+    values = runs[first["quantity"]].to_numpy(float)
+    assert first["runs"] == len(runs) == 3 - (task == "distortion")
+    assert np.isclose(first["mean"], values.mean()) and np.isclose(first["max"], values.max())
+
+
+@pytest.mark.parametrize("task", TASKS_WITH_RUNS)
+def test_every_seeded_run_has_its_row(doc, saved_results, task):
+    section, runs = _section(doc, SECTION_TITLES[task]), _runs(saved_results, task)
+    per_run = next(t.frame for t in _blocks(section, Table) if "every seeded run" in t.caption)
+    assert list(per_run["run"]) == list(range(1, len(runs) + 1))
 
 
 def test_distortion_points_saved_are_the_fit_residuals(saved_results):
@@ -81,21 +107,35 @@ def test_focus_points_saved_carry_residuals_and_outlier_rows(saved_results):
     assert len(saved.result["outliers"]) == 3
 
 
-def test_colour_patches_carry_the_swatches_and_the_dropped_patch(doc, saved_results):
+def test_colour_patches_carry_the_swatches_and_the_dropped_patch(saved_results):
     saved = load_results(saved_results)["colour"]
     patches = saved.table("patches")
     assert list(patches.loc[patches["dropped"], "patch"]) == saved.result["outliers"]
     for role in ("measured", "corrected", "reference"):
         rgb = patches[[f"{role}_r", f"{role}_g", f"{role}_b"]].to_numpy()
         assert rgb.min() >= 0 and rgb.max() <= 1
+
+
+def test_colour_section_draws_the_swatches(doc):
     section = _section(doc, "Colour correction")
     assert any("measured, after the matrix and the reference" in f.caption for f in _blocks(section, Figure))
-    ccm = next(t for t in _blocks(section, Table) if "3x3" in t.caption)
-    assert np.allclose(ccm.frame["value"].to_numpy().reshape(3, 3), saved.result["ccm"])
+
+
+def _ccm_table(doc):
+    return next(t for t in _blocks(_section(doc, "Colour correction"), Table) if "3x3" in t.caption)
+
+
+def test_colour_matrix_table_is_the_saved_matrix(doc, saved_results):
+    ccm = _ccm_table(doc)
+    assert np.allclose(ccm.frame["value"].to_numpy().reshape(3, 3), load_results(saved_results)["colour"].result["ccm"])
     assert "90% intervals from the posterior and the bootstrap" in ccm.caption
-    for source in ("posterior", "bootstrap"):
-        lo, hi = ccm.frame[f"{source} 90% lo"], ccm.frame[f"{source} 90% hi"]
-        assert np.allclose(lo.to_numpy().reshape(3, 3), saved.result[source]["ccm_lo"]) and (lo < hi).all()
+
+
+@pytest.mark.parametrize("source", ["posterior", "bootstrap"])
+def test_colour_matrix_intervals_are_the_saved_ones(doc, saved_results, source):
+    ccm, saved = _ccm_table(doc), load_results(saved_results)["colour"]
+    lo, hi = ccm.frame[f"{source} 90% lo"], ccm.frame[f"{source} 90% hi"]
+    assert np.allclose(lo.to_numpy().reshape(3, 3), saved.result[source]["ccm_lo"]) and (lo < hi).all()
 
 
 def test_focus_curve_shows_the_posterior_credible_band(doc):

@@ -17,42 +17,78 @@ def _shape(x, t_max):
     return ph, P.forward_press(x, float(ph["backswing_frames"][0]), step=0.1)
 
 
-def test_six_players_are_realistic_strokes_with_table2_phases():
+_NAMES = [p.name for p in P.players()]
+
+
+@pytest.fixture(scope="module")
+def shapes():
+    """Each player's phases and forward press, computed once for the module."""
+    return {p.name: _shape(p.params, p.t_max) for p in P.players()}
+
+
+@pytest.mark.parametrize("name", _NAMES)
+def test_player_curve_has_its_target_phases(shapes, name):
+    target = P.player(name).target
+    ph, _ = shapes[name]
+    assert int(ph["status"][0]) == 0
+    for k in _PHASES:
+        assert abs(ph[k][0] - target[k]) <= 1e-3 * abs(target[k]), (k, ph[k][0], target[k])
+
+
+@pytest.mark.parametrize("name", _NAMES)
+def test_player_target_is_table2_with_the_downswing_lengthened_only_where_documented(name):
+    p = P.player(name)
+    assert p.target["downswing_factor"] == pytest.approx(_LENGTHENED.get(name, 1.0))
+    for k in ("backswing_frames", "neg_amplitude", "follow_through_frames", "pos_amplitude"):
+        assert p.target[k] == p.table2[k], k
+
+
+@pytest.mark.parametrize("name", [n for n in _NAMES if _LENGTHENED.get(n, 1.0) <= 1 + P.PHASE_TOLERANCE])
+def test_player_phases_are_table2_within_the_tolerance(shapes, name):
+    row, (ph, _) = P.player(name).table2, shapes[name]
+    for k in _PHASES:
+        assert abs(ph[k][0] - row[k]) <= P.PHASE_TOLERANCE * abs(row[k]) + 1e-9, k
+    assert abs(ph["time_s"][0] - row["time_s"]) <= P.PHASE_TOLERANCE * row["time_s"] + 0.005
+
+
+@pytest.mark.parametrize("name", _NAMES)
+def test_player_starts_at_address_and_moves_forward_monotonically(shapes, name):
+    """Back from the address, then forward to the finish without a forward press."""
+    p, (ph, fp) = P.player(name), shapes[name]
+    assert abs(model.curve(p.params, np.array([0.0]))[0]) < 1e-9
+    assert fp <= P.PLAYER_FORWARD_PRESS + 1e-3, fp
+    t = np.arange(ph["backswing_frames"][0], ph["putt_frames"][0], 0.1)
+    X = model.curve(p.params, t)
+    assert np.max(np.maximum.accumulate(X) - X) <= P.PLAYER_FORWARD_PRESS + 1e-3
+
+
+@pytest.mark.parametrize("name", _NAMES)
+def test_player_has_no_large_cancelling_sinusoids(name):
+    """Amplitudes off the 35 cm bound, total amplitude at most 1.75 times the stroke's
+    width (P5, P6: 1.69; the old P3: 2.85)."""
+    p = P.player(name)
+    assert p.params[0::3].max() <= P.PLAYER_AMPLITUDE
+    assert p.params[0::3].sum() <= 1.75 * (p.table2["pos_amplitude"] - p.table2["neg_amplitude"])
+
+
+@pytest.mark.parametrize("name", _NAMES)
+def test_player_turns_at_the_top_and_the_finish(shapes, name):
+    """No flat plateau: the curvature against the template's."""
+    p, (ph, _) = P.player(name), shapes[name]
+    target = p.target
+    B, E = ph["backswing_frames"][0], ph["putt_frames"][0]
+    c_top, c_fin = model.curve_derivative(p.params, np.array([B, E]), order=2)
+    assert c_top >= P.PLAYER_SHARPNESS * -target["neg_amplitude"] * (np.pi / B) ** 2 / 2 - 1e-9
+    F = target["follow_through_frames"]
+    assert -c_fin >= P.PLAYER_SHARPNESS * target["pos_amplitude"] * (np.pi / (2 * F)) ** 2 - 1e-9
+
+
+@pytest.mark.parametrize("name", _NAMES)
+def test_player_is_inside_the_bounds_and_canonical(name):
     lo, hi = model.bounds(3).T
-    for p in P.players():
-        row, target = p.table2, p.target
-        ph, fp = _shape(p.params, p.t_max)
-        assert int(ph["status"][0]) == 0, p.name
-        # the curve has its target phases
-        for k in _PHASES:
-            assert abs(ph[k][0] - target[k]) <= 1e-3 * abs(target[k]), (p.name, k, ph[k][0], target[k])
-        # the target is Table 2's, the downswing lengthened only where documented
-        factor = _LENGTHENED.get(p.name, 1.0)
-        assert target["downswing_factor"] == pytest.approx(factor)
-        for k in ("backswing_frames", "neg_amplitude", "follow_through_frames", "pos_amplitude"):
-            assert target[k] == row[k], (p.name, k)
-        if p.name not in _LENGTHENED or factor <= 1 + P.PHASE_TOLERANCE:
-            for k in _PHASES:
-                assert abs(ph[k][0] - row[k]) <= P.PHASE_TOLERANCE * abs(row[k]) + 1e-9, (p.name, k)
-            assert abs(ph["time_s"][0] - row["time_s"]) <= P.PHASE_TOLERANCE * row["time_s"] + 0.005
-        # starts at address, moves back monotonically, forward monotonically to the finish
-        assert abs(model.curve(p.params, np.array([0.0]))[0]) < 1e-9
-        assert fp <= P.PLAYER_FORWARD_PRESS + 1e-3, (p.name, fp)
-        t = np.arange(ph["backswing_frames"][0], ph["putt_frames"][0], 0.1)
-        X = model.curve(p.params, t)
-        assert np.max(np.maximum.accumulate(X) - X) <= P.PLAYER_FORWARD_PRESS + 1e-3, p.name
-        # no large cancelling sinusoids: amplitudes off the 35 cm bound, total amplitude
-        # at most 1.75 times the stroke's width (P5, P6: 1.69; the old P3: 2.85)
-        assert p.params[0::3].max() <= P.PLAYER_AMPLITUDE, p.name
-        # the top and the finish turn (no flat plateau): curvature vs the template's
-        B, E = ph["backswing_frames"][0], ph["putt_frames"][0]
-        c_top, c_fin = model.curve_derivative(p.params, np.array([B, E]), order=2)
-        assert c_top >= P.PLAYER_SHARPNESS * -target["neg_amplitude"] * (np.pi / B) ** 2 / 2 - 1e-9
-        F = target["follow_through_frames"]
-        assert -c_fin >= P.PLAYER_SHARPNESS * target["pos_amplitude"] * (np.pi / (2 * F)) ** 2 - 1e-9
-        assert p.params[0::3].sum() <= 1.75 * (row["pos_amplitude"] - row["neg_amplitude"]), p.name
-        assert np.all(p.params >= lo) and np.all(p.params <= hi)
-        np.testing.assert_allclose(model.canonical(p.params), p.params)
+    x = P.player(name).params
+    assert np.all(x >= lo) and np.all(x <= hi)
+    np.testing.assert_allclose(model.canonical(x), x)
 
 
 def test_old_players_had_forward_presses_the_new_ones_do_not():
