@@ -89,23 +89,39 @@ def test_measure_recovers_ruler_lengths_within_0_3_px(files, capsys, tmp_path):
     assert "lo_px" not in rows[0]
 
 
-def test_posterior_gives_measure_intervals(tmp_path, capsys):
+@pytest.fixture(scope="module")
+def posterior_model(tmp_path_factory, cli_run):
+    """``distortion --posterior`` on a 7 x 7 grid, then ``measure`` and ``undistort --points``
+    with its model: {"dir", "posterior", "lengths", "undistort"}."""
+    d = tmp_path_factory.mktemp("distortion-posterior")
     g = synthetic_grid(7, 7, 120.0, seed=33)
-    write_columns(tmp_path / "det.csv", ["x", "y"], g.detected)
-    write_columns(tmp_path / "ref.csv", ["x", "y"], g.reference)
+    write_columns(d / "det.csv", ["x", "y"], g.detected)
+    write_columns(d / "ref.csv", ["x", "y"], g.reference)
     ruler = synthetic_ruler(g.params, g.size, n=4, seed=34)
-    write_columns(tmp_path / "r.csv", ["x1", "y1", "x2", "y2"], ruler["distorted"])
-    model = tmp_path / "m.json"
-    assert main(["distortion", "--points", str(tmp_path / "det.csv"), "--reference", str(tmp_path / "ref.csv"),
-                 "--posterior", "--posterior-time", "3", "-o", str(model), "--json"]) == 0
-    post = _json(capsys)["posterior"]
+    write_columns(d / "r.csv", ["x1", "y1", "x2", "y2"], ruler["distorted"])
+    code, out, err = cli_run(main, ["distortion", "--points", d / "det.csv", "--reference", d / "ref.csv",
+                                    "--posterior", "--posterior-time", "3", "-o", d / "m.json", "--json"])
+    assert code == 0, err
+    measured = cli_run(main, ["measure", d / "r.csv", "--model", d / "m.json", "--json"])
+    undistorted = cli_run(main, ["undistort", "--points", d / "det.csv", "--model", d / "m.json",
+                                 "-o", d / "c.csv"])
+    return {"dir": d, "posterior": json.loads(out)["posterior"], "lengths": json.loads(measured[1])["lengths"],
+            "undistort": undistorted}
+
+
+def test_posterior_summary_has_draws_and_the_detection_noise(posterior_model):
+    post = posterior_model["posterior"]
     assert post["n_draws"] > 50 and 0.02 < post["sigma_px"] < 0.1
-    main(["measure", str(tmp_path / "r.csv"), "--model", str(model), "--json"])
-    for row in _json(capsys)["lengths"]:
+
+
+def test_measure_gives_narrow_intervals_around_each_length(posterior_model):
+    for row in posterior_model["lengths"]:
         assert row["lo_px"] < row["corrected_px"] < row["hi_px"] and row["hi_px"] - row["lo_px"] < 0.5
-    assert main(["undistort", "--points", str(tmp_path / "det.csv"), "--model", str(model), "-o",
-                 str(tmp_path / "c.csv")]) == 0
-    c = read_columns(tmp_path / "c.csv", ["x", "y", "x_lo", "x_hi", "y_lo", "y_hi"])
+
+
+def test_undistort_points_gives_intervals_around_each_coordinate(posterior_model):
+    assert posterior_model["undistort"][0] == 0, posterior_model["undistort"][2]
+    c = read_columns(posterior_model["dir"] / "c.csv", ["x", "y", "x_lo", "x_hi", "y_lo", "y_hi"])
     assert np.all((c[:, 2] < c[:, 0]) & (c[:, 0] < c[:, 3]) & (c[:, 4] < c[:, 1]) & (c[:, 1] < c[:, 5]))
 
 

@@ -11,30 +11,53 @@ from puttstat.cli import main
 from puttstat.model import curve
 
 
-@pytest.fixture()
-def cloud_csv(tmp_path):
+def _write_stroke(folder):
+    """One noisy sinusoid of 160 frames, every ninth frame missing."""
     rng = np.random.default_rng(0)
     t = np.arange(0, 160)
     y = curve(np.array([12.0, np.pi / 100, -np.pi]), t.astype(float)) + 0.7 * rng.standard_normal(t.size)
     lines = ["frame,x_cm"] + [f"{f},{v:.6f}" if f % 9 else f"{f}," for f, v in zip(t, y)]
-    p = tmp_path / "stroke.csv"
+    p = folder / "stroke.csv"
     p.write_text("\n".join(lines) + "\n")
     return p
 
 
-def test_json_schema(cloud_csv, capsys):
-    rc = main(["compare-models", str(cloud_csv), "--max-components", "2", "--seed", "3", "--json"])
-    out = capsys.readouterr().out.strip().splitlines()
-    assert rc == 0 and len(out) == 1
-    d = json.loads(out[0])
-    assert d["file"] == str(cloud_csv) and d["seed"] == 3 and d["criterion"] == "loo"
-    assert d["best"] in (1, 2)
-    rows = d["models"]
-    assert [r["components"] for r in rows] == [1, 2]
-    for r in rows:
-        for key in ("components", "mse", "loglik", "aic", "aicc", "bic", "elpd_loo", "weight"):
-            assert key in r and r[key] is not None
-    assert abs(sum(r["weight"] for r in rows) - 1) < 1e-6
+@pytest.fixture()
+def cloud_csv(tmp_path):
+    return _write_stroke(tmp_path)
+
+
+@pytest.fixture(scope="module")
+def models_json(tmp_path_factory, cli_run):
+    """``compare-models --max-components 2 --json`` on one stroke: (exit code, output lines, path)."""
+    path = _write_stroke(tmp_path_factory.mktemp("models"))
+    code, out, _ = cli_run(main, ["compare-models", path, "--max-components", "2", "--seed", "3", "--json"])
+    return code, out.strip().splitlines(), path
+
+
+def _models(models_json):
+    code, lines, _ = models_json
+    assert code == 0 and len(lines) == 1
+    return json.loads(lines[0])
+
+
+def test_json_is_one_object_naming_the_file_seed_and_criterion(models_json):
+    d = _models(models_json)
+    assert d["file"] == str(models_json[2]) and d["seed"] == 3 and d["criterion"] == "loo"
+
+
+def test_json_has_a_row_per_model_and_the_best(models_json):
+    d = _models(models_json)
+    assert [r["components"] for r in d["models"]] == [1, 2] and d["best"] in (1, 2)
+
+
+@pytest.mark.parametrize("key", ["components", "mse", "loglik", "aic", "aicc", "bic", "elpd_loo", "weight"])
+def test_json_rows_have_every_criterion(models_json, key):
+    assert all(r.get(key) is not None for r in _models(models_json)["models"])
+
+
+def test_json_weights_sum_to_one(models_json):
+    assert abs(sum(r["weight"] for r in _models(models_json)["models"]) - 1) < 1e-6
 
 
 def test_text_table_with_bic(cloud_csv, capsys):

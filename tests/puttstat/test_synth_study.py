@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from puttstat.cloud import read_cloud
+from puttstat.model import curve
 from puttstat.phases import phases_batch
 from puttstat.study import discover_study
 from puttstat.synth.study import (
@@ -22,27 +23,45 @@ def read_truth(folder):
         return list(csv.DictReader(fh))
 
 
-def test_study_folder_layout_and_truth(tmp_path):
-    d = write_synth_study(tmp_path / "s", n_trials=4, variation=0.10, seed=5)
-    players = discover_study(d)
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    """A 6 x 4 synthetic study at 10 % variation: (its folder, truth.csv's rows)."""
+    d = write_synth_study(tmp_path_factory.mktemp("synthstudy") / "s", n_trials=4, variation=0.10, seed=5)
+    return d, read_truth(d)
+
+
+def test_study_folder_has_the_six_players_with_their_trials(study):
+    players = discover_study(study[0])
     assert list(players) == player_names() == ["P1", "P2", "P3", "P4", "P5", "P6"]
     assert all(len(v) == 4 for v in players.values())
-    truth = read_truth(d)
+
+
+def test_truth_has_a_row_per_trial_with_parameters_and_phases(study):
+    truth = study[1]
     assert len(truth) == 24
-    row = truth[0]
     for col in ("player", "trial", "file", "a1", "b1", "c1", "a3", "b3", "c3", "neg_amplitude",
                 "impact_frame", "sigma"):
-        assert col in row, col
-    # the truth's parameters give the truth's phases; the cloud follows the truth's curve
-    from puttstat.model import curve
+        assert col in truth[0], col
 
-    for r in truth[:6]:
-        x = np.array([float(r[f"{p}{k}"]) for k in (1, 2, 3) for p in "abc"])
-        cloud = read_cloud(r["file"])
-        ph = phases_batch(x, t_max=float(cloud.frame[-1]))
-        assert float(r["neg_amplitude"]) == pytest.approx(float(ph["neg_amplitude"][0]), abs=1e-6)
-        resid = cloud.x_cm - curve(x, cloud.frame.astype(float))
-        assert np.std(resid) == pytest.approx(float(r["sigma"]), rel=0.35)
+
+def _truth_x(r):
+    return np.array([float(r[f"{p}{k}"]) for k in (1, 2, 3) for p in "abc"])
+
+
+@pytest.mark.parametrize("i", range(6))
+def test_truth_parameters_give_the_truth_phases(study, i):
+    r = study[1][i]
+    cloud = read_cloud(r["file"])
+    ph = phases_batch(_truth_x(r), t_max=float(cloud.frame[-1]))
+    assert float(r["neg_amplitude"]) == pytest.approx(float(ph["neg_amplitude"][0]), abs=1e-6)
+
+
+@pytest.mark.parametrize("i", range(6))
+def test_cloud_follows_the_truth_curve_with_the_truth_noise(study, i):
+    r = study[1][i]
+    cloud = read_cloud(r["file"])
+    resid = cloud.x_cm - curve(_truth_x(r), cloud.frame.astype(float))
+    assert np.std(resid) == pytest.approx(float(r["sigma"]), rel=0.35)
 
 
 def test_same_seed_same_study(tmp_path):
