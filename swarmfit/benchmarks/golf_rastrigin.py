@@ -38,7 +38,10 @@ from .functions import rastrigin
 
 __all__ = ["CANDIDATES", "METHOD_OPTIONS", "SLOW_PREFIXES", "usable", "default_methods",
            "run_experiment", "summarise", "format_summary", "curve_table", "plot_curves",
-           "write_outputs", "write_all", "check_output_dir", "RastriginExperiment"]
+           "write_outputs", "write_all", "check_output_dir", "RastriginExperiment", "experiment_signature", "RUNS_DIR"]
+
+#: the folder of the saved runs inside the output folder (``swarmfit bench rastrigin``)
+RUNS_DIR = "rastrigin.runs"
 
 #: Method families tried in order; the first usable name of each family runs.
 CANDIDATES: list[list[str]] = [
@@ -152,7 +155,8 @@ def run_experiment(
     executor: Any = "processes",
     n_workers: int | None = None,
     options: Mapping[str, Mapping[str, Any]] | None = None,
-    progress: Callable[[int, int], None] | None = None,
+    progress: bool | Callable[[int, int], None] | None = None,
+    checkpoint=None,
 ) -> RastriginExperiment:
     """Run the methods on Rastrigin-``dim`` with common seeds and summarise them.
 
@@ -176,8 +180,11 @@ def run_experiment(
         As for :func:`swarmfit.repeat`.
     options : dict method -> options, optional
         Overrides :data:`METHOD_OPTIONS`.
-    progress : callable, optional
-        ``progress(done, total)`` (runs finished).
+    progress : bool or callable, optional
+        ``progress(done, total)`` (runs finished), or True for a bar on stderr.
+    checkpoint : swarmfit.runner.Checkpoint, optional
+        Each finished run saved there; runs saved by an earlier call are loaded (see
+        :func:`experiment_signature`).
 
     Returns
     -------
@@ -209,12 +216,41 @@ def run_experiment(
                  for m in methods}
     study = repeat({m: m for m in methods}, problem, trials_of, seed=seed, max_evals=final_budget,
                    options={m: opts.get(m) for m in methods}, executor=executor, n_workers=n_workers,
-                   progress=progress)
+                   progress=progress, checkpoint=checkpoint)
     summary = summarise(study, paper_budget, final_budget)
     return RastriginExperiment(study=study, summary=summary, dim=int(dim), paper_budget=paper_budget,
                                final_budget=final_budget, trials=trials_of,
                                settings={"seed": seed, "iterations": iterations, "particles": particles,
                                          "options": {m: opts.get(m) for m in methods}})
+
+
+def experiment_signature(methods: Sequence[str] | None, *, trials: int, slow_trials: int | None, dim: int,
+                         iterations: int, particles: int, max_evals: int | None, seed: int) -> dict:
+    """What changes the runs of :func:`run_experiment` (for a :class:`swarmfit.runner.Checkpoint`).
+
+    Parameters
+    ----------
+    methods : list of str or None
+        As given (None: :func:`default_methods`, resolved here).
+    trials, slow_trials, dim, iterations, particles, max_evals, seed
+        As for :func:`run_experiment`.
+
+    Returns
+    -------
+    dict
+
+    Examples
+    --------
+    >>> experiment_signature(["pso"], trials=3, slow_trials=1, dim=5, iterations=10, particles=20,
+    ...                      max_evals=None, seed=0)["max_evals"]
+    300000
+    """
+    methods = list(default_methods() if methods is None else methods)
+    final = int(max_evals) if max_evals is not None else max(300_000, int(iterations) * int(particles))
+    return {"command": "swarmfit bench rastrigin", "methods": methods,
+            "options": {m: METHOD_OPTIONS.get(m) for m in methods}, "trials": int(trials),
+            "slow_trials": slow_trials, "dim": int(dim), "paper_budget": int(iterations) * int(particles),
+            "max_evals": final, "seed": int(seed)}
 
 
 def summarise(study, paper_budget: int, final_budget: int) -> pd.DataFrame:

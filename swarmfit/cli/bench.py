@@ -21,7 +21,7 @@ from ..benchmarks import golf_rastrigin as gr
 from ..errors import UserInputError
 from ..runner import Checkpoint, add_execution_options, execution_from_args
 from ..study import normalise_methods, repeat, table_for_csv
-from .framework import examples, positive_int
+from .framework import examples, is_quiet, positive_int
 
 
 def _int_list(text: str) -> list[int]:
@@ -59,7 +59,8 @@ def register(sub) -> None:
                                         "--iterations 20 --particles 20 --max-evals 1000 --methods pso random "
                                         "--executor serial --json"))
     r.add_argument("-o", "--output", default="bench-output", metavar="DIR",
-                   help="folder for rastrigin_{runs,summary,curves}.csv and rastrigin.png (default %(default)s)")
+                   help="folder for rastrigin_{runs,summary,curves}.csv, rastrigin.png and the saved runs "
+                        "(rastrigin.runs/: the same command resumes; default %(default)s)")
     r.add_argument("--trials", type=positive_int, default=100, help="runs per method (paper: 100)")
     r.add_argument("--slow-trials", type=positive_int, default=10,
                    help="runs for slow methods: nlopt, scipy, CMA-ES (default %(default)s)")
@@ -72,9 +73,7 @@ def register(sub) -> None:
     r.add_argument("--dim", type=positive_int, default=30, help="dimension (default %(default)s)")
     r.add_argument("--methods", nargs="+", default=None, metavar="METHOD",
                    help="methods to run (default: pso dpso clpso, CMA-ES, nlopt:GN_CRS2_LM as installed)")
-    r.add_argument("--executor", default="processes",
-                   help="serial, processes, dask or a Dask scheduler address (default %(default)s)")
-    r.add_argument("--workers", type=positive_int, default=None, help="worker processes (default: CPU count)")
+    add_execution_options(r, default_executor="processes")
     r.add_argument("--seed", type=int, default=0, help="study seed (default %(default)s)")
     r.add_argument("--json", action="store_true", help="print one JSON object: the summary rows and the files written")
     r.set_defaults(func=_run_rastrigin)
@@ -106,12 +105,19 @@ def register(sub) -> None:
 def _run_rastrigin(args) -> int:
     if args.seed < 0:
         raise UserInputError(f"--seed: expected a non-negative integer, got {args.seed}")
-    gr.check_output_dir(args.output)  # before any work
-    experiment = gr.run_experiment(
-        args.methods, trials=args.trials, slow_trials=args.slow_trials, dim=args.dim,
-        iterations=args.iterations, particles=args.particles, max_evals=args.max_evals, seed=args.seed,
-        executor=args.executor, n_workers=args.workers,
-        progress=None if args.quiet else gr.print_progress)
+    out = gr.check_output_dir(args.output)  # before any work
+    execution = execution_from_args(args)
+    if args.methods is not None:
+        normalise_methods(args.methods)       # unknown methods: before the folder is made
+    settings = dict(trials=args.trials, slow_trials=args.slow_trials, dim=args.dim, iterations=args.iterations,
+                    particles=args.particles, max_evals=args.max_evals, seed=args.seed)
+    checkpoint = Checkpoint(out / gr.RUNS_DIR, gr.experiment_signature(args.methods, **settings), force=args.force)
+    if checkpoint.resumed and not is_quiet(args):
+        print(f"swarmfit bench rastrigin: resuming: {checkpoint.resumed} runs already saved in "
+              f"{checkpoint.folder}", file=sys.stderr)
+    experiment = gr.run_experiment(args.methods, **settings, executor=execution["scheduler"] or execution["executor"],
+                                   n_workers=execution["workers"], checkpoint=checkpoint,
+                                   progress=not is_quiet(args) and sys.stderr.isatty())
     paths = gr.write_outputs(experiment, args.output)
     if args.json:
         print(json.dumps({"summary": json.loads(experiment.summary.to_json(orient="records")),

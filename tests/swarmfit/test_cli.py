@@ -21,8 +21,8 @@ def rastrigin(tmp_path_factory, cli_run):
 def test_bench_rastrigin_writes_runs_summary_curves_and_figure(rastrigin):
     code, _, out = rastrigin
     assert code == 0
-    assert sorted(os.listdir(out)) == ["rastrigin.png", "rastrigin_curves.csv", "rastrigin_runs.csv",
-                                       "rastrigin_summary.csv"]
+    assert sorted(os.listdir(out)) == ["rastrigin.png", "rastrigin.runs", "rastrigin_curves.csv",
+                                       "rastrigin_runs.csv", "rastrigin_summary.csv"]
     assert (out / "rastrigin.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 

@@ -142,3 +142,20 @@ def test_progress_bar_on_a_terminal_only_and_never_with_quiet(tmp_path):
     piped = subprocess.run([sys.executable, "-m", "swarmfit", "bench", "run", "-o", str(tmp_path / "c"), *ARGS],
                            capture_output=True, text=True, timeout=60)
     assert piped.returncode == 0 and piped.stderr == ""
+
+
+RASTRIGIN = ["--methods", "random", "pso", "--trials", "3", "--slow-trials", "1", "--iterations", "4", "--particles",
+             "25", "--max-evals", "300", "--dim", "3", "--executor", "serial"]
+
+
+def test_bench_rastrigin_resumes_from_its_saved_runs_and_refuses_other_settings(tmp_path, capsys):
+    out = tmp_path / "b"
+    assert main(["bench", "rastrigin", "-o", str(out), *RASTRIGIN, "--quiet"]) == 0
+    first, units = (out / "rastrigin_runs.csv").read_bytes(), _units(out / "rastrigin.runs")
+    assert len(units) == 6
+    capsys.readouterr()
+    assert main(["bench", "rastrigin", "-o", str(out), *RASTRIGIN]) == 0
+    assert capsys.readouterr().err == f"swarmfit bench rastrigin: resuming: 6 runs already saved in {out}/rastrigin.runs\n"
+    assert (out / "rastrigin_runs.csv").read_bytes() == first and _units(out / "rastrigin.runs") == units
+    assert main(["bench", "rastrigin", "-o", str(out), *RASTRIGIN, "--seed", "4"]) == 2
+    assert "(seed: 0 in the folder, 4 now)" in capsys.readouterr().err
