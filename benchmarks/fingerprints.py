@@ -326,7 +326,11 @@ def attribution(tmp) -> dict:
     fresh strokes of known players and of a seventh, and direct model fits with options."""
     from pathlib import Path
 
-    from puttstat.study import featurize_files, run_study
+    from puttstat.study import run_study
+    try:
+        from puttstat.trials import featurize_files
+    except ImportError:  # before the renovation
+        from puttstat.study import featurize_files
     from puttstat.synth.study import SEVENTH, synth_test_strokes, write_synth_study
 
     tmp = Path(tmp)

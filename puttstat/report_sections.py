@@ -15,7 +15,7 @@ from swarmfit.errors import UserInputError
 
 from . import report_figures as rf
 from .signature import average_curve, ellipse_pairs, model_curve, player_ellipses
-from .study import POSTERIOR_DRAWS, POSTERIOR_MAX_STEPS
+from .trials import POSTERIOR_DRAWS, POSTERIOR_MAX_STEPS
 
 __all__ = ["data_section", "fits_section", "optimisers_section", "models_section", "outliers_section",
            "average_section", "signature_section", "posterior_section", "attribution_section",

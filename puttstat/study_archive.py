@@ -76,7 +76,7 @@ def write_trial_arrays(path: str | os.PathLike, rows: Sequence[Any]) -> None:
     path : path
     rows : sequence
         Trial records with the attributes ``player``, ``trial`` and ``arrays``
-        (:class:`puttstat.study.TrialRecord`).
+        (:class:`puttstat.trials.TrialRecord`).
 
     Returns
     -------

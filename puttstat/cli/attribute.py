@@ -23,7 +23,7 @@ from ..attribution.features import stroke_features
 from ..attribution.model import load_model
 from ..fit import fit_stroke, prepared_notes
 from ..model import DEFAULT_FPS
-from ..study import load_trial
+from ..trials import load_trial
 from .fit import add_start_option
 
 

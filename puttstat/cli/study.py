@@ -19,7 +19,8 @@ from swarmfit.errors import UserInputError
 from swarmfit.io import check_writable
 from swarmfit.runner import add_execution_options, execution_from_args
 
-from ..study import load_config, run_study, stderr_log
+from ..study import run_study, stderr_log
+from ..trials import load_config
 from .fit import add_start_option
 
 

@@ -42,7 +42,7 @@ from swarmfit.rng import spawn_seeds
 
 from ..attribution.evaluation import evaluate_fresh
 from ..attribution.features import FEATURE_NAMES
-from ..study import featurize_files
+from ..trials import featurize_files
 from .study import SEVENTH, player_names, synth_test_strokes, write_synth_study
 
 __all__ = ["attribution_set", "evaluate_set", "summarise", "run", "main"]

@@ -10,8 +10,9 @@ import pytest
 
 from puttstat.attribution.evaluation import classification_metrics
 from puttstat.signature import OUTLIER_FEATURES, calibrated_outliers, paper_outliers
-from puttstat.study import discover_study, featurize_files, run_study
+from puttstat.study import run_study
 from puttstat.synth.study import SEVENTH, synth_test_strokes, write_synth_study
+from puttstat.trials import discover_study, featurize_files
 from swarmfit.errors import InputFileNotFound, UserInputError
 
 
@@ -137,7 +138,7 @@ def test_study_checks_clouds_from_other_tools(tmp_path):
     start is excluded (or shifted with ``"start": "auto"``), a mirrored trial is fitted
     mirrored and recorded in fits.csv."""
     from puttstat.cloud import read_cloud, write_cloud
-    from puttstat.study import load_config
+    from puttstat.trials import load_config
 
     data = write_synth_study(tmp_path / "data", n_trials=5, variation=0.10, seed=4, players=["P1", "P5"])
     files = sorted((data / "P1").glob("*.csv"))
@@ -166,8 +167,8 @@ def test_study_checks_clouds_from_other_tools(tmp_path):
 def test_study_trials_at_another_frame_rate_get_its_bounds(tmp_path):
     from puttstat import model
     from puttstat.cloud import write_cloud
-    from puttstat.study import TrialJob, fit_trial
     from puttstat.synth.players import player_params, synth_stroke
+    from puttstat.trials import TrialJob, fit_trial
 
     for i, name in enumerate(("P3", "P5")):
         cloud, truth = synth_stroke(player_params(name), np.random.default_rng(i), fps=120.0)

@@ -7,7 +7,6 @@ import pytest
 from puttstat.cloud import read_cloud
 from puttstat.model import curve
 from puttstat.phases import phases_batch
-from puttstat.study import discover_study
 from puttstat.synth.study import (
     SEVENTH,
     player_names,
@@ -15,6 +14,7 @@ from puttstat.synth.study import (
     synth_test_strokes,
     write_synth_study,
 )
+from puttstat.trials import discover_study
 from swarmfit.errors import UserInputError
 
 
