@@ -58,7 +58,7 @@ import numpy as np
 import swarmfit
 from swarmfit.errors import UserInputError
 from swarmfit.problem import Problem
-from swarmfit.study import blas_one_thread
+from swarmfit.study import ProblemSpec, blas_one_thread
 
 __all__ = ["PARAM_NAMES", "TABLE10_BOUNDS", "LSQ_BOUNDS", "METHODS", "PAPER_SIZE", "PAPER_RADIUS", "norm_radius",
            "identity_params", "apply_model", "model_jacobian", "invert_model", "distortion_problem",
@@ -565,7 +565,8 @@ def fit_distortion(detected: np.ndarray, reference: np.ndarray, size: Sequence[i
 
 def repeat_fits(detected: np.ndarray, reference: np.ndarray, size: Sequence[int], *, method: str = "lm",
                 runs: int = 10, seed: int = 0, max_iter: int | None = None,
-                max_evals: int | None = None) -> tuple[list[DistortionFit], Any]:
+                max_evals: int | None = None, executor: Any = "serial", n_workers: int | None = None,
+                progress: bool = False, checkpoint: Any = None) -> tuple[list[DistortionFit], Any]:
     """Repeated seeded fits (the paper's Tables 11, 12 and 14) through :func:`swarmfit.repeat`.
 
     The least-squares methods start each run from a uniform random point of their box
@@ -578,6 +579,10 @@ def repeat_fits(detected: np.ndarray, reference: np.ndarray, size: Sequence[int]
     runs : int
     seed : int
         Study seed.
+    executor, n_workers, progress, checkpoint
+        For :func:`swarmfit.repeat` (PSO methods only): where the runs go (the problem is sent
+        as a :class:`swarmfit.study.ProblemSpec`, built there), worker processes, a progress
+        bar, a :class:`swarmfit.runner.Checkpoint` saving each finished run.
 
     Returns
     -------
@@ -596,10 +601,12 @@ def repeat_fits(detected: np.ndarray, reference: np.ndarray, size: Sequence[int]
     det, ref = _check_points(detected, reference)
     size = (int(size[0]), int(size[1]))
     name, options, fix_h33, analytic = _method_call(method, max_iter, max_evals)
-    problem = distortion_problem(det, ref, size, fix_h33=fix_h33, jacobian=analytic,
-                                 bounds=LSQ_BOUNDS if fix_h33 else None)
-    study = swarmfit.repeat([name], problem, runs=runs, seed=seed, max_evals=max_evals,
-                            options=options, keep_traces=False)
+    kwargs = {"detected": det, "reference": ref, "size": size, "fix_h33": fix_h33, "jacobian": analytic,
+              "bounds": LSQ_BOUNDS if fix_h33 else None}
+    problem = distortion_problem(**kwargs)
+    study = swarmfit.repeat([name], ProblemSpec(problem.name, distortion_problem, kwargs), runs=runs, seed=seed,
+                            max_evals=max_evals, options=options, keep_traces=False, executor=executor,
+                            n_workers=n_workers, progress=progress, checkpoint=checkpoint)
     fits = []
     for _, row in study.table.sort_values("run").iterrows():
         params = problem.extra["to_full"](np.asarray(row["x"]))[0]

@@ -57,12 +57,14 @@ from swarmfit.csvio import numeric_columns
 from swarmfit.errors import InputFileNotFound, UserInputError
 from swarmfit.robust import irls, least_trimmed_squares, mad_scale, outlier_mask, robust_objective
 
-__all__ = ["ORDERS", "METHODS", "PAPER_BOUNDS", "Calibration", "read_calibration",
+__all__ = ["ORDERS", "METHODS", "DETERMINISTIC", "PAPER_BOUNDS", "Calibration", "read_calibration",
            "check_calibration", "fit_calibration", "select_order", "polynomial_problem",
            "coefficient_bounds", "fit_repeated", "design_matrix", "scaled_to_raw"]
 
 ORDERS = (3, 4, 5)
 METHODS = ("robust", "huber", "lts", "lstsq", "pso", "cma")
+#: the methods without randomness (closed forms and robust fits): every run is the same fit
+DETERMINISTIC = ("robust", "huber", "lts", "lstsq")
 #: the paper's coefficient bounds (section 3.1.2, for a_0 .. a_5). The printed vectors
 #: lost their minus signs; read as l = [-400, 0, -3, -3e-3, -3e-5, -1e-6] and
 #: u = [400, 50, 3, 3e-3, 3e-5, 1e-6] (the printed u_0 = 0 would exclude a positive offset).
@@ -486,7 +488,7 @@ def fit_calibration(table: pd.DataFrame, order: int | str = 4, method: str = "ro
     domain = _domain(h)
     start = time.perf_counter()
     info: dict = {}
-    if method in ("robust", "huber", "lts", "lstsq"):
+    if method in DETERMINISTIC:
         keep = _fit_closed(h, y, order, domain, method, seed)
         _check_size(int(keep.sum()), order, f"{where} (inliers)")
         coef, cov, sigma, dof = _inlier_fit(h, y, keep, order, domain)
@@ -522,7 +524,8 @@ def _search_summary(h, y, keep, order, domain, x, where):
 
 def fit_repeated(table: pd.DataFrame, order: int | str = 4, method: str = "pso", runs: int = 10, *,
                  seed: int = 0, loss: str = "soft_l1", bounds: Any = "paper", options: dict | None = None,
-                 max_evals: int | None = None, executor: Any = "serial",
+                 max_evals: int | None = None, executor: Any = "serial", n_workers: int | None = None,
+                 progress: bool = False, checkpoint: Any = None,
                  where: str = "calibration") -> tuple[Calibration, list[dict]]:
     """The fit repeated over ``runs`` derived seeds (search methods through :func:`swarmfit.repeat`).
 
@@ -534,7 +537,11 @@ def fit_repeated(table: pd.DataFrame, order: int | str = 4, method: str = "pso",
     seed : int
         Study seed (run seeds derive from it).
     executor : str or Dask client
-        For :func:`swarmfit.repeat`.
+        For :func:`swarmfit.repeat` (the problem is sent as a :class:`swarmfit.study.ProblemSpec`,
+        built where the runs go).
+    n_workers, progress, checkpoint
+        For :func:`swarmfit.repeat`: worker processes, a progress bar, a
+        :class:`swarmfit.runner.Checkpoint` saving each finished run (search methods only).
 
     Returns
     -------
@@ -552,13 +559,13 @@ def fit_repeated(table: pd.DataFrame, order: int | str = 4, method: str = "pso",
     (2, ['loss', 'max_deviation_steps', 'seed', 'time_s'])
     """
     from swarmfit.rng import spawn_seeds
-    from swarmfit.study import repeat  # pandas-heavy study machinery, only for repeated runs
+    from swarmfit.study import ProblemSpec, repeat  # pandas-heavy study machinery, only for repeated runs
 
     _check_method(method)
     if order == "auto":
         order, _ = select_order(table, where=where)
     order = _check_order(order)
-    if method in ("robust", "huber", "lts", "lstsq"):
+    if method in DETERMINISTIC:
         fits = [fit_calibration(table, order, method, seed=s, where=where) for s in spawn_seeds(seed, runs)]
         seeds = spawn_seeds(seed, runs)
         losses = [f.rms_residual ** 2 for f in fits]
@@ -568,12 +575,14 @@ def fit_repeated(table: pd.DataFrame, order: int | str = 4, method: str = "pso",
         _check_size(h.size, order, where)
         domain = _domain(h)
         _, scale = _robust_start(h, y, order, domain)
-        problem = polynomial_problem(h, y, order, loss=loss, f_scale=1.5 * scale, bounds=bounds)
+        spec = ProblemSpec("focus-calibration", polynomial_problem,
+                           {"h": h, "steps": y, "order": order, "loss": loss, "f_scale": 1.5 * scale, "bounds": bounds})
         opts = dict(options or {})
         if method == "pso" and "preset" not in opts:
             opts["preset"] = "microscope-focus"
-        study = repeat(method, problem, runs=runs, seed=seed, options=opts, max_evals=max_evals,
-                       executor=executor, keep_traces=False)
+        study = repeat(method, spec, runs=runs, seed=seed, options=opts, max_evals=max_evals,
+                       executor=executor, n_workers=n_workers, progress=progress, checkpoint=checkpoint,
+                       keep_traces=False)
         fits, seeds, losses = [], [], []
         for row in study.table.itertuples():
             x = np.asarray(row.x, float)

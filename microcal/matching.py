@@ -427,6 +427,8 @@ def _search_swarm(image, template, method: str, seed, cycles: int | None):
         options["max_iter"] = int(cycles)
     result = swarmfit.minimize(loss, [(0.0, 1.0), (0.0, 1.0)], method=name, seed=seed,
                                options=options, stagnation=stagnation)
+    if result.stop_reason == "interrupted":   # Ctrl-C: no position found (and no run saved as finished)
+        raise KeyboardInterrupt
     flat, extra = _descend(loss, int(loss.index(result.x[None, :])[0]))
     return (flat % loss.pw, flat // loss.pw, float(loss.cache[flat]), int(result.nfev) + extra,
             loss.unique, result.seed)

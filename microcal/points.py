@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -52,6 +53,7 @@ from scipy.spatial import cKDTree
 import swarmfit
 from swarmfit.errors import UserInputError
 from swarmfit.problem import Problem
+from swarmfit.study import ProblemSpec
 
 __all__ = ["METHODS", "PAPER_PSO", "Registration", "register_points", "repeat_registration", "registration_problem",
            "kabsch", "transform", "rms_against"]
@@ -430,7 +432,8 @@ def register_points(a: np.ndarray, b: np.ndarray, *, method: str = "robust", see
 
 def repeat_registration(a: np.ndarray, b: np.ndarray, *, method: str = "robust", runs: int = 10, seed: int = 0,
                         max_angle_deg: float | None = None, max_iter: int | None = None,
-                        trim: float = 0.7) -> list[Registration]:
+                        trim: float = 0.7, executor: Any = "serial", n_workers: int | None = None,
+                        progress: bool = False, checkpoint: Any = None) -> list[Registration]:
     """Repeated seeded registrations; the PSO methods through :func:`swarmfit.repeat`.
 
     The deterministic methods (``"robust"``, ``"icp"``) give the same transform every run
@@ -443,6 +446,10 @@ def repeat_registration(a: np.ndarray, b: np.ndarray, *, method: str = "robust",
     runs : int
     seed : int
         Study seed (run seeds derive from it as in :func:`swarmfit.repeat`).
+    executor, n_workers, progress, checkpoint
+        For :func:`swarmfit.repeat` (PSO methods only): where the runs go (the problem is sent
+        as a :class:`swarmfit.study.ProblemSpec`, built there), worker processes, a progress
+        bar, a :class:`swarmfit.runner.Checkpoint` saving each finished run.
 
     Returns
     -------
@@ -461,12 +468,15 @@ def repeat_registration(a: np.ndarray, b: np.ndarray, *, method: str = "robust",
     if method not in ("pso", "pso-trimmed"):
         return [register_points(A, B, method=method, max_angle_deg=max_angle_deg, trim=trim)
                 for _ in range(runs)]
-    problem = registration_problem(A, B, loss="squared" if method == "pso" else "trimmed", trim=trim,
-                                   max_angle_deg=20.0 if max_angle_deg is None else max_angle_deg)
+    kwargs = {"a": A, "b": B, "loss": "squared" if method == "pso" else "trimmed", "trim": trim,
+              "max_angle_deg": 20.0 if max_angle_deg is None else max_angle_deg}
+    problem = registration_problem(**kwargs)
     opts = dict(PAPER_PSO)
     if max_iter is not None:
         opts["max_iter"] = int(max_iter)
-    study = swarmfit.repeat(["pso"], problem, runs=runs, seed=seed, options=opts, keep_traces=False)
+    study = swarmfit.repeat(["pso"], ProblemSpec(problem.name, registration_problem, kwargs), runs=runs, seed=seed,
+                            options=opts, keep_traces=False, executor=executor, n_workers=n_workers,
+                            progress=progress, checkpoint=checkpoint)
     tree = cKDTree(B)
     out = []
     for _, row in study.table.sort_values("run").iterrows():

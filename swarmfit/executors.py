@@ -107,6 +107,10 @@ def run_task(payload: Payload, task: tuple[int, int, int]) -> tuple[dict, dict |
         result, message = exc.result, str(exc)
         if result is None:
             raise
+    if result.stop_reason == "interrupted":
+        # minimize() turns Ctrl-C into a result cut short; a study's run must not be saved (or
+        # counted) as finished from it: the runner cancels, keeps the finished runs, and resumes
+        raise KeyboardInterrupt
     row = {"method": label, "problem": payload.problem_names[pi], "run": run, "seed": seed,
            "fun": float(result.fun), "nfev": int(result.nfev), "nit": int(result.nit),
            "time_s": float(result.time_s), "stop_reason": result.stop_reason,

@@ -148,6 +148,8 @@ def test_options_json_seed_output_quiet_verbose(prog, path, parser):
     assert {"--quiet", "--verbose", "-v"} <= opts
     if random or "--runs" in opts:
         assert "--seed" in opts, f"{prog} {path}: random but no --seed"
+    if prog == "microcal" and random and "--runs" in opts:      # repeated runs go to the shared runner
+        assert {"--executor", "--scheduler", "--workers", "--force", "--save"} <= opts, f"{prog} {path}"
     if writes:
         assert {"-o", "--output"} <= opts, f"{prog} {path}: writes a file but has no -o/--output"
     elif "-o" in opts:

@@ -24,6 +24,7 @@ from swarmfit.io import atomic_path, check_writable, read_json, write_json_atomi
 from .. import colour as col
 from ..images import read_raw
 from ..results import save_task
+from ..runs import add_runs_options, run_options
 
 __all__ = ["register", "run_colour", "run_colour_apply"]
 
@@ -56,7 +57,7 @@ def register(subparsers) -> None:
     p.add_argument("-o", "--output", default=None, metavar="CCM.json")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
-    p.add_argument("--runs", type=int, default=None, metavar="N", help="repeat with N derived seeds")
+    add_runs_options(p, "repeat with N derived seeds (pso; the closed forms give one answer)")
     p.add_argument("--save", default=None, metavar="DIR", help="save inputs, settings and results here")
     p.set_defaults(func=run_colour)
 
@@ -101,15 +102,19 @@ def _patch_table(patches: list[dict], fit: col.CCMFit, M: np.ndarray, R: np.ndar
 def _runs(args, M, R, patch) -> tuple[col.CCMFit, list[dict]]:
     """``--runs``: PSO through :func:`swarmfit.repeat`; deterministic methods once per seed."""
     from swarmfit.rng import spawn_seeds
-    from swarmfit.study import repeat  # study machinery only for repeated runs
+    from swarmfit.study import ProblemSpec, repeat  # study machinery only for repeated runs
 
     if args.method != "pso":
         fits = [col.fit_ccm(M, R, args.method, args.outliers) for _ in spawn_seeds(args.seed, args.runs)]
         seeds = spawn_seeds(args.seed, args.runs)
     else:
         opts = {"preset": "microscope-colour", "max_iter": 5000}
-        study = repeat("pso", col.ccm_problem(M, R, args.outliers), runs=args.runs, seed=args.seed,
-                       options=opts, keep_traces=False)
+        spec = ProblemSpec("ccm", col.ccm_problem, {"M": M, "R": R, "k": args.outliers})
+        with run_options(args, "colour", inputs={"measured": args.measured, "reference": args.reference},
+                         settings={"method": args.method, "outliers": args.outliers, "encoding": args.encoding,
+                                   "runs": args.runs}, seed=args.seed) as runner:
+            study = repeat("pso", spec, runs=args.runs, seed=args.seed, options=opts, keep_traces=False,
+                           **runner.repeat_kwargs())
         fits, seeds = [], []
         for row in study.table.itertuples():
             fits.append(col.CCMFit(np.asarray(row.x, float).reshape(3, 3), [], float(row.fun), "pso",

@@ -45,14 +45,17 @@ from swarmfit.io import atomic_path, check_writable, write_json_atomic
 from ..distortion import METHODS, apply_model, fit_distortion, repeat_fits
 from ..dots import detect_grid, fit_reference_grid, read_grey_image
 from ..results import jsonable, save_task
+from ..runs import add_runs_options, run_options
 from ..undistort import distortion_posterior, load_model, model_json, ruler_lengths, undistort_image
 
 
 def _common(p: argparse.ArgumentParser, seeded: bool = True) -> None:
     p.add_argument("--seed", type=int, default=None,
                    help="seed (default 0)" if seeded else "accepted for uniformity (deterministic)")
-    p.add_argument("--runs", type=int, default=None, metavar="N",
-                   help="repeated seeded runs (swarmfit.repeat)" if seeded else "accepted (deterministic)")
+    if seeded:
+        add_runs_options(p, "repeated seeded runs (Tables 11, 12 and 14)")
+    else:
+        p.add_argument("--runs", type=int, default=None, metavar="N", help="accepted (deterministic)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--save", default=None, metavar="DIR", help="save the result for the calibration report")
 
@@ -213,8 +216,12 @@ def run_distortion(args: argparse.Namespace) -> int:
     seed = 0 if args.seed is None else args.seed
     runs = None
     if args.runs is not None:
-        fits, _ = repeat_fits(det, ref, size, method=args.method, runs=args.runs, seed=seed,
-                              max_iter=args.max_iter)
+        inputs = {"image": args.image, "points": args.points, "reference": args.reference}
+        settings = {"method": args.method, "max_iter": args.max_iter, "runs": args.runs, "grid": args.grid,
+                    "pitch_px": args.pitch_px, "polarity": args.polarity, "size": list(size)}
+        with run_options(args, "distortion", inputs=inputs, settings=settings, seed=seed) as runner:
+            fits, _ = repeat_fits(det, ref, size, method=args.method, runs=args.runs, seed=seed,
+                                  max_iter=args.max_iter, **runner.repeat_kwargs())
         runs = _runs_table(fits)
         fit = min(fits, key=lambda f: f.loss)
     else:

@@ -30,16 +30,19 @@ from swarmfit.io import atomic_path, check_writable, read_json, write_json_atomi
 from .. import focus as focus_mod
 from .. import focuscal, focuslookup
 from ..results import save_task
+from ..runs import add_runs_options, run_options
 
 __all__ = ["register", "run_focus_stack", "run_focus_fit", "run_height"]
 
 
-def _common(p, runs: bool = True) -> None:
+def _common(p, runs: str = "uniform") -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
-    if runs:
+    if runs == "runner":
+        add_runs_options(p, "repeat the fit with N derived seeds and report every run")
+    else:
         p.add_argument("--runs", type=int, default=None, metavar="N",
-                       help="repeat the fit with N derived seeds and report every run")
+                       help="accepted for uniformity (nothing is random here)")
     p.add_argument("--save", default=None, metavar="DIR", help="save inputs, settings and results here")
 
 
@@ -84,7 +87,7 @@ def register(subparsers) -> None:
                    help="posterior likelihood (student-t for outliers)")
     q.add_argument("--step", type=float, default=0.01, metavar="MM", help="lookup step in mm (default 0.01)")
     q.add_argument("-o", "--output", required=True, metavar="CAL.json")
-    _common(q)
+    _common(q, runs="runner")
     q.set_defaults(func=run_focus_fit)
 
     r = subparsers.add_parser("height", help="height from a focus position via a calibration",
@@ -179,8 +182,11 @@ def run_focus_fit(args) -> int:
     table = focuscal.read_calibration(args.table)
     order = args.order if args.order == "auto" else focuscal._check_order(args.order)
     if args.runs:
-        fit, runs = focuscal.fit_repeated(table, order, args.method, args.runs, seed=args.seed,
-                                          loss=args.loss, where=where)
+        with run_options(args, "focus-fit", inputs={"table": args.table}, seed=args.seed,
+                         settings={"order": args.order, "method": args.method, "loss": args.loss, "runs": args.runs},
+                         checkpoint=args.method not in focuscal.DETERMINISTIC) as runner:
+            fit, runs = focuscal.fit_repeated(table, order, args.method, args.runs, seed=args.seed,
+                                              loss=args.loss, where=where, **runner.repeat_kwargs())
     else:
         fit = focuscal.fit_calibration(table, order, args.method, seed=args.seed, loss=args.loss, where=where)
         runs = None

@@ -24,10 +24,12 @@ from swarmfit.cli.framework import examples
 from swarmfit.errors import UserInputError
 from swarmfit.io import check_writable
 from swarmfit.rng import make_rng, spawn_seeds
+from swarmfit.runner import add_execution_options
 
 from ..images import CHANNELS, channel_stack, check_output_format, read_image, write_image
 from ..matching import DEFAULT_METHOD, METHODS, match_stacks
 from ..results import check_save_dir, save_task
+from ..runs import run_options, saved_seed
 from ..stitching import stitch
 
 _STOCHASTIC = ("pso", "pso-ramp", "dpso")
@@ -55,10 +57,13 @@ def register(subparsers) -> None:
     p.add_argument("--channel", default="value", choices=CHANNELS,
                    help="what the loss compares (default value, the paper's lightness)")
     p.add_argument("--seed", type=int, default=None, help="seed of the swarm searches (default: drawn, reported)")
-    p.add_argument("--runs", type=int, default=1, help="repeated seeded runs (default 1)")
+    p.add_argument("--runs", type=int, default=1,
+                   help="repeated seeded runs (default 1), sent to --executor; with --save DIR each finished run "
+                        "is kept in DIR/match.runs at once, and the same command resumes an interrupted run")
     p.add_argument("--cycles", type=int, default=None, help="swarm cycles (default 5000, the paper's I_max)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--save", metavar="DIR", default=None, help="save inputs, settings and runs for the report")
+    add_execution_options(p)
     p.set_defaults(func=run_match)
 
     q = subparsers.add_parser(
@@ -111,10 +116,18 @@ def run_match(args: argparse.Namespace) -> int:
     _check_runs(args.runs, args.seed)
     check_save_dir(args.save)
     template, image = _read_pair(args.template, args.image, args.channel)
-    seed, _ = make_rng(args.seed) if args.method in _STOCHASTIC else (args.seed, None)
+    stochastic = args.method in _STOCHASTIC
+    resumed = saved_seed(args.save, "match") if args.seed is None and stochastic and args.runs > 1 else None
+    seed, _ = make_rng(args.seed if resumed is None else resumed) if stochastic else (args.seed, None)
     seeds = [seed] if args.runs == 1 else spawn_seeds(seed if seed is not None else 0, args.runs)
-    results = [match_stacks(template, image, args.method, seed=s, channel=args.channel,
-                            cycles=args.cycles) for s in seeds]
+    per_run = [(template, image, args.method, s, args.channel, args.cycles) for s in seeds]
+    if args.runs == 1:
+        results = [_match_run(*per_run[0])]
+    else:
+        with run_options(args, "match", inputs={"template": args.template, "image": args.image}, seed=seed,
+                         settings={"method": args.method, "channel": args.channel, "runs": args.runs,
+                                   "cycles": args.cycles}, checkpoint=stochastic) as runner:
+            results = runner.map(_match_run, per_run, desc="match runs")
     runs = [{"seed": s if args.method in _STOCHASTIC else None, "x": r.x, "y": r.y, "loss": r.loss,
              "nfev": r.nfev, "time_s": r.time_s} for s, r in zip(seeds, results)]
     best = results[int(np.argmin([r.loss for r in results]))]
@@ -140,6 +153,11 @@ def run_match(args: argparse.Namespace) -> int:
             print(f"{k:>4} {str(r['seed']):>20} {r['x']:>6} {r['y']:>6} {r['loss']:10.5g} {r['nfev']:>8} "
                   f"{r['time_s'] * 1000:8.1f}")
     return 0
+
+
+def _match_run(template, image, method: str, seed, channel: str, cycles):
+    """One seeded search (a unit of the runner: module-level, its own seed)."""
+    return match_stacks(template, image, method, seed=seed, channel=channel, cycles=cycles)
 
 
 def run_stitch(args: argparse.Namespace) -> int:

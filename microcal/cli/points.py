@@ -19,6 +19,7 @@ from swarmfit.errors import UserInputError
 
 from ..points import METHODS, register_points, repeat_registration
 from ..results import jsonable, save_task
+from ..runs import add_runs_options, run_options
 
 
 def register(subparsers) -> None:
@@ -42,7 +43,7 @@ def register(subparsers) -> None:
                    help="rotation range searched (default 180 robust, 20 PSO)")
     p.add_argument("--max-iter", type=int, default=None, help="PSO iterations (default the paper's 1000)")
     p.add_argument("--seed", type=int, default=None, help="seed of the PSO methods (default 0)")
-    p.add_argument("--runs", type=int, default=None, metavar="N", help="repeated seeded runs")
+    add_runs_options(p, "repeated seeded runs (the PSO methods; robust and icp give one answer)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--save", default=None, metavar="DIR", help="save the result for the calibration report")
     p.set_defaults(func=run_register)
@@ -74,8 +75,14 @@ def run_register(args: argparse.Namespace) -> int:
     seed = 0 if args.seed is None else args.seed
     kw = dict(method=args.method, max_angle_deg=args.max_angle, max_iter=args.max_iter)
     try:
-        fits = [register_points(a, b, seed=seed, **kw)] if args.runs is None else \
-            repeat_registration(a, b, runs=args.runs, seed=seed, **kw)
+        if args.runs is None:
+            fits = [register_points(a, b, seed=seed, **kw)]
+        else:
+            with run_options(args, "register-points", inputs={"a": args.a, "b": args.b}, seed=seed,
+                             settings={"method": args.method, "max_angle_deg": args.max_angle,
+                                       "max_iter": args.max_iter, "runs": args.runs},
+                             checkpoint=args.method in ("pso", "pso-trimmed")) as runner:
+                fits = repeat_registration(a, b, runs=args.runs, seed=seed, **kw, **runner.repeat_kwargs())
     except UserInputError as exc:
         if str(exc).startswith("cloud"):       # the library's "cloud A/B ...": name the files
             raise UserInputError(f"{args.a} (A), {args.b} (B): {exc}") from None

@@ -194,3 +194,31 @@ def test_a_bad_option_fails_fast_in_worker_processes():
     with pytest.raises(UserInputError, match="does not take 'nope'"):
         swarmfit.repeat("random", sphere(2), runs=40, max_evals=10, options={"nope": 1},
                         executor="processes", n_workers=2)
+
+
+class _CtrlCAfter:
+    """An objective that raises KeyboardInterrupt (as Ctrl-C does) on its ``n``-th batch."""
+
+    def __init__(self, n: int):
+        self.n = n
+
+    def __call__(self, X):
+        self.n -= 1
+        if self.n == 0:
+            raise KeyboardInterrupt
+        return (X ** 2).sum(axis=1)
+
+
+def test_ctrl_c_in_a_run_stops_the_study_instead_of_saving_a_cut_run(tmp_path):
+    """minimize() returns a result cut short on Ctrl-C; a study must not keep it as a finished run
+    (a checkpoint would resume from it): the interrupt reaches the runner, no run is saved for it."""
+    from swarmfit.errors import Interrupted
+    from swarmfit.runner import Checkpoint
+
+    assert swarmfit.minimize(_CtrlCAfter(3), [(-1, 1)] * 2, method="random", seed=1,
+                             max_evals=2000).stop_reason == "interrupted"
+    checkpoint = Checkpoint(tmp_path / "ck", {"test": 1})
+    with pytest.raises((KeyboardInterrupt, Interrupted)):
+        swarmfit.repeat("random", Problem(_CtrlCAfter(3), [(-1, 1)] * 2, name="ctrl-c"), runs=2,
+                        max_evals=2000, checkpoint=checkpoint)
+    assert checkpoint.keys() == []
