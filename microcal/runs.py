@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
-from swarmfit.cli.framework import is_quiet, note, positive_int
+from swarmfit.cli.framework import detail, is_quiet, note, positive_int
 from swarmfit.errors import UserInputError
 from swarmfit.io import read_json
 from swarmfit.runner import Checkpoint, Unit, add_execution_options, execution_from_args, run_units
@@ -245,6 +245,10 @@ def run_options(args: argparse.Namespace, task: str, *, inputs: Mapping[str, Any
         out.checkpoint = Checkpoint(folder, signature, force=bool(getattr(args, "force", False)))
         if out.checkpoint.resumed:
             note(args, f"resuming: {out.checkpoint.resumed} of {settings.get('runs')} runs already saved in {folder}")
+    where = out.scheduler or out.executor
+    detail(args, f"{settings.get('runs')} runs on {where}" + (f" ({out.workers} workers)" if out.workers else "")
+           + (f", each saved in {out.checkpoint.folder} when it finishes" if out.checkpoint else
+              ", not saved (no --save)" if checkpoint else ", computed in-process (a deterministic method)"))
     return out
 
 
