@@ -145,7 +145,7 @@ def test_options_json_seed_output_quiet_verbose(prog, path, parser):
     random, writes = COMMANDS[(prog, path)]
     opts = _options(parser)
     assert "--json" in opts, f"{prog} {path}: no --json"
-    assert {"--quiet", "--verbose", "-v"} <= opts
+    assert {"-q", "--quiet", "-v", "--verbose"} <= opts
     if random or "--runs" in opts:
         assert "--seed" in opts, f"{prog} {path}: random but no --seed"
     if prog == "microcal" and random and "--runs" in opts:      # repeated runs go to the shared runner

@@ -177,7 +177,6 @@ def _register_run(bsub) -> None:
     q.add_argument("--target", type=float, default=None, help="stop a run once its best reaches this value")
     q.add_argument("--seed", type=int, default=0, help="study seed (default %(default)s)")
     q.add_argument("--json", action="store_true", help="print the summary as one JSON object")
-    q.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     add_execution_options(q)
     q.set_defaults(func=_run_runs)
 
