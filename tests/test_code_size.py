@@ -30,7 +30,6 @@ SAMPLE_POSTERIOR_OPTIONS = 12
 KNOWN_LARGE_MODULES = {
     "puttstat/study.py": "965 lines since the study moved onto the runner (b187d2f) and its imports to the top "
                          "(054ebd3); being split by its developer",
-    "swarmfit/runner.py": "816 lines since dfa4101; being split by its developer",
 }
 
 

@@ -1,0 +1,280 @@
+"""Checkpoint folders of :func:`swarmfit.runner.run_units`: one file per finished unit, resumable.
+
+Folder layout: ``checkpoint.json`` (the signature: what changes the results) and
+``units/KEY.pkl`` (one pickle per finished unit). A unit file exists only once it is
+complete: it is written under a temporary name and renamed, so a kill at any moment
+leaves either the whole unit or nothing; stale temporaries are removed on the next open.
+A folder whose signature differs is refused naming the first differing field, unless
+``force``. The pickles are loaded back: open only folders you (or your runs) wrote.
+:mod:`swarmfit.runner` re-exports :class:`Checkpoint`.
+
+Examples
+--------
+>>> import tempfile
+>>> ck = Checkpoint(tempfile.mkdtemp(), {"command": "square", "n": 4})
+>>> ck.keys()
+[]
+"""
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import pickle
+import re
+import shutil
+from pathlib import Path
+from typing import Any
+
+from .errors import UserInputError
+from .io import atomic_path, check_writable, read_json, write_json_atomic
+
+__all__ = ["Checkpoint", "first_difference", "CHECKPOINT_FORMAT", "MANIFEST", "UNITS_DIR", "UNIT_KEY"]
+
+#: what a checkpoint folder's manifest says it is
+CHECKPOINT_FORMAT = "swarmfit-checkpoint/1"
+MANIFEST = "checkpoint.json"
+UNITS_DIR = "units"
+#: a unit's key: its file name in ``units/``
+UNIT_KEY = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+=@-]*")
+
+
+def _as_json(value: Any, where: str = "signature") -> Any:
+    """``value`` as its JSON round trip (tuples become lists), or a clear error."""
+    try:
+        return json.loads(json.dumps(value, allow_nan=False, sort_keys=True))
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{where}: not JSON-able ({exc})") from None
+
+
+def _check_place(folder: Path) -> None:
+    """``folder`` can be a checkpoint: a folder (or nothing yet) whose nearest existing
+    ancestor is a writable folder."""
+    if folder.exists() or folder.parent.exists():
+        check_writable(folder, folder=True)
+        return
+    above = folder.parent
+    while not above.exists() and above.parent != above:
+        above = above.parent
+    if not above.is_dir() or not os.access(above, os.W_OK):
+        raise UserInputError(f"{folder}: cannot write output: {above} is not a writable folder")
+
+
+def first_difference(old: Any, new: Any, path: str = "") -> str | None:
+    """The first field where two JSON values differ, as ``"field: OLD -> NEW"``, or None.
+
+    Parameters
+    ----------
+    old, new : JSON values
+    path : str
+        Prefix of the field names (dotted).
+
+    Returns
+    -------
+    str or None
+
+    Examples
+    --------
+    >>> first_difference({"runs": 10, "seed": 0}, {"runs": 20, "seed": 0})
+    'runs: 10 in the folder, 20 now'
+    >>> first_difference({"a": {"b": [1, 2]}}, {"a": {"b": [1, 2]}}) is None
+    True
+    """
+    if isinstance(old, dict) and isinstance(new, dict):
+        for k in sorted(set(old) | set(new), key=lambda k: (k not in old, k not in new, str(k))):
+            sub = f"{path}.{k}" if path else str(k)
+            if k not in old:
+                return f"{sub}: absent in the folder, {_short(new[k])} now"
+            if k not in new:
+                return f"{sub}: {_short(old[k])} in the folder, absent now"
+            diff = first_difference(old[k], new[k], sub)
+            if diff is not None:
+                return diff
+        return None
+    if old != new:
+        return f"{path or 'signature'}: {_short(old)} in the folder, {_short(new)} now"
+    return None
+
+
+def _short(value: Any, limit: int = 60) -> str:
+    text = json.dumps(value, sort_keys=True)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+class Checkpoint:
+    """A folder where each finished unit is saved at once, atomically.
+
+    Parameters
+    ----------
+    folder : str or os.PathLike
+        The checkpoint folder (created with its parents' permission checked; usually a
+        command's output folder).
+    signature : dict
+        Everything that changes the results (command, inputs with sizes and mtimes or
+        digests, seeds, options), JSON-able.
+    force : bool
+        Discard whatever the folder holds and start over.
+
+    Raises
+    ------
+    UserInputError
+        The folder holds units of a run with another signature (and not ``force``): the
+        message names the folder and the first differing field and suggests ``--force``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> d = tempfile.mkdtemp()
+    >>> ck = Checkpoint(d, {"runs": 3})
+    >>> ck.save("run0", {"fun": 1.5}); ck.done("run0"), ck.load("run0")
+    (True, {'fun': 1.5})
+    >>> Checkpoint(d, {"runs": 4})
+    Traceback (most recent call last):
+    ...
+    swarmfit.errors.UserInputError: ...: holds 1 saved unit(s) of another run (runs: 3 in the folder, 4 now); \
+rerun with --force to discard them and start over, or choose another folder
+    >>> Checkpoint(d, {"runs": 4}, force=True).keys()
+    []
+    """
+
+    def __init__(self, folder: str | os.PathLike, signature: dict, *, force: bool = False):
+        self.folder = Path(folder)
+        self.signature = _as_json(signature)
+        _check_place(self.folder)
+        self.units_dir = self.folder / UNITS_DIR
+        manifest = self.folder / MANIFEST
+        self.resumed = 0
+        self._ready = False
+        if manifest.is_file() and not force:
+            old = read_json(manifest, "checkpoint manifest")
+            old_sig = old.get("signature") if isinstance(old, dict) else None
+            if not isinstance(old, dict) or old.get("format") != CHECKPOINT_FORMAT:
+                raise UserInputError(f"{manifest}: not a checkpoint manifest of this toolkit "
+                                     f"(expected format {CHECKPOINT_FORMAT!r}); rerun with --force to start over")
+            diff = first_difference(old_sig, self.signature)
+            if diff is not None:
+                n = len(self.keys()) if self.units_dir.is_dir() else 0
+                raise UserInputError(f"{self.folder}: holds {n} saved unit(s) of another run ({diff}); rerun "
+                                     f"with --force to discard them and start over, or choose another folder")
+            self._remove_temporaries()
+            self.resumed = len(self.keys())
+            self._ready = True
+        elif manifest.is_file():          # force: the old units go now, not at the first save
+            self._ensure()
+
+    def _ensure(self) -> None:
+        """Make the folder, its manifest and ``units/`` (a new checkpoint is written at its first
+        save, so work that fails before any unit leaves nothing behind)."""
+        if self._ready:
+            return
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.clear()
+        write_json_atomic(self.folder / MANIFEST, {"format": CHECKPOINT_FORMAT, "signature": self.signature})
+        self._ready = True
+
+    def clear(self) -> None:
+        """Remove every saved unit (the folder and its manifest stay)."""
+        if self.units_dir.is_dir():
+            shutil.rmtree(self.units_dir)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.units_dir.mkdir()
+
+    def _path(self, key: str) -> Path:
+        if not UNIT_KEY.fullmatch(key):
+            raise ValueError(f"checkpoint: key {key!r} is not a filesystem-safe name")
+        return self.units_dir / f"{key}.pkl"
+
+    def _remove_temporaries(self) -> None:
+        """Temporaries of saves cut short by a kill (never renamed into place)."""
+        if self.units_dir.is_dir():
+            for p in self.units_dir.glob(".*.tmp*"):
+                with contextlib.suppress(FileNotFoundError):
+                    p.unlink()
+        else:
+            self.units_dir.mkdir()
+
+    def done(self, key: str) -> bool:
+        """Whether the unit ``key`` is saved.
+
+        Parameters
+        ----------
+        key : str
+
+        Returns
+        -------
+        bool
+        """
+        return self._path(key).is_file()
+
+    def load(self, key: str) -> Any:
+        """The saved result of unit ``key``.
+
+        Parameters
+        ----------
+        key : str
+
+        Returns
+        -------
+        object
+        """
+        path = self._path(key)
+        try:
+            with open(path, "rb") as fh:
+                return pickle.load(fh)
+        except FileNotFoundError:
+            raise
+        except Exception as exc:  # unpickling can raise nearly anything on a damaged file
+            raise UserInputError(f"{path}: damaged saved unit ({type(exc).__name__}); delete it to "
+                                 f"recompute it") from None
+
+    def save(self, key: str, result: Any) -> None:
+        """Save the result of unit ``key`` atomically (a pickle; numpy arrays are fine).
+
+        Parameters
+        ----------
+        key : str
+        result : object
+        """
+        path = self._path(key)
+        self._ensure()
+        with atomic_path(path) as tmp:
+            with open(tmp, "wb") as fh:
+                pickle.dump(result, fh, protocol=pickle.HIGHEST_PROTOCOL)
+
+    def copy_into(self, folder: str | os.PathLike) -> None:
+        """Put the manifest and (as hard links, no data copied) the saved units into ``folder``.
+
+        For an output folder replaced atomically (:func:`swarmfit.io.atomic_dir`): the new
+        version keeps the checkpoint, so a rerun still resumes or is refused; the old files
+        stay intact until the swap.
+
+        Parameters
+        ----------
+        folder : str or os.PathLike
+            The new version of the checkpoint folder (being built).
+        """
+        folder = Path(folder)
+        self._ensure()
+        shutil.copy2(self.folder / MANIFEST, folder / MANIFEST)
+        target = folder / UNITS_DIR
+        target.mkdir(exist_ok=True)
+        for p in self.units_dir.glob("*.pkl"):
+            if not p.name.startswith("."):
+                try:
+                    os.link(p, target / p.name)
+                except OSError:  # a file system without hard links
+                    shutil.copy2(p, target / p.name)
+
+    def keys(self) -> list[str]:
+        """The keys of the saved units, sorted.
+
+        Returns
+        -------
+        list of str
+        """
+        if not self.units_dir.is_dir():
+            return []
+        return sorted(p.stem for p in self.units_dir.glob("*.pkl") if not p.name.startswith("."))
+
+    def __repr__(self) -> str:
+        return f"Checkpoint({str(self.folder)!r}, {len(self.keys())} saved)"
