@@ -26,12 +26,6 @@ MAX_MODULE_LINES = 800
 SAMPLE_POSTERIOR_LOC = 80
 SAMPLE_POSTERIOR_OPTIONS = 12
 
-#: modules over the limit that their developers are splitting: expected failures until then
-KNOWN_LARGE_MODULES = {
-    "puttstat/study.py": "965 lines since the study moved onto the runner (b187d2f) and its imports to the top "
-                         "(054ebd3); being split by its developer",
-}
-
 
 def _docstring_lines(tree: ast.Module) -> set[int]:
     lines: set[int] = set()
@@ -117,14 +111,7 @@ def test_the_sizes_name_methods_and_nested_functions(tmp_path):
 def test_no_module_over_800_lines(package):
     big = {_name(p): n for p in _modules() if _name(p).startswith(package + "/")
            and (n := len(p.read_text(encoding="utf-8").splitlines())) > MAX_MODULE_LINES}
-    assert {k: v for k, v in big.items() if k not in KNOWN_LARGE_MODULES} == {}
-
-
-@pytest.mark.parametrize("path", [pytest.param(k, marks=pytest.mark.xfail(reason=v))
-                                  for k, v in KNOWN_LARGE_MODULES.items()])
-def test_known_large_module_is_split(path):
-    n = len((ROOT / path).read_text(encoding="utf-8").splitlines()) if (ROOT / path).exists() else 0
-    assert n <= MAX_MODULE_LINES, f"{path}: {n} lines"
+    assert big == {}
 
 
 @pytest.mark.parametrize("package", PACKAGES)
