@@ -268,7 +268,9 @@ def dask_client(scheduler: Any = None, workers: int | None = None):
             with single_threaded_blas(), _sigint_ignored():
                 cluster = LocalCluster(n_workers=_default_workers(workers), threads_per_worker=1, processes=True,
                                        dashboard_address=None, scheduler_kwargs=NO_DASHBOARD,
-                                       silence_logs=logging.ERROR)
+                                       # a unit's error reaches us as its exception; what the
+                                       # workers log on shutdown (lost heartbeats) is noise
+                                       silence_logs=logging.CRITICAL)
             client = Client(cluster)
         else:
             client = Client(str(scheduler), timeout="10s")

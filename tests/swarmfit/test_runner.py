@@ -281,7 +281,8 @@ def _wait_for_units(folder, n, proc, timeout=60):
         time.sleep(0.02)
 
 
-@pytest.mark.parametrize("executor, how", [("serial", "SIGINT"), ("processes", "SIGINT"), ("dask", "SIGINT"),
+@pytest.mark.parametrize("executor, how", [("serial", "SIGINT"), ("processes", "SIGINT"),
+                                           pytest.param("dask", "SIGINT", marks=pytest.mark.slow),
                                            ("processes", "SIGKILL")])
 def test_killed_part_way_then_rerun_resumes_without_recomputing(tmp_path, executor, how):
     script = tmp_path / "job.py"
