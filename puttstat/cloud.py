@@ -1,5 +1,5 @@
-"""Point clouds of one putting stroke: CSV read/write, pixels -> cm, origin at address;
-the stroke segmentation (:mod:`puttstat.segmentation`) re-exported.
+"""Point clouds of one putting stroke: CSV read/write, pixels -> cm, origin at address
+(the strokes of a whole track: :mod:`puttstat.segmentation`).
 
 A *cloud* is what the golf paper (Sect. 4, Fig. 4) calls the point cloud: the putter's
 horizontal position per frame, with gaps where the marker was not found. Frames are
@@ -29,21 +29,15 @@ from swarmfit.errors import InputFileNotFound, UserInputError
 from swarmfit.io import atomic_path
 
 from .model import DEFAULT_FPS, positive_number
-from .segmentation import MIN_REST_S, Stroke, check_min_rest, find_strokes, stroke_cloud  # re-exported
 
 __all__ = [
     "Cloud",
-    "Stroke",
     "read_cloud",
     "write_cloud",
     "CLOUD_COLUMNS",
     "DEFAULT_FPS",
     "px_per_cm_from_reference",
     "check_px_per_cm",
-    "find_strokes",
-    "check_min_rest",
-    "MIN_REST_S",
-    "stroke_cloud",
 ]
 
 #: columns written by :func:`write_cloud`, in order

@@ -29,9 +29,10 @@ from swarmfit.rng import spawn_seeds
 from swarmfit.runner import Checkpoint, Unit, run_units, safe_key
 
 from .attribution.features import feature_set, stroke_features
-from .cloud import Cloud, check_px_per_cm, find_strokes, read_cloud, stroke_cloud
+from .cloud import Cloud, check_px_per_cm, read_cloud
 from .fit import START_MODES, fit_stroke
 from .model import DEFAULT_FPS
+from .segmentation import find_strokes, stroke_cloud
 from .study_archive import trial_arrays
 
 __all__ = [

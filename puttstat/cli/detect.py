@@ -12,7 +12,7 @@ Without ``--split`` the recording must hold at most one stroke and OUT is one CS
 ``x_cm`` empty without a scale). With ``--split`` OUT is a folder of ``stroke_01.csv``,
 ... Each stroke's cloud runs from its last address frame (frame 0) through the
 follow-through (its peak inside, the return to address left out); ``x_cm`` is relative
-to the address with the backswing negative (see :func:`puttstat.cloud.find_strokes`).
+to the address with the backswing negative (see :func:`puttstat.segmentation.find_strokes`).
 Strokes are found by their shape after an address rest of at least ``--min-rest``
 seconds (default 0.08; the JSON summary records the value used as ``min_rest_s``).
 A recording without any stroke is written whole (origin at the first detection, a note
@@ -30,17 +30,9 @@ from swarmfit.cli.framework import examples, note
 from swarmfit.errors import UserInputError
 from swarmfit.io import atomic_dir, atomic_path, check_writable
 
-from ..cloud import (
-    MIN_REST_S,
-    Stroke,
-    check_min_rest,
-    check_px_per_cm,
-    find_strokes,
-    px_per_cm_from_reference,
-    stroke_cloud,
-    write_cloud,
-)
+from ..cloud import check_px_per_cm, px_per_cm_from_reference, write_cloud
 from ..detect import DetectorSettings, check_roi, detect_video, parse_roi, parse_triplet, preview_image
+from ..segmentation import MIN_REST_S, Stroke, check_min_rest, find_strokes, stroke_cloud
 from ..video import open_video
 
 

@@ -30,8 +30,8 @@ import numpy as np
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from _synthcache import first_rest_s, session, session_video  # noqa: E402
 
-from puttstat.cloud import find_strokes  # noqa: E402
 from puttstat.detect import DetectorSettings, detect_video  # noqa: E402
+from puttstat.segmentation import find_strokes  # noqa: E402
 from puttstat.synth.players import stroke_window  # noqa: E402
 
 

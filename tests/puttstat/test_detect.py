@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 from _synthcache import frames_as_pngs, multi_stroke_video, session_video, start_errors
 
-from puttstat.cloud import find_strokes
 from puttstat.detect import (
     Detector,
     DetectorSettings,
@@ -16,6 +15,7 @@ from puttstat.detect import (
     parse_triplet,
     preview_image,
 )
+from puttstat.segmentation import find_strokes
 from puttstat.video import open_video
 from swarmfit.errors import UserInputError
 
