@@ -70,7 +70,7 @@ from swarmfit.io import atomic_dir, write_json_atomic
 from swarmfit.rng import make_rng, spawn_seeds
 from swarmfit.runner import Checkpoint
 
-from .attribution.evaluation import evaluate_attribution
+from .attribution.evaluation import evaluate_attribution, evaluate_unknown
 from .attribution.features import feature_set
 from .attribution.training import fit_attribution
 from .model import param_names
@@ -93,6 +93,7 @@ from .trials import (
     TrialJob,
     TrialRecord,
     discover_study,
+    discover_unknown,
     fit_trials,
 )
 
@@ -101,6 +102,7 @@ __all__ = [
     "MIN_TRIALS_BASELINES",
     "StudyResult",
     "study_jobs",
+    "unknown_evaluation",
     "study_signature",
     "usable_trials",
     "trial_signatures",
@@ -201,7 +203,8 @@ def _fits_table(rows: list[TrialRecord], components: int):
 
 
 def study_jobs(players: dict[str, list[Path]], *, seed: int, posterior: bool, config: dict | None,
-               method: str, components: int, names: Sequence[str]) -> list[TrialJob]:
+               method: str, components: int, names: Sequence[str],
+               unknown: dict[str, list[Path]] | None = None) -> list[TrialJob]:
     """The study's trials as :class:`TrialJob`, players sorted then trials, each with its
     own seed from ``spawn_seeds(seed, n_trials)`` in that order.
 
@@ -215,12 +218,16 @@ def study_jobs(players: dict[str, list[Path]], *, seed: int, posterior: bool, co
         As in :func:`run_study`.
     names : sequence of str
         Attribution features.
+    unknown : dict, optional
+        Strokes of players the study never trains on (:func:`puttstat.trials.discover_unknown`):
+        their jobs come after the trials', their seeds continue the sequence (the trials'
+        seeds are the same with or without them).
 
     Returns
     -------
     list of TrialJob
     """
-    flat = [(p, f) for p, files in players.items() for f in files]
+    flat = [(p, f) for group in (players, unknown or {}) for p, files in group.items() for f in files]
     seeds = spawn_seeds(seed, len(flat))
     return [TrialJob(p, f.stem, str(f), s, posterior, config, method, components, tuple(names))
             for (p, f), s in zip(flat, seeds)]
@@ -382,6 +389,54 @@ def train_and_evaluate(usable: dict[str, list[TrialRecord]], excluded: list[dict
     return model, evaluation
 
 
+def unknown_evaluation(usable: dict[str, list[TrialRecord]], records: Sequence[TrialRecord], setup: _Training,
+                       folder, log=None) -> dict:
+    """Unknown-player detection on the strokes of ``--unknown`` (``evaluation.json``,
+    ``unknown_players``): :func:`puttstat.attribution.evaluation.evaluate_unknown` on the
+    usable ones, with the excluded ones and every stroke's distances and flags.
+
+    Parameters
+    ----------
+    usable : dict
+        Player -> usable trials (the known players).
+    records : sequence of TrialRecord
+        The unknown players' strokes, fitted.
+    setup : _Training
+        The study's settings for the training step.
+    folder : path
+        The ``--unknown`` folder (named in errors and in the output).
+    log : callable, optional
+        Called with one line per excluded stroke.
+
+    Returns
+    -------
+    dict
+    """
+    ok = [r for r in records if r.ok]
+    excluded = [r.exclusion() for r in records if not r.ok]
+    for e in excluded if log is not None else ():
+        log(f"excluded unknown-player stroke {e['file']}: {e['reason']}")
+    if not ok:
+        why = f"; e.g. {excluded[0]['reason']}" if excluded else ""
+        raise UserInputError(f"{folder}: no usable stroke of an unknown player{why}")
+    rows = [r for p in usable for r in usable[p]]
+    ev = evaluate_unknown(np.array([r.features for r in rows]), np.array([r.player for r in rows]),
+                          np.array([r.feature_cov for r in rows]), np.array([r.features for r in ok]),
+                          np.array([r.feature_cov for r in ok]), n_splits=setup.n_splits, seed=setup.seed,
+                          feature_names=setup.names)
+    d2 = ev.pop("distance2")
+    models = ev["models"]
+    thr = models["signature"]["threshold"]
+    base_thr = models["mahalanobis"]["threshold"]
+    ev["strokes"] = [{"file": r.file, "player": r.player, "distance2": d, "flagged": thr is not None and d > thr,
+                      "mahalanobis_distance2": b, "mahalanobis_flagged": None if b is None else b > base_thr}
+                     for r, d, b in zip(ok, d2["signature"], d2["mahalanobis"])]
+    players = {}
+    for r in ok:
+        players[r.player] = players.get(r.player, 0) + 1
+    return {"folder": str(folder), "players": players, "excluded": excluded, **ev}
+
+
 def _check_outlier_options(outlier_rule: str, outlier_rate: float) -> None:
     if not 0 < outlier_rate < 0.5:
         raise UserInputError(f"outlier rate: expected a value in (0, 0.5), got {outlier_rate}")
@@ -411,6 +466,7 @@ def run_study(
     scheduler=None,
     force: bool = False,
     progress=False,
+    unknown: str | os.PathLike | None = None,
 ) -> StudyResult:
     """Run a player study (see the module docstring) and, with ``out_dir``, write it.
 
@@ -470,6 +526,13 @@ def run_study(
     log : callable, optional
         Called with one line per excluded trial (and when resuming).
 
+    unknown : path, optional
+        A folder of strokes of players the study never trains on (a sub-folder of
+        ``data_dir`` is left out of the training): ``evaluation.json`` gets
+        ``unknown_players``, the share of their strokes flagged unknown against the share
+        of held-out known strokes flagged, for ours and the pooled Mahalanobis baseline
+        (:func:`unknown_evaluation`).
+
     Returns
     -------
     StudyResult
@@ -478,9 +541,11 @@ def run_study(
     _check_outlier_options(outlier_rule, outlier_rate)
     t0 = time.perf_counter()
     names = feature_set(features, components)
-    players = discover_study(data_dir)
+    players = discover_study(data_dir, exclude=() if unknown is None else (unknown,))
+    strangers = None if unknown is None else discover_unknown(unknown)
     jobs = study_jobs(players, seed=seed, posterior=posterior, config=config, method=method,
-                      components=components, names=names)
+                      components=components, names=names, unknown=strangers)
+    n_known = sum(len(v) for v in players.values())
     new_folder = out_dir is not None and not Path(out_dir).exists()
     records, checkpoint = _fit_study_trials(jobs, out_dir, seed, workers=workers, executor=executor,
                                             scheduler=scheduler, force=force, progress=progress, log=log)
@@ -488,17 +553,20 @@ def run_study(
     try:
         if baselines:
             min_trials = max(min_trials, MIN_TRIALS_BASELINES)
-        usable, excluded = usable_trials(records, list(players), data_dir, min_trials=min_trials, log=log)
+        usable, excluded = usable_trials(records[:n_known], list(players), data_dir, min_trials=min_trials, log=log)
         fps = float(next(iter(usable.values()))[0].fps)
         signatures = trial_signatures(usable, fps, outlier_rule, outlier_rate, seed)
         t1 = time.perf_counter()
         setup = _Training(names, seed, n_splits, baselines, method, components, posterior, config, str(data_dir))
         model, evaluation = train_and_evaluate(usable, excluded, signatures, fps, setup, outlier_rule, outlier_rate)
+        if unknown is not None:
+            evaluation["unknown_players"] = unknown_evaluation(usable, records[n_known:], setup, unknown, log)
         timings = {"fit_s": t_fit, "train_evaluate_s": time.perf_counter() - t1}
         settings = {"data_dir": str(data_dir), "seed": int(seed), "workers": int(workers), "method": method,
                     "components": int(components), "posterior": bool(posterior), "min_trials": int(min_trials),
                     "n_splits": int(n_splits), "features": features, "outlier_rule": outlier_rule,
-                    "outlier_rate": float(outlier_rate), "detect_config": config}
+                    "outlier_rate": float(outlier_rate), "detect_config": config,
+                    **({} if unknown is None else {"unknown": str(unknown)})}
         rows = [r for p in usable for r in usable[p]]
         result = StudyResult(rows, excluded, signatures, model, evaluation, timings=timings, settings=settings)
         if out_dir is not None:

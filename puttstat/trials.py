@@ -45,6 +45,7 @@ __all__ = [
     "TrialJob",
     "TrialRecord",
     "discover_study",
+    "discover_unknown",
     "load_config",
     "load_trial",
     "fit_trial",
@@ -77,13 +78,21 @@ def _natural_key(name: str):
     return [int(p) if p.isdigit() else p.lower() for p in re.split(r"(\d+)", name)]
 
 
-def discover_study(data_dir: str | os.PathLike) -> dict[str, list[Path]]:
+def _trial_files(folder: Path) -> list[Path]:
+    files = [f for f in folder.iterdir() if f.is_file() and not f.name.startswith(".")
+             and f.suffix.lower() in CLOUD_SUFFIXES + VIDEO_SUFFIXES]
+    return sorted(files, key=lambda p: _natural_key(p.name))
+
+
+def discover_study(data_dir: str | os.PathLike, exclude: Sequence[str | os.PathLike] = ()) -> dict[str, list[Path]]:
     """``{player: [trial files]}`` of a study folder (see the module docstring).
 
     Parameters
     ----------
     data_dir : path
         The study folder.
+    exclude : sequence of path
+        Sub-folders left out (e.g. the unknown players' folder of ``puttstat study --unknown``).
 
     Returns
     -------
@@ -105,17 +114,54 @@ def discover_study(data_dir: str | os.PathLike) -> dict[str, list[Path]]:
     if not data_dir.is_dir():
         raise UserInputError(f"{data_dir}: not a folder (a study folder holds one sub-folder per player)")
     players: dict[str, list[Path]] = {}
+    left_out = {Path(p).resolve() for p in exclude}
     for sub in sorted(data_dir.iterdir(), key=lambda p: _natural_key(p.name)):
-        if not sub.is_dir() or sub.name.startswith(".") or (sub / "model.json").exists():
+        if not sub.is_dir() or sub.name.startswith(".") or (sub / "model.json").exists() \
+                or sub.resolve() in left_out:
             continue
-        files = [f for f in sub.iterdir() if f.is_file() and not f.name.startswith(".")
-                 and f.suffix.lower() in CLOUD_SUFFIXES + VIDEO_SUFFIXES]
-        players[sub.name] = sorted(files, key=lambda p: _natural_key(p.name))
+        players[sub.name] = _trial_files(sub)
     if not any(players.values()):
         raise UserInputError(f"{data_dir}: empty study folder (expected one sub-folder per player holding "
                              f"trial clouds {CLOUD_SUFFIXES} or videos)")
     return players
 
+
+def discover_unknown(folder: str | os.PathLike) -> dict[str, list[Path]]:
+    """Strokes of players a study never trains on (``puttstat study --unknown FOLDER``): the
+    trial files in ``folder`` (labelled with its name) and in its sub-folders (one per
+    unknown player, labelled with theirs).
+
+    Parameters
+    ----------
+    folder : path
+
+    Returns
+    -------
+    dict
+        Label -> stroke files (natural name order).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp()) / "P7"
+    >>> d.mkdir(); _ = (d / "s1.csv").write_text("")
+    >>> {k: [f.name for f in v] for k, v in discover_unknown(d).items()}
+    {'P7': ['s1.csv']}
+    """
+    folder = Path(folder)
+    if not folder.exists():
+        raise InputFileNotFound(f"{folder}: no such folder of unknown players' strokes")
+    if not folder.is_dir():
+        raise UserInputError(f"{folder}: not a folder (--unknown takes a folder of stroke files)")
+    found = {folder.name: _trial_files(folder)}
+    for sub in sorted(folder.iterdir(), key=lambda p: _natural_key(p.name)):
+        if sub.is_dir() and not sub.name.startswith("."):
+            found[sub.name] = _trial_files(sub)
+    found = {k: v for k, v in found.items() if v}
+    if not found:
+        raise UserInputError(f"{folder}: no stroke files of unknown players (expected clouds {CLOUD_SUFFIXES} "
+                             "or videos in the folder or its sub-folders)")
+    return found
 
 def load_config(path: str | os.PathLike | None) -> dict | None:
     """Read a study config (JSON, see the module docstring); ``None`` stays ``None``.

@@ -23,9 +23,10 @@ from .baselines import baseline_estimators, baseline_proba
 from .calibration import REPORT_PROBA_CLIP, stroke_log_loss
 from .crossval import stratified_folds
 from .training import encode_labels, fit_attribution
-from .unknown import pooled_mahalanobis_unknown
+from .unknown import BASELINE_UNKNOWN_RATE, pooled_mahalanobis_unknown
 
-__all__ = ["classification_metrics", "paired_comparison", "evaluate_attribution", "evaluate_fresh"]
+__all__ = ["classification_metrics", "paired_comparison", "evaluate_attribution", "evaluate_fresh",
+           "evaluate_unknown"]
 
 
 def _bin_of(p: np.ndarray, n_bins: int) -> np.ndarray:
@@ -309,3 +310,115 @@ def evaluate_fresh(X, y, X_cov, X_test, y_test, X_cov_test=None, *, unknown_labe
         out["vs_best_baseline"] = paired_comparison(ours, theirs, best,
                                                     "paired over the same fresh strokes; negative = ours better")
     return out
+
+
+def _held_out_false_flags(X, yi, X_cov, folds, k: int, seed_int: int, rate: float, feature_names,
+                          model_options) -> tuple[np.ndarray, np.ndarray | None]:
+    """Known strokes flagged unknown when held out: by our fold models and by the pooled
+    Mahalanobis baseline trained on the same training parts (None where its pooled sample
+    covariance is singular: too few strokes for the features)."""
+    ours = np.zeros(len(X), dtype=bool)
+    base = np.zeros(len(X), dtype=bool)
+    for f in range(k):
+        tr, te = folds != f, folds == f
+        m = fit_attribution(X[tr], yi[tr], None if X_cov is None else X_cov[tr],
+                            feature_names=feature_names, seed=seed_int + f, **model_options)
+        ours[te] = m.is_unknown(X[te], None if X_cov is None else X_cov[te])
+        if base is not None:
+            try:
+                base[te] = pooled_mahalanobis_unknown(X[tr], yi[tr], X[te], rate=rate, seed=seed_int + f)[1]
+            except np.linalg.LinAlgError:
+                base = None
+    return ours, base
+
+
+def _mahalanobis_entry(X, yi, X_unknown, base_false, rate: float, seed_int: int):
+    """The baseline's rates, threshold and rule, and its distances (None: it cannot be computed)."""
+    rule = f"pooled within-player covariance (LDA's), out-of-fold {1 - rate:.3g} quantile"
+    try:
+        if base_false is None:
+            raise np.linalg.LinAlgError
+        d2, flags, thr = pooled_mahalanobis_unknown(X, yi, X_unknown, rate=rate, seed=seed_int)
+    except np.linalg.LinAlgError:
+        return {"flagged_rate": None, "false_flag_rate": None, "threshold": None, "rule": rule,
+                "note": "not computed: the pooled sample covariance is singular (too few known strokes "
+                        "per fold for the features)"}, [None] * len(X_unknown)
+    return {"flagged_rate": float(flags.mean()), "false_flag_rate": float(base_false.mean()),
+            "threshold": float(thr), "rule": rule}, [float(v) for v in d2]
+
+
+def evaluate_unknown(X, y, X_cov, X_unknown, X_cov_unknown=None, *, n_splits: int = 5, seed=0,
+                     rate: float = BASELINE_UNKNOWN_RATE, feature_names: Sequence[str] | None = None,
+                     **model_options) -> dict:
+    """Unknown-player detection on strokes of players the training never saw, ours against
+    the plain pooled Mahalanobis threshold (:func:`~puttstat.attribution.unknown.pooled_mahalanobis_unknown`).
+
+    ``flagged_rate``: the share of the unknown players' strokes flagged by a model trained
+    on every known stroke (the model a study saves). ``false_flag_rate``: the share of
+    known strokes flagged when held out, by the models of a stratified ``n_splits``-fold
+    cross-validation (the folds and seeds of :func:`evaluate_attribution`). The baseline is
+    trained on the same strokes and folds.
+
+    Parameters
+    ----------
+    X : array (n, d)
+        Features of the known strokes.
+    y : array (n,)
+        Their players.
+    X_cov : array (n, d, d) or None
+        Their own feature covariances.
+    X_unknown : array (m, d)
+        Features of the unknown players' strokes.
+    X_cov_unknown : array (m, d, d), optional
+    n_splits : int
+        Folds (reduced to the smallest class size).
+    seed : int or Generator
+        Folds and model seeds.
+    rate : float
+        The baseline's intended false-flag rate.
+    feature_names : sequence of str, optional
+    **model_options
+        Passed to :func:`~puttstat.attribution.training.fit_attribution`.
+
+    Returns
+    -------
+    dict
+        ``n_known, n_unknown, protocol, models`` (``signature`` and ``mahalanobis``: ``flagged_rate``,
+        ``false_flag_rate``, ``threshold``, ``rule``; the baseline's are None, with a ``note``, when its
+        pooled covariance is singular) and ``distance2`` (per unknown stroke, both rules).
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> X = np.vstack([rng.normal(m, 1.0, (20, 2)) for m in (0.0, 4.0)])
+    >>> ev = evaluate_unknown(X, np.repeat(["a", "b"], 20), None, rng.normal(30.0, 1.0, (5, 2)))
+    >>> ev["models"]["signature"]["flagged_rate"], ev["models"]["mahalanobis"]["flagged_rate"]
+    (1.0, 1.0)
+    """
+    X, X_unknown = np.asarray(X, dtype=float), np.asarray(X_unknown, dtype=float)
+    classes, yi = encode_labels(y)
+    k = int(min(n_splits, np.bincount(yi).min()))
+    if len(classes) < 2 or k < 2:
+        raise UserInputError("evaluation: needs at least 2 players with at least 2 trials each")
+    if X_unknown.ndim != 2 or len(X_unknown) == 0:
+        raise UserInputError("unknown players: no strokes to evaluate")
+    seed_int, _ = make_rng(seed)
+    folds = stratified_folds(yi, k, seed_int)
+    ours_false, base_false = _held_out_false_flags(X, yi, X_cov, folds, k, seed_int, rate, feature_names,
+                                                   model_options)
+    model = fit_attribution(X, yi, X_cov, feature_names=feature_names, seed=seed_int, **model_options)
+    d2 = model.distance2(X_unknown, X_cov_unknown)
+    baseline, base_d2 = _mahalanobis_entry(X, yi, X_unknown, base_false, rate, seed_int)
+    thr = model.unknown_threshold
+    return {
+        "n_known": int(len(X)), "n_unknown": int(len(X_unknown)),
+        "protocol": "flagged_rate: the model trained on every known stroke, on the unknown players' strokes; "
+                    f"false_flag_rate: known strokes held out in stratified {k}-fold cross-validation",
+        "models": {
+            "signature": {"flagged_rate": float(np.mean(d2 > thr)), "false_flag_rate": float(ours_false.mean()),
+                          "threshold": float(thr) if np.isfinite(thr) else None,
+                          "rule": f"squared Mahalanobis distance to the nearest player (predictive covariance) "
+                                  f"above the out-of-fold {1 - model.unknown_quantile:.3g} quantile"},
+            "mahalanobis": baseline},
+        "distance2": {"signature": [float(v) for v in d2], "mahalanobis": base_d2},
+    }

@@ -40,7 +40,8 @@ def register(subparsers) -> None:
                     "model.json, figures/). Each trial fit is saved in MODEL_DIR as it finishes: the same "
                     "command after an interruption resumes.",
         epilog=examples("puttstat study study -o model --seed 1",
-                        "puttstat study study -o model --seed 1 --no-posterior --no-figures --json"))
+                        "puttstat study study -o model --seed 1 --no-posterior --no-figures --json",
+                        "puttstat study study -o model --unknown study/P7 --no-posterior"))
     p.add_argument("data_dir", metavar="DATA_DIR", help="study folder: one sub-folder per player")
     p.add_argument("-o", "--output", metavar="MODEL_DIR", required=True,
                    help="output folder (replaced atomically; keeps the trial fits to resume)")
@@ -62,6 +63,11 @@ def register(subparsers) -> None:
                    help="Laplace uncertainty instead of a posterior per trial (faster)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.add_argument("--unknown", metavar="DIR",
+                   help="strokes of players the study does not train on (files in DIR or its sub-folders; a "
+                        "player folder of DATA_DIR is left out of the training): evaluation.json reports the "
+                        "share flagged unknown and the false flags on held-out known strokes, ours and a "
+                        "plain Mahalanobis threshold")
     add_start_option(p)
     add_execution_options(p, default_executor="processes", workers=False)
     p.set_defaults(func=run)
@@ -82,6 +88,8 @@ def _summary(res) -> dict:
         "baselines": {n: {k: m[k] for k in pick} for n, m in models.items() if n != "signature"},
         "unknown_threshold": res.model.unknown_threshold,
         "unknown_rate_known": ev["unknown_rate_known"],
+        "unknown_players": None if "unknown_players" not in ev else {
+            k: ev["unknown_players"][k] for k in ("folder", "players", "n_unknown", "models")},
         "time_s": res.timings.get("total_s"),
     }
 
@@ -114,7 +122,8 @@ def run(args: argparse.Namespace) -> int:
                     components=args.components, figures=not args.no_figures, features=args.features,
                     outlier_rule=args.outlier_rule, outlier_rate=args.outlier_rate,
                     log=None if quiet else stderr_log, executor=execution["executor"],
-                    scheduler=execution["scheduler"], force=args.force, progress=False if quiet else None)
+                    scheduler=execution["scheduler"], force=args.force, progress=False if quiet else None,
+                    unknown=args.unknown)
     s = _summary(res)
     if args.json:
         print(json.dumps(s))
@@ -132,4 +141,14 @@ def run(args: argparse.Namespace) -> int:
         print(f"  {name:18s} {m['accuracy']:.3f}  {m['log_loss']:.3f}  {m['brier']:.3f}  {m['ece']:.3f}")
     print(f"unknown-player threshold: D2 > {s['unknown_threshold']:.2f} "
           f"(flags {100 * s['unknown_rate_known']:.1f}% of held-out known strokes)")
+    u = s["unknown_players"]
+    if u is not None:
+        print(f"unknown players ({u['n_unknown']} strokes of {', '.join(u['players'])}): flagged / false flags "
+              "on held-out known strokes")
+        for name, label in (("signature", "signature (ours)"), ("mahalanobis", "mahalanobis")):
+            m = u["models"][name]
+            if m["flagged_rate"] is None:
+                print(f"  {label:18s} {m['note']}")
+            else:
+                print(f"  {label:18s} {100 * m['flagged_rate']:5.1f}%  {100 * m['false_flag_rate']:5.1f}%")
     return 0

@@ -308,3 +308,42 @@ def test_compare_optimisers_saved_into_a_study_folder_for_the_report(resume_stud
     assert load_study(out).optimisers == printed
     code, _, err = run_cli(["study", str(data), "-o", str(out), *FAST], capsys)
     assert code == 0 and err == f"puttstat study: resuming: 12 of 12 trial fits already saved in {out}\n"
+
+
+@pytest.fixture(scope="module")
+def unknown_cli(tmp_path_factory):
+    """``puttstat study --unknown DIR`` once (3 players x 5 trials, 4 strokes of the seventh)."""
+    from puttstat.synth.study import SEVENTH, write_synth_study
+
+    root = tmp_path_factory.mktemp("unknown_cli")
+    data = write_synth_study(root / "data", n_trials=5, variation=0.10, seed=8, players=["P1", "P3", "P5"])
+    write_synth_study(root / "new", n_trials=4, variation=0.10, seed=9, players=[SEVENTH])
+    args = ["study", str(data), "-o", str(root / "model"), "--unknown", str(root / "new"), "--no-posterior",
+            "--no-figures", "--workers", "1"]
+    return {"root": root, "json": subprocess.run(PY + args + ["--json"], capture_output=True, text=True),
+            "args": args}
+
+
+def test_study_unknown_json_summary_has_both_rules(unknown_cli):
+    proc = unknown_cli["json"]
+    assert proc.returncode == 0, proc.stderr
+    u = json.loads(proc.stdout)["unknown_players"]
+    assert u["players"] == {"P7": 4} and set(u["models"]) == {"signature", "mahalanobis"}
+
+
+def test_study_unknown_written_to_evaluation_json(unknown_cli):
+    ev = json.loads((unknown_cli["root"] / "model" / "evaluation.json").read_text())
+    assert len(ev["unknown_players"]["strokes"]) == 4
+
+
+def test_study_unknown_text_prints_flagged_and_false_flag_rates(unknown_cli, capsys):
+    code, out, _ = run_cli(unknown_cli["args"][:3] + [str(unknown_cli["root"] / "model2")] + unknown_cli["args"][4:],
+                           capsys)
+    assert code == 0
+    assert "unknown players (4 strokes of P7): flagged / false flags" in out and "mahalanobis" in out
+
+
+def test_study_unknown_folder_missing_is_exit_2(unknown_cli, tmp_path, capsys):
+    code, _, err = run_cli(["study", str(unknown_cli["root"] / "data"), "-o", str(tmp_path / "m"),
+                            "--unknown", str(tmp_path / "nowhere"), "--no-posterior"], capsys)
+    assert code == 2 and "nowhere" in err and len(err.strip().splitlines()) == 1

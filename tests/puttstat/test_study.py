@@ -178,3 +178,70 @@ def test_study_trials_at_another_frame_rate_get_its_bounds(tmp_path):
         mse_truth = np.mean((model.curve(truth["params"], cloud.frame) - cloud.x_cm) ** 2)
         assert out.fps == 120.0 and out.mse <= mse_truth * (1 + 1e-6)
         assert max(out.params[1::3]) > 0.05                  # beyond the paper's 210 fps cap
+
+
+# ------------------------------------------------ unknown players (issue 10, part 5): --unknown DIR
+
+@pytest.fixture(scope="module")
+def unknown_study(tmp_path_factory):
+    """Three players x 5 trials and 5 strokes of the seventh player in a folder beside the
+    study, run with and without ``unknown`` (Laplace fits, no baselines: quick)."""
+    root = tmp_path_factory.mktemp("unknown")
+    data = write_synth_study(root / "data", n_trials=5, variation=0.10, seed=6, players=["P1", "P3", "P5"])
+    strangers = write_synth_study(root / "strangers", n_trials=5, variation=0.10, seed=7, players=[SEVENTH])
+    opts = dict(seed=2, posterior=False, workers=1, baselines=False, figures=False)
+    return {"data": data, "strangers": strangers, "with": run_study(data, root / "model", unknown=strangers / SEVENTH,
+                                                                      **opts),
+            "without": run_study(data, None, **opts), "model_dir": root / "model"}
+
+
+def test_unknown_players_leave_the_known_trials_and_model_unchanged(unknown_study):
+    a, b = unknown_study["with"], unknown_study["without"]
+    assert [r.params for r in a.fits] == [r.params for r in b.fits]
+    assert np.array_equal(a.model.means, b.model.means) and a.model.unknown_threshold == b.model.unknown_threshold
+
+
+def test_unknown_players_in_evaluation_json(unknown_study):
+    ev = json.loads((unknown_study["model_dir"] / "evaluation.json").read_text())["unknown_players"]
+    assert ev["players"] == {SEVENTH: 5} and ev["n_unknown"] == 5 and ev["n_known"] == 15
+    assert set(ev["models"]) == {"signature", "mahalanobis"}
+    for m in ev["models"].values():
+        assert 0 <= m["flagged_rate"] <= 1 and 0 <= m["false_flag_rate"] <= 1 and m["rule"]
+
+
+def test_unknown_players_seventh_player_is_flagged(unknown_study):
+    # the seventh player is far from the three (95-frame phases, 26 cm either side)
+    models = unknown_study["with"].evaluation["unknown_players"]["models"]
+    assert models["signature"]["flagged_rate"] >= 0.8 and models["mahalanobis"]["flagged_rate"] >= 0.8
+
+
+def test_unknown_players_rates_are_the_per_stroke_flags(unknown_study):
+    u = unknown_study["with"].evaluation["unknown_players"]
+    for name, key in (("signature", "flagged"), ("mahalanobis", "mahalanobis_flagged")):
+        assert u["models"][name]["flagged_rate"] == np.mean([s[key] for s in u["strokes"]])
+    thr = unknown_study["with"].model.unknown_threshold
+    assert [s["flagged"] for s in u["strokes"]] == [s["distance2"] > thr for s in u["strokes"]]
+
+
+def test_unknown_false_flags_are_the_cross_validated_rate(unknown_study):
+    # ours on held-out known strokes: the same folds and models as the evaluation's unknown_rate_known
+    ev = unknown_study["with"].evaluation
+    assert ev["unknown_players"]["models"]["signature"]["false_flag_rate"] == ev["unknown_rate_known"]
+
+
+def test_unknown_player_folder_inside_the_study_is_left_out_of_training(tmp_path):
+    data = write_synth_study(tmp_path / "data", n_trials=4, variation=0.10, seed=3, players=["P1", "P5", SEVENTH])
+    res = run_study(data, None, seed=1, posterior=False, workers=1, baselines=False, unknown=data / SEVENTH)
+    assert res.model.classes == ["P1", "P5"] and {r.player for r in res.fits} == {"P1", "P5"}
+    assert res.evaluation["unknown_players"]["players"] == {SEVENTH: 4}
+    # 4 trials of 2 players in 6 features: the plain pooled covariance is singular in the folds
+    assert res.evaluation["unknown_players"]["models"]["mahalanobis"]["flagged_rate"] is None
+
+
+def test_unknown_folder_without_strokes_is_refused(tmp_path):
+    data = write_synth_study(tmp_path / "data", n_trials=3, variation=0.10, seed=3, players=["P1", "P5"])
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(UserInputError, match="no stroke files of unknown players"):
+        run_study(data, None, posterior=False, workers=1, baselines=False, unknown=tmp_path / "empty")
+    with pytest.raises(InputFileNotFound):
+        run_study(data, None, posterior=False, workers=1, baselines=False, unknown=tmp_path / "nowhere")
