@@ -18,7 +18,7 @@ from swarmfit.compare import (
     loo_compare,
 )
 from swarmfit.errors import UserInputError
-from swarmfit.posterior import sample_posterior
+from swarmfit.posterior import Schedule, sample_posterior
 from swarmfit.problem import Problem
 
 
@@ -66,7 +66,8 @@ def _poly_posterior(y, t, degree, seed):
     b = np.linalg.lstsq(A, y, rcond=None)[0]
     p = Problem.from_residuals(lambda x: A @ x - y, [(-50, 50)] * (degree + 1),
                                batch_residuals=lambda X: X @ A.T - y)
-    post = sample_posterior(p, x0=b, seed=seed, mode="full", max_draws=2000)
+    post = sample_posterior(p, x0=b, seed=seed, mode="full", max_draws=2000,
+                            schedule=Schedule(max_time=None))  # the step budget alone: the same draws under load
     sse = float(np.sum((A @ b - y) ** 2))
     return {"sse": sse, "n": y.size, "n_params": degree + 1, "posterior": post}
 
@@ -91,19 +92,35 @@ def test_loo_close_to_exact_leave_one_out_scale(quadratic_models):
     assert ll - 10 < r["elpd_loo"] < ll
 
 
-def test_compare_models_table(quadratic_models):
-    df = compare_models(quadratic_models)
-    assert list(df.index) == ["deg1", "deg2"]
+@pytest.fixture(scope="module")
+def comparison(quadratic_models):
+    return compare_models(quadratic_models)
+
+
+def test_compare_models_table_has_a_row_per_model_and_every_criterion(comparison):
+    assert list(comparison.index) == ["deg1", "deg2"]
     for col in ("loglik", "aic", "aicc", "bic", "aic_weight", "elpd_loo", "se", "p_loo",
                 "loo_weight", "elpd_diff", "dse"):
-        assert col in df.columns
-    assert df["aic"].idxmin() == "deg2" and df["bic"].idxmin() == "deg2"
-    assert df["elpd_loo"].idxmax() == "deg2"
-    assert df["loo_weight"].sum() == pytest.approx(1.0, abs=1e-6)
-    assert df.loc["deg2", "loo_weight"] > 0.9
-    assert df.loc["deg2", "elpd_diff"] == 0.0
+        assert col in comparison.columns
+
+
+def test_compare_models_every_criterion_prefers_the_true_degree(comparison):
+    assert comparison["aic"].idxmin() == "deg2" and comparison["bic"].idxmin() == "deg2"
+    assert comparison["elpd_loo"].idxmax() == "deg2"
+
+
+def test_compare_models_loo_weights_sum_to_one_and_favour_the_true_degree(comparison):
+    assert comparison["loo_weight"].sum() == pytest.approx(1.0, abs=1e-6)
+    assert comparison.loc["deg2", "loo_weight"] > 0.9
+    assert comparison.loc["deg2", "elpd_diff"] == 0.0
+
+
+def test_loo_compare_ranks_the_true_degree_first(quadratic_models):
     cmp = loo_compare({k: v["posterior"] for k, v in quadratic_models.items()}, method="pseudo-BMA")
     assert cmp.index[0] == "deg2"
+
+
+def test_loo_compare_refuses_an_unknown_method(quadratic_models):
     with pytest.raises(UserInputError, match="method"):
         loo_compare({k: v["posterior"] for k, v in quadratic_models.items()}, method="nope")
 

@@ -4,6 +4,8 @@ from scipy import stats
 
 from swarmfit.errors import UserInputError
 from swarmfit.likelihood import StudentT, check_likelihood, gaussian_loglik, pointwise_loglik, student_t_loglik
+from swarmfit.posterior import Schedule, sample_posterior
+from swarmfit.problem import Problem
 
 
 def test_against_scipy_densities():
@@ -29,9 +31,6 @@ def test_checks():
 
 
 def test_student_t_posterior_ignores_gross_outliers_where_the_gaussian_does_not():
-    from swarmfit.posterior import sample_posterior
-    from swarmfit.problem import Problem
-
     rng = np.random.default_rng(4)
     t = np.linspace(0, 1, 60)
     y = 1.0 + 2.0 * t + 0.05 * rng.standard_normal(60)
@@ -43,8 +42,9 @@ def test_student_t_posterior_ignores_gross_outliers_where_the_gaussian_does_not(
     p = Problem.from_residuals(lambda x: batch(x[None])[0], [(-5, 5), (-5, 5)], batch_residuals=batch,
                                jacobian=lambda x: np.column_stack([np.ones_like(t), t]))
     p.extra["batch_residuals"] = batch
-    robust = sample_posterior(p, x0=[1.0, 2.0], seed=1, likelihood=StudentT(df=3))
-    gauss = sample_posterior(p, x0=[1.0, 2.0], seed=1)
+    untimed = Schedule(max_time=None)          # the step budget alone: the same draws under load
+    robust = sample_posterior(p, x0=[1.0, 2.0], seed=1, likelihood=StudentT(df=3), schedule=untimed)
+    gauss = sample_posterior(p, x0=[1.0, 2.0], seed=1, schedule=untimed)
     med_t = np.median(robust.samples.reshape(-1, 2), axis=0)
     med_g = np.median(gauss.samples.reshape(-1, 2), axis=0)
     assert np.max(np.abs(med_t - [1.0, 2.0])) < 0.05 < np.max(np.abs(med_g - [1.0, 2.0]))

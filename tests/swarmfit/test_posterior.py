@@ -15,6 +15,8 @@ from swarmfit.problem import LinearPart, Problem
 from swarmfit.result import Result
 
 M = 40
+#: the step budget alone, no time limit: the same draws on a loaded machine
+UNTIMED = Schedule(max_time=None)
 
 
 def _linear_data(seed=0):
@@ -69,55 +71,81 @@ def _check_moments(draws, ess, bhat, cov, label):
 def full_post():
     p, A, y = _linear_problem()
     bhat = np.linalg.lstsq(A, y, rcond=None)[0]
-    return sample_posterior(p, x0=bhat, seed=11, mode="full"), A, y
+    return sample_posterior(p, x0=bhat, seed=11, mode="full", schedule=UNTIMED), A, y
 
 
 @pytest.fixture(scope="module")
 def marginal_post():
     p, A, y = _linear_problem(with_linear=True)
     bhat = np.linalg.lstsq(A, y, rcond=None)[0]
-    return sample_posterior(p, x0=np.r_[0.5, bhat], seed=12), A, y
+    return sample_posterior(p, x0=np.r_[0.5, bhat], seed=12, schedule=UNTIMED), A, y
 
 
-def test_full_mode_matches_analytic_linear_gaussian_posterior(full_post):
-    post, A, y = full_post
+def test_full_mode_converges_with_enough_effective_draws(full_post):
+    post = full_post[0]
     assert post.mode == "full" and post.converged, post.message
-    bhat, cov, s2m = _analytic(A, y)
-    ess = min(post.ess["b0"], post.ess["b1"])
-    assert ess > 300
-    _check_moments(post.draws(), ess, bhat, cov, "full")
+    assert min(post.ess["b0"], post.ess["b1"]) > 300
+
+
+def test_full_mode_matches_analytic_linear_gaussian_moments(full_post):
+    post, A, y = full_post
+    bhat, cov, _ = _analytic(A, y)
+    _check_moments(post.draws(), min(post.ess["b0"], post.ess["b1"]), bhat, cov, "full")
+
+
+def test_full_mode_noise_matches_its_analytic_posterior_mean(full_post):
+    post, A, y = full_post
     s2 = post.values("sigma") ** 2
-    assert abs(s2.mean() - s2m) < 4.5 * s2.std() / math.sqrt(post.ess["sigma"])
+    assert abs(s2.mean() - _analytic(A, y)[2]) < 4.5 * s2.std() / math.sqrt(post.ess["sigma"])
 
 
-def test_marginal_mode_matches_analytic_posterior_and_uniform_theta(marginal_post):
-    post, A, y = marginal_post
+def test_marginal_mode_converges_sampling_theta_only(marginal_post):
+    post = marginal_post[0]
     assert post.mode == "marginal" and post.converged, post.message
     assert post.sampled_names == ["theta0"]
-    bhat, cov, s2m = _analytic(A, y)
-    ess = min(post.ess["b0"], post.ess["b1"])
-    _check_moments(post.draws()[:, 1:], ess, bhat, cov, "marginal")
-    s2 = post.values("sigma") ** 2
-    assert abs(s2.mean() - s2m) < 4.5 * s2.std() / math.sqrt(post.ess["sigma"])
-    th = post.values("theta")       # the design ignores theta: uniform on [0, 1]
-    e = post.ess["theta"]
-    assert abs(th.mean() - 0.5) < 4.5 * math.sqrt(1 / 12) / math.sqrt(e)
-    assert abs(th.var() - 1 / 12) < 6 * math.sqrt(1 / 180) / math.sqrt(e)
     assert post.info["rejected_fraction"] == 0.0
 
 
-def test_summary_intervals_and_diagnostics(full_post):
-    post, A, y = full_post
-    s = post.summary()
+def test_marginal_mode_matches_analytic_linear_moments(marginal_post):
+    post, A, y = marginal_post
+    bhat, cov, _ = _analytic(A, y)
+    _check_moments(post.draws()[:, 1:], min(post.ess["b0"], post.ess["b1"]), bhat, cov, "marginal")
+
+
+def test_marginal_mode_noise_matches_its_analytic_posterior_mean(marginal_post):
+    post, A, y = marginal_post
+    s2 = post.values("sigma") ** 2
+    assert abs(s2.mean() - _analytic(A, y)[2]) < 4.5 * s2.std() / math.sqrt(post.ess["sigma"])
+
+
+def test_marginal_mode_theta_the_design_ignores_is_uniform(marginal_post):
+    post = marginal_post[0]
+    th, e = post.values("theta"), post.ess["theta"]     # uniform on [0, 1]
+    assert abs(th.mean() - 0.5) < 4.5 * math.sqrt(1 / 12) / math.sqrt(e)
+    assert abs(th.var() - 1 / 12) < 6 * math.sqrt(1 / 180) / math.sqrt(e)
+
+
+def test_summary_has_ordered_intervals_of_every_parameter(full_post):
+    s = full_post[0].summary()
     assert list(s.index) == ["b0", "b1", "sigma"]
     assert (s["lo"] < s["median"]).all() and (s["median"] < s["hi"]).all()
-    v = post.values("b1")
+
+
+def test_summary_interval_holds_90_percent_of_the_draws(full_post):
+    post = full_post[0]
+    s, v = post.summary(), post.values("b1")
     assert abs(np.mean((v >= s.loc["b1", "lo"]) & (v <= s.loc["b1", "hi"])) - 0.9) < 0.01
-    d = post.diagnostics()
+
+
+def test_diagnostics_state_convergence_and_acceptance(full_post):
+    d = full_post[0].diagnostics()
     assert d["converged"] and d["n_steps"] - d["burn"] >= 50 * d["tau_max"]
     assert 0.05 < d["acceptance"] < 0.9
+
+
+def test_values_of_an_unknown_name_is_a_key_error(full_post):
     with pytest.raises(KeyError, match="not a parameter"):
-        post.values("nope")
+        full_post[0].values("nope")
 
 
 def test_inference_data_has_pointwise_log_likelihood(full_post):
@@ -162,7 +190,7 @@ def test_global_random_state_untouched():
 def test_chain_is_extended_until_50_tau():
     p, A, y = _linear_problem(seed=5)
     bhat = np.linalg.lstsq(A, y, rcond=None)[0]
-    post = sample_posterior(p, x0=bhat, seed=2, mode="full", schedule=Schedule(min_steps=50, chunk=50))
+    post = sample_posterior(p, x0=bhat, seed=2, mode="full", schedule=Schedule(min_steps=50, chunk=50, max_time=None))
     assert post.converged, post.message
     assert post.n_steps > 50
     assert post.n_steps - post.burn >= 50 * post.tau.max()
@@ -200,7 +228,7 @@ def test_posterior_with_optimum_on_a_bound():
     y = -0.2 + 0.5 * rng.standard_normal(30)
     p = Problem.from_residuals(lambda x: x[0] - y, [(0.0, 3.0)],
                                batch_residuals=lambda X: X[:, :1] - y)
-    post = sample_posterior(p, x0=[0.0], seed=3, mode="full")
+    post = sample_posterior(p, x0=[0.0], seed=3, mode="full", schedule=UNTIMED)
     v = post.values("x0")
     assert v.min() >= 0.0 and v.max() <= 3.0
     assert np.median(v) < 0.2
@@ -249,23 +277,29 @@ def test_rejection_keeps_full_parameters_inside_bounds():
     assert 0.3 < post.info["rejected_fraction"] < 0.7
 
 
-def test_bad_arguments_raise_user_errors():
-    p, A, y = _linear_problem()
-    with pytest.raises(UserInputError, match="marginal"):
-        sample_posterior(p, x0=[1.0, 2.0], mode="marginal")
-    with pytest.raises(UserInputError, match="mode"):
-        sample_posterior(p, x0=[1.0, 2.0], mode="nope")
-    with pytest.raises(UserInputError, match="x0"):
-        sample_posterior(p, x0=[1.0])
-    with pytest.raises(UserInputError, match="Result or x0"):
-        sample_posterior(p)
-    with pytest.raises(UserInputError, match="n_walkers"):
-        sample_posterior(p, x0=[1.0, 2.0], n_walkers=3, mode="full")
-    with pytest.raises(UserInputError, match="zero posterior"):
-        sample_posterior(p, x0=[1.0, 2.0], mode="full", log_prior=lambda X: np.full(len(X), -np.inf))
+def _never(X):
+    return np.full(len(X), -np.inf)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(x0=[1.0, 2.0], mode="marginal"), "marginal"),
+    (dict(x0=[1.0, 2.0], mode="nope"), "mode"),
+    (dict(x0=[1.0]), "x0"),
+    (dict(), "Result or x0"),
+    (dict(x0=[1.0, 2.0], n_walkers=3, mode="full"), "n_walkers"),
+    (dict(x0=[1.0, 2.0], mode="full", log_prior=_never), "zero posterior"),
+])
+def test_bad_arguments_raise_user_errors(kwargs, message):
+    p, _, _ = _linear_problem()
+    with pytest.raises(UserInputError, match=message):
+        sample_posterior(p, **kwargs)
+
+
+def test_a_problem_without_residuals_is_refused():
     q = Problem(lambda X: (X ** 2).sum(1), [(-1, 1)])
     with pytest.raises(UserInputError, match="residuals"):
         sample_posterior(q, x0=[0.0])
+
 
 
 def test_integrated_time_constant_and_white_noise():
@@ -302,8 +336,8 @@ def test_adaptive_default_and_ensemble_moves_agree_with_the_analytic_posterior()
     ensemble moves target the same posterior; the kept chain starts after adaptation."""
     p, A, y = _linear_problem(seed=9)
     bhat, cov, _ = _analytic(A, y)
-    auto = sample_posterior(p, x0=bhat, seed=5, mode="full")
-    ens = sample_posterior(p, x0=bhat, seed=5, mode="full", moves="ensemble")
+    auto = sample_posterior(p, x0=bhat, seed=5, mode="full", schedule=UNTIMED)
+    ens = sample_posterior(p, x0=bhat, seed=5, mode="full", moves="ensemble", schedule=UNTIMED)
     assert auto.info["adaptive"] and not ens.info["adaptive"]
     assert auto.burn >= auto.info["stage_start"] > 0
     for post in (auto, ens):
