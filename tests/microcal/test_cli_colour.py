@@ -21,30 +21,72 @@ def _write_chart(tmp_path, measured, reference, encoding="srgb8"):
     return str(tmp_path / "m.csv"), str(tmp_path / "r.csv")
 
 
-def test_colour_on_table5_linear_json_keys(tmp_path, capsys):
-    m, r = _write_chart(tmp_path, *table5(), encoding="linear")
-    code, out, err = _run(capsys, "colour", m, r, "--encoding", "linear", "--outliers", "1", "--json",
-                          "-o", str(tmp_path / "ccm.json"), "--save", str(tmp_path / "res"))
+@pytest.fixture(scope="module")
+def table5_run(tmp_path_factory, cli_run):
+    """``colour`` on the paper's Table 5 (linear), one outlier, -o and --save: (printed JSON, folder)."""
+    tmp = tmp_path_factory.mktemp("table5")
+    m, r = _write_chart(tmp, *table5(), encoding="linear")
+    code, out, err = cli_run(main, ["colour", m, r, "--encoding", "linear", "--outliers", "1", "--json",
+                                    "-o", tmp / "ccm.json", "--save", tmp / "res"])
     assert code == 0, err
-    d = json.loads(out)
+    return json.loads(out), tmp
+
+
+def test_colour_json_keys(table5_run):
+    d = table5_run[0]
     assert {"ccm", "outliers", "total_abs_error_255", "delta_e00", "patches"} <= set(d)
+    assert set(d["delta_e00"]) == {"mean", "max"}
+
+
+def test_colour_drops_table5s_outlier_and_fits_a_3x3_matrix(table5_run):
+    d = table5_run[0]
     assert d["outliers"] == [16] and np.shape(d["ccm"]) == (3, 3)
-    assert set(d["delta_e00"]) == {"mean", "max"} and len(d["patches"]) == 24
-    assert set(d["patches"][0]) == {"patch", "delta_e00", "abs_error_255"}
-    assert json.loads((tmp_path / "ccm.json").read_text()) == d
-    assert load_results(tmp_path / "res")["colour"].table("patches").shape[0] == 24
 
 
-def test_glare_chart_srgb8_names_glare_patches_with_posterior_and_runs(tmp_path, capsys):
+def test_colour_lists_every_patch(table5_run):
+    d = table5_run[0]
+    assert len(d["patches"]) == 24 and set(d["patches"][0]) == {"patch", "delta_e00", "abs_error_255"}
+
+
+def test_colour_model_file_is_the_printed_json(table5_run):
+    d, tmp = table5_run
+    assert json.loads((tmp / "ccm.json").read_text()) == d
+
+
+def test_colour_saves_the_patches_with_its_results(table5_run):
+    assert load_results(table5_run[1] / "res")["colour"].table("patches").shape[0] == 24
+
+
+@pytest.fixture(scope="module")
+def glare(tmp_path_factory):
+    """A chart with two glare patches (sRGB, 8 bits): (chart, measured CSV, reference CSV)."""
     chart = colour_chart(seed=3, glare=2)
-    m, r = _write_chart(tmp_path, chart.measured, chart.reference)
-    code, out, err = _run(capsys, "colour", m, r, "--outliers", "2", "--json", "--posterior")
+    return (chart, *_write_chart(tmp_path_factory.mktemp("glare"), chart.measured, chart.reference))
+
+
+@pytest.fixture(scope="module")
+def glare_posterior(glare, cli_run):
+    _, m, r = glare
+    code, out, err = cli_run(main, ["colour", m, r, "--outliers", "2", "--json", "--posterior"])
     assert code == 0, err
-    d = json.loads(out)
-    assert d["outliers"] == chart.glare_patches
-    assert np.max(np.abs(np.array(d["ccm"]) - chart.ccm)) < 0.02
-    post = d["posterior"]
+    return json.loads(out)
+
+
+def test_glare_patches_are_named_as_outliers(glare, glare_posterior):
+    assert glare_posterior["outliers"] == glare[0].glare_patches
+
+
+def test_glare_chart_matrix_is_recovered(glare, glare_posterior):
+    assert np.max(np.abs(np.array(glare_posterior["ccm"]) - glare[0].ccm)) < 0.02
+
+
+def test_glare_chart_posterior_gives_matrix_and_delta_e_intervals(glare_posterior):
+    post = glare_posterior["posterior"]
     assert np.shape(post["ccm_lo"]) == (3, 3) and set(post["delta_e00_mean"]) == {"median", "lo", "hi"}
+
+
+def test_glare_chart_repeated_runs_name_the_glare_patches_each_run(glare, capsys):
+    chart, m, r = glare
     code, out, err = _run(capsys, "colour", m, r, "--outliers", "2", "--json", "--method", "pso", "--runs", "2")
     assert code == 0, err
     runs = json.loads(out)["runs"]
