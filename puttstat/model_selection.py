@@ -171,7 +171,9 @@ def compare_stroke_models(cloud, max_components: int = MAX_COMPONENTS, *, seed: 
     criterion : {"loo", "bic", "aicc"}
         How ``best`` is chosen; ``"loo"`` needs a posterior per K (the default).
     posterior_options : dict, optional
-        Passed to :func:`puttstat.posterior.stroke_posterior` (e.g. ``max_time``).
+        Passed to :func:`puttstat.posterior.stroke_posterior`; default 8000 steps, 2000
+        draws and no time limit (``max_time`` adds one, and makes seeded results depend on
+        the machine's speed).
     start : {"error", "auto"}
         A cloud that does not start at frame 0 (:func:`puttstat.fit.prepare_cloud`).
 
@@ -190,7 +192,8 @@ def compare_stroke_models(cloud, max_components: int = MAX_COMPONENTS, *, seed: 
         criterion_used = criterion
     seed_int, _ = make_rng(seed)
     seeds = spawn_seeds(seed_int, 2 * max_components)
-    opts = {"max_time": 10.0, "max_steps": 8000, "max_draws": 2000}
+    # a step budget, no wall-clock limit unless asked for: a seed gives the same numbers on every machine
+    opts = {"max_time": None, "max_steps": 8000, "max_draws": 2000}
     opts.update(posterior_options or {})
     n_points = len(np.asarray(cloud.frame))
     Ks = [k for k in range(1, int(max_components) + 1) if n_points >= 3 * k + 2]

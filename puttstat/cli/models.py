@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 
 from swarmfit.cli.framework import examples
 from swarmfit.errors import UserInputError
@@ -43,6 +44,10 @@ def register(subparsers) -> None:
     p.add_argument("--criterion", default="loo", choices=("loo", "bic", "aicc"),
                    help="how the best K is chosen (default loo; bic/aicc skip the posteriors)")
     p.add_argument("--fps", type=float, default=None, help="frame rate of the recording (default 210)")
+    p.add_argument("--max-time", type=float, default=None, metavar="SECONDS",
+                   help="stop each posterior after this many seconds (default: none, a budget of 8000 "
+                        "steps, so a seed gives the same numbers on every machine; with a limit they "
+                        "depend on the machine's speed)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     add_start_option(p)
     p.set_defaults(func=run)
@@ -71,9 +76,12 @@ def run(args: argparse.Namespace) -> int:
         raise UserInputError(f"--seed: expected a non-negative integer, got {args.seed}")
     if not 1 <= args.max_components <= 4:
         raise UserInputError(f"--max-components: expected 1..4, got {args.max_components}")
+    if args.max_time is not None and not (math.isfinite(args.max_time) and args.max_time > 0):
+        raise UserInputError(f"--max-time: expected a positive number of seconds, got {args.max_time}")
     cloud = read_cloud(args.cloud, fps=DEFAULT_FPS if args.fps is None else args.fps)
     res = compare_stroke_models(cloud, args.max_components, seed=args.seed, method=args.method,
-                                criterion=args.criterion, start=args.start)
+                                criterion=args.criterion, start=args.start,
+                                posterior_options={"max_time": args.max_time})
     out = res.to_json_dict()
     out["file"] = str(args.cloud)
     if args.json:

@@ -85,6 +85,17 @@ def test_missing_file_and_bad_options(tmp_path, capsys):
     p.write_text("frame,x_cm\n0,0\n1,1\n")
     assert main(["compare-models", str(p), "--max-components", "7"]) == 2
     assert "max-components" in capsys.readouterr().err
+    for bad in ("0", "nan"):
+        assert main(["compare-models", str(p), "--max-time", bad]) == 2
+        assert "--max-time" in capsys.readouterr().err
+
+
+def test_the_same_seed_gives_the_same_numbers(models_json, cli_run):
+    """The posteriors run on a step budget (no clock unless --max-time): the same command
+    prints the same JSON, whatever the machine's load."""
+    code, out, _ = cli_run(main, ["compare-models", models_json[2], "--max-components", "2", "--seed", "3",
+                                  "--json"])
+    assert code == 0 and out.strip().splitlines() == models_json[1]
 
 
 def test_a_cloud_that_does_not_start_at_address(cloud_csv, capsys):
