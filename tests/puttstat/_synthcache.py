@@ -167,3 +167,28 @@ def assert_bad_cloud_exits_2(tmp_path: Path, capsys, body: str, needle: str, com
     assert rc == 2
     assert err.startswith("puttstat: error: ") and len(err.strip().splitlines()) == 1
     assert "bad.csv" in err and needle in err
+
+
+def shared_once(tmp_path_factory, name: str, build):
+    """``build(folder)`` once per test session, shared by the pytest-xdist workers: the first
+    worker to ask builds it under a file lock and pickles the result, the others load it (an
+    expensive module fixture then costs one build however its tests are spread)."""
+    import fcntl
+    import os
+    import pickle
+
+    base = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        base = base.parent  # the session's folder, common to the workers
+    folder = base / f"shared-{name}"
+    done = folder / "result.pkl"
+    with open(base / f"shared-{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not done.exists():
+            folder.mkdir(exist_ok=True)
+            result = build(folder)
+            with open(done, "wb") as fh:
+                pickle.dump(result, fh)
+            return result
+    with open(done, "rb") as fh:
+        return pickle.load(fh)

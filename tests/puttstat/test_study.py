@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 import pytest
+from _synthcache import shared_once
 
 from puttstat.attribution.evaluation import classification_metrics
 from puttstat.signature import OUTLIER_FEATURES, calibrated_outliers, paper_outliers
@@ -31,80 +32,144 @@ def make_study10(root):
     return {"root": root, "res": res, "tests": tests, "rec_t": rec_t, "rec_7": rec_7}
 
 
-@pytest.mark.slow
-def test_study_10pct(tmp_path):
-    """One 6 x 30 study (10 % variation) and fresh strokes, checked three ways (a single
-    test so that parallel workers do not each build it)."""
-    study10 = make_study10(tmp_path)
-    check_fresh_strokes_accuracy_and_log_loss(study10)
-    check_seventh_player_flagged_unknown_known_players_rarely(study10)
-    check_study_outputs_follow_the_paper_rule(study10)
+@pytest.fixture(scope="module")
+def study10(tmp_path_factory):
+    """One 6 x 30 study (10 % variation) and fresh strokes, built once for every worker."""
+    return shared_once(tmp_path_factory, "study10", make_study10)
 
 
-def check_fresh_strokes_accuracy_and_log_loss(study10):
+@pytest.fixture(scope="module")
+def fresh10(study10):
     model = study10["res"].model
     X, S, ok = _features(study10["rec_t"])
     labels = {str(p): name for p, name in study10["tests"]}
     y = np.searchsorted(model.classes, [labels[r.file] for r in ok])
-    assert len(ok) >= 0.95 * len(study10["tests"])
-    met = classification_metrics(model.predict_proba(X, S), y, model.classes)
-    assert met["accuracy"] >= 0.90, met
-    assert met["log_loss"] <= 0.30, met
+    return ok, classification_metrics(model.predict_proba(X, S), y, model.classes)
 
 
-def check_seventh_player_flagged_unknown_known_players_rarely(study10):
-    model = study10["res"].model
+@pytest.mark.slow
+def test_study_10pct_fresh_strokes_are_fitted(study10, fresh10):
+    assert len(fresh10[0]) >= 0.95 * len(study10["tests"])
+
+
+@pytest.mark.slow
+def test_study_10pct_fresh_strokes_accuracy(fresh10):
+    assert fresh10[1]["accuracy"] >= 0.90, fresh10[1]
+
+
+@pytest.mark.slow
+def test_study_10pct_fresh_strokes_log_loss(fresh10):
+    assert fresh10[1]["log_loss"] <= 0.30, fresh10[1]
+
+
+@pytest.mark.slow
+def test_study_10pct_known_players_rarely_flagged_unknown(study10):
     X, S, _ = _features(study10["rec_t"])
-    known_rate = model.is_unknown(X, S).mean()
+    assert study10["res"].model.is_unknown(X, S).mean() <= 0.10
+
+
+@pytest.mark.slow
+def test_study_10pct_seventh_player_flagged_unknown(study10):
     X7, S7, ok7 = _features(study10["rec_7"])
     assert len(ok7) >= 15
-    unknown_rate = model.is_unknown(X7, S7).mean()
-    assert known_rate <= 0.10, known_rate
-    assert unknown_rate >= 0.8, unknown_rate
+    assert study10["res"].model.is_unknown(X7, S7).mean() >= 0.8
 
 
-def check_study_outputs_follow_the_paper_rule(study10):
-    res = study10["res"]
-    out = study10["root"] / "model"
+@pytest.fixture(scope="module")
+def outputs10(study10):
     import pandas as pd
 
-    fits = pd.read_csv(out / "fits.csv")
-    assert len(fits) == 180
-    ev = json.loads((out / "evaluation.json").read_text())
-    for player, g in fits.groupby("player"):
+    out = study10["root"] / "model"
+    return (pd.read_csv(out / "fits.csv"), json.loads((out / "evaluation.json").read_text()),
+            pd.read_csv(out / "signatures.csv").set_index("player"))
+
+
+@pytest.mark.slow
+def test_study_10pct_fits_csv_has_every_trial(outputs10):
+    assert len(outputs10[0]) == 180
+
+
+@pytest.mark.slow
+def test_study_10pct_paper_flags_are_the_paper_rule_on_the_written_parameters(outputs10):
+    for _, g in outputs10[0].groupby("player"):
         params = g[[f"{p}{k}" for k in (1, 2, 3) for p in "abc"]].to_numpy()
         assert paper_outliers(params).outlier.tolist() == g["outlier_paper"].tolist()
+
+
+@pytest.mark.slow
+def test_study_10pct_calibrated_flags_are_the_rule_s_cutoff(outputs10):
+    fits, ev, _ = outputs10
+    for player, g in fits.groupby("player"):
         counts = ev["players"][player]
         phases = {k: g[k].to_numpy() for k in OUTLIER_FEATURES}
         assert counts["calibrated_cutoff"] == calibrated_outliers(phases).cutoff
         assert g["outlier_calibrated"].tolist() == (g["robust_d2"] > counts["calibrated_cutoff"]).tolist()
         assert g["outlier"].tolist() == g["outlier_calibrated"].tolist()  # the default rule
+
+
+@pytest.mark.slow
+def test_study_10pct_evaluation_counts_both_rules(outputs10):
+    fits, ev, _ = outputs10
+    for player, g in fits.groupby("player"):
+        counts = ev["players"][player]
         assert counts["n_outliers"] == counts["n_outliers_calibrated"] == g["outlier_calibrated"].sum()
         assert counts["n_outliers_paper"] == g["outlier_paper"].sum()
-    # the paper's rule flags many clean trials, the calibrated one few (issue 10, part 4)
+
+
+@pytest.mark.slow
+def test_study_10pct_paper_rule_flags_many_the_calibrated_few(outputs10):
+    # issue 10, part 4
+    fits = outputs10[0]
     assert fits["outlier_paper"].mean() > 0.3 and fits["outlier_calibrated"].mean() < 0.15
-    sig = pd.read_csv(out / "signatures.csv").set_index("player")
+
+
+@pytest.mark.slow
+def test_study_10pct_signatures_count_every_trial(outputs10):
+    sig = outputs10[2]
     assert (sig["n_inliers"] + sig["n_outliers"] == 30).all() and set(sig["outlier_rule"]) == {"calibrated"}
+
+
+@pytest.mark.slow
+def test_study_10pct_signature_sits_near_the_inliers_median(outputs10):
     # the signature's quantities sit near the inlier trials' median (not a broken average)
+    fits, _, sig = outputs10
     for player, g in fits[~fits["outlier"]].groupby("player"):
         for name in ("neg_amplitude", "backswing_frames", "pos_amplitude"):
             med, sd = g[name].median(), g[name].std()
             assert abs(sig.loc[player, name] - med) <= 1.5 * sd + 1e-9, (player, name)
-    assert ev["models"]["signature"]["accuracy"] >= 0.9
-    assert res.model.info["trained_on"].startswith("all usable trials")
 
 
 @pytest.mark.slow
-def test_15pct_variation_log_loss_vs_baselines_and_calibration(tmp_path):
-    data = write_synth_study(tmp_path / "data", n_trials=30, variation=0.15, seed=99)
-    res = run_study(data, None, seed=4, posterior=False, workers=2, figures=False)
-    models = res.evaluation["models"]
-    ours = models["signature"]
-    cmp = res.evaluation["vs_best_baseline"]
-    # "no worse than the best baseline": the paired per-stroke log-loss difference over the
-    # same held-out strokes is not significantly positive (2 standard errors)
-    assert cmp["log_loss_difference"] <= 2 * cmp["standard_error"], (cmp, {k: v["log_loss"] for k, v in models.items()})
-    assert ours["ece"] <= 0.10
+def test_study_10pct_cross_validated_accuracy(outputs10):
+    assert outputs10[1]["models"]["signature"]["accuracy"] >= 0.9
+
+
+@pytest.mark.slow
+def test_study_10pct_model_trained_on_every_usable_trial(study10):
+    assert study10["res"].model.info["trained_on"].startswith("all usable trials")
+
+
+@pytest.fixture(scope="module")
+def study15(tmp_path_factory):
+    def build(root):
+        data = write_synth_study(root / "data", n_trials=30, variation=0.15, seed=99)
+        return run_study(data, None, seed=4, posterior=False, workers=2, figures=False).evaluation
+
+    return shared_once(tmp_path_factory, "study15", build)
+
+
+@pytest.mark.slow
+def test_15pct_variation_log_loss_no_worse_than_the_best_baseline(study15):
+    # the paired per-stroke log-loss difference over the same held-out strokes is not
+    # significantly positive (2 standard errors)
+    cmp = study15["vs_best_baseline"]
+    assert cmp["log_loss_difference"] <= 2 * cmp["standard_error"], (
+        cmp, {k: v["log_loss"] for k, v in study15["models"].items()})
+
+
+@pytest.mark.slow
+def test_15pct_variation_calibration(study15):
+    assert study15["models"]["signature"]["ece"] <= 0.10
 
 
 def test_run_study_is_executor_independent(tmp_path):
@@ -115,49 +180,80 @@ def test_run_study_is_executor_independent(tmp_path):
     assert np.array_equal(a.model.means, b.model.means)
 
 
-def test_discover_study_errors(tmp_path):
+def test_discover_study_missing_folder(tmp_path):
     with pytest.raises(InputFileNotFound):
         discover_study(tmp_path / "nope")
+
+
+def test_discover_study_empty_folder(tmp_path):
     (tmp_path / "P1").mkdir()
     with pytest.raises(UserInputError, match="empty study folder"):
         discover_study(tmp_path)
+
+
+def test_discover_study_file_is_not_a_folder(tmp_path):
     f = tmp_path / "file.csv"
     f.write_text("")
     with pytest.raises(UserInputError, match="not a folder"):
         discover_study(f)
 
 
-def _blas_threads(job=None) -> int:
-    from threadpoolctl import threadpool_info
-
-    return max((i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"), default=1)
-
-
-def test_study_checks_clouds_from_other_tools(tmp_path):
-    """The fit's cloud checks in a study: a track in mm is excluded naming the unit, a late
-    start is excluded (or shifted with ``"start": "auto"``), a mirrored trial is fitted
-    mirrored and recorded in fits.csv."""
+@pytest.fixture(scope="module")
+def other_tools(tmp_path_factory):
+    """The fit's cloud checks in a study: P1's first three trials changed to a track in mm, a
+    late start and a mirrored track; the study run as it is and with ``"start": "auto"``."""
     from puttstat.cloud import read_cloud, write_cloud
-    from puttstat.trials import load_config
 
-    data = write_synth_study(tmp_path / "data", n_trials=5, variation=0.10, seed=4, players=["P1", "P5"])
-    files = sorted((data / "P1").glob("*.csv"))
+    data = write_synth_study(tmp_path_factory.mktemp("other") / "data", n_trials=5, variation=0.10, seed=4,
+                             players=["P1", "P5"])
+    files = [str(f) for f in sorted((data / "P1").glob("*.csv"))]
     for f, change in zip(files, ("mm", "late", "mirror")):
         c = read_cloud(f)
         frames = c.frame + 118 if change == "late" else c.frame
         x = {"mm": 10 * c.x_cm, "mirror": -c.x_cm}.get(change, c.x_cm)
         write_cloud(f, frames, x_cm=x)
-    res = run_study(data, None, seed=2, posterior=False, workers=1, baselines=False)
-    reasons = {e["file"]: e["reason"] for e in res.excluded}
-    assert set(reasons) == {str(files[0]), str(files[1])}
-    assert "millimetres" in reasons[str(files[0])]
-    assert "starts at frame 118" in reasons[str(files[1])] and "--start auto" in reasons[str(files[1])]
-    row = {r.file: r for r in res.fits}
-    assert row[str(files[2])].mirrored is True and row[str(files[2])].phases["neg_amplitude"] < 0
-    assert sum(r.mirrored for r in res.fits) == 1
-    auto = run_study(data, None, seed=2, posterior=False, workers=1, baselines=False, config={"start": "auto"})
-    assert [e["file"] for e in auto.excluded] == [str(files[0])]
-    assert {r.file: r for r in auto.fits}[str(files[1])].frame_shift == 118
+    opts = dict(seed=2, posterior=False, workers=1, baselines=False)
+    res = run_study(data, None, **opts)
+    auto = run_study(data, None, config={"start": "auto"}, **opts)
+    return files, res, auto, {e["file"]: e["reason"] for e in res.excluded}
+
+
+def test_other_tools_mm_and_late_trials_are_excluded(other_tools):
+    files, _, _, reasons = other_tools
+    assert set(reasons) == {files[0], files[1]}
+
+
+def test_other_tools_mm_track_names_the_unit(other_tools):
+    assert "millimetres" in other_tools[3][other_tools[0][0]]
+
+
+def test_other_tools_late_start_names_the_frame_and_the_option(other_tools):
+    reason = other_tools[3][other_tools[0][1]]
+    assert "starts at frame 118" in reason and "--start auto" in reason
+
+
+def test_other_tools_mirrored_trial_is_fitted_mirrored(other_tools):
+    row = {r.file: r for r in other_tools[1].fits}[other_tools[0][2]]
+    assert row.mirrored is True and row.phases["neg_amplitude"] < 0
+
+
+def test_other_tools_only_the_mirrored_trial_is_mirrored(other_tools):
+    assert sum(r.mirrored for r in other_tools[1].fits) == 1
+
+
+def test_other_tools_start_auto_keeps_the_late_trial(other_tools):
+    files, _, auto, _ = other_tools
+    assert [e["file"] for e in auto.excluded] == [files[0]]
+
+
+def test_other_tools_start_auto_records_the_shift(other_tools):
+    files, _, auto, _ = other_tools
+    assert {r.file: r for r in auto.fits}[files[1]].frame_shift == 118
+
+
+def test_config_with_an_unknown_start_mode_is_refused(tmp_path):
+    from puttstat.trials import load_config
+
     cfg = tmp_path / "cfg.json"
     cfg.write_text(json.dumps({"start": "later"}))
     with pytest.raises(UserInputError, match="start"):
