@@ -124,6 +124,25 @@ class OptimiserComparison:
     ``runs``, ``table1`` and ``summary`` are the paper's stop rule (None without a
     target); ``fair_runs`` and ``fair_summary`` the fair comparison (None with
     ``fair=False``).
+
+    Attributes
+    ----------
+    runs, table1, summary : pandas.DataFrame or None
+        The paper's stop rule: one row per run, Table 1's columns, the reach-the-target summary.
+    fair_runs, fair_summary : pandas.DataFrame or None
+        The fair comparison: one row per run and its summary.
+    best_mse : dict of str to float
+        Per stroke, the best MSE any run found.
+    target : float or None
+        The paper's target MSE.
+    max_time : float or None
+        Time limit per run, seconds.
+    fair_max_evals : int or dict
+        The fair comparison's evaluation budget.
+    seed : int
+        The study seed.
+    iterations : dict of str to str
+        What one iteration is, per method.
     """
 
     runs: pd.DataFrame | None
@@ -141,7 +160,12 @@ class OptimiserComparison:
     def to_json_dict(self) -> dict[str, Any]:
         """``{"seed", "max_time", "tol", "best_mse", "iterations", "paper": {"target",
         "table1", "summary", "runs"} or None, "fair": {"max_evals", "max_time", "summary",
-        "runs"} or None}`` (NaN as null)."""
+        "runs"} or None}`` (NaN as null).
+
+        Returns
+        -------
+        dict
+        """
         paper = None if self.runs is None else {
             "target": self.target, "max_time": self.max_time, "table1": _records(self.table1),
             "summary": _records(self.summary), "runs": _records(self.runs)}
@@ -168,7 +192,21 @@ def _stroke_label(label: str, i: int) -> str:
 def stroke_problems(clouds: Sequence, components: int = 3, start: str = "error") -> dict[str, Any]:
     """``{label: Problem}`` for the clouds: labels are the file names (made unique), the
     clouds pass :func:`puttstat.fit.prepare_cloud` (unit, start, direction) and the
-    frequency bounds follow each cloud's frame rate."""
+    frequency bounds follow each cloud's frame rate.
+
+    Parameters
+    ----------
+    clouds : sequence
+        Clouds, CSV paths or ``(frames, x_cm)`` pairs.
+    components : int
+        Sinusoids of the model.
+    start : {"error", "auto"}
+        A cloud that does not start at frame 0 (:func:`puttstat.fit.prepare_cloud`).
+
+    Returns
+    -------
+    dict of str to swarmfit.Problem
+    """
     out: dict[str, Any] = {}
     for i, c in enumerate(clouds):
         frames, x_cm, fps, label = cloud_arrays(c)

@@ -40,7 +40,18 @@ def _source(study) -> str:
 
 
 def data_section(study) -> Section:
-    """Players, usable and excluded trials, points and missing frames per player."""
+    """Players, usable and excluded trials, points and missing frames per player.
+
+    Parameters
+    ----------
+    study : puttstat.report.SavedStudy
+        The saved study folder (:func:`puttstat.report.load_study`).
+
+    Returns
+    -------
+    reports.Section
+        With a :class:`reports.Note` where the folder lacks what the section shows.
+    """
     fits = study.fits
     excluded = pd.DataFrame(study.evaluation.get("excluded") or [], columns=["player", "trial", "reason"])
     info = study.model.get("info", {})
@@ -92,7 +103,19 @@ def _band_text(study) -> str:
 
 
 def fits_section(study, n_worst: int = 3) -> Section:
-    """A typical trial per player (median MSE) and the worst fits, Figs. 5-8 style."""
+    """A typical trial per player (median MSE) and the worst fits, Figs. 5-8 style.
+
+    Parameters
+    ----------
+    study : puttstat.report.SavedStudy
+        The saved study folder (:func:`puttstat.report.load_study`).
+    n_worst : int
+        How many of the worst fits to draw besides each player's typical one.
+
+    Returns
+    -------
+    reports.Section
+    """
     sec = Section("Trial fits")
     if study.trials is None:
         return sec.add(Note(f"No fits drawn: {_NO_TRIALS}."))
@@ -167,7 +190,18 @@ def _fair_protocol(opt: dict) -> list:
 
 
 def optimisers_section(study) -> Section:
-    """Table 1 and the distributions across repeated runs, when saved."""
+    """Table 1 and the distributions across repeated runs, when saved.
+
+    Parameters
+    ----------
+    study : puttstat.report.SavedStudy
+        The saved study folder (:func:`puttstat.report.load_study`).
+
+    Returns
+    -------
+    reports.Section
+        With a :class:`reports.Note` where the folder lacks what the section shows.
+    """
     sec = Section("Optimiser comparison")
     opt = study.optimisers
     if opt is None:
@@ -188,7 +222,18 @@ def optimisers_section(study) -> Section:
 
 
 def models_section(study) -> Section:
-    """The compare-models table per stroke, when saved."""
+    """The compare-models table per stroke, when saved.
+
+    Parameters
+    ----------
+    study : puttstat.report.SavedStudy
+        The saved study folder (:func:`puttstat.report.load_study`).
+
+    Returns
+    -------
+    reports.Section
+        With a :class:`reports.Note` where the folder lacks what the section shows.
+    """
     sec = Section("Model comparison")
     if study.models is None:
         return sec.add(Note("No model comparison in this study folder. To include one, run "
@@ -212,7 +257,18 @@ def _player_params(study) -> dict[str, tuple[np.ndarray, pd.DataFrame]]:
 
 
 def outliers_section(study) -> Section:
-    """Figs. 11-13 per sinusoid with both rules' outliers, and the counts."""
+    """Figs. 11-13 per sinusoid with both rules' outliers, and the counts.
+
+    Parameters
+    ----------
+    study : puttstat.report.SavedStudy
+        The saved study folder (:func:`puttstat.report.load_study`).
+
+    Returns
+    -------
+    reports.Section
+        With a :class:`reports.Note` where the folder lacks what the section shows.
+    """
     by_player = _player_params(study)
     players = list(by_player)
     pairs = ellipse_pairs(study.components)
@@ -257,7 +313,18 @@ def _t_end(study, idx: np.ndarray) -> float:
 
 
 def average_section(study) -> Section:
-    """Fig. 14: average trajectories of the inliers with their spread."""
+    """Fig. 14: average trajectories of the inliers with their spread.
+
+    Parameters
+    ----------
+    study : puttstat.report.SavedStudy
+        The saved study folder (:func:`puttstat.report.load_study`).
+
+    Returns
+    -------
+    reports.Section
+        With a :class:`reports.Note` where the folder lacks what the section shows.
+    """
     curves = []
     for p, (P, g) in _player_params(study).items():
         inl = ~g["outlier"].astype(bool).to_numpy()
@@ -282,7 +349,18 @@ def _pm(mean, sd, digits: int = 3) -> str:
 
 
 def signature_section(study) -> Section:
-    """Table 2 with its spread."""
+    """Table 2 with its spread.
+
+    Parameters
+    ----------
+    study : puttstat.report.SavedStudy
+        The saved study folder (:func:`puttstat.report.load_study`).
+
+    Returns
+    -------
+    reports.Section
+        With a :class:`reports.Note` where the folder lacks what the section shows.
+    """
     sig = study.signatures
     rows = []
     for _, r in sig.iterrows():
@@ -329,7 +407,19 @@ def _diagnostics_table(fits: pd.DataFrame) -> pd.DataFrame:
 
 
 def posterior_section(study, trial: str | None = None) -> Section:
-    """Tau, acceptance, ESS and convergence per player; a corner plot of one trial."""
+    """Tau, acceptance, ESS and convergence per player; a corner plot of one trial.
+
+    Parameters
+    ----------
+    study : puttstat.report.SavedStudy
+        The saved study folder (:func:`puttstat.report.load_study`).
+    trial : str, optional
+        The trial of the corner plot, ``PLAYER/TRIAL`` (``puttstat report --trial``); default: the section chooses.
+
+    Returns
+    -------
+    reports.Section
+    """
     fits = study.fits
     sec = Section("Posterior diagnostics")
     if "tau" not in fits:
@@ -383,7 +473,18 @@ def _unknown_block(study) -> list:
 
 
 def attribution_section(study) -> Section:
-    """Metrics against the baselines, confusion matrix, reliability diagram, unknown rates."""
+    """Metrics against the baselines, confusion matrix, reliability diagram, unknown rates.
+
+    Parameters
+    ----------
+    study : puttstat.report.SavedStudy
+        The saved study folder (:func:`puttstat.report.load_study`).
+
+    Returns
+    -------
+    reports.Section
+        With a :class:`reports.Note` where the folder lacks what the section shows.
+    """
     ev = study.evaluation
     models = ev["models"]
     cv = ev.get("cv", {})
@@ -422,14 +523,35 @@ def _flat(prefix: str, obj, out: dict) -> None:
 
 
 def json_text(obj) -> str:
-    """Compact JSON text of ``obj`` (for table cells)."""
+    """Compact JSON text of ``obj`` (for table cells).
+
+    Parameters
+    ----------
+    obj : object
+        JSON-able value (others are written with ``str``).
+
+    Returns
+    -------
+    str
+    """
     import json
 
     return json.dumps(obj, separators=(",", ":"), default=str)
 
 
 def metadata_section(study) -> Section:
-    """Versions, seeds, settings, date, machine and timings of the study run."""
+    """Versions, seeds, settings, date, machine and timings of the study run.
+
+    Parameters
+    ----------
+    study : puttstat.report.SavedStudy
+        The saved study folder (:func:`puttstat.report.load_study`).
+
+    Returns
+    -------
+    reports.Section
+        With a :class:`reports.Note` where the folder lacks what the section shows.
+    """
     sec = Section("Run metadata")
     flat: dict = {}
     if study.run:
@@ -449,7 +571,18 @@ def metadata_section(study) -> Section:
 
 
 def appendix_section(study) -> Section:
-    """Every trial's fit, small multiples per player."""
+    """Every trial's fit, small multiples per player.
+
+    Parameters
+    ----------
+    study : puttstat.report.SavedStudy
+        The saved study folder (:func:`puttstat.report.load_study`).
+
+    Returns
+    -------
+    reports.Section
+        With a :class:`reports.Note` where the folder lacks what the section shows.
+    """
     sec = Section("Appendix: every trial")
     if study.trials is None:
         return sec.add(Note(f"No fits drawn: {_NO_TRIALS}."))
