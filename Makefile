@@ -29,10 +29,18 @@ test-lowest:
 	.venv-lowest/bin/python -m pip install --quiet --no-deps -e .
 	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 .venv-lowest/bin/python -m pytest -n 2 -m "not slow" tests
 
+# The putting study and the microscope calibration on bundled synthetic data, each ending with its
+# report: demo-output/putting.html|.pdf and demo-output/calibration.html|.pdf. Each prints one line
+# per step and a short summary table; `make demo QUICK=1` runs the same steps on less data.
+DEMO_FLAGS := $(if $(QUICK),--quick,)
+DEMO_REPORTS := demo-output/putting.html demo-output/putting.pdf demo-output/calibration.html demo-output/calibration.pdf
+
 demo: setup
 	mkdir -p demo-output
-	OPENBLAS_NUM_THREADS=1 $(VENV)/bin/swarmfit demo -o demo-output/engine
-	OPENBLAS_NUM_THREADS=1 $(VENV)/bin/puttstat demo -o demo-output/putting
+	OPENBLAS_NUM_THREADS=1 $(VENV)/bin/puttstat demo -o demo-output/putting $(DEMO_FLAGS)
+	@echo
+	OPENBLAS_NUM_THREADS=1 $(VENV)/bin/microcal demo -o demo-output/calibration $(DEMO_FLAGS)
+	@echo; echo "Reports:"; for f in $(DEMO_REPORTS); do echo "  $$f"; done
 
 bench: setup
 	$(PY) benchmarks/run_all.py

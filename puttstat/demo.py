@@ -1,14 +1,26 @@
 """The putting pipeline end to end on synthetic data with known truth (``make demo``).
 
-1. a synthetic study of six players modelled on the golf paper's Table 2 (6 x 30 trials);
-2. ``puttstat study``: fits with posteriors, outlier rules (calibrated; the paper's), signatures and the
-   attribution model with its cross-validated evaluation;
-3. a rendered 480x360 @ 210 fps h264 recording holding two strokes of two of the players;
-4. ``puttstat detect --split``: the strokes as point clouds in cm;
-5. ``puttstat fit --posterior``: phases with 90% credible intervals;
-6. ``puttstat attribute``: who made each stroke of the recording.
+1. a synthetic study of the six players of the golf paper's Table 2 (:data:`DEMO_PLAYERS`),
+   ``trials`` each, written as clouds (:func:`puttstat.synth.study.write_synth_study`);
+2. a few of those trials rendered instead as 480x360 @ 210 fps h264 videos (one video per
+   player of ``video_players``, its last ``strokes_per_video`` trials in a row) and found
+   again by ``puttstat detect --split``: the detected clouds replace the written ones;
+3. ``puttstat study``: fits (with posteriors), both outlier rules, signatures (Table 2) and
+   the attribution model with its cross-validated evaluation;
+4. a held-out recording (strokes of ``recording_players``, not in the study) rendered,
+   detected, fitted with posteriors (``puttstat fit --posterior``) and attributed
+   (``puttstat attribute``);
+5. the optimiser comparison (:func:`puttstat.optimisers.compare_optimisers`) and the model
+   comparison (:func:`puttstat.model_selection.compare_stroke_models`) on a few of the
+   study's strokes, saved beside the study as ``compare_optimisers.json`` and
+   ``compare_models.json``;
+6. the study's report (:mod:`puttstat.report`) as HTML and PDF.
 
-Every step runs the real command line in-process, printing the command first.
+Commands run in-process; their output goes to ``OUT/logs/`` and their command lines to
+``OUT/commands.txt``; the terminal gets one line per step and a short summary table. Every
+step's seed derives from ``seed``, and every run of the optimiser comparison ends on
+evaluations, never on the clock: the same seed gives the same numbers (only the times
+differ). :data:`FULL` and :data:`QUICK` size the steps.
 
 Examples
 --------
@@ -20,20 +32,84 @@ Examples
 from __future__ import annotations
 
 import json
-import shlex
+import shutil
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
+import pandas as pd
 
-from swarmfit.io import write_text_atomic
+from reports import write_report
+from swarmfit.cli.steps import StepLog, text_table
+from swarmfit.errors import UserInputError
+from swarmfit.io import atomic_path, write_json_atomic, write_text_atomic
 from swarmfit.rng import make_rng
 
 from .cli import main
+from .model import param_names
+from .optimisers import PAPER_METHODS
+from .report import MODELS_FILE, OPTIMISERS_FILE
 
-#: pixels per cm of the rendered recording, and the paper's reference length (585 mm)
+__all__ = ["DemoSize", "FULL", "QUICK", "DEMO_PLAYERS", "DemoResult", "recording_trajectory",
+           "write_demo_study", "run_demo"]
+
+#: pixels per cm of the rendered recordings, and the paper's reference length (585 mm)
 PX_PER_CM = 5.0
 REFERENCE_MM = 585.0
 ADDRESS_PX = 200.0
+#: the study's players: Table 2's six (a seventh, puttstat.synth.study.SEVENTH, can be added)
+DEMO_PLAYERS = ("P1", "P2", "P3", "P4", "P5", "P6")
+
+
+@dataclass(frozen=True)
+class DemoSize:
+    """How much the demo does.
+
+    Attributes
+    ----------
+    trials : int
+        Trials per player of the study.
+    video_players : tuple of str
+        Players with one rendered video each.
+    strokes_per_video : int
+        Their last trials, rendered one after the other in that video.
+    posterior : bool
+        Posteriors for the study's trial fits (else Laplace uncertainty).
+    compare_strokes : int
+        Strokes of the optimiser and model comparisons (first trials of the first players).
+    compare_methods : tuple of str
+        Labels of :data:`puttstat.optimisers.METHODS`.
+    compare_runs : int
+        Seeded runs per method, stroke and protocol.
+    compare_evals : int
+        Evaluations per run, both protocols.
+    """
+
+    trials: int
+    video_players: tuple[str, ...]
+    strokes_per_video: int
+    posterior: bool
+    compare_strokes: int
+    compare_methods: tuple[str, ...]
+    compare_runs: int
+    compare_evals: int
+
+
+#: ``make demo``: the paper's 6 x 30 study, three two-stroke videos, Table 1 on three strokes
+FULL = DemoSize(trials=30, video_players=("P1", "P2", "P3"), strokes_per_video=2, posterior=True,
+                compare_strokes=3, compare_methods=(*PAPER_METHODS, "cma", "lsq-multistart", "varpro"),
+                compare_runs=5, compare_evals=4000)
+#: ``make demo QUICK=1``: the same steps with less data
+QUICK = DemoSize(trials=8, video_players=("P1", "P4"), strokes_per_video=1, posterior=False,
+                 compare_strokes=1, compare_methods=("nelder-mead", "pso", "dpso", "varpro"),
+                 compare_runs=2, compare_evals=2000)
+#: trials per player of ``puttstat demo --quick`` (kept for callers)
+QUICK_TRIALS = QUICK.trials
+#: seconds per run of the optimiser comparison: a safety net, runs end on evaluations first
+COMPARE_MAX_TIME = 120.0
+#: the target MSE of the paper's stop rule sits this far above the study's fit of each stroke
+TARGET_MARGIN = 1.05
 
 
 def _stroke_cm(params: np.ndarray, rest_frames: int, return_frames: int) -> np.ndarray:
@@ -51,47 +127,244 @@ def _stroke_cm(params: np.ndarray, rest_frames: int, return_frames: int) -> np.n
     return np.concatenate([np.zeros(rest_frames), stroke[1:], back, np.zeros(rest_frames)])
 
 
+def strokes_trajectory(params: Sequence[np.ndarray], *, rest_frames: int = 90,
+                       return_frames: int = 80) -> tuple[np.ndarray, list[int]]:
+    """Marker x in pixels for a recording of the given strokes in a row, and the true start
+    frames (the last address frame before each backswing).
+
+    Parameters
+    ----------
+    params : sequence of ndarray
+        Each stroke's canonical parameters (flat, 3K).
+    rest_frames, return_frames : int
+        Frames at address before and after each stroke, and of the return to address.
+
+    Returns
+    -------
+    x_px : ndarray
+    starts : list of int
+    """
+    pieces, starts, offset = [], [], 0
+    for p in params:
+        cm = _stroke_cm(np.asarray(p, dtype=float), rest_frames, return_frames)
+        starts.append(offset + rest_frames - 1)
+        pieces.append(cm)
+        offset += cm.size
+    return ADDRESS_PX + PX_PER_CM * np.concatenate(pieces), starts
+
+
 def recording_trajectory(players: list[str], seed=0, *, rest_frames: int = 90,
                          return_frames: int = 80) -> tuple[np.ndarray, list[int]]:
     """Marker x in pixels for a recording of one stroke per player, and the true start frames."""
     from .synth.players import sample_player_params
 
     _, rng = make_rng(seed)
-    pieces, starts, offset = [], [], 0
-    for name in players:
-        cm = _stroke_cm(sample_player_params(name, rng), rest_frames, return_frames)
-        starts.append(offset + rest_frames - 1)  # last address frame before the backswing
-        pieces.append(cm)
-        offset += cm.size
-    return ADDRESS_PX + PX_PER_CM * np.concatenate(pieces), starts
+    return strokes_trajectory([sample_player_params(name, rng) for name in players],
+                              rest_frames=rest_frames, return_frames=return_frames)
 
 
-def _run(argv: list[str], capture: Path | None = None) -> int:
-    """Run one ``puttstat`` command in-process, echoing it; stdout optionally kept."""
-    print(f"\n$ puttstat {shlex.join(argv)}", flush=True)
-    if capture is None:
-        code = main(argv)
-    else:
-        import contextlib
-        import io
-
-        buf = io.StringIO()
-        with contextlib.redirect_stdout(buf):
-            code = main(argv)
-        write_text_atomic(capture, buf.getvalue())
-        print(buf.getvalue(), end="")
-    if code != 0:
-        raise SystemExit(f"demo: step failed with exit code {code}")
-    return code
+def _detect_argv(video, out: Path) -> list[str]:
+    """``puttstat detect VIDEO --split`` with the rendered scene's colour box and scale."""
+    return ["detect", str(video.path), "--roi", ",".join(str(v) for v in video.roi),
+            "--rgb-min", ",".join(str(v) for v in video.rgb_min),
+            "--rgb-max", ",".join(str(v) for v in video.rgb_max),
+            "--reference-px", str(PX_PER_CM * REFERENCE_MM / 10), "--reference-mm", str(REFERENCE_MM),
+            "--split", "--json", "-o", str(out)]
 
 
-#: trials per player of ``puttstat demo --quick``
-QUICK_TRIALS = 8
+def _render_and_detect(log: StepLog, name: str, params: Sequence[np.ndarray], folder: Path, seed: int):
+    """Render the strokes as ``folder/NAME.mp4``, detect them into ``folder/NAME_strokes/``;
+    returns the detected cloud paths and ``(true start, detected start)`` per stroke found."""
+    from .synth.video import render_video
+
+    x_px, starts = strokes_trajectory(params)
+    video = render_video(folder / f"{name}.mp4", x_px, seed=seed)
+    out = json.loads(log.run(main, _detect_argv(video, folder / f"{name}_strokes"), f"detect_{name}"))
+    found = [s["start_frame"] for s in out["strokes"]]
+    pairs = [(t, min(found, key=lambda f: abs(f - t))) if found else (t, None) for t in starts]
+    return [Path(p) for p in out["output"]], pairs
 
 
-def run_demo(out: str | Path = "demo-output/putting", *, seed: int = 0, n_trials: int | None = None,
-             players: tuple[str, str] = ("P1", "P3"), quick: bool = False) -> Path:
-    """Run the whole pipeline into ``out``; returns the folder.
+def write_demo_study(folder: str | Path, size: DemoSize = FULL, *, seed: int = 0,
+                     players: Sequence[str] = DEMO_PLAYERS, log: StepLog | None = None) -> pd.DataFrame:
+    """Write the demo's study folder: clouds for every trial, except that the last
+    ``size.strokes_per_video`` trials of each of ``size.video_players`` are rendered as one
+    video (``folder/../videos/PLAYER.mp4``) and detected; their detected clouds replace the
+    written ones under the same names (``truth.csv`` keeps the true parameters of all).
+
+    Parameters
+    ----------
+    folder : path
+        The study folder (one sub-folder per player, ``truth.csv``).
+    size : DemoSize
+    seed : int
+    players : sequence of str
+        The study's players (:data:`DEMO_PLAYERS`, optionally with a seventh).
+    log : StepLog, optional
+        Where the detect commands are logged (default: beside ``folder``, silent).
+
+    Returns
+    -------
+    DataFrame
+        One row per rendered trial: ``player, trial, video, true_start, detected_start``
+        (``detected_start`` NaN when the stroke was not found; its written cloud is kept).
+    """
+    from .synth.study import write_synth_study
+
+    folder = Path(folder)
+    log = log or StepLog(folder.parent, "puttstat", stream=None)
+    write_synth_study(folder, n_trials=size.trials, variation=0.10, seed=seed, players=list(players))
+    truth = pd.read_csv(folder / "truth.csv", dtype={"player": str, "trial": str})
+    videos = folder.parent / "videos"
+    videos.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for k, player in enumerate(p for p in size.video_players if p in players):
+        mine = truth[truth["player"] == player].tail(size.strokes_per_video)
+        params = list(mine[_param_columns(mine)].to_numpy(float))
+        clouds, pairs = _render_and_detect(log, player, params, videos, seed + 100 + k)
+        for (_, trial), (true, found), cloud in zip(mine.iterrows(), pairs, clouds):
+            if found is not None:
+                shutil.copyfile(cloud, folder / player / f"{trial['trial']}.csv")
+            rows.append({"player": player, "trial": trial["trial"], "video": str(videos / f"{player}.mp4"),
+                         "true_start": true, "detected_start": np.nan if found is None else found})
+    table = pd.DataFrame(rows, columns=["player", "trial", "video", "true_start", "detected_start"])
+    with atomic_path(videos / "videos.csv") as tmp:
+        table.to_csv(tmp, index=False)
+    return table
+
+
+def _param_columns(frame: pd.DataFrame) -> list[str]:
+    """The ``a1, b1, c1, ...`` columns of ``truth.csv``."""
+    k = 1
+    while f"a{k}" in frame.columns:
+        k += 1
+    return param_names(k - 1)
+
+
+@dataclass
+class DemoResult:
+    """What :func:`run_demo` made.
+
+    Attributes
+    ----------
+    folder : Path
+    html, pdf : Path
+        The study's report.
+    summary : str
+        The printed summary tables.
+    rows : list of (str, str)
+        The summary's (part, result) rows.
+    """
+
+    folder: Path
+    html: Path
+    pdf: Path
+    summary: str
+    rows: list
+
+
+def _study(log: StepLog, data: Path, model: Path, size: DemoSize, seed: int) -> dict:
+    argv = ["study", str(data), "-o", str(model), "--seed", str(seed), "--json",
+            *([] if size.posterior else ["--no-posterior"])]
+    n = len([p for p in data.iterdir() if p.is_dir()])
+    what = "posteriors" if size.posterior else "Laplace"
+    return json.loads(log.run(main, argv, "study", label=f"puttstat study: {n} players x {size.trials} "
+                                                          f"trials ({what}), signatures, attribution"))
+
+
+def _recording(log: StepLog, out: Path, players: Sequence[str], seed: int) -> list[dict]:
+    """The held-out recording: render, detect, fit with posteriors, attribute."""
+    from .synth.players import sample_player_params
+
+    _, rng = make_rng(seed)
+    params = [sample_player_params(name, rng) for name in players]
+    with log.step(f"held-out recording ({', '.join(players)}): render, detect, fit --posterior, attribute"):
+        clouds, _ = _render_and_detect(log, "recording", params, out, seed)
+        names = [str(c) for c in clouds]
+        write_text_atomic(out / "fits.jsonl", log.run(main, ["fit", *names, "--posterior", "--seed", str(seed),
+                                                             "--json"], "fit"))
+        text = log.run(main, ["attribute", *names, "--model", str(out / "model"), "--json"], "attribute")
+        write_text_atomic(out / "attribution.jsonl", text)
+    rows = [json.loads(line) for line in text.splitlines() if line.strip()]
+    return [dict(r, truth=players[i] if i < len(players) else "?") for i, r in enumerate(rows)]
+
+
+def _compare_strokes(data: Path, size: DemoSize, players: Sequence[str], folder: Path) -> list[Path]:
+    """The first trial of the first ``compare_strokes`` players in the order 1, 3, 5, 2, 4, 6,
+    copied to ``folder/PLAYER_TRIAL.csv`` (the comparisons label strokes by file name)."""
+    order = list(players[0::2]) + list(players[1::2])
+    folder.mkdir(parents=True, exist_ok=True)
+    out = []
+    for p in order[:size.compare_strokes]:
+        trial = sorted((data / p).glob("*.csv"))[0]
+        out.append(Path(shutil.copyfile(trial, folder / f"{p}_{trial.name}")))
+    return out
+
+
+def _compare_optimisers(log: StepLog, model: Path, strokes: list[Path], size: DemoSize, seed: int):
+    """Table 1 and the fair comparison on ``strokes``, saved as ``MODEL/compare_optimisers.json``.
+
+    The paper's target (MSE 0.75) is in the units of its recordings; here it is
+    :data:`TARGET_MARGIN` times the worst of the study's fits of these strokes, so that
+    reaching it means reaching (nearly) the optimum on every stroke.
+    """
+    from .cloud import read_cloud
+    from .optimisers import compare_optimisers
+
+    fits = pd.read_csv(model / "fits.csv", dtype={"player": str, "trial": str})
+    keys = {tuple(s.stem.split("_", 1)) for s in strokes}
+    mse = fits[[(p, t) in keys for p, t in zip(fits["player"], fits["trial"])]]["mse"]
+    target = round(TARGET_MARGIN * float(mse.max()), 4)
+    clouds = [read_cloud(s) for s in strokes]
+    label = (f"optimiser comparison: {len(strokes)} stroke(s) x {len(size.compare_methods)} methods x "
+             f"{size.compare_runs} runs x 2 protocols")
+    with log.step(label):
+        res = compare_optimisers(clouds, methods=list(size.compare_methods), runs=size.compare_runs,
+                                 target=target, max_time=COMPARE_MAX_TIME, max_evals=size.compare_evals,
+                                 paper_max_evals=size.compare_evals, seed=seed)
+        write_json_atomic(model / OPTIMISERS_FILE, res.to_json_dict())
+    return res
+
+
+def _compare_models(log: StepLog, model: Path, strokes: list[Path], seed: int) -> list[dict]:
+    """K = 1..4 by PSIS-LOO on ``strokes``, saved as ``MODEL/compare_models.json`` (JSON lines)."""
+    from .cloud import read_cloud
+    from .model_selection import compare_stroke_models
+
+    rows = []
+    with log.step(f"model comparison: K = 1..4 sinusoids on {len(strokes)} stroke(s), PSIS-LOO"):
+        for i, s in enumerate(strokes):
+            out = compare_stroke_models(read_cloud(s), 4, seed=seed + i).to_json_dict()
+            out["file"] = str(s)
+            rows.append(out)
+        write_text_atomic(model / MODELS_FILE, "".join(json.dumps(r, allow_nan=False) + "\n" for r in rows))
+    return rows
+
+
+def _reports(log: StepLog, model: Path, stem: Path) -> tuple[Path, Path]:
+    from .report import build_report
+
+    with log.step("puttstat report: the study's document as HTML and PDF"):
+        doc = build_report(model)
+        html = write_report(doc, stem.with_name(stem.name + ".html"))
+        pdf = write_report(doc, stem.with_name(stem.name + ".pdf"))
+    return html, pdf
+
+
+def _check_size(size: DemoSize, players: Sequence[str]) -> None:
+    if size.trials < 4:
+        raise UserInputError(f"trials: the study needs at least 4 trials per player, got {size.trials}")
+    if size.strokes_per_video >= size.trials:
+        raise UserInputError("strokes_per_video: must be fewer than the trials per player")
+    if not 1 <= size.compare_strokes <= len(players):
+        raise UserInputError(f"compare_strokes: expected 1..{len(players)}, got {size.compare_strokes}")
+
+
+def run_demo(out: str | Path = "demo-output/putting", *, seed: int = 0, size: DemoSize | None = None,
+             quick: bool = False, n_trials: int | None = None, players: Sequence[str] = DEMO_PLAYERS,
+             recording_players: Sequence[str] = ("P1", "P3"), report: str | Path | None = None,
+             stream=None) -> DemoResult:
+    """Run the whole pipeline into ``out`` and write the report; prints the summary.
 
     Parameters
     ----------
@@ -99,57 +372,113 @@ def run_demo(out: str | Path = "demo-output/putting", *, seed: int = 0, n_trials
         Output folder.
     seed : int
         Seed of every step.
-    n_trials : int, optional
-        Trials per player of the synthetic study (default 30, :data:`QUICK_TRIALS` with
-        ``quick``).
-    players : tuple of str
-        The players of the rendered recording.
+    size : DemoSize, optional
+        Default :data:`QUICK` with ``quick``, else :data:`FULL`.
     quick : bool
-        The same steps with less data and computation, in well under a minute: fewer
-        trials, and the study's trial fits without posteriors (``--no-posterior``; the
-        recording's strokes still get theirs).
+    n_trials : int, optional
+        Overrides ``size.trials``.
+    players : sequence of str
+        The study's players.
+    recording_players : sequence of str
+        Players of the held-out recording (one stroke each).
+    report : path, optional
+        Stem of the reports (``STEM.html``, ``STEM.pdf``); default ``out`` itself, i.e. the
+        reports sit beside the folder (``demo-output/putting.html``).
+    stream : text stream, optional
+        Progress and summary (default ``sys.stdout``).
 
     Returns
     -------
-    Path
+    DemoResult
     """
-    from .synth.study import write_synth_study
-    from .synth.video import render_video
+    import sys
+    from dataclasses import replace
 
-    if n_trials is None:
-        n_trials = QUICK_TRIALS if quick else 30
+    size = size or (QUICK if quick else FULL)
+    if n_trials is not None:
+        size = replace(size, trials=int(n_trials))
+    _check_size(size, players)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    data = out / "study_data"
-    print(f"Writing a synthetic study: 6 players x {n_trials} trials (10% variation) -> {data}")
-    write_synth_study(data, n_trials=n_trials, variation=0.10, seed=seed)
-    _run(["study", str(data), "-o", str(out / "model"), "--seed", str(seed), "--json",
-          *(["--no-posterior"] if quick else [])])
-
-    x_px, starts = recording_trajectory(list(players), seed=seed + 1)
-    video = render_video(out / "recording.mp4", x_px, seed=seed)
-    print(f"\nRendered {video.path} ({x_px.size} frames, strokes of {', '.join(players)} "
-          f"starting at frames {starts})")
-    roi = ",".join(str(v) for v in video.roi)
-    rgb_min = ",".join(str(v) for v in video.rgb_min)
-    rgb_max = ",".join(str(v) for v in video.rgb_max)
-    _run(["detect", str(video.path), "--roi", roi, "--rgb-min", rgb_min, "--rgb-max", rgb_max,
-          "--reference-px", str(PX_PER_CM * REFERENCE_MM / 10), "--reference-mm", str(REFERENCE_MM),
-          "--split", "--json", "-o", str(out / "strokes")])
-    clouds = sorted(str(p) for p in (out / "strokes").glob("stroke_*.csv"))
-    _run(["fit", *clouds, "--posterior", "--seed", str(seed), "--json"], capture=out / "fits.jsonl")
-    _run(["attribute", *clouds, "--model", str(out / "model"), "--json"], capture=out / "attribution.jsonl")
-    _print_verdict(out / "attribution.jsonl", list(players))
-    return out
+    stream = sys.stdout if stream is None else stream
+    log = StepLog(out, "puttstat", total=6, stream=stream)
+    log.say(f"puttstat demo (seed {seed}) -> {out}")
+    data, model = out / "study_data", out / "model"
+    with log.step(f"synthetic study: {len(players)} players x {size.trials} trials; "
+                  f"{len(size.video_players)} video(s) rendered and detected"):
+        videos = write_demo_study(data, size, seed=seed, players=players, log=log)
+    study = _study(log, data, model, size, seed)
+    attributed = _recording(log, out, list(recording_players), seed + 1)
+    strokes = _compare_strokes(data, size, players, out / "compare")
+    optimisers = _compare_optimisers(log, model, strokes, size, seed)
+    models = _compare_models(log, model, strokes, seed)
+    html, pdf = _reports(log, model, Path(report) if report is not None else out)
+    rows = summary_rows(size, videos, study, attributed, optimisers, models)
+    text = (f"\nPutting (seed {seed})\n" + text_table(rows, ["part", "result"], indent="  ") +
+            "\n\n" + optimiser_table(optimisers) + f"\n\nreports: {html}\n         {pdf}")
+    write_text_atomic(out / "summary.txt", text.lstrip("\n") + "\n")
+    log.say(text)
+    return DemoResult(out, html, pdf, text, rows)
 
 
-def _print_verdict(path: Path, truth: list[str]) -> None:
-    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
-    print("\nstroke  true  attributed  P(attributed)  unknown")
-    for row, who in zip(rows, truth):
-        p = row["probabilities"][row["player"]]
-        print(f"{Path(row['file']).stem:>7}  {who:>4}  {row['player']:>10}  {p:13.3f}  {row['unknown']}")
+def _video_row(videos: pd.DataFrame) -> str:
+    found = videos["detected_start"].notna()
+    err = (videos["detected_start"] - videos["true_start"]).abs()[found]
+    worst = f"start frames within {int(err.max())} frame(s) of the truth" if found.any() else "none found"
+    return (f"{int(found.sum())}/{len(videos)} strokes found in {videos['video'].nunique()} rendered "
+            f"videos by puttstat detect --split; {worst}")
 
 
-if __name__ == "__main__":
-    run_demo()
+def _study_rows(study: dict) -> list[tuple[str, str]]:
+    players = study["players"]
+    n = sum(v["n_trials"] for v in players.values())
+    cal = sum(v["n_outliers_calibrated"] for v in players.values())
+    paper = sum(v["n_outliers_paper"] for v in players.values())
+    sig, cv = study["signature"], study["cv"]
+    best = study.get("best_baseline")
+    base = study["baselines"].get(best) if best else None
+    vs = f"; best baseline {best}: accuracy {base['accuracy']:.3f}, log loss {base['log_loss']:.3f}" if base else ""
+    return [("study", f"{len(players)} players, {n} trials fitted, {study['excluded']} excluded; outliers: "
+                      f"{cal} by the calibrated rule, {paper} by the paper's"),
+            ("attribution", f"{cv['n_splits']}-fold CV: signature model accuracy {sig['accuracy']:.3f}, "
+                            f"log loss {sig['log_loss']:.3f}{vs}")]
+
+
+def _recording_row(attributed: list[dict]) -> str:
+    parts = []
+    for r in attributed:
+        p = r["probabilities"][r["player"]]
+        flag = ", unknown" if r.get("unknown") else ""
+        parts.append(f"{r['truth']} -> {r['player']} ({p:.3f}{flag})")
+    right = sum(r["truth"] == r["player"] for r in attributed)
+    return f"{right}/{len(attributed)} held-out strokes attributed right: " + ", ".join(parts)
+
+
+def _models_row(models: list[dict]) -> str:
+    best = [str(m["best"]) for m in models]
+    return f"{len(models)} stroke(s): K = {', '.join(best)} sinusoids chosen by {models[0]['criterion']}"
+
+
+def summary_rows(size: DemoSize, videos, study, attributed, optimisers, models) -> list[tuple[str, str]]:
+    """The (part, result) rows of the printed summary; no timings (the same seed prints the
+    same rows)."""
+    fair = optimisers.fair_summary
+    best = fair.groupby("method")["success_rate"].mean().sort_values(ascending=False, kind="stable")
+    return [("videos", _video_row(videos)), *_study_rows(study), ("recording", _recording_row(attributed)),
+            ("optimisers", f"{len(fair['stroke'].unique())} stroke(s), target MSE {optimisers.target:g}; most "
+                           f"successful: {best.index[0]} ({best.iloc[0]:.2f} of runs at the best optimum)"),
+            ("models", _models_row(models))]
+
+
+def optimiser_table(res) -> str:
+    """Per method over the strokes: share of runs reaching the paper-rule target, share of
+    fair-comparison runs at the best optimum, median final MSE and evaluations."""
+    paper = res.summary.groupby("method", sort=False).agg(target=("target_rate", "mean"))
+    fair = res.fair_summary.groupby("method", sort=False).agg(
+        success=("success_rate", "mean"), mse=("median_mse", "median"), evals=("median_nfev", "median"))
+    t = paper.join(fair).sort_values(["success", "target"], ascending=False, kind="stable")
+    rows = [[m, f"{r.target:.2f}", f"{r.success:.2f}", f"{r.mse:.4f}", int(r.evals)] for m, r in t.iterrows()]
+    head = (f"  Optimisers ({res.runs['run'].nunique()} runs per method and stroke, at most "
+            f"{res.fair_max_evals} evaluations): share reaching MSE <= {res.target:g} (paper's rule), share at the "
+            "best optimum (fair), median MSE and evaluations")
+    return head + "\n" + text_table(rows, ["method", "target", "best", "MSE", "evals"], indent="  ")

@@ -156,10 +156,11 @@ class OptimiserComparison:
     fair_max_evals: Any
     seed: int
     iterations: dict
+    paper_max_evals: Any = None
 
     def to_json_dict(self) -> dict[str, Any]:
         """``{"seed", "max_time", "tol", "best_mse", "iterations", "paper": {"target",
-        "table1", "summary", "runs"} or None, "fair": {"max_evals", "max_time", "summary",
+        "max_evals", "table1", "summary", "runs"} or None, "fair": {"max_evals", "max_time", "summary",
         "runs"} or None}`` (NaN as null).
 
         Returns
@@ -167,7 +168,8 @@ class OptimiserComparison:
         dict
         """
         paper = None if self.runs is None else {
-            "target": self.target, "max_time": self.max_time, "table1": _records(self.table1),
+            "target": self.target, "max_time": self.max_time, "max_evals": self.paper_max_evals,
+            "table1": _records(self.table1),
             "summary": _records(self.summary), "runs": _records(self.runs)}
         fair = None if self.fair_runs is None else {
             "target": None, "max_evals": self.fair_max_evals, "max_time": self.max_time,
@@ -296,7 +298,8 @@ def compare_optimisers(clouds: Sequence, methods: Sequence[str] | str | None = N
                        seed: int = 0, components: int = 3, tol: float = DEFAULT_TOL,
                        start: str = "error", executor: str = "serial",
                        n_workers: int | None = None, scheduler: str | None = None, save=None,
-                       force: bool = False, progress: bool | None = False) -> OptimiserComparison:
+                       force: bool = False, progress: bool | None = False,
+                       paper_max_evals: int | Mapping[str, int] | None = None) -> OptimiserComparison:
     """Repeated seeded runs of several optimisers on stroke fits (Table 1 and more).
 
     Parameters
@@ -343,6 +346,10 @@ def compare_optimisers(clouds: Sequence, methods: Sequence[str] | str | None = N
         Discard runs saved in ``save`` by another comparison.
     progress : bool or None
         Progress bars on stderr (None: only when stderr is a terminal).
+    paper_max_evals : int or dict label -> int, optional
+        An evaluation cap under the paper's stop rule too (the paper has none): every run
+        then ends on the target, its evaluations or convergence rather than on the clock,
+        so that the same seed gives the same table on any machine (``puttstat demo``).
 
     Returns
     -------
@@ -353,9 +360,10 @@ def compare_optimisers(clouds: Sequence, methods: Sequence[str] | str | None = N
         raise UserInputError("target: without a target the fair comparison is the only table (fair=True)")
     labels, options = _resolve_methods(methods)
     max_evals = _limit(max_evals, labels, "max_evals")
+    paper_max_evals = _limit(paper_max_evals, labels, "paper_max_evals")
     problems = list(stroke_problems(clouds, components, start).values())
     budget = max_evals if max_evals is not None else FAIR_MAX_EVALS
-    limits = {"paper": (None, target)} if target is not None else {}
+    limits = {"paper": (paper_max_evals, target)} if target is not None else {}
     if fair:
         limits["fair"] = (budget, None)
     sigs = {name: comparison_signature(problems, labels, options, runs, seed=seed, target=t, max_time=max_time,
@@ -385,7 +393,8 @@ def compare_optimisers(clouds: Sequence, methods: Sequence[str] | str | None = N
                                  max_time=max_time, fair_max_evals=budget if fair else None,
                                  seed=int(seed), iterations={m: ITERATIONS.get(m, "the method's own "
                                                              "iteration (see swarmfit methods)")
-                                                             for m in labels})
+                                                             for m in labels},
+                                 paper_max_evals=paper_max_evals if target is not None else None)
     if save is not None:
         write_json_atomic(Path(save) / RESULT_FILE, result.to_json_dict())
     return result

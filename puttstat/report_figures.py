@@ -397,6 +397,23 @@ def distribution_figure(groups: Sequence[tuple[str, dict[str, np.ndarray]]], yla
     return Figure.from_matplotlib(fig, caption)
 
 
+def _log_minor_labels(ax) -> None:
+    """Minor ticks of a log x axis unlabelled (no crowding), except 2 and 5 times a power of
+    ten when the axis spans less than a decade (it would have no labelled tick at all)."""
+    from matplotlib.ticker import FuncFormatter, NullFormatter
+
+    lo, hi = ax.get_xlim()
+    if not (0 < lo < hi and hi / lo < 10):
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        return
+
+    def label(x, _pos):
+        mantissa = x / 10 ** np.floor(np.log10(x) + 1e-9)
+        return f"{x:g}" if round(mantissa, 6) in (2.0, 5.0) else ""
+
+    ax.xaxis.set_minor_formatter(FuncFormatter(label))
+
+
 def time_to_target_figure(curves: dict[str, np.ndarray], n_runs: dict[str, int], xlabel: str,
                           caption: str) -> Figure:
     """Time-to-target curves: the share of runs that reached the target by each time (an
@@ -425,10 +442,8 @@ def time_to_target_figure(curves: dict[str, np.ndarray], n_runs: dict[str, int],
         y = np.arange(1, len(v) + 1) / max(n_runs[m], 1)
         ax.step(np.r_[v[0], v], np.r_[0.0, y], where="post", color=col, label=m,
                 ls="-" if ci < len(PALETTE) else "--")
-    from matplotlib.ticker import NullFormatter
-
     ax.set_xscale("log")
-    ax.xaxis.set_minor_formatter(NullFormatter())  # no crowded labels on a narrow log range
+    _log_minor_labels(ax)
     ax.set_ylim(-0.02, 1.02)
     ax.set_xlabel(xlabel)
     ax.set_ylabel("share of runs at target")

@@ -71,8 +71,8 @@ def data_section(study) -> Section:
     sec = Section("Data", [Paragraph(
         f"{len(rows)} players and {len(fits)} usable trials from {info.get('study', {}).get('data_dir', '?')} "
         f"({len(excluded)} excluded); {fit.get('components', study.components)} sinusoids fitted by "
-        f"{fit.get('method', '?')} at {study.fps:g} fps, uncertainty from the "
-        f"{fit.get('uncertainty', '?')}."),
+        f"{fit.get('method', '?')} at {study.fps:g} fps, uncertainty from "
+        f"{_UNCERTAINTY.get(fit.get('uncertainty'), fit.get('uncertainty', '?'))}."),
         Table(pd.DataFrame(rows), f"Trials per player in {_source(study)} (fits.csv): usable trials, "
               "excluded ones, median points per trial, median MSE of the fit; missing frames are the frames "
               "between a trial's first and last point with no detection (from trials.npz).", digits=3)])
@@ -146,12 +146,25 @@ def _time_to_target(runs: pd.DataFrame, column: str) -> tuple[dict, dict]:
     return curves, n
 
 
+#: how ``model.json`` names the trials' uncertainty, in words
+_UNCERTAINTY = {"posterior": "each trial's posterior (emcee)",
+                "laplace": "the Laplace approximation at each fit (no posteriors)"}
+
+
+def _cap_text(cap) -> str:
+    """An evaluation cap: one number, or per method when they differ."""
+    if isinstance(cap, dict):
+        return ", ".join(f"{v} ({k})" for k, v in cap.items())
+    return str(cap)
+
+
 def _paper_protocol(opt: dict) -> list:
     paper = opt["paper"]
     out = []
     table1 = pd.DataFrame(paper["table1"])
+    cap = f" or {_cap_text(paper['max_evals'])} evaluations" if paper.get("max_evals") else ""
     out.append(Table(table1, f"Table 1 columns (golf paper Sect. 6.1) from the median run of each method and "
-                             f"stroke, stopping at MSE <= {paper['target']:g} or after {paper['max_time']:g} s "
+                             f"stroke, stopping at MSE <= {paper['target']:g} or after {paper['max_time']:g} s{cap} "
                              f"(compare_optimisers.json, seed {opt['seed']}): iterations are each method's own "
                              f"unit, running time in seconds, MSE in cm².", digits=4))
     summary = pd.DataFrame(paper["summary"])

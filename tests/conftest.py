@@ -83,3 +83,29 @@ def cli_run():
         return code, out.getvalue(), err.getvalue()
 
     return run
+
+
+# ---- expensive outputs made once per test run and shared by the xdist workers (the quick demos)
+@pytest.fixture(scope="session")
+def once_per_run(tmp_path_factory):
+    """``make(name, build)``: the folder ``build(folder)`` filled, built once per test run.
+
+    With pytest-xdist the workers share it: the first to ask builds it under a file lock and the
+    others wait and reuse it, so an expensive fixture never runs twice in one run.
+    """
+    root = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        root = root.parent  # the run's folder, above every worker's own
+
+    def make(name: str, build) -> Path:
+        folder = root / name
+        with open(root / f"{name}.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            if not (folder / ".built").exists():
+                shutil.rmtree(folder, ignore_errors=True)
+                folder.mkdir(parents=True)
+                build(folder)
+                (folder / ".built").touch()
+        return folder
+
+    return make

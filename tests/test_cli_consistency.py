@@ -68,6 +68,7 @@ COMMANDS = {
     ("microcal", "undistort"): (False, True),
     ("microcal", "measure"): (False, False),
     ("microcal", "report"): (False, True),
+    ("microcal", "demo"): (True, True),
 }
 
 #: examples that take minutes (full demos, paper-sized benchmarks, posteriors) or a PDF: parsed only
@@ -85,6 +86,8 @@ HEAVY = (
     "puttstat fit stroke.csv stroke2.csv --seed 1 --posterior --json",
     "puttstat report model -o putting.pdf --json",
     "microcal report results -o calibration.pdf --json",
+    "microcal demo -o demo-output/calibration",
+    "microcal demo --quick -o demo-quick-calibration --json",
 )
 #: examples of the study chain (need a study folder; the slow test runs them)
 STUDY_CHAIN = ("puttstat study", "puttstat attribute", "puttstat report")

@@ -19,7 +19,7 @@ from .. import __version__
 __all__ = ["COMMAND_MODULES", "CLI", "build_parser", "main"]
 
 #: sub-command modules, in the order ``microcal --help`` lists them
-COMMAND_MODULES = ("focus", "colour", "match", "points", "distortion", "report")
+COMMAND_MODULES = ("focus", "colour", "match", "points", "distortion", "report", "demo")
 
 CLI = CommandLine(prog="microcal", description="Digital-microscope calibration after the PSO "
                   "microscope paper: height from focus, colour correction, template matching "

@@ -1,4 +1,5 @@
-"""``puttstat demo``: the putting pipeline end to end on synthetic data (see :mod:`puttstat.demo`)."""
+"""``puttstat demo``: the putting pipeline end to end on synthetic data, ending with the study's
+report (see :mod:`puttstat.demo`)."""
 from __future__ import annotations
 
 import contextlib
@@ -8,9 +9,10 @@ import sys
 from pathlib import Path
 
 from swarmfit.cli.framework import examples, is_quiet, positive_int
+from swarmfit.errors import UserInputError
 from swarmfit.io import check_writable
 
-from ..demo import QUICK_TRIALS, run_demo
+from ..demo import FULL, QUICK, run_demo
 
 
 def register(subparsers) -> None:
@@ -22,21 +24,26 @@ def register(subparsers) -> None:
         The ``puttstat`` sub-commands.
     """
     p = subparsers.add_parser(
-        "demo", help="the whole putting pipeline on synthetic data (make demo)",
-        description="Write a synthetic six-player study, run puttstat study on it, render and detect "
-                    "a recording, fit its strokes with posteriors and attribute them.",
+        "demo", help="the whole putting pipeline on synthetic data, ending with its report (make demo)",
+        description="Write a synthetic six-player study (a few trials rendered as videos and detected), run "
+                    "puttstat study on it, render, detect, fit and attribute a held-out recording, compare "
+                    "optimisers and models on a few strokes, and write the study's report as DIR.html and "
+                    "DIR.pdf. Prints one line per step and a short summary; every command's output is kept "
+                    "in DIR/logs and its command line in DIR/commands.txt.",
         epilog=examples("puttstat demo -o demo-output/putting --trials 10",
                         "puttstat demo --quick -o demo-quick --json"))
     p.add_argument("-o", "--output", default="demo-output/putting", metavar="DIR")
+    p.add_argument("--report", default=None, metavar="STEM",
+                   help="the reports are STEM.html and STEM.pdf (default: DIR.html and DIR.pdf, beside DIR)")
     p.add_argument("--seed", type=int, default=0, help="seed of every step (default 0)")
     p.add_argument("--trials", type=positive_int, default=None,
-                   help=f"trials per player (default 30, {QUICK_TRIALS} with --quick)")
+                   help=f"trials per player (default {FULL.trials}, {QUICK.trials} with --quick; at least 4)")
     p.add_argument("--quick", action="store_true",
-                   help="a short demo (under a minute): the same steps with fewer trials and "
-                        "no posteriors for the study's trial fits")
+                   help="the same steps with less data (under a minute): fewer trials and videos, no "
+                        "posteriors for the study's trial fits, a smaller optimiser comparison")
     p.add_argument("--json", action="store_true",
-                   help="print one JSON object (the folder and the files written); the steps' "
-                        "transcript goes to stderr instead of stdout")
+                   help="print one JSON object (the folder, the reports, the summary rows and the files "
+                        "written); the steps' transcript goes to stderr instead of stdout")
     p.set_defaults(func=run)
 
 
@@ -53,16 +60,21 @@ def run(args) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
+    if args.seed < 0:
+        raise UserInputError(f"--seed: expected a non-negative integer, got {args.seed}")
     check_writable(args.output)
+    stem = Path(args.report) if args.report else Path(args.output)
+    for suffix in (".html", ".pdf"):
+        check_writable(stem.with_name(stem.name + suffix), folder=False)
+    demo = dict(seed=args.seed, n_trials=args.trials, quick=args.quick, report=stem)
     if args.json:           # stdout keeps only the JSON: the transcript on stderr (dropped with --quiet)
         target = io.StringIO() if is_quiet(args) else sys.stderr
         with contextlib.redirect_stdout(target):
-            out = run_demo(args.output, seed=args.seed, n_trials=args.trials, quick=args.quick)
+            res = run_demo(args.output, **demo)
     else:
-        out = run_demo(args.output, seed=args.seed, n_trials=args.trials, quick=args.quick)
+        res = run_demo(args.output, **demo)
     if args.json:
-        folder = Path(out)
-        files = sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file())
-        print(json.dumps({"output": str(folder), "seed": args.seed, "quick": bool(args.quick),
-                          "files": files}))
+        files = sorted(str(p.relative_to(res.folder)) for p in res.folder.rglob("*") if p.is_file())
+        print(json.dumps({"output": str(res.folder), "reports": [str(res.html), str(res.pdf)], "seed": args.seed,
+                          "quick": bool(args.quick), "summary": dict(res.rows), "files": files}))
     return 0
