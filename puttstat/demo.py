@@ -84,6 +84,8 @@ class DemoSize:
         Seeded runs per method, stroke and protocol.
     compare_evals : int
         Evaluations per run, both protocols.
+    compare_workers : int
+        Worker processes of the optimiser comparison (1: serial; the results are the same).
     """
 
     trials: int
@@ -94,12 +96,14 @@ class DemoSize:
     compare_methods: tuple[str, ...]
     compare_runs: int
     compare_evals: int
+    compare_workers: int = 1
 
 
-#: ``make demo``: the paper's 6 x 30 study, three two-stroke videos, Table 1 on three strokes
+#: ``make demo``: the paper's 6 x 30 study, three two-stroke videos, Table 1's five methods and two
+#: anchors on three strokes with the command line's default budget (20000 evaluations)
 FULL = DemoSize(trials=30, video_players=("P1", "P2", "P3"), strokes_per_video=2, posterior=True,
-                compare_strokes=3, compare_methods=(*PAPER_METHODS, "cma", "lsq-multistart", "varpro"),
-                compare_runs=5, compare_evals=4000)
+                compare_strokes=3, compare_methods=(*PAPER_METHODS, "lsq-multistart", "varpro"),
+                compare_runs=3, compare_evals=20_000, compare_workers=2)
 #: ``make demo QUICK=1``: the same steps with less data
 QUICK = DemoSize(trials=8, video_players=("P1", "P4"), strokes_per_video=1, posterior=False,
                  compare_strokes=1, compare_methods=("nelder-mead", "pso", "dpso", "varpro"),
@@ -321,7 +325,9 @@ def _compare_optimisers(log: StepLog, model: Path, strokes: list[Path], size: De
     with log.step(label):
         res = compare_optimisers(clouds, methods=list(size.compare_methods), runs=size.compare_runs,
                                  target=target, max_time=COMPARE_MAX_TIME, max_evals=size.compare_evals,
-                                 paper_max_evals=size.compare_evals, seed=seed)
+                                 paper_max_evals=size.compare_evals, seed=seed,
+                                 executor="processes" if size.compare_workers > 1 else "serial",
+                                 n_workers=size.compare_workers)
         write_json_atomic(model / OPTIMISERS_FILE, res.to_json_dict())
     return res
 
