@@ -268,7 +268,9 @@ class DemoResult:
 
 
 def _study(log: StepLog, data: Path, model: Path, size: DemoSize, seed: int) -> dict:
-    argv = ["study", str(data), "-o", str(model), "--seed", str(seed), "--json",
+    # --force: the demo owns its folder and rewrites its data; a study saved there by another
+    # demo (--quick, another seed) is started over instead of refused
+    argv = ["study", str(data), "-o", str(model), "--seed", str(seed), "--json", "--force",
             *([] if size.posterior else ["--no-posterior"])]
     n = len([p for p in data.iterdir() if p.is_dir()])
     what = "posteriors" if size.posterior else "Laplace"
