@@ -151,6 +151,14 @@ _UNCERTAINTY = {"posterior": "each trial's posterior (emcee)",
                 "laplace": "the Laplace approximation at each fit (no posteriors)"}
 
 
+#: readable headings of the optimiser tables (the JSON's names have no break opportunities: in
+#: the PDF's narrow columns they ran into each other)
+_HEADINGS = {"running_time_s": "running time (s)", "mse": "MSE", "target_rate": "reached target",
+             "median_nfev_to_target": "evaluations to target", "median_time_to_target": "s to target",
+             "median_mse": "median MSE", "iqr": "IQR", "success_rate": "success",
+             "median_nfev_to_best": "evaluations to best", "median_time_to_best": "s to best"}
+
+
 def _cap_text(cap) -> str:
     """An evaluation cap: one number, or per method when they differ."""
     if isinstance(cap, dict):
@@ -163,6 +171,7 @@ def _paper_protocol(opt: dict) -> list:
     out = []
     table1 = pd.DataFrame(paper["table1"])
     cap = f" or {_cap_text(paper['max_evals'])} evaluations" if paper.get("max_evals") else ""
+    table1 = table1.rename(columns=_HEADINGS)
     out.append(Table(table1, f"Table 1 columns (golf paper Sect. 6.1) from the median run of each method and "
                              f"stroke, stopping at MSE <= {paper['target']:g} or after {paper['max_time']:g} s{cap} "
                              f"(compare_optimisers.json, seed {opt['seed']}): iterations are each method's own "
@@ -170,8 +179,9 @@ def _paper_protocol(opt: dict) -> list:
     summary = pd.DataFrame(paper["summary"])
     cols = [c for c in ("stroke", "method", "runs", "target_rate", "median_nfev_to_target",
                         "median_time_to_target") if c in summary]
-    out.append(Table(summary[cols], "Reaching the target under the paper's stop rule: share of runs reaching it "
-                                    "and the median evaluations and seconds to it over those that do "
+    out.append(Table(summary[cols].rename(columns=_HEADINGS), "Reaching the target under the paper's stop rule: "
+                                    "share of runs reaching it and the median evaluations and seconds to it "
+                                    "over those that do "
                                     "(compare_optimisers.json).", digits=3))
     runs = pd.DataFrame(paper["runs"])
     out.append(rf.distribution_figure(_runs_by(runs, "time_s"), "running time (s)",
@@ -192,7 +202,8 @@ def _fair_protocol(opt: dict) -> list:
     cols = [c for c in ("stroke", "method", "runs", "median_mse", "iqr", "success_rate", "median_nfev_to_best",
                         "median_time_to_best") if c in summary]
     runs = pd.DataFrame(fair["runs"])
-    return [Table(summary[cols], f"Fair comparison: the same budget of {fair['max_evals']} evaluations and "
+    summary = summary[cols].rename(columns=_HEADINGS)
+    return [Table(summary, f"Fair comparison: the same budget of {fair['max_evals']} evaluations and "
                                  f"{fair['max_time']:g} s for every method, no target: median final MSE and its "
                                  "interquartile range, share of runs reaching the best optimum any run found "
                                  "(success) and the evaluations and seconds to it (compare_optimisers.json).",
