@@ -33,7 +33,8 @@ from __future__ import annotations
 
 import json
 import shutil
-from dataclasses import dataclass
+import sys
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Sequence
 
@@ -46,10 +47,16 @@ from swarmfit.errors import UserInputError
 from swarmfit.io import atomic_path, write_json_atomic, write_text_atomic
 from swarmfit.rng import make_rng
 
+from . import model
 from .cli import main
+from .cloud import read_cloud
 from .model import param_names
-from .optimisers import PAPER_METHODS
-from .report import MODELS_FILE, OPTIMISERS_FILE
+from .model_selection import compare_stroke_models
+from .optimisers import PAPER_METHODS, compare_optimisers
+from .report import MODELS_FILE, OPTIMISERS_FILE, build_report
+from .synth.players import sample_player_params, stroke_window
+from .synth.study import write_synth_study
+from .synth.video import render_video
 
 __all__ = ["DemoSize", "FULL", "QUICK", "DEMO_PLAYERS", "DemoResult", "recording_trajectory",
            "write_demo_study", "run_demo"]
@@ -118,9 +125,6 @@ TARGET_MARGIN = 1.05
 
 def _stroke_cm(params: np.ndarray, rest_frames: int, return_frames: int) -> np.ndarray:
     """Rest at address, the model stroke, a smooth return to address, rest again."""
-    from . import model
-    from .synth.players import stroke_window
-
     tail = 15
     end = int(stroke_window(params, tail_frames=tail)) - tail  # the follow-through's peak
     stroke = model.curve(params, np.arange(end + 1, dtype=float))
@@ -160,8 +164,6 @@ def strokes_trajectory(params: Sequence[np.ndarray], *, rest_frames: int = 90,
 def recording_trajectory(players: list[str], seed=0, *, rest_frames: int = 90,
                          return_frames: int = 80) -> tuple[np.ndarray, list[int]]:
     """Marker x in pixels for a recording of one stroke per player, and the true start frames."""
-    from .synth.players import sample_player_params
-
     _, rng = make_rng(seed)
     return strokes_trajectory([sample_player_params(name, rng) for name in players],
                               rest_frames=rest_frames, return_frames=return_frames)
@@ -179,8 +181,6 @@ def _detect_argv(video, out: Path) -> list[str]:
 def _render_and_detect(log: StepLog, name: str, params: Sequence[np.ndarray], folder: Path, seed: int):
     """Render the strokes as ``folder/NAME.mp4``, detect them into ``folder/NAME_strokes/``;
     returns the detected cloud paths and ``(true start, detected start)`` per stroke found."""
-    from .synth.video import render_video
-
     x_px, starts = strokes_trajectory(params)
     video = render_video(folder / f"{name}.mp4", x_px, seed=seed)
     out = json.loads(log.run(main, _detect_argv(video, folder / f"{name}_strokes"), f"detect_{name}"))
@@ -213,8 +213,6 @@ def write_demo_study(folder: str | Path, size: DemoSize = FULL, *, seed: int = 0
         One row per rendered trial: ``player, trial, video, true_start, detected_start``
         (``detected_start`` NaN when the stroke was not found; its written cloud is kept).
     """
-    from .synth.study import write_synth_study
-
     folder = Path(folder)
     log = log or StepLog(folder.parent, "puttstat", stream=None)
     write_synth_study(folder, n_trials=size.trials, variation=0.10, seed=seed, players=list(players))
@@ -280,8 +278,6 @@ def _study(log: StepLog, data: Path, model: Path, size: DemoSize, seed: int) -> 
 
 def _recording(log: StepLog, out: Path, players: Sequence[str], seed: int) -> list[dict]:
     """The held-out recording: render, detect, fit with posteriors, attribute."""
-    from .synth.players import sample_player_params
-
     _, rng = make_rng(seed)
     params = [sample_player_params(name, rng) for name in players]
     with log.step(f"held-out recording ({', '.join(players)}): render, detect, fit --posterior, attribute"):
@@ -314,9 +310,6 @@ def _compare_optimisers(log: StepLog, model: Path, strokes: list[Path], size: De
     :data:`TARGET_MARGIN` times the worst of the study's fits of these strokes, so that
     reaching it means reaching (nearly) the optimum on every stroke.
     """
-    from .cloud import read_cloud
-    from .optimisers import compare_optimisers
-
     fits = pd.read_csv(model / "fits.csv", dtype={"player": str, "trial": str})
     keys = {tuple(s.stem.split("_", 1)) for s in strokes}
     mse = fits[[(p, t) in keys for p, t in zip(fits["player"], fits["trial"])]]["mse"]
@@ -327,7 +320,7 @@ def _compare_optimisers(log: StepLog, model: Path, strokes: list[Path], size: De
     with log.step(label):
         res = compare_optimisers(clouds, methods=list(size.compare_methods), runs=size.compare_runs,
                                  target=target, max_time=COMPARE_MAX_TIME, max_evals=size.compare_evals,
-                                 paper_max_evals=size.compare_evals, seed=seed,
+                                 paper_max_evals=size.compare_evals, seed=seed, progress=None,
                                  executor="processes" if size.compare_workers > 1 else "serial",
                                  n_workers=size.compare_workers)
         write_json_atomic(model / OPTIMISERS_FILE, res.to_json_dict())
@@ -336,9 +329,6 @@ def _compare_optimisers(log: StepLog, model: Path, strokes: list[Path], size: De
 
 def _compare_models(log: StepLog, model: Path, strokes: list[Path], seed: int) -> list[dict]:
     """K = 1..4 by PSIS-LOO on ``strokes``, saved as ``MODEL/compare_models.json`` (JSON lines)."""
-    from .cloud import read_cloud
-    from .model_selection import compare_stroke_models
-
     rows = []
     with log.step(f"model comparison: K = 1..4 sinusoids on {len(strokes)} stroke(s), PSIS-LOO"):
         for i, s in enumerate(strokes):
@@ -350,8 +340,6 @@ def _compare_models(log: StepLog, model: Path, strokes: list[Path], seed: int) -
 
 
 def _reports(log: StepLog, model: Path, stem: Path) -> tuple[Path, Path]:
-    from .report import build_report
-
     with log.step("puttstat report: the study's document as HTML and PDF"):
         doc = build_report(model)
         html = write_report(doc, stem.with_name(stem.name + ".html"))
@@ -399,9 +387,6 @@ def run_demo(out: str | Path = "demo-output/putting", *, seed: int = 0, size: De
     -------
     DemoResult
     """
-    import sys
-    from dataclasses import replace
-
     size = size or (QUICK if quick else FULL)
     if n_trials is not None:
         size = replace(size, trials=int(n_trials))

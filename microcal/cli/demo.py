@@ -12,6 +12,8 @@ from swarmfit.cli.framework import examples, is_quiet, positive_int
 from swarmfit.errors import UserInputError
 from swarmfit.io import check_writable
 
+from ..demo import FULL, QUICK, run_demo
+
 __all__ = ["register", "run_demo_command"]
 
 
@@ -23,8 +25,6 @@ def register(subparsers) -> None:
     subparsers : argparse subparsers action
         The ``microcal`` sub-commands.
     """
-    from ..demo import FULL, QUICK
-
     p = subparsers.add_parser(
         "demo", help="every task on its synthetic or bundled case, ending with the report (make demo)",
         description="Write synthetic cases with known truth (focus stack and calibration table, the paper's "
@@ -62,8 +62,6 @@ def run_demo_command(args) -> int:
     int
         0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
-    from ..demo import run_demo
-
     if args.seed < 0:
         raise UserInputError(f"--seed: expected a non-negative integer, got {args.seed}")
     check_writable(args.output)
