@@ -108,7 +108,18 @@ STEPS = 16
 
 @dataclass
 class DemoCases:
-    """The input files of every task and their truth."""
+    """The input files of every task and their truth.
+
+    Attributes
+    ----------
+    folder : Path
+    size : CalibrationSize
+    files : dict
+        Input paths by role (``stack``, ``calibration``, ``measured``, ``tiles``, ...).
+    truth : dict
+        What each case was made with (``stack_focus``, ``template``, ``tiles``,
+        ``registration``, ``pitch``, ``ruler_px``, ...).
+    """
 
     folder: Path
     size: CalibrationSize
@@ -240,8 +251,18 @@ def _commands(c: DemoCases, out: Path, seed: int) -> list[tuple[str, str, list]]
 
 @dataclass
 class CalibrationDemo:
-    """What :func:`run_demo` made: the folder, the reports, the printed summary and every
-    command's JSON output by step name."""
+    """What :func:`run_demo` made.
+
+    Attributes
+    ----------
+    folder : Path
+    html, pdf : Path
+        The calibration report.
+    summary : str
+        The printed summary table.
+    results : dict
+        Every command's JSON output by step name.
+    """
 
     folder: Path
     html: Path
@@ -378,6 +399,18 @@ def _distortion_rows(cases: DemoCases, results: dict) -> list[list]:
 
 def summary_rows(cases: DemoCases, results: dict) -> list[list]:
     """One row per task and method: the case, the runs and the result against the truth
-    (no timings: the same seed prints the same rows)."""
+    (no timings: the same seed prints the same rows).
+
+    Parameters
+    ----------
+    cases : DemoCases
+    results : dict
+        Every command's JSON output by step name (:attr:`CalibrationDemo.results`).
+
+    Returns
+    -------
+    list of list
+        ``task, case, method, runs, result`` per row.
+    """
     return [*_focus_rows(cases, results), *_colour_rows(cases, results), *_match_rows(cases, results),
             *_points_rows(cases, results), *_distortion_rows(cases, results)]

@@ -163,7 +163,21 @@ def strokes_trajectory(params: Sequence[np.ndarray], *, rest_frames: int = 90,
 
 def recording_trajectory(players: list[str], seed=0, *, rest_frames: int = 90,
                          return_frames: int = 80) -> tuple[np.ndarray, list[int]]:
-    """Marker x in pixels for a recording of one stroke per player, and the true start frames."""
+    """Marker x in pixels for a recording of one stroke per player, and the true start frames.
+
+    Parameters
+    ----------
+    players : list of str
+        One stroke of each, drawn in order from one seeded stream.
+    seed : int or Generator
+    rest_frames, return_frames : int
+        As :func:`strokes_trajectory`.
+
+    Returns
+    -------
+    x_px : ndarray
+    starts : list of int
+    """
     _, rng = make_rng(seed)
     return strokes_trajectory([sample_player_params(name, rng) for name in players],
                               rest_frames=rest_frames, return_frames=return_frames)
@@ -454,7 +468,25 @@ def _models_row(models: list[dict]) -> str:
 
 def summary_rows(size: DemoSize, videos, study, attributed, optimisers, models) -> list[tuple[str, str]]:
     """The (part, result) rows of the printed summary; no timings (the same seed prints the
-    same rows)."""
+    same rows).
+
+    Parameters
+    ----------
+    size : DemoSize
+    videos : DataFrame
+        :func:`write_demo_study`'s table of rendered trials.
+    study : dict
+        ``puttstat study --json``.
+    attributed : list of dict
+        ``puttstat attribute --json`` rows with the true player (``truth``).
+    optimisers : OptimiserComparison
+    models : list of dict
+        ``compare-models`` objects.
+
+    Returns
+    -------
+    list of (str, str)
+    """
     fair = optimisers.fair_summary
     best = fair.groupby("method")["success_rate"].mean().sort_values(ascending=False, kind="stable")
     return [("videos", _video_row(videos)), *_study_rows(study), ("recording", _recording_row(attributed)),
@@ -465,7 +497,17 @@ def summary_rows(size: DemoSize, videos, study, attributed, optimisers, models) 
 
 def optimiser_table(res) -> str:
     """Per method over the strokes: share of runs reaching the paper-rule target, share of
-    fair-comparison runs at the best optimum, median final MSE and evaluations."""
+    fair-comparison runs at the best optimum, median final MSE and evaluations.
+
+    Parameters
+    ----------
+    res : OptimiserComparison
+
+    Returns
+    -------
+    str
+        A heading line and the table, best method first.
+    """
     paper = res.summary.groupby("method", sort=False).agg(target=("target_rate", "mean"))
     fair = res.fair_summary.groupby("method", sort=False).agg(
         success=("success_rate", "mean"), mse=("median_mse", "median"), evals=("median_nfev", "median"))

@@ -32,7 +32,7 @@ PACKAGES = ("swarmfit", "puttstat", "microcal", "reports")
 # written with the split. Listed by the checker, expected to fail until then.
 PENDING = ()
 # Modules whose sections are being written (issue 11); strict: a module leaves the list once it passes.
-NOT_YET = ("puttstat.demo",)
+NOT_YET = ()
 
 
 

@@ -64,13 +64,28 @@ class StepLog:
         self.times: dict[str, float] = {}
 
     def say(self, text: str) -> None:
-        """Print one line (nothing with ``stream=None``)."""
+        """Print one line (nothing with ``stream=None``).
+
+        Parameters
+        ----------
+        text : str
+        """
         if self.stream is not None:
             print(text, file=self.stream, flush=True)
 
     @contextlib.contextmanager
     def step(self, label: str) -> Iterator[None]:
-        """Time the block and print ``[i/n] label ... seconds`` when it ends."""
+        """Time the block and print ``[i/n] label ... seconds`` when it ends.
+
+        Parameters
+        ----------
+        label : str
+            What the step does (also the key of :attr:`times`).
+
+        Yields
+        ------
+        None
+        """
         self.count += 1
         t0 = time.perf_counter()
         yield
@@ -84,6 +99,22 @@ class StepLog:
         """Run ``main(argv)`` with its standard output kept in ``logs/NAME.txt``; returns that
         output. The command line is appended to ``commands.txt``; with ``label`` the call is a
         step of its own (timed, one progress line).
+
+        Parameters
+        ----------
+        main : callable
+            The program's ``main(argv) -> exit code``.
+        argv : sequence
+            Its arguments (made strings).
+        name : str
+            The log file's name (``logs/NAME.txt``).
+        label : str, optional
+            Make the call a step with this label.
+
+        Returns
+        -------
+        str
+            What the command printed.
 
         Raises
         ------
