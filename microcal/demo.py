@@ -206,7 +206,9 @@ def make_cases(folder: str | Path, size: CalibrationSize = FULL, *, seed: int = 
 
 def _commands(c: DemoCases, out: Path, seed: int) -> list[tuple[str, str, list]]:
     """``(name, label, argv)`` of every command, ours then the paper's per task (``STEPS - 2`` of them)."""
-    f, s, runs = c.files, c.size, ["--runs", str(c.size.runs)]
+    # --force with the runs: the demo owns its folders, so runs saved there by another demo (--quick,
+    # another seed) are started over instead of refused
+    f, s, runs = c.files, c.size, ["--runs", str(c.size.runs), "--force"]
     ours, paper, models = str(out / "ours"), str(out / "paper"), out / "models"
     grid = f"{s.grid}x{s.grid}"
     seeds = {name: ["--seed", str(seed + k)] for k, name in enumerate(("focus", "colour", "match", "points", "dist"))}
