@@ -151,7 +151,9 @@ def test_options_json_seed_output_quiet_verbose(prog, path, parser):
     assert {"-q", "--quiet", "-v", "--verbose"} <= opts
     if random or "--runs" in opts:
         assert "--seed" in opts, f"{prog} {path}: random but no --seed"
-    if prog == "microcal" and random and "--runs" in opts:      # repeated runs go to the shared runner
+    # repeated runs go to the shared runner (microcal demo: not itself a repeated run, it runs the commands,
+    # each with these options, into folders of its own)
+    if prog == "microcal" and random and "--runs" in opts and path != "demo":
         assert {"--executor", "--scheduler", "--workers", "--force", "--save"} <= opts, f"{prog} {path}"
     if writes:
         assert {"-o", "--output"} <= opts, f"{prog} {path}: writes a file but has no -o/--output"
