@@ -71,7 +71,7 @@ COMMANDS = {
     ("microcal", "demo"): (True, True),
 }
 
-#: examples that take minutes (full demos, paper-sized benchmarks, posteriors) or a PDF: parsed only
+#: examples that take minutes (full demos, paper-sized benchmarks, posteriors), a PDF or other data: parsed only
 HEAVY = (
     "swarmfit demo -o demo-output/engine",
     "swarmfit bench rastrigin -o bench-output",
@@ -81,6 +81,7 @@ HEAVY = (
     "puttstat demo -o demo-output/putting --trials 10",
     "puttstat demo --quick -o demo-quick --json",
     "puttstat study study -o model --seed 1",
+    "puttstat study study -o model --unknown study/P7 --no-posterior",      # needs a folder of another player
     "puttstat compare-optimisers stroke.csv --runs 10 --json > model/compare_optimisers.json",
     "puttstat compare-models stroke.csv --seed 1 --json >> model/compare_models.json",
     "puttstat fit stroke.csv stroke2.csv --seed 1 --posterior --json",
