@@ -16,7 +16,8 @@ runner, :mod:`swarmfit.runner`). Every number is measured in this run:
   serial table computed in this process: the runs carry their seeds, so the executor must
   not change a number.
 
-Each cluster is started before its clock starts (starting one takes seconds, once per
+Each cluster is started as :mod:`swarmfit.runner` starts its own (one BLAS thread, no
+statistical profiler in the workers) and before its clock starts (starting one takes seconds, once per
 command, not per unit); each run is long enough (about half a second of CPU) that the
 scheduling cost per unit (milliseconds) is small. On a machine shared with other work the
 speed-up is capped by the cores actually free: the load average is printed beside it.
@@ -33,7 +34,7 @@ import pandas as pd
 
 import swarmfit
 from swarmfit.benchmarks import rastrigin
-from swarmfit.runner import NO_DASHBOARD, single_threaded_blas
+from swarmfit.runner import NO_DASHBOARD, NO_WORKER_PROFILER, single_threaded_blas
 
 GOAL_SPEEDUP = 1.8
 METHODS = {"pso": "pso", "dpso": "dpso"}
@@ -51,11 +52,13 @@ def _comparable(table: pd.DataFrame) -> pd.DataFrame:
 
 def timed_on_cluster(n_workers: int, runs: int, max_evals: int, seed: int) -> tuple[float, pd.DataFrame]:
     """Wall time of the study on a fresh LocalCluster of ``n_workers`` (started before the clock)."""
+    import dask
     from distributed import Client, LocalCluster
 
-    with single_threaded_blas(), LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                                              dashboard_address=None, scheduler_kwargs=NO_DASHBOARD,
-                                              silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+    with single_threaded_blas(), dask.config.set(NO_WORKER_PROFILER), \
+            LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                         scheduler_kwargs=NO_DASHBOARD, silence_logs=logging.ERROR) as cluster, \
+            Client(cluster) as client:
         _study(client, 1, 1000, seed + 1)                      # workers import swarmfit before the clock
         t0 = time.perf_counter()
         study = _study(client, runs, max_evals, seed)

@@ -60,6 +60,8 @@ EXECUTORS = ("serial", "processes", "dask")
 #: a LocalCluster's scheduler without a dashboard and with its HTTP routes (health) on a free
 #: port: the default 8787 is often taken by another cluster on a shared machine (a warning)
 NO_DASHBOARD = {"dashboard": False, "dashboard_address": ":0"}
+#: Dask config of our LocalCluster's workers (see :func:`dask_client`)
+NO_WORKER_PROFILER = {"distributed.worker.profile.enabled": False}
 _MISSING = object()
 
 
@@ -265,7 +267,12 @@ def dask_client(scheduler: Any = None, workers: int | None = None):
     cluster = None
     try:
         if scheduler is None:
-            with single_threaded_blas(), _sigint_ignored():
+            import dask  # lazy, as distributed
+
+            # no statistical profiler in our workers: sampling every thread's stack every
+            # 10 ms takes the GIL from the units (measured: 2 workers ran each unit about
+            # twice as slowly as the serial executor with it on, about as fast without)
+            with single_threaded_blas(), _sigint_ignored(), dask.config.set(NO_WORKER_PROFILER):
                 cluster = LocalCluster(n_workers=_default_workers(workers), threads_per_worker=1, processes=True,
                                        dashboard_address=None, scheduler_kwargs=NO_DASHBOARD,
                                        # a unit's error reaches us as its exception; what the
