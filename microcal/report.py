@@ -248,22 +248,25 @@ def _command_line(argv: list) -> str:
 
 def _metadata_section(grouped: dict[str, list[Saved]]) -> tuple[dict, Section]:
     """The document metadata and a section listing every saved task (version, seed, date, command)."""
-    rows = []
+    rows, commands = [], []
     for task in TASKS:
         for s in grouped.get(task, []):
             m = s.task.meta
+            ref = f"C{len(commands) + 1}"
+            commands.append(Paragraph(f"{ref}: {_command_line(m.get('command') or [])}"))
             rows.append({"task": task, "result": s.label, "created": m.get("created"),
-                         "microcal": m.get("microcal_version"), "seed": m.get("seed"),
-                         "command": _command_line(m.get("command") or [])})
+                         "microcal": m.get("microcal_version"), "seed": m.get("seed"), "command": ref})
     frame = pd.DataFrame(rows)
     seeds = sorted({str(r["seed"]) for r in rows if r["seed"] is not None})
     meta = {"report by": f"microcal {__version__}", "results saved by": ", ".join(
         sorted({f"microcal {r['microcal']}" for r in rows})), "saved": f"{min(frame['created'])} to "
             f"{max(frame['created'])}", "seeds": ", ".join(seeds) or "none (deterministic tasks)",
             "tasks": ", ".join(dict.fromkeys(frame["task"]))}
+    # the command lines are long: listed below the table at full width, not squeezed into a column
     section = Section("Run metadata", [Table(frame, "Every saved result in this report: task, folder name (and "
                                                     "method), when and by which microcal version it was saved, "
-                                                    "its seed and its command line, from each result.json.")])
+                                                    "its seed and its command line (listed below the table), "
+                                                    "from each result.json.")] + commands)
     return meta, section
 
 

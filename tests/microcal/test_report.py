@@ -9,7 +9,7 @@ import pytest
 from microcal.distortion import apply_model
 from microcal.report import SECTION_TITLES, build_report, load_folders, summary_table
 from microcal.results import load_results
-from reports import Figure, Note, Table
+from reports import Figure, Note, Paragraph, Table
 from swarmfit.errors import InputFileNotFound, UserInputError
 
 
@@ -38,6 +38,13 @@ def test_run_metadata_names_every_task_run(doc):
     assert {"report by", "results saved by", "saved", "seeds", "tasks"} <= set(doc.metadata)
     meta = _blocks(_section(doc, "Run metadata"), Table)[0].frame
     assert len(meta) == len(SECTION_TITLES) and set(meta.columns) >= {"created", "microcal", "seed", "command"}
+
+
+def test_run_metadata_lists_each_command_line_below_the_table(doc):
+    meta = _blocks(_section(doc, "Run metadata"), Table)[0].frame
+    lines = [p.text for p in _blocks(_section(doc, "Run metadata"), Paragraph)]
+    assert [line.split(": ", 1)[0] for line in lines] == list(meta["command"])
+    assert all(line.split(": ", 1)[1].startswith("microcal ") for line in lines)
 
 
 def test_every_figure_and_table_has_a_caption_naming_its_data(doc):
