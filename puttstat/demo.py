@@ -45,7 +45,7 @@ from reports import write_report
 from swarmfit.cli.steps import StepLog, text_table
 from swarmfit.errors import UserInputError
 from swarmfit.io import atomic_path, write_json_atomic, write_text_atomic
-from swarmfit.rng import make_rng
+from swarmfit.rng import make_rng, spawn_seeds
 
 from . import model
 from .cli import main
@@ -55,7 +55,7 @@ from .model_selection import compare_stroke_models
 from .optimisers import PAPER_METHODS, compare_optimisers
 from .report import MODELS_FILE, OPTIMISERS_FILE, build_report
 from .synth.players import sample_player_params, stroke_window
-from .synth.study import write_synth_study
+from .synth.study import SEVENTH, synth_test_strokes, write_synth_study
 from .synth.video import render_video
 
 __all__ = ["DemoSize", "FULL", "QUICK", "DEMO_PLAYERS", "DemoResult", "recording_trajectory",
@@ -93,6 +93,9 @@ class DemoSize:
         Evaluations per run, both protocols.
     compare_workers : int
         Worker processes of the optimiser comparison (1: serial; the results are the same).
+    unknown_strokes : int
+        Strokes of a seventh player the study never trains on (``puttstat study --unknown``):
+        evaluation.json's flagged and false-flag rates, ours against the Mahalanobis baseline.
     """
 
     trials: int
@@ -104,6 +107,7 @@ class DemoSize:
     compare_runs: int
     compare_evals: int
     compare_workers: int = 1
+    unknown_strokes: int = 10
 
 
 #: ``make demo``: the paper's 6 x 30 study, three two-stroke videos, Table 1's five methods and two
@@ -114,7 +118,7 @@ FULL = DemoSize(trials=30, video_players=("P1", "P2", "P3"), strokes_per_video=2
 #: ``make demo QUICK=1``: the same steps with less data
 QUICK = DemoSize(trials=8, video_players=("P1", "P4"), strokes_per_video=1, posterior=False,
                  compare_strokes=1, compare_methods=("nelder-mead", "pso", "dpso", "varpro"),
-                 compare_runs=2, compare_evals=2000)
+                 compare_runs=2, compare_evals=2000, unknown_strokes=5)
 #: trials per player of ``puttstat demo --quick`` (kept for callers)
 QUICK_TRIALS = QUICK.trials
 #: seconds per run of the optimiser comparison: a safety net, runs end on evaluations first
@@ -279,10 +283,10 @@ class DemoResult:
     rows: list
 
 
-def _study(log: StepLog, data: Path, model: Path, size: DemoSize, seed: int) -> dict:
+def _study(log: StepLog, data: Path, model: Path, size: DemoSize, seed: int, unknown: Path) -> dict:
     # --force: the demo owns its folder and rewrites its data; a study saved there by another
     # demo (--quick, another seed) is started over instead of refused
-    argv = ["study", str(data), "-o", str(model), "--seed", str(seed), "--json", "--force",
+    argv = ["study", str(data), "-o", str(model), "--seed", str(seed), "--json", "--force", "--unknown", str(unknown),
             *([] if size.posterior else ["--no-posterior"])]
     n = len([p for p in data.iterdir() if p.is_dir()])
     what = "posteriors" if size.posterior else "Laplace"
@@ -414,7 +418,11 @@ def run_demo(out: str | Path = "demo-output/putting", *, seed: int = 0, size: De
     with log.step(f"synthetic study: {len(players)} players x {size.trials} trials; "
                   f"{len(size.video_players)} video(s) rendered and detected"):
         videos = write_demo_study(data, size, seed=seed, players=players, log=log)
-    study = _study(log, data, model, size, seed)
+        # a seventh player's strokes, from a seed of their own: the study must flag them as unknown
+        shutil.rmtree(out / "unknown_data", ignore_errors=True)   # no strokes left by another size
+        synth_test_strokes(out / "unknown_data" / SEVENTH, players=[SEVENTH], n_per_player=size.unknown_strokes,
+                           seed=spawn_seeds(seed, 2)[1])
+    study = _study(log, data, model, size, seed, out / "unknown_data")
     attributed = _recording(log, out, list(recording_players), seed + 1)
     strokes = _compare_strokes(data, size, players, out / "compare")
     optimisers = _compare_optimisers(log, model, strokes, size, seed)
@@ -448,7 +456,20 @@ def _study_rows(study: dict) -> list[tuple[str, str]]:
     return [("study", f"{len(players)} players, {n} trials fitted, {study['excluded']} excluded; outliers: "
                       f"{cal} by the calibrated rule, {paper} by the paper's"),
             ("attribution", f"{cv['n_splits']}-fold CV: signature model accuracy {sig['accuracy']:.3f}, "
-                            f"log loss {sig['log_loss']:.3f}{vs}")]
+                            f"log loss {sig['log_loss']:.3f}{vs}"),
+            ("unknown", _unknown_row(study.get("unknown_players")))]
+
+
+def _unknown_row(u: dict | None) -> str:
+    """The seventh player's strokes flagged, and the false flags on held-out known strokes."""
+    if u is None:
+        return "no strokes of an unknown player"
+    parts = []
+    for name, label in (("signature", "ours"), ("mahalanobis", "Mahalanobis baseline")):
+        m = u["models"][name]
+        parts.append(f"{label} {m['note']}" if m["flagged_rate"] is None else
+                     f"{label} {100 * m['flagged_rate']:.0f}% flagged at {100 * m['false_flag_rate']:.1f}% false flags")
+    return f"{u['n_unknown']} strokes of {', '.join(u['players'])} (never trained on): " + "; ".join(parts)
 
 
 def _recording_row(attributed: list[dict]) -> str:

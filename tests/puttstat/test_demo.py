@@ -19,7 +19,7 @@ from puttstat.optimisers import compare_optimisers
 from reports.checks import open_in_chromium, read_pdf
 
 ROOT = Path(__file__).resolve().parents[2]
-PARTS = ("videos", "study", "attribution", "recording", "optimisers", "models")
+PARTS = ("videos", "study", "attribution", "unknown", "recording", "optimisers", "models")
 HEADINGS = ("Data", "Trial fits", "Optimiser comparison", "Model comparison", "Outliers", "Signatures")
 
 
@@ -79,6 +79,16 @@ def test_rendered_trials_were_detected_and_the_held_out_strokes_attributed(demo)
     assert [r["player"] for r in rows] == ["P1", "P3"]
     fits = pd.read_csv(demo / "putting" / "model" / "fits.csv")
     assert len(fits) == 6 * QUICK.trials
+
+
+@pytest.mark.slow
+def test_the_seventh_players_strokes_are_evaluated_as_unknown(demo):
+    ev = json.loads((demo / "putting" / "model" / "evaluation.json").read_text())["unknown_players"]
+    assert ev["players"] == {"P7": QUICK.unknown_strokes} and ev["n_unknown"] == QUICK.unknown_strokes
+    for name in ("signature", "mahalanobis"):
+        m = ev["models"][name]
+        assert m["flagged_rate"] is None or 0 <= m["flagged_rate"] <= 1, name
+    assert ev["models"]["signature"]["flagged_rate"] is not None
 
 
 @pytest.mark.slow
