@@ -55,6 +55,7 @@ from scipy import stats
 from swarmfit import Problem, minimize
 from swarmfit.csvio import numeric_columns
 from swarmfit.errors import InputFileNotFound, UserInputError
+from swarmfit.rng import spawn_seeds
 from swarmfit.robust import irls, least_trimmed_squares, mad_scale, outlier_mask, robust_objective
 
 __all__ = ["ORDERS", "METHODS", "DETERMINISTIC", "PAPER_BOUNDS", "Calibration", "read_calibration",
@@ -558,7 +559,6 @@ def fit_repeated(table: pd.DataFrame, order: int | str = 4, method: str = "pso",
     >>> len(rows), sorted(rows[0])
     (2, ['loss', 'max_deviation_steps', 'seed', 'time_s'])
     """
-    from swarmfit.rng import spawn_seeds
     from swarmfit.study import ProblemSpec, repeat  # pandas-heavy study machinery, only for repeated runs
 
     _check_method(method)

@@ -20,6 +20,7 @@ import pandas as pd
 from swarmfit.cli.framework import examples
 from swarmfit.errors import UserInputError
 from swarmfit.io import atomic_path, check_writable, read_json, write_json_atomic
+from swarmfit.rng import spawn_seeds
 
 from .. import colour as col
 from ..images import read_raw
@@ -101,7 +102,6 @@ def _patch_table(patches: list[dict], fit: col.CCMFit, M: np.ndarray, R: np.ndar
 
 def _runs(args, M, R, patch) -> tuple[col.CCMFit, list[dict]]:
     """``--runs``: PSO through :func:`swarmfit.repeat`; deterministic methods once per seed."""
-    from swarmfit.rng import spawn_seeds
     from swarmfit.study import ProblemSpec, repeat  # study machinery only for repeated runs
 
     if args.method != "pso":
@@ -161,7 +161,7 @@ def run_colour(args) -> int:
     out = _result_json(fit, patch, M, R)
     out["encoding"] = args.encoding
     if args.posterior:
-        from ..colourpost import ccm_bootstrap, ccm_posterior
+        from ..colourpost import ccm_bootstrap, ccm_posterior  # emcee and pandas, only for --posterior
 
         out["posterior"] = ccm_posterior(M, R, fit, seed=args.seed, likelihood=args.likelihood)
         out["posterior"]["likelihood"] = args.likelihood

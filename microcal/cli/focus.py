@@ -192,7 +192,7 @@ def run_focus_fit(args) -> int:
         runs = None
     bands = grid = post_info = None
     if args.posterior:
-        from ..focuspost import calibration_posterior, posterior_bands
+        from ..focuspost import calibration_posterior, posterior_bands  # emcee and pandas, only for --posterior
 
         post = calibration_posterior(table, fit, seed=args.seed, likelihood=args.likelihood)
         lookup = focuslookup.lookup_table(fit, args.step)
