@@ -207,7 +207,16 @@ def resume_study(tmp_path_factory):
 
 
 def _unit_files(out):
-    return {p.name: (p.stat().st_ino, p.stat().st_mtime_ns) for p in (out / "units").glob("*.pkl")}
+    """The finished units (an atomic save's temporary file, ``.NAME.XXXX.tmp.pkl``, is not one)."""
+    units = out / "units"
+    found = {}
+    for p in units.glob("*.pkl") if units.is_dir() else ():
+        try:
+            if not p.name.startswith("."):
+                found[p.name] = (p.stat().st_ino, p.stat().st_mtime_ns)
+        except FileNotFoundError:   # renamed or removed while we looked
+            pass
+    return found
 
 
 def _same_study(out, ref):
@@ -233,7 +242,7 @@ def test_study_killed_part_way_resumes_and_ends_identical(resume_study, tmp_path
     cmd = PY + ["study", str(data), "-o", str(out), *FAST, "--workers", workers]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     t0 = time.monotonic()
-    while len(list((out / "units").glob("*.pkl"))) < 3 if (out / "units").is_dir() else True:
+    while len(_unit_files(out)) < 3:
         assert proc.poll() is None and time.monotonic() - t0 < 120, proc.communicate()
         time.sleep(0.01)
     if how == "SIGINT":
