@@ -42,8 +42,8 @@ import numpy as np
 import pandas as pd
 
 from swarmfit import Problem, minimize
-from swarmfit.csvio import numeric_columns
-from swarmfit.errors import InputFileNotFound, UserInputError
+from swarmfit.csvio import numeric_columns, read_text_table
+from swarmfit.errors import UserInputError
 
 __all__ = ["ENCODINGS", "METHODS", "GAMMA", "CCMFit", "table5", "read_patches", "check_patches",
            "linearise", "encode", "fit_ccm", "colour_metrics", "ccm_problem", "apply_ccm",
@@ -96,12 +96,7 @@ def read_patches(path: str | os.PathLike) -> pd.DataFrame:
         Missing file or column, a value that is not a number (row named), NaN.
     """
     path = Path(path)
-    if not path.is_file():
-        raise InputFileNotFound(f"{path}: no such patch table")
-    try:
-        raw = pd.read_csv(path, dtype=str, keep_default_na=False)
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-        raise UserInputError(f"{path}: unreadable patch table ({str(exc).splitlines()[0]})") from None
+    raw = read_text_table(path, "patch table")
     values = numeric_columns(raw, ("patch", "r", "g", "b"), str(path), "patch table")
     out = dict(zip(("patch", "r", "g", "b"), values.T))
     if np.any(out["patch"] != np.round(out["patch"])):

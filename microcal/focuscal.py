@@ -53,8 +53,8 @@ import pandas as pd
 from scipy import stats
 
 from swarmfit import Problem, minimize
-from swarmfit.csvio import numeric_columns
-from swarmfit.errors import InputFileNotFound, UserInputError
+from swarmfit.csvio import numeric_columns, read_text_table
+from swarmfit.errors import UserInputError
 from swarmfit.rng import spawn_seeds
 from swarmfit.robust import irls, least_trimmed_squares, mad_scale, outlier_mask, robust_objective
 
@@ -94,12 +94,7 @@ def read_calibration(path: str | os.PathLike) -> pd.DataFrame:
         1-based, header not counted).
     """
     path = Path(path)
-    if not path.is_file():
-        raise InputFileNotFound(f"{path}: no such calibration table")
-    try:
-        raw = pd.read_csv(path, dtype=str, keep_default_na=False)
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-        raise UserInputError(f"{path}: unreadable calibration table ({str(exc).splitlines()[0]})") from None
+    raw = read_text_table(path, "calibration table")
     return check_calibration(raw, str(path))
 
 

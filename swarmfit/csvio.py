@@ -19,7 +19,14 @@ import numpy as np
 from .errors import InputFileNotFound, UserInputError
 from .io import atomic_path
 
-__all__ = ["read_columns", "write_columns", "numeric_columns"]
+__all__ = ["LARGEST_MAGNITUDE", "read_columns", "read_text_table", "write_columns", "numeric_columns",
+           "check_magnitude", "check_unique_columns"]
+
+#: the largest magnitude accepted in a numeric table: squares and products of two values (normal
+#: equations, distances, variances) stay finite (1e150 ** 2 = 1e300 < 1.8e308) with a factor of 1e8
+#: to spare for sums over many rows. Far beyond any measurement; a reader whose values are raised
+#: to higher powers (a polynomial's design matrix) passes a tighter ``largest``.
+LARGEST_MAGNITUDE = 1e150
 
 
 def read_columns(path: str | os.PathLike, columns: Sequence[str], *, what: str = "CSV file",
@@ -46,8 +53,49 @@ def read_columns(path: str | os.PathLike, columns: Sequence[str], *, what: str =
     InputFileNotFound
         No such file.
     UserInputError
-        Unreadable, a missing column, a non-numeric or non-finite value (naming the row),
-        fewer than ``min_rows`` rows.
+        Unreadable, a missing or duplicated column, a non-numeric, non-finite or too large value
+        (naming the row and column), fewer than ``min_rows`` rows.
+    """
+    path = Path(path)
+    frame = read_text_table(path, what)
+    out = numeric_columns(frame, columns, str(path), what)
+    if len(out) < min_rows:
+        raise UserInputError(f"{path}: {len(out)} rows in the {what}; at least {min_rows} needed")
+    return out
+
+
+def read_text_table(path: str | os.PathLike, what: str = "CSV file"):
+    """A CSV file's cells as text, the header's names kept as written (duplicates included).
+
+    pandas renames a repeated column (the second ``x`` becomes ``x.1``), which would hide it;
+    here the first line is read as the header itself, so :func:`numeric_columns` sees both.
+    Blank lines are skipped; spaces after a comma are dropped.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    what : str
+        What the file is, for messages ("points file", "ruler file").
+
+    Returns
+    -------
+    pandas.DataFrame
+        Every cell a string; columns named by the header as written (possibly repeated).
+
+    Raises
+    ------
+    InputFileNotFound
+        No such file.
+    UserInputError
+        Empty, not text, or rows longer than the header.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> p = os.path.join(tempfile.mkdtemp(), "dup.csv")
+    >>> _ = open(p, "w").write("x,y,x\\n1,2,3\\n")
+    >>> list(read_text_table(p).columns)
+    ['x', 'y', 'x']
     """
     import pandas as pd  # heavy; only readers need it
 
@@ -55,19 +103,21 @@ def read_columns(path: str | os.PathLike, columns: Sequence[str], *, what: str =
     if not path.is_file():
         raise InputFileNotFound(f"{path}: no such {what}")
     try:
-        frame = pd.read_csv(path, dtype=str, keep_default_na=False, skipinitialspace=True)
+        cells = pd.read_csv(path, dtype=str, keep_default_na=False, skipinitialspace=True, header=None)
     except (pd.errors.EmptyDataError, pd.errors.ParserError, UnicodeDecodeError, ValueError) as exc:
         raise UserInputError(f"{path}: unreadable {what} ({str(exc).splitlines()[0]})") from None
-    out = numeric_columns(frame, columns, str(path), what)
-    if len(out) < min_rows:
-        raise UserInputError(f"{path}: {len(out)} rows in the {what}; at least {min_rows} needed")
-    return out
+    frame = cells.iloc[1:].reset_index(drop=True)
+    frame.columns = [str(c) for c in cells.iloc[0].tolist()]
+    return frame
 
 
-def numeric_columns(frame, columns: Sequence[str], where: str, what: str = "table") -> np.ndarray:
-    """The named columns of a table read as text, checked to be finite numbers.
+def numeric_columns(frame, columns: Sequence[str], where: str, what: str = "table", *,
+                    largest: float = LARGEST_MAGNITUDE) -> np.ndarray:
+    """The named columns of a table read as text, checked to be finite numbers of sane size.
 
-    Column names are matched after stripping spaces and case; other columns are ignored.
+    Column names are matched after stripping spaces and case; other columns are ignored. A used
+    column that appears twice is refused (read the file with :func:`read_text_table`, which keeps
+    the header as written; pandas' own reader renames the second ``x`` to ``x.1``).
     Rows are numbered from 1 for the first data row (the header is not counted).
 
     Parameters
@@ -79,6 +129,8 @@ def numeric_columns(frame, columns: Sequence[str], where: str, what: str = "tabl
         The file name, for messages.
     what : str
         What the file is, for messages.
+    largest : float
+        The largest magnitude accepted (:func:`check_magnitude`).
 
     Returns
     -------
@@ -87,7 +139,8 @@ def numeric_columns(frame, columns: Sequence[str], where: str, what: str = "tabl
     Raises
     ------
     UserInputError
-        A missing column, or a cell that is not a finite number (naming row and column).
+        A missing or repeated column, or a cell that is not a finite number or beyond ``largest``
+        (naming row and column).
 
     Examples
     --------
@@ -99,22 +152,103 @@ def numeric_columns(frame, columns: Sequence[str], where: str, what: str = "tabl
     ...
     swarmfit.errors.UserInputError: a.csv: row 2: x is 'nan' (not a finite number)
     """
-    names = {str(c).strip().lower(): c for c in frame.columns}
-    missing = [c for c in columns if c.lower() not in names]
+    header = [str(c).strip() for c in frame.columns]
+    check_unique_columns(header, columns, where)
+    position = {name.lower(): k for k, name in enumerate(header)}
+    missing = [c for c in columns if c.lower() not in position]
     if missing:
         raise UserInputError(f"{where}: missing column {', '.join(map(repr, missing))} in the {what} "
                              f"(expected columns {', '.join(columns)}; found "
-                             f"{', '.join(str(c).strip() for c in frame.columns) or 'none'})")
+                             f"{', '.join(header) or 'none'})")
     out = np.empty((len(frame), len(columns)))
     for j, c in enumerate(columns):
-        for i, v in enumerate(frame[names[c.lower()]].tolist()):
+        for i, v in enumerate(frame.iloc[:, position[c.lower()]].tolist()):
             try:
                 out[i, j] = float(v)
             except (TypeError, ValueError):
                 raise UserInputError(f"{where}: row {i + 1}: {c} {v!r} is not a number") from None
             if not np.isfinite(out[i, j]):
                 raise UserInputError(f"{where}: row {i + 1}: {c} is {v!r} (not a finite number)")
+    check_magnitude(out, where, columns, largest=largest)
     return out
+
+
+def check_unique_columns(header: Sequence[str], columns: Sequence[str], where: str) -> None:
+    """Refuse a header in which one of ``columns`` appears more than once.
+
+    Names are compared after stripping spaces and case, as the readers match them; a repeated
+    column that is not used is left alone.
+
+    Parameters
+    ----------
+    header : sequence of str
+        The file's column names as written.
+    columns : sequence of str
+        The columns the reader uses.
+    where : str
+        The file name, for messages.
+
+    Raises
+    ------
+    UserInputError
+        Naming the column and its (1-based) positions.
+
+    Examples
+    --------
+    >>> check_unique_columns(["x", "y", "note", "note"], ["x", "y"], "a.csv")
+    >>> check_unique_columns(["x", "y", " X"], ["x", "y"], "a.csv")
+    Traceback (most recent call last):
+    ...
+    swarmfit.errors.UserInputError: a.csv: column 'x' appears twice (columns 1 and 3)
+    """
+    keys = [str(h).strip().lower() for h in header]
+    for c in columns:
+        at = [k + 1 for k, key in enumerate(keys) if key == c.lower()]
+        if len(at) > 1:
+            times = "twice" if len(at) == 2 else f"{len(at)} times"
+            where_at = ", ".join(map(str, at[:-1])) + f" and {at[-1]}"
+            raise UserInputError(f"{where}: column {c!r} appears {times} (columns {where_at})")
+
+
+def check_magnitude(values, where: str, columns: Sequence[str], *, largest: float = LARGEST_MAGNITUDE,
+                    first_row: int = 1) -> None:
+    """Refuse a value whose magnitude exceeds ``largest``, naming its row and column.
+
+    Checked before any computation, so a 1e300 in a table is named, not a numpy overflow
+    warning or a singular matrix later.
+
+    Parameters
+    ----------
+    values : array_like, shape (rows, len(columns))
+        Finite numbers.
+    where : str
+        The file name, for messages.
+    columns : sequence of str
+        The columns' names, in order.
+    largest : float
+        The largest magnitude accepted (default :data:`LARGEST_MAGNITUDE`).
+    first_row : int
+        The number of the first row in messages (1: the first data row, header not counted).
+
+    Raises
+    ------
+    UserInputError
+        The first offending value (row-major), as ``FILE: row R: COLUMN is V (beyond ±LARGEST ...)``.
+
+    Examples
+    --------
+    >>> check_magnitude([[1.0, 2.0], [3.0, 1e300]], "a.csv", ["x", "y"])
+    Traceback (most recent call last):
+    ...
+    swarmfit.errors.UserInputError: a.csv: row 2: y is 1e+300 (beyond ±1e+150: too large to compute with)
+    """
+    values = np.asarray(values, dtype=float).reshape(-1, len(columns))
+    with np.errstate(invalid="ignore"):
+        bad = np.argwhere(~(np.abs(values) <= largest))
+    if bad.size:
+        i, j = bad[0]
+        raise UserInputError(f"{where}: row {i + first_row}: {columns[j]} is {values[i, j]:g} "
+                             f"(beyond ±{largest:g}: too large to compute with)")
 
 
 def write_columns(path: str | os.PathLike, columns: Sequence[str], values: np.ndarray) -> Path:

@@ -1,8 +1,10 @@
 """Numeric CSV columns with one-line errors (swarmfit.csvio)."""
+import warnings
+
 import numpy as np
 import pytest
 
-from swarmfit.csvio import read_columns, write_columns
+from swarmfit.csvio import LARGEST_MAGNITUDE, check_magnitude, read_columns, read_text_table, write_columns
 from swarmfit.errors import InputFileNotFound, UserInputError
 
 
@@ -34,3 +36,48 @@ def test_missing_file_and_non_finite_writes(tmp_path):
     with pytest.raises(UserInputError, match="non-finite"):
         write_columns(tmp_path / "o.csv", ["x"], np.array([np.inf]))
     assert not (tmp_path / "o.csv").exists()
+
+
+@pytest.mark.parametrize("header, message", [
+    ("x,y,x", "column 'x' appears twice (columns 1 and 3)"),
+    ("X ,y, x", "column 'x' appears twice (columns 1 and 3)"),
+    ("x,y,y,y", "column 'y' appears 3 times (columns 2, 3 and 4)"),
+])
+def test_a_repeated_column_is_named_with_its_positions(tmp_path, header, message):
+    p = tmp_path / "dup.csv"
+    p.write_text(header + "\n" + ",".join("1" * len(header.split(","))) + "\n")
+    with pytest.raises(UserInputError) as exc:
+        read_columns(p, ["x", "y"])
+    assert str(exc.value) == f"{p}: {message}"
+
+
+def test_a_repeated_column_that_is_not_used_is_left_alone(tmp_path):
+    p = tmp_path / "notes.csv"
+    p.write_text("x,y,note,note\n1,2,a,b\n")
+    assert read_columns(p, ["x", "y"]).tolist() == [[1.0, 2.0]]
+
+
+def test_read_text_table_keeps_the_header_as_written(tmp_path):
+    p = tmp_path / "t.csv"
+    p.write_text("x,y,x\n\n1,2,3\n")
+    frame = read_text_table(p)
+    assert list(frame.columns) == ["x", "y", "x"] and frame.values.tolist() == [["1", "2", "3"]]
+
+
+def test_a_value_beyond_the_largest_magnitude_is_named_before_any_warning(tmp_path):
+    p = tmp_path / "big.csv"
+    p.write_text("x,y\n1,2\n3,-1e300\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(UserInputError) as exc:
+            read_columns(p, ["x", "y"])
+    assert str(exc.value) == f"{p}: row 2: y is -1e+300 (beyond ±1e+150: too large to compute with)"
+    p.write_text(f"x,y\n{LARGEST_MAGNITUDE},-{LARGEST_MAGNITUDE}\n")
+    assert read_columns(p, ["x", "y"]).tolist() == [[LARGEST_MAGNITUDE, -LARGEST_MAGNITUDE]]
+
+
+def test_check_magnitude_takes_a_tighter_limit_and_a_row_base():
+    check_magnitude(np.array([[1e20, -1e20]]), "t.csv", ["a", "b"], largest=1e20)
+    with pytest.raises(UserInputError, match=r"^t.csv: row 3: b is 2e\+20 \(beyond ±1e\+20"):
+        check_magnitude(np.array([[1.0, 0.0], [0.0, 2e20]]), "t.csv", ["a", "b"], largest=1e20, first_row=2)
+    assert LARGEST_MAGNITUDE ** 2 * 1e8 < np.finfo(float).max
