@@ -23,8 +23,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
 from microcal.cli import main as microcal_main
 from puttstat.cli import main as puttstat_main
 from swarmfit.cli import main as swarmfit_main
