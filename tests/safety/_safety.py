@@ -113,7 +113,7 @@ def run_program(prog: str, argv: list[str], cwd: Path, **kw) -> subprocess.Compl
     -------
     subprocess.CompletedProcess
     """
-    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[2]))
     return subprocess.run([sys.executable, "-m", prog, *map(str, argv)], cwd=cwd, capture_output=True,
                           text=True, env=env, **kw)
 
