@@ -6,6 +6,8 @@ one line on stderr and exit code 2 (see :func:`swarmfit.io.run_cli`).
 """
 from __future__ import annotations
 
+import signal
+
 
 class UserInputError(ValueError):
     """Bad input that the user can fix (a file, a field, a row, an argument)."""
@@ -37,10 +39,11 @@ class ObjectiveError(UserInputError):
 
 
 class Interrupted(KeyboardInterrupt):
-    """Ctrl-C during long work: what is saved and how to resume (the message says both).
+    """Ctrl-C (or SIGTERM, SIGHUP) during long work: what is saved and how to resume (the message says both).
 
     A :class:`KeyboardInterrupt`, so code that does not know it still stops; the command
-    lines print its message as one line and exit with code 130 (:func:`swarmfit.io.run_cli`).
+    lines print its message as one line and exit with code 130 (143 after SIGTERM, 129 after
+    SIGHUP: :func:`swarmfit.io.run_cli`).
 
     Parameters
     ----------
@@ -66,6 +69,37 @@ class Interrupted(KeyboardInterrupt):
 
     def __str__(self) -> str:
         return self.args[0] if self.args else "interrupted"
+
+
+class Terminated(KeyboardInterrupt):
+    """A termination signal (SIGTERM, SIGHUP) received by a command line: it stops as on Ctrl-C.
+
+    Raised in the main thread by the handler of :func:`swarmfit.signals.stop_signals_as_interrupt`;
+    a :class:`KeyboardInterrupt`, so long work cancels its pending units and keeps the finished
+    ones as on Ctrl-C, and the command exits with code 128 + ``signum`` (143 for SIGTERM).
+
+    Parameters
+    ----------
+    signum : int
+        The signal's number.
+
+    Examples
+    --------
+    >>> e = Terminated(signal.SIGTERM)
+    >>> e.signum == signal.SIGTERM, isinstance(e, KeyboardInterrupt), str(e)
+    (True, True, 'terminated by SIGTERM')
+    """
+
+    def __init__(self, signum: int):
+        super().__init__(int(signum))
+        self.signum = int(signum)
+
+    def __str__(self) -> str:
+        try:
+            name = signal.Signals(self.signum).name
+        except ValueError:
+            name = f"signal {self.signum}"
+        return f"terminated by {name}"
 
 
 class StopSearch(Exception):

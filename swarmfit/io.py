@@ -11,7 +11,8 @@ import traceback
 from pathlib import Path
 from typing import Callable, Iterator
 
-from .errors import InputFileNotFound, Interrupted, UserInputError
+from .errors import InputFileNotFound, UserInputError
+from .signals import StopSignals, exit_code, signal_name, stop_signals_as_interrupt
 
 __all__ = [
     "atomic_path",
@@ -22,6 +23,7 @@ __all__ = [
     "read_json",
     "run_cli",
     "report_internal_error",
+    "report_interrupt",
 ]
 
 
@@ -261,7 +263,8 @@ def run_cli(body: Callable[[], int | None], prog: str, debug: bool = False) -> i
     User mistakes become one line on stderr and exit code 2; any other exception is an
     internal error: one line and exit code 1 (:func:`report_internal_error`); Ctrl-C is
     exit code 130 (with :class:`swarmfit.errors.Interrupted`, its line says what is saved and
-    how to resume).
+    how to resume). SIGTERM and SIGHUP stop the body as Ctrl-C does
+    (:func:`swarmfit.signals.stop_signals_as_interrupt`), with exit code 143 and 129.
 
     Parameters
     ----------
@@ -288,6 +291,49 @@ def run_cli(body: Callable[[], int | None], prog: str, debug: bool = False) -> i
     >>> code, err.getvalue()
     (2, 'puttstat: error: data.csv: row 3: x_cm is not a number\\n')
     """
+    with stop_signals_as_interrupt() as stop:
+        return _run_body(body, prog, debug, stop)
+
+
+def report_interrupt(exc: KeyboardInterrupt, prog: str, stop: StopSignals | None = None) -> int:
+    """Report Ctrl-C, SIGTERM or SIGHUP as one line on stderr and return the shell's exit code.
+
+    The line is the exception's message (:class:`swarmfit.errors.Interrupted`: what is saved,
+    how to resume; :class:`swarmfit.errors.Terminated`: ``terminated by SIGTERM``), else
+    ``interrupted``.
+
+    Parameters
+    ----------
+    exc : KeyboardInterrupt
+        What stopped the command.
+    prog : str
+        Name of the program, the line's prefix.
+    stop : swarmfit.signals.StopSignals, optional
+        The stop signal received, if the exception does not say.
+
+    Returns
+    -------
+    int
+        128 + the signal's number: 130 (Ctrl-C), 143 (SIGTERM), 129 (SIGHUP).
+
+    Examples
+    --------
+    >>> import contextlib, io, signal
+    >>> from swarmfit.errors import Terminated
+    >>> err = io.StringIO()
+    >>> with contextlib.redirect_stderr(err):
+    ...     code = report_interrupt(Terminated(signal.SIGTERM), "puttstat")
+    >>> code, err.getvalue()
+    (143, 'puttstat: terminated by SIGTERM\\n')
+    """
+    line = str(exc)
+    if not line:
+        line = f"terminated by {signal_name(stop.received)}" if stop is not None and stop.received else "interrupted"
+    print(f"{prog}: {line}", file=sys.stderr)
+    return exit_code(exc, stop)
+
+
+def _run_body(body: Callable[[], int | None], prog: str, debug: bool, stop: StopSignals) -> int:
     try:
         code = int(body() or 0)
         sys.stdout.flush()  # a closed pipe shows here, not at the interpreter's exit
@@ -302,12 +348,8 @@ def run_cli(body: Callable[[], int | None], prog: str, debug: bool = False) -> i
             traceback.print_exception(exc, file=sys.stderr)
         print(f"{prog}: error: {msg}", file=sys.stderr)
         return 2
-    except Interrupted as exc:  # long work: how many units are saved, how to resume
-        print(f"{prog}: {exc}", file=sys.stderr)
-        return 130
-    except KeyboardInterrupt:
-        print(f"{prog}: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:  # Ctrl-C, SIGTERM, SIGHUP; Interrupted: units saved, how to resume
+        return report_interrupt(exc, prog, stop)
     except BrokenPipeError:  # the reader went away (``| head``): stop quietly
         with contextlib.suppress(OSError):
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

@@ -14,7 +14,9 @@ calibration repeated ``--runs N`` times) is a list of :class:`Unit`\\ s, each co
   the missing ones; a rerun with another signature is refused unless ``force``;
 - on Ctrl-C, pending work is cancelled, the folder holds only complete units, and
   :class:`swarmfit.errors.Interrupted` says how many are saved and that the same command
-  resumes (the command lines turn it into that line and exit code 130).
+  resumes (the command lines turn it into that line and exit code 130); the command lines
+  treat SIGTERM and SIGHUP the same way (exit codes 143 and 129, :mod:`swarmfit.signals`),
+  and worker processes leave all three to the main process, which stops them quietly.
 
 Folder layout of a checkpoint: ``checkpoint.json`` (the signature) and ``units/KEY.pkl``
 (one pickle per finished unit). A unit file exists only once it is complete: it is
@@ -51,6 +53,7 @@ from typing import Any, Callable, Iterable, Sequence
 from .checkpoint import CHECKPOINT_FORMAT, MANIFEST, UNIT_KEY, UNITS_DIR, Checkpoint, first_difference  # noqa: F401 (re-exported)
 from .cli.framework import positive_int
 from .errors import Interrupted, UserInputError
+from .signals import STOP_SIGNALS, worker_initial_signals, worker_signals_blocked
 
 __all__ = ["Unit", "Checkpoint", "run_units", "add_execution_options", "execution_from_args", "EXECUTORS",
            "blas_one_thread", "single_threaded_blas"]
@@ -180,10 +183,10 @@ _WORKER_BLAS = None
 
 
 def _init_process_worker() -> None:
-    """Pool initializer: Ctrl-C is the parent's to handle (it terminates the pool), and one
-    BLAS thread for the worker's lifetime."""
+    """Pool initializer: Ctrl-C and SIGHUP are the parent's to handle (it terminates the pool
+    with SIGTERM, which kills the worker silently), and one BLAS thread for the worker's lifetime."""
     global _WORKER_BLAS
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    worker_initial_signals()
     _WORKER_BLAS = blas_one_thread()
 
 
@@ -225,7 +228,7 @@ def _execute_processes(fn, items, on_result, workers, scheduler, chunk_size) -> 
 
     n = _default_workers(workers)
     ctx = mp.get_context("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
-    with single_threaded_blas():
+    with single_threaded_blas(), worker_signals_blocked():   # the forkserver too: it outlives a group's SIGTERM
         pool = ctx.Pool(min(n, len(items)), initializer=_init_process_worker)
     try:
         packed = [(fn, chunk) for chunk in _chunks(items, n, chunk_size)]
@@ -234,7 +237,7 @@ def _execute_processes(fn, items, on_result, workers, scheduler, chunk_size) -> 
                 on_result(i, value)
         pool.close()
     except BaseException:
-        pool.terminate()  # Ctrl-C or a failed unit: drop the rest at once, wait for nothing
+        pool.terminate()  # Ctrl-C, SIGTERM or a failed unit: drop the rest at once, wait for nothing
         raise
     finally:
         pool.join()
@@ -272,7 +275,7 @@ def dask_client(scheduler: Any = None, workers: int | None = None):
             # no statistical profiler in our workers: sampling every thread's stack every
             # 10 ms takes the GIL from the units (measured: 2 workers ran each unit about
             # twice as slowly as the serial executor with it on, about as fast without)
-            with single_threaded_blas(), _sigint_ignored(), dask.config.set(NO_WORKER_PROFILER):
+            with single_threaded_blas(), worker_signals_blocked(), dask.config.set(NO_WORKER_PROFILER):
                 cluster = LocalCluster(n_workers=_default_workers(workers), threads_per_worker=1, processes=True,
                                        dashboard_address=None, scheduler_kwargs=NO_DASHBOARD,
                                        # a unit's error reaches us as its exception; what the
@@ -289,21 +292,6 @@ def dask_client(scheduler: Any = None, workers: int | None = None):
         yield client
     finally:
         _quiet_close(client, cluster)
-
-
-@contextlib.contextmanager
-def _sigint_ignored():
-    """Ctrl-C ignored while worker processes start, so that they inherit it ignored: Ctrl-C
-    reaches the whole process group, and only this process should act on it (cancel, close
-    the cluster) instead of every worker printing its own traceback."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, old)
 
 
 def _quiet_close(client, cluster) -> None:
@@ -424,8 +412,9 @@ def run_units(fn: Callable[..., Any], units: Iterable[Unit], *, executor: str = 
     Raises
     ------
     swarmfit.errors.Interrupted
-        On Ctrl-C (KeyboardInterrupt): pending work cancelled, the checkpoint holds only
-        complete units; the message says how many are saved and that the same command resumes.
+        On Ctrl-C (KeyboardInterrupt; SIGTERM or SIGHUP under a command line): pending work
+        cancelled, the checkpoint holds only complete units; the message says how many are
+        saved and that the same command resumes.
 
     Examples
     --------
@@ -463,30 +452,32 @@ def run_units(fn: Callable[..., Any], units: Iterable[Unit], *, executor: str = 
 
 @contextlib.contextmanager
 def _ctrl_c_watch():
-    """Note every Ctrl-C (SIGINT) while the units run, then act as before (KeyboardInterrupt).
+    """Note every Ctrl-C (SIGINT), SIGTERM or SIGHUP while the units run, then act as before
+    (KeyboardInterrupt; :class:`swarmfit.errors.Terminated` under a command line).
 
     Some unit code catches KeyboardInterrupt to return its best-so-far (an interactive
     :func:`swarmfit.minimize` does): such a result must not be saved as a finished unit, and
-    the run must stop. Outside the main thread, or when SIGINT is ignored, nothing changes.
+    the run must stop. Outside the main thread, or for a signal that is ignored or left at its
+    default, nothing changes.
     """
     seen = {"seen": False}
     if threading.current_thread() is not threading.main_thread():
         yield seen
         return
-    old = signal.getsignal(signal.SIGINT)
-    if not callable(old):                # SIG_IGN (a background job) or SIG_DFL: leave it
-        yield seen
-        return
+    old = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, *STOP_SIGNALS)}
+    watched = [sig for sig, handler in old.items() if callable(handler)]   # not SIG_IGN, SIG_DFL
 
     def note(signum, frame):
         seen["seen"] = True
-        old(signum, frame)
+        old[signum](signum, frame)
 
-    signal.signal(signal.SIGINT, note)
+    for sig in watched:
+        signal.signal(sig, note)
     try:
         yield seen
     finally:
-        signal.signal(signal.SIGINT, old)
+        for sig in watched:
+            signal.signal(sig, old[sig])
 
 
 def _load_or_missing(checkpoint: Checkpoint, key: str) -> Any:

@@ -38,7 +38,8 @@ import warnings
 from dataclasses import dataclass
 from typing import NoReturn, Sequence
 
-from ..io import report_internal_error, run_cli
+from ..io import report_internal_error, report_interrupt, run_cli
+from ..signals import stop_signals_as_interrupt
 
 __all__ = ["Parser", "CommandLine", "positive_int", "examples", "add_verbosity_options", "note", "detail",
            "is_quiet", "is_verbose", "leaf_parsers"]
@@ -397,13 +398,21 @@ class CommandLine:
         Returns
         -------
         int
-            0 on success, 2 for the user's mistakes, 1 for an internal error, 130 on Ctrl-C.
+            0 on success, 2 for the user's mistakes, 1 for an internal error, 130 on Ctrl-C
+            (143 on SIGTERM, 129 on SIGHUP).
         """
         argv = list(sys.argv[1:] if argv is None else argv)
-        try:
-            args = self._parser_for(argv).parse_args(argv)
-        except Exception as exc:  # a command module failed to import or register
-            return report_internal_error(exc, self.prog, "--debug" in argv)
+        with stop_signals_as_interrupt() as stop:   # also while the command's modules import
+            try:
+                try:
+                    args = self._parser_for(argv).parse_args(argv)
+                except Exception as exc:  # a command module failed to import or register
+                    return report_internal_error(exc, self.prog, "--debug" in argv)
+                return self._run(args, argv)
+            except KeyboardInterrupt as exc:   # outside the command's body (run_cli reports those)
+                return report_interrupt(exc, self.prog, stop)
+
+    def _run(self, args: argparse.Namespace, argv: list[str]) -> int:
         debug = getattr(args, "debug", False)
         args.command_line = [self.prog, *argv]  # what a command records with its results
         with _verbosity(args):

@@ -1,0 +1,233 @@
+"""Termination signals (SIGTERM, SIGHUP) handled as Ctrl-C by every command line and its workers.
+
+``timeout``, ``kill PID`` and batch schedulers stop a job with SIGTERM (often to its whole
+process group); closing its terminal sends SIGHUP. Python's default for both is to die at
+once: no line, no cleanup, and the worker processes left behind print BrokenPipeError
+tracebacks. The command lines (:func:`swarmfit.io.run_cli`) instead run inside
+:func:`stop_signals_as_interrupt`: the first such signal raises :class:`Terminated` (a
+:class:`KeyboardInterrupt`) in the main thread, so long work stops exactly as on Ctrl-C
+(pending units cancelled, the checkpoint holding only complete units, one line saying how
+many are saved), and the exit code is the shell's 128 + the signal's number (:func:`exit_code`:
+143 for SIGTERM, 129 for SIGHUP, 130 for Ctrl-C).
+
+Worker processes leave these signals to the main process: they are started inside
+:func:`worker_signals_blocked` (Dask's workers, multiprocessing's forkserver and resource
+tracker inherit the blocked signals), and a pool worker sets :func:`worker_initial_signals`
+(the pool stops it with SIGTERM: it dies at once, silently). A signal sent to the whole
+process group then reaches only the main process in effect, which stops its workers itself.
+
+Examples
+--------
+>>> import os, signal
+>>> with stop_signals_as_interrupt() as stop:
+...     try:
+...         os.kill(os.getpid(), signal.SIGTERM)
+...         for _ in range(10 ** 6):   # the handler runs between two bytecodes
+...             pass
+...     except KeyboardInterrupt as exc:
+...         print(type(exc).__name__, exc.signum == signal.SIGTERM, exit_code(exc, stop))
+Terminated True 143
+"""
+from __future__ import annotations
+
+import contextlib
+import signal
+import threading
+from typing import Iterator
+
+from .errors import Terminated
+
+__all__ = ["STOP_SIGNALS", "StopSignals", "stop_signals_as_interrupt", "exit_code", "signal_name",
+           "worker_signals_blocked", "worker_initial_signals", "WORKER_SIGNALS"]
+
+#: the signals that stop a command as Ctrl-C does (SIGINT is Python's KeyboardInterrupt already)
+STOP_SIGNALS = tuple(getattr(signal, name) for name in ("SIGTERM", "SIGHUP") if hasattr(signal, name))
+#: the signals a command's worker processes leave to it
+WORKER_SIGNALS = (signal.SIGINT, *STOP_SIGNALS)
+
+
+class StopSignals:
+    """What :func:`stop_signals_as_interrupt` saw: ``received`` is the first stop signal's
+    number (None before any).
+
+    Parameters
+    ----------
+    installed : bool
+        Whether the handlers are installed (only in the main thread).
+    """
+
+    def __init__(self, installed: bool = False):
+        self.installed = installed
+        self.received: int | None = None
+
+    def handle(self, signum: int, frame) -> None:
+        """The handler: the first signal raises :class:`Terminated`, later ones are noted only
+        (the command is already stopping; a second raise would cut its cleanup short).
+
+        Parameters
+        ----------
+        signum : int
+            The signal's number.
+        frame : frame or None
+            The interrupted frame (unused).
+        """
+        if self.received is not None:
+            return
+        self.received = signum
+        raise Terminated(signum)
+
+
+@contextlib.contextmanager
+def stop_signals_as_interrupt() -> Iterator[StopSignals]:
+    """SIGTERM and SIGHUP raise :class:`Terminated` (a KeyboardInterrupt) in the main thread while inside.
+
+    Only signals left at their default (death) are taken over: an ignored SIGHUP (``nohup``)
+    stays ignored, a handler someone installed is kept. Nested, the outer one stays in charge
+    (and is yielded). Outside the main thread nothing changes. The previous handlers are
+    restored on exit.
+
+    Yields
+    ------
+    StopSignals
+        ``received`` says which signal, if any, arrived.
+
+    Examples
+    --------
+    >>> with stop_signals_as_interrupt() as stop:
+    ...     stop.received is None
+    True
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield StopSignals()
+        return
+    old = {sig: signal.getsignal(sig) for sig in STOP_SIGNALS}
+    outer = [h.__self__ for h in old.values() if isinstance(getattr(h, "__self__", None), StopSignals)]
+    if outer:   # nested (the framework's parser, then run_cli): the outer one handles them
+        yield outer[0]
+        return
+    stop = StopSignals(installed=True)
+    taken = [sig for sig, handler in old.items() if handler == signal.SIG_DFL]
+    for sig in taken:
+        signal.signal(sig, stop.handle)
+    try:
+        yield stop
+    finally:
+        for sig in taken:
+            signal.signal(sig, old[sig])
+
+
+def signal_name(signum: int) -> str:
+    """``"SIGTERM"`` for 15, etc.
+
+    Parameters
+    ----------
+    signum : int
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> signal_name(signal.SIGHUP)
+    'SIGHUP'
+    """
+    try:
+        return signal.Signals(signum).name
+    except ValueError:
+        return f"signal {signum}"
+
+
+def exit_code(exc: BaseException, stop: StopSignals | None = None) -> int:
+    """The shell's exit code of a command stopped by ``exc``: 128 + the signal's number.
+
+    The signal is the one ``exc`` carries (:class:`Terminated`), else the stop signal ``stop``
+    saw (unit code may turn the first exception into a plain KeyboardInterrupt), else SIGINT.
+
+    Parameters
+    ----------
+    exc : BaseException
+        The KeyboardInterrupt that stopped the command.
+    stop : StopSignals, optional
+        What :func:`stop_signals_as_interrupt` saw.
+
+    Returns
+    -------
+    int
+        143 for SIGTERM, 129 for SIGHUP, 130 for Ctrl-C.
+
+    Examples
+    --------
+    >>> exit_code(KeyboardInterrupt()), exit_code(Terminated(signal.SIGTERM))
+    (130, 143)
+    """
+    signum = getattr(exc, "signum", None) or (stop.received if stop is not None else None) or signal.SIGINT
+    return 128 + int(signum)
+
+
+@contextlib.contextmanager
+def worker_signals_blocked() -> Iterator[None]:
+    """Ctrl-C, SIGTERM and SIGHUP blocked while worker processes start, so that they start with them blocked.
+
+    A signal sent to the whole process group (Ctrl-C at a terminal, a batch scheduler's
+    ``kill -TERM -PGID``, a closed terminal's SIGHUP) then does not kill, half-way, the helper
+    processes started here (multiprocessing's forkserver and resource tracker, a Dask
+    LocalCluster's workers, which Dask stops through its own channel): only this process acts
+    on it and stops its workers itself. Blocked, not ignored: a signal arriving meanwhile is
+    delivered here once the workers have started, not lost. Pool workers unblock them
+    (:func:`worker_initial_signals`). Outside the main thread (or where threads cannot block
+    signals) nothing changes.
+
+    Yields
+    ------
+    None
+
+    Examples
+    --------
+    >>> with worker_signals_blocked():
+    ...     signal.SIGTERM in signal.pthread_sigmask(signal.SIG_BLOCK, [])
+    True
+    """
+    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, WORKER_SIGNALS)
+    try:
+        _start_resource_tracker()
+        signal.pthread_sigmask(signal.SIG_BLOCK, WORKER_SIGNALS)   # its start unblocks SIGINT and SIGTERM here
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def _start_resource_tracker() -> None:
+    """multiprocessing's resource tracker, started now if it is not running (with SIGHUP blocked: it
+    ignores only SIGINT and SIGTERM itself), rather than by the first worker: its start unblocks
+    SIGINT and SIGTERM in the thread that starts it, which would then start the workers."""
+    from multiprocessing import resource_tracker  # lazy: only where workers start
+
+    with contextlib.suppress(OSError, AttributeError):   # no tracker on this platform: nothing to start
+        resource_tracker.ensure_running()
+
+
+def worker_initial_signals() -> None:
+    """A pool worker's signals: Ctrl-C and SIGHUP ignored (the parent's to handle), SIGTERM its default.
+
+    The pool stops its workers with SIGTERM: a worker then dies at once and silently (no
+    traceback, no BrokenPipeError from a result it can no longer send). A worker may start
+    with them blocked (:func:`worker_signals_blocked`); they are unblocked here, once the
+    dispositions are set, and a SIGTERM sent meanwhile takes effect now.
+
+    Examples
+    --------
+    >>> import multiprocessing as mp
+    >>> with mp.get_context("spawn").Pool(1, initializer=worker_initial_signals) as pool:
+    ...     pool.apply(abs, (-2,))
+    2
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, WORKER_SIGNALS)
