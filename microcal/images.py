@@ -5,6 +5,13 @@ Images are read as float32 in ``[0, 1]`` (8- and 16-bit integer images divided b
 type's maximum), grey ``(H, W)`` or colour ``(H, W, 3)``; an alpha channel is dropped.
 Every read error is one line naming the file.
 
+Depth is kept both ways: PNGs are decoded by libpng (imagecodecs) and TIFFs by tifffile,
+so a 16-bit PNG or TIFF, grey or colour, reads as uint16 with every value (Pillow, and
+imageio's Pillow plugin, turn a 16-bit colour PNG into 8 bits); :func:`write_raw` and
+:func:`write_image` write 8- or 16-bit PNGs and TIFFs of any channel count, and
+:func:`check_output_format` refuses, in one line naming the file, an output that cannot
+hold the image (a JPEG for a 16-bit image, a PNG for float pixels).
+
 Examples
 --------
 >>> import numpy as np, tempfile, os
@@ -13,6 +20,10 @@ Examples
 >>> image = read_image(path)
 >>> image.shape, image.dtype, float(image.max())
 ((3, 4), dtype('float32'), 1.0)
+>>> deep = os.path.join(os.path.dirname(path), "deep.png")
+>>> write_raw(deep, np.array([[[0, 257, 65535]]], np.uint16))
+>>> read_raw(deep).tolist(), read_raw(deep).dtype
+([[[0, 257, 65535]]], dtype('uint16'))
 >>> channel_stack(np.zeros((2, 2, 3), np.float32), "hsv").shape
 (2, 2, 3)
 """
@@ -26,13 +37,15 @@ import numpy as np
 from swarmfit.errors import InputFileNotFound, UserInputError
 from swarmfit.io import atomic_path
 
-__all__ = ["CHANNELS", "read_raw", "read_image", "write_image", "channel_stack", "as_float_image",
+__all__ = ["CHANNELS", "read_raw", "read_image", "write_raw", "write_image", "channel_stack", "as_float_image",
            "check_output_format"]
 
 #: the channels a matching loss can compare (microscope paper, section 4.2)
 CHANNELS = ("hue", "saturation", "value", "hsv", "grey")
 
 _SUFFIXES = {".png", ".tif", ".tiff", ".jpg", ".jpeg", ".bmp"}
+_TIFF = (".tif", ".tiff")
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
 def as_float_image(array: np.ndarray, where: str = "image") -> np.ndarray:
@@ -42,7 +55,8 @@ def as_float_image(array: np.ndarray, where: str = "image") -> np.ndarray:
     ----------
     array : ndarray
         Integer (scaled by its type's maximum), boolean or float (kept, must lie in
-        ``[0, 1]``) data, shape ``(H, W)``, ``(H, W, 1)``, ``(H, W, 3)`` or ``(H, W, 4)``.
+        ``[0, 1]``) data, shape ``(H, W)``, ``(H, W, 1)``, ``(H, W, 2)`` (grey and alpha),
+        ``(H, W, 3)`` or ``(H, W, 4)``.
     where : str
         Named in error messages (a file name).
 
@@ -56,8 +70,8 @@ def as_float_image(array: np.ndarray, where: str = "image") -> np.ndarray:
     [[0.0, 1.0]]
     """
     a = np.asarray(array)
-    if a.ndim == 3 and a.shape[2] in (1, 3, 4):
-        a = a[..., 0] if a.shape[2] == 1 else a[..., :3]
+    if a.ndim == 3 and a.shape[2] in (1, 2, 3, 4):
+        a = a[..., 0] if a.shape[2] <= 2 else a[..., :3]
     if a.ndim not in (2, 3) or min(a.shape[:2]) < 1:
         raise UserInputError(f"{where}: expected a grey or RGB image, got an array of shape {a.shape}")
     if a.dtype == bool:
@@ -76,18 +90,19 @@ def as_float_image(array: np.ndarray, where: str = "image") -> np.ndarray:
 
 
 def read_raw(path: str | os.PathLike) -> np.ndarray:
-    """Read a PNG, TIFF (tifffile), JPEG or BMP image with its pixel type kept.
+    """Read a PNG (libpng, via imagecodecs), TIFF (tifffile), JPEG or BMP image as stored.
 
     Parameters
     ----------
     path : path
-        The image file.
+        The image file. A PNG is recognised by its signature, whatever its suffix.
 
     Returns
     -------
     ndarray
-        As stored: ``(H, W)`` or ``(H, W, C)``, 8/16-bit integers or floats; a multi-page
-        TIFF gives its pages stacked first.
+        As stored: ``(H, W)`` or ``(H, W, C)``, 8/16-bit integers (a 16-bit PNG or TIFF, grey
+        or colour, is uint16 with its full values) or floats; a multi-page TIFF gives its pages
+        stacked first.
 
     Raises
     ------
@@ -95,9 +110,15 @@ def read_raw(path: str | os.PathLike) -> np.ndarray:
         When the file does not exist.
     UserInputError
         When it is a folder, empty, truncated or not an image.
-    """
-    import imageio.v3 as iio  # heavy plugin machinery; only commands that read images need it
 
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> path = os.path.join(tempfile.mkdtemp(), "a.tif")
+    >>> write_raw(path, np.array([[1, 300, 65535]], np.uint16))
+    >>> read_raw(path).tolist()
+    [[1, 300, 65535]]
+    """
     path = Path(path)
     if not path.exists():
         raise InputFileNotFound(f"{path}: no such image file")
@@ -106,14 +127,26 @@ def read_raw(path: str | os.PathLike) -> np.ndarray:
     if path.stat().st_size == 0:
         raise UserInputError(f"{path}: empty file, not an image")
     try:
-        if path.suffix.lower() in (".tif", ".tiff"):
-            import tifffile  # multi-page and 16-bit TIFFs
-
-            return np.asarray(tifffile.imread(path))
-        return np.asarray(iio.imread(path))
+        return _decode(path)
     except Exception as exc:  # every decoder raises its own types for a damaged file
         reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise UserInputError(f"{path}: unreadable or truncated image ({reason[:120]})") from None
+
+
+def _decode(path: Path) -> np.ndarray:
+    if path.suffix.lower() in _TIFF:
+        import tifffile  # multi-page and 16-bit TIFFs
+
+        return np.asarray(tifffile.imread(path))
+    with open(path, "rb") as f:
+        is_png = f.read(len(_PNG_SIGNATURE)) == _PNG_SIGNATURE
+    if is_png:
+        import imagecodecs  # libpng: 16-bit colour PNGs keep their 16 bits (Pillow gives 8)
+
+        return np.asarray(imagecodecs.png_decode(path.read_bytes()))
+    import imageio.v3 as iio  # heavy plugin machinery; only JPEG and BMP need it
+
+    return np.asarray(iio.imread(path))
 
 
 def read_image(path: str | os.PathLike, *, with_bits: bool = False):
@@ -143,6 +176,56 @@ def read_image(path: str | os.PathLike, *, with_bits: bool = False):
     return image
 
 
+def write_raw(path: str | os.PathLike, array: np.ndarray) -> None:
+    """Write an image array at its own depth, atomically: an 8- or 16-bit PNG (libpng, via
+    imagecodecs) or a TIFF of any pixel type (tifffile).
+
+    Parameters
+    ----------
+    path : path
+        Output file; its suffix chooses the format (``.png``, ``.tif``, ``.tiff``).
+    array : ndarray
+        Grey ``(H, W)``, grey and alpha ``(H, W, 2)``, RGB ``(H, W, 3)`` or RGBA ``(H, W, 4)``;
+        uint8 or uint16 for a PNG.
+
+    Raises
+    ------
+    UserInputError
+        When the format cannot hold the pixels (:func:`check_output_format`); nothing is written.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> path = os.path.join(tempfile.mkdtemp(), "rgb16.png")
+    >>> write_raw(path, np.full((2, 3, 3), 4097, np.uint16))
+    >>> read_raw(path).dtype, int(read_raw(path).max())
+    (dtype('uint16'), 4097)
+    """
+    data = np.ascontiguousarray(array)
+    check_output_format(path, data.dtype)
+    if not (data.ndim == 2 or (data.ndim == 3 and data.shape[2] in (2, 3, 4))) or min(data.shape[:2]) < 1:
+        raise ValueError(f"{path}: expected a grey, grey+alpha, RGB or RGBA array, got shape {data.shape}")
+    with atomic_path(path) as tmp:
+        if Path(path).suffix.lower() == ".png":
+            import imagecodecs  # see read_raw
+
+            tmp.write_bytes(imagecodecs.png_encode(data))
+        else:
+            _write_tiff(tmp, data)
+
+
+def _write_tiff(path: Path, data: np.ndarray) -> None:
+    import tifffile
+
+    channels = 1 if data.ndim == 2 else data.shape[2]
+    layout = {"photometric": "rgb" if channels >= 3 else "minisblack"}
+    if channels > 1:   # samples interleaved in one page: an (H, W, 2) array is not H pages of W x 2
+        layout["planarconfig"] = "contig"
+    if channels in (2, 4):
+        layout["extrasamples"] = ["unassalpha"]
+    tifffile.imwrite(path, data, **layout)
+
+
 def write_image(path: str | os.PathLike, image: np.ndarray, *, bits: int = 8) -> None:
     """Write a float image in ``[0, 1]`` as an 8- or 16-bit PNG or TIFF, atomically.
 
@@ -151,47 +234,68 @@ def write_image(path: str | os.PathLike, image: np.ndarray, *, bits: int = 8) ->
     path : path
         Output file; its suffix chooses the format (``.png``, ``.tif``, ``.tiff``).
     image : ndarray
-        Float values in ``[0, 1]`` (clipped), grey or RGB.
+        Float values in ``[0, 1]`` (clipped, then rounded to the nearest level), grey or RGB.
     bits : {8, 16}
         Bit depth of the written file.
-    """
-    import imageio.v3 as iio  # see read_image
 
-    path = Path(path)
-    suffix = path.suffix.lower()
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> path = os.path.join(tempfile.mkdtemp(), "g.png")
+    >>> write_image(path, np.array([[0.0, 0.5, 1.0]]), bits=16)
+    >>> read_raw(path).tolist()
+    [[0, 32768, 65535]]
+    """
     if bits not in (8, 16):
         raise ValueError(f"bits must be 8 or 16, got {bits}")
-    check_output_format(path, bits, np.ndim(image) == 3)
-    scale = 255 if bits == 8 else 65535
-    data = np.rint(np.clip(np.asarray(image, dtype=np.float64), 0, 1) * scale)
-    data = data.astype(np.uint8 if bits == 8 else np.uint16)
-    with atomic_path(path) as tmp:
-        iio.imwrite(tmp, data, extension=suffix)
+    dtype = np.uint8 if bits == 8 else np.uint16
+    check_output_format(path, dtype)
+    data = np.rint(np.clip(np.asarray(image, dtype=np.float64), 0, 1) * np.iinfo(dtype).max)
+    write_raw(path, data.astype(dtype))
 
 
-def check_output_format(path: str | os.PathLike, bits: int, colour: bool) -> None:
-    """Refuse, before any work, an output file that cannot hold the image.
+def check_output_format(path: str | os.PathLike, depth: int | np.dtype | type = 8) -> None:
+    """Refuse, before any work, an output file that cannot hold the image losslessly.
+
+    PNG holds 8- and 16-bit integers (grey, grey and alpha, RGB, RGBA); TIFF holds every
+    pixel type; nothing else is written (JPEG is lossy and 8-bit only).
 
     Parameters
     ----------
     path : path
-        The output (``.png``, ``.tif`` or ``.tiff``).
-    bits : {8, 16}
-    colour : bool
+        The output file.
+    depth : {8, 16} or dtype
+        Bits per sample of the image to write, or its pixel type (``uint16``, ``float32``, ...).
+
+    Raises
+    ------
+    UserInputError
+        One line naming ``path`` and the formats that hold the image.
 
     Examples
     --------
-    >>> check_output_format("mosaic.png", 16, True)
+    >>> check_output_format("mosaic.png", 16)
+    >>> check_output_format("mosaic.jpg", 16)
     Traceback (most recent call last):
     ...
-    swarmfit.errors.UserInputError: mosaic.png: 16-bit colour output needs a .tif file (...)
+    swarmfit.errors.UserInputError: mosaic.jpg: a .jpg file cannot hold 16-bit pixels; write .png or ...
     """
+    if isinstance(depth, int):
+        if depth not in (8, 16):
+            raise ValueError(f"depth must be 8, 16 or a pixel type, got {depth}")
+        depth = np.uint8 if depth == 8 else np.uint16
+    dtype = np.dtype(depth)
     suffix = Path(path).suffix.lower()
-    if suffix not in {".png", ".tif", ".tiff"}:
+    if suffix in _TIFF or (suffix == ".png" and dtype in (np.uint8, np.uint16)):
+        return
+    if dtype == np.uint8:
         raise UserInputError(f"{path}: output must be a .png or .tif/.tiff file")
-    if suffix == ".png" and bits == 16 and colour:
-        raise UserInputError(f"{path}: 16-bit colour output needs a .tif file (the PNG writer "
-                             f"holds 16-bit grey only)")
+    if dtype == np.uint16:
+        kind = f"a {suffix} file" if suffix else "a file without a .png or .tif suffix"
+        raise UserInputError(f"{path}: {kind} cannot hold 16-bit pixels; write .png or .tif/.tiff "
+                             f"(both keep 16 bits)")
+    raise UserInputError(f"{path}: {dtype} pixels need a .tif/.tiff output (a PNG holds 8- or 16-bit "
+                         f"integers only)")
 
 
 def channel_stack(image: np.ndarray, channel: str, where: str = "image") -> np.ndarray:

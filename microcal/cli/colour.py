@@ -7,7 +7,8 @@
     ``--posterior`` ``posterior`` (and ``bootstrap``), with ``--runs`` ``runs``.
 
 ``microcal colour-apply IMAGE --ccm CCM.json -o OUT``
-    Applies the matrix to an image in the encoding it was fitted in (clipped; 8 or 16 bit kept).
+    Applies the matrix to an image in the encoding it was fitted in (clipped; 8 or 16 bits kept,
+    OUT a ``.png`` or ``.tif``/``.tiff``).
 """
 from __future__ import annotations
 
@@ -19,11 +20,11 @@ import pandas as pd
 
 from swarmfit.cli.framework import examples
 from swarmfit.errors import UserInputError
-from swarmfit.io import atomic_path, check_writable, read_json, write_json_atomic
+from swarmfit.io import check_writable, read_json, write_json_atomic
 from swarmfit.rng import spawn_seeds
 
 from .. import colour as col
-from ..images import read_raw
+from ..images import check_output_format, read_raw, write_raw
 from ..results import save_task
 from ..runs import add_runs_options, run_options
 
@@ -216,27 +217,17 @@ def run_colour_apply(args) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
-    import imageio.v3 as iio  # heavy; only for image output
-
-
     ccm, encoding = _read_ccm(args.ccm)
     out_path = Path(args.output)
-    if out_path.suffix.lower() not in (".png", ".tif", ".tiff"):   # lossless, keeps the bit depth
-        raise UserInputError(f"{out_path}: output must be a .png or .tif/.tiff file")
     check_writable(out_path, folder=False)
     if args.save:
         check_writable(args.save, folder=True)
     image = read_raw(args.image)
     if image.ndim != 3 or image.shape[2] not in (3, 4):
         raise UserInputError(f"{args.image}: expected an RGB(A) image, got shape {image.shape}")
+    check_output_format(out_path, image.dtype)   # lossless and at the input's depth, before any work
     corrected = col.apply_ccm(image, ccm, encoding)
-    with atomic_path(out_path) as tmp:
-        if out_path.suffix.lower() in (".tif", ".tiff"):
-            import tifffile
-
-            tifffile.imwrite(tmp, corrected)
-        else:
-            iio.imwrite(tmp, corrected, extension=".png")
+    write_raw(out_path, corrected)
     result = {"image": args.image, "output": str(out_path), "encoding": encoding, "dtype": str(corrected.dtype),
               "shape": list(corrected.shape)}
     if args.save:

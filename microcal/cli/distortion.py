@@ -15,8 +15,10 @@ REFERENCE.csv [--size WxH]) [--method M] [--runs N] [--seed S] [--posterior] [--
     in the model file (for ``measure``'s intervals).
 
 ``microcal undistort (IMAGE | --points P.csv) --model MODEL.json -o OUT``
-    A corrected image (resampled with scikit-image) or corrected points (CSV ``x, y``, and
-    ``x_lo, x_hi, y_lo, y_hi``: 90 % intervals, when the model has a posterior).
+    A corrected image (resampled with scikit-image; a ``.png`` or ``.tif``/``.tiff`` at the
+    input's depth, 8 or 16 bits; JSON keys ``width``, ``height``, ``output``, ``dtype``) or
+    corrected points (CSV ``x, y``, and ``x_lo, x_hi, y_lo, y_hi``: 90 % intervals, when the
+    model has a posterior).
 
 ``microcal measure RULER.csv --model MODEL.json [--mm-per-px S] [--json] [--save DIR]``
     Ruler lengths (CSV ``x1, y1, x2, y2`` in the distorted image): JSON ``lengths`` per row
@@ -40,10 +42,11 @@ import numpy as np
 from swarmfit.cli.framework import examples
 from swarmfit.csvio import read_columns, write_columns
 from swarmfit.errors import UserInputError
-from swarmfit.io import atomic_path, check_writable, write_json_atomic
+from swarmfit.io import check_writable, write_json_atomic
 
 from ..distortion import METHODS, apply_model, fit_distortion, repeat_fits
 from ..dots import detect_grid, fit_reference_grid, read_grey_image
+from ..images import check_output_format, read_raw, write_raw
 from ..results import jsonable, save_task
 from ..runs import add_runs_options, run_options
 from ..undistort import distortion_posterior, load_model, model_json, ruler_lengths, undistort_image
@@ -296,23 +299,27 @@ def run_undistort(args: argparse.Namespace) -> int:
                           np.column_stack([corrected, lo[:, 0], hi[:, 0], lo[:, 1], hi[:, 1]]))
         out = {"n_points": len(pts), "output": str(args.output), "intervals": model.draws is not None}
     else:
-        import imageio.v3 as iio
-
-        read_grey_image(args.image)                                   # one-line errors first
-        image = np.asarray(iio.imread(args.image))
-        try:
-            fixed = undistort_image(image, model)
-        except UserInputError as exc:
-            raise UserInputError(f"{args.image}: {exc}") from None
-        suffix = Path(args.output).suffix or ".png"
-        with atomic_path(args.output, suffix=suffix) as tmp:
-            iio.imwrite(tmp, fixed, extension=suffix)
-        out = {"width": int(image.shape[1]), "height": int(image.shape[0]), "output": str(args.output)}
+        out = _undistort_image_file(args.image, model, args.output)
     if args.json:
         print(json.dumps(out))
     else:
         print(f"corrected {'points' if args.points else 'image'} written to {args.output}")
     return 0
+
+
+def _undistort_image_file(image_path: str, model, output: str) -> dict:
+    """Correct the image file ``image_path`` into ``output`` at the input's depth (8 or 16 bits)."""
+    image = read_raw(image_path)
+    if not (image.ndim == 2 or (image.ndim == 3 and image.shape[2] in (2, 3, 4))):
+        raise UserInputError(f"{image_path}: expected a grey or colour image, got an array of shape {image.shape}")
+    check_output_format(output, image.dtype)                   # before the resampling
+    try:
+        fixed = undistort_image(image, model)
+    except UserInputError as exc:
+        raise UserInputError(f"{image_path}: {exc}") from None
+    write_raw(output, fixed)
+    return {"width": int(image.shape[1]), "height": int(image.shape[0]), "output": str(output),
+            "dtype": str(fixed.dtype)}
 
 
 def run_measure(args: argparse.Namespace) -> int:

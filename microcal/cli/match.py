@@ -9,8 +9,9 @@
 
 ``microcal stitch IMAGE... -o MOSAIC [--channel C] [--json] [--save DIR]``
     Overlapping images placed and blended into one PNG or TIFF mosaic
-    (:func:`microcal.stitching.stitch`). JSON keys ``offsets`` (per input: ``file``, ``x``,
-    ``y`` of its top-left corner in the mosaic), ``width``, ``height``, ``mosaic``.
+    (:func:`microcal.stitching.stitch`), 16-bit when every input is, else 8-bit. JSON keys
+    ``offsets`` (per input: ``file``, ``x``, ``y`` of its top-left corner in the mosaic),
+    ``width``, ``height``, ``mosaic``.
 """
 from __future__ import annotations
 
@@ -174,8 +175,6 @@ def run_stitch(args: argparse.Namespace) -> int:
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
     output = Path(args.output)
-    if output.suffix.lower() not in (".png", ".tif", ".tiff"):
-        raise UserInputError(f"{output}: output must be a .png or .tif/.tiff file")
     check_writable(output)
     check_save_dir(args.save)
     if len(args.images) < 2:
@@ -187,7 +186,7 @@ def run_stitch(args: argparse.Namespace) -> int:
         odd = next(p for p, im in zip(args.images, images) if im.ndim != images[0].ndim)
         raise UserInputError(f"{odd}: has different channels from {args.images[0]} (all inputs must match)")
     bits = 16 if all(b == 16 for _, b in read) else 8
-    check_output_format(output, bits, images[0].ndim == 3)
+    check_output_format(output, bits)                  # before the placement and the blend
     result = stitch(images, names=args.images, channel=args.channel)
     write_image(output, result.mosaic, bits=bits)
     out = {"offsets": [{"file": p, "x": o.x, "y": o.y} for p, o in zip(args.images, result.offsets)],
