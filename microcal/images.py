@@ -46,6 +46,7 @@ CHANNELS = ("hue", "saturation", "value", "hsv", "grey")
 _SUFFIXES = {".png", ".tif", ".tiff", ".jpg", ".jpeg", ".bmp"}
 _TIFF = (".tif", ".tiff")
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+_DEPTHS = {8: np.uint8, 16: np.uint16, 32: np.float32}   # bits (read_image's with_bits) -> pixel type
 
 
 def as_float_image(array: np.ndarray, where: str = "image") -> np.ndarray:
@@ -157,7 +158,8 @@ def read_image(path: str | os.PathLike, *, with_bits: bool = False):
     path : path
         The image file.
     with_bits : bool
-        Also return the file's bit depth (16 for 16-bit integer files, else 8).
+        Also return the file's depth in bits: 16 for 16-bit (or deeper) integer files, 32 for
+        float files, else 8 (what :func:`write_image` takes to write an output as deep).
 
     Returns
     -------
@@ -172,7 +174,7 @@ def read_image(path: str | os.PathLike, *, with_bits: bool = False):
     array = read_raw(path)
     image = as_float_image(array, str(path))
     if with_bits:
-        return image, 16 if np.issubdtype(array.dtype, np.integer) and array.dtype.itemsize >= 2 else 8
+        return image, _bits(array.dtype)
     return image
 
 
@@ -226,8 +228,15 @@ def _write_tiff(path: Path, data: np.ndarray) -> None:
     tifffile.imwrite(path, data, **layout)
 
 
+def _bits(dtype: np.dtype) -> int:
+    if np.issubdtype(dtype, np.floating):
+        return 32
+    return 16 if np.issubdtype(dtype, np.integer) and dtype.itemsize >= 2 else 8
+
+
 def write_image(path: str | os.PathLike, image: np.ndarray, *, bits: int = 8) -> None:
-    """Write a float image in ``[0, 1]`` as an 8- or 16-bit PNG or TIFF, atomically.
+    """Write a float image in ``[0, 1]`` as an 8- or 16-bit PNG or TIFF, or a float32 TIFF,
+    atomically.
 
     Parameters
     ----------
@@ -235,8 +244,8 @@ def write_image(path: str | os.PathLike, image: np.ndarray, *, bits: int = 8) ->
         Output file; its suffix chooses the format (``.png``, ``.tif``, ``.tiff``).
     image : ndarray
         Float values in ``[0, 1]`` (clipped, then rounded to the nearest level), grey or RGB.
-    bits : {8, 16}
-        Bit depth of the written file.
+    bits : {8, 16, 32}
+        Depth of the written file: 8- or 16-bit integers, or float32 (32, TIFF only).
 
     Examples
     --------
@@ -246,11 +255,13 @@ def write_image(path: str | os.PathLike, image: np.ndarray, *, bits: int = 8) ->
     >>> read_raw(path).tolist()
     [[0, 32768, 65535]]
     """
-    if bits not in (8, 16):
-        raise ValueError(f"bits must be 8 or 16, got {bits}")
-    dtype = np.uint8 if bits == 8 else np.uint16
+    dtype = _DEPTHS.get(bits)
+    if dtype is None:
+        raise ValueError(f"bits must be 8, 16 or 32, got {bits}")
     check_output_format(path, dtype)
-    data = np.rint(np.clip(np.asarray(image, dtype=np.float64), 0, 1) * np.iinfo(dtype).max)
+    data = np.clip(np.asarray(image, dtype=np.float64), 0, 1)
+    if dtype != np.float32:
+        data = np.rint(data * np.iinfo(dtype).max)
     write_raw(path, data.astype(dtype))
 
 
@@ -264,8 +275,8 @@ def check_output_format(path: str | os.PathLike, depth: int | np.dtype | type = 
     ----------
     path : path
         The output file.
-    depth : {8, 16} or dtype
-        Bits per sample of the image to write, or its pixel type (``uint16``, ``float32``, ...).
+    depth : {8, 16, 32} or dtype
+        Bits per sample of the image to write (32: float32), or its pixel type (``uint16``, ...).
 
     Raises
     ------
@@ -281,9 +292,9 @@ def check_output_format(path: str | os.PathLike, depth: int | np.dtype | type = 
     swarmfit.errors.UserInputError: mosaic.jpg: a .jpg file cannot hold 16-bit pixels; write .png or ...
     """
     if isinstance(depth, int):
-        if depth not in (8, 16):
-            raise ValueError(f"depth must be 8, 16 or a pixel type, got {depth}")
-        depth = np.uint8 if depth == 8 else np.uint16
+        if depth not in _DEPTHS:
+            raise ValueError(f"depth must be 8, 16, 32 or a pixel type, got {depth}")
+        depth = _DEPTHS[depth]
     dtype = np.dtype(depth)
     suffix = Path(path).suffix.lower()
     if suffix in _TIFF or (suffix == ".png" and dtype in (np.uint8, np.uint16)):

@@ -9,9 +9,9 @@
 
 ``microcal stitch IMAGE... -o MOSAIC [--channel C] [--json] [--save DIR]``
     Overlapping images placed and blended into one PNG or TIFF mosaic
-    (:func:`microcal.stitching.stitch`), 16-bit when every input is, else 8-bit. JSON keys
-    ``offsets`` (per input: ``file``, ``x``, ``y`` of its top-left corner in the mosaic),
-    ``width``, ``height``, ``mosaic``.
+    (:func:`microcal.stitching.stitch`), as deep as its shallowest input (8 or 16 bits, or
+    float32 in a TIFF). JSON keys ``offsets`` (per input: ``file``, ``x``, ``y`` of its
+    top-left corner in the mosaic), ``width``, ``height``, ``mosaic``.
 """
 from __future__ import annotations
 
@@ -185,7 +185,7 @@ def run_stitch(args: argparse.Namespace) -> int:
     if len(channels) > 1:
         odd = next(p for p, im in zip(args.images, images) if im.ndim != images[0].ndim)
         raise UserInputError(f"{odd}: has different channels from {args.images[0]} (all inputs must match)")
-    bits = 16 if all(b == 16 for _, b in read) else 8
+    bits = min(b for _, b in read)               # as deep as the shallowest input: 8, 16 or 32 (float)
     check_output_format(output, bits)                  # before the placement and the blend
     result = stitch(images, names=args.images, channel=args.channel)
     write_image(output, result.mosaic, bits=bits)

@@ -186,3 +186,16 @@ def test_a_truncated_16_bit_png_is_one_line_naming_the_file(tmp_path):
 def test_a_grey_and_alpha_image_is_grey():
     la = np.array([[[0, 255], [255, 0]]], np.uint8)
     assert as_float_image(la).tolist() == [[0.0, 1.0]]
+
+
+def test_read_image_tells_the_depth_and_write_image_writes_it(tmp_path):
+    for dtype, bits in ((np.uint8, 8), (np.uint16, 16), (np.float32, 32)):
+        tifffile.imwrite(tmp_path / f"{bits}.tif", np.zeros((3, 4), dtype))
+        assert read_image(tmp_path / f"{bits}.tif", with_bits=True)[1] == bits
+    image = np.random.default_rng(7).random((3, 4, 3)).astype(np.float32)
+    write_image(tmp_path / "f.tif", image, bits=32)
+    assert np.array_equal(tifffile.imread(tmp_path / "f.tif"), image)
+    with pytest.raises(UserInputError, match=r"f\.png: float32 pixels need a \.tif"):
+        write_image(tmp_path / "f.png", image, bits=32)
+    with pytest.raises(ValueError, match="bits must be 8, 16 or 32"):
+        write_image(tmp_path / "x.png", image, bits=12)

@@ -225,3 +225,38 @@ def test_stitch_of_16_bit_tiles_writes_a_16_bit_mosaic(tmp_path, capsys, suffix,
     assert mosaic.dtype == np.uint16 and mosaic.shape == full.shape
     assert np.abs(mosaic.astype(np.int64) - full).max() <= 1               # the same photograph, every count
     assert_kept(before, tmp_path, exactly=False)
+
+
+# ---------------------------------------------------------------- focus-stack
+def test_focus_stack_sees_detail_below_one_8_bit_level(tmp_path, capsys):
+    """A dim 16-bit stack whose texture (at most 60 counts) never crosses an 8-bit level: read at
+    8 bits every image was the same flat grey ("peak at index 0"); at 16 bits the sharpest is found."""
+    pattern = np.random.default_rng(5).standard_normal((40, 50))
+    stack = tmp_path / "stack"
+    stack.mkdir()
+    for k in range(7):
+        amplitude = 60 * np.exp(-0.5 * (k - 4) ** 2)
+        grey = np.rint(30080 + np.clip(pattern, -1, 1) * amplitude).astype(np.uint16)
+        _write(stack / f"z{k}.png", np.repeat(grey[..., None], 3, axis=2))
+        assert np.unique(_read(stack / f"z{k}.png") >> 8).size == 1        # one 8-bit level
+    before = snapshot(tmp_path)
+    code, out, err = run_main("microcal", ["focus-stack", stack, "--json"], capsys)
+    assert code == 0, err
+    got = json.loads(out)
+    assert got["peak_index"] == 4 and abs(got["peak"] - 4) < 0.3
+    assert_kept(before, tmp_path)
+
+
+def test_stitch_of_float_tiffs_writes_a_float_tiff_and_refuses_a_png(tmp_path, capsys):
+    full = (_photo16(seed=6) / 65535).astype(np.float32)
+    left, right = _write(tmp_path / "left.tif", full[:, :200]), _write(tmp_path / "right.tif", full[:, 150:])
+    before = snapshot(tmp_path)
+    code, _, err = run_main("microcal", ["stitch", left, right, "-o", tmp_path / "mosaic.png"], capsys)
+    assert code == 2
+    assert_one_line(err, "microcal", "mosaic.png", "float32", ".tif")
+    assert_kept(before, tmp_path)
+    code, _, err = run_main("microcal", ["stitch", left, right, "-o", tmp_path / "mosaic.tif"], capsys)
+    assert code == 0, err
+    mosaic = _read(tmp_path / "mosaic.tif")
+    assert mosaic.dtype == np.float32 and np.abs(mosaic - full).max() < 1e-6
+    assert_kept(before, tmp_path, exactly=False)
