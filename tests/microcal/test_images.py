@@ -199,3 +199,11 @@ def test_read_image_tells_the_depth_and_write_image_writes_it(tmp_path):
         write_image(tmp_path / "f.png", image, bits=32)
     with pytest.raises(ValueError, match="bits must be 8, 16 or 32"):
         write_image(tmp_path / "x.png", image, bits=12)
+
+
+@pytest.mark.parametrize("compression", ["lzw", "zlib"])
+def test_a_compressed_16_bit_tiff_reads_with_every_value(tmp_path, compression):
+    """Cameras and ImageJ write LZW or deflate TIFFs; tifffile decodes them with imagecodecs."""
+    deep = _deep((6, 8, 3), seed=8)
+    tifffile.imwrite(tmp_path / "c.tif", deep, photometric="rgb", compression=compression)
+    assert np.array_equal(read_raw(tmp_path / "c.tif"), deep)
