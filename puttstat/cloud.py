@@ -25,10 +25,11 @@ from pathlib import Path
 
 import numpy as np
 
+from swarmfit.csvio import LARGEST_MAGNITUDE, check_magnitude, check_unique_columns
 from swarmfit.errors import InputFileNotFound, UserInputError
 from swarmfit.io import atomic_path
 
-from .model import DEFAULT_FPS, positive_number
+from .model import DEFAULT_FPS, check_fps, positive_number
 
 __all__ = [
     "Cloud",
@@ -36,12 +37,29 @@ __all__ = [
     "write_cloud",
     "CLOUD_COLUMNS",
     "DEFAULT_FPS",
+    "MAX_FRAME",
+    "PX_PER_CM_RANGE",
     "px_per_cm_from_reference",
     "check_px_per_cm",
 ]
 
 #: columns written by :func:`write_cloud`, in order
 CLOUD_COLUMNS = ("frame", "source_frame", "x_px", "y_px", "x_cm")
+
+#: the largest ``frame`` of a cloud: frames count from the stroke's address and a stroke
+#: lasts about a second (200-400 frames at 210 fps); 100000 frames is 8 minutes at 210 fps.
+#: Beyond, a frame number cannot be a stroke's, and the fit's phase search (a grid of 4 points
+#: per frame up to the last frame) would not fit in memory or overflow int64
+MAX_FRAME = 100_000
+
+#: the largest ``source_frame`` (a frame of the recording): every integer up to it is exact
+#: in a float and in int64
+_MAX_SOURCE_FRAME = 2.0 ** 53
+
+#: image scales accepted (pixels per cm in the stroke plane): a putt (+-30 cm) spans a few
+#: pixels at 0.01 px/cm (1 m per pixel) and no camera's frame holds it at 10000 px/cm (1 um per
+#: pixel); outside, the positions in cm overflow or round to 0 (a typo such as 2e-30 is named)
+PX_PER_CM_RANGE = (0.01, 10_000.0)
 
 
 @dataclass
@@ -103,13 +121,15 @@ class Cloud:
 
 
 # --------------------------------------------------------------------------- reading
-def _parse_number(text: str, *, where: str, column: str, integer: bool) -> float:
+def _parse_number(text: str, *, where: str, column: str, integer: bool, largest: float = LARGEST_MAGNITUDE,
+                  path: Path | None = None, row: int = 0) -> float:
     try:
         value = float(text)
     except ValueError:
         raise UserInputError(f"{where}: {column} is not a number: {text!r}") from None
     if not math.isfinite(value):
         raise UserInputError(f"{where}: {column} is not finite: {text!r}")
+    check_magnitude([value], str(path) if path is not None else where, [column], largest=largest, first_row=row)
     if integer and value != int(value):
         raise UserInputError(f"{where}: {column} is not an integer: {text!r}")
     return value
@@ -134,9 +154,10 @@ def read_cloud(path: str | os.PathLike, *, fps: float = DEFAULT_FPS) -> Cloud:
     ignored except ``source_frame``, which is kept when present and complete.
 
     Raises :class:`~swarmfit.errors.UserInputError` naming the file and row (data rows
-    count from 1; line = row + 1 because of the header) for: a missing column, a
-    non-numeric, NaN or infinite value, a non-integer frame, duplicate or decreasing
-    frames, or no row with an ``x_cm`` at all.
+    count from 1; line = row + 1 because of the header) for: a missing or repeated column, a
+    non-numeric, NaN or infinite value, a value too large to compute with (``x_cm`` beyond
+    :data:`swarmfit.csvio.LARGEST_MAGNITUDE`, ``frame`` beyond :data:`MAX_FRAME`), a
+    non-integer frame, duplicate or decreasing frames, or no row with an ``x_cm`` at all.
 
     Parameters
     ----------
@@ -159,9 +180,7 @@ def read_cloud(path: str | os.PathLike, *, fps: float = DEFAULT_FPS) -> Cloud:
     ([0, 2], [0.0, -0.4], 's')
     """
     path = Path(path)
-    fps = float(fps)
-    if not (math.isfinite(fps) and fps > 0):
-        raise UserInputError(f"fps must be a positive number, got {fps!r}")
+    fps = check_fps(fps)
     rows = _open_rows(path)
     if not rows:
         raise UserInputError(f"{path}: empty file, expected a header with frame,x_cm")
@@ -169,6 +188,7 @@ def read_cloud(path: str | os.PathLike, *, fps: float = DEFAULT_FPS) -> Cloud:
     for col in ("frame", "x_cm"):
         if col not in header:
             raise UserInputError(f"{path}: missing column {col!r} (header: {','.join(header)})")
+    check_unique_columns(header, ("frame", "x_cm", "source_frame"), str(path))
     i_frame, i_x = header.index("frame"), header.index("x_cm")
     i_src = header.index("source_frame") if "source_frame" in header else None
 
@@ -181,18 +201,20 @@ def read_cloud(path: str | os.PathLike, *, fps: float = DEFAULT_FPS) -> Cloud:
         cells = [c.strip() for c in row] + [""] * (len(header) - len(row))
         if not cells[i_frame]:
             raise UserInputError(f"{where}: frame is empty")
-        frame = int(_parse_number(cells[i_frame], where=where, column="frame", integer=True))
+        frame = int(_parse_number(cells[i_frame], where=where, column="frame", integer=True, largest=MAX_FRAME,
+                                  path=path, row=r))
         if last_frame is not None and frame <= last_frame:
             kind = "duplicate" if frame == last_frame else "decreasing"
             raise UserInputError(f"{where}: {kind} frame {frame} (previous row has {last_frame})")
         last_frame = frame
         if not cells[i_x]:
             continue  # marker not found in this frame
-        xs.append(_parse_number(cells[i_x], where=where, column="x_cm", integer=False))
+        xs.append(_parse_number(cells[i_x], where=where, column="x_cm", integer=False, path=path, row=r))
         frames.append(frame)
         if i_src is not None:
             s = cells[i_src]
-            srcs.append(int(_parse_number(s, where=where, column="source_frame", integer=True)) if s else None)
+            srcs.append(int(_parse_number(s, where=where, column="source_frame", integer=True,
+                                          largest=_MAX_SOURCE_FRAME, path=path, row=r)) if s else None)
     if not frames:
         raise UserInputError(f"{path}: no row has a value in x_cm (all frames missing)")
     source = None
@@ -266,13 +288,15 @@ def write_cloud(path: str | os.PathLike, frame, *, source_frame=None, x_px=None,
 
 
 # --------------------------------------------------------------------------- scale
-def check_px_per_cm(px_per_cm: float) -> float:
-    """Validate a scale in pixels per centimetre (positive, finite).
+def check_px_per_cm(px_per_cm: float, name: str = "px-per-cm") -> float:
+    """Validate a scale in pixels per centimetre (positive, within :data:`PX_PER_CM_RANGE`).
 
     Parameters
     ----------
     px_per_cm : float
         The option's value.
+    name : str
+        The option or field named by the error.
 
     Returns
     -------
@@ -281,9 +305,14 @@ def check_px_per_cm(px_per_cm: float) -> float:
     Raises
     ------
     UserInputError
-        Not a positive finite number.
+        Not a positive finite number, or outside :data:`PX_PER_CM_RANGE`.
+
+    Examples
+    --------
+    >>> check_px_per_cm(12.5)
+    12.5
     """
-    return positive_number(px_per_cm, "px-per-cm")
+    return positive_number(px_per_cm, name, within=PX_PER_CM_RANGE)
 
 
 def px_per_cm_from_reference(reference_px: float, reference_mm: float) -> float:
@@ -307,11 +336,12 @@ def px_per_cm_from_reference(reference_px: float, reference_mm: float) -> float:
     Raises
     ------
     UserInputError
-        Either length not a positive finite number.
+        Either length not a positive finite number, or a scale outside :data:`PX_PER_CM_RANGE`.
 
     Examples
     --------
     >>> round(px_per_cm_from_reference(117, 585), 6)
     2.0
     """
-    return positive_number(reference_px, "reference-px") / (positive_number(reference_mm, "reference-mm") / 10.0)
+    px, mm = positive_number(reference_px, "reference-px"), positive_number(reference_mm, "reference-mm")
+    return check_px_per_cm(px / (mm / 10.0), f"reference-px / reference-mm ({px:g} px per {mm:g} mm)")

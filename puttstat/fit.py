@@ -341,8 +341,10 @@ def cloud_arrays(cloud, fps=None):
 
 
 def _check_fps(fps):
-    if fps is not None and not (isinstance(fps, (int, float)) and math.isfinite(fps) and fps > 0):
+    if fps is not None and not isinstance(fps, (int, float)):
         raise UserInputError(f"fps: expected a positive number, got {fps!r}")
+    if fps is not None:
+        model.check_fps(fps)
 
 
 def fit_stroke(cloud, method: str = DEFAULT_METHOD, components: int = 3, seed=None,

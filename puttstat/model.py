@@ -30,6 +30,8 @@ from swarmfit.problem import LinearPart, Problem
 __all__ = [
     "positive_number",
     "DEFAULT_FPS",
+    "FPS_RANGE",
+    "check_fps",
     "MAX_COMPONENTS",
     "check_components",
     "A_MAX",
@@ -50,6 +52,11 @@ __all__ = [
 #: the golf paper's camera (Sect. 3.2) records 210 frames per second; the model's bounds
 #: are defined at this rate (the one definition in puttstat)
 DEFAULT_FPS = 210.0
+#: frame rates accepted (frames per second): a stroke lasts about a second, so below 1 fps it
+#: is not sampled at all, and no camera filming a putt records a million frames a second;
+#: outside, the frequency bounds (which scale with the rate) and the times ``frame / fps``
+#: overflow or vanish (a typo such as 2e10 for 210 is named, not computed with)
+FPS_RANGE = (1.0, 1e6)
 #: the largest number of sinusoids supported
 MAX_COMPONENTS = 4
 #: the paper's amplitude bound (cm)
@@ -88,7 +95,7 @@ def check_components(components: int) -> int:
     return k
 
 
-def positive_number(value, name: str, unit: str = "") -> float:
+def positive_number(value, name: str, unit: str = "", *, within: tuple[float, float] | None = None) -> float:
     """A user's value as a positive finite float (an option, a config field, an argument).
 
     Parameters
@@ -99,6 +106,9 @@ def positive_number(value, name: str, unit: str = "") -> float:
         The option or field named by the error.
     unit : str, optional
         Said in the error (``"seconds"``: "a positive number of seconds").
+    within : (float, float), optional
+        The range of values that make sense (both ends included): a value outside it is
+        refused too (a typo of the exponent, a value that would overflow the computation).
 
     Returns
     -------
@@ -107,20 +117,55 @@ def positive_number(value, name: str, unit: str = "") -> float:
     Raises
     ------
     UserInputError
-        ``NAME must be a positive number[ of UNIT], got VALUE`` for anything else.
+        ``NAME must be a positive number[ of UNIT], got VALUE`` for anything else, or
+        ``NAME must be between LO and HI[ UNIT], got VALUE`` outside ``within``.
 
     Examples
     --------
     >>> positive_number("2.5", "px-per-cm")
     2.5
+    >>> positive_number(2e10, "fps", within=(1, 1e6))
+    Traceback (most recent call last):
+    ...
+    swarmfit.errors.UserInputError: fps must be between 1 and 1e+06, got 20000000000.0
     """
     try:
         f = float(value)
     except (TypeError, ValueError):
         f = math.nan
+    if within is not None and f > 0 and not within[0] <= f <= within[1]:  # +inf included
+        raise UserInputError(f"{name} must be between {within[0]:g} and {within[1]:g}{' ' + unit if unit else ''}, "
+                             f"got {value!r}")
     if not (math.isfinite(f) and f > 0):
         raise UserInputError(f"{name} must be a positive number{' of ' + unit if unit else ''}, got {value!r}")
     return f
+
+
+def check_fps(fps, name: str = "fps") -> float:
+    """A frame rate: a positive number within :data:`FPS_RANGE`.
+
+    Parameters
+    ----------
+    fps : float or str
+        The value as given.
+    name : str
+        The option or field named by the error (``"--fps"``, ``"config.json: fps"``).
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    UserInputError
+        Not a number, not positive, or outside :data:`FPS_RANGE`.
+
+    Examples
+    --------
+    >>> check_fps("120")
+    120.0
+    """
+    return positive_number(fps, name, "frames per second", within=FPS_RANGE)
 
 
 def frequency_scale(fps: float = DEFAULT_FPS) -> float:
@@ -146,7 +191,7 @@ def frequency_scale(fps: float = DEFAULT_FPS) -> float:
     >>> frequency_scale(120.0), frequency_scale(210.0)
     (1.75, 1.0)
     """
-    return DEFAULT_FPS / positive_number(fps, "fps")
+    return DEFAULT_FPS / check_fps(fps)
 
 
 def bounds(components: int = 3, fps: float = DEFAULT_FPS) -> np.ndarray:

@@ -324,6 +324,9 @@ MIN_EXCURSION_PX = 5.0
 MIN_SWING_RATIO = 0.2
 #: shortest address rest (seconds) between strokes unless ``min_rest_s`` is given
 MIN_REST_S = 0.08
+#: the longest ``min_rest_s`` accepted (seconds): a player does not stand at address for ten
+#: minutes, and a longer rest (a typo such as 8e300) would overflow the frame counts
+MAX_REST_S = 600.0
 #: a rest after the downswing this long (seconds) or longer is a held finish ...
 HELD_FINISH_S = 0.3
 #: ... and the cloud ends this far (seconds) into it
@@ -345,9 +348,9 @@ def check_min_rest(min_rest_s: float) -> float:
     Raises
     ------
     UserInputError
-        Not a positive finite number.
+        Not a positive finite number, or beyond :data:`MAX_REST_S`.
     """
-    return positive_number(min_rest_s, "min-rest", "seconds")
+    return positive_number(min_rest_s, "min-rest", "seconds", within=(0.0, MAX_REST_S))
 
 
 @dataclass

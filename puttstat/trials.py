@@ -31,7 +31,7 @@ from swarmfit.runner import Checkpoint, Unit, run_units, safe_key
 from .attribution.features import feature_set, stroke_features
 from .cloud import Cloud, check_px_per_cm, read_cloud
 from .fit import START_MODES, fit_stroke
-from .model import DEFAULT_FPS
+from .model import DEFAULT_FPS, check_fps
 from .segmentation import find_strokes, stroke_cloud
 from .study_archive import trial_arrays
 
@@ -180,8 +180,11 @@ def load_config(path: str | os.PathLike | None) -> dict | None:
     if not isinstance(cfg, dict):
         raise UserInputError(f"{path}: config must be a JSON object")
     fps = cfg.get("fps", DEFAULT_FPS)
-    if not isinstance(fps, (int, float)) or not fps > 0:
+    if not isinstance(fps, (int, float)) or isinstance(fps, bool) or not fps > 0:
         raise UserInputError(f"{path}: fps: expected a positive number, got {fps!r}")
+    check_fps(fps, f"{path}: fps")
+    if "px_per_cm" in cfg:
+        check_px_per_cm(cfg["px_per_cm"], f"{path}: px_per_cm")
     if cfg.get("start", "error") not in START_MODES:
         raise UserInputError(f"{path}: start: expected one of {', '.join(START_MODES)}, got {cfg['start']!r}")
     return cfg
@@ -222,7 +225,8 @@ def load_trial(path: str | os.PathLike, config: dict | None = None):
     strokes = find_strokes(track.x_px, fps=track.fps)
     if not strokes:
         raise UserInputError(f"{path}: no putting stroke found in the recording")
-    cols = stroke_cloud(track.x_px, strokes[0], check_px_per_cm(float(config["px_per_cm"])), fps=track.fps)
+    scale = check_px_per_cm(config["px_per_cm"], "config: px_per_cm")
+    cols = stroke_cloud(track.x_px, strokes[0], scale, fps=track.fps)
     keep = np.isfinite(cols["x_cm"])
     return Cloud(frame=cols["frame"][keep], x_cm=cols["x_cm"][keep], fps=track.fps, path=path)
 

@@ -13,7 +13,6 @@ same pixels.
 """
 from __future__ import annotations
 
-import math
 import os
 import re
 from dataclasses import dataclass
@@ -24,7 +23,7 @@ import numpy as np
 
 from swarmfit.errors import InputFileNotFound, UserInputError
 
-from .model import DEFAULT_FPS
+from .model import DEFAULT_FPS, check_fps
 
 __all__ = ["VideoInfo", "Video", "open_video", "iter_frames", "read_frame", "IMAGE_SUFFIXES"]
 
@@ -67,16 +66,6 @@ def _natural_key(name: str):
     return [int(t) if t.isdigit() else t.lower() for t in re.split(r"(\d+)", name)]
 
 
-def _check_fps(fps) -> float:
-    try:
-        value = float(fps)
-    except (TypeError, ValueError):
-        raise UserInputError(f"fps must be a number, got {fps!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise UserInputError(f"fps must be a positive number, got {fps!r}")
-    return value
-
-
 def _as_rgb(img: np.ndarray, where: str) -> np.ndarray:
     if img.dtype != np.uint8:
         if img.dtype == np.uint16:
@@ -117,7 +106,7 @@ class Video:
         self.path = Path(path)
         if not self.path.exists():
             raise InputFileNotFound(f"{self.path}: no such file or folder")
-        self._fps_override = None if fps is None else _check_fps(fps)
+        self._fps_override = None if fps is None else check_fps(fps)
         if self.path.is_dir():
             self._open_images()
         else:
@@ -179,7 +168,7 @@ class Video:
             if self._fps_override is not None:
                 fps = self._fps_override
             elif rate:
-                fps = float(rate)
+                fps = check_fps(float(rate), f"{self.path}: the file's frame rate (override it with --fps)")
             else:
                 fps = DEFAULT_FPS
                 note = f"{self.path}: no frame rate in the file; assuming {DEFAULT_FPS:g} fps (use --fps)"

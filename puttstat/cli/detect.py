@@ -32,6 +32,7 @@ from swarmfit.io import atomic_dir, atomic_path, check_writable
 
 from ..cloud import check_px_per_cm, px_per_cm_from_reference, write_cloud
 from ..detect import DetectorSettings, check_roi, detect_video, parse_roi, parse_triplet, preview_image
+from ..model import check_fps
 from ..segmentation import MIN_REST_S, Stroke, check_min_rest, find_strokes, stroke_cloud
 from ..video import open_video
 
@@ -126,8 +127,8 @@ def run(args) -> int:
     out = Path(args.output)
     if args.preview is not None:
         return _run_preview(args, out)
-    if args.fps is not None and not (np.isfinite(args.fps) and args.fps > 0):
-        raise UserInputError(f"--fps must be a positive number, got {args.fps}")
+    if args.fps is not None:
+        check_fps(args.fps, "--fps")
     settings = _settings(args, required=True)
     px_per_cm = _scale(args)
     min_rest = check_min_rest(args.min_rest)

@@ -18,6 +18,7 @@ from swarmfit.cli.framework import examples
 from swarmfit.errors import UserInputError
 
 from ..cloud import DEFAULT_FPS, read_cloud
+from ..model import check_fps
 from .fit import add_start_option
 
 
@@ -78,6 +79,8 @@ def run(args: argparse.Namespace) -> int:
         raise UserInputError(f"--max-components: expected 1..4, got {args.max_components}")
     if args.max_time is not None and not (math.isfinite(args.max_time) and args.max_time > 0):
         raise UserInputError(f"--max-time: expected a positive number of seconds, got {args.max_time}")
+    if args.fps is not None:
+        check_fps(args.fps, "--fps")
     cloud = read_cloud(args.cloud, fps=DEFAULT_FPS if args.fps is None else args.fps)
     res = compare_stroke_models(cloud, args.max_components, seed=args.seed, method=args.method,
                                 criterion=args.criterion, start=args.start,

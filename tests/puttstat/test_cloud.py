@@ -58,6 +58,14 @@ def test_extra_columns_ignored_and_order_free(tmp_path):
     ("frame,x_cm\n0,\n1,\n", ["all frames missing"]),
     ("frame,y\n0,1\n", ["missing column 'x_cm'"]),
     ("", ["empty file"]),
+    # issue 24: a repeated column is named, never the first one used silently
+    ("frame,x_cm,x_cm\n0,1,2\n", ["column 'x_cm' appears twice (columns 2 and 3)"]),
+    ("frame,source_frame,x_cm,source_frame\n0,1,2,3\n", ["column 'source_frame' appears twice"]),
+    # values too large to compute with: named by row and column before any numpy warning
+    ("frame,x_cm\n0,1\n1,1e300\n", ["row 2", "x_cm", "1e+300"]),
+    ("frame,x_cm\n0,1\n1,-1e200\n", ["row 2", "x_cm", "-1e+200"]),
+    ("frame,x_cm\n0,1\n1e12,1\n", ["row 2", "frame", "1e+12"]),
+    ("frame,source_frame,x_cm\n0,1e300,1\n", ["row 1", "source_frame", "1e+300"]),
 ])
 def test_bad_csv_names_file_and_row(tmp_path, body, words):
     p = _write(tmp_path, body)
@@ -93,3 +101,28 @@ def test_scale_from_reference_and_validation():
             px_per_cm_from_reference(*bad)
     with pytest.raises(UserInputError):
         check_px_per_cm(0)
+
+
+@pytest.mark.parametrize("value", [1e-300, 1e300, float("inf"), 0.001, 2e4])
+def test_px_per_cm_outside_its_range_is_refused(value):
+    with pytest.raises(UserInputError, match="px-per-cm must be between 0.01 and 10000"):
+        check_px_per_cm(value)
+
+
+def test_scale_from_reference_outside_the_range_names_both_lengths():
+    with pytest.raises(UserInputError, match=r"reference-px / reference-mm \(1e\+300 px per 1e-300 mm\)"):
+        px_per_cm_from_reference(1e300, 1e-300)
+    assert check_px_per_cm(0.01) == 0.01 and check_px_per_cm(10_000) == 10_000
+
+
+def test_read_cloud_keeps_the_largest_frame_and_magnitude(tmp_path):
+    from puttstat.cloud import MAX_FRAME
+
+    c = read_cloud(_write(tmp_path, f"frame,x_cm\n0,1e150\n{MAX_FRAME},-1e150\n"))
+    assert c.frame.tolist() == [0, MAX_FRAME] and c.x_cm.tolist() == [1e150, -1e150]
+
+
+@pytest.mark.parametrize("fps", [0.5, 2e6, 1e300])
+def test_read_cloud_refuses_a_frame_rate_outside_its_range(tmp_path, fps):
+    with pytest.raises(UserInputError, match="fps must be between 1 and 1e"):
+        read_cloud(_write(tmp_path, "frame,x_cm\n0,1\n"), fps=fps)

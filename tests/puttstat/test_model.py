@@ -167,3 +167,18 @@ def test_frequency_bounds_are_physical_and_scale_with_the_frame_rate():
     for bad in (0, -1.0, float("nan"), "fast"):
         with pytest.raises(UserInputError, match="fps"):
             model.bounds(3, fps=bad)
+
+
+@pytest.mark.parametrize("fps", [0.5, 2e6, 1e300, float("inf")])
+def test_check_fps_refuses_a_rate_outside_its_range(fps):
+    with pytest.raises(UserInputError, match="--fps must be between 1 and 1e\\+06 frames per second"):
+        model.check_fps(fps, "--fps")
+
+
+def test_check_fps_and_positive_number_keep_their_ends():
+    assert model.check_fps(1) == 1.0 and model.check_fps("1e6") == 1e6
+    with pytest.raises(UserInputError, match="must be a positive number of frames per second"):
+        model.check_fps(-3)
+    with pytest.raises(UserInputError, match="x must be between 0 and 5 s, got 6"):
+        model.positive_number(6, "x", "s", within=(0, 5))
+    assert model.positive_number(5, "x", within=(0, 5)) == 5.0
