@@ -33,7 +33,10 @@ CLI. A player left with fewer than ``min_trials`` (3) usable trials is an **erro
 (one line naming the folder): mean and standard deviation need at least 2 and the
 classifier's cross-validation at least 3; with the baselines (default) 4, since their inner
 3-fold cross-validation needs 3 in every outer fold's training part. An empty study folder, or fewer than 2
-players, is an error too.
+players, is an error too. A dangling link (a trial's, or a player folder's, whose target is gone) is excluded
+the same way ("dangling link to TARGET"). Degenerate data is refused, naming it (:mod:`puttstat.inputs`):
+two trials that are one (a link to another trial, byte-identical copies: almost surely a copying mistake),
+before any fit; a player whose usable trials are fewer distinct strokes than it needs, before the training.
 
 Outliers: both rules of :mod:`puttstat.signature` are applied to every player -- the
 calibrated one (default, ``outlier_rule="calibrated"``: robust Mahalanobis distance of the
@@ -73,6 +76,7 @@ from swarmfit.runner import Checkpoint
 from .attribution.evaluation import evaluate_attribution, evaluate_unknown
 from .attribution.features import feature_set
 from .attribution.training import fit_attribution
+from .inputs import check_distinct_strokes, check_no_duplicate_trials, dangling_links
 from .model import param_names
 from .phases import PHASE_NAMES
 from .signature import (
@@ -543,6 +547,10 @@ def run_study(
     names = feature_set(features, components)
     players = discover_study(data_dir, exclude=() if unknown is None else (unknown,))
     strangers = None if unknown is None else discover_unknown(unknown)
+    links = dangling_links(data_dir, exclude=() if unknown is None else (unknown,))
+    stranger_links = [] if unknown is None else dangling_links(unknown, unknown=True)
+    check_no_duplicate_trials([f for group in (players, strangers or {}) for files in group.values()
+                               for f in files])
     jobs = study_jobs(players, seed=seed, posterior=posterior, config=config, method=method,
                       components=components, names=names, unknown=strangers)
     n_known = sum(len(v) for v in players.values())
@@ -553,14 +561,17 @@ def run_study(
     try:
         if baselines:
             min_trials = max(min_trials, MIN_TRIALS_BASELINES)
-        usable, excluded = usable_trials(records[:n_known], list(players), data_dir, min_trials=min_trials, log=log)
+        usable, excluded = usable_trials(records[:n_known] + links, list(players), data_dir, min_trials=min_trials,
+                                         log=log)
+        check_distinct_strokes(usable, data_dir, min_trials=min_trials)
         fps = float(next(iter(usable.values()))[0].fps)
         signatures = trial_signatures(usable, fps, outlier_rule, outlier_rate, seed)
         t1 = time.perf_counter()
         setup = _Training(names, seed, n_splits, baselines, method, components, posterior, config, str(data_dir))
         model, evaluation = train_and_evaluate(usable, excluded, signatures, fps, setup, outlier_rule, outlier_rate)
         if unknown is not None:
-            evaluation["unknown_players"] = unknown_evaluation(usable, records[n_known:], setup, unknown, log)
+            evaluation["unknown_players"] = unknown_evaluation(usable, records[n_known:] + stranger_links, setup,
+                                                               unknown, log)
         timings = {"fit_s": t_fit, "train_evaluate_s": time.perf_counter() - t1}
         settings = {"data_dir": str(data_dir), "seed": int(seed), "workers": int(workers), "method": method,
                     "components": int(components), "posterior": bool(posterior), "min_trials": int(min_trials),

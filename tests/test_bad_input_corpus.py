@@ -81,13 +81,20 @@ GOOD_PATCHES = "patch,r,g,b\n" + "".join(f"{k},{20 + 9 * k},{200 - 7 * k},{50 + 
                                          for k in range(1, 25))
 
 
+def _distinct_cloud(j: int) -> str:
+    """Trial ``j`` of a study: a clean stroke, its amplitude and tempo changed with ``j`` (a study
+    refuses byte-identical trials and players without distinct strokes)."""
+    return "frame,x_cm\n" + "".join(f"{i},{-(8 + 0.3 * j) * np.sin(np.pi * i / (100 + 2 * j)):.4f}\n"
+                                     for i in range(150))
+
+
 def _study_dir(tmp: Path, bad_text: str | None, n: int = 4) -> Path:
     """Two players of ``n`` clean clouds; bob's trial_01 replaced by ``bad_text`` (None: removed)."""
     data = tmp / "study"
-    for player in ("ann", "bob"):
+    for p, player in enumerate(("ann", "bob")):
         (data / player).mkdir(parents=True)
         for k in range(n):
-            (data / player / f"trial_{k:02d}.csv").write_text(GOOD_CLOUD)
+            (data / player / f"trial_{k:02d}.csv").write_text(_distinct_cloud(p * n + k))
     if bad_text is None:
         (data / "bob" / "trial_01.csv").unlink()
     else:

@@ -15,10 +15,15 @@ import warnings
 
 import numpy as np
 
-__all__ = ["BASELINES", "baseline_estimators", "baseline_proba"]
+__all__ = ["BASELINES", "QDA_RANK_TOL", "baseline_estimators", "baseline_proba"]
 
 #: the baselines' names, as in ``evaluation.json``
 BASELINES = ("qda", "lda", "gaussian_nb", "logistic")
+#: QDA's rank test: an eigenvalue of a class's shrunk covariance (standardised features) at or
+#: below it is singular. scikit-learn's default 1e-4 is absolute, so a consistent player (a
+#: feature's spread under ~1 % of the study's) failed every fit; 1e-12 refuses only covariances
+#: that are zero to rounding, and a player without distinct strokes never gets here
+QDA_RANK_TOL = 1e-12
 
 
 def baseline_estimators(seed=0) -> dict:
@@ -27,6 +32,9 @@ def baseline_estimators(seed=0) -> dict:
     * ``qda``: standardised quadratic discriminant analysis with shrunk class
       covariances (``solver="eigen"``), ``shrinkage`` chosen by inner 3-fold log loss on
       ``[0.03, 0.1, 0.3, 0.6, 0.9]`` (never 0: singular class covariances with few trials);
+      its rank test on the shrunk covariance's eigenvalues is :data:`QDA_RANK_TOL` (scikit-learn's
+      1e-4 refused a player whose strokes vary little in one feature; players without distinct
+      strokes are refused before, :func:`puttstat.inputs.check_distinct_strokes`);
     * ``lda``: linear discriminant analysis with Ledoit-Wolf shrinkage (``lsqr``);
     * ``gaussian_nb``: Gaussian naive Bayes;
     * ``logistic``: standardised multinomial logistic regression, ``C`` chosen among
@@ -51,7 +59,7 @@ def baseline_estimators(seed=0) -> dict:
     from sklearn.preprocessing import StandardScaler
 
     inner = StratifiedKFold(3, shuffle=True, random_state=int(seed) % (2**32))
-    qda = GridSearchCV(QuadraticDiscriminantAnalysis(solver="eigen"),
+    qda = GridSearchCV(QuadraticDiscriminantAnalysis(solver="eigen", tol=QDA_RANK_TOL),
                        {"shrinkage": [0.03, 0.1, 0.3, 0.6, 0.9]}, scoring="neg_log_loss", cv=inner)
     return {
         "qda": make_pipeline(StandardScaler(), qda),

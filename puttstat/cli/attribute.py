@@ -22,6 +22,7 @@ from swarmfit.errors import UserInputError
 from ..attribution.features import stroke_features
 from ..attribution.model import load_model
 from ..fit import fit_stroke, prepared_notes
+from ..inputs import check_distinct_inputs
 from ..model import DEFAULT_FPS
 from ..trials import load_trial
 from .fit import add_start_option
@@ -96,6 +97,7 @@ def run(args: argparse.Namespace) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
+    check_distinct_inputs(args.inputs)
     model = load_model(args.model)
     status = 0
     for path in args.inputs:

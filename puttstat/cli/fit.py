@@ -39,7 +39,8 @@ from swarmfit.runner import add_execution_options, execution_from_args
 
 from ..cloud import DEFAULT_FPS, read_cloud
 from ..fit import fit_stroke
-from ..model import check_components
+from ..inputs import check_distinct_inputs, check_no_duplicate_trials
+from ..model import check_components, check_fps
 
 
 def register(subparsers) -> None:
@@ -152,8 +153,8 @@ def run_fit(args: argparse.Namespace) -> int:
     _check_seed(args.seed)
     check_components(args.components)
     resolve(args.method)
-    if args.fps is not None and not (math.isfinite(args.fps) and args.fps > 0):
-        raise UserInputError(f"--fps: expected a positive number, got {args.fps}")
+    if args.fps is not None:
+        check_fps(args.fps, "--fps")
     if args.max_steps < 1:
         raise UserInputError(f"--max-steps: expected a positive number of steps, got {args.max_steps}")
     if args.max_time is not None and not (math.isfinite(args.max_time) and args.max_time > 0):
@@ -163,6 +164,7 @@ def run_fit(args: argparse.Namespace) -> int:
         from ..posterior import posterior_json_fields as post
     else:
         post = None
+    check_distinct_inputs(args.clouds, "cloud")
     clouds = [read_cloud(path, fps=DEFAULT_FPS if args.fps is None else args.fps) for path in args.clouds]
     for path, cloud in zip(args.clouds, clouds):
         fit = fit_stroke(cloud, method=args.method, components=args.components, seed=args.seed,
@@ -247,6 +249,7 @@ def run_compare(args: argparse.Namespace) -> int:
     from ..optimisers import compare_optimisers  # lazy: it imports pandas; --help stays fast
 
     _check_compare_arguments(args)
+    check_no_duplicate_trials(args.clouds, "stroke")  # a stroke counted twice weighs twice in the tables
     target = _compare_target(args.target)
     execution = execution_from_args(args)
     res = compare_optimisers(args.clouds, methods=args.methods, runs=args.runs, target=target,

@@ -14,12 +14,12 @@ from __future__ import annotations
 import argparse
 import json
 
-from swarmfit.cli.framework import examples, is_quiet
+from swarmfit.cli.framework import examples, is_quiet, note
 from swarmfit.errors import UserInputError
 from swarmfit.io import check_writable
 from swarmfit.runner import add_execution_options, execution_from_args
 
-from ..study import run_study, stderr_log
+from ..study import run_study
 from ..trials import load_config
 from .fit import add_start_option
 
@@ -121,7 +121,7 @@ def run(args: argparse.Namespace) -> int:
                     posterior=not args.no_posterior, workers=args.workers, method=args.method,
                     components=args.components, figures=not args.no_figures, features=args.features,
                     outlier_rule=args.outlier_rule, outlier_rate=args.outlier_rate,
-                    log=None if quiet else stderr_log, executor=execution["executor"],
+                    log=None if quiet else (lambda message: note(args, message)), executor=execution["executor"],
                     scheduler=execution["scheduler"], force=args.force, progress=False if quiet else None,
                     unknown=args.unknown)
     s = _summary(res)

@@ -261,7 +261,7 @@ def test_study_killed_part_way_resumes_and_ends_identical(resume_study, tmp_path
         assert proc.returncode == -signal.SIGKILL
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
-    assert done.stderr == f"puttstat study: resuming: {len(saved)} of 12 trial fits already saved in {out}\n"
+    assert done.stderr == f"puttstat study: note: resuming: {len(saved)} of 12 trial fits already saved in {out}\n"
     after = _unit_files(out)
     assert len(after) == 12 and {k: after[k] for k in saved} == saved   # finished fits not redone
     _same_study(out, ref)
@@ -316,7 +316,7 @@ def test_compare_optimisers_saved_into_a_study_folder_for_the_report(resume_stud
     printed = json.loads(capsys.readouterr().out)
     assert load_study(out).optimisers == printed
     code, _, err = run_cli(["study", str(data), "-o", str(out), *FAST], capsys)
-    assert code == 0 and err == f"puttstat study: resuming: 12 of 12 trial fits already saved in {out}\n"
+    assert code == 0 and err == f"puttstat study: note: resuming: 12 of 12 trial fits already saved in {out}\n"
 
 
 @pytest.fixture(scope="module")
