@@ -25,6 +25,7 @@ swarmfit.errors.InputFileNotFound: no-such-model-folder: no such model folder (w
 """
 from __future__ import annotations
 
+import csv
 import datetime
 import json
 import os
@@ -35,6 +36,7 @@ import numpy as np
 
 from reports import Document
 from reports.style import style
+from swarmfit.csvio import check_unique_columns
 from swarmfit.errors import InputFileNotFound, UserInputError
 from swarmfit.io import read_json
 
@@ -123,6 +125,8 @@ def _read_csv(path: Path, required: tuple = ()):
     missing = [c for c in required if c not in frame.columns]
     if missing:
         raise UserInputError(f"{path}: missing column(s) {', '.join(missing)} (not written by puttstat study?)")
+    with open(path, encoding="utf-8", errors="replace", newline="") as fh:  # pandas renames a repeat x to x.1
+        check_unique_columns(next(csv.reader(fh), []), required, str(path))
     if frame.empty:
         raise UserInputError(f"{path}: no rows")
     return frame

@@ -181,6 +181,16 @@ def test_trials_not_matching_fits_csv_are_refused(model_dir, tmp_path):
         load_study(other)
 
 
+def test_a_repeated_column_of_fits_csv_is_named(model_dir, tmp_path):
+    """pandas renames a repeated column (player.1) and would use the first silently (issue 24)."""
+    other = tmp_path / "repeated"
+    shutil.copytree(model_dir, other)
+    lines = (other / "fits.csv").read_text().splitlines()
+    (other / "fits.csv").write_text("\n".join(f"{ln},{ln.split(',')[0]}" for ln in lines) + "\n")
+    with pytest.raises(UserInputError, match=r"fits.csv: column 'player' appears twice \(columns 1 and \d+\)"):
+        load_study(other)
+
+
 def test_corner_trial_can_be_chosen_and_a_wrong_one_is_refused(model_dir):
     fits = pd.read_csv(model_dir / "fits.csv", dtype={"trial": str})
     study = load_study(model_dir)
