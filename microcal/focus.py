@@ -38,15 +38,19 @@ import numpy as np
 from scipy import ndimage
 
 from swarmfit.errors import InputFileNotFound, UserInputError
+from swarmfit.inputs import check_distinct_files
 
 from .images import read_raw
 
 __all__ = ["MEASURES", "IMAGE_SUFFIXES", "focus_measure", "read_stack", "to_grey",
-           "parse_roi", "stack_scores", "peak_position", "FocusStack", "focus_stack"]
+           "parse_roi", "stack_scores", "peak_position", "check_focus_variation", "FocusStack", "focus_stack"]
 
 MEASURES = ("laplacian", "tenengrad", "normvar", "sml", "brenner", "gradient")
 IMAGE_SUFFIXES = (".png", ".tif", ".tiff", ".jpg", ".jpeg")
 _SECOND_DIFF = np.array([1.0, -2.0, 1.0])
+#: a focus curve whose spread (largest minus smallest score) is at most this share of its largest
+#: score does not vary: identical images, or images that differ by floating-point rounding only
+FLAT_RTOL = 1e-6
 
 
 def to_grey(image: np.ndarray) -> np.ndarray:
@@ -222,6 +226,7 @@ def read_stack(source: str | os.PathLike) -> tuple[list[str], list[np.ndarray]]:
         files = sorted(p for p in source.iterdir() if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES)
         if not files:
             raise UserInputError(f"{source}: empty focus stack (no {'/'.join(IMAGE_SUFFIXES)} images)")
+        check_distinct_files(files, "images of the focus stack")   # two links to one image
         names, images = [p.name for p in files], [read_raw(p) for p in files]
     elif source.is_file():
         names, images = _read_tiff_pages(source)
@@ -328,6 +333,63 @@ def peak_position(scores: np.ndarray, interpolation: str = "gaussian") -> tuple[
     return i, float(round(i + float(np.clip(offset, -0.5, 0.5)), 12))
 
 
+def _largest_step(images: Sequence[np.ndarray], roi) -> float:
+    """The largest pixel difference of any image from the first, in the images' own units."""
+    first = _crop(np.asarray(images[0]), roi, "image").astype(float)
+    return max(float(np.max(np.abs(_crop(np.asarray(img), roi, "image").astype(float) - first)))
+               for img in images)
+
+
+def check_focus_variation(images: Sequence[np.ndarray], scores: np.ndarray, where: str,
+                          measure: str = "laplacian", roi: tuple[int, int, int, int] | None = None) -> None:
+    """Refuse a stack without focus variation, whose peak would be an arbitrary index.
+
+    A stack has no focus variation when it holds fewer than two images, when its images differ
+    from the first by at most one grey level (integer images: rounding, not focus), or when its
+    focus curve's spread (max - min) is at most :data:`FLAT_RTOL` of its largest score (flat or
+    identical images, floating-point rounding).
+
+    Parameters
+    ----------
+    images : sequence of ndarray
+        The stack, as read.
+    scores : ndarray, shape (n,)
+        Their focus measures (:func:`stack_scores`).
+    where : str
+        The stack's name, for messages.
+    measure : str
+        The measure's name, for messages.
+    roi : (x0, y0, x1, y1), optional
+        The region scored.
+
+    Raises
+    ------
+    UserInputError
+        Naming the stack and what is degenerate.
+
+    Examples
+    --------
+    >>> flat = [np.full((8, 8), 0.5)] * 3
+    >>> check_focus_variation(flat, stack_scores(flat), "stack.tif")
+    Traceback (most recent call last):
+    ...
+    swarmfit.errors.UserInputError: stack.tif: no focus variation: the 3 images give the same laplacian score (0); ...
+    """
+    s = np.asarray(scores, dtype=float)
+    n = len(images)
+    if n < 2:
+        raise UserInputError(f"{where}: {n} image; a focus stack needs at least two")
+    if np.issubdtype(np.asarray(images[0]).dtype, np.integer) and _largest_step(images, roi) <= 1:
+        raise UserInputError(f"{where}: no focus variation: the {n} images differ by at most one grey level; "
+                             f"there is no focus peak to find")
+    spread, top = float(np.max(s) - np.min(s)), float(np.max(np.abs(s)))
+    if spread <= FLAT_RTOL * top:
+        same = (f"the same {measure} score ({top:g})" if spread == 0
+                else f"{measure} scores within {spread / top:.1e} of each other")
+        raise UserInputError(f"{where}: no focus variation: the {n} images give {same}; "
+                             f"there is no focus peak to find")
+
+
 @dataclass
 class FocusStack:
     """A scored focus stack.
@@ -384,5 +446,6 @@ def focus_stack(source: str | os.PathLike, measure: str = "laplacian",
     if roi is not None:
         _crop(images[0], roi, str(source))
     scores = stack_scores(images, measure, roi)
+    check_focus_variation(images, scores, str(source), measure, roi)
     index, peak = peak_position(scores, interpolation)
     return FocusStack(measure=measure, files=names, scores=scores, peak_index=index, peak=peak)

@@ -5,6 +5,7 @@ from scipy import ndimage
 
 from microcal.focus import (
     MEASURES,
+    check_focus_variation,
     focus_measure,
     focus_stack,
     parse_roi,
@@ -99,3 +100,45 @@ def test_bad_stacks_are_one_line_user_errors(tmp_path):
     (bad / "x.png").write_bytes(b"not a png")
     with pytest.raises(UserInputError, match="unreadable or truncated image"):
         read_stack(bad)
+
+
+def _stack_error(images, **kw):
+    with pytest.raises(UserInputError) as exc:
+        check_focus_variation(images, stack_scores(images), "stack", **kw)
+    return str(exc.value)
+
+
+def test_a_stack_without_focus_variation_is_refused_not_peaked():
+    rng = np.random.default_rng(3)
+    img = rng.random((24, 24))
+    assert "the same laplacian score" in _stack_error([img] * 3)
+    assert "the same laplacian score (0)" in _stack_error([np.full((24, 24), 0.3)] * 3)
+    assert "within" in _stack_error([img, img * (1 + 1e-12), img + 1e-13])
+    eight = (img * 200).astype(np.uint8)
+    one_level = [eight, eight + 1, eight + rng.integers(0, 2, eight.shape, dtype=np.uint8)]
+    assert "at most one grey level" in _stack_error(one_level)
+    assert "1 image" in _stack_error([img])
+
+
+def test_a_stack_that_varies_passes_even_when_only_its_region_is_compared():
+    rng = np.random.default_rng(4)
+    img = rng.random((24, 24))
+    stack = [ndimage.gaussian_filter(img, s) for s in (2.0, 0.5, 2.0)]
+    check_focus_variation(stack, stack_scores(stack), "stack")
+    eight = (img * 255).astype(np.uint8)
+    other = eight.copy()
+    other[20:, 20:] = 0                          # differs only outside the region
+    with pytest.raises(UserInputError, match="one grey level"):
+        check_focus_variation([eight, other], stack_scores([eight, other], roi=(0, 0, 12, 12)), "s", roi=(0, 0, 12, 12))
+    check_focus_variation([eight, other], stack_scores([eight, other]), "s")
+
+
+def test_two_links_to_one_image_in_a_stack_folder_are_refused(tmp_path):
+    import imageio.v3 as iio
+
+    rng = np.random.default_rng(5)
+    for k in range(3):
+        iio.imwrite(tmp_path / f"img_{k}.png", (rng.random((16, 16)) * 255).astype(np.uint8))
+    (tmp_path / "img_3.png").symlink_to("img_0.png")
+    with pytest.raises(UserInputError, match=r"img_3.png: given twice as images of the focus stack \(the same file as .*img_0.png\)"):
+        read_stack(tmp_path)
