@@ -72,6 +72,13 @@ DETERMINISTIC = ("robust", "huber", "lts", "lstsq")
 PAPER_BOUNDS = ((-400.0, 400.0), (0.0, 50.0), (-3.0, 3.0), (-3e-3, 3e-3), (-3e-5, 3e-5), (-1e-6, 1e-6))
 OUTLIER_THRESHOLD = 3.5
 PROB = 0.9
+#: the largest height (mm) or focus position (steps) a calibration table may hold: the order-5
+#: polynomial raises heights to the 5th power and its covariance to the 10th (1e9 ** 10 = 1e90 stays
+#: finite), and it is far beyond any stage (a thousand km) or motor (a billion steps)
+LARGEST_VALUE = 1e9
+#: the smallest ratio of the scaled design matrix's singular values accepted: below it the normal
+#: equations (condition squared, beyond 1e16 = 1 / machine epsilon) lose every digit of the covariance
+RANK_RTOL = 1e-8
 
 
 # ----------------------------------------------------------------------- input
@@ -118,13 +125,17 @@ def check_calibration(table: pd.DataFrame, where: str = "calibration") -> pd.Dat
     ...
     swarmfit.errors.UserInputError: c.csv: row 2: height_mm 'x' is not a number
     """
-    values = numeric_columns(table, ("height_mm", "focus_steps"), where, "calibration table")
+    values = numeric_columns(table, ("height_mm", "focus_steps"), where, "calibration table",
+                             largest=LARGEST_VALUE)
     out = {"height_mm": values[:, 0], "focus_steps": values[:, 1]}
     frame = pd.DataFrame(out)
     if len(frame) == 0:
         raise UserInputError(f"{where}: no data rows")
     if np.unique(frame["height_mm"]).size < 2:
         raise UserInputError(f"{where}: needs at least two distinct heights")
+    if np.unique(frame["focus_steps"]).size < 2:
+        raise UserInputError(f"{where}: focus_steps is {frame['focus_steps'].iloc[0]:g} in every row "
+                             f"(no focus variation to calibrate)")
     return frame
 
 
@@ -414,6 +425,26 @@ def _check_size(n: int, order: int, where: str) -> None:
                              f"order-{order} polynomial (need at least {p + 1})")
 
 
+def _check_inliers(h, keep, order, domain, where) -> None:
+    _check_size(int(keep.sum()), order, f"{where} (inliers)")
+    _check_design(h[keep], order, domain, f"{where} (inliers)")
+
+
+def _check_design(h: np.ndarray, order: int, domain, where: str) -> None:
+    """Refuse heights that cannot determine an order-``order`` polynomial: too few distinct ones, or
+    crowded into a small part of their range (a mistyped height far from the others)."""
+    distinct = np.unique(h).size
+    if distinct <= order:
+        raise UserInputError(f"{where}: only {distinct} distinct heights; an order-{order} polynomial "
+                             f"needs at least {order + 1}")
+    s = np.linalg.svd(design_matrix(h, order, domain), compute_uv=False)
+    if s[-1] < RANK_RTOL * s[0]:
+        far = int(np.argmax(np.abs(h - np.median(h))))
+        raise UserInputError(f"{where}: the heights crowd into a small part of their range "
+                             f"{domain[0]:g} .. {domain[1]:g} mm (row {far + 1}: {h[far]:g} mm lies far from "
+                             f"the others): an order-{order} polynomial is not determined")
+
+
 def _fit_closed(h, y, order, domain, method, seed):
     if method == "lstsq":
         return np.ones(h.size, dtype=bool)
@@ -482,11 +513,12 @@ def fit_calibration(table: pd.DataFrame, order: int | str = 4, method: str = "ro
     order = _check_order(order)
     _check_size(h.size, order, where)
     domain = _domain(h)
+    _check_design(h, order, domain, where)
     start = time.perf_counter()
     info: dict = {}
     if method in DETERMINISTIC:
         keep = _fit_closed(h, y, order, domain, method, seed)
-        _check_size(int(keep.sum()), order, f"{where} (inliers)")
+        _check_inliers(h, keep, order, domain, where)
         coef, cov, sigma, dof = _inlier_fit(h, y, keep, order, domain)
     else:
         res, keep, _ = _fit_search(h, y, order, domain, method, seed, loss, bounds, options, max_evals)
@@ -511,7 +543,7 @@ def _calibration(h, y, keep, order, domain, method, summary, info, selection=Non
 
 def _search_summary(h, y, keep, order, domain, x, where):
     """A search result's coefficients, with the inliers' covariance, sigma and dof."""
-    _check_size(int(keep.sum()), order, f"{where} (inliers)")
+    _check_inliers(h, keep, order, domain, where)
     _, cov, _, dof = _inlier_fit(h, y, keep, order, domain)
     coef = np.asarray(x, float)
     r = y[keep] - np.polynomial.polynomial.polyval(h[keep], coef)
@@ -660,8 +692,10 @@ def select_order(table: pd.DataFrame, orders=ORDERS, folds: int = 10,
     top = max(orders)
     _check_size(h.size, top, where)
     domain = _domain(h)
+    _check_design(h, top, domain, where)
     coef, _ = _robust_start(h, y, top, domain)
     keep = ~_flag(h, y, coef)
+    _check_inliers(h, keep, top, domain, where)
     hk, yk = h[keep], y[keep]
     fold = np.argsort(np.argsort(hk)) % folds
     rows = []

@@ -2,7 +2,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from microcal.focuscal import fit_calibration, fit_repeated, read_calibration, select_order
+from microcal.focuscal import LARGEST_VALUE, fit_calibration, fit_repeated, read_calibration, select_order
 from microcal.synth.focus import calibration_table, true_steps
 from swarmfit.errors import UserInputError
 
@@ -111,3 +111,33 @@ def test_bad_tables(tmp_path):
     vee = pd.DataFrame({"height_mm": h, "focus_steps": (h - 5.0) ** 2})
     with pytest.raises(UserInputError, match="not monotone"):
         fit_calibration(vee, order=3, where="v.csv")
+
+
+def _table(h, y) -> pd.DataFrame:
+    return pd.DataFrame({"height_mm": np.asarray(h, float), "focus_steps": np.asarray(y, float)})
+
+
+@pytest.mark.parametrize("method", ["robust", "lstsq", "pso"])
+def test_heights_that_cannot_determine_the_polynomial_are_named(method):
+    h = np.arange(20.0)
+    with pytest.raises(UserInputError, match=r"c.csv: only 2 distinct heights; an order-4 polynomial needs at least 5"):
+        fit_calibration(_table(h % 2, 100 + h), 4, method, where="c.csv")
+    far = np.append(h, 1e5)                       # one mistyped height crowds the others into a corner
+    with pytest.raises(UserInputError, match=r"c.csv: the heights crowd .* \(row 21: 100000 mm lies far"):
+        fit_calibration(_table(far, 100 + 10 * far), 4, method, where="c.csv", options={"max_iter": 5})
+
+
+def test_select_order_refuses_the_same_degenerate_heights():
+    far = np.append(np.arange(20.0), 1e6)
+    with pytest.raises(UserInputError, match="crowd"):
+        select_order(_table(far, 100 + far), where="c.csv")
+
+
+def test_a_calibration_value_beyond_LARGEST_VALUE_or_constant_steps_is_refused(tmp_path):
+    p = tmp_path / "cal.csv"
+    p.write_text("height_mm,focus_steps\n" + "".join(f"{h},{100 + 10 * h}\n" for h in range(10)) + f"3,{2 * LARGEST_VALUE:g}\n")
+    with pytest.raises(UserInputError, match=r"cal.csv: row 11: focus_steps is 2e\+09 \(beyond ±1e\+09"):
+        read_calibration(p)
+    p.write_text("height_mm,focus_steps\n" + "".join(f"{h},250\n" for h in range(10)))
+    with pytest.raises(UserInputError, match="focus_steps is 250 in every row"):
+        read_calibration(p)
