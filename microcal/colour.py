@@ -45,14 +45,17 @@ from swarmfit import Problem, minimize
 from swarmfit.csvio import numeric_columns, read_text_table
 from swarmfit.errors import UserInputError
 
-__all__ = ["ENCODINGS", "METHODS", "GAMMA", "CCMFit", "table5", "read_patches", "check_patches",
-           "linearise", "encode", "fit_ccm", "colour_metrics", "ccm_problem", "apply_ccm",
+__all__ = ["ENCODINGS", "METHODS", "GAMMA", "RANK_RTOL", "CCMFit", "table5", "read_patches", "check_patches",
+           "check_colour_rank", "linearise", "encode", "fit_ccm", "colour_metrics", "ccm_problem", "apply_ccm",
            "TABLE6", "TABLE8"]
 
 ENCODINGS = ("srgb8", "linear")
 METHODS = ("trimmed", "pinv", "pso")
 GAMMA = 2.2
 MAX_SUBSETS = 2_000_000
+#: patch colours whose smallest singular value is below this share of the largest span fewer than
+#: three colour dimensions (exact degeneracy: an 8-bit chart's rounding leaves ratios far above it)
+RANK_RTOL = 1e-6
 #: the paper's Table 6 (pseudo-inverse) and Table 8 (PSO, no outliers)
 TABLE6 = ((1.855, -0.750, -0.174), (-0.252, 1.567, -0.382), (0.079, -0.649, 1.471))
 TABLE8 = ((1.856, -0.751, -0.174), (-0.252, 1.567, -0.382), (0.078, -0.639, 1.470))
@@ -156,8 +159,47 @@ def check_patches(measured: pd.DataFrame, reference: pd.DataFrame, encoding: str
             raise UserInputError(f"{name}: row {i + 1}: {'rgb'[j]} = {values[i, j]:g} is outside the "
                                  f"{encoding} range 0..{top:g}")
     ref = reference.set_index("patch").loc[measured["patch"]]
-    return (measured["patch"].to_numpy(int), linearise(measured[["r", "g", "b"]].to_numpy(float), encoding),
-            linearise(ref[["r", "g", "b"]].to_numpy(float), encoding))
+    M = linearise(measured[["r", "g", "b"]].to_numpy(float), encoding)
+    R = linearise(ref[["r", "g", "b"]].to_numpy(float), encoding)
+    for values, name, which in ((M, names[0], "measured"), (R, names[1], "reference")):
+        check_colour_rank(values, f"{name}: the {which} patches")
+    return measured["patch"].to_numpy(int), M, R
+
+
+def check_colour_rank(values: np.ndarray, what: str) -> None:
+    """Refuse patch colours that span fewer than three colour dimensions.
+
+    A 3x3 matrix is determined only by colours in general position: patches that are all the
+    same colour (rank 1 with black), all grey (r = g = b) or mixtures of two colours give a
+    matrix with exit 0 that the data do not determine. The rank is numerical: singular values
+    below :data:`RANK_RTOL` of the largest count as zero.
+
+    Parameters
+    ----------
+    values : ndarray, shape (n, 3)
+        Linear RGB of the patches.
+    what : str
+        The patches, for messages ("m.csv: the measured patches").
+
+    Raises
+    ------
+    UserInputError
+        Naming the file, the rank and the kind of degeneracy.
+
+    Examples
+    --------
+    >>> grey = np.outer(np.linspace(0.1, 0.9, 6), [1.0, 1.0, 1.0])
+    >>> check_colour_rank(grey, "m.csv: the measured patches")
+    Traceback (most recent call last):
+    ...
+    swarmfit.errors.UserInputError: m.csv: the measured patches span 1 of the 3 colour dimensions (all ...
+    """
+    s = np.linalg.svd(np.asarray(values, float), compute_uv=False)
+    rank = int(np.sum(s > RANK_RTOL * s[0])) if s[0] > 0 else 0
+    if rank < 3:
+        kind = {0: "all black", 1: "all one colour or grey, at any brightness"}.get(rank, "all mixtures of two colours")
+        raise UserInputError(f"{what} span {rank} of the 3 colour dimensions ({kind}): a 3x3 colour-correction "
+                             f"matrix is not determined")
 
 
 def linearise(values: np.ndarray, encoding: str = "srgb8") -> np.ndarray:
@@ -301,7 +343,7 @@ def ccm_problem(M: np.ndarray, R: np.ndarray, k: int = 0, bound: float = 2.5) ->
 
 
 def fit_ccm(M: np.ndarray, R: np.ndarray, method: str = "trimmed", outliers: int = 0, *, seed=None,
-            options: dict | None = None, max_iter: int = 5000) -> CCMFit:
+            options: dict | None = None, max_iter: int = 5000, where: str = "patches") -> CCMFit:
     """Fit the colour-correction matrix.
 
     Parameters
@@ -317,10 +359,18 @@ def fit_ccm(M: np.ndarray, R: np.ndarray, method: str = "trimmed", outliers: int
         PSO options (default the ``microscope-colour`` preset, Table 7).
     max_iter : int
         PSO iteration cap besides the 100-cycle stall rule.
+    where : str
+        The measured file, for messages.
 
     Returns
     -------
     CCMFit
+
+    Raises
+    ------
+    UserInputError
+        A bad method or outlier count, or patches kept that span fewer than three colour
+        dimensions (:func:`check_colour_rank`).
 
     Examples
     --------
@@ -342,10 +392,15 @@ def fit_ccm(M: np.ndarray, R: np.ndarray, method: str = "trimmed", outliers: int
     start = time.perf_counter()
     if method in ("pinv", "trimmed"):
         C, dropped, loss = _trimmed(M, R, k)
-        return CCMFit(C, dropped, loss, method, {"time_s": time.perf_counter() - start})
-    opts = {"preset": "microscope-colour", "max_iter": max_iter, **(options or {})}
-    res = minimize(ccm_problem(M, R, k), method="pso", seed=seed, options=opts)
-    return _from_search(res, M, R, k, method)
+        fit = CCMFit(C, dropped, loss, method, {"time_s": time.perf_counter() - start})
+    else:
+        opts = {"preset": "microscope-colour", "max_iter": max_iter, **(options or {})}
+        res = minimize(ccm_problem(M, R, k), method="pso", seed=seed, options=opts)
+        fit = _from_search(res, M, R, k, method)
+    if fit.dropped:
+        kept = np.setdiff1d(np.arange(M.shape[0]), fit.dropped)
+        check_colour_rank(M[kept], f"{where}: the {kept.size} patches kept (with {k} outliers dropped)")
+    return fit
 
 
 def _from_search(res, M, R, k, method) -> CCMFit:

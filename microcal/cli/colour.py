@@ -20,6 +20,7 @@ import pandas as pd
 
 from swarmfit.cli.framework import examples
 from swarmfit.errors import UserInputError
+from swarmfit.inputs import check_distinct_files
 from swarmfit.io import check_writable, read_json, write_json_atomic
 from swarmfit.rng import spawn_seeds
 
@@ -106,7 +107,8 @@ def _runs(args, M, R, patch) -> tuple[col.CCMFit, list[dict]]:
     from swarmfit.study import ProblemSpec, repeat  # study machinery only for repeated runs
 
     if args.method != "pso":
-        fits = [col.fit_ccm(M, R, args.method, args.outliers) for _ in spawn_seeds(args.seed, args.runs)]
+        fits = [col.fit_ccm(M, R, args.method, args.outliers, where=args.measured)
+                for _ in spawn_seeds(args.seed, args.runs)]
         seeds = spawn_seeds(args.seed, args.runs)
     else:
         opts = {"preset": "microscope-colour", "max_iter": 5000}
@@ -152,13 +154,14 @@ def run_colour(args) -> int:
         raise UserInputError(f"--runs: expected a positive number of runs, got {args.runs}")
     if args.output:
         check_writable(args.output)
+    check_distinct_files([args.measured, args.reference], "the measured and the reference patch table")
     measured = col.read_patches(args.measured)
     reference = col.read_patches(args.reference)
     patch, M, R = col.check_patches(measured, reference, args.encoding, (args.measured, args.reference))
     if args.runs:
         fit, runs = _runs(args, M, R, patch)
     else:
-        fit, runs = col.fit_ccm(M, R, args.method, args.outliers, seed=args.seed), None
+        fit, runs = col.fit_ccm(M, R, args.method, args.outliers, seed=args.seed, where=args.measured), None
     out = _result_json(fit, patch, M, R)
     out["encoding"] = args.encoding
     if args.posterior:

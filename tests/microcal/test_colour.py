@@ -6,6 +6,7 @@ from microcal.colour import (
     TABLE6,
     TABLE8,
     apply_ccm,
+    check_colour_rank,
     check_patches,
     colour_metrics,
     fit_ccm,
@@ -99,3 +100,31 @@ def test_nan_and_text_rows_named(tmp_path):
     with pytest.raises(UserInputError, match="m.csv: row 2: r"):
         read_patches(p)
     assert linearise(np.array([255.0]))[0] == 1.0
+
+
+@pytest.mark.parametrize("values, rank", [
+    (np.zeros((6, 3)), 0),
+    (np.outer(np.linspace(0.1, 0.9, 6), [1.0, 1.0, 1.0]), 1),              # greys
+    (np.tile([0.4, 0.2, 0.1], (6, 1)), 1),                                # one colour
+    (np.outer(np.linspace(0, 1, 6), [0.4, 0.2, 0.1]) + np.outer(np.linspace(1, 0, 6), [0.1, 0.5, 0.2]), 2),
+])
+def test_patch_colours_spanning_fewer_than_three_dimensions_are_refused(values, rank):
+    with pytest.raises(UserInputError, match=rf"^m.csv: the measured patches span {rank} of the 3 colour dimensions"):
+        check_colour_rank(values, "m.csv: the measured patches")
+
+
+def test_check_patches_names_the_degenerate_file():
+    good = pd.DataFrame({"patch": range(1, 7), "r": [10, 200, 30, 40, 90, 120], "g": [20, 30, 180, 60, 90, 10],
+                         "b": [200, 10, 20, 60, 90, 40]})
+    grey = good.assign(g=good["r"], b=good["r"])
+    check_patches(good, good, "srgb8", ("m.csv", "r.csv"))
+    with pytest.raises(UserInputError, match="^r.csv: the reference patches span 1"):
+        check_patches(good, grey, "srgb8", ("m.csv", "r.csv"))
+    with pytest.raises(UserInputError, match="^m.csv: the measured patches span 1"):
+        check_patches(grey, good, "srgb8", ("m.csv", "r.csv"))
+
+
+def test_the_patches_kept_after_dropping_outliers_must_span_three_dimensions():
+    M = np.vstack([np.outer(np.linspace(0.1, 0.9, 8), [1.0, 1.0, 1.0]), [[0.9, 0.1, 0.1], [0.1, 0.9, 0.1]]])
+    with pytest.raises(UserInputError, match=r"^m.csv: the 8 patches kept \(with 2 outliers dropped\) span 1"):
+        fit_ccm(M, M * 0.9 + 0.01 * np.eye(3)[np.arange(10) % 3], "pso", 2, seed=1, max_iter=5, where="m.csv")
