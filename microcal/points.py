@@ -56,7 +56,7 @@ from swarmfit.problem import Problem
 from swarmfit.study import ProblemSpec
 
 __all__ = ["METHODS", "PAPER_PSO", "Registration", "register_points", "repeat_registration", "registration_problem",
-           "kabsch", "transform", "rms_against"]
+           "kabsch", "transform", "rms_against", "check_cloud"]
 
 METHODS = ("robust", "pso", "pso-trimmed", "icp")
 #: section 4.4.1's PSO: NP = 50, c1 = 2 (personal best: swarmfit's rho2), c2 = 0.3 (global
@@ -208,15 +208,48 @@ def rms_against(truth, theta_deg: float, t, points: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.sum((est - truth.true_apply(points)) ** 2, axis=1))))
 
 
+def check_cloud(points: np.ndarray, where: str) -> np.ndarray:
+    """A point cloud checked for registration: at least 3 finite points, not all in one place.
+
+    Points that all coincide (to 1e-9 of their magnitude) leave the rotation undetermined:
+    any angle fits them equally well, so the answer would be arbitrary.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 2)
+    where : str
+        The cloud's name or file, for messages.
+
+    Returns
+    -------
+    ndarray, shape (n, 2)
+
+    Raises
+    ------
+    UserInputError
+        Too few points, a non-finite coordinate, or every point at the same place.
+
+    Examples
+    --------
+    >>> check_cloud([[5, 5], [5, 5], [5, 5]], "a.csv")
+    Traceback (most recent call last):
+    ...
+    swarmfit.errors.UserInputError: a.csv: all 3 points are at (5, 5): the rotation is not determined
+    """
+    P = np.asarray(points, dtype=float).reshape(-1, 2)
+    if len(P) < 3:
+        raise UserInputError(f"{where}: {len(P)} points; registration needs at least 3")
+    if not np.all(np.isfinite(P)):
+        raise UserInputError(f"{where}: non-finite coordinates")
+    spread = float(np.max(np.abs(P - P[0])))
+    if spread <= 1e-9 * max(1.0, float(np.max(np.abs(P)))):
+        raise UserInputError(f"{where}: all {len(P)} points are at ({P[0, 0]:g}, {P[0, 1]:g}): "
+                             f"the rotation is not determined")
+    return P
+
+
 def _check_clouds(a, b) -> tuple[np.ndarray, np.ndarray]:
-    A = np.asarray(a, dtype=float).reshape(-1, 2)
-    B = np.asarray(b, dtype=float).reshape(-1, 2)
-    for name, P in (("A", A), ("B", B)):
-        if len(P) < 3:
-            raise UserInputError(f"cloud {name}: {len(P)} points; registration needs at least 3")
-        if not np.all(np.isfinite(P)):
-            raise UserInputError(f"cloud {name}: non-finite coordinates")
-    return A, B
+    return check_cloud(a, "cloud A"), check_cloud(b, "cloud B")
 
 
 # ------------------------------------------------------------------ trimmed ICP

@@ -16,8 +16,9 @@ import json
 from swarmfit.cli.framework import examples
 from swarmfit.csvio import read_columns
 from swarmfit.errors import UserInputError
+from swarmfit.inputs import check_distinct_files
 
-from ..points import METHODS, register_points, repeat_registration
+from ..points import METHODS, check_cloud, register_points, repeat_registration
 from ..results import jsonable, save_task
 from ..runs import add_runs_options, run_options
 
@@ -70,8 +71,9 @@ def run_register(args: argparse.Namespace) -> int:
         raise UserInputError(f"--max-iter: expected an integer >= 2, got {args.max_iter}")
     if args.max_angle is not None and not 0 < args.max_angle <= 180:
         raise UserInputError(f"--max-angle: expected degrees in (0, 180], got {args.max_angle}")
-    a = read_columns(args.a, ["x", "y"], what="point cloud", min_rows=3)
-    b = read_columns(args.b, ["x", "y"], what="point cloud", min_rows=3)
+    check_distinct_files([args.a, args.b], "clouds A and B")
+    a = check_cloud(read_columns(args.a, ["x", "y"], what="point cloud", min_rows=3), args.a)
+    b = check_cloud(read_columns(args.b, ["x", "y"], what="point cloud", min_rows=3), args.b)
     seed = 0 if args.seed is None else args.seed
     kw = dict(method=args.method, max_angle_deg=args.max_angle, max_iter=args.max_iter)
     try:

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from microcal.points import kabsch, register_points, registration_problem, rms_against, transform
+from microcal.points import check_cloud, kabsch, register_points, registration_problem, rms_against, transform
 from microcal.synth.points import registration_case
 from swarmfit.errors import UserInputError
 
@@ -105,3 +105,12 @@ def test_repeated_pso_runs_reproduce_single_runs_with_their_seeds():
         assert (single.theta_deg, single.tx, single.ty) == (r.theta_deg, r.tx, r.ty)
     same = repeat_registration(case.a, case.b, runs=2)
     assert same[0].theta_deg == same[1].theta_deg
+
+
+def test_a_cloud_whose_points_all_coincide_is_refused_by_name():
+    with pytest.raises(UserInputError, match=r"^a.csv: all 4 points are at \(2.5, -1\): the rotation is not determined"):
+        check_cloud([[2.5, -1.0]] * 4, "a.csv")
+    check_cloud([[0.0, 0.0], [0.0, 0.0], [1.0, 0.0]], "a.csv")    # two places: the rotation is determined
+    case = registration_case(seed=2)
+    with pytest.raises(UserInputError, match="^cloud B: all 5 points"):
+        register_points(case.a, np.ones((5, 2)))
