@@ -35,7 +35,86 @@ from .distortion import (  # noqa: F401 (the examples use them)
 )
 
 __all__ = ["MODEL_FORMAT", "MODEL_VERSION", "DistortionModel", "model_json", "load_model", "undistort_image",
-           "distortion_posterior", "ruler_lengths"]
+           "distortion_posterior", "ruler_lengths", "check_in_frame", "check_point_spread"]
+
+# ------------------------------------------------------------------ points
+def check_in_frame(values: np.ndarray, size, where: str, columns) -> None:
+    """Refuse pixel coordinates far outside the image a distortion model belongs to.
+
+    The model is a polynomial in the radius (up to ``r**8``) fitted on points inside the image;
+    beyond one image size around it (x outside ``-W .. 2W``, y outside ``-H .. 2H``) a correction
+    is an extrapolation that grows without bound: a mistyped coordinate (1e8, a value in mm), not
+    a point of the image. Naming it beats a length of 1e55 px or an overflow.
+
+    Parameters
+    ----------
+    values : ndarray, shape (n, len(columns))
+        Pixel coordinates, as read.
+    size : (int, int)
+        The image's width and height.
+    where : str
+        The file, for messages.
+    columns : sequence of str
+        The columns' names; those starting with ``x`` are horizontal, the others vertical.
+
+    Raises
+    ------
+    UserInputError
+        ``FILE: row R: COLUMN is V px, far outside the WxH image (LO .. HI)``.
+
+    Examples
+    --------
+    >>> check_in_frame(np.array([[10.0, 20.0], [1e8, 5.0]]), (64, 48), "p.csv", ["x", "y"])
+    Traceback (most recent call last):
+    ...
+    swarmfit.errors.UserInputError: p.csv: row 2: x is 1e+08 px, far outside the 64x48 image (-64 .. 128)
+    """
+    W, H = size
+    values = np.asarray(values, dtype=float).reshape(-1, len(columns))
+    for j, name in enumerate(columns):
+        extent = W if str(name).lower().startswith("x") else H
+        outside = np.flatnonzero(np.abs(values[:, j] - extent / 2) > 1.5 * extent)
+        if outside.size:
+            i = int(outside[0])
+            raise UserInputError(f"{where}: row {i + 1}: {name} is {values[i, j]:g} px, far outside the "
+                                 f"{W}x{H} image ({-extent:g} .. {2 * extent:g})")
+
+
+def check_point_spread(points: np.ndarray, where: str, need: int = 8) -> None:
+    """Refuse fit points that cannot determine the distortion model: too few distinct points,
+    or all of them on one line (a homography, and the radial terms, need a spread over the plane).
+
+    Parameters
+    ----------
+    points : ndarray, shape (n, 2)
+        Detected or reference points, pixels.
+    where : str
+        The file, for messages.
+    need : int
+        Fewest distinct points (the 15-parameter model: 8).
+
+    Raises
+    ------
+    UserInputError
+        Naming the file and the degeneracy.
+
+    Examples
+    --------
+    >>> line = np.column_stack([np.arange(10.0), 2 * np.arange(10.0)])
+    >>> check_point_spread(line, "det.csv")
+    Traceback (most recent call last):
+    ...
+    swarmfit.errors.UserInputError: det.csv: all 10 points lie on one line: the distortion model is not determined
+    """
+    P = np.asarray(points, dtype=float).reshape(-1, 2)
+    distinct = len(np.unique(P, axis=0))
+    if distinct < need:
+        raise UserInputError(f"{where}: only {distinct} distinct point{'s' * (distinct != 1)}; the distortion "
+                             f"model needs at least {need}")
+    s = np.linalg.svd(P - P.mean(axis=0), compute_uv=False)
+    if s[1] <= 1e-9 * s[0]:
+        raise UserInputError(f"{where}: all {len(P)} points lie on one line: the distortion model is not determined")
+
 
 # ------------------------------------------------------------------ model files
 MODEL_FORMAT = "microcal-distortion-model"

@@ -42,6 +42,7 @@ import numpy as np
 from swarmfit.cli.framework import examples
 from swarmfit.csvio import read_columns, write_columns
 from swarmfit.errors import UserInputError
+from swarmfit.inputs import check_distinct_files
 from swarmfit.io import check_writable, write_json_atomic
 
 from ..distortion import METHODS, apply_model, fit_distortion, repeat_fits
@@ -49,7 +50,15 @@ from ..dots import detect_grid, fit_reference_grid, read_grey_image
 from ..images import check_output_format, read_raw, write_raw
 from ..results import jsonable, save_task
 from ..runs import add_runs_options, run_options
-from ..undistort import distortion_posterior, load_model, model_json, ruler_lengths, undistort_image
+from ..undistort import (
+    check_in_frame,
+    check_point_spread,
+    distortion_posterior,
+    load_model,
+    model_json,
+    ruler_lengths,
+    undistort_image,
+)
 
 
 def _common(p: argparse.ArgumentParser, seeded: bool = True) -> None:
@@ -154,14 +163,20 @@ def _inputs(args) -> tuple[np.ndarray, np.ndarray, tuple[int, int], dict]:
         return grid.reshape(-1, 2), ref.reshape(-1, 2), (image.shape[1], image.shape[0]), extra
     if args.reference is None:
         raise UserInputError("--points needs --reference REFERENCE.csv")
+    size = _parse_pair(args.size, "--size")
     det = read_columns(args.points, ["x", "y"], what="points file", min_rows=3)
     ref = read_columns(args.reference, ["x", "y"], what="reference file", min_rows=3)
+    check_distinct_files([args.points, args.reference], "the detected and the reference points")
+    check_in_frame(det, size, args.points, ["x", "y"])
+    check_in_frame(ref, size, args.reference, ["x", "y"])
     if len(det) != len(ref):
         raise UserInputError(f"{args.reference}: {len(ref)} reference points for {len(det)} detected "
                              f"points in {args.points}")
     if len(det) < 8:
         raise UserInputError(f"{args.points}: {len(det)} points; the 15-parameter model needs at least 8")
-    return det, ref, _parse_pair(args.size, "--size"), {}
+    check_point_spread(det, args.points)
+    check_point_spread(ref, args.reference)
+    return det, ref, size, {}
 
 
 def _fit_json(fit) -> dict:
@@ -290,6 +305,7 @@ def run_undistort(args: argparse.Namespace) -> int:
     model = load_model(args.model)
     if args.points is not None:
         pts = read_columns(args.points, ["x", "y"], what="points file")
+        check_in_frame(pts, model.size, args.points, ["x", "y"])
         corrected = model.correct(pts)
         if model.draws is None:
             write_columns(args.output, ["x", "y"], corrected)
@@ -340,6 +356,7 @@ def run_measure(args: argparse.Namespace) -> int:
         raise UserInputError(f"--mm-per-px: expected a positive number, got {args.mm_per_px}")
     seg = read_columns(args.ruler, ["x1", "y1", "x2", "y2"], what="ruler file")
     model = load_model(args.model)
+    check_in_frame(seg, model.size, args.ruler, ["x1", "y1", "x2", "y2"])
     L = ruler_lengths(model, seg)
     rows = []
     for k in range(len(seg)):

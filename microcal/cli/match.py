@@ -23,6 +23,7 @@ import numpy as np
 
 from swarmfit.cli.framework import examples
 from swarmfit.errors import UserInputError
+from swarmfit.inputs import check_distinct_files
 from swarmfit.io import check_writable
 from swarmfit.rng import make_rng, spawn_seeds
 from swarmfit.runner import add_execution_options
@@ -179,6 +180,7 @@ def run_stitch(args: argparse.Namespace) -> int:
     check_save_dir(args.save)
     if len(args.images) < 2:
         raise UserInputError("stitch: need at least two images")
+    check_distinct_files(args.images, "tiles of the mosaic")
     read = [read_image(p, with_bits=True) for p in args.images]
     images = [im for im, _ in read]
     channels = {1 if im.ndim == 2 else im.shape[2] for im in images}

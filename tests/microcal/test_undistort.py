@@ -7,12 +7,15 @@ from microcal.distortion import fit_distortion, identity_params, norm_radius
 from microcal.synth.distortion import synthetic_grid, synthetic_ruler
 from microcal.undistort import (
     DistortionModel,
+    check_in_frame,
+    check_point_spread,
     distortion_posterior,
     load_model,
     model_json,
     ruler_lengths,
     undistort_image,
 )
+from swarmfit.errors import UserInputError
 
 
 def test_corrected_lengths_recover_the_truth_within_0_3_px_over_charts():
@@ -97,3 +100,23 @@ def test_undistort_image_refuses_another_size_and_keeps_dtype():
     assert out.dtype == np.uint8 and np.array_equal(out, im)
     with pytest.raises(UserInputError, match="fitted on 64x48"):
         undistort_image(im[:40], m)
+
+
+def test_points_far_outside_the_models_image_are_named_by_row_and_column():
+    inside = np.array([[-60.0, -40.0, 120.0, 90.0], [0.0, 0.0, 64.0, 48.0]])
+    check_in_frame(inside, (64, 48), "r.csv", ["x1", "y1", "x2", "y2"])
+    for j, name in enumerate(["x1", "y1", "x2", "y2"]):
+        bad = inside.copy()
+        bad[1, j] = 1e8
+        with pytest.raises(UserInputError, match=rf"^r.csv: row 2: {name} is 1e\+08 px, far outside the 64x48 image"):
+            check_in_frame(bad, (64, 48), "r.csv", ["x1", "y1", "x2", "y2"])
+
+
+def test_fit_points_that_cannot_determine_the_model_are_refused():
+    g = synthetic_grid(seed=0)
+    check_point_spread(g.detected, "det.csv")
+    with pytest.raises(UserInputError, match="^det.csv: only 3 distinct points; the distortion model needs at least 8"):
+        check_point_spread(np.repeat(g.detected[:3], 4, axis=0), "det.csv")
+    line = np.column_stack([np.arange(10.0), 5.0 + 0 * np.arange(10.0)])
+    with pytest.raises(UserInputError, match="^det.csv: all 10 points lie on one line"):
+        check_point_spread(line, "det.csv")
