@@ -180,7 +180,6 @@ def run_stitch(args: argparse.Namespace) -> int:
     check_save_dir(args.save)
     if len(args.images) < 2:
         raise UserInputError("stitch: need at least two images")
-    check_distinct_files(args.images, "tiles of the mosaic")
     read = [read_image(p, with_bits=True) for p in args.images]
     images = [im for im, _ in read]
     channels = {1 if im.ndim == 2 else im.shape[2] for im in images}
@@ -189,6 +188,7 @@ def run_stitch(args: argparse.Namespace) -> int:
         raise UserInputError(f"{odd}: has different channels from {args.images[0]} (all inputs must match)")
     bits = min(b for _, b in read)               # as deep as the shallowest input: 8, 16 or 32 (float)
     check_output_format(output, bits)                  # before the placement and the blend
+    check_distinct_files(args.images, "tiles of the mosaic")
     result = stitch(images, names=args.images, channel=args.channel)
     write_image(output, result.mosaic, bits=bits)
     out = {"offsets": [{"file": p, "x": o.x, "y": o.y} for p, o in zip(args.images, result.offsets)],
