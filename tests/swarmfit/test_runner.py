@@ -283,7 +283,8 @@ def _wait_for_units(folder, n, proc, timeout=60):
 
 @pytest.mark.parametrize("executor, how", [("serial", "SIGINT"), ("processes", "SIGINT"),
                                            pytest.param("dask", "SIGINT", marks=pytest.mark.slow),
-                                           ("processes", "SIGKILL")])
+                                           ("processes", "SIGKILL"), ("processes", "SIGTERM"),
+                                           pytest.param("dask", "SIGTERM", marks=pytest.mark.slow)])
 def test_killed_part_way_then_rerun_resumes_without_recomputing(tmp_path, executor, how):
     script = tmp_path / "job.py"
     script.write_text(SCRIPT)
@@ -293,13 +294,15 @@ def test_killed_part_way_then_rerun_resumes_without_recomputing(tmp_path, execut
     _wait_for_units(folder, 3, proc)
     if how == "SIGINT":
         os.killpg(proc.pid, signal.SIGINT)          # Ctrl-C reaches the whole process group
+    elif how == "SIGTERM":
+        proc.terminate()                            # timeout, kill PID: the main process only
     else:
         proc.kill()
     out, err = proc.communicate(timeout=60)
     saved = _saved(folder)
     assert 3 <= len(saved) < 16 and not [p for p in (folder / "units").iterdir() if p.name.startswith(".")]
-    if how == "SIGINT":
-        assert proc.returncode == 130 and out == ""
+    if how in ("SIGINT", "SIGTERM"):
+        assert proc.returncode == 128 + getattr(signal, how) and out == ""
         assert err == (f"runner-test: interrupted: {len(saved)} of 16 units saved in {folder}; run the same "
                        f"command again to resume\n")
     else:
