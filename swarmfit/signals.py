@@ -18,11 +18,10 @@ process group then reaches only the main process in effect, which stops its work
 
 Examples
 --------
->>> import os, signal
 >>> with stop_signals_as_interrupt() as stop:
 ...     try:
-...         os.kill(os.getpid(), signal.SIGTERM)
-...         for _ in range(10 ** 6):   # the handler runs between two bytecodes
+...         signal.raise_signal(signal.SIGTERM)
+...         for _ in range(1000):   # the handler runs between two bytecodes
 ...             pass
 ...     except KeyboardInterrupt as exc:
 ...         print(type(exc).__name__, exc.signum == signal.SIGTERM, exit_code(exc, stop))
@@ -173,8 +172,10 @@ def worker_signals_blocked() -> Iterator[None]:
     ``kill -TERM -PGID``, a closed terminal's SIGHUP) then does not kill, half-way, the helper
     processes started here (multiprocessing's forkserver and resource tracker, a Dask
     LocalCluster's workers, which Dask stops through its own channel): only this process acts
-    on it and stops its workers itself. Blocked, not ignored: a signal arriving meanwhile is
-    delivered here once the workers have started, not lost. Pool workers unblock them
+    on it and stops its workers itself. Blocked, not ignored: a signal arriving meanwhile is not
+    lost (it is handled at once if another thread of this process takes it, else as soon as
+    the workers have started). The block is this thread's (and the threads it starts meanwhile,
+    which start the workers: a pool's, a LocalCluster's event loop). Pool workers unblock them
     (:func:`worker_initial_signals`). Outside the main thread (or where threads cannot block
     signals) nothing changes.
 

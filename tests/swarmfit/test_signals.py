@@ -3,7 +3,6 @@ processes leave all three to the main process."""
 import contextlib
 import io
 import multiprocessing as mp
-import os
 import signal
 import threading
 
@@ -23,9 +22,10 @@ from swarmfit.signals import (
 
 
 def _deliver(sig):
-    """Send ``sig`` to this process and give the handler the bytecodes it runs between."""
-    os.kill(os.getpid(), sig)
-    for _ in range(10 ** 6):
+    """Send ``sig`` to this thread (the main one: delivered before raise_signal returns) and give
+    the Python handler the bytecodes it runs between."""
+    signal.raise_signal(sig)
+    for _ in range(1000):
         pass
 
 
@@ -85,15 +85,16 @@ def test_exit_codes_are_128_plus_the_signal():
 
 
 def test_blocked_while_workers_start_then_delivered_not_lost():
+    main = threading.main_thread().ident
     with stop_signals_as_interrupt():
         with pytest.raises(Terminated):
             with worker_signals_blocked():
-                os.kill(os.getpid(), signal.SIGTERM)
-                for _ in range(10 ** 5):
-                    pass                                   # pending: nothing raised in here
                 assert {signal.SIGINT, signal.SIGTERM, signal.SIGHUP} <= signal.pthread_sigmask(signal.SIG_BLOCK, [])
-                blocked_inside = True
-        assert blocked_inside
+                signal.pthread_kill(main, signal.SIGTERM)       # at this thread: pending while blocked
+                for _ in range(10 ** 5):
+                    pass
+                reached_the_end = True
+        assert reached_the_end                                  # raised only once unblocked, on the way out
     assert signal.SIGTERM not in signal.pthread_sigmask(signal.SIG_BLOCK, [])
 
 
