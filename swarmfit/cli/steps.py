@@ -29,9 +29,15 @@ import time
 from pathlib import Path
 from typing import Callable, Iterator, Sequence, TextIO
 
+from ..errors import Interrupted
 from ..io import write_text_atomic
+from ..signals import WORKER_SIGNALS
 
 __all__ = ["StepFailed", "StepLog", "text_table"]
+
+
+#: the exit codes of a command stopped by Ctrl-C, SIGTERM or SIGHUP (128 + the signal)
+INTERRUPTED_CODES = frozenset(128 + int(s) for s in WORKER_SIGNALS)
 
 
 class StepFailed(RuntimeError):
@@ -120,6 +126,9 @@ class StepLog:
         ------
         StepFailed
             A non-zero exit code.
+        swarmfit.errors.Interrupted
+            The command was stopped by Ctrl-C, SIGTERM or SIGHUP (its line, above, says what it
+            saved): the demo stops as that command did, with its exit code.
         """
         argv = [str(a) for a in argv]
         line = f"{self.prog} {shlex.join(argv)}"
@@ -131,6 +140,8 @@ class StepLog:
         with self.step(label) if label else contextlib.nullcontext(), contextlib.redirect_stdout(buf):
             code = main(argv)
         log = write_text_atomic(logs / f"{name}.txt", buf.getvalue())
+        if code in INTERRUPTED_CODES:
+            raise Interrupted(f"interrupted during demo step '{line}' (what it saved is above)")
         if code != 0:
             raise StepFailed(f"demo step '{line}' failed with exit code {code} (its error is above, "
                              f"its output in {log})")
