@@ -23,7 +23,7 @@ from ..attribution.features import stroke_features
 from ..attribution.model import load_model
 from ..fit import fit_stroke, prepared_notes
 from ..inputs import check_distinct_inputs
-from ..model import DEFAULT_FPS
+from ..model import DEFAULT_FPS, check_fps
 from ..trials import load_trial
 from .fit import add_start_option
 
@@ -99,6 +99,7 @@ def run(args: argparse.Namespace) -> int:
     """
     check_distinct_inputs(args.inputs)
     model = load_model(args.model)
+    check_fps(model.info.get("fit", {}).get("fps", DEFAULT_FPS), f"{args.model}: fit: fps")  # not the stroke's fault
     status = 0
     for path in args.inputs:
         try:

@@ -234,3 +234,19 @@ def test_a_dangling_link_is_listed_in_excluded_with_a_note(dangling_study, capsy
     code, _, err = run_main("puttstat", ["study", data, "-o", root / "model", *STUDY, "-q"], capsys)
     assert code == 0 and err == ""
     assert_kept(before, data)
+
+
+def test_attribute_refuses_a_model_whose_frame_rate_is_out_of_range(tmp_path, capsys):
+    """A model.json edited to fps 1e300: named as the model's field, not as the stroke's fault."""
+    from puttstat.attribution.features import feature_set
+    from puttstat.attribution.training import fit_attribution
+
+    names = feature_set("phases", 3)
+    rng = np.random.default_rng(0)
+    X = np.vstack([rng.normal(m, 1.0, size=(6, len(names))) for m in (0.0, 3.0)])
+    model = fit_attribution(X, np.repeat(["ann", "bob"], 6), feature_names=names, seed=0)
+    model.info["fit"] = {"method": "varpro", "components": 3, "fps": 1e300}
+    (tmp_path / "model").mkdir()
+    model.save(tmp_path / "model" / "model.json")
+    cloud = write(tmp_path / "stroke.csv", stroke(0))
+    refused(["attribute", cloud, "--model", tmp_path / "model"], tmp_path, capsys, "model: fit: fps", "1e+300")
