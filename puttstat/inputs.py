@@ -22,8 +22,8 @@ from swarmfit.errors import UserInputError
 
 from .trials import CLOUD_SUFFIXES, VIDEO_SUFFIXES, TrialRecord, _natural_key
 
-__all__ = ["DISTINCT_TOL", "check_distinct_inputs", "check_no_duplicate_trials", "dangling_links",
-           "check_distinct_strokes"]
+__all__ = ["DISTINCT_TOL", "check_unknown_apart", "check_distinct_inputs", "check_no_duplicate_trials",
+           "dangling_links", "check_distinct_strokes"]
 
 #: two trials whose features all differ by at most this, in units of each feature's standard
 #: deviation over the study's usable trials, are one stroke (:func:`check_distinct_strokes`):
@@ -141,6 +141,36 @@ def check_distinct_inputs(paths: Sequence[str | os.PathLike], what: str = "input
             same = "given twice" if str(seen[key]) == str(p) else f"the same file as {seen[key]}, given twice"
             raise UserInputError(f"{p}: {same} (each {what} counts once: remove one)")
         seen[key] = p
+
+
+def check_unknown_apart(data_dir: str | os.PathLike, unknown: str | os.PathLike) -> None:
+    """Refuse an ``--unknown`` folder that is the study folder or holds it: its strokes would
+    be the known players' own (a sub-folder of the study folder is fine: the study leaves it out).
+
+    Parameters
+    ----------
+    data_dir : path
+        The study folder.
+    unknown : path
+        The folder of unknown players' strokes.
+
+    Raises
+    ------
+    UserInputError
+        Naming both folders.
+
+    Examples
+    --------
+    >>> check_unknown_apart("study", "study/P7")
+    >>> check_unknown_apart("study", ".")
+    Traceback (most recent call last):
+    ...
+    swarmfit.errors.UserInputError: unknown .: holds the study folder study (its strokes would be known and unknown)
+    """
+    data, strangers = Path(os.path.realpath(data_dir)), Path(os.path.realpath(unknown))
+    if data == strangers or strangers in data.parents:
+        what = "is the study folder" if data == strangers else f"holds the study folder {data_dir}"
+        raise UserInputError(f"unknown {unknown}: {what} (its strokes would be known and unknown)")
 
 
 def _sha256(path: Path) -> str:

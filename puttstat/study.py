@@ -76,7 +76,7 @@ from swarmfit.runner import Checkpoint
 from .attribution.evaluation import evaluate_attribution, evaluate_unknown
 from .attribution.features import feature_set
 from .attribution.training import fit_attribution
-from .inputs import check_distinct_strokes, check_no_duplicate_trials, dangling_links
+from .inputs import check_distinct_strokes, check_no_duplicate_trials, check_unknown_apart, dangling_links
 from .model import param_names
 from .phases import PHASE_NAMES
 from .signature import (
@@ -546,6 +546,8 @@ def run_study(
     t0 = time.perf_counter()
     names = feature_set(features, components)
     players = discover_study(data_dir, exclude=() if unknown is None else (unknown,))
+    if unknown is not None:
+        check_unknown_apart(data_dir, unknown)
     strangers = None if unknown is None else discover_unknown(unknown)
     links = dangling_links(data_dir, exclude=() if unknown is None else (unknown,))
     stranger_links = [] if unknown is None else dangling_links(unknown, unknown=True)

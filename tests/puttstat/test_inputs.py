@@ -10,6 +10,7 @@ from puttstat.inputs import (
     check_distinct_inputs,
     check_distinct_strokes,
     check_no_duplicate_trials,
+    check_unknown_apart,
     dangling_links,
 )
 from puttstat.trials import TrialRecord, discover_study
@@ -135,3 +136,13 @@ def test_a_consistent_player_is_not_refused():
     rng = np.random.default_rng(3)
     usable["P3"] = _records("P3", rng.normal(70.0, [0.25, 0.05, 0.01], size=(30, 3)))
     check_distinct_strokes(usable, "study", min_trials=4)
+
+
+def test_an_unknown_folder_holding_the_study_is_refused(tmp_path):
+    study = tmp_path / "study"
+    (study / "P7").mkdir(parents=True)
+    check_unknown_apart(study, study / "P7")          # a player folder left out of the training
+    check_unknown_apart(study, tmp_path / "others")
+    for folder, what in ((study, "is the study folder"), (tmp_path, "holds the study folder")):
+        with pytest.raises(UserInputError, match=f"unknown {folder}: {what}"):
+            check_unknown_apart(study, folder)

@@ -250,3 +250,12 @@ def test_attribute_refuses_a_model_whose_frame_rate_is_out_of_range(tmp_path, ca
     model.save(tmp_path / "model" / "model.json")
     cloud = write(tmp_path / "stroke.csv", stroke(0))
     refused(["attribute", cloud, "--model", tmp_path / "model"], tmp_path, capsys, "model: fit: fps", "1e+300")
+
+
+@pytest.mark.parametrize("unknown", ["study", "."])
+def test_an_unknown_folder_holding_the_study_is_refused(tmp_path, capsys, monkeypatch, unknown):
+    """Its strokes would be the known players' own (was 'given twice' naming a trial)."""
+    monkeypatch.chdir(tmp_path)
+    study_folder(tmp_path)
+    refused(["study", "study", "--unknown", unknown, "-o", "model", *STUDY], tmp_path, capsys,
+            f"unknown {unknown}", "study folder")
