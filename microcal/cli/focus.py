@@ -24,6 +24,7 @@ import numpy as np
 import pandas as pd
 
 from swarmfit.cli.framework import examples
+from swarmfit.csvio import numeric_columns, read_text_table
 from swarmfit.errors import UserInputError
 from swarmfit.io import atomic_path, check_writable, read_json, write_json_atomic
 
@@ -238,14 +239,28 @@ def _read_lookup(cal_path: Path, cal: dict) -> pd.DataFrame:
     path = next((c for c in candidates if c.is_file()), None)
     if path is None:
         raise UserInputError(f"{cal_path}: its lookup table {name} is missing")
-    try:
-        lookup = pd.read_csv(path)
-    except (ValueError, UnicodeDecodeError) as exc:
-        raise UserInputError(f"{path}: unreadable lookup table ({exc})") from None
     need = ["height_mm", "focus_steps", "pred_lo", "pred_hi"]
-    if any(c not in lookup.columns for c in need) or len(lookup) < 2:
+    values = numeric_columns(read_text_table(path, "lookup table"), need, str(path), "lookup table",
+                             largest=focuscal.LARGEST_VALUE)
+    if len(values) < 2:
         raise UserInputError(f"{path}: not a lookup table (needs {', '.join(need)} and two rows)")
-    return lookup
+    _check_lookup_monotone(values[:, 0], values[:, 1], path)
+    return pd.DataFrame(dict(zip(need, values.T)))
+
+
+def _check_lookup_monotone(heights: np.ndarray, steps: np.ndarray, path: Path) -> None:
+    """A lookup's heights never fall and its focus positions move one way (ties allowed: the file's
+    six decimals can round two neighbours alike): else it was edited and cannot be inverted."""
+    rows = np.flatnonzero(np.diff(heights) < 0)
+    if rows.size:
+        raise UserInputError(f"{path}: row {rows[0] + 2}: height_mm {heights[rows[0] + 1]:g} is below the row "
+                             f"before ({heights[rows[0]]:g}); the lookup cannot be inverted")
+    moves = np.sign(np.diff(steps))
+    turns = np.flatnonzero(moves == -moves[np.flatnonzero(moves)[0]]) if moves.any() else np.array([0])
+    if turns.size:
+        at = int(turns[0]) + 2
+        raise UserInputError(f"{path}: row {at}: focus_steps {steps[at - 1]:g} is not monotone in height_mm; "
+                             f"the lookup cannot be inverted")
 
 
 def run_height(args) -> int:

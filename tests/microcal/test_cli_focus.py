@@ -143,3 +143,21 @@ def test_unreadable_and_mixed_size_stacks_exit_2(tmp_path, capsys):
     (tmp_path / "bad.tif").write_bytes(b"II*\x00garbage")
     code, out, err = _run(capsys, "focus-stack", str(tmp_path / "bad.tif"), "--save", str(tmp_path / "res"))
     assert code == 2 and "bad.tif" in err and err.count("\n") == 1 and not (tmp_path / "res").exists()
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda t: t.assign(height_mm=t["height_mm"][::-1].to_numpy()), "row 2: height_mm"),
+    (lambda t: t.assign(focus_steps=200.0), "row 2: focus_steps"),
+    (lambda t: t.assign(focus_steps=np.r_[t["focus_steps"][:5], t["focus_steps"][4] - 1, t["focus_steps"][6:]]),
+     "row 6: focus_steps"),
+    (lambda t: t.assign(pred_lo=np.r_[1e12, t["pred_lo"][1:]]), "row 1: pred_lo is 1e+12"),
+])
+def test_height_refuses_an_edited_lookup_table(focus_fit, tmp_path, capsys, edit, message):
+    """The lookup is the calibration's companion: an edited one is named, never inverted."""
+    for name in ("cal.json", "cal.lookup.csv"):
+        (tmp_path / name).write_bytes((focus_fit["dir"] / name).read_bytes())
+    table = pd.read_csv(tmp_path / "cal.lookup.csv")
+    edit(table).to_csv(tmp_path / "cal.lookup.csv", index=False)
+    code, out, err = _run(capsys, "height", str(tmp_path / "cal.json"), "--focus-steps", "150")
+    assert code == 2 and out == ""
+    assert err.startswith(f"microcal: error: {tmp_path / 'cal.lookup.csv'}: {message}") and err.count("\n") == 1

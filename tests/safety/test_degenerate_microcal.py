@@ -91,6 +91,23 @@ def _cal(tmp: Path, rows: str = GOOD_CAL_ROWS, header: str = "height_mm,focus_st
     return _text(tmp, "cal.csv", header + "\n" + rows)
 
 
+def _lookup(tmp: Path, edit=None) -> Path:
+    """A calibration and its lookup table (as focus-fit writes them), row ``k`` of the lookup set to ``edit[k]``."""
+    rows = [f"{h:.2f},{100 + 10 * h:.3f},{99 + 10 * h:.3f},{101 + 10 * h:.3f},{98 + 10 * h:.3f},{102 + 10 * h:.3f}"
+            for h in np.linspace(0, 5, 11)]
+    for k, row in (edit or {}).items():
+        rows[k - 1] = row
+    _text(tmp, "cal.lookup.csv", "height_mm,focus_steps,lo,hi,pred_lo,pred_hi\n" + "\n".join(rows) + "\n")
+    return _text(tmp, "cal.json", '{"order": 4, "lookup": "cal.lookup.csv"}')
+
+
+def _lookup_with_a_second_height(tmp: Path) -> Path:
+    cal = _lookup(tmp)
+    table = tmp / "cal.lookup.csv"
+    table.write_text(_with_column(table.read_text(), "Height_mm", "0"))
+    return cal
+
+
 def _model(tmp: Path) -> Path:
     return _text(tmp, "model.json", IDENTITY_MODEL)
 
@@ -158,6 +175,16 @@ CASES = [
         "distortion", "--points", _text(t, "det.csv", GOOD_POINTS),
         "--reference", _text(t, "ref.csv", GOOD_POINTS.replace("x,y\n", "x,y\n1e300,1e300\n")),
         "--size", "200x200", "-o", t / "model.json"], ["ref.csv", "row 1", "x"]),
+
+    ("height-1e300-in-the-lookup", lambda t: [
+        "height", _lookup(t, {4: "1.5,1e300,1,1,1,1"}), "--focus-steps", "120"],
+     ["cal.lookup.csv", "row 4", "focus_steps", "1e+300"]),
+    ("height-repeated-column-in-the-lookup", lambda t: [
+        "height", _lookup_with_a_second_height(t), "--focus-steps", "120"],
+     ["cal.lookup.csv", "'height_mm'", "twice"]),
+    ("height-edited-lookup-not-monotone", lambda t: [
+        "height", _lookup(t, {6: "2.5,90,89,91,88,92"}), "--focus-steps", "120"],
+     ["cal.lookup.csv", "row 6", "not monotone"]),
 
     # ---- a focus stack without focus variation
     ("focus-stack-identical-pngs", lambda t: ["focus-stack", _same_image_stack(t)],
