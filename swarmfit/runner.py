@@ -288,6 +288,10 @@ def dask_client(scheduler: Any = None, workers: int | None = None):
         if cluster is not None:
             cluster.close()
         raise UserInputError(f"--scheduler: cannot connect to the Dask scheduler {scheduler!r} ({exc})") from None
+    except BaseException:   # Ctrl-C or SIGTERM while the cluster starts: close what started
+        if cluster is not None:
+            _quiet_close(None, cluster)
+        raise
     try:
         yield client
     finally:
@@ -301,7 +305,8 @@ def _quiet_close(client, cluster) -> None:
     for lg in quiet:
         lg.setLevel(logging.CRITICAL)
     try:
-        client.close()
+        if client is not None:
+            client.close()
         if cluster is not None:
             cluster.close()
     finally:

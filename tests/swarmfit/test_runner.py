@@ -345,3 +345,28 @@ def test_execution_options_and_their_errors():
         p.parse_args(["--executor", "threads"])
     with pytest.raises(SystemExit):
         p.parse_args(["--workers", "0"])
+
+
+def test_a_stop_while_the_local_cluster_starts_closes_it(monkeypatch):
+    """Ctrl-C or SIGTERM between the LocalCluster's start and its Client: the cluster is closed, not leaked."""
+    import distributed
+
+    from swarmfit.runner import dask_client
+
+    closed = []
+
+    class FakeCluster:
+        def __init__(self, **kwargs):
+            pass
+
+        def close(self):
+            closed.append(True)
+
+    def stopped(cluster):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(distributed, "LocalCluster", FakeCluster)
+    monkeypatch.setattr(distributed, "Client", stopped)
+    with pytest.raises(KeyboardInterrupt), dask_client(None, 1):
+        pass
+    assert closed == [True]
