@@ -136,6 +136,8 @@ def _parse_number(text: str, *, where: str, column: str, integer: bool, largest:
 
 
 def _open_rows(path: Path):
+    if path.is_symlink() and not path.exists():
+        raise InputFileNotFound(f"{path}: dangling link to {os.readlink(path)}")
     if not path.exists():
         raise InputFileNotFound(f"{path}: no such file")
     if path.is_dir():

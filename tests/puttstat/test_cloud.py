@@ -88,6 +88,12 @@ def test_missing_file_and_binary(tmp_path):
         read_cloud(tmp_path)
 
 
+def test_a_dangling_link_is_named_with_its_target(tmp_path):
+    (tmp_path / "s.csv").symlink_to(tmp_path / "moved" / "s.csv")
+    with pytest.raises(InputFileNotFound, match=f"s.csv: dangling link to {tmp_path / 'moved' / 's.csv'}"):
+        read_cloud(tmp_path / "s.csv")
+
+
 def test_write_is_atomic_on_bad_folder(tmp_path):
     with pytest.raises(UserInputError):
         write_cloud(tmp_path / "no" / "s.csv", np.arange(2), x_cm=np.zeros(2))

@@ -259,3 +259,10 @@ def test_an_unknown_folder_holding_the_study_is_refused(tmp_path, capsys, monkey
     study_folder(tmp_path)
     refused(["study", "study", "--unknown", unknown, "-o", "model", *STUDY], tmp_path, capsys,
             f"unknown {unknown}", "study folder")
+
+
+@pytest.mark.parametrize("command", [["fit"], ["compare-models", "--criterion", "bic"]])
+def test_a_dangling_link_given_as_a_cloud_is_named_with_its_target(tmp_path, capsys, command):
+    (tmp_path / "stroke.csv").symlink_to(tmp_path / "moved" / "stroke.csv")
+    refused([*command, tmp_path / "stroke.csv"], tmp_path, capsys, "stroke.csv: dangling link to",
+            str(tmp_path / "moved" / "stroke.csv"))
