@@ -51,12 +51,16 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 import swarmfit
+from swarmfit.csvio import check_magnitude
 from swarmfit.errors import UserInputError
 from swarmfit.problem import Problem
 from swarmfit.study import ProblemSpec
 
 __all__ = ["METHODS", "PAPER_PSO", "Registration", "register_points", "repeat_registration", "registration_problem",
-           "kabsch", "transform", "rms_against", "check_cloud"]
+           "kabsch", "transform", "rms_against", "check_cloud", "LARGEST_PIXEL"]
+
+#: the largest pixel coordinate of a cloud: far beyond any image (a gigapixel mosaic is some 4e4 px wide)
+LARGEST_PIXEL = 1e7
 
 METHODS = ("robust", "pso", "pso-trimmed", "icp")
 #: section 4.4.1's PSO: NP = 50, c1 = 2 (personal best: swarmfit's rho2), c2 = 0.3 (global
@@ -209,10 +213,12 @@ def rms_against(truth, theta_deg: float, t, points: np.ndarray) -> float:
 
 
 def check_cloud(points: np.ndarray, where: str) -> np.ndarray:
-    """A point cloud checked for registration: at least 3 finite points, not all in one place.
+    """A point cloud checked for registration: at least 3 finite pixel positions, not all in one place.
 
-    Points that all coincide (to 1e-9 of their magnitude) leave the rotation undetermined:
-    any angle fits them equally well, so the answer would be arbitrary.
+    A coordinate beyond :data:`LARGEST_PIXEL` is not a pixel (a typo, another unit): one such
+    point drags ICP's and the swarm's translation to 1e100 px with exit 0. Points that all
+    coincide (to 1e-9 of their magnitude) leave the rotation undetermined: any angle fits them
+    equally well, so the answer would be arbitrary.
 
     Parameters
     ----------
@@ -227,7 +233,8 @@ def check_cloud(points: np.ndarray, where: str) -> np.ndarray:
     Raises
     ------
     UserInputError
-        Too few points, a non-finite coordinate, or every point at the same place.
+        Too few points, a non-finite or too large coordinate (naming its row), or every point at
+        the same place.
 
     Examples
     --------
@@ -241,6 +248,7 @@ def check_cloud(points: np.ndarray, where: str) -> np.ndarray:
         raise UserInputError(f"{where}: {len(P)} points; registration needs at least 3")
     if not np.all(np.isfinite(P)):
         raise UserInputError(f"{where}: non-finite coordinates")
+    check_magnitude(P, where, ["x", "y"], largest=LARGEST_PIXEL, why="not a pixel coordinate")
     spread = float(np.max(np.abs(P - P[0])))
     if spread <= 1e-9 * max(1.0, float(np.max(np.abs(P)))):
         raise UserInputError(f"{where}: all {len(P)} points are at ({P[0, 0]:g}, {P[0, 1]:g}): "

@@ -211,7 +211,7 @@ def check_unique_columns(header: Sequence[str], columns: Sequence[str], where: s
 
 
 def check_magnitude(values, where: str, columns: Sequence[str], *, largest: float = LARGEST_MAGNITUDE,
-                    first_row: int = 1) -> None:
+                    first_row: int = 1, why: str = "too large to compute with") -> None:
     """Refuse a value whose magnitude exceeds ``largest``, naming its row and column.
 
     Checked before any computation, so a 1e300 in a table is named, not a numpy overflow
@@ -229,11 +229,13 @@ def check_magnitude(values, where: str, columns: Sequence[str], *, largest: floa
         The largest magnitude accepted (default :data:`LARGEST_MAGNITUDE`).
     first_row : int
         The number of the first row in messages (1: the first data row, header not counted).
+    why : str
+        What such a value is, for messages (a field with a physical range says which).
 
     Raises
     ------
     UserInputError
-        The first offending value (row-major), as ``FILE: row R: COLUMN is V (beyond ±LARGEST ...)``.
+        The first offending value (row-major), as ``FILE: row R: COLUMN is V (beyond ±LARGEST: WHY)``.
 
     Examples
     --------
@@ -248,7 +250,7 @@ def check_magnitude(values, where: str, columns: Sequence[str], *, largest: floa
     if bad.size:
         i, j = bad[0]
         raise UserInputError(f"{where}: row {i + first_row}: {columns[j]} is {values[i, j]:g} "
-                             f"(beyond ±{largest:g}: too large to compute with)")
+                             f"(beyond ±{largest:g}: {why})")
 
 
 def write_columns(path: str | os.PathLike, columns: Sequence[str], values: np.ndarray) -> Path:

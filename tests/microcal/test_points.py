@@ -114,3 +114,13 @@ def test_a_cloud_whose_points_all_coincide_is_refused_by_name():
     case = registration_case(seed=2)
     with pytest.raises(UserInputError, match="^cloud B: all 5 points"):
         register_points(case.a, np.ones((5, 2)))
+
+
+def test_a_coordinate_that_is_not_a_pixel_is_named_by_row():
+    a = registration_case(seed=3).a.copy()
+    a[4, 1] = -2e7
+    with pytest.raises(UserInputError, match=r"^a.csv: row 5: y is -2e\+07 \(beyond ±1e\+07: not a pixel coordinate\)"):
+        check_cloud(a, "a.csv")
+    for method in ("icp", "pso"):                  # the methods without the vote's own span check
+        with pytest.raises(UserInputError, match="^cloud A: row 5: y"):
+            register_points(a, registration_case(seed=3).b, method=method, max_iter=2)

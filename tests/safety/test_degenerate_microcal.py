@@ -168,6 +168,9 @@ CASES = [
     ("register-points-1e300", lambda t: [
         "register-points", _text(t, "a.csv", GOOD_POINTS), _text(t, "b.csv", GOOD_POINTS + "1e300,1\n")],
      ["b.csv", "row 13", "x"]),
+    ("register-points-1e10-is-not-a-pixel", lambda t: [
+        "register-points", _text(t, "a.csv", GOOD_POINTS + "1e10,5\n"), _text(t, "b.csv", GOOD_POINTS),
+        "--method", "icp"], ["a.csv", "row 13", "x", "not a pixel coordinate"]),
     ("colour-1e300-patch", lambda t: [
         "colour", _text(t, "m.csv", GOOD_PATCHES.replace("\n5,65,", "\n5,1e300,")), _text(t, "r.csv", GOOD_PATCHES),
         "-o", t / "ccm.json"], ["m.csv", "row 5", "r"]),

@@ -81,3 +81,8 @@ def test_check_magnitude_takes_a_tighter_limit_and_a_row_base():
     with pytest.raises(UserInputError, match=r"^t.csv: row 3: b is 2e\+20 \(beyond ±1e\+20"):
         check_magnitude(np.array([[1.0, 0.0], [0.0, 2e20]]), "t.csv", ["a", "b"], largest=1e20, first_row=2)
     assert LARGEST_MAGNITUDE ** 2 * 1e8 < np.finfo(float).max
+
+
+def test_check_magnitude_says_why_a_field_is_bounded():
+    with pytest.raises(UserInputError, match=r"^p.csv: row 1: x is 2e\+07 \(beyond ±1e\+07: not a pixel coordinate\)$"):
+        check_magnitude([[2e7]], "p.csv", ["x"], largest=1e7, why="not a pixel coordinate")
