@@ -27,10 +27,15 @@ from swarmfit.io import read_json, write_json_atomic
 from .calibration import calibrated
 from .gaussians import log_likelihoods, log_transform, sym
 
-__all__ = ["SCHEMA_VERSION", "AttributionModel", "load_model"]
+__all__ = ["SCHEMA_VERSION", "MODEL_MAGNITUDE", "AttributionModel", "load_model"]
 
 #: ``model.json`` schema; a model of another version is refused on load
 SCHEMA_VERSION = "puttstat.attribution/1"
+#: a model's means lie within +-MODEL_MAGNITUDE and its covariances' eigenvalues within
+#: [1 / MODEL_MAGNITUDE, MODEL_MAGNITUDE]: a squared distance (x - mean)^2 / variance then stays
+#: below 1e301, finite; a stroke's features are frames, cm and m/s, far inside (an edited or
+#: damaged model.json beyond is named, not computed with: it overflowed with a numpy warning)
+MODEL_MAGNITUDE = 1e100
 
 
 @dataclass
@@ -302,7 +307,20 @@ class AttributionModel:
             raise UserInputError(f"{source}: damaged attribution model ({type(exc).__name__}: {exc})") from None
         if not model._valid():
             raise UserInputError(f"{source}: damaged attribution model (non-finite or invalid values)")
+        model._check_magnitudes(source)
         return model
+
+    def _check_magnitudes(self, source: str) -> None:
+        """Means and covariances within :data:`MODEL_MAGNITUDE`, or a one-line error naming the field."""
+        big = np.abs(self.means).max()
+        if big > MODEL_MAGNITUDE:
+            raise UserInputError(f"{source}: means: {big:g} is beyond +-{MODEL_MAGNITUDE:g} (damaged attribution "
+                                 "model?)")
+        eig = np.linalg.eigvalsh(sym(self.covs))
+        lo, hi = float(eig.min()), float(eig.max())
+        if lo < 1 / MODEL_MAGNITUDE or hi > MODEL_MAGNITUDE:
+            raise UserInputError(f"{source}: covariances: eigenvalue {lo if lo < 1 / MODEL_MAGNITUDE else hi:g} "
+                                 f"outside [{1 / MODEL_MAGNITUDE:g}, {MODEL_MAGNITUDE:g}] (damaged attribution model?)")
 
     @classmethod
     def _from_fields(cls, obj: dict) -> "AttributionModel":

@@ -64,6 +64,21 @@ def test_model_of_another_version_or_damaged_is_a_clear_error(model, tmp_path, h
         load_model(p)
 
 
+@pytest.mark.parametrize("field, scale, match", [
+    ("means", 1e200, r"model.json: means: .* is beyond \+-1e\+100"),
+    ("covariances", 1e300, r"model.json: covariances: eigenvalue .* outside \[1e-100, 1e\+100\]"),
+    ("covariances", 1e-300, r"model.json: covariances: eigenvalue .* outside \[1e-100, 1e\+100\]"),
+])
+def test_a_model_too_large_or_small_to_compute_with_is_named(model, tmp_path, field, scale, match):
+    """An edited model.json overflowed in attribute with a numpy warning (issue 24)."""
+    obj = model.to_json()
+    obj[field] = (np.asarray(obj[field]) * scale).tolist()
+    p = tmp_path / "model.json"
+    p.write_text(json.dumps(obj))
+    with pytest.raises(UserInputError, match=match):
+        load_model(p)
+
+
 def test_missing_model_file_is_input_file_not_found(tmp_path):
     with pytest.raises(InputFileNotFound):
         load_model(tmp_path / "missing")

@@ -236,8 +236,8 @@ def test_a_dangling_link_is_listed_in_excluded_with_a_note(dangling_study, capsy
     assert_kept(before, data)
 
 
-def test_attribute_refuses_a_model_whose_frame_rate_is_out_of_range(tmp_path, capsys):
-    """A model.json edited to fps 1e300: named as the model's field, not as the stroke's fault."""
+def tiny_model(folder: Path, edit) -> Path:
+    """A real attribution model (two players, the phase features) saved in ``folder``, ``edit``ed."""
     from puttstat.attribution.features import feature_set
     from puttstat.attribution.training import fit_attribution
 
@@ -245,11 +245,29 @@ def test_attribute_refuses_a_model_whose_frame_rate_is_out_of_range(tmp_path, ca
     rng = np.random.default_rng(0)
     X = np.vstack([rng.normal(m, 1.0, size=(6, len(names))) for m in (0.0, 3.0)])
     model = fit_attribution(X, np.repeat(["ann", "bob"], 6), feature_names=names, seed=0)
-    model.info["fit"] = {"method": "varpro", "components": 3, "fps": 1e300}
-    (tmp_path / "model").mkdir()
-    model.save(tmp_path / "model" / "model.json")
+    model.info["fit"] = {"method": "varpro", "components": 3, "fps": 210.0}
+    obj = model.to_json()
+    edit(obj)
+    write(folder / "model.json", json.dumps(obj))
+    return folder
+
+
+def _fps(obj):
+    obj["info"]["fit"]["fps"] = 1e300
+
+
+def _mean(obj):
+    obj["means"][0][0] = 1e200
+
+
+@pytest.mark.parametrize("edit, words", [
+    (_fps, ["model: fit: fps", "1e+300"]),           # named the stroke, not the model
+    (_mean, ["model.json: means", "1e+200"]),       # overflowed with a numpy warning
+])
+def test_attribute_refuses_a_model_too_large_to_compute_with(tmp_path, capsys, edit, words):
+    model = tiny_model(tmp_path / "model", edit)
     cloud = write(tmp_path / "stroke.csv", stroke(0))
-    refused(["attribute", cloud, "--model", tmp_path / "model"], tmp_path, capsys, "model: fit: fps", "1e+300")
+    refused(["attribute", cloud, "--model", model], tmp_path, capsys, *words)
 
 
 @pytest.mark.parametrize("unknown", ["study", "."])
