@@ -11,6 +11,7 @@ Examples
 """
 from __future__ import annotations
 
+import errno
 import hashlib
 import os
 from pathlib import Path
@@ -38,8 +39,12 @@ def _is_dangling(path: Path) -> bool:
 
 def _dangling_record(player: str, link: Path, what: str = "") -> TrialRecord:
     target = os.readlink(link)
-    trial = "" if what else link.stem
-    return TrialRecord(player, trial, str(link), error=f"{what}dangling link to {target}")
+    try:
+        os.stat(link)
+        why = f"dangling link to {target}"
+    except OSError as exc:
+        why = f"link loop (to {target})" if exc.errno == errno.ELOOP else f"dangling link to {target}"
+    return TrialRecord(player, "" if what else link.stem, str(link), error=f"{what}{why}")
 
 
 #: names in a study folder that are files beside the player folders (ignored), not player folders
@@ -80,13 +85,13 @@ def dangling_links(data_dir: str | os.PathLike, exclude: Sequence[str | os.PathL
     data_dir = Path(data_dir)
     if not data_dir.is_dir():
         return []
-    left_out = {Path(p).resolve() for p in exclude}
+    left_out = {os.path.realpath(p) for p in exclude}
     found: list[TrialRecord] = []
     subs = sorted(data_dir.iterdir(), key=lambda p: _natural_key(p.name))
     if unknown:
         found += [_dangling_record(data_dir.name, f) for f in subs if _is_trial_name(f) and _is_dangling(f)]
     for sub in subs:
-        if sub.name.startswith(".") or sub.resolve() in left_out:
+        if sub.name.startswith(".") or os.path.realpath(sub) in left_out:  # realpath: a link loop does not raise
             continue
         if _is_dangling(sub) and sub.suffix.lower() not in _FILE_SUFFIXES:
             found.append(_dangling_record(sub.name, sub, "player folder: "))

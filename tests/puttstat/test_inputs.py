@@ -78,6 +78,14 @@ def test_dangling_links_of_trials_and_player_folders(tmp_path):
     assert dangling_links(tmp_path, exclude=[tmp_path / "P1"]) == found[1:]
 
 
+def test_a_link_loop_is_excluded_as_one(tmp_path):
+    (tmp_path / "P1").mkdir()
+    (tmp_path / "P1" / "t1.csv").symlink_to("t1.csv")
+    (tmp_path / "P2").symlink_to("P2")
+    assert [(r.player, r.error) for r in dangling_links(tmp_path)] == [
+        ("P1", "link loop (to t1.csv)"), ("P2", "player folder: link loop (to P2)")]
+
+
 def test_dangling_links_of_an_unknown_folder_count_its_own(tmp_path):
     (tmp_path / "P7").mkdir()
     (tmp_path / "P7" / "s1.csv").symlink_to(tmp_path / "gone.csv")
