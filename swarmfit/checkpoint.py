@@ -28,6 +28,7 @@ from typing import Any
 
 from .errors import UserInputError
 from .io import atomic_path, check_writable, read_json, write_json_atomic
+from .signals import signals_deferred
 
 __all__ = ["Checkpoint", "first_difference", "CHECKPOINT_FORMAT", "MANIFEST", "UNITS_DIR", "UNIT_KEY"]
 
@@ -236,10 +237,13 @@ rerun with --force to discard them and start over, or choose another folder
         result : object
         """
         path = self._path(key)
-        self._ensure()
-        with atomic_path(path) as tmp:
-            with open(tmp, "wb") as fh:
-                pickle.dump(result, fh, protocol=pickle.HIGHEST_PROTOCOL)
+        # Ctrl-C or SIGTERM now acts once the unit is saved: none cuts the save (a temporary
+        # file would be left behind if it came inside mkstemp)
+        with signals_deferred():
+            self._ensure()
+            with atomic_path(path) as tmp:
+                with open(tmp, "wb") as fh:
+                    pickle.dump(result, fh, protocol=pickle.HIGHEST_PROTOCOL)
 
     def copy_into(self, folder: str | os.PathLike) -> None:
         """Put the manifest and (as hard links, no data copied) the saved units into ``folder``.

@@ -37,7 +37,7 @@ from typing import Iterator
 from .errors import Terminated
 
 __all__ = ["STOP_SIGNALS", "StopSignals", "stop_signals_as_interrupt", "exit_code", "signal_name",
-           "worker_signals_blocked", "worker_initial_signals", "WORKER_SIGNALS"]
+           "worker_signals_blocked", "worker_initial_signals", "WORKER_SIGNALS", "signals_deferred"]
 
 #: the signals that stop a command as Ctrl-C does (SIGINT is Python's KeyboardInterrupt already)
 STOP_SIGNALS = tuple(getattr(signal, name) for name in ("SIGTERM", "SIGHUP") if hasattr(signal, name))
@@ -162,6 +162,48 @@ def exit_code(exc: BaseException, stop: StopSignals | None = None) -> int:
     """
     signum = getattr(exc, "signum", None) or (stop.received if stop is not None else None) or signal.SIGINT
     return 128 + int(signum)
+
+
+@contextlib.contextmanager
+def signals_deferred() -> Iterator[None]:
+    """Ctrl-C, SIGTERM and SIGHUP held back while inside, then acted on (in order) on the way out.
+
+    For a short critical section that must not be cut half-way, such as saving a finished unit:
+    a KeyboardInterrupt raised between creating a temporary file and the code that removes it
+    on failure (inside :func:`tempfile.mkstemp`, say) would leave the temporary behind. Only
+    signals with a Python handler are held (an ignored one stays ignored, a default one keeps
+    its default); outside the main thread nothing changes.
+
+    Yields
+    ------
+    None
+
+    Examples
+    --------
+    >>> with stop_signals_as_interrupt() as stop:
+    ...     try:
+    ...         with signals_deferred():
+    ...             signal.raise_signal(signal.SIGTERM)
+    ...             saved = "the whole unit"
+    ...     except KeyboardInterrupt as exc:
+    ...         print(saved, "then", exc)
+    the whole unit then terminated by SIGTERM
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = {sig: signal.getsignal(sig) for sig in WORKER_SIGNALS}
+    held = [sig for sig, handler in old.items() if callable(handler)]
+    caught: list[int] = []
+    for sig in held:
+        signal.signal(sig, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        for sig in held:
+            signal.signal(sig, old[sig])
+        for signum in dict.fromkeys(caught):       # each signal once, in the order they came
+            old[signum](signum, None)
 
 
 @contextlib.contextmanager

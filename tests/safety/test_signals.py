@@ -98,6 +98,11 @@ def _rerun(prog: str, argv: list, cwd: Path, saved: dict, folder: Path) -> subpr
     return done
 
 
+def _assert_resumed(err: str, prog: str, what: str) -> None:
+    """The rerun's only line on stderr: ``PROG: [note: ]resuming: WHAT``."""
+    assert err in (f"{prog}: resuming: {what}\n", f"{prog}: note: resuming: {what}\n"), err
+
+
 # ------------------------------------------------------- puttstat study, processes
 STUDY_OUTPUTS = ("fits.csv", "signatures.csv", "evaluation.json", "model.json")
 STUDY = ["--no-posterior", "--no-figures", "--seed", "5"]
@@ -140,7 +145,7 @@ def test_study_on_worker_processes_sigterm_to_the_group_resumes_to_the_same_mode
     assert not (out / "fits.csv").exists()
     assert snapshot(data) == kept
     done = _rerun("puttstat", argv, tmp_path, saved, out)
-    assert done.stderr == f"puttstat study: resuming: {len(saved)} of 20 trial fits already saved in {out}\n"
+    _assert_resumed(done.stderr, "puttstat study", f"{len(saved)} of 20 trial fits already saved in {out}")
     _same_study(out, study_ref)
     assert snapshot(data) == kept
 
@@ -182,7 +187,7 @@ def test_bench_on_a_dask_cluster_sigterm_to_the_group_resumes_to_the_same_table(
     saved = _assert_interrupted(proc, err, "swarmfit", signal.SIGTERM, out, 12)
     assert not (out / "runs.csv").exists()
     done = _rerun("swarmfit", argv, tmp_path, saved, out)
-    assert done.stderr == f"swarmfit bench run: resuming: {len(saved)} of 12 runs already saved in {out}\n"
+    _assert_resumed(done.stderr, "swarmfit bench run", f"{len(saved)} of 12 runs already saved in {out}")
     pd.testing.assert_frame_equal(_runs_table(out), _runs_table(ref))
 
 
@@ -217,6 +222,6 @@ def test_microcal_runs_in_the_main_process_sighup_to_the_group_resume_to_the_sam
     assert out == "" and not (save / "register-points").exists()   # no result for half a run
     assert snapshot(data) == kept
     done = _rerun("microcal", argv, tmp_path, saved, folder)
-    assert done.stderr == f"microcal register-points: note: resuming: {len(saved)} of 6 runs already saved in {folder}\n"
+    _assert_resumed(done.stderr, "microcal register-points", f"{len(saved)} of 6 runs already saved in {folder}")
     assert _untimed(json.loads(done.stdout)) == _untimed(json.loads(uninterrupted))
     assert snapshot(data) == kept

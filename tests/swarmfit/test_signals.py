@@ -15,6 +15,7 @@ from swarmfit.signals import (
     StopSignals,
     exit_code,
     signal_name,
+    signals_deferred,
     stop_signals_as_interrupt,
     worker_initial_signals,
     worker_signals_blocked,
@@ -138,3 +139,35 @@ def test_run_cli_stopped_by_sighup_in_long_work_says_what_is_saved_exit_129(tmp_
     assert code == 129
     assert err.getvalue() == f"tool: interrupted: 2 of 5 units saved in {ck_dir}; run the same command again to resume\n"
     assert Checkpoint(ck_dir, {"n": 5}).keys() == ["u0", "u1"]
+
+
+def test_deferred_signals_act_once_the_block_is_done_in_order():
+    done = []
+    with stop_signals_as_interrupt():
+        with pytest.raises(KeyboardInterrupt) as caught:
+            with signals_deferred():
+                _deliver(signal.SIGINT)
+                _deliver(signal.SIGTERM)
+                done.append("whole")
+    assert done == ["whole"] and type(caught.value) is KeyboardInterrupt       # Ctrl-C came first
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_a_unit_being_saved_when_the_signal_comes_is_saved_whole_and_no_temporary_is_left(tmp_path, monkeypatch):
+    import tempfile
+
+    real = tempfile.mkstemp
+
+    def signalled_inside(*args, **kwargs):      # the signal between the file's creation and mkstemp's return
+        out = real(*args, **kwargs)
+        _deliver(signal.SIGTERM)
+        return out
+
+    ck = Checkpoint(tmp_path / "ck", {"n": 1})
+    monkeypatch.setattr(tempfile, "mkstemp", signalled_inside)
+    with stop_signals_as_interrupt():
+        with pytest.raises(Terminated):
+            ck.save("u0", {"value": 1})
+    assert sorted(str(p.relative_to(tmp_path / "ck")) for p in (tmp_path / "ck").rglob("*")) == \
+        ["checkpoint.json", "units", "units/u0.pkl"]
+    assert ck.load("u0") == {"value": 1}
