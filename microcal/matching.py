@@ -45,7 +45,7 @@ from swarmfit.rng import spawn_seeds
 from .images import channel_stack
 
 __all__ = ["METHODS", "DEFAULT_METHOD", "MatchResult", "match_template", "match_stacks", "table4",
-           "sad_map", "sad_at", "ncc_map", "PSO_SETTINGS"]
+           "sad_map", "sad_at", "ncc_map", "PSO_SETTINGS", "check_detail"]
 
 #: search methods by name (see the module docstring)
 METHODS = ("sea", "exhaustive", "pyramid", "pso", "pso-ramp", "dpso", "ncc")
@@ -109,6 +109,40 @@ class MatchResult:
 
 
 # ------------------------------------------------------------------ the loss
+def check_detail(stack: np.ndarray, where: str, channel: str = "value") -> None:
+    """Refuse a template or image without detail in the compared channel.
+
+    A flat template (or a flat image) gives every position the same loss: the position found
+    would be an arbitrary one (the first, or wherever the swarm stopped). Flat means the channel
+    varies by at most 1e-6 (a 16-bit grey level is 1.5e-5); the hue of grey pixels is flat.
+
+    Parameters
+    ----------
+    stack : ndarray, shape (h, w, C)
+        The channel stack (:func:`microcal.images.channel_stack`).
+    where : str
+        The file, for messages.
+    channel : str
+        The channel compared, for messages.
+
+    Raises
+    ------
+    UserInputError
+        Naming the file and the channel.
+
+    Examples
+    --------
+    >>> check_detail(np.full((8, 8, 1), 0.5, np.float32), "t.png")
+    Traceback (most recent call last):
+    ...
+    swarmfit.errors.UserInputError: t.png: no detail in the value channel (every pixel 0.5): it matches ...
+    """
+    values = np.asarray(stack, dtype=float)
+    if values.size and float(np.ptp(values)) <= 1e-6:
+        raise UserInputError(f"{where}: no detail in the {channel} channel (every pixel {values.flat[0]:.3g}): "
+                             f"it matches everywhere equally")
+
+
 def _check_sizes(image: np.ndarray, template: np.ndarray) -> None:
     if image.shape[2] != template.shape[2]:
         raise UserInputError(f"template has {template.shape[2]} channels, image has {image.shape[2]}")

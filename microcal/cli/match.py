@@ -29,7 +29,7 @@ from swarmfit.rng import make_rng, spawn_seeds
 from swarmfit.runner import add_execution_options
 
 from ..images import CHANNELS, channel_stack, check_output_format, read_image, write_image
-from ..matching import DEFAULT_METHOD, METHODS, match_stacks
+from ..matching import DEFAULT_METHOD, METHODS, check_detail, match_stacks
 from ..results import check_save_dir, save_task
 from ..runs import run_options, saved_seed
 from ..stitching import stitch
@@ -99,7 +99,10 @@ def _read_pair(template_path: str, image_path: str, channel: str):
     if template.shape[0] > image.shape[0] or template.shape[1] > image.shape[1]:
         raise UserInputError(f"{template_path}: template ({template.shape[1]}x{template.shape[0]} px) is "
                              f"larger than the image {image_path} ({image.shape[1]}x{image.shape[0]} px)")
-    return channel_stack(template, channel, template_path), channel_stack(image, channel, image_path)
+    stacks = channel_stack(template, channel, template_path), channel_stack(image, channel, image_path)
+    for stack, path in zip(stacks, (template_path, image_path)):
+        check_detail(stack, path, channel)
+    return stacks
 
 
 def run_match(args: argparse.Namespace) -> int:

@@ -115,3 +115,13 @@ def test_template_equal_to_image_has_one_position():
     for method in ("sea", "exhaustive", "ncc", "pyramid", "pso"):
         r = match_template(image, image, method=method, channel="grey", seed=1, cycles=5)
         assert (r.x, r.y) == (0, 0)
+
+
+def test_a_template_or_image_without_detail_is_refused():
+    from microcal.matching import check_detail
+
+    rng = np.random.default_rng(0)
+    check_detail(rng.random((6, 6, 1)).astype(np.float32), "t.png")
+    check_detail(np.r_[np.zeros(35), 1 / 65535].reshape(6, 6, 1), "t.png")      # one 16-bit level is detail
+    with pytest.raises(UserInputError, match=r"^t.png: no detail in the hue channel \(every pixel 0\)"):
+        check_detail(np.zeros((6, 6, 1), np.float32), "t.png", "hue")

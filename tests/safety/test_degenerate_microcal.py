@@ -119,6 +119,13 @@ def _tile(tmp: Path, name: str, seed: int) -> Path:
     return tmp / name
 
 
+def _flat(tmp: Path, name: str, shape=(12, 14, 3), value: int = 120) -> Path:
+    import imageio.v3 as iio
+
+    iio.imwrite(tmp / name, np.full(shape, value, np.uint8))
+    return tmp / name
+
+
 def _two_tiles(tmp: Path) -> list[str]:
     a, b = _tile(tmp, "left.png", 0), _tile(tmp, "right.png", 1)
     return [str(a), str(b), f"{tmp}/./left.png"]
@@ -246,6 +253,14 @@ CASES = [
         "distortion", "--points", _text(t, "det.csv", GOOD_POINTS),
         "--reference", _text(t, "ref.csv", "x,y\n" + "50,60\n" * 12), "--size", "200x200", "-o", t / "model.json"],
      ["ref.csv", "only 1 distinct point"]),
+
+    ("match-flat-template", lambda t: ["match", _flat(t, "t.png", (12, 14)), _tile(t, "board.png", 0), "--method", "ncc"],
+     ["t.png", "no detail", "value channel"]),
+    ("match-flat-image", lambda t: ["match", _tile(t, "t.png", 0), _flat(t, "board.png", (60, 60))],
+     ["board.png", "no detail"]),
+    ("match-hue-of-grey-pixels", lambda t: [
+        "match", _flat(t, "t.png", value=200), _flat(t, "board.png", (50, 50, 3), 90), "--channel", "hue"],
+     ["t.png", "hue channel"]),
 
     # ---- the same file given twice where it would be counted twice or mean nothing
     ("register-points-a-a", lambda t: ["register-points", _text(t, "a.csv", GOOD_POINTS), t / "a.csv"],
