@@ -3,6 +3,7 @@ processes leave all three to the main process."""
 import contextlib
 import io
 import multiprocessing as mp
+import os
 import signal
 import threading
 
@@ -171,3 +172,36 @@ def test_a_unit_being_saved_when_the_signal_comes_is_saved_whole_and_no_temporar
     assert sorted(str(p.relative_to(tmp_path / "ck")) for p in (tmp_path / "ck").rglob("*")) == \
         ["checkpoint.json", "units", "units/u0.pkl"]
     assert ck.load("u0") == {"value": 1}
+
+
+def _signal_after(real, sig):
+    def wrapped(*args, **kwargs):
+        out = real(*args, **kwargs)
+        _deliver(sig)
+        return out
+    return wrapped
+
+
+def test_a_signal_inside_an_atomic_writes_mkstemp_leaves_nothing_behind(tmp_path, monkeypatch):
+    import tempfile
+
+    from swarmfit.io import write_text_atomic
+
+    monkeypatch.setattr(tempfile, "mkstemp", _signal_after(tempfile.mkstemp, signal.SIGTERM))
+    with stop_signals_as_interrupt(), pytest.raises(Terminated):
+        write_text_atomic(tmp_path / "out.txt", "x")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_signal_during_an_atomic_folders_swap_acts_after_it(tmp_path, monkeypatch):
+    from swarmfit.io import atomic_dir
+
+    target = tmp_path / "model"
+    target.mkdir()
+    (target / "old.json").write_text("old")
+    monkeypatch.setattr(os, "replace", _signal_after(os.replace, signal.SIGTERM))   # between the two renames
+    with stop_signals_as_interrupt(), pytest.raises(Terminated):
+        with atomic_dir(target) as tmp:
+            (tmp / "new.json").write_text("new")
+    monkeypatch.undo()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["model"] and os.listdir(target) == ["new.json"]
