@@ -96,6 +96,7 @@ from .trials import (
     POSTERIOR_STATS,
     TrialJob,
     TrialRecord,
+    _natural_key,
     discover_study,
     discover_unknown,
     fit_trials,
@@ -448,6 +449,12 @@ def _check_outlier_options(outlier_rule: str, outlier_rate: float) -> None:
         raise UserInputError(f"outlier rule: expected one of {', '.join(OUTLIER_RULES)}, got {outlier_rule!r}")
 
 
+def _in_study_order(records: list[TrialRecord], players: list[str]) -> list[TrialRecord]:
+    """Records by player (the study's order; a player folder's dangling link last), then file name."""
+    order = {p: i for i, p in enumerate(players)}
+    return sorted(records, key=lambda r: (order.get(r.player, len(order)), _natural_key(Path(r.file).name)))
+
+
 def run_study(
     data_dir: str | os.PathLike,
     out_dir: str | os.PathLike | None = None,
@@ -563,8 +570,8 @@ def run_study(
     try:
         if baselines:
             min_trials = max(min_trials, MIN_TRIALS_BASELINES)
-        usable, excluded = usable_trials(records[:n_known] + links, list(players), data_dir, min_trials=min_trials,
-                                         log=log)
+        usable, excluded = usable_trials(_in_study_order(records[:n_known] + links, list(players)), list(players),
+                                         data_dir, min_trials=min_trials, log=log)
         check_distinct_strokes(usable, data_dir, min_trials=min_trials)
         fps = float(next(iter(usable.values()))[0].fps)
         signatures = trial_signatures(usable, fps, outlier_rule, outlier_rate, seed)

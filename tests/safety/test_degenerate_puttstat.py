@@ -81,19 +81,6 @@ def test_a_repeated_frame_column_is_named(tmp_path, capsys):
     refused(["fit", cloud], tmp_path, capsys, "stroke.csv", "column 'frame' appears twice (columns 1 and 3)")
 
 
-def test_a_study_trial_with_a_repeated_column_is_excluded_naming_it(tmp_path, capsys):
-    data = study_folder(tmp_path, n=5)
-    bad = data / "bob" / "trial_03.csv"
-    bad.write_text("frame,x_cm,x_cm\n" + "".join(f"{ln},0\n" for ln in bad.read_text().splitlines()[1:]))
-    before = snapshot(data)
-    code, _, err = run_main("puttstat", ["study", data, "-o", tmp_path / "model", *STUDY], capsys)
-    assert code == 0, err
-    assert err == f"puttstat study: note: excluded {bad}: {bad}: column 'x_cm' appears twice (columns 2 and 3)\n"
-    excluded = json.loads((tmp_path / "model" / "evaluation.json").read_text())["excluded"]
-    assert [(e["player"], e["trial"]) for e in excluded] == [("bob", "trial_03")]
-    assert_kept(before, data)
-
-
 # ---------------------------------------------------------------- values too large to compute with
 @pytest.mark.parametrize("row, line, words", [
     (6, "5,1e300", ["row 6", "x_cm", "1e+300"]),
@@ -201,39 +188,37 @@ def test_a_player_whose_trials_are_one_stroke_is_refused_naming_it(tmp_path, cap
             "study/bob", "only 1 distinct stroke", "trial_01 and trial_02")
 
 
-# ---------------------------------------------------------------- dangling links
-@pytest.fixture(scope="module")
-def dangling_study(tmp_path_factory):
-    """A study with a trial's link and a player folder's link whose targets are gone."""
-    root = tmp_path_factory.mktemp("dangling")
-    data = study_folder(root)
-    (data / "ann" / "trial_05.csv").symlink_to(root / "moved" / "trial_05.csv")
-    (data / "dan").symlink_to(root / "external-disk" / "dan")
-    return root, data
-
-
-def test_a_dangling_link_is_listed_in_excluded_with_a_note(dangling_study, capsys):
-    root, data = dangling_study
+# ---------------------------------------------------------------- excluded, named: the study goes on
+def test_dangling_links_and_a_repeated_column_are_listed_in_excluded_with_a_note(tmp_path, capsys):
+    """A trial's link and a player folder's link whose targets are gone (were skipped without a
+    word), and a trial with a repeated column: each excluded with its reason, a note each."""
+    data = study_folder(tmp_path, n=5)
+    (data / "ann" / "trial_06.csv").symlink_to(tmp_path / "moved" / "trial_06.csv")
+    (data / "dan").symlink_to(tmp_path / "external-disk" / "dan")
+    bad = data / "bob" / "trial_03.csv"
+    bad.write_text("frame,x_cm,x_cm\n" + "".join(f"{ln},0\n" for ln in bad.read_text().splitlines()[1:]))
     before = snapshot(data)
-    code, out, err = run_main("puttstat", ["study", data, "-o", root / "model", *STUDY], capsys)
+    code, out, err = run_main("puttstat", ["study", data, "-o", tmp_path / "model", *STUDY], capsys)
     assert code == 0, err
-    assert err.splitlines() == [
-        f"puttstat study: note: excluded {data / 'ann' / 'trial_05.csv'}: dangling link to "
-        f"{root / 'moved' / 'trial_05.csv'}",
-        f"puttstat study: note: excluded {data / 'dan'}: player folder: dangling link to "
-        f"{root / 'external-disk' / 'dan'}"]
-    evaluation = json.loads((root / "model" / "evaluation.json").read_text())
-    assert evaluation["excluded"] == [
-        {"player": "ann", "trial": "trial_05", "file": str(data / "ann" / "trial_05.csv"),
-         "reason": f"dangling link to {root / 'moved' / 'trial_05.csv'}"},
-        {"player": "dan", "trial": "", "file": str(data / "dan"),
-         "reason": f"player folder: dangling link to {root / 'external-disk' / 'dan'}"}]
-    assert sorted(evaluation["players"]) == ["ann", "bob"] and "excluded trials: 2" in out
+    reasons = [f"dangling link to {tmp_path / 'moved' / 'trial_06.csv'}",
+               f"{bad}: column 'x_cm' appears twice (columns 2 and 3)",
+               f"player folder: dangling link to {tmp_path / 'external-disk' / 'dan'}"]
+    files = [data / "ann" / "trial_06.csv", bad, data / "dan"]
+    assert err.splitlines() == [f"puttstat study: note: excluded {f}: {r}" for f, r in zip(files, reasons)]
+    evaluation = json.loads((tmp_path / "model" / "evaluation.json").read_text())
+    assert evaluation["excluded"] == [{"player": p, "trial": t, "file": str(f), "reason": r} for p, t, f, r in
+                                      zip(("ann", "bob", "dan"), ("trial_06", "trial_03", ""), files, reasons)]
+    assert sorted(evaluation["players"]) == ["ann", "bob"] and "excluded trials: 3" in out
     assert_kept(before, data)
-    # the same command again resumes from the saved fits; --quiet: no note
-    code, _, err = run_main("puttstat", ["study", data, "-o", root / "model", *STUDY, "-q"], capsys)
-    assert code == 0 and err == ""
-    assert_kept(before, data)
+
+
+def test_quiet_keeps_the_dangling_link_note_and_names_it_in_the_error(tmp_path, capsys):
+    """bob left with 3 trials by a dangling link: --quiet prints only the error, which names the link."""
+    data = study_folder(tmp_path, n=4)
+    (data / "bob" / "trial_04.csv").unlink()
+    (data / "bob" / "trial_04.csv").symlink_to(tmp_path / "moved.csv")
+    refused(["study", data, "-o", tmp_path / "model", *STUDY, "-q"], tmp_path, capsys,
+            "study/bob", "only 3 usable trial(s)", f"dangling link to {tmp_path / 'moved.csv'}")
 
 
 def tiny_model(folder: Path, edit) -> Path:
