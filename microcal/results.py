@@ -44,6 +44,7 @@ import numpy as np
 
 from swarmfit.errors import InputFileNotFound, UserInputError
 from swarmfit.io import atomic_dir, check_writable, read_json
+from swarmfit.outputs import record_entries
 
 from . import __version__
 
@@ -246,6 +247,7 @@ def save_task(save_dir: str | os.PathLike, task: str, *, result: Mapping[str, An
         "result": dict(result),
     })
     root.mkdir(exist_ok=True)
+    record_entries(root, [name])          # the save folder lists what this toolkit put there
     with atomic_dir(root / name) as tmp:
         (tmp / "result.json").write_text(json.dumps(meta, indent=2, allow_nan=False) + "\n")
         for table_name, frame in (tables or {}).items():

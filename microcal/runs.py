@@ -37,6 +37,7 @@ from typing import Any, Callable, Mapping, Sequence
 from swarmfit.cli.framework import detail, is_quiet, note, positive_int
 from swarmfit.errors import UserInputError
 from swarmfit.io import read_json
+from swarmfit.outputs import record_entries
 from swarmfit.runner import Checkpoint, Unit, add_execution_options, execution_from_args, run_units
 
 __all__ = ["RunOptions", "add_runs_options", "run_options", "input_digest", "checkpoint_dir", "saved_seed"]
@@ -242,6 +243,7 @@ def run_options(args: argparse.Namespace, task: str, *, inputs: Mapping[str, Any
         folder = checkpoint_dir(args.save, name or task)
         out.made = [p for p in (Path(args.save), folder) if not p.exists()]
         Path(args.save).mkdir(exist_ok=True)
+        record_entries(args.save, [folder.name])
         out.checkpoint = Checkpoint(folder, signature, force=bool(getattr(args, "force", False)))
         if out.checkpoint.resumed:
             note(args, f"resuming: {out.checkpoint.resumed} of {settings.get('runs')} runs already saved in {folder}")

@@ -591,7 +591,7 @@ def run_study(
         result = StudyResult(rows, excluded, signatures, model, evaluation, timings=timings, settings=settings)
         if out_dir is not None:
             result.out_dir = write_study(result, out_dir, components=components, figures=figures,
-                                         checkpoint=checkpoint)
+                                         checkpoint=checkpoint, force=force)
         timings["total_s"] = time.perf_counter() - t0
         return result
     except UserInputError:
@@ -601,7 +601,7 @@ def run_study(
 
 
 def write_study(result: StudyResult, out_dir, *, components: int = 3, figures: bool = True,
-                checkpoint: Checkpoint | None = None) -> Path:
+                checkpoint: Checkpoint | None = None, force: bool = False) -> Path:
     """Write ``fits.csv``, ``signatures.csv``, ``evaluation.json``, ``model.json``,
     ``trials.npz``, ``run.json`` and the figures into ``out_dir`` atomically (keeping the
     trial fits of ``checkpoint``, the folder's own, in the new version).
@@ -617,6 +617,9 @@ def write_study(result: StudyResult, out_dir, *, components: int = 3, figures: b
         Draw the figures.
     checkpoint : swarmfit.runner.Checkpoint, optional
         The trial fits saved in ``out_dir`` (kept in the new version).
+    force : bool
+        ``out_dir`` may hold files this toolkit did not write (they are kept; see
+        :func:`swarmfit.io.atomic_dir`).
 
     Returns
     -------
@@ -625,7 +628,7 @@ def write_study(result: StudyResult, out_dir, *, components: int = 3, figures: b
     """
     fits = _fits_table(result.fits, components)
     table = signature_table(result.signatures)
-    with atomic_dir(out_dir) as tmp:
+    with atomic_dir(out_dir, force=force) as tmp:
         fits.to_csv(tmp / "fits.csv", index=False)
         table.to_csv(tmp / "signatures.csv", index=False)
         write_json_atomic(tmp / "evaluation.json", result.evaluation)

@@ -28,6 +28,7 @@ from typing import Any
 
 from .errors import UserInputError
 from .io import atomic_path, check_writable, read_json, write_json_atomic
+from .outputs import claim_folder, foreign_entries, record_entries
 from .signals import signals_deferred
 
 __all__ = ["Checkpoint", "first_difference", "CHECKPOINT_FORMAT", "MANIFEST", "UNITS_DIR", "UNIT_KEY"]
@@ -59,6 +60,18 @@ def _check_place(folder: Path) -> None:
         above = above.parent
     if not above.is_dir() or not os.access(above, os.W_OK):
         raise UserInputError(f"{folder}: cannot write output: {above} is not a writable folder")
+
+
+def _check_owned(folder: Path, force: bool) -> None:
+    """An existing ``folder`` holds only this toolkit's files (or ``force``), and never a
+    ``checkpoint.json`` or ``units/`` it did not write (those would be replaced)."""
+    if not folder.is_dir():
+        return
+    claim_folder(folder, force=force)
+    taken = sorted({MANIFEST, UNITS_DIR} & set(foreign_entries(folder)))
+    if taken:
+        raise UserInputError(f"{folder / taken[0]}: not written by this toolkit, so it is not replaced; "
+                             f"move it away or choose another folder")
 
 
 def first_difference(old: Any, new: Any, path: str = "") -> str | None:
@@ -142,6 +155,7 @@ rerun with --force to discard them and start over, or choose another folder
         self.folder = Path(folder)
         self.signature = _as_json(signature)
         _check_place(self.folder)
+        _check_owned(self.folder, force)
         self.units_dir = self.folder / UNITS_DIR
         manifest = self.folder / MANIFEST
         self.resumed = 0
@@ -169,6 +183,7 @@ rerun with --force to discard them and start over, or choose another folder
         if self._ready:
             return
         self.folder.mkdir(parents=True, exist_ok=True)
+        record_entries(self.folder, [MANIFEST, UNITS_DIR])   # ours before they exist
         self.clear()
         write_json_atomic(self.folder / MANIFEST, {"format": CHECKPOINT_FORMAT, "signature": self.signature})
         self._ready = True

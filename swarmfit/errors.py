@@ -20,6 +20,23 @@ class InputFileNotFound(FileNotFoundError):
         return self.args[0] if self.args else "file not found"
 
 
+class OutputFailure(OSError):
+    """The environment refused to write an output (a full disk, a permission, a read-only
+    file system): the message names the output the user asked for and the cause.
+
+    The command lines print it as one line and exit with code 1 (:func:`swarmfit.io.run_cli`).
+
+    Examples
+    --------
+    >>> import errno
+    >>> str(OutputFailure(errno.ENOSPC, "cannot write output: No space left on device", "out/model.json"))
+    'out/model.json: cannot write output: No space left on device'
+    """
+
+    def __str__(self) -> str:
+        return f"{self.filename}: {self.strerror}" if self.filename is not None else str(self.strerror)
+
+
 class ObjectiveError(UserInputError):
     """The objective misbehaved (wrong shape, NaN) or raised.
 

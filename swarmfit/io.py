@@ -5,13 +5,15 @@ import contextlib
 import json
 import os
 import shutil
+import stat
 import sys
 import tempfile
 import traceback
 from pathlib import Path
 from typing import Callable, Iterator
 
-from .errors import InputFileNotFound, UserInputError
+from .errors import InputFileNotFound, OutputFailure, UserInputError
+from .outputs import MANIFEST, claim_folder, foreign_entries, owned_entries, record_entries, write_manifest
 from .signals import StopSignals, exit_code, signal_name, signals_deferred, stop_signals_as_interrupt
 
 __all__ = [
@@ -20,6 +22,7 @@ __all__ = [
     "write_text_atomic",
     "write_json_atomic",
     "check_writable",
+    "current_umask",
     "read_json",
     "run_cli",
     "report_internal_error",
@@ -35,8 +38,9 @@ def check_writable(path: str | os.PathLike, folder: bool | None = None) -> Path:
     path : str | os.PathLike
         File path.
     folder : bool, optional
-        ``False``: ``path`` is a file to write, so an existing folder there is an error;
-        ``True``: a folder to write, so an existing file there is an error; ``None``: either.
+        ``False``: ``path`` is a file to write, so an existing folder there (or a name ending
+        with ``/``) is an error; ``True``: a folder to write, so an existing file there is an
+        error; ``None``: either.
 
     Returns
     -------
@@ -49,6 +53,9 @@ def check_writable(path: str | os.PathLike, folder: bool | None = None) -> Path:
     >>> check_writable(os.path.join(d, "out.csv")).name
     'out.csv'
     """
+    if folder is False and os.fspath(path).endswith(("/", os.sep)):
+        raise UserInputError(f"{os.fspath(path)}: cannot write output: the name ends with '/' (a folder), "
+                             f"expected a file name")
     path = Path(path)
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
@@ -60,6 +67,42 @@ def check_writable(path: str | os.PathLike, folder: bool | None = None) -> Path:
     if folder is True and path.exists() and not path.is_dir():
         raise UserInputError(f"{path}: cannot write output: it is a file, expected a folder")
     return path
+
+
+def current_umask() -> int:
+    """The process's umask (read without changing it where the system tells it).
+
+    Returns
+    -------
+    int
+
+    Examples
+    --------
+    >>> 0 <= current_umask() <= 0o777
+    True
+    """
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def _output_failure(exc: OSError, target: Path, tmp: Path | None = None) -> OSError:
+    """``exc`` (the environment refused: a full disk, a permission, ...) naming the output the
+    user asked for instead of our temporary name (or nothing, as a failed ``write`` does)."""
+    name = os.fspath(exc.filename) if exc.filename is not None else None
+    if name is None or tmp is None:
+        name = os.fspath(target)
+    elif name.startswith(os.fspath(tmp)):
+        name = os.fspath(target) + name[len(os.fspath(tmp)):]
+    cause = exc.strerror or str(exc) or type(exc).__name__
+    return OutputFailure(exc.errno, f"cannot write output: {cause}", name)
 
 
 @contextlib.contextmanager
@@ -90,39 +133,77 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
     >>> open(target).read()
     'hello'
     """
-    path = Path(path)
-    check_writable(path)
+    path = check_writable(path, folder=False)
     suffix = suffix if suffix is not None else path.suffix
+    mode = _file_mode(path)
     tmp_path = None
     try:
         with signals_deferred():   # Ctrl-C or SIGTERM inside mkstemp would leave the file behind
             fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f".tmp{suffix}", dir=path.parent or ".")
             os.close(fd)
             tmp_path = Path(tmp)
+            os.chmod(tmp_path, mode)  # mkstemp makes 0600: a replaced file keeps its mode, a new one the umask's
         yield tmp_path
         os.replace(tmp_path, path)
-    except BaseException:
+    except BaseException as exc:
         if tmp_path is not None:
             with contextlib.suppress(FileNotFoundError):
                 tmp_path.unlink()
+        if _ours(exc, tmp_path):
+            raise _output_failure(exc, path, tmp_path) from None
         raise
 
 
-@contextlib.contextmanager
-def atomic_dir(path: str | os.PathLike) -> Iterator[Path]:
-    """Yield a temporary folder beside ``path``; move it into place on success.
+def _ours(exc: BaseException, tmp: Path | None) -> bool:
+    """Whether ``exc`` is the environment refusing to write our temporary ``tmp`` (a full disk:
+    no file name; a permission: the temporary's name; no temporary yet: making it failed), not
+    an error about an input."""
+    if not isinstance(exc, OSError) or isinstance(exc, OutputFailure):
+        return False
+    return tmp is None or exc.filename is None or os.fspath(exc.filename).startswith(os.fspath(tmp))
 
-    An existing folder at ``path`` is replaced only once the new one is complete.
+
+def _file_mode(path: Path) -> int:
+    """The mode a file written at ``path`` gets: the replaced file's, else ``0o666`` less the umask."""
+    try:
+        return stat.S_IMODE(path.stat().st_mode) if path.is_file() else 0o666 & ~current_umask()
+    except OSError:
+        return 0o666 & ~current_umask()
+
+
+@contextlib.contextmanager
+def atomic_dir(path: str | os.PathLike, *, force: bool = False) -> Iterator[Path]:
+    """Yield a temporary folder beside ``path``; move its entries into place on success.
+
+    ``path`` must be new, empty, or a folder this toolkit wrote (its manifest,
+    :data:`swarmfit.outputs.MANIFEST`, lists every entry), else it is refused before the body
+    runs unless ``force``. A new folder, or one holding only this toolkit's entries, is replaced
+    whole, in one rename, once the new one is complete. With ``force``, a folder holding other
+    files keeps them: each new entry is moved in, the entries the old manifest listed and the new
+    version lacks are removed, nothing else is touched; a new entry whose name is taken by a
+    file this toolkit did not write is refused before anything moves. The new manifest lists the
+    new entries.
 
     Parameters
     ----------
     path : str or os.PathLike
         The folder to write.
+    force : bool
+        Write into a folder holding files this toolkit did not write (they are kept).
 
     Yields
     ------
     Path
         The temporary folder to fill; moved onto ``path`` when the block ends without error.
+
+    Raises
+    ------
+    UserInputError
+        ``path`` holds files this toolkit did not write (without ``force``), or a new entry's
+        name is taken by one.
+    OutputFailure
+        The environment refused (a full disk, a permission), naming the output, not the
+        temporary; nothing is left half-written.
 
     Examples
     --------
@@ -131,28 +212,67 @@ def atomic_dir(path: str | os.PathLike) -> Iterator[Path]:
     >>> with atomic_dir(target) as tmp:
     ...     _ = (tmp / "x.json").write_text("{}")
     >>> sorted(os.listdir(target))
-    ['x.json']
+    ['swarmfit-manifest.json', 'x.json']
     """
-    path = Path(path)
-    check_writable(path)
+    path = claim_folder(path, force=force)
     tmp = None
     try:
         with signals_deferred():   # Ctrl-C or SIGTERM inside mkdtemp would leave the folder behind
             tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or "."))
+            os.chmod(tmp, 0o777 & ~current_umask())  # mkdtemp makes 0700
         yield tmp
-        with signals_deferred():   # nor cut the swap: the old folder moved aside, the new one not in place
-            if path.exists():
-                old = path.with_name(f".{path.name}.old")
-                shutil.rmtree(old, ignore_errors=True)
-                os.replace(path, old)
-                os.replace(tmp, path)
-                shutil.rmtree(old, ignore_errors=True)
+        entries = [n for n in os.listdir(tmp) if n != MANIFEST]
+        with signals_deferred():   # nor cut the swap or merge half-way
+            if foreign_entries(path):
+                _merge_into(tmp, path, entries)
             else:
-                os.replace(tmp, path)
-    except BaseException:
+                write_manifest(tmp, entries)
+                _swap_in(tmp, path)
+    except BaseException as exc:
         if tmp is not None:
             shutil.rmtree(tmp, ignore_errors=True)
+        if _ours(exc, tmp):
+            raise _output_failure(exc, path, tmp) from None
         raise
+
+
+def _swap_in(tmp: Path, path: Path) -> None:
+    """Put the finished ``tmp`` at ``path`` in one rename (the old version, all ours, goes)."""
+    if not path.exists():
+        os.replace(tmp, path)
+        return
+    old = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp-old", dir=path.parent or "."))
+    os.replace(path, old / path.name)
+    os.replace(tmp, path)
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def _merge_into(tmp: Path, path: Path, entries: list[str]) -> None:
+    """Move ``entries`` of ``tmp`` into ``path``, which also holds files this toolkit did not
+    write: those stay; the old manifest's entries that the new version lacks go."""
+    foreign = set(foreign_entries(path))
+    taken = sorted(set(entries) & foreign)
+    if taken:
+        raise UserInputError(f"{path / taken[0]}: not written by this toolkit, so it is not replaced; "
+                             f"move it away or choose another folder")
+    owned = owned_entries(path) or set()
+    record_entries(path, entries)                # listed before they appear: a kill leaves no stranger
+    trash = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp-old", dir=path.parent or "."))
+    try:
+        for name in entries:
+            if (path / name).is_dir() and not (path / name).is_symlink():
+                os.replace(path / name, trash / name)
+            os.replace(tmp / name, path / name)
+        for name in sorted(owned - set(entries)):
+            if (path / name).is_dir() and not (path / name).is_symlink():
+                os.replace(path / name, trash / name)
+            else:
+                with contextlib.suppress(FileNotFoundError):
+                    (path / name).unlink()
+        write_manifest(path, entries)
+    finally:
+        shutil.rmtree(trash, ignore_errors=True)
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
@@ -268,10 +388,12 @@ def run_cli(body: Callable[[], int | None], prog: str, debug: bool = False) -> i
     """Run a CLI body under the exit-code convention of every command line.
 
     User mistakes become one line on stderr and exit code 2; any other exception is an
-    internal error: one line and exit code 1 (:func:`report_internal_error`); Ctrl-C is
-    exit code 130 (with :class:`swarmfit.errors.Interrupted`, its line says what is saved and
-    how to resume). SIGTERM and SIGHUP stop the body as Ctrl-C does
-    (:func:`swarmfit.signals.stop_signals_as_interrupt`), with exit code 143 and 129.
+    internal error: one line and exit code 1 (:func:`report_internal_error`); the environment's
+    failures (a full disk, a vanished file: an :class:`OSError` naming a path) are one line
+    ``PROG: error: PATH: CAUSE`` and exit code 1; Ctrl-C is exit code 130 (with
+    :class:`swarmfit.errors.Interrupted`, its line says what is saved and how to resume). SIGTERM
+    and SIGHUP stop the body as Ctrl-C does (:func:`swarmfit.signals.stop_signals_as_interrupt`),
+    with exit code 143 and 129.
 
     Parameters
     ----------
@@ -360,6 +482,13 @@ def _run_body(body: Callable[[], int | None], prog: str, debug: bool, stop: Stop
     except BrokenPipeError:  # the reader went away (``| head``): stop quietly
         with contextlib.suppress(OSError):
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
+    except OSError as exc:  # the environment: a full disk, a vanished file, a read-only file system
+        if debug:
+            traceback.print_exception(exc, file=sys.stderr)
+        name = getattr(exc, "filename", None)
+        print(f"{prog}: error: {f'{name}: {exc.strerror}' if name is not None and exc.strerror else _first_line(exc)}",
+              file=sys.stderr)
         return 1
     except Exception as exc:  # the last resort: never a raw traceback
         return report_internal_error(exc, prog, debug)

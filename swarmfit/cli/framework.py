@@ -36,13 +36,15 @@ import sys
 import time
 import warnings
 from dataclasses import dataclass
+from pathlib import Path
 from typing import NoReturn, Sequence
 
-from ..io import report_internal_error, report_interrupt, run_cli
+from ..io import check_writable, report_internal_error, report_interrupt, run_cli
+from ..outputs import check_apart, claim_folder
 from ..signals import stop_signals_as_interrupt
 
 __all__ = ["Parser", "CommandLine", "positive_int", "examples", "add_verbosity_options", "note", "detail",
-           "is_quiet", "is_verbose", "leaf_parsers"]
+           "is_quiet", "is_verbose", "leaf_parsers", "PathRoles", "declare_paths", "guard_paths"]
 
 
 class Parser(argparse.ArgumentParser):
@@ -296,6 +298,102 @@ def positive_int(text: str) -> int:
 
 
 @dataclass(frozen=True)
+class PathRoles:
+    """Which of a command's arguments are paths it reads, files it writes and folders it writes.
+
+    Attributes
+    ----------
+    inputs : tuple of str
+        Argument names (``dest``) holding input files or folders (a path or a list of them).
+    files : tuple of str
+        Argument names holding output files.
+    folders : tuple of str
+        Argument names holding output folders.
+    """
+
+    inputs: tuple[str, ...] = ()
+    files: tuple[str, ...] = ()
+    folders: tuple[str, ...] = ()
+
+
+def declare_paths(parser: argparse.ArgumentParser, *, inputs: Sequence[str] = (), files: Sequence[str] = (),
+                  folders: Sequence[str] = ()) -> PathRoles:
+    """Tell the framework which arguments of a command are inputs and outputs.
+
+    Before the command runs, :func:`guard_paths` refuses an output equal to an input, inside an
+    input folder or containing an input, an output file name ending with ``/``, and an existing
+    output folder holding files this toolkit did not write (unless ``--force``).
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser.
+    inputs, files, folders : sequence of str
+        Argument names (``dest``) of the inputs, the output files and the output folders.
+
+    Returns
+    -------
+    PathRoles
+        What was declared (also the parser's default ``path_roles``).
+
+    Examples
+    --------
+    >>> p = Parser(prog="tool")
+    >>> _ = p.add_argument("data"); _ = p.add_argument("-o", "--output")
+    >>> declare_paths(p, inputs=["data"], folders=["output"]).folders
+    ('output',)
+    """
+    roles = PathRoles(tuple(inputs), tuple(files), tuple(folders))
+    parser.set_defaults(path_roles=roles)
+    return roles
+
+
+def _paths(args: argparse.Namespace, names: Sequence[str]) -> list:
+    out: list = []
+    for name in names:
+        value = getattr(args, name, None)
+        values = value if isinstance(value, (list, tuple)) else [value]
+        out += [v for v in values if v is not None and str(v) not in ("", "-")]
+    return out
+
+
+def guard_paths(args: argparse.Namespace) -> None:
+    """Check a command's declared paths (:func:`declare_paths`) before it does any work.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (``path_roles`` from :func:`declare_paths`; ``force`` if the
+        command has ``--force``).
+
+    Raises
+    ------
+    swarmfit.errors.UserInputError
+        An output equal to, inside or containing an input; an output file name ending with
+        ``/``; an output folder holding files this toolkit did not write, without ``--force``.
+
+    Examples
+    --------
+    >>> import argparse
+    >>> args = argparse.Namespace(data="study", output="study/model", path_roles=PathRoles(("data",), (), ("output",)))
+    >>> guard_paths(args)
+    Traceback (most recent call last):
+    ...
+    swarmfit.errors.UserInputError: study/model: output inside the input folder study; choose an output outside it
+    """
+    roles = getattr(args, "path_roles", None)
+    if roles is None:
+        return
+    files, folders = _paths(args, roles.files), _paths(args, roles.folders)
+    check_apart(files + folders, _paths(args, roles.inputs))
+    for name in files:
+        check_writable(name, folder=False)
+    for name in folders:
+        if Path(name).exists():
+            claim_folder(name, force=bool(getattr(args, "force", False)))
+
+
+@dataclass(frozen=True)
 class CommandLine:
     """One command-line tool: its name, description, command modules and version.
 
@@ -417,7 +515,7 @@ class CommandLine:
         args.command_line = [self.prog, *argv]  # what a command records with its results
         with _verbosity(args):
             t0 = time.perf_counter()
-            code = run_cli(lambda: args.func(args), self.prog, debug=debug)
+            code = run_cli(lambda: guard_paths(args) or args.func(args), self.prog, debug=debug)
             detail(args, f"exit code {code} after {time.perf_counter() - t0:.2f} s",
                    prog=f"{self.prog} {args.command}")
         return code
