@@ -34,6 +34,7 @@ from pyswarms_anchor import isolated_pyswarms
 
 from swarmfit.benchmarks import golf_rastrigin as gr
 from swarmfit.benchmarks.functions import rastrigin_fun
+from swarmfit.io import write_files_atomic
 from swarmfit.optimizers import resolve
 
 GOAL_MEDIAN = 10.0
@@ -161,7 +162,7 @@ def main(argv: list[str] | None = None) -> int:
     t_anchor = time.perf_counter() - t1
 
     table = pd.concat([experiment.summary, pd.DataFrame([anchor])], ignore_index=True)
-    paths += gr.write_all(args.output, {"rastrigin_bench.csv": lambda p: table.to_csv(p, index=False)})
+    paths += write_files_atomic(args.output, {"rastrigin_bench.csv": lambda p: table.to_csv(p, index=False)})
     print(f"Rastrigin-{dim} (golf paper section 6.1 / Fig. 10), median best over trials; paper budget = "
           f"{iterations} iterations x {particles} particles = {experiment.paper_budget:g} evaluations")
     print(gr.format_summary(table))

@@ -10,7 +10,7 @@ import sys
 import tempfile
 import traceback
 from pathlib import Path
-from typing import Callable, Iterator
+from typing import Callable, Iterator, Mapping
 
 from .errors import InputFileNotFound, OutputFailure, UserInputError
 from .outputs import MANIFEST, claim_folder, foreign_entries, owned_entries, record_entries, write_manifest
@@ -21,6 +21,7 @@ __all__ = [
     "atomic_dir",
     "write_text_atomic",
     "write_json_atomic",
+    "write_files_atomic",
     "check_writable",
     "current_umask",
     "read_json",
@@ -273,6 +274,54 @@ def _merge_into(tmp: Path, path: Path, entries: list[str]) -> None:
     finally:
         shutil.rmtree(trash, ignore_errors=True)
         shutil.rmtree(tmp, ignore_errors=True)
+
+
+def write_files_atomic(folder: str | os.PathLike, writers: Mapping[str, Callable[[Path], None]]) -> list[Path]:
+    """Write several files into ``folder`` (made if needed): all of them or none.
+
+    ``writers`` maps a file name to ``writer(tmp_path)``. Every file is first written to a
+    temporary name beside its target; the files are renamed into place only when all of them
+    are complete, and the temporaries are removed on any error. The names are recorded in the
+    folder's manifest (:mod:`swarmfit.outputs`) first; a name taken by a file this toolkit did
+    not write is refused before anything is written.
+
+    Parameters
+    ----------
+    folder : str | os.PathLike
+        The output folder (its parent must exist).
+    writers : Mapping[str, Callable[[Path], None]]
+        File name -> function writing that file's content to the path it is given.
+
+    Returns
+    -------
+    list[Path]
+        The files written, in the order of ``writers``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> d = tempfile.mkdtemp()
+    >>> [p.name for p in write_files_atomic(d, {"a.txt": lambda p: p.write_text("a")})]
+    ['a.txt']
+    """
+    out = check_writable(folder, folder=True)
+    taken = sorted(set(writers) & set(foreign_entries(out)))
+    if taken:
+        raise UserInputError(f"{out / taken[0]}: not written by this toolkit, so it is not replaced; "
+                             f"move it away or choose another folder")
+    made = not out.exists()
+    try:
+        out.mkdir(exist_ok=True)
+        record_entries(out, writers)
+        with contextlib.ExitStack() as stack:
+            temps = [stack.enter_context(atomic_path(out / name)) for name in writers]
+            for tmp, writer in zip(temps, writers.values()):
+                writer(tmp)
+    except BaseException:
+        if made:  # nothing half-written: a folder made here goes again
+            shutil.rmtree(out, ignore_errors=True)
+        raise
+    return [out / name for name in writers]
 
 
 def write_text_atomic(path: str | os.PathLike, text: str) -> Path:

@@ -21,7 +21,6 @@ alongside at the same budgets, and ``clpso`` as the strong swarm variant.
 """
 from __future__ import annotations
 
-import contextlib
 import os
 import sys
 from dataclasses import dataclass, field
@@ -32,13 +31,14 @@ import numpy as np
 import pandas as pd
 
 from ..errors import UserInputError
+from ..io import write_files_atomic
 from ..optimizers import resolve
 from ..study import repeat, table_for_csv
 from .functions import rastrigin
 
 __all__ = ["CANDIDATES", "METHOD_OPTIONS", "SLOW_PREFIXES", "usable", "default_methods",
            "run_experiment", "summarise", "format_summary", "curve_table", "plot_curves",
-           "write_outputs", "write_all", "check_output_dir", "RastriginExperiment", "experiment_signature", "RUNS_DIR"]
+           "write_outputs", "check_output_dir", "RastriginExperiment", "experiment_signature", "RUNS_DIR"]
 
 #: the folder of the saved runs inside the output folder (``swarmfit bench rastrigin``)
 RUNS_DIR = "rastrigin.runs"
@@ -411,57 +411,10 @@ def check_output_dir(outdir: str | os.PathLike) -> Path:
     return out
 
 
-def write_all(outdir: str | os.PathLike, writers: Mapping[str, Callable[[Path], None]]) -> list[Path]:
-    """Write several files into ``outdir`` (created if needed): all of them or none.
-
-    ``writers`` maps a file name to ``writer(tmp_path)``. Every file is first written to a
-    temporary name beside its target; the files are renamed into place only when all of
-    them are complete, and the temporaries are removed on any error.
-
-    Parameters
-    ----------
-    outdir : str | os.PathLike
-    writers : Mapping[str, Callable[[Path], None]]
-
-    Returns
-    -------
-    list[Path]
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> d = tempfile.mkdtemp()
-    >>> [p.name for p in write_all(d, {"a.txt": lambda p: p.write_text("a")})]
-    ['a.txt']
-    """
-    import tempfile
-
-    out = check_output_dir(outdir)
-    out.mkdir(exist_ok=True)
-    targets = [out / name for name in writers]
-    temps: list[Path] = []
-    try:
-        for t in targets:
-            fd, name = tempfile.mkstemp(prefix=f".{t.name}.", suffix=".tmp", dir=out)
-            os.close(fd)
-            temps.append(Path(name))
-        for tmp, writer in zip(temps, writers.values()):
-            writer(tmp)
-        mode = 0o666 & ~_umask()
-        for tmp, target in zip(temps, targets):
-            os.chmod(tmp, mode)  # mkstemp makes 0600 files; give the usual permissions
-            os.replace(tmp, target)
-    finally:
-        for tmp in temps:
-            with contextlib.suppress(FileNotFoundError):
-                tmp.unlink()
-    return targets
-
-
 def write_outputs(experiment: RastriginExperiment, outdir: str | os.PathLike) -> list[Path]:
     """Write ``rastrigin_runs.csv``, ``rastrigin_summary.csv``, ``rastrigin_curves.csv``
     (median/IQR best-so-far against evaluations) and ``rastrigin.png`` into ``outdir``: all
-    of them or none (see :func:`write_all`).
+    of them or none (see :func:`swarmfit.io.write_files_atomic`).
 
     Parameters
     ----------
@@ -473,18 +426,12 @@ def write_outputs(experiment: RastriginExperiment, outdir: str | os.PathLike) ->
     list[Path]
     """
 
-    return write_all(outdir, {
+    return write_files_atomic(outdir, {
         "rastrigin_runs.csv": lambda p: table_for_csv(experiment.study.table).to_csv(p, index=False),
         "rastrigin_summary.csv": lambda p: experiment.summary.to_csv(p, index=False),
         "rastrigin_curves.csv": lambda p: curve_table(experiment).to_csv(p, index=False),
         "rastrigin.png": lambda p: plot_curves(experiment, p),
     })
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
 
 
 def print_progress(done: int, total: int) -> None:

@@ -19,6 +19,7 @@ import sys
 from ..benchmarks import FUNCTIONS, coco, make_problem
 from ..benchmarks import golf_rastrigin as gr
 from ..errors import UserInputError
+from ..io import write_files_atomic
 from ..runner import Checkpoint, add_execution_options, execution_from_args
 from ..study import normalise_methods, repeat, table_for_csv
 from .framework import examples, is_quiet, positive_int
@@ -136,7 +137,7 @@ def _run_coco(args) -> int:
     result = coco.run_coco(args.methods, functions=args.functions, dimensions=args.dims,
                            instances=args.instances, budget_multiplier=args.budget, runs=args.runs,
                            seed=args.seed, executor=args.executor, n_workers=args.workers)
-    paths = gr.write_all(args.output, {
+    paths = write_files_atomic(args.output, {
         "coco_hits.csv": lambda p: result.hits.to_csv(p, index=False),
         "coco_ecdf.csv": lambda p: result.ecdf.to_csv(p, index=False),
         "coco_ecdf.png": lambda p: coco.plot_ecdf(result, p),
@@ -220,7 +221,7 @@ def _run_runs(args) -> int:
                    n_workers=execution["workers"], keep_traces=False, checkpoint=checkpoint,
                    progress=not getattr(args, "quiet", False) and sys.stderr.isatty())
     summary = study.summary(threshold=args.target)
-    paths = gr.write_all(args.output, {
+    paths = write_files_atomic(args.output, {
         "runs.csv": lambda p: table_for_csv(study.table).to_csv(p, index=False),
         "summary.csv": lambda p: summary.to_csv(p, index=False),
     })

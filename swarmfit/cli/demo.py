@@ -13,8 +13,9 @@ import json
 import numpy as np
 
 from ..benchmarks import rastrigin, rosenbrock
-from ..benchmarks.golf_rastrigin import check_output_dir, usable, write_all
+from ..benchmarks.golf_rastrigin import check_output_dir, usable
 from ..errors import UserInputError
+from ..io import write_files_atomic
 from ..study import repeat, table_for_csv
 from .framework import examples, note, positive_int
 
@@ -118,7 +119,7 @@ def _run(args) -> int:
     study = repeat(methods, [rastrigin(args.dim), rosenbrock(args.dim)], args.runs, seed=args.seed,
                             max_evals=args.max_evals, options=options, executor=args.executor)
     summary = study.summary(threshold=SOLVED)
-    paths = write_all(args.output, {
+    paths = write_files_atomic(args.output, {
         "demo_runs.csv": lambda p: table_for_csv(study.table).to_csv(p, index=False),
         "demo_summary.csv": lambda p: summary.to_csv(p, index=False),
         "demo_convergence.png": lambda p: _plot(study, p, args.max_evals),

@@ -22,7 +22,7 @@ def test_bench_rastrigin_writes_runs_summary_curves_and_figure(rastrigin):
     code, _, out = rastrigin
     assert code == 0
     assert sorted(os.listdir(out)) == ["rastrigin.png", "rastrigin.runs", "rastrigin_curves.csv",
-                                       "rastrigin_runs.csv", "rastrigin_summary.csv"]
+                                       "rastrigin_runs.csv", "rastrigin_summary.csv", "swarmfit-manifest.json"]
     assert (out / "rastrigin.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
@@ -95,7 +95,7 @@ def test_failure_while_writing_leaves_no_partial_files(tmp_path, monkeypatch):
     monkeypatch.setattr(gr, "plot_curves", broken_plot)
     with pytest.raises(RuntimeError):
         gr.write_outputs(e, out)
-    assert list(out.iterdir()) == []  # neither the CSVs nor temporaries remain
+    assert not out.exists()  # neither the CSVs nor temporaries remain, nor the folder made for them
 
 
 def test_demo_runs_and_writes(tmp_path, capsys, monkeypatch):
@@ -106,7 +106,8 @@ def test_demo_runs_and_writes(tmp_path, capsys, monkeypatch):
     out = tmp_path / "demo"
     code = main(["demo", "-o", str(out), "--runs", "2", "--max-evals", "300", "--dim", "3", "--executor", "serial"])
     assert code == 0
-    assert sorted(os.listdir(out)) == ["demo_convergence.png", "demo_runs.csv", "demo_summary.csv"]
+    assert sorted(os.listdir(out)) == ["demo_convergence.png", "demo_runs.csv", "demo_summary.csv",
+                                   "swarmfit-manifest.json"]
     runs = pd.read_csv(out / "demo_runs.csv")
     assert len(runs) == 2 * 2 * 2 and set(runs["problem"]) == {"rastrigin-3", "rosenbrock-3"}
     assert set(runs["method"]) == {"random", "pso (golf)"}
@@ -118,7 +119,7 @@ def test_bench_coco_writes_hits_ecdf_and_figure(tmp_path, capsys):
     code = main(["bench", "coco", "-o", str(out), "--methods", "random", "--functions", "1-2,8",
                  "--dims", "2", "--instances", "1", "--budget", "50", "--executor", "serial"])
     assert code == 0
-    assert sorted(os.listdir(out)) == ["coco_ecdf.csv", "coco_ecdf.png", "coco_hits.csv"]
+    assert sorted(os.listdir(out)) == ["coco_ecdf.csv", "coco_ecdf.png", "coco_hits.csv", "swarmfit-manifest.json"]
     hits = pd.read_csv(out / "coco_hits.csv")
     assert sorted(hits["function"].unique()) == [1, 2, 8] and len(hits) == 3 * 51
     ecdf = pd.read_csv(out / "coco_ecdf.csv")

@@ -15,6 +15,7 @@ from swarmfit.benchmarks import rastrigin
 from swarmfit.errors import Interrupted, UserInputError
 from swarmfit.executors import Payload, run_task
 from swarmfit.io import run_cli
+from swarmfit.outputs import write_manifest
 from swarmfit.rng import spawn_seeds
 from swarmfit.runner import (
     CHECKPOINT_FORMAT,
@@ -148,7 +149,7 @@ def test_a_new_checkpoint_is_written_at_its_first_save(tmp_path):
         run_units(divmod, [Unit("x", (1, 0))], checkpoint=ck, progress=False)
     assert not (tmp_path / "a").exists()
     assert run_units(divmod, [Unit("x", (7, 2))], checkpoint=ck, progress=False) == [(3, 1)]
-    assert sorted(os.listdir(tmp_path / "a" / "b")) == ["checkpoint.json", "units"]
+    assert sorted(os.listdir(tmp_path / "a" / "b")) == ["checkpoint.json", "swarmfit-manifest.json", "units"]
     assert Checkpoint(tmp_path / "a" / "b", {"n": 1}).keys() == ["x"]
 
 
@@ -170,6 +171,11 @@ def test_checkpoint_bad_places_and_manifests(tmp_path):
     assert not (tmp_path / "no").exists()
     (tmp_path / "other").mkdir()
     (tmp_path / "other" / "checkpoint.json").write_text('{"format": "something else"}')
+    with pytest.raises(UserInputError, match="not a folder this toolkit wrote: it holds 'checkpoint.json'"):
+        Checkpoint(tmp_path / "other", {})            # another program's checkpoint.json: never replaced
+    with pytest.raises(UserInputError, match="checkpoint.json: not written by this toolkit, so it is not replaced"):
+        Checkpoint(tmp_path / "other", {}, force=True)
+    write_manifest(tmp_path / "other", ["checkpoint.json"])
     with pytest.raises(UserInputError, match="not a checkpoint manifest"):
         Checkpoint(tmp_path / "other", {})
     (tmp_path / "other" / "checkpoint.json").write_text("{broken")
