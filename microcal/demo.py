@@ -42,6 +42,7 @@ from swarmfit.cli.steps import StepLog, text_table
 from swarmfit.csvio import write_columns
 from swarmfit.errors import UserInputError
 from swarmfit.io import write_text_atomic
+from swarmfit.outputs import claim_folder, record_entries
 
 from .cli import main
 from .colour import table5
@@ -52,6 +53,9 @@ from .synth.distortion import render_grid_image, synthetic_grid, synthetic_ruler
 from .synth.focus import PAPER_TRUTH, calibration_table, render_stack, true_steps
 from .synth.matching import TABLE4_TRUTH, template_case, tiles_case
 from .synth.points import registration_case
+
+#: what the demo writes into its folder (recorded in the folder's manifest before it is written)
+DEMO_ENTRIES = ("commands.txt", "inputs", "logs", "models", "ours", "paper", "summary.txt")
 
 __all__ = ["CalibrationSize", "FULL", "QUICK", "DemoCases", "make_cases", "run_demo", "summary_rows"]
 
@@ -303,8 +307,9 @@ def run_demo(out: str | Path = "demo-output/calibration", *, seed: int = 0, size
         if runs < 1:
             raise UserInputError(f"runs: expected a positive integer, got {runs}")
         size = replace(size, runs=int(runs))
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = claim_folder(out)            # new, empty, or a demo folder: never a user's folder
+    out.mkdir(exist_ok=True)
+    record_entries(out, DEMO_ENTRIES)
     (out / "models").mkdir(exist_ok=True)
     log = StepLog(out, "microcal", total=STEPS, stream=sys.stdout if stream is None else stream)
     log.say(f"microcal demo (seed {seed}, {size.runs} runs per method) -> {out}")

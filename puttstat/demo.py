@@ -45,6 +45,7 @@ from reports import write_report
 from swarmfit.cli.steps import StepLog, text_table
 from swarmfit.errors import UserInputError
 from swarmfit.io import atomic_path, write_json_atomic, write_text_atomic
+from swarmfit.outputs import claim_folder, record_entries
 from swarmfit.rng import make_rng, spawn_seeds
 
 from . import model
@@ -57,6 +58,10 @@ from .report import MODELS_FILE, OPTIMISERS_FILE, build_report
 from .synth.players import sample_player_params, stroke_window
 from .synth.study import SEVENTH, synth_test_strokes, write_synth_study
 from .synth.video import render_video
+
+#: what the demo writes into its folder (recorded in the folder's manifest before it is written)
+DEMO_ENTRIES = ("attribution.jsonl", "commands.txt", "compare", "fits.jsonl", "logs", "model", "recording.mp4",
+                "recording_strokes", "recording_truth.csv", "study_data", "summary.txt", "unknown_data", "videos")
 
 __all__ = ["DemoSize", "FULL", "QUICK", "DEMO_PLAYERS", "DemoResult", "recording_trajectory",
            "write_demo_study", "run_demo"]
@@ -341,6 +346,7 @@ def _compare_optimisers(log: StepLog, model: Path, strokes: list[Path], size: De
                                  paper_max_evals=size.compare_evals, seed=seed, progress=None,
                                  executor="processes" if size.compare_workers > 1 else "serial",
                                  n_workers=size.compare_workers)
+        record_entries(model, [OPTIMISERS_FILE])
         write_json_atomic(model / OPTIMISERS_FILE, res.to_json_dict())
     return res
 
@@ -353,6 +359,7 @@ def _compare_models(log: StepLog, model: Path, strokes: list[Path], seed: int) -
             out = compare_stroke_models(read_cloud(s), 4, seed=seed + i).to_json_dict()
             out["file"] = str(s)
             rows.append(out)
+        record_entries(model, [MODELS_FILE])
         write_text_atomic(model / MODELS_FILE, "".join(json.dumps(r, allow_nan=False) + "\n" for r in rows))
     return rows
 
@@ -409,8 +416,9 @@ def run_demo(out: str | Path = "demo-output/putting", *, seed: int = 0, size: De
     if n_trials is not None:
         size = replace(size, trials=int(n_trials))
     _check_size(size, players)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = claim_folder(out)            # new, empty, or a demo folder: never a user's folder
+    out.mkdir(exist_ok=True)
+    record_entries(out, DEMO_ENTRIES)
     stream = sys.stdout if stream is None else stream
     log = StepLog(out, "puttstat", total=6, stream=stream)
     log.say(f"puttstat demo (seed {seed}) -> {out}")

@@ -62,6 +62,7 @@ import swarmfit
 from swarmfit.errors import Interrupted, UserInputError
 from swarmfit.io import check_writable, write_json_atomic
 from swarmfit.optimizers import resolve
+from swarmfit.outputs import record_entries
 from swarmfit.runner import Checkpoint, dask_client
 from swarmfit.study import combine
 
@@ -289,7 +290,7 @@ def _checkpoints(save, protocols: dict, force: bool) -> dict:
     if save is None:
         return {name: None for name in protocols}
     root = check_writable(save, folder=True)   # its parent must exist; the rest is made at the first save
-    return {name: Checkpoint(root / RUNS_DIR / name, sig, force=force) for name, sig in protocols.items()}
+    return {name: Checkpoint(root / RUNS_DIR / name, sig, force=force, root=root) for name, sig in protocols.items()}
 
 
 def compare_optimisers(clouds: Sequence, methods: Sequence[str] | str | None = None, runs: int = 3, *,
@@ -396,6 +397,8 @@ def compare_optimisers(clouds: Sequence, methods: Sequence[str] | str | None = N
                                                              for m in labels},
                                  paper_max_evals=paper_max_evals if target is not None else None)
     if save is not None:
+        Path(save).mkdir(exist_ok=True)
+        record_entries(save, [RESULT_FILE])
         write_json_atomic(Path(save) / RESULT_FILE, result.to_json_dict())
     return result
 

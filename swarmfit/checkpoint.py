@@ -128,6 +128,10 @@ class Checkpoint:
         digests, seeds, options), JSON-able.
     force : bool
         Discard whatever the folder holds and start over.
+    root : str or os.PathLike, optional
+        The command's output folder when the checkpoint sits below it (``root/runs/NAME``):
+        each folder made between them is recorded in its parent's manifest
+        (:mod:`swarmfit.outputs`), so the whole tree is known as this toolkit's.
 
     Raises
     ------
@@ -151,8 +155,10 @@ rerun with --force to discard them and start over, or choose another folder
     []
     """
 
-    def __init__(self, folder: str | os.PathLike, signature: dict, *, force: bool = False):
+    def __init__(self, folder: str | os.PathLike, signature: dict, *, force: bool = False,
+                 root: str | os.PathLike | None = None):
         self.folder = Path(folder)
+        self.root = None if root is None else Path(root)
         self.signature = _as_json(signature)
         _check_place(self.folder)
         _check_owned(self.folder, force)
@@ -182,11 +188,21 @@ rerun with --force to discard them and start over, or choose another folder
         save, so work that fails before any unit leaves nothing behind)."""
         if self._ready:
             return
-        self.folder.mkdir(parents=True, exist_ok=True)
+        self._make_folder()
         record_entries(self.folder, [MANIFEST, UNITS_DIR])   # ours before they exist
         self.clear()
         write_json_atomic(self.folder / MANIFEST, {"format": CHECKPOINT_FORMAT, "signature": self.signature})
         self._ready = True
+
+    def _make_folder(self) -> None:
+        """Make the folder; below ``root``, each level is recorded in its parent's manifest."""
+        if self.root is not None and self.root in self.folder.parents:
+            above = self.root
+            for part in self.folder.relative_to(self.root).parts:
+                above.mkdir(exist_ok=True)
+                record_entries(above, [part])
+                above = above / part
+        self.folder.mkdir(parents=True, exist_ok=True)
 
     def clear(self) -> None:
         """Remove every saved unit (the folder and its manifest stay)."""

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from swarmfit.cli.framework import examples
+from swarmfit.cli.framework import declare_paths, examples
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
 from swarmfit.io import check_writable, read_json, write_json_atomic
@@ -63,6 +63,7 @@ def register(subparsers) -> None:
     add_runs_options(p, "repeat with N derived seeds (pso; the closed forms give one answer)")
     p.add_argument("--save", default=None, metavar="DIR", help="save inputs, settings and results here")
     p.set_defaults(func=run_colour)
+    declare_paths(p, inputs=["measured", "reference"], files=["output"], folders=["save"])
 
     q = subparsers.add_parser("colour-apply", help="apply a colour-correction matrix to an image",
                               description="Apply CCM.json (from microcal colour) to an RGB image in the "
@@ -77,6 +78,7 @@ def register(subparsers) -> None:
     q.add_argument("--runs", type=int, default=None, metavar="N", help="accepted for uniformity")
     q.add_argument("--save", default=None, metavar="DIR", help="save inputs, settings and results here")
     q.set_defaults(func=run_colour_apply)
+    declare_paths(q, inputs=["image", "ccm"], files=["output"], folders=["save"])
 
 
 def _result_json(fit: col.CCMFit, patch: np.ndarray, M, R) -> dict:

@@ -8,7 +8,7 @@ import json
 import sys
 from pathlib import Path
 
-from swarmfit.cli.framework import examples, is_quiet, positive_int
+from swarmfit.cli.framework import declare_paths, examples, is_quiet, positive_int
 from swarmfit.errors import UserInputError
 from swarmfit.io import check_writable
 
@@ -47,6 +47,7 @@ def register(subparsers) -> None:
                    help="print one JSON object (the folder, the reports and every command's result); the "
                         "steps' transcript goes to stderr instead of stdout")
     p.set_defaults(func=run_demo_command)
+    declare_paths(p, folders=["output"])
 
 
 def run_demo_command(args) -> int:

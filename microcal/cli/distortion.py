@@ -39,7 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
-from swarmfit.cli.framework import examples
+from swarmfit.cli.framework import declare_paths, examples
 from swarmfit.csvio import read_columns, write_columns
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
@@ -103,6 +103,7 @@ def register(subparsers) -> None:
     p.add_argument("-o", "--output", required=True, metavar="MODEL.json")
     _common(p)
     p.set_defaults(func=run_distortion)
+    declare_paths(p, inputs=["image", "points", "reference"], files=["output"], folders=["save"])
 
     u = subparsers.add_parser("undistort", help="correct an image or points with a distortion model",
                               description="Correct an image (resampled) or points (CSV x, y; with 90% "
@@ -116,6 +117,7 @@ def register(subparsers) -> None:
     u.add_argument("-o", "--output", required=True, metavar="OUT")
     _common(u, seeded=False)
     u.set_defaults(func=run_undistort)
+    declare_paths(u, inputs=["image", "points", "model"], files=["output"], folders=["save"])
 
     m = subparsers.add_parser("measure", help="ruler lengths before and after correction",
                               description="Lengths of ruler segments (CSV x1, y1, x2, y2 in the distorted "
@@ -127,6 +129,7 @@ def register(subparsers) -> None:
     m.add_argument("--mm-per-px", type=float, default=None, metavar="S")
     _common(m, seeded=False)
     m.set_defaults(func=run_measure)
+    declare_paths(m, inputs=["ruler", "model"], folders=["save"])
 
 
 def _parse_pair(text: str, option: str) -> tuple[int, int]:

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from swarmfit.cli.framework import examples
+from swarmfit.cli.framework import declare_paths, examples
 from swarmfit.csvio import numeric_columns, read_text_table
 from swarmfit.errors import UserInputError
 from swarmfit.io import atomic_path, check_writable, read_json, write_json_atomic
@@ -69,6 +69,7 @@ def register(subparsers) -> None:
                    help="sub-step peak through the top three scores (default gaussian)")
     _common(p)
     p.set_defaults(func=run_focus_stack)
+    declare_paths(p, inputs=["stack"], folders=["save"])
 
     q = subparsers.add_parser("focus-fit", help="fit the height-to-focus calibration polynomial",
                               description="Fit focus_steps(height_mm) by a polynomial (microscope paper, "
@@ -90,6 +91,7 @@ def register(subparsers) -> None:
     q.add_argument("-o", "--output", required=True, metavar="CAL.json")
     _common(q, runs="runner")
     q.set_defaults(func=run_focus_fit)
+    declare_paths(q, inputs=["table"], files=["output"], folders=["save"])
 
     r = subparsers.add_parser("height", help="height from a focus position via a calibration",
                               description="Invert the calibration: the height (mm) at a focus position, "
@@ -100,6 +102,7 @@ def register(subparsers) -> None:
     r.add_argument("--focus-steps", type=float, required=True, metavar="N")
     _common(r)
     r.set_defaults(func=run_height)
+    declare_paths(r, inputs=["calibration"], folders=["save"])
 
 
 def _check_runs(runs) -> None:

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from swarmfit.cli.framework import examples
+from swarmfit.cli.framework import declare_paths, examples
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
 from swarmfit.io import check_writable
@@ -67,6 +67,7 @@ def register(subparsers) -> None:
     p.add_argument("--save", metavar="DIR", default=None, help="save inputs, settings and runs for the report")
     add_execution_options(p)
     p.set_defaults(func=run_match)
+    declare_paths(p, inputs=["template", "image"], folders=["save"])
 
     q = subparsers.add_parser(
         "stitch", help="stitch overlapping images into a mosaic",
@@ -80,6 +81,7 @@ def register(subparsers) -> None:
     q.add_argument("--json", action="store_true", help="print one JSON object")
     q.add_argument("--save", metavar="DIR", default=None, help="save the result for the report")
     q.set_defaults(func=run_stitch)
+    declare_paths(q, inputs=["images"], files=["output"], folders=["save"])
 
 
 def _check_runs(runs: int, seed: int | None) -> None:

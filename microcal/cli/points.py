@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from swarmfit.cli.framework import examples
+from swarmfit.cli.framework import declare_paths, examples
 from swarmfit.csvio import read_columns
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
@@ -48,6 +48,7 @@ def register(subparsers) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--save", default=None, metavar="DIR", help="save the result for the calibration report")
     p.set_defaults(func=run_register)
+    declare_paths(p, inputs=["a", "b"], folders=["save"])
 
 
 def run_register(args: argparse.Namespace) -> int:

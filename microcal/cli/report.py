@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 from reports import FORMATS, Figure, write_report
-from swarmfit.cli.framework import examples
+from swarmfit.cli.framework import declare_paths, examples
 from swarmfit.errors import UserInputError
 from swarmfit.io import check_writable
 
@@ -45,6 +45,7 @@ def register(subparsers) -> None:
     p.add_argument("--title", default="Microscope calibration report")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run_report)
+    declare_paths(p, inputs=["results"], files=["output"])
 
 
 def run_report(args: argparse.Namespace) -> int:

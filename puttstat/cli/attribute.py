@@ -16,7 +16,7 @@ import argparse
 import json
 import sys
 
-from swarmfit.cli.framework import examples
+from swarmfit.cli.framework import declare_paths, examples
 from swarmfit.errors import UserInputError
 
 from ..attribution.features import stroke_features
@@ -48,6 +48,7 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed for the fit (default 0)")
     add_start_option(p, default=None, default_text="as in the study (error unless it used auto)")
     p.set_defaults(func=run)
+    declare_paths(p, inputs=["inputs", "model"])
 
 
 def attribute_file(path: str, model, *, seed: int = 0, start: str | None = None) -> dict:

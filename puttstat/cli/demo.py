@@ -8,7 +8,7 @@ import json
 import sys
 from pathlib import Path
 
-from swarmfit.cli.framework import examples, is_quiet, positive_int
+from swarmfit.cli.framework import declare_paths, examples, is_quiet, positive_int
 from swarmfit.errors import UserInputError
 from swarmfit.io import check_writable
 
@@ -45,6 +45,7 @@ def register(subparsers) -> None:
                    help="print one JSON object (the folder, the reports, the summary rows and the files "
                         "written); the steps' transcript goes to stderr instead of stdout")
     p.set_defaults(func=run)
+    declare_paths(p, folders=["output"])
 
 
 def run(args) -> int:

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from swarmfit.cli.framework import examples, note
+from swarmfit.cli.framework import declare_paths, examples, note
 from swarmfit.errors import UserInputError
 from swarmfit.io import atomic_dir, atomic_path, check_writable
 
@@ -76,6 +76,7 @@ def register(subparsers) -> None:
                    help="write FRAME as a PNG with ROI, in-range pixels and the chosen blob")
     p.add_argument("-o", "--output", required=True, metavar="OUT", help="output CSV, folder or PNG")
     p.set_defaults(func=run)
+    declare_paths(p, inputs=["video"], either=["output"])
 
 
 # --------------------------------------------------------------------------- arguments

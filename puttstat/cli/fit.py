@@ -32,7 +32,7 @@ import argparse
 import json
 import math
 
-from swarmfit.cli.framework import examples, is_quiet
+from swarmfit.cli.framework import declare_paths, examples, is_quiet
 from swarmfit.errors import UserInputError
 from swarmfit.optimizers import resolve
 from swarmfit.runner import add_execution_options, execution_from_args
@@ -79,6 +79,7 @@ def register(subparsers) -> None:
                         "time limit; with one, seeded results depend on the machine's speed)")
     p.add_argument("--json", action="store_true", help="one JSON object per input per line")
     p.set_defaults(func=run_fit)
+    declare_paths(p, inputs=["clouds"])
 
     q = subparsers.add_parser(
         "compare-optimisers", help="compare optimisers on stroke fits (the golf paper's Table 1)",
@@ -112,6 +113,7 @@ def register(subparsers) -> None:
     q.add_argument("--json", action="store_true", help="print one JSON object")
     add_execution_options(q)
     q.set_defaults(func=run_compare)
+    declare_paths(q, inputs=["clouds"], folders=["save"])
 
 
 def add_start_option(parser, default: str | None = "error", default_text: str = "error") -> None:

@@ -14,7 +14,7 @@ import argparse
 import json
 import math
 
-from swarmfit.cli.framework import examples
+from swarmfit.cli.framework import declare_paths, examples
 from swarmfit.errors import UserInputError
 
 from ..cloud import DEFAULT_FPS, read_cloud
@@ -52,6 +52,7 @@ def register(subparsers) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     add_start_option(p)
     p.set_defaults(func=run)
+    declare_paths(p, inputs=["cloud"])
 
 
 def _fmt(v, spec: str) -> str:

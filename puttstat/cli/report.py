@@ -11,7 +11,7 @@ import argparse
 import json
 import time
 
-from swarmfit.cli.framework import examples
+from swarmfit.cli.framework import declare_paths, examples
 from swarmfit.errors import UserInputError
 from swarmfit.io import check_writable
 
@@ -39,6 +39,7 @@ def register(subparsers) -> None:
                    help="trial of the corner plot (default: the one with the largest autocorrelation time)")
     p.add_argument("--json", action="store_true", help="print a one-line JSON summary of the report written")
     p.set_defaults(func=run)
+    declare_paths(p, inputs=["model_dir"], files=["output"])
 
 
 def run(args: argparse.Namespace) -> int:

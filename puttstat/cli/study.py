@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from swarmfit.cli.framework import examples, is_quiet, note
+from swarmfit.cli.framework import declare_paths, examples, is_quiet, note
 from swarmfit.errors import UserInputError
 from swarmfit.io import check_writable
 from swarmfit.runner import add_execution_options, execution_from_args
@@ -71,6 +71,7 @@ def register(subparsers) -> None:
     add_start_option(p)
     add_execution_options(p, default_executor="processes", workers=False)
     p.set_defaults(func=run)
+    declare_paths(p, inputs=["data_dir", "unknown", "config"], folders=["output"])
 
 
 def _summary(res) -> dict:

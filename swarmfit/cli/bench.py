@@ -22,7 +22,7 @@ from ..errors import UserInputError
 from ..io import write_files_atomic
 from ..runner import Checkpoint, add_execution_options, execution_from_args
 from ..study import normalise_methods, repeat, table_for_csv
-from .framework import examples, is_quiet, positive_int
+from .framework import declare_paths, examples, is_quiet, positive_int
 
 
 def _int_list(text: str) -> list[int]:
@@ -78,6 +78,7 @@ def register(sub) -> None:
     r.add_argument("--seed", type=int, default=0, help="study seed (default %(default)s)")
     r.add_argument("--json", action="store_true", help="print one JSON object: the summary rows and the files written")
     r.set_defaults(func=_run_rastrigin)
+    declare_paths(r, folders=["output"])
 
     _register_run(bsub)
 
@@ -101,6 +102,7 @@ def register(sub) -> None:
     c.add_argument("--seed", type=int, default=0, help="study seed (default 0)")
     c.add_argument("--json", action="store_true", help="print one JSON object: the fractions reached and the files")
     c.set_defaults(func=_run_coco)
+    declare_paths(c, folders=["output"])
 
 
 def _run_rastrigin(args) -> int:
@@ -180,6 +182,7 @@ def _register_run(bsub) -> None:
     q.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     add_execution_options(q)
     q.set_defaults(func=_run_runs)
+    declare_paths(q, folders=["output"])
 
 
 def _problem(text: str):

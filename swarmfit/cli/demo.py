@@ -17,7 +17,7 @@ from ..benchmarks.golf_rastrigin import check_output_dir, usable
 from ..errors import UserInputError
 from ..io import write_files_atomic
 from ..study import repeat, table_for_csv
-from .framework import examples, note, positive_int
+from .framework import declare_paths, examples, note, positive_int
 
 #: Candidate methods (label -> (method, options)); the installed ones run.
 DEMO_METHODS = {
@@ -64,6 +64,7 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true",
                    help="print one JSON object: the summary rows and the files written")
     p.set_defaults(func=_run)
+    declare_paths(p, folders=["output"])
 
 
 def _methods() -> tuple[dict[str, str], dict[str, dict | None]]:

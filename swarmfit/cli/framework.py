@@ -309,15 +309,18 @@ class PathRoles:
         Argument names holding output files.
     folders : tuple of str
         Argument names holding output folders.
+    either : tuple of str
+        Argument names holding an output that is a file or a folder, depending on other options.
     """
 
     inputs: tuple[str, ...] = ()
     files: tuple[str, ...] = ()
     folders: tuple[str, ...] = ()
+    either: tuple[str, ...] = ()
 
 
 def declare_paths(parser: argparse.ArgumentParser, *, inputs: Sequence[str] = (), files: Sequence[str] = (),
-                  folders: Sequence[str] = ()) -> PathRoles:
+                  folders: Sequence[str] = (), either: Sequence[str] = ()) -> PathRoles:
     """Tell the framework which arguments of a command are inputs and outputs.
 
     Before the command runs, :func:`guard_paths` refuses an output equal to an input, inside an
@@ -328,8 +331,9 @@ def declare_paths(parser: argparse.ArgumentParser, *, inputs: Sequence[str] = ()
     ----------
     parser : argparse.ArgumentParser
         The command's parser.
-    inputs, files, folders : sequence of str
-        Argument names (``dest``) of the inputs, the output files and the output folders.
+    inputs, files, folders, either : sequence of str
+        Argument names (``dest``) of the inputs, the output files, the output folders and the
+        outputs that are a file or a folder.
 
     Returns
     -------
@@ -343,7 +347,7 @@ def declare_paths(parser: argparse.ArgumentParser, *, inputs: Sequence[str] = ()
     >>> declare_paths(p, inputs=["data"], folders=["output"]).folders
     ('output',)
     """
-    roles = PathRoles(tuple(inputs), tuple(files), tuple(folders))
+    roles = PathRoles(tuple(inputs), tuple(files), tuple(folders), tuple(either))
     parser.set_defaults(path_roles=roles)
     return roles
 
@@ -384,12 +388,12 @@ def guard_paths(args: argparse.Namespace) -> None:
     roles = getattr(args, "path_roles", None)
     if roles is None:
         return
-    files, folders = _paths(args, roles.files), _paths(args, roles.folders)
-    check_apart(files + folders, _paths(args, roles.inputs))
+    files, folders, either = _paths(args, roles.files), _paths(args, roles.folders), _paths(args, roles.either)
+    check_apart(files + folders + either, _paths(args, roles.inputs))
     for name in files:
         check_writable(name, folder=False)
-    for name in folders:
-        if Path(name).exists():
+    for name in folders + either:
+        if Path(name).is_dir():
             claim_folder(name, force=bool(getattr(args, "force", False)))
 
 

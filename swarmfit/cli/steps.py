@@ -31,6 +31,7 @@ from typing import Callable, Iterator, Sequence, TextIO
 
 from ..errors import Interrupted
 from ..io import write_text_atomic
+from ..outputs import record_entries
 from ..signals import WORKER_SIGNALS
 
 __all__ = ["StepFailed", "StepLog", "text_table"]
@@ -135,6 +136,7 @@ class StepLog:
         self.commands.append(line)
         logs = self.folder / "logs"
         logs.mkdir(parents=True, exist_ok=True)
+        record_entries(self.folder, ["commands.txt", "logs"])
         write_text_atomic(self.folder / "commands.txt", "\n".join(self.commands) + "\n")
         buf = io.StringIO()
         with self.step(label) if label else contextlib.nullcontext(), contextlib.redirect_stdout(buf):

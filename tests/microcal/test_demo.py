@@ -43,6 +43,15 @@ def _without_times(obj):
 
 
 @pytest.mark.slow
+def test_every_entry_of_the_demo_folder_is_recorded_as_the_toolkits(demo):
+    # a rerun of the demo may replace only what the manifests list
+    from swarmfit.outputs import foreign_entries
+
+    out = demo / "calibration"
+    assert [(p, foreign_entries(out / p)) for p in ("", "ours", "paper") if foreign_entries(out / p)] == []
+
+
+@pytest.mark.slow
 def test_summary_has_every_task_ours_and_the_papers_and_the_report_paths(demo):
     out = (demo / "stdout.txt").read_text()
     assert not [line for line in out.splitlines() if line.lstrip().startswith(("{\"", "[{", "[\""))]

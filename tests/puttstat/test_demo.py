@@ -55,6 +55,16 @@ def test_the_installed_copy_ran_from_another_folder(demo):
 
 
 @pytest.mark.slow
+def test_every_entry_of_the_demo_folder_is_recorded_as_the_toolkits(demo):
+    # a rerun of the demo (or of its study with --force) may replace only what the manifests list
+    from swarmfit.outputs import foreign_entries
+
+    out = demo / "putting"
+    assert foreign_entries(out) == []
+    assert foreign_entries(out / "model") == []
+
+
+@pytest.mark.slow
 def test_summary_is_one_short_table_per_part_and_the_report_paths(demo):
     out = (demo / "stdout.txt").read_text()
     assert not [line for line in out.splitlines() if line.lstrip().startswith(("{\"", "[{", "[\""))]  # no JSON
