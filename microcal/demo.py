@@ -279,7 +279,7 @@ class CalibrationDemo:
 
 def run_demo(out: str | Path = "demo-output/calibration", *, seed: int = 0, size: CalibrationSize | None = None,
              quick: bool = False, runs: int | None = None, report: str | Path | None = None,
-             stream=None) -> CalibrationDemo:
+             stream=None, force: bool = False) -> CalibrationDemo:
     """Run every task into ``out`` and write the calibration report; prints the summary.
 
     Parameters
@@ -297,6 +297,8 @@ def run_demo(out: str | Path = "demo-output/calibration", *, seed: int = 0, size
         reports sit beside the folder: ``demo-output/calibration.html``).
     stream : text stream, optional
         Progress and summary (default ``sys.stdout``).
+    force : bool
+        Write into a folder holding files this toolkit did not write (they are kept).
 
     Returns
     -------
@@ -307,7 +309,7 @@ def run_demo(out: str | Path = "demo-output/calibration", *, seed: int = 0, size
         if runs < 1:
             raise UserInputError(f"runs: expected a positive integer, got {runs}")
         size = replace(size, runs=int(runs))
-    out = claim_folder(out)            # new, empty, or a demo folder: never a user's folder
+    out = claim_folder(out, force=force)   # new, empty, or a demo folder: never a user's folder
     out.mkdir(exist_ok=True)
     record_entries(out, DEMO_ENTRIES)
     (out / "models").mkdir(exist_ok=True)

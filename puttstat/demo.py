@@ -384,7 +384,7 @@ def _check_size(size: DemoSize, players: Sequence[str]) -> None:
 def run_demo(out: str | Path = "demo-output/putting", *, seed: int = 0, size: DemoSize | None = None,
              quick: bool = False, n_trials: int | None = None, players: Sequence[str] = DEMO_PLAYERS,
              recording_players: Sequence[str] = ("P1", "P3"), report: str | Path | None = None,
-             stream=None) -> DemoResult:
+             stream=None, force: bool = False) -> DemoResult:
     """Run the whole pipeline into ``out`` and write the report; prints the summary.
 
     Parameters
@@ -407,6 +407,8 @@ def run_demo(out: str | Path = "demo-output/putting", *, seed: int = 0, size: De
         reports sit beside the folder (``demo-output/putting.html``).
     stream : text stream, optional
         Progress and summary (default ``sys.stdout``).
+    force : bool
+        Write into a folder holding files this toolkit did not write (they are kept).
 
     Returns
     -------
@@ -416,7 +418,7 @@ def run_demo(out: str | Path = "demo-output/putting", *, seed: int = 0, size: De
     if n_trials is not None:
         size = replace(size, trials=int(n_trials))
     _check_size(size, players)
-    out = claim_folder(out)            # new, empty, or a demo folder: never a user's folder
+    out = claim_folder(out, force=force)   # new, empty, or a demo folder: never a user's folder
     out.mkdir(exist_ok=True)
     record_entries(out, DEMO_ENTRIES)
     stream = sys.stdout if stream is None else stream

@@ -541,7 +541,9 @@ def add_execution_options(parser: argparse.ArgumentParser, *, default_executor: 
         parser.add_argument("--workers", type=positive_int, default=None, metavar="N",
                             help="worker processes (default: the CPU count)")
     parser.add_argument("--force", action="store_true",
-                        help="discard the saved units of an earlier run in the output folder and start over")
+                        help="discard the saved units of an earlier run in the output folder and start over; "
+                             "also write into a folder holding files this toolkit did not write (they are kept: "
+                             "only its own files are ever replaced)")
 
 
 def execution_from_args(args: argparse.Namespace) -> dict:

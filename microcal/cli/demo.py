@@ -69,7 +69,7 @@ def run_demo_command(args) -> int:
     stem = Path(args.report) if args.report else Path(args.output)
     for suffix in (".html", ".pdf"):
         check_writable(stem.with_name(stem.name + suffix), folder=False)
-    demo = dict(seed=args.seed, quick=args.quick, runs=args.runs, report=stem)
+    demo = dict(seed=args.seed, quick=args.quick, runs=args.runs, report=stem, force=args.force)
     if args.json:           # stdout keeps only the JSON: the transcript on stderr (dropped with --quiet)
         target = io.StringIO() if is_quiet(args) else sys.stderr
         with contextlib.redirect_stdout(target):

@@ -27,6 +27,7 @@ from swarmfit.cli.framework import declare_paths, examples
 from swarmfit.csvio import numeric_columns, read_text_table
 from swarmfit.errors import UserInputError
 from swarmfit.io import atomic_path, check_writable, read_json, write_json_atomic
+from swarmfit.outputs import check_apart
 
 from .. import focus as focus_mod
 from .. import focuscal, focuslookup
@@ -34,6 +35,9 @@ from ..results import save_task
 from ..runs import add_runs_options, run_options
 
 __all__ = ["register", "run_focus_stack", "run_focus_fit", "run_height"]
+
+#: how a lookup table this toolkit wrote begins (focuslookup.lookup_table's first columns)
+LOOKUP_HEADER = "height_mm,focus_steps"
 
 
 def _common(p, runs: str = "uniform") -> None:
@@ -152,6 +156,22 @@ def _lookup_path(output: Path) -> Path:
     return output.with_name(f"{name}.lookup.csv")
 
 
+def _check_replaceable_lookup(path: Path) -> None:
+    """The lookup table's name is derived from ``-o``, not typed by the user: an existing file
+    there is replaced only if it is a lookup table this toolkit wrote (its header says so)."""
+    if not path.exists():
+        return
+    try:
+        with open(path, encoding="utf-8") as fh:
+            header = fh.readline().strip()
+    except (OSError, UnicodeDecodeError):
+        header = ""
+    if not header.startswith(LOOKUP_HEADER):
+        raise UserInputError(f"{path}: exists and is not a lookup table this toolkit wrote (the lookup of "
+                             f"-o {path.name.replace('.lookup.csv', '.json')} goes there); move it away or "
+                             f"choose another output name")
+
+
 def _points_table(table: pd.DataFrame, fit) -> pd.DataFrame:
     """The calibration points with the fitted curve, residuals and outlier flags (1-based rows)."""
     h = table["height_mm"].to_numpy(float)
@@ -180,6 +200,8 @@ def run_focus_fit(args) -> int:
     lookup_path = _lookup_path(output)
     check_writable(output, folder=False)
     check_writable(lookup_path, folder=False)
+    check_apart([lookup_path], [args.table])
+    _check_replaceable_lookup(lookup_path)
     if args.save:
         check_writable(args.save, folder=True)   # before CAL.json is written, not after
     where = str(args.table)

@@ -140,7 +140,7 @@ def run(args) -> int:
     track = detect_video(video, settings)
     strokes = find_strokes(track.x_px, fps=track.fps, min_rest_s=min_rest)
     written = _write_outputs(out, track, strokes, px_per_cm, split=args.split, video=args.video,
-                             min_rest=min_rest, quiet=getattr(args, "quiet", False))
+                             min_rest=min_rest, quiet=getattr(args, "quiet", False), force=args.force)
     summary = {
         "video": str(args.video),
         "frames": track.n_frames,
@@ -175,13 +175,13 @@ def _write_stroke(path: Path, track, stroke: Stroke, px_per_cm) -> None:
 
 
 def _write_outputs(out: Path, track, strokes, px_per_cm, *, split: bool, video,
-                   min_rest: float, quiet: bool = False) -> list[Path]:
+                   min_rest: float, quiet: bool = False, force: bool = False) -> list[Path]:
     if split:
         if not strokes:
             raise UserInputError(f"{video}: no stroke found (an address rest of at least {min_rest:g} s "
                                  "followed by a backswing, a downswing through the address and a "
                                  "follow-through); nothing written")
-        with atomic_dir(out) as tmp:
+        with atomic_dir(out, force=force) as tmp:
             for i, s in enumerate(strokes, start=1):
                 _write_stroke(tmp / f"stroke_{i:02d}.csv", track, s, px_per_cm)
         return [out / f"stroke_{i:02d}.csv" for i in range(1, len(strokes) + 1)]

@@ -44,7 +44,8 @@ def register(subparsers) -> None:
                         "puttstat study study -o model --unknown study/P7 --no-posterior"))
     p.add_argument("data_dir", metavar="DATA_DIR", help="study folder: one sub-folder per player")
     p.add_argument("-o", "--output", metavar="MODEL_DIR", required=True,
-                   help="output folder (replaced atomically; keeps the trial fits to resume)")
+                   help="output folder: new, empty, or one this toolkit wrote (replaced atomically; keeps the "
+                        "trial fits to resume)")
     p.add_argument("--config", metavar="FILE", help="JSON config (detection settings, px_per_cm, fps) for videos")
     p.add_argument("--seed", type=int, default=0, help="study seed (per-trial seeds, CV folds; default 0)")
     p.add_argument("--workers", type=int, default=2,

@@ -44,7 +44,7 @@ from ..outputs import check_apart, claim_folder
 from ..signals import stop_signals_as_interrupt
 
 __all__ = ["Parser", "CommandLine", "positive_int", "examples", "add_verbosity_options", "note", "detail",
-           "is_quiet", "is_verbose", "leaf_parsers", "PathRoles", "declare_paths", "guard_paths"]
+           "is_quiet", "is_verbose", "leaf_parsers", "PathRoles", "declare_paths", "guard_paths", "add_force_option"]
 
 
 class Parser(argparse.ArgumentParser):
@@ -352,6 +352,32 @@ def declare_paths(parser: argparse.ArgumentParser, *, inputs: Sequence[str] = ()
     return roles
 
 
+def add_force_option(parser: argparse.ArgumentParser) -> None:
+    """``--force`` for a command that writes an output folder (:func:`declare_paths`) and has
+    none of its own: write into a folder holding files this toolkit did not write.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        A command's parser.
+
+    Examples
+    --------
+    >>> p = Parser(prog="tool"); _ = p.add_argument("-o", "--output")
+    >>> _ = declare_paths(p, folders=["output"]); add_force_option(p)
+    >>> p.parse_args(["-o", "out", "--force"]).force
+    True
+    """
+    roles = parser.get_default("path_roles")
+    if roles is None or not (roles.folders or roles.either):
+        return
+    if any(a.dest == "force" for a in parser._actions):
+        return
+    parser.add_argument("--force", action="store_true",
+                        help="write into an output folder holding files this toolkit did not write (they are "
+                             "kept: only its own files are ever replaced)")
+
+
 def _paths(args: argparse.Namespace, names: Sequence[str]) -> list:
     out: list = []
     for name in names:
@@ -461,6 +487,7 @@ class CommandLine:
                     module.register(sub)
         for command in leaf_parsers(parser).values():
             add_verbosity_options(command)
+            add_force_option(command)
         return parser, set(sub.choices)
 
     def _command_module(self, name: str):
