@@ -44,7 +44,7 @@ import numpy as np
 
 from swarmfit.errors import InputFileNotFound, UserInputError
 from swarmfit.io import atomic_dir, check_writable, read_json
-from swarmfit.outputs import record_entries
+from swarmfit.outputs import claim_folder, record_entries
 
 from . import __version__
 
@@ -246,6 +246,8 @@ def save_task(save_dir: str | os.PathLike, task: str, *, result: Mapping[str, An
         "inputs": dict(inputs or {}), "settings": dict(settings or {}), "seed": seed,
         "result": dict(result),
     })
+    if root.is_dir():
+        claim_folder(root / name)         # a task folder this toolkit did not write is never replaced
     root.mkdir(exist_ok=True)
     record_entries(root, [name])          # the save folder lists what this toolkit put there
     with atomic_dir(root / name) as tmp:
