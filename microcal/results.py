@@ -43,7 +43,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from swarmfit.errors import InputFileNotFound, UserInputError
-from swarmfit.io import atomic_dir, check_writable, read_json
+from swarmfit.io import atomic_dir, check_writable, folder_made, read_json
 from swarmfit.outputs import claim_folder, record_entries
 
 from . import __version__
@@ -248,14 +248,14 @@ def save_task(save_dir: str | os.PathLike, task: str, *, result: Mapping[str, An
     })
     if root.is_dir():
         claim_folder(root / name)         # a task folder this toolkit did not write is never replaced
-    root.mkdir(exist_ok=True)
-    record_entries(root, [name])          # the save folder lists what this toolkit put there
-    with atomic_dir(root / name) as tmp:
-        (tmp / "result.json").write_text(json.dumps(meta, indent=2, allow_nan=False) + "\n")
-        for table_name, frame in (tables or {}).items():
-            frame.to_csv(tmp / f"{_check_name(table_name)}.csv", index=False)
-        for file_name, source in (artefacts or {}).items():
-            shutil.copyfile(source, tmp / _check_name(file_name))
+    with folder_made(root):
+        record_entries(root, [name])          # the save folder lists what this toolkit put there
+        with atomic_dir(root / name) as tmp:
+            (tmp / "result.json").write_text(json.dumps(meta, indent=2, allow_nan=False) + "\n")
+            for table_name, frame in (tables or {}).items():
+                frame.to_csv(tmp / f"{_check_name(table_name)}.csv", index=False)
+            for file_name, source in (artefacts or {}).items():
+                shutil.copyfile(source, tmp / _check_name(file_name))
     return root / name
 
 

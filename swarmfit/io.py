@@ -22,6 +22,7 @@ __all__ = [
     "write_text_atomic",
     "write_json_atomic",
     "write_files_atomic",
+    "folder_made",
     "check_writable",
     "current_umask",
     "read_json",
@@ -309,19 +310,53 @@ def write_files_atomic(folder: str | os.PathLike, writers: Mapping[str, Callable
     if taken:
         raise UserInputError(f"{out / taken[0]}: not written by this toolkit, so it is not replaced; "
                              f"move it away or choose another folder")
-    made = not out.exists()
-    try:
-        out.mkdir(exist_ok=True)
+    with folder_made(out):
         record_entries(out, writers)
         with contextlib.ExitStack() as stack:
             temps = [stack.enter_context(atomic_path(out / name)) for name in writers]
             for tmp, writer in zip(temps, writers.values()):
                 writer(tmp)
-    except BaseException:
-        if made:  # nothing half-written: a folder made here goes again
-            shutil.rmtree(out, ignore_errors=True)
-        raise
     return [out / name for name in writers]
+
+
+@contextlib.contextmanager
+def folder_made(path: str | os.PathLike) -> Iterator[Path]:
+    """Make the folder ``path`` (its parent must exist) for the block; when the block fails, a
+    folder made here is removed again: nothing half-written.
+
+    Parameters
+    ----------
+    path : str | os.PathLike
+        The folder (it may exist already; then it is kept whatever happens).
+
+    Yields
+    ------
+    Path
+        ``path``.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> target = os.path.join(tempfile.mkdtemp(), "out")
+    >>> try:
+    ...     with folder_made(target):
+    ...         raise ValueError("bad input found late")
+    ... except ValueError:
+    ...     pass
+    >>> os.path.exists(target)
+    False
+    """
+    path = Path(path)
+    made = not path.exists()
+    try:
+        path.mkdir(exist_ok=True)
+        yield path
+    except BaseException as exc:
+        if made:
+            shutil.rmtree(path, ignore_errors=True)
+        if isinstance(exc, OSError) and exc.filename is None and not isinstance(exc, OutputFailure):
+            raise _output_failure(exc, path) from None
+        raise
 
 
 def write_text_atomic(path: str | os.PathLike, text: str) -> Path:

@@ -26,7 +26,7 @@ import pandas as pd
 from swarmfit.cli.framework import declare_paths, examples
 from swarmfit.csvio import numeric_columns, read_text_table
 from swarmfit.errors import UserInputError
-from swarmfit.io import atomic_path, check_writable, read_json, write_json_atomic
+from swarmfit.io import atomic_path, check_writable, read_json
 from swarmfit.outputs import check_apart
 
 from .. import focus as focus_mod
@@ -235,9 +235,9 @@ def run_focus_fit(args) -> int:
         out["posterior"] = post_info
     if runs is not None:
         out["runs"] = runs
-    with atomic_path(lookup_path) as tmp:
-        lookup.to_csv(tmp, index=False, float_format="%.6f")
-    write_json_atomic(output, out)
+    with atomic_path(lookup_path) as tmp_lookup, atomic_path(output) as tmp_out:   # both files or neither
+        lookup.to_csv(tmp_lookup, index=False, float_format="%.6f")
+        tmp_out.write_text(json.dumps(out, indent=2, allow_nan=False) + "\n")
     settings = {"order": args.order, "method": args.method, "loss": args.loss, "step": args.step,
                 "posterior": bool(args.posterior), "likelihood": args.likelihood, "runs": args.runs}
     _save(args, "focus-fit", out, {"table": args.table}, settings,
