@@ -114,7 +114,8 @@ def _run_rastrigin(args) -> int:
         normalise_methods(args.methods)       # unknown methods: before the folder is made
     settings = dict(trials=args.trials, slow_trials=args.slow_trials, dim=args.dim, iterations=args.iterations,
                     particles=args.particles, max_evals=args.max_evals, seed=args.seed)
-    checkpoint = Checkpoint(out / gr.RUNS_DIR, gr.experiment_signature(args.methods, **settings), force=args.force)
+    checkpoint = Checkpoint(out / gr.RUNS_DIR, gr.experiment_signature(args.methods, **settings), force=args.force,
+                            root=out)
     if checkpoint.resumed and not is_quiet(args):
         print(f"swarmfit bench rastrigin: resuming: {checkpoint.resumed} runs already saved in "
               f"{checkpoint.folder}", file=sys.stderr)

@@ -111,7 +111,8 @@ def _bad(tmp_path, case):
     if case == "missing":
         return ["match", str(tmp_path / "nope.png"), str(img)], "no such image file"
     if case == "folder":
-        return ["match", str(tmp_path), str(img)], "found a folder"
+        (tmp_path / "afolder").mkdir()
+        return ["match", str(tmp_path / "afolder"), str(img)], "found a folder"
     if case == "runs":
         return ["match", str(img), str(img), "--runs", "0"], "--runs"
     if case == "no_overlap":

@@ -51,7 +51,7 @@ def test_split_json_and_clouds(h264, tmp_path, capsys):
     truth = h264.trajectory.start_frames
     assert [abs(st["start_frame"] - t) <= 1 for st, t in zip(s["strokes"], truth)] == [True] * len(truth)
     assert len(s["strokes"]) == len(truth)
-    files = sorted(p.name for p in out.iterdir())
+    files = sorted(p.name for p in out.glob("stroke_*.csv"))
     assert files == [f"stroke_{i:02d}.csv" for i in range(1, len(truth) + 1)]
     for i, st in enumerate(s["strokes"], start=1):
         c = read_cloud(out / f"stroke_{i:02d}.csv")
@@ -196,7 +196,7 @@ def test_split_session_with_short_rests_and_min_rest(synth_root, tmp_path, capsy
     assert s["min_rest_s"] == 0.08
     starts = np.array([st["start_frame"] for st in s["strokes"]])
     assert starts.size == truth.size and np.all(np.abs(starts - truth) <= 8)
-    assert len(list(out.iterdir())) == truth.size
+    assert len(list(out.glob("stroke_*.csv"))) == truth.size
     for i in range(1, truth.size + 1):
         c = read_cloud(out / f"stroke_{i:02d}.csv")
         assert c.x_cm.min() < -5 and c.x_cm.max() > 5 and np.argmin(c.x_cm) < np.argmax(c.x_cm)

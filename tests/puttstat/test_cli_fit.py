@@ -280,7 +280,8 @@ def test_compare_optimisers_save_writes_what_json_prints_and_the_runs(cmp_refere
     assert json.loads((out / "compare_optimisers.json").read_text()) == json.loads(printed)
     assert _no_times(json.loads(printed)) == _no_times(ref)
     assert ref["paper"] is None and len(ref["fair"]["runs"]) == 16
-    assert sorted(p.name for p in out.iterdir()) == ["compare_optimisers.json", "compare_optimisers.runs"]
+    assert sorted(p.name for p in out.iterdir()) == ["compare_optimisers.json", "compare_optimisers.runs",
+                                                         "swarmfit-manifest.json"]
     assert len(list((out / "compare_optimisers.runs" / "fair" / "units").glob("*.pkl"))) == 16
 
 

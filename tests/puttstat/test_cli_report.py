@@ -104,7 +104,8 @@ def test_pdf_report_renders_every_page_with_ink(pdf_report):
 def test_missing_or_unreadable_folders_and_bad_outputs_exit_2(model_dir, tmp_path, capsys, case):
     args, message = {
         "no-folder": ([str(tmp_path / "nope"), "-o", str(tmp_path / "r.html")], "no such model folder"),
-        "no-fits": ([str(tmp_path), "-o", str(tmp_path / "r.html")], "missing fits.csv"),
+        "no-fits": ([str((tmp_path / "empty").mkdir() or tmp_path / "empty"), "-o", str(tmp_path / "r.html")],
+                    "missing fits.csv"),
         "docx": ([str(model_dir), "-o", str(tmp_path / "r.docx")], "must end in .html or .pdf"),
         "no-parent": ([str(model_dir), "-o", str(tmp_path / "no-dir" / "r.pdf")], "does not exist"),
     }[case]
