@@ -1,5 +1,5 @@
 """Checks of a command's inputs before any work (issue 24: degenerate data is named, never
-answered): the same file given twice (:func:`check_distinct_inputs`), a study's trials that
+answered): the same file given twice (:func:`swarmfit.inputs.check_distinct_files`), a study's trials that
 are one (:func:`check_no_duplicate_trials`: a link to another trial, byte-identical copies),
 a study's dangling links (:func:`dangling_links`: listed in ``excluded``, the study goes on)
 and a player whose trials are fewer distinct strokes than it needs
@@ -7,7 +7,8 @@ and a player whose trials are fewer distinct strokes than it needs
 
 Examples
 --------
->>> check_distinct_inputs(["a.csv", "b.csv"])
+>>> check_distinct_strokes.__name__
+'check_distinct_strokes'
 """
 from __future__ import annotations
 
@@ -20,10 +21,11 @@ from typing import Sequence
 import numpy as np
 
 from swarmfit.errors import UserInputError
+from swarmfit.inputs import check_distinct_files
 
 from .trials import CLOUD_SUFFIXES, VIDEO_SUFFIXES, TrialRecord, _natural_key
 
-__all__ = ["DISTINCT_TOL", "check_unknown_apart", "check_distinct_inputs", "check_no_duplicate_trials",
+__all__ = ["DISTINCT_TOL", "check_unknown_apart", "check_no_duplicate_trials",
            "dangling_links", "check_distinct_strokes"]
 
 #: two trials whose features all differ by at most this, in units of each feature's standard
@@ -105,49 +107,6 @@ def _is_trial_name(path: Path) -> bool:
     return not path.name.startswith(".") and path.suffix.lower() in CLOUD_SUFFIXES + VIDEO_SUFFIXES
 
 
-def _file_key(path: Path):
-    """What makes two names one file: device and inode when it exists (links, ``./a`` and ``a``),
-    else the resolved path."""
-    try:
-        st = path.stat()
-    except OSError:
-        return ("path", os.path.realpath(path))
-    return ("inode", st.st_dev, st.st_ino)
-
-
-def check_distinct_inputs(paths: Sequence[str | os.PathLike], what: str = "input") -> None:
-    """Refuse the same file given twice (by another name, ``./a.csv`` and ``a.csv``, or a link
-    to it): it would be counted twice.
-
-    Parameters
-    ----------
-    paths : sequence of path
-        The command's inputs, in order.
-    what : str
-        What they are, for the message.
-
-    Raises
-    ------
-    UserInputError
-        ``B: the same file as A, given twice ...``.
-
-    Examples
-    --------
-    >>> check_distinct_inputs(["a.csv", "b.csv"])
-    >>> check_distinct_inputs(["a.csv", "./a.csv"])
-    Traceback (most recent call last):
-    ...
-    swarmfit.errors.UserInputError: ./a.csv: the same file as a.csv, given twice (each input counts once: remove one)
-    """
-    seen: dict = {}
-    for p in paths:
-        key = _file_key(Path(p))
-        if key in seen:
-            same = "given twice" if str(seen[key]) == str(p) else f"the same file as {seen[key]}, given twice"
-            raise UserInputError(f"{p}: {same} (each {what} counts once: remove one)")
-        seen[key] = p
-
-
 def check_unknown_apart(data_dir: str | os.PathLike, unknown: str | os.PathLike) -> None:
     """Refuse an ``--unknown`` folder that is the study folder or holds it: its strokes would
     be the known players' own (a sub-folder of the study folder is fine: the study leaves it out).
@@ -211,7 +170,7 @@ def check_no_duplicate_trials(paths: Sequence[str | os.PathLike], what: str = "t
     >>> _ = (d / "t1.csv").write_text("frame,x_cm\\n0,0\\n"); _ = (d / "t2.csv").write_text("frame,x_cm\\n0,1\\n")
     >>> check_no_duplicate_trials([d / "t1.csv", d / "t2.csv"])
     """
-    check_distinct_inputs(paths, what)
+    check_distinct_files(paths, f"{what}s")
     by_size: dict[int, list[Path]] = {}
     for p in map(Path, paths):
         try:

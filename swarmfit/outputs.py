@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import Iterable
 
 from .errors import UserInputError
+from .inputs import same_file
 
 __all__ = ["MANIFEST", "MANIFEST_FORMAT", "owned_entries", "foreign_entries", "claim_folder",
            "record_entries", "write_manifest", "check_apart", "is_temporary"]
@@ -229,13 +230,6 @@ def _real(path: str | os.PathLike) -> Path:
     return Path(os.path.realpath(os.path.expanduser(os.fspath(path))))
 
 
-def _same(a: Path, b: Path) -> bool:
-    try:
-        return os.path.samefile(a, b)
-    except OSError:
-        return False
-
-
 def check_apart(outputs: Iterable[str | os.PathLike | None], inputs: Iterable[str | os.PathLike | None]) -> None:
     """Refuse, before any work, an output equal to an input, inside an input folder, or a folder
     containing an input.
@@ -269,7 +263,7 @@ def check_apart(outputs: Iterable[str | os.PathLike | None], inputs: Iterable[st
             continue
         real = _real(out)
         for given, source in ins:
-            if real == source or _same(real, source):
+            if real == source or same_file(real, source):
                 raise UserInputError(f"{out}: the output is the input {given}; choose another output name")
             if source in real.parents:
                 raise UserInputError(f"{out}: output inside the input folder {given}; choose an output outside it")

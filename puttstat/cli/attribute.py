@@ -18,11 +18,11 @@ import sys
 
 from swarmfit.cli.framework import declare_paths, examples
 from swarmfit.errors import UserInputError
+from swarmfit.inputs import check_distinct_files
 
 from ..attribution.features import stroke_features
 from ..attribution.model import load_model
 from ..fit import fit_stroke, prepared_notes
-from ..inputs import check_distinct_inputs
 from ..model import DEFAULT_FPS, check_fps
 from ..trials import load_trial
 from .fit import add_start_option
@@ -98,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
-    check_distinct_inputs(args.inputs)
+    check_distinct_files(args.inputs, "inputs")
     model = load_model(args.model)
     check_fps(model.info.get("fit", {}).get("fps", DEFAULT_FPS), f"{args.model}: fit: fps")  # not the stroke's fault
     status = 0

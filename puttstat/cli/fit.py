@@ -34,12 +34,13 @@ import math
 
 from swarmfit.cli.framework import declare_paths, examples, is_quiet
 from swarmfit.errors import UserInputError
+from swarmfit.inputs import check_distinct_files
 from swarmfit.optimizers import resolve
 from swarmfit.runner import add_execution_options, execution_from_args
 
 from ..cloud import DEFAULT_FPS, read_cloud
 from ..fit import fit_stroke
-from ..inputs import check_distinct_inputs, check_no_duplicate_trials
+from ..inputs import check_no_duplicate_trials
 from ..model import check_components, check_fps
 
 
@@ -166,7 +167,7 @@ def run_fit(args: argparse.Namespace) -> int:
         from ..posterior import posterior_json_fields as post
     else:
         post = None
-    check_distinct_inputs(args.clouds, "cloud")
+    check_distinct_files(args.clouds, "clouds")
     clouds = [read_cloud(path, fps=DEFAULT_FPS if args.fps is None else args.fps) for path in args.clouds]
     for path, cloud in zip(args.clouds, clouds):
         fit = fit_stroke(cloud, method=args.method, components=args.components, seed=args.seed,

@@ -7,7 +7,6 @@ import pytest
 
 from puttstat.inputs import (
     DISTINCT_TOL,
-    check_distinct_inputs,
     check_distinct_strokes,
     check_no_duplicate_trials,
     check_unknown_apart,
@@ -21,26 +20,6 @@ def _file(path, text="frame,x_cm\n0,0\n"):
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(text)
     return path
-
-
-def test_distinct_inputs_pass(tmp_path):
-    check_distinct_inputs([_file(tmp_path / "a.csv"), _file(tmp_path / "b.csv", "frame,x_cm\n0,1\n")])
-
-
-@pytest.mark.parametrize("second", ["same", "dot", "link", "hardlink"])
-def test_the_same_file_by_another_name_is_refused(tmp_path, monkeypatch, second):
-    monkeypatch.chdir(tmp_path)
-    a = _file(tmp_path / "a.csv")
-    other = {"same": "a.csv", "dot": "./a.csv", "link": "l.csv", "hardlink": "h.csv"}[second]
-    if second == "link":
-        (tmp_path / "l.csv").symlink_to(a)
-    if second == "hardlink":
-        (tmp_path / "h.csv").hardlink_to(a)
-    with pytest.raises(UserInputError) as e:
-        check_distinct_inputs(["a.csv", other], "cloud")
-    msg = str(e.value)
-    assert msg.startswith(f"{other}: ") and "given twice" in msg and "\n" not in msg
-    assert ("a.csv" in msg.split(":", 1)[1]) == (second != "same")
 
 
 def test_byte_identical_trials_are_refused_naming_both(tmp_path):

@@ -144,3 +144,22 @@ def assert_one_line(err: str, prog: str, *words: str, kind: str = "error") -> st
     for w in words:
         assert w in line, f"{w!r} not in {line!r}"
     return line
+
+
+def calibration_table(path: Path) -> Path:
+    """A small height-to-focus table (a quadratic with a little seeded noise), for ``focus-fit``.
+
+    Parameters
+    ----------
+    path : Path
+
+    Returns
+    -------
+    Path
+    """
+    import numpy as np
+
+    h = np.linspace(0.1, 2.0, 40)
+    y = 3 + 20 * h - 4 * h ** 2 + np.random.default_rng(4).normal(0, 0.3, h.size)
+    path.write_text("height_mm,focus_steps\n" + "".join(f"{a:.4f},{b:.4f}\n" for a, b in zip(h, y)))
+    return path

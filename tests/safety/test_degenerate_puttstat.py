@@ -258,9 +258,12 @@ def test_attribute_refuses_a_model_too_large_to_compute_with(tmp_path, capsys, e
 @pytest.mark.parametrize("unknown", ["study", "."])
 def test_an_unknown_folder_holding_the_study_is_refused(tmp_path, capsys, monkeypatch, unknown):
     """Its strokes would be the known players' own (was 'given twice' naming a trial)."""
-    monkeypatch.chdir(tmp_path)
-    study_folder(tmp_path)
-    refused(["study", "study", "--unknown", unknown, "-o", "model", *STUDY], tmp_path, capsys,
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    study_folder(work)
+    # the output outside "." (inside it, the output check refuses first, naming the output)
+    refused(["study", "study", "--unknown", unknown, "-o", "../model", *STUDY], tmp_path, capsys,
             f"unknown {unknown}", "study folder")
 
 

@@ -16,16 +16,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from _safety import assert_kept, assert_one_line, run_main, snapshot
+from _safety import assert_kept, assert_one_line, calibration_table, run_main, snapshot
 
 import swarmfit.io
-
-
-def _calibration_table(path: Path) -> Path:
-    h = np.linspace(0.1, 2.0, 40)
-    y = 3 + 20 * h - 4 * h ** 2 + np.random.default_rng(4).normal(0, 0.3, h.size)
-    path.write_text("height_mm,focus_steps\n" + "".join(f"{a:.4f},{b:.4f}\n" for a, b in zip(h, y)))
-    return path
 
 
 def _points(tmp: Path) -> tuple[Path, Path]:
@@ -68,7 +61,7 @@ def _fill(disk: Path, leave: int = 0) -> None:
 
 
 def test_a_full_disk_names_the_output_and_the_cause_and_leaves_nothing(tmp_path, small_disk, capsys):
-    cal = _calibration_table(tmp_path / "cal.csv")
+    cal = calibration_table(tmp_path / "cal.csv")
     _fill(small_disk, leave=8192)         # room for a little, not for the 150 kB lookup table
     before, inputs = snapshot(small_disk), snapshot(tmp_path / "cal.csv")
     code, out, err = run_main("microcal", ["focus-fit", cal, "-o", small_disk / "cal.json"], capsys)
@@ -98,7 +91,7 @@ def test_a_full_disk_under_a_save_folder_names_it_and_leaves_no_half_folder(tmp_
 
 
 def test_a_read_only_file_system_is_refused_before_any_work(tmp_path, small_disk, capsys):
-    cal = _calibration_table(tmp_path / "cal.csv")
+    cal = calibration_table(tmp_path / "cal.csv")
     subprocess.run(["mount", "-o", "remount,ro", str(small_disk)], check=True)
     code, _, err = run_main("microcal", ["focus-fit", cal, "-o", small_disk / "cal.json"], capsys)
     assert code == 2
@@ -121,7 +114,7 @@ def _refuse_rename(monkeypatch, err: int, strerror: str):
 @pytest.mark.parametrize("err, cause", [(errno.EACCES, "Permission denied"), (errno.EROFS, "Read-only file system"),
                                         (errno.EDQUOT, "Disk quota exceeded"), (errno.EIO, "Input/output error")])
 def test_a_refused_rename_names_the_output_not_the_temporary(tmp_path, monkeypatch, capsys, err, cause):
-    cal = _calibration_table(tmp_path / "cal.csv")
+    cal = calibration_table(tmp_path / "cal.csv")
     before = snapshot(tmp_path)
     _refuse_rename(monkeypatch, err, cause)
     code, _, line = run_main("microcal", ["focus-fit", cal, "-o", tmp_path / "cal.json"], capsys)

@@ -14,21 +14,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from _safety import assert_kept, assert_one_line, run_main, snapshot
+from _safety import assert_kept, assert_one_line, calibration_table, run_main, snapshot
 
 from swarmfit.cli.framework import leaf_parsers
 from swarmfit.io import atomic_dir, write_files_atomic
 from swarmfit.outputs import MANIFEST, check_apart, foreign_entries, owned_entries, write_manifest
 
 POINTS = "x,y\n" + "".join(f"{np.cos(k):.4f},{np.sin(2 * k):.4f}\n" for k in range(12))
-
-
-def _calibration_table(path: Path) -> Path:
-    """A small height-to-focus table (a quartic with a little noise)."""
-    h = np.linspace(0.1, 2.0, 40)
-    y = 3 + 20 * h - 4 * h ** 2 + np.random.default_rng(4).normal(0, 0.3, h.size)
-    path.write_text("height_mm,focus_steps\n" + "".join(f"{a:.4f},{b:.4f}\n" for a, b in zip(h, y)))
-    return path
 
 
 def _points(tmp: Path) -> tuple[Path, Path]:
@@ -86,7 +78,7 @@ def test_a_users_folder_is_refused_naming_one_of_its_files(tmp_path, capsys):
 
 
 def test_focus_fit_onto_its_own_table_is_refused(tmp_path, capsys):
-    cal = _calibration_table(tmp_path / "cal.csv")
+    cal = calibration_table(tmp_path / "cal.csv")
     before = snapshot(tmp_path)
     code, _, err = run_main("microcal", ["focus-fit", cal, "-o", cal], capsys)
     assert code == 2
@@ -95,7 +87,7 @@ def test_focus_fit_onto_its_own_table_is_refused(tmp_path, capsys):
 
 
 def test_an_output_reached_through_a_link_or_another_spelling_is_still_the_input(tmp_path, capsys, monkeypatch):
-    cal = _calibration_table(tmp_path / "cal.csv")
+    cal = calibration_table(tmp_path / "cal.csv")
     (tmp_path / "link.json").symlink_to(cal)
     os.link(cal, tmp_path / "hard.json")
     monkeypatch.chdir(tmp_path)
@@ -109,7 +101,7 @@ def test_an_output_reached_through_a_link_or_another_spelling_is_still_the_input
 
 def test_a_derived_output_never_overwrites_the_input_or_a_stranger(tmp_path, capsys):
     # focus-fit -o X.json also writes X.lookup.csv: a name the user never typed
-    table = _calibration_table(tmp_path / "x.lookup.csv")
+    table = calibration_table(tmp_path / "x.lookup.csv")
     (tmp_path / "mine.lookup.csv").write_text("my own notes\n")
     before = snapshot(tmp_path)
     code, _, err = run_main("microcal", ["focus-fit", table, "-o", tmp_path / "x.json"], capsys)
@@ -122,7 +114,7 @@ def test_a_derived_output_never_overwrites_the_input_or_a_stranger(tmp_path, cap
 
 
 def test_a_file_name_ending_with_a_slash_is_refused_naming_it(tmp_path, capsys):
-    cal = _calibration_table(tmp_path / "cal.csv")
+    cal = calibration_table(tmp_path / "cal.csv")
     before = snapshot(tmp_path)
     code, _, err = run_main("microcal", ["focus-fit", cal, "-o", str(tmp_path / "isdir.json") + "/"], capsys)
     assert code == 2

@@ -7,9 +7,8 @@ import os
 import stat
 from pathlib import Path
 
-import numpy as np
 import pytest
-from _safety import run_main
+from _safety import calibration_table, run_main
 
 from swarmfit.io import atomic_dir, write_files_atomic, write_json_atomic
 
@@ -55,11 +54,8 @@ def test_a_replaced_file_keeps_its_mode(tmp_path, umask):
 
 
 def test_commands_write_with_the_umask(tmp_path, umask, capsys):
-    h = np.linspace(0.1, 2.0, 40)
-    y = 3 + 20 * h - 4 * h ** 2 + np.random.default_rng(4).normal(0, 0.3, h.size)
-    cal = tmp_path / "in" / "cal.csv"
-    cal.parent.mkdir()
-    cal.write_text("height_mm,focus_steps\n" + "".join(f"{a:.4f},{b:.4f}\n" for a, b in zip(h, y)))
+    (tmp_path / "in").mkdir()
+    cal = calibration_table(tmp_path / "in" / "cal.csv")
     out = tmp_path / "out"
     out.mkdir(mode=0o777 & ~umask)
     code, _, err = run_main("microcal", ["focus-fit", cal, "-o", out / "cal.json", "--save", out / "results"],
