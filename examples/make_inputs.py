@@ -1,4 +1,4 @@
-"""Write the synthetic inputs that the README's command tour runs on (every file has a known truth).
+"""Write the synthetic inputs that the command tour (docs/tour.md) runs on (every file has a known truth).
 
     python examples/make_inputs.py tour          # about 20 s; prints what it wrote
 

@@ -1,4 +1,4 @@
-"""examples/reanalysis.py (quoted in the README) runs and shows what the README says it shows."""
+"""examples/reanalysis.py (quoted in docs/api.md) runs and shows what docs/api.md says it shows."""
 import importlib.util
 import json
 from pathlib import Path
@@ -55,14 +55,14 @@ def test_main_prints_the_fits_and_writes_the_figure(reanalysis, strokes, tmp_pat
     assert np.ptp(matplotlib.image.imread(out)) > 0  # not a blank image
 
 
-def test_the_readme_quotes_the_script_as_it_is():
-    readme = (EXAMPLE.parents[1] / "README.md").read_text(encoding="utf-8")
-    block = readme.split("<!-- reanalysis:start")[1].split("<!-- reanalysis:end")[0]
+def test_the_api_doc_quotes_the_script_as_it_is():
+    doc = (EXAMPLE.parents[1] / "docs" / "api.md").read_text(encoding="utf-8")
+    block = doc.split("<!-- reanalysis:start")[1].split("<!-- reanalysis:end")[0]
     code = block.split("```python\n")[1].split("```")[0]
     assert code.strip() and code.strip() in EXAMPLE.read_text(encoding="utf-8")
 
 
-def test_make_inputs_writes_every_input_of_the_readme_tour(tmp_path, capsys):
+def test_make_inputs_writes_every_input_of_the_tour(tmp_path, capsys):
     spec = importlib.util.spec_from_file_location("make_inputs", EXAMPLE.parent / "make_inputs.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
