@@ -10,7 +10,8 @@ vectorised function and bounds are wrapped by :func:`as_problem`) through the on
 (:mod:`swarmfit.study`, executors in :mod:`swarmfit.executors`, long work in
 :mod:`swarmfit.runner`) runs methods x problems x seeds into pandas tables.
 :mod:`swarmfit.posterior` (with :mod:`~swarmfit.targets`, :mod:`~swarmfit.walkers`,
-:mod:`~swarmfit.moves`, :mod:`~swarmfit.chain`, :mod:`~swarmfit.likelihood`) samples
+:mod:`~swarmfit.moves` (its emcee classes in :mod:`~swarmfit.emcee_moves`), :mod:`~swarmfit.chain`,
+:mod:`~swarmfit.likelihood`) samples
 posteriors with emcee; :mod:`swarmfit.compare` gives information criteria and PSIS-LOO;
 :mod:`swarmfit.robust` robust losses; :mod:`swarmfit.benchmarks` test functions, COCO/BBOB
 and the golf paper's Rastrigin experiment; :mod:`swarmfit.io`, :mod:`~swarmfit.csvio`,

@@ -1,11 +1,12 @@
 """emcee moves of the posterior sampler: a Student-t independence move fitted to the
 complementary half of the ensemble, a frozen kernel-density mixture proposal for
 independence Metropolis-Hastings, named move sets, and :class:`AdaptiveMoves`, the
-staged adaptation of ``moves="auto"`` (described in ``docs/swarmfit.md``).
+staged adaptation of ``moves="auto"`` (described in ``docs/swarmfit.md``). The move
+class itself is :class:`swarmfit.emcee_moves.EnsembleIndependenceMove` (imported when a
+chain is run: emcee is heavy).
 """
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -28,52 +29,6 @@ def _emcee():
     return emcee
 
 
-@functools.cache
-def _ensemble_move_class():
-    """The move class, built on first use (it subclasses emcee's RedBlueMove)."""
-    RedBlueMove = _emcee().moves.RedBlueMove
-
-    class EnsembleIndependenceMove(RedBlueMove):
-        """Independence Metropolis-Hastings proposal fitted to the complementary ensemble.
-
-        Each walker of one half proposes a point from a multivariate Student-t (``df``
-        degrees of freedom) with the mean and ``scale^2`` times the covariance of the
-        *other* half, accepted with the Hastings factor ``log q(old) - log q(new)``. The
-        proposal depends only on the complementary half, which is fixed while this half
-        moves, so the red-blue update keeps the posterior invariant (the same argument as
-        emcee's ``KDEMove``; Foreman-Mackey et al. 2013, Sect. 3). On a near-Gaussian
-        posterior it gives autocorrelation times of a few steps; mixed with the
-        differential-evolution move it stays robust when the posterior is not Gaussian.
-        """
-
-        def __init__(self, scale: float = 1.3, df: float = 6.0, **kwargs):
-            self.scale = float(scale)
-            self.df = float(df)
-            super().__init__(**kwargs)
-
-        def get_proposal(self, s, c, random):
-            c = np.concatenate(c, axis=0)
-            ns, ndim = s.shape
-            mu = c.mean(axis=0)
-            C = np.atleast_2d(np.cov(c, rowvar=False)) * self.scale ** 2
-            C = C + np.diag(1e-12 * np.maximum(np.abs(np.diag(C)), 1e-300))
-            try:
-                L = np.linalg.cholesky(C)
-            except np.linalg.LinAlgError:
-                return s.copy(), np.full(ns, -np.inf)  # degenerate half: propose nothing
-            z = random.randn(ns, ndim)
-            u = random.chisquare(self.df, size=ns) / self.df
-            q = mu + (z / np.sqrt(u)[:, None]) @ L.T
-
-            def logq(x):
-                r = np.linalg.solve(L, (x - mu).T)
-                return -0.5 * (self.df + ndim) * np.log1p((r * r).sum(axis=0) / self.df)
-
-            return q, logq(s) - logq(q)
-
-    return EnsembleIndependenceMove
-
-
 def ensemble_independence_move(scale: float = 1.3, df: float = 6.0):
     """An :class:`emcee.moves.RedBlueMove` proposing from a Student-t fitted to the
     complementary half of the ensemble (see :func:`~swarmfit.posterior.sample_posterior`'s
@@ -88,14 +43,18 @@ def ensemble_independence_move(scale: float = 1.3, df: float = 6.0):
 
     Returns
     -------
-    emcee.moves.RedBlueMove
+    swarmfit.emcee_moves.EnsembleIndependenceMove
+        An :class:`emcee.moves.RedBlueMove`.
 
     Examples
     --------
     >>> ensemble_independence_move(df=4.0).df
     4.0
     """
-    return _ensemble_move_class()(scale=scale, df=df)
+    # emcee costs about a second to import: its move classes are loaded only when a chain is run
+    from .emcee_moves import EnsembleIndependenceMove
+
+    return EnsembleIndependenceMove(scale=scale, df=df)
 
 
 

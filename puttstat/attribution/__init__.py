@@ -58,7 +58,8 @@ Modules (each public name lives in one of them)
     :mod:`~puttstat.attribution.model` (:class:`~puttstat.attribution.model.AttributionModel`,
     ``model.json``), :mod:`~puttstat.attribution.baselines` (scikit-learn baselines),
     :mod:`~puttstat.attribution.evaluation` (metrics, cross-validation, fresh strokes) and
-    :mod:`~puttstat.attribution.estimator` (the scikit-learn estimator ``SignatureClassifier``).
+    :mod:`~puttstat.attribution.estimator` (the scikit-learn estimator ``SignatureClassifier``,
+    its class in :mod:`~puttstat.attribution.sklearn_estimator`).
 
 Import cost matters here: ``puttstat attribute`` loads a model with numpy only
 (:mod:`~puttstat.attribution.model`); scikit-learn is imported only by the baselines and the

@@ -1,0 +1,158 @@
+"""The scikit-learn estimator class :class:`SignatureClassifier` (the attribution model in
+scikit-learn's conventions).
+
+This module imports scikit-learn at the top (about a second); its public home is
+:mod:`puttstat.attribution.estimator`, which imports this module only when the estimator
+is used.
+
+Examples
+--------
+>>> import numpy as np
+>>> from puttstat.attribution.sklearn_estimator import SignatureClassifier
+>>> rng = np.random.default_rng(0)
+>>> X = np.vstack([rng.normal(m, 1.0, size=(20, 2)) for m in (0.0, 5.0)])
+>>> SignatureClassifier().fit(X, np.repeat([0, 1], 20)).predict(np.array([[5.0, 5.0]])).tolist()
+[1]
+"""
+from __future__ import annotations
+
+import numpy as np
+from sklearn.base import BaseEstimator, ClassifierMixin
+from sklearn.utils.multiclass import check_classification_targets
+from sklearn.utils.validation import check_is_fitted, validate_data
+
+from .training import fit_attribution
+
+__all__ = ["SignatureClassifier"]
+
+
+class SignatureClassifier(ClassifierMixin, BaseEstimator):
+    """scikit-learn estimator around :func:`puttstat.attribution.training.fit_attribution`.
+
+    ``fit(X, y, X_cov=None)``, ``predict_proba(X, X_cov=None)``, ``predict``,
+    ``classes_``, ``is_unknown``; hyper-parameters as in ``fit_attribution``
+    (``random_state`` is its ``seed``). ``model_`` is the fitted
+    :class:`~puttstat.attribution.model.AttributionModel` (save it as ``model.json``).
+
+    Parameters
+    ----------
+    shrinkage, temperature, unknown_quantile, deconvolve, priors, cv, structure, log_transform
+        As in ``fit_attribution``.
+    random_state : int
+        Fold assignment.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sklearn.model_selection import cross_val_score
+    >>> rng = np.random.default_rng(0)
+    >>> X = np.vstack([rng.normal(m, 1.0, size=(20, 2)) for m in (0.0, 5.0)])
+    >>> y = np.repeat([0, 1], 20)
+    >>> float(cross_val_score(SignatureClassifier(), X, y, cv=4).mean()) > 0.9
+    True
+    """
+
+    def __init__(self, shrinkage="auto", temperature="auto", unknown_quantile=0.03,
+                 deconvolve=True, priors="uniform", cv=5, structure="auto", log_transform="auto",
+                 random_state=0):
+        self.structure = structure
+        self.log_transform = log_transform
+        self.shrinkage = shrinkage
+        self.temperature = temperature
+        self.unknown_quantile = unknown_quantile
+        self.deconvolve = deconvolve
+        self.priors = priors
+        self.cv = cv
+        self.random_state = random_state
+
+    def fit(self, X, y, X_cov=None):
+        """Train on ``X`` (and the strokes' own covariances ``X_cov``).
+
+        Parameters
+        ----------
+        X : array (n, d)
+        y : array (n,)
+        X_cov : array (n, d, d), optional
+
+        Returns
+        -------
+        SignatureClassifier
+            ``self``.
+        """
+        X, y = validate_data(self, X, y, dtype=np.float64)
+        check_classification_targets(y)
+        self.classes_ = np.unique(y)
+        if len(self.classes_) < 2:
+            raise ValueError("SignatureClassifier needs at least 2 classes; got 1 class")
+        yi = np.searchsorted(self.classes_, y)
+        names = [str(n) for n in getattr(self, "feature_names_in_", [f"x{i}" for i in range(X.shape[1])])]
+        self.model_ = fit_attribution(
+            X, yi, X_cov, feature_names=names, shrinkage=self.shrinkage, temperature=self.temperature,
+            unknown_quantile=self.unknown_quantile, deconvolve=self.deconvolve, priors=self.priors,
+            cv=self.cv, structure=self.structure, log_transform=self.log_transform,
+            seed=self.random_state)
+        self.model_.classes = [str(c) for c in self.classes_]
+        return self
+
+    def _X(self, X):
+        check_is_fitted(self, "model_")
+        return validate_data(self, X, dtype=np.float64, reset=False)
+
+    def predict_proba(self, X, X_cov=None):
+        """Calibrated probabilities per class.
+
+        Parameters
+        ----------
+        X : array (n, d)
+        X_cov : array (n, d, d), optional
+
+        Returns
+        -------
+        ndarray (n, C)
+        """
+        X = self._X(X)
+        return self.model_.predict_proba(X, X_cov)
+
+    def predict_log_proba(self, X, X_cov=None):
+        """Logarithms of :meth:`predict_proba` (clipped at ``1e-300``).
+
+        Parameters
+        ----------
+        X : array (n, d)
+        X_cov : array (n, d, d), optional
+
+        Returns
+        -------
+        ndarray (n, C)
+        """
+        return np.log(np.clip(self.predict_proba(X, X_cov), 1e-300, None))
+
+    def predict(self, X, X_cov=None):
+        """The most probable class per stroke.
+
+        Parameters
+        ----------
+        X : array (n, d)
+        X_cov : array (n, d, d), optional
+
+        Returns
+        -------
+        ndarray (n,)
+        """
+        proba = self.predict_proba(X, X_cov)
+        return self.classes_[proba.argmax(axis=1)]
+
+    def is_unknown(self, X, X_cov=None):
+        """True where a stroke is unlike every class (the model's unknown threshold).
+
+        Parameters
+        ----------
+        X : array (n, d)
+        X_cov : array (n, d, d), optional
+
+        Returns
+        -------
+        ndarray of bool (n,)
+        """
+        X = self._X(X)
+        return self.model_.is_unknown(X, X_cov)
