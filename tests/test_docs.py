@@ -1,4 +1,6 @@
-"""README.md stays short, and README.md and docs/*.md link only inside the repository, to files that exist."""
+"""README.md stays short; README.md and docs/*.md link only inside the repository, to files that exist, and the
+modules, functions and repository paths they name (in `code` spans outside code blocks) exist as named."""
+import importlib
 import re
 from pathlib import Path
 
@@ -9,6 +11,9 @@ README_MAX_LINES = 200
 DOCUMENTS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 LINK = re.compile(r"\[[^\]]*\]\(([^)\s]+)\)")
 WEB_ADDRESS = re.compile(r"https?://", re.IGNORECASE)
+CODE_SPAN = re.compile(r"`([^`\n]+)`")
+OUR_NAME = re.compile(r"(?<![\w./-])((?:swarmfit|puttstat|microcal|reports)(?:\.\w+)+)")
+OUR_PATH = re.compile(r"^(?:swarmfit|puttstat|microcal|reports|benchmarks|examples|tests|tools|docs)/[^\s:]*$")
 
 
 def _prose(text: str) -> str:
@@ -29,6 +34,26 @@ def _anchors(path: Path) -> set[str]:
 
 def _links(path: Path) -> list[str]:
     return LINK.findall(_prose(path.read_text(encoding="utf-8")))
+
+
+def _code_spans(path: Path) -> list[str]:
+    return CODE_SPAN.findall(_prose(path.read_text(encoding="utf-8")))
+
+
+def _resolves(dotted: str) -> bool:
+    """Whether ``dotted`` (``package.module.attribute``) names a module or an attribute of one."""
+    parts = dotted.split(".")
+    for cut in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:cut]))
+        except ImportError:
+            continue
+        for name in parts[cut:]:
+            if not hasattr(obj, name):
+                return False
+            obj = getattr(obj, name)
+        return True
+    return False
 
 
 def test_readme_is_at_most_200_lines():
@@ -57,6 +82,25 @@ def test_every_relative_link_points_to_an_existing_file_and_heading(path):
         assert where.is_relative_to(ROOT), f"{path.relative_to(ROOT)}: link {target!r} leaves the repository"
         if anchor and where.suffix == ".md":
             assert anchor in _anchors(where), f"{path.relative_to(ROOT)}: link {target!r}: no such heading"
+
+
+@pytest.mark.parametrize("path", DOCUMENTS, ids=lambda p: p.relative_to(ROOT).as_posix())
+def test_every_module_and_function_named_exists(path):
+    names = {m for span in _code_spans(path) for m in OUR_NAME.findall(span)}
+    missing = sorted(n for n in names if not _resolves(n))
+    assert not missing, f"{path.relative_to(ROOT)}: no such module or attribute: {', '.join(missing)}"
+
+
+@pytest.mark.parametrize("path", DOCUMENTS, ids=lambda p: p.relative_to(ROOT).as_posix())
+def test_every_repository_path_named_exists(path):
+    paths = {span for span in _code_spans(path) if OUR_PATH.match(span)}
+    missing = sorted(p for p in paths if not list(ROOT.glob(p.rstrip("/"))))
+    assert not missing, f"{path.relative_to(ROOT)}: no such file or folder: {', '.join(missing)}"
+
+
+def test_resolves_names_modules_and_attributes_only():
+    assert _resolves("swarmfit.minimize") and _resolves("puttstat.synth.players")
+    assert not _resolves("swarmfit.no_such_module") and not _resolves("puttstat.fit.no_such_function")
 
 
 def test_anchor_follows_the_renderers_rule():
