@@ -8,7 +8,8 @@ Height from focus: :mod:`~microcal.focus` (focus measures, stack peaks),
 :mod:`~microcal.stitching`. Registration: :mod:`~microcal.points`. Colour:
 :mod:`~microcal.colour`, :mod:`~microcal.colourpost`. Distortion: :mod:`~microcal.distortion`,
 :mod:`~microcal.dots`, :mod:`~microcal.undistort`. Shared: :mod:`~microcal.images` (image
-files), :mod:`~microcal.results` (the ``--save DIR`` layout), :mod:`~microcal.report` (the
+files), :mod:`~microcal.results` (the ``--save DIR`` layout), :mod:`~microcal.runs` (``--runs N`` on the
+shared runner), :mod:`~microcal.report` (the
 calibration document), :mod:`microcal.synth` (cases with known truth), :mod:`~microcal.demo`
 (``microcal demo``), :mod:`microcal.cli`
 (the ``microcal`` command). Each calibration is a swarmfit problem fitted, repeated and given

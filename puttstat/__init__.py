@@ -8,12 +8,15 @@ Sect. 4) -> :mod:`~puttstat.cloud` (point clouds in cm) and :mod:`~puttstat.segm
 (:func:`~puttstat.fit.fit_stroke`) and :mod:`~puttstat.posterior` (credible intervals) ->
 :mod:`~puttstat.phases` (Table 2's quantities) -> :mod:`~puttstat.signature` and
 :mod:`~puttstat.robust` (ellipses, outlier rules, average curves, Table 2) ->
-:mod:`puttstat.attribution` (who made this stroke?) -> :mod:`~puttstat.study` and
-:mod:`~puttstat.study_archive` (a whole study, saved) -> :mod:`~puttstat.report` (its
+:mod:`puttstat.attribution` (who made this stroke?) -> :mod:`~puttstat.study` (with
+:mod:`~puttstat.trials`, the per-trial fits on the runner) and :mod:`~puttstat.study_archive` (a whole
+study, saved) -> :mod:`~puttstat.report` (its
 HTML/PDF document, with :mod:`~puttstat.report_sections` and :mod:`~puttstat.report_figures`).
 Beside it: :mod:`~puttstat.optimisers` (Table 1), :mod:`~puttstat.model_selection`
 (K = 1..4), :mod:`puttstat.synth` (players, strokes, videos and studies with known truth),
-:mod:`~puttstat.demo` and :mod:`puttstat.cli` (the ``puttstat`` command). Imports swarmfit
+:mod:`~puttstat.inputs` (checks of a command's inputs before any work), :mod:`puttstat.data` (Table 2,
+the solved synthetic players), :mod:`~puttstat.demo` and :mod:`puttstat.cli` (the ``puttstat`` command).
+Imports swarmfit
 and reports, never microcal. Design notes: ``docs/puttstat.md``.
 """
 __version__ = "0.1.0"

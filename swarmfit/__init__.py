@@ -6,16 +6,19 @@ It imports nothing of puttstat, microcal or reports.
 ``dpso``, ``clpso``, ``pattern``, ``gradient``, ``nelder-mead``, ``cma``, ``nlopt:*``,
 ``scipy:*``, ``varpro``, ``random``) on a :class:`Problem` (:mod:`swarmfit.problem`; a plain
 vectorised function and bounds are wrapped by :func:`as_problem`) through the one
-:class:`~swarmfit.evaluation.Evaluator`, and returns a :class:`Result`. ``repeat``
+:class:`~swarmfit.evaluation.Evaluator`, and returns a :class:`Result` (:mod:`swarmfit.result`). ``repeat``
 (:mod:`swarmfit.study`, executors in :mod:`swarmfit.executors`, long work in
-:mod:`swarmfit.runner`) runs methods x problems x seeds into pandas tables.
+:mod:`swarmfit.runner` with its resumable :mod:`~swarmfit.checkpoint` folders and
+:mod:`~swarmfit.signals`, SIGTERM and SIGHUP as Ctrl-C) runs methods x problems x seeds into pandas tables.
 :mod:`swarmfit.posterior` (with :mod:`~swarmfit.targets`, :mod:`~swarmfit.walkers`,
 :mod:`~swarmfit.moves` (its emcee classes in :mod:`~swarmfit.emcee_moves`), :mod:`~swarmfit.chain`,
 :mod:`~swarmfit.likelihood`) samples
 posteriors with emcee; :mod:`swarmfit.compare` gives information criteria and PSIS-LOO;
 :mod:`swarmfit.robust` robust losses; :mod:`swarmfit.benchmarks` test functions, COCO/BBOB
 and the golf paper's Rastrigin experiment; :mod:`swarmfit.io`, :mod:`~swarmfit.csvio`,
-:mod:`~swarmfit.rng`, :mod:`~swarmfit.errors` the shared plumbing; :mod:`swarmfit.cli` the
+:mod:`~swarmfit.inputs` (the same file given twice), :mod:`~swarmfit.outputs` (output folders'
+manifests, outputs apart from inputs), :mod:`~swarmfit.rng`, :mod:`~swarmfit.errors` the shared plumbing;
+:mod:`swarmfit.cli` the
 ``swarmfit`` command and the parser every command line shares. Design notes: ``docs/swarmfit.md``.
 
 Examples

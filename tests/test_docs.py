@@ -1,6 +1,7 @@
 """README.md stays short; README.md and docs/*.md link only inside the repository, to files that exist, and the
 modules, functions and repository paths they name (in `code` spans outside code blocks) exist as named."""
 import importlib
+import pkgutil
 import re
 from pathlib import Path
 
@@ -107,3 +108,12 @@ def test_anchor_follows_the_renderers_rule():
     assert _anchor("Two commands do everything on a fresh machine") == "two-commands-do-everything-on-a-fresh-machine"
     assert _anchor("swarmfit — the engine") == "swarmfit--the-engine"
     assert _anchor("The papers' tables and figures") == "the-papers-tables-and-figures"
+
+
+@pytest.mark.parametrize("package", ["swarmfit", "puttstat", "microcal", "reports"])
+def test_the_package_docstring_names_every_module(package):
+    """A package's modules are listed in one place, its docstring (README.md and docs/ point there)."""
+    module = importlib.import_module(package)
+    names = [m.name for m in pkgutil.iter_modules(module.__path__) if not m.name.startswith("_")]
+    missing = [n for n in names if not re.search(rf"\b{package}\.{n}\b", module.__doc__ or "")]
+    assert not missing, f"{package}/__init__.py: the docstring names no {', '.join(missing)}"
