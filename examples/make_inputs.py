@@ -24,7 +24,7 @@ from microcal.synth.distortion import render_grid_image, synthetic_grid, synthet
 from microcal.synth.focus import calibration_table, render_stack
 from microcal.synth.matching import template_case, tiles_case
 from microcal.synth.points import registration_case
-from puttstat.demo import PX_PER_CM, REFERENCE_MM, recording_trajectory
+from puttstat.synth.recording import PX_PER_CM, REFERENCE_MM, recording_trajectory
 from puttstat.synth.study import synth_test_strokes, write_synth_study
 from puttstat.synth.video import render_video
 from swarmfit.csvio import write_columns

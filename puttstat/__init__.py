@@ -15,8 +15,8 @@ HTML/PDF document, with :mod:`~puttstat.report_sections` and :mod:`~puttstat.rep
 Beside it: :mod:`~puttstat.optimisers` (Table 1), :mod:`~puttstat.model_selection`
 (K = 1..4), :mod:`puttstat.synth` (players, strokes, videos and studies with known truth),
 :mod:`~puttstat.inputs` (checks of a command's inputs before any work), :mod:`puttstat.data` (Table 2,
-the solved synthetic players), :mod:`~puttstat.demo` and :mod:`puttstat.cli` (the ``puttstat`` command).
-Imports swarmfit
-and reports, never microcal. Design notes: ``docs/puttstat.md``.
+the solved synthetic players), :mod:`puttstat.cli` (the ``puttstat`` command, with the demo that
+runs its commands, :mod:`~puttstat.cli.demo_run`). Imports swarmfit and reports, never microcal.
+Design notes: ``docs/puttstat.md``.
 """
 __version__ = "0.1.0"

@@ -1,5 +1,5 @@
 """``microcal demo``: every calibration task on its synthetic or bundled case, ending with the
-calibration report (see :mod:`microcal.demo`)."""
+calibration report (see :mod:`microcal.cli.demo_run`)."""
 from __future__ import annotations
 
 import contextlib
@@ -12,7 +12,7 @@ from swarmfit.cli.framework import declare_paths, examples, is_quiet, positive_i
 from swarmfit.errors import UserInputError
 from swarmfit.io import check_writable
 
-from ..demo import FULL, QUICK, run_demo
+from .demo_run import FULL, QUICK, run_demo
 
 __all__ = ["register", "run_demo_command"]
 

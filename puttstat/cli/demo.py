@@ -1,5 +1,5 @@
 """``puttstat demo``: the putting pipeline end to end on synthetic data, ending with the study's
-report (see :mod:`puttstat.demo`)."""
+report (see :mod:`puttstat.cli.demo_run`)."""
 from __future__ import annotations
 
 import contextlib
@@ -12,7 +12,7 @@ from swarmfit.cli.framework import declare_paths, examples, is_quiet, positive_i
 from swarmfit.errors import UserInputError
 from swarmfit.io import check_writable
 
-from ..demo import FULL, QUICK, run_demo
+from .demo_run import FULL, QUICK, run_demo
 
 
 def register(subparsers) -> None:

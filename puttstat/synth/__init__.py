@@ -1,3 +1,4 @@
 """Synthetic data with known truth: players and strokes (``players``), putting videos
-(``video``) and study folders (``study``). Tests and the demo use it.
+(``video``), recordings of strokes in a row (``recording``) and study folders (``study``).
+Tests and the demo use it.
 """

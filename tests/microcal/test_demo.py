@@ -11,7 +11,7 @@ import pytest
 from skimage.io import imread
 
 from microcal.cli import main
-from microcal.demo import QUICK, STEPS
+from microcal.cli.demo_run import QUICK, STEPS
 from microcal.report import SECTION_TITLES
 from microcal.results import load_results
 from reports.checks import open_in_chromium, read_pdf

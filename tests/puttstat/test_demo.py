@@ -14,7 +14,7 @@ import pytest
 from skimage.io import imread
 
 from puttstat.cli import main
-from puttstat.demo import COMPARE_MAX_TIME, QUICK
+from puttstat.cli.demo_run import COMPARE_MAX_TIME, QUICK
 from puttstat.optimisers import compare_optimisers
 from reports.checks import open_in_chromium, read_pdf
 

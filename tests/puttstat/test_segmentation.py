@@ -102,7 +102,7 @@ def test_stroke_cloud_without_scale_has_nan_cm():
 def _players_track(players: tuple, seed: int):
     """x in px (5 px/cm, address 200) of one synthetic Table-2 trial per player, each
     with 90 rest frames before and after, a smooth return to address; and the true last
-    address frames (as :func:`puttstat.demo.recording_trajectory` builds them)."""
+    address frames (as :func:`puttstat.synth.recording.recording_trajectory` builds them)."""
     from puttstat import model
     from puttstat.synth.players import sample_player_params, stroke_window
 

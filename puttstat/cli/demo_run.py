@@ -22,12 +22,15 @@ step's seed derives from ``seed``, and every run of the optimiser comparison end
 evaluations, never on the clock: the same seed gives the same numbers (only the times
 differ). :data:`FULL` and :data:`QUICK` size the steps.
 
+It orchestrates commands (it runs ``puttstat detect``, ``study``, ``fit`` and ``attribute``
+in-process), so it lives with the command line; the recordings it renders come from
+:mod:`puttstat.synth.recording`.
+
 Examples
 --------
->>> from puttstat.demo import recording_trajectory
->>> x_px, starts = recording_trajectory(["P1", "P3"], seed=0)
->>> len(starts), bool(x_px.min() > 0 and x_px.max() < 480)
-(2, True)
+>>> from puttstat.cli.demo_run import FULL, QUICK
+>>> QUICK.trials < FULL.trials
+True
 """
 from __future__ import annotations
 
@@ -48,28 +51,23 @@ from swarmfit.io import atomic_path, write_json_atomic, write_text_atomic
 from swarmfit.outputs import claim_folder, record_entries
 from swarmfit.rng import make_rng, spawn_seeds
 
-from . import model
-from .cli import main
-from .cloud import read_cloud
-from .model import param_names
-from .model_selection import compare_stroke_models
-from .optimisers import PAPER_METHODS, compare_optimisers
-from .report import MODELS_FILE, OPTIMISERS_FILE, build_report
-from .synth.players import sample_player_params, stroke_window
-from .synth.study import SEVENTH, synth_test_strokes, write_synth_study
-from .synth.video import render_video
+from ..cloud import read_cloud
+from ..model import param_names
+from ..model_selection import compare_stroke_models
+from ..optimisers import PAPER_METHODS, compare_optimisers
+from ..report import MODELS_FILE, OPTIMISERS_FILE, build_report
+from ..synth.players import sample_player_params
+from ..synth.recording import PX_PER_CM, REFERENCE_MM, strokes_trajectory
+from ..synth.study import SEVENTH, synth_test_strokes, write_synth_study
+from ..synth.video import render_video
+from . import main
 
 #: what the demo writes into its folder (recorded in the folder's manifest before it is written)
 DEMO_ENTRIES = ("attribution.jsonl", "commands.txt", "compare", "fits.jsonl", "logs", "model", "recording.mp4",
                 "recording_strokes", "recording_truth.csv", "study_data", "summary.txt", "unknown_data", "videos")
 
-__all__ = ["DemoSize", "FULL", "QUICK", "DEMO_PLAYERS", "DemoResult", "recording_trajectory",
-           "write_demo_study", "run_demo"]
+__all__ = ["DemoSize", "FULL", "QUICK", "DEMO_PLAYERS", "DemoResult", "write_demo_study", "run_demo"]
 
-#: pixels per cm of the rendered recordings, and the paper's reference length (585 mm)
-PX_PER_CM = 5.0
-REFERENCE_MM = 585.0
-ADDRESS_PX = 200.0
 #: the study's players: Table 2's six (a seventh, puttstat.synth.study.SEVENTH, can be added)
 DEMO_PLAYERS = ("P1", "P2", "P3", "P4", "P5", "P6")
 
@@ -130,66 +128,6 @@ QUICK_TRIALS = QUICK.trials
 COMPARE_MAX_TIME = 120.0
 #: the target MSE of the paper's stop rule sits this far above the study's fit of each stroke
 TARGET_MARGIN = 1.05
-
-
-def _stroke_cm(params: np.ndarray, rest_frames: int, return_frames: int) -> np.ndarray:
-    """Rest at address, the model stroke, a smooth return to address, rest again."""
-    tail = 15
-    end = int(stroke_window(params, tail_frames=tail)) - tail  # the follow-through's peak
-    stroke = model.curve(params, np.arange(end + 1, dtype=float))
-    peak = float(stroke[-1])
-    back = peak * 0.5 * (1 + np.cos(np.linspace(0, np.pi, return_frames)))
-    # the last rest frame is the model's t = 0 (x(0) = 0, the fit's frame 0), as in
-    # puttstat.synth.video.session_trajectory: stroke[0] is not repeated after the rest
-    return np.concatenate([np.zeros(rest_frames), stroke[1:], back, np.zeros(rest_frames)])
-
-
-def strokes_trajectory(params: Sequence[np.ndarray], *, rest_frames: int = 90,
-                       return_frames: int = 80) -> tuple[np.ndarray, list[int]]:
-    """Marker x in pixels for a recording of the given strokes in a row, and the true start
-    frames (the last address frame before each backswing).
-
-    Parameters
-    ----------
-    params : sequence of ndarray
-        Each stroke's canonical parameters (flat, 3K).
-    rest_frames, return_frames : int
-        Frames at address before and after each stroke, and of the return to address.
-
-    Returns
-    -------
-    x_px : ndarray
-    starts : list of int
-    """
-    pieces, starts, offset = [], [], 0
-    for p in params:
-        cm = _stroke_cm(np.asarray(p, dtype=float), rest_frames, return_frames)
-        starts.append(offset + rest_frames - 1)
-        pieces.append(cm)
-        offset += cm.size
-    return ADDRESS_PX + PX_PER_CM * np.concatenate(pieces), starts
-
-
-def recording_trajectory(players: list[str], seed=0, *, rest_frames: int = 90,
-                         return_frames: int = 80) -> tuple[np.ndarray, list[int]]:
-    """Marker x in pixels for a recording of one stroke per player, and the true start frames.
-
-    Parameters
-    ----------
-    players : list of str
-        One stroke of each, drawn in order from one seeded stream.
-    seed : int or Generator
-    rest_frames, return_frames : int
-        As :func:`strokes_trajectory`.
-
-    Returns
-    -------
-    x_px : ndarray
-    starts : list of int
-    """
-    _, rng = make_rng(seed)
-    return strokes_trajectory([sample_player_params(name, rng) for name in players],
-                              rest_frames=rest_frames, return_frames=return_frames)
 
 
 def _detect_argv(video, out: Path) -> list[str]:

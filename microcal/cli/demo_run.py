@@ -20,10 +20,12 @@ our default method saved in ``OUT/ours`` and the paper's PSO (its settings) in
 ``OUT/paper``; the report puts the two side by side. Commands run in-process, their output
 kept in ``OUT/logs/`` and their command lines in ``OUT/commands.txt``; the terminal gets one
 line per step and a summary table against the truth. Every seed derives from ``seed`` and no
-run ends on the clock: the same seed gives the same numbers.
+run ends on the clock: the same seed gives the same numbers. It orchestrates commands, so it
+lives with the command line.
 
 Examples
 --------
+>>> from microcal.cli.demo_run import FULL, QUICK
 >>> QUICK.runs < FULL.runs
 True
 """
@@ -44,15 +46,15 @@ from swarmfit.errors import UserInputError
 from swarmfit.io import write_text_atomic
 from swarmfit.outputs import claim_folder, record_entries
 
-from .cli import main
-from .colour import table5
-from .images import write_image
-from .report import build_report
-from .synth.colour import patch_frame
-from .synth.distortion import render_grid_image, synthetic_grid, synthetic_ruler
-from .synth.focus import PAPER_TRUTH, calibration_table, render_stack, true_steps
-from .synth.matching import TABLE4_TRUTH, template_case, tiles_case
-from .synth.points import registration_case
+from ..colour import table5
+from ..images import write_image
+from ..report import build_report
+from ..synth.colour import patch_frame
+from ..synth.distortion import render_grid_image, synthetic_grid, synthetic_ruler
+from ..synth.focus import PAPER_TRUTH, calibration_table, render_stack, true_steps
+from ..synth.matching import TABLE4_TRUTH, template_case, tiles_case
+from ..synth.points import registration_case
+from . import main
 
 #: what the demo writes into its folder (recorded in the folder's manifest before it is written)
 DEMO_ENTRIES = ("commands.txt", "inputs", "logs", "models", "ours", "paper", "summary.txt")
