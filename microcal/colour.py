@@ -45,12 +45,14 @@ from swarmfit import Problem, minimize
 from swarmfit.csvio import numeric_columns, read_text_table
 from swarmfit.errors import UserInputError
 
+from .choices import COLOUR_ENCODINGS, COLOUR_METHODS
+
 __all__ = ["ENCODINGS", "METHODS", "GAMMA", "RANK_RTOL", "CCMFit", "table5", "read_patches", "check_patches",
            "check_colour_rank", "linearise", "encode", "fit_ccm", "colour_metrics", "ccm_problem", "apply_ccm",
            "TABLE6", "TABLE8"]
 
-ENCODINGS = ("srgb8", "linear")
-METHODS = ("trimmed", "pinv", "pso")
+ENCODINGS = COLOUR_ENCODINGS
+METHODS = COLOUR_METHODS
 GAMMA = 2.2
 MAX_SUBSETS = 2_000_000
 #: patch colours whose smallest singular value is below this share of the largest span fewer than

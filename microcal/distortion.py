@@ -60,6 +60,8 @@ from swarmfit.errors import UserInputError
 from swarmfit.problem import Problem
 from swarmfit.study import ProblemSpec, blas_one_thread
 
+from .choices import DISTORTION_METHODS
+
 __all__ = ["PARAM_NAMES", "TABLE10_BOUNDS", "LSQ_BOUNDS", "METHODS", "PAPER_SIZE", "PAPER_RADIUS", "norm_radius",
            "identity_params", "apply_model", "model_jacobian", "invert_model", "distortion_problem",
            "fit_distortion", "DistortionFit", "point_errors", "repeat_fits", "image_centre"]
@@ -79,7 +81,7 @@ TABLE10_BOUNDS = np.array([
 #: need more than +-0.05 of k1)
 LSQ_BOUNDS = np.column_stack([TABLE10_BOUNDS.mean(1) - 5 * np.ptp(TABLE10_BOUNDS, 1),
                               TABLE10_BOUNDS.mean(1) + 5 * np.ptp(TABLE10_BOUNDS, 1)])
-METHODS = ("lm", "lm-fd", "pso", "cma")
+METHODS = DISTORTION_METHODS
 PAPER_SIZE = (1920, 1080)
 PAPER_RADIUS = 1100.1
 _H33 = PARAM_NAMES.index("h33")

@@ -40,12 +40,13 @@ from scipy import ndimage
 from swarmfit.errors import InputFileNotFound, UserInputError
 from swarmfit.inputs import check_distinct_files
 
+from .choices import FOCUS_MEASURES
 from .images import read_raw
 
 __all__ = ["MEASURES", "IMAGE_SUFFIXES", "focus_measure", "read_stack", "to_grey",
            "parse_roi", "stack_scores", "peak_position", "check_focus_variation", "FocusStack", "focus_stack"]
 
-MEASURES = ("laplacian", "tenengrad", "normvar", "sml", "brenner", "gradient")
+MEASURES = FOCUS_MEASURES
 IMAGE_SUFFIXES = (".png", ".tif", ".tiff", ".jpg", ".jpeg")
 _SECOND_DIFF = np.array([1.0, -2.0, 1.0])
 #: a focus curve whose spread (largest minus smallest score) is at most this share of its largest

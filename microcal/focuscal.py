@@ -58,12 +58,14 @@ from swarmfit.errors import UserInputError
 from swarmfit.rng import spawn_seeds
 from swarmfit.robust import irls, least_trimmed_squares, mad_scale, outlier_mask, robust_objective
 
+from .choices import CALIBRATION_METHODS
+
 __all__ = ["ORDERS", "METHODS", "DETERMINISTIC", "PAPER_BOUNDS", "Calibration", "read_calibration",
            "check_calibration", "fit_calibration", "select_order", "polynomial_problem",
            "coefficient_bounds", "fit_repeated", "design_matrix", "scaled_to_raw"]
 
 ORDERS = (3, 4, 5)
-METHODS = ("robust", "huber", "lts", "lstsq", "pso", "cma")
+METHODS = CALIBRATION_METHODS
 #: the methods without randomness (closed forms and robust fits): every run is the same fit
 DETERMINISTIC = ("robust", "huber", "lts", "lstsq")
 #: the paper's coefficient bounds (section 3.1.2, for a_0 .. a_5). The printed vectors

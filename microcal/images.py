@@ -37,11 +37,13 @@ import numpy as np
 from swarmfit.errors import InputFileNotFound, UserInputError
 from swarmfit.io import atomic_path
 
+from .choices import IMAGE_CHANNELS
+
 __all__ = ["CHANNELS", "read_raw", "read_image", "write_raw", "write_image", "channel_stack", "as_float_image",
            "check_output_format"]
 
 #: the channels a matching loss can compare (microscope paper, section 4.2)
-CHANNELS = ("hue", "saturation", "value", "hsv", "grey")
+CHANNELS = IMAGE_CHANNELS
 
 _SUFFIXES = {".png", ".tif", ".tiff", ".jpg", ".jpeg", ".bmp"}
 _TIFF = (".tif", ".tiff")

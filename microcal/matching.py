@@ -42,14 +42,15 @@ import swarmfit
 from swarmfit.errors import UserInputError
 from swarmfit.rng import spawn_seeds
 
+from .choices import MATCH_DEFAULT_METHOD, MATCH_METHODS
 from .images import channel_stack
 
 __all__ = ["METHODS", "DEFAULT_METHOD", "MatchResult", "match_template", "match_stacks", "table4",
            "sad_map", "sad_at", "ncc_map", "PSO_SETTINGS", "check_detail"]
 
 #: search methods by name (see the module docstring)
-METHODS = ("sea", "exhaustive", "pyramid", "pso", "pso-ramp", "dpso", "ncc")
-DEFAULT_METHOD = "sea"
+METHODS = MATCH_METHODS
+DEFAULT_METHOD = MATCH_DEFAULT_METHOD
 
 #: the microscope paper's section 4.3 PSO, c2 fixed (``pso``) or ramped (``pso-ramp``)
 PSO_SETTINGS: dict[str, dict[str, Any]] = {

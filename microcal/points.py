@@ -56,13 +56,15 @@ from swarmfit.errors import UserInputError
 from swarmfit.problem import Problem
 from swarmfit.study import ProblemSpec
 
+from .choices import POINTS_METHODS
+
 __all__ = ["METHODS", "PAPER_PSO", "Registration", "register_points", "repeat_registration", "registration_problem",
            "kabsch", "transform", "rms_against", "check_cloud", "LARGEST_PIXEL"]
 
 #: the largest pixel coordinate of a cloud: far beyond any image (a gigapixel mosaic is some 4e4 px wide)
 LARGEST_PIXEL = 1e7
 
-METHODS = ("robust", "pso", "pso-trimmed", "icp")
+METHODS = POINTS_METHODS
 #: section 4.4.1's PSO: NP = 50, c1 = 2 (personal best: swarmfit's rho2), c2 = 0.3 (global
 #: best: rho1), w = 0.9, velocity clamped at 30 % of the range, I_max = 1000
 PAPER_PSO = {"particles": 50, "rho2": 2.0, "rho1": 0.3, "rho3": 0.0, "w": 0.9, "vmax": None,

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .defaults import MIN_REST_S
 from .model import DEFAULT_FPS, positive_number
 
 __all__ = ["Stroke", "find_strokes", "check_min_rest", "MIN_REST_S", "stroke_cloud"]
@@ -322,8 +323,6 @@ def _hinge_start(x: np.ndarray, a: int, e: int, excursion: int, address: float,
 MIN_EXCURSION_PX = 5.0
 #: the smaller of backswing and follow-through must be at least this fraction of the larger
 MIN_SWING_RATIO = 0.2
-#: shortest address rest (seconds) between strokes unless ``min_rest_s`` is given
-MIN_REST_S = 0.08
 #: the longest ``min_rest_s`` accepted (seconds): a player does not stand at address for ten
 #: minutes, and a longer rest (a typo such as 8e300) would overflow the frame counts
 MAX_REST_S = 600.0

@@ -29,18 +29,26 @@ Examples
 >>> r.nfev
 500
 """
-from .api import minimize
-from .errors import ObjectiveError, UserInputError
-from .problem import Problem, as_problem
-from .result import Result
+from __future__ import annotations
+
+import importlib
 
 __all__ = ["minimize", "Problem", "as_problem", "Result", "UserInputError", "ObjectiveError", "repeat"]
 __version__ = "0.1.0"
 
+#: public name -> the module defining it, imported on first access so that ``import swarmfit``
+#: (and every command's ``--help``/``--version``) does not pull in numpy, pandas or emcee
+_LAZY = {"minimize": ".api", "Problem": ".problem", "as_problem": ".problem", "Result": ".result",
+         "UserInputError": ".errors", "ObjectiveError": ".errors", "repeat": ".study"}
 
-def __getattr__(name):  # lazy: study pulls in pandas/dask machinery
-    if name == "repeat":
-        from .study import repeat
 
-        return repeat
-    raise AttributeError(name)
+def __getattr__(name: str):
+    if name not in _LAZY:
+        raise AttributeError(f"module 'swarmfit' has no attribute {name!r}")
+    value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+    globals()[name] = value  # later look-ups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

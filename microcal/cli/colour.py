@@ -14,20 +14,22 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-
-import numpy as np
-import pandas as pd
+from typing import TYPE_CHECKING
 
 from swarmfit.cli.framework import declare_paths, examples
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
 from swarmfit.io import check_writable, read_json, write_json_atomic
-from swarmfit.rng import spawn_seeds
 
-from .. import colour as col
-from ..images import check_output_format, read_raw, write_raw
-from ..results import save_task
+from ..choices import COLOUR_ENCODINGS, COLOUR_METHODS
 from ..runs import add_runs_options, run_options
+
+if TYPE_CHECKING:  # annotations only
+    import numpy as np
+    import pandas as pd
+
+    from .. import colour as col
+
 
 __all__ = ["register", "run_colour", "run_colour_apply"]
 
@@ -50,9 +52,9 @@ def register(subparsers) -> None:
     p.add_argument("measured", metavar="MEASURED.csv")
     p.add_argument("reference", metavar="REFERENCE.csv")
     p.add_argument("--outliers", type=int, default=0, metavar="K", help="patches that may be dropped (default 0)")
-    p.add_argument("--method", default="trimmed", choices=col.METHODS,
+    p.add_argument("--method", default="trimmed", choices=COLOUR_METHODS,
                    help="trimmed (exact best subset, default), pinv (Table 6), pso (Table 7 settings)")
-    p.add_argument("--encoding", default="srgb8", choices=col.ENCODINGS,
+    p.add_argument("--encoding", default="srgb8", choices=COLOUR_ENCODINGS,
                    help="srgb8: 0-255 values linearised by (v/255)^2.2 (default); linear: 0-1 values")
     p.add_argument("--posterior", action="store_true", help="90%% intervals from an emcee posterior and a bootstrap")
     p.add_argument("--likelihood", default="gaussian", choices=("gaussian", "student-t"),
@@ -82,6 +84,10 @@ def register(subparsers) -> None:
 
 
 def _result_json(fit: col.CCMFit, patch: np.ndarray, M, R) -> dict:
+    import numpy as np
+
+    from .. import colour as col
+
     metrics = col.colour_metrics(fit.ccm, M, R)
     de = metrics["delta_e00"]
     return {"ccm": np.asarray(fit.ccm).tolist(), "method": fit.method,
@@ -95,6 +101,11 @@ def _result_json(fit: col.CCMFit, patch: np.ndarray, M, R) -> dict:
 
 def _patch_table(patches: list[dict], fit: col.CCMFit, M: np.ndarray, R: np.ndarray) -> pd.DataFrame:
     """Per patch: errors, whether dropped, and measured / corrected / reference display RGB (0-1, sRGB-like)."""
+    import numpy as np
+    import pandas as pd
+
+    from .. import colour as col
+
     frame = pd.DataFrame(patches)
     frame["dropped"] = [i in set(fit.dropped) for i in range(len(frame))]
     for role, lin in (("measured", M), ("corrected", M @ np.asarray(fit.ccm).T), ("reference", R)):
@@ -106,7 +117,12 @@ def _patch_table(patches: list[dict], fit: col.CCMFit, M: np.ndarray, R: np.ndar
 
 def _runs(args, M, R, patch) -> tuple[col.CCMFit, list[dict]]:
     """``--runs``: PSO through :func:`swarmfit.repeat`; deterministic methods once per seed."""
+    import numpy as np
+
+    from swarmfit.rng import spawn_seeds
     from swarmfit.study import ProblemSpec, repeat  # study machinery only for repeated runs
+
+    from .. import colour as col
 
     if args.method != "pso":
         fits = [col.fit_ccm(M, R, args.method, args.outliers, where=args.measured)
@@ -152,6 +168,11 @@ def run_colour(args) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
+    import pandas as pd  # lazy: numpy and pandas only when a command runs; --help stays fast
+
+    from .. import colour as col
+    from ..results import save_task
+
     if args.runs is not None and args.runs < 1:
         raise UserInputError(f"--runs: expected a positive number of runs, got {args.runs}")
     if args.output:
@@ -196,6 +217,10 @@ def run_colour(args) -> int:
 
 
 def _read_ccm(path: str) -> tuple[np.ndarray, str]:
+    import numpy as np
+
+    from .. import colour as col
+
     data = read_json(path, "colour-correction matrix")
     try:
         ccm = np.asarray(data["ccm"], dtype=float)
@@ -222,6 +247,14 @@ def run_colour_apply(args) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
+    from .. import colour as col
+    from ..images import (  # lazy: numpy and pandas only when a command runs; --help stays fast
+        check_output_format,
+        read_raw,
+        write_raw,
+    )
+    from ..results import save_task
+
     ccm, encoding = _read_ccm(args.ccm)
     out_path = Path(args.output)
     check_writable(out_path, folder=False)

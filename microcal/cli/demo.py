@@ -12,8 +12,6 @@ from swarmfit.cli.framework import declare_paths, examples, is_quiet, positive_i
 from swarmfit.errors import UserInputError
 from swarmfit.io import check_writable
 
-from .demo_run import FULL, QUICK, run_demo
-
 __all__ = ["register", "run_demo_command"]
 
 
@@ -39,8 +37,9 @@ def register(subparsers) -> None:
     p.add_argument("--report", default=None, metavar="STEM",
                    help="the reports are STEM.html and STEM.pdf (default: DIR.html and DIR.pdf, beside DIR)")
     p.add_argument("--seed", type=int, default=0, help="seed of the cases and of every run (default 0)")
+    # the numbers of microcal.cli.demo_run FULL, QUICK, which import pandas (tests/swarmfit/test_startup.py compares)
     p.add_argument("--runs", type=positive_int, default=None,
-                   help=f"seeded runs per task and method (default {FULL.runs}, {QUICK.runs} with --quick)")
+                   help="seeded runs per task and method (default 10, 3 with --quick)")
     p.add_argument("--quick", action="store_true",
                    help="the same tasks with smaller cases, fewer runs and shorter swarms (well under a minute)")
     p.add_argument("--json", action="store_true",
@@ -63,6 +62,8 @@ def run_demo_command(args) -> int:
     int
         0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
+    from .demo_run import run_demo  # lazy: the demo imports pandas and scipy; --help stays fast
+
     if args.seed < 0:
         raise UserInputError(f"--seed: expected a non-negative integer, got {args.seed}")
     check_writable(args.output)

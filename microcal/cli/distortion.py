@@ -36,29 +36,18 @@ import json
 import re
 import time
 from pathlib import Path
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from swarmfit.cli.framework import declare_paths, examples
-from swarmfit.csvio import read_columns, write_columns
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
 from swarmfit.io import check_writable, write_json_atomic
 
-from ..distortion import METHODS, apply_model, fit_distortion, repeat_fits
-from ..dots import detect_grid, fit_reference_grid, read_grey_image
-from ..images import check_output_format, read_raw, write_raw
-from ..results import jsonable, save_task
+from ..choices import DISTORTION_METHODS
 from ..runs import add_runs_options, run_options
-from ..undistort import (
-    check_in_frame,
-    check_point_spread,
-    distortion_posterior,
-    load_model,
-    model_json,
-    ruler_lengths,
-    undistort_image,
-)
+
+if TYPE_CHECKING:  # annotations only
+    import numpy as np
 
 
 def _common(p: argparse.ArgumentParser, seeded: bool = True) -> None:
@@ -96,7 +85,7 @@ def register(subparsers) -> None:
     p.add_argument("--points", metavar="DETECTED.csv", help="detected points (columns x, y)")
     p.add_argument("--reference", metavar="REFERENCE.csv", help="reference points (columns x, y)")
     p.add_argument("--size", default="1920x1080", metavar="WxH", help="image size with --points")
-    p.add_argument("--method", default="lm", choices=METHODS, help="fit (default lm)")
+    p.add_argument("--method", default="lm", choices=DISTORTION_METHODS, help="fit (default lm)")
     p.add_argument("--max-iter", type=int, default=None, help="PSO cycles (default Table 9's 25000)")
     p.add_argument("--posterior", action="store_true", help="emcee posterior for intervals")
     p.add_argument("--posterior-time", type=float, default=30.0, help="sampling seconds (default 30)")
@@ -150,6 +139,12 @@ def _check_common(args) -> None:
 
 def _inputs(args) -> tuple[np.ndarray, np.ndarray, tuple[int, int], dict]:
     """Detected and reference points, the image size and extra output fields."""
+
+    from swarmfit.csvio import read_columns
+
+    from ..dots import detect_grid, fit_reference_grid, read_grey_image
+    from ..undistort import check_in_frame, check_point_spread
+
     if (args.image is None) == (args.points is None):
         raise UserInputError("give either GRID_IMAGE with --grid or --points with --reference")
     if args.image is not None:
@@ -195,6 +190,11 @@ def _runs_table(fits) -> list[dict]:
 
 
 def _posterior_summary(det, ref, size, fit, args, seed) -> tuple[dict, np.ndarray]:
+    import numpy as np
+
+    from ..distortion import apply_model
+    from ..undistort import distortion_posterior
+
     draws, post = distortion_posterior(det, ref, size, fit, seed=seed, max_time=args.posterior_time)
     corr = apply_model(draws, det, size)                                      # (n, m, 2)
     lo, hi = np.percentile(corr, [5, 95], axis=0)
@@ -208,7 +208,10 @@ def _posterior_summary(det, ref, size, fit, args, seed) -> tuple[dict, np.ndarra
 
 def _points_table(det: np.ndarray, ref: np.ndarray, size, fit):
     """Detected, reference and corrected points: the residual vectors of the fit, pixels."""
+    import numpy as np
     import pandas as pd
+
+    from ..distortion import apply_model
 
     corr = apply_model(fit.params, det, size)
     return pd.DataFrame({"x": det[:, 0], "y": det[:, 1], "ref_x": ref[:, 0], "ref_y": ref[:, 1],
@@ -229,6 +232,10 @@ def run_distortion(args: argparse.Namespace) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
+    from ..distortion import fit_distortion, repeat_fits  # lazy: the library imports numpy; --help stays fast
+    from ..results import jsonable, save_task
+    from ..undistort import model_json
+
     _check_common(args)
     if args.max_iter is not None and args.max_iter < 2:
         raise UserInputError(f"--max-iter: expected an integer >= 2, got {args.max_iter}")
@@ -301,6 +308,12 @@ def run_undistort(args: argparse.Namespace) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
+    import numpy as np  # lazy: numpy, scipy and pandas only when a command runs; --help stays fast
+
+    from swarmfit.csvio import read_columns, write_columns
+
+    from ..undistort import check_in_frame, load_model
+
     _check_common(args)
     if (args.image is None) == (args.points is None):
         raise UserInputError("give either IMAGE or --points P.csv")
@@ -328,6 +341,9 @@ def run_undistort(args: argparse.Namespace) -> int:
 
 def _undistort_image_file(image_path: str, model, output: str) -> dict:
     """Correct the image file ``image_path`` into ``output`` at the input's depth (8 or 16 bits)."""
+    from ..images import check_output_format, read_raw, write_raw
+    from ..undistort import undistort_image
+
     image = read_raw(image_path)
     if not (image.ndim == 2 or (image.ndim == 3 and image.shape[2] in (2, 3, 4))):
         raise UserInputError(f"{image_path}: expected a grey or colour image, got an array of shape {image.shape}")
@@ -354,6 +370,13 @@ def run_measure(args: argparse.Namespace) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
+    import numpy as np  # lazy: numpy, scipy and pandas only when a command runs; --help stays fast
+
+    from swarmfit.csvio import read_columns
+
+    from ..results import jsonable, save_task
+    from ..undistort import check_in_frame, load_model, ruler_lengths
+
     _check_common(args)
     if args.mm_per_px is not None and not (np.isfinite(args.mm_per_px) and args.mm_per_px > 0):
         raise UserInputError(f"--mm-per-px: expected a positive number, got {args.mm_per_px}")

@@ -19,20 +19,19 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-
-import numpy as np
-import pandas as pd
+from typing import TYPE_CHECKING
 
 from swarmfit.cli.framework import declare_paths, examples
-from swarmfit.csvio import numeric_columns, read_text_table
 from swarmfit.errors import UserInputError
 from swarmfit.io import atomic_path, check_writable, read_json
 from swarmfit.outputs import check_apart
 
-from .. import focus as focus_mod
-from .. import focuscal, focuslookup
-from ..results import save_task
+from ..choices import FOCUS_MEASURES
 from ..runs import add_runs_options, run_options
+
+if TYPE_CHECKING:  # annotations only
+    import numpy as np
+    import pandas as pd
 
 __all__ = ["register", "run_focus_stack", "run_focus_fit", "run_height"]
 
@@ -66,7 +65,7 @@ def register(subparsers) -> None:
                               epilog=examples("microcal focus-stack stack.tif --measure laplacian",
                                               "microcal focus-stack stack.tif --roi 8,8,40,40 --json --save results"))
     p.add_argument("stack", metavar="STACK")
-    p.add_argument("--measure", default="laplacian", choices=focus_mod.MEASURES,
+    p.add_argument("--measure", default="laplacian", choices=FOCUS_MEASURES,
                    help="focus measure (default laplacian: variance of the Laplacian)")
     p.add_argument("--roi", default=None, metavar="X0,Y0,X1,Y1", help="region in pixels (end exclusive)")
     p.add_argument("--interpolation", default="gaussian", choices=("gaussian", "parabolic", "none"),
@@ -115,6 +114,8 @@ def _check_runs(runs) -> None:
 
 
 def _save(args, task, result, inputs, settings, tables=None, artefacts=None) -> None:
+    from ..results import save_task
+
     if args.save:
         save_task(args.save, task, result=result, inputs=inputs, settings=settings, seed=args.seed,
                   tables=tables, artefacts=artefacts, command=args.command_line)
@@ -134,6 +135,8 @@ def run_focus_stack(args) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
+    from .. import focus as focus_mod  # lazy: numpy, pandas and scipy only when a command runs; --help stays fast
+
     _check_runs(args.runs)
     roi = focus_mod.parse_roi(args.roi)
     if args.save:
@@ -174,6 +177,9 @@ def _check_replaceable_lookup(path: Path) -> None:
 
 def _points_table(table: pd.DataFrame, fit) -> pd.DataFrame:
     """The calibration points with the fitted curve, residuals and outlier flags (1-based rows)."""
+    import numpy as np
+    import pandas as pd
+
     h = table["height_mm"].to_numpy(float)
     y = table["focus_steps"].to_numpy(float)
     fitted = fit.predict(h)
@@ -195,6 +201,11 @@ def run_focus_fit(args) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
+    import numpy as np  # lazy: numpy, pandas and scipy only when a command runs; --help stays fast
+    import pandas as pd
+
+    from .. import focuscal, focuslookup
+
     _check_runs(args.runs)
     output = Path(args.output)
     lookup_path = _lookup_path(output)
@@ -257,6 +268,12 @@ def run_focus_fit(args) -> int:
 
 # ------------------------------------------------------------------ height
 def _read_lookup(cal_path: Path, cal: dict) -> pd.DataFrame:
+    import pandas as pd
+
+    from swarmfit.csvio import numeric_columns, read_text_table
+
+    from .. import focuscal
+
     name = cal.get("lookup")
     if not isinstance(name, str):
         raise UserInputError(f"{cal_path}: not a focus-fit calibration (no 'lookup')")
@@ -276,6 +293,8 @@ def _read_lookup(cal_path: Path, cal: dict) -> pd.DataFrame:
 def _check_lookup_monotone(heights: np.ndarray, steps: np.ndarray, path: Path) -> None:
     """A lookup's heights never fall and its focus positions move one way (ties allowed: the file's
     six decimals can round two neighbours alike): else it was edited and cannot be inverted."""
+    import numpy as np
+
     rows = np.flatnonzero(np.diff(heights) < 0)
     if rows.size:
         raise UserInputError(f"{path}: row {rows[0] + 2}: height_mm {heights[rows[0] + 1]:g} is below the row "
@@ -301,6 +320,9 @@ def run_height(args) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
+    from .. import focuslookup  # lazy: numpy, pandas and scipy only when a command runs; --help stays fast
+    from ..results import save_task
+
     _check_runs(args.runs)
     cal_path = Path(args.calibration)
     cal = read_json(cal_path, "calibration")

@@ -19,20 +19,14 @@ import argparse
 import json
 from pathlib import Path
 
-import numpy as np
-
 from swarmfit.cli.framework import declare_paths, examples
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
 from swarmfit.io import check_writable
-from swarmfit.rng import make_rng, spawn_seeds
 from swarmfit.runner import add_execution_options
 
-from ..images import CHANNELS, channel_stack, check_output_format, read_image, write_image
-from ..matching import DEFAULT_METHOD, METHODS, check_detail, match_stacks
-from ..results import check_save_dir, save_task
+from ..choices import IMAGE_CHANNELS, MATCH_DEFAULT_METHOD, MATCH_METHODS
 from ..runs import run_options, saved_seed
-from ..stitching import stitch
 
 _STOCHASTIC = ("pso", "pso-ramp", "dpso")
 
@@ -54,9 +48,9 @@ def register(subparsers) -> None:
                         "microcal match template.png image.png --method pso --cycles 300 --runs 3 --seed 1 --json"))
     p.add_argument("template", metavar="TEMPLATE")
     p.add_argument("image", metavar="IMAGE")
-    p.add_argument("--method", default=DEFAULT_METHOD, choices=METHODS,
-                   help=f"search (default {DEFAULT_METHOD}: exact SAD minimum by successive elimination)")
-    p.add_argument("--channel", default="value", choices=CHANNELS,
+    p.add_argument("--method", default=MATCH_DEFAULT_METHOD, choices=MATCH_METHODS,
+                   help=f"search (default {MATCH_DEFAULT_METHOD}: exact SAD minimum by successive elimination)")
+    p.add_argument("--channel", default="value", choices=IMAGE_CHANNELS,
                    help="what the loss compares (default value, the paper's lightness)")
     p.add_argument("--seed", type=int, default=None, help="seed of the swarm searches (default: drawn, reported)")
     p.add_argument("--runs", type=int, default=1,
@@ -77,7 +71,8 @@ def register(subparsers) -> None:
                         "microcal stitch tile0.png tile1.png -o mosaic.tif --json --save results"))
     q.add_argument("images", nargs="+", metavar="IMAGE")
     q.add_argument("-o", "--output", required=True, metavar="MOSAIC", help="output .png or .tif")
-    q.add_argument("--channel", default="grey", choices=CHANNELS, help="what the matching compares (default grey)")
+    q.add_argument("--channel", default="grey", choices=IMAGE_CHANNELS,
+                   help="what the matching compares (default grey)")
     q.add_argument("--json", action="store_true", help="print one JSON object")
     q.add_argument("--save", metavar="DIR", default=None, help="save the result for the report")
     q.set_defaults(func=run_stitch)
@@ -92,6 +87,9 @@ def _check_runs(runs: int, seed: int | None) -> None:
 
 
 def _read_pair(template_path: str, image_path: str, channel: str):
+    from ..images import channel_stack, read_image
+    from ..matching import check_detail
+
     template, image = read_image(template_path), read_image(image_path)
     if template.ndim != image.ndim:
         def kind(a):
@@ -120,6 +118,12 @@ def run_match(args: argparse.Namespace) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
+    import numpy as np  # lazy: numpy only when a command runs; --help stays fast
+
+    from swarmfit.rng import make_rng, spawn_seeds
+
+    from ..results import check_save_dir, save_task
+
     _check_runs(args.runs, args.seed)
     check_save_dir(args.save)
     template, image = _read_pair(args.template, args.image, args.channel)
@@ -164,6 +168,8 @@ def run_match(args: argparse.Namespace) -> int:
 
 def _match_run(template, image, method: str, seed, channel: str, cycles):
     """One seeded search (a unit of the runner: module-level, its own seed)."""
+    from ..matching import match_stacks
+
     return match_stacks(template, image, method, seed=seed, channel=channel, cycles=cycles)
 
 
@@ -180,6 +186,14 @@ def run_stitch(args: argparse.Namespace) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
+    from ..images import (  # lazy: numpy only when a command runs; --help stays fast
+        check_output_format,
+        read_image,
+        write_image,
+    )
+    from ..results import check_save_dir, save_task
+    from ..stitching import stitch
+
     output = Path(args.output)
     check_writable(output)
     check_save_dir(args.save)

@@ -14,12 +14,10 @@ import argparse
 import json
 
 from swarmfit.cli.framework import declare_paths, examples
-from swarmfit.csvio import read_columns
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
 
-from ..points import METHODS, check_cloud, register_points, repeat_registration
-from ..results import jsonable, save_task
+from ..choices import POINTS_METHODS
 from ..runs import add_runs_options, run_options
 
 
@@ -39,7 +37,7 @@ def register(subparsers) -> None:
                                               "--runs 3 --seed 4 --json --save results"))
     p.add_argument("a", metavar="A.csv")
     p.add_argument("b", metavar="B.csv")
-    p.add_argument("--method", default="robust", choices=METHODS, help="default robust (deterministic)")
+    p.add_argument("--method", default="robust", choices=POINTS_METHODS, help="default robust (deterministic)")
     p.add_argument("--max-angle", type=float, default=None, metavar="DEG",
                    help="rotation range searched (default 180 robust, 20 PSO)")
     p.add_argument("--max-iter", type=int, default=None, help="PSO iterations (default the paper's 1000)")
@@ -64,6 +62,15 @@ def run_register(args: argparse.Namespace) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
+    from swarmfit.csvio import read_columns
+
+    from ..points import (  # lazy: numpy, pandas and scipy only when a command runs; --help stays fast
+        check_cloud,
+        register_points,
+        repeat_registration,
+    )
+    from ..results import jsonable, save_task
+
     if args.seed is not None and args.seed < 0:
         raise UserInputError(f"--seed: expected a non-negative integer, got {args.seed}")
     if args.runs is not None and args.runs < 1:

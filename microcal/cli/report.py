@@ -12,12 +12,9 @@ import json
 import time
 from pathlib import Path
 
-from reports import FORMATS, Figure, write_report
 from swarmfit.cli.framework import declare_paths, examples
 from swarmfit.errors import UserInputError
 from swarmfit.io import check_writable
-
-from ..report import build_report
 
 __all__ = ["register", "run_report"]
 
@@ -61,6 +58,10 @@ def run_report(args: argparse.Namespace) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
+    from reports import FORMATS, Figure, write_report  # lazy: the report and its renderers import numpy,
+
+    from ..report import build_report  # pandas, matplotlib and jinja2; --help stays fast
+
     output = Path(args.output)
     if output.suffix.lower() not in FORMATS:
         raise UserInputError(f"{output}: report must end in .html or .pdf")

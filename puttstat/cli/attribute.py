@@ -20,11 +20,6 @@ from swarmfit.cli.framework import declare_paths, examples
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
 
-from ..attribution.features import stroke_features
-from ..attribution.model import load_model
-from ..fit import fit_stroke, prepared_notes
-from ..model import DEFAULT_FPS, check_fps
-from ..trials import load_trial
 from .fit import add_start_option
 
 
@@ -71,6 +66,11 @@ def attribute_file(path: str, model, *, seed: int = 0, start: str | None = None)
     dict
         ``file, probabilities, player, unknown, distance2, mirrored, frame_shift``.
     """
+    from ..attribution.features import stroke_features  # lazy: the library imports numpy; --help stays fast
+    from ..fit import fit_stroke
+    from ..model import DEFAULT_FPS
+    from ..trials import load_trial
+
     fit_cfg = model.info.get("fit", {})
     config = dict(model.info.get("detect_config") or {})
     config.setdefault("fps", fit_cfg.get("fps", DEFAULT_FPS))
@@ -98,6 +98,10 @@ def run(args: argparse.Namespace) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
+    from ..attribution.model import load_model  # lazy: the library imports numpy; --help stays fast
+    from ..fit import prepared_notes
+    from ..model import DEFAULT_FPS, check_fps
+
     check_distinct_files(args.inputs, "inputs")
     model = load_model(args.model)
     check_fps(model.info.get("fit", {}).get("fps", DEFAULT_FPS), f"{args.model}: fit: fps")  # not the stroke's fault

@@ -12,8 +12,6 @@ from swarmfit.cli.framework import declare_paths, examples, is_quiet, positive_i
 from swarmfit.errors import UserInputError
 from swarmfit.io import check_writable
 
-from .demo_run import FULL, QUICK, run_demo
-
 
 def register(subparsers) -> None:
     """Add ``demo`` to the ``puttstat`` sub-commands.
@@ -36,8 +34,9 @@ def register(subparsers) -> None:
     p.add_argument("--report", default=None, metavar="STEM",
                    help="the reports are STEM.html and STEM.pdf (default: DIR.html and DIR.pdf, beside DIR)")
     p.add_argument("--seed", type=int, default=0, help="seed of every step (default 0)")
+    # the numbers of puttstat.cli.demo_run FULL, QUICK, which import pandas (tests/swarmfit/test_startup.py compares)
     p.add_argument("--trials", type=positive_int, default=None,
-                   help=f"trials per player (default {FULL.trials}, {QUICK.trials} with --quick; at least 4)")
+                   help="trials per player (default 30, 8 with --quick; at least 4)")
     p.add_argument("--quick", action="store_true",
                    help="the same steps with less data (under a minute): fewer trials and videos, no "
                         "posteriors for the study's trial fits, a smaller optimiser comparison")
@@ -61,6 +60,8 @@ def run(args) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
+    from .demo_run import run_demo  # lazy: the demo imports pandas; --help stays fast
+
     if args.seed < 0:
         raise UserInputError(f"--seed: expected a non-negative integer, got {args.seed}")
     check_writable(args.output)

@@ -23,18 +23,19 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from swarmfit.cli.framework import declare_paths, examples, note
 from swarmfit.errors import UserInputError
 from swarmfit.io import atomic_dir, atomic_path, check_writable
 
-from ..cloud import check_px_per_cm, px_per_cm_from_reference, write_cloud
-from ..detect import DetectorSettings, check_roi, detect_video, parse_roi, parse_triplet, preview_image
-from ..model import check_fps
-from ..segmentation import MIN_REST_S, Stroke, check_min_rest, find_strokes, stroke_cloud
-from ..video import open_video
+from ..defaults import MIN_REST_S
+
+if TYPE_CHECKING:  # annotations only: the library imports numpy and scipy
+    import numpy as np
+
+    from ..detect import DetectorSettings
+    from ..segmentation import Stroke
 
 
 def register(subparsers) -> None:
@@ -81,6 +82,8 @@ def register(subparsers) -> None:
 
 # --------------------------------------------------------------------------- arguments
 def _scale(args) -> float | None:
+    from ..cloud import check_px_per_cm, px_per_cm_from_reference
+
     if args.px_per_cm is not None:
         if args.reference_mm is not None:
             raise UserInputError("--reference-mm goes with --reference-px, not --px-per-cm")
@@ -93,6 +96,8 @@ def _scale(args) -> float | None:
 
 
 def _settings(args, *, required: bool) -> DetectorSettings | None:
+    from ..detect import DetectorSettings, parse_roi, parse_triplet
+
     given = [a for a in ("roi", "rgb_min", "rgb_max") if getattr(args, a) is not None]
     if not given and not required:
         return None
@@ -125,6 +130,11 @@ def run(args) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
+    from ..detect import detect_video  # lazy: the library imports numpy and scipy; --help stays fast
+    from ..model import check_fps
+    from ..segmentation import check_min_rest, find_strokes
+    from ..video import open_video
+
     out = Path(args.output)
     if args.preview is not None:
         return _run_preview(args, out)
@@ -163,11 +173,18 @@ def run(args) -> int:
 
 def _whole_track_stroke(x: np.ndarray) -> Stroke:
     """No stroke found: the whole recording, origin at the first detection."""
+    import numpy as np
+
+    from ..segmentation import Stroke
+
     first = int(np.flatnonzero(np.isfinite(x))[0])
     return Stroke(start_frame=0, end_frame=x.size - 1, address_px=float(x[first]), direction=1)
 
 
 def _write_stroke(path: Path, track, stroke: Stroke, px_per_cm) -> None:
+    from ..cloud import write_cloud
+    from ..segmentation import stroke_cloud
+
     d = stroke_cloud(track.x_px, stroke, px_per_cm, fps=track.fps)
     y = track.y_px[d["source_frame"]]
     write_cloud(path, d["frame"], source_frame=d["source_frame"], x_px=d["x_px"], y_px=y,
@@ -199,6 +216,10 @@ def _write_outputs(out: Path, track, strokes, px_per_cm, *, split: bool, video,
 
 def _run_preview(args, out: Path) -> int:
     import imageio.v3 as iio
+    import numpy as np
+
+    from ..detect import check_roi, preview_image
+    from ..video import open_video
 
     _check_output(out, folder=False)
     if out.suffix.lower() != ".png":

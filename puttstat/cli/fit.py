@@ -38,11 +38,6 @@ from swarmfit.inputs import check_distinct_files
 from swarmfit.optimizers import resolve
 from swarmfit.runner import add_execution_options, execution_from_args
 
-from ..cloud import DEFAULT_FPS, read_cloud
-from ..fit import fit_stroke
-from ..inputs import check_no_duplicate_trials
-from ..model import check_components, check_fps
-
 
 def register(subparsers) -> None:
     """Add ``fit`` and ``compare-optimisers`` to the ``puttstat`` sub-commands.
@@ -153,6 +148,10 @@ def run_fit(args: argparse.Namespace) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
+    from ..cloud import DEFAULT_FPS, read_cloud  # lazy: the library imports numpy; --help stays fast
+    from ..fit import fit_stroke
+    from ..model import check_components, check_fps
+
     _check_seed(args.seed)
     check_components(args.components)
     resolve(args.method)
@@ -249,6 +248,7 @@ def run_compare(args: argparse.Namespace) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
+    from ..inputs import check_no_duplicate_trials  # lazy: it imports numpy; --help stays fast
     from ..optimisers import compare_optimisers  # lazy: it imports pandas; --help stays fast
 
     _check_compare_arguments(args)

@@ -17,8 +17,6 @@ import math
 from swarmfit.cli.framework import declare_paths, examples
 from swarmfit.errors import UserInputError
 
-from ..cloud import DEFAULT_FPS, read_cloud
-from ..model import check_fps
 from .fit import add_start_option
 
 
@@ -72,6 +70,8 @@ def run(args: argparse.Namespace) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
+    from ..cloud import DEFAULT_FPS, read_cloud
+    from ..model import check_fps
     from ..model_selection import compare_stroke_models  # lazy: it imports pandas; --help stays fast
 
     if args.seed is not None and args.seed < 0:

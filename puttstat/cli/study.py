@@ -19,8 +19,6 @@ from swarmfit.errors import UserInputError
 from swarmfit.io import check_writable
 from swarmfit.runner import add_execution_options, execution_from_args
 
-from ..study import run_study
-from ..trials import load_config
 from .fit import add_start_option
 
 
@@ -109,6 +107,9 @@ def run(args: argparse.Namespace) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
+    from ..study import run_study  # lazy: the library imports numpy; --help stays fast
+    from ..trials import load_config
+
     if args.workers < 1:
         raise UserInputError(f"--workers: expected a positive integer, got {args.workers}")
     if not 0 < args.outlier_rate < 0.5:

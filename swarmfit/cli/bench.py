@@ -16,12 +16,9 @@ import argparse
 import json
 import sys
 
-from ..benchmarks import FUNCTIONS, coco, make_problem
-from ..benchmarks import golf_rastrigin as gr
 from ..errors import UserInputError
 from ..io import write_files_atomic
 from ..runner import Checkpoint, add_execution_options, execution_from_args
-from ..study import normalise_methods, repeat, table_for_csv
 from .framework import declare_paths, examples, is_quiet, positive_int
 
 
@@ -106,6 +103,9 @@ def register(sub) -> None:
 
 
 def _run_rastrigin(args) -> int:
+    from ..benchmarks import golf_rastrigin as gr
+    from ..study import normalise_methods
+
     if args.seed < 0:
         raise UserInputError(f"--seed: expected a non-negative integer, got {args.seed}")
     out = gr.check_output_dir(args.output)  # before any work
@@ -136,6 +136,9 @@ def _run_rastrigin(args) -> int:
 
 
 def _run_coco(args) -> int:
+    from ..benchmarks import coco
+    from ..benchmarks import golf_rastrigin as gr
+
     gr.check_output_dir(args.output)
     result = coco.run_coco(args.methods, functions=args.functions, dimensions=args.dims,
                            instances=args.instances, budget_multiplier=args.budget, runs=args.runs,
@@ -173,8 +176,9 @@ def _register_run(bsub) -> None:
     q.add_argument("-o", "--output", required=True, metavar="DIR",
                    help="folder for the saved runs (the checkpoint), runs.csv and summary.csv")
     q.add_argument("--methods", nargs="+", required=True, metavar="METHOD", help="swarmfit methods (swarmfit methods)")
+    # the names of swarmfit.benchmarks.FUNCTIONS, which imports numpy (tests/swarmfit/test_startup.py compares)
     q.add_argument("--problems", nargs="+", required=True, metavar="NAME-DIM",
-                   help=f"functions and dimensions, e.g. rastrigin-10 ({', '.join(FUNCTIONS)})")
+                   help="functions and dimensions, e.g. rastrigin-10 (rastrigin, sphere, rosenbrock, ackley, griewank)")
     q.add_argument("--runs", type=positive_int, default=10, help="runs per method and problem (default %(default)s)")
     q.add_argument("--max-evals", type=positive_int, default=10_000,
                    help="evaluations per run (default %(default)s)")
@@ -187,6 +191,8 @@ def _register_run(bsub) -> None:
 
 
 def _problem(text: str):
+    from ..benchmarks import make_problem
+
     name, sep, dim = text.rpartition("-")
     if not sep or not dim.isdigit():
         raise UserInputError(f"--problems: expected NAME-DIM such as rastrigin-10, got {text!r}")
@@ -209,6 +215,9 @@ def run_signature(args) -> dict:
 
 
 def _run_runs(args) -> int:
+    from ..benchmarks import golf_rastrigin as gr
+    from ..study import normalise_methods, repeat, table_for_csv
+
     if args.seed < 0:
         raise UserInputError(f"--seed: expected a non-negative integer, got {args.seed}")
     problems = [_problem(p) for p in args.problems]

@@ -10,13 +10,8 @@ from __future__ import annotations
 import argparse
 import json
 
-import numpy as np
-
-from ..benchmarks import rastrigin, rosenbrock
-from ..benchmarks.golf_rastrigin import check_output_dir, usable
 from ..errors import UserInputError
 from ..io import write_files_atomic
-from ..study import repeat, table_for_csv
 from .framework import declare_paths, examples, note, positive_int
 
 #: Candidate methods (label -> (method, options)); the installed ones run.
@@ -68,12 +63,15 @@ def register(sub) -> None:
 
 
 def _methods() -> tuple[dict[str, str], dict[str, dict | None]]:
+    from ..benchmarks.golf_rastrigin import usable
+
     chosen = {label: spec for label, spec in DEMO_METHODS.items() if usable(spec[0])}
     return {k: v[0] for k, v in chosen.items()}, {k: v[1] for k, v in chosen.items()}
 
 
 def _plot(study, path, max_evals: int) -> None:
     import matplotlib  # heavy: only when the figure is drawn
+    import numpy as np
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
@@ -108,6 +106,10 @@ def _format(summary) -> str:
 
 
 def _run(args) -> int:
+    from ..benchmarks import rastrigin, rosenbrock
+    from ..benchmarks.golf_rastrigin import check_output_dir
+    from ..study import repeat, table_for_csv
+
     if args.seed < 0:
         raise UserInputError(f"--seed: expected a non-negative integer, got {args.seed}")
     check_output_dir(args.output)

@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import logging
 import sys
 import time
 import warnings
@@ -423,6 +422,10 @@ def guard_paths(args: argparse.Namespace) -> None:
             claim_folder(name, force=bool(getattr(args, "force", False)))
 
 
+#: ``CommandLine.build_parser(only=...)`` naming no command module: the parser of ``PROG --version``
+_NO_COMMANDS = ""
+
+
 @dataclass(frozen=True)
 class CommandLine:
     """One command-line tool: its name, description, command modules and version.
@@ -500,11 +503,14 @@ class CommandLine:
             return None
 
     def _parser_for(self, argv: list[str]) -> Parser:
-        """Only the module of the named command when it registers that command, else all.
+        """Only the module of the named command when it registers that command, none for
+        ``PROG --version``, else all.
 
         A command's module is named like the command or like its first word
         (``focus-stack`` in ``focus``)."""
         command = next((a for a in argv if not a.startswith("-")), None)
+        if command is None and "--version" in argv and not {"-h", "--help"} & set(argv):
+            return self._build(only=_NO_COMMANDS)[0]  # the version string is all it needs
         if command is not None:
             for name in dict.fromkeys((command, command.partition("-")[0])):
                 if name in self.modules:
@@ -560,6 +566,8 @@ class _verbosity:
         self.args = args
 
     def __enter__(self):
+        import logging  # lazy: only a running command needs it; --help and --version start faster
+
         self.warnings = warnings.catch_warnings()
         self.warnings.__enter__()
         root = logging.getLogger()
@@ -572,6 +580,8 @@ class _verbosity:
         return self
 
     def __exit__(self, *exc):
+        import logging
+
         logging.getLogger().setLevel(self.level)
         self.warnings.__exit__(*exc)
         return False
