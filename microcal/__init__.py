@@ -9,7 +9,8 @@ Height from focus: :mod:`~microcal.focus` (focus measures, stack peaks),
 :mod:`~microcal.colour`, :mod:`~microcal.colourpost`. Distortion: :mod:`~microcal.distortion`,
 :mod:`~microcal.dots`, :mod:`~microcal.undistort`. Shared: :mod:`~microcal.images` (image
 files), :mod:`~microcal.results` (the ``--save DIR`` layout), :mod:`~microcal.runs` (``--runs N`` on the
-shared runner), :mod:`~microcal.report` (the calibration document), :mod:`microcal.synth` (cases
+shared runner), :mod:`~microcal.choices` (the method and other lists the command line offers,
+with no import), :mod:`~microcal.report` (the calibration document), :mod:`microcal.synth` (cases
 with known truth), :mod:`microcal.cli` (the ``microcal`` command, with
 :mod:`~microcal.cli.demo_run`, the demo that runs its commands). Each calibration is a swarmfit
 problem fitted, repeated and given a posterior with the engine's calls. Imports swarmfit and

@@ -14,7 +14,8 @@ study, saved) -> :mod:`~puttstat.report` (its
 HTML/PDF document, with :mod:`~puttstat.report_sections` and :mod:`~puttstat.report_figures`).
 Beside it: :mod:`~puttstat.optimisers` (Table 1), :mod:`~puttstat.model_selection`
 (K = 1..4), :mod:`puttstat.synth` (players, strokes, videos and studies with known truth),
-:mod:`~puttstat.inputs` (checks of a command's inputs before any work), :mod:`puttstat.data` (Table 2,
+:mod:`~puttstat.inputs` (checks of a command's inputs before any work), :mod:`~puttstat.defaults`
+(defaults the help shows, with no import), :mod:`puttstat.data` (Table 2,
 the solved synthetic players), :mod:`puttstat.cli` (the ``puttstat`` command, with the demo that
 runs its commands, :mod:`~puttstat.cli.demo_run`). Imports swarmfit and reports, never microcal.
 Design notes: ``docs/puttstat.md``.
