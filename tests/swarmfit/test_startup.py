@@ -80,10 +80,10 @@ def _help_of(cli, command: str) -> str:
 
 def test_demo_help_numbers_are_the_demo_sizes():
     from microcal.cli import CLI as MICROCAL
-    from microcal.demo import FULL as MICROCAL_FULL
-    from microcal.demo import QUICK as MICROCAL_QUICK
+    from microcal.cli.demo_run import FULL as MICROCAL_FULL
+    from microcal.cli.demo_run import QUICK as MICROCAL_QUICK
     from puttstat.cli import CLI as PUTTSTAT
-    from puttstat.demo import FULL, QUICK
+    from puttstat.cli.demo_run import FULL, QUICK
 
     assert f"(default {FULL.trials}, {QUICK.trials} with --quick;" in _help_of(PUTTSTAT, "demo")
     assert f"(default {MICROCAL_FULL.runs}, {MICROCAL_QUICK.runs} with --quick)" in _help_of(MICROCAL, "demo")
