@@ -26,7 +26,6 @@ Examples
 from __future__ import annotations
 
 import argparse
-import hashlib
 import os
 import shutil
 import sys
@@ -78,6 +77,8 @@ def input_digest(path: str | os.PathLike) -> dict:
     >>> input_digest(p)["size"]
     8
     """
+    import hashlib  # lazy: only hashing an input needs it; command start-up stays fast
+
     digest = hashlib.sha256()
     with open(path, "rb") as fh:
         for block in iter(lambda: fh.read(1 << 20), b""):

@@ -20,7 +20,6 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-import pickle
 import re
 import shutil
 from pathlib import Path
@@ -249,6 +248,8 @@ rerun with --force to discard them and start over, or choose another folder
         -------
         object
         """
+        import pickle  # lazy: only a saved unit needs it; command start-up stays fast
+
         path = self._path(key)
         try:
             with open(path, "rb") as fh:
@@ -267,6 +268,8 @@ rerun with --force to discard them and start over, or choose another folder
         key : str
         result : object
         """
+        import pickle  # lazy: only a saved unit needs it; command start-up stays fast
+
         path = self._path(key)
         # Ctrl-C or SIGTERM now acts once the unit is saved: none cuts the save (a temporary
         # file would be left behind if it came inside mkstemp)

@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import logging
 import math
 import os
 import re
@@ -260,6 +259,8 @@ def dask_client(scheduler: Any = None, workers: int | None = None):
     ------
     distributed.Client
     """
+    import logging  # lazy: only the Dask executor needs it; command start-up stays fast
+
     try:
         from distributed import Client, LocalCluster  # lazy: Dask takes a second to import
     except ImportError:  # pragma: no cover - dask[distributed] is a core dependency
@@ -300,6 +301,8 @@ def dask_client(scheduler: Any = None, workers: int | None = None):
 
 def _quiet_close(client, cluster) -> None:
     """Close the client (and our cluster) without Dask's shutdown chatter on stderr."""
+    import logging
+
     quiet = [logging.getLogger(n) for n in ("distributed", "tornado", "asyncio")]
     levels = [lg.level for lg in quiet]
     for lg in quiet:
