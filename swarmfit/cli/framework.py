@@ -18,7 +18,9 @@ those modules. Every tool then behaves the same way:
   kept verbatim, one command per line);
 - running a command imports only the module that registers it when the command is named
   like its module or its first word is (``focus-stack`` in ``focus``): a fast start for
-  ``puttstat attribute``; ``--help`` imports them all;
+  ``puttstat attribute``; ``--help`` imports them all, which stays cheap because a command
+  module imports the library (numpy, pandas, scipy) only inside the function that runs it
+  (``tests/swarmfit/test_startup.py``), and ``PROG --version`` imports none;
 - a listed module that does not exist (yet) is skipped.
 
 Examples
