@@ -8,12 +8,18 @@ the frame index in the original recording.
 
 CSV format (written by :func:`write_cloud`, read by :func:`read_cloud`)::
 
+    # fps: 210                    <- the frame rate travels with the data (first line)
     frame,source_frame,x_px,y_px,x_cm
     0,118,241.532100,180.112000,0.000000
     1,119,,,                      <- marker not found: empty cells, never interpolated
 
 Only ``frame`` and ``x_cm`` are required to read a cloud; other columns are ignored
-(``source_frame`` is kept when present).
+(``source_frame`` is kept when present). Lines starting with ``#`` before the header are
+comments (``pandas.read_csv(path, comment="#")`` reads the file as it is); the comment
+``# fps: F`` gives the recording's frame rate. Every reader takes the frame rate from the file
+first: an explicit ``fps`` that disagrees with the file's is an error naming both, and a file
+without the comment (another tool's cloud) is read at ``default_fps`` (210, the paper's camera),
+which :attr:`Cloud.fps_note` says.
 """
 from __future__ import annotations
 
@@ -37,6 +43,8 @@ __all__ = [
     "write_cloud",
     "CLOUD_COLUMNS",
     "DEFAULT_FPS",
+    "FPS_COMMENT",
+    "agree_fps",
     "MAX_FRAME",
     "PX_PER_CM_RANGE",
     "px_per_cm_from_reference",
@@ -45,6 +53,9 @@ __all__ = [
 
 #: columns written by :func:`write_cloud`, in order
 CLOUD_COLUMNS = ("frame", "source_frame", "x_px", "y_px", "x_cm")
+
+#: the header comment that carries a cloud's frame rate (the first line of every cloud file)
+FPS_COMMENT = "# fps:"
 
 #: the largest ``frame`` of a cloud: frames count from the stroke's address and a stroke
 #: lasts about a second (200-400 frames at 210 fps); 100000 frames is 8 minutes at 210 fps.
@@ -85,6 +96,9 @@ class Cloud:
         The frames in the recording, when known.
     fps : float
         Frame rate.
+    fps_source : str
+        Where ``fps`` came from: ``"file"`` (its ``# fps:`` line), ``"given"`` (the caller's
+        ``fps``, the file having none), ``"default"`` (neither) or ``""`` (made in memory).
     path : Path or None
         The CSV it was read from.
     name : str
@@ -100,6 +114,7 @@ class Cloud:
     path: Path | None = None
     name: str = ""
     meta: dict = field(default_factory=dict)
+    fps_source: str = ""
 
     def __post_init__(self) -> None:
         self.frame = np.asarray(self.frame, dtype=np.int64)
@@ -113,6 +128,13 @@ class Cloud:
 
     def __len__(self) -> int:
         return int(self.frame.size)
+
+    @property
+    def fps_note(self) -> str:
+        """The note for a cloud read without a ``# fps:`` line at the default rate, else ``""``."""
+        if self.fps_source != "default":
+            return ""
+        return f"{self.path or self.name}: no '{FPS_COMMENT}' line; assuming {self.fps:g} fps (use --fps)"
 
     @property
     def t(self) -> np.ndarray:
@@ -135,7 +157,8 @@ def _parse_number(text: str, *, where: str, column: str, integer: bool, largest:
     return value
 
 
-def _open_rows(path: Path):
+def _open_rows(path: Path) -> tuple[list[str], list[list[str]]]:
+    """The leading ``#`` comment lines and the CSV rows after them."""
     if path.is_symlink() and not path.exists():
         raise InputFileNotFound(f"{path}: dangling link to {os.readlink(path)}")
     if not path.exists():
@@ -146,17 +169,89 @@ def _open_rows(path: Path):
         text = path.read_text(encoding="utf-8-sig")
     except UnicodeDecodeError:
         raise UserInputError(f"{path}: not a text CSV file") from None
-    return list(csv.reader(text.splitlines()))
+    lines = text.splitlines()
+    n = 0
+    while n < len(lines) and lines[n].lstrip().startswith("#"):
+        n += 1
+    return lines[:n], list(csv.reader(lines[n:]))
 
 
-def read_cloud(path: str | os.PathLike, *, fps: float = DEFAULT_FPS) -> Cloud:
+def _fps_in_comments(comments: list[str], path: Path) -> float | None:
+    """The frame rate of a ``# fps: F`` line among ``comments`` (None without one)."""
+    found = None
+    for line_no, line in enumerate(comments, start=1):
+        key, sep, value = line.lstrip().lstrip("#").partition(":")
+        if not sep or key.strip().lower() != "fps":
+            continue
+        fps = check_fps(value.strip(), f"{path}: line {line_no}: {FPS_COMMENT}")
+        if found is not None and fps != found:
+            raise UserInputError(f"{path}: line {line_no}: a second {FPS_COMMENT} line ({fps:g}, "
+                                 f"the first says {found:g})")
+        found = fps
+    return found
+
+
+def agree_fps(file_fps: float, fps: float | None, where: str) -> float:
+    """The frame rate a file records, checked against an explicit ``fps``.
+
+    Parameters
+    ----------
+    file_fps : float
+        The file's frame rate (its ``# fps:`` line).
+    fps : float or None
+        The caller's frame rate, or None.
+    where : str
+        The file, for the message.
+
+    Returns
+    -------
+    float
+        ``file_fps``.
+
+    Raises
+    ------
+    UserInputError
+        ``fps`` is not a frame rate (:func:`puttstat.model.check_fps`), or not the file's.
+
+    Examples
+    --------
+    >>> agree_fps(120.0, None, "s.csv"), agree_fps(120.0, "120", "s.csv")
+    (120.0, 120.0)
+    >>> agree_fps(120.0, 210, "s.csv")
+    Traceback (most recent call last):
+    ...
+    swarmfit.errors.UserInputError: s.csv: recorded at 120 fps ('# fps: 120'), but fps = 210 was given; ...
+    """
+    if fps is None:
+        return float(file_fps)
+    given = check_fps(fps)
+    if not math.isclose(given, file_fps, rel_tol=1e-9):
+        raise UserInputError(f"{where}: recorded at {file_fps:g} fps ('{FPS_COMMENT} {file_fps:g}'), but "
+                             f"fps = {given:g} was given; give no fps or the file's")
+    return float(file_fps)
+
+
+def _frame_rate(comments: list[str], path: Path, fps, default_fps) -> tuple[float, str]:
+    """(frame rate, source): the file's first, else the caller's ``fps``, else ``default_fps``."""
+    file_fps = _fps_in_comments(comments, path)
+    if file_fps is not None:
+        return agree_fps(file_fps, fps, str(path)), "file"
+    if fps is not None:
+        return check_fps(fps), "given"
+    return check_fps(default_fps, "default_fps"), "default"
+
+
+def read_cloud(path: str | os.PathLike, *, fps: float | None = None, default_fps: float = DEFAULT_FPS) -> Cloud:
     """Read a point-cloud CSV with at least the columns ``frame`` and ``x_cm``.
 
     Rows with an empty ``x_cm`` (marker not found) are skipped; other columns are
-    ignored except ``source_frame``, which is kept when present and complete.
+    ignored except ``source_frame``, which is kept when present and complete. The frame rate
+    is the file's (its ``# fps:`` line), else ``fps``, else ``default_fps`` (``Cloud.fps_source``
+    says which; ``Cloud.fps_note`` is the note to show for the default).
 
     Raises :class:`~swarmfit.errors.UserInputError` naming the file and row (data rows
-    count from 1; line = row + 1 because of the header) for: a missing or repeated column, a
+    count from 1; line = row + 1 + the comment lines above the header) for: a bad ``# fps:``
+    value (naming the file and line), an ``fps`` that is not the file's, a missing or repeated column, a
     non-numeric, NaN or infinite value, a value too large to compute with (``x_cm`` beyond
     :data:`swarmfit.csvio.LARGEST_MAGNITUDE`, ``frame`` beyond :data:`MAX_FRAME`), a
     non-integer frame, duplicate or decreasing frames, or no row with an ``x_cm`` at all.
@@ -165,8 +260,10 @@ def read_cloud(path: str | os.PathLike, *, fps: float = DEFAULT_FPS) -> Cloud:
     ----------
     path : str or os.PathLike
         The CSV file.
-    fps : float
-        Frame rate recorded in the cloud.
+    fps : float, optional
+        The recording's frame rate: it must agree with the file's ``# fps:`` line, if any.
+    default_fps : float
+        The frame rate of a file without a ``# fps:`` line when ``fps`` is not given.
 
     Returns
     -------
@@ -178,12 +275,15 @@ def read_cloud(path: str | os.PathLike, *, fps: float = DEFAULT_FPS) -> Cloud:
     >>> p = os.path.join(tempfile.mkdtemp(), "s.csv")
     >>> _ = open(p, "w").write("frame,x_cm\\n0,0.0\\n1,\\n2,-0.4\\n")
     >>> c = read_cloud(p)
-    >>> c.frame.tolist(), c.x_cm.tolist(), c.name
-    ([0, 2], [0.0, -0.4], 's')
+    >>> c.frame.tolist(), c.x_cm.tolist(), c.name, c.fps, c.fps_source
+    ([0, 2], [0.0, -0.4], 's', 210.0, 'default')
+    >>> _ = open(p, "w").write("# fps: 120\\nframe,x_cm\\n0,0.0\\n1,-0.4\\n")
+    >>> read_cloud(p).fps, read_cloud(p).fps_source
+    (120.0, 'file')
     """
     path = Path(path)
-    fps = check_fps(fps)
-    rows = _open_rows(path)
+    comments, rows = _open_rows(path)
+    fps, fps_source = _frame_rate(comments, path, fps, default_fps)
     if not rows:
         raise UserInputError(f"{path}: empty file, expected a header with frame,x_cm")
     header = [h.strip() for h in rows[0]]
@@ -199,7 +299,7 @@ def read_cloud(path: str | os.PathLike, *, fps: float = DEFAULT_FPS) -> Cloud:
     for r, row in enumerate(rows[1:], start=1):
         if not row or all(not c.strip() for c in row):
             continue  # blank line
-        where = f"{path}: row {r} (line {r + 1})"
+        where = f"{path}: row {r} (line {r + 1 + len(comments)})"
         cells = [c.strip() for c in row] + [""] * (len(header) - len(row))
         if not cells[i_frame]:
             raise UserInputError(f"{where}: frame is empty")
@@ -223,7 +323,7 @@ def read_cloud(path: str | os.PathLike, *, fps: float = DEFAULT_FPS) -> Cloud:
     if i_src is not None and all(s is not None for s in srcs):
         source = np.asarray(srcs, dtype=np.int64)
     return Cloud(frame=np.asarray(frames, dtype=np.int64), x_cm=np.asarray(xs, dtype=float),
-                 source_frame=source, fps=fps, path=path)
+                 source_frame=source, fps=fps, path=path, fps_source=fps_source)
 
 
 # --------------------------------------------------------------------------- writing
@@ -231,9 +331,16 @@ def _cell(v: float, digits: int) -> str:
     return "" if not np.isfinite(v) else f"{v:.{digits}f}"
 
 
+def _fps_text(fps: float) -> str:
+    """``fps`` written short (``210``) unless that loses digits (``29.97002997002997``)."""
+    short = f"{fps:g}"
+    return short if float(short) == fps else repr(fps)
+
+
 def write_cloud(path: str | os.PathLike, frame, *, source_frame=None, x_px=None, y_px=None,
-                x_cm=None) -> Path:
-    """Write a cloud CSV atomically with columns ``frame, source_frame, x_px, y_px, x_cm``.
+                x_cm=None, fps: float | None = None) -> Path:
+    """Write a cloud CSV atomically: the line ``# fps: F``, then the columns
+    ``frame, source_frame, x_px, y_px, x_cm``.
 
     ``frame`` may be an integer array (one row per frame, missing frames included with
     NaN values) or a :class:`Cloud`. NaN values are written as empty cells; a column not
@@ -247,6 +354,8 @@ def write_cloud(path: str | os.PathLike, frame, *, source_frame=None, x_px=None,
         Frame numbers, or a whole cloud.
     source_frame, x_px, y_px, x_cm : array_like, optional
         The other columns, one value per frame (NaN: an empty cell).
+    fps : float, optional
+        The recording's frame rate (default: the cloud's, else 210).
 
     Returns
     -------
@@ -259,6 +368,7 @@ def write_cloud(path: str | os.PathLike, frame, *, source_frame=None, x_px=None,
     >>> p = os.path.join(tempfile.mkdtemp(), "s.csv")
     >>> _ = write_cloud(p, np.arange(3), x_cm=np.array([0.0, np.nan, 1.25]))
     >>> print(open(p).read().strip())
+    # fps: 210
     frame,source_frame,x_px,y_px,x_cm
     0,,,,0.000000
     1,,,,
@@ -268,6 +378,8 @@ def write_cloud(path: str | os.PathLike, frame, *, source_frame=None, x_px=None,
         cloud = frame
         frame, x_cm = cloud.frame, cloud.x_cm
         source_frame = cloud.source_frame if source_frame is None else source_frame
+        fps = cloud.fps if fps is None else fps
+    fps = check_fps(DEFAULT_FPS if fps is None else fps)
     frame = np.asarray(frame, dtype=np.int64)
     n = frame.size
 
@@ -280,7 +392,7 @@ def write_cloud(path: str | os.PathLike, frame, *, source_frame=None, x_px=None,
         return a
 
     src, xp, yp, xc = column(source_frame), column(x_px), column(y_px), column(x_cm)
-    lines = [",".join(CLOUD_COLUMNS)]
+    lines = [f"{FPS_COMMENT} {_fps_text(fps)}", ",".join(CLOUD_COLUMNS)]
     for i in range(n):
         s = "" if not np.isfinite(src[i]) else str(int(src[i]))
         lines.append(f"{int(frame[i])},{s},{_cell(xp[i], 6)},{_cell(yp[i], 6)},{_cell(xc[i], 6)}")

@@ -36,7 +36,7 @@ from swarmfit.errors import UserInputError
 from swarmfit.result import Result
 
 from . import model
-from .cloud import read_cloud
+from .cloud import agree_fps, read_cloud
 from .phases import PHASE_NAMES, stroke_phases
 
 __all__ = ["StrokeFit", "fit_stroke", "reference_mse", "DEFAULT_METHOD", "DEFAULT_FALLBACK_EVALS",
@@ -315,7 +315,8 @@ def cloud_arrays(cloud, fps=None):
     cloud : Cloud, path or (frames, x_cm)
         As :func:`fit_stroke` takes it.
     fps : float, optional
-        Frame rate (default: the cloud's, else 210).
+        Frame rate (default: the cloud's, else 210). A file's ``# fps:`` line, or a cloud read
+        from one, must agree with it (:func:`puttstat.cloud.agree_fps`).
 
     Returns
     -------
@@ -326,8 +327,10 @@ def cloud_arrays(cloud, fps=None):
     file : str
         The file (or name) for messages; empty for arrays.
     """
+    if fps is not None:
+        fps = model.check_fps(fps)
     if isinstance(cloud, (str, os.PathLike)):
-        c = read_cloud(cloud) if fps is None else read_cloud(cloud, fps=fps)
+        c = read_cloud(cloud, fps=fps)
         return c.frame, c.x_cm, float(c.fps), str(cloud)
     if isinstance(cloud, tuple) and len(cloud) == 2:
         frames, x_cm = cloud
@@ -336,15 +339,10 @@ def cloud_arrays(cloud, fps=None):
         path = getattr(cloud, "path", None)
         label = str(path) if path is not None else str(getattr(cloud, "name", "") or "")
         c_fps = float(getattr(cloud, "fps", model.DEFAULT_FPS) or model.DEFAULT_FPS)
+        if getattr(cloud, "fps_source", "") == "file":
+            c_fps = agree_fps(c_fps, fps, label)
         return np.asarray(cloud.frame), np.asarray(cloud.x_cm), float(fps or c_fps), label
     raise UserInputError(f"cloud: expected a Cloud, a CSV path or (frames, x_cm), got {type(cloud).__name__}")
-
-
-def _check_fps(fps):
-    if fps is not None and not isinstance(fps, (int, float)):
-        raise UserInputError(f"fps: expected a positive number, got {fps!r}")
-    if fps is not None:
-        model.check_fps(fps)
 
 
 def fit_stroke(cloud, method: str = DEFAULT_METHOD, components: int = 3, seed=None,
@@ -366,7 +364,8 @@ def fit_stroke(cloud, method: str = DEFAULT_METHOD, components: int = 3, seed=No
     fps : float, optional
         Frame rate (default: the cloud's, else 210). The frequency bounds scale with it
         (the paper's bounds are per frame at 210 fps: :func:`puttstat.model.bounds`), and
-        ``time_s`` and ``impact_speed`` use it.
+        ``time_s`` and ``impact_speed`` use it. A cloud file's own rate (its ``# fps:`` line)
+        comes first: an ``fps`` that disagrees with it is an error naming both.
     max_evals, max_time, target : optional
         Stop rules passed to :func:`swarmfit.minimize`. Methods other than ``"varpro"``
         get ``max_evals = DEFAULT_FALLBACK_EVALS`` when none is given.
@@ -391,7 +390,6 @@ def fit_stroke(cloud, method: str = DEFAULT_METHOD, components: int = 3, seed=No
         The fitted curve has no backswing or never returns to the address position.
     """
     t0 = time.perf_counter()
-    _check_fps(fps)
     frames, x_cm, fps_used, label = cloud_arrays(cloud, fps)
     prepared = prepare_cloud(frames, x_cm, fps=fps_used, start=start, label=label)
     frames, x_cm = prepared.frames, prepared.x_cm

@@ -26,7 +26,7 @@ from swarmfit.inputs import check_distinct_files
 from .trials import CLOUD_SUFFIXES, VIDEO_SUFFIXES, TrialRecord, _natural_key
 
 __all__ = ["DISTINCT_TOL", "check_unknown_apart", "check_no_duplicate_trials",
-           "dangling_links", "check_distinct_strokes"]
+           "dangling_links", "check_distinct_strokes", "study_frame_rate"]
 
 #: two trials whose features all differ by at most this, in units of each feature's standard
 #: deviation over the study's usable trials, are one stroke (:func:`check_distinct_strokes`):
@@ -250,3 +250,43 @@ def check_distinct_strokes(usable: dict[str, list[TrialRecord]], data_dir, *, mi
             raise UserInputError(f"{Path(data_dir) / p}: its {len(trials)} usable trials are only {n_distinct} "
                                  f"distinct stroke(s), a player needs at least {min_trials} (with fewer, the "
                                  f"covariance of its strokes is singular and no classifier can be trained){same}")
+
+
+def study_frame_rate(usable: dict[str, list[TrialRecord]], data_dir) -> float:
+    """The one frame rate of a study's usable trials (each read from its file).
+
+    The parameters of a stroke are per frame (:mod:`puttstat.model`), so a player's average
+    curve and signature mean something only when every trial shares one frame rate.
+
+    Parameters
+    ----------
+    usable : dict
+        Player -> usable trials (:func:`puttstat.study.usable_trials`).
+    data_dir : path
+        The study folder, for the message.
+
+    Returns
+    -------
+    float
+        The trials' frame rate.
+
+    Raises
+    ------
+    UserInputError
+        Two trials at different frame rates (naming both with their rates).
+
+    Examples
+    --------
+    >>> one = TrialRecord("P1", "t1", "t1.csv", ok=True, fps=120.0)
+    >>> study_frame_rate({"P1": [one, TrialRecord("P1", "t2", "t2.csv", ok=True, fps=120.0)]}, "study")
+    120.0
+    """
+    first: dict[float, str] = {}
+    for trials in usable.values():
+        for r in trials:
+            first.setdefault(float(r.fps), r.file)
+    if len(first) > 1:
+        (fps_a, file_a), (fps_b, file_b) = list(first.items())[:2]
+        raise UserInputError(f"{data_dir}: trials at different frame rates ({file_a}: {fps_a:g} fps, "
+                             f"{file_b}: {fps_b:g} fps); a study's strokes must share one")
+    return next(iter(first))

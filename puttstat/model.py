@@ -130,7 +130,7 @@ def positive_number(value, name: str, unit: str = "", *, within: tuple[float, fl
     swarmfit.errors.UserInputError: fps must be between 1 and 1e+06, got 20000000000.0
     """
     try:
-        f = float(value)
+        f = math.nan if isinstance(value, bool) else float(value)   # JSON's true is no number
     except (TypeError, ValueError):
         f = math.nan
     if within is not None and f > 0 and not within[0] <= f <= within[1]:  # +inf included

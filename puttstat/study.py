@@ -19,6 +19,10 @@ Videos need a config (JSON) for the detection step::
                 "min_area": 8},
      "px_per_cm": 12.5, "fps": 210}
 
+Each trial's frame rate is its file's (a cloud's ``# fps:`` line, a video's container rate;
+:func:`puttstat.trials.load_trial`): the config's optional ``fps`` must agree with a cloud's,
+overrides a video's and is the rate of a cloud without the line (else 210); the usable trials
+must share one rate (:func:`puttstat.inputs.study_frame_rate`), recorded in ``model.json``.
 A video's first stroke (:func:`puttstat.cloud.find_strokes`) is the trial. The config is
 stored in ``model.json`` so ``puttstat attribute`` detects query videos the same way.
 Every trial goes through the checks of :func:`puttstat.fit.prepare_cloud` (unit, start at
@@ -76,7 +80,13 @@ from swarmfit.runner import Checkpoint
 from .attribution.evaluation import evaluate_attribution, evaluate_unknown
 from .attribution.features import feature_set
 from .attribution.training import fit_attribution
-from .inputs import check_distinct_strokes, check_no_duplicate_trials, check_unknown_apart, dangling_links
+from .inputs import (
+    check_distinct_strokes,
+    check_no_duplicate_trials,
+    check_unknown_apart,
+    dangling_links,
+    study_frame_rate,
+)
 from .model import param_names
 from .phases import PHASE_NAMES
 from .signature import (
@@ -573,7 +583,7 @@ def run_study(
         usable, excluded = usable_trials(_in_study_order(records[:n_known] + links, list(players)), list(players),
                                          data_dir, min_trials=min_trials, log=log)
         check_distinct_strokes(usable, data_dir, min_trials=min_trials)
-        fps = float(next(iter(usable.values()))[0].fps)
+        fps = study_frame_rate(usable, data_dir)
         signatures = trial_signatures(usable, fps, outlier_rule, outlier_rate, seed)
         t1 = time.perf_counter()
         setup = _Training(names, seed, n_splits, baselines, method, components, posterior, config, str(data_dir))

@@ -179,10 +179,8 @@ def load_config(path: str | os.PathLike | None) -> dict | None:
     cfg = read_json(path, "config file")
     if not isinstance(cfg, dict):
         raise UserInputError(f"{path}: config must be a JSON object")
-    fps = cfg.get("fps", DEFAULT_FPS)
-    if not isinstance(fps, (int, float)) or isinstance(fps, bool) or not fps > 0:
-        raise UserInputError(f"{path}: fps: expected a positive number, got {fps!r}")
-    check_fps(fps, f"{path}: fps")
+    if "fps" in cfg:
+        check_fps(cfg["fps"], f"{path}: fps")
     if "px_per_cm" in cfg:
         check_px_per_cm(cfg["px_per_cm"], f"{path}: px_per_cm")
     if cfg.get("start", "error") not in START_MODES:
@@ -190,9 +188,13 @@ def load_config(path: str | os.PathLike | None) -> dict | None:
     return cfg
 
 
-def load_trial(path: str | os.PathLike, config: dict | None = None):
+def load_trial(path: str | os.PathLike, config: dict | None = None, *, default_fps: float = DEFAULT_FPS):
     """A trial as a :class:`puttstat.cloud.Cloud`: a cloud CSV, or a video detected with
     ``config`` (its first stroke).
+
+    The frame rate is the file's (a cloud's ``# fps:`` line, a video's container rate); the
+    config's ``fps``, when given, must agree with a cloud's and overrides a video's; a file
+    without one is read at the config's ``fps``, else ``default_fps``.
 
     Parameters
     ----------
@@ -200,15 +202,18 @@ def load_trial(path: str | os.PathLike, config: dict | None = None):
         A cloud CSV or a video.
     config : dict, optional
         The study config (:func:`load_config`; ``fps``, and ``detect``/``px_per_cm`` for videos).
+    default_fps : float
+        The frame rate of a cloud without a ``# fps:`` line when the config has no ``fps``
+        (``puttstat attribute``: the study's).
 
     Returns
     -------
     puttstat.cloud.Cloud
     """
     path = Path(path)
-    fps = float((config or {}).get("fps", DEFAULT_FPS))
+    fps = (config or {}).get("fps")
     if path.suffix.lower() in CLOUD_SUFFIXES:
-        return read_cloud(path, fps=fps)
+        return read_cloud(path, fps=fps, default_fps=default_fps)
     if path.suffix.lower() not in VIDEO_SUFFIXES:
         raise UserInputError(f"{path}: not a cloud CSV or a video ({', '.join(CLOUD_SUFFIXES + VIDEO_SUFFIXES)})")
     if not config or "detect" not in config or "px_per_cm" not in config:

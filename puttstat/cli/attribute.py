@@ -73,8 +73,7 @@ def attribute_file(path: str, model, *, seed: int = 0, start: str | None = None)
 
     fit_cfg = model.info.get("fit", {})
     config = dict(model.info.get("detect_config") or {})
-    config.setdefault("fps", fit_cfg.get("fps", DEFAULT_FPS))
-    cloud = load_trial(path, config)
+    cloud = load_trial(path, config, default_fps=fit_cfg.get("fps", DEFAULT_FPS))
     fit = fit_stroke(cloud, method=fit_cfg.get("method", "varpro"),
                      components=int(fit_cfg.get("components", 3)), seed=seed,
                      start=start or config.get("start", "error"))

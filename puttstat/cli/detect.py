@@ -187,7 +187,7 @@ def _write_stroke(path: Path, track, stroke: Stroke, px_per_cm) -> None:
 
     d = stroke_cloud(track.x_px, stroke, px_per_cm, fps=track.fps)
     y = track.y_px[d["source_frame"]]
-    write_cloud(path, d["frame"], source_frame=d["source_frame"], x_px=d["x_px"], y_px=y,
+    write_cloud(path, d["frame"], source_frame=d["source_frame"], x_px=d["x_px"], y_px=y, fps=track.fps,
                 x_cm=d["x_cm"])
 
 

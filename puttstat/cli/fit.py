@@ -32,7 +32,7 @@ import argparse
 import json
 import math
 
-from swarmfit.cli.framework import declare_paths, examples, is_quiet
+from swarmfit.cli.framework import declare_paths, examples, is_quiet, note
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
 from swarmfit.optimizers import resolve
@@ -59,7 +59,8 @@ def register(subparsers) -> None:
     p.add_argument("--components", type=int, default=3, metavar="K", help="sinusoids, 1..4 (default 3)")
     p.add_argument("--seed", type=int, default=None, help="seed (default: drawn and reported)")
     p.add_argument("--fps", type=float, default=None,
-                   help="frame rate (default 210); the frequency bounds scale with it")
+                   help="frame rate of clouds without a '# fps:' line (default 210); a cloud's own must "
+                        "agree with it; the frequency bounds scale with it")
     add_start_option(p)
     p.add_argument("--posterior", action="store_true",
                    help="add posterior medians and 90%% intervals (emcee)")
@@ -148,7 +149,7 @@ def run_fit(args: argparse.Namespace) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
-    from ..cloud import DEFAULT_FPS, read_cloud  # lazy: the library imports numpy; --help stays fast
+    from ..cloud import read_cloud  # lazy: the library imports numpy; --help stays fast
     from ..fit import fit_stroke
     from ..model import check_components, check_fps
 
@@ -167,10 +168,12 @@ def run_fit(args: argparse.Namespace) -> int:
     else:
         post = None
     check_distinct_files(args.clouds, "clouds")
-    clouds = [read_cloud(path, fps=DEFAULT_FPS if args.fps is None else args.fps) for path in args.clouds]
+    clouds = [read_cloud(path, fps=args.fps) for path in args.clouds]
     for path, cloud in zip(args.clouds, clouds):
         fit = fit_stroke(cloud, method=args.method, components=args.components, seed=args.seed,
                          start=args.start)
+        if cloud.fps_note:                     # after the fit: a refused cloud's error stays one line
+            note(args, cloud.fps_note, prog="puttstat")
         fit.file = str(path)
         out = fit.to_json_dict()
         if post is not None:
@@ -182,8 +185,8 @@ def run_fit(args: argparse.Namespace) -> int:
             continue
         print(f"{path}: {len(cloud)} points, method {fit.method}, seed {fit.seed}, "
               f"MSE {fit.mse:.4f}, {fit.nfev} evaluations, {fit.time_s * 1000:.1f} ms")
-        for note in fit.notes():
-            print(f"  note: {note}")
+        for line in fit.notes():
+            print(f"  note: {line}")
         for i, pr in enumerate(out["params"], start=1):
             print(f"  a{i} = {pr['a']:9.4f}  b{i} = {pr['b']:.6f}  c{i} = {pr['c']:+.4f}")
         ph = out["phases"]

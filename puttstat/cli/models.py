@@ -14,7 +14,7 @@ import argparse
 import json
 import math
 
-from swarmfit.cli.framework import declare_paths, examples
+from swarmfit.cli.framework import declare_paths, examples, note
 from swarmfit.errors import UserInputError
 
 from .fit import add_start_option
@@ -42,7 +42,8 @@ def register(subparsers) -> None:
     p.add_argument("--method", default="varpro", help="fit method (default varpro)")
     p.add_argument("--criterion", default="loo", choices=("loo", "bic", "aicc"),
                    help="how the best K is chosen (default loo; bic/aicc skip the posteriors)")
-    p.add_argument("--fps", type=float, default=None, help="frame rate of the recording (default 210)")
+    p.add_argument("--fps", type=float, default=None, help="frame rate of a cloud without a '# fps:' line "
+                   "(default 210); the cloud's own must agree with it")
     p.add_argument("--max-time", type=float, default=None, metavar="SECONDS",
                    help="stop each posterior after this many seconds (default: none, a budget of 8000 "
                         "steps, so a seed gives the same numbers on every machine; with a limit they "
@@ -70,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
-    from ..cloud import DEFAULT_FPS, read_cloud
+    from ..cloud import read_cloud
     from ..model import check_fps
     from ..model_selection import compare_stroke_models  # lazy: it imports pandas; --help stays fast
 
@@ -82,10 +83,12 @@ def run(args: argparse.Namespace) -> int:
         raise UserInputError(f"--max-time: expected a positive number of seconds, got {args.max_time}")
     if args.fps is not None:
         check_fps(args.fps, "--fps")
-    cloud = read_cloud(args.cloud, fps=DEFAULT_FPS if args.fps is None else args.fps)
+    cloud = read_cloud(args.cloud, fps=args.fps)
     res = compare_stroke_models(cloud, args.max_components, seed=args.seed, method=args.method,
                                 criterion=args.criterion, start=args.start,
                                 posterior_options={"max_time": args.max_time})
+    if cloud.fps_note:                         # after the fits: a refused cloud's error stays one line
+        note(args, cloud.fps_note, prog="puttstat")
     out = res.to_json_dict()
     out["file"] = str(args.cloud)
     if args.json:

@@ -118,7 +118,7 @@ def _draw_trial(name: str, seed: int, variation: float, max_tries: int = 50):
 
 
 def _write_trial(path: Path, cloud) -> None:
-    write_cloud(path, cloud.frame, x_cm=cloud.x_cm)
+    write_cloud(path, cloud.frame, x_cm=cloud.x_cm, fps=cloud.fps)
 
 
 def _truth_row(player: str, trial: str, path: Path, params: np.ndarray, truth: dict) -> dict:

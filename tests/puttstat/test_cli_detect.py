@@ -70,20 +70,22 @@ def test_single_stroke_csv_with_gaps(single, tmp_path, capsys):
     assert rc == 0, err
     assert "1 stroke(s)" in stdout
     lines = out.read_text().splitlines()
+    assert lines[0] == "# fps: 210"                     # the recording's frame rate travels with the cloud
+    lines = lines[1:]
     assert lines[0] == "frame,source_frame,x_px,y_px,x_cm"
     start = single.trajectory.start_frames[0]
     row = {int(l.split(",")[1]): l for l in lines[1:]}
     assert abs(int(lines[1].split(",")[1]) - start) <= 1
     assert row[150].endswith(",,,") and row[151].endswith(",,,")   # hidden: empty, kept as rows
     c = read_cloud(out)
-    assert 150 not in c.source_frame.tolist()
+    assert 150 not in c.source_frame.tolist() and c.fps == 210.0 and c.fps_source == "file"
 
 
 def test_without_scale_x_cm_is_empty(single, tmp_path, capsys):
     out = tmp_path / "px.csv"
     rc, _, err = _run(capsys, _args(single, "-o", str(out)))
     assert rc == 0, err
-    assert all(l.endswith(",") for l in out.read_text().splitlines()[1:])
+    assert all(l.endswith(",") for l in out.read_text().splitlines()[2:])
 
 
 def test_preview(h264, tmp_path, capsys):

@@ -47,10 +47,31 @@ def test_fit_json_mse_is_the_noise_level(fit_json, i):
     assert 0.2 < fit_json[1][i]["mse"] < 1.5
 
 
-def test_fit_text_and_options(clouds, capsys):
-    assert main(["fit", clouds[0], "--components", "2", "--method", "varpro", "--seed", "1", "--fps", "200"]) == 0
-    out = capsys.readouterr().out
-    assert "a2" in out and "a3" not in out and "impact_speed" in out
+def test_fit_text_and_options(clouds, capsys, tmp_path):
+    bare = tmp_path / "bare.csv"                  # another tool's cloud: no '# fps:' line, --fps says it
+    bare.write_text("".join(open(clouds[0]).readlines()[1:]))
+    assert main(["fit", str(bare), "--components", "2", "--method", "varpro", "--seed", "1", "--fps", "200"]) == 0
+    captured = capsys.readouterr()
+    assert "a2" in captured.out and "a3" not in captured.out and "impact_speed" in captured.out
+    assert captured.err == ""                     # the rate was given: nothing assumed
+
+
+def test_fit_takes_the_frame_rate_from_the_file(clouds, capsys, tmp_path):
+    """Issue 19: a cloud's '# fps:' line comes before any default; a --fps that is not the file's is refused,
+    naming both; a cloud without the line is fitted at 210 fps with a note."""
+    assert main(["fit", clouds[0], "--seed", "1", "--json", "--fps", "210"]) == 0     # agrees with the file
+    capsys.readouterr()
+    assert main(["fit", clouds[0], "--seed", "1", "--fps", "200"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and clouds[0] in err and "210 fps" in err and "fps = 200" in err
+    bare = tmp_path / "bare.csv"
+    bare.write_text("".join(open(clouds[0]).readlines()[1:]))
+    assert main(["fit", str(bare), "--seed", "1", "--json"]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == f"puttstat: note: {bare}: no '# fps:' line; assuming 210 fps (use --fps)\n"
+    assert main(["fit", clouds[0], "--seed", "1", "--json"]) == 0
+    bare_fit, file_fit = json.loads(captured.out), json.loads(capsys.readouterr().out)
+    assert bare_fit["params"] == file_fit["params"] and bare_fit["phases"] == file_fit["phases"]  # 210 either way
 
 
 def test_fit_posterior_json_and_text_give_the_same_intervals(clouds, capsys):
@@ -238,7 +259,8 @@ def test_fit_fps_scales_the_frequency_bounds(tmp_path, capsys):
 
     c, truth = synth_stroke(player_params("P5"), np.random.default_rng(3), fps=120.0)
     path = str(write_cloud(tmp_path / "s120.csv", c))
-    assert main(["fit", path, "--fps", "120", "--seed", "2", "--json"]) == 0
+    assert open(path).readline() == "# fps: 120\n"
+    assert main(["fit", path, "--seed", "2", "--json"]) == 0           # the file's rate, no --fps needed
     d = json.loads(capsys.readouterr().out)
     b = [p["b"] for p in d["params"]]
     assert max(b) > 0.05 and max(b) <= 0.05 * 210 / 120 + 1e-12

@@ -24,13 +24,13 @@ def test_round_trip_keeps_values_and_gaps(tmp_path):
     frame = np.arange(5)
     x_cm = np.array([0.0, -1.25, np.nan, 2.5, 3.0])
     p = write_cloud(tmp_path / "s.csv", frame, source_frame=frame + 10, x_px=x_cm * 2 + 100,
-                    y_px=np.where(np.isnan(x_cm), np.nan, 50.0), x_cm=x_cm)
-    c = read_cloud(p, fps=100)
+                    y_px=np.where(np.isnan(x_cm), np.nan, 50.0), x_cm=x_cm, fps=100)
+    c = read_cloud(p)
     assert c.frame.tolist() == [0, 1, 3, 4]
     np.testing.assert_allclose(c.x_cm, [0.0, -1.25, 2.5, 3.0])
     assert c.source_frame.tolist() == [10, 11, 13, 14]
-    assert c.fps == 100 and c.name == "s"
-    assert p.read_text().splitlines()[3] == "2,12,,,"
+    assert c.fps == 100 and c.fps_source == "file" and c.name == "s"
+    assert p.read_text().splitlines()[0] == "# fps: 100" and p.read_text().splitlines()[4] == "2,12,,,"
 
 
 def test_write_cloud_accepts_cloud(tmp_path):
@@ -132,3 +132,62 @@ def test_read_cloud_keeps_the_largest_frame_and_magnitude(tmp_path):
 def test_read_cloud_refuses_a_frame_rate_outside_its_range(tmp_path, fps):
     with pytest.raises(UserInputError, match="fps must be between 1 and 1e"):
         read_cloud(_write(tmp_path, "frame,x_cm\n0,1\n"), fps=fps)
+
+
+# ---- the frame rate travels with the data (issue 19, item 4)
+@pytest.mark.parametrize("fps", [210.0, 120.0, 29.97002997002997])
+def test_the_frame_rate_survives_a_round_trip(tmp_path, fps):
+    p = write_cloud(tmp_path / "s.csv", Cloud(frame=[0, 1, 2], x_cm=[0.0, -1.0, 0.5], fps=fps))
+    assert p.read_text().splitlines()[0].startswith("# fps: ")
+    c = read_cloud(p)
+    assert c.fps == fps and c.fps_source == "file" and c.fps_note == ""
+    assert read_cloud(p, fps=fps).fps == fps                 # an explicit rate that agrees is fine
+    assert read_cloud(write_cloud(tmp_path / "t.csv", c)).fps == fps
+
+
+def test_pandas_reads_a_cloud_file_with_its_comment(tmp_path):
+    import pandas as pd
+
+    p = write_cloud(tmp_path / "s.csv", np.arange(3), x_cm=np.array([0.0, np.nan, 1.25]), fps=120)
+    table = pd.read_csv(p, comment="#")
+    assert list(table.columns) == ["frame", "source_frame", "x_px", "y_px", "x_cm"] and len(table) == 3
+    assert table["x_cm"].iloc[2] == 1.25
+
+
+def test_a_cloud_without_the_comment_is_read_at_the_default_and_says_so(tmp_path):
+    p = _write(tmp_path, "frame,x_cm\n0,0\n1,-1\n")
+    c = read_cloud(p)
+    assert c.fps == 210.0 and c.fps_source == "default"
+    assert c.fps_note == f"{p}: no '# fps:' line; assuming 210 fps (use --fps)"
+    given = read_cloud(p, fps=120)
+    assert given.fps == 120.0 and given.fps_source == "given" and given.fps_note == ""
+    assert read_cloud(p, default_fps=100).fps == 100.0
+
+
+def test_an_explicit_frame_rate_that_is_not_the_files_names_both(tmp_path):
+    p = _write(tmp_path, "# fps: 120\nframe,x_cm\n0,0\n1,-1\n")
+    with pytest.raises(UserInputError) as err:
+        read_cloud(p, fps=210)
+    msg = str(err.value)
+    assert "\n" not in msg and str(p) in msg and "120 fps" in msg and "fps = 210" in msg
+
+
+@pytest.mark.parametrize("value", ["abc", "0", "-5", "nan", "inf", "2e6", ""])
+def test_a_bad_fps_comment_is_one_line_naming_the_file(tmp_path, value):
+    p = _write(tmp_path, f"# fps: {value}\nframe,x_cm\n0,0\n1,-1\n")
+    with pytest.raises(UserInputError) as err:
+        read_cloud(p)
+    msg = str(err.value)
+    assert "\n" not in msg and msg.startswith(f"{p}: line 1: # fps") and "frames per second" in msg
+
+
+def test_two_disagreeing_fps_comments_are_refused(tmp_path):
+    p = _write(tmp_path, "# fps: 120\n# fps: 210\nframe,x_cm\n0,0\n")
+    with pytest.raises(UserInputError, match="line 2: a second # fps: line"):
+        read_cloud(p)
+
+
+def test_rows_after_comments_are_named_by_their_line(tmp_path):
+    p = _write(tmp_path, "# fps: 120\n# made by hand\nframe,x_cm\n0,0\n1,zz\n")
+    with pytest.raises(UserInputError, match="row 2 \\(line 5\\)"):
+        read_cloud(p)

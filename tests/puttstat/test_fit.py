@@ -169,3 +169,39 @@ def test_a_mirrored_cloud_is_fitted_mirrored_and_says_so():
         assert fit.mse <= mse_truth * (1 + 1e-9)
         assert abs(fit.phases["impact_frame"] - truth["phases"]["impact_frame"]) < 4
         assert abs(fit.phases["neg_amplitude"] - truth["phases"]["neg_amplitude"]) < 1.5
+
+
+# ---- the frame rate travels with the data (issue 19, item 4)
+def test_a_cloud_file_at_120_fps_is_fitted_at_120(tmp_path):
+    """A file saying ``# fps: 120`` is fitted at 120 fps with no ``fps=``: the frequency bounds follow (the
+    stroke needs b beyond the 210 fps cap) and the phases in seconds are the truth's; ``fps=`` must agree."""
+    from puttstat.cloud import read_cloud, write_cloud
+
+    cloud, truth = P.synth_stroke(P.player_params("P5"), np.random.default_rng(3), fps=120.0)
+    path = str(write_cloud(tmp_path / "b.csv", cloud))
+    fit = fit_stroke(path, seed=2)
+    assert fit.fps == 120.0 and max(fit.x[1::3]) > 0.05
+    assert fit.mse <= np.mean((model.curve(truth["params"], cloud.frame) - cloud.x_cm) ** 2) * (1 + 1e-6)
+    assert fit.phases["time_s"] == pytest.approx(truth["phases"]["time_s"], abs=3 / 120)
+    assert fit.phases["impact_speed"] == pytest.approx(truth["phases"]["impact_speed"], rel=0.05)
+    bare = tmp_path / "bare.csv"                       # the same points without the line: read at 210
+    bare.write_text("".join(open(path).readlines()[1:]))
+    at_210 = fit_stroke(str(bare), seed=2)
+    assert at_210.fps == 210.0 and max(at_210.x[1::3]) <= 0.05 + 1e-12
+    assert fit_stroke(path, seed=2, fps=120).fps == 120.0
+    with pytest.raises(UserInputError, match="b.csv: recorded at 120 fps .* fps = 210 was given"):
+        fit_stroke(path, seed=2, fps=210)
+    with pytest.raises(UserInputError, match="recorded at 120 fps"):      # a cloud read from the file too
+        fit_stroke(read_cloud(path), seed=2, fps=210)
+
+
+def test_a_cloud_file_without_the_comment_is_fitted_at_the_default(tmp_path):
+    from puttstat.cloud import write_cloud
+
+    cloud, _ = _strokes(1, 4)[0]
+    p = write_cloud(tmp_path / "a.csv", cloud)
+    bare = tmp_path / "bare.csv"
+    bare.write_text("".join(p.read_text().splitlines(keepends=True)[1:]))
+    fit = fit_stroke(str(bare), seed=1)
+    assert fit.fps == model.DEFAULT_FPS and fit.x.tolist() == fit_stroke(str(p), seed=1).x.tolist()
+    assert fit_stroke(str(bare), seed=1, fps=120).fps == 120.0

@@ -133,3 +133,16 @@ def test_an_unknown_folder_holding_the_study_is_refused(tmp_path):
     for folder, what in ((study, "is the study folder"), (tmp_path, "holds the study folder")):
         with pytest.raises(UserInputError, match=f"unknown {folder}: {what}"):
             check_unknown_apart(study, folder)
+
+
+def test_a_study_at_two_frame_rates_is_refused_naming_both(tmp_path):
+    from puttstat.inputs import study_frame_rate
+    from puttstat.trials import TrialRecord
+
+    a = TrialRecord("P1", "t1", "P1/t1.csv", ok=True, fps=210.0)
+    b = TrialRecord("P2", "t1", "P2/t1.csv", ok=True, fps=120.0)
+    assert study_frame_rate({"P1": [a], "P2": [a]}, tmp_path) == 210.0
+    with pytest.raises(UserInputError) as err:
+        study_frame_rate({"P1": [a], "P2": [b]}, tmp_path)
+    msg = str(err.value)
+    assert "\n" not in msg and str(tmp_path) in msg and "P1/t1.csv: 210 fps" in msg and "P2/t1.csv: 120 fps" in msg

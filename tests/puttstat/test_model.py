@@ -182,3 +182,9 @@ def test_check_fps_and_positive_number_keep_their_ends():
     with pytest.raises(UserInputError, match="x must be between 0 and 5 s, got 6"):
         model.positive_number(6, "x", "s", within=(0, 5))
     assert model.positive_number(5, "x", within=(0, 5)) == 5.0
+
+
+@pytest.mark.parametrize("value", [True, False, [1], "abc", None])
+def test_check_fps_is_the_one_message_for_every_bad_frame_rate(value):
+    with pytest.raises(UserInputError, match="^config.json: fps must be a positive number of frames per second, got"):
+        model.check_fps(value, "config.json: fps")

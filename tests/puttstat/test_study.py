@@ -274,6 +274,23 @@ def test_study_trials_at_another_frame_rate_get_its_bounds(tmp_path):
         mse_truth = np.mean((model.curve(truth["params"], cloud.frame) - cloud.x_cm) ** 2)
         assert out.fps == 120.0 and out.mse <= mse_truth * (1 + 1e-6)
         assert max(out.params[1::3]) > 0.05                  # beyond the paper's 210 fps cap
+        alone = fit_trial(TrialJob(name, name, str(path), seed=i, posterior=False))   # no config: the file's rate
+        assert alone.ok and alone.fps == 120.0 and alone.params == out.params
+        wrong = fit_trial(TrialJob(name, name, str(path), seed=i, posterior=False, config={"fps": 210}))
+        assert not wrong.ok and "recorded at 120 fps" in wrong.error and "fps = 210" in wrong.error
+
+
+def test_a_cloud_without_its_frame_rate_takes_the_config_s_then_the_default(tmp_path):
+    from puttstat.cloud import write_cloud
+    from puttstat.trials import load_trial
+
+    path = write_cloud(tmp_path / "a.csv", np.arange(3), x_cm=np.array([0.0, -1.0, 0.5]))
+    bare = tmp_path / "bare.csv"
+    bare.write_text("".join(path.read_text().splitlines(keepends=True)[1:]))
+    assert load_trial(bare).fps == 210.0 and load_trial(bare).fps_source == "default"
+    assert load_trial(bare, {"fps": 120}).fps == 120.0
+    assert load_trial(bare, default_fps=100).fps == 100.0                   # attribute: the study's rate
+    assert load_trial(path, default_fps=100).fps == 210.0                   # the file's first
 
 
 # ------------------------------------------------ unknown players (issue 10, part 5): --unknown DIR
