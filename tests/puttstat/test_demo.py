@@ -83,8 +83,9 @@ def test_rendered_trials_were_detected_and_the_held_out_strokes_attributed(demo)
     assert len(videos) == len(QUICK.video_players) * QUICK.strokes_per_video
     assert (videos["detected_start"] - videos["true_start"]).abs().max() <= 3
     for _, v in videos.iterrows():   # the detected cloud is the study's trial
-        trial = pd.read_csv(demo / "putting" / "study_data" / v["player"] / f"{v['trial']}.csv")
-        assert "x_cm" in trial and len(trial) > 100
+        path = demo / "putting" / "study_data" / v["player"] / f"{v['trial']}.csv"
+        trial = pd.read_csv(path, comment="#")         # its first line: '# fps: 210', the recording's rate
+        assert "x_cm" in trial and len(trial) > 100 and path.read_text().startswith("# fps: 210\n")
     rows = [json.loads(ln) for ln in (demo / "putting" / "attribution.jsonl").read_text().splitlines() if ln]
     assert [r["player"] for r in rows] == ["P1", "P3"]
     fits = pd.read_csv(demo / "putting" / "model" / "fits.csv")
