@@ -15,7 +15,8 @@ vectorised function and bounds are wrapped by :func:`as_problem`) through the on
 :mod:`~swarmfit.likelihood`) samples
 posteriors with emcee; :mod:`swarmfit.compare` gives information criteria and PSIS-LOO;
 :mod:`swarmfit.robust` robust losses; :mod:`swarmfit.benchmarks` test functions, COCO/BBOB
-and the golf paper's Rastrigin experiment; :mod:`swarmfit.io`, :mod:`~swarmfit.csvio`,
+and the golf paper's Rastrigin experiment; :mod:`swarmfit.io` (with :mod:`~swarmfit.atomic`, the atomic
+file writes), :mod:`~swarmfit.csvio`,
 :mod:`~swarmfit.inputs` (the same file given twice), :mod:`~swarmfit.outputs` (output folders'
 manifests, outputs apart from inputs), :mod:`~swarmfit.rng`, :mod:`~swarmfit.errors` the shared plumbing;
 :mod:`swarmfit.cli` the

@@ -31,6 +31,7 @@ import re
 from pathlib import Path
 from typing import Iterable
 
+from .atomic import check_writable, write_json_atomic
 from .errors import UserInputError
 from .inputs import same_file
 
@@ -155,8 +156,6 @@ def claim_folder(folder: str | os.PathLike, *, force: bool = False) -> Path:
     >>> claim_folder(tempfile.mkdtemp()).is_dir()
     True
     """
-    from .io import check_writable  # io builds on this module
-
     folder = check_writable(folder, folder=True)
     foreign = foreign_entries(folder)
     if foreign and not force:
@@ -190,8 +189,6 @@ def write_manifest(folder: str | os.PathLike, entries: Iterable[str]) -> Path:
     >>> sorted(owned_entries(d))
     ['a.json', 'b.csv']
     """
-    from .io import write_json_atomic
-
     names = sorted({str(e) for e in entries} - {MANIFEST})
     return write_json_atomic(Path(folder) / MANIFEST, {"format": MANIFEST_FORMAT, "entries": names})
 
