@@ -20,7 +20,7 @@ from .atomic import (
     write_json_atomic,
     write_text_atomic,
 )
-from .errors import InputFileNotFound, OutputFailure, UserInputError
+from .errors import InputFileNotFound, OutputFailure, Terminated, UserInputError
 from .outputs import MANIFEST, claim_folder, foreign_entries, owned_entries, record_entries, write_manifest
 from .signals import StopSignals, exit_code, signal_name, signals_deferred, stop_signals_as_interrupt
 
@@ -400,12 +400,25 @@ def _run_body(body: Callable[[], int | None], prog: str, debug: bool, stop: Stop
         with contextlib.suppress(OSError):
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
-    except OSError as exc:  # the environment: a full disk, a vanished file, a read-only file system
+    except Exception as exc:
+        if stop.received is None:
+            return _report_failure(exc, prog, debug)
+        # the stop signal came first, and a library turned its KeyboardInterrupt into another error
+        # (raised inside a C extension's initialisation it becomes "ImportError: initialization failed")
         if debug:
             traceback.print_exception(exc, file=sys.stderr)
-        name = getattr(exc, "filename", None)
-        print(f"{prog}: error: {f'{name}: {exc.strerror}' if name is not None and exc.strerror else _first_line(exc)}",
-              file=sys.stderr)
-        return 1
-    except Exception as exc:  # the last resort: never a raw traceback
+        return report_interrupt(Terminated(stop.received), prog, stop)
+
+
+def _report_failure(exc: Exception, prog: str, debug: bool) -> int:
+    """One line for an exception that is neither the user's mistake nor an interrupt: the
+    environment's failure (an :class:`OSError`: a full disk, a vanished file, a read-only file
+    system; exit 1) or an internal error (exit 1)."""
+    if not isinstance(exc, OSError):  # the last resort: never a raw traceback
         return report_internal_error(exc, prog, debug)
+    if debug:
+        traceback.print_exception(exc, file=sys.stderr)
+    name = getattr(exc, "filename", None)
+    print(f"{prog}: error: {f'{name}: {exc.strerror}' if name is not None and exc.strerror else _first_line(exc)}",
+          file=sys.stderr)
+    return 1

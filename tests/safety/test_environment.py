@@ -153,3 +153,18 @@ def test_an_os_error_naming_a_path_is_one_line_exit_1_not_an_internal_error(caps
 
     assert swarmfit.io.run_cli(body, "puttstat") == 1
     assert_one_line(capsys.readouterr().err, "puttstat", "/data/stroke.csv: Input/output error")
+
+
+def test_a_stop_signal_that_a_library_turned_into_another_error_is_still_a_stop(capsys):
+    # a KeyboardInterrupt raised inside a C extension's initialisation comes out as
+    # "ImportError: initialization failed": after a SIGTERM that is the SIGTERM, not an internal error
+    import signal
+
+    def body():
+        try:
+            signal.raise_signal(signal.SIGTERM)
+        except KeyboardInterrupt:
+            raise ImportError("initialization failed") from None
+
+    assert swarmfit.io.run_cli(body, "puttstat") == 143
+    assert capsys.readouterr().err == "puttstat: terminated by SIGTERM\n"

@@ -170,7 +170,7 @@ def test_a_unit_being_saved_when_the_signal_comes_is_saved_whole_and_no_temporar
         with pytest.raises(Terminated):
             ck.save("u0", {"value": 1})
     assert sorted(str(p.relative_to(tmp_path / "ck")) for p in (tmp_path / "ck").rglob("*")) == \
-        ["checkpoint.json", "units", "units/u0.pkl"]
+        ["checkpoint.json", "swarmfit-manifest.json", "units", "units/u0.pkl"]
     assert ck.load("u0") == {"value": 1}
 
 
@@ -197,11 +197,12 @@ def test_a_signal_during_an_atomic_folders_swap_acts_after_it(tmp_path, monkeypa
     from swarmfit.io import atomic_dir
 
     target = tmp_path / "model"
-    target.mkdir()
-    (target / "old.json").write_text("old")
-    monkeypatch.setattr(os, "replace", _signal_after(os.replace, signal.SIGTERM))   # between the two renames
+    with atomic_dir(target) as tmp:                  # the old version, written by this toolkit
+        (tmp / "old.json").write_text("old")
+    monkeypatch.setattr(os, "replace", _signal_after(os.replace, signal.SIGTERM))   # between the renames
     with stop_signals_as_interrupt(), pytest.raises(Terminated):
         with atomic_dir(target) as tmp:
             (tmp / "new.json").write_text("new")
     monkeypatch.undo()
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["model"] and os.listdir(target) == ["new.json"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["model"]
+    assert sorted(os.listdir(target)) == ["new.json", "swarmfit-manifest.json"]
