@@ -259,7 +259,8 @@ def worker_initial_signals() -> None:
     The pool stops its workers with SIGTERM: a worker then dies at once and silently (no
     traceback, no BrokenPipeError from a result it can no longer send). A worker may start
     with them blocked (:func:`worker_signals_blocked`); they are unblocked here, once the
-    dispositions are set, and a SIGTERM sent meanwhile takes effect now.
+    dispositions are set, and a SIGTERM sent meanwhile takes effect now (a pending Ctrl-C or
+    SIGHUP, the group's, is dropped).
 
     Examples
     --------
@@ -268,9 +269,9 @@ def worker_initial_signals() -> None:
     ...     pool.apply(abs, (-2,))
     2
     """
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    for sig in STOP_SIGNALS:
-        signal.signal(sig, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    for sig in WORKER_SIGNALS:
+        # never SIG_IGN for SIGTERM, even for a moment: ignoring a pending signal discards it
+        # (POSIX), and a pool that terminated this worker while it started would wait for ever
+        signal.signal(sig, signal.SIG_DFL if sig == signal.SIGTERM else signal.SIG_IGN)
     if hasattr(signal, "pthread_sigmask"):
         signal.pthread_sigmask(signal.SIG_UNBLOCK, WORKER_SIGNALS)

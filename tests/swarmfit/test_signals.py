@@ -114,6 +114,22 @@ def test_a_pool_worker_started_blocked_ignores_ctrl_c_and_sighup_and_dies_on_sig
     assert got == (signal.SIG_IGN, signal.SIG_IGN, signal.SIG_DFL, [])
 
 
+def test_a_sigterm_that_came_while_the_worker_started_blocked_kills_it_when_it_unblocks():
+    """The pool terminates a worker still starting (signals blocked, its imports running):
+    the SIGTERM waits pending, and setting the worker's signals must not discard it (setting
+    SIG_IGN, even for a moment, would: the pool then waited for ever for a live worker)."""
+    pid = os.fork()
+    if pid == 0:   # pragma: no cover - the child
+        try:
+            signal.pthread_sigmask(signal.SIG_BLOCK, [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
+            os.kill(os.getpid(), signal.SIGTERM)
+            worker_initial_signals()
+        finally:
+            os._exit(0)
+    _, status = os.waitpid(pid, 0)
+    assert os.WIFSIGNALED(status) and os.WTERMSIG(status) == signal.SIGTERM
+
+
 def test_run_cli_stopped_by_sigterm_outside_long_work_is_one_line_exit_143():
     err = io.StringIO()
     with contextlib.redirect_stderr(err):
