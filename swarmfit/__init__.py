@@ -9,7 +9,8 @@ vectorised function and bounds are wrapped by :func:`as_problem`) through the on
 :class:`~swarmfit.evaluation.Evaluator`, and returns a :class:`Result` (:mod:`swarmfit.result`). ``repeat``
 (:mod:`swarmfit.study`, executors in :mod:`swarmfit.executors`, long work in
 :mod:`swarmfit.runner` with its resumable :mod:`~swarmfit.checkpoint` folders and
-:mod:`~swarmfit.signals`, SIGTERM and SIGHUP as Ctrl-C) runs methods x problems x seeds into pandas tables.
+:mod:`~swarmfit.signals`, SIGTERM and SIGHUP as Ctrl-C) runs methods x problems x seeds into pandas tables;
+:class:`Execution` (:mod:`~swarmfit.execution`) holds where and how every such function runs its units.
 :mod:`swarmfit.posterior` (with :mod:`~swarmfit.targets`, :mod:`~swarmfit.walkers`,
 :mod:`~swarmfit.moves` (its emcee classes in :mod:`~swarmfit.emcee_moves`), :mod:`~swarmfit.chain`,
 :mod:`~swarmfit.likelihood`) samples
@@ -34,13 +35,14 @@ from __future__ import annotations
 
 import importlib
 
-__all__ = ["minimize", "Problem", "as_problem", "Result", "UserInputError", "ObjectiveError", "repeat"]
+__all__ = ["minimize", "Problem", "as_problem", "Result", "UserInputError", "ObjectiveError", "repeat", "Execution"]
 __version__ = "0.1.0"
 
 #: public name -> the module defining it, imported on first access so that ``import swarmfit``
 #: (and every command's ``--help``/``--version``) does not pull in numpy, pandas or emcee
 _LAZY = {"minimize": ".api", "Problem": ".problem", "as_problem": ".problem", "Result": ".result",
-         "UserInputError": ".errors", "ObjectiveError": ".errors", "repeat": ".study"}
+         "UserInputError": ".errors", "ObjectiveError": ".errors", "repeat": ".study",
+         "Execution": ".execution"}
 
 
 def __getattr__(name: str):
