@@ -9,9 +9,15 @@ import numpy as np
 
 from .errors import UserInputError
 
-__all__ = ["make_rng", "spawn_seeds", "preserve_global_random_state"]
+__all__ = ["make_rng", "spawn_seeds", "child_seed", "child_seeds", "legacy_seed", "preserve_global_random_state"]
 
 SeedLike = "int | np.random.Generator | None"
+
+# The first word of a named child's spawn key: a numpy SeedSequence spawn key of two words or more
+# never equals the one-word keys ``(i,)`` of :func:`spawn_seeds`' children, so a named child is never
+# one of the numbered ones.
+_NAMED_CHILD = 0x6E616D65  # "name" in ASCII
+_LEGACY_SEED_SPAN = 2**32
 
 
 def make_rng(seed: int | np.random.Generator | None) -> tuple[int, np.random.Generator]:
@@ -64,7 +70,92 @@ def spawn_seeds(seed: int, n: int) -> list[int]:
     True
     """
     ss = np.random.SeedSequence(int(seed))
-    return [int(s.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1)) for s in ss.spawn(n)]
+    return [_seed_of(s) for s in ss.spawn(n)]
+
+
+def _seed_of(sequence: np.random.SeedSequence) -> int:
+    """A non-negative 63-bit integer seed from a SeedSequence's first 64-bit word."""
+    return int(sequence.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
+
+
+def child_seed(seed: int, name: str) -> int:
+    """The seed of ``seed``'s child called ``name``: how every derived seed is made.
+
+    A numpy ``SeedSequence`` of ``seed`` with the spawn key ``(tag, *name.encode("utf-8"))``:
+    independent of the parent's own numbers, of every other name and of
+    :func:`spawn_seeds`' numbered children, the same on every executor, platform and
+    call. Never add to a seed (``seed + 1`` is the next user's seed ``1``): name the child.
+
+    Parameters
+    ----------
+    seed : int
+        The parent seed (non-negative).
+    name : str
+        What the child seeds, e.g. ``"held-out recording"`` (non-empty).
+
+    Returns
+    -------
+    int
+        A non-negative 63-bit seed.
+
+    Examples
+    --------
+    >>> child_seed(0, "held-out recording") == child_seed(0, "held-out recording")
+    True
+    >>> child_seed(0, "held-out recording") in (0, 1, child_seed(0, "study"))
+    False
+    """
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"name: expected a non-empty string, got {name!r}")
+    key = (_NAMED_CHILD, *name.encode("utf-8"))
+    return _seed_of(np.random.SeedSequence(int(seed), spawn_key=key))
+
+
+def child_seeds(seed: int, name: str, n: int) -> list[int]:
+    """``n`` numbered seeds of ``seed``'s child ``name``: ``spawn_seeds(child_seed(seed, name), n)``.
+
+    For a family of runs that share a purpose (one seed per fold, per case, per player).
+
+    Parameters
+    ----------
+    seed : int
+    name : str
+    n : int
+
+    Returns
+    -------
+    list of int
+
+    Examples
+    --------
+    >>> folds = child_seeds(7, "fold models", 3)
+    >>> len(set(folds)), folds == spawn_seeds(child_seed(7, "fold models"), 3)
+    (3, True)
+    """
+    return spawn_seeds(child_seed(seed, name), n)
+
+
+def legacy_seed(seed: int) -> int:
+    """``seed`` reduced to the 32-bit range of the APIs that take no more.
+
+    numpy's legacy ``np.random.seed``, scikit-learn's ``random_state`` and ArviZ take a seed
+    below ``2**32``; a seed below it is returned unchanged, a larger one modulo ``2**32``.
+
+    Parameters
+    ----------
+    seed : int
+
+    Returns
+    -------
+    int
+        In ``[0, 2**32)``.
+
+    Examples
+    --------
+    >>> legacy_seed(5), legacy_seed(2**32 + 5)
+    (5, 5)
+    """
+    return int(seed) % _LEGACY_SEED_SPAN
 
 
 @contextlib.contextmanager
