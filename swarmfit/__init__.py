@@ -21,7 +21,8 @@ file writes), :mod:`~swarmfit.csvio`,
 :mod:`~swarmfit.inputs` (the same file given twice), :mod:`~swarmfit.outputs` (output folders'
 manifests, outputs apart from inputs), :mod:`~swarmfit.rng`, :mod:`~swarmfit.errors` the shared plumbing;
 :mod:`swarmfit.cli` the
-``swarmfit`` command and the parser every command line shares. Design notes: ``docs/swarmfit.md``.
+``swarmfit`` command, the parser every command line shares and their error convention
+(:mod:`swarmfit.cli.run`). Design notes: ``docs/swarmfit.md``.
 
 Examples
 --------

@@ -2,7 +2,7 @@
 
 User mistakes raise subclasses of :class:`ValueError` or :class:`FileNotFoundError`
 whose message names the file, field or row; the command-line tools turn them into
-one line on stderr and exit code 2 (see :func:`swarmfit.io.run_cli`).
+one line on stderr and exit code 2 (see :func:`swarmfit.cli.run.run_cli`).
 """
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ class OutputFailure(OSError):
     """The environment refused to write an output (a full disk, a permission, a read-only
     file system): the message names the output the user asked for and the cause.
 
-    The command lines print it as one line and exit with code 1 (:func:`swarmfit.io.run_cli`).
+    The command lines print it as one line and exit with code 1 (:func:`swarmfit.cli.run.run_cli`).
 
     Examples
     --------
@@ -60,7 +60,7 @@ class Interrupted(KeyboardInterrupt):
 
     A :class:`KeyboardInterrupt`, so code that does not know it still stops; the command
     lines print its message as one line and exit with code 130 (143 after SIGTERM, 129 after
-    SIGHUP: :func:`swarmfit.io.run_cli`).
+    SIGHUP: :func:`swarmfit.cli.run.run_cli`).
 
     Parameters
     ----------

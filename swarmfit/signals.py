@@ -3,7 +3,7 @@
 ``timeout``, ``kill PID`` and batch schedulers stop a job with SIGTERM (often to its whole
 process group); closing its terminal sends SIGHUP. Python's default for both is to die at
 once: no line, no cleanup, and the worker processes left behind print BrokenPipeError
-tracebacks. The command lines (:func:`swarmfit.io.run_cli`) instead run inside
+tracebacks. The command lines (:func:`swarmfit.cli.run.run_cli`) instead run inside
 :func:`stop_signals_as_interrupt`: the first such signal raises :class:`Terminated` (a
 :class:`KeyboardInterrupt`) in the main thread, so long work stops exactly as on Ctrl-C
 (pending units cancelled, the checkpoint holding only complete units, one line saying how

@@ -7,7 +7,7 @@ those modules. Every tool then behaves the same way:
 - usage mistakes are one line on stderr and exit code 2 (:class:`Parser`);
 - user mistakes raised by a command (:class:`swarmfit.errors.UserInputError`, a missing
   file) are one line and exit code 2, anything else is ``PROG: internal error: MESSAGE;
-  rerun with --debug for the traceback`` and exit code 1 (:func:`swarmfit.io.run_cli`);
+  rerun with --debug for the traceback`` and exit code 1 (:func:`swarmfit.cli.run.run_cli`);
 - ``--debug`` (before or after the command) prints the traceback, ``--version`` the version;
 - every command gets ``-q/--quiet`` (nothing on stderr but errors: no progress, no notes, no
   warnings) and ``-v/--verbose`` (more detail: commands add theirs, and the framework ends
@@ -40,9 +40,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import NoReturn, Sequence
 
-from ..io import check_writable, report_internal_error, report_interrupt, run_cli
+from ..io import check_writable
 from ..outputs import check_apart, claim_folder
 from ..signals import stop_signals_as_interrupt
+from .run import report_internal_error, report_interrupt, run_cli
 
 __all__ = ["Parser", "CommandLine", "positive_int", "examples", "add_verbosity_options", "note", "detail",
            "is_quiet", "is_verbose", "leaf_parsers", "PathRoles", "declare_paths", "guard_paths", "add_force_option"]

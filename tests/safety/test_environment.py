@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from _safety import assert_kept, assert_one_line, calibration_table, run_main, snapshot
 
+import swarmfit.cli.run
 import swarmfit.io
 
 
@@ -151,7 +152,7 @@ def test_an_os_error_naming_a_path_is_one_line_exit_1_not_an_internal_error(caps
     def body():
         raise OSError(errno.EIO, "Input/output error", "/data/stroke.csv")
 
-    assert swarmfit.io.run_cli(body, "puttstat") == 1
+    assert swarmfit.cli.run.run_cli(body, "puttstat") == 1
     assert_one_line(capsys.readouterr().err, "puttstat", "/data/stroke.csv: Input/output error")
 
 
@@ -166,5 +167,5 @@ def test_a_stop_signal_that_a_library_turned_into_another_error_is_still_a_stop(
         except KeyboardInterrupt:
             raise ImportError("initialization failed") from None
 
-    assert swarmfit.io.run_cli(body, "puttstat") == 143
+    assert swarmfit.cli.run.run_cli(body, "puttstat") == 143
     assert capsys.readouterr().err == "puttstat: terminated by SIGTERM\n"

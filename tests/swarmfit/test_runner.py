@@ -12,9 +12,9 @@ import time
 import pytest
 
 from swarmfit.benchmarks import rastrigin
+from swarmfit.cli.run import run_cli
 from swarmfit.errors import Interrupted, UserInputError
 from swarmfit.executors import Payload, run_task
-from swarmfit.io import run_cli
 from swarmfit.outputs import write_manifest
 from swarmfit.rng import spawn_seeds
 from swarmfit.runner import (
@@ -246,7 +246,7 @@ def test_run_cli_prints_the_interruption_in_one_line_exit_130(capsys):
 
 SCRIPT = textwrap.dedent('''
     import os, sys, time
-    from swarmfit.io import run_cli
+    from swarmfit.cli.run import run_cli
     from swarmfit.runner import Checkpoint, Unit, run_units
 
     LOG = os.environ["RUNNER_TEST_LOG"]

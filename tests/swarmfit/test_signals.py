@@ -9,8 +9,8 @@ import threading
 
 import pytest
 
+from swarmfit.cli.run import run_cli
 from swarmfit.errors import Interrupted, Terminated
-from swarmfit.io import run_cli
 from swarmfit.runner import Checkpoint, Unit, run_units
 from swarmfit.signals import (
     StopSignals,

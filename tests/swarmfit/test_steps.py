@@ -6,8 +6,8 @@ import signal
 
 import pytest
 
+from swarmfit.cli.run import run_cli
 from swarmfit.cli.steps import StepFailed, StepLog
-from swarmfit.io import run_cli
 
 
 def _stopped_command(sig):
