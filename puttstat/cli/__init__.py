@@ -5,7 +5,9 @@ provides ``register(subparsers)``: it adds its parser and sets ``func(args) -> i
 parser, the error convention (user mistakes one line and exit code 2, an internal error one
 line and exit code 1, ``--debug`` for the traceback), ``--version`` and the lazy per-command
 import (``puttstat attribute`` imports only its own module) come from
-:mod:`swarmfit.cli.framework`, shared by every tool of the project.
+:mod:`swarmfit.cli.framework`, shared by every tool of the project. Beside the commands:
+:mod:`puttstat.cli.demo_run` (what ``puttstat demo`` runs) and :mod:`puttstat.cli.evaluation` (the script
+``python -m puttstat.cli.evaluation``, the attribution model against baselines on synthetic strokes).
 """
 from __future__ import annotations
 

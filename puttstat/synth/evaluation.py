@@ -15,9 +15,9 @@ feature covariance) and turned into the six phase features; the training strokes
 them on the fresh strokes (:func:`puttstat.attribution.evaluation.evaluate_fresh`); :func:`run` repeats it
 over seeds and variations and summarises means with standard errors.
 
-Command line (the numbers of the issue's closing note)::
+Command line (the numbers of the issue's closing note), in :mod:`puttstat.cli.evaluation`::
 
-    python -m puttstat.synth.evaluation --variation 0.10 0.15 --seeds 0 1 2 3 4 -o OUT.json
+    python -m puttstat.cli.evaluation --variation 0.10 0.15 --seeds 0 1 2 3 4 -o OUT.json
 
 Examples
 --------
@@ -27,17 +27,13 @@ Examples
 """
 from __future__ import annotations
 
-import argparse
 import math
-import sys
 import tempfile
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
-from swarmfit.errors import UserInputError
-from swarmfit.io import write_json_atomic
 from swarmfit.rng import spawn_seeds
 
 from ..attribution.evaluation import evaluate_fresh
@@ -45,7 +41,7 @@ from ..attribution.features import FEATURE_NAMES
 from ..trials import featurize_files
 from .study import SEVENTH, player_names, synth_test_strokes, write_synth_study
 
-__all__ = ["attribution_set", "evaluate_set", "summarise", "run", "main"]
+__all__ = ["attribution_set", "evaluate_set", "summarise", "run", "SUMMARY_KEYS"]
 
 
 def _featurize(paths: Sequence[Path], seed: int, workers: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -125,7 +121,8 @@ def evaluate_set(data: dict, **model_options) -> dict:
     return ev
 
 
-_SUMMARY_KEYS = ("log_loss", "brier", "accuracy", "unknown_flag_rate", "false_flag_rate")
+#: the metrics :func:`summarise` averages (mean and standard error over seeds)
+SUMMARY_KEYS = ("log_loss", "brier", "accuracy", "unknown_flag_rate", "false_flag_rate")
 
 
 def summarise(evaluations: Sequence[dict]) -> dict:
@@ -147,7 +144,7 @@ def summarise(evaluations: Sequence[dict]) -> dict:
     names = [m for m in evaluations[0]["models"]]
     for name in names:
         out[name] = {}
-        for key in _SUMMARY_KEYS:
+        for key in SUMMARY_KEYS:
             vals = np.array([e["models"][name][key] for e in evaluations
                              if e["models"][name].get(key) is not None], dtype=float)
             if len(vals) == 0:
@@ -195,47 +192,3 @@ def run(variations: Sequence[float], seeds: Sequence[int], *, workers: int = 2, 
                     f"{k} {m[k]['log_loss']:.3f}/{m[k]['accuracy']:.3f}" for k in m))
         result["variations"][f"{v:g}"] = {"summary": summarise(evs), "runs": evs}
     return result
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m puttstat.synth.evaluation``: see the module docstring.
-
-    Parameters
-    ----------
-    argv : sequence of str, optional
-        The command line (default ``sys.argv[1:]``).
-
-    Returns
-    -------
-    int
-        Exit code: 0, or 2 for a user's error.
-    """
-    ap = argparse.ArgumentParser(prog="python -m puttstat.synth.evaluation",
-                                 description="attribution model vs scikit-learn baselines on fresh synthetic strokes")
-    ap.add_argument("--variation", type=float, nargs="+", default=[0.10, 0.15])
-    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
-    ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--trials", type=int, default=30, help="training trials per player (default 30)")
-    ap.add_argument("--test", type=int, default=20, help="fresh strokes per known player (default 20)")
-    ap.add_argument("--unknown", type=int, default=10, help="strokes of the seventh player (default 10)")
-    ap.add_argument("-o", "--output", metavar="FILE", help="write the full result (JSON)")
-    args = ap.parse_args(argv)
-    try:
-        res = run(args.variation, args.seeds, workers=args.workers, n_trials=args.trials, n_test=args.test,
-                  n_unknown=args.unknown, log=lambda m: print(m, file=sys.stderr, flush=True))
-    except UserInputError as exc:
-        print(f"puttstat evaluation: error: {exc}", file=sys.stderr)
-        return 2
-    if args.output:
-        write_json_atomic(args.output, res)
-    for v, block in res["variations"].items():
-        print(f"variation {v} ({len(args.seeds)} seeds): mean (se)")
-        for name, m in block["summary"].items():
-            cells = "  ".join(f"{k} {m[k]['mean']:.3f} ({m[k]['se'] if m[k]['se'] is None else round(m[k]['se'], 3)})"
-                              for k in _SUMMARY_KEYS if k in m)
-            print(f"  {name:12s} {cells}")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
