@@ -18,9 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarmfit.errors import UserInputError
-from swarmfit.executors import blas_one_thread
 from swarmfit.io import read_json
 from swarmfit.posterior import Schedule, sample_posterior
+from swarmfit.runner import blas_one_thread
 
 from .distortion import (  # noqa: F401 (the examples use them)
     LSQ_BOUNDS,

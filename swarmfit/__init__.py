@@ -7,7 +7,7 @@ It imports nothing of puttstat, microcal or reports.
 ``scipy:*``, ``varpro``, ``random``) on a :class:`Problem` (:mod:`swarmfit.problem`; a plain
 vectorised function and bounds are wrapped by :func:`as_problem`) through the one
 :class:`~swarmfit.evaluation.Evaluator`, and returns a :class:`Result` (:mod:`swarmfit.result`). ``repeat``
-(:mod:`swarmfit.study`, executors in :mod:`swarmfit.executors`, long work in
+(:mod:`swarmfit.study`, its payload and one run in :mod:`swarmfit.study_payload`, long work and the executors in
 :mod:`swarmfit.runner` with its resumable :mod:`~swarmfit.checkpoint` folders and
 :mod:`~swarmfit.signals`, SIGTERM and SIGHUP as Ctrl-C) runs methods x problems x seeds into pandas tables;
 :class:`Execution` (:mod:`~swarmfit.execution`) holds where and how every such function runs its units.
@@ -23,6 +23,9 @@ manifests, outputs apart from inputs), :mod:`~swarmfit.rng`, :mod:`~swarmfit.err
 :mod:`swarmfit.cli` the
 ``swarmfit`` command, the parser every command line shares and their error convention
 (:mod:`swarmfit.cli.run`). Design notes: ``docs/swarmfit.md``.
+
+Old names kept for one release, each a thin module that warns (``DeprecationWarning``) and names the
+new one: :mod:`swarmfit.executors` (now :mod:`~swarmfit.study_payload`).
 
 Examples
 --------

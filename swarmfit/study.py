@@ -46,12 +46,12 @@ import numpy as np
 import pandas as pd
 
 from .errors import UserInputError
-from .executors import Payload, check_picklable, run_task
 from .io import atomic_path
 from .optimizers import resolve
 from .problem import Problem
 from .rng import make_rng, spawn_seeds
 from .runner import Checkpoint, Unit, blas_one_thread, is_dask_client, run_units, safe_key
+from .study_payload import Payload, check_picklable, run_task
 
 __all__ = ["repeat", "combine", "normalise_methods", "StudyResult", "ProblemSpec", "table_for_csv", "TABLE_COLUMNS",
            "TRACE_COLUMNS", "blas_one_thread"]

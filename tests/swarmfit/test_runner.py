@@ -14,7 +14,6 @@ import pytest
 from swarmfit.benchmarks import rastrigin
 from swarmfit.cli.run import run_cli
 from swarmfit.errors import Interrupted, UserInputError
-from swarmfit.executors import Payload, run_task
 from swarmfit.outputs import write_manifest
 from swarmfit.rng import spawn_seeds
 from swarmfit.runner import (
@@ -26,6 +25,7 @@ from swarmfit.runner import (
     first_difference,
     run_units,
 )
+from swarmfit.study_payload import Payload, run_task
 
 
 # ----------------------------------------------------------------------- executors
