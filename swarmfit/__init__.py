@@ -11,7 +11,7 @@ vectorised function and bounds are wrapped by :func:`as_problem`) through the on
 :mod:`swarmfit.runner` with its resumable :mod:`~swarmfit.checkpoint` folders and
 :mod:`~swarmfit.signals`, SIGTERM and SIGHUP as Ctrl-C) runs methods x problems x seeds into pandas tables;
 :class:`Execution` (:mod:`~swarmfit.execution`) holds where and how every such function runs its units.
-:mod:`swarmfit.posterior` (with :mod:`~swarmfit.targets`, :mod:`~swarmfit.walkers`,
+:mod:`swarmfit.posterior` (with :mod:`~swarmfit.densities`, :mod:`~swarmfit.walkers`,
 :mod:`~swarmfit.moves` (its emcee classes in :mod:`~swarmfit.emcee_moves`), :mod:`~swarmfit.chain`,
 :mod:`~swarmfit.likelihood`) samples
 posteriors with emcee; :mod:`swarmfit.compare` gives information criteria and PSIS-LOO;
@@ -25,7 +25,8 @@ manifests, outputs apart from inputs), :mod:`~swarmfit.rng`, :mod:`~swarmfit.err
 (:mod:`swarmfit.cli.run`). Design notes: ``docs/swarmfit.md``.
 
 Old names kept for one release, each a thin module that warns (``DeprecationWarning``) and names the
-new one: :mod:`swarmfit.executors` (now :mod:`~swarmfit.study_payload`).
+new one: :mod:`swarmfit.executors` (now :mod:`~swarmfit.study_payload`), :mod:`swarmfit.targets` (now
+:mod:`~swarmfit.densities`).
 
 Examples
 --------

@@ -8,7 +8,7 @@ coefficients and the noise out analytically (Bretthorst), samples only the nonli
 parameters and draws the rest from their exact conditionals. The model, the priors, the
 moves and the convergence rule are described in ``docs/swarmfit.md``.
 
-The pieces, emcee's way: :mod:`swarmfit.targets` (the densities),
+The pieces, emcee's way: :mod:`swarmfit.densities` (the densities),
 :mod:`swarmfit.walkers` (the initial ensemble), :mod:`swarmfit.moves` (the moves and
 :class:`~swarmfit.moves.AdaptiveMoves`), :mod:`swarmfit.chain` (:class:`Schedule`,
 the run to convergence); :func:`sample_posterior` strings them together.
@@ -37,13 +37,7 @@ import numpy as np
 import pandas as pd
 
 from .chain import ChainRun, Outcome, Schedule, check_positive_int, integrated_time, run_to_convergence
-from .errors import UserInputError
-from .likelihood import StudentT, check_likelihood, pointwise_loglik
-from .moves import MOVE_NAMES, AdaptiveMoves, ensemble_independence_move
-from .problem import Problem
-from .result import Result
-from .rng import make_rng
-from .targets import (
+from .densities import (
     FullTarget,
     MarginalTarget,
     always_inside,
@@ -53,6 +47,12 @@ from .targets import (
     prior_scale,
     residual_batch,
 )
+from .errors import UserInputError
+from .likelihood import StudentT, check_likelihood, pointwise_loglik
+from .moves import MOVE_NAMES, AdaptiveMoves, ensemble_independence_move
+from .problem import Problem
+from .result import Result
+from .rng import make_rng
 from .walkers import initial_ensemble, laplace_cov, numeric_jacobian, population_points, walkers_independent
 
 __all__ = ["Posterior", "sample_posterior", "Schedule", "AdaptiveMoves", "initial_ensemble",
@@ -296,7 +296,7 @@ def sample_posterior(
 ) -> Posterior:
     """Sample the posterior of a least-squares ``problem`` with emcee, seeded from ``result``.
 
-    The steps: the noise scale at the optimum, the target density (:mod:`swarmfit.targets`)
+    The steps: the noise scale at the optimum, the target density (:mod:`swarmfit.densities`)
     and its local covariance, the initial walkers (:func:`~swarmfit.walkers.initial_ensemble`),
     the run to convergence (:func:`~swarmfit.chain.run_to_convergence`), the draws (thinned;
     in ``"marginal"`` mode completed by conditional draws of the noise and the linear part)

@@ -8,9 +8,9 @@ from typing import Callable
 
 import numpy as np
 
+from .densities import from_full_theta
 from .errors import UserInputError
 from .problem import LinearPart, Problem
-from .targets import from_full_theta
 
 __all__ = ["initial_ensemble", "walkers_independent", "laplace_cov", "numeric_jacobian",
            "population_points", "POINT_JITTER", "MAX_CONDITION", "INTERIOR_MARGIN"]

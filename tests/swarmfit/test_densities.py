@@ -1,12 +1,12 @@
-"""swarmfit.targets (and the posterior fields of Problem / LinearPart)."""
+"""swarmfit.densities (and the posterior fields of Problem / LinearPart)."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from swarmfit.densities import Conditional, MarginalTarget
 from swarmfit.errors import UserInputError
 from swarmfit.problem import LinearPart, Problem
-from swarmfit.targets import Conditional, MarginalTarget
 
 
 def _lin(truncation_draws=0):
@@ -54,3 +54,13 @@ def test_linear_part_and_problem_posterior_fields_are_checked():
     assert p.canonical is None and Problem(lambda X: X[:, 0], [(0, 1)]).theta_exchangeable == []
     with pytest.raises(UserInputError, match="polish_bounds"):
         Problem(lambda X: X[:, 0], [(0, 1)] * 2, polish_bounds=[(-2, 2)])
+
+
+def test_the_old_module_name_warns_and_names_the_new_one(monkeypatch):
+    import importlib
+    import sys
+
+    monkeypatch.delitem(sys.modules, "swarmfit.targets", raising=False)
+    with pytest.warns(DeprecationWarning, match="swarmfit.targets is deprecated.*swarmfit.densities"):
+        old = importlib.import_module("swarmfit.targets")
+    assert old.MarginalTarget is MarginalTarget
