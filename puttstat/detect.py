@@ -510,7 +510,8 @@ def detect_video(video: str | os.PathLike | Video, settings: DetectorSettings, *
     """Decode and detect a whole recording (streamed); the timing includes decoding.
 
     With ``threaded`` (default) frames are decoded in a background thread while the
-    main thread detects; the results do not depend on it.
+    main thread detects; the results do not depend on it. Only the ROI of each frame is
+    converted to RGB (:meth:`Video.crops`: the same pixels as whole frames give).
 
     Raises :class:`~swarmfit.errors.UserInputError` for an ROI outside the frame, a
     recording without frames and (``require_marker``) a marker never found.
@@ -542,10 +543,12 @@ def detect_video(video: str | os.PathLike | Video, settings: DetectorSettings, *
     v = video if isinstance(video, Video) else open_video(video, fps=fps)
     info = v.info
     check_roi(settings.roi, info.width, info.height, where=f"{info.path}: roi")
+    x0, y0, x1, y1 = settings.roi
+    crop = (0, 0, x1 - x0, y1 - y0)       # frames come as ROI crops (only they are converted)
     if threaded:
-        batches = _batches_in_thread(lambda: v.frames(rgba=True), settings.roi, batch)
+        batches = _batches_in_thread(lambda: v.crops(settings.roi), crop, batch)
     else:
-        batches = _batches(v.frames(rgba=True), settings.roi, batch)
+        batches = _batches(v.crops(settings.roi), crop, batch)
     track = _detect_batches(batches, settings, info.fps)
     track.meta.update(path=str(info.path), width=info.width, height=info.height,
                       codec=info.codec, note=info.note)

@@ -25,7 +25,7 @@ from swarmfit.errors import InputFileNotFound, UserInputError
 
 from .model import DEFAULT_FPS, check_fps
 
-__all__ = ["VideoInfo", "Video", "open_video", "iter_frames", "read_frame", "IMAGE_SUFFIXES"]
+__all__ = ["VideoInfo", "Video", "open_video", "iter_frames", "read_frame", "IMAGE_SUFFIXES", "yuv_to_rgb"]
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
 
@@ -197,6 +197,67 @@ class Video:
         finally:
             container.close()
 
+    def decoded(self, *, fast: bool = False) -> Iterator:
+        """Yield the decoded PyAV frames of a video file (frame and slice threads).
+
+        ``fast`` skips the h264 loop filter (deblocking): about a third cheaper, slightly
+        blockier pixels; for a quick look at a recording (the marker search), never for positions.
+
+        Parameters
+        ----------
+        fast : bool
+            Skip the loop filter.
+
+        Yields
+        ------
+        av.VideoFrame
+        """
+        import av
+
+        if self.info.kind != "video":
+            raise ValueError(f"{self.path}: decoded() needs a video file, not a folder of images")
+        container = av.open(str(self.path))
+        try:
+            stream = container.streams.video[0]
+            stream.thread_type = "AUTO"
+            if fast:
+                stream.codec_context.options = {"skip_loop_filter": "all"}
+            i = 0
+            try:
+                for frame in container.decode(stream):
+                    yield frame
+                    i += 1
+            except av.error.FFmpegError as exc:
+                raise UserInputError(f"{self.path}: cannot decode frame {i} ({_av_reason(exc)})") from None
+        finally:
+            container.close()
+
+    def crops(self, roi) -> Iterator[np.ndarray]:
+        """Yield the ``roi`` crop of every frame as RGBA ``uint8`` ``(y1 - y0, x1 - x0, 4)``.
+
+        Video frames in YUV 4:2:0 are cropped in their planes and only the crop is converted
+        (:func:`frame_roi_rgba`): the same pixels as :meth:`frames` gives, without the cost of
+        converting a phone's whole 1280x720 frames.
+
+        Parameters
+        ----------
+        roi : (int, int, int, int)
+            ``x0, y0, x1, y1`` inside the frame (end exclusive).
+
+        Yields
+        ------
+        ndarray of uint8, shape (y1 - y0, x1 - x0, 4)
+        """
+        x0, y0, x1, y1 = roi
+        if self.info.kind == "images":
+            for img in self._image_frames():
+                crop = np.zeros((y1 - y0, x1 - x0, 4), np.uint8)
+                crop[..., :3] = img[y0:y1, x0:x1]
+                yield crop
+            return
+        for frame in self.decoded():
+            yield frame_roi_rgba(frame, roi)
+
     # ---------------------------------------------------------------- public
     def frames(self, start: int = 0, rgba: bool = False) -> Iterator[np.ndarray]:
         """Yield RGB ``uint8`` frames ``(height, width, 3)`` from frame ``start`` on.
@@ -242,6 +303,126 @@ class Video:
         for img in self.frames(start=index):
             return img
         raise UserInputError(f"{self.path}: frame {index}: the recording is shorter")
+
+
+#: (Kr, Kb) of the luma weights per ffmpeg colour space: 1 BT.709, 5/6 BT.601; anything else
+#: (2: unspecified) is read as BT.601, as swscale does
+_KR_KB = {1: (0.2126, 0.0722), 5: (0.299, 0.114), 6: (0.299, 0.114)}
+
+
+def yuv_to_rgb(y: np.ndarray, u: np.ndarray, v: np.ndarray, *, colorspace: int = 2,
+               full_range: bool = False) -> np.ndarray:
+    """RGB ``uint8`` pixels from Y, U and V planes of one size (any leading shape).
+
+    The standard matrices (ITU-R BT.601, or BT.709 for ``colorspace=1``), limited range (Y 16-235,
+    U and V 16-240) unless ``full_range``; rounded and clipped to 0..255.
+
+    Parameters
+    ----------
+    y, u, v : ndarray of uint8
+        The planes, already at one resolution.
+    colorspace : int
+        ffmpeg's colour space number (``VideoFrame.colorspace``).
+    full_range : bool
+        JPEG (full) range samples.
+
+    Returns
+    -------
+    ndarray of uint8, shape (..., 3)
+
+    Examples
+    --------
+    >>> one = lambda n: np.array([[n]], np.uint8)
+    >>> yuv_to_rgb(one(235), one(128), one(128)).tolist(), yuv_to_rgb(one(81), one(90), one(240)).tolist()
+    ([[[255, 255, 255]]], [[[254, 0, 0]]])
+    """
+    kr, kb = _KR_KB.get(int(colorspace), _KR_KB[5])
+    kg = 1.0 - kr - kb
+    yf = y.astype(np.float32)
+    uf = u.astype(np.float32) - 128.0
+    vf = v.astype(np.float32) - 128.0
+    if not full_range:
+        yf = (yf - 16.0) * np.float32(255.0 / 219.0)
+        uf *= np.float32(255.0 / 224.0)
+        vf *= np.float32(255.0 / 224.0)
+    r = yf + np.float32(2 * (1 - kr)) * vf
+    b = yf + np.float32(2 * (1 - kb)) * uf
+    g = yf - np.float32(2 * kb * (1 - kb) / kg) * uf - np.float32(2 * kr * (1 - kr) / kg) * vf
+    out = np.stack([r, g, b], axis=-1)
+    return np.clip(out + 0.5, 0, 255).astype(np.uint8)
+
+
+def plane_array(frame, index: int) -> np.ndarray:
+    """One plane of a PyAV frame as a 2-D ``uint8`` view of its buffer (no copy).
+
+    Parameters
+    ----------
+    frame : av.VideoFrame
+        A decoded frame in a planar 8-bit format.
+    index : int
+        The plane (0: Y, 1: U, 2: V).
+
+    Returns
+    -------
+    ndarray of uint8, shape (plane height, plane width)
+    """
+    plane = frame.planes[index]
+    rows = np.frombuffer(plane, np.uint8).reshape(plane.height, plane.line_size)
+    return rows[:, :plane.width]
+
+
+def _even_box(roi, width: int, height: int) -> tuple[int, int, int, int]:
+    """The smallest box holding ``roi`` whose corners are even and whose height is a multiple of 4
+    (a YUV 4:2:0 frame of it has whole chroma rows), inside a ``width`` x ``height`` frame."""
+    x0, y0, x1, y1 = roi
+    bx0, by0 = x0 - x0 % 2, y0 - y0 % 2
+    bx1, by1 = min(width - width % 2, x1 + x1 % 2), min(height - height % 2, y1 + y1 % 2)
+    if bx1 < x1 or by1 < y1:            # an odd frame size: the last row or column stays out
+        return x0, y0, x1, y1
+    if (by1 - by0) % 4:
+        if by1 + 2 <= height - height % 2:
+            by1 += 2
+        elif by0 >= 2:
+            by0 -= 2
+        else:
+            return x0, y0, x1, y1
+    return bx0, by0, bx1, by1
+
+
+def frame_roi_rgba(frame, roi) -> np.ndarray:
+    """The ``roi`` crop of a decoded PyAV frame as RGBA ``uint8`` ``(y1 - y0, x1 - x0, 4)``.
+
+    A YUV 4:2:0 frame is cropped in its planes (to even corners) and only the crop is converted,
+    by the same swscale call as a whole frame (``to_ndarray(format="rgba")``): the same pixels
+    (tested), a fraction of the cost on a phone's large frames. Other pixel formats, and odd
+    frame sizes whose last row or column the crop needs, are converted whole and cropped.
+
+    Parameters
+    ----------
+    frame : av.VideoFrame
+        A decoded frame.
+    roi : (int, int, int, int)
+        ``x0, y0, x1, y1`` inside the frame (end exclusive).
+
+    Returns
+    -------
+    ndarray of uint8
+    """
+    import av
+
+    x0, y0, x1, y1 = roi
+    bx0, by0, bx1, by1 = _even_box(roi, frame.width, frame.height)
+    if frame.format.name not in ("yuv420p", "yuvj420p") or (bx0 % 2 or by0 % 2 or (by1 - by0) % 4):
+        return np.ascontiguousarray(frame.to_ndarray(format="rgba")[y0:y1, x0:x1])
+    h, w = by1 - by0, bx1 - bx0
+    buf = np.empty((h * 3 // 2, w), np.uint8)
+    buf[:h] = plane_array(frame, 0)[by0:by1, bx0:bx1]
+    for k, rows in ((1, slice(h, h + h // 4)), (2, slice(h + h // 4, None))):
+        buf[rows] = plane_array(frame, k)[by0 // 2:by1 // 2, bx0 // 2:bx1 // 2].reshape(h // 4, w)
+    crop = av.VideoFrame.from_ndarray(buf, format=frame.format.name)
+    crop.colorspace, crop.color_range = frame.colorspace, frame.color_range
+    rgba = crop.to_ndarray(format="rgba")
+    return rgba[y0 - by0:y1 - by0, x0 - bx0:x1 - bx0]
 
 
 def _av_reason(exc: Exception) -> str:

@@ -100,3 +100,53 @@ def test_bad_inputs(tmp_path):
     (bad_png / "x.png").write_bytes(b"not a png")
     with pytest.raises(UserInputError, match="cannot read image"):
         open_video(bad_png)
+
+
+def _noise_video(path, codec, pix_fmt, size, colorspace=None, color_range=None):
+    import av
+
+    rng = np.random.default_rng(3)
+    with av.open(str(path), "w") as out:
+        st = out.add_stream(codec, rate=30)
+        st.pix_fmt, (st.width, st.height) = pix_fmt, size
+        if colorspace is not None:
+            st.codec_context.colorspace, st.codec_context.color_range = colorspace, color_range
+        for _ in range(2):
+            img = rng.integers(0, 256, (size[1], size[0], 3), dtype=np.uint8)
+            for p in st.encode(av.VideoFrame.from_ndarray(img, format="rgb24")):
+                out.mux(p)
+        for p in st.encode():
+            out.mux(p)
+    return path
+
+
+@pytest.mark.parametrize("name, codec, pix_fmt, size, cs", [
+    ("a.mp4", "libx264", "yuv420p", (124, 90), None),
+    ("b.mp4", "libx264", "yuv420p", (124, 90), (1, 2)),       # BT.709, full range
+    ("c.avi", "mjpeg", "yuvj420p", (124, 90), None),
+    ("d.mp4", "libx264", "yuv444p", (64, 48), None),          # not 4:2:0: converted whole
+])
+def test_roi_crops_are_the_pixels_of_whole_frames(tmp_path, name, codec, pix_fmt, size, cs):
+    """Noise frames (every pixel differs from its neighbours, so a shifted or interpolated crop
+    fails), crops at odd and even corners, a height not a multiple of 4, the frame's edges."""
+    path = _noise_video(tmp_path / name, codec, pix_fmt, size, *(cs or (None, None)))
+    v = open_video(path)
+    w, h = size
+    rois = [(0, 0, w, h), (1, 1, 50, 31), (3, 7, w - 1, h - 1), (10, 3, 17, h), (0, h - 4, w, h)]
+    whole = list(v.frames(rgba=True))
+    for roi in rois:
+        x0, y0, x1, y1 = roi
+        crops = list(v.crops(roi))
+        assert len(crops) == len(whole) == 2
+        for crop, frame in zip(crops, whole):
+            assert crop.shape == (y1 - y0, x1 - x0, 4)
+            np.testing.assert_array_equal(crop[..., :3], frame[y0:y1, x0:x1, :3])
+
+
+def test_roi_crops_of_an_image_folder(tmp_path):
+    for i, f in enumerate(_frames(3)):
+        iio.imwrite(tmp_path / f"f{i}.png", f)
+    v = open_video(tmp_path)
+    crops = list(v.crops((1, 2, 9, 7)))
+    assert [c.shape for c in crops] == [(5, 8, 4)] * 3
+    np.testing.assert_array_equal(crops[2][..., :3], list(v.frames())[2][2:7, 1:9])
