@@ -20,7 +20,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from puttstat.cloud import read_cloud  # noqa: E402
 from puttstat.fit import fit_stroke  # noqa: E402
-from puttstat.optimisers import compare_optimisers  # noqa: E402
+from puttstat.optimiser_comparison import compare_optimisers  # noqa: E402
 from puttstat.synth.study import synth_test_strokes  # noqa: E402
 
 

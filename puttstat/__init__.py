@@ -12,12 +12,14 @@ Sect. 4) -> :mod:`~puttstat.cloud` (point clouds in cm) and :mod:`~puttstat.segm
 :mod:`~puttstat.trials`, the per-trial fits on the runner) and :mod:`~puttstat.study_archive` (a whole
 study, saved) -> :mod:`~puttstat.report` (its
 HTML/PDF document, with :mod:`~puttstat.report_sections` and :mod:`~puttstat.report_figures`).
-Beside it: :mod:`~puttstat.optimisers` (Table 1), :mod:`~puttstat.model_selection`
+Beside it: :mod:`~puttstat.optimiser_comparison` (Table 1), :mod:`~puttstat.model_selection`
 (K = 1..4), :mod:`puttstat.synth` (players, strokes, videos and studies with known truth),
 :mod:`~puttstat.inputs` (checks of a command's inputs before any work), :mod:`~puttstat.defaults`
 (defaults the help shows, with no import), :mod:`puttstat.data` (Table 2,
 the solved synthetic players), :mod:`puttstat.cli` (the ``puttstat`` command, with the demo that
 runs its commands, :mod:`~puttstat.cli.demo_run`). Imports swarmfit and reports, never microcal.
 Design notes: ``docs/puttstat.md``.
+Old names kept for one release, each warning (``DeprecationWarning``) and naming the new one:
+:mod:`puttstat.optimisers` (now :mod:`~puttstat.optimiser_comparison`).
 """
 __version__ = "0.1.0"

@@ -10,7 +10,7 @@
 4. a held-out recording (strokes of ``recording_players``, not in the study) rendered,
    detected, fitted with posteriors (``puttstat fit --posterior``) and attributed
    (``puttstat attribute``);
-5. the optimiser comparison (:func:`puttstat.optimisers.compare_optimisers`) and the model
+5. the optimiser comparison (:func:`puttstat.optimiser_comparison.compare_optimisers`) and the model
    comparison (:func:`puttstat.model_selection.compare_stroke_models`) on a few of the
    study's strokes, saved beside the study as ``compare_optimisers.json`` and
    ``compare_models.json``;
@@ -54,7 +54,7 @@ from swarmfit.rng import make_rng, spawn_seeds
 from ..cloud import read_cloud
 from ..model import param_names
 from ..model_selection import compare_stroke_models
-from ..optimisers import PAPER_METHODS, compare_optimisers
+from ..optimiser_comparison import PAPER_METHODS, compare_optimisers
 from ..report import MODELS_FILE, OPTIMISERS_FILE, build_report
 from ..synth.players import sample_player_params
 from ..synth.recording import PX_PER_CM, REFERENCE_MM, strokes_trajectory
@@ -89,7 +89,7 @@ class DemoSize:
     compare_strokes : int
         Strokes of the optimiser and model comparisons (first trials of the first players).
     compare_methods : tuple of str
-        Labels of :data:`puttstat.optimisers.METHODS`.
+        Labels of :data:`puttstat.optimiser_comparison.METHODS`.
     compare_runs : int
         Seeded runs per method, stroke and protocol.
     compare_evals : int

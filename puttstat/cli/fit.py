@@ -18,7 +18,7 @@
 [--budget N] [--no-fair] [-o DIR] [--executor E] [--scheduler ADDRESS] [--workers N] [--force] [--json]``
     The golf paper's Table 1 with repeated seeded runs under its stop rule, and the fair
     comparison (no target, equal budget and time limit) as a second table
-    (:func:`puttstat.optimisers.compare_optimisers`); ``--json`` has both. ``-o DIR`` saves
+    (:func:`puttstat.optimiser_comparison.compare_optimisers`); ``--json`` has both. ``-o DIR`` saves
     that JSON as ``DIR/compare_optimisers.json`` (a study's MODEL_DIR: ``puttstat report``
     reads it) and every run as it finishes (``DIR/compare_optimisers.runs/``: a rerun resumes,
     other strokes or settings are refused unless ``--force``); the runs go serially, to worker
@@ -252,7 +252,7 @@ def run_compare(args: argparse.Namespace) -> int:
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
     from ..inputs import check_no_duplicate_trials  # lazy: it imports numpy; --help stays fast
-    from ..optimisers import compare_optimisers  # lazy: it imports pandas; --help stays fast
+    from ..optimiser_comparison import compare_optimisers  # lazy: it imports pandas; --help stays fast
 
     _check_compare_arguments(args)
     check_no_duplicate_trials(args.clouds, "stroke")  # a stroke counted twice weighs twice in the tables
@@ -279,7 +279,7 @@ def run_compare(args: argparse.Namespace) -> int:
     for m, what in res.iterations.items():
         print(f"  {m:<16} {what}")
     if args.save is not None:
-        from ..optimisers import RESULT_FILE  # lazy: it imports pandas; --help stays fast
+        from ..optimiser_comparison import RESULT_FILE  # lazy: it imports pandas; --help stays fast
 
         print(f"wrote {args.save}/{RESULT_FILE}")
     return 0
@@ -303,7 +303,7 @@ def _print_paper_tables(res, args, width: int) -> None:
 
 
 def _print_fair_table(res, args, width: int) -> None:
-    from ..optimisers import DEFAULT_TOL  # lazy: it imports pandas; --help stays fast
+    from ..optimiser_comparison import DEFAULT_TOL  # lazy: it imports pandas; --help stays fast
 
     print(f"Fair comparison: no target, every method {res.fair_max_evals} evaluations and "
           f"{args.max_time:g} s at most; {args.runs} runs each; success = final MSE within "

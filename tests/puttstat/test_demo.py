@@ -15,7 +15,7 @@ from skimage.io import imread
 
 from puttstat.cli import main
 from puttstat.cli.demo_run import COMPARE_MAX_TIME, QUICK
-from puttstat.optimisers import compare_optimisers
+from puttstat.optimiser_comparison import compare_optimisers
 from reports.checks import open_in_chromium, read_pdf
 
 ROOT = Path(__file__).resolve().parents[2]

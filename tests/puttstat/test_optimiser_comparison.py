@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from puttstat.optimisers import ITERATIONS, METHODS, PAPER_METHODS, compare_optimisers
+from puttstat.optimiser_comparison import ITERATIONS, METHODS, PAPER_METHODS, compare_optimisers
 from puttstat.synth.players import player_params, synth_stroke
 from swarmfit.errors import UserInputError
 from swarmfit.optimizers import resolve
@@ -126,7 +126,7 @@ def test_bad_arguments(p3_cloud):
 def test_times_to_target_and_best_are_each_runs_first_trace_point_there():
     import pandas as pd
 
-    from puttstat.optimisers import runs_table
+    from puttstat.optimiser_comparison import runs_table
     from swarmfit.study import TABLE_COLUMNS, StudyResult
 
     rows = [("a", "s1", 0, 10, 1.0), ("a", "s1", 1, 11, 1.5), ("b", "s1", 0, 10, 1.0005),
@@ -151,3 +151,13 @@ def test_times_to_target_and_best_are_each_runs_first_trace_point_there():
     out = runs_table(study, {"s1": 1.0, "s2": 2.0}, target=2.5, tol=1e-3)
     np.testing.assert_array_equal(out["nfev_to_target"], [5.0, 4.0, 7.0, np.nan, 3.0])
     assert out["target_reached"].tolist() == [True, True, True, False, True]
+
+
+def test_the_old_module_name_warns_and_names_the_new_one(monkeypatch):
+    import importlib
+    import sys
+
+    monkeypatch.delitem(sys.modules, "puttstat.optimisers", raising=False)
+    with pytest.warns(DeprecationWarning, match="puttstat.optimisers is deprecated.*puttstat.optimiser_comparison"):
+        old = importlib.import_module("puttstat.optimisers")
+    assert old.compare_optimisers is compare_optimisers
