@@ -1,13 +1,14 @@
 """microcal: digital-microscope calibration after the PSO microscope paper (Ryan et al. 2022,
 *Appl. Sci.* 12, 7827): height from focus, template matching and stitching, point-cloud
-registration, colour correction, lens distortion.
+registration, colour correction, lens distortion, camera calibration.
 
 Height from focus: :mod:`~microcal.focus` (focus measures, stack peaks),
 :mod:`~microcal.focuscal` (the calibration polynomial), :mod:`~microcal.focuslookup`,
 :mod:`~microcal.focuspost`, :mod:`~microcal.focusstudy`. Matching: :mod:`~microcal.matching`,
 :mod:`~microcal.stitching`. Registration: :mod:`~microcal.points`. Colour:
 :mod:`~microcal.colour`, :mod:`~microcal.colourpost`. Distortion: :mod:`~microcal.distortion`,
-:mod:`~microcal.dots`, :mod:`~microcal.undistort`. Shared: :mod:`~microcal.images` (image
+:mod:`~microcal.dots`, :mod:`~microcal.undistort`. Camera calibration from target photos:
+:mod:`microcal.calibration`. Shared: :mod:`~microcal.images` (image
 files), :mod:`~microcal.results` (the ``--save DIR`` layout), :mod:`~microcal.runs` (``--runs N`` on the
 shared runner), :mod:`~microcal.choices` (the method and other lists the command line offers,
 with no import), :mod:`~microcal.report` (the calibration document), :mod:`microcal.synth` (cases

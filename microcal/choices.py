@@ -12,7 +12,8 @@ True
 from __future__ import annotations
 
 __all__ = ["COLOUR_METHODS", "COLOUR_ENCODINGS", "FOCUS_MEASURES", "CALIBRATION_METHODS", "IMAGE_CHANNELS",
-           "MATCH_METHODS", "MATCH_DEFAULT_METHOD", "POINTS_METHODS", "DISTORTION_METHODS"]
+           "MATCH_METHODS", "MATCH_DEFAULT_METHOD", "POINTS_METHODS", "DISTORTION_METHODS", "CAMERA_TARGETS",
+           "CAMERA_FIX"]
 
 #: colour-correction fits (:mod:`microcal.colour`)
 COLOUR_METHODS = ("trimmed", "pinv", "pso")
@@ -31,3 +32,7 @@ MATCH_DEFAULT_METHOD = "sea"
 POINTS_METHODS = ("robust", "pso", "pso-trimmed", "icp")
 #: lens-distortion fits (:mod:`microcal.distortion`)
 DISTORTION_METHODS = ("lm", "lm-fd", "pso", "cma")
+#: calibration targets camera calibration finds in photos (:mod:`microcal.calibration.targets`)
+CAMERA_TARGETS = ("chessboard", "circles", "asymmetric-circles", "dots")
+#: what a camera fit can hold fixed (:mod:`microcal.calibration.lm`)
+CAMERA_FIX = ("aspect", "principal-point", "tangential", "k3")

@@ -55,7 +55,7 @@ LAYOUT = "microcal-results"
 LAYOUT_VERSION = 1
 #: the task names that commands save under
 TASKS = ("focus-stack", "focus-fit", "colour", "match", "stitch", "register-points",
-         "distortion", "measure")
+         "distortion", "measure", "calibrate")
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 
 

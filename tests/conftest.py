@@ -109,3 +109,31 @@ def once_per_run(tmp_path_factory):
         return folder
 
     return make
+
+
+# ---- real calibration photos: the 13 chessboard views (9x6 inner corners, 640x480) of OpenCV's
+# sample data, shipped by Debian's opencv-doc; installed here when missing (apt-get, as root). The
+# tests that use them skip, saying why, only when installing is impossible (not root, no apt-get).
+OPENCV_DOC_DATA = Path("/usr/share/doc/opencv-doc/examples/data")
+OPENCV_CHESSBOARDS = [f"left{k:02d}.jpg" for k in (1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 12, 13, 14)]
+
+
+def _chessboard_files() -> list[Path]:
+    files = [OPENCV_DOC_DATA / name for name in OPENCV_CHESSBOARDS]
+    return files if all(f.is_file() for f in files) else []
+
+
+@pytest.fixture(scope="session")
+def opencv_chessboards() -> list[Path]:
+    """The 13 ``left*.jpg`` chessboard photos of Debian's opencv-doc, installing it if needed."""
+    if _chessboard_files():
+        return _chessboard_files()
+    if os.geteuid() != 0 or not shutil.which("apt-get"):
+        pytest.skip("the opencv-doc chessboard photos are missing and cannot be installed here "
+                    "(needs root and apt-get: apt-get install opencv-doc)")
+    with open(_LOCK, "w") as lock:  # two pytest workers: one apt-get at a time
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        why = "" if _chessboard_files() else _install(["opencv-doc"])
+    if why or not _chessboard_files():
+        pytest.fail(f"opencv-doc could not be installed or lacks {OPENCV_DOC_DATA}/left*.jpg: {why or 'files missing'}")
+    return _chessboard_files()

@@ -67,6 +67,7 @@ COMMANDS = {
     ("microcal", "distortion"): (True, True),
     ("microcal", "undistort"): (False, True),
     ("microcal", "measure"): (False, False),
+    ("microcal", "calibrate"): (True, True),
     ("microcal", "report"): (False, True),
     ("microcal", "demo"): (True, True),
 }
@@ -304,6 +305,16 @@ def _write_grid_image(folder: Path) -> None:
     iio.imwrite(folder / "grid.png", render_grid_image(synthetic_grid(19, 19, 50.0, seed=31), seed=31))
 
 
+def _write_chessboards(folder: Path) -> None:
+    """view1.png .. view4.png: a chessboard (6x9 inner corners) seen by the synthetic camera."""
+    import imageio.v3 as iio
+
+    from microcal.synth.camera import render_chessboard, synthetic_views
+
+    for k, view in enumerate(synthetic_views(n_views=4, seed=5, noise_px=0.0), start=1):
+        iio.imwrite(folder / f"view{k}.png", render_chessboard(view, supersample=1, seed=k))
+
+
 @pytest.fixture()
 def in_tmp(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
@@ -313,9 +324,10 @@ def in_tmp(tmp_path, monkeypatch):
 def test_microcal_examples_run(in_tmp):
     make_inputs(in_tmp)
     _write_grid_image(in_tmp)
+    _write_chessboards(in_tmp)
     ran = [ex for ex in _cheap("microcal ") if not ex.startswith("microcal report")]
     order = ("focus", "height", "colour ", "colour-apply", "match", "stitch", "register", "distortion",
-             "undistort", "measure")
+             "undistort", "measure", "calibrate")
     ran.sort(key=lambda ex: next(i for i, w in enumerate(order) if ex.startswith(f"microcal {w}")))
     for ex in ran:
         _run_example(ex)

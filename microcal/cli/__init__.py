@@ -19,11 +19,11 @@ from .. import __version__
 __all__ = ["COMMAND_MODULES", "CLI", "build_parser", "main"]
 
 #: sub-command modules, in the order ``microcal --help`` lists them
-COMMAND_MODULES = ("focus", "colour", "match", "points", "distortion", "report", "demo")
+COMMAND_MODULES = ("focus", "colour", "match", "points", "distortion", "calibrate", "report", "demo")
 
 CLI = CommandLine(prog="microcal", description="Digital-microscope calibration after the PSO "
                   "microscope paper: height from focus, colour correction, template matching "
-                  "and stitching, point-cloud registration, lens distortion.",
+                  "and stitching, point-cloud registration, lens distortion, camera calibration.",
                   package=__name__, modules=COMMAND_MODULES, version=__version__)
 
 

@@ -1,0 +1,209 @@
+"""``microcal calibrate IMAGE... --target T --grid ROWSxCOLS [--square MM] -o camera.json [--json]``.
+
+Camera calibration from photos of a planar target (:mod:`microcal.calibration`): the target is
+found in every image (the grid's other orientation too), a view where it is not found is named
+on stderr in one line and left out, and the rest (at least 3) are calibrated: a pinhole camera
+with Brown-Conrady distortion (``--rational`` adds k4-k6; ``--fix`` holds the aspect ratio, the
+principal point, the tangential terms or k3) fitted by Levenberg-Marquardt with the analytic
+Jacobian from Zhang's closed-form start. ``--trim-views K`` refits without the K views of
+largest RMS and names them. ``camera.json`` (and the same object with ``--json``): ``rms_px``,
+``camera_matrix``, ``dist_coeffs`` (OpenCV's order), ``image_size``, ``intrinsics``,
+``standard_errors``, ``leave_one_view_out_rms_px``, ``views`` (per input ``file``, ``used``,
+``rms_px``, ``lovo_rms_px``, pose) and more (:mod:`microcal.calibration.camera`).
+``--export-opencv FILE.yml`` writes OpenCV's FileStorage YAML. ``--runs N`` repeats the fit
+from seeded starts (the best run is the camera; ``runs`` lists every run). Bad input (an image
+that cannot be read, images of different sizes, a target found in fewer than three images) is
+one line on stderr, exit code 2, nothing written.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+from swarmfit.cli.framework import declare_paths, examples, note
+from swarmfit.errors import UserInputError
+
+from ..choices import CAMERA_FIX, CAMERA_TARGETS
+from ..runs import add_runs_options, run_options
+
+#: views a calibration needs at least
+MIN_VIEWS = 3
+
+
+def register(subparsers) -> None:
+    """Add ``calibrate`` to the ``microcal`` sub-commands.
+
+    Parameters
+    ----------
+    subparsers : argparse subparsers action
+        The ``microcal`` sub-commands.
+    """
+    p = subparsers.add_parser("calibrate", help="camera calibration from photos of a chessboard or circle grid",
+                              description="Find a planar target (chessboard, circle grid, the paper's dots) in "
+                                          "every image and fit a pinhole camera with Brown-Conrady distortion "
+                                          "(Zhang's start, Levenberg-Marquardt): intrinsics with standard errors, "
+                                          "per-view errors, leave-one-view-out errors.",
+                              epilog=examples("microcal calibrate view1.png view2.png view3.png view4.png "
+                                              "--target chessboard --grid 6x9 --square 25 -o camera.json",
+                                              "microcal calibrate view1.png view2.png view3.png view4.png --grid 6x9 "
+                                              "--fix tangential --trim-views 1 -o camera.json "
+                                              "--export-opencv camera.yml --json --save results"))
+    p.add_argument("images", nargs="+", metavar="IMAGE")
+    p.add_argument("--target", default="chessboard", choices=CAMERA_TARGETS, help="default chessboard")
+    p.add_argument("--grid", required=True, metavar="ROWSxCOLS",
+                   help="inner corners (chessboard) or circles/dots per column x per row, e.g. 6x9")
+    p.add_argument("--square", type=float, default=1.0, metavar="MM",
+                   help="the target's pitch (square side or circle spacing; the unit of the poses), default 1")
+    p.add_argument("--rational", action="store_true", help="fit the rational terms k4, k5, k6 too")
+    p.add_argument("--fix", nargs="+", default=[], choices=CAMERA_FIX, metavar="WHAT",
+                   help=f"hold at the start: {', '.join(CAMERA_FIX)}")
+    p.add_argument("--trim-views", type=int, default=0, metavar="K", help="refit without the K worst views")
+    p.add_argument("--export-opencv", default=None, metavar="FILE.yml", help="also write OpenCV's FileStorage YAML")
+    p.add_argument("-o", "--output", required=True, metavar="camera.json")
+    p.add_argument("--seed", type=int, default=None, help="seed of the --runs starts (default 0)")
+    add_runs_options(p, "repeated fits from seeded starts near Zhang's")
+    p.add_argument("--json", action="store_true", help="print the camera.json object")
+    p.add_argument("--save", default=None, metavar="DIR", help="save the result for the calibration report")
+    p.set_defaults(func=run_calibrate)
+    declare_paths(p, inputs=["images"], files=["output", "export_opencv"], folders=["save"])
+
+
+def _parse_grid(text: str) -> tuple[int, int]:
+    import re
+
+    match = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text or "")
+    if not match or min(int(match.group(1)), int(match.group(2))) < 2:
+        raise UserInputError(f"--grid: expected ROWSxCOLS with integers >= 2 (e.g. 6x9), got {text!r}")
+    return int(match.group(1)), int(match.group(2))
+
+
+def _check_args(args) -> tuple[int, int]:
+    import math
+
+    from swarmfit.atomic import check_writable
+
+    rows, cols = _parse_grid(args.grid)
+    if rows * cols < 6:
+        raise UserInputError(f"--grid: {rows}x{cols} has fewer than the 6 points a view needs")
+    if not (math.isfinite(args.square) and args.square > 0):
+        raise UserInputError(f"--square: expected a positive number, got {args.square}")
+    if args.seed is not None and args.seed < 0:
+        raise UserInputError(f"--seed: expected a non-negative integer, got {args.seed}")
+    if args.trim_views < 0:
+        raise UserInputError(f"--trim-views: expected a non-negative integer, got {args.trim_views}")
+    if args.export_opencv is not None and Path(args.export_opencv).suffix.lower() not in (".yml", ".yaml"):
+        raise UserInputError(f"--export-opencv: {args.export_opencv}: expected a .yml or .yaml file name")
+    if len(set(map(str, args.images))) != len(args.images):
+        raise UserInputError("IMAGE: an image is given twice")
+    check_writable(args.output, folder=False)
+    if args.export_opencv is not None:
+        check_writable(args.export_opencv, folder=False)
+    return rows, cols
+
+
+def _usable(records, target: str, rows: int, cols: int, args) -> list:
+    """The views where the target was found, the others named on stderr; fewer than 3: one error line."""
+    used = [r for r in records if r.used]
+    if not used:
+        raise UserInputError(f"no {target} of {rows}x{cols} (or {cols}x{rows}) found in any of the {len(records)} "
+                             f"images: check --target and --grid (a chessboard's grid counts inner corners: "
+                             f"a board of 7x10 squares has 6x9)")
+    if len(used) < MIN_VIEWS:
+        raise UserInputError(f"the {target} was found in {len(used)} of {len(records)} images "
+                             f"({', '.join(r.file for r in used)}); a calibration needs at least {MIN_VIEWS} views")
+    for r in records:
+        if not r.used:
+            note(args, f"{r.file}: {r.reason}; view left out")
+    return used
+
+
+def _fit(used, size, args, seed, repeat: bool = True):
+    """The fit (or, with ``repeat``, the best of ``--runs``) and the runs table."""
+    from ..calibration.fit import fit_camera, repeat_camera
+
+    objects = [r.detection.object_points for r in used]
+    images = [r.detection.image_points for r in used]
+    kw = {"rational": args.rational, "fix": tuple(args.fix)}
+    if args.runs is None or not repeat:
+        return fit_camera(objects, images, size, **kw), None
+    settings = {"target": args.target, "grid": args.grid, "square": args.square, "runs": args.runs,
+                "trim_views": args.trim_views, **kw, "files": [r.file for r in used]}
+    with run_options(args, "calibrate", inputs={f"image{k}": r.file for k, r in enumerate(used)},
+                     settings=settings, seed=seed) as runner:
+        fits = repeat_camera(objects, images, size, runs=args.runs, seed=seed, **kw,
+                             execution={"executor": "dask" if runner.scheduler else runner.executor,
+                                        "scheduler": runner.scheduler, "workers": runner.workers,
+                                        "progress": runner.progress}, checkpoint=runner.checkpoint)
+    table = [{"run": k, "seed": f.seed, "rms_px": f.rms_px, "fx": f.intrinsics[0], "fy": f.intrinsics[1],
+              "cx": f.intrinsics[2], "cy": f.intrinsics[3], "n_iter": f.n_iter, "time_s": f.time_s}
+             for k, f in enumerate(fits)]
+    return min(fits, key=lambda f: f.rms_px), table
+
+
+def _trim(records, fit, k: int, args) -> list:
+    """Mark the ``k`` views of largest RMS as trimmed; the views still used."""
+    used = [r for r in records if r.used]
+    if len(used) - k < MIN_VIEWS:
+        raise UserInputError(f"--trim-views: {k} of {len(used)} views would leave fewer than {MIN_VIEWS}")
+    worst = sorted(range(len(used)), key=lambda i: -fit.view_rms_px[i])[:k]
+    for i in sorted(worst):
+        used[i].reason = f"trimmed (--trim-views {k}): RMS {fit.view_rms_px[i]:.3f} px"
+        note(args, f"{used[i].file}: {used[i].reason}")
+    return [r for r in records if r.used]
+
+
+def run_calibrate(args: argparse.Namespace) -> int:
+    """Run ``microcal calibrate`` on the parsed command line.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line of ``microcal calibrate``.
+
+    Returns
+    -------
+    int
+        The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
+    """
+    from swarmfit.atomic import write_json_atomic
+
+    from ..calibration.camera import camera_json, write_opencv_yaml
+    from ..calibration.fit import leave_one_view_out
+    from ..calibration.targets import find_targets
+    from ..results import jsonable, save_task
+
+    rows, cols = _check_args(args)
+    seed = 0 if args.seed is None else args.seed
+    t0 = time.perf_counter()
+    records, size = find_targets(args.images, args.target, rows, cols, square=args.square)
+    detect_s = time.perf_counter() - t0
+    used = _usable(records, args.target, rows, cols, args)
+    fit, runs = _fit(used, size, args, seed, repeat=not args.trim_views)
+    if args.trim_views:
+        used = _trim(records, fit, args.trim_views, args)
+        fit, runs = _fit(used, size, args, seed)
+    lovo = leave_one_view_out(fit, [r.detection.object_points for r in used], [r.detection.image_points for r in used])
+    extra = {"target": {"type": args.target, "grid": [rows, cols], "square": args.square},
+             "detect_time_s": detect_s, "seed": seed if args.runs is not None else None,
+             "trimmed": [r.file for r in records if r.detection is not None and not r.used]}
+    if runs is not None:
+        extra["runs"] = runs
+    out = jsonable(camera_json(fit, records, lovo=lovo, extra=extra))
+    write_json_atomic(args.output, out)
+    if args.export_opencv is not None:
+        write_opencv_yaml(args.export_opencv, out)
+    if args.save is not None:
+        save_task(args.save, "calibrate", result=out, inputs={"images": [str(p) for p in args.images]},
+                  settings={"target": args.target, "grid": [rows, cols], "square": args.square,
+                            "rational": args.rational, "fix": list(args.fix), "trim_views": args.trim_views,
+                            "runs": args.runs}, seed=out["seed"], command=args.command_line)
+    if args.json:
+        print(json.dumps(out, allow_nan=False))
+    else:
+        i = out["intrinsics"]
+        print(f"{out['n_views_used']} of {len(records)} views, RMS {out['rms_px']:.4f} px "
+              f"(leave-one-view-out {out['leave_one_view_out_rms_px'] or float('nan'):.4f} px): fx {i['fx']:.2f}, "
+              f"fy {i['fy']:.2f}, cx {i['cx']:.2f}, cy {i['cy']:.2f}, k1 {i['k1']:.4f}; written to {args.output}")
+    return 0

@@ -1,0 +1,91 @@
+"""``microcal calibrate`` on the opencv-doc photos and on bad input (one line, exit 2, nothing written)."""
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from microcal.cli import main
+from microcal.results import load_results
+
+
+@pytest.fixture(scope="module")
+def photos(opencv_chessboards, tmp_path_factory):
+    """Six of the photos copied, a blank image of their size and one of another size."""
+    cv2 = pytest.importorskip("cv2")
+    d = tmp_path_factory.mktemp("photos")
+    for f in opencv_chessboards[:6]:
+        shutil.copy(f, d / f.name)
+    cv2.imwrite(str(d / "blank.png"), np.full((480, 640), 180, np.uint8))
+    cv2.imwrite(str(d / "blank2.png"), np.full((480, 640), 90, np.uint8))
+    cv2.imwrite(str(d / "blank3.png"), np.full((480, 640), 30, np.uint8))
+    cv2.imwrite(str(d / "small.png"), np.full((240, 320), 180, np.uint8))
+    (d / "corrupt.jpg").write_bytes(b"\xff\xd8\xff\xe0 not a whole jpeg")
+    return d
+
+
+def _photos(d, n=6):
+    return sorted(str(p) for p in d.glob("left*.jpg"))[:n]
+
+
+def test_camera_json_views_and_opencv_export(photos, tmp_path, capsys):
+    cv2 = pytest.importorskip("cv2")
+    cam, yml = tmp_path / "camera.json", tmp_path / "camera.yml"
+    argv = ["calibrate", *_photos(photos), str(photos / "blank.png"), "--grid", "6x9", "--square", "25",
+            "-o", str(cam), "--export-opencv", str(yml), "--json"]
+    assert main(argv) == 0
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)
+    assert out == json.loads(cam.read_text())
+    assert "blank.png: no chessboard of 6x9 (or 9x6) found; view left out" in captured.err
+    assert [v["used"] for v in out["views"]] == [True] * 6 + [False] and out["n_views_used"] == 6
+    assert np.array(out["camera_matrix"]).shape == (3, 3) and out["image_size"] == [640, 480]
+    assert 0.1 < out["rms_px"] < 0.3 and out["leave_one_view_out_rms_px"] > out["rms_px"]
+    assert all(v["lovo_rms_px"] > 0 and len(v["rvec"]) == 3 for v in out["views"][:6])
+    assert out["standard_errors"]["fx"] > 0 and out["target"] == {"type": "chessboard", "grid": [6, 9], "square": 25.0}
+    fs = cv2.FileStorage(str(yml), cv2.FILE_STORAGE_READ)
+    assert np.allclose(fs.getNode("camera_matrix").mat(), out["camera_matrix"])
+    fs.release()
+
+
+def test_trim_fix_rational_runs_and_save(photos, tmp_path, capsys):
+    save = tmp_path / "results"
+    assert main(["calibrate", *_photos(photos), "--grid", "9x6", "--trim-views", "1", "--fix", "tangential",
+                 "--rational", "--runs", "2", "--seed", "4", "-o", str(tmp_path / "c.json"), "--json",
+                 "--save", str(save)]) == 0
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)
+    assert len(out["trimmed"]) == 1 and f"{out['trimmed'][0]}: trimmed (--trim-views 1)" in captured.err
+    assert out["n_views_used"] == 5 and out["intrinsics"]["p1"] == 0.0 and len(out["dist_coeffs"]) == 8
+    assert "p1" in out["fixed"] and out["standard_errors"]["p1"] is None
+    assert [r["run"] for r in out["runs"]] == [0, 1] and out["seed"] == 4
+    assert load_results(save)["calibrate"].result["rms_px"] == out["rms_px"]
+
+
+@pytest.mark.parametrize("images, extra, message", [
+    (["blank.png", "blank2.png", "blank3.png"], [], r"no chessboard of 6x9 \(or 9x6\) found in any of the 3 images"),
+    (["left01.jpg", "left02.jpg", "blank.png"], [], "found in 2 of 3 images .*at least 3 views"),
+    (["left01.jpg", "small.png"], [], "small.png: image of 320x240 pixels, but .*left01.jpg has 640x480"),
+    (["left01.jpg", "corrupt.jpg"], [], "corrupt.jpg: not an image that can be read"),
+    (["left01.jpg"], ["--grid", "1x9"], "--grid: expected ROWSxCOLS"),
+    (["left01.jpg", "left02.jpg", "left03.jpg"], ["--trim-views", "1"], "--trim-views: 1 of 3 views would leave"),
+    (["left01.jpg"], ["--export-opencv", "cam.json"], "--export-opencv: .*expected a .yml"),
+    (["left01.jpg"], ["--square", "-1"], "--square: expected a positive number"),
+])
+def test_bad_input_is_one_line_exit_2_nothing_written(photos, tmp_path, capsys, images, extra, message):
+    import re
+
+    cam = tmp_path / "camera.json"
+    argv = ["calibrate", *[str(photos / i) for i in images], "--grid", "6x9", "-o", str(cam), *extra]
+    if "--grid" in extra:
+        argv = ["calibrate", *[str(photos / i) for i in images], "-o", str(cam), *extra]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("microcal: error:") and re.search(message, err[0]), err
+    assert not cam.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_output_equal_to_an_input_is_refused(photos, capsys):
+    image = _photos(photos, 1)[0]
+    assert main(["calibrate", image, "--grid", "6x9", "-o", image]) == 2
+    assert "the output is the input" in capsys.readouterr().err
