@@ -35,6 +35,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 from swarmfit.cli.framework import detail, is_quiet, note, positive_int
 from swarmfit.errors import UserInputError
+from swarmfit.execution import Execution
 from swarmfit.io import read_json
 from swarmfit.outputs import record_entries
 from swarmfit.runner import Checkpoint, Unit, add_execution_options, execution_from_args, run_units
@@ -204,8 +205,9 @@ class RunOptions:
         [8, 9]
         """
         units = [Unit(key=f"run{k:04d}", args=tuple(a)) for k, a in enumerate(per_run)]
-        return run_units(fn, units, executor=self.executor, scheduler=self.scheduler, workers=self.workers,
-                         checkpoint=self.checkpoint, progress=self.progress, desc=desc)
+        execution = Execution(executor=self.executor, scheduler=self.scheduler, workers=self.workers,
+                              progress=self.progress)
+        return run_units(fn, units, execution=execution, checkpoint=self.checkpoint, desc=desc)
 
 
 def run_options(args: argparse.Namespace, task: str, *, inputs: Mapping[str, Any], settings: Mapping[str, Any],

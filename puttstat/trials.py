@@ -24,6 +24,7 @@ from typing import Sequence
 import numpy as np
 
 from swarmfit.errors import InputFileNotFound, UserInputError
+from swarmfit.execution import Execution
 from swarmfit.io import read_json
 from swarmfit.rng import spawn_seeds
 from swarmfit.runner import Checkpoint, Unit, run_units, safe_key
@@ -459,8 +460,9 @@ def fit_trials(jobs: Sequence[TrialJob], workers: int, executor: str | None = No
     """
     if executor is None or (executor == "processes" and (workers <= 1 or len(jobs) <= 1) and scheduler is None):
         executor = "processes" if workers > 1 and len(jobs) > 1 else "serial"
-    return run_units(fit_trial, trial_units(jobs), executor=executor, scheduler=scheduler, workers=workers,
-                     checkpoint=checkpoint, progress=progress, desc="trial fits", chunk_size=1)
+    execution = Execution(executor=executor, scheduler=scheduler, workers=workers, progress=progress)
+    return run_units(fit_trial, trial_units(jobs), execution=execution, checkpoint=checkpoint, desc="trial fits",
+                     chunk_size=1)
 
 
 def featurize_files(paths: Sequence[str | os.PathLike], *, seed: int = 0, posterior: bool = False,

@@ -27,11 +27,11 @@ next open. The pickles are loaded back: open only folders you (or your runs) wro
 Examples
 --------
 >>> import tempfile
->>> from swarmfit.runner import Checkpoint, Unit, run_units
+>>> from swarmfit.runner import Checkpoint, Execution, Unit, run_units
 >>> folder = tempfile.mkdtemp()
 >>> units = [Unit(f"u{i}", (i,)) for i in range(4)]
 >>> ck = Checkpoint(folder, {"command": "square", "n": 4})
->>> run_units(abs, units, checkpoint=ck, progress=False)
+>>> run_units(abs, units, checkpoint=ck, execution=Execution(progress=False))
 [0, 1, 2, 3]
 >>> Checkpoint(folder, {"command": "square", "n": 4}).keys()
 ['u0', 'u1', 'u2', 'u3']
@@ -47,18 +47,17 @@ import signal
 import sys
 import threading
 from dataclasses import dataclass
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
 from .checkpoint import CHECKPOINT_FORMAT, MANIFEST, UNIT_KEY, UNITS_DIR, Checkpoint, first_difference  # noqa: F401 (re-exported)
 from .cli.framework import positive_int
 from .errors import Interrupted, UserInputError
+from .execution import EXECUTORS, Execution, as_execution, check_executor, check_workers, execution_from_legacy
 from .signals import STOP_SIGNALS, worker_initial_signals, worker_signals_blocked
 
-__all__ = ["Unit", "Checkpoint", "run_units", "add_execution_options", "execution_from_args", "EXECUTORS",
-           "blas_one_thread", "single_threaded_blas"]
+__all__ = ["Unit", "Checkpoint", "run_units", "open_checkpoint", "add_execution_options", "execution_from_args",
+           "EXECUTORS", "Execution", "blas_one_thread", "single_threaded_blas"]
 
-#: the executors of :func:`run_units`
-EXECUTORS = ("serial", "processes", "dask")
 #: a LocalCluster's scheduler without a dashboard and with its HTTP routes (health) on a free
 #: port: the default 8787 is often taken by another cluster on a shared machine (a warning)
 NO_DASHBOARD = {"dashboard": False, "dashboard_address": ":0"}
@@ -208,10 +207,8 @@ def _chunks(items: list, n_workers: int, chunk_size: int | None) -> list[list]:
 
 
 def _default_workers(workers: int | None) -> int:
-    if workers is None:
+    if check_workers(workers) is None:
         return max(1, os.cpu_count() or 1)
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise UserInputError(f"workers: expected a positive integer, got {workers!r}")
     return workers
 
 
@@ -382,10 +379,11 @@ class _Progress:
 
 
 # -------------------------------------------------------------------------- run_units
-def run_units(fn: Callable[..., Any], units: Iterable[Unit], *, executor: str = "serial", scheduler: Any = None,
-              workers: int | None = None, checkpoint: Checkpoint | None = None,
-              progress: bool | Callable[[int, int], None] | None = None, desc: str = "",
-              chunk_size: int | None = None) -> list:
+def run_units(fn: Callable[..., Any], units: Iterable[Unit], *, execution: Execution | Mapping | None = None,
+              desc: str = "", chunk_size: int | None = None, checkpoint: Checkpoint | None = None,
+              signature: dict | None = None, executor: str | None = None, scheduler: Any = None,
+              workers: int | None = None, n_workers: int | None = None,
+              progress: bool | Callable[[int, int], None] | None = None) -> list:
     """``fn(*unit.args)`` for every unit; the results in the order of ``units`` whatever the executor.
 
     Parameters
@@ -394,23 +392,23 @@ def run_units(fn: Callable[..., Any], units: Iterable[Unit], *, executor: str = 
         Computes one unit; module-level (picklable) for the processes and Dask executors.
     units : iterable of Unit
         Unique keys; each unit's args carry its own seed.
-    executor : {"serial", "processes", "dask"}
-        Where the units run. ``"dask"`` with no ``scheduler`` starts a LocalCluster of
-        ``workers`` single-threaded worker processes and closes it at the end.
-    scheduler : str or distributed.Client, optional
-        A Dask scheduler address (``"tcp://host:8786"``) or Client (implies Dask).
-    workers : int, optional
-        Worker processes (default: the CPU count; on a remote cluster its thread count).
-        Every worker uses one BLAS thread.
-    checkpoint : Checkpoint, optional
-        Saved units are loaded instead of computed; each new result is saved as it arrives.
-    progress : bool, callable or None
-        None: a tqdm bar on stderr only when stderr is a terminal; True/False: always/never;
-        a callable is called as ``progress(done, total)`` after each unit (no bar).
+    execution : swarmfit.execution.Execution, mapping or None
+        Where and how the units run (executor, workers, scheduler, progress; default serial,
+        a bar only on a terminal), and the checkpoint folder with ``force``: with
+        ``execution.checkpoint`` and a ``signature``, the units are saved there (see
+        :func:`open_checkpoint`).
     desc : str
         The bar's label.
     chunk_size : int, optional
         Units sent to a worker at a time (default: about 64 chunks per worker).
+    checkpoint : Checkpoint, optional
+        An open checkpoint instead (a caller that places it itself, e.g. below its output
+        folder): saved units are loaded instead of computed; each new result is saved as it
+        arrives.
+    signature : dict, optional
+        What changes the results (JSON-able), for the checkpoint at ``execution.checkpoint``.
+    executor, scheduler, workers, n_workers, progress
+        Deprecated (one release): the fields of ``execution`` (``n_workers`` is ``workers``).
 
     Returns
     -------
@@ -423,22 +421,30 @@ def run_units(fn: Callable[..., Any], units: Iterable[Unit], *, executor: str = 
         On Ctrl-C (KeyboardInterrupt; SIGTERM or SIGHUP under a command line): pending work
         cancelled, the checkpoint holds only complete units; the message says how many are
         saved and that the same command resumes.
+    UserInputError
+        Bad execution settings; ``execution.checkpoint`` without a ``signature``, or with a
+        ``checkpoint`` too.
 
     Examples
     --------
-    >>> run_units(pow, [Unit("a", (2, 3)), Unit("b", (3, 2))], progress=False)
+    >>> run_units(pow, [Unit("a", (2, 3)), Unit("b", (3, 2))], execution=Execution(progress=False))
     [8, 9]
     """
+    execution = execution_from_legacy("run_units", execution, executor=executor, scheduler=scheduler,
+                                      workers=workers, n_workers=n_workers, progress=progress)
+    if checkpoint is not None and execution.checkpoint is not None:
+        raise UserInputError("run_units: pass either checkpoint= or execution.checkpoint, not both")
+    if checkpoint is None:
+        checkpoint = open_checkpoint(execution, signature)
     units = list(units)
     _check_units(units)
-    executor = _check_executor(executor, scheduler)
     results: list[Any] = [_MISSING] * len(units)
     if checkpoint is not None:
         for i, u in enumerate(units):
             if checkpoint.done(u.key):
                 results[i] = _load_or_missing(checkpoint, u.key)
     pending = [(i, u.args) for i, u in enumerate(units) if results[i] is _MISSING]
-    bar = _Progress(progress, len(units), len(units) - len(pending), desc)
+    bar = _Progress(execution.progress, len(units), len(units) - len(pending), desc)
     try:
         with _ctrl_c_watch() as ctrl_c:
             def on_result(i: int, value: Any) -> None:
@@ -450,12 +456,50 @@ def run_units(fn: Callable[..., Any], units: Iterable[Unit], *, executor: str = 
                 bar.update()
 
             if pending:
-                _EXECUTE[executor](fn, pending, on_result, workers, scheduler, chunk_size)
+                _EXECUTE[execution.executor](fn, pending, on_result, execution.workers, execution.scheduler,
+                                             chunk_size)
     except KeyboardInterrupt:
         raise _interrupted(results, checkpoint) from None
     finally:
         bar.close()
     return results
+
+
+def open_checkpoint(execution: Execution | Mapping | None, signature: dict | None, *,
+                    root: str | os.PathLike | None = None) -> Checkpoint | None:
+    """The :class:`Checkpoint` at ``execution.checkpoint`` for ``signature`` (``force`` from ``execution``),
+    or None when ``execution`` names no checkpoint folder.
+
+    Parameters
+    ----------
+    execution : swarmfit.execution.Execution, mapping or None
+    signature : dict or None
+        Everything that changes the results, JSON-able; needed when there is a folder.
+    root : str or os.PathLike, optional
+        The command's output folder when the checkpoint sits below it (see :class:`Checkpoint`).
+
+    Returns
+    -------
+    Checkpoint or None
+
+    Raises
+    ------
+    UserInputError
+        A checkpoint folder without a signature, or one holding another run's units (not ``force``).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> ck = open_checkpoint(Execution(checkpoint=tempfile.mkdtemp()), {"runs": 3})
+    >>> ck.keys(), open_checkpoint(None, {"runs": 3})
+    ([], None)
+    """
+    execution = as_execution(execution)
+    if execution.checkpoint is None:
+        return None
+    if signature is None:
+        raise UserInputError("checkpoint: a checkpoint folder needs the signature of the run (signature=)")
+    return Checkpoint(execution.checkpoint, signature, force=execution.force, root=root)
 
 
 @contextlib.contextmanager
@@ -502,16 +546,6 @@ def _interrupted(results: list, checkpoint: Checkpoint | None) -> Interrupted:
                            saved=0, total=len(results))
     return Interrupted(f"interrupted: {done} of {len(results)} units saved in {checkpoint.folder}; "
                        f"run the same command again to resume", saved=done, total=len(results))
-
-
-def _check_executor(executor: str, scheduler: Any) -> str:
-    if executor not in EXECUTORS:
-        raise UserInputError(f"executor: expected one of {', '.join(EXECUTORS)}, got {executor!r}")
-    if scheduler is not None and executor != "dask":
-        raise UserInputError(f"--scheduler: a Dask scheduler address needs --executor dask (got {executor!r})")
-    if isinstance(scheduler, str) and "://" not in scheduler:
-        raise UserInputError(f"--scheduler: expected an address like tcp://host:8786, got {scheduler!r}")
-    return executor
 
 
 # ----------------------------------------------------------------------------- the CLI
@@ -569,7 +603,7 @@ def execution_from_args(args: argparse.Namespace) -> dict:
     scheduler = getattr(args, "scheduler", None)
     executor = "dask" if scheduler else getattr(args, "executor", "serial")
     workers = getattr(args, "workers", None)
-    _check_executor(executor, scheduler)
+    check_executor(executor, scheduler)
     if workers is not None:
         _default_workers(workers)
     return {"executor": executor, "scheduler": scheduler, "workers": workers}

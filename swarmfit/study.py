@@ -46,6 +46,7 @@ import numpy as np
 import pandas as pd
 
 from .errors import UserInputError
+from .execution import Execution
 from .io import atomic_path
 from .optimizers import resolve
 from .problem import Problem
@@ -625,9 +626,9 @@ def repeat(
     if kind == "processes":
         check_picklable(payload)
     units = _run_units_of(tasks, labels, names)
-    results = run_units(run_task, [Unit(k, (payload, t)) for k, t in zip(units, tasks)], executor=kind,
-                        scheduler=scheduler, workers=n_workers, checkpoint=checkpoint,
-                        progress=progress or False, desc=desc)
+    execution = Execution(executor=kind, scheduler=scheduler, workers=n_workers, progress=progress or False)
+    results = run_units(run_task, [Unit(k, (payload, t)) for k, t in zip(units, tasks)], execution=execution,
+                        checkpoint=checkpoint, desc=desc)
     out = [(task, row, trace) for task, (row, trace) in zip(tasks, results)]
     return _assemble(out, seed_int, labels, names, runs, kind)
 

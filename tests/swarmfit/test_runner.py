@@ -14,6 +14,7 @@ import pytest
 from swarmfit.benchmarks import rastrigin
 from swarmfit.cli.run import run_cli
 from swarmfit.errors import Interrupted, UserInputError
+from swarmfit.execution import Execution
 from swarmfit.outputs import write_manifest
 from swarmfit.rng import spawn_seeds
 from swarmfit.runner import (
@@ -23,9 +24,12 @@ from swarmfit.runner import (
     add_execution_options,
     execution_from_args,
     first_difference,
+    open_checkpoint,
     run_units,
 )
 from swarmfit.study_payload import Payload, run_task
+
+QUIET = Execution(progress=False)
 
 
 # ----------------------------------------------------------------------- executors
@@ -43,7 +47,7 @@ def _comparable(results):
 
 @pytest.fixture(scope="module")
 def serial_results():
-    return _comparable(run_units(run_task, _pso_units(), progress=False))
+    return _comparable(run_units(run_task, _pso_units(), execution=QUIET))
 
 
 def test_serial_results_in_unit_order_with_their_seeds(serial_results):
@@ -54,17 +58,19 @@ def test_serial_results_in_unit_order_with_their_seeds(serial_results):
 
 
 def test_processes_give_the_serial_results(serial_results):
-    got = run_units(run_task, _pso_units(), executor="processes", workers=2, progress=False, chunk_size=2)
+    got = run_units(run_task, _pso_units(), execution=Execution(executor="processes", workers=2, progress=False),
+                    chunk_size=2)
     assert _comparable(got) == serial_results
 
 
 def test_dask_cluster_gives_the_serial_results(serial_results, dask_scheduler):
-    got = run_units(run_task, _pso_units(), executor="dask", scheduler=dask_scheduler, progress=False)
+    got = run_units(run_task, _pso_units(), execution=Execution(executor="dask", scheduler=dask_scheduler,
+                                                                           progress=False))
     assert _comparable(got) == serial_results
 
 
 def test_dask_local_cluster_started_and_closed_gives_the_serial_results(serial_results):
-    got = run_units(run_task, _pso_units()[:4], executor="dask", workers=2, progress=False)
+    got = run_units(run_task, _pso_units()[:4], execution=Execution(executor="dask", workers=2, progress=False))
     assert _comparable(got) == serial_results[:4]
 
 
@@ -80,24 +86,24 @@ def test_units_see_one_blas_thread_on_every_executor(dask_scheduler):
         if blas(threadpool_info()) < 2:
             pytest.skip("this BLAS runs one thread anyway")
         for executor, scheduler in (("serial", None), ("processes", None), ("dask", dask_scheduler)):
-            got = run_units(threadpool_info, [Unit("a"), Unit("b")], executor=executor, scheduler=scheduler,
-                            workers=2, progress=False)
+            got = run_units(threadpool_info, [Unit("a"), Unit("b")], execution=Execution(executor=executor, scheduler=scheduler, workers=2, progress=False))
             assert [blas(info) for info in got] == [1, 1], executor
         assert blas(threadpool_info()) == 2          # the parent's own setting is restored
 
 
 def test_a_failing_unit_propagates_from_workers():
     with pytest.raises(ZeroDivisionError):
-        run_units(divmod, [Unit("a", (1, 1)), Unit("b", (1, 0))], executor="processes", workers=2, progress=False)
+        run_units(divmod, [Unit("a", (1, 1)), Unit("b", (1, 0))],
+                  execution=Execution(executor="processes", workers=2, progress=False))
 
 
 def test_bad_executor_scheduler_and_units_are_refused():
     with pytest.raises(UserInputError, match="executor: expected one of serial, processes, dask"):
-        run_units(abs, [Unit("a", (1,))], executor="threads")
-    with pytest.raises(UserInputError, match="--scheduler: a Dask scheduler address needs --executor dask"):
-        run_units(abs, [Unit("a", (1,))], executor="processes", scheduler="tcp://h:8786")
+        run_units(abs, [Unit("a", (1,))], execution={"executor": "threads"})
+    with pytest.raises(UserInputError, match="scheduler: a Dask scheduler needs executor 'dask'"):
+        run_units(abs, [Unit("a", (1,))], execution={"executor": "processes", "scheduler": "tcp://h:8786"})
     with pytest.raises(UserInputError, match="expected an address like tcp://host:8786"):
-        run_units(abs, [Unit("a", (1,))], executor="dask", scheduler="localhost")
+        run_units(abs, [Unit("a", (1,))], execution={"executor": "dask", "scheduler": "localhost"})
     with pytest.raises(ValueError, match="repeated"):
         run_units(abs, [Unit("a", (1,)), Unit("a", (2,))])
     with pytest.raises(ValueError, match="filesystem-safe"):
@@ -114,12 +120,12 @@ def test_checkpoint_resumes_only_the_missing_units(tmp_path):
 
     units = [Unit(f"u{i}", (i,)) for i in range(6)]
     sig = {"command": "square", "n": 6, "nested": {"seeds": (1, 2)}}
-    first = run_units(square, units[:4], checkpoint=Checkpoint(tmp_path / "ck", sig), progress=False)
+    first = run_units(square, units[:4], checkpoint=Checkpoint(tmp_path / "ck", sig), execution=QUIET)
     saved = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "ck" / "units").iterdir()}
     ck = Checkpoint(tmp_path / "ck", sig)                     # tuples compare as their JSON lists
     assert ck.resumed == 4 and ck.keys() == ["u0", "u1", "u2", "u3"]
     calls.clear()
-    again = run_units(square, units, checkpoint=ck, progress=False)
+    again = run_units(square, units, checkpoint=ck, execution=QUIET)
     assert calls == [4, 5]                                    # only the missing ones computed
     assert again[:4] == first and again == [{"i": i, "sq": i * i} for i in range(6)]
     for name, mtime in saved.items():                         # saved units were not rewritten
@@ -146,9 +152,9 @@ def test_a_new_checkpoint_is_written_at_its_first_save(tmp_path):
     """Work that fails before any unit is saved leaves nothing behind (missing parents made then)."""
     ck = Checkpoint(tmp_path / "a" / "b", {"n": 1})
     with pytest.raises(ZeroDivisionError):
-        run_units(divmod, [Unit("x", (1, 0))], checkpoint=ck, progress=False)
+        run_units(divmod, [Unit("x", (1, 0))], checkpoint=ck, execution=QUIET)
     assert not (tmp_path / "a").exists()
-    assert run_units(divmod, [Unit("x", (7, 2))], checkpoint=ck, progress=False) == [(3, 1)]
+    assert run_units(divmod, [Unit("x", (7, 2))], checkpoint=ck, execution=QUIET) == [(3, 1)]
     assert sorted(os.listdir(tmp_path / "a" / "b")) == ["checkpoint.json", "swarmfit-manifest.json", "units"]
     assert Checkpoint(tmp_path / "a" / "b", {"n": 1}).keys() == ["x"]
 
@@ -196,7 +202,7 @@ def test_stale_temporaries_removed_and_damaged_unit_recomputed(tmp_path):
     with pytest.raises(UserInputError, match="damaged saved unit"):
         ck.load("u1")
     assert run_units(str.upper, [Unit("u0", ("x",)), Unit("u1", ("one",))], checkpoint=ck,
-                     progress=False) == ["zero", "ONE"]
+                     execution=QUIET) == ["zero", "ONE"]
 
 
 # --------------------------------------------------------------------- interruption
@@ -208,12 +214,12 @@ def test_keyboard_interrupt_keeps_finished_units_and_says_how_to_resume(tmp_path
 
     ck = Checkpoint(tmp_path, {"n": 5})
     with pytest.raises(Interrupted) as err:
-        run_units(flaky, [Unit(f"u{i}", (i,)) for i in range(5)], checkpoint=ck, progress=False)
+        run_units(flaky, [Unit(f"u{i}", (i,)) for i in range(5)], checkpoint=ck, execution=QUIET)
     assert (err.value.saved, err.value.total) == (3, 5)
     assert str(err.value) == f"interrupted: 3 of 5 units saved in {tmp_path}; run the same command again to resume"
     assert ck.keys() == ["u0", "u1", "u2"]
     with pytest.raises(Interrupted, match=r"interrupted after 0 of 1 units \(nothing saved\)"):
-        run_units(flaky, [Unit("u3", (3,))], progress=False)
+        run_units(flaky, [Unit("u3", (3,))], execution=QUIET)
 
 
 def test_ctrl_c_caught_inside_a_unit_still_stops_and_that_unit_is_not_saved(tmp_path):
@@ -230,7 +236,7 @@ def test_ctrl_c_caught_inside_a_unit_still_stops_and_that_unit_is_not_saved(tmp_
 
     ck = Checkpoint(tmp_path, {"n": 4})
     with pytest.raises(Interrupted, match="2 of 4 units saved"):
-        run_units(swallowing, [Unit(f"u{i}", (i,)) for i in range(4)], checkpoint=ck, progress=False)
+        run_units(swallowing, [Unit(f"u{i}", (i,)) for i in range(4)], checkpoint=ck, execution=QUIET)
     assert ck.keys() == ["u0", "u1"]
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler      # restored
 
@@ -247,7 +253,7 @@ def test_run_cli_prints_the_interruption_in_one_line_exit_130(capsys):
 SCRIPT = textwrap.dedent('''
     import os, sys, time
     from swarmfit.cli.run import run_cli
-    from swarmfit.runner import Checkpoint, Unit, run_units
+    from swarmfit.runner import Checkpoint, Execution, Unit, run_units
 
     LOG = os.environ["RUNNER_TEST_LOG"]
 
@@ -259,8 +265,8 @@ SCRIPT = textwrap.dedent('''
 
     def body():
         ck = Checkpoint(sys.argv[2], {"command": "runner-test", "n": 16})
-        out = run_units(work, [Unit(f"u{i:02d}", (i,)) for i in range(16)], executor=sys.argv[1], workers=2,
-                        checkpoint=ck, progress=False)
+        out = run_units(work, [Unit(f"u{i:02d}", (i,)) for i in range(16)], checkpoint=ck,
+                        execution=Execution(executor=sys.argv[1], workers=2, progress=False))
         print(out)
 
     if __name__ == "__main__":
@@ -327,13 +333,13 @@ def test_progress_bar_only_when_asked_or_on_a_terminal(capsys):
     units = [Unit(f"u{i}", (i,)) for i in range(5)]
     run_units(abs, units)                                     # stderr is not a terminal here
     assert capsys.readouterr().err == ""
-    run_units(abs, units, progress=False)
+    run_units(abs, units, execution=QUIET)
     assert capsys.readouterr().err == ""
-    run_units(abs, units, progress=True, desc="squares")
+    run_units(abs, units, execution=Execution(progress=True), desc="squares")
     err = capsys.readouterr().err
     assert err.startswith("\rsquares:") and "| 0/5 [" in err          # a tqdm bar, cleared at the end
     seen = []
-    run_units(abs, units, progress=lambda done, total: seen.append((done, total)))
+    run_units(abs, units, execution=Execution(progress=lambda done, total: seen.append((done, total))))
     assert seen == [(i, 5) for i in range(1, 6)] and capsys.readouterr().err == ""
 
 
@@ -376,3 +382,44 @@ def test_a_stop_while_the_local_cluster_starts_closes_it(monkeypatch):
     with pytest.raises(KeyboardInterrupt), dask_client(None, 1):
         pass
     assert closed == [True]
+
+
+# ------------------------------------------------------------------- execution settings
+def test_execution_checkpoint_with_a_signature_saves_the_units(tmp_path):
+    units = [Unit(f"u{i}", (i,)) for i in range(3)]
+    ex = Execution(checkpoint=tmp_path / "ck", progress=False)
+    assert run_units(abs, units, execution=ex, signature={"n": 3}) == [0, 1, 2]
+    assert Checkpoint(tmp_path / "ck", {"n": 3}).keys() == ["u0", "u1", "u2"]
+    with pytest.raises(UserInputError, match="holds 3 saved unit"):
+        run_units(abs, units, execution=ex, signature={"n": 4})
+    assert run_units(abs, units[:1], execution=ex.replace(force=True), signature={"n": 4}) == [0]
+    assert Checkpoint(tmp_path / "ck", {"n": 4}).keys() == ["u0"]
+
+
+def test_execution_checkpoint_needs_a_signature_and_not_a_second_checkpoint(tmp_path):
+    ex = Execution(checkpoint=tmp_path / "ck", progress=False)
+    with pytest.raises(UserInputError, match="a checkpoint folder needs the signature"):
+        run_units(abs, [Unit("a", (1,))], execution=ex)
+    with pytest.raises(UserInputError, match="either checkpoint= or execution.checkpoint"):
+        run_units(abs, [Unit("a", (1,))], execution=ex, checkpoint=Checkpoint(tmp_path / "other", {}))
+    assert not (tmp_path / "ck").exists()
+
+
+def test_open_checkpoint_is_none_without_a_folder(tmp_path):
+    assert open_checkpoint(None, {"n": 1}) is None
+    assert open_checkpoint(Execution(), None) is None
+    ck = open_checkpoint({"checkpoint": tmp_path / "ck"}, {"n": 1})
+    assert isinstance(ck, Checkpoint) and ck.keys() == [] and ck.folder == tmp_path / "ck"
+
+
+@pytest.mark.parametrize("old, new", [({"executor": "serial"}, "executor"), ({"workers": 1}, "workers"),
+                                      ({"n_workers": 1}, "workers"), ({"progress": False}, "progress")])
+def test_the_old_keywords_still_work_and_warn_with_the_new_spelling(old, new):
+    with pytest.warns(DeprecationWarning, match=rf"run_units: {next(iter(old))}= is deprecated; "
+                                                rf"pass execution=Execution\({new}="):
+        assert run_units(pow, [Unit("a", (2, 3))], **old) == [8]
+
+
+def test_old_keywords_beside_execution_are_refused():
+    with pytest.raises(UserInputError, match="run_units: pass either execution= or the deprecated workers="):
+        run_units(abs, [Unit("a", (1,))], execution=QUIET, workers=2)

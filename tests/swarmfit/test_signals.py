@@ -148,7 +148,7 @@ def test_run_cli_stopped_by_sighup_in_long_work_says_what_is_saved_exit_129(tmp_
 
     def body():
         run_units(_stop_at_third, [Unit(f"u{i}", (i,)) for i in range(5)], checkpoint=Checkpoint(ck_dir, {"n": 5}),
-                  progress=False)
+                  execution={"progress": False})
 
     err = io.StringIO()
     with contextlib.redirect_stderr(err):
