@@ -115,7 +115,7 @@ from .trials import (
 __all__ = [
     "MIN_TRIALS",
     "MIN_TRIALS_BASELINES",
-    "StudyResult",
+    "PuttingStudy",
     "study_jobs",
     "unknown_evaluation",
     "study_signature",
@@ -166,7 +166,7 @@ def _fit_study_trials(jobs, out_dir, seed, *, workers, executor, scheduler, forc
 
 
 @dataclass
-class StudyResult:
+class PuttingStudy:
     """What :func:`run_study` computed (also written to ``MODEL_DIR``).
 
     Attributes
@@ -488,7 +488,7 @@ def run_study(
     force: bool = False,
     progress=False,
     unknown: str | os.PathLike | None = None,
-) -> StudyResult:
+) -> PuttingStudy:
     """Run a player study (see the module docstring) and, with ``out_dir``, write it.
 
     The steps: the trials' fits (:func:`study_jobs`, :func:`puttstat.trials.fit_trial`), the usable trials
@@ -556,7 +556,7 @@ def run_study(
 
     Returns
     -------
-    StudyResult
+    PuttingStudy
     """
     seed, _ = make_rng(seed)
     _check_outlier_options(outlier_rule, outlier_rate)
@@ -598,7 +598,7 @@ def run_study(
                     "outlier_rate": float(outlier_rate), "detect_config": config,
                     **({} if unknown is None else {"unknown": str(unknown)})}
         rows = [r for p in usable for r in usable[p]]
-        result = StudyResult(rows, excluded, signatures, model, evaluation, timings=timings, settings=settings)
+        result = PuttingStudy(rows, excluded, signatures, model, evaluation, timings=timings, settings=settings)
         if out_dir is not None:
             result.out_dir = write_study(result, out_dir, components=components, figures=figures,
                                          checkpoint=checkpoint, force=force)
@@ -610,7 +610,7 @@ def run_study(
         raise
 
 
-def write_study(result: StudyResult, out_dir, *, components: int = 3, figures: bool = True,
+def write_study(result: PuttingStudy, out_dir, *, components: int = 3, figures: bool = True,
                 checkpoint: Checkpoint | None = None, force: bool = False) -> Path:
     """Write ``fits.csv``, ``signatures.csv``, ``evaluation.json``, ``model.json``,
     ``trials.npz``, ``run.json`` and the figures into ``out_dir`` atomically (keeping the
@@ -618,7 +618,7 @@ def write_study(result: StudyResult, out_dir, *, components: int = 3, figures: b
 
     Parameters
     ----------
-    result : StudyResult
+    result : PuttingStudy
     out_dir : path
         Replaced atomically.
     components : int
@@ -653,7 +653,7 @@ def write_study(result: StudyResult, out_dir, *, components: int = 3, figures: b
     return Path(out_dir)
 
 
-def _figures(result: StudyResult, folder: Path, components: int) -> None:
+def _figures(result: PuttingStudy, folder: Path, components: int) -> None:
     import matplotlib  # heavy: only when a study draws its figures
 
     matplotlib.use("Agg")
@@ -709,3 +709,15 @@ def stderr_log(message: str) -> None:
     message : str
     """
     print(f"puttstat study: {message}", file=sys.stderr)
+
+
+def __getattr__(name: str):
+    """``StudyResult``, the old name of :class:`PuttingStudy` (swarmfit has its own
+    :class:`swarmfit.study.StudyResult`): kept for one release, with a DeprecationWarning."""
+    if name == "StudyResult":
+        import warnings
+
+        warnings.warn("puttstat.study.StudyResult is deprecated (kept for one release): use "
+                      "puttstat.study.PuttingStudy", DeprecationWarning, stacklevel=2)
+        return PuttingStudy
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -358,3 +358,13 @@ def test_unknown_folder_without_strokes_is_refused(tmp_path):
         run_study(data, None, posterior=False, workers=1, baselines=False, unknown=tmp_path / "empty")
     with pytest.raises(InputFileNotFound):
         run_study(data, None, posterior=False, workers=1, baselines=False, unknown=tmp_path / "nowhere")
+
+
+def test_the_old_class_name_warns_and_names_the_new_one():
+    import puttstat.study
+
+    with pytest.warns(DeprecationWarning, match="StudyResult is deprecated.*puttstat.study.PuttingStudy"):
+        from puttstat.study import StudyResult
+    assert StudyResult is puttstat.study.PuttingStudy
+    with pytest.raises(AttributeError, match="no attribute 'NoSuchName'"):
+        puttstat.study.NoSuchName
