@@ -16,7 +16,7 @@ optical centre (4, -5), detection noise 0.05 px (:mod:`microcal.synth.distortion
     clamp); time, evaluations, loss, maximum and mean pixel error beside the paper's
     0.22-0.28 and 0.08-0.09 px.
 (b) **Detection + fit** from the rendered image: all 361 dots found and ordered
-    (:func:`microcal.dots.detect_grid`), the reference grid fitted, then ``lm``; best of 3.
+    (:func:`microcal.distortion.dots.detect_grid`), the reference grid fitted, then ``lm``; best of 3.
 
 Goals (exit 1 if missed): ``lm`` max error <= 0.25 px and mean <= 0.08 px; detection and
 fit together under 1 s.
@@ -39,7 +39,7 @@ def main(argv: list[str] | None = None) -> int:
     pso_iter = 2000 if args.quick else 25_000
 
     from microcal.distortion import fit_distortion
-    from microcal.dots import detect_grid, fit_reference_grid
+    from microcal.distortion.dots import detect_grid, fit_reference_grid
     from microcal.synth.distortion import render_grid_image, synthetic_grid
     from swarmfit.study import blas_one_thread
 

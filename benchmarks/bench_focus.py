@@ -31,7 +31,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     runs = args.runs or (3 if args.quick else 10)
 
-    from microcal.focusstudy import TABLE1_PAPER, TABLE1_SIZES, outlier_study, sample_size_study, summarise
+    from microcal.focus.study import TABLE1_PAPER, TABLE1_SIZES, outlier_study, sample_size_study, summarise
 
     t = outlier_study(runs=runs, methods=METHODS, seed=args.seed)
     anchor = t[t["method"] == "lstsq"]["time_s"].median()

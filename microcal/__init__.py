@@ -2,20 +2,22 @@
 *Appl. Sci.* 12, 7827): height from focus, template matching and stitching, point-cloud
 registration, colour correction, lens distortion, camera calibration.
 
-Height from focus: :mod:`~microcal.focus` (focus measures, stack peaks),
-:mod:`~microcal.focuscal` (the calibration polynomial), :mod:`~microcal.focuslookup`,
-:mod:`~microcal.focuspost`, :mod:`~microcal.focusstudy`. Matching: :mod:`~microcal.matching`,
-:mod:`~microcal.stitching`. Registration: :mod:`~microcal.points`. Colour:
-:mod:`~microcal.colour`, :mod:`~microcal.colourpost`. Distortion: :mod:`~microcal.distortion`,
-:mod:`~microcal.dots`, :mod:`~microcal.undistort`. Camera calibration from target photos:
-:mod:`microcal.calibration`. Shared: :mod:`~microcal.images` (image
-files), :mod:`~microcal.results` (the ``--save DIR`` layout), :mod:`~microcal.runs` (``--runs N`` on the
-shared runner), :mod:`~microcal.choices` (the method and other lists the command line offers,
-with no import), :mod:`~microcal.report` (the calibration document), :mod:`microcal.synth` (cases
-with known truth), :mod:`microcal.cli` (the ``microcal`` command, with
-:mod:`~microcal.cli.demo_run`, the demo that runs its commands). Each calibration is a swarmfit
-problem fitted, repeated and given a posterior with the engine's calls. Imports swarmfit and
-reports, never puttstat. Design
-notes: ``docs/microcal.md``.
+One sub-package per task with more than two modules: height from focus :mod:`microcal.focus`
+(measures and stacks, the calibration polynomial, its lookup, posterior and studies) and lens
+distortion :mod:`microcal.distortion` (the paper's model, its fits and posterior, dot grids,
+undistortion), and camera calibration from target photos :mod:`microcal.calibration`. Matching:
+:mod:`~microcal.matching`, :mod:`~microcal.stitching`. Registration: :mod:`~microcal.points`.
+Colour: :mod:`~microcal.colour`, :mod:`~microcal.colourpost`. Every task offers the same trio:
+``fit_<task>``, ``repeat_<task>`` (seeded runs through the runner) and ``<task>_posterior`` where it
+has one. Deprecated aliases of the old paths, for one release (:mod:`microcal.aliases` makes them):
+:mod:`microcal.focuscal`, :mod:`microcal.focuslookup`, :mod:`microcal.focuspost`,
+:mod:`microcal.focusstudy`, :mod:`microcal.dots`, :mod:`microcal.undistort`. Shared:
+:mod:`~microcal.images` (image files), :mod:`~microcal.results` (the ``--save DIR`` layout),
+:mod:`~microcal.runs` (``--runs N`` on the shared runner), :mod:`~microcal.choices` (the method and
+other lists the command line offers, with no import), :mod:`~microcal.report` (the calibration
+document), :mod:`microcal.synth` (cases with known truth), :mod:`microcal.cli` (the ``microcal``
+command, with :mod:`~microcal.cli.demo_run`, the demo that runs its commands). Each calibration is a
+swarmfit problem fitted, repeated and given a posterior with the engine's calls.
+Imports swarmfit and reports, never puttstat. Design notes: ``docs/microcal.md``.
 """
 __version__ = "0.1.0"

@@ -178,7 +178,7 @@ def _circles(cv2, image: np.ndarray, rows: int, cols: int, asymmetric: bool) -> 
 
 
 def _dots(image: np.ndarray, rows: int, cols: int) -> tuple[np.ndarray, str] | None:
-    from ..dots import detect_grid
+    from ..distortion.dots import detect_grid
 
     try:
         grid = detect_grid(image.astype(float), rows, cols)

@@ -3,8 +3,8 @@
 ``microcal distortion (GRID_IMAGE --grid ROWSxCOLS [--pitch-px P] | --points DETECTED.csv --reference
 REFERENCE.csv [--size WxH]) [--method M] [--runs N] [--seed S] [--posterior] [--json] [--save DIR] -o MODEL.json``
     Fits the microscope paper's 15-parameter model (section 6; :mod:`microcal.distortion`,
-    :mod:`microcal.undistort`).
-    From an image the dots are detected and ordered (:mod:`microcal.dots`) and the reference
+    :mod:`microcal.distortion.undistort`).
+    From an image the dots are detected and ordered (:mod:`microcal.distortion.dots`) and the reference
     is the ideal square grid fitted to them. JSON keys ``params`` (``h11``..``h33``,
     ``k1``..``k4``, ``ox``, ``oy``), ``loss``, ``max_px_error``, ``mean_px_error``,
     ``n_points``, ``method``, ``seed``, ``nfev``, ``time_s`` (the fit), ``at_bounds`` (parameters
@@ -142,8 +142,8 @@ def _inputs(args) -> tuple[np.ndarray, np.ndarray, tuple[int, int], dict]:
 
     from swarmfit.csvio import read_columns
 
-    from ..dots import detect_grid, fit_reference_grid, read_grey_image
-    from ..undistort import check_in_frame, check_point_spread
+    from ..distortion.dots import detect_grid, fit_reference_grid, read_grey_image
+    from ..distortion.undistort import check_in_frame, check_point_spread
 
     if (args.image is None) == (args.points is None):
         raise UserInputError("give either GRID_IMAGE with --grid or --points with --reference")
@@ -192,8 +192,8 @@ def _runs_table(fits) -> list[dict]:
 def _posterior_summary(det, ref, size, fit, args, seed) -> tuple[dict, np.ndarray]:
     import numpy as np
 
-    from ..distortion import apply_model
-    from ..undistort import distortion_posterior
+    from ..distortion.model import apply_model
+    from ..distortion.posterior import distortion_posterior
 
     draws, post = distortion_posterior(det, ref, size, fit, seed=seed, max_time=args.posterior_time)
     corr = apply_model(draws, det, size)                                      # (n, m, 2)
@@ -211,7 +211,7 @@ def _points_table(det: np.ndarray, ref: np.ndarray, size, fit):
     import numpy as np
     import pandas as pd
 
-    from ..distortion import apply_model
+    from ..distortion.model import apply_model
 
     corr = apply_model(fit.params, det, size)
     return pd.DataFrame({"x": det[:, 0], "y": det[:, 1], "ref_x": ref[:, 0], "ref_y": ref[:, 1],
@@ -232,9 +232,9 @@ def run_distortion(args: argparse.Namespace) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
-    from ..distortion import fit_distortion, repeat_fits  # lazy: the library imports numpy; --help stays fast
+    from ..distortion.fit import fit_distortion, repeat_distortion  # lazy: the library imports numpy; --help stays fast
+    from ..distortion.undistort import model_json
     from ..results import jsonable, save_task
-    from ..undistort import model_json
 
     _check_common(args)
     if args.max_iter is not None and args.max_iter < 2:
@@ -248,7 +248,7 @@ def run_distortion(args: argparse.Namespace) -> int:
         settings = {"method": args.method, "max_iter": args.max_iter, "runs": args.runs, "grid": args.grid,
                     "pitch_px": args.pitch_px, "polarity": args.polarity, "size": list(size)}
         with run_options(args, "distortion", inputs=inputs, settings=settings, seed=seed) as runner:
-            fits, _ = repeat_fits(det, ref, size, method=args.method, runs=args.runs, seed=seed,
+            fits, _ = repeat_distortion(det, ref, size, method=args.method, runs=args.runs, seed=seed,
                                   max_iter=args.max_iter, **runner.repeat_kwargs())
         runs = _runs_table(fits)
         fit = min(fits, key=lambda f: f.loss)
@@ -312,7 +312,7 @@ def run_undistort(args: argparse.Namespace) -> int:
 
     from swarmfit.csvio import read_columns, write_columns
 
-    from ..undistort import check_in_frame, load_model
+    from ..distortion.undistort import check_in_frame, load_model
 
     _check_common(args)
     if (args.image is None) == (args.points is None):
@@ -341,8 +341,8 @@ def run_undistort(args: argparse.Namespace) -> int:
 
 def _undistort_image_file(image_path: str, model, output: str) -> dict:
     """Correct the image file ``image_path`` into ``output`` at the input's depth (8 or 16 bits)."""
+    from ..distortion.undistort import undistort_image
     from ..images import check_output_format, read_raw, write_raw
-    from ..undistort import undistort_image
 
     image = read_raw(image_path)
     if not (image.ndim == 2 or (image.ndim == 3 and image.shape[2] in (2, 3, 4))):
@@ -374,8 +374,8 @@ def run_measure(args: argparse.Namespace) -> int:
 
     from swarmfit.csvio import read_columns
 
+    from ..distortion.undistort import check_in_frame, load_model, ruler_lengths
     from ..results import jsonable, save_task
-    from ..undistort import check_in_frame, load_model, ruler_lengths
 
     _check_common(args)
     if args.mm_per_px is not None and not (np.isfinite(args.mm_per_px) and args.mm_per_px > 0):

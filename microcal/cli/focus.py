@@ -35,7 +35,7 @@ if TYPE_CHECKING:  # annotations only
 
 __all__ = ["register", "run_focus_stack", "run_focus_fit", "run_height"]
 
-#: how a lookup table this toolkit wrote begins (focuslookup.lookup_table's first columns)
+#: how a lookup table this toolkit wrote begins (microcal.focus.lookup.lookup_table's first columns)
 LOOKUP_HEADER = "height_mm,focus_steps"
 
 
@@ -135,7 +135,7 @@ def run_focus_stack(args) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
-    from .. import focus as focus_mod  # lazy: numpy, pandas and scipy only when a command runs; --help stays fast
+    from ..focus import stack as focus_mod  # lazy: numpy, pandas and scipy only when a command runs; --help stays fast
 
     _check_runs(args.runs)
     roi = focus_mod.parse_roi(args.roi)
@@ -204,7 +204,8 @@ def run_focus_fit(args) -> int:
     import numpy as np  # lazy: numpy, pandas and scipy only when a command runs; --help stays fast
     import pandas as pd
 
-    from .. import focuscal, focuslookup
+    from ..focus import fit as focuscal
+    from ..focus import lookup as focuslookup
 
     _check_runs(args.runs)
     output = Path(args.output)
@@ -222,16 +223,16 @@ def run_focus_fit(args) -> int:
         with run_options(args, "focus-fit", inputs={"table": args.table}, seed=args.seed,
                          settings={"order": args.order, "method": args.method, "loss": args.loss, "runs": args.runs},
                          checkpoint=args.method not in focuscal.DETERMINISTIC) as runner:
-            fit, runs = focuscal.fit_repeated(table, order, args.method, args.runs, seed=args.seed,
+            fit, runs = focuscal.repeat_focus(table, order, args.method, args.runs, seed=args.seed,
                                               loss=args.loss, where=where, **runner.repeat_kwargs())
     else:
-        fit = focuscal.fit_calibration(table, order, args.method, seed=args.seed, loss=args.loss, where=where)
+        fit = focuscal.fit_focus(table, order, args.method, seed=args.seed, loss=args.loss, where=where)
         runs = None
     bands = grid = post_info = None
     if args.posterior:
-        from ..focuspost import calibration_posterior, posterior_bands  # emcee and pandas, only for --posterior
+        from ..focus.posterior import focus_posterior, posterior_bands  # emcee and pandas, only for --posterior
 
-        post = calibration_posterior(table, fit, seed=args.seed, likelihood=args.likelihood)
+        post = focus_posterior(table, fit, seed=args.seed, likelihood=args.likelihood)
         lookup = focuslookup.lookup_table(fit, args.step)
         grid = lookup["height_mm"].to_numpy()
         bands = posterior_bands(post, fit, grid, seed=args.seed)
@@ -272,7 +273,7 @@ def _read_lookup(cal_path: Path, cal: dict) -> pd.DataFrame:
 
     from swarmfit.csvio import numeric_columns, read_text_table
 
-    from .. import focuscal
+    from ..focus import fit as focuscal
 
     name = cal.get("lookup")
     if not isinstance(name, str):
@@ -320,7 +321,9 @@ def run_height(args) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
-    from .. import focuslookup  # lazy: numpy, pandas and scipy only when a command runs; --help stays fast
+    from ..focus import (
+        lookup as focuslookup,  # lazy: numpy, pandas and scipy only when a command runs; --help stays fast
+    )
     from ..results import save_task
 
     _check_runs(args.runs)

@@ -2,7 +2,7 @@
 
 After the microscope paper's synthetic test (section 6.4.1, Figure 22): a 19x19 dot chart
 seen through a random perspective and radial lens distortion with the optical centre at
-(4, -5). The truth is a parameter vector of :mod:`microcal.distortion`'s model that maps
+(4, -5). The truth is a parameter vector of :mod:`microcal.distortion.model`'s model that maps
 the distorted image onto the chart (the reference); the distorted positions are its inverse.
 
 Examples
@@ -19,7 +19,7 @@ import numpy as np
 
 from swarmfit.rng import make_rng
 
-from ..distortion import TABLE10_BOUNDS, apply_model, image_centre, invert_model
+from ..distortion.model import TABLE10_BOUNDS, apply_model, image_centre, invert_model
 
 __all__ = ["SyntheticGrid", "random_params", "reference_grid", "synthetic_grid", "render_grid_image",
            "synthetic_ruler"]
@@ -140,7 +140,7 @@ def synthetic_grid(rows: int = 19, cols: int = 19, pitch: float = 50.0, size=(19
     Examples
     --------
     >>> g = synthetic_grid(5, 5, 100.0, seed=1, noise_px=0.0)
-    >>> from microcal.distortion import apply_model
+    >>> from microcal.distortion.model import apply_model
     >>> bool(np.allclose(apply_model(g.params, g.detected, g.size), g.reference))
     True
     """
@@ -218,7 +218,7 @@ def synthetic_ruler(params: np.ndarray, size=(1920, 1080), n: int = 12, length_p
     Parameters
     ----------
     params : ndarray, shape (15,)
-        The true distortion model (:data:`microcal.distortion.PARAM_NAMES` order).
+        The true distortion model (:data:`microcal.distortion.model.PARAM_NAMES` order).
     size : (int, int)
         Image width and height.
     n : int

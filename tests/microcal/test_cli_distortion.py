@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from microcal.cli import main
+from microcal.distortion.undistort import load_model
 from microcal.results import load_results
 from microcal.synth.distortion import render_grid_image, synthetic_grid, synthetic_ruler
-from microcal.undistort import load_model
 from swarmfit.csvio import read_columns, write_columns
 
 
@@ -67,7 +67,7 @@ def test_undistort_points_and_image(files, capsys, tmp_path):
     assert main(["undistort", str(d / "grid.png"), "--model", str(model), "-o", str(tmp_path / "u.png"),
                  "--json"]) == 0
     assert _json(capsys)["width"] == 1920
-    from microcal.dots import detect_grid, fit_reference_grid, read_grey_image
+    from microcal.distortion.dots import detect_grid, fit_reference_grid, read_grey_image
 
     ref = fit_reference_grid(detect_grid(read_grey_image(d / "grid.png"), 19, 19))
     fixed = detect_grid(read_grey_image(tmp_path / "u.png"), 19, 19)

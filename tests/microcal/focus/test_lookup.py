@@ -2,15 +2,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from microcal.focuscal import fit_calibration
-from microcal.focuslookup import height_from_steps, lookup_table
+from microcal.focus.fit import fit_focus
+from microcal.focus.lookup import height_from_steps, lookup_table
 from microcal.synth.focus import calibration_table, true_steps
 from swarmfit.errors import UserInputError
 
 
 def test_lookup_and_inverse_are_consistent():
     cal = calibration_table(260, seed=2, n_outliers=5)
-    fit = fit_calibration(cal.table, order=4)
+    fit = fit_focus(cal.table, order=4)
     lk = lookup_table(fit, step=0.01)
     assert np.allclose(np.diff(lk["height_mm"]), 0.01)
     assert (lk["lo"] <= lk["focus_steps"]).all() and (lk["pred_hi"] >= lk["hi"]).all()
@@ -31,7 +31,7 @@ def test_inverse_of_a_decreasing_curve():
 
 
 def test_step_wider_than_the_range_is_refused():
-    fit = fit_calibration(calibration_table(60, seed=1).table, order=3)
+    fit = fit_focus(calibration_table(60, seed=1).table, order=3)
     with pytest.raises(UserInputError, match="wider than the calibrated range"):
         lookup_table(fit, step=100.0)
     with pytest.raises(UserInputError, match="positive"):

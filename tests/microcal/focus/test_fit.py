@@ -2,7 +2,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from microcal.focuscal import LARGEST_VALUE, fit_calibration, fit_repeated, read_calibration, select_order
+from microcal.focus.fit import LARGEST_VALUE, fit_focus, read_calibration, repeat_focus, select_order
 from microcal.synth.focus import calibration_table, true_steps
 from swarmfit.errors import UserInputError
 
@@ -20,10 +20,10 @@ def test_five_gross_outliers_flagged_and_robust_default_beats_least_squares():
     robust, plain = [], []
     for seed in range(12):
         cal = calibration_table(260, seed=seed, n_outliers=5)
-        fit = fit_calibration(cal.table, order=4)
+        fit = fit_focus(cal.table, order=4)
         assert sorted(fit.outliers) == cal.outlier_rows.tolist()
         robust.append(_max_error(fit, cal))
-        plain.append(_max_error(fit_calibration(cal.table, order=4, method="lstsq"), cal))
+        plain.append(_max_error(fit_focus(cal.table, order=4, method="lstsq"), cal))
     assert np.mean(robust) <= 0.5
     assert np.max(robust) < 1.0
     assert np.mean(plain) > 2.0 * np.mean(robust)
@@ -33,7 +33,7 @@ def test_five_gross_outliers_flagged_and_robust_default_beats_least_squares():
 @pytest.mark.parametrize("method", ["huber", "lts"])
 def test_other_robust_methods_flag_the_same_outliers(method):
     cal = calibration_table(260, seed=3, n_outliers=5)
-    fit = fit_calibration(cal.table, order=4, method=method, seed=0)
+    fit = fit_focus(cal.table, order=4, method=method, seed=0)
     assert sorted(fit.outliers) == cal.outlier_rows.tolist()
     assert _max_error(fit, cal) < 1.0
 
@@ -41,8 +41,8 @@ def test_other_robust_methods_flag_the_same_outliers(method):
 @pytest.mark.parametrize("method", ["cma", "nlopt:LN_BOBYQA"])
 def test_search_methods_reach_the_robust_optimum(method):
     cal = calibration_table(260, seed=0, n_outliers=5)
-    ref = fit_calibration(cal.table, order=3)
-    fit = fit_calibration(cal.table, order=3, method=method, seed=1)
+    ref = fit_focus(cal.table, order=3)
+    fit = fit_focus(cal.table, order=3, method=method, seed=1)
     assert sorted(fit.outliers) == cal.outlier_rows.tolist()
     lo, hi = fit.height_range
     g = np.linspace(lo, hi, 200)
@@ -51,7 +51,7 @@ def test_search_methods_reach_the_robust_optimum(method):
 
 def test_pso_with_paper_settings_in_paper_bounds():
     cal = calibration_table(260, seed=0, n_outliers=5)
-    fit = fit_calibration(cal.table, order=4, method="pso", seed=2, max_evals=50 * 2000)
+    fit = fit_focus(cal.table, order=4, method="pso", seed=2, max_evals=50 * 2000)
     assert fit.info["result"].method == "pso"
     assert sorted(fit.outliers) == cal.outlier_rows.tolist()
     assert _max_error(fit, cal) < 1.0
@@ -59,7 +59,7 @@ def test_pso_with_paper_settings_in_paper_bounds():
 
 def test_repeated_runs_report_distribution():
     cal = calibration_table(120, seed=5)
-    best, runs = fit_repeated(cal.table, 3, "nlopt:LN_BOBYQA", runs=3, seed=4)
+    best, runs = repeat_focus(cal.table, 3, "nlopt:LN_BOBYQA", runs=3, seed=4)
     assert len(runs) == 3 and min(r["max_deviation_steps"] for r in runs) == 0.0
     assert best.info["loss"] == min(r["loss"] for r in runs)
 
@@ -69,7 +69,7 @@ def test_auto_order_reports_cv_aic_bic():
     order, rows = select_order(table)
     assert {"cv_rmse", "aic", "bic"} <= set(rows[0])
     assert order == min(rows, key=lambda r: r["cv_rmse"])["order"]
-    fit = fit_calibration(table, order="auto")
+    fit = fit_focus(table, order="auto")
     assert fit.order == order and fit.order_selection == rows
     # a true quintic is chosen over a cubic
     h = np.linspace(0, 25, 260)
@@ -84,7 +84,7 @@ def test_analytic_bands_cover_at_nominal_rates():
     cover_curve, cover_pred, n = 0, 0, 300
     for seed in range(n):
         cal = calibration_table(50, seed=seed, noise=1.5, noise_kind="gaussian", n_outliers=2)
-        fit = fit_calibration(cal.table, order=3)
+        fit = fit_focus(cal.table, order=3)
         h = rng.uniform(*fit.height_range, size=1)
         b = fit.bands(h)
         truth = true_steps(h)
@@ -106,11 +106,11 @@ def test_bad_tables(tmp_path):
         read_calibration(p)
     few = pd.DataFrame({"height_mm": [0.0, 1.0, 2.0, 3.0], "focus_steps": [0.0, 1.0, 2.0, 3.0]})
     with pytest.raises(UserInputError, match="fewer than needed"):
-        fit_calibration(few, order=4, where="c.csv")
+        fit_focus(few, order=4, where="c.csv")
     h = np.linspace(0, 10, 50)
     vee = pd.DataFrame({"height_mm": h, "focus_steps": (h - 5.0) ** 2})
     with pytest.raises(UserInputError, match="not monotone"):
-        fit_calibration(vee, order=3, where="v.csv")
+        fit_focus(vee, order=3, where="v.csv")
 
 
 def _table(h, y) -> pd.DataFrame:
@@ -121,10 +121,10 @@ def _table(h, y) -> pd.DataFrame:
 def test_heights_that_cannot_determine_the_polynomial_are_named(method):
     h = np.arange(20.0)
     with pytest.raises(UserInputError, match=r"c.csv: only 2 distinct heights; an order-4 polynomial needs at least 5"):
-        fit_calibration(_table(h % 2, 100 + h), 4, method, where="c.csv")
+        fit_focus(_table(h % 2, 100 + h), 4, method, where="c.csv")
     far = np.append(h, 1e5)                       # one mistyped height crowds the others into a corner
     with pytest.raises(UserInputError, match=r"c.csv: the heights crowd .* \(row 21: 100000 mm lies far"):
-        fit_calibration(_table(far, 100 + 10 * far), 4, method, where="c.csv", options={"max_iter": 5})
+        fit_focus(_table(far, 100 + 10 * far), 4, method, where="c.csv", options={"max_iter": 5})
 
 
 def test_select_order_refuses_the_same_degenerate_heights():

@@ -24,47 +24,28 @@ the same), while PSO and CMA-ES search all 15 parameters as the paper does.
 Fits minimise the paper's loss (equation (21)): the sum over points of the squared distance
 between corrected detected points and reference points.
 
-Methods (:data:`METHODS`)
--------------------------
-``"lm"`` (default)
-    Levenberg-Marquardt-type trust region (SciPy ``least_squares``, ``trf``) with the
-    analytic Jacobian (:func:`model_jacobian`), from the identity model, inside
-    :data:`LSQ_BOUNDS` (Table 10 widened tenfold).
-``"lm-fd"``
-    The same with a finite-difference Jacobian.
-``"pso"``
-    The paper's PSO, Table 9: 50 particles, c1 = 2.0, c2 = 0.2, w = 0.9, velocity clamped
-    at 20 % of Table 10's ranges, 25,000 cycles (``swarmfit`` preset ``"microscope-table9"``).
-``"cma"``
-    CMA-ES (pycma through swarmfit) in Table 10's box, as the paper's comparison (Table 12).
+The fits are in :mod:`microcal.distortion.fit`.
 
 Examples
 --------
 >>> from microcal.synth.distortion import synthetic_grid
->>> g = synthetic_grid(rows=7, cols=7, pitch=120.0, seed=1)
->>> fit = fit_distortion(g.detected, g.reference, g.size)
->>> bool(fit.max_px_error < 0.3), fit.n_points
-(True, 49)
+>>> g = synthetic_grid(rows=5, cols=5, pitch=100.0, seed=0, noise_px=0.0)
+>>> bool(np.abs(apply_model(g.params, g.detected, g.size) - g.reference).max() < 1e-9)
+True
 """
 from __future__ import annotations
 
 import math
-import time
-from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Sequence
 
 import numpy as np
 
-import swarmfit
 from swarmfit.errors import UserInputError
 from swarmfit.problem import Problem
-from swarmfit.study import ProblemSpec, blas_one_thread
 
-from .choices import DISTORTION_METHODS
-
-__all__ = ["PARAM_NAMES", "TABLE10_BOUNDS", "LSQ_BOUNDS", "METHODS", "PAPER_SIZE", "PAPER_RADIUS", "norm_radius",
+__all__ = ["PARAM_NAMES", "TABLE10_BOUNDS", "LSQ_BOUNDS", "PAPER_SIZE", "PAPER_RADIUS", "norm_radius",
            "identity_params", "apply_model", "model_jacobian", "invert_model", "distortion_problem",
-           "fit_distortion", "DistortionFit", "point_errors", "repeat_fits", "image_centre"]
+           "point_errors", "image_centre", "check_points"]
 
 #: the 15 parameters, in the order of every parameter vector
 PARAM_NAMES = ["h11", "h12", "h13", "h21", "h22", "h23", "h31", "h32", "h33",
@@ -81,7 +62,6 @@ TABLE10_BOUNDS = np.array([
 #: need more than +-0.05 of k1)
 LSQ_BOUNDS = np.column_stack([TABLE10_BOUNDS.mean(1) - 5 * np.ptp(TABLE10_BOUNDS, 1),
                               TABLE10_BOUNDS.mean(1) + 5 * np.ptp(TABLE10_BOUNDS, 1)])
-METHODS = DISTORTION_METHODS
 PAPER_SIZE = (1920, 1080)
 PAPER_RADIUS = 1100.1
 _H33 = PARAM_NAMES.index("h33")
@@ -310,7 +290,23 @@ def invert_model(params: np.ndarray, corrected: np.ndarray, size: Sequence[int],
     return c + e * ratio[:, None]
 
 
-def _check_points(detected, reference) -> tuple[np.ndarray, np.ndarray]:
+def check_points(detected, reference) -> tuple[np.ndarray, np.ndarray]:
+    """Detected and reference points as two ``(m, 2)`` float arrays of the same length (at least
+    8 pairs, finite).
+
+    Parameters
+    ----------
+    detected, reference : array_like, shape (m, 2)
+
+    Returns
+    -------
+    detected, reference : ndarray, shape (m, 2)
+
+    Examples
+    --------
+    >>> check_points(np.zeros((8, 2)), np.ones((8, 2)))[1].shape
+    (8, 2)
+    """
     det = np.asarray(detected, dtype=float).reshape(-1, 2)
     ref = np.asarray(reference, dtype=float).reshape(-1, 2)
     if det.shape != ref.shape:
@@ -355,7 +351,7 @@ def distortion_problem(detected: np.ndarray, reference: np.ndarray, size: Sequen
     >>> float(p.fun(g.params[None])[0]) < 1e-16
     True
     """
-    det, ref = _check_points(detected, reference)
+    det, ref = check_points(detected, reference)
     size = (int(size[0]), int(size[1]))
     rho = norm_radius(*size)
     b = np.array(TABLE10_BOUNDS if bounds is None else bounds, dtype=float)
@@ -417,206 +413,3 @@ def point_errors(params: np.ndarray, detected: np.ndarray, reference: np.ndarray
     q = apply_model(params, detected, size)
     diff = q - np.asarray(reference, dtype=float).reshape(-1, 2)
     return np.hypot(diff[:, 0], diff[:, 1])
-
-
-@dataclass
-class DistortionFit:
-    """One fitted model.
-
-    Attributes
-    ----------
-    params : ndarray, shape (15,)
-        In :data:`PARAM_NAMES` order.
-    size : (int, int)
-    rho : float
-    method : str
-    loss : float
-        The paper's loss: sum of squared point errors.
-    max_px_error, mean_px_error : float
-        Largest and mean distance between corrected detections and the reference.
-    n_points : int
-    nfev : int
-    time_s : float
-    seed : int or None
-    result : swarmfit.Result
-    """
-
-    params: np.ndarray
-    size: tuple[int, int]
-    rho: float
-    method: str
-    loss: float
-    max_px_error: float
-    mean_px_error: float
-    n_points: int
-    nfev: int
-    time_s: float
-    seed: int | None = None
-    result: Any = field(default=None, repr=False)
-
-    def params_dict(self) -> dict[str, float]:
-        """The parameters by name.
-
-        Returns
-        -------
-        dict of str to float
-            :data:`PARAM_NAMES` -> value.
-        """
-        return {n: float(v) for n, v in zip(PARAM_NAMES, self.params)}
-
-    def at_bounds(self) -> list[str]:
-        """Parameters that ended on a bound of the method's box (poorly determined by the
-        points, e.g. k3 and k4 on a chart that covers only the middle of the field).
-
-        Returns
-        -------
-        list of str
-            Names (:data:`PARAM_NAMES`, ``h33`` excepted) of the parameters on a bound.
-
-        Examples
-        --------
-        >>> f = DistortionFit(identity_params(), (1920, 1080), 1100.1, "lm", 0, 0, 0, 10, 1, 0.0)
-        >>> f.params[11] = LSQ_BOUNDS[11, 1]
-        >>> f.at_bounds()
-        ['k3']
-        """
-        box = LSQ_BOUNDS if self.method.startswith("lm") else TABLE10_BOUNDS
-        tol = 1e-9 * (box[:, 1] - box[:, 0])
-        hit = (self.params <= box[:, 0] + tol) | (self.params >= box[:, 1] - tol)
-        return [n for n, h in zip(PARAM_NAMES, hit) if h and n != "h33"]
-
-
-def _method_call(method: str, max_iter: int | None, max_evals: int | None) -> tuple[str, dict, bool, bool]:
-    """``(swarmfit method, options, fix_h33, analytic jacobian)`` for one of :data:`METHODS`."""
-    if method == "lm":
-        return "scipy:least_squares", {"x_scale": "jac", "ftol": 1e-12, "xtol": 1e-12, "gtol": 1e-12}, True, True
-    if method == "lm-fd":
-        return "scipy:least_squares", {"x_scale": "jac", "ftol": 1e-12, "xtol": 1e-12, "gtol": 1e-12}, True, False
-    if method == "pso":
-        opts: dict[str, Any] = {"preset": "microscope-table9"}
-        if max_iter is not None:
-            opts["max_iter"] = int(max_iter)
-        return "pso", opts, False, False
-    if method == "cma":
-        return "cma", {}, False, False
-    raise UserInputError(f"--method: unknown distortion method {method!r}; known: {', '.join(METHODS)}")
-
-
-def _summarise(params, det, ref, size, rho, method, result, seed, elapsed) -> DistortionFit:
-    err = point_errors(params, det, ref, size)
-    return DistortionFit(params=params, size=size, rho=rho, method=method, loss=float(np.sum(err ** 2)),
-                         max_px_error=float(err.max()), mean_px_error=float(err.mean()),
-                         n_points=len(det), nfev=int(result.nfev), time_s=elapsed, seed=seed,
-                         result=result)
-
-
-def fit_distortion(detected: np.ndarray, reference: np.ndarray, size: Sequence[int], *,
-                   method: str = "lm", seed: int | np.random.Generator | None = None,
-                   max_iter: int | None = None, max_evals: int | None = None,
-                   x0: np.ndarray | None = None) -> DistortionFit:
-    """Fit the 15-parameter model mapping ``detected`` onto ``reference``.
-
-    Parameters
-    ----------
-    detected, reference : ndarray, shape (m, 2)
-        Distorted detections and reference positions (pixels), in the same order.
-    size : (int, int)
-        Image ``(width, height)``.
-    method : str
-        One of :data:`METHODS` (module docstring).
-    seed : int or Generator, optional
-        For PSO and CMA-ES (and the LM's start when ``x0="random"``).
-    max_iter : int, optional
-        PSO generations (default Table 9's 25,000).
-    max_evals : int, optional
-        Evaluation budget.
-    x0 : ndarray of 15 or "random", optional
-        Start of the least-squares fits (default the identity model).
-
-    Returns
-    -------
-    DistortionFit
-
-    Examples
-    --------
-    >>> from microcal.synth.distortion import synthetic_grid
-    >>> g = synthetic_grid(rows=6, cols=6, pitch=120.0, seed=2)
-    >>> fit = fit_distortion(g.detected, g.reference, g.size, method="lm-fd")
-    >>> fit.method, bool(fit.max_px_error < 0.3)
-    ('lm-fd', True)
-    """
-    det, ref = _check_points(detected, reference)
-    size = (int(size[0]), int(size[1]))
-    name, options, fix_h33, analytic = _method_call(method, max_iter, max_evals)
-    problem = distortion_problem(det, ref, size, fix_h33=fix_h33, jacobian=analytic,
-                                 bounds=LSQ_BOUNDS if fix_h33 else None)
-    start = None
-    if fix_h33:
-        if isinstance(x0, str) and x0 == "random":
-            start = None
-        else:
-            start = (identity_params() if x0 is None else np.asarray(x0, dtype=float))[problem.extra["free"]]
-    t0 = time.perf_counter()
-    with blas_one_thread():  # small dense algebra: threads only contend
-        result = swarmfit.minimize(problem, method=name, seed=seed, options=options, x0=start,
-                                   max_evals=max_evals)
-    elapsed = time.perf_counter() - t0
-    params = problem.extra["to_full"](result.x)[0]
-    return _summarise(params, det, ref, size, problem.extra["rho"], method, result, result.seed, elapsed)
-
-
-def repeat_fits(detected: np.ndarray, reference: np.ndarray, size: Sequence[int], *, method: str = "lm",
-                runs: int = 10, seed: int = 0, max_iter: int | None = None,
-                max_evals: int | None = None, executor: Any = "serial", n_workers: int | None = None,
-                progress: bool = False, checkpoint: Any = None) -> tuple[list[DistortionFit], Any]:
-    """Repeated seeded fits (the paper's Tables 11, 12 and 14) through :func:`swarmfit.repeat`.
-
-    The least-squares methods start each run from a uniform random point of their box
-    (:data:`LSQ_BOUNDS`).
-
-    Parameters
-    ----------
-    detected, reference, size, method, max_iter, max_evals
-        As :func:`fit_distortion`.
-    runs : int
-    seed : int
-        Study seed.
-    executor, n_workers, progress, checkpoint
-        For :func:`swarmfit.repeat` (PSO methods only): where the runs go (the problem is sent
-        as a :class:`swarmfit.study.ProblemSpec`, built there), worker processes, a progress
-        bar, a :class:`swarmfit.runner.Checkpoint` saving each finished run.
-
-    Returns
-    -------
-    fits : list of DistortionFit
-        One per run, in run order.
-    study : swarmfit.study.StudyResult
-
-    Examples
-    --------
-    >>> from microcal.synth.distortion import synthetic_grid
-    >>> g = synthetic_grid(rows=5, cols=5, pitch=150.0, seed=3)
-    >>> fits, study = repeat_fits(g.detected, g.reference, g.size, runs=2, seed=1)
-    >>> len(fits), bool(all(f.max_px_error < 0.3 for f in fits))
-    (2, True)
-    """
-    det, ref = _check_points(detected, reference)
-    size = (int(size[0]), int(size[1]))
-    name, options, fix_h33, analytic = _method_call(method, max_iter, max_evals)
-    kwargs = {"detected": det, "reference": ref, "size": size, "fix_h33": fix_h33, "jacobian": analytic,
-              "bounds": LSQ_BOUNDS if fix_h33 else None}
-    problem = distortion_problem(**kwargs)
-    study = swarmfit.repeat([name], ProblemSpec(problem.name, distortion_problem, kwargs), runs=runs, seed=seed,
-                            max_evals=max_evals, options=options, keep_traces=False, executor=executor,
-                            n_workers=n_workers, progress=progress, checkpoint=checkpoint)
-    fits = []
-    for _, row in study.table.sort_values("run").iterrows():
-        params = problem.extra["to_full"](np.asarray(row["x"]))[0]
-        fits.append(_summarise(params, det, ref, size, problem.extra["rho"], method,
-                               _RowResult(int(row["nfev"])), int(row["seed"]), float(row["time_s"])))
-    return fits, study
-
-
-@dataclass
-class _RowResult:
-    nfev: int

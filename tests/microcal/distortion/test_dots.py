@@ -1,8 +1,8 @@
-"""Dot-grid detection and ordering (microcal.dots)."""
+"""Dot-grid detection and ordering (microcal.distortion.dots)."""
 import numpy as np
 import pytest
 
-from microcal.dots import detect_dots, detect_grid, fit_reference_grid, order_grid, read_grey_image
+from microcal.distortion.dots import detect_dots, detect_grid, fit_reference_grid, order_grid, read_grey_image
 from microcal.synth.distortion import render_grid_image, synthetic_grid
 from swarmfit.errors import InputFileNotFound, UserInputError
 

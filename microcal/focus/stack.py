@@ -40,8 +40,8 @@ from scipy import ndimage
 from swarmfit.errors import InputFileNotFound, UserInputError
 from swarmfit.inputs import check_distinct_files
 
-from .choices import FOCUS_MEASURES
-from .images import read_raw
+from ..choices import FOCUS_MEASURES
+from ..images import read_raw
 
 __all__ = ["MEASURES", "IMAGE_SUFFIXES", "focus_measure", "read_stack", "to_grey",
            "parse_roi", "stack_scores", "peak_position", "check_focus_variation", "FocusStack", "focus_stack"]

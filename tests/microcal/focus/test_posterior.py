@@ -1,15 +1,15 @@
 import numpy as np
 import pytest
 
-from microcal.focuscal import fit_calibration
-from microcal.focuspost import calibration_posterior, posterior_bands, raw_coefficients
+from microcal.focus.fit import fit_focus
+from microcal.focus.posterior import focus_posterior, posterior_bands, raw_coefficients
 from microcal.synth.focus import calibration_table, true_steps
 
 
 def test_emcee_bands_match_the_exact_student_t_bands():
     cal = calibration_table(60, seed=1, noise=1.5, noise_kind="gaussian")
-    fit = fit_calibration(cal.table, order=3, method="lstsq")
-    post = calibration_posterior(cal.table, fit, seed=0, max_time=None, max_steps=4000)
+    fit = fit_focus(cal.table, order=3, method="lstsq")
+    post = focus_posterior(cal.table, fit, seed=0, max_time=None, max_steps=4000)
     assert post.converged
     g = np.linspace(*fit.height_range, 7)
     b, a = posterior_bands(post, fit, g, seed=0), fit.bands(g)
@@ -26,8 +26,8 @@ def test_credible_band_covers_the_true_curve_and_prediction_band_new_points():
     curve, pred, n = 0, 0, 80
     for seed in range(n):
         cal = calibration_table(50, seed=200 + seed, noise=1.5, noise_kind="gaussian", n_outliers=2)
-        fit = fit_calibration(cal.table, order=3)
-        post = calibration_posterior(cal.table, fit, seed=seed, max_time=None, max_steps=4000, max_draws=1200)
+        fit = fit_focus(cal.table, order=3)
+        post = focus_posterior(cal.table, fit, seed=seed, max_time=None, max_steps=4000, max_draws=1200)
         h = rng.uniform(*fit.height_range, size=1)
         b = posterior_bands(post, fit, h, seed=seed)
         truth = true_steps(h)
@@ -41,9 +41,9 @@ def test_credible_band_covers_the_true_curve_and_prediction_band_new_points():
 
 def test_student_t_posterior_on_every_point_matches_the_inlier_gaussian():
     cal = calibration_table(150, seed=6, n_outliers=5)
-    fit = fit_calibration(cal.table, order=3)
-    t_post = calibration_posterior(cal.table, fit, seed=2, likelihood="student-t", max_time=None, max_steps=4000)
-    g_post = calibration_posterior(cal.table, fit, seed=2, max_time=None, max_steps=4000)
+    fit = fit_focus(cal.table, order=3)
+    t_post = focus_posterior(cal.table, fit, seed=2, likelihood="student-t", max_time=None, max_steps=4000)
+    g_post = focus_posterior(cal.table, fit, seed=2, max_time=None, max_steps=4000)
     assert t_post.info["df"] == 4.0 and t_post.log_likelihood.shape[-1] == 150
     g = np.linspace(*fit.height_range, 6)
     bt, bg = posterior_bands(t_post, fit, g, seed=0), posterior_bands(g_post, fit, g, seed=0)

@@ -1,6 +1,6 @@
 import numpy as np
 
-from microcal.focusstudy import outlier_study, sample_size_study, summarise
+from microcal.focus.study import outlier_study, sample_size_study, summarise
 
 
 def test_max_step_error_falls_with_sample_size_as_in_table1():

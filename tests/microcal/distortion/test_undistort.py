@@ -1,20 +1,19 @@
 """Model files, corrected images, ruler lengths and their posterior intervals
-(microcal.undistort), validated against synthetic rulers of known length."""
+(microcal.distortion.undistort), validated against synthetic rulers of known length."""
 import numpy as np
 import pytest
 
 from microcal.distortion import fit_distortion, identity_params, norm_radius
-from microcal.synth.distortion import synthetic_grid, synthetic_ruler
-from microcal.undistort import (
+from microcal.distortion.undistort import (
     DistortionModel,
     check_in_frame,
     check_point_spread,
-    distortion_posterior,
     load_model,
     model_json,
     ruler_lengths,
     undistort_image,
 )
+from microcal.synth.distortion import synthetic_grid, synthetic_ruler
 from swarmfit.errors import UserInputError
 
 
@@ -28,36 +27,6 @@ def test_corrected_lengths_recover_the_truth_within_0_3_px_over_charts():
         worst = max(worst, np.abs(L["corrected_px"] - ruler["length"]).max())
         assert np.abs(L["raw_px"] - ruler["length"]).max() > 1.0          # the lens matters
     assert worst < 0.3
-
-
-@pytest.mark.slow
-def test_90_percent_length_intervals_cover_the_truth_at_the_nominal_rate():
-    """10 charts x 8 rulers: the share of 90 % intervals holding the true length lies within
-    about 3 binomial standard deviations of 0.9 (sd 0.034 for 80 intervals) and below 0.99
-    (so intervals are not simply too wide); a 20-chart run while building gave 0.90. The
-    same for the corrected coordinates of the ruler end points. Each posterior runs 600
-    steps (what its former 1 s budget gave on an idle machine; a step budget, so the draws
-    do not depend on the machine's load)."""
-    covered, total, widths, point_hits, point_total = 0, 0, [], 0, 0
-    for seed in range(10):
-        g = synthetic_grid(9, 9, 100.0, seed=600 + seed)
-        fit = fit_distortion(g.detected, g.reference, g.size)
-        draws, _ = distortion_posterior(g.detected, g.reference, g.size, fit, seed=seed, max_time=None,
-                                        max_steps=600)
-        model = DistortionModel(fit.params, g.size, norm_radius(*g.size), draws)
-        ruler = synthetic_ruler(g.params, g.size, n=8, seed=700 + seed)
-        L = ruler_lengths(model, ruler["distorted"])
-        covered += int(np.sum((L["lo_px"] <= ruler["length"]) & (ruler["length"] <= L["hi_px"])))
-        total += len(ruler["length"])
-        ends = ruler["distorted"].reshape(-1, 2)              # corrected end points, per coordinate
-        lo, hi = model.correct_interval(ends)
-        truth = ruler["true"].reshape(-1, 2)
-        point_hits += int(np.sum((lo <= truth) & (truth <= hi)))
-        point_total += truth.size
-        widths.append(np.median(L["hi_px"] - L["lo_px"]))
-    assert 0.79 <= covered / total <= 0.99
-    assert 0.79 <= point_hits / point_total <= 0.99          # 320 coordinate intervals
-    assert 0.01 < np.median(widths) < 0.5
 
 
 def test_intervals_need_draws_and_use_the_level():

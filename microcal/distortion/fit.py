@@ -1,0 +1,260 @@
+"""The fits of the microscope paper's 15-parameter distortion model (:mod:`microcal.distortion.model`):
+:func:`fit_distortion` (one fit) and :func:`repeat_distortion` (seeded runs through the runner).
+
+Fits minimise the paper's loss (Ryan, Kuhn, Colreavy-Donnelly & Caraffini 2022, Appl. Sci. 12,
+7827, section 6, equation (21)): the sum over points of the squared distance between corrected
+detected points and reference points.
+
+Methods (:data:`METHODS`)
+-------------------------
+``"lm"`` (default)
+    Levenberg-Marquardt-type trust region (SciPy ``least_squares``, ``trf``) with the
+    analytic Jacobian (:func:`model_jacobian`), from the identity model, inside
+    :data:`LSQ_BOUNDS` (Table 10 widened tenfold).
+``"lm-fd"``
+    The same with a finite-difference Jacobian.
+``"pso"``
+    The paper's PSO, Table 9: 50 particles, c1 = 2.0, c2 = 0.2, w = 0.9, velocity clamped
+    at 20 % of Table 10's ranges, 25,000 cycles (``swarmfit`` preset ``"microscope-table9"``).
+``"cma"``
+    CMA-ES (pycma through swarmfit) in Table 10's box, as the paper's comparison (Table 12).
+
+Examples
+--------
+>>> from microcal.synth.distortion import synthetic_grid
+>>> g = synthetic_grid(rows=7, cols=7, pitch=120.0, seed=1)
+>>> fit = fit_distortion(g.detected, g.reference, g.size)
+>>> bool(fit.max_px_error < 0.3), fit.n_points
+(True, 49)
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+
+import swarmfit
+from swarmfit.errors import UserInputError
+from swarmfit.study import ProblemSpec, blas_one_thread
+
+from ..aliases import renamed
+from ..choices import DISTORTION_METHODS
+from .model import (
+    LSQ_BOUNDS,
+    PARAM_NAMES,
+    TABLE10_BOUNDS,
+    check_points,
+    distortion_problem,
+    identity_params,
+    point_errors,
+)
+
+__all__ = ["METHODS", "DistortionFit", "fit_distortion", "repeat_distortion"]
+
+METHODS = DISTORTION_METHODS
+__getattr__ = renamed(__name__, {"repeat_fits": "repeat_distortion"})
+
+
+@dataclass
+class DistortionFit:
+    """One fitted model.
+
+    Attributes
+    ----------
+    params : ndarray, shape (15,)
+        In :data:`PARAM_NAMES` order.
+    size : (int, int)
+    rho : float
+    method : str
+    loss : float
+        The paper's loss: sum of squared point errors.
+    max_px_error, mean_px_error : float
+        Largest and mean distance between corrected detections and the reference.
+    n_points : int
+    nfev : int
+    time_s : float
+    seed : int or None
+    result : swarmfit.Result
+    """
+
+    params: np.ndarray
+    size: tuple[int, int]
+    rho: float
+    method: str
+    loss: float
+    max_px_error: float
+    mean_px_error: float
+    n_points: int
+    nfev: int
+    time_s: float
+    seed: int | None = None
+    result: Any = field(default=None, repr=False)
+
+    def params_dict(self) -> dict[str, float]:
+        """The parameters by name.
+
+        Returns
+        -------
+        dict of str to float
+            :data:`PARAM_NAMES` -> value.
+        """
+        return {n: float(v) for n, v in zip(PARAM_NAMES, self.params)}
+
+    def at_bounds(self) -> list[str]:
+        """Parameters that ended on a bound of the method's box (poorly determined by the
+        points, e.g. k3 and k4 on a chart that covers only the middle of the field).
+
+        Returns
+        -------
+        list of str
+            Names (:data:`PARAM_NAMES`, ``h33`` excepted) of the parameters on a bound.
+
+        Examples
+        --------
+        >>> f = DistortionFit(identity_params(), (1920, 1080), 1100.1, "lm", 0, 0, 0, 10, 1, 0.0)
+        >>> f.params[11] = LSQ_BOUNDS[11, 1]
+        >>> f.at_bounds()
+        ['k3']
+        """
+        box = LSQ_BOUNDS if self.method.startswith("lm") else TABLE10_BOUNDS
+        tol = 1e-9 * (box[:, 1] - box[:, 0])
+        hit = (self.params <= box[:, 0] + tol) | (self.params >= box[:, 1] - tol)
+        return [n for n, h in zip(PARAM_NAMES, hit) if h and n != "h33"]
+
+
+def _method_call(method: str, max_iter: int | None, max_evals: int | None) -> tuple[str, dict, bool, bool]:
+    """``(swarmfit method, options, fix_h33, analytic jacobian)`` for one of :data:`METHODS`."""
+    if method == "lm":
+        return "scipy:least_squares", {"x_scale": "jac", "ftol": 1e-12, "xtol": 1e-12, "gtol": 1e-12}, True, True
+    if method == "lm-fd":
+        return "scipy:least_squares", {"x_scale": "jac", "ftol": 1e-12, "xtol": 1e-12, "gtol": 1e-12}, True, False
+    if method == "pso":
+        opts: dict[str, Any] = {"preset": "microscope-table9"}
+        if max_iter is not None:
+            opts["max_iter"] = int(max_iter)
+        return "pso", opts, False, False
+    if method == "cma":
+        return "cma", {}, False, False
+    raise UserInputError(f"--method: unknown distortion method {method!r}; known: {', '.join(METHODS)}")
+
+
+def _summarise(params, det, ref, size, rho, method, result, seed, elapsed) -> DistortionFit:
+    err = point_errors(params, det, ref, size)
+    return DistortionFit(params=params, size=size, rho=rho, method=method, loss=float(np.sum(err ** 2)),
+                         max_px_error=float(err.max()), mean_px_error=float(err.mean()),
+                         n_points=len(det), nfev=int(result.nfev), time_s=elapsed, seed=seed,
+                         result=result)
+
+
+def fit_distortion(detected: np.ndarray, reference: np.ndarray, size: Sequence[int], *,
+                   method: str = "lm", seed: int | np.random.Generator | None = None,
+                   max_iter: int | None = None, max_evals: int | None = None,
+                   x0: np.ndarray | None = None) -> DistortionFit:
+    """Fit the 15-parameter model mapping ``detected`` onto ``reference``.
+
+    Parameters
+    ----------
+    detected, reference : ndarray, shape (m, 2)
+        Distorted detections and reference positions (pixels), in the same order.
+    size : (int, int)
+        Image ``(width, height)``.
+    method : str
+        One of :data:`METHODS` (module docstring).
+    seed : int or Generator, optional
+        For PSO and CMA-ES (and the LM's start when ``x0="random"``).
+    max_iter : int, optional
+        PSO generations (default Table 9's 25,000).
+    max_evals : int, optional
+        Evaluation budget.
+    x0 : ndarray of 15 or "random", optional
+        Start of the least-squares fits (default the identity model).
+
+    Returns
+    -------
+    DistortionFit
+
+    Examples
+    --------
+    >>> from microcal.synth.distortion import synthetic_grid
+    >>> g = synthetic_grid(rows=6, cols=6, pitch=120.0, seed=2)
+    >>> fit = fit_distortion(g.detected, g.reference, g.size, method="lm-fd")
+    >>> fit.method, bool(fit.max_px_error < 0.3)
+    ('lm-fd', True)
+    """
+    det, ref = check_points(detected, reference)
+    size = (int(size[0]), int(size[1]))
+    name, options, fix_h33, analytic = _method_call(method, max_iter, max_evals)
+    problem = distortion_problem(det, ref, size, fix_h33=fix_h33, jacobian=analytic,
+                                 bounds=LSQ_BOUNDS if fix_h33 else None)
+    start = None
+    if fix_h33:
+        if isinstance(x0, str) and x0 == "random":
+            start = None
+        else:
+            start = (identity_params() if x0 is None else np.asarray(x0, dtype=float))[problem.extra["free"]]
+    t0 = time.perf_counter()
+    with blas_one_thread():  # small dense algebra: threads only contend
+        result = swarmfit.minimize(problem, method=name, seed=seed, options=options, x0=start,
+                                   max_evals=max_evals)
+    elapsed = time.perf_counter() - t0
+    params = problem.extra["to_full"](result.x)[0]
+    return _summarise(params, det, ref, size, problem.extra["rho"], method, result, result.seed, elapsed)
+
+
+def repeat_distortion(detected: np.ndarray, reference: np.ndarray, size: Sequence[int], *, method: str = "lm",
+                      runs: int = 10, seed: int = 0, max_iter: int | None = None,
+                      max_evals: int | None = None, executor: Any = "serial", n_workers: int | None = None,
+                      progress: bool = False, checkpoint: Any = None) -> tuple[list[DistortionFit], Any]:
+    """Repeated seeded fits (the paper's Tables 11, 12 and 14) through :func:`swarmfit.repeat`.
+
+    The least-squares methods start each run from a uniform random point of their box
+    (:data:`LSQ_BOUNDS`).
+
+    Parameters
+    ----------
+    detected, reference, size, method, max_iter, max_evals
+        As :func:`fit_distortion`.
+    runs : int
+    seed : int
+        Study seed.
+    executor, n_workers, progress, checkpoint
+        For :func:`swarmfit.repeat` (PSO methods only): where the runs go (the problem is sent
+        as a :class:`swarmfit.study.ProblemSpec`, built there), worker processes, a progress
+        bar, a :class:`swarmfit.runner.Checkpoint` saving each finished run.
+
+    Returns
+    -------
+    fits : list of DistortionFit
+        One per run, in run order.
+    study : swarmfit.study.StudyResult
+
+    Examples
+    --------
+    >>> from microcal.synth.distortion import synthetic_grid
+    >>> g = synthetic_grid(rows=5, cols=5, pitch=150.0, seed=3)
+    >>> fits, study = repeat_distortion(g.detected, g.reference, g.size, runs=2, seed=1)
+    >>> len(fits), bool(all(f.max_px_error < 0.3 for f in fits))
+    (2, True)
+    """
+    det, ref = check_points(detected, reference)
+    size = (int(size[0]), int(size[1]))
+    name, options, fix_h33, analytic = _method_call(method, max_iter, max_evals)
+    kwargs = {"detected": det, "reference": ref, "size": size, "fix_h33": fix_h33, "jacobian": analytic,
+              "bounds": LSQ_BOUNDS if fix_h33 else None}
+    problem = distortion_problem(**kwargs)
+    study = swarmfit.repeat([name], ProblemSpec(problem.name, distortion_problem, kwargs), runs=runs, seed=seed,
+                            max_evals=max_evals, options=options, keep_traces=False, executor=executor,
+                            n_workers=n_workers, progress=progress, checkpoint=checkpoint)
+    fits = []
+    for _, row in study.table.sort_values("run").iterrows():
+        params = problem.extra["to_full"](np.asarray(row["x"]))[0]
+        fits.append(_summarise(params, det, ref, size, problem.extra["rho"], method,
+                               _RowResult(int(row["nfev"])), int(row["seed"]), float(row["time_s"])))
+    return fits, study
+
+
+@dataclass
+class _RowResult:
+    nfev: int
