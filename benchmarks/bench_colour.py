@@ -44,17 +44,19 @@ def main(argv: list[str] | None = None) -> int:
 
     from microcal.colour import colour_metrics, fit_ccm, table5
     from microcal.synth.colour import colour_chart
+    from swarmfit.rng import child_seeds
 
     rows = {k: {"time": [], "err": [], "de": [], "named": 0}
             for k in ("pinv", "trimmed", "pso", "Cheung 2004", "Finlayson 2015")}
-    for i in range(n):
-        chart = colour_chart(seed=args.seed + i, glare=2)
+    pso_seeds = child_seeds(args.seed, "pso fits", n)
+    for i, chart_seed in enumerate(child_seeds(args.seed, "glare charts", n)):
+        chart = colour_chart(seed=chart_seed, glare=2)
         M, R = chart.measured, chart.reference
         clean = np.setdiff1d(np.arange(24), np.array(chart.glare_patches) - 1)
         for name in rows:
             if name in ("pinv", "trimmed", "pso"):
                 k = 0 if name == "pinv" else 2
-                t, fit = best_of(lambda: fit_ccm(M, R, name, k, seed=i), 1 if name == "pso" else 3)
+                t, fit = best_of(lambda: fit_ccm(M, R, name, k, seed=pso_seeds[i]), 1 if name == "pso" else 3)
                 pred = M @ fit.ccm.T
                 rows[name]["err"].append(np.max(np.abs(fit.ccm - chart.ccm)))
                 rows[name]["named"] += [d + 1 for d in fit.dropped] == chart.glare_patches

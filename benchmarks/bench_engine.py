@@ -34,7 +34,7 @@ import numpy as np
 from pyswarms_anchor import isolated_pyswarms
 
 import swarmfit
-from swarmfit.rng import spawn_seeds
+from swarmfit.rng import legacy_seed, spawn_seeds
 
 D = 30
 BOUNDS = [(-5.12, 5.12)] * D
@@ -68,7 +68,7 @@ def pyswarms_run(seed: int, particles: int, iters: int) -> tuple[float, int, flo
 
     lo, hi = np.full(D, -5.12), np.full(D, 5.12)
     with isolated_pyswarms() as ps:
-        np.random.seed(seed % 2**32)
+        np.random.seed(legacy_seed(seed))
         t0 = time.perf_counter()
         opt = ps.single.GlobalBestPSO(n_particles=particles, dimensions=D,
                                       options={"c1": 1.0, "c2": 1.0, "w": 0.85}, bounds=(lo, hi),

@@ -38,6 +38,8 @@ import time
 import numpy as np
 from pyswarms_anchor import isolated_pyswarms
 
+from swarmfit.rng import child_seeds, legacy_seed, spawn_seeds
+
 GOAL_MS = 20.0
 GOAL_SUCCESS = 0.99
 GOAL_SPEEDUP = 100.0
@@ -46,7 +48,6 @@ TOL = 1e-3
 
 def strokes(n: int, seed: int):
     from puttstat.synth.players import players, sample_player_params, synth_stroke
-    from swarmfit.rng import spawn_seeds
 
     names = [p.name for p in players()]
     out = []
@@ -72,13 +73,18 @@ def _time_ours(cloud, seed: int, repeats: int):
     return float(np.median(times)), fit
 
 
+def fit_seeds(seed: int, n: int) -> list[int]:
+    """The seed of every stroke's fits: ours in :func:`run_ours` and :func:`run_anchors`, and the anchors'."""
+    return child_seeds(seed, "stroke fits", n)
+
+
 def run_ours(clouds, seed: int, repeats: int = 3):
     from puttstat.fit import fit_stroke
 
     fit_stroke(clouds[0][1], seed=seed)  # warm-up (imports, caches)
     rows = []
-    for i, (_, c) in enumerate(clouds):
-        t, f = _time_ours(c, seed + i, repeats)
+    for (_, c), s in zip(clouds, fit_seeds(seed, len(clouds))):
+        t, f = _time_ours(c, s, repeats)
         rows.append({"time_s": t, "mse": f.mse, "nfev": f.nfev})
     return rows
 
@@ -86,13 +92,13 @@ def run_ours(clouds, seed: int, repeats: int = 3):
 def reference(clouds, seed: int):
     from puttstat.fit import reference_mse
 
-    return np.array([reference_mse(c.frame, c.x_cm, seed=seed + 1000 + 2 * i, effort=2)
-                     for i, (_, c) in enumerate(clouds)])
+    return np.array([reference_mse(c.frame, c.x_cm, seed=s, effort=2)
+                     for (_, c), s in zip(clouds, child_seeds(seed, "reference searches", len(clouds)))])
 
 
 def _pyswarms(problem, seed: int, iters: int = 200, particles: int = 500):
     with isolated_pyswarms() as ps:  # temporary working folder for its report.log
-        np.random.seed(seed % 2**32)
+        np.random.seed(legacy_seed(seed))
         opt = ps.single.GlobalBestPSO(n_particles=particles, dimensions=problem.dim,
                                       options={"c1": 0.5, "c2": 0.3, "w": 0.9},
                                       bounds=(problem.lower, problem.upper))
@@ -117,16 +123,16 @@ def run_anchors(clouds, seed: int, cap: float, repeats: int = 5):
     from puttstat import model
 
     rows = {k: [] for k in ("ours", *ANCHORS)}
-    for i, (_, c) in enumerate(clouds):
-        t, f = _time_ours(c, seed + i, repeats)
+    for (_, c), s in zip(clouds, fit_seeds(seed, len(clouds))):
+        t, f = _time_ours(c, s, repeats)
         rows["ours"].append({"time_s": t, "mse": f.mse})
         p = model.stroke_problem(c.frame, c.x_cm)
         for label, (method, opts) in ANCHORS.items():
             t0 = time.perf_counter()
             if method == "pyswarms":
-                fun = _pyswarms(p, seed + i)
+                fun = _pyswarms(p, s)
             else:
-                r = swarmfit.minimize(p, method=method, seed=seed + i, options=opts, max_time=cap)
+                r = swarmfit.minimize(p, method=method, seed=s, options=opts, max_time=cap)
                 fun = r.fun
             rows[label].append({"time_s": time.perf_counter() - t0, "mse": fun})
     return rows

@@ -61,9 +61,11 @@ def main(argv: list[str] | None = None) -> int:
     n_pso = 3 if args.quick else 10
 
     from microcal.synth.points import registration_case
+    from swarmfit.rng import child_seeds
     from swarmfit.study import blas_one_thread
 
-    cases = [registration_case(seed=args.seed + k) for k in range(n)]
+    cases = [registration_case(seed=s) for s in child_seeds(args.seed, "registration cases", n)]
+    fit_seeds = child_seeds(args.seed, "registration fits", n)
     methods = {"robust": (lambda a, b, s: _ours(a, b, "robust", s), n),
                "icp": (lambda a, b, s: _ours(a, b, "icp", s), n),
                "pycpd": (lambda a, b, s: _pycpd(a, b), n),
@@ -74,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
             ok, times = 0, []
             for k, case in enumerate(cases[:count]):
                 t0 = time.perf_counter()
-                apply = fn(case.a, case.b, k)
+                apply = fn(case.a, case.b, fit_seeds[k])
                 times.append(time.perf_counter() - t0)
                 err = np.sqrt(np.mean(np.sum((apply(case.a) - case.true_apply(case.a)) ** 2, axis=1)))
                 ok += err < 2.0

@@ -56,13 +56,20 @@ def strokes(n: int, seed: int):
     return out
 
 
+def posterior_seeds(seed: int, n: int) -> list[int]:
+    """The seed of every stroke's posterior, ours and the anchor's alike."""
+    from swarmfit.rng import child_seeds
+
+    return child_seeds(seed, "posteriors", n)
+
+
 def ours(fits, seed: int) -> list[dict]:
     from puttstat.posterior import stroke_posterior
 
     rows = []
-    for i, (name, fit) in enumerate(fits):
+    for (name, fit), s in zip(fits, posterior_seeds(seed, len(fits))):
         t0 = time.perf_counter()
-        post = stroke_posterior(fit, seed=seed + i)
+        post = stroke_posterior(fit, seed=s)
         rows.append({"player": name, "time_s": time.perf_counter() - t0, "converged": post.converged,
                      "tau": post.tau, "ess": post.ess, "steps": post.posterior.n_steps,
                      "readapt": int(post.info.get("readaptations", 0))})
@@ -74,10 +81,10 @@ def anchor(fits, seed: int, cap_s: float) -> list[dict]:
     from swarmfit.posterior import Schedule, sample_posterior
 
     rows = []
-    for i, (name, fit) in enumerate(fits):
+    for (name, fit), s in zip(fits, posterior_seeds(seed, len(fits))):
         p = stroke_problem(fit.frames, fit.x_cm, 3)
         t0 = time.perf_counter()
-        post = sample_posterior(p, x0=np.clip(fit.x, p.lower, p.upper), seed=seed + i, mode="full",
+        post = sample_posterior(p, x0=np.clip(fit.x, p.lower, p.upper), seed=s, mode="full",
                                 moves="stretch", max_draws=1000,
                                 schedule=Schedule(max_steps=10**6, max_time=cap_s))
         rows.append({"player": name, "time_s": time.perf_counter() - t0, "converged": post.converged,

@@ -36,6 +36,7 @@ from swarmfit.benchmarks import golf_rastrigin as gr
 from swarmfit.benchmarks.functions import rastrigin_fun
 from swarmfit.io import write_files_atomic
 from swarmfit.optimizers import resolve
+from swarmfit.rng import legacy_seed
 
 GOAL_MEDIAN = 10.0
 ANCHOR = "pyswarms GlobalBestPSO"
@@ -50,7 +51,7 @@ def pyswarms_trial(args: tuple[int, int, int, int, tuple[int, ...]]) -> tuple[li
     """
     seed, dim, particles, iterations, checkpoints = args
     with isolated_pyswarms() as ps:
-        np.random.seed(seed % 2**32)
+        np.random.seed(legacy_seed(seed))
         t0 = time.perf_counter()
         opt = ps.single.GlobalBestPSO(
             n_particles=particles, dimensions=dim, options={"c1": 1.0, "c2": 1.0, "w": 0.85},

@@ -34,6 +34,7 @@ import pandas as pd
 
 import swarmfit
 from swarmfit.benchmarks import rastrigin
+from swarmfit.rng import child_seed
 from swarmfit.runner import NO_DASHBOARD, NO_WORKER_PROFILER, single_threaded_blas
 
 GOAL_SPEEDUP = 1.8
@@ -59,7 +60,7 @@ def timed_on_cluster(n_workers: int, runs: int, max_evals: int, seed: int) -> tu
             LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, dashboard_address=None,
                          scheduler_kwargs=NO_DASHBOARD, silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:
-        _study(client, 1, 1000, seed + 1)                      # workers import swarmfit before the clock
+        _study(client, 1, 1000, child_seed(seed, "warm-up"))  # workers import swarmfit before the clock
         t0 = time.perf_counter()
         study = _study(client, runs, max_evals, seed)
         return time.perf_counter() - t0, study.table

@@ -51,6 +51,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from puttstat.study import run_study
     from puttstat.synth.study import synth_test_strokes, write_synth_study
+    from swarmfit.rng import child_seed
 
     missed = 0
     with tempfile.TemporaryDirectory() as tmp:
@@ -71,7 +72,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"    goal <= {GOAL_STUDY_S:.0f} s for 180 trials: {'met' if ok_a else 'MISSED'}")
         missed += not ok_a
 
-        cloud = synth_test_strokes(tmp / "query", players=["P1"], n_per_player=1, seed=args.seed + 99)[0][0]
+        query = synth_test_strokes(tmp / "query", players=["P1"], n_per_player=1,
+                                   seed=child_seed(args.seed, "query stroke"))
+        cloud = query[0][0]
         exe = Path(sys.executable).with_name("puttstat")
         cmd = [str(exe)] if exe.exists() else [sys.executable, "-c", "import sys; from puttstat.cli import main; "
                                                                      "sys.exit(main())"]

@@ -40,7 +40,7 @@ import pandas as pd
 
 from swarmfit.compare import akaike_weights, information_criteria, loo, loo_compare
 from swarmfit.errors import UserInputError
-from swarmfit.rng import make_rng, spawn_seeds
+from swarmfit.rng import legacy_seed, make_rng, spawn_seeds
 
 from .fit import fit_stroke
 from .model import MAX_COMPONENTS
@@ -218,7 +218,7 @@ def compare_stroke_models(cloud, max_components: int = MAX_COMPONENTS, *, seed: 
     info: dict[str, Any] = {}
     if posts:
         names = {k: f"K{k}" for k in posts}
-        cmp = loo_compare({names[k]: posts[k].posterior for k in posts}, method="stacking", seed=seed_int % (2**32))
+        cmp = loo_compare({names[k]: posts[k].posterior for k in posts}, method="stacking", seed=legacy_seed(seed_int))
         table["elpd_loo"] = [float(cmp.loc[names[k], "elpd_loo"]) for k in table.index]
         table["elpd_se"] = [float(cmp.loc[names[k], "se"]) for k in table.index]
         table["p_loo"] = [float(cmp.loc[names[k], "p_loo"]) for k in table.index]

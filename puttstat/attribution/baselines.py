@@ -15,6 +15,8 @@ import warnings
 
 import numpy as np
 
+from swarmfit.rng import legacy_seed
+
 __all__ = ["BASELINES", "QDA_RANK_TOL", "baseline_estimators", "baseline_proba"]
 
 #: the baselines' names, as in ``evaluation.json``
@@ -58,7 +60,7 @@ def baseline_estimators(seed=0) -> dict:
     from sklearn.pipeline import make_pipeline
     from sklearn.preprocessing import StandardScaler
 
-    inner = StratifiedKFold(3, shuffle=True, random_state=int(seed) % (2**32))
+    inner = StratifiedKFold(3, shuffle=True, random_state=legacy_seed(seed))
     qda = GridSearchCV(QuadraticDiscriminantAnalysis(solver="eigen", tol=QDA_RANK_TOL),
                        {"shrinkage": [0.03, 0.1, 0.3, 0.6, 0.9]}, scoring="neg_log_loss", cv=inner)
     return {

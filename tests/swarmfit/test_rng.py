@@ -15,11 +15,8 @@ SCANNED = ("swarmfit", "puttstat", "microcal", "reports", "benchmarks", "example
 ALLOWED = {"swarmfit/rng.py"}
 #: files still deriving seeds by arithmetic, converted one commit at a time (issue 19 item 4)
 PENDING: set[str] = {
-    "puttstat/fit.py", "puttstat/study.py", "puttstat/model_selection.py", "puttstat/attribution/baselines.py",
-    "puttstat/attribution/evaluation.py", "puttstat/cli/demo_run.py", "microcal/cli/demo_run.py",
-    "examples/make_inputs.py", "benchmarks/bench_colour.py", "benchmarks/bench_engine.py",
-    "benchmarks/bench_fit.py", "benchmarks/bench_points.py", "benchmarks/bench_posterior.py",
-    "benchmarks/bench_rastrigin.py", "benchmarks/bench_scaleout.py", "benchmarks/bench_study.py",
+    "puttstat/fit.py", "puttstat/study.py", "puttstat/attribution/evaluation.py", "puttstat/cli/demo_run.py",
+    "microcal/cli/demo_run.py", "examples/make_inputs.py",
 }
 
 
