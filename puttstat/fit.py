@@ -34,6 +34,7 @@ import numpy as np
 import swarmfit
 from swarmfit.errors import UserInputError
 from swarmfit.result import Result
+from swarmfit.rng import child_seed
 
 from . import model
 from .cloud import agree_fps, read_cloud
@@ -435,7 +436,8 @@ def reference_mse(frames, x_cm, components: int = 3, seed: int = 0, effort: int 
     components : int
         Sinusoids of the model.
     seed : int
-        Seed of both searches.
+        Seed of the dense search; the Kronecker search's is its child ``"kronecker search"``
+        (:func:`swarmfit.rng.child_seed`).
     effort : int
         Multiplies the grid sizes.
     fps : float
@@ -456,7 +458,7 @@ def reference_mse(frames, x_cm, components: int = 3, seed: int = 0, effort: int 
     problem = model.stroke_problem(frames, x_cm, components, fps=fps)
     dense = swarmfit.minimize(problem, method="varpro", seed=seed,
                               options={"n_init": 4096 * effort, "n_polish": 8})
-    full = swarmfit.minimize(problem, method="varpro", seed=seed + 1,
+    full = swarmfit.minimize(problem, method="varpro", seed=child_seed(seed, "kronecker search"),
                              options={"search": "kronecker", "n_init": 2048 * effort, "n_polish": 8,
                                       "polish": "full", "final_max_nfev": 1500})
     return float(min(dense.fun, full.fun))

@@ -74,7 +74,7 @@ import numpy as np
 
 from swarmfit.errors import UserInputError
 from swarmfit.io import atomic_dir, write_json_atomic
-from swarmfit.rng import make_rng, spawn_seeds
+from swarmfit.rng import child_seeds, make_rng, spawn_seeds
 from swarmfit.runner import Checkpoint
 
 from .attribution.evaluation import evaluate_attribution, evaluate_unknown
@@ -306,14 +306,15 @@ def trial_signatures(usable: dict[str, list[TrialRecord]], fps: float, rule: str
     rate : float
         False-flag rate of the calibrated rule.
     seed : int
-        The study seed (the calibrated rule's simulated cutoffs).
+        The study seed; player ``i`` (in the order of ``usable``) simulates the calibrated rule's
+        cutoffs from ``child_seeds(seed, "calibrated outlier cutoffs", len(usable))[i]``.
 
     Returns
     -------
     list of puttstat.signature.PlayerSignature
     """
     signatures = []
-    for (p, rows), s in zip(usable.items(), spawn_seeds(seed + 1, len(usable))):
+    for (p, rows), s in zip(usable.items(), child_seeds(seed, "calibrated outlier cutoffs", len(usable))):
         params = np.array([r.params for r in rows])
         phases = {k: np.array([r.phases[k] for r in rows]) for k in rows[0].phases}
         paper = paper_outliers(params)

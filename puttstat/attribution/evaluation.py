@@ -17,7 +17,7 @@ from typing import Sequence
 import numpy as np
 
 from swarmfit.errors import UserInputError
-from swarmfit.rng import make_rng
+from swarmfit.rng import child_seeds, make_rng
 
 from .baselines import baseline_estimators, baseline_proba
 from .calibration import REPORT_PROBA_CLIP, stroke_log_loss
@@ -151,6 +151,13 @@ def _cross_validated_baselines(X, yi, folds, k: int, C: int, seed: int) -> dict:
     return out
 
 
+def _fold_model_seeds(seed: int, k: int) -> list[int]:
+    """The seeds of the models trained on the ``k`` folds (and of the baseline beside each):
+    ``child_seeds(seed, "fold models", k)``, the same in :func:`evaluate_attribution` and
+    :func:`evaluate_unknown`, so both hold out the same models."""
+    return child_seeds(seed, "fold models", k)
+
+
 def evaluate_attribution(X, y, X_cov=None, *, n_splits: int = 5, seed=0, baselines: bool = True,
                          feature_names: Sequence[str] | None = None, **model_options) -> dict:
     """Stratified ``n_splits``-fold cross-validation of the attribution model and the
@@ -167,7 +174,8 @@ def evaluate_attribution(X, y, X_cov=None, *, n_splits: int = 5, seed=0, baselin
     n_splits : int
         Folds (reduced to the smallest class size).
     seed : int or Generator
-        Folds, and the seeds of the models trained on them.
+        Folds, and the seeds of the models trained on them (fold ``f``'s is
+        ``child_seeds(seed, "fold models", k)[f]``, :func:`swarmfit.rng.child_seeds`).
     baselines : bool
         Evaluate the baselines too.
     feature_names : sequence of str, optional
@@ -200,10 +208,10 @@ def evaluate_attribution(X, y, X_cov=None, *, n_splits: int = 5, seed=0, baselin
     folds = stratified_folds(yi, k, seed_int)
     proba = np.empty((len(X), C))
     unknown = np.zeros(len(X), dtype=bool)
-    for f in range(k):
+    for f, fold_seed in enumerate(_fold_model_seeds(seed_int, k)):
         tr, te = folds != f, folds == f
         m = fit_attribution(X[tr], yi[tr], None if X_cov is None else X_cov[tr],
-                            feature_names=feature_names, seed=seed_int + f, **model_options)
+                            feature_names=feature_names, seed=fold_seed, **model_options)
         xc = None if X_cov is None else X_cov[te]
         proba[te] = m.predict_proba(X[te], xc)
         unknown[te] = m.is_unknown(X[te], xc)
@@ -319,14 +327,14 @@ def _held_out_false_flags(X, yi, X_cov, folds, k: int, seed_int: int, rate: floa
     covariance is singular: too few strokes for the features)."""
     ours = np.zeros(len(X), dtype=bool)
     base = np.zeros(len(X), dtype=bool)
-    for f in range(k):
+    for f, fold_seed in enumerate(_fold_model_seeds(seed_int, k)):
         tr, te = folds != f, folds == f
         m = fit_attribution(X[tr], yi[tr], None if X_cov is None else X_cov[tr],
-                            feature_names=feature_names, seed=seed_int + f, **model_options)
+                            feature_names=feature_names, seed=fold_seed, **model_options)
         ours[te] = m.is_unknown(X[te], None if X_cov is None else X_cov[te])
         if base is not None:
             try:
-                base[te] = pooled_mahalanobis_unknown(X[tr], yi[tr], X[te], rate=rate, seed=seed_int + f)[1]
+                base[te] = pooled_mahalanobis_unknown(X[tr], yi[tr], X[te], rate=rate, seed=fold_seed)[1]
             except np.linalg.LinAlgError:
                 base = None
     return ours, base

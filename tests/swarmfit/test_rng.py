@@ -15,8 +15,7 @@ SCANNED = ("swarmfit", "puttstat", "microcal", "reports", "benchmarks", "example
 ALLOWED = {"swarmfit/rng.py"}
 #: files still deriving seeds by arithmetic, converted one commit at a time (issue 19 item 4)
 PENDING: set[str] = {
-    "puttstat/fit.py", "puttstat/study.py", "puttstat/attribution/evaluation.py", "puttstat/cli/demo_run.py",
-    "microcal/cli/demo_run.py", "examples/make_inputs.py",
+    "puttstat/cli/demo_run.py", "microcal/cli/demo_run.py", "examples/make_inputs.py",
 }
 
 
