@@ -35,7 +35,7 @@ from pyswarms_anchor import isolated_pyswarms
 from swarmfit.benchmarks import golf_rastrigin as gr
 from swarmfit.benchmarks.functions import rastrigin_fun
 from swarmfit.io import write_files_atomic
-from swarmfit.optimizers import resolve
+from swarmfit.optimisers import resolve
 from swarmfit.rng import legacy_seed
 
 GOAL_MEDIAN = 10.0

@@ -61,7 +61,7 @@ import pandas as pd
 import swarmfit
 from swarmfit.errors import Interrupted, UserInputError
 from swarmfit.io import check_writable, write_json_atomic
-from swarmfit.optimizers import resolve
+from swarmfit.optimisers import resolve
 from swarmfit.outputs import record_entries
 from swarmfit.runner import Checkpoint, dask_client
 from swarmfit.study import combine

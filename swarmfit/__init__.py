@@ -2,7 +2,7 @@
 counting, repeated seeded studies, posteriors seeded from the swarm and model comparison.
 It imports nothing of puttstat, microcal or reports.
 
-``minimize`` (:mod:`swarmfit.api`) runs any method of :mod:`swarmfit.optimizers` (``pso``,
+``minimize`` (:mod:`swarmfit.api`) runs any method of :mod:`swarmfit.optimisers` (``pso``,
 ``dpso``, ``clpso``, ``pattern``, ``gradient``, ``nelder-mead``, ``cma``, ``nlopt:*``,
 ``scipy:*``, ``varpro``, ``random``) on a :class:`Problem` (:mod:`swarmfit.problem`; a plain
 vectorised function and bounds are wrapped by :func:`as_problem`) through the one
@@ -26,7 +26,7 @@ manifests, outputs apart from inputs), :mod:`~swarmfit.rng`, :mod:`~swarmfit.err
 
 Old names kept for one release, each a thin module that warns (``DeprecationWarning``) and names the
 new one: :mod:`swarmfit.executors` (now :mod:`~swarmfit.study_payload`), :mod:`swarmfit.targets` (now
-:mod:`~swarmfit.densities`).
+:mod:`~swarmfit.densities`), :mod:`swarmfit.optimizers` (now :mod:`~swarmfit.optimisers`: one spelling).
 
 Examples
 --------

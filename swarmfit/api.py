@@ -7,7 +7,7 @@ import numpy as np
 
 from .errors import ObjectiveError, StopSearch, UserInputError
 from .evaluation import Evaluator
-from .optimizers import resolve
+from .optimisers import resolve
 from .problem import Problem, as_problem
 from .result import Result
 from .rng import make_rng

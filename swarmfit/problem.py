@@ -83,7 +83,7 @@ class LinearPart:
         A sinusoid ``a sin(bt + c) = a cos c sin bt + a sin c cos bt`` with ``0 <= a <= R``
         is the group ``(a cos c, a sin c)`` with radius ``R``: the full problem's box on
         ``a`` is then exactly this ball, and variable projection solves the constrained
-        linear problem (:func:`swarmfit.optimizers.varpro.project`). Pairs are disjoint.
+        linear problem (:func:`swarmfit.optimisers.varpro.project`). Pairs are disjoint.
     design_derivative : callable, optional
         ``design_derivative(theta, A) -> dA`` of shape ``(n, k, m, p)``: the derivative of
         the design of a batch ``theta[n, k]`` (``A`` is its design, passed to save work)
@@ -100,7 +100,7 @@ class LinearPart:
         For each design column, the one nonlinear parameter it depends on (``-1``: none),
         e.g. ``[0, 0, 1, 1]`` for ``sin(b_1 t), cos(b_1 t), sin(b_2 t), cos(b_2 t)``. Then a
         grid of ``theta`` can be screened from inner products of columns alone
-        (:func:`swarmfit.optimizers.varpro` ``search="grid"``).
+        (:func:`swarmfit.optimisers.varpro` ``search="grid"``).
     in_box : bool
         Whether ``to_full(theta, beta)`` lies in the problem's box (to rounding) whenever
         ``theta`` is within ``theta_bounds`` and every norm bound holds -- true for

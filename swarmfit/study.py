@@ -48,7 +48,7 @@ import pandas as pd
 from .errors import UserInputError
 from .execution import Execution
 from .io import atomic_path
-from .optimizers import resolve
+from .optimisers import resolve
 from .problem import Problem
 from .rng import make_rng, spawn_seeds
 from .runner import Checkpoint, Unit, blas_one_thread, is_dask_client, run_units, safe_key

@@ -144,7 +144,7 @@ def _class_gaps(qualname: str, cls) -> dict[str, list[str]]:
 
 
 def _private_home(obj) -> bool:
-    """Defined in one of our private modules (``swarmfit.optimizers._swarm``): public where exported."""
+    """Defined in one of our private modules (``swarmfit.optimisers._swarm``): public where exported."""
     parts = str(getattr(obj, "__module__", "")).split(".")
     return parts[0] in PACKAGES and any(part.startswith("_") for part in parts)
 

@@ -35,7 +35,7 @@ import math
 from swarmfit.cli.framework import declare_paths, examples, is_quiet, note
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
-from swarmfit.optimizers import resolve
+from swarmfit.optimisers import resolve
 from swarmfit.runner import add_execution_options, execution_from_args
 
 

@@ -32,7 +32,7 @@ import pandas as pd
 
 from ..errors import UserInputError
 from ..io import write_files_atomic
-from ..optimizers import resolve
+from ..optimisers import resolve
 from ..study import repeat, table_for_csv
 from .functions import rastrigin
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import json
 
-from ..optimizers import available_methods, method_families
+from ..optimisers import available_methods, method_families
 from .framework import examples
 
 

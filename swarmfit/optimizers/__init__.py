@@ -1,193 +1,39 @@
-"""Registry of optimisation methods, named by strings.
-
-Each family lives in its own module and is imported only when one of its methods is
-asked for (so optional dependencies cost nothing until used). A module provides
-
-``run(ev, *, rng, x0, options, algorithm) -> str | None``
-
-where ``ev`` is a :class:`swarmfit.evaluation.Evaluator` (the only way to evaluate the
-objective), ``rng`` the run's :class:`numpy.random.Generator`, ``x0`` an optional start,
-``options`` the user's dict, and ``algorithm`` the part after the colon of a name such
-as ``"nlopt:GN_CRS2_LM"`` (``None`` otherwise). ``run`` updates ``ev.nit`` and
-``ev.set_population`` as it goes and returns its own stop reason (``"converged"``,
-``"max_iter"``), or lets :class:`~swarmfit.errors.StopSearch` propagate.
+"""Deprecated name of :mod:`swarmfit.optimisers` (one spelling of optimiser in our own names): kept for
+one release. ``swarmfit.optimizers`` and each of its modules (``swarmfit.optimizers.pso``, ...) are the
+modules of :mod:`swarmfit.optimisers` themselves, with a DeprecationWarning naming the new package.
 """
-from __future__ import annotations
-
 import importlib
-from dataclasses import dataclass
-from typing import Any
+import importlib.abc
+import importlib.util
+import sys
+import warnings
 
-from ..errors import UserInputError
+from ..optimisers import *  # noqa: F401,F403  (the registry's names)
+from ..optimisers import __all__  # noqa: F401
 
-__all__ = ["MethodSpec", "resolve", "available_methods", "method_families", "merge_options"]
+_OLD, _NEW = __name__, __name__.replace("optimizers", "optimisers")
 
-#: plain method names -> (module, algorithm passed to ``run``)
-_NAMED: dict[str, tuple[str, str | None]] = {
-    "random": ("random_search", None),
-    "pso": ("pso", None),
-    "dpso": ("dpso", None),
-    "clpso": ("pso", "clpso"),
-    "pattern": ("pattern", None),
-    "gradient": ("scipy", "gradient"),
-    "nelder-mead": ("scipy", "nelder-mead"),
-    "cma": ("cma", None),
-    "varpro": ("varpro", None),
-}
-#: prefixes "family:ALGORITHM" -> module
-_PREFIXED: dict[str, str] = {
-    "nlopt": "nlopt",
-    "scipy": "scipy",
-    "cma": "cma",
-}
+warnings.warn(f"{_OLD} is deprecated (kept for one release): import {_NEW}", DeprecationWarning, stacklevel=2)
 
 
-@dataclass(frozen=True)
-class MethodSpec:
-    """A resolved method: its name, module and algorithm.
+class _RenamedModules(importlib.abc.MetaPathFinder, importlib.abc.Loader):
+    """``import swarmfit.optimizers.X`` gives the module ``swarmfit.optimisers.X`` (one module object, so
+    its classes and functions are the same objects under both names)."""
 
-    Attributes
-    ----------
-    name : str
-        The method name as given (``"nlopt:LN_SBPLX"``).
-    module : str
-        Module under :mod:`swarmfit.optimizers` that runs it.
-    algorithm : str or None
-        The part after the colon, if any.
-    """
+    def find_spec(self, fullname, path=None, target=None):
+        if fullname.startswith(_OLD + ".") and importlib.util.find_spec(_NEW + fullname[len(_OLD):]) is not None:
+            return importlib.util.spec_from_loader(fullname, self)
+        return None
 
-    name: str
-    module: str
-    algorithm: str | None
+    def create_module(self, spec):
+        module = importlib.import_module(_NEW + spec.name[len(_OLD):])
+        spec.loader_state = module.__spec__    # the import machinery sets __spec__ to the old name's
+        return module
 
-    def load(self):
-        """Load.
-
-        Returns
-        -------
-        object
-        """
-        return importlib.import_module(f"{__name__}.{self.module}")
-
-    def run(self, ev, *, rng, x0, options) -> str | None:
-        """Run.
-
-        Parameters
-        ----------
-        ev : Evaluator
-            The run's evaluator (every evaluation goes through it).
-        rng : numpy.random.Generator
-            The run's randomness.
-        x0 : ndarray or None
-            Optional start point.
-        options : dict or None
-            Method options (see the module's ``DEFAULTS``).
-
-        Returns
-        -------
-        str | None
-        """
-        mod = self.load()
-        check = getattr(mod, "check_algorithm", None)
-        if check is not None:
-            check(self.algorithm)
-        return mod.run(ev, rng=rng, x0=x0, options=options, algorithm=self.algorithm)
+    def exec_module(self, module):
+        """The module ran under its new name already: give it back its own spec."""
+        module.__spec__ = module.__spec__.loader_state
 
 
-def resolve(method: str) -> MethodSpec:
-    """Map a method name to its :class:`MethodSpec`; unknown names raise a clear error.
-
-    Parameters
-    ----------
-    method : str
-        Method name.
-
-    Returns
-    -------
-    MethodSpec
-
-    Examples
-    --------
-    >>> resolve("nlopt:GN_CRS2_LM").algorithm
-    'GN_CRS2_LM'
-    >>> resolve("simulated-annealing")
-    Traceback (most recent call last):
-    ...
-    swarmfit.errors.UserInputError: method: unknown method 'simulated-annealing'; known: random, ..., cma:<ALGORITHM>
-    """
-    if not isinstance(method, str) or not method:
-        raise UserInputError(f"method: expected a method name string, got {method!r}")
-    if method in _NAMED:
-        module, algorithm = _NAMED[method]
-        return MethodSpec(method, module, algorithm)
-    family, sep, algorithm = method.partition(":")
-    if sep and family in _PREFIXED and algorithm:
-        return MethodSpec(method, _PREFIXED[family], algorithm)
-    known = ", ".join(_NAMED) + ", or " + ", ".join(f"{p}:<ALGORITHM>" for p in _PREFIXED)
-    raise UserInputError(f"method: unknown method {method!r}; known: {known}")
-
-
-def available_methods() -> list[str]:
-    """Plain method names (prefixed families accept any algorithm of theirs).
-
-    Returns
-    -------
-    list[str]
-    """
-    return list(_NAMED)
-
-
-def method_families() -> list[str]:
-    """Prefixes of the method families named ``PREFIX:<ALGORITHM>``.
-
-    Returns
-    -------
-    list of str
-        The prefixes, e.g. ``"nlopt"`` for ``"nlopt:GN_CRS2_LM"``.
-
-    Examples
-    --------
-    >>> method_families()
-    ['nlopt', 'scipy', 'cma']
-    """
-    return list(_PREFIXED)
-
-
-def merge_options(defaults: dict[str, Any], options: dict[str, Any] | None, method: str,
-                  presets: dict[str, dict[str, Any]] | None = None) -> dict[str, Any]:
-    """Defaults, then a named ``preset`` (``options["preset"]``), then the user's options.
-
-    Unknown keys raise a clear error naming the method and the valid keys.
-
-    Parameters
-    ----------
-    defaults : dict[str, Any]
-    options : dict[str, Any] | None
-        Method options (see the module's ``DEFAULTS``).
-    method : str
-        Method name.
-    presets : dict[str, dict[str, Any]] | None
-
-    Returns
-    -------
-    dict[str, Any]
-
-    Examples
-    --------
-    >>> merge_options({"w": 0.7, "n": 10}, {"n": 20}, "pso")
-    {'w': 0.7, 'n': 20}
-    """
-    opts = dict(options or {})
-    out = dict(defaults)
-    preset = opts.pop("preset", None)
-    if preset is not None:
-        if not presets or preset not in presets:
-            raise UserInputError(f"options.preset: {method} has no preset {preset!r}; "
-                                 f"known: {', '.join(sorted(presets or {})) or 'none'}")
-        out.update(presets[preset])
-    unknown = sorted(set(opts) - set(out))
-    if unknown:
-        raise UserInputError(f"options: {method} does not take {', '.join(map(repr, unknown))}; "
-                             f"valid: {', '.join(sorted(out))}")
-    out.update(opts)
-    return out
+if not any(isinstance(f, _RenamedModules) for f in sys.meta_path):
+    sys.meta_path.append(_RenamedModules())

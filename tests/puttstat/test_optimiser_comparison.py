@@ -4,7 +4,7 @@ import pytest
 from puttstat.optimiser_comparison import ITERATIONS, METHODS, PAPER_METHODS, compare_optimisers
 from puttstat.synth.players import player_params, synth_stroke
 from swarmfit.errors import UserInputError
-from swarmfit.optimizers import resolve
+from swarmfit.optimisers import resolve
 
 
 def test_method_table_covers_paper_and_anchors():

@@ -46,8 +46,8 @@ LEAST_SQUARES = {"scipy:least_squares", "scipy:least_squares-multistart"}
 def _needs_module(method):
     """pso/dpso are written in parallel; skip (with the reason) until their module exists."""
     name = method.split(":")[0]
-    if name in ("pso", "dpso") and importlib.util.find_spec(f"swarmfit.optimizers.{name}") is None:
-        return pytest.mark.skip(reason=f"swarmfit/optimizers/{name}.py is not there yet")
+    if name in ("pso", "dpso") and importlib.util.find_spec(f"swarmfit.optimisers.{name}") is None:
+        return pytest.mark.skip(reason=f"swarmfit/optimisers/{name}.py is not there yet")
     return ()
 
 

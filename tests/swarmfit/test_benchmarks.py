@@ -118,7 +118,7 @@ def test_coco_ecdf_is_a_monotone_fraction_and_counts_pairs():
 
 
 def _good_local_method():
-    from swarmfit.optimizers import resolve
+    from swarmfit.optimisers import resolve
 
     for name in ("nlopt:LN_BOBYQA", "nelder-mead", "nlopt:LN_NELDERMEAD", "cma", "pso"):
         try:

@@ -6,7 +6,7 @@ import pytest
 
 import swarmfit
 from swarmfit.errors import UserInputError
-from swarmfit.optimizers.cma import default_popsize
+from swarmfit.optimisers.cma import default_popsize
 
 B = [(-5.12, 5.12)] * 5
 B3 = [(-5.12, 5.12)] * 3  # pycma costs ~3 ms per generation: restart tests stay small
@@ -144,7 +144,7 @@ def test_recombination_weights_set_the_population_and_are_refused_with_restarts(
 def test_the_vectorised_bound_transform_is_pycmas():
     from cma.transformations import BoxConstraintsLinQuadTransformation
 
-    from swarmfit.optimizers.cma import linquad_into_unit_box, linquad_inverse
+    from swarmfit.optimisers.cma import linquad_into_unit_box, linquad_inverse
 
     G = np.random.default_rng(0).normal(0.5, 3.0, size=(500, 4))
     ref = BoxConstraintsLinQuadTransformation([[0.0, 1.0]] * 4)

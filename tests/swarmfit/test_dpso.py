@@ -6,8 +6,8 @@ import pytest
 
 import swarmfit
 from swarmfit.errors import UserInputError
-from swarmfit.optimizers import dpso
-from swarmfit.optimizers.dpso import (
+from swarmfit.optimisers import dpso
+from swarmfit.optimisers.dpso import (
     Swarm,
     append_swarms,
     counter_reset,

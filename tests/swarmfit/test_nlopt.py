@@ -6,7 +6,7 @@ import pytest
 import swarmfit
 from swarmfit.errors import ObjectiveError, UserInputError
 from swarmfit.evaluation import Evaluator
-from swarmfit.optimizers.nlopt import DEFAULT_CALLS_PER_DIM, algorithm_names, central_value_and_grad, check_algorithm
+from swarmfit.optimisers.nlopt import DEFAULT_CALLS_PER_DIM, algorithm_names, central_value_and_grad, check_algorithm
 from swarmfit.problem import Problem
 
 B3 = [(-2.0, 2.0)] * 3

@@ -4,7 +4,7 @@ import pytest
 
 import swarmfit
 from swarmfit.errors import UserInputError
-from swarmfit.optimizers.pattern import latin_hypercube
+from swarmfit.optimisers.pattern import latin_hypercube
 
 B = [(-5.0, 5.0)] * 4
 

@@ -6,8 +6,8 @@ from hypothesis import strategies as st
 
 import swarmfit
 from swarmfit.errors import UserInputError
-from swarmfit.optimizers import merge_options, pso
-from swarmfit.optimizers._swarm import apply_walls, move, ring_best, velocity_limit
+from swarmfit.optimisers import merge_options, pso
+from swarmfit.optimisers._swarm import apply_walls, move, ring_best, velocity_limit
 
 
 def sphere(X):

@@ -4,7 +4,7 @@ import pytest
 
 import swarmfit
 from swarmfit.errors import ObjectiveError, UserInputError
-from swarmfit.optimizers.scipy import algorithm_names
+from swarmfit.optimisers.scipy import algorithm_names
 from swarmfit.problem import Problem
 
 B3 = [(-2.0, 2.0)] * 3

@@ -3,7 +3,7 @@ import pytest
 
 import swarmfit
 from swarmfit.errors import UserInputError
-from swarmfit.optimizers import varpro, varpro_polish, varpro_projection
+from swarmfit.optimisers import varpro, varpro_polish, varpro_projection
 from swarmfit.problem import LinearPart, Problem
 
 T = np.linspace(0, 2, 60)
@@ -141,7 +141,7 @@ def test_polish_crosses_phase_wrap_with_canonical_hook():
 
 
 def test_grid_sizes_give_about_the_target_count_with_equal_spacing():
-    from swarmfit.optimizers.varpro import grid_combinations, grid_sizes
+    from swarmfit.optimisers.varpro import grid_combinations, grid_sizes
 
     widths = np.array([0.03, 0.05, 0.05])
     for n in (64, 512, 2000):

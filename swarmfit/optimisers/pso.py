@@ -276,7 +276,7 @@ def run(ev, *, rng: np.random.Generator, x0=None, options=None, algorithm=None) 
     walls
         ``"absorb"`` (default: saturate the position, zero that velocity component, as in
         the microscope paper section 2.2), ``"reflect"``, ``"random"`` or ``"fly"`` (see
-        :mod:`swarmfit.optimizers._swarm`).
+        :mod:`swarmfit.optimisers._swarm`).
     max_iter
         Maximum generations (evaluated swarms, the first included); stop reason
         ``"max_iter"``. Without ``max_iter`` and without ``max_evals`` it is 1000.
@@ -439,7 +439,7 @@ def run_clpso(ev, *, rng: np.random.Generator, x0=None, options=None) -> str | N
     the run (``max_iter`` generations or ``max_evals`` evaluations), c = 1.49445,
     Vmax = 0.2 x range, 40 particles (the paper's 30-D setting). As in the paper a
     particle outside the box is not evaluated and cannot update its personal best
-    (``walls="fly"``; the other walls of :mod:`swarmfit.optimizers._swarm` are
+    (``walls="fly"``; the other walls of :mod:`swarmfit.optimisers._swarm` are
     selectable). All particles are evaluated in one evaluator call per generation.
 
     Options: ``particles``, ``w``, ``w_end``, ``c``, ``refresh_gap``, ``pc_min``,

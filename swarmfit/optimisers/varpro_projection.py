@@ -1,7 +1,7 @@
 """Variable projection's linear algebra: for a batch of ``theta``, the projected least
 squares ``beta`` (ridge-stabilised normal equations) with norm-bounded pairs capped on their
 circle until the point is feasible, and the projected points' accounting through the
-evaluator. Used by :mod:`swarmfit.optimizers.varpro`; described there.
+evaluator. Used by :mod:`swarmfit.optimisers.varpro`; described there.
 """
 from __future__ import annotations
 
@@ -127,7 +127,7 @@ class Projection:
     ``beta`` (free ones exact given the capped ones), the free columns and the matrix ``G``
     of their normal equations (identity rows for capped columns); with the design ``A``
     also the residuals ``r = A beta - y``. ``gram=(G0, g0)`` builds one from normal
-    equations alone (the grid stage of :mod:`swarmfit.optimizers.varpro`); its cost is then the quadratic form.
+    equations alone (the grid stage of :mod:`swarmfit.optimisers.varpro`); its cost is then the quadratic form.
 
     Parameters
     ----------

@@ -1,7 +1,7 @@
 """The swarms of Darwinian PSO and their operations: a collection of swarms as flat
 arrays with segment offsets, particle spawning and killing, swarm rewards and punishments,
 deletion and spawning of swarms (golf paper, Sect. 5.2; Tillett et al. 2005). Used by
-:mod:`swarmfit.optimizers.dpso`.
+:mod:`swarmfit.optimisers.dpso`.
 """
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """Shared particle-swarm machinery: one velocity/position update and one wall handler.
 
-Used by :mod:`swarmfit.optimizers.pso` (including its CLPSO variant) and
-:mod:`swarmfit.optimizers.dpso`, so that both families move particles, clamp velocities
+Used by :mod:`swarmfit.optimisers.pso` (including its CLPSO variant) and
+:mod:`swarmfit.optimisers.dpso`, so that both families move particles, clamp velocities
 and treat the box exactly the same way.
 
 The update is the golf paper's equations (1)-(2) (Couceiro et al., *golf putting

@@ -1,7 +1,7 @@
 """Variable projection's polishes: the batched Levenberg-Marquardt polish of ``theta``
 with ``beta`` exact (the Golub-Pereyra Jacobian of the projected residuals, caps on and off
 their bounds) and the final bounded Levenberg-Marquardt polish in all parameters. Used by
-:mod:`swarmfit.optimizers.varpro`; described there.
+:mod:`swarmfit.optimisers.varpro`; described there.
 """
 from __future__ import annotations
 
