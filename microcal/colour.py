@@ -45,14 +45,13 @@ from swarmfit import Problem, minimize
 from swarmfit.csvio import numeric_columns, read_text_table
 from swarmfit.errors import UserInputError
 
-from .choices import COLOUR_ENCODINGS, COLOUR_METHODS
+from .choices import COLOUR_ENCODINGS, choose
 
 __all__ = ["ENCODINGS", "METHODS", "GAMMA", "RANK_RTOL", "CCMFit", "table5", "read_patches", "check_patches",
            "check_colour_rank", "linearise", "encode", "fit_ccm", "colour_metrics", "ccm_problem", "apply_ccm",
            "TABLE6", "TABLE8"]
 
 ENCODINGS = COLOUR_ENCODINGS
-METHODS = COLOUR_METHODS
 GAMMA = 2.2
 MAX_SUBSETS = 2_000_000
 #: patch colours whose smallest singular value is below this share of the largest span fewer than
@@ -380,29 +379,40 @@ def fit_ccm(M: np.ndarray, R: np.ndarray, method: str = "trimmed", outliers: int
     >>> fit_ccm(m, r, "trimmed", 1).dropped
     [15]
     """
-    import time
-
     M = np.asarray(M, float)
     R = np.asarray(R, float)
     k = int(outliers)
-    if method not in METHODS:
-        raise UserInputError(f"--method: unknown {method!r}; expected one of {', '.join(METHODS)}")
+    fitter = choose(METHODS, method)
     if not 0 <= k <= M.shape[0] - 4:
         raise UserInputError(f"--outliers: {k} of {M.shape[0]} patches leaves fewer than 4")
     if method == "pinv" and k:
         raise UserInputError("--outliers: the pseudo-inverse drops no patches (use --method trimmed or pso)")
-    start = time.perf_counter()
-    if method in ("pinv", "trimmed"):
-        C, dropped, loss = _trimmed(M, R, k)
-        fit = CCMFit(C, dropped, loss, method, {"time_s": time.perf_counter() - start})
-    else:
-        opts = {"preset": "microscope-colour", "max_iter": max_iter, **(options or {})}
-        res = minimize(ccm_problem(M, R, k), method="pso", seed=seed, options=opts)
-        fit = _from_search(res, M, R, k, method)
+    fit = fitter(M, R, k, method, seed=seed, options=options, max_iter=max_iter)
     if fit.dropped:
         kept = np.setdiff1d(np.arange(M.shape[0]), fit.dropped)
         check_colour_rank(M[kept], f"{where}: the {kept.size} patches kept (with {k} outliers dropped)")
     return fit
+
+
+def _fit_closed(M, R, k, method, *, seed, options, max_iter) -> CCMFit:
+    """``pinv`` and ``trimmed``: the closed form (with ``k`` patches dropped by the trimmed search)."""
+    import time
+
+    start = time.perf_counter()
+    C, dropped, loss = _trimmed(M, R, k)
+    return CCMFit(C, dropped, loss, method, {"time_s": time.perf_counter() - start})
+
+
+def _fit_pso(M, R, k, method, *, seed, options, max_iter) -> CCMFit:
+    """``pso``: the paper's PSO (preset ``microscope-colour``, Table 7) on the trimmed loss."""
+    opts = {"preset": "microscope-colour", "max_iter": max_iter, **(options or {})}
+    res = minimize(ccm_problem(M, R, k), method="pso", seed=seed, options=opts)
+    return _from_search(res, M, R, k, method)
+
+
+#: the fits, name -> ``fn(M, R, k, method, *, seed, options, max_iter) -> CCMFit``; the names are
+#: :data:`microcal.choices.COLOUR_METHODS`
+METHODS = {"trimmed": _fit_closed, "pinv": _fit_closed, "pso": _fit_pso}
 
 
 def _from_search(res, M, R, k, method) -> CCMFit:

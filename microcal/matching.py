@@ -42,14 +42,13 @@ import swarmfit
 from swarmfit.errors import UserInputError
 from swarmfit.rng import spawn_seeds
 
-from .choices import MATCH_DEFAULT_METHOD, MATCH_METHODS
+from .choices import MATCH_DEFAULT_METHOD, choose
 from .images import channel_stack
 
 __all__ = ["METHODS", "DEFAULT_METHOD", "MatchResult", "match_template", "match_stacks", "table4",
            "sad_map", "sad_at", "ncc_map", "PSO_SETTINGS", "check_detail"]
 
 #: search methods by name (see the module docstring)
-METHODS = MATCH_METHODS
 DEFAULT_METHOD = MATCH_DEFAULT_METHOD
 
 #: the microscope paper's section 4.3 PSO, c2 fixed (``pso``) or ramped (``pso-ramp``)
@@ -469,6 +468,22 @@ def _search_swarm(image, template, method: str, seed, cycles: int | None):
             loss.unique, result.seed)
 
 
+def _exact(search):
+    """A search without randomness as a :data:`METHODS` entry (no seed, no cycles)."""
+    def run(image, template, method, seed, cycles):
+        return (*search(image, template), None)
+
+    run.__name__ = run.__qualname__ = search.__name__
+    run.__doc__ = search.__doc__
+    return run
+
+
+#: the searches, name -> ``fn(image, template, method, seed, cycles) -> (x, y, loss, nfev, unique, seed)``;
+#: the names are :data:`microcal.choices.MATCH_METHODS`
+METHODS = {"sea": _exact(_search_sea), "exhaustive": _exact(_search_exhaustive), "pyramid": _exact(_search_pyramid),
+           "pso": _search_swarm, "pso-ramp": _search_swarm, "dpso": _search_swarm, "ncc": _exact(_search_ncc)}
+
+
 # --------------------------------------------------------------------- entry
 def match_stacks(template: np.ndarray, image: np.ndarray, method: str = DEFAULT_METHOD, *,
                  seed: int | np.random.Generator | None = None, channel: str = "",
@@ -492,19 +507,12 @@ def match_stacks(template: np.ndarray, image: np.ndarray, method: str = DEFAULT_
     -------
     MatchResult
     """
-    if method not in METHODS:
-        raise UserInputError(f"--method: unknown method {method!r}; expected one of {', '.join(METHODS)}")
+    search = choose(METHODS, method)
     _check_sizes(image, template)
     if cycles is not None and (not float(cycles).is_integer() or cycles < 2):
         raise UserInputError(f"--cycles: expected an integer of at least 2, got {cycles!r}")
     start = time.perf_counter()
-    run_seed = None
-    if method in ("pso", "pso-ramp", "dpso"):
-        x, y, loss, nfev, unique, run_seed = _search_swarm(image, template, method, seed, cycles)
-    else:
-        search = {"sea": _search_sea, "exhaustive": _search_exhaustive, "pyramid": _search_pyramid,
-                  "ncc": _search_ncc}[method]
-        x, y, loss, nfev, unique = search(image, template)
+    x, y, loss, nfev, unique, run_seed = search(image, template, method, seed, cycles)
     elapsed = time.perf_counter() - start
     if method != "ncc":
         loss /= template.size

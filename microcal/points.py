@@ -56,7 +56,7 @@ from swarmfit.errors import UserInputError
 from swarmfit.problem import Problem
 from swarmfit.study import ProblemSpec
 
-from .choices import POINTS_METHODS
+from .choices import choose
 
 __all__ = ["METHODS", "PAPER_PSO", "Registration", "register_points", "repeat_registration", "registration_problem",
            "kabsch", "transform", "rms_against", "check_cloud", "LARGEST_PIXEL"]
@@ -64,7 +64,6 @@ __all__ = ["METHODS", "PAPER_PSO", "Registration", "register_points", "repeat_re
 #: the largest pixel coordinate of a cloud: far beyond any image (a gigapixel mosaic is some 4e4 px wide)
 LARGEST_PIXEL = 1e7
 
-METHODS = POINTS_METHODS
 #: section 4.4.1's PSO: NP = 50, c1 = 2 (personal best: swarmfit's rho2), c2 = 0.3 (global
 #: best: rho1), w = 0.9, velocity clamped at 30 % of the range, I_max = 1000
 PAPER_PSO = {"particles": 50, "rho2": 2.0, "rho1": 0.3, "rho3": 0.0, "w": 0.9, "vmax": None,
@@ -445,32 +444,51 @@ def register_points(a: np.ndarray, b: np.ndarray, *, method: str = "robust", see
     Registration
     """
     A, B = _check_clouds(a, b)
-    if method not in METHODS:
-        raise UserInputError(f"--method: unknown registration method {method!r}; known: {', '.join(METHODS)}")
+    register = choose(METHODS, method)
     if not 0 < trim <= 1:
         raise UserInputError(f"trim: expected a share in (0, 1], got {trim}")
     t0 = time.perf_counter()
-    seed_used = None
-    if method == "robust":
-        (theta, t, inl, rms), nfev, _ = _robust(A, B, max_angle_deg=180.0 if max_angle_deg is None else max_angle_deg,
-                                                angle_step_deg=angle_step_deg, bin_px=bin_px, trim=trim,
-                                                n_best=n_best)
-    elif method == "icp":
-        tree = cKDTree(B)
-        theta, t, nfev = _icp(A, tree, B, 0.0, np.zeros(2), trim=1.0)
-        inl, rms = _inlier_stats(A, tree, theta, t, trim)
-    else:
-        problem = registration_problem(A, B, loss="squared" if method == "pso" else "trimmed", trim=trim,
-                                       max_angle_deg=20.0 if max_angle_deg is None else max_angle_deg)
-        opts = dict(PAPER_PSO)
-        if max_iter is not None:
-            opts["max_iter"] = int(max_iter)
-        res = swarmfit.minimize(problem, method="pso", seed=seed, options=opts)
-        theta, t = problem.extra["to_transform"](res.x)
-        inl, rms = _inlier_stats(A, cKDTree(B), theta, t, trim)
-        nfev, seed_used = res.nfev, res.seed
+    settings = {"method": method, "seed": seed, "max_angle_deg": max_angle_deg, "angle_step_deg": angle_step_deg,
+                "bin_px": bin_px, "trim": trim, "n_best": n_best, "max_iter": max_iter}
+    theta, t, inl, rms, nfev, seed_used = register(A, B, settings)
     return Registration(theta_deg=float(theta), tx=float(t[0]), ty=float(t[1]), rms=rms, inliers=inl,
                         time_s=time.perf_counter() - t0, method=method, nfev=int(nfev), seed=seed_used)
+
+
+def _register_robust(A, B, settings):
+    """``robust``: rotations voted on a grid, the best peaks refined by trimmed ICP."""
+    max_angle = settings["max_angle_deg"]
+    (theta, t, inl, rms), nfev, _ = _robust(A, B, max_angle_deg=180.0 if max_angle is None else max_angle,
+                                            angle_step_deg=settings["angle_step_deg"], bin_px=settings["bin_px"],
+                                            trim=settings["trim"], n_best=settings["n_best"])
+    return theta, t, inl, rms, nfev, None
+
+
+def _register_icp(A, B, settings):
+    """``icp``: plain ICP from the identity."""
+    tree = cKDTree(B)
+    theta, t, nfev = _icp(A, tree, B, 0.0, np.zeros(2), trim=1.0)
+    inl, rms = _inlier_stats(A, tree, theta, t, settings["trim"])
+    return theta, t, inl, rms, nfev, None
+
+
+def _register_pso(A, B, settings):
+    """``pso`` and ``pso-trimmed``: the paper's PSO on the squared or the trimmed loss."""
+    max_angle = settings["max_angle_deg"]
+    problem = registration_problem(A, B, loss="squared" if settings["method"] == "pso" else "trimmed",
+                                   trim=settings["trim"], max_angle_deg=20.0 if max_angle is None else max_angle)
+    opts = dict(PAPER_PSO)
+    if settings["max_iter"] is not None:
+        opts["max_iter"] = int(settings["max_iter"])
+    res = swarmfit.minimize(problem, method="pso", seed=settings["seed"], options=opts)
+    theta, t = problem.extra["to_transform"](res.x)
+    inl, rms = _inlier_stats(A, cKDTree(B), theta, t, settings["trim"])
+    return theta, t, inl, rms, res.nfev, res.seed
+
+
+#: the registrations, name -> ``fn(A, B, settings) -> (theta, t, inliers, rms, nfev, seed)``; the names are
+#: :data:`microcal.choices.POINTS_METHODS`
+METHODS = {"robust": _register_robust, "pso": _register_pso, "pso-trimmed": _register_pso, "icp": _register_icp}
 
 
 def repeat_registration(a: np.ndarray, b: np.ndarray, *, method: str = "robust", runs: int = 10, seed: int = 0,

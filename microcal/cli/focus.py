@@ -28,6 +28,7 @@ from swarmfit.outputs import check_apart
 
 from ..choices import FOCUS_MEASURES
 from ..runs import add_runs_options, run_options
+from .flags import flag_errors
 
 if TYPE_CHECKING:  # annotations only
     import numpy as np
@@ -188,6 +189,7 @@ def _points_table(table: pd.DataFrame, fit) -> pd.DataFrame:
                          "residual": y - fitted, "outlier": [r in flagged for r in range(1, h.size + 1)]})
 
 
+@flag_errors("method")
 def run_focus_fit(args) -> int:
     """Run ``microcal focus-fit`` on the parsed command line.
 

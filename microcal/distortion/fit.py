@@ -36,11 +36,10 @@ from typing import Any, Sequence
 import numpy as np
 
 import swarmfit
-from swarmfit.errors import UserInputError
 from swarmfit.study import ProblemSpec, blas_one_thread
 
 from ..aliases import renamed
-from ..choices import DISTORTION_METHODS
+from ..choices import choose
 from .model import (
     LSQ_BOUNDS,
     PARAM_NAMES,
@@ -53,7 +52,6 @@ from .model import (
 
 __all__ = ["METHODS", "DistortionFit", "fit_distortion", "repeat_distortion"]
 
-METHODS = DISTORTION_METHODS
 __getattr__ = renamed(__name__, {"repeat_fits": "repeat_distortion"})
 
 
@@ -124,20 +122,40 @@ class DistortionFit:
         return [n for n, h in zip(PARAM_NAMES, hit) if h and n != "h33"]
 
 
-def _method_call(method: str, max_iter: int | None, max_evals: int | None) -> tuple[str, dict, bool, bool]:
+_LSQ_OPTIONS = {"x_scale": "jac", "ftol": 1e-12, "xtol": 1e-12, "gtol": 1e-12}
+
+
+def _lm(max_iter: int | None) -> tuple[str, dict, bool, bool]:
+    """``lm``: SciPy's trust-region least squares with the analytic Jacobian, ``h33`` held at 1."""
+    return "scipy:least_squares", dict(_LSQ_OPTIONS), True, True
+
+
+def _lm_fd(max_iter: int | None) -> tuple[str, dict, bool, bool]:
+    """``lm-fd``: the same with a finite-difference Jacobian."""
+    return "scipy:least_squares", dict(_LSQ_OPTIONS), True, False
+
+
+def _pso(max_iter: int | None) -> tuple[str, dict, bool, bool]:
+    """``pso``: the paper's PSO, Table 9 (preset ``microscope-table9``), all 15 parameters."""
+    opts: dict[str, Any] = {"preset": "microscope-table9"}
+    if max_iter is not None:
+        opts["max_iter"] = int(max_iter)
+    return "pso", opts, False, False
+
+
+def _cma(max_iter: int | None) -> tuple[str, dict, bool, bool]:
+    """``cma``: CMA-ES in Table 10's box, the paper's comparison (Table 12)."""
+    return "cma", {}, False, False
+
+
+#: the fits (module docstring), name -> ``fn(max_iter) -> (swarmfit method, options, fix_h33, analytic
+#: jacobian)``; the names are :data:`microcal.choices.DISTORTION_METHODS`
+METHODS = {"lm": _lm, "lm-fd": _lm_fd, "pso": _pso, "cma": _cma}
+
+
+def _method_call(method: str, max_iter: int | None) -> tuple[str, dict, bool, bool]:
     """``(swarmfit method, options, fix_h33, analytic jacobian)`` for one of :data:`METHODS`."""
-    if method == "lm":
-        return "scipy:least_squares", {"x_scale": "jac", "ftol": 1e-12, "xtol": 1e-12, "gtol": 1e-12}, True, True
-    if method == "lm-fd":
-        return "scipy:least_squares", {"x_scale": "jac", "ftol": 1e-12, "xtol": 1e-12, "gtol": 1e-12}, True, False
-    if method == "pso":
-        opts: dict[str, Any] = {"preset": "microscope-table9"}
-        if max_iter is not None:
-            opts["max_iter"] = int(max_iter)
-        return "pso", opts, False, False
-    if method == "cma":
-        return "cma", {}, False, False
-    raise UserInputError(f"--method: unknown distortion method {method!r}; known: {', '.join(METHODS)}")
+    return choose(METHODS, method)(max_iter)
 
 
 def _summarise(params, det, ref, size, rho, method, result, seed, elapsed) -> DistortionFit:
@@ -185,7 +203,7 @@ def fit_distortion(detected: np.ndarray, reference: np.ndarray, size: Sequence[i
     """
     det, ref = check_points(detected, reference)
     size = (int(size[0]), int(size[1]))
-    name, options, fix_h33, analytic = _method_call(method, max_iter, max_evals)
+    name, options, fix_h33, analytic = _method_call(method, max_iter)
     problem = distortion_problem(det, ref, size, fix_h33=fix_h33, jacobian=analytic,
                                  bounds=LSQ_BOUNDS if fix_h33 else None)
     start = None
@@ -240,7 +258,7 @@ def repeat_distortion(detected: np.ndarray, reference: np.ndarray, size: Sequenc
     """
     det, ref = check_points(detected, reference)
     size = (int(size[0]), int(size[1]))
-    name, options, fix_h33, analytic = _method_call(method, max_iter, max_evals)
+    name, options, fix_h33, analytic = _method_call(method, max_iter)
     kwargs = {"detected": det, "reference": ref, "size": size, "fix_h33": fix_h33, "jacobian": analytic,
               "bounds": LSQ_BOUNDS if fix_h33 else None}
     problem = distortion_problem(**kwargs)

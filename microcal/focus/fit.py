@@ -59,16 +59,15 @@ from swarmfit.rng import spawn_seeds
 from swarmfit.robust import irls, least_trimmed_squares, mad_scale, outlier_mask, robust_objective
 
 from ..aliases import renamed
-from ..choices import CALIBRATION_METHODS
+from ..choices import check_choice, choose
 
-__all__ = ["ORDERS", "METHODS", "DETERMINISTIC", "PAPER_BOUNDS", "Calibration", "read_calibration",
+__all__ = ["ORDERS", "METHODS", "OPEN_METHODS", "DETERMINISTIC", "PAPER_BOUNDS", "Calibration", "read_calibration",
            "check_calibration", "fit_focus", "select_order", "polynomial_problem",
            "coefficient_bounds", "repeat_focus", "design_matrix", "scaled_to_raw"]
 
 __getattr__ = renamed(__name__, {"fit_calibration": "fit_focus", "fit_repeated": "repeat_focus"})
 
 ORDERS = (3, 4, 5)
-METHODS = CALIBRATION_METHODS
 #: the methods without randomness (closed forms and robust fits): every run is the same fit
 DETERMINISTIC = ("robust", "huber", "lts", "lstsq")
 #: the paper's coefficient bounds (section 3.1.2, for a_0 .. a_5). The printed vectors
@@ -450,29 +449,54 @@ def _check_design(h: np.ndarray, order: int, domain, where: str) -> None:
                              f"the others): an order-{order} polynomial is not determined")
 
 
-def _fit_closed(h, y, order, domain, method, seed):
-    if method == "lstsq":
-        return np.ones(h.size, dtype=bool)
-    if method == "lts":
-        A = design_matrix(h, order, domain)
-        beta, kept = least_trimmed_squares(A, y, int(np.ceil(0.75 * h.size)), seed=seed)
-        r = y - A @ beta
-        # consistency of the trimmed scale: sd of the central 75 % of a normal sample
-        scale = np.sqrt(np.mean(r[kept] ** 2) / 0.5564)
-        return np.abs(r) <= OUTLIER_THRESHOLD * scale
-    coef, _ = _robust_start(h, y, order, domain, "huber" if method == "huber" else "soft_l1")
-    return ~_flag(h, y, coef)
+def _keep_all(h, y, order, domain, seed, search):
+    """``lstsq``: every point is kept (no outlier handling)."""
+    return np.ones(h.size, dtype=bool), None
 
 
-def _fit_search(h, y, order, domain, method, seed, loss, bounds, options, max_evals):
+def _keep_lts(h, y, order, domain, seed, search):
+    """``lts``: least trimmed squares (75 % kept), then points beyond 3.5 trimmed sd flagged."""
+    A = design_matrix(h, order, domain)
+    beta, kept = least_trimmed_squares(A, y, int(np.ceil(0.75 * h.size)), seed=seed)
+    r = y - A @ beta
+    # consistency of the trimmed scale: sd of the central 75 % of a normal sample
+    scale = np.sqrt(np.mean(r[kept] ** 2) / 0.5564)
+    return np.abs(r) <= OUTLIER_THRESHOLD * scale, None
+
+
+def _keep_soft_l1(h, y, order, domain, seed, search):
+    """``robust``: the soft-L1 M-estimate (IRLS, MAD scale), then outliers flagged."""
+    coef, _ = _robust_start(h, y, order, domain, "soft_l1")
+    return ~_flag(h, y, coef), None
+
+
+def _keep_huber(h, y, order, domain, seed, search):
+    """``huber``: the same with Huber's loss."""
+    coef, _ = _robust_start(h, y, order, domain, "huber")
+    return ~_flag(h, y, coef), None
+
+
+def _fit_search(h, y, order, domain, seed, search):
+    """A swarmfit search (``pso``, ``cma``, ``nlopt:<ALGORITHM>``) on the polynomial's objective:
+    ``(inliers, Result)``; ``search`` holds ``method, loss, bounds, options, max_evals``."""
+    method, loss = search["method"], search["loss"]
     _, scale = _robust_start(h, y, order, domain)
-    problem = polynomial_problem(h, y, order, loss=loss, f_scale=1.5 * scale, bounds=bounds)
-    opts = dict(options or {})
+    problem = polynomial_problem(h, y, order, loss=loss, f_scale=1.5 * scale, bounds=search["bounds"])
+    opts = dict(search["options"] or {})
     if method == "pso" and "preset" not in opts:
         opts["preset"] = "microscope-focus"
-    res = minimize(problem, method=method, seed=seed, options=opts, max_evals=max_evals)
+    res = minimize(problem, method=method, seed=seed, options=opts, max_evals=search["max_evals"])
     keep = ~_flag(h, y, res.x) if loss != "linear" else np.ones(h.size, dtype=bool)
-    return res, keep, problem
+    return keep, res
+
+
+#: the methods (module docstring), name -> ``fn(h, y, order, domain, seed, search) -> (inliers, Result or None)``
+#: (None for the deterministic fits, whose final fit is least squares on the inliers); the names are
+#: :data:`microcal.choices.CALIBRATION_METHODS`
+METHODS = {"robust": _keep_soft_l1, "huber": _keep_huber, "lts": _keep_lts, "lstsq": _keep_all,
+           "pso": _fit_search, "cma": _fit_search}
+#: open-ended method names: any nlopt algorithm
+OPEN_METHODS = {"nlopt:<ALGORITHM>": _fit_search}
 
 
 def fit_focus(table: pd.DataFrame, order: int | str = 4, method: str = "robust", *,
@@ -511,7 +535,7 @@ def fit_focus(table: pd.DataFrame, order: int | str = 4, method: str = "robust",
     """
     h = table["height_mm"].to_numpy(float)
     y = table["focus_steps"].to_numpy(float)
-    _check_method(method)
+    fitter = choose(METHODS, method, also=OPEN_METHODS)
     selection: list[dict] = []
     if order == "auto":
         order, selection = select_order(table, where=where)
@@ -521,12 +545,12 @@ def fit_focus(table: pd.DataFrame, order: int | str = 4, method: str = "robust",
     _check_design(h, order, domain, where)
     start = time.perf_counter()
     info: dict = {}
-    if method in DETERMINISTIC:
-        keep = _fit_closed(h, y, order, domain, method, seed)
+    search = {"method": method, "loss": loss, "bounds": bounds, "options": options, "max_evals": max_evals}
+    keep, res = fitter(h, y, order, domain, seed, search)
+    if res is None:
         _check_inliers(h, keep, order, domain, where)
         coef, cov, sigma, dof = _inlier_fit(h, y, keep, order, domain)
     else:
-        res, keep, _ = _fit_search(h, y, order, domain, method, seed, loss, bounds, options, max_evals)
         coef, cov, sigma, dof = _search_summary(h, y, keep, order, domain, res.x, where)
         info.update(result=res, nfev=res.nfev, loss=float(res.fun))
     info["time_s"] = time.perf_counter() - start
@@ -593,7 +617,7 @@ def repeat_focus(table: pd.DataFrame, order: int | str = 4, method: str = "pso",
     """
     from swarmfit.study import ProblemSpec, repeat  # pandas-heavy study machinery, only for repeated runs
 
-    _check_method(method)
+    check_choice(method, METHODS, "method", also=OPEN_METHODS)
     if order == "auto":
         order, _ = select_order(table, where=where)
     order = _check_order(order)
@@ -633,12 +657,6 @@ def repeat_focus(table: pd.DataFrame, order: int | str = 4, method: str = "pso",
              "max_deviation_steps": float(np.max(np.abs(f.predict(grid) - ref)))}
             for s, loss, f in zip(seeds, losses, fits)]
     return fits[best], rows
-
-
-def _check_method(method: str) -> None:
-    if method not in METHODS and not method.startswith("nlopt:"):
-        raise UserInputError(f"--method: unknown {method!r}; expected one of {', '.join(METHODS)} "
-                             f"or nlopt:<ALGORITHM>")
 
 
 def _check_order(order) -> int:

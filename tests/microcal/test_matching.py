@@ -102,7 +102,7 @@ def test_bad_inputs_are_one_line_errors():
         match_template(np.zeros((25, 10, 3), np.float32), image)
     with pytest.raises(UserInputError, match="channels"):
         match_template(np.zeros((5, 5), np.float32), image)
-    with pytest.raises(UserInputError, match="unknown method"):
+    with pytest.raises(UserInputError, match="method: unknown 'nope'; expected one of sea, "):
         match_template(image[:5, :5], image, method="nope")
     with pytest.raises(UserInputError, match="no hue channel"):
         match_template(image[:5, :5, 0], image[..., 0], channel="hue")
