@@ -315,9 +315,10 @@ def repeat_camera(object_points: Sequence[np.ndarray], image_points: Sequence[np
     seed : int
         Study seed; run ``k``'s start seed is :func:`swarmfit.rng.spawn_seeds` ``(seed, runs)[k]``.
     execution : swarmfit.execution.Execution or mapping, optional
-        Where the runs go (executor, workers, scheduler, progress).
+        Where the runs go (executor, workers, scheduler, progress; with a ``checkpoint`` folder each
+        finished run is saved there, signed by the points, seed and options).
     checkpoint : swarmfit.runner.Checkpoint, optional
-        Each finished run saved at once (resumable).
+        An open checkpoint instead (the command line's ``--save DIR/calibrate.runs``).
 
     Returns
     -------
@@ -343,5 +344,12 @@ def repeat_camera(object_points: Sequence[np.ndarray], image_points: Sequence[np
     size = (int(image_size[0]), int(image_size[1]))
     units = [Unit(f"run{k:04d}", (objects, images, size, bool(rational), tuple(fix), s))
              for k, s in enumerate(spawn_seeds(seed, int(runs)))]
-    return run_units(_one_run, units, executor=ex.executor, scheduler=ex.scheduler, workers=ex.workers,
-                     checkpoint=checkpoint, progress=ex.progress, desc="calibrate runs")
+    signature = None
+    if checkpoint is None and ex.checkpoint is not None:   # a checkpoint folder: what changes the results
+        import hashlib
+
+        digest = hashlib.sha256(b"".join(np.ascontiguousarray(a).tobytes() for a in (*objects, *images)))
+        signature = {"task": "calibrate", "seed": int(seed), "runs": int(runs), "size": list(size),
+                     "rational": bool(rational), "fix": list(fix), "points_sha256": digest.hexdigest()}
+    return run_units(_one_run, units, execution=ex, checkpoint=checkpoint, signature=signature,
+                     desc="calibrate runs")
