@@ -18,7 +18,10 @@ Every number is measured in this run:
 * **Coverage**: synthetic sets with a known camera (:func:`microcal.synth.camera.synthetic_views`:
   8 views, 0.2 px noise, random poses; one seed per set): the 90 % intervals ``+-1.645 SE`` of
   fx, fy, cx, cy, k1, k2, p1, p2, k3 (standard errors from ``J^T J``) should cover the truth in
-  85-95 % of the cases (all intrinsics pooled; per intrinsic printed too).
+  85-95 % of the cases (all intrinsics pooled; per intrinsic printed too); and the 90 % posterior
+  intervals of :func:`microcal.calibration.posterior.camera_posterior` (emcee seeded from the fit,
+  a fixed step budget) on smaller sets (3 views of 4x5 points, tangential terms and k3 held), whose
+  cost is minutes: 40 sets by default, none with ``--quick``.
 
 Exit 1 when a goal is missed (the time goal is not enforced with ``--quick``).
 """
@@ -143,10 +146,39 @@ def _coverage(n_sets: int, seed: int) -> list[str]:
     return [] if lo <= pooled <= hi else ["coverage"]
 
 
+def _posterior_coverage(n_sets: int, seed: int, steps: int) -> list[str]:
+    from microcal.calibration.fit import fit_camera
+    from microcal.calibration.posterior import camera_posterior
+    from microcal.synth.camera import synthetic_views
+    from swarmfit.rng import child_seeds
+
+    names = ("fx", "fy", "cx", "cy", "k1", "k2")
+    hits, converged, t0 = np.zeros((n_sets, len(names)), bool), 0, time.perf_counter()
+    for i, s in enumerate(child_seeds(seed, "posterior", n_sets)):
+        views = synthetic_views(n_views=3, seed=s, rows=4, cols=5, noise_px=0.2)
+        objects, images = [v.object_points for v in views], [v.image_points for v in views]
+        fit = fit_camera(objects, images, views[0].size, fix=["tangential", "k3"])
+        post = camera_posterior(fit, objects, images, seed=s, max_time=None, max_steps=steps)
+        truth = views[0].intrinsics
+        hits[i] = [post.intervals[n][0] <= truth[j] <= post.intervals[n][1] for j, n in enumerate(names)]
+        converged += post.converged
+    pooled = hits.mean()
+    spread = np.sqrt(pooled * (1 - pooled) / n_sets)
+    lo, hi = GOALS["coverage"]
+    print(f"coverage of the 90 % posterior intervals (emcee, {steps} steps) over {n_sets} synthetic sets (3 views "
+          f"of 4x5 points, 0.2 px noise, tangential and k3 held): pooled {pooled:.3f} (+-{spread:.3f}, "
+          f"goal {lo}-{hi}); {converged} of {n_sets} chains converged; {time.perf_counter() - t0:.0f} s")
+    print("          " + ", ".join(f"{n} {h:.3f}" for n, h in zip(names, hits.mean(0))))
+    return [] if lo <= pooled <= hi else ["posterior coverage"]
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--sets", type=int, default=None, help="synthetic sets of the coverage check")
+    ap.add_argument("--posterior-sets", type=int, default=None,
+                    help="synthetic sets of the posterior's coverage check (default 40; 0 with --quick)")
+    ap.add_argument("--posterior-steps", type=int, default=1500, help="emcee steps per posterior")
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -157,6 +189,9 @@ def main(argv: list[str] | None = None) -> int:
         missed.append("time")
     missed += _one_view_each(objects, images, size)
     missed += _coverage(args.sets or (40 if args.quick else 200), args.seed)
+    n_post = args.posterior_sets if args.posterior_sets is not None else (0 if args.quick else 40)
+    if n_post:
+        missed += _posterior_coverage(n_post, args.seed, args.posterior_steps)
     print("goals met" if not missed else f"goals missed: {', '.join(missed)}")
     return 1 if missed else 0
 

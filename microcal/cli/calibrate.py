@@ -10,7 +10,9 @@ largest RMS and names them. ``camera.json`` (and the same object with ``--json``
 ``camera_matrix``, ``dist_coeffs`` (OpenCV's order), ``image_size``, ``intrinsics``,
 ``standard_errors``, ``leave_one_view_out_rms_px``, ``views`` (per input ``file``, ``used``,
 ``rms_px``, ``lovo_rms_px``, pose) and more (:mod:`microcal.calibration.camera`).
-``--export-opencv FILE.yml`` writes OpenCV's FileStorage YAML. ``--runs N`` repeats the fit
+``--export-opencv FILE.yml`` writes OpenCV's FileStorage YAML. ``--posterior`` adds emcee
+intervals (90 %) for every intrinsic, seeded from the fit (``posterior``:
+:mod:`microcal.calibration.posterior`). ``--runs N`` repeats the fit
 from seeded starts (the best run is the camera; ``runs`` lists every run). Bad input (an image
 that cannot be read, images of different sizes, a target found in fewer than three images) is
 one line on stderr, exit code 2, nothing written.
@@ -61,8 +63,10 @@ def register(subparsers) -> None:
                    help=f"hold at the start: {', '.join(CAMERA_FIX)}")
     p.add_argument("--trim-views", type=int, default=0, metavar="K", help="refit without the K worst views")
     p.add_argument("--export-opencv", default=None, metavar="FILE.yml", help="also write OpenCV's FileStorage YAML")
+    p.add_argument("--posterior", action="store_true", help="emcee intervals for every intrinsic, seeded from the fit")
+    p.add_argument("--posterior-time", type=float, default=30.0, metavar="S", help="sampling seconds (default 30)")
     p.add_argument("-o", "--output", required=True, metavar="camera.json")
-    p.add_argument("--seed", type=int, default=None, help="seed of the --runs starts (default 0)")
+    p.add_argument("--seed", type=int, default=None, help="seed of the --runs starts and the posterior (default 0)")
     add_runs_options(p, "repeated fits from seeded starts near Zhang's")
     p.add_argument("--json", action="store_true", help="print the camera.json object")
     p.add_argument("--save", default=None, metavar="DIR", help="save the result for the calibration report")
@@ -91,6 +95,8 @@ def _check_args(args) -> tuple[int, int]:
         raise UserInputError(f"--square: expected a positive number, got {args.square}")
     if args.seed is not None and args.seed < 0:
         raise UserInputError(f"--seed: expected a non-negative integer, got {args.seed}")
+    if not (math.isfinite(args.posterior_time) and args.posterior_time > 0):
+        raise UserInputError(f"--posterior-time: expected a positive number of seconds, got {args.posterior_time}")
     if args.trim_views < 0:
         raise UserInputError(f"--trim-views: expected a non-negative integer, got {args.trim_views}")
     if args.export_opencv is not None and Path(args.export_opencv).suffix.lower() not in (".yml", ".yaml"):
@@ -186,10 +192,18 @@ def run_calibrate(args: argparse.Namespace) -> int:
         fit, runs = _fit(used, size, args, seed)
     lovo = leave_one_view_out(fit, [r.detection.object_points for r in used], [r.detection.image_points for r in used])
     extra = {"target": {"type": args.target, "grid": [rows, cols], "square": args.square},
-             "detect_time_s": detect_s, "seed": seed if args.runs is not None else None,
+             "detect_time_s": detect_s, "seed": seed if args.runs is not None or args.posterior else None,
              "trimmed": [r.file for r in records if r.detection is not None and not r.used]}
     if runs is not None:
         extra["runs"] = runs
+    if args.posterior:
+        from ..calibration.posterior import camera_posterior
+
+        post = camera_posterior(fit, [r.detection.object_points for r in used],
+                                [r.detection.image_points for r in used], seed=seed, max_time=args.posterior_time)
+        extra["posterior"] = post.as_json()
+        if not post.converged:
+            note(args, f"posterior: {post.message}")
     out = jsonable(camera_json(fit, records, lovo=lovo, extra=extra))
     write_json_atomic(args.output, out)
     if args.export_opencv is not None:

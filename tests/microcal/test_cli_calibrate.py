@@ -62,6 +62,16 @@ def test_trim_fix_rational_runs_and_save(photos, tmp_path, capsys):
     assert load_results(save)["calibrate"].result["rms_px"] == out["rms_px"]
 
 
+def test_posterior_intervals_of_the_free_intrinsics(photos, tmp_path, capsys):
+    assert main(["calibrate", *_photos(photos, 3), "--grid", "6x9", "--fix", "tangential", "k3", "--posterior",
+                 "--posterior-time", "1", "--seed", "2", "-o", str(tmp_path / "c.json"), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    post = out["posterior"]
+    assert post["level"] == 0.9 and set(post["intervals"]) == {"fx", "fy", "cx", "cy", "k1", "k2"}
+    assert all(lo < hi for lo, hi in post["intervals"].values()) and post["n_draws"] > 0 and out["seed"] == 2
+    # a second of sampling gives rough intervals: their content is tests/microcal/calibration/test_posterior.py's
+
+
 @pytest.mark.parametrize("images, extra, message", [
     (["blank.png", "blank2.png", "blank3.png"], [], r"no chessboard of 6x9 \(or 9x6\) found in any of the 3 images"),
     (["left01.jpg", "left02.jpg", "blank.png"], [], "found in 2 of 3 images .*at least 3 views"),
