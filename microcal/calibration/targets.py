@@ -15,7 +15,7 @@ points on the target (``Z = 0``, one ``square`` apart, in the order of the detec
     ``((2 j + i mod 2) square, i square)``).
 ``"dots"``
     The microscope paper's dot chart (section 6.4.2: "detected with a blob detector"):
-    :func:`microcal.dots.detect_grid` (intensity-weighted centroids ordered into the lattice).
+    :func:`microcal.distortion.dots.detect_grid` (intensity-weighted centroids ordered into the lattice).
 
 A grid is tried as ``rows x cols`` and, when not found, as ``cols x rows`` (the target turned by
 a quarter). OpenCV (``opencv-python-headless``) is imported only when an image is searched.
@@ -184,7 +184,7 @@ def _dots(image: np.ndarray, rows: int, cols: int) -> tuple[np.ndarray, str] | N
         grid = detect_grid(image.astype(float), rows, cols)
     except UserInputError:
         return None
-    return grid.reshape(-1, 2), "microcal.dots.detect_grid"
+    return grid.reshape(-1, 2), "microcal.distortion.dots.detect_grid"
 
 
 def _find(image: np.ndarray, target: str, rows: int, cols: int) -> tuple[np.ndarray, str] | None:

@@ -59,3 +59,12 @@ def test_every_opencv_photo_holds_its_chessboard(opencv_chessboards):
     records, size = find_targets(opencv_chessboards, "chessboard", 6, 9, square=25.0)
     assert size == (640, 480) and all(r.used for r in records)
     assert records[0].detection.object_points[1, 0] == 25.0
+
+
+def test_the_papers_dot_chart_is_a_target():
+    from microcal.synth.distortion import render_grid_image, synthetic_grid
+
+    g = synthetic_grid(5, 7, 60.0, size=(640, 480), seed=0)
+    det = detect_target(render_grid_image(g, seed=0), "dots", 5, 7, square=2.0)
+    assert det.detector == "microcal.distortion.dots.detect_grid" and det.object_points[1, 0] == 2.0
+    assert np.abs(det.image_points - g.exact).max() < 0.2
