@@ -28,13 +28,14 @@ from puttstat.synth.recording import PX_PER_CM, REFERENCE_MM, recording_trajecto
 from puttstat.synth.study import synth_test_strokes, write_synth_study
 from puttstat.synth.video import render_video
 from swarmfit.csvio import write_columns
+from swarmfit.rng import child_seed
 
 
 def putting_inputs(out: Path, *, n_trials: int = 8, seed: int = 0) -> dict:
     """A study folder, fresh strokes to attribute, a recording and its detection settings."""
     write_synth_study(out / "study", n_trials=n_trials, seed=seed)
-    synth_test_strokes(out / "strokes", players=["P2", "P5"], n_per_player=1, seed=seed + 7)
-    x_px, starts = recording_trajectory(["P1", "P3"], seed=seed + 1)
+    synth_test_strokes(out / "strokes", players=["P2", "P5"], n_per_player=1, seed=child_seed(seed, "fresh strokes"))
+    x_px, starts = recording_trajectory(["P1", "P3"], seed=child_seed(seed, "recording"))
     video = render_video(out / "recording.mp4", x_px, seed=seed)
     settings = {"roi": ",".join(map(str, video.roi)), "rgb_min": ",".join(map(str, video.rgb_min)),
                 "rgb_max": ",".join(map(str, video.rgb_max)), "reference_px": PX_PER_CM * REFERENCE_MM / 10,
@@ -45,27 +46,28 @@ def putting_inputs(out: Path, *, n_trials: int = 8, seed: int = 0) -> dict:
 
 def microcal_inputs(out: Path, *, seed: int = 0) -> None:
     """One input set per microcal command, from :mod:`microcal.synth`."""
-    tifffile.imwrite(out / "stack.tif", np.stack(render_stack(15, 7.3, seed=seed + 1)))
-    calibration_table(260, seed=seed + 2, n_outliers=5).table.to_csv(out / "cal.csv", index=False)
-    chart = colour_chart(seed=seed + 3, glare=1)
+    tifffile.imwrite(out / "stack.tif", np.stack(render_stack(15, 7.3, seed=child_seed(seed, "focus stack"))))
+    calibration = calibration_table(260, seed=child_seed(seed, "focus calibration table"), n_outliers=5)
+    calibration.table.to_csv(out / "cal.csv", index=False)
+    chart = colour_chart(seed=child_seed(seed, "colour chart"), glare=1)
     patch_frame(chart.measured).to_csv(out / "measured.csv", index=False)
     patch_frame(chart.reference).to_csv(out / "reference.csv", index=False)
     rows = len(chart.measured) // 6  # the chart as the camera saw it: 6 patches a row, 16 px each
     patches = encode(chart.measured[: rows * 6]).reshape(rows, 6, 3)
     write_image(out / "chart.png", np.repeat(np.repeat(patches, 16, axis=0), 16, axis=1))
-    case = template_case("rocket", seed=seed + 4)
+    case = template_case("rocket", seed=child_seed(seed, "template case"))
     write_image(out / "template.png", case.template)
     write_image(out / "image.png", case.image)
-    for k, tile in enumerate(tiles_case("coffee", n=3, seed=seed + 5)[0]):
+    for k, tile in enumerate(tiles_case("coffee", n=3, seed=child_seed(seed, "tiles case"))[0]):
         write_image(out / f"tile{k}.png", tile)
-    clouds = registration_case(n=100, seed=seed + 6)
+    clouds = registration_case(n=100, seed=child_seed(seed, "registration case"))
     write_columns(out / "a.csv", ["x", "y"], clouds.a)
     write_columns(out / "b.csv", ["x", "y"], clouds.b)
-    grid = synthetic_grid(19, 19, 50.0, seed=seed + 7)
-    write_image(out / "grid.png", render_grid_image(grid, seed=seed + 8) / 255.0)
+    grid = synthetic_grid(19, 19, 50.0, seed=child_seed(seed, "dot grid"))
+    write_image(out / "grid.png", render_grid_image(grid, seed=child_seed(seed, "dot grid image")) / 255.0)
     write_columns(out / "detected.csv", ["x", "y"], grid.detected)
     write_columns(out / "reference_points.csv", ["x", "y"], grid.reference)
-    ruler = synthetic_ruler(grid.params, grid.size, n=6, seed=seed + 9)["distorted"]
+    ruler = synthetic_ruler(grid.params, grid.size, n=6, seed=child_seed(seed, "ruler"))["distorted"]
     write_columns(out / "ruler.csv", ["x1", "y1", "x2", "y2"], ruler)
 
 

@@ -19,7 +19,8 @@ Each task runs twice, with repeated seeded runs (``--runs``) where the command h
 our default method saved in ``OUT/ours`` and the paper's PSO (its settings) in
 ``OUT/paper``; the report puts the two side by side. Commands run in-process, their output
 kept in ``OUT/logs/`` and their command lines in ``OUT/commands.txt``; the terminal gets one
-line per step and a summary table against the truth. Every seed derives from ``seed`` and no
+line per step and a summary table against the truth. Every seed is ``seed`` or a named child
+of it (:func:`swarmfit.rng.child_seed`: ``"dot grid"``, ``"focus runs"``, ...) and no
 run ends on the clock: the same seed gives the same numbers. It orchestrates commands, so it
 lives with the command line.
 
@@ -45,6 +46,7 @@ from swarmfit.csvio import write_columns
 from swarmfit.errors import UserInputError
 from swarmfit.io import write_text_atomic
 from swarmfit.outputs import claim_folder, record_entries
+from swarmfit.rng import child_seed
 
 from ..colour import table5
 from ..images import write_image
@@ -138,7 +140,8 @@ def _focus_inputs(d: Path, size: CalibrationSize, seed: int, files: dict, truth:
     stack = render_stack(size.stack_images, focus, seed=seed, size=size.stack_size)
     files["stack"] = d / "stack.tif"
     tifffile.imwrite(files["stack"], np.stack(stack))
-    cal = calibration_table(size.focus_points, seed=seed + 1, n_outliers=FOCUS_OUTLIERS)
+    cal = calibration_table(size.focus_points, seed=child_seed(seed, "focus calibration table"),
+                            n_outliers=FOCUS_OUTLIERS)
     files["calibration"] = d / "calibration.csv"
     cal.table.to_csv(files["calibration"], index=False)
     truth.update(stack_focus=focus, focus_outliers=len(cal.outlier_rows))
@@ -152,11 +155,11 @@ def _colour_inputs(d: Path, files: dict) -> None:
 
 
 def _matching_inputs(d: Path, seed: int, files: dict, truth: dict) -> None:
-    case = template_case("rocket", seed=seed + 2)
+    case = template_case("rocket", seed=child_seed(seed, "template case"))
     files["template"], files["image"] = d / "template.png", d / "image.png"
     write_image(files["template"], case.template)
     write_image(files["image"], case.image)
-    tiles, offsets = tiles_case("coffee", n=3, seed=seed + 3)
+    tiles, offsets = tiles_case("coffee", n=3, seed=child_seed(seed, "tiles case"))
     files["tiles"] = [d / f"tile{k + 1}.png" for k in range(len(tiles))]
     for path, tile in zip(files["tiles"], tiles):
         write_image(path, tile)
@@ -164,7 +167,7 @@ def _matching_inputs(d: Path, seed: int, files: dict, truth: dict) -> None:
 
 
 def _points_inputs(d: Path, seed: int, files: dict, truth: dict) -> None:
-    case = registration_case(seed=seed + 4)
+    case = registration_case(seed=child_seed(seed, "registration case"))
     files["a"], files["b"] = d / "cloud_a.csv", d / "cloud_b.csv"
     write_columns(files["a"], ["x", "y"], case.a)
     write_columns(files["b"], ["x", "y"], case.b)
@@ -175,10 +178,10 @@ def _distortion_inputs(d: Path, size: CalibrationSize, seed: int, files: dict, t
     import imageio.v3 as iio  # heavy: only for the chart image
 
     pitch = GRID_SPAN_PX / (size.grid - 1)
-    grid = synthetic_grid(size.grid, size.grid, pitch, IMAGE_SIZE, seed=seed + 5)
+    grid = synthetic_grid(size.grid, size.grid, pitch, IMAGE_SIZE, seed=child_seed(seed, "dot grid"))
     files["grid"] = d / "dot_grid.png"
-    iio.imwrite(files["grid"], render_grid_image(grid, seed=seed + 6))
-    ruler = synthetic_ruler(grid.params, grid.size, n=12, seed=seed + 7)
+    iio.imwrite(files["grid"], render_grid_image(grid, seed=child_seed(seed, "dot grid image")))
+    ruler = synthetic_ruler(grid.params, grid.size, n=12, seed=child_seed(seed, "ruler"))
     files["ruler"] = d / "ruler.csv"
     write_columns(files["ruler"], ["x1", "y1", "x2", "y2"], ruler["distorted"])
     truth.update(pitch=pitch, ruler_px=float(ruler["length"][0]))
@@ -217,7 +220,8 @@ def _commands(c: DemoCases, out: Path, seed: int) -> list[tuple[str, str, list]]
     f, s, runs = c.files, c.size, ["--runs", str(c.size.runs), "--force"]
     ours, paper, models = str(out / "ours"), str(out / "paper"), out / "models"
     grid = f"{s.grid}x{s.grid}"
-    seeds = {name: ["--seed", str(seed + k)] for k, name in enumerate(("focus", "colour", "match", "points", "dist"))}
+    tasks = ("focus", "colour", "match", "points", "dist")
+    seeds = {name: ["--seed", str(child_seed(seed, f"{name} runs"))] for name in tasks}
     return [
         ("focus-stack", "focus stack: sub-step focus peak", ["focus-stack", f["stack"], "--save", ours]),
         ("focus-fit", "focus calibration: robust fit with posterior bands", [

@@ -18,9 +18,10 @@
 
 Commands run in-process; their output goes to ``OUT/logs/`` and their command lines to
 ``OUT/commands.txt``; the terminal gets one line per step and a short summary table. Every
-step's seed derives from ``seed``, and every run of the optimiser comparison ends on
-evaluations, never on the clock: the same seed gives the same numbers (only the times
-differ). :data:`FULL` and :data:`QUICK` size the steps.
+step's seed is ``seed`` or a named child of it (:func:`swarmfit.rng.child_seed`: the held-out
+recording's is ``child_seed(seed, "held-out recording")``, never ``seed + 1``), and every run of
+the optimiser comparison ends on evaluations, never on the clock: the same seed gives the same
+numbers (only the times differ). :data:`FULL` and :data:`QUICK` size the steps.
 
 It orchestrates commands (it runs ``puttstat detect``, ``study``, ``fit`` and ``attribute``
 in-process), so it lives with the command line; the recordings it renders come from
@@ -49,7 +50,7 @@ from swarmfit.cli.steps import StepLog, text_table
 from swarmfit.errors import UserInputError
 from swarmfit.io import atomic_path, write_json_atomic, write_text_atomic
 from swarmfit.outputs import claim_folder, record_entries
-from swarmfit.rng import make_rng, spawn_seeds
+from swarmfit.rng import child_seed, make_rng
 
 from ..cloud import read_cloud
 from ..model import param_names
@@ -181,10 +182,10 @@ def write_demo_study(folder: str | Path, size: DemoSize = FULL, *, seed: int = 0
     videos = folder.parent / "videos"
     videos.mkdir(parents=True, exist_ok=True)
     rows = []
-    for k, player in enumerate(p for p in size.video_players if p in players):
+    for player in (p for p in size.video_players if p in players):
         mine = truth[truth["player"] == player].tail(size.strokes_per_video)
         params = list(mine[_param_columns(mine)].to_numpy(float))
-        clouds, pairs = _render_and_detect(log, player, params, videos, seed + 100 + k)
+        clouds, pairs = _render_and_detect(log, player, params, videos, child_seed(seed, f"video {player}"))
         for (_, trial), (true, found), cloud in zip(mine.iterrows(), pairs, clouds):
             if found is not None:
                 shutil.copyfile(cloud, folder / player / f"{trial['trial']}.csv")
@@ -238,11 +239,12 @@ def _study(log: StepLog, data: Path, model: Path, size: DemoSize, seed: int, unk
 
 
 def _recording(log: StepLog, out: Path, players: Sequence[str], seed: int) -> list[dict]:
-    """The held-out recording: render, detect, fit with posteriors, attribute."""
-    _, rng = make_rng(seed)
+    """The held-out recording: render, detect, fit with posteriors, attribute (``seed`` seeds the
+    fits; its children ``"players"`` and ``"video"`` the strokes drawn and the rendering)."""
+    _, rng = make_rng(child_seed(seed, "players"))
     params = [sample_player_params(name, rng) for name in players]
     with log.step(f"held-out recording ({', '.join(players)}): render, detect, fit --posterior, attribute"):
-        clouds, _ = _render_and_detect(log, "recording", params, out, seed)
+        clouds, _ = _render_and_detect(log, "recording", params, out, child_seed(seed, "video"))
         names = [str(c) for c in clouds]
         write_text_atomic(out / "fits.jsonl", log.run(main, ["fit", *names, "--posterior", "--seed", str(seed),
                                                              "--json"], "fit"))
@@ -293,8 +295,9 @@ def _compare_models(log: StepLog, model: Path, strokes: list[Path], seed: int) -
     """K = 1..4 by PSIS-LOO on ``strokes``, saved as ``MODEL/compare_models.json`` (JSON lines)."""
     rows = []
     with log.step(f"model comparison: K = 1..4 sinusoids on {len(strokes)} stroke(s), PSIS-LOO"):
-        for i, s in enumerate(strokes):
-            out = compare_stroke_models(read_cloud(s), 4, seed=seed + i).to_json_dict()
+        for s in strokes:
+            out = compare_stroke_models(read_cloud(s), 4, seed=child_seed(seed, f"model comparison {s.stem}"))
+            out = out.to_json_dict()
             out["file"] = str(s)
             rows.append(out)
         record_entries(model, [MODELS_FILE])
@@ -369,9 +372,9 @@ def run_demo(out: str | Path = "demo-output/putting", *, seed: int = 0, size: De
         # a seventh player's strokes, from a seed of their own: the study must flag them as unknown
         shutil.rmtree(out / "unknown_data", ignore_errors=True)   # no strokes left by another size
         synth_test_strokes(out / "unknown_data" / SEVENTH, players=[SEVENTH], n_per_player=size.unknown_strokes,
-                           seed=spawn_seeds(seed, 2)[1])
+                           seed=child_seed(seed, "unknown player"))
     study = _study(log, data, model, size, seed, out / "unknown_data")
-    attributed = _recording(log, out, list(recording_players), seed + 1)
+    attributed = _recording(log, out, list(recording_players), child_seed(seed, "held-out recording"))
     strokes = _compare_strokes(data, size, players, out / "compare")
     optimisers = _compare_optimisers(log, model, strokes, size, seed)
     models = _compare_models(log, model, strokes, seed)

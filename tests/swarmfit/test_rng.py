@@ -13,10 +13,6 @@ ROOT = Path(__file__).resolve().parents[2]
 SCANNED = ("swarmfit", "puttstat", "microcal", "reports", "benchmarks", "examples", "tools")
 #: the one module that may compute with seeds (it derives them through numpy's SeedSequence)
 ALLOWED = {"swarmfit/rng.py"}
-#: files still deriving seeds by arithmetic, converted one commit at a time (issue 19 item 4)
-PENDING: set[str] = {
-    "puttstat/cli/demo_run.py", "microcal/cli/demo_run.py", "examples/make_inputs.py",
-}
 
 
 def test_a_child_is_stable_across_calls():
@@ -135,14 +131,9 @@ def test_no_seed_is_derived_by_arithmetic():
     offenders = []
     for path in _scanned_files():
         rel = path.relative_to(ROOT).as_posix()
-        if rel in ALLOWED or rel in PENDING:
+        if rel in ALLOWED:
             continue
         offenders += [f"{rel}:{hit}" for hit in seed_arithmetic(path.read_text(encoding="utf-8"))]
     assert not offenders, "derive seeds with swarmfit.rng.child_seed / spawn_seeds, not arithmetic:\n" + "\n".join(
         offenders)
 
-
-def test_every_pending_file_still_derives_seeds_by_arithmetic():
-    """The allow-list only shrinks: a converted file leaves it."""
-    stale = [p for p in sorted(PENDING) if not seed_arithmetic((ROOT / p).read_text(encoding="utf-8"))]
-    assert not stale, f"converted, remove from PENDING: {stale}"
