@@ -42,7 +42,7 @@ def main(argv: list[str] | None = None) -> int:
 
     import colour  # colour-science, bench-only anchor
 
-    from microcal.colour import colour_metrics, fit_ccm, table5
+    from microcal.colour import colour_metrics, fit_colour, table5
     from microcal.synth.colour import colour_chart
     from swarmfit.rng import child_seeds
 
@@ -56,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
         for name in rows:
             if name in ("pinv", "trimmed", "pso"):
                 k = 0 if name == "pinv" else 2
-                t, fit = best_of(lambda: fit_ccm(M, R, name, k, seed=pso_seeds[i]), 1 if name == "pso" else 3)
+                t, fit = best_of(lambda: fit_colour(M, R, name, k, seed=pso_seeds[i]), 1 if name == "pso" else 3)
                 pred = M @ fit.ccm.T
                 rows[name]["err"].append(np.max(np.abs(fit.ccm - chart.ccm)))
                 rows[name]["named"] += [d + 1 for d in fit.dropped] == chart.glare_patches
@@ -80,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"    goal trimmed names both glare patches and is within 0.02 per entry: {'met' if ok else 'MISSED'}")
 
     m, r = table5()
-    e = {k: colour_metrics(fit_ccm(m, r, "trimmed", k).ccm, m, r)["total_abs_error_255"] for k in (0, 1)}
+    e = {k: colour_metrics(fit_colour(m, r, "trimmed", k).ccm, m, r)["total_abs_error_255"] for k in (0, 1)}
     print(f"(b) Table 5: total abs 0-255 error pinv {e[0]:.1f} (paper 310), one outlier {e[1]:.1f} "
           f"(paper 274); decrease {100 * (1 - e[1] / e[0]):.1f} % (paper 11.3 %)")
     return 0 if ok else 1

@@ -10,7 +10,7 @@ The cases follow the microscope paper's section 4.4.1 (:mod:`microcal.synth.poin
 +-20 degrees and translation in +-20 px. A case succeeds when the RMS distance between the
 estimated and the true transform of A is under 2 px. Every number is measured in this run:
 
-* ``robust``: :func:`microcal.points.register_points` (the default: rotation search with
+* ``robust``: :func:`microcal.points.fit_points` (the default: rotation search with
   translation voting, trimmed ICP);
 * ``icp``: plain ICP from the identity (anchor);
 * ``pycpd``: coherent point drift (``pycpd.RigidRegistration``; bench-only anchor; it fits
@@ -45,9 +45,9 @@ def _pycpd(a: np.ndarray, b: np.ndarray):
 
 
 def _ours(a, b, method, seed):
-    from microcal.points import register_points
+    from microcal.points import fit_points
 
-    r = register_points(a, b, method=method, seed=seed)
+    r = fit_points(a, b, method=method, seed=seed)
     return r.apply
 
 

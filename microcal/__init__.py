@@ -13,11 +13,12 @@ has one. Deprecated aliases of the old paths, for one release (:mod:`microcal.al
 :mod:`microcal.focuscal`, :mod:`microcal.focuslookup`, :mod:`microcal.focuspost`,
 :mod:`microcal.focusstudy`, :mod:`microcal.dots`, :mod:`microcal.undistort`. Shared:
 :mod:`~microcal.images` (image files), :mod:`~microcal.results` (the ``--save DIR`` layout),
-:mod:`~microcal.runs` (``--runs N`` on the shared runner), :mod:`~microcal.choices` (the method and
-other lists the command line offers, with no import), :mod:`~microcal.report` (the calibration
-document), :mod:`microcal.synth` (cases with known truth), :mod:`microcal.cli` (the ``microcal``
-command, with :mod:`~microcal.cli.demo_run`, the demo that runs its commands). Each calibration is a
-swarmfit problem fitted, repeated and given a posterior with the engine's calls.
+:mod:`~microcal.runs` (``--runs N`` on the shared runner), :mod:`~microcal.repeats` (what every
+``repeat_<task>`` does with its ``execution=``), :mod:`~microcal.choices` (the method and other
+lists the command line offers, with no import), :mod:`~microcal.report` (the calibration document),
+:mod:`microcal.synth` (cases with known truth), :mod:`microcal.cli` (the ``microcal`` command, with
+:mod:`~microcal.cli.demo_run`, the demo that runs its commands). Each calibration is a swarmfit
+problem fitted, repeated and given a posterior with the engine's calls.
 Imports swarmfit and reports, never puttstat. Design notes: ``docs/microcal.md``.
 """
 __version__ = "0.1.0"

@@ -25,7 +25,7 @@ clipped to [0, 1] and encoded with the same power 2.2), and CIEDE2000 per patch
 Examples
 --------
 >>> measured, reference = table5()
->>> fit = fit_ccm(measured, reference, "pinv")
+>>> fit = fit_colour(measured, reference, "pinv")
 >>> np.round(fit.ccm[0], 3).tolist()   # Table 6: 1.855, -0.750, -0.174
 [1.857, -0.751, -0.175]
 """
@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 from importlib import resources
 from itertools import combinations
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -44,12 +45,18 @@ import pandas as pd
 from swarmfit import Problem, minimize
 from swarmfit.csvio import numeric_columns, read_text_table
 from swarmfit.errors import UserInputError
+from swarmfit.execution import Execution
+from swarmfit.rng import spawn_seeds
 
+from .aliases import renamed
 from .choices import COLOUR_ENCODINGS, choose
+from .repeats import execution_of, repeat_options
 
 __all__ = ["ENCODINGS", "METHODS", "GAMMA", "RANK_RTOL", "CCMFit", "table5", "read_patches", "check_patches",
-           "check_colour_rank", "linearise", "encode", "fit_ccm", "colour_metrics", "ccm_problem", "apply_ccm",
-           "TABLE6", "TABLE8"]
+           "check_colour_rank", "linearise", "encode", "fit_colour", "repeat_colour", "colour_metrics", "ccm_problem",
+           "apply_ccm", "TABLE6", "TABLE8"]
+
+__getattr__ = renamed(__name__, {"fit_ccm": "fit_colour"})
 
 ENCODINGS = COLOUR_ENCODINGS
 GAMMA = 2.2
@@ -343,8 +350,8 @@ def ccm_problem(M: np.ndarray, R: np.ndarray, k: int = 0, bound: float = 2.5) ->
     return Problem(fun=fun, bounds=[(-bound, bound)] * 9, names=names, name=f"ccm-k{k}")
 
 
-def fit_ccm(M: np.ndarray, R: np.ndarray, method: str = "trimmed", outliers: int = 0, *, seed=None,
-            options: dict | None = None, max_iter: int = 5000, where: str = "patches") -> CCMFit:
+def fit_colour(M: np.ndarray, R: np.ndarray, method: str = "trimmed", outliers: int = 0, *, seed=None,
+               options: dict | None = None, max_iter: int = 5000, where: str = "patches") -> CCMFit:
     """Fit the colour-correction matrix.
 
     Parameters
@@ -376,7 +383,7 @@ def fit_ccm(M: np.ndarray, R: np.ndarray, method: str = "trimmed", outliers: int
     Examples
     --------
     >>> m, r = table5()
-    >>> fit_ccm(m, r, "trimmed", 1).dropped
+    >>> fit_colour(m, r, "trimmed", 1).dropped
     [15]
     """
     M = np.asarray(M, float)
@@ -422,6 +429,61 @@ def _from_search(res, M, R, k, method) -> CCMFit:
     return CCMFit(C, dropped, float(res.fun), method,
                   {"time_s": float(res.time_s), "nfev": int(res.nfev), "nit": int(res.nit), "result": res})
 
+
+
+def repeat_colour(M: np.ndarray, R: np.ndarray, method: str = "trimmed", outliers: int = 0, runs: int = 10, *,
+                  seed: int = 0, where: str = "patches", execution: Execution | None = None,
+                  checkpoint: Any = None) -> list[CCMFit]:
+    """The fit repeated over ``runs`` derived seeds: PSO through :func:`swarmfit.repeat` (the
+    problem sent as a :class:`swarmfit.study.ProblemSpec`, built where the runs go), the closed
+    forms once per seed (the same fit, timed anew).
+
+    Parameters
+    ----------
+    M, R, method, outliers, where
+        As :func:`fit_colour`.
+    runs : int
+    seed : int
+        Study seed (run seeds derive from it, :func:`swarmfit.rng.spawn_seeds`).
+    execution : swarmfit.execution.Execution, optional
+        Where the PSO runs go: executor, workers, progress bar.
+    checkpoint : swarmfit.runner.Checkpoint, optional
+        Saves each finished PSO run.
+
+    Returns
+    -------
+    list of CCMFit
+        In run order; each fit's ``info`` holds its ``seed`` and ``time_s``.
+
+    Examples
+    --------
+    >>> m, r = table5()
+    >>> fits = repeat_colour(m, r, "trimmed", 1, runs=2, seed=0)
+    >>> [f.dropped for f in fits], fits[0].info["seed"] != fits[1].info["seed"]
+    ([[15], [15]], True)
+    """
+    from swarmfit.study import ProblemSpec, repeat  # study machinery only for repeated runs
+
+    execution = execution_of("microcal.colour.repeat_colour", execution)
+    choose(METHODS, method)
+    seeds = spawn_seeds(seed, runs)
+    if method != "pso":
+        fits = [fit_colour(M, R, method, outliers, where=where) for _ in seeds]
+        for f, s in zip(fits, seeds):
+            f.info["seed"] = int(s)
+        return fits
+    spec = ProblemSpec("ccm", ccm_problem, {"M": M, "R": R, "k": outliers})
+    study = repeat("pso", spec, runs=runs, seed=seed, options={"preset": "microscope-colour", "max_iter": 5000},
+                   keep_traces=False, checkpoint=checkpoint, **repeat_options(execution))
+    fits = []
+    for row in study.table.itertuples():
+        fit = CCMFit(np.asarray(row.x, float).reshape(3, 3), [], float(row.fun), "pso",
+                     {"time_s": float(row.time_s), "nfev": int(row.nfev), "seed": int(row.seed)})
+        per_patch = np.sum((M @ fit.ccm.T - R) ** 2, axis=1)
+        worst_first = np.argsort(per_patch)[M.shape[0] - outliers:]
+        fit.dropped = sorted(worst_first.tolist()) if outliers else []
+        fits.append(fit)
+    return fits
 
 # ----------------------------------------------------------------------- metrics
 def colour_metrics(ccm: np.ndarray, M: np.ndarray, R: np.ndarray) -> dict:

@@ -1,7 +1,7 @@
 """Uncertainty of a colour-correction matrix: an emcee posterior and a patch bootstrap.
 
 The model is linear: every kept patch gives three residuals ``ccm @ m - r`` with one
-Gaussian noise level. :func:`ccm_posterior` samples the nine entries and the noise with
+Gaussian noise level. :func:`colour_posterior` samples the nine entries and the noise with
 :func:`swarmfit.posterior.sample_posterior` (``mode="full"``), seeded from the fit, and
 reports 90 % intervals of every entry and of the mean CIEDE2000 over the chart (a
 derived quantity of every draw). :func:`ccm_bootstrap` resamples the kept patches for a
@@ -10,10 +10,10 @@ comparison.
 Examples
 --------
 >>> from microcal.synth.colour import colour_chart
->>> from microcal.colour import fit_ccm
+>>> from microcal.colour import fit_colour
 >>> chart = colour_chart(seed=0)
->>> fit = fit_ccm(chart.measured, chart.reference, "pinv")
->>> s = ccm_posterior(chart.measured, chart.reference, fit, seed=1, max_time=20)
+>>> fit = fit_colour(chart.measured, chart.reference, "pinv")
+>>> s = colour_posterior(chart.measured, chart.reference, fit, seed=1, max_time=20)
 >>> np.shape(s["ccm_lo"]), bool(np.all(np.array(s["ccm_lo"]) < fit.ccm))
 ((3, 3), True)
 """
@@ -27,9 +27,12 @@ from swarmfit.likelihood import StudentT
 from swarmfit.posterior import Schedule, sample_posterior
 from swarmfit.rng import make_rng
 
+from .aliases import renamed
 from .colour import CCMFit, mean_delta_e
 
-__all__ = ["ccm_posterior", "ccm_bootstrap", "posterior_problem"]
+__all__ = ["colour_posterior", "ccm_bootstrap", "posterior_problem"]
+
+__getattr__ = renamed(__name__, {"ccm_posterior": "colour_posterior"})
 
 PROB = 0.9
 
@@ -93,9 +96,9 @@ def _interval_summary(draws: np.ndarray, de: np.ndarray, prob: float) -> dict:
             "delta_e00_mean": {"median": float(dmed), "lo": float(dlo), "hi": float(dhi)}}
 
 
-def ccm_posterior(M: np.ndarray, R: np.ndarray, fit: CCMFit, *, seed=None, max_time: float | None = 30.0,
-                  max_draws: int = 2000, max_steps: int = 20000, prob: float = PROB,
-                  likelihood: str = "gaussian", df: float = 4.0) -> dict:
+def colour_posterior(M: np.ndarray, R: np.ndarray, fit: CCMFit, *, seed=None, max_time: float | None = 30.0,
+                     max_draws: int = 2000, max_steps: int = 20000, prob: float = PROB,
+                     likelihood: str = "gaussian", df: float = 4.0) -> dict:
     """Posterior 90 % intervals of the CCM entries and of the mean CIEDE2000.
 
     Parameters
@@ -157,14 +160,14 @@ def ccm_bootstrap(M: np.ndarray, R: np.ndarray, fit: CCMFit, *, n_boot: int = 10
     Returns
     -------
     dict
-        As :func:`ccm_posterior` (without the sampler's diagnostics).
+        As :func:`colour_posterior` (without the sampler's diagnostics).
 
     Examples
     --------
     >>> from microcal.synth.colour import colour_chart
-    >>> from microcal.colour import fit_ccm
+    >>> from microcal.colour import fit_colour
     >>> c = colour_chart(seed=2)
-    >>> b = ccm_bootstrap(c.measured, c.reference, fit_ccm(c.measured, c.reference), n_boot=200, seed=0)
+    >>> b = ccm_bootstrap(c.measured, c.reference, fit_colour(c.measured, c.reference), n_boot=200, seed=0)
     >>> sorted(b)
     ['ccm_hi', 'ccm_lo', 'delta_e00_mean']
     """

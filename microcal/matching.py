@@ -40,15 +40,17 @@ import numpy as np
 
 import swarmfit
 from swarmfit.errors import UserInputError
+from swarmfit.execution import Execution
 from swarmfit.rng import spawn_seeds
 
 from .choices import MATCH_DEFAULT_METHOD, choose
 from .images import channel_stack
+from .repeats import execution_of, run_seeded
 
-__all__ = ["METHODS", "DEFAULT_METHOD", "MatchResult", "match_template", "match_stacks", "table4",
+__all__ = ["METHODS", "DEFAULT_METHOD", "MatchResult", "match_template", "match_stacks", "repeat_match", "table4",
            "sad_map", "sad_at", "ncc_map", "PSO_SETTINGS", "check_detail"]
 
-#: search methods by name (see the module docstring)
+#: the default search (see the module docstring)
 DEFAULT_METHOD = MATCH_DEFAULT_METHOD
 
 #: the microscope paper's section 4.3 PSO, c2 fixed (``pso``) or ramped (``pso-ramp``)
@@ -555,6 +557,46 @@ def match_template(template: np.ndarray, image: np.ndarray, *, method: str = DEF
     return match_stacks(channel_stack(t, channel, "template"), channel_stack(i, channel, "image"),
                         method, seed=seed, channel=channel, cycles=cycles)
 
+
+def repeat_match(template: np.ndarray, image: np.ndarray, method: str = DEFAULT_METHOD, runs: int = 10, *,
+                 seed: int | None = 0, channel: str = "", cycles: int | None = None,
+                 execution: Execution | None = None, checkpoint: Any = None) -> list[MatchResult]:
+    """The search repeated over ``runs`` derived seeds (:func:`swarmfit.rng.spawn_seeds`), each run a
+    unit of :func:`swarmfit.runner.run_units` (the exact searches give one answer, timed anew).
+
+    Parameters
+    ----------
+    template, image, method, channel, cycles
+        As :func:`match_stacks` (channel stacks).
+    runs : int
+    seed : int or None
+        Study seed (None: 0).
+    execution : swarmfit.execution.Execution, optional
+        Where the runs go: executor, workers, scheduler, progress bar.
+    checkpoint : swarmfit.runner.Checkpoint, optional
+        Saves each finished run.
+
+    Returns
+    -------
+    list of MatchResult
+        In run order; a swarm search's ``seed`` is its run's seed.
+
+    Examples
+    --------
+    >>> img = np.random.default_rng(0).random((40, 50, 1))
+    >>> rs = repeat_match(img[5:15, 7:19], img, "pso", runs=2, seed=1, cycles=20)
+    >>> len(rs), rs[0].seed != rs[1].seed
+    (2, True)
+    """
+    execution = execution_of("microcal.matching.repeat_match", execution)
+    choose(METHODS, method)
+    per_run = [(template, image, method, s, channel, cycles) for s in spawn_seeds(0 if seed is None else seed, runs)]
+    return run_seeded(_match_run, per_run, execution, checkpoint, desc="match runs")
+
+
+def _match_run(template, image, method: str, seed, channel: str, cycles) -> MatchResult:
+    """One seeded search (a unit of the runner: module-level, its own seed)."""
+    return match_stacks(template, image, method, seed=seed, channel=channel, cycles=cycles)
 
 def table4(template: np.ndarray, image: np.ndarray, truth: tuple[int, int], *, runs: int = 10,
            seed: int = 0, channel: str = "value", cycles: int | None = None):

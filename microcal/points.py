@@ -37,7 +37,7 @@ Examples
 --------
 >>> from microcal.synth.points import registration_case
 >>> case = registration_case(seed=1)
->>> r = register_points(case.a, case.b)
+>>> r = fit_points(case.a, case.b)
 >>> bool(abs(r.theta_deg - case.theta_deg) < 0.5), r.inliers > 60
 (True, True)
 """
@@ -53,13 +53,18 @@ from scipy.spatial import cKDTree
 import swarmfit
 from swarmfit.csvio import check_magnitude
 from swarmfit.errors import UserInputError
+from swarmfit.execution import Execution
 from swarmfit.problem import Problem
 from swarmfit.study import ProblemSpec
 
+from .aliases import renamed
 from .choices import choose
+from .repeats import execution_of, repeat_options
 
-__all__ = ["METHODS", "PAPER_PSO", "Registration", "register_points", "repeat_registration", "registration_problem",
+__all__ = ["METHODS", "PAPER_PSO", "Registration", "fit_points", "repeat_points", "registration_problem",
            "kabsch", "transform", "rms_against", "check_cloud", "LARGEST_PIXEL"]
+
+__getattr__ = renamed(__name__, {"register_points": "fit_points", "repeat_registration": "repeat_points"})
 
 #: the largest pixel coordinate of a cloud: far beyond any image (a gigapixel mosaic is some 4e4 px wide)
 LARGEST_PIXEL = 1e7
@@ -417,9 +422,9 @@ def registration_problem(a: np.ndarray, b: np.ndarray, *, loss: str = "squared",
     return problem
 
 
-def register_points(a: np.ndarray, b: np.ndarray, *, method: str = "robust", seed=None,
-                    max_angle_deg: float | None = None, angle_step_deg: float = 3.0, bin_px: float = 12.0,
-                    trim: float = 0.7, n_best: int = 5, max_iter: int | None = None) -> Registration:
+def fit_points(a: np.ndarray, b: np.ndarray, *, method: str = "robust", seed=None,
+               max_angle_deg: float | None = None, angle_step_deg: float = 3.0, bin_px: float = 12.0,
+               trim: float = 0.7, n_best: int = 5, max_iter: int | None = None) -> Registration:
     """Register cloud ``a`` onto cloud ``b`` (module docstring).
 
     Parameters
@@ -491,10 +496,10 @@ def _register_pso(A, B, settings):
 METHODS = {"robust": _register_robust, "pso": _register_pso, "pso-trimmed": _register_pso, "icp": _register_icp}
 
 
-def repeat_registration(a: np.ndarray, b: np.ndarray, *, method: str = "robust", runs: int = 10, seed: int = 0,
-                        max_angle_deg: float | None = None, max_iter: int | None = None,
-                        trim: float = 0.7, executor: Any = "serial", n_workers: int | None = None,
-                        progress: bool = False, checkpoint: Any = None) -> list[Registration]:
+def repeat_points(a: np.ndarray, b: np.ndarray, *, method: str = "robust", runs: int = 10, seed: int = 0,
+                  max_angle_deg: float | None = None, max_iter: int | None = None, trim: float = 0.7,
+                  execution: Execution | None = None, checkpoint: Any = None, executor: Any = None,
+                  n_workers: int | None = None, progress: bool | None = None) -> list[Registration]:
     """Repeated seeded registrations; the PSO methods through :func:`swarmfit.repeat`.
 
     The deterministic methods (``"robust"``, ``"icp"``) give the same transform every run
@@ -503,14 +508,17 @@ def repeat_registration(a: np.ndarray, b: np.ndarray, *, method: str = "robust",
     Parameters
     ----------
     a, b, method, max_angle_deg, max_iter, trim
-        As :func:`register_points`.
+        As :func:`fit_points`.
     runs : int
     seed : int
         Study seed (run seeds derive from it as in :func:`swarmfit.repeat`).
-    executor, n_workers, progress, checkpoint
-        For :func:`swarmfit.repeat` (PSO methods only): where the runs go (the problem is sent
-        as a :class:`swarmfit.study.ProblemSpec`, built there), worker processes, a progress
-        bar, a :class:`swarmfit.runner.Checkpoint` saving each finished run.
+    execution : swarmfit.execution.Execution, optional
+        Where the PSO runs go (:func:`swarmfit.repeat`; the problem is sent as a
+        :class:`swarmfit.study.ProblemSpec`, built there): executor, workers, progress bar.
+    checkpoint : swarmfit.runner.Checkpoint, optional
+        Saves each finished PSO run.
+    executor, n_workers, progress
+        Deprecated (one release): pass ``execution=``.
 
     Returns
     -------
@@ -521,13 +529,15 @@ def repeat_registration(a: np.ndarray, b: np.ndarray, *, method: str = "robust",
     --------
     >>> from microcal.synth.points import registration_case
     >>> c = registration_case(seed=3)
-    >>> rs = repeat_registration(c.a, c.b, method="pso", runs=2, seed=1, max_iter=60)
+    >>> rs = repeat_points(c.a, c.b, method="pso", runs=2, seed=1, max_iter=60)
     >>> len(rs), rs[0].seed != rs[1].seed, rs[0].nfev
     (2, True, 3000)
     """
+    execution = execution_of("microcal.points.repeat_points", execution, executor=executor, n_workers=n_workers,
+                             progress=progress)
     A, B = _check_clouds(a, b)
     if method not in ("pso", "pso-trimmed"):
-        return [register_points(A, B, method=method, max_angle_deg=max_angle_deg, trim=trim)
+        return [fit_points(A, B, method=method, max_angle_deg=max_angle_deg, trim=trim)
                 for _ in range(runs)]
     kwargs = {"a": A, "b": B, "loss": "squared" if method == "pso" else "trimmed", "trim": trim,
               "max_angle_deg": 20.0 if max_angle_deg is None else max_angle_deg}
@@ -536,8 +546,7 @@ def repeat_registration(a: np.ndarray, b: np.ndarray, *, method: str = "robust",
     if max_iter is not None:
         opts["max_iter"] = int(max_iter)
     study = swarmfit.repeat(["pso"], ProblemSpec(problem.name, registration_problem, kwargs), runs=runs, seed=seed,
-                            options=opts, keep_traces=False, executor=executor, n_workers=n_workers,
-                            progress=progress, checkpoint=checkpoint)
+                            options=opts, keep_traces=False, checkpoint=checkpoint, **repeat_options(execution))
     tree = cKDTree(B)
     out = []
     for _, row in study.table.sort_values("run").iterrows():

@@ -1,8 +1,9 @@
 """Repeated seeded runs of the microcal commands on the shared runner (issue 15: long work, scale-out).
 
 Every ``--runs N`` of ``focus-fit``, ``colour``, ``match``, ``register-points`` and ``distortion``
-sends its seeded searches to :mod:`swarmfit.runner` (through :func:`swarmfit.repeat`, or
-:func:`swarmfit.runner.run_units` for ``match``): ``--executor serial|processes|dask``,
+sends its seeded searches to :mod:`swarmfit.runner` through the library's ``repeat_<task>``
+(:func:`swarmfit.repeat`, or :func:`swarmfit.runner.run_units` for ``match``), with the
+settings of :meth:`RunOptions.keywords`: ``--executor serial|processes|dask``,
 ``--scheduler ADDRESS`` (a Dask cluster; a LocalCluster when ``--executor dask`` has no address),
 ``--workers N``, a progress bar on a terminal (none with ``--quiet`` or when stderr is piped).
 With ``--save DIR`` every finished run is checkpointed at once in ``DIR/<task>.runs/``: an
@@ -31,14 +32,14 @@ import shutil
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Mapping
 
 from swarmfit.cli.framework import detail, is_quiet, note, positive_int
 from swarmfit.errors import UserInputError
 from swarmfit.execution import Execution
 from swarmfit.io import read_json
 from swarmfit.outputs import record_entries
-from swarmfit.runner import Checkpoint, Unit, add_execution_options, execution_from_args, run_units
+from swarmfit.runner import Checkpoint, add_execution_options, execution_from_args
 
 __all__ = ["RunOptions", "add_runs_options", "run_options", "input_digest", "checkpoint_dir", "saved_seed"]
 
@@ -172,42 +173,25 @@ class RunOptions:
                 shutil.rmtree(folder, ignore_errors=True)
         return False
 
-    def repeat_kwargs(self) -> dict:
-        """Keywords of :func:`swarmfit.repeat`.
+    def execution(self) -> Execution:
+        """The settings as the library's ``execution=`` (:class:`swarmfit.execution.Execution`).
+
+        Returns
+        -------
+        swarmfit.execution.Execution
+        """
+        return Execution(executor=self.executor, scheduler=self.scheduler, workers=self.workers,
+                         progress=self.progress)
+
+    def keywords(self) -> dict:
+        """Keywords of the library's ``repeat_<task>`` functions.
 
         Returns
         -------
         dict
-            ``executor, n_workers, progress, checkpoint``.
+            ``execution`` (:meth:`execution`) and ``checkpoint``.
         """
-        return {"executor": self.scheduler or self.executor, "n_workers": self.workers,
-                "progress": self.progress, "checkpoint": self.checkpoint}
-
-    def map(self, fn: Callable, per_run: Sequence[tuple], desc: str = "runs") -> list:
-        """``fn(*args)`` for every run's arguments through :func:`swarmfit.runner.run_units`.
-
-        Parameters
-        ----------
-        fn : callable
-            Module-level; each ``args`` tuple carries its own seed.
-        per_run : sequence of tuple
-        desc : str
-            The progress bar's label.
-
-        Returns
-        -------
-        list
-            In run order.
-
-        Examples
-        --------
-        >>> RunOptions().map(pow, [(2, 3), (3, 2)])
-        [8, 9]
-        """
-        units = [Unit(key=f"run{k:04d}", args=tuple(a)) for k, a in enumerate(per_run)]
-        execution = Execution(executor=self.executor, scheduler=self.scheduler, workers=self.workers,
-                              progress=self.progress)
-        return run_units(fn, units, execution=execution, checkpoint=self.checkpoint, desc=desc)
+        return {"execution": self.execution(), "checkpoint": self.checkpoint}
 
 
 def run_options(args: argparse.Namespace, task: str, *, inputs: Mapping[str, Any], settings: Mapping[str, Any],

@@ -116,38 +116,24 @@ def _patch_table(patches: list[dict], fit: col.CCMFit, M: np.ndarray, R: np.ndar
 
 
 def _runs(args, M, R, patch) -> tuple[col.CCMFit, list[dict]]:
-    """``--runs``: PSO through :func:`swarmfit.repeat`; deterministic methods once per seed."""
+    """``--runs``: :func:`microcal.colour.repeat_colour` (PSO through the runner, checkpointed with
+    ``--save``), the best fit and one row per run."""
     import numpy as np
-
-    from swarmfit.rng import spawn_seeds
-    from swarmfit.study import ProblemSpec, repeat  # study machinery only for repeated runs
 
     from .. import colour as col
 
     if args.method != "pso":
-        fits = [col.fit_ccm(M, R, args.method, args.outliers, where=args.measured)
-                for _ in spawn_seeds(args.seed, args.runs)]
-        seeds = spawn_seeds(args.seed, args.runs)
+        fits = col.repeat_colour(M, R, args.method, args.outliers, args.runs, seed=args.seed, where=args.measured)
     else:
-        opts = {"preset": "microscope-colour", "max_iter": 5000}
-        spec = ProblemSpec("ccm", col.ccm_problem, {"M": M, "R": R, "k": args.outliers})
         with run_options(args, "colour", inputs={"measured": args.measured, "reference": args.reference},
                          settings={"method": args.method, "outliers": args.outliers, "encoding": args.encoding,
                                    "runs": args.runs}, seed=args.seed) as runner:
-            study = repeat("pso", spec, runs=args.runs, seed=args.seed, options=opts, keep_traces=False,
-                           **runner.repeat_kwargs())
-        fits, seeds = [], []
-        for row in study.table.itertuples():
-            fits.append(col.CCMFit(np.asarray(row.x, float).reshape(3, 3), [], float(row.fun), "pso",
-                                   {"time_s": float(row.time_s), "nfev": int(row.nfev)}))
-            per_patch = np.sum((M @ fits[-1].ccm.T - R) ** 2, axis=1)
-            worst_first = np.argsort(per_patch)[M.shape[0] - args.outliers:]
-            fits[-1].dropped = sorted(worst_first.tolist()) if args.outliers else []
-            seeds.append(int(row.seed))
+            fits = col.repeat_colour(M, R, args.method, args.outliers, args.runs, seed=args.seed,
+                                     where=args.measured, **runner.keywords())
     rows = []
-    for s, f in zip(seeds, fits):
+    for f in fits:
         m = col.colour_metrics(f.ccm, M, R)
-        rows.append({"seed": int(s), "loss": float(f.loss), "total_abs_error_255": m["total_abs_error_255"],
+        rows.append({"seed": f.info["seed"], "loss": float(f.loss), "total_abs_error_255": m["total_abs_error_255"],
                      "delta_e00_mean": float(np.mean(m["delta_e00"])),
                      "outliers": " ".join(str(int(patch[i])) for i in f.dropped),
                      "time_s": float(f.info.get("time_s", 0.0))})
@@ -184,13 +170,13 @@ def run_colour(args) -> int:
     if args.runs:
         fit, runs = _runs(args, M, R, patch)
     else:
-        fit, runs = col.fit_ccm(M, R, args.method, args.outliers, seed=args.seed, where=args.measured), None
+        fit, runs = col.fit_colour(M, R, args.method, args.outliers, seed=args.seed, where=args.measured), None
     out = _result_json(fit, patch, M, R)
     out["encoding"] = args.encoding
     if args.posterior:
-        from ..colourpost import ccm_bootstrap, ccm_posterior  # emcee and pandas, only for --posterior
+        from ..colourpost import ccm_bootstrap, colour_posterior  # emcee and pandas, only for --posterior
 
-        out["posterior"] = ccm_posterior(M, R, fit, seed=args.seed, likelihood=args.likelihood)
+        out["posterior"] = colour_posterior(M, R, fit, seed=args.seed, likelihood=args.likelihood)
         out["posterior"]["likelihood"] = args.likelihood
         out["bootstrap"] = ccm_bootstrap(M, R, fit, seed=args.seed)
     if runs is not None:

@@ -249,7 +249,7 @@ def run_distortion(args: argparse.Namespace) -> int:
                     "pitch_px": args.pitch_px, "polarity": args.polarity, "size": list(size)}
         with run_options(args, "distortion", inputs=inputs, settings=settings, seed=seed) as runner:
             fits, _ = repeat_distortion(det, ref, size, method=args.method, runs=args.runs, seed=seed,
-                                  max_iter=args.max_iter, **runner.repeat_kwargs())
+                                  max_iter=args.max_iter, **runner.keywords())
         runs = _runs_table(fits)
         fit = min(fits, key=lambda f: f.loss)
     else:

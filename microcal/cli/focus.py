@@ -226,7 +226,7 @@ def run_focus_fit(args) -> int:
                          settings={"order": args.order, "method": args.method, "loss": args.loss, "runs": args.runs},
                          checkpoint=args.method not in focuscal.DETERMINISTIC) as runner:
             fit, runs = focuscal.repeat_focus(table, order, args.method, args.runs, seed=args.seed,
-                                              loss=args.loss, where=where, **runner.repeat_kwargs())
+                                              loss=args.loss, where=where, **runner.keywords())
     else:
         fit = focuscal.fit_focus(table, order, args.method, seed=args.seed, loss=args.loss, where=where)
         runs = None

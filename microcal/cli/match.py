@@ -120,8 +120,9 @@ def run_match(args: argparse.Namespace) -> int:
     """
     import numpy as np  # lazy: numpy only when a command runs; --help stays fast
 
-    from swarmfit.rng import make_rng, spawn_seeds
+    from swarmfit.rng import make_rng
 
+    from ..matching import match_stacks, repeat_match
     from ..results import check_save_dir, save_task
 
     _check_runs(args.runs, args.seed)
@@ -130,17 +131,16 @@ def run_match(args: argparse.Namespace) -> int:
     stochastic = args.method in _STOCHASTIC
     resumed = saved_seed(args.save, "match") if args.seed is None and stochastic and args.runs > 1 else None
     seed, _ = make_rng(args.seed if resumed is None else resumed) if stochastic else (args.seed, None)
-    seeds = [seed] if args.runs == 1 else spawn_seeds(seed if seed is not None else 0, args.runs)
-    per_run = [(template, image, args.method, s, args.channel, args.cycles) for s in seeds]
     if args.runs == 1:
-        results = [_match_run(*per_run[0])]
+        results = [match_stacks(template, image, args.method, seed=seed, channel=args.channel, cycles=args.cycles)]
     else:
         with run_options(args, "match", inputs={"template": args.template, "image": args.image}, seed=seed,
                          settings={"method": args.method, "channel": args.channel, "runs": args.runs,
                                    "cycles": args.cycles}, checkpoint=stochastic) as runner:
-            results = runner.map(_match_run, per_run, desc="match runs")
-    runs = [{"seed": s if args.method in _STOCHASTIC else None, "x": r.x, "y": r.y, "loss": r.loss,
-             "nfev": r.nfev, "time_s": r.time_s} for s, r in zip(seeds, results)]
+            results = repeat_match(template, image, args.method, args.runs, seed=seed, channel=args.channel,
+                                   cycles=args.cycles, **runner.keywords())
+    runs = [{"seed": r.seed, "x": r.x, "y": r.y, "loss": r.loss, "nfev": r.nfev, "time_s": r.time_s}
+            for r in results]
     best = results[int(np.argmin([r.loss for r in results]))]
     out = {"template": args.template, "image": args.image, **best.to_json_dict()}
     if args.runs > 1:
@@ -164,13 +164,6 @@ def run_match(args: argparse.Namespace) -> int:
             print(f"{k:>4} {str(r['seed']):>20} {r['x']:>6} {r['y']:>6} {r['loss']:10.5g} {r['nfev']:>8} "
                   f"{r['time_s'] * 1000:8.1f}")
     return 0
-
-
-def _match_run(template, image, method: str, seed, channel: str, cycles):
-    """One seeded search (a unit of the runner: module-level, its own seed)."""
-    from ..matching import match_stacks
-
-    return match_stacks(template, image, method, seed=seed, channel=channel, cycles=cycles)
 
 
 def run_stitch(args: argparse.Namespace) -> int:

@@ -66,8 +66,8 @@ def run_register(args: argparse.Namespace) -> int:
 
     from ..points import (  # lazy: numpy, pandas and scipy only when a command runs; --help stays fast
         check_cloud,
-        register_points,
-        repeat_registration,
+        fit_points,
+        repeat_points,
     )
     from ..results import jsonable, save_task
 
@@ -86,13 +86,13 @@ def run_register(args: argparse.Namespace) -> int:
     kw = dict(method=args.method, max_angle_deg=args.max_angle, max_iter=args.max_iter)
     try:
         if args.runs is None:
-            fits = [register_points(a, b, seed=seed, **kw)]
+            fits = [fit_points(a, b, seed=seed, **kw)]
         else:
             with run_options(args, "register-points", inputs={"a": args.a, "b": args.b}, seed=seed,
                              settings={"method": args.method, "max_angle_deg": args.max_angle,
                                        "max_iter": args.max_iter, "runs": args.runs},
                              checkpoint=args.method in ("pso", "pso-trimmed")) as runner:
-                fits = repeat_registration(a, b, runs=args.runs, seed=seed, **kw, **runner.repeat_kwargs())
+                fits = repeat_points(a, b, runs=args.runs, seed=seed, **kw, **runner.keywords())
     except UserInputError as exc:
         if str(exc).startswith("cloud"):       # the library's "cloud A/B ...": name the files
             raise UserInputError(f"{args.a} (A), {args.b} (B): {exc}") from None

@@ -36,10 +36,12 @@ from typing import Any, Sequence
 import numpy as np
 
 import swarmfit
+from swarmfit.execution import Execution
 from swarmfit.study import ProblemSpec, blas_one_thread
 
 from ..aliases import renamed
 from ..choices import choose
+from ..repeats import execution_of, repeat_options
 from .model import (
     LSQ_BOUNDS,
     PARAM_NAMES,
@@ -222,9 +224,10 @@ def fit_distortion(detected: np.ndarray, reference: np.ndarray, size: Sequence[i
 
 
 def repeat_distortion(detected: np.ndarray, reference: np.ndarray, size: Sequence[int], *, method: str = "lm",
-                      runs: int = 10, seed: int = 0, max_iter: int | None = None,
-                      max_evals: int | None = None, executor: Any = "serial", n_workers: int | None = None,
-                      progress: bool = False, checkpoint: Any = None) -> tuple[list[DistortionFit], Any]:
+                      runs: int = 10, seed: int = 0, max_iter: int | None = None, max_evals: int | None = None,
+                      execution: Execution | None = None, checkpoint: Any = None, executor: Any = None,
+                      n_workers: int | None = None,
+                      progress: bool | None = None) -> tuple[list[DistortionFit], Any]:
     """Repeated seeded fits (the paper's Tables 11, 12 and 14) through :func:`swarmfit.repeat`.
 
     The least-squares methods start each run from a uniform random point of their box
@@ -237,10 +240,13 @@ def repeat_distortion(detected: np.ndarray, reference: np.ndarray, size: Sequenc
     runs : int
     seed : int
         Study seed.
-    executor, n_workers, progress, checkpoint
-        For :func:`swarmfit.repeat` (PSO methods only): where the runs go (the problem is sent
-        as a :class:`swarmfit.study.ProblemSpec`, built there), worker processes, a progress
-        bar, a :class:`swarmfit.runner.Checkpoint` saving each finished run.
+    execution : swarmfit.execution.Execution, optional
+        Where the runs go (:func:`swarmfit.repeat`; the problem is sent as a
+        :class:`swarmfit.study.ProblemSpec`, built there): executor, workers, progress bar.
+    checkpoint : swarmfit.runner.Checkpoint, optional
+        Saves each finished run.
+    executor, n_workers, progress
+        Deprecated (one release): pass ``execution=``.
 
     Returns
     -------
@@ -256,6 +262,8 @@ def repeat_distortion(detected: np.ndarray, reference: np.ndarray, size: Sequenc
     >>> len(fits), bool(all(f.max_px_error < 0.3 for f in fits))
     (2, True)
     """
+    execution = execution_of("microcal.distortion.repeat_distortion", execution, executor=executor,
+                             n_workers=n_workers, progress=progress)
     det, ref = check_points(detected, reference)
     size = (int(size[0]), int(size[1]))
     name, options, fix_h33, analytic = _method_call(method, max_iter)
@@ -263,8 +271,8 @@ def repeat_distortion(detected: np.ndarray, reference: np.ndarray, size: Sequenc
               "bounds": LSQ_BOUNDS if fix_h33 else None}
     problem = distortion_problem(**kwargs)
     study = swarmfit.repeat([name], ProblemSpec(problem.name, distortion_problem, kwargs), runs=runs, seed=seed,
-                            max_evals=max_evals, options=options, keep_traces=False, executor=executor,
-                            n_workers=n_workers, progress=progress, checkpoint=checkpoint)
+                            max_evals=max_evals, options=options, keep_traces=False, checkpoint=checkpoint,
+                            **repeat_options(execution))
     fits = []
     for _, row in study.table.sort_values("run").iterrows():
         params = problem.extra["to_full"](np.asarray(row["x"]))[0]

@@ -55,11 +55,13 @@ from scipy import stats
 from swarmfit import Problem, minimize
 from swarmfit.csvio import numeric_columns, read_text_table
 from swarmfit.errors import UserInputError
+from swarmfit.execution import Execution
 from swarmfit.rng import spawn_seeds
 from swarmfit.robust import irls, least_trimmed_squares, mad_scale, outlier_mask, robust_objective
 
 from ..aliases import renamed
 from ..choices import check_choice, choose
+from ..repeats import execution_of, repeat_options
 
 __all__ = ["ORDERS", "METHODS", "OPEN_METHODS", "DETERMINISTIC", "PAPER_BOUNDS", "Calibration", "read_calibration",
            "check_calibration", "fit_focus", "select_order", "polynomial_problem",
@@ -581,9 +583,9 @@ def _search_summary(h, y, keep, order, domain, x, where):
 
 def repeat_focus(table: pd.DataFrame, order: int | str = 4, method: str = "pso", runs: int = 10, *,
                  seed: int = 0, loss: str = "soft_l1", bounds: Any = "paper", options: dict | None = None,
-                 max_evals: int | None = None, executor: Any = "serial", n_workers: int | None = None,
-                 progress: bool = False, checkpoint: Any = None,
-                 where: str = "calibration") -> tuple[Calibration, list[dict]]:
+                 max_evals: int | None = None, execution: Execution | None = None, checkpoint: Any = None,
+                 where: str = "calibration", executor: Any = None, n_workers: int | None = None,
+                 progress: bool | None = None) -> tuple[Calibration, list[dict]]:
     """The fit repeated over ``runs`` derived seeds (search methods through :func:`swarmfit.repeat`).
 
     Parameters
@@ -593,12 +595,13 @@ def repeat_focus(table: pd.DataFrame, order: int | str = 4, method: str = "pso",
     runs : int
     seed : int
         Study seed (run seeds derive from it).
-    executor : str or Dask client
-        For :func:`swarmfit.repeat` (the problem is sent as a :class:`swarmfit.study.ProblemSpec`,
-        built where the runs go).
-    n_workers, progress, checkpoint
-        For :func:`swarmfit.repeat`: worker processes, a progress bar, a
-        :class:`swarmfit.runner.Checkpoint` saving each finished run (search methods only).
+    execution : swarmfit.execution.Execution, optional
+        Where the search runs go (:func:`swarmfit.repeat`; the problem is sent as a
+        :class:`swarmfit.study.ProblemSpec`, built there): executor, workers, progress bar.
+    checkpoint : swarmfit.runner.Checkpoint, optional
+        Saves each finished run (search methods only).
+    executor, n_workers, progress
+        Deprecated (one release): pass ``execution=``.
 
     Returns
     -------
@@ -617,6 +620,8 @@ def repeat_focus(table: pd.DataFrame, order: int | str = 4, method: str = "pso",
     """
     from swarmfit.study import ProblemSpec, repeat  # pandas-heavy study machinery, only for repeated runs
 
+    execution = execution_of("microcal.focus.repeat_focus", execution, executor=executor, n_workers=n_workers,
+                             progress=progress)
     check_choice(method, METHODS, "method", also=OPEN_METHODS)
     if order == "auto":
         order, _ = select_order(table, where=where)
@@ -637,8 +642,7 @@ def repeat_focus(table: pd.DataFrame, order: int | str = 4, method: str = "pso",
         if method == "pso" and "preset" not in opts:
             opts["preset"] = "microscope-focus"
         study = repeat(method, spec, runs=runs, seed=seed, options=opts, max_evals=max_evals,
-                       executor=executor, n_workers=n_workers, progress=progress, checkpoint=checkpoint,
-                       keep_traces=False)
+                       checkpoint=checkpoint, keep_traces=False, **repeat_options(execution))
         fits, seeds, losses = [], [], []
         for row in study.table.itertuples():
             x = np.asarray(row.x, float)

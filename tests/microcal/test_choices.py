@@ -21,8 +21,8 @@ def test_each_tasks_mapping_offers_the_command_lines_names_in_order(module, name
 
 
 @pytest.mark.parametrize("module, call", [
-    ("microcal.colour", lambda m: m.fit_ccm(*m.table5(), "newton")),
-    ("microcal.points", lambda m: m.register_points([[0, 0], [1, 0], [0, 1]], [[0, 0], [1, 0], [0, 1]],
+    ("microcal.colour", lambda m: m.fit_colour(*m.table5(), "newton")),
+    ("microcal.points", lambda m: m.fit_points([[0, 0], [1, 0], [0, 1]], [[0, 0], [1, 0], [0, 1]],
                                                     method="newton")),
     ("microcal.distortion.fit", lambda m: m.fit_distortion([[0, 0]] * 8, [[0, 0]] * 8, (10, 10), method="newton")),
 ])

@@ -9,7 +9,7 @@ from microcal.colour import (
     check_colour_rank,
     check_patches,
     colour_metrics,
-    fit_ccm,
+    fit_colour,
     linearise,
     read_patches,
     table5,
@@ -20,26 +20,26 @@ from swarmfit.errors import UserInputError
 
 def test_table6_and_table8_reproduced_and_one_outlier_lowers_the_error():
     m, r = table5()
-    pinv = fit_ccm(m, r, "pinv").ccm
+    pinv = fit_colour(m, r, "pinv").ccm
     diff6 = np.abs(pinv - np.array(TABLE6))
     # every entry within 0.005 of Table 6 but c21, printed -0.649 in Table 6 and -0.639 in
     # Table 8 (which the paper calls virtually identical): we get -0.639
     assert np.sum(diff6 > 0.005) == 1 and diff6[2, 1] == pytest.approx(0.010, abs=0.001)
     assert np.max(np.abs(pinv - np.array(TABLE8))) < 0.005
-    pso = fit_ccm(m, r, "pso", seed=3).ccm
+    pso = fit_colour(m, r, "pso", seed=3).ccm
     assert np.max(np.abs(pso - np.array(TABLE8))) < 0.005
     e0 = colour_metrics(pinv, m, r)["total_abs_error_255"]
-    one = fit_ccm(m, r, "pso", 1, seed=4)
+    one = fit_colour(m, r, "pso", 1, seed=4)
     e1 = colour_metrics(one.ccm, m, r)["total_abs_error_255"]
     # the paper: 310 -> 274 (-11.3 %); Table 5's three printed decimals give 316.7 -> 280.6
     assert abs(e0 - 310) / 310 < 0.03 and abs(e1 - 274) / 274 < 0.03
     assert 0.10 < 1 - e1 / e0 < 0.125
-    assert one.dropped == fit_ccm(m, r, "trimmed", 1).dropped == [15]
+    assert one.dropped == fit_colour(m, r, "trimmed", 1).dropped == [15]
 
 
 def test_trimmed_is_the_exact_best_subset():
     m, r = table5()
-    fit = fit_ccm(m, r, "trimmed", 2)
+    fit = fit_colour(m, r, "trimmed", 2)
     rng = np.random.default_rng(0)
     for _ in range(200):
         drop = rng.choice(24, 2, replace=False)
@@ -51,16 +51,16 @@ def test_trimmed_is_the_exact_best_subset():
 def test_glare_patches_named_and_matrix_recovered():
     for seed in range(8):
         chart = colour_chart(seed=seed, glare=2)
-        fit = fit_ccm(chart.measured, chart.reference, "trimmed", 2)
+        fit = fit_colour(chart.measured, chart.reference, "trimmed", 2)
         assert [d + 1 for d in fit.dropped] == chart.glare_patches
         assert np.max(np.abs(fit.ccm - chart.ccm)) < 0.02
-        assert np.max(np.abs(fit_ccm(chart.measured, chart.reference, "pinv").ccm - chart.ccm)) > 0.02
+        assert np.max(np.abs(fit_colour(chart.measured, chart.reference, "pinv").ccm - chart.ccm)) > 0.02
 
 
 def test_pso_with_outlier_rejection_matches_trimmed_on_glare_chart():
     chart = colour_chart(seed=1, glare=2)
-    pso = fit_ccm(chart.measured, chart.reference, "pso", 2, seed=0)
-    exact = fit_ccm(chart.measured, chart.reference, "trimmed", 2)
+    pso = fit_colour(chart.measured, chart.reference, "pso", 2, seed=0)
+    exact = fit_colour(chart.measured, chart.reference, "trimmed", 2)
     assert pso.dropped == exact.dropped and np.max(np.abs(pso.ccm - exact.ccm)) < 2e-3
 
 
@@ -127,4 +127,18 @@ def test_check_patches_names_the_degenerate_file():
 def test_the_patches_kept_after_dropping_outliers_must_span_three_dimensions():
     M = np.vstack([np.outer(np.linspace(0.1, 0.9, 8), [1.0, 1.0, 1.0]), [[0.9, 0.1, 0.1], [0.1, 0.9, 0.1]]])
     with pytest.raises(UserInputError, match=r"^m.csv: the 8 patches kept \(with 2 outliers dropped\) span 1"):
-        fit_ccm(M, M * 0.9 + 0.01 * np.eye(3)[np.arange(10) % 3], "pso", 2, seed=1, max_iter=5, where="m.csv")
+        fit_colour(M, M * 0.9 + 0.01 * np.eye(3)[np.arange(10) % 3], "pso", 2, seed=1, max_iter=5, where="m.csv")
+
+
+def test_repeat_colour_runs_pso_once_per_derived_seed_and_the_closed_forms_alike():
+    from microcal.colour import repeat_colour
+    from swarmfit.rng import spawn_seeds
+
+    m, r = table5()
+    fits = repeat_colour(m, r, "pso", 1, runs=2, seed=3)
+    assert fits[0].info["seed"] != fits[1].info["seed"]
+    single = fit_colour(m, r, "pso", 1, seed=fits[1].info["seed"])
+    assert np.allclose(fits[1].ccm, single.ccm) and fits[1].dropped == single.dropped
+    closed = repeat_colour(m, r, "trimmed", 1, runs=2, seed=3)
+    assert [f.info["seed"] for f in closed] == spawn_seeds(3, 2)
+    assert all(np.array_equal(f.ccm, fit_colour(m, r, "trimmed", 1).ccm) for f in closed)

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from microcal.colour import fit_ccm
-from microcal.colourpost import ccm_bootstrap, ccm_posterior, posterior_problem
+from microcal.colour import fit_colour
+from microcal.colourpost import ccm_bootstrap, colour_posterior, posterior_problem
 from microcal.synth.colour import colour_chart
 
 
@@ -11,8 +11,8 @@ def test_posterior_intervals_cover_true_entries_at_nominal_rate():
     hits, n = 0, 0
     for seed in range(10):
         chart = colour_chart(seed=100 + seed, noise=0.004)
-        fit = fit_ccm(chart.measured, chart.reference, "pinv")
-        s = ccm_posterior(chart.measured, chart.reference, fit, seed=seed, max_time=None, max_steps=6000,
+        fit = fit_colour(chart.measured, chart.reference, "pinv")
+        s = colour_posterior(chart.measured, chart.reference, fit, seed=seed, max_time=None, max_steps=6000,
                           max_draws=1000)
         lo, hi = np.array(s["ccm_lo"]), np.array(s["ccm_hi"])
         hits += int(np.sum((lo <= chart.ccm) & (chart.ccm <= hi)))
@@ -23,7 +23,7 @@ def test_posterior_intervals_cover_true_entries_at_nominal_rate():
 
 def test_bootstrap_intervals_bracket_the_fit():
     chart = colour_chart(seed=5, glare=2)
-    fit = fit_ccm(chart.measured, chart.reference, "trimmed", 2)
+    fit = fit_colour(chart.measured, chart.reference, "trimmed", 2)
     b = ccm_bootstrap(chart.measured, chart.reference, fit, n_boot=300, seed=1)
     assert np.all(np.array(b["ccm_lo"]) < fit.ccm) and np.all(fit.ccm < np.array(b["ccm_hi"]))
     d = b["delta_e00_mean"]
@@ -41,9 +41,9 @@ def test_posterior_problem_jacobian_matches_differences():
 
 def test_student_t_posterior_keeps_every_patch_and_discounts_the_glare():
     chart = colour_chart(seed=3, glare=2)
-    fit = fit_ccm(chart.measured, chart.reference, "trimmed", 2)
-    s = ccm_posterior(chart.measured, chart.reference, fit, seed=0, likelihood="student-t", df=2.0,
+    fit = fit_colour(chart.measured, chart.reference, "trimmed", 2)
+    s = colour_posterior(chart.measured, chart.reference, fit, seed=0, likelihood="student-t", df=2.0,
                       max_time=None, max_steps=4000)
     mid = (np.array(s["ccm_lo"]) + np.array(s["ccm_hi"])) / 2
-    pinv = fit_ccm(chart.measured, chart.reference, "pinv").ccm
+    pinv = fit_colour(chart.measured, chart.reference, "pinv").ccm
     assert np.max(np.abs(mid - chart.ccm)) < 0.5 * np.max(np.abs(pinv - chart.ccm))

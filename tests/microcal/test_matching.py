@@ -125,3 +125,16 @@ def test_a_template_or_image_without_detail_is_refused():
     check_detail(np.r_[np.zeros(35), 1 / 65535].reshape(6, 6, 1), "t.png")      # one 16-bit level is detail
     with pytest.raises(UserInputError, match=r"^t.png: no detail in the hue channel \(every pixel 0\)"):
         check_detail(np.zeros((6, 6, 1), np.float32), "t.png", "hue")
+
+
+def test_repeat_match_gives_each_run_its_derived_seed_as_one_search_would():
+    from microcal.matching import repeat_match
+    from swarmfit.rng import spawn_seeds
+
+    img = np.random.default_rng(0).random((40, 50, 1))
+    runs = repeat_match(img[5:15, 7:19], img, "pso", runs=2, seed=1, cycles=20)
+    assert [r.seed for r in runs] == spawn_seeds(1, 2)
+    one = match_stacks(img[5:15, 7:19], img, "pso", seed=runs[0].seed, cycles=20)
+    assert (one.x, one.y, one.nfev) == (runs[0].x, runs[0].y, runs[0].nfev)
+    exact = repeat_match(img[5:15, 7:19], img, "sea", runs=2)
+    assert [(r.x, r.y, r.seed) for r in exact] == [(7, 5, None)] * 2

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from microcal.points import check_cloud, kabsch, register_points, registration_problem, rms_against, transform
+from microcal.points import check_cloud, fit_points, kabsch, registration_problem, rms_against, transform
 from microcal.synth.points import registration_case
 from swarmfit.errors import UserInputError
 
@@ -15,7 +15,7 @@ def test_robust_default_succeeds_in_at_least_99_of_100_random_cases():
     ok = 0
     for seed in range(500, 600):
         case = registration_case(seed=seed)
-        r = register_points(case.a, case.b)
+        r = fit_points(case.a, case.b)
         ok += rms_against(case, r.theta_deg, (r.tx, r.ty), case.a) < 2.0
     assert ok >= 99
 
@@ -24,7 +24,7 @@ def test_robust_default_succeeds_in_at_least_99_of_100_random_cases():
 def test_robust_default_finds_any_rotation(theta):
     case = registration_case(seed=7)
     b = transform(case.b, theta, (40.0, -30.0))           # compose a large extra rotation
-    r = register_points(case.a, b)
+    r = fit_points(case.a, b)
     R = np.deg2rad(theta)
     truth = case.true_apply(case.a) @ np.array([[np.cos(R), -np.sin(R)], [np.sin(R), np.cos(R)]]).T + [40.0, -30.0]
     assert np.sqrt(np.mean(np.sum((r.apply(case.a) - truth) ** 2, axis=1))) < 2.0
@@ -32,7 +32,7 @@ def test_robust_default_finds_any_rotation(theta):
 
 def test_noise_free_exact_subset_is_recovered_exactly():
     case = registration_case(seed=3, noise_px=0.0)
-    r = register_points(case.a, case.b)
+    r = fit_points(case.a, case.b)
     assert r.theta_deg == pytest.approx(case.theta_deg, abs=1e-9)
     assert (r.tx, r.ty) == pytest.approx((case.tx, case.ty), abs=1e-7)
     assert r.rms < 1e-6 and 60 <= r.inliers <= 100
@@ -40,26 +40,26 @@ def test_noise_free_exact_subset_is_recovered_exactly():
 
 def test_inliers_and_rms_reflect_dropout_and_noise():
     case = registration_case(seed=4, dropout=0.25, noise_px=1.0)
-    r = register_points(case.a, case.b)
+    r = fit_points(case.a, case.b)
     assert 65 <= r.inliers <= 85 and 0.8 < r.rms < 2.2
 
 
 def test_plain_icp_fails_where_the_start_is_far():
     near = registration_case(seed=5, max_angle_deg=0.0, max_shift=0.0)
-    r = register_points(near.a, near.b, method="icp")
+    r = fit_points(near.a, near.b, method="icp")
     assert rms_against(near, r.theta_deg, (r.tx, r.ty), near.a) < 2.0
     cases = [registration_case(seed=s) for s in range(10)]
-    fits = [register_points(c.a, c.b, method="icp") for c in cases]
+    fits = [fit_points(c.a, c.b, method="icp") for c in cases]
     assert sum(rms_against(c, f.theta_deg, (f.tx, f.ty), c.a) >= 2 for c, f in zip(cases, fits)) >= 2
 
 
 def test_pso_with_the_papers_settings_registers_and_is_seeded():
     case = registration_case(seed=6)
-    a = register_points(case.a, case.b, method="pso", seed=2, max_iter=200)
-    b = register_points(case.a, case.b, method="pso", seed=2, max_iter=200)
+    a = fit_points(case.a, case.b, method="pso", seed=2, max_iter=200)
+    b = fit_points(case.a, case.b, method="pso", seed=2, max_iter=200)
     assert (a.theta_deg, a.tx, a.ty) == (b.theta_deg, b.tx, b.ty) and a.nfev == 200 * 50
     assert rms_against(case, a.theta_deg, (a.tx, a.ty), case.a) < 2.0
-    t = register_points(case.a, case.b, method="pso-trimmed", seed=2, max_iter=200)
+    t = fit_points(case.a, case.b, method="pso-trimmed", seed=2, max_iter=200)
     assert rms_against(case, t.theta_deg, (t.tx, t.ty), case.a) < 2.0
 
 
@@ -90,20 +90,20 @@ def test_bad_input(case):
     else:
         method = "ransac"
     with pytest.raises(UserInputError) as exc:
-        register_points(a, b, method=method)
+        fit_points(a, b, method=method)
     assert "\n" not in str(exc.value)
 
 
 def test_repeated_pso_runs_reproduce_single_runs_with_their_seeds():
-    from microcal.points import repeat_registration
+    from microcal.points import repeat_points
 
     case = registration_case(seed=12)
-    runs = repeat_registration(case.a, case.b, method="pso", runs=2, seed=5, max_iter=80)
+    runs = repeat_points(case.a, case.b, method="pso", runs=2, seed=5, max_iter=80)
     assert len({r.seed for r in runs}) == 2
     for r in runs:
-        single = register_points(case.a, case.b, method="pso", seed=r.seed, max_iter=80)
+        single = fit_points(case.a, case.b, method="pso", seed=r.seed, max_iter=80)
         assert (single.theta_deg, single.tx, single.ty) == (r.theta_deg, r.tx, r.ty)
-    same = repeat_registration(case.a, case.b, runs=2)
+    same = repeat_points(case.a, case.b, runs=2)
     assert same[0].theta_deg == same[1].theta_deg
 
 
@@ -113,7 +113,7 @@ def test_a_cloud_whose_points_all_coincide_is_refused_by_name():
     check_cloud([[0.0, 0.0], [0.0, 0.0], [1.0, 0.0]], "a.csv")    # two places: the rotation is determined
     case = registration_case(seed=2)
     with pytest.raises(UserInputError, match="^cloud B: all 5 points"):
-        register_points(case.a, np.ones((5, 2)))
+        fit_points(case.a, np.ones((5, 2)))
 
 
 def test_a_coordinate_that_is_not_a_pixel_is_named_by_row():
@@ -123,4 +123,4 @@ def test_a_coordinate_that_is_not_a_pixel_is_named_by_row():
         check_cloud(a, "a.csv")
     for method in ("icp", "pso"):                  # the methods without the vote's own span check
         with pytest.raises(UserInputError, match="^cloud A: row 5: y"):
-            register_points(a, registration_case(seed=3).b, method=method, max_iter=2)
+            fit_points(a, registration_case(seed=3).b, method=method, max_iter=2)
