@@ -459,7 +459,7 @@ def run_units(fn: Callable[..., Any], units: Iterable[Unit], *, execution: Execu
                 _EXECUTE[execution.executor](fn, pending, on_result, execution.workers, execution.scheduler,
                                              chunk_size)
     except KeyboardInterrupt:
-        raise _interrupted(results, checkpoint) from None
+        raise _interrupted(results, units, checkpoint) from None
     finally:
         bar.close()
     return results
@@ -539,11 +539,14 @@ def _load_or_missing(checkpoint: Checkpoint, key: str) -> Any:
         return _MISSING
 
 
-def _interrupted(results: list, checkpoint: Checkpoint | None) -> Interrupted:
-    done = sum(r is not _MISSING for r in results)
+def _interrupted(results: list, units: Sequence[Unit], checkpoint: Checkpoint | None) -> Interrupted:
+    """What a Ctrl-C leaves: the units saved in the checkpoint, counted there (a signal may land
+    between a unit's save and its result's bookkeeping), or the finished ones when nothing is saved."""
     if checkpoint is None:
+        done = sum(r is not _MISSING for r in results)
         return Interrupted(f"interrupted after {done} of {len(results)} units (nothing saved)",
                            saved=0, total=len(results))
+    done = sum(checkpoint.done(u.key) for u in units)
     return Interrupted(f"interrupted: {done} of {len(results)} units saved in {checkpoint.folder}; "
                        f"run the same command again to resume", saved=done, total=len(results))
 

@@ -222,6 +222,21 @@ def test_keyboard_interrupt_keeps_finished_units_and_says_how_to_resume(tmp_path
         run_units(flaky, [Unit("u3", (3,))], execution=QUIET)
 
 
+def test_a_ctrl_c_just_after_a_save_counts_that_unit_as_saved(tmp_path):
+    """The message counts what the checkpoint holds: a signal may land between a unit's save and
+    the runner's own record of it (seen as '3 of 16' with 4 saved under SIGINT)."""
+    class InterruptedAfterTheSecondSave(Checkpoint):
+        def save(self, key, value):
+            super().save(key, value)
+            if key == "u1":
+                raise KeyboardInterrupt
+
+    ck = InterruptedAfterTheSecondSave(tmp_path, {"n": 4})
+    with pytest.raises(Interrupted, match="2 of 4 units saved") as err:
+        run_units(abs, [Unit(f"u{i}", (i,)) for i in range(4)], checkpoint=ck, execution=QUIET)
+    assert err.value.saved == 2 and ck.keys() == ["u0", "u1"]
+
+
 def test_ctrl_c_caught_inside_a_unit_still_stops_and_that_unit_is_not_saved(tmp_path):
     """swarmfit.minimize returns its best-so-far on Ctrl-C (stop_reason "interrupted"); under
     the runner that cut-short result must not be saved as a finished unit."""
