@@ -34,6 +34,7 @@ from pyswarms_anchor import isolated_pyswarms
 
 from swarmfit.benchmarks import golf_rastrigin as gr
 from swarmfit.benchmarks.functions import rastrigin_fun
+from swarmfit.execution import execution_for
 from swarmfit.io import write_files_atomic
 from swarmfit.optimisers import resolve
 from swarmfit.rng import legacy_seed
@@ -149,8 +150,9 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     experiment = gr.run_experiment(args.methods, trials=trials, slow_trials=slow, dim=dim,
                                    iterations=iterations, particles=particles, max_evals=max_evals,
-                                   seed=args.seed, executor=args.executor, n_workers=args.workers,
-                                   progress=gr.print_progress)
+                                   seed=args.seed,
+                                   execution=execution_for(args.executor, workers=args.workers,
+                                                           progress=gr.print_progress))
     t_study = time.perf_counter() - t0
     paths = gr.write_outputs(experiment, args.output)
     t1 = time.perf_counter()

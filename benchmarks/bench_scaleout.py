@@ -34,6 +34,7 @@ import pandas as pd
 
 import swarmfit
 from swarmfit.benchmarks import rastrigin
+from swarmfit.execution import Execution
 from swarmfit.rng import child_seed
 from swarmfit.runner import NO_DASHBOARD, NO_WORKER_PROFILER, single_threaded_blas
 
@@ -42,22 +43,24 @@ METHODS = {"pso": "pso", "dpso": "dpso"}
 OPTIONS = {"pso": {"preset": "golf"}, "dpso": None}
 
 
-def _study(executor, runs: int, max_evals: int, seed: int):
+def _study(scheduler, runs: int, max_evals: int, seed: int):
+    """The study on the Dask client ``scheduler``, or serially for ``"serial"``."""
+    execution = Execution() if scheduler == "serial" else Execution(executor="dask", scheduler=scheduler)
     return swarmfit.repeat(METHODS, rastrigin(10), runs=runs, seed=seed, max_evals=max_evals, options=OPTIONS,
-                           executor=executor, keep_traces=False)
+                           execution=execution, keep_traces=False)
 
 
 def _comparable(table: pd.DataFrame) -> pd.DataFrame:
     return table.drop(columns=["time_s"]).reset_index(drop=True)
 
 
-def timed_on_cluster(n_workers: int, runs: int, max_evals: int, seed: int) -> tuple[float, pd.DataFrame]:
-    """Wall time of the study on a fresh LocalCluster of ``n_workers`` (started before the clock)."""
+def timed_on_cluster(workers: int, runs: int, max_evals: int, seed: int) -> tuple[float, pd.DataFrame]:
+    """Wall time of the study on a fresh LocalCluster of ``workers`` (started before the clock)."""
     import dask
     from distributed import Client, LocalCluster
 
     with single_threaded_blas(), dask.config.set(NO_WORKER_PROFILER), \
-            LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, dashboard_address=None,
+            LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
                          scheduler_kwargs=NO_DASHBOARD, silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:
         _study(client, 1, 1000, child_seed(seed, "warm-up"))  # workers import swarmfit before the clock

@@ -51,6 +51,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from puttstat.study import run_study
     from puttstat.synth.study import synth_test_strokes, write_synth_study
+    from puttstat.trials import FIT_EXECUTION
     from swarmfit.rng import child_seed
 
     missed = 0
@@ -59,7 +60,8 @@ def main(argv: list[str] | None = None) -> int:
         data = tmp / "study"
         write_synth_study(data, n_trials=n_trials, variation=0.10, seed=args.seed)
         t0 = time.perf_counter()
-        res = run_study(data, tmp / "model", seed=args.seed, posterior=True, workers=2)
+        res = run_study(data, tmp / "model", seed=args.seed, posterior=True,
+                        execution=FIT_EXECUTION.replace(workers=2))
         wall = time.perf_counter() - t0
         serial = sum(r.time_s for r in res.fits)
         n = len(res.fits)

@@ -331,15 +331,20 @@ def attribution(tmp) -> dict:
         from puttstat.trials import featurize_files
     except ImportError:  # before the renovation
         from puttstat.study import featurize_files
+    try:
+        from puttstat.trials import FIT_EXECUTION
+        one_worker = {"execution": FIT_EXECUTION.replace(workers=1)}
+    except ImportError:  # before the execution settings object
+        one_worker = {"workers": 1}
     from puttstat.synth.study import SEVENTH, synth_test_strokes, write_synth_study
 
     tmp = Path(tmp)
     data = write_synth_study(tmp / "data", n_trials=6, variation=0.12, seed=31, players=["P1", "P2", "P4", "P6"])
-    res = run_study(data, tmp / "model", seed=3, posterior=False, workers=1, figures=False, baselines=True)
+    res = run_study(data, tmp / "model", seed=3, posterior=False, figures=False, baselines=True, **one_worker)
     tests = synth_test_strokes(tmp / "fresh", players=["P1", "P2", "P4", "P6"], n_per_player=3, variation=0.12,
                                seed=32)
     seventh = synth_test_strokes(tmp / "seventh", players=[SEVENTH], n_per_player=3, variation=0.12, seed=33)
-    rec = featurize_files([p for p, _ in tests + seventh], seed=7, workers=1)
+    rec = featurize_files([p for p, _ in tests + seventh], seed=7, **one_worker)
     get = (lambda r, k: r[k]) if isinstance(rec[0], dict) else getattr
     rec = [r for r in rec if get(r, "ok")]
     Xf, Sf = np.array([get(r, "features") for r in rec]), np.array([get(r, "feature_cov") for r in rec])

@@ -34,12 +34,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
+from swarmfit.cli.execution_options import add_execution_options, execution_from_args
 from swarmfit.cli.framework import detail, is_quiet, note, positive_int
 from swarmfit.errors import UserInputError
 from swarmfit.execution import Execution
 from swarmfit.io import read_json
 from swarmfit.outputs import record_entries
-from swarmfit.runner import Checkpoint, add_execution_options, execution_from_args
+from swarmfit.runner import Checkpoint
 
 __all__ = ["RunOptions", "add_runs_options", "run_options", "input_digest", "checkpoint_dir", "saved_seed"]
 
@@ -222,7 +223,7 @@ def run_options(args: argparse.Namespace, task: str, *, inputs: Mapping[str, Any
     RunOptions
     """
     ex = execution_from_args(args)
-    out = RunOptions(executor=ex["executor"], scheduler=ex["scheduler"], workers=ex["workers"],
+    out = RunOptions(executor=ex.executor, scheduler=ex.scheduler, workers=ex.workers,
                      progress=not is_quiet(args) and sys.stderr.isatty())
     if checkpoint and getattr(args, "save", None):
         signature = {"task": task, "seed": seed, "settings": _plain(settings),

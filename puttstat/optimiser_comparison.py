@@ -60,6 +60,7 @@ import pandas as pd
 
 import swarmfit
 from swarmfit.errors import Interrupted, UserInputError
+from swarmfit.execution import Execution, execution_from_legacy
 from swarmfit.io import check_writable, write_json_atomic
 from swarmfit.optimisers import resolve
 from swarmfit.outputs import record_entries
@@ -297,10 +298,10 @@ def compare_optimisers(clouds: Sequence, methods: Sequence[str] | str | None = N
                        target: float | None = 0.75, max_time: float | None = 10.0,
                        max_evals: int | Mapping[str, int] | None = None, fair: bool = True,
                        seed: int = 0, components: int = 3, tol: float = DEFAULT_TOL,
-                       start: str = "error", executor: str = "serial",
-                       n_workers: int | None = None, scheduler: str | None = None, save=None,
-                       force: bool = False, progress: bool | None = False,
-                       paper_max_evals: int | Mapping[str, int] | None = None) -> OptimiserComparison:
+                       start: str = "error", execution: Execution | Mapping[str, Any] | None = None, save=None,
+                       paper_max_evals: int | Mapping[str, int] | None = None, executor: str | None = None,
+                       n_workers: int | None = None, scheduler: str | None = None, force: bool | None = None,
+                       progress: bool | None = None) -> OptimiserComparison:
     """Repeated seeded runs of several optimisers on stroke fits (Table 1 and more).
 
     Parameters
@@ -329,13 +330,13 @@ def compare_optimisers(clouds: Sequence, methods: Sequence[str] | str | None = N
         Relative MSE tolerance of success against the best optimum found.
     start : {"error", "auto"}
         Clouds that do not start at frame 0 (:func:`puttstat.fit.prepare_cloud`).
-    executor : {"serial", "processes", "dask"}
-        Where the runs run (:func:`swarmfit.runner.run_units`); the runs are seeded, so the
-        tables are the same whatever the executor (as long as ``max_time`` cuts no run).
-    n_workers : int, optional
-        Worker processes for a parallel executor.
-    scheduler : str, optional
-        A Dask scheduler address (``tcp://host:8786``; default a LocalCluster).
+    execution : swarmfit.execution.Execution, mapping or None
+        Where the runs run (executor, workers, a Dask scheduler address, default a LocalCluster;
+        :func:`swarmfit.runner.run_units`): the runs are seeded, so the tables are the same
+        whatever the executor (as long as ``max_time`` cuts no run). ``force`` discards runs
+        saved in ``save`` by another comparison; ``progress`` shows bars on stderr (None: only
+        when stderr is a terminal). Default: serial, no bars. The runs are saved under
+        ``save``, so ``execution.checkpoint`` must be None.
     save : path, optional
         A folder: every run is saved in ``save/compare_optimisers.runs/`` as it finishes
         (a rerun with the same strokes and settings computes only the missing ones; others
@@ -343,19 +344,22 @@ def compare_optimisers(clouds: Sequence, methods: Sequence[str] | str | None = N
         (what ``--json`` prints, read by ``puttstat report`` in a study folder). A resumed
         comparison has the numbers of an uninterrupted one wherever no run is cut by
         ``max_time`` (the paper's stop rule without a budget is cut by it on a slow machine).
-    force : bool
-        Discard runs saved in ``save`` by another comparison.
-    progress : bool or None
-        Progress bars on stderr (None: only when stderr is a terminal).
     paper_max_evals : int or dict label -> int, optional
         An evaluation cap under the paper's stop rule too (the paper has none): every run
         then ends on the target, its evaluations or convergence rather than on the clock,
         so that the same seed gives the same table on any machine (``puttstat demo``).
+    executor, n_workers, scheduler, force, progress
+        Deprecated (one release): the fields of ``execution`` (``n_workers`` is ``workers``).
 
     Returns
     -------
     OptimiserComparison
     """
+    execution = execution_from_legacy("compare_optimisers", execution, default=Execution(progress=False),
+                                      executor=executor, n_workers=n_workers, scheduler=scheduler, force=force,
+                                      progress=progress)
+    if execution.checkpoint is not None:
+        raise UserInputError("execution: compare_optimisers saves its runs under save=, not in execution.checkpoint")
     _check_arguments(runs, target, max_time)
     if target is None and not fair:
         raise UserInputError("target: without a target the fair comparison is the only table (fair=True)")
@@ -369,11 +373,12 @@ def compare_optimisers(clouds: Sequence, methods: Sequence[str] | str | None = N
         limits["fair"] = (budget, None)
     sigs = {name: comparison_signature(problems, labels, options, runs, seed=seed, target=t, max_time=max_time,
                                        max_evals=me) for name, (me, t) in limits.items()}
-    checkpoints = _checkpoints(save, sigs, force)
-    show = sys.stderr.isatty() if progress is None else bool(progress)
-    with _executor(executor, scheduler, n_workers) as where:
+    checkpoints = _checkpoints(save, sigs, execution.force)
+    show = execution.progress
+    show = sys.stderr.isatty() if show is None else (show if callable(show) else bool(show))
+    with _executor(execution.replace(progress=show)) as where:
         run = dict(labels=labels, options=options, problems=problems, runs=runs, seed=int(seed),
-                   max_time=max_time, executor=where, n_workers=n_workers, progress=show)
+                   max_time=max_time, execution=where)
         try:
             studies = {name: _run_studies(**run, max_evals=me, target=t, checkpoint=checkpoints[name], protocol=name)
                        for name, (me, t) in limits.items()}
@@ -404,13 +409,13 @@ def compare_optimisers(clouds: Sequence, methods: Sequence[str] | str | None = N
 
 
 @contextlib.contextmanager
-def _executor(executor: str, scheduler, n_workers):
-    """What each :func:`swarmfit.repeat` gets: the executor name, or one Dask client for them all."""
-    if executor == "dask" or scheduler is not None:
-        with dask_client(scheduler, n_workers) as client:
-            yield client
+def _executor(execution: Execution):
+    """What each :func:`swarmfit.repeat` gets: ``execution``, with one Dask client for them all."""
+    if execution.executor == "dask":
+        with dask_client(execution.scheduler, execution.workers) as client:
+            yield execution.replace(scheduler=client)
     else:
-        yield executor
+        yield execution
 
 
 def _interrupted(checkpoints: dict, total: int, save) -> Interrupted:
@@ -433,13 +438,13 @@ def _check_arguments(runs, target, max_time) -> None:
 
 
 def _run_studies(labels, options, problems, runs, *, seed, max_evals, max_time, target,
-                 executor, n_workers, progress=False, checkpoint=None, protocol=""):
+                 execution: Execution, checkpoint=None, protocol=""):
     """One :func:`swarmfit.repeat` per method (each its own budget), joined by ``combine``.
 
     Every study has the same problems and seed, so the runs share common random numbers.
     Without any limit, methods other than varpro get :data:`FAIR_MAX_EVALS` evaluations.
     """
-    if executor == "processes":  # built in each worker: the stroke objectives are closures
+    if execution.executor == "processes":  # built in each worker: the stroke objectives are closures
         problems = [_as_spec(p) for p in problems]
     studies = []
     for label, method in labels.items():
@@ -448,9 +453,9 @@ def _run_studies(labels, options, problems, runs, *, seed, max_evals, max_time, 
             me = FAIR_MAX_EVALS
         studies.append(swarmfit.repeat({label: method}, problems, runs=runs, seed=seed,
                                        max_evals=me, max_time=max_time, target=target,
-                                       options={label: options[label]}, executor=executor,
-                                       n_workers=n_workers, keep_traces=True, progress=progress,
-                                       checkpoint=checkpoint, desc=f"{protocol} {label}".strip()))
+                                       options={label: options[label]}, execution=execution,
+                                       keep_traces=True, checkpoint=checkpoint,
+                                       desc=f"{protocol} {label}".strip()))
     return combine(studies)
 
 

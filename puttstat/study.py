@@ -68,11 +68,12 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
 from swarmfit.errors import UserInputError
+from swarmfit.execution import Execution, execution_from_legacy
 from swarmfit.io import atomic_dir, write_json_atomic
 from swarmfit.rng import child_seeds, make_rng, spawn_seeds
 from swarmfit.runner import Checkpoint
@@ -101,6 +102,7 @@ from .signature import (
 from .study_archive import RUN_FILE, TRIALS_FILE, run_metadata, write_trial_arrays
 from .trials import (
     DEFAULT_FEATURES,
+    FIT_EXECUTION,
     POSTERIOR_DRAWS,
     POSTERIOR_MAX_STEPS,
     POSTERIOR_STATS,
@@ -155,14 +157,30 @@ def study_signature(jobs: Sequence[TrialJob], seed: int) -> dict:
             "config": first.config, "trials": files}
 
 
-def _fit_study_trials(jobs, out_dir, seed, *, workers, executor, scheduler, force, progress, log):
+def _study_execution(execution, out_dir, legacy: dict) -> Execution:
+    """``run_study``'s execution settings (the old keywords accepted for one release); the
+    checkpoint is ``out_dir``."""
+    unknown = sorted(set(legacy) - _LEGACY_EXECUTION)
+    if unknown:
+        raise TypeError(f"run_study() got an unexpected keyword argument {unknown[0]!r}")
+    execution = execution_from_legacy("run_study", execution, default=FIT_EXECUTION, **legacy)
+    if execution.checkpoint is not None and (out_dir is None or Path(execution.checkpoint) != Path(out_dir)):
+        raise UserInputError("execution: run_study saves its fits in out_dir; execution.checkpoint must be "
+                             "None or out_dir")
+    return execution.replace(checkpoint=None)
+
+
+_LEGACY_EXECUTION = {"workers", "executor", "scheduler", "force", "progress"}
+
+
+def _fit_study_trials(jobs, out_dir, seed, execution: Execution, *, log):
     """The trial fits, saved one by one in ``out_dir`` (the checkpoint) when given."""
     if out_dir is None or not jobs:
-        return fit_trials(jobs, workers, executor, scheduler, None, progress), None
-    checkpoint = Checkpoint(out_dir, study_signature(jobs, seed), force=force)
+        return fit_trials(jobs, execution=execution), None
+    checkpoint = Checkpoint(out_dir, study_signature(jobs, seed), force=execution.force)
     if checkpoint.resumed and log is not None:
         log(f"resuming: {checkpoint.resumed} of {len(jobs)} trial fits already saved in {out_dir}")
-    return fit_trials(jobs, workers, executor, scheduler, checkpoint, progress), checkpoint
+    return fit_trials(jobs, checkpoint=checkpoint, execution=execution), checkpoint
 
 
 @dataclass
@@ -473,7 +491,6 @@ def run_study(
     config: dict | None = None,
     seed: int = 0,
     posterior: bool = True,
-    workers: int = 2,
     method: str = "varpro",
     components: int = 3,
     min_trials: int = MIN_TRIALS,
@@ -484,11 +501,9 @@ def run_study(
     outlier_rule: str = "calibrated",
     outlier_rate: float = OUTLIER_RATE,
     log=None,
-    executor: str | None = None,
-    scheduler=None,
-    force: bool = False,
-    progress=False,
     unknown: str | os.PathLike | None = None,
+    execution: Execution | Mapping[str, Any] | None = None,
+    **legacy,
 ) -> PuttingStudy:
     """Run a player study (see the module docstring) and, with ``out_dir``, write it.
 
@@ -515,17 +530,13 @@ def run_study(
     posterior : bool
         Fit every trial's posterior (:func:`puttstat.posterior.stroke_posterior`) and
         take the feature covariance from it; False uses the Laplace approximation.
-    workers : int
-        Processes for the trial fits (1: in this process). Results do not depend on it.
-    executor : {"serial", "processes", "dask"}, optional
-        Where the fits run (default: processes when ``workers`` > 1, else serial); the
-        results do not depend on it.
-    scheduler : str, optional
-        A Dask scheduler address (``tcp://host:8786``); default a LocalCluster of ``workers``.
-    force : bool
-        Discard fits saved in ``out_dir`` by another study and start over.
-    progress : bool or None
-        A progress bar of the fits on stderr (None: only when stderr is a terminal).
+    execution : swarmfit.execution.Execution, mapping or None
+        Where the trial fits run (default :data:`puttstat.trials.FIT_EXECUTION`: two worker
+        processes, in this process for one worker; a Dask ``scheduler`` address, default a
+        LocalCluster of ``workers``); the results do not depend on it. ``force`` discards fits
+        saved in ``out_dir`` by another study; ``progress`` is a bar of the fits on stderr
+        (None: only when stderr is a terminal). The fits are saved in ``out_dir``, so
+        ``execution.checkpoint`` must be None or ``out_dir``.
     method, components : str, int
         The fit method and the number of sinusoids per stroke.
     min_trials : int
@@ -554,11 +565,15 @@ def run_study(
         ``unknown_players``, the share of their strokes flagged unknown against the share
         of held-out known strokes flagged, for ours and the pooled Mahalanobis baseline
         (:func:`unknown_evaluation`).
+    **legacy
+        Deprecated (one release): ``workers``, ``executor``, ``scheduler``, ``force``, ``progress``,
+        the fields of ``execution``.
 
     Returns
     -------
     PuttingStudy
     """
+    execution = _study_execution(execution, out_dir, legacy)
     seed, _ = make_rng(seed)
     _check_outlier_options(outlier_rule, outlier_rate)
     t0 = time.perf_counter()
@@ -575,8 +590,7 @@ def run_study(
                       components=components, names=names, unknown=strangers)
     n_known = sum(len(v) for v in players.values())
     new_folder = out_dir is not None and not Path(out_dir).exists()
-    records, checkpoint = _fit_study_trials(jobs, out_dir, seed, workers=workers, executor=executor,
-                                            scheduler=scheduler, force=force, progress=progress, log=log)
+    records, checkpoint = _fit_study_trials(jobs, out_dir, seed, execution, log=log)
     t_fit = time.perf_counter() - t0
     try:
         if baselines:
@@ -593,7 +607,7 @@ def run_study(
             evaluation["unknown_players"] = unknown_evaluation(usable, records[n_known:] + stranger_links, setup,
                                                                unknown, log)
         timings = {"fit_s": t_fit, "train_evaluate_s": time.perf_counter() - t1}
-        settings = {"data_dir": str(data_dir), "seed": int(seed), "workers": int(workers), "method": method,
+        settings = {"data_dir": str(data_dir), "seed": int(seed), "workers": execution.workers, "method": method,
                     "components": int(components), "posterior": bool(posterior), "min_trials": int(min_trials),
                     "n_splits": int(n_splits), "features": features, "outlier_rule": outlier_rule,
                     "outlier_rate": float(outlier_rate), "detect_config": config,
@@ -602,7 +616,7 @@ def run_study(
         result = PuttingStudy(rows, excluded, signatures, model, evaluation, timings=timings, settings=settings)
         if out_dir is not None:
             result.out_dir = write_study(result, out_dir, components=components, figures=figures,
-                                         checkpoint=checkpoint, force=force)
+                                         checkpoint=checkpoint, force=execution.force)
         timings["total_s"] = time.perf_counter() - t0
         return result
     except UserInputError:

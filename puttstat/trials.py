@@ -19,12 +19,12 @@ import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
 from swarmfit.errors import InputFileNotFound, UserInputError
-from swarmfit.execution import Execution
+from swarmfit.execution import Execution, execution_from_legacy
 from swarmfit.io import read_json
 from swarmfit.rng import spawn_seeds
 from swarmfit.runner import Checkpoint, Unit, run_units, safe_key
@@ -42,6 +42,7 @@ __all__ = [
     "POSTERIOR_MAX_STEPS",
     "POSTERIOR_DRAWS",
     "DEFAULT_FEATURES",
+    "FIT_EXECUTION",
     "POSTERIOR_STATS",
     "TrialJob",
     "TrialRecord",
@@ -73,6 +74,9 @@ POSTERIOR_DRAWS = 800
 
 #: the attribution model's default feature set (:func:`puttstat.attribution.features.feature_set`)
 DEFAULT_FEATURES = "phases"
+#: where a study's trial fits run unless told: two worker processes (in this process for one
+#: job or one worker), no progress bar
+FIT_EXECUTION = Execution(executor="processes", workers=2, progress=False)
 
 
 def _natural_key(name: str):
@@ -434,40 +438,41 @@ def trial_units(jobs: Sequence[TrialJob]) -> list[Unit]:
     return [Unit(k, (j,)) for k, j in zip(keys, jobs)]
 
 
-def fit_trials(jobs: Sequence[TrialJob], workers: int, executor: str | None = None, scheduler=None,
-              checkpoint: Checkpoint | None = None, progress=False) -> list[TrialRecord]:
+def fit_trials(jobs: Sequence[TrialJob], workers: int | None = None, executor: str | None = None, scheduler=None,
+               checkpoint: Checkpoint | None = None, progress=None, *,
+               execution: Execution | Mapping[str, Any] | None = None) -> list[TrialRecord]:
     """Fit the jobs on the shared runner (:func:`swarmfit.runner.run_units`): in this
-    process, in worker processes (``workers`` > 1) or on Dask; results in the order of
-    ``jobs`` whatever the executor.
+    process, in worker processes or on Dask; results in the order of ``jobs`` whatever the executor.
 
     Parameters
     ----------
     jobs : sequence of TrialJob
-    workers : int
-        Processes (1: in this process).
-    executor : {"serial", "processes", "dask"}, optional
-        Default: processes when ``workers`` > 1 and there are several jobs, else serial.
-    scheduler : str, optional
-        A Dask scheduler address.
+    workers, executor, scheduler, progress
+        Deprecated (one release): the fields of ``execution``.
     checkpoint : swarmfit.runner.Checkpoint, optional
         Finished trials are loaded from it and new ones saved in it.
-    progress : bool or None
-        A progress bar (see :func:`swarmfit.runner.run_units`).
+    execution : swarmfit.execution.Execution, mapping or None
+        Where the fits run (default: :data:`FIT_EXECUTION`, two worker processes, no
+        progress bar); worker processes only when there are several jobs and more than one
+        worker (else in this process).
 
     Returns
     -------
     list of TrialRecord
     """
-    if executor is None or (executor == "processes" and (workers <= 1 or len(jobs) <= 1) and scheduler is None):
-        executor = "processes" if workers > 1 and len(jobs) > 1 else "serial"
-    execution = Execution(executor=executor, scheduler=scheduler, workers=workers, progress=progress)
+    execution = execution_from_legacy("fit_trials", execution, default=FIT_EXECUTION, workers=workers,
+                                      executor=executor, scheduler=scheduler, progress=progress)
+    n_workers = execution.workers or os.cpu_count() or 1
+    if execution.executor == "processes" and (n_workers <= 1 or len(jobs) <= 1):
+        execution = execution.replace(executor="serial")
     return run_units(fit_trial, trial_units(jobs), execution=execution, checkpoint=checkpoint, desc="trial fits",
                      chunk_size=1)
 
 
 def featurize_files(paths: Sequence[str | os.PathLike], *, seed: int = 0, posterior: bool = False,
-                    workers: int = 2, config: dict | None = None, method: str = "varpro",
-                    components: int = 3, features: Sequence[str] = ()) -> list[TrialRecord]:
+                    workers: int | None = None, config: dict | None = None, method: str = "varpro",
+                    components: int = 3, features: Sequence[str] = (),
+                    execution: Execution | Mapping[str, Any] | None = None) -> list[TrialRecord]:
     """Fit many stroke files, seeded per file like a study's trials.
 
     Parameters
@@ -478,14 +483,16 @@ def featurize_files(paths: Sequence[str | os.PathLike], *, seed: int = 0, poster
         Seeds of the files: ``spawn_seeds(seed, len(paths))``.
     posterior : bool
         Sample posteriors (else Laplace).
-    workers : int
-        Processes (1: in this process).
+    workers : int, optional
+        Deprecated (one release): ``execution=Execution(workers=...)``.
     config : dict, optional
         Study config (videos).
     method, components : str, int
         Fit method and sinusoids per stroke.
     features : sequence of str
         Attribution features (empty: the default set).
+    execution : swarmfit.execution.Execution, mapping or None
+        Where the fits run (default: :data:`FIT_EXECUTION`; see :func:`fit_trials`).
 
     Returns
     -------
@@ -495,4 +502,5 @@ def featurize_files(paths: Sequence[str | os.PathLike], *, seed: int = 0, poster
     seeds = spawn_seeds(int(seed), len(paths))
     jobs = [TrialJob("", Path(p).stem, str(p), s, posterior, config, method, components, tuple(features))
             for p, s in zip(paths, seeds)]
-    return fit_trials(jobs, workers)
+    return fit_trials(jobs, execution=execution_from_legacy("featurize_files", execution, default=FIT_EXECUTION,
+                                                            workers=workers))

@@ -35,7 +35,8 @@ from typing import Any, Callable, Mapping
 
 from .errors import UserInputError
 
-__all__ = ["Execution", "as_execution", "execution_from_legacy", "EXECUTORS", "FIELDS"]
+__all__ = ["Execution", "as_execution", "execution_for", "execution_from_legacy", "is_dask_client", "EXECUTORS",
+           "FIELDS"]
 
 #: the executors of :func:`swarmfit.runner.run_units`
 EXECUTORS = ("serial", "processes", "dask")
@@ -187,6 +188,57 @@ def check_workers(workers: Any) -> int | None:
     return workers
 
 
+def is_dask_client(obj: Any) -> bool:
+    """Whether ``obj`` is a Dask ``distributed.Client`` (without importing Dask).
+
+    Parameters
+    ----------
+    obj : object
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> is_dask_client("tcp://localhost:8786")
+    False
+    """
+    return type(obj).__name__ == "Client" and type(obj).__module__.startswith("distributed")
+
+
+def _legacy_executor(value: Any) -> dict[str, Any]:
+    """The fields of an old ``executor=`` value: ``swarmfit.repeat`` also took a Dask Client or a
+    scheduler address there (now ``executor="dask"`` with that ``scheduler``)."""
+    if is_dask_client(value) or (isinstance(value, str) and value not in EXECUTORS and "://" in value):
+        return {"executor": "dask", "scheduler": value}
+    return {"executor": value}
+
+
+def execution_for(executor: Any, **fields: Any) -> Execution:
+    """The :class:`Execution` of an executor given as one value: ``"serial"``, ``"processes"``,
+    ``"dask"``, a Dask scheduler address or a Dask Client (the last two mean ``"dask"`` there).
+
+    Parameters
+    ----------
+    executor : str or distributed.Client
+    **fields
+        Other fields of :class:`Execution` (``workers``, ``progress``, ...).
+
+    Returns
+    -------
+    Execution
+
+    Examples
+    --------
+    >>> ex = execution_for("tcp://h:8786", workers=2)
+    >>> ex.executor, ex.scheduler, ex.workers
+    ('dask', 'tcp://h:8786', 2)
+    """
+    _check_fields(fields, "execution")
+    return Execution(**_legacy_executor(executor), **fields)
+
+
 def as_execution(value: Execution | Mapping[str, Any] | None, where: str = "execution") -> Execution:
     """``value`` as an :class:`Execution`: None is the default (serial), a mapping gives its fields.
 
@@ -227,8 +279,8 @@ scheduler, checkpoint, force, progress)
                          f"got {type(value).__name__}")
 
 
-def execution_from_legacy(where: str, execution: Execution | Mapping[str, Any] | None = None,
-                          **legacy: Any) -> Execution:
+def execution_from_legacy(where: str, execution: Execution | Mapping[str, Any] | None = None, *,
+                          default: Execution | None = None, **legacy: Any) -> Execution:
     """The :class:`Execution` of a call that may still use the old keywords (deprecated for one release).
 
     Each old keyword given (not None) sets its field and warns once with a
@@ -241,6 +293,9 @@ def execution_from_legacy(where: str, execution: Execution | Mapping[str, Any] |
         The function's name, for the messages (``"swarmfit.repeat"``).
     execution : Execution, mapping or None
         The new argument.
+    default : Execution, optional
+        The function's settings when ``execution`` is None (default: ``Execution()``); the old
+        keywords change its fields.
     **legacy
         The old keywords as passed (None for not given): ``executor``, ``workers``,
         ``n_workers``, ``scheduler``, ``progress``, ``force``.
@@ -267,7 +322,7 @@ def execution_from_legacy(where: str, execution: Execution | Mapping[str, Any] |
     """
     given = {k: v for k, v in legacy.items() if v is not None}
     if not given:
-        return as_execution(execution)
+        return as_execution(execution) if execution is not None else (default or Execution())
     unknown = [k for k in given if k not in LEGACY_NAMES]
     if unknown:
         raise UserInputError(f"{where}: unknown keyword {unknown[0]!r}")
@@ -279,5 +334,7 @@ def execution_from_legacy(where: str, execution: Execution | Mapping[str, Any] |
         new = LEGACY_NAMES[old]
         warnings.warn(f"{where}: {old}= is deprecated; pass execution=Execution({new}=...) (swarmfit.execution)",
                       DeprecationWarning, stacklevel=3)
-        fields[new] = value
-    return Execution(**fields)
+        fields.update(_legacy_executor(value) if old == "executor" else {new: value})
+    if "scheduler" in given and "executor" not in given:   # the old functions' scheduler implied Dask
+        fields["executor"] = "dask"
+    return (default or Execution()).replace(**fields)

@@ -38,7 +38,6 @@ Examples
 """
 from __future__ import annotations
 
-import argparse
 import contextlib
 import math
 import os
@@ -50,13 +49,19 @@ from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
 from .checkpoint import CHECKPOINT_FORMAT, MANIFEST, UNIT_KEY, UNITS_DIR, Checkpoint, first_difference  # noqa: F401 (re-exported)
-from .cli.framework import positive_int
 from .errors import Interrupted, UserInputError
-from .execution import EXECUTORS, Execution, as_execution, check_executor, check_workers, execution_from_legacy
+from .execution import (  # noqa: F401 (EXECUTORS and is_dask_client re-exported)
+    EXECUTORS,
+    Execution,
+    as_execution,
+    check_workers,
+    execution_from_legacy,
+    is_dask_client,
+)
 from .signals import STOP_SIGNALS, worker_initial_signals, worker_signals_blocked
 
-__all__ = ["Unit", "Checkpoint", "run_units", "open_checkpoint", "add_execution_options", "execution_from_args",
-           "EXECUTORS", "Execution", "blas_one_thread", "single_threaded_blas"]
+__all__ = ["Unit", "Checkpoint", "run_units", "open_checkpoint", "EXECUTORS", "Execution", "blas_one_thread",
+           "single_threaded_blas"]
 
 #: a LocalCluster's scheduler without a dashboard and with its HTTP routes (health) on a free
 #: port: the default 8787 is often taken by another cluster on a shared machine (a warning)
@@ -314,25 +319,6 @@ def _quiet_close(client, cluster) -> None:
             lg.setLevel(level)
 
 
-def is_dask_client(obj: Any) -> bool:
-    """Whether ``obj`` is a Dask ``distributed.Client`` (without importing Dask).
-
-    Parameters
-    ----------
-    obj : object
-
-    Returns
-    -------
-    bool
-
-    Examples
-    --------
-    >>> is_dask_client("tcp://localhost:8786")
-    False
-    """
-    return type(obj).__name__ == "Client" and type(obj).__module__.startswith("distributed")
-
-
 def _execute_dask(fn, items, on_result, workers, scheduler, chunk_size) -> None:
     from distributed import as_completed
 
@@ -549,64 +535,3 @@ def _interrupted(results: list, units: Sequence[Unit], checkpoint: Checkpoint | 
     done = sum(checkpoint.done(u.key) for u in units)
     return Interrupted(f"interrupted: {done} of {len(results)} units saved in {checkpoint.folder}; "
                        f"run the same command again to resume", saved=done, total=len(results))
-
-
-# ----------------------------------------------------------------------------- the CLI
-def add_execution_options(parser: argparse.ArgumentParser, *, default_executor: str = "serial",
-                          workers: bool = True) -> None:
-    """Add ``--executor {serial,processes,dask}``, ``--scheduler ADDRESS``, ``--workers N`` and ``--force``.
-
-    Parameters
-    ----------
-    parser : argparse.ArgumentParser
-        A command's parser.
-    default_executor : str
-        The command's default executor.
-    workers : bool
-        Add ``--workers`` too (False for a command that defines its own).
-
-    Examples
-    --------
-    >>> p = argparse.ArgumentParser()
-    >>> add_execution_options(p)
-    >>> execution_from_args(p.parse_args(["--executor", "dask", "--workers", "2"]))
-    {'executor': 'dask', 'scheduler': None, 'workers': 2}
-    """
-    parser.add_argument("--executor", choices=EXECUTORS, default=default_executor,
-                        help="where the units run: serial, worker processes, or Dask (a local cluster, "
-                             "or the one at --scheduler); the results are the same (default %(default)s)")
-    parser.add_argument("--scheduler", metavar="ADDRESS", default=None,
-                        help="Dask scheduler address, e.g. tcp://host:8786 (implies --executor dask)")
-    if workers:
-        parser.add_argument("--workers", type=positive_int, default=None, metavar="N",
-                            help="worker processes (default: the CPU count)")
-    parser.add_argument("--force", action="store_true",
-                        help="discard the saved units of an earlier run in the output folder and start over; "
-                             "also write into a folder holding files this toolkit did not write (they are kept: "
-                             "only its own files are ever replaced)")
-
-
-def execution_from_args(args: argparse.Namespace) -> dict:
-    """``{"executor", "scheduler", "workers"}`` from the options of :func:`add_execution_options`,
-    for ``run_units(**...)``; ``--scheduler`` implies the Dask executor.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-
-    Returns
-    -------
-    dict
-
-    Examples
-    --------
-    >>> execution_from_args(argparse.Namespace(executor="serial", scheduler="tcp://h:8786", workers=None))
-    {'executor': 'dask', 'scheduler': 'tcp://h:8786', 'workers': None}
-    """
-    scheduler = getattr(args, "scheduler", None)
-    executor = "dask" if scheduler else getattr(args, "executor", "serial")
-    workers = getattr(args, "workers", None)
-    check_executor(executor, scheduler)
-    if workers is not None:
-        _default_workers(workers)
-    return {"executor": executor, "scheduler": scheduler, "workers": workers}

@@ -16,7 +16,8 @@ Executors
     with the ``forkserver`` start method, or ``spawn`` where there is none; runs are sent
     in chunks, problem specs built once per worker), or Dask distributed: a
     ``distributed.Client``, a scheduler address such as ``"tcp://10.0.0.1:8786"``, or
-    ``"dask"`` for a local cluster of ``n_workers`` processes. The table is the same on
+    ``"dask"`` for a local cluster of ``workers`` processes, all given as ``execution=``
+    (:class:`swarmfit.execution.Execution`). The table is the same on
     every executor (rows sorted by method, problem, run; only ``time_s`` differs), as long
     as the runs are not cut by ``max_time``. The runs are units of
     :func:`swarmfit.runner.run_units`; with a ``checkpoint`` each is saved as it finishes
@@ -46,12 +47,12 @@ import numpy as np
 import pandas as pd
 
 from .errors import UserInputError
-from .execution import Execution
+from .execution import Execution, execution_from_legacy
 from .io import atomic_path
 from .optimisers import resolve
 from .problem import Problem
 from .rng import make_rng, spawn_seeds
-from .runner import Checkpoint, Unit, blas_one_thread, is_dask_client, run_units, safe_key
+from .runner import Checkpoint, Unit, blas_one_thread, run_units, safe_key
 from .study_payload import Payload, check_picklable, run_task
 
 __all__ = ["repeat", "combine", "normalise_methods", "StudyResult", "ProblemSpec", "table_for_csv", "TABLE_COLUMNS",
@@ -541,12 +542,14 @@ def repeat(
     max_time: float | Mapping[str, float] | Callable[[Problem], float] | None = None,
     target: float | Mapping[str, float] | Callable[[Problem], float] | None = None,
     options: Mapping[str, Any] | None = None,
-    executor: Any = "serial",
-    n_workers: int | None = None,
     keep_traces: bool = True,
-    progress: bool | Callable[[int, int], None] | None = None,
+    execution: Execution | Mapping[str, Any] | None = None,
     checkpoint: Checkpoint | None = None,
+    signature: dict | None = None,
     desc: str = "runs",
+    executor: Any = None,
+    n_workers: int | None = None,
+    progress: bool | Callable[[int, int], None] | None = None,
 ) -> StudyResult:
     """Run every method on every problem ``runs`` times with derived seeds.
 
@@ -568,19 +571,24 @@ def repeat(
     options : dict, optional
         Method options for all methods, or per method: a dict whose keys are all method
         labels and whose values are dicts (or None).
-    executor : "serial", "processes", "dask", a Dask ``Client`` or a scheduler address
-    n_workers : int, optional
-        Worker processes (default: the CPU count).
     keep_traces : bool
         Keep every run's best-so-far trace (needed for :meth:`StudyResult.curves`).
-    progress : bool or callable, optional
-        ``progress(done, total)`` after each finished run, True for a tqdm bar on stderr;
-        None or False: nothing.
+    execution : swarmfit.execution.Execution, mapping or None
+        Where the runs go (executor ``"serial"``, ``"processes"`` or ``"dask"``, ``workers``,
+        a Dask ``scheduler`` address or Client) and ``progress``: ``progress(done, total)``
+        after each finished run, True for a tqdm bar on stderr, None or False: nothing.
+        With ``execution.checkpoint`` and a ``signature``, the runs are saved in that folder.
     checkpoint : swarmfit.runner.Checkpoint, optional
-        Each finished run saved at once; runs already saved there are loaded, not rerun
-        (the caller's signature must hold everything above that changes the results).
+        An open checkpoint instead: each finished run saved at once; runs already saved there
+        are loaded, not rerun (the caller's signature must hold everything above that changes
+        the results).
+    signature : dict, optional
+        What changes the results, for the checkpoint at ``execution.checkpoint``.
     desc : str
         The progress bar's label.
+    executor, n_workers, progress
+        Deprecated (one release): ``execution=Execution(executor=..., workers=..., progress=...)``
+        (an old ``executor`` may be a Dask Client or scheduler address, as before).
 
     Returns
     -------
@@ -600,6 +608,8 @@ def repeat(
     >>> s.table.shape[0], list(s.table["problem"].unique())
     (6, ['sphere-2', 'rastrigin-2'])
     """
+    execution = execution_from_legacy("swarmfit.repeat", execution, executor=executor, n_workers=n_workers,
+                                      progress=progress)
     seed_int, _ = make_rng(seed)
     method_pairs = normalise_methods(methods)
     labels = [label for label, _ in method_pairs]
@@ -622,27 +632,14 @@ def repeat(
     tasks = [(mi, pi, r) for r in range(runs) for pi in range(len(items)) for mi in range(len(method_pairs))
              if r < runs_of[mi]]
 
-    kind, scheduler = _executor_kind(executor)
-    if kind == "processes":
+    if execution.executor == "processes":
         check_picklable(payload)
     units = _run_units_of(tasks, labels, names)
-    execution = Execution(executor=kind, scheduler=scheduler, workers=n_workers, progress=progress or False)
-    results = run_units(run_task, [Unit(k, (payload, t)) for k, t in zip(units, tasks)], execution=execution,
-                        checkpoint=checkpoint, desc=desc)
+    results = run_units(run_task, [Unit(k, (payload, t)) for k, t in zip(units, tasks)],
+                        execution=execution.replace(progress=execution.progress or False), checkpoint=checkpoint,
+                        signature=signature, desc=desc)
     out = [(task, row, trace) for task, (row, trace) in zip(tasks, results)]
-    return _assemble(out, seed_int, labels, names, runs, kind)
-
-
-def _executor_kind(executor: Any) -> tuple[str, Any]:
-    """``(runner executor, Dask scheduler or None)`` for ``repeat(executor=...)``."""
-    if is_dask_client(executor):
-        return "dask", executor
-    if isinstance(executor, str) and executor in ("serial", "processes", "dask"):
-        return executor, None
-    if isinstance(executor, str) and "://" in executor:
-        return "dask", executor
-    raise UserInputError(f"executor: expected 'serial', 'processes', 'dask', a Dask Client or a "
-                         f"scheduler address like 'tcp://host:8786', got {executor!r}")
+    return _assemble(out, seed_int, labels, names, runs, execution.executor)
 
 
 def _run_units_of(tasks: list[tuple[int, int, int]], labels: list[str], names: list[str]) -> list[str]:

@@ -1,4 +1,4 @@
-"""No library module imports a command-line module: ``cli/`` sits on top of its package (the
+"""No library module imports a command-line module or argparse: ``cli/`` sits on top of its package (the
 demos, which run commands, live in ``cli/``); only the ``__main__`` entry points call it."""
 import ast
 from pathlib import Path
@@ -6,8 +6,9 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-#: known arrows left to another part of issue 19 (item 1: argparse helpers move into cli/)
-PENDING = {"swarmfit/runner.py", "microcal/runs.py"}
+#: known arrows left to another part of issue 19 (item 1: argparse helpers move into cli/): microcal/runs.py
+#: (the --runs options) is the `micro` engineer's to move into microcal/cli/, who removes it from here
+PENDING = {"microcal/runs.py"}
 
 
 def _imported_modules(path: Path, package: str) -> set[str]:
@@ -44,3 +45,14 @@ def test_no_library_module_imports_a_cli_module(package):
 
 def test_the_check_sees_a_relative_import_of_cli(tmp_path):
     assert "puttstat.cli" in _imported_modules(ROOT / "puttstat" / "__main__.py", "puttstat")
+
+
+@pytest.mark.parametrize("package", ["swarmfit", "puttstat", "microcal", "reports"])
+def test_no_library_module_imports_argparse(package):
+    bad = [p.relative_to(ROOT).as_posix() for p in _library_modules(package)
+           if "argparse" in _imported_modules(p, package)]
+    assert bad == []
+
+
+def test_the_argparse_check_sees_an_import(tmp_path):
+    assert "argparse" in _imported_modules(ROOT / "swarmfit" / "cli" / "execution_options.py", "swarmfit")

@@ -19,11 +19,11 @@ import argparse
 import json
 from pathlib import Path
 
+from swarmfit.cli.execution_options import add_execution_options
 from swarmfit.cli.framework import declare_paths, examples
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
 from swarmfit.io import check_writable
-from swarmfit.runner import add_execution_options
 
 from ..choices import IMAGE_CHANNELS, MATCH_DEFAULT_METHOD, MATCH_METHODS
 from ..runs import run_options, saved_seed

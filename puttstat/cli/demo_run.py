@@ -48,6 +48,7 @@ import pandas as pd
 from reports import write_report
 from swarmfit.cli.steps import StepLog, text_table
 from swarmfit.errors import UserInputError
+from swarmfit.execution import Execution
 from swarmfit.io import atomic_path, write_json_atomic, write_text_atomic
 from swarmfit.outputs import claim_folder, record_entries
 from swarmfit.rng import child_seed, make_rng
@@ -283,9 +284,9 @@ def _compare_optimisers(log: StepLog, model: Path, strokes: list[Path], size: De
     with log.step(label):
         res = compare_optimisers(clouds, methods=list(size.compare_methods), runs=size.compare_runs,
                                  target=target, max_time=COMPARE_MAX_TIME, max_evals=size.compare_evals,
-                                 paper_max_evals=size.compare_evals, seed=seed, progress=None,
-                                 executor="processes" if size.compare_workers > 1 else "serial",
-                                 n_workers=size.compare_workers)
+                                 paper_max_evals=size.compare_evals, seed=seed,
+                                 execution=Execution(executor="processes" if size.compare_workers > 1 else "serial",
+                                                     workers=size.compare_workers))
         record_entries(model, [OPTIMISERS_FILE])
         write_json_atomic(model / OPTIMISERS_FILE, res.to_json_dict())
     return res

@@ -64,12 +64,17 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
+    from swarmfit.errors import UserInputError
     from swarmfit.io import write_json_atomic
 
     from ..synth.evaluation import SUMMARY_KEYS, run
+    from ..trials import FIT_EXECUTION
 
-    res = run(args.variation, args.seeds, workers=args.workers, n_trials=args.trials, n_test=args.test,
-              n_unknown=args.unknown, log=lambda m: print(m, file=sys.stderr, flush=True))
+    if args.workers < 1:
+        raise UserInputError(f"--workers: expected a positive integer, got {args.workers}")
+    res = run(args.variation, args.seeds, n_trials=args.trials, n_test=args.test, n_unknown=args.unknown,
+              log=lambda m: print(m, file=sys.stderr, flush=True),
+              execution=FIT_EXECUTION.replace(workers=args.workers))
     if args.output:
         write_json_atomic(args.output, res)
     for v, block in res["variations"].items():

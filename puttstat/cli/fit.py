@@ -32,11 +32,11 @@ import argparse
 import json
 import math
 
-from swarmfit.cli.framework import declare_paths, examples, is_quiet, note
+from swarmfit.cli.execution_options import add_execution_options, execution_from_args
+from swarmfit.cli.framework import declare_paths, examples, note
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
 from swarmfit.optimisers import resolve
-from swarmfit.runner import add_execution_options, execution_from_args
 
 
 def register(subparsers) -> None:
@@ -260,9 +260,7 @@ def run_compare(args: argparse.Namespace) -> int:
     execution = execution_from_args(args)
     res = compare_optimisers(args.clouds, methods=args.methods, runs=args.runs, target=target,
                              max_time=args.max_time, max_evals=args.budget, fair=not args.no_fair,
-                             seed=args.seed, start=args.start, executor=execution["executor"],
-                             scheduler=execution["scheduler"], n_workers=execution["workers"], save=args.save,
-                             force=args.force, progress=False if is_quiet(args) else None)
+                             seed=args.seed, start=args.start, execution=execution, save=args.save)
     if args.json:
         print(json.dumps(res.to_json_dict(), allow_nan=False))
         return 0

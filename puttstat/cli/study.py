@@ -14,10 +14,10 @@ from __future__ import annotations
 import argparse
 import json
 
+from swarmfit.cli.execution_options import add_execution_options, execution_from_args
 from swarmfit.cli.framework import declare_paths, examples, is_quiet, note
 from swarmfit.errors import UserInputError
 from swarmfit.io import check_writable
-from swarmfit.runner import add_execution_options, execution_from_args
 
 from .fit import add_start_option
 
@@ -121,11 +121,10 @@ def run(args: argparse.Namespace) -> int:
     execution = execution_from_args(args)
     quiet = is_quiet(args)
     res = run_study(args.data_dir, args.output, config=config, seed=args.seed,
-                    posterior=not args.no_posterior, workers=args.workers, method=args.method,
+                    posterior=not args.no_posterior, method=args.method,
                     components=args.components, figures=not args.no_figures, features=args.features,
                     outlier_rule=args.outlier_rule, outlier_rate=args.outlier_rate,
-                    log=None if quiet else (lambda message: note(args, message)), executor=execution["executor"],
-                    scheduler=execution["scheduler"], force=args.force, progress=False if quiet else None,
+                    log=None if quiet else (lambda message: note(args, message)), execution=execution,
                     unknown=args.unknown)
     s = _summary(res)
     if args.json:

@@ -30,22 +30,23 @@ from __future__ import annotations
 import math
 import tempfile
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from swarmfit.execution import Execution, execution_from_legacy
 from swarmfit.rng import spawn_seeds
 
 from ..attribution.evaluation import evaluate_fresh
 from ..attribution.features import FEATURE_NAMES
-from ..trials import featurize_files
+from ..trials import FIT_EXECUTION, featurize_files
 from .study import SEVENTH, player_names, synth_test_strokes, write_synth_study
 
 __all__ = ["attribution_set", "evaluate_set", "summarise", "run", "SUMMARY_KEYS"]
 
 
-def _featurize(paths: Sequence[Path], seed: int, workers: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    recs = featurize_files(paths, seed=seed, posterior=False, workers=workers, features=FEATURE_NAMES)
+def _featurize(paths: Sequence[Path], seed: int, execution: Execution) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    recs = featurize_files(paths, seed=seed, posterior=False, features=FEATURE_NAMES, execution=execution)
     ok = np.array([r.ok for r in recs], dtype=bool)
     X = np.array([r.features for r in recs if r.ok], dtype=float)
     S = np.array([r.feature_cov for r in recs if r.ok], dtype=float)
@@ -53,7 +54,8 @@ def _featurize(paths: Sequence[Path], seed: int, workers: int) -> tuple[np.ndarr
 
 
 def attribution_set(folder, *, variation: float = 0.15, seed: int = 0, n_trials: int = 30,
-                    n_test: int = 20, n_unknown: int = 10, workers: int = 2) -> dict:
+                    n_test: int = 20, n_unknown: int = 10, execution: Execution | Mapping[str, Any] | None = None,
+                    workers: int | None = None) -> dict:
     """Fitted features of one evaluation set (see the module docstring), written under ``folder``.
 
     Returns ``{"train": (X, S, y), "test": (X, S, y), "variation", "seed", "n_failed"}``
@@ -74,13 +76,16 @@ def attribution_set(folder, *, variation: float = 0.15, seed: int = 0, n_trials:
         Fresh strokes per known player.
     n_unknown : int
         Strokes of the seventh player.
-    workers : int
-        Processes fitting the strokes.
+    execution : swarmfit.execution.Execution, mapping or None
+        Where the strokes are fitted (default :data:`puttstat.trials.FIT_EXECUTION`, two processes).
+    workers : int, optional
+        Deprecated (one release): ``execution=Execution(workers=...)``.
 
     Returns
     -------
     dict
     """
+    execution = execution_from_legacy("attribution_set", execution, default=FIT_EXECUTION, workers=workers)
     s_study, s_test, s_unknown, s_fit = spawn_seeds(int(seed), 4)
     folder = Path(folder)
     study = write_synth_study(folder / "study", n_trials=n_trials, variation=variation, seed=s_study)
@@ -92,7 +97,7 @@ def attribution_set(folder, *, variation: float = 0.15, seed: int = 0, n_trials:
                                variation=variation, seed=s_unknown)
     out: dict = {"variation": float(variation), "seed": int(seed), "n_failed": 0}
     for part, files, s in (("train", train_files, s_fit), ("test", test, s_fit + 1)):
-        X, S, ok = _featurize([f for f, _ in files], s, workers)
+        X, S, ok = _featurize([f for f, _ in files], s, execution)
         y = np.array([p for _, p in files])[ok]
         out[part] = (X, S, y)
         out["n_failed"] += int((~ok).sum())
@@ -154,8 +159,9 @@ def summarise(evaluations: Sequence[dict]) -> dict:
     return out
 
 
-def run(variations: Sequence[float], seeds: Sequence[int], *, workers: int = 2, n_trials: int = 30,
-        n_test: int = 20, n_unknown: int = 10, log=None) -> dict:
+def run(variations: Sequence[float], seeds: Sequence[int], *, n_trials: int = 30, n_test: int = 20,
+        n_unknown: int = 10, log=None, execution: Execution | Mapping[str, Any] | None = None,
+        workers: int | None = None) -> dict:
     """Every (variation, seed) set evaluated, with per-variation summaries.
 
     Parameters
@@ -164,18 +170,21 @@ def run(variations: Sequence[float], seeds: Sequence[int], *, workers: int = 2, 
         Trial-to-trial variations to evaluate.
     seeds : sequence of int
         One set per seed and variation.
-    workers : int
-        Processes fitting the strokes.
     n_trials, n_test, n_unknown : int
         As :func:`attribution_set`.
     log : callable, optional
         ``log(message)`` after each set.
+    execution : swarmfit.execution.Execution, mapping or None
+        Where the strokes are fitted (default :data:`puttstat.trials.FIT_EXECUTION`, two processes).
+    workers : int, optional
+        Deprecated (one release): ``execution=Execution(workers=...)``.
 
     Returns
     -------
     dict
         ``settings`` and per variation the evaluations and their :func:`summarise`.
     """
+    execution = execution_from_legacy("run", execution, default=FIT_EXECUTION, workers=workers)
     result: dict = {"settings": {"n_trials": n_trials, "n_test": n_test, "n_unknown": n_unknown,
                                  "uncertainty": "laplace", "seeds": [int(s) for s in seeds]},
                     "variations": {}}
@@ -184,7 +193,7 @@ def run(variations: Sequence[float], seeds: Sequence[int], *, workers: int = 2, 
         for s in seeds:
             with tempfile.TemporaryDirectory(prefix="puttstat-eval-") as tmp:
                 data = attribution_set(tmp, variation=v, seed=s, n_trials=n_trials, n_test=n_test,
-                                       n_unknown=n_unknown, workers=workers)
+                                       n_unknown=n_unknown, execution=execution)
             evs.append(evaluate_set(data))
             if log is not None:
                 m = evs[-1]["models"]

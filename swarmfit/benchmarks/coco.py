@@ -29,6 +29,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import UserInputError
+from ..execution import Execution, execution_from_legacy
 from ..problem import Problem
 from ..study import repeat
 
@@ -235,10 +236,11 @@ def run_coco(
     targets: Sequence[float] | None = None,
     seed: int = 0,
     options: Mapping[str, Any] | None = None,
-    executor: Any = "serial",
-    n_workers: int | None = None,
+    execution: Execution | Mapping[str, Any] | None = None,
     grid_points: int = 60,
     stop_at_final_target: bool = True,
+    executor: Any = None,
+    n_workers: int | None = None,
 ) -> CocoResult:
     """Run methods over BBOB problems and compute COCO's runtime ECDF from the traces.
 
@@ -255,8 +257,10 @@ def run_coco(
         Target precisions ``f - f_opt`` (default :func:`coco_targets`).
     stop_at_final_target : bool
         Stop a run once it reaches ``f_opt`` plus the smallest target.
-    seed, options, executor, n_workers
+    seed, options, execution
         As for :func:`swarmfit.repeat`.
+    executor, n_workers
+        Deprecated (one release): ``execution=Execution(executor=..., workers=...)``.
 
     Returns
     -------
@@ -270,6 +274,7 @@ def run_coco(
     True
     """
 
+    execution = execution_from_legacy("run_coco", execution, executor=executor, n_workers=n_workers)
     levels = np.sort(np.asarray(coco_targets() if targets is None else targets, dtype=float))[::-1]
     if levels.size == 0 or not np.all(np.isfinite(levels)) or np.any(levels <= 0):
         raise UserInputError("targets: expected positive finite precisions")
@@ -280,7 +285,7 @@ def run_coco(
         raise UserInputError("functions/dimensions/instances: the subset is empty")
     f_opt = {p.name: p.extra["f_opt"] for p in problems}
     study = repeat(
-        methods, problems, runs, seed=seed, options=options, executor=executor, n_workers=n_workers,
+        methods, problems, runs, seed=seed, options=options, execution=execution,
         max_evals={p.name: max(1, int(round(budget_multiplier * p.dim))) for p in problems},
         target={p.name: f_opt[p.name] + levels[-1] for p in problems} if stop_at_final_target else None,
     )

@@ -31,6 +31,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import UserInputError
+from ..execution import Execution, execution_from_legacy
 from ..io import write_files_atomic
 from ..optimisers import resolve
 from ..study import repeat, table_for_csv
@@ -152,11 +153,12 @@ def run_experiment(
     particles: int = 500,
     max_evals: int | None = None,
     seed: int = 0,
-    executor: Any = "processes",
-    n_workers: int | None = None,
     options: Mapping[str, Mapping[str, Any]] | None = None,
-    progress: bool | Callable[[int, int], None] | None = None,
+    execution: Execution | Mapping[str, Any] | None = None,
     checkpoint=None,
+    executor: Any = None,
+    n_workers: int | None = None,
+    progress: bool | Callable[[int, int], None] | None = None,
 ) -> RastriginExperiment:
     """Run the methods on Rastrigin-``dim`` with common seeds and summarise them.
 
@@ -176,15 +178,17 @@ def run_experiment(
         Evaluations per run (default ``max(3e5, iterations * particles)``).
     seed : int
         Study seed; trial ``k`` of every method uses the same run seed.
-    executor, n_workers
-        As for :func:`swarmfit.repeat`.
     options : dict method -> options, optional
         Overrides :data:`METHOD_OPTIONS`.
-    progress : bool or callable, optional
-        ``progress(done, total)`` (runs finished), or True for a bar on stderr.
+    execution : swarmfit.execution.Execution, mapping or None
+        As for :func:`swarmfit.repeat` (default: worker processes, no progress bar;
+        ``progress(done, total)`` counts runs finished, True shows a bar on stderr). With
+        ``execution.checkpoint``, each finished run is saved in that folder under
+        :func:`experiment_signature`, and runs saved by an earlier call are loaded.
     checkpoint : swarmfit.runner.Checkpoint, optional
-        Each finished run saved there; runs saved by an earlier call are loaded (see
-        :func:`experiment_signature`).
+        An open checkpoint instead (see :func:`experiment_signature`).
+    executor, n_workers, progress
+        Deprecated (one release): the fields of ``execution`` (``n_workers`` is ``workers``).
 
     Returns
     -------
@@ -193,11 +197,13 @@ def run_experiment(
     Examples
     --------
     >>> e = run_experiment(["random"], trials=2, dim=2, iterations=5, particles=10,
-    ...                    max_evals=100, executor="serial")
+    ...                    max_evals=100, execution=Execution(executor="serial"))
     >>> e.summary[["method", "trials"]].values.tolist(), e.paper_budget
     ([['random', 2]], 50)
     """
 
+    execution = execution_from_legacy("run_experiment", execution, default=Execution(executor="processes"),
+                                      executor=executor, n_workers=n_workers, progress=progress)
     for name, value in (("trials", trials), ("dim", dim), ("iterations", iterations), ("particles", particles)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
             raise UserInputError(f"{name}: expected a positive integer, got {value!r}")
@@ -215,8 +221,10 @@ def run_experiment(
     trials_of = {m: min(int(trials), int(slow_trials)) if (slow_trials is not None and _is_slow(m)) else int(trials)
                  for m in methods}
     study = repeat({m: m for m in methods}, problem, trials_of, seed=seed, max_evals=final_budget,
-                   options={m: opts.get(m) for m in methods}, executor=executor, n_workers=n_workers,
-                   progress=progress, checkpoint=checkpoint)
+                   options={m: opts.get(m) for m in methods}, execution=execution, checkpoint=checkpoint,
+                   signature=None if checkpoint is not None else experiment_signature(
+                       methods, trials=trials, slow_trials=slow_trials, dim=dim, iterations=iterations,
+                       particles=particles, max_evals=max_evals, seed=seed))
     summary = summarise(study, paper_budget, final_budget)
     return RastriginExperiment(study=study, summary=summary, dim=int(dim), paper_budget=paper_budget,
                                final_budget=final_budget, trials=trials_of,

@@ -3,7 +3,9 @@
 Each sub-command lives in a module of this package named in :data:`COMMAND_MODULES`, which
 provides ``register(subparsers)`` setting ``func(args) -> int``. The parser, the error
 convention (exit codes 2 and 1, ``--debug``), ``--version`` and the lazy per-command import
-are those of every tool of the project: :mod:`swarmfit.cli.framework`.
+are those of every tool of the project: :mod:`swarmfit.cli.framework`; the options of the commands
+that run units (``--executor``, ``--workers``, ``--scheduler``, ``--force``), read back as one
+:class:`swarmfit.execution.Execution`, are :mod:`swarmfit.cli.execution_options`.
 """
 from __future__ import annotations
 

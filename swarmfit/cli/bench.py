@@ -17,8 +17,10 @@ import json
 import sys
 
 from ..errors import UserInputError
+from ..execution import execution_for
 from ..io import write_files_atomic
-from ..runner import Checkpoint, add_execution_options, execution_from_args
+from ..runner import Checkpoint
+from .execution_options import add_execution_options, execution_from_args
 from .framework import declare_paths, examples, is_quiet, positive_int
 
 
@@ -114,14 +116,12 @@ def _run_rastrigin(args) -> int:
         normalise_methods(args.methods)       # unknown methods: before the folder is made
     settings = dict(trials=args.trials, slow_trials=args.slow_trials, dim=args.dim, iterations=args.iterations,
                     particles=args.particles, max_evals=args.max_evals, seed=args.seed)
-    checkpoint = Checkpoint(out / gr.RUNS_DIR, gr.experiment_signature(args.methods, **settings), force=args.force,
-                            root=out)
+    checkpoint = Checkpoint(out / gr.RUNS_DIR, gr.experiment_signature(args.methods, **settings),
+                            force=execution.force, root=out)
     if checkpoint.resumed and not is_quiet(args):
         print(f"swarmfit bench rastrigin: resuming: {checkpoint.resumed} runs already saved in "
               f"{checkpoint.folder}", file=sys.stderr)
-    experiment = gr.run_experiment(args.methods, **settings, executor=execution["scheduler"] or execution["executor"],
-                                   n_workers=execution["workers"], checkpoint=checkpoint,
-                                   progress=not is_quiet(args) and sys.stderr.isatty())
+    experiment = gr.run_experiment(args.methods, **settings, execution=execution, checkpoint=checkpoint)
     paths = gr.write_outputs(experiment, args.output)
     if args.json:
         print(json.dumps({"summary": json.loads(experiment.summary.to_json(orient="records")),
@@ -142,7 +142,7 @@ def _run_coco(args) -> int:
     gr.check_output_dir(args.output)
     result = coco.run_coco(args.methods, functions=args.functions, dimensions=args.dims,
                            instances=args.instances, budget_multiplier=args.budget, runs=args.runs,
-                           seed=args.seed, executor=args.executor, n_workers=args.workers)
+                           seed=args.seed, execution=execution_for(args.executor, workers=args.workers))
     paths = write_files_atomic(args.output, {
         "coco_hits.csv": lambda p: result.hits.to_csv(p, index=False),
         "coco_ecdf.csv": lambda p: result.ecdf.to_csv(p, index=False),
@@ -224,15 +224,13 @@ def _run_runs(args) -> int:
     execution = execution_from_args(args)
     normalise_methods(args.methods)           # unknown methods: before the folder is made
     gr.check_output_dir(args.output)
-    checkpoint = Checkpoint(args.output, run_signature(args), force=args.force)
+    checkpoint = Checkpoint(args.output, run_signature(args), force=execution.force)
     total = len(args.methods) * len(problems) * args.runs
     if checkpoint.resumed and not getattr(args, "quiet", False):
         print(f"swarmfit bench run: resuming: {checkpoint.resumed} of {total} runs already saved in {args.output}",
               file=sys.stderr)
     study = repeat(args.methods, problems, runs=args.runs, seed=args.seed, max_evals=args.max_evals,
-                   target=args.target, executor=execution["scheduler"] or execution["executor"],
-                   n_workers=execution["workers"], keep_traces=False, checkpoint=checkpoint,
-                   progress=not getattr(args, "quiet", False) and sys.stderr.isatty())
+                   target=args.target, execution=execution, keep_traces=False, checkpoint=checkpoint)
     summary = study.summary(threshold=args.target)
     paths = write_files_atomic(args.output, {
         "runs.csv": lambda p: table_for_csv(study.table).to_csv(p, index=False),

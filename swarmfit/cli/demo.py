@@ -108,6 +108,7 @@ def _format(summary) -> str:
 def _run(args) -> int:
     from ..benchmarks import rastrigin, rosenbrock
     from ..benchmarks.golf_rastrigin import check_output_dir
+    from ..execution import execution_for
     from ..study import repeat, table_for_csv
 
     if args.seed < 0:
@@ -120,7 +121,7 @@ def _run(args) -> int:
     note(args, f"{len(methods)} methods x Rastrigin-{args.dim}, Rosenbrock-{args.dim} x "
          f"{args.runs} seeds, {args.max_evals} evaluations per run ({args.executor})")
     study = repeat(methods, [rastrigin(args.dim), rosenbrock(args.dim)], args.runs, seed=args.seed,
-                            max_evals=args.max_evals, options=options, executor=args.executor)
+                   max_evals=args.max_evals, options=options, execution=execution_for(args.executor))
     summary = study.summary(threshold=SOLVED)
     paths = write_files_atomic(args.output, {
         "demo_runs.csv": lambda p: table_for_csv(study.table).to_csv(p, index=False),

@@ -20,7 +20,7 @@ NLopt's traps, and how this module handles them
   process. Each run calls ``nlopt.srand`` with a seed drawn from the run's own
   generator, so a run is reproducible from its seed *when runs do not overlap in
   time*. Concurrent NLopt runs in several threads of one process share that state and
-  are **not** reproducible; use processes (``swarmfit.repeat(..., executor="processes")``).
+  are **not** reproducible; use processes (``swarmfit.repeat(..., execution=Execution(executor="processes"))``).
 * **Some global methods ignore tolerances** (CRS, ISRES, ESCH, MLSL, DIRECT) and only
   stop on an evaluation or time limit. NLopt always gets ``maxeval`` = the remaining
   budget (or, when the user gave neither ``max_evals`` nor ``max_time``, a default

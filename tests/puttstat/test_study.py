@@ -13,8 +13,11 @@ from puttstat.attribution.evaluation import classification_metrics
 from puttstat.signature import OUTLIER_FEATURES, calibrated_outliers, paper_outliers
 from puttstat.study import run_study
 from puttstat.synth.study import SEVENTH, synth_test_strokes, write_synth_study
-from puttstat.trials import discover_study, featurize_files
+from puttstat.trials import FIT_EXECUTION, discover_study, featurize_files
 from swarmfit.errors import InputFileNotFound, UserInputError
+
+#: the trial fits in this process, and in two worker processes
+ONE, TWO = FIT_EXECUTION.replace(workers=1), FIT_EXECUTION.replace(workers=2)
 
 
 def _features(records):
@@ -24,7 +27,7 @@ def _features(records):
 
 def make_study10(root):
     data = write_synth_study(root / "data", n_trials=30, variation=0.10, seed=2024)
-    res = run_study(data, root / "model", seed=1, posterior=False, workers=2, figures=False)
+    res = run_study(data, root / "model", seed=1, posterior=False, execution=TWO, figures=False)
     tests = synth_test_strokes(root / "test", n_per_player=10, variation=0.10, seed=77)
     seventh = synth_test_strokes(root / "seventh", players=[SEVENTH], n_per_player=20, variation=0.10, seed=78)
     rec_t = featurize_files([p for p, _ in tests], seed=5)
@@ -153,7 +156,7 @@ def test_study_10pct_model_trained_on_every_usable_trial(study10):
 def study15(tmp_path_factory):
     def build(root):
         data = write_synth_study(root / "data", n_trials=30, variation=0.15, seed=99)
-        return run_study(data, None, seed=4, posterior=False, workers=2, figures=False).evaluation
+        return run_study(data, None, seed=4, posterior=False, execution=TWO, figures=False).evaluation
 
     return shared_once(tmp_path_factory, "study15", build)
 
@@ -174,8 +177,8 @@ def test_15pct_variation_calibration(study15):
 
 def test_run_study_is_executor_independent(tmp_path):
     data = write_synth_study(tmp_path / "data", n_trials=4, variation=0.10, seed=3, players=["P1", "P5"])
-    a = run_study(data, None, seed=8, posterior=False, workers=1, baselines=False)
-    b = run_study(data, None, seed=8, posterior=False, workers=2, baselines=False)
+    a = run_study(data, None, seed=8, posterior=False, execution=ONE, baselines=False)
+    b = run_study(data, None, seed=8, posterior=False, execution=TWO, baselines=False)
     assert [r.params for r in a.fits] == [r.params for r in b.fits]
     assert np.array_equal(a.model.means, b.model.means)
 
@@ -212,7 +215,7 @@ def other_tools(tmp_path_factory):
         frames = c.frame + 118 if change == "late" else c.frame
         x = {"mm": 10 * c.x_cm, "mirror": -c.x_cm}.get(change, c.x_cm)
         write_cloud(f, frames, x_cm=x)
-    opts = dict(seed=2, posterior=False, workers=1, baselines=False)
+    opts = dict(seed=2, posterior=False, execution=ONE, baselines=False)
     res = run_study(data, None, **opts)
     auto = run_study(data, None, config={"start": "auto"}, **opts)
     return files, res, auto, {e["file"]: e["reason"] for e in res.excluded}
@@ -302,7 +305,7 @@ def unknown_study(tmp_path_factory):
     root = tmp_path_factory.mktemp("unknown")
     data = write_synth_study(root / "data", n_trials=5, variation=0.10, seed=6, players=["P1", "P3", "P5"])
     strangers = write_synth_study(root / "strangers", n_trials=5, variation=0.10, seed=7, players=[SEVENTH])
-    opts = dict(seed=2, posterior=False, workers=1, baselines=False, figures=False)
+    opts = dict(seed=2, posterior=False, execution=ONE, baselines=False, figures=False)
     return {"data": data, "strangers": strangers, "with": run_study(data, root / "model", unknown=strangers / SEVENTH,
                                                                       **opts),
             "without": run_study(data, None, **opts), "model_dir": root / "model"}
@@ -344,7 +347,7 @@ def test_unknown_false_flags_are_the_cross_validated_rate(unknown_study):
 
 def test_unknown_player_folder_inside_the_study_is_left_out_of_training(tmp_path):
     data = write_synth_study(tmp_path / "data", n_trials=4, variation=0.10, seed=3, players=["P1", "P5", SEVENTH])
-    res = run_study(data, None, seed=1, posterior=False, workers=1, baselines=False, unknown=data / SEVENTH)
+    res = run_study(data, None, seed=1, posterior=False, execution=ONE, baselines=False, unknown=data / SEVENTH)
     assert res.model.classes == ["P1", "P5"] and {r.player for r in res.fits} == {"P1", "P5"}
     assert res.evaluation["unknown_players"]["players"] == {SEVENTH: 4}
     # 4 trials of 2 players in 6 features: the plain pooled covariance is singular in the folds
@@ -355,9 +358,9 @@ def test_unknown_folder_without_strokes_is_refused(tmp_path):
     data = write_synth_study(tmp_path / "data", n_trials=3, variation=0.10, seed=3, players=["P1", "P5"])
     (tmp_path / "empty").mkdir()
     with pytest.raises(UserInputError, match="no stroke files of unknown players"):
-        run_study(data, None, posterior=False, workers=1, baselines=False, unknown=tmp_path / "empty")
+        run_study(data, None, posterior=False, execution=ONE, baselines=False, unknown=tmp_path / "empty")
     with pytest.raises(InputFileNotFound):
-        run_study(data, None, posterior=False, workers=1, baselines=False, unknown=tmp_path / "nowhere")
+        run_study(data, None, posterior=False, execution=ONE, baselines=False, unknown=tmp_path / "nowhere")
 
 
 def test_the_old_class_name_warns_and_names_the_new_one():
@@ -368,3 +371,14 @@ def test_the_old_class_name_warns_and_names_the_new_one():
     assert StudyResult is puttstat.study.PuttingStudy
     with pytest.raises(AttributeError, match="no attribute 'NoSuchName'"):
         puttstat.study.NoSuchName
+
+
+def test_the_old_execution_keywords_of_run_study_still_work_and_warn(tmp_path):
+    data = write_synth_study(tmp_path / "data", n_trials=4, variation=0.10, seed=3, players=["P1", "P5"])
+    with pytest.warns(DeprecationWarning, match=r"run_study: workers= is deprecated; pass execution=Execution"):
+        res = run_study(data, None, seed=8, posterior=False, workers=1, baselines=False)
+    assert res.settings["workers"] == 1
+    with pytest.raises(TypeError, match="unexpected keyword argument 'n_splitz'"):
+        run_study(data, None, n_splitz=3)
+    with pytest.raises(UserInputError, match="execution.checkpoint must be None or out_dir"):
+        run_study(data, tmp_path / "model", execution={"checkpoint": tmp_path / "elsewhere"})

@@ -9,7 +9,16 @@ import pytest
 
 import swarmfit
 from swarmfit.errors import UserInputError
-from swarmfit.execution import FIELDS, Execution, as_execution, check_executor, check_workers, execution_from_legacy
+from swarmfit.execution import (
+    FIELDS,
+    Execution,
+    as_execution,
+    check_executor,
+    check_workers,
+    execution_for,
+    execution_from_legacy,
+    is_dask_client,
+)
 
 
 def test_the_defaults_are_serial_with_nothing_saved():
@@ -100,3 +109,33 @@ def test_legacy_and_new_together_are_refused():
         execution_from_legacy("f", Execution(), workers=2)
     with pytest.raises(UserInputError, match="f: unknown keyword 'threads'"):
         execution_from_legacy("f", None, threads=2)
+
+
+def test_legacy_keywords_change_the_functions_default():
+    default = Execution(executor="processes", workers=2, progress=False)
+    assert execution_from_legacy("f", None, default=default) is default
+    with pytest.warns(DeprecationWarning):
+        assert execution_from_legacy("f", default=default, workers=1) == default.replace(workers=1)
+    assert execution_from_legacy("f", {"workers": 3}, default=default) == Execution(workers=3)
+
+
+def test_a_legacy_executor_may_be_a_scheduler_address():
+    with pytest.warns(DeprecationWarning, match="f: executor= is deprecated"):
+        ex = execution_from_legacy("f", executor="tcp://h:8786")
+    assert (ex.executor, ex.scheduler) == ("dask", "tcp://h:8786")
+    assert not is_dask_client("tcp://h:8786")
+
+
+def test_a_legacy_scheduler_alone_implies_dask():
+    with pytest.warns(DeprecationWarning, match="f: scheduler= is deprecated"):
+        ex = execution_from_legacy("f", scheduler="tcp://h:8786")
+    assert (ex.executor, ex.scheduler) == ("dask", "tcp://h:8786")
+
+
+def test_execution_for_one_executor_value():
+    assert execution_for("processes", workers=2) == Execution(executor="processes", workers=2)
+    assert execution_for("tcp://h:8786").scheduler == "tcp://h:8786"
+    with pytest.raises(UserInputError, match="executor: expected one of serial, processes, dask, got 'threads'"):
+        execution_for("threads")
+    with pytest.raises(UserInputError, match="execution: unknown field 'n_workers'"):
+        execution_for("serial", n_workers=2)

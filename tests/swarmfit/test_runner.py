@@ -1,6 +1,5 @@
 """swarmfit.runner: the same results on every executor, checkpoints (resume, refusal, --force),
 Ctrl-C and SIGKILL part-way through in a subprocess, progress only when asked or on a terminal."""
-import argparse
 import json
 import os
 import signal
@@ -21,8 +20,6 @@ from swarmfit.runner import (
     CHECKPOINT_FORMAT,
     Checkpoint,
     Unit,
-    add_execution_options,
-    execution_from_args,
     first_difference,
     open_checkpoint,
     run_units,
@@ -356,22 +353,6 @@ def test_progress_bar_only_when_asked_or_on_a_terminal(capsys):
     seen = []
     run_units(abs, units, execution=Execution(progress=lambda done, total: seen.append((done, total))))
     assert seen == [(i, 5) for i in range(1, 6)] and capsys.readouterr().err == ""
-
-
-# ------------------------------------------------------------------------ CLI options
-def test_execution_options_and_their_errors():
-    p = argparse.ArgumentParser()
-    add_execution_options(p, default_executor="processes")
-    args = p.parse_args([])
-    assert execution_from_args(args) == {"executor": "processes", "scheduler": None, "workers": None}
-    assert args.force is False and p.parse_args(["--force"]).force is True
-    assert execution_from_args(p.parse_args(["--scheduler", "tcp://10.0.0.1:8786"]))["executor"] == "dask"
-    with pytest.raises(UserInputError, match="expected an address like tcp://host:8786"):
-        execution_from_args(p.parse_args(["--scheduler", "10.0.0.1"]))
-    with pytest.raises(SystemExit):
-        p.parse_args(["--executor", "threads"])
-    with pytest.raises(SystemExit):
-        p.parse_args(["--workers", "0"])
 
 
 def test_a_stop_while_the_local_cluster_starts_closes_it(monkeypatch):

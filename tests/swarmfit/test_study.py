@@ -6,6 +6,7 @@ import pytest
 import swarmfit
 from swarmfit.benchmarks import rastrigin, rosenbrock, sphere
 from swarmfit.errors import UserInputError
+from swarmfit.execution import Execution
 from swarmfit.problem import Problem
 from swarmfit.rng import spawn_seeds
 from swarmfit.study import TABLE_COLUMNS, TRACE_COLUMNS, ProblemSpec
@@ -19,7 +20,7 @@ def _two_random_settings():
 def _study(executor="serial", **kw):
     methods, options = _two_random_settings()
     return swarmfit.repeat(methods, [sphere(3), ("ros", rosenbrock, {"dim": 2})], runs=3, seed=11,
-                           max_evals=300, options=options, executor=executor, **kw)
+                           max_evals=300, options=options, execution=Execution(executor=executor), **kw)
 
 
 def _comparable(table):
@@ -65,25 +66,25 @@ def test_common_random_numbers_and_seed_derivation():
     assert not set(other.table["seed"]) & set(t["seed"])
 
 
-def _swarm_study(executor="serial", **kw):
+def _swarm_study(**execution):
     return swarmfit.repeat({"random": "random", "pso": "pso", "dpso": "dpso"},
                            [rastrigin(4), ("ros", rosenbrock, {"dim": 3})], runs=3, seed=2, max_evals=600,
-                           options={"pso": {"particles": 12}}, executor=executor, **kw)
+                           options={"pso": {"particles": 12}}, execution=Execution(**execution))
 
 
 def test_same_table_serial_processes_and_dask():
     serial = _comparable(_swarm_study().table)
     assert set(serial["method"]) == {"random", "pso", "dpso"}
     reports = {"processes": [], "dask": []}
-    processes = _comparable(_swarm_study(executor="processes", n_workers=2,
+    processes = _comparable(_swarm_study(executor="processes", workers=2,
                                          progress=lambda *a: reports["processes"].append(a)).table)
     pd.testing.assert_frame_equal(serial, processes)
     from distributed import Client, LocalCluster
 
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
         with Client(cluster) as client:
-            dask = _swarm_study(executor=client, progress=lambda *a: reports["dask"].append(a))
-        by_address = _swarm_study(executor=cluster.scheduler_address)  # a scheduler address string
+            dask = _swarm_study(executor="dask", scheduler=client, progress=lambda *a: reports["dask"].append(a))
+        by_address = _swarm_study(executor="dask", scheduler=cluster.scheduler_address)  # an address string
     pd.testing.assert_frame_equal(serial, _comparable(dask.table))
     pd.testing.assert_frame_equal(serial, _comparable(by_address.table))
     assert dask.executor == "dask"
@@ -145,7 +146,7 @@ def test_bad_arguments_give_clear_errors():
     with pytest.raises(UserInputError, match="unique"):
         swarmfit.repeat("random", [sphere(2), sphere(2)], runs=1)
     with pytest.raises(UserInputError, match="executor"):
-        swarmfit.repeat("random", sphere(2), runs=1, max_evals=10, executor="threads")
+        swarmfit.repeat("random", sphere(2), runs=1, max_evals=10, execution={"executor": "threads"})
     with pytest.raises(UserInputError, match="options: random does not take 'nope'"):
         swarmfit.repeat("random", sphere(2), runs=1, max_evals=10, options={"nope": 1})
     with pytest.raises(UserInputError, match="factory returned"):
@@ -157,7 +158,7 @@ def test_bad_arguments_give_clear_errors():
 def test_unpicklable_problem_is_refused_for_processes_but_fine_serially():
     local = Problem(lambda X: (X ** 2).sum(axis=1), [(-1, 1)] * 2, name="lambda")
     with pytest.raises(UserInputError, match="'lambda' cannot be sent to worker processes"):
-        swarmfit.repeat("random", local, runs=2, max_evals=10, executor="processes")
+        swarmfit.repeat("random", local, runs=2, max_evals=10, execution={"executor": "processes"})
     assert len(swarmfit.repeat("random", local, runs=2, max_evals=10).table) == 2
 
 
@@ -193,7 +194,7 @@ def test_runs_per_method_share_the_seeds_of_their_first_runs():
 def test_a_bad_option_fails_fast_in_worker_processes():
     with pytest.raises(UserInputError, match="does not take 'nope'"):
         swarmfit.repeat("random", sphere(2), runs=40, max_evals=10, options={"nope": 1},
-                        executor="processes", n_workers=2)
+                        execution=Execution(executor="processes", workers=2))
 
 
 class _CtrlCAfter:
@@ -222,3 +223,21 @@ def test_ctrl_c_in_a_run_stops_the_study_instead_of_saving_a_cut_run(tmp_path):
         swarmfit.repeat("random", Problem(_CtrlCAfter(3), [(-1, 1)] * 2, name="ctrl-c"), runs=2,
                         max_evals=2000, checkpoint=checkpoint)
     assert checkpoint.keys() == []
+
+
+def test_the_old_execution_keywords_still_work_and_warn():
+    new = swarmfit.repeat("random", sphere(2), runs=2, seed=4, max_evals=20,
+                          execution=Execution(executor="processes", workers=2))
+    with pytest.warns(DeprecationWarning, match=r"swarmfit.repeat: n_workers= is deprecated; "
+                                                r"pass execution=Execution\(workers="):
+        old = swarmfit.repeat("random", sphere(2), runs=2, seed=4, max_evals=20, executor="processes", n_workers=2)
+    pd.testing.assert_frame_equal(_comparable(new.table), _comparable(old.table))
+    assert old.executor == "processes"
+
+
+def test_execution_checkpoint_with_a_signature_saves_the_runs(tmp_path):
+    ex = Execution(checkpoint=tmp_path / "ck")
+    first = swarmfit.repeat("random", sphere(2), runs=3, seed=4, max_evals=20, execution=ex, signature={"v": 1})
+    assert len(list((tmp_path / "ck" / "units").iterdir())) == 3
+    again = swarmfit.repeat("random", sphere(2), runs=3, seed=4, max_evals=20, execution=ex, signature={"v": 1})
+    pd.testing.assert_frame_equal(_comparable(first.table), _comparable(again.table))
