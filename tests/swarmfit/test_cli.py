@@ -86,7 +86,7 @@ def test_failure_while_writing_leaves_no_partial_files(tmp_path, monkeypatch):
     from swarmfit.benchmarks import golf_rastrigin as gr
 
     e = gr.run_experiment(["random"], trials=2, dim=2, iterations=2, particles=10, max_evals=40,
-                          executor="serial")
+                          execution={"executor": "serial"})
     out = tmp_path / "out"
 
     def broken_plot(*args, **kwargs):
