@@ -11,7 +11,7 @@ Examples
 --------
 >>> ex = execution_of("repeat_points", None)
 >>> repeat_options(ex)
-{'executor': 'serial', 'n_workers': None, 'progress': False}
+{'execution': Execution(executor='serial', workers=None, scheduler=None, checkpoint=None, force=False, progress=False)}
 >>> run_seeded(pow, [(2, 3), (3, 2)], ex)
 [8, 9]
 """
@@ -46,7 +46,7 @@ def execution_of(where: str, execution: Execution | dict | None, *, executor: An
 
 
 def repeat_options(execution: Execution) -> dict:
-    """Keywords of :func:`swarmfit.repeat` for ``execution`` (a Dask scheduler address is its executor).
+    """Keywords of :func:`swarmfit.repeat` for ``execution``.
 
     Parameters
     ----------
@@ -55,10 +55,10 @@ def repeat_options(execution: Execution) -> dict:
     Returns
     -------
     dict
-        ``executor, n_workers, progress``.
+        ``{"execution": execution}``, its ``progress=None`` made False (no bar unless asked,
+        as before).
     """
-    return {"executor": execution.scheduler or execution.executor, "n_workers": execution.workers,
-            "progress": bool(execution.progress)}
+    return {"execution": execution if execution.progress is not None else execution.replace(progress=False)}
 
 
 def run_seeded(fn: Callable, per_run: Sequence[tuple], execution: Execution, checkpoint: Any = None,

@@ -8,9 +8,10 @@ from swarmfit.errors import UserInputError
 from swarmfit.execution import Execution
 
 
-def test_a_dask_scheduler_is_swarmfit_repeats_executor():
+def test_the_execution_goes_to_swarmfit_repeat_as_it_is_without_a_bar_unless_asked():
     ex = Execution(executor="dask", scheduler="tcp://h:8786", workers=2)
-    assert repeat_options(ex) == {"executor": "tcp://h:8786", "n_workers": 2, "progress": False}
+    assert repeat_options(ex) == {"execution": ex.replace(progress=False)}
+    assert repeat_options(ex.replace(progress=True)) == {"execution": ex.replace(progress=True)}
 
 
 def test_the_old_keywords_warn_and_give_the_same_runs():
