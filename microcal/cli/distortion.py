@@ -78,7 +78,10 @@ def register(subparsers) -> None:
                                               "microcal distortion --points det.csv --reference ref.csv --runs 2 "
                                               "--seed 3 -o model.json --json --save results"))
     p.add_argument("image", nargs="?", metavar="GRID_IMAGE")
-    p.add_argument("--grid", metavar="ROWSxCOLS", help="dot grid of the image, e.g. 19x19")
+    p.add_argument("--grid", metavar="ROWSxCOLS", help="the target's grid (dots, circles or a chessboard's inner "
+                   "corners), e.g. 19x19")
+    p.add_argument("--target", default="auto", choices=("auto", "dots", "chessboard", "circles"),
+                   help="what the image holds (default auto: the paper's dots, else a chessboard, else a circle grid)")
     p.add_argument("--pitch-px", type=float, default=None, metavar="P",
                    help="reference spacing in pixels (default fitted)")
     p.add_argument("--polarity", choices=("auto", "dark", "light"), default="auto")
@@ -137,12 +140,44 @@ def _check_common(args) -> None:
         raise UserInputError(f"{args.save}: --save expects a folder, found a file")
 
 
+def _image_grid(image: np.ndarray, rows: int, cols: int, args) -> tuple[np.ndarray, str]:
+    """The target's points ``(rows, cols, 2)`` (or ``(cols, rows, 2)``, turned) and what the target is.
+
+    ``--target auto`` tries the paper's dots, then a chessboard, then a circle grid
+    (:mod:`microcal.calibration.targets`, issue 20).
+    """
+    import numpy as np
+
+    from ..calibration.targets import detect_target
+    from ..distortion.dots import detect_grid
+
+    kinds = ("dots", "chessboard", "circles") if args.target == "auto" else (args.target,)
+    dots_error = None
+    if "dots" in kinds:
+        try:
+            return detect_grid(image, rows, cols, polarity=args.polarity, source=str(args.image)), "dots"
+        except UserInputError as exc:
+            if args.target == "dots":
+                raise
+            dots_error = str(exc)
+    scale = 255.0 / image.max() if image.max() > 255 else 1.0
+    grey = np.clip(np.round(image * scale), 0, 255).astype(np.uint8)
+    for kind in kinds:
+        det = None if kind == "dots" else detect_target(grey, kind, rows, cols)
+        if det is not None:
+            return det.image_points.reshape(det.rows, det.cols, 2), kind
+    others = " or ".join(k for k in kinds if k != "dots")
+    found = f"{dots_error}; no {others} of {rows}x{cols} (or {cols}x{rows}) either" if dots_error else \
+        f"{args.image}: no {others} of {rows}x{cols} (or {cols}x{rows}) found"
+    raise UserInputError(f"{found}: check --grid (a chessboard's grid counts inner corners) and --target")
+
+
 def _inputs(args) -> tuple[np.ndarray, np.ndarray, tuple[int, int], dict]:
     """Detected and reference points, the image size and extra output fields."""
 
     from swarmfit.csvio import read_columns
 
-    from ..distortion.dots import detect_grid, fit_reference_grid, read_grey_image
+    from ..distortion.dots import fit_reference_grid, read_grey_image
     from ..distortion.undistort import check_in_frame, check_point_spread
 
     if (args.image is None) == (args.points is None):
@@ -155,9 +190,9 @@ def _inputs(args) -> tuple[np.ndarray, np.ndarray, tuple[int, int], dict]:
             raise UserInputError(f"--grid: {rows}x{cols} has fewer than the 8 dots the model needs")
         image = read_grey_image(args.image)
         t0 = time.perf_counter()
-        grid = detect_grid(image, rows, cols, polarity=args.polarity, source=str(args.image))
+        grid, target = _image_grid(image, rows, cols, args)
         ref = fit_reference_grid(grid, args.pitch_px)
-        extra = {"detect_time_s": time.perf_counter() - t0, "grid": [rows, cols]}
+        extra = {"detect_time_s": time.perf_counter() - t0, "grid": list(grid.shape[:2]), "target": target}
         return grid.reshape(-1, 2), ref.reshape(-1, 2), (image.shape[1], image.shape[0]), extra
     if args.reference is None:
         raise UserInputError("--points needs --reference REFERENCE.csv")

@@ -159,3 +159,15 @@ def test_bad_input_is_one_line_exit_2_and_nothing_written(files, tmp_path, capsy
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
     assert not (tmp_path / "out.json").exists() and not (tmp_path / "res").exists()
+
+
+def test_a_chessboard_photo_is_recognised_with_target_auto(opencv_chessboards, tmp_path, capsys):
+    """Issue 20: ``microcal distortion left01.jpg --grid 6x9`` finds the chessboard (--target auto)."""
+    assert main(["distortion", str(opencv_chessboards[0]), "--grid", "6x9", "-o", str(tmp_path / "m.json"),
+                 "--json"]) == 0
+    out = _json(capsys)
+    assert out["target"] == "chessboard" and out["n_points"] == 54 and sorted(out["grid"]) == [6, 9]
+    blank = tmp_path / "blank.png"
+    iio.imwrite(blank, np.full((120, 160), 200, np.uint8))
+    assert main(["distortion", str(blank), "--grid", "6x9", "--target", "chessboard", "-o", str(tmp_path / "x.json")]) == 2
+    assert "no chessboard of 6x9 (or 9x6) found: check --grid" in capsys.readouterr().err
