@@ -402,7 +402,7 @@ def write_cloud(path: str | os.PathLike, frame, *, source_frame=None, x_px=None,
 
 
 # --------------------------------------------------------------------------- scale
-def check_px_per_cm(px_per_cm: float, name: str = "px-per-cm") -> float:
+def check_px_per_cm(px_per_cm: float, name: str = "px_per_cm") -> float:
     """Validate a scale in pixels per centimetre (positive, within :data:`PX_PER_CM_RANGE`).
 
     Parameters
@@ -457,5 +457,5 @@ def px_per_cm_from_reference(reference_px: float, reference_mm: float) -> float:
     >>> round(px_per_cm_from_reference(117, 585), 6)
     2.0
     """
-    px, mm = positive_number(reference_px, "reference-px"), positive_number(reference_mm, "reference-mm")
-    return check_px_per_cm(px / (mm / 10.0), f"reference-px / reference-mm ({px:g} px per {mm:g} mm)")
+    px, mm = positive_number(reference_px, "reference_px"), positive_number(reference_mm, "reference_mm")
+    return check_px_per_cm(px / (mm / 10.0), f"reference_px / reference_mm ({px:g} px per {mm:g} mm)")

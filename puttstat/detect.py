@@ -179,7 +179,7 @@ class DetectorSettings:
             raise UserInputError(f"rgb range: min > max in channel {','.join(bad)} "
                                  f"(rgb-min {lo}, rgb-max {hi})")
         if int(self.min_area) < 1:
-            raise UserInputError(f"min-area must be a positive integer, got {self.min_area}")
+            raise UserInputError(f"min_area must be a positive integer, got {self.min_area}", parameter="min_area")
         if self.weight not in ("redness", "uniform"):
             raise UserInputError(f"weight must be 'redness' or 'uniform', got {self.weight!r}")
         object.__setattr__(self, "rgb_min", lo)

@@ -89,9 +89,11 @@ def check_components(components: int) -> int:
     try:
         k = int(components)
     except (TypeError, ValueError):
-        raise UserInputError(f"components: expected an integer 1..{MAX_COMPONENTS}, got {components!r}") from None
+        raise UserInputError(f"components: expected an integer 1..{MAX_COMPONENTS}, got {components!r}",
+                             parameter="components") from None
     if k != components or not 1 <= k <= MAX_COMPONENTS:
-        raise UserInputError(f"components: expected an integer 1..{MAX_COMPONENTS}, got {components!r}")
+        raise UserInputError(f"components: expected an integer 1..{MAX_COMPONENTS}, got {components!r}",
+                             parameter="components")
     return k
 
 
@@ -103,7 +105,8 @@ def positive_number(value, name: str, unit: str = "", *, within: tuple[float, fl
     value : float or str
         The value as given.
     name : str
-        The option or field named by the error.
+        The parameter or field named by the error; a parameter's name (an identifier: ``"fps"``)
+        is the error's ``parameter``, which a command line names by its flag.
     unit : str, optional
         Said in the error (``"seconds"``: "a positive number of seconds").
     within : (float, float), optional
@@ -122,7 +125,7 @@ def positive_number(value, name: str, unit: str = "", *, within: tuple[float, fl
 
     Examples
     --------
-    >>> positive_number("2.5", "px-per-cm")
+    >>> positive_number("2.5", "px_per_cm")
     2.5
     >>> positive_number(2e10, "fps", within=(1, 1e6))
     Traceback (most recent call last):
@@ -133,11 +136,13 @@ def positive_number(value, name: str, unit: str = "", *, within: tuple[float, fl
         f = math.nan if isinstance(value, bool) else float(value)   # JSON's true is no number
     except (TypeError, ValueError):
         f = math.nan
+    parameter = name if name.isidentifier() else None
     if within is not None and f > 0 and not within[0] <= f <= within[1]:  # +inf included
         raise UserInputError(f"{name} must be between {within[0]:g} and {within[1]:g}{' ' + unit if unit else ''}, "
-                             f"got {value!r}")
+                             f"got {value!r}", parameter=parameter)
     if not (math.isfinite(f) and f > 0):
-        raise UserInputError(f"{name} must be a positive number{' of ' + unit if unit else ''}, got {value!r}")
+        raise UserInputError(f"{name} must be a positive number{' of ' + unit if unit else ''}, got {value!r}",
+                             parameter=parameter)
     return f
 
 
@@ -149,7 +154,7 @@ def check_fps(fps, name: str = "fps") -> float:
     fps : float or str
         The value as given.
     name : str
-        The option or field named by the error (``"--fps"``, ``"config.json: fps"``).
+        The parameter or field named by the error (``"fps"``, ``"config.json: fps"``).
 
     Returns
     -------

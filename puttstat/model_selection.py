@@ -183,7 +183,8 @@ def compare_stroke_models(cloud, max_components: int = MAX_COMPONENTS, *, seed: 
     """
     if isinstance(max_components, bool) or not isinstance(max_components, (int, np.integer)) \
             or not 1 <= max_components <= MAX_COMPONENTS:
-        raise UserInputError(f"max-components: expected an integer 1..{MAX_COMPONENTS}, got {max_components!r}")
+        raise UserInputError(f"max_components: expected an integer 1..{MAX_COMPONENTS}, got {max_components!r}",
+                             parameter="max_components")
     if criterion not in CRITERIA:
         raise UserInputError(f"criterion: expected one of {', '.join(CRITERIA)}, got {criterion!r}")
     if criterion == "loo" and max_components < 2:

@@ -409,7 +409,8 @@ def _choose_trial(study, trial: str | None) -> int | None:
         p, _, t = trial.partition("/")
         hit = fits.index[(fits["player"] == p) & (fits["trial"] == t)]
         if not len(hit):
-            raise UserInputError(f"--trial: {trial!r} is not a PLAYER/TRIAL of {study.folder / 'fits.csv'}")
+            raise UserInputError(f"trial: {trial!r} is not a PLAYER/TRIAL of {study.folder / 'fits.csv'}",
+                                 parameter="trial")
         return int(hit[0])
     ok = [i for i, t in enumerate(study.trials) if t["draws"] is not None]
     if "tau" in fits:

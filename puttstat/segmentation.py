@@ -349,7 +349,7 @@ def check_min_rest(min_rest_s: float) -> float:
     UserInputError
         Not a positive finite number, or beyond :data:`MAX_REST_S`.
     """
-    return positive_number(min_rest_s, "min-rest", "seconds", within=(0.0, MAX_REST_S))
+    return positive_number(min_rest_s, "min_rest_s", "seconds", within=(0.0, MAX_REST_S))
 
 
 @dataclass

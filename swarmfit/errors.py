@@ -2,15 +2,79 @@
 
 User mistakes raise subclasses of :class:`ValueError` or :class:`FileNotFoundError`
 whose message names the file, field or row; the command-line tools turn them into
-one line on stderr and exit code 2 (see :func:`swarmfit.cli.run.run_cli`).
+one line on stderr and exit code 2 (see :func:`swarmfit.cli.run.run_cli`), a
+parameter's name replaced by the command line's flag (:meth:`UserInputError.for_command_line`).
 """
 from __future__ import annotations
 
 import signal
+from typing import Mapping
 
 
 class UserInputError(ValueError):
-    """Bad input that the user can fix (a file, a field, a row, an argument)."""
+    """Bad input that the user can fix (a file, a field, a row, an argument).
+
+    A library names its own parameters, never a command-line flag: an error about a parameter
+    starts with the parameter's name and says which one it is, ``UserInputError("scheduler:
+    expected an address like tcp://host:8786, got 'h'", parameter="scheduler")``. A command line
+    maps its parameters to its flags: :meth:`for_command_line` replaces the leading name by the
+    flag, and :func:`swarmfit.cli.run.run_cli` prints that with the mapping of the command line
+    (``CommandLine(flags={"grid": "--grid"})`` of :mod:`swarmfit.cli.framework`, which adds the
+    execution settings' flags), so the command's user reads ``--scheduler: expected ...`` and
+    the library's user reads ``scheduler: expected ...``. A parameter the command line does not
+    map, or a message that does not start with it, is printed as it is.
+
+    Parameters
+    ----------
+    *args
+        The message (one line, naming the file, field, row or parameter), as for :class:`ValueError`.
+    parameter : str, optional
+        The parameter the message starts with.
+
+    Examples
+    --------
+    >>> e = UserInputError("grid: expected COLSxROWS, got '5-5'", parameter="grid")
+    >>> str(e), e.parameter
+    ("grid: expected COLSxROWS, got '5-5'", 'grid')
+    >>> e.for_command_line({"grid": "--grid"})
+    "--grid: expected COLSxROWS, got '5-5'"
+    >>> UserInputError("data.csv: row 3: x is not a number").for_command_line({"grid": "--grid"})
+    'data.csv: row 3: x is not a number'
+    """
+
+    #: the parameter the message names first (``None``: a file, a field or a row)
+    parameter: str | None = None
+
+    def __init__(self, *args, parameter: str | None = None):
+        super().__init__(*args)
+        if parameter is not None:
+            self.parameter = parameter   # in the instance's __dict__: kept when pickled (a worker's error)
+
+    def for_command_line(self, flags: Mapping[str, str]) -> str:
+        """The message as a command line says it: the leading parameter replaced by its flag.
+
+        Parameters
+        ----------
+        flags : Mapping[str, str]
+            Parameter name -> the command line's flag (``{"scheduler": "--scheduler"}``).
+
+        Returns
+        -------
+        str
+            The message, with ``flags[parameter]`` in place of the parameter it starts with
+            (followed by ``:``, a space or nothing); else the message unchanged.
+
+        Examples
+        --------
+        >>> UserInputError("min_rest_s must be positive", parameter="min_rest_s").for_command_line(
+        ...     {"min_rest_s": "--min-rest"})
+        '--min-rest must be positive'
+        """
+        text = str(self)
+        flag = flags.get(self.parameter) if self.parameter else None
+        if flag is None or not text.startswith(self.parameter) or text[len(self.parameter):][:1] not in ("", ":", " "):
+            return text
+        return flag + text[len(self.parameter):]
 
 
 class InputFileNotFound(FileNotFoundError):

@@ -100,7 +100,7 @@ class Execution:
                 raise UserInputError(f"checkpoint: expected a folder path or None, got {self.checkpoint!r}")
             object.__setattr__(self, "checkpoint", Path(self.checkpoint))
         if not isinstance(self.force, bool):
-            raise UserInputError(f"force: expected True or False, got {self.force!r}")
+            raise UserInputError(f"force: expected True or False, got {self.force!r}", parameter="force")
         if self.progress is not None and not isinstance(self.progress, bool) and not callable(self.progress):
             raise UserInputError(f"progress: expected None, True, False or a callable, got {self.progress!r}")
 
@@ -159,11 +159,14 @@ def check_executor(executor: Any, scheduler: Any = None) -> str:
     'dask'
     """
     if not isinstance(executor, str) or executor not in EXECUTORS:
-        raise UserInputError(f"executor: expected one of {', '.join(EXECUTORS)}, got {executor!r}")
+        raise UserInputError(f"executor: expected one of {', '.join(EXECUTORS)}, got {executor!r}",
+                             parameter="executor")
     if scheduler is not None and executor != "dask":
-        raise UserInputError(f"scheduler: a Dask scheduler needs executor 'dask' (got {executor!r})")
+        raise UserInputError(f"scheduler: a Dask scheduler needs executor 'dask' (got {executor!r})",
+                             parameter="scheduler")
     if isinstance(scheduler, str) and "://" not in scheduler:
-        raise UserInputError(f"scheduler: expected an address like tcp://host:8786, got {scheduler!r}")
+        raise UserInputError(f"scheduler: expected an address like tcp://host:8786, got {scheduler!r}",
+                             parameter="scheduler")
     return executor
 
 
@@ -184,7 +187,7 @@ def check_workers(workers: Any) -> int | None:
     (2, None)
     """
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise UserInputError(f"workers: expected a positive integer, got {workers!r}")
+        raise UserInputError(f"workers: expected a positive integer, got {workers!r}", parameter="workers")
     return workers
 
 

@@ -266,7 +266,7 @@ def dask_client(scheduler: Any = None, workers: int | None = None):
     try:
         from distributed import Client, LocalCluster  # lazy: Dask takes a second to import
     except ImportError:  # pragma: no cover - dask[distributed] is a core dependency
-        raise UserInputError("executor: Dask needs the 'distributed' package") from None
+        raise UserInputError("executor: Dask needs the 'distributed' package", parameter="executor") from None
     if is_dask_client(scheduler):
         yield scheduler
         return
@@ -290,7 +290,8 @@ def dask_client(scheduler: Any = None, workers: int | None = None):
     except (OSError, TimeoutError) as exc:
         if cluster is not None:
             cluster.close()
-        raise UserInputError(f"--scheduler: cannot connect to the Dask scheduler {scheduler!r} ({exc})") from None
+        raise UserInputError(f"scheduler: cannot connect to the Dask scheduler {scheduler!r} ({exc})",
+                             parameter="scheduler") from None
     except BaseException:   # Ctrl-C or SIGTERM while the cluster starts: close what started
         if cluster is not None:
             _quiet_close(None, cluster)

@@ -18,14 +18,20 @@ from swarmfit.cli.framework import CommandLine, Parser
 
 from .. import __version__
 
-__all__ = ["COMMAND_MODULES", "CLI", "build_parser", "main"]
+__all__ = ["COMMAND_MODULES", "FLAGS", "CLI", "build_parser", "main"]
 
 #: sub-command modules, in the order ``puttstat --help`` lists them
 COMMAND_MODULES = ("detect", "fit", "models", "study", "attribute", "report", "demo")
 
+#: the library parameters its errors name -> the flag that sets them (beside the execution settings'):
+#: ``puttstat fit --components 0`` says ``--components: expected an integer 1..4, got 0``
+FLAGS = {"components": "--components", "max_components": "--max-components", "fps": "--fps",
+         "px_per_cm": "--px-per-cm", "reference_px": "--reference-px", "reference_mm": "--reference-mm",
+         "min_area": "--min-area", "min_rest_s": "--min-rest", "trial": "--trial"}
+
 CLI = CommandLine(prog="puttstat", description="Golf putting: detection, stroke fits, optimiser and "
                   "model comparison, player signatures and attribution.",
-                  package=__name__, modules=COMMAND_MODULES, version=__version__)
+                  package=__name__, modules=COMMAND_MODULES, version=__version__, flags=FLAGS)
 
 
 def build_parser(only: str | None = None) -> Parser:

@@ -36,17 +36,23 @@ import importlib
 import sys
 import time
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import NoReturn, Sequence
+from typing import Mapping, NoReturn, Sequence
 
 from ..io import check_writable
 from ..outputs import check_apart, claim_folder
 from ..signals import stop_signals_as_interrupt
 from .run import report_internal_error, report_interrupt, run_cli
 
-__all__ = ["Parser", "CommandLine", "positive_int", "examples", "add_verbosity_options", "note", "detail",
+__all__ = ["Parser", "CommandLine", "EXECUTION_FLAGS", "positive_int",
+           "examples", "add_verbosity_options", "note", "detail",
            "is_quiet", "is_verbose", "leaf_parsers", "PathRoles", "declare_paths", "guard_paths", "add_force_option"]
+
+
+#: the flags of the execution settings (:class:`swarmfit.execution.Execution`), the same in every
+#: tool: a library error naming one of these parameters names the flag on the command line
+EXECUTION_FLAGS = {"executor": "--executor", "scheduler": "--scheduler", "workers": "--workers", "force": "--force"}
 
 
 class Parser(argparse.ArgumentParser):
@@ -445,6 +451,10 @@ class CommandLine:
         Command modules in the order ``--help`` lists their commands; missing ones are skipped.
     version : str
         What ``PROG --version`` prints after the name.
+    flags : Mapping[str, str], optional
+        The tool's one mapping from a library parameter to its flag (``{"trial": "--trial"}``),
+        beside :data:`EXECUTION_FLAGS`: a library error about that parameter
+        (:class:`swarmfit.errors.UserInputError` with ``parameter=``) names the flag instead.
 
     Examples
     --------
@@ -460,6 +470,12 @@ class CommandLine:
     package: str
     modules: Sequence[str]
     version: str
+    flags: Mapping[str, str] = field(default_factory=dict, hash=False)
+
+    @property
+    def all_flags(self) -> dict[str, str]:
+        """:data:`EXECUTION_FLAGS` and the tool's own :attr:`flags` (which win)."""
+        return {**EXECUTION_FLAGS, **self.flags}
 
     def build_parser(self, only: str | None = None) -> Parser:
         """The full parser, or (``only``, a module name) one with just that module's commands.
@@ -555,7 +571,8 @@ class CommandLine:
         args.command_line = [self.prog, *argv]  # what a command records with its results
         with _verbosity(args):
             t0 = time.perf_counter()
-            code = run_cli(lambda: guard_paths(args) or args.func(args), self.prog, debug=debug)
+            code = run_cli(lambda: guard_paths(args) or args.func(args), self.prog, debug=debug,
+                           flags=self.all_flags)
             detail(args, f"exit code {code} after {time.perf_counter() - t0:.2f} s",
                    prog=f"{self.prog} {args.command}")
         return code

@@ -11,12 +11,18 @@ import contextlib
 import os
 import sys
 import traceback
-from typing import Callable
+from typing import Callable, Mapping
 
 from ..errors import InputFileNotFound, Terminated, UserInputError
 from ..signals import StopSignals, exit_code, signal_name, stop_signals_as_interrupt
 
 __all__ = ["run_cli", "report_internal_error", "report_interrupt"]
+
+
+def _user_line(exc: UserInputError, flags: Mapping[str, str]) -> str:
+    """The first line of a user's mistake, a parameter named by its flag."""
+    text = exc.for_command_line(flags).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
 
 
 def _first_line(exc: BaseException) -> str:
@@ -62,10 +68,13 @@ def report_internal_error(exc: BaseException, prog: str, debug: bool = False) ->
     return 1
 
 
-def run_cli(body: Callable[[], int | None], prog: str, debug: bool = False) -> int:
+def run_cli(body: Callable[[], int | None], prog: str, debug: bool = False,
+            flags: Mapping[str, str] | None = None) -> int:
     """Run a CLI body under the exit-code convention of every command line.
 
-    User mistakes become one line on stderr and exit code 2; any other exception is an
+    User mistakes become one line on stderr and exit code 2 (a library's error about a parameter
+    names the command line's flag instead, from ``flags``:
+    :meth:`swarmfit.errors.UserInputError.for_command_line`); any other exception is an
     internal error: one line and exit code 1 (:func:`report_internal_error`); the environment's
     failures (a full disk, a vanished file: an :class:`OSError` naming a path) are one line
     ``PROG: error: PATH: CAUSE`` and exit code 1; Ctrl-C is exit code 130 (with
@@ -81,6 +90,8 @@ def run_cli(body: Callable[[], int | None], prog: str, debug: bool = False) -> i
         Name of the program, the prefix of every error line.
     debug : bool
         Print the traceback before the line (the ``--debug`` flag).
+    flags : Mapping[str, str], optional
+        The command line's flags by the library parameter they set (``{"scheduler": "--scheduler"}``).
 
     Returns
     -------
@@ -97,9 +108,15 @@ def run_cli(body: Callable[[], int | None], prog: str, debug: bool = False) -> i
     ...     code = run_cli(body, "puttstat")
     >>> code, err.getvalue()
     (2, 'puttstat: error: data.csv: row 3: x_cm is not a number\\n')
+    >>> def scheduler_body():
+    ...     raise UserInputError("scheduler: expected an address like tcp://host:8786", parameter="scheduler")
+    >>> with contextlib.redirect_stderr(err):
+    ...     code = run_cli(scheduler_body, "swarmfit", flags={"scheduler": "--scheduler"})
+    >>> err.getvalue().splitlines()[-1]
+    'swarmfit: error: --scheduler: expected an address like tcp://host:8786'
     """
     with stop_signals_as_interrupt() as stop:
-        return _run_body(body, prog, debug, stop)
+        return _run_body(body, prog, debug, stop, flags or {})
 
 
 def report_interrupt(exc: KeyboardInterrupt, prog: str, stop: StopSignals | None = None) -> int:
@@ -140,14 +157,15 @@ def report_interrupt(exc: KeyboardInterrupt, prog: str, stop: StopSignals | None
     return exit_code(exc, stop)
 
 
-def _run_body(body: Callable[[], int | None], prog: str, debug: bool, stop: StopSignals) -> int:
+def _run_body(body: Callable[[], int | None], prog: str, debug: bool, stop: StopSignals,
+              flags: Mapping[str, str]) -> int:
     try:
         code = int(body() or 0)
         sys.stdout.flush()  # a closed pipe shows here, not at the interpreter's exit
         return code
     except (UserInputError, InputFileNotFound, FileNotFoundError, IsADirectoryError, NotADirectoryError,
             PermissionError) as exc:
-        msg = _first_line(exc)
+        msg = _first_line(exc) if not isinstance(exc, UserInputError) else _user_line(exc, flags)
         if isinstance(exc, (FileNotFoundError, NotADirectoryError, PermissionError)) \
                 and getattr(exc, "filename", None):
             msg = f"{exc.filename}: {exc.strerror}"

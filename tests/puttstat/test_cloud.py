@@ -111,12 +111,12 @@ def test_scale_from_reference_and_validation():
 
 @pytest.mark.parametrize("value", [1e-300, 1e300, float("inf"), 0.001, 2e4])
 def test_px_per_cm_outside_its_range_is_refused(value):
-    with pytest.raises(UserInputError, match="px-per-cm must be between 0.01 and 10000"):
+    with pytest.raises(UserInputError, match="^px_per_cm must be between 0.01 and 10000"):
         check_px_per_cm(value)
 
 
 def test_scale_from_reference_outside_the_range_names_both_lengths():
-    with pytest.raises(UserInputError, match=r"reference-px / reference-mm \(1e\+300 px per 1e-300 mm\)"):
+    with pytest.raises(UserInputError, match=r"reference_px / reference_mm \(1e\+300 px per 1e-300 mm\)"):
         px_per_cm_from_reference(1e300, 1e-300)
     assert check_px_per_cm(0.01) == 0.01 and check_px_per_cm(10_000) == 10_000
 

@@ -187,7 +187,7 @@ def test_several_blobs_largest_then_nearest_to_previous():
 def test_settings_validation():
     with pytest.raises(UserInputError, match="min > max in channel G"):
         DetectorSettings(roi=(0, 0, 5, 5), rgb_min=(0, 200, 0), rgb_max=(255, 100, 255))
-    with pytest.raises(UserInputError, match="min-area"):
+    with pytest.raises(UserInputError, match="^min_area must be a positive integer"):
         DetectorSettings(roi=(0, 0, 5, 5), rgb_min=(0, 0, 0), rgb_max=(1, 1, 1), min_area=0)
     with pytest.raises(UserInputError, match="not inside"):
         check_roi((0, 0, 500, 10), 480, 360)

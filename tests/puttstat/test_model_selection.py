@@ -82,7 +82,7 @@ def test_table2_strokes_need_at_least_two_components(name, seed):
 
 def test_bad_arguments():
     c = _one_sinusoid(0)
-    with pytest.raises(UserInputError, match="max-components"):
+    with pytest.raises(UserInputError, match="^max_components: expected an integer 1..4"):
         compare_stroke_models(c, 5)
     with pytest.raises(UserInputError, match="criterion"):
         compare_stroke_models(c, 2, criterion="waic")

@@ -200,5 +200,5 @@ def test_corner_trial_can_be_chosen_and_a_wrong_one_is_refused(model_dir):
     with style():
         sec = posterior_section(study, f"{fits['player'][1]}/{fits['trial'][1]}")
         assert f"{fits['player'][1]} {fits['trial'][1]} (chosen" in _blocks(sec, Figure)[-1].caption
-        with pytest.raises(UserInputError, match="--trial"):
+        with pytest.raises(UserInputError, match="^trial: .P9/none. is not a PLAYER/TRIAL"):
             posterior_section(study, "P9/none")

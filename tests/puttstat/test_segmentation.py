@@ -334,9 +334,9 @@ def test_min_rest_is_in_seconds_and_validated():
             [s.start_frame for s in find_strokes(y, fps=fps)][:1]
         assert len(find_strokes(y, fps=fps, min_rest_s=0.3)) == 1
     for bad in (0, -0.1, float("nan"), float("inf"), "x", 1e300, 601):  # 1e300 s overflowed the frame count
-        with pytest.raises(UserInputError, match="min-rest"):
+        with pytest.raises(UserInputError, match="min_rest_s must be"):
             check_min_rest(bad)
-        with pytest.raises(UserInputError, match="min-rest"):
+        with pytest.raises(UserInputError, match="min_rest_s must be"):
             find_strokes(np.zeros(100), min_rest_s=bad)
 
 

@@ -57,3 +57,11 @@ def test_swarmfit_io_holds_no_command_line_code():
     imported |= {n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
     assert not any(m == "argparse" or "cli" in m.split(".") for m in imported), imported
     assert not hasattr(swarmfit.io, "run_cli") and not hasattr(swarmfit.io, "report_internal_error")
+
+
+def test_a_parameter_named_by_the_library_is_printed_as_the_command_lines_flag(capsys):
+    exc = UserInputError("min_rest_s must be a positive number of seconds, got 0\nmore", parameter="min_rest_s")
+    assert run_cli(_raising(exc), "tool", flags={"min_rest_s": "--min-rest"}) == 2
+    assert capsys.readouterr().err == "tool: error: --min-rest must be a positive number of seconds, got 0\n"
+    assert run_cli(_raising(exc), "tool") == 2   # no mapping: the library's words
+    assert capsys.readouterr().err == "tool: error: min_rest_s must be a positive number of seconds, got 0\n"
