@@ -105,8 +105,9 @@ def positive_number(value, name: str, unit: str = "", *, within: tuple[float, fl
     value : float or str
         The value as given.
     name : str
-        The parameter or field named by the error; a parameter's name (an identifier: ``"fps"``)
-        is the error's ``parameter``, which a command line names by its flag.
+        The parameter or field named by the error; a parameter's name (an identifier: ``"fps"``,
+        or identifiers joined by `` / ``, then perhaps a parenthesis: ``"reference_px / reference_mm
+        (117 px per 585 mm)"``) is the error's ``parameter``, which a command line names by its flag.
     unit : str, optional
         Said in the error (``"seconds"``: "a positive number of seconds").
     within : (float, float), optional
@@ -136,7 +137,8 @@ def positive_number(value, name: str, unit: str = "", *, within: tuple[float, fl
         f = math.nan if isinstance(value, bool) else float(value)   # JSON's true is no number
     except (TypeError, ValueError):
         f = math.nan
-    parameter = name if name.isidentifier() else None
+    head = name.split(" (")[0]
+    parameter = head if all(part.isidentifier() for part in head.split(" / ")) else None
     if within is not None and f > 0 and not within[0] <= f <= within[1]:  # +inf included
         raise UserInputError(f"{name} must be between {within[0]:g} and {within[1]:g}{' ' + unit if unit else ''}, "
                              f"got {value!r}", parameter=parameter)

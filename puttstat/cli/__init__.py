@@ -27,6 +27,7 @@ COMMAND_MODULES = ("detect", "fit", "models", "study", "attribute", "report", "d
 #: ``puttstat fit --components 0`` says ``--components: expected an integer 1..4, got 0``
 FLAGS = {"components": "--components", "max_components": "--max-components", "fps": "--fps",
          "px_per_cm": "--px-per-cm", "reference_px": "--reference-px", "reference_mm": "--reference-mm",
+         "reference_px / reference_mm": "--reference-px / --reference-mm",
          "min_area": "--min-area", "min_rest_s": "--min-rest", "trial": "--trial"}
 
 CLI = CommandLine(prog="puttstat", description="Golf putting: detection, stroke fits, optimiser and "

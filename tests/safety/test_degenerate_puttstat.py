@@ -109,7 +109,7 @@ def test_a_frame_rate_out_of_range_is_refused(tmp_path, capsys, command, option,
 @pytest.mark.parametrize("scale, words", [
     (["--px-per-cm", "1e-300"], ["px-per-cm", "between 0.01 and 10000"]),   # wrote x_cm of 1e303
     (["--px-per-cm", "1e300"], ["px-per-cm", "between 0.01 and 10000"]),    # wrote zeros
-    (["--reference-px", "1e300", "--reference-mm", "1e-300"], ["reference-px / reference-mm"]),
+    (["--reference-px", "1e300", "--reference-mm", "1e-300"], ["--reference-px / --reference-mm"]),
     (["--px-per-cm", "2", "--fps", "1e300"], ["--fps"]),                   # was an internal error
     (["--px-per-cm", "2", "--min-rest", "1e300"], ["min-rest", "600"]),    # was an internal error
 ])
