@@ -13,7 +13,7 @@ has one. Deprecated aliases of the old paths, for one release (:mod:`microcal.al
 :mod:`microcal.focuscal`, :mod:`microcal.focuslookup`, :mod:`microcal.focuspost`,
 :mod:`microcal.focusstudy`, :mod:`microcal.dots`, :mod:`microcal.undistort`. Shared:
 :mod:`~microcal.images` (image files), :mod:`~microcal.results` (the ``--save DIR`` layout),
-:mod:`~microcal.runs` (``--runs N`` on the shared runner), :mod:`~microcal.repeats` (what every
+:mod:`~microcal.repeats` (what every
 ``repeat_<task>`` does with its ``execution=``), :mod:`~microcal.choices` (the method and other
 lists the command line offers, with no import), :mod:`~microcal.report` (the calibration document),
 :mod:`microcal.synth` (cases with known truth), :mod:`microcal.cli` (the ``microcal`` command, with

@@ -6,9 +6,6 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-#: known arrows left to another part of issue 19 (item 1: argparse helpers move into cli/): microcal/runs.py
-#: (the --runs options) is the `micro` engineer's to move into microcal/cli/, who removes it from here
-PENDING = {"microcal/runs.py"}
 
 
 def _imported_modules(path: Path, package: str) -> set[str]:
@@ -30,7 +27,7 @@ def _imported_modules(path: Path, package: str) -> set[str]:
 def _library_modules(package: str):
     for path in sorted((ROOT / package).rglob("*.py")):
         rel = path.relative_to(ROOT).as_posix()
-        if "/cli/" not in rel and path.name != "__main__.py" and rel not in PENDING:
+        if "/cli/" not in rel and path.name != "__main__.py":
             yield path
 
 

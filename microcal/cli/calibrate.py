@@ -28,7 +28,7 @@ from swarmfit.cli.framework import declare_paths, examples, note
 from swarmfit.errors import UserInputError
 
 from ..choices import CAMERA_FIX, CAMERA_TARGETS
-from ..runs import add_runs_options, run_options
+from .runs import add_runs_options, run_options
 
 #: views a calibration needs at least
 MIN_VIEWS = 3

@@ -44,7 +44,7 @@ from swarmfit.inputs import check_distinct_files
 from swarmfit.io import check_writable, write_json_atomic
 
 from ..choices import DISTORTION_METHODS
-from ..runs import add_runs_options, run_options
+from .runs import add_runs_options, run_options
 
 if TYPE_CHECKING:  # annotations only
     import numpy as np

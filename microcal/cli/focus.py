@@ -27,8 +27,8 @@ from swarmfit.io import atomic_path, check_writable, read_json
 from swarmfit.outputs import check_apart
 
 from ..choices import FOCUS_MEASURES
-from ..runs import add_runs_options, run_options
 from .flags import flag_errors
+from .runs import add_runs_options, run_options
 
 if TYPE_CHECKING:  # annotations only
     import numpy as np

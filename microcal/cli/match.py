@@ -26,7 +26,7 @@ from swarmfit.inputs import check_distinct_files
 from swarmfit.io import check_writable
 
 from ..choices import IMAGE_CHANNELS, MATCH_DEFAULT_METHOD, MATCH_METHODS
-from ..runs import run_options, saved_seed
+from .runs import run_options, saved_seed
 
 _STOCHASTIC = ("pso", "pso-ramp", "dpso")
 

@@ -18,7 +18,7 @@ from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
 
 from ..choices import POINTS_METHODS
-from ..runs import add_runs_options, run_options
+from .runs import add_runs_options, run_options
 
 
 def register(subparsers) -> None:

@@ -1,4 +1,4 @@
-"""microcal ``--runs N`` on the shared runner (microcal/runs.py; issue 15, long work and scale-out):
+"""microcal ``--runs N`` on the shared runner (microcal/cli/runs.py; issue 15, long work and scale-out):
 the same results on every executor (serial, processes, a Dask cluster), an interrupted run
 resumed to the same results, a rerun with other arguments refused unless ``--force``."""
 from __future__ import annotations
@@ -17,8 +17,8 @@ import pytest
 from _report_results import make_inputs
 
 from microcal.cli import main
+from microcal.cli.runs import RunOptions, checkpoint_dir
 from microcal.results import load_results
-from microcal.runs import RunOptions, checkpoint_dir
 from swarmfit.rng import spawn_seeds
 from swarmfit.runner import Checkpoint
 
