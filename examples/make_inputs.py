@@ -53,7 +53,7 @@ def microcal_inputs(out: Path, *, seed: int = 0) -> None:
     patch_frame(chart.measured).to_csv(out / "measured.csv", index=False)
     patch_frame(chart.reference).to_csv(out / "reference.csv", index=False)
     rows = len(chart.measured) // 6  # the chart as the camera saw it: 6 patches a row, 16 px each
-    patches = encode(chart.measured[: rows * 6]).reshape(rows, 6, 3)
+    patches = encode(chart.measured[: rows * 6], "srgb").reshape(rows, 6, 3)   # srgb8, as colour decodes it
     write_image(out / "chart.png", np.repeat(np.repeat(patches, 16, axis=0), 16, axis=1))
     case = template_case("rocket", seed=child_seed(seed, "template case"))
     write_image(out / "template.png", case.template)

@@ -22,7 +22,7 @@ __all__ = ["check_choice", "choose", "COLOUR_METHODS", "COLOUR_ENCODINGS", "FOCU
 #: colour-correction fits (:mod:`microcal.colour`)
 COLOUR_METHODS = ("trimmed", "pinv", "pso")
 #: how patch values are encoded (:mod:`microcal.colour`)
-COLOUR_ENCODINGS = ("srgb8", "linear")
+COLOUR_ENCODINGS = ("srgb8", "srgb16", "srgb", "gamma2.2-8", "linear")
 #: focus measures (:mod:`microcal.focus.stack`)
 FOCUS_MEASURES = ("laplacian", "tenengrad", "normvar", "sml", "brenner", "gradient")
 #: height-from-focus calibration fits (:mod:`microcal.focus.fit`)

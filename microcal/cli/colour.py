@@ -13,10 +13,11 @@
 from __future__ import annotations
 
 import json
+import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from swarmfit.cli.framework import declare_paths, examples
+from swarmfit.cli.framework import declare_paths, examples, note
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
 from swarmfit.io import check_writable, read_json, write_json_atomic
@@ -44,8 +45,9 @@ def register(subparsers) -> None:
     """
     p = subparsers.add_parser("colour", help="fit a 3x3 colour-correction matrix",
                               description="Fit corrected = CCM @ rgb on linear RGB from a chart's measured "
-                                          "and reference patches (CSV columns patch, r, g, b; microscope "
-                                          "paper, section 5, Tables 5-8).",
+                                          "and reference patches (CSV columns patch, r, g, b; patches "
+                                          "numbered or named, the ColorChecker's names standing for its "
+                                          "numbers; microscope paper, section 5, Tables 5-8).",
                               epilog=examples("microcal colour measured.csv reference.csv --outliers 1 -o ccm.json",
                                               "microcal colour measured.csv reference.csv --outliers 1 --method pso "
                                               "--runs 3 --seed 2 --json --save results"))
@@ -55,7 +57,9 @@ def register(subparsers) -> None:
     p.add_argument("--method", default="trimmed", choices=COLOUR_METHODS,
                    help="trimmed (exact best subset, default), pinv (Table 6), pso (Table 7 settings)")
     p.add_argument("--encoding", default="srgb8", choices=COLOUR_ENCODINGS,
-                   help="srgb8: 0-255 values linearised by (v/255)^2.2 (default); linear: 0-1 values")
+                   help="srgb8, srgb16, srgb: 0-255, 0-65535, 0-1 values through the IEC 61966-2-1 sRGB curve "
+                        "(default srgb8); gamma2.2-8: the paper's (v/255)^2.2; linear: linear values as given "
+                        "(out of gamut too)")
     p.add_argument("--posterior", action="store_true", help="90%% intervals from an emcee posterior and a bootstrap")
     p.add_argument("--likelihood", default="gaussian", choices=("gaussian", "student-t"),
                    help="posterior noise model (student-t: heavy tails, every patch kept)")
@@ -91,16 +95,21 @@ def _result_json(fit: col.CCMFit, patch: np.ndarray, M, R) -> dict:
     metrics = col.colour_metrics(fit.ccm, M, R)
     de = metrics["delta_e00"]
     return {"ccm": np.asarray(fit.ccm).tolist(), "method": fit.method,
-            "outliers": sorted(int(patch[i]) for i in fit.dropped),
+            "outliers": [_label(patch[i]) for i in sorted(fit.dropped)],
             "total_abs_error_255": metrics["total_abs_error_255"],
             "delta_e00": {"mean": float(np.mean(de)), "max": float(np.max(de))},
             "loss": float(fit.loss),
-            "patches": [{"patch": int(p), "delta_e00": float(d), "abs_error_255": float(a)}
+            "patches": [{"patch": _label(p), "delta_e00": float(d), "abs_error_255": float(a)}
                         for p, d, a in zip(patch, de, metrics["abs_error_255"])]}
 
 
+def _label(p) -> int | str:
+    """A patch label for JSON: its number, or its name."""
+    return p if isinstance(p, str) else int(p)
+
+
 def _patch_table(patches: list[dict], fit: col.CCMFit, M: np.ndarray, R: np.ndarray) -> pd.DataFrame:
-    """Per patch: errors, whether dropped, and measured / corrected / reference display RGB (0-1, sRGB-like)."""
+    """Per patch: errors, whether dropped, and measured / corrected / reference display RGB (0-1, sRGB)."""
     import numpy as np
     import pandas as pd
 
@@ -109,7 +118,7 @@ def _patch_table(patches: list[dict], fit: col.CCMFit, M: np.ndarray, R: np.ndar
     frame = pd.DataFrame(patches)
     frame["dropped"] = [i in set(fit.dropped) for i in range(len(frame))]
     for role, lin in (("measured", M), ("corrected", M @ np.asarray(fit.ccm).T), ("reference", R)):
-        shown = col.encode(lin)
+        shown = col.encode(lin, "srgb")
         for k, c in enumerate("rgb"):
             frame[f"{role}_{c}"] = shown[:, k]
     return frame
@@ -135,7 +144,7 @@ def _runs(args, M, R, patch) -> tuple[col.CCMFit, list[dict]]:
         m = col.colour_metrics(f.ccm, M, R)
         rows.append({"seed": f.info["seed"], "loss": float(f.loss), "total_abs_error_255": m["total_abs_error_255"],
                      "delta_e00_mean": float(np.mean(m["delta_e00"])),
-                     "outliers": " ".join(str(int(patch[i])) for i in f.dropped),
+                     "outliers": " ".join(str(_label(patch[i])) for i in f.dropped),
                      "time_s": float(f.info.get("time_s", 0.0))})
     best = int(np.argmin([f.loss for f in fits]))
     return fits[best], rows
@@ -167,10 +176,14 @@ def run_colour(args) -> int:
     measured = col.read_patches(args.measured)
     reference = col.read_patches(args.reference)
     patch, M, R = col.check_patches(measured, reference, args.encoding, (args.measured, args.reference))
-    if args.runs:
-        fit, runs = _runs(args, M, R, patch)
-    else:
-        fit, runs = col.fit_colour(M, R, args.method, args.outliers, seed=args.seed, where=args.measured), None
+    with warnings.catch_warnings():   # a search worse than the closed form: said once, as a note
+        warnings.simplefilter("ignore", RuntimeWarning)
+        if args.runs:
+            fit, runs = _runs(args, M, R, patch)
+        else:
+            fit, runs = col.fit_colour(M, R, args.method, args.outliers, seed=args.seed, where=args.measured), None
+    if fit.info.get("warning"):
+        note(args, "warning: " + fit.info["warning"])
     out = _result_json(fit, patch, M, R)
     out["encoding"] = args.encoding
     if args.posterior:

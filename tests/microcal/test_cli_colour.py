@@ -126,3 +126,40 @@ def test_bad_patch_tables_exit_2_and_write_nothing(tmp_path, capsys, measured, r
                           "-o", str(tmp_path / "ccm.json"))
     assert code == 2 and message in err and err.count("\n") == 1 and ".csv" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.csv", "r.csv"]
+
+
+def test_named_reference_patches_and_encodings_on_the_command_line(tmp_path, capsys):
+    from microcal.colour import COLORCHECKER_NAMES
+
+    chart = colour_chart(seed=5)
+    m, _ = _write_chart(tmp_path, chart.measured, chart.reference, "srgb16")
+    ref = patch_frame(chart.reference, "srgb16")
+    ref["patch"] = list(COLORCHECKER_NAMES)
+    ref.iloc[::-1].to_csv(tmp_path / "named.csv", index=False)
+    code, out, err = _run(capsys, "colour", m, str(tmp_path / "named.csv"), "--encoding", "srgb16", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert [p["patch"] for p in d["patches"]] == list(range(1, 25)) and d["encoding"] == "srgb16"
+    assert np.max(np.abs(np.array(d["ccm"]) - chart.ccm)) < 0.02
+    code, out, err = _run(capsys, "colour", str(tmp_path / "named.csv"), m, "--encoding", "srgb16", "--json")
+    assert code == 0, err
+    assert json.loads(out)["patches"][0]["patch"] == "black 2 (1.5 D)"
+
+
+def test_a_search_worse_than_the_closed_form_says_so_in_one_note(glare, capsys):
+    _, m, r = glare
+    code, out, err = _run(capsys, "colour", m, r, "--outliers", "2", "--method", "pso", "--json")
+    assert code == 0 and ("worse than the closed form" in err) == (err != ""), err
+    d = json.loads(out)
+    closed = json.loads(_run(capsys, "colour", m, r, "--outliers", "2", "--json")[1])
+    assert d["loss"] <= closed["loss"] * (1 + 1e-9) or "worse than the closed form" in err
+
+
+def test_identical_patches_are_refused_naming_them(tmp_path, capsys):
+    rows = "".join(f"{k},{20 + 9 * k},{200 - 7 * k},{50 + 5 * (k % 7)}\n" for k in range(1, 9))
+    (tmp_path / "m.csv").write_text("patch,r,g,b\n" + rows + "9,29,193,55\n")
+    (tmp_path / "r.csv").write_text("patch,r,g,b\n" + rows + "9,29,193,55\n")
+    code, out, err = _run(capsys, "colour", str(tmp_path / "m.csv"), str(tmp_path / "r.csv"), "-o",
+                          str(tmp_path / "ccm.json"))
+    assert code == 2 and "patches 1 and 9 have the same measured and reference colour" in err and err.count("\n") == 1
+    assert not (tmp_path / "ccm.json").exists()

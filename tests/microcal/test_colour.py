@@ -124,6 +124,7 @@ def test_check_patches_names_the_degenerate_file():
         check_patches(grey, good, "srgb8", ("m.csv", "r.csv"))
 
 
+@pytest.mark.filterwarnings("ignore:pso. the search's loss:RuntimeWarning")
 def test_the_patches_kept_after_dropping_outliers_must_span_three_dimensions():
     M = np.vstack([np.outer(np.linspace(0.1, 0.9, 8), [1.0, 1.0, 1.0]), [[0.9, 0.1, 0.1], [0.1, 0.9, 0.1]]])
     with pytest.raises(UserInputError, match=r"^m.csv: the 8 patches kept \(with 2 outliers dropped\) span 1"):
@@ -142,3 +143,108 @@ def test_repeat_colour_runs_pso_once_per_derived_seed_and_the_closed_forms_alike
     closed = repeat_colour(m, r, "trimmed", 1, runs=2, seed=3)
     assert [f.info["seed"] for f in closed] == spawn_seeds(3, 2)
     assert all(np.array_equal(f.ccm, fit_colour(m, r, "trimmed", 1).ccm) for f in closed)
+
+
+# ---------------------------------------------------------------- issue 21 item 4: real charts
+@pytest.fixture(scope="module")
+def real_charts():
+    """A ColorChecker through two cameras' measured sensitivities under daylight and tungsten."""
+    from microcal.synth.colour import camera_chart
+
+    return [camera_chart(cam, ill, seed=k) for k, (cam, ill) in
+            enumerate([("Nikon 5100 (NPL)", "D65"), ("Canon EOS 5D Mark II", "A"), ("Sigma SDMerill (NPL)", "D65"),
+                       ("Nikon 5100 (NPL)", "FL2")])]
+
+
+def test_srgb8_is_the_iec_curve_and_gamma_is_the_papers():
+    v = np.array([0.0, 10.0, 128.0, 255.0])
+    x = v / 255
+    iec = np.where(x <= 0.04045, x / 12.92, ((x + 0.055) / 1.055) ** 2.4)
+    assert np.allclose(linearise(v, "srgb8"), iec) and np.allclose(linearise(v * 257, "srgb16"), iec)
+    assert np.allclose(linearise(x, "srgb"), iec) and np.allclose(linearise(v, "gamma2.2-8"), x ** 2.2)
+    assert abs(linearise(np.array(128.0), "srgb8") - 0.2158605) < 1e-6
+    from microcal.colour import encode_as
+    lin = np.linspace(-0.0, 1.0, 50)
+    for enc in ("srgb8", "srgb16", "srgb", "gamma2.2-8", "linear"):
+        assert np.allclose(linearise(encode_as(lin, enc), enc), lin)
+
+
+def test_srgb8_decoded_by_the_srgb_curve_fits_real_charts_better_than_the_power_2_2(real_charts):
+    from microcal.colour import delta_e00, encode_as
+
+    ratios = []
+    for chart in real_charts:
+        m8 = np.round(encode_as(chart.measured, "srgb8"))
+        r8 = np.round(encode_as(chart.reference, "srgb8"))
+        de = {}
+        for enc in ("srgb8", "gamma2.2-8"):
+            M, R = linearise(m8, enc), linearise(r8, enc)
+            C = fit_colour(M, R, "pinv").ccm
+            de[enc] = float(np.mean(delta_e00(chart.reference, M @ C.T)))   # pixels decoded alike
+        ratios.append(de["gamma2.2-8"] / de["srgb8"])
+    assert min(ratios) > 1.03, ratios        # the issue measured 1.07-1.23x on real charts
+
+
+def test_linear_references_out_of_gamut_are_accepted(real_charts):
+    chart = real_charts[0]
+    assert chart.reference[17, 0] < 0          # cyan is outside sRGB: r < 0 in linear sRGB
+    patch, M, R = check_patches(_frame(chart.measured), _frame(chart.reference * 1.2), "linear", ("m.csv", "r.csv"))
+    assert R[17, 0] < 0 and R.max() > 1 and np.array_equal(patch, np.arange(1, 25))
+    with pytest.raises(UserInputError, match="outside the srgb8 range"):
+        check_patches(_frame(chart.measured), _frame(chart.reference * 255), "srgb8", ("m.csv", "r.csv"))
+
+
+def test_near_duplicate_and_repeated_patches_are_refused_and_named():
+    rng = np.random.default_rng(0)
+    greys = np.outer(np.linspace(0.1, 0.9, 6), [1.0, 1.0, 1.0]) + 1e-4 * rng.standard_normal((6, 3))
+    with pytest.raises(UserInputError, match=r"^m.csv: the measured patches nearly span only 1 .*\(patches 1-6\)"):
+        check_colour_rank(greys, "m.csv: the measured patches", [1, 2, 3, 4, 5, 6])
+    m, r = table5()
+    m2, r2 = m.copy(), r.copy()
+    m2[20], r2[20] = m2[3], r2[3]
+    with pytest.raises(UserInputError, match="^m.csv, r.csv: patches 4 and 21 have the same measured and reference"):
+        check_patches(_frame(m2), _frame(r2), "linear", ("m.csv", "r.csv"))
+    m2[20] += 1e-3                                          # a different measurement of the same colour: kept
+    check_patches(_frame(m2), _frame(r2), "linear", ("m.csv", "r.csv"))
+
+
+def test_patches_by_name_match_patches_by_number(tmp_path):
+    from microcal.colour import COLORCHECKER_NAMES
+
+    m, r = table5()
+    order = np.random.default_rng(1).permutation(24)
+    (tmp_path / "m.csv").write_text("patch,r,g,b\n" + "".join(f"{k + 1},{a},{b},{c}\n" for k, (a, b, c) in
+                                                               enumerate(m)))
+    names = [COLORCHECKER_NAMES[i].split(" (")[0].title() if i % 2 else COLORCHECKER_NAMES[i] for i in order]
+    (tmp_path / "r.csv").write_text('patch,r,g,b\n' + "".join(f'"{n}",{a},{b},{c}\n' for n, (a, b, c) in
+                                                               zip(names, r[order])))
+    patch, M, R = check_patches(read_patches(tmp_path / "m.csv"), read_patches(tmp_path / "r.csv"), "linear",
+                                ("m.csv", "r.csv"))
+    assert np.array_equal(R, r) and np.array_equal(patch, np.arange(1, 25))
+    named = read_patches(tmp_path / "r.csv")
+    assert named["patch"].iloc[0] == names[0] and named["key"].iloc[0] == order[0] + 1
+    (tmp_path / "x.csv").write_text("patch,r,g,b\n" + "".join(f"p{k},{a},{b},{c}\n" for k, (a, b, c) in enumerate(m)))
+    with pytest.raises(UserInputError, match="different patch numbers or names"):
+        check_patches(read_patches(tmp_path / "x.csv"), read_patches(tmp_path / "r.csv"), "linear", ("x.csv", "r.csv"))
+    (tmp_path / "d.csv").write_text("patch,r,g,b\ncyan,1,2,3\n18,1,2,3\n")
+    with pytest.raises(UserInputError, match=r"d.csv: row 2: patch '18' appears twice \(first in row 1\)"):
+        read_patches(tmp_path / "d.csv")
+
+
+def test_pso_is_never_worse_than_the_closed_form_without_saying_so(real_charts):
+    import warnings
+
+    for chart in real_charts:
+        for k in (0, 1):
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                pso = fit_colour(chart.measured, chart.reference, "pso", k, seed=0, max_iter=300)
+            closed = fit_colour(chart.measured, chart.reference, "trimmed", k)
+            said = "worse than the closed form" in pso.info.get("warning", "")
+            assert pso.loss <= closed.loss * (1 + 1e-9) or (said and len(caught) == 1)
+            assert pso.info["closed_form_loss"] == pytest.approx(closed.loss)
+    # a search left far from the optimum (one iteration) is polished back to the closed form
+    chart = real_charts[0]
+    rough = fit_colour(chart.measured, chart.reference, "pso", 0, seed=0, max_iter=1)
+    assert rough.info["swarm_loss"] > 10 * rough.loss and rough.loss == pytest.approx(
+        fit_colour(chart.measured, chart.reference, "pinv").loss)

@@ -19,7 +19,15 @@ import tifffile
 from _safety import assert_kept, assert_one_line, run_main, snapshot
 
 CCM = [[1.12, -0.07, -0.05], [-0.09, 1.18, -0.09], [0.03, -0.11, 1.08]]
-GAMMA = 2.2
+
+
+def _srgb_decode(v: np.ndarray) -> np.ndarray:
+    """IEC 61966-2-1, written out here (not microcal's) so that the test checks the curve itself."""
+    return np.where(v <= 0.04045, v / 12.92, ((v + 0.055) / 1.055) ** 2.4)
+
+
+def _srgb_encode(x: np.ndarray) -> np.ndarray:
+    return np.where(x <= 0.0031308, 12.92 * x, 1.055 * x ** (1 / 2.4) - 0.055)
 
 
 # ---------------------------------------------------------------- inputs and outputs, without microcal
@@ -67,10 +75,10 @@ def _corrected(image: np.ndarray, encoding: str) -> np.ndarray:
     CCM -> clip -> (re-encode) -> the input's integer range."""
     top = float(np.iinfo(image.dtype).max)
     rgb = image[..., :3].astype(np.float64) / top
-    lin = rgb ** GAMMA if encoding == "srgb8" else rgb
+    lin = _srgb_decode(rgb) if encoding == "srgb8" else rgb
     out = np.clip(np.einsum("ij,hwj->hwi", np.array(CCM), lin), 0.0, 1.0)
     if encoding == "srgb8":
-        out = out ** (1 / GAMMA)
+        out = _srgb_encode(out)
     return np.rint(out * top)
 
 
