@@ -3,7 +3,8 @@
 registration, colour correction, lens distortion, camera calibration.
 
 One sub-package per task with more than two modules: height from focus :mod:`microcal.focus`
-(measures and stacks, the calibration polynomial, its lookup, posterior and studies) and lens
+(measures and stacks, per-pixel height maps and all-in-focus images :mod:`microcal.focus.map`, the
+calibration polynomial, its lookup, posterior and studies) and lens
 distortion :mod:`microcal.distortion` (the paper's model, its fits and posterior, dot grids,
 undistortion), and camera calibration from target photos :mod:`microcal.calibration`. Matching:
 :mod:`~microcal.matching`, :mod:`~microcal.stitching`. Registration: :mod:`~microcal.points`.

@@ -15,8 +15,9 @@ from __future__ import annotations
 
 from typing import Any, Callable, Iterable, Mapping
 
-__all__ = ["check_choice", "choose", "COLOUR_METHODS", "COLOUR_ENCODINGS", "FOCUS_MEASURES", "CALIBRATION_METHODS",
-           "IMAGE_CHANNELS", "MATCH_METHODS", "MATCH_DEFAULT_METHOD", "POINTS_METHODS", "DISTORTION_METHODS",
+__all__ = ["check_choice", "choose", "COLOUR_METHODS", "COLOUR_ENCODINGS", "FOCUS_MEASURES",
+           "STACK_DEFAULT_MEASURE", "CALIBRATION_METHODS", "IMAGE_CHANNELS", "MATCH_METHODS", "MATCH_DEFAULT_METHOD",
+           "POINTS_METHODS", "DISTORTION_METHODS",
            "CAMERA_TARGETS", "CAMERA_FIX"]
 
 #: colour-correction fits (:mod:`microcal.colour`)
@@ -25,6 +26,9 @@ COLOUR_METHODS = ("trimmed", "pinv", "pso")
 COLOUR_ENCODINGS = ("srgb8", "srgb16", "srgb", "gamma2.2-8", "linear")
 #: focus measures (:mod:`microcal.focus.stack`)
 FOCUS_MEASURES = ("laplacian", "tenengrad", "normvar", "sml", "brenner", "gradient")
+#: ``focus-stack``'s default measure: the most accurate peak on real texture (benchmarks/bench_focus_map.py (b):
+#: mean |peak - depth| 0.045 steps, against the Laplacian's 0.264, on 28 stacks of skimage.data photos)
+STACK_DEFAULT_MEASURE = "tenengrad"
 #: height-from-focus calibration fits (:mod:`microcal.focus.fit`)
 CALIBRATION_METHODS = ("robust", "huber", "lts", "lstsq", "pso", "cma")
 #: image channels template matching works on (:mod:`microcal.images`)

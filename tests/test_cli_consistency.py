@@ -57,6 +57,7 @@ COMMANDS = {
     ("puttstat", "report"): (False, True),
     ("puttstat", "demo"): (True, True),
     ("microcal", "focus-stack"): (False, False),
+    ("microcal", "focus-map"): (False, True),
     ("microcal", "focus-fit"): (True, True),
     ("microcal", "height"): (False, False),
     ("microcal", "colour"): (True, True),

@@ -48,6 +48,7 @@ from swarmfit.io import write_text_atomic
 from swarmfit.outputs import claim_folder, record_entries
 from swarmfit.rng import child_seed
 
+from ..choices import STACK_DEFAULT_MEASURE
 from ..colour import table5
 from ..images import write_image
 from ..report import build_report
@@ -347,8 +348,9 @@ def _runs_of(result: dict) -> list[dict]:
 def _focus_rows(cases: DemoCases, results: dict) -> list[list]:
     t = cases.truth
     peak = results["focus-stack"]["peak"]
-    rows = [["focus stack", f"{cases.size.stack_images} images, focus at {t['stack_focus']:g}", "laplacian", 1,
-             f"peak {peak:.3f}: error {abs(peak - t['stack_focus']):.3f} steps"]]
+    case = f"{cases.size.stack_images} images, focus at {t['stack_focus']:g}"
+    result = f"peak {peak:.3f}: error {abs(peak - t['stack_focus']):.3f} steps"
+    rows = [["focus stack", case, STACK_DEFAULT_MEASURE, 1, result]]
     h = np.linspace(0.0, 25.0, 501)
     for name, method in (("focus-fit", "robust"), ("focus-fit_pso", "pso (paper)")):
         r = results[name]

@@ -4,6 +4,13 @@
     Scores a focus stack (a folder of images in name order, or a multi-page TIFF) and
     finds the sub-step peak. JSON keys ``measure, files, scores, peak_index, peak``.
 
+``microcal focus-map STACK -o DIR [--measure M] [--window W] [--calibration CAL.json] [--json]``
+    A per-pixel height map (sub-step stack index; mm through a focus-fit calibration), the
+    all-in-focus image and a confidence map, in one streamed pass: ``DIR/depth.tiff``,
+    ``DIR/all_in_focus.png``, ``DIR/confidence.tiff`` (float32), ``DIR/height_mm.tiff`` with
+    ``--calibration``, ``DIR/focus_map.json``. JSON keys ``depth_map, all_in_focus, confidence,
+    time_s`` and the summary.
+
 ``microcal focus-fit CAL.csv [--order 3|4|5|auto] [--method M] [--runs N] [--seed S] [--posterior]
 [--step MM] [--json] -o CAL.json``
     Fits the height-to-focus polynomial and writes ``CAL.json`` and the lookup
@@ -26,7 +33,7 @@ from swarmfit.errors import UserInputError
 from swarmfit.io import atomic_path, check_writable, read_json
 from swarmfit.outputs import check_apart
 
-from ..choices import FOCUS_MEASURES
+from ..choices import FOCUS_MEASURES, STACK_DEFAULT_MEASURE
 from .flags import flag_errors
 from .runs import add_runs_options, run_options
 
@@ -34,7 +41,7 @@ if TYPE_CHECKING:  # annotations only
     import numpy as np
     import pandas as pd
 
-__all__ = ["register", "run_focus_stack", "run_focus_fit", "run_height"]
+__all__ = ["register", "run_focus_stack", "run_focus_map", "run_focus_fit", "run_height"]
 
 #: how a lookup table this toolkit wrote begins (microcal.focus.lookup.lookup_table's first columns)
 LOOKUP_HEADER = "height_mm,focus_steps"
@@ -63,11 +70,13 @@ def register(subparsers) -> None:
                               description="Score every image of a focus stack (a folder of images in "
                                           "name order or a multi-page TIFF) and find the peak with "
                                           "sub-step interpolation (microscope paper, section 3).",
-                              epilog=examples("microcal focus-stack stack.tif --measure laplacian",
+                              epilog=examples("microcal focus-stack stack.tif",
+                                              "microcal focus-stack stack.tif --measure laplacian",
                                               "microcal focus-stack stack.tif --roi 8,8,40,40 --json --save results"))
     p.add_argument("stack", metavar="STACK")
-    p.add_argument("--measure", default="laplacian", choices=FOCUS_MEASURES,
-                   help="focus measure (default laplacian: variance of the Laplacian)")
+    p.add_argument("--measure", default=STACK_DEFAULT_MEASURE, choices=FOCUS_MEASURES,
+                   help="focus measure (default tenengrad: the most accurate on real texture, "
+                        "benchmarks/bench_focus_map.py; laplacian is the paper's camera)")
     p.add_argument("--roi", default=None, metavar="X0,Y0,X1,Y1", help="region in pixels (end exclusive)")
     p.add_argument("--interpolation", default="gaussian", choices=("gaussian", "parabolic", "none"),
                    help="sub-step peak through the top three scores (default gaussian)")
@@ -97,6 +106,8 @@ def register(subparsers) -> None:
     q.set_defaults(func=run_focus_fit)
     declare_paths(q, inputs=["table"], files=["output"], folders=["save"])
 
+    _register_focus_map(subparsers)
+
     r = subparsers.add_parser("height", help="height from a focus position via a calibration",
                               description="Invert the calibration: the height (mm) at a focus position, "
                                           "with the 90% interval from the prediction band.",
@@ -107,6 +118,34 @@ def register(subparsers) -> None:
     _common(r)
     r.set_defaults(func=run_height)
     declare_paths(r, inputs=["calibration"], folders=["save"])
+
+
+def _register_focus_map(subparsers) -> None:
+    m = subparsers.add_parser("focus-map", help="per-pixel height map and all-in-focus image of a focus stack",
+                              description="Score every pixel of every frame of a focus stack (a folder of "
+                                          "images in name order or a multi-page TIFF, streamed: one frame in "
+                                          "memory at a time) and write its height map (sub-step stack index, "
+                                          "and mm with --calibration), the all-in-focus image and a confidence "
+                                          "map to DIR (shape from focus, Nayar & Nakagawa 1994).",
+                              epilog=examples("microcal focus-map stack.tif -o depth",
+                                              "microcal focus-map stack.tif -o depth_mm --measure sml --window 15 "
+                                              "--calibration cal.json --first-steps 20 --steps-per-frame 10 --json"))
+    m.add_argument("stack", metavar="STACK")
+    m.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder (new, empty or ours)")
+    m.add_argument("--measure", default=None, choices=FOCUS_MEASURES,
+                   help="per-pixel focus measure (default tenengrad: the most accurate on real texture)")
+    m.add_argument("--window", type=int, default=9, metavar="W",
+                   help="odd side of the neighbourhood each pixel's measure averages (default 9)")
+    m.add_argument("--calibration", default=None, metavar="CAL.json",
+                   help="a focus-fit calibration: also write height_mm.tiff (NaN outside the calibrated range)")
+    m.add_argument("--first-steps", type=float, default=0.0, metavar="N",
+                   help="focus position (motor steps) of the first frame, for --calibration (default 0)")
+    m.add_argument("--steps-per-frame", type=float, default=1.0, metavar="N",
+                   help="focus steps between frames, for --calibration (default 1)")
+    m.add_argument("--force", action="store_true", help="write into a folder holding files of yours (kept)")
+    _common(m)
+    m.set_defaults(func=run_focus_map)
+    declare_paths(m, inputs=["stack", "calibration"], folders=["output", "save"])
 
 
 def _check_runs(runs) -> None:
@@ -152,6 +191,137 @@ def run_focus_stack(args) -> int:
         print(f"{args.stack}: {len(stack.files)} images, {args.measure}: peak at index "
               f"{stack.peak_index} ({stack.files[stack.peak_index]}), sub-step {stack.peak:.3f}")
     return 0
+
+
+# ------------------------------------------------------------------ focus-map
+def _calibration_curve(cal_path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """The focus-fit calibration's lookup as (focus steps increasing, heights in mm)."""
+    cal = read_json(cal_path, "calibration")
+    if not isinstance(cal, dict):
+        raise UserInputError(f"{cal_path}: not a focus-fit calibration")
+    lookup = _read_lookup(cal_path, cal)
+    grid, curve = lookup["height_mm"].to_numpy(float), lookup["focus_steps"].to_numpy(float)
+    return (curve[::-1], grid[::-1]) if curve[-1] < curve[0] else (curve, grid)
+
+
+def _heights(curve, depth: np.ndarray, first: float, per_frame: float) -> tuple[np.ndarray, int]:
+    """Heights (mm) of a depth map (stack index) through the calibration's lookup; NaN outside it."""
+    import numpy as np
+
+    steps = first + per_frame * depth.astype(float)
+    heights = np.interp(steps, curve[0], curve[1], left=np.nan, right=np.nan).astype(np.float32)
+    return heights, int(np.count_nonzero(np.isnan(heights)))
+
+
+def _check_focus_map_options(args) -> None:
+    import math
+
+    if args.window < 1 or args.window % 2 == 0:
+        raise UserInputError(f"--window: expected an odd positive number of pixels, got {args.window}")
+    for flag, value in (("--first-steps", args.first_steps), ("--steps-per-frame", args.steps_per_frame)):
+        if not math.isfinite(value):
+            raise UserInputError(f"{flag}: expected a finite number, got {value}")
+    if args.steps_per_frame == 0:
+        raise UserInputError("--steps-per-frame: expected a non-zero number of steps")
+
+
+def _all_in_focus_bits(image: np.ndarray, dtype) -> tuple[np.ndarray, int]:
+    import numpy as np
+
+    if np.issubdtype(dtype, np.integer):
+        top = float(np.iinfo(dtype).max)
+        return image / top, 16 if top > 255 else 8
+    return image, 8
+
+
+def _write_focus_map(tmp: Path, fm, dtype, heights) -> None:
+    from ..images import write_image
+
+    _write_float_tiff(tmp / "depth.tiff", fm.depth)
+    _write_float_tiff(tmp / "confidence.tiff", fm.confidence)
+    image, bits = _all_in_focus_bits(fm.all_in_focus, dtype)
+    write_image(tmp / "all_in_focus.png", image, bits=bits)
+    if heights is not None:
+        _write_float_tiff(tmp / "height_mm.tiff", heights)
+
+
+def _write_float_tiff(path: Path, array: np.ndarray) -> None:
+    import numpy as np
+
+    from ..images import write_raw
+
+    write_raw(path, np.asarray(array, dtype=np.float32))
+
+
+def run_focus_map(args) -> int:
+    """Run ``microcal focus-map`` on the parsed command line.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line of ``microcal focus-map``.
+
+    Returns
+    -------
+    int
+        The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
+    """
+    import itertools
+    import time
+
+    import numpy as np
+
+    from swarmfit.io import atomic_dir
+
+    from ..focus import map as focus_map_mod  # lazy: numpy and scipy only when a command runs
+
+    _check_runs(args.runs)
+    _check_focus_map_options(args)
+    out_dir = Path(args.output)
+    check_writable(out_dir, folder=True)
+    if args.save:
+        check_writable(Path(args.save), folder=True)
+    measure = args.measure or focus_map_mod.MAP_DEFAULT_MEASURE
+    curve = _calibration_curve(Path(args.calibration)) if args.calibration else None
+    names, frames = focus_map_mod.iter_stack(args.stack)
+    first = next(frames)
+    dtype = np.asarray(first).dtype
+    start = time.perf_counter()
+    fm = focus_map_mod.focus_map(itertools.chain([first], frames), measure, args.window, names=names,
+                                 where=str(args.stack))
+    heights = outside = None
+    if curve is not None:
+        heights, outside = _heights(curve, fm.depth, args.first_steps, args.steps_per_frame)
+    time_s = time.perf_counter() - start
+    with atomic_dir(out_dir, force=args.force) as tmp:
+        _write_focus_map(tmp, fm, dtype, heights)
+        out = _focus_map_json(out_dir, fm, heights, outside, time_s)
+        (tmp / "focus_map.json").write_text(json.dumps(out, indent=2, allow_nan=False) + "\n")
+    _save(args, "focus-map", out, {"stack": args.stack},
+          {"measure": measure, "window": args.window, "calibration": args.calibration})
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"{args.stack}: {len(fm.files)} images, {measure} window {args.window}: depth "
+              f"{out['depth_range'][0]:.3f}..{out['depth_range'][1]:.3f} (stack index), median confidence "
+              f"{out['confidence_median']:.3f}; wrote {out_dir} in {time_s:.3f} s")
+    return 0
+
+
+def _focus_map_json(out_dir: Path, fm, heights, outside, time_s: float) -> dict:
+    import numpy as np
+
+    out = {"depth_map": str(out_dir / "depth.tiff"), "all_in_focus": str(out_dir / "all_in_focus.png"),
+           "confidence": str(out_dir / "confidence.tiff"), "measure": fm.measure, "window": fm.window,
+           "files": [str(f) for f in fm.files],
+           "depth_range": [float(fm.depth.min()), float(fm.depth.max())],
+           "confidence_median": float(np.median(fm.confidence)), "time_s": round(float(time_s), 6)}
+    if heights is not None:
+        finite = heights[np.isfinite(heights)]
+        out["height_map"] = str(out_dir / "height_mm.tiff")
+        out["height_range_mm"] = [float(finite.min()), float(finite.max())] if finite.size else None
+        out["outside_calibration"] = int(outside)
+    return out
 
 
 # ------------------------------------------------------------------ focus-fit

@@ -1,4 +1,5 @@
-"""Height from focus, one task: focus measures and stacks (:mod:`microcal.focus.stack`), the
+"""Height from focus, one task: focus measures and stacks (:mod:`microcal.focus.stack`), per-pixel
+height maps and all-in-focus images in one streamed pass (:mod:`microcal.focus.map`), the
 height-from-focus calibration polynomial (:mod:`microcal.focus.fit`: :func:`fit_focus`,
 :func:`repeat_focus`), its lookup table (:mod:`microcal.focus.lookup`), its posterior
 (:mod:`microcal.focus.posterior`: :func:`focus_posterior`) and the paper's sample-size and

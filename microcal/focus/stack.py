@@ -9,8 +9,9 @@ successive focus positions with sub-step interpolation.
 
 Measures (grey images as floats in [0, 1]; colour images are converted to luminance):
 
-``"laplacian"``   variance of the Laplacian (default; the paper's camera)
-``"tenengrad"``   mean squared Sobel gradient magnitude
+``"laplacian"``   variance of the Laplacian (the paper's camera; :func:`focus_measure`'s default)
+``"tenengrad"``   mean squared Sobel gradient magnitude (:func:`focus_stack`'s default: the most accurate
+                  peak on real texture, ``benchmarks/bench_focus_map.py``)
 ``"normvar"``     variance divided by the mean (normalised variance)
 ``"sml"``         sum-modified Laplacian ``|d2I/dx2| + |d2I/dy2|`` (mean over the image)
 ``"brenner"``     mean squared difference of pixels two apart (horizontal)
@@ -40,7 +41,7 @@ from scipy import ndimage
 from swarmfit.errors import InputFileNotFound, UserInputError
 from swarmfit.inputs import check_distinct_files
 
-from ..choices import FOCUS_MEASURES
+from ..choices import FOCUS_MEASURES, STACK_DEFAULT_MEASURE
 from ..images import read_raw
 
 __all__ = ["MEASURES", "IMAGE_SUFFIXES", "focus_measure", "read_stack", "to_grey",
@@ -423,7 +424,7 @@ class FocusStack:
                 "peak": float(self.peak)}
 
 
-def focus_stack(source: str | os.PathLike, measure: str = "laplacian",
+def focus_stack(source: str | os.PathLike, measure: str = STACK_DEFAULT_MEASURE,
                 roi: tuple[int, int, int, int] | None = None,
                 interpolation: str = "gaussian") -> FocusStack:
     """Score a stack (folder or multi-page TIFF) and find its sub-step focus peak.
@@ -433,7 +434,7 @@ def focus_stack(source: str | os.PathLike, measure: str = "laplacian",
     source : path
         See :func:`read_stack`.
     measure : str
-        One of :data:`MEASURES`.
+        One of :data:`MEASURES` (default Tenengrad: the most accurate peak on real texture).
     roi : (x0, y0, x1, y1), optional
     interpolation : {"gaussian", "parabolic", "none"}
 

@@ -23,7 +23,7 @@ from scipy import ndimage
 from swarmfit.rng import make_rng
 
 __all__ = ["PAPER_TRUTH", "SyntheticCalibration", "calibration_table", "true_steps",
-           "natural_image", "render_stack"]
+           "natural_image", "render_stack", "render_depth_stack"]
 
 #: the paper's second-order ground truth, coefficients lowest order first, height in mm
 PAPER_TRUTH = (3.4, 2.2, 0.3)
@@ -181,4 +181,77 @@ def render_stack(n: int = 15, focus: float = 7.3, *, seed=None, size: int = 128,
         img = ndimage.gaussian_filter(scene, sigma, mode="reflect")
         img = img + noise * rng.standard_normal(img.shape)
         out.append(np.clip(np.round(img * top), 0, top).astype(dtype))
+    return out
+
+
+def render_depth_stack(scene: np.ndarray, depth: np.ndarray, n: int, *, seed=None, blur_per_step: float = 0.6,
+                       min_blur: float = 0.5, noise: float = 0.01, bit_depth: int = 8) -> list[np.ndarray]:
+    """A focus stack of a scene whose height varies: pixel ``(y, x)`` is in focus at stack index ``depth[y, x]``.
+
+    Frame ``i`` blurs every pixel by a Gaussian of standard deviation
+    ``sqrt(min_blur^2 + (blur_per_step * (i - depth))^2)`` (as :func:`render_stack`, per pixel): the
+    scene is blurred at each distinct standard deviation of the frame (at most 48; a smooth depth map
+    is blended linearly between 48 levels) and every pixel takes its own, then noise and quantisation.
+
+    Parameters
+    ----------
+    scene : ndarray, shape (h, w) or (h, w, 3)
+        The scene, floats in [0, 1] (grey or colour).
+    depth : ndarray, shape (h, w)
+        True in-focus stack index of every pixel (sub-step).
+    n : int
+        Frames in the stack.
+    seed : int or Generator, optional
+    blur_per_step, min_blur, noise : float
+        As :func:`render_stack`.
+    bit_depth : {8, 16}
+
+    Returns
+    -------
+    list of ndarray
+        ``uint8`` or ``uint16`` frames, the scene's shape.
+
+    Examples
+    --------
+    >>> depth = np.full((16, 16), 2.0); depth[:, 8:] = 5.0
+    >>> stack = render_depth_stack(natural_image(16), depth, 7, seed=0)
+    >>> len(stack), stack[0].shape
+    (7, (16, 16))
+    """
+    _, rng = make_rng(seed)
+    scene = np.asarray(scene, float)
+    depth = np.asarray(depth, float)
+    if depth.shape != scene.shape[:2]:
+        raise ValueError(f"depth: shape {depth.shape} is not the scene's {scene.shape[:2]}")
+    top = 255 if bit_depth == 8 else 65535
+    dtype = np.uint8 if bit_depth == 8 else np.uint16
+    out = []
+    for i in range(n):
+        img = _blur_per_pixel(scene, np.hypot(min_blur, blur_per_step * (i - depth)))
+        img = img + noise * rng.standard_normal(img.shape)
+        out.append(np.clip(np.round(img * top), 0, top).astype(dtype))
+    return out
+
+
+def _blur_per_pixel(scene: np.ndarray, sigma: np.ndarray) -> np.ndarray:
+    """Each pixel of ``scene`` blurred by its own Gaussian ``sigma`` (exact for up to 48 distinct values)."""
+    def blurred(s):
+        return ndimage.gaussian_filter(scene, (s, s, 0) if scene.ndim == 3 else s, mode="reflect")
+
+    levels = np.unique(sigma)
+    out = np.empty_like(scene)
+    if levels.size <= 48:
+        for s in levels:
+            out[sigma == s] = blurred(s)[sigma == s]
+        return out
+    grid = np.linspace(sigma.min(), sigma.max(), 48)
+    pos = np.interp(sigma, grid, np.arange(grid.size))
+    lo = np.minimum(np.floor(pos).astype(int), grid.size - 2)
+    w = (pos - lo)[..., None] if scene.ndim == 3 else pos - lo
+    below = blurred(grid[0])
+    for j in range(grid.size - 1):
+        above = blurred(grid[j + 1])
+        here = lo == j
+        out[here] = ((1 - w) * below + w * above)[here]
+        below = above
     return out

@@ -161,3 +161,67 @@ def test_height_refuses_an_edited_lookup_table(focus_fit, tmp_path, capsys, edit
     code, out, err = _run(capsys, "height", str(tmp_path / "cal.json"), "--focus-steps", "150")
     assert code == 2 and out == ""
     assert err.startswith(f"microcal: error: {tmp_path / 'cal.lookup.csv'}: {message}") and err.count("\n") == 1
+
+
+# ------------------------------------------------------------------ focus-map
+@pytest.fixture(scope="module")
+def depth_stack(tmp_path_factory):
+    """A 9-frame stack of a real photo (skimage's brick) with two halves at depths 2.4 and 6.2."""
+    from skimage import data, transform
+
+    from microcal.synth.focus import render_depth_stack
+
+    tmp = tmp_path_factory.mktemp("focusmap")
+    scene = transform.resize(data.brick() / 255.0, (64, 64), anti_aliasing=True)
+    depth = np.full((64, 64), 2.4)
+    depth[:, 32:] = 6.2
+    tifffile.imwrite(tmp / "s.tif", np.stack(render_depth_stack(scene, depth, 9, seed=2)))
+    return tmp
+
+
+def test_focus_map_writes_the_maps_and_prints_their_names(depth_stack, tmp_path, capsys):
+    code, out, _ = _run(capsys, "focus-map", str(depth_stack / "s.tif"), "-o", str(tmp_path / "fm"), "--json")
+    assert code == 0
+    d = json.loads(out)
+    assert {"depth_map", "all_in_focus", "confidence", "time_s", "measure", "window"} <= set(d)
+    assert d["measure"] == "tenengrad" and d["time_s"] > 0
+    depth = tifffile.imread(d["depth_map"])
+    assert depth.dtype == np.float32 and depth.shape == (64, 64)
+    assert abs(np.median(depth[8:-8, 8:24]) - 2.4) < 0.25 and abs(np.median(depth[8:-8, 40:-8]) - 6.2) < 0.25
+    assert tifffile.imread(d["confidence"]).dtype == np.float32
+    assert sorted(p.name for p in (tmp_path / "fm").iterdir()) == [
+        "all_in_focus.png", "confidence.tiff", "depth.tiff", "focus_map.json", "swarmfit-manifest.json"]
+    assert json.loads((tmp_path / "fm" / "focus_map.json").read_text()) == d
+
+
+def test_focus_map_heights_through_a_calibration(depth_stack, focus_fit, tmp_path, capsys):
+    code, out, _ = _run(capsys, "focus-map", str(depth_stack / "s.tif"), "-o", str(tmp_path / "fm"), "--json",
+                        "--calibration", str(focus_fit["dir"] / "cal.json"), "--first-steps", "30",
+                        "--steps-per-frame", "12")
+    assert code == 0
+    d = json.loads(out)
+    heights = tifffile.imread(d["height_map"])
+    steps = 30 + 12 * tifffile.imread(d["depth_map"])
+    inner = (slice(8, -8), slice(8, 24))
+    # the map's heights are the calibration's inverse: true_steps(height) is the focus position
+    assert np.allclose(true_steps(np.median(heights[inner])), np.median(steps[inner]), atol=1.5)
+    assert d["outside_calibration"] == 0
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--window", "4"], "--window: expected an odd positive"),
+    (["--steps-per-frame", "0"], "--steps-per-frame"),
+    (["--calibration", "missing.json"], "missing.json"),
+])
+def test_focus_map_bad_options_exit_2_and_write_nothing(depth_stack, tmp_path, capsys, extra, message):
+    code, out, err = _run(capsys, "focus-map", str(depth_stack / "s.tif"), "-o", str(tmp_path / "fm"), *extra)
+    assert code == 2 and message in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "fm").exists()
+
+
+def test_focus_map_refuses_a_folder_of_yours(depth_stack, tmp_path, capsys):
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "thesis.docx").write_text("x")
+    code, _, err = _run(capsys, "focus-map", str(depth_stack / "s.tif"), "-o", str(tmp_path / "mine"))
+    assert code == 2 and "thesis.docx" in err
+    assert sorted(p.name for p in (tmp_path / "mine").iterdir()) == ["thesis.docx"]
