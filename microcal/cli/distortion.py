@@ -1,14 +1,15 @@
 """``microcal distortion``, ``microcal undistort`` and ``microcal measure`` (lens distortion).
 
 ``microcal distortion (GRID_IMAGE --grid ROWSxCOLS [--pitch-px P] | --points DETECTED.csv --reference
-REFERENCE.csv [--size WxH]) [--method M] [--runs N] [--seed S] [--posterior] [--json] [--save DIR] -o MODEL.json``
+REFERENCE.csv --size WxH|IMAGE) [--method M] [--runs N] [--seed S] [--posterior] [--json] [--save DIR] -o MODEL.json``
     Fits the microscope paper's 15-parameter model (section 6; :mod:`microcal.distortion`,
     :mod:`microcal.distortion.undistort`).
     From an image the dots are detected and ordered (:mod:`microcal.distortion.dots`) and the reference
     is the ideal square grid fitted to them. JSON keys ``params`` (``h11``..``h33``,
     ``k1``..``k4``, ``ox``, ``oy``), ``loss``, ``max_px_error``, ``mean_px_error``,
     ``n_points``, ``method``, ``seed``, ``nfev``, ``time_s`` (the fit), ``at_bounds`` (parameters
-    that ended on a bound of the search box: poorly determined by the points), with an image also
+    that ended on a bound of Table 10's box, which PSO and CMA-ES search; the least-squares fits
+    are unbounded), with an image also
     ``detect_time_s``; with ``--runs N`` a ``runs`` table (``run``, ``seed``, ``loss``,
     ``max_px_error``, ``mean_px_error``, ``nfev``, ``time_s``: Tables 11, 12 and 14) and the
     best run as the model; with ``--posterior`` a ``posterior`` summary and posterior draws
@@ -74,9 +75,10 @@ def register(subparsers) -> None:
                                           "about an optical centre, then a homography) to a dot-grid image "
                                           "or to detected and reference points.",
                               epilog=examples("microcal distortion grid.png --grid 19x19 -o model.json",
-                                              "microcal distortion --points det.csv --reference ref.csv -o model.json",
-                                              "microcal distortion --points det.csv --reference ref.csv --runs 2 "
-                                              "--seed 3 -o model.json --json --save results"))
+                                              "microcal distortion --points det.csv --reference ref.csv "
+                                              "--size 1920x1080 -o model.json",
+                                              "microcal distortion --points det.csv --reference ref.csv "
+                                              "--size grid.png --runs 2 --seed 3 -o model.json --json --save results"))
     p.add_argument("image", nargs="?", metavar="GRID_IMAGE")
     p.add_argument("--grid", metavar="ROWSxCOLS", help="the target's grid (dots, circles or a chessboard's inner "
                    "corners), e.g. 19x19")
@@ -87,7 +89,8 @@ def register(subparsers) -> None:
     p.add_argument("--polarity", choices=("auto", "dark", "light"), default="auto")
     p.add_argument("--points", metavar="DETECTED.csv", help="detected points (columns x, y)")
     p.add_argument("--reference", metavar="REFERENCE.csv", help="reference points (columns x, y)")
-    p.add_argument("--size", default="1920x1080", metavar="WxH", help="image size with --points")
+    p.add_argument("--size", default=None, metavar="WxH|IMAGE",
+                   help="the image's size, needed with --points: WxH, or an image file to read it from")
     p.add_argument("--method", default="lm", choices=DISTORTION_METHODS, help="fit (default lm)")
     p.add_argument("--max-iter", type=int, default=None, help="PSO cycles (default Table 9's 25000)")
     p.add_argument("--posterior", action="store_true", help="emcee posterior for intervals")
@@ -172,6 +175,23 @@ def _image_grid(image: np.ndarray, rows: int, cols: int, args) -> tuple[np.ndarr
     raise UserInputError(f"{found}: check --grid (a chessboard's grid counts inner corners) and --target")
 
 
+def _points_size(text: str | None) -> tuple[int, int]:
+    """The image size of ``--points``: ``--size WxH`` or the size of the image file ``--size`` names.
+
+    The model's centre and normalising radius depend on it, so it is never assumed (issue 20:
+    a silent 1920x1080 before).
+    """
+    if text is None:
+        raise UserInputError("--points needs --size WxH (or --size IMAGE to read it from the image): the model's "
+                             "centre and radius depend on the image size")
+    if re.fullmatch(r"\s*\d+\s*[xX]\s*\d+\s*", text) or not Path(text).is_file():
+        return _parse_pair(text, "--size")
+    from ..images import read_raw
+
+    shape = read_raw(text).shape
+    return int(shape[1]), int(shape[0])
+
+
 def _inputs(args) -> tuple[np.ndarray, np.ndarray, tuple[int, int], dict]:
     """Detected and reference points, the image size and extra output fields."""
 
@@ -196,7 +216,7 @@ def _inputs(args) -> tuple[np.ndarray, np.ndarray, tuple[int, int], dict]:
         return grid.reshape(-1, 2), ref.reshape(-1, 2), (image.shape[1], image.shape[0]), extra
     if args.reference is None:
         raise UserInputError("--points needs --reference REFERENCE.csv")
-    size = _parse_pair(args.size, "--size")
+    size = _points_size(args.size)
     det = read_columns(args.points, ["x", "y"], what="points file", min_rows=3)
     ref = read_columns(args.reference, ["x", "y"], what="reference file", min_rows=3)
     check_distinct_files([args.points, args.reference], "the detected and the reference points")
@@ -319,7 +339,7 @@ def _print_fit(out: dict, args) -> None:
           f"{out['max_px_error']:.3f} px, mean {out['mean_px_error']:.3f} px ({out['time_s']:.3f} s)")
     print("  " + "  ".join(f"{k} {v:.6g}" for k, v in out["params"].items()))
     if out["at_bounds"]:
-        print(f"  on a bound of the search box (poorly determined by these points): {', '.join(out['at_bounds'])}")
+        print(f"  on a bound of Table 10's box (poorly determined by these points): {', '.join(out['at_bounds'])}")
     for r in out.get("runs", []):
         print(f"  run {r['run']:>2}  loss {r['loss']:10.4f}  max {r['max_px_error']:.3f}  "
               f"mean {r['mean_px_error']:.3f}  {r['time_s']:.2f} s")

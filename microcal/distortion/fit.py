@@ -8,9 +8,11 @@ detected points and reference points.
 Methods (:data:`METHODS`)
 -------------------------
 ``"lm"`` (default)
-    Levenberg-Marquardt-type trust region (SciPy ``least_squares``, ``trf``) with the
-    analytic Jacobian (:func:`model_jacobian`), from the identity model, inside
-    :data:`LSQ_BOUNDS` (Table 10 widened tenfold).
+    Levenberg-Marquardt (SciPy ``least_squares``, MINPACK's ``lm``) with the analytic Jacobian
+    (:func:`model_jacobian`), ``h33`` held at 1, from the closed-form start
+    (:func:`~microcal.distortion.model.homography_start`: the DLT homography, no radial terms).
+    Unbounded: none of the 14 parameters has a physical bound, and a box (as until issue 20) held
+    k2-k4 and the perspective terms of real views on its faces, so ``at_bounds`` is empty.
 ``"lm-fd"``
     The same with a finite-difference Jacobian.
 ``"pso"``
@@ -41,14 +43,15 @@ from swarmfit.study import ProblemSpec, blas_one_thread
 
 from ..aliases import renamed
 from ..choices import choose
-from ..repeats import execution_of, repeat_options
+from ..repeats import execution_of, repeat_options, run_seeded
 from .model import (
     LSQ_BOUNDS,
     PARAM_NAMES,
     TABLE10_BOUNDS,
     check_points,
     distortion_problem,
-    identity_params,
+    homography_start,
+    identity_params,  # noqa: F401 (the examples use it)
     point_errors,
 )
 
@@ -103,8 +106,8 @@ class DistortionFit:
         return {n: float(v) for n, v in zip(PARAM_NAMES, self.params)}
 
     def at_bounds(self) -> list[str]:
-        """Parameters that ended on a bound of the method's box (poorly determined by the
-        points, e.g. k3 and k4 on a chart that covers only the middle of the field).
+        """Parameters that ended on a bound of the method's box: PSO and CMA-ES search Table 10's
+        box (the paper's methods); the least-squares fits are unbounded (none).
 
         Returns
         -------
@@ -113,12 +116,14 @@ class DistortionFit:
 
         Examples
         --------
-        >>> f = DistortionFit(identity_params(), (1920, 1080), 1100.1, "lm", 0, 0, 0, 10, 1, 0.0)
-        >>> f.params[11] = LSQ_BOUNDS[11, 1]
+        >>> f = DistortionFit(identity_params(), (1920, 1080), 1100.1, "pso", 0, 0, 0, 10, 1, 0.0)
+        >>> f.params[11] = TABLE10_BOUNDS[11, 1]
         >>> f.at_bounds()
         ['k3']
         """
-        box = LSQ_BOUNDS if self.method.startswith("lm") else TABLE10_BOUNDS
+        if self.method.startswith("lm"):
+            return []
+        box = TABLE10_BOUNDS
         tol = 1e-9 * (box[:, 1] - box[:, 0])
         hit = (self.params <= box[:, 0] + tol) | (self.params >= box[:, 1] - tol)
         return [n for n, h in zip(PARAM_NAMES, hit) if h and n != "h33"]
@@ -158,6 +163,34 @@ METHODS = {"lm": _lm, "lm-fd": _lm_fd, "pso": _pso, "cma": _cma}
 def _method_call(method: str, max_iter: int | None) -> tuple[str, dict, bool, bool]:
     """``(swarmfit method, options, fix_h33, analytic jacobian)`` for one of :data:`METHODS`."""
     return choose(METHODS, method)(max_iter)
+
+
+def _least_squares(problem, start: np.ndarray, analytic: bool) -> "_LsqResult":
+    """Unbounded Levenberg-Marquardt (MINPACK through SciPy) on the problem's residuals from ``start``
+    (its free parameters); the problem's box is not used."""
+    from scipy.optimize import least_squares
+
+    jac = problem.jacobian if analytic else "2-point"
+    res = least_squares(problem.residuals, start, jac=jac, method="lm", **_LSQ_OPTIONS)
+    # MINPACK's nfev counts the finite-difference evaluations too (SciPy's least_squares docs)
+    return _LsqResult(x=res.x, nfev=int(res.nfev), status=int(res.status), message=str(res.message))
+
+
+def _lsq_start(det, ref, size, x0, free, rng_seed) -> np.ndarray:
+    """The free parameters of the least-squares start: ``x0``, the closed-form start
+    (:func:`homography_start`, ``x0=None``) or, with ``x0="random"``, its homography with radial
+    terms and centre drawn uniformly (the seed) in :data:`LSQ_BOUNDS`."""
+    if isinstance(x0, str) and x0 == "random":
+        full = homography_start(det, ref, size)
+        rng = np.random.default_rng(rng_seed)
+        full[9:] = rng.uniform(LSQ_BOUNDS[9:, 0], LSQ_BOUNDS[9:, 1])
+    elif x0 is None:
+        full = homography_start(det, ref, size)
+    else:
+        full = np.asarray(x0, dtype=float)
+        full = full.copy()
+        full[:9] /= full[8]
+    return full[free]
 
 
 def _summarise(params, det, ref, size, rho, method, result, seed, elapsed) -> DistortionFit:
@@ -208,16 +241,15 @@ def fit_distortion(detected: np.ndarray, reference: np.ndarray, size: Sequence[i
     name, options, fix_h33, analytic = _method_call(method, max_iter)
     problem = distortion_problem(det, ref, size, fix_h33=fix_h33, jacobian=analytic,
                                  bounds=LSQ_BOUNDS if fix_h33 else None)
-    start = None
-    if fix_h33:
-        if isinstance(x0, str) and x0 == "random":
-            start = None
-        else:
-            start = (identity_params() if x0 is None else np.asarray(x0, dtype=float))[problem.extra["free"]]
     t0 = time.perf_counter()
     with blas_one_thread():  # small dense algebra: threads only contend
-        result = swarmfit.minimize(problem, method=name, seed=seed, options=options, x0=start,
-                                   max_evals=max_evals)
+        if fix_h33:
+            run_seed = seed if seed is None or isinstance(seed, (int, np.integer)) else int(seed.integers(2 ** 63))
+            start = _lsq_start(det, ref, size, x0, problem.extra["free"], run_seed)
+            result = _least_squares(problem, start, analytic)
+            result.seed = None if run_seed is None else int(run_seed)
+        else:
+            result = swarmfit.minimize(problem, method=name, seed=seed, options=options, max_evals=max_evals)
     elapsed = time.perf_counter() - t0
     params = problem.extra["to_full"](result.x)[0]
     return _summarise(params, det, ref, size, problem.extra["rho"], method, result, result.seed, elapsed)
@@ -228,10 +260,13 @@ def repeat_distortion(detected: np.ndarray, reference: np.ndarray, size: Sequenc
                       execution: Execution | None = None, checkpoint: Any = None, executor: Any = None,
                       n_workers: int | None = None,
                       progress: bool | None = None) -> tuple[list[DistortionFit], Any]:
-    """Repeated seeded fits (the paper's Tables 11, 12 and 14) through :func:`swarmfit.repeat`.
+    """Repeated seeded fits (the paper's Tables 11, 12 and 14): PSO and CMA-ES through
+    :func:`swarmfit.repeat`, the unbounded least-squares fits through the runner
+    (:func:`microcal.repeats.run_seeded`).
 
-    The least-squares methods start each run from a uniform random point of their box
-    (:data:`LSQ_BOUNDS`).
+    The least-squares methods start each run from the closed-form homography with radial terms and
+    centre drawn uniformly in :data:`LSQ_BOUNDS` (run ``k``'s seed :func:`swarmfit.rng.spawn_seeds`
+    ``(seed, runs)[k]``).
 
     Parameters
     ----------
@@ -253,6 +288,8 @@ def repeat_distortion(detected: np.ndarray, reference: np.ndarray, size: Sequenc
     fits : list of DistortionFit
         One per run, in run order.
     study : swarmfit.study.StudyResult
+        Its ``table`` has a row per run (``run``, ``seed``, ``nfev``, ``time_s``, ``x``; for the
+        least-squares fits a small object with that ``table`` alone).
 
     Examples
     --------
@@ -267,8 +304,10 @@ def repeat_distortion(detected: np.ndarray, reference: np.ndarray, size: Sequenc
     det, ref = check_points(detected, reference)
     size = (int(size[0]), int(size[1]))
     name, options, fix_h33, analytic = _method_call(method, max_iter)
+    if fix_h33:
+        return _repeat_least_squares(det, ref, size, method, int(runs), int(seed), execution, checkpoint)
     kwargs = {"detected": det, "reference": ref, "size": size, "fix_h33": fix_h33, "jacobian": analytic,
-              "bounds": LSQ_BOUNDS if fix_h33 else None}
+              "bounds": None}
     problem = distortion_problem(**kwargs)
     study = swarmfit.repeat([name], ProblemSpec(problem.name, distortion_problem, kwargs), runs=runs, seed=seed,
                             max_evals=max_evals, options=options, keep_traces=False, checkpoint=checkpoint,
@@ -281,6 +320,43 @@ def repeat_distortion(detected: np.ndarray, reference: np.ndarray, size: Sequenc
     return fits, study
 
 
+def _lsq_run(det, ref, size, method: str, seed: int) -> DistortionFit:
+    """One seeded run of an unbounded least-squares fit (module-level: sent to worker processes)."""
+    return fit_distortion(det, ref, size, method=method, seed=seed, x0="random")
+
+
+def _repeat_least_squares(det, ref, size, method, runs, seed, execution, checkpoint):
+    import pandas as pd
+
+    from swarmfit.rng import spawn_seeds
+
+    seeds = spawn_seeds(seed, runs)
+    per_run = [(det, ref, size, method, int(s)) for s in seeds]
+    fits = run_seeded(_lsq_run, per_run, repeat_options(execution)["execution"], checkpoint=checkpoint,
+                      desc="distortion runs")
+    table = pd.DataFrame({"run": range(runs), "seed": [f.seed for f in fits], "nfev": [f.nfev for f in fits],
+                          "time_s": [f.time_s for f in fits], "x": [f.params for f in fits]})
+    return fits, _RunTable(table)
+
+
+@dataclass
+class _RunTable:
+    """The runs of the least-squares repeats, as ``study.table``."""
+
+    table: Any
+
+
 @dataclass
 class _RowResult:
     nfev: int
+
+
+@dataclass
+class _LsqResult:
+    """What the unbounded least-squares fit returns (``x``: the free parameters)."""
+
+    x: np.ndarray
+    nfev: int
+    status: int
+    message: str
+    seed: int | None = None

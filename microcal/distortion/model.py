@@ -44,7 +44,7 @@ from swarmfit.errors import UserInputError
 from swarmfit.problem import Problem
 
 __all__ = ["PARAM_NAMES", "TABLE10_BOUNDS", "LSQ_BOUNDS", "PAPER_SIZE", "PAPER_RADIUS", "norm_radius",
-           "identity_params", "apply_model", "model_jacobian", "invert_model", "distortion_problem",
+           "identity_params", "homography_start", "apply_model", "model_jacobian", "invert_model", "distortion_problem",
            "point_errors", "image_centre", "check_points"]
 
 #: the 15 parameters, in the order of every parameter vector
@@ -57,9 +57,10 @@ TABLE10_BOUNDS = np.array([
     (-5e-6, 5e-6), (-5e-6, 5e-6), (0.95, 1.05),
     (-0.05, 0.05), (-5e-4, 5e-4), (-5e-5, 5e-5), (-5e-6, 5e-6),
     (-5.0, 5.0), (-5.0, 5.0)])
-#: the least-squares fits' box: Table 10's ranges widened tenfold about their centres (the
-#: paper's ranges are initial values, "no bounds checking" (section 6.3.3); strong lenses
-#: need more than +-0.05 of k1)
+#: where the least-squares fits' random starts are drawn (``repeat_distortion``): Table 10's ranges
+#: widened tenfold about their centres. It is no bound of the fit: the least-squares fits are
+#: unbounded (issue 20: a box there held k2-k4 and the perspective terms of real views on its faces;
+#: the paper's ranges are initial values, "no bounds checking", section 6.3.3)
 LSQ_BOUNDS = np.column_stack([TABLE10_BOUNDS.mean(1) - 5 * np.ptp(TABLE10_BOUNDS, 1),
                               TABLE10_BOUNDS.mean(1) + 5 * np.ptp(TABLE10_BOUNDS, 1)])
 PAPER_SIZE = (1920, 1080)
@@ -120,6 +121,41 @@ def identity_params() -> np.ndarray:
     """
     x = np.zeros(15)
     x[[0, 4, 8]] = 1.0
+    return x
+
+
+def homography_start(detected: np.ndarray, reference: np.ndarray, size: Sequence[int]) -> np.ndarray:
+    """The closed-form start of the least-squares fits: no radial terms, centre at the image centre
+    and the homography (normalised DLT, ``h33 = 1``) taking the detected points to the reference.
+
+    A reference in other units or far from the detections (an ideal square grid in millimetres)
+    needs it: from the identity the fit would first have to find that homography.
+
+    Parameters
+    ----------
+    detected, reference : ndarray, shape (m, 2)
+        At least 4 point pairs, pixels (the reference in any units).
+    size : (int, int)
+        Image width and height.
+
+    Returns
+    -------
+    ndarray, shape (15,)
+        In :data:`PARAM_NAMES` order.
+
+    Examples
+    --------
+    >>> p = np.array([[0.0, 0], [100, 0], [100, 50], [0, 50], [50, 20]])
+    >>> x = homography_start(p, 2 * p + 7, (101, 51))
+    >>> bool(np.allclose(apply_model(x, p, (101, 51)), 2 * p + 7))
+    True
+    """
+    from ..calibration.zhang import homography  # the normalised DLT
+
+    z = image_centre(size)
+    H = homography(np.asarray(detected, dtype=float) - z, np.asarray(reference, dtype=float) - z)
+    x = identity_params()
+    x[:9] = (H / H[2, 2]).ravel()
     return x
 
 

@@ -61,7 +61,7 @@ def make_results(d: Path, *, partial: bool = False) -> Path:
     _ok(["match", f("template.png"), f("image.png"), "--method", "pso", "--runs", "3", "--cycles", "300",
          "--seed", "1", "--save", res])
     _ok(["stitch", f("tile0.png"), f("tile1.png"), "-o", f("mosaic.png"), "--save", res])
-    _ok(["distortion", "--points", f("det.csv"), "--reference", f("ref.csv"), "--runs", "2", "--seed", "3",
+    _ok(["distortion", "--points", f("det.csv"), "--reference", f("ref.csv"), "--size", "1920x1080", "--runs", "2", "--seed", "3",
          "--posterior", "--posterior-time", "2", "-o", f("model.json"), "--save", res])
     _ok(["measure", f("ruler.csv"), "--model", f("model.json"), "--save", res])
     return Path(res)

@@ -33,13 +33,23 @@ def test_points_fit_writes_the_model_and_meets_the_papers_errors(files, capsys, 
     d, g, _ = files
     model = tmp_path / "m.json"
     assert main(["distortion", "--points", str(d / "det.csv"), "--reference", str(d / "ref.csv"),
-                 "-o", str(model), "--json"]) == 0
+                 "--size", "1920x1080", "-o", str(model), "--json"]) == 0
     out = _json(capsys)
     assert set(out["params"]) == {"h11", "h12", "h13", "h21", "h22", "h23", "h31", "h32", "h33",
                                   "k1", "k2", "k3", "k4", "ox", "oy"}
     assert out["n_points"] == 361 and out["max_px_error"] <= 0.25 and out["mean_px_error"] <= 0.08
     assert load_model(model).size == (1920, 1080)
-    assert set(out["at_bounds"]) <= {"k2", "k3", "k4"}                 # the high orders, if any
+    assert out["at_bounds"] == []                                      # the least-squares fit is unbounded
+
+
+def test_points_read_the_image_size_from_an_image(files, capsys, tmp_path):
+    """``--size IMAGE`` reads the size (the rendered chart is 1920x1080) and gives the same fit."""
+    d, g, _ = files
+    argv = ["distortion", "--points", str(d / "det.csv"), "--reference", str(d / "ref.csv"), "--json"]
+    assert main([*argv, "--size", str(d / "grid.png"), "-o", str(tmp_path / "a.json")]) == 0
+    a = _json(capsys)
+    assert main([*argv, "--size", "1920x1080", "-o", str(tmp_path / "b.json")]) == 0
+    assert load_model(tmp_path / "a.json").size == (1920, 1080) and a["params"] == _json(capsys)["params"]
 
 
 def test_image_fit_with_runs_and_save(files, capsys, tmp_path):
@@ -77,7 +87,8 @@ def test_undistort_points_and_image(files, capsys, tmp_path):
 def test_measure_recovers_ruler_lengths_within_0_3_px(files, capsys, tmp_path):
     d, g, ruler = files
     model = tmp_path / "m.json"
-    main(["distortion", "--points", str(d / "det.csv"), "--reference", str(d / "ref.csv"), "-o", str(model)])
+    main(["distortion", "--points", str(d / "det.csv"), "--reference", str(d / "ref.csv"), "--size", "1920x1080",
+          "-o", str(model)])
     capsys.readouterr()
     assert main(["measure", str(d / "ruler.csv"), "--model", str(model), "--mm-per-px", "0.0052",
                  "--json"]) == 0
@@ -91,16 +102,18 @@ def test_measure_recovers_ruler_lengths_within_0_3_px(files, capsys, tmp_path):
 
 @pytest.fixture(scope="module")
 def posterior_model(tmp_path_factory, cli_run):
-    """``distortion --posterior`` on a 7 x 7 grid, then ``measure`` and ``undistort --points``
-    with its model: {"dir", "posterior", "lengths", "undistort"}."""
+    """``distortion --posterior`` on an 8 x 14 chart over most of the field, then ``measure`` and
+    ``undistort --points`` with its model: {"dir", "posterior", "lengths", "undistort"}. (A 7 x 7
+    chart in the middle leaves k3, k4 free enough that rulers near the edges, an extrapolation,
+    get intervals of a pixel or more, honestly, now that no box holds them.)"""
     d = tmp_path_factory.mktemp("distortion-posterior")
-    g = synthetic_grid(7, 7, 120.0, seed=33)
+    g = synthetic_grid(8, 14, 130.0, seed=33)
     write_columns(d / "det.csv", ["x", "y"], g.detected)
     write_columns(d / "ref.csv", ["x", "y"], g.reference)
     ruler = synthetic_ruler(g.params, g.size, n=4, seed=34)
     write_columns(d / "r.csv", ["x1", "y1", "x2", "y2"], ruler["distorted"])
     code, out, err = cli_run(main, ["distortion", "--points", d / "det.csv", "--reference", d / "ref.csv",
-                                    "--posterior", "--posterior-time", "3", "-o", d / "m.json", "--json"])
+                                    "--size", "1920x1080", "--posterior", "--posterior-time", "3", "-o", d / "m.json", "--json"])
     assert code == 0, err
     measured = cli_run(main, ["measure", d / "r.csv", "--model", d / "m.json", "--json"])
     undistorted = cli_run(main, ["undistort", "--points", d / "det.csv", "--model", d / "m.json",
@@ -137,11 +150,14 @@ def _bad(tmp_path, files, case):
     if case == "few-points":
         write_columns(tmp_path / "two.csv", ["x", "y"], np.ones((2, 2)))
         return ["distortion", "--points", str(tmp_path / "two.csv"), "--reference", str(tmp_path / "two.csv"),
-                "-o", str(out)], "at least 3"
+                "--size", "1920x1080", "-o", str(out)], "at least 3"
+    if case == "no-size":
+        return ["distortion", "--points", str(d / "det.csv"), "--reference", str(d / "ref.csv"), "-o", str(out)], \
+            "--points needs --size WxH (or --size IMAGE"
     if case == "ruler-columns":
         (tmp_path / "r.csv").write_text("x1,y1,x2\n1,2,3\n")
         main(["distortion", "--points", str(d / "det.csv"), "--reference", str(d / "ref.csv"),
-              "-o", str(tmp_path / "m.json")])
+              "--size", "1920x1080", "-o", str(tmp_path / "m.json")])
         return ["measure", str(tmp_path / "r.csv"), "--model", str(tmp_path / "m.json"), "--save",
                 str(tmp_path / "res")], "missing column 'y2'"
     if case == "bad-model":
@@ -151,7 +167,7 @@ def _bad(tmp_path, files, case):
     raise AssertionError(case)
 
 
-@pytest.mark.parametrize("case", ["few-dots", "truncated", "few-points", "ruler-columns", "bad-model"])
+@pytest.mark.parametrize("case", ["few-dots", "truncated", "few-points", "no-size", "ruler-columns", "bad-model"])
 def test_bad_input_is_one_line_exit_2_and_nothing_written(files, tmp_path, capsys, case):
     argv, message = _bad(tmp_path, files, case)
     capsys.readouterr()

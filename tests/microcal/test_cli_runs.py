@@ -41,7 +41,7 @@ def _commands(d: Path) -> dict[str, list[str]]:
                       "--step", "0.1", "-o", f("cal.json")],
         "match": ["match", f("template.png"), f("image.png"), "--method", "pso", "--runs", "3", "--cycles", "300",
                   "--seed", "1"],
-        "distortion": ["distortion", "--points", f("det.csv"), "--reference", f("ref.csv"), "--runs", "3",
+        "distortion": ["distortion", "--points", f("det.csv"), "--reference", f("ref.csv"), "--size", "1920x1080", "--runs", "3",
                        "--seed", "3", "-o", f("model.json")],
     }
 

@@ -42,9 +42,9 @@ def test_cma_reaches_the_least_squares_optimum():
     g = synthetic_grid(7, 7, 120.0, seed=7)
     lm = fit_distortion(g.detected, g.reference, g.size)
     cma = fit_distortion(g.detected, g.reference, g.size, method="cma", seed=3)
-    # CMA-ES searches Table 10's box, LM a tenfold wider one (k3, k4 are barely identified
-    # by 49 dots and LM may use the room): CMA-ES comes within 5 % of LM's loss
-    assert lm.loss <= cma.loss * (1 + 1e-6) and cma.loss <= 1.05 * lm.loss
+    # CMA-ES searches Table 10's box, LM is unbounded (k3, k4 are barely identified by 49 dots
+    # and LM uses the room beyond the box: 6 % lower loss here): CMA-ES comes within 10 % of LM's loss
+    assert lm.loss <= cma.loss * (1 + 1e-6) and cma.loss <= 1.10 * lm.loss
     assert cma.max_px_error <= 0.25
 
 
@@ -81,3 +81,40 @@ def test_bad_input_is_a_one_line_user_error(case):
     with pytest.raises(UserInputError) as exc:
         fit_distortion(det, ref, g.size, method=method)
     assert "\n" not in str(exc.value)
+
+
+def _perspective_view(seed: int, noise_px: float = 0.05):
+    """A 9x6 grid seen in strong perspective with barrel distortion, k2 beyond Table 10's box,
+    against an ideal square reference in millimetres (25 mm squares) far from the pixels."""
+    from microcal.distortion.model import invert_model
+
+    rng = np.random.default_rng(seed)
+    size = (640, 480)
+    jj, ii = np.meshgrid(np.arange(9.0), np.arange(6.0))
+    ref = np.column_stack([jj.ravel(), ii.ravel()]) * 25.0
+    # the model's homography takes centred undistorted pixels to centred reference coordinates
+    # (its inverse written here, with perspective terms ~5e-4 / mm; the old box: +-5e-5)
+    Hinv = np.array([[1.6, 0.1, 360.0], [-0.05, 1.52, 280.0], [5e-4, 2e-4, 1.0]])
+    H = np.linalg.inv(Hinv)
+    x = identity_params()
+    x[:9] = (H / H[2, 2]).ravel()
+    x[9:13] = [-0.3 + 0.02 * rng.standard_normal(), 0.2, -0.05, 0.0]
+    x[13:] = rng.uniform(-5, 5, 2)
+    det = invert_model(x, ref, size) + noise_px * rng.standard_normal((len(ref), 2))
+    return det, ref, size, x
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_lm_is_unbounded_an_ideal_square_reference_in_mm_fits(seed):
+    """Issue 20: the perspective terms were boxed at +-5e-5 and k2-k4 sat on the box's faces.
+    Now a strong-perspective view against a reference in millimetres fits to the noise, with
+    nothing reported on a bound and k2 well outside the old box."""
+    det, ref, size, truth = _perspective_view(seed)
+    fit = fit_distortion(det, ref, size)
+    assert fit.at_bounds() == []
+    assert abs(fit.params[6]) > 5e-5 and abs(fit.params[10]) > 5e-3       # both beyond the old box
+    # the fit is as good as the truth on these points (it is the least-squares optimum)
+    truth_loss = np.sum(point_errors(truth, det, ref, size) ** 2)
+    assert fit.loss <= truth_loss * (1 + 1e-9)
+    assert fit.max_px_error < 0.15                               # mm: 0.05 px noise is ~0.03 mm
+    assert np.abs(apply_model(fit.params, det, size) - apply_model(truth, det, size)).max() < 0.1
