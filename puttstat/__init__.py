@@ -2,7 +2,8 @@
 stroke models with honest uncertainty, player signatures and probabilistic attribution).
 
 The pipeline: :mod:`~puttstat.video` (frames) -> :mod:`~puttstat.detect` (the red marker,
-Sect. 4) -> :mod:`~puttstat.cloud` (point clouds in cm) and :mod:`~puttstat.segmentation`
+Sect. 4; :mod:`~puttstat.autodetect` finds a marker of any hue on its own) -> :mod:`~puttstat.cloud`
+(point clouds in cm) and :mod:`~puttstat.segmentation`
 (a track cut into strokes) ->
 :mod:`~puttstat.model` (K sinusoids, bounds, canonical form) -> :mod:`~puttstat.fit`
 (:func:`~puttstat.fit.fit_stroke`) and :mod:`~puttstat.posterior` (credible intervals) ->

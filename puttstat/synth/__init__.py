@@ -1,4 +1,5 @@
 """Synthetic data with known truth: players and strokes (``players``), putting videos
-(``video``), recordings of strokes in a row (``recording``) and study folders (``study``).
+(``video``), phone-like recordings with a marker of any hue (``phone``), recordings of strokes in
+a row (``recording``) and study folders (``study``).
 Tests and the demo use it.
 """

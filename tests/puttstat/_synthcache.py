@@ -192,3 +192,19 @@ def shared_once(tmp_path_factory, name: str, build):
             return result
     with open(done, "rb") as fh:
         return pickle.load(fh)
+
+
+def phone_video(root: Path, *, colour: str = "yellow", width: int = 320, height: int = 180,
+                angle_deg: float = 0.0, players=("P3", "P5"), seed: int = 4, fps: float = 120.0):
+    """A small phone-like recording (:mod:`puttstat.synth.phone`): 2 strokes at 120 fps, rests
+    0.1-0.2 s, a marker of ``colour`` on a textured still scene, 3 px/cm (the behaviour under
+    test does not depend on the frame size; 1280x720 is benchmarks/bench_detect.py's)."""
+    from puttstat.synth.phone import COLOURS, PhoneScene, render_phone_video
+
+    key = ("phone", colour, width, height, angle_deg, tuple(players), seed, fps)
+    if key not in _CACHE:
+        scene = PhoneScene(width=width, height=height, angle_deg=angle_deg, px_per_cm=3.0,
+                           marker_radius=4.0, head_size=(36.0, 14.0), marker_rgb=COLOURS[colour])
+        path = Path(root) / f"phone_{colour}_{width}x{height}_{int(angle_deg)}_{seed}_{int(fps)}.mp4"
+        _CACHE[key] = render_phone_video(path, players, scene=scene, fps=fps, seed=seed, preset="ultrafast")
+    return _CACHE[key]

@@ -10,7 +10,7 @@ import av
 import imageio.v3 as iio
 import numpy as np
 import pytest
-from _synthcache import session_video, still_video
+from _synthcache import phone_video, session_video, still_video
 
 from puttstat.cli import main
 from puttstat.cloud import read_cloud
@@ -101,6 +101,43 @@ def test_preview(h264, tmp_path, capsys):
     assert iio.imread(plain).shape == (360, 480, 3)
 
 
+def test_phone_recording_found_on_its_own(synth_root, tmp_path, capsys):
+    """No --roi/--rgb-*: one note says what was chosen, the JSON summary has it, the axis is the
+    track's (portrait, strokes along y), every stroke is found within 50 ms and the clouds hold the
+    image positions."""
+    v = phone_video(synth_root, colour="magenta", width=180, height=320, angle_deg=90.0)
+    out = tmp_path / "strokes"
+    rc, stdout, err = _run(capsys, [str(v.path), "--px-per-cm", "3", "--split", "--json", "-o", str(out)])
+    assert rc == 0, err
+    assert err.count("\n") == 1 and err.startswith("puttstat: note: marker found: hue ") and "(magenta)" in err
+    s = json.loads(stdout)
+    assert s["marker"]["colour"] == "magenta" and abs(abs(s["axis_deg"]) - 90) < 1
+    assert f"--roi {','.join(map(str, s['marker']['roi']))}" in err
+    truth = v.trajectory.start_frames
+    assert [abs(st["start_frame"] - t) <= 6 for st, t in zip(s["strokes"], truth)] == [True] * len(truth)
+    for i, st in enumerate(s["strokes"], start=1):
+        c = read_cloud(out / f"stroke_{i:02d}.csv")
+        assert c.fps == 120.0 and c.x_cm.min() < -5 and c.x_cm.max() > 5
+        rows = np.loadtxt(out / f"stroke_{i:02d}.csv", delimiter=",", skiprows=2)
+        src = rows[:, 1].astype(int)
+        assert np.abs(rows[:, 2] - v.x_px[src]).max() < 1.5 and np.abs(rows[:, 3] - v.y_px[src]).max() < 1.5
+    # --axis x on the same recording: the strokes run across it, so fewer (or none) are found
+    rc, stdout, err = _run(capsys, [str(v.path), "--axis", "x", "--json", "-o", str(tmp_path / "x.csv")])
+    assert rc == 0, err
+    assert json.loads(stdout)["axis_deg"] == 0.0
+
+
+def test_preview_of_the_marker_found(synth_root, tmp_path, capsys):
+    v = phone_video(synth_root, colour="yellow")
+    out = tmp_path / "p.png"
+    rc, stdout, err = _run(capsys, [str(v.path), "--preview", "60", "--marker-colour", "yellow", "-o", str(out)])
+    assert rc == 0, err
+    assert "marker at" in stdout and "marker found" in err
+    img = iio.imread(out)
+    x0, y0, x1, y1 = (int(t) for t in err.split("--roi ")[1].split()[0].split(","))
+    assert img.shape == (180, 320, 3) and tuple(img[y0, (x0 + x1) // 2]) == (255, 255, 0)
+
+
 def test_entry_point_subprocess(single, tmp_path):
     out = tmp_path / "s.csv"
     code = "import sys; from puttstat.cli import main; sys.exit(main(sys.argv[1:]))"
@@ -148,13 +185,19 @@ def _bad_cases(tmp_path, h264, still):
                     "rgb-min"),
         "no roi": ([str(h264.path), "--rgb-min", "150,0,0", "--rgb-max", "255,100,100"], "--roi"),
         "bad min-rest": ([str(h264.path), *good, "--split", "--min-rest", "0"], "min-rest"),
+        "no moving marker": ([str(still.path)], "no moving saturated blob found in"),
+        "hint of another hue": ([str(still.path), "--marker-colour", "blue"], "--marker-colour NAME|R,G,B, or --roi"),
+        "hint and settings": ([str(h264.path), *good, "--marker-colour", "red"], "one or the other"),
+        "grey hint": ([str(h264.path), "--marker-colour", "128,128,130"], "nearly grey"),
+        "bad axis": ([str(h264.path), *good, "--axis", "diagonal"], "--axis"),
         "nan min-rest": ([str(h264.path), *good, "--min-rest", "nan"], "min-rest"),
     }
 
 
 CASES = ["missing file", "not a video", "zero frames", "roi outside", "min > max", "never found",
          "several strokes, no --split", "split without strokes", "bad scale", "half a reference",
-         "bad rgb", "no roi", "bad min-rest", "nan min-rest"]
+         "bad rgb", "no roi", "bad min-rest", "nan min-rest", "no moving marker", "hint of another hue",
+         "hint and settings", "grey hint", "bad axis"]
 
 
 @pytest.mark.parametrize("case", CASES)
