@@ -19,11 +19,13 @@ in a first, cheap pass over the start of the recording:
    principal axis is at least 12 px and 3 blob diameters) and moves along a line (the RMS
    distance from that axis at most 3 px or 15 % of the extent); the one seen in most frames
    wins. ``colour`` (a name or R,G,B) keeps only blobs within 35 degrees of that hue;
-5. its ROI is the box around the track, stretched by half the extent at both ends of the axis (the
-   strokes after the search may be longer) and by three marker radii plus 12 px across; its RGB
-   range spans the 1st to 99th percentiles of the core pixels (chroma at least 60 % of the blob's
-   largest) widened by ``max(20, 35 %`` of the span ``)`` per channel; the minimum blob area is a
-   quarter of the median blob area (never below ``min_area``).
+5. its ROI is the box around the track, stretched at both ends of the axis by the track's span (at
+   least 25 % of the frame along the axis: the search may see only part of a stroke) and by three
+   marker radii plus 12 px across; its RGB range spans the 2nd to 98th percentiles of the core
+   pixels (chroma at least 75 % of the blob's largest) widened by ``max(30, 30 %`` of the span ``)``
+   per channel, then narrowed while more than 0.05 % of the ROI's other pixels fall inside
+   (:func:`_colour_range`); the minimum blob area is a quarter of the median blob area (never below
+   ``min_area``).
 
 Nothing found in the window: the window doubles (decoding goes on where it stopped) up to the
 whole recording, then :class:`MarkerNotFound` (a :class:`~swarmfit.errors.UserInputError`) says so.
@@ -460,11 +462,13 @@ def _core_rgb(b: _Blobs, track: np.ndarray, labels: np.ndarray, uv: np.ndarray, 
 
 def _background_rgb(kept: list, roi: tuple, b: _Blobs, track: np.ndarray, radius: float,
                     n: int = 4) -> np.ndarray:
-    """RGB of the ROI's pixels in ``n`` sampled frames, away (4 radii + 4 px) from the marker."""
+    """RGB of the ROI's pixels in ``n`` sampled frames where the marker was seen moving, away (4 radii
+    + 4 px) from it (a frame where it rests would count the marker itself as background)."""
     x0, y0, x1, y1 = roi
     x0, y0 = x0 - x0 % 2, y0 - y0 % 2
     out = []
-    for k in np.linspace(0, len(kept) - 1, min(n, len(kept))).round().astype(int):
+    seen = np.unique(b.frame[track])
+    for k in seen[np.linspace(0, seen.size - 1, min(n, seen.size)).round().astype(int)]:
         luma, u, v, cspace, full = kept[k]
         y = luma[y0:y1, x0:x1]
         h, w = y.shape
@@ -483,12 +487,12 @@ def _inside(px: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
 
 
 def _colour_range(core: np.ndarray, background: np.ndarray) -> tuple[tuple, tuple]:
-    """The RGB range of the core pixels: their 2nd to 98th percentiles widened by ``max(12, 20 %`` of
-    the span ``)``, then narrowed bound by bound (a quarter of the way to the core's median each
-    time, the bound that lets in fewest background pixels first) while more than 0.05 % of the
-    background lies inside and at least 60 % of the core stays in."""
+    """The RGB range of the core pixels: their 2nd to 98th percentiles widened by ``max(30, 30 %`` of
+    the span ``)`` (motion blur dims the marker), then narrowed bound by bound (a quarter of the way
+    to the core's median each time, the bound that lets in fewest background pixels first) while
+    more than 0.05 % of the background lies inside and at least 60 % of the core stays in."""
     p2, p98, med = (np.percentile(core, q, axis=0) for q in (2, 98, 50))
-    margin = np.maximum(12.0, 0.2 * (p98 - p2))
+    margin = np.maximum(30.0, 0.3 * (p98 - p2))
     lo, hi = np.clip(np.floor(p2 - margin), 0, 255), np.clip(np.ceil(p98 + margin), 0, 255)
     for _ in range(24):
         if background.shape[0] == 0 or _inside(background, lo, hi).mean() <= 5e-4:
@@ -513,13 +517,14 @@ def _colour_range(core: np.ndarray, background: np.ndarray) -> tuple[tuple, tupl
 
 
 def _roi(x: np.ndarray, y: np.ndarray, angle: float, radius: float, width: int, height: int) -> tuple:
-    """The box around the track stretched along its axis (half the extent each end) and across."""
+    """The box around the track stretched along its axis (at each end by the track's span, at least
+    25 % of the frame along the axis: the first second may hold only part of a stroke) and across."""
     a = math.radians(angle)
     u, n = np.array([math.cos(a), math.sin(a)]), np.array([-math.sin(a), math.cos(a)])
     c = np.array([x.mean(), y.mean()])
     along = (np.c_[x, y] - c) @ u
     lo, hi = float(along.min()), float(along.max())
-    stretch = max(0.5 * (hi - lo), 3 * radius)
+    stretch = max(hi - lo, 3 * radius, 0.25 * (abs(u[0]) * width + abs(u[1]) * height))
     across = 3 * radius + 12
     corners = [c + s * u + t * n for s in (lo - stretch, hi + stretch) for t in (-across, across)]
     xs, ys = [p[0] for p in corners], [p[1] for p in corners]

@@ -237,7 +237,7 @@ class Video:
 
         Video frames in YUV 4:2:0 are cropped in their planes and only the crop is converted
         (:func:`frame_roi_rgba`): the same pixels as :meth:`frames` gives, without the cost of
-        converting a phone's whole 1280x720 frames.
+        converting a phone's whole 1280x720 frames (one swscale context: :class:`RoiConverter`).
 
         Parameters
         ----------
@@ -255,8 +255,9 @@ class Video:
                 crop[..., :3] = img[y0:y1, x0:x1]
                 yield crop
             return
+        convert = RoiConverter(roi)
         for frame in self.decoded():
-            yield frame_roi_rgba(frame, roi)
+            yield convert(frame)
 
     # ---------------------------------------------------------------- public
     def frames(self, start: int = 0, rgba: bool = False) -> Iterator[np.ndarray]:
@@ -389,6 +390,28 @@ def _even_box(roi, width: int, height: int) -> tuple[int, int, int, int]:
     return bx0, by0, bx1, by1
 
 
+def _crop_planes(frame, box) -> np.ndarray:
+    """The Y, U, V planes of an even ``box`` (height a multiple of 4) as one yuv420p buffer."""
+    bx0, by0, bx1, by1 = box
+    h, w = by1 - by0, bx1 - bx0
+    buf = np.empty((h * 3 // 2, w), np.uint8)
+    buf[:h] = plane_array(frame, 0)[by0:by1, bx0:bx1]
+    for k, rows in ((1, slice(h, h + h // 4)), (2, slice(h + h // 4, None))):
+        buf[rows] = plane_array(frame, k)[by0 // 2:by1 // 2, bx0 // 2:bx1 // 2].reshape(h // 4, w)
+    return buf
+
+
+def _convert(frame, box, reformatter=None) -> np.ndarray:
+    """RGBA of an even ``box`` of a YUV 4:2:0 frame, by swscale (a reused reformatter when given)."""
+    import av
+
+    crop = av.VideoFrame.from_ndarray(_crop_planes(frame, box), format=frame.format.name)
+    crop.colorspace, crop.color_range = frame.colorspace, frame.color_range
+    if reformatter is None:
+        return crop.to_ndarray(format="rgba")
+    return reformatter.reformat(crop, format="rgba").to_ndarray()
+
+
 def frame_roi_rgba(frame, roi) -> np.ndarray:
     """The ``roi`` crop of a decoded PyAV frame as RGBA ``uint8`` ``(y1 - y0, x1 - x0, 4)``.
 
@@ -408,21 +431,47 @@ def frame_roi_rgba(frame, roi) -> np.ndarray:
     -------
     ndarray of uint8
     """
-    import av
+    return RoiConverter(roi)(frame)
 
-    x0, y0, x1, y1 = roi
-    bx0, by0, bx1, by1 = _even_box(roi, frame.width, frame.height)
-    if frame.format.name not in ("yuv420p", "yuvj420p") or (bx0 % 2 or by0 % 2 or (by1 - by0) % 4):
-        return np.ascontiguousarray(frame.to_ndarray(format="rgba")[y0:y1, x0:x1])
-    h, w = by1 - by0, bx1 - bx0
-    buf = np.empty((h * 3 // 2, w), np.uint8)
-    buf[:h] = plane_array(frame, 0)[by0:by1, bx0:bx1]
-    for k, rows in ((1, slice(h, h + h // 4)), (2, slice(h + h // 4, None))):
-        buf[rows] = plane_array(frame, k)[by0 // 2:by1 // 2, bx0 // 2:bx1 // 2].reshape(h // 4, w)
-    crop = av.VideoFrame.from_ndarray(buf, format=frame.format.name)
-    crop.colorspace, crop.color_range = frame.colorspace, frame.color_range
-    rgba = crop.to_ndarray(format="rgba")
-    return rgba[y0 - by0:y1 - by0, x0 - bx0:x1 - bx0]
+
+class RoiConverter:
+    """Converts the ROI of decoded frames to RGBA (:func:`frame_roi_rgba`), reusing one swscale context
+    (a new context per frame costs more than converting a small ROI).
+
+    Parameters
+    ----------
+    roi : (int, int, int, int)
+        ``x0, y0, x1, y1`` (end exclusive).
+
+    Examples
+    --------
+    >>> RoiConverter((2, 0, 8, 4)).roi
+    (2, 0, 8, 4)
+    """
+
+    def __init__(self, roi):
+        from av.video.reformatter import VideoReformatter
+
+        self.roi = tuple(int(v) for v in roi)
+        self._reformatter = VideoReformatter()
+
+    def __call__(self, frame) -> np.ndarray:
+        """The ROI of ``frame`` as RGBA ``uint8``.
+
+        Parameters
+        ----------
+        frame : av.VideoFrame
+            A decoded frame.
+
+        Returns
+        -------
+        ndarray of uint8, shape (y1 - y0, x1 - x0, 4)
+        """
+        x0, y0, x1, y1 = self.roi
+        box = _even_box(self.roi, frame.width, frame.height)
+        if frame.format.name not in ("yuv420p", "yuvj420p") or (box[0] % 2 or box[1] % 2 or (box[3] - box[1]) % 4):
+            return np.ascontiguousarray(frame.to_ndarray(format="rgba")[y0:y1, x0:x1])
+        return _convert(frame, box, self._reformatter)[y0 - box[1]:y1 - box[1], x0 - box[0]:x1 - box[0]]
 
 
 def _av_reason(exc: Exception) -> str:

@@ -62,7 +62,7 @@ def register(subparsers) -> None:
                     "address position and split the recording into strokes. Without --roi and "
                     "--rgb-min/--rgb-max the marker is found on its own (a small saturated blob "
                     "moving along a line in a still scene).",
-        epilog=examples("puttstat detect phone.mp4 --split -o strokes",
+        epilog=examples("puttstat detect putt.mp4 --split -o found",
                         "puttstat detect putt.mp4 --preview 0 --roi 0,0,480,100 --rgb-min 150,0,0 "
                         "--rgb-max 255,100,100 -o preview.png",
                         "puttstat detect putt.mp4 --roi 0,0,480,100 --rgb-min 150,0,0 --rgb-max 255,100,100 "
