@@ -13,7 +13,13 @@ REFERENCE.csv --size WxH|IMAGE) [--method M] [--runs N] [--seed S] [--posterior]
     ``detect_time_s``; with ``--runs N`` a ``runs`` table (``run``, ``seed``, ``loss``,
     ``max_px_error``, ``mean_px_error``, ``nfev``, ``time_s``: Tables 11, 12 and 14) and the
     best run as the model; with ``--posterior`` a ``posterior`` summary and posterior draws
-    in the model file (for ``measure``'s intervals).
+    in the model file (for ``measure``'s intervals). ``--size`` (``WxH`` or an image to read it
+    from) is required with ``--points``. A ``view`` column in ``--points`` or ``--reference``
+    (the same in both when both have one) fits one lens, ``k1..k4, ox, oy``, shared by every view
+    with one homography per view (:mod:`microcal.distortion.views`): ``params`` holds the lens,
+    ``views`` one row per view (``view``, ``n_points``, ``rms_px``, ``max_px_error``, ``params``
+    ``h11..h32``), and the model file the lens with the identity homography (distorted to
+    undistorted pixels); ``--runs``, ``--posterior`` and other methods are refused there.
 
 ``microcal undistort (IMAGE | --points P.csv) --model MODEL.json -o OUT``
     A corrected image (resampled with scikit-image; a ``.png`` or ``.tif``/``.tiff`` at the
@@ -87,7 +93,8 @@ def register(subparsers) -> None:
     p.add_argument("--pitch-px", type=float, default=None, metavar="P",
                    help="reference spacing in pixels (default fitted)")
     p.add_argument("--polarity", choices=("auto", "dark", "light"), default="auto")
-    p.add_argument("--points", metavar="DETECTED.csv", help="detected points (columns x, y)")
+    p.add_argument("--points", metavar="DETECTED.csv", help="detected points (columns x, y; optional view: "
+                   "one lens shared by the views, one homography per view)")
     p.add_argument("--reference", metavar="REFERENCE.csv", help="reference points (columns x, y)")
     p.add_argument("--size", default=None, metavar="WxH|IMAGE",
                    help="the image's size, needed with --points: WxH, or an image file to read it from")
@@ -227,9 +234,50 @@ def _inputs(args) -> tuple[np.ndarray, np.ndarray, tuple[int, int], dict]:
                              f"points in {args.points}")
     if len(det) < 8:
         raise UserInputError(f"{args.points}: {len(det)} points; the 15-parameter model needs at least 8")
-    check_point_spread(det, args.points)
-    check_point_spread(ref, args.reference)
-    return det, ref, size, {}
+    views = _views(args.points, args.reference)
+    if views is None:
+        check_point_spread(det, args.points)
+        check_point_spread(ref, args.reference)
+        return det, ref, size, {}
+    names, index = views
+    for k, name in enumerate(names):
+        for pts, path in ((det, args.points), (ref, args.reference)):
+            try:
+                check_point_spread(pts[index == k], f"{path}: view {name}")
+            except UserInputError as exc:
+                raise UserInputError(f"{exc}: every view is fitted with its own homography") from None
+    return det, ref, size, {"_views": views}
+
+
+def _view_column(path: str, what: str) -> list[str] | None:
+    """The ``view`` column of a points file (any labels), or None without one."""
+    from swarmfit.csvio import read_text_table
+
+    frame = read_text_table(path, what)
+    cols = [i for i, c in enumerate(frame.columns) if str(c).strip().lower() == "view"]
+    if not cols:
+        return None
+    if len(cols) > 1:
+        raise UserInputError(f"{path}: column 'view' given twice (columns {cols[0] + 1} and {cols[1] + 1})")
+    labels = [str(v).strip() for v in frame.iloc[:, cols[0]].tolist()]
+    empty = [i for i, v in enumerate(labels) if not v]
+    if empty:
+        raise UserInputError(f"{path}: row {empty[0] + 1}: empty 'view'")
+    return labels
+
+
+def _views(points: str, reference: str) -> tuple[list[str], np.ndarray] | None:
+    """The views of ``--points``/``--reference`` (a ``view`` column in either, the same in both
+    when both have one): names in order of appearance and each row's view; None without one."""
+    from ..distortion.views import group_views
+
+    a, b = _view_column(points, "points file"), _view_column(reference, "reference file")
+    if a is None and b is None:
+        return None
+    if a is not None and b is not None and a != b:
+        row = next(i for i, (u, v) in enumerate(zip(a, b)) if u != v)
+        raise UserInputError(f"{reference}: row {row + 1}: view {b[row]!r} where {points} has {a[row]!r}")
+    return group_views(a if a is not None else b)
 
 
 def _fit_json(fit) -> dict:
@@ -296,6 +344,8 @@ def run_distortion(args: argparse.Namespace) -> int:
         raise UserInputError(f"--max-iter: expected an integer >= 2, got {args.max_iter}")
     check_writable(args.output)
     det, ref, size, extra = _inputs(args)
+    if "_views" in extra:
+        return _run_views(args, det, ref, size, extra.pop("_views"))
     seed = 0 if args.seed is None else args.seed
     runs = None
     if args.runs is not None:
@@ -329,6 +379,69 @@ def run_distortion(args: argparse.Namespace) -> int:
                   artefacts={"model.json": args.output}, command=args.command_line)
     _print_fit(out, args)
     return 0
+
+
+def _run_views(args, det: np.ndarray, ref: np.ndarray, size, views) -> int:
+    """``microcal distortion --points`` with a ``view`` column: one lens, one homography per view."""
+    import numpy as np
+
+    from ..distortion.fit import DistortionFit
+    from ..distortion.undistort import model_json
+    from ..distortion.views import fit_shared_lens
+    from ..results import jsonable, save_task
+
+    for flag, given in (("--runs", args.runs is not None), ("--posterior", args.posterior),
+                        ("--method", args.method != "lm")):
+        if given:
+            raise UserInputError(f"{flag}: not available with a 'view' column (one Levenberg-Marquardt fit of "
+                                 "the lens shared by the views); drop the column to fit one view")
+    names, index = views
+    fit = fit_shared_lens([det[index == k] for k in range(len(names))], [ref[index == k] for k in range(len(names))],
+                          size, labels=names)
+    rows = [{"view": name, "n_points": int(np.sum(index == k)), "rms_px": fit.view_rms_px[k],
+             "max_px_error": fit.view_max_px[k], "params": dict(zip(_H_NAMES, fit.homographies[k]))}
+            for k, name in enumerate(names)]
+    out = jsonable({"params": fit.lens_dict(), "views": rows, "n_views": fit.n_views, "loss": fit.loss,
+                    "max_px_error": fit.max_px_error, "mean_px_error": fit.mean_px_error, "n_points": fit.n_points,
+                    "method": "lm", "seed": None, "nfev": fit.nfev, "time_s": fit.time_s, "at_bounds": []})
+    lens = DistortionFit(fit.view_params(None), fit.size, fit.rho, "lm", fit.loss, fit.max_px_error,
+                         fit.mean_px_error, fit.n_points, fit.nfev, fit.time_s)
+    model = model_json(lens, extra={"views": rows, "homography": "identity: the lens alone (distorted to "
+                                    "undistorted pixels); each view's homography is in 'views'"})
+    write_json_atomic(args.output, jsonable(model))
+    if args.save is not None:
+        save_task(args.save, "distortion", result=out, inputs={"points": args.points, "reference": args.reference},
+                  seed=None, settings={"method": "lm", "views": names},
+                  tables={"points": _views_points_table(det, ref, size, fit, index)},
+                  artefacts={"model.json": args.output}, command=args.command_line)
+    if args.json:
+        print(json.dumps(out, allow_nan=False))
+        return 0
+    print(f"{fit.n_points} points in {fit.n_views} views, one lens: loss {fit.loss:.4f}, max error "
+          f"{fit.max_px_error:.3f} px, mean {fit.mean_px_error:.3f} px ({fit.time_s:.3f} s)")
+    print("  " + "  ".join(f"{k} {v:.6g}" for k, v in fit.lens_dict().items()))
+    for r in rows:
+        print(f"  view {r['view']}: {r['n_points']} points, rms {r['rms_px']:.3f} px, max {r['max_px_error']:.3f} px")
+    print(f"model (the lens, identity homography) written to {args.output}")
+    return 0
+
+
+_H_NAMES = ["h11", "h12", "h13", "h21", "h22", "h23", "h31", "h32"]
+
+
+def _views_points_table(det, ref, size, fit, index):
+    """The residual vectors of a shared-lens fit, one row per point with its view."""
+    import numpy as np
+    import pandas as pd
+
+    from ..distortion.model import apply_model
+
+    corr = np.empty_like(det)
+    for k in range(fit.n_views):
+        corr[index == k] = apply_model(fit.view_params(k), det[index == k], size)
+    return pd.DataFrame({"view": [fit.labels[k] for k in index], "x": det[:, 0], "y": det[:, 1],
+                         "ref_x": ref[:, 0], "ref_y": ref[:, 1], "corrected_x": corr[:, 0],
+                         "corrected_y": corr[:, 1], "residual_px": np.hypot(*(corr - ref).T)})
 
 
 def _print_fit(out: dict, args) -> None:

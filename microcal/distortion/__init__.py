@@ -43,8 +43,10 @@ from .undistort import (
     ruler_lengths,
     undistort_image,
 )
+from .views import SharedLensFit, fit_shared_lens
 
-__all__ = ["fit_distortion", "repeat_distortion", "distortion_posterior", "METHODS", "DistortionFit",
+__all__ = ["fit_distortion", "repeat_distortion", "distortion_posterior", "fit_shared_lens", "SharedLensFit",
+           "METHODS", "DistortionFit",
            "LSQ_BOUNDS", "PAPER_RADIUS", "PAPER_SIZE", "PARAM_NAMES", "TABLE10_BOUNDS", "apply_model",
            "distortion_problem", "identity_params", "image_centre", "invert_model", "model_jacobian", "norm_radius",
            "point_errors", "MODEL_FORMAT", "MODEL_VERSION", "DistortionModel", "check_in_frame",

@@ -187,3 +187,52 @@ def test_a_chessboard_photo_is_recognised_with_target_auto(opencv_chessboards, t
     iio.imwrite(blank, np.full((120, 160), 200, np.uint8))
     assert main(["distortion", str(blank), "--grid", "6x9", "--target", "chessboard", "-o", str(tmp_path / "x.json")]) == 2
     assert "no chessboard of 6x9 (or 9x6) found: check --grid" in capsys.readouterr().err
+
+
+def _view_files(tmp_path, n_views=3):
+    """Detected and reference CSVs of ``n_views`` charts of one lens, with a ``view`` column."""
+    import pandas as pd
+
+    from microcal.synth.distortion import random_params
+
+    rng = np.random.default_rng(40)
+    lens = random_params(rng, k1=-0.03)[9:]
+    det, ref = [], []
+    for k in range(n_views):
+        x = random_params(rng)
+        x[9:] = lens
+        g = synthetic_grid(6, 9, 130.0, params=x, seed=rng, noise_px=0.05)
+        det.append(pd.DataFrame({"view": f"v{k}", "x": g.detected[:, 0], "y": g.detected[:, 1]}))
+        ref.append(pd.DataFrame({"x": g.reference[:, 0], "y": g.reference[:, 1], "view": f"v{k}"}))
+    pd.concat(det).to_csv(tmp_path / "det.csv", index=False)
+    pd.concat(ref).to_csv(tmp_path / "ref.csv", index=False)
+    return lens
+
+
+def test_a_view_column_fits_one_lens_with_a_homography_per_view(tmp_path, capsys):
+    """Issue 20: the ``view`` column was silently ignored (one homography for every view)."""
+    lens = _view_files(tmp_path)
+    argv = ["distortion", "--points", str(tmp_path / "det.csv"), "--reference", str(tmp_path / "ref.csv"),
+            "--size", "1920x1080", "-o", str(tmp_path / "m.json"), "--json", "--save", str(tmp_path / "res")]
+    assert main(argv) == 0
+    out = _json(capsys)
+    assert out["n_views"] == 3 and [v["view"] for v in out["views"]] == ["v0", "v1", "v2"]
+    assert all(v["n_points"] == 54 and v["rms_px"] < 0.1 for v in out["views"])
+    assert abs(out["params"]["ox"] - lens[4]) < 1.0 and abs(out["params"]["oy"] - lens[5]) < 1.0
+    model = load_model(tmp_path / "m.json")
+    assert model.params[[0, 4, 8]].tolist() == [1.0, 1.0, 1.0] and model.params[9] == out["params"]["k1"]
+    saved = load_results(tmp_path / "res")["distortion"]
+    assert sorted(set(saved.table("points")["view"])) == ["v0", "v1", "v2"]
+
+
+def test_a_view_column_refuses_runs_and_mismatched_views(tmp_path, capsys):
+    _view_files(tmp_path)
+    base = ["distortion", "--points", str(tmp_path / "det.csv"), "--size", "1920x1080", "-o", str(tmp_path / "m.json")]
+    assert main([*base, "--reference", str(tmp_path / "ref.csv"), "--runs", "2"]) == 2
+    assert "--runs: not available with a 'view' column" in capsys.readouterr().err
+    text = (tmp_path / "ref.csv").read_text().replace(",v1\n", ",v2\n", 1)
+    (tmp_path / "bad.csv").write_text(text)
+    assert main([*base, "--reference", str(tmp_path / "bad.csv")]) == 2
+    err = capsys.readouterr().err
+    assert "bad.csv: row 55: view 'v2' where" in err and err.count("\n") == 1
+    assert not (tmp_path / "m.json").exists()
