@@ -22,4 +22,12 @@ lists the command line offers, with no import), :mod:`~microcal.report` (the cal
 problem fitted, repeated and given a posterior with the engine's calls.
 Imports swarmfit and reports, never puttstat. Design notes: ``docs/microcal.md``.
 """
-__version__ = "0.1.0"
+
+
+def __getattr__(name: str):
+    """``__version__``: the toolkit's installed version (one source, read on first use)."""
+    if name == "__version__":
+        from swarmfit._version import distribution_version
+
+        return distribution_version()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

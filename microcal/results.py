@@ -46,8 +46,6 @@ from swarmfit.errors import InputFileNotFound, UserInputError
 from swarmfit.io import atomic_dir, check_writable, folder_made, read_json
 from swarmfit.outputs import claim_folder, record_entries
 
-from . import __version__
-
 __all__ = ["LAYOUT", "LAYOUT_VERSION", "TASKS", "SavedTask", "save_task", "load_results", "jsonable",
            "check_save_dir"]
 
@@ -293,6 +291,8 @@ def check_save_dir(save_dir: str | os.PathLike | None) -> Path | None:
 
 
 def _version() -> str:
+    from . import __version__
+
     return __version__
 
 

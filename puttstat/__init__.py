@@ -23,4 +23,12 @@ Design notes: ``docs/puttstat.md``.
 Old names kept for one release, each warning (``DeprecationWarning``) and naming the new one:
 :mod:`puttstat.optimisers` (now :mod:`~puttstat.optimiser_comparison`).
 """
-__version__ = "0.1.0"
+
+
+def __getattr__(name: str):
+    """``__version__``: the toolkit's installed version (one source, read on first use)."""
+    if name == "__version__":
+        from swarmfit._version import distribution_version
+
+        return distribution_version()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

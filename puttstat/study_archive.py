@@ -34,8 +34,6 @@ import numpy as np
 
 from swarmfit.errors import UserInputError
 
-from . import __version__
-
 __all__ = ["REPORT_DRAWS", "TRIALS_FILE", "RUN_FILE", "trial_arrays", "write_trial_arrays",
            "read_trial_arrays", "run_metadata", "check_trial_rows"]
 
@@ -156,6 +154,8 @@ def run_metadata(settings: dict, timings: dict | None = None) -> dict:
     >>> m["settings"]["seed"], "puttstat" in m["versions"], "cpus" in m["machine"]
     (3, True, True)
     """
+    from . import __version__
+
     return {
         "versions": {"puttstat": __version__, **_versions()},
         "settings": dict(settings),

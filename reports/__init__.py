@@ -18,11 +18,8 @@ Examples
 """
 from __future__ import annotations
 
-#: set before the submodules are imported: reports.html stamps it into every page
-__version__ = "0.1.0"
-
-import os  # noqa: E402
-from pathlib import Path  # noqa: E402
+import os
+from pathlib import Path
 
 from .document import Document, Figure, Note, Paragraph, Section, Table
 from .html import render_html, write_html
@@ -30,6 +27,20 @@ from .pdf import render_pdf, write_pdf
 
 __all__ = ["Document", "Section", "Paragraph", "Table", "Figure", "Note", "render_html",
            "render_pdf", "write_html", "write_pdf", "write_report", "FORMATS"]
+
+
+def __getattr__(name: str):
+    """``__version__``: the toolkit's installed version (one source: ``pyproject.toml``, read from the
+    metadata on first use; reports imports nothing of ours, so it reads the metadata itself)."""
+    if name == "__version__":
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            return version("swarmfit-toolkit")
+        except PackageNotFoundError:
+            return "0+unknown"
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 #: output formats by file extension
 FORMATS = {".html": "html", ".htm": "html", ".pdf": "pdf"}

@@ -17,7 +17,6 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from . import __version__
 from ._files import write_bytes_atomic
 from .document import Document, Figure, Note, Paragraph, Section, Table, format_cell, slug
 
@@ -113,6 +112,8 @@ def render_html(doc: Document) -> str:
     toc: list = []
     body = _blocks_html(doc.sections, 1, _Numbering(), toc)
     meta = [(str(k), format_cell(v)) for k, v in dict(doc.metadata).items()]
+    from . import __version__
+
     template = _environment().get_template("document.html.j2")
     return template.render(doc=doc, meta=meta, toc=Markup(_toc_html(toc)), body=Markup(body),
                            version=__version__)

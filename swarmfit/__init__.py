@@ -41,7 +41,6 @@ from __future__ import annotations
 import importlib
 
 __all__ = ["minimize", "Problem", "as_problem", "Result", "UserInputError", "ObjectiveError", "repeat", "Execution"]
-__version__ = "0.1.0"
 
 #: public name -> the module defining it, imported on first access so that ``import swarmfit``
 #: (and every command's ``--help``/``--version``) does not pull in numpy, pandas or emcee
@@ -51,6 +50,10 @@ _LAZY = {"minimize": ".api", "Problem": ".problem", "as_problem": ".problem", "R
 
 
 def __getattr__(name: str):
+    if name == "__version__":  # from the installed metadata, read on first use (swarmfit._version)
+        from ._version import distribution_version
+
+        return distribution_version()
     if name not in _LAZY:
         raise AttributeError(f"module 'swarmfit' has no attribute {name!r}")
     value = getattr(importlib.import_module(_LAZY[name], __name__), name)

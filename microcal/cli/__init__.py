@@ -12,9 +12,8 @@ from __future__ import annotations
 import sys
 from typing import Sequence
 
+from swarmfit._version import distribution_version
 from swarmfit.cli.framework import CommandLine, Parser
-
-from .. import __version__
 
 __all__ = ["COMMAND_MODULES", "CLI", "build_parser", "main"]
 
@@ -24,7 +23,7 @@ COMMAND_MODULES = ("focus", "colour", "match", "points", "distortion", "calibrat
 CLI = CommandLine(prog="microcal", description="Digital-microscope calibration after the PSO "
                   "microscope paper: height from focus, colour correction, template matching "
                   "and stitching, point-cloud registration, lens distortion, camera calibration.",
-                  package=__name__, modules=COMMAND_MODULES, version=__version__)
+                  package=__name__, modules=COMMAND_MODULES, version=distribution_version)
 
 
 def build_parser(only: str | None = None) -> Parser:

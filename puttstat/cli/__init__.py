@@ -14,9 +14,8 @@ from __future__ import annotations
 import sys
 from typing import Sequence
 
+from swarmfit._version import distribution_version
 from swarmfit.cli.framework import CommandLine, Parser
-
-from .. import __version__
 
 __all__ = ["COMMAND_MODULES", "FLAGS", "CLI", "build_parser", "main"]
 
@@ -32,7 +31,7 @@ FLAGS = {"components": "--components", "max_components": "--max-components", "fp
 
 CLI = CommandLine(prog="puttstat", description="Golf putting: detection, stroke fits, optimiser and "
                   "model comparison, player signatures and attribution.",
-                  package=__name__, modules=COMMAND_MODULES, version=__version__, flags=FLAGS)
+                  package=__name__, modules=COMMAND_MODULES, version=distribution_version, flags=FLAGS)
 
 
 def build_parser(only: str | None = None) -> Parser:

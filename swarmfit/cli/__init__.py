@@ -12,7 +12,8 @@ from __future__ import annotations
 import sys
 from typing import Sequence
 
-from .. import __version__
+from swarmfit._version import distribution_version
+
 from .framework import CommandLine, Parser
 
 __all__ = ["COMMAND_MODULES", "CLI", "build_parser", "main"]
@@ -21,7 +22,7 @@ __all__ = ["COMMAND_MODULES", "CLI", "build_parser", "main"]
 COMMAND_MODULES = ("methods", "demo", "bench")
 
 CLI = CommandLine(prog="swarmfit", description="Swarm and classical optimisers, repeated-run studies.",
-                  package=__name__, modules=COMMAND_MODULES, version=__version__)
+                  package=__name__, modules=COMMAND_MODULES, version=distribution_version)
 
 
 def build_parser(only: str | None = None) -> Parser:

@@ -38,7 +38,7 @@ import time
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping, NoReturn, Sequence
+from typing import Callable, Mapping, NoReturn, Sequence
 
 from ..io import check_writable
 from ..outputs import check_apart, claim_folder
@@ -435,6 +435,20 @@ def guard_paths(args: argparse.Namespace) -> None:
 _NO_COMMANDS = ""
 
 
+class _LazyVersion(argparse.Action):
+    """``--version``: prints ``PROG VERSION`` and exits, the version computed only then."""
+
+    def __init__(self, option_strings, version, dest=argparse.SUPPRESS, default=argparse.SUPPRESS,
+                 help="show the program's version number and exit"):
+        super().__init__(option_strings=option_strings, dest=dest, default=default, nargs=0, help=help)
+        self.version = version
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        version = self.version() if callable(self.version) else self.version
+        print(f"{parser.prog} {version}")   # on stdout, as argparse's own version action
+        parser.exit()
+
+
 @dataclass(frozen=True)
 class CommandLine:
     """One command-line tool: its name, description, command modules and version.
@@ -449,8 +463,9 @@ class CommandLine:
         Package holding the command modules (``puttstat.cli``).
     modules : sequence of str
         Command modules in the order ``--help`` lists their commands; missing ones are skipped.
-    version : str
-        What ``PROG --version`` prints after the name.
+    version : str or callable
+        What ``PROG --version`` prints after the name, or a function giving it (called only when
+        ``--version`` is asked: :func:`swarmfit._version.distribution_version` reads metadata).
     flags : Mapping[str, str], optional
         The tool's one mapping from a library parameter to its flag (``{"trial": "--trial"}``),
         beside :data:`EXECUTION_FLAGS`: a library error about that parameter
@@ -469,7 +484,7 @@ class CommandLine:
     description: str
     package: str
     modules: Sequence[str]
-    version: str
+    version: str | Callable[[], str]
     flags: Mapping[str, str] = field(default_factory=dict, hash=False)
 
     @property
@@ -500,7 +515,7 @@ class CommandLine:
 
     def _build(self, only: str | None) -> tuple[Parser, set[str]]:
         parser = Parser(prog=self.prog, description=self.description)
-        parser.add_argument("--version", action="version", version=f"{self.prog} {self.version}")
+        parser.add_argument("--version", action=_LazyVersion, version=self.version)
         sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
         for name in self.modules:
             if only is None or name == only:
