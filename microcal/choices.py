@@ -15,13 +15,15 @@ from __future__ import annotations
 
 from typing import Any, Callable, Iterable, Mapping
 
-__all__ = ["check_choice", "choose", "COLOUR_METHODS", "COLOUR_ENCODINGS", "FOCUS_MEASURES",
+__all__ = ["check_choice", "choose", "COLOUR_METHODS", "COLOUR_MODELS", "COLOUR_ENCODINGS", "FOCUS_MEASURES",
            "STACK_DEFAULT_MEASURE", "CALIBRATION_METHODS", "IMAGE_CHANNELS", "MATCH_METHODS", "MATCH_DEFAULT_METHOD",
            "POINTS_METHODS", "DISTORTION_METHODS",
            "CAMERA_TARGETS", "CAMERA_FIX"]
 
 #: colour-correction fits (:mod:`microcal.colour`)
-COLOUR_METHODS = ("trimmed", "pinv", "pso")
+COLOUR_METHODS = ("trimmed", "pinv", "pso", "ciede2000")
+#: colour-correction models (:mod:`microcal.colourmodels`) and ``auto`` (chosen by leaving one patch out)
+COLOUR_MODELS = ("3x3", "rp2", "rp3", "cheung5", "cheung7", "cheung8", "cheung10", "cheung11", "auto")
 #: how patch values are encoded (:mod:`microcal.colour`)
 COLOUR_ENCODINGS = ("srgb8", "srgb16", "srgb", "gamma2.2-8", "linear")
 #: focus measures (:mod:`microcal.focus.stack`)
@@ -78,7 +80,7 @@ def check_choice(value: Any, choices: Iterable[str], parameter: str, *, also: It
     >>> check_choice("newton", COLOUR_METHODS, "method")
     Traceback (most recent call last):
     ...
-    swarmfit.errors.UserInputError: method: unknown 'newton'; expected one of trimmed, pinv, pso
+    swarmfit.errors.UserInputError: method: unknown 'newton'; expected one of trimmed, pinv, pso, ciede2000
     """
     choices, also = tuple(choices), tuple(also)
     if isinstance(value, str) and (value in choices or any(value.startswith(p.split("<")[0]) for p in also)):

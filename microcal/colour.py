@@ -59,12 +59,14 @@ from swarmfit.rng import spawn_seeds
 
 from .aliases import renamed
 from .choices import COLOUR_ENCODINGS, choose
+from .colourmodels import choose_model, fit_ciede2000, loo_delta_e, terms
 from .repeats import execution_of, repeat_options
 
 __all__ = ["ENCODINGS", "METHODS", "GAMMA", "RANK_RTOL", "CONDITION_RTOL", "COLORCHECKER_NAMES", "CCMFit", "table5",
            "read_patches", "patch_key", "check_patches", "check_colour_rank", "check_duplicates", "linearise",
            "encode", "encode_as", "srgb_decode", "srgb_encode", "linear_to_lab", "delta_e00", "fit_colour",
-           "repeat_colour", "polish", "check_against_closed_form", "colour_metrics", "mean_delta_e", "ccm_problem",
+           "repeat_colour",
+           "predict", "polish", "check_against_closed_form", "colour_metrics", "mean_delta_e", "ccm_problem",
            "apply_ccm", "ENCODING_SCALE", "TABLE6", "TABLE8"]
 
 __getattr__ = renamed(__name__, {"fit_ccm": "fit_colour"})
@@ -562,7 +564,11 @@ class CCMFit:
         The paper's loss over the kept patches (sum of squared linear errors).
     method : str
     info : dict
-        ``nfev``, ``time_s`` and the optimiser's result for PSO.
+        ``nfev``, ``time_s`` and the optimiser's result for PSO; ``loo_delta_e00`` (the
+        leave-one-patch-out mean CIEDE2000 over the kept patches) from :func:`fit_colour`,
+        ``models`` (every candidate's) with ``model="auto"``.
+    model : str
+        The model (:data:`microcal.colourmodels.MODELS`); ``ccm`` is ``3 x T`` for its ``T`` terms.
     """
 
     ccm: np.ndarray
@@ -570,6 +576,7 @@ class CCMFit:
     loss: float
     method: str
     info: dict = field(default_factory=dict)
+    model: str = "3x3"
 
 
 def _pinv(M: np.ndarray, R: np.ndarray) -> np.ndarray:
@@ -577,7 +584,8 @@ def _pinv(M: np.ndarray, R: np.ndarray) -> np.ndarray:
 
 
 def _trimmed(M: np.ndarray, R: np.ndarray, k: int) -> tuple[np.ndarray, list[int], float]:
-    """Best subset of ``n - k`` patches, all subsets at once (rank-k updates of the normal equations)."""
+    """Best subset of ``n - k`` patches, all subsets at once (rank-k updates of the normal equations);
+    ``M`` may be any model's terms (``n x T``)."""
     n = M.shape[0]
     if k == 0:
         C = _pinv(M, R)
@@ -593,7 +601,7 @@ def _trimmed(M: np.ndarray, R: np.ndarray, k: int) -> tuple[np.ndarray, list[int
     Gs = G[None] - np.einsum("ski,skj->sij", MD, MD)
     Bs = B[None] - np.einsum("ski,skj->sij", MD, RD)
     with np.errstate(all="ignore"):
-        X = np.linalg.solve(Gs + 1e-15 * np.eye(3), Bs)  # X = C^T for each subset
+        X = np.linalg.solve(Gs + 1e-15 * np.eye(M.shape[1]), Bs)  # X = C^T for each subset
     sse = (np.sum(R * R) - np.einsum("ski,ski->s", RD, RD)) - np.einsum("sij,sij->s", Bs, X)
     sse = np.where(np.isfinite(sse), sse, np.inf)
     best = int(np.argmin(sse))
@@ -642,17 +650,24 @@ def ccm_problem(M: np.ndarray, R: np.ndarray, k: int = 0, bound: float = 2.5) ->
     return Problem(fun=fun, bounds=[(-bound, bound)] * 9, names=names, name=f"ccm-k{k}")
 
 
-def fit_colour(M: np.ndarray, R: np.ndarray, method: str = "trimmed", outliers: int = 0, *, seed=None,
-               options: dict | None = None, max_iter: int = 5000, where: str = "patches") -> CCMFit:
-    """Fit the colour-correction matrix.
+def fit_colour(M: np.ndarray, R: np.ndarray, method: str = "trimmed", outliers: int = 0, *, model: str = "3x3",
+               seed=None, options: dict | None = None, max_iter: int = 5000, where: str = "patches") -> CCMFit:
+    """Fit a colour-correction model: the 3x3 matrix (default) or another model's ``3 x T`` matrix.
 
     Parameters
     ----------
     M, R : ndarray, shape (n, 3)
         Linear measured and reference values.
-    method : {"trimmed", "pinv", "pso"}
+    method : {"trimmed", "pinv", "pso", "ciede2000"}
+        ``ciede2000``: the matrix minimising the mean CIEDE2000 over the kept patches, started
+        from least squares on them (:func:`microcal.colourmodels.fit_ciede2000`).
     outliers : int
         Patches that may be dropped (0..5 as in the paper; ``pinv`` takes none).
+    model : str
+        One of :data:`microcal.choices.COLOUR_MODELS`; ``"auto"`` takes the model (and, for
+        ``ciede2000``, the least-squares or the CIEDE2000 fit) with the lowest leave-one-patch-out
+        mean CIEDE2000 over the kept patches (outliers are those of the 3x3 trimmed fit).
+        ``pso`` searches the 3x3 matrix only.
     seed : int or Generator, optional
         For PSO.
     options : dict, optional
@@ -665,32 +680,104 @@ def fit_colour(M: np.ndarray, R: np.ndarray, method: str = "trimmed", outliers: 
     Returns
     -------
     CCMFit
+        ``info['loo_delta_e00']``: the leave-one-patch-out mean CIEDE2000 of the model and fit on
+        the kept patches (for ``pso``, of least squares on them, which its polish ends at).
 
     Raises
     ------
     UserInputError
-        A bad method or outlier count, or patches kept that span fewer than three colour
-        dimensions (:func:`check_colour_rank`).
+        A bad method, model or outlier count, or patches kept that span fewer than three colour
+        dimensions (:func:`check_colour_rank`) or too few for the model's terms.
 
     Examples
     --------
     >>> m, r = table5()
     >>> fit_colour(m, r, "trimmed", 1).dropped
     [15]
+    >>> fit = fit_colour(m, r, model="rp2")
+    >>> fit.ccm.shape, bool(fit.info["loo_delta_e00"] > 0)
+    ((3, 6), True)
     """
+    from .choices import COLOUR_MODELS, check_choice
+
     M = np.asarray(M, float)
     R = np.asarray(R, float)
     k = int(outliers)
     fitter = choose(METHODS, method)
+    check_choice(model, COLOUR_MODELS, "model")
     if not 0 <= k <= M.shape[0] - 4:
         raise UserInputError(f"--outliers: {k} of {M.shape[0]} patches leaves fewer than 4")
     if method == "pinv" and k:
         raise UserInputError("--outliers: the pseudo-inverse drops no patches (use --method trimmed or pso)")
-    fit = fitter(M, R, k, method, seed=seed, options=options, max_iter=max_iter)
+    if method == "pso" and model != "3x3":
+        raise UserInputError(f"--model {model}: pso searches the 3x3 matrix only (use --method trimmed or ciede2000)")
+    if model == "auto":
+        return _fit_auto(M, R, method, k, where)
+    X = _model_terms(M, model, k, where)
+    fit = fitter(X, R, k, method, seed=seed, options=options, max_iter=max_iter)
+    fit.model = model
     if fit.dropped:
         kept = np.setdiff1d(np.arange(M.shape[0]), fit.dropped)
         check_colour_rank(M[kept], f"{where}: the {kept.size} patches kept (with {k} outliers dropped)")
+    kept = np.setdiff1d(np.arange(M.shape[0]), fit.dropped)
+    objective = "ciede2000" if method == "ciede2000" else "least-squares"
+    fit.info["loo_delta_e00"] = loo_delta_e(M[kept], R[kept], model, objective)
     return fit
+
+
+def _model_terms(M: np.ndarray, model: str, k: int, where: str) -> np.ndarray:
+    """The model's terms of the measured patches, refused when the patches cannot determine them."""
+    X = terms(M, model)
+    T = X.shape[1]
+    if M.shape[0] - k < T + 1:
+        raise UserInputError(f"{where}: {M.shape[0] - k} patches (after {k} outliers) are too few for model "
+                             f"{model}'s {T} terms (needs at least {T + 1})")
+    s = np.linalg.svd(X, compute_uv=False)
+    if T > 3 and s[-1] <= RANK_RTOL * s[0]:
+        raise UserInputError(f"{where}: the patches do not determine model {model}'s {T} terms (its terms of "
+                             f"these colours are linearly dependent); use a smaller model")
+    return X
+
+
+def _fit_auto(M: np.ndarray, R: np.ndarray, method: str, k: int, where: str) -> CCMFit:
+    """``model="auto"``: outliers by the 3x3, then the model (and fit) with the lowest leave-one-out CIEDE2000."""
+    dropped = _trimmed(M, R, k)[1] if k else []
+    kept = np.setdiff1d(np.arange(M.shape[0]), dropped)
+    best, table = choose_model(M[kept], R[kept], where=where)
+    for row in table:
+        row["fit"] = "least-squares"
+    if method == "ciede2000":                      # the CIEDE2000 fit of the three best, kept where it predicts better
+        ranked = sorted((r for r in table if np.isfinite(r["loo_delta_e00"])), key=lambda r: r["loo_delta_e00"])
+        table += [{"model": r["model"], "terms": r["terms"], "fit": "ciede2000",
+                   "loo_delta_e00": loo_delta_e(M[kept], R[kept], r["model"], "ciede2000")} for r in ranked[:3]]
+    choice = min((r for r in table if np.isfinite(r["loo_delta_e00"])), key=lambda r: r["loo_delta_e00"])
+    fit_method = "ciede2000" if choice["fit"] == "ciede2000" else ("trimmed" if method == "ciede2000" else method)
+    fit = fit_colour(M, R, fit_method, k, model=choice["model"], where=where)
+    fit.info["models"] = table
+    return fit
+
+
+def predict(ccm: np.ndarray, M: np.ndarray, model: str = "3x3") -> np.ndarray:
+    """Corrected linear colours: ``ccm @ terms(rgb)``.
+
+    Parameters
+    ----------
+    ccm : ndarray, shape (3, T)
+    M : ndarray, shape (..., 3)
+        Linear measured colours.
+    model : str
+        The model ``ccm`` belongs to.
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+
+    Examples
+    --------
+    >>> predict(np.eye(3), np.array([[0.1, 0.2, 0.3]])).tolist()
+    [[0.1, 0.2, 0.3]]
+    """
+    return terms(M, model) @ np.asarray(ccm, float).T
 
 
 def _fit_closed(M, R, k, method, *, seed, options, max_iter) -> CCMFit:
@@ -700,6 +787,18 @@ def _fit_closed(M, R, k, method, *, seed, options, max_iter) -> CCMFit:
     start = time.perf_counter()
     C, dropped, loss = _trimmed(M, R, k)
     return CCMFit(C, dropped, loss, method, {"time_s": time.perf_counter() - start})
+
+
+def _fit_de(X, R, k, method, *, seed, options, max_iter) -> CCMFit:
+    """``ciede2000``: the trimmed least-squares fit's kept patches, then the mean CIEDE2000 minimised from it."""
+    import time
+
+    start = time.perf_counter()
+    C0, dropped, _ = _trimmed(X, R, k)
+    kept = np.setdiff1d(np.arange(X.shape[0]), dropped)
+    C, info = fit_ciede2000(X[kept], R[kept], C0)
+    loss = float(np.sum((X[kept] @ C.T - R[kept]) ** 2))
+    return CCMFit(C, dropped, loss, method, {**info, "time_s": time.perf_counter() - start})
 
 
 def _fit_pso(M, R, k, method, *, seed, options, max_iter) -> CCMFit:
@@ -800,7 +899,7 @@ def check_against_closed_form(fit: CCMFit, M: np.ndarray, R: np.ndarray, k: int 
 
 #: the fits, name -> ``fn(M, R, k, method, *, seed, options, max_iter) -> CCMFit``; the names are
 #: :data:`microcal.choices.COLOUR_METHODS`
-METHODS = {"trimmed": _fit_closed, "pinv": _fit_closed, "pso": _fit_pso}
+METHODS = {"trimmed": _fit_closed, "pinv": _fit_closed, "pso": _fit_pso, "ciede2000": _fit_de}
 
 
 def _from_search(res, M, R, k, method) -> CCMFit:
@@ -816,15 +915,15 @@ def _from_search(res, M, R, k, method) -> CCMFit:
 
 def repeat_colour(M: np.ndarray, R: np.ndarray, method: str = "trimmed", outliers: int = 0, runs: int = 10, *,
                   seed: int = 0, where: str = "patches", execution: Execution | None = None,
-                  checkpoint: Any = None) -> list[CCMFit]:
+                  checkpoint: Any = None, model: str = "3x3") -> list[CCMFit]:
     """The fit repeated over ``runs`` derived seeds: PSO through :func:`swarmfit.repeat` (the
     problem sent as a :class:`swarmfit.study.ProblemSpec`, built where the runs go), the closed
     forms once per seed (the same fit, timed anew).
 
     Parameters
     ----------
-    M, R, method, outliers, where
-        As :func:`fit_colour`.
+    M, R, method, outliers, where, model
+        As :func:`fit_colour` (``pso`` takes the 3x3 model only).
     runs : int
     seed : int
         Study seed (run seeds derive from it, :func:`swarmfit.rng.spawn_seeds`).
@@ -851,10 +950,12 @@ def repeat_colour(M: np.ndarray, R: np.ndarray, method: str = "trimmed", outlier
     choose(METHODS, method)
     seeds = spawn_seeds(seed, runs)
     if method != "pso":
-        fits = [fit_colour(M, R, method, outliers, where=where) for _ in seeds]
+        fits = [fit_colour(M, R, method, outliers, model=model, where=where) for _ in seeds]
         for f, s in zip(fits, seeds):
             f.info["seed"] = int(s)
         return fits
+    if model != "3x3":
+        raise UserInputError(f"--model {model}: pso searches the 3x3 matrix only (use --method trimmed or ciede2000)")
     spec = ProblemSpec("ccm", ccm_problem, {"M": M, "R": R, "k": outliers})
     study = repeat("pso", spec, runs=runs, seed=seed, options={"preset": "microscope-colour", "max_iter": 5000},
                    keep_traces=False, checkpoint=checkpoint, **repeat_options(execution))
@@ -862,19 +963,24 @@ def repeat_colour(M: np.ndarray, R: np.ndarray, method: str = "trimmed", outlier
     for row in study.table.itertuples():
         fit = _from_search(row, M, R, outliers, "pso")
         fit.info["seed"] = int(row.seed)
-        fits.append(check_against_closed_form(polish(fit, M, R, outliers), M, R, outliers))
+        fit = check_against_closed_form(polish(fit, M, R, outliers), M, R, outliers)
+        kept = np.setdiff1d(np.arange(M.shape[0]), fit.dropped)
+        fit.info["loo_delta_e00"] = loo_delta_e(M[kept], R[kept], "3x3")
+        fits.append(fit)
     return fits
 
 
 # ----------------------------------------------------------------------- metrics
-def colour_metrics(ccm: np.ndarray, M: np.ndarray, R: np.ndarray) -> dict:
+def colour_metrics(ccm: np.ndarray, M: np.ndarray, R: np.ndarray, model: str = "3x3") -> dict:
     """The paper's total absolute 0-255 error and CIEDE2000 per patch, over every patch.
 
     Parameters
     ----------
-    ccm : ndarray, shape (3, 3)
+    ccm : ndarray, shape (3, T)
     M, R : ndarray, shape (n, 3)
         Linear measured and reference values.
+    model : str
+        The model ``ccm`` belongs to (:data:`microcal.colourmodels.MODELS`).
 
     Returns
     -------
@@ -887,10 +993,11 @@ def colour_metrics(ccm: np.ndarray, M: np.ndarray, R: np.ndarray) -> dict:
     >>> round(colour_metrics(np.eye(3), r, r)["total_abs_error_255"], 6)
     0.0
     """
-    corrected = encode(np.asarray(M, float) @ np.asarray(ccm, float).T)
+    linear = predict(ccm, np.asarray(M, float), model)
+    corrected = encode(linear)
     reference = encode(R)
     abs_err = np.abs(255.0 * corrected - 255.0 * reference).sum(axis=1)
-    de = delta_e00(np.asarray(R, float), np.asarray(M, float) @ np.asarray(ccm, float).T)
+    de = delta_e00(np.asarray(R, float), linear)
     return {"total_abs_error_255": float(abs_err.sum()), "abs_error_255": abs_err, "delta_e00": de}
 
 
@@ -922,7 +1029,7 @@ def mean_delta_e(ccms: np.ndarray, M: np.ndarray, R: np.ndarray) -> np.ndarray:
     return delta_e00(ref, corrected).mean(axis=1)
 
 
-def apply_ccm(image: np.ndarray, ccm: np.ndarray, encoding: str = "srgb8") -> np.ndarray:
+def apply_ccm(image: np.ndarray, ccm: np.ndarray, encoding: str = "srgb8", model: str = "3x3") -> np.ndarray:
     """Apply a CCM to an 8- or 16-bit (or float) image, in the encoding it was fitted in.
 
     ``srgb8``, ``srgb16``, ``srgb`` (the sRGB curve) and ``gamma2.2-8`` (power 2.2): pixel values
@@ -932,9 +1039,11 @@ def apply_ccm(image: np.ndarray, ccm: np.ndarray, encoding: str = "srgb8") -> np
     Parameters
     ----------
     image : ndarray, shape (h, w, 3|4)
-    ccm : ndarray, shape (3, 3)
+    ccm : ndarray, shape (3, T)
     encoding : str
         One of :data:`ENCODINGS`.
+    model : str
+        The model ``ccm`` belongs to (:data:`microcal.colourmodels.MODELS`).
 
     Returns
     -------
@@ -955,7 +1064,7 @@ def apply_ccm(image: np.ndarray, ccm: np.ndarray, encoding: str = "srgb8") -> np
     rgb = img[..., :3].astype(float) / top
     curve = {"linear": None, "gamma2.2-8": "gamma2.2"}.get(encoding, "srgb")
     lin = rgb if curve is None else (rgb ** GAMMA if curve == "gamma2.2" else srgb_decode(rgb))
-    out = np.clip(lin @ np.asarray(ccm, float).T, 0.0, 1.0)
+    out = np.clip(predict(ccm, lin, model), 0.0, 1.0)
     if curve is not None:
         out = encode(out, curve)
     result = img.copy()

@@ -382,7 +382,7 @@ def _ccm_table(r: dict) -> pd.DataFrame:
     ccm = np.asarray(r["ccm"], float)
     rows = []
     for i, out in enumerate("RGB"):
-        for j, inp in enumerate("rgb"):
+        for j, inp in enumerate(r.get("terms", "rgb")):    # a model beside the 3x3 has more terms
             row = {"entry": f"{out} from {inp}", "value": ccm[i, j]}
             for key in ("posterior", "bootstrap"):
                 if isinstance(r.get(key), dict) and "ccm_lo" in r[key]:
@@ -419,8 +419,9 @@ def _colour_section(items: list[Saved]) -> list:
         has = [k for k in ("posterior", "bootstrap") if isinstance(r.get(k), dict)]
         why = f" with 90% intervals from the {' and the '.join(has)}" if has else \
             " (no intervals saved: run microcal colour --posterior)"
-        blocks.append(Table(_ccm_table(r), f"{s.label}: the 3x3 colour-correction matrix (output channel from "
-                                           f"input channel, linear RGB){why}, from {_source(s)}."))
+        shape = "3x3" if r.get("model", "3x3") == "3x3" else f"{r['model']} ({len(r['terms'])} terms)"
+        blocks.append(Table(_ccm_table(r), f"{s.label}: the {shape} colour-correction matrix (output channel from "
+                                           f"input channel or term, linear RGB){why}, from {_source(s)}."))
     if rows:
         blocks.insert(0, Table(pd.DataFrame(rows), "Colour-correction fits: method, dropped patches, total "
                                "absolute error on the 0-255 scale (the paper's Tables 6 and 8 measure) and "

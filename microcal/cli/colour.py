@@ -22,7 +22,7 @@ from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
 from swarmfit.io import check_writable, read_json, write_json_atomic
 
-from ..choices import COLOUR_ENCODINGS, COLOUR_METHODS
+from ..choices import COLOUR_ENCODINGS, COLOUR_METHODS, COLOUR_MODELS
 from .runs import add_runs_options, run_options
 
 if TYPE_CHECKING:  # annotations only
@@ -49,13 +49,19 @@ def register(subparsers) -> None:
                                           "numbered or named, the ColorChecker's names standing for its "
                                           "numbers; microscope paper, section 5, Tables 5-8).",
                               epilog=examples("microcal colour measured.csv reference.csv --outliers 1 -o ccm.json",
+                                              "microcal colour measured.csv reference.csv --model auto --method "
+                                              "ciede2000 --json",
                                               "microcal colour measured.csv reference.csv --outliers 1 --method pso "
                                               "--runs 3 --seed 2 --json --save results"))
     p.add_argument("measured", metavar="MEASURED.csv")
     p.add_argument("reference", metavar="REFERENCE.csv")
     p.add_argument("--outliers", type=int, default=0, metavar="K", help="patches that may be dropped (default 0)")
     p.add_argument("--method", default="trimmed", choices=COLOUR_METHODS,
-                   help="trimmed (exact best subset, default), pinv (Table 6), pso (Table 7 settings)")
+                   help="trimmed (exact best subset, default), pinv (Table 6), pso (Table 7 settings), ciede2000 "
+                        "(mean CIEDE2000 minimised from least squares)")
+    p.add_argument("--model", default="3x3", choices=COLOUR_MODELS,
+                   help="3x3 (default), rp2/rp3 (root-polynomial, Finlayson 2015), cheung5..cheung11 (Cheung 2004 "
+                        "terms), auto (lowest leave-one-patch-out CIEDE2000)")
     p.add_argument("--encoding", default="srgb8", choices=COLOUR_ENCODINGS,
                    help="srgb8, srgb16, srgb: 0-255, 0-65535, 0-1 values through the IEC 61966-2-1 sRGB curve "
                         "(default srgb8); gamma2.2-8: the paper's (v/255)^2.2; linear: linear values as given "
@@ -91,10 +97,13 @@ def _result_json(fit: col.CCMFit, patch: np.ndarray, M, R) -> dict:
     import numpy as np
 
     from .. import colour as col
+    from ..colourmodels import TERM_NAMES
 
-    metrics = col.colour_metrics(fit.ccm, M, R)
+    metrics = col.colour_metrics(fit.ccm, M, R, fit.model)
     de = metrics["delta_e00"]
-    return {"ccm": np.asarray(fit.ccm).tolist(), "method": fit.method,
+    extra = {"models": fit.info["models"]} if "models" in fit.info else {}
+    return {"ccm": np.asarray(fit.ccm).tolist(), "method": fit.method, "model": fit.model,
+            "terms": TERM_NAMES[fit.model], "loo_delta_e00": float(fit.info["loo_delta_e00"]), **extra,
             "outliers": [_label(patch[i]) for i in sorted(fit.dropped)],
             "total_abs_error_255": metrics["total_abs_error_255"],
             "delta_e00": {"mean": float(np.mean(de)), "max": float(np.max(de))},
@@ -110,14 +119,13 @@ def _label(p) -> int | str:
 
 def _patch_table(patches: list[dict], fit: col.CCMFit, M: np.ndarray, R: np.ndarray) -> pd.DataFrame:
     """Per patch: errors, whether dropped, and measured / corrected / reference display RGB (0-1, sRGB)."""
-    import numpy as np
     import pandas as pd
 
     from .. import colour as col
 
     frame = pd.DataFrame(patches)
     frame["dropped"] = [i in set(fit.dropped) for i in range(len(frame))]
-    for role, lin in (("measured", M), ("corrected", M @ np.asarray(fit.ccm).T), ("reference", R)):
+    for role, lin in (("measured", M), ("corrected", col.predict(fit.ccm, M, fit.model)), ("reference", R)):
         shown = col.encode(lin, "srgb")
         for k, c in enumerate("rgb"):
             frame[f"{role}_{c}"] = shown[:, k]
@@ -132,7 +140,8 @@ def _runs(args, M, R, patch) -> tuple[col.CCMFit, list[dict]]:
     from .. import colour as col
 
     if args.method != "pso":
-        fits = col.repeat_colour(M, R, args.method, args.outliers, args.runs, seed=args.seed, where=args.measured)
+        fits = col.repeat_colour(M, R, args.method, args.outliers, args.runs, seed=args.seed, where=args.measured,
+                                 model=args.model)
     else:
         with run_options(args, "colour", inputs={"measured": args.measured, "reference": args.reference},
                          settings={"method": args.method, "outliers": args.outliers, "encoding": args.encoding,
@@ -141,7 +150,7 @@ def _runs(args, M, R, patch) -> tuple[col.CCMFit, list[dict]]:
                                      where=args.measured, **runner.keywords())
     rows = []
     for f in fits:
-        m = col.colour_metrics(f.ccm, M, R)
+        m = col.colour_metrics(f.ccm, M, R, f.model)
         rows.append({"seed": f.info["seed"], "loss": float(f.loss), "total_abs_error_255": m["total_abs_error_255"],
                      "delta_e00_mean": float(np.mean(m["delta_e00"])),
                      "outliers": " ".join(str(_label(patch[i])) for i in f.dropped),
@@ -170,6 +179,8 @@ def run_colour(args) -> int:
 
     if args.runs is not None and args.runs < 1:
         raise UserInputError(f"--runs: expected a positive number of runs, got {args.runs}")
+    if args.posterior and args.model != "3x3":
+        raise UserInputError(f"--posterior: the posterior is of the 3x3 matrix; drop --model {args.model}")
     if args.output:
         check_writable(args.output)
     check_distinct_files([args.measured, args.reference], "the measured and the reference patch table")
@@ -181,7 +192,8 @@ def run_colour(args) -> int:
         if args.runs:
             fit, runs = _runs(args, M, R, patch)
         else:
-            fit, runs = col.fit_colour(M, R, args.method, args.outliers, seed=args.seed, where=args.measured), None
+            fit, runs = col.fit_colour(M, R, args.method, args.outliers, model=args.model, seed=args.seed,
+                                       where=args.measured), None
     if fit.info.get("warning"):
         note(args, "warning: " + fit.info["warning"])
     out = _result_json(fit, patch, M, R)
@@ -201,36 +213,44 @@ def run_colour(args) -> int:
         if runs:
             tables["runs"] = pd.DataFrame(runs)
         save_task(args.save, "colour", result=out, inputs={"measured": args.measured, "reference": args.reference},
-                  settings={"method": args.method, "outliers": args.outliers, "encoding": args.encoding,
-                            "posterior": bool(args.posterior), "likelihood": args.likelihood,
+                  settings={"method": args.method, "model": args.model, "outliers": args.outliers,
+                            "encoding": args.encoding, "posterior": bool(args.posterior), "likelihood": args.likelihood,
                             "runs": args.runs},
                   seed=args.seed, tables=tables, command=args.command_line)
     if args.json:
         print(json.dumps(out))
     else:
         rows = "\n".join("  " + "  ".join(f"{v:8.4f}" for v in row) for row in out["ccm"])
-        print(f"CCM ({fit.method}, {args.outliers} outliers allowed; dropped {out['outliers'] or 'none'}):\n{rows}\n"
-              f"total abs error (0-255): {out['total_abs_error_255']:.1f}; CIEDE2000 mean "
-              f"{out['delta_e00']['mean']:.2f}, max {out['delta_e00']['max']:.2f}")
+        model = "" if fit.model == "3x3" else f", model {fit.model}: {' '.join(out['terms'])}"
+        print(f"CCM ({fit.method}{model}, {args.outliers} outliers allowed; dropped {out['outliers'] or 'none'}):\n"
+              f"{rows}\ntotal abs error (0-255): {out['total_abs_error_255']:.1f}; CIEDE2000 mean "
+              f"{out['delta_e00']['mean']:.2f}, max {out['delta_e00']['max']:.2f}; leaving one patch out "
+              f"{out['loo_delta_e00']:.2f}")
     return 0
 
 
-def _read_ccm(path: str) -> tuple[np.ndarray, str]:
+def _read_ccm(path: str) -> tuple[np.ndarray, str, str]:
     import numpy as np
 
     from .. import colour as col
+    from ..colourmodels import TERM_NAMES
 
     data = read_json(path, "colour-correction matrix")
     try:
         ccm = np.asarray(data["ccm"], dtype=float)
         encoding = str(data.get("encoding", "srgb8"))
+        model = str(data.get("model", "3x3"))
     except (KeyError, TypeError, ValueError):
         raise UserInputError(f"{path}: not a colour-correction matrix (needs 'ccm', three rows of three)") from None
-    if ccm.shape != (3, 3) or not np.all(np.isfinite(ccm)):
-        raise UserInputError(f"{path}: 'ccm' must be three rows of three finite numbers")
+    if model not in TERM_NAMES:
+        raise UserInputError(f"{path}: unknown model {model!r}; expected one of {', '.join(TERM_NAMES)}")
+    width = len(TERM_NAMES[model])
+    if ccm.shape != (3, width) or not np.all(np.isfinite(ccm)):
+        raise UserInputError(f"{path}: 'ccm' must be three rows of {'three' if width == 3 else width} finite numbers"
+                             f"{'' if model == '3x3' else f' (model {model})'}")
     if encoding not in col.ENCODINGS:
         raise UserInputError(f"{path}: unknown encoding {encoding!r}")
-    return ccm, encoding
+    return ccm, encoding, model
 
 
 def run_colour_apply(args) -> int:
@@ -254,7 +274,7 @@ def run_colour_apply(args) -> int:
     )
     from ..results import save_task
 
-    ccm, encoding = _read_ccm(args.ccm)
+    ccm, encoding, model = _read_ccm(args.ccm)
     out_path = Path(args.output)
     check_writable(out_path, folder=False)
     if args.save:
@@ -263,7 +283,7 @@ def run_colour_apply(args) -> int:
     if image.ndim != 3 or image.shape[2] not in (3, 4):
         raise UserInputError(f"{args.image}: expected an RGB(A) image, got shape {image.shape}")
     check_output_format(out_path, image.dtype)   # lossless and at the input's depth, before any work
-    corrected = col.apply_ccm(image, ccm, encoding)
+    corrected = col.apply_ccm(image, ccm, encoding, model)
     write_raw(out_path, corrected)
     result = {"image": args.image, "output": str(out_path), "encoding": encoding, "dtype": str(corrected.dtype),
               "shape": list(corrected.shape)}

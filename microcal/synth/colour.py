@@ -166,6 +166,16 @@ def camera_chart(camera: str = CAMERAS[0], illuminant: str = "D65", *, noise: fl
     >>> c.measured.shape, bool(c.reference[17, 0] < 0)   # doctest: +SKIP
     ((24, 3), True)
     """
+    import warnings
+
+    import colour
+
+    with warnings.catch_warnings():   # colour-science says it trims the spectra to 400-700 nm: that is the point
+        warnings.simplefilter("ignore", colour.utilities.ColourRuntimeWarning)
+        return _camera_chart(camera, illuminant, noise, seed, chart, exposure)
+
+
+def _camera_chart(camera, illuminant, noise, seed, chart, exposure) -> SyntheticChart:
     import colour
 
     shape = colour.SpectralShape(400, 700, 10)

@@ -163,3 +163,35 @@ def test_identical_patches_are_refused_naming_them(tmp_path, capsys):
                           str(tmp_path / "ccm.json"))
     assert code == 2 and "patches 1 and 9 have the same measured and reference colour" in err and err.count("\n") == 1
     assert not (tmp_path / "ccm.json").exists()
+
+
+def test_model_auto_reports_its_leave_one_out_error_and_colour_apply_uses_the_model(tmp_path, capsys):
+    import imageio.v3 as iio
+
+    from microcal.colour import apply_ccm
+    from microcal.synth.colour import camera_chart
+
+    chart = camera_chart("Nikon 5100 (NPL)", "D65", seed=4)
+    m, r = _write_chart(tmp_path, chart.measured, chart.reference, "linear")
+    code, out, err = _run(capsys, "colour", m, r, "--encoding", "linear", "--model", "auto", "--json",
+                          "-o", str(tmp_path / "ccm.json"))
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["model"] in [row["model"] for row in d["models"]] and len(d["terms"]) == np.shape(d["ccm"])[1]
+    assert d["loo_delta_e00"] == pytest.approx(min(row["loo_delta_e00"] for row in d["models"]))
+    img = (np.random.default_rng(0).random((5, 6, 3)) * 255).astype(np.uint8)
+    iio.imwrite(tmp_path / "a.png", img)
+    code, _, err = _run(capsys, "colour-apply", str(tmp_path / "a.png"), "--ccm", str(tmp_path / "ccm.json"),
+                        "-o", str(tmp_path / "b.png"))
+    assert code == 0, err
+    assert np.array_equal(iio.imread(tmp_path / "b.png"), apply_ccm(img, np.array(d["ccm"]), "linear", d["model"]))
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--model", "rp2", "--posterior"], "--posterior: the posterior is of the 3x3 matrix"),
+    (["--model", "rp2", "--method", "pso"], "--model rp2: pso searches the 3x3 matrix only"),
+])
+def test_models_beside_the_3x3_refuse_what_is_only_the_3x3s(glare, capsys, extra, message):
+    _, m, r = glare
+    code, _, err = _run(capsys, "colour", m, r, *extra)
+    assert code == 2 and message in err and err.count("\n") == 1
