@@ -10,7 +10,11 @@ largest RMS and names them. ``camera.json`` (and the same object with ``--json``
 ``camera_matrix``, ``dist_coeffs`` (OpenCV's order), ``image_size``, ``intrinsics``,
 ``standard_errors``, ``leave_one_view_out_rms_px``, ``views`` (per input ``file``, ``used``,
 ``rms_px``, ``lovo_rms_px``, pose) and more (:mod:`microcal.calibration.camera`).
-``--export-opencv FILE.yml`` writes OpenCV's FileStorage YAML. ``--posterior`` adds emcee
+``--export-opencv FILE.yml`` writes OpenCV's FileStorage YAML. ``--model paper`` fits the
+microscope paper's 15-parameter model instead, as ``microcal distortion`` fits it: one lens
+(k1..k4, ox, oy) shared by the views, a homography per view, errors in image pixels
+(:mod:`microcal.calibration.paper`; ``params`` and per-view ``homography`` in place of the camera
+matrix and poses; the pinhole-only options are refused). ``--posterior`` adds emcee
 intervals (90 %) for every intrinsic, seeded from the fit (``posterior``:
 :mod:`microcal.calibration.posterior`). ``--runs N`` repeats the fit
 from seeded starts (the best run is the camera; ``runs`` lists every run). Bad input (an image
@@ -51,13 +55,18 @@ def register(subparsers) -> None:
                                               "--target chessboard --grid 6x9 --square 25 -o camera.json",
                                               "microcal calibrate view1.png view2.png view3.png view4.png --grid 6x9 "
                                               "--fix tangential --trim-views 1 -o camera.json "
-                                              "--export-opencv camera.yml --json --save results"))
+                                              "--export-opencv camera.yml --json --save results",
+                                              "microcal calibrate view1.png view2.png view3.png view4.png --grid 6x9 "
+                                              "--model paper -o paper.json"))
     p.add_argument("images", nargs="+", metavar="IMAGE")
     p.add_argument("--target", default="chessboard", choices=CAMERA_TARGETS, help="default chessboard")
     p.add_argument("--grid", required=True, metavar="ROWSxCOLS",
                    help="inner corners (chessboard) or circles/dots per column x per row, e.g. 6x9")
     p.add_argument("--square", type=float, default=1.0, metavar="MM",
                    help="the target's pitch (square side or circle spacing; the unit of the poses), default 1")
+    p.add_argument("--model", default="pinhole", choices=("pinhole", "paper"),
+                   help="pinhole (default: fx, fy, cx, cy, Brown-Conrady, a pose per view) or paper (the microscope "
+                        "paper's 15-parameter model as microcal distortion fits it: one lens, a homography per view)")
     p.add_argument("--rational", action="store_true", help="fit the rational terms k4, k5, k6 too")
     p.add_argument("--fix", nargs="+", default=[], choices=CAMERA_FIX, metavar="WHAT",
                    help=f"hold at the start: {', '.join(CAMERA_FIX)}")
@@ -101,6 +110,12 @@ def _check_args(args) -> tuple[int, int]:
         raise UserInputError(f"--trim-views: expected a non-negative integer, got {args.trim_views}")
     if args.export_opencv is not None and Path(args.export_opencv).suffix.lower() not in (".yml", ".yaml"):
         raise UserInputError(f"--export-opencv: {args.export_opencv}: expected a .yml or .yaml file name")
+    if args.model == "paper":
+        for flag, given in (("--rational", args.rational), ("--fix", bool(args.fix)), ("--runs", args.runs is not None),
+                            ("--posterior", args.posterior), ("--export-opencv", args.export_opencv is not None)):
+            if given:
+                raise UserInputError(f"{flag}: not available with --model paper (the paper's model has no pinhole "
+                                     "intrinsics); use --model pinhole")
     if len(set(map(str, args.images))) != len(args.images):
         raise UserInputError("IMAGE: an image is given twice")
     check_writable(args.output, folder=False)
@@ -186,6 +201,8 @@ def run_calibrate(args: argparse.Namespace) -> int:
     records, size = find_targets(args.images, args.target, rows, cols, square=args.square)
     detect_s = time.perf_counter() - t0
     used = _usable(records, args.target, rows, cols, args)
+    if args.model == "paper":
+        return _run_paper(args, records, used, size, (rows, cols), detect_s)
     fit, runs = _fit(used, size, args, seed, repeat=not args.trim_views)
     if args.trim_views:
         used = _trim(records, fit, args.trim_views, args)
@@ -220,4 +237,42 @@ def run_calibrate(args: argparse.Namespace) -> int:
         print(f"{out['n_views_used']} of {len(records)} views, RMS {out['rms_px']:.4f} px "
               f"(leave-one-view-out {out['leave_one_view_out_rms_px'] or float('nan'):.4f} px): fx {i['fx']:.2f}, "
               f"fy {i['fy']:.2f}, cx {i['cx']:.2f}, cy {i['cy']:.2f}, k1 {i['k1']:.4f}; written to {args.output}")
+    return 0
+
+
+def _paper_fit(used, size):
+    from ..calibration.paper import fit_paper
+
+    return fit_paper([r.detection.object_points for r in used], [r.detection.image_points for r in used],
+                     size, labels=[r.file for r in used])
+
+
+def _run_paper(args, records, used, size, grid: tuple[int, int], detect_s: float) -> int:
+    """``--model paper``: the paper's model, one lens shared by the views (:mod:`microcal.calibration.paper`)."""
+    from swarmfit.atomic import write_json_atomic
+
+    from ..calibration.paper import paper_json, paper_leave_one_view_out
+    from ..results import jsonable, save_task
+
+    rows, cols = grid
+    fit = _paper_fit(used, size)
+    if args.trim_views:
+        used = _trim(records, fit, args.trim_views, args)
+        fit = _paper_fit(used, size)
+    lovo = paper_leave_one_view_out(fit, [r.detection.image_points for r in used])
+    extra = {"target": {"type": args.target, "grid": [rows, cols], "square": args.square}, "detect_time_s": detect_s,
+             "seed": None, "trimmed": [r.file for r in records if r.detection is not None and not r.used]}
+    out = jsonable(paper_json(fit, records, lovo=lovo, extra=extra))
+    write_json_atomic(args.output, out)
+    if args.save is not None:
+        save_task(args.save, "calibrate", result=out, inputs={"images": [str(p) for p in args.images]},
+                  settings={"model": "paper", "target": args.target, "grid": [rows, cols], "square": args.square,
+                            "trim_views": args.trim_views}, seed=None, command=args.command_line)
+    if args.json:
+        print(json.dumps(out, allow_nan=False))
+    else:
+        p = out["params"]
+        print(f"{out['n_views_used']} of {len(records)} views, paper model, RMS {out['rms_px']:.4f} px "
+              f"(leave-one-view-out {out['leave_one_view_out_rms_px'] or float('nan'):.4f} px): k1 {p['k1']:.4g}, "
+              f"ox {p['ox']:.2f}, oy {p['oy']:.2f}; written to {args.output}")
     return 0

@@ -99,3 +99,29 @@ def test_output_equal_to_an_input_is_refused(photos, capsys):
     image = _photos(photos, 1)[0]
     assert main(["calibrate", image, "--grid", "6x9", "-o", image]) == 2
     assert "the output is the input" in capsys.readouterr().err
+
+
+def test_model_paper_one_lens_on_the_photos(photos, tmp_path, capsys):
+    """``--model paper``: the paper's model, one lens and a homography per view, errors in image pixels
+    about those of the pinhole camera on the same corners (both within 25 % of each other)."""
+    argv = ["calibrate", *_photos(photos), "--grid", "6x9", "--json"]
+    assert main([*argv, "--model", "paper", "-o", str(tmp_path / "paper.json"), "--trim-views", "1"]) == 0
+    captured = capsys.readouterr()
+    paper = json.loads(captured.out)
+    assert paper["model"] == "paper" and set(paper["params"]) == {"k1", "k2", "k3", "k4", "ox", "oy"}
+    used = [v for v in paper["views"] if v["used"]]
+    assert len(used) == 5 and len(paper["trimmed"]) == 1 and "trimmed (--trim-views 1)" in captured.err
+    assert all(set(v["homography"]) == {"h11", "h12", "h13", "h21", "h22", "h23", "h31", "h32"} for v in used)
+    assert all(v["lovo_rms_px"] >= v["rms_px"] for v in used)
+    assert main([*argv, "-o", str(tmp_path / "pin.json")]) == 0
+    pin = json.loads(capsys.readouterr().out)
+    assert paper["rms_px"] < 0.3 and 0.75 < paper["views"][0]["rms_px"] / pin["views"][0]["rms_px"] < 1.25
+
+
+def test_model_paper_refuses_pinhole_options(photos, tmp_path, capsys):
+    out = tmp_path / "c.json"
+    assert main(["calibrate", *_photos(photos, 3), "--grid", "6x9", "--model", "paper", "--export-opencv",
+                 str(tmp_path / "c.yml"), "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "--export-opencv: not available with --model paper" in err and err.count("\n") == 1
+    assert not out.exists()
