@@ -15,7 +15,10 @@ Searches (:data:`METHODS`): ``sea`` (default; the exact SAD minimum, the same po
 ``exhaustive``, by multilevel successive elimination), ``exhaustive``, ``pyramid``
 (coarse-to-fine, not guaranteed exact), ``pso`` / ``pso-ramp`` (the paper's PSO, section 4.3,
 with c2 fixed or ramped; Table 4), ``dpso`` (the golf paper's Darwinian PSO) and ``ncc`` (the
-exact NCC maximum). How each works, and the settings taken from the paper:
+exact NCC maximum). Every search ends with a sub-pixel refinement (quadratic fits on the NCC
+surface, :mod:`microcal.subpixel`: ``position`` and ``position_se``), and a swarm's best is
+checked against the exact search on the same input (a worse one is replaced, and said in
+``note``). How each works, and the settings taken from the paper:
 ``docs/microcal.md`` (Template matching and stitching).
 
 Examples
@@ -37,6 +40,7 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
+from scipy.signal import fftconvolve  # module level: the NCC search's time holds no import
 
 import swarmfit
 from swarmfit.errors import UserInputError
@@ -46,6 +50,7 @@ from swarmfit.rng import spawn_seeds
 from .choices import MATCH_DEFAULT_METHOD, choose
 from .images import channel_stack
 from .repeats import execution_of, run_seeded
+from .subpixel import refine_position
 
 __all__ = ["METHODS", "DEFAULT_METHOD", "MatchResult", "match_template", "match_stacks", "repeat_match", "table4",
            "sad_map", "sad_at", "ncc_map", "PSO_SETTINGS", "check_detail"]
@@ -62,6 +67,7 @@ PSO_SETTINGS: dict[str, dict[str, Any]] = {
              "max_iter": 5000},
 }
 _DPSO_STALL = 300
+_SWARMS = ("pso", "pso-ramp", "dpso")
 _LEVELS = (2, 6, 18)  # blocks per side of the successive elimination levels
 _FULL_FRACTION = 8  # whole-map bounds while more than 1/8 of the positions survive
 
@@ -87,6 +93,13 @@ class MatchResult:
         The seed of a stochastic search.
     unique_positions : int
         Distinct positions whose loss was computed.
+    position : (float, float) or None
+        The sub-pixel top-left ``(x, y)`` (:func:`microcal.subpixel.refine_position`), None when
+        not refined.
+    position_se : (float, float) or None
+        Its standard errors, pixels (None where the correlation surface gives none).
+    note : str
+        Empty, or what the refinement or the exact check did (a swarm's worse position replaced).
     """
 
     x: int
@@ -98,6 +111,9 @@ class MatchResult:
     channel: str
     seed: int | None = None
     unique_positions: int = 0
+    position: tuple[float, float] | None = None
+    position_se: tuple[float, float] | None = None
+    note: str = ""
 
     def to_json_dict(self) -> dict[str, Any]:
         """The fields as plain JSON values.
@@ -241,8 +257,6 @@ def ncc_map(image: np.ndarray, template: np.ndarray) -> np.ndarray:
     >>> [int(v) for v in np.unravel_index(m.argmax(), m.shape)], round(float(m.max()), 6)
     ([5, 8], 1.0)
     """
-    from scipy.signal import fftconvolve  # heavy-ish; only the NCC search needs it
-
     h, w, c = template.shape
     n = h * w * c
     centred = template - template.mean()
@@ -489,7 +503,7 @@ METHODS = {"sea": _exact(_search_sea), "exhaustive": _exact(_search_exhaustive),
 # --------------------------------------------------------------------- entry
 def match_stacks(template: np.ndarray, image: np.ndarray, method: str = DEFAULT_METHOD, *,
                  seed: int | np.random.Generator | None = None, channel: str = "",
-                 cycles: int | None = None) -> MatchResult:
+                 cycles: int | None = None, subpixel: bool = True, check: bool = True) -> MatchResult:
     """Search channel stacks (see :func:`microcal.images.channel_stack`) with ``method``.
 
     Parameters
@@ -504,10 +518,24 @@ def match_stacks(template: np.ndarray, image: np.ndarray, method: str = DEFAULT_
     cycles : int, optional
         Swarm cycles (default: the paper's I_max = 5000); the ``pso-ramp`` schedule
         spans them.
+    subpixel : bool
+        End with the sub-pixel refinement (:func:`microcal.subpixel.refine_position`).
+    check : bool
+        A swarm search's best is checked against the exact search (``sea``) on the same input;
+        a worse one is replaced by the exact position and ``note`` says so. False keeps the
+        swarm's own answer (the paper's Table 4 counts them).
 
     Returns
     -------
     MatchResult
+        ``time_s`` covers the search, the check and the refinement.
+
+    Examples
+    --------
+    >>> img = np.random.default_rng(2).random((30, 40, 1))
+    >>> r = match_stacks(img[4:16, 9:25], img)
+    >>> (r.x, r.y), tuple(round(v, 2) for v in r.position)
+    ((9, 4), (9.0, 4.0))
     """
     search = choose(METHODS, method)
     _check_sizes(image, template)
@@ -515,16 +543,35 @@ def match_stacks(template: np.ndarray, image: np.ndarray, method: str = DEFAULT_
         raise UserInputError(f"--cycles: expected an integer of at least 2, got {cycles!r}")
     start = time.perf_counter()
     x, y, loss, nfev, unique, run_seed = search(image, template, method, seed, cycles)
+    note = ""
+    if check and method in _SWARMS:
+        x, y, loss, note = _exact_check(image, template, method, x, y, loss)
+    position = se = None
+    if subpixel:
+        refined = refine_position(image, template, x, y)
+        position, note = (refined.x, refined.y), "; ".join(v for v in (note, refined.note) if v)
+        se = None if refined.se_x is None else (refined.se_x, refined.se_y)
     elapsed = time.perf_counter() - start
     if method != "ncc":
         loss /= template.size
     return MatchResult(x=int(x), y=int(y), loss=float(loss), nfev=int(nfev), time_s=elapsed,
-                       method=method, channel=channel, seed=run_seed, unique_positions=int(unique))
+                       method=method, channel=channel, seed=run_seed, unique_positions=int(unique),
+                       position=position, position_se=se, note=note)
+
+
+def _exact_check(image, template, method: str, x: int, y: int, loss: float):
+    """The exact SAD search on the same input; its position where the swarm's best is worse."""
+    ex, ey, exact, _, _ = _search_sea(image, template)
+    if exact < loss - 1e-9 * template.size:
+        n = template.size
+        return ex, ey, exact, (f"{method}: its best ({x}, {y}), loss {loss / n:.5g}, is worse than the exact "
+                               f"search's ({ex}, {ey}), loss {exact / n:.5g}: the exact position is reported")
+    return x, y, loss, ""
 
 
 def match_template(template: np.ndarray, image: np.ndarray, *, method: str = DEFAULT_METHOD,
                    channel: str = "value", seed: int | np.random.Generator | None = None,
-                   cycles: int | None = None) -> MatchResult:
+                   cycles: int | None = None, subpixel: bool = True, check: bool = True) -> MatchResult:
     """Find ``template`` in ``image`` (float images in ``[0, 1]``, grey or RGB).
 
     Parameters
@@ -539,11 +586,14 @@ def match_template(template: np.ndarray, image: np.ndarray, *, method: str = DEF
         For the swarm searches.
     cycles : int, optional
         Swarm cycles (default 5000, the paper's I_max).
+    subpixel, check : bool
+        As :func:`match_stacks`.
 
     Returns
     -------
     MatchResult
-        ``time_s`` excludes the colour conversion.
+        ``x``, ``y`` on whole pixels, ``position`` sub-pixel with ``position_se``; ``time_s``
+        excludes the colour conversion.
 
     Raises
     ------
@@ -555,7 +605,7 @@ def match_template(template: np.ndarray, image: np.ndarray, *, method: str = DEF
         raise UserInputError(f"template has {1 if t.ndim == 2 else t.shape[2]} channels, "
                              f"image has {1 if i.ndim == 2 else i.shape[2]}")
     return match_stacks(channel_stack(t, channel, "template"), channel_stack(i, channel, "image"),
-                        method, seed=seed, channel=channel, cycles=cycles)
+                        method, seed=seed, channel=channel, cycles=cycles, subpixel=subpixel, check=check)
 
 
 def repeat_match(template: np.ndarray, image: np.ndarray, method: str = DEFAULT_METHOD, runs: int = 10, *,
@@ -631,8 +681,9 @@ def table4(template: np.ndarray, image: np.ndarray, truth: tuple[int, int], *, r
     t, i = channel_stack(template, channel, "template"), channel_stack(image, channel, "image")
     rows = []
     for k, s in enumerate(spawn_seeds(seed, runs), start=1):
-        fixed = match_stacks(t, i, "pso", seed=s, channel=channel, cycles=cycles)
-        ramp = match_stacks(t, i, "pso-ramp", seed=s, channel=channel, cycles=cycles)
+        fixed = match_stacks(t, i, "pso", seed=s, channel=channel, cycles=cycles, subpixel=False, check=False)
+        ramp = match_stacks(t, i, "pso-ramp", seed=s, channel=channel, cycles=cycles, subpixel=False,
+                            check=False)
         rows.append({"run": k, "seed": s, "fixed_x": fixed.x, "fixed_y": fixed.y,
                      "fixed_ms": fixed.time_s * 1e3, "variable_x": ramp.x, "variable_y": ramp.y,
                      "variable_ms": ramp.time_s * 1e3,

@@ -2,10 +2,12 @@
 
 ``microcal match TEMPLATE IMAGE [--method M] [--channel C] [--seed S] [--runs N] [--cycles K] [--json] [--save DIR]``
     Where the template lies in the image (:func:`microcal.matching.match_template`). JSON
-    keys ``x``, ``y`` (top-left of the template in the image, pixels), ``loss``, ``nfev``,
-    ``time_s`` (the search alone), ``method``, ``channel``, ``seed``, and with ``--runs`` a
-    ``runs`` list (per seed: ``seed``, ``x``, ``y``, ``loss``, ``nfev``, ``time_s``); the
-    top-level fields are then the run with the lowest loss.
+    keys ``x``, ``y`` (top-left of the template in the image, whole pixels), ``position``
+    (``[x, y]`` sub-pixel) and ``position_se`` (their standard errors, or null), ``loss``,
+    ``nfev``, ``time_s`` (the search, the check and the refinement), ``method``, ``channel``,
+    ``seed``, ``note`` (what the refinement or the exact check did; also on stderr), and with
+    ``--runs`` a ``runs`` list (per seed: ``seed``, ``x``, ``y``, ``position``, ``position_se``,
+    ``loss``, ``nfev``, ``time_s``); the top-level fields are then the run with the lowest loss.
 
 ``microcal stitch IMAGE... -o MOSAIC [--channel C] [--json] [--save DIR]``
     Overlapping images placed and blended into one PNG or TIFF mosaic
@@ -17,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 from swarmfit.cli.execution_options import add_execution_options
@@ -139,8 +142,11 @@ def run_match(args: argparse.Namespace) -> int:
                                    "cycles": args.cycles}, checkpoint=stochastic) as runner:
             results = repeat_match(template, image, args.method, args.runs, seed=seed, channel=args.channel,
                                    cycles=args.cycles, **runner.keywords())
-    runs = [{"seed": r.seed, "x": r.x, "y": r.y, "loss": r.loss, "nfev": r.nfev, "time_s": r.time_s}
-            for r in results]
+    runs = [{"seed": r.seed, "x": r.x, "y": r.y, "position": r.position, "position_se": r.position_se,
+             "loss": r.loss, "nfev": r.nfev, "time_s": r.time_s} for r in results]
+    for r in results:
+        if r.note:
+            print(f"{args.template}: {r.note}", file=sys.stderr)
     best = results[int(np.argmin([r.loss for r in results]))]
     out = {"template": args.template, "image": args.image, **best.to_json_dict()}
     if args.runs > 1:
@@ -155,7 +161,8 @@ def run_match(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(out, allow_nan=False))
         return 0
-    print(f"{Path(args.template).name} found at x={best.x}, y={best.y} in {Path(args.image).name} "
+    print(f"{Path(args.template).name} found at x={best.x}, y={best.y}{_subpixel_text(best)} in "
+          f"{Path(args.image).name} "
           f"(method {best.method}, channel {best.channel}, loss {best.loss:.5g}, {best.nfev} evaluations, "
           f"{best.time_s * 1000:.1f} ms)")
     if args.runs > 1:
@@ -164,6 +171,14 @@ def run_match(args: argparse.Namespace) -> int:
             print(f"{k:>4} {str(r['seed']):>20} {r['x']:>6} {r['y']:>6} {r['loss']:10.5g} {r['nfev']:>8} "
                   f"{r['time_s'] * 1000:8.1f}")
     return 0
+
+
+def _subpixel_text(result) -> str:
+    """`` (sub-pixel x=..., y=... +- ...)`` for the text output, or nothing."""
+    if result.position is None:
+        return ""
+    se = "" if result.position_se is None else f" +- {result.position_se[0]:.3f}, {result.position_se[1]:.3f}"
+    return f" (sub-pixel x={result.position[0]:.3f}, y={result.position[1]:.3f}{se})"
 
 
 def run_stitch(args: argparse.Namespace) -> int:

@@ -21,10 +21,13 @@ from swarmfit.rng import make_rng
 
 from ..images import as_float_image
 
-__all__ = ["PHOTOS", "photo", "TemplateCase", "template_case", "tiles_case", "TABLE4_TRUTH"]
+__all__ = ["PHOTOS", "GREY_PHOTOS", "photo", "grey_photo", "TemplateCase", "template_case", "tiles_case",
+           "SubpixelCase", "subpixel_case", "TABLE4_TRUTH"]
 
 #: photographs bundled with scikit-image (no download) that the cases use
 PHOTOS = ("rocket", "coffee", "astronaut", "chelsea", "immunohistochemistry")
+#: grey photographs (and textures) bundled with scikit-image for the sub-pixel cases
+GREY_PHOTOS = ("camera", "moon", "coins", "brick", "grass", "gravel")
 #: the ground truth of the paper's Table 4 (experiment 1): a 105 x 180 template in 640 x 360
 TABLE4_TRUTH = (258, 112)
 
@@ -46,6 +49,118 @@ def photo(name: str) -> np.ndarray:
     from skimage import data  # heavy; only synthetic cases need the photographs
 
     return as_float_image(getattr(data, name)(), name)
+
+
+def grey_photo(name: str) -> np.ndarray:
+    """A scikit-image photograph (:data:`PHOTOS` or :data:`GREY_PHOTOS`) as float64 grey in [0, 1].
+
+    Parameters
+    ----------
+    name : str
+
+    Returns
+    -------
+    ndarray of float64, shape (H, W)
+    """
+    if name in PHOTOS:
+        return photo(name).astype(np.float64) @ np.array([0.2125, 0.7154, 0.0721])
+    if name not in GREY_PHOTOS:
+        raise UserInputError(f"unknown photograph {name!r}; expected one of {', '.join(PHOTOS + GREY_PHOTOS)}")
+    from skimage import data  # heavy; only synthetic cases need the photographs
+
+    return as_float_image(getattr(data, name)(), name).astype(np.float64)
+
+
+@dataclass
+class SubpixelCase:
+    """An image and a noisy template whose top-left lies at a known sub-pixel position.
+
+    Attributes
+    ----------
+    image, template : ndarray of float64, shape (H, W, 1) and (h, w, 1)
+        Grey channel stacks.
+    x, y : float
+        The template's true top-left in ``image``.
+    """
+
+    image: np.ndarray
+    template: np.ndarray
+    x: float
+    y: float
+
+
+_SPECTRA: dict[tuple[str, float], np.ndarray] = {}
+
+
+def _spectrum(name: str, smooth: float) -> np.ndarray:
+    key = (name, float(smooth))
+    if key not in _SPECTRA:
+        grey = grey_photo(name)
+        if smooth > 0:
+            from scipy.ndimage import gaussian_filter
+
+            grey = gaussian_filter(grey, smooth)
+        # mirrored to twice its size: the periodic scene the FFT assumes has no jump at the
+        # photograph's borders, so the shift rings there far less
+        _SPECTRA[key] = np.fft.fft2(np.pad(grey, [(0, grey.shape[0]), (0, grey.shape[1])], mode="symmetric"))
+    return _SPECTRA[key]
+
+
+def subpixel_case(name: str = "camera", shift: tuple[float, float] = (0.25, 0.5), *,
+                  size: tuple[int, int] = (160, 140), template_size: tuple[int, int] = (64, 48),
+                  noise: float = 0.01, smooth: float = 0.0, min_detail: float = 0.05,
+                  seed: int | np.random.Generator | None = None) -> SubpixelCase:
+    """A grey photograph crop and a template cut from the photograph shifted by ``shift`` (x, y) px.
+
+    The shifted photograph is made by a Fourier shift (the band-limited translation, exact for
+    the sampled scene) of the photograph mirrored to twice its size (no jump where the FFT wraps
+    around; every crop at least 40 px from the photograph's borders), so the template's top-left
+    in the image is an integer minus ``shift``.
+
+    Parameters
+    ----------
+    name : str
+        :data:`GREY_PHOTOS` or :data:`PHOTOS` (as grey).
+    shift : (float, float)
+        The sub-pixel translation (dx, dy) of the photograph the template is cut from.
+    size, template_size : (int, int)
+        Width and height of the image and of the template.
+    noise : float
+        Standard deviation of Gaussian noise added to the template.
+    smooth : float
+        Gaussian blur (sigma, px) of the photograph first: 0 keeps its detail.
+    min_detail : float
+        Least standard deviation of the template's grey levels (crops are drawn again, up to
+        100 times, until one has it).
+    seed : int or Generator, optional
+        Where the crops lie, and the noise.
+
+    Returns
+    -------
+    SubpixelCase
+
+    Examples
+    --------
+    >>> case = subpixel_case("camera", (0.25, -0.5), seed=0)
+    >>> case.image.shape, case.template.shape, (case.x % 1, case.y % 1)
+    ((140, 160, 1), (48, 64, 1), (0.75, 0.5))
+    """
+    _, rng = make_rng(seed)
+    spectrum = _spectrum(name, smooth)
+    from scipy.ndimage import fourier_shift
+
+    shifted = np.fft.ifft2(fourier_shift(spectrum, (shift[1], shift[0]))).real
+    grey = np.fft.ifft2(spectrum).real
+    (width, height), (tw, th) = size, template_size
+    H, W = grey.shape[0] // 2, grey.shape[1] // 2
+    for _ in range(100):   # a template with detail (a crop of flat sky matches anywhere)
+        qx, qy = int(rng.integers(40, W - width - 40)), int(rng.integers(40, H - height - 40))
+        px, py = qx + int(rng.integers(4, width - tw - 4)), qy + int(rng.integers(4, height - th - 4))
+        if float(shifted[py:py + th, px:px + tw].std()) >= min_detail:
+            break
+    template = shifted[py:py + th, px:px + tw] + rng.normal(0.0, noise, (th, tw))
+    return SubpixelCase(image=grey[qy:qy + height, qx:qx + width, None], template=template[..., None],
+                        x=px - shift[0] - qx, y=py - shift[1] - qy)
 
 
 @dataclass

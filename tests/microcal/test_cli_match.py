@@ -72,7 +72,7 @@ def test_match_same_seed_gives_the_same_runs(pair, pso_runs, cli_run):
 def test_match_text_output_names_the_files(pair, capsys):
     d, case = pair
     code, out, _ = _run(capsys, ["match", str(d / "template.png"), str(d / "image.png"), "--channel", "hsv"])
-    assert code == 0 and f"found at x={case.x}, y={case.y} in image.png" in out
+    assert code == 0 and f"found at x={case.x}, y={case.y} (sub-pixel x=" in out and " in image.png" in out
 
 
 def test_stitch_writes_the_mosaic_and_offsets(tmp_path, capsys):

@@ -1,0 +1,242 @@
+"""Sub-pixel refinement of a template's position (issue 21 item 1).
+
+Every search of :mod:`microcal.matching` stops on a whole pixel; :func:`refine_position` moves
+it to the peak of the zero-normalised cross-correlation (NCC) by 2-D quadratic fits on the
+correlation surface:
+
+1. The surface is the normalised squared distance ``D(s) = 2 n (1 - NCC(s))`` of the template
+   (``n`` values) and the image window at the shift ``s`` from the integer position; the
+   window at a fractional shift is sampled from the image's quintic B-spline (:data:`ORDER`;
+   the crop around the window is prefiltered once).
+2. ``D`` is sampled on a 3 x 3 grid of spacing ``h`` = 0.5 px about the current estimate
+   (0.25 px where a sharp ridge makes the wider grid's fit no bowl) and a quadratic
+   ``c + b.u + u'Qu`` is fitted to the nine values; its minimum, within a trust region of
+   0.5 px, is the next estimate. A grid re-centred on the estimate is symmetric about the true
+   peak at convergence, so the fit's pixel-locking bias vanishes (it stops when the step is
+   below 0.001 px, or after :data:`MAX_ITER` fits).
+3. Standard error: ``D`` is the residual sum of squares of the window against the template in
+   units of the template's variance, so ``Q`` is ``J'J`` and the covariance of the peak is
+   ``sigma^2 Q^-1`` with ``sigma^2 = D_min / (n - 2)`` (Gauss-Newton's covariance; noise in
+   the image and the template both count in ``D_min``). The interpolator's own error is not
+   noise: the peak found again on the cubic spline differs from the quintic's by about it, and
+   that difference is added in quadrature.
+
+A surface that is not a bowl (no detail along one axis, or a peak that walks more than
+:data:`MAX_WALK` px from the start) leaves the integer position and says why in ``note``.
+
+Examples
+--------
+>>> import numpy as np
+>>> from scipy.ndimage import fourier_shift, gaussian_filter
+>>> rng = np.random.default_rng(0)
+>>> scene = gaussian_filter(rng.random((80, 80)), 2.0)
+>>> shifted = np.fft.ifft2(fourier_shift(np.fft.fft2(scene), (0.25, -0.5))).real
+>>> template = shifted[30:50, 30:50, None]   # the scene's window at (x, y) = (30.5, 29.75)
+>>> r = refine_position(scene[..., None], template, 30, 30)
+>>> round(r.x, 1), round(r.y, 1), r.note
+(30.5, 29.8, '')
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from math import comb, factorial
+
+import numpy as np
+from scipy.ndimage import spline_filter  # module level: never inside a timed search
+
+__all__ = ["Subpixel", "refine_position", "MAX_ITER", "MAX_WALK"]
+
+#: most quadratic fits of one refinement
+MAX_ITER = 30
+#: how far (px) the peak may move from the integer start before the refinement gives up
+MAX_WALK = 2.0
+#: order of the B-spline the image is sampled from between pixels
+ORDER = 5
+_MARGIN = 8          # crop margin about the window: the spline's prefilter settles within it
+_GRID = np.array([(du, dv) for dv in (-1, 0, 1) for du in (-1, 0, 1)], dtype=np.float64)  # (x, y)
+_DESIGN = np.column_stack([np.ones(9), _GRID[:, 0], _GRID[:, 1], _GRID[:, 0] ** 2,
+                           _GRID[:, 0] * _GRID[:, 1], _GRID[:, 1] ** 2])
+_PINV = np.linalg.pinv(_DESIGN)
+
+
+@dataclass(frozen=True)
+class Subpixel:
+    """A refined position.
+
+    Attributes
+    ----------
+    x, y : float
+        Top-left of the template in the image, pixels (sub-pixel).
+    se_x, se_y : float or None
+        Standard errors, pixels (None where the surface gives none).
+    ncc : float or None
+        The correlation at the refined position (None where the integer position was kept).
+    iterations : int
+        Quadratic fits made.
+    note : str
+        Empty, or why the integer position was kept.
+    """
+
+    x: float
+    y: float
+    se_x: float | None
+    se_y: float | None
+    ncc: float | None
+    iterations: int
+    note: str = ""
+
+
+def _bspline(t: np.ndarray, order: int) -> np.ndarray:
+    """The centred B-spline of ``order`` at ``t`` (its explicit sum of truncated powers)."""
+    out = np.zeros_like(t)
+    for k in range(order + 2):
+        out += (-1) ** k * comb(order + 1, k) * np.maximum(t + (order + 1) / 2 - k, 0.0) ** order
+    return out / factorial(order)
+
+
+def _spline_weights(frac: float, order: int = ORDER) -> np.ndarray:
+    """The ``order + 1`` tap weights, taps from ``-(order // 2)``, for a fraction in [0, 1)."""
+    taps = np.arange(-(order // 2), order // 2 + 2)
+    return _bspline(frac - taps.astype(np.float64), order)
+
+
+class _Sampler:
+    """Windows of the image at fractional positions, from a prefiltered crop."""
+
+    def __init__(self, image: np.ndarray, x: int, y: int, h: int, w: int, order: int = ORDER):
+        m, self.order = _MARGIN, order
+        self.y0, self.x0, self.h, self.w = y - m, x - m, h, w
+        ys = np.clip(np.arange(y - m, y + h + m), 0, image.shape[0] - 1)
+        xs = np.clip(np.arange(x - m, x + w + m), 0, image.shape[1] - 1)
+        crop = np.asarray(image, dtype=np.float64)[np.ix_(ys, xs)]
+        self.coef = spline_filter(crop, order=order, mode="mirror") if crop.ndim == 2 else np.stack(
+            [spline_filter(crop[..., k], order=order, mode="mirror") for k in range(crop.shape[2])], axis=-1)
+
+    def rows(self, x: float) -> np.ndarray:
+        """Every crop row resampled at the columns ``x .. x + w - 1`` (image coordinates)."""
+        base = int(np.floor(x))
+        wx = _spline_weights(x - base, self.order)
+        c0 = base - self.order // 2 - self.x0
+        out = wx[0] * self.coef[:, c0:c0 + self.w]
+        for k in range(1, len(wx)):
+            out = out + wx[k] * self.coef[:, c0 + k:c0 + k + self.w]
+        return out
+
+    def cols(self, rows: np.ndarray, y: float) -> np.ndarray:
+        """Resampled rows ``y .. y + h - 1`` of column-resampled ``rows``."""
+        base = int(np.floor(y))
+        wy = _spline_weights(y - base, self.order)
+        r0 = base - self.order // 2 - self.y0
+        out = wy[0] * rows[r0:r0 + self.h]
+        for k in range(1, len(wy)):
+            out = out + wy[k] * rows[r0 + k:r0 + k + self.h]
+        return out
+
+
+def _distances(sampler: _Sampler, t_unit: np.ndarray, cx: float, cy: float, step: float) -> np.ndarray:
+    """``D = 2 n (1 - NCC)`` at the 3 x 3 grid of spacing ``step`` about ``(cx, cy)``."""
+    n = t_unit.size
+    out = np.empty(9)
+    columns = [sampler.rows(cx + du * step) for du in (-1, 0, 1)]
+    for k, (du, dv) in enumerate(_GRID):
+        win = sampler.cols(columns[int(du) + 1], cy + dv * step)
+        win = win - win.mean()
+        norm = float(np.sqrt((win * win).sum()))
+        ncc = float((win * t_unit).sum()) / norm if norm > 0 else 0.0
+        out[k] = 2.0 * n * (1.0 - ncc)
+    return out
+
+
+def _bowl_fit(values: np.ndarray, step: float):
+    """The fitted minimum ``u`` (px, from the grid centre), ``Q`` (per px^2), ``D`` there, and
+    whether ``Q`` is a bowl; along a direction without curvature (an edge) ``u`` does not move."""
+    c, bx, by, qxx, qxy, qyy = _PINV @ values
+    q = np.array([[qxx, qxy / 2], [qxy / 2, qyy]]) / step ** 2
+    b = np.array([bx, by]) / step
+    if not np.all(np.isfinite(q)):
+        return np.zeros(2), q, float(c), False
+    lam, vec = np.linalg.eigh(q)
+    good = lam > 1e-6 * max(float(lam.max()), 1e-300)
+    coords = np.where(good, -0.5 * (vec.T @ b) / np.where(good, lam, 1.0), 0.0)
+    u = vec @ coords
+    return u, q, float(c + 0.5 * b @ u), bool(good.all())
+
+
+def refine_position(image: np.ndarray, template: np.ndarray, x: int, y: int) -> Subpixel:
+    """Refine the integer top-left ``(x, y)`` of ``template`` in ``image`` to the NCC peak.
+
+    Parameters
+    ----------
+    image, template : ndarray, shape (H, W, C) and (h, w, C)
+        Channel stacks (:func:`microcal.images.channel_stack`).
+    x, y : int
+        The integer position a search found.
+
+    Returns
+    -------
+    Subpixel
+        ``note`` says why the integer position was kept, if it was.
+
+    Examples
+    --------
+    >>> img = np.random.default_rng(1).random((30, 30, 1))
+    >>> r = refine_position(img, img[5:20, 8:22], 8, 5)
+    >>> (round(r.x, 1), round(r.y, 1), r.note)
+    (8.0, 5.0, '')
+    """
+    h, w = template.shape[:2]
+    tc = np.asarray(template, dtype=np.float64) - float(np.mean(template))
+    norm = float(np.sqrt((tc * tc).sum()))
+    if norm == 0:
+        return Subpixel(float(x), float(y), None, None, None, 0, "flat template: the integer position")
+    t_unit = tc / norm
+    walk = _walk(_Sampler(image, int(x), int(y), h, w), t_unit, float(x), float(y), (x, y))
+    if isinstance(walk, str):
+        return _kept(x, y, 0, walk)
+    cx, cy, it, q, d_min, bowl, ncc = walk
+    if not bowl:
+        return Subpixel(cx, cy, None, None, ncc, it, "no curvature along one direction (an edge without "
+                                                   "corners): refined across it only, no standard error")
+    # the interpolator's share: the same peak on the cubic spline, from the quintic's answer
+    other = _walk(_Sampler(image, int(x), int(y), h, w, order=3), t_unit, cx, cy, (x, y))
+    shift = np.zeros(2) if isinstance(other, str) else np.array([other[0] - cx, other[1] - cy])
+    cov = max(d_min, 0.0) / max(t_unit.size - 2, 1) * np.linalg.inv(q)
+    se = np.sqrt(np.maximum(np.diag(cov), 0.0) + shift ** 2)
+    return Subpixel(cx, cy, float(se[0]), float(se[1]), ncc, it)
+
+
+def _walk(sampler: _Sampler, t_unit: np.ndarray, cx: float, cy: float, start: tuple[int, int]):
+    """Quadratic fits re-centred until the step is below 0.001 px: the peak, fits made, the last
+    ``Q``, ``D`` at the peak, whether ``Q`` is a bowl and the NCC there; or why it gave up.
+
+    A trust region keeps each step within ``radius`` of the grid centre (the fit of a narrow
+    valley points far outside the grid it saw); a step that climbs is undone and the radius halved.
+    """
+    step, radius, back = 0.5, 0.5, None
+    for it in range(1, MAX_ITER + 1):
+        values = _distances(sampler, t_unit, cx, cy, step)
+        if not _bowl_fit(values, step)[3] and step > 0.25:   # a sharp ridge: a closer grid may see the bowl
+            step = 0.25
+            values = _distances(sampler, t_unit, cx, cy, step)
+        if back is not None and values[4] > back[2]:          # the last step climbed: undo it, go shorter
+            cx, cy, _, values = back
+            radius /= 2
+        u, q, d_min, bowl = _bowl_fit(values, step)
+        length = float(np.hypot(*u))
+        if length > radius:
+            u = u * (radius / length)
+        back = (cx, cy, values[4], values)
+        cx, cy = cx + float(u[0]), cy + float(u[1])
+        if max(abs(cx - start[0]), abs(cy - start[1])) > MAX_WALK:
+            return f"the correlation peak walked more than {MAX_WALK:g} px away"
+        if float(np.abs(u).max()) < 1e-3 or radius < 1e-3:
+            break
+    else:
+        return f"no convergence in {MAX_ITER} quadratic fits"
+    final = _distances(sampler, t_unit, cx, cy, step)
+    _, q, d_min, bowl = _bowl_fit(final, step)
+    return cx, cy, it, q, d_min, bowl, float(1.0 - final[4] / (2.0 * t_unit.size))
+
+
+def _kept(x: int, y: int, iterations: int, why: str) -> Subpixel:
+    return Subpixel(float(x), float(y), None, None, None, iterations, why)
