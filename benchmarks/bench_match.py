@@ -16,14 +16,29 @@ sd 0.02), measured in this run:
 * Table 4: 10 seeded runs of the paper's PSO with c2 fixed and variable (5000 cycles);
 * pyswarms' global-best PSO on the same SAD (50 particles, c1 0.9, c2 0.5, w 0.9).
 
-Goal (exit 1 if missed): our default exact search faster than ``match_template`` on
-the same channel, for grey, value and HSV, and at the true position.
+Sub-pixel accuracy (issue 21 item 1): grey crops of real photographs (scikit-image's camera,
+astronaut, coins, moon, brick, grass, gravel; opencv-doc's baboon, fruits, building, aero1 where
+installed), each at the 16 offsets (dx, dy) in {0, 0.25, 0.5, 0.75}^2; the shifted photograph
+is made by a Fourier shift of the photograph mirrored to twice its size
+(:func:`microcal.synth.matching.subpixel_case`; template noise sd 0.01). On the same inputs:
+ours (``sea`` + :mod:`microcal.subpixel`), scikit-image's
+``phase_cross_correlation(upsample_factor=100)`` of the template against the image window at
+``match_template``'s integer peak, and ``match_template`` with a three-point parabola per axis
+about its peak. "Smooth" photographs are the same photographs blurred by a Gaussian of sigma
+1.5 px before the shift.
+
+Goals (exit 1 if missed): our default exact search (with its sub-pixel refinement) faster than
+``match_template`` on the same channel, for grey, value and HSV, and at the true position; per
+photograph, our median sub-pixel error <= 1.0x phase_cross_correlation's; <= 0.05 px at the
+median on every smooth photograph.
 """
 from __future__ import annotations
 
 import argparse
+import itertools
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 from pyswarms_anchor import isolated_pyswarms
@@ -64,6 +79,87 @@ def _pyswarms_search(image_c, template_c, iterations, seed):
         _, pos = opt.optimize(cost, iters=iterations, verbose=False)
         elapsed = time.perf_counter() - t0
     return elapsed, (int(np.rint(pos[0] * (pw - 1))), int(np.rint(pos[1] * (ph - 1))))
+
+
+OPENCV_DATA = Path("/usr/share/doc/opencv-doc/examples/data")
+SUBPIXEL_PHOTOS = ("camera", "astronaut", "coins", "moon", "brick", "grass", "gravel")
+OPENCV_PHOTOS = ("baboon.jpg", "fruits.jpg", "building.jpg", "aero1.jpg")
+OFFSETS = list(itertools.product((0.0, 0.25, 0.5, 0.75), repeat=2))
+
+
+def _parabola(m: np.ndarray) -> tuple[float, float, int, int]:
+    """match_template's peak with a three-point parabola per axis: (x, y, integer x, integer y)."""
+    i, j = np.unravel_index(int(np.argmax(m)), m.shape)
+
+    def vertex(a, b, c):
+        d = a - 2 * b + c
+        return 0.0 if d == 0 else 0.5 * (a - c) / d
+
+    dy = vertex(m[i - 1, j], m[i, j], m[i + 1, j]) if 0 < i < m.shape[0] - 1 else 0.0
+    dx = vertex(m[i, j - 1], m[i, j], m[i, j + 1]) if 0 < j < m.shape[1] - 1 else 0.0
+    return j + dx, i + dy, int(j), int(i)
+
+
+def _subpixel_errors(name: str, smooth: float, offsets) -> dict[str, list[float]]:
+    """Errors (px) of ours, phase_cross_correlation and match_template + parabola, and times (s)."""
+    from skimage.feature import match_template
+    from skimage.registration import phase_cross_correlation
+
+    from microcal.matching import match_stacks
+    from microcal.synth.matching import subpixel_case
+
+    out: dict[str, list[float]] = {"ours": [], "pcc": [], "parabola": [], "ours_s": [], "mt_s": []}
+    for k, shift in enumerate(offsets):
+        case = subpixel_case(name, shift, smooth=smooth, seed=k)
+        r = match_stacks(case.template, case.image)
+        t0 = time.perf_counter()
+        m = match_template(case.image[..., 0].astype(np.float32), case.template[..., 0].astype(np.float32))
+        px, py, ix, iy = _parabola(m)
+        mt_s = time.perf_counter() - t0
+        h, w = case.template.shape[:2]
+        found, _, _ = phase_cross_correlation(case.image[iy:iy + h, ix:ix + w, 0], case.template[..., 0],
+                                              upsample_factor=100)
+        out["ours"].append(float(np.hypot(r.position[0] - case.x, r.position[1] - case.y)))
+        out["pcc"].append(float(np.hypot(ix + found[1] - case.x, iy + found[0] - case.y)))
+        out["parabola"].append(float(np.hypot(px - case.x, py - case.y)))
+        out["ours_s"].append(r.time_s)
+        out["mt_s"].append(mt_s)
+    return out
+
+
+def subpixel_section(quick: bool) -> bool:
+    """Print the sub-pixel table; True when its goals hold."""
+    names = list(SUBPIXEL_PHOTOS) + [str(OPENCV_DATA / f) for f in OPENCV_PHOTOS if (OPENCV_DATA / f).exists()]
+    offsets = OFFSETS[::4] if quick else OFFSETS
+    print(f"\nsub-pixel accuracy: {len(offsets)} offsets per photograph, median error px "
+          f"(ours / phase_cross_correlation x100 / match_template + parabola), worst, median ms")
+    print(f"{'photograph':<16} {'smooth':>6} {'ours':>7} {'pcc':>7} {'parab':>7} {'ratio':>6} "
+          f"{'worst':>7} {'ours ms':>8} {'mt ms':>7}")
+    ok = True
+    for name, smooth in itertools.product(names, (0.0, 1.5)):
+        e = _subpixel_errors(name, smooth, offsets)
+        ours, pcc = float(np.median(e["ours"])), float(np.median(e["pcc"]))
+        good = ours <= pcc and (smooth == 0 or ours <= 0.05)
+        ok &= good
+        print(f"{Path(name).name:<16} {smooth:>6.1f} {ours:7.3f} {pcc:7.3f} {np.median(e['parabola']):7.3f} "
+              f"{ours / pcc:6.2f} {max(e['ours']):7.3f} {np.median(e['ours_s']) * 1e3:8.1f} "
+              f"{np.median(e['mt_s']) * 1e3:7.1f}{'' if good else '  GOAL MISSED'}")
+    return ok
+
+
+def swarm_check_section(case, cycles: int) -> None:
+    """How often a short swarm's best is worse than the exact search, and what is reported."""
+    from microcal.images import channel_stack
+    from microcal.matching import match_stacks
+
+    t, i = channel_stack(case.template, "value"), channel_stack(case.image, "value")
+    replaced = wrong = 0
+    for seed in range(10):
+        r = match_stacks(t, i, "pso", seed=seed, cycles=cycles)
+        replaced += bool(r.note.startswith("pso: its best"))
+        wrong += (r.x, r.y) != (case.x, case.y)
+    print(f"pso, {cycles} cycles, 10 seeds with the exact check: {replaced} replaced by the exact position "
+          f"(said in note and on stderr), {wrong} reported off the truth")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -109,6 +205,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"pyswarms GlobalBestPSO ({100 if args.quick else 500} iterations): {ps_time * 1e3:.0f} ms, "
           f"found {ps_pos} ({'exact' if ps_pos == truth else 'missed'})")
     print("paper: exhaustive 2.85 s, PSO 365 ms (Intel i5 1.6 GHz)")
+    swarm_check_section(case, 30)
+    ok &= subpixel_section(args.quick)
     return 0 if ok else 1
 
 

@@ -18,8 +18,8 @@ correlation surface:
    units of the template's variance, so ``Q`` is ``J'J`` and the covariance of the peak is
    ``sigma^2 Q^-1`` with ``sigma^2 = D_min / (n - 2)`` (Gauss-Newton's covariance; noise in
    the image and the template both count in ``D_min``). The interpolator's own error is not
-   noise: the peak found again on the cubic spline differs from the quintic's by about it, and
-   that difference is added in quadrature.
+   noise: the peak of a quadratic fit on the cubic spline about the quintic's peak differs
+   from it by about that error, and that difference is added in quadrature.
 
 A surface that is not a bowl (no detail along one axis, or a peak that walks more than
 :data:`MAX_WALK` px from the start) leaves the integer position and says why in ``note``.
@@ -86,18 +86,20 @@ class Subpixel:
     note: str = ""
 
 
-def _bspline(t: np.ndarray, order: int) -> np.ndarray:
+def _bspline(t: float, order: int) -> float:
     """The centred B-spline of ``order`` at ``t`` (its explicit sum of truncated powers)."""
-    out = np.zeros_like(t)
+    half = (order + 1) / 2
+    total = 0.0
     for k in range(order + 2):
-        out += (-1) ** k * comb(order + 1, k) * np.maximum(t + (order + 1) / 2 - k, 0.0) ** order
-    return out / factorial(order)
+        base = t + half - k
+        if base > 0:
+            total += (-1) ** k * comb(order + 1, k) * base ** order
+    return total / factorial(order)
 
 
 def _spline_weights(frac: float, order: int = ORDER) -> np.ndarray:
     """The ``order + 1`` tap weights, taps from ``-(order // 2)``, for a fraction in [0, 1)."""
-    taps = np.arange(-(order // 2), order // 2 + 2)
-    return _bspline(frac - taps.astype(np.float64), order)
+    return np.array([_bspline(frac - tap, order) for tap in range(-(order // 2), order // 2 + 2)])
 
 
 class _Sampler:
@@ -109,42 +111,42 @@ class _Sampler:
         ys = np.clip(np.arange(y - m, y + h + m), 0, image.shape[0] - 1)
         xs = np.clip(np.arange(x - m, x + w + m), 0, image.shape[1] - 1)
         crop = np.asarray(image, dtype=np.float64)[np.ix_(ys, xs)]
-        self.coef = spline_filter(crop, order=order, mode="mirror") if crop.ndim == 2 else np.stack(
-            [spline_filter(crop[..., k], order=order, mode="mirror") for k in range(crop.shape[2])], axis=-1)
+        self.coef = np.stack([spline_filter(crop[..., k], order=order, mode="mirror")
+                              for k in range(crop.shape[2])], axis=-1)
 
-    def rows(self, x: float) -> np.ndarray:
-        """Every crop row resampled at the columns ``x .. x + w - 1`` (image coordinates)."""
-        base = int(np.floor(x))
-        wx = _spline_weights(x - base, self.order)
-        c0 = base - self.order // 2 - self.x0
-        out = wx[0] * self.coef[:, c0:c0 + self.w]
-        for k in range(1, len(wx)):
-            out = out + wx[k] * self.coef[:, c0 + k:c0 + k + self.w]
-        return out
-
-    def cols(self, rows: np.ndarray, y: float) -> np.ndarray:
-        """Resampled rows ``y .. y + h - 1`` of column-resampled ``rows``."""
-        base = int(np.floor(y))
-        wy = _spline_weights(y - base, self.order)
-        r0 = base - self.order // 2 - self.y0
-        out = wy[0] * rows[r0:r0 + self.h]
-        for k in range(1, len(wy)):
-            out = out + wy[k] * rows[r0 + k:r0 + k + self.h]
-        return out
+    def windows(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        """The windows with top-left ``(x, y)`` for every ``x`` in ``xs`` and ``y`` in ``ys``
+        (image coordinates, fractional), shape ``(len(ys) * len(xs), h * w * C)``, rows by y."""
+        half, out = self.order // 2, []
+        across = []
+        for x in xs:                       # every crop row resampled at the window's columns
+            base = int(np.floor(x))
+            c0 = base - half - self.x0
+            weights = _spline_weights(x - base, self.order)
+            acc = weights[0] * self.coef[:, c0:c0 + self.w]
+            for t in range(1, len(weights)):
+                acc += weights[t] * self.coef[:, c0 + t:c0 + t + self.w]
+            across.append(acc)
+        for y in ys:
+            base = int(np.floor(y))
+            r0 = base - half - self.y0
+            weights = _spline_weights(y - base, self.order)
+            for rows in across:
+                acc = weights[0] * rows[r0:r0 + self.h]
+                for t in range(1, len(weights)):
+                    acc += weights[t] * rows[r0 + t:r0 + t + self.h]
+                out.append(acc.ravel())
+        return np.array(out)
 
 
 def _distances(sampler: _Sampler, t_unit: np.ndarray, cx: float, cy: float, step: float) -> np.ndarray:
     """``D = 2 n (1 - NCC)`` at the 3 x 3 grid of spacing ``step`` about ``(cx, cy)``."""
-    n = t_unit.size
-    out = np.empty(9)
-    columns = [sampler.rows(cx + du * step) for du in (-1, 0, 1)]
-    for k, (du, dv) in enumerate(_GRID):
-        win = sampler.cols(columns[int(du) + 1], cy + dv * step)
-        win = win - win.mean()
-        norm = float(np.sqrt((win * win).sum()))
-        ncc = float((win * t_unit).sum()) / norm if norm > 0 else 0.0
-        out[k] = 2.0 * n * (1.0 - ncc)
-    return out
+    offsets = np.array([-step, 0.0, step])
+    win = sampler.windows(cx + offsets, cy + offsets)
+    win = win - win.mean(axis=1, keepdims=True)
+    norm = np.sqrt(np.einsum("kn,kn->k", win, win))
+    ncc = np.where(norm > 0, win @ t_unit.ravel() / np.where(norm > 0, norm, 1.0), 0.0)
+    return 2.0 * t_unit.size * (1.0 - ncc)
 
 
 def _bowl_fit(values: np.ndarray, step: float):
@@ -197,9 +199,10 @@ def refine_position(image: np.ndarray, template: np.ndarray, x: int, y: int) -> 
     if not bowl:
         return Subpixel(cx, cy, None, None, ncc, it, "no curvature along one direction (an edge without "
                                                    "corners): refined across it only, no standard error")
-    # the interpolator's share: the same peak on the cubic spline, from the quintic's answer
-    other = _walk(_Sampler(image, int(x), int(y), h, w, order=3), t_unit, cx, cy, (x, y))
-    shift = np.zeros(2) if isinstance(other, str) else np.array([other[0] - cx, other[1] - cy])
+    # the interpolator's share: one quadratic fit on the cubic spline about the quintic's peak
+    # moves by about the difference of the two splines' peaks
+    shift, _, _, _ = _bowl_fit(_distances(_Sampler(image, int(x), int(y), h, w, order=3), t_unit, cx, cy, 0.5),
+                               0.5)
     cov = max(d_min, 0.0) / max(t_unit.size - 2, 1) * np.linalg.inv(q)
     se = np.sqrt(np.maximum(np.diag(cov), 0.0) + shift ** 2)
     return Subpixel(cx, cy, float(se[0]), float(se[1]), ncc, it)
@@ -210,22 +213,25 @@ def _walk(sampler: _Sampler, t_unit: np.ndarray, cx: float, cy: float, start: tu
     ``Q``, ``D`` at the peak, whether ``Q`` is a bowl and the NCC there; or why it gave up.
 
     A trust region keeps each step within ``radius`` of the grid centre (the fit of a narrow
-    valley points far outside the grid it saw); a step that climbs is undone and the radius halved.
+    valley points far outside the grid it saw); a step that climbs is undone and the radius made
+    half that step's length.
     """
     step, radius, back = 0.5, 0.5, None
     for it in range(1, MAX_ITER + 1):
         values = _distances(sampler, t_unit, cx, cy, step)
-        if not _bowl_fit(values, step)[3] and step > 0.25:   # a sharp ridge: a closer grid may see the bowl
+        if back is not None and values[4] > back[2]:  # the last step climbed: undo it, go shorter
+            cx, cy, _, values, last = back
+            radius = min(radius, last) / 2
+        fit = _bowl_fit(values, step)
+        if not fit[3] and step > 0.25:   # a sharp ridge: a closer grid may see the bowl
             step = 0.25
             values = _distances(sampler, t_unit, cx, cy, step)
-        if back is not None and values[4] > back[2]:          # the last step climbed: undo it, go shorter
-            cx, cy, _, values = back
-            radius /= 2
-        u, q, d_min, bowl = _bowl_fit(values, step)
+            fit = _bowl_fit(values, step)
+        u, q, d_min, bowl = fit
         length = float(np.hypot(*u))
         if length > radius:
             u = u * (radius / length)
-        back = (cx, cy, values[4], values)
+        back = (cx, cy, values[4], values, min(length, radius))
         cx, cy = cx + float(u[0]), cy + float(u[1])
         if max(abs(cx - start[0]), abs(cy - start[1])) > MAX_WALK:
             return f"the correlation peak walked more than {MAX_WALK:g} px away"

@@ -12,6 +12,7 @@ Examples
 """
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,11 +53,13 @@ def photo(name: str) -> np.ndarray:
 
 
 def grey_photo(name: str) -> np.ndarray:
-    """A scikit-image photograph (:data:`PHOTOS` or :data:`GREY_PHOTOS`) as float64 grey in [0, 1].
+    """A scikit-image photograph (:data:`PHOTOS` or :data:`GREY_PHOTOS`), or an image file, as
+    float64 grey in [0, 1].
 
     Parameters
     ----------
     name : str
+        A photograph's name or an image file's path (e.g. opencv-doc's ``baboon.jpg``).
 
     Returns
     -------
@@ -64,6 +67,11 @@ def grey_photo(name: str) -> np.ndarray:
     """
     if name in PHOTOS:
         return photo(name).astype(np.float64) @ np.array([0.2125, 0.7154, 0.0721])
+    if name not in GREY_PHOTOS and os.path.isfile(name):
+        from ..images import read_image
+
+        image = read_image(name).astype(np.float64)
+        return image @ np.array([0.2125, 0.7154, 0.0721]) if image.ndim == 3 else image
     if name not in GREY_PHOTOS:
         raise UserInputError(f"unknown photograph {name!r}; expected one of {', '.join(PHOTOS + GREY_PHOTOS)}")
     from skimage import data  # heavy; only synthetic cases need the photographs

@@ -27,15 +27,15 @@ def _errors(name, noise=0.01, smooth=0.0, seed0=0):
 def test_refined_positions_are_within_a_few_hundredths_of_a_pixel(name):
     errs, _ = _errors(name)
     dist = np.hypot(errs[:, 0], errs[:, 1])
-    # measured over these 16 offsets: medians 0.009-0.019 px, worst 0.06 px (astronaut); the
+    # measured over these 16 offsets: medians 0.005-0.008 px, worst 0.037 px (astronaut); the
     # integer search alone is 0.35 px off at the median
-    assert np.median(dist) <= 0.04
-    assert dist.max() <= 0.15
+    assert np.median(dist) <= 0.03
+    assert dist.max() <= 0.12
 
 
 def test_smooth_photographs_are_within_five_hundredths_at_the_median():
     dist = np.concatenate([np.hypot(*_errors(name, smooth=1.5, seed0=100)[0].T) for name in ("moon", "camera")])
-    assert np.median(dist) <= 0.05
+    assert np.median(dist) <= 0.05   # measured: 0.015
 
 
 def test_at_least_as_accurate_as_upsampled_phase_correlation_on_the_same_inputs():
@@ -59,7 +59,7 @@ def test_standard_errors_follow_the_spread_of_the_errors():
         errs, ses = _errors(name, noise=0.03, seed0=300)
         z += [e / s for e, s in zip(errs, ses) if s is not None and min(s) > 0]
     z = np.concatenate(z)
-    # measured: the z-scores' sd is 1.1-1.3 on these photographs (the SE is slightly small)
+    # measured: the z-scores' sd is 0.8-1.1 on these photographs at noise sd 0.03
     assert len(z) >= 80 and 0.5 < np.std(z) < 2.0
 
 
