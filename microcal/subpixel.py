@@ -13,7 +13,7 @@ correlation surface:
    ``c + b.u + u'Qu`` is fitted to the nine values; its minimum, within a trust region of
    0.5 px, is the next estimate. A grid re-centred on the estimate is symmetric about the true
    peak at convergence, so the fit's pixel-locking bias vanishes (it stops when the step is
-   below 0.001 px, or after :data:`MAX_ITER` fits).
+   below :data:`TOLERANCE`, or after :data:`MAX_ITER` fits).
 3. Standard error: ``D`` is the residual sum of squares of the window against the template in
    units of the template's variance, so ``Q`` is ``J'J`` and the covariance of the peak is
    ``sigma^2 Q^-1`` with ``sigma^2 = D_min / (n - 2)`` (Gauss-Newton's covariance; noise in
@@ -48,6 +48,8 @@ __all__ = ["Subpixel", "refine_position", "MAX_ITER", "MAX_WALK"]
 
 #: most quadratic fits of one refinement
 MAX_ITER = 30
+#: the refinement stops when a step is shorter than this (px)
+TOLERANCE = 2e-3
 #: how far (px) the peak may move from the integer start before the refinement gives up
 MAX_WALK = 2.0
 #: order of the B-spline the image is sampled from between pixels
@@ -117,34 +119,38 @@ class _Sampler:
     def windows(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
         """The windows with top-left ``(x, y)`` for every ``x`` in ``xs`` and ``y`` in ``ys``
         (image coordinates, fractional), shape ``(len(ys) * len(xs), h * w * C)``, rows by y."""
-        half, out = self.order // 2, []
-        across = []
-        for x in xs:                       # every crop row resampled at the window's columns
+        half, coef = self.order // 2, self.coef
+        across = np.empty((len(xs),) + (coef.shape[0], self.w, coef.shape[2]))
+        tmp = np.empty_like(across[0])
+        for k, x in enumerate(xs):          # every crop row resampled at the window's columns
             base = int(np.floor(x))
             c0 = base - half - self.x0
             weights = _spline_weights(x - base, self.order)
-            acc = weights[0] * self.coef[:, c0:c0 + self.w]
+            np.multiply(coef[:, c0:c0 + self.w], weights[0], out=across[k])
             for t in range(1, len(weights)):
-                acc += weights[t] * self.coef[:, c0 + t:c0 + t + self.w]
-            across.append(acc)
-        for y in ys:
+                across[k] += np.multiply(coef[:, c0 + t:c0 + t + self.w], weights[t], out=tmp)
+        out = np.empty((len(ys), len(xs), self.h, self.w, coef.shape[2]))
+        tmp = np.empty_like(out[0, 0])
+        for j, y in enumerate(ys):
             base = int(np.floor(y))
             r0 = base - half - self.y0
             weights = _spline_weights(y - base, self.order)
-            for rows in across:
-                acc = weights[0] * rows[r0:r0 + self.h]
+            for k in range(len(xs)):
+                np.multiply(across[k, r0:r0 + self.h], weights[0], out=out[j, k])
                 for t in range(1, len(weights)):
-                    acc += weights[t] * rows[r0 + t:r0 + t + self.h]
-                out.append(acc.ravel())
-        return np.array(out)
+                    out[j, k] += np.multiply(across[k, r0 + t:r0 + t + self.h], weights[t], out=tmp)
+        return out.reshape(len(ys) * len(xs), -1)
 
 
 def _distances(sampler: _Sampler, t_unit: np.ndarray, cx: float, cy: float, step: float) -> np.ndarray:
-    """``D = 2 n (1 - NCC)`` at the 3 x 3 grid of spacing ``step`` about ``(cx, cy)``."""
+    """``D = 2 n (1 - NCC)`` at the 3 x 3 grid of spacing ``step`` about ``(cx, cy)`` (``t_unit``
+    has mean 0, so the windows need no centring for the product)."""
     offsets = np.array([-step, 0.0, step])
     win = sampler.windows(cx + offsets, cy + offsets)
-    win = win - win.mean(axis=1, keepdims=True)
-    norm = np.sqrt(np.einsum("kn,kn->k", win, win))
+    n = win.shape[1]
+    s1 = win.sum(axis=1)
+    var = np.maximum(np.einsum("kn,kn->k", win, win) - s1 * s1 / n, 0.0)
+    norm = np.sqrt(var)
     ncc = np.where(norm > 0, win @ t_unit.ravel() / np.where(norm > 0, norm, 1.0), 0.0)
     return 2.0 * t_unit.size * (1.0 - ncc)
 
@@ -170,7 +176,8 @@ def refine_position(image: np.ndarray, template: np.ndarray, x: int, y: int) -> 
     Parameters
     ----------
     image, template : ndarray, shape (H, W, C) and (h, w, C)
-        Channel stacks (:func:`microcal.images.channel_stack`).
+        Channel stacks (:func:`microcal.images.channel_stack`); of several channels, the one
+        where the template varies most is refined on.
     x, y : int
         The integer position a search found.
 
@@ -187,6 +194,9 @@ def refine_position(image: np.ndarray, template: np.ndarray, x: int, y: int) -> 
     (8.0, 5.0, '')
     """
     h, w = template.shape[:2]
+    if template.shape[2] > 1:   # one channel, the template's most varied: a third of HSV's work
+        k = int(np.argmax(np.asarray(template, dtype=np.float64).reshape(-1, template.shape[2]).var(axis=0)))
+        image, template = image[..., k:k + 1], template[..., k:k + 1]
     tc = np.asarray(template, dtype=np.float64) - float(np.mean(template))
     norm = float(np.sqrt((tc * tc).sum()))
     if norm == 0:
@@ -209,7 +219,7 @@ def refine_position(image: np.ndarray, template: np.ndarray, x: int, y: int) -> 
 
 
 def _walk(sampler: _Sampler, t_unit: np.ndarray, cx: float, cy: float, start: tuple[int, int]):
-    """Quadratic fits re-centred until the step is below 0.001 px: the peak, fits made, the last
+    """Quadratic fits re-centred until the step is below :data:`TOLERANCE`: the peak, fits made, the last
     ``Q``, ``D`` at the peak, whether ``Q`` is a bowl and the NCC there; or why it gave up.
 
     A trust region keeps each step within ``radius`` of the grid centre (the fit of a narrow
@@ -235,13 +245,12 @@ def _walk(sampler: _Sampler, t_unit: np.ndarray, cx: float, cy: float, start: tu
         cx, cy = cx + float(u[0]), cy + float(u[1])
         if max(abs(cx - start[0]), abs(cy - start[1])) > MAX_WALK:
             return f"the correlation peak walked more than {MAX_WALK:g} px away"
-        if float(np.abs(u).max()) < 1e-3 or radius < 1e-3:
+        if float(np.abs(u).max()) < TOLERANCE or radius < TOLERANCE:
             break
     else:
         return f"no convergence in {MAX_ITER} quadratic fits"
-    final = _distances(sampler, t_unit, cx, cy, step)
-    _, q, d_min, bowl = _bowl_fit(final, step)
-    return cx, cy, it, q, d_min, bowl, float(1.0 - final[4] / (2.0 * t_unit.size))
+    # the last fit, about a centre within TOLERANCE of the peak, gives Q and D there
+    return cx, cy, it, q, d_min, bowl, float(1.0 - values[4] / (2.0 * t_unit.size))
 
 
 def _kept(x: int, y: int, iterations: int, why: str) -> Subpixel:
