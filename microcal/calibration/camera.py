@@ -34,7 +34,7 @@ from .fit import CameraFit
 from .pinhole import DIST_NAMES
 from .targets import ViewRecord
 
-__all__ = ["camera_json", "camera_arrays", "write_opencv_yaml", "lovo_summary"]
+__all__ = ["camera_json", "camera_arrays", "write_opencv_yaml", "lovo_summary", "PinholeModel"]
 
 
 def lovo_summary(lovo: np.ndarray, counts: Sequence[int]) -> float | None:
@@ -131,6 +131,71 @@ def camera_arrays(camera: Mapping[str, Any], where: str) -> tuple[np.ndarray, np
     if K.shape != (3, 3) or dist.size not in (4, 5, 8) or len(size) != 2 or not np.all(np.isfinite(K)):
         raise UserInputError(f"{where}: camera_matrix must be 3x3 and dist_coeffs hold 4, 5 or 8 numbers")
     return K, dist, (size[0], size[1])
+
+
+class PinholeModel:
+    """A calibrated pinhole camera used as ``undistort``'s and ``measure``'s model: corrected
+    positions are the undistorted pixels with the same camera matrix (as ``cv2.undistortPoints``
+    with ``P = K``).
+
+    Parameters
+    ----------
+    camera_matrix : ndarray, shape (3, 3)
+    dist_coeffs : ndarray, shape (4,), (5,) or (8,)
+        OpenCV's order.
+    size : (int, int)
+
+    Examples
+    --------
+    >>> m = PinholeModel(np.array([[500.0, 0, 320], [0, 500, 240], [0, 0, 1]]), np.array([-0.2, 0, 0, 0, 0]),
+    ...                  (640, 480))
+    >>> p = np.array([[600.0, 400.0], [320.0, 240.0]])
+    >>> bool(np.allclose(m.distort(m.correct(p)), p)), m.correct(p)[1].tolist()
+    (True, [320.0, 240.0])
+    """
+
+    draws = None  # no posterior draws: no intervals
+
+    def __init__(self, camera_matrix: np.ndarray, dist_coeffs: np.ndarray, size) -> None:
+        K = np.asarray(camera_matrix, dtype=float)
+        d = np.asarray(dist_coeffs, dtype=float).ravel()
+        self.intrinsics = np.zeros(12)
+        self.intrinsics[:4] = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
+        self.intrinsics[4:4 + d.size] = d
+        self.size = (int(size[0]), int(size[1]))
+
+    def distort(self, points: np.ndarray) -> np.ndarray:
+        """Distorted pixels of undistorted pixels ``(m, 2)``."""
+        from .pinhole import _distort
+
+        f, c = self.intrinsics[:2], self.intrinsics[2:4]
+        n = (np.asarray(points, dtype=float).reshape(-1, 2) - c) / f
+        xd, yd = _distort(self.intrinsics, n[:, 0], n[:, 1])[:2]
+        return np.column_stack([xd, yd]) * f + c
+
+    def correct(self, points: np.ndarray, iterations: int = 100) -> np.ndarray:
+        """Undistorted pixels of distorted pixels ``(m, 2)`` (Newton steps on the distortion with a
+        finite-difference 2x2 Jacobian, from the distorted point; they stop below 1e-12 px)."""
+        from .pinhole import _distort
+
+        f, c = self.intrinsics[:2], self.intrinsics[2:4]
+        target = (np.asarray(points, dtype=float).reshape(-1, 2) - c) / f
+        x = target.copy()
+        h = 1e-7
+        for _ in range(iterations):
+            fx = np.column_stack(_distort(self.intrinsics, x[:, 0], x[:, 1])[:2])
+            gx = np.column_stack(_distort(self.intrinsics, x[:, 0] + h, x[:, 1])[:2])
+            gy = np.column_stack(_distort(self.intrinsics, x[:, 0], x[:, 1] + h)[:2])
+            J = np.stack([(gx - fx) / h, (gy - fx) / h], axis=2)               # (m, 2, 2)
+            step = np.linalg.solve(J, (fx - target)[:, :, None])[:, :, 0]
+            x = x - step
+            if np.max(np.abs(step * f), initial=0.0) < 1e-12:
+                break
+        return x * f + c
+
+    def correct_interval(self, points: np.ndarray, level: float = 0.9):
+        """No intervals: a camera file carries no posterior draws."""
+        raise UserInputError("the camera file has no posterior draws: no intervals")
 
 
 def write_opencv_yaml(path: str | os.PathLike, camera: Mapping[str, Any]) -> None:

@@ -22,6 +22,9 @@ REFERENCE.csv --size WxH|IMAGE) [--method M] [--runs N] [--seed S] [--posterior]
     undistorted pixels); ``--runs``, ``--posterior`` and other methods are refused there.
 
 ``microcal undistort (IMAGE | --points P.csv) --model MODEL.json -o OUT``
+    ``--model`` (as ``measure``'s) is a model of ``microcal distortion`` or a camera file of
+    ``microcal calibrate`` (a pinhole camera: the undistorted pixels with the same camera matrix,
+    as OpenCV's ``undistortPoints`` with ``P = K`` and ``undistort``; ``--model paper``: the lens).
     A corrected image (resampled with scikit-image; a ``.png`` or ``.tif``/``.tiff`` at the
     input's depth, 8 or 16 bits; JSON keys ``width``, ``height``, ``output``, ``dtype``) or
     corrected points (CSV ``x, y``, and ``x_lo, x_hi, y_lo, y_hi``: 90 % intervals, when the
@@ -115,7 +118,8 @@ def register(subparsers) -> None:
                                               "microcal undistort grid.png --model model.json -o corrected.png --json"))
     u.add_argument("image", nargs="?", metavar="IMAGE")
     u.add_argument("--points", metavar="P.csv")
-    u.add_argument("--model", required=True, metavar="MODEL.json")
+    u.add_argument("--model", required=True, metavar="MODEL.json",
+                   help="a model of microcal distortion or a camera.json of microcal calibrate")
     u.add_argument("-o", "--output", required=True, metavar="OUT")
     _common(u, seeded=False)
     u.set_defaults(func=run_undistort)
@@ -127,7 +131,8 @@ def register(subparsers) -> None:
                               epilog=examples("microcal measure ruler.csv --model model.json",
                                               "microcal measure ruler.csv --model model.json --mm-per-px 0.002 --json"))
     m.add_argument("ruler", metavar="RULER.csv")
-    m.add_argument("--model", required=True, metavar="MODEL.json")
+    m.add_argument("--model", required=True, metavar="MODEL.json",
+                   help="a model of microcal distortion or a camera.json of microcal calibrate")
     m.add_argument("--mm-per-px", type=float, default=None, metavar="S")
     _common(m, seeded=False)
     m.set_defaults(func=run_measure)

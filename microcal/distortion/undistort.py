@@ -143,6 +143,20 @@ class DistortionModel:
         """
         return apply_model(self.params, points, self.size, self.rho)
 
+    def distort(self, points: np.ndarray) -> np.ndarray:
+        """Distorted positions whose correction is ``points`` ``(m, 2)`` (:func:`invert_model`).
+
+        Parameters
+        ----------
+        points : ndarray, shape (m, 2)
+            Corrected points.
+
+        Returns
+        -------
+        ndarray, shape (m, 2)
+        """
+        return invert_model(self.params, points, self.size, self.rho)
+
     def correct_interval(self, points: np.ndarray, level: float = 0.9) -> tuple[np.ndarray, np.ndarray]:
         """Central ``level`` intervals ``(lo, hi)``, each ``(m, 2)``, of the corrected
         coordinates of ``points`` over the posterior draws.
@@ -223,7 +237,9 @@ def model_json(fit: DistortionFit, draws: np.ndarray | None = None, extra: dict 
 
 
 def load_model(path) -> DistortionModel:
-    """Read a model file written by ``microcal distortion -o``; one-line errors.
+    """Read a model file written by ``microcal distortion -o``, or a camera file of ``microcal
+    calibrate -o`` (``--model pinhole``: a :class:`~microcal.calibration.camera.PinholeModel`;
+    ``--model paper``: the lens with the identity homography); one-line errors.
 
     Parameters
     ----------
@@ -250,6 +266,8 @@ def load_model(path) -> DistortionModel:
     swarmfit.errors.UserInputError: ...m.json: not a microcal distortion model (format 'other')
     """
     doc = read_json(path, "model file")
+    if isinstance(doc, dict) and "format" not in doc and doc.get("model") in ("pinhole", "paper"):
+        return _camera_model(doc, path)
     if not isinstance(doc, dict) or doc.get("format") != MODEL_FORMAT:
         fmt = doc.get("format") if isinstance(doc, dict) else None
         raise UserInputError(f"{path}: not a microcal distortion model (format {fmt!r})")
@@ -266,6 +284,29 @@ def load_model(path) -> DistortionModel:
     if not (np.all(np.isfinite(params)) and rho > 0 and min(size) > 0):
         raise UserInputError(f"{path}: distortion model with non-finite parameters or a bad size")
     return DistortionModel(params=params, size=size, rho=rho, draws=draws)
+
+
+def _camera_model(doc: dict, path):
+    """The model of a ``microcal calibrate`` camera file: a pinhole camera
+    (:class:`microcal.calibration.camera.PinholeModel`) or, with ``--model paper``, the lens with
+    the identity homography (distorted to undistorted pixels)."""
+    if doc["model"] == "pinhole":
+        from ..calibration.camera import PinholeModel, camera_arrays
+
+        K, dist, size = camera_arrays(doc, str(path))
+        if not (np.all(np.isfinite(dist)) and K[0, 0] > 0 and K[1, 1] > 0 and min(size) > 0):
+            raise UserInputError(f"{path}: camera with non-finite coefficients, a focal length <= 0 or a bad size")
+        return PinholeModel(K, dist, size)
+    try:
+        params = identity_params()
+        params[9:] = [float(doc["params"][n]) for n in PARAM_NAMES[9:]]
+        size = (int(doc["image_size"][0]), int(doc["image_size"][1]))
+        rho = float(doc["norm_radius"])
+    except (KeyError, TypeError, ValueError, IndexError) as exc:
+        raise UserInputError(f"{path}: incomplete paper-model camera file ({type(exc).__name__}: {exc})") from None
+    if not (np.all(np.isfinite(params)) and rho > 0 and min(size) > 0):
+        raise UserInputError(f"{path}: camera file with non-finite parameters or a bad size")
+    return DistortionModel(params=params, size=size, rho=rho)
 
 
 def undistort_image(image: np.ndarray, model: DistortionModel, *, order: int = 1) -> np.ndarray:
@@ -301,7 +342,7 @@ def undistort_image(image: np.ndarray, model: DistortionModel, *, order: int = 1
         raise UserInputError(f"image is {W}x{H} but the model was fitted on {model.size[0]}x{model.size[1]}")
 
     def inverse_map(coords: np.ndarray) -> np.ndarray:  # (x, y) of output -> (x, y) of input
-        return invert_model(model.params, coords, model.size, model.rho)
+        return model.distort(coords)
 
     out = warp(image, inverse_map, order=order, preserve_range=True, mode="constant", cval=0)
     if np.issubdtype(image.dtype, np.integer):

@@ -125,3 +125,61 @@ def test_model_paper_refuses_pinhole_options(photos, tmp_path, capsys):
     err = capsys.readouterr().err
     assert "--export-opencv: not available with --model paper" in err and err.count("\n") == 1
     assert not out.exists()
+
+
+@pytest.fixture(scope="module")
+def cameras(photos, tmp_path_factory, cli_run):
+    """camera.json of both models on the six photos, and left01's corners as CSV."""
+    from microcal.calibration.targets import detect_target, read_view
+    from swarmfit.csvio import write_columns
+
+    d = tmp_path_factory.mktemp("cameras")
+    for model in ("pinhole", "paper"):
+        code, _, err = cli_run(main, ["calibrate", *_photos(photos), "--grid", "6x9", "--model", model,
+                                      "-o", d / f"{model}.json"])
+        assert code == 0, err
+    corners = detect_target(read_view(_photos(photos)[0]), "chessboard", 6, 9).image_points
+    write_columns(d / "corners.csv", ["x", "y"], corners)
+    write_columns(d / "ruler.csv", ["x1", "y1", "x2", "y2"], np.column_stack([corners[:-9], corners[9:]]))
+    return d, corners
+
+
+def test_undistort_points_and_measure_accept_a_pinhole_camera(cameras, photos, capsys):
+    """Issue 20 item 3: corrected points are OpenCV's undistortPoints with P = K; measure's lengths
+    are the distances between them; the image is OpenCV's undistort (bilinear both)."""
+    cv2 = pytest.importorskip("cv2")
+    from swarmfit.csvio import read_columns
+
+    d, corners = cameras
+    cam = json.loads((d / "pinhole.json").read_text())
+    K, dist = np.array(cam["camera_matrix"]), np.array(cam["dist_coeffs"])
+    theirs = cv2.undistortPoints(corners.reshape(-1, 1, 2), K, dist, P=K,
+                                 criteria=(cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-12)).reshape(-1, 2)
+    assert main(["undistort", "--points", str(d / "corners.csv"), "--model", str(d / "pinhole.json"),
+                 "-o", str(d / "c.csv")]) == 0
+    ours = read_columns(d / "c.csv", ["x", "y"])
+    assert np.abs(ours - theirs).max() < 1e-3
+    capsys.readouterr()
+    assert main(["measure", str(d / "ruler.csv"), "--model", str(d / "pinhole.json"), "--json"]) == 0
+    lengths = [r["corrected_px"] for r in json.loads(capsys.readouterr().out)["lengths"]]
+    assert np.allclose(lengths, np.hypot(*(theirs[9:] - theirs[:-9]).T), atol=1e-3)
+    assert main(["undistort", _photos(photos)[0], "--model", str(d / "pinhole.json"), "-o", str(d / "u.png")]) == 0
+    image = cv2.imread(_photos(photos)[0], cv2.IMREAD_UNCHANGED)
+    mine = cv2.imread(str(d / "u.png"), cv2.IMREAD_UNCHANGED)
+    ref = cv2.undistort(image, K, dist)
+    inner = (slice(40, -40), slice(40, -40))
+    assert mine.shape == image.shape and np.mean(np.abs(mine[inner].astype(float) - ref[inner])) < 0.5   # 28 before correcting
+
+
+def test_undistort_accepts_a_paper_model_camera(cameras, capsys):
+    """``--model paper``'s camera file: the lens with the identity homography."""
+    from microcal.distortion.model import apply_model, identity_params
+    from swarmfit.csvio import read_columns
+
+    d, corners = cameras
+    cam = json.loads((d / "paper.json").read_text())
+    assert main(["undistort", "--points", str(d / "corners.csv"), "--model", str(d / "paper.json"),
+                 "-o", str(d / "p.csv")]) == 0
+    x = identity_params()
+    x[9:] = [cam["params"][n] for n in ("k1", "k2", "k3", "k4", "ox", "oy")]
+    assert np.allclose(read_columns(d / "p.csv", ["x", "y"]), apply_model(x, corners, (640, 480)), atol=1e-9)
