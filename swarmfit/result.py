@@ -182,6 +182,26 @@ class Result:
         return {"nfev": t.nfev, "time_s": t.time_s, "best": t.best}
 
     @property
+    def status(self) -> str:
+        """How the run ended, in four words: ``"converged"`` (the method's own convergence test, or
+        ``target`` reached), ``"limit"`` (a budget or limit stopped it: ``max_evals``, ``max_time``,
+        ``max_iter``, ``stagnation``), ``"failed"`` (the objective raised or the method reported a
+        failure: the best point so far is kept, but it is no answer) or ``"interrupted"``.
+
+        Examples
+        --------
+        >>> import swarmfit
+        >>> swarmfit.minimize(lambda X: (X**2).sum(1), [(-1, 1)] * 2, method="random", seed=1,
+        ...                   max_evals=50).status
+        'limit'
+        """
+        if self.stop_reason in ("converged", "target"):
+            return "converged"
+        if self.stop_reason in ("error", "failed"):
+            return "failed"
+        return "interrupted" if self.stop_reason == "interrupted" else "limit"
+
+    @property
     def success(self) -> bool:
         """True when the run ended on its own terms or hit ``target`` (not an error, a
         failure the method reported, or an interruption)."""
@@ -204,6 +224,7 @@ class Result:
             "nit": int(self.nit),
             "time_s": float(self.time_s),
             "stop_reason": self.stop_reason,
+            "status": self.status,
         }
 
     def __repr__(self) -> str:

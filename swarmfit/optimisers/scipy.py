@@ -277,7 +277,7 @@ def _finish(ev, res, method_label: str) -> str:
     if re.search(r"max|limit|exceed", message, flags=re.IGNORECASE):
         return "max_iter"
     ev.info["message"] = f"{method_label}: {message}"
-    return "converged"
+    return "failed"    # e.g. L-BFGS-B's ABNORMAL line search: SciPy says success=False
 
 
 @contextlib.contextmanager

@@ -153,6 +153,7 @@ def test_an_objective_that_raises_keeps_the_best_point(method):
         swarmfit.minimize(f, BOUNDS, method=method, seed=3, max_evals=10_000)
     r = info.value.result
     assert r.stop_reason == "error" and r.nfev == f.seen >= 20
+    assert r.status == "failed" and not r.success
     assert r.fun == f.best and np.isfinite(r.x).all()
     np.testing.assert_allclose(sphere(r.x[None, :])[0], r.fun)
 
@@ -164,6 +165,7 @@ def test_ctrl_c_in_the_objective_stops_with_the_best_point(method):
     f = Failing(20, KeyboardInterrupt())
     r = swarmfit.minimize(f, BOUNDS, method=method, seed=3, max_evals=10_000)
     assert r.stop_reason == "interrupted" and r.nfev == f.seen and r.fun == f.best
+    assert r.status == "interrupted" and not r.success
 
 
 class VirtualClock:

@@ -184,3 +184,24 @@ def test_ctrl_c_in_the_residuals_stops_with_the_best_point(method):
     p.residuals = interrupted
     r = swarmfit.minimize(p, method=method, seed=0, max_evals=500)
     assert r.stop_reason == "interrupted" and r.nfev == 6 and r.fun == min(seen)
+
+
+@pytest.mark.parametrize("message, stop_reason, status", [
+    ("ABNORMAL_TERMINATION_IN_LNSRCH", "failed", "failed"),          # was reported as converged
+    ("STOP: TOTAL NO. OF ITERATIONS REACHED LIMIT", "max_iter", "limit"),
+])
+def test_an_unsuccessful_scipy_end_is_never_converged(monkeypatch, message, stop_reason, status):
+    """SciPy's ``success=False`` becomes a limit when its message says one, else a failure."""
+    import scipy.optimize
+    from scipy.optimize import OptimizeResult
+
+    real = scipy.optimize.minimize
+
+    def ends_badly(fun, x0, **kwargs):
+        res = real(fun, x0, **kwargs)
+        return OptimizeResult({**res, "success": False, "message": message})
+
+    monkeypatch.setattr(scipy.optimize, "minimize", ends_badly)
+    r = swarmfit.minimize(lambda X: (X**2).sum(1), [(-1, 1)] * 3, method="scipy:L-BFGS-B", seed=0)
+    assert (r.stop_reason, r.status, r.success) == (stop_reason, status, stop_reason != "failed")
+    assert message in r.message
