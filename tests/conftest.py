@@ -1,6 +1,10 @@
 import os
+import sys
+from pathlib import Path
 
 os.environ.setdefault("MPLBACKEND", "Agg")
+# the helpers shared by tests of several folders (tests/_interrupted_runs.py)
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 # ---- browser and PDF tools for the report tests (reports, microcal, puttstat): Debian's chromium
 # and poppler-utils, installed here when missing (apt-get, as root); when that is impossible the
@@ -11,7 +15,6 @@ import io  # noqa: E402
 import shutil  # noqa: E402
 import subprocess  # noqa: E402
 import tempfile  # noqa: E402
-from pathlib import Path  # noqa: E402
 
 import pytest  # noqa: E402
 

@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 import pytest
+from _interrupted_runs import untimed
 from _report_results import make_inputs
 
 from microcal.cli import main
@@ -53,15 +54,6 @@ def _run(argv: list[str]) -> tuple[int, str, str]:
     return code, out.getvalue(), err.getvalue()
 
 
-def _untimed(obj):
-    """The result without its timings (the one thing that differs between runs of the same work)."""
-    if isinstance(obj, dict):
-        return {k: _untimed(v) for k, v in obj.items() if not k.endswith("time_s")}
-    if isinstance(obj, list):
-        return [_untimed(v) for v in obj]
-    return obj
-
-
 def _json(argv: list[str]) -> dict:
     code, out, err = _run([*argv, "--json"])
     assert code == 0, err
@@ -73,15 +65,15 @@ def test_serial_and_dask_cluster_give_the_same_runs(inputs, dask_scheduler, task
     argv = _commands(inputs)[task]
     serial = _json(argv)
     dask = _json([*argv, "--scheduler", dask_scheduler])
-    assert len(serial["runs"]) == 3 and len({json.dumps(_untimed(r)) for r in serial["runs"]}) > 1 \
+    assert len(serial["runs"]) == 3 and len({json.dumps(untimed(r)) for r in serial["runs"]}) > 1 \
         or task == "focus-fit"                             # different seeds, different runs
-    assert _untimed(dask) == _untimed(serial)
+    assert untimed(dask) == untimed(serial)
 
 
 @pytest.mark.parametrize("task", ["colour", "match"])
 def test_worker_processes_give_the_same_runs(inputs, task):
     argv = _commands(inputs)[task]
-    assert _untimed(_json([*argv, "--executor", "processes", "--workers", "2"])) == _untimed(_json(argv))
+    assert untimed(_json([*argv, "--executor", "processes", "--workers", "2"])) == untimed(_json(argv))
 
 
 def test_run_seeds_are_those_of_swarmfit_repeat(inputs):
@@ -104,7 +96,7 @@ def test_saved_runs_resume_and_other_arguments_are_refused(inputs, tmp_path):
     assert str(folder) in err and "seed" in err and "--force" in err
     assert sorted((p.name, p.stat().st_mtime_ns) for p in folder.rglob("*")) == before
     forced = _json([*other, "--force"])
-    assert _untimed(forced) == _untimed(_json(other[:-2]))            # seed 5 without --save
+    assert untimed(forced) == untimed(_json(other[:-2]))            # seed 5 without --save
     assert forced["ccm"] != first["ccm"]
 
 
@@ -166,5 +158,5 @@ def test_interrupted_run_resumes_to_the_same_results(inputs, tmp_path):
     assert code == 0 and f"resuming: {saved} of {runs} runs" in resumed_err
     resumed = json.loads(resumed_out)
     uninterrupted = json.loads(_run(base)[1])
-    assert _untimed(resumed) == _untimed(uninterrupted)
-    assert _untimed(load_results(save)["register-points"].result) == _untimed(uninterrupted)
+    assert untimed(resumed) == untimed(uninterrupted)
+    assert untimed(load_results(save)["register-points"].result) == untimed(uninterrupted)

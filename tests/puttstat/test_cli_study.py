@@ -4,6 +4,7 @@ import subprocess
 import sys
 
 import pytest
+from _interrupted_runs import finished_units, same_study
 
 from puttstat.cli import main
 
@@ -190,7 +191,6 @@ def check_study_player_with_too_few_usable_trials_exit_2(small_study, tmp_path, 
 
 
 # ---- long work (issue 15): each trial fit saved in MODEL_DIR as it finishes; resume, refusal
-STUDY_OUTPUTS = ("fits.csv", "signatures.csv", "evaluation.json", "model.json")
 FAST = ["--no-posterior", "--no-figures", "--seed", "5"]
 
 
@@ -206,30 +206,6 @@ def resume_study(tmp_path_factory):
     return data, ref
 
 
-def _unit_files(out):
-    """The finished units (an atomic save's temporary file, ``.NAME.XXXX.tmp.pkl``, is not one)."""
-    units = out / "units"
-    found = {}
-    for p in units.glob("*.pkl") if units.is_dir() else ():
-        try:
-            if not p.name.startswith("."):
-                found[p.name] = (p.stat().st_ino, p.stat().st_mtime_ns)
-        except FileNotFoundError:   # renamed or removed while we looked
-            pass
-    return found
-
-
-def _same_study(out, ref):
-    import numpy as np
-
-    for name in STUDY_OUTPUTS:
-        assert (out / name).read_bytes() == (ref / name).read_bytes(), name
-    with np.load(out / "trials.npz") as a, np.load(ref / "trials.npz") as b:
-        assert sorted(a.files) == sorted(b.files)
-        for k in a.files:
-            np.testing.assert_array_equal(a[k], b[k])
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("how, workers", [("SIGINT", "2"), ("SIGKILL", "1")])
 def test_study_killed_part_way_resumes_and_ends_identical(resume_study, tmp_path, how, workers):
@@ -242,7 +218,7 @@ def test_study_killed_part_way_resumes_and_ends_identical(resume_study, tmp_path
     cmd = PY + ["study", str(data), "-o", str(out), *FAST, "--workers", workers]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     t0 = time.monotonic()
-    while len(_unit_files(out)) < 3:
+    while len(finished_units(out)) < 3:
         assert proc.poll() is None and time.monotonic() - t0 < 120, proc.communicate()
         time.sleep(0.01)
     if how == "SIGINT":
@@ -250,7 +226,7 @@ def test_study_killed_part_way_resumes_and_ends_identical(resume_study, tmp_path
     else:
         proc.kill()
     _, err = proc.communicate(timeout=60)
-    saved = _unit_files(out)
+    saved = finished_units(out)
     assert 3 <= len(saved) < 12
     assert not (out / "fits.csv").exists() and not [p for p in (out / "units").iterdir() if p.name.startswith(".")]
     if how == "SIGINT":
@@ -262,9 +238,9 @@ def test_study_killed_part_way_resumes_and_ends_identical(resume_study, tmp_path
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert done.stderr == f"puttstat study: note: resuming: {len(saved)} of 12 trial fits already saved in {out}\n"
-    after = _unit_files(out)
+    after = finished_units(out)
     assert len(after) == 12 and {k: after[k] for k in saved} == saved   # finished fits not redone
-    _same_study(out, ref)
+    same_study(out, ref)
 
 
 def test_study_rerun_with_other_data_or_settings_refused_unless_force(resume_study, tmp_path, capsys):
@@ -283,7 +259,7 @@ def test_study_rerun_with_other_data_or_settings_refused_unless_force(resume_stu
     trial.write_text(trial.read_text().replace("\n0,", "\n0,", 1) + "\n")     # one byte more
     code, _, err = run_cli(["study", str(other), "-o", str(out), *FAST], capsys)
     assert code == 2 and "(trials.P1/trial01.csv: " in err and err.count("\n") == 1
-    _same_study(out, ref)                                                     # nothing touched
+    same_study(out, ref)                                                     # nothing touched
     code, _, err = run_cli(["study", str(data), "-o", str(out), *FAST, "--seed", "6", "--force", "--quiet"],
                            capsys)
     assert code == 0 and err == ""
@@ -291,12 +267,12 @@ def test_study_rerun_with_other_data_or_settings_refused_unless_force(resume_stu
 
 
 @pytest.mark.slow
-def test_study_on_dask_gives_the_same_study(resume_study, tmp_path, capsys, dask_scheduler):
+def test_study_on_dask_gives_thesame_study(resume_study, tmp_path, capsys, dask_scheduler):
     data, ref = resume_study
     out = tmp_path / "model"
     code, _, err = run_cli(["study", str(data), "-o", str(out), *FAST, "--scheduler", dask_scheduler], capsys)
     assert code == 0 and err == ""
-    _same_study(out, ref)
+    same_study(out, ref)
 
 
 def test_compare_optimisers_saved_into_a_study_folder_for_the_report(resume_study, tmp_path, capsys):

@@ -25,9 +25,9 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 import pytest
+from _interrupted_runs import STUDY_OUTPUTS, finished_units, same_study, untimed
 from _safety import run_main, snapshot
 
 from microcal.synth.points import registration_case
@@ -47,21 +47,9 @@ def _start(prog: str, argv: list, cwd: Path) -> subprocess.Popen:
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
 
 
-def _finished_units(folder: Path) -> dict[str, tuple]:
-    """The complete unit files (an atomic save's ``.NAME.XXXX.tmp.pkl`` is not one): name -> (inode, mtime)."""
-    found = {}
-    for p in (folder / "units").glob("*.pkl") if (folder / "units").is_dir() else ():
-        try:
-            if not p.name.startswith("."):
-                found[p.name] = (p.stat().st_ino, p.stat().st_mtime_ns)
-        except FileNotFoundError:          # renamed while we looked
-            pass
-    return found
-
-
 def _wait_for_units(folder: Path, n: int, proc: subprocess.Popen) -> None:
     deadline = time.monotonic() + 180
-    while len(_finished_units(folder)) < n:
+    while len(finished_units(folder)) < n:
         assert proc.poll() is None, proc.communicate()
         assert time.monotonic() < deadline, "no unit saved"
         time.sleep(0.01)
@@ -79,7 +67,7 @@ def _stop(proc: subprocess.Popen, sig: int, to_group: bool) -> tuple[str, str]:
 
 def _assert_interrupted(proc, err: str, prog: str, sig: int, folder: Path, total: int) -> dict:
     """Exit 128 + sig, one line naming the saved units; only complete units left. Returns them."""
-    saved = _finished_units(folder)
+    saved = finished_units(folder)
     assert proc.returncode == 128 + sig, err
     assert err == f"{prog}: interrupted: {len(saved)} of {total} units saved in {folder}; {RESUME}\n"
     assert 1 <= len(saved) < total
@@ -93,7 +81,7 @@ def _rerun(prog: str, argv: list, cwd: Path, saved: dict, folder: Path) -> subpr
     done = subprocess.run([sys.executable, "-m", prog, *map(str, argv)], cwd=cwd, env=env, capture_output=True,
                           text=True, timeout=300)
     assert done.returncode == 0, done.stderr
-    after = _finished_units(folder)
+    after = finished_units(folder)
     assert {k: after[k] for k in saved} == saved
     return done
 
@@ -104,7 +92,6 @@ def _assert_resumed(err: str, prog: str, what: str) -> None:
 
 
 # ------------------------------------------------------- puttstat study, processes
-STUDY_OUTPUTS = ("fits.csv", "signatures.csv", "evaluation.json", "model.json")
 STUDY = ["--no-posterior", "--no-figures", "--seed", "5"]
 
 
@@ -123,15 +110,6 @@ def study_ref(study_data, tmp_path_factory) -> Path:
     return ref
 
 
-def _same_study(out: Path, ref: Path) -> None:
-    for name in STUDY_OUTPUTS:
-        assert (out / name).read_bytes() == (ref / name).read_bytes(), name
-    with np.load(out / "trials.npz") as a, np.load(ref / "trials.npz") as b:
-        assert sorted(a.files) == sorted(b.files)
-        for k in a.files:
-            np.testing.assert_array_equal(a[k], b[k])
-
-
 @pytest.mark.slow
 def test_study_on_worker_processes_sigterm_to_the_group_resumes_to_the_same_model(study_data, study_ref, tmp_path):
     data = study_data
@@ -146,7 +124,7 @@ def test_study_on_worker_processes_sigterm_to_the_group_resumes_to_the_same_mode
     assert snapshot(data) == kept
     done = _rerun("puttstat", argv, tmp_path, saved, out)
     _assert_resumed(done.stderr, "puttstat study", f"{len(saved)} of 20 trial fits already saved in {out}")
-    _same_study(out, study_ref)
+    same_study(out, study_ref)
     assert snapshot(data) == kept
 
 
@@ -161,7 +139,7 @@ def test_sigterm_outside_long_work_is_one_line_exit_143_and_writes_nothing(study
     time.sleep(0.3)                  # out of the runner (microseconds after the last unit), into the evaluation
     _, err = _stop(proc, signal.SIGTERM, to_group=False)
     assert (proc.returncode, err) == (143, "puttstat: terminated by SIGTERM\n")
-    assert not [n for n in STUDY_OUTPUTS if (out / n).exists()] and len(_finished_units(out)) == 20
+    assert not [n for n in STUDY_OUTPUTS if (out / n).exists()] and len(finished_units(out)) == 20
     assert snapshot(data) == kept
 
 
@@ -192,14 +170,6 @@ def test_bench_on_a_dask_cluster_sigterm_to_the_group_resumes_to_the_same_table(
 
 
 # ------------------------------------------- microcal register-points --runs, serial
-def _untimed(obj):
-    if isinstance(obj, dict):
-        return {k: _untimed(v) for k, v in obj.items() if not k.endswith("time_s")}
-    if isinstance(obj, list):
-        return [_untimed(v) for v in obj]
-    return obj
-
-
 @pytest.mark.slow
 def test_microcal_runs_in_the_main_process_sighup_to_the_group_resume_to_the_same_result(tmp_path, capsys):
     data = tmp_path / "in"
@@ -223,5 +193,5 @@ def test_microcal_runs_in_the_main_process_sighup_to_the_group_resume_to_the_sam
     assert snapshot(data) == kept
     done = _rerun("microcal", argv, tmp_path, saved, folder)
     _assert_resumed(done.stderr, "microcal register-points", f"{len(saved)} of 6 runs already saved in {folder}")
-    assert _untimed(json.loads(done.stdout)) == _untimed(json.loads(uninterrupted))
+    assert untimed(json.loads(done.stdout)) == untimed(json.loads(uninterrupted))
     assert snapshot(data) == kept
