@@ -9,11 +9,17 @@
     ``--runs`` a ``runs`` list (per seed: ``seed``, ``x``, ``y``, ``position``, ``position_se``,
     ``loss``, ``nfev``, ``time_s``); the top-level fields are then the run with the lowest loss.
 
-``microcal stitch IMAGE... -o MOSAIC [--channel C] [--json] [--save DIR]``
+``microcal stitch TILES... [--grid RxC] [--overlap F] -o MOSAIC [--channel C] [--json] [--save DIR]``
     Overlapping images placed and blended into one PNG or TIFF mosaic
     (:func:`microcal.stitching.stitch`), as deep as its shallowest input (8 or 16 bits, or
-    float32 in a TIFF). JSON keys ``offsets`` (per input: ``file``, ``x``, ``y`` of its
-    top-left corner in the mosaic), ``width``, ``height``, ``mosaic``.
+    float32 in a TIFF). With ``--grid RxC`` the tiles are a grid in row-major order and only
+    neighbours are matched, about ``--overlap`` (default 0.15). JSON keys ``offsets`` (per
+    input: ``file``, ``x``, ``y`` of its top-left corner in the mosaic, whole pixels;
+    ``position`` ``[x, y]`` sub-pixel; ``residual_px``, the RMS disagreement of its pairs with
+    the placement; ``pairs``, how many it has), ``pairs`` (``i``, ``j``, ``dx``, ``dy``,
+    ``score``, ``se``, ``weight``, ``residual_px``; ``dropped`` pairs below the correlation
+    threshold), ``width``, ``height``, ``mosaic``, ``residual_px`` (the largest residual of a
+    pair kept), ``rms_residual_px``.
 """
 from __future__ import annotations
 
@@ -69,10 +75,19 @@ def register(subparsers) -> None:
     q = subparsers.add_parser(
         "stitch", help="stitch overlapping images into a mosaic",
         description="Place two or more overlapping images by pairwise normalised cross-correlation "
-                    "and a global least-squares placement, and blend them with feathered seams.",
+                    "refined to sub-pixel, a global least-squares placement that cuts and down-weights "
+                    "pairs that disagree, and blend them with feathered seams.",
         epilog=examples("microcal stitch tile0.png tile1.png -o mosaic.png",
-                        "microcal stitch tile0.png tile1.png -o mosaic.tif --json --save results"))
-    q.add_argument("images", nargs="+", metavar="IMAGE")
+                        "microcal stitch tile0.png tile1.png -o mosaic.tif --json --save results",
+                        "microcal stitch t00.png t01.png t02.png t10.png t11.png t12.png --grid 2x3 "
+                        "--overlap 0.15 -o mosaic.png --json"))
+    q.add_argument("images", nargs="+", metavar="TILE")
+    q.add_argument("--grid", default=None, metavar="RxC",
+                   help="the tiles are a grid of R rows and C columns in row-major order: only neighbours "
+                        "are matched")
+    q.add_argument("--overlap", type=float, default=None, metavar="F",
+                   help="with --grid: the fraction of a tile's side shared with its neighbour (default 0.15; "
+                        "the search allows 35 %% of it either way)")
     q.add_argument("-o", "--output", required=True, metavar="MOSAIC", help="output .png or .tif")
     q.add_argument("--channel", default="grey", choices=IMAGE_CHANNELS,
                    help="what the matching compares (default grey)")
@@ -207,6 +222,7 @@ def run_stitch(args: argparse.Namespace) -> int:
     check_save_dir(args.save)
     if len(args.images) < 2:
         raise UserInputError("stitch: need at least two images")
+    grid = _parse_grid(args.grid, len(args.images), args.overlap)
     read = [read_image(p, with_bits=True) for p in args.images]
     images = [im for im, _ in read]
     channels = {1 if im.ndim == 2 else im.shape[2] for im in images}
@@ -216,19 +232,61 @@ def run_stitch(args: argparse.Namespace) -> int:
     bits = min(b for _, b in read)               # as deep as the shallowest input: 8, 16 or 32 (float)
     check_output_format(output, bits)                  # before the placement and the blend
     check_distinct_files(args.images, "tiles of the mosaic")
-    result = stitch(images, names=args.images, channel=args.channel)
+    result = stitch(images, names=args.images, channel=args.channel, grid=grid, overlap=args.overlap)
     write_image(output, result.mosaic, bits=bits)
-    out = {"offsets": [{"file": p, "x": o.x, "y": o.y} for p, o in zip(args.images, result.offsets)],
-           "width": result.width, "height": result.height, "mosaic": str(output),
-           "residual_px": result.residual_px}
+    out = _stitch_json(args.images, result, output)
     if args.save:
         save_task(args.save, "stitch", result=out, inputs={"images": list(args.images)},
-                  settings={"channel": args.channel}, artefacts={output.name: output},
+                  settings={"channel": args.channel, "grid": args.grid, "overlap": args.overlap},
+                  artefacts={output.name: output},
                   command=args.command_line)
     if args.json:
         print(json.dumps(out, allow_nan=False))
         return 0
-    print(f"{output}: {result.width}x{result.height} px mosaic of {len(images)} images")
-    for p, o in zip(args.images, result.offsets):
-        print(f"  {Path(p).name}: x={o.x}, y={o.y}")
+    print(f"{output}: {result.width}x{result.height} px mosaic of {len(images)} images "
+          f"({len(result.pairs)} pairs, {len(result.dropped)} dropped, RMS residual {out['rms_residual_px']:.3f} px)")
+    for p, t in zip(args.images, result.tiles):
+        print(f"  {Path(p).name}: x={t.x:.3f}, y={t.y:.3f} (residual {t.residual_px:.3f} px, {t.pairs} pairs)")
     return 0
+
+
+def _parse_grid(grid: str | None, n: int, overlap: float | None) -> tuple[int, int] | None:
+    """``"RxC"`` as ``(R, C)``, checked against the number of tiles."""
+    if grid is None:
+        if overlap is not None:
+            raise UserInputError("--overlap: needs --grid (the overlap of neighbours in a grid)")
+        return None
+    parts = grid.lower().split("x")
+    if len(parts) != 2 or not all(p.strip().isdigit() for p in parts):
+        raise UserInputError(f"--grid: expected ROWSxCOLS such as 3x3, got {grid!r}")
+    rows, cols = int(parts[0]), int(parts[1])
+    if rows < 1 or cols < 1 or rows * cols != n:
+        raise UserInputError(f"--grid: {rows}x{cols} needs {rows * cols} tiles, got {n}")
+    if overlap is not None and not 0.02 <= overlap <= 0.9:
+        raise UserInputError(f"--overlap: expected a fraction between 0.02 and 0.9, got {overlap}")
+    return rows, cols
+
+
+def _stitch_json(files, result, output: Path) -> dict:
+    """The ``--json`` object of ``microcal stitch``."""
+    def pair(p, weight, residual):
+        return {"i": p.i, "j": p.j, "dx": p.dx, "dy": p.dy, "score": p.score, "se": p.se, "weight": weight,
+                "residual_px": residual}
+
+    import numpy as np  # lazy: only when a command runs
+
+    used = [t.residual_px for t in result.tiles if t.pairs]
+    residuals = _pair_residuals(result)
+    return {"offsets": [{"file": f, "x": o.x, "y": o.y, "position": [t.x, t.y], "residual_px": t.residual_px,
+                         "pairs": t.pairs} for f, o, t in zip(files, result.offsets, result.tiles)],
+            "pairs": [pair(p, w, r) for p, w, r in zip(result.pairs, result.weights, residuals)],
+            "dropped": [pair(p, 0.0, None) for p in result.dropped],
+            "width": result.width, "height": result.height, "mosaic": str(output),
+            "residual_px": result.residual_px,
+            "rms_residual_px": float(np.sqrt(np.mean(np.square(used)))) if used else 0.0}
+
+
+def _pair_residuals(result) -> list[float]:
+    pos = {k: (t.x, t.y) for k, t in enumerate(result.tiles)}
+    return [float(((pos[p.j][0] - pos[p.i][0] - p.dx) ** 2 + (pos[p.j][1] - pos[p.i][1] - p.dy) ** 2) ** 0.5)
+            for p in result.pairs]

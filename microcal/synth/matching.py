@@ -23,7 +23,7 @@ from swarmfit.rng import make_rng
 from ..images import as_float_image
 
 __all__ = ["PHOTOS", "GREY_PHOTOS", "photo", "grey_photo", "TemplateCase", "template_case", "tiles_case",
-           "SubpixelCase", "subpixel_case", "TABLE4_TRUTH"]
+           "SubpixelCase", "subpixel_case", "grid_case", "TABLE4_TRUTH"]
 
 #: photographs bundled with scikit-image (no download) that the cases use
 PHOTOS = ("rocket", "coffee", "astronaut", "chelsea", "immunohistochemistry")
@@ -262,3 +262,67 @@ def tiles_case(name: str = "coffee", *, n: int = 3, overlap: float = 0.35,
     tiles = [full[y:y + tile_h, x:x + tile_w].copy() for x, y in offsets]
     ymin = min(y for _, y in offsets)
     return tiles, [(x, y - ymin) for x, y in offsets]
+
+
+def grid_case(name: str = "camera", *, rows: int = 3, cols: int = 3, overlap: float = 0.15,
+              tile_size: tuple[int, int] = (150, 130), jitter: float = 3.0, noise: float = 0.01,
+              seed: int | np.random.Generator | None = None) -> tuple[list[np.ndarray], np.ndarray]:
+    """A ``rows x cols`` grid of grey tiles cut from a photograph at known sub-pixel positions.
+
+    Tile ``(r, c)`` (row-major) lies at ``(c, r) * (1 - overlap) * tile side`` plus a uniform
+    jitter of up to ``jitter`` px on each axis (fractional); its pixels are the photograph's
+    Fourier-shifted (:func:`subpixel_case`'s mirrored spectrum) by the fraction, cut at the
+    integer part, plus Gaussian noise.
+
+    Parameters
+    ----------
+    name : str
+        :data:`GREY_PHOTOS`, :data:`PHOTOS` (as grey) or an image file.
+    rows, cols : int
+    overlap : float
+        Fraction of a tile's side shared with its neighbour (before the jitter).
+    tile_size : (int, int)
+        Width and height of every tile.
+    jitter : float
+        Largest displacement (px) of a tile from its grid place, each axis.
+    noise : float
+        Standard deviation of the noise added to every tile.
+    seed : int or Generator, optional
+
+    Returns
+    -------
+    tiles : list of ndarray of float32, shape (h, w)
+        Row-major.
+    positions : ndarray, shape (rows * cols, 2)
+        Each tile's true top-left ``(x, y)`` in the photograph.
+
+    Examples
+    --------
+    >>> tiles, truth = grid_case("camera", seed=0)
+    >>> len(tiles), tiles[0].shape, truth.shape
+    (9, (130, 150), (9, 2))
+    """
+    _, rng = make_rng(seed)
+    spectrum = _spectrum(name, 0.0)
+    from scipy.ndimage import fourier_shift
+
+    tw, th = tile_size
+    H, W = spectrum.shape[0] // 2, spectrum.shape[1] // 2
+    step_x, step_y = tw * (1 - overlap), th * (1 - overlap)
+    span_x, span_y = step_x * (cols - 1) + tw, step_y * (rows - 1) + th
+    if span_x + 2 * jitter + 8 > W or span_y + 2 * jitter + 8 > H:
+        raise UserInputError(f"{name}: a {rows}x{cols} grid of {tw}x{th} tiles does not fit in {W}x{H}")
+    x0 = float(rng.uniform(jitter + 4, W - span_x - jitter - 4))
+    y0 = float(rng.uniform(jitter + 4, H - span_y - jitter - 4))
+    tiles, positions = [], []
+    for r in range(rows):
+        for c in range(cols):
+            px = x0 + c * step_x + float(rng.uniform(-jitter, jitter))
+            py = y0 + r * step_y + float(rng.uniform(-jitter, jitter))
+            ix, iy = int(np.floor(px)), int(np.floor(py))
+            # shifted(q) = photo(q + f): the tile's pixel p is the photograph at p + (px, py)
+            shifted = np.fft.ifft2(fourier_shift(spectrum, (-(py - iy), -(px - ix)))).real
+            tile = shifted[iy:iy + th, ix:ix + tw] + rng.normal(0.0, noise, (th, tw))
+            tiles.append(np.clip(tile, 0, 1).astype(np.float32))
+            positions.append((px, py))
+    return tiles, np.array(positions)

@@ -92,6 +92,26 @@ def test_stitch_writes_the_mosaic_and_offsets(tmp_path, capsys):
     assert saved.artefact("mosaic.png").read_bytes() == mosaic.read_bytes()
 
 
+def test_stitch_a_grid_gives_sub_pixel_positions_and_residuals(tmp_path, capsys):
+    from microcal.synth.matching import grid_case
+
+    tiles, truth = grid_case("camera", rows=2, cols=3, overlap=0.15, seed=7)
+    paths = []
+    for k, t in enumerate(tiles):
+        paths.append(tmp_path / f"t{k}.tif")
+        write_image(paths[-1], t, bits=16)
+    mosaic = tmp_path / "mosaic.png"
+    code, out, err = _run(capsys, ["stitch", *map(str, paths), "--grid", "2x3", "--overlap", "0.15",
+                                   "-o", str(mosaic), "--json"])
+    assert code == 0, err
+    got = json.loads(out)
+    est = np.array([o["position"] for o in got["offsets"]])
+    error = (est - est.mean(axis=0)) - (truth - truth.mean(axis=0))
+    assert np.hypot(*error.T).max() < 0.2        # 16-bit tiles: the grid's sub-pixel positions
+    assert len(got["pairs"]) == 7 and all(p["weight"] > 0 for p in got["pairs"])
+    assert {"residual_px", "pairs", "position"} <= set(got["offsets"][0]) and mosaic.is_file()
+
+
 def _bad(tmp_path, case):
     rng = np.random.default_rng(0)
     img = tmp_path / "img.png"
@@ -119,13 +139,19 @@ def _bad(tmp_path, case):
         other = tmp_path / "other.png"
         write_image(other, rng.random((40, 60, 3)))
         return ["stitch", str(img), str(other), "-o", str(tmp_path / "m.png")], "no overlap found"
+    if case == "grid":
+        return ["stitch", str(img), str(img), "--grid", "2x2", "-o", str(tmp_path / "m.png")], "--grid: 2x2 needs 4"
+    if case == "grid_format":
+        return ["stitch", str(img), str(img), "--grid", "2by1", "-o", str(tmp_path / "m.png")], "--grid: expected"
+    if case == "overlap":
+        return ["stitch", str(img), str(img), "--overlap", "0.2", "-o", str(tmp_path / "m.png")], "--overlap: needs"
     if case == "suffix":
         return ["stitch", str(img), str(img), "-o", str(tmp_path / "m.jpg")], "must be a .png"
     raise AssertionError(case)
 
 
 @pytest.mark.parametrize("case", ["larger", "channels", "truncated", "missing", "folder", "runs",
-                                  "no_overlap", "suffix"])
+                                  "no_overlap", "suffix", "grid", "grid_format", "overlap"])
 def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, case):
     argv, message = _bad(tmp_path, case)
     before = sorted(p.name for p in tmp_path.iterdir())
