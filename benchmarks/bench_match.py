@@ -27,10 +27,16 @@ ours (``sea`` + :mod:`microcal.subpixel`), scikit-image's
 about its peak. "Smooth" photographs are the same photographs blurred by a Gaussian of sigma
 1.5 px before the shift.
 
+Stitching a grid (issue 21 item 2): 3 x 3 grids of 150 x 130 grey tiles cut from real photographs
+(camera, astronaut; opencv-doc's baboon, fruits, building, aero1 where installed) at known
+sub-pixel positions (grid steps at 10, 15 and 20 % overlap plus a jitter of up to 3 px per axis;
+:func:`microcal.synth.matching.grid_case`), two seeds each, placed by ``stitch(grid=(3, 3))``;
+the error of each tile's position with the common translation removed.
+
 Goals (exit 1 if missed): our default exact search (with its sub-pixel refinement) faster than
 ``match_template`` on the same channel, for grey, value and HSV, and at the true position; per
 photograph, our median sub-pixel error <= 1.0x phase_cross_correlation's; <= 0.05 px at the
-median on every smooth photograph.
+median on every smooth photograph; every grid's tile RMS <= 0.1 px and no tile worse than 0.5 px.
 """
 from __future__ import annotations
 
@@ -147,6 +153,36 @@ def subpixel_section(quick: bool) -> bool:
     return ok
 
 
+def stitch_section(quick: bool) -> bool:
+    """Print the grid-stitching table; True when its goals hold."""
+    from microcal.stitching import stitch
+    from microcal.synth.matching import grid_case
+
+    names = ["camera", "astronaut"] + [str(OPENCV_DATA / f) for f in ("baboon.jpg", "fruits.jpg", "building.jpg",
+                                                                      "aero1.jpg") if (OPENCV_DATA / f).exists()]
+    seeds = 1 if quick else 2
+    print(f"\nstitching 3x3 grids of 150x130 tiles at known sub-pixel positions ({seeds} seed(s) per overlap)")
+    print(f"{'photograph':<16} {'overlap':>7} {'seed':>4} {'RMS px':>7} {'worst':>7} {'pairs':>5} "
+          f"{'cut':>3} {'s':>6}")
+    ok, all_rms = True, []
+    for name, overlap, seed in itertools.product(names, (0.1, 0.15, 0.2), range(seeds)):
+        tiles, truth = grid_case(name, overlap=overlap, seed=seed)
+        t0 = time.perf_counter()
+        result = stitch(tiles, grid=(3, 3), overlap=overlap)
+        elapsed = time.perf_counter() - t0
+        est = np.array([(t.x, t.y) for t in result.tiles])
+        err = np.hypot(*((est - est.mean(axis=0)) - (truth - truth.mean(axis=0))).T)
+        rms = float(np.sqrt(np.mean(err ** 2)))
+        all_rms.append(rms)
+        good = rms <= 0.1 and err.max() <= 0.5
+        ok &= good
+        cut = sum(w == 0 for w in result.weights)
+        print(f"{Path(name).name:<16} {overlap:>7.2f} {seed:>4} {rms:7.3f} {err.max():7.3f} {len(result.pairs):>5} "
+              f"{cut:>3} {elapsed:6.2f}{'' if good else '  GOAL MISSED'}")
+    print(f"  median tile RMS over {len(all_rms)} grids: {np.median(all_rms):.3f} px, worst {max(all_rms):.3f} px")
+    return ok
+
+
 def swarm_check_section(case, cycles: int) -> None:
     """How often a short swarm's best is worse than the exact search, and what is reported."""
     from microcal.images import channel_stack
@@ -207,6 +243,7 @@ def main(argv: list[str] | None = None) -> int:
     print("paper: exhaustive 2.85 s, PSO 365 ms (Intel i5 1.6 GHz)")
     swarm_check_section(case, 30)
     ok &= subpixel_section(args.quick)
+    ok &= stitch_section(args.quick)
     return 0 if ok else 1
 
 

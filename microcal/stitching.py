@@ -11,8 +11,9 @@
    to sub-pixel on the pair's whole overlap. A pair whose refined correlation is below
    ``pair_score`` (:data:`MIN_SCORE`) is dropped.
 2. **Global placement.** The positions of all tiles solve the weighted least-squares problem
-   ``p_j - p_i = d_ij`` over the pairs (weights ``1 / (se^2 + 0.05^2)`` from each pair's
-   standard error, 1 px where the refinement gave none); as in Fiji's stitching, the pair with
+   ``p_j - p_i = d_ij`` over the pairs (weights ``1 / (se^2 + 0.05^2)`` per axis from each
+   pair's standard errors; along an edge without corners the refinement's 1 px, and 1 px where
+   it gave none); as in Fiji's stitching, the pair with
    the largest residual is cut while it exceeds :data:`MAX_RESIDUAL` (1 px) and the tiles stay
    joined, and the rest are re-weighted by their residuals (IRLS, Huber's weights at 1.4826 x
    the median residual, at least 0.05 px), so that a bad pair that survived the correlation
@@ -93,6 +94,9 @@ class PairOffset:
         The correlation of the pair's overlap at the offset.
     se : float or None
         Standard error of the offset (the larger axis), pixels.
+    se_xy : (float, float) or None
+        Per-axis standard errors for the placement's weights (along an edge without corners,
+        :data:`microcal.subpixel.EDGE_SE`).
     """
 
     i: int
@@ -102,6 +106,7 @@ class PairOffset:
     votes: int
     score: float
     se: float | None = None
+    se_xy: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -201,14 +206,14 @@ def _refine_pair(a: np.ndarray, b: np.ndarray, dx: int, dy: int):
     """The sub-pixel offset about the integer ``(dx, dy)`` on the pair's overlap: (dx, dy, ncc, se)."""
     box = _overlap(a.shape, b.shape, dx, dy, inset=3)
     if box is None:
-        return float(dx), float(dy), 0.0, None
+        return float(dx), float(dy), 0.0, None, None
     x0, y0, x1, y1 = box
     template = b[y0:y1, x0:x1]
     if float(np.ptp(template)) <= 1e-6:
-        return float(dx), float(dy), 0.0, None
+        return float(dx), float(dy), 0.0, None, None
     r = refine_position(a, template, x0 + dx, y0 + dy)
     se = None if r.se_x is None else max(r.se_x, r.se_y)
-    return r.x - x0, r.y - y0, (0.0 if r.ncc is None else r.ncc), se
+    return r.x - x0, r.y - y0, (0.0 if r.ncc is None else r.ncc), se, r.axis_se
 
 
 def pair_offset(a: np.ndarray, b: np.ndarray, *, i: int = 0, j: int = 1, frac: float = 0.25,
@@ -238,10 +243,10 @@ def pair_offset(a: np.ndarray, b: np.ndarray, *, i: int = 0, j: int = 1, frac: f
     (dx, dy), count = Counter((dx, dy) for dx, dy, _ in votes).most_common(1)[0]
     if count < MIN_VOTES:
         return None
-    fx, fy, score, se = _refine_pair(a, b, dx, dy)
+    fx, fy, score, se, se_xy = _refine_pair(a, b, dx, dy)
     if abs(fx - dx) > 1.5 or abs(fy - dy) > 1.5:     # the refinement left the voted pixel: keep the vote
-        fx, fy, se = float(dx), float(dy), None
-    return PairOffset(i=i, j=j, dx=fx, dy=fy, votes=count, score=score, se=se)
+        fx, fy, se, se_xy = float(dx), float(dy), None, None
+    return PairOffset(i=i, j=j, dx=fx, dy=fy, votes=count, score=score, se=se, se_xy=se_xy)
 
 
 # --------------------------------------------------------------------------- grid pairs
@@ -266,7 +271,8 @@ def _grid_pair(a: np.ndarray, b: np.ndarray, i: int, j: int, side: str, overlap:
     """
     if side == "down":   # the same search on the transposed tiles
         found = _grid_pair(a.transpose(1, 0, 2), b.transpose(1, 0, 2), i, j, "right", overlap)
-        return None if found is None else PairOffset(i, j, found.dy, found.dx, 1, found.score, found.se)
+        return None if found is None else PairOffset(i, j, found.dy, found.dx, 1, found.score, found.se,
+                                                     None if found.se_xy is None else found.se_xy[::-1])
     w, hb = a.shape[1], b.shape[0]
     share = overlap * w
     slack = max(2, int(round(SLACK * share)))
@@ -277,10 +283,11 @@ def _grid_pair(a: np.ndarray, b: np.ndarray, i: int, j: int, side: str, overlap:
     region = a[:, x_from:]
     if float(np.ptp(template)) <= 1e-6 or region.shape[1] < depth or region.shape[0] < template.shape[0]:
         return None
-    m = match_stacks(template, region, "ncc")
-    px, py = m.position
-    se = None if m.position_se is None else max(m.position_se)
-    return PairOffset(i=i, j=j, dx=x_from + px, dy=py - slack, votes=1, score=1.0 - m.loss, se=se)
+    m = match_stacks(template, region, "ncc", subpixel=False)
+    r = refine_position(region, template, m.x, m.y)
+    se = None if r.se_x is None else max(r.se_x, r.se_y)
+    return PairOffset(i=i, j=j, dx=x_from + r.x, dy=r.y - slack, votes=1, score=1.0 - m.loss, se=se,
+                      se_xy=r.axis_se)
 
 
 def grid_pairs(stacks: Sequence[np.ndarray], rows: int, cols: int, overlap: float) -> list[PairOffset | None]:
@@ -332,15 +339,25 @@ def _check_joined(n: int, pairs: Sequence[PairOffset], names: Sequence[str] | No
 
 
 def _solve(n: int, pairs: Sequence[PairOffset], weights: np.ndarray) -> np.ndarray:
+    """Weighted least squares, x and y each with its own weights (``weights`` shape (pairs, 2))."""
     rows = np.zeros((len(pairs) + 1, n))
     rhs = np.zeros((len(pairs) + 1, 2))
     for r, p in enumerate(pairs):
         rows[r, p.j], rows[r, p.i] = 1.0, -1.0
         rhs[r] = (p.dx, p.dy)
     rows[-1, 0] = 1.0                               # the first image at the origin
-    sw = np.sqrt(np.r_[weights, max(float(weights.max(initial=1.0)), 1.0) * 1e3])[:, None]
-    sol, *_ = np.linalg.lstsq(rows * sw, rhs * sw, rcond=None)
+    sol = np.zeros((n, 2))
+    for axis in (0, 1):
+        sw = np.sqrt(np.r_[weights[:, axis], max(float(weights.max(initial=1.0)), 1.0) * 1e3])[:, None]
+        sol[:, axis] = np.linalg.lstsq(rows * sw, rhs[:, axis:axis + 1] * sw, rcond=None)[0][:, 0]
     return sol - sol[0]
+
+
+def _prior(pairs: Sequence[PairOffset]) -> np.ndarray:
+    """Per pair and axis ``1 / (se^2 + floor^2)``; a pair without SEs counts _SE_UNKNOWN px."""
+    se = np.array([p.se_xy if p.se_xy is not None else
+                   ((p.se, p.se) if p.se is not None else (_SE_UNKNOWN, _SE_UNKNOWN)) for p in pairs], dtype=float)
+    return 1.0 / (se ** 2 + _SE_FLOOR ** 2)
 
 
 def _residuals(pairs: Sequence[PairOffset], positions: np.ndarray) -> np.ndarray:
@@ -393,7 +410,7 @@ def place_robust(n: int, pairs: Sequence[PairOffset], names: Sequence[str] | Non
     _check_joined(n, pairs, names)
     if not pairs:
         return np.zeros((n, 2)), np.zeros(0), np.zeros(0)
-    prior = np.array([1.0 / ((p.se if p.se is not None else _SE_UNKNOWN) ** 2 + _SE_FLOOR ** 2) for p in pairs])
+    prior = _prior(pairs)
     robust = np.ones(len(pairs))
     positions = _solve(n, pairs, prior)
     while True:                                   # cut the worst pair while it is far off
@@ -406,13 +423,13 @@ def place_robust(n: int, pairs: Sequence[PairOffset], names: Sequence[str] | Non
         if len(_components(n, [p for p, w in zip(pairs, trial) if w > 0])) > 1:
             break                                 # a pair a tile hangs on alone is never cut
         robust = trial
-        positions = _solve(n, pairs, prior * robust)
+        positions = _solve(n, pairs, prior * robust[:, None])
     kept = robust > 0
     for _ in range(iterations):
         res = _residuals(pairs, positions)
         scale = max(1.4826 * float(np.median(res[kept])), _SE_FLOOR)
         robust = np.where(kept, np.minimum(1.0, 1.345 * scale / np.maximum(res, 1e-12)), 0.0)
-        positions = _solve(n, pairs, prior * robust)
+        positions = _solve(n, pairs, prior * robust[:, None])
     return positions, _residuals(pairs, positions), robust
 
 

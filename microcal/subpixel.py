@@ -44,10 +44,12 @@ from math import comb, factorial
 import numpy as np
 from scipy.ndimage import spline_filter  # module level: never inside a timed search
 
-__all__ = ["Subpixel", "refine_position", "MAX_ITER", "MAX_WALK"]
+__all__ = ["Subpixel", "refine_position", "MAX_ITER", "MAX_WALK", "TOLERANCE", "EDGE_SE"]
 
 #: most quadratic fits of one refinement
 MAX_ITER = 30
+#: the standard error (px) an edge without corners is given along itself (:attr:`Subpixel.axis_se`)
+EDGE_SE = 1.0
 #: the refinement stops when a step is shorter than this (px)
 TOLERANCE = 2e-3
 #: how far (px) the peak may move from the integer start before the refinement gives up
@@ -77,6 +79,9 @@ class Subpixel:
         Quadratic fits made.
     note : str
         Empty, or why the integer position was kept.
+    axis_se : (float, float) or None
+        Per-axis standard errors that also exist for an edge without corners: the direction
+        without curvature counts :data:`EDGE_SE` px (for weighing the pair in a placement).
     """
 
     x: float
@@ -86,6 +91,7 @@ class Subpixel:
     ncc: float | None
     iterations: int
     note: str = ""
+    axis_se: tuple[float, float] | None = None
 
 
 def _bspline(t: float, order: int) -> float:
@@ -207,7 +213,8 @@ def refine_position(image: np.ndarray, template: np.ndarray, x: int, y: int) -> 
         return _kept(x, y, 0, walk)
     cx, cy, it, q, d_min, bowl, ncc = walk
     if not bowl:
-        return Subpixel(cx, cy, None, None, ncc, it, "no curvature along one direction (an edge without "
+        return Subpixel(cx, cy, None, None, ncc, it, axis_se=_edge_se(q, d_min, t_unit.size),
+                        note="no curvature along one direction (an edge without "
                                                    "corners): refined across it only, no standard error")
     # the interpolator's share: one quadratic fit on the cubic spline about the quintic's peak
     # moves by about the difference of the two splines' peaks
@@ -215,7 +222,18 @@ def refine_position(image: np.ndarray, template: np.ndarray, x: int, y: int) -> 
                                0.5)
     cov = max(d_min, 0.0) / max(t_unit.size - 2, 1) * np.linalg.inv(q)
     se = np.sqrt(np.maximum(np.diag(cov), 0.0) + shift ** 2)
-    return Subpixel(cx, cy, float(se[0]), float(se[1]), ncc, it)
+    return Subpixel(cx, cy, float(se[0]), float(se[1]), ncc, it, axis_se=(float(se[0]), float(se[1])))
+
+
+def _edge_se(q: np.ndarray, d_min: float, n: int) -> tuple[float, float] | None:
+    """Per-axis SEs where ``Q`` has a direction without curvature (it counts EDGE_SE px)."""
+    if not np.all(np.isfinite(q)):
+        return None
+    lam, vec = np.linalg.eigh(q)
+    sigma2 = max(d_min, 0.0) / max(n - 2, 1)
+    var = np.where(lam > 1e-6 * max(float(lam.max()), 1e-300), sigma2 / np.maximum(lam, 1e-300), EDGE_SE ** 2)
+    cov = (vec * var) @ vec.T
+    return float(np.sqrt(cov[0, 0])), float(np.sqrt(cov[1, 1]))
 
 
 def _walk(sampler: _Sampler, t_unit: np.ndarray, cx: float, cy: float, start: tuple[int, int]):
