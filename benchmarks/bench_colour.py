@@ -25,11 +25,10 @@ from timing import best_of
 
 
 def _delta_e(pred_linear, ref_linear):
-    from skimage.color import deltaE_ciede2000, rgb2lab
+    """Mean CIEDE2000 between the linear values, as microcal colour reports it."""
+    from microcal.colour import delta_e00
 
-    from microcal.colour import encode
-
-    return float(np.mean(deltaE_ciede2000(rgb2lab(encode(ref_linear)[None]), rgb2lab(encode(pred_linear)[None]))))
+    return float(np.mean(delta_e00(ref_linear, pred_linear)))
 
 
 def main(argv: list[str] | None = None) -> int:

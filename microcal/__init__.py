@@ -6,13 +6,15 @@ One sub-package per task with more than two modules: height from focus :mod:`mic
 (measures and stacks, per-pixel height maps and all-in-focus images :mod:`microcal.focus.map`, the
 calibration polynomial, its lookup, posterior and studies) and lens
 distortion :mod:`microcal.distortion` (the paper's model, its fits and posterior, dot grids,
-undistortion), and camera calibration from target photos :mod:`microcal.calibration`. Matching:
+undistortion), camera calibration from target photos :mod:`microcal.calibration` and colour
+correction :mod:`microcal.colour` (encodings, patch tables, models, fits, posterior). Matching:
 :mod:`~microcal.matching`, :mod:`~microcal.stitching`. Registration: :mod:`~microcal.points`.
-Colour: :mod:`~microcal.colour`, :mod:`~microcal.colourpost`. Every task offers the same trio:
+Every task offers the same trio:
 ``fit_<task>``, ``repeat_<task>`` (seeded runs through the runner) and ``<task>_posterior`` where it
 has one. Deprecated aliases of the old paths, for one release (:mod:`microcal.aliases` makes them):
 :mod:`microcal.focuscal`, :mod:`microcal.focuslookup`, :mod:`microcal.focuspost`,
-:mod:`microcal.focusstudy`, :mod:`microcal.dots`, :mod:`microcal.undistort`. Shared:
+:mod:`microcal.focusstudy`, :mod:`microcal.dots`, :mod:`microcal.undistort`, :mod:`microcal.colourpost`,
+:mod:`microcal.colourmodels`. Shared:
 :mod:`~microcal.images` (image files), :mod:`~microcal.results` (the ``--save DIR`` layout),
 :mod:`~microcal.repeats` (what every
 ``repeat_<task>`` does with its ``execution=``), :mod:`~microcal.choices` (the method and other

@@ -20,10 +20,10 @@ __all__ = ["check_choice", "choose", "COLOUR_METHODS", "COLOUR_MODELS", "COLOUR_
            "POINTS_METHODS", "DISTORTION_METHODS",
            "CAMERA_TARGETS", "CAMERA_FIX"]
 
-#: colour-correction fits (:mod:`microcal.colour`)
+#: colour-correction fits (:mod:`microcal.colour.fit`)
 COLOUR_METHODS = ("trimmed", "pinv", "pso", "ciede2000")
-#: colour-correction models (:mod:`microcal.colourmodels`) and ``auto`` (chosen by leaving one patch out)
-COLOUR_MODELS = ("3x3", "rp2", "rp3", "cheung5", "cheung7", "cheung8", "cheung10", "cheung11", "auto")
+#: colour-correction models (:mod:`microcal.colour.models`) and ``auto`` (chosen by leaving one patch out)
+COLOUR_MODELS = ("3x3", "affine", "rp2", "rp3", "cheung5", "cheung7", "cheung8", "cheung10", "cheung11", "auto")
 #: how patch values are encoded (:mod:`microcal.colour`)
 COLOUR_ENCODINGS = ("srgb8", "srgb16", "srgb", "gamma2.2-8", "linear")
 #: focus measures (:mod:`microcal.focus.stack`)

@@ -60,7 +60,8 @@ def register(subparsers) -> None:
                    help="trimmed (exact best subset, default), pinv (Table 6), pso (Table 7 settings), ciede2000 "
                         "(mean CIEDE2000 minimised from least squares)")
     p.add_argument("--model", default="3x3", choices=COLOUR_MODELS,
-                   help="3x3 (default), rp2/rp3 (root-polynomial, Finlayson 2015), cheung5..cheung11 (Cheung 2004 "
+                   help="3x3 (default), affine (3x3 + offset), rp2/rp3 (root-polynomial, Finlayson 2015), "
+                        "cheung5..cheung11 (Cheung 2004 "
                         "terms), auto (lowest leave-one-patch-out CIEDE2000)")
     p.add_argument("--encoding", default="srgb8", choices=COLOUR_ENCODINGS,
                    help="srgb8, srgb16, srgb: 0-255, 0-65535, 0-1 values through the IEC 61966-2-1 sRGB curve "
@@ -97,7 +98,7 @@ def _result_json(fit: col.CCMFit, patch: np.ndarray, M, R) -> dict:
     import numpy as np
 
     from .. import colour as col
-    from ..colourmodels import TERM_NAMES
+    from ..colour.models import TERM_NAMES
 
     metrics = col.colour_metrics(fit.ccm, M, R, fit.model)
     de = metrics["delta_e00"]
@@ -199,7 +200,7 @@ def run_colour(args) -> int:
     out = _result_json(fit, patch, M, R)
     out["encoding"] = args.encoding
     if args.posterior:
-        from ..colourpost import ccm_bootstrap, colour_posterior  # emcee and pandas, only for --posterior
+        from ..colour.posterior import ccm_bootstrap, colour_posterior  # emcee and pandas, only for --posterior
 
         out["posterior"] = colour_posterior(M, R, fit, seed=args.seed, likelihood=args.likelihood)
         out["posterior"]["likelihood"] = args.likelihood
@@ -233,7 +234,7 @@ def _read_ccm(path: str) -> tuple[np.ndarray, str, str]:
     import numpy as np
 
     from .. import colour as col
-    from ..colourmodels import TERM_NAMES
+    from ..colour.models import TERM_NAMES
 
     data = read_json(path, "colour-correction matrix")
     try:

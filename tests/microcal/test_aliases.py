@@ -52,3 +52,15 @@ def test_renamed_serves_only_the_names_it_maps():
         assert getter("old") is microcal.focus.fit.fit_focus
     with pytest.raises(AttributeError):
         getter("fit_focus")
+
+
+def test_the_colour_modules_old_paths_are_the_colour_packages_modules():
+    import microcal.colour
+    import microcal.colour.models
+    import microcal.colour.posterior
+
+    assert _fresh_import("microcal.colourpost") is microcal.colour.posterior
+    assert _fresh_import("microcal.colourmodels") is microcal.colour.models
+    with pytest.warns(DeprecationWarning, match="microcal.colour.fit_ccm is deprecated"):
+        assert microcal.colour.fit_ccm is microcal.colour.fit_colour
+    assert microcal.colour.colour_posterior is microcal.colour.posterior.colour_posterior

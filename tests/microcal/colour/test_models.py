@@ -3,7 +3,7 @@ import pytest
 
 from microcal.choices import COLOUR_MODELS
 from microcal.colour import delta_e00, fit_colour, table5
-from microcal.colourmodels import (
+from microcal.colour.models import (
     MODEL_CHOICES,
     MODELS,
     TERM_NAMES,
@@ -17,7 +17,8 @@ from microcal.colourmodels import (
 from swarmfit.errors import UserInputError
 
 #: our model -> colour-science's matrix_colour_correction method and settings for the same terms
-THEIRS = {"3x3": ("Cheung 2004", {"terms": 3}), "rp2": ("Finlayson 2015", {"degree": 2, "root_polynomial_expansion": True}),
+THEIRS = {"3x3": ("Cheung 2004", {"terms": 3}), "affine": ("Vandermonde", {"degree": 1}),
+          "rp2": ("Finlayson 2015", {"degree": 2, "root_polynomial_expansion": True}),
           "rp3": ("Finlayson 2015", {"degree": 3, "root_polynomial_expansion": True}),
           **{f"cheung{n}": ("Cheung 2004", {"terms": n}) for n in (5, 7, 8, 10, 11)}}
 

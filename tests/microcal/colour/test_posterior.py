@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from microcal.colour import fit_colour
-from microcal.colourpost import ccm_bootstrap, colour_posterior, posterior_problem
+from microcal.colour.posterior import ccm_bootstrap, colour_posterior, posterior_problem
 from microcal.synth.colour import colour_chart
 
 
