@@ -67,6 +67,9 @@ def register(subparsers) -> None:
                    help="srgb8, srgb16, srgb: 0-255, 0-65535, 0-1 values through the IEC 61966-2-1 sRGB curve "
                         "(default srgb8); gamma2.2-8: the paper's (v/255)^2.2; linear: linear values as given "
                         "(out of gamut too)")
+    p.add_argument("--reference-encoding", default=None, choices=COLOUR_ENCODINGS, metavar="ENCODING",
+                   help="the reference table's encoding when it differs (e.g. linear beside srgb8 camera values; "
+                        "default --encoding)")
     p.add_argument("--posterior", action="store_true", help="90%% intervals from an emcee posterior and a bootstrap")
     p.add_argument("--likelihood", default="gaussian", choices=("gaussian", "student-t"),
                    help="posterior noise model (student-t: heavy tails, every patch kept)")
@@ -187,7 +190,8 @@ def run_colour(args) -> int:
     check_distinct_files([args.measured, args.reference], "the measured and the reference patch table")
     measured = col.read_patches(args.measured)
     reference = col.read_patches(args.reference)
-    patch, M, R = col.check_patches(measured, reference, args.encoding, (args.measured, args.reference))
+    patch, M, R = col.check_patches(measured, reference, args.encoding, (args.measured, args.reference),
+                                    args.reference_encoding)
     with warnings.catch_warnings():   # a search worse than the closed form: said once, as a note
         warnings.simplefilter("ignore", RuntimeWarning)
         if args.runs:
@@ -199,6 +203,8 @@ def run_colour(args) -> int:
         note(args, "warning: " + fit.info["warning"])
     out = _result_json(fit, patch, M, R)
     out["encoding"] = args.encoding
+    if args.reference_encoding not in (None, args.encoding):
+        out["reference_encoding"] = args.reference_encoding
     if args.posterior:
         from ..colour.posterior import ccm_bootstrap, colour_posterior  # emcee and pandas, only for --posterior
 
@@ -215,7 +221,8 @@ def run_colour(args) -> int:
             tables["runs"] = pd.DataFrame(runs)
         save_task(args.save, "colour", result=out, inputs={"measured": args.measured, "reference": args.reference},
                   settings={"method": args.method, "model": args.model, "outliers": args.outliers,
-                            "encoding": args.encoding, "posterior": bool(args.posterior), "likelihood": args.likelihood,
+                            "encoding": args.encoding, "reference_encoding": args.reference_encoding or args.encoding,
+                            "posterior": bool(args.posterior), "likelihood": args.likelihood,
                             "runs": args.runs},
                   seed=args.seed, tables=tables, command=args.command_line)
     if args.json:

@@ -158,7 +158,8 @@ def _keys(frame: pd.DataFrame) -> list:
 
 
 def check_patches(measured: pd.DataFrame, reference: pd.DataFrame, encoding: str = "srgb8",
-                  names: tuple[str, str] = ("measured", "reference")) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                  names: tuple[str, str] = ("measured", "reference"), reference_encoding: str | None = None
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Check two patch tables against each other and the encoding; linearise them.
 
     Parameters
@@ -170,6 +171,9 @@ def check_patches(measured: pd.DataFrame, reference: pd.DataFrame, encoding: str
         ``linear`` values may be any finite number (out of gamut included).
     names : (str, str)
         File names for messages.
+    reference_encoding : str, optional
+        The reference table's encoding when it differs (a published linear reference beside 8-bit
+        camera values); default ``encoding``.
 
     Returns
     -------
@@ -196,6 +200,8 @@ def check_patches(measured: pd.DataFrame, reference: pd.DataFrame, encoding: str
     from ..choices import check_choice
 
     check_choice(encoding, ENCODINGS, "--encoding")
+    reference_encoding = encoding if reference_encoding is None else reference_encoding
+    check_choice(reference_encoding, ENCODINGS, "--reference-encoding")
     if len(measured) != len(reference):
         raise UserInputError(f"{names[0]}, {names[1]}: different numbers of patches "
                              f"({len(measured)} and {len(reference)})")
@@ -206,21 +212,21 @@ def check_patches(measured: pd.DataFrame, reference: pd.DataFrame, encoding: str
                              f"is in only one)")
     if len(measured) < 4:
         raise UserInputError(f"{names[0]}: {len(measured)} patches; a 3x3 matrix needs at least 4")
-    top = ENCODING_SCALE[encoding]
-    for frame, name in zip((measured, reference), names):
+    for frame, name, enc in zip((measured, reference), names, (encoding, reference_encoding)):
+        top = ENCODING_SCALE[enc]
         values = frame[["r", "g", "b"]].to_numpy(float)
         bad = np.argwhere((values < 0) | (values > top)) if top is not None else np.argwhere(~np.isfinite(values))
         if bad.size:
             i, j = bad[0]
             raise UserInputError(f"{name}: row {i + 1}: {'rgb'[j]} = {values[i, j]:g} is outside the "
-                                 f"{encoding} range 0..{top:g}")
+                                 f"{enc} range 0..{top:g}")
     order = {k: i for i, k in enumerate(rkeys)}
     ref = reference[["r", "g", "b"]].to_numpy(float)[[order[k] for k in mkeys]]
     patch = np.asarray(list(measured["patch"]), dtype=object)
     if all(isinstance(p, (int, np.integer)) for p in patch):
         patch = patch.astype(int)
     M = linearise(measured[["r", "g", "b"]].to_numpy(float), encoding)
-    R = linearise(ref, encoding)
+    R = linearise(ref, reference_encoding)
     for values, name, which in ((M, names[0], "measured"), (R, names[1], "reference")):
         check_colour_rank(values, f"{name}: the {which} patches", patch)
     check_duplicates(M, R, patch, names)

@@ -195,3 +195,21 @@ def test_models_beside_the_3x3_refuse_what_is_only_the_3x3s(glare, capsys, extra
     _, m, r = glare
     code, _, err = _run(capsys, "colour", m, r, *extra)
     assert code == 2 and message in err and err.count("\n") == 1
+
+
+def test_8_bit_camera_values_against_a_published_linear_reference_with_cyan_out_of_gamut(tmp_path, capsys):
+    from microcal.synth.colour import camera_chart
+
+    chart = camera_chart("Sigma SDMerill (NPL)", "D65", seed=1, noise=0.0)
+    assert chart.reference[17, 0] < 0
+    patch_frame(chart.measured, "srgb8").to_csv(tmp_path / "m.csv", index=False)
+    patch_frame(chart.reference, "linear").to_csv(tmp_path / "r.csv", index=False)
+    m, r = str(tmp_path / "m.csv"), str(tmp_path / "r.csv")
+    code, out, err = _run(capsys, "colour", m, r, "--reference-encoding", "linear", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["reference_encoding"] == "linear"
+    C = np.linalg.lstsq(chart.measured, chart.reference, rcond=None)[0].T   # 8-bit rounding aside, the same fit
+    assert np.max(np.abs(np.array(d["ccm"]) - C)) < 0.01
+    code, _, err = _run(capsys, "colour", m, r)
+    assert code == 2 and "r.csv: row 18: r = -" in err and "outside the srgb8 range" in err
