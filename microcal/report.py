@@ -2,7 +2,9 @@
 microcal commands' ``--save DIR`` (:mod:`microcal.results`), without refitting.
 
 One section per task present (focus stack, focus calibration, colour correction, template
-matching, stitching, point registration, lens distortion, ruler lengths, heights): its
+matching, stitching, point registration, lens distortion, ruler lengths, heights, camera
+calibration: per-view errors, intrinsics with intervals, residual vectors per view, the paper's
+model against the pinhole camera when both are saved): its
 result tables, its figures, and the methods compared across repeated runs (box plots and
 ECDFs of each error from the saved ``runs`` tables; per-run tables in the style of the
 microscope paper's Tables 4, 11, 12 and 14). Several folders can be given: the same task
@@ -44,13 +46,13 @@ __all__ = ["build_report", "load_folders", "SECTION_TITLES", "runs_comparison", 
 SECTION_TITLES = {
     "focus-stack": "Focus stack", "focus-fit": "Focus calibration", "colour": "Colour correction",
     "match": "Template matching", "stitch": "Stitching", "register-points": "Point-cloud registration",
-    "distortion": "Lens distortion", "measure": "Measurements",
+    "distortion": "Lens distortion", "measure": "Measurements", "calibrate": "Camera calibration",
 }
 #: the command that saves each task (for the notes on absent sections)
 _COMMANDS = {"focus-stack": "microcal focus-stack", "focus-fit": "microcal focus-fit",
              "colour": "microcal colour", "match": "microcal match", "stitch": "microcal stitch",
              "register-points": "microcal register-points", "distortion": "microcal distortion",
-             "measure": "microcal measure or microcal height"}
+             "measure": "microcal measure or microcal height", "calibrate": "microcal calibrate"}
 #: error columns of the runs tables compared across runs, by task (column, label)
 RUN_METRICS = {
     "focus-fit": [("loss", "loss"), ("max_deviation_steps", "max deviation from the best run (steps)")],
@@ -627,9 +629,111 @@ def _measure_section(items: list[Saved]) -> list:
     return blocks
 
 
+# ----------------------------------------------------------------------- camera calibration
+def _views_table(items: list[Saved]) -> pd.DataFrame:
+    """One row per input image of every saved calibration: used, why not, points, RMS, leave-one-out RMS."""
+    rows = []
+    for s in items:
+        r = s.task.result
+        for v in r["views"]:
+            rows.append({"result": s.label, "model": r.get("model", "pinhole"), "file": Path(v["file"]).name,
+                         "used": v["used"], "points": v.get("n_points"), "rms (px)": v.get("rms_px"),
+                         "leave-one-out rms (px)": v.get("lovo_rms_px"), "left out because": v.get("reason") or ""})
+    return pd.DataFrame(rows)
+
+
+def _intrinsics_table(r: dict) -> pd.DataFrame:
+    """The fitted parameters with standard errors and 90 % intervals (+-1.645 SE, and the posterior's)."""
+    values = r["intrinsics"] if r.get("model", "pinhole") == "pinhole" else r["params"]
+    se = r.get("standard_errors") or {}
+    post = (r.get("posterior") or {}).get("intervals", {})
+    rows = []
+    for name, value in values.items():
+        e = se.get(name)
+        row = {"parameter": name, "value": value, "standard error": e,
+               "90% (+-1.645 SE)": None if e is None else f"[{value - 1.645 * e:.6g}, {value + 1.645 * e:.6g}]"}
+        if post:
+            lo_hi = post.get(name)
+            row["90% posterior"] = None if lo_hi is None else f"[{lo_hi[0]:.6g}, {lo_hi[1]:.6g}]"
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _residual_figure(res: pd.DataFrame):
+    """Residual vectors per view (small multiples, arrows magnified alike), and the gain."""
+    files = list(dict.fromkeys(res["file"]))
+    n = len(files)
+    ncol = min(4, n)
+    nrow = int(np.ceil(n / ncol))
+    gain = 40.0 / max(float(np.hypot(res["dx"], res["dy"]).max()), 1e-12)
+    with style():
+        fig, axes = figure(height=2.2 * nrow + 0.4, ncols=ncol, nrows=nrow, squeeze=False)
+        for ax, f in zip(axes.ravel(), files):
+            v = res[res["file"] == f]
+            ax.quiver(v["x"], v["y"], v["dx"] * gain, v["dy"] * gain, np.hypot(v["dx"], v["dy"]),
+                      angles="xy", scale_units="xy", scale=1, cmap="viridis", width=0.006)
+            ax.set_title(Path(f).name, fontsize=8)
+            ax.set_aspect("equal")
+            ax.invert_yaxis()
+            ax.tick_params(labelsize=6)
+        for ax in axes.ravel()[n:]:
+            ax.set_axis_off()
+    return fig, gain
+
+
+def _model_comparison(items: list[Saved]) -> list:
+    """Paper model against pinhole, view by view, when both were saved (each in its own folder:
+    ``microcal calibrate --model pinhole --save A`` and ``--model paper --save B``, reported together)."""
+    by_model = {}
+    for s in items:
+        by_model.setdefault(s.task.result.get("model", "pinhole"), s)
+    if not {"pinhole", "paper"} <= set(by_model):   # one model saved: nothing to compare
+        return []
+    rms = {m: {Path(v["file"]).name: v.get("rms_px") for v in by_model[m].task.result["views"] if v["used"]}
+           for m in ("pinhole", "paper")}
+    files = [f for f in rms["pinhole"] if f in rms["paper"]]
+    frame = pd.DataFrame({"file": files, "pinhole rms (px)": [rms["pinhole"][f] for f in files],
+                          "paper rms (px)": [rms["paper"][f] for f in files]})
+    frame["paper / pinhole"] = frame["paper rms (px)"] / frame["pinhole rms (px)"]
+    total = {m: by_model[m].task.result for m in ("pinhole", "paper")}
+    return [Table(frame, "The paper's 15-parameter model (one lens, a homography per view) against the pinhole camera "
+                         "on the views both used: RMS per view in image pixels; overall "
+                         f"{total['paper']['rms_px']:.4g} px against {total['pinhole']['rms_px']:.4g} px, "
+                         f"from {_source(by_model['paper'])} and {_source(by_model['pinhole'])}.")]
+
+
+def _calibrate_section(items: list[Saved]) -> list:
+    rows = [{"result": s.label, "model": s.task.result.get("model", "pinhole"),
+             "views used": s.task.result["n_views_used"], "points": s.task.result["n_points"],
+             "rms (px)": s.task.result["rms_px"], "leave-one-out rms (px)": s.task.result["leave_one_view_out_rms_px"],
+             "trimmed": ", ".join(Path(f).name for f in s.task.result.get("trimmed") or []) or "none",
+             "on a bound": ", ".join(s.task.result.get("at_bounds") or []) or "none"} for s in items]
+    blocks = [Table(pd.DataFrame(rows), "Camera calibrations: the model, views and points used, the RMS reprojection "
+                    "error, the leave-one-view-out RMS (each view measured by the camera fitted without it), the "
+                    "views trimmed and any parameter on a bound, from each result.json."),
+              Table(_views_table(items), "Per view: used or why left out, points, RMS and leave-one-view-out RMS "
+                                         "(pixels), from each result.json's views.")]
+    for s in items:
+        r = s.task.result
+        what = ("intrinsics (fx, fy, cx, cy in px; distortion in OpenCV's order)" if r.get("model", "pinhole") ==
+                "pinhole" else "lens of the paper's model (k1..k4, optical centre ox, oy)")
+        blocks.append(Table(_intrinsics_table(r), f"{s.label}: the {what} with standard errors from J^T J and 90% "
+                                                  f"intervals (and the posterior's with --posterior), from "
+                                                  f"{_source(s)}."))
+        if "residuals" in s.task.tables():
+            fig, gain = _residual_figure(s.task.table("residuals"))
+            blocks.append(Figure.from_matplotlib(fig, (
+                f"Calibration {s.label}: residual vectors per view (model minus detection, arrows magnified "
+                f"{gain:.3g}x, colour the length in px) at each detected point, from "
+                f"{s.task.path / 'residuals.csv'}.")))
+        else:
+            blocks.append(Note(f"{s.label}: residual vectors not saved (an older microcal calibrate)."))
+    return blocks + _model_comparison(items)
+
+
 _SECTIONS = {"focus-stack": _focus_stack_section, "focus-fit": _focus_fit_section, "colour": _colour_section,
              "match": _match_section, "stitch": _stitch_section, "register-points": _register_section,
-             "distortion": _distortion_section, "measure": _measure_section}
+             "distortion": _distortion_section, "measure": _measure_section, "calibrate": _calibrate_section}
 
 
 def _task_section(task: str, items: list[Saved]) -> Section:

@@ -163,6 +163,18 @@ def _fit(used, size, args, seed, repeat: bool = True):
     return min(fits, key=lambda f: f.rms_px), table
 
 
+def _residual_table(used, residuals):
+    """Every used point's detection and residual (model minus detection, pixels), with its view's file:
+    the report's residual vectors."""
+    import numpy as np
+    import pandas as pd
+
+    det = np.concatenate([r.detection.image_points for r in used])
+    res = np.concatenate(residuals)
+    files = [r.file for r, q in zip(used, residuals) for _ in range(len(q))]
+    return pd.DataFrame({"file": files, "x": det[:, 0], "y": det[:, 1], "dx": res[:, 0], "dy": res[:, 1]})
+
+
 def _trim(records, fit, k: int, args) -> list:
     """Mark the ``k`` views of largest RMS as trimmed; the views still used."""
     used = [r for r in records if r.used]
@@ -229,7 +241,8 @@ def run_calibrate(args: argparse.Namespace) -> int:
         save_task(args.save, "calibrate", result=out, inputs={"images": [str(p) for p in args.images]},
                   settings={"target": args.target, "grid": [rows, cols], "square": args.square,
                             "rational": args.rational, "fix": list(args.fix), "trim_views": args.trim_views,
-                            "runs": args.runs}, seed=out["seed"], command=args.command_line)
+                            "runs": args.runs}, seed=out["seed"], command=args.command_line,
+                  tables={"residuals": _residual_table(used, fit.residuals)})
     if args.json:
         print(json.dumps(out, allow_nan=False))
     else:
@@ -267,7 +280,8 @@ def _run_paper(args, records, used, size, grid: tuple[int, int], detect_s: float
     if args.save is not None:
         save_task(args.save, "calibrate", result=out, inputs={"images": [str(p) for p in args.images]},
                   settings={"model": "paper", "target": args.target, "grid": [rows, cols], "square": args.square,
-                            "trim_views": args.trim_views}, seed=None, command=args.command_line)
+                            "trim_views": args.trim_views}, seed=None, command=args.command_line,
+                  tables={"residuals": _residual_table(used, fit.residuals)})
     if args.json:
         print(json.dumps(out, allow_nan=False))
     else:

@@ -4,11 +4,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import imageio.v3 as iio
 import numpy as np
 import tifffile
 
 from microcal.cli import main
 from microcal.images import write_image
+from microcal.synth.camera import render_chessboard, synthetic_views
 from microcal.synth.colour import colour_chart, patch_frame
 from microcal.synth.distortion import synthetic_grid, synthetic_ruler
 from microcal.synth.focus import calibration_table, render_stack
@@ -41,6 +43,8 @@ def make_inputs(d: Path) -> dict[str, Path]:
     write_columns(d / "det.csv", ["x", "y"], g.detected)
     write_columns(d / "ref.csv", ["x", "y"], g.reference)
     write_columns(d / "ruler.csv", ["x1", "y1", "x2", "y2"], synthetic_ruler(g.params, g.size, n=4, seed=34)["distorted"])
+    for k, view in enumerate(synthetic_views(n_views=3, seed=5, noise_px=0.0)):
+        iio.imwrite(d / f"board{k}.png", render_chessboard(view, supersample=1, seed=k))
     return {"grid": g}
 
 
@@ -64,4 +68,5 @@ def make_results(d: Path, *, partial: bool = False) -> Path:
     _ok(["distortion", "--points", f("det.csv"), "--reference", f("ref.csv"), "--size", "1920x1080", "--runs", "2", "--seed", "3",
          "--posterior", "--posterior-time", "2", "-o", f("model.json"), "--save", res])
     _ok(["measure", f("ruler.csv"), "--model", f("model.json"), "--save", res])
+    _ok(["calibrate", *(f(f"board{k}.png") for k in range(3)), "--grid", "6x9", "-o", f("camera.json"), "--save", res])
     return Path(res)

@@ -183,3 +183,29 @@ def test_undistort_accepts_a_paper_model_camera(cameras, capsys):
     x = identity_params()
     x[9:] = [cam["params"][n] for n in ("k1", "k2", "k3", "k4", "ox", "oy")]
     assert np.allclose(read_columns(d / "p.csv", ["x", "y"]), apply_model(x, corners, (640, 480)), atol=1e-9)
+
+
+@pytest.mark.slow
+def test_report_has_a_calibration_section_comparing_the_models(photos, tmp_path, capsys):
+    """Issue 20 item 5: per-view table, intrinsics with intervals, residual vectors per view, and the
+    paper model against the pinhole camera when both are saved."""
+    from microcal.report import build_report
+    from reports import Figure, Table
+
+    base = ["calibrate", *_photos(photos, 4), "--grid", "6x9"]
+    assert main([*base, "-o", str(tmp_path / "pin.json"), "--save", str(tmp_path / "pin")]) == 0
+    assert main([*base, "--model", "paper", "-o", str(tmp_path / "paper.json"), "--save", str(tmp_path / "paper")]) == 0
+    doc = build_report([tmp_path / "pin", tmp_path / "paper"])
+    section = next(s for s in doc.sections if s.title == "Camera calibration")
+    tables = [b for b in section.blocks if isinstance(b, Table)]
+    figures = [b for b in section.blocks if isinstance(b, Figure)]
+    views = tables[1].frame
+    assert len(views) == 8 and set(views["model"]) == {"pinhole", "paper"} and views["rms (px)"].max() < 0.3
+    intr = tables[2].frame.set_index("parameter")
+    assert intr.loc["fx", "standard error"] > 0 and intr.loc["fx", "90% (+-1.645 SE)"].startswith("[")
+    assert len(figures) == 2
+    comparison = tables[-1].frame
+    assert len(comparison) == 4 and (comparison["paper / pinhole"].between(0.5, 2.0)).all()
+    capsys.readouterr()
+    assert main(["report", str(tmp_path / "pin"), str(tmp_path / "paper"), "-o", str(tmp_path / "r.html")]) == 0
+    assert "Camera calibration" in (tmp_path / "r.html").read_text()
