@@ -14,7 +14,9 @@ Every number is measured in this run:
   (:func:`microcal.calibration.fit.fit_camera`: Zhang's start, our Levenberg-Marquardt) and
   ``cv2.calibrateCamera`` (default flags: k1, k2, p1, p2, k3). Goals: overall RMS <= 1.05x
   OpenCV's, fx and fy within 1 px, cx and cy within 2 px, the 13 views calibrated in under 1 s
-  (median of 3 timings, detection excluded); each view alone: RMS <= 1.1x OpenCV's one-view RMS.
+  (median of 3 timings, detection excluded); each view alone, with both models (the pinhole
+  camera and the paper's 15-parameter model, :func:`microcal.calibration.paper.fit_paper`, its
+  error in image pixels): RMS <= 1.1x OpenCV's one-view RMS.
 * **Coverage**: synthetic sets with a known camera (:func:`microcal.synth.camera.synthetic_views`:
   8 views, 0.2 px noise, random poses; one seed per set): the 90 % intervals ``+-1.645 SE`` of
   fx, fy, cx, cy, k1, k2, p1, p2, k3 (standard errors from ``J^T J``) should cover the truth in
@@ -109,18 +111,27 @@ def _many_views(objects, images, size) -> list[str]:
 
 
 def _one_view_each(objects, images, size) -> list[str]:
+    """Each view alone, both models (the pinhole camera, the paper's 15-parameter model as
+    ``microcal distortion`` fits it), against ``cv2.calibrateCamera`` on that view."""
     from microcal.calibration.fit import fit_camera
+    from microcal.calibration.paper import fit_paper
 
-    ratios = []
+    ratios = {"pinhole": [], "paper": []}
     for k, (o, q) in enumerate(zip(objects, images)):
-        ours = fit_camera([o], [q], size).rms_px
         theirs = _opencv([o], [q], size)[0]
-        ratios.append(ours / theirs)
-        print(f"  {VIEWS[k]}: one-view RMS ours {ours:.4f} px, OpenCV {theirs:.4f} px, ratio {ours / theirs:.4f}")
-    worst = max(ratios)
-    print(f"one view each: worst ratio {worst:.4f}, mean {np.mean(ratios):.4f} (goal <= {GOALS['view_ratio']} "
-          f"on every view)")
-    return [] if worst <= GOALS["view_ratio"] else ["one-view RMS ratio"]
+        ours = {"pinhole": fit_camera([o], [q], size).rms_px, "paper": fit_paper([o], [q], size).rms_px}
+        for m, v in ours.items():
+            ratios[m].append(v / theirs)
+        print(f"  {VIEWS[k]}: one-view RMS OpenCV {theirs:.4f} px, pinhole {ours['pinhole']:.4f} "
+              f"({ours['pinhole'] / theirs:.4f}), paper {ours['paper']:.4f} ({ours['paper'] / theirs:.4f})")
+    missed = []
+    for m, r in ratios.items():
+        over = [VIEWS[k] for k, v in enumerate(r) if v > GOALS["view_ratio"]]
+        print(f"one view each, {m}: worst ratio {max(r):.4f}, mean {np.mean(r):.4f} (goal <= {GOALS['view_ratio']} "
+              f"on every view){'; over it: ' + ', '.join(over) if over else ''}")
+        if over:
+            missed.append(f"one-view RMS ratio ({m})")
+    return missed
 
 
 def _coverage(n_sets: int, seed: int) -> list[str]:
