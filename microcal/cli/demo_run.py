@@ -13,7 +13,9 @@ Cases (known truth, :mod:`microcal.synth`, or the microscope paper's bundled Tab
 - point registration: the paper's section 4.4.1 clouds (dropout, noise, extra points) with a
   known rotation and translation;
 - lens distortion: a rendered 19 x 19 dot-grid image (section 6.4.1) fitted from the image,
-  then a ruler measured before and after correction against its true length.
+  then a ruler measured before and after correction against its true length;
+- camera calibration: four rendered chessboard photos (6x9 inner corners) of a known pinhole
+  camera, calibrated (ours only: the paper has no camera calibration).
 
 Each task runs twice, with repeated seeded runs (``--runs``) where the command has them:
 our default method saved in ``OUT/ours`` and the paper's PSO (its settings) in
@@ -112,7 +114,7 @@ PAPER_COLOUR_ERRORS = {"pinv": 310, "pso, one outlier": 274}
 #: the chart's field (pixels) and its dots' span
 IMAGE_SIZE, GRID_SPAN_PX = (1920, 1080), 800.0
 #: steps of the demo: the cases, every command of :func:`_commands`, the report
-STEPS = 16
+STEPS = 17
 
 
 @dataclass
@@ -188,6 +190,19 @@ def _distortion_inputs(d: Path, size: CalibrationSize, seed: int, files: dict, t
     truth.update(pitch=pitch, ruler_px=float(ruler["length"][0]))
 
 
+def _camera_inputs(d: Path, seed: int, files: dict, truth: dict) -> None:
+    import imageio.v3 as iio  # heavy: only for the board images
+
+    from ..synth.camera import render_chessboard, synthetic_views
+
+    views = synthetic_views(n_views=4, seed=child_seed(seed, "camera views"), noise_px=0.0)
+    files["boards"] = []
+    for k, view in enumerate(views):
+        files["boards"].append(d / f"board{k + 1}.png")
+        iio.imwrite(files["boards"][-1], render_chessboard(view, supersample=1, seed=child_seed(seed, f"board {k}")))
+    truth["camera"] = [float(v) for v in views[0].intrinsics[:4]]
+
+
 def make_cases(folder: str | Path, size: CalibrationSize = FULL, *, seed: int = 0) -> DemoCases:
     """Write every task's input files into ``folder``; returns them with their truth.
 
@@ -211,6 +226,7 @@ def make_cases(folder: str | Path, size: CalibrationSize = FULL, *, seed: int = 
     _matching_inputs(d, seed, files, truth)
     _points_inputs(d, seed, files, truth)
     _distortion_inputs(d, size, seed, files, truth)
+    _camera_inputs(d, seed, files, truth)
     return DemoCases(d, size, files, truth)
 
 
@@ -259,6 +275,8 @@ def _commands(c: DemoCases, out: Path, seed: int) -> list[tuple[str, str, list]]
             "measure", f["ruler"], "--model", models / "distortion.json", "--save", ours]),
         ("measure_pso", "ruler measured through the PSO model", [
             "measure", f["ruler"], "--model", models / "distortion_pso.json", "--save", paper]),
+        ("calibrate", "camera calibration from four rendered chessboards", [
+            "calibrate", *f["boards"], "--grid", "6x9", "-o", models / "camera.json", "--save", ours]),
     ]
 
 
@@ -322,7 +340,7 @@ def run_demo(out: str | Path = "demo-output/calibration", *, seed: int = 0, size
     (out / "models").mkdir(exist_ok=True)
     log = StepLog(out, "microcal", total=STEPS, stream=sys.stdout if stream is None else stream)
     log.say(f"microcal demo (seed {seed}, {size.runs} runs per method) -> {out}")
-    with log.step("cases: focus stack and table, Table 5, Table 4 template, tiles, clouds, dot grid"):
+    with log.step("cases: focus stack and table, Table 5, Table 4 template, tiles, clouds, dot grid, boards"):
         cases = make_cases(out / "inputs", size, seed=seed)
     commands = _commands(cases, out, seed)
     results = {name: json.loads(log.run(main, [*argv, "--json"], name, label=label))
@@ -414,6 +432,14 @@ def _distortion_rows(cases: DemoCases, results: dict) -> list[list]:
     return rows
 
 
+def _camera_rows(cases: DemoCases, results: dict) -> list[list]:
+    r, truth = results["calibrate"], cases.truth["camera"]
+    i = r["intrinsics"]
+    return [["camera calibration", "4 rendered 6x9 chessboards", "pinhole (Zhang, LM)", 1,
+             f"RMS {r['rms_px']:.3f} px; fx {i['fx']:.2f} (truth {truth[0]:.2f}), cx {i['cx']:.2f} "
+             f"(truth {truth[2]:.2f}), cy {i['cy']:.2f} (truth {truth[3]:.2f})"]]
+
+
 def summary_rows(cases: DemoCases, results: dict) -> list[list]:
     """One row per task and method: the case, the runs and the result against the truth
     (no timings: the same seed prints the same rows).
@@ -430,4 +456,4 @@ def summary_rows(cases: DemoCases, results: dict) -> list[list]:
         ``task, case, method, runs, result`` per row.
     """
     return [*_focus_rows(cases, results), *_colour_rows(cases, results), *_match_rows(cases, results),
-            *_points_rows(cases, results), *_distortion_rows(cases, results)]
+            *_points_rows(cases, results), *_distortion_rows(cases, results), *_camera_rows(cases, results)]
