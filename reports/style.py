@@ -42,6 +42,9 @@ RC: dict[str, Any] = {
     "lines.markersize": 4,
     "savefig.transparent": False,
     "svg.fonttype": "path",
+    # tick labels say the values themselves: no "1e-8+1.8458882" offset over an axis (issue 23)
+    "axes.formatter.useoffset": False,
+    "axes.formatter.limits": (-9, 9),   # nor a "1e6" multiplier: plain numbers up to 1e9
 }
 
 
