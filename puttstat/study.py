@@ -78,7 +78,8 @@ from swarmfit.io import atomic_dir, write_json_atomic
 from swarmfit.rng import child_seeds, make_rng, spawn_seeds
 from swarmfit.runner import Checkpoint
 
-from .attribution.evaluation import evaluate_attribution, evaluate_unknown
+from .attribution.choice import attach_chosen_classifier, unknown_players
+from .attribution.evaluation import evaluate_attribution
 from .attribution.features import feature_set
 from .attribution.training import fit_attribution
 from .inputs import (
@@ -375,8 +376,11 @@ class _Training:
 
 def train_and_evaluate(usable: dict[str, list[TrialRecord]], excluded: list[dict], signatures: list,
                        fps: float, setup: _Training, outlier_rule: str, outlier_rate: float):
-    """Train the attribution model on all usable trials (outliers included) and
-    cross-validate it against the baselines.
+    """Train the attribution model on all usable trials (outliers included), cross-validate
+    it against the baselines and the other candidates, and give it the chosen classifier
+    (:func:`puttstat.attribution.choice.attach_chosen_classifier`) and the unknown-player rule
+    chosen by leave-one-player-out (:func:`puttstat.attribution.choice.unknown_players`:
+    ``evaluation.json``'s ``unknown_players``).
 
     Parameters
     ----------
@@ -410,6 +414,9 @@ def train_and_evaluate(usable: dict[str, list[TrialRecord]], excluded: list[dict
         trained_on="all usable trials (outliers included)")
     evaluation = evaluate_attribution(X, y, S, n_splits=setup.n_splits, seed=setup.seed, baselines=setup.baselines,
                                       feature_names=setup.names)
+    attach_chosen_classifier(model, X, y, evaluation["chosen"], seed=setup.seed)
+    evaluation["unknown_players"] = unknown_players(model, X, y, S, n_splits=setup.n_splits, seed=setup.seed)
+    model.info.update(chosen=evaluation["chosen"], unknown_rule=model.rule_name)
     evaluation["excluded"] = excluded
     evaluation["players"] = {p: {"n_trials": len(v), "n_outliers": int(sum(r.outlier for r in v)),
                                  "n_outliers_calibrated": int(sum(r.outlier_calibrated for r in v)),
@@ -423,14 +430,17 @@ def train_and_evaluate(usable: dict[str, list[TrialRecord]], excluded: list[dict
     return model, evaluation
 
 
-def unknown_evaluation(usable: dict[str, list[TrialRecord]], records: Sequence[TrialRecord], setup: _Training,
+def unknown_evaluation(model, usable: dict[str, list[TrialRecord]], records: Sequence[TrialRecord], setup: _Training,
                        folder, log=None) -> dict:
     """Unknown-player detection on the strokes of ``--unknown`` (``evaluation.json``,
-    ``unknown_players``): :func:`puttstat.attribution.evaluation.evaluate_unknown` on the
-    usable ones, with the excluded ones and every stroke's distances and flags.
+    ``unknown_players``): :func:`puttstat.attribution.choice.unknown_players` with the usable
+    ones (every rule's flagged rate on them), with the excluded ones and every stroke's scores
+    and flags.
 
     Parameters
     ----------
+    model : puttstat.attribution.model.AttributionModel
+        The study's model (its unknown rule is the one chosen again here, the same).
     usable : dict
         Player -> usable trials (the known players).
     records : sequence of TrialRecord
@@ -454,17 +464,16 @@ def unknown_evaluation(usable: dict[str, list[TrialRecord]], records: Sequence[T
         why = f"; e.g. {excluded[0]['reason']}" if excluded else ""
         raise UserInputError(f"{folder}: no usable stroke of an unknown player{why}")
     rows = [r for p in usable for r in usable[p]]
-    ev = evaluate_unknown(np.array([r.features for r in rows]), np.array([r.player for r in rows]),
-                          np.array([r.feature_cov for r in rows]), np.array([r.features for r in ok]),
-                          np.array([r.feature_cov for r in ok]), n_splits=setup.n_splits, seed=setup.seed,
-                          feature_names=setup.names)
-    d2 = ev.pop("distance2")
-    models = ev["models"]
-    thr = models["signature"]["threshold"]
-    base_thr = models["mahalanobis"]["threshold"]
-    ev["strokes"] = [{"file": r.file, "player": r.player, "distance2": d, "flagged": thr is not None and d > thr,
-                      "mahalanobis_distance2": b, "mahalanobis_flagged": None if b is None else b > base_thr}
-                     for r, d, b in zip(ok, d2["signature"], d2["mahalanobis"])]
+    ev = unknown_players(model, np.array([r.features for r in rows]), np.array([r.player for r in rows]),
+                         np.array([r.feature_cov for r in rows]), n_splits=setup.n_splits, seed=setup.seed,
+                         X_unknown=np.array([r.features for r in ok]), S_unknown=np.array([r.feature_cov for r in ok]))
+    scores = ev.pop("scores")
+    thresholds = {n: m["threshold"] for n, m in ev["models"].items()}
+    ev["strokes"] = [{"file": r.file, "player": r.player,
+                      "scores": {n: None if v is None else v[i] for n, v in scores.items()},
+                      "flagged": {n: None if v is None else thresholds[n] is not None and bool(v[i] > thresholds[n])
+                                  for n, v in scores.items()}}
+                     for i, r in enumerate(ok)]
     players = {}
     for r in ok:
         players[r.player] = players.get(r.player, 0) + 1
@@ -604,8 +613,8 @@ def run_study(
         setup = _Training(names, seed, n_splits, baselines, method, components, posterior, config, str(data_dir))
         model, evaluation = train_and_evaluate(usable, excluded, signatures, fps, setup, outlier_rule, outlier_rate)
         if unknown is not None:
-            evaluation["unknown_players"] = unknown_evaluation(usable, records[n_known:] + stranger_links, setup,
-                                                               unknown, log)
+            evaluation["unknown_players"] = unknown_evaluation(model, usable, records[n_known:] + stranger_links,
+                                                               setup, unknown, log)
         timings = {"fit_s": t_fit, "train_evaluate_s": time.perf_counter() - t1}
         settings = {"data_dir": str(data_dir), "seed": int(seed), "workers": execution.workers, "method": method,
                     "components": int(components), "posterior": bool(posterior), "min_trials": int(min_trials),

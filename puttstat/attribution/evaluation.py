@@ -19,9 +19,11 @@ import numpy as np
 from swarmfit.errors import UserInputError
 from swarmfit.rng import child_seeds, make_rng
 
-from .baselines import baseline_estimators, baseline_proba
+from .baselines import BASELINES, baseline_estimators, baseline_proba
 from .calibration import REPORT_PROBA_CLIP, stroke_log_loss
+from .candidates import LOG_CANDIDATES, candidate_estimators, log_feature_mask, on_log_features
 from .crossval import stratified_folds
+from .selection import choose_model
 from .training import encode_labels, fit_attribution
 from .unknown import BASELINE_UNKNOWN_RATE, pooled_mahalanobis_unknown
 
@@ -140,13 +142,17 @@ def paired_comparison(ours: np.ndarray, theirs: np.ndarray, baseline: str, note:
 
 
 def _cross_validated_baselines(X, yi, folds, k: int, C: int, seed: int) -> dict:
-    """Out-of-fold probabilities of every baseline on the given folds."""
+    """Out-of-fold probabilities of every scikit-learn candidate on the given folds: the
+    baselines on the raw features, :data:`~puttstat.attribution.candidates.LOG_CANDIDATES` on
+    the log-scaled ones."""
     out = {}
-    for name, est in baseline_estimators(seed).items():
+    X_log = on_log_features(X, log_feature_mask(X))
+    for name, est in candidate_estimators(seed).items():
+        Xn = X_log if name in LOG_CANDIDATES else X
         pb = np.empty((len(X), C))
         for f in range(k):
             tr, te = folds != f, folds == f
-            pb[te] = baseline_proba(est, X[tr], yi[tr], X[te], C)
+            pb[te] = baseline_proba(est, Xn[tr], yi[tr], Xn[te], C)
         out[name] = pb
     return out
 
@@ -160,8 +166,15 @@ def _fold_model_seeds(seed: int, k: int) -> list[int]:
 
 def evaluate_attribution(X, y, X_cov=None, *, n_splits: int = 5, seed=0, baselines: bool = True,
                          feature_names: Sequence[str] | None = None, **model_options) -> dict:
-    """Stratified ``n_splits``-fold cross-validation of the attribution model and the
-    scikit-learn baselines on the same folds and features.
+    """Stratified ``n_splits``-fold cross-validation of the attribution model, the
+    scikit-learn baselines and the other candidates on the same folds and features, and the
+    model choice among them (:func:`puttstat.attribution.selection.choose_model`).
+
+    The candidates: the signature model, the baselines
+    (:data:`~puttstat.attribution.baselines.BASELINES`, raw features) and
+    :data:`~puttstat.attribution.candidates.LOG_CANDIDATES` (logistic regression and QDA on the
+    signature model's log-scaled features). Each is trained on each outer training part with
+    its own inner cross-validation, so the comparison is nested.
 
     Parameters
     ----------
@@ -186,8 +199,11 @@ def evaluate_attribution(X, y, X_cov=None, *, n_splits: int = 5, seed=0, baselin
     -------
     dict
         JSON-ready: ``cv``, ``models`` (name -> :func:`classification_metrics`),
-        ``unknown_rate_known`` (share of held-out known strokes our model flags) and, with
-        the baselines, ``best_baseline`` and ``vs_best_baseline`` (:func:`paired_comparison`).
+        ``unknown_rate_known`` (share of held-out known strokes our model flags), ``chosen``
+        (the candidate with the lowest log loss; ``"signature"`` without the baselines),
+        ``model_choice`` (:func:`~puttstat.attribution.selection.choose_model`) and, with the
+        baselines, ``best_baseline`` (the best of :data:`~puttstat.attribution.baselines.BASELINES`)
+        and ``vs_best_baseline`` (:func:`paired_comparison`, the signature model against it).
 
     Examples
     --------
@@ -218,15 +234,18 @@ def evaluate_attribution(X, y, X_cov=None, *, n_splits: int = 5, seed=0, baselin
     models = {"signature": classification_metrics(proba, yi, classes)}
     out = {"cv": {"method": "stratified k-fold", "n_splits": k, "seed": seed_int},
            "models": models, "unknown_rate_known": float(unknown.mean())}
+    per_stroke = {"signature": stroke_log_loss(proba, yi, REPORT_PROBA_CLIP)}
     if baselines:
-        per_stroke = {"signature": stroke_log_loss(proba, yi, REPORT_PROBA_CLIP)}
         for name, pb in _cross_validated_baselines(X, yi, folds, k, C, seed_int).items():
             models[name] = classification_metrics(pb, yi, classes)
             per_stroke[name] = stroke_log_loss(pb, yi, REPORT_PROBA_CLIP)
-        best = min((n for n in models if n != "signature"), key=lambda n: models[n]["log_loss"])
+        best = min((n for n in models if n in BASELINES), key=lambda n: models[n]["log_loss"])
         out["best_baseline"] = best
         out["vs_best_baseline"] = paired_comparison(per_stroke["signature"], per_stroke[best], best,
                                                     "paired over the same held-out strokes; negative = ours better")
+    choice = choose_model(per_stroke, folds)
+    out["chosen"] = choice["chosen"]
+    out["model_choice"] = choice
     return out
 
 

@@ -26,6 +26,8 @@ from swarmfit.io import read_json, write_json_atomic
 
 from .calibration import calibrated
 from .gaussians import log_likelihoods, log_transform, sym
+from .quadratic import QuadraticClassifier
+from .rules import UnknownRule
 
 __all__ = ["SCHEMA_VERSION", "MODEL_MAGNITUDE", "AttributionModel", "load_model"]
 
@@ -78,6 +80,13 @@ class AttributionModel:
         Features modelled as ``log |x|``.
     info : dict
         Training details (selection, cross-validation, study settings).
+    classifier : QuadraticClassifier or None
+        The candidate a study chose by cross-validation when it is not the signature model
+        (:func:`puttstat.attribution.selection.choose_model`): it then gives the probabilities;
+        None: the signature model's own (calibrated Gaussians).
+    unknown_rule : UnknownRule or None
+        The unknown-player rule a study chose by leave-one-player-out
+        (:func:`puttstat.attribution.lopo.choose_rule`); None: ``distance2 > unknown_threshold``.
     """
 
     classes: list[str]
@@ -96,6 +105,18 @@ class AttributionModel:
     circular: list[str] = field(default_factory=list)
     log_features: list[str] = field(default_factory=list)
     info: dict = field(default_factory=dict)
+    classifier: QuadraticClassifier | None = None
+    unknown_rule: UnknownRule | None = None
+
+    @property
+    def rule_name(self) -> str:
+        """The name of the unknown-player rule applied (``"signature"`` without a chosen rule)."""
+        return "signature" if self.unknown_rule is None else self.unknown_rule.name
+
+    @property
+    def model_name(self) -> str:
+        """The name of the model giving the probabilities (``"signature"`` or a candidate's)."""
+        return "signature" if self.classifier is None else self.classifier.name
 
     @property
     def _circ(self) -> np.ndarray:
@@ -103,14 +124,8 @@ class AttributionModel:
 
     # -- predictions
     def _check_X(self, X, X_cov):
-        X = np.asarray(X, dtype=float)
-        if X.ndim == 1:
-            X = X[None]
+        X = self._raw(X)
         d = len(self.feature_names)
-        if X.ndim != 2 or X.shape[1] != d:
-            raise UserInputError(f"features: expected shape (n, {d}), got {X.shape}")
-        if not np.all(np.isfinite(X)):
-            raise UserInputError("features: contain NaN or infinity")
         if X_cov is not None:
             X_cov = np.asarray(X_cov, dtype=float)
             if X_cov.ndim == 2:
@@ -156,7 +171,8 @@ class AttributionModel:
         return self.log_likelihoods(X, X_cov) + np.log(self.priors)
 
     def predict_proba(self, X, X_cov=None) -> np.ndarray:
-        """Calibrated ``P(player | stroke)``, rows summing to 1.
+        """Calibrated ``P(player | stroke)``, rows summing to 1: the chosen
+        :attr:`classifier`'s when there is one (it ignores ``X_cov``), else the signature model's.
 
         Parameters
         ----------
@@ -167,7 +183,21 @@ class AttributionModel:
         -------
         ndarray (n, C)
         """
+        if self.classifier is not None:
+            return self.classifier.predict_proba(self._raw(X))
         return calibrated(self.logits(X, X_cov), self.temperature, self.floor)
+
+    def _raw(self, X) -> np.ndarray:
+        """``X`` checked (shape, finite) and not log-scaled: what the :attr:`classifier` reads."""
+        X = np.asarray(X, dtype=float)
+        if X.ndim == 1:
+            X = X[None]
+        d = len(self.feature_names)
+        if X.ndim != 2 or X.shape[1] != d:
+            raise UserInputError(f"features: expected shape (n, {d}), got {X.shape}")
+        if not np.all(np.isfinite(X)):
+            raise UserInputError("features: contain NaN or infinity")
+        return X
 
     def predict(self, X, X_cov=None) -> np.ndarray:
         """The most probable player per stroke.
@@ -199,7 +229,8 @@ class AttributionModel:
         return log_likelihoods(X, X_cov, self.means, self.covs, self.counts, self._circ)[1].min(axis=1)
 
     def is_unknown(self, X, X_cov=None) -> np.ndarray:
-        """True where a stroke is unlike every known player (``distance2 > threshold``).
+        """True where a stroke is unlike every known player: the chosen :attr:`unknown_rule`'s
+        score above its threshold, or (without one) ``distance2 > unknown_threshold``.
 
         Parameters
         ----------
@@ -210,7 +241,25 @@ class AttributionModel:
         -------
         ndarray of bool (n,)
         """
-        return self.distance2(X, X_cov) > self.unknown_threshold
+        return self.unknown_scores(X, X_cov)[0]
+
+    def unknown_scores(self, X, X_cov=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(flags, scores of the applied rule, distance2)`` of the strokes.
+
+        Parameters
+        ----------
+        X : array (n, d) or (d,)
+        X_cov : array (n, d, d) or (d, d), optional
+
+        Returns
+        -------
+        tuple of ndarray (n,)
+        """
+        d2 = self.distance2(X, X_cov)
+        if self.unknown_rule is None:
+            return d2 > self.unknown_threshold, d2, d2
+        score = self.unknown_rule.scores(self._raw(X), d2)
+        return score > self.unknown_rule.threshold, score, d2
 
     def attribute(self, X, X_cov=None) -> list[dict]:
         """One record per stroke: who made it, how sure, and whether it is unknown.
@@ -223,17 +272,22 @@ class AttributionModel:
         Returns
         -------
         list of dict
-            ``probabilities`` (player -> p), ``player``, ``unknown``, ``distance2``.
+            ``probabilities`` (player -> p), ``player``, ``unknown``, ``distance2`` (the
+            signature model's), ``model`` (:attr:`model_name`), ``unknown_rule``
+            (:attr:`rule_name`) and ``unknown_score`` (the rule's score).
         """
         p = self.predict_proba(X, X_cov)
-        d2 = self.distance2(X, X_cov)
+        flags, scores, d2 = self.unknown_scores(X, X_cov)
         out = []
-        for row, dd in zip(p, d2):
+        for row, fl, sc, dd in zip(p, flags, scores, d2):
             out.append({
                 "probabilities": {c: float(v) for c, v in zip(self.classes, row)},
                 "player": self.classes[int(row.argmax())],
-                "unknown": bool(dd > self.unknown_threshold),
+                "unknown": bool(fl),
                 "distance2": float(dd),
+                "model": self.model_name,
+                "unknown_rule": self.rule_name,
+                "unknown_score": float(sc),
             })
         return out
 
@@ -268,6 +322,8 @@ class AttributionModel:
                 "threshold": float(self.unknown_threshold) if math.isfinite(self.unknown_threshold) else None,
             },
             "info": self.info,
+            **({} if self.classifier is None else {"classifier": self.classifier.to_json()}),
+            **({} if self.unknown_rule is None else {"unknown_rule": self.unknown_rule.to_json()}),
         }
 
     @classmethod
@@ -277,7 +333,9 @@ class AttributionModel:
         Fields added to schema version 1 after its first files were written default to
         what the model did before they existed, so older files predict as they did:
         ``log_features`` to ``[]`` (no log scale), ``circular_features`` to ``[]`` (no
-        angle wrapping) and ``floor`` to ``0`` (plain ``softmax(logits / T)``).
+        angle wrapping), ``floor`` to ``0`` (plain ``softmax(logits / T)``) and ``classifier``
+        to None (the signature model's probabilities), ``unknown_rule`` to None
+        (``distance2 > unknown_threshold``).
 
         Parameters
         ----------
@@ -308,6 +366,13 @@ class AttributionModel:
         if not model._valid():
             raise UserInputError(f"{source}: damaged attribution model (non-finite or invalid values)")
         model._check_magnitudes(source)
+        if obj.get("classifier") is not None:
+            model.classifier = QuadraticClassifier.from_json(obj["classifier"], source=source)
+            if model.classifier.classes != model.classes or model.classifier.feature_names != model.feature_names:
+                raise UserInputError(f"{source}: classifier: its classes or features are not the model's")
+        if obj.get("unknown_rule") is not None:
+            model.unknown_rule = UnknownRule.from_json(obj["unknown_rule"], n_classes=len(model.classes),
+                                                       d=len(model.feature_names), source=source)
         return model
 
     def _check_magnitudes(self, source: str) -> None:

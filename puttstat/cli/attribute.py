@@ -64,7 +64,9 @@ def attribute_file(path: str, model, *, seed: int = 0, start: str | None = None)
     Returns
     -------
     dict
-        ``file, probabilities, player, unknown, distance2, mirrored, frame_shift``.
+        ``file, probabilities, player, unknown, distance2, model, unknown_rule, unknown_score,
+        mirrored, frame_shift``: ``model`` names the classifier that answered (the study's chosen
+        one) and ``unknown_rule`` the unknown-player rule applied.
     """
     from ..attribution.features import stroke_features  # lazy: the library imports numpy; --help stays fast
     from ..fit import fit_stroke
@@ -80,7 +82,8 @@ def attribute_file(path: str, model, *, seed: int = 0, start: str | None = None)
     x, cov = stroke_features(fit, seed=seed, names=model.feature_names)
     res = model.attribute(x, cov)[0]
     return {"file": str(path), "probabilities": res["probabilities"], "player": res["player"],
-            "unknown": res["unknown"], "distance2": res["distance2"],
+            "unknown": res["unknown"], "distance2": res["distance2"], "model": res["model"],
+            "unknown_rule": res["unknown_rule"], "unknown_score": res["unknown_score"],
             "mirrored": bool(fit.mirrored), "frame_shift": int(fit.frame_shift)}
 
 
@@ -122,7 +125,8 @@ def run(args: argparse.Namespace) -> int:
             flag = "  UNKNOWN player (unlike every known player)" if rec["unknown"] else ""
             others = ", ".join(f"{k} {v:.2f}" for k, v in sorted(rec["probabilities"].items(),
                                                                  key=lambda kv: -kv[1])[1:3])
-            print(f"{rec['file']}: {rec['player']} (p = {best:.2f}; next: {others}){flag}", flush=True)
+            print(f"{rec['file']}: {rec['player']} (p = {best:.2f}; next: {others}; model {rec['model']}, "
+                  f"unknown rule {rec['unknown_rule']}){flag}", flush=True)
             for note in prepared_notes(rec["mirrored"], rec["frame_shift"]):
                 print(f"  note: {note}", flush=True)
     return status

@@ -408,16 +408,17 @@ def _study_rows(study: dict) -> list[tuple[str, str]]:
     return [("study", f"{len(players)} players, {n} trials fitted, {study['excluded']} excluded; outliers: "
                       f"{cal} by the calibrated rule, {paper} by the paper's"),
             ("attribution", f"{cv['n_splits']}-fold CV: signature model accuracy {sig['accuracy']:.3f}, "
-                            f"log loss {sig['log_loss']:.3f}{vs}"),
+                            f"log loss {sig['log_loss']:.3f}{vs}; attribute uses {study.get('chosen')}"),
             ("unknown", _unknown_row(study.get("unknown_players")))]
 
 
 def _unknown_row(u: dict | None) -> str:
-    """The seventh player's strokes flagged, and the false flags on held-out known strokes."""
-    if u is None:
+    """The seventh player's strokes flagged by our chosen rule and by the Mahalanobis rule, and the
+    false flags on held-out known strokes."""
+    if u is None or u.get("folder") is None:
         return "no strokes of an unknown player"
     parts = []
-    for name, label in (("signature", "ours"), ("mahalanobis", "Mahalanobis baseline")):
+    for name, label in ((u["chosen"], f"ours ({u['chosen']})"), ("mahalanobis", "Mahalanobis baseline")):
         m = u["models"][name]
         parts.append(f"{label} {m['note']}" if m["flagged_rate"] is None else
                      f"{label} {100 * m['flagged_rate']:.0f}% flagged at {100 * m['false_flag_rate']:.1f}% false flags")

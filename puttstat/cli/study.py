@@ -64,9 +64,9 @@ def register(subparsers) -> None:
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--unknown", metavar="DIR",
                    help="strokes of players the study does not train on (files in DIR or its sub-folders; a "
-                        "player folder of DATA_DIR is left out of the training): evaluation.json reports the "
-                        "share flagged unknown and the false flags on held-out known strokes, ours and a "
-                        "plain Mahalanobis threshold")
+                        "player folder of DATA_DIR is left out of the training): evaluation.json reports, for every "
+                        "unknown-player rule, the share flagged and the false flags on held-out known strokes "
+                        "(without it: leave-one-player-out on the study's players)")
     add_start_option(p)
     add_execution_options(p, default_executor="processes", workers=False)
     p.set_defaults(func=run)
@@ -88,10 +88,28 @@ def _summary(res) -> dict:
         "baselines": {n: {k: m[k] for k in pick} for n, m in models.items() if n != "signature"},
         "unknown_threshold": res.model.unknown_threshold,
         "unknown_rate_known": ev["unknown_rate_known"],
-        "unknown_players": None if "unknown_players" not in ev else {
-            k: ev["unknown_players"][k] for k in ("folder", "players", "n_unknown", "models")},
+        "chosen": ev.get("chosen"),
+        "model_choice": {k: ev["model_choice"][k] for k in ("log_loss", "runner_up", "margin")},
+        "unknown_players": {k: ev["unknown_players"].get(k) for k in ("folder", "players", "n_unknown", "models",
+                                                                      "chosen", "rate")},
         "time_s": res.timings.get("total_s"),
     }
+
+
+def _print_unknown(u: dict) -> None:
+    """The unknown-player rules: leave-one-player-out, or measured on the --unknown strokes."""
+    if u["folder"] is None:
+        head = "leave-one-player-out over the study's players"
+    else:
+        head = f"{u['n_unknown']} strokes of {', '.join(u['players'])} (never trained on)"
+    print(f"unknown-player rules at {100 * u['rate']:g}% stated false flags, {head}: flagged / false flags "
+          f"(attribute applies {u['chosen']})")
+    for name, m in u["models"].items():
+        label = f"{name} (chosen)" if name == u["chosen"] else name
+        if m["flagged_rate"] is None:
+            print(f"  {label:24s} {m['note']}")
+        else:
+            print(f"  {label:24s} {100 * m['flagged_rate']:5.1f}%  {100 * m['false_flag_rate']:5.1f}%")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -143,14 +161,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"  {name:18s} {m['accuracy']:.3f}  {m['log_loss']:.3f}  {m['brier']:.3f}  {m['ece']:.3f}")
     print(f"unknown-player threshold: D2 > {s['unknown_threshold']:.2f} "
           f"(flags {100 * s['unknown_rate_known']:.1f}% of held-out known strokes)")
-    u = s["unknown_players"]
-    if u is not None:
-        print(f"unknown players ({u['n_unknown']} strokes of {', '.join(u['players'])}): flagged / false flags "
-              "on held-out known strokes")
-        for name, label in (("signature", "signature (ours)"), ("mahalanobis", "mahalanobis")):
-            m = u["models"][name]
-            if m["flagged_rate"] is None:
-                print(f"  {label:18s} {m['note']}")
-            else:
-                print(f"  {label:18s} {100 * m['flagged_rate']:5.1f}%  {100 * m['false_flag_rate']:5.1f}%")
+    c = s["model_choice"]
+    margin = "" if c["runner_up"] is None else (
+        f"; runner-up {c['runner_up']} by {c['margin']['log_loss_difference']:+.4f} "
+        f"(se {c['margin']['standard_error']:.4f} over {c['margin']['n_folds']} folds)")
+    print(f"chosen model (attribute uses it): {s['chosen']}, log loss {c['log_loss']:.3f}{margin}")
+    _print_unknown(s["unknown_players"])
     return 0

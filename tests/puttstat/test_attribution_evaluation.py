@@ -54,7 +54,28 @@ def cross_validated():
 
 
 def test_evaluation_reports_every_model(cross_validated):
-    assert set(cross_validated[1]["models"]) == {"signature", "qda", "lda", "gaussian_nb", "logistic"}
+    assert set(cross_validated[1]["models"]) == {"signature", "qda", "lda", "gaussian_nb", "logistic",
+                                                 "logistic_log", "qda_log"}
+
+
+def test_chosen_is_the_candidate_with_the_lowest_cv_log_loss(cross_validated):
+    ev = cross_validated[1]
+    assert ev["chosen"] == min(ev["models"], key=lambda n: ev["models"][n]["log_loss"])
+    assert ev["model_choice"]["log_loss"] == ev["models"][ev["chosen"]]["log_loss"]
+    for name, d in ev["model_choice"]["against"].items():
+        assert d["log_loss_difference"] == pytest.approx(ev["models"][ev["chosen"]]["log_loss"]
+                                                         - ev["models"][name]["log_loss"], abs=1e-12)
+
+
+def test_a_linear_world_chooses_a_linear_model_or_ties():
+    # three classes with one shared covariance: logistic regression's (and LDA's) boundaries are right
+    rng = np.random.default_rng(11)
+    centres = np.array([[0.0, 0.0], [2.0, 0.5], [0.5, 2.0]])
+    X = np.vstack([c + rng.normal(size=(24, 2)) @ np.array([[1.0, 0.4], [0.0, 0.8]]) for c in centres])
+    ev = evaluate_attribution(X, np.repeat(["a", "b", "c"], 24), seed=0, n_splits=3)
+    against = ev["model_choice"]["against"].get("logistic")
+    tie = against is not None and against["log_loss_difference"] >= -2 * against["standard_error"]
+    assert ev["chosen"] in ("logistic", "logistic_log", "lda") or tie
 
 
 def test_evaluation_names_a_best_baseline(cross_validated):

@@ -72,7 +72,8 @@ def check_study_writes_every_output(small_study):
     for p, g in fits.groupby("player"):
         assert ev["players"][p]["n_outliers_paper"] == g["outlier_paper"].sum() == ev["players"][p]["n_outliers"]
         assert ev["players"][p]["n_outliers_calibrated"] == g["outlier_calibrated"].sum()
-    assert {"signature", "qda", "lda", "gaussian_nb", "logistic"} <= set(ev["models"])
+    assert {"signature", "qda", "lda", "gaussian_nb", "logistic", "logistic_log", "qda_log"} <= set(ev["models"])
+    assert ev["chosen"] == min(ev["models"], key=lambda n: ev["models"][n]["log_loss"])
     model = json.loads((out / "model.json").read_text())
     assert model["schema_version"].startswith("puttstat.attribution/")
     assert small_study["summary"]["signature"]["accuracy"] >= 0.7
@@ -86,7 +87,9 @@ def check_attribute_json_lines(small_study, capsys):
     lines = [json.loads(line) for line in out.splitlines()]
     assert [r["file"] for r in lines] == files
     for r in lines:
-        assert set(r) >= {"file", "probabilities", "player", "unknown"}
+        assert set(r) >= {"file", "probabilities", "player", "unknown", "model", "unknown_rule"}
+        ev = json.loads((small_study["out"] / "evaluation.json").read_text())
+        assert r["model"] == ev["chosen"] and r["unknown_rule"] == ev["unknown_players"]["chosen"]
         assert sum(r["probabilities"].values()) == pytest.approx(1.0)
         assert r["player"] == max(r["probabilities"], key=r["probabilities"].get)
         assert isinstance(r["unknown"], bool)
@@ -313,7 +316,8 @@ def test_study_unknown_json_summary_has_both_rules(unknown_cli):
     proc = unknown_cli["json"]
     assert proc.returncode == 0, proc.stderr
     u = json.loads(proc.stdout)["unknown_players"]
-    assert u["players"] == {"P7": 4} and set(u["models"]) == {"signature", "mahalanobis"}
+    assert u["players"] == {"P7": 4} and set(u["models"]) == {"signature", "mahalanobis", "mahalanobis_log"}
+    assert u["chosen"] in u["models"] and u["rate"] == 0.05
 
 
 def test_study_unknown_written_to_evaluation_json(unknown_cli):
@@ -325,7 +329,8 @@ def test_study_unknown_text_prints_flagged_and_false_flag_rates(unknown_cli, cap
     code, out, _ = run_cli(unknown_cli["args"][:3] + [str(unknown_cli["root"] / "model2")] + unknown_cli["args"][4:],
                            capsys)
     assert code == 0
-    assert "unknown players (4 strokes of P7): flagged / false flags" in out and "mahalanobis" in out
+    assert "4 strokes of P7 (never trained on): flagged / false flags" in out and "mahalanobis" in out
+    assert "(chosen)" in out and "chosen model (attribute uses it):" in out
 
 
 def test_study_unknown_folder_missing_is_exit_2(unknown_cli, tmp_path, capsys):

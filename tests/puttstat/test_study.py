@@ -320,29 +320,36 @@ def test_unknown_players_leave_the_known_trials_and_model_unchanged(unknown_stud
 def test_unknown_players_in_evaluation_json(unknown_study):
     ev = json.loads((unknown_study["model_dir"] / "evaluation.json").read_text())["unknown_players"]
     assert ev["players"] == {SEVENTH: 5} and ev["n_unknown"] == 5 and ev["n_known"] == 15
-    assert set(ev["models"]) == {"signature", "mahalanobis"}
+    assert set(ev["models"]) == {"signature", "mahalanobis", "mahalanobis_log"}
+    assert ev["chosen"] in ev["models"] and set(ev["leave_one_player_out"]["per_player"]["signature"]) == {
+        "P1", "P3", "P5"}
     for m in ev["models"].values():
         assert 0 <= m["flagged_rate"] <= 1 and 0 <= m["false_flag_rate"] <= 1 and m["rule"]
 
 
 def test_unknown_players_seventh_player_is_flagged(unknown_study):
     # the seventh player is far from the three (95-frame phases, 26 cm either side)
-    models = unknown_study["with"].evaluation["unknown_players"]["models"]
-    assert models["signature"]["flagged_rate"] >= 0.8 and models["mahalanobis"]["flagged_rate"] >= 0.8
+    u = unknown_study["with"].evaluation["unknown_players"]
+    assert u["models"]["signature"]["flagged_rate"] >= 0.8 and u["models"]["mahalanobis"]["flagged_rate"] >= 0.8
+    assert u["models"][u["chosen"]]["flagged_rate"] >= 0.8
 
 
 def test_unknown_players_rates_are_the_per_stroke_flags(unknown_study):
     u = unknown_study["with"].evaluation["unknown_players"]
-    for name, key in (("signature", "flagged"), ("mahalanobis", "mahalanobis_flagged")):
-        assert u["models"][name]["flagged_rate"] == np.mean([s[key] for s in u["strokes"]])
-    thr = unknown_study["with"].model.unknown_threshold
-    assert [s["flagged"] for s in u["strokes"]] == [s["distance2"] > thr for s in u["strokes"]]
+    for name in u["models"]:
+        assert u["models"][name]["flagged_rate"] == np.mean([s["flagged"][name] for s in u["strokes"]])
+    rule = unknown_study["with"].model.unknown_rule
+    assert rule.name == u["chosen"]
+    assert [s["flagged"][rule.name] for s in u["strokes"]] == [s["scores"][rule.name] > rule.threshold
+                                                                for s in u["strokes"]]
 
 
-def test_unknown_false_flags_are_the_cross_validated_rate(unknown_study):
-    # ours on held-out known strokes: the same folds and models as the evaluation's unknown_rate_known
-    ev = unknown_study["with"].evaluation
-    assert ev["unknown_players"]["models"]["signature"]["false_flag_rate"] == ev["unknown_rate_known"]
+def test_unknown_players_without_a_folder_are_left_one_out(unknown_study):
+    # without --unknown the rates are leave-one-player-out's, and the same rule is chosen and applied
+    a, b = unknown_study["with"].evaluation["unknown_players"], unknown_study["without"].evaluation["unknown_players"]
+    assert a["chosen"] == b["chosen"] == unknown_study["without"].model.rule_name
+    for name, m in b["models"].items():
+        assert m["flagged_rate"] == b["leave_one_player_out"]["overall"][name]["flagged_rate"]
 
 
 def test_unknown_player_folder_inside_the_study_is_left_out_of_training(tmp_path):
