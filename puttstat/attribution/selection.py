@@ -1,6 +1,13 @@
-"""Which attribution model a study uses: the candidate with the lowest cross-validated log loss
-(:func:`choose_model`), with its margin over every other candidate as a paired difference and
-its standard error over the folds.
+"""Which attribution model a study uses (:func:`choose_model`): the candidate with the lowest
+cross-validated log loss, unless it beats our signature model by no more than one paired standard
+error (or :data:`TIE`), with its margin over every other candidate as a paired difference and its
+standard error over the folds.
+
+The preference for the signature model is the one-standard-error rule: a win inside the noise of
+the folds is no evidence, and a study of well-separated players has several candidates within a
+thousandth of each other in cross-validated log loss whose fresh-stroke log losses differ by ten
+times that (a Gaussian naive Bayes, 0.0002 ahead of the signature model with a standard error of
+0.005 over five folds, is overconfident on the few fresh strokes it gets wrong).
 
 The comparison is nested: each candidate's own settings (the signature model's covariance
 structure, shrinkage and calibration; logistic regression's ``C``; QDA's shrinkage) are chosen
@@ -8,8 +15,8 @@ by an inner cross-validation inside each outer training part, and the candidates
 on the outer folds' held-out strokes, the same folds for all
 (:func:`puttstat.attribution.evaluation.evaluate_attribution`). The winner's outer log loss is
 slightly optimistic (it is the smallest of a few noisy estimates); its margin's standard error
-says how much of the win is noise, and ``python -m puttstat.synth.evaluation`` measures the
-choice on fresh strokes.
+says how much of the win is noise, and ``python -m puttstat.cli.evaluation --populations N``
+measures the choice on fresh strokes.
 
 Examples
 --------
@@ -26,7 +33,12 @@ from typing import Mapping
 
 import numpy as np
 
-__all__ = ["fold_paired_difference", "choose_model"]
+__all__ = ["fold_paired_difference", "choose_model", "PREFERRED", "TIE"]
+
+#: the candidate kept unless another beats it by more than one paired standard error
+PREFERRED = "signature"
+#: ... and by more than this in log loss (the issue's ties)
+TIE = 0.005
 
 
 def fold_paired_difference(ours: np.ndarray, theirs: np.ndarray, folds: np.ndarray) -> dict:
@@ -58,30 +70,57 @@ def fold_paired_difference(ours: np.ndarray, theirs: np.ndarray, folds: np.ndarr
     return {"log_loss_difference": float(diff.mean()), "standard_error": se, "n_folds": int(k)}
 
 
-def choose_model(per_stroke: Mapping[str, np.ndarray], folds: np.ndarray) -> dict:
-    """The candidate with the lowest mean held-out log loss (ties: the first named), and how it
-    compares with every other candidate (:func:`fold_paired_difference`).
+def _keeps_preferred(per_stroke: Mapping[str, np.ndarray], folds: np.ndarray, best: str,
+                     preferred: str | None, tie: float) -> bool:
+    if preferred is None or preferred == best or preferred not in per_stroke:
+        return False
+    d = fold_paired_difference(per_stroke[best], per_stroke[preferred], folds)
+    return -d["log_loss_difference"] <= max(tie, d["standard_error"] or 0.0)
+
+
+def choose_model(per_stroke: Mapping[str, np.ndarray], folds: np.ndarray, *, preferred: str | None = PREFERRED,
+                 tie: float = TIE) -> dict:
+    """The candidate with the lowest mean held-out log loss (ties: the first named), or
+    ``preferred`` when the lowest beats it by at most one paired standard error or ``tie``; and
+    how the chosen compares with every other candidate (:func:`fold_paired_difference`).
 
     Parameters
     ----------
     per_stroke : mapping of str to ndarray (n,)
         Candidate -> per-stroke held-out log losses, all on the same strokes and folds.
     folds : ndarray of int (n,)
+    preferred : str or None
+        The candidate kept within the noise (None: always the lowest).
+    tie : float
+        Log-loss differences this small are ties even with a smaller standard error.
 
     Returns
     -------
     dict
-        ``chosen``, ``log_loss`` (its cross-validated log loss), ``runner_up`` (None with one
-        candidate), ``margin`` (chosen minus runner-up), ``against`` (chosen minus each other
-        candidate), ``rule``.
+        ``chosen``, ``log_loss`` (its cross-validated log loss), ``lowest`` (the candidate with
+        the lowest log loss), ``runner_up`` (the best of the others; None with one candidate),
+        ``margin`` (chosen minus runner-up), ``against`` (chosen minus each other candidate),
+        ``rule``.
+
+    Examples
+    --------
+    >>> folds = np.array([0, 0, 1, 1])
+    >>> near = {"signature": np.array([0.20, 0.30, 0.20, 0.30]), "lda": np.array([0.20, 0.29, 0.21, 0.28])}
+    >>> choose_model(near, folds)["chosen"], choose_model(near, folds, preferred=None)["chosen"]
+    ('signature', 'lda')
     """
     scores = {name: float(np.mean(v)) for name, v in per_stroke.items()}
     order = sorted(scores, key=lambda n: (scores[n], list(scores).index(n)))
-    chosen = order[0]
+    lowest = order[0]
+    chosen = preferred if _keeps_preferred(per_stroke, folds, lowest, preferred, tie) else lowest
+    order = [chosen] + [n for n in order if n != chosen]
     against = {n: fold_paired_difference(per_stroke[chosen], per_stroke[n], folds) for n in order[1:]}
     runner_up = order[1] if len(order) > 1 else None
-    return {"chosen": chosen, "log_loss": scores[chosen], "runner_up": runner_up,
+    return {"chosen": chosen, "log_loss": scores[chosen], "lowest": lowest, "runner_up": runner_up,
             "margin": against.get(runner_up), "against": against,
             "rule": "the candidate with the lowest cross-validated log loss (outer folds; each candidate's "
-                    "settings chosen by inner cross-validation on the outer training part); differences are "
-                    "chosen minus the other, standard errors over the folds"}
+                    "settings chosen by inner cross-validation on the outer training part)"
+                    + ("" if preferred is None else
+                       f", unless it beats {preferred} by no more than one paired standard error or {tie:g} "
+                       f"(then {preferred})")
+                    + "; differences are chosen minus the other, standard errors over the folds"}

@@ -89,7 +89,7 @@ def _summary(res) -> dict:
         "unknown_threshold": res.model.unknown_threshold,
         "unknown_rate_known": ev["unknown_rate_known"],
         "chosen": ev.get("chosen"),
-        "model_choice": {k: ev["model_choice"][k] for k in ("log_loss", "runner_up", "margin")},
+        "model_choice": {k: ev["model_choice"][k] for k in ("log_loss", "lowest", "runner_up", "margin")},
         "unknown_players": {k: ev["unknown_players"].get(k) for k in ("folder", "players", "n_unknown", "models",
                                                                       "chosen", "rate")},
         "time_s": res.timings.get("total_s"),
@@ -165,6 +165,9 @@ def run(args: argparse.Namespace) -> int:
     margin = "" if c["runner_up"] is None else (
         f"; runner-up {c['runner_up']} by {c['margin']['log_loss_difference']:+.4f} "
         f"(se {c['margin']['standard_error']:.4f} over {c['margin']['n_folds']} folds)")
-    print(f"chosen model (attribute uses it): {s['chosen']}, log loss {c['log_loss']:.3f}{margin}")
+    kept = "" if c.get("lowest", s["chosen"]) == s["chosen"] else (
+        f"; {c['lowest']} is lower by no more than one standard error or 0.005, "
+        f"so {s['chosen']} is kept")
+    print(f"chosen model (attribute uses it): {s['chosen']}, log loss {c['log_loss']:.3f}{margin}{kept}")
     _print_unknown(s["unknown_players"])
     return 0

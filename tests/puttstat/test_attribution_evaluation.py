@@ -58,9 +58,13 @@ def test_evaluation_reports_every_model(cross_validated):
                                                  "logistic_log", "qda_log"}
 
 
-def test_chosen_is_the_candidate_with_the_lowest_cv_log_loss(cross_validated):
+def test_chosen_is_the_lowest_cv_log_loss_or_the_signature_model_within_one_se(cross_validated):
     ev = cross_validated[1]
-    assert ev["chosen"] == min(ev["models"], key=lambda n: ev["models"][n]["log_loss"])
+    lowest = min(ev["models"], key=lambda n: ev["models"][n]["log_loss"])
+    assert ev["model_choice"]["lowest"] == lowest
+    if ev["chosen"] != lowest:
+        d = ev["model_choice"]["against"][lowest]
+        assert ev["chosen"] == "signature" and 0 <= d["log_loss_difference"] <= max(0.005, d["standard_error"])
     assert ev["model_choice"]["log_loss"] == ev["models"][ev["chosen"]]["log_loss"]
     for name, d in ev["model_choice"]["against"].items():
         assert d["log_loss_difference"] == pytest.approx(ev["models"][ev["chosen"]]["log_loss"]

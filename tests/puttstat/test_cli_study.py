@@ -73,7 +73,8 @@ def check_study_writes_every_output(small_study):
         assert ev["players"][p]["n_outliers_paper"] == g["outlier_paper"].sum() == ev["players"][p]["n_outliers"]
         assert ev["players"][p]["n_outliers_calibrated"] == g["outlier_calibrated"].sum()
     assert {"signature", "qda", "lda", "gaussian_nb", "logistic", "logistic_log", "qda_log"} <= set(ev["models"])
-    assert ev["chosen"] == min(ev["models"], key=lambda n: ev["models"][n]["log_loss"])
+    lowest = min(ev["models"], key=lambda n: ev["models"][n]["log_loss"])
+    assert ev["chosen"] in (lowest, "signature") and ev["model_choice"]["lowest"] == lowest
     model = json.loads((out / "model.json").read_text())
     assert model["schema_version"].startswith("puttstat.attribution/")
     assert small_study["summary"]["signature"]["accuracy"] >= 0.7
