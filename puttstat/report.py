@@ -10,8 +10,9 @@ refitted: curves, bands, ellipses and average trajectories are computed from the
 parameters and posterior draws. The document (:class:`reports.Document`) has the
 sections data, trial fits, optimiser comparison, model comparison, outliers (Figs.
 11-13), average trajectories (Fig. 14), signatures (Table 2), posterior diagnostics,
-attribution evaluation, run metadata and an appendix with every trial; a part the folder
-does not hold is a note saying why and how to get it.
+attribution evaluation (with the model chosen by nested cross-validation), unknown players
+(ours against the Mahalanobis rule, leave-one-player-out), run metadata and an appendix with
+every trial; a part the folder does not hold is a note saying why and how to get it.
 
 A missing folder or a missing or unreadable required file is a one-line
 :class:`swarmfit.errors.UserInputError` naming it.
@@ -239,6 +240,7 @@ def build_report(model_dir: str | os.PathLike | SavedStudy, *, trial: str | None
                     rs.optimisers_section(study), rs.models_section(study),
                     rs.outliers_section(study), rs.average_section(study), rs.signature_section(study),
                     rs.posterior_section(study, trial), rs.attribution_section(study),
+                    rs.unknown_players_section(study),
                     rs.metadata_section(study), rs.appendix_section(study)]
     n = len(study.fits)
     players = study.fits["player"].nunique()

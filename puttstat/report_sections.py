@@ -497,6 +497,73 @@ def _unknown_block(study) -> list:
     return out
 
 
+def _rate(v) -> str:
+    return "n/a" if v is None else f"{100 * v:.1f}%"
+
+
+def _lopo_tables(u: dict) -> list:
+    """Leave-one-player-out per rule (overall) and per held-out player (the chosen rule and Mahalanobis)."""
+    lopo = u["leave_one_player_out"]
+    overall = pd.DataFrame([{"rule": f"{n} (chosen)" if n == u["chosen"] else n,
+                             "flagged (held-out player)": _rate(m["flagged_rate"]),
+                             "false flags (other players)": _rate(m["false_flag_rate"])}
+                            for n, m in lopo["overall"].items()])
+    out = [Table(overall, "Unknown players by leave-one-player-out (evaluation.json, unknown_players): each known "
+                          f"player in turn held out as the unknown one, every rule's threshold set at "
+                          f"{100 * u['rate']:g}% false flags on the other players; the rule with the best flagged "
+                          f"rate ({u['chosen']}) is the one attribute applies.")]
+    shown = [n for n in dict.fromkeys([u["chosen"], "mahalanobis"]) if lopo["per_player"].get(n)]
+    if shown:
+        players = list(lopo["per_player"][shown[0]])
+        rows = [{"held-out player": p, **{f"{n} flagged": _rate(lopo["per_player"][n][p]["flagged_rate"])
+                                          for n in shown},
+                 **{f"{n} false flags": _rate(lopo["per_player"][n][p]["false_flag_rate"]) for n in shown}}
+                for p in players]
+        out.append(Table(pd.DataFrame(rows), "Per held-out player: ours (the chosen rule) against the plain "
+                                             "Mahalanobis rule (evaluation.json)."))
+    return out
+
+
+def unknown_players_section(study) -> Section:
+    """The unknown-player rules: ours (the chosen rule) against the Mahalanobis rule, by
+    leave-one-player-out on the study's players, and on the ``--unknown`` strokes when the study had them.
+
+    Parameters
+    ----------
+    study : puttstat.report.SavedStudy
+
+    Returns
+    -------
+    reports.Section
+        With a :class:`reports.Note` for a study saved before the rules were chosen.
+    """
+    u = study.evaluation.get("unknown_players")
+    if not u or "leave_one_player_out" not in u:
+        return Section("Unknown players", [Note("This study was saved before the unknown-player rule was chosen "
+                                                "by leave-one-player-out; rerun puttstat study to see it.")])
+    sec = Section("Unknown players", _lopo_tables(u))
+    if u.get("folder") is not None:
+        rows = [{"rule": f"{n} (chosen)" if n == u["chosen"] else n, "flagged": _rate(m["flagged_rate"]),
+                 "false flags (held-out known)": _rate(m["false_flag_rate"])} for n, m in u["models"].items()]
+        sec.add(Table(pd.DataFrame(rows), f"On the {u['n_unknown']} strokes of players the study never trained on "
+                                          f"({', '.join(u['players'])}; {u['folder']}): the share flagged unknown by "
+                                          "each rule, and its false flags on held-out known strokes."))
+    return sec
+
+
+def _choice_margin(choice: dict) -> str:
+    """How the chosen model compares with the runner-up, in words (empty with one candidate)."""
+    m = choice.get("margin")
+    if not m:
+        return ""
+    d, se = m["log_loss_difference"], m["standard_error"]
+    se_text = f"standard error {se:.2g} over {m['n_folds']} folds" if se is not None else f"{m['n_folds']} folds"
+    if d <= 0:
+        return f", ahead of {choice['runner_up']} by {-d:.3g} in log loss ({se_text})"
+    return (f", behind {choice['runner_up']} by {d:.3g} in log loss ({se_text}): within one standard "
+            f"error or 0.005, so the signature model is kept")
+
+
 def attribution_section(study) -> Section:
     """Metrics against the baselines, confusion matrix, reliability diagram, unknown rates.
 
@@ -516,10 +583,15 @@ def attribution_section(study) -> Section:
     metrics = pd.DataFrame([{"model": ("signature (ours)" if n == "signature" else n),
                              **{k: m.get(k) for k in ("n", "accuracy", "log_loss", "brier", "ece")}}
                             for n, m in models.items()])
-    sec = Section("Attribution", [Table(metrics, f"Who putted? Held-out metrics of our signature model and the "
-                  f"scikit-learn baselines on the same {cv.get('n_splits', '?')}-fold stratified folds "
-                  f"(seed {cv.get('seed', '?')}) and features ({', '.join(ev.get('features', []))}): accuracy, log "
-                  "loss, Brier score, expected calibration error (evaluation.json).", digits=3)])
+    sec = Section("Attribution", [Table(metrics, f"Who putted? Held-out metrics of our signature model, the "
+                  f"scikit-learn baselines and the other candidates on the same {cv.get('n_splits', '?')}-fold "
+                  f"stratified folds (seed {cv.get('seed', '?')}) and features ({', '.join(ev.get('features', []))}): "
+                  "accuracy, log loss, Brier score, expected calibration error (evaluation.json).", digits=3)])
+    choice = ev.get("model_choice")
+    if choice:
+        by = _choice_margin(choice)
+        sec.add(Paragraph(f"Chosen by nested cross-validation, the model attribute uses: {choice['chosen']} "
+                          f"(log loss {choice['log_loss']:.3g}{by})."))
     vs = ev.get("vs_best_baseline")
     if vs:
         sec.add(Paragraph(f"Against the best baseline ({vs['baseline']}): log-loss difference "

@@ -5,6 +5,12 @@ A script rather than a ``puttstat`` command (it measures the model, it analyses 
 
     python -m puttstat.cli.evaluation --variation 0.10 0.15 --seeds 0 1 2 3 4 -o OUT.json
 
+With ``--populations N`` it is the harness that cannot flatter us (issue 22, item 3;
+:func:`puttstat.synth.evaluation.run_populations`): N populations of players drawn inside Table 2's
+ranges, each trained as ``puttstat study`` trains and scored on fresh strokes and unseen players::
+
+    python -m puttstat.cli.evaluation --populations 20 --seed 0 -o OUT.json
+
 Errors follow every command line's convention (:func:`swarmfit.cli.run.run_cli`): a user's mistake
 is one line ``puttstat evaluation: error: ...`` and exit code 2.
 """
@@ -14,7 +20,9 @@ import argparse
 import sys
 from typing import Sequence
 
+from swarmfit.atomic import check_writable
 from swarmfit.cli.run import run_cli
+from swarmfit.errors import UserInputError
 
 __all__ = ["build_parser", "main"]
 
@@ -27,7 +35,8 @@ def build_parser() -> argparse.ArgumentParser:
     Returns
     -------
     argparse.ArgumentParser
-        Options ``--variation``, ``--seeds``, ``--workers``, ``--trials``, ``--test``, ``--unknown``, ``-o``.
+        Options ``--variation``, ``--seeds``, ``--workers``, ``--trials``, ``--test``, ``--unknown``, ``-o``;
+        ``--populations``, ``--seed``, ``--players`` for the population harness.
 
     Examples
     --------
@@ -39,9 +48,16 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--variation", type=float, nargs="+", default=[0.10, 0.15])
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--trials", type=int, default=30, help="training trials per player (default 30)")
-    ap.add_argument("--test", type=int, default=20, help="fresh strokes per known player (default 20)")
-    ap.add_argument("--unknown", type=int, default=10, help="strokes of the seventh player (default 10)")
+    ap.add_argument("--trials", type=int, help="training trials per player (default 30; populations 20)")
+    ap.add_argument("--test", type=int, help="fresh strokes per known player (default 20; populations 8)")
+    ap.add_argument("--unknown", type=int,
+                    help="strokes of the seventh player (default 10); populations: of each unseen player (8)")
+    ap.add_argument("--populations", type=int, metavar="N",
+                    help="the population harness: N populations drawn inside Table 2's ranges (at least 20 for "
+                         "the documented numbers)")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the populations (default 0)")
+    ap.add_argument("--players", type=int, nargs=2, metavar=("MIN", "MAX"), default=[4, 7],
+                    help="known players per population, drawn in MIN..MAX (default 4 7; two more are unseen)")
     ap.add_argument("-o", "--output", metavar="FILE", help="write the full result (JSON)")
     return ap
 
@@ -64,7 +80,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from swarmfit.errors import UserInputError
     from swarmfit.io import write_json_atomic
 
     from ..synth.evaluation import SUMMARY_KEYS, run
@@ -72,8 +87,10 @@ def _evaluate(args: argparse.Namespace) -> int:
 
     if args.workers < 1:
         raise UserInputError(f"--workers: expected a positive integer, got {args.workers}")
-    res = run(args.variation, args.seeds, n_trials=args.trials, n_test=args.test, n_unknown=args.unknown,
-              log=lambda m: print(m, file=sys.stderr, flush=True),
+    if args.populations is not None:
+        return _populations(args)
+    res = run(args.variation, args.seeds, n_trials=_or(args.trials, 30), n_test=_or(args.test, 20),
+              n_unknown=_or(args.unknown, 10), log=lambda m: print(m, file=sys.stderr, flush=True),
               execution=FIT_EXECUTION.replace(workers=args.workers))
     if args.output:
         write_json_atomic(args.output, res)
@@ -83,6 +100,63 @@ def _evaluate(args: argparse.Namespace) -> int:
             cells = "  ".join(f"{k} {m[k]['mean']:.3f} ({m[k]['se'] if m[k]['se'] is None else round(m[k]['se'], 3)})"
                               for k in SUMMARY_KEYS if k in m)
             print(f"  {name:12s} {cells}")
+    return 0
+
+
+def _or(value: int | None, default: int) -> int:
+    return default if value is None else value
+
+
+def _check_sizes(args: argparse.Namespace) -> None:
+    lo, hi = args.players
+    if not 2 <= lo <= hi:
+        raise UserInputError(f"--players: expected 2 <= MIN <= MAX, got {lo} {hi}")
+    for flag, value in (("--populations", args.populations), ("--trials", args.trials), ("--test", args.test),
+                        ("--unknown", args.unknown), ("--workers", args.workers)):
+        if value is not None and value < 1:
+            raise UserInputError(f"{flag}: expected a positive integer, got {value}")
+    if args.trials is not None and args.trials < 4:
+        raise UserInputError(f"--trials: expected at least 4 (the baselines' inner folds), got {args.trials}")
+
+
+def _print_spread(label: str, d: dict, percent: bool) -> None:
+    f = (lambda v: f"{100 * v:5.1f}%") if percent else (lambda v: f"{v:+.4f}")
+    print(f"  {label:34s} min {f(d['min'])}  p10 {f(d['p10'])}  median {f(d['median'])}  p90 {f(d['p90'])}  "
+          f"max {f(d['max'])}  mean {f(d['mean'])}")
+
+
+def _populations(args: argparse.Namespace) -> int:
+    """The population harness: run, write, print the distributions and the goals' shares."""
+    from swarmfit.io import write_json_atomic
+
+    from ..synth.evaluation import run_populations
+    from ..trials import FIT_EXECUTION
+
+    _check_sizes(args)
+    if args.output:
+        check_writable(args.output)
+    res = run_populations(args.populations, seed=args.seed, execution=FIT_EXECUTION.replace(workers=args.workers),
+                          players=tuple(args.players),
+                          n_trials=_or(args.trials, 20), n_test=_or(args.test, 8),
+                          n_unseen_strokes=_or(args.unknown, 8),
+                          log=lambda m: print(m, file=sys.stderr, flush=True))
+    if args.output:
+        write_json_atomic(args.output, res)
+    s, cfg = res["summary"], res["settings"]
+    print(f"{s['n_populations']} populations (seed {args.seed}; {args.players[0]}-{args.players[1]} known players "
+          f"x {cfg['n_trials']} trials, {cfg['n_test']} fresh strokes each; {cfg['n_unseen']} unseen players x "
+          f"{cfg['n_unseen_strokes']} strokes; variation {cfg['variation_range'][0]:g}-{cfg['variation_range'][1]:g})")
+    _print_spread("ours - best baseline, log loss", s["log_loss_vs_best_baseline"], False)
+    _print_spread("unseen flagged, chosen rule", s["unseen_flagged_rate"], True)
+    _print_spread("false flags (fresh known), chosen", s["false_flag_rate"], True)
+    _print_spread("unseen flagged, Mahalanobis rule", s["mahalanobis_flagged_rate"], True)
+    g = s["goal_share"]
+    print(f"goals met: log loss <= best baseline + {cfg['log_loss_tie']:g} in {100 * g['log_loss']:.0f}% of "
+          f"populations; accuracy >= best baseline's - 1 se in {100 * g['accuracy']:.0f}%; >= "
+          f"{100 * cfg['flagged_goal']:.0f}% of unseen strokes flagged at <= {100 * cfg['false_flag_rate']:g}% "
+          f"false flags in {100 * g['unseen']:.0f}%")
+    print("chosen models: " + ", ".join(f"{k} {v}" for k, v in sorted(s["chosen_models"].items())) +
+          "; chosen rules: " + ", ".join(f"{k} {v}" for k, v in sorted(s["chosen_rules"].items())))
     return 0
 
 

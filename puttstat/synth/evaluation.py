@@ -19,6 +19,17 @@ Command line (the numbers of the issue's closing note), in :mod:`puttstat.cli.ev
 
     python -m puttstat.cli.evaluation --variation 0.10 0.15 --seeds 0 1 2 3 4 -o OUT.json
 
+Those players are the generator's own, and so is the seventh: a harness that flatters us. The
+population harness (issue 22, item 3) draws many populations instead
+(:mod:`puttstat.synth.populations`: players inside Table 2's ranges, 8-20 % variation each,
+correlated phases, unseen players from the same population); :func:`evaluate_population` trains
+each as ``puttstat study`` does (the model chosen by nested cross-validation, the unknown rule by
+leave-one-player-out) and scores it on fresh strokes; :func:`run_populations` summarises the
+distribution of (ours - best baseline) log loss and of the unseen flagged rate, and the share of
+populations meeting each goal (:data:`LOG_LOSS_TIE`, :data:`FLAGGED_GOAL`)::
+
+    python -m puttstat.cli.evaluation --populations 20 --seed 0
+
 Examples
 --------
 >>> summary = summarise([{"models": {"lda": {"log_loss": 0.2}}}, {"models": {"lda": {"log_loss": 0.4}}}])
@@ -34,15 +45,27 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from swarmfit.execution import Execution, execution_from_legacy
-from swarmfit.rng import spawn_seeds
+from swarmfit.errors import UserInputError
+from swarmfit.execution import Execution, as_execution, execution_from_legacy
+from swarmfit.rng import child_seed, child_seeds, spawn_seeds
+from swarmfit.runner import Unit, run_units
 
-from ..attribution.evaluation import evaluate_fresh
+from ..attribution.baselines import BASELINES, baseline_estimators, baseline_proba
+from ..attribution.calibration import REPORT_PROBA_CLIP, stroke_log_loss
+from ..attribution.candidates import log_feature_mask
+from ..attribution.choice import attach_chosen_classifier, unknown_players
+from ..attribution.crossval import stratified_folds
+from ..attribution.evaluation import evaluate_attribution, evaluate_fresh
 from ..attribution.features import FEATURE_NAMES
+from ..attribution.lopo import DEFAULT_RATE, RuleContext, deploy_rule
+from ..attribution.rules import RULES
+from ..attribution.training import encode_labels, fit_attribution
 from ..trials import FIT_EXECUTION, featurize_files
+from .populations import FREE_PHASES, VARIATION_RANGE, draw_population, write_strokes
 from .study import SEVENTH, player_names, synth_test_strokes, write_synth_study
 
-__all__ = ["attribution_set", "evaluate_set", "summarise", "run", "SUMMARY_KEYS"]
+__all__ = ["attribution_set", "evaluate_set", "summarise", "run", "SUMMARY_KEYS", "LOG_LOSS_TIE", "FLAGGED_GOAL",
+           "POPULATION_SIZES", "population_set", "evaluate_population", "population_summary", "run_populations"]
 
 
 def _featurize(paths: Sequence[Path], seed: int, execution: Execution) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -201,3 +224,224 @@ def run(variations: Sequence[float], seeds: Sequence[int], *, n_trials: int = 30
                     f"{k} {m[k]['log_loss']:.3f}/{m[k]['accuracy']:.3f}" for k in m))
         result["variations"][f"{v:g}"] = {"summary": summarise(evs), "runs": evs}
     return result
+
+
+# --------------------------------------------------------------------------- populations (issue 22)
+#: the goals of issue 22: ours at most this above the best baseline's fresh log loss, and an unseen
+#: player's strokes flagged at least this often at most at the stated false-flag rate
+LOG_LOSS_TIE = 0.005
+FLAGGED_GOAL = 0.90
+
+
+#: :func:`population_set`'s sizes by default (known players drawn in ``players``, inclusive)
+POPULATION_SIZES = {"players": (4, 7), "n_unseen": 2, "n_trials": 20, "n_test": 8, "n_unseen_strokes": 8}
+
+
+def population_set(folder, *, seed: int = 0, players=(4, 7), n_unseen: int = 2, n_trials: int = 20,
+                   n_test: int = 8, n_unseen_strokes: int = 8,
+                   execution: Execution | Mapping[str, Any] | None = None) -> dict:
+    """Fitted features of one population (:mod:`puttstat.synth.populations`), written under ``folder``:
+    a study of its known players, fresh strokes of each, and strokes of its unseen players.
+
+    Parameters
+    ----------
+    folder : path
+    seed : int
+        Seeds the population, its strokes and their fits (named children).
+    players : (int, int)
+        The number of known players is drawn uniformly in this range (inclusive).
+    n_unseen : int
+        Unseen players (drawn from the same population).
+    n_trials, n_test, n_unseen_strokes : int
+        Training trials and fresh strokes per known player; strokes per unseen player.
+    execution : swarmfit.execution.Execution, mapping or None
+        Where the strokes are fitted (default: in this process; a population is one unit of
+        :func:`run_populations`, which spreads the populations over processes).
+
+    Returns
+    -------
+    dict
+        ``train`` and ``test`` as ``(X, S, y)`` (unseen players' strokes in ``test``, named ``U1..``),
+        ``unseen`` (their names), ``players`` (name -> variation and Table 2 phases), ``seed``,
+        ``n_failed``.
+    """
+    execution = as_execution(execution) if execution is not None else Execution(progress=False)
+    folder = Path(folder)
+    n_known = int(np.random.default_rng(child_seed(seed, "player count")).integers(players[0], players[1] + 1))
+    known, unseen = draw_population(child_seed(seed, "players"), n_known, n_unseen)
+    train, test = [], []
+    for pp in known:
+        train += write_strokes(folder / "train", pp, n_trials, child_seed(seed, f"train {pp.player.name}"))
+        test += write_strokes(folder / "test", pp, n_test, child_seed(seed, f"test {pp.player.name}"))
+    for pp in unseen:
+        test += write_strokes(folder / "unseen", pp, n_unseen_strokes, child_seed(seed, f"unseen {pp.player.name}"))
+    out: dict = {"seed": int(seed), "n_failed": 0, "unseen": [pp.player.name for pp in unseen],
+                 "players": {pp.player.name: {"variation": pp.variation,
+                                              **{k: pp.player.target[k] for k in FREE_PHASES}}
+                             for pp in known + unseen}}
+    for part, files in (("train", train), ("test", test)):
+        X, S, ok = _featurize([f for f, _ in files], child_seed(seed, f"fit {part}"), execution)
+        out[part] = (X, S, np.array([p for _, p in files])[ok])
+        out["n_failed"] += int((~ok).sum())
+    return out
+
+
+def _fresh_scores(proba, yt) -> dict:
+    ll = stroke_log_loss(proba, yt, REPORT_PROBA_CLIP)
+    return {"log_loss": float(ll.mean()), "accuracy": float(np.mean(proba.argmax(axis=1) == yt))}
+
+
+def _rules_on_fresh(model, X, yi, S, Xt, St, unseen, n_splits: int, seed: int) -> dict:
+    """Every unknown rule deployed as a study deploys it, on the fresh strokes: the unseen players'
+    flagged rate and the known players' false flags."""
+    ctx = RuleContext(list(model.feature_names), log_feature_mask(X), float(model.shrinkage),
+                      str(model.info.get("structure", "full")), n_splits, seed)
+    folds = stratified_folds(yi, int(min(n_splits, np.bincount(yi).min())), seed)
+    d2 = model.distance2(Xt, St)
+    out = {}
+    for name in RULES:
+        try:
+            rule, _ = deploy_rule(name, X, yi, S, folds, ctx)
+        except np.linalg.LinAlgError:
+            out[name] = {"flagged_rate": None, "false_flag_rate": None}
+            continue
+        flags = rule.scores(Xt, d2) > rule.threshold
+        out[name] = {"flagged_rate": float(flags[unseen].mean()), "false_flag_rate": float(flags[~unseen].mean())}
+    return out
+
+
+def evaluate_population(data: dict, *, n_splits: int = 5) -> dict:
+    """A study of the population's known players as ``puttstat study`` trains it (the model chosen
+    by nested cross-validation, the unknown rule by leave-one-player-out), scored on fresh strokes
+    against every baseline trained on the same study.
+
+    Parameters
+    ----------
+    data : dict
+        :func:`population_set`.
+    n_splits : int
+        Folds of the study's cross-validation.
+
+    Returns
+    -------
+    dict
+        ``chosen``, ``chosen_rule``, ``fresh`` (model -> ``log_loss``, ``accuracy``; ``ours`` is the
+        chosen model), ``best_baseline``, ``log_loss_vs_best_baseline`` (ours minus the best baseline's
+        fresh log loss), ``rules`` (rule -> fresh ``flagged_rate``, ``false_flag_rate``), ``unseen``
+        (the chosen rule's), ``goals`` and the population's ``players``.
+    """
+    X, S, y = data["train"]
+    Xt, St, yt = data["test"]
+    seed = data["seed"]
+    unseen = np.isin(yt, data["unseen"])
+    ev = evaluate_attribution(X, y, S, n_splits=n_splits, seed=seed)
+    model = fit_attribution(X, y, S, seed=seed)
+    attach_chosen_classifier(model, X, y, ev["chosen"], seed=seed)
+    block = unknown_players(model, X, y, S, n_splits=n_splits, seed=seed)
+    classes, yi = encode_labels(y)
+    ytk = np.searchsorted(classes, yt[~unseen])
+    fresh = {"ours": _fresh_scores(model.predict_proba(Xt[~unseen], St[~unseen]), ytk)}
+    model_sig = fit_attribution(X, y, S, seed=seed)
+    fresh["signature"] = _fresh_scores(model_sig.predict_proba(Xt[~unseen], St[~unseen]), ytk)
+    for name, est in baseline_estimators(seed).items():
+        fresh[name] = _fresh_scores(baseline_proba(est, X, yi, Xt[~unseen], len(classes)), ytk)
+    best = min(BASELINES, key=lambda n: fresh[n]["log_loss"])
+    diff = fresh["ours"]["log_loss"] - fresh[best]["log_loss"]
+    acc = fresh[best]["accuracy"]
+    acc_se = math.sqrt(acc * (1 - acc) / max(int((~unseen).sum()), 1))
+    rules = _rules_on_fresh(model, X, yi, S, Xt, St, unseen, n_splits, seed)
+    mine = rules[block["chosen"]]
+    return {"seed": seed, "n_known_players": len(classes), "n_failed": data["n_failed"], "chosen": ev["chosen"],
+            "chosen_rule": block["chosen"], "cv_log_loss": {n: m["log_loss"] for n, m in ev["models"].items()},
+            "fresh": fresh, "best_baseline": best, "log_loss_vs_best_baseline": float(diff), "rules": rules,
+            "unseen": mine, "lopo": block["leave_one_player_out"]["overall"],
+            "goals": {"log_loss": bool(diff <= LOG_LOSS_TIE),
+                      "accuracy": bool(fresh["ours"]["accuracy"] >= acc - acc_se),
+                      "unseen": bool(mine["flagged_rate"] >= FLAGGED_GOAL and mine["false_flag_rate"] <= DEFAULT_RATE)},
+            "players": data["players"]}
+
+
+def _population_unit(seed: int, options: dict) -> dict:
+    """One population drawn, fitted and evaluated (a unit of :func:`run_populations`)."""
+    with tempfile.TemporaryDirectory(prefix="puttstat-population-") as tmp:
+        data = population_set(tmp, seed=seed, **options)
+    return evaluate_population(data)
+
+
+def _spread(values) -> dict:
+    v = np.asarray([x for x in values if x is not None], dtype=float)
+    q = np.quantile(v, [0.0, 0.1, 0.5, 0.9, 1.0]) if len(v) else [None] * 5
+    return {"n": int(len(v)), "mean": float(v.mean()) if len(v) else None,
+            **{k: None if x is None else float(x) for k, x in zip(("min", "p10", "median", "p90", "max"), q)}}
+
+
+def population_summary(evaluations: Sequence[dict]) -> dict:
+    """The distribution over populations of (ours - best baseline) fresh log loss and of the unseen
+    players' flagged rate, with the share of populations where each goal holds.
+
+    Parameters
+    ----------
+    evaluations : sequence of dict
+        :func:`evaluate_population` results.
+
+    Returns
+    -------
+    dict
+    """
+    share = {g: float(np.mean([e["goals"][g] for e in evaluations])) for g in ("log_loss", "accuracy", "unseen")}
+    chosen: dict = {}
+    rules: dict = {}
+    for e in evaluations:
+        chosen[e["chosen"]] = chosen.get(e["chosen"], 0) + 1
+        rules[e["chosen_rule"]] = rules.get(e["chosen_rule"], 0) + 1
+    return {"n_populations": len(evaluations),
+            "log_loss_vs_best_baseline": _spread(e["log_loss_vs_best_baseline"] for e in evaluations),
+            "unseen_flagged_rate": _spread(e["unseen"]["flagged_rate"] for e in evaluations),
+            "false_flag_rate": _spread(e["unseen"]["false_flag_rate"] for e in evaluations),
+            "mahalanobis_flagged_rate": _spread(e["rules"]["mahalanobis"]["flagged_rate"] for e in evaluations),
+            "goal_share": share, "chosen_models": chosen, "chosen_rules": rules}
+
+
+def run_populations(n_populations: int, *, seed: int = 0, execution: Execution | Mapping[str, Any] | None = None,
+                    log=None, **options) -> dict:
+    """:func:`evaluate_population` on ``n_populations`` populations (seeds ``child_seeds(seed,
+    "populations", n)``), one population per unit of ``execution``, and their summary.
+
+    Parameters
+    ----------
+    n_populations : int
+    seed : int
+    execution : swarmfit.execution.Execution, mapping or None
+        Where the populations run, each a unit fitting its strokes in its own process (default
+        :data:`puttstat.trials.FIT_EXECUTION`, two processes, no bar).
+    log : callable, optional
+        ``log(message)`` once the populations are done.
+    **options
+        Passed to :func:`population_set` (``players``, ``n_unseen``, ``n_trials``, ``n_test``,
+        ``n_unseen_strokes``).
+
+    Returns
+    -------
+    dict
+        ``settings``, ``summary`` (:func:`population_summary`) and ``populations``.
+    """
+    if isinstance(n_populations, bool) or not isinstance(n_populations, int) or n_populations < 1:
+        raise UserInputError(f"n_populations: expected a positive integer, got {n_populations!r}")
+    unknown = sorted(set(options) - set(POPULATION_SIZES))
+    if unknown:
+        raise UserInputError(f"run_populations: unknown option {unknown[0]!r} (expected {', '.join(POPULATION_SIZES)})")
+    seeds = child_seeds(seed, "populations", n_populations)
+    units = [Unit(f"population{i:03d}", (s, dict(options))) for i, s in enumerate(seeds)]
+    execution = as_execution(execution) if execution is not None else FIT_EXECUTION
+    evs = run_units(_population_unit, units, execution=execution, chunk_size=1)
+    if log is not None:
+        for i, e in enumerate(evs):
+            log(f"population {i}: {e['n_known_players']} players, chosen {e['chosen']}, ours - {e['best_baseline']} "
+                f"{e['log_loss_vs_best_baseline']:+.4f}; rule {e['chosen_rule']}: unseen flagged "
+                f"{e['unseen']['flagged_rate']:.2f} at {e['unseen']['false_flag_rate']:.3f} false flags")
+    sizes = {**POPULATION_SIZES, **options}
+    return {"settings": {"n_populations": n_populations, "seed": int(seed), **sizes,
+                         "players": list(sizes["players"]),
+                         "variation_range": list(VARIATION_RANGE), "log_loss_tie": LOG_LOSS_TIE,
+                         "flagged_goal": FLAGGED_GOAL, "false_flag_rate": DEFAULT_RATE},
+            "summary": population_summary(evs), "populations": evs}

@@ -323,7 +323,8 @@ def _best_player_curve(target: dict, grid: np.ndarray, chunk: int = 2000):
     return model.from_linear(best[1], best[2])
 
 
-def solve_player_params(row: dict, *, grid: int = _GRID) -> tuple[np.ndarray, dict]:
+def solve_player_params(row: dict, *, grid: int = _GRID,
+                        downswing_steps=_DOWNSWING_STEPS) -> tuple[np.ndarray, dict]:
     """A realistic canonical 3-sinusoid vector whose phases are one Table 2 ``row``'s.
 
     Deterministic (a grid search; see the module docstring for the method and the rules).
@@ -334,6 +335,8 @@ def solve_player_params(row: dict, *, grid: int = _GRID) -> tuple[np.ndarray, di
         A row of :func:`table2`.
     grid : int
         Frequency grid points per axis.
+    downswing_steps : sequence of float
+        Relative downswing lengthenings tried in turn (default 0 to 30 % in 1 % steps).
 
     Returns
     -------
@@ -350,14 +353,14 @@ def solve_player_params(row: dict, *, grid: int = _GRID) -> tuple[np.ndarray, di
     (1.0, True)
     """
     G = _frequency_grid(grid)
-    for step in _DOWNSWING_STEPS:
+    for step in downswing_steps:
         target = _with_downswing(row, 1.0 + step)
         x = _best_player_curve(target, G)
         if x is not None:
             target["downswing_factor"] = 1.0 + step
             return x, target
     raise RuntimeError(f"player {row['player']}: no realistic stroke with the downswing "
-                       f"lengthened by up to {_DOWNSWING_STEPS[-1]:.0%}")
+                       f"lengthened by up to {max(downswing_steps):.0%}")
 
 
 def _write_params(path=None) -> dict:
@@ -521,7 +524,7 @@ def _trial_ok(x: np.ndarray, target: dict, tail_frames: int) -> bool:
 
 
 def sample_player_params(name: str | Player, rng=None, variation: float = 0.10, *,
-                         max_tries: int = 50, tail_frames: int = _TAIL) -> np.ndarray:
+                         max_tries: int = 50, tail_frames: int = _TAIL, correlation=None) -> np.ndarray:
     """One trial of a player (see "Trial-to-trial variation" in the module docstring).
 
     Parameters
@@ -534,12 +537,15 @@ def sample_player_params(name: str | Player, rng=None, variation: float = 0.10, 
         Draws before giving up.
     tail_frames : int
         The stroke window's tail (as in :func:`synth_stroke`) on which the trial is checked.
+    correlation : array (5, 5), optional
+        Correlation of the five factors' logs (backswing, negative amplitude, downswing,
+        follow-through, positive amplitude); default independent.
 
     Returns
     -------
     ndarray (9,)
         Canonical parameters whose phases are the player's target phases times
-        independent lognormal factors ``exp(variation * z)``.
+        lognormal factors ``exp(variation * z)`` (``z`` standard normal, correlated by ``correlation``).
 
     Examples
     --------
@@ -551,8 +557,11 @@ def sample_player_params(name: str | Player, rng=None, variation: float = 0.10, 
         raise UserInputError(f"variation: expected a non-negative number, got {variation!r}")
     p = player(name)
     _, rng = make_rng(rng)
+    root = None if correlation is None else np.linalg.cholesky(np.asarray(correlation, dtype=float))
     for _ in range(max_tries):
         z = rng.standard_normal(5)
+        if root is not None:
+            z = root @ z
         if variation == 0:
             return p.params.copy()
         target = _trial_row(p.target, z, variation)

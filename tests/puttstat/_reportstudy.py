@@ -44,4 +44,5 @@ def saved_study(root: Path) -> Path:
 
 #: the section headings every report has
 HEADINGS = ("Data", "Trial fits", "Optimiser comparison", "Model comparison", "Outliers", "Average trajectories",
-            "Signatures", "Posterior diagnostics", "Attribution", "Run metadata", "Appendix: every trial")
+            "Signatures", "Posterior diagnostics", "Attribution", "Unknown players", "Run metadata",
+            "Appendix: every trial")

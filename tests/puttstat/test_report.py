@@ -70,6 +70,16 @@ def test_attribution_table_carries_the_saved_metrics(doc, model_dir):
     assert set(metrics["model"]) == {"signature (ours)"} | (set(ev["models"]) - {"signature"})
 
 
+def test_unknown_players_section_shows_ours_against_mahalanobis(doc, model_dir):
+    u = json.loads((model_dir / "evaluation.json").read_text())["unknown_players"]
+    tables = _blocks(_section(doc, "Unknown players"), Table)
+    overall = tables[0].frame
+    assert len(overall) == len(u["leave_one_player_out"]["overall"])
+    assert f"{u['chosen']} (chosen)" in set(overall["rule"]) and "leave-one-player-out" in tables[0].caption
+    per_player = tables[1].frame
+    assert per_player["held-out player"].tolist() == list(u["leave_one_player_out"]["per_player"][u["chosen"]])
+
+
 def test_table2_carries_the_saved_signatures(doc, model_dir):
     sig = pd.read_csv(model_dir / "signatures.csv")
     table2 = _blocks(_section(doc, "Signatures"), Table)[0].frame
