@@ -200,7 +200,8 @@ def evaluate_attribution(X, y, X_cov=None, *, n_splits: int = 5, seed=0, baselin
     dict
         JSON-ready: ``cv``, ``models`` (name -> :func:`classification_metrics`),
         ``unknown_rate_known`` (share of held-out known strokes our model flags), ``chosen``
-        (the candidate with the lowest log loss; ``"signature"`` without the baselines),
+        (the candidate with the lowest log loss, or the signature model when that one beats it by
+        at most one paired standard error; ``"signature"`` without the baselines),
         ``model_choice`` (:func:`~puttstat.attribution.selection.choose_model`) and, with the
         baselines, ``best_baseline`` (the best of :data:`~puttstat.attribution.baselines.BASELINES`)
         and ``vs_best_baseline`` (:func:`paired_comparison`, the signature model against it).
