@@ -204,6 +204,9 @@ CASES = [
     ("focus-stack-one-grey-level", lambda t: ["focus-stack", _one_level_stack(t), "--measure", "tenengrad"],
      ["stack", "no focus variation", "one grey level"]),
     ("focus-stack-identical-float-tiff", lambda t: ["focus-stack", _tiff_stack(t, [_grey()] * 4)],
+     ["stack.tif", "no focus variation", "tenengrad"]),          # the message names the measure used
+    ("focus-stack-identical-float-tiff-laplacian", lambda t: [
+        "focus-stack", _tiff_stack(t, [_grey()] * 4), "--measure", "laplacian"],
      ["stack.tif", "no focus variation", "laplacian"]),
     ("focus-stack-rounding-only-tiff", lambda t: [
         "focus-stack", _tiff_stack(t, [_grey(), _grey() * (1 + 1e-13), _grey() + 1e-12]), "--roi", "2,2,20,20"],
