@@ -575,8 +575,10 @@ def _distortion_section(items: list[Saved]) -> list:
         else:
             blocks.append(Note(f"{s.label}: residual points not saved (an older microcal distortion)."))
         params = pd.DataFrame({"parameter": list(r["params"]), "value": list(r["params"].values())})
-        blocks.append(Table(params, f"{s.label}: the fitted 15-parameter model (homography h11..h33, radial "
-                                    f"k1..k4, optical centre ox, oy; paper section 6), from {_source(s)}."))
+        what = (f"the lens shared by {r['n_views']} views (radial k1..k4, optical centre ox, oy; each view's "
+                f"homography in result.json's views)" if "views" in r else
+                "the fitted 15-parameter model (homography h11..h33, radial k1..k4, optical centre ox, oy)")
+        blocks.append(Table(params, f"{s.label}: {what}; paper section 6, from {_source(s)}."))
         if isinstance(r.get("posterior"), dict):
             p = r["posterior"]
             blocks.append(Paragraph(f"{s.label} posterior: {p['n_draws']} draws, sigma {p['sigma_px']:.4g} px, "
@@ -584,7 +586,8 @@ def _distortion_section(items: list[Saved]) -> list:
                                     f"max {p['point_halfwidth_90_px']['max']:.4g} px; {p.get('message', '')}"))
     blocks.insert(0, Table(pd.DataFrame(rows), "Lens-distortion fits: loss, maximum and mean pixel error over the "
                            "grid points (the paper's Tables 11-12 measures), evaluations, time and the parameters "
-                           "left on a bound of the search box, from each result.json."))
+                           "left on a bound of Table 10's box (PSO, CMA-ES; the least-squares fits are unbounded), "
+                           "from each result.json."))
     return blocks + _runs_tables(items, {"seed": "seed", "loss": "loss", "max_px_error": "max pix error",
                                          "mean_px_error": "avg pix error", "time_s": "time (s)"},
                                  "Lens distortion", "Tables 11, 12 and 14")

@@ -223,6 +223,11 @@ def test_a_view_column_fits_one_lens_with_a_homography_per_view(tmp_path, capsys
     assert model.params[[0, 4, 8]].tolist() == [1.0, 1.0, 1.0] and model.params[9] == out["params"]["k1"]
     saved = load_results(tmp_path / "res")["distortion"]
     assert sorted(set(saved.table("points")["view"])) == ["v0", "v1", "v2"]
+    from microcal.report import build_report
+    from reports import Table
+
+    section = next(x for x in build_report([tmp_path / "res"]).sections if x.title == "Lens distortion")
+    assert any("the lens shared by 3 views" in b.caption for b in section.blocks if isinstance(b, Table))
 
 
 def test_a_view_column_refuses_runs_and_mismatched_views(tmp_path, capsys):
