@@ -21,8 +21,11 @@ correlation surface:
    noise: the peak of a quadratic fit on the cubic spline about the quintic's peak differs
    from it by about that error, and that difference is added in quadrature.
 
-A surface that is not a bowl (no detail along one axis, or a peak that walks more than
-:data:`MAX_WALK` px from the start) leaves the integer position and says why in ``note``.
+Where the fit has no curvature along one direction (an edge), three-point parabolas 1 px and
+then 0.5 px apart follow that direction if the surface curves up along it at that span; a
+surface with no curvature along it, or a peak that walks more than :data:`MAX_WALK` px from the
+start, leaves that direction (or the whole position) where the search put it, and ``note`` says
+so.
 
 Examples
 --------
@@ -212,6 +215,12 @@ def refine_position(image: np.ndarray, template: np.ndarray, x: int, y: int) -> 
     if isinstance(walk, str):
         return _kept(x, y, 0, walk)
     cx, cy, it, q, d_min, bowl, ncc = walk
+    along = None if bowl else _along_edge(_Sampler(image, int(x), int(y), h, w), t_unit, cx, cy, q, (x, y))
+    if along is not None:     # a weak curvature along the edge, seen over a wider span
+        cx, cy, cov, ncc = along
+        se = np.sqrt(np.maximum(np.diag(cov), 0.0))
+        return Subpixel(cx, cy, float(se[0]), float(se[1]), ncc, it, axis_se=(float(se[0]), float(se[1])),
+                        note="weak curvature along one direction: refined along it by a wider parabola")
     if not bowl:
         return Subpixel(cx, cy, None, None, ncc, it, axis_se=_edge_se(q, d_min, t_unit.size),
                         note="no curvature along one direction (an edge without "
@@ -223,6 +232,44 @@ def refine_position(image: np.ndarray, template: np.ndarray, x: int, y: int) -> 
     cov = max(d_min, 0.0) / max(t_unit.size - 2, 1) * np.linalg.inv(q)
     se = np.sqrt(np.maximum(np.diag(cov), 0.0) + shift ** 2)
     return Subpixel(cx, cy, float(se[0]), float(se[1]), ncc, it, axis_se=(float(se[0]), float(se[1])))
+
+
+def _along_edge(sampler: _Sampler, t_unit: np.ndarray, cx: float, cy: float, q: np.ndarray,
+                start: tuple[int, int]):
+    """Three-point parabolas of spacing 1 px, then 0.5 px, along ``Q``'s flat direction: the new
+    centre, the covariance and the NCC there; None where ``D`` does not curve up along it."""
+    if not np.all(np.isfinite(q)):
+        return None
+    lam, vec = np.linalg.eigh(q)
+    if lam[1] <= 0:
+        return None                                # no curvature across either: nothing to go on
+    flat, sharp = vec[:, 0], vec[:, 1]
+    n = t_unit.size
+
+    def d_at(px: float, py: float) -> float:
+        win = sampler.windows(np.array([px]), np.array([py]))[0]
+        win = win - win.mean()
+        norm = float(np.sqrt(win @ win))
+        return 2.0 * n * (1.0 - (float(win @ t_unit.ravel()) / norm if norm > 0 else 0.0))
+
+    for k in range(8):
+        spacing = 1.0 if k == 0 else 0.5
+        vals = [d_at(cx + t * flat[0], cy + t * flat[1]) for t in (-spacing, 0.0, spacing)]
+        curv = vals[0] + vals[2] - 2 * vals[1]
+        if curv <= 1e-8 * n:
+            return None
+        t = float(np.clip(0.5 * spacing * (vals[0] - vals[2]) / curv, -spacing, spacing))
+        cx, cy = cx + t * flat[0], cy + t * flat[1]
+        if max(abs(cx - start[0]), abs(cy - start[1])) > MAX_WALK:
+            return None
+        if abs(t) < TOLERANCE:
+            break
+    else:
+        return None
+    c_flat = curv / (2 * spacing ** 2)
+    sigma2 = max(vals[1], 0.0) / max(n - 2, 1)
+    cov = sigma2 * (np.outer(sharp, sharp) / max(float(lam[1]), 1e-300) + np.outer(flat, flat) / c_flat)
+    return cx, cy, cov, 1.0 - vals[1] / (2.0 * n)
 
 
 def _edge_se(q: np.ndarray, d_min: float, n: int) -> tuple[float, float] | None:

@@ -75,13 +75,14 @@ def _grid_errors(result, truth):
 
 
 @pytest.mark.parametrize("name,overlap,seed", [("camera", 0.1, 0), ("astronaut", 0.15, 1), ("camera", 0.2, 2),
-                                               ("astronaut", 0.1, 3)])
+                                               ("astronaut", 0.1, 3),
+                                               ("astronaut", 0.15, 0)])  # a corner tile hangs on two edges
 def test_a_three_by_three_grid_is_placed_to_a_tenth_of_a_pixel(name, overlap, seed):
     tiles, truth = grid_case(name, overlap=overlap, seed=seed)
     result = stitch(tiles, grid=(3, 3), overlap=overlap)
     d = _grid_errors(result, truth)
-    # measured on 12 such grids (camera, astronaut, baboon, fruits; 10-20 %): RMS 0.006-0.047 px,
-    # worst tile 0.12 px
+    # measured on 36 such grids (bench_match: six photographs, 10-20 %, two seeds): RMS at most
+    # 0.048 px; the last case was 0.112 px before the refinement followed weak curvature along edges
     assert np.sqrt(np.mean(d ** 2)) <= 0.1 and d.max() <= 0.5
     assert len(result.pairs) == 12 and len(result.tiles) == 9
     assert all(t.residual_px < 0.5 for t in result.tiles)
