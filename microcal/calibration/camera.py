@@ -165,7 +165,18 @@ class PinholeModel:
         self.size = (int(size[0]), int(size[1]))
 
     def distort(self, points: np.ndarray) -> np.ndarray:
-        """Distorted pixels of undistorted pixels ``(m, 2)``."""
+        """Distorted pixels of undistorted pixels.
+
+        Parameters
+        ----------
+        points : ndarray, shape (m, 2)
+            Undistorted pixels (the same camera matrix).
+
+        Returns
+        -------
+        ndarray, shape (m, 2)
+            Where the camera sees them.
+        """
         from .pinhole import _distort
 
         f, c = self.intrinsics[:2], self.intrinsics[2:4]
@@ -174,8 +185,21 @@ class PinholeModel:
         return np.column_stack([xd, yd]) * f + c
 
     def correct(self, points: np.ndarray, iterations: int = 100) -> np.ndarray:
-        """Undistorted pixels of distorted pixels ``(m, 2)`` (Newton steps on the distortion with a
-        finite-difference 2x2 Jacobian, from the distorted point; they stop below 1e-12 px)."""
+        """Undistorted pixels of distorted pixels (Newton steps on the distortion with a
+        finite-difference 2x2 Jacobian, from the distorted point; they stop below 1e-12 px).
+
+        Parameters
+        ----------
+        points : ndarray, shape (m, 2)
+            Pixels of the photo.
+        iterations : int
+            Most Newton steps.
+
+        Returns
+        -------
+        ndarray, shape (m, 2)
+            The undistorted pixels with the same camera matrix.
+        """
         from .pinhole import _distort
 
         f, c = self.intrinsics[:2], self.intrinsics[2:4]
@@ -194,7 +218,18 @@ class PinholeModel:
         return x * f + c
 
     def correct_interval(self, points: np.ndarray, level: float = 0.9):
-        """No intervals: a camera file carries no posterior draws."""
+        """No intervals: a camera file carries no posterior draws.
+
+        Parameters
+        ----------
+        points : ndarray, shape (m, 2)
+        level : float
+
+        Raises
+        ------
+        UserInputError
+            Always.
+        """
         raise UserInputError("the camera file has no posterior draws: no intervals")
 
 

@@ -101,7 +101,13 @@ class SharedLensFit:
         return x
 
     def lens_dict(self) -> dict[str, float]:
-        """The shared parameters by name (:data:`LENS_NAMES`)."""
+        """The shared parameters by name.
+
+        Returns
+        -------
+        dict of str to float
+            :data:`LENS_NAMES` -> value.
+        """
         return {n: float(v) for n, v in zip(LENS_NAMES, self.lens)}
 
 
