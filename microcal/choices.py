@@ -71,7 +71,8 @@ def check_choice(value: Any, choices: Iterable[str], parameter: str, *, also: It
     Raises
     ------
     swarmfit.errors.UserInputError
-        ``"<parameter>: unknown '<value>'; expected one of <choices>[ or <also>]"``.
+        ``"<parameter>: unknown '<value>'; expected one of <choices>[ or <also>]"``, with
+        ``parameter=`` set (``microcal.cli.FLAGS`` gives the command line's flag).
 
     Examples
     --------
@@ -88,7 +89,8 @@ def check_choice(value: Any, choices: Iterable[str], parameter: str, *, also: It
     from swarmfit.errors import UserInputError  # light; kept inside so that this module imports nothing
 
     more = f" or {', '.join(also)}" if also else ""
-    raise UserInputError(f"{parameter}: unknown {value!r}; expected one of {', '.join(choices)}{more}")
+    raise UserInputError(f"{parameter}: unknown {value!r}; expected one of {', '.join(choices)}{more}",
+                         parameter=parameter)
 
 
 def choose(methods: Mapping[str, Callable], name: str, parameter: str = "method", *,

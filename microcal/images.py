@@ -332,7 +332,8 @@ def channel_stack(image: np.ndarray, channel: str, where: str = "image") -> np.n
     from skimage.color import rgb2gray, rgb2hsv  # heavy; imported when a loss is built
 
     if channel not in CHANNELS:
-        raise UserInputError(f"--channel: unknown channel {channel!r}; expected one of {', '.join(CHANNELS)}")
+        raise UserInputError(f"channel: unknown channel {channel!r}; expected one of {', '.join(CHANNELS)}",
+                             parameter="channel")
     image = np.asarray(image)
     if image.ndim == 2:
         if channel not in ("grey", "value"):

@@ -540,7 +540,7 @@ def match_stacks(template: np.ndarray, image: np.ndarray, method: str = DEFAULT_
     search = choose(METHODS, method)
     _check_sizes(image, template)
     if cycles is not None and (not float(cycles).is_integer() or cycles < 2):
-        raise UserInputError(f"--cycles: expected an integer of at least 2, got {cycles!r}")
+        raise UserInputError(f"cycles: expected an integer of at least 2, got {cycles!r}", parameter="cycles")
     start = time.perf_counter()
     x, y, loss, nfev, unique, run_seed = search(image, template, method, seed, cycles)
     note = ""

@@ -194,7 +194,7 @@ class SavedTask:
 
 def _check_name(name: str) -> str:
     if not isinstance(name, str) or not _NAME.match(name):
-        raise UserInputError(f"--save: invalid result name {name!r} (letters, digits, '.', '_', '-')")
+        raise UserInputError(f"name: invalid result name {name!r} (letters, digits, '.', '_', '-')", parameter="name")
     return name
 
 

@@ -516,13 +516,13 @@ def blend(images: Sequence[np.ndarray], positions: np.ndarray) -> tuple[np.ndarr
 def _check_grid(n: int, grid, overlap) -> None:
     if grid is None:
         if overlap is not None:
-            raise UserInputError("--overlap: needs --grid (the overlap of neighbours in a grid)")
+            raise UserInputError("overlap: needs --grid (the overlap of neighbours in a grid)", parameter="overlap")
         return
     rows, cols = grid
     if rows < 1 or cols < 1 or rows * cols != n:
-        raise UserInputError(f"--grid: {rows}x{cols} needs {rows * cols} tiles, got {n}")
+        raise UserInputError(f"grid: {rows}x{cols} needs {rows * cols} tiles, got {n}", parameter="grid")
     if overlap is None or not 0.02 <= overlap <= 0.9:
-        raise UserInputError(f"--overlap: expected a fraction between 0.02 and 0.9, got {overlap}")
+        raise UserInputError(f"overlap: expected a fraction between 0.02 and 0.9, got {overlap}", parameter="overlap")
 
 
 def stitch(images: Sequence[np.ndarray], *, names: Sequence[str] | None = None,

@@ -15,15 +15,24 @@ from typing import Sequence
 from swarmfit._version import distribution_version
 from swarmfit.cli.framework import CommandLine, Parser
 
-__all__ = ["COMMAND_MODULES", "CLI", "build_parser", "main"]
+__all__ = ["COMMAND_MODULES", "FLAGS", "CLI", "build_parser", "main"]
 
 #: sub-command modules, in the order ``microcal --help`` lists them
 COMMAND_MODULES = ("focus", "colour", "match", "points", "distortion", "calibrate", "report", "demo")
 
+#: the library parameters its errors name (``UserInputError(..., parameter=...)``) -> the flag that sets
+#: them, beside the execution settings': ``microcal focus-fit --order 7`` says ``--order: expected 3, 4, 5
+#: or auto, got '7'`` where :func:`microcal.focus.fit_focus` says ``order: ...``
+FLAGS = {"method": "--method", "order": "--order", "step": "--step", "likelihood": "--likelihood",
+         "focus_steps": "--focus-steps", "roi": "--roi", "measure": "--measure", "interpolation": "--interpolation",
+         "window": "--window", "cycles": "--cycles", "channel": "--channel", "grid": "--grid", "overlap": "--overlap",
+         "encoding": "--encoding", "reference_encoding": "--reference-encoding", "outliers": "--outliers",
+         "model": "--model", "pitch": "--pitch-px"}
+
 CLI = CommandLine(prog="microcal", description="Digital-microscope calibration after the PSO "
                   "microscope paper: height from focus, colour correction, template matching "
                   "and stitching, point-cloud registration, lens distortion, camera calibration.",
-                  package=__name__, modules=COMMAND_MODULES, version=distribution_version)
+                  package=__name__, modules=COMMAND_MODULES, version=distribution_version, flags=FLAGS)
 
 
 def build_parser(only: str | None = None) -> Parser:

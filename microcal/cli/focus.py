@@ -34,7 +34,6 @@ from swarmfit.io import atomic_path, check_writable, read_json
 from swarmfit.outputs import check_apart
 
 from ..choices import FOCUS_MEASURES, STACK_DEFAULT_MEASURE
-from .flags import flag_errors
 from .runs import add_runs_options, run_options
 
 if TYPE_CHECKING:  # annotations only
@@ -359,7 +358,6 @@ def _points_table(table: pd.DataFrame, fit) -> pd.DataFrame:
                          "residual": y - fitted, "outlier": [r in flagged for r in range(1, h.size + 1)]})
 
 
-@flag_errors("method")
 def run_focus_fit(args) -> int:
     """Run ``microcal focus-fit`` on the parsed command line.
 

@@ -105,8 +105,8 @@ def _trimmed(M: np.ndarray, R: np.ndarray, k: int) -> tuple[np.ndarray, list[int
         return C, [], float(np.sum((M @ C.T - R) ** 2))
     count = math.comb(n, k)
     if count > MAX_SUBSETS:
-        raise UserInputError(f"--outliers {k}: {count} subsets of {n} patches are too many for the exact "
-                             f"trimmed fit; use --method pso")
+        raise UserInputError(f"outliers {k}: {count} subsets of {n} patches are too many for the exact "
+                             f"trimmed fit; use --method pso", parameter="outliers")
     D = np.array(list(combinations(range(n), k)), dtype=np.intp)
     G = M.T @ M
     B = M.T @ R
@@ -219,11 +219,13 @@ def fit_colour(M: np.ndarray, R: np.ndarray, method: str = "trimmed", outliers: 
     fitter = choose(METHODS, method)
     check_choice(model, COLOUR_MODELS, "model")
     if not 0 <= k <= M.shape[0] - 4:
-        raise UserInputError(f"--outliers: {k} of {M.shape[0]} patches leaves fewer than 4")
+        raise UserInputError(f"outliers: {k} of {M.shape[0]} patches leaves fewer than 4", parameter="outliers")
     if method == "pinv" and k:
-        raise UserInputError("--outliers: the pseudo-inverse drops no patches (use --method trimmed or pso)")
+        raise UserInputError("outliers: the pseudo-inverse drops no patches (use --method trimmed or pso)",
+                             parameter="outliers")
     if method == "pso" and model != "3x3":
-        raise UserInputError(f"--model {model}: pso searches the 3x3 matrix only (use --method trimmed or ciede2000)")
+        raise UserInputError(f"model {model}: pso searches the 3x3 matrix only (use --method trimmed or ciede2000)",
+                             parameter="model")
     if model == "auto":
         return _fit_auto(M, R, method, k, where)
     X = _model_terms(M, model, k, where)
@@ -468,7 +470,8 @@ def repeat_colour(M: np.ndarray, R: np.ndarray, method: str = "trimmed", outlier
             f.info["seed"] = int(s)
         return fits
     if model != "3x3":
-        raise UserInputError(f"--model {model}: pso searches the 3x3 matrix only (use --method trimmed or ciede2000)")
+        raise UserInputError(f"model {model}: pso searches the 3x3 matrix only (use --method trimmed or ciede2000)",
+                             parameter="model")
     spec = ProblemSpec("ccm", ccm_problem, {"M": M, "R": R, "k": outliers})
     study = repeat("pso", spec, runs=runs, seed=seed, options={"preset": "microscope-colour", "max_iter": 5000},
                    keep_traces=False, checkpoint=checkpoint, **repeat_options(execution))

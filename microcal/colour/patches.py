@@ -199,9 +199,9 @@ def check_patches(measured: pd.DataFrame, reference: pd.DataFrame, encoding: str
     """
     from ..choices import check_choice
 
-    check_choice(encoding, ENCODINGS, "--encoding")
+    check_choice(encoding, ENCODINGS, "encoding")
     reference_encoding = encoding if reference_encoding is None else reference_encoding
-    check_choice(reference_encoding, ENCODINGS, "--reference-encoding")
+    check_choice(reference_encoding, ENCODINGS, "reference_encoding")
     if len(measured) != len(reference):
         raise UserInputError(f"{names[0]}, {names[1]}: different numbers of patches "
                              f"({len(measured)} and {len(reference)})")

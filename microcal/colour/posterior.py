@@ -128,7 +128,7 @@ def colour_posterior(M: np.ndarray, R: np.ndarray, fit: CCMFit, *, seed=None, ma
         patches), ``converged``, ``tau_max``, ``n_draws``.
     """
     if likelihood not in ("gaussian", "student-t"):
-        raise UserInputError(f"--likelihood: unknown {likelihood!r} (gaussian or student-t)")
+        raise UserInputError(f"likelihood: unknown {likelihood!r} (gaussian or student-t)", parameter="likelihood")
     Mk, Rk = _kept(M, R, fit)
     centre = np.asarray(fit.ccm, float).ravel()
     problem = posterior_problem(Mk, Rk, centre)

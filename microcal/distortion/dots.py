@@ -277,7 +277,7 @@ def fit_reference_grid(grid: np.ndarray, pitch: float | None = None) -> np.ndarr
     m = np.vdot(za, zb) / np.vdot(za, za)
     if pitch is not None:
         if not (np.isfinite(pitch) and pitch > 0):
-            raise UserInputError(f"--pitch-px: expected a positive number, got {pitch}")
+            raise UserInputError(f"pitch: expected a positive number, got {pitch}", parameter="pitch")
         m = m / abs(m) * pitch
     fitted = m * za
     return (np.column_stack([fitted.real, fitted.imag]) + mo).reshape(rows, cols, 2)

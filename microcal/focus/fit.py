@@ -667,9 +667,9 @@ def _check_order(order) -> int:
     try:
         k = int(order)
     except (TypeError, ValueError):
-        raise UserInputError(f"--order: expected 3, 4, 5 or auto, got {order!r}") from None
+        raise UserInputError(f"order: expected 3, 4, 5 or auto, got {order!r}", parameter="order") from None
     if k not in ORDERS:
-        raise UserInputError(f"--order: expected 3, 4, 5 or auto, got {order!r}")
+        raise UserInputError(f"order: expected 3, 4, 5 or auto, got {order!r}", parameter="order")
     return k
 
 

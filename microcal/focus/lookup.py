@@ -55,14 +55,15 @@ def lookup_table(fit: Calibration, step: float = 0.01, bands: dict | None = None
     ['height_mm', 'focus_steps', 'lo', 'hi', 'pred_lo', 'pred_hi']
     """
     if not (np.isfinite(step) and step > 0):
-        raise UserInputError(f"--step: expected a positive height step in mm, got {step!r}")
+        raise UserInputError(f"step: expected a positive height step in mm, got {step!r}", parameter="step")
     lo, hi = fit.height_range
     if grid is None:
         n = int(np.floor((hi - lo) / step + 1e-9)) + 1
         if n < 2:
-            raise UserInputError(f"--step: {step} mm is wider than the calibrated range {lo:g}..{hi:g} mm")
+            raise UserInputError(f"step: {step} mm is wider than the calibrated range {lo:g}..{hi:g} mm",
+                                 parameter="step")
         if n > 10_000_000:
-            raise UserInputError(f"--step: {step} mm gives {n} rows; choose a coarser step")
+            raise UserInputError(f"step: {step} mm gives {n} rows; choose a coarser step", parameter="step")
         grid = lo + step * np.arange(n)
     b = fit.bands(grid) if bands is None else bands
     frame = pd.DataFrame({"height_mm": grid, **{k: np.asarray(b[k]) for k in
@@ -105,7 +106,7 @@ def height_from_steps(lookup: pd.DataFrame, focus_steps: float, where: str = "lo
     {'height_mm': 1.0, 'lo': 0.8, 'hi': 1.2}
     """
     if not np.isfinite(focus_steps):
-        raise UserInputError(f"--focus-steps: expected a finite number, got {focus_steps!r}")
+        raise UserInputError(f"focus_steps: expected a finite number, got {focus_steps!r}", parameter="focus_steps")
     grid = lookup["height_mm"].to_numpy(float)
     curve = lookup["focus_steps"].to_numpy(float)
     low, high = float(min(curve[0], curve[-1])), float(max(curve[0], curve[-1]))

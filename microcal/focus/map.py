@@ -59,12 +59,13 @@ _SECOND_DIFF = np.array([1.0, -2.0, 1.0], dtype=np.float32)
 
 def _check_measure(measure: str) -> None:
     if measure not in FOCUS_MEASURES:
-        raise UserInputError(f"measure: unknown {measure!r}; expected one of {', '.join(FOCUS_MEASURES)}")
+        raise UserInputError(f"measure: unknown {measure!r}; expected one of {', '.join(FOCUS_MEASURES)}",
+                             parameter="measure")
 
 
 def _check_window(window: int) -> int:
     if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or window < 1 or window % 2 == 0:
-        raise UserInputError(f"window: expected an odd positive number of pixels, got {window!r}")
+        raise UserInputError(f"window: expected an odd positive number of pixels, got {window!r}", parameter="window")
     return int(window)
 
 

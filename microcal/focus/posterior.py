@@ -96,7 +96,8 @@ def focus_posterior(table: pd.DataFrame, fit: Calibration, *, seed=None,
         of freedom (None for Gaussian); see :func:`posterior_bands`.
     """
     if likelihood not in LIKELIHOODS:
-        raise UserInputError(f"--likelihood: unknown {likelihood!r} (choose {', '.join(LIKELIHOODS)})")
+        raise UserInputError(f"likelihood: unknown {likelihood!r} (choose {', '.join(LIKELIHOODS)})",
+                             parameter="likelihood")
     keep = fit.inliers if likelihood == "gaussian" else np.ones(fit.inliers.size, dtype=bool)
     h = table["height_mm"].to_numpy(float)[keep]
     y = table["focus_steps"].to_numpy(float)[keep]

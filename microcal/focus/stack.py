@@ -115,12 +115,12 @@ def parse_roi(text: str | None) -> tuple[int, int, int, int] | None:
     try:
         values = tuple(int(v) for v in str(text).split(","))
     except ValueError:
-        raise UserInputError(f"--roi: expected X0,Y0,X1,Y1 integers, got {text!r}") from None
+        raise UserInputError(f"roi: expected X0,Y0,X1,Y1 integers, got {text!r}", parameter="roi") from None
     if len(values) != 4:
-        raise UserInputError(f"--roi: expected four numbers X0,Y0,X1,Y1, got {text!r}")
+        raise UserInputError(f"roi: expected four numbers X0,Y0,X1,Y1, got {text!r}", parameter="roi")
     x0, y0, x1, y1 = values
     if x0 < 0 or y0 < 0 or x1 <= x0 or y1 <= y0:
-        raise UserInputError(f"--roi: {text!r} is not a region (need 0 <= X0 < X1, 0 <= Y0 < Y1)")
+        raise UserInputError(f"roi: {text!r} is not a region (need 0 <= X0 < X1, 0 <= Y0 < Y1)", parameter="roi")
     return values
 
 
@@ -161,7 +161,8 @@ def focus_measure(image: np.ndarray, measure: str = "laplacian",
     0.3333
     """
     if measure not in MEASURES:
-        raise UserInputError(f"--measure: unknown {measure!r}; expected one of {', '.join(MEASURES)}")
+        raise UserInputError(f"measure: unknown {measure!r}; expected one of {', '.join(MEASURES)}",
+                             parameter="measure")
     img = _crop(to_grey(image), roi, "image")
     return float(_MEASURE_FUNCS[measure](img))
 
@@ -324,7 +325,8 @@ def peak_position(scores: np.ndarray, interpolation: str = "gaussian") -> tuple[
         raise UserInputError("focus scores: empty or not finite")
     i = int(np.argmax(s))
     if interpolation not in ("gaussian", "parabolic", "none"):
-        raise UserInputError(f"interpolation: unknown {interpolation!r} (gaussian, parabolic, none)")
+        raise UserInputError(f"interpolation: unknown {interpolation!r} (gaussian, parabolic, none)",
+                             parameter="interpolation")
     if interpolation == "none" or i == 0 or i == s.size - 1:
         return i, float(i)
     a, b, c = s[i - 1:i + 2]
@@ -443,7 +445,8 @@ def focus_stack(source: str | os.PathLike, measure: str = STACK_DEFAULT_MEASURE,
     FocusStack
     """
     if measure not in MEASURES:
-        raise UserInputError(f"--measure: unknown {measure!r}; expected one of {', '.join(MEASURES)}")
+        raise UserInputError(f"measure: unknown {measure!r}; expected one of {', '.join(MEASURES)}",
+                             parameter="measure")
     names, images = read_stack(source)
     if roi is not None:
         _crop(images[0], roi, str(source))

@@ -106,7 +106,7 @@ def test_bad_inputs_are_one_line_errors():
         match_template(image[:5, :5], image, method="nope")
     with pytest.raises(UserInputError, match="no hue channel"):
         match_template(image[:5, :5, 0], image[..., 0], channel="hue")
-    with pytest.raises(UserInputError, match="--cycles"):
+    with pytest.raises(UserInputError, match="^cycles: "):
         match_template(image[:5, :5], image, method="pso", cycles=1)
 
 

@@ -110,9 +110,9 @@ def test_a_tile_without_detail_is_named_and_nothing_is_placed():
 
 def test_a_grid_that_does_not_fit_the_tiles_is_an_error():
     tiles, _ = grid_case("camera", overlap=0.15, seed=6)
-    with pytest.raises(UserInputError, match=r"--grid: 2x4 needs 8 tiles, got 9"):
+    with pytest.raises(UserInputError, match=r"^grid: 2x4 needs 8 tiles, got 9"):
         stitch(tiles, grid=(2, 4), overlap=0.15)
-    with pytest.raises(UserInputError, match="--overlap: expected a fraction"):
+    with pytest.raises(UserInputError, match="^overlap: expected a fraction"):
         stitch(tiles, grid=(3, 3), overlap=0.95)
-    with pytest.raises(UserInputError, match="--overlap: needs --grid"):
+    with pytest.raises(UserInputError, match="^overlap: needs --grid"):
         stitch(tiles, overlap=0.15)

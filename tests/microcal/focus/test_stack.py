@@ -43,7 +43,7 @@ def test_roi_limits_the_measure_to_the_region():
     assert focus_measure(img, "tenengrad", (10, 0, 20, 20)) > 0.0
     with pytest.raises(UserInputError, match="exceeds the image"):
         focus_measure(img, roi=(0, 0, 30, 5))
-    with pytest.raises(UserInputError, match="--roi"):
+    with pytest.raises(UserInputError, match="^roi: "):
         parse_roi("1,2,3")
 
 
