@@ -25,11 +25,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 from swarmfit.cli.execution_options import add_execution_options
-from swarmfit.cli.framework import declare_paths, examples
+from swarmfit.cli.framework import declare_paths, examples, note
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
 from swarmfit.io import check_writable
@@ -159,9 +158,8 @@ def run_match(args: argparse.Namespace) -> int:
                                    cycles=args.cycles, **runner.keywords())
     runs = [{"seed": r.seed, "x": r.x, "y": r.y, "position": r.position, "position_se": r.position_se,
              "loss": r.loss, "nfev": r.nfev, "time_s": r.time_s} for r in results]
-    for r in results:
-        if r.note:
-            print(f"{args.template}: {r.note}", file=sys.stderr)
+    for said in dict.fromkeys(r.note for r in results if r.note):     # once each, not per run; none with -q
+        note(args, f"{args.template}: {said}")
     best = results[int(np.argmin([r.loss for r in results]))]
     out = {"template": args.template, "image": args.image, **best.to_json_dict()}
     if args.runs > 1:

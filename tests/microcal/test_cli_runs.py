@@ -119,6 +119,13 @@ def test_quiet_run_prints_nothing_on_stderr(inputs, tmp_path):
     assert code == 0 and err == "" and len(json.loads(out)["runs"]) == 3
 
 
+def test_a_swarm_worse_than_the_exact_search_is_said_once_for_all_runs(inputs):
+    code, out, err = _run([*_commands(inputs)["match"], "--json"])
+    notes = [line for line in err.splitlines() if "worse than the exact search" in line]
+    assert code == 0 and len(json.loads(out)["runs"]) == 3
+    assert len(notes) == 1 and notes[0].startswith("microcal match: note: ")   # these inputs fool the swarm
+
+
 def test_a_failed_command_leaves_no_checkpoint_behind(tmp_path):
     folder = tmp_path / "res" / "colour.runs"
     (tmp_path / "res").mkdir()
