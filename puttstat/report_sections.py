@@ -489,6 +489,10 @@ def _unknown_block(study) -> list:
     rates = {k: v for k, v in ev.items() if k.startswith("unknown") and isinstance(v, (int, float))}
     text = (f"Unknown player: {unknown.get('rule', 'a stroke far from every player')} "
             f"(threshold {unknown.get('threshold', float('nan')):.3g}, model.json).")
+    chosen = (ev.get("unknown_players") or {}).get("chosen")
+    if chosen:
+        text += (f" That is the signature model's rule; attribute applies the rule chosen by leave-one-player-out: "
+                 f"{chosen} (section Unknown players).")
     out = [Paragraph(text)]
     if rates:
         out.append(Table(pd.DataFrame({"rate": list(rates), "value": list(rates.values())}),

@@ -12,7 +12,7 @@ from puttstat.report import build_report, load_study
 from puttstat.report_figures import curve_band
 from puttstat.signature import model_curve
 from puttstat.study_archive import read_trial_arrays
-from reports import Figure, Note, Table
+from reports import Figure, Note, Paragraph, Table
 from swarmfit.errors import UserInputError
 
 
@@ -77,6 +77,8 @@ def test_unknown_players_section_shows_ours_against_mahalanobis(doc, model_dir):
     assert len(overall) == len(u["leave_one_player_out"]["overall"])
     assert f"{u['chosen']} (chosen)" in set(overall["rule"]) and "leave-one-player-out" in tables[0].caption
     per_player = tables[1].frame
+    said = " ".join(b.text for b in _blocks(_section(doc, "Attribution"), Paragraph))
+    assert f"attribute applies the rule chosen by leave-one-player-out: {u['chosen']}" in said
     assert per_player["held-out player"].tolist() == list(u["leave_one_player_out"]["per_player"][u["chosen"]])
 
 
