@@ -8,7 +8,8 @@ calibration polynomial, its lookup, posterior and studies) and lens
 distortion :mod:`microcal.distortion` (the paper's model, its fits and posterior, dot grids,
 undistortion), camera calibration from target photos :mod:`microcal.calibration` and colour
 correction :mod:`microcal.colour` (encodings, patch tables, models, fits, posterior). Matching:
-:mod:`~microcal.matching`, :mod:`~microcal.stitching`. Registration: :mod:`~microcal.points`.
+:mod:`~microcal.matching`, :mod:`~microcal.stitching`, their sub-pixel refinement
+:mod:`~microcal.subpixel`. Registration: :mod:`~microcal.points`.
 Every task offers the same trio:
 ``fit_<task>``, ``repeat_<task>`` (seeded runs through the runner) and ``<task>_posterior`` where it
 has one. Deprecated aliases of the old paths, for one release (:mod:`microcal.aliases` makes them):

@@ -316,6 +316,16 @@ def _write_chessboards(folder: Path) -> None:
         iio.imwrite(folder / f"view{k}.png", render_chessboard(view, supersample=1, seed=k))
 
 
+def _write_grid_tiles(folder: Path) -> None:
+    """t00.png .. t12.png: a 2x3 grid of tiles cut from a photograph at 15 % overlap (stitch's example)."""
+    from microcal.images import write_image
+    from microcal.synth.matching import grid_case
+
+    tiles, _ = grid_case("camera", rows=2, cols=3, overlap=0.15, seed=7)
+    for k, tile in enumerate(tiles):
+        write_image(folder / f"t{k // 3}{k % 3}.png", tile)
+
+
 @pytest.fixture()
 def in_tmp(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
@@ -326,6 +336,7 @@ def test_microcal_examples_run(in_tmp):
     make_inputs(in_tmp)
     _write_grid_image(in_tmp)
     _write_chessboards(in_tmp)
+    _write_grid_tiles(in_tmp)
     ran = [ex for ex in _cheap("microcal ") if not ex.startswith("microcal report")]
     order = ("focus", "height", "colour ", "colour-apply", "match", "stitch", "register", "distortion",
              "undistort", "measure", "calibrate")
