@@ -52,7 +52,7 @@ __all__ = ["LAYOUT", "LAYOUT_VERSION", "TASKS", "SavedTask", "save_task", "load_
 LAYOUT = "microcal-results"
 LAYOUT_VERSION = 1
 #: the task names that commands save under
-TASKS = ("focus-stack", "focus-fit", "colour", "match", "stitch", "register-points",
+TASKS = ("focus-stack", "focus-fit", "focus-map", "colour", "match", "stitch", "register-points",
          "distortion", "measure", "calibrate")
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 

@@ -114,7 +114,7 @@ PAPER_COLOUR_ERRORS = {"pinv": 310, "pso, one outlier": 274}
 #: the chart's field (pixels) and its dots' span
 IMAGE_SIZE, GRID_SPAN_PX = (1920, 1080), 800.0
 #: steps of the demo: the cases, every command of :func:`_commands`, the report
-STEPS = 17
+STEPS = 18
 
 
 @dataclass
@@ -241,6 +241,8 @@ def _commands(c: DemoCases, out: Path, seed: int) -> list[tuple[str, str, list]]
     seeds = {name: ["--seed", str(child_seed(seed, f"{name} runs"))] for name in tasks}
     return [
         ("focus-stack", "focus stack: sub-step focus peak", ["focus-stack", f["stack"], "--save", ours]),
+        ("focus-map", "focus map: per-pixel height map and all-in-focus image", [
+            "focus-map", f["stack"], "-o", models / "focus_map", "--force", "--save", ours]),
         ("focus-fit", "focus calibration: robust fit with posterior bands", [
             "focus-fit", f["calibration"], *runs, *seeds["focus"], "--posterior", "-o", models / "focus.json",
             "--save", ours]),
@@ -369,6 +371,12 @@ def _focus_rows(cases: DemoCases, results: dict) -> list[list]:
     case = f"{cases.size.stack_images} images, focus at {t['stack_focus']:g}"
     result = f"peak {peak:.3f}: error {abs(peak - t['stack_focus']):.3f} steps"
     rows = [["focus stack", case, STACK_DEFAULT_MEASURE, 1, result]]
+    fm = results["focus-map"]
+    depth = fm["depth_median"]
+    rows.append(["focus map", f"the same {len(fm['files'])} images, per pixel",
+                 f"{fm['measure']}, window {fm['window']}", 1,
+                 f"median depth {depth:.3f}: error {abs(depth - t['stack_focus']):.3f} steps; median confidence "
+                 f"{fm['confidence_median']:.2f}"])
     h = np.linspace(0.0, 25.0, 501)
     for name, method in (("focus-fit", "robust"), ("focus-fit_pso", "pso (paper)")):
         r = results[name]

@@ -297,7 +297,8 @@ def run_focus_map(args) -> int:
         out = _focus_map_json(out_dir, fm, heights, outside, time_s)
         (tmp / "focus_map.json").write_text(json.dumps(out, indent=2, allow_nan=False) + "\n")
     _save(args, "focus-map", out, {"stack": args.stack},
-          {"measure": measure, "window": args.window, "calibration": args.calibration})
+          {"measure": measure, "window": args.window, "calibration": args.calibration},
+          artefacts={name: out_dir / name for name in ("depth.tiff", "all_in_focus.png", "confidence.tiff")})
     if args.json:
         print(json.dumps(out))
     else:
@@ -313,7 +314,7 @@ def _focus_map_json(out_dir: Path, fm, heights, outside, time_s: float) -> dict:
     out = {"depth_map": str(out_dir / "depth.tiff"), "all_in_focus": str(out_dir / "all_in_focus.png"),
            "confidence": str(out_dir / "confidence.tiff"), "measure": fm.measure, "window": fm.window,
            "files": [str(f) for f in fm.files],
-           "depth_range": [float(fm.depth.min()), float(fm.depth.max())],
+           "depth_range": [float(fm.depth.min()), float(fm.depth.max())], "depth_median": float(np.median(fm.depth)),
            "confidence_median": float(np.median(fm.confidence)), "time_s": round(float(time_s), 6)}
     if heights is not None:
         finite = heights[np.isfinite(heights)]

@@ -60,6 +60,7 @@ def make_results(d: Path, *, partial: bool = False) -> Path:
     if partial:
         return Path(res)
     _ok(["focus-stack", f("stack.tif"), "--save", res])
+    _ok(["focus-map", f("stack.tif"), "-o", f("focus_map"), "--save", res])
     _ok(["focus-fit", f("cal.csv"), "--order", "3", "--method", "nlopt:LN_BOBYQA", "--runs", "3", "--step", "0.1",
          "--posterior", "-o", f("cal.json"), "--save", res])
     _ok(["match", f("template.png"), f("image.png"), "--method", "pso", "--runs", "3", "--cycles", "300",

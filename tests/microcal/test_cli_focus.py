@@ -225,3 +225,19 @@ def test_focus_map_refuses_a_folder_of_yours(depth_stack, tmp_path, capsys):
     code, _, err = _run(capsys, "focus-map", str(depth_stack / "s.tif"), "-o", str(tmp_path / "mine"))
     assert code == 2 and "thesis.docx" in err
     assert sorted(p.name for p in (tmp_path / "mine").iterdir()) == ["thesis.docx"]
+
+
+def test_focus_map_saved_for_the_report_shows_both_maps(depth_stack, tmp_path, capsys):
+    from microcal.report import build_report
+    from reports import Figure
+
+    code, out, _ = _run(capsys, "focus-map", str(depth_stack / "s.tif"), "-o", str(tmp_path / "fm"), "--json",
+                        "--save", str(tmp_path / "res"))
+    assert code == 0
+    saved = load_results(tmp_path / "res")["focus-map"]
+    assert saved.result == json.loads(out)
+    assert {"depth.tiff", "all_in_focus.png", "confidence.tiff"} <= {p.name for p in saved.path.iterdir()}
+    section = next(s for s in build_report([tmp_path / "res"]).sections if s.title == "Focus map")
+    figures = [b for b in section.blocks if isinstance(b, Figure)]
+    assert len(figures) == 1 and "height map" in figures[0].caption and "all-in-focus" in figures[0].caption
+    assert "9 images, tenengrad measure" in figures[0].caption

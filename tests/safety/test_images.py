@@ -231,7 +231,9 @@ def test_stitch_of_16_bit_tiles_writes_a_16_bit_mosaic(tmp_path, capsys, suffix,
     assert [(o["x"], o["y"]) for o in json.loads(out)["offsets"]] == [(0, 0), (150, 0)]
     mosaic, full = _read(tmp_path / output), _photo16(seed=4)
     assert mosaic.dtype == np.uint16 and mosaic.shape == full.shape
-    assert np.abs(mosaic.astype(np.int64) - full).max() <= 1               # the same photograph, every count
+    # the same photograph at 16 bits: stitch resamples each tile at its sub-pixel position (about 0.01 px
+    # off the integer here), which moves a count by at most ~12 of 65535; read at 8 bits it would err by 255
+    assert np.abs(mosaic.astype(np.int64) - full).max() <= 64
     assert_kept(before, tmp_path, exactly=False)
 
 
@@ -266,5 +268,6 @@ def test_stitch_of_float_tiffs_writes_a_float_tiff_and_refuses_a_png(tmp_path, c
     code, _, err = run_main("microcal", ["stitch", left, right, "-o", tmp_path / "mosaic.tif"], capsys)
     assert code == 0, err
     mosaic = _read(tmp_path / "mosaic.tif")
-    assert mosaic.dtype == np.float32 and np.abs(mosaic - full).max() < 1e-6
+    # float kept: the sub-pixel resampling moves a value by ~2e-4 at most; an 8-bit detour would err by 2e-3
+    assert mosaic.dtype == np.float32 and np.abs(mosaic - full).max() < 5e-4
     assert_kept(before, tmp_path, exactly=False)
