@@ -28,7 +28,8 @@ def same_study(out: Path, ref: Path) -> None:
     """Assert that the study saved in ``out`` is the one in ``ref``: every output byte for byte, the
     trial arrays equal."""
     for name in STUDY_OUTPUTS:
-        assert (out / name).read_bytes() == (ref / name).read_bytes(), name
+        got, want = (out / name).read_bytes(), (ref / name).read_bytes()
+        assert got == want, f"{name}: first difference {_first_difference(got, want)}"
     with np.load(out / "trials.npz") as a, np.load(ref / "trials.npz") as b:
         assert sorted(a.files) == sorted(b.files)
         for k in a.files:
@@ -43,3 +44,12 @@ def untimed(obj):
     if isinstance(obj, list):
         return [untimed(v) for v in obj]
     return obj
+
+
+def _first_difference(got: bytes, want: bytes) -> str:
+    """Where two text files first differ: the line number and both lines (for a failing test's message)."""
+    a, b = got.decode(errors="replace").splitlines(), want.decode(errors="replace").splitlines()
+    for k, (x, y) in enumerate(zip(a, b), start=1):
+        if x != y:
+            return f"at line {k}: {x[:300]!r} (resumed) against {y[:300]!r} (uninterrupted)"
+    return f"in length: {len(a)} lines against {len(b)}"
