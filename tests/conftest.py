@@ -140,3 +140,15 @@ def opencv_chessboards() -> list[Path]:
     if why or not _chessboard_files():
         pytest.fail(f"opencv-doc could not be installed or lacks {OPENCV_DOC_DATA}/left*.jpg: {why or 'files missing'}")
     return _chessboard_files()
+
+
+# ---- numpy's print options are process-wide: a library imported by one test (colour-science sets
+# legacy="1.13", 12-digit floats) must not change what later tests in the same worker print or write
+@pytest.fixture(autouse=True)
+def _numpy_print_options_restored():
+    import numpy as np
+
+    before = np.get_printoptions()
+    yield
+    if np.get_printoptions() != before:
+        np.set_printoptions(**before)

@@ -17,7 +17,8 @@ from swarmfit.rng import make_rng
 
 from ..colour import encode_as, table5
 
-__all__ = ["TRUE_CCM", "CAMERAS", "ILLUMINANTS", "SyntheticChart", "colour_chart", "camera_chart", "patch_frame"]
+__all__ = ["TRUE_CCM", "CAMERAS", "ILLUMINANTS", "SyntheticChart", "colour_chart", "camera_chart", "patch_frame",
+           "colour_science"]
 
 #: a camera-like correction (rows sum to 1: white stays white), near the paper's Table 6
 TRUE_CCM = np.array([[1.80, -0.65, -0.15], [-0.25, 1.60, -0.35], [0.05, -0.60, 1.55]])
@@ -106,6 +107,30 @@ def patch_frame(values: np.ndarray, encoding: str = "srgb8") -> pd.DataFrame:
     return frame
 
 
+def colour_science():
+    """The ``colour`` package (colour-science), imported without its side effect on numpy: importing it
+    sets ``numpy.set_printoptions(legacy="1.13")`` for the whole process, after which ``str`` of a
+    float64 has 12 significant digits, so CSVs written later in the process (pandas writes object
+    columns with ``str``) lost digits. The print options are put back as they were.
+
+    Returns
+    -------
+    module
+        ``colour``.
+
+    Examples
+    --------
+    >>> before = np.get_printoptions()
+    >>> colour_science().__name__, np.get_printoptions() == before
+    ('colour', True)
+    """
+    options = np.get_printoptions()
+    import colour
+
+    np.set_printoptions(**options)
+    return colour
+
+
 #: cameras with measured spectral sensitivities in colour-science (the Canon from its rawtoaces data)
 CAMERAS = ("Nikon 5100 (NPL)", "Sigma SDMerill (NPL)", "Canon EOS 5D Mark II")
 #: capture illuminants of :func:`camera_chart`: daylight, tungsten, a fluorescent tube, horizon light
@@ -113,7 +138,7 @@ ILLUMINANTS = ("D65", "A", "FL2", "D50")
 
 
 def _camera_sensitivities(camera: str):
-    import colour
+    colour = colour_science()
 
     if camera in colour.MSDS_CAMERA_SENSITIVITIES:
         return colour.MSDS_CAMERA_SENSITIVITIES[camera]
@@ -168,7 +193,7 @@ def camera_chart(camera: str = CAMERAS[0], illuminant: str = "D65", *, noise: fl
     """
     import warnings
 
-    import colour
+    colour = colour_science()
 
     with warnings.catch_warnings():   # colour-science says it trims the spectra to 400-700 nm: that is the point
         warnings.simplefilter("ignore", colour.utilities.ColourRuntimeWarning)
@@ -176,7 +201,7 @@ def camera_chart(camera: str = CAMERAS[0], illuminant: str = "D65", *, noise: fl
 
 
 def _camera_chart(camera, illuminant, noise, seed, chart, exposure) -> SyntheticChart:
-    import colour
+    colour = colour_science()
 
     shape = colour.SpectralShape(400, 700, 10)
     sens = _camera_sensitivities(camera).copy().align(shape)
