@@ -44,12 +44,12 @@ from scipy.signal import fftconvolve  # module level: the NCC search's time hold
 
 import swarmfit
 from swarmfit.errors import UserInputError
-from swarmfit.execution import Execution
+from swarmfit.execution import Execution, execution_from_legacy
 from swarmfit.rng import spawn_seeds
 
 from .choices import MATCH_DEFAULT_METHOD, choose
 from .images import channel_stack
-from .repeats import execution_of, run_seeded
+from .repeats import run_seeded
 from .subpixel import refine_position
 
 __all__ = ["METHODS", "DEFAULT_METHOD", "MatchResult", "match_template", "match_stacks", "repeat_match", "table4",
@@ -638,7 +638,7 @@ def repeat_match(template: np.ndarray, image: np.ndarray, method: str = DEFAULT_
     >>> len(rs), rs[0].seed != rs[1].seed
     (2, True)
     """
-    execution = execution_of("microcal.matching.repeat_match", execution)
+    execution = execution_from_legacy("microcal.matching.repeat_match", execution)
     choose(METHODS, method)
     per_run = [(template, image, method, s, channel, cycles) for s in spawn_seeds(0 if seed is None else seed, runs)]
     return run_seeded(_match_run, per_run, execution, checkpoint, desc="match runs")

@@ -53,13 +53,13 @@ from scipy.spatial import cKDTree
 import swarmfit
 from swarmfit.csvio import check_magnitude
 from swarmfit.errors import UserInputError
-from swarmfit.execution import Execution
+from swarmfit.execution import Execution, execution_from_legacy
 from swarmfit.problem import Problem
 from swarmfit.study import ProblemSpec
 
 from .aliases import renamed
 from .choices import choose
-from .repeats import execution_of, repeat_options
+from .repeats import repeat_options
 
 __all__ = ["METHODS", "PAPER_PSO", "Registration", "fit_points", "repeat_points", "registration_problem",
            "kabsch", "transform", "rms_against", "check_cloud", "LARGEST_PIXEL"]
@@ -533,8 +533,8 @@ def repeat_points(a: np.ndarray, b: np.ndarray, *, method: str = "robust", runs:
     >>> len(rs), rs[0].seed != rs[1].seed, rs[0].nfev
     (2, True, 3000)
     """
-    execution = execution_of("microcal.points.repeat_points", execution, executor=executor, n_workers=n_workers,
-                             progress=progress)
+    execution = execution_from_legacy("microcal.points.repeat_points", execution, executor=executor,
+                                      n_workers=n_workers, progress=progress)
     A, B = _check_clouds(a, b)
     if method not in ("pso", "pso-trimmed"):
         return [fit_points(A, B, method=method, max_angle_deg=max_angle_deg, trim=trim)

@@ -5,11 +5,11 @@ and its ``checkpoint=`` (an open :class:`swarmfit.runner.Checkpoint` saving each
 
 The old keywords ``executor=``, ``n_workers=`` and ``progress=`` of the repeat functions still work
 for one release, with a DeprecationWarning naming the new spelling
-(:func:`swarmfit.execution.execution_from_legacy`).
+(each ``repeat_<task>`` reads them with :func:`swarmfit.execution.execution_from_legacy`).
 
 Examples
 --------
->>> ex = execution_of("repeat_points", None)
+>>> ex = Execution()
 >>> repeat_options(ex)
 {'execution': Execution(executor='serial', workers=None, scheduler=None, checkpoint=None, force=False, progress=False)}
 >>> run_seeded(pow, [(2, 3), (3, 2)], ex)
@@ -19,30 +19,9 @@ from __future__ import annotations
 
 from typing import Any, Callable, Sequence
 
-from swarmfit.execution import Execution, execution_from_legacy
+from swarmfit.execution import Execution
 
-__all__ = ["execution_of", "repeat_options", "run_seeded"]
-
-
-def execution_of(where: str, execution: Execution | dict | None, *, executor: Any = None,
-                 n_workers: int | None = None, progress: bool | None = None) -> Execution:
-    """The :class:`~swarmfit.execution.Execution` of a repeat function's arguments (old keywords
-    accepted for one release, with a DeprecationWarning).
-
-    Parameters
-    ----------
-    where : str
-        The function's dotted name, for the messages.
-    execution : Execution, mapping or None
-        The new argument (None: serial, no progress bar).
-    executor, n_workers, progress
-        The deprecated keywords (None when not given).
-
-    Returns
-    -------
-    swarmfit.execution.Execution
-    """
-    return execution_from_legacy(where, execution, executor=executor, n_workers=n_workers, progress=progress)
+__all__ = ["repeat_options", "run_seeded"]
 
 
 def repeat_options(execution: Execution) -> dict:

@@ -47,11 +47,11 @@ import numpy as np
 
 from swarmfit import Problem, minimize
 from swarmfit.errors import UserInputError
-from swarmfit.execution import Execution
+from swarmfit.execution import Execution, execution_from_legacy
 from swarmfit.rng import spawn_seeds
 
 from ..choices import choose
-from ..repeats import execution_of, repeat_options
+from ..repeats import repeat_options
 from .models import choose_model, fit_ciede2000, loo_delta_e, terms
 from .patches import RANK_RTOL, check_colour_rank, table5  # noqa: F401  (table5: the examples' data)
 from .space import GAMMA, delta_e00, encode, srgb_decode
@@ -461,7 +461,7 @@ def repeat_colour(M: np.ndarray, R: np.ndarray, method: str = "trimmed", outlier
     """
     from swarmfit.study import ProblemSpec, repeat  # study machinery only for repeated runs
 
-    execution = execution_of("microcal.colour.repeat_colour", execution)
+    execution = execution_from_legacy("microcal.colour.repeat_colour", execution)
     choose(METHODS, method)
     seeds = spawn_seeds(seed, runs)
     if method != "pso":

@@ -38,12 +38,12 @@ from typing import Any, Sequence
 import numpy as np
 
 import swarmfit
-from swarmfit.execution import Execution
+from swarmfit.execution import Execution, execution_from_legacy
 from swarmfit.study import ProblemSpec, blas_one_thread
 
 from ..aliases import renamed
 from ..choices import choose
-from ..repeats import execution_of, repeat_options, run_seeded
+from ..repeats import repeat_options, run_seeded
 from .model import (
     LSQ_BOUNDS,
     PARAM_NAMES,
@@ -299,8 +299,8 @@ def repeat_distortion(detected: np.ndarray, reference: np.ndarray, size: Sequenc
     >>> len(fits), bool(all(f.max_px_error < 0.3 for f in fits))
     (2, True)
     """
-    execution = execution_of("microcal.distortion.repeat_distortion", execution, executor=executor,
-                             n_workers=n_workers, progress=progress)
+    execution = execution_from_legacy("microcal.distortion.repeat_distortion", execution, executor=executor,
+                                      n_workers=n_workers, progress=progress)
     det, ref = check_points(detected, reference)
     size = (int(size[0]), int(size[1]))
     name, options, fix_h33, analytic = _method_call(method, max_iter)

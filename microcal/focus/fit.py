@@ -55,13 +55,13 @@ from scipy import stats
 from swarmfit import Problem, minimize
 from swarmfit.csvio import numeric_columns, read_text_table
 from swarmfit.errors import UserInputError
-from swarmfit.execution import Execution
+from swarmfit.execution import Execution, execution_from_legacy
 from swarmfit.rng import spawn_seeds
 from swarmfit.robust import irls, least_trimmed_squares, mad_scale, outlier_mask, robust_objective
 
 from ..aliases import renamed
 from ..choices import check_choice, choose
-from ..repeats import execution_of, repeat_options
+from ..repeats import repeat_options
 
 __all__ = ["ORDERS", "METHODS", "OPEN_METHODS", "DETERMINISTIC", "PAPER_BOUNDS", "Calibration", "read_calibration",
            "check_calibration", "fit_focus", "select_order", "polynomial_problem",
@@ -620,8 +620,8 @@ def repeat_focus(table: pd.DataFrame, order: int | str = 4, method: str = "pso",
     """
     from swarmfit.study import ProblemSpec, repeat  # pandas-heavy study machinery, only for repeated runs
 
-    execution = execution_of("microcal.focus.repeat_focus", execution, executor=executor, n_workers=n_workers,
-                             progress=progress)
+    execution = execution_from_legacy("microcal.focus.repeat_focus", execution, executor=executor, n_workers=n_workers,
+                                      progress=progress)
     check_choice(method, METHODS, "method", also=OPEN_METHODS)
     if order == "auto":
         order, _ = select_order(table, where=where)

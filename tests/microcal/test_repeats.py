@@ -2,10 +2,10 @@
 import pytest
 
 from microcal.points import repeat_points
-from microcal.repeats import execution_of, repeat_options, run_seeded
+from microcal.repeats import repeat_options, run_seeded
 from microcal.synth.points import registration_case
 from swarmfit.errors import UserInputError
-from swarmfit.execution import Execution
+from swarmfit.execution import Execution, execution_from_legacy
 
 
 def test_the_execution_goes_to_swarmfit_repeat_as_it_is_without_a_bar_unless_asked():
@@ -25,7 +25,7 @@ def test_the_old_keywords_warn_and_give_the_same_runs():
 
 def test_both_spellings_at_once_are_refused():
     with pytest.raises(UserInputError, match="not both"):
-        execution_of("f", Execution(), n_workers=2)
+        execution_from_legacy("f", Execution(), n_workers=2)
 
 
 def test_runs_come_back_in_order_on_worker_processes():
