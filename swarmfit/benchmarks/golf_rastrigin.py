@@ -25,7 +25,7 @@ import os
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence, TextIO
 
 import numpy as np
 import pandas as pd
@@ -442,13 +442,33 @@ def write_outputs(experiment: RastriginExperiment, outdir: str | os.PathLike) ->
     })
 
 
-def print_progress(done: int, total: int) -> None:
-    """A progress callback that writes ``done/total runs`` to stderr (one updating line).
+def print_progress(done: int, total: int, stream: TextIO | None = None) -> None:
+    """A progress callback: ``done/total runs`` on one updating line on a terminal, else one line at the end.
+
+    When ``stream`` (default ``sys.stderr``) is not a terminal (a log file, a pipe) nothing is
+    written until the last run, then one line: no ``\\r`` sequences in logs (issue 23 item 7).
 
     Parameters
     ----------
     done : int
+        Runs finished so far.
     total : int
+        Runs in all.
+    stream : text stream, optional
+        Where the line goes (default ``sys.stderr``).
+
+    Examples
+    --------
+    >>> import io
+    >>> log = io.StringIO()
+    >>> for done in (1, 2, 3):
+    ...     print_progress(done, 3, stream=log)
+    >>> log.getvalue()
+    '  3/3 runs\\n'
     """
-    end = "\n" if done == total else "\r"
-    print(f"  {done}/{total} runs", end=end, file=sys.stderr, flush=True)
+    stream = sys.stderr if stream is None else stream
+    tty = getattr(stream, "isatty", lambda: False)()
+    if done == total:
+        print(f"  {done}/{total} runs", file=stream, flush=True)
+    elif tty:
+        print(f"  {done}/{total} runs", end="\r", file=stream, flush=True)
