@@ -22,6 +22,7 @@ from typing import Iterator
 import numpy as np
 
 from swarmfit.errors import InputFileNotFound, UserInputError
+from swarmfit.extras import import_optional
 
 from .model import DEFAULT_FPS, check_fps
 
@@ -149,7 +150,7 @@ class Video:
 
     # ---------------------------------------------------------------- video files
     def _open_container(self):
-        import av
+        av = import_optional("av", "reading a video")
 
         try:
             container = av.open(str(self.path))
@@ -179,7 +180,7 @@ class Video:
             container.close()
 
     def _video_frames(self, start: int = 0, rgba: bool = False) -> Iterator[np.ndarray]:
-        import av
+        av = import_optional("av", "reading a video")
 
         container = av.open(str(self.path))
         try:
@@ -212,7 +213,7 @@ class Video:
         ------
         av.VideoFrame
         """
-        import av
+        av = import_optional("av", "reading a video")
 
         if self.info.kind != "video":
             raise ValueError(f"{self.path}: decoded() needs a video file, not a folder of images")
@@ -403,7 +404,7 @@ def _crop_planes(frame, box) -> np.ndarray:
 
 def _convert(frame, box, reformatter=None) -> np.ndarray:
     """RGBA of an even ``box`` of a YUV 4:2:0 frame, by swscale (a reused reformatter when given)."""
-    import av
+    av = import_optional("av", "reading a video")
 
     crop = av.VideoFrame.from_ndarray(_crop_planes(frame, box), format=frame.format.name)
     crop.colorspace, crop.color_range = frame.colorspace, frame.color_range
@@ -450,7 +451,7 @@ class RoiConverter:
     """
 
     def __init__(self, roi):
-        from av.video.reformatter import VideoReformatter
+        VideoReformatter = import_optional("av.video.reformatter", "reading a video").VideoReformatter
 
         self.roi = tuple(int(v) for v in roi)
         self._reformatter = VideoReformatter()

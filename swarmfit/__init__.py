@@ -19,7 +19,8 @@ posteriors with emcee; :mod:`swarmfit.compare` gives information criteria and PS
 and the golf paper's Rastrigin experiment; :mod:`swarmfit.io` (with :mod:`~swarmfit.atomic`, the atomic
 file writes), :mod:`~swarmfit.csvio`,
 :mod:`~swarmfit.inputs` (the same file given twice), :mod:`~swarmfit.outputs` (output folders'
-manifests, outputs apart from inputs), :mod:`~swarmfit.rng`, :mod:`~swarmfit.errors` the shared plumbing;
+manifests, outputs apart from inputs), :mod:`~swarmfit.rng`, :mod:`~swarmfit.errors`,
+:mod:`~swarmfit.extras` (which extra installs an optional package) the shared plumbing;
 :mod:`swarmfit.cli` the
 ``swarmfit`` command, the parser every command line shares and their error convention
 (:mod:`swarmfit.cli.run`). Design notes: ``docs/swarmfit.md``.

@@ -58,6 +58,7 @@ from .execution import (  # noqa: F401 (EXECUTORS and is_dask_client re-exported
     execution_from_legacy,
     is_dask_client,
 )
+from .extras import import_optional
 from .signals import STOP_SIGNALS, worker_initial_signals, worker_signals_blocked
 
 __all__ = ["Unit", "Checkpoint", "run_units", "open_checkpoint", "EXECUTORS", "Execution", "blas_one_thread",
@@ -263,10 +264,9 @@ def dask_client(scheduler: Any = None, workers: int | None = None):
     """
     import logging  # lazy: only the Dask executor needs it; command start-up stays fast
 
-    try:
-        from distributed import Client, LocalCluster  # lazy: Dask takes a second to import
-    except ImportError:  # pragma: no cover - dask[distributed] is a core dependency
-        raise UserInputError("executor: Dask needs the 'distributed' package", parameter="executor") from None
+    # lazy: Dask takes a second to import
+    distributed = import_optional("distributed", "executor: the Dask executor", parameter="executor")
+    Client, LocalCluster = distributed.Client, distributed.LocalCluster
     if is_dask_client(scheduler):
         yield scheduler
         return
@@ -321,7 +321,7 @@ def _quiet_close(client, cluster) -> None:
 
 
 def _execute_dask(fn, items, on_result, workers, scheduler, chunk_size) -> None:
-    from distributed import as_completed
+    as_completed = import_optional("distributed", "executor: the Dask executor", parameter="executor").as_completed
 
     with dask_client(scheduler, workers) as client:
         n = workers or max(1, sum(client.nthreads().values()))

@@ -24,9 +24,11 @@ def pins(requirements: list[str]) -> list[str]:
 def main(path: str = "pyproject.toml") -> int:
     project = tomllib.loads(Path(path).read_text())["project"]
     extras = project.get("optional-dependencies", {})
-    # the library and the tests; of the bench anchors only pyswarms, which a test runs
+    # the library with every extra (not [all]: it names the others) and the tests; of the bench
+    # anchors only pyswarms, which a test runs
     bench = [r for r in extras.get("bench", []) if r.startswith("pyswarms")]
-    requirements = project["dependencies"] + extras.get("test", []) + bench
+    optional = [r for name, reqs in extras.items() if name not in ("all", "test", "bench") for r in reqs]
+    requirements = project["dependencies"] + optional + extras.get("test", []) + bench
     print("\n".join(pins(requirements)))  # a requirements file
     return 0
 

@@ -10,6 +10,7 @@ from pathlib import Path
 
 from swarmfit.cli.framework import declare_paths, examples, is_quiet, positive_int
 from swarmfit.errors import UserInputError
+from swarmfit.extras import require
 from swarmfit.io import check_writable
 
 __all__ = ["register", "run_demo_command"]
@@ -62,6 +63,7 @@ def run_demo_command(args) -> int:
     int
         0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
+    require(["jinja2", "typst"], 'microcal demo')
     from .demo_run import run_demo  # lazy: the demo imports pandas and scipy; --help stays fast
 
     if args.seed < 0:

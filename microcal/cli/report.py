@@ -14,6 +14,7 @@ from pathlib import Path
 
 from swarmfit.cli.framework import declare_paths, examples
 from swarmfit.errors import UserInputError
+from swarmfit.extras import require
 from swarmfit.io import check_writable
 
 __all__ = ["register", "run_report"]
@@ -58,6 +59,7 @@ def run_report(args: argparse.Namespace) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
+    require(["jinja2", "typst"], 'microcal report')
     from reports import FORMATS, Figure, write_report  # lazy: the report and its renderers import numpy,
 
     from ..report import build_report  # pandas, matplotlib and jinja2; --help stays fast

@@ -15,6 +15,7 @@ import warnings
 
 import numpy as np
 
+from swarmfit.extras import import_optional
 from swarmfit.rng import legacy_seed
 
 __all__ = ["BASELINES", "QDA_RANK_TOL", "baseline_estimators", "baseline_proba"]
@@ -53,6 +54,7 @@ def baseline_estimators(seed=0) -> dict:
         Name (:data:`BASELINES`) -> scikit-learn estimator.
     """
     # scikit-learn is heavy: imported only when the baselines are evaluated
+    import_optional("sklearn", "the attribution baselines")
     from sklearn.discriminant_analysis import LinearDiscriminantAnalysis, QuadraticDiscriminantAnalysis
     from sklearn.linear_model import LogisticRegressionCV
     from sklearn.model_selection import GridSearchCV, StratifiedKFold

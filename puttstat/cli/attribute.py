@@ -18,6 +18,7 @@ import sys
 
 from swarmfit.cli.framework import declare_paths, examples
 from swarmfit.errors import UserInputError
+from swarmfit.extras import require
 from swarmfit.inputs import check_distinct_files
 
 from .fit import add_start_option
@@ -100,6 +101,7 @@ def run(args: argparse.Namespace) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
+    require(["sklearn"], 'puttstat attribute (the attribution models)')
     from ..attribution.model import load_model  # lazy: the library imports numpy; --help stays fast
     from ..fit import prepared_notes
     from ..model import DEFAULT_FPS, check_fps

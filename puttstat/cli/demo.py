@@ -10,6 +10,7 @@ from pathlib import Path
 
 from swarmfit.cli.framework import declare_paths, examples, is_quiet, positive_int
 from swarmfit.errors import UserInputError
+from swarmfit.extras import require
 from swarmfit.io import check_writable
 
 
@@ -60,6 +61,7 @@ def run(args) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
+    require(["sklearn", "jinja2", "typst"], 'puttstat demo')
     from .demo_run import run_demo  # lazy: the demo imports pandas; --help stays fast
 
     if args.seed < 0:

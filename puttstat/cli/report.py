@@ -13,6 +13,7 @@ import time
 
 from swarmfit.cli.framework import declare_paths, examples
 from swarmfit.errors import UserInputError
+from swarmfit.extras import require
 from swarmfit.io import check_writable
 
 
@@ -55,6 +56,7 @@ def run(args: argparse.Namespace) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
+    require(["jinja2", "typst"], 'puttstat report')
     from pathlib import Path
 
     from reports import FORMATS, write_report

@@ -17,6 +17,7 @@ import json
 from swarmfit.cli.execution_options import add_execution_options, execution_from_args
 from swarmfit.cli.framework import declare_paths, examples, is_quiet, note
 from swarmfit.errors import UserInputError
+from swarmfit.extras import require
 from swarmfit.io import check_writable
 
 from .fit import add_start_option
@@ -125,6 +126,7 @@ def run(args: argparse.Namespace) -> int:
     int
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
+    require(["sklearn"], 'puttstat study (its attribution models)')
     from ..study import run_study  # lazy: the library imports numpy; --help stays fast
     from ..trials import load_config
 

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from swarmfit.extras import import_optional
 from swarmfit.io import atomic_path
 from swarmfit.rng import make_rng
 
@@ -494,7 +495,7 @@ def write_video(path: str | os.PathLike, frames, *, fps: float = DEFAULT_FPS, co
     """
     from fractions import Fraction
 
-    import av
+    av = import_optional("av", "writing a video")
 
     path = Path(path)
     rate = Fraction(fps).limit_denominator(1001)

@@ -30,6 +30,7 @@ import pandas as pd
 
 from ..errors import UserInputError
 from ..execution import Execution, execution_from_legacy
+from ..extras import import_optional
 from ..problem import Problem
 from ..study import repeat
 
@@ -94,7 +95,7 @@ class CocoFunction:
 
     def _problem(self):
         if self._bare is None:
-            import cocoex
+            cocoex = import_optional("cocoex", "a COCO/BBOB problem")
 
             self._bare = cocoex.BareProblem(self.suite, self.function, self.dimension, self.instance)
         return self._bare

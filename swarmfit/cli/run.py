@@ -14,6 +14,7 @@ import traceback
 from typing import Callable, Mapping
 
 from ..errors import InputFileNotFound, Terminated, UserInputError
+from ..extras import EXTRAS, MissingExtraError
 from ..signals import StopSignals, exit_code, signal_name, stop_signals_as_interrupt
 
 __all__ = ["run_cli", "report_internal_error", "report_interrupt"]
@@ -179,14 +180,34 @@ def _run_body(body: Callable[[], int | None], prog: str, debug: bool, stop: Stop
         with contextlib.suppress(OSError):
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
+    except ModuleNotFoundError as exc:
+        missing = _optional_module(exc)
+        if stop.received is None and missing is not None:   # an extra that is not installed: say which
+            err = MissingExtraError(missing, "this command")
+            if debug:
+                traceback.print_exception(exc, file=sys.stderr)
+            print(f"{prog}: error: {_user_line(err, flags)}", file=sys.stderr)
+            return 2
+        return _other_failure(exc, prog, debug, stop)
     except Exception as exc:
-        if stop.received is None:
-            return _report_failure(exc, prog, debug)
-        # the stop signal came first, and a library turned its KeyboardInterrupt into another error
-        # (raised inside a C extension's initialisation it becomes "ImportError: initialization failed")
-        if debug:
-            traceback.print_exception(exc, file=sys.stderr)
-        return report_interrupt(Terminated(stop.received), prog, stop)
+        return _other_failure(exc, prog, debug, stop)
+
+
+def _optional_module(exc: ModuleNotFoundError) -> str | None:
+    """The optional package (:data:`swarmfit.extras.EXTRAS`) whose absence ``exc`` reports, if any."""
+    top = (exc.name or "").split(".")[0]
+    return top if top in EXTRAS else None
+
+
+def _other_failure(exc: Exception, prog: str, debug: bool, stop: StopSignals) -> int:
+    """An exception that is not the user's mistake: a failure, or the stop signal in disguise."""
+    if stop.received is None:
+        return _report_failure(exc, prog, debug)
+    # the stop signal came first, and a library turned its KeyboardInterrupt into another error
+    # (raised inside a C extension's initialisation it becomes "ImportError: initialization failed")
+    if debug:
+        traceback.print_exception(exc, file=sys.stderr)
+    return report_interrupt(Terminated(stop.received), prog, stop)
 
 
 def _report_failure(exc: Exception, prog: str, debug: bool) -> int:

@@ -54,6 +54,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import UserInputError
+from ..extras import import_optional
 from . import merge_options
 
 __all__ = ["run", "check_algorithm", "algorithm_names", "DEFAULTS"]
@@ -89,12 +90,7 @@ _PREFIXES = ("GN_", "GD_", "LN_", "LD_", "G_", "AUGLAG")
 
 
 def _nlopt():
-    try:
-        import nlopt
-    except ImportError as exc:  # pragma: no cover - nlopt is a core dependency
-        raise UserInputError("method: nlopt:<ALGORITHM> needs the 'nlopt' package "
-                             "(pip install nlopt)") from exc
-    return nlopt
+    return import_optional("nlopt", "method: nlopt:<ALGORITHM>", parameter="method")
 
 
 def algorithm_names() -> list[str]:
