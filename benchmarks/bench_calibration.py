@@ -14,7 +14,9 @@ Every number is measured in this run:
   (:func:`microcal.calibration.fit.fit_camera`: Zhang's start, our Levenberg-Marquardt) and
   ``cv2.calibrateCamera`` (default flags: k1, k2, p1, p2, k3). Goals: overall RMS <= 1.05x
   OpenCV's, fx and fy within 1 px, cx and cy within 2 px, the 13 views calibrated in under 1 s
-  (median of 3 timings, detection excluded); each view alone, with both models (the pinhole
+  (median of 3 timings of what ``microcal calibrate`` does after detection: the fit, its standard
+  errors and the 13 leave-one-view-out refits; the CPU time and the load average are printed
+  beside it); each view alone, with both models (the pinhole
   camera and the paper's 15-parameter model, :func:`microcal.calibration.paper.fit_paper`, its
   error in image pixels): RMS <= 1.1x OpenCV's one-view RMS.
 * **Coverage**: synthetic sets with a known camera (:func:`microcal.synth.camera.synthetic_views`:
@@ -77,13 +79,17 @@ def _opencv(objects, images, size):
 
 
 def _many_views(objects, images, size) -> list[str]:
-    from microcal.calibration.fit import fit_camera
+    from microcal.calibration.fit import fit_camera, leave_one_view_out
 
-    times = []
-    for _ in range(3):
-        t0 = time.perf_counter()
+    times, fit_times, cpu = [], [], []
+    for _ in range(3):                      # what microcal calibrate does after detection
+        t0, c0 = time.perf_counter(), time.process_time()
         fit = fit_camera(objects, images, size)
+        fit.standard_errors
+        fit_times.append(time.perf_counter() - t0)
+        leave_one_view_out(fit, objects, images)
         times.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
     t0 = time.perf_counter()
     rms, K, dist = _opencv(objects, images, size)
     cv_time = time.perf_counter() - t0
@@ -98,8 +104,10 @@ def _many_views(objects, images, size) -> list[str]:
     print(f"          |dfx| {d[0]:.4f}, |dfy| {d[1]:.4f} px (goal <= {GOALS['focal_px']}), |dcx| {d[2]:.4f}, "
           f"|dcy| {d[3]:.4f} px (goal <= {GOALS['centre_px']})")
     print(f"          dist ours {np.round(fit.dist_coeffs, 5).tolist()}, OpenCV {np.round(dist, 5).tolist()}")
-    print(f"          time ours {t * 1000:.1f} ms (median of 3; goal < {GOALS['time_s'] * 1000:.0f} ms), "
-          f"OpenCV {cv_time * 1000:.1f} ms; {fit.n_iter} LM iterations")
+    print(f"          time ours {t * 1000:.1f} ms: fit and standard errors {np.median(fit_times) * 1000:.1f} ms, "
+          f"then the 13 leave-one-view-out refits (median of 3; goal < {GOALS['time_s'] * 1000:.0f} ms; CPU time "
+          f"{np.median(cpu) * 1000:.1f} ms; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
+    print(f"          OpenCV {cv_time * 1000:.1f} ms (its fit alone); {fit.n_iter} LM iterations")
     missed = []
     if fit.rms_px > GOALS["rms_ratio"] * rms:
         missed.append("overall RMS ratio")

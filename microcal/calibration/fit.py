@@ -34,6 +34,10 @@ from .zhang import zhang_start
 
 __all__ = ["CameraFit", "fit_camera", "fit_pose", "leave_one_view_out", "repeat_camera", "check_views"]
 
+#: the first damping of a refit that starts at or next to its optimum (:func:`leave_one_view_out`,
+#: :func:`fit_pose` from a given pose): nearly a Gauss-Newton step (``bundle_adjust``'s ``damping``)
+WARM_DAMPING = 1e-7
+
 
 @dataclass
 class CameraFit:
@@ -251,7 +255,8 @@ def fit_pose(intrinsics: np.ndarray, object_points: np.ndarray, image_points: np
     object_points : ndarray, shape (n, 3) or (n, 2)
     image_points : ndarray, shape (n, 2)
     start : (rvec, tvec), optional
-        Default: from the view's homography with the distortion ignored.
+        Default: from the view's homography with the distortion ignored. A given start is taken
+        to be near the optimum (its first step nearly Gauss-Newton's, :data:`WARM_DAMPING`).
 
     Returns
     -------
@@ -261,10 +266,11 @@ def fit_pose(intrinsics: np.ndarray, object_points: np.ndarray, image_points: np
     from .zhang import homography, pose_from_homography
 
     (X,), (q,) = check_views([object_points], [image_points])
+    damping = WARM_DAMPING
     if start is None:
-        start = pose_from_homography(camera_matrix(intrinsics), homography(X[:, :2], q))
+        start, damping = pose_from_homography(camera_matrix(intrinsics), homography(X[:, :2], q)), 1e-3
     layout = Layout(np.zeros((12, 0)), (), INTRINSIC_NAMES)
-    adj = bundle_adjust(intrinsics, [start], [X], [q], layout)
+    adj = bundle_adjust(intrinsics, [start], [X], [q], layout, damping=damping)
     return adj.poses[0][0], adj.poses[0][1], adj.residuals[0]
 
 
@@ -292,7 +298,7 @@ def leave_one_view_out(fit: CameraFit, object_points: Sequence[np.ndarray],
         keep = [j for j in range(len(objects)) if j != i]
         layout = intrinsic_layout(fit.intrinsics, rational=fit.rational, fix=fit.extra.get("fix", ()))
         adj = bundle_adjust(fit.intrinsics, [fit.poses[j] for j in keep], [objects[j] for j in keep],
-                            [images[j] for j in keep], layout)
+                            [images[j] for j in keep], layout, damping=WARM_DAMPING)
         _, _, res = fit_pose(adj.intrinsics, objects[i], images[i], start=fit.poses[i])
         out[i] = np.sqrt((res ** 2).sum(1).mean())
     return out

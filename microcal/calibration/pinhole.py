@@ -278,9 +278,14 @@ def project_jacobian(intrinsics: np.ndarray, rvec: np.ndarray, tvec: np.ndarray,
     xd, yd, r2, num, den, s = _distort(intr, x, y)
     uv = np.column_stack([intr[0] * xd + intr[2], intr[1] * yd + intr[3]])
     J_intr = _intrinsic_block(intr, x, y, xd, yd, r2, num, den)
-    P = np.zeros((len(x), 2, 3))                                # d(x, y) / dY
-    P[:, 0, 0], P[:, 0, 2] = iz, -x * iz
-    P[:, 1, 1], P[:, 1, 2] = iz, -y * iz
-    DP = np.einsum("nij,njk->nik", _plane_block(intr, x, y, r2, num, den, s), P)
-    J_pose = np.concatenate([np.einsum("nij,njk->nik", DP, -_skew(RX)), DP], axis=2)
+    # d(u, v) / dY = D P with P = d(x, y) / dY = [[1, 0, -x], [0, 1, -y]] / Y2; a small left rotation w
+    # moves Y by w x RX, so d(u, v) / dw is each row of d(u, v) / dY crossed into RX (RX x row)
+    D = _plane_block(intr, x, y, r2, num, den, s) * iz[:, None, None]
+    J_pose = np.empty((len(x), 2, 6))
+    J_pose[:, :, 3:5] = D
+    J_pose[:, :, 5] = -(D[:, :, 0] * x[:, None] + D[:, :, 1] * y[:, None])
+    a, b = RX[:, None, :], J_pose[:, :, 3:]
+    J_pose[:, :, 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    J_pose[:, :, 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    J_pose[:, :, 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
     return uv, J_intr, J_pose

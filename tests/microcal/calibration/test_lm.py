@@ -45,3 +45,39 @@ def test_a_start_behind_the_camera_is_refused():
     poses[0] = (poses[0][0], -poses[0][1])
     with pytest.raises(ValueError, match="not physical"):
         bundle_adjust(views[0].intrinsics, poses, objects, images, intrinsic_layout(views[0].intrinsics))
+
+
+def test_the_block_solve_is_the_dense_solve():
+    from microcal.calibration.lm import _dense_jacobian, _evaluate, _Normal, _Points
+    from microcal.calibration.pinhole import as_rotation
+
+    views, poses, objects, images = _views()
+    start = views[0].intrinsics.copy()
+    start[4], start[:2] = 0.02, start[:2] * 1.01
+    layout = intrinsic_layout(start, fix=["aspect"])
+    points = _Points.of([np.asarray(o, float) for o in objects], images)
+    state = _evaluate(start, np.stack([as_rotation(r) for r, _ in poses]), np.stack([t for _, t in poses]),
+                      points, layout)
+    J = _dense_jacobian(state, points)
+    normal = _Normal.of(state, points)
+    A, g = J.T @ J, J.T @ state.r
+    d = normal.scales()
+    np.testing.assert_allclose(normal.gradient, g, rtol=1e-10, atol=1e-9)
+    for mu in (1e-7, 1e-2, 10.0):
+        dense = np.linalg.solve(A + mu * np.diag(d), -g)
+        np.testing.assert_allclose(normal.solve(mu, d), dense, rtol=1e-7, atol=1e-10 * np.abs(dense).max())
+
+
+def test_a_warm_start_reaches_the_optimum_of_a_cold_one():
+    views = synthetic_views(n_views=6, seed=4, noise_px=0.3)
+    poses = [(v.rvec, v.tvec) for v in views]
+    objects, images = [v.object_points for v in views], [v.image_points for v in views]
+    start = views[0].intrinsics.copy()
+    start[4:], start[:2] = 0.0, start[:2] * 1.03
+    cold = bundle_adjust(start, poses, objects, images, intrinsic_layout(start))
+    warm = bundle_adjust(cold.intrinsics, cold.poses[1:], objects[1:], images[1:], intrinsic_layout(start),
+                         damping=1e-7)
+    again = bundle_adjust(start, poses[1:], objects[1:], images[1:], intrinsic_layout(start))
+    assert warm.converged and warm.n_iter < again.n_iter
+    assert abs(warm.cost / again.cost - 1) < 1e-9
+    np.testing.assert_allclose(warm.intrinsics[:4], again.intrinsics[:4], rtol=1e-7)
