@@ -10,7 +10,7 @@ from .evaluation import Evaluator
 from .optimisers import resolve
 from .problem import Problem, as_problem
 from .result import Result
-from .rng import make_rng
+from .rng import RandomSource, _plain_integer_sequence, make_rng, seed_or_rng
 
 __all__ = ["minimize"]
 
@@ -24,6 +24,23 @@ def _check_limits(max_evals, max_time, target, stagnation) -> None:
         raise UserInputError("target: NaN is not a target")
     if stagnation is not None and stagnation < 1:
         raise UserInputError(f"stagnation: expected a positive number of evaluations, got {stagnation!r}")
+
+
+#: the methods named in the refusal of infinite bounds
+_LOCAL_METHODS = ("gradient, nelder-mead, scipy:<bounded minimize method>, scipy:least_squares, "
+                  "nlopt:LN_*, nlopt:LD_*")
+
+
+def _check_infinite(problem: Problem, spec, x0) -> None:
+    """Infinite bounds: only for a method that allows them, and from an ``x0``."""
+    infinite = np.flatnonzero(~np.isfinite(problem.bounds).all(axis=1))
+    if infinite.size == 0:
+        return
+    if not spec.infinite_bounds():
+        raise UserInputError(f"bounds[{infinite[0]}]: {spec.name} searches a finite box and takes no "
+                             f"infinite bound; local methods do ({_LOCAL_METHODS})")
+    if x0 is None:
+        raise UserInputError(f"x0: required when a bound is infinite (bounds[{infinite[0]}])")
 
 
 def _check_x0(x0, problem: Problem) -> np.ndarray | None:
@@ -44,7 +61,7 @@ def minimize(
     bounds: Sequence[tuple[float, float]] | None = None,
     method: str = "dpso",
     *,
-    seed: int | np.random.Generator | None = None,
+    seed: RandomSource = None,
     max_evals: int | None = None,
     max_time: float | None = None,
     target: float | None = None,
@@ -53,6 +70,8 @@ def minimize(
     x0: Sequence[float] | None = None,
     stagnation: int | None = None,
     stagnation_tol: float = 0.0,
+    callback: Callable[..., Any] | None = None,
+    rng: RandomSource = None,
 ) -> Result:
     """Minimise ``fun`` inside a box with any registered method.
 
@@ -62,16 +81,19 @@ def minimize(
         Vectorised ``fun(X[n, d]) -> F[n]`` (or one point at a time with
         ``vectorized=False``), or a :class:`~swarmfit.problem.Problem` that may also carry
         residuals and a Jacobian.
-    bounds : sequence of (low, high)
-        Box constraints; every method returns a point inside them.
+    bounds : sequence of (low, high), or scipy.optimize.Bounds
+        Box constraints; every method returns a point inside them. Local methods
+        (``gradient``, ``nelder-mead``, SciPy's bounded ``minimize`` methods and
+        ``least_squares``, NLopt's ``LN_*``/``LD_*``) take infinite bounds, from an ``x0``;
+        the global and swarm methods refuse them.
     method : str
         ``"dpso"`` (default), ``"pso"``, ``"pattern"``, ``"gradient"``, ``"nelder-mead"``,
         ``"cma"``, ``"random"``, ``"nlopt:<ALGORITHM>"``, ``"scipy:<name>"``.
-    seed : int or Generator, optional
+    seed : int, Generator or SeedSequence, optional
         The run's randomness; the same seed gives the same ``Result`` bit for bit. An
-        integer (or the one drawn when none is given) is recorded as ``Result.seed``; with
-        a Generator, ``Result.seed`` is None (the generator's state, not an integer,
-        repeats the run).
+        integer (or the one drawn when none is given, or a ``SeedSequence(n)``) is recorded
+        as ``Result.seed``; with a Generator or a spawned SeedSequence, ``Result.seed`` is
+        None (their state, not an integer, repeats the run).
     max_evals : int, optional
         Evaluation budget, never exceeded (batches are cut short).
     max_time : float, optional
@@ -85,6 +107,15 @@ def minimize(
     stagnation : int, optional
         Stop after this many evaluations without improvement (``stagnation_tol``
         relative).
+    stagnation_tol : float
+        Relative improvement that counts for ``stagnation``.
+    callback : callable, optional
+        Called after each iteration, as in SciPy >= 1.11: ``callback(intermediate_result)``
+        (an ``OptimizeResult`` with the best ``x``, ``fun``, ``nfev``, ``nit`` so far) when its
+        parameter is named ``intermediate_result``, else ``callback(x)``. Raising
+        ``StopIteration`` stops the run: ``stop_reason="callback"``, ``status="interrupted"``.
+    rng : int, Generator or SeedSequence, optional
+        The same as ``seed`` (SciPy's and scikit-image's name); give one of the two.
 
     Returns
     -------
@@ -105,14 +136,21 @@ def minimize(
     ...                       method="random", seed=3, max_evals=2000)
     >>> bool(r.fun < 1e-2), r.nfev
     (True, 2000)
+    >>> import numpy as np
+    >>> r = swarmfit.minimize(lambda X: ((X - 3.0) ** 2).sum(1), [(-np.inf, np.inf)] * 2,
+    ...                       method="scipy:L-BFGS-B", x0=[0.0, 0.0], rng=1)
+    >>> np.round(r.x, 6).tolist(), r.status, r.success
+    ([3.0, 3.0], 'converged', True)
     """
-    problem = as_problem(fun, bounds, vectorized)
+    problem = as_problem(fun, bounds, vectorized, allow_infinite=True)
     spec = resolve(method)
     _check_limits(max_evals, max_time, target, stagnation)
     x_start = _check_x0(x0, problem)
+    _check_infinite(problem, spec, x_start)
+    seed = seed_or_rng(seed, rng)
     seed_int, rng = make_rng(seed)
     ev = Evaluator(problem, max_evals=max_evals, max_time=max_time, target=target,
-                   stagnation=stagnation, stagnation_tol=stagnation_tol)
+                   stagnation=stagnation, stagnation_tol=stagnation_tol, callback=callback)
     error: BaseException | None = None
     try:
         stop_reason = spec.run(ev, rng=rng, x0=x_start, options=options) or "converged"
@@ -122,8 +160,8 @@ def minimize(
         stop_reason = "interrupted"
     except ObjectiveError as exc:
         stop_reason, error = "error", exc
-    # a Generator drove the run: no integer repeats it (the drawn seed_int does not)
-    recorded = None if isinstance(seed, np.random.Generator) else seed_int
+    # a Generator (or a spawned SeedSequence) drove the run: no integer repeats it
+    recorded = seed_int if _integer_repeats(seed) else None
     result = _build_result(ev, spec.name, recorded, stop_reason, problem)
     if error is not None:
         error.result = result  # type: ignore[attr-defined]
@@ -131,7 +169,20 @@ def minimize(
     return result
 
 
+def _integer_repeats(seed) -> bool:
+    """Whether the integer :func:`make_rng` returned for ``seed`` rebuilds the run's generator."""
+    if isinstance(seed, np.random.Generator):
+        return False
+    if isinstance(seed, np.random.SeedSequence):
+        return _plain_integer_sequence(seed)
+    return True
+
+
 def _build_result(ev: Evaluator, method: str, seed: int | None, stop_reason: str, problem: Problem) -> Result:
+    if ev.nfev and not np.isfinite(ev.best_f) and stop_reason not in ("error", "interrupted", "callback"):
+        # every value was +inf (an infeasible region everywhere it looked): no answer, whatever the method says
+        ev.info["message"] = f"{method}: no finite objective value in {ev.nfev} evaluations ({stop_reason})"
+        stop_reason = "failed"
     if ev.best_x is None:
         x = np.full(problem.dim, np.nan)
     else:

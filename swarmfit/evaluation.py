@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ObjectiveError, StopSearch
+from .errors import ObjectiveError, StopSearch, UserInputError
 from .problem import Problem
 from .result import LazyPopulation, LazyTrace
 
@@ -46,6 +46,21 @@ class _LazyPoints:
         return self._freeze(int(i))
 
 
+def _wants_intermediate_result(callback) -> bool:
+    """SciPy's rule: a callback whose only parameter is ``intermediate_result`` gets the result object."""
+    if callback is None:
+        return False
+    if not callable(callback):
+        raise UserInputError(f"callback: expected a callable, got {type(callback).__name__}")
+    import inspect
+
+    try:
+        params = list(inspect.signature(callback).parameters)
+    except (TypeError, ValueError):  # a builtin without a signature: called with x
+        return False
+    return params == ["intermediate_result"]
+
+
 class Evaluator:
     """Counting, budget-keeping wrapper around a :class:`Problem`.
 
@@ -61,6 +76,14 @@ class Evaluator:
     stagnation : int, optional
         Stop when the best has not improved (by more than ``stagnation_tol``, relative)
         within this many evaluations.
+    stagnation_tol : float
+        Relative improvement that counts for ``stagnation``.
+    callback : callable, optional
+        Called after each iteration of the method (each time :attr:`nit` grows) once a
+        point has been evaluated, as SciPy >= 1.11 does: ``callback(intermediate_result)``
+        (an ``OptimizeResult`` with the best ``x``, ``fun``, ``nfev``, ``nit``) when its one
+        parameter is named ``intermediate_result``, else ``callback(x)``. Raising
+        ``StopIteration`` stops the run (``stop_reason="callback"``).
 
     Examples
     --------
@@ -75,8 +98,10 @@ class Evaluator:
 
     def __init__(self, problem: Problem, *, max_evals: int | None = None, max_time: float | None = None,
                  target: float | None = None, stagnation: int | None = None,
-                 stagnation_tol: float = 0.0) -> None:
+                 stagnation_tol: float = 0.0, callback=None) -> None:
         self.problem = problem
+        self._nit = 0
+        self.callback, self._wants_result = callback, _wants_intermediate_result(callback)
         self.max_evals = None if max_evals is None else int(max_evals)
         self.max_time = None if max_time is None else float(max_time)
         self.target = None if target is None else float(target)
@@ -98,6 +123,31 @@ class Evaluator:
         self.t0 = time.perf_counter()
 
     # ------------------------------------------------------------------ state
+    @property
+    def nit(self) -> int:
+        """Iterations of the method so far; growing it calls the ``callback``."""
+        return self._nit
+
+    @nit.setter
+    def nit(self, value: int) -> None:
+        grew = value > self._nit
+        self._nit = int(value)
+        if grew and self.callback is not None and self.best_x is not None:
+            self._call_back()
+
+    def _call_back(self) -> None:
+        x = np.array(self.best_x, dtype=float)
+        try:
+            if self._wants_result:
+                from scipy.optimize import OptimizeResult
+
+                self.callback(OptimizeResult(x=x, fun=float(self.best_f), nfev=self.nfev, nit=self._nit))
+            else:
+                self.callback(x)
+        except StopIteration:
+            self.info["message"] = f"the callback raised StopIteration at iteration {self._nit}"
+            raise StopSearch("callback") from None
+
     @property
     def best_x(self) -> np.ndarray | None:
         """Best x.

@@ -19,12 +19,16 @@ __all__ = ["Problem", "LinearPart", "as_problem", "check_bounds"]
 ArrayFun = Callable[[np.ndarray], np.ndarray]
 
 
-def check_bounds(bounds: Any) -> np.ndarray:
-    """Validate ``bounds`` as a sequence of ``(low, high)`` pairs; return a ``(d, 2)`` array.
+def check_bounds(bounds: Any, allow_infinite: bool = False) -> np.ndarray:
+    """Validate ``bounds``; return a ``(d, 2)`` array of ``(low, high)`` rows.
 
     Parameters
     ----------
-    bounds : array_like, shape (d, 2)
+    bounds : array_like, shape (d, 2), or scipy.optimize.Bounds
+        ``(low, high)`` pairs, or an object with array ``lb`` and ``ub`` (SciPy's ``Bounds``;
+        its ``keep_feasible`` is implied: every method keeps to the box).
+    allow_infinite : bool
+        Accept ``-inf`` lows and ``+inf`` highs (for local methods; see :func:`swarmfit.minimize`).
 
     Returns
     -------
@@ -34,6 +38,9 @@ def check_bounds(bounds: Any) -> np.ndarray:
     --------
     >>> check_bounds([(-1, 1), (0, 2)]).shape
     (2, 2)
+    >>> from scipy.optimize import Bounds
+    >>> check_bounds(Bounds([0, -np.inf], [1, np.inf]), allow_infinite=True).tolist()
+    [[0.0, 1.0], [-inf, inf]]
     >>> check_bounds([(1, -1)])
     Traceback (most recent call last):
     ...
@@ -41,18 +48,30 @@ def check_bounds(bounds: Any) -> np.ndarray:
     """
     if bounds is None:
         raise UserInputError("bounds: required, a sequence of (low, high) pairs")
-    try:
-        b = np.asarray(bounds, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise UserInputError(f"bounds: not a sequence of (low, high) number pairs ({exc})") from None
+    b = _bounds_array(bounds)
     if b.ndim != 2 or b.shape[1] != 2 or b.shape[0] == 0:
         raise UserInputError(f"bounds: expected a sequence of (low, high) pairs, got shape {b.shape}")
     for i, (lo, hi) in enumerate(b):
-        if not (np.isfinite(lo) and np.isfinite(hi)):
+        finite = np.isfinite(lo) and np.isfinite(hi)
+        if not finite and not (allow_infinite and lo < np.inf and hi > -np.inf):
             raise UserInputError(f"bounds[{i}]: ({lo}, {hi}) must be finite numbers")
         if not lo < hi:
             raise UserInputError(f"bounds[{i}]: low {lo} is not below high {hi}")
     return b
+
+
+def _bounds_array(bounds: Any) -> np.ndarray:
+    """``(d, 2)`` floats from pairs or from a ``Bounds``-like object (``lb``, ``ub``)."""
+    if hasattr(bounds, "lb") and hasattr(bounds, "ub"):
+        lb, ub = np.asarray(bounds.lb, dtype=float), np.asarray(bounds.ub, dtype=float)
+        if lb.ndim != 1 or lb.shape != ub.shape:
+            raise UserInputError(f"bounds: a Bounds object needs lb and ub arrays of one length "
+                                 f"(the dimension), got shapes {lb.shape} and {ub.shape}")
+        return np.column_stack([lb, ub])
+    try:
+        return np.asarray(bounds, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise UserInputError(f"bounds: not a sequence of (low, high) number pairs ({exc})") from None
 
 
 @dataclass
@@ -234,6 +253,10 @@ class Problem:
     extra : dict
         Anything else a caller wants to carry (benchmarks record ``"f_opt"``,
         ``"x_opt"``).
+    allow_infinite : bool
+        Accept infinite bounds (``-inf`` lows, ``+inf`` highs): only local methods of
+        :func:`swarmfit.minimize` take such a problem, from an ``x0``; posteriors, studies and
+        the swarm methods need a finite box.
 
     Examples
     --------
@@ -256,9 +279,10 @@ class Problem:
     canonical: Callable[[np.ndarray], np.ndarray] | None = None
     polish_bounds: Any = None
     theta_exchangeable: list[list[int]] = field(default_factory=list)
+    allow_infinite: bool = False
 
     def __post_init__(self) -> None:
-        self.bounds = check_bounds(self.bounds)
+        self.bounds = check_bounds(self.bounds, allow_infinite=self.allow_infinite)
         if self.polish_bounds is not None:
             self.polish_bounds = check_bounds(self.polish_bounds)
             if self.polish_bounds.shape != self.bounds.shape:
@@ -329,8 +353,10 @@ class Problem:
         >>> float(p.fun(np.array([[2.0]]))[0]), p.grad(np.array([3.0])).tolist()
         (0.0, [12.0])
         """
-        b = check_bounds(bounds)
-        mid = b.mean(axis=1)
+        b = check_bounds(bounds, allow_infinite=bool(kwargs.get("allow_infinite", False)))
+        finite = np.isfinite(b).all(axis=1)
+        mid = np.clip(0.0, b[:, 0], b[:, 1])  # a point to size the residuals at
+        mid[finite] = b[finite].mean(axis=1)
         m = np.asarray(residuals(mid)).size
         factor = 1.0 / m if scale == "mean" else float(scale)
 
@@ -363,7 +389,8 @@ def _loop_objective(fun: Callable[[np.ndarray], float]) -> ArrayFun:
     return vectorised
 
 
-def as_problem(fun: Any, bounds: Any = None, vectorized: bool = True, name: str | None = None) -> Problem:
+def as_problem(fun: Any, bounds: Any = None, vectorized: bool = True, name: str | None = None,
+               allow_infinite: bool = False) -> Problem:
     """Turn ``fun`` (a :class:`Problem` or a callable) and ``bounds`` into a :class:`Problem`.
 
     Parameters
@@ -374,6 +401,8 @@ def as_problem(fun: Any, bounds: Any = None, vectorized: bool = True, name: str 
     vectorized : bool
         Whether ``fun`` takes a batch ``X[n, d]``.
     name : str, optional
+    allow_infinite : bool
+        Accept infinite bounds (see :class:`Problem`).
 
     Returns
     -------
@@ -387,7 +416,7 @@ def as_problem(fun: Any, bounds: Any = None, vectorized: bool = True, name: str 
     """
     if isinstance(fun, Problem):
         if bounds is not None:
-            b = check_bounds(bounds)
+            b = check_bounds(bounds, allow_infinite=True)
             if b.shape != fun.bounds.shape or not np.array_equal(b, fun.bounds):
                 raise UserInputError("bounds: given both with a Problem and as an argument, and they differ")
         return fun
@@ -395,4 +424,5 @@ def as_problem(fun: Any, bounds: Any = None, vectorized: bool = True, name: str 
         raise UserInputError(f"fun: expected a callable or a Problem, got {type(fun).__name__}")
     f = fun if vectorized else _loop_objective(fun)
     label = name or getattr(fun, "__name__", "problem")
-    return Problem(fun=f, bounds=bounds, name=label if label != "<lambda>" else "problem")
+    return Problem(fun=f, bounds=bounds, name=label if label != "<lambda>" else "problem",
+                   allow_infinite=allow_infinite)

@@ -20,6 +20,7 @@ STOP_REASONS = (
     "max_iter",      # the method's own iteration limit
     "converged",     # the method's own convergence test
     "interrupted",   # Ctrl-C inside the objective or the method
+    "callback",      # the callback raised StopIteration
     "error",         # the objective raised; the best point so far is kept
     "failed",        # the method reported a failure of its own; the best point so far is kept
 )
@@ -185,8 +186,9 @@ class Result:
     def status(self) -> str:
         """How the run ended, in four words: ``"converged"`` (the method's own convergence test, or
         ``target`` reached), ``"limit"`` (a budget or limit stopped it: ``max_evals``, ``max_time``,
-        ``max_iter``, ``stagnation``), ``"failed"`` (the objective raised or the method reported a
-        failure: the best point so far is kept, but it is no answer) or ``"interrupted"``.
+        ``max_iter``, ``stagnation``), ``"failed"`` (the objective raised, the method reported a
+        failure, or no evaluated point had a finite value: the best point so far is kept, but it
+        is no answer) or ``"interrupted"`` (Ctrl-C, or the callback raised ``StopIteration``).
 
         Examples
         --------
@@ -199,13 +201,15 @@ class Result:
             return "converged"
         if self.stop_reason in ("error", "failed"):
             return "failed"
-        return "interrupted" if self.stop_reason == "interrupted" else "limit"
+        return "interrupted" if self.stop_reason in ("interrupted", "callback") else "limit"
 
     @property
     def success(self) -> bool:
-        """True when the run ended on its own terms or hit ``target`` (not an error, a
-        failure the method reported, or an interruption)."""
-        return self.stop_reason not in ("error", "failed", "interrupted")
+        """True when :attr:`status` is ``"converged"``, as SciPy's ``OptimizeResult.success``: the
+        method's own convergence test held or ``target`` was reached. A run that a budget or a
+        limit stopped (``status="limit"``, the usual end of a swarm method) is not a success:
+        its best point may still be good, but nothing says it is the optimum."""
+        return self.status == "converged"
 
     def as_dict(self) -> dict[str, Any]:
         """Plain-Python summary (JSON-friendly, no trace or population).
@@ -225,6 +229,7 @@ class Result:
             "time_s": float(self.time_s),
             "stop_reason": self.stop_reason,
             "status": self.status,
+            "success": self.success,
         }
 
     def __repr__(self) -> str:

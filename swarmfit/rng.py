@@ -3,15 +3,18 @@ from __future__ import annotations
 
 import contextlib
 import random
-from typing import Iterator
+from typing import Iterator, Optional, Union
 
 import numpy as np
 
 from .errors import UserInputError
 
-__all__ = ["make_rng", "spawn_seeds", "child_seed", "child_seeds", "legacy_seed", "preserve_global_random_state"]
+__all__ = ["make_rng", "seed_or_rng", "spawn_seeds", "child_seed", "child_seeds", "legacy_seed",
+           "preserve_global_random_state", "RandomSource"]
 
 SeedLike = "int | np.random.Generator | None"
+#: what ``seed=`` and ``rng=`` take: an int, a Generator, a SeedSequence or None
+RandomSource = Optional[Union[int, np.random.Generator, np.random.SeedSequence]]
 
 # The first word of a named child's spawn key: a numpy SeedSequence spawn key of two words or more
 # never equals the one-word keys ``(i,)`` of :func:`spawn_seeds`' children, so a named child is never
@@ -20,17 +23,19 @@ _NAMED_CHILD = 0x6E616D65  # "name" in ASCII
 _LEGACY_SEED_SPAN = 2**32
 
 
-def make_rng(seed: int | np.random.Generator | None) -> tuple[int, np.random.Generator]:
+def make_rng(seed: RandomSource) -> tuple[int, np.random.Generator]:
     """Return ``(seed_int, generator)``.
 
     With ``None`` a fresh integer seed is drawn from OS entropy and returned, so the
     run can be repeated from its ``Result.seed``. A ``Generator`` is used as it is, and
     the integer returned with it is drawn from it: an integer for seeding sub-tasks, not
-    one that rebuilds the generator (:func:`swarmfit.minimize` records None then).
+    one that rebuilds the generator (:func:`swarmfit.minimize` records None then). A
+    ``SeedSequence`` builds the generator (``numpy.random.default_rng(sequence)``); one made
+    from an integer alone (no spawn key) is that integer's generator, and the integer is returned.
 
     Parameters
     ----------
-    seed : int, Generator or None
+    seed : int, Generator, SeedSequence or None
 
     Returns
     -------
@@ -42,14 +47,52 @@ def make_rng(seed: int | np.random.Generator | None) -> tuple[int, np.random.Gen
     >>> s, g = make_rng(42)
     >>> s, float(g.random()) == float(np.random.default_rng(42).random())
     (42, True)
+    >>> make_rng(np.random.SeedSequence(42))[0]
+    42
     """
     if isinstance(seed, np.random.Generator):
         return int(seed.integers(0, 2**63 - 1)), seed
+    if isinstance(seed, np.random.SeedSequence):
+        if _plain_integer_sequence(seed):
+            return int(seed.entropy), np.random.default_rng(int(seed.entropy))
+        return _seed_of(seed), np.random.default_rng(seed)
     if seed is None:
         seed = int(np.random.SeedSequence().generate_state(2, dtype=np.uint64)[0] >> np.uint64(1))
     if isinstance(seed, (bool, float)) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise UserInputError(f"seed: expected a non-negative integer or a numpy Generator, got {seed!r}")
+        raise UserInputError(f"seed: expected a non-negative integer, a numpy Generator or SeedSequence, "
+                             f"got {seed!r}")
     return int(seed), np.random.default_rng(int(seed))
+
+
+def _plain_integer_sequence(sequence: np.random.SeedSequence) -> bool:
+    """Whether ``sequence`` is ``SeedSequence(n)`` for a non-negative integer ``n`` (no spawn key)."""
+    entropy = sequence.entropy
+    return (isinstance(entropy, (int, np.integer)) and entropy >= 0 and not sequence.spawn_key
+            and sequence.pool_size == 4)
+
+
+def seed_or_rng(seed: RandomSource, rng: RandomSource) -> RandomSource:
+    """The one source of randomness given as ``seed=`` or ``rng=`` (scikit-image's and SciPy's
+    newer name); both at once is an error.
+
+    Parameters
+    ----------
+    seed : int, Generator, SeedSequence or None
+    rng : int, Generator, SeedSequence or None
+
+    Returns
+    -------
+    int, Generator, SeedSequence or None
+        Whichever was given (``seed=s`` and ``rng=s`` give the same numbers).
+
+    Examples
+    --------
+    >>> seed_or_rng(None, 3), seed_or_rng(3, None)
+    (3, 3)
+    """
+    if seed is not None and rng is not None:
+        raise UserInputError("rng: give seed= or rng=, not both")
+    return rng if rng is not None else seed
 
 
 def spawn_seeds(seed: int, n: int) -> list[int]:

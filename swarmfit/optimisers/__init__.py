@@ -10,7 +10,8 @@ objective), ``rng`` the run's :class:`numpy.random.Generator`, ``x0`` an optiona
 ``options`` the user's dict, and ``algorithm`` the part after the colon of a name such
 as ``"nlopt:GN_CRS2_LM"`` (``None`` otherwise). ``run`` updates ``ev.nit`` and
 ``ev.set_population`` as it goes and returns its own stop reason (``"converged"``,
-``"max_iter"``), or lets :class:`~swarmfit.errors.StopSearch` propagate.
+``"max_iter"``), or lets :class:`~swarmfit.errors.StopSearch` propagate. A module whose
+local methods take infinite bounds says which with ``infinite_bounds(algorithm) -> bool``.
 """
 from __future__ import annotations
 
@@ -92,6 +93,21 @@ class MethodSpec:
         if check is not None:
             check(self.algorithm)
         return mod.run(ev, rng=rng, x0=x0, options=options, algorithm=self.algorithm)
+
+    def infinite_bounds(self) -> bool:
+        """Whether the method accepts infinite bounds (a module says so with ``infinite_bounds``).
+
+        Returns
+        -------
+        bool
+
+        Examples
+        --------
+        >>> resolve("scipy:L-BFGS-B").infinite_bounds(), resolve("dpso").infinite_bounds()
+        (True, False)
+        """
+        check = getattr(self.load(), "infinite_bounds", None)
+        return bool(check is not None and check(self.algorithm))
 
 
 def resolve(method: str) -> MethodSpec:

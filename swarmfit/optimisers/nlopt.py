@@ -57,7 +57,7 @@ from ..errors import UserInputError
 from ..extras import import_optional
 from . import merge_options
 
-__all__ = ["run", "check_algorithm", "algorithm_names", "DEFAULTS"]
+__all__ = ["run", "check_algorithm", "algorithm_names", "DEFAULTS", "infinite_bounds"]
 
 #: Options (``options=`` of :func:`swarmfit.minimize`); NLopt's stopping criteria and
 #: settings under their NLopt names. ``0`` or ``None`` leaves a criterion off.
@@ -156,6 +156,26 @@ def check_algorithm(algorithm: str | None) -> None:
                                  f"known: {local_known}")
 
 
+def infinite_bounds(algorithm: str | None) -> bool:
+    """Whether the algorithm accepts infinite bounds: NLopt's local ones (``LN_*``, ``LD_*``).
+
+    Parameters
+    ----------
+    algorithm : str | None
+        The algorithm after ``nlopt:``.
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> infinite_bounds("LN_BOBYQA"), infinite_bounds("GN_CRS2_LM")
+    (True, False)
+    """
+    return str(algorithm or "").startswith(("LN_", "LD_"))
+
+
 def _configure(opt, opts: dict[str, Any], prefix: str, span: np.ndarray) -> None:
     """Apply tolerances, initial step and call limit (``prefix`` is '' or 'local_')."""
     opt.set_xtol_rel(float(opts[prefix + "xtol_rel"] or 0.0))
@@ -175,6 +195,7 @@ def _build(nlopt, main: str, local: str | None, d: int, lo, hi, opts) -> Any:
     opt.set_lower_bounds(lo)
     opt.set_upper_bounds(hi)
     span = hi - lo
+    span = np.where(np.isfinite(span), span, 1.0)  # initial_step of an unbounded coordinate: of 1
     _configure(opt, opts, "", span)
     if opts["xtol_abs"]:
         opt.set_xtol_abs(float(opts["xtol_abs"]))
@@ -231,7 +252,8 @@ def central_value_and_grad(ev, x: np.ndarray, rel_step: float = 6e-6) -> tuple[f
     Xm = np.where(eye, minus[None, :], x[None, :])
     F = ev(np.vstack([x[None, :], Xp, Xm]))
     d = x.size
-    return float(F[0]), (F[1:d + 1] - F[d + 1:]) / (plus - minus)
+    with np.errstate(invalid="ignore"):  # inf - inf beside an infinite value: a NaN gradient, seen by NLopt
+        return float(F[0]), (F[1:d + 1] - F[d + 1:]) / (plus - minus)
 
 
 def _call_limit(ev, opts) -> tuple[int, bool]:

@@ -84,7 +84,7 @@ from ..errors import UserInputError
 from . import merge_options
 from .pattern import latin_hypercube
 
-__all__ = ["run", "check_algorithm", "algorithm_names"]
+__all__ = ["run", "check_algorithm", "algorithm_names", "infinite_bounds"]
 
 #: minimize methods that accept bounds -> (SciPy's private solver function, uses a gradient)
 _MINIMIZE: dict[str, tuple[str, bool]] = {
@@ -166,6 +166,28 @@ def check_algorithm(algorithm: str | None) -> None:
     _canonical(algorithm)
 
 
+def infinite_bounds(algorithm: str | None) -> bool:
+    """Whether the method accepts infinite bounds: SciPy's bounded local methods, least squares
+    and the golf paper's two (not the global ones or the multistart, which sample the box).
+
+    Parameters
+    ----------
+    algorithm : str | None
+        The algorithm after the family prefix.
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> infinite_bounds("L-BFGS-B"), infinite_bounds("differential_evolution")
+    (True, False)
+    """
+    name = _canonical(algorithm)
+    return name in _MINIMIZE or name in _PAPER or name == "least_squares"
+
+
 # ------------------------------------------------------------------ option checking
 def _solver_options(func: Callable) -> set[str]:
     params = inspect.signature(func).parameters
@@ -197,6 +219,12 @@ class _Abort(Exception):
     from the evaluator is stored, SciPy is left with this private one, and :func:`run`
     re-raises the stored exception with its own type.
     """
+
+
+class _NonFiniteGradient(Exception):
+    """The gradient at a point is not finite (the objective is infinite there or beside it):
+    a gradient method can do nothing with it (trust-constr loops for ever on one), so the run
+    ends ``"failed"``."""
 
 
 def _guarded(method: Callable) -> property:
@@ -232,7 +260,11 @@ class _Objective:
         return self.ev.f(self.clip(x))
 
     def _f_and_grad(self, x: np.ndarray) -> tuple[float, np.ndarray]:
-        return self.ev.value_and_grad(self.clip(x), fd_step=self.fd_step)
+        fx, g = self.ev.value_and_grad(self.clip(x), fd_step=self.fd_step)
+        if not np.all(np.isfinite(g)):
+            raise _NonFiniteGradient(f"the gradient is not finite at x = {np.round(self.clip(x), 6).tolist()} "
+                                     f"(objective {fx}): the objective is infinite there or beside it")
+        return fx, g
 
     def _batch_columns(self, x: np.ndarray) -> np.ndarray:
         """differential_evolution's vectorised call: ``x`` is ``(d, S)``, or ``(d,)``."""
@@ -327,7 +359,8 @@ def _run_gradient(ev, obj, rng, x0, options) -> str:
 
 def _initial_simplex(ev, start: np.ndarray, step: float) -> np.ndarray:
     lo, hi = ev.bounds[:, 0], ev.bounds[:, 1]
-    h = step * (hi - lo)
+    with np.errstate(invalid="ignore"):  # an infinite range: a step relative to the start instead
+        h = np.where(np.isfinite(hi - lo), step * (hi - lo), step * np.maximum(1.0, np.abs(start)))
     h = np.where(start + h > hi, -h, h)  # step inward at the upper wall
     return np.vstack([start, start + np.diag(h)])
 
@@ -479,6 +512,17 @@ def run(ev, *, rng: np.random.Generator, x0, options, algorithm) -> str:
         reason = _dispatch(name, ev, obj, rng, x0, options)
     except _Abort:
         reason = None
+    except UserInputError:
+        raise
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        if obj.raised:  # SciPy wrapped ours (differential_evolution does): ours is raised below
+            reason = None
+        else:  # SciPy's own arithmetic gave up (Powell on an objective infinite everywhere)
+            ev.info["message"] = f"{algorithm}: SciPy raised {type(exc).__name__}: {exc}"
+            return "failed"
+    if obj.raised and isinstance(obj.raised[0], _NonFiniteGradient):
+        ev.info["message"] = f"{algorithm}: {obj.raised[0]}"
+        return "failed"
     if obj.raised:  # whatever SciPy did with it, the evaluator's exception wins
         raise obj.raised[0]
     return reason

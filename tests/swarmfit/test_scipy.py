@@ -203,5 +203,5 @@ def test_an_unsuccessful_scipy_end_is_never_converged(monkeypatch, message, stop
 
     monkeypatch.setattr(scipy.optimize, "minimize", ends_badly)
     r = swarmfit.minimize(lambda X: (X**2).sum(1), [(-1, 1)] * 3, method="scipy:L-BFGS-B", seed=0)
-    assert (r.stop_reason, r.status, r.success) == (stop_reason, status, stop_reason != "failed")
+    assert (r.stop_reason, r.status, r.success) == (stop_reason, status, status == "converged")
     assert message in r.message
