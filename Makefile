@@ -4,14 +4,14 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup test test-lowest demo bench clean
+.PHONY: setup test test-lowest demo bench docs clean
 
 setup: $(STAMP)
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e ".[all,test,bench]"
+	$(PY) -m pip install --quiet -e ".[all,test,bench,docs]"
 	touch $(STAMP)
 
 # One BLAS thread per process: two pytest workers on two cores, and the same floating-point
@@ -41,6 +41,12 @@ demo: setup
 	@echo
 	OPENBLAS_NUM_THREADS=1 $(VENV)/bin/microcal demo -o demo-output/calibration $(DEMO_FLAGS)
 	@echo; echo "Reports:"; for f in $(DEMO_REPORTS); do echo "  $$f"; done
+
+# The documentation site: MkDocs + mkdocstrings from the numpydoc docstrings and docs/, every
+# warning an error (tools/docs_site.py); opens as build/site/index.html.
+docs: setup
+	$(PY) tools/docs_site.py
+	@echo "build/site/index.html"
 
 bench: setup
 	$(PY) benchmarks/run_all.py
