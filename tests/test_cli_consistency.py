@@ -106,7 +106,10 @@ IDS = [f"{prog} {path}" for prog, path, _ in REGISTERED]
 
 
 def _options(parser) -> set[str]:
-    return set(parser._option_string_actions)
+    """The options ``--help`` shows (not the hidden deprecated aliases and refused flags)."""
+    import argparse
+
+    return {s for a in parser._actions if a.help != argparse.SUPPRESS for s in a.option_strings}
 
 
 def _examples(parser) -> list[str]:

@@ -25,7 +25,7 @@ COMMAND_MODULES = ("focus", "colour", "match", "points", "distortion", "calibrat
 #: or auto, got '7'`` where :func:`microcal.focus.fit_focus` says ``order: ...``
 FLAGS = {"method": "--method", "order": "--order", "step": "--step", "likelihood": "--likelihood",
          "focus_steps": "--focus-steps", "roi": "--roi", "measure": "--measure", "interpolation": "--interpolation",
-         "window": "--window", "cycles": "--cycles", "channel": "--channel", "grid": "--grid", "overlap": "--overlap",
+         "window": "--window", "cycles": "--max-iter", "channel": "--channel", "grid": "--grid", "overlap": "--overlap",
          "encoding": "--encoding", "reference_encoding": "--reference-encoding", "outliers": "--outliers",
          "model": "--model", "pitch": "--pitch-px"}
 

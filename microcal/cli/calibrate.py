@@ -29,6 +29,7 @@ import time
 from pathlib import Path
 
 from swarmfit.cli.framework import declare_paths, examples, note
+from swarmfit.cli.vocabulary import SEED_DEFAULT, add_deprecated_alias, add_list_option, one_of
 from swarmfit.errors import UserInputError
 
 from ..choices import CAMERA_FIX, CAMERA_TARGETS
@@ -68,19 +69,22 @@ def register(subparsers) -> None:
                    help="pinhole (default: fx, fy, cx, cy, Brown-Conrady, a pose per view) or paper (the microscope "
                         "paper's 15-parameter model as microcal distortion fits it: one lens, a homography per view)")
     p.add_argument("--rational", action="store_true", help="fit the rational terms k4, k5, k6 too")
-    p.add_argument("--fix", nargs="+", default=[], choices=CAMERA_FIX, metavar="WHAT",
+    add_list_option(p, "--fix", item=one_of(CAMERA_FIX), default=[], metavar="WHAT",
                    help=f"hold at the start: {', '.join(CAMERA_FIX)}")
     p.add_argument("--trim-views", type=int, default=0, metavar="K", help="refit without the K worst views")
     p.add_argument("--export-opencv", default=None, metavar="FILE.yml", help="also write OpenCV's FileStorage YAML")
     p.add_argument("--posterior", action="store_true", help="emcee intervals for every intrinsic, seeded from the fit")
-    p.add_argument("--posterior-time", type=float, default=30.0, metavar="S", help="sampling seconds (default 30)")
+    p.add_argument("--max-time", type=float, default=30.0, metavar="SECONDS",
+                   help="posterior: sampling seconds (default 30)")
+    add_deprecated_alias(p, "--posterior-time", "--max-time")
     p.add_argument("-o", "--output", required=True, metavar="camera.json")
-    p.add_argument("--seed", type=int, default=None, help="seed of the --runs starts and the posterior (default 0)")
+    p.add_argument("--seed", type=int, default=SEED_DEFAULT,
+                   help="seed of the --runs starts and the posterior (default %(default)s)")
     add_runs_options(p, "repeated fits from seeded starts near Zhang's")
     p.add_argument("--json", action="store_true", help="print the camera.json object")
     p.add_argument("--save", default=None, metavar="DIR", help="save the result for the calibration report")
     p.set_defaults(func=run_calibrate)
-    declare_paths(p, inputs=["images"], files=["output", "export_opencv"], folders=["save"])
+    declare_paths(p, inputs=["images"], stdio={"output": ".json"}, files=["output", "export_opencv"], folders=["save"])
 
 
 def _parse_grid(text: str) -> tuple[int, int]:
@@ -104,8 +108,8 @@ def _check_args(args) -> tuple[int, int]:
         raise UserInputError(f"--square: expected a positive number, got {args.square}")
     if args.seed is not None and args.seed < 0:
         raise UserInputError(f"--seed: expected a non-negative integer, got {args.seed}")
-    if not (math.isfinite(args.posterior_time) and args.posterior_time > 0):
-        raise UserInputError(f"--posterior-time: expected a positive number of seconds, got {args.posterior_time}")
+    if not (math.isfinite(args.max_time) and args.max_time > 0):
+        raise UserInputError(f"--max-time: expected a positive number of seconds, got {args.max_time}")
     if args.trim_views < 0:
         raise UserInputError(f"--trim-views: expected a non-negative integer, got {args.trim_views}")
     if args.export_opencv is not None and Path(args.export_opencv).suffix.lower() not in (".yml", ".yaml"):
@@ -229,7 +233,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
         from ..calibration.posterior import camera_posterior
 
         post = camera_posterior(fit, [r.detection.object_points for r in used],
-                                [r.detection.image_points for r in used], seed=seed, max_time=args.posterior_time)
+                                [r.detection.image_points for r in used], seed=seed, max_time=args.max_time)
         extra["posterior"] = post.as_json()
         if not post.converged:
             note(args, f"posterior: {post.message}")

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from swarmfit.cli.framework import declare_paths, examples, note
+from swarmfit.cli.vocabulary import SEED_DEFAULT, refuse_options
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
 from swarmfit.io import check_writable, read_json, write_json_atomic
@@ -75,11 +76,12 @@ def register(subparsers) -> None:
                    help="posterior noise model (student-t: heavy tails, every patch kept)")
     p.add_argument("-o", "--output", default=None, metavar="CCM.json")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    p.add_argument("--seed", type=int, default=SEED_DEFAULT, help="seed (default %(default)s)")
     add_runs_options(p, "repeat with N derived seeds (pso; the closed forms give one answer)")
     p.add_argument("--save", default=None, metavar="DIR", help="save inputs, settings and results here")
     p.set_defaults(func=run_colour)
-    declare_paths(p, inputs=["measured", "reference"], files=["output"], folders=["save"])
+    declare_paths(p, inputs=["measured", "reference"], files=["output"], folders=["save"],
+                  stdio={"measured": ".csv", "reference": ".csv", "output": ".json"})
 
     q = subparsers.add_parser("colour-apply", help="apply a colour-correction matrix to an image",
                               description="Apply CCM.json (from microcal colour) to an RGB image in the "
@@ -90,8 +92,8 @@ def register(subparsers) -> None:
     q.add_argument("--ccm", required=True, metavar="CCM.json")
     q.add_argument("-o", "--output", required=True, metavar="OUT")
     q.add_argument("--json", action="store_true", help="print one JSON object")
-    q.add_argument("--seed", type=int, default=0, help="accepted for uniformity (nothing is random)")
-    q.add_argument("--runs", type=int, default=None, metavar="N", help="accepted for uniformity")
+    refuse_options(q, "--seed", "--runs", reason="nothing colour-apply does is random: it takes no seed and "
+                                                 "gives one answer (drop the option)")
     q.add_argument("--save", default=None, metavar="DIR", help="save inputs, settings and results here")
     q.set_defaults(func=run_colour_apply)
     declare_paths(q, inputs=["image", "ccm"], files=["output"], folders=["save"])

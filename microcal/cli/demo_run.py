@@ -258,7 +258,7 @@ def _commands(c: DemoCases, out: Path, seed: int) -> list[tuple[str, str, list]]
         ("match", "template matching: exact successive elimination", [
             "match", f["template"], f["image"], *runs, *seeds["match"], "--save", ours]),
         ("match_pso", "template matching: the paper's PSO", [
-            "match", f["template"], f["image"], "--method", "pso", "--cycles", str(s.match_cycles), *runs,
+            "match", f["template"], f["image"], "--method", "pso", "--max-iter", str(s.match_cycles), *runs,
             *seeds["match"], "--save", paper]),
         ("stitch", "stitching three tiles", ["stitch", *f["tiles"], "-o", models / "mosaic.png", "--save", ours]),
         ("register-points", "point registration: robust (deterministic)", [
@@ -268,7 +268,7 @@ def _commands(c: DemoCases, out: Path, seed: int) -> list[tuple[str, str, list]]
             *seeds["points"], "--save", paper]),
         ("distortion", "lens distortion from the dot-grid image: LM, posterior", [
             "distortion", f["grid"], "--grid", grid, "--pitch-px", f"{c.truth['pitch']:.6g}", *runs, *seeds["dist"],
-            "--posterior", "--posterior-time", "600", "-o", models / "distortion.json", "--save", ours]),
+            "--posterior", "--max-time", "600", "-o", models / "distortion.json", "--save", ours]),
         ("distortion_pso", "lens distortion from the dot-grid image: the paper's PSO", [
             "distortion", f["grid"], "--grid", grid, "--pitch-px", f"{c.truth['pitch']:.6g}", "--method", "pso",
             "--max-iter", str(s.distortion_cycles), *runs, *seeds["dist"], "-o", models / "distortion_pso.json",

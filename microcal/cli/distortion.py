@@ -35,9 +35,9 @@ REFERENCE.csv --size WxH|IMAGE) [--method M] [--runs N] [--seed S] [--posterior]
     ``raw_px``, ``corrected_px``, ``lo_px``/``hi_px`` (90 % interval, when the model has a
     posterior) and ``corrected_mm`` with a scale.
 
-Every command takes ``--json``, ``--seed``, ``--runs N`` and ``--save DIR`` (``undistort``
-and ``measure`` are deterministic: ``--seed`` and ``--runs`` are accepted for uniformity
-and do not change the numbers). Bad input is one line on stderr, exit code 2, nothing written.
+Every command takes ``--json`` and ``--save DIR``; ``distortion`` takes ``--seed`` (default 0)
+and ``--runs N``; ``undistort`` and ``measure``, deterministic, refuse them (exit code 2).
+Bad input is one line on stderr, exit code 2, nothing written.
 """
 from __future__ import annotations
 
@@ -49,6 +49,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from swarmfit.cli.framework import declare_paths, examples
+from swarmfit.cli.vocabulary import SEED_DEFAULT, add_deprecated_alias, refuse_options
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
 from swarmfit.io import check_writable, write_json_atomic
@@ -61,12 +62,12 @@ if TYPE_CHECKING:  # annotations only
 
 
 def _common(p: argparse.ArgumentParser, seeded: bool = True) -> None:
-    p.add_argument("--seed", type=int, default=None,
-                   help="seed (default 0)" if seeded else "accepted for uniformity (deterministic)")
     if seeded:
+        p.add_argument("--seed", type=int, default=SEED_DEFAULT, help="seed (default %(default)s)")
         add_runs_options(p, "repeated seeded runs (Tables 11, 12 and 14)")
     else:
-        p.add_argument("--runs", type=int, default=None, metavar="N", help="accepted (deterministic)")
+        refuse_options(p, "--seed", "--runs", reason=f"nothing {p.prog.split()[-1]} does is random: it takes "
+                                                     "no seed and gives one answer (drop the option)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--save", default=None, metavar="DIR", help="save the result for the calibration report")
 
@@ -104,11 +105,14 @@ def register(subparsers) -> None:
     p.add_argument("--method", default="lm", choices=DISTORTION_METHODS, help="fit (default lm)")
     p.add_argument("--max-iter", type=int, default=None, help="PSO cycles (default Table 9's 25000)")
     p.add_argument("--posterior", action="store_true", help="emcee posterior for intervals")
-    p.add_argument("--posterior-time", type=float, default=30.0, help="sampling seconds (default 30)")
+    p.add_argument("--max-time", type=float, default=30.0, metavar="SECONDS",
+                   help="posterior: sampling seconds (default 30)")
+    add_deprecated_alias(p, "--posterior-time", "--max-time")
     p.add_argument("-o", "--output", required=True, metavar="MODEL.json")
     _common(p)
     p.set_defaults(func=run_distortion)
-    declare_paths(p, inputs=["image", "points", "reference"], files=["output"], folders=["save"])
+    declare_paths(p, inputs=["image", "points", "reference"], files=["output"], folders=["save"],
+                  stdio={"points": ".csv", "reference": ".csv", "output": ".json"})
 
     u = subparsers.add_parser("undistort", help="correct an image or points with a distortion model",
                               description="Correct an image (resampled) or points (CSV x, y; with 90% "
@@ -136,7 +140,7 @@ def register(subparsers) -> None:
     m.add_argument("--mm-per-px", type=float, default=None, metavar="S")
     _common(m, seeded=False)
     m.set_defaults(func=run_measure)
-    declare_paths(m, inputs=["ruler", "model"], folders=["save"])
+    declare_paths(m, inputs=["ruler", "model"], folders=["save"], stdio={"ruler": ".csv"})
 
 
 def _parse_pair(text: str, option: str) -> tuple[int, int]:
@@ -147,10 +151,11 @@ def _parse_pair(text: str, option: str) -> tuple[int, int]:
 
 
 def _check_common(args) -> None:
-    if args.seed is not None and args.seed < 0:
-        raise UserInputError(f"--seed: expected a non-negative integer, got {args.seed}")
-    if args.runs is not None and args.runs < 1:
-        raise UserInputError(f"--runs: expected a positive integer, got {args.runs}")
+    seed, runs = getattr(args, "seed", None), getattr(args, "runs", None)
+    if seed is not None and seed < 0:
+        raise UserInputError(f"--seed: expected a non-negative integer, got {seed}")
+    if runs is not None and runs < 1:
+        raise UserInputError(f"--runs: expected a positive integer, got {runs}")
     if args.save is not None and Path(args.save).exists() and not Path(args.save).is_dir():
         raise UserInputError(f"{args.save}: --save expects a folder, found a file")
 
@@ -303,7 +308,7 @@ def _posterior_summary(det, ref, size, fit, args, seed) -> tuple[dict, np.ndarra
     from ..distortion.model import apply_model
     from ..distortion.posterior import distortion_posterior
 
-    draws, post = distortion_posterior(det, ref, size, fit, seed=seed, max_time=args.posterior_time)
+    draws, post = distortion_posterior(det, ref, size, fit, seed=seed, max_time=args.max_time)
     corr = apply_model(draws, det, size)                                      # (n, m, 2)
     lo, hi = np.percentile(corr, [5, 95], axis=0)
     half = np.hypot(*((hi - lo) / 2).T)

@@ -19,8 +19,8 @@
 ``microcal height CAL.json --focus-steps N [--json]``
     The height of an object from its focus position, with its 90 % interval.
 
-Every command takes ``--seed`` and ``--runs`` (accepted for uniformity where nothing is
-random), ``--json`` and ``--save DIR`` (:mod:`microcal.results`).
+Every command takes ``--json`` and ``--save DIR`` (:mod:`microcal.results`); ``focus-fit`` takes
+``--seed`` (default 0) and ``--runs``; the others, deterministic, refuse them (exit code 2).
 """
 from __future__ import annotations
 
@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from swarmfit.cli.framework import declare_paths, examples
+from swarmfit.cli.vocabulary import SEED_DEFAULT, refuse_options, shown_path
 from swarmfit.errors import UserInputError
 from swarmfit.io import atomic_path, check_writable, read_json
 from swarmfit.outputs import check_apart
@@ -46,14 +47,14 @@ __all__ = ["register", "run_focus_stack", "run_focus_map", "run_focus_fit", "run
 LOOKUP_HEADER = "height_mm,focus_steps"
 
 
-def _common(p, runs: str = "uniform") -> None:
+def _common(p, runs: str = "deterministic") -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     if runs == "runner":
+        p.add_argument("--seed", type=int, default=SEED_DEFAULT, help="seed (default %(default)s)")
         add_runs_options(p, "repeat the fit with N derived seeds and report every run")
     else:
-        p.add_argument("--runs", type=int, default=None, metavar="N",
-                       help="accepted for uniformity (nothing is random here)")
+        refuse_options(p, "--seed", "--runs", reason=f"nothing {p.prog.split()[-1]} does is random: it takes "
+                                                     "no seed and gives one answer (drop the option)")
     p.add_argument("--save", default=None, metavar="DIR", help="save inputs, settings and results here")
 
 
@@ -103,7 +104,7 @@ def register(subparsers) -> None:
     q.add_argument("-o", "--output", required=True, metavar="CAL.json")
     _common(q, runs="runner")
     q.set_defaults(func=run_focus_fit)
-    declare_paths(q, inputs=["table"], files=["output"], folders=["save"])
+    declare_paths(q, inputs=["table"], files=["output"], folders=["save"], stdio={"table": ".csv", "output": ".json"})
 
     _register_focus_map(subparsers)
 
@@ -116,7 +117,7 @@ def register(subparsers) -> None:
     r.add_argument("--focus-steps", type=float, required=True, metavar="N")
     _common(r)
     r.set_defaults(func=run_height)
-    declare_paths(r, inputs=["calibration"], folders=["save"])
+    declare_paths(r, inputs=["calibration"], folders=["save"], stdio={"calibration": ".json"})
 
 
 def _register_focus_map(subparsers) -> None:
@@ -156,7 +157,7 @@ def _save(args, task, result, inputs, settings, tables=None, artefacts=None) -> 
     from ..results import save_task
 
     if args.save:
-        save_task(args.save, task, result=result, inputs=inputs, settings=settings, seed=args.seed,
+        save_task(args.save, task, result=result, inputs=inputs, settings=settings, seed=getattr(args, "seed", None),
                   tables=tables, artefacts=artefacts, command=args.command_line)
 
 
@@ -176,7 +177,7 @@ def run_focus_stack(args) -> int:
     """
     from ..focus import stack as focus_mod  # lazy: numpy, pandas and scipy only when a command runs; --help stays fast
 
-    _check_runs(args.runs)
+    _check_runs(getattr(args, "runs", None))
     roi = focus_mod.parse_roi(args.roi)
     if args.save:
         check_writable(Path(args.save))
@@ -274,7 +275,7 @@ def run_focus_map(args) -> int:
 
     from ..focus import map as focus_map_mod  # lazy: numpy and scipy only when a command runs
 
-    _check_runs(args.runs)
+    _check_runs(getattr(args, "runs", None))
     _check_focus_map_options(args)
     out_dir = Path(args.output)
     check_writable(out_dir, folder=True)
@@ -378,7 +379,7 @@ def run_focus_fit(args) -> int:
     from ..focus import fit as focuscal
     from ..focus import lookup as focuslookup
 
-    _check_runs(args.runs)
+    _check_runs(getattr(args, "runs", None))
     output = Path(args.output)
     lookup_path = _lookup_path(output)
     check_writable(output, folder=False)
@@ -412,14 +413,16 @@ def run_focus_fit(args) -> int:
                      "tau_max": float(np.max(post.tau))}
     lookup = focuslookup.lookup_table(fit, args.step, bands=bands, grid=grid)
     out = fit.to_json()
-    out["lookup"] = str(lookup_path)
+    to_stdout = shown_path(args, output) == "-"          # -o -: the calibration alone, no lookup file
+    out["lookup"] = None if to_stdout else str(lookup_path)
     out["band_source"] = "posterior" if args.posterior else "analytic"
     if post_info:
         out["posterior"] = post_info
     if runs is not None:
         out["runs"] = runs
     with atomic_path(lookup_path) as tmp_lookup, atomic_path(output) as tmp_out:   # both files or neither
-        lookup.to_csv(tmp_lookup, index=False, float_format="%.6f")
+        if not to_stdout:
+            lookup.to_csv(tmp_lookup, index=False, float_format="%.6f")
         tmp_out.write_text(json.dumps(out, indent=2, allow_nan=False) + "\n")
     settings = {"order": args.order, "method": args.method, "loss": args.loss, "step": args.step,
                 "posterior": bool(args.posterior), "likelihood": args.likelihood, "runs": args.runs}
@@ -430,7 +433,8 @@ def run_focus_fit(args) -> int:
         print(json.dumps(out))
     else:
         print(f"{args.table}: order {fit.order} {fit.method}, rms {fit.rms_residual:.3f} steps, max "
-              f"{fit.max_residual:.3f}, outliers (rows) {fit.outliers or 'none'}; wrote {output} and {lookup_path}")
+              f"{fit.max_residual:.3f}, outliers (rows) {fit.outliers or 'none'}; "
+              + ("wrote the calibration on stdout" if to_stdout else f"wrote {output} and {lookup_path}"))
         for row in fit.order_selection:
             mark = " <- chosen" if row["order"] == fit.order else ""
             print(f"  order {row['order']}: CV RMSE {row['cv_rmse']:.4f} steps, AIC {row['aic']:.1f}, "
@@ -497,7 +501,7 @@ def run_height(args) -> int:
     )
     from ..results import save_task
 
-    _check_runs(args.runs)
+    _check_runs(getattr(args, "runs", None))
     cal_path = Path(args.calibration)
     cal = read_json(cal_path, "calibration")
     if not isinstance(cal, dict):

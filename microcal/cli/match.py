@@ -1,6 +1,6 @@
 """``microcal match`` and ``microcal stitch`` (microscope paper, section 4).
 
-``microcal match TEMPLATE IMAGE [--method M] [--channel C] [--seed S] [--runs N] [--cycles K] [--json] [--save DIR]``
+``microcal match TEMPLATE IMAGE [--method M] [--channel C] [--seed S] [--runs N] [--max-iter K] [--json] [--save DIR]``
     Where the template lies in the image (:func:`microcal.matching.match_template`). JSON
     keys ``x``, ``y`` (top-left of the template in the image, whole pixels), ``position``
     (``[x, y]`` sub-pixel) and ``position_se`` (their standard errors, or null), ``loss``,
@@ -29,12 +29,13 @@ from pathlib import Path
 
 from swarmfit.cli.execution_options import add_execution_options
 from swarmfit.cli.framework import declare_paths, examples, note
+from swarmfit.cli.vocabulary import SEED_DEFAULT, add_deprecated_alias
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
 from swarmfit.io import check_writable
 
 from ..choices import IMAGE_CHANNELS, MATCH_DEFAULT_METHOD, MATCH_METHODS
-from .runs import run_options, saved_seed
+from .runs import run_options
 
 _STOCHASTIC = ("pso", "pso-ramp", "dpso")
 
@@ -53,18 +54,20 @@ def register(subparsers) -> None:
                     "absolute difference of the chosen HSV channel(s) or grey level (or maximising "
                     "the normalised cross-correlation with --method ncc).",
         epilog=examples("microcal match template.png image.png",
-                        "microcal match template.png image.png --method pso --cycles 300 --runs 3 --seed 1 --json"))
+                        "microcal match template.png image.png --method pso --max-iter 300 --runs 3 --seed 1 --json"))
     p.add_argument("template", metavar="TEMPLATE")
     p.add_argument("image", metavar="IMAGE")
     p.add_argument("--method", default=MATCH_DEFAULT_METHOD, choices=MATCH_METHODS,
                    help=f"search (default {MATCH_DEFAULT_METHOD}: exact SAD minimum by successive elimination)")
     p.add_argument("--channel", default="value", choices=IMAGE_CHANNELS,
                    help="what the loss compares (default value, the paper's lightness)")
-    p.add_argument("--seed", type=int, default=None, help="seed of the swarm searches (default: drawn, reported)")
+    p.add_argument("--seed", type=int, default=SEED_DEFAULT, help="seed of the swarm searches (default %(default)s)")
     p.add_argument("--runs", type=int, default=1,
                    help="repeated seeded runs (default 1), sent to --executor; with --save DIR each finished run "
                         "is kept in DIR/match.runs at once, and the same command resumes an interrupted run")
-    p.add_argument("--cycles", type=int, default=None, help="swarm cycles (default 5000, the paper's I_max)")
+    p.add_argument("--max-iter", dest="cycles", type=int, default=None, metavar="N",
+                   help="swarm cycles (default 5000, the paper's I_max)")
+    add_deprecated_alias(p, "--cycles", "--max-iter")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--save", metavar="DIR", default=None, help="save inputs, settings and runs for the report")
     add_execution_options(p)
@@ -146,8 +149,7 @@ def run_match(args: argparse.Namespace) -> int:
     check_save_dir(args.save)
     template, image = _read_pair(args.template, args.image, args.channel)
     stochastic = args.method in _STOCHASTIC
-    resumed = saved_seed(args.save, "match") if args.seed is None and stochastic and args.runs > 1 else None
-    seed, _ = make_rng(args.seed if resumed is None else resumed) if stochastic else (args.seed, None)
+    seed, _ = make_rng(args.seed) if stochastic else (args.seed, None)
     if args.runs == 1:
         results = [match_stacks(template, image, args.method, seed=seed, channel=args.channel, cycles=args.cycles)]
     else:

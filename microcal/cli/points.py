@@ -14,6 +14,7 @@ import argparse
 import json
 
 from swarmfit.cli.framework import declare_paths, examples
+from swarmfit.cli.vocabulary import SEED_DEFAULT
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
 
@@ -41,12 +42,12 @@ def register(subparsers) -> None:
     p.add_argument("--max-angle", type=float, default=None, metavar="DEG",
                    help="rotation range searched (default 180 robust, 20 PSO)")
     p.add_argument("--max-iter", type=int, default=None, help="PSO iterations (default the paper's 1000)")
-    p.add_argument("--seed", type=int, default=None, help="seed of the PSO methods (default 0)")
+    p.add_argument("--seed", type=int, default=SEED_DEFAULT, help="seed of the PSO methods (default %(default)s)")
     add_runs_options(p, "repeated seeded runs (the PSO methods; robust and icp give one answer)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--save", default=None, metavar="DIR", help="save the result for the calibration report")
     p.set_defaults(func=run_register)
-    declare_paths(p, inputs=["a", "b"], folders=["save"])
+    declare_paths(p, inputs=["a", "b"], folders=["save"], stdio={"a": ".csv", "b": ".csv"})
 
 
 def run_register(args: argparse.Namespace) -> int:

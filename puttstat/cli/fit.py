@@ -15,7 +15,7 @@
     then depend on the machine's speed).
 
 ``puttstat compare-optimisers CLOUD.csv... [--methods LIST] [--runs N] [--target 0.75] [--max-time S]
-[--budget N] [--no-fair] [-o DIR] [--executor E] [--scheduler ADDRESS] [--workers N] [--force] [--json]``
+[--max-evals N] [--no-fair] [-o DIR] [--executor E] [--scheduler ADDRESS] [--workers N] [--force] [--json]``
     The golf paper's Table 1 with repeated seeded runs under its stop rule, and the fair
     comparison (no target, equal budget and time limit) as a second table
     (:func:`puttstat.optimiser_comparison.compare_optimisers`); ``--json`` has both. ``-o DIR`` saves
@@ -34,6 +34,7 @@ import math
 
 from swarmfit.cli.execution_options import add_execution_options, execution_from_args
 from swarmfit.cli.framework import declare_paths, examples, note
+from swarmfit.cli.vocabulary import SEED_DEFAULT, add_deprecated_alias, add_list_option, shown_path
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
 from swarmfit.optimisers import resolve
@@ -57,7 +58,7 @@ def register(subparsers) -> None:
     p.add_argument("clouds", nargs="+", metavar="CLOUD.csv")
     p.add_argument("--method", default="varpro", help="swarmfit method (default varpro)")
     p.add_argument("--components", type=int, default=3, metavar="K", help="sinusoids, 1..4 (default 3)")
-    p.add_argument("--seed", type=int, default=None, help="seed (default: drawn and reported)")
+    p.add_argument("--seed", type=int, default=SEED_DEFAULT, help="seed (default %(default)s)")
     p.add_argument("--fps", type=float, default=None,
                    help="frame rate of clouds without a '# fps:' line (default 210); a cloud's own must "
                         "agree with it; the frequency bounds scale with it")
@@ -76,7 +77,7 @@ def register(subparsers) -> None:
                         "time limit; with one, seeded results depend on the machine's speed)")
     p.add_argument("--json", action="store_true", help="one JSON object per input per line")
     p.set_defaults(func=run_fit)
-    declare_paths(p, inputs=["clouds"])
+    declare_paths(p, inputs=["clouds"], stdio={"clouds": ".csv"})
 
     q = subparsers.add_parser(
         "compare-optimisers", help="compare optimisers on stroke fits (the golf paper's Table 1)",
@@ -87,23 +88,25 @@ def register(subparsers) -> None:
                     "and time limit for every method: median and spread of the final MSE, success "
                     "against the best optimum any run found, evaluations and time to it).",
         epilog=examples("puttstat compare-optimisers stroke.csv --methods pso,varpro --runs 3 --max-time 2 "
-                        "--budget 2000 --seed 1",
+                        "--max-evals 2000 --seed 1",
                         "puttstat compare-optimisers stroke.csv --runs 10 --json > model/compare_optimisers.json",
-                        "puttstat compare-optimisers stroke.csv --methods pso,varpro --runs 2 --budget 2000 -o cmp"))
+                        "puttstat compare-optimisers stroke.csv --methods pso varpro --runs 2 --max-evals 2000 -o cmp"))
     q.add_argument("clouds", nargs="+", metavar="CLOUD.csv")
-    q.add_argument("-o", "--save", "--output", dest="save", metavar="DIR", default=None,
+    q.add_argument("-o", "--output", dest="save", metavar="DIR", default=None,
                    help="folder for the result (DIR/compare_optimisers.json, as --json prints; a study's "
                         "MODEL_DIR for puttstat report) and every run as it finishes "
                         "(DIR/compare_optimisers.runs/): the same command after an interruption resumes")
-    q.add_argument("--methods", default=None,
-                   help="comma-separated labels or method names (default: all; labels: "
+    add_list_option(q, "--methods", default=None, metavar="METHOD",
+                    help="labels or method names, spaces or commas between them (default: all; labels: "
                         "gradient, pattern, nelder-mead, pso, dpso, mlsl-lbfgs, crs2, cma, "
                         "lsq-multistart, varpro)")
     q.add_argument("--runs", type=int, default=3, help="runs per method and stroke (default 3)")
     q.add_argument("--target", default="0.75", help="stop at this MSE, or 'none' (default 0.75)")
     q.add_argument("--max-time", type=float, default=10.0, help="seconds per run, both tables (default 10)")
-    q.add_argument("--budget", type=int, default=20_000,
+    q.add_argument("--max-evals", type=int, default=20_000,
                    help="evaluations per run in the fair comparison, every method (default 20000)")
+    add_deprecated_alias(q, "--budget", "--max-evals")
+    add_deprecated_alias(q, "--save", "--output")
     q.add_argument("--no-fair", action="store_true", help="only the paper's stop rule")
     add_start_option(q)
     q.add_argument("--seed", type=int, default=0, help="study seed (default 0)")
@@ -174,16 +177,16 @@ def run_fit(args: argparse.Namespace) -> int:
                          start=args.start)
         if cloud.fps_note:                     # after the fit: a refused cloud's error stays one line
             note(args, cloud.fps_note, prog="puttstat")
-        fit.file = str(path)
+        fit.file = shown_path(args, path)
         out = fit.to_json_dict()
         if post is not None:
-            out.update(post(fit, seed=args.seed if args.seed is not None else fit.seed,
+            out.update(post(fit, seed=args.seed,
                             prior_bounds=args.prior_support, max_steps=args.max_steps,
                             max_time=args.max_time))
         if args.json:
             print(json.dumps(out, allow_nan=False), flush=True)
             continue
-        print(f"{path}: {len(cloud)} points, method {fit.method}, seed {fit.seed}, "
+        print(f"{fit.file}: {len(cloud)} points, method {fit.method}, seed {fit.seed}, "
               f"MSE {fit.mse:.4f}, {fit.nfev} evaluations, {fit.time_s * 1000:.1f} ms")
         for line in fit.notes():
             print(f"  note: {line}")
@@ -234,8 +237,8 @@ def _check_compare_arguments(args) -> None:
         raise UserInputError(f"--runs: expected a positive integer, got {args.runs}")
     if not (math.isfinite(args.max_time) and args.max_time > 0):
         raise UserInputError(f"--max-time: expected a positive number of seconds, got {args.max_time}")
-    if args.budget < 1:
-        raise UserInputError(f"--budget: expected a positive number of evaluations, got {args.budget}")
+    if args.max_evals < 1:
+        raise UserInputError(f"--max-evals: expected a positive number of evaluations, got {args.max_evals}")
 
 
 def run_compare(args: argparse.Namespace) -> int:
@@ -259,7 +262,7 @@ def run_compare(args: argparse.Namespace) -> int:
     target = _compare_target(args.target)
     execution = execution_from_args(args)
     res = compare_optimisers(args.clouds, methods=args.methods, runs=args.runs, target=target,
-                             max_time=args.max_time, max_evals=args.budget, fair=not args.no_fair,
+                             max_time=args.max_time, max_evals=args.max_evals, fair=not args.no_fair,
                              seed=args.seed, start=args.start, execution=execution, save=args.save)
     if args.json:
         print(json.dumps(res.to_json_dict(), allow_nan=False))

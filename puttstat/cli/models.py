@@ -15,6 +15,7 @@ import json
 import math
 
 from swarmfit.cli.framework import declare_paths, examples, note
+from swarmfit.cli.vocabulary import SEED_DEFAULT, shown_path
 from swarmfit.errors import UserInputError
 
 from .fit import add_start_option
@@ -38,7 +39,8 @@ def register(subparsers) -> None:
     p.add_argument("cloud", metavar="CLOUD.csv", help="point cloud (columns frame, x_cm)")
     p.add_argument("--max-components", type=int, default=4, metavar="K",
                    help="largest number of sinusoids, 1..4 (default 4)")
-    p.add_argument("--seed", type=int, default=None, help="seed of the fits and posteriors (default: drawn, reported)")
+    p.add_argument("--seed", type=int, default=SEED_DEFAULT,
+                   help="seed of the fits and posteriors (default %(default)s)")
     p.add_argument("--method", default="varpro", help="fit method (default varpro)")
     p.add_argument("--criterion", default="loo", choices=("loo", "bic", "aicc"),
                    help="how the best K is chosen (default loo; bic/aicc skip the posteriors)")
@@ -51,7 +53,7 @@ def register(subparsers) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     add_start_option(p)
     p.set_defaults(func=run)
-    declare_paths(p, inputs=["cloud"])
+    declare_paths(p, inputs=["cloud"], stdio={"cloud": ".csv"})
 
 
 def _fmt(v, spec: str) -> str:
@@ -90,11 +92,11 @@ def run(args: argparse.Namespace) -> int:
     if cloud.fps_note:                         # after the fits: a refused cloud's error stays one line
         note(args, cloud.fps_note, prog="puttstat")
     out = res.to_json_dict()
-    out["file"] = str(args.cloud)
+    out["file"] = shown_path(args, args.cloud)
     if args.json:
         print(json.dumps(out, allow_nan=False))
         return 0
-    print(f"{args.cloud}: {len(cloud)} points, seed {out['seed']}")
+    print(f"{out['file']}: {len(cloud)} points, seed {out['seed']}")
     print(f"{'K':>2} {'MSE':>8} {'loglik':>9} {'AIC':>9} {'AICc':>9} {'BIC':>9} {'elpd_loo':>9} {'weight':>7}")
     for r in out["models"]:
         mark = "  <- best" if r["components"] == out["best"] else ""

@@ -22,20 +22,19 @@ from ..io import write_files_atomic
 from ..runner import Checkpoint
 from .execution_options import add_execution_options, execution_from_args
 from .framework import declare_paths, examples, is_quiet, positive_int
+from .vocabulary import add_deprecated_alias, add_list_option
 
 
-def _int_list(text: str) -> list[int]:
-    """``"1-3,8"`` -> ``[1, 2, 3, 8]``."""
-    out: list[int] = []
+def _int_range(text: str) -> list[int]:
+    """One item of an integer list: ``"8"`` -> ``[8]``, ``"1-3"`` -> ``[1, 2, 3]``."""
+    lo, sep, hi = text.strip().partition("-")
     try:
-        for part in text.split(","):
-            lo, sep, hi = part.strip().partition("-")
-            out.extend(range(int(lo), int(hi) + 1) if sep else [int(lo)])
+        values = list(range(int(lo), int(hi) + 1)) if sep else [int(lo)]
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected integers like 1-24 or 1,2,8, got {text!r}") from None
-    if not out:
-        raise argparse.ArgumentTypeError(f"empty list {text!r}")
-    return out
+    if not values:
+        raise argparse.ArgumentTypeError(f"empty range {text!r}")
+    return values
 
 
 def register(sub) -> None:
@@ -71,7 +70,7 @@ def register(sub) -> None:
     r.add_argument("--max-evals", type=positive_int, default=None,
                    help="evaluations per run (default max(3e5, iterations x particles))")
     r.add_argument("--dim", type=positive_int, default=30, help="dimension (default %(default)s)")
-    r.add_argument("--methods", nargs="+", default=None, metavar="METHOD",
+    add_list_option(r, "--methods", default=None, metavar="METHOD",
                    help="methods to run (default: pso dpso clpso, CMA-ES, nlopt:GN_CRS2_LM as installed)")
     add_execution_options(r, default_executor="processes")
     r.add_argument("--seed", type=int, default=0, help="study seed (default %(default)s)")
@@ -86,15 +85,18 @@ def register(sub) -> None:
                                     "hits, the runtime ECDFs and their figure.",
                         epilog=examples("swarmfit bench coco --methods pso cma -o bench-output",
                                         "swarmfit bench coco --methods pso random --functions 1,8 --dims 2 "
-                                        "--instances 1 --budget 50 --executor serial -o bench-quick --json"))
+                                        "--instances 1 --max-evals-per-dim 50 --executor serial -o bench-quick --json"))
     c.add_argument("-o", "--output", default="bench-output", metavar="DIR",
                    help="folder for coco_hits.csv, coco_ecdf.csv, coco_ecdf.png (default %(default)s)")
-    c.add_argument("--methods", nargs="+", required=True, metavar="METHOD")
-    c.add_argument("--functions", type=_int_list, default=list(range(1, 25)), metavar="LIST",
-                   help="BBOB functions, e.g. 1-24 or 1,2,8 (default 1-24)")
-    c.add_argument("--dims", type=_int_list, default=[2, 5], metavar="LIST", help="dimensions (default 2,5)")
-    c.add_argument("--instances", type=_int_list, default=[1, 2, 3], metavar="LIST", help="instances (default 1-3)")
-    c.add_argument("--budget", type=positive_int, default=1000, help="evaluations per dimension (default 1000)")
+    add_list_option(c, "--methods", required=True, metavar="METHOD", help="swarmfit methods (swarmfit methods)")
+    add_list_option(c, "--functions", item=_int_range, default=list(range(1, 25)), metavar="N",
+                    help="BBOB functions, e.g. 1-24, 1,2,8 or 1 2 8 (default 1-24)")
+    add_list_option(c, "--dims", item=_int_range, default=[2, 5], metavar="D", help="dimensions (default 2,5)")
+    add_list_option(c, "--instances", item=_int_range, default=[1, 2, 3], metavar="N",
+                    help="instances (default 1-3)")
+    c.add_argument("--max-evals-per-dim", type=positive_int, default=1000, metavar="N",
+                   help="evaluations per run and dimension: a run in dimension D stops after N x D (default 1000)")
+    add_deprecated_alias(c, "--budget", "--max-evals-per-dim")
     c.add_argument("--runs", type=positive_int, default=1, help="runs per problem (default 1)")
     c.add_argument("--executor", default="processes")
     c.add_argument("--workers", type=positive_int, default=None)
@@ -141,7 +143,7 @@ def _run_coco(args) -> int:
 
     gr.check_output_dir(args.output)
     result = coco.run_coco(args.methods, functions=args.functions, dimensions=args.dims,
-                           instances=args.instances, budget_multiplier=args.budget, runs=args.runs,
+                           instances=args.instances, budget_multiplier=args.max_evals_per_dim, runs=args.runs,
                            seed=args.seed, execution=execution_for(args.executor, workers=args.workers))
     paths = write_files_atomic(args.output, {
         "coco_hits.csv": lambda p: result.hits.to_csv(p, index=False),
@@ -152,7 +154,7 @@ def _run_coco(args) -> int:
         print(json.dumps({"final_fraction": json.loads(result.final_fraction().to_json(orient="records")),
                           "output": [str(p) for p in paths]}))
         return 0
-    print(f"BBOB functions {args.functions}, instances {args.instances}, budget {args.budget} x dimension; "
+    print(f"BBOB functions {args.functions}, instances {args.instances}, budget {args.max_evals_per_dim} x dimension; "
           f"fraction of (function, instance, run, target) tuples reached:")
     print(result.final_fraction().to_string(index=False))
     print("wrote " + ", ".join(str(p) for p in paths))
@@ -175,9 +177,9 @@ def _register_run(bsub) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter)
     q.add_argument("-o", "--output", required=True, metavar="DIR",
                    help="folder for the saved runs (the checkpoint), runs.csv and summary.csv")
-    q.add_argument("--methods", nargs="+", required=True, metavar="METHOD", help="swarmfit methods (swarmfit methods)")
+    add_list_option(q, "--methods", required=True, metavar="METHOD", help="swarmfit methods (swarmfit methods)")
     # the names of swarmfit.benchmarks.FUNCTIONS, which imports numpy (tests/swarmfit/test_startup.py compares)
-    q.add_argument("--problems", nargs="+", required=True, metavar="NAME-DIM",
+    add_list_option(q, "--problems", required=True, metavar="NAME-DIM",
                    help="functions and dimensions, e.g. rastrigin-10 (rastrigin, sphere, rosenbrock, ackley, griewank)")
     q.add_argument("--runs", type=positive_int, default=10, help="runs per method and problem (default %(default)s)")
     q.add_argument("--max-evals", type=positive_int, default=10_000,

@@ -21,7 +21,11 @@ those modules. Every tool then behaves the same way:
   ``puttstat attribute``; ``--help`` imports them all, which stays cheap because a command
   module imports the library (numpy, pandas, scipy) only inside the function that runs it
   (``tests/swarmfit/test_startup.py``), and ``PROG --version`` imports none;
-- a listed module that does not exist (yet) is skipped.
+- a listed module that does not exist (yet) is skipped;
+- one vocabulary (:mod:`swarmfit.cli.vocabulary`): a deprecated option name warns once on stderr
+  (``PROG: warning: --old is deprecated: use --new``), ``-`` is stdin or stdout where a command
+  declares it (``declare_paths(stdio=...)``) and refused elsewhere, and ``PROG --print-completion
+  bash|zsh`` prints a completion script.
 
 Examples
 --------
@@ -40,10 +44,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Mapping, NoReturn, Sequence
 
+from ..errors import UserInputError
 from ..io import check_writable
 from ..outputs import check_apart, claim_folder
 from ..signals import stop_signals_as_interrupt
 from .run import report_internal_error, report_interrupt, run_cli
+from .vocabulary import STDIO, add_completion_option, deprecated_flags, stdio_files
 
 __all__ = ["Parser", "CommandLine", "EXECUTION_FLAGS", "positive_int",
            "examples", "add_verbosity_options", "note", "detail",
@@ -319,21 +325,34 @@ class PathRoles:
         Argument names holding output folders.
     either : tuple of str
         Argument names holding an output that is a file or a folder, depending on other options.
+    stdio : tuple of (str, str)
+        Argument names (of ``inputs`` or ``files``) where ``-`` means stdin or stdout, each with
+        the suffix of its file format (``("output", ".json")``).
+    labels : tuple of (str, str)
+        Argument name -> how an error names it (its flag, or its metavar for a positional).
     """
 
     inputs: tuple[str, ...] = ()
     files: tuple[str, ...] = ()
     folders: tuple[str, ...] = ()
     either: tuple[str, ...] = ()
+    stdio: tuple[tuple[str, str], ...] = ()
+    labels: tuple[tuple[str, str], ...] = ()
+
+    def label(self, name: str) -> str:
+        """How an error names the argument ``name`` (its flag, else the name)."""
+        return dict(self.labels).get(name, name)
 
 
 def declare_paths(parser: argparse.ArgumentParser, *, inputs: Sequence[str] = (), files: Sequence[str] = (),
-                  folders: Sequence[str] = (), either: Sequence[str] = ()) -> PathRoles:
+                  folders: Sequence[str] = (), either: Sequence[str] = (),
+                  stdio: Mapping[str, str] | None = None) -> PathRoles:
     """Tell the framework which arguments of a command are inputs and outputs.
 
     Before the command runs, :func:`guard_paths` refuses an output equal to an input, inside an
     input folder or containing an input, an output file name ending with ``/``, and an existing
-    output folder holding files this toolkit did not write (unless ``--force``).
+    output folder holding files this toolkit did not write (unless ``--force``), and ``-`` for an
+    argument not in ``stdio``.
 
     Parameters
     ----------
@@ -342,6 +361,9 @@ def declare_paths(parser: argparse.ArgumentParser, *, inputs: Sequence[str] = ()
     inputs, files, folders, either : sequence of str
         Argument names (``dest``) of the inputs, the output files, the output folders and the
         outputs that are a file or a folder.
+    stdio : Mapping[str, str], optional
+        The inputs and output files where ``-`` means stdin or stdout, each with the suffix its
+        format needs (``{"output": ".json"}``): :func:`swarmfit.cli.vocabulary.stdio_files`.
 
     Returns
     -------
@@ -355,7 +377,17 @@ def declare_paths(parser: argparse.ArgumentParser, *, inputs: Sequence[str] = ()
     >>> declare_paths(p, inputs=["data"], folders=["output"]).folders
     ('output',)
     """
-    roles = PathRoles(tuple(inputs), tuple(files), tuple(folders), tuple(either))
+    stdio = dict(stdio or {})
+    if set(stdio) - set(inputs) - set(files):
+        raise ValueError(f"stdio names {sorted(set(stdio) - set(inputs) - set(files))}: not an input or output file")
+    labels = {a.dest: a.option_strings[-1] if a.option_strings else a.metavar if isinstance(a.metavar, str)
+              else a.dest for a in parser._actions}
+    for action in parser._actions:         # --help says where '-' is stdin or stdout
+        if action.dest in stdio and action.help != argparse.SUPPRESS:
+            where = "stdin" if action.dest in inputs else "stdout"
+            action.help = f"{action.help}; - for {where}" if action.help else f"- for {where}"
+    roles = PathRoles(tuple(inputs), tuple(files), tuple(folders), tuple(either), tuple(stdio.items()),
+                      tuple(labels.items()))
     parser.set_defaults(path_roles=roles)
     return roles
 
@@ -422,6 +454,7 @@ def guard_paths(args: argparse.Namespace) -> None:
     roles = getattr(args, "path_roles", None)
     if roles is None:
         return
+    _check_stdio(args, roles)
     files, folders, either = _paths(args, roles.files), _paths(args, roles.folders), _paths(args, roles.either)
     check_apart(files + folders + either, _paths(args, roles.inputs))
     for name in files:
@@ -429,6 +462,54 @@ def guard_paths(args: argparse.Namespace) -> None:
     for name in folders + either:
         if Path(name).is_dir():
             claim_folder(name, force=bool(getattr(args, "force", False)))
+
+
+def _check_stdio(args: argparse.Namespace, roles: PathRoles) -> None:
+    """``-`` only where declared, and stdin read by one argument at most."""
+    stdio, readers = dict(roles.stdio), []
+    for name in (*roles.inputs, *roles.files, *roles.folders, *roles.either):
+        value = getattr(args, name, None)
+        count = value.count(STDIO) if isinstance(value, list) else int(value == STDIO)
+        if not count:
+            continue
+        if name not in stdio:
+            what = "stdout" if name not in roles.inputs else "stdin"
+            raise UserInputError(f"{roles.label(name)}: '-' ({what}) is not supported here; give a file name")
+        readers += [name] * (count if name in roles.inputs else 0)
+    if len(readers) > 1:
+        raise UserInputError(f"{roles.label(readers[-1])}: '-' (stdin) can be read once; give a file name")
+
+
+def _run_command(args: argparse.Namespace) -> int | None:
+    """Check the paths, then run the command, each ``-`` it declared replaced by a temporary file
+    (:func:`~swarmfit.cli.vocabulary.stdio_files`: stdin copied in, stdout copied out on success)."""
+    guard_paths(args)
+    roles = getattr(args, "path_roles", None)
+    if roles is None or not roles.stdio:
+        return args.func(args)
+    try:
+        with stdio_files(args, dict(roles.stdio), roles.inputs, roles.files):
+            code = args.func(args)
+            if code:  # a failed command writes nothing on stdout
+                raise _Failed(code)
+    except _Failed as exc:
+        return exc.code
+    return code
+
+
+class _Failed(Exception):
+    """A command under :func:`stdio_files` that returned a non-zero exit code."""
+
+    def __init__(self, code: int):
+        super().__init__(code)
+        self.code = code
+
+
+def _warn_deprecated(args: argparse.Namespace, prog: str) -> None:
+    if is_quiet(args):
+        return
+    for old, new in deprecated_flags(args):
+        print(f"{prog}: warning: {old} is deprecated: use {new}", file=sys.stderr, flush=True)
 
 
 #: ``CommandLine.build_parser(only=...)`` naming no command module: the parser of ``PROG --version``
@@ -516,6 +597,7 @@ class CommandLine:
     def _build(self, only: str | None) -> tuple[Parser, set[str]]:
         parser = Parser(prog=self.prog, description=self.description)
         parser.add_argument("--version", action=_LazyVersion, version=self.version)
+        add_completion_option(parser)
         sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
         for name in self.modules:
             if only is None or name == only:
@@ -585,9 +667,9 @@ class CommandLine:
         debug = getattr(args, "debug", False)
         args.command_line = [self.prog, *argv]  # what a command records with its results
         with _verbosity(args):
+            _warn_deprecated(args, f"{self.prog} {args.command}")
             t0 = time.perf_counter()
-            code = run_cli(lambda: guard_paths(args) or args.func(args), self.prog, debug=debug,
-                           flags=self.all_flags)
+            code = run_cli(lambda: _run_command(args), self.prog, debug=debug, flags=self.all_flags)
             detail(args, f"exit code {code} after {time.perf_counter() - t0:.2f} s",
                    prog=f"{self.prog} {args.command}")
         return code

@@ -63,11 +63,11 @@ def make_results(d: Path, *, partial: bool = False) -> Path:
     _ok(["focus-map", f("stack.tif"), "-o", f("focus_map"), "--save", res])
     _ok(["focus-fit", f("cal.csv"), "--order", "3", "--method", "nlopt:LN_BOBYQA", "--runs", "3", "--step", "0.1",
          "--posterior", "-o", f("cal.json"), "--save", res])
-    _ok(["match", f("template.png"), f("image.png"), "--method", "pso", "--runs", "3", "--cycles", "300",
+    _ok(["match", f("template.png"), f("image.png"), "--method", "pso", "--runs", "3", "--max-iter", "300",
          "--seed", "1", "--save", res])
     _ok(["stitch", f("tile0.png"), f("tile1.png"), "-o", f("mosaic.png"), "--save", res])
     _ok(["distortion", "--points", f("det.csv"), "--reference", f("ref.csv"), "--size", "1920x1080", "--runs", "2", "--seed", "3",
-         "--posterior", "--posterior-time", "2", "-o", f("model.json"), "--save", res])
+         "--posterior", "--max-time", "2", "-o", f("model.json"), "--save", res])
     _ok(["measure", f("ruler.csv"), "--model", f("model.json"), "--save", res])
     _ok(["calibrate", *(f(f"board{k}.png") for k in range(3)), "--grid", "6x9", "-o", f("camera.json"), "--save", res])
     return Path(res)

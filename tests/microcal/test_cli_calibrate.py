@@ -64,7 +64,7 @@ def test_trim_fix_rational_runs_and_save(photos, tmp_path, capsys):
 
 def test_posterior_intervals_of_the_free_intrinsics(photos, tmp_path, capsys):
     assert main(["calibrate", *_photos(photos, 3), "--grid", "6x9", "--fix", "tangential", "k3", "--posterior",
-                 "--posterior-time", "1", "--seed", "2", "-o", str(tmp_path / "c.json"), "--json"]) == 0
+                 "--max-time", "1", "--seed", "2", "-o", str(tmp_path / "c.json"), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     post = out["posterior"]
     assert post["level"] == 0.9 and set(post["intervals"]) == {"fx", "fy", "cx", "cy", "k1", "k2"}

@@ -113,7 +113,7 @@ def posterior_model(tmp_path_factory, cli_run):
     ruler = synthetic_ruler(g.params, g.size, n=4, seed=34)
     write_columns(d / "r.csv", ["x1", "y1", "x2", "y2"], ruler["distorted"])
     code, out, err = cli_run(main, ["distortion", "--points", d / "det.csv", "--reference", d / "ref.csv",
-                                    "--size", "1920x1080", "--posterior", "--posterior-time", "3", "-o", d / "m.json", "--json"])
+                                    "--size", "1920x1080", "--posterior", "--max-time", "3", "-o", d / "m.json", "--json"])
     assert code == 0, err
     measured = cli_run(main, ["measure", d / "r.csv", "--model", d / "m.json", "--json"])
     undistorted = cli_run(main, ["undistort", "--points", d / "det.csv", "--model", d / "m.json",

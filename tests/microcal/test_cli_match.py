@@ -34,7 +34,7 @@ def test_match_json_has_the_documented_keys(pair, capsys):
     assert (got["x"], got["y"]) == (case.x, case.y) and got["method"] == "sea"
 
 
-PSO_RAMP = ["--method", "pso-ramp", "--runs", "3", "--seed", "5", "--cycles", "150", "--json"]
+PSO_RAMP = ["--method", "pso-ramp", "--runs", "3", "--seed", "5", "--max-iter", "150", "--json"]
 
 
 @pytest.fixture(scope="module")

@@ -40,7 +40,7 @@ def _commands(d: Path) -> dict[str, list[str]]:
                             "--runs", "3", "--seed", "4"],
         "focus-fit": ["focus-fit", f("cal.csv"), "--order", "3", "--method", "nlopt:LN_BOBYQA", "--runs", "3",
                       "--step", "0.1", "-o", f("cal.json")],
-        "match": ["match", f("template.png"), f("image.png"), "--method", "pso", "--runs", "3", "--cycles", "300",
+        "match": ["match", f("template.png"), f("image.png"), "--method", "pso", "--runs", "3", "--max-iter", "300",
                   "--seed", "1"],
         "distortion": ["distortion", "--points", f("det.csv"), "--reference", f("ref.csv"), "--size", "1920x1080", "--runs", "3",
                        "--seed", "3", "-o", f("model.json")],

@@ -33,7 +33,7 @@ def saved_study(root: Path) -> Path:
     # comparison is the same on every machine
     with open(model / "compare_optimisers.json", "w") as fh:
         _cli(["compare-optimisers", *strokes, "--methods", "varpro,nelder-mead", "--runs", "2",
-              "--max-time", "600", "--budget", "1500", "--json"], stdout=fh)
+              "--max-time", "600", "--max-evals", "1500", "--json"], stdout=fh)
     with open(model / "compare_models.json", "w") as fh:
         for s in strokes:
             _cli(["compare-models", s, "--criterion", "bic", "--max-components", "3", "--seed", "1", "--json"],

@@ -204,7 +204,7 @@ def test_fit_refuses_a_cloud_in_millimetres(other_tools, capsys):
 @pytest.fixture(scope="module")
 def compare_json(clouds, cli_run):
     code, out, _ = cli_run(main, ["compare-optimisers", clouds[0], "--methods", "varpro,nelder-mead",
-                                  "--runs", "2", "--max-time", "600", "--budget", "1000", "--json"])
+                                  "--runs", "2", "--max-time", "600", "--max-evals", "1000", "--json"])
     return code, json.loads(out)
 
 
@@ -269,7 +269,7 @@ def test_fit_fps_scales_the_frequency_bounds(tmp_path, capsys):
 
 
 # ---- long work (issue 15): -o DIR keeps every run; resume, refusal, executors
-CMP = ["--methods", "pso,dpso", "--runs", "4", "--budget", "6000", "--max-time", "1000", "--target", "none",
+CMP = ["--methods", "pso,dpso", "--runs", "4", "--max-evals", "6000", "--max-time", "1000", "--target", "none",
        "--seed", "2"]
 
 
@@ -318,7 +318,7 @@ def test_compare_optimisers_same_runs_on_every_executor(cmp_reference, tmp_path,
 def test_compare_optimisers_other_settings_refused_unless_force(cmp_reference, tmp_path, capsys):
     paths, _ = cmp_reference
     out = tmp_path / "cmp"
-    small = ["--methods", "pso", "--budget", "2000", "--target", "none", "--max-time", "1000"]
+    small = ["--methods", "pso", "--max-evals", "2000", "--target", "none", "--max-time", "1000"]
     assert main(["compare-optimisers", paths[0], *small, "--runs", "2", "-o", str(out), "--quiet"]) == 0
     capsys.readouterr()
     assert main(["compare-optimisers", paths[0], *small, "--runs", "3", "-o", str(out)]) == 2

@@ -290,7 +290,7 @@ def test_compare_optimisers_saved_into_a_study_folder_for_the_report(resume_stud
     out = tmp_path / "model"
     shutil.copytree(ref, out)
     stroke = str(next((data / "P1").glob("*.csv")))
-    argv = ["compare-optimisers", stroke, "--methods", "pso", "--runs", "2", "--budget", "2000", "--max-time", "100",
+    argv = ["compare-optimisers", stroke, "--methods", "pso", "--runs", "2", "--max-evals", "2000", "--max-time", "100",
             "--target", "none", "-o", str(out), "--json"]
     assert main(argv) == 0
     printed = json.loads(capsys.readouterr().out)

@@ -117,7 +117,7 @@ def test_demo_runs_and_writes(tmp_path, capsys, monkeypatch):
 def test_bench_coco_writes_hits_ecdf_and_figure(tmp_path, capsys):
     out = tmp_path / "coco"
     code = main(["bench", "coco", "-o", str(out), "--methods", "random", "--functions", "1-2,8",
-                 "--dims", "2", "--instances", "1", "--budget", "50", "--executor", "serial"])
+                 "--dims", "2", "--instances", "1", "--max-evals-per-dim", "50", "--executor", "serial"])
     assert code == 0
     assert sorted(os.listdir(out)) == ["coco_ecdf.csv", "coco_ecdf.png", "coco_hits.csv", "swarmfit-manifest.json"]
     hits = pd.read_csv(out / "coco_hits.csv")
