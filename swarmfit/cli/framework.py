@@ -340,7 +340,18 @@ class PathRoles:
     labels: tuple[tuple[str, str], ...] = ()
 
     def label(self, name: str) -> str:
-        """How an error names the argument ``name`` (its flag, else the name)."""
+        """How an error names an argument.
+
+        Parameters
+        ----------
+        name : str
+            The argument's ``dest``.
+
+        Returns
+        -------
+        str
+            Its flag (``--output``), a positional's metavar, else ``name``.
+        """
         return dict(self.labels).get(name, name)
 
 

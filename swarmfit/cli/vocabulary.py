@@ -124,6 +124,14 @@ class ListAction(argparse.Action):
     """
 
     def __init__(self, option_strings, dest, item: Callable[[str], object] = str, **kwargs):
+        """
+        Parameters
+        ----------
+        option_strings, dest, **kwargs
+            As for :class:`argparse.Action` (``nargs`` defaults to ``"+"``).
+        item : callable
+            Converts one piece (a list it returns is spliced in).
+        """
         kwargs.setdefault("nargs", "+")
         super().__init__(option_strings, dest, **kwargs)
         self.item = item
@@ -314,6 +322,11 @@ def stdio_files(args: argparse.Namespace, stdio: Mapping[str, str], inputs: tupl
         Argument name -> the file suffix its format needs (``{"output": ".json"}``).
     inputs, outputs : tuple of str
         Which of those names are inputs and which outputs.
+
+    Yields
+    ------
+    None
+        While the command runs.
 
     Examples
     --------
