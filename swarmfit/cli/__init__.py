@@ -5,7 +5,9 @@ provides ``register(subparsers)`` setting ``func(args) -> int``. The parser, the
 convention (exit codes 2 and 1, ``--debug``), ``--version`` and the lazy per-command import
 are those of every tool of the project: :mod:`swarmfit.cli.framework`; the options of the commands
 that run units (``--executor``, ``--workers``, ``--scheduler``, ``--force``), read back as one
-:class:`swarmfit.execution.Execution`, are :mod:`swarmfit.cli.execution_options`.
+:class:`swarmfit.execution.Execution`, are :mod:`swarmfit.cli.execution_options`; the vocabulary
+every command shares (list options, deprecated aliases, refused flags, ``-`` for stdin and stdout,
+shell completion) is :mod:`swarmfit.cli.vocabulary`.
 """
 from __future__ import annotations
 
