@@ -17,7 +17,7 @@ Examples
 --------
 >>> import argparse
 >>> p = argparse.ArgumentParser()
->>> add_list_option(p, "--methods", help="methods")
+>>> _ = add_list_option(p, "--methods", help="methods")
 >>> p.parse_args(["--methods", "pso,cma", "nelder-mead"]).methods
 ['pso', 'cma', 'nelder-mead']
 """
