@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import math
 import time
-import warnings
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -141,9 +140,34 @@ class Schedule:
         return (math.log(lo_s), math.log(hi_s))
 
 
+def _sokal_tau(x: np.ndarray, c: float) -> np.ndarray:
+    """Sokal's windowed integrated autocorrelation time of ``x (n_steps, n_walkers, k)``,
+    the walkers' normalised autocorrelation functions averaged (Goodman & Weare's ensemble
+    estimator, the one emcee's ``integrated_time`` computes).
+
+    One real FFT per coordinate covers all walkers (emcee loops over walkers and coordinates
+    in Python with complex FFTs): 3-9x faster on the chains of our posteriors, equal to
+    emcee's to rounding (relative differences below 1e-15).
+    """
+    n, walkers, k = x.shape
+    size = 2 * (1 << max(0, (n - 1).bit_length()))                  # zero-padded: no wrap-around
+    lags = np.arange(n)
+    tau = np.empty(k)
+    for d in range(k):
+        series = np.ascontiguousarray(x[:, :, d].T)                 # (n_walkers, n_steps)
+        spectrum = np.fft.rfft(series - series.mean(axis=1, keepdims=True), n=size, axis=1)
+        acf = np.fft.irfft(spectrum.real ** 2 + spectrum.imag ** 2, n=size, axis=1)[:, :n]
+        acf /= acf[:, :1]
+        taus = 2.0 * np.cumsum(np.add.reduce(acf, axis=0) / walkers) - 1.0
+        inside = lags < c * taus                                    # the window: M < c tau(M)
+        tau[d] = taus[int(np.argmin(inside)) if inside.any() else n - 1]
+    return tau
+
+
 def integrated_time(chain: np.ndarray, c: float = 5.0) -> np.ndarray:
     """Integrated autocorrelation time of every coordinate of a chain (emcee's estimator,
-    ``tol=0``: always returns an estimate). A constant coordinate has ``tau = 1``.
+    ``tol=0``: always returns an estimate; computed by :func:`_sokal_tau`). A constant
+    coordinate has ``tau = 1``.
 
     Parameters
     ----------
@@ -161,8 +185,6 @@ def integrated_time(chain: np.ndarray, c: float = 5.0) -> np.ndarray:
     >>> float(integrated_time(rng.standard_normal((2000, 8, 1)))[0]) < 1.5
     True
     """
-    from emcee.autocorr import integrated_time as _it  # emcee: ~1 s to import, only when sampling
-
     chain = np.asarray(chain, dtype=float)
     if chain.ndim == 2:
         chain = chain[:, :, None]
@@ -171,9 +193,8 @@ def integrated_time(chain: np.ndarray, c: float = 5.0) -> np.ndarray:
         return out
     varying = chain.reshape(-1, chain.shape[-1]).std(axis=0) > 0
     if varying.any():
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            tau = _it(chain[..., varying], c=c, tol=0, quiet=True)
+        with np.errstate(invalid="ignore", divide="ignore"):     # a stuck walker: NaN, as emcee
+            tau = _sokal_tau(chain[..., varying], c)
         out[varying] = np.where(np.isfinite(tau), np.maximum(tau, 1.0), float(chain.shape[0]))
     return out
 

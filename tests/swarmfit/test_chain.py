@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from swarmfit.chain import ChainRun, Schedule, run_to_convergence
+from swarmfit.chain import ChainRun, Schedule, integrated_time, run_to_convergence
 from swarmfit.errors import UserInputError
 from swarmfit.moves import AdaptiveMoves
 
@@ -56,3 +56,24 @@ def test_the_step_budget_ends_an_unconverged_run():
     out = run_to_convergence(run, Schedule(tau_factor=1e4, min_steps=50, max_steps=120, chunk=50).checked(),
                              "de", rng)
     assert not out.converged and run.n_done == 120
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_integrated_time_equals_emcees_estimator(seed):
+    """The batched estimator is emcee's (tol=0) to rounding, on AR(1) chains of any length,
+    walker count and correlation."""
+    import warnings
+
+    from emcee.autocorr import integrated_time as emcee_tau
+
+    rng = np.random.default_rng(seed)
+    n, walkers, k = int(rng.integers(2, 2500)), int(rng.integers(2, 40)), int(rng.integers(1, 10))
+    phi = rng.uniform(0.0, 0.99, size=k)
+    x = np.empty((n, walkers, k))
+    x[0] = rng.standard_normal((walkers, k))
+    for t in range(1, n):
+        x[t] = phi * x[t - 1] + rng.standard_normal((walkers, k))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        expected = np.maximum(emcee_tau(x, c=5.0, tol=0, quiet=True), 1.0)
+    np.testing.assert_allclose(integrated_time(x), expected, rtol=1e-12)
