@@ -17,10 +17,11 @@ runner, :mod:`swarmfit.runner`). Every number is measured in this run:
   not change a number.
 
 Each cluster is started as :mod:`swarmfit.runner` starts its own (one BLAS thread, no
-statistical profiler in the workers) and before its clock starts (starting one takes seconds, once per
-command, not per unit); each run is long enough (about half a second of CPU) that the
-scheduling cost per unit (milliseconds) is small. On a machine shared with other work the
-speed-up is capped by the cores actually free: the load average is printed beside it.
+statistical profiler and no forced heap trimming in the workers: ``WORKER_CONFIG``) and
+before its clock starts (starting one takes seconds, once per command, not per unit); each
+run is long enough (about half a second of CPU) that the scheduling cost per unit
+(milliseconds) is small. On a machine shared with other work the speed-up is capped by the
+cores actually free: the load average is printed beside it.
 """
 from __future__ import annotations
 
@@ -36,7 +37,7 @@ import swarmfit
 from swarmfit.benchmarks import rastrigin
 from swarmfit.execution import Execution
 from swarmfit.rng import child_seed
-from swarmfit.runner import NO_DASHBOARD, NO_WORKER_PROFILER, single_threaded_blas
+from swarmfit.runner import NO_DASHBOARD, WORKER_CONFIG, single_threaded_blas
 
 GOAL_SPEEDUP = 1.8
 METHODS = {"pso": "pso", "dpso": "dpso"}
@@ -59,7 +60,7 @@ def timed_on_cluster(workers: int, runs: int, max_evals: int, seed: int) -> tupl
     import dask
     from distributed import Client, LocalCluster
 
-    with single_threaded_blas(), dask.config.set(NO_WORKER_PROFILER), \
+    with single_threaded_blas(), dask.config.set(WORKER_CONFIG), \
             LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
                          scheduler_kwargs=NO_DASHBOARD, silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:

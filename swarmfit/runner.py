@@ -67,8 +67,16 @@ __all__ = ["Unit", "Checkpoint", "run_units", "open_checkpoint", "EXECUTORS", "E
 #: a LocalCluster's scheduler without a dashboard and with its HTTP routes (health) on a free
 #: port: the default 8787 is often taken by another cluster on a shared machine (a warning)
 NO_DASHBOARD = {"dashboard": False, "dashboard_address": ":0"}
-#: Dask config of our LocalCluster's workers (see :func:`dask_client`)
-NO_WORKER_PROFILER = {"distributed.worker.profile.enabled": False}
+#: Dask config of our LocalCluster's workers (see :func:`dask_client`): no statistical profiler,
+#: and glibc's own heap trimming. Dask's nanny starts every worker with
+#: ``MALLOC_TRIM_THRESHOLD_=65536``: the heap is then given back to the system whenever 64 KiB
+#: at its top are free, so a unit that allocates and frees many numpy temporaries (DPSO) faults
+#: its pages in again and again (measured: 11x the page faults and 1.66x the CPU time of the
+#: same run in this process; with the variable unset, 0.96-1.05x)
+WORKER_CONFIG = {"distributed.worker.profile.enabled": False,
+                 "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
+#: the former name of :data:`WORKER_CONFIG`
+NO_WORKER_PROFILER = WORKER_CONFIG
 _MISSING = object()
 
 
@@ -277,8 +285,9 @@ def dask_client(scheduler: Any = None, workers: int | None = None):
 
             # no statistical profiler in our workers: sampling every thread's stack every
             # 10 ms takes the GIL from the units (measured: 2 workers ran each unit about
-            # twice as slowly as the serial executor with it on, about as fast without)
-            with single_threaded_blas(), worker_signals_blocked(), dask.config.set(NO_WORKER_PROFILER):
+            # twice as slowly as the serial executor with it on, about as fast without);
+            # no forced heap trimming either (WORKER_CONFIG)
+            with single_threaded_blas(), worker_signals_blocked(), dask.config.set(WORKER_CONFIG):
                 cluster = LocalCluster(n_workers=_default_workers(workers), threads_per_worker=1, processes=True,
                                        dashboard_address=None, scheduler_kwargs=NO_DASHBOARD,
                                        # a unit's error reaches us as its exception; what the

@@ -71,6 +71,19 @@ def test_dask_local_cluster_started_and_closed_gives_the_serial_results(serial_r
     assert _comparable(got) == serial_results[:4]
 
 
+def _malloc_trim_threshold():
+    return os.environ.get("MALLOC_TRIM_THRESHOLD_")
+
+
+def test_our_local_cluster_leaves_glibcs_heap_trimming_alone():
+    """Dask's nanny starts workers with MALLOC_TRIM_THRESHOLD_=65536 (its default config): a
+    unit that allocates many numpy temporaries then faults its pages in again and again
+    (DPSO: 1.66x the CPU time of a serial run). Our LocalCluster unsets it."""
+    got = run_units(_malloc_trim_threshold, [Unit("a")], execution=Execution(executor="dask", workers=1,
+                                                                              progress=False))
+    assert got == [None]
+
+
 def test_units_see_one_blas_thread_on_every_executor(dask_scheduler):
     """Whatever the parent has (here two), every unit runs with one BLAS thread: the same
     floating-point path, hence the same seeded numbers, on every executor."""
