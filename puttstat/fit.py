@@ -123,6 +123,30 @@ class StrokeFit:
         """
         return model.curve(self.x, np.asarray(t, dtype=float))
 
+    def report(self, posterior=None) -> str:
+        """The plain-text report of the fit (:func:`swarmfit.fit_report.fit_report`: values,
+        standard errors and 90 % intervals from the Jacobian at the optimum, correlations), and
+        of its ``posterior`` when given (a :class:`swarmfit.posterior.Posterior`).
+
+        Parameters
+        ----------
+        posterior : swarmfit.posterior.Posterior, optional
+            The stroke's posterior (``stroke_posterior(fit).posterior``).
+
+        Returns
+        -------
+        str
+        """
+        import dataclasses
+
+        from swarmfit.fit_report import fit_report
+
+        problem = model.stroke_problem(self.frames, self.x_cm, self.components, fps=self.fps)
+        names = list(model.param_names(self.components))
+        text = fit_report(dataclasses.replace(self.result, x=np.asarray(self.x, dtype=float), names=names),
+                          problem)
+        return text if posterior is None else text + "\n" + fit_report(posterior)
+
     def to_json_dict(self) -> dict[str, Any]:
         """The ``puttstat fit --json`` object: ``file, method, components, params, mse,
         nfev, time_s, phases, mirrored, frame_shift`` (plain floats, no NaN).

@@ -23,7 +23,7 @@ Examples
 >>> fit = SimpleNamespace(x=truth, frames=t, x_cm=y, fps=210.0, result=None, file="s.csv")
 >>> post = stroke_posterior(fit, seed=1)
 >>> post.converged, sorted(post.summary.loc["neg_amplitude"].index.tolist())[:3]
-(True, ['ess', 'hi', 'lo'])
+(True, ['ess_bulk', 'ess_tail', 'hi'])
 """
 from __future__ import annotations
 
@@ -116,7 +116,8 @@ class StrokePosterior:
         One row per draw, the :data:`puttstat.phases.PHASE_NAMES` columns plus ``status``.
     summary : DataFrame
         Index: every parameter, ``sigma`` and every phase name; columns ``median``, ``lo``,
-        ``hi`` (the central ``prob`` interval), ``mean``, ``sd``, ``ess``.
+        ``hi`` (the central ``prob`` interval), ``mean``, ``sd`` and ArviZ's ``ess_bulk``,
+        ``ess_tail`` and ``r_hat`` (the walkers as chains).
     sigma : float
         Posterior median of the noise (cm).
     tau : float
@@ -125,7 +126,7 @@ class StrokePosterior:
         Whether the chain is longer than 50 tau.
     acceptance : float
     ess : float
-        Smallest effective sample size over parameters and phases.
+        Smallest ``ess_bulk`` (ArviZ) over parameters and phases.
     message : str
     prob : float
     posterior : swarmfit.posterior.Posterior
@@ -211,6 +212,23 @@ class StrokePosterior:
         row = self.summary.loc[name]
         return {"median": float(row["median"]), "lo": float(row["lo"]), "hi": float(row["hi"])}
 
+    def diagnostics(self, name: str) -> dict[str, float | None]:
+        """ArviZ's ``r_hat``, ``ess_bulk`` and ``ess_tail`` of one parameter, ``sigma`` or phase
+        (None where ArviZ has no number, e.g. a phase with undefined draws).
+
+        Parameters
+        ----------
+        name : str
+            A parameter (``a1``, ...), ``sigma`` or a phase name.
+
+        Returns
+        -------
+        dict of str to float or None
+        """
+        self.interval(name)  # the same KeyError for an unknown name
+        row = self.summary.loc[name]
+        return {k: (float(row[k]) if np.isfinite(row[k]) else None) for k in ("r_hat", "ess_bulk", "ess_tail")}
+
     def to_json_dict(self) -> dict[str, Any]:
         """The ``fit --posterior --json`` fields: ``sigma``, ``tau``, ``converged``,
         ``posterior``, ``prior_support`` (:meth:`prior_support`), ``search_box`` (each
@@ -225,7 +243,7 @@ class StrokePosterior:
         box = {} if self.search_box is None else {
             n: [float(lo), float(hi)] for n, (lo, hi) in zip(self.names, np.asarray(self.search_box))}
         return {"sigma": float(self.sigma), "tau": float(self.tau), "converged": bool(self.converged),
-                "posterior": {n: self.interval(n) for n in names},
+                "posterior": {n: {**self.interval(n), **self.diagnostics(n)} for n in names},
                 "prior_support": self.prior_support(), "search_box": box,
                 "outside_search_box": self.outside_search_box()}
 
@@ -328,7 +346,7 @@ def stroke_posterior(fit, seed: int | np.random.Generator | None = None, *, n_wa
     def derived(X: np.ndarray) -> dict[str, np.ndarray]:
         ph = phases_batch(X, fps=fps, t_max=t_max, step=phase_step)
         out = {n: ph[n] for n in PHASE_NAMES}
-        out["phase_status"] = ph["status"].astype(float)
+        out["phase_status"] = ph["status"].astype(float)  # a per-draw statistic: stat_names below
         return out
 
     log_prior = (lambda T: sorted_frequencies(T, b1_max)) if k >= 2 else ordered_frequencies
@@ -337,14 +355,14 @@ def stroke_posterior(fit, seed: int | np.random.Generator | None = None, *, n_wa
     sorted_problem = dataclasses.replace(sorted_problem, names=list(sorted_problem.names), linear=lin)
     post = sample_posterior(sorted_problem, result, x0=None if result is not None else x0s, seed=rng,
                             mode="marginal", n_walkers=n_walkers, linear_prior=linear_prior,
-                            log_prior=log_prior, transform=transform, derived=derived,
+                            log_prior=log_prior, transform=transform, derived=derived, stat_names=("phase_status",),
                             max_draws=max_draws, schedule=Schedule(max_steps=max_steps, max_time=max_time))
     post.seed = None if isinstance(seed, np.random.Generator) else seed_int  # repeatable only from an int
-    summary = post.summary(prob).drop(index="phase_status")
+    summary = post.summary(prob)
     status = post.values("phase_status").astype(int)
     phases = pd.DataFrame({n: post.values(n) for n in PHASE_NAMES})
     phases["status"] = status
-    ess_min = float(summary["ess"].min())
+    ess_min = float(summary["ess_bulk"].min())
     info = dict(post.info)
     info["valid_phase_fraction"] = float(np.mean((status == 0) | (status == 3)))
     info.pop("kept_log_prob", None)
@@ -548,7 +566,8 @@ def posterior_json_fields(fit, seed: int | np.random.Generator | None = None, **
     """The fields ``fit --posterior --json`` adds: ``sigma`` (posterior median, cm), ``tau``
     (largest autocorrelation time, steps), ``converged`` (bool), ``posterior``: every
     parameter (``a1``, ``b1``, ``c1``, ...) and phase name mapped to ``{"median", "lo",
-    "hi"}`` (the 90 % interval), ``prior_support`` (``{"name", "description"}``),
+    "hi"}`` (the 90 % interval) and ArviZ's ``r_hat``, ``ess_bulk``, ``ess_tail``,
+    ``prior_support`` (``{"name", "description"}``),
     ``search_box`` (each parameter's bounds in the fit) and ``outside_search_box`` (the
     parameters whose interval leaves them). ``kwargs`` go to :func:`stroke_posterior`
     (e.g. ``prior_bounds``).
@@ -578,6 +597,6 @@ def posterior_json_fields(fit, seed: int | np.random.Generator | None = None, **
     >>> sorted(d)
     ['converged', 'outside_search_box', 'posterior', 'prior_support', 'search_box', 'sigma', 'tau']
     >>> sorted(d["posterior"]["a1"]), d["prior_support"]["name"]
-    (['hi', 'lo', 'median'], 'wide')
+    (['ess_bulk', 'ess_tail', 'hi', 'lo', 'median', 'r_hat'], 'wide')
     """
     return stroke_posterior(fit, seed=seed, **kwargs).to_json_dict()

@@ -14,7 +14,8 @@ vectorised function and bounds are wrapped by :func:`as_problem`) through the on
 :mod:`swarmfit.posterior` (with :mod:`~swarmfit.densities`, :mod:`~swarmfit.walkers`,
 :mod:`~swarmfit.moves` (its emcee classes in :mod:`~swarmfit.emcee_moves`), :mod:`~swarmfit.chain`,
 :mod:`~swarmfit.likelihood`) samples
-posteriors with emcee; :mod:`swarmfit.compare` gives information criteria and PSIS-LOO;
+posteriors with emcee; :mod:`swarmfit.fit_report` prints a fit or a posterior as text (lmfit's
+layout); :mod:`swarmfit.compare` gives information criteria and PSIS-LOO;
 :mod:`swarmfit.robust` robust losses; :mod:`swarmfit.benchmarks` test functions, COCO/BBOB
 and the golf paper's Rastrigin experiment; :mod:`swarmfit.io` (with :mod:`~swarmfit.atomic`, the atomic
 file writes), :mod:`~swarmfit.csvio`,

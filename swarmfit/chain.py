@@ -64,8 +64,9 @@ class Schedule:
     max_steps : int
         The step budget (raised to ``min_steps`` if below).
     max_time : float or None
-        Wall-time budget (s) of the whole sampling, the start included; None: the step
-        budget alone, so the draws depend on the seed only, not on the machine's load.
+        Wall-time budget (s) of the whole sampling, the start included, only when asked for.
+        None (the default): the step budget alone, so the same seed gives the same draws on
+        any machine, whatever its speed or load.
     chunk : int
         The longest single run between checks.
     min_stage : int
@@ -89,7 +90,7 @@ class Schedule:
     tau_factor: float = 50.0
     min_steps: int = 300
     max_steps: int = 20000
-    max_time: float | None = 30.0
+    max_time: float | None = None
     chunk: int = 300
     min_stage: int = 100
     ball_scale: float = 0.5

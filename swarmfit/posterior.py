@@ -100,7 +100,8 @@ class Posterior:
     burn, thin, n_steps : int
     tau_factor : float
     ess : dict of str to float
-        Effective sample size of every parameter, ``sigma`` and derived quantity.
+        ArviZ's bulk effective sample size (``arviz.ess(method="bulk")``, rank-normalised, the
+        walkers as chains) of every parameter, ``sigma`` and derived quantity.
     prior : str
         The priors used, in words.
     seed : int or None
@@ -111,6 +112,14 @@ class Posterior:
     info : dict
         Extras: initialisation source, redraw counts, evaluation counts; ``adaptive``,
         ``stage_start`` (first step of the kept stage) and ``readaptations``.
+    ess_tail : dict of str to float
+        ArviZ's tail effective sample size (of the 5 % and 95 % quantiles) of every quantity.
+    r_hat : dict of str to float
+        ArviZ's rank-normalised split R-hat of every quantity (the walkers as chains; near 1
+        when the walkers agree).
+    stats : dict of str to ndarray (n_chains, n_draws)
+        Per-draw statistics that are no parameters (``stat_names`` of :func:`sample_posterior`,
+        e.g. a status code): ArviZ's ``sample_stats``, not in :meth:`summary`.
 
     Examples
     --------
@@ -121,7 +130,7 @@ class Posterior:
     >>> post = sample_posterior(p, x0=[0.5], seed=0, mode="full",
     ...                         schedule=Schedule(min_steps=200, max_steps=400))
     >>> post.values("sigma").shape == (post.n_draws,), list(post.summary().columns)
-    (True, ['median', 'lo', 'hi', 'mean', 'sd', 'ess'])
+    (True, ['median', 'lo', 'hi', 'mean', 'sd', 'ess_bulk', 'ess_tail', 'r_hat'])
     >>> sorted(post.to_inference_data().groups())[:2]
     ['log_likelihood', 'observed_data']
     """
@@ -149,6 +158,9 @@ class Posterior:
     seed: int | None
     time_s: float
     info: dict[str, Any] = field(default_factory=dict)
+    ess_tail: dict[str, float] = field(default_factory=dict)
+    r_hat: dict[str, float] = field(default_factory=dict)
+    stats: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def n_draws(self) -> int:
@@ -181,6 +193,8 @@ class Posterior:
             return self.derived[name]
         if name in self.names:
             return self.samples[..., self.names.index(name)]
+        if name in self.stats:
+            return self.stats[name]
         raise KeyError(f"{name!r}: not a parameter, 'sigma' or derived quantity "
                        f"(have {', '.join(self.quantity_names)})")
 
@@ -194,7 +208,8 @@ class Posterior:
         return self.samples.reshape(-1, self.samples.shape[-1])
 
     def summary(self, prob: float = DEFAULT_PROB) -> pd.DataFrame:
-        """Median, central ``prob`` interval (``lo``, ``hi``), mean, sd and ESS per quantity.
+        """Median, central ``prob`` interval (``lo``, ``hi``), mean, sd and ArviZ's ``ess_bulk``,
+        ``ess_tail`` and ``r_hat`` per quantity.
 
         Parameters
         ----------
@@ -219,7 +234,9 @@ class Posterior:
                 lo, med, hi = np.quantile(finite, q)
                 mean, sd = float(finite.mean()), float(finite.std(ddof=1)) if finite.size > 1 else 0.0
             rows[name] = {"median": float(med), "lo": float(lo), "hi": float(hi), "mean": mean,
-                          "sd": sd, "ess": float(self.ess.get(name, float("nan")))}
+                          "sd": sd, "ess_bulk": float(self.ess.get(name, float("nan"))),
+                          "ess_tail": float(self.ess_tail.get(name, float("nan"))),
+                          "r_hat": float(self.r_hat.get(name, float("nan")))}
         return pd.DataFrame.from_dict(rows, orient="index")
 
     def diagnostics(self) -> dict[str, Any]:
@@ -229,7 +246,8 @@ class Posterior:
         -------
         dict
             ``mode``, ``converged``, ``message``, ``tau`` (per sampled coordinate),
-            ``tau_max``, ``acceptance``, step and draw counts, ``ess_min``, ``time_s``, ``seed``.
+            ``tau_max``, ``acceptance``, step and draw counts, ``ess_min`` (the smallest
+            ``ess_bulk``), ``ess_tail_min``, ``r_hat_max``, ``time_s``, ``seed``.
         """
         return {
             "mode": self.mode,
@@ -243,15 +261,37 @@ class Posterior:
             "burn": int(self.burn),
             "thin": int(self.thin),
             "n_draws": self.n_draws,
-            "ess_min": float(min(self.ess.values())) if self.ess else float("nan"),
+            "ess_min": _extreme(self.ess, min),
+            "ess_tail_min": _extreme(self.ess_tail, min),
+            "r_hat_max": _extreme(self.r_hat, max),
             "time_s": float(self.time_s),
             "seed": None if self.seed is None else int(self.seed),
         }
 
+    def convergence_json(self, names=None) -> dict[str, dict[str, float | None]]:
+        """ArviZ's ``r_hat``, ``ess_bulk`` and ``ess_tail`` per quantity, for a ``--json`` output
+        (None where ArviZ gives no number).
+
+        Parameters
+        ----------
+        names : iterable of str, optional
+            The quantities (default every parameter, ``sigma`` and derived quantity); names
+            the posterior does not have are left out.
+
+        Returns
+        -------
+        dict
+            ``{"r_hat": {name: value}, "ess_bulk": {...}, "ess_tail": {...}}``.
+        """
+        names = self.quantity_names if names is None else [n for n in names if n in self.ess]
+        tables = {"r_hat": self.r_hat, "ess_bulk": self.ess, "ess_tail": self.ess_tail}
+        return {key: {n: _json_number(table.get(n, float("nan"))) for n in names}
+                for key, table in tables.items()}
+
     def to_inference_data(self):
         """ArviZ ``InferenceData``: ``posterior`` (parameters, ``sigma``, derived; walkers as
         chains), ``log_likelihood`` (variable ``y``, shape chain x draw x point),
-        ``sample_stats`` (``lp``) and ``observed_data``.
+        ``sample_stats`` (``lp`` and the :attr:`stats`, e.g. a status code) and ``observed_data``.
 
         Returns
         -------
@@ -262,7 +302,8 @@ class Posterior:
         post = {name: self._grid(name) for name in self.quantity_names}
         n_chains, n_draws = self.sigma.shape
         lp = self.info.get("kept_log_prob")
-        stats = {"lp": lp} if lp is not None and lp.shape == (n_chains, n_draws) else None
+        stats = {"lp": lp} if lp is not None and lp.shape == (n_chains, n_draws) else {}
+        stats.update(self.stats)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", FutureWarning)
             warnings.simplefilter("ignore", UserWarning)
@@ -270,7 +311,7 @@ class Posterior:
                 posterior=post,
                 log_likelihood={"y": self.log_likelihood},
                 observed_data={"y": self.observed},
-                sample_stats=stats,
+                sample_stats=stats or None,
                 dims={"y": ["point"]},
                 attrs={"mode": self.mode, "prior": self.prior, "converged": int(self.converged)},
             )
@@ -289,6 +330,7 @@ def sample_posterior(
     log_prior: ArrayFun | None = None,
     transform: ArrayFun | None = None,
     derived: Callable[[np.ndarray], Mapping[str, np.ndarray]] | None = None,
+    stat_names: tuple[str, ...] = (),
     max_draws: int = 4000,
     moves: Any = "auto",
     schedule: Schedule | None = None,
@@ -333,6 +375,9 @@ def sample_posterior(
         Batched map of full parameter draws to their canonical form.
     derived : callable, optional
         ``derived(X[n, d]) -> {name: values[n]}`` on transformed draws.
+    stat_names : tuple of str
+        Outputs of ``derived`` that are per-draw statistics, no quantities (a status code):
+        they go to :attr:`Posterior.stats` (ArviZ's ``sample_stats``), not to the summary.
     max_draws : int
         Kept draws after thinning (all walkers together).
     moves : "auto", AdaptiveMoves, "ensemble", "de", "de-snooker", "stretch" or emcee moves
@@ -345,7 +390,8 @@ def sample_posterior(
     schedule : Schedule, optional
         The start, the stage lengths, the step and time budgets and the convergence rule
         (default ``Schedule()``: converged at 50 autocorrelation times, at most 20000
-        steps and 30 s; ``Schedule(max_time=None)``: the same draws on any machine).
+        steps, no wall-clock limit, so the same seed gives the same draws on any machine;
+        ``Schedule(max_time=30)`` adds one).
     likelihood : {"gaussian", "student-t"} or StudentT
         Noise model (:mod:`swarmfit.likelihood`). ``"student-t"`` (heavy tails, for data
         with outliers; ``StudentT(df)`` for other degrees of freedom than 4) samples
@@ -394,8 +440,9 @@ def sample_posterior(
     draw = (_marginal_draws if mode == "marginal" else _full_draws)(problem, target, run, outcome,
                                                                     max_draws, rng, info)
     repeatable_seed = None if isinstance(seed, np.random.Generator) else seed_int
-    return _assemble(problem, target, noise, run, outcome, draw, transform, derived, schedule,
+    post = _assemble(problem, target, noise, run, outcome, draw, transform, derived, schedule,
                      repeatable_seed, t_start, info)
+    return _split_stats(post, stat_names)
 
 
 class _Noise(NamedTuple):
@@ -594,9 +641,10 @@ def _assemble(problem, target: _Target, noise: _Noise, run: ChainRun, outcome: O
         ll = pointwise_loglik(draw.resid, np.log(draw.sigma), df)
     derived_grid = _derived(derived, X, grid)
     samples, sigma = X.reshape(grid + (d,)), draw.sigma.reshape(grid)
-    ess = {name: _ess(samples[..., j]) for j, name in enumerate(problem.names)}
-    ess["sigma"] = _ess(sigma)
-    ess.update({name: _ess(v) for name, v in derived_grid.items()})
+    grids = {name: samples[..., j] for j, name in enumerate(problem.names)}
+    grids["sigma"] = sigma
+    grids.update(derived_grid)
+    ess, ess_tail, r_hat = _arviz_diagnostics(grids)
     message = _message(outcome.converged, run.n_done, outcome.burn, outcome.tau, schedule.tau_factor,
                        schedule.max_steps, run.out_of_budget, schedule.max_time)
     return Posterior(
@@ -606,7 +654,19 @@ def _assemble(problem, target: _Target, noise: _Noise, run: ChainRun, outcome: O
         tau=outcome.tau, acceptance=run.acceptance(), converged=outcome.converged, message=message,
         burn=outcome.burn, thin=draw.thin, n_steps=run.n_done, tau_factor=float(schedule.tau_factor),
         ess=ess, prior=_prior_text(target.mode, target.s0, noise.logs_bounds), seed=seed_int,
-        time_s=time.perf_counter() - t_start, info=info)
+        time_s=time.perf_counter() - t_start, info=info, ess_tail=ess_tail, r_hat=r_hat)
+
+
+def _split_stats(post: Posterior, stat_names) -> Posterior:
+    """Move the derived outputs named in ``stat_names`` from ``derived`` to ``stats``."""
+    for name in stat_names:
+        if name not in post.derived:
+            raise UserInputError(f"stat_names: {name!r} is not an output of derived "
+                                 f"(have {', '.join(post.derived) or 'none'})")
+        post.stats[name] = post.derived.pop(name)
+        for table in (post.ess, post.ess_tail, post.r_hat):
+            table.pop(name, None)
+    return post
 
 
 def _derived(derived, X: np.ndarray, grid: tuple[int, int]) -> dict[str, np.ndarray]:
@@ -628,13 +688,32 @@ def _observed(problem: Problem, r_hat: np.ndarray) -> np.ndarray:
     return np.asarray(y, dtype=float) if y is not None else np.asarray(r_hat, dtype=float)
 
 
-def _ess(v: np.ndarray) -> float:
-    """``n / tau`` of a ``(n_chains, n_draws)`` grid of draws."""
-    n = v.size
-    if v.shape[1] < 2:
-        return float(n)
-    tau = integrated_time(v.T[:, :, None])[0]
-    return float(n / tau)
+def _arviz_diagnostics(grids: Mapping[str, np.ndarray]) -> tuple[dict, dict, dict]:
+    """ArviZ's ``ess_bulk``, ``ess_tail`` and ``r_hat`` of each ``(n_chains, n_draws)`` grid (NaN
+    for a grid with a non-finite draw or too few draws)."""
+    import arviz as az  # seconds to import, once per process; the sampling costs more
+
+    tables: tuple[dict, dict, dict] = ({}, {}, {})
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore")
+        for name, v in grids.items():
+            v = np.asarray(v, dtype=float)
+            usable = v.ndim == 2 and v.shape[1] >= 4 and bool(np.all(np.isfinite(v)))
+            values = ((float(az.ess(v, method="bulk")), float(az.ess(v, method="tail")), float(az.rhat(v)))
+                      if usable else (float("nan"),) * 3)
+            for table, value in zip(tables, values):
+                table[name] = value
+    return tables
+
+
+def _json_number(value: float) -> float | None:
+    return float(value) if np.isfinite(value) else None
+
+
+def _extreme(table: Mapping[str, float], pick) -> float:
+    """``pick`` (min or max) of the finite values of ``table``; NaN when there is none."""
+    finite = [v for v in table.values() if np.isfinite(v)]
+    return float(pick(finite)) if finite else float("nan")
 
 
 def _message(converged, n_done, burn, tau, tau_factor, max_steps, out_of_budget, max_time) -> str:

@@ -76,12 +76,13 @@ class CameraPosterior:
         -------
         dict
             ``level``, ``intervals`` (name -> [lo, hi]), ``medians``, ``sigma_px``, ``n_draws``,
-            ``converged``, ``tau_max``, ``message``, ``time_s``.
+            ``converged``, ``tau_max``, ``message``, ``time_s`` and ArviZ's ``r_hat``, ``ess_bulk``,
+            ``ess_tail`` of every interval's parameter.
         """
         return {"level": self.level, "intervals": {n: list(v) for n, v in self.intervals.items()},
                 "medians": self.medians, "sigma_px": self.sigma_px, "n_draws": self.n_draws,
                 "converged": self.converged, "tau_max": self.tau_max, "message": self.message,
-                "time_s": self.time_s}
+                "time_s": self.time_s, **self.posterior.convergence_json(self.intervals)}
 
 
 def _rotations(w: np.ndarray) -> np.ndarray:
@@ -166,7 +167,7 @@ def _adjustment_jacobian(fit, objects, images, layout) -> np.ndarray:
 
 
 def camera_posterior(fit: CameraFit, object_points: Sequence[np.ndarray], image_points: Sequence[np.ndarray], *,
-                     seed=None, level: float = 0.9, max_time: float | None = 30.0, max_steps: int = 20000,
+                     seed=None, level: float = 0.9, max_time: float | None = None, max_steps: int = 20000,
                      max_draws: int = 4000) -> CameraPosterior:
     """emcee intervals for every free intrinsic (module docstring).
 

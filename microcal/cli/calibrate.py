@@ -74,8 +74,9 @@ def register(subparsers) -> None:
     p.add_argument("--trim-views", type=int, default=0, metavar="K", help="refit without the K worst views")
     p.add_argument("--export-opencv", default=None, metavar="FILE.yml", help="also write OpenCV's FileStorage YAML")
     p.add_argument("--posterior", action="store_true", help="emcee intervals for every intrinsic, seeded from the fit")
-    p.add_argument("--max-time", type=float, default=30.0, metavar="SECONDS",
-                   help="posterior: sampling seconds (default 30)")
+    p.add_argument("--max-time", type=float, default=None, metavar="SECONDS",
+                   help="posterior: also stop the sampling after this many seconds (default: no time "
+                        "limit, the step budget alone, so a seed gives the same draws on any machine)")
     add_deprecated_alias(p, "--posterior-time", "--max-time")
     p.add_argument("-o", "--output", required=True, metavar="camera.json")
     p.add_argument("--seed", type=int, default=SEED_DEFAULT,
@@ -108,7 +109,7 @@ def _check_args(args) -> tuple[int, int]:
         raise UserInputError(f"--square: expected a positive number, got {args.square}")
     if args.seed is not None and args.seed < 0:
         raise UserInputError(f"--seed: expected a non-negative integer, got {args.seed}")
-    if not (math.isfinite(args.max_time) and args.max_time > 0):
+    if args.max_time is not None and not (math.isfinite(args.max_time) and args.max_time > 0):
         raise UserInputError(f"--max-time: expected a positive number of seconds, got {args.max_time}")
     if args.trim_views < 0:
         raise UserInputError(f"--trim-views: expected a non-negative integer, got {args.trim_views}")

@@ -105,8 +105,9 @@ def register(subparsers) -> None:
     p.add_argument("--method", default="lm", choices=DISTORTION_METHODS, help="fit (default lm)")
     p.add_argument("--max-iter", type=int, default=None, help="PSO cycles (default Table 9's 25000)")
     p.add_argument("--posterior", action="store_true", help="emcee posterior for intervals")
-    p.add_argument("--max-time", type=float, default=30.0, metavar="SECONDS",
-                   help="posterior: sampling seconds (default 30)")
+    p.add_argument("--max-time", type=float, default=None, metavar="SECONDS",
+                   help="posterior: also stop the sampling after this many seconds (default: no time "
+                        "limit, the step budget alone, so a seed gives the same draws on any machine)")
     add_deprecated_alias(p, "--posterior-time", "--max-time")
     p.add_argument("-o", "--output", required=True, metavar="MODEL.json")
     _common(p)
@@ -315,7 +316,7 @@ def _posterior_summary(det, ref, size, fit, args, seed) -> tuple[dict, np.ndarra
     summary = {"n_draws": int(len(draws)), "converged": bool(post.converged), "tau_max": float(post.tau.max()),
                "sigma_px": float(np.median(post.sigma)),
                "point_halfwidth_90_px": {"median": float(np.median(half)), "max": float(half.max())},
-               "message": post.message}
+               "message": post.message, **post.convergence_json(post.names)}
     return summary, draws
 
 

@@ -410,7 +410,7 @@ def run_focus_fit(args) -> int:
         bands = posterior_bands(post, fit, grid, seed=args.seed)
         post_info = {"likelihood": args.likelihood, "converged": bool(post.converged),
                      "n_draws": int(post.samples.shape[0] * post.samples.shape[1]),
-                     "tau_max": float(np.max(post.tau))}
+                     "tau_max": float(np.max(post.tau)), **post.convergence_json()}
     lookup = focuslookup.lookup_table(fit, args.step, bands=bands, grid=grid)
     out = fit.to_json()
     to_stdout = shown_path(args, output) == "-"          # -o -: the calibration alone, no lookup file

@@ -96,7 +96,7 @@ def _interval_summary(draws: np.ndarray, de: np.ndarray, prob: float) -> dict:
             "delta_e00_mean": {"median": float(dmed), "lo": float(dlo), "hi": float(dhi)}}
 
 
-def colour_posterior(M: np.ndarray, R: np.ndarray, fit: CCMFit, *, seed=None, max_time: float | None = 30.0,
+def colour_posterior(M: np.ndarray, R: np.ndarray, fit: CCMFit, *, seed=None, max_time: float | None = None,
                      max_draws: int = 2000, max_steps: int = 20000, prob: float = PROB,
                      likelihood: str = "gaussian", df: float = 4.0) -> dict:
     """Posterior 90 % intervals of the CCM entries and of the mean CIEDE2000.
@@ -125,7 +125,8 @@ def colour_posterior(M: np.ndarray, R: np.ndarray, fit: CCMFit, *, seed=None, ma
     -------
     dict
         ``ccm_lo, ccm_hi`` (3x3 lists), ``delta_e00_mean`` ``{median, lo, hi}`` (over all
-        patches), ``converged``, ``tau_max``, ``n_draws``.
+        patches), ``converged``, ``tau_max``, ``n_draws`` and ArviZ's ``r_hat``, ``ess_bulk``,
+        ``ess_tail`` of each matrix entry.
     """
     if likelihood not in ("gaussian", "student-t"):
         raise UserInputError(f"likelihood: unknown {likelihood!r} (gaussian or student-t)", parameter="likelihood")
@@ -141,7 +142,8 @@ def colour_posterior(M: np.ndarray, R: np.ndarray, fit: CCMFit, *, seed=None, ma
     take = np.linspace(0, draws.shape[0] - 1, min(1000, draws.shape[0])).astype(int)
     de = mean_delta_e(draws[take].reshape(-1, 3, 3), M, R)
     out = _interval_summary(draws, de, prob)
-    out.update(converged=bool(post.converged), tau_max=float(np.max(post.tau)), n_draws=int(draws.shape[0]))
+    out.update(converged=bool(post.converged), tau_max=float(np.max(post.tau)), n_draws=int(draws.shape[0]),
+               **post.convergence_json())
     return out
 
 

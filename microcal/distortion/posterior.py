@@ -65,7 +65,7 @@ def prior_box(detected: np.ndarray, reference: np.ndarray, size, params: np.ndar
 
 
 def distortion_posterior(detected: np.ndarray, reference: np.ndarray, size,
-                         fit: DistortionFit, *, seed=None, max_time: float | None = 30.0,
+                         fit: DistortionFit, *, seed=None, max_time: float | None = None,
                          max_steps: int = 20000, max_draws: int = 2000, n_keep: int = 400):
     """emcee posterior of the model seeded from a fit (flat prior in +-50 standard errors about the
     fit, from its Jacobian: the fit itself is unbounded; Gaussian detection noise of unknown sigma,

@@ -65,7 +65,7 @@ def _scaled_problem(h, y, fit: Calibration, width: float = 40.0) -> tuple[Proble
 
 
 def focus_posterior(table: pd.DataFrame, fit: Calibration, *, seed=None,
-                    likelihood: str = "gaussian", df: float = STUDENT_DF, max_time: float | None = 30.0,
+                    likelihood: str = "gaussian", df: float = STUDENT_DF, max_time: float | None = None,
                     max_draws: int = 2000, max_steps: int = 20000) -> Posterior:
     """Sample the calibration's posterior (coefficients in the scaled height, noise).
 

@@ -1,7 +1,7 @@
 """``puttstat fit`` and ``puttstat compare-optimisers``.
 
 ``puttstat fit CLOUD.csv... [--method M] [--components K] [--seed S] [--fps F] [--start error|auto]
-[--posterior [--prior-support wide|paper] [--max-steps N] [--max-time S]] [--json]``
+[--posterior [--prior-support wide|paper] [--max-steps N] [--max-time S]] [--json | --report]``
     Fits every cloud (:func:`puttstat.fit.fit_stroke`; the checks of
     :func:`puttstat.fit.prepare_cloud`: unit, start at frame 0, direction). With ``--json``
     one JSON object per input per line: ``file, method, components, params ([{"a", "b",
@@ -12,7 +12,8 @@
     every parameter whose interval leaves the fit's search box. The chain's budget is
     ``--max-steps`` ensemble steps (default 20000), so a seed gives the same intervals on
     every machine; ``--max-time`` adds a wall-clock limit only when asked for (results
-    then depend on the machine's speed).
+    then depend on the machine's speed). ``--report`` prints a plain-text report per input
+    instead (:meth:`puttstat.fit.StrokeFit.report`, lmfit's ``fit_report`` layout).
 
 ``puttstat compare-optimisers CLOUD.csv... [--methods LIST] [--runs N] [--target 0.75] [--max-time S]
 [--max-evals N] [--no-fair] [-o DIR] [--executor E] [--scheduler ADDRESS] [--workers N] [--force] [--json]``
@@ -76,6 +77,9 @@ def register(subparsers) -> None:
                    help="posterior: also stop the chain after this many seconds (default: no "
                         "time limit; with one, seeded results depend on the machine's speed)")
     p.add_argument("--json", action="store_true", help="one JSON object per input per line")
+    p.add_argument("--report", action="store_true",
+                   help="a plain-text fit report per input (values, standard errors, intervals, "
+                        "correlations; with --posterior also the posterior's, with ArviZ's diagnostics)")
     p.set_defaults(func=run_fit)
     declare_paths(p, inputs=["clouds"], stdio={"clouds": ".csv"})
 
@@ -165,9 +169,11 @@ def run_fit(args: argparse.Namespace) -> int:
         raise UserInputError(f"--max-steps: expected a positive number of steps, got {args.max_steps}")
     if args.max_time is not None and not (math.isfinite(args.max_time) and args.max_time > 0):
         raise UserInputError(f"--max-time: expected a positive number of seconds, got {args.max_time}")
+    if args.json and args.report:
+        raise UserInputError("--report: give --json or --report, not both")
     if args.posterior:
         # lazy: puttstat.posterior imports pandas (through swarmfit.posterior); --help stays fast
-        from ..posterior import posterior_json_fields as post
+        from ..posterior import stroke_posterior as post
     else:
         post = None
     check_distinct_files(args.clouds, "clouds")
@@ -178,11 +184,14 @@ def run_fit(args: argparse.Namespace) -> int:
         if cloud.fps_note:                     # after the fit: a refused cloud's error stays one line
             note(args, cloud.fps_note, prog="puttstat")
         fit.file = shown_path(args, path)
-        out = fit.to_json_dict()
+        out, sampled = fit.to_json_dict(), None
         if post is not None:
-            out.update(post(fit, seed=args.seed,
-                            prior_bounds=args.prior_support, max_steps=args.max_steps,
-                            max_time=args.max_time))
+            sampled = post(fit, seed=args.seed, prior_bounds=args.prior_support, max_steps=args.max_steps,
+                           max_time=args.max_time)
+            out.update(sampled.to_json_dict())
+        if args.report:
+            print(f"{fit.file}:\n" + fit.report(None if sampled is None else sampled.posterior), flush=True)
+            continue
         if args.json:
             print(json.dumps(out, allow_nan=False), flush=True)
             continue

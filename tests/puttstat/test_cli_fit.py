@@ -358,3 +358,22 @@ def test_compare_optimisers_interrupted_then_rerun_resumes(cmp_reference, tmp_pa
     after = {p.name: p.stat().st_mtime_ns for p in units.glob("*.pkl")}
     assert len(after) == 16 and {k: after[k] for k in saved} == saved
     assert _no_times(json.loads((out / "compare_optimisers.json").read_text())) == _no_times(ref)
+
+
+def test_fit_report_and_the_posterior_json_diagnostics(clouds, capsys):
+    """--report: the fit's plain-text report (values, standard errors, correlations) and the
+    posterior's; --json posteriors carry ArviZ's r_hat, ess_bulk and ess_tail (issue 25 item 4)."""
+    assert main(["fit", clouds[0], "--report", "--seed", "2"]) == 0
+    text = capsys.readouterr().out
+    assert "[[Fit]]" in text and "[[Variables]]" in text and "C(" in text and "+/- " in text
+    assert "[[Posterior]]" not in text
+    assert main(["fit", clouds[1], "--posterior", "--json", "--seed", "1", "--max-steps", "400"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    for q in d["posterior"].values():
+        assert {"r_hat", "ess_bulk", "ess_tail"} <= set(q)
+    assert d["posterior"]["a1"]["r_hat"] > 0.9 and d["posterior"]["a1"]["ess_bulk"] > 0
+    assert main(["fit", clouds[1], "--posterior", "--report", "--seed", "1", "--max-steps", "400"]) == 0
+    text = capsys.readouterr().out
+    assert "[[Posterior]]" in text and "r_hat max" in text and "phase_status" not in text
+    assert main(["fit", clouds[1], "--report", "--json"]) == 2
+    assert "--report: give --json or --report, not both" in capsys.readouterr().err

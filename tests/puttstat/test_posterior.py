@@ -84,7 +84,7 @@ def test_json_fields_schema_and_serialisable():
     expect = [f"{p}{i}" for i in (1, 2, 3) for p in "abc"] + list(PHASE_NAMES)
     assert sorted(d["posterior"]) == sorted(expect)
     for v in d["posterior"].values():
-        assert sorted(v) == ["hi", "lo", "median"]
+        assert sorted(v) == ["ess_bulk", "ess_tail", "hi", "lo", "median", "r_hat"]  # ArviZ's diagnostics too
         assert v["lo"] <= v["median"] <= v["hi"]
     json.dumps(d, allow_nan=False)
 

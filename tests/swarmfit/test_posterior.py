@@ -459,3 +459,49 @@ def test_recorded_seed_repeats_the_run_and_is_none_for_a_generator():
     np.testing.assert_array_equal(a.samples, again.samples)
     g = sample_posterior(p, seed=np.random.default_rng(5), **kw)
     assert g.seed is None and g.diagnostics()["seed"] is None
+
+
+def test_the_default_schedule_has_no_wall_clock_limit():
+    """Issue 25 item 4: step budgets only, so a seed gives the same draws on any machine."""
+    assert Schedule().max_time is None and Schedule().checked().max_time is None
+    assert Schedule(max_time=5).checked().max_time == 5.0  # a time limit stays available, opt-in
+
+
+def test_summary_carries_arviz_r_hat_and_ess_the_same_as_az_summary(full_post):
+    import arviz as az
+
+    post = full_post[0]
+    ours = post.summary()
+    theirs = az.summary(post.to_inference_data(), kind="diagnostics")
+    assert list(ours.columns[-3:]) == ["ess_bulk", "ess_tail", "r_hat"]
+    for name in post.quantity_names:
+        assert ours.loc[name, "ess_bulk"] == pytest.approx(theirs.loc[name, "ess_bulk"], abs=0.5)
+        assert ours.loc[name, "ess_tail"] == pytest.approx(theirs.loc[name, "ess_tail"], abs=0.5)
+        assert ours.loc[name, "r_hat"] == pytest.approx(theirs.loc[name, "r_hat"], abs=0.005)
+        assert ours.loc[name, "r_hat"] < 1.05 and ours.loc[name, "ess_bulk"] > 300
+    d = post.diagnostics()
+    assert d["ess_min"] == pytest.approx(ours["ess_bulk"].min())
+    assert d["r_hat_max"] == pytest.approx(ours["r_hat"].max())
+    conv = post.convergence_json(["b0", "nope"])
+    assert set(conv) == {"r_hat", "ess_bulk", "ess_tail"} and set(conv["r_hat"]) == {"b0"}
+
+
+def test_stat_names_go_to_sample_stats_not_the_posterior_group():
+    import arviz as az
+
+    p, A, y = _linear_problem()
+    bhat = np.linalg.lstsq(A, y, rcond=None)[0]
+
+    def derived(X):
+        return {"slope_x2": 2 * X[:, 1], "slope_status": (X[:, 1] > bhat[1]).astype(float)}
+
+    post = sample_posterior(p, x0=bhat, seed=3, mode="full", derived=derived, stat_names=("slope_status",),
+                            schedule=Schedule(min_steps=200, max_steps=400))
+    assert "slope_status" not in post.summary().index and "slope_x2" in post.summary().index
+    assert post.values("slope_status").shape == (post.n_draws,)
+    idata = post.to_inference_data()
+    assert "slope_status" in idata.sample_stats and "slope_status" not in idata.posterior
+    assert "slope_status" not in az.summary(idata).index
+    with pytest.raises(UserInputError, match="stat_names: 'nope' is not an output of derived"):
+        sample_posterior(p, x0=bhat, seed=3, mode="full", derived=derived, stat_names=("nope",),
+                         schedule=Schedule(min_steps=100, max_steps=100))
