@@ -58,8 +58,11 @@ Modules (each public name lives in one of them)
     :mod:`~puttstat.attribution.model` (:class:`~puttstat.attribution.model.AttributionModel`,
     ``model.json``), :mod:`~puttstat.attribution.baselines` (scikit-learn baselines),
     :mod:`~puttstat.attribution.evaluation` (metrics, cross-validation, fresh strokes) and
-    :mod:`~puttstat.attribution.estimator` (the scikit-learn estimator ``SignatureClassifier``,
-    its class in :mod:`~puttstat.attribution.sklearn_estimator`).
+    :mod:`~puttstat.attribution.estimator` (the scikit-learn estimator ``SignatureClassifier`` and
+    the transformer ``StrokeFeatures``, raw strokes -> features; their classes in
+    :mod:`~puttstat.attribution.sklearn_estimator`). Both are importable from
+    ``puttstat.attribution`` itself: ``make_pipeline(StrokeFeatures(), SignatureClassifier())``
+    takes raw strokes.
 
 Import cost matters here: ``puttstat attribute`` loads a model with numpy only
 (:mod:`~puttstat.attribution.model`); scikit-learn is imported only by the baselines and the
@@ -77,3 +80,13 @@ Examples
 >>> p.argmax(axis=1).tolist(), bool(np.allclose(p.sum(axis=1), 1))
 ([0, 1], True)
 """
+
+__all__ = ["SignatureClassifier", "StrokeFeatures"]  # noqa: F822 (imported lazily: scikit-learn is heavy)
+
+
+def __getattr__(name):  # PEP 562: scikit-learn is imported only when the estimator is used
+    if name in __all__:
+        from . import estimator
+
+        return getattr(estimator, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

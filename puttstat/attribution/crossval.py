@@ -21,7 +21,7 @@ from typing import NamedTuple, Sequence
 
 import numpy as np
 
-from swarmfit.rng import make_rng
+from swarmfit.rng import legacy_seed, make_rng
 
 from .calibration import FIT_PROBA_CLIP, calibrated, fit_calibration, stroke_log_loss
 from .gaussians import TrainingSet, fit_gaussians, log_likelihoods
@@ -39,8 +39,8 @@ STRUCTURES = ("full", "diagonal")
 
 
 def stratified_folds(yi: np.ndarray, n_splits: int, seed) -> np.ndarray:
-    """Fold index per sample: each class dealt round-robin over ``n_splits`` folds after a
-    seeded shuffle (numpy only; the same folds for a given seed).
+    """Fold index per sample from scikit-learn's ``StratifiedKFold(n_splits, shuffle=True)``
+    (each class spread evenly over the folds; the same folds for a given seed).
 
     Parameters
     ----------
@@ -48,6 +48,7 @@ def stratified_folds(yi: np.ndarray, n_splits: int, seed) -> np.ndarray:
         Class index per sample.
     n_splits : int
     seed : int or Generator
+        ``random_state`` of the shuffle (:func:`swarmfit.rng.legacy_seed` of the seed's integer).
 
     Returns
     -------
@@ -59,14 +60,20 @@ def stratified_folds(yi: np.ndarray, n_splits: int, seed) -> np.ndarray:
     >>> sorted(np.bincount(f[:6]).tolist()), sorted(np.bincount(f[6:]).tolist())
     ([3, 3], [2, 2])
     """
-    _, rng = make_rng(seed)
+    import warnings
+
+    from sklearn.model_selection import StratifiedKFold  # lazy: scikit-learn takes about a second
+
+    seed_int, _ = make_rng(seed)
+    yi = np.asarray(yi)
+    if int(n_splits) < 2:  # one fold: everything in it (scikit-learn needs two)
+        return np.zeros(len(yi), dtype=int)
     folds = np.empty(len(yi), dtype=int)
-    offset = 0
-    for c in np.unique(yi):
-        idx = np.nonzero(yi == c)[0]
-        idx = idx[rng.permutation(len(idx))]
-        folds[idx] = (np.arange(len(idx)) + offset) % n_splits
-        offset += len(idx)
+    splitter = StratifiedKFold(n_splits=int(n_splits), shuffle=True, random_state=legacy_seed(seed_int))
+    with warnings.catch_warnings():  # a class smaller than n_splits: some folds lack it (handled by callers)
+        warnings.simplefilter("ignore", UserWarning)
+        for k, (_, test) in enumerate(splitter.split(np.zeros((len(yi), 1)), yi)):
+            folds[test] = k
     return folds
 
 

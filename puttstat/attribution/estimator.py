@@ -1,6 +1,6 @@
 """The attribution model as a scikit-learn estimator: :class:`SignatureClassifier`
 (``fit``, ``predict_proba``, ``classes_``, ``get_params``; usable in pipelines and
-``cross_val_score``).
+``cross_val_score``), and :class:`StrokeFeatures`, the transformer from raw strokes to features.
 
 The class lives in :mod:`puttstat.attribution.sklearn_estimator`, imported on first access
 (PEP 562 module ``__getattr__``): scikit-learn is heavy (about a second) and only those who
@@ -18,13 +18,14 @@ Examples
 """
 from __future__ import annotations
 
-__all__ = ["SignatureClassifier"]  # noqa: F822 (imported lazily by __getattr__: scikit-learn is heavy)
+__all__ = ["SignatureClassifier", "StrokeFeatures"]  # noqa: F822 (imported lazily: scikit-learn is heavy)
 
 
 def __getattr__(name):  # PEP 562: scikit-learn is imported only when the estimator is used
-    if name == "SignatureClassifier":
-        from .sklearn_estimator import SignatureClassifier
+    if name in ("SignatureClassifier", "StrokeFeatures"):
+        from . import sklearn_estimator
 
-        globals()[name] = SignatureClassifier
-        return SignatureClassifier
+        value = getattr(sklearn_estimator, name)
+        globals()[name] = value
+        return value
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -75,7 +75,8 @@ def eig_floor(a: np.ndarray, floor: float) -> np.ndarray:
 
 
 def ledoit_wolf(xc: np.ndarray) -> tuple[np.ndarray, float]:
-    """Ledoit-Wolf (2004) shrinkage of the covariance of centred rows toward ``mu I``.
+    """Ledoit-Wolf (2004) shrinkage of the covariance of centred rows toward ``mu I``:
+    scikit-learn's ``sklearn.covariance.ledoit_wolf(xc, assume_centered=True)``.
 
     Parameters
     ----------
@@ -96,15 +97,15 @@ def ledoit_wolf(xc: np.ndarray) -> tuple[np.ndarray, float]:
     >>> cov.shape, 0 <= gamma <= 1
     ((3, 3), True)
     """
+    from sklearn.covariance import ledoit_wolf as sklearn_ledoit_wolf  # lazy: scikit-learn is heavy
+
+    xc = np.asarray(xc, dtype=float)
     n, d = xc.shape
-    s = xc.T @ xc / n
-    mu = np.trace(s) / d
-    delta = np.sum((s - mu * np.eye(d)) ** 2) / d
-    if delta <= 0 or n < 2:
-        return mu * np.eye(d), 1.0
-    beta = np.sum((xc[:, :, None] * xc[:, None, :] - s) ** 2) / (n * n * d)
-    gamma = float(min(beta, delta) / delta)
-    return (1 - gamma) * s + gamma * mu * np.eye(d), gamma
+    if n < 2:
+        s = xc.T @ xc / max(n, 1)
+        return np.trace(s) / d * np.eye(d), 1.0
+    cov, gamma = sklearn_ledoit_wolf(xc, assume_centered=True)
+    return cov, float(gamma)
 
 
 def wrap_angle(a):

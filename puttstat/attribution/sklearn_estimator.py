@@ -1,5 +1,7 @@
 """The scikit-learn estimator class :class:`SignatureClassifier` (the attribution model in
-scikit-learn's conventions).
+scikit-learn's conventions) and the transformer :class:`StrokeFeatures` (raw strokes -> their
+attribution features), so ``make_pipeline(StrokeFeatures(), SignatureClassifier())`` takes
+strokes as they come.
 
 This module imports scikit-learn at the top (about a second); its public home is
 :mod:`puttstat.attribution.estimator`, which imports this module only when the estimator
@@ -17,13 +19,16 @@ Examples
 from __future__ import annotations
 
 import numpy as np
-from sklearn.base import BaseEstimator, ClassifierMixin
+from sklearn.base import BaseEstimator, ClassifierMixin, TransformerMixin
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, validate_data
 
+from swarmfit.rng import child_seed, make_rng
+
+from .features import feature_set, stroke_features
 from .training import fit_attribution
 
-__all__ = ["SignatureClassifier"]
+__all__ = ["SignatureClassifier", "StrokeFeatures"]
 
 
 class SignatureClassifier(ClassifierMixin, BaseEstimator):
@@ -156,3 +161,113 @@ class SignatureClassifier(ClassifierMixin, BaseEstimator):
         """
         X = self._X(X)
         return self.model_.is_unknown(X, X_cov)
+
+
+class StrokeFeatures(TransformerMixin, BaseEstimator):
+    """scikit-learn transformer from raw strokes to their attribution features: each stroke is
+    fitted (:func:`puttstat.fit.fit_stroke`) and described by the named feature set
+    (:func:`puttstat.attribution.features.feature_set`, the six phase quantities by default).
+
+    Stateless (``fit`` learns nothing but the feature names), so it may sit in a Pipeline before
+    :class:`SignatureClassifier` and be cross-validated (``cross_val_score`` on a list of strokes).
+
+    Parameters
+    ----------
+    features : {"phases", "params", "both"}
+        The feature set.
+    components : int
+        Sinusoids per stroke.
+    method : str
+        The fit's method (default ``"varpro"``, the exact least-squares optimum).
+    fps : float, optional
+        Frame rate of strokes given as ``(frames, x_cm)`` pairs (default the paper's 210).
+    random_state : int
+        Seed of the fits (each stroke's is a named child of it and of its position in the input).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from puttstat.synth.players import player_params, synth_stroke
+    >>> strokes = [synth_stroke(player_params("P2"), np.random.default_rng(i))[0] for i in range(2)]
+    >>> StrokeFeatures().fit_transform(strokes).shape
+    (2, 6)
+    """
+
+    def __init__(self, features="phases", components=3, method="varpro", fps=None, random_state=0):
+        self.features = features
+        self.components = components
+        self.method = method
+        self.fps = fps
+        self.random_state = random_state
+
+    def fit(self, X, y=None):
+        """Check the settings and record the feature names (nothing is learnt from ``X``).
+
+        Parameters
+        ----------
+        X : sequence of strokes
+            :class:`puttstat.cloud.Cloud` objects, CSV paths, ``(frames, x_cm)`` pairs or
+            fitted :class:`puttstat.fit.StrokeFit` objects.
+        y : ignored
+
+        Returns
+        -------
+        StrokeFeatures
+            ``self``.
+        """
+        self.feature_names_ = feature_set(self.features, int(self.components))
+        self.n_features_out_ = len(self.feature_names_)
+        return self
+
+    def transform(self, X):
+        """The feature matrix of the strokes ``X``.
+
+        Parameters
+        ----------
+        X : sequence of strokes
+            As in :meth:`fit`.
+
+        Returns
+        -------
+        ndarray (n, d)
+        """
+        from ..fit import fit_stroke  # lazy: the fit pulls in swarmfit's optimisers
+
+        check_is_fitted(self, "feature_names_")
+        seed_int, _ = make_rng(self.random_state)
+        rows = []
+        for i, stroke in enumerate(_strokes(X)):
+            fit = stroke if hasattr(stroke, "phases") and hasattr(stroke, "x") else fit_stroke(
+                stroke, method=self.method, components=int(self.components), fps=self.fps,
+                seed=child_seed(seed_int, f"stroke features {i}"))
+            rows.append(stroke_features(fit, names=self.feature_names_)[0])
+        return np.asarray(rows, dtype=float).reshape(len(rows), len(self.feature_names_))
+
+    def get_feature_names_out(self, input_features=None):
+        """The output feature names.
+
+        Parameters
+        ----------
+        input_features : ignored
+
+        Returns
+        -------
+        ndarray of str
+        """
+        check_is_fitted(self, "feature_names_")
+        return np.asarray(self.feature_names_, dtype=object)
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.input_tags.two_d_array = False  # strokes, not a numeric matrix
+        tags.requires_fit = True
+        tags.non_deterministic = False
+        return tags
+
+
+def _strokes(X) -> list:
+    """The strokes of ``X`` as a list (a list, a tuple of strokes, or an object array)."""
+    if isinstance(X, np.ndarray) and X.dtype != object:
+        raise ValueError("StrokeFeatures: expected a sequence of strokes (clouds, CSV paths, (frames, x_cm) "
+                         "pairs or fits), got a numeric array")
+    return list(X)
