@@ -32,21 +32,20 @@ test-lowest:
 # The putting study and the microscope calibration on bundled synthetic data, each ending with its
 # report: demo-output/putting.html|.pdf and demo-output/calibration.html|.pdf. Each prints one line
 # per step and a short summary table; `make demo QUICK=1` runs the same steps on less data.
+# The two parts share nothing, so they run side by side, one core each (measured: the quick parts
+# take 32 s and 22 s of CPU, one after the other 54 s): puttstat's lines show as its steps end,
+# microcal's (kept in demo-output/calibration-demo.txt) are printed when both are done.
 DEMO_FLAGS := $(if $(QUICK),--quick,)
 DEMO_REPORTS := demo-output/putting.html demo-output/putting.pdf demo-output/calibration.html demo-output/calibration.pdf
 
 demo: setup
 	mkdir -p demo-output
-	OPENBLAS_NUM_THREADS=1 $(VENV)/bin/puttstat demo -o demo-output/putting $(DEMO_FLAGS)
-	@echo
-	OPENBLAS_NUM_THREADS=1 $(VENV)/bin/microcal demo -o demo-output/calibration $(DEMO_FLAGS)
+	@OPENBLAS_NUM_THREADS=1 $(VENV)/bin/microcal demo -o demo-output/calibration $(DEMO_FLAGS) \
+	    > demo-output/calibration-demo.txt 2>&1 & calibration=$$!; \
+	OPENBLAS_NUM_THREADS=1 $(VENV)/bin/puttstat demo -o demo-output/putting $(DEMO_FLAGS); putting=$$?; \
+	wait $$calibration; status=$$?; echo; cat demo-output/calibration-demo.txt; \
+	test $$putting -eq 0 && test $$status -eq 0
 	@echo; echo "Reports:"; for f in $(DEMO_REPORTS); do echo "  $$f"; done
-
-# The documentation site: MkDocs + mkdocstrings from the numpydoc docstrings and docs/, every
-# warning an error (tools/docs_site.py); opens as build/site/index.html.
-docs: setup
-	$(PY) tools/docs_site.py
-	@echo "build/site/index.html"
 
 bench: setup
 	$(PY) benchmarks/run_all.py

@@ -9,7 +9,9 @@ Cases (known truth, :mod:`microcal.synth`, or the microscope paper's bundled Tab
 - colour correction: the paper's Table 5 (24 patches, measured and reference), one patch
   allowed to drop (the paper's 274 against its pseudo-inverse's 310, section 5);
 - template matching: the paper's Table 4 setup (a 105 x 180 template in a 640 x 360 image,
-  known position) and stitching three overlapping tiles of a photograph;
+  known position) and stitching three overlapping tiles of a photograph; the focus stack,
+  the template and the tiles are made from real photographs shipped with scikit-image
+  (``skimage.data``: camera, rocket, coffee; :data:`PHOTOS`), named in the summary;
 - point registration: the paper's section 4.4.1 clouds (dropout, noise, extra points) with a
   known rotation and translation;
 - lens distortion: a rendered 19 x 19 dot-grid image (section 6.4.1) fitted from the image,
@@ -65,6 +67,13 @@ from . import main
 DEMO_ENTRIES = ("commands.txt", "inputs", "logs", "models", "ours", "paper", "summary.txt")
 
 __all__ = ["CalibrationSize", "FULL", "QUICK", "DemoCases", "make_cases", "run_demo", "summary_rows"]
+
+
+#: the real photographs (shipped with scikit-image, ``skimage.data``) the cases are made from:
+#: the focus stack blurs ``camera``, the template and its image come from ``rocket``, the tiles
+#: from ``coffee`` (the summary's case column names them)
+PHOTOS = {"stack": "camera", "template": "rocket", "tiles": "coffee"}
+PHOTO_NAMES = {task: f"skimage.data.{name}" for task, name in PHOTOS.items()}
 
 
 @dataclass(frozen=True)
@@ -158,11 +167,11 @@ def _colour_inputs(d: Path, files: dict) -> None:
 
 
 def _matching_inputs(d: Path, seed: int, files: dict, truth: dict) -> None:
-    case = template_case("rocket", seed=child_seed(seed, "template case"))
+    case = template_case(PHOTOS["template"], seed=child_seed(seed, "template case"))
     files["template"], files["image"] = d / "template.png", d / "image.png"
     write_image(files["template"], case.template)
     write_image(files["image"], case.image)
-    tiles, offsets = tiles_case("coffee", n=3, seed=child_seed(seed, "tiles case"))
+    tiles, offsets = tiles_case(PHOTOS["tiles"], n=3, seed=child_seed(seed, "tiles case"))
     files["tiles"] = [d / f"tile{k + 1}.png" for k in range(len(tiles))]
     for path, tile in zip(files["tiles"], tiles):
         write_image(path, tile)
@@ -368,7 +377,7 @@ def _runs_of(result: dict) -> list[dict]:
 def _focus_rows(cases: DemoCases, results: dict) -> list[list]:
     t = cases.truth
     peak = results["focus-stack"]["peak"]
-    case = f"{cases.size.stack_images} images, focus at {t['stack_focus']:g}"
+    case = f"{cases.size.stack_images} images of {PHOTO_NAMES['stack']}, focus at {t['stack_focus']:g}"
     result = f"peak {peak:.3f}: error {abs(peak - t['stack_focus']):.3f} steps"
     rows = [["focus stack", case, STACK_DEFAULT_MEASURE, 1, result]]
     fm = results["focus-map"]
@@ -406,11 +415,12 @@ def _match_rows(cases: DemoCases, results: dict) -> list[list]:
     for name, method in (("match", "sea (exact)"), ("match_pso", "pso (paper)")):
         runs = _runs_of(results[name])
         hit = sum((int(r["x"]), int(r["y"])) == (x, y) for r in runs)
-        rows.append(["template matching", f"Table 4: 105x180 in 640x360 at ({x}, {y})", method, len(runs),
-                     f"{hit}/{len(runs)} runs at the true position"])
+        case = f"Table 4 on {PHOTO_NAMES['template']}: 105x180 at ({x}, {y})"
+        rows.append(["template matching", case, method, len(runs), f"{hit}/{len(runs)} runs at the true position"])
     offs = [(o["x"], o["y"]) for o in results["stitch"]["offsets"]]
     err = max(abs(a - b) for o, t in zip(offs, cases.truth["tiles"]) for a, b in zip(o, t))
-    rows.append(["stitching", "3 overlapping tiles", "grey", 1, f"tile offsets within {err} px of the truth"])
+    rows.append(["stitching", f"3 overlapping tiles of {PHOTO_NAMES['tiles']}", "grey", 1,
+                 f"tile offsets within {err} px of the truth"])
     return rows
 
 

@@ -52,6 +52,19 @@ def test_every_entry_of_the_demo_folder_is_recorded_as_the_toolkits(demo):
 
 
 @pytest.mark.slow
+def test_summary_names_the_real_photographs_the_cases_are_made_from(demo):
+    import skimage.data
+
+    from microcal.cli.demo_run import PHOTOS
+
+    lines = (demo / "stdout.txt").read_text().splitlines()
+    for task, key in (("focus stack", "stack"), ("template matching", "template"), ("stitching", "tiles")):
+        assert callable(getattr(skimage.data, PHOTOS[key]))       # a photograph scikit-image ships
+        rows = [line for line in lines if line.startswith(f"  {task} ")]
+        assert rows and all(f"skimage.data.{PHOTOS[key]}" in row for row in rows), (task, rows)
+
+
+@pytest.mark.slow
 def test_summary_has_every_task_ours_and_the_papers_and_the_report_paths(demo):
     out = (demo / "stdout.txt").read_text()
     assert not [line for line in out.splitlines() if line.lstrip().startswith(("{\"", "[{", "[\""))]
