@@ -35,7 +35,7 @@ import numpy as np
 import pandas as pd
 
 from swarmfit.errors import UserInputError
-from swarmfit.posterior import DEFAULT_PROB, Posterior, Schedule, sample_posterior
+from swarmfit.posterior import DEFAULT_PROB, Derived, Posterior, Schedule, sample_posterior
 from swarmfit.rng import make_rng
 
 from .model import A_MAX, DEFAULT_FPS, as_params, canonical, param_names, stroke_problem
@@ -346,7 +346,7 @@ def stroke_posterior(fit, seed: int | np.random.Generator | None = None, *, n_wa
     def derived(X: np.ndarray) -> dict[str, np.ndarray]:
         ph = phases_batch(X, fps=fps, t_max=t_max, step=phase_step)
         out = {n: ph[n] for n in PHASE_NAMES}
-        out["phase_status"] = ph["status"].astype(float)  # a per-draw statistic: stat_names below
+        out["phase_status"] = ph["status"].astype(float)  # a per-draw statistic: Derived's stats below
         return out
 
     log_prior = (lambda T: sorted_frequencies(T, b1_max)) if k >= 2 else ordered_frequencies
@@ -355,7 +355,8 @@ def stroke_posterior(fit, seed: int | np.random.Generator | None = None, *, n_wa
     sorted_problem = dataclasses.replace(sorted_problem, names=list(sorted_problem.names), linear=lin)
     post = sample_posterior(sorted_problem, result, x0=None if result is not None else x0s, seed=rng,
                             mode="marginal", n_walkers=n_walkers, linear_prior=linear_prior,
-                            log_prior=log_prior, transform=transform, derived=derived, stat_names=("phase_status",),
+                            log_prior=log_prior, transform=transform,
+                            derived=Derived(derived, stats=("phase_status",)),
                             max_draws=max_draws, schedule=Schedule(max_steps=max_steps, max_time=max_time))
     post.seed = None if isinstance(seed, np.random.Generator) else seed_int  # repeatable only from an int
     summary = post.summary(prob)

@@ -55,7 +55,7 @@ from .result import Result
 from .rng import make_rng
 from .walkers import initial_ensemble, laplace_cov, numeric_jacobian, population_points, walkers_independent
 
-__all__ = ["Posterior", "sample_posterior", "Schedule", "AdaptiveMoves", "initial_ensemble",
+__all__ = ["Posterior", "Derived", "sample_posterior", "Schedule", "AdaptiveMoves", "initial_ensemble",
            "walkers_independent", "integrated_time", "ensemble_independence_move", "DEFAULT_PROB"]
 
 #: the credible level of the reported intervals
@@ -118,8 +118,8 @@ class Posterior:
         ArviZ's rank-normalised split R-hat of every quantity (the walkers as chains; near 1
         when the walkers agree).
     stats : dict of str to ndarray (n_chains, n_draws)
-        Per-draw statistics that are no parameters (``stat_names`` of :func:`sample_posterior`,
-        e.g. a status code): ArviZ's ``sample_stats``, not in :meth:`summary`.
+        Per-draw statistics that are no parameters (:attr:`Derived.stats`, e.g. a status code):
+        ArviZ's ``sample_stats``, not in :meth:`summary`.
 
     Examples
     --------
@@ -317,6 +317,33 @@ class Posterior:
             )
 
 
+@dataclass(frozen=True)
+class Derived:
+    """A ``derived`` hook of :func:`sample_posterior` that names its per-draw statistics.
+
+    Parameters
+    ----------
+    fun : callable
+        ``fun(X[n, d]) -> {name: values[n]}`` on transformed draws.
+    stats : tuple of str
+        Outputs of ``fun`` that are statistics of a draw (a status code, a flag), not quantities:
+        :attr:`Posterior.stats` and ArviZ's ``sample_stats`` hold them, the summary does not.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> d = Derived(lambda X: {"double": 2 * X[:, 0], "ok": (X[:, 0] > 0).astype(float)}, stats=("ok",))
+    >>> sorted(d(np.ones((3, 1)))), d.stats
+    (['double', 'ok'], ('ok',))
+    """
+
+    fun: Callable[[np.ndarray], Mapping[str, np.ndarray]]
+    stats: tuple[str, ...] = ()
+
+    def __call__(self, X: np.ndarray) -> Mapping[str, np.ndarray]:
+        return self.fun(X)
+
+
 # --------------------------------------------------------------------------- sampler
 def sample_posterior(
     problem: Problem,
@@ -330,7 +357,6 @@ def sample_posterior(
     log_prior: ArrayFun | None = None,
     transform: ArrayFun | None = None,
     derived: Callable[[np.ndarray], Mapping[str, np.ndarray]] | None = None,
-    stat_names: tuple[str, ...] = (),
     max_draws: int = 4000,
     moves: Any = "auto",
     schedule: Schedule | None = None,
@@ -373,10 +399,9 @@ def sample_posterior(
         ordering of exchangeable components).
     transform : callable, optional
         Batched map of full parameter draws to their canonical form.
-    derived : callable, optional
-        ``derived(X[n, d]) -> {name: values[n]}`` on transformed draws.
-    stat_names : tuple of str
-        Outputs of ``derived`` that are per-draw statistics, no quantities (a status code):
+    derived : callable or Derived, optional
+        ``derived(X[n, d]) -> {name: values[n]}`` on transformed draws; a :class:`Derived`
+        also names the outputs that are per-draw statistics, no quantities (a status code):
         they go to :attr:`Posterior.stats` (ArviZ's ``sample_stats``), not to the summary.
     max_draws : int
         Kept draws after thinning (all walkers together).
@@ -442,7 +467,7 @@ def sample_posterior(
     repeatable_seed = None if isinstance(seed, np.random.Generator) else seed_int
     post = _assemble(problem, target, noise, run, outcome, draw, transform, derived, schedule,
                      repeatable_seed, t_start, info)
-    return _split_stats(post, stat_names)
+    return _split_stats(post, getattr(derived, "stats", ()))
 
 
 class _Noise(NamedTuple):
@@ -661,7 +686,7 @@ def _split_stats(post: Posterior, stat_names) -> Posterior:
     """Move the derived outputs named in ``stat_names`` from ``derived`` to ``stats``."""
     for name in stat_names:
         if name not in post.derived:
-            raise UserInputError(f"stat_names: {name!r} is not an output of derived "
+            raise UserInputError(f"derived.stats: {name!r} is not an output of derived "
                                  f"(have {', '.join(post.derived) or 'none'})")
         post.stats[name] = post.derived.pop(name)
         for table in (post.ess, post.ess_tail, post.r_hat):

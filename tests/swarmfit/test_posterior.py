@@ -10,7 +10,7 @@ from emcee.ensemble import walkers_independent
 
 from swarmfit.errors import UserInputError
 from swarmfit.moves import MixtureProposal
-from swarmfit.posterior import Schedule, initial_ensemble, integrated_time, sample_posterior
+from swarmfit.posterior import Derived, Schedule, initial_ensemble, integrated_time, sample_posterior
 from swarmfit.problem import LinearPart, Problem
 from swarmfit.result import Result
 
@@ -486,7 +486,7 @@ def test_summary_carries_arviz_r_hat_and_ess_the_same_as_az_summary(full_post):
     assert set(conv) == {"r_hat", "ess_bulk", "ess_tail"} and set(conv["r_hat"]) == {"b0"}
 
 
-def test_stat_names_go_to_sample_stats_not_the_posterior_group():
+def test_derived_stats_go_to_sample_stats_not_the_posterior_group():
     import arviz as az
 
     p, A, y = _linear_problem()
@@ -495,13 +495,13 @@ def test_stat_names_go_to_sample_stats_not_the_posterior_group():
     def derived(X):
         return {"slope_x2": 2 * X[:, 1], "slope_status": (X[:, 1] > bhat[1]).astype(float)}
 
-    post = sample_posterior(p, x0=bhat, seed=3, mode="full", derived=derived, stat_names=("slope_status",),
+    post = sample_posterior(p, x0=bhat, seed=3, mode="full", derived=Derived(derived, stats=("slope_status",)),
                             schedule=Schedule(min_steps=200, max_steps=400))
     assert "slope_status" not in post.summary().index and "slope_x2" in post.summary().index
     assert post.values("slope_status").shape == (post.n_draws,)
     idata = post.to_inference_data()
     assert "slope_status" in idata.sample_stats and "slope_status" not in idata.posterior
     assert "slope_status" not in az.summary(idata).index
-    with pytest.raises(UserInputError, match="stat_names: 'nope' is not an output of derived"):
-        sample_posterior(p, x0=bhat, seed=3, mode="full", derived=derived, stat_names=("nope",),
+    with pytest.raises(UserInputError, match="derived.stats: 'nope' is not an output of derived"):
+        sample_posterior(p, x0=bhat, seed=3, mode="full", derived=Derived(derived, stats=("nope",)),
                          schedule=Schedule(min_steps=100, max_steps=100))
