@@ -19,9 +19,12 @@ REFERENCE.csv --size WxH|IMAGE) [--method M] [--runs N] [--seed S] [--posterior]
     with one homography per view (:mod:`microcal.distortion.views`): ``params`` holds the lens,
     ``views`` one row per view (``view``, ``n_points``, ``rms_px``, ``max_px_error``, ``params``
     ``h11..h32``), and the model file the lens with the identity homography (distorted to
-    undistorted pixels); ``--runs``, ``--posterior`` and other methods are refused there.
+    undistorted pixels) and, under ``views``, each view's own 15 parameters (its homography into
+    its reference frame: ``undistort`` and ``measure --view NAME``); ``--runs``, ``--posterior``
+    and other methods are refused there. ``warnings`` (also one line each on stderr) names a
+    non-physical fit: a radial correction that folds over (is not monotonic) inside the image.
 
-``microcal undistort (IMAGE | --points P.csv) --model MODEL.json -o OUT``
+``microcal undistort (IMAGE | --points P.csv) --model MODEL.json [--view NAME] -o OUT``
     ``--model`` (as ``measure``'s) is a model of ``microcal distortion`` or a camera file of
     ``microcal calibrate`` (a pinhole camera: the undistorted pixels with the same camera matrix,
     as OpenCV's ``undistortPoints`` with ``P = K`` and ``undistort``; ``--model paper``: the lens).
@@ -30,7 +33,7 @@ REFERENCE.csv --size WxH|IMAGE) [--method M] [--runs N] [--seed S] [--posterior]
     corrected points (CSV ``x, y``, and ``x_lo, x_hi, y_lo, y_hi``: 90 % intervals, when the
     model has a posterior).
 
-``microcal measure RULER.csv --model MODEL.json [--mm-per-px S] [--json] [--save DIR]``
+``microcal measure RULER.csv --model MODEL.json [--view NAME] [--mm-per-px S] [--json] [--save DIR]``
     Ruler lengths (CSV ``x1, y1, x2, y2`` in the distorted image): JSON ``lengths`` per row
     ``raw_px``, ``corrected_px``, ``lo_px``/``hi_px`` (90 % interval, when the model has a
     posterior) and ``corrected_mm`` with a scale.
@@ -44,6 +47,7 @@ from __future__ import annotations
 import argparse
 import json
 import re
+import sys
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -125,6 +129,9 @@ def register(subparsers) -> None:
     u.add_argument("--points", metavar="P.csv")
     u.add_argument("--model", required=True, metavar="MODEL.json",
                    help="a model of microcal distortion or a camera.json of microcal calibrate")
+    u.add_argument("--view", default=None, metavar="NAME",
+                   help="with a model fitted to views (a 'view' column): that view's own model, its homography "
+                        "into its reference frame (default: the lens alone)")
     u.add_argument("-o", "--output", required=True, metavar="OUT")
     _common(u, seeded=False)
     u.set_defaults(func=run_undistort)
@@ -138,6 +145,9 @@ def register(subparsers) -> None:
     m.add_argument("ruler", metavar="RULER.csv")
     m.add_argument("--model", required=True, metavar="MODEL.json",
                    help="a model of microcal distortion or a camera.json of microcal calibrate")
+    m.add_argument("--view", default=None, metavar="NAME",
+                   help="with a model fitted to views (a 'view' column): that view's own model, its homography "
+                        "into its reference frame (default: the lens alone)")
     m.add_argument("--mm-per-px", type=float, default=None, metavar="S")
     _common(m, seeded=False)
     m.set_defaults(func=run_measure)
@@ -294,7 +304,14 @@ def _views(points: str, reference: str) -> tuple[list[str], np.ndarray] | None:
 def _fit_json(fit) -> dict:
     return {"params": fit.params_dict(), "loss": fit.loss, "max_px_error": fit.max_px_error,
             "mean_px_error": fit.mean_px_error, "n_points": fit.n_points, "method": fit.method,
-            "seed": fit.seed, "nfev": fit.nfev, "time_s": fit.time_s, "at_bounds": fit.at_bounds()}
+            "seed": fit.seed, "nfev": fit.nfev, "time_s": fit.time_s, "at_bounds": fit.at_bounds(),
+            "warnings": fit.warnings()}
+
+
+def _warn(warnings) -> None:
+    """Each warning of a fit on stderr, one line each."""
+    for w in warnings:
+        print(f"microcal distortion: warning: {w}", file=sys.stderr)
 
 
 def _runs_table(fits) -> list[dict]:
@@ -388,6 +405,7 @@ def run_distortion(args: argparse.Namespace) -> int:
                   tables={"points": _points_table(det, ref, size, fit),
                           **({"runs": pd.DataFrame(runs)} if runs else {})},
                   artefacts={"model.json": args.output}, command=args.command_line)
+    _warn(out["warnings"])
     _print_fit(out, args)
     return 0
 
@@ -412,14 +430,20 @@ def _run_views(args, det: np.ndarray, ref: np.ndarray, size, views) -> int:
     rows = [{"view": name, "n_points": int(np.sum(index == k)), "rms_px": fit.view_rms_px[k],
              "max_px_error": fit.view_max_px[k], "params": dict(zip(_H_NAMES, fit.homographies[k]))}
             for k, name in enumerate(names)]
-    out = jsonable({"params": fit.lens_dict(), "views": rows, "n_views": fit.n_views, "loss": fit.loss,
-                    "max_px_error": fit.max_px_error, "mean_px_error": fit.mean_px_error, "n_points": fit.n_points,
-                    "method": "lm", "seed": None, "nfev": fit.nfev, "time_s": fit.time_s, "at_bounds": []})
     lens = DistortionFit(fit.view_params(None), fit.size, fit.rho, "lm", fit.loss, fit.max_px_error,
                          fit.mean_px_error, fit.n_points, fit.nfev, fit.time_s)
-    model = model_json(lens, extra={"views": rows, "homography": "identity: the lens alone (distorted to "
-                                    "undistorted pixels); each view's homography is in 'views'"})
+    out = jsonable({"params": fit.lens_dict(), "views": rows, "n_views": fit.n_views, "loss": fit.loss,
+                    "max_px_error": fit.max_px_error, "mean_px_error": fit.mean_px_error, "n_points": fit.n_points,
+                    "method": "lm", "seed": None, "nfev": fit.nfev, "time_s": fit.time_s, "at_bounds": [],
+                    "warnings": lens.warnings()})
+    from ..distortion.model import PARAM_NAMES
+
+    views_models = [{**r, "params": dict(zip(PARAM_NAMES, map(float, fit.view_params(k))))} for k, r in enumerate(rows)]
+    model = model_json(lens, extra={"views": views_models, "homography": "identity: the lens alone (distorted to "
+                                    "undistorted pixels); each view's own model (its homography, into its reference "
+                                    "frame) is in 'views' (undistort and measure --view NAME)"})
     write_json_atomic(args.output, jsonable(model))
+    _warn(lens.warnings())
     if args.save is not None:
         save_task(args.save, "distortion", result=out, inputs={"points": args.points, "reference": args.reference},
                   seed=None, settings={"method": "lm", "views": names},
@@ -433,7 +457,7 @@ def _run_views(args, det: np.ndarray, ref: np.ndarray, size, views) -> int:
     print("  " + "  ".join(f"{k} {v:.6g}" for k, v in fit.lens_dict().items()))
     for r in rows:
         print(f"  view {r['view']}: {r['n_points']} points, rms {r['rms_px']:.3f} px, max {r['max_px_error']:.3f} px")
-    print(f"model (the lens, identity homography) written to {args.output}")
+    print(f"model (the lens, identity homography; each view's own model under 'views') written to {args.output}")
     return 0
 
 
@@ -497,7 +521,7 @@ def run_undistort(args: argparse.Namespace) -> int:
     if (args.image is None) == (args.points is None):
         raise UserInputError("give either IMAGE or --points P.csv")
     check_writable(args.output)
-    model = load_model(args.model)
+    model = load_model(args.model, view=args.view)
     if args.points is not None:
         pts = read_columns(args.points, ["x", "y"], what="points file")
         check_in_frame(pts, model.size, args.points, ["x", "y"])
@@ -560,7 +584,7 @@ def run_measure(args: argparse.Namespace) -> int:
     if args.mm_per_px is not None and not (np.isfinite(args.mm_per_px) and args.mm_per_px > 0):
         raise UserInputError(f"--mm-per-px: expected a positive number, got {args.mm_per_px}")
     seg = read_columns(args.ruler, ["x1", "y1", "x2", "y2"], what="ruler file")
-    model = load_model(args.model)
+    model = load_model(args.model, view=args.view)
     check_in_frame(seg, model.size, args.ruler, ["x1", "y1", "x2", "y2"])
     L = ruler_lengths(model, seg)
     rows = []

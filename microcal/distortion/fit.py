@@ -50,6 +50,7 @@ from .model import (
     TABLE10_BOUNDS,
     check_points,
     distortion_problem,
+    fold_over,
     homography_start,
     identity_params,  # noqa: F401 (the examples use it)
     point_errors,
@@ -104,6 +105,22 @@ class DistortionFit:
             :data:`PARAM_NAMES` -> value.
         """
         return {n: float(v) for n, v in zip(PARAM_NAMES, self.params)}
+
+    def warnings(self) -> list[str]:
+        """One line per problem of the fitted model: a radial correction that folds over inside the
+        image (:func:`~microcal.distortion.model.fold_over`).
+
+        Returns
+        -------
+        list of str
+
+        Examples
+        --------
+        >>> DistortionFit(identity_params(), (1920, 1080), 1100.1, "lm", 0, 0, 0, 10, 1, 0.0).warnings()
+        []
+        """
+        message = fold_over(self.params, self.size, self.rho)
+        return [] if message is None else [message]
 
     def at_bounds(self) -> list[str]:
         """Parameters that ended on a bound of the method's box: PSO and CMA-ES search Table 10's

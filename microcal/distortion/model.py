@@ -45,7 +45,7 @@ from swarmfit.problem import Problem
 
 __all__ = ["PARAM_NAMES", "TABLE10_BOUNDS", "LSQ_BOUNDS", "PAPER_SIZE", "PAPER_RADIUS", "norm_radius",
            "identity_params", "homography_start", "apply_model", "model_jacobian", "invert_model", "distortion_problem",
-           "point_errors", "image_centre", "check_points"]
+           "point_errors", "image_centre", "check_points", "fold_over"]
 
 #: the 15 parameters, in the order of every parameter vector
 PARAM_NAMES = ["h11", "h12", "h13", "h21", "h22", "h23", "h31", "h32", "h33",
@@ -324,6 +324,54 @@ def invert_model(params: np.ndarray, corrected: np.ndarray, size: Sequence[int],
     with np.errstate(invalid="ignore", divide="ignore"):
         ratio = np.where(target > 0, R / target, 1.0)
     return c + e * ratio[:, None]
+
+
+def fold_over(params: np.ndarray, size: Sequence[int], rho: float | None = None) -> str | None:
+    """A warning when the radial correction is not monotonic over the image (it folds over), else None.
+
+    The correction moves a point at radius ``R`` from the optical centre to ``R S(s)``,
+    ``s = (R / rho)^2``; it is one-to-one only while ``d(R S)/dR = 1 + 3 k1 s + 5 k2 s^2 + 7 k3 s^3
+    + 9 k4 s^4`` stays positive. Past the first radius where it is not, two distorted radii map to
+    one corrected radius: not a physical lens, and the inverse (:func:`invert_model`) is ambiguous.
+    The radii checked run to the image corner farthest from the optical centre.
+
+    Parameters
+    ----------
+    params : ndarray, shape (15,)
+    size : (int, int)
+    rho : float, optional
+
+    Returns
+    -------
+    str or None
+        One line naming the radius where the correction folds over and the farthest corner's.
+
+    Examples
+    --------
+    >>> x = identity_params(); x[9] = -0.5       # 1 - 1.5 s = 0 at s = 2/3: R = 1100.1 sqrt(2/3)
+    >>> print(fold_over(x, (1920, 1080))[:96])
+    non-physical distortion: the radial correction folds over (is not monotonic) beyond 898.2 px fro
+    >>> fold_over(identity_params(), (1920, 1080)) is None
+    True
+    """
+    x = np.asarray(params, dtype=float)
+    rho = norm_radius(*size) if rho is None else rho
+    c = image_centre(size) + x[13:15]
+    corners = np.array([[0.0, 0.0], [size[0] - 1, 0.0], [0.0, size[1] - 1], [size[0] - 1, size[1] - 1]])
+    r_max = float(np.hypot(*(corners - c).T).max())
+    k1, k2, k3, k4 = x[9:13]
+    coeffs = np.array([9 * k4, 7 * k3, 5 * k2, 3 * k1, 1.0])      # in s, highest power first
+    s_max = (r_max / rho) ** 2
+    roots = np.roots(np.trim_zeros(coeffs, "f"))
+    real = roots[np.abs(roots.imag) <= 1e-9 * np.maximum(1.0, np.abs(roots.real))].real
+    inside = np.sort(real[(real > 0) & (real <= s_max)])
+    # a double root only touches zero; the derivative must change sign to fold
+    for s_f in inside:
+        if np.polyval(coeffs, min(s_f * (1 + 1e-6), s_max)) < 0 or np.polyval(coeffs, s_max) < 0:
+            return (f"non-physical distortion: the radial correction folds over (is not monotonic) beyond "
+                    f"{rho * np.sqrt(s_f):.1f} px from the optical centre, inside the image (its farthest corner is "
+                    f"{r_max:.1f} px away); points past it are ambiguous")
+    return None
 
 
 def check_points(detected, reference) -> tuple[np.ndarray, np.ndarray]:

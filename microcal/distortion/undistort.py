@@ -236,7 +236,7 @@ def model_json(fit: DistortionFit, draws: np.ndarray | None = None, extra: dict 
     return doc
 
 
-def load_model(path) -> DistortionModel:
+def load_model(path, view: str | None = None) -> DistortionModel:
     """Read a model file written by ``microcal distortion -o``, or a camera file of ``microcal
     calibrate -o`` (``--model pinhole``: a :class:`~microcal.calibration.camera.PinholeModel`;
     ``--model paper``: the lens with the identity homography); one-line errors.
@@ -245,6 +245,10 @@ def load_model(path) -> DistortionModel:
     ----------
     path : str or os.PathLike
         The model JSON file.
+    view : str, optional
+        With a model fitted to views (``microcal distortion`` with a ``view`` column): that view's
+        own 15 parameters (its homography into its reference frame, the shared lens); default
+        the file's ``params`` (the lens alone, identity homography).
 
     Returns
     -------
@@ -267,12 +271,16 @@ def load_model(path) -> DistortionModel:
     """
     doc = read_json(path, "model file")
     if isinstance(doc, dict) and "format" not in doc and doc.get("model") in ("pinhole", "paper"):
+        if view is not None:
+            raise UserInputError(f"{path}: --view {view}: a camera file of microcal calibrate has no views' models")
         return _camera_model(doc, path)
     if not isinstance(doc, dict) or doc.get("format") != MODEL_FORMAT:
         fmt = doc.get("format") if isinstance(doc, dict) else None
         raise UserInputError(f"{path}: not a microcal distortion model (format {fmt!r})")
     if doc.get("version") != MODEL_VERSION:
         raise UserInputError(f"{path}: model version {doc.get('version')!r}; this microcal reads {MODEL_VERSION}")
+    if view is not None:
+        doc = {**doc, "params": _view_params(doc, view, path)}
     try:
         params = np.array([float(doc["params"][n]) for n in PARAM_NAMES])
         size = (int(doc["image_size"][0]), int(doc["image_size"][1]))
@@ -284,6 +292,21 @@ def load_model(path) -> DistortionModel:
     if not (np.all(np.isfinite(params)) and rho > 0 and min(size) > 0):
         raise UserInputError(f"{path}: distortion model with non-finite parameters or a bad size")
     return DistortionModel(params=params, size=size, rho=rho, draws=draws)
+
+
+def _view_params(doc: dict, view: str, path) -> dict:
+    """The ``params`` of view ``view`` of a shared-lens model file (one-line errors)."""
+    views = doc.get("views")
+    if not isinstance(views, list) or not views:
+        raise UserInputError(f"{path}: --view {view}: the model was not fitted to views (no 'view' column)")
+    names = [str(v.get("view")) for v in views if isinstance(v, dict)]
+    for v in views:
+        if isinstance(v, dict) and str(v.get("view")) == view:
+            if not isinstance(v.get("params"), dict) or "k1" not in v["params"]:
+                raise UserInputError(f"{path}: view {view}: no model of its own (written before issue 20's fix); "
+                                     "fit it again")
+            return v["params"]
+    raise UserInputError(f"{path}: --view {view}: no such view; the model's views: {', '.join(names)}")
 
 
 def _camera_model(doc: dict, path):

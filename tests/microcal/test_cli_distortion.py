@@ -241,3 +241,49 @@ def test_a_view_column_refuses_runs_and_mismatched_views(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "bad.csv: row 55: view 'v2' where" in err and err.count("\n") == 1
     assert not (tmp_path / "m.json").exists()
+
+
+def test_a_folding_correction_is_a_warning_in_the_result_and_on_stderr(tmp_path, capsys):
+    """Issue 20: the lm fit did not check a non-monotonic radial correction."""
+    from microcal.distortion.model import identity_params
+
+    x = identity_params()
+    x[9] = -0.5                                  # folds over 898 px from the centre; the points stay inside
+    g = synthetic_grid(9, 9, 90.0, params=x, seed=3, noise_px=0.0)
+    write_columns(tmp_path / "det.csv", ["x", "y"], g.detected)
+    write_columns(tmp_path / "ref.csv", ["x", "y"], g.reference)
+    assert main(["distortion", "--points", str(tmp_path / "det.csv"), "--reference", str(tmp_path / "ref.csv"),
+                 "--size", "1920x1080", "-o", str(tmp_path / "m.json"), "--json"]) == 0
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)
+    assert len(out["warnings"]) == 1 and "folds over" in out["warnings"][0]
+    assert captured.err.count("microcal distortion: warning: non-physical distortion") == 1
+    assert captured.err.count("\n") == 1
+
+
+def test_a_view_of_a_shared_lens_model_keeps_its_own_homography(tmp_path, capsys):
+    """Issue 20: the model file of a shared-lens fit held only the identity homography."""
+    _view_files(tmp_path)
+    assert main(["distortion", "--points", str(tmp_path / "det.csv"), "--reference", str(tmp_path / "ref.csv"),
+                 "--size", "1920x1080", "-o", str(tmp_path / "m.json"), "--json"]) == 0
+    out = _json(capsys)
+    lens_only, v1 = load_model(tmp_path / "m.json"), load_model(tmp_path / "m.json", view="v1")
+    assert lens_only.params[[0, 4, 8]].tolist() == [1.0, 1.0, 1.0]
+    assert v1.params[:8].tolist() == [out["views"][1]["params"][n] for n in
+                                      ("h11", "h12", "h13", "h21", "h22", "h23", "h31", "h32")]
+    assert v1.params[9:].tolist() == lens_only.params[9:].tolist()
+    import pandas as pd
+
+    det, ref = pd.read_csv(tmp_path / "det.csv"), pd.read_csv(tmp_path / "ref.csv")
+    pts = det[det["view"] == "v1"][["x", "y"]].to_numpy()
+    write_columns(tmp_path / "v1.csv", ["x", "y"], pts)
+    assert main(["undistort", "--points", str(tmp_path / "v1.csv"), "--model", str(tmp_path / "m.json"),
+                 "--view", "v1", "-o", str(tmp_path / "c.csv")]) == 0
+    corrected = read_columns(tmp_path / "c.csv", ["x", "y"])
+    assert np.sqrt(np.mean(np.sum((corrected - ref[ref["view"] == "v1"][["x", "y"]].to_numpy()) ** 2, 1))) < 0.1
+    capsys.readouterr()
+    assert main(["undistort", "--points", str(tmp_path / "v1.csv"), "--model", str(tmp_path / "m.json"),
+                 "--view", "v9", "-o", str(tmp_path / "d.csv")]) == 2
+    err = capsys.readouterr().err
+    assert "--view v9: no such view; the model's views: v0, v1, v2" in err and err.count("\n") == 1
+    assert not (tmp_path / "d.csv").exists()

@@ -75,3 +75,19 @@ def test_problem_loss_is_the_papers_sum_of_squares():
     x = random_params(11)
     err = point_errors(x, g.detected, g.reference, g.size)
     assert p.fun(x[None])[0] == pytest.approx(np.sum(err ** 2))
+
+
+def test_fold_over_names_the_radius_where_the_correction_turns_back():
+    from microcal.distortion.model import fold_over, identity_params
+
+    x = identity_params()
+    assert fold_over(x, (1920, 1080)) is None
+    x[9] = -0.5                                  # d(R S)/dR = 1 - 1.5 s: zero at s = 2/3
+    message = fold_over(x, (1920, 1080))
+    assert f"beyond {1100.1 * np.sqrt(2 / 3):.1f} px" in message and message.count("\n") == 0
+    x[9] = -0.2                                  # zero at s = 5/3: beyond the farthest corner (s about 1)
+    assert fold_over(x, (1920, 1080)) is None
+    x[9], x[10] = 0.3, -0.25                     # 1 + 0.9 s - 1.25 s^2: zero at s = 1.30, past the corner
+    assert fold_over(x, (1920, 1080)) is None
+    x[13] = 400.0                                # the centre moved: the far corner is now at s = 1.77
+    assert "folds over" in fold_over(x, (1920, 1080))
