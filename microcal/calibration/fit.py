@@ -20,6 +20,7 @@ Examples
 """
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass, field
 from typing import Any, Sequence
@@ -33,6 +34,39 @@ from .pinhole import INTRINSIC_NAMES, camera_matrix, dist_coeffs
 from .zhang import zhang_start
 
 __all__ = ["CameraFit", "fit_camera", "fit_pose", "leave_one_view_out", "repeat_camera", "check_views"]
+
+
+
+def one_blas_thread(func):
+    """Run ``func`` with BLAS limited to one thread (:func:`swarmfit.runner.blas_one_thread`).
+
+    Every product of a calibration is small (a view's 108 x 16 block, a 9 x 9 solve): a
+    multi-threaded BLAS only spins, and on a loaded machine it made the 13 opencv-doc views take
+    5.3 s instead of 1.3 s (wall clock, load average 14 on 2 cores; CPU 952 ms against 122 ms).
+
+    Parameters
+    ----------
+    func : callable
+
+    Returns
+    -------
+    callable
+        ``func`` wrapped (its name and docstring kept).
+
+    Examples
+    --------
+    >>> one_blas_thread(sum)([1, 2])
+    3
+    """
+    from swarmfit.runner import blas_one_thread
+
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        with blas_one_thread():
+            return func(*args, **kwargs)
+
+    return wrapper
+
 
 #: the first damping of a refit that starts at or next to its optimum (:func:`leave_one_view_out`,
 #: :func:`fit_pose` from a given pose): nearly a Gauss-Newton step (``bundle_adjust``'s ``damping``)
@@ -194,6 +228,7 @@ def _jittered(start: np.ndarray, size, rng: np.random.Generator) -> np.ndarray:
     return out
 
 
+@one_blas_thread
 def fit_camera(object_points: Sequence[np.ndarray], image_points: Sequence[np.ndarray], image_size: Sequence[int], *,
                rational: bool = False, fix: Sequence[str] = (), seed: int | None = None,
                max_iter: int = 200) -> CameraFit:
@@ -274,6 +309,7 @@ def fit_pose(intrinsics: np.ndarray, object_points: np.ndarray, image_points: np
     return adj.poses[0][0], adj.poses[0][1], adj.residuals[0]
 
 
+@one_blas_thread
 def leave_one_view_out(fit: CameraFit, object_points: Sequence[np.ndarray],
                        image_points: Sequence[np.ndarray]) -> np.ndarray:
     """Each view's RMS error (pixels) for the camera fitted without it (its pose fitted alone).

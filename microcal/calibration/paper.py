@@ -28,6 +28,7 @@ import numpy as np
 
 from ..distortion.model import PARAM_NAMES, apply_model, invert_model
 from ..distortion.views import LENS_NAMES, SharedLensFit, fit_shared_lens
+from .fit import one_blas_thread
 
 __all__ = ["PaperFit", "similar_reference", "fit_paper", "paper_leave_one_view_out", "paper_json"]
 
@@ -99,6 +100,7 @@ def _rms(res: Sequence[np.ndarray]) -> float:
     return float(np.sqrt(np.mean(np.concatenate([(r ** 2).sum(1) for r in res]))))
 
 
+@one_blas_thread
 def fit_paper(object_points: Sequence[np.ndarray], image_points: Sequence[np.ndarray], image_size: Sequence[int],
               *, labels: Sequence[str] | None = None) -> PaperFit:
     """Fit the paper's model to calibration views (module docstring).
@@ -144,6 +146,7 @@ def _fit_homography(lens: np.ndarray, detected: np.ndarray, reference: np.ndarra
     return full(res.x)
 
 
+@one_blas_thread
 def paper_leave_one_view_out(fit: PaperFit, image_points: Sequence[np.ndarray]) -> np.ndarray:
     """Each view's image-space RMS when the lens is fitted without it (NaN with fewer than 2 views).
 
