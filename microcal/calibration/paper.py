@@ -26,7 +26,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from ..distortion.model import PARAM_NAMES, apply_model, invert_model
+from ..distortion.model import PARAM_NAMES, apply_model, fold_over, invert_model
 from ..distortion.views import LENS_NAMES, SharedLensFit, fit_shared_lens
 from .fit import one_blas_thread
 
@@ -192,7 +192,9 @@ def paper_json(fit: PaperFit, records: Sequence[Any], *, lovo: np.ndarray | None
         ``model`` ("paper"), ``rms_px`` (image pixels), ``params`` (the lens: k1..k4, ox, oy),
         ``image_size``, ``norm_radius``, ``at_bounds`` (empty: unbounded), ``leave_one_view_out_rms_px``,
         ``views`` (``file``, ``used``, ``reason``, ``rms_px``, ``lovo_rms_px``, ``homography``
-        h11..h32 with h33 = 1, ``n_points``, ``grid``, ``detector``) and more.
+        h11..h32 with h33 = 1, ``n_points``, ``grid``, ``detector``), ``warnings`` (a radial
+        correction that folds over inside the image: :func:`~microcal.distortion.model.fold_over`)
+        and more.
     """
     from .camera import lovo_summary
 
@@ -215,6 +217,7 @@ def paper_json(fit: PaperFit, records: Sequence[Any], *, lovo: np.ndarray | None
            "image_size": list(L.size), "norm_radius": float(L.rho), "at_bounds": [],
            "leave_one_view_out_rms_px": None if lovo is None else lovo_summary(lovo, counts),
            "reference_rms": float(np.sqrt(L.loss / L.n_points)), "n_views_used": fit.n_views,
-           "n_points": L.n_points, "nfev": L.nfev, "time_s": L.time_s, "views": views}
+           "n_points": L.n_points, "nfev": L.nfev, "time_s": L.time_s, "views": views,
+           "warnings": [w for w in [fold_over(L.view_params(None), L.size, L.rho)] if w]}
     out.update(extra or {})
     return out

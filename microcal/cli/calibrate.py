@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -282,6 +283,8 @@ def _run_paper(args, records, used, size, grid: tuple[int, int], detect_s: float
              "seed": None, "trimmed": [r.file for r in records if r.detection is not None and not r.used]}
     out = jsonable(paper_json(fit, records, lovo=lovo, extra=extra))
     write_json_atomic(args.output, out)
+    for w in out["warnings"]:
+        print(f"microcal calibrate: warning: {w}", file=sys.stderr)
     if args.save is not None:
         save_task(args.save, "calibrate", result=out, inputs={"images": [str(p) for p in args.images]},
                   settings={"model": "paper", "target": args.target, "grid": [rows, cols], "square": args.square,

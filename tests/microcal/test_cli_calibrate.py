@@ -113,6 +113,7 @@ def test_model_paper_one_lens_on_the_photos(photos, tmp_path, capsys):
     assert len(used) == 5 and len(paper["trimmed"]) == 1 and "trimmed (--trim-views 1)" in captured.err
     assert all(set(v["homography"]) == {"h11", "h12", "h13", "h21", "h22", "h23", "h31", "h32"} for v in used)
     assert all(v["lovo_rms_px"] >= v["rms_px"] for v in used)
+    assert paper["warnings"] == [] and "warning" not in captured.err      # a physical lens: no fold-over
     assert main([*argv, "-o", str(tmp_path / "pin.json")]) == 0
     pin = json.loads(capsys.readouterr().out)
     assert paper["rms_px"] < 0.3 and 0.75 < paper["views"][0]["rms_px"] / pin["views"][0]["rms_px"] < 1.25

@@ -34,3 +34,15 @@ def test_pinhole_views_fit_to_about_the_noise(seed):
     assert 0.05 < fit.rms_px < 0.2
     lovo = paper_leave_one_view_out(fit, [v.image_points for v in vs])
     assert np.all(lovo >= fit.view_rms_px * (1 - 1e-6)) and np.all(lovo < 2 * fit.view_rms_px + 0.05)
+
+
+def test_a_folding_lens_is_a_warning_of_the_result():
+    from microcal.calibration.paper import paper_json
+
+    vs = synthetic_views(n_views=3, seed=2, noise_px=0.1)
+    fit = fit_paper([v.object_points for v in vs], [v.image_points for v in vs], (640, 480))
+    fit.lens.lens[:4] = [0.05, 0.0, 0.0, 0.0]   # monotonic everywhere
+    assert paper_json(fit, [])["warnings"] == []
+    fit.lens.lens[0] = -0.8                     # d(R S)/dR = 1 - 2.4 s: zero at 0.65 of the normalising radius
+    (warning,) = paper_json(fit, [])["warnings"]
+    assert "folds over" in warning and "\n" not in warning
