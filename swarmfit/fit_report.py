@@ -145,7 +145,7 @@ def _lines(title: str, pairs: list[tuple[str, Any]]) -> list[str]:
     return [f"[[{title}]]"] + [f"    {k:<{max(width, 13)}} = {v}" for k, v in pairs]
 
 
-def _result_report(r, problem, prob: float, min_correl: float) -> list[str] | str:
+def _result_report(r, problem, prob: float, min_correl: float) -> str:
     names = list(r.names or [f"x{i}" for i in range(len(r.x))])
     pairs = [("method", r.method), ("status", f"{r.status} ({r.stop_reason})"), ("success", r.success),
              ("objective", f"{r.fun:.6g}"), ("evaluations", r.nfev), ("iterations", r.nit),
