@@ -12,17 +12,37 @@ import swarmfit
 from swarmfit.errors import ObjectiveError, UserInputError
 from swarmfit.optimisers import available_methods, resolve
 from swarmfit.optimisers.scipy import algorithm_names
-from swarmfit.problem import Problem
+from swarmfit.problem import LinearPart, Problem
 
 D = 3
 BOUNDS = [(-5.0, 5.0)] * D
 LEAST_SQUARES = {"scipy:least_squares", "scipy:least_squares-multistart"}
 NEEDS_LINEAR_PART = {"varpro"}
-METHODS = ([m for m in available_methods() if m not in NEEDS_LINEAR_PART]
+METHODS = (available_methods()
            + [f"scipy:{name}" for name in algorithm_names()]
            + ["cma:ipop", "cma:bipop", "nlopt:LN_NELDERMEAD", "nlopt:LN_BOBYQA", "nlopt:LN_SBPLX",
               "nlopt:LD_LBFGS", "nlopt:LD_MMA", "nlopt:GN_CRS2_LM", "nlopt:GN_ISRES",
               "nlopt:G_MLSL_LDS+LD_LBFGS"])
+
+
+T = np.linspace(0.0, 2.0, 30)
+
+
+def separable(y):
+    """y ~ beta exp(-theta t): one nonlinear and one linear parameter (variable projection's kind)."""
+    def design(th):
+        return np.exp(-np.asarray(th, dtype=float)[..., None, :] * T[:, None])
+
+    lin = LinearPart(y=y, design=design, theta_bounds=[(0, 5)], batched=True,
+                     to_full=lambda th, be: np.concatenate([th, be], axis=-1),
+                     from_full=lambda x: (np.asarray(x)[..., :1], np.asarray(x)[..., 1:]))
+    def jacobian(x):
+        e = design(x[:1])[:, 0]
+        return np.column_stack([-x[1] * T * e, e])
+
+    return Problem.from_residuals(lambda x: design(x[:1]) @ x[1:] - y, [(0, 5), (-5, 5)], linear=lin,
+                                  jacobian=jacobian,
+                                  batch_residuals=lambda X: np.einsum("nmk,nk->nm", design(X[:, :1]), X[:, 1:]) - y)
 
 
 def problem(method, value):
@@ -30,12 +50,16 @@ def problem(method, value):
     def fun(X):
         return np.full(len(X), value)
 
+    if method in NEEDS_LINEAR_PART:
+        return separable(np.full(T.size, value))
     if method in LEAST_SQUARES:
         return Problem.from_residuals(lambda x: np.full(4, value), BOUNDS)
     return Problem(fun, BOUNDS)
 
 
 def sphere(method):
+    if method in NEEDS_LINEAR_PART:
+        return separable(2.0 * np.exp(-1.5 * T))
     if method in LEAST_SQUARES:
         return Problem.from_residuals(lambda x: x - 0.5, BOUNDS, jacobian=lambda x: np.eye(D))
     return Problem(lambda X: ((X - 0.5) ** 2).sum(axis=1), BOUNDS)
@@ -68,8 +92,9 @@ def test_a_budget_of_one_evaluation_is_a_limit_not_a_success(method):
 
 @pytest.mark.parametrize("method", METHODS)
 def test_a_start_outside_the_box_is_refused(method):
+    x0 = [6.0, 0.0] if method in NEEDS_LINEAR_PART else [6.0, 0.0, 0.0]
     with pytest.raises(UserInputError, match="x0: outside the bounds"):
-        swarmfit.minimize(sphere(method), method=method, seed=0, x0=[6.0, 0.0, 0.0])
+        swarmfit.minimize(sphere(method), method=method, seed=0, x0=x0)
 
 
 @pytest.mark.parametrize("method", METHODS)
@@ -97,6 +122,8 @@ def test_a_callback_of_x_alone_is_called_with_the_best_point():
 @pytest.mark.parametrize("method", METHODS)
 def test_infinite_bounds_local_methods_take_them_global_ones_refuse(method):
     bounds = [(-np.inf, np.inf), (0.0, np.inf), (-5.0, 5.0)]
+    if method in NEEDS_LINEAR_PART:
+        pytest.skip("varpro's box is its linear part's theta_bounds (finite by LinearPart's check)")
     if method in LEAST_SQUARES:
         p = Problem.from_residuals(lambda x: x - 0.5, bounds, jacobian=lambda x: np.eye(D),
                                    allow_infinite=True)
