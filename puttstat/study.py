@@ -414,7 +414,8 @@ def train_and_evaluate(usable: dict[str, list[TrialRecord]], excluded: list[dict
         trained_on="all usable trials (outliers included)")
     evaluation = evaluate_attribution(X, y, S, n_splits=setup.n_splits, seed=setup.seed, baselines=setup.baselines,
                                       feature_names=setup.names)
-    attach_chosen_classifier(model, X, y, evaluation["chosen"], seed=setup.seed)
+    attach_chosen_classifier(model, X, y, evaluation["chosen"], seed=setup.seed,
+                             weights=evaluation.get("stack", {}).get("weights"))
     evaluation["unknown_players"] = unknown_players(model, X, y, S, n_splits=setup.n_splits, seed=setup.seed)
     model.info.update(chosen=evaluation["chosen"], unknown_rule=model.rule_name)
     evaluation["excluded"] = excluded

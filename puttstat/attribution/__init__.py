@@ -57,7 +57,9 @@ Modules (each public name lives in one of them)
     :mod:`~puttstat.attribution.training` (:func:`~puttstat.attribution.training.fit_attribution`),
     :mod:`~puttstat.attribution.model` (:class:`~puttstat.attribution.model.AttributionModel`,
     ``model.json``), :mod:`~puttstat.attribution.baselines` (scikit-learn baselines),
-    :mod:`~puttstat.attribution.evaluation` (metrics, cross-validation, fresh strokes) and
+    :mod:`~puttstat.attribution.evaluation` (metrics, cross-validation, fresh strokes),
+    :mod:`~puttstat.attribution.stacking` (the stacked candidate: convex weights over every
+    candidate's out-of-fold probabilities) and
     :mod:`~puttstat.attribution.estimator` (the scikit-learn estimator ``SignatureClassifier`` and
     the transformer ``StrokeFeatures``, raw strokes -> features; their classes in
     :mod:`~puttstat.attribution.sklearn_estimator`). Both are importable from

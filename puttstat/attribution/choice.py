@@ -27,14 +27,26 @@ from .crossval import stratified_folds
 from .lopo import DEFAULT_RATE, RuleContext, choose_rule, deploy_rule, leave_one_player_out
 from .model import AttributionModel
 from .rules import RULE_TEXT, RULES
+from .stacking import STACK, StackedClassifier
 from .training import encode_labels
 
 __all__ = ["attach_chosen_classifier", "unknown_players"]
 
 
-def attach_chosen_classifier(model: AttributionModel, X, y, chosen: str, *, seed: int = 0) -> AttributionModel:
+def _exported(name: str, X, yi, model: AttributionModel, seed: int):
+    """Candidate ``name`` fitted on every stroke and exported as plain arrays."""
+    from .candidates import export_classifier
+
+    mask = log_feature_mask(X) if name in LOG_CANDIDATES else np.zeros(X.shape[1], dtype=bool)
+    est = fit_candidate(candidate_estimators(seed)[name], on_log_features(X, mask), yi)
+    logs = [n for n, m in zip(model.feature_names, mask) if m]
+    return export_classifier(est, name, model.classes, model.feature_names, logs)
+
+
+def attach_chosen_classifier(model: AttributionModel, X, y, chosen: str, *, seed: int = 0,
+                             weights: dict | None = None) -> AttributionModel:
     """Give ``model`` the candidate ``chosen`` (evaluation's ``chosen``), fitted on every stroke;
-    the signature model keeps its own probabilities.
+    the signature model keeps its own probabilities; the stack gets every candidate with a weight.
 
     Parameters
     ----------
@@ -43,26 +55,32 @@ def attach_chosen_classifier(model: AttributionModel, X, y, chosen: str, *, seed
     X : array (n, d)
     y : array (n,)
     chosen : str
-        ``"signature"`` or a name of :func:`~puttstat.attribution.candidates.candidate_estimators`.
+        ``"signature"``, ``"stack"`` or a name of :func:`~puttstat.attribution.candidates.candidate_estimators`.
     seed : int
-        Seed of the candidate's inner cross-validation.
+        Seed of the candidates' inner cross-validation.
+    weights : dict, optional
+        The stack's weights (evaluation's ``stack.weights``); needed when ``chosen`` is ``"stack"``.
 
     Returns
     -------
     AttributionModel
         ``model``, with :attr:`~puttstat.attribution.model.AttributionModel.classifier` set.
     """
-    from .candidates import export_classifier
-
     if chosen == "signature":
         model.classifier = None
         return model
     X = np.asarray(X, dtype=float)
     _, yi = encode_labels(y)
-    mask = log_feature_mask(X) if chosen in LOG_CANDIDATES else np.zeros(X.shape[1], dtype=bool)
-    est = fit_candidate(candidate_estimators(seed)[chosen], on_log_features(X, mask), yi)
-    logs = [n for n, m in zip(model.feature_names, mask) if m]
-    model.classifier = export_classifier(est, chosen, model.classes, model.feature_names, logs)
+    if chosen != STACK:
+        model.classifier = _exported(chosen, X, yi, model, seed)
+        return model
+    if not weights:
+        raise ValueError("attach_chosen_classifier: the stack needs its weights")
+    comps = {n: _exported(n, X, yi, model, seed) for n, w in weights.items() if n != "signature" and w > 0}
+    kept = {n: float(w) for n, w in weights.items() if w > 0}
+    total = sum(kept.values())
+    model.classifier = StackedClassifier(list(model.classes), list(model.feature_names),
+                                         {n: w / total for n, w in kept.items()}, comps)
     return model
 
 

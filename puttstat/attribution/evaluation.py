@@ -23,7 +23,8 @@ from .baselines import BASELINES, baseline_estimators, baseline_proba
 from .calibration import REPORT_PROBA_CLIP, stroke_log_loss
 from .candidates import LOG_CANDIDATES, candidate_estimators, log_feature_mask, on_log_features
 from .crossval import stratified_folds
-from .selection import choose_model
+from .selection import PREFERRED, STACK_SELECTION_SE, choose_model
+from .stacking import STACK, STACK_PRIOR, cross_fitted_stack
 from .training import encode_labels, fit_attribution
 from .unknown import BASELINE_UNKNOWN_RATE, pooled_mahalanobis_unknown
 
@@ -237,14 +238,28 @@ def evaluate_attribution(X, y, X_cov=None, *, n_splits: int = 5, seed=0, baselin
            "models": models, "unknown_rate_known": float(unknown.mean())}
     per_stroke = {"signature": stroke_log_loss(proba, yi, REPORT_PROBA_CLIP)}
     if baselines:
-        for name, pb in _cross_validated_baselines(X, yi, folds, k, C, seed_int).items():
+        candidate_proba = _cross_validated_baselines(X, yi, folds, k, C, seed_int)
+        for name, pb in candidate_proba.items():
             models[name] = classification_metrics(pb, yi, classes)
             per_stroke[name] = stroke_log_loss(pb, yi, REPORT_PROBA_CLIP)
         best = min((n for n in models if n in BASELINES), key=lambda n: models[n]["log_loss"])
         out["best_baseline"] = best
         out["vs_best_baseline"] = paired_comparison(per_stroke["signature"], per_stroke[best], best,
                                                     "paired over the same held-out strokes; negative = ours better")
-    choice = choose_model(per_stroke, folds)
+    preferred = PREFERRED
+    if baselines:
+        oof_probas = {"signature": proba, **candidate_proba}
+        stack_oof, weights = cross_fitted_stack(oof_probas, yi, folds)
+        models[STACK] = classification_metrics(stack_oof, yi, classes)
+        per_stroke[STACK] = stroke_log_loss(stack_oof, yi, REPORT_PROBA_CLIP)
+        out[STACK] = {"weights": weights, "prior": STACK_PRIOR,
+                      "method": "convex weights over every candidate's out-of-fold probabilities (Dirichlet prior, "
+                                f"{STACK_PRIOR:g} pseudo-stroke per candidate); its cross-validated score combines "
+                                "each fold with weights fitted on the other folds; attribute uses the weights fitted "
+                                "on every stroke"}
+        preferred = STACK
+    choice = choose_model(per_stroke, folds, preferred=preferred,
+                          tolerance_se=STACK_SELECTION_SE if preferred == STACK else 1.0)
     out["chosen"] = choice["chosen"]
     out["model_choice"] = choice
     return out

@@ -28,6 +28,7 @@ from .calibration import calibrated
 from .gaussians import log_likelihoods, log_transform, sym
 from .quadratic import QuadraticClassifier
 from .rules import UnknownRule
+from .stacking import STACK, StackedClassifier
 
 __all__ = ["SCHEMA_VERSION", "MODEL_MAGNITUDE", "AttributionModel", "load_model"]
 
@@ -80,7 +81,7 @@ class AttributionModel:
         Features modelled as ``log |x|``.
     info : dict
         Training details (selection, cross-validation, study settings).
-    classifier : QuadraticClassifier or None
+    classifier : QuadraticClassifier, StackedClassifier or None
         The candidate a study chose by cross-validation when it is not the signature model
         (:func:`puttstat.attribution.selection.choose_model`): it then gives the probabilities;
         None: the signature model's own (calibrated Gaussians).
@@ -105,7 +106,7 @@ class AttributionModel:
     circular: list[str] = field(default_factory=list)
     log_features: list[str] = field(default_factory=list)
     info: dict = field(default_factory=dict)
-    classifier: QuadraticClassifier | None = None
+    classifier: QuadraticClassifier | StackedClassifier | None = None
     unknown_rule: UnknownRule | None = None
 
     @property
@@ -172,7 +173,8 @@ class AttributionModel:
 
     def predict_proba(self, X, X_cov=None) -> np.ndarray:
         """Calibrated ``P(player | stroke)``, rows summing to 1: the chosen
-        :attr:`classifier`'s when there is one (it ignores ``X_cov``), else the signature model's.
+        :attr:`classifier`'s when there is one (a candidate ignores ``X_cov``; the stack mixes in the
+        signature model's own probabilities, which use it), else the signature model's.
 
         Parameters
         ----------
@@ -183,6 +185,10 @@ class AttributionModel:
         -------
         ndarray (n, C)
         """
+        if isinstance(self.classifier, StackedClassifier):
+            sig = calibrated(self.logits(X, X_cov), self.temperature, self.floor) \
+                if "signature" in self.classifier.weights else None
+            return self.classifier.predict_proba(self._raw(X), sig)
         if self.classifier is not None:
             return self.classifier.predict_proba(self._raw(X))
         return calibrated(self.logits(X, X_cov), self.temperature, self.floor)
@@ -367,7 +373,9 @@ class AttributionModel:
             raise UserInputError(f"{source}: damaged attribution model (non-finite or invalid values)")
         model._check_magnitudes(source)
         if obj.get("classifier") is not None:
-            model.classifier = QuadraticClassifier.from_json(obj["classifier"], source=source)
+            stacked = isinstance(obj["classifier"], dict) and obj["classifier"].get("name") == STACK
+            kind = StackedClassifier if stacked else QuadraticClassifier
+            model.classifier = kind.from_json(obj["classifier"], source=source)
             if model.classifier.classes != model.classes or model.classifier.feature_names != model.feature_names:
                 raise UserInputError(f"{source}: classifier: its classes or features are not the model's")
         if obj.get("unknown_rule") is not None:

@@ -1,7 +1,9 @@
 """Which attribution model a study uses (:func:`choose_model`): the candidate with the lowest
-cross-validated log loss, unless it beats our signature model by no more than one paired standard
+cross-validated log loss, unless it beats the preferred candidate by no more than one paired standard
 error (or :data:`TIE`), with its margin over every other candidate as a paired difference and its
-standard error over the folds.
+standard error over the folds. The preferred candidate is the stack
+(:mod:`puttstat.attribution.stacking`) when it is among them, kept unless beaten by more than
+:data:`STACK_SELECTION_SE` standard errors; else our signature model.
 
 The preference for the signature model is the one-standard-error rule: a win inside the noise of
 the folds is no evidence, and a study of well-separated players has several candidates within a
@@ -33,12 +35,17 @@ from typing import Mapping
 
 import numpy as np
 
-__all__ = ["fold_paired_difference", "choose_model", "PREFERRED", "TIE"]
+__all__ = ["fold_paired_difference", "choose_model", "PREFERRED", "TIE", "STACK_SELECTION_SE"]
 
 #: the candidate kept unless another beats it by more than one paired standard error
 PREFERRED = "signature"
 #: ... and by more than this in log loss (the issue's ties)
 TIE = 0.005
+#: with the stack among the candidates (:mod:`puttstat.attribution.stacking`) it is the one kept, unless
+#: another beats it by more than this many paired standard errors (it contains every candidate: one of
+#: them alone must be better beyond the noise of five folds; the tolerance of
+#: :data:`puttstat.attribution.crossval.SELECTION_SE`)
+STACK_SELECTION_SE = 2.0
 
 
 def fold_paired_difference(ours: np.ndarray, theirs: np.ndarray, folds: np.ndarray) -> dict:
@@ -71,15 +78,15 @@ def fold_paired_difference(ours: np.ndarray, theirs: np.ndarray, folds: np.ndarr
 
 
 def _keeps_preferred(per_stroke: Mapping[str, np.ndarray], folds: np.ndarray, best: str,
-                     preferred: str | None, tie: float) -> bool:
+                     preferred: str | None, tie: float, tolerance_se: float) -> bool:
     if preferred is None or preferred == best or preferred not in per_stroke:
         return False
     d = fold_paired_difference(per_stroke[best], per_stroke[preferred], folds)
-    return -d["log_loss_difference"] <= max(tie, d["standard_error"] or 0.0)
+    return -d["log_loss_difference"] <= max(tie, tolerance_se * (d["standard_error"] or 0.0))
 
 
 def choose_model(per_stroke: Mapping[str, np.ndarray], folds: np.ndarray, *, preferred: str | None = PREFERRED,
-                 tie: float = TIE) -> dict:
+                 tie: float = TIE, tolerance_se: float = 1.0) -> dict:
     """The candidate with the lowest mean held-out log loss (ties: the first named), or
     ``preferred`` when the lowest beats it by at most one paired standard error or ``tie``; and
     how the chosen compares with every other candidate (:func:`fold_paired_difference`).
@@ -93,6 +100,9 @@ def choose_model(per_stroke: Mapping[str, np.ndarray], folds: np.ndarray, *, pre
         The candidate kept within the noise (None: always the lowest).
     tie : float
         Log-loss differences this small are ties even with a smaller standard error.
+    tolerance_se : float
+        How many paired standard errors the lowest must beat ``preferred`` by
+        (:data:`STACK_SELECTION_SE` when ``preferred`` is the stack).
 
     Returns
     -------
@@ -100,7 +110,7 @@ def choose_model(per_stroke: Mapping[str, np.ndarray], folds: np.ndarray, *, pre
         ``chosen``, ``log_loss`` (its cross-validated log loss), ``lowest`` (the candidate with
         the lowest log loss), ``runner_up`` (the best of the others; None with one candidate),
         ``margin`` (chosen minus runner-up), ``against`` (chosen minus each other candidate),
-        ``rule``.
+        ``preferred``, ``tolerance_se``, ``rule``.
 
     Examples
     --------
@@ -112,15 +122,16 @@ def choose_model(per_stroke: Mapping[str, np.ndarray], folds: np.ndarray, *, pre
     scores = {name: float(np.mean(v)) for name, v in per_stroke.items()}
     order = sorted(scores, key=lambda n: (scores[n], list(scores).index(n)))
     lowest = order[0]
-    chosen = preferred if _keeps_preferred(per_stroke, folds, lowest, preferred, tie) else lowest
+    chosen = preferred if _keeps_preferred(per_stroke, folds, lowest, preferred, tie, tolerance_se) else lowest
     order = [chosen] + [n for n in order if n != chosen]
     against = {n: fold_paired_difference(per_stroke[chosen], per_stroke[n], folds) for n in order[1:]}
     runner_up = order[1] if len(order) > 1 else None
     return {"chosen": chosen, "log_loss": scores[chosen], "lowest": lowest, "runner_up": runner_up,
+            "preferred": preferred, "tolerance_se": float(tolerance_se),
             "margin": against.get(runner_up), "against": against,
             "rule": "the candidate with the lowest cross-validated log loss (outer folds; each candidate's "
                     "settings chosen by inner cross-validation on the outer training part)"
                     + ("" if preferred is None else
-                       f", unless it beats {preferred} by no more than one paired standard error or {tie:g} "
-                       f"(then {preferred})")
+                       f", unless it beats {preferred} by no more than {tolerance_se:g} paired standard error(s) "
+                       f"or {tie:g} (then {preferred})")
                     + "; differences are chosen minus the other, standard errors over the folds"}

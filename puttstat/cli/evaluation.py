@@ -147,14 +147,27 @@ def _populations(args: argparse.Namespace) -> int:
           f"x {cfg['n_trials']} trials, {cfg['n_test']} fresh strokes each; {cfg['n_unseen']} unseen players x "
           f"{cfg['n_unseen_strokes']} strokes; variation {cfg['variation_range'][0]:g}-{cfg['variation_range'][1]:g})")
     _print_spread("ours - best baseline, log loss", s["log_loss_vs_best_baseline"], False)
+    _print_spread("ours - CV-picked baseline", s["log_loss_vs_cv_best_baseline"], False)
+    _print_spread("CV-picked - best baseline (luck)", s["best_baseline_optimism"], False)
+    _print_spread("stack - best baseline", s["stack_vs_best_baseline"], False)
     _print_spread("unseen flagged, chosen rule", s["unseen_flagged_rate"], True)
     _print_spread("false flags (fresh known), chosen", s["false_flag_rate"], True)
     _print_spread("unseen flagged, Mahalanobis rule", s["mahalanobis_flagged_rate"], True)
+    _print_spread("unseen flagged, density oracle", s["oracle_density_power"], True)
+    _print_spread("unseen flagged, LR oracle", s["oracle_lr_power"], True)
     g = s["goal_share"]
     print(f"goals met: log loss <= best baseline + {cfg['log_loss_tie']:g} in {100 * g['log_loss']:.0f}% of "
           f"populations; accuracy >= best baseline's - 1 se in {100 * g['accuracy']:.0f}%; >= "
           f"{100 * cfg['flagged_goal']:.0f}% of unseen strokes flagged at <= {100 * cfg['false_flag_rate']:g}% "
           f"false flags in {100 * g['unseen']:.0f}%")
+    b = s["chosen_is_baseline"]
+    print(f"causes: a baseline chosen in {b['n']} populations"
+          + (f" (ours - best baseline there: mean {b['log_loss_vs_best_baseline']['mean']:+.4f})" if b["n"] else "")
+          + f"; the stack within {cfg['log_loss_tie']:g} of the best baseline in {100 * s['stack_goal_share']:.0f}%; "
+          f"unseen flagged >= {100 * cfg['flagged_goal']:.0f}% in {100 * g['unseen_flagged']:.0f}%, false flags <= "
+          f"{100 * cfg['false_flag_rate']:g}% in {100 * g['false_flags']:.0f}%; separable (>= "
+          f"{100 * cfg['flagged_goal']:.0f}% at {100 * cfg['false_flag_rate']:g}%) by the density oracle in "
+          f"{100 * g['separable_density']:.0f}%, by the LR oracle in {100 * g['separable_lr']:.0f}%")
     print("chosen models: " + ", ".join(f"{k} {v}" for k, v in sorted(s["chosen_models"].items())) +
           "; chosen rules: " + ", ".join(f"{k} {v}" for k, v in sorted(s["chosen_rules"].items())))
     return 0

@@ -168,7 +168,7 @@ def run(args: argparse.Namespace) -> int:
         f"; runner-up {c['runner_up']} by {c['margin']['log_loss_difference']:+.4f} "
         f"(se {c['margin']['standard_error']:.4f} over {c['margin']['n_folds']} folds)")
     kept = "" if c.get("lowest", s["chosen"]) == s["chosen"] else (
-        f"; {c['lowest']} is lower by no more than one standard error or 0.005, "
+        f"; {c['lowest']} is lower by no more than {c.get('tolerance_se', 1.0):g} standard error(s) or 0.005, "
         f"so {s['chosen']} is kept")
     print(f"chosen model (attribute uses it): {s['chosen']}, log loss {c['log_loss']:.3f}{margin}{kept}")
     _print_unknown(s["unknown_players"])

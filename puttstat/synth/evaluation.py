@@ -59,8 +59,10 @@ from ..attribution.evaluation import evaluate_attribution, evaluate_fresh
 from ..attribution.features import FEATURE_NAMES
 from ..attribution.lopo import DEFAULT_RATE, RuleContext, deploy_rule
 from ..attribution.rules import RULES
+from ..attribution.stacking import STACK
 from ..attribution.training import encode_labels, fit_attribution
 from ..trials import FIT_EXECUTION, featurize_files
+from .oracle import log_features, oracle_rates, player_truth
 from .populations import FREE_PHASES, VARIATION_RANGE, draw_population, write_strokes
 from .study import SEVENTH, player_names, synth_test_strokes, write_synth_study
 
@@ -262,7 +264,8 @@ def population_set(folder, *, seed: int = 0, players=(4, 7), n_unseen: int = 2, 
     -------
     dict
         ``train`` and ``test`` as ``(X, S, y)`` (unseen players' strokes in ``test``, named ``U1..``),
-        ``unseen`` (their names), ``players`` (name -> variation and Table 2 phases), ``seed``,
+        ``unseen`` (their names), ``players`` (name -> variation and Table 2 phases), ``truth``
+        (``known`` and ``unseen``: each player's :func:`~puttstat.synth.oracle.player_truth`), ``seed``,
         ``n_failed``.
     """
     execution = as_execution(execution) if execution is not None else Execution(progress=False)
@@ -276,6 +279,7 @@ def population_set(folder, *, seed: int = 0, players=(4, 7), n_unseen: int = 2, 
     for pp in unseen:
         test += write_strokes(folder / "unseen", pp, n_unseen_strokes, child_seed(seed, f"unseen {pp.player.name}"))
     out: dict = {"seed": int(seed), "n_failed": 0, "unseen": [pp.player.name for pp in unseen],
+                 "truth": {"known": [player_truth(pp) for pp in known], "unseen": [player_truth(pp) for pp in unseen]},
                  "players": {pp.player.name: {"variation": pp.variation,
                                               **{k: pp.player.target[k] for k in FREE_PHASES}}
                              for pp in known + unseen}}
@@ -326,9 +330,13 @@ def evaluate_population(data: dict, *, n_splits: int = 5) -> dict:
     -------
     dict
         ``chosen``, ``chosen_rule``, ``fresh`` (model -> ``log_loss``, ``accuracy``; ``ours`` is the
-        chosen model), ``best_baseline``, ``log_loss_vs_best_baseline`` (ours minus the best baseline's
-        fresh log loss), ``rules`` (rule -> fresh ``flagged_rate``, ``false_flag_rate``), ``unseen``
-        (the chosen rule's), ``goals`` and the population's ``players``.
+        chosen model, ``stack`` the stacked candidate whether chosen or not), ``best_baseline``,
+        ``log_loss_vs_best_baseline`` (ours minus the best baseline's fresh log loss, the baseline picked
+        on the fresh strokes), ``cv_best_baseline`` (the baseline with the best cross-validated log loss:
+        an honest pick) with ``log_loss_vs_cv_best_baseline`` and ``best_baseline_optimism`` (its fresh
+        log loss minus the after-the-fact best's), ``rules`` (rule -> fresh ``flagged_rate``,
+        ``false_flag_rate``), ``unseen`` (the chosen rule's), ``oracle``
+        (:func:`puttstat.synth.oracle.oracle_rates`), ``goals`` and the population's ``players``.
     """
     X, S, y = data["train"]
     Xt, St, yt = data["test"]
@@ -336,29 +344,48 @@ def evaluate_population(data: dict, *, n_splits: int = 5) -> dict:
     unseen = np.isin(yt, data["unseen"])
     ev = evaluate_attribution(X, y, S, n_splits=n_splits, seed=seed)
     model = fit_attribution(X, y, S, seed=seed)
-    attach_chosen_classifier(model, X, y, ev["chosen"], seed=seed)
-    block = unknown_players(model, X, y, S, n_splits=n_splits, seed=seed)
     classes, yi = encode_labels(y)
     ytk = np.searchsorted(classes, yt[~unseen])
-    fresh = {"ours": _fresh_scores(model.predict_proba(Xt[~unseen], St[~unseen]), ytk)}
-    model_sig = fit_attribution(X, y, S, seed=seed)
-    fresh["signature"] = _fresh_scores(model_sig.predict_proba(Xt[~unseen], St[~unseen]), ytk)
-    for name, est in baseline_estimators(seed).items():
-        fresh[name] = _fresh_scores(baseline_proba(est, X, yi, Xt[~unseen], len(classes)), ytk)
+    fresh = _fresh_models(model, X, yi, Xt[~unseen], St[~unseen], ytk, ev, seed)
+    block = unknown_players(model, X, y, S, n_splits=n_splits, seed=seed)
     best = min(BASELINES, key=lambda n: fresh[n]["log_loss"])
+    cv_best = min(BASELINES, key=lambda n: ev["models"][n]["log_loss"])
     diff = fresh["ours"]["log_loss"] - fresh[best]["log_loss"]
     acc = fresh[best]["accuracy"]
     acc_se = math.sqrt(acc * (1 - acc) / max(int((~unseen).sum()), 1))
     rules = _rules_on_fresh(model, X, yi, S, Xt, St, unseen, n_splits, seed)
     mine = rules[block["chosen"]]
+    oracle = oracle_rates(data["truth"]["known"], data["truth"]["unseen"], log_features(Xt), unseen,
+                          rate=DEFAULT_RATE, seed=child_seed(seed, "oracle"))
     return {"seed": seed, "n_known_players": len(classes), "n_failed": data["n_failed"], "chosen": ev["chosen"],
             "chosen_rule": block["chosen"], "cv_log_loss": {n: m["log_loss"] for n, m in ev["models"].items()},
-            "fresh": fresh, "best_baseline": best, "log_loss_vs_best_baseline": float(diff), "rules": rules,
-            "unseen": mine, "lopo": block["leave_one_player_out"]["overall"],
+            "fresh": fresh, "best_baseline": best, "log_loss_vs_best_baseline": float(diff),
+            "cv_best_baseline": cv_best,
+            "log_loss_vs_cv_best_baseline": float(fresh["ours"]["log_loss"] - fresh[cv_best]["log_loss"]),
+            "best_baseline_optimism": float(fresh[cv_best]["log_loss"] - fresh[best]["log_loss"]),
+            "rules": rules, "unseen": mine, "lopo": block["leave_one_player_out"]["overall"], "oracle": oracle,
             "goals": {"log_loss": bool(diff <= LOG_LOSS_TIE),
                       "accuracy": bool(fresh["ours"]["accuracy"] >= acc - acc_se),
-                      "unseen": bool(mine["flagged_rate"] >= FLAGGED_GOAL and mine["false_flag_rate"] <= DEFAULT_RATE)},
+                      "unseen": bool(mine["flagged_rate"] >= FLAGGED_GOAL and mine["false_flag_rate"] <= DEFAULT_RATE),
+                      "unseen_flagged": bool(mine["flagged_rate"] >= FLAGGED_GOAL),
+                      "false_flags": bool(mine["false_flag_rate"] <= DEFAULT_RATE),
+                      "separable_density": bool(oracle["density"]["power"] >= FLAGGED_GOAL),
+                      "separable_lr": bool(oracle["lr"]["power"] >= FLAGGED_GOAL)},
             "players": data["players"]}
+
+
+def _fresh_models(model, X, yi, Xk, Sk, ytk, ev: dict, seed: int) -> dict:
+    """Fresh log loss and accuracy on the known players' fresh strokes of: ``ours`` (the chosen model,
+    attached to ``model``), ``signature``, ``stack`` and every baseline trained on the same strokes."""
+    fresh = {"signature": _fresh_scores(model.predict_proba(Xk, Sk), ytk)}
+    y = np.asarray(model.classes)[yi]
+    attach_chosen_classifier(model, X, y, STACK, seed=seed, weights=ev[STACK]["weights"])
+    fresh[STACK] = _fresh_scores(model.predict_proba(Xk, Sk), ytk)
+    attach_chosen_classifier(model, X, y, ev["chosen"], seed=seed, weights=ev[STACK]["weights"])
+    fresh["ours"] = _fresh_scores(model.predict_proba(Xk, Sk), ytk)
+    for name, est in baseline_estimators(seed).items():
+        fresh[name] = _fresh_scores(baseline_proba(est, X, yi, Xk, len(model.classes)), ytk)
+    return fresh
 
 
 def _population_unit(seed: int, options: dict) -> dict:
@@ -377,7 +404,10 @@ def _spread(values) -> dict:
 
 def population_summary(evaluations: Sequence[dict]) -> dict:
     """The distribution over populations of (ours - best baseline) fresh log loss and of the unseen
-    players' flagged rate, with the share of populations where each goal holds.
+    players' flagged rate, with the share of populations where each goal holds; and what separates
+    the causes: ours against the baseline an honest pick would use (``log_loss_vs_cv_best_baseline``),
+    the after-the-fact pick's optimism, the stack whether chosen or not, the populations where a
+    baseline was chosen, and the oracles' flagged rates (:mod:`puttstat.synth.oracle`).
 
     Parameters
     ----------
@@ -388,17 +418,28 @@ def population_summary(evaluations: Sequence[dict]) -> dict:
     -------
     dict
     """
-    share = {g: float(np.mean([e["goals"][g] for e in evaluations])) for g in ("log_loss", "accuracy", "unseen")}
+    share = {g: float(np.mean([e["goals"][g] for e in evaluations])) for g in evaluations[0]["goals"]}
     chosen: dict = {}
     rules: dict = {}
     for e in evaluations:
         chosen[e["chosen"]] = chosen.get(e["chosen"], 0) + 1
         rules[e["chosen_rule"]] = rules.get(e["chosen_rule"], 0) + 1
+    as_baseline = [e for e in evaluations if e["chosen"] in BASELINES]
+    stack_gap = [e["fresh"][STACK]["log_loss"] - e["fresh"][e["best_baseline"]]["log_loss"] for e in evaluations]
     return {"n_populations": len(evaluations),
             "log_loss_vs_best_baseline": _spread(e["log_loss_vs_best_baseline"] for e in evaluations),
+            "log_loss_vs_cv_best_baseline": _spread(e["log_loss_vs_cv_best_baseline"] for e in evaluations),
+            "best_baseline_optimism": _spread(e["best_baseline_optimism"] for e in evaluations),
+            "stack_vs_best_baseline": _spread(stack_gap),
+            "stack_goal_share": float(np.mean([g <= LOG_LOSS_TIE for g in stack_gap])),
+            "chosen_is_baseline": {"n": len(as_baseline), "log_loss_vs_best_baseline":
+                                   _spread(e["log_loss_vs_best_baseline"] for e in as_baseline)},
             "unseen_flagged_rate": _spread(e["unseen"]["flagged_rate"] for e in evaluations),
             "false_flag_rate": _spread(e["unseen"]["false_flag_rate"] for e in evaluations),
             "mahalanobis_flagged_rate": _spread(e["rules"]["mahalanobis"]["flagged_rate"] for e in evaluations),
+            "oracle_density_power": _spread(e["oracle"]["density"]["power"] for e in evaluations),
+            "oracle_lr_power": _spread(e["oracle"]["lr"]["power"] for e in evaluations),
+            "oracle_density_false_flag_rate": _spread(e["oracle"]["density"]["false_flag_rate"] for e in evaluations),
             "goal_share": share, "chosen_models": chosen, "chosen_rules": rules}
 
 

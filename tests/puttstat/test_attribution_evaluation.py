@@ -55,7 +55,7 @@ def cross_validated():
 
 def test_evaluation_reports_every_model(cross_validated):
     assert set(cross_validated[1]["models"]) == {"signature", "qda", "lda", "gaussian_nb", "logistic",
-                                                 "logistic_log", "qda_log"}
+                                                 "logistic_log", "qda_log", "stack"}
 
 
 def test_chosen_is_the_lowest_cv_log_loss_or_the_signature_model_within_one_se(cross_validated):
