@@ -10,7 +10,7 @@ from .evaluation import Evaluator
 from .optimisers import resolve
 from .problem import Problem, as_problem
 from .result import Result
-from .rng import RandomSource, _plain_integer_sequence, make_rng, seed_or_rng
+from .rng import RandomSource, integer_repeats, make_rng, seed_or_rng
 
 __all__ = ["minimize"]
 
@@ -161,21 +161,12 @@ def minimize(
     except ObjectiveError as exc:
         stop_reason, error = "error", exc
     # a Generator (or a spawned SeedSequence) drove the run: no integer repeats it
-    recorded = seed_int if _integer_repeats(seed) else None
+    recorded = seed_int if integer_repeats(seed) else None
     result = _build_result(ev, spec.name, recorded, stop_reason, problem)
     if error is not None:
         error.result = result  # type: ignore[attr-defined]
         raise error
     return result
-
-
-def _integer_repeats(seed) -> bool:
-    """Whether the integer :func:`make_rng` returned for ``seed`` rebuilds the run's generator."""
-    if isinstance(seed, np.random.Generator):
-        return False
-    if isinstance(seed, np.random.SeedSequence):
-        return _plain_integer_sequence(seed)
-    return True
 
 
 def _build_result(ev: Evaluator, method: str, seed: int | None, stop_reason: str, problem: Problem) -> Result:

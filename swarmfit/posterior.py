@@ -52,7 +52,7 @@ from .likelihood import StudentT, check_likelihood, pointwise_loglik
 from .moves import MOVE_NAMES, AdaptiveMoves, ensemble_independence_move
 from .problem import Problem
 from .result import Result
-from .rng import make_rng
+from .rng import RandomSource, integer_repeats, make_rng
 from .walkers import initial_ensemble, laplace_cov, numeric_jacobian, population_points, walkers_independent
 
 __all__ = ["Posterior", "Derived", "sample_posterior", "Schedule", "AdaptiveMoves", "initial_ensemble",
@@ -350,7 +350,7 @@ def sample_posterior(
     result: Result | None = None,
     *,
     x0: Any = None,
-    seed: int | np.random.Generator | None = None,
+    seed: RandomSource = None,
     mode: str = "auto",
     n_walkers: int | None = None,
     linear_prior: Any = "flat",
@@ -383,7 +383,7 @@ def sample_posterior(
         Laplace covariance.
     x0 : array_like, optional
         The optimum when no ``result`` is given.
-    seed : int or Generator, optional
+    seed : int, Generator or SeedSequence, optional
         All randomness (initial ball, emcee's moves, conditional draws).
     mode : {"auto", "marginal", "full"}
         ``"auto"`` is ``"marginal"`` when ``problem.linear``.
@@ -464,7 +464,7 @@ def sample_posterior(
                             "readaptations": int(outcome.readaptations)}
     draw = (_marginal_draws if mode == "marginal" else _full_draws)(problem, target, run, outcome,
                                                                     max_draws, rng, info)
-    repeatable_seed = None if isinstance(seed, np.random.Generator) else seed_int
+    repeatable_seed = seed_int if integer_repeats(seed) else None  # not from a Generator or a spawned sequence
     post = _assemble(problem, target, noise, run, outcome, draw, transform, derived, schedule,
                      repeatable_seed, t_start, info)
     return _split_stats(post, getattr(derived, "stats", ()))

@@ -9,7 +9,7 @@ import numpy as np
 
 from .errors import UserInputError
 
-__all__ = ["make_rng", "seed_or_rng", "spawn_seeds", "child_seed", "child_seeds", "legacy_seed",
+__all__ = ["make_rng", "seed_or_rng", "integer_repeats", "spawn_seeds", "child_seed", "child_seeds", "legacy_seed",
            "preserve_global_random_state", "RandomSource"]
 
 SeedLike = "int | np.random.Generator | None"
@@ -69,6 +69,31 @@ def _plain_integer_sequence(sequence: np.random.SeedSequence) -> bool:
     entropy = sequence.entropy
     return (isinstance(entropy, (int, np.integer)) and entropy >= 0 and not sequence.spawn_key
             and sequence.pool_size == 4)
+
+
+def integer_repeats(seed: RandomSource) -> bool:
+    """Whether the integer :func:`make_rng` returns for ``seed`` rebuilds the same generator (an
+    int, None, or a ``SeedSequence(n)``; not a Generator or a spawned SeedSequence), so that a
+    result may record it as its seed.
+
+    Parameters
+    ----------
+    seed : int, Generator, SeedSequence or None
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> integer_repeats(3), integer_repeats(np.random.default_rng(3)), integer_repeats(np.random.SeedSequence(3))
+    (True, False, True)
+    """
+    if isinstance(seed, np.random.Generator):
+        return False
+    if isinstance(seed, np.random.SeedSequence):
+        return _plain_integer_sequence(seed)
+    return True
 
 
 def seed_or_rng(seed: RandomSource, rng: RandomSource) -> RandomSource:

@@ -505,3 +505,14 @@ def test_derived_stats_go_to_sample_stats_not_the_posterior_group():
     with pytest.raises(UserInputError, match="derived.stats: 'nope' is not an output of derived"):
         sample_posterior(p, x0=bhat, seed=3, mode="full", derived=Derived(derived, stats=("nope",)),
                          schedule=Schedule(min_steps=100, max_steps=100))
+
+
+def test_a_seed_sequence_seeds_a_posterior_and_a_spawned_one_records_no_seed():
+    p, A, y = _linear_problem()
+    bhat = np.linalg.lstsq(A, y, rcond=None)[0]
+    short = Schedule(min_steps=100, max_steps=100)
+    a = sample_posterior(p, x0=bhat, seed=4, mode="full", schedule=short)
+    b = sample_posterior(p, x0=bhat, seed=np.random.SeedSequence(4), mode="full", schedule=short)
+    assert np.array_equal(a.samples, b.samples) and a.seed == b.seed == 4
+    c = sample_posterior(p, x0=bhat, seed=np.random.SeedSequence(4).spawn(1)[0], mode="full", schedule=short)
+    assert c.seed is None and not np.array_equal(a.samples, c.samples)
