@@ -7,7 +7,8 @@ Sect. 4; :mod:`~puttstat.autodetect` finds a marker of any hue on its own) -> :m
 (a track cut into strokes) ->
 :mod:`~puttstat.model` (K sinusoids, bounds, canonical form) -> :mod:`~puttstat.fit`
 (:func:`~puttstat.fit.fit_stroke`) and :mod:`~puttstat.posterior` (credible intervals) ->
-:mod:`~puttstat.phases` (Table 2's quantities) -> :mod:`~puttstat.signature` and
+:mod:`~puttstat.phases` (Table 2's quantities; :mod:`~puttstat.columns` names them with their units in
+the files) -> :mod:`~puttstat.signature` and
 :mod:`~puttstat.robust` (ellipses, outlier rules, average curves, Table 2) ->
 :mod:`puttstat.attribution` (who made this stroke?) -> :mod:`~puttstat.study` (with
 :mod:`~puttstat.trials`, the per-trial fits on the runner) and :mod:`~puttstat.study_archive` (a whole

@@ -33,7 +33,7 @@ import numpy as np
 
 from swarmfit.csvio import LARGEST_MAGNITUDE, check_magnitude, check_unique_columns
 from swarmfit.errors import InputFileNotFound, UserInputError
-from swarmfit.io import atomic_path
+from swarmfit.io import atomic_path, is_stream, read_text_input, stream_name
 
 from .model import DEFAULT_FPS, check_fps, positive_number
 
@@ -157,8 +157,10 @@ def _parse_number(text: str, *, where: str, column: str, integer: bool, largest:
     return value
 
 
-def _open_rows(path: Path) -> tuple[list[str], list[list[str]]]:
-    """The leading ``#`` comment lines and the CSV rows after them."""
+def _open_rows(path: Path, stream=None) -> tuple[list[str], list[list[str]]]:
+    """The leading ``#`` comment lines and the CSV rows after them (of ``stream`` when given)."""
+    if stream is not None:
+        return _split_rows(read_text_input(stream, "CSV file", encoding="utf-8-sig")[1])
     if path.is_symlink() and not path.exists():
         raise InputFileNotFound(f"{path}: dangling link to {os.readlink(path)}")
     if not path.exists():
@@ -169,6 +171,10 @@ def _open_rows(path: Path) -> tuple[list[str], list[list[str]]]:
         text = path.read_text(encoding="utf-8-sig")
     except UnicodeDecodeError:
         raise UserInputError(f"{path}: not a text CSV file") from None
+    return _split_rows(text)
+
+
+def _split_rows(text: str) -> tuple[list[str], list[list[str]]]:
     lines = text.splitlines()
     n = 0
     while n < len(lines) and lines[n].lstrip().startswith("#"):
@@ -241,7 +247,7 @@ def _frame_rate(comments: list[str], path: Path, fps, default_fps) -> tuple[floa
     return check_fps(default_fps, "default_fps"), "default"
 
 
-def read_cloud(path: str | os.PathLike, *, fps: float | None = None, default_fps: float = DEFAULT_FPS) -> Cloud:
+def read_cloud(path, *, fps: float | None = None, default_fps: float = DEFAULT_FPS) -> Cloud:
     """Read a point-cloud CSV with at least the columns ``frame`` and ``x_cm``.
 
     Rows with an empty ``x_cm`` (marker not found) are skipped; other columns are
@@ -258,8 +264,8 @@ def read_cloud(path: str | os.PathLike, *, fps: float | None = None, default_fps
 
     Parameters
     ----------
-    path : str or os.PathLike
-        The CSV file.
+    path : str, os.PathLike or file object
+        The CSV file, or an open file (``sys.stdin``, ``io.StringIO``: messages name its ``name``).
     fps : float, optional
         The recording's frame rate: it must agree with the file's ``# fps:`` line, if any.
     default_fps : float
@@ -280,9 +286,13 @@ def read_cloud(path: str | os.PathLike, *, fps: float | None = None, default_fps
     >>> _ = open(p, "w").write("# fps: 120\\nframe,x_cm\\n0,0.0\\n1,-0.4\\n")
     >>> read_cloud(p).fps, read_cloud(p).fps_source
     (120.0, 'file')
+    >>> import io
+    >>> read_cloud(io.StringIO("frame,x_cm\\n0,0.5\\n")).x_cm.tolist()
+    [0.5]
     """
-    path = Path(path)
-    comments, rows = _open_rows(path)
+    stream = path if is_stream(path) else None
+    path = Path(stream_name(stream)) if stream is not None else Path(path)
+    comments, rows = _open_rows(path, stream)
     fps, fps_source = _frame_rate(comments, path, fps, default_fps)
     if not rows:
         raise UserInputError(f"{path}: empty file, expected a header with frame,x_cm")

@@ -19,7 +19,7 @@ Examples
 >>> fit.params.shape, fit.mse < 1.2, fit.method
 ((3, 3), True, 'varpro')
 >>> sorted(fit.to_json_dict())
-['components', 'file', 'frame_shift', 'method', 'mirrored', 'mse', 'nfev', 'params', 'phases', 'time_s']
+['components', 'file', 'fit_time_s', 'frame_shift', 'method', 'mirrored', 'mse', 'nfev', 'params', 'phases']
 """
 from __future__ import annotations
 
@@ -38,7 +38,7 @@ from swarmfit.rng import child_seed
 
 from . import model
 from .cloud import agree_fps, read_cloud
-from .phases import PHASE_NAMES, stroke_phases
+from .phases import PHASE_NAMES, phase_output_name, stroke_phases
 
 __all__ = ["StrokeFit", "fit_stroke", "reference_mse", "DEFAULT_METHOD", "DEFAULT_FALLBACK_EVALS",
            "cloud_arrays", "PreparedCloud", "prepare_cloud", "prepared_notes", "is_mirrored", "MAX_POSITION_CM",
@@ -149,7 +149,8 @@ class StrokeFit:
 
     def to_json_dict(self) -> dict[str, Any]:
         """The ``puttstat fit --json`` object: ``file, method, components, params, mse,
-        nfev, time_s, phases, mirrored, frame_shift`` (plain floats, no NaN).
+        nfev, fit_time_s`` (the fit's compute time), ``phases`` (named with their units:
+        :data:`puttstat.phases.PHASE_OUTPUT_NAMES`), ``mirrored, frame_shift`` (plain floats, no NaN).
 
         Returns
         -------
@@ -162,8 +163,8 @@ class StrokeFit:
             "params": [{"a": float(a), "b": float(b), "c": float(c)} for a, b, c in self.params],
             "mse": float(self.mse),
             "nfev": int(self.nfev),
-            "time_s": float(self.time_s),
-            "phases": {k: float(self.phases[k]) for k in PHASE_NAMES},
+            "fit_time_s": float(self.time_s),
+            "phases": {phase_output_name(k): float(self.phases[k]) for k in PHASE_NAMES},
             "mirrored": bool(self.mirrored),
             "frame_shift": int(self.frame_shift),
         }

@@ -61,7 +61,7 @@ import pandas as pd
 import swarmfit
 from swarmfit.errors import Interrupted, UserInputError
 from swarmfit.execution import Execution, execution_from_legacy
-from swarmfit.io import check_writable, write_json_atomic
+from swarmfit.io import check_writable, json_document, write_json_atomic
 from swarmfit.optimisers import resolve
 from swarmfit.outputs import record_entries
 from swarmfit.runner import Checkpoint, dask_client
@@ -404,7 +404,7 @@ def compare_optimisers(clouds: Sequence, methods: Sequence[str] | str | None = N
     if save is not None:
         Path(save).mkdir(exist_ok=True)
         record_entries(save, [RESULT_FILE])
-        write_json_atomic(Path(save) / RESULT_FILE, result.to_json_dict())
+        write_json_atomic(Path(save) / RESULT_FILE, json_document(result.to_json_dict()))  # as --json prints it
     return result
 
 

@@ -67,12 +67,67 @@ from swarmfit.errors import UserInputError
 
 from .model import DEFAULT_FPS, as_params
 
-__all__ = ["PHASE_NAMES", "DEFAULT_FPS", "DEFAULT_T_MAX", "PhaseError", "phases_batch",
-           "stroke_phases"]
+__all__ = ["PHASE_NAMES", "PHASE_OUTPUT_NAMES", "phase_output_name", "phases_from_output", "DEFAULT_FPS",
+           "DEFAULT_T_MAX", "PhaseError", "phases_batch", "stroke_phases"]
 
 #: the Table 2 columns (plus the impact speed), in order
 PHASE_NAMES = ("backswing_frames", "neg_amplitude", "downswing_frames", "impact_frame",
                "follow_through_frames", "pos_amplitude", "putt_frames", "time_s", "impact_speed")
+#: how the phases are named in what the commands write (``fit --json``): the unit in every name
+#: (``frames``, ``cm``, ``s``, ``m_s``); ``time_s`` of the phases is the stroke's duration, not a
+#: compute time. Readers take both spellings (:func:`phases_from_output`).
+PHASE_OUTPUT_NAMES = {"backswing_frames": "backswing_frames", "neg_amplitude": "neg_amplitude_cm",
+                      "downswing_frames": "downswing_frames", "impact_frame": "impact_frame",
+                      "follow_through_frames": "follow_through_frames", "pos_amplitude": "pos_amplitude_cm",
+                      "putt_frames": "putt_frames", "time_s": "putt_duration_s", "impact_speed": "impact_speed_m_s"}
+
+
+def phase_output_name(name: str) -> str:
+    """The written name of a phase quantity (:data:`PHASE_OUTPUT_NAMES`), with its unit.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`PHASE_NAMES`.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> phase_output_name("impact_speed"), phase_output_name("time_s")
+    ('impact_speed_m_s', 'putt_duration_s')
+    """
+    return PHASE_OUTPUT_NAMES.get(name, name)
+
+
+def phases_from_output(written: dict) -> dict:
+    """Phases read back from an output (new names with units, or the old ones): by :data:`PHASE_NAMES`.
+
+    Parameters
+    ----------
+    written : dict
+        A ``phases`` object of ``fit --json`` (any schema version).
+
+    Returns
+    -------
+    dict
+        The values present, keyed by :data:`PHASE_NAMES`.
+
+    Examples
+    --------
+    >>> phases_from_output({"impact_speed_m_s": 1.2, "neg_amplitude": -9.0})
+    {'neg_amplitude': -9.0, 'impact_speed': 1.2}
+    """
+    out = {}
+    for k in PHASE_NAMES:
+        name = next((n for n in (PHASE_OUTPUT_NAMES[k], k) if n in written), None)
+        if name is not None:
+            out[k] = written[name]
+    return out
+
+
 #: default window when no cloud says where the recording ends (covers Table 2's strokes)
 DEFAULT_T_MAX = 260.0
 

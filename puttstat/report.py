@@ -43,6 +43,7 @@ from swarmfit.io import read_json
 
 from . import __version__
 from . import report_sections as rs
+from .columns import library_name, library_names
 from .model import param_names
 from .study_archive import RUN_FILE, TRIALS_FILE, check_trial_rows, read_trial_arrays
 
@@ -120,14 +121,14 @@ def _read_csv(path: Path, required: tuple = ()):
     import pandas as pd
 
     try:
-        frame = pd.read_csv(path, dtype={"player": str, "trial": str})
+        frame = library_names(pd.read_csv(path, dtype={"player": str, "trial": str}))   # units dropped (either layout)
     except (OSError, ValueError) as exc:
         raise UserInputError(f"{path}: unreadable ({type(exc).__name__}: {str(exc).splitlines()[0]})") from None
     missing = [c for c in required if c not in frame.columns]
     if missing:
         raise UserInputError(f"{path}: missing column(s) {', '.join(missing)} (not written by puttstat study?)")
     with open(path, encoding="utf-8", errors="replace", newline="") as fh:  # pandas renames a repeat x to x.1
-        check_unique_columns(next(csv.reader(fh), []), required, str(path))
+        check_unique_columns([library_name(c) for c in next(csv.reader(fh), [])], required, str(path))
     if frame.empty:
         raise UserInputError(f"{path}: no rows")
     return frame

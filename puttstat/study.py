@@ -82,6 +82,7 @@ from .attribution.choice import attach_chosen_classifier, unknown_players
 from .attribution.evaluation import evaluate_attribution
 from .attribution.features import feature_set
 from .attribution.training import fit_attribution
+from .columns import written_name
 from .inputs import (
     check_distinct_strokes,
     check_no_duplicate_trials,
@@ -664,7 +665,7 @@ def write_study(result: PuttingStudy, out_dir, *, components: int = 3, figures: 
     fits = _fits_table(result.fits, components)
     table = signature_table(result.signatures)
     with atomic_dir(out_dir, force=force) as tmp:
-        fits.to_csv(tmp / "fits.csv", index=False)
+        fits.rename(columns=written_name).to_csv(tmp / "fits.csv", index=False)   # units in the names
         table.to_csv(tmp / "signatures.csv", index=False)
         write_json_atomic(tmp / "evaluation.json", result.evaluation)
         write_json_atomic(tmp / "model.json", result.model.to_json())

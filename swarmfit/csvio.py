@@ -17,7 +17,7 @@ from typing import Sequence
 import numpy as np
 
 from .errors import InputFileNotFound, UserInputError
-from .io import atomic_path
+from .io import atomic_path, is_stream, read_text_input, stream_name
 
 __all__ = ["LARGEST_MAGNITUDE", "read_columns", "read_text_table", "write_columns", "numeric_columns",
            "check_magnitude", "check_unique_columns"]
@@ -29,7 +29,7 @@ __all__ = ["LARGEST_MAGNITUDE", "read_columns", "read_text_table", "write_column
 LARGEST_MAGNITUDE = 1e150
 
 
-def read_columns(path: str | os.PathLike, columns: Sequence[str], *, what: str = "CSV file",
+def read_columns(path, columns: Sequence[str], *, what: str = "CSV file",
                  min_rows: int = 1) -> np.ndarray:
     """The named numeric columns of a CSV file, as a ``(rows, len(columns))`` float array.
 
@@ -37,7 +37,8 @@ def read_columns(path: str | os.PathLike, columns: Sequence[str], *, what: str =
 
     Parameters
     ----------
-    path : path
+    path : str, os.PathLike or file object
+        The file, or an open file (``sys.stdin``, ``io.StringIO``).
     columns : sequence of str
     what : str
         What the file is, for messages ("points file", "ruler").
@@ -56,15 +57,15 @@ def read_columns(path: str | os.PathLike, columns: Sequence[str], *, what: str =
         Unreadable, a missing or duplicated column, a non-numeric, non-finite or too large value
         (naming the row and column), fewer than ``min_rows`` rows.
     """
-    path = Path(path)
+    name = stream_name(path) if is_stream(path) else str(path)
     frame = read_text_table(path, what)
-    out = numeric_columns(frame, columns, str(path), what)
+    out = numeric_columns(frame, columns, name, what)
     if len(out) < min_rows:
-        raise UserInputError(f"{path}: {len(out)} rows in the {what}; at least {min_rows} needed")
+        raise UserInputError(f"{name}: {len(out)} rows in the {what}; at least {min_rows} needed")
     return out
 
 
-def read_text_table(path: str | os.PathLike, what: str = "CSV file"):
+def read_text_table(path, what: str = "CSV file"):
     """A CSV file's cells as text, the header's names kept as written (duplicates included).
 
     pandas renames a repeated column (the second ``x`` becomes ``x.1``), which would hide it;
@@ -73,7 +74,8 @@ def read_text_table(path: str | os.PathLike, what: str = "CSV file"):
 
     Parameters
     ----------
-    path : str or os.PathLike
+    path : str, os.PathLike or file object
+        The file, or an open file (``sys.stdin``, ``io.StringIO``).
     what : str
         What the file is, for messages ("points file", "ruler file").
 
@@ -96,14 +98,23 @@ def read_text_table(path: str | os.PathLike, what: str = "CSV file"):
     >>> _ = open(p, "w").write("x,y,x\\n1,2,3\\n")
     >>> list(read_text_table(p).columns)
     ['x', 'y', 'x']
+    >>> import io
+    >>> read_text_table(io.StringIO("a,b\\n1,2\\n")).values.tolist()
+    [['1', '2']]
     """
     import pandas as pd  # heavy; only readers need it
 
-    path = Path(path)
-    if not path.is_file():
-        raise InputFileNotFound(f"{path}: no such {what}")
+    if is_stream(path):
+        import io
+
+        path, text = read_text_input(path, what)
+        source = io.StringIO(text)
+    else:
+        path = source = Path(path)
+        if not path.is_file():
+            raise InputFileNotFound(f"{path}: no such {what}")
     try:
-        cells = pd.read_csv(path, dtype=str, keep_default_na=False, skipinitialspace=True, header=None)
+        cells = pd.read_csv(source, dtype=str, keep_default_na=False, skipinitialspace=True, header=None)
     except (pd.errors.EmptyDataError, pd.errors.ParserError, UnicodeDecodeError, ValueError) as exc:
         raise UserInputError(f"{path}: unreadable {what} ({str(exc).splitlines()[0]})") from None
     frame = cells.iloc[1:].reset_index(drop=True)

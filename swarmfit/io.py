@@ -36,7 +36,16 @@ __all__ = [
     "check_writable",
     "current_umask",
     "read_json",
+    "is_stream",
+    "stream_name",
+    "read_text_input",
+    "JSON_SCHEMA_VERSION",
+    "json_document",
 ]
+
+#: the version of the layout of every ``--json`` object (and of the JSON files the commands write
+#: through :func:`json_document`): raised when a key is renamed or removed (``docs/data-formats.md``)
+JSON_SCHEMA_VERSION = 2
 
 
 @contextlib.contextmanager
@@ -225,13 +234,102 @@ def folder_made(path: str | os.PathLike) -> Iterator[Path]:
         raise
 
 
-def read_json(path: str | os.PathLike, what: str = "file"):
+def is_stream(source) -> bool:
+    """``source`` is an open file object (it has ``read``), not a path.
+
+    Parameters
+    ----------
+    source : path or file object
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> import io
+    >>> is_stream(io.StringIO("x")), is_stream("a.csv")
+    (True, False)
+    """
+    return hasattr(source, "read") and callable(source.read)
+
+
+def stream_name(source) -> str:
+    """How messages name a file object: its ``name`` (``<stdin>``), else ``<stream>``.
+
+    Parameters
+    ----------
+    source : file object
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> import io
+    >>> stream_name(io.StringIO("x"))
+    '<stream>'
+    """
+    name = getattr(source, "name", None)
+    return str(name) if isinstance(name, (str, os.PathLike)) else "<stream>"
+
+
+def read_text_input(source, what: str = "file", encoding: str = "utf-8") -> tuple[str, str]:
+    """The text of an input given as a path or an open file object (text or binary), and its name.
+
+    Parameters
+    ----------
+    source : str, os.PathLike or file object
+        What the user named: a path, or a stream such as ``sys.stdin`` or ``io.StringIO``.
+    what : str
+        What the file is, for messages.
+    encoding : str
+        Of a path or a binary stream (``utf-8-sig`` drops a byte-order mark).
+
+    Returns
+    -------
+    (str, str)
+        The name for messages (the path, or the stream's ``name``) and the text.
+
+    Raises
+    ------
+    InputFileNotFound
+        No such file.
+    UserInputError
+        Not text in ``encoding``.
+
+    Examples
+    --------
+    >>> import io
+    >>> read_text_input(io.BytesIO(b"x,y\\n1,2\\n"), "CSV file")
+    ('<stream>', 'x,y\\n1,2\\n')
+    """
+    if is_stream(source):
+        name, data = stream_name(source), source.read()
+    else:
+        name = str(source)
+        path = Path(source)
+        if not path.is_file():
+            raise InputFileNotFound(f"{name}: no such {what}")
+        data = path.read_bytes()
+    if isinstance(data, bytes):
+        try:
+            data = data.decode(encoding)
+        except UnicodeDecodeError:
+            raise UserInputError(f"{name}: not a text {what}") from None
+    elif encoding == "utf-8-sig":
+        data = data.removeprefix("\ufeff")
+    return name, data
+
+
+def read_json(path, what: str = "file"):
     """Read a JSON file a user named; a missing or corrupted one is a one-line error.
 
     Parameters
     ----------
-    path : str | os.PathLike
-        File path.
+    path : str, os.PathLike or file object
+        File path, or an open file (``sys.stdin``, ``io.StringIO``).
     what : str
 
     Returns
@@ -248,10 +346,35 @@ def read_json(path: str | os.PathLike, what: str = "file"):
     ...
     swarmfit.errors.UserInputError: ...m.json: corrupted model file (not valid JSON: ...: line 1 column 2 (char 1))
     """
-    path = Path(path)
-    if not path.is_file():
-        raise InputFileNotFound(f"{path}: no such {what}")
+    name, text = read_text_input(path, what)
     try:
-        return json.loads(path.read_text())
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise UserInputError(f"{path}: corrupted {what} (not valid JSON: {exc})") from None
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise UserInputError(f"{name}: corrupted {what} (not valid JSON: {exc})") from None
+
+
+def json_document(obj: dict, seed=None) -> dict:
+    """``obj`` with ``schema_version`` first and, when ``seed`` is given and ``obj`` has no ``seed``
+    key (None there says the seed was not used), ``seed``.
+
+    Parameters
+    ----------
+    obj : dict
+        What the command reports.
+    seed : int, optional
+        The seed the command ran with.
+
+    Returns
+    -------
+    dict
+        A new dict (``obj`` is not changed).
+
+    Examples
+    --------
+    >>> json_document({"fun": 0.5}, seed=0)
+    {'schema_version': 2, 'fun': 0.5, 'seed': 0}
+    """
+    out = {"schema_version": JSON_SCHEMA_VERSION, **{k: v for k, v in obj.items() if k != "schema_version"}}
+    if seed is not None and "seed" not in out:
+        out["seed"] = seed
+    return out

@@ -55,7 +55,8 @@ from .rng import make_rng, spawn_seeds
 from .runner import Checkpoint, Unit, blas_one_thread, run_units, safe_key
 from .study_payload import Payload, check_picklable, run_task
 
-__all__ = ["repeat", "combine", "normalise_methods", "StudyResult", "ProblemSpec", "table_for_csv", "TABLE_COLUMNS",
+__all__ = ["repeat", "combine", "normalise_methods", "StudyResult", "ProblemSpec", "table_for_csv", "table_from_csv",
+           "x_column", "TABLE_COLUMNS",
            "TRACE_COLUMNS", "blas_one_thread"]
 
 #: Columns of :attr:`StudyResult.table`, in order.
@@ -253,6 +254,9 @@ class StudyResult:
         The study seed the run seeds were derived from.
     methods, problems : list of str
         Method labels and problem names in the order given.
+    param_names : dict
+        Problem name -> its parameter names (:attr:`swarmfit.Problem.names`): the ``x_<name>``
+        columns of :func:`table_for_csv`.
     """
 
     table: pd.DataFrame
@@ -262,6 +266,7 @@ class StudyResult:
     problems: list[str]
     runs: int
     executor: str
+    param_names: dict = field(default_factory=dict)
 
     # ---------------------------------------------------------------- helpers
     def _groups(self):
@@ -439,7 +444,7 @@ class StudyResult:
         return self._sort(pd.DataFrame(rows))
 
     def to_csv(self, path) -> None:
-        """Write :attr:`table` atomically (``x`` as a JSON list).
+        """Write :attr:`table` atomically (``x`` as one column per parameter, :func:`table_for_csv`).
 
         Parameters
         ----------
@@ -448,7 +453,7 @@ class StudyResult:
         """
 
         with atomic_path(path) as tmp:
-            table_for_csv(self.table).to_csv(tmp, index=False)
+            table_for_csv(self.table, self.param_names).to_csv(tmp, index=False)
 
     def _sort(self, frame: pd.DataFrame, extra: list[str] | None = None) -> pd.DataFrame:
         m_order = {m: i for i, m in enumerate(self.methods)}
@@ -501,24 +506,96 @@ def combine(studies: Sequence[StudyResult]) -> StudyResult:
     return StudyResult(table=pd.concat([s.table for s in studies], ignore_index=True),
                        traces=pd.concat([s.traces for s in studies], ignore_index=True),
                        seed=first.seed, methods=methods, problems=list(first.problems),
-                       runs=max(s.runs for s in studies), executor="+".join(kinds))
+                       runs=max(s.runs for s in studies), executor="+".join(kinds),
+                       param_names={k: v for s in studies for k, v in s.param_names.items()})
 
 
-def table_for_csv(table: pd.DataFrame) -> pd.DataFrame:
-    """A copy of a study table with ``x`` as JSON text (for CSV files).
+def x_column(name: str) -> str:
+    """The CSV column of a parameter: ``x_<name>`` (``x_0`` for the default name ``x0``).
+
+    Parameters
+    ----------
+    name : str
+        A parameter name (:attr:`swarmfit.Problem.names`).
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> x_column("x3"), x_column("a1")
+    ('x_3', 'x_a1')
+    """
+    return f"x_{name[1:]}" if name[:1] == "x" and name[1:].isdigit() else f"x_{name}"
+
+
+def table_for_csv(table: pd.DataFrame, param_names: Mapping[str, Sequence[str]] | None = None) -> pd.DataFrame:
+    """A copy of a study table for a CSV file: ``x`` split into one column per parameter.
+
+    The columns are ``x_<name>`` (:func:`x_column`) in the order of the parameters, the union
+    over the problems; a problem without a parameter leaves its cell empty.
 
     Parameters
     ----------
     table : pd.DataFrame
+        :attr:`StudyResult.table`.
+    param_names : Mapping[str, sequence of str], optional
+        Problem -> parameter names (:attr:`StudyResult.param_names`); default ``x0, x1, ...``.
 
     Returns
     -------
     pd.DataFrame
+
+    Examples
+    --------
+    >>> t = pd.DataFrame({"problem": ["p", "q"], "fun": [0.0, 1.0], "x": [[1.0, 2.0], [3.0]]})
+    >>> table_for_csv(t, {"p": ["a", "b"], "q": ["a"]}).to_dict("list")
+    {'problem': ['p', 'q'], 'fun': [0.0, 1.0], 'x_a': [1.0, 3.0], 'x_b': [2.0, nan]}
+    """
+    names = dict(param_names or {})
+    per_row = [list(names.get(p) or [f"x{i}" for i in range(len(x))]) for p, x in zip(table["problem"], table["x"])]
+    columns = list(dict.fromkeys(x_column(n) for row in per_row for n in row))
+    cells = {c: np.full(len(table), np.nan) for c in columns}
+    for k, (row, x) in enumerate(zip(per_row, table["x"])):
+        for n, v in zip(row, x):
+            cells[x_column(n)][k] = float(v)
+    out = table.drop(columns=["x"]).reset_index(drop=True)
+    return pd.concat([out, pd.DataFrame(cells)], axis=1)
+
+
+def table_from_csv(frame: pd.DataFrame) -> pd.DataFrame:
+    """A study table read back from a CSV file: the ``x_<name>`` columns (or, in files written
+    before them, the JSON text of ``x``) as the list ``x``.
+
+    Parameters
+    ----------
+    frame : pd.DataFrame
+        ``pd.read_csv`` of a ``runs.csv`` (:func:`table_for_csv`).
+
+    Returns
+    -------
+    pd.DataFrame
+        The columns other than ``x_*``, and ``x`` (a list of floats per row, empty cells dropped).
+
+    Examples
+    --------
+    >>> t = pd.DataFrame({"fun": [0.0], "x": [[1.0, 2.0]], "problem": ["p"]})
+    >>> table_from_csv(table_for_csv(t))["x"].tolist()
+    [[1.0, 2.0]]
+    >>> table_from_csv(pd.DataFrame({"fun": [0.0], "x": ["[1.0, 2.0]"]}))["x"].tolist()
+    [[1.0, 2.0]]
     """
     import json
 
-    out = table.copy()
-    out["x"] = [json.dumps(list(map(float, x))) for x in out["x"]]
+    out = frame.copy()
+    if "x" in out:                                       # a file written before the x_<name> columns
+        out["x"] = [json.loads(v) if isinstance(v, str) else v for v in out["x"]]
+        return out
+    xs = [c for c in out.columns if str(c).startswith("x_")]
+    values = out[xs].to_numpy(dtype=float)
+    out = out.drop(columns=xs)
+    out["x"] = [[float(v) for v in row if np.isfinite(v)] for row in values]
     return out
 
 
@@ -639,7 +716,9 @@ def repeat(
                         execution=execution.replace(progress=execution.progress or False), checkpoint=checkpoint,
                         signature=signature, desc=desc)
     out = [(task, row, trace) for task, (row, trace) in zip(tasks, results)]
-    return _assemble(out, seed_int, labels, names, runs, execution.executor)
+    study = _assemble(out, seed_int, labels, names, runs, execution.executor)
+    study.param_names = {n: list(p.names) for n, p in zip(names, built)}
+    return study
 
 
 def _run_units_of(tasks: list[tuple[int, int, int]], labels: list[str], names: list[str]) -> list[str]:

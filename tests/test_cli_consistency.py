@@ -35,6 +35,7 @@ from microcal.cli import CLI as MICROCAL
 from puttstat.cli import CLI as PUTTSTAT
 from swarmfit.cli import CLI as SWARMFIT
 from swarmfit.cli.framework import leaf_parsers
+from swarmfit.cli.vocabulary import JSON_SCHEMA_VERSION
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "microcal"))
 from _report_results import make_inputs  # noqa: E402  (the microcal tests' synthetic inputs)
@@ -270,12 +271,19 @@ def _run_example(example: str) -> str:
 
 
 def _assert_json(out: str, example: str) -> None:
-    """One JSON object, or one per line (fit, attribute, compare-models over several inputs)."""
+    """One JSON object, or one per line (fit, attribute, compare-models over several inputs), each
+    with ``schema_version`` and, for a command that takes ``--seed``, the ``seed`` (issue 25 item 6)."""
     try:
-        assert isinstance(json.loads(out), dict), example
+        objs = [json.loads(out)]
     except json.JSONDecodeError:
-        lines = out.strip().splitlines()
-        assert len(lines) > 1 and all(isinstance(json.loads(ln), dict) for ln in lines), example
+        objs = [json.loads(ln) for ln in out.strip().splitlines()]
+        assert len(objs) > 1, example
+    assert all(isinstance(o, dict) for o in objs), example
+    assert all(o.get("schema_version") == JSON_SCHEMA_VERSION for o in objs), f"{example}: no schema_version"
+    parser = max(((f"{prog} {path}", p) for prog, path, p in REGISTERED if example.startswith(f"{prog} {path}")),
+                 key=lambda item: len(item[0]))[1]
+    if "--seed" in _options(parser):
+        assert all("seed" in o for o in objs), f"{example}: no seed"   # None: the command says it used none
 
 
 def _cheap(prefix: str, chain: bool = False) -> list[str]:

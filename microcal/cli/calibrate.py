@@ -24,13 +24,12 @@ one line on stderr, exit code 2, nothing written.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
 
 from swarmfit.cli.framework import declare_paths, examples, note
-from swarmfit.cli.vocabulary import SEED_DEFAULT, add_deprecated_alias, add_list_option, one_of
+from swarmfit.cli.vocabulary import SEED_DEFAULT, add_deprecated_alias, add_list_option, one_of, print_json
 from swarmfit.errors import UserInputError
 
 from ..choices import CAMERA_FIX, CAMERA_TARGETS
@@ -207,6 +206,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
         The exit code, 0 (a user's error raises :class:`swarmfit.errors.UserInputError`: exit code 2).
     """
     from swarmfit.atomic import write_json_atomic
+    from swarmfit.io import json_document
 
     from ..calibration.camera import camera_json, write_opencv_yaml
     from ..calibration.fit import leave_one_view_out
@@ -240,6 +240,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
         if not post.converged:
             note(args, f"posterior: {post.message}")
     out = jsonable(camera_json(fit, records, lovo=lovo, extra=extra))
+    out = json_document(out)                              # the file is what --json prints
     write_json_atomic(args.output, out)
     if args.export_opencv is not None:
         write_opencv_yaml(args.export_opencv, out)
@@ -250,7 +251,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
                             "runs": args.runs}, seed=out["seed"], command=args.command_line,
                   tables={"residuals": _residual_table(used, fit.residuals)})
     if args.json:
-        print(json.dumps(out, allow_nan=False))
+        print_json(args, out, allow_nan=False)
     else:
         i = out["intrinsics"]
         print(f"{out['n_views_used']} of {len(records)} views, RMS {out['rms_px']:.4f} px "
@@ -269,6 +270,7 @@ def _paper_fit(used, size):
 def _run_paper(args, records, used, size, grid: tuple[int, int], detect_s: float) -> int:
     """``--model paper``: the paper's model, one lens shared by the views (:mod:`microcal.calibration.paper`)."""
     from swarmfit.atomic import write_json_atomic
+    from swarmfit.io import json_document
 
     from ..calibration.paper import paper_json, paper_leave_one_view_out
     from ..results import jsonable, save_task
@@ -282,6 +284,7 @@ def _run_paper(args, records, used, size, grid: tuple[int, int], detect_s: float
     extra = {"target": {"type": args.target, "grid": [rows, cols], "square": args.square}, "detect_time_s": detect_s,
              "seed": None, "trimmed": [r.file for r in records if r.detection is not None and not r.used]}
     out = jsonable(paper_json(fit, records, lovo=lovo, extra=extra))
+    out = json_document(out)                              # the file is what --json prints
     write_json_atomic(args.output, out)
     for w in out["warnings"]:
         print(f"microcal calibrate: warning: {w}", file=sys.stderr)
@@ -291,7 +294,7 @@ def _run_paper(args, records, used, size, grid: tuple[int, int], detect_s: float
                             "trim_views": args.trim_views}, seed=None, command=args.command_line,
                   tables={"residuals": _residual_table(used, fit.residuals)})
     if args.json:
-        print(json.dumps(out, allow_nan=False))
+        print_json(args, out, allow_nan=False)
     else:
         p = out["params"]
         print(f"{out['n_views_used']} of {len(records)} views, paper model, RMS {out['rms_px']:.4f} px "

@@ -12,16 +12,15 @@
 """
 from __future__ import annotations
 
-import json
 import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from swarmfit.cli.framework import declare_paths, examples, note
-from swarmfit.cli.vocabulary import SEED_DEFAULT, refuse_options
+from swarmfit.cli.vocabulary import SEED_DEFAULT, print_json, refuse_options
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
-from swarmfit.io import check_writable, read_json, write_json_atomic
+from swarmfit.io import check_writable, json_document, read_json, write_json_atomic
 
 from ..choices import COLOUR_ENCODINGS, COLOUR_METHODS, COLOUR_MODELS
 from .runs import add_runs_options, run_options
@@ -216,6 +215,7 @@ def run_colour(args) -> int:
     if runs is not None:
         out["runs"] = runs
     if args.output:
+        out = json_document(out, args.seed)              # the file is what --json prints
         write_json_atomic(args.output, out)
     if args.save:
         tables = {"patches": _patch_table(out["patches"], fit, M, R)}
@@ -228,7 +228,7 @@ def run_colour(args) -> int:
                             "runs": args.runs},
                   seed=args.seed, tables=tables, command=args.command_line)
     if args.json:
-        print(json.dumps(out))
+        print_json(args, out)
     else:
         rows = "\n".join("  " + "  ".join(f"{v:8.4f}" for v in row) for row in out["ccm"])
         model = "" if fit.model == "3x3" else f", model {fit.model}: {' '.join(out['terms'])}"
@@ -301,7 +301,7 @@ def run_colour_apply(args) -> int:
         save_task(args.save, "colour", result=result, inputs={"image": args.image, "ccm": args.ccm},
                   settings={"encoding": encoding}, name="colour-apply", command=args.command_line)
     if args.json:
-        print(json.dumps(result))
+        print_json(args, result)
     else:
         print(f"wrote {out_path} ({corrected.dtype}, {encoding})")
     return 0

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import contextlib
 import io
-import json
 import sys
 from pathlib import Path
 
 from swarmfit.cli.framework import declare_paths, examples, is_quiet, positive_int
+from swarmfit.cli.vocabulary import print_json
 from swarmfit.errors import UserInputError
 from swarmfit.extras import require
 from swarmfit.io import check_writable
@@ -77,8 +77,8 @@ def run_demo_command(args) -> int:
         target = io.StringIO() if is_quiet(args) else sys.stderr
         with contextlib.redirect_stdout(target):
             res = run_demo(args.output, **demo)
-        print(json.dumps({"output": str(res.folder), "reports": [str(res.html), str(res.pdf)], "seed": args.seed,
-                          "quick": bool(args.quick), "results": res.results}))
+        print_json(args, {"output": str(res.folder), "reports": [str(res.html), str(res.pdf)], "seed": args.seed,
+                          "quick": bool(args.quick), "results": res.results})
     else:
         run_demo(args.output, **demo)
     return 0

@@ -45,7 +45,6 @@ Bad input is one line on stderr, exit code 2, nothing written.
 from __future__ import annotations
 
 import argparse
-import json
 import re
 import sys
 import time
@@ -53,7 +52,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from swarmfit.cli.framework import declare_paths, examples
-from swarmfit.cli.vocabulary import SEED_DEFAULT, add_deprecated_alias, refuse_options
+from swarmfit.cli.vocabulary import SEED_DEFAULT, add_deprecated_alias, print_json, refuse_options
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
 from swarmfit.io import check_writable, write_json_atomic
@@ -450,7 +449,7 @@ def _run_views(args, det: np.ndarray, ref: np.ndarray, size, views) -> int:
                   tables={"points": _views_points_table(det, ref, size, fit, index)},
                   artefacts={"model.json": args.output}, command=args.command_line)
     if args.json:
-        print(json.dumps(out, allow_nan=False))
+        print_json(args, out, allow_nan=False)
         return 0
     print(f"{fit.n_points} points in {fit.n_views} views, one lens: loss {fit.loss:.4f}, max error "
           f"{fit.max_px_error:.3f} px, mean {fit.mean_px_error:.3f} px ({fit.time_s:.3f} s)")
@@ -481,7 +480,7 @@ def _views_points_table(det, ref, size, fit, index):
 
 def _print_fit(out: dict, args) -> None:
     if args.json:
-        print(json.dumps(out, allow_nan=False))
+        print_json(args, out, allow_nan=False)
         return
     print(f"{out['n_points']} points, method {out['method']}: loss {out['loss']:.4f}, max error "
           f"{out['max_px_error']:.3f} px, mean {out['mean_px_error']:.3f} px ({out['time_s']:.3f} s)")
@@ -536,7 +535,7 @@ def run_undistort(args: argparse.Namespace) -> int:
     else:
         out = _undistort_image_file(args.image, model, args.output)
     if args.json:
-        print(json.dumps(out))
+        print_json(args, out)
     else:
         print(f"corrected {'points' if args.points else 'image'} written to {args.output}")
     return 0
@@ -603,7 +602,7 @@ def run_measure(args: argparse.Namespace) -> int:
                   settings={"mm_per_px": args.mm_per_px}, tables={"lengths": pd.DataFrame(rows)},
                   command=args.command_line)
     if args.json:
-        print(json.dumps(out, allow_nan=False))
+        print_json(args, out, allow_nan=False)
         return 0
     for k, r in enumerate(rows):
         line = f"{k:>3}  raw {r['raw_px']:9.3f} px  corrected {r['corrected_px']:9.3f} px"

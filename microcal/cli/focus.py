@@ -29,9 +29,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from swarmfit.cli.framework import declare_paths, examples
-from swarmfit.cli.vocabulary import SEED_DEFAULT, refuse_options, shown_path
+from swarmfit.cli.vocabulary import SEED_DEFAULT, print_json, refuse_options, shown_path
 from swarmfit.errors import UserInputError
-from swarmfit.io import atomic_path, check_writable, read_json
+from swarmfit.io import atomic_path, check_writable, json_document, read_json
 from swarmfit.outputs import check_apart
 
 from ..choices import FOCUS_MEASURES, STACK_DEFAULT_MEASURE
@@ -182,11 +182,11 @@ def run_focus_stack(args) -> int:
     if args.save:
         check_writable(Path(args.save))
     stack = focus_mod.focus_stack(args.stack, args.measure, roi, args.interpolation)
-    out = stack.to_json()
+    out = json_document(stack.to_json())                 # saved as printed
     _save(args, "focus-stack", out, {"stack": args.stack},
           {"measure": args.measure, "roi": list(roi) if roi else None, "interpolation": args.interpolation})
     if args.json:
-        print(json.dumps(out))
+        print_json(args, out)
     else:
         print(f"{args.stack}: {len(stack.files)} images, {args.measure}: peak at index "
               f"{stack.peak_index} ({stack.files[stack.peak_index]}), sub-step {stack.peak:.3f}")
@@ -295,13 +295,13 @@ def run_focus_map(args) -> int:
     time_s = time.perf_counter() - start
     with atomic_dir(out_dir, force=args.force) as tmp:
         _write_focus_map(tmp, fm, dtype, heights)
-        out = _focus_map_json(out_dir, fm, heights, outside, time_s)
+        out = json_document(_focus_map_json(out_dir, fm, heights, outside, time_s))   # the file is the --json
         (tmp / "focus_map.json").write_text(json.dumps(out, indent=2, allow_nan=False) + "\n")
     _save(args, "focus-map", out, {"stack": args.stack},
           {"measure": measure, "window": args.window, "calibration": args.calibration},
           artefacts={name: out_dir / name for name in ("depth.tiff", "all_in_focus.png", "confidence.tiff")})
     if args.json:
-        print(json.dumps(out))
+        print_json(args, out)
     else:
         print(f"{args.stack}: {len(fm.files)} images, {measure} window {args.window}: depth "
               f"{out['depth_range'][0]:.3f}..{out['depth_range'][1]:.3f} (stack index), median confidence "
@@ -420,6 +420,7 @@ def run_focus_fit(args) -> int:
         out["posterior"] = post_info
     if runs is not None:
         out["runs"] = runs
+    out = json_document(out, args.seed)                  # the file is what --json prints
     with atomic_path(lookup_path) as tmp_lookup, atomic_path(output) as tmp_out:   # both files or neither
         if not to_stdout:
             lookup.to_csv(tmp_lookup, index=False, float_format="%.6f")
@@ -430,7 +431,7 @@ def run_focus_fit(args) -> int:
           tables={"lookup": lookup, "points": _points_table(table, fit),
                   **({"runs": pd.DataFrame(runs)} if runs else {})})
     if args.json:
-        print(json.dumps(out))
+        print_json(args, out)
     else:
         print(f"{args.table}: order {fit.order} {fit.method}, rms {fit.rms_residual:.3f} steps, max "
               f"{fit.max_residual:.3f}, outliers (rows) {fit.outliers or 'none'}; "
@@ -513,7 +514,7 @@ def run_height(args) -> int:
                   inputs={"calibration": args.calibration}, settings={"focus_steps": args.focus_steps},
                   name="height", command=args.command_line)
     if args.json:
-        print(json.dumps(out))
+        print_json(args, out)
     else:
         print(f"{args.focus_steps:g} steps -> {out['height_mm']:.4f} mm (90% {out['lo']:.4f}..{out['hi']:.4f})")
     return 0

@@ -24,12 +24,11 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 from swarmfit.cli.execution_options import add_execution_options
 from swarmfit.cli.framework import declare_paths, examples, note
-from swarmfit.cli.vocabulary import SEED_DEFAULT, add_deprecated_alias
+from swarmfit.cli.vocabulary import SEED_DEFAULT, add_deprecated_alias, print_json
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
 from swarmfit.io import check_writable
@@ -174,7 +173,7 @@ def run_match(args: argparse.Namespace) -> int:
                             "cycles": args.cycles}, seed=seed, tables={"runs": pd.DataFrame(runs)},
                   command=args.command_line)
     if args.json:
-        print(json.dumps(out, allow_nan=False))
+        print_json(args, out, allow_nan=False)
         return 0
     print(f"{Path(args.template).name} found at x={best.x}, y={best.y}{_subpixel_text(best)} in "
           f"{Path(args.image).name} "
@@ -241,7 +240,7 @@ def run_stitch(args: argparse.Namespace) -> int:
                   artefacts={output.name: output},
                   command=args.command_line)
     if args.json:
-        print(json.dumps(out, allow_nan=False))
+        print_json(args, out, allow_nan=False)
         return 0
     print(f"{output}: {result.width}x{result.height} px mosaic of {len(images)} images "
           f"({len(result.pairs)} pairs, {len(result.dropped)} dropped, RMS residual {out['rms_residual_px']:.3f} px)")

@@ -11,10 +11,9 @@ most inliers (then the lowest rms) as the result (the PSO methods run through
 from __future__ import annotations
 
 import argparse
-import json
 
 from swarmfit.cli.framework import declare_paths, examples
-from swarmfit.cli.vocabulary import SEED_DEFAULT
+from swarmfit.cli.vocabulary import SEED_DEFAULT, print_json
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
 
@@ -115,7 +114,7 @@ def run_register(args: argparse.Namespace) -> int:
                   seed=seed, tables={"runs": pd.DataFrame(out["runs"])} if "runs" in out else None,
                   command=args.command_line)
     if args.json:
-        print(json.dumps(out, allow_nan=False))
+        print_json(args, out, allow_nan=False)
     else:
         print(f"theta {out['theta_deg']:.4f} deg, t ({out['tx']:.3f}, {out['ty']:.3f}) px, rms "
               f"{out['rms']:.3f} px over {out['inliers']} inliers ({out['time_s'] * 1000:.1f} ms, {args.method})")

@@ -8,11 +8,11 @@ results folder is one line naming it, exit code 2, nothing written.
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from pathlib import Path
 
 from swarmfit.cli.framework import declare_paths, examples
+from swarmfit.cli.vocabulary import print_json
 from swarmfit.errors import UserInputError
 from swarmfit.extras import require
 from swarmfit.io import check_writable
@@ -75,7 +75,7 @@ def run_report(args: argparse.Namespace) -> int:
     out = {"output": str(output), "format": FORMATS[output.suffix.lower()], "sections": sections,
            "figures": doc.count(Figure), "time_s": time.perf_counter() - t0}
     if args.json:
-        print(json.dumps(out))
+        print_json(args, out)
     else:
         print(f"wrote {output} ({out['format']}, {len(sections)} sections, {out['figures']} figures, "
               f"{out['time_s']:.1f} s)")

@@ -13,10 +13,10 @@ matplotlib, scikit-learn or the samplers).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 from swarmfit.cli.framework import declare_paths, examples
+from swarmfit.cli.vocabulary import print_json
 from swarmfit.errors import UserInputError
 from swarmfit.extras import require
 from swarmfit.inputs import check_distinct_files
@@ -121,7 +121,7 @@ def run(args: argparse.Namespace) -> int:
             status = 2
             continue
         if args.json:
-            print(json.dumps(rec), flush=True)
+            print_json(args, rec)
         else:
             best = rec["probabilities"][rec["player"]]
             flag = "  UNKNOWN player (unlike every known player)" if rec["unknown"] else ""

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import contextlib
 import io
-import json
 import sys
 from pathlib import Path
 
 from swarmfit.cli.framework import declare_paths, examples, is_quiet, positive_int
+from swarmfit.cli.vocabulary import print_json
 from swarmfit.errors import UserInputError
 from swarmfit.extras import require
 from swarmfit.io import check_writable
@@ -79,6 +79,6 @@ def run(args) -> int:
         res = run_demo(args.output, **demo)
     if args.json:
         files = sorted(str(p.relative_to(res.folder)) for p in res.folder.rglob("*") if p.is_file())
-        print(json.dumps({"output": str(res.folder), "reports": [str(res.html), str(res.pdf)], "seed": args.seed,
-                          "quick": bool(args.quick), "summary": dict(res.rows), "files": files}))
+        print_json(args, {"output": str(res.folder), "reports": [str(res.html), str(res.pdf)], "seed": args.seed,
+                          "quick": bool(args.quick), "summary": dict(res.rows), "files": files})
     return 0

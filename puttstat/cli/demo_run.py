@@ -54,6 +54,7 @@ from swarmfit.outputs import claim_folder, record_entries
 from swarmfit.rng import child_seed, make_rng
 
 from ..cloud import read_cloud
+from ..columns import library_names
 from ..model import param_names
 from ..model_selection import compare_stroke_models
 from ..optimiser_comparison import PAPER_METHODS, compare_optimisers
@@ -274,7 +275,7 @@ def _compare_optimisers(log: StepLog, model: Path, strokes: list[Path], size: De
     :data:`TARGET_MARGIN` times the worst of the study's fits of these strokes, so that
     reaching it means reaching (nearly) the optimum on every stroke.
     """
-    fits = pd.read_csv(model / "fits.csv", dtype={"player": str, "trial": str})
+    fits = library_names(pd.read_csv(model / "fits.csv", dtype={"player": str, "trial": str}))
     keys = {tuple(s.stem.split("_", 1)) for s in strokes}
     mse = fits[[(p, t) in keys for p, t in zip(fits["player"], fits["trial"])]]["mse"]
     target = round(TARGET_MARGIN * float(mse.max()), 4)

@@ -29,12 +29,12 @@ on stderr) unless ``--split`` is given, which then fails.
 """
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from swarmfit.cli.framework import declare_paths, examples, note
+from swarmfit.cli.vocabulary import print_json
 from swarmfit.errors import UserInputError
 from swarmfit.io import atomic_dir, atomic_path, check_writable
 
@@ -214,7 +214,7 @@ def run(args) -> int:
         "output": [str(p) for p in written],
     }
     if args.json:
-        print(json.dumps(summary, indent=2, allow_nan=False))
+        print_json(args, summary, indent=2, allow_nan=False)
     else:
         print(f"{args.video}: {summary['frames']} frames, {summary['detected']} detected, "
               f"{summary['missing']} missing, {len(strokes)} stroke(s) -> {out}")

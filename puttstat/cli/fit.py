@@ -4,8 +4,9 @@
 [--posterior [--prior-support wide|paper] [--max-steps N] [--max-time S]] [--json | --report]``
     Fits every cloud (:func:`puttstat.fit.fit_stroke`; the checks of
     :func:`puttstat.fit.prepare_cloud`: unit, start at frame 0, direction). With ``--json``
-    one JSON object per input per line: ``file, method, components, params ([{"a", "b",
-    "c"}, ...]), mse, nfev, time_s, phases, mirrored, frame_shift`` and with ``--posterior`` also
+    one JSON object per input per line: ``schema_version, file, method, components, params ([{"a",
+    "b", "c"}, ...]), mse, nfev, fit_time_s`` (compute time), ``phases`` (with units:
+    ``putt_duration_s``, ``impact_speed_m_s``, ...), ``mirrored, frame_shift, seed`` and with ``--posterior`` also
     ``sigma, tau, converged, posterior, prior_support, search_box, outside_search_box``
     (:func:`puttstat.posterior.posterior_json_fields`); ``--prior-support wide|paper``
     chooses the prior's support. The text output states the support and marks with ``*``
@@ -30,12 +31,11 @@ Input errors (missing file, bad rows, too few points) are one line on stderr, ex
 from __future__ import annotations
 
 import argparse
-import json
 import math
 
 from swarmfit.cli.execution_options import add_execution_options, execution_from_args
 from swarmfit.cli.framework import declare_paths, examples, note
-from swarmfit.cli.vocabulary import SEED_DEFAULT, add_deprecated_alias, add_list_option, shown_path
+from swarmfit.cli.vocabulary import SEED_DEFAULT, add_deprecated_alias, add_list_option, print_json, shown_path
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
 from swarmfit.optimisers import resolve
@@ -193,7 +193,7 @@ def run_fit(args: argparse.Namespace) -> int:
             print(f"{fit.file}:\n" + fit.report(None if sampled is None else sampled.posterior), flush=True)
             continue
         if args.json:
-            print(json.dumps(out, allow_nan=False), flush=True)
+            print_json(args, out, allow_nan=False)
             continue
         print(f"{fit.file}: {len(cloud)} points, method {fit.method}, seed {fit.seed}, "
               f"MSE {fit.mse:.4f}, {fit.nfev} evaluations, {fit.time_s * 1000:.1f} ms")
@@ -274,7 +274,7 @@ def run_compare(args: argparse.Namespace) -> int:
                              max_time=args.max_time, max_evals=args.max_evals, fair=not args.no_fair,
                              seed=args.seed, start=args.start, execution=execution, save=args.save)
     if args.json:
-        print(json.dumps(res.to_json_dict(), allow_nan=False))
+        print_json(args, res.to_json_dict(), allow_nan=False)
         return 0
     frames = [f for f in (res.table1, res.fair_summary) if f is not None]
     width = max(6, *(len(str(s)) for f in frames for s in f["stroke"]))

@@ -11,11 +11,10 @@ and PSIS-LOO with stacking weights, and picks ``best`` (rule in
 from __future__ import annotations
 
 import argparse
-import json
 import math
 
 from swarmfit.cli.framework import declare_paths, examples, note
-from swarmfit.cli.vocabulary import SEED_DEFAULT, shown_path
+from swarmfit.cli.vocabulary import SEED_DEFAULT, print_json, shown_path
 from swarmfit.errors import UserInputError
 
 from .fit import add_start_option
@@ -94,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
     out = res.to_json_dict()
     out["file"] = shown_path(args, args.cloud)
     if args.json:
-        print(json.dumps(out, allow_nan=False))
+        print_json(args, out, allow_nan=False)
         return 0
     print(f"{out['file']}: {len(cloud)} points, seed {out['seed']}")
     print(f"{'K':>2} {'MSE':>8} {'loglik':>9} {'AIC':>9} {'AICc':>9} {'BIC':>9} {'elpd_loo':>9} {'weight':>7}")

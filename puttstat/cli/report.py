@@ -8,10 +8,10 @@ self-contained HTML file or a PDF. The file is written atomically.
 from __future__ import annotations
 
 import argparse
-import json
 import time
 
 from swarmfit.cli.framework import declare_paths, examples
+from swarmfit.cli.vocabulary import print_json
 from swarmfit.errors import UserInputError
 from swarmfit.extras import require
 from swarmfit.io import check_writable
@@ -71,8 +71,8 @@ def run(args: argparse.Namespace) -> int:
     doc = build_report(args.model_dir, trial=args.trial)
     out = write_report(doc, args.output)
     if args.json:
-        print(json.dumps({"output": str(out), "format": FORMATS[suffix], "sections": [s.title for s in doc.sections],
-                          "time_s": time.perf_counter() - t0}))
+        print_json(args, {"output": str(out), "format": FORMATS[suffix], "sections": [s.title for s in doc.sections],
+                          "time_s": time.perf_counter() - t0})
         return 0
     print(f"report written to {out} ({len(doc.sections)} sections, "
           f"{time.perf_counter() - t0:.1f} s)")

@@ -12,10 +12,10 @@ settings into the same folder are refused unless ``--force``. ``--executor`` and
 from __future__ import annotations
 
 import argparse
-import json
 
 from swarmfit.cli.execution_options import add_execution_options, execution_from_args
 from swarmfit.cli.framework import declare_paths, examples, is_quiet, note
+from swarmfit.cli.vocabulary import print_json
 from swarmfit.errors import UserInputError
 from swarmfit.extras import require
 from swarmfit.io import check_writable
@@ -148,7 +148,7 @@ def run(args: argparse.Namespace) -> int:
                     unknown=args.unknown)
     s = _summary(res)
     if args.json:
-        print(json.dumps(s))
+        print_json(args, s)
         return 0
     print(f"study written to {s['output']} ({s['time_s']:.1f} s)")
     for p, v in s["players"].items():

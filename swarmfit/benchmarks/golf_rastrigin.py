@@ -435,7 +435,8 @@ def write_outputs(experiment: RastriginExperiment, outdir: str | os.PathLike) ->
     """
 
     return write_files_atomic(outdir, {
-        "rastrigin_runs.csv": lambda p: table_for_csv(experiment.study.table).to_csv(p, index=False),
+        "rastrigin_runs.csv": lambda p: table_for_csv(experiment.study.table,
+                                                      experiment.study.param_names).to_csv(p, index=False),
         "rastrigin_summary.csv": lambda p: experiment.summary.to_csv(p, index=False),
         "rastrigin_curves.csv": lambda p: curve_table(experiment).to_csv(p, index=False),
         "rastrigin.png": lambda p: plot_curves(experiment, p),

@@ -22,7 +22,7 @@ from ..io import write_files_atomic
 from ..runner import Checkpoint
 from .execution_options import add_execution_options, execution_from_args
 from .framework import declare_paths, examples, is_quiet, positive_int
-from .vocabulary import add_deprecated_alias, add_list_option
+from .vocabulary import add_deprecated_alias, add_list_option, print_json
 
 
 def _int_range(text: str) -> list[int]:
@@ -126,9 +126,9 @@ def _run_rastrigin(args) -> int:
     experiment = gr.run_experiment(args.methods, **settings, execution=execution, checkpoint=checkpoint)
     paths = gr.write_outputs(experiment, args.output)
     if args.json:
-        print(json.dumps({"summary": json.loads(experiment.summary.to_json(orient="records")),
+        print_json(args, {"summary": json.loads(experiment.summary.to_json(orient="records")),
                           "final_budget": experiment.final_budget, "paper_budget": experiment.paper_budget,
-                          "output": [str(p) for p in paths]}))
+                          "output": [str(p) for p in paths]})
         return 0
     print(f"Rastrigin D={experiment.dim}, budget {experiment.final_budget} evaluations per run; "
           f"'paper' = {args.iterations} iterations x {args.particles} particles = {experiment.paper_budget}")
@@ -151,8 +151,8 @@ def _run_coco(args) -> int:
         "coco_ecdf.png": lambda p: coco.plot_ecdf(result, p),
     })
     if args.json:
-        print(json.dumps({"final_fraction": json.loads(result.final_fraction().to_json(orient="records")),
-                          "output": [str(p) for p in paths]}))
+        print_json(args, {"final_fraction": json.loads(result.final_fraction().to_json(orient="records")),
+                          "output": [str(p) for p in paths]})
         return 0
     print(f"BBOB functions {args.functions}, instances {args.instances}, budget {args.max_evals_per_dim} x dimension; "
           f"fraction of (function, instance, run, target) tuples reached:")
@@ -235,11 +235,11 @@ def _run_runs(args) -> int:
                    target=args.target, execution=execution, keep_traces=False, checkpoint=checkpoint)
     summary = study.summary(threshold=args.target)
     paths = write_files_atomic(args.output, {
-        "runs.csv": lambda p: table_for_csv(study.table).to_csv(p, index=False),
+        "runs.csv": lambda p: table_for_csv(study.table, study.param_names).to_csv(p, index=False),
         "summary.csv": lambda p: summary.to_csv(p, index=False),
     })
     if args.json:
-        print(json.dumps({"output": str(args.output), "summary": json.loads(summary.to_json(orient="records"))}))
+        print_json(args, {"output": str(args.output), "summary": json.loads(summary.to_json(orient="records"))})
         return 0
     cols = ["method", "problem", "runs", "median", "q25", "q75", "min", "median_nfev", "median_time_s"]
     print(summary[cols].to_string(index=False, float_format=lambda v: f"{v:.4g}"))

@@ -13,6 +13,7 @@ import json
 from ..errors import UserInputError
 from ..io import write_files_atomic
 from .framework import declare_paths, examples, note, positive_int
+from .vocabulary import print_json
 
 #: Candidate methods (label -> (method, options)); the installed ones run.
 DEMO_METHODS = {
@@ -124,13 +125,13 @@ def _run(args) -> int:
                    max_evals=args.max_evals, options=options, execution=execution_for(args.executor))
     summary = study.summary(threshold=SOLVED)
     paths = write_files_atomic(args.output, {
-        "demo_runs.csv": lambda p: table_for_csv(study.table).to_csv(p, index=False),
+        "demo_runs.csv": lambda p: table_for_csv(study.table, study.param_names).to_csv(p, index=False),
         "demo_summary.csv": lambda p: summary.to_csv(p, index=False),
         "demo_convergence.png": lambda p: _plot(study, p, args.max_evals),
     })
     if args.json:
-        print(json.dumps({"summary": json.loads(summary.to_json(orient="records")), "skipped": skipped,
-                          "output": [str(p) for p in paths]}))
+        print_json(args, {"summary": json.loads(summary.to_json(orient="records")), "skipped": skipped,
+                          "output": [str(p) for p in paths]})
         return 0
     print(_format(summary))
     print("wrote " + ", ".join(str(p) for p in paths))

@@ -1,10 +1,9 @@
 """``swarmfit methods``: list the method names."""
 from __future__ import annotations
 
-import json
-
 from ..optimisers import available_methods, method_families
 from .framework import examples
+from .vocabulary import print_json
 
 
 def register(sub) -> None:
@@ -26,7 +25,7 @@ def register(sub) -> None:
 
 def _run(args) -> int:
     if args.json:
-        print(json.dumps({"methods": list(available_methods()), "families": list(method_families())}))
+        print_json(args, {"methods": list(available_methods()), "families": list(method_families())})
         return 0
     for name in available_methods():
         print(name)

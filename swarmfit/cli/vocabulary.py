@@ -11,7 +11,9 @@
   stands a temporary file in for ``-`` while the command runs, then copies it to standard output
   (the command's own printing goes to stderr meanwhile); anywhere else ``-`` is refused;
 - shell completion (:func:`add_completion_option`): ``PROG --print-completion bash|zsh``;
-- :data:`SEED_DEFAULT`: ``--seed`` defaults to 0 on every command.
+- :data:`SEED_DEFAULT`: ``--seed`` defaults to 0 on every command;
+- :func:`print_json`: every ``--json`` object starts with ``schema_version``
+  (:data:`swarmfit.io.JSON_SCHEMA_VERSION`) and carries the ``seed`` of a command that takes one.
 
 Examples
 --------
@@ -31,9 +33,11 @@ import tempfile
 from pathlib import Path
 from typing import Callable, Iterator, Mapping
 
-__all__ = ["SEED_DEFAULT", "STDIO", "COMPLETION_SHELLS", "ListAction", "split_list", "one_of", "add_list_option",
-           "add_deprecated_alias", "deprecated_flags", "refuse_options", "stdio_files", "shown_path",
-           "add_completion_option"]
+from ..io import JSON_SCHEMA_VERSION, json_document
+
+__all__ = ["SEED_DEFAULT", "STDIO", "JSON_SCHEMA_VERSION", "COMPLETION_SHELLS", "json_document", "print_json",
+           "ListAction", "split_list", "one_of", "add_list_option", "add_deprecated_alias", "deprecated_flags",
+           "refuse_options", "stdio_files", "shown_path", "add_completion_option"]
 
 #: the default of ``--seed`` on every command: the same command gives the same numbers
 SEED_DEFAULT = 0
@@ -277,6 +281,29 @@ def refuse_options(parser: argparse.ArgumentParser, *flags: str, reason: str) ->
     """
     for flag in flags:
         parser.add_argument(flag, action=_Refused, reason=reason)
+
+
+def print_json(args: argparse.Namespace, obj: dict, **dumps) -> None:
+    """Print a command's ``--json`` object on one line: :func:`json_document` with the command's
+    ``--seed`` (if it takes one).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (``seed`` read when present).
+    obj : dict
+        What the command reports.
+    **dumps
+        Passed to :func:`json.dumps` (``allow_nan=False``, ``indent``).
+
+    Examples
+    --------
+    >>> print_json(argparse.Namespace(seed=3), {"x": 1})
+    {"schema_version": 2, "x": 1, "seed": 3}
+    """
+    import json
+
+    print(json.dumps(json_document(obj, getattr(args, "seed", None)), **dumps), flush=True)
 
 
 def _copy_stdin(suffix: str, folder: Path) -> Path:

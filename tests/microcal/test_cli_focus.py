@@ -22,7 +22,7 @@ def test_focus_stack_json_keys_and_save(tmp_path, capsys):
                         "tenengrad", "--roi", "8,8,56,56", "--save", str(tmp_path / "res"))
     assert code == 0
     d = json.loads(out)
-    assert set(d) == {"measure", "files", "scores", "peak_index", "peak"}
+    assert set(d) == {"schema_version", "measure", "files", "scores", "peak_index", "peak"}
     assert d["measure"] == "tenengrad" and d["peak_index"] == 6 and abs(d["peak"] - 6.2) < 0.3
     saved = load_results(tmp_path / "res")["focus-stack"]
     assert saved.result == d and saved.settings["roi"] == [8, 8, 56, 56]
@@ -77,7 +77,7 @@ def test_height_interval_holds_the_true_height(focus_fit):
     code, out, err = focus_fit["height"]
     assert code == 0, err
     h = json.loads(out)
-    assert set(h) == {"height_mm", "lo", "hi"} and h["lo"] < 10.0 < h["hi"]
+    assert set(h) == {"schema_version", "height_mm", "lo", "hi"} and h["lo"] < 10.0 < h["hi"]
 
 
 @pytest.fixture(scope="module")

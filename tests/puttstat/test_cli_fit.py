@@ -6,8 +6,9 @@ from _synthcache import assert_bad_cloud_exits_2
 
 from puttstat.cli import main
 from puttstat.cloud import write_cloud
-from puttstat.phases import PHASE_NAMES
+from puttstat.phases import PHASE_NAMES, PHASE_OUTPUT_NAMES, phases_from_output
 from puttstat.synth.players import player_params, synth_stroke
+from swarmfit.cli.vocabulary import JSON_SCHEMA_VERSION
 
 
 @pytest.fixture(scope="module")
@@ -35,11 +36,14 @@ def test_fit_json_is_one_object_per_cloud(fit_json, clouds):
 @pytest.mark.parametrize("i", [0, 1])
 def test_fit_json_fields(fit_json, i):
     d = fit_json[1][i]
-    assert set(d) == {"file", "method", "components", "params", "mse", "nfev", "time_s", "phases",
-                      "mirrored", "frame_shift"}
+    assert set(d) == {"schema_version", "file", "method", "components", "params", "mse", "nfev", "fit_time_s",
+                      "phases", "mirrored", "frame_shift", "seed"}
+    assert d["schema_version"] == JSON_SCHEMA_VERSION and d["seed"] == 3
     assert d["method"] == "varpro" and d["components"] == 3
     assert len(d["params"]) == 3 and set(d["params"][0]) == {"a", "b", "c"}
-    assert set(d["phases"]) == set(PHASE_NAMES)
+    assert set(d["phases"]) == {PHASE_OUTPUT_NAMES[k] for k in PHASE_NAMES}
+    assert {"putt_duration_s", "impact_speed_m_s", "neg_amplitude_cm"} <= set(d["phases"])
+    assert set(phases_from_output(d["phases"])) == set(PHASE_NAMES)        # read back by the library's names
 
 
 @pytest.mark.parametrize("i", [0, 1])
@@ -190,7 +194,7 @@ def test_fit_a_mirrored_cloud_says_so_and_keeps_its_sign(other_tools, capsys):
     assert "note: mirrored" in capsys.readouterr().out
     assert main(["fit", other_tools["mirrored"], "--seed", "1", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
-    assert d["mirrored"] is True and d["phases"]["neg_amplitude"] < 0
+    assert d["mirrored"] is True and d["phases"]["neg_amplitude_cm"] < 0
 
 
 def test_fit_refuses_a_cloud_in_millimetres(other_tools, capsys):
@@ -265,7 +269,7 @@ def test_fit_fps_scales_the_frequency_bounds(tmp_path, capsys):
     b = [p["b"] for p in d["params"]]
     assert max(b) > 0.05 and max(b) <= 0.05 * 210 / 120 + 1e-12
     assert d["mse"] <= np.mean((curve(truth["params"], c.frame) - c.x_cm) ** 2) + 1e-6
-    assert d["phases"]["time_s"] == pytest.approx(truth["phases"]["time_s"], abs=3 / 120)
+    assert d["phases"]["putt_duration_s"] == pytest.approx(truth["phases"]["time_s"], abs=3 / 120)
 
 
 # ---- long work (issue 15): -o DIR keeps every run; resume, refusal, executors

@@ -7,6 +7,7 @@ import pytest
 from _interrupted_runs import finished_units, same_study
 
 from puttstat.cli import main
+from puttstat.columns import library_names
 
 PY = [sys.executable, "-c", "import sys; from puttstat.cli import main; sys.exit(main())"]
 
@@ -56,9 +57,12 @@ def check_study_writes_every_output(small_study):
 
     fits = pd.read_csv(out / "fits.csv")
     assert len(fits) == 24 and set(fits["player"]) == {f"P{i}" for i in range(1, 7)}
-    for col in ("player", "trial", "a1", "b1", "c1", "c3", "mse", "backswing_frames", "impact_speed",
-                "outlier", "n_outside", "outlier_paper", "outlier_calibrated", "robust_d2"):
-        assert col in fits.columns, col
+    for col in ("player", "trial", "a1_cm", "b1_rad_per_frame", "c1_rad", "c3_rad", "mse_cm2", "backswing_frames",
+                "impact_speed_m_s", "putt_duration_s", "outlier", "n_outside", "outlier_paper", "outlier_calibrated",
+                "robust_d2"):
+        assert col in fits.columns, col                   # units in the names (issue 25 item 6)
+    assert not {"a1", "b1", "impact_speed", "time_s", "mse"} & set(fits.columns)
+    fits = library_names(fits)
     # --outlier-rule paper: the applied outlier flag is the paper's rule on the written parameters
     from puttstat.signature import paper_outliers
 

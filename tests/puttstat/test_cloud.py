@@ -191,3 +191,15 @@ def test_rows_after_comments_are_named_by_their_line(tmp_path):
     p = _write(tmp_path, "# fps: 120\n# made by hand\nframe,x_cm\n0,0\n1,zz\n")
     with pytest.raises(UserInputError, match="row 2 \\(line 5\\)"):
         read_cloud(p)
+
+
+def test_read_cloud_takes_a_file_object():
+    """Issue 25 item 6: the same cloud from a path or an open file (text or binary)."""
+    import io
+
+    text = "# fps: 120\nframe,x_cm\n0,0.0\n1,\n2,-0.4\n"
+    for stream in (io.StringIO(text), io.BytesIO(("\ufeff" + text).encode())):
+        c = read_cloud(stream)
+        assert c.frame.tolist() == [0, 2] and c.x_cm.tolist() == [0.0, -0.4] and c.fps == 120.0
+    with pytest.raises(UserInputError, match="<stream>: row 1"):
+        read_cloud(io.StringIO("frame,x_cm\n0,abc\n"))

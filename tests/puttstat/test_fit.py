@@ -5,7 +5,7 @@ import pytest
 
 from puttstat import model
 from puttstat.fit import StrokeFit, fit_stroke, is_mirrored, prepare_cloud
-from puttstat.phases import PHASE_NAMES, PhaseError
+from puttstat.phases import PHASE_NAMES, PHASE_OUTPUT_NAMES, PhaseError
 from puttstat.synth import players as P
 from swarmfit.errors import UserInputError
 
@@ -33,11 +33,11 @@ def test_fit_recovers_noise_level_and_phases():
 def test_json_dict_schema():
     cloud, _ = _strokes(1, 1)[0]
     d = fit_stroke(cloud, seed=0).to_json_dict()
-    assert set(d) == {"file", "method", "components", "params", "mse", "nfev", "time_s", "phases",
+    assert set(d) == {"file", "method", "components", "params", "mse", "nfev", "fit_time_s", "phases",
                       "mirrored", "frame_shift"}
     assert d["mirrored"] is False and d["frame_shift"] == 0
     assert [set(p) for p in d["params"]] == [{"a", "b", "c"}] * 3
-    assert set(d["phases"]) == set(PHASE_NAMES)
+    assert set(d["phases"]) == set(PHASE_OUTPUT_NAMES.values()) and len(d["phases"]) == len(PHASE_NAMES)
     json.dumps(d, allow_nan=False)
 
 

@@ -95,3 +95,16 @@ def test_single_row_path_equals_vectorised_rows(components, t_max, step):
         assert one["status"][0] == many["status"][i]
         for k in PHASE_NAMES + ("t_top", "t_impact", "t_finish"):
             assert one[k][0] == pytest.approx(many[k][i], rel=1e-12, abs=1e-9), k
+
+
+def test_phases_written_with_units_read_back_under_either_name():
+    """Issue 25 item 6: outputs name the phases with units; readers take the new and the old names."""
+    from puttstat.phases import PHASE_NAMES, PHASE_OUTPUT_NAMES, phase_output_name, phases_from_output
+
+    assert phase_output_name("time_s") == "putt_duration_s" and phase_output_name("impact_speed") == "impact_speed_m_s"
+    written = {phase_output_name(k): float(i) for i, k in enumerate(PHASE_NAMES)}
+    assert len(set(written)) == len(PHASE_NAMES) and "time_s" not in written
+    assert phases_from_output(written) == {k: float(i) for i, k in enumerate(PHASE_NAMES)}
+    old = {k: float(i) for i, k in enumerate(PHASE_NAMES)}
+    assert phases_from_output(old) == old
+    assert set(PHASE_OUTPUT_NAMES) == set(PHASE_NAMES)

@@ -8,6 +8,7 @@ import pandas as pd
 import pytest
 from _reportstudy import HEADINGS, saved_study
 
+from puttstat.columns import library_names
 from puttstat.report import build_report, load_study
 from puttstat.report_figures import curve_band
 from puttstat.signature import model_curve
@@ -97,7 +98,7 @@ def test_model_comparison_table_marks_the_best_of_each_stroke(doc):
 
 @pytest.fixture(scope="module")
 def saved_trials(model_dir):
-    return pd.read_csv(model_dir / "fits.csv", dtype={"trial": str}), read_trial_arrays(model_dir / "trials.npz")
+    return library_names(pd.read_csv(model_dir / "fits.csv", dtype={"trial": str})), read_trial_arrays(model_dir / "trials.npz")
 
 
 def test_saved_trials_are_the_rows_of_fits_csv(saved_trials):

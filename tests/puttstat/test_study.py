@@ -10,6 +10,7 @@ import pytest
 from _synthcache import shared_once
 
 from puttstat.attribution.evaluation import classification_metrics
+from puttstat.columns import library_names
 from puttstat.signature import OUTLIER_FEATURES, calibrated_outliers, paper_outliers
 from puttstat.study import run_study
 from puttstat.synth.study import SEVENTH, synth_test_strokes, write_synth_study
@@ -83,7 +84,7 @@ def outputs10(study10):
     import pandas as pd
 
     out = study10["root"] / "model"
-    return (pd.read_csv(out / "fits.csv"), json.loads((out / "evaluation.json").read_text()),
+    return (library_names(pd.read_csv(out / "fits.csv")), json.loads((out / "evaluation.json").read_text()),
             pd.read_csv(out / "signatures.csv").set_index("player"))
 
 

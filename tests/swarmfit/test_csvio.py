@@ -86,3 +86,21 @@ def test_check_magnitude_takes_a_tighter_limit_and_a_row_base():
 def test_check_magnitude_says_why_a_field_is_bounded():
     with pytest.raises(UserInputError, match=r"^p.csv: row 1: x is 2e\+07 \(beyond ±1e\+07: not a pixel coordinate\)$"):
         check_magnitude([[2e7]], "p.csv", ["x"], largest=1e7, why="not a pixel coordinate")
+
+
+def test_readers_take_file_objects_text_and_binary():
+    """Issue 25 item 6: a path or an open file; messages name the stream."""
+    import io
+
+    from swarmfit.io import read_json
+
+    assert read_columns(io.StringIO("x,y\n1,2\n3,4\n"), ["x", "y"]).tolist() == [[1.0, 2.0], [3.0, 4.0]]
+    assert read_columns(io.BytesIO(b"y,x\n1,2\n"), ["x"]).tolist() == [[2.0]]
+    assert list(read_text_table(io.StringIO("a,a\n1,2\n")).columns) == ["a", "a"]
+    assert read_json(io.StringIO('{"k": 1}')) == {"k": 1}
+    named = io.StringIO("x,y\n1,oops\n")
+    named.name = "<stdin>"
+    with pytest.raises(UserInputError, match="^<stdin>: row 1"):
+        read_columns(named, ["x", "y"])
+    with pytest.raises(UserInputError, match="<stream>: corrupted"):
+        read_json(io.StringIO("{nope"))

@@ -1,4 +1,6 @@
 """swarmfit.repeat: table schema, common random numbers, executors agree, clear errors."""
+import json
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -241,3 +243,22 @@ def test_execution_checkpoint_with_a_signature_saves_the_runs(tmp_path):
     assert len(list((tmp_path / "ck" / "units").iterdir())) == 3
     again = swarmfit.repeat("random", sphere(2), runs=3, seed=4, max_evals=20, execution=ex, signature={"v": 1})
     pd.testing.assert_frame_equal(_comparable(first.table), _comparable(again.table))
+
+
+def test_csv_table_has_one_column_per_parameter_and_reads_back(tmp_path):
+    """Issue 25 item 6: ``x`` split into ``x_<name>`` columns (no JSON text in a cell); old files still read."""
+    from swarmfit.benchmarks import make_problem
+    from swarmfit.study import table_from_csv
+
+    study = swarmfit.repeat("random", {"sphere-3": make_problem("sphere", 3), "sphere-2": make_problem("sphere", 2)},
+                            runs=2, seed=1, max_evals=30)
+    study.to_csv(tmp_path / "runs.csv")
+    frame = pd.read_csv(tmp_path / "runs.csv")
+    assert "x" not in frame and [c for c in frame if c.startswith("x_")] == ["x_0", "x_1", "x_2"]
+    assert frame.loc[frame["problem"] == "sphere-2", "x_2"].isna().all()
+    assert frame[["x_0", "x_1"]].notna().all().all()
+    back = table_from_csv(frame)
+    for got, want in zip(back["x"], study.table["x"]):
+        assert got == pytest.approx(list(want), rel=1e-12)
+    old = frame.drop(columns=["x_0", "x_1", "x_2"]).assign(x=[json.dumps(list(map(float, x))) for x in study.table["x"]])
+    assert [list(x) for x in table_from_csv(old)["x"]] == [list(map(float, x)) for x in study.table["x"]]
