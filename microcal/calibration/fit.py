@@ -372,7 +372,9 @@ def repeat_camera(object_points: Sequence[np.ndarray], image_points: Sequence[np
     >>> from microcal.synth.camera import synthetic_views
     >>> vs = synthetic_views(n_views=4, seed=6)
     >>> fits = repeat_camera([v.object_points for v in vs], [v.image_points for v in vs], (640, 480), runs=2)
-    >>> bool(abs(fits[0].intrinsics[0] - fits[1].intrinsics[0]) < 1e-6)
+    >>> bool(abs(fits[0].rms_px - fits[1].rms_px) < 1e-9)       # the same minimum from both starts
+    True
+    >>> bool(abs(fits[0].intrinsics[0] - fits[1].intrinsics[0]) < 1e-3)   # fx within 1e-3 px (its SE: 1.3 px)
     True
     """
     from swarmfit.execution import as_execution
