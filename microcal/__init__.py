@@ -20,7 +20,7 @@ has one. Deprecated aliases of the old paths, for one release (:mod:`microcal.al
 :mod:`~microcal.repeats` (what every
 ``repeat_<task>`` does with its ``execution=``), :mod:`~microcal.choices` (the method and other
 lists the command line offers, with no import), :mod:`~microcal.report` (the calibration document; its
-sections :mod:`~microcal.report_sections`),
+sections :mod:`~microcal.report_sections`, its summary :mod:`~microcal.report_summary`),
 :mod:`microcal.synth` (cases with known truth), :mod:`microcal.cli` (the ``microcal`` command, with
 :mod:`~microcal.cli.demo_run`, the demo that runs its commands). Each calibration is a swarmfit
 problem fitted, repeated and given a posterior with the engine's calls.

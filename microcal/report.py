@@ -1,15 +1,18 @@
 """The calibration report: a :class:`reports.Document` built from results folders saved by the
 microcal commands' ``--save DIR`` (:mod:`microcal.results`), without refitting.
 
-One section per task present (focus stack, focus calibration, colour correction, template
-matching, stitching, point registration, lens distortion, ruler lengths, heights, camera
-calibration: per-view errors, intrinsics with intervals, residual vectors per view, the paper's
-model against the pinhole camera when both are saved): its
-result tables, its figures, and the methods compared across repeated runs (box plots and
+A summary first (:mod:`microcal.report_summary`: each saved result with its uncertainty, the
+other methods' value and a verdict against a tolerance), then one section per task present
+(focus stack, focus calibration, colour correction, template matching, stitching, point
+registration, lens distortion, ruler lengths, heights, camera calibration: per-view errors,
+intrinsics with intervals, residual vectors per view, the paper's model against the pinhole
+camera when both are saved): its result tables, its figures, and the methods compared across
+repeated runs (box plots and
 ECDFs of each error from the saved ``runs`` tables; per-run tables in the style of the
 microscope paper's Tables 4, 11, 12 and 14). Several folders can be given: the same task
 saved in each (for example with different ``--method``) is compared side by side. Tasks
-not saved are listed in a :class:`reports.Note` saying why they are absent.
+not saved are listed in a :class:`reports.Note` saying why they are absent; the run metadata
+(versions, seeds, command lines) is the last section, an appendix.
 
 Examples
 --------
@@ -19,15 +22,15 @@ Examples
 >>> _ = save_task(d, "register-points", result={"theta_deg": 10.0, "tx": 1.0, "ty": 2.0, "rms": 0.9,
 ...               "inliers": 70, "time_s": 0.01, "method": "robust", "nfev": 1, "seed": 0}, seed=0)
 >>> doc = build_report([d])
->>> [s.title for s in doc.sections][:2]
-['Run metadata', 'Point-cloud registration']
+>>> doc.summary.title, [s.title for s in doc.sections][:1], doc.sections[-1].title
+('Summary', ['Point-cloud registration'], 'Appendix: run metadata')
 """
 from __future__ import annotations
 
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
+from typing import Mapping, Sequence
 
 import pandas as pd
 
@@ -36,6 +39,7 @@ from swarmfit.errors import UserInputError
 
 from . import __version__
 from .report_sections import SECTIONS, runs_comparison, summary_table
+from .report_summary import CRITERIA, calibration_summary
 from .results import TASKS, SavedTask, load_results
 
 __all__ = ["build_report", "load_folders", "Saved", "SECTION_TITLES", "runs_comparison", "summary_table"]
@@ -119,7 +123,7 @@ def _command_line(argv: list) -> str:
 
 
 def _metadata_section(grouped: dict[str, list[Saved]]) -> tuple[dict, Section]:
-    """The document metadata and a section listing every saved task (version, seed, date, command)."""
+    """The report's metadata and the appendix listing every saved task (version, seed, date, command)."""
     rows, commands = [], []
     for task in TASKS:
         for s in grouped.get(task, []):
@@ -135,10 +139,12 @@ def _metadata_section(grouped: dict[str, list[Saved]]) -> tuple[dict, Section]:
             f"{max(frame['created'])}", "seeds": ", ".join(seeds) or "none (deterministic tasks)",
             "tasks": ", ".join(dict.fromkeys(frame["task"]))}
     # the command lines are long: listed below the table at full width, not squeezed into a column
-    section = Section("Run metadata", [Table(frame, "Every saved result in this report: task, folder name (and "
-                                                    "method), when and by which microcal version it was saved, "
-                                                    "its seed and its command line (listed below the table), "
-                                                    "from each result.json.")] + commands)
+    overview = Table(pd.DataFrame({"field": list(meta), "value": list(meta.values())}),
+                     "How this report was made and from which saved results (each result.json).")
+    section = Section("Appendix: run metadata", [overview, Table(
+        frame, "Every saved result in this report: task, folder name (and method), when and by which microcal "
+               "version it was saved, its seed and its command line (listed below the table), from each "
+               "result.json.")] + commands)
     return meta, section
 
 
@@ -151,7 +157,8 @@ def _task_section(task: str, items: list[Saved]) -> Section:
     return Section(SECTION_TITLES[task], blocks)
 
 
-def build_report(folders: Sequence[str | os.PathLike], title: str = "Microscope calibration report") -> Document:
+def build_report(folders: Sequence[str | os.PathLike], title: str = "Microscope calibration report", *,
+                 tolerances: Mapping[str, float] | None = None) -> Document:
     """The calibration report of one or more results folders.
 
     Parameters
@@ -159,12 +166,16 @@ def build_report(folders: Sequence[str | os.PathLike], title: str = "Microscope 
     folders : sequence of path
         Results folders written by the microcal commands' ``--save DIR``.
     title : str
+    tolerances : mapping of str to float, optional
+        The summary's tolerance per task (:data:`microcal.report_summary.CRITERIA`; default: their defaults).
 
     Returns
     -------
     reports.Document
-        A "Run metadata" section, one section per task present (in :data:`SECTION_TITLES`
-        order) and, when tasks are absent, an "Absent sections" note saying why.
+        A summary (each saved result against its tolerance), one section per task present (in
+        :data:`SECTION_TITLES` order: its results, the comparison across runs and methods, the
+        per-run tables), an "Absent sections" note when tasks are absent, and the run metadata
+        as an appendix.
 
     Raises
     ------
@@ -172,13 +183,19 @@ def build_report(folders: Sequence[str | os.PathLike], title: str = "Microscope 
         A folder missing, holding no saved result or a result that cannot be read.
     """
     grouped = load_folders(folders)
-    meta, metadata = _metadata_section(grouped)
-    sections = [metadata] + [_task_section(t, grouped[t]) for t in SECTION_TITLES if t in grouped]
+    tol = {k: c.default for k, c in CRITERIA.items()}
+    tol.update(tolerances or {})
+    _, metadata = _metadata_section(grouped)
+    sections = [_task_section(t, grouped[t]) for t in SECTION_TITLES if t in grouped]
     absent = [t for t in SECTION_TITLES if t not in grouped]
     if absent:
         sections.append(Section("Absent sections", [Note(
             f"{SECTION_TITLES[t]}: not in the results folder(s) (no {t} result saved; run {_COMMANDS[t]} "
             f"... --save DIR).") for t in absent]))
-    return Document(title, sections=sections, metadata=meta,
+    try:
+        summary = calibration_summary(grouped, list(SECTION_TITLES), tol)
+    except (KeyError, TypeError, ValueError, IndexError) as exc:
+        raise UserInputError(f"{', '.join(map(str, folders))}: a saved result is incomplete ({exc!r})") from None
+    return Document(title, sections=[*sections, metadata], summary=summary,
                     subtitle="Results folder: " + str(folders[0]) if len(folders) == 1 else
                     "Results folders: " + ", ".join(f"[{k}] {f}" for k, f in enumerate(folders, start=1)))

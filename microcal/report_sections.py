@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 
 from reports import Figure, Note, Paragraph, Table
+from reports.document import agree
 from reports.style import PALETTE, figure, style
 from swarmfit.errors import UserInputError
 
@@ -89,8 +90,51 @@ def _ecdf(ax, values: np.ndarray, label: str, colour: str) -> None:
             color=colour)
 
 
+def _split_constant(frames: dict[str, pd.DataFrame], metrics) -> tuple[list, list[str]]:
+    """Per metric the methods whose runs differ (to draw), and a sentence for every method whose
+    runs all agree to the tables' four significant digits (a box or ECDF of them would be empty)."""
+    drawn, same = [], []
+    numbers = {name: k for k, name in enumerate(frames, start=1)}
+    for col, lab in metrics:
+        data = {k: pd.to_numeric(f[col], errors="coerce").dropna().to_numpy(float)
+                for k, f in frames.items() if col in f.columns}
+        varying = {k: v for k, v in data.items() if v.size and not agree(v)}
+        same += [f"{lab}: all {v.size} run(s) of {k} give {v[0]:.4g} (spread 0)."
+                 for k, v in data.items() if v.size and agree(v)]
+        if varying:
+            drawn.append((col, lab, {numbers[k]: (k, v) for k, v in varying.items()}))
+    return drawn, same
+
+
+def _comparison_figure(drawn: list):
+    """Box plots (top) and ECDFs (bottom) of each drawn metric; methods numbered as in the legend."""
+    from matplotlib.ticker import MaxNLocator  # heavy; only when figures are made
+
+    with style():
+        fig, axes = figure(2, len(drawn), width=3.2 * len(drawn) + 0.4, height=5.0, squeeze=False)
+        labels: dict[str, object] = {}
+        for j, (_, lab, data) in enumerate(drawn):
+            axes[0, j].boxplot([v for _, v in data.values()], widths=0.5, **_horizontal(axes[0, j]))
+            axes[0, j].set_yticks(range(1, len(data) + 1), [str(n) for n in data])
+            axes[0, j].set_ylabel("method" if j == 0 else "")
+            axes[0, j].set_xlabel(lab)
+            for n, (name, v) in data.items():
+                _ecdf(axes[1, j], v, f"{n}: {name}", PALETTE[(n - 1) % len(PALETTE)])
+            axes[1, j].set_xlabel(lab)
+            axes[1, j].set_ylabel("fraction of runs")
+            labels.update(zip(*reversed(axes[1, j].get_legend_handles_labels())))
+        for ax in axes.ravel():
+            ax.xaxis.set_major_locator(MaxNLocator(4))
+        order = sorted(labels, key=lambda t: int(t.split(":", 1)[0]))
+        axes[1, 0].legend([labels[t] for t in order], order, loc="lower right")
+    return fig
+
+
 def runs_comparison(frames: dict[str, pd.DataFrame], metrics: Sequence[tuple[str, str]], what: str) -> list:
     """Box plots and ECDFs of each error column across the runs of each method, and a summary table.
+
+    Methods whose runs all agree to four significant digits are said in a sentence instead of
+    drawn (value, spread 0); a metric no method varies in has no panel.
 
     Parameters
     ----------
@@ -102,40 +146,27 @@ def runs_comparison(frames: dict[str, pd.DataFrame], metrics: Sequence[tuple[str
 
     Returns
     -------
-    list of Figure and Table
+    list of Paragraph, Figure and Table
     """
     metrics = [(c, lab) for c, lab in metrics if any(c in f.columns for f in frames.values())]
     if not metrics:
         return []
-    from matplotlib.ticker import MaxNLocator  # heavy; only when figures are made
-
-    with style():
-        fig, axes = figure(2, len(metrics), width=3.2 * len(metrics) + 0.4, height=5.0, squeeze=False)
-        for j, (col, lab) in enumerate(metrics):
-            data = {k: pd.to_numeric(f[col], errors="coerce").dropna().to_numpy(float)
-                    for k, f in frames.items() if col in f.columns}
-            data = {k: v for k, v in data.items() if v.size}
-            axes[0, j].boxplot(list(data.values()), widths=0.5, **_horizontal(axes[0, j]))
-            axes[0, j].set_yticks(range(1, len(data) + 1), [str(k) for k in range(1, len(data) + 1)])
-            axes[0, j].set_ylabel("method" if j == 0 else "")
-            axes[0, j].set_xlabel(lab)
-            for k, (name, v) in enumerate(data.items()):
-                _ecdf(axes[1, j], v, name, PALETTE[k % len(PALETTE)])
-            axes[1, j].set_xlabel(lab)
-            axes[1, j].set_ylabel("fraction of runs")
-        for ax in axes.ravel():
-            ax.xaxis.set_major_locator(MaxNLocator(4))
-        axes[1, 0].legend([f"{k}: {name}" for k, name in enumerate(frames, start=1)], loc="lower right")
+    drawn, same = _split_constant(frames, metrics)
+    blocks: list = []
     n = sum(len(f) for f in frames.values())
-    fig_block = Figure.from_matplotlib(fig, f"{what}: distribution of {', '.join(m for _, m in metrics)} across "
-                                       f"{n} saved seeded runs of {len(frames)} method(s); box plots (top: median, "
-                                       f"quartiles, 1.5 IQR whiskers; methods numbered as in the legend) and "
-                                       f"empirical CDFs (bottom), from the saved runs tables.")
+    if drawn:
+        blocks.append(Figure.from_matplotlib(_comparison_figure(drawn), (
+            f"{what}: distribution of {', '.join(lab for _, lab, _ in drawn)} across {n} saved seeded runs of "
+            f"{len(frames)} method(s); box plots (top: median, quartiles, 1.5 IQR whiskers; methods numbered "
+            f"as in the legend) and empirical CDFs (bottom) of the methods whose runs differ, from the saved "
+            f"runs tables.")))
+    if same:
+        blocks.append(Paragraph(f"{what}, runs that all agree (not drawn): " + " ".join(same)))
     long = pd.concat([f.assign(_method=k) for k, f in frames.items()], ignore_index=True)
-    table = Table(summary_table(long, [c for c, _ in metrics], "_method"),
-                  f"{what}: summary of each error over the repeated runs of each method (mean, sample "
-                  f"standard deviation, min, median, max), from the saved runs tables.")
-    return [fig_block, table]
+    blocks.append(Table(summary_table(long, [c for c, _ in metrics], "_method"),
+                        f"{what}: summary of each error over the repeated runs of each method (mean, sample "
+                        f"standard deviation, min, median, max), from the saved runs tables."))
+    return blocks
 
 
 def _runs_tables(items: list[Saved], columns: dict[str, str], what: str, paper: str) -> list:

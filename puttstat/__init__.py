@@ -13,7 +13,8 @@ the files) -> :mod:`~puttstat.signature` and
 :mod:`puttstat.attribution` (who made this stroke?) -> :mod:`~puttstat.study` (with
 :mod:`~puttstat.trials`, the per-trial fits on the runner) and :mod:`~puttstat.study_archive` (a whole
 study, saved) -> :mod:`~puttstat.report` (its
-HTML/PDF document, with :mod:`~puttstat.report_sections` and :mod:`~puttstat.report_figures`).
+HTML/PDF document, with :mod:`~puttstat.report_sections`, :mod:`~puttstat.report_figures` and
+:mod:`~puttstat.report_summary`, its first page).
 Beside it: :mod:`~puttstat.optimiser_comparison` (Table 1), :mod:`~puttstat.model_selection`
 (K = 1..4), :mod:`puttstat.synth` (players, strokes, videos and studies with known truth),
 :mod:`~puttstat.inputs` (checks of a command's inputs before any work), :mod:`~puttstat.defaults`

@@ -7,12 +7,15 @@ and, when present, the JSON of ``puttstat compare-optimisers --json`` saved as
 ``compare_optimisers.json`` and of ``puttstat compare-models --json`` (one object per
 line, one per stroke) saved as ``compare_models.json`` in the same folder. Nothing is
 refitted: curves, bands, ellipses and average trajectories are computed from the saved
-parameters and posterior draws. The document (:class:`reports.Document`) has the
-sections data, trial fits, optimiser comparison, model comparison, outliers (Figs.
-11-13), average trajectories (Fig. 14), signatures (Table 2), posterior diagnostics,
+parameters and posterior draws. The document (:class:`reports.Document`) opens with a
+summary (:mod:`puttstat.report_summary`: each part's result, uncertainty, comparison and
+verdict against a tolerance), then the sections in the order a reader asks: the results --
 attribution evaluation (with the model chosen by nested cross-validation), unknown players
-(ours against the Mahalanobis rule, leave-one-player-out), run metadata and an appendix with
-every trial; a part the folder does not hold is a note saying why and how to get it.
+(ours against the Mahalanobis rule, leave-one-player-out), signatures (Table 2) --, how sure
+(posterior diagnostics), how they compare (optimiser and model comparisons), the details
+(data, trial fits, outliers: Figs. 11-13, average trajectories: Fig. 14), and the appendices
+(every trial, run metadata); a part the folder does not hold is a note saying why and how to
+get it.
 
 A missing folder or a missing or unreadable required file is a one-line
 :class:`swarmfit.errors.UserInputError` naming it.
@@ -32,6 +35,7 @@ import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Mapping
 
 import numpy as np
 
@@ -45,6 +49,7 @@ from . import __version__
 from . import report_sections as rs
 from .columns import library_name, library_names
 from .model import param_names
+from .report_summary import CRITERIA, study_summary
 from .study_archive import RUN_FILE, TRIALS_FILE, check_trial_rows, read_trial_arrays
 
 __all__ = ["REQUIRED_FILES", "OPTIMISERS_FILE", "MODELS_FILE", "SavedStudy", "load_study", "build_report"]
@@ -220,7 +225,7 @@ def _metadata(study: SavedStudy) -> dict:
 
 
 def build_report(model_dir: str | os.PathLike | SavedStudy, *, trial: str | None = None,
-                 n_worst: int = 3) -> Document:
+                 n_worst: int = 3, tolerances: Mapping[str, float] | None = None) -> Document:
     """The report of a saved study as a :class:`reports.Document`.
 
     Parameters
@@ -230,22 +235,28 @@ def build_report(model_dir: str | os.PathLike | SavedStudy, *, trial: str | None
         ``PLAYER/TRIAL`` of the corner plot (default: the trial with the largest tau).
     n_worst : int
         Trials with the largest MSE shown beside the typical ones.
+    tolerances : mapping of str to float, optional
+        The summary's tolerance per part (:data:`puttstat.report_summary.CRITERIA`; default: their defaults).
 
     Returns
     -------
     reports.Document
+        The summary first; then the results (attribution, unknown players, signatures), how sure
+        they are (posterior diagnostics), how they compare (optimisers, models), the details (data,
+        fits, outliers, average trajectories) and the appendices (every trial, run metadata).
     """
     study = model_dir if isinstance(model_dir, SavedStudy) else load_study(model_dir)
+    tol = {k: c.default for k, c in CRITERIA.items()}
+    tol.update(tolerances or {})
     with style():
-        sections = [rs.data_section(study), rs.fits_section(study, n_worst),
+        sections = [rs.attribution_section(study), rs.unknown_players_section(study), rs.signature_section(study),
+                    rs.posterior_section(study, trial),
                     rs.optimisers_section(study), rs.models_section(study),
-                    rs.outliers_section(study), rs.average_section(study), rs.signature_section(study),
-                    rs.posterior_section(study, trial), rs.attribution_section(study),
-                    rs.unknown_players_section(study),
-                    rs.metadata_section(study), rs.appendix_section(study)]
+                    rs.data_section(study), rs.fits_section(study, n_worst), rs.outliers_section(study),
+                    rs.average_section(study),
+                    rs.appendix_section(study), rs.metadata_section(study, _metadata(study))]
+        summary = study_summary(study, tol)
     n = len(study.fits)
     players = study.fits["player"].nunique()
-    return Document(f"Putting study: {players} players, {n} trials", sections=sections,
-                    metadata=_metadata(study),
+    return Document(f"Putting study: {players} players, {n} trials", sections=sections, summary=summary,
                     subtitle=f"puttstat report of {study.folder.name} (golf paper Sect. 6, from saved results)")
-

@@ -33,10 +33,12 @@ from .signature import model_curve
 
 __all__ = ["curve_band", "trial_panels", "ellipse_figure", "average_figure", "corner_figure",
            "diagnostics_figure", "confusion_figure", "reliability_figure", "distribution_figure",
-           "time_to_target_figure", "BAND_PROB"]
+           "time_to_target_figure", "BAND_PROB", "RASTER_DPI"]
 
 #: the credible level of the bands
 BAND_PROB = 0.90
+#: resolution of the data drawn as images in dense small multiples (the appendix's every trial)
+RASTER_DPI = 150
 
 
 def curve_band(params, draws, t, prob: float = BAND_PROB):
@@ -104,8 +106,9 @@ def trial_panels(trials: Sequence[dict], caption: str, *, ncols: int = 3, panel_
     marker_size : float
     alt : str
     shared : bool
-        Common axes (tick labels on the outer panels only) and fixed margins: small
-        multiples of many trials, drawn fast.
+        Common axes (tick labels on the outer panels only), fixed margins and the data drawn
+        as an image inside the SVG (axes, ticks and titles stay vector): small multiples of
+        many trials, drawn fast and kept small.
 
     Returns
     -------
@@ -122,9 +125,9 @@ def trial_panels(trials: Sequence[dict], caption: str, *, ncols: int = 3, panel_
         t = np.linspace(0.0, float(frames.max()), 240)
         curve, lo, hi = curve_band(tr["params"], tr.get("draws"), t)
         if lo is not None:
-            ax.fill_between(t, lo, hi, color=PALETTE[1], alpha=0.45, lw=0, label="90% band")
-        ax.plot(frames, tr["x_cm"], ".", color=PALETTE[0], ms=marker_size, label="points")
-        ax.plot(t, curve, color=PALETTE[3], lw=1.0, label="fit")
+            ax.fill_between(t, lo, hi, color=PALETTE[1], alpha=0.45, lw=0, label="90% band", rasterized=shared)
+        ax.plot(frames, tr["x_cm"], ".", color=PALETTE[0], ms=marker_size, label="points", rasterized=shared)
+        ax.plot(t, curve, color=PALETTE[3], lw=1.0, label="fit", rasterized=shared)
         ax.set_title(tr["label"], fontsize=7 if nrows > 2 else 9, pad=2)
         ax.tick_params(labelsize=6 if nrows > 2 else 8)
 
@@ -136,7 +139,7 @@ def trial_panels(trials: Sequence[dict], caption: str, *, ncols: int = 3, panel_
     axes[-1, 0].set_xlabel("frame")
     if nrows <= 2:
         axes[0, 0].legend(fontsize=7, loc="best")
-    return Figure.from_matplotlib(fig, caption, alt=alt)
+    return Figure.from_matplotlib(fig, caption, alt=alt, dpi=RASTER_DPI if shared else None)
 
 
 def _common_axes(axes, n: int) -> None:
@@ -358,9 +361,16 @@ def reliability_figure(curves: Sequence[tuple[str, list[dict]]], caption: str) -
     return Figure.from_matplotlib(fig, caption)
 
 
+def _agreeing(values: np.ndarray) -> bool:
+    from reports.document import agree
+
+    return len(values) > 1 and agree(values)
+
+
 def distribution_figure(groups: Sequence[tuple[str, dict[str, np.ndarray]]], ylabel: str, caption: str,
-                        *, log: bool = True) -> Figure:
-    """Box plots (with the runs as points) of a quantity per method, one panel per stroke.
+                        *, log: bool = True) -> list:
+    """Box plots (with the runs as points) of a quantity per method, one panel per stroke; the
+    methods whose runs all agree to four significant digits are said in a sentence instead.
 
     Parameters
     ----------
@@ -372,8 +382,20 @@ def distribution_figure(groups: Sequence[tuple[str, dict[str, np.ndarray]]], yla
 
     Returns
     -------
-    reports.Figure
+    list of reports.Figure and reports.Paragraph
+        The figure (absent when no method's runs differ) and the sentence (absent when all differ).
     """
+    from reports import Paragraph
+
+    same = [f"{m} on {stroke}: all {len(v)} runs {np.asarray(v, dtype=float)[0]:.4g}"
+            for stroke, by_method in groups for m, v in by_method.items() if _agreeing(np.asarray(v, dtype=float))]
+    groups = [(stroke, {m: v for m, v in by.items() if not _agreeing(np.asarray(v, dtype=float))})
+              for stroke, by in groups]
+    groups = [(stroke, by) for stroke, by in groups if by]
+    out = [Paragraph(f"{ylabel}, runs that all agree (spread 0, not drawn): " + "; ".join(same) + ".")] if same \
+        else []
+    if not groups:
+        return out
     n = len(groups)
     nrows, ncols = _grid_shape(n, 1 if n == 1 else 2)
     fig, axes = figure(nrows, ncols, height=min(8.0, 2.8 * nrows + 0.4), squeeze=False)
@@ -394,7 +416,7 @@ def distribution_figure(groups: Sequence[tuple[str, dict[str, np.ndarray]]], yla
         ax.set_ylabel(ylabel)
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
-    return Figure.from_matplotlib(fig, caption)
+    return [Figure.from_matplotlib(fig, caption), *out]
 
 
 def _log_minor_labels(ax) -> None:
@@ -433,11 +455,16 @@ def time_to_target_figure(curves: dict[str, np.ndarray], n_runs: dict[str, int],
     reports.Figure
     """
     fig, ax = figure(height=3.4)
+    same = []
     for ci, (m, times) in enumerate(curves.items()):
         v = np.sort(np.asarray(times, dtype=float)[np.isfinite(times)])
         col = PALETTE[ci % len(PALETTE)]
         if len(v) == 0:
             ax.plot([], [], color=col, label=f"{m} (never)")
+            continue
+        if len(v) == n_runs[m] and _agreeing(v):  # every run at one value: a step, not a distribution
+            ax.plot([], [], color=col, label=f"{m} (all at {v[0]:.4g})")
+            same.append(f"all {len(v)} runs of {m} reach it at {v[0]:.4g} (spread 0)")
             continue
         y = np.arange(1, len(v) + 1) / max(n_runs[m], 1)
         ax.step(np.r_[v[0], v], np.r_[0.0, y], where="post", color=col, label=m,
@@ -448,4 +475,6 @@ def time_to_target_figure(curves: dict[str, np.ndarray], n_runs: dict[str, int],
     ax.set_xlabel(xlabel)
     ax.set_ylabel("share of runs at target")
     ax.legend(fontsize=6, ncol=2)
+    if same:
+        caption += " Not drawn: " + "; ".join(same) + "."
     return Figure.from_matplotlib(fig, caption)

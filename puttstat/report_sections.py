@@ -184,7 +184,7 @@ def _paper_protocol(opt: dict) -> list:
                                     "over those that do "
                                     "(compare_optimisers.json).", digits=3))
     runs = pd.DataFrame(paper["runs"])
-    out.append(rf.distribution_figure(_runs_by(runs, "time_s"), "running time (s)",
+    out.extend(rf.distribution_figure(_runs_by(runs, "time_s"), "running time (s)",
                                       "Running time of every run under the paper's stop rule, per stroke and "
                                       "method (box: quartiles; points: the runs; compare_optimisers.json)."))
     for column, label in (("time_to_target", "seconds"), ("nfev_to_target", "objective evaluations")):
@@ -208,9 +208,9 @@ def _fair_protocol(opt: dict) -> list:
                                  "interquartile range, share of runs reaching the best optimum any run found "
                                  "(success) and the evaluations and seconds to it (compare_optimisers.json).",
                   digits=4),
-            rf.distribution_figure(_runs_by(runs, "mse"), "final MSE (cm²)",
-                                   "Final MSE of every run of the fair comparison, per stroke and method (box: "
-                                   "quartiles; points: the runs; log scale; compare_optimisers.json).")]
+            *rf.distribution_figure(_runs_by(runs, "mse"), "final MSE (cm²)",
+                                    "Final MSE of every run of the fair comparison, per stroke and method (box: "
+                                    "quartiles; points: the runs; log scale; compare_optimisers.json).")]
 
 
 def optimisers_section(study) -> Section:
@@ -640,21 +640,23 @@ def json_text(obj) -> str:
     return json.dumps(obj, separators=(",", ":"), default=str)
 
 
-def metadata_section(study) -> Section:
-    """Versions, seeds, settings, date, machine and timings of the study run.
+def metadata_section(study, report: dict | None = None) -> Section:
+    """Versions, seeds, settings, date, machine and timings of the study run (an appendix).
 
     Parameters
     ----------
     study : puttstat.report.SavedStudy
         The saved study folder (:func:`puttstat.report.load_study`).
+    report : dict, optional
+        How the report itself was made (its folder, version, date), listed first.
 
     Returns
     -------
     reports.Section
         With a :class:`reports.Note` where the folder lacks what the section shows.
     """
-    sec = Section("Run metadata")
-    flat: dict = {}
+    sec = Section("Appendix: run metadata")
+    flat: dict = {f"report.{k}": v for k, v in (report or {}).items()}
     if study.run:
         _flat("", {k: study.run[k] for k in ("versions", "settings", "date", "machine", "command", "timings")
                    if k in study.run}, flat)

@@ -4,7 +4,8 @@ self-contained HTML or PDF. Knows nothing about golf or microscopes and imports 
 :mod:`~reports.document` (the content model: :class:`Document`, :class:`Section`,
 :class:`Paragraph`, :class:`Table`, :class:`Figure`, :class:`Note`), :mod:`~reports.html`
 (Jinja2, one self-contained file), :mod:`~reports.pdf` (Typst through the ``typst`` wheel),
-:mod:`~reports.style` (the one matplotlib style), :mod:`~reports.checks` (Chromium and PDF
+:mod:`~reports.style` (the one matplotlib style), :mod:`~reports.summary` (the summary a report
+opens with: results, comparisons, verdicts against tolerances), :mod:`~reports.checks` (Chromium and PDF
 checks for the test suites); :func:`write_report` picks HTML or PDF by the extension.
 Design notes: ``docs/reports.md``.
 

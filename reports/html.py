@@ -18,7 +18,7 @@ import os
 from pathlib import Path
 
 from ._files import write_bytes_atomic
-from .document import Document, Figure, Note, Paragraph, Section, Table, format_cell, slug
+from .document import Document, Figure, Note, Paragraph, Section, Table, slug
 
 __all__ = ["render_html", "write_html"]
 
@@ -45,11 +45,15 @@ def _esc(text) -> str:
 
 
 def _table_html(t: Table, n: int) -> str:
-    head = "".join(f"<th scope=\"col\">{_esc(h)}</th>" for h in t.header())
-    body = "".join("<tr>" + "".join(f"<td>{_esc(c)}</td>" for c in row) + "</tr>" for row in t.rows())
+    # text columns left-aligned, numbers right-aligned (class "t" marks a text column)
+    cls = ["" if a == "right" else " class=\"t\"" for a in t.alignments()]
+    head = "".join(f"<th scope=\"col\"{k}>{_esc(h)}</th>" for h, k in zip(t.header(), cls))
+    body = "".join("<tr>" + "".join(f"<td{k}>{_esc(c)}</td>" for c, k in zip(row, cls)) + "</tr>"
+                   for row in t.rows())
+    wrap = " wrap" if t.wrap else ""
     # the caption sits above the scrolling box, so a wide table never clips it on a phone
     return (f"<figure class=\"table\" role=\"group\"><figcaption><span class=\"num\">Table {n}.</span> "
-            f"{_esc(t.caption)}</figcaption><div class=\"table-wrap\"><table><thead><tr>{head}</tr>"
+            f"{_esc(t.caption)}</figcaption><div class=\"table-wrap{wrap}\"><table><thead><tr>{head}</tr>"
             f"</thead><tbody>{body}</tbody></table></div></figure>")
 
 
@@ -110,12 +114,15 @@ def render_html(doc: Document) -> str:
     from markupsafe import Markup
 
     toc: list = []
-    body = _blocks_html(doc.sections, 1, _Numbering(), toc)
-    meta = [(str(k), format_cell(v)) for k, v in dict(doc.metadata).items()]
+    num = _Numbering()
+    # the summary comes first, above the contents; the metadata last, as an appendix
+    lead = _blocks_html([doc.summary], 1, num, toc) if doc.summary is not None else ""
+    rest = [*doc.sections, *([doc.metadata_section()] if doc.metadata else [])]
+    body = _blocks_html(rest, 1, num, toc)
     from . import __version__
 
     template = _environment().get_template("document.html.j2")
-    return template.render(doc=doc, meta=meta, toc=Markup(_toc_html(toc)), body=Markup(body),
+    return template.render(doc=doc, lead=Markup(lead), toc=Markup(_toc_html(toc)), body=Markup(body),
                            version=__version__)
 
 

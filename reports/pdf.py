@@ -20,7 +20,7 @@ import tempfile
 from pathlib import Path
 
 from ._files import write_bytes_atomic
-from .document import Document, Figure, Note, Paragraph, Section, Table, format_cell
+from .document import Document, Figure, Note, Paragraph, Section, Table
 
 __all__ = ["to_typst", "render_pdf", "write_pdf", "typst_string"]
 
@@ -65,11 +65,16 @@ def _literal(text) -> str:
 
 def _table(t: Table) -> str:
     header = t.header()
-    align = ", ".join(["left"] + ["right"] * (len(header) - 1))
+    align = ", ".join(t.alignments()) if header else "left"  # text left, numbers right
     head = ", ".join(f"[*{typst_string(h)}*]" for h in header)
     cells = ", ".join(f"[{typst_string(c)}]" for row in t.rows() for c in row)
-    return (f"#figure(kind: table, caption: [{typst_string(t.caption)}],\n"
-            f"  table(columns: {len(header)}, align: ({align},), table.header({head}),\n  {cells}))\n")
+    columns = str(len(header))
+    size = ""
+    if t.wrap and len(header) > 2:  # sentences: the first and last columns as wide as they need, the rest share
+        columns = "(" + ", ".join(["auto", *["1fr"] * (len(header) - 2), "auto"]) + ")"
+        size = "#set text(size: 8.5pt)\n"
+    return (f"#figure(kind: table, caption: [{typst_string(t.caption)}])[{size}"
+            f"#table(columns: {columns}, align: ({align},), table.header({head}),\n  {cells})]\n")
 
 
 def _blocks(blocks, depth: int, figures: list[Figure]) -> list[str]:
@@ -94,14 +99,15 @@ def _blocks(blocks, depth: int, figures: list[Figure]) -> list[str]:
     return out
 
 
-def _title_block(doc: Document) -> str:
+def _title_block(doc: Document, figures: list[Figure]) -> str:
+    """Title, subtitle and the summary on page 1; the contents from page 2 (page 1 only without a summary)."""
     parts = [f"#align(center)[#text(size: 17pt, weight: \"bold\")[{typst_string(doc.title)}]]\n"]
     if doc.subtitle:
         parts.append(f"#align(center)[#text(fill: luma(90))[{typst_string(doc.subtitle)}]]\n")
-    if doc.metadata:
-        cells = ", ".join(f"[*{typst_string(k)}*], [{typst_string(format_cell(v))}]"
-                          for k, v in dict(doc.metadata).items())
-        parts.append(f"#text(size: 8.5pt)[#table(columns: (auto, 1fr), stroke: none, inset: 2pt, {cells})]\n")
+    if doc.summary is not None:
+        parts.append(f"#heading(level: 1, numbering: none)[{typst_string(doc.summary.title)}]\n")
+        parts.extend(_blocks(doc.summary.blocks, 2, figures))
+        parts.append("#pagebreak(weak: true)\n")
     parts.append("#outline(title: [Contents], depth: 3, indent: auto)\n")
     return "\n".join(parts)
 
@@ -120,8 +126,9 @@ def to_typst(doc: Document, figures: list[Figure] | None = None) -> str:
     str
     """
     figures = [] if figures is None else figures
-    body = _blocks(doc.sections, 1, figures)
-    return "\n".join([_PREAMBLE.format(title=_literal(doc.title)), _title_block(doc), *body])
+    title = _title_block(doc, figures)
+    body = _blocks([*doc.sections, *([doc.metadata_section()] if doc.metadata else [])], 1, figures)
+    return "\n".join([_PREAMBLE.format(title=_literal(doc.title)), title, *body])
 
 
 def render_pdf(doc: Document) -> bytes:

@@ -16,6 +16,13 @@ from swarmfit.errors import UserInputError
 from swarmfit.extras import require
 from swarmfit.io import check_writable
 
+#: the defaults of puttstat.report_summary.CRITERIA, written out (that module imports numpy and
+#: the reports package: --help stays fast; tests/puttstat/test_cli_report.py compares them)
+_TOLERANCE_HELP = ("attribution: held-out accuracy >= 0.9; unknown: flagged rate of held-out players >= 0.5; "
+                   "fits: median MSE (cm²) <= 1; posterior: share of converged chains >= 0.9; optimisers: "
+                   "success rate of the study's method >= 0.9; models: share of strokes choosing the study's "
+                   "K >= 0.5")
+
 
 def register(subparsers) -> None:
     """Add ``report`` to the ``puttstat`` sub-commands.
@@ -27,17 +34,22 @@ def register(subparsers) -> None:
     """
     p = subparsers.add_parser(
         "report", help="HTML or PDF report of a saved study (fits, outliers, Table 2, attribution)",
-        description="Build the report of a study folder written by 'puttstat study': data, trial fits with "
-                    "posterior bands, optimiser and model comparisons when saved, outlier ellipses, average "
-                    "trajectories, signatures (Table 2), posterior diagnostics, attribution evaluation and "
-                    "run metadata. Nothing is refitted. The format follows the extension of -o.",
+        description="Build the report of a study folder written by 'puttstat study'. Page 1 is a summary: each "
+                    "part's result, its uncertainty, its comparison and a pass/fail verdict against a tolerance "
+                    "(--tolerance). Then attribution evaluation, unknown players, signatures (Table 2), "
+                    "posterior diagnostics, optimiser and model comparisons when saved, data, trial fits with "
+                    "posterior bands, outlier ellipses, average trajectories, every trial and the run metadata "
+                    "(appendices). Nothing is refitted. The format follows the extension of -o.",
         epilog=examples("puttstat report model -o putting.html", "puttstat report model -o putting.pdf --json",
+                        "puttstat report model -o putting.pdf --tolerance attribution=0.95 --tolerance fits=0.8",
                         note="The report is the file written; --json prints a one-line summary of it "
                              "(path, format, sections, seconds)."))
     p.add_argument("model_dir", metavar="MODEL_DIR", help="folder written by puttstat study")
     p.add_argument("-o", "--output", metavar="REPORT", required=True, help="REPORT.html or REPORT.pdf")
     p.add_argument("--trial", metavar="PLAYER/TRIAL", default=None,
                    help="trial of the corner plot (default: the one with the largest autocorrelation time)")
+    p.add_argument("--tolerance", action="append", default=[], metavar="PART=VALUE",
+                   help="tolerance of a part of the summary (repeatable; defaults: " + _TOLERANCE_HELP + ")")
     p.add_argument("--json", action="store_true", help="print a one-line JSON summary of the report written")
     p.set_defaults(func=run)
     declare_paths(p, inputs=["model_dir"], files=["output"])
@@ -60,15 +72,21 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from reports import FORMATS, write_report
+    from reports.summary import parse_tolerances
 
     from ..report import build_report  # lazy: it imports pandas and matplotlib; --help stays fast
+    from ..report_summary import CRITERIA
 
     suffix = Path(args.output).suffix.lower()
     if suffix not in FORMATS:
         raise UserInputError(f"-o {args.output}: the report must end in .html or .pdf")
+    try:
+        tolerances = parse_tolerances(args.tolerance, CRITERIA)
+    except ValueError as exc:
+        raise UserInputError("--" + str(exc)) from None
     check_writable(args.output, folder=False)
     t0 = time.perf_counter()
-    doc = build_report(args.model_dir, trial=args.trial)
+    doc = build_report(args.model_dir, trial=args.trial, tolerances=tolerances)
     out = write_report(doc, args.output)
     if args.json:
         print_json(args, {"output": str(out), "format": FORMATS[suffix], "sections": [s.title for s in doc.sections],

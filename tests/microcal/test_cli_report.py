@@ -9,7 +9,7 @@ from microcal.cli import main
 from microcal.report import SECTION_TITLES
 from reports.checks import open_in_chromium, read_pdf
 
-HEADINGS = ["Run metadata", *SECTION_TITLES.values()]
+HEADINGS = ["Summary", *SECTION_TITLES.values(), "Appendix: run metadata"]
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +36,7 @@ def test_html_opens_in_chromium_without_console_errors_or_requests(html_check):
 
 
 def test_html_draws_every_figure(html_check):
-    assert len(html_check.figure_sizes) >= 11
+    assert len(html_check.figure_sizes) >= 10  # runs that all agree are a sentence, not a figure
     assert all(w > 50 and h > 50 for w, h in html_check.figure_sizes), html_check.figure_sizes
 
 
@@ -99,3 +99,44 @@ def test_bad_results_folder_is_one_line_exit_2_nothing_written(tmp_path, capsys,
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and (str(target) in err or str(out) in err), err
     assert not out.exists() and list(tmp_path.iterdir()) == ([target] if case in ("empty", "file") else [])
+
+
+def test_html_opens_with_the_summary(html):
+    import re
+
+    text = html.read_text()
+    assert re.search(r'<section id="([^"]+)">', text).group(1) == "summary"
+    assert text.index("judged parts pass") < text.index('<nav class="toc"')
+
+
+def test_pdf_page_one_is_the_summary(pdf):
+    import subprocess
+
+    page1 = subprocess.run(["pdftotext", "-l", "1", str(pdf), "-"], capture_output=True, text=True, check=True).stdout
+    assert "Summary" in page1 and "judged parts pass" in page1 and "mean CIEDE2000" in page1
+    assert "Contents" not in page1 and "results saved by" not in page1
+
+
+def test_tolerance_flips_a_verdict_and_a_bad_one_exits_2(partial_results, tmp_path, capsys):
+    import subprocess
+
+    out = tmp_path / "strict.pdf"
+    assert main(["report", str(partial_results), "-o", str(out), "--tolerance", "colour=1e-6"]) == 0
+    page1 = " ".join(subprocess.run(["pdftotext", "-l", "1", str(out), "-"], capture_output=True, text=True,
+                                    check=True).stdout.split())
+    assert "colour (" in page1 and "fail)" in page1 and "mean CIEDE2000 ≤ 1e-06 (default 3)" in page1
+    capsys.readouterr()
+    for bad, words in (("colour", "expected PART=VALUE"), ("color=1", "unknown part 'color'"),
+                       ("colour=x", "'x' is not a number"), ("focus-map=2", "at most 1")):
+        assert main(["report", str(partial_results), "-o", str(tmp_path / "bad.pdf"), "--tolerance", bad]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "--tolerance: " in err and words in err, err
+    assert not (tmp_path / "bad.pdf").exists()
+
+
+def test_help_states_the_default_tolerances():
+    from microcal.cli.report import _TOLERANCE_HELP
+    from microcal.report_summary import CRITERIA
+
+    said = [c.text(c.default).replace("≤", "<=").replace("≥", ">=") for c in CRITERIA.values()]
+    assert _TOLERANCE_HELP == "; ".join(f"{k}: {t}" for k, t in zip(CRITERIA, said))

@@ -8,8 +8,10 @@ import pytest
 
 from microcal.distortion import apply_model
 from microcal.report import SECTION_TITLES, build_report, load_folders, summary_table
+from microcal.report_sections import RUN_METRICS
 from microcal.results import load_results
 from reports import Figure, Note, Paragraph, Table
+from reports.document import agree
 from swarmfit.errors import InputFileNotFound, UserInputError
 
 
@@ -27,7 +29,8 @@ def _blocks(section, kind):
 
 
 def test_every_task_has_its_section(doc):
-    assert [s.title for s in doc.sections] == ["Run metadata", *SECTION_TITLES.values()]
+    assert [s.title for s in doc.sections] == [*SECTION_TITLES.values(), "Appendix: run metadata"]
+    assert doc.summary.title == "Summary" and not doc.metadata  # metadata only in the appendix
 
 
 def test_nothing_is_absent(doc):
@@ -35,21 +38,22 @@ def test_nothing_is_absent(doc):
 
 
 def test_run_metadata_names_every_task_run(doc):
-    assert {"report by", "results saved by", "saved", "seeds", "tasks"} <= set(doc.metadata)
-    meta = _blocks(_section(doc, "Run metadata"), Table)[0].frame
+    overview, meta = _blocks(_section(doc, "Appendix: run metadata"), Table)
+    assert {"report by", "results saved by", "saved", "seeds", "tasks"} <= set(overview.frame["field"])
+    meta = meta.frame
     assert len(meta) == len(SECTION_TITLES) and set(meta.columns) >= {"created", "microcal", "seed", "command"}
 
 
 def test_run_metadata_lists_each_command_line_below_the_table(doc):
-    meta = _blocks(_section(doc, "Run metadata"), Table)[0].frame
-    lines = [p.text for p in _blocks(_section(doc, "Run metadata"), Paragraph)]
+    meta = _blocks(_section(doc, "Appendix: run metadata"), Table)[1].frame
+    lines = [p.text for p in _blocks(_section(doc, "Appendix: run metadata"), Paragraph)]
     assert [line.split(": ", 1)[0] for line in lines] == list(meta["command"])
     assert all(line.split(": ", 1)[1].startswith("microcal ") for line in lines)
 
 
 def test_every_figure_and_table_has_a_caption_naming_its_data(doc):
     blocks = [b for _, b in doc.walk() if isinstance(b, (Figure, Table))]
-    assert doc.count(Figure) >= 11
+    assert doc.count(Figure) >= 10  # runs that all agree are a sentence, not a figure
     for b in blocks:
         assert len(b.caption) > 40 and "from" in b.caption, b.caption
 
@@ -71,9 +75,31 @@ def _runs(saved_results, task):
 
 
 @pytest.mark.parametrize("task", TASKS_WITH_RUNS)
-def test_runs_are_compared_by_box_plots_and_ecdfs(doc, task):
-    section = _section(doc, SECTION_TITLES[task])
-    assert any("box plots" in f.caption and "empirical CDFs" in f.caption for f in _blocks(section, Figure))
+def test_runs_are_compared_by_box_plots_and_ecdfs_or_said_to_agree(doc, saved_results, task):
+    """A metric whose runs differ is drawn; one whose runs all agree is a sentence (value, spread 0)."""
+    section, runs = _section(doc, SECTION_TITLES[task]), _runs(saved_results, task)
+    drawn = " ".join(f.caption for f in _blocks(section, Figure) if "box plots" in f.caption
+                     and "empirical CDFs" in f.caption)
+    said = " ".join(p.text for p in _blocks(section, Paragraph) if "runs that all agree" in p.text)
+    for col, label in RUN_METRICS[task]:
+        values = runs[col].to_numpy(float)
+        if agree(values):
+            assert f"{label}: all {len(values)} run(s)" in said and f"{values[0]:.4g} (spread 0)" in said, said
+            assert f"of {label}" not in drawn and f", {label}" not in drawn
+        else:
+            assert label in drawn, (label, drawn)
+
+
+def test_runs_that_agree_are_not_drawn():
+    from microcal.report_sections import runs_comparison
+
+    frames = {"a": pd.DataFrame({"loss": [1.8458882, 1.8458882 + 1e-9, 1.8458882], "rms": [1.0, 2.0, 3.0]})}
+    blocks = runs_comparison(frames, [("loss", "loss"), ("rms", "rms")], "Test")
+    fig = next(b for b in blocks if isinstance(b, Figure))
+    assert "distribution of rms across" in fig.caption
+    assert any(isinstance(b, Paragraph) and "loss: all 3 run(s) of a give 1.846 (spread 0)" in b.text for b in blocks)
+    only_same = runs_comparison({"a": frames["a"][["loss"]]}, [("loss", "loss")], "Test")
+    assert not any(isinstance(b, Figure) for b in only_same)
 
 
 @pytest.mark.parametrize("task", TASKS_WITH_RUNS)
@@ -152,9 +178,9 @@ def test_focus_curve_shows_the_posterior_credible_band(doc):
 
 def test_partial_results_name_the_absent_sections(partial_results):
     doc = build_report([partial_results])
-    assert [s.title for s in doc.sections] == ["Run metadata", "Colour correction", "Point-cloud registration",
-                                               "Absent sections"]
-    notes = [n.text for n in _blocks(doc.sections[-1], Note)]
+    assert [s.title for s in doc.sections] == ["Colour correction", "Point-cloud registration",
+                                               "Absent sections", "Appendix: run metadata"]
+    notes = [n.text for n in _blocks(doc.sections[-2], Note)]
     absent = [t for t in SECTION_TITLES if t not in ("colour", "register-points")]
     assert len(notes) == len(absent)
     for task, text in zip(absent, notes):
@@ -193,3 +219,20 @@ def test_missing_empty_and_corrupt_folders_are_one_line_errors(tmp_path, saved_r
     with pytest.raises(UserInputError) as err:
         build_report([tmp_path / "bad"])
     assert str(bad) in str(err.value) and "\n" not in str(err.value)
+
+
+def test_the_summary_has_a_row_per_saved_result_with_its_saved_value(doc, saved_results):
+    rows = _blocks(doc.summary, Table)[0].frame
+    saved = load_results(saved_results)
+    judged = [t for t in SECTION_TITLES if t != "measure" or "lengths" in saved["measure"].tables()]
+    assert len(rows) >= len(judged) - 1 and set(rows["verdict"]) <= {"pass", "fail", "not judged"}
+    colour = rows[rows["part"].str.startswith("colour")].iloc[0]
+    assert f"mean CIEDE2000 {saved['colour'].result['delta_e00']['mean']:.3g}" in colour["result"]
+    assert colour["tolerance"] == "mean CIEDE2000 ≤ 3"
+
+
+def test_a_tolerance_flips_the_colour_verdict(saved_results):
+    mean = load_results(saved_results)["colour"].result["delta_e00"]["mean"]
+    verdicts = [_blocks(build_report([saved_results], tolerances={"colour": t}).summary, Table)[0].frame
+                .set_index("part").filter(like="colour", axis=0)["verdict"].iloc[0] for t in (mean * 1.01, mean * 0.99)]
+    assert verdicts == ["pass", "fail"]

@@ -43,6 +43,6 @@ def saved_study(root: Path) -> Path:
 
 
 #: the section headings every report has
-HEADINGS = ("Data", "Trial fits", "Optimiser comparison", "Model comparison", "Outliers", "Average trajectories",
-            "Signatures", "Posterior diagnostics", "Attribution", "Unknown players", "Run metadata",
-            "Appendix: every trial")
+HEADINGS = ("Attribution", "Unknown players", "Signatures", "Posterior diagnostics", "Optimiser comparison",
+            "Model comparison", "Data", "Trial fits", "Outliers", "Average trajectories", "Appendix: every trial",
+            "Appendix: run metadata")

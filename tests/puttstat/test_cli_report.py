@@ -62,14 +62,14 @@ def test_html_report_is_in_colour_not_blank(html_check):
 # ------------------------------------------------------------------- PDF, once for the module
 @pytest.fixture(scope="module")
 def pdf_report(model_dir, tmp_path_factory, cli_run, pdftoppm):
-    """(exit code, stderr, the PDF read back with its pages rendered at 30 dpi)."""
+    """(exit code, stderr, the PDF read back with its pages rendered at 30 dpi, its path)."""
     out = tmp_path_factory.mktemp("pdf") / "study.pdf"
     code, _, err = cli_run(main, ["report", model_dir, "-o", out])
-    return code, err, (read_pdf(out, pdftoppm=pdftoppm, dpi=30) if code == 0 else None)
+    return code, err, (read_pdf(out, pdftoppm=pdftoppm, dpi=30) if code == 0 else None), out
 
 
 def _pdf_text(pdf_report):
-    code, err, pdf = pdf_report
+    code, err, pdf, _ = pdf_report
     assert code == 0, err
     return " ".join(pdf.text.split())
 
@@ -98,6 +98,55 @@ def test_pdf_report_renders_every_page_with_ink(pdf_report):
     assert len(pdf.page_images) == pdf.pages >= 8
     inked = [np.mean(imread(p)[..., :3] < 200) for p in pdf.page_images]
     assert min(inked) > 0.005, inked
+
+
+def test_html_report_opens_with_the_summary(html_report):
+    import re
+
+    html = html_report[3].read_text()
+    assert re.search(r'<section id="([^"]+)">', html).group(1) == "summary"
+    assert html.index("judged parts pass") < html.index('<nav class="toc"') < html.index(">Attribution</h2>")
+
+
+def test_pdf_page_one_is_the_summary(pdf_report):
+    import subprocess
+
+    _pdf_text(pdf_report)
+    page1 = subprocess.run(["pdftotext", "-l", "1", "-layout", str(pdf_report[3]), "-"], capture_output=True,
+                           text=True, check=True).stdout
+    assert "Summary" in page1 and "judged parts pass" in page1 and "who putted" in page1
+    assert "Contents" not in page1 and "puttstat (report)" not in page1
+
+
+def test_tolerance_flips_a_verdict_and_bad_ones_exit_2(model_dir, tmp_path, capsys):
+    import re
+    import subprocess
+
+    import pandas as pd
+
+    med = float(pd.read_csv(model_dir / "fits.csv")["mse"].median())
+    pages = {}
+    for tol in (med * 1.01, med * 0.99):
+        out = tmp_path / f"r{tol:.6f}.pdf"
+        assert run(["report", str(model_dir), "-o", str(out), "--tolerance", f"fits={tol:.6f}"], capsys)[0] == 0
+        pages[tol] = subprocess.run(["pdftotext", "-l", "1", str(out), "-"], capture_output=True, text=True,
+                                    check=True).stdout
+    failing = {tol: re.findall(r"\(([^)]*) fail\)", " ".join(text.split())) for tol, text in pages.items()}
+    failing = {tol: ", ".join(f).split(", ") for tol, f in failing.items()}
+    assert "trial fits" not in failing[med * 1.01] and "trial fits" in failing[med * 0.99]
+    for bad, words in (("fits", "expected PART=VALUE"), ("speed=1", "unknown part 'speed'"),
+                       ("fits=-1", "must be above 0"), ("attribution=2", "at most 1")):
+        code, out, err = run(["report", str(model_dir), "-o", str(tmp_path / "bad.pdf"), "--tolerance", bad], capsys)
+        assert code == 2 and out == "" and err.count("\n") == 1 and "--tolerance: " in err and words in err, err
+    assert not (tmp_path / "bad.pdf").exists()
+
+
+def test_help_states_the_default_tolerances():
+    from puttstat.cli.report import _TOLERANCE_HELP
+    from puttstat.report_summary import CRITERIA
+
+    said = [c.text(c.default).replace("≤", "<=").replace("≥", ">=") for c in CRITERIA.values()]
+    assert _TOLERANCE_HELP == "; ".join(f"{k}: {t}" for k, t in zip(CRITERIA, said))
 
 
 @pytest.mark.parametrize("case", ["no-folder", "no-fits", "docx", "no-parent"])

@@ -150,7 +150,7 @@ def test_without_the_optional_files_every_section_is_still_there(bare_doc):
 
 
 @pytest.mark.parametrize("title, word", [("Trial fits", "trials.npz"), ("Optimiser comparison", "compare-optimisers"),
-                                         ("Model comparison", "compare-models"), ("Run metadata", "run.json"),
+                                         ("Model comparison", "compare-models"), ("Appendix: run metadata", "run.json"),
                                          ("Appendix: every trial", "trials.npz")])
 def test_absent_parts_are_notes_saying_why(bare_doc, title, word):
     notes = _blocks(_section(bare_doc, title), Note)
@@ -215,3 +215,26 @@ def test_corner_trial_can_be_chosen_and_a_wrong_one_is_refused(model_dir):
         assert f"{fits['player'][1]} {fits['trial'][1]} (chosen" in _blocks(sec, Figure)[-1].caption
         with pytest.raises(UserInputError, match="^trial: .P9/none. is not a PLAYER/TRIAL"):
             posterior_section(study, "P9/none")
+
+
+def test_the_summary_judges_every_part_from_the_saved_numbers(doc, model_dir):
+    ev = json.loads((model_dir / "evaluation.json").read_text())
+    table = _blocks(doc.summary, Table)[0].frame.set_index("part")
+    assert doc.summary.title == "Summary" and list(table.index) == [
+        "who putted", "unknown players", "trial fits", "posteriors", "optimisers", "sinusoids K"]
+    acc = ev["models"][ev["chosen"]]["accuracy"]
+    assert f"accuracy {acc:.3f}" in table.loc["who putted", "result"]
+    assert ev["best_baseline"] in table.loc["who putted", "compared with"]
+    assert "Mahalanobis" in table.loc["unknown players", "compared with"]
+    med = pd.read_csv(model_dir / "fits.csv")["mse"].median()
+    assert f"median MSE {med:.3g}" in table.loc["trial fits", "result"]
+    expected = "pass" if acc >= 0.9 else "fail"
+    assert table.loc["who putted", "verdict"] == expected
+    assert set(table["verdict"]) <= {"pass", "fail", "not judged"}
+
+
+def test_a_tolerance_flips_a_verdict(model_dir):
+    med = float(pd.read_csv(model_dir / "fits.csv")["mse"].median())
+    verdict = {tol: _blocks(build_report(model_dir, tolerances={"fits": tol}).summary, Table)[0].frame
+               .set_index("part").loc["trial fits", "verdict"] for tol in (med * 1.01, med * 0.99)}
+    assert verdict == {med * 1.01: "pass", med * 0.99: "fail"}

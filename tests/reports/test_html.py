@@ -4,7 +4,7 @@ import re
 import pytest
 from _reports_sample import HOSTILE, sample_document
 
-from reports import write_report
+from reports import Paragraph, Section, write_report
 from reports.checks import open_in_chromium
 from reports.html import render_html
 
@@ -46,7 +46,7 @@ def test_text_is_escaped_and_toc_links_every_section():
     assert "<b>bold</b>" not in html and "&lt;b&gt;bold&lt;/b&gt;" in html
     assert "漢" in html and "Figure 1." in html and "Table 1." in html
     anchors = re.findall(r'<a href="#([^"]+)">', html)
-    assert anchors == ["data-summary", "details", "nested-part"]
+    assert anchors == ["data-summary", "details", "nested-part", "appendix-report-metadata"]
     assert all(f'id="{a}"' in html for a in anchors)
 
 
@@ -55,3 +55,20 @@ def test_bad_extension_is_refused(tmp_path):
         write_report(sample_document(n_figures=0), tmp_path / "r.docx")
     assert list(tmp_path.iterdir()) == []
     assert HOSTILE
+
+
+def test_summary_comes_before_the_contents_and_metadata_last():
+    doc = sample_document(n_figures=0)
+    doc.summary = Section("Summary", [Paragraph("The answer.")])
+    html = render_html(doc)
+    first = re.search(r"<section id=\"([^\"]+)\">", html).group(1)
+    assert first == "summary" and html.index("The answer.") < html.index('<nav class="toc"')
+    assert html.index("Appendix: report metadata") > html.index("Nested part")
+    assert "<dl class=\"meta\">" not in html
+
+
+def test_text_columns_left_numbers_right():
+    html = render_html(sample_document(n_figures=0))
+    # the sample table: name (text), value (numbers), missing (all missing: numbers)
+    assert '<th scope="col" class="t">name</th><th scope="col">value</th>' in html
+    assert '<td class="t">row 1</td><td>0.333</td>' in html

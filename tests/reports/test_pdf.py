@@ -1,4 +1,5 @@
 """PDF rendering (reports.pdf): parsed back with pypdf, rendered with pdftoppm."""
+import subprocess
 import time
 
 import numpy as np
@@ -7,7 +8,7 @@ import pytest
 from _reports_sample import sample_document
 from skimage.io import imread
 
-from reports import Document, Section, Table, write_report
+from reports import Document, Paragraph, Section, Table, write_report
 from reports.checks import read_pdf
 from reports.pdf import to_typst
 
@@ -68,3 +69,18 @@ def test_markup_passes_text_as_string_literals():
     markup = to_typst(Document('a "b" #c', sections=[Section("S \\ x", [])]))
     assert '#"a \\"b\\" #c"' in markup or '"a \\"b\\" #c"' in markup
     assert '#heading(level: 1)[#"S \\\\ x"]' in markup
+
+
+def test_page_one_is_the_summary_and_metadata_is_at_the_end(tmp_path):
+    doc = sample_document(n_figures=1)
+    doc.summary = Section("Summary", [Paragraph("Verdict: 3 of 3 pass.")])
+    path = write_report(doc, tmp_path / "s.pdf")
+    out = subprocess.run(["pdftotext", "-layout", str(path), "-"], capture_output=True, text=True, check=True).stdout
+    pages = out.split("\f")
+    assert "Summary" in pages[0] and "Verdict: 3 of 3 pass." in pages[0] and "Contents" not in pages[0]
+    assert "0.1.0" not in pages[0] and "Appendix: report metadata" in pages[-2 if not pages[-1].strip() else -1]
+
+
+def test_table_alignment_follows_the_column():
+    markup = to_typst(sample_document(n_figures=0))
+    assert "align: (left, right, right,)" in markup
