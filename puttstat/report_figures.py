@@ -33,12 +33,15 @@ from .signature import model_curve
 
 __all__ = ["curve_band", "trial_panels", "ellipse_figure", "average_figure", "corner_figure",
            "diagnostics_figure", "confusion_figure", "reliability_figure", "distribution_figure",
-           "time_to_target_figure", "BAND_PROB", "RASTER_DPI"]
+           "time_to_target_figure", "BAND_PROB", "RASTER_DPI", "SMALL_MULTIPLES_DPI"]
 
 #: the credible level of the bands
 BAND_PROB = 0.90
-#: resolution of the data drawn as images in dense small multiples (the appendix's every trial)
+#: resolution of the dense data drawn as one image inside a figure's SVG (points, bands, posterior
+#: draws; axes, ticks and text stay vector)
 RASTER_DPI = 150
+#: the same for the small multiples of every trial (180 panels in six figures of a 6 x 30 study)
+SMALL_MULTIPLES_DPI = 110
 
 
 def curve_band(params, draws, t, prob: float = BAND_PROB):
@@ -106,9 +109,10 @@ def trial_panels(trials: Sequence[dict], caption: str, *, ncols: int = 3, panel_
     marker_size : float
     alt : str
     shared : bool
-        Common axes (tick labels on the outer panels only), fixed margins and the data drawn
-        as an image inside the SVG (axes, ticks and titles stay vector): small multiples of
-        many trials, drawn fast and kept small.
+        Common axes (tick labels on the outer panels only, no grid) and fixed margins: small
+        multiples of many trials, drawn fast. The points, curves and bands are drawn as one
+        image inside the SVG (:data:`RASTER_DPI`, :data:`SMALL_MULTIPLES_DPI` when shared); axes, ticks
+        and titles stay vector.
 
     Returns
     -------
@@ -125,9 +129,9 @@ def trial_panels(trials: Sequence[dict], caption: str, *, ncols: int = 3, panel_
         t = np.linspace(0.0, float(frames.max()), 240)
         curve, lo, hi = curve_band(tr["params"], tr.get("draws"), t)
         if lo is not None:
-            ax.fill_between(t, lo, hi, color=PALETTE[1], alpha=0.45, lw=0, label="90% band", rasterized=shared)
-        ax.plot(frames, tr["x_cm"], ".", color=PALETTE[0], ms=marker_size, label="points", rasterized=shared)
-        ax.plot(t, curve, color=PALETTE[3], lw=1.0, label="fit", rasterized=shared)
+            ax.fill_between(t, lo, hi, color=PALETTE[1], alpha=0.45, lw=0, label="90% band", rasterized=True)
+        ax.plot(frames, tr["x_cm"], ".", color=PALETTE[0], ms=marker_size, label="points", rasterized=True)
+        ax.plot(t, curve, color=PALETTE[3], lw=1.0, label="fit", rasterized=True)
         ax.set_title(tr["label"], fontsize=7 if nrows > 2 else 9, pad=2)
         ax.tick_params(labelsize=6 if nrows > 2 else 8)
 
@@ -135,11 +139,13 @@ def trial_panels(trials: Sequence[dict], caption: str, *, ncols: int = 3, panel_
         ax.set_visible(False)
     if shared:
         _common_axes(axes, len(trials))
+        for ax in axes.flat:
+            ax.grid(False)  # small multiples: the shared ticks are enough
     axes[0, 0].set_ylabel("x (cm)")
     axes[-1, 0].set_xlabel("frame")
     if nrows <= 2:
         axes[0, 0].legend(fontsize=7, loc="best")
-    return Figure.from_matplotlib(fig, caption, alt=alt, dpi=RASTER_DPI if shared else None)
+    return Figure.from_matplotlib(fig, caption, alt=alt, dpi=SMALL_MULTIPLES_DPI if shared else RASTER_DPI)
 
 
 def _common_axes(axes, n: int) -> None:
@@ -193,15 +199,15 @@ def ellipse_figure(k: int, panels: Sequence[dict], players: Sequence[str], capti
             for ci, p in enumerate(players):
                 col = PALETTE[ci % len(PALETTE)]
                 pts, out = panel["points"][p], panel["outliers"][rule][p]
-                ax.plot(pts[~out, 0], pts[~out, 1], "o", ms=2.6, color=col, label=p)
-                ax.plot(pts[out, 0], pts[out, 1], "x", ms=5, mew=1.2, color=col)
+                ax.plot(pts[~out, 0], pts[~out, 1], "o", ms=2.6, color=col, label=p, rasterized=True)
+                ax.plot(pts[out, 0], pts[out, 1], "x", ms=5, mew=1.2, color=col, rasterized=True)
                 w, h = 2 * np.asarray(panel["semi_axes"][p], dtype=float)
                 ax.add_patch(EllipsePatch(panel["centre"][p], w, h, fill=False, color=col, lw=1.0))
             ax.set_xlabel(panel["names"][0])
             ax.set_ylabel(panel["names"][1])
             ax.set_title(f"sinusoid {k}: {panel['names'][0]}-{panel['names'][1]}, {rule} rule", fontsize=8)
     axes[0, 0].legend(fontsize=6, ncol=2, loc="best")
-    return Figure.from_matplotlib(fig, caption)
+    return Figure.from_matplotlib(fig, caption, dpi=RASTER_DPI)
 
 
 def average_figure(curves: Sequence[dict], caption: str) -> Figure:
@@ -256,11 +262,11 @@ def corner_figure(draws: np.ndarray, names: Sequence[str], point, caption: str) 
                 ax.set_visible(False)
                 continue
             if i == j:
-                ax.hist(draws[:, i], bins=20, color=PALETTE[0], histtype="stepfilled", alpha=0.7)
+                ax.hist(draws[:, i], bins=20, color=PALETTE[0], histtype="stepfilled", alpha=0.7, rasterized=True)
                 ax.axvline(point[i], color=PALETTE[3], lw=0.8)
                 ax.set_yticks([])
             else:
-                ax.plot(draws[:, j], draws[:, i], ".", ms=1.2, color=PALETTE[0], alpha=0.6)
+                ax.plot(draws[:, j], draws[:, i], ".", ms=1.2, color=PALETTE[0], alpha=0.6, rasterized=True)
                 ax.axvline(point[j], color=PALETTE[3], lw=0.6)
                 ax.axhline(point[i], color=PALETTE[3], lw=0.6)
             ax.tick_params(labelsize=4, length=2, pad=1)
@@ -273,7 +279,7 @@ def corner_figure(draws: np.ndarray, names: Sequence[str], point, caption: str) 
                 ax.set_yticklabels([])
             else:
                 ax.set_ylabel(names[i], fontsize=7)
-    return Figure.from_matplotlib(fig, caption)
+    return Figure.from_matplotlib(fig, caption, dpi=RASTER_DPI)  # the draws as one image, the axes vector
 
 
 def diagnostics_figure(tau, acceptance, ess, caption: str) -> Figure:
