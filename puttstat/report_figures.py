@@ -145,7 +145,8 @@ def trial_panels(trials: Sequence[dict], caption: str, *, ncols: int = 3, panel_
     axes[-1, 0].set_xlabel("frame")
     if nrows <= 2:
         axes[0, 0].legend(fontsize=7, loc="best")
-    return Figure.from_matplotlib(fig, caption, alt=alt, dpi=SMALL_MULTIPLES_DPI if shared else RASTER_DPI)
+    return Figure.from_matplotlib(fig, caption, alt=alt, dpi=SMALL_MULTIPLES_DPI if shared else RASTER_DPI,
+                                  tight=not shared)
 
 
 def _common_axes(axes, n: int) -> None:
@@ -227,13 +228,14 @@ def average_figure(curves: Sequence[dict], caption: str) -> Figure:
     fig, ax = figure(height=3.8)
     for ci, c in enumerate(curves):
         col = PALETTE[ci % len(PALETTE)]
-        ax.fill_between(c["t"], c["mean"] - c["sd"], c["mean"] + c["sd"], color=col, alpha=0.15, lw=0)
+        ax.fill_between(c["t"], c["mean"] - c["sd"], c["mean"] + c["sd"], color=col, alpha=0.15, lw=0,
+                        rasterized=True)
         ax.plot(c["t"], c["mean"], color=col, label=f"{c['player']} ({c['n']} inliers)")
     ax.axhline(0, color="0.6", lw=0.8)
     ax.set_xlabel("frame")
     ax.set_ylabel("x (cm)")
     ax.legend(fontsize=7, ncol=2)
-    return Figure.from_matplotlib(fig, caption)
+    return Figure.from_matplotlib(fig, caption, dpi=RASTER_DPI)
 
 
 def corner_figure(draws: np.ndarray, names: Sequence[str], point, caption: str) -> Figure:
@@ -414,7 +416,7 @@ def distribution_figure(groups: Sequence[tuple[str, dict[str, np.ndarray]]], yla
             ax.boxplot([data[i] for i in pos], positions=pos, widths=0.6, showfliers=False)
         for i in pos:
             jitter = np.linspace(-0.15, 0.15, len(data[i])) if len(data[i]) > 1 else np.zeros(1)
-            ax.plot(i + jitter, data[i], ".", ms=3, color=PALETTE[0], alpha=0.7)
+            ax.plot(i + jitter, data[i], ".", ms=3, color=PALETTE[0], alpha=0.7, rasterized=True)
         if log and pos:
             ax.set_yscale("log")
         ax.set_xticks(range(len(names)), names, rotation=45, ha="right", fontsize=7)
@@ -422,7 +424,7 @@ def distribution_figure(groups: Sequence[tuple[str, dict[str, np.ndarray]]], yla
         ax.set_ylabel(ylabel)
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
-    return [Figure.from_matplotlib(fig, caption), *out]
+    return [Figure.from_matplotlib(fig, caption, dpi=RASTER_DPI), *out]
 
 
 def _log_minor_labels(ax) -> None:

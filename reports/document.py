@@ -142,7 +142,7 @@ class Figure:
 
     @classmethod
     def from_matplotlib(cls, fig, caption: str, *, alt: str = "", close: bool = True,
-                        dpi: float | None = None) -> "Figure":
+                        dpi: float | None = None, tight: bool = True) -> "Figure":
         """Keep a matplotlib figure as self-contained SVG (text as paths, no fonts needed).
 
         Artists drawn with ``rasterized=True`` (dense points, many small panels) become an
@@ -158,6 +158,9 @@ class Figure:
             Close the figure afterwards (frees its memory).
         dpi : float, optional
             Resolution of the rasterised artists (default: the figure's).
+        tight : bool
+            Crop the margins to the drawn artists (one more layout pass); False keeps the
+            figure's own margins (a grid laid out with fixed margins, drawn faster).
 
         Returns
         -------
@@ -168,7 +171,7 @@ class Figure:
         buf = io.StringIO()
         with plt.rc_context({"svg.fonttype": "path", "svg.hashsalt": "reports"}):
             _flatten_rasterized(fig, dpi or fig.dpi)
-            fig.savefig(buf, format="svg", bbox_inches="tight", metadata={"Date": None})
+            fig.savefig(buf, format="svg", bbox_inches="tight" if tight else None, metadata={"Date": None})
         if close:
             plt.close(fig)
         svg = buf.getvalue()
