@@ -152,7 +152,7 @@ def trial_panels(trials: Sequence[dict], caption: str, *, ncols: int = 3, panel_
 def _common_axes(axes, n: int) -> None:
     """The same limits and a few fixed ticks on every panel, tick labels on the outer ones
     (what shared axes do, without their per-draw cost over 30 siblings)."""
-    from matplotlib.ticker import MaxNLocator
+    from matplotlib.ticker import FixedLocator, MaxNLocator
 
     used = list(axes.flat)[:n]
     x0 = min(ax.get_xlim()[0] for ax in used)
@@ -166,8 +166,8 @@ def _common_axes(axes, n: int) -> None:
         r, c = divmod(k, ncols)
         ax.set_xlim(x0, x1)
         ax.set_ylim(y0, y1)
-        ax.set_xticks(xt)
-        ax.set_yticks(yt)
+        ax.xaxis.set_major_locator(FixedLocator(xt))  # ticks made once, at the draw (set_xticks makes
+        ax.yaxis.set_major_locator(FixedLocator(yt))  # them now, and tick_params then updates each)
         bottom = r == nrows - 1 or k + ncols >= n
         ax.tick_params(labelbottom=bottom, labelleft=c == 0)
 

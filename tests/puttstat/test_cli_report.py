@@ -6,6 +6,7 @@ import pytest
 from _reportstudy import HEADINGS, saved_study
 
 from puttstat.cli import main
+from puttstat.report import load_study
 from reports.checks import open_in_chromium, read_pdf
 
 
@@ -122,9 +123,7 @@ def test_tolerance_flips_a_verdict_and_bad_ones_exit_2(model_dir, tmp_path, caps
     import re
     import subprocess
 
-    import pandas as pd
-
-    med = float(pd.read_csv(model_dir / "fits.csv")["mse"].median())
+    med = float(load_study(model_dir).fits["mse"].median())
     pages = {}
     for tol in (med * 1.01, med * 0.99):
         out = tmp_path / f"r{tol:.6f}.pdf"

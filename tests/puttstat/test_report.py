@@ -226,7 +226,7 @@ def test_the_summary_judges_every_part_from_the_saved_numbers(doc, model_dir):
     assert f"accuracy {acc:.3f}" in table.loc["who putted", "result"]
     assert ev["best_baseline"] in table.loc["who putted", "compared with"]
     assert "Mahalanobis" in table.loc["unknown players", "compared with"]
-    med = pd.read_csv(model_dir / "fits.csv")["mse"].median()
+    med = load_study(model_dir).fits["mse"].median()
     assert f"median MSE {med:.3g}" in table.loc["trial fits", "result"]
     expected = "pass" if acc >= 0.9 else "fail"
     assert table.loc["who putted", "verdict"] == expected
@@ -234,7 +234,7 @@ def test_the_summary_judges_every_part_from_the_saved_numbers(doc, model_dir):
 
 
 def test_a_tolerance_flips_a_verdict(model_dir):
-    med = float(pd.read_csv(model_dir / "fits.csv")["mse"].median())
+    med = float(load_study(model_dir).fits["mse"].median())
     verdict = {tol: _blocks(build_report(model_dir, tolerances={"fits": tol}).summary, Table)[0].frame
                .set_index("part").loc["trial fits", "verdict"] for tol in (med * 1.01, med * 0.99)}
     assert verdict == {med * 1.01: "pass", med * 0.99: "fail"}
