@@ -77,6 +77,9 @@ WORKER_CONFIG = {"distributed.worker.profile.enabled": False,
                  "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
 #: the former name of :data:`WORKER_CONFIG`
 NO_WORKER_PROFILER = WORKER_CONFIG
+#: the variable, and the value a nanny with Dask's default config leaves in its own process's
+#: environment (``os.environ.update`` before it spawns a worker, never undone)
+_HEAP_TRIM_VAR, _DASK_HEAP_TRIM = "MALLOC_TRIM_THRESHOLD_", "65536"
 _MISSING = object()
 
 
@@ -162,6 +165,40 @@ def blas_one_thread():
 
 
 _BLAS_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@contextlib.contextmanager
+def without_leaked_heap_trimming():
+    """Start workers without the ``MALLOC_TRIM_THRESHOLD_=65536`` an earlier Dask nanny left behind.
+
+    A nanny sets its pre-spawn variables in its own process's environment and never removes them,
+    and the next nanny gives the environment's value precedence over its config: once any cluster
+    with Dask's default config has started in this process (a test's, a user's), :data:`WORKER_CONFIG`
+    alone no longer keeps the variable from our workers. While our cluster starts, the variable is
+    removed if it holds Dask's value; a value the user chose is kept.
+
+    Yields
+    ------
+    None
+
+    Examples
+    --------
+    >>> import os
+    >>> os.environ["MALLOC_TRIM_THRESHOLD_"] = "65536"
+    >>> with without_leaked_heap_trimming():
+    ...     "MALLOC_TRIM_THRESHOLD_" in os.environ
+    False
+    >>> os.environ.pop("MALLOC_TRIM_THRESHOLD_")
+    '65536'
+    """
+    leaked = os.environ.get(_HEAP_TRIM_VAR) == _DASK_HEAP_TRIM
+    if leaked:
+        del os.environ[_HEAP_TRIM_VAR]
+    try:
+        yield
+    finally:
+        if leaked:
+            os.environ[_HEAP_TRIM_VAR] = _DASK_HEAP_TRIM
 
 
 @contextlib.contextmanager
@@ -287,7 +324,8 @@ def dask_client(scheduler: Any = None, workers: int | None = None):
             # 10 ms takes the GIL from the units (measured: 2 workers ran each unit about
             # twice as slowly as the serial executor with it on, about as fast without);
             # no forced heap trimming either (WORKER_CONFIG)
-            with single_threaded_blas(), worker_signals_blocked(), dask.config.set(WORKER_CONFIG):
+            with single_threaded_blas(), without_leaked_heap_trimming(), worker_signals_blocked(), \
+                    dask.config.set(WORKER_CONFIG):
                 cluster = LocalCluster(n_workers=_default_workers(workers), threads_per_worker=1, processes=True,
                                        dashboard_address=None, scheduler_kwargs=NO_DASHBOARD,
                                        # a unit's error reaches us as its exception; what the

@@ -84,6 +84,20 @@ def test_our_local_cluster_leaves_glibcs_heap_trimming_alone():
     assert got == [None]
 
 
+def test_heap_trimming_an_earlier_cluster_left_in_our_environment_does_not_reach_our_workers(monkeypatch):
+    """A nanny with Dask's default config writes MALLOC_TRIM_THRESHOLD_=65536 into its own process's
+    environment (CI: the dask_scheduler fixture's cluster ran first); our next cluster still unsets it,
+    and a value the user set is theirs."""
+    monkeypatch.setenv("MALLOC_TRIM_THRESHOLD_", "65536")
+    got = run_units(_malloc_trim_threshold, [Unit("a")], execution=Execution(executor="dask", workers=1,
+                                                                              progress=False))
+    assert got == [None] and os.environ["MALLOC_TRIM_THRESHOLD_"] == "65536"
+    monkeypatch.setenv("MALLOC_TRIM_THRESHOLD_", "131072")
+    got = run_units(_malloc_trim_threshold, [Unit("a")], execution=Execution(executor="dask", workers=1,
+                                                                              progress=False))
+    assert got == ["131072"]
+
+
 def test_units_see_one_blas_thread_on_every_executor(dask_scheduler):
     """Whatever the parent has (here two), every unit runs with one BLAS thread: the same
     floating-point path, hence the same seeded numbers, on every executor."""
