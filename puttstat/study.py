@@ -666,7 +666,7 @@ def write_study(result: PuttingStudy, out_dir, *, components: int = 3, figures: 
     table = signature_table(result.signatures)
     with atomic_dir(out_dir, force=force) as tmp:
         fits.rename(columns=written_name).to_csv(tmp / "fits.csv", index=False)   # units in the names
-        table.to_csv(tmp / "signatures.csv", index=False)
+        table.rename(columns=written_name).to_csv(tmp / "signatures.csv", index=False)   # and here
         write_json_atomic(tmp / "evaluation.json", result.evaluation)
         write_json_atomic(tmp / "model.json", result.model.to_json())
         write_trial_arrays(tmp / TRIALS_FILE, result.fits)

@@ -70,7 +70,8 @@ def check_study_writes_every_output(small_study):
         params = g[["a1", "b1", "c1", "a2", "b2", "c2", "a3", "b3", "c3"]].to_numpy()
         assert paper_outliers(params).outlier.tolist() == g["outlier"].tolist() == g["outlier_paper"].tolist()
     sig = pd.read_csv(out / "signatures.csv")
-    assert len(sig) == 6 and "neg_amplitude_sd" in sig.columns and set(sig["outlier_rule"]) == {"paper"}
+    assert len(sig) == 6 and "neg_amplitude_cm_sd" in sig.columns and set(sig["outlier_rule"]) == {"paper"}
+    assert {"putt_duration_s", "impact_speed_m_s", "pos_amplitude_cm", "backswing_frames"} <= set(sig.columns)
     ev = json.loads((out / "evaluation.json").read_text())
     assert ev["outlier_rule"]["applied"] == "paper"
     for p, g in fits.groupby("player"):
@@ -78,7 +79,8 @@ def check_study_writes_every_output(small_study):
         assert ev["players"][p]["n_outliers_calibrated"] == g["outlier_calibrated"].sum()
     assert {"signature", "qda", "lda", "gaussian_nb", "logistic", "logistic_log", "qda_log"} <= set(ev["models"])
     lowest = min(ev["models"], key=lambda n: ev["models"][n]["log_loss"])
-    assert ev["chosen"] in (lowest, "signature") and ev["model_choice"]["lowest"] == lowest
+    # the lowest, or the preferred candidate (the stack) when the lowest beats it only within the noise
+    assert ev["chosen"] in (lowest, ev["model_choice"]["preferred"]) and ev["model_choice"]["lowest"] == lowest
     model = json.loads((out / "model.json").read_text())
     assert model["schema_version"].startswith("puttstat.attribution/")
     assert small_study["summary"]["signature"]["accuracy"] >= 0.7

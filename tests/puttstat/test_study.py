@@ -85,7 +85,7 @@ def outputs10(study10):
 
     out = study10["root"] / "model"
     return (library_names(pd.read_csv(out / "fits.csv")), json.loads((out / "evaluation.json").read_text()),
-            pd.read_csv(out / "signatures.csv").set_index("player"))
+            library_names(pd.read_csv(out / "signatures.csv")).set_index("player"))
 
 
 @pytest.mark.slow
