@@ -253,14 +253,22 @@ def _start_resource_tracker() -> None:
         resource_tracker.ensure_running()
 
 
-def worker_initial_signals() -> None:
-    """A pool worker's signals: Ctrl-C and SIGHUP ignored (the parent's to handle), SIGTERM its default.
+def _exit_quietly(signum, frame) -> None:
+    """A pool worker's SIGTERM: leave as an exit, unwinding, so that the locks it holds are released."""
+    raise SystemExit(128 + signum)
 
-    The pool stops its workers with SIGTERM: a worker then dies at once and silently (no
-    traceback, no BrokenPipeError from a result it can no longer send). A worker may start
-    with them blocked (:func:`worker_signals_blocked`); they are unblocked here, once the
-    dispositions are set, and a SIGTERM sent meanwhile takes effect now (a pending Ctrl-C or
-    SIGHUP, the group's, is dropped).
+
+def worker_initial_signals() -> None:
+    """A pool worker's signals: Ctrl-C and SIGHUP ignored (the parent's to handle), SIGTERM an exit.
+
+    The pool stops its workers with SIGTERM, and a batch scheduler's ``kill -TERM -PGID`` reaches
+    them too. Either way the worker exits silently (no traceback, no BrokenPipeError from a result
+    it can no longer send) by raising :class:`SystemExit` from a handler, not by the default
+    disposition: an idle worker waits for its next task holding the task queue's lock, and one
+    killed outright never releases it, so ``Pool.terminate`` (which takes that lock) waited for
+    ever after a group's SIGTERM. Unwinding releases it. A worker may start with the signals blocked
+    (:func:`worker_signals_blocked`); they are unblocked here, once the dispositions are set, and a
+    SIGTERM sent meanwhile takes effect now (a pending Ctrl-C or SIGHUP, the group's, is dropped).
 
     Examples
     --------
@@ -272,6 +280,6 @@ def worker_initial_signals() -> None:
     for sig in WORKER_SIGNALS:
         # never SIG_IGN for SIGTERM, even for a moment: ignoring a pending signal discards it
         # (POSIX), and a pool that terminated this worker while it started would wait for ever
-        signal.signal(sig, signal.SIG_DFL if sig == signal.SIGTERM else signal.SIG_IGN)
+        signal.signal(sig, _exit_quietly if sig == signal.SIGTERM else signal.SIG_IGN)
     if hasattr(signal, "pthread_sigmask"):
         signal.pthread_sigmask(signal.SIG_UNBLOCK, WORKER_SIGNALS)

@@ -105,29 +105,35 @@ def _worker_signals(_=None):
             sorted(signal.pthread_sigmask(signal.SIG_BLOCK, [])))
 
 
-def test_a_pool_worker_started_blocked_ignores_ctrl_c_and_sighup_and_dies_on_sigterm():
+def test_a_pool_worker_started_blocked_ignores_ctrl_c_and_sighup_and_exits_on_sigterm():
+    from swarmfit.signals import _exit_quietly
+
     ctx = mp.get_context("spawn")
     with worker_signals_blocked():
         pool = ctx.Pool(1, initializer=worker_initial_signals)
     with pool:
         got = pool.apply(_worker_signals)
-    assert got == (signal.SIG_IGN, signal.SIG_IGN, signal.SIG_DFL, [])
+    assert got == (signal.SIG_IGN, signal.SIG_IGN, _exit_quietly, [])
 
 
-def test_a_sigterm_that_came_while_the_worker_started_blocked_kills_it_when_it_unblocks():
+def test_a_sigterm_that_came_while_the_worker_started_blocked_ends_it_when_it_unblocks():
     """The pool terminates a worker still starting (signals blocked, its imports running):
     the SIGTERM waits pending, and setting the worker's signals must not discard it (setting
-    SIG_IGN, even for a moment, would: the pool then waited for ever for a live worker)."""
+    SIG_IGN, even for a moment, would: the pool then waited for ever for a live worker). It
+    ends the worker as a SystemExit (128 + 15) raised where the signals are unblocked."""
     pid = os.fork()
     if pid == 0:   # pragma: no cover - the child
+        code = 0
         try:
             signal.pthread_sigmask(signal.SIG_BLOCK, [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
             os.kill(os.getpid(), signal.SIGTERM)
             worker_initial_signals()
+        except SystemExit as exc:
+            code = exc.code
         finally:
-            os._exit(0)
+            os._exit(code)
     _, status = os.waitpid(pid, 0)
-    assert os.WIFSIGNALED(status) and os.WTERMSIG(status) == signal.SIGTERM
+    assert os.WIFEXITED(status) and os.WEXITSTATUS(status) == 128 + signal.SIGTERM
 
 
 def test_run_cli_stopped_by_sigterm_outside_long_work_is_one_line_exit_143():
@@ -222,3 +228,57 @@ def test_a_signal_during_an_atomic_folders_swap_acts_after_it(tmp_path, monkeypa
     monkeypatch.undo()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["model"]
     assert sorted(os.listdir(target)) == ["new.json", "swarmfit-manifest.json"]
+
+
+_IDLE_WORKER_SCRIPT = '''
+import sys, time
+from pathlib import Path
+from swarmfit.execution import Execution
+from swarmfit.runner import Unit, run_units
+from swarmfit.signals import stop_signals_as_interrupt
+
+def unit(k, marker):
+    if k == 0:
+        Path(marker).write_text("done")     # then this worker waits for a task that never comes
+        return k
+    time.sleep(60)
+    return k
+
+if __name__ == "__main__":
+    with stop_signals_as_interrupt():
+        try:
+            run_units(unit, [Unit("a", (0, sys.argv[1])), Unit("b", (1, sys.argv[1]))],
+                      execution=Execution(executor="processes", workers=2, progress=False))
+        except KeyboardInterrupt:
+            sys.exit(143)
+'''
+
+
+def test_a_groups_sigterm_with_an_idle_worker_does_not_hang_the_pool(tmp_path):
+    """An idle pool worker waits for its next task holding the task queue's lock; killed outright by
+    a group's SIGTERM it never released it, and Pool.terminate (which takes it) waited for ever
+    (the flaky 'still running 120 s after the signal' of the study's processes test). Now the
+    worker exits by unwinding, and the command stops at once."""
+    import subprocess
+    import sys
+    import time
+
+    script, marker = tmp_path / "idle.py", tmp_path / "first_unit_done"
+    script.write_text(_IDLE_WORKER_SCRIPT)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(tmp_path), os.path.dirname(os.path.dirname(
+        os.path.dirname(os.path.abspath(__file__))))]))
+    proc = subprocess.Popen([sys.executable, str(script), str(marker)], env=env, cwd=tmp_path,
+                            start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not marker.exists():
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.01)
+    time.sleep(0.5)                          # the first worker is back in the queue's get(), holding its lock
+    os.killpg(proc.pid, signal.SIGTERM)
+    try:
+        _, err = proc.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        pytest.fail("the pool hung after the group's SIGTERM")
+    assert proc.returncode == 143, err
