@@ -166,4 +166,7 @@ def test_interrupted_run_resumes_to_the_same_results(inputs, tmp_path):
     resumed = json.loads(resumed_out)
     uninterrupted = json.loads(_run(base)[1])
     assert untimed(resumed) == untimed(uninterrupted)
-    assert untimed(load_results(save)["register-points"].result) == untimed(uninterrupted)
+    # the saved result is the command's object; stdout puts the schema_version in front of it
+    assert uninterrupted["schema_version"] == 2
+    assert untimed(load_results(save)["register-points"].result) == \
+        untimed({k: v for k, v in uninterrupted.items() if k != "schema_version"})

@@ -13,7 +13,7 @@ from swarmfit.moves import AdaptiveMoves
 
 def test_schedule_checks_every_field_and_raises_max_steps_to_min_steps():
     s = Schedule(min_steps=400, max_steps=100).checked()
-    assert s.max_steps == 400 and s.tau_factor == 50.0 and s.max_time == 30.0
+    assert s.max_steps == 400 and s.tau_factor == 50.0 and s.max_time is None   # no wall-clock limit by default
     assert Schedule(max_time=None).checked().max_time is None and Schedule(max_time=2).checked().max_time == 2.0
     for kw, field in ((dict(tau_factor=0), "tau_factor"), (dict(chunk=5), "chunk"),
                       (dict(min_steps=2.5), "min_steps"), (dict(max_steps=True), "max_steps"),
