@@ -146,6 +146,14 @@ def test_dash_output_is_stdout_and_writes_no_file(inputs):
     assert saved == printed                              # the same calibration, without the lookup file
 
 
+def test_dash_output_is_named_stdout_not_its_stand_in(inputs):
+    code, out, err = _run("microcal", ["distortion", "--points", "det.csv", "--reference", "ref.csv",
+                                       "--size", "1920x1080", "-o", "-"])
+    assert code == 0, err
+    assert isinstance(json.loads(out), dict) and "written to stdout" in err and "stdout." not in err
+    assert not (inputs / "-").exists()
+
+
 def test_dash_input_is_stdin(inputs):
     table = (inputs / "cal.csv").read_text()
     code, out, err = _run("microcal", ["focus-fit", "-", "-o", "from_stdin.json"], stdin=table)

@@ -29,7 +29,7 @@ import time
 from pathlib import Path
 
 from swarmfit.cli.framework import declare_paths, examples, note
-from swarmfit.cli.vocabulary import SEED_DEFAULT, add_deprecated_alias, add_list_option, one_of, print_json
+from swarmfit.cli.vocabulary import SEED_DEFAULT, add_deprecated_alias, add_list_option, one_of, print_json, written_to
 from swarmfit.errors import UserInputError
 
 from ..choices import CAMERA_FIX, CAMERA_TARGETS
@@ -256,7 +256,8 @@ def run_calibrate(args: argparse.Namespace) -> int:
         i = out["intrinsics"]
         print(f"{out['n_views_used']} of {len(records)} views, RMS {out['rms_px']:.4f} px "
               f"(leave-one-view-out {out['leave_one_view_out_rms_px'] or float('nan'):.4f} px): fx {i['fx']:.2f}, "
-              f"fy {i['fy']:.2f}, cx {i['cx']:.2f}, cy {i['cy']:.2f}, k1 {i['k1']:.4f}; written to {args.output}")
+              f"fy {i['fy']:.2f}, cx {i['cx']:.2f}, cy {i['cy']:.2f}, k1 {i['k1']:.4f}; "
+              f"written to {written_to(args, args.output)}")
     return 0
 
 
@@ -299,5 +300,5 @@ def _run_paper(args, records, used, size, grid: tuple[int, int], detect_s: float
         p = out["params"]
         print(f"{out['n_views_used']} of {len(records)} views, paper model, RMS {out['rms_px']:.4f} px "
               f"(leave-one-view-out {out['leave_one_view_out_rms_px'] or float('nan'):.4f} px): k1 {p['k1']:.4g}, "
-              f"ox {p['ox']:.2f}, oy {p['oy']:.2f}; written to {args.output}")
+              f"ox {p['ox']:.2f}, oy {p['oy']:.2f}; written to {written_to(args, args.output)}")
     return 0

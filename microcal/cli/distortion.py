@@ -52,7 +52,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from swarmfit.cli.framework import declare_paths, examples
-from swarmfit.cli.vocabulary import SEED_DEFAULT, add_deprecated_alias, print_json, refuse_options
+from swarmfit.cli.vocabulary import SEED_DEFAULT, add_deprecated_alias, print_json, refuse_options, written_to
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
 from swarmfit.io import check_writable, write_json_atomic
@@ -456,7 +456,8 @@ def _run_views(args, det: np.ndarray, ref: np.ndarray, size, views) -> int:
     print("  " + "  ".join(f"{k} {v:.6g}" for k, v in fit.lens_dict().items()))
     for r in rows:
         print(f"  view {r['view']}: {r['n_points']} points, rms {r['rms_px']:.3f} px, max {r['max_px_error']:.3f} px")
-    print(f"model (the lens, identity homography; each view's own model under 'views') written to {args.output}")
+    print("model (the lens, identity homography; each view's own model under 'views') written to "
+          f"{written_to(args, args.output)}")
     return 0
 
 
@@ -494,7 +495,7 @@ def _print_fit(out: dict, args) -> None:
         p = out["posterior"]
         print(f"  posterior: {p['n_draws']} draws, sigma {p['sigma_px']:.4f} px, 90% point half-width "
               f"median {p['point_halfwidth_90_px']['median']:.4f} px; {p['message']}")
-    print(f"model written to {args.output}")
+    print(f"model written to {written_to(args, args.output)}")
 
 
 def run_undistort(args: argparse.Namespace) -> int:
@@ -537,7 +538,7 @@ def run_undistort(args: argparse.Namespace) -> int:
     if args.json:
         print_json(args, out)
     else:
-        print(f"corrected {'points' if args.points else 'image'} written to {args.output}")
+        print(f"corrected {'points' if args.points else 'image'} written to {written_to(args, args.output)}")
     return 0
 
 

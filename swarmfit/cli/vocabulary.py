@@ -37,7 +37,7 @@ from ..io import JSON_SCHEMA_VERSION, json_document
 
 __all__ = ["SEED_DEFAULT", "STDIO", "JSON_SCHEMA_VERSION", "COMPLETION_SHELLS", "json_document", "print_json",
            "ListAction", "split_list", "one_of", "add_list_option", "add_deprecated_alias", "deprecated_flags",
-           "refuse_options", "stdio_files", "shown_path", "add_completion_option"]
+           "refuse_options", "stdio_files", "shown_path", "written_to", "add_completion_option"]
 
 #: the default of ``--seed`` on every command: the same command gives the same numbers
 SEED_DEFAULT = 0
@@ -414,6 +414,30 @@ def shown_path(args: argparse.Namespace, path) -> str:
     """
     stand_ins = (getattr(args, "stdin_stand_in", None), getattr(args, "stdout_stand_in", None))
     return STDIO if str(path) in stand_ins else str(path)
+
+
+def written_to(args: argparse.Namespace, path) -> str:
+    """Where a command says it wrote ``path``: ``stdout`` for the stand-in of ``-o -``, else the path.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    path : str or path
+        The output as the command sees it.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> written_to(argparse.Namespace(stdout_stand_in="/tmp/x/stdout.json"), "/tmp/x/stdout.json")
+    'stdout'
+    >>> written_to(argparse.Namespace(), "camera.json")
+    'camera.json'
+    """
+    return "stdout" if shown_path(args, path) == STDIO else str(path)
 
 
 class _PrintCompletion(argparse.Action):
