@@ -62,10 +62,11 @@ class MissingExtraError(UserInputError):
     """
 
     def __init__(self, module: str, purpose: str, parameter: str | None = None):
-        extra = EXTRAS.get(module.split(".")[0])
-        how = install_line(extra) if extra else f"pip install {module.split('.')[0]}"
-        super().__init__(f"{purpose} needs the optional package {module.split('.')[0]!r}, which is not "
-                         f"installed: {how}", parameter=parameter)
+        package = module.split(".")[0]
+        extra = EXTRAS.get(package)
+        how = install_line(extra) if extra else f"pip install {package}"
+        super().__init__(f"{purpose} needs the optional package {package!r}, which is not installed: {how}",
+                         parameter=parameter)
         self.module, self.extra = module, extra
 
 

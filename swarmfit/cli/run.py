@@ -161,7 +161,7 @@ def report_interrupt(exc: KeyboardInterrupt, prog: str, stop: StopSignals | None
 def _run_body(body: Callable[[], int | None], prog: str, debug: bool, stop: StopSignals,
               flags: Mapping[str, str]) -> int:
     try:
-        code = int(body() or 0)
+        code = int(_optional_modules_named(body, stop))
         sys.stdout.flush()  # a closed pipe shows here, not at the interpreter's exit
         return code
     except (UserInputError, InputFileNotFound, FileNotFoundError, IsADirectoryError, NotADirectoryError,
@@ -180,23 +180,20 @@ def _run_body(body: Callable[[], int | None], prog: str, debug: bool, stop: Stop
         with contextlib.suppress(OSError):
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
-    except ModuleNotFoundError as exc:
-        missing = _optional_module(exc)
-        if stop.received is None and missing is not None:   # an extra that is not installed: say which
-            err = MissingExtraError(missing, "this command")
-            if debug:
-                traceback.print_exception(exc, file=sys.stderr)
-            print(f"{prog}: error: {_user_line(err, flags)}", file=sys.stderr)
-            return 2
-        return _other_failure(exc, prog, debug, stop)
     except Exception as exc:
         return _other_failure(exc, prog, debug, stop)
 
 
-def _optional_module(exc: ModuleNotFoundError) -> str | None:
-    """The optional package (:data:`swarmfit.extras.EXTRAS`) whose absence ``exc`` reports, if any."""
-    top = (exc.name or "").split(".")[0]
-    return top if top in EXTRAS else None
+def _optional_modules_named(body: Callable[[], int | None], stop: StopSignals) -> int:
+    """Run ``body``; an optional package (:data:`swarmfit.extras.EXTRAS`) it finds missing is the
+    user's to install: a :class:`~swarmfit.extras.MissingExtraError` naming the ``pip install`` line."""
+    try:
+        return body() or 0
+    except ModuleNotFoundError as exc:
+        top = (exc.name or "").split(".")[0]
+        if stop.received is not None or top not in EXTRAS:
+            raise
+        raise MissingExtraError(top, "this command") from exc
 
 
 def _other_failure(exc: Exception, prog: str, debug: bool, stop: StopSignals) -> int:
