@@ -539,16 +539,24 @@ class _IntegerTimes:
         e_hi = np.exp(1j * (b[..., None] * self.j_hi))
         return e_hi[..., self.hi] * e_lo[..., self.lo]
 
+    def sin_cos(self, b: np.ndarray) -> np.ndarray:
+        """The design ``[sin(b_1 t), cos(b_1 t), sin(b_2 t), ...]``: shape ``b.shape[:-1] +
+        (len(t), 2K)`` for frequencies ``b[..., K]``, the same numbers as :meth:`expi`'s
+        imaginary and real parts. ``sin + i cos = i conj(exp(i b t))`` is laid out in memory
+        as the interleaved real pair ``(sin, cos)``, so the complex product of the blocks
+        *is* the design (a view: no stacking or transposing copies)."""
+        e_lo = 1j * np.conj(np.exp(1j * (b[..., None, :] * self.j_lo[:, None])))   # (..., block, K)
+        e_hi = np.conj(np.exp(1j * (b[..., None, :] * self.j_hi[:, None])))
+        prod = np.take(e_hi, self.hi, axis=-2) * np.take(e_lo, self.lo, axis=-2)    # (..., m, K)
+        return prod.view(np.float64)
+
 
 def _design(t: np.ndarray):
     fast = _IntegerTimes(t) if _IntegerTimes.usable(t) else None
 
     def design(theta):
         if fast is not None:
-            theta = np.asarray(theta, dtype=float)
-            e = np.swapaxes(fast.expi(theta), -1, -2)            # (..., m, K)
-            A = np.stack([e.imag, e.real], axis=-1)               # sin, cos
-            return A.reshape(e.shape[:-1] + (2 * theta.shape[-1],))
+            return fast.sin_cos(np.asarray(theta, dtype=float))   # (..., m, 2K): sin, cos
         theta = np.asarray(theta, dtype=float)
         arg = theta[..., None, :] * t[:, None]                  # (..., m, K)
         A = np.stack([np.sin(arg), np.cos(arg)], axis=-1)       # (..., m, K, 2)

@@ -507,10 +507,16 @@ def sorted_frequencies(theta: np.ndarray, b1_max: float) -> np.ndarray:
     array([2., 0.])
     """
     theta = np.atleast_2d(np.asarray(theta, dtype=float))
-    ok = np.all(np.diff(theta, axis=1) >= 0, axis=1)
-    count = np.sum(theta <= b1_max, axis=1)
-    with np.errstate(divide="ignore"):
-        return np.where(ok & (count > 0), np.log(np.maximum(count, 1)), -np.inf)
+    ok = np.all(theta[:, 1:] >= theta[:, :-1], axis=1)
+    count = np.count_nonzero(theta <= b1_max, axis=1)
+    out = _LOG_COUNT[: theta.shape[1] + 1][count]        # log 0 = -inf: none can be component 1
+    out[~ok] = -np.inf
+    return out
+
+
+#: ``log n`` of the counts of :func:`sorted_frequencies` (a table: no log per call)
+_LOG_COUNT = np.log(np.maximum(np.arange(8), 1.0))
+_LOG_COUNT[0] = -np.inf
 
 
 def relabel(X: np.ndarray, b1_max: float, pivot: float) -> np.ndarray:

@@ -100,6 +100,9 @@ class MarginalTarget:
         A = self.design(lin.theta_bounds.mean(axis=1)[None, :])
         self.p = A.shape[-1]
         self.lam = lam
+        self._ridge = np.zeros((self.p + 1, self.p + 1))     # diag(lam) bordered by a zero row and column
+        if lam is not None:
+            self._ridge[np.arange(self.p), np.arange(self.p)] = lam
         self.nu = self.m - self.p if lam is None else self.m
         self.log_prior = log_prior
         self.nfev = 0
@@ -175,24 +178,55 @@ class MarginalTarget:
 
     def __call__(self, T: np.ndarray) -> np.ndarray:
         T = np.atleast_2d(np.asarray(T, dtype=float))
-        out = np.full(T.shape[0], -np.inf)
         tb = self.theta_bounds
         ok = ((T >= tb[:, 0]) & (T <= tb[:, 1])).all(axis=1)
-        extra = 0.0
         if self.log_prior is not None and ok.any():
             e = np.full(T.shape[0], -np.inf)
             e[ok] = np.asarray(self.log_prior(T[ok]), dtype=float)
             ok &= np.isfinite(e)
-            extra = e[ok]
-        if not ok.any():
-            return out
-        self.nfev += int(ok.sum())
-        out[ok] = self._log_marginal(T[ok]) + extra
+        else:
+            e = np.zeros(T.shape[0])
+        if ok.all():                                # the common case: no copies of the batch
+            self.nfev += T.shape[0]
+            return self._log_marginal(T) + e
+        out = np.full(T.shape[0], -np.inf)
+        if ok.any():
+            self.nfev += int(ok.sum())
+            out[ok] = self._log_marginal(T[ok]) + e[ok]
         return out
 
     def _log_marginal(self, T: np.ndarray) -> np.ndarray:
-        """``-1/2 log|G| - nu/2 log S`` with ``S = y^T y - |L^-1 g|^2`` (fewest array calls:
-        the sampler's cost is dominated by per-call overhead)."""
+        """``-1/2 log|G| - nu/2 log S`` from one Cholesky factor of the bordered matrix
+        ``[[G, g], [g^T, y^T y]]`` (``g = A^T y``): its first ``p`` diagonal entries give
+        ``log|G|`` and its last one is ``sqrt(S)``, ``S = y^T y - g^T G^-1 g`` (the Schur
+        complement), so no triangular solve is needed (fewest array calls: the sampler's
+        cost is dominated by per-call overhead). A batch with a non-positive-definite
+        ``G`` or ``S <= 0`` goes through :meth:`_log_marginal_solve`, which handles each
+        row; so does the truncated marginal (it needs ``beta_hat``)."""
+        if self.n_trunc:
+            return self._log_marginal_solve(T)
+        A = self.design(T)
+        p = self.p
+        M = np.empty((T.shape[0], p + 1, p + 1))
+        M[:, :p, :p] = np.swapaxes(A, 1, 2) @ A
+        g = self.y @ A
+        M[:, :p, p] = g
+        M[:, p, :p] = g
+        M[:, p, p] = self.yy
+        if self.lam is not None:
+            M += self._ridge
+        try:
+            L = np.linalg.cholesky(M)
+        except np.linalg.LinAlgError:
+            return self._log_marginal_solve(T)
+        log_diag = np.log(np.diagonal(L, axis1=1, axis2=2))
+        val = -log_diag[:, :p].sum(axis=1) - self.nu * log_diag[:, p]
+        return np.where(np.isfinite(val), val, -np.inf)
+
+    def _log_marginal_solve(self, T: np.ndarray) -> np.ndarray:
+        """:meth:`_log_marginal` by ``S = y^T y - |L^-1 g|^2`` (``L`` the Cholesky factor of
+        ``G``), row by row where ``G`` is not positive definite, with the truncation to the
+        box when ``n_trunc``."""
         A = self.design(T)
         G = np.swapaxes(A, 1, 2) @ A
         if self.lam is not None:
@@ -201,7 +235,7 @@ class MarginalTarget:
         try:
             L = np.linalg.cholesky(G)
         except np.linalg.LinAlgError:
-            return np.array([self._log_marginal(t[None, :])[0] if self._spd(t) else -np.inf for t in T])
+            return np.array([self._log_marginal_solve(t[None, :])[0] if self._spd(t) else -np.inf for t in T])
         w = np.linalg.solve(L, g)[..., 0]
         S = self.yy - np.einsum("np,np->n", w, w)
         logdet = 2.0 * np.log(np.diagonal(L, axis1=1, axis2=2)).sum(axis=1)

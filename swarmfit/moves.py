@@ -167,6 +167,11 @@ class MixtureProposal:
         self.df = float(df)
         self.Zc = np.linalg.solve(self.LH, P.T)                    # (k, N) whitened centres
         self.zc2 = np.einsum("kn,kn->n", self.Zc, self.Zc)
+        # log_q whitens with the inverse factors (one matmul per call, no triangular solves);
+        # the centres' cross term is folded in: x^T LH^-T LH^-1 c = x @ Wc
+        self.LH_inv_T = np.linalg.inv(self.LH).T
+        self.Wc = self.LH_inv_T @ self.Zc
+        self.Lt_inv_T = np.linalg.inv(self.Lt).T
         self.log_kern0 = (-0.5 * k * math.log(2 * math.pi) - np.log(np.diag(self.LH)).sum()
                           - math.log(N))
         self.log_t0 = (math.lgamma(0.5 * (self.df + k)) - math.lgamma(0.5 * self.df)
@@ -184,13 +189,14 @@ class MixtureProposal:
         ndarray, shape (n,)
         """
         X = np.atleast_2d(X)
-        Zx = np.linalg.solve(self.LH, X.T)
-        e = (Zx.T @ self.Zc) - 0.5 * self.zc2[None, :]          # -d2/2 up to a row constant
+        Zx = X @ self.LH_inv_T                                     # (n, k) whitened points
+        e = X @ self.Wc - 0.5 * self.zc2                           # -d2/2 up to a row constant
         top = e.max(axis=1, keepdims=True)
-        lk = (self.log_kern0 - 0.5 * np.einsum("kn,kn->n", Zx, Zx) + top[:, 0]
-              + np.log(np.exp(e - top).sum(axis=1)))
-        r = np.linalg.solve(self.Lt, (X - self.mu).T)
-        lt = self.log_t0 - 0.5 * (self.df + self.k) * np.log1p(np.einsum("kn,kn->n", r, r) / self.df)
+        e -= top
+        lk = (self.log_kern0 - 0.5 * np.einsum("nk,nk->n", Zx, Zx) + top[:, 0]
+              + np.log(np.exp(e, out=e).sum(axis=1)))
+        r = (X - self.mu) @ self.Lt_inv_T
+        lt = self.log_t0 - 0.5 * (self.df + self.k) * np.log1p(np.einsum("nk,nk->n", r, r) / self.df)
         return np.logaddexp(math.log1p(-self.w) + lk, math.log(self.w) + lt)
 
     def __call__(self, coords: np.ndarray, random) -> tuple[np.ndarray, np.ndarray]:
