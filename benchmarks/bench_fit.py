@@ -11,7 +11,10 @@ BLAS limited to one thread:
 
 * **ours**: :func:`puttstat.fit.fit_stroke` with its defaults (``"varpro"``): median and
   90th percentile ms per stroke, each stroke's time the median of ``--repeats`` runs (a
-  fit takes milliseconds: one run is at the mercy of the machine's hiccups);
+  fit takes milliseconds: one run is at the mercy of the machine's hiccups); then the
+  median CPU time and the mean CPU time of each stage (grid, theta polish, final polish,
+  the rest: :class:`StageClock`) with the load average, since a shared machine's wall
+  times swing with its load;
 * **reference optimum** of each stroke: the best MSE of every run below and of
   :func:`puttstat.fit.reference_mse` (a dense default search and an independent dense
   search polishing in all parameters, other seeds);
@@ -32,6 +35,7 @@ multistart at equal (or better) success. Exit code 1 when a goal is missed.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 
@@ -58,19 +62,74 @@ def strokes(n: int, seed: int):
     return out
 
 
-def _time_ours(cloud, seed: int, repeats: int):
-    """Median wall time of ``repeats`` identical fits and the fit (same seed, same result)."""
+def _time_ours(cloud, seed: int, repeats: int, cpu: list | None = None):
+    """Median wall time of ``repeats`` identical fits and the fit (same seed, same result);
+    the median CPU time (``time.process_time``) is appended to ``cpu`` when given."""
     from puttstat.fit import fit_stroke
 
-    times, fit = [], None
+    times, cpus, fit = [], [], None
     for _ in range(max(1, repeats)):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         f = fit_stroke(cloud, seed=seed)
         times.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
         if fit is not None and f.mse != fit.mse:
             raise AssertionError("the same seed gave different fits")
         fit = f
+    if cpu is not None:
+        cpu.append(float(np.median(cpus)))
     return float(np.median(times)), fit
+
+
+#: the stages of the default fit timed by :class:`StageClock` (functions of
+#: ``swarmfit.optimisers.varpro``): the frequency grid, the theta polish, the final polish
+STAGES = {"_grid_stage": "grid", "theta_polish": "theta polish", "polish": "final polish"}
+
+
+class StageClock:
+    """CPU seconds spent in each stage of the variable projection fit while active: the
+    stage functions of ``swarmfit.optimisers.varpro`` (:data:`STAGES`) are wrapped with
+    ``time.process_time`` for the duration of the ``with`` block and restored after it.
+
+    Examples
+    --------
+    >>> from puttstat.synth.players import player_params, synth_stroke
+    >>> from puttstat.fit import fit_stroke
+    >>> cloud, _ = synth_stroke(player_params("P3"), np.random.default_rng(0))
+    >>> with StageClock() as clock:
+    ...     _ = fit_stroke(cloud, seed=1)
+    >>> sorted(clock.seconds) == sorted(STAGES.values()), all(v > 0 for v in clock.seconds.values())
+    (True, True)
+    """
+
+    def __init__(self):
+        self.seconds = {label: 0.0 for label in STAGES.values()}
+        self._saved: dict = {}
+
+    def _wrap(self, fn, label: str):
+        def timed(*args, **kwargs):
+            c0 = time.process_time()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                self.seconds[label] += time.process_time() - c0
+        return timed
+
+    def __enter__(self):
+        from swarmfit.optimisers import varpro
+
+        for name, label in STAGES.items():
+            self._saved[name] = getattr(varpro, name)
+            setattr(varpro, name, self._wrap(self._saved[name], label))
+        return self
+
+    def __exit__(self, *exc):
+        from swarmfit.optimisers import varpro
+
+        for name, fn in self._saved.items():
+            setattr(varpro, name, fn)
+        self._saved.clear()
+        return False
 
 
 def fit_seeds(seed: int, n: int) -> list[int]:
@@ -79,14 +138,29 @@ def fit_seeds(seed: int, n: int) -> list[int]:
 
 
 def run_ours(clouds, seed: int, repeats: int = 3):
+    """Ours on every stroke: per stroke the median wall and CPU time of ``repeats`` fits,
+    the MSE, the evaluations and the CPU seconds per fit of each stage (:class:`StageClock`)."""
     from puttstat.fit import fit_stroke
 
     fit_stroke(clouds[0][1], seed=seed)  # warm-up (imports, caches)
     rows = []
     for (_, c), s in zip(clouds, fit_seeds(seed, len(clouds))):
-        t, f = _time_ours(c, s, repeats)
-        rows.append({"time_s": t, "mse": f.mse, "nfev": f.nfev})
+        cpu: list = []
+        with StageClock() as clock:
+            t, f = _time_ours(c, s, repeats, cpu)
+        stages = {k: v / max(1, repeats) for k, v in clock.seconds.items()}
+        rows.append({"time_s": t, "cpu_s": cpu[0], "mse": f.mse, "nfev": f.nfev, "stages": stages})
     return rows
+
+
+def stage_line(rows) -> str:
+    """One line: the median CPU time per fit and the mean CPU time of each stage (ms)."""
+    cpu = np.array([r["cpu_s"] for r in rows])
+    parts = [f"{label} {1000 * np.mean([r['stages'][label] for r in rows]):.2f}" for label in STAGES.values()]
+    rest = np.mean(cpu) - sum(np.mean([r["stages"][label] for r in rows]) for label in STAGES.values())
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    return (f"ours CPU: median {1000 * np.median(cpu):.1f} ms/stroke; mean per stage (ms): "
+            f"{', '.join(parts)}, rest {1000 * rest:.2f} (load average {load:.1f} on {os.cpu_count()} cores)")
 
 
 def reference(clouds, seed: int):
@@ -172,6 +246,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"ours (varpro default): median {1000 * np.median(t_ours):.1f} ms/stroke, "
           f"p90 {1000 * np.quantile(t_ours, 0.9):.1f} ms, success {ok_ours.mean():.1%} "
           f"(median {np.median([r['nfev'] for r in ours]):.0f} evaluations)")
+    print(stage_line(ours))
     ms_key = "scipy multistart (10, jac)"
     t_ms = np.median([r["time_s"] for r in anchors[ms_key]])
     t_ours_anchor = np.median([r["time_s"] for r in ours_anchor])
