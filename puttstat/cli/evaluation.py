@@ -11,6 +11,12 @@ ranges, each trained as ``puttstat study`` trains and scored on fresh strokes an
 
     python -m puttstat.cli.evaluation --populations 20 --seed 0 -o OUT.json
 
+With ``--oracles-only`` it draws the same populations but no strokes, and prints only how far their
+unseen players can be told apart at all (:func:`puttstat.synth.evaluation.run_separability`: the
+oracles of :mod:`puttstat.synth.oracle`; seconds a population)::
+
+    python -m puttstat.cli.evaluation --populations 100 --seed 1 --players 3 5 --oracles-only
+
 Errors follow every command line's convention (:func:`swarmfit.cli.run.run_cli`): a user's mistake
 is one line ``puttstat evaluation: error: ...`` and exit code 2.
 """
@@ -36,7 +42,7 @@ def build_parser() -> argparse.ArgumentParser:
     -------
     argparse.ArgumentParser
         Options ``--variation``, ``--seeds``, ``--workers``, ``--trials``, ``--test``, ``--unknown``, ``-o``;
-        ``--populations``, ``--seed``, ``--players`` for the population harness.
+        ``--populations``, ``--seed``, ``--players``, ``--oracles-only`` for the population harness.
 
     Examples
     --------
@@ -58,6 +64,9 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--seed", type=int, default=0, help="seed of the populations (default 0)")
     ap.add_argument("--players", type=int, nargs=2, metavar=("MIN", "MAX"), default=[4, 7],
                     help="known players per population, drawn in MIN..MAX (default 4 7; two more are unseen)")
+    ap.add_argument("--oracles-only", action="store_true",
+                    help="with --populations: draw the same populations but no strokes and print only the "
+                         "oracles' flagged rates (how far any rule could tell the unseen players apart)")
     ap.add_argument("-o", "--output", metavar="FILE", help="write the full result (JSON)")
     return ap
 
@@ -87,8 +96,10 @@ def _evaluate(args: argparse.Namespace) -> int:
 
     if args.workers < 1:
         raise UserInputError(f"--workers: expected a positive integer, got {args.workers}")
+    if args.oracles_only and args.populations is None:
+        raise UserInputError("--oracles-only: needs --populations N")
     if args.populations is not None:
-        return _populations(args)
+        return _separability(args) if args.oracles_only else _populations(args)
     res = run(args.variation, args.seeds, n_trials=_or(args.trials, 30), n_test=_or(args.test, 20),
               n_unknown=_or(args.unknown, 10), log=lambda m: print(m, file=sys.stderr, flush=True),
               execution=FIT_EXECUTION.replace(workers=args.workers))
@@ -155,6 +166,7 @@ def _populations(args: argparse.Namespace) -> int:
     _print_spread("unseen flagged, Mahalanobis rule", s["mahalanobis_flagged_rate"], True)
     _print_spread("unseen flagged, density oracle", s["oracle_density_power"], True)
     _print_spread("unseen flagged, LR oracle", s["oracle_lr_power"], True)
+    _print_spread("unseen flagged, population oracle", s["oracle_population_power"], True)
     g = s["goal_share"]
     print(f"goals met: log loss <= best baseline + {cfg['log_loss_tie']:g} in {100 * g['log_loss']:.0f}% of "
           f"populations; accuracy >= best baseline's - 1 se in {100 * g['accuracy']:.0f}%; >= "
@@ -167,9 +179,39 @@ def _populations(args: argparse.Namespace) -> int:
           f"unseen flagged >= {100 * cfg['flagged_goal']:.0f}% in {100 * g['unseen_flagged']:.0f}%, false flags <= "
           f"{100 * cfg['false_flag_rate']:g}% in {100 * g['false_flags']:.0f}%; separable (>= "
           f"{100 * cfg['flagged_goal']:.0f}% at {100 * cfg['false_flag_rate']:g}%) by the density oracle in "
-          f"{100 * g['separable_density']:.0f}%, by the LR oracle in {100 * g['separable_lr']:.0f}%")
+          f"{100 * g['separable_density']:.0f}%, by the LR oracle in {100 * g['separable_lr']:.0f}%, by the population "
+          f"oracle in {100 * g['separable_population']:.0f}%")
     print("chosen models: " + ", ".join(f"{k} {v}" for k, v in sorted(s["chosen_models"].items())) +
           "; chosen rules: " + ", ".join(f"{k} {v}" for k, v in sorted(s["chosen_rules"].items())))
+    return 0
+
+
+def _separability(args: argparse.Namespace) -> int:
+    """``--oracles-only``: the oracles' flagged rates on the populations, and where each reaches the goal."""
+    from swarmfit.io import write_json_atomic
+
+    from ..synth.evaluation import run_separability
+    from ..trials import FIT_EXECUTION
+
+    _check_sizes(args)
+    if args.output:
+        check_writable(args.output)
+    res = run_separability(args.populations, seed=args.seed, players=tuple(args.players),
+                           execution=FIT_EXECUTION.replace(workers=args.workers))
+    if args.output:
+        write_json_atomic(args.output, res)
+    cfg = res["settings"]
+    print(f"{cfg['n_populations']} populations (seed {args.seed}; {args.players[0]}-{args.players[1]} known players, "
+          f"{cfg['n_unseen']} unseen; no strokes drawn): unseen players' strokes flagged at "
+          f"{100 * cfg['false_flag_rate']:g}% false flags by rules that know the known players (density), the "
+          f"unseen ones too (LR), or the population they are drawn from (population)")
+    labels = {"density": "unseen flagged, density oracle", "lr": "unseen flagged, LR oracle",
+              "population": "unseen flagged, population oracle"}
+    for name, block in res["summary"].items():
+        _print_spread(labels[name], block["power"], True)
+    print("separable (>= " + f"{100 * cfg['flagged_goal']:.0f}% flagged): " + "; ".join(
+        f"{name} oracle in {100 * block['separable_share']:.0f}% of populations"
+        for name, block in res["summary"].items()))
     return 0
 
 

@@ -62,12 +62,13 @@ from ..attribution.rules import RULES
 from ..attribution.stacking import STACK
 from ..attribution.training import encode_labels, fit_attribution
 from ..trials import FIT_EXECUTION, featurize_files
-from .oracle import log_features, oracle_rates, player_truth
+from .oracle import POPULATION_PLAYERS, log_features, oracle_rates, player_truth, population_truths
 from .populations import FREE_PHASES, VARIATION_RANGE, draw_population, write_strokes
 from .study import SEVENTH, player_names, synth_test_strokes, write_synth_study
 
 __all__ = ["attribution_set", "evaluate_set", "summarise", "run", "SUMMARY_KEYS", "LOG_LOSS_TIE", "FLAGGED_GOAL",
-           "POPULATION_SIZES", "population_set", "evaluate_population", "population_summary", "run_populations"]
+           "POPULATION_SIZES", "population_players", "population_set", "evaluate_population", "population_summary",
+           "run_populations", "population_oracles", "run_separability"]
 
 
 def _featurize(paths: Sequence[Path], seed: int, execution: Execution) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -239,6 +240,30 @@ FLAGGED_GOAL = 0.90
 POPULATION_SIZES = {"players": (4, 7), "n_unseen": 2, "n_trials": 20, "n_test": 8, "n_unseen_strokes": 8}
 
 
+def population_players(seed: int, players=(4, 7), n_unseen: int = 2) -> tuple[list, list]:
+    """The known and unseen players of the population of ``seed`` (:func:`population_set`'s).
+
+    Parameters
+    ----------
+    seed : int
+    players : (int, int)
+        The number of known players is drawn uniformly in this range (inclusive).
+    n_unseen : int
+
+    Returns
+    -------
+    known, unseen : list of puttstat.synth.populations.PopulationPlayer
+
+    Examples
+    --------
+    >>> known, unseen = population_players(0, players=(2, 2), n_unseen=1)
+    >>> [pp.player.name for pp in known + unseen]
+    ['Q1', 'Q2', 'U1']
+    """
+    n_known = int(np.random.default_rng(child_seed(seed, "player count")).integers(players[0], players[1] + 1))
+    return draw_population(child_seed(seed, "players"), n_known, n_unseen)
+
+
 def population_set(folder, *, seed: int = 0, players=(4, 7), n_unseen: int = 2, n_trials: int = 20,
                    n_test: int = 8, n_unseen_strokes: int = 8,
                    execution: Execution | Mapping[str, Any] | None = None) -> dict:
@@ -270,8 +295,7 @@ def population_set(folder, *, seed: int = 0, players=(4, 7), n_unseen: int = 2, 
     """
     execution = as_execution(execution) if execution is not None else Execution(progress=False)
     folder = Path(folder)
-    n_known = int(np.random.default_rng(child_seed(seed, "player count")).integers(players[0], players[1] + 1))
-    known, unseen = draw_population(child_seed(seed, "players"), n_known, n_unseen)
+    known, unseen = population_players(seed, players, n_unseen)
     train, test = [], []
     for pp in known:
         train += write_strokes(folder / "train", pp, n_trials, child_seed(seed, f"train {pp.player.name}"))
@@ -355,8 +379,7 @@ def evaluate_population(data: dict, *, n_splits: int = 5) -> dict:
     acc_se = math.sqrt(acc * (1 - acc) / max(int((~unseen).sum()), 1))
     rules = _rules_on_fresh(model, X, yi, S, Xt, St, unseen, n_splits, seed)
     mine = rules[block["chosen"]]
-    oracle = oracle_rates(data["truth"]["known"], data["truth"]["unseen"], log_features(Xt), unseen,
-                          rate=DEFAULT_RATE, seed=child_seed(seed, "oracle"))
+    oracle = _oracles(data["truth"]["known"], data["truth"]["unseen"], log_features(Xt), unseen, seed)
     return {"seed": seed, "n_known_players": len(classes), "n_failed": data["n_failed"], "chosen": ev["chosen"],
             "chosen_rule": block["chosen"], "cv_log_loss": {n: m["log_loss"] for n, m in ev["models"].items()},
             "fresh": fresh, "best_baseline": best, "log_loss_vs_best_baseline": float(diff),
@@ -370,8 +393,72 @@ def evaluate_population(data: dict, *, n_splits: int = 5) -> dict:
                       "unseen_flagged": bool(mine["flagged_rate"] >= FLAGGED_GOAL),
                       "false_flags": bool(mine["false_flag_rate"] <= DEFAULT_RATE),
                       "separable_density": bool(oracle["density"]["power"] >= FLAGGED_GOAL),
-                      "separable_lr": bool(oracle["lr"]["power"] >= FLAGGED_GOAL)},
+                      "separable_lr": bool(oracle["lr"]["power"] >= FLAGGED_GOAL),
+                      "separable_population": bool(oracle["population"]["power"] >= FLAGGED_GOAL)},
             "players": data["players"]}
+
+
+def _oracles(known, unseen, Z_fresh, unseen_mask, seed: int) -> dict:
+    """The three oracles of a population (:func:`puttstat.synth.oracle.oracle_rates`) at the stated rate."""
+    return oracle_rates(known, unseen, Z_fresh, unseen_mask, rate=DEFAULT_RATE, seed=child_seed(seed, "oracle"),
+                        population=population_truths(POPULATION_PLAYERS, child_seed(seed, "population oracle")))
+
+
+def population_oracles(seed: int, players=(4, 7), n_unseen: int = 2) -> dict:
+    """The oracles' separability of the population of ``seed`` alone: no stroke is drawn or fitted
+    (the oracles' powers are those :func:`evaluate_population` reports for the same seed).
+
+    Parameters
+    ----------
+    seed : int
+    players : (int, int)
+    n_unseen : int
+
+    Returns
+    -------
+    dict
+        ``seed``, ``n_known_players`` and ``oracle`` (``density``, ``lr``, ``population``: each with
+        ``power`` and ``threshold``).
+    """
+    known, unseen = population_players(seed, players, n_unseen)
+    empty = np.zeros((0, len(FREE_PHASES)))
+    oracle = _oracles([player_truth(pp) for pp in known], [player_truth(pp) for pp in unseen], empty,
+                      np.zeros(0, dtype=bool), seed)
+    return {"seed": int(seed), "n_known_players": len(known), "oracle": oracle}
+
+
+def run_separability(n_populations: int, *, seed: int = 0, players=(4, 7), n_unseen: int = 2,
+                     execution: Execution | Mapping[str, Any] | None = None) -> dict:
+    """:func:`population_oracles` on the populations :func:`run_populations` draws for the same
+    ``seed``: how many of them any rule could meet the unknown-player goal on (seconds a population).
+
+    Parameters
+    ----------
+    n_populations : int
+    seed : int
+    players : (int, int)
+    n_unseen : int
+    execution : swarmfit.execution.Execution, mapping or None
+        Default :data:`puttstat.trials.FIT_EXECUTION`.
+
+    Returns
+    -------
+    dict
+        ``settings``, ``summary`` (per oracle: the spread of its power and the share of populations
+        where it reaches :data:`FLAGGED_GOAL`) and ``populations``.
+    """
+    if isinstance(n_populations, bool) or not isinstance(n_populations, int) or n_populations < 1:
+        raise UserInputError(f"n_populations: expected a positive integer, got {n_populations!r}")
+    units = [Unit(f"population{i:03d}", (s, tuple(players), n_unseen))
+             for i, s in enumerate(child_seeds(seed, "populations", n_populations))]
+    execution = as_execution(execution) if execution is not None else FIT_EXECUTION
+    evs = run_units(population_oracles, units, execution=execution, chunk_size=1)
+    summary = {name: {"power": _spread(e["oracle"][name]["power"] for e in evs),
+                      "separable_share": float(np.mean([e["oracle"][name]["power"] >= FLAGGED_GOAL for e in evs]))}
+               for name in evs[0]["oracle"]}
+    return {"settings": {"n_populations": n_populations, "seed": int(seed), "players": list(players),
+                         "n_unseen": n_unseen, "flagged_goal": FLAGGED_GOAL, "false_flag_rate": DEFAULT_RATE},
+            "summary": summary, "populations": evs}
 
 
 def _fresh_models(model, X, yi, Xk, Sk, ytk, ev: dict, seed: int) -> dict:
@@ -439,6 +526,8 @@ def population_summary(evaluations: Sequence[dict]) -> dict:
             "mahalanobis_flagged_rate": _spread(e["rules"]["mahalanobis"]["flagged_rate"] for e in evaluations),
             "oracle_density_power": _spread(e["oracle"]["density"]["power"] for e in evaluations),
             "oracle_lr_power": _spread(e["oracle"]["lr"]["power"] for e in evaluations),
+            "oracle_population_power": _spread(e["oracle"]["population"]["power"] for e in evaluations
+                                               if "population" in e["oracle"]),
             "oracle_density_false_flag_rate": _spread(e["oracle"]["density"]["false_flag_rate"] for e in evaluations),
             "goal_share": share, "chosen_models": chosen, "chosen_rules": rules}
 

@@ -127,3 +127,22 @@ def test_population_harness_prints_the_distributions_and_goal_shares(tiny_popula
     assert printed.startswith("2 populations (seed 4") and "ours - best baseline, log loss" in printed
     share = res["summary"]["goal_share"]["unseen"]
     assert f"false flags in {100 * share:.0f}%" in printed
+
+
+@pytest.mark.slow
+def test_oracles_only_draws_the_harness_populations(tiny_populations, cli_run, tmp_path):
+    out = tmp_path / "separability.json"
+    code, printed, err = cli_run(main, ["--populations", "2", "--seed", "4", "--players", "2", "3", "--oracles-only",
+                                        "--workers", "1", "-o", out])
+    assert code == 0, err
+    alone = json.loads(out.read_text())["populations"]
+    for a, full in zip(alone, tiny_populations[1]["populations"]):
+        assert a["n_known_players"] == full["n_known_players"]
+        for name in ("density", "lr", "population"):
+            assert a["oracle"][name]["power"] == pytest.approx(full["oracle"][name]["power"], abs=1e-12)
+    assert "unseen flagged, population oracle" in printed and "population oracle in" in printed
+
+
+def test_oracles_only_needs_populations(cli_run):
+    code, _, err = cli_run(main, ["--oracles-only"])
+    assert code == 2 and "--oracles-only" in err and len(err.strip().splitlines()) == 1

@@ -38,3 +38,38 @@ def test_a_drawn_players_truth_matches_its_strokes_phases():
     target = np.array([[pp.player.target[k] for k in ("backswing_frames", "neg_amplitude", "downswing_frames",
                                                       "follow_through_frames", "pos_amplitude")] + [1.0]])
     assert np.allclose(log_features(target)[0], mean)
+
+
+def test_the_population_oracle_is_the_lr_oracle_when_the_population_is_the_unseen_player():
+    known, unseen = [_gauss(0.0)], [_gauss(0.3)]
+    r = oracle_rates(known, unseen, np.zeros((0, 5)), np.zeros(0, dtype=bool), seed=3, n_draws=4000,
+                     population=unseen)
+    assert r["population"]["power"] == r["lr"]["power"] and r["population"]["threshold"] == r["lr"]["threshold"]
+
+
+def test_population_players_lie_inside_table2s_log_ranges_with_the_drawn_variation():
+    from puttstat.synth.oracle import TRUTH_FEATURES, population_truths
+    from puttstat.synth.populations import VARIATION_RANGE, table2_ranges
+
+    truths = population_truths(500, seed=5)
+    means = np.array([m for m, _ in truths])
+    logs = np.log(np.abs(np.array([table2_ranges()[k] for k in TRUTH_FEATURES])))
+    assert np.all(means >= logs.min(axis=1) - 1e-12) and np.all(means <= logs.max(axis=1) + 1e-12)
+    sd = np.array([np.sqrt(np.diag(c)) for _, c in truths])
+    assert np.allclose(sd, sd[:, :1]) and VARIATION_RANGE[0] <= sd.min() and sd.max() <= VARIATION_RANGE[1]
+    # each phase uniform on the raw scale: the mean of a drawn phase is the middle of its range (4 se)
+    raw = np.exp(means)
+    mid = np.abs(np.array([table2_ranges()[k] for k in TRUTH_FEATURES])).mean(axis=1)
+    se = np.abs(np.diff(np.array([table2_ranges()[k] for k in TRUTH_FEATURES]), axis=1)[:, 0]) / np.sqrt(12 * 500)
+    assert np.all(np.abs(raw.mean(axis=0) - mid) < 4 * se)
+
+
+def test_the_vectorised_mixture_equals_one_gaussian_at_a_time():
+    from scipy.stats import multivariate_normal
+
+    from puttstat.synth.oracle import _log_mixture, population_truths
+
+    truths = population_truths(7, seed=6)
+    Z = np.random.default_rng(0).normal(4.0, 0.5, (2500, 5))
+    ref = np.logaddexp.reduce(np.column_stack([multivariate_normal(m, c).logpdf(Z) for m, c in truths]), axis=1)
+    assert np.allclose(_log_mixture(Z, truths), ref - np.log(7), rtol=0, atol=1e-9)
