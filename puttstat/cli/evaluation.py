@@ -172,6 +172,9 @@ def _populations(args: argparse.Namespace) -> int:
           f"populations; accuracy >= best baseline's - 1 se in {100 * g['accuracy']:.0f}%; >= "
           f"{100 * cfg['flagged_goal']:.0f}% of unseen strokes flagged at <= {100 * cfg['false_flag_rate']:g}% "
           f"false flags in {100 * g['unseen']:.0f}%")
+    print(f"the log-loss goal against the baseline evaluation.json calls best (the best cross-validated one): on "
+          f"fresh strokes in {100 * g['log_loss_vs_cv_pick']:.0f}% of populations; in the study's own "
+          f"cross-validation (evaluation.json) in {100 * g['log_loss_in_cv']:.0f}%")
     b = s["chosen_is_baseline"]
     print(f"causes: a baseline chosen in {b['n']} populations"
           + (f" (ours - best baseline there: mean {b['log_loss_vs_best_baseline']['mean']:+.4f})" if b["n"] else "")

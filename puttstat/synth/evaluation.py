@@ -388,6 +388,10 @@ def evaluate_population(data: dict, *, n_splits: int = 5) -> dict:
             "best_baseline_optimism": float(fresh[cv_best]["log_loss"] - fresh[best]["log_loss"]),
             "rules": rules, "unseen": mine, "lopo": block["leave_one_player_out"]["overall"], "oracle": oracle,
             "goals": {"log_loss": bool(diff <= LOG_LOSS_TIE),
+                      "log_loss_vs_cv_pick": bool(fresh["ours"]["log_loss"] - fresh[cv_best]["log_loss"]
+                                                  <= LOG_LOSS_TIE),
+                      "log_loss_in_cv": bool(ev["models"][ev["chosen"]]["log_loss"]
+                                             - ev["models"][cv_best]["log_loss"] <= LOG_LOSS_TIE),
                       "accuracy": bool(fresh["ours"]["accuracy"] >= acc - acc_se),
                       "unseen": bool(mine["flagged_rate"] >= FLAGGED_GOAL and mine["false_flag_rate"] <= DEFAULT_RATE),
                       "unseen_flagged": bool(mine["flagged_rate"] >= FLAGGED_GOAL),

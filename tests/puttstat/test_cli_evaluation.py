@@ -118,6 +118,10 @@ def test_population_harness_compares_ours_with_the_best_fresh_baseline(tiny_popu
         assert p["best_baseline"] == best and p["chosen"] in p["cv_log_loss"]
         assert p["log_loss_vs_best_baseline"] == pytest.approx(fresh["ours"]["log_loss"] - fresh[best]["log_loss"])
         assert p["goals"]["log_loss"] == (p["log_loss_vs_best_baseline"] <= 0.005)
+        cv, pick = p["cv_log_loss"], p["cv_best_baseline"]
+        assert pick == min(("qda", "lda", "gaussian_nb", "logistic"), key=lambda n: cv[n])
+        assert p["goals"]["log_loss_in_cv"] == (cv[p["chosen"]] - cv[pick] <= 0.005)
+        assert p["goals"]["log_loss_vs_cv_pick"] == (p["log_loss_vs_cv_best_baseline"] <= 0.005)
         assert p["unseen"] == p["rules"][p["chosen_rule"]]
 
 
@@ -127,6 +131,7 @@ def test_population_harness_prints_the_distributions_and_goal_shares(tiny_popula
     assert printed.startswith("2 populations (seed 4") and "ours - best baseline, log loss" in printed
     share = res["summary"]["goal_share"]["unseen"]
     assert f"false flags in {100 * share:.0f}%" in printed
+    assert "calls best (the best cross-validated one): on fresh strokes in" in printed
 
 
 @pytest.mark.slow
