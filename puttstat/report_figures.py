@@ -33,7 +33,7 @@ from .signature import model_curve
 
 __all__ = ["curve_band", "trial_panels", "ellipse_figure", "average_figure", "corner_figure",
            "diagnostics_figure", "confusion_figure", "reliability_figure", "distribution_figure",
-           "time_to_target_figure", "BAND_PROB", "RASTER_DPI", "SMALL_MULTIPLES_DPI"]
+           "time_to_target_figure", "small_multiples", "BAND_PROB", "RASTER_DPI", "SMALL_MULTIPLES_DPI"]
 
 #: the credible level of the bands
 BAND_PROB = 0.90
@@ -110,9 +110,10 @@ def trial_panels(trials: Sequence[dict], caption: str, *, ncols: int = 3, panel_
     alt : str
     shared : bool
         Common axes (tick labels on the outer panels only, no grid) and fixed margins: small
-        multiples of many trials, drawn fast. The points, curves and bands are drawn as one
-        image inside the SVG (:data:`RASTER_DPI`, :data:`SMALL_MULTIPLES_DPI` when shared); axes, ticks
-        and titles stay vector.
+        multiples of many trials, drawn fast (one canvas for all panels instead of a matplotlib
+        axes each, see :func:`small_multiples`). The points, curves and bands are drawn as one
+        image inside the SVG (:data:`RASTER_DPI`, :data:`SMALL_MULTIPLES_DPI` when shared);
+        axes, ticks and titles stay vector.
 
     Returns
     -------
@@ -121,55 +122,169 @@ def trial_panels(trials: Sequence[dict], caption: str, *, ncols: int = 3, panel_
     nrows, ncols = _grid_shape(len(trials), ncols)
     height = min(8.6, panel_height * nrows + 0.3)
     if shared:
-        fig, axes = _fixed_grid(nrows, ncols, 6.4, height, hspace=0.45)
-    else:
-        fig, axes = figure(nrows, ncols, height=height, squeeze=False)
+        fig = small_multiples([_panel_data(tr) for tr in trials], ncols, height, marker_size)
+        return Figure.from_matplotlib(fig, caption, alt=alt, dpi=SMALL_MULTIPLES_DPI, tight=False)
+    fig, axes = figure(nrows, ncols, height=height, squeeze=False)
     for ax, tr in zip(axes.flat, trials):
-        frames = np.asarray(tr["frames"], dtype=float)
-        t = np.linspace(0.0, float(frames.max()), 240)
-        curve, lo, hi = curve_band(tr["params"], tr.get("draws"), t)
-        if lo is not None:
-            ax.fill_between(t, lo, hi, color=PALETTE[1], alpha=0.45, lw=0, label="90% band", rasterized=True)
-        ax.plot(frames, tr["x_cm"], ".", color=PALETTE[0], ms=marker_size, label="points", rasterized=True)
-        ax.plot(t, curve, color=PALETTE[3], lw=1.0, label="fit", rasterized=True)
-        ax.set_title(tr["label"], fontsize=7 if nrows > 2 else 9, pad=2)
+        d = _panel_data(tr)
+        if d["lo"] is not None:
+            ax.fill_between(d["t"], d["lo"], d["hi"], color=PALETTE[1], alpha=0.45, lw=0, label="90% band",
+                            rasterized=True)
+        ax.plot(d["frames"], d["x"], ".", color=PALETTE[0], ms=marker_size, label="points", rasterized=True)
+        ax.plot(d["t"], d["curve"], color=PALETTE[3], lw=1.0, label="fit", rasterized=True)
+        ax.set_title(d["label"], fontsize=7 if nrows > 2 else 9, pad=2)
         ax.tick_params(labelsize=6 if nrows > 2 else 8)
-
     for ax in list(axes.flat)[len(trials):]:
         ax.set_visible(False)
-    if shared:
-        _common_axes(axes, len(trials))
-        for ax in axes.flat:
-            ax.grid(False)  # small multiples: the shared ticks are enough
     axes[0, 0].set_ylabel("x (cm)")
     axes[-1, 0].set_xlabel("frame")
     if nrows <= 2:
         axes[0, 0].legend(fontsize=7, loc="best")
-    return Figure.from_matplotlib(fig, caption, alt=alt, dpi=SMALL_MULTIPLES_DPI if shared else RASTER_DPI,
-                                  tight=not shared)
+    return Figure.from_matplotlib(fig, caption, alt=alt, dpi=RASTER_DPI)
 
 
-def _common_axes(axes, n: int) -> None:
-    """The same limits and a few fixed ticks on every panel, tick labels on the outer ones
-    (what shared axes do, without their per-draw cost over 30 siblings)."""
-    from matplotlib.ticker import FixedLocator, MaxNLocator
+def _panel_data(tr: dict) -> dict:
+    """A trial's points, and its curve and band on 240 frames, with its label."""
+    frames = np.asarray(tr["frames"], dtype=float)
+    t = np.linspace(0.0, float(frames.max()), 240)
+    curve, lo, hi = curve_band(tr["params"], tr.get("draws"), t)
+    return {"label": str(tr["label"]), "frames": frames, "x": np.asarray(tr["x_cm"], dtype=float), "t": t,
+            "curve": curve, "lo": lo, "hi": hi}
 
-    used = list(axes.flat)[:n]
-    x0 = min(ax.get_xlim()[0] for ax in used)
-    x1 = max(ax.get_xlim()[1] for ax in used)
-    y0 = min(ax.get_ylim()[0] for ax in used)
-    y1 = max(ax.get_ylim()[1] for ax in used)
-    xt = [v for v in MaxNLocator(4).tick_values(x0, x1) if x0 <= v <= x1]
-    yt = [v for v in MaxNLocator(4).tick_values(y0, y1) if y0 <= v <= y1]
-    nrows, ncols = axes.shape
-    for k, ax in enumerate(used):
-        r, c = divmod(k, ncols)
-        ax.set_xlim(x0, x1)
-        ax.set_ylim(y0, y1)
-        ax.xaxis.set_major_locator(FixedLocator(xt))  # ticks made once, at the draw (set_xticks makes
-        ax.yaxis.set_major_locator(FixedLocator(yt))  # them now, and tick_params then updates each)
-        bottom = r == nrows - 1 or k + ncols >= n
-        ax.tick_params(labelbottom=bottom, labelleft=c == 0)
+
+def _limits(lows, highs, margin: float = 0.05) -> tuple[float, float]:
+    """The union of each panel's data range widened by ``margin`` of it (matplotlib's autoscale
+    of each panel, then the common limits over them)."""
+    lows, highs = np.asarray(lows, dtype=float), np.asarray(highs, dtype=float)
+    pad = margin * (highs - lows)
+    lo, hi = float(np.min(lows - pad)), float(np.max(highs + pad))
+    return (lo - 0.5, hi + 0.5) if hi <= lo else (lo, hi)
+
+
+def _ticks(lo: float, hi: float) -> tuple[list[float], list[str]]:
+    """About four ticks inside ``[lo, hi]`` and their labels as the house style writes them
+    (matplotlib's formatter, no offset)."""
+    from matplotlib.ticker import MaxNLocator, ScalarFormatter
+
+    ticks = [float(v) for v in MaxNLocator(4).tick_values(lo, hi) if lo <= v <= hi]
+    fmt = ScalarFormatter(useOffset=False)
+    fmt.create_dummy_axis()
+    fmt.axis.set_view_interval(lo, hi)
+    fmt.set_locs(ticks)
+    return ticks, [fmt(v) for v in ticks]
+
+
+def _width_pt(fig, texts: Sequence[str], size: float) -> float:
+    """The widest of ``texts`` at font ``size``, in points."""
+    renderer = fig.canvas.get_renderer()
+    probe = fig.text(0, 0, "", fontsize=size)
+    widths = [0.0]
+    for s in texts:
+        probe.set_text(s)
+        widths.append(probe.get_window_extent(renderer).width * 72 / fig.dpi)
+    probe.remove()
+    return max(widths)
+
+
+def _cells(fig, n: int, ncols: int, margins: tuple[float, float, float, float]):
+    """Figure fractions (left, right, bottom, top) of each of ``n`` cells of a grid with these
+    margins (left, right, bottom, top) and the house gaps."""
+    from matplotlib.gridspec import GridSpec
+
+    nrows = math.ceil(n / ncols)
+    left, right, bottom, top = margins
+    gs = GridSpec(nrows, ncols, figure=fig, left=left, right=right, bottom=bottom, top=top, wspace=0.1,
+                  hspace=0.45)
+    bottoms, tops, lefts, rights = gs.get_grid_positions(fig)
+    return [(lefts[k % ncols], rights[k % ncols], bottoms[k // ncols], tops[k // ncols]) for k in range(n)]
+
+
+def small_multiples(panels: Sequence[dict], ncols: int, height: float, marker_size: float = 1.2,
+                    width: float = 6.4):
+    """Panels of trials with common axes, drawn on one canvas.
+
+    One axes over the whole figure holds every panel's data mapped into its cell of a fixed
+    grid; the spines and tick marks are two line collections, the tick labels (outer panels
+    only) and the titles are text. It looks as a grid of matplotlib axes with common limits
+    does, at a fraction of the cost of one axes and its ticks per panel, and its margins are
+    measured from the labels, so none is cropped.
+
+    Parameters
+    ----------
+    panels : sequence of dict
+        ``label``, ``frames``, ``x`` (points), ``t``, ``curve`` and ``lo``, ``hi`` (the band, or None).
+    ncols : int
+    height, width : float
+        Inches.
+    marker_size : float
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> t = np.arange(50.0)
+    >>> fig = small_multiples([{"label": "a", "frames": t, "x": np.sin(t / 9), "t": t, "curve": np.sin(t / 9),
+    ...                         "lo": None, "hi": None}] * 4, 2, 3.0)
+    >>> len(fig.axes), sum(t.get_text() == "a" for t in fig.axes[0].texts)  # one canvas, four titles
+    (1, 4)
+    """
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection
+    from matplotlib.transforms import ScaledTranslation
+
+    n = len(panels)
+    x0, x1 = _limits([0.0] * n, [max(np.nanmax(p["frames"]), p["t"][-1]) for p in panels])
+    ys = [np.concatenate([p["x"], p["curve"]] + ([p["lo"], p["hi"]] if p["lo"] is not None else []))
+          for p in panels]
+    y0, y1 = _limits([np.nanmin(y) for y in ys], [np.nanmax(y) for y in ys])
+    xt, xlab = _ticks(x0, x1)
+    yt, ylab = _ticks(y0, y1)
+    fig = plt.figure(figsize=(width, height))
+    label_pt = 7 + _width_pt(fig, ylab, 6) + 4  # tick, pad, the widest y tick label, the label's pad
+    half_last = _width_pt(fig, xlab[-1:], 6) / 2 if xt and xt[-1] >= x1 - 0.01 * (x1 - x0) else 0
+    cells = _cells(fig, n, ncols, ((label_pt + 11) / 72 / width, 1 - (half_last + 3) / 72 / width,
+                                   (18 + 11) / 72 / height, 1 - 11 / 72 / height))
+    canvas = fig.add_axes((0, 0, 1, 1), label="small multiples")
+    canvas.set_axis_off()
+    canvas.set_xlim(0, 1)
+    canvas.set_ylim(0, 1)
+
+    def shifted(dx_pt: float, dy_pt: float):
+        return fig.transFigure + ScaledTranslation(dx_pt / 72, dy_pt / 72, fig.dpi_scale_trans)
+
+    spines, marks = [], []
+    tx, ty = 3.5 / 72 / width, 3.5 / 72 / height  # tick length in figure fractions
+    for k, (p, (L, R, B, T)) in enumerate(zip(panels, cells)):
+        def fx(v, L=L, R=R):
+            return L + (np.asarray(v, dtype=float) - x0) / (x1 - x0) * (R - L)
+
+        def fy(v, B=B, T=T):
+            return B + (np.asarray(v, dtype=float) - y0) / (y1 - y0) * (T - B)
+
+        if p["lo"] is not None:
+            canvas.fill_between(fx(p["t"]), fy(p["lo"]), fy(p["hi"]), color=PALETTE[1], alpha=0.45, lw=0,
+                                rasterized=True)
+        canvas.plot(fx(p["frames"]), fy(p["x"]), ".", color=PALETTE[0], ms=marker_size, rasterized=True)
+        canvas.plot(fx(p["t"]), fy(p["curve"]), color=PALETTE[3], lw=1.0, rasterized=True)
+        spines += [[(L, B), (R, B)], [(L, B), (L, T)]]
+        marks += [[(x, B), (x, B - ty)] for x in fx(xt)] + [[(L, y), (L - tx, y)] for y in fy(yt)]
+        canvas.text((L + R) / 2, T, p["label"], fontsize=7, ha="center", va="baseline", transform=shifted(0, 2))
+        if k + ncols >= n:  # nothing below: the x tick labels
+            for x, s in zip(fx(xt), xlab):
+                canvas.text(x, B, s, fontsize=6, ha="center", va="top", transform=shifted(0, -7))
+        if k % ncols == 0:
+            for y, s in zip(fy(yt), ylab):
+                canvas.text(L, y, s, fontsize=6, ha="right", va="center_baseline", transform=shifted(-7, 0))
+    canvas.add_collection(LineCollection(spines, colors="black", linewidths=0.8, capstyle="projecting",
+                                         transform=fig.transFigure))
+    canvas.add_collection(LineCollection(marks, colors="black", linewidths=0.8, transform=fig.transFigure))
+    L, R, B, T = cells[0]
+    canvas.text(L, (B + T) / 2, "x (cm)", rotation=90, ha="right", va="center", transform=shifted(-label_pt, 0))
+    L, R, B, T = cells[(len(cells) - 1) // ncols * ncols]
+    canvas.text((L + R) / 2, B, "frame", ha="center", va="top", transform=shifted(0, -(7 + 7 + 4)))
+    return fig
 
 
 def ellipse_figure(k: int, panels: Sequence[dict], players: Sequence[str], caption: str) -> Figure:

@@ -192,7 +192,7 @@ def _flatten_rasterized(fig, dpi: float) -> None:
     from matplotlib.backends.backend_agg import RendererAgg
 
     if fig.get_layout_engine() is not None:  # lay out with every label in place, then keep it
-        fig.canvas.draw()
+        fig.draw_without_rendering()  # the layout pass of a draw, nothing rendered
         fig.set_layout_engine("none")
     old = fig.dpi
     fig.dpi = dpi  # the artists' display transforms follow the figure's dpi

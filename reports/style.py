@@ -45,6 +45,9 @@ RC: dict[str, Any] = {
     # tick labels say the values themselves: no "1e-8+1.8458882" offset over an axis (issue 23)
     "axes.formatter.useoffset": False,
     "axes.formatter.limits": (-9, 9),   # nor a "1e6" multiplier: plain numbers up to 1e9
+    # titles at the top of their axes: with no top ticks and no offset text (above) the automatic
+    # placement never moves them, and it measures every tick label of the y axis at each draw
+    "axes.titley": 1.0,
 }
 
 
