@@ -58,14 +58,14 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-import swarmfit
 from swarmfit.errors import Interrupted, UserInputError
 from swarmfit.execution import Execution, execution_from_legacy
 from swarmfit.io import check_writable, json_document, write_json_atomic
 from swarmfit.optimisers import resolve
 from swarmfit.outputs import record_entries
-from swarmfit.runner import Checkpoint, dask_client
-from swarmfit.study import combine
+from swarmfit.runner import Checkpoint, Unit, dask_client, run_units
+from swarmfit.study import combine, plan_repeat
+from swarmfit.study_payload import run_task
 
 from . import model
 from .fit import DEFAULT_FALLBACK_EVALS, cloud_arrays, prepare_cloud
@@ -380,8 +380,7 @@ def compare_optimisers(clouds: Sequence, methods: Sequence[str] | str | None = N
         run = dict(labels=labels, options=options, problems=problems, runs=runs, seed=int(seed),
                    max_time=max_time, execution=where)
         try:
-            studies = {name: _run_studies(**run, max_evals=me, target=t, checkpoint=checkpoints[name], protocol=name)
-                       for name, (me, t) in limits.items()}
+            studies = _run_studies(**run, limits=limits, checkpoints=checkpoints)
         except Interrupted:
             raise _interrupted(checkpoints, len(limits) * len(labels) * len(problems) * runs, save) from None
     paper, fair_study = studies.get("paper"), studies.get("fair")
@@ -437,26 +436,82 @@ def _check_arguments(runs, target, max_time) -> None:
         raise UserInputError(f"max_time: expected a positive number of seconds, got {max_time!r}")
 
 
-def _run_studies(labels, options, problems, runs, *, seed, max_evals, max_time, target,
-                 execution: Execution, checkpoint=None, protocol=""):
-    """One :func:`swarmfit.repeat` per method (each its own budget), joined by ``combine``.
+#: rough seconds of one run at :data:`FAIR_MAX_EVALS` evaluations (the demo's strokes, one core):
+#: only the order in which the runs are handed out depends on it (longest first), not their results
+EXPECTED_SECONDS = {"gradient": 10.0, "lsq-multistart": 1.3, "nelder-mead": 1.3, "pso": 0.4, "dpso": 0.2,
+                    "pattern": 0.2, "varpro": 0.05}
+#: the share of that a run stopped at the paper's target takes
+_TARGET_SHARE = 0.2
 
-    Every study has the same problems and seed, so the runs share common random numbers.
-    Without any limit, methods other than varpro get :data:`FAIR_MAX_EVALS` evaluations.
+
+def _budget(label, method, max_evals, max_time, target):
+    """A method's evaluation budget: ``max_evals`` (its entry when a dict, else
+    :data:`FAIR_MAX_EVALS`); without any limit, methods other than varpro get FAIR_MAX_EVALS."""
+    me = max_evals.get(label, FAIR_MAX_EVALS) if isinstance(max_evals, dict) else max_evals
+    if me is None and max_time is None and target is None and method != "varpro":
+        me = FAIR_MAX_EVALS
+    return me
+
+
+def _expected(label, budget, target) -> float:
+    """The expected length of one run, for scheduling (:data:`EXPECTED_SECONDS`)."""
+    share = (budget or FAIR_MAX_EVALS) / FAIR_MAX_EVALS * (_TARGET_SHARE if target is not None else 1.0)
+    return EXPECTED_SECONDS.get(label, 1.0) * share
+
+
+class _Routed:
+    """The checkpoint of one :func:`~swarmfit.runner.run_units` over several protocols: each
+    unit key is saved under its own key in its protocol's :class:`~swarmfit.runner.Checkpoint`."""
+
+    def __init__(self, where: dict, folder):
+        self.where, self.folder = where, folder
+
+    def done(self, key: str) -> bool:
+        ck, inner = self.where[key]
+        return ck is not None and ck.done(inner)
+
+    def load(self, key: str):
+        ck, inner = self.where[key]
+        return ck.load(inner)
+
+    def save(self, key: str, result) -> None:
+        ck, inner = self.where[key]
+        if ck is not None:
+            ck.save(inner, result)
+
+
+def _run_studies(labels, options, problems, runs, *, seed, limits, max_time, execution: Execution,
+                 checkpoints: dict) -> dict:
+    """Every run of every protocol and method through one :func:`~swarmfit.runner.run_units`
+    (one pool, no barrier between methods), longest expected first; per protocol, one
+    :func:`swarmfit.study.plan_repeat` per method (each its own budget) joined by ``combine``.
+
+    Every plan has the same problems and seed, so the runs share common random numbers and
+    each run has the seed, hence the result, it has in a :func:`swarmfit.repeat` of its own.
     """
     if execution.executor == "processes":  # built in each worker: the stroke objectives are closures
         problems = [_as_spec(p) for p in problems]
-    studies = []
-    for label, method in labels.items():
-        me = max_evals.get(label, FAIR_MAX_EVALS) if isinstance(max_evals, dict) else max_evals
-        if me is None and max_time is None and target is None and method != "varpro":
-            me = FAIR_MAX_EVALS
-        studies.append(swarmfit.repeat({label: method}, problems, runs=runs, seed=seed,
-                                       max_evals=me, max_time=max_time, target=target,
-                                       options={label: options[label]}, execution=execution,
-                                       keep_traces=True, checkpoint=checkpoint,
-                                       desc=f"{protocol} {label}".strip()))
-    return combine(studies)
+    plans, units, where, cost = {}, [], {}, []
+    for name, (max_evals, target) in limits.items():
+        for label, method in labels.items():
+            me = _budget(label, method, max_evals, max_time, target)
+            plan = plans[name, label] = plan_repeat(
+                {label: method}, problems, runs=runs, seed=seed, max_evals=me, max_time=max_time, target=target,
+                options={label: options[label]}, keep_traces=True, picklable=execution.executor == "processes")
+            for u in plan.units:
+                units.append(Unit(f"{name}@{u.key}", u.args))
+                where[units[-1].key] = (checkpoints[name], u.key)
+                cost.append(_expected(label, me, target))
+    order = sorted(range(len(units)), key=lambda i: -cost[i])   # stable: ties keep the plans' order
+    routed = None if all(c is None for c in checkpoints.values()) else _Routed(where, RUNS_DIR)
+    done = run_units(run_task, [units[i] for i in order], execution=execution, checkpoint=routed,
+                     desc="optimiser runs")
+    results = dict(zip((units[i].key for i in order), done))
+    out = {}
+    for name in limits:
+        out[name] = combine([plans[name, label].assemble([results[f"{name}@{u.key}"] for u in plans[name, label].units],
+                                                         execution.executor) for label in labels])
+    return out
 
 
 def _as_spec(problem):

@@ -7,7 +7,8 @@ It imports nothing of puttstat, microcal or reports.
 ``scipy:*``, ``varpro``, ``random``) on a :class:`Problem` (:mod:`swarmfit.problem`; a plain
 vectorised function and bounds are wrapped by :func:`as_problem`) through the one
 :class:`~swarmfit.evaluation.Evaluator`, and returns a :class:`Result` (:mod:`swarmfit.result`). ``repeat``
-(:mod:`swarmfit.study`, its payload and one run in :mod:`swarmfit.study_payload`, long work and the executors in
+(:mod:`swarmfit.study`, its payload and one run in :mod:`swarmfit.study_payload`, its CSV tables in
+:mod:`~swarmfit.study_csv`, long work and the executors in
 :mod:`swarmfit.runner` with its resumable :mod:`~swarmfit.checkpoint` folders and
 :mod:`~swarmfit.signals`, SIGTERM and SIGHUP as Ctrl-C) runs methods x problems x seeds into pandas tables;
 :class:`Execution` (:mod:`~swarmfit.execution`) holds where and how every such function runs its units.

@@ -53,11 +53,11 @@ from .optimisers import resolve
 from .problem import Problem
 from .rng import make_rng, spawn_seeds
 from .runner import Checkpoint, Unit, blas_one_thread, run_units, safe_key
+from .study_csv import table_for_csv, table_from_csv, x_column  # noqa: F401 (re-exported)
 from .study_payload import Payload, check_picklable, run_task
 
-__all__ = ["repeat", "combine", "normalise_methods", "StudyResult", "ProblemSpec", "table_for_csv", "table_from_csv",
-           "x_column", "TABLE_COLUMNS",
-           "TRACE_COLUMNS", "blas_one_thread"]
+__all__ = ["repeat", "plan_repeat", "RepeatPlan", "combine", "normalise_methods", "StudyResult", "ProblemSpec",
+           "table_for_csv", "table_from_csv", "x_column", "TABLE_COLUMNS", "TRACE_COLUMNS", "blas_one_thread"]
 
 #: Columns of :attr:`StudyResult.table`, in order.
 TABLE_COLUMNS = ["method", "problem", "run", "seed", "fun", "nfev", "nit", "time_s",
@@ -510,95 +510,6 @@ def combine(studies: Sequence[StudyResult]) -> StudyResult:
                        param_names={k: v for s in studies for k, v in s.param_names.items()})
 
 
-def x_column(name: str) -> str:
-    """The CSV column of a parameter: ``x_<name>`` (``x_0`` for the default name ``x0``).
-
-    Parameters
-    ----------
-    name : str
-        A parameter name (:attr:`swarmfit.Problem.names`).
-
-    Returns
-    -------
-    str
-
-    Examples
-    --------
-    >>> x_column("x3"), x_column("a1")
-    ('x_3', 'x_a1')
-    """
-    return f"x_{name[1:]}" if name[:1] == "x" and name[1:].isdigit() else f"x_{name}"
-
-
-def table_for_csv(table: pd.DataFrame, param_names: Mapping[str, Sequence[str]] | None = None) -> pd.DataFrame:
-    """A copy of a study table for a CSV file: ``x`` split into one column per parameter.
-
-    The columns are ``x_<name>`` (:func:`x_column`) in the order of the parameters, the union
-    over the problems; a problem without a parameter leaves its cell empty.
-
-    Parameters
-    ----------
-    table : pd.DataFrame
-        :attr:`StudyResult.table`.
-    param_names : Mapping[str, sequence of str], optional
-        Problem -> parameter names (:attr:`StudyResult.param_names`); default ``x0, x1, ...``.
-
-    Returns
-    -------
-    pd.DataFrame
-
-    Examples
-    --------
-    >>> t = pd.DataFrame({"problem": ["p", "q"], "fun": [0.0, 1.0], "x": [[1.0, 2.0], [3.0]]})
-    >>> table_for_csv(t, {"p": ["a", "b"], "q": ["a"]}).to_dict("list")
-    {'problem': ['p', 'q'], 'fun': [0.0, 1.0], 'x_a': [1.0, 3.0], 'x_b': [2.0, nan]}
-    """
-    names = dict(param_names or {})
-    per_row = [list(names.get(p) or [f"x{i}" for i in range(len(x))]) for p, x in zip(table["problem"], table["x"])]
-    columns = list(dict.fromkeys(x_column(n) for row in per_row for n in row))
-    cells = {c: np.full(len(table), np.nan) for c in columns}
-    for k, (row, x) in enumerate(zip(per_row, table["x"])):
-        for n, v in zip(row, x):
-            cells[x_column(n)][k] = float(v)
-    out = table.drop(columns=["x"]).reset_index(drop=True)
-    return pd.concat([out, pd.DataFrame(cells)], axis=1)
-
-
-def table_from_csv(frame: pd.DataFrame) -> pd.DataFrame:
-    """A study table read back from a CSV file: the ``x_<name>`` columns (or, in files written
-    before them, the JSON text of ``x``) as the list ``x``.
-
-    Parameters
-    ----------
-    frame : pd.DataFrame
-        ``pd.read_csv`` of a ``runs.csv`` (:func:`table_for_csv`).
-
-    Returns
-    -------
-    pd.DataFrame
-        The columns other than ``x_*``, and ``x`` (a list of floats per row, empty cells dropped).
-
-    Examples
-    --------
-    >>> t = pd.DataFrame({"fun": [0.0], "x": [[1.0, 2.0]], "problem": ["p"]})
-    >>> table_from_csv(table_for_csv(t))["x"].tolist()
-    [[1.0, 2.0]]
-    >>> table_from_csv(pd.DataFrame({"fun": [0.0], "x": ["[1.0, 2.0]"]}))["x"].tolist()
-    [[1.0, 2.0]]
-    """
-    import json
-
-    out = frame.copy()
-    if "x" in out:                                       # a file written before the x_<name> columns
-        out["x"] = [json.loads(v) if isinstance(v, str) else v for v in out["x"]]
-        return out
-    xs = [c for c in out.columns if str(c).startswith("x_")]
-    values = out[xs].to_numpy(dtype=float)
-    out = out.drop(columns=xs)
-    out["x"] = [[float(v) for v in row if np.isfinite(v)] for row in values]
-    return out
-
-
 def _step_values(trace_nfev: np.ndarray, trace_best: np.ndarray, at: np.ndarray) -> np.ndarray:
     """Best-so-far (a right-continuous step function of evaluations) at ``at``."""
     idx = np.searchsorted(trace_nfev, at, side="right") - 1
@@ -687,6 +598,88 @@ def repeat(
     """
     execution = execution_from_legacy("swarmfit.repeat", execution, executor=executor, n_workers=n_workers,
                                       progress=progress)
+    plan = plan_repeat(methods, problems, runs, seed=seed, max_evals=max_evals, max_time=max_time, target=target,
+                       options=options, keep_traces=keep_traces, picklable=execution.executor == "processes")
+    results = run_units(run_task, plan.units, execution=execution.replace(progress=execution.progress or False),
+                        checkpoint=checkpoint, signature=signature, desc=desc)
+    return plan.assemble(results, execution.executor)
+
+
+@dataclass
+class RepeatPlan:
+    """The runs of a :func:`repeat`, not yet run (:func:`plan_repeat`).
+
+    ``units`` go to :func:`swarmfit.runner.run_units` with :func:`~swarmfit.study_payload.run_task`,
+    in any order and beside other plans' units (one pool for several studies); :meth:`assemble`
+    turns their results, in the order of ``units``, into the :class:`StudyResult` of :func:`repeat`.
+
+    Attributes
+    ----------
+    units : list of swarmfit.runner.Unit
+        One per run, keyed ``METHOD.PROBLEM.runNNNN``.
+    tasks : list of (int, int, int)
+        ``(method, problem, run)`` per unit.
+    seed : int
+    labels, names : list of str
+        Method labels and problem names.
+    runs : int
+    param_names : dict
+        Problem name -> parameter names.
+    """
+
+    units: list
+    tasks: list
+    seed: int
+    labels: list
+    names: list
+    runs: int
+    param_names: dict
+
+    def assemble(self, results: Sequence, executor: str = "serial") -> StudyResult:
+        """The study of ``results`` (one ``run_task`` result per unit, in order).
+
+        Parameters
+        ----------
+        results : sequence
+        executor : str
+            Recorded in :attr:`StudyResult.executor`.
+
+        Returns
+        -------
+        StudyResult
+        """
+        out = [(task, row, trace) for task, (row, trace) in zip(self.tasks, results)]
+        study = _assemble(out, self.seed, self.labels, self.names, self.runs, executor)
+        study.param_names = dict(self.param_names)
+        return study
+
+
+def plan_repeat(methods, problems, runs=10, *, seed=0, max_evals=None, max_time=None, target=None,
+                options=None, keep_traces: bool = True, picklable: bool = False) -> RepeatPlan:
+    """The runs :func:`repeat` would compute, as units (its parameters, same seeds and keys).
+
+    Parameters
+    ----------
+    methods, problems, runs, seed, max_evals, max_time, target, options, keep_traces
+        As for :func:`repeat`.
+    picklable : bool
+        Refuse problems that cannot be sent to worker processes.
+
+    Returns
+    -------
+    RepeatPlan
+
+    Examples
+    --------
+    >>> from swarmfit.benchmarks import sphere
+    >>> from swarmfit.runner import run_units
+    >>> plan = plan_repeat(["random"], [sphere(2)], runs=2, seed=1, max_evals=100)
+    >>> [u.key for u in plan.units]
+    ['random.sphere-2.run0000', 'random.sphere-2.run0001']
+    >>> study = plan.assemble(run_units(run_task, plan.units))
+    >>> study.table["fun"].equals(repeat(["random"], [sphere(2)], runs=2, seed=1, max_evals=100).table["fun"])
+    True
+    """
     seed_int, _ = make_rng(seed)
     method_pairs = normalise_methods(methods)
     labels = [label for label, _ in method_pairs]
@@ -708,17 +701,11 @@ def repeat(
     # not all queue at the end; the table is sorted by (method, problem, run) afterwards
     tasks = [(mi, pi, r) for r in range(runs) for pi in range(len(items)) for mi in range(len(method_pairs))
              if r < runs_of[mi]]
-
-    if execution.executor == "processes":
+    if picklable:
         check_picklable(payload)
-    units = _run_units_of(tasks, labels, names)
-    results = run_units(run_task, [Unit(k, (payload, t)) for k, t in zip(units, tasks)],
-                        execution=execution.replace(progress=execution.progress or False), checkpoint=checkpoint,
-                        signature=signature, desc=desc)
-    out = [(task, row, trace) for task, (row, trace) in zip(tasks, results)]
-    study = _assemble(out, seed_int, labels, names, runs, execution.executor)
-    study.param_names = {n: list(p.names) for n, p in zip(names, built)}
-    return study
+    units = [Unit(k, (payload, t)) for k, t in zip(_run_units_of(tasks, labels, names), tasks)]
+    return RepeatPlan(units, tasks, seed_int, labels, names, runs,
+                      {n: list(p.names) for n, p in zip(names, built)})
 
 
 def _run_units_of(tasks: list[tuple[int, int, int]], labels: list[str], names: list[str]) -> list[str]:

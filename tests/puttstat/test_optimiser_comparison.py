@@ -161,3 +161,56 @@ def test_the_old_module_name_warns_and_names_the_new_one(monkeypatch):
     with pytest.warns(DeprecationWarning, match="puttstat.optimisers is deprecated.*puttstat.optimiser_comparison"):
         old = importlib.import_module("puttstat.optimisers")
     assert old.compare_optimisers is compare_optimisers
+
+
+def _without_times(frame):
+    return frame.drop(columns=[c for c in frame.columns if "time" in c]).reset_index(drop=True)
+
+
+def test_one_pool_for_every_protocol_and_method_gives_the_serial_tables(p3_cloud, tmp_path):
+    """All runs of both protocols go through one run_units (processes, two workers) and the
+    tables equal the serial ones (seeded runs; only the times differ)."""
+    import puttstat.optimiser_comparison as oc
+    from swarmfit.execution import Execution
+
+    calls = []
+    real = oc.run_units
+
+    def counting(fn, units, **kw):
+        units = list(units)
+        calls.append([u.key for u in units])
+        return real(fn, units, **kw)
+
+    budget = {"varpro": 400, "gradient": 40, "pso": 400}   # trust-constr: milliseconds per evaluation
+    args = dict(methods=["varpro", "gradient", "pso"], runs=2, seed=3, target=0.8, max_time=None,
+                max_evals=budget, paper_max_evals=budget)
+    serial = compare_optimisers([p3_cloud], **args)
+    oc.run_units = counting
+    try:
+        pooled = compare_optimisers([p3_cloud], **args, execution=Execution(executor="processes", workers=2),
+                                    save=tmp_path / "cmp")
+    finally:
+        oc.run_units = real
+    assert len(calls) == 1 and len(calls[0]) == 2 * 3 * 2          # protocols x methods x runs, one call
+    assert calls[0][:2] == ["fair@gradient.stroke1.run0000", "fair@gradient.stroke1.run0001"]  # longest first
+    for name in ("runs", "fair_runs", "table1", "summary", "fair_summary"):
+        a, b = _without_times(getattr(serial, name)), _without_times(getattr(pooled, name))
+        assert a.equals(b), name
+    saved = sorted(p.name for p in (tmp_path / "cmp" / oc.RUNS_DIR).glob("*/units/*.pkl"))
+    assert len(saved) == 12 and "gradient.stroke1.run0000.pkl" in saved   # each protocol's own keys
+
+
+def test_a_saved_comparison_resumes_from_its_protocols_checkpoints(p3_cloud, tmp_path):
+    """A rerun loads every run from the two checkpoints (nothing is computed again)."""
+    import puttstat.optimiser_comparison as oc
+
+    args = dict(methods=["varpro", "nelder-mead"], runs=2, seed=2, target=0.8, max_time=None, max_evals=300,
+                paper_max_evals=300, save=tmp_path / "cmp")
+    first = compare_optimisers([p3_cloud], **args)
+    real = oc.run_task
+    oc.run_task = None   # a run computed again would fail
+    try:
+        again = compare_optimisers([p3_cloud], **args)
+    finally:
+        oc.run_task = real
+    assert again.runs.equals(first.runs) and again.fair_runs.equals(first.fair_runs)
