@@ -354,10 +354,11 @@ def stroke_posterior(fit, seed: int | np.random.Generator | None = None, *, n_wa
                               bounded=prior_bounds == "paper", truncation_draws=truncation_draws)
     sorted_problem = dataclasses.replace(sorted_problem, names=list(sorted_problem.names), linear=lin)
     post = sample_posterior(sorted_problem, result, x0=None if result is not None else x0s, seed=rng,
-                            mode="marginal", n_walkers=n_walkers, linear_prior=linear_prior,
+                            mode="marginal", linear_prior=linear_prior,
                             log_prior=log_prior, transform=transform,
                             derived=Derived(derived, stats=("phase_status",)),
-                            max_draws=max_draws, schedule=Schedule(max_steps=max_steps, max_time=max_time))
+                            max_draws=max_draws, schedule=Schedule(max_steps=max_steps, max_time=max_time,
+                                                                  n_walkers=n_walkers))
     post.seed = None if isinstance(seed, np.random.Generator) else seed_int  # repeatable only from an int
     summary = post.summary(prob)
     status = post.values("phase_status").astype(int)

@@ -5,17 +5,21 @@ autocorrelation time, and :func:`run_to_convergence`. The rule is described in
 """
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 import time
+import warnings
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import Any, Callable, NamedTuple
 
 import numpy as np
 
 from .errors import UserInputError
 from .moves import AdaptiveMoves, named_moves
 
-__all__ = ["Schedule", "ChainRun", "Outcome", "integrated_time", "run_to_convergence", "check_positive_int"]
+__all__ = ["Schedule", "ChainRun", "Outcome", "integrated_time", "run_to_convergence", "check_positive_int",
+           "n_walkers_keyword"]
 
 
 def check_positive_int(name: str, value: Any, minimum: int = 1) -> int:
@@ -80,6 +84,9 @@ class Schedule:
         ``mode="full"``: support of the flat-in-``log sigma`` prior, the box the walkers'
         noise coordinate moves in (default ``sigma_hat * [e^-10, e^10]``: in practice no
         constraint).
+    n_walkers : int, optional
+        The ensemble's size (default ``max(24, 4 k)`` rounded up to even, ``k`` the sampled
+        dimension; at least ``2 k``). Formerly ``sample_posterior(n_walkers=...)``.
 
     Examples
     --------
@@ -96,6 +103,7 @@ class Schedule:
     ball_scale: float = 0.5
     use_population: bool = True
     sigma_bounds: tuple[float, float] | None = None
+    n_walkers: int | None = None
 
     def checked(self) -> "Schedule":
         """The schedule validated (one-line errors naming the field), ``max_steps`` at
@@ -117,7 +125,7 @@ class Schedule:
                 raise UserInputError(f"max_time: expected a positive number of seconds, got {max_time!r}")
             max_time = float(max_time)
         return Schedule(float(self.tau_factor), min_steps, max_steps, max_time, chunk, int(self.min_stage),
-                        float(self.ball_scale), bool(self.use_population), self.sigma_bounds)
+                        float(self.ball_scale), bool(self.use_population), self.sigma_bounds, self.n_walkers)
 
     def log_sigma_bounds(self, sigma_hat: float) -> tuple[float, float]:
         """The ``log sigma`` box of ``mode="full"`` around the fitted noise ``sigma_hat``.
@@ -390,3 +398,42 @@ def _next_target(schedule: Schedule, n_done: int, burn: int, stage_start: int, t
     step = min(needed - n_done, grow)
     smallest = min(schedule.chunk, max(10, schedule.min_stage // 4))
     return min(schedule.max_steps, n_done + max(step, smallest))
+
+
+def n_walkers_keyword(func: Callable[..., Any]) -> Callable[..., Any]:
+    """``func`` taking, for one release, the old ``n_walkers=`` keyword that moved into
+    ``schedule=Schedule(n_walkers=...)``, with a :class:`DeprecationWarning` naming the new spelling.
+
+    Parameters
+    ----------
+    func : callable
+        A function with a ``schedule`` keyword (:func:`swarmfit.posterior.sample_posterior`).
+
+    Returns
+    -------
+    callable
+
+    Examples
+    --------
+    >>> import warnings
+    >>> f = n_walkers_keyword(lambda *, schedule=None: schedule.n_walkers)
+    >>> with warnings.catch_warnings():
+    ...     warnings.simplefilter("ignore")
+    ...     f(n_walkers=8)
+    8
+    """
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        if "n_walkers" in kwargs:
+            n_walkers = kwargs.pop("n_walkers")
+            schedule = kwargs.get("schedule") or Schedule()
+            if not isinstance(schedule, Schedule):
+                raise UserInputError(f"schedule: expected a swarmfit.posterior.Schedule, got {type(schedule).__name__}")
+            if n_walkers is not None and schedule.n_walkers is not None:
+                raise UserInputError("n_walkers: give schedule=Schedule(n_walkers=...) alone, not also n_walkers=")
+            warnings.warn(f"{func.__name__}: n_walkers= is deprecated; pass schedule=Schedule(n_walkers=...)",
+                          DeprecationWarning, stacklevel=2)
+            if n_walkers is not None:
+                kwargs["schedule"] = dataclasses.replace(schedule, n_walkers=n_walkers)
+        return func(*args, **kwargs)
+    return wrapper

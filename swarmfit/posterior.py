@@ -36,7 +36,15 @@ from typing import Any, Callable, Mapping, NamedTuple
 import numpy as np
 import pandas as pd
 
-from .chain import ChainRun, Outcome, Schedule, check_positive_int, integrated_time, run_to_convergence
+from .chain import (
+    ChainRun,
+    Outcome,
+    Schedule,
+    check_positive_int,
+    integrated_time,
+    n_walkers_keyword,
+    run_to_convergence,
+)
 from .densities import (
     FullTarget,
     MarginalTarget,
@@ -52,7 +60,7 @@ from .likelihood import StudentT, check_likelihood, pointwise_loglik
 from .moves import MOVE_NAMES, AdaptiveMoves, ensemble_independence_move
 from .problem import Problem
 from .result import Result
-from .rng import RandomSource, integer_repeats, make_rng
+from .rng import RandomSource, integer_repeats, make_rng, seed_or_rng
 from .walkers import initial_ensemble, laplace_cov, numeric_jacobian, population_points, walkers_independent
 
 __all__ = ["Posterior", "Derived", "sample_posterior", "Schedule", "AdaptiveMoves", "initial_ensemble",
@@ -345,14 +353,15 @@ class Derived:
 
 
 # --------------------------------------------------------------------------- sampler
+@n_walkers_keyword
 def sample_posterior(
     problem: Problem,
     result: Result | None = None,
     *,
     x0: Any = None,
     seed: RandomSource = None,
+    rng: RandomSource = None,
     mode: str = "auto",
-    n_walkers: int | None = None,
     linear_prior: Any = "flat",
     log_prior: ArrayFun | None = None,
     transform: ArrayFun | None = None,
@@ -385,11 +394,10 @@ def sample_posterior(
         The optimum when no ``result`` is given.
     seed : int, Generator or SeedSequence, optional
         All randomness (initial ball, emcee's moves, conditional draws).
+    rng : int, Generator or SeedSequence, optional
+        The same as ``seed`` (SciPy's and :func:`~swarmfit.api.minimize`'s name); give one of the two.
     mode : {"auto", "marginal", "full"}
         ``"auto"`` is ``"marginal"`` when ``problem.linear``.
-    n_walkers : int, optional
-        Default ``max(24, 4 k)`` rounded up to even, ``k`` the sampled dimension (the
-        independence move fits a covariance to half of the ensemble).
     linear_prior : "flat" or float or array
         Prior on the linear coefficients in ``"marginal"`` mode: flat (exact Bretthorst)
         or the conjugate Gaussian with standard deviations ``s`` at the fitted noise level.
@@ -413,7 +421,9 @@ def sample_posterior(
         snooker move (0.8 / 0.2) for multimodal posteriors; ``"stretch"``: emcee's
         default; anything else is passed to :class:`emcee.EnsembleSampler`.
     schedule : Schedule, optional
-        The start, the stage lengths, the step and time budgets and the convergence rule
+        The start (``n_walkers``: the ensemble's size, formerly a keyword of its own, still
+        taken for one release with a ``DeprecationWarning``), the stage lengths, the step and
+        time budgets and the convergence rule
         (default ``Schedule()``: converged at 50 autocorrelation times, at most 20000
         steps, no wall-clock limit, so the same seed gives the same draws on any machine;
         ``Schedule(max_time=30)`` adds one).
@@ -443,11 +453,12 @@ def sample_posterior(
         raise UserInputError("likelihood: 'student-t' needs mode 'full' (the marginal mode integrates a Gaussian)")
     mode, schedule = _checked_options(problem, "full" if df is not None else mode, schedule, max_draws)
     x_hat = _optimum(problem, result, x0)
+    seed = seed_or_rng(seed, rng)
     seed_int, rng = make_rng(seed)
     noise = _noise_scale(problem, x_hat, schedule)
     target = _target(problem, mode, x_hat, noise, linear_prior, log_prior, rng, df)
     ndim = target.center.size
-    n_walkers = _walker_count(n_walkers, ndim)
+    n_walkers = _walker_count(schedule.n_walkers, ndim)
     if not np.isfinite(target.model(target.center[None, :])[0]):
         raise UserInputError(f"{problem.name}: the optimum has zero posterior probability "
                              "(outside the bounds or excluded by log_prior)")

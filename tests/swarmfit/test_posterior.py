@@ -179,6 +179,33 @@ def test_same_seed_same_draws_other_seed_differs():
     np.testing.assert_array_equal(g.samples, h.samples)
 
 
+@pytest.mark.parametrize("source", [5, "generator", "sequence"])
+def test_rng_is_seed_under_scipys_name(source):
+    """rng= (as minimize takes it) gives the draws of seed= for an int, a Generator and a SeedSequence."""
+    p, A, y = _linear_problem(seed=3)
+    kw = dict(x0=np.linalg.lstsq(A, y, rcond=None)[0], mode="full", schedule=Schedule(min_steps=50, max_steps=50))
+    make = {5: lambda: 5, "generator": lambda: np.random.default_rng(5),
+            "sequence": lambda: np.random.SeedSequence(5)}[source]
+    a, b = sample_posterior(p, seed=make(), **kw), sample_posterior(p, rng=make(), **kw)
+    np.testing.assert_array_equal(a.samples, b.samples)
+    assert a.seed == b.seed
+    with pytest.raises(UserInputError, match="seed= or rng=, not both"):
+        sample_posterior(p, seed=make(), rng=make(), **kw)
+
+
+def test_n_walkers_keyword_moved_into_schedule():
+    """The old n_walkers= keyword still works for one release, warns, and draws as Schedule(n_walkers=)."""
+    p, A, y = _linear_problem(seed=3)
+    kw = dict(x0=np.linalg.lstsq(A, y, rcond=None)[0], mode="full", seed=2)
+    new = sample_posterior(p, schedule=Schedule(min_steps=50, max_steps=50, n_walkers=10), **kw)
+    with pytest.warns(DeprecationWarning, match=r"Schedule\(n_walkers=\.\.\.\)"):
+        old = sample_posterior(p, n_walkers=10, schedule=Schedule(min_steps=50, max_steps=50), **kw)
+    assert new.samples.shape == old.samples.shape and new.info["n_walkers"] == 10
+    np.testing.assert_array_equal(new.samples, old.samples)
+    with pytest.raises(UserInputError, match="not also n_walkers="):
+        sample_posterior(p, n_walkers=10, schedule=Schedule(n_walkers=12), **kw)
+
+
 def test_global_random_state_untouched():
     p, A, y = _linear_problem(seed=4)
     bhat = np.linalg.lstsq(A, y, rcond=None)[0]
@@ -286,7 +313,7 @@ def _never(X):
     (dict(x0=[1.0, 2.0], mode="nope"), "mode"),
     (dict(x0=[1.0]), "x0"),
     (dict(), "Result or x0"),
-    (dict(x0=[1.0, 2.0], n_walkers=3, mode="full"), "n_walkers"),
+    (dict(x0=[1.0, 2.0], schedule=Schedule(n_walkers=3), mode="full"), "n_walkers"),
     (dict(x0=[1.0, 2.0], mode="full", log_prior=_never), "zero posterior"),
 ])
 def test_bad_arguments_raise_user_errors(kwargs, message):
