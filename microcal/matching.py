@@ -121,9 +121,9 @@ class MatchResult:
         Returns
         -------
         dict
-            Every field by name.
+            Every field by name, ``time_s`` as ``fit_time_s`` (what the JSON outputs call it).
         """
-        return asdict(self)
+        return {("fit_time_s" if k == "time_s" else k): v for k, v in asdict(self).items()}
 
 
 # ------------------------------------------------------------------ the loss

@@ -126,10 +126,10 @@ class Registration:
         Returns
         -------
         dict
-            ``theta_deg, tx, ty, rms, inliers, time_s, method, nfev, seed``.
+            ``theta_deg, tx, ty, rms, inliers, fit_time_s, method, nfev, seed``.
         """
         return {"theta_deg": self.theta_deg, "tx": self.tx, "ty": self.ty, "rms": self.rms,
-                "inliers": self.inliers, "time_s": self.time_s, "method": self.method,
+                "inliers": self.inliers, "fit_time_s": self.time_s, "method": self.method,
                 "nfev": self.nfev, "seed": self.seed}
 
 

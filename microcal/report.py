@@ -20,7 +20,7 @@ Examples
 >>> from microcal.results import save_task
 >>> d = tempfile.mkdtemp()
 >>> _ = save_task(d, "register-points", result={"theta_deg": 10.0, "tx": 1.0, "ty": 2.0, "rms": 0.9,
-...               "inliers": 70, "time_s": 0.01, "method": "robust", "nfev": 1, "seed": 0}, seed=0)
+...               "inliers": 70, "fit_time_s": 0.01, "method": "robust", "nfev": 1, "seed": 0}, seed=0)
 >>> doc = build_report([d])
 >>> doc.summary.title, [s.title for s in doc.sections][:1], doc.sections[-1].title
 ('Summary', ['Point-cloud registration'], 'Appendix: run metadata')

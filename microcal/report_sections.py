@@ -271,7 +271,7 @@ def _focus_fit_section(items: list[Saved]) -> list:
                            "inliers, residual RMS and maximum over the inliers, residual sigma, the flagged "
                            "outlier rows (1-based) and the band source, from each result.json."))
     return blocks + _runs_tables(items, {"seed": "seed", "loss": "loss", "max_deviation_steps":
-                                         "max deviation (steps)", "time_s": "time (s)"},
+                                         "max deviation (steps)", "fit_time_s": "time (s)"},
                                  "Focus calibration", "Tables 2-3")
 
 
@@ -396,7 +396,7 @@ def _colour_section(items: list[Saved]) -> list:
     fitted = [s for s in items if "ccm" in s.task.result]
     return blocks + (_runs_tables(fitted, {"seed": "seed", "loss": "loss", "total_abs_error_255":
                                            "total abs error", "delta_e00_mean": "mean CIEDE2000", "outliers":
-                                           "dropped", "time_s": "time (s)"}, "Colour correction", "Table 8")
+                                           "dropped", "fit_time_s": "time (s)"}, "Colour correction", "Table 8")
                      if fitted else [])
 
 
@@ -406,7 +406,7 @@ def _with_position_error(runs: pd.DataFrame) -> pd.DataFrame:
     best = runs.loc[runs["loss"].idxmin()]
     cx, cy = float(best["x"]), float(best["y"])
     return runs.assign(position=[f"({int(x)}, {int(y)})" for x, y in zip(runs["x"], runs["y"])],
-                       position_error_px=np.hypot(runs["x"] - cx, runs["y"] - cy), time_ms=runs["time_s"] * 1000)
+                       position_error_px=np.hypot(runs["x"] - cx, runs["y"] - cy), time_ms=runs["fit_time_s"] * 1000)
 
 
 def _match_section(items: list[Saved]) -> list:
@@ -416,7 +416,7 @@ def _match_section(items: list[Saved]) -> list:
         runs = _with_position_error(s.task.table("runs")) if "runs" in s.task.tables() else None
         row = {"result": s.label, "method": r["method"], "channel": r.get("channel"),
                "position (x, y)": f"({r['x']}, {r['y']})", "loss": r["loss"], "evaluations": r.get("nfev"),
-               "time (ms)": 1000 * r["time_s"]}
+               "time (ms)": 1000 * r["fit_time_s"]}
         if runs is not None:
             row.update({"runs": len(runs), "runs at best position": int((runs["position_error_px"] == 0).sum()),
                         "within 1 px": int((runs["position_error_px"] <= 1.5).sum()),
@@ -495,13 +495,13 @@ def _stitch_section(items: list[Saved]) -> list:
 def _register_section(items: list[Saved]) -> list:
     rows = [{"result": s.label, "method": s.task.result["method"], "theta (deg)": s.task.result["theta_deg"],
              "tx (px)": s.task.result["tx"], "ty (px)": s.task.result["ty"], "rms (px)": s.task.result["rms"],
-             "inliers": s.task.result["inliers"], "time (ms)": 1000 * s.task.result["time_s"]}
+             "inliers": s.task.result["inliers"], "time (ms)": 1000 * s.task.result["fit_time_s"]}
             for s in items]
     blocks = [Table(pd.DataFrame(rows), "Point-cloud registration accuracy: rotation and translation found "
                     "(B = R(theta) A + t), rms distance over the inlier pairs, inlier count and time, from each "
                     "result.json (the best run when repeated).")]
     return blocks + _runs_tables(items, {"seed": "seed", "theta_deg": "theta (deg)", "tx": "tx (px)", "ty": "ty (px)",
-                                         "rms": "rms (px)", "inliers": "inliers", "time_s": "time (s)"},
+                                         "rms": "rms (px)", "inliers": "inliers", "fit_time_s": "time (s)"},
                                  "Point-cloud registration", "Table 4")
 
 
@@ -529,7 +529,7 @@ def _distortion_section(items: list[Saved]) -> list:
         r = s.task.result
         rows.append({"result": s.label, "method": r["method"], "points": r["n_points"], "loss": r["loss"],
                      "max pixel error": r["max_px_error"], "mean pixel error": r["mean_px_error"],
-                     "evaluations": r.get("nfev"), "time (s)": r["time_s"],
+                     "evaluations": r.get("nfev"), "time (s)": r["fit_time_s"],
                      "on a bound": ", ".join(r.get("at_bounds") or []) or "none"})
         if "points" in s.task.tables():
             fig, gain = _vector_field(s.task.table("points"))
@@ -554,7 +554,7 @@ def _distortion_section(items: list[Saved]) -> list:
                            "left on a bound of Table 10's box (PSO, CMA-ES; the least-squares fits are unbounded), "
                            "from each result.json."))
     return blocks + _runs_tables(items, {"seed": "seed", "loss": "loss", "max_px_error": "max pix error",
-                                         "mean_px_error": "avg pix error", "time_s": "time (s)"},
+                                         "mean_px_error": "avg pix error", "fit_time_s": "time (s)"},
                                  "Lens distortion", "Tables 11, 12 and 14")
 
 

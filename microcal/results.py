@@ -16,6 +16,8 @@ Tasks are the command names: ``focus-stack``, ``focus-fit``, ``colour``, ``match
 files, ``settings`` the options that shaped the result, ``result`` the command's JSON
 output, and ``runs.csv`` (when a command ran ``--runs N``) one row per seeded run. A task
 folder is replaced whole and atomically when saved again; other tasks in ``DIR`` are kept.
+Results saved before JSON schema version 3 call the compute time ``time_s``;
+:func:`current_result` (and :meth:`SavedTask.table` for ``runs``) read them under today's names.
 
 Examples
 --------
@@ -43,10 +45,11 @@ from typing import Any, Mapping
 import numpy as np
 
 from swarmfit.errors import InputFileNotFound, UserInputError
-from swarmfit.io import atomic_dir, check_writable, folder_made, read_json
+from swarmfit.io import atomic_dir, check_writable, folder_made, read_json, with_time_key
 from swarmfit.outputs import claim_folder, record_entries
 
-__all__ = ["LAYOUT", "LAYOUT_VERSION", "TASKS", "SavedTask", "save_task", "load_results", "jsonable",
+__all__ = ["LAYOUT", "LAYOUT_VERSION", "TASKS", "TIME_KEYS", "SavedTask", "current_result", "save_task",
+           "load_results", "jsonable",
            "check_save_dir"]
 
 LAYOUT = "microcal-results"
@@ -55,6 +58,8 @@ LAYOUT_VERSION = 1
 TASKS = ("focus-stack", "focus-fit", "focus-map", "colour", "match", "stitch", "register-points",
          "distortion", "measure", "calibrate")
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
+#: the name of a task's compute time since JSON schema version 3 (``fit_time_s`` where not listed)
+TIME_KEYS = {"focus-map": "map_time_s"}
 
 
 def jsonable(obj: Any) -> Any:
@@ -170,9 +175,10 @@ class SavedTask:
         if not path.is_file():
             raise UserInputError(f"{path}: no such saved table ({self.name} has {self.tables()})")
         try:
-            return pd.read_csv(path)
+            frame = pd.read_csv(path)
         except (ValueError, UnicodeDecodeError) as exc:
             raise UserInputError(f"{path}: unreadable saved table ({exc})") from None
+        return with_time_key(frame) if name == "runs" else frame   # runs.csv saved before: ``time_s``
 
     def artefact(self, name: str) -> Path:
         """Path of a saved artefact file; a one-line error when it is missing.
@@ -306,7 +312,37 @@ def _read_task(folder: Path) -> SavedTask:
                              f"this microcal reads version {LAYOUT_VERSION} (re-run the command with --save)")
     if meta.get("task") not in TASKS or not isinstance(meta.get("result"), dict):
         raise UserInputError(f"{folder / 'result.json'}: missing or unknown 'task' or 'result'")
+    meta = {**meta, "result": current_result(meta["task"], meta["result"])}
     return SavedTask(name=folder.name, task=meta["task"], path=folder, meta=meta)
+
+
+def current_result(task: str, result: dict) -> dict:
+    """A saved ``result`` in the current layout: the bare ``time_s`` of results saved before JSON
+    schema version 3 is ``fit_time_s`` (``map_time_s`` for ``focus-map``), in each of its ``runs``
+    too, and ``sampling_time_s`` in its ``posterior``.
+
+    Parameters
+    ----------
+    task : str
+        The command that saved it (one of :data:`TASKS`).
+    result : dict
+        Its ``result`` object, old or new.
+
+    Returns
+    -------
+    dict
+
+    Examples
+    --------
+    >>> current_result("match", {"x": 3, "time_s": 0.1, "runs": [{"seed": 1, "time_s": 0.1}]})
+    {'x': 3, 'fit_time_s': 0.1, 'runs': [{'seed': 1, 'fit_time_s': 0.1}]}
+    """
+    out = with_time_key(result, TIME_KEYS.get(task, "fit_time_s"))
+    if isinstance(out.get("runs"), list):
+        out = {**out, "runs": [with_time_key(r) if isinstance(r, dict) else r for r in out["runs"]]}
+    if isinstance(out.get("posterior"), dict):
+        out = {**out, "posterior": with_time_key(out["posterior"], "sampling_time_s")}
+    return out
 
 
 def load_results(save_dir: str | os.PathLike) -> dict[str, SavedTask]:

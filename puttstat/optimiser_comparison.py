@@ -60,7 +60,7 @@ import pandas as pd
 
 from swarmfit.errors import Interrupted, UserInputError
 from swarmfit.execution import Execution, execution_from_legacy
-from swarmfit.io import check_writable, json_document, write_json_atomic
+from swarmfit.io import check_writable, json_document, with_time_key, write_json_atomic
 from swarmfit.optimisers import resolve
 from swarmfit.outputs import record_entries
 from swarmfit.runner import Checkpoint, Unit, dask_client, run_units
@@ -163,7 +163,8 @@ class OptimiserComparison:
     def to_json_dict(self) -> dict[str, Any]:
         """``{"seed", "max_time", "tol", "best_mse", "iterations", "paper": {"target",
         "max_evals", "table1", "summary", "runs"} or None, "fair": {"max_evals", "max_time", "summary",
-        "runs"} or None}`` (NaN as null).
+        "runs"} or None}`` (NaN as null; the runs' compute time is ``fit_time_s``, the
+        tables' ``time_s``).
 
         Returns
         -------
@@ -172,10 +173,10 @@ class OptimiserComparison:
         paper = None if self.runs is None else {
             "target": self.target, "max_time": self.max_time, "max_evals": self.paper_max_evals,
             "table1": _records(self.table1),
-            "summary": _records(self.summary), "runs": _records(self.runs)}
+            "summary": _records(self.summary), "runs": _records(with_time_key(self.runs))}
         fair = None if self.fair_runs is None else {
             "target": None, "max_evals": self.fair_max_evals, "max_time": self.max_time,
-            "summary": _records(self.fair_summary), "runs": _records(self.fair_runs)}
+            "summary": _records(self.fair_summary), "runs": _records(with_time_key(self.fair_runs))}
         return {"seed": int(self.seed), "max_time": self.max_time,
                 "best_mse": {k: float(v) for k, v in self.best_mse.items()},
                 "iterations": dict(self.iterations), "paper": paper, "fair": fair}

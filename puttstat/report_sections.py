@@ -12,6 +12,7 @@ import pandas as pd
 
 from reports import Note, Paragraph, Section, Table
 from swarmfit.errors import UserInputError
+from swarmfit.io import with_time_key
 
 from . import report_figures as rf
 from .signature import average_curve, ellipse_pairs, model_curve, player_ellipses
@@ -183,8 +184,8 @@ def _paper_protocol(opt: dict) -> list:
                                     "share of runs reaching it and the median evaluations and seconds to it "
                                     "over those that do "
                                     "(compare_optimisers.json).", digits=3))
-    runs = pd.DataFrame(paper["runs"])
-    out.extend(rf.distribution_figure(_runs_by(runs, "time_s"), "running time (s)",
+    runs = with_time_key(pd.DataFrame(paper["runs"]))   # saved before schema version 3: time_s
+    out.extend(rf.distribution_figure(_runs_by(runs, "fit_time_s"), "running time (s)",
                                       "Running time of every run under the paper's stop rule, per stroke and "
                                       "method (box: quartiles; points: the runs; compare_optimisers.json)."))
     for column, label in (("time_to_target", "seconds"), ("nfev_to_target", "objective evaluations")):

@@ -40,12 +40,18 @@ __all__ = [
     "stream_name",
     "read_text_input",
     "JSON_SCHEMA_VERSION",
+    "OLD_TIME_KEY",
     "json_document",
+    "with_time_key",
 ]
 
 #: the version of the layout of every ``--json`` object (and of the JSON files the commands write
 #: through :func:`json_document`): raised when a key is renamed or removed (``docs/data-formats.md``)
-JSON_SCHEMA_VERSION = 2
+JSON_SCHEMA_VERSION = 3
+
+#: the bare key of a compute time before schema version 3, which names what was timed
+#: (``fit_time_s``, ``sampling_time_s``, ``map_time_s``, ...)
+OLD_TIME_KEY = "time_s"
 
 
 @contextlib.contextmanager
@@ -372,9 +378,39 @@ def json_document(obj: dict, seed=None) -> dict:
     Examples
     --------
     >>> json_document({"fun": 0.5}, seed=0)
-    {'schema_version': 2, 'fun': 0.5, 'seed': 0}
+    {'schema_version': 3, 'fun': 0.5, 'seed': 0}
     """
     out = {"schema_version": JSON_SCHEMA_VERSION, **{k: v for k, v in obj.items() if k != "schema_version"}}
     if seed is not None and "seed" not in out:
         out["seed"] = seed
     return out
+
+
+def with_time_key(obj, key: str = "fit_time_s"):
+    """A saved result (a dict, or a table's DataFrame) in the current layout: the bare ``time_s``
+    of files written before schema version 3 renamed ``key``, the name of what was timed.
+
+    Parameters
+    ----------
+    obj : dict or pandas.DataFrame
+        A result as read from a file.
+    key : str
+        The current name of its compute time.
+
+    Returns
+    -------
+    dict or pandas.DataFrame
+        ``obj`` itself when it has ``key`` or no ``time_s``, else a renamed copy (same order).
+
+    Examples
+    --------
+    >>> with_time_key({"loss": 1.0, "time_s": 0.5})
+    {'loss': 1.0, 'fit_time_s': 0.5}
+    >>> with_time_key({"fit_time_s": 0.5}, "fit_time_s")
+    {'fit_time_s': 0.5}
+    """
+    if key in obj or OLD_TIME_KEY not in obj:
+        return obj
+    if isinstance(obj, Mapping):
+        return {(key if k == OLD_TIME_KEY else k): v for k, v in obj.items()}
+    return obj.rename(columns={OLD_TIME_KEY: key})

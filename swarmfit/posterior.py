@@ -255,7 +255,7 @@ class Posterior:
         dict
             ``mode``, ``converged``, ``message``, ``tau`` (per sampled coordinate),
             ``tau_max``, ``acceptance``, step and draw counts, ``ess_min`` (the smallest
-            ``ess_bulk``), ``ess_tail_min``, ``r_hat_max``, ``time_s``, ``seed``.
+            ``ess_bulk``), ``ess_tail_min``, ``r_hat_max``, ``sampling_time_s``, ``seed``.
         """
         return {
             "mode": self.mode,
@@ -272,7 +272,7 @@ class Posterior:
             "ess_min": _extreme(self.ess, min),
             "ess_tail_min": _extreme(self.ess_tail, min),
             "r_hat_max": _extreme(self.r_hat, max),
-            "time_s": float(self.time_s),
+            "sampling_time_s": float(self.time_s),
             "seed": None if self.seed is None else int(self.seed),
         }
 

@@ -102,7 +102,7 @@ def camera_json(fit: CameraFit, records: Sequence[ViewRecord], *, lovo: np.ndarr
            "intrinsics": fit.intrinsics_dict(), "standard_errors": fit.standard_errors, "fixed": list(fit.fixed),
            "at_bounds": [], "leave_one_view_out_rms_px": None if lovo is None else lovo_summary(lovo, counts),
            "n_views_used": fit.n_views, "n_points": fit.n_points, "converged": fit.converged,
-           "n_iter": fit.n_iter, "message": fit.message, "time_s": fit.time_s, "views": views}
+           "n_iter": fit.n_iter, "message": fit.message, "fit_time_s": fit.time_s, "views": views}
     out.update(extra or {})
     return out
 

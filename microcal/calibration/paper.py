@@ -217,7 +217,7 @@ def paper_json(fit: PaperFit, records: Sequence[Any], *, lovo: np.ndarray | None
            "image_size": list(L.size), "norm_radius": float(L.rho), "at_bounds": [],
            "leave_one_view_out_rms_px": None if lovo is None else lovo_summary(lovo, counts),
            "reference_rms": float(np.sqrt(L.loss / L.n_points)), "n_views_used": fit.n_views,
-           "n_points": L.n_points, "nfev": L.nfev, "time_s": L.time_s, "views": views,
+           "n_points": L.n_points, "nfev": L.nfev, "fit_time_s": L.time_s, "views": views,
            "warnings": [w for w in [fold_over(L.view_params(None), L.size, L.rho)] if w]}
     out.update(extra or {})
     return out

@@ -76,13 +76,13 @@ class CameraPosterior:
         -------
         dict
             ``level``, ``intervals`` (name -> [lo, hi]), ``medians``, ``sigma_px``, ``n_draws``,
-            ``converged``, ``tau_max``, ``message``, ``time_s`` and ArviZ's ``r_hat``, ``ess_bulk``,
+            ``converged``, ``tau_max``, ``message``, ``sampling_time_s`` and ArviZ's ``r_hat``, ``ess_bulk``,
             ``ess_tail`` of every interval's parameter.
         """
         return {"level": self.level, "intervals": {n: list(v) for n, v in self.intervals.items()},
                 "medians": self.medians, "sigma_px": self.sigma_px, "n_draws": self.n_draws,
                 "converged": self.converged, "tau_max": self.tau_max, "message": self.message,
-                "time_s": self.time_s, **self.posterior.convergence_json(self.intervals)}
+                "sampling_time_s": self.time_s, **self.posterior.convergence_json(self.intervals)}
 
 
 def _rotations(w: np.ndarray) -> np.ndarray:

@@ -163,7 +163,7 @@ def _fit(used, size, args, seed, repeat: bool = True):
                                         "scheduler": runner.scheduler, "workers": runner.workers,
                                         "progress": runner.progress}, checkpoint=runner.checkpoint)
     table = [{"run": k, "seed": f.seed, "rms_px": f.rms_px, "fx": f.intrinsics[0], "fy": f.intrinsics[1],
-              "cx": f.intrinsics[2], "cy": f.intrinsics[3], "n_iter": f.n_iter, "time_s": f.time_s}
+              "cx": f.intrinsics[2], "cy": f.intrinsics[3], "n_iter": f.n_iter, "fit_time_s": f.time_s}
              for k, f in enumerate(fits)]
     return min(fits, key=lambda f: f.rms_px), table
 

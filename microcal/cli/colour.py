@@ -159,7 +159,7 @@ def _runs(args, M, R, patch) -> tuple[col.CCMFit, list[dict]]:
         rows.append({"seed": f.info["seed"], "loss": float(f.loss), "total_abs_error_255": m["total_abs_error_255"],
                      "delta_e00_mean": float(np.mean(m["delta_e00"])),
                      "outliers": " ".join(str(_label(patch[i])) for i in f.dropped),
-                     "time_s": float(f.info.get("time_s", 0.0))})
+                     "fit_time_s": float(f.info.get("time_s", 0.0))})
     best = int(np.argmin([f.loss for f in fits]))
     return fits[best], rows
 

@@ -7,11 +7,11 @@ REFERENCE.csv --size WxH|IMAGE) [--method M] [--runs N] [--seed S] [--posterior]
     From an image the dots are detected and ordered (:mod:`microcal.distortion.dots`) and the reference
     is the ideal square grid fitted to them. JSON keys ``params`` (``h11``..``h33``,
     ``k1``..``k4``, ``ox``, ``oy``), ``loss``, ``max_px_error``, ``mean_px_error``,
-    ``n_points``, ``method``, ``seed``, ``nfev``, ``time_s`` (the fit), ``at_bounds`` (parameters
+    ``n_points``, ``method``, ``seed``, ``nfev``, ``fit_time_s`` (the fit), ``at_bounds`` (parameters
     that ended on a bound of Table 10's box, which PSO and CMA-ES search; the least-squares fits
     are unbounded), with an image also
     ``detect_time_s``; with ``--runs N`` a ``runs`` table (``run``, ``seed``, ``loss``,
-    ``max_px_error``, ``mean_px_error``, ``nfev``, ``time_s``: Tables 11, 12 and 14) and the
+    ``max_px_error``, ``mean_px_error``, ``nfev``, ``fit_time_s``: Tables 11, 12 and 14) and the
     best run as the model; with ``--posterior`` a ``posterior`` summary and posterior draws
     in the model file (for ``measure``'s intervals). ``--size`` (``WxH`` or an image to read it
     from) is required with ``--points``. A ``view`` column in ``--points`` or ``--reference``
@@ -303,7 +303,7 @@ def _views(points: str, reference: str) -> tuple[list[str], np.ndarray] | None:
 def _fit_json(fit) -> dict:
     return {"params": fit.params_dict(), "loss": fit.loss, "max_px_error": fit.max_px_error,
             "mean_px_error": fit.mean_px_error, "n_points": fit.n_points, "method": fit.method,
-            "seed": fit.seed, "nfev": fit.nfev, "time_s": fit.time_s, "at_bounds": fit.at_bounds(),
+            "seed": fit.seed, "nfev": fit.nfev, "fit_time_s": fit.time_s, "at_bounds": fit.at_bounds(),
             "warnings": fit.warnings()}
 
 
@@ -315,7 +315,7 @@ def _warn(warnings) -> None:
 
 def _runs_table(fits) -> list[dict]:
     return [{"run": k, "seed": f.seed, "loss": f.loss, "max_px_error": f.max_px_error,
-             "mean_px_error": f.mean_px_error, "nfev": f.nfev, "time_s": f.time_s}
+             "mean_px_error": f.mean_px_error, "nfev": f.nfev, "fit_time_s": f.time_s}
             for k, f in enumerate(fits)]
 
 
@@ -433,7 +433,7 @@ def _run_views(args, det: np.ndarray, ref: np.ndarray, size, views) -> int:
                          fit.mean_px_error, fit.n_points, fit.nfev, fit.time_s)
     out = jsonable({"params": fit.lens_dict(), "views": rows, "n_views": fit.n_views, "loss": fit.loss,
                     "max_px_error": fit.max_px_error, "mean_px_error": fit.mean_px_error, "n_points": fit.n_points,
-                    "method": "lm", "seed": None, "nfev": fit.nfev, "time_s": fit.time_s, "at_bounds": [],
+                    "method": "lm", "seed": None, "nfev": fit.nfev, "fit_time_s": fit.time_s, "at_bounds": [],
                     "warnings": lens.warnings()})
     from ..distortion.model import PARAM_NAMES
 
@@ -484,13 +484,13 @@ def _print_fit(out: dict, args) -> None:
         print_json(args, out, allow_nan=False)
         return
     print(f"{out['n_points']} points, method {out['method']}: loss {out['loss']:.4f}, max error "
-          f"{out['max_px_error']:.3f} px, mean {out['mean_px_error']:.3f} px ({out['time_s']:.3f} s)")
+          f"{out['max_px_error']:.3f} px, mean {out['mean_px_error']:.3f} px ({out['fit_time_s']:.3f} s)")
     print("  " + "  ".join(f"{k} {v:.6g}" for k, v in out["params"].items()))
     if out["at_bounds"]:
         print(f"  on a bound of Table 10's box (poorly determined by these points): {', '.join(out['at_bounds'])}")
     for r in out.get("runs", []):
         print(f"  run {r['run']:>2}  loss {r['loss']:10.4f}  max {r['max_px_error']:.3f}  "
-              f"mean {r['mean_px_error']:.3f}  {r['time_s']:.2f} s")
+              f"mean {r['mean_px_error']:.3f}  {r['fit_time_s']:.2f} s")
     if "posterior" in out:
         p = out["posterior"]
         print(f"  posterior: {p['n_draws']} draws, sigma {p['sigma_px']:.4f} px, 90% point half-width "

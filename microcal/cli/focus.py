@@ -9,7 +9,7 @@
     all-in-focus image and a confidence map, in one streamed pass: ``DIR/depth.tiff``,
     ``DIR/all_in_focus.png``, ``DIR/confidence.tiff`` (float32), ``DIR/height_mm.tiff`` with
     ``--calibration``, ``DIR/focus_map.json``. JSON keys ``depth_map, all_in_focus, confidence,
-    time_s`` and the summary.
+    map_time_s`` (the map's compute time, reading the frames included) and the summary.
 
 ``microcal focus-fit CAL.csv [--order 3|4|5|auto] [--method M] [--runs N] [--seed S] [--posterior]
 [--step MM] [--json] -o CAL.json``
@@ -316,7 +316,7 @@ def _focus_map_json(out_dir: Path, fm, heights, outside, time_s: float) -> dict:
            "confidence": str(out_dir / "confidence.tiff"), "measure": fm.measure, "window": fm.window,
            "files": [str(f) for f in fm.files],
            "depth_range": [float(fm.depth.min()), float(fm.depth.max())], "depth_median": float(np.median(fm.depth)),
-           "confidence_median": float(np.median(fm.confidence)), "time_s": round(float(time_s), 6)}
+           "confidence_median": float(np.median(fm.confidence)), "map_time_s": round(float(time_s), 6)}
     if heights is not None:
         finite = heights[np.isfinite(heights)]
         out["height_map"] = str(out_dir / "height_mm.tiff")

@@ -4,10 +4,10 @@
     Where the template lies in the image (:func:`microcal.matching.match_template`). JSON
     keys ``x``, ``y`` (top-left of the template in the image, whole pixels), ``position``
     (``[x, y]`` sub-pixel) and ``position_se`` (their standard errors, or null), ``loss``,
-    ``nfev``, ``time_s`` (the search, the check and the refinement), ``method``, ``channel``,
+    ``nfev``, ``fit_time_s`` (the search, the check and the refinement), ``method``, ``channel``,
     ``seed``, ``note`` (what the refinement or the exact check did; also on stderr), and with
     ``--runs`` a ``runs`` list (per seed: ``seed``, ``x``, ``y``, ``position``, ``position_se``,
-    ``loss``, ``nfev``, ``time_s``); the top-level fields are then the run with the lowest loss.
+    ``loss``, ``nfev``, ``fit_time_s``); the top-level fields are then the run with the lowest loss.
 
 ``microcal stitch TILES... [--grid RxC] [--overlap F] -o MOSAIC [--channel C] [--json] [--save DIR]``
     Overlapping images placed and blended into one PNG or TIFF mosaic
@@ -158,7 +158,7 @@ def run_match(args: argparse.Namespace) -> int:
             results = repeat_match(template, image, args.method, args.runs, seed=seed, channel=args.channel,
                                    cycles=args.cycles, **runner.keywords())
     runs = [{"seed": r.seed, "x": r.x, "y": r.y, "position": r.position, "position_se": r.position_se,
-             "loss": r.loss, "nfev": r.nfev, "time_s": r.time_s} for r in results]
+             "loss": r.loss, "nfev": r.nfev, "fit_time_s": r.time_s} for r in results]
     for said in dict.fromkeys(r.note for r in results if r.note):     # once each, not per run; none with -q
         note(args, f"{args.template}: {said}")
     best = results[int(np.argmin([r.loss for r in results]))]
@@ -183,7 +183,7 @@ def run_match(args: argparse.Namespace) -> int:
         print(f"{'run':>4} {'seed':>20} {'x':>6} {'y':>6} {'loss':>10} {'nfev':>8} {'ms':>8}")
         for k, r in enumerate(runs, start=1):
             print(f"{k:>4} {str(r['seed']):>20} {r['x']:>6} {r['y']:>6} {r['loss']:10.5g} {r['nfev']:>8} "
-                  f"{r['time_s'] * 1000:8.1f}")
+                  f"{r['fit_time_s'] * 1000:8.1f}")
     return 0
 
 

@@ -2,9 +2,9 @@
 
 Rigid 2-D registration without correspondences (:mod:`microcal.points`; the microscope
 paper's section 4.4). CSV columns ``x, y``. JSON keys ``theta_deg``, ``tx``, ``ty`` (B is
-approximately R(theta) A + t), ``rms`` (over the inliers), ``inliers`` (count), ``time_s``,
+approximately R(theta) A + t), ``rms`` (over the inliers), ``inliers`` (count), ``fit_time_s``,
 ``method``, ``nfev``, ``seed``; with ``--runs N`` a ``runs`` list (per seeded run ``run``,
-``seed``, ``theta_deg``, ``tx``, ``ty``, ``rms``, ``inliers``, ``time_s``) and the run with the
+``seed``, ``theta_deg``, ``tx``, ``ty``, ``rms``, ``inliers``, ``fit_time_s``) and the run with the
 most inliers (then the lowest rms) as the result (the PSO methods run through
 ``swarmfit.repeat``; the deterministic ones repeat the same answer). Fewer than 3 points is an error (exit 2).
 """
@@ -104,7 +104,7 @@ def run_register(args: argparse.Namespace) -> int:
         best = max(fits, key=lambda r: (r.inliers, -r.rms))
         out = best.as_json()
         out["runs"] = [{"run": k, "seed": r.seed, "theta_deg": r.theta_deg, "tx": r.tx, "ty": r.ty,
-                        "rms": r.rms, "inliers": r.inliers, "time_s": r.time_s} for k, r in enumerate(fits)]
+                        "rms": r.rms, "inliers": r.inliers, "fit_time_s": r.time_s} for k, r in enumerate(fits)]
     out = jsonable(out)
     if args.save is not None:
         import pandas as pd
@@ -117,5 +117,5 @@ def run_register(args: argparse.Namespace) -> int:
         print_json(args, out, allow_nan=False)
     else:
         print(f"theta {out['theta_deg']:.4f} deg, t ({out['tx']:.3f}, {out['ty']:.3f}) px, rms "
-              f"{out['rms']:.3f} px over {out['inliers']} inliers ({out['time_s'] * 1000:.1f} ms, {args.method})")
+              f"{out['rms']:.3f} px over {out['inliers']} inliers ({out['fit_time_s'] * 1000:.1f} ms, {args.method})")
     return 0

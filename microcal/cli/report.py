@@ -94,10 +94,10 @@ def run_report(args: argparse.Namespace) -> int:
     write_report(doc, output)
     sections = [s.title for s in doc.sections]
     out = {"output": str(output), "format": FORMATS[output.suffix.lower()], "sections": sections,
-           "figures": doc.count(Figure), "time_s": time.perf_counter() - t0}
+           "figures": doc.count(Figure), "build_time_s": time.perf_counter() - t0}
     if args.json:
         print_json(args, out)
     else:
         print(f"wrote {output} ({out['format']}, {len(sections)} sections, {out['figures']} figures, "
-              f"{out['time_s']:.1f} s)")
+              f"{out['build_time_s']:.1f} s)")
     return 0

@@ -609,14 +609,14 @@ def repeat_focus(table: pd.DataFrame, order: int | str = 4, method: str = "pso",
         The run with the lowest loss.
     runs : list of dict
         Per run: ``seed, loss, max_deviation_steps`` (from the best run's curve over the
-        calibrated range), ``time_s``.
+        calibrated range), ``fit_time_s``.
 
     Examples
     --------
     >>> from microcal.synth.focus import calibration_table
     >>> best, rows = repeat_focus(calibration_table(60, seed=0).table, 3, "lts", runs=2, seed=1)
     >>> len(rows), sorted(rows[0])
-    (2, ['loss', 'max_deviation_steps', 'seed', 'time_s'])
+    (2, ['fit_time_s', 'loss', 'max_deviation_steps', 'seed'])
     """
     from swarmfit.study import ProblemSpec, repeat  # pandas-heavy study machinery, only for repeated runs
 
@@ -657,7 +657,7 @@ def repeat_focus(table: pd.DataFrame, order: int | str = 4, method: str = "pso",
     lo, hi = fits[best].height_range
     grid = np.linspace(lo, hi, 1001)
     ref = fits[best].predict(grid)
-    rows = [{"seed": int(s), "loss": float(loss), "time_s": float(f.info["time_s"]),
+    rows = [{"seed": int(s), "loss": float(loss), "fit_time_s": float(f.info["time_s"]),
              "max_deviation_steps": float(np.max(np.abs(f.predict(grid) - ref)))}
             for s, loss, f in zip(seeds, losses, fits)]
     return fits[best], rows

@@ -90,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
     out = write_report(doc, args.output)
     if args.json:
         print_json(args, {"output": str(out), "format": FORMATS[suffix], "sections": [s.title for s in doc.sections],
-                          "time_s": time.perf_counter() - t0})
+                          "build_time_s": time.perf_counter() - t0})
         return 0
     print(f"report written to {out} ({len(doc.sections)} sections, "
           f"{time.perf_counter() - t0:.1f} s)")

@@ -93,7 +93,7 @@ def _summary(res) -> dict:
         "model_choice": {k: ev["model_choice"][k] for k in ("log_loss", "lowest", "runner_up", "margin")},
         "unknown_players": {k: ev["unknown_players"].get(k) for k in ("folder", "players", "n_unknown", "models",
                                                                       "chosen", "rate")},
-        "time_s": res.timings.get("total_s"),
+        "study_time_s": res.timings.get("total_s"),
     }
 
 
@@ -150,7 +150,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(args, s)
         return 0
-    print(f"study written to {s['output']} ({s['time_s']:.1f} s)")
+    print(f"study written to {s['output']} ({s['study_time_s']:.1f} s)")
     for p, v in s["players"].items():
         print(f"  {p}: {v['n_trials']} trials, outliers: {v['n_outliers_calibrated']} by the calibrated rule "
               f"({100 * s['outlier_rule']['calibrated_rate']:g}% false flags), {v['n_outliers_paper']} by the "

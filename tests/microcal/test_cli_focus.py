@@ -92,7 +92,7 @@ def test_focus_fit_repeated_runs_list_each_run(cal80, tmp_path, capsys):
                           "--json", "--method", "nlopt:LN_BOBYQA", "--runs", "2", "--order", "3")
     assert code == 0, err
     runs = json.loads(out)["runs"]
-    assert [sorted(r) for r in runs] == [["loss", "max_deviation_steps", "seed", "time_s"]] * 2
+    assert [sorted(r) for r in runs] == [["fit_time_s", "loss", "max_deviation_steps", "seed"]] * 2
 
 
 def test_focus_fit_posterior_gives_the_bands(cal80, tmp_path, capsys):
@@ -183,8 +183,8 @@ def test_focus_map_writes_the_maps_and_prints_their_names(depth_stack, tmp_path,
     code, out, _ = _run(capsys, "focus-map", str(depth_stack / "s.tif"), "-o", str(tmp_path / "fm"), "--json")
     assert code == 0
     d = json.loads(out)
-    assert {"depth_map", "all_in_focus", "confidence", "time_s", "measure", "window"} <= set(d)
-    assert d["measure"] == "tenengrad" and d["time_s"] > 0
+    assert {"depth_map", "all_in_focus", "confidence", "map_time_s", "measure", "window"} <= set(d)
+    assert d["measure"] == "tenengrad" and d["map_time_s"] > 0
     depth = tifffile.imread(d["depth_map"])
     assert depth.dtype == np.float32 and depth.shape == (64, 64)
     assert abs(np.median(depth[8:-8, 8:24]) - 2.4) < 0.25 and abs(np.median(depth[8:-8, 40:-8]) - 6.2) < 0.25

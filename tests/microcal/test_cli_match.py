@@ -30,7 +30,7 @@ def test_match_json_has_the_documented_keys(pair, capsys):
     code, out, _ = _run(capsys, ["match", str(d / "template.png"), str(d / "image.png"), "--json"])
     assert code == 0
     got = json.loads(out)
-    assert {"x", "y", "loss", "nfev", "time_s"} <= set(got)
+    assert {"x", "y", "loss", "nfev", "fit_time_s"} <= set(got)
     assert (got["x"], got["y"]) == (case.x, case.y) and got["method"] == "sea"
 
 
@@ -49,7 +49,7 @@ def pso_runs(pair, tmp_path_factory, cli_run):
 
 def test_match_runs_are_listed_with_their_seeds(pso_runs):
     runs = pso_runs[0]["runs"]
-    assert len(runs) == 3 and {"seed", "x", "y", "loss", "nfev", "time_s"} <= set(runs[0])
+    assert len(runs) == 3 and {"seed", "x", "y", "loss", "nfev", "fit_time_s"} <= set(runs[0])
     assert len({r["seed"] for r in runs}) == 3
 
 
@@ -64,7 +64,7 @@ def test_match_same_seed_gives_the_same_runs(pair, pso_runs, cli_run):
     _, again, _ = cli_run(main, ["match", d / "template.png", d / "image.png", *PSO_RAMP])
 
     def strip(runs):
-        return [{k: v for k, v in r.items() if k != "time_s"} for r in runs]
+        return [{k: v for k, v in r.items() if k != "fit_time_s"} for r in runs]
 
     assert strip(json.loads(again)["runs"]) == strip(pso_runs[0]["runs"])
 

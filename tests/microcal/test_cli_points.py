@@ -23,7 +23,7 @@ def test_json_keys_and_the_transform(clouds, capsys):
     d, case = clouds
     assert main(["register-points", str(d / "a.csv"), str(d / "b.csv"), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert {"theta_deg", "tx", "ty", "rms", "inliers", "time_s"} <= set(out)
+    assert {"theta_deg", "tx", "ty", "rms", "inliers", "fit_time_s"} <= set(out)
     assert rms_against(case, out["theta_deg"], (out["tx"], out["ty"]), case.a) < 2.0
     assert out["inliers"] >= 60
 

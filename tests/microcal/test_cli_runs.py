@@ -20,6 +20,7 @@ from _report_results import make_inputs
 from microcal.cli import main
 from microcal.cli.runs import RunOptions, checkpoint_dir
 from microcal.results import load_results
+from swarmfit.io import JSON_SCHEMA_VERSION
 from swarmfit.rng import spawn_seeds
 from swarmfit.runner import Checkpoint
 
@@ -167,6 +168,6 @@ def test_interrupted_run_resumes_to_the_same_results(inputs, tmp_path):
     uninterrupted = json.loads(_run(base)[1])
     assert untimed(resumed) == untimed(uninterrupted)
     # the saved result is the command's object; stdout puts the schema_version in front of it
-    assert uninterrupted["schema_version"] == 2
+    assert uninterrupted["schema_version"] == JSON_SCHEMA_VERSION
     assert untimed(load_results(save)["register-points"].result) == \
         untimed({k: v for k, v in uninterrupted.items() if k != "schema_version"})

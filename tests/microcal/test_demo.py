@@ -19,7 +19,7 @@ from reports.checks import open_in_chromium, read_pdf
 TASKS = ("focus stack", "focus calibration", "colour correction", "template matching", "stitching",
          "point registration", "lens distortion")
 #: fields that measure time, not results
-TIMES = ("time_s", "detect_time_s")
+TIMES = ("fit_time_s", "sampling_time_s", "map_time_s", "detect_time_s")
 
 
 def _build(folder):

@@ -236,3 +236,40 @@ def test_a_tolerance_flips_the_colour_verdict(saved_results):
     verdicts = [_blocks(build_report([saved_results], tolerances={"colour": t}).summary, Table)[0].frame
                 .set_index("part").filter(like="colour", axis=0)["verdict"].iloc[0] for t in (mean * 1.01, mean * 0.99)]
     assert verdicts == ["pass", "fail"]
+
+
+_NEW_TIMES = ("fit_time_s", "sampling_time_s", "map_time_s")
+
+
+def _old_layout(obj):
+    """A result as saved before JSON schema version 3: every compute time a bare ``time_s``."""
+    if isinstance(obj, dict):
+        return {("time_s" if k in _NEW_TIMES else k): _old_layout(v) for k, v in obj.items()}
+    return [_old_layout(v) for v in obj] if isinstance(obj, list) else obj
+
+
+def test_results_saved_before_schema_3_give_the_same_report(doc, saved_results, tmp_path):
+    """Saved results whose compute times are the old bare ``time_s`` (in result.json, its runs and
+    posterior, and runs.csv) read back under today's names: the same tables, time columns included."""
+    import shutil
+
+    old = tmp_path / "old"
+    shutil.copytree(saved_results, old)
+    renamed = 0
+    for path in old.glob("*/result.json"):
+        text = path.read_text()
+        renamed += sum(text.count(f'"{k}"') for k in _NEW_TIMES)
+        path.write_text(json.dumps(_old_layout(json.loads(text))))
+    for path in old.glob("*/runs.csv"):
+        runs = pd.read_csv(path)
+        renamed += int("fit_time_s" in runs.columns)
+        runs.rename(columns={"fit_time_s": "time_s"}).to_csv(path, index=False)
+    assert renamed > 10 and '"fit_time_s"' not in (old / "match" / "result.json").read_text()
+    saved = load_results(old)
+    assert saved["match"].result["fit_time_s"] == load_results(saved_results)["match"].result["fit_time_s"]
+    assert "fit_time_s" in saved["distortion"].table("runs").columns
+    tables = [[b.frame for s in d.sections for b in s.blocks if isinstance(b, Table)]
+              for d in (doc, build_report([old]))]
+    assert len(tables[0]) == len(tables[1])
+    for a, b in zip(*tables):
+        pd.testing.assert_frame_equal(a, b)

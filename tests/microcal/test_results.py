@@ -92,3 +92,20 @@ def test_load_errors_name_the_folder(tmp_path, case):
 def test_jsonable_refuses_unknown_types():
     with pytest.raises(TypeError, match="object"):
         jsonable({"a": object()})
+
+
+def test_a_result_saved_before_schema_3_reads_under_todays_time_names(tmp_path):
+    save_task(tmp_path, "distortion", result={"loss": 1.0, "time_s": 0.5, "runs": [{"seed": 1, "time_s": 0.4}],
+                                              "posterior": {"n_draws": 10, "time_s": 2.0}},
+              tables={"runs": pd.DataFrame({"seed": [1], "time_s": [0.4]})})
+    save_task(tmp_path, "focus-map", result={"map_time_s": 0.1, "confidence_median": 0.5})
+    save_task(tmp_path, "focus-map", name="old-map", result={"time_s": 0.2})
+    save_task(tmp_path, "match", result={"x": 3, "fit_time_s": 0.3, "time_s": 9.0})   # new key wins
+    saved = load_results(tmp_path)
+    r = saved["distortion"].result
+    assert r == {"loss": 1.0, "fit_time_s": 0.5, "runs": [{"seed": 1, "fit_time_s": 0.4}],
+                 "posterior": {"n_draws": 10, "sampling_time_s": 2.0}}
+    assert saved["distortion"].table("runs").columns.tolist() == ["seed", "fit_time_s"]
+    assert saved["focus-map"].result == {"map_time_s": 0.1, "confidence_median": 0.5}   # new layout unchanged
+    assert saved["old-map"].result == {"map_time_s": 0.2}
+    assert saved["match"].result["fit_time_s"] == 0.3

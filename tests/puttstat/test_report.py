@@ -238,3 +238,19 @@ def test_a_tolerance_flips_a_verdict(model_dir):
     verdict = {tol: _blocks(build_report(model_dir, tolerances={"fits": tol}).summary, Table)[0].frame
                .set_index("part").loc["trial fits", "verdict"] for tol in (med * 1.01, med * 0.99)}
     assert verdict == {med * 1.01: "pass", med * 0.99: "fail"}
+
+
+def test_an_optimiser_comparison_saved_before_schema_3_gives_the_same_section(doc, model_dir, tmp_path):
+    """compare_optimisers.json whose runs call the compute time ``time_s`` (before schema version 3)."""
+    old = tmp_path / "model"
+    shutil.copytree(model_dir, old)
+    saved = json.loads((old / "compare_optimisers.json").read_text())
+    for protocol in ("paper", "fair"):
+        assert all("fit_time_s" in r and "time_s" not in r for r in saved[protocol]["runs"])
+        saved[protocol]["runs"] = [{("time_s" if k == "fit_time_s" else k): v for k, v in r.items()}
+                                   for r in saved[protocol]["runs"]]
+    (old / "compare_optimisers.json").write_text(json.dumps(saved))
+    new_s, old_s = (_section(d, "Optimiser comparison") for d in (doc, build_report(old)))
+    assert len(_blocks(old_s, Figure)) == len(_blocks(new_s, Figure)) and not _blocks(old_s, Note)
+    for a, b in zip(_blocks(new_s, Table), _blocks(old_s, Table), strict=True):
+        pd.testing.assert_frame_equal(a.frame, b.frame)

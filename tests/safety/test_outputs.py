@@ -157,7 +157,7 @@ def test_force_writes_beside_a_users_files_and_a_rerun_replaces_only_its_own(tmp
     assert code == 0
     result = [json.loads((d / "register-points" / "result.json").read_text())["result"] for d in (save, tmp_path / "fresh")]
     for r in result:
-        r.pop("time_s")
+        r.pop("fit_time_s")
     assert result[0] == result[1]                  # the same answer as in a new folder
     kept = snapshot(save)
     code, _, _ = run_main("microcal", ["register-points", a, b, "--save", save, "--force"], capsys)
