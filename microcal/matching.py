@@ -115,6 +115,33 @@ class MatchResult:
     position_se: tuple[float, float] | None = None
     note: str = ""
 
+    def estimate(self):
+        """The match for :func:`swarmfit.fit_report.fit_report` (``microcal match --report``): the
+        sub-pixel top-left corner ``x``, ``y`` with its standard errors (the whole-pixel one,
+        without, where it was not refined).
+
+        Returns
+        -------
+        swarmfit.fit_report.Estimate
+
+        Examples
+        --------
+        >>> from swarmfit.fit_report import fit_report
+        >>> r = MatchResult(3, 4, 0.1, 10, 0.0, "sea", "value", position=(3.2, 4.1), position_se=(0.05, 0.04))
+        >>> fit_report(r.estimate()).splitlines()[-1]
+        '    y:  4.1 +/- 0.04 (0.98%)  90% [4.03421, 4.16579]'
+        """
+        from swarmfit.fit_report import Estimate
+
+        info = [("method", self.method), ("channel", self.channel), ("seed", self.seed), ("loss", f"{self.loss:.6g}"),
+                ("evaluations", self.nfev), ("whole pixel", f"({self.x}, {self.y})")]
+        if self.note:
+            info.append(("note", self.note))
+        refined = self.position is not None
+        se = None if self.position_se is None else [float(v) for v in self.position_se]
+        return Estimate(["x", "y"], list(self.position) if refined else [self.x, self.y], se if refined else None,
+                        None, info)
+
     def to_json_dict(self) -> dict[str, Any]:
         """The fields as plain JSON values.
 

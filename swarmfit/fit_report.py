@@ -5,7 +5,9 @@
 Jacobian at the optimum) or a :class:`~swarmfit.posterior.Posterior` (medians, standard
 deviations, credible intervals, correlations of the draws and ArviZ's diagnostics) and
 returns the text: ``[[Fit]]`` or ``[[Posterior]]`` (how it ended), ``[[Variables]]`` and
-``[[Correlations]]`` (the pairs above ``min_correl``, largest first).
+``[[Correlations]]`` (the pairs above ``min_correl``, largest first). A fit that is no
+``Result`` (a calibration's closed-form or Gauss-Newton estimate) is reported the same way as an
+:class:`Estimate`: its named values, standard errors and covariance.
 
 Examples
 --------
@@ -38,6 +40,7 @@ Examples
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from statistics import NormalDist
 from typing import Any, Sequence
 
@@ -45,7 +48,37 @@ import numpy as np
 
 from .errors import UserInputError
 
-__all__ = ["fit_report", "standard_errors"]
+__all__ = ["fit_report", "standard_errors", "Estimate"]
+
+
+@dataclass
+class Estimate:
+    """A fit to report that is no :class:`~swarmfit.result.Result`: named values with their
+    standard errors and covariance, and the lines that say how the fit ended.
+
+    Attributes
+    ----------
+    names : sequence of str
+    values : sequence of float
+    stderr : sequence of float, optional
+        NaN (or None) where a value has none; None: the values alone.
+    cov : array_like, optional
+        The covariance of the values (the correlations); None: no correlations.
+    info : sequence of (str, object)
+        The ``[[Fit]]`` lines (method, residuals, counts, ...), in order.
+
+    Examples
+    --------
+    >>> e = Estimate(["a", "b"], [1.0, 2.0], [0.1, 0.2], [[0.01, 0.01], [0.01, 0.04]], [("method", "lsq")])
+    >>> print(fit_report(e).splitlines()[-1])
+        C(a, b)  = 0.5000
+    """
+
+    names: Sequence[str]
+    values: Sequence[float]
+    stderr: Sequence[float | None] | None = None
+    cov: Any = None
+    info: Sequence[tuple[str, Any]] = ()
 
 
 def standard_errors(problem, x: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
@@ -108,7 +141,7 @@ def fit_report(obj: Any, problem=None, *, prob: float = 0.9, min_correl: float =
 
     Parameters
     ----------
-    obj : Result or Posterior
+    obj : Result, Posterior or Estimate
         What to report.
     problem : Problem, optional
         The least-squares problem a ``Result`` solved: standard errors, normal intervals and
@@ -137,7 +170,9 @@ def fit_report(obj: Any, problem=None, *, prob: float = 0.9, min_correl: float =
         return _posterior_report(obj, prob, min_correl)
     if hasattr(obj, "stop_reason") and hasattr(obj, "x"):
         return _result_report(obj, problem, prob, min_correl)
-    raise UserInputError(f"obj: expected a swarmfit Result or Posterior, got {type(obj).__name__}")
+    if isinstance(obj, Estimate):
+        return _estimate_report(obj, prob, min_correl)
+    raise UserInputError(f"obj: expected a swarmfit Result, Posterior or Estimate, got {type(obj).__name__}")
 
 
 def _lines(title: str, pairs: list[tuple[str, Any]]) -> list[str]:
@@ -157,11 +192,31 @@ def _result_report(r, problem, prob: float, min_correl: float) -> str:
         se, cov = standard_errors(problem, r.x)
         m = np.asarray(problem.residuals(np.asarray(r.x, dtype=float))).size
         pairs += [("data points", m), ("variables", len(names)), ("chi-square", f"{r.fun / problem.scale:.6g}")]
-    out = _lines("Fit", pairs) + ["[[Variables]]"]
+    out = _lines("Fit", pairs) + _variables(names, r.x, se, cov, prob, min_correl)
+    if problem is None or problem.residuals is None:
+        out.append("    (standard errors need the least-squares problem: fit_report(result, problem))")
+    return "\n".join(out)
+
+
+def _estimate_report(e: Estimate, prob: float, min_correl: float) -> str:
+    names = [str(n) for n in e.names]
+    if len(e.values) != len(names) or (e.stderr is not None and len(e.stderr) != len(names)):
+        raise UserInputError(f"Estimate: {len(names)} names, {len(e.values)} values"
+                             + ("" if e.stderr is None else f", {len(e.stderr)} standard errors"))
+    se = None if e.stderr is None else np.array([np.nan if v is None else float(v) for v in e.stderr])
+    cov = None if e.cov is None else np.asarray(e.cov, dtype=float)
+    out = _lines("Fit", list(e.info)) if e.info else ["[[Fit]]"]
+    return "\n".join(out + _variables(names, e.values, se, cov, prob, min_correl))
+
+
+def _variables(names: list[str], values, se, cov, prob: float, min_correl: float) -> list[str]:
+    """``[[Variables]]`` (value +/- se (relative), normal interval) and, from ``cov``, the
+    ``[[Correlations]]`` of the values with a finite positive standard error."""
+    out = ["[[Variables]]"]
     z = NormalDist().inv_cdf(0.5 + prob / 2)
     width = max(len(n) for n in names) + 1
     for i, name in enumerate(names):
-        value = float(r.x[i])
+        value = float(values[i])
         text = f"    {name + ':':<{width}}  {value:.6g}"
         if se is not None and np.isfinite(se[i]):
             rel = f" ({100 * se[i] / abs(value):.2f}%)" if value != 0 else ""
@@ -169,12 +224,11 @@ def _result_report(r, problem, prob: float, min_correl: float) -> str:
         elif se is not None:
             text += " +/- (undetermined)"
         out.append(text)
-    if cov is not None and se is not None and np.all(np.isfinite(se)) and np.all(se > 0):
-        corr = cov / np.outer(se, se)
-        out += _correlations(names, corr, min_correl)
-    elif problem is None or problem.residuals is None:
-        out.append("    (standard errors need the least-squares problem: fit_report(result, problem))")
-    return "\n".join(out)
+    keep = np.flatnonzero(np.isfinite(se) & (se > 0)) if se is not None else np.array([], int)
+    if cov is not None and keep.size >= 2:
+        sub = cov[np.ix_(keep, keep)] / np.outer(se[keep], se[keep])
+        out += _correlations([names[i] for i in keep], sub, min_correl)
+    return out
 
 
 def _posterior_report(post, prob: float, min_correl: float) -> str:

@@ -155,6 +155,24 @@ class CameraFit:
         held = set(self.fixed)
         return {n: (None if n in held else float(se[i])) for i, n in enumerate(names)}
 
+    def estimate(self):
+        """The fit for :func:`swarmfit.fit_report.fit_report` (``microcal calibrate --report``): the
+        intrinsics with their standard errors (undetermined for those ``fixed``) and covariance.
+
+        Returns
+        -------
+        swarmfit.fit_report.Estimate
+        """
+        from swarmfit.fit_report import Estimate
+
+        names = list(self.intrinsics_dict())
+        info = [("model", "pinhole (rational)" if self.rational else "pinhole"),
+                ("converged", f"{self.converged} ({self.message})" if self.message else self.converged),
+                ("iterations", self.n_iter), ("views", self.n_views), ("points", self.n_points),
+                ("rms", f"{self.rms_px:.6g} px"), ("fixed", ", ".join(self.fixed) or "none")]
+        se = [self.standard_errors[n] for n in names]
+        return Estimate(names, self.intrinsics[:len(names)], se, self.covariance[:len(names), :len(names)], info)
+
     def intrinsics_dict(self) -> dict[str, float]:
         """The intrinsics by name.
 

@@ -16,7 +16,9 @@ microscope paper's 15-parameter model instead, as ``microcal distortion`` fits i
 (:mod:`microcal.calibration.paper`; ``params`` and per-view ``homography`` in place of the camera
 matrix and poses; the pinhole-only options are refused). ``--posterior`` adds emcee
 intervals (90 %) for every intrinsic, seeded from the fit (``posterior``:
-:mod:`microcal.calibration.posterior`). ``--runs N`` repeats the fit
+:mod:`microcal.calibration.posterior`). ``--report`` prints the plain-text report of the
+intrinsics (:func:`swarmfit.fit_report.fit_report`: values, standard errors, 90 % intervals,
+correlations; the posterior's too with ``--posterior``) instead of the summary line. ``--runs N`` repeats the fit
 from seeded starts (the best run is the camera; ``runs`` lists every run). Bad input (an image
 that cannot be read, images of different sizes, a target found in fewer than three images) is
 one line on stderr, exit code 2, nothing written.
@@ -29,7 +31,16 @@ import time
 from pathlib import Path
 
 from swarmfit.cli.framework import declare_paths, examples, note
-from swarmfit.cli.vocabulary import SEED_DEFAULT, add_deprecated_alias, add_list_option, one_of, print_json, written_to
+from swarmfit.cli.vocabulary import (
+    SEED_DEFAULT,
+    add_deprecated_alias,
+    add_list_option,
+    add_report_option,
+    check_report,
+    one_of,
+    print_json,
+    written_to,
+)
 from swarmfit.errors import UserInputError
 
 from ..choices import CAMERA_FIX, CAMERA_TARGETS
@@ -83,6 +94,7 @@ def register(subparsers) -> None:
                    help="seed of the --runs starts and the posterior (default %(default)s)")
     add_runs_options(p, "repeated fits from seeded starts near Zhang's")
     p.add_argument("--json", action="store_true", help="print the camera.json object")
+    add_report_option(p, "the intrinsics")
     p.add_argument("--save", default=None, metavar="DIR", help="save the result for the calibration report")
     p.set_defaults(func=run_calibrate)
     declare_paths(p, inputs=["images"], stdio={"output": ".json"}, files=["output", "export_opencv"], folders=["save"])
@@ -102,6 +114,7 @@ def _check_args(args) -> tuple[int, int]:
 
     from swarmfit.atomic import check_writable
 
+    check_report(args)
     rows, cols = _parse_grid(args.grid)
     if rows * cols < 6:
         raise UserInputError(f"--grid: {rows}x{cols} has fewer than the 6 points a view needs")
@@ -117,7 +130,8 @@ def _check_args(args) -> tuple[int, int]:
         raise UserInputError(f"--export-opencv: {args.export_opencv}: expected a .yml or .yaml file name")
     if args.model == "paper":
         for flag, given in (("--rational", args.rational), ("--fix", bool(args.fix)), ("--runs", args.runs is not None),
-                            ("--posterior", args.posterior), ("--export-opencv", args.export_opencv is not None)):
+                            ("--posterior", args.posterior), ("--export-opencv", args.export_opencv is not None),
+                            ("--report", args.report)):
             if given:
                 raise UserInputError(f"{flag}: not available with --model paper (the paper's model has no pinhole "
                                      "intrinsics); use --model pinhole")
@@ -231,6 +245,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
              "trimmed": [r.file for r in records if r.detection is not None and not r.used]}
     if runs is not None:
         extra["runs"] = runs
+    post = None
     if args.posterior:
         from ..calibration.posterior import camera_posterior
 
@@ -250,7 +265,11 @@ def run_calibrate(args: argparse.Namespace) -> int:
                             "rational": args.rational, "fix": list(args.fix), "trim_views": args.trim_views,
                             "runs": args.runs}, seed=out["seed"], command=args.command_line,
                   tables={"residuals": _residual_table(used, fit.residuals)})
-    if args.json:
+    if args.report:
+        from swarmfit.fit_report import fit_report
+
+        print(fit_report(fit.estimate()) + ("" if post is None else "\n" + fit_report(post.posterior)))
+    elif args.json:
         print_json(args, out, allow_nan=False)
     else:
         i = out["intrinsics"]

@@ -1,10 +1,12 @@
 """``microcal colour`` and ``microcal colour-apply``.
 
 ``microcal colour MEASURED.csv REFERENCE.csv [--outliers K] [--method M] [--encoding linear|srgb8]
-[--runs N] [--seed S] [--posterior] [--json] [-o CCM.json] [--save DIR]``
+[--runs N] [--seed S] [--posterior] [--json | --report] [-o CCM.json] [--save DIR]``
     Fits the 3x3 colour-correction matrix (microscope paper, section 5). JSON keys
     ``ccm, outliers, total_abs_error_255, delta_e00 {mean, max}, patches`` and with
-    ``--posterior`` ``posterior`` (and ``bootstrap``), with ``--runs`` ``runs``.
+    ``--posterior`` ``posterior`` (and ``bootstrap``), with ``--runs`` ``runs``. ``--report``
+    prints the matrix and, with ``--posterior``, the posterior's report
+    (:func:`swarmfit.fit_report.fit_report`) instead of the summary.
 
 ``microcal colour-apply IMAGE --ccm CCM.json -o OUT``
     Applies the matrix to an image in the encoding it was fitted in (clipped; 8 or 16 bits kept,
@@ -17,7 +19,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from swarmfit.cli.framework import declare_paths, examples, note
-from swarmfit.cli.vocabulary import SEED_DEFAULT, print_json, refuse_options
+from swarmfit.cli.vocabulary import SEED_DEFAULT, add_report_option, check_report, print_json, refuse_options
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
 from swarmfit.io import check_writable, json_document, read_json, write_json_atomic
@@ -75,6 +77,7 @@ def register(subparsers) -> None:
                    help="posterior noise model (student-t: heavy tails, every patch kept)")
     p.add_argument("-o", "--output", default=None, metavar="CCM.json")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_report_option(p, "the matrix (intervals: the posterior's)")
     p.add_argument("--seed", type=int, default=SEED_DEFAULT, help="seed (default %(default)s)")
     add_runs_options(p, "repeat with N derived seeds (pso; the closed forms give one answer)")
     p.add_argument("--save", default=None, metavar="DIR", help="save inputs, settings and results here")
@@ -182,6 +185,7 @@ def run_colour(args) -> int:
     from .. import colour as col
     from ..results import save_task
 
+    check_report(args)
     if args.runs is not None and args.runs < 1:
         raise UserInputError(f"--runs: expected a positive number of runs, got {args.runs}")
     if args.posterior and args.model != "3x3":
@@ -206,10 +210,12 @@ def run_colour(args) -> int:
     out["encoding"] = args.encoding
     if args.reference_encoding not in (None, args.encoding):
         out["reference_encoding"] = args.reference_encoding
-    if args.posterior:
-        from ..colour.posterior import ccm_bootstrap, colour_posterior  # emcee and pandas, only for --posterior
+    post = None
+    if args.posterior:   # emcee and pandas, only for --posterior
+        from ..colour.posterior import ccm_bootstrap, colour_summary, sample_colour_posterior
 
-        out["posterior"] = colour_posterior(M, R, fit, seed=args.seed, likelihood=args.likelihood)
+        post = sample_colour_posterior(M, R, fit, seed=args.seed, likelihood=args.likelihood)
+        out["posterior"] = colour_summary(post, M, R)
         out["posterior"]["likelihood"] = args.likelihood
         out["bootstrap"] = ccm_bootstrap(M, R, fit, seed=args.seed)
     if runs is not None:
@@ -227,7 +233,11 @@ def run_colour(args) -> int:
                             "posterior": bool(args.posterior), "likelihood": args.likelihood,
                             "runs": args.runs},
                   seed=args.seed, tables=tables, command=args.command_line)
-    if args.json:
+    if args.report:
+        from swarmfit.fit_report import fit_report
+
+        print(fit_report(fit.estimate()) + ("" if post is None else "\n" + fit_report(post)))
+    elif args.json:
         print_json(args, out)
     else:
         rows = "\n".join("  " + "  ".join(f"{v:8.4f}" for v in row) for row in out["ccm"])

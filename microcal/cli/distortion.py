@@ -1,7 +1,8 @@
 """``microcal distortion``, ``microcal undistort`` and ``microcal measure`` (lens distortion).
 
 ``microcal distortion (GRID_IMAGE --grid ROWSxCOLS [--pitch-px P] | --points DETECTED.csv --reference
-REFERENCE.csv --size WxH|IMAGE) [--method M] [--runs N] [--seed S] [--posterior] [--json] [--save DIR] -o MODEL.json``
+REFERENCE.csv --size WxH|IMAGE) [--method M] [--runs N] [--seed S] [--posterior] [--json | --report] [--save DIR]
+-o MODEL.json``
     Fits the microscope paper's 15-parameter model (section 6; :mod:`microcal.distortion`,
     :mod:`microcal.distortion.undistort`).
     From an image the dots are detected and ordered (:mod:`microcal.distortion.dots`) and the reference
@@ -13,7 +14,9 @@ REFERENCE.csv --size WxH|IMAGE) [--method M] [--runs N] [--seed S] [--posterior]
     ``detect_time_s``; with ``--runs N`` a ``runs`` table (``run``, ``seed``, ``loss``,
     ``max_px_error``, ``mean_px_error``, ``nfev``, ``fit_time_s``: Tables 11, 12 and 14) and the
     best run as the model; with ``--posterior`` a ``posterior`` summary and posterior draws
-    in the model file (for ``measure``'s intervals). ``--size`` (``WxH`` or an image to read it
+    in the model file (for ``measure``'s intervals); ``--report`` prints the parameters and, with
+    ``--posterior``, the posterior's report (:func:`swarmfit.fit_report.fit_report`) instead of the
+    summary. ``--size`` (``WxH`` or an image to read it
     from) is required with ``--points``. A ``view`` column in ``--points`` or ``--reference``
     (the same in both when both have one) fits one lens, ``k1..k4, ox, oy``, shared by every view
     with one homography per view (:mod:`microcal.distortion.views`): ``params`` holds the lens,
@@ -49,10 +52,18 @@ import re
 import sys
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from swarmfit.cli.framework import declare_paths, examples
-from swarmfit.cli.vocabulary import SEED_DEFAULT, add_deprecated_alias, print_json, refuse_options, written_to
+from swarmfit.cli.vocabulary import (
+    SEED_DEFAULT,
+    add_deprecated_alias,
+    add_report_option,
+    check_report,
+    print_json,
+    refuse_options,
+    written_to,
+)
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
 from swarmfit.io import check_writable, write_json_atomic
@@ -113,6 +124,7 @@ def register(subparsers) -> None:
                         "limit, the step budget alone, so a seed gives the same draws on any machine)")
     add_deprecated_alias(p, "--posterior-time", "--max-time")
     p.add_argument("-o", "--output", required=True, metavar="MODEL.json")
+    add_report_option(p, "the model's parameters (intervals: the posterior's)")
     _common(p)
     p.set_defaults(func=run_distortion)
     declare_paths(p, inputs=["image", "points", "reference"], files=["output"], folders=["save"],
@@ -319,7 +331,7 @@ def _runs_table(fits) -> list[dict]:
             for k, f in enumerate(fits)]
 
 
-def _posterior_summary(det, ref, size, fit, args, seed) -> tuple[dict, np.ndarray]:
+def _posterior_summary(det, ref, size, fit, args, seed) -> tuple[dict, np.ndarray, Any]:
     import numpy as np
 
     from ..distortion.model import apply_model
@@ -333,7 +345,7 @@ def _posterior_summary(det, ref, size, fit, args, seed) -> tuple[dict, np.ndarra
                "sigma_px": float(np.median(post.sigma)),
                "point_halfwidth_90_px": {"median": float(np.median(half)), "max": float(half.max())},
                "message": post.message, **post.convergence_json(post.names)}
-    return summary, draws
+    return summary, draws, post
 
 
 def _points_table(det: np.ndarray, ref: np.ndarray, size, fit):
@@ -367,6 +379,7 @@ def run_distortion(args: argparse.Namespace) -> int:
     from ..results import jsonable, save_task
 
     _check_common(args)
+    check_report(args)
     if args.max_iter is not None and args.max_iter < 2:
         raise UserInputError(f"--max-iter: expected an integer >= 2, got {args.max_iter}")
     check_writable(args.output)
@@ -389,9 +402,9 @@ def run_distortion(args: argparse.Namespace) -> int:
     out = {**_fit_json(fit), **extra}
     if runs is not None:
         out["runs"] = runs
-    draws = None
+    draws = post = None
     if args.posterior:
-        out["posterior"], draws = _posterior_summary(det, ref, size, fit, args, seed)
+        out["posterior"], draws, post = _posterior_summary(det, ref, size, fit, args, seed)
     out = jsonable(out)
     write_json_atomic(args.output, jsonable(model_json(fit, draws)))
     if args.save is not None:
@@ -405,7 +418,12 @@ def run_distortion(args: argparse.Namespace) -> int:
                           **({"runs": pd.DataFrame(runs)} if runs else {})},
                   artefacts={"model.json": args.output}, command=args.command_line)
     _warn(out["warnings"])
-    _print_fit(out, args)
+    if args.report:
+        from swarmfit.fit_report import fit_report
+
+        print(fit_report(fit.estimate()) + ("" if post is None else "\n" + fit_report(post)))
+    else:
+        _print_fit(out, args)
     return 0
 
 
@@ -419,7 +437,7 @@ def _run_views(args, det: np.ndarray, ref: np.ndarray, size, views) -> int:
     from ..results import jsonable, save_task
 
     for flag, given in (("--runs", args.runs is not None), ("--posterior", args.posterior),
-                        ("--method", args.method != "lm")):
+                        ("--method", args.method != "lm"), ("--report", args.report)):
         if given:
             raise UserInputError(f"{flag}: not available with a 'view' column (one Levenberg-Marquardt fit of "
                                  "the lens shared by the views); drop the column to fit one view")

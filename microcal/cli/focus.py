@@ -12,9 +12,11 @@
     map_time_s`` (the map's compute time, reading the frames included) and the summary.
 
 ``microcal focus-fit CAL.csv [--order 3|4|5|auto] [--method M] [--runs N] [--seed S] [--posterior]
-[--step MM] [--json] -o CAL.json``
+[--step MM] [--json | --report] -o CAL.json``
     Fits the height-to-focus polynomial and writes ``CAL.json`` and the lookup
-    ``CAL.lookup.csv`` (``height_mm, focus_steps, lo, hi, pred_lo, pred_hi``).
+    ``CAL.lookup.csv`` (``height_mm, focus_steps, lo, hi, pred_lo, pred_hi``). ``--report``
+    prints :func:`swarmfit.fit_report.fit_report`'s text of the coefficients (and of the
+    posterior with ``--posterior``) instead of the summary.
 
 ``microcal height CAL.json --focus-steps N [--json]``
     The height of an object from its focus position, with its 90 % interval.
@@ -29,7 +31,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from swarmfit.cli.framework import declare_paths, examples
-from swarmfit.cli.vocabulary import SEED_DEFAULT, print_json, refuse_options, shown_path
+from swarmfit.cli.vocabulary import (
+    SEED_DEFAULT,
+    add_report_option,
+    check_report,
+    print_json,
+    refuse_options,
+    shown_path,
+)
 from swarmfit.errors import UserInputError
 from swarmfit.io import atomic_path, check_writable, json_document, read_json
 from swarmfit.outputs import check_apart
@@ -102,6 +111,7 @@ def register(subparsers) -> None:
                    help="posterior likelihood (student-t for outliers)")
     q.add_argument("--step", type=float, default=0.01, metavar="MM", help="lookup step in mm (default 0.01)")
     q.add_argument("-o", "--output", required=True, metavar="CAL.json")
+    add_report_option(q, "the calibration fit (its polynomial coefficients)")
     _common(q, runs="runner")
     q.set_defaults(func=run_focus_fit)
     declare_paths(q, inputs=["table"], files=["output"], folders=["save"], stdio={"table": ".csv", "output": ".json"})
@@ -380,6 +390,7 @@ def run_focus_fit(args) -> int:
     from ..focus import lookup as focuslookup
 
     _check_runs(getattr(args, "runs", None))
+    check_report(args)
     output = Path(args.output)
     lookup_path = _lookup_path(output)
     check_writable(output, folder=False)
@@ -400,7 +411,7 @@ def run_focus_fit(args) -> int:
     else:
         fit = focuscal.fit_focus(table, order, args.method, seed=args.seed, loss=args.loss, where=where)
         runs = None
-    bands = grid = post_info = None
+    bands = grid = post_info = post = None
     if args.posterior:
         from ..focus.posterior import focus_posterior, posterior_bands  # emcee and pandas, only for --posterior
 
@@ -430,7 +441,11 @@ def run_focus_fit(args) -> int:
     _save(args, "focus-fit", out, {"table": args.table}, settings,
           tables={"lookup": lookup, "points": _points_table(table, fit),
                   **({"runs": pd.DataFrame(runs)} if runs else {})})
-    if args.json:
+    if args.report:
+        from swarmfit.fit_report import fit_report
+
+        print(fit_report(fit.estimate()) + ("" if post is None else "\n" + fit_report(post)))
+    elif args.json:
         print_json(args, out)
     else:
         print(f"{args.table}: order {fit.order} {fit.method}, rms {fit.rms_residual:.3f} steps, max "

@@ -1,6 +1,7 @@
 """``microcal match`` and ``microcal stitch`` (microscope paper, section 4).
 
-``microcal match TEMPLATE IMAGE [--method M] [--channel C] [--seed S] [--runs N] [--max-iter K] [--json] [--save DIR]``
+``microcal match TEMPLATE IMAGE [--method M] [--channel C] [--seed S] [--runs N] [--max-iter K] [--json | --report]
+[--save DIR]``
     Where the template lies in the image (:func:`microcal.matching.match_template`). JSON
     keys ``x``, ``y`` (top-left of the template in the image, whole pixels), ``position``
     (``[x, y]`` sub-pixel) and ``position_se`` (their standard errors, or null), ``loss``,
@@ -8,6 +9,7 @@
     ``seed``, ``note`` (what the refinement or the exact check did; also on stderr), and with
     ``--runs`` a ``runs`` list (per seed: ``seed``, ``x``, ``y``, ``position``, ``position_se``,
     ``loss``, ``nfev``, ``fit_time_s``); the top-level fields are then the run with the lowest loss.
+    ``--report`` prints that position's report (:func:`swarmfit.fit_report.fit_report`) instead.
 
 ``microcal stitch TILES... [--grid RxC] [--overlap F] -o MOSAIC [--channel C] [--json] [--save DIR]``
     Overlapping images placed and blended into one PNG or TIFF mosaic
@@ -28,7 +30,7 @@ from pathlib import Path
 
 from swarmfit.cli.execution_options import add_execution_options
 from swarmfit.cli.framework import declare_paths, examples, note
-from swarmfit.cli.vocabulary import SEED_DEFAULT, add_deprecated_alias, print_json
+from swarmfit.cli.vocabulary import SEED_DEFAULT, add_deprecated_alias, add_report_option, check_report, print_json
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
 from swarmfit.io import check_writable
@@ -68,6 +70,7 @@ def register(subparsers) -> None:
                    help="swarm cycles (default 5000, the paper's I_max)")
     add_deprecated_alias(p, "--cycles", "--max-iter")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_report_option(p, "the position found (sub-pixel, with its standard errors)")
     p.add_argument("--save", metavar="DIR", default=None, help="save inputs, settings and runs for the report")
     add_execution_options(p)
     p.set_defaults(func=run_match)
@@ -145,6 +148,7 @@ def run_match(args: argparse.Namespace) -> int:
     from ..results import check_save_dir, save_task
 
     _check_runs(args.runs, args.seed)
+    check_report(args)
     check_save_dir(args.save)
     template, image = _read_pair(args.template, args.image, args.channel)
     stochastic = args.method in _STOCHASTIC
@@ -172,6 +176,11 @@ def run_match(args: argparse.Namespace) -> int:
                   settings={"method": args.method, "channel": args.channel, "runs": args.runs,
                             "cycles": args.cycles}, seed=seed, tables={"runs": pd.DataFrame(runs)},
                   command=args.command_line)
+    if args.report:
+        from swarmfit.fit_report import fit_report
+
+        print(fit_report(best.estimate()))
+        return 0
     if args.json:
         print_json(args, out, allow_nan=False)
         return 0

@@ -91,6 +91,33 @@ class CCMFit:
     info: dict = field(default_factory=dict)
     model: str = "3x3"
 
+    def estimate(self):
+        """The fit for :func:`swarmfit.fit_report.fit_report` (``microcal colour --report``): the
+        matrix entries ``c<row><term>`` and how the fit ended. No standard errors (the patches'
+        errors are no independent noise); the intervals are the posterior's (``--posterior``).
+
+        Returns
+        -------
+        swarmfit.fit_report.Estimate
+
+        Examples
+        --------
+        >>> from swarmfit.fit_report import fit_report
+        >>> fit = CCMFit(np.eye(3), [], 0.0, "pinv")
+        >>> fit_report(fit.estimate()).splitlines()[-1]
+        '    c22:  1'
+        """
+        from swarmfit.fit_report import Estimate
+
+        C = np.asarray(self.ccm, dtype=float)
+        info = [("method", self.method), ("model", self.model), ("loss", f"{self.loss:.6g}"),
+                ("dropped patches", ", ".join(str(i + 1) for i in self.dropped) or "none")]
+        if "loo_delta_e00" in self.info:
+            info.append(("leave-one-out CIEDE2000", f"{self.info['loo_delta_e00']:.4g}"))
+        info.append(("intervals", "the posterior's (--posterior)"))
+        names = [f"c{i}{j}" for i in range(C.shape[0]) for j in range(C.shape[1])]
+        return Estimate(names, C.ravel(), None, None, info)
+
 
 def _pinv(M: np.ndarray, R: np.ndarray) -> np.ndarray:
     return (np.linalg.pinv(M) @ R).T

@@ -30,7 +30,7 @@ from swarmfit.rng import make_rng
 from ..aliases import renamed
 from .fit import CCMFit, mean_delta_e
 
-__all__ = ["colour_posterior", "ccm_bootstrap", "posterior_problem"]
+__all__ = ["colour_posterior", "sample_colour_posterior", "colour_summary", "ccm_bootstrap", "posterior_problem"]
 
 __getattr__ = renamed(__name__, {"ccm_posterior": "colour_posterior"})
 
@@ -99,7 +99,8 @@ def _interval_summary(draws: np.ndarray, de: np.ndarray, prob: float) -> dict:
 def colour_posterior(M: np.ndarray, R: np.ndarray, fit: CCMFit, *, seed=None, max_time: float | None = None,
                      max_draws: int = 2000, max_steps: int = 20000, prob: float = PROB,
                      likelihood: str = "gaussian", df: float = 4.0) -> dict:
-    """Posterior 90 % intervals of the CCM entries and of the mean CIEDE2000.
+    """Posterior 90 % intervals of the CCM entries and of the mean CIEDE2000:
+    :func:`colour_summary` of :func:`sample_colour_posterior`.
 
     Parameters
     ----------
@@ -128,6 +129,31 @@ def colour_posterior(M: np.ndarray, R: np.ndarray, fit: CCMFit, *, seed=None, ma
         patches), ``converged``, ``tau_max``, ``n_draws`` and ArviZ's ``r_hat``, ``ess_bulk``,
         ``ess_tail`` of each matrix entry.
     """
+    post = sample_colour_posterior(M, R, fit, seed=seed, max_time=max_time, max_draws=max_draws,
+                                   max_steps=max_steps, likelihood=likelihood, df=df)
+    return colour_summary(post, M, R, prob)
+
+
+def sample_colour_posterior(M: np.ndarray, R: np.ndarray, fit: CCMFit, *, seed=None, max_time: float | None = None,
+                            max_draws: int = 2000, max_steps: int = 20000, likelihood: str = "gaussian",
+                            df: float = 4.0):
+    """The emcee posterior of the 3x3 CCM's entries ``c00 .. c22`` (:func:`colour_posterior`'s
+    parameters, which see), as a :class:`swarmfit.posterior.Posterior` (``microcal colour --report``).
+
+    Parameters
+    ----------
+    M, R : ndarray, shape (n, 3)
+    fit : CCMFit
+    seed : int or Generator, optional
+    max_time : float or None
+    max_draws, max_steps : int
+    likelihood : {"gaussian", "student-t"}
+    df : float
+
+    Returns
+    -------
+    swarmfit.posterior.Posterior
+    """
     if likelihood not in ("gaussian", "student-t"):
         raise UserInputError(f"likelihood: unknown {likelihood!r} (gaussian or student-t)", parameter="likelihood")
     Mk, Rk = _kept(M, R, fit)
@@ -135,9 +161,26 @@ def colour_posterior(M: np.ndarray, R: np.ndarray, fit: CCMFit, *, seed=None, ma
     problem = posterior_problem(Mk, Rk, centre)
     if likelihood == "student-t":   # every patch; the box stays the kept patches' one
         problem = posterior_problem(M, R, centre, bounds=problem.bounds)
-    post = sample_posterior(problem, x0=centre, seed=seed, mode="full", max_draws=max_draws,
+    return sample_posterior(problem, x0=centre, seed=seed, mode="full", max_draws=max_draws,
                             schedule=Schedule(max_steps=max_steps, max_time=max_time),
                             likelihood=StudentT(df) if likelihood == "student-t" else "gaussian")
+
+
+def colour_summary(post, M: np.ndarray, R: np.ndarray, prob: float = PROB) -> dict:
+    """The JSON summary of a CCM posterior (:func:`colour_posterior`'s return value).
+
+    Parameters
+    ----------
+    post : swarmfit.posterior.Posterior
+        From :func:`sample_colour_posterior`.
+    M, R : ndarray, shape (n, 3)
+        Linear measured and reference values (all patches, for the CIEDE2000).
+    prob : float
+
+    Returns
+    -------
+    dict
+    """
     draws = post.samples.reshape(-1, 9)
     take = np.linspace(0, draws.shape[0] - 1, min(1000, draws.shape[0])).astype(int)
     de = mean_delta_e(draws[take].reshape(-1, 3, 3), M, R)

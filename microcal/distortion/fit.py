@@ -106,6 +106,32 @@ class DistortionFit:
         """
         return {n: float(v) for n, v in zip(PARAM_NAMES, self.params)}
 
+    def estimate(self):
+        """The fit for :func:`swarmfit.fit_report.fit_report` (``microcal distortion --report``): the
+        15 parameters and how the fit ended. No standard errors: the homography, the radial
+        terms and the optical centre trade off so strongly that a Jacobian's errors would mislead;
+        the intervals are the posterior's (``--posterior``).
+
+        Returns
+        -------
+        swarmfit.fit_report.Estimate
+
+        Examples
+        --------
+        >>> from swarmfit.fit_report import fit_report
+        >>> from microcal.synth.distortion import synthetic_grid
+        >>> g = synthetic_grid(rows=7, cols=7, pitch=120.0, seed=1)
+        >>> fit_report(fit_distortion(g.detected, g.reference, g.size).estimate()).splitlines()[1]
+        '    method        = lm'
+        """
+        from swarmfit.fit_report import Estimate
+
+        info = [("method", self.method), ("seed", self.seed), ("evaluations", self.nfev),
+                ("points", self.n_points), ("loss", f"{self.loss:.6g} px^2"),
+                ("max error", f"{self.max_px_error:.6g} px (mean {self.mean_px_error:.6g})"),
+                ("intervals", "the posterior's (--posterior)")]
+        return Estimate(list(PARAM_NAMES), np.asarray(self.params, dtype=float), None, None, info)
+
     def warnings(self) -> list[str]:
         """One line per problem of the fitted model: a radial correction that folds over inside the
         image (:func:`~microcal.distortion.model.fold_over`).

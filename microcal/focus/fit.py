@@ -377,6 +377,33 @@ class Calibration:
         return {"focus_steps": mean, "lo": mean - half, "hi": mean + half,
                 "pred_lo": mean - half_pred, "pred_hi": mean + half_pred}
 
+    def estimate(self):
+        """The fit for :func:`swarmfit.fit_report.fit_report` (``microcal focus-fit --report``): the
+        raw coefficients ``c0 .. c<order>`` (steps per mm to the power k) with their standard
+        errors and covariance over the inliers.
+
+        Returns
+        -------
+        swarmfit.fit_report.Estimate
+
+        Examples
+        --------
+        >>> from swarmfit.fit_report import fit_report
+        >>> from microcal.synth.focus import calibration_table
+        >>> text = fit_report(fit_focus(calibration_table(60, seed=0).table, order=3).estimate())
+        >>> text.splitlines()[1], "C(c0, c1)" in text
+        ('    method        = robust', True)
+        """
+        from swarmfit.fit_report import Estimate
+
+        info = [("method", self.method), ("order", self.order),
+                ("points", f"{int(self.inliers.sum())} inliers of {self.inliers.size}"),
+                ("outliers (rows)", ", ".join(map(str, self.outliers)) or "none"),
+                ("sigma", f"{self.sigma:.6g} steps ({self.dof} dof)"),
+                ("rms residual", f"{self.rms_residual:.6g} steps (max {self.max_residual:.6g})")]
+        se = np.sqrt(np.clip(np.diag(self.cov), 0.0, None))
+        return Estimate([f"c{k}" for k in range(self.order + 1)], self.coefficients, se, self.cov, info)
+
     def to_json(self) -> dict:
         """The calibration's JSON fields (without ``lookup`` and ``runs``).
 

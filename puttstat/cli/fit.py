@@ -35,7 +35,15 @@ import math
 
 from swarmfit.cli.execution_options import add_execution_options, execution_from_args
 from swarmfit.cli.framework import declare_paths, examples, note
-from swarmfit.cli.vocabulary import SEED_DEFAULT, add_deprecated_alias, add_list_option, print_json, shown_path
+from swarmfit.cli.vocabulary import (
+    SEED_DEFAULT,
+    add_deprecated_alias,
+    add_list_option,
+    add_report_option,
+    check_report,
+    print_json,
+    shown_path,
+)
 from swarmfit.errors import UserInputError
 from swarmfit.inputs import check_distinct_files
 from swarmfit.optimisers import resolve
@@ -77,9 +85,7 @@ def register(subparsers) -> None:
                    help="posterior: also stop the chain after this many seconds (default: no "
                         "time limit; with one, seeded results depend on the machine's speed)")
     p.add_argument("--json", action="store_true", help="one JSON object per input per line")
-    p.add_argument("--report", action="store_true",
-                   help="a plain-text fit report per input (values, standard errors, intervals, "
-                        "correlations; with --posterior also the posterior's, with ArviZ's diagnostics)")
+    add_report_option(p, "each input's fit")
     p.set_defaults(func=run_fit)
     declare_paths(p, inputs=["clouds"], stdio={"clouds": ".csv"})
 
@@ -169,8 +175,7 @@ def run_fit(args: argparse.Namespace) -> int:
         raise UserInputError(f"--max-steps: expected a positive number of steps, got {args.max_steps}")
     if args.max_time is not None and not (math.isfinite(args.max_time) and args.max_time > 0):
         raise UserInputError(f"--max-time: expected a positive number of seconds, got {args.max_time}")
-    if args.json and args.report:
-        raise UserInputError("--report: give --json or --report, not both")
+    check_report(args)
     if args.posterior:
         # lazy: puttstat.posterior imports pandas (through swarmfit.posterior); --help stays fast
         from ..posterior import stroke_posterior as post

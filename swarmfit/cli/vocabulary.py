@@ -12,6 +12,9 @@
   (the command's own printing goes to stderr meanwhile); anywhere else ``-`` is refused;
 - shell completion (:func:`add_completion_option`): ``PROG --print-completion bash|zsh``;
 - :data:`SEED_DEFAULT`: ``--seed`` defaults to 0 on every command;
+- :func:`add_report_option`: ``--report`` on every command that fits one thing with
+  uncertainties or a posterior prints :func:`swarmfit.fit_report.fit_report`'s text
+  (:func:`check_report` refuses it beside ``--json``);
 - :func:`print_json`: every ``--json`` object starts with ``schema_version``
   (:data:`swarmfit.io.JSON_SCHEMA_VERSION`) and carries the ``seed`` of a command that takes one.
 
@@ -33,11 +36,13 @@ import tempfile
 from pathlib import Path
 from typing import Callable, Iterator, Mapping
 
+from ..errors import UserInputError
 from ..io import JSON_SCHEMA_VERSION, json_document
 
 __all__ = ["SEED_DEFAULT", "STDIO", "JSON_SCHEMA_VERSION", "COMPLETION_SHELLS", "json_document", "print_json",
            "ListAction", "split_list", "one_of", "add_list_option", "add_deprecated_alias", "deprecated_flags",
-           "refuse_options", "stdio_files", "shown_path", "written_to", "add_completion_option"]
+           "refuse_options", "stdio_files", "shown_path", "written_to", "add_completion_option",
+           "add_report_option", "check_report"]
 
 #: the default of ``--seed`` on every command: the same command gives the same numbers
 SEED_DEFAULT = 0
@@ -283,6 +288,47 @@ def refuse_options(parser: argparse.ArgumentParser, *flags: str, reason: str) ->
         parser.add_argument(flag, action=_Refused, reason=reason)
 
 
+def add_report_option(parser: argparse.ArgumentParser, what: str = "the fit") -> None:
+    """``--report``: print :func:`swarmfit.fit_report.fit_report`'s plain-text report (lmfit's
+    layout) instead of the summary line; :func:`check_report` refuses it beside ``--json``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser (one that fits one thing with uncertainties or a posterior).
+    what : str
+        What is reported, for the help text.
+
+    Examples
+    --------
+    >>> p = argparse.ArgumentParser()
+    >>> add_report_option(p)
+    >>> p.parse_args(["--report"]).report
+    True
+    """
+    parser.add_argument("--report", action="store_true",
+                        help=f"a plain-text report of {what} (values, standard errors, intervals, correlations; "
+                             "with --posterior also the posterior's, with ArviZ's diagnostics)")
+
+
+def check_report(args: argparse.Namespace) -> None:
+    """Refuse ``--report`` with ``--json`` (one line; both would print on stdout).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+
+    Examples
+    --------
+    >>> check_report(argparse.Namespace(report=True, json=True))
+    Traceback (most recent call last):
+    ...
+    swarmfit.errors.UserInputError: --report: give --json or --report, not both
+    """
+    if getattr(args, "report", False) and getattr(args, "json", False):
+        raise UserInputError("--report: give --json or --report, not both")
+
+
 def print_json(args: argparse.Namespace, obj: dict, **dumps) -> None:
     """Print a command's ``--json`` object on one line: :func:`json_document` with the command's
     ``--seed`` (if it takes one).
@@ -299,7 +345,7 @@ def print_json(args: argparse.Namespace, obj: dict, **dumps) -> None:
     Examples
     --------
     >>> print_json(argparse.Namespace(seed=3), {"x": 1})
-    {"schema_version": 2, "x": 1, "seed": 3}
+    {"schema_version": 3, "x": 1, "seed": 3}
     """
     import json
 

@@ -4,7 +4,7 @@ import pytest
 
 import swarmfit
 from swarmfit.errors import UserInputError
-from swarmfit.fit_report import fit_report, standard_errors
+from swarmfit.fit_report import Estimate, fit_report, standard_errors
 from swarmfit.posterior import Schedule, sample_posterior
 
 T = np.linspace(0.0, 1.0, 25)
@@ -56,8 +56,30 @@ def test_fit_report_of_a_posterior_has_its_diagnostics():
 
 
 def test_fit_report_refuses_other_objects_and_bad_levels():
-    with pytest.raises(UserInputError, match="obj: expected a swarmfit Result or Posterior"):
+    with pytest.raises(UserInputError, match="obj: expected a swarmfit Result, Posterior or Estimate"):
         fit_report(42)
     r = swarmfit.minimize(_problem(), method="random", seed=0, max_evals=10)
     with pytest.raises(UserInputError, match="prob: expected a probability"):
         fit_report(r, prob=1.5)
+
+
+def test_an_estimate_is_reported_like_a_result():
+    """A calibration's Estimate gets the Result's [[Variables]] and [[Correlations]] from its own numbers."""
+    p = _problem()
+    r = swarmfit.minimize(p, method="scipy:least_squares", seed=0)
+    se, cov = standard_errors(p, r.x)
+    e = Estimate(["slope", "offset"], r.x, se, cov, [("method", "ours")])
+    ours, theirs = fit_report(e).splitlines(), fit_report(r, p).splitlines()
+    assert ours[:2] == ["[[Fit]]", "    method        = ours"]
+    start = theirs.index("[[Variables]]")
+    assert ours[ours.index("[[Variables]]"):] == theirs[start:]
+
+
+def test_an_estimate_without_errors_or_with_some_undetermined():
+    plain = fit_report(Estimate(["a", "b"], [1.0, 2.0]))
+    assert plain.splitlines() == ["[[Fit]]", "[[Variables]]", "    a:  1", "    b:  2"]
+    cov = np.array([[0.04, 0.0, 0.03], [0.0, 0.0, 0.0], [0.03, 0.0, 0.09]])
+    text = fit_report(Estimate(["a", "held", "c"], [1.0, 5.0, 2.0], [0.2, None, 0.3], cov))
+    assert "held:  5 +/- (undetermined)" in text and "C(a, c)  = 0.5000" in text and "held," not in text
+    with pytest.raises(UserInputError, match="2 names, 3 values"):
+        fit_report(Estimate(["a", "b"], [1.0, 2.0, 3.0]))
