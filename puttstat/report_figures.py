@@ -322,7 +322,8 @@ def ellipse_figure(k: int, panels: Sequence[dict], players: Sequence[str], capti
             ax.set_xlabel(panel["names"][0])
             ax.set_ylabel(panel["names"][1])
             ax.set_title(f"sinusoid {k}: {panel['names'][0]}-{panel['names'][1]}, {rule} rule", fontsize=8)
-    axes[0, 0].legend(fontsize=6, ncol=2, loc="best")
+    handles, labels = axes[0, 0].get_legend_handles_labels()  # above the panels: inside, it hid points
+    fig.legend(handles, labels, loc="outside upper center", ncol=min(len(labels), 8) or 1, fontsize=7)
     return Figure.from_matplotlib(fig, caption, dpi=RASTER_DPI)
 
 
@@ -597,7 +598,7 @@ def time_to_target_figure(curves: dict[str, np.ndarray], n_runs: dict[str, int],
     ax.set_ylim(-0.02, 1.02)
     ax.set_xlabel(xlabel)
     ax.set_ylabel("share of runs at target")
-    ax.legend(fontsize=6, ncol=2)
+    fig.legend(loc="outside lower center", ncol=4, fontsize=6)  # below the axes: inside, it hid curves
     if same:
         caption += " Not drawn: " + "; ".join(same) + "."
     return Figure.from_matplotlib(fig, caption)

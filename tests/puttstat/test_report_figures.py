@@ -74,3 +74,53 @@ def test_shared_trial_panels_make_one_image_and_one_axes():
         fig = trial_panels(_trials(12), "Every trial.", ncols=5, panel_height=1.3, shared=True)
     assert fig.svg.count("<image") == 1  # the points, curves and bands of all panels
     assert all(f"trial{k:02d}" in fig.svg for k in range(1, 13))  # every title (the SVG names each text)
+
+
+@pytest.fixture
+def drawn(monkeypatch):
+    """The matplotlib figures behind the reports.Figure the functions return (laid out as saved)."""
+    from reports import Figure
+
+    figs, original = [], Figure.from_matplotlib.__func__
+
+    def keep(cls, fig, *args, **kwargs):
+        figs.append(fig)
+        return original(cls, fig, *args, **kwargs)
+
+    monkeypatch.setattr(Figure, "from_matplotlib", classmethod(keep))
+    return figs
+
+
+def _legend_over_axes(fig) -> bool:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    renderer = FigureCanvasAgg(fig).get_renderer()  # closed once saved: a canvas again, same layout
+    legends = fig.legends + [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None]
+    assert legends
+    panels = [ax.get_window_extent(renderer) for ax in fig.axes if ax.get_label() != "rasterized layer"]
+    return any(leg.get_window_extent(renderer).overlaps(bb) for leg in legends for bb in panels)
+
+
+def test_the_ellipse_legend_hides_no_point(drawn):
+    from puttstat.report_figures import ellipse_figure
+
+    rng = np.random.default_rng(1)
+    players = [f"P{i}" for i in range(1, 7)]
+    pts = {p: rng.normal(0, 1, (30, 2)) for p in players}
+    panel = {"names": ("a1", "b1"), "points": pts, "centre": {p: pts[p].mean(0) for p in players},
+             "semi_axes": {p: pts[p].std(0) for p in players},
+             "outliers": {r: {p: np.arange(30) == 0 for p in players} for r in ("paper", "calibrated")}}
+    with style():
+        ellipse_figure(1, [panel, {**panel, "names": ("a1", "c1")}], players, "Ellipses.")
+    assert not _legend_over_axes(drawn[-1])
+
+
+def test_the_time_to_target_legend_hides_no_curve(drawn):
+    from puttstat.report_figures import time_to_target_figure
+
+    rng = np.random.default_rng(2)
+    methods = ["gradient", "pattern", "nelder-mead", "pso", "dpso", "lsq-multistart", "varpro"]
+    curves = {m: 10 ** rng.uniform(-3, 1, 9) for m in methods}
+    with style():
+        time_to_target_figure(curves, {m: 9 for m in methods}, "seconds", "Time to target.")
+    assert not _legend_over_axes(drawn[-1])
