@@ -13,7 +13,9 @@
 5. the optimiser comparison (:func:`puttstat.optimiser_comparison.compare_optimisers`) and the model
    comparison (:func:`puttstat.model_selection.compare_stroke_models`) on a few of the
    study's strokes, saved beside the study as ``compare_optimisers.json`` and
-   ``compare_models.json``;
+   ``compare_models.json``; side by side when the optimiser comparison has worker processes
+   (:data:`FULL`): the model comparison runs in a thread of the main process, which otherwise
+   only waits on them, and its line is printed after the optimiser comparison's as before;
 6. the study's report (:mod:`puttstat.report`) as HTML and PDF.
 
 Commands run in-process; their output goes to ``OUT/logs/`` and their command lines to
@@ -38,9 +40,11 @@ from __future__ import annotations
 import json
 import shutil
 import sys
+import threading
+import time
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 import pandas as pd
@@ -293,18 +297,68 @@ def _compare_optimisers(log: StepLog, model: Path, strokes: list[Path], size: De
     return res
 
 
-def _compare_models(log: StepLog, model: Path, strokes: list[Path], seed: int) -> list[dict]:
-    """K = 1..4 by PSIS-LOO on ``strokes``, saved as ``MODEL/compare_models.json`` (JSON lines)."""
+def _models_label(strokes: list[Path]) -> str:
+    return f"model comparison: K = 1..4 sinusoids on {len(strokes)} stroke(s), PSIS-LOO"
+
+
+def _model_rows(model: Path, strokes: list[Path], seed: int) -> list[dict]:
+    """K = 1..4 by PSIS-LOO on ``strokes``, written to ``MODEL/compare_models.json`` (JSON lines;
+    the caller records the file in the folder's manifest)."""
     rows = []
-    with log.step(f"model comparison: K = 1..4 sinusoids on {len(strokes)} stroke(s), PSIS-LOO"):
-        for s in strokes:
-            out = compare_stroke_models(read_cloud(s), 4, seed=child_seed(seed, f"model comparison {s.stem}"))
-            out = out.to_json_dict()
-            out["file"] = str(s)
-            rows.append(out)
-        record_entries(model, [MODELS_FILE])
-        write_text_atomic(model / MODELS_FILE, "".join(json.dumps(r, allow_nan=False) + "\n" for r in rows))
+    for s in strokes:
+        out = compare_stroke_models(read_cloud(s), 4, seed=child_seed(seed, f"model comparison {s.stem}"))
+        out = out.to_json_dict()
+        out["file"] = str(s)
+        rows.append(out)
+    write_text_atomic(model / MODELS_FILE, "".join(json.dumps(r, allow_nan=False) + "\n" for r in rows))
     return rows
+
+
+def _compare_models(log: StepLog, model: Path, strokes: list[Path], seed: int) -> list[dict]:
+    """The model comparison as a step of its own (:func:`_model_rows`)."""
+    with log.step(_models_label(strokes)):
+        record_entries(model, [MODELS_FILE])
+        return _model_rows(model, strokes, seed)
+
+
+def _models_beside(model: Path, strokes: list[Path], seed: int) -> Callable[[], tuple[list[dict], float]]:
+    """Start :func:`_model_rows` in a thread; returns ``join() -> (rows, seconds)``, which
+    re-raises its error. Beside an optimiser comparison in worker processes the main process only
+    waits on them, so the thread has the interpreter to itself and a core the comparison's
+    last, longest runs leave idle. A daemon thread: a Ctrl-C of the demo does not wait for it."""
+    box: dict = {}
+
+    def work() -> None:
+        t0 = time.perf_counter()
+        try:
+            box["rows"] = _model_rows(model, strokes, seed)
+        except BaseException as exc:   # handed to join(), in the main thread
+            box["error"] = exc
+        box["seconds"] = time.perf_counter() - t0
+
+    record_entries(model, [MODELS_FILE])   # here, not in the thread: the manifest has one writer
+    thread = threading.Thread(target=work, name="model comparison", daemon=True)
+    thread.start()
+
+    def join() -> tuple[list[dict], float]:
+        thread.join()
+        if "error" in box:
+            raise box["error"]
+        return box["rows"], box["seconds"]
+    return join
+
+
+def _comparisons(log: StepLog, model: Path, strokes: list[Path], size: DemoSize, seed: int):
+    """The optimiser and the model comparisons (steps 4 and 5, their lines in that order): side
+    by side when the optimiser comparison has worker processes, else one after the other (a
+    thread beside a serial comparison would only share the interpreter's lock with it)."""
+    if size.compare_workers <= 1:
+        return _compare_optimisers(log, model, strokes, size, seed), _compare_models(log, model, strokes, seed)
+    join = _models_beside(model, strokes, seed)
+    optimisers = _compare_optimisers(log, model, strokes, size, seed)
+    models, seconds = join()
+    log.done(_models_label(strokes), seconds)
+    return optimisers, models
 
 
 def _reports(log: StepLog, model: Path, stem: Path) -> tuple[Path, Path]:
@@ -378,8 +432,7 @@ def run_demo(out: str | Path = "demo-output/putting", *, seed: int = 0, size: De
     study = _study(log, data, model, size, seed, out / "unknown_data")
     attributed = _recording(log, out, list(recording_players), child_seed(seed, "held-out recording"))
     strokes = _compare_strokes(data, size, players, out / "compare")
-    optimisers = _compare_optimisers(log, model, strokes, size, seed)
-    models = _compare_models(log, model, strokes, seed)
+    optimisers, models = _comparisons(log, model, strokes, size, seed)
     html, pdf = _reports(log, model, Path(report) if report is not None else out)
     rows = summary_rows(size, videos, study, attributed, optimisers, models)
     text = (f"\nPutting (seed {seed})\n" + text_table(rows, ["part", "result"], indent="  ") +

@@ -93,10 +93,28 @@ class StepLog:
         ------
         None
         """
-        self.count += 1
         t0 = time.perf_counter()
         yield
-        seconds = time.perf_counter() - t0
+        self.done(label, time.perf_counter() - t0)
+
+    def done(self, label: str, seconds: float) -> None:
+        """Count a step timed elsewhere (e.g. in a thread beside another step) and print its line,
+        as :meth:`step` does when its block ends.
+
+        Parameters
+        ----------
+        label : str
+        seconds : float
+
+        Examples
+        --------
+        >>> import tempfile
+        >>> log = StepLog(tempfile.mkdtemp(), "demo", total=2, stream=None)
+        >>> log.done("a step", 1.25)
+        >>> log.count, log.times
+        (1, {'a step': 1.25})
+        """
+        self.count += 1
         self.times[label] = seconds
         where = f"[{self.count}/{self.total}]" if self.total else f"[{self.count}]"
         self.say(f"  {where:>7} {label:<68} {seconds:6.1f} s")
