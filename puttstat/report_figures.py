@@ -243,7 +243,7 @@ def small_multiples(panels: Sequence[dict], ncols: int, height: float, marker_si
     yt, ylab = _ticks(y0, y1)
     fig = plt.figure(figsize=(width, height))
     label_pt = 7 + _width_pt(fig, ylab, 6) + 4  # tick, pad, the widest y tick label, the label's pad
-    half_last = _width_pt(fig, xlab[-1:], 6) / 2 if xt and xt[-1] >= x1 - 0.01 * (x1 - x0) else 0
+    half_last = _width_pt(fig, xlab[-1:], 6) / 2  # the last x tick label may stand at the right end
     cells = _cells(fig, n, ncols, ((label_pt + 11) / 72 / width, 1 - (half_last + 3) / 72 / width,
                                    (18 + 11) / 72 / height, 1 - 11 / 72 / height))
     canvas = fig.add_axes((0, 0, 1, 1), label="small multiples")

@@ -33,10 +33,13 @@ def _outside(fig) -> list[str]:
     return out
 
 
-@pytest.mark.parametrize("n, ncols, scale", [(30, 5, 1.0), (7, 3, 1.0), (12, 5, 1000.0), (1, 5, 0.01)])
-def test_no_label_of_the_small_multiples_is_cropped(n, ncols, scale):
+@pytest.mark.parametrize("n, ncols, scale, points", [(30, 5, 1.0, 120), (7, 3, 1.0, 120), (12, 5, 1000.0, 120),
+                                                   (1, 5, 0.01, 120), (8, 5, 1.0, 162)])
+def test_no_label_of_the_small_multiples_is_cropped(n, ncols, scale, points):
+    # 162 to 232 frames: the last x tick (240) just inside the right end, half its label beyond it
     with style():
-        fig = small_multiples([_panel_data(tr) for tr in _trials(n, scale)], ncols, 1.3 * -(-n // ncols) + 0.3)
+        fig = small_multiples([_panel_data(tr) for tr in _trials(n, scale, points)], ncols,
+                              1.3 * -(-n // ncols) + 0.3)
     assert _outside(fig) == []
 
 
