@@ -1,7 +1,8 @@
 """Running an emcee ensemble to convergence: the :class:`Schedule` (where the run starts,
 how it grows, when it stops), a chain run in stages (:class:`ChainRun`), the
-autocorrelation time, and :func:`run_to_convergence`. The rule is described in
-``docs/swarmfit.md``.
+autocorrelation time, :func:`run_to_convergence`, and ArviZ's convergence diagnostics of
+the draws computed for many quantities at once (:func:`rank_diagnostics`). The rule is
+described in ``docs/swarmfit.md``.
 """
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ from .errors import UserInputError
 from .moves import AdaptiveMoves, named_moves
 
 __all__ = ["Schedule", "ChainRun", "Outcome", "integrated_time", "run_to_convergence", "check_positive_int",
-           "n_walkers_keyword"]
+           "n_walkers_keyword", "rank_diagnostics"]
 
 
 def check_positive_int(name: str, value: Any, minimum: int = 1) -> int:
@@ -437,3 +438,118 @@ def n_walkers_keyword(func: Callable[..., Any]) -> Callable[..., Any]:
                 kwargs["schedule"] = dataclasses.replace(schedule, n_walkers=n_walkers)
         return func(*args, **kwargs)
     return wrapper
+
+
+# --------------------------------------------------------------------------- ArviZ's diagnostics, batched
+def rank_diagnostics(draws: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """ArviZ's ``ess(method="bulk")``, ``ess(method="tail")`` and ``rhat`` (rank-normalised split
+    R-hat; Vehtari et al. 2021, Bayesian Analysis 16, 667-718) of many quantities at once.
+
+    The same formulas and operations as ArviZ (rank-normalised split chains, Geyer's initial
+    monotone sequence on FFT autocovariances, the tail ESS at the 5 % and 95 % quantiles), so
+    the numbers agree with ArviZ's to rounding, but vectorised over the quantities: one FFT,
+    one ranking and one normal quantile call for all of them instead of some thirty calls
+    per quantity.
+
+    Parameters
+    ----------
+    draws : ndarray, shape (q, n_chains, n_draws)
+        Finite draws of ``q`` quantities; ``n_draws >= 4`` and ``n_chains >= 1`` (R-hat needs
+        two chains: NaN with one).
+
+    Returns
+    -------
+    ess_bulk, ess_tail, r_hat : ndarray, shape (q,)
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> bulk, tail, rhat = rank_diagnostics(rng.standard_normal((2, 8, 100)))
+    >>> bool(np.all(bulk > 400)), bool(np.all(np.abs(rhat - 1) < 0.05))
+    (True, True)
+    """
+    v = np.asarray(draws, dtype=float)
+    split = _split_chains(v)
+    bulk = _geyer_ess(_z_scale(split))
+    tails = [_geyer_ess(_split_chains((v <= q[:, None, None]).astype(float)))
+             for q in np.quantile(v.reshape(v.shape[0], -1), [0.05, 0.95], axis=1)]
+    tail = np.minimum(*tails)
+    if v.shape[1] < 2:
+        return bulk, tail, np.full(v.shape[0], np.nan)
+    folded = np.abs(split - np.median(split.reshape(v.shape[0], -1), axis=1)[:, None, None])
+    rhat = np.maximum(_split_rhat(_z_scale(split)), _split_rhat(_z_scale(folded)))
+    return bulk, tail, rhat
+
+
+def _split_chains(v: np.ndarray) -> np.ndarray:
+    """``(q, c, n) -> (q, 2c, n // 2)``: first halves, then last halves (the middle draw of an odd
+    ``n`` dropped)."""
+    half = v.shape[2] // 2
+    return np.concatenate([v[:, :, :half], v[:, :, v.shape[2] - half:]], axis=1)
+
+
+def _z_scale(v: np.ndarray) -> np.ndarray:
+    """Rank-normalised values: average ranks over each quantity's draws, Blom's offset 3/8,
+    the standard normal quantile."""
+    from scipy.special import ndtri
+    from scipy.stats import rankdata
+
+    flat = v.reshape(v.shape[0], -1)
+    rank = rankdata(flat, method="average", axis=1)
+    return ndtri((rank - 3 / 8) / (flat.shape[1] - 2 * 3 / 8 + 1)).reshape(v.shape)
+
+
+def _split_rhat(z: np.ndarray) -> np.ndarray:
+    """Gelman-Rubin R-hat of each quantity of ``z (q, c, n)`` (the chains as given)."""
+    n = z.shape[2]
+    between = n * np.var(np.mean(z, axis=2), axis=1, ddof=1)
+    within = np.mean(np.var(z, axis=2, ddof=1), axis=1)
+    return np.sqrt((between / within + n - 1) / n)
+
+
+def _autocov(v: np.ndarray) -> np.ndarray:
+    """Autocovariances at every lag along the last axis (FFT, zero-padded to a fast length)."""
+    from scipy.fft import next_fast_len
+
+    n = v.shape[-1]
+    size = next_fast_len(2 * n)
+    spectrum = np.fft.rfft(v - v.mean(axis=-1, keepdims=True), n=size, axis=-1)
+    spectrum *= np.conjugate(spectrum)
+    return np.fft.irfft(spectrum, n=size, axis=-1)[..., :n] / n
+
+
+def _geyer_ess(z: np.ndarray) -> np.ndarray:
+    """Effective sample size of each quantity of ``z (q, c, n)`` (its chains as given)."""
+    q, c, n = z.shape
+    acov_mean = np.ascontiguousarray(np.swapaxes(_autocov(z), 1, 2)).mean(axis=2)   # (q, n): mean over chains
+    chain_var = np.var(z.mean(axis=2), axis=1, ddof=1) if c > 1 else np.zeros(q)
+    constant = (z.max(axis=(1, 2)) - z.min(axis=(1, 2))) < np.finfo(float).resolution
+    return np.array([float(c * n) if constant[i] else _geyer_one(acov_mean[i].tolist(), chain_var[i], c, n)
+                     for i in range(q)])
+
+
+def _geyer_one(acov: list, chain_var: float, c: int, n: int) -> float:
+    """Geyer's initial positive, then monotone sequence on one quantity's mean autocovariances."""
+    mean_var = acov[0] * n / (n - 1.0)
+    var_plus = mean_var * (n - 1.0) / n + (chain_var if c > 1 else 0.0)
+    rho = np.zeros(n)
+    rho_even, rho_odd = 1.0, 1.0 - (mean_var - acov[1]) / var_plus
+    rho[0], rho[1] = rho_even, rho_odd
+    t = 1
+    while t < n - 3 and rho_even + rho_odd > 0.0:
+        rho_even = 1.0 - (mean_var - acov[t + 1]) / var_plus
+        rho_odd = 1.0 - (mean_var - acov[t + 2]) / var_plus
+        if rho_even + rho_odd >= 0:
+            rho[t + 1], rho[t + 2] = rho_even, rho_odd
+        t += 2
+    max_t = t - 2
+    if rho_even > 0:
+        rho[max_t + 1] = rho_even
+    t = 1
+    while t <= max_t - 2:
+        if rho[t + 1] + rho[t + 2] > rho[t - 1] + rho[t]:
+            rho[t + 1] = rho[t + 2] = (rho[t - 1] + rho[t]) / 2.0
+        t += 2
+    tau = -1.0 + 2.0 * np.sum(rho[: max_t + 1]) + np.sum(rho[max_t + 1: max_t + 2])
+    tau = max(tau, 1 / np.log10(c * n))
+    return float("nan") if np.isnan(rho).any() else c * n / tau

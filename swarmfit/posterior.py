@@ -726,20 +726,24 @@ def _observed(problem: Problem, r_hat: np.ndarray) -> np.ndarray:
 
 def _arviz_diagnostics(grids: Mapping[str, np.ndarray]) -> tuple[dict, dict, dict]:
     """ArviZ's ``ess_bulk``, ``ess_tail`` and ``r_hat`` of each ``(n_chains, n_draws)`` grid (NaN
-    for a grid with a non-finite draw or too few draws)."""
-    import arviz as az  # seconds to import, once per process; the sampling costs more
-
+    for a grid with a non-finite draw or too few draws), computed for all grids at once by
+    :func:`swarmfit.chain.rank_diagnostics` (ArviZ's formulas; ArviZ itself is not imported)."""
+    from .chain import rank_diagnostics
     tables: tuple[dict, dict, dict] = ({}, {}, {})
-    with warnings.catch_warnings(), np.errstate(all="ignore"):
-        warnings.simplefilter("ignore")
-        for name, v in grids.items():
-            v = np.asarray(v, dtype=float)
-            usable = v.ndim == 2 and v.shape[1] >= 4 and bool(np.all(np.isfinite(v)))
-            values = ((float(az.ess(v, method="bulk")), float(az.ess(v, method="tail")), float(az.rhat(v)))
-                      if usable else (float("nan"),) * 3)
-            for table, value in zip(tables, values):
-                table[name] = value
-    return tables
+    usable = {}
+    for name, v in grids.items():
+        v = np.asarray(v, dtype=float)
+        if v.ndim == 2 and v.shape[1] >= 4 and bool(np.all(np.isfinite(v))):
+            usable.setdefault(v.shape, []).append((name, v))
+        else:
+            for table in tables:
+                table[name] = float("nan")
+    with np.errstate(all="ignore"):
+        for group in usable.values():
+            values = rank_diagnostics(np.stack([v for _, v in group]))
+            for table, column in zip(tables, values):
+                table.update({name: float(x) for (name, _), x in zip(group, column)})
+    return tuple({name: table[name] for name in grids} for table in tables)
 
 
 def _json_number(value: float) -> float | None:

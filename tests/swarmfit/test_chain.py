@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from swarmfit.chain import ChainRun, Schedule, integrated_time, run_to_convergence
+from swarmfit.chain import ChainRun, Schedule, integrated_time, rank_diagnostics, run_to_convergence
 from swarmfit.errors import UserInputError
 from swarmfit.moves import AdaptiveMoves
 
@@ -77,3 +77,28 @@ def test_integrated_time_equals_emcees_estimator(seed):
         warnings.simplefilter("ignore")
         expected = np.maximum(emcee_tau(x, c=5.0, tol=0, quiet=True), 1.0)
     np.testing.assert_allclose(integrated_time(x), expected, rtol=1e-12)
+
+
+def _arviz_three(x):
+    import warnings
+
+    import arviz as az
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return az.ess(x, method="bulk"), az.ess(x, method="tail"), az.rhat(x)
+
+
+@pytest.mark.parametrize("shape", [(24, 33), (24, 34), (8, 100), (2, 7), (1, 50)])
+def test_rank_diagnostics_equal_arviz(shape):
+    # independent, sticky (random-walk), tied and indicator draws; the odd length drops a middle draw
+    rng = np.random.default_rng(sum(shape))
+    x = rng.standard_normal(shape)
+    kinds = [x, np.cumsum(x, axis=1), np.round(x), (x > 1.5).astype(float), np.ones(shape)]
+    got = rank_diagnostics(np.stack(kinds))
+    for j, k in enumerate(kinds):
+        for ours, theirs in zip((g[j] for g in got), _arviz_three(k)):
+            if np.isnan(theirs):
+                assert np.isnan(ours)
+            else:
+                assert ours == pytest.approx(theirs, rel=1e-12)
