@@ -257,8 +257,8 @@ class ChainRun:
         moves : emcee moves or None
         """
         self._flush()
-        self.sampler = self.emcee.EnsembleSampler(self.n_walkers, self.ndim, self.model,
-                                                  vectorize=True, moves=moves)
+        self.sampler = _vectorised_sampler(self.emcee)(self.n_walkers, self.ndim, self.model,
+                                                       vectorize=True, moves=moves)
 
     def _flush(self) -> None:
         if self.sampler is not None and self.sampler.iteration:
@@ -330,6 +330,27 @@ class ChainRun:
             return float("nan")
         return float(np.mean(self.sampler.acceptance_fraction))
 
+
+
+@functools.lru_cache(maxsize=None)
+def _vectorised_sampler(emcee):
+    """emcee's ``EnsembleSampler`` whose log-probability step takes a vectorised model's batch
+    of values as one float array (emcee's own converts each walker's value to a Python float
+    in a loop, a tenth of a posterior's time); any other return goes through emcee's."""
+
+    class VectorisedSampler(emcee.EnsembleSampler):
+        def compute_log_prob(self, coords):
+            if not np.all(np.isfinite(coords)):
+                return super().compute_log_prob(coords)         # emcee's error
+            log_prob = self.log_prob_fn(coords)
+            if not (isinstance(log_prob, np.ndarray) and log_prob.shape == (coords.shape[0],)):
+                return super().compute_log_prob(coords)
+            log_prob = log_prob.astype(float)
+            if np.isnan(log_prob).any():
+                raise ValueError("Probability function returned NaN")
+            return log_prob, None
+
+    return VectorisedSampler
 
 
 class Outcome(NamedTuple):

@@ -172,6 +172,7 @@ class MixtureProposal:
         self.LH_inv_T = np.linalg.inv(self.LH).T
         self.Wc = self.LH_inv_T @ self.Zc
         self.Lt_inv_T = np.linalg.inv(self.Lt).T
+        self._last = None            # (walkers, proposals, their log q) of the last call
         self.log_kern0 = (-0.5 * k * math.log(2 * math.pi) - np.log(np.diag(self.LH)).sum()
                           - math.log(N))
         self.log_t0 = (math.lgamma(0.5 * (self.df + k)) - math.lgamma(0.5 * self.df)
@@ -208,8 +209,25 @@ class MixtureProposal:
         u = random.chisquare(self.df, size=n) / self.df
         q = np.where(broad[:, None], self.mu + (z / np.sqrt(u)[:, None]) @ self.Lt.T,
                      self.centres[idx] + z @ self.LH.T)
-        both = self.log_q(np.vstack([coords, q]))               # one call: old and new
-        return q, both[:n] - both[n:]
+        old = self._known_log_q(coords)
+        if old is None:
+            both = self.log_q(np.vstack([coords, q]))           # one call: old and new
+            old, new = both[:n], both[n:]
+        else:
+            new = self.log_q(q)
+        self._last = (np.array(coords), q.copy(), old, new)
+        return q, old - new
+
+    def _known_log_q(self, coords: np.ndarray) -> np.ndarray | None:
+        """``log q`` of the walkers when each is where the last call left it (its proposal
+        accepted or rejected: the usual case between two of these moves), else None."""
+        if self._last is None or self._last[0].shape != coords.shape:
+            return None
+        before, proposed, log_before, log_proposed = self._last
+        accepted = np.all(coords == proposed, axis=1)
+        if not np.all(accepted | np.all(coords == before, axis=1)):
+            return None
+        return np.where(accepted, log_proposed, log_before)
 
 
 

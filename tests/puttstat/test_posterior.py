@@ -329,3 +329,94 @@ def test_posterior_support_follows_the_frame_rate():
     assert abs(med["impact_frame"] - ph["impact_frame"][0]) < 1.5
     assert abs(med["neg_amplitude"] - ph["neg_amplitude"][0]) < 0.5
     assert abs(med["time_s"] - ph["time_s"][0]) < 2 / 120
+
+
+# ----------------------------------------------------------------- the fast sampler against the plain one
+def _plain_sampler(monkeypatch):
+    """Undo the speed-ups of issue 23: the log marginal by triangular solves, log q by solves
+    and no cache, emcee's own sampler, ArviZ's diagnostics one quantity at a time, the design
+    by stacking, the frequency prior by logs."""
+    import warnings
+
+    import arviz as az
+
+    from puttstat import model as model_mod
+    from puttstat import posterior as post_mod
+    from swarmfit import chain as chain_mod
+    from swarmfit import posterior as sp_mod
+    from swarmfit.densities import MarginalTarget
+    from swarmfit.moves import MixtureProposal
+
+    def log_q(self, X):
+        X = np.atleast_2d(X)
+        Zx = np.linalg.solve(self.LH, X.T)
+        e = (Zx.T @ self.Zc) - 0.5 * self.zc2[None, :]
+        top = e.max(axis=1, keepdims=True)
+        lk = (self.log_kern0 - 0.5 * np.einsum("kn,kn->n", Zx, Zx) + top[:, 0]
+              + np.log(np.exp(e - top).sum(axis=1)))
+        r = np.linalg.solve(self.Lt, (X - self.mu).T)
+        lt = self.log_t0 - 0.5 * (self.df + self.k) * np.log1p(np.einsum("kn,kn->n", r, r) / self.df)
+        return np.logaddexp(np.log1p(-self.w) + lk, np.log(self.w) + lt)
+
+    def diagnostics(grids):
+        tables = ({}, {}, {})
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            for name, v in grids.items():
+                v = np.asarray(v, dtype=float)
+                ok = v.ndim == 2 and v.shape[1] >= 4 and bool(np.all(np.isfinite(v)))
+                vals = ((float(az.ess(v, method="bulk")), float(az.ess(v, method="tail")), float(az.rhat(v)))
+                        if ok else (np.nan,) * 3)
+                for table, value in zip(tables, vals):
+                    table[name] = value
+        return tables
+
+    def sin_cos(self, b):
+        e = np.swapaxes(self.expi(b), -1, -2)
+        return np.stack([e.imag, e.real], axis=-1).reshape(e.shape[:-1] + (2 * b.shape[-1],))
+
+    def sorted_frequencies(theta, b1_max):
+        theta = np.atleast_2d(theta)
+        ok = np.all(np.diff(theta, axis=1) >= 0, axis=1)
+        count = np.sum(theta <= b1_max, axis=1)
+        with np.errstate(divide="ignore"):
+            return np.where(ok & (count > 0), np.log(np.maximum(count, 1)), -np.inf)
+
+    monkeypatch.setattr(MarginalTarget, "_log_marginal", MarginalTarget._log_marginal_solve)
+    monkeypatch.setattr(MixtureProposal, "log_q", log_q)
+    monkeypatch.setattr(MixtureProposal, "_known_log_q", lambda self, coords: None)
+    monkeypatch.setattr(chain_mod, "_vectorised_sampler", lambda emcee: emcee.EnsembleSampler)
+    monkeypatch.setattr(sp_mod, "_arviz_diagnostics", diagnostics)
+    monkeypatch.setattr(model_mod._IntegerTimes, "sin_cos", sin_cos)
+    monkeypatch.setattr(post_mod, "sorted_frequencies", sorted_frequencies)
+
+
+_COMPARED = ["a1", "b1", "b3", "sigma", "impact_frame", "neg_amplitude"]
+
+
+def _summaries(fit, seeds):
+    """``(seed, quantity, [median, lo, hi, r_hat, log ess_bulk])`` of short posteriors."""
+    out = []
+    for s in seeds:
+        sm = stroke_posterior(fit, seed=s, max_steps=3000, max_draws=400).summary.loc[_COMPARED]
+        out.append(np.column_stack([sm["median"], sm["lo"], sm["hi"], sm["r_hat"], np.log(sm["ess_bulk"])]))
+    return np.array(out)
+
+
+@pytest.mark.slow
+def test_fast_sampler_agrees_with_the_plain_one_within_monte_carlo_error(monkeypatch):
+    """Issue 23: the speed-ups keep the posterior. Unpaired: 8 seeds of each sampler per stroke,
+    every interval end, median, r_hat and log ESS agree within 5 standard errors of the
+    difference of their means (the spread over the seeds); paired: the same seed gives the
+    same summaries (the draws are the same numbers)."""
+    fits = [_stroke(seed=0), _stroke(TRUTH * [1, 1.1, 1, 0.7, 1, 1, 1.5, 1, 1], sigma=1.0, seed=1)]
+    fast = [_summaries(f, range(100, 108)) for f in fits]
+    with monkeypatch.context() as m:
+        _plain_sampler(m)
+        plain = [_summaries(f, range(200, 208)) for f in fits]
+        plain_paired = [_summaries(f, [100]) for f in fits]
+    for a, b, p in zip(fast, plain, plain_paired):
+        se = np.sqrt((a.var(axis=0, ddof=1) + b.var(axis=0, ddof=1)) / a.shape[0])
+        diff = np.abs(a.mean(axis=0) - b.mean(axis=0))
+        assert np.all(diff <= 5 * se + 1e-9 * np.abs(b.mean(axis=0))), (diff / se).round(1)
+        np.testing.assert_allclose(a[0], p[0], rtol=1e-6)
