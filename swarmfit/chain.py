@@ -498,7 +498,8 @@ def rank_diagnostics(draws: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndar
     if v.shape[1] < 2:
         return bulk, tail, np.full(v.shape[0], np.nan)
     folded = np.abs(split - np.median(split.reshape(v.shape[0], -1), axis=1)[:, None, None])
-    rhat = np.maximum(_split_rhat(_z_scale(split)), _split_rhat(_z_scale(folded)))
+    with np.errstate(invalid="ignore", divide="ignore"):      # constant draws: NaN, as ArviZ
+        rhat = np.maximum(_split_rhat(_z_scale(split)), _split_rhat(_z_scale(folded)))
     return bulk, tail, rhat
 
 
