@@ -405,18 +405,22 @@ def _summaries(fit, seeds):
 
 @pytest.mark.slow
 def test_fast_sampler_agrees_with_the_plain_one_within_monte_carlo_error(monkeypatch):
-    """Issue 23: the speed-ups keep the posterior. Unpaired: 8 seeds of each sampler per stroke,
-    every interval end, median, r_hat and log ESS agree within 5 standard errors of the
-    difference of their means (the spread over the seeds); paired: the same seed gives the
-    same summaries (the draws are the same numbers)."""
+    """Issue 23: the speed-ups keep the posterior. Unpaired: 12 seeds of each sampler per
+    stroke; every interval end, median, r_hat and log ESS agree within 5 standard errors of
+    the difference of their means (the spread over the seeds), and the mean squared z over
+    all of them is at most 2 (about 1 when equal; a posterior tempered by 0.8, intervals 12 %
+    wider, gave z up to 5.9 and a mean z^2 of 3.5 in a trial); paired: the same seed gives
+    the same summaries (the draws are the same numbers)."""
     fits = [_stroke(seed=0), _stroke(TRUTH * [1, 1.1, 1, 0.7, 1, 1, 1.5, 1, 1], sigma=1.0, seed=1)]
-    fast = [_summaries(f, range(100, 108)) for f in fits]
+    fast = [_summaries(f, range(100, 112)) for f in fits]
     with monkeypatch.context() as m:
         _plain_sampler(m)
-        plain = [_summaries(f, range(200, 208)) for f in fits]
+        plain = [_summaries(f, range(200, 212)) for f in fits]
         plain_paired = [_summaries(f, [100]) for f in fits]
+    z = []
     for a, b, p in zip(fast, plain, plain_paired):
         se = np.sqrt((a.var(axis=0, ddof=1) + b.var(axis=0, ddof=1)) / a.shape[0])
-        diff = np.abs(a.mean(axis=0) - b.mean(axis=0))
-        assert np.all(diff <= 5 * se + 1e-9 * np.abs(b.mean(axis=0))), (diff / se).round(1)
+        z.append(np.abs(a.mean(axis=0) - b.mean(axis=0)) / np.maximum(se, 1e-12 * np.abs(b.mean(axis=0))))
         np.testing.assert_allclose(a[0], p[0], rtol=1e-6)
+    z = np.array(z)
+    assert np.all(z <= 5) and np.mean(z ** 2) <= 2, z.round(1)
