@@ -84,3 +84,16 @@ def test_page_one_is_the_summary_and_metadata_is_at_the_end(tmp_path):
 def test_table_alignment_follows_the_column():
     markup = to_typst(sample_document(n_figures=0))
     assert "align: (left, right, right,)" in markup
+
+
+def test_a_table_caption_stays_on_the_page_of_its_table(tmp_path):
+    # paragraphs push the table down the page line by line: one of these counts left the caption
+    # alone at the foot of a page, its table on the next (seen on page 21 of the 180-trial putting.pdf)
+    frame = pd.DataFrame({"field": ["firstrow"] + [f"r{i}" for i in range(30)], "v": range(31)})
+    for k in range(28, 37):
+        doc = Document("T", sections=[Section("S", [Paragraph(f"line {i}.") for i in range(k)]
+                                              + [Table(frame, "The caption of the table.")])])
+        path = write_report(doc, tmp_path / f"t{k}.pdf")
+        out = subprocess.run(["pdftotext", str(path), "-"], capture_output=True, text=True, check=True).stdout
+        page = next(pg for pg in out.split("\f") if "caption of the table" in pg)
+        assert "firstrow" in page, k
