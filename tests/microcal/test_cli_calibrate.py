@@ -210,3 +210,18 @@ def test_report_has_a_calibration_section_comparing_the_models(photos, tmp_path,
     capsys.readouterr()
     assert main(["report", str(tmp_path / "pin"), str(tmp_path / "paper"), "-o", str(tmp_path / "r.html")]) == 0
     assert "Camera calibration" in (tmp_path / "r.html").read_text()
+
+
+def test_report_on_the_photos_gives_camera_json_values_and_standard_errors(photos, tmp_path, capsys):
+    """``--report`` on real photographs (opencv-doc), not only on rendered boards: the values and
+    standard errors it prints are those of ``--json``."""
+    argv = ["calibrate", *_photos(photos), "--grid", "6x9", "--square", "25", "-o", str(tmp_path / "camera.json")]
+    assert main([*argv, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert main([*argv, "--report"]) == 0
+    text = capsys.readouterr().out
+    assert text.startswith("[[Fit]]") and "[[Correlations]]" in text
+    K = out["camera_matrix"]
+    for name, value in (("fx", K[0][0]), ("fy", K[1][1]), ("cx", K[0][2]), ("cy", K[1][2])):
+        line = next(ln for ln in text.splitlines() if ln.strip().startswith(f"{name}:"))
+        assert f"{name}:  {value:.6g} +/- {out['standard_errors'][name]:.4g}" in line, line
