@@ -451,8 +451,7 @@ def run_separability(n_populations: int, *, seed: int = 0, players=(4, 7), n_uns
         ``settings``, ``summary`` (per oracle: the spread of its power and the share of populations
         where it reaches :data:`FLAGGED_GOAL`) and ``populations``.
     """
-    if isinstance(n_populations, bool) or not isinstance(n_populations, int) or n_populations < 1:
-        raise UserInputError(f"n_populations: expected a positive integer, got {n_populations!r}")
+    _check_population_count(n_populations)
     units = [Unit(f"population{i:03d}", (s, tuple(players), n_unseen))
              for i, s in enumerate(child_seeds(seed, "populations", n_populations))]
     execution = as_execution(execution) if execution is not None else FIT_EXECUTION
@@ -536,6 +535,11 @@ def population_summary(evaluations: Sequence[dict]) -> dict:
             "goal_share": share, "chosen_models": chosen, "chosen_rules": rules}
 
 
+def _check_population_count(n_populations) -> None:
+    if isinstance(n_populations, bool) or not isinstance(n_populations, int) or n_populations < 1:
+        raise UserInputError(f"n_populations: expected a positive integer, got {n_populations!r}")
+
+
 def run_populations(n_populations: int, *, seed: int = 0, execution: Execution | Mapping[str, Any] | None = None,
                     log=None, **options) -> dict:
     """:func:`evaluate_population` on ``n_populations`` populations (seeds ``child_seeds(seed,
@@ -559,8 +563,7 @@ def run_populations(n_populations: int, *, seed: int = 0, execution: Execution |
     dict
         ``settings``, ``summary`` (:func:`population_summary`) and ``populations``.
     """
-    if isinstance(n_populations, bool) or not isinstance(n_populations, int) or n_populations < 1:
-        raise UserInputError(f"n_populations: expected a positive integer, got {n_populations!r}")
+    _check_population_count(n_populations)
     unknown = sorted(set(options) - set(POPULATION_SIZES))
     if unknown:
         raise UserInputError(f"run_populations: unknown option {unknown[0]!r} (expected {', '.join(POPULATION_SIZES)})")

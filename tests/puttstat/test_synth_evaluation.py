@@ -50,3 +50,13 @@ def test_population_count_must_be_positive():
 
     with pytest.raises(UserInputError, match="n_populations"):
         run_populations(0)
+
+
+def test_separability_population_count_must_be_positive():
+    import pytest
+
+    from puttstat.synth.evaluation import run_separability
+    from swarmfit.errors import UserInputError
+
+    with pytest.raises(UserInputError, match="n_populations"):
+        run_separability(0)
